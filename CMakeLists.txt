@@ -1,0 +1,74 @@
+cmake_minimum_required(VERSION 3.25)
+project(qlift VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+# Strict ISO mode also keeps GCC from contracting a*b+c into FMA behind our back, so the
+# scalar reference and the SIMD kernels round identically.
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+
+option(QLIFT_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(QLIFT_BUILD_BENCH "Build the Google Benchmark suite" ON)
+
+find_package(xsimd REQUIRED)
+find_package(TBB REQUIRED)
+find_package(HDF5 REQUIRED COMPONENTS C)
+find_package(CLI11 REQUIRED)
+
+add_compile_options(-Wall -Wextra)
+
+# ---- kernels + engine -------------------------------------------------------------------
+file(GLOB QLIFT_ENGINE_SOURCES CONFIGURE_DEPENDS engine/*.cpp kernels/*.cpp)
+add_library(qlift_engine STATIC ${QLIFT_ENGINE_SOURCES})
+add_library(qlift::engine ALIAS qlift_engine)
+target_include_directories(qlift_engine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(qlift_engine PUBLIC xsimd TBB::tbb)
+
+# ---- io ---------------------------------------------------------------------------------
+file(GLOB QLIFT_IO_SOURCES CONFIGURE_DEPENDS io/*.cpp)
+add_library(qlift_io STATIC ${QLIFT_IO_SOURCES})
+add_library(qlift::io ALIAS qlift_io)
+target_include_directories(qlift_io PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} PRIVATE ${HDF5_C_INCLUDE_DIRS} ${HDF5_INCLUDE_DIRS})
+target_link_libraries(qlift_io PUBLIC qlift_engine PRIVATE ${HDF5_C_LIBRARIES})
+target_compile_definitions(qlift_io PRIVATE ${HDF5_C_DEFINITIONS} ${HDF5_DEFINITIONS})
+
+# ---- command line -----------------------------------------------------------------------
+file(GLOB QLIFT_CLI_SOURCES CONFIGURE_DEPENDS cli/*.cpp)
+add_executable(qlift ${QLIFT_CLI_SOURCES})
+target_link_libraries(qlift PRIVATE qlift_io qlift_engine CLI11::CLI11)
+
+# ---- tests ------------------------------------------------------------------------------
+if(QLIFT_BUILD_TESTS)
+  find_package(GTest REQUIRED)
+  enable_testing()
+  include(GoogleTest)
+  # One executable per test file, so a file being worked on never blocks the others.
+  file(GLOB QLIFT_TEST_SOURCES CONFIGURE_DEPENDS tests/test_*.cpp)
+  foreach(src ${QLIFT_TEST_SOURCES})
+    get_filename_component(name ${src} NAME_WE)
+    add_executable(qlift_${name} ${src})
+    target_include_directories(qlift_${name} PRIVATE ${HDF5_C_INCLUDE_DIRS} ${HDF5_INCLUDE_DIRS})
+    target_link_libraries(qlift_${name} PRIVATE qlift_io qlift_engine GTest::gtest_main ${HDF5_C_LIBRARIES})
+    target_compile_definitions(qlift_${name} PRIVATE
+      QLIFT_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/tests/data"
+      QLIFT_CLI_PATH="$<TARGET_FILE:qlift>")
+    add_dependencies(qlift_${name} qlift)
+    gtest_discover_tests(qlift_${name} DISCOVERY_TIMEOUT 60)
+  endforeach()
+endif()
+
+# ---- benchmarks -------------------------------------------------------------------------
+if(QLIFT_BUILD_BENCH)
+  find_package(benchmark REQUIRED)
+  file(GLOB QLIFT_BENCH_SOURCES CONFIGURE_DEPENDS bench/*.cpp)
+  if(QLIFT_BENCH_SOURCES)
+    find_package(Eigen3 REQUIRED NO_MODULE)
+    add_executable(qlift_bench ${QLIFT_BENCH_SOURCES})
+    target_link_libraries(qlift_bench PRIVATE qlift_engine benchmark::benchmark Eigen3::Eigen)
+  endif()
+endif()

@@ -1,0 +1,151 @@
+#pragma once
+// The qlift HDF5 archive (format_version 1). Layout, readable by h5py as is:
+//
+//   /                      attributes format = "qlift", format_version = 1 (int32)
+//   /clips/<name>          group; attribute frame_rate (float64, Hz)
+//     rotations            [frames, joints, 4] float32 | float64, unit quaternions (w, x, y, z)
+//     joint_names          [joints] variable-length UTF-8 strings        (optional)
+//     parents              [joints] int32, -1 for a root                 (optional)
+//     ...                  anything else is carried through unchanged
+//     wavelet/             a decomposition (optional): attributes scheme ("haar" | "linear"),
+//                          levels (int32), frames (int64, the original length);
+//                          datasets coarse, detail_1 (finest) ... detail_<levels>,
+//                          each [n, joints, 4] in the precision of rotations
+//
+// Every HDF5 call is checked; failures throw ArchiveError naming the file, the clip and the
+// dataset. The HDF5 library's own error printing is silenced.
+
+#include <cstddef>
+#include <cstdint>
+#include <filesystem>
+#include <memory>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace qlift::io {
+
+enum class Precision { f32, f64 };
+std::string_view precision_name(Precision p) noexcept;  // "float32" | "float64"
+
+/// what() is one line: "<file>: clip '<clip>', dataset '<dataset>': <what was expected, found>"
+/// (the clip and dataset parts are left out where they do not apply).
+class ArchiveError : public std::runtime_error {
+public:
+    using std::runtime_error::runtime_error;
+};
+
+struct WaveletMeta {
+    std::string scheme;      ///< as stored: "haar" | "linear" (validated by the engine, not here)
+    int levels = 0;
+    std::size_t frames = 0;  ///< length of the original signal
+};
+
+struct ClipInfo {
+    std::string name;
+    std::size_t frames = 0;
+    std::size_t joints = 0;
+    Precision precision = Precision::f32;
+    double frame_rate = 0;
+    std::optional<WaveletMeta> wavelet;
+};
+
+/// Interleaved quaternions [frames, joints, 4], (w, x, y, z).
+template <class T>
+struct QuatArray {
+    std::size_t frames = 0;
+    std::size_t joints = 0;
+    std::vector<T> data;  ///< frames * joints * 4
+};
+
+template <class T>
+struct WaveletArrays {
+    WaveletMeta meta;
+    QuatArray<T> coarse;
+    std::vector<QuatArray<T>> details;  ///< details[0] is detail_1, the finest
+};
+
+/// Largest accepted | |q| - 1 | for a stored rotation.
+inline constexpr double unit_tolerance = 1e-3;
+
+/// An archive opened read-only. The file is never modified.
+class ArchiveReader {
+public:
+    /// Throws ArchiveError if the file is missing, not HDF5, or lacks format = "qlift".
+    explicit ArchiveReader(const std::filesystem::path& path);
+    ~ArchiveReader();
+    ArchiveReader(ArchiveReader&&) noexcept;
+    ArchiveReader& operator=(ArchiveReader&&) noexcept;
+
+    const std::filesystem::path& path() const noexcept;
+    /// Clip names, sorted.
+    std::vector<std::string> clips() const;
+    /// Validates the clip's rotations (rank 3, last dimension 4, float32/float64, frames >= 1,
+    /// joints >= 1), frame_rate (finite, > 0) and, if present, the wavelet group's metadata
+    /// and dataset shapes.
+    ClipInfo info(const std::string& clip) const;
+    /// Reads rotations converted to T; throws if any value is non-finite or any quaternion's
+    /// norm is off 1 by more than unit_tolerance (naming frame and joint).
+    template <class T>
+    QuatArray<T> rotations(const std::string& clip) const;
+    /// Reads the wavelet group converted to T (finite values required, no unit check:
+    /// coefficients of a valid decomposition are unit up to rounding, but edits may not be).
+    template <class T>
+    WaveletArrays<T> wavelet(const std::string& clip) const;
+
+    struct Impl;
+    const Impl& impl() const noexcept { return *impl_; }
+private:
+    std::unique_ptr<Impl> impl_;
+};
+
+/// Writes a new archive to a temporary file beside `dest` and renames it to `dest` on commit().
+/// Destroyed without commit() (an exception, an early return), it removes the temporary and
+/// leaves `dest` as it was.
+class ArchiveWriter {
+public:
+    /// Throws ArchiveError if `dest` exists and !overwrite, or its folder is not writable.
+    ArchiveWriter(const std::filesystem::path& dest, bool overwrite);
+    ~ArchiveWriter();
+    ArchiveWriter(const ArchiveWriter&) = delete;
+    ArchiveWriter& operator=(const ArchiveWriter&) = delete;
+
+    const std::filesystem::path& dest() const noexcept;
+
+    /// Copies /clips/<clip> of `from` (all datasets, groups and attributes) into this archive.
+    /// With drop_wavelet, the copy has no wavelet group.
+    void copy_clip(const ArchiveReader& from, const std::string& clip, bool drop_wavelet);
+    /// Creates an empty /clips/<clip> group with attribute frame_rate.
+    void create_clip(const std::string& clip, double frame_rate);
+
+    /// Creates a dataset in /clips/<clip> (throws if it exists). shape's product must equal
+    /// the element count. T: float, double, std::int32_t, std::int64_t.
+    template <class T>
+    void write_dataset(const std::string& clip, const std::string& name, const T* data,
+                       const std::vector<std::size_t>& shape);
+    /// A 1-D dataset of variable-length UTF-8 strings.
+    void write_strings(const std::string& clip, const std::string& name,
+                       const std::vector<std::string>& values);
+
+    /// Creates /clips/<clip>/rotations in precision P from `q`.
+    template <class T>
+    void write_rotations(const std::string& clip, const QuatArray<T>& q, Precision p);
+    /// Overwrites the values of an existing /clips/<clip>/rotations (same shape; its dtype,
+    /// attributes and storage layout are kept), converting from T.
+    template <class T>
+    void overwrite_rotations(const std::string& clip, const QuatArray<T>& q);
+    /// Writes /clips/<clip>/wavelet in precision P, replacing any existing one.
+    template <class T>
+    void write_wavelet(const std::string& clip, const WaveletArrays<T>& w, Precision p);
+
+    /// Flushes, closes and atomically renames the temporary to dest.
+    void commit();
+
+    struct Impl;
+private:
+    std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace qlift::io
