@@ -1,0 +1,98 @@
+#pragma once
+// Structure-of-arrays storage for a set of quaternion signals.
+//
+// Class invariant: four planes (w, x, y, z), each `frames` rows of `stride()` elements; row r
+// of a plane holds lane 0 .. lanes-1 contiguously (a lane is one joint of one clip), padded
+// to a multiple of `lane_pad<T>` with identity quaternions so that every SIMD width up to
+// 64 bytes sees whole, finite rows. Every row starts on a 64-byte boundary.
+
+#include <algorithm>
+#include <cstddef>
+#include <cstdlib>
+#include <memory>
+#include <new>
+#include <span>
+
+namespace qlift {
+
+inline constexpr std::size_t simd_alignment = 64;  // widest vector register (AVX-512), bytes
+template <class T>
+inline constexpr std::size_t lane_pad = simd_alignment / sizeof(T);
+
+template <class T>
+class QuatPlanes {
+public:
+    QuatPlanes() = default;
+    QuatPlanes(std::size_t frames, std::size_t lanes)
+        : frames_(frames), lanes_(lanes), stride_((lanes + lane_pad<T> - 1) / lane_pad<T> * lane_pad<T>),
+          data_(allocate(4 * frames_ * stride_)) {
+        for (std::size_t p = 0; p < 4; ++p) {
+            T* base = plane(p);
+            const T fill = p == 0 ? T(1) : T(0);
+            for (std::size_t i = 0; i < frames_ * stride_; ++i) base[i] = fill;
+        }
+    }
+
+    /// From interleaved [frames, lanes, 4] (w, x, y, z).
+    static QuatPlanes from_interleaved(const T* src, std::size_t frames, std::size_t lanes) {
+        QuatPlanes q(frames, lanes);
+        for (std::size_t f = 0; f < frames; ++f)
+            for (std::size_t p = 0; p < 4; ++p) {
+                T* row = q.plane(p) + f * q.stride_;
+                const T* s = src + f * lanes * 4 + p;
+                for (std::size_t l = 0; l < lanes; ++l) row[l] = s[4 * l];
+            }
+        return q;
+    }
+    /// To interleaved [frames, lanes, 4] (w, x, y, z); `dst` holds frames * lanes * 4.
+    void to_interleaved(T* dst) const { gather_rows(0, 1, frames_, dst); }
+    /// Rows first, first + step, ..., (count of them) to interleaved [count, lanes, 4].
+    void gather_rows(std::size_t first, std::size_t step, std::size_t count, T* dst) const {
+        for (std::size_t k = 0; k < count; ++k)
+            for (std::size_t p = 0; p < 4; ++p) {
+                const T* row = plane(p) + (first + k * step) * stride_;
+                T* d = dst + k * lanes_ * 4 + p;
+                for (std::size_t l = 0; l < lanes_; ++l) d[4 * l] = row[l];
+            }
+    }
+    /// The inverse of gather_rows.
+    void scatter_rows(std::size_t first, std::size_t step, std::size_t count, const T* src) {
+        for (std::size_t k = 0; k < count; ++k)
+            for (std::size_t p = 0; p < 4; ++p) {
+                T* row = plane(p) + (first + k * step) * stride_;
+                const T* s = src + k * lanes_ * 4 + p;
+                for (std::size_t l = 0; l < lanes_; ++l) row[l] = s[4 * l];
+            }
+    }
+
+    std::size_t frames() const noexcept { return frames_; }
+    std::size_t lanes() const noexcept { return lanes_; }
+    /// Elements from one row to the next in a plane (lanes rounded up to lane_pad<T>).
+    std::size_t stride() const noexcept { return stride_; }
+
+    /// Plane p: 0 = w, 1 = x, 2 = y, 3 = z.
+    T* plane(std::size_t p) noexcept { return data_.get() + p * frames_ * stride_; }
+    const T* plane(std::size_t p) const noexcept { return data_.get() + p * frames_ * stride_; }
+
+    QuatPlanes clone() const {
+        QuatPlanes q(frames_, lanes_);
+        std::copy(data_.get(), data_.get() + 4 * frames_ * stride_, q.data_.get());
+        return q;
+    }
+
+private:
+    struct Free {
+        void operator()(T* p) const noexcept { ::operator delete[](p, std::align_val_t(simd_alignment)); }
+    };
+    static std::unique_ptr<T[], Free> allocate(std::size_t n) {
+        return std::unique_ptr<T[], Free>(
+            static_cast<T*>(::operator new[](n * sizeof(T), std::align_val_t(simd_alignment))));
+    }
+
+    std::size_t frames_ = 0;
+    std::size_t lanes_ = 0;
+    std::size_t stride_ = 0;
+    std::unique_ptr<T[], Free> data_;
+};
+
+}  // namespace qlift

@@ -1,0 +1,267 @@
+#pragma once
+// Quaternion algebra and interpolation, written once for every element type V: a scalar
+// (float, double) or an xsimd::batch. Nothing here includes xsimd; for batches, the
+// unqualified calls below (sqrt, select, any, atan2, ...) find xsimd's overloads by
+// argument-dependent lookup, for scalars they find std:: and the scalar select/any below.
+//
+// Convention: q = w + x i + y j + z k, Hamilton product, stored (w, x, y, z).
+// Unit quaternions represent rotations, and q and -q are the same rotation: every function
+// documented as acting on rotations picks the shortest-arc representative itself.
+
+#include <cmath>
+#include <concepts>
+
+namespace qlift {
+
+// Scalar twins of xsimd::select / xsimd::any, so generic code reads the same for both.
+template <std::floating_point T>
+constexpr T select(bool mask, T if_true, T if_false) noexcept {
+    return mask ? if_true : if_false;
+}
+constexpr bool any(bool mask) noexcept { return mask; }
+
+template <class V>
+struct Quat {
+    V w, x, y, z;
+};
+
+template <class V>
+constexpr Quat<V> identity() noexcept {
+    return {V(1), V(0), V(0), V(0)};
+}
+
+template <class V>
+Quat<V> operator+(const Quat<V>& a, const Quat<V>& b) noexcept {
+    return {a.w + b.w, a.x + b.x, a.y + b.y, a.z + b.z};
+}
+template <class V>
+Quat<V> operator-(const Quat<V>& a, const Quat<V>& b) noexcept {
+    return {a.w - b.w, a.x - b.x, a.y - b.y, a.z - b.z};
+}
+template <class V>
+Quat<V> operator*(const Quat<V>& q, const V& s) noexcept {
+    return {q.w * s, q.x * s, q.y * s, q.z * s};
+}
+
+/// Hamilton product a·b (rotation b first, then a).
+template <class V>
+Quat<V> operator*(const Quat<V>& a, const Quat<V>& b) noexcept {
+    return {a.w * b.w - a.x * b.x - a.y * b.y - a.z * b.z,
+            a.w * b.x + a.x * b.w + a.y * b.z - a.z * b.y,
+            a.w * b.y - a.x * b.z + a.y * b.w + a.z * b.x,
+            a.w * b.z + a.x * b.y - a.y * b.x + a.z * b.w};
+}
+
+template <class V>
+Quat<V> conj(const Quat<V>& q) noexcept {
+    return {q.w, -q.x, -q.y, -q.z};
+}
+
+/// conj(a)·b without forming conj(a): the rotation taking a to b.
+template <class V>
+Quat<V> conj_mul(const Quat<V>& a, const Quat<V>& b) noexcept {
+    return conj(a) * b;
+}
+
+/// a·conj(b).
+template <class V>
+Quat<V> mul_conj(const Quat<V>& a, const Quat<V>& b) noexcept {
+    return a * conj(b);
+}
+
+template <class V>
+V dot(const Quat<V>& a, const Quat<V>& b) noexcept {
+    return a.w * b.w + a.x * b.x + a.y * b.y + a.z * b.z;
+}
+
+template <class V>
+V norm2(const Quat<V>& q) noexcept {
+    return dot(q, q);
+}
+
+template <class V>
+V norm(const Quat<V>& q) noexcept {
+    using std::sqrt;
+    return sqrt(norm2(q));
+}
+
+/// q / |q|. Contract: q != 0.
+template <class V>
+Quat<V> normalize(const Quat<V>& q) noexcept {
+    using std::sqrt;
+    return q * (V(1) / sqrt(norm2(q)));
+}
+
+/// q^-1 = conj(q) / |q|^2 (for a unit quaternion, conj(q)).
+template <class V>
+Quat<V> inverse(const Quat<V>& q) noexcept {
+    return conj(q) * (V(1) / norm2(q));
+}
+
+/// q or -q, whichever has w >= 0: the representative whose powers take the short way round.
+template <class V>
+Quat<V> shortest_arc(const Quat<V>& q) noexcept {
+    const V s = select(q.w < V(0), V(-1), V(1));
+    return q * s;
+}
+
+/// b or -b, whichever lies in a's hemisphere (dot >= 0).
+template <class V>
+Quat<V> align_to(const Quat<V>& a, const Quat<V>& b) noexcept {
+    const V s = select(dot(a, b) < V(0), V(-1), V(1));
+    return b * s;
+}
+
+namespace detail {
+// sin(t)/t, accurate for all t including 0 (Taylor series below the point where the
+// quotient stops being exact to the last bit).
+template <class V>
+V sinc(const V& t) noexcept {
+    using std::abs;
+    using std::sin;
+    const V t2 = t * t;
+    const V series = V(1) - t2 * (V(1) / V(6)) * (V(1) - t2 * (V(1) / V(20)));
+    const V safe_t = select(t == V(0), V(1), t);
+    return select(abs(t) < V(1e-4), series, sin(safe_t) / safe_t);
+}
+}  // namespace detail
+
+/// Quaternion exponential, any quaternion: e^w (cos|v|, sin|v| v/|v|).
+template <class V>
+Quat<V> exp(const Quat<V>& q) noexcept {
+    using std::cos;
+    using std::exp;
+    using std::sqrt;
+    const V angle = sqrt(q.x * q.x + q.y * q.y + q.z * q.z);
+    const V ew = exp(q.w);
+    const V k = ew * detail::sinc(angle);
+    return {ew * cos(angle), q.x * k, q.y * k, q.z * k};
+}
+
+/// Quaternion logarithm (principal branch), q != 0: (log|q|, atan2(|v|, w) v/|v|).
+/// atan2 keeps full precision at small angles where acos(w/|q|) would not.
+template <class V>
+Quat<V> log(const Quat<V>& q) noexcept {
+    using std::atan2;
+    using std::log;
+    using std::sqrt;
+    const V vnorm = sqrt(q.x * q.x + q.y * q.y + q.z * q.z);
+    const V theta = atan2(vnorm, q.w);
+    const V qnorm = sqrt(q.w * q.w + vnorm * vnorm);
+    // theta / vnorm -> 1/|q| as vnorm -> 0 (with w > 0).
+    const V safe_v = select(vnorm == V(0), V(1), vnorm);
+    const V k = select(vnorm < V(1e-30) * qnorm, V(1) / qnorm, theta / safe_v);
+    return {log(qnorm), q.x * k, q.y * k, q.z * k};
+}
+
+namespace detail {
+// r^t for a unit r with w >= 0 (half-angle theta = atan2(|v|, w) in [0, pi/2]):
+// (cos t*theta, v sin(t*theta)/|v|), with sin(t*theta)/sin(theta) = t sinc(t*theta)/sinc(theta)
+// so no quotient ever divides by a vanishing |v|. The 1/|r| absorbs rounding off unit norm.
+template <class V>
+Quat<V> unit_pow(const Quat<V>& r, const V& t) noexcept {
+    using std::atan2;
+    using std::cos;
+    using std::sqrt;
+    const V vnorm = sqrt(r.x * r.x + r.y * r.y + r.z * r.z);
+    const V theta = atan2(vnorm, r.w);
+    const V rnorm = sqrt(r.w * r.w + vnorm * vnorm);
+    const V k = t * sinc(t * theta) / (sinc(theta) * rnorm);
+    return {cos(t * theta), r.x * k, r.y * k, r.z * k};
+}
+}  // namespace detail
+
+/// Rotation power q^t of a unit quaternion, taken on the shortest-arc representative
+/// (w >= 0), so q^t and (-q)^t agree. t = 0.5 is the half rotation, t = -1 the inverse.
+template <class V>
+Quat<V> pow(const Quat<V>& q, const V& t) noexcept {
+    return detail::unit_pow(shortest_arc(q), t);
+}
+
+/// The rotation angle between a and b in radians, in [0, pi]: 2 atan2(|vec(a*b)|, |w(a*b)|).
+/// Invariant under the sign and the norm of either argument, precise near zero.
+template <class V>
+V angle_between(const Quat<V>& a, const Quat<V>& b) noexcept {
+    using std::abs;
+    using std::atan2;
+    using std::sqrt;
+    const Quat<V> r = conj_mul(a, b);
+    return V(2) * atan2(sqrt(r.x * r.x + r.y * r.y + r.z * r.z), abs(r.w));
+}
+
+/// Spherical linear interpolation along the shortest arc: a·(a*·b')^t, b' = align_to(a, b).
+/// slerp(a, b, 0) = a exactly; NaN-free for identical, near-identical and antipodal inputs
+/// (antipodal quaternions are one rotation: the arc has length 0). Any real t extrapolates.
+/// Contract: a and b are unit quaternions.
+template <class V>
+Quat<V> slerp(const Quat<V>& a, const Quat<V>& b, const V& t) noexcept {
+    return a * detail::unit_pow(conj_mul(a, align_to(a, b)), t);
+}
+
+/// Normalized linear interpolation (1-t)·a + t·b' along the shortest arc, b' = align_to(a, b).
+/// (The paper prints the weights swapped, lerp(q_i, q_i+1, 0) = q_i+1; we keep lerp(a, b, 0) = a
+/// like slerp.) Contract: unit a, b; (1-t)a + tb' != 0, which holds for t in [0, 1].
+template <class V>
+Quat<V> lerp(const Quat<V>& a, const Quat<V>& b, const V& t) noexcept {
+    return normalize(a * (V(1) - t) + align_to(a, b) * t);
+}
+
+/// The squad control point of key q with neighbours prev and next (paper, section IV):
+/// s = q·exp(-(log(q^-1 next) + log(q^-1 prev)) / 4), logs taken on the shortest arc.
+template <class V>
+Quat<V> squad_control(const Quat<V>& prev, const Quat<V>& q, const Quat<V>& next) noexcept {
+    const Quat<V> ln = log(shortest_arc(conj_mul(q, next)));
+    const Quat<V> lp = log(shortest_arc(conj_mul(q, prev)));
+    const V k(-0.25);
+    return q * exp(Quat<V>{V(0), (ln.x + lp.x) * k, (ln.y + lp.y) * k, (ln.z + lp.z) * k});
+}
+
+/// squad(q0, q1, s0, s1, h) = slerp(slerp(q0, q1, h), slerp(s0, s1, h), 2h(1-h)).
+/// Passes through q0 at h = 0 and q1 at h = 1 (as a rotation).
+template <class V>
+Quat<V> squad(const Quat<V>& q0, const Quat<V>& q1, const Quat<V>& s0, const Quat<V>& s1,
+              const V& h) noexcept {
+    return slerp(slerp(q0, q1, h), slerp(s0, s1, h), V(2) * h * (V(1) - h));
+}
+
+/// Shoemake's Bezier curve through control points q0, s0, s1, q1 by De Casteljau's
+/// construction with slerp (paper, section IV). Passes through q0 at h = 0, q1 at h = 1.
+template <class V>
+Quat<V> bezier(const Quat<V>& q0, const Quat<V>& q1, const Quat<V>& s0, const Quat<V>& s1,
+               const V& h) noexcept {
+    const Quat<V> q11 = slerp(q0, s0, h);
+    const Quat<V> q12 = slerp(s0, s1, h);
+    const Quat<V> q13 = slerp(s1, q1, h);
+    return slerp(slerp(q11, q12, h), slerp(q12, q13, h), h);
+}
+
+// ---- Closed forms used by the lifting kernels: no transcendental functions ----------------
+
+/// slerp(a, b, 1/2) for unit a, b: the geodesic midpoint (a + b')/|a + b'|, b' = align_to(a, b).
+template <class V>
+Quat<V> midpoint(const Quat<V>& a, const Quat<V>& b) noexcept {
+    return normalize(a + align_to(a, b));
+}
+
+/// q^(1/2) for a unit q, on the shortest arc: (1 + q')/|1 + q'|, q' = shortest_arc(q).
+template <class V>
+Quat<V> half_rotation(const Quat<V>& q) noexcept {
+    const Quat<V> p = shortest_arc(q);
+    return normalize(Quat<V>{p.w + V(1), p.x, p.y, p.z});
+}
+
+/// slerp(o, m, 2) = 2(o·m)m - o for unit o, m: o reflected through m along their great
+/// circle. The factor sign(o·m) undoes the hemisphere flip of the midpoint m = midpoint(e, o),
+/// so reflect_through(o, midpoint(e, o)) returns e itself, not only e's rotation.
+/// Projecting with (o·m)/(m·m) rather than o·m keeps the reflection exact when m is off unit
+/// norm by rounding: with the unit formula a norm error of m grows threefold per level of a
+/// multi-level inverse.
+template <class V>
+Quat<V> reflect_through(const Quat<V>& o, const Quat<V>& m) noexcept {
+    using std::abs;
+    const V om = dot(o, m);
+    const V s = select(om < V(0), V(-1), V(1));
+    return m * (V(2) * abs(om) / norm2(m)) - o * s;
+}
+
+}  // namespace qlift

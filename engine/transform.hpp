@@ -1,0 +1,55 @@
+#pragma once
+// Multi-level quaternion lifting (paper, section V) over QuatPlanes, in place.
+//
+// After forward(q, scheme, L) the rows of q hold the decomposition in the interleaved
+// in-place layout of the lifting scheme: detail_j (j = 1 is the finest) in the rows of
+// detail_band(frames, j), the coarse signal in coarse_band(frames, L). inverse() undoes it.
+
+#include <cstddef>
+#include <stdexcept>
+#include <string>
+
+#include "engine/planes.hpp"
+#include "engine/scheme.hpp"
+
+namespace qlift {
+
+/// Bad arguments to a transform (too many levels, K > levels, ...): what() says what was
+/// asked and what is allowed.
+class TransformError : public std::invalid_argument {
+public:
+    using std::invalid_argument::invalid_argument;
+};
+
+/// Levels a signal of `frames` samples allows: a level needs at least two samples.
+int max_levels(std::size_t frames) noexcept;
+/// n_level: the coarse length after `level` levels (n_0 = frames, n_j = ceil(n_(j-1) / 2)).
+std::size_t level_length(std::size_t frames, int level) noexcept;
+/// Throws TransformError unless 1 <= levels <= max_levels(frames).
+void check_levels(std::size_t frames, int levels);
+
+/// Rows first, first + step, ... (count of them) of the in-place layout.
+struct Band {
+    std::size_t first, step, count;
+};
+/// detail_level: floor(n_(level-1) / 2) rows.
+Band detail_band(std::size_t frames, int level) noexcept;
+/// The coarse signal after `levels` levels: n_levels rows.
+Band coarse_band(std::size_t frames, int levels) noexcept;
+
+template <class T>
+void forward(QuatPlanes<T>& q, Scheme scheme, int levels);
+template <class T>
+void inverse(QuatPlanes<T>& q, Scheme scheme, int levels);
+
+/// Sets every quaternion of detail_1 ... detail_zero (the finest `zero` levels) to the
+/// identity. Contract: q holds a decomposition with >= zero levels.
+template <class T>
+void reset_details(QuatPlanes<T>& q, int zero);
+
+/// Denoising by the paper's section VI: decompose to `levels`, reset the finest `zero`
+/// levels' details to the identity, reconstruct. zero = 0 returns the input.
+template <class T>
+void denoise(QuatPlanes<T>& q, Scheme scheme, int levels, int zero);
+
+}  // namespace qlift
