@@ -15,6 +15,12 @@ set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 option(QLIFT_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(QLIFT_BUILD_BENCH "Build the Google Benchmark suite" ON)
 
+# Debian 12's xsimd 8.1 exports INTERFACE_LINK_LIBRARIES "xtl" although xtl is an optional,
+# header-only companion (complex support) that Debian does not package; an empty target keeps
+# the linker from looking for a libxtl that does not exist.
+if(NOT TARGET xtl)
+  add_library(xtl INTERFACE)
+endif()
 find_package(xsimd REQUIRED)
 find_package(TBB REQUIRED)
 find_package(HDF5 REQUIRED COMPONENTS C)

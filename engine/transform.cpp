@@ -1,5 +1,6 @@
 #include "engine/transform.hpp"
 
+#include "engine/quat.hpp"
 #include "kernels/levels.hpp"
 
 namespace qlift {
@@ -54,6 +55,18 @@ void inverse(QuatPlanes<T>& q, Scheme scheme, int levels) {
 }
 
 template <class T>
+void renormalize(QuatPlanes<T>& q) noexcept {
+    T* w = q.plane(0);
+    T* x = q.plane(1);
+    T* y = q.plane(2);
+    T* z = q.plane(3);
+    for (std::size_t i = 0, n = q.frames() * q.stride(); i < n; ++i) {
+        const Quat<T> u = normalize(Quat<T>{w[i], x[i], y[i], z[i]});
+        w[i] = u.w, x[i] = u.x, y[i] = u.y, z[i] = u.z;
+    }
+}
+
+template <class T>
 void reset_details(QuatPlanes<T>& q, int zero) {
     for (int j = 1; j <= zero; ++j) {
         const Band b = detail_band(q.frames(), j);
@@ -83,6 +96,7 @@ void denoise(QuatPlanes<T>& q, Scheme scheme, int levels, int zero) {
     template void forward<T>(QuatPlanes<T>&, Scheme, int);     \
     template void inverse<T>(QuatPlanes<T>&, Scheme, int);     \
     template void reset_details<T>(QuatPlanes<T>&, int);       \
+    template void renormalize<T>(QuatPlanes<T>&) noexcept;     \
     template void denoise<T>(QuatPlanes<T>&, Scheme, int, int);
 QLIFT_INSTANTIATE(float)
 QLIFT_INSTANTIATE(double)

@@ -37,10 +37,17 @@ Band detail_band(std::size_t frames, int level) noexcept;
 /// The coarse signal after `levels` levels: n_levels rows.
 Band coarse_band(std::size_t frames, int levels) noexcept;
 
+/// Contract: unit quaternions. The schemes are exact inverses only on the unit sphere (the
+/// Haar midpoint bisects e and o only when |e| = |o|): renormalize() data that is unit
+/// merely within a tolerance first.
 template <class T>
 void forward(QuatPlanes<T>& q, Scheme scheme, int levels);
 template <class T>
 void inverse(QuatPlanes<T>& q, Scheme scheme, int levels);
+
+/// Scales every quaternion to unit norm. Contract: no quaternion is zero.
+template <class T>
+void renormalize(QuatPlanes<T>& q) noexcept;
 
 /// Sets every quaternion of detail_1 ... detail_zero (the finest `zero` levels) to the
 /// identity. Contract: q holds a decomposition with >= zero levels.

@@ -29,58 +29,118 @@ struct PlanesView {
 
 namespace detail {
 
-// One level on the n rows first-row-index k * step. Rows of lanes [lane0, lane0 + lanes).
+struct LevelShape {
+    std::size_t n, n_even, n_odd, step;  // input length, its evens and odds, row step
+};
+
+// Steps done at one level: forward a = predicts (Haar: pairs), b = updates; inverse a = undone
+// updates (Haar: pairs), b = undone predicts.
+struct Progress {
+    std::size_t a = 0, b = 0;
+};
+
+template <class T>
+struct Block {
+    const PlanesView<T>& s;
+    std::size_t lane0, lanes;
+    Row<T> even(const LevelShape& l, std::size_t i) const noexcept { return s.row(2 * i * l.step, lane0); }
+    Row<T> odd(const LevelShape& l, std::size_t i) const noexcept { return s.row((2 * i + 1) * l.step, lane0); }
+};
+
+// Runs level l forward as far as its first `ready` input samples allow and returns how many of
+// its coarse samples are final. Those may be handed to the next level at once: no later step
+// of this level reads them (pending predicts read evens >= a >= b, updates read odds).
 template <class V, class T>
-void forward_level(const PlanesView<T>& s, Scheme scheme, std::size_t n, std::size_t step,
-                   std::size_t lane0, std::size_t lanes) noexcept {
-    const std::size_t n_even = (n + 1) / 2, n_odd = n / 2;
-    auto even = [&](std::size_t i) { return s.row(2 * i * step, lane0); };
-    auto odd = [&](std::size_t i) { return s.row((2 * i + 1) * step, lane0); };
+std::size_t forward_advance(const Block<T>& x, Scheme scheme, const LevelShape& l, Progress& p,
+                            std::size_t ready) noexcept {
     if (scheme == Scheme::haar) {
-        for (std::size_t i = 0; i < n_odd; ++i) haar_forward_row<V>(even(i), odd(i), lanes);
-        return;
+        for (; p.a < l.n_odd && 2 * p.a + 1 < ready; ++p.a) haar_forward_row<V>(x.even(l, p.a), x.odd(l, p.a), x.lanes);
+        // With odd length the last even passes to the coarse signal unchanged.
+        return p.a == l.n_odd && ready >= l.n ? l.n_even : p.a;
     }
-    for (std::size_t i = 0; i < n_odd; ++i)
-        linear_predict_row<V, T>(even(i), even(i + 1 < n_even ? i + 1 : i), odd(i), lanes);
-    for (std::size_t i = 0; i < n_even; ++i)
-        linear_update_row<V, T>(odd(i > 0 ? i - 1 : 0), odd(i < n_odd ? i : i - 1), even(i), lanes);
+    for (; p.a < l.n_odd; ++p.a) {
+        const std::size_t i = p.a;
+        const bool has_next = i + 1 < l.n_even;  // else e_(i+1) is e_i
+        if ((has_next ? 2 * i + 2 : 2 * i + 1) >= ready) break;
+        linear_predict_row<V, T>(x.even(l, i), x.even(l, has_next ? i + 1 : i), x.odd(l, i), x.lanes);
+    }
+    for (; p.b < l.n_even; ++p.b) {
+        const std::size_t i = p.b;
+        const std::size_t d1 = i < l.n_odd ? i : i - 1;  // odd length: the last even's d_i is d_(i-1)
+        if (d1 >= p.a) break;
+        linear_update_row<V, T>(x.odd(l, i > 0 ? i - 1 : 0), x.odd(l, d1), x.even(l, i), x.lanes);  // d_(-1) is d_0
+    }
+    return p.b;
 }
 
+// Runs level l's inverse as far as its first `ready` coarse samples allow and returns how many
+// of its output samples are final and never read again by this level, so that the next finer
+// level may overwrite them: pending undo-updates read odds >= 2a - 1, pending undo-predicts
+// read samples >= 2b.
 template <class V, class T>
-void inverse_level(const PlanesView<T>& s, Scheme scheme, std::size_t n, std::size_t step,
-                   std::size_t lane0, std::size_t lanes) noexcept {
-    const std::size_t n_even = (n + 1) / 2, n_odd = n / 2;
-    auto even = [&](std::size_t i) { return s.row(2 * i * step, lane0); };
-    auto odd = [&](std::size_t i) { return s.row((2 * i + 1) * step, lane0); };
+std::size_t inverse_advance(const Block<T>& x, Scheme scheme, const LevelShape& l, Progress& p,
+                            std::size_t ready) noexcept {
     if (scheme == Scheme::haar) {
-        for (std::size_t i = 0; i < n_odd; ++i) haar_inverse_row<V>(even(i), odd(i), lanes);
-        return;
+        for (; p.a < l.n_odd && p.a < ready; ++p.a) haar_inverse_row<V>(x.even(l, p.a), x.odd(l, p.a), x.lanes);
+        return p.a == l.n_odd && ready >= l.n_even ? l.n : 2 * p.a;
     }
-    for (std::size_t i = 0; i < n_even; ++i)
-        linear_undo_update_row<V, T>(odd(i > 0 ? i - 1 : 0), odd(i < n_odd ? i : i - 1), even(i), lanes);
-    for (std::size_t i = 0; i < n_odd; ++i)
-        linear_undo_predict_row<V, T>(even(i), even(i + 1 < n_even ? i + 1 : i), odd(i), lanes);
+    for (; p.a < l.n_even && p.a < ready; ++p.a) {
+        const std::size_t i = p.a;
+        const std::size_t d1 = i < l.n_odd ? i : i - 1;
+        linear_undo_update_row<V, T>(x.odd(l, i > 0 ? i - 1 : 0), x.odd(l, d1), x.even(l, i), x.lanes);
+    }
+    for (; p.b < l.n_odd; ++p.b) {
+        const std::size_t i = p.b;
+        const bool has_next = i + 1 < l.n_even;
+        if ((has_next ? i + 1 : i) >= p.a) break;  // needs e_i and e_(i+1) restored
+        linear_undo_predict_row<V, T>(x.even(l, i), x.even(l, has_next ? i + 1 : i), x.odd(l, i), x.lanes);
+    }
+    const std::size_t after_updates = p.a == l.n_even ? l.n : (p.a > 0 ? 2 * p.a - 1 : 0);
+    const std::size_t after_predicts = p.b == l.n_odd ? l.n : 2 * p.b;
+    return after_updates < after_predicts ? after_updates : after_predicts;
+}
+
+inline constexpr int max_supported_levels = 64;
+
+inline LevelShape shape_of(std::size_t n, int level) noexcept {
+    return {n, (n + 1) / 2, n / 2, std::size_t(1) << (level - 1)};
 }
 
 }  // namespace detail
 
 /// Contract: 1 <= levels <= max_levels(s.frames); lane0 and lanes multiples of lanes_per<V>.
+/// All levels advance together as a wavefront over the frames, `window` input rows at a time,
+/// so that a block of lanes stays in cache across levels; every step computes exactly what
+/// the level-by-level order computes (any window gives bitwise the same result).
 template <class V, class T>
-void forward_levels(const PlanesView<T>& s, Scheme scheme, int levels, std::size_t lane0,
-                    std::size_t lanes) noexcept {
-    std::size_t n = s.frames, step = 1;
-    for (int j = 1; j <= levels; ++j, n = (n + 1) / 2, step *= 2)
-        detail::forward_level<V>(s, scheme, n, step, lane0, lanes);
+void forward_levels(const PlanesView<T>& s, Scheme scheme, int levels, std::size_t lane0, std::size_t lanes,
+                    std::size_t window = 256) noexcept {
+    const detail::Block<T> x{s, lane0, lanes};
+    detail::LevelShape shape[detail::max_supported_levels];
+    detail::Progress progress[detail::max_supported_levels];
+    for (int j = 0; j < levels; ++j) shape[j] = detail::shape_of(j == 0 ? s.frames : shape[j - 1].n_even, j + 1);
+    for (std::size_t fed = 0; fed < s.frames;) {
+        fed = fed + window < s.frames ? fed + window : s.frames;
+        std::size_t ready = fed;
+        for (int j = 0; j < levels; ++j) ready = detail::forward_advance<V>(x, scheme, shape[j], progress[j], ready);
+    }
 }
 
-/// The exact inverse of forward_levels with the same arguments.
+/// The exact inverse of forward_levels with the same scheme and levels (any window).
 template <class V, class T>
-void inverse_levels(const PlanesView<T>& s, Scheme scheme, int levels, std::size_t lane0,
-                    std::size_t lanes) noexcept {
-    for (int j = levels; j >= 1; --j) {
-        std::size_t n = s.frames;  // n_(j-1): the length level j reads
-        for (int k = 1; k < j; ++k) n = (n + 1) / 2;
-        detail::inverse_level<V>(s, scheme, n, std::size_t(1) << (j - 1), lane0, lanes);
+void inverse_levels(const PlanesView<T>& s, Scheme scheme, int levels, std::size_t lane0, std::size_t lanes,
+                    std::size_t window = 256) noexcept {
+    const detail::Block<T> x{s, lane0, lanes};
+    detail::LevelShape shape[detail::max_supported_levels];
+    detail::Progress progress[detail::max_supported_levels];
+    for (int j = 0; j < levels; ++j) shape[j] = detail::shape_of(j == 0 ? s.frames : shape[j - 1].n_even, j + 1);
+    const std::size_t coarse = shape[levels - 1].n_even;
+    const std::size_t step = window >> levels > 0 ? window >> levels : 1;
+    for (std::size_t fed = 0, done = 0; done < s.frames;) {
+        fed = fed + step < coarse ? fed + step : coarse;
+        std::size_t ready = fed;
+        for (int j = levels - 1; j >= 0; --j) ready = detail::inverse_advance<V>(x, scheme, shape[j], progress[j], ready);
+        done = ready;
     }
 }
 

@@ -1,0 +1,65 @@
+#pragma once
+// Shared helpers for the tests: random rotations, rotation comparison that knows q == -q,
+// and an independent angle-axis construction.
+
+#include <cmath>
+#include <random>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "engine/quat.hpp"
+
+namespace qlift::testing {
+
+/// (cos(angle/2), sin(angle/2) * axis/|axis|), built directly, not through the code under test.
+template <class T>
+Quat<T> axis_angle(double ax, double ay, double az, double angle) {
+    const double n = std::sqrt(ax * ax + ay * ay + az * az);
+    const double s = std::sin(angle / 2) / n;
+    return {T(std::cos(angle / 2)), T(ax * s), T(ay * s), T(az * s)};
+}
+
+/// Uniformly distributed unit quaternion (normalized 4-D Gaussian).
+template <class T>
+Quat<T> random_rotation(std::mt19937_64& rng) {
+    std::normal_distribution<double> n;
+    double w = n(rng), x = n(rng), y = n(rng), z = n(rng);
+    const double s = 1 / std::sqrt(w * w + x * x + y * y + z * z);
+    return {T(w * s), T(x * s), T(y * s), T(z * s)};
+}
+
+/// Rotation angle between a and b in double, sign- and norm-invariant: the robust formula
+/// 2 atan2(|vec(a* b)|, |w(a* b)|), evaluated here independently of engine/quat.hpp.
+template <class T>
+double rotation_distance(const Quat<T>& a, const Quat<T>& b) {
+    const double aw = a.w, ax = a.x, ay = a.y, az = a.z, bw = b.w, bx = b.x, by = b.y, bz = b.z;
+    const double rw = aw * bw + ax * bx + ay * by + az * bz;
+    const double rx = aw * bx - ax * bw - ay * bz + az * by;
+    const double ry = aw * by + ax * bz - ay * bw - az * bx;
+    const double rz = aw * bz - ax * by + ay * bx - az * bw;
+    return 2 * std::atan2(std::sqrt(rx * rx + ry * ry + rz * rz), std::abs(rw));
+}
+
+/// Largest component difference, for checks that must hold as 4-vectors, not only rotations.
+template <class T>
+double component_distance(const Quat<T>& a, const Quat<T>& b) {
+    return std::max({std::abs(double(a.w) - b.w), std::abs(double(a.x) - b.x),
+                     std::abs(double(a.y) - b.y), std::abs(double(a.z) - b.z)});
+}
+
+inline ::testing::AssertionResult same_rotation(const Quat<double>& a, const Quat<double>& b,
+                                               double tol) {
+    const double d = rotation_distance(a, b);
+    if (d <= tol) return ::testing::AssertionSuccess();
+    return ::testing::AssertionFailure() << "rotations differ by " << d << " rad (tolerance " << tol
+                                         << "): (" << a.w << ", " << a.x << ", " << a.y << ", " << a.z
+                                         << ") vs (" << b.w << ", " << b.x << ", " << b.y << ", " << b.z << ")";
+}
+
+template <class T>
+Quat<double> to_double(const Quat<T>& q) {
+    return {double(q.w), double(q.x), double(q.y), double(q.z)};
+}
+
+}  // namespace qlift::testing
