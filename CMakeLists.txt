@@ -34,6 +34,14 @@ add_library(qlift_engine STATIC ${QLIFT_ENGINE_SOURCES})
 add_library(qlift::engine ALIAS qlift_engine)
 target_include_directories(qlift_engine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(qlift_engine PUBLIC xsimd TBB::tbb)
+# One translation unit per architecture, each with that architecture's flags only
+# (kernels/arch_impl.hpp explains the one-definition trap this layout avoids).
+set_source_files_properties(kernels/arch_sse4_2.cpp PROPERTIES COMPILE_OPTIONS "-msse4.2")
+set_source_files_properties(kernels/arch_avx2.cpp PROPERTIES COMPILE_OPTIONS "-mavx2;-mfma;-ffp-contract=fast")
+# GCC 12 warns inside its own avx512fintrin.h (_mm512_undefined_* used by xsimd's masked
+# selects reads as uninitialized): a known false positive, silenced for this file only.
+set_source_files_properties(kernels/arch_avx512.cpp PROPERTIES COMPILE_OPTIONS
+  "-mavx512f;-mavx512cd;-mavx512dq;-mavx512bw;-ffp-contract=fast;-Wno-maybe-uninitialized")
 
 # ---- io ---------------------------------------------------------------------------------
 file(GLOB QLIFT_IO_SOURCES CONFIGURE_DEPENDS io/*.cpp)

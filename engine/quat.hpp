@@ -250,6 +250,22 @@ Quat<V> half_rotation(const Quat<V>& q) noexcept {
     return normalize(Quat<V>{p.w + V(1), p.x, p.y, p.z});
 }
 
+/// half_rotation(midpoint(a, b)) in one normalization: with u = a + b' (b' = align_to(a, b)),
+/// the midpoint is u/|u|, and 1 + sign(u_w)·u/|u| is parallel to (|u| + |u_w|, sign(u_w)·u_xyz),
+/// whose squared norm is 2|u|(|u| + |u_w|). Saves a division and a norm per sample of the
+/// linear update.
+template <class V>
+Quat<V> half_of_midpoint(const Quat<V>& a, const Quat<V>& b) noexcept {
+    using std::abs;
+    using std::sqrt;
+    const Quat<V> u = a + align_to(a, b);
+    const V n = norm(u);
+    const V aw = abs(u.w);
+    const V r = V(1) / sqrt(V(2) * n * (n + aw));
+    const V k = select(u.w < V(0), -r, r);
+    return {(n + aw) * r, u.x * k, u.y * k, u.z * k};
+}
+
 /// slerp(o, m, 2) = 2(o·m)m - o for unit o, m: o reflected through m along their great
 /// circle. The factor sign(o·m) undoes the hemisphere flip of the midpoint m = midpoint(e, o),
 /// so reflect_through(o, midpoint(e, o)) returns e itself, not only e's rotation.

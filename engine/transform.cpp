@@ -1,7 +1,14 @@
 #include "engine/transform.hpp"
 
+#include <algorithm>
+
+#include <tbb/blocked_range.h>
+#include <tbb/info.h>
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+
 #include "engine/quat.hpp"
-#include "kernels/levels.hpp"
+#include "kernels/dispatch.hpp"
 
 namespace qlift {
 
@@ -36,22 +43,68 @@ Band coarse_band(std::size_t frames, int levels) noexcept {
 }
 
 namespace {
+
 template <class T>
 kernels::PlanesView<T> view(QuatPlanes<T>& q) noexcept {
     return {{q.plane(0), q.plane(1), q.plane(2), q.plane(3)}, q.stride(), q.frames()};
 }
-}  // namespace
 
+// Lanes per task: up to 256 bytes of each plane's row (4 AVX-512 vectors), fewer when that
+// leaves a thread without work. Always a multiple of lane_pad<T>, hence of every vector width.
 template <class T>
-void forward(QuatPlanes<T>& q, Scheme scheme, int levels) {
-    check_levels(q.frames(), levels);
-    kernels::forward_levels<T>(view(q), scheme, levels, 0, q.stride());
+std::size_t lane_block(std::size_t stride, int threads) noexcept {
+    std::size_t block = 4 * lane_pad<T>;
+    while (block > lane_pad<T> && (stride + block - 1) / block < std::size_t(threads)) block /= 2;
+    return block;
+}
+
+// Wavefront window in rows: the rows a block touches per step stay within ~256 KiB (L2).
+template <class T>
+std::size_t window_rows(std::size_t block) noexcept {
+    const std::size_t rows = (std::size_t(256) << 10) / (block * 4 * sizeof(T));
+    return rows < 16 ? 16 : rows;
 }
 
 template <class T>
-void inverse(QuatPlanes<T>& q, Scheme scheme, int levels) {
+void run(QuatPlanes<T>& q, kernels::Direction d, Scheme scheme, int levels, const Exec& exec) {
     check_levels(q.frames(), levels);
-    kernels::inverse_levels<T>(view(q), scheme, levels, 0, q.stride());
+    const Arch arch = exec.arch ? *exec.arch : default_arch();
+    if (!arch_supported(arch))
+        throw TransformError("architecture " + std::string(arch_name(arch)) + " is not supported by this CPU (best: " +
+                             std::string(arch_name(best_arch())) + ")");
+    const kernels::ArchKernels<T> k = kernels::kernels_for<T>(arch);
+    const kernels::PlanesView<T> v = view(q);
+    const std::size_t stride = q.stride();
+    const int threads = exec.threads > 0 ? exec.threads : tbb::info::default_concurrency();
+    const std::size_t block = lane_block<T>(stride, threads), window = window_rows<T>(block);
+    const std::size_t blocks = (stride + block - 1) / block;
+    auto run_blocks = [&](std::size_t b0, std::size_t b1) {
+        for (std::size_t b = b0; b < b1; ++b) {
+            const std::size_t lane0 = b * block;
+            k.levels(d, v, scheme, levels, lane0, std::min(block, stride - lane0), window);
+        }
+    };
+    if (threads == 1 || blocks == 1) {
+        run_blocks(0, blocks);
+        return;
+    }
+    tbb::task_arena arena(threads);
+    arena.execute([&] {
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, blocks, 1),
+                          [&](const tbb::blocked_range<std::size_t>& r) { run_blocks(r.begin(), r.end()); });
+    });
+}
+
+}  // namespace
+
+template <class T>
+void forward(QuatPlanes<T>& q, Scheme scheme, int levels, const Exec& exec) {
+    run(q, kernels::Direction::forward, scheme, levels, exec);
+}
+
+template <class T>
+void inverse(QuatPlanes<T>& q, Scheme scheme, int levels, const Exec& exec) {
+    run(q, kernels::Direction::inverse, scheme, levels, exec);
 }
 
 template <class T>
@@ -81,23 +134,23 @@ void reset_details(QuatPlanes<T>& q, int zero) {
 }
 
 template <class T>
-void denoise(QuatPlanes<T>& q, Scheme scheme, int levels, int zero) {
+void denoise(QuatPlanes<T>& q, Scheme scheme, int levels, int zero, const Exec& exec) {
     check_levels(q.frames(), levels);
     if (zero < 0 || zero > levels)
         throw TransformError("cannot reset the details of " + std::to_string(zero) + " levels of a " +
                              std::to_string(levels) + "-level decomposition (allowed 0 to " +
                              std::to_string(levels) + ")");
-    forward(q, scheme, levels);
+    forward(q, scheme, levels, exec);
     reset_details(q, zero);
-    inverse(q, scheme, levels);
+    inverse(q, scheme, levels, exec);
 }
 
 #define QLIFT_INSTANTIATE(T)                                   \
-    template void forward<T>(QuatPlanes<T>&, Scheme, int);     \
-    template void inverse<T>(QuatPlanes<T>&, Scheme, int);     \
+    template void forward<T>(QuatPlanes<T>&, Scheme, int, const Exec&); \
+    template void inverse<T>(QuatPlanes<T>&, Scheme, int, const Exec&); \
     template void reset_details<T>(QuatPlanes<T>&, int);       \
     template void renormalize<T>(QuatPlanes<T>&) noexcept;     \
-    template void denoise<T>(QuatPlanes<T>&, Scheme, int, int);
+    template void denoise<T>(QuatPlanes<T>&, Scheme, int, int, const Exec&);
 QLIFT_INSTANTIATE(float)
 QLIFT_INSTANTIATE(double)
 #undef QLIFT_INSTANTIATE

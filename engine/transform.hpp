@@ -9,13 +9,14 @@
 #include <stdexcept>
 #include <string>
 
+#include "engine/exec.hpp"
 #include "engine/planes.hpp"
 #include "engine/scheme.hpp"
 
 namespace qlift {
 
-/// Bad arguments to a transform (too many levels, K > levels, ...): what() says what was
-/// asked and what is allowed.
+/// Bad arguments to a transform (too many levels, K > levels, an architecture the CPU lacks):
+/// what() says what was asked and what is allowed.
 class TransformError : public std::invalid_argument {
 public:
     using std::invalid_argument::invalid_argument;
@@ -41,9 +42,9 @@ Band coarse_band(std::size_t frames, int levels) noexcept;
 /// Haar midpoint bisects e and o only when |e| = |o|): renormalize() data that is unit
 /// merely within a tolerance first.
 template <class T>
-void forward(QuatPlanes<T>& q, Scheme scheme, int levels);
+void forward(QuatPlanes<T>& q, Scheme scheme, int levels, const Exec& exec = {});
 template <class T>
-void inverse(QuatPlanes<T>& q, Scheme scheme, int levels);
+void inverse(QuatPlanes<T>& q, Scheme scheme, int levels, const Exec& exec = {});
 
 /// Scales every quaternion to unit norm. Contract: no quaternion is zero.
 template <class T>
@@ -57,6 +58,6 @@ void reset_details(QuatPlanes<T>& q, int zero);
 /// Denoising by the paper's section VI: decompose to `levels`, reset the finest `zero`
 /// levels' details to the identity, reconstruct. zero = 0 returns the input.
 template <class T>
-void denoise(QuatPlanes<T>& q, Scheme scheme, int levels, int zero);
+void denoise(QuatPlanes<T>& q, Scheme scheme, int levels, int zero, const Exec& exec = {});
 
 }  // namespace qlift

@@ -20,11 +20,6 @@ struct PlanesView {
     T* plane[4];
     std::size_t stride;  ///< elements between consecutive rows
     std::size_t frames;
-
-    Row<T> row(std::size_t r, std::size_t lane0) const noexcept {
-        const std::size_t o = r * stride + lane0;
-        return {plane[0] + o, plane[1] + o, plane[2] + o, plane[3] + o};
-    }
 };
 
 namespace detail {
@@ -39,19 +34,31 @@ struct Progress {
     std::size_t a = 0, b = 0;
 };
 
-template <class T>
+// Every function here is templated on V, including this plain arithmetic: a function that an
+// architecture's file emits must not have a twin of the same name compiled for another
+// architecture (the linker would keep just one; see kernels/arch_impl.hpp).
+template <class V, class T>
 struct Block {
     const PlanesView<T>& s;
     std::size_t lane0, lanes;
-    Row<T> even(const LevelShape& l, std::size_t i) const noexcept { return s.row(2 * i * l.step, lane0); }
-    Row<T> odd(const LevelShape& l, std::size_t i) const noexcept { return s.row((2 * i + 1) * l.step, lane0); }
+    Row<T> row(std::size_t r) const noexcept {
+        const std::size_t o = r * s.stride + lane0;
+        return {s.plane[0] + o, s.plane[1] + o, s.plane[2] + o, s.plane[3] + o};
+    }
+    Row<T> even(const LevelShape& l, std::size_t i) const noexcept { return row(2 * i * l.step); }
+    Row<T> odd(const LevelShape& l, std::size_t i) const noexcept { return row((2 * i + 1) * l.step); }
+    // Shapes of levels 1..levels into shape[0..levels-1].
+    void shapes(int levels, LevelShape* shape) const noexcept {
+        std::size_t n = s.frames;
+        for (int j = 0; j < levels; ++j, n = (n + 1) / 2) shape[j] = {n, (n + 1) / 2, n / 2, std::size_t(1) << j};
+    }
 };
 
 // Runs level l forward as far as its first `ready` input samples allow and returns how many of
 // its coarse samples are final. Those may be handed to the next level at once: no later step
 // of this level reads them (pending predicts read evens >= a >= b, updates read odds).
 template <class V, class T>
-std::size_t forward_advance(const Block<T>& x, Scheme scheme, const LevelShape& l, Progress& p,
+std::size_t forward_advance(const Block<V, T>& x, Scheme scheme, const LevelShape& l, Progress& p,
                             std::size_t ready) noexcept {
     if (scheme == Scheme::haar) {
         for (; p.a < l.n_odd && 2 * p.a + 1 < ready; ++p.a) haar_forward_row<V>(x.even(l, p.a), x.odd(l, p.a), x.lanes);
@@ -78,7 +85,7 @@ std::size_t forward_advance(const Block<T>& x, Scheme scheme, const LevelShape& 
 // level may overwrite them: pending undo-updates read odds >= 2a - 1, pending undo-predicts
 // read samples >= 2b.
 template <class V, class T>
-std::size_t inverse_advance(const Block<T>& x, Scheme scheme, const LevelShape& l, Progress& p,
+std::size_t inverse_advance(const Block<V, T>& x, Scheme scheme, const LevelShape& l, Progress& p,
                             std::size_t ready) noexcept {
     if (scheme == Scheme::haar) {
         for (; p.a < l.n_odd && p.a < ready; ++p.a) haar_inverse_row<V>(x.even(l, p.a), x.odd(l, p.a), x.lanes);
@@ -102,10 +109,6 @@ std::size_t inverse_advance(const Block<T>& x, Scheme scheme, const LevelShape& 
 
 inline constexpr int max_supported_levels = 64;
 
-inline LevelShape shape_of(std::size_t n, int level) noexcept {
-    return {n, (n + 1) / 2, n / 2, std::size_t(1) << (level - 1)};
-}
-
 }  // namespace detail
 
 /// Contract: 1 <= levels <= max_levels(s.frames); lane0 and lanes multiples of lanes_per<V>.
@@ -115,10 +118,10 @@ inline LevelShape shape_of(std::size_t n, int level) noexcept {
 template <class V, class T>
 void forward_levels(const PlanesView<T>& s, Scheme scheme, int levels, std::size_t lane0, std::size_t lanes,
                     std::size_t window = 256) noexcept {
-    const detail::Block<T> x{s, lane0, lanes};
+    const detail::Block<V, T> x{s, lane0, lanes};
     detail::LevelShape shape[detail::max_supported_levels];
     detail::Progress progress[detail::max_supported_levels];
-    for (int j = 0; j < levels; ++j) shape[j] = detail::shape_of(j == 0 ? s.frames : shape[j - 1].n_even, j + 1);
+    x.shapes(levels, shape);
     for (std::size_t fed = 0; fed < s.frames;) {
         fed = fed + window < s.frames ? fed + window : s.frames;
         std::size_t ready = fed;
@@ -130,10 +133,10 @@ void forward_levels(const PlanesView<T>& s, Scheme scheme, int levels, std::size
 template <class V, class T>
 void inverse_levels(const PlanesView<T>& s, Scheme scheme, int levels, std::size_t lane0, std::size_t lanes,
                     std::size_t window = 256) noexcept {
-    const detail::Block<T> x{s, lane0, lanes};
+    const detail::Block<V, T> x{s, lane0, lanes};
     detail::LevelShape shape[detail::max_supported_levels];
     detail::Progress progress[detail::max_supported_levels];
-    for (int j = 0; j < levels; ++j) shape[j] = detail::shape_of(j == 0 ? s.frames : shape[j - 1].n_even, j + 1);
+    x.shapes(levels, shape);
     const std::size_t coarse = shape[levels - 1].n_even;
     const std::size_t step = window >> levels > 0 ? window >> levels : 1;
     for (std::size_t fed = 0, done = 0; done < s.frames;) {

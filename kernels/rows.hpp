@@ -23,7 +23,9 @@ struct Row {
     T* x;
     T* y;
     T* z;
-    operator Row<const T>() const noexcept { return {w, x, y, z}; }
+    // Not templated on the architecture, so it must never be emitted out of line by an
+    // architecture's file (the one-definition trap, kernels/arch_impl.hpp): always inlined.
+    [[gnu::always_inline]] operator Row<const T>() const noexcept { return {w, x, y, z}; }
 };
 
 template <class V>
@@ -104,7 +106,7 @@ void linear_undo_predict_row(Row<const T> e0, Row<const T> e1, Row<T> d, std::si
 template <class V, class T>
 void linear_update_row(Row<const T> d0, Row<const T> d1, Row<T> e, std::size_t n) noexcept {
     for (std::size_t i = 0; i < n; i += lanes_per<V>)
-        store(e, i, load<V>(e, i) * half_rotation(midpoint(load<V>(d0, i), load<V>(d1, i))));
+        store(e, i, load<V>(e, i) * half_of_midpoint(load<V>(d0, i), load<V>(d1, i)));
 }
 
 // undo update: e_i = c_i · slerp(d_i-1, d_i, 1/2)^(-1/2)  (c -> e in place; the paper prints
@@ -112,7 +114,7 @@ void linear_update_row(Row<const T> d0, Row<const T> d1, Row<T> e, std::size_t n
 template <class V, class T>
 void linear_undo_update_row(Row<const T> d0, Row<const T> d1, Row<T> c, std::size_t n) noexcept {
     for (std::size_t i = 0; i < n; i += lanes_per<V>)
-        store(c, i, mul_conj(load<V>(c, i), half_rotation(midpoint(load<V>(d0, i), load<V>(d1, i)))));
+        store(c, i, mul_conj(load<V>(c, i), half_of_midpoint(load<V>(d0, i), load<V>(d1, i))));
 }
 
 // ---- Building blocks, exposed for per-kernel tests and benchmarks --------------------------

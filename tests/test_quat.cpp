@@ -219,6 +219,10 @@ TYPED_TEST(QuatAlgebra, ClosedFormsMatchGeneralFormulas) {
         const auto b = n % 5 == 0 ? a * T(-1) : n % 5 == 1 ? a * axis_angle<T>(1, 0, 0, 1e-6) : random_rotation<T>(this->rng);
         EXPECT_TRUE(same_rotation(to_double(midpoint(a, b)), to_double(slerp(a, b, T(0.5))), this->tol));
         EXPECT_TRUE(same_rotation(to_double(half_rotation(b)), to_double(pow(b, T(0.5))), this->tol));
+        const auto half_mid = half_of_midpoint(a, b);
+        EXPECT_TRUE(same_rotation(to_double(half_mid), to_double(pow(slerp(a, b, T(0.5)), T(0.5))), this->tol));
+        EXPECT_GE(double(half_mid.w), 0.0);
+        EXPECT_NEAR(double(norm(half_mid)), 1.0, this->tol);
         const auto m = midpoint(a, b);
         EXPECT_TRUE(same_rotation(to_double(reflect_through(b, m)), to_double(slerp(b, m, T(2))), this->tol * 2));
         // The sign factor makes the reflection return a itself, not only a's rotation.

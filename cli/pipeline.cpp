@@ -1,0 +1,88 @@
+#include "cli/pipeline.hpp"
+
+#include <algorithm>
+#include <string>
+
+#include "engine/planes.hpp"
+#include "engine/quat.hpp"
+#include "engine/transform.hpp"
+
+namespace qlift::cli {
+namespace {
+
+// Stored rotations are unit within io::unit_tolerance; the schemes need them exactly unit.
+template <class T>
+QuatPlanes<T> unit_planes_of(const io::QuatArray<T>& a) {
+    QuatPlanes<T> q = QuatPlanes<T>::from_interleaved(a.data.data(), a.frames, a.joints);
+    renormalize(q);
+    return q;
+}
+
+template <class T>
+io::QuatArray<T> array_of(const QuatPlanes<T>& q, Band b) {
+    io::QuatArray<T> a{b.count, q.lanes(), std::vector<T>(b.count * q.lanes() * 4)};
+    q.gather_rows(b.first, b.step, b.count, a.data.data());
+    return a;
+}
+
+}  // namespace
+
+template <class T>
+io::WaveletArrays<T> decompose_clip(const io::QuatArray<T>& rotations, Scheme scheme, int levels) {
+    QuatPlanes<T> q = unit_planes_of(rotations);
+    forward(q, scheme, levels);
+    io::WaveletArrays<T> w;
+    w.meta = {std::string(scheme_name(scheme)), levels, rotations.frames};
+    w.coarse = array_of(q, coarse_band(rotations.frames, levels));
+    for (int j = 1; j <= levels; ++j) w.details.push_back(array_of(q, detail_band(rotations.frames, j)));
+    return w;
+}
+
+template <class T>
+io::QuatArray<T> reconstruct_clip(const io::WaveletArrays<T>& w) {
+    const std::size_t frames = w.meta.frames, joints = w.coarse.joints;
+    QuatPlanes<T> q(frames, joints);
+    const Band c = coarse_band(frames, w.meta.levels);
+    q.scatter_rows(c.first, c.step, c.count, w.coarse.data.data());
+    for (int j = 1; j <= w.meta.levels; ++j) {
+        const Band b = detail_band(frames, j);
+        q.scatter_rows(b.first, b.step, b.count, w.details[j - 1].data.data());
+    }
+    renormalize(q);  // coefficients are rotations; edited ones may be off unit norm
+    inverse(q, *parse_scheme(w.meta.scheme), w.meta.levels);
+    return array_of(q, Band{0, 1, frames});
+}
+
+template <class T>
+io::QuatArray<T> denoise_clip(const io::QuatArray<T>& rotations, Scheme scheme, int levels, int zero) {
+    QuatPlanes<T> q = unit_planes_of(rotations);
+    denoise(q, scheme, levels, zero);
+    return array_of(q, Band{0, 1, rotations.frames});
+}
+
+template <class T>
+Change rotation_change(const io::QuatArray<T>& a, const io::QuatArray<T>& b) {
+    Change c;
+    const std::size_t n = a.frames * a.joints;
+    for (std::size_t i = 0; i < n; ++i) {
+        const T* p = &a.data[4 * i];
+        const T* r = &b.data[4 * i];
+        const Quat<double> qa{p[0], p[1], p[2], p[3]}, qb{r[0], r[1], r[2], r[3]};
+        const double d = angle_between(qa, qb);
+        c.mean += d;
+        c.max = std::max(c.max, d);
+    }
+    if (n) c.mean /= double(n);
+    return c;
+}
+
+#define QLIFT_INSTANTIATE(T)                                                                       \
+    template io::WaveletArrays<T> decompose_clip<T>(const io::QuatArray<T>&, Scheme, int);         \
+    template io::QuatArray<T> reconstruct_clip<T>(const io::WaveletArrays<T>&);                    \
+    template io::QuatArray<T> denoise_clip<T>(const io::QuatArray<T>&, Scheme, int, int);          \
+    template Change rotation_change<T>(const io::QuatArray<T>&, const io::QuatArray<T>&);
+QLIFT_INSTANTIATE(float)
+QLIFT_INSTANTIATE(double)
+#undef QLIFT_INSTANTIATE
+
+}  // namespace qlift::cli

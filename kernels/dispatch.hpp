@@ -1,0 +1,42 @@
+#pragma once
+// The entry points each architecture's translation unit exports (kernels/arch_*.cpp), and the
+// table that picks one at run time. No SIMD type appears here: callers pass raw planes.
+
+#include <cstddef>
+
+#include "engine/exec.hpp"
+#include "engine/scheme.hpp"
+#include "kernels/levels.hpp"
+
+namespace qlift::kernels {
+
+enum class Direction { forward, inverse };
+
+/// The per-row kernels, one code each, for tests and benchmarks. For haar_* rows a and b are
+/// (even, odd) in place and c is unused; for linear_* (a, b, c) = (e_i or d_(i-1), e_(i+1) or
+/// d_i, the row transformed in place); for the rest c = op(a, b).
+enum class RowOp {
+    midpoint,
+    product,
+    conj_product,
+    haar_forward,
+    haar_inverse,
+    linear_predict,
+    linear_undo_predict,
+    linear_update,
+    linear_undo_update,
+};
+
+template <class T>
+struct ArchKernels {
+    void (*levels)(Direction, const PlanesView<T>&, Scheme, int levels, std::size_t lane0, std::size_t lanes,
+                   std::size_t window) noexcept;
+    void (*row)(RowOp, Row<T> a, Row<T> b, Row<T> c, std::size_t lanes) noexcept;
+    std::size_t lanes_per_vector;
+};
+
+/// Contract: arch_supported(a).
+template <class T>
+ArchKernels<T> kernels_for(Arch a) noexcept;
+
+}  // namespace qlift::kernels

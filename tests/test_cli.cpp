@@ -1,0 +1,285 @@
+// The qlift executable end to end: the main commands on real data, and every bad input
+// giving a non-zero exit, one clear line, and no output file. Fixtures with broken contents
+// are written with raw HDF5 calls, independently of io/archive.cpp.
+
+#include <hdf5.h>
+#include <sys/wait.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <random>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "io/archive.hpp"
+#include "tests/quat_testing.hpp"
+
+namespace fs = std::filesystem;
+
+namespace {
+
+const std::string data_dir = QLIFT_TEST_DATA_DIR;
+
+struct Result {
+    int status;
+    std::string out, err;
+};
+
+std::string slurp(const fs::path& p) {
+    std::ifstream f(p, std::ios::binary);
+    std::stringstream s;
+    s << f.rdbuf();
+    return s.str();
+}
+
+class Cli : public ::testing::Test {
+protected:
+    void SetUp() override {
+        dir_ = fs::temp_directory_path() / ("qlift_cli_" + std::to_string(::getpid()) + "_" +
+                                            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+        fs::remove_all(dir_);
+        fs::create_directories(dir_);
+    }
+    void TearDown() override { fs::remove_all(dir_); }
+
+    fs::path path(const std::string& name) const { return dir_ / name; }
+
+    Result qlift(const std::string& args) const {
+        const fs::path out = dir_ / ".stdout", err = dir_ / ".stderr";
+        const std::string cmd = std::string(QLIFT_CLI_PATH) + " " + args + " >" + out.string() + " 2>" + err.string();
+        const int rc = std::system(cmd.c_str());
+        Result r{WIFEXITED(rc) ? WEXITSTATUS(rc) : -1, slurp(out), slurp(err)};
+        fs::remove(out);
+        fs::remove(err);
+        return r;
+    }
+
+    // Files in the folder other than the named ones (no temporaries may be left behind).
+    std::vector<std::string> strays(std::initializer_list<std::string> expected) const {
+        std::vector<std::string> s;
+        for (const auto& e : fs::directory_iterator(dir_)) {
+            const std::string n = e.path().filename().string();
+            if (std::find(expected.begin(), expected.end(), n) == expected.end()) s.push_back(n);
+        }
+        return s;
+    }
+
+    std::string imported(const std::string& bvh = "louise.bvh", const std::string& extra = "") {
+        const std::string out = path(fs::path(bvh).stem().string() + ".h5").string();
+        const Result r = qlift("import " + data_dir + "/" + bvh + " " + out + " " + extra);
+        EXPECT_EQ(r.status, 0) << r.err;
+        return out;
+    }
+
+    // A hand-built archive: /clips/c with `rotations` of the given shape, type and values.
+    void raw_archive(const fs::path& p, const std::vector<hsize_t>& dims, hid_t type, const std::vector<double>& values,
+                     bool format = true, bool frame_rate = true) {
+        const hid_t f = H5Fcreate(p.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+        if (format) {
+            const hid_t st = H5Tcopy(H5T_C_S1);
+            H5Tset_size(st, 5);
+            const hid_t sp = H5Screate(H5S_SCALAR);
+            const hid_t a = H5Acreate2(f, "format", st, sp, H5P_DEFAULT, H5P_DEFAULT);
+            H5Awrite(a, st, "qlift");
+            H5Aclose(a);
+            const int version = 1;
+            const hid_t v = H5Acreate2(f, "format_version", H5T_STD_I32LE, sp, H5P_DEFAULT, H5P_DEFAULT);
+            H5Awrite(v, H5T_NATIVE_INT, &version);
+            H5Aclose(v);
+            H5Sclose(sp);
+            H5Tclose(st);
+        }
+        const hid_t clips = H5Gcreate2(f, "clips", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+        const hid_t c = H5Gcreate2(clips, "c", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+        if (frame_rate) {
+            const double rate = 100;
+            const hid_t sp = H5Screate(H5S_SCALAR);
+            const hid_t a = H5Acreate2(c, "frame_rate", H5T_IEEE_F64LE, sp, H5P_DEFAULT, H5P_DEFAULT);
+            H5Awrite(a, H5T_NATIVE_DOUBLE, &rate);
+            H5Aclose(a);
+            H5Sclose(sp);
+        }
+        if (!dims.empty()) {
+            const hid_t sp = H5Screate_simple(int(dims.size()), dims.data(), nullptr);
+            const hid_t d = H5Dcreate2(c, "rotations", type, sp, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+            H5Dwrite(d, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, values.data());
+            H5Dclose(d);
+            H5Sclose(sp);
+        }
+        H5Gclose(c);
+        H5Gclose(clips);
+        H5Fclose(f);
+    }
+
+    static std::vector<double> identities(std::size_t n) {
+        std::vector<double> v(n * 4, 0.0);
+        for (std::size_t i = 0; i < n; ++i) v[4 * i] = 1;
+        return v;
+    }
+
+    // Runs a failing command: non-zero exit, one line on stderr containing every phrase, no OUT.
+    void expect_refused(const std::string& args, const fs::path& out, std::initializer_list<std::string> phrases) {
+        const Result r = qlift(args);
+        EXPECT_NE(r.status, 0) << args;
+        EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+        for (const auto& p : phrases) EXPECT_NE(r.err.find(p), std::string::npos) << "missing '" << p << "' in: " << r.err;
+        EXPECT_FALSE(fs::exists(out)) << out;
+    }
+
+    fs::path dir_;
+};
+
+TEST_F(Cli, ImportDenoiseInfoOnRealData) {
+    const std::string a = imported();
+    const Result info = qlift("info " + a);
+    ASSERT_EQ(info.status, 0) << info.err;
+    EXPECT_NE(info.out.find("louise"), std::string::npos);
+    EXPECT_NE(info.out.find("2998"), std::string::npos);
+    EXPECT_NE(info.out.find("float32"), std::string::npos);
+
+    const Result d = qlift("denoise " + a + " " + path("clean.h5").string() + " --scheme linear --levels 4 --zero 2");
+    ASSERT_EQ(d.status, 0) << d.err;
+    EXPECT_EQ(strays({"louise.h5", "clean.h5"}), std::vector<std::string>{});
+    const qlift::io::ArchiveReader in(a), out(path("clean.h5"));
+    const auto before = in.rotations<float>("louise"), after = out.rotations<float>("louise");
+    ASSERT_EQ(after.data.size(), before.data.size());
+    // Denoising changes the motion a little, and not at all where K = 0.
+    double worst = 0, mean = 0;
+    for (std::size_t i = 0; i < before.data.size(); i += 4) {
+        const qlift::Quat<double> p{before.data[i], before.data[i + 1], before.data[i + 2], before.data[i + 3]},
+            q{after.data[i], after.data[i + 1], after.data[i + 2], after.data[i + 3]};
+        const double d = qlift::testing::rotation_distance(p, q);
+        worst = std::max(worst, d);
+        mean += d / double(before.data.size() / 4);
+    }
+    EXPECT_GT(worst, 1e-3);
+    EXPECT_LT(mean, 0.02);  // about a degree: small on average, as smoothing should be
+    // Everything else of the clip is carried through.
+    EXPECT_EQ(out.info("louise").frame_rate, in.info("louise").frame_rate);
+}
+
+TEST_F(Cli, DecomposeReconstructRoundTripInBothPrecisions) {
+    for (const std::string precision : {"float", "double"}) {
+        const std::string a = path("cmu_" + precision + ".h5").string();
+        ASSERT_EQ(qlift("import " + data_dir + "/cmu_131_03.bvh " + a + " --precision " + precision).status, 0);
+        for (const std::string scheme : {"haar", "linear"}) {
+            const std::string w = path("w.h5").string(), r = path("r.h5").string();
+            Result run = qlift("decompose " + a + " " + w + " --scheme " + scheme + " --levels 6 --force");
+            ASSERT_EQ(run.status, 0) << run.err;
+            const Result info = qlift("info " + w);
+            EXPECT_NE(info.out.find(scheme + ", 6 levels"), std::string::npos) << info.out;
+            run = qlift("reconstruct " + w + " " + r + " --force");
+            ASSERT_EQ(run.status, 0) << run.err;
+            const qlift::io::ArchiveReader in(a), out(r);
+            EXPECT_FALSE(out.info("cmu_131_03").wavelet);
+            const auto p = in.rotations<double>("cmu_131_03"), q = out.rotations<double>("cmu_131_03");
+            double worst = 0;
+            for (std::size_t i = 0; i < p.data.size(); i += 4)
+                worst = std::max(worst, qlift::testing::rotation_distance(
+                                            qlift::Quat<double>{p.data[i], p.data[i + 1], p.data[i + 2], p.data[i + 3]},
+                                            qlift::Quat<double>{q.data[i], q.data[i + 1], q.data[i + 2], q.data[i + 3]}));
+            EXPECT_LE(worst, precision == "float" ? 2e-5 : 1e-12) << precision << " " << scheme;
+        }
+    }
+}
+
+TEST_F(Cli, DenoiseWithZeroLevelsReturnsTheInput) {
+    const std::string a = imported("cmu_131_03.bvh", "--precision double");
+    ASSERT_EQ(qlift("denoise " + a + " " + path("same.h5").string() + " --levels 5 --zero 0").status, 0);
+    const auto p = qlift::io::ArchiveReader(a).rotations<double>("cmu_131_03");
+    const auto q = qlift::io::ArchiveReader(path("same.h5")).rotations<double>("cmu_131_03");
+    for (std::size_t i = 0; i < p.data.size(); ++i) ASSERT_NEAR(p.data[i], q.data[i], 1e-13);
+}
+
+TEST_F(Cli, HelpTeaches) {
+    const Result r = qlift("--help");
+    EXPECT_EQ(r.status, 0);
+    for (const char* word : {"import", "info", "decompose", "reconstruct", "denoise", "--force"})
+        EXPECT_NE(r.out.find(word), std::string::npos) << word;
+}
+
+TEST_F(Cli, MissingInputFile) {
+    expect_refused("denoise " + path("nope.h5").string() + " " + path("o.h5").string() + " --levels 2 --zero 1", path("o.h5"),
+                   {"nope.h5", "no such file"});
+}
+
+TEST_F(Cli, NotAnArchive) {
+    std::ofstream(path("text.h5")) << "hello\n";
+    expect_refused("info " + path("text.h5").string(), path("none"), {"text.h5", "not an HDF5 file"});
+    raw_archive(path("plain.h5"), {4, 1, 4}, H5T_IEEE_F64LE, identities(4), /*format=*/false);
+    expect_refused("decompose " + path("plain.h5").string() + " " + path("o.h5").string() + " --levels 1", path("o.h5"),
+                   {"plain.h5", "not a qlift archive"});
+}
+
+TEST_F(Cli, MissingOrMisshapedRotations) {
+    raw_archive(path("none.h5"), {}, H5T_IEEE_F64LE, {});
+    expect_refused("denoise " + path("none.h5").string() + " " + path("o.h5").string() + " --levels 1 --zero 1", path("o.h5"),
+                   {"none.h5", "clip 'c'", "rotations"});
+    raw_archive(path("three.h5"), {4, 1, 3}, H5T_IEEE_F64LE, std::vector<double>(12, 0.5));
+    expect_refused("decompose " + path("three.h5").string() + " " + path("o.h5").string() + " --levels 1", path("o.h5"),
+                   {"three.h5", "clip 'c'", "rotations", "[4, 1, 3]"});
+    raw_archive(path("ints.h5"), {4, 1, 4}, H5T_STD_I32LE, identities(4));
+    expect_refused("decompose " + path("ints.h5").string() + " " + path("o.h5").string() + " --levels 1", path("o.h5"),
+                   {"ints.h5", "clip 'c'", "rotations"});
+    raw_archive(path("norate.h5"), {4, 1, 4}, H5T_IEEE_F64LE, identities(4), true, /*frame_rate=*/false);
+    expect_refused("decompose " + path("norate.h5").string() + " " + path("o.h5").string() + " --levels 1", path("o.h5"),
+                   {"norate.h5", "clip 'c'", "frame_rate"});
+}
+
+TEST_F(Cli, NonFiniteOrNonUnitQuaternions) {
+    auto v = identities(8);
+    v[4 * 5 + 2] = std::nan("");
+    raw_archive(path("nan.h5"), {8, 1, 4}, H5T_IEEE_F64LE, v);
+    expect_refused("denoise " + path("nan.h5").string() + " " + path("o.h5").string() + " --levels 2 --zero 1", path("o.h5"),
+                   {"nan.h5", "clip 'c'", "rotations", "frame 5"});
+    v = identities(8);
+    v[4 * 3] = 1.25;
+    raw_archive(path("big.h5"), {8, 1, 4}, H5T_IEEE_F32LE, v);
+    expect_refused("decompose " + path("big.h5").string() + " " + path("o.h5").string() + " --levels 2", path("o.h5"),
+                   {"big.h5", "clip 'c'", "rotations", "frame 3", "norm"});
+}
+
+TEST_F(Cli, TooManyLevelsUnknownSchemeUnknownClip) {
+    const std::string a = imported();
+    expect_refused("decompose " + a + " " + path("o.h5").string() + " --levels 13", path("o.h5"),
+                   {"louise.h5", "clip 'louise'", "allowed 1 to 12"});
+    expect_refused("denoise " + a + " " + path("o.h5").string() + " --levels 3 --zero 4", path("o.h5"),
+                   {"louise.h5", "clip 'louise'", "--zero"});
+    expect_refused("decompose " + a + " " + path("o.h5").string() + " --levels 2 --scheme cubic", path("o.h5"),
+                   {"unknown scheme 'cubic'", "haar or linear"});
+    expect_refused("decompose " + a + " " + path("o.h5").string() + " --levels 2 --clip walk", path("o.h5"),
+                   {"louise.h5", "no clip 'walk'", "louise"});
+    expect_refused("reconstruct " + a + " " + path("o.h5").string(), path("o.h5"), {"louise.h5", "clip 'louise'", "no wavelet"});
+}
+
+TEST_F(Cli, ExistingOutputIsKeptWithoutForce) {
+    const std::string a = imported();
+    std::ofstream(path("keep.h5")) << "precious";
+    const Result r = qlift("denoise " + a + " " + path("keep.h5").string() + " --levels 2 --zero 1");
+    EXPECT_NE(r.status, 0);
+    EXPECT_NE(r.err.find("--force"), std::string::npos) << r.err;
+    EXPECT_EQ(slurp(path("keep.h5")), "precious");
+    EXPECT_EQ(qlift("denoise " + a + " " + path("keep.h5").string() + " --levels 2 --zero 1 --force").status, 0);
+    EXPECT_NE(slurp(path("keep.h5")), "precious");
+    EXPECT_EQ(strays({"louise.h5", "keep.h5"}), std::vector<std::string>{});
+}
+
+TEST_F(Cli, MalformedBvhIsRefusedWithLineAndNoArchive) {
+    std::string text = slurp(data_dir + "/louise.bvh");
+    // Truncate the motion section mid-way: the file promises 2998 frames.
+    text.resize(text.size() / 2);
+    text.resize(text.rfind('\n') + 1);
+    std::ofstream(path("cut.bvh"), std::ios::binary) << text;
+    const Result r = qlift("import " + data_dir + "/cmu_131_03.bvh " + path("cut.bvh").string() + " " + path("o.h5").string());
+    EXPECT_NE(r.status, 0);
+    EXPECT_NE(r.err.find("cut.bvh:"), std::string::npos) << r.err;
+    EXPECT_FALSE(fs::exists(path("o.h5")));
+    EXPECT_EQ(strays({"cut.bvh"}), std::vector<std::string>{});
+}
+
+}  // namespace
