@@ -36,6 +36,27 @@ struct Selection {
     std::vector<std::string> clips;  // --clip, empty = all
 };
 
+// --threads / --arch, shared by every command that transforms.
+Exec exec_options;
+std::string arch_option;
+
+Exec resolved_exec() {
+    Exec e = exec_options;
+    if (!arch_option.empty()) {
+        e.arch = parse_arch(arch_option);
+        if (!e.arch) throw UserError("unknown --arch '" + arch_option + "' (expected scalar, sse4.2, avx2 or avx512)");
+        if (!arch_supported(*e.arch))
+            throw UserError("--arch " + arch_option + ": this CPU does not support it (best: " + std::string(arch_name(best_arch())) + ")");
+    } else {
+        try {
+            e.arch = default_arch();
+        } catch (const std::invalid_argument& err) {
+            throw UserError(err.what());
+        }
+    }
+    return e;
+}
+
 std::vector<std::string> selected_clips(const io::ArchiveReader& in, const Selection& sel) {
     const std::vector<std::string> all = in.clips();
     if (sel.clips.empty()) {
@@ -181,6 +202,7 @@ void in_clip(const fs::path& file, const std::string& clip, F&& f) {
 }
 
 void run_decompose(const TransformArgs& a) {
+    const Exec exec = resolved_exec();
     const Scheme scheme = scheme_or_throw(a.scheme);
     const io::ArchiveReader in(a.in);
     const auto clips = selected_clips(in, a.sel);
@@ -190,7 +212,7 @@ void run_decompose(const TransformArgs& a) {
         const io::ClipInfo info = in.info(c);
         in_clip(a.in, c, [&] { check_levels(info.frames, a.levels); });
         with_precision(info.precision, [&]<class T>() {
-            const auto wavelet = decompose_clip(in.rotations<T>(c), scheme, a.levels);
+            const auto wavelet = decompose_clip(in.rotations<T>(c), scheme, a.levels, exec);
             w.copy_clip(in, c, /*drop_wavelet=*/true);
             w.write_wavelet(c, wavelet, info.precision);
         });
@@ -201,6 +223,7 @@ void run_decompose(const TransformArgs& a) {
 }
 
 void run_reconstruct(const TransformArgs& a) {
+    const Exec exec = resolved_exec();
     const io::ArchiveReader in(a.in);
     const auto clips = selected_clips(in, a.sel);
     io::ArchiveWriter w(a.out, a.force);
@@ -214,7 +237,7 @@ void run_reconstruct(const TransformArgs& a) {
             throw UserError(where(a.in, c) + ", group 'wavelet': frames = " + std::to_string(info.wavelet->frames) +
                             " but rotations has " + std::to_string(info.frames) + " frames");
         with_precision(info.precision, [&]<class T>() {
-            const auto rotations = reconstruct_clip(in.wavelet<T>(c));
+            const auto rotations = reconstruct_clip(in.wavelet<T>(c), exec);
             w.copy_clip(in, c, /*drop_wavelet=*/true);
             w.overwrite_rotations(c, rotations);
         });
@@ -225,6 +248,7 @@ void run_reconstruct(const TransformArgs& a) {
 }
 
 void run_denoise(const TransformArgs& a) {
+    const Exec exec = resolved_exec();
     const Scheme scheme = scheme_or_throw(a.scheme);
     const io::ArchiveReader in(a.in);
     const auto clips = selected_clips(in, a.sel);
@@ -239,7 +263,7 @@ void run_denoise(const TransformArgs& a) {
         });
         with_precision(info.precision, [&]<class T>() {
             const auto original = in.rotations<T>(c);
-            const auto denoised = denoise_clip(original, scheme, a.levels, a.zero);
+            const auto denoised = denoise_clip(original, scheme, a.levels, a.zero, exec);
             w.copy_clip(in, c, /*drop_wavelet=*/true);
             w.overwrite_rotations(c, denoised);
             const Change d = rotation_change(original, denoised);
@@ -302,6 +326,12 @@ int main(int argc, char** argv) {
         if (cmd != rec_cmd) add_transform_options(cmd, *args);
         add_selection(cmd, args->sel);
         cmd->add_flag("--force", args->force, "Overwrite OUT if it exists");
+    }
+    for (auto* cmd : {dec_cmd, rec_cmd, den_cmd}) {
+        cmd->add_option("--threads", exec_options.threads, "Worker threads (0: all cores; 1: serial). Results are identical for any count")
+            ->capture_default_str()
+            ->check(CLI::NonNegativeNumber);
+        cmd->add_option("--arch", arch_option, "Instruction set: scalar (the reference), sse4.2, avx2 or avx512 (default: the best this CPU has, or $QLIFT_ARCH)");
     }
     den_cmd->add_option("--zero", den.zero, "K: how many of the finest levels lose their details (0..L)")->required()->check(CLI::NonNegativeNumber);
 

@@ -28,9 +28,9 @@ io::QuatArray<T> array_of(const QuatPlanes<T>& q, Band b) {
 }  // namespace
 
 template <class T>
-io::WaveletArrays<T> decompose_clip(const io::QuatArray<T>& rotations, Scheme scheme, int levels) {
+io::WaveletArrays<T> decompose_clip(const io::QuatArray<T>& rotations, Scheme scheme, int levels, const Exec& exec) {
     QuatPlanes<T> q = unit_planes_of(rotations);
-    forward(q, scheme, levels);
+    forward(q, scheme, levels, exec);
     io::WaveletArrays<T> w;
     w.meta = {std::string(scheme_name(scheme)), levels, rotations.frames};
     w.coarse = array_of(q, coarse_band(rotations.frames, levels));
@@ -39,7 +39,7 @@ io::WaveletArrays<T> decompose_clip(const io::QuatArray<T>& rotations, Scheme sc
 }
 
 template <class T>
-io::QuatArray<T> reconstruct_clip(const io::WaveletArrays<T>& w) {
+io::QuatArray<T> reconstruct_clip(const io::WaveletArrays<T>& w, const Exec& exec) {
     const std::size_t frames = w.meta.frames, joints = w.coarse.joints;
     QuatPlanes<T> q(frames, joints);
     const Band c = coarse_band(frames, w.meta.levels);
@@ -49,14 +49,14 @@ io::QuatArray<T> reconstruct_clip(const io::WaveletArrays<T>& w) {
         q.scatter_rows(b.first, b.step, b.count, w.details[j - 1].data.data());
     }
     renormalize(q);  // coefficients are rotations; edited ones may be off unit norm
-    inverse(q, *parse_scheme(w.meta.scheme), w.meta.levels);
+    inverse(q, *parse_scheme(w.meta.scheme), w.meta.levels, exec);
     return array_of(q, Band{0, 1, frames});
 }
 
 template <class T>
-io::QuatArray<T> denoise_clip(const io::QuatArray<T>& rotations, Scheme scheme, int levels, int zero) {
+io::QuatArray<T> denoise_clip(const io::QuatArray<T>& rotations, Scheme scheme, int levels, int zero, const Exec& exec) {
     QuatPlanes<T> q = unit_planes_of(rotations);
-    denoise(q, scheme, levels, zero);
+    denoise(q, scheme, levels, zero, exec);
     return array_of(q, Band{0, 1, rotations.frames});
 }
 
@@ -77,9 +77,9 @@ Change rotation_change(const io::QuatArray<T>& a, const io::QuatArray<T>& b) {
 }
 
 #define QLIFT_INSTANTIATE(T)                                                                       \
-    template io::WaveletArrays<T> decompose_clip<T>(const io::QuatArray<T>&, Scheme, int);         \
-    template io::QuatArray<T> reconstruct_clip<T>(const io::WaveletArrays<T>&);                    \
-    template io::QuatArray<T> denoise_clip<T>(const io::QuatArray<T>&, Scheme, int, int);          \
+    template io::WaveletArrays<T> decompose_clip<T>(const io::QuatArray<T>&, Scheme, int, const Exec&);         \
+    template io::QuatArray<T> reconstruct_clip<T>(const io::WaveletArrays<T>&, const Exec&);                    \
+    template io::QuatArray<T> denoise_clip<T>(const io::QuatArray<T>&, Scheme, int, int, const Exec&);          \
     template Change rotation_change<T>(const io::QuatArray<T>&, const io::QuatArray<T>&);
 QLIFT_INSTANTIATE(float)
 QLIFT_INSTANTIATE(double)

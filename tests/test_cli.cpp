@@ -196,6 +196,23 @@ TEST_F(Cli, DenoiseWithZeroLevelsReturnsTheInput) {
     for (std::size_t i = 0; i < p.data.size(); ++i) ASSERT_NEAR(p.data[i], q.data[i], 1e-13);
 }
 
+TEST_F(Cli, ThreadsDoNotChangeTheBitsAndArchIsSelectable) {
+    const std::string a = imported("cmu_131_03.bvh");
+    const std::string one = path("one.h5").string(), two = path("two.h5").string(), ref = path("ref.h5").string();
+    ASSERT_EQ(qlift("denoise " + a + " " + one + " --levels 5 --zero 2 --threads 1").status, 0);
+    ASSERT_EQ(qlift("denoise " + a + " " + two + " --levels 5 --zero 2 --threads 2").status, 0);
+    ASSERT_EQ(qlift("denoise " + a + " " + ref + " --levels 5 --zero 2 --arch scalar").status, 0);
+    const auto p = qlift::io::ArchiveReader(one).rotations<float>("cmu_131_03");
+    const auto q = qlift::io::ArchiveReader(two).rotations<float>("cmu_131_03");
+    const auto r = qlift::io::ArchiveReader(ref).rotations<float>("cmu_131_03");
+    EXPECT_EQ(p.data, q.data);
+    double worst = 0;
+    for (std::size_t i = 0; i < p.data.size(); ++i) worst = std::max(worst, std::abs(double(p.data[i]) - r.data[i]));
+    EXPECT_LE(worst, 1e-5);  // the SIMD path against the scalar reference, float, 5 levels
+    expect_refused("denoise " + a + " " + path("o.h5").string() + " --levels 2 --zero 1 --arch neon", path("o.h5"),
+                   {"unknown --arch 'neon'"});
+}
+
 TEST_F(Cli, HelpTeaches) {
     const Result r = qlift("--help");
     EXPECT_EQ(r.status, 0);

@@ -337,8 +337,8 @@ TEST(Denoise, ResetsTheFinestDetailsToTheIdentity) {
         const Band b = detail_band(64, j);
         for (std::size_t k = 0; k < b.count; ++k) {
             const Q got = at(q, b.first + k * b.step, 1);
-            if (j <= 2) EXPECT_EQ(testing::component_distance(got, identity<double>()), 0.0);
-            else EXPECT_EQ(testing::component_distance(got, at(before, b.first + k * b.step, 1)), 0.0);
+            const Q expected = j <= 2 ? identity<double>() : at(before, b.first + k * b.step, 1);
+            EXPECT_EQ(testing::component_distance(got, expected), 0.0) << "detail_" << j;
         }
     }
     const Band c = coarse_band(64, 4);

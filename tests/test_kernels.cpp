@@ -1,0 +1,230 @@
+// The dispatched SIMD kernels against the scalar reference, on every architecture this CPU
+// runs (others are skipped, and say so), on random and adversarial rows; and the drivers'
+// determinism: any thread count and any wavefront window give bitwise the same result.
+
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <random>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "engine/planes.hpp"
+#include "engine/transform.hpp"
+#include "kernels/dispatch.hpp"
+#include "tests/quat_testing.hpp"
+
+namespace qlift {
+namespace {
+
+using kernels::RowOp;
+
+constexpr RowOp all_ops[] = {RowOp::midpoint,     RowOp::product,        RowOp::conj_product,
+                             RowOp::haar_forward, RowOp::haar_inverse,   RowOp::linear_predict,
+                             RowOp::linear_undo_predict, RowOp::linear_update, RowOp::linear_undo_update};
+constexpr Arch simd_archs[] = {Arch::sse4_2, Arch::avx2, Arch::avx512};
+
+// Rows of quaternions: random, identical in a and b, antipodal, near-identical, near the
+// identity, and off unit norm within the archive tolerance.
+template <class T>
+struct Rows {
+    QuatPlanes<T> q;  // rows 0, 1, 2 are a, b, c
+    explicit Rows(std::size_t lanes, std::uint64_t seed) : q(3, lanes) {
+        std::mt19937_64 rng(seed);
+        for (std::size_t l = 0; l < q.stride(); ++l) {
+            Quat<double> a = testing::random_rotation<double>(rng), b = testing::random_rotation<double>(rng),
+                         c = testing::random_rotation<double>(rng);
+            switch (l % 6) {
+            case 1: b = a; break;
+            case 2: b = a * -1.0; break;
+            case 3: b = a * testing::axis_angle<double>(1, 2, 3, 1e-6); break;
+            case 4: a = testing::axis_angle<double>(0, 0, 1, 1e-7), b = testing::axis_angle<double>(1, 0, 0, -1e-7); break;
+            case 5: a = a * (1 + 1e-3), b = b * (1 - 1e-3), c = c * (1 + 5e-4); break;
+            }
+            set(0, l, a), set(1, l, b), set(2, l, c);
+        }
+    }
+    void set(std::size_t r, std::size_t l, const Quat<double>& v) {
+        const std::size_t i = r * q.stride() + l;
+        q.plane(0)[i] = T(v.w), q.plane(1)[i] = T(v.x), q.plane(2)[i] = T(v.y), q.plane(3)[i] = T(v.z);
+    }
+    kernels::Row<T> row(std::size_t r, std::size_t lane0) {
+        const std::size_t i = r * q.stride() + lane0;
+        return {q.plane(0) + i, q.plane(1) + i, q.plane(2) + i, q.plane(3) + i};
+    }
+};
+
+template <class T>
+double max_abs_difference(const QuatPlanes<T>& a, const QuatPlanes<T>& b) {
+    double worst = 0;
+    for (std::size_t p = 0; p < 4; ++p)
+        for (std::size_t i = 0; i < a.frames() * a.stride(); ++i)
+            worst = std::max(worst, std::abs(double(a.plane(p)[i]) - double(b.plane(p)[i])));
+    return worst;
+}
+
+template <class T>
+bool bitwise_equal(const QuatPlanes<T>& a, const QuatPlanes<T>& b) {
+    for (std::size_t p = 0; p < 4; ++p)
+        if (std::memcmp(a.plane(p), b.plane(p), a.frames() * a.stride() * sizeof(T)) != 0) return false;
+    return true;
+}
+
+std::string name(Arch a) { return std::string(arch_name(a)); }
+
+template <class T>
+class Kernels : public ::testing::Test {};
+using Precisions = ::testing::Types<float, double>;
+TYPED_TEST_SUITE(Kernels, Precisions);
+
+// FMA contraction (AVX2, AVX-512) rounds a*b+c once instead of twice: a few ulp per step.
+template <class T>
+constexpr double row_tolerance = 8 * std::numeric_limits<T>::epsilon();
+
+TYPED_TEST(Kernels, EveryRowOpMatchesTheScalarReference) {
+    using T = TypeParam;
+    const auto reference = kernels::kernels_for<T>(Arch::scalar);
+    int archs_run = 0;
+    for (Arch arch : simd_archs) {
+        if (!arch_supported(arch)) continue;
+        ++archs_run;
+        const auto k = kernels::kernels_for<T>(arch);
+        const std::size_t v = k.lanes_per_vector, pad = lane_pad<T>;
+        // Counts around the vector width, at lane offsets that are multiples of the row padding.
+        for (std::size_t count : {v, 2 * v, 3 * v, 7 * v, 8 * v + 2 * v})
+            for (std::size_t lane0 : {std::size_t(0), pad, 3 * pad})
+                for (RowOp op : all_ops) {
+                    Rows<T> mine(lane0 + count + pad, 7 + count), ref(lane0 + count + pad, 7 + count);
+                    k.row(op, mine.row(0, lane0), mine.row(1, lane0), mine.row(2, lane0), count);
+                    reference.row(op, ref.row(0, lane0), ref.row(1, lane0), ref.row(2, lane0), count);
+                    EXPECT_LE(max_abs_difference(mine.q, ref.q), row_tolerance<T>)
+                        << name(arch) << " op " << int(op) << " count " << count << " lane0 " << lane0;
+                    for (std::size_t p = 0; p < 4; ++p)
+                        for (std::size_t i = 0; i < 3 * mine.q.stride(); ++i) ASSERT_TRUE(std::isfinite(mine.q.plane(p)[i]));
+                }
+    }
+    if (archs_run == 0) GTEST_SKIP() << "this CPU runs none of SSE4.2, AVX2, AVX-512";
+}
+
+TYPED_TEST(Kernels, KernelsTouchOnlyTheirLanes) {
+    using T = TypeParam;
+    for (Arch arch : {Arch::scalar, Arch::sse4_2, Arch::avx2, Arch::avx512}) {
+        if (!arch_supported(arch)) continue;
+        const auto k = kernels::kernels_for<T>(arch);
+        const std::size_t pad = lane_pad<T>;
+        for (RowOp op : all_ops) {
+            Rows<T> r(4 * pad, 3);
+            const QuatPlanes<T> before = r.q.clone();
+            k.row(op, r.row(0, pad), r.row(1, pad), r.row(2, pad), pad);
+            for (std::size_t p = 0; p < 4; ++p)
+                for (std::size_t row = 0; row < 3; ++row)
+                    for (std::size_t l = 0; l < r.q.stride(); ++l) {
+                        if (l >= pad && l < 2 * pad) continue;
+                        const std::size_t i = row * r.q.stride() + l;
+                        ASSERT_EQ(r.q.plane(p)[i], before.plane(p)[i]) << name(arch) << " op " << int(op) << " lane " << l;
+                    }
+        }
+    }
+}
+
+// Random walks (real motion is smooth), with every seventh lane white noise.
+template <class T>
+QuatPlanes<T> random_signal(std::size_t frames, std::size_t lanes, std::uint64_t seed) {
+    std::mt19937_64 rng(seed);
+    std::normal_distribution<double> step(0, 0.05);
+    std::vector<T> v(frames * lanes * 4);
+    for (std::size_t l = 0; l < lanes; ++l) {
+        Quat<double> q = testing::random_rotation<double>(rng);
+        for (std::size_t f = 0; f < frames; ++f) {
+            if (l % 7 == 0) q = testing::random_rotation<double>(rng);
+            else q = normalize(q * Quat<double>{1, step(rng), step(rng), step(rng)});
+            T* d = &v[(f * lanes + l) * 4];
+            d[0] = T(q.w), d[1] = T(q.x), d[2] = T(q.y), d[3] = T(q.z);
+        }
+    }
+    QuatPlanes<T> p = QuatPlanes<T>::from_interleaved(v.data(), frames, lanes);
+    renormalize(p);  // unit in T, as the engine's contract asks
+    return p;
+}
+
+TYPED_TEST(Kernels, WholeTransformsOnEveryArchitectureStayNearTheScalarReference) {
+    using T = TypeParam;
+    for (Scheme scheme : {Scheme::haar, Scheme::linear})
+        for (std::size_t frames : {2, 5, 1001}) {
+            const int levels = std::min(6, max_levels(frames));
+            const QuatPlanes<T> input = random_signal<T>(frames, 37, frames);
+            QuatPlanes<T> ref = input.clone();
+            forward(ref, scheme, levels, Exec{Arch::scalar, 1});
+            for (Arch arch : simd_archs) {
+                if (!arch_supported(arch)) continue;
+                QuatPlanes<T> q = input.clone();
+                forward(q, scheme, levels, Exec{arch, 1});
+                // Each level compounds the previous one's rounding differences.
+                EXPECT_LE(max_abs_difference(q, ref), row_tolerance<T> * 4 * levels)
+                    << name(arch) << " " << scheme_name(scheme) << " " << frames;
+                inverse(q, scheme, levels, Exec{arch, 1});
+                EXPECT_LE(max_abs_difference(q, input), sizeof(T) == 4 ? 2e-5 : 1e-12) << name(arch);
+            }
+        }
+}
+
+TYPED_TEST(Kernels, ResultsAreBitwiseIdenticalForAnyThreadCount) {
+    using T = TypeParam;
+    const QuatPlanes<T> input = random_signal<T>(777, 300, 1);
+    for (Scheme scheme : {Scheme::haar, Scheme::linear}) {
+        QuatPlanes<T> one = input.clone();
+        forward(one, scheme, 6, Exec{std::nullopt, 1});
+        for (int threads : {2, 3, 8, 0}) {
+            QuatPlanes<T> many = input.clone();
+            forward(many, scheme, 6, Exec{std::nullopt, threads});
+            EXPECT_TRUE(bitwise_equal(one, many)) << threads << " threads, " << scheme_name(scheme);
+            inverse(many, scheme, 6, Exec{std::nullopt, threads});
+            QuatPlanes<T> back = one.clone();
+            inverse(back, scheme, 6, Exec{std::nullopt, 1});
+            EXPECT_TRUE(bitwise_equal(back, many)) << threads << " threads, inverse";
+        }
+    }
+}
+
+TYPED_TEST(Kernels, AnyWavefrontWindowComputesTheSameBits) {
+    using T = TypeParam;
+    for (std::size_t frames : {2, 3, 10, 129, 1000}) {
+        const QuatPlanes<T> input = random_signal<T>(frames, lane_pad<T>, frames + 5);
+        const int levels = max_levels(frames);
+        for (Scheme scheme : {Scheme::haar, Scheme::linear}) {
+            auto run = [&](std::size_t window, bool back) {
+                QuatPlanes<T> q = input.clone();
+                const kernels::PlanesView<T> v{{q.plane(0), q.plane(1), q.plane(2), q.plane(3)}, q.stride(), q.frames()};
+                kernels::forward_levels<T>(v, scheme, levels, 0, q.stride(), window);
+                if (back) kernels::inverse_levels<T>(v, scheme, levels, 0, q.stride(), window);
+                return q;
+            };
+            const std::size_t whole = std::size_t(1) << 40;  // one step: the level-by-level order
+            for (bool back : {false, true}) {
+                const QuatPlanes<T> expected = run(whole, back);
+                for (std::size_t window : {1, 2, 3, 5, 16, 256})
+                    EXPECT_TRUE(bitwise_equal(run(window, back), expected))
+                        << scheme_name(scheme) << " frames " << frames << " window " << window << (back ? " inverse" : "");
+            }
+        }
+    }
+}
+
+TEST(Dispatch, NamesAndOverride) {
+    EXPECT_EQ(parse_arch("avx2"), Arch::avx2);
+    EXPECT_EQ(parse_arch("sse4.2"), Arch::sse4_2);
+    EXPECT_FALSE(parse_arch("neon"));
+    EXPECT_TRUE(arch_supported(Arch::scalar));
+    EXPECT_TRUE(arch_supported(best_arch()));
+    QuatPlanes<float> q(8, 1);
+    for (Arch a : {Arch::sse4_2, Arch::avx2, Arch::avx512}) {
+        if (!arch_supported(a)) {
+            EXPECT_THROW(forward(q, Scheme::haar, 1, Exec{a, 1}), TransformError);
+        }
+    }
+}
+
+}  // namespace
+}  // namespace qlift
