@@ -286,17 +286,53 @@ TEST_F(Cli, ExistingOutputIsKeptWithoutForce) {
     EXPECT_EQ(strays({"louise.h5", "keep.h5"}), std::vector<std::string>{});
 }
 
-TEST_F(Cli, MalformedBvhIsRefusedWithLineAndNoArchive) {
+TEST_F(Cli, MalformedBvhIsRefusedWithLineAndNoArchiveUnderStrict) {
     std::string text = slurp(data_dir + "/louise.bvh");
     // Truncate the motion section mid-way: the file promises 2998 frames.
     text.resize(text.size() / 2);
     text.resize(text.rfind('\n') + 1);
     std::ofstream(path("cut.bvh"), std::ios::binary) << text;
-    const Result r = qlift("import " + data_dir + "/cmu_131_03.bvh " + path("cut.bvh").string() + " " + path("o.h5").string());
-    EXPECT_NE(r.status, 0);
+    const Result r = qlift("import --strict " + data_dir + "/cmu_131_03.bvh " + path("cut.bvh").string() + " " + path("o.h5").string());
+    EXPECT_EQ(r.status, 1);
     EXPECT_NE(r.err.find("cut.bvh:"), std::string::npos) << r.err;
     EXPECT_FALSE(fs::exists(path("o.h5")));
     EXPECT_EQ(strays({"cut.bvh"}), std::vector<std::string>{});
+}
+
+TEST_F(Cli, BatchImportOfFoldersSkipsABadFileAndSaysSo) {
+    // captures/a/walk.bvh, captures/b/walk.bvh (same stem, two subjects), captures/b/bad.bvh.
+    fs::create_directories(path("captures/a"));
+    fs::create_directories(path("captures/b"));
+    fs::copy_file(data_dir + "/cmu_131_03.bvh", path("captures/a/walk.bvh"));
+    fs::copy_file(data_dir + "/louise.bvh", path("captures/b/walk.BVH"));
+    std::string text = slurp(data_dir + "/cmu_131_03.bvh");
+    const std::size_t at = text.find("Zrotation");
+    text.replace(at, 9, "Qrotation");
+    std::ofstream(path("captures/b/bad.bvh"), std::ios::binary) << text;
+    std::ofstream(path("captures/notes.txt")) << "not a capture";
+    const Result r = qlift("import " + path("captures").string() + " " + path("all.h5").string());
+    EXPECT_EQ(r.status, 2) << r.err;
+    EXPECT_NE(r.err.find("bad.bvh:"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("unknown channel 'Qrotation'"), std::string::npos) << r.err;
+    EXPECT_NE(r.out.find("imported 2 clips"), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("skipped 1 bad file"), std::string::npos) << r.out;
+    const qlift::io::ArchiveReader a(path("all.h5"));
+    EXPECT_EQ(a.clips(), (std::vector<std::string>{"a_walk", "b_walk"}));
+    EXPECT_EQ(a.info("a_walk").frames, 1102u);
+    EXPECT_EQ(a.info("b_walk").frames, 2998u);
+    // Every file bad: nothing to write, status 1, no archive.
+    const Result none = qlift("import " + path("captures/b/bad.bvh").string() + " " + path("none.h5").string());
+    EXPECT_EQ(none.status, 1);
+    EXPECT_FALSE(fs::exists(path("none.h5")));
+}
+
+TEST_F(Cli, ImportIsTheSameForAnyThreadCount) {
+    const std::string files = data_dir + "/cmu_131_03.bvh " + data_dir + "/louise.bvh ";
+    ASSERT_EQ(qlift("import --threads 1 " + files + path("one.h5").string()).status, 0);
+    ASSERT_EQ(qlift("import --threads 2 " + files + path("two.h5").string()).status, 0);
+    const qlift::io::ArchiveReader one(path("one.h5")), two(path("two.h5"));
+    ASSERT_EQ(one.clips(), two.clips());
+    for (const auto& c : one.clips()) EXPECT_EQ(one.rotations<float>(c).data, two.rotations<float>(c).data) << c;
 }
 
 }  // namespace

@@ -1,0 +1,152 @@
+// qlift info, decompose, reconstruct, denoise: clip by clip, read and written in order on one
+// thread (HDF5 is not thread-safe), transformed in parallel, a few clips in memory at a time.
+
+#include <memory>
+
+#include "cli/commands.hpp"
+#include "cli/pipeline.hpp"
+#include "engine/transform.hpp"
+
+namespace qlift::cli {
+namespace {
+
+// Engine errors carry no file or clip: name them.
+template <class F>
+void in_clip(const fs::path& file, const std::string& clip, F&& f) {
+    try {
+        f();
+    } catch (const TransformError& e) {
+        throw UserError(where(file, clip) + ": " + e.what());
+    }
+}
+
+const char* plural(std::size_t n) { return n == 1 ? "" : "s"; }
+
+}  // namespace
+
+void run_info(const std::string& path, const Selection& sel) {
+    const io::ArchiveReader in(path);
+    const auto clips = selected_clips(in, sel);
+    std::printf("%s: qlift archive, %zu clip%s\n", path.c_str(), clips.size(), plural(clips.size()));
+    std::printf("  %-24s %8s %7s %9s %-9s %s\n", "clip", "frames", "joints", "rate(Hz)", "precision", "decomposition");
+    for (const auto& c : clips) {
+        const io::ClipInfo i = in.info(c);
+        std::string wavelet = "-";
+        if (i.wavelet) wavelet = i.wavelet->scheme + ", " + std::to_string(i.wavelet->levels) + " levels";
+        std::printf("  %-24s %8zu %7zu %9.3f %-9s %s\n", c.c_str(), i.frames, i.joints, i.frame_rate,
+                    std::string(io::precision_name(i.precision)).c_str(), wavelet.c_str());
+    }
+}
+
+void run_decompose(const TransformArgs& a) {
+    const Scheme scheme = scheme_or_throw(a.scheme);
+    const Exec exec = resolve(a.exec);
+    const io::ArchiveReader in(a.in);
+    const auto clips = selected_clips(in, a.sel);
+    io::ArchiveWriter w(a.out, a.force);
+    Progress progress(clips.size(), "clips");
+    run_clips(clips, thread_count(a.exec.threads), [&](const std::string& c) {
+        const io::ClipInfo info = in.info(c);
+        in_clip(a.in, c, [&] { check_levels(info.frames, a.levels); });
+        ClipTask task;
+        with_precision(info.precision, [&]<class T>() {
+            auto rotations = std::make_shared<io::QuatArray<T>>(in.rotations<T>(c));
+            auto wavelet = std::make_shared<io::WaveletArrays<T>>();
+            task.compute = [=, &a] {
+                *wavelet = decompose_clip(*rotations, scheme, a.levels, exec);
+                rotations->data = {};
+            };
+            task.write = [=, &w, &in, &progress, &a] {
+                w.copy_clip(in, c, /*drop_wavelet=*/true);
+                w.write_wavelet(c, *wavelet, info.precision);
+                progress.step(c + ": " + a.scheme + ", " + std::to_string(a.levels) + " levels");
+            };
+        });
+        return task;
+    });
+    progress.finish();
+    w.commit();
+    std::printf("decomposed %zu clip%s (%s, %d levels) into %s\n", clips.size(), plural(clips.size()), a.scheme.c_str(),
+                a.levels, a.out.c_str());
+}
+
+void run_reconstruct(const TransformArgs& a) {
+    const Exec exec = resolve(a.exec);
+    const io::ArchiveReader in(a.in);
+    const auto clips = selected_clips(in, a.sel);
+    io::ArchiveWriter w(a.out, a.force);
+    Progress progress(clips.size(), "clips");
+    run_clips(clips, thread_count(a.exec.threads), [&](const std::string& c) {
+        const io::ClipInfo info = in.info(c);
+        if (!info.wavelet) throw UserError(where(a.in, c) + ": no wavelet group to reconstruct from (make one with qlift decompose)");
+        if (!parse_scheme(info.wavelet->scheme))
+            throw UserError(where(a.in, c) + ", group 'wavelet': unknown scheme '" + info.wavelet->scheme + "' (expected haar or linear)");
+        ClipTask task;
+        with_precision(info.precision, [&]<class T>() {
+            auto wavelet = std::make_shared<io::WaveletArrays<T>>(in.wavelet<T>(c));
+            auto rotations = std::make_shared<io::QuatArray<T>>();
+            task.compute = [=] {
+                *rotations = reconstruct_clip(*wavelet, exec);
+                *wavelet = {};
+            };
+            task.write = [=, &w, &in, &progress] {
+                w.copy_clip(in, c, /*drop_wavelet=*/true);
+                w.overwrite_rotations(c, *rotations);
+                progress.step(c + ": reconstructed");
+            };
+        });
+        return task;
+    });
+    progress.finish();
+    w.commit();
+    std::printf("reconstructed %zu clip%s into %s\n", clips.size(), plural(clips.size()), a.out.c_str());
+}
+
+void run_denoise(const TransformArgs& a) {
+    const Scheme scheme = scheme_or_throw(a.scheme);
+    const Exec exec = resolve(a.exec);
+    const io::ArchiveReader in(a.in);
+    const auto clips = selected_clips(in, a.sel);
+    io::ArchiveWriter w(a.out, a.force);
+    Progress progress(clips.size(), "clips");
+    Change total;
+    std::size_t quaternions = 0;
+    run_clips(clips, thread_count(a.exec.threads), [&](const std::string& c) {
+        const io::ClipInfo info = in.info(c);
+        in_clip(a.in, c, [&] {
+            check_levels(info.frames, a.levels);
+            if (a.zero < 0 || a.zero > a.levels)
+                throw TransformError("--zero " + std::to_string(a.zero) + " must be between 0 and --levels " + std::to_string(a.levels));
+        });
+        ClipTask task;
+        with_precision(info.precision, [&]<class T>() {
+            auto original = std::make_shared<io::QuatArray<T>>(in.rotations<T>(c));
+            auto denoised = std::make_shared<io::QuatArray<T>>();
+            auto change = std::make_shared<Change>();
+            task.compute = [=, &a] {
+                *denoised = denoise_clip(*original, scheme, a.levels, a.zero, exec);
+                *change = rotation_change(*original, *denoised);
+                *original = {};
+            };
+            task.write = [=, &w, &in, &progress, &total, &quaternions] {
+                w.copy_clip(in, c, /*drop_wavelet=*/true);
+                w.overwrite_rotations(c, *denoised);
+                const std::size_t n = info.frames * info.joints;
+                total.mean += change->mean * double(n);
+                total.max = std::max(total.max, change->max);
+                quaternions += n;
+                progress.step(c + ": " + std::to_string(info.frames) + " frames x " + std::to_string(info.joints) +
+                              " joints; rotation change mean " + degrees(change->mean) + ", max " + degrees(change->max));
+            };
+        });
+        return task;
+    });
+    progress.finish();
+    w.commit();
+    std::printf("denoised %zu clip%s (%s, %d levels, finest %d zeroed; rotation change mean %s, max %s) into %s\n",
+                clips.size(), plural(clips.size()), a.scheme.c_str(), a.levels, a.zero,
+                degrees(quaternions ? total.mean / double(quaternions) : 0).c_str(), degrees(total.max).c_str(),
+                a.out.c_str());
+}
+
+}  // namespace qlift::cli

@@ -1,0 +1,36 @@
+#pragma once
+// The qlift commands; cli/main.cpp maps the command line onto these.
+
+#include <string>
+#include <vector>
+
+#include "cli/common.hpp"
+
+namespace qlift::cli {
+
+struct ImportArgs {
+    std::vector<std::string> paths;  ///< BVH files and folders, then the output archive
+    std::string precision = "float";
+    bool force = false;
+    bool strict = false;             ///< one bad file fails the whole import
+    ExecOptions exec;
+};
+/// Returns the exit status: 0, or 2 when files were skipped (the archive holds the rest).
+int run_import(const ImportArgs& a);
+
+void run_info(const std::string& path, const Selection& sel);
+
+struct TransformArgs {
+    std::string in, out;
+    std::string scheme = "linear";
+    int levels = 0;
+    int zero = 0;
+    bool force = false;
+    Selection sel;
+    ExecOptions exec;
+};
+void run_decompose(const TransformArgs& a);
+void run_reconstruct(const TransformArgs& a);
+void run_denoise(const TransformArgs& a);
+
+}  // namespace qlift::cli

@@ -1,0 +1,133 @@
+#include "cli/common.hpp"
+
+#include <unistd.h>
+
+#include <memory>
+#include <set>
+
+#include <tbb/info.h>
+#include <tbb/parallel_pipeline.h>
+#include <tbb/task_arena.h>
+
+namespace qlift::cli {
+
+std::string where(const fs::path& file, const std::string& clip) {
+    return file.string() + ": clip '" + clip + "'";
+}
+
+std::vector<std::string> selected_clips(const io::ArchiveReader& in, const Selection& sel) {
+    const std::vector<std::string> all = in.clips();
+    if (sel.clips.empty()) {
+        if (all.empty()) throw UserError(in.path().string() + ": the archive holds no clips");
+        return all;
+    }
+    const std::set<std::string> have(all.begin(), all.end());
+    for (const auto& c : sel.clips)
+        if (!have.count(c)) {
+            std::string names;
+            for (const auto& a : all) {
+                if (!names.empty()) names += ", ";
+                names += a;
+            }
+            throw UserError(in.path().string() + ": no clip '" + c + "' (clips: " + (names.empty() ? "none" : names) + ")");
+        }
+    return sel.clips;
+}
+
+Exec resolve(const ExecOptions& o) {
+    Exec e;
+    e.threads = o.threads;
+    if (o.arch.empty()) {
+        try {
+            e.arch = default_arch();
+        } catch (const std::invalid_argument& err) {
+            throw UserError(err.what());
+        }
+        return e;
+    }
+    e.arch = parse_arch(o.arch);
+    if (!e.arch) throw UserError("unknown --arch '" + o.arch + "' (expected scalar, sse4.2, avx2 or avx512)");
+    if (!arch_supported(*e.arch))
+        throw UserError("--arch " + o.arch + ": this CPU does not support it (best: " + std::string(arch_name(best_arch())) + ")");
+    return e;
+}
+
+int thread_count(int requested) {
+    return requested > 0 ? requested : tbb::info::default_concurrency();
+}
+
+Scheme scheme_or_throw(const std::string& name) {
+    if (auto s = parse_scheme(name)) return *s;
+    throw UserError("unknown scheme '" + name + "' (expected haar or linear)");
+}
+
+std::string degrees(double radians) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.4g deg", radians * 180 / 3.14159265358979323846);
+    return buf;
+}
+
+Progress::Progress(std::size_t total, std::string unit)
+    : total_(total), unit_(std::move(unit)), tty_(::isatty(STDERR_FILENO) == 1) {}
+
+void Progress::draw() {
+    constexpr int width = 30;
+    const int filled = total_ ? int(width * done_ / total_) : width;
+    std::fprintf(stderr, "\r[%-*s] %zu/%zu %s", width, std::string(std::size_t(filled), '#').c_str(), done_, total_,
+                 unit_.c_str());
+    std::fflush(stderr);
+    drawn_ = true;
+}
+
+void Progress::step(const std::string& line) {
+    ++done_;
+    if (tty_) draw();
+    else if (total_ <= 20) std::fprintf(stderr, "[%zu/%zu] %s\n", done_, total_, line.c_str());
+}
+
+void Progress::note(const std::string& line) {
+    if (drawn_) std::fprintf(stderr, "\r\033[K");
+    std::fprintf(stderr, "%s\n", line.c_str());
+    if (drawn_) draw();
+}
+
+void Progress::finish() {
+    if (drawn_) std::fprintf(stderr, "\r\033[K");
+    drawn_ = false;
+}
+
+void run_clips(const std::vector<std::string>& clips, int threads,
+               const std::function<ClipTask(const std::string& clip)>& read) {
+    if (threads <= 1) {
+        for (const auto& c : clips) {
+            ClipTask t = read(c);
+            t.compute();
+            t.write();
+        }
+        return;
+    }
+    // Tokens are shared_ptrs so that a task in flight when another throws is still freed.
+    using Token = std::shared_ptr<ClipTask>;
+    std::size_t next = 0;
+    tbb::task_arena arena(threads);
+    arena.execute([&] {
+        tbb::parallel_pipeline(
+            std::size_t(threads) + 1,
+            tbb::make_filter<void, Token>(tbb::filter_mode::serial_in_order,
+                                          [&](tbb::flow_control& fc) -> Token {
+                                              if (next == clips.size()) {
+                                                  fc.stop();
+                                                  return nullptr;
+                                              }
+                                              return std::make_shared<ClipTask>(read(clips[next++]));
+                                          }) &
+                tbb::make_filter<Token, Token>(tbb::filter_mode::parallel,
+                                               [](Token t) {
+                                                   t->compute();
+                                                   return t;
+                                               }) &
+                tbb::make_filter<Token, void>(tbb::filter_mode::serial_in_order, [](Token t) { t->write(); }));
+    });
+}
+
+}  // namespace qlift::cli

@@ -1,0 +1,162 @@
+// qlift import: BVH files and folders into one archive, parsed in parallel, written in order.
+
+#include <algorithm>
+#include <cctype>
+#include <map>
+#include <optional>
+
+#include "cli/commands.hpp"
+#include "io/bvh.hpp"
+
+namespace qlift::cli {
+namespace {
+
+struct Source {
+    fs::path path;
+    std::string clip;
+};
+
+bool has_bvh_extension(const fs::path& p) {
+    std::string ext = p.extension().string();
+    std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return char(std::tolower(c)); });
+    return ext == ".bvh";
+}
+
+// Files name their clip by stem; files found in a folder by their path below it, with '/'
+// turned into '_' (a clip name is one HDF5 link name), so that walk.bvh in two subject
+// folders stays two clips.
+std::vector<Source> collect(const std::vector<fs::path>& inputs) {
+    std::vector<Source> found;
+    for (const auto& in : inputs) {
+        std::error_code ec;
+        const auto status = fs::status(in, ec);
+        if (ec || !fs::exists(status)) throw UserError(in.string() + ": no such file or folder");
+        if (!fs::is_directory(status)) {
+            found.push_back({in, in.stem().string()});
+            continue;
+        }
+        std::vector<fs::path> files;
+        for (auto it = fs::recursive_directory_iterator(in, fs::directory_options::skip_permission_denied, ec);
+             !ec && it != fs::recursive_directory_iterator(); it.increment(ec))
+            if (it->is_regular_file() && has_bvh_extension(it->path())) files.push_back(it->path());
+        if (ec) throw UserError(in.string() + ": cannot list the folder (" + ec.message() + ")");
+        std::sort(files.begin(), files.end());
+        for (const auto& f : files) {
+            std::string name = fs::relative(f, in).replace_extension().generic_string();
+            std::replace(name.begin(), name.end(), '/', '_');
+            found.push_back({f, name});
+        }
+    }
+    std::map<std::string, fs::path> seen;
+    for (const auto& s : found)
+        if (auto [it, fresh] = seen.emplace(s.clip, s.path); !fresh)
+            throw UserError(s.path.string() + ": clip name '" + s.clip + "' is taken by " + it->second.string() +
+                            " (clips are named after the file stem, or the path below a folder)");
+    return found;
+}
+
+struct Parsed {
+    io::BvhMotion motion;
+    std::vector<double> rotations, translations;
+    std::optional<std::string> error;  // why the file is skipped
+};
+
+void write_clip(io::ArchiveWriter& w, const std::string& name, const Parsed& p, io::Precision precision) {
+    const io::BvhMotion& m = p.motion;
+    const std::size_t joints = m.joints.size();
+    w.create_clip(name, 1.0 / m.frame_time);
+    w.write_rotations(name, io::QuatArray<double>{m.frames, joints, p.rotations}, precision);
+    std::vector<std::string> joint_names, channels;
+    std::vector<std::int32_t> parents, end_site_joints;
+    std::vector<double> offsets, end_site_offsets;
+    for (std::size_t j = 0; j < joints; ++j) {
+        const io::BvhJoint& b = m.joints[j];
+        joint_names.push_back(b.name);
+        parents.push_back(b.parent);
+        offsets.insert(offsets.end(), b.offset.begin(), b.offset.end());
+        std::string list;
+        for (auto c : b.channels) {
+            if (!list.empty()) list += ' ';
+            list += io::channel_name(c);
+        }
+        channels.push_back(list);
+        if (b.end_site) {
+            end_site_joints.push_back(std::int32_t(j));
+            end_site_offsets.insert(end_site_offsets.end(), b.end_site->begin(), b.end_site->end());
+        }
+    }
+    w.write_strings(name, "joint_names", joint_names);
+    w.write_dataset(name, "parents", parents.data(), {joints});
+    w.write_dataset(name, "offsets", offsets.data(), {joints, 3});
+    w.write_dataset(name, "translations", p.translations.data(), {m.frames, joints, 3});
+    w.write_strings(name, "channels", channels);
+    w.write_dataset(name, "end_site_joints", end_site_joints.data(), {end_site_joints.size()});
+    w.write_dataset(name, "end_site_offsets", end_site_offsets.data(), {end_site_joints.size(), 3});
+}
+
+}  // namespace
+
+int run_import(const ImportArgs& a) {
+    if (a.paths.size() < 2)
+        throw UserError("import needs BVH files or folders, then the output archive: qlift import A.bvh [DIR ...] OUT.h5");
+    if (a.precision != "float" && a.precision != "double")
+        throw UserError("unknown precision '" + a.precision + "' (expected float or double)");
+    const io::Precision precision = a.precision == "float" ? io::Precision::f32 : io::Precision::f64;
+    const fs::path out = a.paths.back();
+    const std::vector<Source> sources = collect({a.paths.begin(), a.paths.end() - 1});
+    if (sources.empty()) throw UserError("no .bvh files found in the given folders");
+
+    io::ArchiveWriter w(out, a.force);
+    Progress progress(sources.size(), "files");
+    std::map<std::string, const Source*> by_clip;
+    for (const auto& s : sources) by_clip[s.clip] = &s;
+    std::vector<std::string> clips;
+    for (const auto& s : sources) clips.push_back(s.clip);
+
+    std::size_t imported = 0, skipped = 0, frames = 0, max_joints = 0;
+    run_clips(clips, thread_count(a.exec.threads), [&](const std::string& clip) {
+        const Source& src = *by_clip.at(clip);
+        auto parsed = std::make_shared<Parsed>();
+        return ClipTask{
+            [parsed, &src] {
+                try {
+                    parsed->motion = io::read_bvh(src.path);
+                    if (parsed->motion.frames == 0) throw io::BvhError(src.path.string(), 0, "the file has no frames");
+                    if (parsed->motion.joints.empty()) throw io::BvhError(src.path.string(), 0, "the file has no joints");
+                    parsed->rotations = io::bvh_rotations(parsed->motion);
+                    parsed->translations = io::bvh_translations(parsed->motion);
+                } catch (const io::BvhError& e) {
+                    parsed->error = e.what();
+                }
+            },
+            [&, parsed, clip] {
+                if (parsed->error) {
+                    if (a.strict) throw UserError(*parsed->error + " (--strict: nothing imported)");
+                    ++skipped;
+                    progress.note("qlift: skipped " + *parsed->error);
+                    progress.step(clip + ": skipped");
+                    return;
+                }
+                write_clip(w, clip, *parsed, precision);
+                const io::BvhMotion& m = parsed->motion;
+                ++imported;
+                frames += m.frames;
+                max_joints = std::max(max_joints, m.joints.size());
+                progress.step(clip + ": " + std::to_string(m.frames) + " frames, " + std::to_string(m.joints.size()) +
+                              " joints, " + std::to_string(1.0 / m.frame_time) + " Hz");
+                parsed->motion = {};  // free it now: memory stays bounded to the clips in flight
+                parsed->rotations = {};
+                parsed->translations = {};
+            }};
+    });
+    progress.finish();
+    if (imported == 0) throw UserError("none of the " + std::to_string(sources.size()) + " files could be imported");
+    w.commit();
+    std::printf("imported %zu clip%s (%zu frames, up to %zu joints) into %s", imported, imported == 1 ? "" : "s", frames,
+                max_joints, out.string().c_str());
+    if (skipped) std::printf("; skipped %zu bad file%s (listed above)", skipped, skipped == 1 ? "" : "s");
+    std::printf("\n");
+    return skipped ? 2 : 0;
+}
+
+}  // namespace qlift::cli
