@@ -42,7 +42,7 @@ std::vector<Source> collect(const std::vector<fs::path>& inputs) {
         if (ec) throw UserError(in.string() + ": cannot list the folder (" + ec.message() + ")");
         std::sort(files.begin(), files.end());
         for (const auto& f : files) {
-            std::string name = fs::relative(f, in).replace_extension().generic_string();
+            std::string name = f.lexically_relative(in).replace_extension().generic_string();  // not fs::relative: it resolves links
             std::replace(name.begin(), name.end(), '/', '_');
             found.push_back({f, name});
         }

@@ -17,6 +17,7 @@
 #include "io/archive.hpp"
 
 #include "io/hdf5_handle.hpp"
+#include "io/interrupt.hpp"
 
 #include <fcntl.h>
 #include <unistd.h>
@@ -843,6 +844,149 @@ template QuatArray<double> ArchiveReader::rotations<double>(const std::string&) 
 template WaveletArrays<float> ArchiveReader::wavelet<float>(const std::string&) const;
 template WaveletArrays<double> ArchiveReader::wavelet<double>(const std::string&) const;
 
+// ---- generic dataset access (BVH export) --------------------------------------------------
+
+namespace {
+/// The dataset `name` of a clip group, with its dimensions; "missing" if there is none.
+struct OpenedDataset {
+    Handle ds;
+    Handle type;
+    H5T_class_t cls = H5T_NO_CLASS;
+    std::vector<hsize_t> dims;
+    std::size_t count = 0;
+};
+
+OpenedDataset open_clip_dataset(hid_t clip_group, const std::string& name, const Where& w) {
+    check_link_name(name, w, "dataset");
+    if (!link_exists(clip_group, name, w)) fail(w, "missing");
+    OpenedDataset d;
+    d.ds = open_dataset(clip_group, name, w);
+    d.type = check_id(H5Dget_type(d.ds.get()), w, "H5Dget_type");
+    d.cls = H5Tget_class(d.type.get());
+    if (d.cls == H5T_NO_CLASS) fail_h5(w, "H5Tget_class");
+    Handle space = check_id(H5Dget_space(d.ds.get()), w, "H5Dget_space");
+    const auto dims = extent(space.get(), w);
+    if (!dims) fail(w, "expected values, found " + extent_str(dims));
+    d.dims = *dims;
+    d.count = element_count(d.dims, w);
+    return d;
+}
+
+template <class T>
+constexpr const char* type_word() {
+    if constexpr (std::is_same_v<T, float>) return "float32";
+    else if constexpr (std::is_same_v<T, double>) return "float64";
+    else if constexpr (std::is_same_v<T, std::int32_t>) return "int32";
+    else return "int64";
+}
+}  // namespace
+
+bool ArchiveReader::has_dataset(const std::string& clip, const std::string& name) const {
+    SilenceErrors quiet;
+    const Impl& r = reader_impl(impl_);
+    Handle g = r.open_clip(clip);
+    const Where w = r.where(clip).in(name);
+    check_link_name(name, w, "dataset");
+    return link_exists(g.get(), name, w);
+}
+
+template <class T>
+std::vector<T> ArchiveReader::read_dataset(const std::string& clip, const std::string& name,
+                                           std::vector<std::size_t>* shape) const {
+    SilenceErrors quiet;
+    const Impl& r = reader_impl(impl_);
+    Handle g = r.open_clip(clip);
+    const Where w = r.where(clip).in(name);
+    OpenedDataset d = open_clip_dataset(g.get(), name, w);
+    std::vector<T> out(d.count);
+    if constexpr (std::is_floating_point_v<T>) {
+        if (d.cls != H5T_FLOAT && d.cls != H5T_INTEGER)
+            fail(w, std::string("expected numbers (to read as ") + type_word<T>() + "), found " + type_str(d.type.get()));
+        if (d.count > 0)
+            check(H5Dread(d.ds.get(), native_type<T>(), H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data()), w, "H5Dread");
+    } else {
+        if (d.cls != H5T_INTEGER)
+            fail(w, std::string("expected integers (to read as ") + type_word<T>() + "), found " + type_str(d.type.get()));
+        // Read wide, then range-check: HDF5's own conversion would clamp out-of-range values
+        // silently. Unsigned 64-bit data is read as such so that large values are not clamped.
+        const bool wide_unsigned = H5Tget_sign(d.type.get()) == H5T_SGN_NONE && H5Tget_size(d.type.get()) >= 8;
+        if (wide_unsigned) {
+            std::vector<std::uint64_t> buf(d.count);
+            if (d.count > 0)
+                check(H5Dread(d.ds.get(), H5T_NATIVE_UINT64, H5S_ALL, H5S_ALL, H5P_DEFAULT, buf.data()), w, "H5Dread");
+            for (std::size_t i = 0; i < d.count; ++i) {
+                if (buf[i] > static_cast<std::uint64_t>(std::numeric_limits<T>::max()))
+                    fail(w, "value " + num(buf[i]) + " at index " + num(i) + " is out of the range of " + type_word<T>());
+                out[i] = static_cast<T>(buf[i]);
+            }
+        } else {
+            std::vector<std::int64_t> buf(d.count);
+            if (d.count > 0)
+                check(H5Dread(d.ds.get(), H5T_NATIVE_INT64, H5S_ALL, H5S_ALL, H5P_DEFAULT, buf.data()), w, "H5Dread");
+            for (std::size_t i = 0; i < d.count; ++i) {
+                if (buf[i] < std::numeric_limits<T>::min() || buf[i] > std::numeric_limits<T>::max())
+                    fail(w, "value " + num(buf[i]) + " at index " + num(i) + " is out of the range of " + type_word<T>());
+                out[i] = static_cast<T>(buf[i]);
+            }
+        }
+    }
+    if (shape != nullptr) shape->assign(d.dims.begin(), d.dims.end());
+    return out;
+}
+
+std::vector<std::string> ArchiveReader::read_strings(const std::string& clip, const std::string& name) const {
+    SilenceErrors quiet;
+    const Impl& r = reader_impl(impl_);
+    Handle g = r.open_clip(clip);
+    const Where w = r.where(clip).in(name);
+    OpenedDataset d = open_clip_dataset(g.get(), name, w);
+    if (d.cls != H5T_STRING) fail(w, "expected strings, found " + type_str(d.type.get()));
+    if (d.dims.size() != 1) fail(w, "expected a 1-D dataset of strings, found shape " + shape_str(d.dims));
+    std::vector<std::string> out;
+    out.reserve(d.count);
+    if (d.count == 0) return out;
+    const htri_t is_var = H5Tis_variable_str(d.type.get());
+    if (is_var < 0) fail_h5(w, "H5Tis_variable_str");
+    if (is_var > 0) {
+        Handle mem = check_id(H5Tcopy(H5T_C_S1), w, "H5Tcopy");
+        check(H5Tset_size(mem.get(), H5T_VARIABLE), w, "H5Tset_size");
+        check(H5Tset_cset(mem.get(), H5Tget_cset(d.type.get())), w, "H5Tset_cset");
+        std::vector<char*> ptrs(d.count, nullptr);
+        check(H5Dread(d.ds.get(), mem.get(), H5S_ALL, H5S_ALL, H5P_DEFAULT, ptrs.data()), w, "H5Dread");
+        Handle space = check_id(H5Dget_space(d.ds.get()), w, "H5Dget_space");
+        try {
+            for (const char* p : ptrs) out.emplace_back(p != nullptr ? p : "");
+        } catch (...) {
+            reclaim(mem.get(), space.get(), ptrs.data());
+            throw;
+        }
+        reclaim(mem.get(), space.get(), ptrs.data());
+        return out;
+    }
+    const std::size_t size = H5Tget_size(d.type.get());
+    if (size == 0) fail_h5(w, "H5Tget_size");
+    std::string buf(checked_mul(d.count, size, w), '\0');
+    check(H5Dread(d.ds.get(), d.type.get(), H5S_ALL, H5S_ALL, H5P_DEFAULT, buf.data()), w, "H5Dread");
+    const bool space_pad = H5Tget_strpad(d.type.get()) == H5T_STR_SPACEPAD;
+    for (std::size_t i = 0; i < d.count; ++i) {
+        std::string s = buf.substr(i * size, size);
+        if (const auto nul = s.find('\0'); nul != std::string::npos) s.resize(nul);
+        if (space_pad)
+            while (!s.empty() && s.back() == ' ') s.pop_back();
+        out.push_back(std::move(s));
+    }
+    return out;
+}
+
+template std::vector<float> ArchiveReader::read_dataset<float>(const std::string&, const std::string&,
+                                                               std::vector<std::size_t>*) const;
+template std::vector<double> ArchiveReader::read_dataset<double>(const std::string&, const std::string&,
+                                                                 std::vector<std::size_t>*) const;
+template std::vector<std::int32_t> ArchiveReader::read_dataset<std::int32_t>(const std::string&, const std::string&,
+                                                                             std::vector<std::size_t>*) const;
+template std::vector<std::int64_t> ArchiveReader::read_dataset<std::int64_t>(const std::string&, const std::string&,
+                                                                             std::vector<std::size_t>*) const;
+
 // ==== ArchiveWriter ========================================================================
 
 struct ArchiveWriter::Impl {
@@ -860,6 +1004,7 @@ struct ArchiveWriter::Impl {
         if (!committed && !tmp.empty()) {
             std::error_code ec;
             fs::remove(tmp, ec);
+            unregister_temporary(tmp);
         }
     }
 
@@ -915,6 +1060,7 @@ ArchiveWriter::ArchiveWriter(const std::filesystem::path& dest, bool overwrite) 
         if (id >= 0) {
             m.fid = Handle(id);
             m.tmp = tmp;
+            register_temporary(tmp);
         } else if (attempt >= 8 || !fs::exists(tmp, ec)) {
             fail(w, with_detail("cannot create the temporary file '" + tmp.string() + "' (is the folder writable?)"));
         }
@@ -1170,6 +1316,7 @@ void ArchiveWriter::commit() {
     fs::rename(m.tmp, m.dest, ec);
     if (ec) fail(w, "cannot rename the temporary file '" + m.tmp.string() + "' onto it (" + ec.message() + ")");
     m.committed = true;
+    unregister_temporary(m.tmp);
 
     // Persist the rename itself (best effort).
     const fs::path dir = m.dest.has_parent_path() ? m.dest.parent_path() : fs::path(".");

@@ -2,8 +2,15 @@
 // giving a non-zero exit, one clear line, and no output file. Fixtures with broken contents
 // are written with raw HDF5 calls, independently of io/archive.cpp.
 
+#include <fcntl.h>
 #include <hdf5.h>
+#include <signal.h>
+#include <spawn.h>
 #include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <thread>
 
 #include <cmath>
 #include <cstdio>
@@ -333,6 +340,37 @@ TEST_F(Cli, ImportIsTheSameForAnyThreadCount) {
     const qlift::io::ArchiveReader one(path("one.h5")), two(path("two.h5"));
     ASSERT_EQ(one.clips(), two.clips());
     for (const auto& c : one.clips()) EXPECT_EQ(one.rotations<float>(c).data, two.rotations<float>(c).data) << c;
+}
+
+TEST_F(Cli, InterruptedRunLeavesTheDestinationAsItWasAndNoTemporary) {
+    // A folder of 400 captures (links to one file) keeps the import busy for a few seconds.
+    fs::create_directories(path("many"));
+    for (int i = 0; i < 400; ++i) fs::create_symlink(data_dir + "/cmu_131_03.bvh", path("many/take" + std::to_string(i) + ".bvh"));
+    for (int sig : {SIGINT, SIGTERM}) {
+        std::ofstream(path("dest.h5")) << "precious";
+        const std::string cli = QLIFT_CLI_PATH, many = path("many").string(), dest = path("dest.h5").string();
+        const char* argv[] = {cli.c_str(), "import", many.c_str(), dest.c_str(), "--force", nullptr};
+        posix_spawn_file_actions_t quiet;
+        posix_spawn_file_actions_init(&quiet);
+        posix_spawn_file_actions_addopen(&quiet, 2, "/dev/null", O_WRONLY, 0);
+        pid_t pid = 0;
+        ASSERT_EQ(posix_spawn(&pid, argv[0], &quiet, nullptr, const_cast<char* const*>(argv), environ), 0);
+        posix_spawn_file_actions_destroy(&quiet);
+        // Wait until the temporary exists and has grown: the process is mid-write.
+        bool writing = false;
+        for (int i = 0; i < 2000 && !writing; ++i) {
+            for (const auto& e : fs::directory_iterator(dir_))
+                if (e.path().filename().string().rfind(".dest.h5.tmp-", 0) == 0 && fs::file_size(e.path()) > 1000000) writing = true;
+            if (!writing) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+        }
+        ASSERT_TRUE(writing) << "the import never started writing";
+        ASSERT_EQ(::kill(pid, sig), 0);
+        int status = 0;
+        ASSERT_EQ(::waitpid(pid, &status, 0), pid);
+        EXPECT_TRUE(WIFSIGNALED(status) && WTERMSIG(status) == sig) << "status " << status;
+        EXPECT_EQ(slurp(path("dest.h5")), "precious");
+        EXPECT_EQ(strays({"dest.h5", "many"}), std::vector<std::string>{}) << "signal " << sig;
+    }
 }
 
 }  // namespace
