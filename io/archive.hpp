@@ -95,6 +95,20 @@ public:
     template <class T>
     WaveletArrays<T> wavelet(const std::string& clip) const;
 
+    // ---- generic access to the other datasets of a clip (used by BVH export) ----
+    /// True if /clips/<clip>/<name> exists (a link of any kind). Throws if the clip does not.
+    bool has_dataset(const std::string& clip, const std::string& name) const;
+    /// Reads the numeric dataset /clips/<clip>/<name>, converted to T (float, double,
+    /// std::int32_t, std::int64_t), in row-major order; `shape`, if given, receives its
+    /// dimensions ({} for a scalar). Floating T accepts integer or float data; integer T
+    /// accepts integer data only and throws if a value is out of T's range. No finiteness
+    /// check: the caller knows what the values mean.
+    template <class T>
+    std::vector<T> read_dataset(const std::string& clip, const std::string& name,
+                                std::vector<std::size_t>* shape = nullptr) const;
+    /// Reads a 1-D dataset of strings (variable- or fixed-length) from /clips/<clip>/<name>.
+    std::vector<std::string> read_strings(const std::string& clip, const std::string& name) const;
+
     struct Impl;
     const Impl& impl() const noexcept { return *impl_; }
 private:
