@@ -22,6 +22,10 @@ void in_clip(const fs::path& file, const std::string& clip, F&& f) {
 
 const char* plural(std::size_t n) { return n == 1 ? "" : "s"; }
 
+std::string renormalized(std::size_t off_unit) {
+    return off_unit ? "; " + std::to_string(off_unit) + " off-unit quaternions renormalized" : std::string();
+}
+
 }  // namespace
 
 void run_info(const std::string& path, const Selection& sel) {
@@ -45,12 +49,13 @@ void run_decompose(const TransformArgs& a) {
     const auto clips = selected_clips(in, a.sel);
     io::ArchiveWriter w(a.out, a.force);
     Progress progress(clips.size(), "clips");
+    std::size_t off_unit = 0;
     run_clips(clips, thread_count(a.exec.threads), [&](const std::string& c) {
         const io::ClipInfo info = in.info(c);
         in_clip(a.in, c, [&] { check_levels(info.frames, a.levels); });
         ClipTask task;
         with_precision(info.precision, [&]<class T>() {
-            auto rotations = std::make_shared<io::QuatArray<T>>(in.rotations<T>(c));
+            auto rotations = std::make_shared<io::QuatArray<T>>(in.rotations<T>(c, a.renormalize ? &off_unit : nullptr));
             auto wavelet = std::make_shared<io::WaveletArrays<T>>();
             task.compute = [=, &a] {
                 *wavelet = decompose_clip(*rotations, scheme, a.levels, exec);
@@ -66,8 +71,8 @@ void run_decompose(const TransformArgs& a) {
     });
     progress.finish();
     w.commit();
-    std::printf("decomposed %zu clip%s (%s, %d levels) into %s\n", clips.size(), plural(clips.size()), a.scheme.c_str(),
-                a.levels, a.out.c_str());
+    std::printf("decomposed %zu clip%s (%s, %d levels%s) into %s\n", clips.size(), plural(clips.size()), a.scheme.c_str(),
+                a.levels, renormalized(off_unit).c_str(), a.out.c_str());
 }
 
 void run_reconstruct(const TransformArgs& a) {
@@ -110,7 +115,7 @@ void run_denoise(const TransformArgs& a) {
     io::ArchiveWriter w(a.out, a.force);
     Progress progress(clips.size(), "clips");
     Change total;
-    std::size_t quaternions = 0;
+    std::size_t quaternions = 0, off_unit = 0;
     run_clips(clips, thread_count(a.exec.threads), [&](const std::string& c) {
         const io::ClipInfo info = in.info(c);
         in_clip(a.in, c, [&] {
@@ -120,7 +125,7 @@ void run_denoise(const TransformArgs& a) {
         });
         ClipTask task;
         with_precision(info.precision, [&]<class T>() {
-            auto original = std::make_shared<io::QuatArray<T>>(in.rotations<T>(c));
+            auto original = std::make_shared<io::QuatArray<T>>(in.rotations<T>(c, a.renormalize ? &off_unit : nullptr));
             auto denoised = std::make_shared<io::QuatArray<T>>();
             auto change = std::make_shared<Change>();
             task.compute = [=, &a] {
@@ -143,8 +148,8 @@ void run_denoise(const TransformArgs& a) {
     });
     progress.finish();
     w.commit();
-    std::printf("denoised %zu clip%s (%s, %d levels, finest %d zeroed; rotation change mean %s, max %s) into %s\n",
-                clips.size(), plural(clips.size()), a.scheme.c_str(), a.levels, a.zero,
+    std::printf("denoised %zu clip%s (%s, %d levels, finest %d zeroed%s; rotation change mean %s, max %s) into %s\n",
+                clips.size(), plural(clips.size()), a.scheme.c_str(), a.levels, a.zero, renormalized(off_unit).c_str(),
                 degrees(quaternions ? total.mean / double(quaternions) : 0).c_str(), degrees(total.max).c_str(),
                 a.out.c_str());
 }

@@ -26,6 +26,7 @@ struct TransformArgs {
     int levels = 0;
     int zero = 0;
     bool force = false;
+    bool renormalize = false;  ///< accept rotations off unit norm beyond the tolerance
     Selection sel;
     ExecOptions exec;
 };

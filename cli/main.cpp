@@ -64,6 +64,8 @@ int main(int argc, char** argv) {
         cmd->add_option("in", args->in, "Input archive")->required();
         cmd->add_option("out", args->out, "Output archive")->required();
         if (cmd != rec_cmd) {
+            cmd->add_flag("--renormalize", args->renormalize,
+                          "Accept rotations whose norm is off 1 by more than 0.001 (they are renormalized and counted)");
             cmd->add_option("--scheme", args->scheme, "Lifting scheme: haar (paper V.B) or linear (V.C)")->capture_default_str();
             cmd->add_option("--levels", args->levels, "Decomposition levels L; each needs at least 2 samples")
                 ->required()

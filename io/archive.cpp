@@ -790,7 +790,7 @@ ClipInfo ArchiveReader::info(const std::string& clip) const {
 }
 
 template <class T>
-QuatArray<T> ArchiveReader::rotations(const std::string& clip) const {
+QuatArray<T> ArchiveReader::rotations(const std::string& clip, std::size_t* off_unit) const {
     SilenceErrors quiet;
     const Impl& r = reader_impl(impl_);
     Handle g = r.open_clip(clip);
@@ -807,9 +807,14 @@ QuatArray<T> ArchiveReader::rotations(const std::string& clip) const {
             const double n2 = double(p[0]) * double(p[0]) + double(p[1]) * double(p[1]) +
                               double(p[2]) * double(p[2]) + double(p[3]) * double(p[3]);
             const double norm = std::sqrt(n2);
-            if (!(std::abs(norm - 1.0) <= unit_tolerance))
-                fail(w, "quaternion at frame " + num(f) + ", joint " + num(j) + " has norm " + num(norm) +
-                            " (expected 1 within " + num(unit_tolerance) + ")");
+            if (std::abs(norm - 1.0) <= unit_tolerance) continue;
+            if (off_unit && norm >= 1e-6) {
+                ++*off_unit;
+                continue;
+            }
+            fail(w, "quaternion at frame " + num(f) + ", joint " + num(j) + " has norm " + num(norm) +
+                        (off_unit ? " (too small to renormalize)"
+                                  : " (expected 1 within " + num(unit_tolerance) + "; --renormalize accepts it)"));
         }
     }
     return q;
@@ -839,8 +844,8 @@ WaveletArrays<T> ArchiveReader::wavelet(const std::string& clip) const {
     return out;
 }
 
-template QuatArray<float> ArchiveReader::rotations<float>(const std::string&) const;
-template QuatArray<double> ArchiveReader::rotations<double>(const std::string&) const;
+template QuatArray<float> ArchiveReader::rotations<float>(const std::string&, std::size_t*) const;
+template QuatArray<double> ArchiveReader::rotations<double>(const std::string&, std::size_t*) const;
 template WaveletArrays<float> ArchiveReader::wavelet<float>(const std::string&) const;
 template WaveletArrays<double> ArchiveReader::wavelet<double>(const std::string&) const;
 

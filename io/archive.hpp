@@ -87,9 +87,11 @@ public:
     /// and dataset shapes.
     ClipInfo info(const std::string& clip) const;
     /// Reads rotations converted to T; throws if any value is non-finite or any quaternion's
-    /// norm is off 1 by more than unit_tolerance (naming frame and joint).
+    /// norm is off 1 by more than unit_tolerance (naming frame and joint). Given `off_unit`,
+    /// such quaternions are accepted instead (the caller renormalizes them) and counted into
+    /// *off_unit; a quaternion of norm below 1e-6 is still refused (it has no direction).
     template <class T>
-    QuatArray<T> rotations(const std::string& clip) const;
+    QuatArray<T> rotations(const std::string& clip, std::size_t* off_unit = nullptr) const;
     /// Reads the wavelet group converted to T (finite values required, no unit check:
     /// coefficients of a valid decomposition are unit up to rounding, but edits may not be).
     template <class T>

@@ -266,6 +266,15 @@ TEST_F(Cli, NonFiniteOrNonUnitQuaternions) {
     raw_archive(path("big.h5"), {8, 1, 4}, H5T_IEEE_F32LE, v);
     expect_refused("decompose " + path("big.h5").string() + " " + path("o.h5").string() + " --levels 2", path("o.h5"),
                    {"big.h5", "clip 'c'", "rotations", "frame 3", "norm"});
+    // --renormalize accepts it, counts it, and the output is unit.
+    const Result r = qlift("denoise " + path("big.h5").string() + " " + path("o.h5").string() + " --levels 2 --zero 1 --renormalize");
+    ASSERT_EQ(r.status, 0) << r.err;
+    EXPECT_NE(r.out.find("1 off-unit quaternions renormalized"), std::string::npos) << r.out;
+    const auto q = qlift::io::ArchiveReader(path("o.h5")).rotations<float>("c");
+    for (std::size_t i = 0; i < q.data.size(); i += 4)
+        EXPECT_NEAR(std::sqrt(q.data[i] * q.data[i] + q.data[i + 1] * q.data[i + 1] + q.data[i + 2] * q.data[i + 2] +
+                              q.data[i + 3] * q.data[i + 3]),
+                    1.0, 1e-6);
 }
 
 TEST_F(Cli, TooManyLevelsUnknownSchemeUnknownClip) {
