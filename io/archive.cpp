@@ -539,7 +539,15 @@ QuatArray<T> read_quats(const QuatDataset& q, const Where& w) {
     QuatArray<T> out;
     out.frames = q.rows;
     out.joints = q.joints;
-    out.data.resize(checked_mul(checked_mul(q.rows, q.joints, w), 4, w));
+    const std::size_t count = checked_mul(checked_mul(q.rows, q.joints, w), 4, w);
+    // A header may declare any size (chunked storage need not back it): refuse what this
+    // machine could never hold instead of dying in the allocator.
+    const double bytes = double(count) * sizeof(T);
+    const double memory = double(::sysconf(_SC_PHYS_PAGES)) * double(::sysconf(_SC_PAGE_SIZE));
+    if (memory > 0 && bytes > memory)
+        fail(w, "[" + num(q.rows) + ", " + num(q.joints) + ", 4] needs " + num(bytes / double(1ull << 30)) +
+                    " GiB, more than this machine's " + num(memory / double(1ull << 30)) + " GiB of memory");
+    out.data.resize(count);
     if (!out.data.empty())
         check(H5Dread(q.ds.get(), native_type<T>(), H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data.data()), w, "H5Dread");
     return out;

@@ -277,6 +277,24 @@ TEST_F(Cli, NonFiniteOrNonUnitQuaternions) {
                     1.0, 1e-6);
 }
 
+TEST_F(Cli, AbsurdSizeInAHeaderIsRefusedNotAllocated) {
+    // A chunked dataset declaring 10^11 frames with no chunk written: a few KB on disk.
+    raw_archive(path("huge.h5"), {}, H5T_IEEE_F32LE, {});
+    const hid_t f = H5Fopen(path("huge.h5").c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+    const hid_t c = H5Gopen2(f, "clips/c", H5P_DEFAULT);
+    const hsize_t dims[3] = {100000000000ull, 31, 4}, chunk[3] = {1024, 31, 4};
+    const hid_t sp = H5Screate_simple(3, dims, nullptr);
+    const hid_t dcpl = H5Pcreate(H5P_DATASET_CREATE);
+    H5Pset_chunk(dcpl, 3, chunk);
+    H5Dclose(H5Dcreate2(c, "rotations", H5T_IEEE_F32LE, sp, H5P_DEFAULT, dcpl, H5P_DEFAULT));
+    H5Pclose(dcpl);
+    H5Sclose(sp);
+    H5Gclose(c);
+    H5Fclose(f);
+    expect_refused("denoise " + path("huge.h5").string() + " " + path("o.h5").string() + " --levels 2 --zero 1", path("o.h5"),
+                   {"huge.h5", "clip 'c'", "rotations", "GiB, more than this machine's"});
+}
+
 TEST_F(Cli, TooManyLevelsUnknownSchemeUnknownClip) {
     const std::string a = imported();
     expect_refused("decompose " + a + " " + path("o.h5").string() + " --levels 13", path("o.h5"),
