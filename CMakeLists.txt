@@ -28,6 +28,13 @@ find_package(CLI11 REQUIRED)
 
 add_compile_options(-Wall -Wextra)
 
+# ---- sanitizers (scripts/sanitize) -------------------------------------------------------
+option(QLIFT_SANITIZE "Build everything with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
+if(QLIFT_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+endif()
+
 # ---- kernels + engine -------------------------------------------------------------------
 file(GLOB QLIFT_ENGINE_SOURCES CONFIGURE_DEPENDS engine/*.cpp kernels/*.cpp)
 add_library(qlift_engine STATIC ${QLIFT_ENGINE_SOURCES})
@@ -48,7 +55,11 @@ file(GLOB QLIFT_IO_SOURCES CONFIGURE_DEPENDS io/*.cpp)
 add_library(qlift_io STATIC ${QLIFT_IO_SOURCES})
 add_library(qlift::io ALIAS qlift_io)
 target_include_directories(qlift_io PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} PRIVATE ${HDF5_C_INCLUDE_DIRS} ${HDF5_INCLUDE_DIRS})
-target_link_libraries(qlift_io PUBLIC qlift_engine PRIVATE ${HDF5_C_LIBRARIES})
+# libdeflate: compresses archive chunks several times faster than zlib at the same level, in
+# the zlib format HDF5's deflate filter reads (io/chunks.hpp).
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(LIBDEFLATE REQUIRED IMPORTED_TARGET libdeflate)
+target_link_libraries(qlift_io PUBLIC qlift_engine PRIVATE ${HDF5_C_LIBRARIES} PkgConfig::LIBDEFLATE)
 target_compile_definitions(qlift_io PRIVATE ${HDF5_C_DEFINITIONS} ${HDF5_DEFINITIONS})
 
 # ---- command line -----------------------------------------------------------------------
@@ -84,5 +95,17 @@ if(QLIFT_BUILD_BENCH)
     find_package(Eigen3 REQUIRED NO_MODULE)
     add_executable(qlift_bench ${QLIFT_BENCH_SOURCES})
     target_link_libraries(qlift_bench PRIVATE qlift_engine benchmark::benchmark Eigen3::Eigen)
+    if(QLIFT_BUILD_TESTS)
+      # Smoke test so the bench binary cannot rot: one small kernel case, well under a second.
+      add_test(NAME qlift_bench_smoke
+               COMMAND qlift_bench --benchmark_filter=kernel/midpoint/float/scalar --benchmark_min_time=0.01)
+      set_tests_properties(qlift_bench_smoke PROPERTIES TIMEOUT 30)
+    endif()
   endif()
+endif()
+
+# ---- fuzzing (scripts/fuzz; clang + libFuzzer) -------------------------------------------
+option(QLIFT_FUZZ "Build the libFuzzer targets in tests/fuzz (needs clang)" OFF)
+if(QLIFT_FUZZ)
+  add_subdirectory(tests/fuzz)
 endif()

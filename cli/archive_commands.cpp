@@ -6,6 +6,7 @@
 #include "cli/commands.hpp"
 #include "cli/pipeline.hpp"
 #include "engine/transform.hpp"
+#include "io/chunks.hpp"
 
 namespace qlift::cli {
 namespace {
@@ -21,6 +22,25 @@ void in_clip(const fs::path& file, const std::string& clip, F&& f) {
 }
 
 const char* plural(std::size_t n) { return n == 1 ? "" : "s"; }
+
+// New rotations for a copied clip, compressed on the compute thread when the stored layout
+// allows it (io/chunks.hpp), else handed to HDF5 to compress on the writing thread.
+template <class T>
+struct NewRotations {
+    io::ChunkLayout layout;
+    io::QuatArray<T> values;
+    std::vector<io::EncodedChunk> chunks;
+
+    void encode() {
+        if (!layout.direct || layout.element_size != sizeof(T)) return;
+        chunks = io::encode_chunks(layout, values);
+        values = {};
+    }
+    void write(io::ArchiveWriter& w, const std::string& clip) const {
+        if (chunks.empty()) w.overwrite_rotations(clip, values);
+        else w.write_rotation_chunks(clip, layout, chunks);
+    }
+};
 
 std::string renormalized(std::size_t off_unit) {
     return off_unit ? "; " + std::to_string(off_unit) + " off-unit quaternions renormalized" : std::string();
@@ -89,14 +109,16 @@ void run_reconstruct(const TransformArgs& a) {
         ClipTask task;
         with_precision(info.precision, [&]<class T>() {
             auto wavelet = std::make_shared<io::WaveletArrays<T>>(in.wavelet<T>(c));
-            auto rotations = std::make_shared<io::QuatArray<T>>();
+            auto rotations = std::make_shared<NewRotations<T>>();
+            rotations->layout = in.rotations_layout(c);
             task.compute = [=] {
-                *rotations = reconstruct_clip(*wavelet, exec);
+                rotations->values = reconstruct_clip(*wavelet, exec);
                 *wavelet = {};
+                rotations->encode();
             };
             task.write = [=, &w, &in, &progress] {
                 w.copy_clip(in, c, /*drop_wavelet=*/true);
-                w.overwrite_rotations(c, *rotations);
+                rotations->write(w, c);
                 progress.step(c + ": reconstructed");
             };
         });
@@ -126,16 +148,18 @@ void run_denoise(const TransformArgs& a) {
         ClipTask task;
         with_precision(info.precision, [&]<class T>() {
             auto original = std::make_shared<io::QuatArray<T>>(in.rotations<T>(c, a.renormalize ? &off_unit : nullptr));
-            auto denoised = std::make_shared<io::QuatArray<T>>();
+            auto denoised = std::make_shared<NewRotations<T>>();
+            denoised->layout = in.rotations_layout(c);
             auto change = std::make_shared<Change>();
             task.compute = [=, &a] {
-                *denoised = denoise_clip(*original, scheme, a.levels, a.zero, exec);
-                *change = rotation_change(*original, *denoised);
+                denoised->values = denoise_clip(*original, scheme, a.levels, a.zero, exec);
+                *change = rotation_change(*original, denoised->values);
                 *original = {};
+                denoised->encode();
             };
             task.write = [=, &w, &in, &progress, &total, &quaternions] {
                 w.copy_clip(in, c, /*drop_wavelet=*/true);
-                w.overwrite_rotations(c, *denoised);
+                denoised->write(w, c);
                 const std::size_t n = info.frames * info.joints;
                 total.mean += change->mean * double(n);
                 total.max = std::max(total.max, change->max);

@@ -17,6 +17,7 @@
 #include "io/archive.hpp"
 
 #include "io/hdf5_handle.hpp"
+#include "io/chunks.hpp"
 #include "io/interrupt.hpp"
 
 #include <fcntl.h>
@@ -797,6 +798,46 @@ ClipInfo ArchiveReader::info(const std::string& clip) const {
     return out;
 }
 
+namespace {
+// What direct chunk writing needs to know of a [rows, joints, 4] dataset (io/chunks.hpp).
+ChunkLayout layout_of(hid_t ds, std::size_t rows, std::size_t joints, const Where& w) {
+    ChunkLayout l;
+    l.rows = rows, l.joints = joints;
+    Handle type = check_id(H5Dget_type(ds), w, "H5Dget_type");
+    l.element_size = H5Tget_size(type.get());
+    if (H5Tget_order(type.get()) != H5T_ORDER_LE) return l;
+    Handle dcpl = check_id(H5Dget_create_plist(ds), w, "H5Dget_create_plist");
+    if (H5Pget_layout(dcpl.get()) != H5D_CHUNKED) return l;
+    hsize_t chunk[3] = {0, 0, 0};
+    if (H5Pget_chunk(dcpl.get(), 3, chunk) != 3 || chunk[1] != joints || chunk[2] != 4 || chunk[0] == 0) return l;
+    l.chunk_rows = chunk[0];
+    const int filters = H5Pget_nfilters(dcpl.get());
+    int position = 0;  // shuffle must come before deflate
+    for (int i = 0; i < filters; ++i) {
+        unsigned flags = 0, cd[8] = {};
+        std::size_t ncd = 8;
+        const H5Z_filter_t f = H5Pget_filter2(dcpl.get(), unsigned(i), &flags, &ncd, cd, 0, nullptr, nullptr);
+        if (f == H5Z_FILTER_SHUFFLE && position == 0) {
+            l.shuffle = true, position = 1;
+        } else if (f == H5Z_FILTER_DEFLATE && position < 2 && ncd >= 1) {
+            l.deflate_level = int(cd[0]), position = 2;
+        } else {
+            return l;  // another filter, or another order: let HDF5 apply it
+        }
+    }
+    l.direct = true;
+    return l;
+}
+}  // namespace
+
+ChunkLayout ArchiveReader::rotations_layout(const std::string& clip) const {
+    SilenceErrors quiet;
+    const Impl& r = reader_impl(impl_);
+    Handle g = r.open_clip(clip);
+    const QuatDataset rot = r.open_rotations(g.get(), clip);
+    return layout_of(rot.ds.get(), rot.rows, rot.joints, r.where(clip).in("rotations"));
+}
+
 template <class T>
 QuatArray<T> ArchiveReader::rotations(const std::string& clip, std::size_t* off_unit) const {
     SilenceErrors quiet;
@@ -882,6 +923,13 @@ OpenedDataset open_clip_dataset(hid_t clip_group, const std::string& name, const
     if (!dims) fail(w, "expected values, found " + extent_str(dims));
     d.dims = *dims;
     d.count = element_count(d.dims, w);
+    // As in read_quats: a header may declare any size; refuse what this machine could never
+    // hold (8 bytes per value is what the readers below allocate at most, strings aside).
+    const double bytes = double(d.count) * 8.0;
+    const double memory = double(::sysconf(_SC_PHYS_PAGES)) * double(::sysconf(_SC_PAGE_SIZE));
+    if (memory > 0 && bytes > memory)
+        fail(w, shape_str(d.dims) + " needs " + num(bytes / double(1ull << 30)) + " GiB, more than this machine's " +
+                    num(memory / double(1ull << 30)) + " GiB of memory");
     return d;
 }
 
@@ -1235,6 +1283,27 @@ void ArchiveWriter::overwrite_rotations(const std::string& clip, const QuatArray
         fail(w, "expected shape " + shape_str(want) + " (the new values), found " + extent_str(dims));
     if (!q.data.empty())
         check(H5Dwrite(ds.get(), native_type<T>(), H5S_ALL, H5S_ALL, H5P_DEFAULT, q.data.data()), w, "H5Dwrite");
+}
+
+void ArchiveWriter::write_rotation_chunks(const std::string& clip, const ChunkLayout& layout,
+                                          const std::vector<EncodedChunk>& chunks) {
+    SilenceErrors quiet;
+    const Where w = impl_->where(clip).in("rotations");
+    Handle g = impl_->clip_group(clip);
+    if (!link_exists(g.get(), "rotations", w)) fail(w, "missing (nothing to overwrite)");
+    Handle ds = open_dataset(g.get(), "rotations", w);
+    const ChunkLayout have = layout_of(ds.get(), layout.rows, layout.joints, w);
+    Handle space = check_id(H5Dget_space(ds.get()), w, "H5Dget_space");
+    const auto dims = extent(space.get(), w);
+    const std::vector<hsize_t> want{layout.rows, layout.joints, 4};
+    if (!dims || *dims != want) fail(w, "expected shape " + shape_str(want) + ", found " + extent_str(dims));
+    if (!have.direct || have.chunk_rows != layout.chunk_rows || have.element_size != layout.element_size ||
+        have.shuffle != layout.shuffle || have.deflate_level != layout.deflate_level)
+        fail(w, "stored differently from the chunks written to it (internal error)");
+    for (const EncodedChunk& c : chunks) {
+        const hsize_t offset[3] = {c.first_row, 0, 0};
+        check(H5Dwrite_chunk(ds.get(), H5P_DEFAULT, 0, offset, c.bytes.size(), c.bytes.data()), w, "H5Dwrite_chunk");
+    }
 }
 
 template <class T>

@@ -28,6 +28,8 @@
 namespace qlift::io {
 
 enum class Precision { f32, f64 };
+struct ChunkLayout;   // io/chunks.hpp
+struct EncodedChunk;  // io/chunks.hpp
 std::string_view precision_name(Precision p) noexcept;  // "float32" | "float64"
 
 /// what() is one line: "<file>: clip '<clip>', dataset '<dataset>': <what was expected, found>"
@@ -97,6 +99,10 @@ public:
     template <class T>
     WaveletArrays<T> wavelet(const std::string& clip) const;
 
+    /// How the clip's rotations are stored (chunking and filters), for ArchiveWriter::
+    /// write_rotation_chunks after copy_clip (which keeps the layout).
+    ChunkLayout rotations_layout(const std::string& clip) const;
+
     // ---- generic access to the other datasets of a clip (used by BVH export) ----
     /// True if /clips/<clip>/<name> exists (a link of any kind). Throws if the clip does not.
     bool has_dataset(const std::string& clip, const std::string& name) const;
@@ -152,6 +158,10 @@ public:
     /// attributes and storage layout are kept), converting from T.
     template <class T>
     void overwrite_rotations(const std::string& clip, const QuatArray<T>& q);
+    /// Overwrites an existing /clips/<clip>/rotations chunk by chunk with chunks encoded by
+    /// encode_chunks for `layout`; throws unless the dataset is stored exactly as `layout` says.
+    void write_rotation_chunks(const std::string& clip, const ChunkLayout& layout,
+                               const std::vector<EncodedChunk>& chunks);
     /// Writes /clips/<clip>/wavelet in precision P, replacing any existing one.
     template <class T>
     void write_wavelet(const std::string& clip, const WaveletArrays<T>& w, Precision p);

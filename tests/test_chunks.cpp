@@ -1,0 +1,88 @@
+// Direct chunk writing (io/chunks.hpp): chunks shuffled and deflated by qlift must read back
+// through HDF5's own filters exactly as written, for both precisions and an edge chunk.
+
+#include <unistd.h>
+
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <random>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "io/archive.hpp"
+#include "io/chunks.hpp"
+
+namespace fs = std::filesystem;
+using namespace qlift::io;
+
+namespace {
+
+template <class T>
+QuatArray<T> random_unit(std::size_t frames, std::size_t joints, unsigned seed) {
+    std::mt19937 rng(seed);
+    std::normal_distribution<double> n;
+    QuatArray<T> q{frames, joints, std::vector<T>(frames * joints * 4)};
+    for (std::size_t i = 0; i < frames * joints; ++i) {
+        double v[4], s = 0;
+        for (double& c : v) c = n(rng), s += c * c;
+        for (int c = 0; c < 4; ++c) q.data[4 * i + c] = T(v[c] / std::sqrt(s));
+    }
+    return q;
+}
+
+template <class T>
+class DirectChunks : public ::testing::Test {};
+using Precisions = ::testing::Types<float, double>;
+TYPED_TEST_SUITE(DirectChunks, Precisions);
+
+TYPED_TEST(DirectChunks, ReadBackThroughHdf5Filters) {
+    using T = TypeParam;
+    const fs::path dir = fs::temp_directory_path() / ("qlift_chunks_" + std::to_string(::getpid()));
+    fs::create_directories(dir);
+    const Precision p = sizeof(T) == 4 ? Precision::f32 : Precision::f64;
+    // 5000 frames x 7 joints: chunked and compressed by the writer, with a partial last chunk.
+    const QuatArray<T> original = random_unit<T>(5000, 7, 1), replacement = random_unit<T>(5000, 7, 2);
+    {
+        ArchiveWriter w(dir / "a.h5", true);
+        w.create_clip("c", 100);
+        w.write_rotations("c", original, p);
+        w.commit();
+    }
+    const ArchiveReader a(dir / "a.h5");
+    const ChunkLayout layout = a.rotations_layout("c");
+    ASSERT_TRUE(layout.direct);
+    EXPECT_TRUE(layout.shuffle);
+    EXPECT_EQ(layout.deflate_level, 1);
+    EXPECT_EQ(layout.element_size, sizeof(T));
+    EXPECT_NE(5000 % layout.chunk_rows, 0u) << "the test wants an edge chunk";
+    const auto chunks = encode_chunks(layout, replacement);
+    EXPECT_EQ(chunks.size(), (5000 + layout.chunk_rows - 1) / layout.chunk_rows);
+    {
+        ArchiveWriter w(dir / "b.h5", true);
+        w.copy_clip(a, "c", false);
+        w.write_rotation_chunks("c", layout, chunks);
+        w.commit();
+    }
+    EXPECT_EQ(ArchiveReader(dir / "b.h5").rotations<T>("c").data, replacement.data);
+    fs::remove_all(dir);
+}
+
+TEST(DirectChunks, UnshuffledAndUncompressedLayoutsEncodeToo) {
+    const QuatArray<float> q = random_unit<float>(10, 3, 3);
+    ChunkLayout l;
+    l.direct = true, l.rows = 10, l.joints = 3, l.chunk_rows = 4, l.element_size = 4;
+    const auto raw = encode_chunks(l, q);
+    ASSERT_EQ(raw.size(), 3u);
+    ASSERT_EQ(raw[2].bytes.size(), 4u * 3 * 4 * 4);  // edge chunk stored full size
+    EXPECT_EQ(std::memcmp(raw[1].bytes.data(), q.data.data() + 4 * 12, 4 * 12 * 4), 0);
+    l.shuffle = true;
+    const auto shuffled = encode_chunks(l, q);
+    // Byte k of value i lands at k * (values per chunk) + i.
+    const unsigned char* v = reinterpret_cast<const unsigned char*>(q.data.data());
+    EXPECT_EQ(shuffled[0].bytes[0 * 48 + 5], v[5 * 4 + 0]);
+    EXPECT_EQ(shuffled[0].bytes[3 * 48 + 7], v[7 * 4 + 3]);
+}
+
+}  // namespace
