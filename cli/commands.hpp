@@ -34,4 +34,13 @@ void run_decompose(const TransformArgs& a);
 void run_reconstruct(const TransformArgs& a);
 void run_denoise(const TransformArgs& a);
 
+struct ExportArgs {
+    std::string in, out_dir;
+    bool force = false;
+    Selection sel;
+    ExecOptions exec;
+};
+/// Writes each selected clip as <out_dir>/<clip>.bvh.
+void run_export(const ExportArgs& a);
+
 }  // namespace qlift::cli

@@ -79,6 +79,15 @@ int main(int argc, char** argv) {
         ->required()
         ->check(CLI::NonNegativeNumber);
 
+    ExportArgs exp;
+    auto* export_cmd = app.add_subcommand("export", "Write clips back as BVH files (OUTDIR/<clip>.bvh) with their original hierarchy,\n"
+                                                    "offsets, channel orders and position channels");
+    export_cmd->add_option("in", exp.in, "Input archive (clips made by qlift import)")->required();
+    export_cmd->add_option("outdir", exp.out_dir, "Output folder (created if missing)")->required();
+    export_cmd->add_option("--clip", exp.sel.clips, "Only this clip (repeat for several; default: every clip)");
+    export_cmd->add_flag("--force", exp.force, "Overwrite existing BVH files");
+    add_exec_options(export_cmd, exp.exec, false);
+
     CLI11_PARSE(app, argc, argv);
     try {
         if (*import_cmd) return run_import(imp);
@@ -86,6 +95,7 @@ int main(int argc, char** argv) {
         else if (*dec_cmd) run_decompose(dec);
         else if (*rec_cmd) run_reconstruct(rec);
         else if (*den_cmd) run_denoise(den);
+        else if (*export_cmd) run_export(exp);
     } catch (const std::exception& e) {
         std::fprintf(stderr, "qlift: error: %s\n", e.what());
         return 1;

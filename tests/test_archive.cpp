@@ -1056,7 +1056,7 @@ TEST(ArchiveErrors, NonFiniteAndNonUnitRotations) {
         ArchiveReader r(p);
         expect_error([&] { r.rotations<float>("walk"); },
                      {p.string() + ": clip 'walk', dataset 'rotations': quaternion at frame 12, joint 3 has norm 1.25 "
-                                   "(expected 1 within 0.001)"});
+                                   "(expected 1 within 0.001; --renormalize accepts it)"});
     }
     {   // just inside the tolerance is accepted
         auto q = unit_quats<double>(2, 1, 7);

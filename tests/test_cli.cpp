@@ -220,6 +220,31 @@ TEST_F(Cli, ThreadsDoNotChangeTheBitsAndArchIsSelectable) {
                    {"unknown --arch 'neon'"});
 }
 
+TEST_F(Cli, ImportExportImportReproducesRotationsAndPositions) {
+    const std::string a = path("both.h5").string();
+    ASSERT_EQ(qlift("import --precision double " + data_dir + "/louise.bvh " + data_dir + "/cmu_131_03.bvh " + a).status, 0);
+    const Result e = qlift("export " + a + " " + path("out").string());
+    ASSERT_EQ(e.status, 0) << e.err;
+    EXPECT_TRUE(fs::exists(path("out/louise.bvh")) && fs::exists(path("out/cmu_131_03.bvh")));
+    const std::string b = path("again.h5").string();
+    ASSERT_EQ(qlift("import --precision double " + path("out").string() + " " + b).status, 0);
+    const qlift::io::ArchiveReader first(a), second(b);
+    for (const std::string clip : {"louise", "cmu_131_03"}) {
+        const auto p = first.rotations<double>(clip), q = second.rotations<double>(clip);
+        ASSERT_EQ(p.data.size(), q.data.size());
+        double worst = 0;
+        for (std::size_t i = 0; i < p.data.size(); i += 4)
+            worst = std::max(worst, qlift::testing::rotation_distance(
+                                        qlift::Quat<double>{p.data[i], p.data[i + 1], p.data[i + 2], p.data[i + 3]},
+                                        qlift::Quat<double>{q.data[i], q.data[i + 1], q.data[i + 2], q.data[i + 3]}));
+        EXPECT_LE(worst, 1e-6) << clip;
+        EXPECT_EQ(first.read_dataset<double>(clip, "translations"), second.read_dataset<double>(clip, "translations")) << clip;
+        EXPECT_EQ(first.read_strings(clip, "channels"), second.read_strings(clip, "channels")) << clip;
+    }
+    // Existing files are kept without --force.
+    expect_refused("export " + a + " " + path("out").string(), path("none"), {"cmu_131_03.bvh", "exists (use --force"});
+}
+
 TEST_F(Cli, HelpTeaches) {
     const Result r = qlift("--help");
     EXPECT_EQ(r.status, 0);
