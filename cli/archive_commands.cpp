@@ -23,6 +23,35 @@ void in_clip(const fs::path& file, const std::string& clip, F&& f) {
 
 const char* plural(std::size_t n) { return n == 1 ? "" : "s"; }
 
+// A clip's stored rotations: on the reading thread only the raw chunks are fetched; inflating,
+// unshuffling and checking them runs on the compute threads (io/chunks.hpp). Layouts qlift
+// cannot decode itself are read through HDF5 instead.
+template <class T>
+struct StoredRotations {
+    io::ChunkLayout layout;
+    std::vector<io::EncodedChunk> chunks;
+    io::QuatArray<T> values;
+    std::size_t off_unit = 0;
+    bool renormalize = false;
+
+    void read(const io::ArchiveReader& in, const std::string& clip, bool accept_off_unit) {
+        renormalize = accept_off_unit;
+        layout = in.rotations_layout(clip);
+        if (layout.direct && layout.element_size == sizeof(T)) chunks = in.read_rotation_chunks(clip);
+        else values = in.rotations<T>(clip, renormalize ? &off_unit : nullptr);
+    }
+    void decode(const io::ArchiveReader& in, const std::string& clip) {
+        if (chunks.empty()) return;
+        try {
+            values = io::decode_chunks<T>(layout, chunks);
+        } catch (const std::runtime_error& e) {
+            throw io::ArchiveError(where(in.path(), clip) + ", dataset 'rotations': " + e.what());
+        }
+        chunks = {};
+        in.check_rotations(clip, values, renormalize ? &off_unit : nullptr);
+    }
+};
+
 // New rotations for a copied clip, compressed on the compute thread when the stored layout
 // allows it (io/chunks.hpp), else handed to HDF5 to compress on the writing thread.
 template <class T>
@@ -75,13 +104,16 @@ void run_decompose(const TransformArgs& a) {
         in_clip(a.in, c, [&] { check_levels(info.frames, a.levels); });
         ClipTask task;
         with_precision(info.precision, [&]<class T>() {
-            auto rotations = std::make_shared<io::QuatArray<T>>(in.rotations<T>(c, a.renormalize ? &off_unit : nullptr));
+            auto rotations = std::make_shared<StoredRotations<T>>();
+            rotations->read(in, c, a.renormalize);
             auto wavelet = std::make_shared<io::WaveletArrays<T>>();
-            task.compute = [=, &a] {
-                *wavelet = decompose_clip(*rotations, scheme, a.levels, exec);
-                rotations->data = {};
+            task.compute = [=, &a, &in] {
+                rotations->decode(in, c);
+                *wavelet = decompose_clip(rotations->values, scheme, a.levels, exec);
+                rotations->values = {};
             };
-            task.write = [=, &w, &in, &progress, &a] {
+            task.write = [=, &w, &in, &progress, &a, &off_unit] {
+                off_unit += rotations->off_unit;
                 w.copy_clip(in, c, /*drop_wavelet=*/true);
                 w.write_wavelet(c, *wavelet, info.precision);
                 progress.step(c + ": " + a.scheme + ", " + std::to_string(a.levels) + " levels");
@@ -147,17 +179,20 @@ void run_denoise(const TransformArgs& a) {
         });
         ClipTask task;
         with_precision(info.precision, [&]<class T>() {
-            auto original = std::make_shared<io::QuatArray<T>>(in.rotations<T>(c, a.renormalize ? &off_unit : nullptr));
+            auto original = std::make_shared<StoredRotations<T>>();
+            original->read(in, c, a.renormalize);
             auto denoised = std::make_shared<NewRotations<T>>();
-            denoised->layout = in.rotations_layout(c);
+            denoised->layout = original->layout;
             auto change = std::make_shared<Change>();
-            task.compute = [=, &a] {
-                denoised->values = denoise_clip(*original, scheme, a.levels, a.zero, exec);
-                *change = rotation_change(*original, denoised->values);
-                *original = {};
+            task.compute = [=, &a, &in] {
+                original->decode(in, c);
+                denoised->values = denoise_clip(original->values, scheme, a.levels, a.zero, exec);
+                *change = rotation_change(original->values, denoised->values);
+                original->values = {};
                 denoised->encode();
             };
-            task.write = [=, &w, &in, &progress, &total, &quaternions] {
+            task.write = [=, &w, &in, &progress, &total, &quaternions, &off_unit] {
+                off_unit += original->off_unit;
                 w.copy_clip(in, c, /*drop_wavelet=*/true);
                 denoised->write(w, c);
                 const std::size_t n = info.frames * info.joints;

@@ -535,19 +535,23 @@ QuatDataset open_quat_dataset(hid_t loc, const std::string& name, const Where& w
     return q;
 }
 
+// A header may declare any size (chunked storage need not back it): refuse what this machine
+// could never hold instead of dying in the allocator.
+void check_fits_in_memory(std::size_t rows, std::size_t joints, std::size_t value_size, const Where& w) {
+    const double bytes = double(rows) * double(joints) * 4 * double(value_size);
+    const double memory = double(::sysconf(_SC_PHYS_PAGES)) * double(::sysconf(_SC_PAGE_SIZE));
+    if (memory > 0 && bytes > memory)
+        fail(w, "[" + num(rows) + ", " + num(joints) + ", 4] needs " + num(bytes / double(1ull << 30)) +
+                    " GiB, more than this machine's " + num(memory / double(1ull << 30)) + " GiB of memory");
+}
+
 template <class T>
 QuatArray<T> read_quats(const QuatDataset& q, const Where& w) {
     QuatArray<T> out;
     out.frames = q.rows;
     out.joints = q.joints;
     const std::size_t count = checked_mul(checked_mul(q.rows, q.joints, w), 4, w);
-    // A header may declare any size (chunked storage need not back it): refuse what this
-    // machine could never hold instead of dying in the allocator.
-    const double bytes = double(count) * sizeof(T);
-    const double memory = double(::sysconf(_SC_PHYS_PAGES)) * double(::sysconf(_SC_PAGE_SIZE));
-    if (memory > 0 && bytes > memory)
-        fail(w, "[" + num(q.rows) + ", " + num(q.joints) + ", 4] needs " + num(bytes / double(1ull << 30)) +
-                    " GiB, more than this machine's " + num(memory / double(1ull << 30)) + " GiB of memory");
+    check_fits_in_memory(q.rows, q.joints, sizeof(T), w);
     out.data.resize(count);
     if (!out.data.empty())
         check(H5Dread(q.ds.get(), native_type<T>(), H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data.data()), w, "H5Dread");
@@ -844,8 +848,14 @@ QuatArray<T> ArchiveReader::rotations(const std::string& clip, std::size_t* off_
     const Impl& r = reader_impl(impl_);
     Handle g = r.open_clip(clip);
     const QuatDataset rot = r.open_rotations(g.get(), clip);
-    const Where w = r.where(clip).in("rotations");
-    QuatArray<T> q = read_quats<T>(rot, w);
+    QuatArray<T> q = read_quats<T>(rot, r.where(clip).in("rotations"));
+    check_rotations(clip, q, off_unit);
+    return q;
+}
+
+template <class T>
+void ArchiveReader::check_rotations(const std::string& clip, const QuatArray<T>& q, std::size_t* off_unit) const {
+    const Where w = reader_impl(impl_).where(clip).in("rotations");
     const T* p = q.data.data();
     for (std::size_t f = 0; f < q.frames; ++f) {
         for (std::size_t j = 0; j < q.joints; ++j, p += 4) {
@@ -866,7 +876,30 @@ QuatArray<T> ArchiveReader::rotations(const std::string& clip, std::size_t* off_
                                   : " (expected 1 within " + num(unit_tolerance) + "; --renormalize accepts it)"));
         }
     }
-    return q;
+}
+
+std::vector<EncodedChunk> ArchiveReader::read_rotation_chunks(const std::string& clip) const {
+    SilenceErrors quiet;
+    const Impl& r = reader_impl(impl_);
+    Handle g = r.open_clip(clip);
+    const QuatDataset rot = r.open_rotations(g.get(), clip);
+    const Where w = r.where(clip).in("rotations");
+    const ChunkLayout layout = layout_of(rot.ds.get(), rot.rows, rot.joints, w);
+    if (!layout.direct) fail(w, "not stored in chunks qlift can decode (internal error)");
+    check_fits_in_memory(layout.rows, layout.joints, layout.element_size, w);
+    std::vector<EncodedChunk> chunks;
+    for (std::size_t row = 0; row < layout.rows; row += layout.chunk_rows) {
+        const hsize_t offset[3] = {row, 0, 0};
+        hsize_t size = 0;
+        check(H5Dget_chunk_storage_size(rot.ds.get(), offset, &size), w, "H5Dget_chunk_storage_size");
+        if (size == 0) fail(w, "the chunk holding frame " + num(row) + " was never written");
+        EncodedChunk c{row, std::vector<unsigned char>(size), 0};
+        std::uint32_t mask = 0;
+        check(H5Dread_chunk(rot.ds.get(), H5P_DEFAULT, offset, &mask, c.bytes.data()), w, "H5Dread_chunk");
+        c.filter_mask = mask;
+        chunks.push_back(std::move(c));
+    }
+    return chunks;
 }
 
 template <class T>
@@ -895,6 +928,8 @@ WaveletArrays<T> ArchiveReader::wavelet(const std::string& clip) const {
 
 template QuatArray<float> ArchiveReader::rotations<float>(const std::string&, std::size_t*) const;
 template QuatArray<double> ArchiveReader::rotations<double>(const std::string&, std::size_t*) const;
+template void ArchiveReader::check_rotations<float>(const std::string&, const QuatArray<float>&, std::size_t*) const;
+template void ArchiveReader::check_rotations<double>(const std::string&, const QuatArray<double>&, std::size_t*) const;
 template WaveletArrays<float> ArchiveReader::wavelet<float>(const std::string&) const;
 template WaveletArrays<double> ArchiveReader::wavelet<double>(const std::string&) const;
 

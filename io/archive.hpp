@@ -102,6 +102,13 @@ public:
     /// How the clip's rotations are stored (chunking and filters), for ArchiveWriter::
     /// write_rotation_chunks after copy_clip (which keeps the layout).
     ChunkLayout rotations_layout(const std::string& clip) const;
+    /// The stored chunks of the clip's rotations, undecoded (decode_chunks decodes them on any
+    /// thread). Contract: rotations_layout(clip).direct. Every chunk must be allocated.
+    std::vector<EncodedChunk> read_rotation_chunks(const std::string& clip) const;
+    /// The checks rotations<T>() makes (finite; unit within unit_tolerance, or counted into
+    /// *off_unit when given), on values decoded elsewhere. No HDF5 call: safe on any thread.
+    template <class T>
+    void check_rotations(const std::string& clip, const QuatArray<T>& q, std::size_t* off_unit = nullptr) const;
 
     // ---- generic access to the other datasets of a clip (used by BVH export) ----
     /// True if /clips/<clip>/<name> exists (a link of any kind). Throws if the clip does not.

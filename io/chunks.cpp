@@ -2,7 +2,9 @@
 
 #include <libdeflate.h>
 
+#include <algorithm>
 #include <cstring>
+#include <string>
 #include <memory>
 #include <stdexcept>
 
@@ -45,6 +47,48 @@ std::vector<EncodedChunk> encode_chunks(const ChunkLayout& layout, const QuatArr
     return chunks;
 }
 
+template <class T>
+QuatArray<T> decode_chunks(const ChunkLayout& layout, const std::vector<EncodedChunk>& chunks) {
+    const std::size_t row_values = layout.joints * 4;
+    const std::size_t chunk_values = layout.chunk_rows * row_values;
+    const std::size_t chunk_bytes = chunk_values * sizeof(T);
+    const std::unique_ptr<libdeflate_decompressor, decltype(&libdeflate_free_decompressor)> decompressor(
+        libdeflate_alloc_decompressor(), &libdeflate_free_decompressor);
+    if (!decompressor) throw std::bad_alloc();
+    const unsigned shuffle_bit = 1u << 0, deflate_bit = 1u << (layout.shuffle ? 1 : 0);
+
+    QuatArray<T> q{layout.rows, layout.joints, std::vector<T>(layout.rows * row_values)};
+    std::vector<unsigned char> inflated(chunk_bytes), plain(chunk_bytes);
+    for (const EncodedChunk& c : chunks) {
+        const unsigned char* in = c.bytes.data();
+        std::size_t size = c.bytes.size();
+        if (layout.deflate_level >= 0 && !(c.filter_mask & deflate_bit)) {
+            std::size_t got = 0;
+            if (libdeflate_zlib_decompress(decompressor.get(), in, size, inflated.data(), chunk_bytes, &got) !=
+                    LIBDEFLATE_SUCCESS ||
+                got != chunk_bytes)
+                throw std::runtime_error("chunk at row " + std::to_string(c.first_row) + " does not inflate to " +
+                                         std::to_string(chunk_bytes) + " bytes");
+            in = inflated.data(), size = got;
+        }
+        if (size != chunk_bytes)
+            throw std::runtime_error("chunk at row " + std::to_string(c.first_row) + " holds " + std::to_string(size) +
+                                     " bytes, expected " + std::to_string(chunk_bytes));
+        if (layout.shuffle && !(c.filter_mask & shuffle_bit)) {
+            for (std::size_t i = 0; i < chunk_values; ++i)
+                for (std::size_t k = 0; k < sizeof(T); ++k) plain[i * sizeof(T) + k] = in[k * chunk_values + i];
+            in = plain.data();
+        }
+        if (c.first_row >= layout.rows || c.first_row % layout.chunk_rows != 0)
+            throw std::runtime_error("chunk at row " + std::to_string(c.first_row) + " is outside the dataset");
+        const std::size_t values = std::min(layout.chunk_rows, layout.rows - c.first_row) * row_values;
+        std::memcpy(q.data.data() + c.first_row * row_values, in, values * sizeof(T));
+    }
+    return q;
+}
+
+template QuatArray<float> decode_chunks<float>(const ChunkLayout&, const std::vector<EncodedChunk>&);
+template QuatArray<double> decode_chunks<double>(const ChunkLayout&, const std::vector<EncodedChunk>&);
 template std::vector<EncodedChunk> encode_chunks<float>(const ChunkLayout&, const QuatArray<float>&);
 template std::vector<EncodedChunk> encode_chunks<double>(const ChunkLayout&, const QuatArray<double>&);
 

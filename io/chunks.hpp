@@ -26,6 +26,7 @@ struct ChunkLayout {
 struct EncodedChunk {
     std::size_t first_row = 0;
     std::vector<unsigned char> bytes;
+    unsigned filter_mask = 0;  ///< HDF5's: bit i set = filter i was skipped for this chunk
 };
 
 /// The chunks of q encoded for `layout`. No HDF5 call: safe on any thread, concurrently.
@@ -33,5 +34,11 @@ struct EncodedChunk {
 /// layout.element_size (little-endian host).
 template <class T>
 std::vector<EncodedChunk> encode_chunks(const ChunkLayout& layout, const QuatArray<T>& q);
+
+/// The inverse: the values of chunks read with ArchiveReader::read_rotation_chunks, decoded
+/// (inflate, unshuffle) as HDF5's filters would. No HDF5 call: safe on any thread. Throws
+/// std::runtime_error for a chunk that does not decode to its full size.
+template <class T>
+QuatArray<T> decode_chunks(const ChunkLayout& layout, const std::vector<EncodedChunk>& chunks);
 
 }  // namespace qlift::io

@@ -57,6 +57,8 @@ TYPED_TEST(DirectChunks, ReadBackThroughHdf5Filters) {
     EXPECT_EQ(layout.deflate_level, 1);
     EXPECT_EQ(layout.element_size, sizeof(T));
     EXPECT_NE(5000 % layout.chunk_rows, 0u) << "the test wants an edge chunk";
+    // Chunks HDF5 compressed, decoded by qlift.
+    EXPECT_EQ(decode_chunks<T>(layout, a.read_rotation_chunks("c")).data, original.data);
     const auto chunks = encode_chunks(layout, replacement);
     EXPECT_EQ(chunks.size(), (5000 + layout.chunk_rows - 1) / layout.chunk_rows);
     {
@@ -65,7 +67,14 @@ TYPED_TEST(DirectChunks, ReadBackThroughHdf5Filters) {
         w.write_rotation_chunks("c", layout, chunks);
         w.commit();
     }
-    EXPECT_EQ(ArchiveReader(dir / "b.h5").rotations<T>("c").data, replacement.data);
+    // Chunks qlift compressed, decoded by HDF5 and by qlift.
+    const ArchiveReader b(dir / "b.h5");
+    EXPECT_EQ(b.rotations<T>("c").data, replacement.data);
+    EXPECT_EQ(decode_chunks<T>(layout, b.read_rotation_chunks("c")).data, replacement.data);
+    // A damaged chunk is an error, not garbage.
+    auto damaged = b.read_rotation_chunks("c");
+    damaged[1].bytes.resize(damaged[1].bytes.size() / 2);
+    EXPECT_THROW(decode_chunks<T>(layout, damaged), std::runtime_error);
     fs::remove_all(dir);
 }
 
