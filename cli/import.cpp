@@ -7,6 +7,7 @@
 
 #include "cli/commands.hpp"
 #include "io/bvh.hpp"
+#include "io/bvh_write.hpp"
 
 namespace qlift::cli {
 namespace {
@@ -61,39 +62,6 @@ struct Parsed {
     std::optional<std::string> error;  // why the file is skipped
 };
 
-void write_clip(io::ArchiveWriter& w, const std::string& name, const Parsed& p, io::Precision precision) {
-    const io::BvhMotion& m = p.motion;
-    const std::size_t joints = m.joints.size();
-    w.create_clip(name, 1.0 / m.frame_time);
-    w.write_rotations(name, io::QuatArray<double>{m.frames, joints, p.rotations}, precision);
-    std::vector<std::string> joint_names, channels;
-    std::vector<std::int32_t> parents, end_site_joints;
-    std::vector<double> offsets, end_site_offsets;
-    for (std::size_t j = 0; j < joints; ++j) {
-        const io::BvhJoint& b = m.joints[j];
-        joint_names.push_back(b.name);
-        parents.push_back(b.parent);
-        offsets.insert(offsets.end(), b.offset.begin(), b.offset.end());
-        std::string list;
-        for (auto c : b.channels) {
-            if (!list.empty()) list += ' ';
-            list += io::channel_name(c);
-        }
-        channels.push_back(list);
-        if (b.end_site) {
-            end_site_joints.push_back(std::int32_t(j));
-            end_site_offsets.insert(end_site_offsets.end(), b.end_site->begin(), b.end_site->end());
-        }
-    }
-    w.write_strings(name, "joint_names", joint_names);
-    w.write_dataset(name, "parents", parents.data(), {joints});
-    w.write_dataset(name, "offsets", offsets.data(), {joints, 3});
-    w.write_dataset(name, "translations", p.translations.data(), {m.frames, joints, 3});
-    w.write_strings(name, "channels", channels);
-    w.write_dataset(name, "end_site_joints", end_site_joints.data(), {end_site_joints.size()});
-    w.write_dataset(name, "end_site_offsets", end_site_offsets.data(), {end_site_joints.size(), 3});
-}
-
 }  // namespace
 
 int run_import(const ImportArgs& a) {
@@ -137,7 +105,7 @@ int run_import(const ImportArgs& a) {
                     progress.step(clip + ": skipped");
                     return;
                 }
-                write_clip(w, clip, *parsed, precision);
+                io::write_bvh_clip(w, clip, parsed->motion, parsed->rotations, parsed->translations, precision);
                 const io::BvhMotion& m = parsed->motion;
                 ++imported;
                 frames += m.frames;

@@ -415,6 +415,39 @@ void set_motion_values(BvhMotion& m, std::span<const double> rotations, std::spa
 
 // ---- from an archive clip ------------------------------------------------------------------------
 
+void write_bvh_clip(ArchiveWriter& w, const std::string& name, const BvhMotion& m, const std::vector<double>& rotations,
+                    const std::vector<double>& translations, Precision precision) {
+    const std::size_t joints = m.joints.size();
+    w.create_clip(name, 1.0 / m.frame_time);
+    w.write_rotations(name, QuatArray<double>{m.frames, joints, rotations}, precision);
+    std::vector<std::string> joint_names, channels;
+    std::vector<std::int32_t> parents, end_site_joints;
+    std::vector<double> offsets, end_site_offsets;
+    for (std::size_t j = 0; j < joints; ++j) {
+        const BvhJoint& b = m.joints[j];
+        joint_names.push_back(b.name);
+        parents.push_back(b.parent);
+        offsets.insert(offsets.end(), b.offset.begin(), b.offset.end());
+        std::string list;
+        for (auto c : b.channels) {
+            if (!list.empty()) list += ' ';
+            list += channel_name(c);
+        }
+        channels.push_back(list);
+        if (b.end_site) {
+            end_site_joints.push_back(std::int32_t(j));
+            end_site_offsets.insert(end_site_offsets.end(), b.end_site->begin(), b.end_site->end());
+        }
+    }
+    w.write_strings(name, "joint_names", joint_names);
+    w.write_dataset(name, "parents", parents.data(), {joints});
+    w.write_dataset(name, "offsets", offsets.data(), {joints, 3});
+    w.write_dataset(name, "translations", translations.data(), {m.frames, joints, 3});
+    w.write_strings(name, "channels", channels);
+    w.write_dataset(name, "end_site_joints", end_site_joints.data(), {end_site_joints.size()});
+    w.write_dataset(name, "end_site_offsets", end_site_offsets.data(), {end_site_joints.size(), 3});
+}
+
 BvhMotion motion_from_clip(const ArchiveReader& archive, const std::string& clip) {
     const ClipInfo info = archive.info(clip);  // validates rotations and frame_rate
     const std::string file = archive.path().string();

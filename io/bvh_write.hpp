@@ -7,6 +7,7 @@
 // R = Ra(a) * Rb(b) * Rc(c) (intrinsic, degrees), with Rx, Ry, Rz the usual right-handed
 // active rotations and quaternions (w, x, y, z) composed by the Hamilton product.
 
+#include "io/archive.hpp"
 #include "io/bvh.hpp"
 
 #include <array>
@@ -15,10 +16,10 @@
 #include <stdexcept>
 #include <string>
 #include <string_view>
+#include <vector>
 
 namespace qlift::io {
 
-class ArchiveReader;
 
 /// Euler angles in degrees of the rotation q = (w, x, y, z) (normalized here; q and -q give the
 /// same angles) for the rotation axes `axes` (0 to 3 distinct rotation channels, in channel
@@ -55,6 +56,14 @@ std::array<double, 3> euler_from_quat(const std::array<double, 4>& q, std::span<
 /// channels cannot be expressed and is ignored (likewise translations). Throws
 /// std::invalid_argument on a size mismatch or a bad channel list.
 void set_motion_values(BvhMotion& m, std::span<const double> rotations, std::span<const double> translations);
+
+/// Stores a parsed BVH file as a new clip `name` in the layout `qlift import` writes (see
+/// README): rotations (bvh_rotations, stored in `precision`), joint_names, parents, offsets,
+/// translations, channels, end_site_joints, end_site_offsets, and frame_rate = 1/frame_time.
+/// `rotations` and `translations` are bvh_rotations(m) and bvh_translations(m), passed in so
+/// that a caller can compute them on another thread.
+void write_bvh_clip(ArchiveWriter& w, const std::string& name, const BvhMotion& m, const std::vector<double>& rotations,
+                    const std::vector<double>& translations, Precision precision);
 
 /// Rebuilds the BVH motion of a clip made by `qlift import`: hierarchy from joint_names,
 /// parents, offsets, channels and end_site_joints / end_site_offsets (both or neither),

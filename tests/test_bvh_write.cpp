@@ -603,39 +603,6 @@ std::string slurp(const fs::path& p) {
     return std::string(std::istreambuf_iterator<char>(in), {});
 }
 
-/// Stores `m` as clip `name` exactly the way `qlift import` (cli/main.cpp run_import) does.
-void import_like_cli(ArchiveWriter& w, const std::string& name, const BvhMotion& m, Precision precision) {
-    const std::size_t joints = m.joints.size();
-    w.create_clip(name, 1.0 / m.frame_time);
-    w.write_rotations(name, QuatArray<double>{m.frames, joints, bvh_rotations(m)}, precision);
-    std::vector<std::string> joint_names, channels;
-    std::vector<std::int32_t> parents, end_site_joints;
-    std::vector<double> offsets, end_site_offsets;
-    for (std::size_t j = 0; j < joints; ++j) {
-        const BvhJoint& b = m.joints[j];
-        joint_names.push_back(b.name);
-        parents.push_back(b.parent);
-        offsets.insert(offsets.end(), b.offset.begin(), b.offset.end());
-        std::string list;
-        for (auto c : b.channels) {
-            if (!list.empty()) list += ' ';
-            list += channel_name(c);
-        }
-        channels.push_back(list);
-        if (b.end_site) {
-            end_site_joints.push_back(std::int32_t(j));
-            end_site_offsets.insert(end_site_offsets.end(), b.end_site->begin(), b.end_site->end());
-        }
-    }
-    w.write_strings(name, "joint_names", joint_names);
-    w.write_dataset(name, "parents", parents.data(), {joints});
-    w.write_dataset(name, "offsets", offsets.data(), {joints, 3});
-    const std::vector<double> translations = bvh_translations(m);
-    w.write_dataset(name, "translations", translations.data(), {m.frames, joints, 3});
-    w.write_strings(name, "channels", channels);
-    w.write_dataset(name, "end_site_joints", end_site_joints.data(), {end_site_joints.size()});
-    w.write_dataset(name, "end_site_offsets", end_site_offsets.data(), {end_site_joints.size(), 3});
-}
 
 class BvhRoundTrip : public ::testing::TestWithParam<std::string> {};
 
@@ -666,7 +633,7 @@ TEST_P(BvhRoundTrip, ThroughAnImportedArchive) {
         TempDir dir;
         {
             ArchiveWriter w(dir / "clips.h5", false);
-            import_like_cli(w, "clip", orig, precision);
+            write_bvh_clip(w, "clip", orig, bvh_rotations(orig), bvh_translations(orig), precision);
             w.commit();
         }
         const ArchiveReader in(dir / "clips.h5");
@@ -893,7 +860,7 @@ fs::path archive_with(const TempDir& dir, const std::vector<std::string>& skip,
     TempDir scratch;
     {
         ArchiveWriter w(scratch / "full.h5", false);
-        import_like_cli(w, "c", orig, Precision::f64);
+        write_bvh_clip(w, "c", orig, bvh_rotations(orig), bvh_translations(orig), Precision::f64);
         w.commit();
     }
     const ArchiveReader full(scratch / "full.h5");
