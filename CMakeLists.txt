@@ -65,7 +65,12 @@ target_compile_definitions(qlift_io PRIVATE ${HDF5_C_DEFINITIONS} ${HDF5_DEFINIT
 # ---- command line -----------------------------------------------------------------------
 file(GLOB QLIFT_CLI_SOURCES CONFIGURE_DEPENDS cli/*.cpp)
 add_executable(qlift ${QLIFT_CLI_SOURCES})
-target_link_libraries(qlift PRIVATE qlift_io qlift_engine CLI11::CLI11)
+# oneTBB's scalable allocator replaces malloc in the executable. With glibc's, a run over
+# thousands of clips grew its resident memory by ~0.5 MB per clip (240 MB for 400 clips,
+# 700 MB for 5200) while the live heap stayed near 40 MB: clip-sized buffers freed between
+# HDF5's long-lived small allocations left holes the next clip could not use. With tbbmalloc
+# the same 400-clip denoise peaks at 66 MB, and runs no slower.
+target_link_libraries(qlift PRIVATE qlift_io qlift_engine CLI11::CLI11 TBB::tbbmalloc_proxy)
 
 # ---- tests ------------------------------------------------------------------------------
 if(QLIFT_BUILD_TESTS)

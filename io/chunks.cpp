@@ -9,6 +9,27 @@
 #include <stdexcept>
 
 namespace qlift::io {
+namespace {
+
+// HDF5's shuffle filter: byte k of value i goes to k * n + i. One output stream per byte
+// lane, so the compiler turns each loop into strided vector loads and contiguous stores.
+template <std::size_t S>
+void shuffle(const unsigned char* in, unsigned char* out, std::size_t n) noexcept {
+    for (std::size_t k = 0; k < S; ++k) {
+        unsigned char* lane = out + k * n;
+        for (std::size_t i = 0; i < n; ++i) lane[i] = in[i * S + k];
+    }
+}
+
+template <std::size_t S>
+void unshuffle(const unsigned char* in, unsigned char* out, std::size_t n) noexcept {
+    for (std::size_t k = 0; k < S; ++k) {
+        const unsigned char* lane = in + k * n;
+        for (std::size_t i = 0; i < n; ++i) out[i * S + k] = lane[i];
+    }
+}
+
+}  // namespace
 
 template <class T>
 std::vector<EncodedChunk> encode_chunks(const ChunkLayout& layout, const QuatArray<T>& q) {
@@ -29,8 +50,7 @@ std::vector<EncodedChunk> encode_chunks(const ChunkLayout& layout, const QuatArr
         const unsigned char* in = plain.data();
         if (layout.shuffle) {
             // HDF5's shuffle: byte k of element i goes to k * count + i.
-            for (std::size_t i = 0; i < chunk_values; ++i)
-                for (std::size_t k = 0; k < sizeof(T); ++k) shuffled[k * chunk_values + i] = plain[i * sizeof(T) + k];
+            shuffle<sizeof(T)>(plain.data(), shuffled.data(), chunk_values);
             in = shuffled.data();
         }
         EncodedChunk c{row, {}};
@@ -75,8 +95,7 @@ QuatArray<T> decode_chunks(const ChunkLayout& layout, const std::vector<EncodedC
             throw std::runtime_error("chunk at row " + std::to_string(c.first_row) + " holds " + std::to_string(size) +
                                      " bytes, expected " + std::to_string(chunk_bytes));
         if (layout.shuffle && !(c.filter_mask & shuffle_bit)) {
-            for (std::size_t i = 0; i < chunk_values; ++i)
-                for (std::size_t k = 0; k < sizeof(T); ++k) plain[i * sizeof(T) + k] = in[k * chunk_values + i];
+            unshuffle<sizeof(T)>(in, plain.data(), chunk_values);
             in = plain.data();
         }
         if (c.first_row >= layout.rows || c.first_row % layout.chunk_rows != 0)
