@@ -70,7 +70,10 @@ add_executable(qlift ${QLIFT_CLI_SOURCES})
 # 700 MB for 5200) while the live heap stayed near 40 MB: clip-sized buffers freed between
 # HDF5's long-lived small allocations left holes the next clip could not use. With tbbmalloc
 # the same 400-clip denoise peaks at 66 MB, and runs no slower.
-target_link_libraries(qlift PRIVATE qlift_io qlift_engine CLI11::CLI11 TBB::tbbmalloc_proxy)
+target_link_libraries(qlift PRIVATE qlift_io qlift_engine CLI11::CLI11)
+if(NOT QLIFT_SANITIZE)  # AddressSanitizer brings its own malloc
+  target_link_libraries(qlift PRIVATE TBB::tbbmalloc_proxy)
+endif()
 
 # ---- tests ------------------------------------------------------------------------------
 if(QLIFT_BUILD_TESTS)
