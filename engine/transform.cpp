@@ -1,6 +1,9 @@
 #include "engine/transform.hpp"
 
 #include <algorithm>
+#include <map>
+#include <memory>
+#include <mutex>
 
 #include <tbb/blocked_range.h>
 #include <tbb/info.h>
@@ -49,13 +52,22 @@ kernels::PlanesView<T> view(QuatPlanes<T>& q) noexcept {
     return {{q.plane(0), q.plane(1), q.plane(2), q.plane(3)}, q.stride(), q.frames()};
 }
 
-// Lanes per task: up to 256 bytes of each plane's row (4 AVX-512 vectors), fewer when that
-// leaves a thread without work. Always a multiple of lane_pad<T>, hence of every vector width.
+// Lanes per task: 256 bytes of each plane's row (4 AVX-512 vectors, 4 cache lines). Not
+// fewer, even if that leaves a thread idle: two tasks sharing each row's cache lines each pull
+// the whole rows through memory (the prefetcher fetches line pairs), which measured 2.3x
+// slower on 64 lanes x 131072 frames than one task alone.
 template <class T>
-std::size_t lane_block(std::size_t stride, int threads) noexcept {
-    std::size_t block = 4 * lane_pad<T>;
-    while (block > lane_pad<T> && (stride + block - 1) / block < std::size_t(threads)) block /= 2;
-    return block;
+constexpr std::size_t lane_block = 4 * lane_pad<T>;
+
+// One arena per thread count, kept for the process: an arena made per call measured losing its
+// worker on back-to-back calls (1 thread's throughput with 2 asked).
+tbb::task_arena& arena_for(int threads) {
+    static std::mutex guard;
+    static std::map<int, std::unique_ptr<tbb::task_arena>> arenas;
+    const std::lock_guard<std::mutex> lock(guard);
+    auto& a = arenas[threads];
+    if (!a) a = std::make_unique<tbb::task_arena>(threads);
+    return *a;
 }
 
 // Wavefront window in rows: the rows a block touches per step stay within ~256 KiB (L2).
@@ -76,7 +88,7 @@ void run(QuatPlanes<T>& q, kernels::Direction d, Scheme scheme, int levels, cons
     const kernels::PlanesView<T> v = view(q);
     const std::size_t stride = q.stride();
     const int threads = exec.threads > 0 ? exec.threads : tbb::info::default_concurrency();
-    const std::size_t block = lane_block<T>(stride, threads), window = window_rows<T>(block);
+    const std::size_t block = lane_block<T>, window = window_rows<T>(block);
     const std::size_t blocks = (stride + block - 1) / block;
     auto run_blocks = [&](std::size_t b0, std::size_t b1) {
         for (std::size_t b = b0; b < b1; ++b) {
@@ -88,8 +100,7 @@ void run(QuatPlanes<T>& q, kernels::Direction d, Scheme scheme, int levels, cons
         run_blocks(0, blocks);
         return;
     }
-    tbb::task_arena arena(threads);
-    arena.execute([&] {
+    arena_for(threads).execute([&] {
         tbb::parallel_for(tbb::blocked_range<std::size_t>(0, blocks, 1),
                           [&](const tbb::blocked_range<std::size_t>& r) { run_blocks(r.begin(), r.end()); });
     });
