@@ -20,6 +20,22 @@ constexpr T select(bool mask, T if_true, T if_false) noexcept {
 }
 constexpr bool any(bool mask) noexcept { return mask; }
 
+/// 1/sqrt(x), the one reciprocal square root every normalization goes through. A customization
+/// point: an architecture's kernels may specialize it for their batch type with an estimate
+/// refined by Newton steps to within an ulp or two (kernels/fast_math.hpp); the scalar
+/// reference always divides by the correctly rounded square root.
+template <class V>
+struct inv_sqrt_impl {
+    static V apply(const V& x) noexcept {
+        using std::sqrt;
+        return V(1) / sqrt(x);
+    }
+};
+template <class V>
+V inv_sqrt(const V& x) noexcept {
+    return inv_sqrt_impl<V>::apply(x);
+}
+
 template <class V>
 struct Quat {
     V w, x, y, z;
@@ -88,8 +104,7 @@ V norm(const Quat<V>& q) noexcept {
 /// q / |q|. Contract: q != 0.
 template <class V>
 Quat<V> normalize(const Quat<V>& q) noexcept {
-    using std::sqrt;
-    return q * (V(1) / sqrt(norm2(q)));
+    return q * inv_sqrt(norm2(q));
 }
 
 /// q^-1 = conj(q) / |q|^2 (for a unit quaternion, conj(q)).
@@ -257,11 +272,11 @@ Quat<V> half_rotation(const Quat<V>& q) noexcept {
 template <class V>
 Quat<V> half_of_midpoint(const Quat<V>& a, const Quat<V>& b) noexcept {
     using std::abs;
-    using std::sqrt;
     const Quat<V> u = a + align_to(a, b);
-    const V n = norm(u);
+    const V u2 = norm2(u);
+    const V n = u2 * inv_sqrt(u2);
     const V aw = abs(u.w);
-    const V r = V(1) / sqrt(V(2) * n * (n + aw));
+    const V r = inv_sqrt(V(2) * n * (n + aw));
     const V k = select(u.w < V(0), -r, r);
     return {(n + aw) * r, u.x * k, u.y * k, u.z * k};
 }

@@ -7,6 +7,7 @@
 // code lives in the baseline file arch_scalar.cpp.
 
 #include "kernels/dispatch.hpp"
+#include "kernels/fast_math.hpp"
 #include "kernels/levels.hpp"
 #include "kernels/rows.hpp"
 
