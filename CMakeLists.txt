@@ -93,6 +93,9 @@ if(QLIFT_BUILD_TESTS)
     add_dependencies(qlift_${name} qlift)
     gtest_discover_tests(qlift_${name} DISCOVERY_TIMEOUT 60)
   endforeach()
+  # scripts/plot end to end (Python, Debian's matplotlib and h5py); exit 77 = skipped.
+  add_test(NAME plot_script COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/plot_test.sh $<TARGET_FILE:qlift>)
+  set_tests_properties(plot_script PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
 endif()
 
 # ---- benchmarks -------------------------------------------------------------------------

@@ -1,0 +1,34 @@
+# libFuzzer targets (clang only): configure with
+#   cmake -S . -B build-fuzz -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++ -DQLIFT_FUZZ=ON
+# and run them with scripts/fuzz. The io sources are compiled a second time here, instrumented
+# for coverage and ASan+UBSan, so the library targets of the main build stay as they are.
+if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+  message(FATAL_ERROR "QLIFT_FUZZ needs clang (libFuzzer): configure with "
+                      "-DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++")
+endif()
+
+set(QLIFT_FUZZ_SANITIZERS "address,undefined" CACHE STRING "Sanitizers for the fuzz targets")
+set(qlift_fuzz_compile -g -fno-omit-frame-pointer -fsanitize=fuzzer-no-link,${QLIFT_FUZZ_SANITIZERS}
+                       -fno-sanitize-recover=undefined)
+set(qlift_fuzz_link -fsanitize=fuzzer,${QLIFT_FUZZ_SANITIZERS})
+
+# The sources, include folders, definitions and libraries of qlift_io, whatever they are now
+# (QLIFT_IO_SOURCES is the top-level glob of io/*.cpp), so this copy follows qlift_io's changes.
+add_library(qlift_io_fuzz STATIC ${QLIFT_IO_SOURCES})
+foreach(prop INCLUDE_DIRECTORIES COMPILE_DEFINITIONS LINK_LIBRARIES
+             INTERFACE_INCLUDE_DIRECTORIES INTERFACE_COMPILE_DEFINITIONS INTERFACE_LINK_LIBRARIES)
+  get_target_property(value qlift_io ${prop})
+  if(value)
+    set_property(TARGET qlift_io_fuzz PROPERTY ${prop} "${value}")
+  endif()
+endforeach()
+target_compile_options(qlift_io_fuzz PRIVATE ${qlift_fuzz_compile})
+
+foreach(name fuzz_bvh fuzz_archive)
+  add_executable(${name} ${name}.cpp)
+  target_include_directories(${name} PRIVATE ${HDF5_C_INCLUDE_DIRS} ${HDF5_INCLUDE_DIRS})
+  target_compile_definitions(${name} PRIVATE ${HDF5_C_DEFINITIONS} ${HDF5_DEFINITIONS})
+  target_compile_options(${name} PRIVATE ${qlift_fuzz_compile})
+  target_link_options(${name} PRIVATE ${qlift_fuzz_link})
+  target_link_libraries(${name} PRIVATE qlift_io_fuzz ${HDF5_C_LIBRARIES})
+endforeach()

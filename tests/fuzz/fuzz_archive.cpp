@@ -1,0 +1,288 @@
+// libFuzzer target: bytes -> HDF5 file -> qlift::io::ArchiveReader, walking everything a reader
+// can be asked: clips(), info(clip), rotations<float|double>(clip) (strict and off-unit),
+// wavelet<float|double>(clip), the raw-chunk path (rotations_layout, read_rotation_chunks,
+// decode_chunks, check_rotations; checked against HDF5's own decoding) and the generic readers
+// (has_dataset, read_dataset, read_strings) on the datasets qlift import writes.
+//
+// ArchiveReader opens a path, so each input is written to one file in a private temporary
+// folder (under $TMPDIR, else /dev/shm, else /tmp) made at start-up and removed at exit.
+// The only expected rejection is qlift::io::ArchiveError; any other exception escaping is a
+// finding (libFuzzer reports it as a crash), as are sanitizer reports, leaks, time-outs,
+// allocations past -malloc_limit_mb and violations of the documented contract (io/archive.hpp)
+// checked below. After every input no HDF5 identifier may still be open: a leaked identifier
+// would keep the file open, and HDF5 would then serve the next input from the stale open file.
+//
+// Crashes inside libhdf5 itself (Debian's 1.10, not instrumented) show up as SEGV with frames in
+// libhdf5.so: those are HDF5 findings, not qlift's (tests/fuzz/README-section.md).
+
+#include "io/archive.hpp"
+#include "io/chunks.hpp"
+
+#include <hdf5.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <system_error>
+
+namespace fs = std::filesystem;
+using qlift::io::ArchiveError;
+using qlift::io::ArchiveReader;
+
+namespace {
+
+fs::path g_dir;
+fs::path g_file;
+
+[[noreturn]] void violated(const std::string& what) {
+    std::fprintf(stderr, "fuzz_archive: contract violated: %s\n", what.c_str());
+    std::abort();
+}
+
+std::uint64_t le(const std::uint8_t* p, int bytes) {
+    std::uint64_t v = 0;
+    for (int i = bytes - 1; i >= 0; --i) v = (v << 8) | p[i];
+    return v;
+}
+
+/// True if Debian's libhdf5 1.10.8 would loop forever on this input. H5HG__cache_heap_deserialize
+/// walks the objects of a global heap collection ("GCOL", where variable-length strings live)
+/// with `p = begin + need`, need = 16 + align8(size) for an object (index > 0) and need = size
+/// for the free space (index 0), in unchecked size_t arithmetic: a free-space object of size 0
+/// does not advance at all, and a size near 2^64 wraps `p` backwards into the objects already
+/// read. Every "GCOL" in the bytes is checked (HDF5 only reads the ones an object points at), so
+/// this over-approximates.
+bool hdf5_global_heap_hang(const std::uint8_t* data, std::size_t size) {
+    constexpr std::size_t kHeader = 16;  // "GCOL", version, 3 reserved, 8-byte collection size
+    constexpr std::size_t kObject = 16;  // index(2) refcount(2) reserved(4) size(8)
+    for (std::size_t o = 0; o + kHeader <= size; ++o) {
+        if (std::memcmp(data + o, "GCOL", 4) != 0) continue;
+        const std::uint64_t length = le(data + o + 8, 8);
+        if (length > size - o) continue;  // HDF5 cannot load it: no loop
+        const std::size_t end = o + static_cast<std::size_t>(length);
+        std::size_t p = o + kHeader;
+        while (p < end && p + kObject <= end) {
+            const std::uint64_t index = le(data + p, 2);
+            const std::uint64_t object = le(data + p + 8, 8);
+            // Unsigned, so it wraps exactly as HDF5's size_t arithmetic does.
+            const std::uint64_t need = index > 0 ? kObject + ((object + 7) / 8) * 8 : object;
+            if (need == 0 || need >= (std::uint64_t{1} << 63)) return true;
+            if (need >= end - p) break;
+            p += static_cast<std::size_t>(need);
+        }
+    }
+    return false;
+}
+
+void remove_dir() {
+    std::error_code ec;
+    if (!g_dir.empty()) fs::remove_all(g_dir, ec);
+}
+
+template <class T>
+void check_rotations(const qlift::io::QuatArray<T>& q, const qlift::io::ClipInfo& info) {
+    if (q.frames != info.frames || q.joints != info.joints) violated("rotations shape differs from info()");
+    if (q.data.size() != q.frames * q.joints * 4) violated("rotations data size");
+    for (std::size_t i = 0; i < q.data.size(); i += 4) {
+        double n2 = 0;
+        for (int c = 0; c < 4; ++c) {
+            const double v = q.data[i + c];
+            if (!std::isfinite(v)) violated("rotations: non-finite value returned");
+            n2 += v * v;
+        }
+        if (!(std::abs(std::sqrt(n2) - 1.0) <= qlift::io::unit_tolerance * 1.0001))
+            violated("rotations: quaternion off unit norm returned");
+    }
+}
+
+template <class T>
+void check_part(const qlift::io::QuatArray<T>& q, std::size_t rows, std::size_t joints, const char* what) {
+    if (q.frames != rows || q.joints != joints || q.data.size() != rows * joints * 4)
+        violated(std::string("wavelet: wrong shape of ") + what);
+    for (T v : q.data)
+        if (!std::isfinite(v)) violated(std::string("wavelet: non-finite value in ") + what);
+}
+
+template <class T>
+void check_wavelet(const qlift::io::WaveletArrays<T>& w, const qlift::io::ClipInfo& info) {
+    if (!info.wavelet) violated("wavelet() succeeded but info() reported none");
+    const auto& m = *info.wavelet;
+    if (w.meta.scheme != m.scheme || w.meta.levels != m.levels || w.meta.frames != m.frames)
+        violated("wavelet meta differs from info()");
+    if (m.frames != info.frames || m.levels < 1) violated("wavelet meta frames/levels");
+    if (w.details.size() != static_cast<std::size_t>(m.levels)) violated("wavelet: details.size() != levels");
+    std::size_t n = m.frames;
+    for (int j = 0; j < m.levels; ++j) {
+        check_part(w.details[static_cast<std::size_t>(j)], n / 2, info.joints, "detail");
+        n -= n / 2;
+    }
+    check_part(w.coarse, n, info.joints, "coarse");
+}
+
+template <class T>
+void walk_precision(const ArchiveReader& r, const std::string& clip, const qlift::io::ClipInfo& info) {
+    std::optional<qlift::io::QuatArray<T>> through_hdf5;
+    try {
+        through_hdf5 = r.rotations<T>(clip);
+        check_rotations(*through_hdf5, info);
+    } catch (const ArchiveError&) {
+    }
+    try {  // the --renormalize path: off-unit quaternions counted, not refused
+        std::size_t off_unit = 0;
+        const auto q = r.rotations<T>(clip, &off_unit);
+        if (q.frames != info.frames || q.joints != info.joints || q.data.size() != q.frames * q.joints * 4)
+            violated("rotations(off_unit): shape differs from info()");
+        if (off_unit > q.frames * q.joints) violated("rotations(off_unit): more off-unit quaternions than there are");
+        if (through_hdf5 && off_unit != 0) violated("rotations() accepted what rotations(off_unit) counts as off unit");
+        for (T v : q.data)
+            if (!std::isfinite(v)) violated("rotations(off_unit): non-finite value returned");
+    } catch (const ArchiveError&) {
+    }
+    try {
+        check_wavelet(r.wavelet<T>(clip), info);
+    } catch (const ArchiveError&) {
+    }
+    // The parallel read path (qlift's own inflate + unshuffle of the raw chunks). Where both
+    // it and HDF5's filters decode the data, they must agree bit for bit.
+    try {
+        const qlift::io::ChunkLayout layout = r.rotations_layout(clip);
+        if (!layout.direct || layout.element_size != sizeof(T)) return;
+        if (layout.rows != info.frames || layout.joints != info.joints) violated("rotations_layout: shape differs");
+        const std::vector<qlift::io::EncodedChunk> chunks = r.read_rotation_chunks(clip);
+        qlift::io::QuatArray<T> q;
+        try {
+            q = qlift::io::decode_chunks<T>(layout, chunks);
+        } catch (const ArchiveError&) {
+            return;
+        } catch (const std::runtime_error&) {
+            return;  // documented: a chunk that does not decode to its full size
+        }
+        if (q.frames != info.frames || q.joints != info.joints || q.data.size() != q.frames * q.joints * 4)
+            violated("decode_chunks: shape differs from info()");
+        if (through_hdf5 && std::memcmp(through_hdf5->data.data(), q.data.data(), q.data.size() * sizeof(T)) != 0)
+            violated("decode_chunks and HDF5's filters decode the same chunks differently");
+        r.check_rotations(clip, q);
+    } catch (const ArchiveError&) {
+    }
+}
+
+/// The generic readers (BVH export) on the datasets qlift import writes, and on rotations.
+void walk_datasets(const ArchiveReader& r, const std::string& clip) {
+    for (const char* name : {"joint_names", "channels"}) {
+        try {
+            if (r.has_dataset(clip, name)) (void)r.read_strings(clip, name);
+        } catch (const ArchiveError&) {
+        }
+    }
+    for (const char* name : {"parents", "end_site_joints", "offsets", "end_site_offsets", "translations", "rotations"}) {
+        auto read = [&]<class T>() {
+            try {
+                std::vector<std::size_t> shape;
+                const std::vector<T> v = r.read_dataset<T>(clip, name, &shape);
+                std::size_t n = 1;
+                for (std::size_t d : shape) n *= d;
+                if (v.size() != n) violated(std::string("read_dataset: size differs from shape for ") + name);
+            } catch (const ArchiveError&) {
+            }
+        };
+        try {
+            if (!r.has_dataset(clip, name)) continue;
+        } catch (const ArchiveError&) {
+            continue;
+        }
+        read.template operator()<std::int32_t>();
+        read.template operator()<double>();
+    }
+}
+
+void walk(const fs::path& path) {
+    const ArchiveReader r(path);
+    const std::vector<std::string> clips = r.clips();
+    for (std::size_t i = 1; i < clips.size(); ++i)
+        if (!(clips[i - 1] < clips[i])) violated("clips() not sorted and unique");
+    for (const std::string& clip : clips) {
+        qlift::io::ClipInfo info;
+        try {
+            info = r.info(clip);
+        } catch (const ArchiveError&) {
+            // A clip whose metadata is bad may still be asked for its data: it must refuse too.
+            try {
+                (void)r.rotations<float>(clip);
+            } catch (const ArchiveError&) {
+            }
+            continue;
+        }
+        if (info.name != clip || info.frames < 1 || info.joints < 1) violated("info(): name/frames/joints");
+        if (!std::isfinite(info.frame_rate) || info.frame_rate <= 0) violated("info(): frame_rate");
+        walk_precision<float>(r, clip, info);
+        walk_precision<double>(r, clip, info);
+        walk_datasets(r, clip);
+    }
+    // A clip that is not there must be refused, never crash.
+    try {
+        (void)r.info("no such clip");
+        violated("info() of a missing clip succeeded");
+    } catch (const ArchiveError&) {
+    }
+}
+
+}  // namespace
+
+extern "C" int LLVMFuzzerInitialize(int*, char***) {
+    // $TMPDIR if set (scripts/fuzz points it into its own work folder, so that files of
+    // crashed runs are removed with it), else /dev/shm (memory, fast), else /tmp.
+    std::string base = fs::is_directory("/dev/shm") ? "/dev/shm" : "/tmp";
+    if (const char* t = std::getenv("TMPDIR"); t != nullptr && *t != '\0') base = t;
+    std::string templ = base + "/qlift-fuzz-archive-XXXXXX";
+    if (::mkdtemp(templ.data()) == nullptr) {
+        std::perror("fuzz_archive: mkdtemp");
+        std::exit(1);
+    }
+    g_dir = templ;
+    g_file = g_dir / "input.h5";
+    std::atexit(remove_dir);
+    H5open();
+    return 0;
+}
+
+// Debian's libhdf5 1.10.8 leaks small metadata-cache blocks on some corrupted files (object
+// header deserialization failing inside H5Fopen/H5Oopen; a pure-HDF5 reproducer, without qlift,
+// leaks the same way: tests/fuzz/README-section.md). Those are HDF5 findings, not ours, and they
+// would stop every run within seconds, so leaks allocated inside libhdf5 are suppressed. qlift's
+// own share, leaking an HDF5 identifier of an open file (file, group, dataset, datatype,
+// attribute), is still caught by the H5Fget_obj_count check below, and leaks of memory that
+// qlift itself allocates are still reported by LeakSanitizer.
+extern "C" const char* __lsan_default_suppressions() { return "leak:libhdf5\n"; }
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+    // A documented limit, not a qlift fix: the HDF5 hang above (an HDF5 finding, see
+    // tests/fuzz/README-section.md) costs a full -timeout per hit and is found again within
+    // seconds, so such inputs are rejected (-1: not added to the corpus) unless
+    // QLIFT_FUZZ_HDF5_HANGS=1 asks to see them.
+    static const bool keep_hangs = [] {
+        const char* e = std::getenv("QLIFT_FUZZ_HDF5_HANGS");
+        return e != nullptr && std::string(e) == "1";
+    }();
+    if (!keep_hangs && hdf5_global_heap_hang(data, size)) return -1;
+    {
+        std::FILE* f = std::fopen(g_file.c_str(), "wb");
+        if (f == nullptr || std::fwrite(data, 1, size, f) != size || std::fclose(f) != 0) {
+            std::perror("fuzz_archive: writing the input file");
+            std::abort();
+        }
+    }
+    try {
+        walk(g_file);
+    } catch (const ArchiveError&) {
+    }
+    if (const ssize_t open = H5Fget_obj_count(H5F_OBJ_ALL, H5F_OBJ_ALL); open != 0)
+        violated("HDF5 objects left open after the reader was destroyed: " + std::to_string(open));
+    return 0;
+}
