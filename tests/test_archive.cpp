@@ -1,6 +1,7 @@
 // Tests of the HDF5 archive layer (io/archive.hpp). Expected values are built here; what the
 // archive code writes is checked with raw HDF5 C calls wherever the layout is the point.
 
+#include "tests/temp_dir.hpp"
 #include "io/archive.hpp"
 #include "io/hdf5_handle.hpp"
 
@@ -30,40 +31,11 @@ namespace {
 
 // ---- fixtures and helpers ----------------------------------------------------------------
 
-class TempDir {
-public:
-    TempDir() {
-        static std::atomic<unsigned> counter{0};
-        std::random_device rd;
-        path_ = fs::temp_directory_path() /
-                ("qlift-test-archive-" + std::to_string(::getpid()) + "-" + std::to_string(rd()) + "-" +
-                 std::to_string(counter++));
-        fs::create_directories(path_);
-    }
-    ~TempDir() {
-        std::error_code ec;
-        fs::remove_all(path_, ec);
-    }
-    TempDir(const TempDir&) = delete;
-    TempDir& operator=(const TempDir&) = delete;
-    const fs::path& path() const { return path_; }
-    fs::path operator/(const std::string& name) const { return path_ / name; }
-
-private:
-    fs::path path_;
+using qlift::testing::entries;
+using qlift::testing::slurp;
+struct TempDir : qlift::testing::TempDir {
+    TempDir() : qlift::testing::TempDir("archive") {}
 };
-
-std::vector<std::string> entries(const fs::path& dir) {
-    std::vector<std::string> out;
-    for (const auto& e : fs::directory_iterator(dir)) out.push_back(e.path().filename().string());
-    std::sort(out.begin(), out.end());
-    return out;
-}
-
-std::string slurp(const fs::path& p) {
-    std::ifstream in(p, std::ios::binary);
-    return std::string(std::istreambuf_iterator<char>(in), {});
-}
 
 void write_text(const fs::path& p, const std::string& text) {
     std::ofstream out(p, std::ios::binary);

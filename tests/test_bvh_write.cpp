@@ -6,6 +6,7 @@
 // what the reader (io/bvh.cpp) parses from the original files; expected texts are written by
 // hand.
 
+#include "tests/temp_dir.hpp"
 #include "io/archive.hpp"
 #include "io/bvh.hpp"
 #include "io/bvh_write.hpp"
@@ -569,39 +570,11 @@ RoundTripStats compare_motions(const BvhMotion& orig, const BvhMotion& back, dou
     return s;
 }
 
-class TempDir {
-public:
-    TempDir() {
-        static std::atomic<unsigned> counter{0};
-        std::random_device rd;
-        path_ = fs::temp_directory_path() / ("qlift-test-bvh-write-" + std::to_string(::getpid()) + "-" +
-                                             std::to_string(rd()) + "-" + std::to_string(counter++));
-        fs::create_directories(path_);
-    }
-    ~TempDir() {
-        std::error_code ec;
-        fs::remove_all(path_, ec);
-    }
-    TempDir(const TempDir&) = delete;
-    TempDir& operator=(const TempDir&) = delete;
-    const fs::path& path() const { return path_; }
-    fs::path operator/(const std::string& name) const { return path_ / name; }
-
-private:
-    fs::path path_;
+using qlift::testing::entries;
+using qlift::testing::slurp;
+struct TempDir : qlift::testing::TempDir {
+    TempDir() : qlift::testing::TempDir("bvh-write") {}
 };
-
-std::vector<std::string> entries(const fs::path& dir) {
-    std::vector<std::string> out;
-    for (const auto& e : fs::directory_iterator(dir)) out.push_back(e.path().filename().string());
-    std::sort(out.begin(), out.end());
-    return out;
-}
-
-std::string slurp(const fs::path& p) {
-    std::ifstream in(p, std::ios::binary);
-    return std::string(std::istreambuf_iterator<char>(in), {});
-}
 
 
 class BvhRoundTrip : public ::testing::TestWithParam<std::string> {};
