@@ -24,8 +24,7 @@ class QuatPlanes {
 public:
     QuatPlanes() = default;
     QuatPlanes(std::size_t frames, std::size_t lanes)
-        : frames_(frames), lanes_(lanes), stride_((lanes + lane_pad<T> - 1) / lane_pad<T> * lane_pad<T>),
-          data_(allocate(4 * frames_ * stride_)) {
+        : frames_(frames), lanes_(lanes), stride_(padded_stride(lanes)), data_(allocate(4 * frames_ * stride_)) {
         for (std::size_t p = 0; p < 4; ++p) {
             T* base = plane(p);
             const T fill = p == 0 ? T(1) : T(0);
@@ -81,6 +80,15 @@ public:
     }
 
 private:
+    // Lanes rounded up to lane_pad<T>, plus one more pad when a row would be a multiple of 4 KiB:
+    // rows 64 KiB apart (16384 float lanes) all fall into the same cache sets, and a lane block
+    // walking down them measured no faster on two threads than on one.
+    static std::size_t padded_stride(std::size_t lanes) noexcept {
+        std::size_t s = (lanes + lane_pad<T> - 1) / lane_pad<T> * lane_pad<T>;
+        if (s * sizeof(T) % 4096 == 0) s += lane_pad<T>;
+        return s;
+    }
+
     struct Free {
         void operator()(T* p) const noexcept { ::operator delete[](p, std::align_val_t(simd_alignment)); }
     };
