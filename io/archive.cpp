@@ -545,6 +545,29 @@ void check_fits_in_memory(std::size_t rows, std::size_t joints, std::size_t valu
                     " GiB, more than this machine's " + num(memory / double(1ull << 30)) + " GiB of memory");
 }
 
+// qlift writes every chunk of a dataset; a chunked dataset with unwritten chunks is a header
+// declaring more than the file holds (fill values would read as zero quaternions anyway), so
+// refuse it before allocating for its declared size.
+void check_chunks_written(hid_t ds, const Where& w) {
+    Handle dcpl = check_id(H5Dget_create_plist(ds), w, "H5Dget_create_plist");
+    if (H5Pget_layout(dcpl.get()) != H5D_CHUNKED) return;
+    const int rank = H5Pget_chunk(dcpl.get(), 0, nullptr);
+    if (rank <= 0 || rank > 8) return;
+    const auto n = static_cast<std::size_t>(rank);
+    std::vector<hsize_t> chunk(n), dims(n);
+    check(H5Pget_chunk(dcpl.get(), rank, chunk.data()), w, "H5Pget_chunk");
+    Handle space = check_id(H5Dget_space(ds), w, "H5Dget_space");
+    check(H5Sget_simple_extent_dims(space.get(), dims.data(), nullptr), w, "H5Sget_simple_extent_dims");
+    hsize_t expected = 1, written = 0;
+    for (int i = 0; i < rank; ++i) {
+        if (chunk[std::size_t(i)] == 0) return;
+        expected *= (dims[std::size_t(i)] + chunk[std::size_t(i)] - 1) / chunk[std::size_t(i)];
+    }
+    check(H5Dget_num_chunks(ds, space.get(), &written), w, "H5Dget_num_chunks");
+    if (written < expected)
+        fail(w, "only " + num(written) + " of its " + num(expected) + " chunks are written (the header declares more data than the file holds)");
+}
+
 template <class T>
 QuatArray<T> read_quats(const QuatDataset& q, const Where& w) {
     QuatArray<T> out;
@@ -552,6 +575,7 @@ QuatArray<T> read_quats(const QuatDataset& q, const Where& w) {
     out.joints = q.joints;
     const std::size_t count = checked_mul(checked_mul(q.rows, q.joints, w), 4, w);
     check_fits_in_memory(q.rows, q.joints, sizeof(T), w);
+    check_chunks_written(q.ds.get(), w);
     out.data.resize(count);
     if (!out.data.empty())
         check(H5Dread(q.ds.get(), native_type<T>(), H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data.data()), w, "H5Dread");
@@ -887,6 +911,7 @@ std::vector<EncodedChunk> ArchiveReader::read_rotation_chunks(const std::string&
     const ChunkLayout layout = layout_of(rot.ds.get(), rot.rows, rot.joints, w);
     if (!layout.direct) fail(w, "not stored in chunks qlift can decode (internal error)");
     check_fits_in_memory(layout.rows, layout.joints, layout.element_size, w);
+    check_chunks_written(rot.ds.get(), w);
     std::vector<EncodedChunk> chunks;
     for (std::size_t row = 0; row < layout.rows; row += layout.chunk_rows) {
         const hsize_t offset[3] = {row, 0, 0};

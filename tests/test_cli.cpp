@@ -320,6 +320,38 @@ TEST_F(Cli, AbsurdSizeInAHeaderIsRefusedNotAllocated) {
                    {"huge.h5", "clip 'c'", "rotations", "GiB, more than this machine's"});
 }
 
+TEST_F(Cli, ChunkedRotationsWithUnwrittenChunksAreRefused) {
+    // [5000, 2, 4] in chunks of 1000 frames, only the first chunk written: the header declares
+    // more than the file holds.
+    raw_archive(path("sparse.h5"), {}, H5T_IEEE_F32LE, {});
+    const hid_t f = H5Fopen(path("sparse.h5").c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+    const hid_t c = H5Gopen2(f, "clips/c", H5P_DEFAULT);
+    const hsize_t dims[3] = {5000, 2, 4}, chunk[3] = {1000, 2, 4}, start[3] = {0, 0, 0};
+    const hid_t sp = H5Screate_simple(3, dims, nullptr);
+    const hid_t dcpl = H5Pcreate(H5P_DATASET_CREATE);
+    H5Pset_chunk(dcpl, 3, chunk);
+    const hid_t d = H5Dcreate2(c, "rotations", H5T_IEEE_F32LE, sp, H5P_DEFAULT, dcpl, H5P_DEFAULT);
+    const std::vector<double> first = identities(1000 * 2);
+    const hid_t mem = H5Screate_simple(3, chunk, nullptr);
+    H5Sselect_hyperslab(sp, H5S_SELECT_SET, start, nullptr, chunk, nullptr);
+    H5Dwrite(d, H5T_NATIVE_DOUBLE, mem, sp, H5P_DEFAULT, first.data());
+    H5Sclose(mem);
+    H5Dclose(d);
+    H5Pclose(dcpl);
+    H5Sclose(sp);
+    H5Gclose(c);
+    H5Fclose(f);
+    const qlift::io::ArchiveReader a(path("sparse.h5"));
+    try {
+        (void)a.rotations<float>("c");
+        FAIL() << "expected an ArchiveError";
+    } catch (const qlift::io::ArchiveError& e) {
+        EXPECT_NE(std::string(e.what()).find("only 1 of its 5 chunks are written"), std::string::npos) << e.what();
+    }
+    expect_refused("denoise " + path("sparse.h5").string() + " " + path("o.h5").string() + " --levels 2 --zero 1", path("o.h5"),
+                   {"sparse.h5", "clip 'c'", "rotations", "only 1 of its 5 chunks are written"});
+}
+
 TEST_F(Cli, TooManyLevelsUnknownSchemeUnknownClip) {
     const std::string a = imported();
     expect_refused("decompose " + a + " " + path("o.h5").string() + " --levels 13", path("o.h5"),
