@@ -57,7 +57,6 @@ public:
     void note(const std::string& line);
     /// Clears the bar.
     void finish();
-    std::size_t done() const noexcept { return done_; }
 
 private:
     void draw();

@@ -1,4 +1,5 @@
 #include "io/bvh.hpp"
+#include "io/quote.hpp"
 
 #include <algorithm>
 #include <charconv>
@@ -61,16 +62,6 @@ std::optional<std::uint64_t> to_count(std::string_view token) noexcept {
     const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
     if (ec != std::errc{} || end != s.data() + s.size()) return std::nullopt;
     return v;
-}
-
-std::string in_quotes(std::string_view s) {
-    // Appending rather than `"'" + std::string(s) + "'"`, which trips a false -Wrestrict in GCC 12.
-    std::string out;
-    out.reserve(s.size() + 2);
-    out += '\'';
-    out += s;
-    out += '\'';
-    return out;
 }
 
 struct Token {

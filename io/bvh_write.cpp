@@ -26,6 +26,7 @@
 
 #include "io/archive.hpp"
 #include "io/interrupt.hpp"
+#include "io/quote.hpp"
 
 #include <fcntl.h>
 #include <sys/stat.h>
@@ -61,15 +62,6 @@ bool is_rotation(BvhChannel c) noexcept { return c >= BvhChannel::Xrotation && c
 bool is_position(BvhChannel c) noexcept { return c <= BvhChannel::Zposition; }
 std::size_t axis_of(BvhChannel c) noexcept {
     return static_cast<std::size_t>(c) - static_cast<std::size_t>(BvhChannel::Xrotation);
-}
-
-std::string in_quotes(std::string_view s) {
-    std::string out;
-    out.reserve(s.size() + 2);
-    out += '\'';
-    out += s;
-    out += '\'';
-    return out;
 }
 
 using Mat3 = std::array<std::array<double, 3>, 3>;
