@@ -1,10 +1,13 @@
-// qlift info, decompose, reconstruct, denoise: clip by clip, read and written in order on one
-// thread (HDF5 is not thread-safe), transformed in parallel, a few clips in memory at a time.
+// qlift info, decompose, reconstruct, denoise: clip by clip, read and written in order,
+// transformed in parallel, a few clips in memory at a time. A clip longer than one block
+// (--block-frames) is processed in frame blocks the same way (engine/blocks.hpp), so memory
+// follows the block length, not the clip length; the result is bitwise the same.
 
 #include <memory>
 
 #include "cli/commands.hpp"
 #include "cli/pipeline.hpp"
+#include "engine/blocks.hpp"
 #include "engine/transform.hpp"
 #include "io/chunks.hpp"
 
@@ -71,6 +74,33 @@ struct NewRotations {
     }
 };
 
+// Rotations per block when --block-frames is not given: about this many bytes of them.
+constexpr std::size_t kAutoBlockBytes = std::size_t(256) << 20;
+
+// The frame blocks of a clip (one for a clip that fits in one). Blocks need not align with the
+// stored chunks: HDF5 completes a chunk that two blocks share, at the cost of one chunk per block.
+template <class T>
+std::vector<FrameBlock> blocks_of(const io::ClipInfo& info, Scheme scheme, int levels, std::size_t block_frames) {
+    if (block_frames == 0) block_frames = std::max<std::size_t>(1, kAutoBlockBytes / (info.joints * 4 * sizeof(T)));
+    return frame_blocks(info.frames, scheme, levels, block_frames);
+}
+
+// Runs block(i) for each block of a streamed clip as a pipeline of its own (read, compute, write
+// in order), with a progress bar of its blocks.
+void run_blocks(const std::string& clip, const std::vector<FrameBlock>& plan, int threads,
+                const std::function<ClipTask(const FrameBlock&)>& block) {
+    Progress progress(plan.size(), "blocks of clip '" + clip + "'");
+    run_in_order(plan.size(), threads, [&](std::size_t i) {
+        ClipTask t = block(plan[i]);
+        t.write = [write = std::move(t.write), &progress, &plan, i, &clip] {
+            write();
+            progress.step(clip + ": frames " + std::to_string(plan[i].first) + " to " + std::to_string(plan[i].last));
+        };
+        return t;
+    });
+    progress.finish();
+}
+
 std::string renormalized(std::size_t off_unit) {
     return off_unit ? "; " + std::to_string(off_unit) + " off-unit quaternions renormalized" : std::string();
 }
@@ -94,16 +124,57 @@ void run_info(const std::string& path, const Selection& sel) {
 void run_decompose(const TransformArgs& a) {
     const Scheme scheme = scheme_or_throw(a.scheme);
     const Exec exec = resolve(a.exec);
+    const int threads = thread_count(a.exec.threads);
     const io::ArchiveReader in(a.in);
     const auto clips = selected_clips(in, a.sel);
     io::ArchiveWriter w(a.out, a.force);
     Progress progress(clips.size(), "clips");
     std::size_t off_unit = 0;
-    run_clips(clips, thread_count(a.exec.threads), [&](const std::string& c) {
+    run_clips(clips, threads, [&](const std::string& c) {
         const io::ClipInfo info = in.info(c);
         in_clip(a.in, c, [&] { check_levels(info.frames, a.levels); });
         ClipTask task;
+        auto done = [&, c](std::size_t clip_off_unit) {
+            off_unit += clip_off_unit;
+            progress.step(c + ": " + a.scheme + ", " + std::to_string(a.levels) + " levels");
+        };
         with_precision(info.precision, [&]<class T>() {
+            const std::vector<FrameBlock> plan = blocks_of<T>(info, scheme, a.levels, a.block_frames);
+            if (plan.size() > 1) {
+                task.compute = [] {};
+                task.write = [=, &w, &in, &a] {
+                    w.copy_clip(in, c, /*drop_wavelet=*/true);
+                    w.create_wavelet(c, {a.scheme, a.levels, info.frames}, info.joints, info.precision);
+                    std::size_t clip_off_unit = 0;
+                    run_blocks(c, plan, threads, [&](const FrameBlock& b) {
+                        auto window = std::make_shared<io::QuatArray<T>>(in.rotation_frames<T>(c, b.begin, b.end - b.begin));
+                        auto parts = std::make_shared<std::vector<io::QuatArray<T>>>();  // coarse, detail_1, ...
+                        auto off = std::make_shared<std::size_t>(0);
+                        ClipTask t;
+                        t.compute = [=, &a, &in] {
+                            in.check_rotations(c, *window, a.renormalize ? off.get() : nullptr, b.begin, b.first - b.begin,
+                                               b.last - b.first);
+                            const io::WaveletArrays<T> all = decompose_clip(*window, scheme, a.levels, exec);
+                            *window = {};
+                            const BandSlice s = block_coarse_rows(b, info.frames, a.levels);
+                            parts->push_back(row_slice(all.coarse, s.local, s.count));
+                            for (int j = 1; j <= a.levels; ++j) {
+                                const BandSlice d = block_detail_rows(b, info.frames, j);
+                                parts->push_back(row_slice(all.details[std::size_t(j - 1)], d.local, d.count));
+                            }
+                        };
+                        t.write = [=, &w, &a, &clip_off_unit] {
+                            w.write_wavelet_rows(c, 0, block_coarse_rows(b, info.frames, a.levels).first, (*parts)[0]);
+                            for (int j = 1; j <= a.levels; ++j)
+                                w.write_wavelet_rows(c, j, block_detail_rows(b, info.frames, j).first, (*parts)[std::size_t(j)]);
+                            clip_off_unit += *off;
+                        };
+                        return t;
+                    });
+                    done(clip_off_unit);
+                };
+                return;
+            }
             auto rotations = std::make_shared<StoredRotations<T>>();
             rotations->read(in, c, a.renormalize);
             auto wavelet = std::make_shared<io::WaveletArrays<T>>();
@@ -112,11 +183,10 @@ void run_decompose(const TransformArgs& a) {
                 *wavelet = decompose_clip(rotations->values, scheme, a.levels, exec);
                 rotations->values = {};
             };
-            task.write = [=, &w, &in, &progress, &a, &off_unit] {
-                off_unit += rotations->off_unit;
+            task.write = [=, &w, &in] {
                 w.copy_clip(in, c, /*drop_wavelet=*/true);
                 w.write_wavelet(c, *wavelet, info.precision);
-                progress.step(c + ": " + a.scheme + ", " + std::to_string(a.levels) + " levels");
+                done(rotations->off_unit);
             };
         });
         return task;
@@ -129,17 +199,47 @@ void run_decompose(const TransformArgs& a) {
 
 void run_reconstruct(const TransformArgs& a) {
     const Exec exec = resolve(a.exec);
+    const int threads = thread_count(a.exec.threads);
     const io::ArchiveReader in(a.in);
     const auto clips = selected_clips(in, a.sel);
     io::ArchiveWriter w(a.out, a.force);
     Progress progress(clips.size(), "clips");
-    run_clips(clips, thread_count(a.exec.threads), [&](const std::string& c) {
+    run_clips(clips, threads, [&](const std::string& c) {
         const io::ClipInfo info = in.info(c);
         if (!info.wavelet) throw UserError(where(a.in, c) + ": no wavelet group to reconstruct from (make one with qlift decompose)");
-        if (!parse_scheme(info.wavelet->scheme))
+        const auto scheme = parse_scheme(info.wavelet->scheme);
+        if (!scheme)
             throw UserError(where(a.in, c) + ", group 'wavelet': unknown scheme '" + info.wavelet->scheme + "' (expected haar or linear)");
+        const int levels = info.wavelet->levels;
         ClipTask task;
         with_precision(info.precision, [&]<class T>() {
+            const std::vector<FrameBlock> plan = blocks_of<T>(info, *scheme, levels, a.block_frames);
+            if (plan.size() > 1) {
+                task.compute = [] {};
+                task.write = [=, &w, &in, &progress] {
+                    w.copy_clip(in, c, /*drop_wavelet=*/true);
+                    run_blocks(c, plan, threads, [&](const FrameBlock& b) {
+                        auto window = std::make_shared<io::WaveletArrays<T>>();
+                        window->meta = {info.wavelet->scheme, levels, b.end - b.begin};
+                        const BandSlice s = window_coarse_rows(b, info.frames, levels);
+                        window->coarse = in.wavelet_rows<T>(c, 0, s.first, s.count);
+                        for (int j = 1; j <= levels; ++j) {
+                            const BandSlice d = window_detail_rows(b, info.frames, j);
+                            window->details.push_back(in.wavelet_rows<T>(c, j, d.first, d.count));
+                        }
+                        auto rotations = std::make_shared<io::QuatArray<T>>();
+                        ClipTask t;
+                        t.compute = [=] {
+                            *rotations = row_slice(reconstruct_clip(*window, exec), b.first - b.begin, b.last - b.first);
+                            *window = {};
+                        };
+                        t.write = [=, &w] { w.overwrite_rotation_frames(c, b.first, *rotations); };
+                        return t;
+                    });
+                    progress.step(c + ": reconstructed");
+                };
+                return;
+            }
             auto wavelet = std::make_shared<io::WaveletArrays<T>>(in.wavelet<T>(c));
             auto rotations = std::make_shared<NewRotations<T>>();
             rotations->layout = in.rotations_layout(c);
@@ -164,21 +264,64 @@ void run_reconstruct(const TransformArgs& a) {
 void run_denoise(const TransformArgs& a) {
     const Scheme scheme = scheme_or_throw(a.scheme);
     const Exec exec = resolve(a.exec);
+    const int threads = thread_count(a.exec.threads);
     const io::ArchiveReader in(a.in);
     const auto clips = selected_clips(in, a.sel);
     io::ArchiveWriter w(a.out, a.force);
     Progress progress(clips.size(), "clips");
     Change total;
     std::size_t quaternions = 0, off_unit = 0;
-    run_clips(clips, thread_count(a.exec.threads), [&](const std::string& c) {
+    run_clips(clips, threads, [&](const std::string& c) {
         const io::ClipInfo info = in.info(c);
         in_clip(a.in, c, [&] {
             check_levels(info.frames, a.levels);
             if (a.zero < 0 || a.zero > a.levels)
                 throw TransformError("--zero " + std::to_string(a.zero) + " must be between 0 and --levels " + std::to_string(a.levels));
         });
+        // Adds a clip's change (mean over its quaternions) to the totals.
+        auto done = [&, c, info](const Change& change, std::size_t clip_off_unit) {
+            off_unit += clip_off_unit;
+            const std::size_t n = info.frames * info.joints;
+            total.mean += change.mean * double(n);
+            total.max = std::max(total.max, change.max);
+            quaternions += n;
+            progress.step(c + ": " + std::to_string(info.frames) + " frames x " + std::to_string(info.joints) +
+                          " joints; rotation change mean " + degrees(change.mean) + ", max " + degrees(change.max));
+        };
         ClipTask task;
         with_precision(info.precision, [&]<class T>() {
+            const std::vector<FrameBlock> plan = blocks_of<T>(info, scheme, a.levels, a.block_frames);
+            if (plan.size() > 1) {
+                task.compute = [] {};
+                task.write = [=, &w, &in, &a] {
+                    w.copy_clip(in, c, /*drop_wavelet=*/true);
+                    Change clip_change;
+                    std::size_t clip_off_unit = 0;
+                    run_blocks(c, plan, threads, [&](const FrameBlock& b) {
+                        auto window = std::make_shared<io::QuatArray<T>>(in.rotation_frames<T>(c, b.begin, b.end - b.begin));
+                        auto denoised = std::make_shared<io::QuatArray<T>>();
+                        auto change = std::make_shared<Change>();
+                        auto off = std::make_shared<std::size_t>(0);
+                        ClipTask t;
+                        t.compute = [=, &a, &in] {
+                            const std::size_t first = b.first - b.begin, count = b.last - b.first;
+                            in.check_rotations(c, *window, a.renormalize ? off.get() : nullptr, b.begin, first, count);
+                            *denoised = row_slice(denoise_clip(*window, scheme, a.levels, a.zero, exec), first, count);
+                            *change = rotation_change(row_slice(*window, first, count), *denoised);
+                            *window = {};
+                        };
+                        t.write = [=, &w, &clip_change, &clip_off_unit] {
+                            w.overwrite_rotation_frames(c, b.first, *denoised);
+                            clip_change.mean += change->mean * double(b.last - b.first) / double(info.frames);
+                            clip_change.max = std::max(clip_change.max, change->max);
+                            clip_off_unit += *off;
+                        };
+                        return t;
+                    });
+                    done(clip_change, clip_off_unit);
+                };
+                return;
+            }
             auto original = std::make_shared<StoredRotations<T>>();
             original->read(in, c, a.renormalize);
             auto denoised = std::make_shared<NewRotations<T>>();
@@ -191,16 +334,10 @@ void run_denoise(const TransformArgs& a) {
                 original->values = {};
                 denoised->encode();
             };
-            task.write = [=, &w, &in, &progress, &total, &quaternions, &off_unit] {
-                off_unit += original->off_unit;
+            task.write = [=, &w, &in] {
                 w.copy_clip(in, c, /*drop_wavelet=*/true);
                 denoised->write(w, c);
-                const std::size_t n = info.frames * info.joints;
-                total.mean += change->mean * double(n);
-                total.max = std::max(total.max, change->max);
-                quaternions += n;
-                progress.step(c + ": " + std::to_string(info.frames) + " frames x " + std::to_string(info.joints) +
-                              " joints; rotation change mean " + degrees(change->mean) + ", max " + degrees(change->max));
+                done(*change, original->off_unit);
             };
         });
         return task;

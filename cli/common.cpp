@@ -96,11 +96,10 @@ void Progress::finish() {
     drawn_ = false;
 }
 
-void run_clips(const std::vector<std::string>& clips, int threads,
-               const std::function<ClipTask(const std::string& clip)>& read) {
+void run_in_order(std::size_t count, int threads, const std::function<ClipTask(std::size_t i)>& read) {
     if (threads <= 1) {
-        for (const auto& c : clips) {
-            ClipTask t = read(c);
+        for (std::size_t i = 0; i < count; ++i) {
+            ClipTask t = read(i);
             t.compute();
             t.write();
         }
@@ -115,11 +114,11 @@ void run_clips(const std::vector<std::string>& clips, int threads,
             std::size_t(threads) + 1,
             tbb::make_filter<void, Token>(tbb::filter_mode::serial_in_order,
                                           [&](tbb::flow_control& fc) -> Token {
-                                              if (next == clips.size()) {
+                                              if (next == count) {
                                                   fc.stop();
                                                   return nullptr;
                                               }
-                                              return std::make_shared<ClipTask>(read(clips[next++]));
+                                              return std::make_shared<ClipTask>(read(next++));
                                           }) &
                 tbb::make_filter<Token, Token>(tbb::filter_mode::parallel,
                                                [](Token t) {
@@ -128,6 +127,11 @@ void run_clips(const std::vector<std::string>& clips, int threads,
                                                }) &
                 tbb::make_filter<Token, void>(tbb::filter_mode::serial_in_order, [](Token t) { t->write(); }));
     });
+}
+
+void run_clips(const std::vector<std::string>& clips, int threads,
+               const std::function<ClipTask(const std::string& clip)>& read) {
+    run_in_order(clips.size(), threads, [&](std::size_t i) { return read(clips[i]); });
 }
 
 }  // namespace qlift::cli

@@ -66,14 +66,17 @@ private:
     bool drawn_ = false;
 };
 
-/// One clip's work: compute() may run on any thread, concurrently with other clips' compute();
-/// write() runs on one thread at a time, in clip order (HDF5 is not thread-safe).
+/// One clip's (or one frame block's) work: compute() may run on any thread, concurrently with
+/// other tasks' compute(); write() runs on one thread at a time, in order (HDF5 is built
+/// thread-safe on Debian, but only by one global lock: calls gain nothing from more threads).
 struct ClipTask {
     std::function<void()> compute;
     std::function<void()> write;
 };
-/// Runs read(clip) for each clip in order on one thread, the tasks' compute() in parallel on up
-/// to `threads` threads, their write() in order: memory stays bounded to a few clips in flight.
+/// Runs read(i) for i = 0 .. count-1 in order on one thread, the tasks' compute() in parallel on
+/// up to `threads` threads, their write() in order: memory stays bounded to a few tasks in flight.
+void run_in_order(std::size_t count, int threads, const std::function<ClipTask(std::size_t i)>& read);
+/// run_in_order over clips.
 void run_clips(const std::vector<std::string>& clips, int threads,
                const std::function<ClipTask(const std::string& clip)>& read);
 

@@ -73,6 +73,11 @@ int main(int argc, char** argv) {
         }
         cmd->add_option("--clip", args->sel.clips, "Only this clip (repeat for several; default: every clip)");
         cmd->add_flag("--force", args->force, "Overwrite OUT if it exists");
+        cmd->add_option("--block-frames", args->block_frames,
+                        "Process a clip longer than N frames in blocks of about N frames, each with enough neighbouring\n"
+                        "frames that the result is bitwise the same as in one piece; memory then follows N, not the\n"
+                        "clip (default 0: blocks of about 256 MiB of rotations)")
+            ->check(CLI::NonNegativeNumber);
         add_exec_options(cmd, args->exec, true);
     }
     den_cmd->add_option("--zero", den.zero, "K: how many of the finest levels lose their details (0..L)")

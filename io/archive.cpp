@@ -584,15 +584,16 @@ QuatArray<T> read_quats(const QuatDataset& q, const Where& w) {
 
 const char* const kComponent[4] = {"w", "x", "y", "z"};
 
-/// Throws at the first quaternion holding a non-finite value (rows are called `row_word`).
+/// Throws at the first quaternion holding a non-finite value (rows are called `row_word`;
+/// q's row 0 is row `first_row` of its dataset).
 template <class T>
-void check_finite(const QuatArray<T>& q, const Where& w, const char* row_word) {
+void check_finite(const QuatArray<T>& q, const Where& w, const char* row_word, std::size_t first_row = 0) {
     const T* p = q.data.data();
     for (std::size_t f = 0; f < q.frames; ++f)
         for (std::size_t j = 0; j < q.joints; ++j, p += 4)
             for (int c = 0; c < 4; ++c)
                 if (!std::isfinite(p[c]))
-                    fail(w, std::string("non-finite value at ") + row_word + " " + num(f) + ", joint " + num(j) +
+                    fail(w, std::string("non-finite value at ") + row_word + " " + num(first_row + f) + ", joint " + num(j) +
                                 " (" + kComponent[c] + " = " + num(p[c]) + ")");
 }
 
@@ -878,15 +879,17 @@ QuatArray<T> ArchiveReader::rotations(const std::string& clip, std::size_t* off_
 }
 
 template <class T>
-void ArchiveReader::check_rotations(const std::string& clip, const QuatArray<T>& q, std::size_t* off_unit) const {
+void ArchiveReader::check_rotations(const std::string& clip, const QuatArray<T>& q, std::size_t* off_unit,
+                                    std::size_t first_frame, std::size_t rows_first, std::size_t rows_count) const {
     const Where w = reader_impl(impl_).where(clip).in("rotations");
-    const T* p = q.data.data();
-    for (std::size_t f = 0; f < q.frames; ++f) {
+    const std::size_t rows_end = rows_first + std::min(rows_count, q.frames - std::min(rows_first, q.frames));
+    for (std::size_t f = rows_first; f < rows_end; ++f) {
+        const T* p = q.data.data() + f * q.joints * 4;
         for (std::size_t j = 0; j < q.joints; ++j, p += 4) {
             for (int c = 0; c < 4; ++c)
                 if (!std::isfinite(p[c]))
-                    fail(w, "non-finite value at frame " + num(f) + ", joint " + num(j) + " (" + kComponent[c] +
-                                " = " + num(p[c]) + ")");
+                    fail(w, "non-finite value at frame " + num(first_frame + f) + ", joint " + num(j) + " (" +
+                                kComponent[c] + " = " + num(p[c]) + ")");
             const double n2 = double(p[0]) * double(p[0]) + double(p[1]) * double(p[1]) +
                               double(p[2]) * double(p[2]) + double(p[3]) * double(p[3]);
             const double norm = std::sqrt(n2);
@@ -895,7 +898,7 @@ void ArchiveReader::check_rotations(const std::string& clip, const QuatArray<T>&
                 ++*off_unit;
                 continue;
             }
-            fail(w, "quaternion at frame " + num(f) + ", joint " + num(j) + " has norm " + num(norm) +
+            fail(w, "quaternion at frame " + num(first_frame + f) + ", joint " + num(j) + " has norm " + num(norm) +
                         (off_unit ? " (too small to renormalize)"
                                   : " (expected 1 within " + num(unit_tolerance) + "; --renormalize accepts it)"));
         }
@@ -951,10 +954,65 @@ WaveletArrays<T> ArchiveReader::wavelet(const std::string& clip) const {
     return out;
 }
 
+namespace {
+// Rows [first, first + count) of a [rows, joints, 4] dataset, through a hyperslab.
+template <class T>
+QuatArray<T> read_quat_rows(const QuatDataset& q, std::size_t first, std::size_t count, const Where& w) {
+    if (first > q.rows || count > q.rows - first)
+        fail(w, "rows " + num(first) + " to " + num(first + count) + " asked for, but the dataset has " + num(q.rows));
+    QuatArray<T> out;
+    out.frames = count;
+    out.joints = q.joints;
+    check_fits_in_memory(count, q.joints, sizeof(T), w);
+    check_chunks_written(q.ds.get(), w);
+    out.data.resize(checked_mul(checked_mul(count, q.joints, w), 4, w));
+    if (out.data.empty()) return out;
+    Handle file_space = check_id(H5Dget_space(q.ds.get()), w, "H5Dget_space");
+    const hsize_t start[3] = {first, 0, 0}, size[3] = {count, q.joints, 4};
+    check(H5Sselect_hyperslab(file_space.get(), H5S_SELECT_SET, start, nullptr, size, nullptr), w, "H5Sselect_hyperslab");
+    Handle mem_space = check_id(H5Screate_simple(3, size, nullptr), w, "H5Screate_simple");
+    check(H5Dread(q.ds.get(), native_type<T>(), mem_space.get(), file_space.get(), H5P_DEFAULT, out.data.data()), w,
+          "H5Dread");
+    return out;
+}
+}  // namespace
+
+template <class T>
+QuatArray<T> ArchiveReader::rotation_frames(const std::string& clip, std::size_t first, std::size_t count) const {
+    SilenceErrors quiet;
+    const Impl& r = reader_impl(impl_);
+    Handle g = r.open_clip(clip);
+    const QuatDataset rot = r.open_rotations(g.get(), clip);
+    return read_quat_rows<T>(rot, first, count, r.where(clip).in("rotations"));
+}
+
+template <class T>
+QuatArray<T> ArchiveReader::wavelet_rows(const std::string& clip, int part, std::size_t first, std::size_t count) const {
+    SilenceErrors quiet;
+    const Impl& r = reader_impl(impl_);
+    Handle g = r.open_clip(clip);
+    const QuatDataset rot = r.open_rotations(g.get(), clip);
+    if (!link_exists(g.get(), "wavelet", r.where(clip)))
+        fail(r.where(clip).in("wavelet", "group"), "missing (the clip has no wavelet decomposition)");
+    const WaveletLayout layout = r.open_wavelet(g.get(), rot, clip);
+    if (part < 0 || part > layout.meta.levels)
+        fail(r.where(clip).in("wavelet", "group"), "no part " + num(part) + " (internal error)");
+    const Where w = r.where(clip).in(part == 0 ? std::string("wavelet/coarse") : "wavelet/detail_" + num(part));
+    QuatArray<T> q = read_quat_rows<T>(part == 0 ? layout.coarse : layout.details[std::size_t(part - 1)], first, count, w);
+    check_finite(q, w, "row", first);
+    return q;
+}
+
 template QuatArray<float> ArchiveReader::rotations<float>(const std::string&, std::size_t*) const;
 template QuatArray<double> ArchiveReader::rotations<double>(const std::string&, std::size_t*) const;
-template void ArchiveReader::check_rotations<float>(const std::string&, const QuatArray<float>&, std::size_t*) const;
-template void ArchiveReader::check_rotations<double>(const std::string&, const QuatArray<double>&, std::size_t*) const;
+template void ArchiveReader::check_rotations<float>(const std::string&, const QuatArray<float>&, std::size_t*,
+                                                    std::size_t, std::size_t, std::size_t) const;
+template void ArchiveReader::check_rotations<double>(const std::string&, const QuatArray<double>&, std::size_t*,
+                                                     std::size_t, std::size_t, std::size_t) const;
+template QuatArray<float> ArchiveReader::rotation_frames<float>(const std::string&, std::size_t, std::size_t) const;
+template QuatArray<double> ArchiveReader::rotation_frames<double>(const std::string&, std::size_t, std::size_t) const;
+template QuatArray<float> ArchiveReader::wavelet_rows<float>(const std::string&, int, std::size_t, std::size_t) const;
+template QuatArray<double> ArchiveReader::wavelet_rows<double>(const std::string&, int, std::size_t, std::size_t) const;
 template WaveletArrays<float> ArchiveReader::wavelet<float>(const std::string&) const;
 template WaveletArrays<double> ArchiveReader::wavelet<double>(const std::string&) const;
 
@@ -1366,37 +1424,49 @@ void ArchiveWriter::write_rotation_chunks(const std::string& clip, const ChunkLa
     }
 }
 
+namespace {
+// Writes q into rows [first, first + q.frames) of an opened [rows, joints, 4] dataset.
 template <class T>
-void ArchiveWriter::write_wavelet(const std::string& clip, const WaveletArrays<T>& wa, Precision p) {
+void write_quat_rows(hid_t ds, std::size_t first, const QuatArray<T>& q, const Where& w) {
+    check_quats(q, w, "rows");
+    Handle file_space = check_id(H5Dget_space(ds), w, "H5Dget_space");
+    const auto dims = extent(file_space.get(), w);
+    if (!dims || dims->size() != 3 || (*dims)[1] != q.joints || (*dims)[2] != 4 || first > (*dims)[0] ||
+        q.frames > (*dims)[0] - first)
+        fail(w, "cannot hold rows " + num(first) + " to " + num(first + q.frames) + " of " + num(q.joints) +
+                    " joints: its shape is " + extent_str(dims));
+    if (q.data.empty()) return;
+    const hsize_t start[3] = {first, 0, 0}, size[3] = {q.frames, q.joints, 4};
+    check(H5Sselect_hyperslab(file_space.get(), H5S_SELECT_SET, start, nullptr, size, nullptr), w, "H5Sselect_hyperslab");
+    Handle mem_space = check_id(H5Screate_simple(3, size, nullptr), w, "H5Screate_simple");
+    check(H5Dwrite(ds, native_type<T>(), mem_space.get(), file_space.get(), H5P_DEFAULT, q.data.data()), w, "H5Dwrite");
+}
+
+std::string wavelet_part_name(int part) { return part == 0 ? std::string("coarse") : "detail_" + num(part); }
+}  // namespace
+
+template <class T>
+void ArchiveWriter::overwrite_rotation_frames(const std::string& clip, std::size_t first, const QuatArray<T>& q) {
+    SilenceErrors quiet;
+    const Where w = impl_->where(clip).in("rotations");
+    Handle g = impl_->clip_group(clip);
+    if (!link_exists(g.get(), "rotations", w)) fail(w, "missing (nothing to overwrite)");
+    Handle ds = open_dataset(g.get(), "rotations", w);
+    Handle type = check_id(H5Dget_type(ds.get()), w, "H5Dget_type");
+    if (H5Tget_class(type.get()) != H5T_FLOAT) fail(w, "expected float32 or float64, found " + type_str(type.get()));
+    write_quat_rows(ds.get(), first, q, w);
+}
+
+void ArchiveWriter::create_wavelet(const std::string& clip, const WaveletMeta& meta, std::size_t joints, Precision p) {
     SilenceErrors quiet;
     Impl& m = *impl_;
     const Where wg = m.where(clip).in("wavelet", "group");
-    const WaveletMeta& meta = wa.meta;
     check_string_value(meta.scheme, wg, "attribute 'scheme'");
     if (meta.levels < 1) fail(wg, "levels: expected an integer >= 1, found " + num(meta.levels));
     if (meta.frames < 1) fail(wg, "frames: expected an integer >= 1, found " + num(meta.frames));
-    if (wa.details.size() != static_cast<std::size_t>(meta.levels))
-        fail(wg, "expected " + num(meta.levels) + " detail arrays for levels = " + num(meta.levels) + ", found " +
-                     num(wa.details.size()));
+    if (joints < 1) fail(wg, "expected at least 1 joint, found 0");
     if (meta.frames > static_cast<std::uint64_t>(std::numeric_limits<std::int64_t>::max()))
         fail(wg, "frames: too large");
-    // The same shape rules as the reader, so the writer never produces what it cannot read.
-    const std::size_t joints = wa.coarse.joints;
-    auto check_part = [&](const QuatArray<T>& q, const std::string& name, std::size_t rows) {
-        const Where w = m.where(clip).in("wavelet/" + name);
-        check_quats(q, w, "rows");
-        if (q.joints != joints || joints < 1)
-            fail(w, "expected " + num(joints) + " joints (as coarse, at least 1), found " + num(q.joints));
-        if (q.frames != rows)
-            fail(w, "expected " + num(rows) + (rows == 1 ? " row" : " rows") + " for " + num(meta.frames) +
-                        " frames and " + num(meta.levels) + " levels, found " + num(q.frames));
-    };
-    std::size_t n = meta.frames;
-    for (int j = 1; j <= meta.levels; ++j) {
-        check_part(wa.details[static_cast<std::size_t>(j - 1)], "detail_" + num(j), n / 2);
-        n -= n / 2;
-    }
-    check_part(wa.coarse, "coarse", n);
 
     Handle g = m.clip_group(clip);
     if (link_exists(g.get(), "rotations", m.where(clip))) {
@@ -1423,17 +1493,65 @@ void ArchiveWriter::write_wavelet(const std::string& clip, const WaveletArrays<T
         write_scalar_attr<std::int32_t>(wgrp.get(), "levels", H5T_STD_I32LE, H5T_NATIVE_INT32, meta.levels, wg);
         write_scalar_attr<std::int64_t>(wgrp.get(), "frames", H5T_STD_I64LE, H5T_NATIVE_INT64,
                                         static_cast<std::int64_t>(meta.frames), wg);
-        auto write_part = [&](const QuatArray<T>& q, const std::string& name) {
-            create_and_write(wgrp.get(), name, file_type(p), native_type<T>(), {q.frames, q.joints, 4}, q.data.data(),
-                             true, m.where(clip).in("wavelet/" + name));
-        };
-        write_part(wa.coarse, "coarse");
-        for (std::size_t i = 0; i < wa.details.size(); ++i) write_part(wa.details[i], "detail_" + num(i + 1));
+        // The same shape rules as the reader, so the writer never produces what it cannot read.
+        std::size_t n = meta.frames;
+        for (int part = 1; part <= meta.levels + 1; ++part) {
+            const bool coarse = part > meta.levels;
+            const std::size_t rows = coarse ? n : n / 2;
+            const std::string name = wavelet_part_name(coarse ? 0 : part);
+            create_dataset(wgrp.get(), name, file_type(p), {rows, joints, 4}, true, m.where(clip).in("wavelet/" + name));
+            n -= n / 2;
+        }
     } catch (...) {
         wgrp.reset();
         H5Ldelete(g.get(), "wavelet", H5P_DEFAULT);
         throw;
     }
+}
+
+template <class T>
+void ArchiveWriter::write_wavelet_rows(const std::string& clip, int part, std::size_t first, const QuatArray<T>& q) {
+    SilenceErrors quiet;
+    const std::string name = "wavelet/" + wavelet_part_name(part);
+    const Where w = impl_->where(clip).in(name);
+    Handle g = impl_->clip_group(clip);
+    if (!link_exists(g.get(), "wavelet", impl_->where(clip)))
+        fail(impl_->where(clip).in("wavelet", "group"), "missing (create_wavelet it first)");
+    Handle wgrp = open_group(g.get(), "wavelet", impl_->where(clip));
+    if (!link_exists(wgrp.get(), wavelet_part_name(part), w)) fail(w, "missing (create_wavelet it first)");
+    Handle ds = open_dataset(wgrp.get(), wavelet_part_name(part), w);
+    write_quat_rows(ds.get(), first, q, w);
+}
+
+template <class T>
+void ArchiveWriter::write_wavelet(const std::string& clip, const WaveletArrays<T>& wa, Precision p) {
+    SilenceErrors quiet;
+    Impl& m = *impl_;
+    const Where wg = m.where(clip).in("wavelet", "group");
+    const WaveletMeta& meta = wa.meta;
+    if (meta.levels < 1) fail(wg, "levels: expected an integer >= 1, found " + num(meta.levels));
+    if (wa.details.size() != static_cast<std::size_t>(meta.levels))
+        fail(wg, "expected " + num(meta.levels) + " detail arrays for levels = " + num(meta.levels) + ", found " +
+                     num(wa.details.size()));
+    const std::size_t joints = wa.coarse.joints;
+    auto check_part = [&](const QuatArray<T>& q, const std::string& name, std::size_t rows) {
+        const Where w = m.where(clip).in("wavelet/" + name);
+        check_quats(q, w, "rows");
+        if (q.joints != joints || joints < 1)
+            fail(w, "expected " + num(joints) + " joints (as coarse, at least 1), found " + num(q.joints));
+        if (q.frames != rows)
+            fail(w, "expected " + num(rows) + (rows == 1 ? " row" : " rows") + " for " + num(meta.frames) +
+                        " frames and " + num(meta.levels) + " levels, found " + num(q.frames));
+    };
+    std::size_t n = meta.frames;
+    for (int j = 1; j <= meta.levels; ++j) {
+        check_part(wa.details[static_cast<std::size_t>(j - 1)], "detail_" + num(j), n / 2);
+        n -= n / 2;
+    }
+    check_part(wa.coarse, "coarse", n);
+    create_wavelet(clip, meta, joints, p);
+    write_wavelet_rows(clip, 0, 0, wa.coarse);
+    for (int j = 1; j <= meta.levels; ++j) write_wavelet_rows(clip, j, 0, wa.details[std::size_t(j - 1)]);
 }
 
 void ArchiveWriter::commit() {
@@ -1483,5 +1601,9 @@ template void ArchiveWriter::overwrite_rotations<float>(const std::string&, cons
 template void ArchiveWriter::overwrite_rotations<double>(const std::string&, const QuatArray<double>&);
 template void ArchiveWriter::write_wavelet<float>(const std::string&, const WaveletArrays<float>&, Precision);
 template void ArchiveWriter::write_wavelet<double>(const std::string&, const WaveletArrays<double>&, Precision);
+template void ArchiveWriter::overwrite_rotation_frames<float>(const std::string&, std::size_t, const QuatArray<float>&);
+template void ArchiveWriter::overwrite_rotation_frames<double>(const std::string&, std::size_t, const QuatArray<double>&);
+template void ArchiveWriter::write_wavelet_rows<float>(const std::string&, int, std::size_t, const QuatArray<float>&);
+template void ArchiveWriter::write_wavelet_rows<double>(const std::string&, int, std::size_t, const QuatArray<double>&);
 
 }  // namespace qlift::io

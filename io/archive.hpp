@@ -107,8 +107,23 @@ public:
     std::vector<EncodedChunk> read_rotation_chunks(const std::string& clip) const;
     /// The checks rotations<T>() makes (finite; unit within unit_tolerance, or counted into
     /// *off_unit when given), on values decoded elsewhere. No HDF5 call: safe on any thread.
+    /// For part of a clip (rotation_frames): q's row 0 is frame `first_frame` of the clip
+    /// (messages name clip frames), and only rows [rows_first, rows_first + rows_count) are
+    /// checked and counted.
     template <class T>
-    void check_rotations(const std::string& clip, const QuatArray<T>& q, std::size_t* off_unit = nullptr) const;
+    void check_rotations(const std::string& clip, const QuatArray<T>& q, std::size_t* off_unit = nullptr,
+                         std::size_t first_frame = 0, std::size_t rows_first = 0,
+                         std::size_t rows_count = std::size_t(-1)) const;
+
+    // ---- parts of a clip, for clips processed in frame blocks (engine/blocks.hpp) ----
+    /// Frames [first, first + count) of the clip's rotations, converted to T and not checked:
+    /// check_rotations() them (with first_frame = first).
+    template <class T>
+    QuatArray<T> rotation_frames(const std::string& clip, std::size_t first, std::size_t count) const;
+    /// Rows [first, first + count) of the wavelet group's coarse (part 0) or detail_<part>
+    /// dataset, converted to T; finite values required (rows named as in the dataset).
+    template <class T>
+    QuatArray<T> wavelet_rows(const std::string& clip, int part, std::size_t first, std::size_t count) const;
 
     // ---- generic access to the other datasets of a clip (used by BVH export) ----
     /// True if /clips/<clip>/<name> exists (a link of any kind). Throws if the clip does not.
@@ -172,6 +187,20 @@ public:
     /// Writes /clips/<clip>/wavelet in precision P, replacing any existing one.
     template <class T>
     void write_wavelet(const std::string& clip, const WaveletArrays<T>& w, Precision p);
+
+    // ---- parts of a clip, for clips processed in frame blocks (engine/blocks.hpp) ----
+    /// Overwrites frames [first, first + q.frames) of an existing /clips/<clip>/rotations
+    /// (q.joints must match), converting from T.
+    template <class T>
+    void overwrite_rotation_frames(const std::string& clip, std::size_t first, const QuatArray<T>& q);
+    /// Creates /clips/<clip>/wavelet for `meta` and `joints` in precision P, replacing any
+    /// existing one, with datasets of the full shapes for write_wavelet_rows to fill; every row
+    /// must be written before commit().
+    void create_wavelet(const std::string& clip, const WaveletMeta& meta, std::size_t joints, Precision p);
+    /// Writes rows [first, first + q.frames) of the coarse (part 0) or detail_<part> dataset of
+    /// a wavelet group made by create_wavelet, converting from T.
+    template <class T>
+    void write_wavelet_rows(const std::string& clip, int part, std::size_t first, const QuatArray<T>& q);
 
     /// Flushes, closes and atomically renames the temporary to dest.
     void commit();

@@ -851,6 +851,74 @@ TEST(ArchiveOverwrite, KeepsAttributesDtypeAndLayout) {
     EXPECT_EQ(r.info("walk").precision, Precision::f32);
 }
 
+// Parts of a clip (frame blocks): row ranges read and written back bit for bit, clip frame
+// numbers in messages, ranges beyond the dataset refused.
+TEST(ArchiveRows, FramesAndWaveletRowsInPieces) {
+    TempDir dir;
+    const fs::path p = dir / "rows.h5", out = dir / "out.h5";
+    const auto rot = unit_quats<double>(3000, 3, 17);  // chunked: 65536 values per chunk, 5461 frames
+    auto piece = [](const QuatArray<double>& a, std::size_t first, std::size_t count) {
+        QuatArray<double> q{count, a.joints, {}};
+        q.data.assign(a.data.begin() + std::ptrdiff_t(first * a.joints * 4),
+                      a.data.begin() + std::ptrdiff_t((first + count) * a.joints * 4));
+        return q;
+    };
+    const WaveletMeta meta{"linear", 2, 3000};
+    const auto coarse = filled<double>(750, 3, 0.5), d1 = filled<double>(1500, 3, -7), d2 = filled<double>(750, 3, 3);
+    {
+        ArchiveWriter w(p, false);
+        w.create_clip("c", 60);
+        w.write_rotations("c", rot, Precision::f64);
+        w.create_wavelet("c", meta, 3, Precision::f64);
+        // Out of order and in uneven pieces, as blocks sharing chunks write them.
+        w.write_wavelet_rows("c", 1, 700, piece(d1, 700, 800));
+        w.write_wavelet_rows("c", 1, 0, piece(d1, 0, 700));
+        w.write_wavelet_rows("c", 2, 0, d2);
+        w.write_wavelet_rows("c", 0, 0, piece(coarse, 0, 1));
+        w.write_wavelet_rows("c", 0, 1, piece(coarse, 1, 749));
+        expect_error([&] { w.write_wavelet_rows("c", 2, 700, piece(d2, 0, 51)); },
+                     {"clip 'c', dataset 'wavelet/detail_2'", "cannot hold rows 700 to 751", "[750, 3, 4]"});
+        expect_error([&] { w.write_wavelet_rows("c", 3, 0, piece(d2, 0, 1)); }, {"dataset 'wavelet/detail_3'", "missing"});
+        expect_error([&] { w.create_wavelet("c", {"linear", 2, 2999}, 3, Precision::f64); },
+                     {"group 'wavelet'", "expected frames and joints of rotations [3000, 3, 4]"});
+        w.commit();
+    }
+    ArchiveReader r(p);
+    const auto all = r.wavelet<double>("c");
+    EXPECT_TRUE(bit_equal(all.coarse.data, coarse.data));
+    EXPECT_TRUE(bit_equal(all.details[0].data, d1.data));
+    EXPECT_TRUE(bit_equal(all.details[1].data, d2.data));
+    EXPECT_TRUE(bit_equal(r.wavelet_rows<double>("c", 1, 123, 456).data, piece(d1, 123, 456).data));
+    EXPECT_TRUE(bit_equal(r.rotation_frames<double>("c", 2990, 10).data, piece(rot, 2990, 10).data));
+    expect_error([&] { (void)r.rotation_frames<double>("c", 2990, 11); },
+                 {"clip 'c', dataset 'rotations'", "rows 2990 to 3001 asked for, but the dataset has 3000"});
+    expect_error([&] { (void)r.wavelet_rows<double>("c", 0, 750, 1); }, {"dataset 'wavelet/coarse'", "has 750"});
+
+    // Checks of a piece name clip frames and count only the rows asked for.
+    QuatArray<double> odd = piece(rot, 100, 50);
+    for (std::size_t row : {10u, 45u})  // frames 110 and 145, joint 0; 145 is outside the rows checked below
+        for (std::size_t c = 0; c < 4; ++c) odd.data[4 * 3 * row + c] *= 1.5;
+    std::size_t off = 0;
+    r.check_rotations("c", odd, &off, 100, 0, 40);
+    EXPECT_EQ(off, 1u);
+    expect_error([&] { r.check_rotations("c", odd, nullptr, 100, 0, 40); }, {"quaternion at frame 110, joint 0", "norm 1.5"});
+
+    // Overwriting frames in pieces that do not align with the chunks.
+    const auto fresh = unit_quats<double>(3000, 3, 18);
+    {
+        ArchiveWriter w(out, false);
+        w.copy_clip(r, "c", true);
+        for (std::size_t first : {0u, 1000u, 1001u, 2999u}) {
+            const std::size_t next = first == 0 ? 1000 : first == 1000 ? 1001 : first == 1001 ? 2999 : 3000;
+            w.overwrite_rotation_frames("c", first, piece(fresh, first, next - first));
+        }
+        expect_error([&] { w.overwrite_rotation_frames("c", 2999, piece(fresh, 0, 2)); },
+                     {"clip 'c', dataset 'rotations'", "cannot hold rows 2999 to 3001"});
+        w.commit();
+    }
+    EXPECT_TRUE(bit_equal(ArchiveReader(out).rotations<double>("c").data, fresh.data));
+}
+
 // ---- reader errors --------------------------------------------------------------------------
 
 TEST(ArchiveErrors, MissingFile) {

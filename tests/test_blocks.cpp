@@ -58,7 +58,7 @@ bool same_bytes(const void* a, const void* b, std::size_t n) { return std::memcm
 struct Case {
     Scheme scheme;
     int levels;
-    std::size_t frames, block_frames, align;
+    std::size_t frames, block_frames;
 };
 
 // Denoise, forward and inverse block by block under `plan`; true if all three are bitwise
@@ -120,13 +120,12 @@ TEST(FrameBlocks, PlanCoversTheSignalWithAlignedWindows) {
     for (Scheme scheme : {Scheme::haar, Scheme::linear})
         for (int levels = 1; levels <= 6; ++levels)
             for (std::size_t frames : {64u, 100u, 1000u, 1001u, 4099u})
-                for (std::size_t block : {1u, 50u, 128u, 333u, 5000u})
-                    for (std::size_t align : {1u, 48u}) {
+                for (std::size_t block : {1u, 50u, 128u, 333u, 5000u}) {
                         if (max_levels(frames) < levels) {
                             continue;
                         }
                         const std::size_t group = std::size_t(1) << levels, ctx = block_context(scheme, levels);
-                        const auto plan = frame_blocks(frames, scheme, levels, block, align);
+                        const auto plan = frame_blocks(frames, scheme, levels, block);
                         ASSERT_FALSE(plan.empty());
                         std::size_t at = 0;
                         for (const FrameBlock& b : plan) {
@@ -134,7 +133,7 @@ TEST(FrameBlocks, PlanCoversTheSignalWithAlignedWindows) {
                             EXPECT_EQ(b.first, at);
                             EXPECT_LT(b.first, b.last);
                             EXPECT_EQ(b.begin % group, 0u);
-                            EXPECT_EQ(b.first % align, 0u);
+                            EXPECT_EQ(b.first % group, 0u);
                             EXPECT_TRUE(b.end == frames || b.end % group == 0);
                             EXPECT_EQ(b.begin, b.first > ctx ? b.first - ctx : 0);
                             EXPECT_EQ(b.end, std::min(frames, b.last + ctx));
@@ -154,13 +153,12 @@ TEST_P(FrameBlocksExact, BlockByBlockIsBitwiseTheWholeSignal) {
     const Scheme scheme = GetParam();
     for (int levels : {1, 2, 3, 4, 6})
         for (std::size_t frames : {257u, 1000u, 1001u, 1537u})
-            for (std::size_t block : {1u, 100u, 256u})
-                for (std::size_t align : {1u, 48u}) {
-                    const Case c{scheme, levels, frames, block, align};
-                    const auto plan = frame_blocks(frames, scheme, levels, block, align);
+            for (std::size_t block : {1u, 100u, 256u, 300u}) {
+                    const Case c{scheme, levels, frames, block};
+                    const auto plan = frame_blocks(frames, scheme, levels, block);
                     SCOPED_TRACE(std::string(scheme_name(scheme)) + ", " + std::to_string(levels) + " levels, " +
-                                 std::to_string(frames) + " frames, block " + std::to_string(block) + ", align " +
-                                 std::to_string(align) + ": " + std::to_string(plan.size()) + " blocks");
+                                 std::to_string(frames) + " frames, block " + std::to_string(block) + ": " +
+                                 std::to_string(plan.size()) + " blocks");
                     EXPECT_TRUE(blocks_are_exact<double>(c, plan, levels));
                     EXPECT_TRUE(blocks_are_exact<double>(c, plan, levels > 1 ? 1 : 0));
                     if (levels == 4) {
@@ -182,8 +180,8 @@ TEST(FrameBlocks, LinearNeedsContextAndBlockContextSuffices) {
             bool exact = true;
             for (std::size_t frames : {1000u, 1001u})
                 for (std::size_t block : {group, 4 * group})
-                    exact &= blocks_are_exact<double>({Scheme::linear, levels, frames, block, 1},
-                                                      frame_blocks_with_context(frames, levels, block, 1, ctx), levels);
+                    exact &= blocks_are_exact<double>({Scheme::linear, levels, frames, block},
+                                                      frame_blocks_with_context(frames, levels, block, ctx), levels);
             if (exact) {
                 least = ctx;
                 break;

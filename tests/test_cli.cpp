@@ -302,6 +302,72 @@ TEST_F(Cli, NonFiniteOrNonUnitQuaternions) {
                     1.0, 1e-6);
 }
 
+// Long clips in frame blocks (--block-frames): bitwise what one piece gives, for every command,
+// both schemes and any thread count; the blocks are reported as they are done.
+TEST_F(Cli, LongClipsInFrameBlocksGiveTheSameBits) {
+    const std::string a = path("both.h5").string();
+    ASSERT_EQ(qlift("import " + data_dir + "/louise.bvh " + data_dir + "/cmu_131_03.bvh " + a + " --precision double").status, 0);
+    const qlift::io::ArchiveReader in(a);
+    for (const std::string scheme : {"haar", "linear"}) {
+        SCOPED_TRACE(scheme);
+        const std::string whole = path("whole.h5").string(), parts = path("parts.h5").string();
+        const std::string opts = " --scheme " + scheme + " --levels 5 --force";
+        ASSERT_EQ(qlift("denoise " + a + " " + whole + opts + " --zero 3").status, 0);
+        for (const std::string threads : {"1", "2"}) {
+            const Result r = qlift("denoise " + a + " " + parts + opts + " --zero 3 --block-frames 200 --threads " + threads);
+            ASSERT_EQ(r.status, 0) << r.err;
+            EXPECT_NE(r.err.find("cmu_131_03: frames 0 to 224"), std::string::npos) << r.err;  // 200 rounded up to 2^5
+            const qlift::io::ArchiveReader w(whole), p(parts);
+            for (const std::string clip : {"louise", "cmu_131_03"})
+                EXPECT_EQ(w.rotations<double>(clip).data, p.rotations<double>(clip).data) << clip << ", threads " << threads;
+        }
+        ASSERT_EQ(qlift("decompose " + a + " " + whole + opts).status, 0);
+        ASSERT_EQ(qlift("decompose " + a + " " + parts + opts + " --block-frames 100").status, 0);
+        {
+            const qlift::io::ArchiveReader w(whole), p(parts);
+            for (const std::string clip : {"louise", "cmu_131_03"}) {
+                const auto x = w.wavelet<double>(clip), y = p.wavelet<double>(clip);
+                EXPECT_EQ(y.meta.scheme, scheme);
+                EXPECT_EQ(y.meta.levels, 5);
+                EXPECT_EQ(y.meta.frames, in.info(clip).frames);
+                EXPECT_EQ(x.coarse.data, y.coarse.data) << clip;
+                ASSERT_EQ(y.details.size(), 5u);
+                for (std::size_t j = 0; j < 5; ++j) EXPECT_EQ(x.details[j].data, y.details[j].data) << clip << " level " << j + 1;
+            }
+        }
+        const std::string back_whole = path("back_whole.h5").string(), back_parts = path("back_parts.h5").string();
+        ASSERT_EQ(qlift("reconstruct " + whole + " " + back_whole + " --force").status, 0);
+        ASSERT_EQ(qlift("reconstruct " + whole + " " + back_parts + " --force --block-frames 64").status, 0);
+        const qlift::io::ArchiveReader w(back_whole), p(back_parts);
+        for (const std::string clip : {"louise", "cmu_131_03"}) {
+            EXPECT_EQ(w.rotations<double>(clip).data, p.rotations<double>(clip).data) << clip;
+            EXPECT_FALSE(p.info(clip).wavelet);
+        }
+    }
+}
+
+// In blocks, a bad value is reported at its frame in the clip, and off-unit quaternions in the
+// context frames that two blocks share are counted once.
+TEST_F(Cli, FrameBlocksReportClipFramesAndCountOnce) {
+    std::vector<double> v = identities(1000);
+    for (std::size_t f : {10u, 63u, 64u, 65u, 500u}) v[4 * f] = 1.01;  // around the block edge at 64
+    raw_archive(path("off.h5"), {1000, 1, 4}, H5T_IEEE_F64LE, v);
+    const Result r = qlift("denoise " + path("off.h5").string() + " " + path("o.h5").string() +
+                           " --scheme linear --levels 3 --zero 1 --renormalize --block-frames 64");
+    ASSERT_EQ(r.status, 0) << r.err;
+    EXPECT_NE(r.out.find("; 5 off-unit quaternions renormalized"), std::string::npos) << r.out;
+    v[4 * 700 + 1] = std::nan("");
+    raw_archive(path("nan.h5"), {1000, 1, 4}, H5T_IEEE_F64LE, v);
+    // The blocks done before it are reported first: the error is the last line.
+    const Result bad = qlift("denoise " + path("nan.h5").string() + " " + path("n.h5").string() +
+                             " --levels 3 --zero 1 --renormalize --block-frames 64");
+    EXPECT_NE(bad.status, 0);
+    const std::string last = bad.err.substr(bad.err.rfind('\n', bad.err.size() - 2) + 1);
+    EXPECT_EQ(last.rfind("qlift: error: " + path("nan.h5").string() + ": clip 'c', dataset 'rotations': non-finite value at frame 700, joint 0", 0), 0u) << bad.err;
+    EXPECT_FALSE(fs::exists(path("n.h5")));
+    EXPECT_EQ(strays({"off.h5", "o.h5", "nan.h5"}), std::vector<std::string>{});
+}
+
 TEST_F(Cli, AbsurdSizeInAHeaderIsRefusedNotAllocated) {
     // A chunked dataset declaring 10^11 frames with no chunk written: a few KB on disk.
     raw_archive(path("huge.h5"), {}, H5T_IEEE_F32LE, {});
@@ -316,8 +382,14 @@ TEST_F(Cli, AbsurdSizeInAHeaderIsRefusedNotAllocated) {
     H5Sclose(sp);
     H5Gclose(c);
     H5Fclose(f);
+    // Such a clip is processed in frame blocks, so its size alone is no reason to refuse it: the
+    // chunks it lacks are.
     expect_refused("denoise " + path("huge.h5").string() + " " + path("o.h5").string() + " --levels 2 --zero 1", path("o.h5"),
-                   {"huge.h5", "clip 'c'", "rotations", "GiB, more than this machine's"});
+                   {"huge.h5", "clip 'c'", "rotations", "only 0 of its 97656250 chunks are written"});
+    // In one piece (a block as long as the clip) it would not fit in memory.
+    expect_refused("denoise " + path("huge.h5").string() + " " + path("o.h5").string() +
+                       " --levels 2 --zero 1 --block-frames 100000000000",
+                   path("o.h5"), {"huge.h5", "clip 'c'", "rotations", "GiB, more than this machine's"});
 }
 
 TEST_F(Cli, ChunkedRotationsWithUnwrittenChunksAreRefused) {
