@@ -1,7 +1,8 @@
 // libFuzzer target: bytes -> HDF5 file -> qlift::io::ArchiveReader, walking everything a reader
 // can be asked: clips(), info(clip), rotations<float|double>(clip) (strict and off-unit),
 // wavelet<float|double>(clip), the raw-chunk path (rotations_layout, read_rotation_chunks,
-// decode_chunks, check_rotations; checked against HDF5's own decoding) and the generic readers
+// decode_chunks, check_rotations; checked against HDF5's own decoding), the frame-block path
+// (rotation_frames, wavelet_rows, checked against the whole reads) and the generic readers
 // (has_dataset, read_dataset, read_strings) on the datasets qlift import writes.
 //
 // ArchiveReader opens a path, so each input is written to one file in a private temporary
@@ -31,6 +32,7 @@
 #include <optional>
 #include <string>
 #include <system_error>
+#include <utility>
 
 namespace fs = std::filesystem;
 using qlift::io::ArchiveError;
@@ -145,9 +147,38 @@ void walk_precision(const ArchiveReader& r, const std::string& clip, const qlift
             if (!std::isfinite(v)) violated("rotations(off_unit): non-finite value returned");
     } catch (const ArchiveError&) {
     }
+    std::optional<qlift::io::WaveletArrays<T>> wavelet;
     try {
-        check_wavelet(r.wavelet<T>(clip), info);
+        wavelet = r.wavelet<T>(clip);
+        check_wavelet(*wavelet, info);
     } catch (const ArchiveError&) {
+    }
+    // The frame-block path: a middle range of rows must read as that part of the whole read.
+    auto middle = [](std::size_t rows) { return std::pair{rows / 3, rows - rows / 3 - rows / 4}; };
+    auto same_rows = [](const qlift::io::QuatArray<T>& part, const qlift::io::QuatArray<T>& whole, std::size_t first) {
+        return part.joints == whole.joints && part.data.size() == part.frames * part.joints * 4 &&
+               std::memcmp(part.data.data(), whole.data.data() + first * whole.joints * 4, part.data.size() * sizeof(T)) == 0;
+    };
+    try {
+        const auto [first, count] = middle(info.frames);
+        const auto q = r.rotation_frames<T>(clip, first, count);
+        std::size_t off_unit = 0;
+        r.check_rotations(clip, q, &off_unit, first, 0, count);
+        if (through_hdf5 && (off_unit != 0 || !same_rows(q, *through_hdf5, first)))
+            violated("rotation_frames differs from the rows of rotations()");
+    } catch (const ArchiveError&) {
+    }
+    if (wavelet) {
+        for (int part = 0; part <= wavelet->meta.levels; ++part) {
+            const auto& whole = part == 0 ? wavelet->coarse : wavelet->details[std::size_t(part - 1)];
+            const auto [first, count] = middle(whole.frames);
+            try {
+                if (!same_rows(r.wavelet_rows<T>(clip, part, first, count), whole, first))
+                    violated("wavelet_rows differs from the rows of wavelet()");
+            } catch (const ArchiveError&) {
+                violated("wavelet_rows refused what wavelet() read");
+            }
+        }
     }
     // The parallel read path (qlift's own inflate + unshuffle of the raw chunks). Where both
     // it and HDF5's filters decode the data, they must agree bit for bit.
