@@ -75,7 +75,9 @@ struct NewRotations {
 };
 
 // Rotations per block when --block-frames is not given: about this many bytes of them.
-constexpr std::size_t kAutoBlockBytes = std::size_t(256) << 20;
+// A few blocks are in flight at once (read ahead, computed on each thread, being written), each
+// compute holding its window, its planes and its share: about 3 blocks' worth per thread.
+constexpr std::size_t kAutoBlockBytes = std::size_t(64) << 20;
 
 // The frame blocks of a clip (one for a clip that fits in one). Blocks need not align with the
 // stored chunks: HDF5 completes a chunk that two blocks share, at the cost of one chunk per block.
@@ -148,25 +150,20 @@ void run_decompose(const TransformArgs& a) {
                     std::size_t clip_off_unit = 0;
                     run_blocks(c, plan, threads, [&](const FrameBlock& b) {
                         auto window = std::make_shared<io::QuatArray<T>>(in.rotation_frames<T>(c, b.begin, b.end - b.begin));
-                        auto parts = std::make_shared<std::vector<io::QuatArray<T>>>();  // coarse, detail_1, ...
+                        auto share = std::make_shared<io::WaveletArrays<T>>();
                         auto off = std::make_shared<std::size_t>(0);
                         ClipTask t;
                         t.compute = [=, &a, &in] {
                             in.check_rotations(c, *window, a.renormalize ? off.get() : nullptr, b.begin, b.first - b.begin,
                                                b.last - b.first);
-                            const io::WaveletArrays<T> all = decompose_clip(*window, scheme, a.levels, exec);
+                            *share = decompose_block(*window, b, info.frames, scheme, a.levels, exec);
                             *window = {};
-                            const BandSlice s = block_coarse_rows(b, info.frames, a.levels);
-                            parts->push_back(row_slice(all.coarse, s.local, s.count));
-                            for (int j = 1; j <= a.levels; ++j) {
-                                const BandSlice d = block_detail_rows(b, info.frames, j);
-                                parts->push_back(row_slice(all.details[std::size_t(j - 1)], d.local, d.count));
-                            }
                         };
                         t.write = [=, &w, &a, &clip_off_unit] {
-                            w.write_wavelet_rows(c, 0, block_coarse_rows(b, info.frames, a.levels).first, (*parts)[0]);
+                            w.write_wavelet_rows(c, 0, block_coarse_rows(b, info.frames, a.levels).first, share->coarse);
                             for (int j = 1; j <= a.levels; ++j)
-                                w.write_wavelet_rows(c, j, block_detail_rows(b, info.frames, j).first, (*parts)[std::size_t(j)]);
+                                w.write_wavelet_rows(c, j, block_detail_rows(b, info.frames, j).first,
+                                                     share->details[std::size_t(j - 1)]);
                             clip_off_unit += *off;
                         };
                         return t;
@@ -180,7 +177,7 @@ void run_decompose(const TransformArgs& a) {
             auto wavelet = std::make_shared<io::WaveletArrays<T>>();
             task.compute = [=, &a, &in] {
                 rotations->decode(in, c);
-                *wavelet = decompose_clip(rotations->values, scheme, a.levels, exec);
+                *wavelet = decompose_block(rotations->values, whole_clip(info.frames), info.frames, scheme, a.levels, exec);
                 rotations->values = {};
             };
             task.write = [=, &w, &in] {
@@ -230,7 +227,7 @@ void run_reconstruct(const TransformArgs& a) {
                         auto rotations = std::make_shared<io::QuatArray<T>>();
                         ClipTask t;
                         t.compute = [=] {
-                            *rotations = row_slice(reconstruct_clip(*window, exec), b.first - b.begin, b.last - b.first);
+                            *rotations = reconstruct_block(*window, b, exec);
                             *window = {};
                         };
                         t.write = [=, &w] { w.overwrite_rotation_frames(c, b.first, *rotations); };
@@ -244,7 +241,7 @@ void run_reconstruct(const TransformArgs& a) {
             auto rotations = std::make_shared<NewRotations<T>>();
             rotations->layout = in.rotations_layout(c);
             task.compute = [=] {
-                rotations->values = reconstruct_clip(*wavelet, exec);
+                rotations->values = reconstruct_block(*wavelet, whole_clip(info.frames), exec);
                 *wavelet = {};
                 rotations->encode();
             };
@@ -306,8 +303,8 @@ void run_denoise(const TransformArgs& a) {
                         t.compute = [=, &a, &in] {
                             const std::size_t first = b.first - b.begin, count = b.last - b.first;
                             in.check_rotations(c, *window, a.renormalize ? off.get() : nullptr, b.begin, first, count);
-                            *denoised = row_slice(denoise_clip(*window, scheme, a.levels, a.zero, exec), first, count);
-                            *change = rotation_change(row_slice(*window, first, count), *denoised);
+                            *denoised = denoise_block(*window, b, scheme, a.levels, a.zero, exec);
+                            *change = rotation_change(*window, *denoised, first);
                             *window = {};
                         };
                         t.write = [=, &w, &clip_change, &clip_off_unit] {
@@ -329,7 +326,7 @@ void run_denoise(const TransformArgs& a) {
             auto change = std::make_shared<Change>();
             task.compute = [=, &a, &in] {
                 original->decode(in, c);
-                denoised->values = denoise_clip(original->values, scheme, a.levels, a.zero, exec);
+                denoised->values = denoise_block(original->values, whole_clip(info.frames), scheme, a.levels, a.zero, exec);
                 *change = rotation_change(original->values, denoised->values);
                 original->values = {};
                 denoised->encode();

@@ -28,7 +28,7 @@ struct TransformArgs {
     int zero = 0;
     bool force = false;
     bool renormalize = false;  ///< accept rotations off unit norm beyond the tolerance
-    std::size_t block_frames = 0;  ///< clips longer than this go in frame blocks (0: about 256 MiB of rotations)
+    std::size_t block_frames = 0;  ///< clips longer than this go in frame blocks (0: about 64 MiB of rotations)
     Selection sel;
     ExecOptions exec;
 };

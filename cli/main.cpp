@@ -76,7 +76,7 @@ int main(int argc, char** argv) {
         cmd->add_option("--block-frames", args->block_frames,
                         "Process a clip longer than N frames in blocks of about N frames, each with enough neighbouring\n"
                         "frames that the result is bitwise the same as in one piece; memory then follows N, not the\n"
-                        "clip (default 0: blocks of about 256 MiB of rotations)")
+                        "clip (default 0: blocks of about 64 MiB of rotations)")
             ->check(CLI::NonNegativeNumber);
         add_exec_options(cmd, args->exec, true);
     }

@@ -28,44 +28,51 @@ io::QuatArray<T> array_of(const QuatPlanes<T>& q, Band b) {
 }  // namespace
 
 template <class T>
-io::WaveletArrays<T> decompose_clip(const io::QuatArray<T>& rotations, Scheme scheme, int levels, const Exec& exec) {
-    QuatPlanes<T> q = unit_planes_of(rotations);
+io::WaveletArrays<T> decompose_block(const io::QuatArray<T>& window, const FrameBlock& b, std::size_t frames,
+                                     Scheme scheme, int levels, const Exec& exec) {
+    QuatPlanes<T> q = unit_planes_of(window);
     forward(q, scheme, levels, exec);
     io::WaveletArrays<T> w;
-    w.meta = {std::string(scheme_name(scheme)), levels, rotations.frames};
-    w.coarse = array_of(q, coarse_band(rotations.frames, levels));
-    for (int j = 1; j <= levels; ++j) w.details.push_back(array_of(q, detail_band(rotations.frames, j)));
+    w.meta = {std::string(scheme_name(scheme)), levels, frames};
+    // The block's rows of a band of the window's in-place layout.
+    auto share = [&](Band band, const BandSlice& s) {
+        return array_of(q, Band{band.first + s.local * band.step, band.step, s.count});
+    };
+    const std::size_t m = window.frames;
+    w.coarse = share(coarse_band(m, levels), block_coarse_rows(b, frames, levels));
+    for (int j = 1; j <= levels; ++j) w.details.push_back(share(detail_band(m, j), block_detail_rows(b, frames, j)));
     return w;
 }
 
 template <class T>
-io::QuatArray<T> reconstruct_clip(const io::WaveletArrays<T>& w, const Exec& exec) {
+io::QuatArray<T> reconstruct_block(const io::WaveletArrays<T>& w, const FrameBlock& b, const Exec& exec) {
     const std::size_t frames = w.meta.frames, joints = w.coarse.joints;
     QuatPlanes<T> q(frames, joints);
     const Band c = coarse_band(frames, w.meta.levels);
     q.scatter_rows(c.first, c.step, c.count, w.coarse.data.data());
     for (int j = 1; j <= w.meta.levels; ++j) {
-        const Band b = detail_band(frames, j);
-        q.scatter_rows(b.first, b.step, b.count, w.details[j - 1].data.data());
+        const Band d = detail_band(frames, j);
+        q.scatter_rows(d.first, d.step, d.count, w.details[j - 1].data.data());
     }
     renormalize(q);  // coefficients are rotations; edited ones may be off unit norm
     inverse(q, *parse_scheme(w.meta.scheme), w.meta.levels, exec);
-    return array_of(q, Band{0, 1, frames});
+    return array_of(q, Band{b.first - b.begin, 1, b.last - b.first});
 }
 
 template <class T>
-io::QuatArray<T> denoise_clip(const io::QuatArray<T>& rotations, Scheme scheme, int levels, int zero, const Exec& exec) {
-    QuatPlanes<T> q = unit_planes_of(rotations);
+io::QuatArray<T> denoise_block(const io::QuatArray<T>& window, const FrameBlock& b, Scheme scheme, int levels, int zero,
+                               const Exec& exec) {
+    QuatPlanes<T> q = unit_planes_of(window);
     denoise(q, scheme, levels, zero, exec);
-    return array_of(q, Band{0, 1, rotations.frames});
+    return array_of(q, Band{b.first - b.begin, 1, b.last - b.first});
 }
 
 template <class T>
-Change rotation_change(const io::QuatArray<T>& a, const io::QuatArray<T>& b) {
+Change rotation_change(const io::QuatArray<T>& a, const io::QuatArray<T>& b, std::size_t a_first) {
     Change c;
-    const std::size_t n = a.frames * a.joints;
+    const std::size_t n = b.frames * b.joints;
     for (std::size_t i = 0; i < n; ++i) {
-        const T* p = &a.data[4 * i];
+        const T* p = &a.data[4 * (a_first * a.joints + i)];
         const T* r = &b.data[4 * i];
         const Quat<double> qa{p[0], p[1], p[2], p[3]}, qb{r[0], r[1], r[2], r[3]};
         const double d = angle_between(qa, qb);
@@ -76,11 +83,13 @@ Change rotation_change(const io::QuatArray<T>& a, const io::QuatArray<T>& b) {
     return c;
 }
 
-#define QLIFT_INSTANTIATE(T)                                                                       \
-    template io::WaveletArrays<T> decompose_clip<T>(const io::QuatArray<T>&, Scheme, int, const Exec&);         \
-    template io::QuatArray<T> reconstruct_clip<T>(const io::WaveletArrays<T>&, const Exec&);                    \
-    template io::QuatArray<T> denoise_clip<T>(const io::QuatArray<T>&, Scheme, int, int, const Exec&);          \
-    template Change rotation_change<T>(const io::QuatArray<T>&, const io::QuatArray<T>&);
+#define QLIFT_INSTANTIATE(T)                                                                                  \
+    template io::WaveletArrays<T> decompose_block<T>(const io::QuatArray<T>&, const FrameBlock&, std::size_t, Scheme, \
+                                                     int, const Exec&);                                            \
+    template io::QuatArray<T> reconstruct_block<T>(const io::WaveletArrays<T>&, const FrameBlock&, const Exec&);     \
+    template io::QuatArray<T> denoise_block<T>(const io::QuatArray<T>&, const FrameBlock&, Scheme, int, int,          \
+                                               const Exec&);                                                       \
+    template Change rotation_change<T>(const io::QuatArray<T>&, const io::QuatArray<T>&, std::size_t);
 QLIFT_INSTANTIATE(float)
 QLIFT_INSTANTIATE(double)
 #undef QLIFT_INSTANTIATE

@@ -1,39 +1,43 @@
 #pragma once
-// The bridge between archive arrays (interleaved, io/) and the engine's planes: one clip's
-// decomposition, reconstruction and denoising, in the clip's own precision.
+// The bridge between archive arrays (interleaved, io/) and the engine's planes: decomposition,
+// reconstruction and denoising of a clip, or of one frame block of it (engine/blocks.hpp), in
+// the clip's own precision. A block's functions take the block's window and return only the
+// block's share of the result, so that no window-sized copy is made beyond the planes.
 
-#include <algorithm>
 #include <cstddef>
 
+#include "engine/blocks.hpp"
 #include "engine/exec.hpp"
 #include "engine/scheme.hpp"
 #include "io/archive.hpp"
 
 namespace qlift::cli {
 
+/// A clip of `frames` frames as one block.
+inline FrameBlock whole_clip(std::size_t frames) { return {0, frames, 0, frames}; }
+
+/// The block's rows of every band of the decomposition of a clip of `frames` frames, from the
+/// block's window ([b.begin, b.end) of the clip); meta describes the whole clip.
 template <class T>
-io::WaveletArrays<T> decompose_clip(const io::QuatArray<T>& rotations, Scheme scheme, int levels, const Exec& exec);
+io::WaveletArrays<T> decompose_block(const io::QuatArray<T>& window, const FrameBlock& b, std::size_t frames,
+                                     Scheme scheme, int levels, const Exec& exec);
+/// Frames [b.first, b.last) of the reconstruction, from the window's rows of every band (as
+/// window_coarse_rows and window_detail_rows give them; w.meta.frames = b.end - b.begin).
 /// Contract: w.meta.scheme is a valid scheme name and the shapes are consistent (ArchiveReader
 /// checks both).
 template <class T>
-io::QuatArray<T> reconstruct_clip(const io::WaveletArrays<T>& w, const Exec& exec);
+io::QuatArray<T> reconstruct_block(const io::WaveletArrays<T>& w, const FrameBlock& b, const Exec& exec);
+/// Frames [b.first, b.last) of the denoised clip, from the block's window.
 template <class T>
-io::QuatArray<T> denoise_clip(const io::QuatArray<T>& rotations, Scheme scheme, int levels, int zero, const Exec& exec);
+io::QuatArray<T> denoise_block(const io::QuatArray<T>& window, const FrameBlock& b, Scheme scheme, int levels, int zero,
+                               const Exec& exec);
 
-/// Rows [first, first + count) of a. Contract: first + count <= a.frames.
-template <class T>
-io::QuatArray<T> row_slice(const io::QuatArray<T>& a, std::size_t first, std::size_t count) {
-    const std::size_t row = a.joints * 4;
-    io::QuatArray<T> out{count, a.joints, std::vector<T>(count * row)};
-    std::copy_n(a.data.begin() + std::ptrdiff_t(first * row), count * row, out.data.begin());
-    return out;
-}
-
-/// Rotation angle between corresponding quaternions of a and b (same shape), in radians.
+/// Rotation angle between corresponding quaternions of a, from row `a_first` on, and b (b's
+/// shape), in radians.
 struct Change {
     double mean = 0, max = 0;
 };
 template <class T>
-Change rotation_change(const io::QuatArray<T>& a, const io::QuatArray<T>& b);
+Change rotation_change(const io::QuatArray<T>& a, const io::QuatArray<T>& b, std::size_t a_first = 0);
 
 }  // namespace qlift::cli
