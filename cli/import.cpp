@@ -58,7 +58,6 @@ std::vector<Source> collect(const std::vector<fs::path>& inputs) {
 
 struct Parsed {
     io::BvhMotion motion;
-    std::vector<double> rotations, translations;
     std::optional<std::string> error;  // why the file is skipped
 };
 
@@ -91,8 +90,6 @@ int run_import(const ImportArgs& a) {
                     parsed->motion = io::read_bvh(src.path);
                     if (parsed->motion.frames == 0) throw io::BvhError(src.path.string(), 0, "the file has no frames");
                     if (parsed->motion.joints.empty()) throw io::BvhError(src.path.string(), 0, "the file has no joints");
-                    parsed->rotations = io::bvh_rotations(parsed->motion);
-                    parsed->translations = io::bvh_translations(parsed->motion);
                 } catch (const io::BvhError& e) {
                     parsed->error = e.what();
                 }
@@ -105,7 +102,7 @@ int run_import(const ImportArgs& a) {
                     progress.step(clip + ": skipped");
                     return;
                 }
-                io::write_bvh_clip(w, clip, parsed->motion, parsed->rotations, parsed->translations, precision);
+                io::write_bvh_clip(w, clip, parsed->motion, precision);
                 const io::BvhMotion& m = parsed->motion;
                 ++imported;
                 frames += m.frames;
@@ -113,8 +110,6 @@ int run_import(const ImportArgs& a) {
                 progress.step(clip + ": " + std::to_string(m.frames) + " frames, " + std::to_string(m.joints.size()) +
                               " joints, " + std::to_string(1.0 / m.frame_time) + " Hz");
                 parsed->motion = {};  // free it now: memory stays bounded to the clips in flight
-                parsed->rotations = {};
-                parsed->translations = {};
             }};
     });
     progress.finish();

@@ -1425,25 +1425,59 @@ void ArchiveWriter::write_rotation_chunks(const std::string& clip, const ChunkLa
 }
 
 namespace {
+// Writes `rows` rows (of the dataset's row shape) from data into rows [first, first + rows) of
+// an opened dataset.
+void write_rows_raw(hid_t ds, std::size_t first, std::size_t rows, hid_t mem_type, const void* data, const Where& w) {
+    Handle file_space = check_id(H5Dget_space(ds), w, "H5Dget_space");
+    const auto dims = extent(file_space.get(), w);
+    if (!dims || dims->empty() || first > (*dims)[0] || rows > (*dims)[0] - first)
+        fail(w, "cannot hold rows " + num(first) + " to " + num(first + rows) + ": its shape is " + extent_str(dims));
+    if (rows == 0) return;
+    std::vector<hsize_t> start(dims->size(), 0), size = *dims;
+    start[0] = first;
+    size[0] = rows;
+    check(H5Sselect_hyperslab(file_space.get(), H5S_SELECT_SET, start.data(), nullptr, size.data(), nullptr), w,
+          "H5Sselect_hyperslab");
+    Handle mem_space = check_id(H5Screate_simple(int(size.size()), size.data(), nullptr), w, "H5Screate_simple");
+    check(H5Dwrite(ds, mem_type, mem_space.get(), file_space.get(), H5P_DEFAULT, data), w, "H5Dwrite");
+}
+
 // Writes q into rows [first, first + q.frames) of an opened [rows, joints, 4] dataset.
 template <class T>
 void write_quat_rows(hid_t ds, std::size_t first, const QuatArray<T>& q, const Where& w) {
     check_quats(q, w, "rows");
-    Handle file_space = check_id(H5Dget_space(ds), w, "H5Dget_space");
-    const auto dims = extent(file_space.get(), w);
-    if (!dims || dims->size() != 3 || (*dims)[1] != q.joints || (*dims)[2] != 4 || first > (*dims)[0] ||
-        q.frames > (*dims)[0] - first)
-        fail(w, "cannot hold rows " + num(first) + " to " + num(first + q.frames) + " of " + num(q.joints) +
-                    " joints: its shape is " + extent_str(dims));
-    if (q.data.empty()) return;
-    const hsize_t start[3] = {first, 0, 0}, size[3] = {q.frames, q.joints, 4};
-    check(H5Sselect_hyperslab(file_space.get(), H5S_SELECT_SET, start, nullptr, size, nullptr), w, "H5Sselect_hyperslab");
-    Handle mem_space = check_id(H5Screate_simple(3, size, nullptr), w, "H5Screate_simple");
-    check(H5Dwrite(ds, native_type<T>(), mem_space.get(), file_space.get(), H5P_DEFAULT, q.data.data()), w, "H5Dwrite");
+    Handle space = check_id(H5Dget_space(ds), w, "H5Dget_space");
+    const auto dims = extent(space.get(), w);
+    if (!dims || dims->size() != 3 || (*dims)[1] != q.joints || (*dims)[2] != 4)
+        fail(w, "cannot hold rows of " + num(q.joints) + " joints: its shape is " + extent_str(dims));
+    write_rows_raw(ds, first, q.frames, native_type<T>(), q.data.data(), w);
 }
 
 std::string wavelet_part_name(int part) { return part == 0 ? std::string("coarse") : "detail_" + num(part); }
 }  // namespace
+
+void ArchiveWriter::create_rows_dataset(const std::string& clip, const std::string& name,
+                                        const std::vector<std::size_t>& shape, Precision p) {
+    SilenceErrors quiet;
+    const Where w = impl_->where(clip).in(name);
+    check_link_name(name, w, "dataset");
+    if (shape.empty()) fail(w, "expected at least one dimension");
+    Handle g = impl_->clip_group(clip);
+    create_dataset(g.get(), name, file_type(p), std::vector<hsize_t>(shape.begin(), shape.end()), true, w);
+}
+
+template <class T>
+void ArchiveWriter::write_rows(const std::string& clip, const std::string& name, std::size_t first, const T* data,
+                               std::size_t rows) {
+    SilenceErrors quiet;
+    const Where w = impl_->where(clip).in(name);
+    Handle g = impl_->clip_group(clip);
+    if (!link_exists(g.get(), name, w)) fail(w, "missing (create_rows_dataset it first)");
+    Handle ds = open_dataset(g.get(), name, w);
+    Handle type = check_id(H5Dget_type(ds.get()), w, "H5Dget_type");
+    if (H5Tget_class(type.get()) != H5T_FLOAT) fail(w, "expected float32 or float64, found " + type_str(type.get()));
+    write_rows_raw(ds.get(), first, rows, native_type<T>(), data, w);
+}
 
 template <class T>
 void ArchiveWriter::overwrite_rotation_frames(const std::string& clip, std::size_t first, const QuatArray<T>& q) {
@@ -1603,6 +1637,8 @@ template void ArchiveWriter::write_wavelet<float>(const std::string&, const Wave
 template void ArchiveWriter::write_wavelet<double>(const std::string&, const WaveletArrays<double>&, Precision);
 template void ArchiveWriter::overwrite_rotation_frames<float>(const std::string&, std::size_t, const QuatArray<float>&);
 template void ArchiveWriter::overwrite_rotation_frames<double>(const std::string&, std::size_t, const QuatArray<double>&);
+template void ArchiveWriter::write_rows<float>(const std::string&, const std::string&, std::size_t, const float*, std::size_t);
+template void ArchiveWriter::write_rows<double>(const std::string&, const std::string&, std::size_t, const double*, std::size_t);
 template void ArchiveWriter::write_wavelet_rows<float>(const std::string&, int, std::size_t, const QuatArray<float>&);
 template void ArchiveWriter::write_wavelet_rows<double>(const std::string&, int, std::size_t, const QuatArray<double>&);
 

@@ -169,6 +169,15 @@ public:
     template <class T>
     void write_dataset(const std::string& clip, const std::string& name, const T* data,
                        const std::vector<std::size_t>& shape);
+    /// Creates /clips/<clip>/<name> of `shape` (rows first) in float32 or float64, stored as
+    /// write_dataset stores it (chunked and compressed when large), for write_rows to fill in
+    /// pieces; every row must be written before commit().
+    void create_rows_dataset(const std::string& clip, const std::string& name, const std::vector<std::size_t>& shape,
+                             Precision p);
+    /// Writes rows [first, first + rows) of a float dataset of /clips/<clip> (data holds `rows`
+    /// rows of the dataset's row shape), converting from T (float or double).
+    template <class T>
+    void write_rows(const std::string& clip, const std::string& name, std::size_t first, const T* data, std::size_t rows);
     /// A 1-D dataset of variable-length UTF-8 strings.
     void write_strings(const std::string& clip, const std::string& name,
                        const std::vector<std::string>& values);

@@ -399,6 +399,12 @@ std::size_t checked_channel_count(const BvhMotion& m, const char* caller) {
     return channels;
 }
 
+void check_frame_range(const BvhMotion& m, std::size_t first, std::size_t count, const char* caller) {
+    if (first > m.frames || count > m.frames - first)
+        throw std::invalid_argument(std::string(caller) + ": frames " + std::to_string(first) + " to " +
+                                    std::to_string(first + count) + " asked for, the motion has " + std::to_string(m.frames));
+}
+
 }  // namespace
 
 std::string_view channel_name(BvhChannel c) noexcept {
@@ -440,13 +446,14 @@ BvhMotion parse_bvh(std::string_view text, const std::string& source_name) {
     return Parser(text, source_name).parse();
 }
 
-std::vector<double> bvh_rotations(const BvhMotion& m) {
+void bvh_rotations(const BvhMotion& m, std::size_t first, std::size_t count, const double* previous, double* out) {
     const std::size_t joints = m.joints.size();
     const std::size_t channels = checked_channel_count(m, "bvh_rotations");
-    std::vector<double> out(m.frames * joints * 4);
-    for (std::size_t f = 0; f < m.frames; ++f) {
-        const double* values = m.values.data() + f * channels;
-        double* frame_out = out.data() + f * joints * 4;
+    check_frame_range(m, first, count, "bvh_rotations");
+    for (std::size_t f = 0; f < count; ++f) {
+        const double* values = m.values.data() + (first + f) * channels;
+        double* frame_out = out + f * joints * 4;
+        const double* prev_frame = f > 0 ? frame_out - joints * 4 : previous;
         for (std::size_t j = 0; j < joints; ++j) {
             Quat q{1, 0, 0, 0};
             for (const BvhChannel c : m.joints[j].channels) {
@@ -456,24 +463,30 @@ std::vector<double> bvh_rotations(const BvhMotion& m) {
             const double norm = std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
             double* o = frame_out + j * 4;
             bool flip = q[0] < 0;
-            if (f > 0) {
-                const double* prev = o - joints * 4;
+            if (prev_frame) {
+                const double* prev = prev_frame + j * 4;
                 flip = q[0] * prev[0] + q[1] * prev[1] + q[2] * prev[2] + q[3] * prev[3] < 0;
             }
             const double scale = (flip ? -1.0 : 1.0) / norm;
             for (std::size_t k = 0; k < 4; ++k) o[k] = q[k] * scale;
         }
     }
+}
+
+std::vector<double> bvh_rotations(const BvhMotion& m) {
+    std::vector<double> out(m.frames * m.joints.size() * 4);
+    bvh_rotations(m, 0, m.frames, nullptr, out.data());
     return out;
 }
 
-std::vector<double> bvh_translations(const BvhMotion& m) {
+void bvh_translations(const BvhMotion& m, std::size_t first, std::size_t count, double* out) {
     const std::size_t joints = m.joints.size();
     const std::size_t channels = checked_channel_count(m, "bvh_translations");
-    std::vector<double> out(m.frames * joints * 3, 0.0);
-    for (std::size_t f = 0; f < m.frames; ++f) {
-        const double* values = m.values.data() + f * channels;
-        double* frame_out = out.data() + f * joints * 3;
+    check_frame_range(m, first, count, "bvh_translations");
+    std::fill(out, out + count * joints * 3, 0.0);
+    for (std::size_t f = 0; f < count; ++f) {
+        const double* values = m.values.data() + (first + f) * channels;
+        double* frame_out = out + f * joints * 3;
         for (std::size_t j = 0; j < joints; ++j) {
             for (const BvhChannel c : m.joints[j].channels) {
                 if (!is_rotation(c)) frame_out[j * 3 + static_cast<std::size_t>(c)] = *values;
@@ -481,6 +494,11 @@ std::vector<double> bvh_translations(const BvhMotion& m) {
             }
         }
     }
+}
+
+std::vector<double> bvh_translations(const BvhMotion& m) {
+    std::vector<double> out(m.frames * m.joints.size() * 3);
+    bvh_translations(m, 0, m.frames, out.data());
     return out;
 }
 

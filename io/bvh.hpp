@@ -61,7 +61,13 @@ BvhMotion parse_bvh(std::string_view text, const std::string& source_name);
 /// sign is chosen per frame to stay in the hemisphere of the previous frame (q and -q are the
 /// same rotation; continuity keeps the signal smooth).
 std::vector<double> bvh_rotations(const BvhMotion& m);
+/// Frames [first, first + count) of bvh_rotations(m), into out ([count, joints, 4]), for
+/// converting in blocks: `previous` is frame first - 1 as this gave it ([joints, 4]; nullptr
+/// when first = 0), from which the signs continue. Contract: first + count <= m.frames.
+void bvh_rotations(const BvhMotion& m, std::size_t first, std::size_t count, const double* previous, double* out);
 /// Position channels as [frames, joints, 3] (x, y, z); zero where a joint has none.
 std::vector<double> bvh_translations(const BvhMotion& m);
+/// Frames [first, first + count) of bvh_translations(m), into out ([count, joints, 3]).
+void bvh_translations(const BvhMotion& m, std::size_t first, std::size_t count, double* out);
 
 }  // namespace qlift::io

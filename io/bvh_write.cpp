@@ -407,11 +407,25 @@ void set_motion_values(BvhMotion& m, std::span<const double> rotations, std::spa
 
 // ---- from an archive clip ------------------------------------------------------------------------
 
-void write_bvh_clip(ArchiveWriter& w, const std::string& name, const BvhMotion& m, const std::vector<double>& rotations,
-                    const std::vector<double>& translations, Precision precision) {
+void write_bvh_clip(ArchiveWriter& w, const std::string& name, const BvhMotion& m, Precision precision,
+                    std::size_t block_frames) {
     const std::size_t joints = m.joints.size();
     w.create_clip(name, 1.0 / m.frame_time);
-    w.write_rotations(name, QuatArray<double>{m.frames, joints, rotations}, precision);
+    if (block_frames == 0) block_frames = std::max<std::size_t>(1, (std::size_t(64) << 20) / (joints * 7 * sizeof(double)));
+    w.create_rows_dataset(name, "rotations", {m.frames, joints, 4}, precision);
+    w.create_rows_dataset(name, "translations", {m.frames, joints, 3}, Precision::f64);
+    {
+        const std::size_t rows = std::min(block_frames, m.frames);
+        std::vector<double> rotations(rows * joints * 4), translations(rows * joints * 3), previous(joints * 4);
+        for (std::size_t first = 0; first < m.frames; first += rows) {
+            const std::size_t count = std::min(rows, m.frames - first);
+            bvh_rotations(m, first, count, first > 0 ? previous.data() : nullptr, rotations.data());
+            std::copy_n(rotations.data() + (count - 1) * joints * 4, joints * 4, previous.data());
+            w.write_rows(name, "rotations", first, rotations.data(), count);
+            bvh_translations(m, first, count, translations.data());
+            w.write_rows(name, "translations", first, translations.data(), count);
+        }
+    }
     std::vector<std::string> joint_names, channels;
     std::vector<std::int32_t> parents, end_site_joints;
     std::vector<double> offsets, end_site_offsets;
@@ -434,7 +448,6 @@ void write_bvh_clip(ArchiveWriter& w, const std::string& name, const BvhMotion& 
     w.write_strings(name, "joint_names", joint_names);
     w.write_dataset(name, "parents", parents.data(), {joints});
     w.write_dataset(name, "offsets", offsets.data(), {joints, 3});
-    w.write_dataset(name, "translations", translations.data(), {m.frames, joints, 3});
     w.write_strings(name, "channels", channels);
     w.write_dataset(name, "end_site_joints", end_site_joints.data(), {end_site_joints.size()});
     w.write_dataset(name, "end_site_offsets", end_site_offsets.data(), {end_site_joints.size(), 3});

@@ -60,10 +60,11 @@ void set_motion_values(BvhMotion& m, std::span<const double> rotations, std::spa
 /// Stores a parsed BVH file as a new clip `name` in the layout `qlift import` writes (see
 /// README): rotations (bvh_rotations, stored in `precision`), joint_names, parents, offsets,
 /// translations, channels, end_site_joints, end_site_offsets, and frame_rate = 1/frame_time.
-/// `rotations` and `translations` are bvh_rotations(m) and bvh_translations(m), passed in so
-/// that a caller can compute them on another thread.
-void write_bvh_clip(ArchiveWriter& w, const std::string& name, const BvhMotion& m, const std::vector<double>& rotations,
-                    const std::vector<double>& translations, Precision precision);
+/// Rotations and translations are converted from m.values and written `block_frames` frames at
+/// a time (0: about 64 MiB of them), so that memory follows the parsed file, not frames x
+/// joints (a file of many joints without channels is small but would be large converted).
+void write_bvh_clip(ArchiveWriter& w, const std::string& name, const BvhMotion& m, Precision precision,
+                    std::size_t block_frames = 0);
 
 /// Rebuilds the BVH motion of a clip made by `qlift import`: hierarchy from joint_names,
 /// parents, offsets, channels and end_site_joints / end_site_offsets (both or neither),

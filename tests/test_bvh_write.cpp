@@ -606,7 +606,7 @@ TEST_P(BvhRoundTrip, ThroughAnImportedArchive) {
         TempDir dir;
         {
             ArchiveWriter w(dir / "clips.h5", false);
-            write_bvh_clip(w, "clip", orig, bvh_rotations(orig), bvh_translations(orig), precision);
+            write_bvh_clip(w, "clip", orig, precision);
             w.commit();
         }
         const ArchiveReader in(dir / "clips.h5");
@@ -623,6 +623,29 @@ TEST_P(BvhRoundTrip, ThroughAnImportedArchive) {
                     GetParam().c_str(), std::string(precision_name(precision)).c_str(), s.max_rotation_error,
                     s.positions_different, s.positions_compared, back.frame_time, orig.frame_time);
     }
+}
+
+// Converted and written in blocks of frames (signs continued across each block's edge), the
+// clip holds bitwise the whole-file conversion.
+TEST_P(BvhRoundTrip, ImportInBlocksIsTheWholeConversion) {
+    const BvhMotion orig = read_bvh(data_dir + "/" + GetParam());
+    const std::vector<double> rotations = bvh_rotations(orig), translations = bvh_translations(orig);
+    for (const std::size_t block : {std::size_t(97), std::size_t(1000), orig.frames}) {
+        TempDir dir;
+        {
+            ArchiveWriter w(dir / "clips.h5", false);
+            write_bvh_clip(w, "clip", orig, Precision::f64, block);
+            w.commit();
+        }
+        const ArchiveReader in(dir / "clips.h5");
+        EXPECT_EQ(in.rotations<double>("clip").data, rotations) << "block " << block;
+        EXPECT_EQ(in.read_dataset<double>("clip", "translations"), translations) << "block " << block;
+    }
+    std::vector<double> part(5 * orig.joints.size() * 4);
+    const std::size_t row = orig.joints.size() * 4;
+    bvh_rotations(orig, 100, 5, rotations.data() + 99 * row, part.data());
+    EXPECT_TRUE(std::equal(part.begin(), part.end(), rotations.begin() + 100 * std::ptrdiff_t(row)));
+    EXPECT_THROW(bvh_rotations(orig, orig.frames - 4, 5, nullptr, part.data()), std::invalid_argument);
 }
 
 INSTANTIATE_TEST_SUITE_P(Files, BvhRoundTrip, ::testing::Values("louise.bvh", "cmu_131_03.bvh"),
@@ -833,7 +856,7 @@ fs::path archive_with(const TempDir& dir, const std::vector<std::string>& skip,
     TempDir scratch;
     {
         ArchiveWriter w(scratch / "full.h5", false);
-        write_bvh_clip(w, "c", orig, bvh_rotations(orig), bvh_translations(orig), Precision::f64);
+        write_bvh_clip(w, "c", orig, Precision::f64);
         w.commit();
     }
     const ArchiveReader full(scratch / "full.h5");
