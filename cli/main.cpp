@@ -3,11 +3,13 @@
 // (file, clip, dataset or line, what was expected) and exits non-zero with no output left.
 
 #include <cstdio>
+#include <cstdlib>
 #include <utility>
 
 #include <CLI/CLI.hpp>
 
 #include "cli/commands.hpp"
+#include "io/interrupt.hpp"
 
 using namespace qlift::cli;
 
@@ -25,6 +27,7 @@ void add_exec_options(CLI::App* cmd, ExecOptions& o, bool arch) {
 }  // namespace
 
 int main(int argc, char** argv) {
+    qlift::io::skip_hdf5_cleanup_at_exit();
     CLI::App app{
         "qlift: multi-resolution analysis of motion-capture rotations with the quaternion lifting scheme\n"
         "(Szczesna, Slupik, Janiak). Joint rotations are unit-quaternion signals; qlift splits them into a\n"
@@ -94,6 +97,20 @@ int main(int argc, char** argv) {
     add_exec_options(export_cmd, exp.exec, false);
 
     CLI11_PARSE(app, argc, argv);
+#if !defined(__SANITIZE_ADDRESS__)  // a sanitizer build reports faults itself
+    {
+        // Damaged files can crash Debian's HDF5 or loop it forever: end such a run with one line
+        // and no output left (io/interrupt.hpp). $QLIFT_HDF5_STALL_SECONDS: CPU seconds a short
+        // HDF5 read may take (default 60).
+        double stall = 60;
+        if (const char* s = std::getenv("QLIFT_HDF5_STALL_SECONDS")) {
+            char* end = nullptr;
+            const double v = std::strtod(s, &end);
+            if (end != s && *end == '\0' && v > 0) stall = v;
+        }
+        qlift::io::install_fault_guard(stall);
+    }
+#endif
     try {
         if (*import_cmd) return run_import(imp);
         if (*info_cmd) run_info(info_path, info_sel);

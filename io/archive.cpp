@@ -333,6 +333,7 @@ std::int64_t read_int_attr(hid_t obj, const char* name, const Where& w) {
 /// Reads a string attribute, fixed- or variable-length, in any character set.
 /// Returns nullopt if the attribute is not a string.
 std::optional<std::string> read_string_attr(hid_t obj, const char* name, const Where& w) {
+    const StallGuard guard("reading a string attribute");
     OpenAttr a = open_single_attr(obj, name, w);
     if (a.cls != H5T_STRING) return std::nullopt;
     const std::string what = std::string("H5Aread('") + name + "')";
@@ -432,7 +433,10 @@ void copy_attributes(hid_t src, hid_t dst, H5_index_t index, const Where& w) {
         if (points == 0) continue;
         // The type from H5Aget_type is a memory type, so the values move through unconverted.
         std::vector<unsigned char> buf(checked_mul(static_cast<std::size_t>(points), size, w));
-        check(H5Aread(attr.get(), type.get(), buf.data()), w, ("H5Aread(" + a + ")").c_str());
+        {
+            const StallGuard guard("copying an attribute");
+            check(H5Aread(attr.get(), type.get(), buf.data()), w, ("H5Aread(" + a + ")").c_str());
+        }
         const herr_t rc = H5Awrite(out.get(), type.get(), buf.data());
         reclaim(type.get(), space.get(), buf.data());
         check(rc, w, ("H5Awrite(" + a + ")").c_str());
@@ -607,6 +611,8 @@ struct WaveletLayout {
 
 }  // namespace
 
+void skip_hdf5_cleanup_at_exit() noexcept { H5dont_atexit(); }
+
 // ==== ArchiveReader ========================================================================
 
 struct ArchiveReader::Impl {
@@ -738,10 +744,20 @@ ArchiveReader::ArchiveReader(const std::filesystem::path& path) : impl_(std::mak
     SilenceErrors quiet;
     impl_->path = path;
     impl_->file = path.string();
+    register_input(path);  // named if HDF5 crashes on it (io/interrupt.hpp)
+    try {
+        open_checked();
+    } catch (...) {
+        unregister_input(path);
+        throw;
+    }
+}
+
+void ArchiveReader::open_checked() {
     const Where w = impl_->where();
 
     std::error_code ec;
-    const fs::file_status st = fs::status(path, ec);
+    const fs::file_status st = fs::status(impl_->path, ec);
     if (!fs::exists(st)) fail(w, "no such file");
     if (fs::is_directory(st)) fail(w, "is a directory, not an HDF5 file");
     const htri_t is_h5 = H5Fis_hdf5(impl_->file.c_str());
@@ -779,6 +795,7 @@ ArchiveReader::ArchiveReader(const std::filesystem::path& path) : impl_(std::mak
 
 ArchiveReader::~ArchiveReader() {
     if (impl_) {
+        unregister_input(impl_->path);
         SilenceErrors quiet;
         impl_->fid.reset();
     }
@@ -787,6 +804,7 @@ ArchiveReader::ArchiveReader(ArchiveReader&&) noexcept = default;
 ArchiveReader& ArchiveReader::operator=(ArchiveReader&& o) noexcept {
     if (this != &o) {
         if (impl_) {
+            unregister_input(impl_->path);
             SilenceErrors quiet;
             impl_->fid.reset();
         }
@@ -1124,6 +1142,7 @@ std::vector<std::string> ArchiveReader::read_strings(const std::string& clip, co
     std::vector<std::string> out;
     out.reserve(d.count);
     if (d.count == 0) return out;
+    const StallGuard guard("reading strings");
     const htri_t is_var = H5Tis_variable_str(d.type.get());
     if (is_var < 0) fail_h5(w, "H5Tis_variable_str");
     if (is_var > 0) {

@@ -72,6 +72,11 @@ struct WaveletArrays {
 /// Largest accepted | |q| - 1 | for a stored rotation.
 inline constexpr double unit_tolerance = 1e-3;
 
+/// For the qlift executable, before any other call: skips HDF5's library cleanup at exit, which
+/// after some damaged files prints "HDF5: infinite loop closing library" and a page of object
+/// codes. Harmless because every archive is closed explicitly (ArchiveWriter::commit, destructors).
+void skip_hdf5_cleanup_at_exit() noexcept;
+
 /// An archive opened read-only. The file is never modified.
 class ArchiveReader {
 public:
@@ -142,6 +147,7 @@ public:
     struct Impl;
     const Impl& impl() const noexcept { return *impl_; }
 private:
+    void open_checked();
     std::unique_ptr<Impl> impl_;
 };
 

@@ -1,29 +1,60 @@
 #include "io/interrupt.hpp"
 
+#include <pthread.h>
 #include <signal.h>
+#include <time.h>
 #include <unistd.h>
 
 #include <array>
 #include <atomic>
+#include <chrono>
+#include <cstdio>
 #include <cstring>
 #include <mutex>
+#include <thread>
 
 namespace qlift::io {
 namespace {
 
-// A fixed table, so that the handler touches no allocator and no lock: only atomics, the
-// path bytes and unlink(), which is async-signal-safe.
+// Fixed tables, so that the handlers touch no allocator and no lock: only atomics, the path
+// bytes, write() and unlink(), which are async-signal-safe.
 struct Slot {
     std::atomic<int> state{0};  // 0 free, 1 being written, 2 live
     char path[4096];
 };
-std::array<Slot, 64> slots;
+std::array<Slot, 64> temporaries;
+std::array<Slot, 8> inputs;
 
-constexpr int handled[] = {SIGINT, SIGTERM, SIGHUP};
+bool put(Slot* begin, Slot* end, const std::filesystem::path& p) noexcept {
+    const std::string& s = p.native();
+    if (s.size() >= sizeof(Slot::path)) return false;
+    for (Slot* slot = begin; slot != end; ++slot) {
+        int expected = 0;
+        if (!slot->state.compare_exchange_strong(expected, 1, std::memory_order_acq_rel)) continue;
+        std::memcpy(slot->path, s.c_str(), s.size() + 1);
+        slot->state.store(2, std::memory_order_release);
+        return true;
+    }
+    return false;
+}
+
+void take(Slot* begin, Slot* end, const std::filesystem::path& p) noexcept {
+    for (Slot* slot = begin; slot != end; ++slot)
+        if (slot->state.load(std::memory_order_acquire) == 2 && p.native() == slot->path) {
+            slot->state.store(0, std::memory_order_release);
+            return;
+        }
+}
+
+void remove_temporaries() noexcept {
+    for (auto& s : temporaries)
+        if (s.state.load(std::memory_order_acquire) == 2) ::unlink(s.path);
+}
+
+constexpr int interrupts[] = {SIGINT, SIGTERM, SIGHUP};
 
 extern "C" void remove_temporaries_and_reraise(int sig) {
-    for (auto& s : slots)
-        if (s.state.load(std::memory_order_acquire) == 2) ::unlink(s.path);
+    remove_temporaries();
     ::signal(sig, SIG_DFL);
     ::raise(sig);
 }
@@ -34,7 +65,7 @@ void install_once() noexcept {
         struct sigaction sa {};
         sa.sa_handler = remove_temporaries_and_reraise;
         sigemptyset(&sa.sa_mask);
-        for (int sig : handled) {
+        for (int sig : interrupts) {
             // Leave a signal alone that the parent told us to ignore (nohup, a shell's background job).
             struct sigaction old {};
             if (::sigaction(sig, nullptr, &old) == 0 && old.sa_handler == SIG_IGN) continue;
@@ -43,27 +74,132 @@ void install_once() noexcept {
     });
 }
 
+// ---- faults -----------------------------------------------------------------------------------
+
+void say(const char* s) noexcept {
+    for (std::size_t n = std::strlen(s); n > 0;) {
+        const ssize_t k = ::write(STDERR_FILENO, s, n);
+        if (k <= 0) return;
+        s += k, n -= std::size_t(k);
+    }
+}
+
+bool stderr_is_tty = false;
+
+// "qlift: error: a.h5, b.h5: <what>: ..." on its own line, then cleanup and _exit(1).
+// Async-signal-safe.
+[[noreturn]] void fail_fast(const char* what) noexcept {
+    say(stderr_is_tty ? "\r\033[K" : "");  // over a progress bar
+    say("qlift: error: ");
+    bool any = false;
+    for (auto& s : inputs)
+        if (s.state.load(std::memory_order_acquire) == 2) {
+            if (any) say(", ");
+            say(s.path);
+            any = true;
+        }
+    say(any ? ": " : "");
+    say(what);
+    say(any ? "; the file is probably damaged: Debian's HDF5 1.10 does not survive every damaged file "
+              "(tests/fuzz/hdf5-known/README.md). No output was written\n"
+            : " (an internal error: please report it). No output was written\n");
+    remove_temporaries();
+    ::_exit(1);
+}
+
+extern "C" void on_fault(int sig) {
+    fail_fast(sig == SIGSEGV   ? "the process crashed (SIGSEGV)"
+              : sig == SIGBUS  ? "the process crashed (SIGBUS)"
+              : sig == SIGILL  ? "the process crashed (SIGILL)"
+              : sig == SIGFPE  ? "the process crashed (SIGFPE)"
+                               : "the process aborted (SIGABRT)");
+}
+
+struct Stall {
+    std::atomic<int> state{0};  // 0 free, 1 being written, 2 live
+    clockid_t clock{};
+    double cpu_start = 0;
+    const char* what = nullptr;
+};
+std::array<Stall, 16> stalls;
+std::atomic<bool> guard_installed{false};
+double stall_limit = 60;
+
+double cpu_seconds(clockid_t c) noexcept {
+    timespec t{};
+    if (::clock_gettime(c, &t) != 0) return -1;
+    return double(t.tv_sec) + double(t.tv_nsec) * 1e-9;
+}
+
+void watch() noexcept {
+    for (;;) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(200));
+        for (auto& s : stalls) {
+            if (s.state.load(std::memory_order_acquire) != 2) continue;
+            const double now = cpu_seconds(s.clock);
+            if (now >= 0 && now - s.cpu_start > stall_limit && s.state.load(std::memory_order_acquire) == 2) {
+                static char what[256];
+                std::snprintf(what, sizeof what, "HDF5 spent over %g s of CPU time %s, where it loops forever on some damaged files",
+                              stall_limit, s.what ? s.what : "on a short read");
+                fail_fast(what);
+            }
+        }
+    }
+}
+
 }  // namespace
 
 void register_temporary(const std::filesystem::path& p) noexcept {
     install_once();
-    const std::string& s = p.native();
-    if (s.size() >= sizeof(Slot::path)) return;
-    for (auto& slot : slots) {
+    put(temporaries.data(), temporaries.data() + temporaries.size(), p);
+}
+
+void unregister_temporary(const std::filesystem::path& p) noexcept {
+    take(temporaries.data(), temporaries.data() + temporaries.size(), p);
+}
+
+void register_input(const std::filesystem::path& p) noexcept { put(inputs.data(), inputs.data() + inputs.size(), p); }
+
+void unregister_input(const std::filesystem::path& p) noexcept { take(inputs.data(), inputs.data() + inputs.size(), p); }
+
+void install_fault_guard(double stall_cpu_seconds) noexcept {
+    static std::once_flag once;
+    std::call_once(once, [&] {
+        install_once();
+        stall_limit = stall_cpu_seconds;
+        stderr_is_tty = ::isatty(STDERR_FILENO) == 1;
+        struct sigaction sa {};
+        sa.sa_handler = on_fault;
+        sigemptyset(&sa.sa_mask);
+        sa.sa_flags = SA_NODEFER | SA_RESETHAND;  // a fault inside the handler ends the process
+        for (int sig : {SIGSEGV, SIGBUS, SIGILL, SIGFPE, SIGABRT}) ::sigaction(sig, &sa, nullptr);
+        try {
+            std::thread(watch).detach();
+            guard_installed.store(true, std::memory_order_release);
+        } catch (...) {
+            // No watchdog thread: the signal handlers still work.
+        }
+    });
+}
+
+StallGuard::StallGuard(const char* what) noexcept {
+    if (!guard_installed.load(std::memory_order_acquire)) return;
+    clockid_t clock{};
+    if (::pthread_getcpuclockid(::pthread_self(), &clock) != 0) return;
+    for (std::size_t i = 0; i < stalls.size(); ++i) {
         int expected = 0;
-        if (!slot.state.compare_exchange_strong(expected, 1, std::memory_order_acq_rel)) continue;
-        std::memcpy(slot.path, s.c_str(), s.size() + 1);
-        slot.state.store(2, std::memory_order_release);
+        if (!stalls[i].state.compare_exchange_strong(expected, 1, std::memory_order_acq_rel)) continue;
+        stalls[i].clock = clock;
+        stalls[i].cpu_start = cpu_seconds(clock);
+        stalls[i].what = what;
+        stalls[i].state.store(2, std::memory_order_release);
+        slot_ = int(i);
         return;
     }
 }
 
-void unregister_temporary(const std::filesystem::path& p) noexcept {
-    for (auto& slot : slots)
-        if (slot.state.load(std::memory_order_acquire) == 2 && p.native() == slot.path) {
-            slot.state.store(0, std::memory_order_release);
-            return;
-        }
+StallGuard::~StallGuard() {
+    if (slot_ >= 0) stalls[std::size_t(slot_)].state.store(0, std::memory_order_release);
 }
 
 }  // namespace qlift::io

@@ -368,6 +368,36 @@ TEST_F(Cli, FrameBlocksReportClipFramesAndCountOnce) {
     EXPECT_EQ(strays({"off.h5", "o.h5", "nan.h5"}), std::vector<std::string>{});
 }
 
+// Files that crash Debian's HDF5 1.10 or loop it forever (found by fuzz_archive): every one
+// ends with one line naming the file, status 1 and no output, within seconds. Not in a
+// sanitizer build, where the sanitizer reports the fault instead (cli/main.cpp).
+TEST_F(Cli, FilesThatBreakHdf5EndWithOneLineNotACrashOrAHang) {
+#if defined(__SANITIZE_ADDRESS__)
+    GTEST_SKIP() << "sanitizer build: faults are the sanitizer's to report";
+#else
+    ::setenv("QLIFT_HDF5_STALL_SECONDS", "1", 1);
+    const fs::path known = fs::path(data_dir).parent_path() / "fuzz" / "hdf5-known";
+    int files = 0;
+    for (const auto& e : fs::directory_iterator(known)) {
+        if (e.path().extension() != ".h5") continue;
+        ++files;
+        const std::string f = e.path().string();
+        for (const std::string& command : {"info " + f, "denoise " + f + " " + path("o.h5").string() + " --levels 2 --zero 1"}) {
+            const auto start = std::chrono::steady_clock::now();
+            const Result r = qlift(command);
+            const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+            EXPECT_EQ(r.status, 1) << command << "\n" << r.err;
+            EXPECT_EQ(r.err.rfind("qlift: error: " + f + ": ", 0), 0u) << r.err;
+            EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+            EXPECT_LT(seconds, 20) << command;
+            EXPECT_EQ(strays({}), std::vector<std::string>{}) << command;
+        }
+    }
+    EXPECT_EQ(files, 9);
+    ::unsetenv("QLIFT_HDF5_STALL_SECONDS");
+#endif
+}
+
 TEST_F(Cli, AbsurdSizeInAHeaderIsRefusedNotAllocated) {
     // A chunked dataset declaring 10^11 frames with no chunk written: a few KB on disk.
     raw_archive(path("huge.h5"), {}, H5T_IEEE_F32LE, {});
