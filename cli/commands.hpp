@@ -39,6 +39,7 @@ void run_denoise(const TransformArgs& a);
 struct ExportArgs {
     std::string in, out_dir;
     bool force = false;
+    std::size_t block_frames = 0;  ///< clips longer than this are written in blocks (0: about 64 MiB of motion)
     Selection sel;
     ExecOptions exec;
 };

@@ -1,5 +1,7 @@
-// qlift export: clips back to BVH, each file written whole or not at all.
+// qlift export: clips back to BVH, each file written whole or not at all; a long clip in blocks of
+// frames, so that memory follows the block, not the clip.
 
+#include <algorithm>
 #include <memory>
 
 #include "cli/commands.hpp"
@@ -19,6 +21,31 @@ void run_export(const ExportArgs& a) {
                 throw UserError((fs::path(a.out_dir) / (c + ".bvh")).string() + ": exists (use --force to overwrite)");
     Progress progress(clips.size(), "clips");
     run_clips(clips, thread_count(a.exec.threads), [&](const std::string& c) {
+        const io::ClipInfo info = in.info(c);
+        // About 64 MiB of rotations and positions per block (the text takes about as much again).
+        const std::size_t block =
+            a.block_frames ? a.block_frames : std::max<std::size_t>(1, (std::size_t(64) << 20) / (info.joints * 7 * sizeof(double)));
+        if (info.frames > block) {  // a long clip: read, formatted and written block by block
+            return ClipTask{[] {}, [&, c, info, block] {
+                                const fs::path file = fs::path(a.out_dir) / (c + ".bvh");
+                                std::size_t first = 0;
+                                std::vector<std::array<double, 3>> angles;  // continuity across blocks
+                                io::write_bvh_pieces(
+                                    file,
+                                    [&](std::string& piece) {
+                                        if (first == info.frames) return false;
+                                        const std::size_t count = std::min(block, info.frames - first);
+                                        const io::BvhMotion m = io::motion_from_clip(in, c, first, count, angles);
+                                        piece = first == 0 ? io::format_bvh_header(m, info.frames) + io::format_bvh_frames(m)
+                                                           : io::format_bvh_frames(m);
+                                        first += count;
+                                        return true;
+                                    },
+                                    a.force);
+                                progress.step(file.string() + ": " + std::to_string(info.frames) + " frames, " +
+                                              std::to_string(info.joints) + " joints");
+                            }};
+        }
         auto motion = std::make_shared<io::BvhMotion>(io::motion_from_clip(in, c));
         auto text = std::make_shared<std::string>();
         return ClipTask{[motion, text] { *text = io::format_bvh(*motion); },

@@ -94,6 +94,10 @@ int main(int argc, char** argv) {
     export_cmd->add_option("outdir", exp.out_dir, "Output folder (created if missing)")->required();
     export_cmd->add_option("--clip", exp.sel.clips, "Only this clip (repeat for several; default: every clip)");
     export_cmd->add_flag("--force", exp.force, "Overwrite existing BVH files");
+    export_cmd->add_option("--block-frames", exp.block_frames,
+                           "Read and write a clip longer than N frames in blocks of N frames (the same file; memory then\n"
+                           "follows N; default 0: blocks of about 64 MiB of rotations and positions)")
+        ->check(CLI::NonNegativeNumber);
     add_exec_options(export_cmd, exp.exec, false);
 
     CLI11_PARSE(app, argc, argv);

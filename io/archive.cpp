@@ -1131,6 +1131,36 @@ std::vector<T> ArchiveReader::read_dataset(const std::string& clip, const std::s
     return out;
 }
 
+template <class T>
+std::vector<T> ArchiveReader::read_rows(const std::string& clip, const std::string& name, std::size_t first,
+                                        std::size_t count, std::vector<std::size_t>* shape) const {
+    SilenceErrors quiet;
+    const Impl& r = reader_impl(impl_);
+    Handle g = r.open_clip(clip);
+    const Where w = r.where(clip).in(name);
+    OpenedDataset d = open_clip_dataset(g.get(), name, w);
+    if (d.cls != H5T_FLOAT && d.cls != H5T_INTEGER)
+        fail(w, std::string("expected numbers (to read as ") + type_word<T>() + "), found " + type_str(d.type.get()));
+    if (d.dims.empty() || first > d.dims[0] || count > d.dims[0] - first)
+        fail(w, "rows " + num(first) + " to " + num(first + count) + " asked for, but its shape is " + shape_str(d.dims));
+    std::vector<hsize_t> start(d.dims.size(), 0), size(d.dims.begin(), d.dims.end());
+    start[0] = first;
+    size[0] = count;
+    std::size_t n = 1;
+    for (hsize_t s : size) n = checked_mul(n, std::size_t(s), w);
+    std::vector<T> out(n);
+    if (n > 0) {
+        Handle file_space = check_id(H5Dget_space(d.ds.get()), w, "H5Dget_space");
+        check(H5Sselect_hyperslab(file_space.get(), H5S_SELECT_SET, start.data(), nullptr, size.data(), nullptr), w,
+              "H5Sselect_hyperslab");
+        Handle mem_space = check_id(H5Screate_simple(int(size.size()), size.data(), nullptr), w, "H5Screate_simple");
+        check(H5Dread(d.ds.get(), native_type<T>(), mem_space.get(), file_space.get(), H5P_DEFAULT, out.data()), w,
+              "H5Dread");
+    }
+    if (shape != nullptr) shape->assign(d.dims.begin(), d.dims.end());
+    return out;
+}
+
 std::vector<std::string> ArchiveReader::read_strings(const std::string& clip, const std::string& name) const {
     SilenceErrors quiet;
     const Impl& r = reader_impl(impl_);
@@ -1176,6 +1206,10 @@ std::vector<std::string> ArchiveReader::read_strings(const std::string& clip, co
     return out;
 }
 
+template std::vector<float> ArchiveReader::read_rows<float>(const std::string&, const std::string&, std::size_t,
+                                                          std::size_t, std::vector<std::size_t>*) const;
+template std::vector<double> ArchiveReader::read_rows<double>(const std::string&, const std::string&, std::size_t,
+                                                            std::size_t, std::vector<std::size_t>*) const;
 template std::vector<float> ArchiveReader::read_dataset<float>(const std::string&, const std::string&,
                                                                std::vector<std::size_t>*) const;
 template std::vector<double> ArchiveReader::read_dataset<double>(const std::string&, const std::string&,

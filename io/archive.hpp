@@ -141,6 +141,12 @@ public:
     template <class T>
     std::vector<T> read_dataset(const std::string& clip, const std::string& name,
                                 std::vector<std::size_t>* shape = nullptr) const;
+    /// Rows [first, first + count) (along the first dimension) of the numeric dataset
+    /// /clips/<clip>/<name>, converted to T (float or double), in row-major order; `shape`, if
+    /// given, receives the whole dataset's dimensions. Throws if the rows are not there.
+    template <class T>
+    std::vector<T> read_rows(const std::string& clip, const std::string& name, std::size_t first, std::size_t count,
+                             std::vector<std::size_t>* shape = nullptr) const;
     /// Reads a 1-D dataset of strings (variable- or fixed-length) from /clips/<clip>/<name>.
     std::vector<std::string> read_strings(const std::string& clip, const std::string& name) const;
 

@@ -357,6 +357,12 @@ std::array<double, 3> euler_from_quat(const std::array<double, 4>& q, std::span<
 }
 
 void set_motion_values(BvhMotion& m, std::span<const double> rotations, std::span<const double> translations) {
+    std::vector<std::array<double, 3>> angles;
+    set_motion_values(m, rotations, translations, angles);
+}
+
+void set_motion_values(BvhMotion& m, std::span<const double> rotations, std::span<const double> translations,
+                       std::vector<std::array<double, 3>>& continued) {
     if (auto p = channels_problem(m.joints)) throw std::invalid_argument("set_motion_values: " + *p);
     const std::size_t joints = m.joints.size();
     const std::size_t frames = m.frames;
@@ -383,14 +389,15 @@ void set_motion_values(BvhMotion& m, std::span<const double> rotations, std::spa
             if (is_rotation(c)) axes[j].push_back(c);
     }
     m.values.assign(frames * channels, 0.0);
-    std::vector<std::array<double, 3>> previous(joints);
+    const bool continuing = continued.size() == joints;
+    std::vector<std::array<double, 3>> previous = continuing ? continued : std::vector<std::array<double, 3>>(joints);
     for (std::size_t f = 0; f < frames; ++f) {
         double* row = m.values.data() + f * channels;
         for (std::size_t j = 0; j < joints; ++j) {
             std::array<double, 3> angles{};
             if (!axes[j].empty()) {
                 const double* q = rotations.data() + (f * joints + j) * 4;
-                angles = euler_from_quat({q[0], q[1], q[2], q[3]}, axes[j], f > 0 ? &previous[j] : nullptr);
+                angles = euler_from_quat({q[0], q[1], q[2], q[3]}, axes[j], f > 0 || continuing ? &previous[j] : nullptr);
                 previous[j] = angles;
             }
             std::size_t r = 0;
@@ -403,6 +410,7 @@ void set_motion_values(BvhMotion& m, std::span<const double> rotations, std::spa
             }
         }
     }
+    if (frames > 0) continued = std::move(previous);
 }
 
 // ---- from an archive clip ------------------------------------------------------------------------
@@ -454,6 +462,12 @@ void write_bvh_clip(ArchiveWriter& w, const std::string& name, const BvhMotion& 
 }
 
 BvhMotion motion_from_clip(const ArchiveReader& archive, const std::string& clip) {
+    std::vector<std::array<double, 3>> angles;
+    return motion_from_clip(archive, clip, 0, archive.info(clip).frames, angles);
+}
+
+BvhMotion motion_from_clip(const ArchiveReader& archive, const std::string& clip, std::size_t first, std::size_t count,
+                           std::vector<std::array<double, 3>>& angles) {
     const ClipInfo info = archive.info(clip);  // validates rotations and frame_rate
     const std::string file = archive.path().string();
     const std::string at_clip = file + ": clip '" + clip + "'";
@@ -496,8 +510,11 @@ BvhMotion motion_from_clip(const ArchiveReader& archive, const std::string& clip
         throw ArchiveError(at("channels") + ": expected " + std::to_string(joints) + " channel lists (" + joints_why +
                            "), found " + std::to_string(channel_lists.size()));
 
+    if (first > frames || count > frames - first)
+        throw ArchiveError(at("rotations") + ": frames " + std::to_string(first) + " to " + std::to_string(first + count) +
+                           " asked for, the clip has " + std::to_string(frames));
     BvhMotion m;
-    m.frames = frames;
+    m.frames = count;
     m.frame_time = 1.0 / info.frame_rate;
     m.joints.resize(joints);
     bool any_position = false;
@@ -554,22 +571,30 @@ BvhMotion motion_from_clip(const ArchiveReader& archive, const std::string& clip
     std::vector<double> translations;
     if (any_position) {
         require("translations");
-        translations = archive.read_dataset<double>(clip, "translations", &shape);
+        archive.read_rows<double>(clip, "translations", 0, 0, &shape);
         expect_shape("translations", shape, {frames, joints, 3}, "frames and joints as rotations");
+        translations = archive.read_rows<double>(clip, "translations", first, count);
         check_finite("translations", translations);
     }
-    const QuatArray<double> rotations = archive.rotations<double>(clip);
-    set_motion_values(m, rotations.data, translations);
+    QuatArray<double> rotations = archive.rotation_frames<double>(clip, first, count);
+    archive.check_rotations(clip, rotations, nullptr, first);
+    set_motion_values(m, rotations.data, translations, angles);
     return m;
 }
 
 // ---- text ----------------------------------------------------------------------------------------
 
 std::string format_bvh(const BvhMotion& m) {
+    std::string out = format_bvh_header(m, m.frames);
+    out.reserve(out.size() + m.values.size() * 11);
+    out += format_bvh_frames(m);
+    return out;
+}
+
+std::string format_bvh_header(const BvhMotion& m, std::size_t frames) {
     if (auto p = motion_problem(m)) throw std::invalid_argument("format_bvh: " + *p);
-    const std::size_t channels = m.channel_count();
     std::string out;
-    out.reserve(4096 + m.values.size() * 11);
+    out.reserve(4096);
     out += "HIERARCHY\n";
 
     std::vector<std::size_t> open;  // joints whose block is open, root first
@@ -614,11 +639,18 @@ std::string format_bvh(const BvhMotion& m) {
     while (!open.empty()) close_top();
 
     out += "MOTION\nFrames: ";
-    out += std::to_string(m.frames);
+    out += std::to_string(frames);
     out += "\nFrame Time: ";
     append_frame_time(out, m.frame_time);
     out += '\n';
+    return out;
+}
 
+std::string format_bvh_frames(const BvhMotion& m) {
+    if (auto p = motion_problem(m)) throw std::invalid_argument("format_bvh: " + *p);
+    const std::size_t channels = m.channel_count();
+    std::string out;
+    out.reserve(m.values.size() * 11);
     std::vector<bool> rotation(channels);
     for (std::size_t k = 0; const BvhJoint& b : m.joints)
         for (const BvhChannel c : b.channels) rotation[k++] = is_rotation(c);
@@ -641,6 +673,19 @@ void write_bvh(const std::filesystem::path& path, const BvhMotion& m, bool overw
 }
 
 void write_bvh_text(const std::filesystem::path& path, std::string_view text, bool overwrite) {
+    bool given = false;
+    write_bvh_pieces(
+        path,
+        [&](std::string& piece) {
+            if (given) return false;
+            piece.assign(text);
+            return given = true;
+        },
+        overwrite);
+}
+
+void write_bvh_pieces(const std::filesystem::path& path, const std::function<bool(std::string& piece)>& next,
+                      bool overwrite) {
     const std::string file = path.string();
     auto fail = [&](const std::string& what) -> void { throw BvhWriteError(file + ": " + what); };
 
@@ -671,14 +716,16 @@ void write_bvh_text(const std::filesystem::path& path, std::string_view text, bo
         }
     }
 
-    for (std::size_t done = 0; done < text.size();) {
-        const ssize_t n = ::write(tmp.fd, text.data() + done, text.size() - done);
-        if (n < 0) {
-            const int err = errno;
-            if (err == EINTR) continue;
-            fail("cannot write the temporary file '" + tmp.path.string() + "' (" + errno_text(err) + ")");
+    for (std::string text; next(text);) {
+        for (std::size_t done = 0; done < text.size();) {
+            const ssize_t n = ::write(tmp.fd, text.data() + done, text.size() - done);
+            if (n < 0) {
+                const int err = errno;
+                if (err == EINTR) continue;
+                fail("cannot write the temporary file '" + tmp.path.string() + "' (" + errno_text(err) + ")");
+            }
+            done += static_cast<std::size_t>(n);
         }
-        done += static_cast<std::size_t>(n);
     }
     // Durable before the rename makes it visible.
     if (::fsync(tmp.fd) != 0) {

@@ -12,6 +12,7 @@
 
 #include <array>
 #include <filesystem>
+#include <functional>
 #include <span>
 #include <stdexcept>
 #include <string>
@@ -56,6 +57,10 @@ std::array<double, 3> euler_from_quat(const std::array<double, 4>& q, std::span<
 /// channels cannot be expressed and is ignored (likewise translations). Throws
 /// std::invalid_argument on a size mismatch or a bad channel list.
 void set_motion_values(BvhMotion& m, std::span<const double> rotations, std::span<const double> translations);
+/// The same for one block of a longer motion: each joint's angles continue from `angles` (the
+/// previous block's last frame; empty for the first block), which receives this block's last.
+void set_motion_values(BvhMotion& m, std::span<const double> rotations, std::span<const double> translations,
+                       std::vector<std::array<double, 3>>& angles);
 
 /// Stores a parsed BVH file as a new clip `name` in the layout `qlift import` writes (see
 /// README): rotations (bvh_rotations, stored in `precision`), joint_names, parents, offsets,
@@ -72,6 +77,11 @@ void write_bvh_clip(ArchiveWriter& w, const std::string& name, const BvhMotion& 
 /// translations. Throws ArchiveError ("<file>: clip 'c', dataset 'd': ...") if a dataset is
 /// missing, malformed or inconsistent, or if the skeleton cannot be written as BVH.
 BvhMotion motion_from_clip(const ArchiveReader& archive, const std::string& clip);
+/// The same for frames [first, first + count) of the clip only (m.frames = count), so that a
+/// long clip can be written in blocks (format_bvh_header, format_bvh_frames, write_bvh_pieces).
+/// `angles` carries the Euler angles' continuity from block to block (set_motion_values).
+BvhMotion motion_from_clip(const ArchiveReader& archive, const std::string& clip, std::size_t first, std::size_t count,
+                           std::vector<std::array<double, 3>>& angles);
 
 /// The BVH text of a motion: HIERARCHY with ROOT / JOINT / End Site blocks indented by tabs,
 /// MOTION, "Frames: N", "Frame Time: T", one line per frame, LF line endings and a final newline.
@@ -90,6 +100,11 @@ BvhMotion motion_from_clip(const ArchiveReader& archive, const std::string& clip
 /// is empty, has a control character, brace, leading/trailing/double space, or a word the
 /// reader takes for a keyword (OFFSET, CHANNELS, JOINT, End, ROOT, MOTION).
 std::string format_bvh(const BvhMotion& m);
+/// format_bvh(m) in two parts, for a file written in blocks of frames: the text up to and
+/// including "Frame Time:" with "Frames: <frames>", then the lines of m's own frames (m holding
+/// one block). format_bvh(m) == format_bvh_header(m, m.frames) + format_bvh_frames(m).
+std::string format_bvh_header(const BvhMotion& m, std::size_t frames);
+std::string format_bvh_frames(const BvhMotion& m);
 
 /// A failure while writing a BVH file; what() is "<file>: <what failed>".
 class BvhWriteError : public std::runtime_error {
@@ -107,5 +122,9 @@ public:
 void write_bvh(const std::filesystem::path& path, const BvhMotion& m, bool overwrite = false);
 /// write_bvh with the text already formatted (format_bvh may run on another thread).
 void write_bvh_text(const std::filesystem::path& path, std::string_view text, bool overwrite = false);
+/// write_bvh_text with the text made piece by piece: next(piece) fills `piece` with the next
+/// part and returns false when there is none (its exceptions abandon the file as any failure does).
+void write_bvh_pieces(const std::filesystem::path& path, const std::function<bool(std::string& piece)>& next,
+                      bool overwrite = false);
 
 }  // namespace qlift::io

@@ -398,6 +398,22 @@ TEST_F(Cli, FilesThatBreakHdf5EndWithOneLineNotACrashOrAHang) {
 #endif
 }
 
+// A long clip exported in blocks of frames (Euler angles continued across each block's edge) is
+// the same file byte for byte.
+TEST_F(Cli, ExportInFrameBlocksWritesTheSameFile) {
+    const std::string a = path("both.h5").string();
+    ASSERT_EQ(qlift("import " + data_dir + "/louise.bvh " + data_dir + "/cmu_131_03.bvh " + a).status, 0);
+    ASSERT_EQ(qlift("export " + a + " " + path("whole").string()).status, 0);
+    const Result r = qlift("export " + a + " " + path("blocks").string() + " --block-frames 250");
+    ASSERT_EQ(r.status, 0) << r.err;
+    for (const std::string clip : {"louise", "cmu_131_03"}) {
+        const std::string whole = slurp(path("whole") / (clip + ".bvh")), blocks = slurp(path("blocks") / (clip + ".bvh"));
+        EXPECT_GT(whole.size(), 100000u);
+        EXPECT_TRUE(whole == blocks) << clip;
+    }
+    EXPECT_EQ(strays({"both.h5", "whole", "blocks"}), std::vector<std::string>{});
+}
+
 TEST_F(Cli, AbsurdSizeInAHeaderIsRefusedNotAllocated) {
     // A chunked dataset declaring 10^11 frames with no chunk written: a few KB on disk.
     raw_archive(path("huge.h5"), {}, H5T_IEEE_F32LE, {});
