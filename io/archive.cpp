@@ -725,6 +725,13 @@ struct ArchiveReader::Impl {
         return out;
     }
 
+    WaveletLayout required_wavelet(hid_t clip_group, const std::string& clip) const {
+        const QuatDataset rot = open_rotations(clip_group, clip);
+        if (!link_exists(clip_group, "wavelet", where(clip)))
+            fail(where(clip).in("wavelet", "group"), "missing (the clip has no wavelet decomposition)");
+        return open_wavelet(clip_group, rot, clip);
+    }
+
     static std::string read_string_attr_required(hid_t obj, const char* name, const Where& w) {
         if (!attr_exists(obj, name, w)) fail(w, std::string("attribute '") + name + "' missing (expected a string)");
         auto s = read_string_attr(obj, name, w);
@@ -953,10 +960,7 @@ WaveletArrays<T> ArchiveReader::wavelet(const std::string& clip) const {
     SilenceErrors quiet;
     const Impl& r = reader_impl(impl_);
     Handle g = r.open_clip(clip);
-    const QuatDataset rot = r.open_rotations(g.get(), clip);
-    if (!link_exists(g.get(), "wavelet", r.where(clip)))
-        fail(r.where(clip).in("wavelet", "group"), "missing (the clip has no wavelet decomposition)");
-    const WaveletLayout layout = r.open_wavelet(g.get(), rot, clip);
+    const WaveletLayout layout = r.required_wavelet(g.get(), clip);
     WaveletArrays<T> out;
     out.meta = layout.meta;
     {
@@ -1009,10 +1013,7 @@ QuatArray<T> ArchiveReader::wavelet_rows(const std::string& clip, int part, std:
     SilenceErrors quiet;
     const Impl& r = reader_impl(impl_);
     Handle g = r.open_clip(clip);
-    const QuatDataset rot = r.open_rotations(g.get(), clip);
-    if (!link_exists(g.get(), "wavelet", r.where(clip)))
-        fail(r.where(clip).in("wavelet", "group"), "missing (the clip has no wavelet decomposition)");
-    const WaveletLayout layout = r.open_wavelet(g.get(), rot, clip);
+    const WaveletLayout layout = r.required_wavelet(g.get(), clip);
     if (part < 0 || part > layout.meta.levels)
         fail(r.where(clip).in("wavelet", "group"), "no part " + num(part) + " (internal error)");
     const Where w = r.where(clip).in(part == 0 ? std::string("wavelet/coarse") : "wavelet/detail_" + num(part));
