@@ -129,6 +129,7 @@ void run_decompose(const TransformArgs& a) {
     const int threads = thread_count(a.exec.threads);
     const io::ArchiveReader in(a.in);
     const auto clips = selected_clips(in, a.sel);
+    check_room(a.out, {a.in}, 2.2);  // the rotations stay, the coefficients come on top
     io::ArchiveWriter w(a.out, a.force);
     Progress progress(clips.size(), "clips");
     std::size_t off_unit = 0;
@@ -199,6 +200,7 @@ void run_reconstruct(const TransformArgs& a) {
     const int threads = thread_count(a.exec.threads);
     const io::ArchiveReader in(a.in);
     const auto clips = selected_clips(in, a.sel);
+    check_room(a.out, {a.in}, 0.6);  // the wavelet group, about half the input, is dropped
     io::ArchiveWriter w(a.out, a.force);
     Progress progress(clips.size(), "clips");
     run_clips(clips, threads, [&](const std::string& c) {
@@ -264,6 +266,7 @@ void run_denoise(const TransformArgs& a) {
     const int threads = thread_count(a.exec.threads);
     const io::ArchiveReader in(a.in);
     const auto clips = selected_clips(in, a.sel);
+    check_room(a.out, {a.in}, 1.1);  // measured: a denoised archive is up to 6% larger
     io::ArchiveWriter w(a.out, a.force);
     Progress progress(clips.size(), "clips");
     Change total;

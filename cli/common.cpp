@@ -56,6 +56,27 @@ int thread_count(int requested) {
     return requested > 0 ? requested : tbb::info::default_concurrency();
 }
 
+void check_room(const fs::path& out, const std::vector<fs::path>& inputs, double factor) {
+    std::error_code ec;
+    double needed = 0;
+    for (const auto& in : inputs) {
+        const auto size = fs::file_size(in, ec);
+        if (!ec) needed += double(size);
+    }
+    needed *= factor;
+    const fs::path dir = out.has_parent_path() ? out.parent_path() : fs::path(".");
+    const fs::space_info room = fs::space(dir, ec);
+    if (ec || double(room.available) >= needed) return;
+    auto gb = [](double b) {
+        char buf[32];
+        if (b >= 1e9) std::snprintf(buf, sizeof buf, "%.2f GB", b / 1e9);
+        else std::snprintf(buf, sizeof buf, "%.1f MB", b / 1e6);
+        return std::string(buf);
+    };
+    throw UserError(out.string() + ": its folder has " + gb(double(room.available)) + " free, and this output needs about " +
+                    gb(needed) + " (an estimate from the input's size); free some space or write it elsewhere");
+}
+
 Scheme scheme_or_throw(const std::string& name) {
     if (auto s = parse_scheme(name)) return *s;
     throw UserError("unknown scheme '" + name + "' (expected haar or linear)");

@@ -43,6 +43,11 @@ Exec resolve(const ExecOptions& o);
 /// Worker threads that --threads N stands for (0: all cores).
 int thread_count(int requested);
 
+/// Refuses (UserError) to start an output that would not fit: when the free space in OUT's
+/// folder is below `factor` times the size of `inputs` (an estimate of the output's size).
+/// Failing early beats failing late: a write that fails midway can crash Debian's HDF5.
+void check_room(const fs::path& out, const std::vector<fs::path>& inputs, double factor);
+
 Scheme scheme_or_throw(const std::string& name);
 std::string degrees(double radians);
 

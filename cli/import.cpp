@@ -73,6 +73,9 @@ int run_import(const ImportArgs& a) {
     const std::vector<Source> sources = collect({a.paths.begin(), a.paths.end() - 1});
     if (sources.empty()) throw UserError("no .bvh files found in the given folders");
 
+    std::vector<fs::path> files;
+    for (const auto& s : sources) files.push_back(s.path);
+    check_room(out, files, 1.0);  // measured: an archive of doubles is 0.85 x its BVH text
     io::ArchiveWriter w(out, a.force);
     Progress progress(sources.size(), "files");
     std::map<std::string, const Source*> by_clip;

@@ -1293,7 +1293,7 @@ ArchiveWriter::ArchiveWriter(const std::filesystem::path& dest, bool overwrite) 
         if (id >= 0) {
             m.fid = Handle(id);
             m.tmp = tmp;
-            register_temporary(tmp);
+            register_temporary(tmp, m.dest);
         } else if (attempt >= 8 || !fs::exists(tmp, ec)) {
             fail(w, with_detail("cannot create the temporary file '" + tmp.string() + "' (is the folder writable?)"));
         }

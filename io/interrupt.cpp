@@ -21,17 +21,21 @@ namespace {
 struct Slot {
     std::atomic<int> state{0};  // 0 free, 1 being written, 2 live
     char path[4096];
+    char shown[1024];  // temporaries: the destination, for messages ("" if none or too long)
 };
 std::array<Slot, 64> temporaries;
 std::array<Slot, 8> inputs;
 
-bool put(Slot* begin, Slot* end, const std::filesystem::path& p) noexcept {
+bool put(Slot* begin, Slot* end, const std::filesystem::path& p, const std::filesystem::path& shown = {}) noexcept {
     const std::string& s = p.native();
     if (s.size() >= sizeof(Slot::path)) return false;
     for (Slot* slot = begin; slot != end; ++slot) {
         int expected = 0;
         if (!slot->state.compare_exchange_strong(expected, 1, std::memory_order_acq_rel)) continue;
         std::memcpy(slot->path, s.c_str(), s.size() + 1);
+        const std::string& d = shown.native();
+        if (d.size() < sizeof(Slot::shown)) std::memcpy(slot->shown, d.c_str(), d.size() + 1);
+        else slot->shown[0] = '\0';
         slot->state.store(2, std::memory_order_release);
         return true;
     }
@@ -86,23 +90,34 @@ void say(const char* s) noexcept {
 
 bool stderr_is_tty = false;
 
-// "qlift: error: a.h5, b.h5: <what>: ..." on its own line, then cleanup and _exit(1).
-// Async-signal-safe.
-[[noreturn]] void fail_fast(const char* what) noexcept {
-    say(stderr_is_tty ? "\r\033[K" : "");  // over a progress bar
-    say("qlift: error: ");
+// Names the live entries of a table, ", "-separated (the `shown` names where given); false if none.
+bool say_names(const Slot* begin, const Slot* end, bool shown) noexcept {
     bool any = false;
-    for (auto& s : inputs)
-        if (s.state.load(std::memory_order_acquire) == 2) {
+    for (const Slot* s = begin; s != end; ++s)
+        if (s->state.load(std::memory_order_acquire) == 2 && (!shown || s->shown[0] != '\0')) {
             if (any) say(", ");
-            say(s.path);
+            say(shown ? s->shown : s->path);
             any = true;
         }
-    say(any ? ": " : "");
+    return any;
+}
+
+// "qlift: error: <inputs>: <what>[ while writing <outputs>]; <why>. No output was written" on its own
+// line, then cleanup and _exit(1). Async-signal-safe.
+[[noreturn]] void fail_fast(const char* what, const char* why) noexcept {
+    say(stderr_is_tty ? "\r\033[K" : "");  // over a progress bar
+    say("qlift: error: ");
+    if (say_names(inputs.data(), inputs.data() + inputs.size(), false)) say(": ");
     say(what);
-    say(any ? "; the file is probably damaged: Debian's HDF5 1.10 does not survive every damaged file "
-              "(tests/fuzz/hdf5-known/README.md). No output was written\n"
-            : " (an internal error: please report it). No output was written\n");
+    bool writing = false;
+    for (const auto& t : temporaries) writing = writing || (t.state.load(std::memory_order_acquire) == 2 && t.shown[0]);
+    if (writing) {
+        say(" while writing ");
+        say_names(temporaries.data(), temporaries.data() + temporaries.size(), true);
+    }
+    say("; ");
+    say(why);
+    say(". No output was written\n");
     remove_temporaries();
     ::_exit(1);
 }
@@ -112,7 +127,9 @@ extern "C" void on_fault(int sig) {
               : sig == SIGBUS  ? "the process crashed (SIGBUS)"
               : sig == SIGILL  ? "the process crashed (SIGILL)"
               : sig == SIGFPE  ? "the process crashed (SIGFPE)"
-                               : "the process aborted (SIGABRT)");
+                               : "the process aborted (SIGABRT)",
+              "Debian's HDF5 1.10 does that on some damaged files and on some failed writes, such as a full disk "
+              "(tests/fuzz/hdf5-known/README.md); if neither applies, please report it");
 }
 
 struct Stall {
@@ -141,7 +158,7 @@ void watch() noexcept {
                 static char what[256];
                 std::snprintf(what, sizeof what, "HDF5 spent over %g s of CPU time %s, where it loops forever on some damaged files",
                               stall_limit, s.what ? s.what : "on a short read");
-                fail_fast(what);
+                fail_fast(what, "the file is probably damaged (tests/fuzz/hdf5-known/README.md)");
             }
         }
     }
@@ -149,9 +166,9 @@ void watch() noexcept {
 
 }  // namespace
 
-void register_temporary(const std::filesystem::path& p) noexcept {
+void register_temporary(const std::filesystem::path& p, const std::filesystem::path& dest) noexcept {
     install_once();
-    put(temporaries.data(), temporaries.data() + temporaries.size(), p);
+    put(temporaries.data(), temporaries.data() + temporaries.size(), p, dest);
 }
 
 void unregister_temporary(const std::filesystem::path& p) noexcept {

@@ -414,6 +414,43 @@ TEST_F(Cli, ExportInFrameBlocksWritesTheSameFile) {
     EXPECT_EQ(strays({"both.h5", "whole", "blocks"}), std::vector<std::string>{});
 }
 
+// Not enough room for the output: refused before any work, from the input's size (a sparse
+// copy of an archive that claims 15 TB), with the output's folder and both sizes named.
+TEST_F(Cli, AnOutputThatCannotFitIsRefusedBeforeStarting) {
+    const std::string a = imported();
+    const fs::path big = path("big.h5");
+    fs::copy_file(a, big);
+    fs::resize_file(big, std::uintmax_t(15) << 40);  // a hole: no disk used
+    expect_refused("denoise " + big.string() + " " + path("o.h5").string() + " --levels 2 --zero 1", path("o.h5"),
+                   {path("o.h5").string() + ": its folder has", "GB free, and this output needs about", "GB"});
+    EXPECT_EQ(strays({"louise.h5", "big.h5"}), std::vector<std::string>{});
+}
+
+// A write that fails midway (here: a file-size limit, as a full disk would) can crash Debian's
+// HDF5 inside H5Ocopy: the run still ends with status 1, an error as its last line naming the
+// output, and neither the output nor a temporary left behind.
+TEST_F(Cli, AWriteThatFailsMidwayLeavesNothingBehind) {
+#if defined(__SANITIZE_ADDRESS__)
+    GTEST_SKIP() << "sanitizer build: faults are the sanitizer's to report";
+#else
+    const std::string a = imported("cmu_131_03.bvh", "--precision double");
+    for (const std::string& command : {"denoise " + a + " " + path("o.h5").string() + " --levels 3 --zero 1",
+                                      "decompose " + a + " " + path("o.h5").string() + " --levels 3"}) {
+        const fs::path err = path("err.txt");
+        const std::string cmd = "sh -c 'ulimit -f 64; trap \"\" XFSZ; exec " + std::string(QLIFT_CLI_PATH) + " " + command +
+                                "' 2>" + err.string() + " >/dev/null";
+        const int rc = std::system(cmd.c_str());
+        const std::string text = slurp(err);
+        fs::remove(err);
+        EXPECT_TRUE(WIFEXITED(rc) && WEXITSTATUS(rc) == 1) << command << ": " << rc << "\n" << text;
+        const std::string last = text.substr(text.rfind('\n', text.size() - 2) + 1);
+        EXPECT_EQ(last.rfind("qlift: error: ", 0), 0u) << text;
+        EXPECT_NE(last.find("o.h5"), std::string::npos) << text;
+        EXPECT_EQ(strays({"cmu_131_03.h5"}), std::vector<std::string>{}) << command;
+    }
+#endif
+}
+
 TEST_F(Cli, AbsurdSizeInAHeaderIsRefusedNotAllocated) {
     // A chunked dataset declaring 10^11 frames with no chunk written: a few KB on disk.
     raw_archive(path("huge.h5"), {}, H5T_IEEE_F32LE, {});
