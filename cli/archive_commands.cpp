@@ -3,7 +3,10 @@
 // (--block-frames) is processed in frame blocks the same way (engine/blocks.hpp), so memory
 // follows the block length, not the clip length; the result is bitwise the same.
 
+#include <algorithm>
+#include <functional>
 #include <memory>
+#include <numeric>
 
 #include "cli/commands.hpp"
 #include "cli/pipeline.hpp"
@@ -26,50 +29,62 @@ void in_clip(const fs::path& file, const std::string& clip, F&& f) {
 
 const char* plural(std::size_t n) { return n == 1 ? "" : "s"; }
 
-// A clip's stored rotations: on the reading thread only the raw chunks are fetched; inflating,
-// unshuffling and checking them runs on the compute threads (io/chunks.hpp). Layouts qlift
-// cannot decode itself are read through HDF5 instead.
+// Frames [first, first + count) of a clip's stored rotations (the whole clip, or a block's
+// window): on the reading thread only the raw chunks are fetched; inflating, unshuffling and
+// checking them runs on the compute threads (io/chunks.hpp). Layouts qlift cannot decode itself
+// are read through HDF5 instead.
 template <class T>
 struct StoredRotations {
     io::ChunkLayout layout;
+    std::size_t first = 0, count = 0;
     std::vector<io::EncodedChunk> chunks;
     io::QuatArray<T> values;
     std::size_t off_unit = 0;
     bool renormalize = false;
 
-    void read(const io::ArchiveReader& in, const std::string& clip, bool accept_off_unit) {
+    void read(const io::ArchiveReader& in, const std::string& clip, bool accept_off_unit, const io::ChunkLayout& stored,
+              std::size_t first_frame, std::size_t frames) {
         renormalize = accept_off_unit;
-        layout = in.rotations_layout(clip);
-        if (layout.direct && layout.element_size == sizeof(T)) chunks = in.read_rotation_chunks(clip);
-        else values = in.rotations<T>(clip, renormalize ? &off_unit : nullptr);
+        layout = stored;
+        first = first_frame, count = frames;
+        if (layout.direct && layout.element_size == sizeof(T)) chunks = in.read_rotation_chunks(clip, first, count);
+        else values = in.rotation_frames<T>(clip, first, count);
     }
-    void decode(const io::ArchiveReader& in, const std::string& clip) {
-        if (chunks.empty()) return;
-        try {
-            values = io::decode_chunks<T>(layout, chunks);
-        } catch (const std::runtime_error& e) {
-            throw io::ArchiveError(where(in.path(), clip) + ", dataset 'rotations': " + e.what());
+    // Decodes, then checks (and counts off-unit quaternions of) clip frames [from, from + n) only:
+    // the frames of the block, not the context it shares with its neighbours.
+    void decode(const io::ArchiveReader& in, const std::string& clip, std::size_t from, std::size_t n) {
+        if (!chunks.empty()) {
+            try {
+                values = io::decode_chunks<T>(layout, chunks, first, count);
+            } catch (const std::runtime_error& e) {
+                throw io::ArchiveError(where(in.path(), clip) + ", dataset 'rotations': " + e.what());
+            }
+            chunks = {};
         }
-        chunks = {};
-        in.check_rotations(clip, values, renormalize ? &off_unit : nullptr);
+        in.check_rotations(clip, values, renormalize ? &off_unit : nullptr, first, from - first, n);
     }
 };
 
-// New rotations for a copied clip, compressed on the compute thread when the stored layout
-// allows it (io/chunks.hpp), else handed to HDF5 to compress on the writing thread.
+// New rotations for clip frames [first, first + values.frames) of a copied clip, compressed on
+// the compute thread when the stored layout allows it and they fill whole chunks (io/chunks.hpp),
+// else handed to HDF5 to compress on the writing thread.
 template <class T>
 struct NewRotations {
     io::ChunkLayout layout;
+    std::size_t first = 0;
     io::QuatArray<T> values;
     std::vector<io::EncodedChunk> chunks;
 
     void encode() {
-        if (!layout.direct || layout.element_size != sizeof(T)) return;
-        chunks = io::encode_chunks(layout, values);
+        if (!layout.direct || layout.element_size != sizeof(T) || layout.chunk_rows == 0) return;
+        const bool whole_chunks = first % layout.chunk_rows == 0 &&
+                                  (values.frames % layout.chunk_rows == 0 || first + values.frames == layout.rows);
+        if (!whole_chunks) return;
+        chunks = io::encode_chunks(layout, values, first);
         values = {};
     }
     void write(io::ArchiveWriter& w, const std::string& clip) const {
-        if (chunks.empty()) w.overwrite_rotations(clip, values);
+        if (chunks.empty()) w.overwrite_rotation_frames(clip, first, values);
         else w.write_rotation_chunks(clip, layout, chunks);
     }
 };
@@ -79,28 +94,52 @@ struct NewRotations {
 // compute holding its window, its planes and its share: about 3 blocks' worth per thread.
 constexpr std::size_t kAutoBlockBytes = std::size_t(64) << 20;
 
-// The frame blocks of a clip (one for a clip that fits in one). Blocks need not align with the
-// stored chunks: HDF5 completes a chunk that two blocks share, at the cost of one chunk per block.
+// The frame blocks of a clip (one for a clip that fits in one). Where the stored chunks are
+// qlift's to encode and no longer than a block, blocks hold whole chunks, so that each block's
+// rotations are compressed on its compute thread; otherwise HDF5 completes a chunk that two
+// blocks share, at the cost of one chunk per block.
 template <class T>
-std::vector<FrameBlock> blocks_of(const io::ClipInfo& info, Scheme scheme, int levels, std::size_t block_frames) {
+std::vector<FrameBlock> blocks_of(const io::ClipInfo& info, const io::ChunkLayout& layout, Scheme scheme, int levels,
+                                  std::size_t block_frames) {
     if (block_frames == 0) block_frames = std::max<std::size_t>(1, kAutoBlockBytes / (info.joints * 4 * sizeof(T)));
-    return frame_blocks(info.frames, scheme, levels, block_frames);
+    std::size_t align = 1;
+    if (layout.direct && layout.element_size == sizeof(T) && layout.chunk_rows > 0 &&
+        std::lcm(std::size_t(1) << levels, layout.chunk_rows) <= block_frames)
+        align = layout.chunk_rows;
+    return frame_blocks(info.frames, scheme, levels, block_frames, align);
 }
 
-// Runs block(i) for each block of a streamed clip as a pipeline of its own (read, compute, write
-// in order), with a progress bar of its blocks.
-void run_blocks(const std::string& clip, const std::vector<FrameBlock>& plan, int threads,
-                const std::function<ClipTask(const FrameBlock&)>& block) {
-    Progress progress(plan.size(), "blocks of clip '" + clip + "'");
-    run_in_order(plan.size(), threads, [&](std::size_t i) {
-        ClipTask t = block(plan[i]);
-        t.write = [write = std::move(t.write), &progress, &plan, i, &clip] {
-            write();
-            progress.step(clip + ": frames " + std::to_string(plan[i].first) + " to " + std::to_string(plan[i].last));
-        };
-        return t;
-    });
-    progress.finish();
+// One clip's work from the tasks of its blocks: a clip of one block is one task (read with
+// the clip, computed in parallel with other clips); a longer clip runs its blocks as a pipeline
+// of their own (read, compute, write in order) inside the clip's write step, with a progress
+// bar of its blocks. prepare() runs on the writing thread before the blocks are written,
+// finish() after.
+ClipTask clip_task(const std::string& clip, const std::vector<FrameBlock>& plan, int threads,
+                   const std::function<ClipTask(const FrameBlock&)>& block, const std::function<void()>& prepare,
+                   const std::function<void()>& finish) {
+    if (plan.size() == 1) {
+        ClipTask t = block(plan[0]);
+        return {std::move(t.compute), [prepare, write = std::move(t.write), finish] {
+                    prepare();
+                    write();
+                    finish();
+                }};
+    }
+    return {[] {}, [=] {
+                prepare();
+                Progress progress(plan.size(), "blocks of clip '" + clip + "'");
+                run_in_order(plan.size(), threads, [&](std::size_t i) {
+                    ClipTask t = block(plan[i]);
+                    t.write = [write = std::move(t.write), &progress, &plan, i, &clip] {
+                        write();
+                        progress.step(clip + ": frames " + std::to_string(plan[i].first) + " to " +
+                                      std::to_string(plan[i].last));
+                    };
+                    return t;
+                });
+                progress.finish();
+                finish();
+            }};
 }
 
 std::string renormalized(std::size_t off_unit) {
@@ -137,55 +176,37 @@ void run_decompose(const TransformArgs& a) {
         const io::ClipInfo info = in.info(c);
         in_clip(a.in, c, [&] { check_levels(info.frames, a.levels); });
         ClipTask task;
-        auto done = [&, c](std::size_t clip_off_unit) {
-            off_unit += clip_off_unit;
-            progress.step(c + ": " + a.scheme + ", " + std::to_string(a.levels) + " levels");
-        };
         with_precision(info.precision, [&]<class T>() {
-            const std::vector<FrameBlock> plan = blocks_of<T>(info, scheme, a.levels, a.block_frames);
-            if (plan.size() > 1) {
-                task.compute = [] {};
-                task.write = [=, &w, &in, &a] {
+            const io::ChunkLayout layout = in.rotations_layout(c);
+            auto clip_off_unit = std::make_shared<std::size_t>(0);
+            auto block = [=, &in, &w, &a](const FrameBlock& b) {
+                auto rotations = std::make_shared<StoredRotations<T>>();
+                rotations->read(in, c, a.renormalize, layout, b.begin, b.end - b.begin);
+                auto share = std::make_shared<io::WaveletArrays<T>>();
+                return ClipTask{[=, &in, &a] {
+                                    rotations->decode(in, c, b.first, b.last - b.first);
+                                    *share = decompose_block(rotations->values, b, info.frames, scheme, a.levels, exec);
+                                    rotations->values = {};
+                                },
+                                [=, &w, &a] {
+                                    w.write_wavelet_rows(c, 0, block_coarse_rows(b, info.frames, a.levels).first, share->coarse);
+                                    for (int j = 1; j <= a.levels; ++j)
+                                        w.write_wavelet_rows(c, j, block_detail_rows(b, info.frames, j).first,
+                                                             share->details[std::size_t(j - 1)]);
+                                    *share = {};
+                                    *clip_off_unit += rotations->off_unit;
+                                }};
+            };
+            task = clip_task(
+                c, blocks_of<T>(info, layout, scheme, a.levels, a.block_frames), threads, block,
+                [=, &w, &in, &a] {
                     w.copy_clip(in, c, /*drop_wavelet=*/true);
                     w.create_wavelet(c, {a.scheme, a.levels, info.frames}, info.joints, info.precision);
-                    std::size_t clip_off_unit = 0;
-                    run_blocks(c, plan, threads, [&](const FrameBlock& b) {
-                        auto window = std::make_shared<io::QuatArray<T>>(in.rotation_frames<T>(c, b.begin, b.end - b.begin));
-                        auto share = std::make_shared<io::WaveletArrays<T>>();
-                        auto off = std::make_shared<std::size_t>(0);
-                        ClipTask t;
-                        t.compute = [=, &a, &in] {
-                            in.check_rotations(c, *window, a.renormalize ? off.get() : nullptr, b.begin, b.first - b.begin,
-                                               b.last - b.first);
-                            *share = decompose_block(*window, b, info.frames, scheme, a.levels, exec);
-                            *window = {};
-                        };
-                        t.write = [=, &w, &a, &clip_off_unit] {
-                            w.write_wavelet_rows(c, 0, block_coarse_rows(b, info.frames, a.levels).first, share->coarse);
-                            for (int j = 1; j <= a.levels; ++j)
-                                w.write_wavelet_rows(c, j, block_detail_rows(b, info.frames, j).first,
-                                                     share->details[std::size_t(j - 1)]);
-                            clip_off_unit += *off;
-                        };
-                        return t;
-                    });
-                    done(clip_off_unit);
-                };
-                return;
-            }
-            auto rotations = std::make_shared<StoredRotations<T>>();
-            rotations->read(in, c, a.renormalize);
-            auto wavelet = std::make_shared<io::WaveletArrays<T>>();
-            task.compute = [=, &a, &in] {
-                rotations->decode(in, c);
-                *wavelet = decompose_block(rotations->values, whole_clip(info.frames), info.frames, scheme, a.levels, exec);
-                rotations->values = {};
-            };
-            task.write = [=, &w, &in] {
-                w.copy_clip(in, c, /*drop_wavelet=*/true);
-                w.write_wavelet(c, *wavelet, info.precision);
-                done(rotations->off_unit);
-            };
+                },
+                [=, &off_unit, &progress, &a] {
+                    off_unit += *clip_off_unit;
+                    progress.step(c + ": " + a.scheme + ", " + std::to_string(a.levels) + " levels");
+                });
         });
         return task;
     });
@@ -212,46 +233,30 @@ void run_reconstruct(const TransformArgs& a) {
         const int levels = info.wavelet->levels;
         ClipTask task;
         with_precision(info.precision, [&]<class T>() {
-            const std::vector<FrameBlock> plan = blocks_of<T>(info, *scheme, levels, a.block_frames);
-            if (plan.size() > 1) {
-                task.compute = [] {};
-                task.write = [=, &w, &in, &progress] {
-                    w.copy_clip(in, c, /*drop_wavelet=*/true);
-                    run_blocks(c, plan, threads, [&](const FrameBlock& b) {
-                        auto window = std::make_shared<io::WaveletArrays<T>>();
-                        window->meta = {info.wavelet->scheme, levels, b.end - b.begin};
-                        const BandSlice s = window_coarse_rows(b, info.frames, levels);
-                        window->coarse = in.wavelet_rows<T>(c, 0, s.first, s.count);
-                        for (int j = 1; j <= levels; ++j) {
-                            const BandSlice d = window_detail_rows(b, info.frames, j);
-                            window->details.push_back(in.wavelet_rows<T>(c, j, d.first, d.count));
-                        }
-                        auto rotations = std::make_shared<io::QuatArray<T>>();
-                        ClipTask t;
-                        t.compute = [=] {
-                            *rotations = reconstruct_block(*window, b, exec);
-                            *window = {};
-                        };
-                        t.write = [=, &w] { w.overwrite_rotation_frames(c, b.first, *rotations); };
-                        return t;
-                    });
-                    progress.step(c + ": reconstructed");
-                };
-                return;
-            }
-            auto wavelet = std::make_shared<io::WaveletArrays<T>>(in.wavelet<T>(c));
-            auto rotations = std::make_shared<NewRotations<T>>();
-            rotations->layout = in.rotations_layout(c);
-            task.compute = [=] {
-                rotations->values = reconstruct_block(*wavelet, whole_clip(info.frames), exec);
-                *wavelet = {};
-                rotations->encode();
+            const io::ChunkLayout layout = in.rotations_layout(c);
+            auto block = [=, &in, &w](const FrameBlock& b) {
+                auto window = std::make_shared<io::WaveletArrays<T>>();
+                window->meta = {info.wavelet->scheme, levels, b.end - b.begin};
+                const BandSlice s = window_coarse_rows(b, info.frames, levels);
+                window->coarse = in.wavelet_rows<T>(c, 0, s.first, s.count);
+                for (int j = 1; j <= levels; ++j) {
+                    const BandSlice d = window_detail_rows(b, info.frames, j);
+                    window->details.push_back(in.wavelet_rows<T>(c, j, d.first, d.count));
+                }
+                auto rotations = std::make_shared<NewRotations<T>>();
+                rotations->layout = layout;
+                rotations->first = b.first;
+                return ClipTask{[=] {
+                                    rotations->values = reconstruct_block(*window, b, exec);
+                                    *window = {};
+                                    rotations->encode();
+                                },
+                                [=, &w] { rotations->write(w, c); }};
             };
-            task.write = [=, &w, &in, &progress] {
-                w.copy_clip(in, c, /*drop_wavelet=*/true);
-                rotations->write(w, c);
-                progress.step(c + ": reconstructed");
-            };
+            task = clip_task(
+                c, blocks_of<T>(info, layout, *scheme, levels, a.block_frames), threads, block,
+                [=, &w, &in] { w.copy_clip(in, c, /*drop_wavelet=*/true); },
+                [=, &progress] { progress.step(c + ": reconstructed"); });
         });
         return task;
     });
@@ -278,67 +283,47 @@ void run_denoise(const TransformArgs& a) {
             if (a.zero < 0 || a.zero > a.levels)
                 throw TransformError("--zero " + std::to_string(a.zero) + " must be between 0 and --levels " + std::to_string(a.levels));
         });
-        // Adds a clip's change (mean over its quaternions) to the totals.
-        auto done = [&, c, info](const Change& change, std::size_t clip_off_unit) {
-            off_unit += clip_off_unit;
-            const std::size_t n = info.frames * info.joints;
-            total.mean += change.mean * double(n);
-            total.max = std::max(total.max, change.max);
-            quaternions += n;
-            progress.step(c + ": " + std::to_string(info.frames) + " frames x " + std::to_string(info.joints) +
-                          " joints; rotation change mean " + degrees(change.mean) + ", max " + degrees(change.max));
-        };
         ClipTask task;
         with_precision(info.precision, [&]<class T>() {
-            const std::vector<FrameBlock> plan = blocks_of<T>(info, scheme, a.levels, a.block_frames);
-            if (plan.size() > 1) {
-                task.compute = [] {};
-                task.write = [=, &w, &in, &a] {
-                    w.copy_clip(in, c, /*drop_wavelet=*/true);
-                    Change clip_change;
-                    std::size_t clip_off_unit = 0;
-                    run_blocks(c, plan, threads, [&](const FrameBlock& b) {
-                        auto window = std::make_shared<io::QuatArray<T>>(in.rotation_frames<T>(c, b.begin, b.end - b.begin));
-                        auto denoised = std::make_shared<io::QuatArray<T>>();
-                        auto change = std::make_shared<Change>();
-                        auto off = std::make_shared<std::size_t>(0);
-                        ClipTask t;
-                        t.compute = [=, &a, &in] {
-                            const std::size_t first = b.first - b.begin, count = b.last - b.first;
-                            in.check_rotations(c, *window, a.renormalize ? off.get() : nullptr, b.begin, first, count);
-                            *denoised = denoise_block(*window, b, scheme, a.levels, a.zero, exec);
-                            *change = rotation_change(*window, *denoised, first);
-                            *window = {};
-                        };
-                        t.write = [=, &w, &clip_change, &clip_off_unit] {
-                            w.overwrite_rotation_frames(c, b.first, *denoised);
-                            clip_change.mean += change->mean * double(b.last - b.first) / double(info.frames);
-                            clip_change.max = std::max(clip_change.max, change->max);
-                            clip_off_unit += *off;
-                        };
-                        return t;
-                    });
-                    done(clip_change, clip_off_unit);
-                };
-                return;
-            }
-            auto original = std::make_shared<StoredRotations<T>>();
-            original->read(in, c, a.renormalize);
-            auto denoised = std::make_shared<NewRotations<T>>();
-            denoised->layout = original->layout;
-            auto change = std::make_shared<Change>();
-            task.compute = [=, &a, &in] {
-                original->decode(in, c);
-                denoised->values = denoise_block(original->values, whole_clip(info.frames), scheme, a.levels, a.zero, exec);
-                *change = rotation_change(original->values, denoised->values);
-                original->values = {};
-                denoised->encode();
+            const io::ChunkLayout layout = in.rotations_layout(c);
+            // The clip's change, summed over its blocks: mean weighted by frames.
+            auto clip_change = std::make_shared<Change>();
+            auto clip_off_unit = std::make_shared<std::size_t>(0);
+            auto block = [=, &in, &w, &a](const FrameBlock& b) {
+                auto original = std::make_shared<StoredRotations<T>>();
+                original->read(in, c, a.renormalize, layout, b.begin, b.end - b.begin);
+                auto denoised = std::make_shared<NewRotations<T>>();
+                denoised->layout = layout;
+                denoised->first = b.first;
+                auto change = std::make_shared<Change>();
+                return ClipTask{[=, &in, &a] {
+                                    original->decode(in, c, b.first, b.last - b.first);
+                                    denoised->values = denoise_block(original->values, b, scheme, a.levels, a.zero, exec);
+                                    *change = rotation_change(original->values, denoised->values, b.first - b.begin);
+                                    original->values = {};
+                                    denoised->encode();
+                                },
+                                [=, &w] {
+                                    denoised->write(w, c);
+                                    *denoised = {};
+                                    clip_change->mean += change->mean * double(b.last - b.first) / double(info.frames);
+                                    clip_change->max = std::max(clip_change->max, change->max);
+                                    *clip_off_unit += original->off_unit;
+                                }};
             };
-            task.write = [=, &w, &in] {
-                w.copy_clip(in, c, /*drop_wavelet=*/true);
-                denoised->write(w, c);
-                done(*change, original->off_unit);
-            };
+            task = clip_task(
+                c, blocks_of<T>(info, layout, scheme, a.levels, a.block_frames), threads, block,
+                [=, &w, &in] { w.copy_clip(in, c, /*drop_wavelet=*/true); },
+                [=, &total, &quaternions, &off_unit, &progress] {
+                    off_unit += *clip_off_unit;
+                    const std::size_t n = info.frames * info.joints;
+                    total.mean += clip_change->mean * double(n);
+                    total.max = std::max(total.max, clip_change->max);
+                    quaternions += n;
+                    progress.step(c + ": " + std::to_string(info.frames) + " frames x " + std::to_string(info.joints) +
+                                  " joints; rotation change mean " + degrees(clip_change->mean) + ", max " +
+                                  degrees(clip_change->max));
+                });
         });
         return task;
     });

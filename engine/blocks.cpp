@@ -1,6 +1,7 @@
 #include "engine/blocks.hpp"
 
 #include <algorithm>
+#include <numeric>
 
 #include "engine/transform.hpp"
 
@@ -16,14 +17,15 @@ std::size_t block_context(Scheme scheme, int levels) noexcept {
     return scheme == Scheme::haar ? 0 : std::size_t(1) << (levels + 2);
 }
 
-std::vector<FrameBlock> frame_blocks(std::size_t frames, Scheme scheme, int levels, std::size_t block_frames) {
-    return frame_blocks_with_context(frames, levels, block_frames, block_context(scheme, levels));
+std::vector<FrameBlock> frame_blocks(std::size_t frames, Scheme scheme, int levels, std::size_t block_frames,
+                                     std::size_t align) {
+    return frame_blocks_with_context(frames, levels, block_frames, align, block_context(scheme, levels));
 }
 
 std::vector<FrameBlock> frame_blocks_with_context(std::size_t frames, int levels, std::size_t block_frames,
-                                                  std::size_t context) {
-    const std::size_t group = std::size_t(1) << levels;
-    const std::size_t step = (std::max<std::size_t>(block_frames, 1) + group - 1) / group * group;
+                                                  std::size_t align, std::size_t context) {
+    const std::size_t unit = std::lcm(std::size_t(1) << levels, std::max<std::size_t>(align, 1));
+    const std::size_t step = (std::max<std::size_t>(block_frames, 1) + unit - 1) / unit * unit;
     std::vector<FrameBlock> blocks;
     // A block shorter than `step` at the end joins the one before, so every window is at least
     // `step` frames long (enough for the levels) or the whole signal.

@@ -28,14 +28,16 @@ struct FrameBlock {
 std::size_t block_context(Scheme scheme, int levels) noexcept;
 
 /// Consecutive blocks covering frames [0, frames): block lengths are block_frames rounded up
-/// to a multiple of 2^levels (the last block takes up to twice that). Each window holds at
-/// least 2^levels frames, or the whole signal, so it allows `levels` levels whenever the
-/// signal does. One block when block_frames >= frames.
-std::vector<FrameBlock> frame_blocks(std::size_t frames, Scheme scheme, int levels, std::size_t block_frames);
+/// to a multiple of 2^levels and of `align` (e.g. the rows of a stored chunk, so that blocks
+/// write whole chunks; the last block takes up to twice that). Each window holds at least
+/// 2^levels frames, or the whole signal, so it allows `levels` levels whenever the signal
+/// does. One block when block_frames >= frames.
+std::vector<FrameBlock> frame_blocks(std::size_t frames, Scheme scheme, int levels, std::size_t block_frames,
+                                     std::size_t align = 1);
 /// The same plan with `context` frames (a multiple of 2^levels) in place of block_context():
 /// tests measure with it how much context exactness takes.
 std::vector<FrameBlock> frame_blocks_with_context(std::size_t frames, int levels, std::size_t block_frames,
-                                                  std::size_t context);
+                                                  std::size_t align, std::size_t context);
 
 /// Rows [first, first + count) of a band (a level's details, or the coarse signal) as indices
 /// into the whole signal's band; `local` is the index of `first` in the window's own band.

@@ -931,6 +931,11 @@ void ArchiveReader::check_rotations(const std::string& clip, const QuatArray<T>&
 }
 
 std::vector<EncodedChunk> ArchiveReader::read_rotation_chunks(const std::string& clip) const {
+    return read_rotation_chunks(clip, 0, std::size_t(-1));
+}
+
+std::vector<EncodedChunk> ArchiveReader::read_rotation_chunks(const std::string& clip, std::size_t first,
+                                                              std::size_t count) const {
     SilenceErrors quiet;
     const Impl& r = reader_impl(impl_);
     Handle g = r.open_clip(clip);
@@ -938,10 +943,13 @@ std::vector<EncodedChunk> ArchiveReader::read_rotation_chunks(const std::string&
     const Where w = r.where(clip).in("rotations");
     const ChunkLayout layout = layout_of(rot.ds.get(), rot.rows, rot.joints, w);
     if (!layout.direct) fail(w, "not stored in chunks qlift can decode (internal error)");
-    check_fits_in_memory(layout.rows, layout.joints, layout.element_size, w);
+    if (count == std::size_t(-1) && first <= layout.rows) count = layout.rows - first;  // to the end
+    if (first > layout.rows || count > layout.rows - first)
+        fail(w, "rows " + num(first) + " to " + num(first + count) + " asked for, but the dataset has " + num(layout.rows));
+    check_fits_in_memory(count, layout.joints, layout.element_size, w);
     check_chunks_written(rot.ds.get(), w);
     std::vector<EncodedChunk> chunks;
-    for (std::size_t row = 0; row < layout.rows; row += layout.chunk_rows) {
+    for (std::size_t row = first / layout.chunk_rows * layout.chunk_rows; row < first + count; row += layout.chunk_rows) {
         const hsize_t offset[3] = {row, 0, 0};
         hsize_t size = 0;
         check(H5Dget_chunk_storage_size(rot.ds.get(), offset, &size), w, "H5Dget_chunk_storage_size");

@@ -110,6 +110,8 @@ public:
     /// The stored chunks of the clip's rotations, undecoded (decode_chunks decodes them on any
     /// thread). Contract: rotations_layout(clip).direct. Every chunk must be allocated.
     std::vector<EncodedChunk> read_rotation_chunks(const std::string& clip) const;
+    /// The stored chunks that hold frames [first, first + count) (decode_chunks with that range).
+    std::vector<EncodedChunk> read_rotation_chunks(const std::string& clip, std::size_t first, std::size_t count) const;
     /// The checks rotations<T>() makes (finite; unit within unit_tolerance, or counted into
     /// *off_unit when given), on values decoded elsewhere. No HDF5 call: safe on any thread.
     /// For part of a clip (rotation_frames): q's row 0 is frame `first_frame` of the clip

@@ -33,6 +33,11 @@ void unshuffle(const unsigned char* in, unsigned char* out, std::size_t n) noexc
 
 template <class T>
 std::vector<EncodedChunk> encode_chunks(const ChunkLayout& layout, const QuatArray<T>& q) {
+    return encode_chunks(layout, q, 0);
+}
+
+template <class T>
+std::vector<EncodedChunk> encode_chunks(const ChunkLayout& layout, const QuatArray<T>& q, std::size_t first_row) {
     const std::size_t row_values = layout.joints * 4;
     const std::size_t chunk_values = layout.chunk_rows * row_values;
     const std::size_t chunk_bytes = chunk_values * sizeof(T);
@@ -42,10 +47,11 @@ std::vector<EncodedChunk> encode_chunks(const ChunkLayout& layout, const QuatArr
 
     std::vector<EncodedChunk> chunks;
     std::vector<unsigned char> plain(chunk_bytes), shuffled(chunk_bytes);
-    for (std::size_t row = 0; row < layout.rows; row += layout.chunk_rows) {
+    const std::size_t end = first_row + q.frames;
+    for (std::size_t row = first_row; row < end; row += layout.chunk_rows) {
         // An edge chunk is stored full size; HDF5 ignores the values past the dataset's end.
-        const std::size_t values = std::min(layout.chunk_rows, layout.rows - row) * row_values;
-        std::memcpy(plain.data(), q.data.data() + row * row_values, values * sizeof(T));
+        const std::size_t values = std::min(layout.chunk_rows, end - row) * row_values;
+        std::memcpy(plain.data(), q.data.data() + (row - first_row) * row_values, values * sizeof(T));
         std::memset(plain.data() + values * sizeof(T), 0, chunk_bytes - values * sizeof(T));
         const unsigned char* in = plain.data();
         if (layout.shuffle) {
@@ -69,6 +75,12 @@ std::vector<EncodedChunk> encode_chunks(const ChunkLayout& layout, const QuatArr
 
 template <class T>
 QuatArray<T> decode_chunks(const ChunkLayout& layout, const std::vector<EncodedChunk>& chunks) {
+    return decode_chunks<T>(layout, chunks, 0, layout.rows);
+}
+
+template <class T>
+QuatArray<T> decode_chunks(const ChunkLayout& layout, const std::vector<EncodedChunk>& chunks, std::size_t first_row,
+                           std::size_t rows) {
     const std::size_t row_values = layout.joints * 4;
     const std::size_t chunk_values = layout.chunk_rows * row_values;
     const std::size_t chunk_bytes = chunk_values * sizeof(T);
@@ -77,7 +89,12 @@ QuatArray<T> decode_chunks(const ChunkLayout& layout, const std::vector<EncodedC
     if (!decompressor) throw std::bad_alloc();
     const unsigned shuffle_bit = 1u << 0, deflate_bit = 1u << (layout.shuffle ? 1 : 0);
 
-    QuatArray<T> q{layout.rows, layout.joints, std::vector<T>(layout.rows * row_values)};
+    if (first_row > layout.rows || rows > layout.rows - first_row)
+        throw std::runtime_error("rows " + std::to_string(first_row) + " to " + std::to_string(first_row + rows) +
+                                 " asked for, the dataset has " + std::to_string(layout.rows));
+    const std::size_t end = first_row + rows;
+    QuatArray<T> q{rows, layout.joints, std::vector<T>(rows * row_values)};
+    std::size_t covered = 0;
     std::vector<unsigned char> inflated(chunk_bytes), plain(chunk_bytes);
     for (const EncodedChunk& c : chunks) {
         const unsigned char* in = c.bytes.data();
@@ -100,15 +117,29 @@ QuatArray<T> decode_chunks(const ChunkLayout& layout, const std::vector<EncodedC
         }
         if (c.first_row >= layout.rows || c.first_row % layout.chunk_rows != 0)
             throw std::runtime_error("chunk at row " + std::to_string(c.first_row) + " is outside the dataset");
-        const std::size_t values = std::min(layout.chunk_rows, layout.rows - c.first_row) * row_values;
-        std::memcpy(q.data.data() + c.first_row * row_values, in, values * sizeof(T));
+        // The chunk's rows that fall in [first_row, end).
+        const std::size_t from = std::max(c.first_row, first_row);
+        const std::size_t to = std::min({c.first_row + layout.chunk_rows, layout.rows, end});
+        if (from >= to) continue;
+        std::memcpy(q.data.data() + (from - first_row) * row_values, in + (from - c.first_row) * row_values * sizeof(T),
+                    (to - from) * row_values * sizeof(T));
+        covered += to - from;
     }
+    if (covered != rows)
+        throw std::runtime_error("the chunks cover " + std::to_string(covered) + " of rows " + std::to_string(first_row) +
+                                 " to " + std::to_string(end));
     return q;
 }
 
 template QuatArray<float> decode_chunks<float>(const ChunkLayout&, const std::vector<EncodedChunk>&);
 template QuatArray<double> decode_chunks<double>(const ChunkLayout&, const std::vector<EncodedChunk>&);
+template QuatArray<float> decode_chunks<float>(const ChunkLayout&, const std::vector<EncodedChunk>&, std::size_t,
+                                               std::size_t);
+template QuatArray<double> decode_chunks<double>(const ChunkLayout&, const std::vector<EncodedChunk>&, std::size_t,
+                                                 std::size_t);
 template std::vector<EncodedChunk> encode_chunks<float>(const ChunkLayout&, const QuatArray<float>&);
 template std::vector<EncodedChunk> encode_chunks<double>(const ChunkLayout&, const QuatArray<double>&);
+template std::vector<EncodedChunk> encode_chunks<float>(const ChunkLayout&, const QuatArray<float>&, std::size_t);
+template std::vector<EncodedChunk> encode_chunks<double>(const ChunkLayout&, const QuatArray<double>&, std::size_t);
 
 }  // namespace qlift::io

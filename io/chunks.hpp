@@ -34,11 +34,22 @@ struct EncodedChunk {
 /// layout.element_size (little-endian host).
 template <class T>
 std::vector<EncodedChunk> encode_chunks(const ChunkLayout& layout, const QuatArray<T>& q);
+/// The chunks of rows [first_row, first_row + q.frames) of the dataset, from q (a frame block).
+/// Contract as above, with first_row a multiple of layout.chunk_rows, and q.frames one too
+/// unless the rows reach the dataset's end.
+template <class T>
+std::vector<EncodedChunk> encode_chunks(const ChunkLayout& layout, const QuatArray<T>& q, std::size_t first_row);
 
 /// The inverse: the values of chunks read with ArchiveReader::read_rotation_chunks, decoded
 /// (inflate, unshuffle) as HDF5's filters would. No HDF5 call: safe on any thread. Throws
 /// std::runtime_error for a chunk that does not decode to its full size.
 template <class T>
 QuatArray<T> decode_chunks(const ChunkLayout& layout, const std::vector<EncodedChunk>& chunks);
+/// Rows [first_row, first_row + rows) of the dataset, from chunks that cover them
+/// (ArchiveReader::read_rotation_chunks for that range); throws std::runtime_error as above, or
+/// if a row is not covered.
+template <class T>
+QuatArray<T> decode_chunks(const ChunkLayout& layout, const std::vector<EncodedChunk>& chunks, std::size_t first_row,
+                           std::size_t rows);
 
 }  // namespace qlift::io

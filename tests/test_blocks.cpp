@@ -120,12 +120,13 @@ TEST(FrameBlocks, PlanCoversTheSignalWithAlignedWindows) {
     for (Scheme scheme : {Scheme::haar, Scheme::linear})
         for (int levels = 1; levels <= 6; ++levels)
             for (std::size_t frames : {64u, 100u, 1000u, 1001u, 4099u})
-                for (std::size_t block : {1u, 50u, 128u, 333u, 5000u}) {
+                for (std::size_t block : {1u, 50u, 128u, 333u, 5000u})
+                    for (std::size_t align : {1u, 48u}) {
                         if (max_levels(frames) < levels) {
                             continue;
                         }
                         const std::size_t group = std::size_t(1) << levels, ctx = block_context(scheme, levels);
-                        const auto plan = frame_blocks(frames, scheme, levels, block);
+                        const auto plan = frame_blocks(frames, scheme, levels, block, align);
                         ASSERT_FALSE(plan.empty());
                         std::size_t at = 0;
                         for (const FrameBlock& b : plan) {
@@ -134,6 +135,8 @@ TEST(FrameBlocks, PlanCoversTheSignalWithAlignedWindows) {
                             EXPECT_LT(b.first, b.last);
                             EXPECT_EQ(b.begin % group, 0u);
                             EXPECT_EQ(b.first % group, 0u);
+                            EXPECT_EQ(b.first % align, 0u);
+                            EXPECT_TRUE(b.last == frames || b.last % align == 0);
                             EXPECT_TRUE(b.end == frames || b.end % group == 0);
                             EXPECT_EQ(b.begin, b.first > ctx ? b.first - ctx : 0);
                             EXPECT_EQ(b.end, std::min(frames, b.last + ctx));
@@ -155,7 +158,7 @@ TEST_P(FrameBlocksExact, BlockByBlockIsBitwiseTheWholeSignal) {
         for (std::size_t frames : {257u, 1000u, 1001u, 1537u})
             for (std::size_t block : {1u, 100u, 256u, 300u}) {
                     const Case c{scheme, levels, frames, block};
-                    const auto plan = frame_blocks(frames, scheme, levels, block);
+                    const auto plan = frame_blocks(frames, scheme, levels, block, block == 300 ? 48 : 1);
                     SCOPED_TRACE(std::string(scheme_name(scheme)) + ", " + std::to_string(levels) + " levels, " +
                                  std::to_string(frames) + " frames, block " + std::to_string(block) + ": " +
                                  std::to_string(plan.size()) + " blocks");
@@ -181,7 +184,7 @@ TEST(FrameBlocks, LinearNeedsContextAndBlockContextSuffices) {
             for (std::size_t frames : {1000u, 1001u})
                 for (std::size_t block : {group, 4 * group})
                     exact &= blocks_are_exact<double>({Scheme::linear, levels, frames, block},
-                                                      frame_blocks_with_context(frames, levels, block, ctx), levels);
+                                                      frame_blocks_with_context(frames, levels, block, 1, ctx), levels);
             if (exact) {
                 least = ctx;
                 break;

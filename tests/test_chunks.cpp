@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <cmath>
+#include <algorithm>
 #include <cstring>
 #include <filesystem>
 #include <random>
@@ -76,6 +77,36 @@ TYPED_TEST(DirectChunks, ReadBackThroughHdf5Filters) {
     damaged[1].bytes.resize(damaged[1].bytes.size() / 2);
     EXPECT_THROW(decode_chunks<T>(layout, damaged), std::runtime_error);
     fs::remove_all(dir);
+}
+
+// Frame blocks: a range of rows decodes from the chunks that hold it, and a block of whole
+// chunks encodes to the very chunks the whole array encodes to.
+TEST(DirectChunks, RangesOfRows) {
+    const QuatArray<double> q = random_unit<double>(10, 3, 4);
+    ChunkLayout l;
+    l.direct = true, l.rows = 10, l.joints = 3, l.chunk_rows = 4, l.element_size = 8, l.shuffle = true, l.deflate_level = 1;
+    const auto all = encode_chunks(l, q);
+    const std::size_t row = 3 * 4;
+    for (std::size_t first = 0; first <= 10; ++first)
+        for (std::size_t count = 0; first + count <= 10; ++count) {
+            const std::vector<EncodedChunk> some(all.begin() + std::ptrdiff_t(first / 4),
+                                                 all.begin() + std::ptrdiff_t(count ? (first + count + 3) / 4 : first / 4));
+            const QuatArray<double> part = decode_chunks<double>(l, some, first, count);
+            ASSERT_EQ(part.frames, count);
+            EXPECT_TRUE(std::equal(part.data.begin(), part.data.end(), q.data.begin() + std::ptrdiff_t(first * row)))
+                << first << " + " << count;
+        }
+    EXPECT_THROW(decode_chunks<double>(l, {all[0]}, 2, 4), std::runtime_error);  // row 4 and 5 not covered
+    EXPECT_THROW(decode_chunks<double>(l, all, 8, 3), std::runtime_error);       // beyond the dataset
+    for (std::size_t first : {0u, 4u, 8u}) {
+        const std::size_t count = first == 8 ? 2 : 4;
+        QuatArray<double> block{count, 3, std::vector<double>(q.data.begin() + std::ptrdiff_t(first * row),
+                                                              q.data.begin() + std::ptrdiff_t((first + count) * row))};
+        const auto mine = encode_chunks(l, block, first);
+        ASSERT_EQ(mine.size(), 1u);
+        EXPECT_EQ(mine[0].first_row, first);
+        EXPECT_EQ(mine[0].bytes, all[first / 4].bytes);
+    }
 }
 
 TEST(DirectChunks, UnshuffledAndUncompressedLayoutsEncodeToo) {
