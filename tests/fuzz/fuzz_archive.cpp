@@ -2,7 +2,8 @@
 // can be asked: clips(), info(clip), rotations<float|double>(clip) (strict and off-unit),
 // wavelet<float|double>(clip), the raw-chunk path (rotations_layout, read_rotation_chunks,
 // decode_chunks, check_rotations; checked against HDF5's own decoding), the frame-block path
-// (rotation_frames, wavelet_rows, checked against the whole reads) and the generic readers
+// (rotation_frames, wavelet_rows, read_rotation_chunks + decode_chunks of a range, checked against
+// the whole reads) and the generic readers
 // (has_dataset, read_dataset, read_strings) on the datasets qlift import writes.
 //
 // ArchiveReader opens a path, so each input is written to one file in a private temporary
@@ -166,6 +167,21 @@ void walk_precision(const ArchiveReader& r, const std::string& clip, const qlift
         r.check_rotations(clip, q, &off_unit, first, 0, count);
         if (through_hdf5 && (off_unit != 0 || !same_rows(q, *through_hdf5, first)))
             violated("rotation_frames differs from the rows of rotations()");
+    } catch (const ArchiveError&) {
+    }
+    try {  // the same range through qlift's chunk decoding
+        const qlift::io::ChunkLayout layout = r.rotations_layout(clip);
+        if (layout.direct && layout.element_size == sizeof(T)) {
+            const auto [first, count] = middle(info.frames);
+            const auto chunks = r.read_rotation_chunks(clip, first, count);
+            try {
+                const auto q = qlift::io::decode_chunks<T>(layout, chunks, first, count);
+                if (q.frames != count || (through_hdf5 && !same_rows(q, *through_hdf5, first)))
+                    violated("decode_chunks of a range differs from the rows of rotations()");
+            } catch (const std::runtime_error& e) {
+                if (dynamic_cast<const ArchiveError*>(&e)) throw;
+            }
+        }
     } catch (const ArchiveError&) {
     }
     if (wavelet) {
