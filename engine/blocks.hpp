@@ -44,7 +44,7 @@ std::vector<FrameBlock> frame_blocks_with_context(std::size_t frames, int levels
 struct BandSlice {
     std::size_t first, count, local;
 };
-/// The rows of detail_level the window of `b` holds (all of them, halo included), and the rows
+/// The rows of detail_level the window of `b` holds (all of them, context included), and the rows
 /// the block gives (its share of the result).
 BandSlice window_detail_rows(const FrameBlock& b, std::size_t frames, int level) noexcept;
 BandSlice block_detail_rows(const FrameBlock& b, std::size_t frames, int level) noexcept;

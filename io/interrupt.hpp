@@ -22,9 +22,10 @@ void unregister_temporary(const std::filesystem::path& p) noexcept;
 
 /// For the qlift executable only (fuzzers and sanitizer builds handle faults themselves): on
 /// SIGSEGV, SIGBUS, SIGILL, SIGFPE or SIGABRT, prints "qlift: error: <inputs>: ..." (naming the
-/// outputs being written too) on stderr, removes live temporaries and exits with status 1. Also starts a watchdog that does the same
-/// when one StallGuard'ed HDF5 call has used more than `stall_cpu_seconds` of its thread's CPU
-/// time (CPU time, not wall time: waiting for HDF5's global lock or for the disk does not count).
+/// outputs being written too) on stderr, removes live temporaries and exits with status 1. Also
+/// starts a watchdog that does the same when one StallGuard'ed HDF5 call has used more than
+/// `stall_cpu_seconds` of its thread's CPU time (CPU time, not wall time: waiting for HDF5's
+/// global lock or for the disk does not count).
 void install_fault_guard(double stall_cpu_seconds) noexcept;
 
 /// Archives being read, named in the fault line (up to 8 at a time).
