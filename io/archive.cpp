@@ -510,6 +510,17 @@ void create_and_write(hid_t loc, const std::string& name, hid_t ftype, hid_t mty
     }
 }
 
+/// Selects rows [first, first + count) (along the first dimension) of a dataset of shape `dims`
+/// in its file space, and returns the matching memory space.
+Handle select_rows(hid_t file_space, std::vector<hsize_t> dims, std::size_t first, std::size_t count, const Where& w) {
+    std::vector<hsize_t> start(dims.size(), 0);
+    start[0] = first;
+    dims[0] = count;
+    check(H5Sselect_hyperslab(file_space, H5S_SELECT_SET, start.data(), nullptr, dims.data(), nullptr), w,
+          "H5Sselect_hyperslab");
+    return check_id(H5Screate_simple(static_cast<int>(dims.size()), dims.data(), nullptr), w, "H5Screate_simple");
+}
+
 /// An opened dataset of quaternions [n, joints, 4] in float32 or float64.
 struct QuatDataset {
     Handle ds;
@@ -998,9 +1009,7 @@ QuatArray<T> read_quat_rows(const QuatDataset& q, std::size_t first, std::size_t
     out.data.resize(checked_mul(checked_mul(count, q.joints, w), 4, w));
     if (out.data.empty()) return out;
     Handle file_space = check_id(H5Dget_space(q.ds.get()), w, "H5Dget_space");
-    const hsize_t start[3] = {first, 0, 0}, size[3] = {count, q.joints, 4};
-    check(H5Sselect_hyperslab(file_space.get(), H5S_SELECT_SET, start, nullptr, size, nullptr), w, "H5Sselect_hyperslab");
-    Handle mem_space = check_id(H5Screate_simple(3, size, nullptr), w, "H5Screate_simple");
+    Handle mem_space = select_rows(file_space.get(), {q.rows, q.joints, 4}, first, count, w);
     check(H5Dread(q.ds.get(), native_type<T>(), mem_space.get(), file_space.get(), H5P_DEFAULT, out.data.data()), w,
           "H5Dread");
     return out;
@@ -1152,17 +1161,12 @@ std::vector<T> ArchiveReader::read_rows(const std::string& clip, const std::stri
         fail(w, std::string("expected numbers (to read as ") + type_word<T>() + "), found " + type_str(d.type.get()));
     if (d.dims.empty() || first > d.dims[0] || count > d.dims[0] - first)
         fail(w, "rows " + num(first) + " to " + num(first + count) + " asked for, but its shape is " + shape_str(d.dims));
-    std::vector<hsize_t> start(d.dims.size(), 0), size(d.dims.begin(), d.dims.end());
-    start[0] = first;
-    size[0] = count;
-    std::size_t n = 1;
-    for (hsize_t s : size) n = checked_mul(n, std::size_t(s), w);
+    std::size_t n = count;
+    for (std::size_t i = 1; i < d.dims.size(); ++i) n = checked_mul(n, std::size_t(d.dims[i]), w);
     std::vector<T> out(n);
     if (n > 0) {
         Handle file_space = check_id(H5Dget_space(d.ds.get()), w, "H5Dget_space");
-        check(H5Sselect_hyperslab(file_space.get(), H5S_SELECT_SET, start.data(), nullptr, size.data(), nullptr), w,
-              "H5Sselect_hyperslab");
-        Handle mem_space = check_id(H5Screate_simple(int(size.size()), size.data(), nullptr), w, "H5Screate_simple");
+        Handle mem_space = select_rows(file_space.get(), d.dims, first, count, w);
         check(H5Dread(d.ds.get(), native_type<T>(), mem_space.get(), file_space.get(), H5P_DEFAULT, out.data()), w,
               "H5Dread");
     }
@@ -1495,12 +1499,7 @@ void write_rows_raw(hid_t ds, std::size_t first, std::size_t rows, hid_t mem_typ
     if (!dims || dims->empty() || first > (*dims)[0] || rows > (*dims)[0] - first)
         fail(w, "cannot hold rows " + num(first) + " to " + num(first + rows) + ": its shape is " + extent_str(dims));
     if (rows == 0) return;
-    std::vector<hsize_t> start(dims->size(), 0), size = *dims;
-    start[0] = first;
-    size[0] = rows;
-    check(H5Sselect_hyperslab(file_space.get(), H5S_SELECT_SET, start.data(), nullptr, size.data(), nullptr), w,
-          "H5Sselect_hyperslab");
-    Handle mem_space = check_id(H5Screate_simple(int(size.size()), size.data(), nullptr), w, "H5Screate_simple");
+    Handle mem_space = select_rows(file_space.get(), *dims, first, rows, w);
     check(H5Dwrite(ds, mem_type, mem_space.get(), file_space.get(), H5P_DEFAULT, data), w, "H5Dwrite");
 }
 
