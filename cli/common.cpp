@@ -126,27 +126,33 @@ void run_in_order(std::size_t count, int threads, const std::function<ClipTask(s
         }
         return;
     }
-    // Tokens are shared_ptrs so that a task in flight when another throws is still freed.
-    using Token = std::shared_ptr<ClipTask>;
+    // The tasks are owned here, not by the pipeline's tokens (indices): when one task throws,
+    // oneTBB cancels the pipeline without destroying the tokens in flight, and tasks owned by
+    // them leaked (LeakSanitizer saw it in a nested pipeline of frame blocks).
+    std::vector<std::unique_ptr<ClipTask>> tasks(count);
     std::size_t next = 0;
     tbb::task_arena arena(threads);
     arena.execute([&] {
         tbb::parallel_pipeline(
             std::size_t(threads) + 1,
-            tbb::make_filter<void, Token>(tbb::filter_mode::serial_in_order,
-                                          [&](tbb::flow_control& fc) -> Token {
-                                              if (next == count) {
-                                                  fc.stop();
-                                                  return nullptr;
-                                              }
-                                              return std::make_shared<ClipTask>(read(next++));
-                                          }) &
-                tbb::make_filter<Token, Token>(tbb::filter_mode::parallel,
-                                               [](Token t) {
-                                                   t->compute();
-                                                   return t;
-                                               }) &
-                tbb::make_filter<Token, void>(tbb::filter_mode::serial_in_order, [](Token t) { t->write(); }));
+            tbb::make_filter<void, std::size_t>(tbb::filter_mode::serial_in_order,
+                                                [&](tbb::flow_control& fc) -> std::size_t {
+                                                    if (next == count) {
+                                                        fc.stop();
+                                                        return 0;
+                                                    }
+                                                    tasks[next] = std::make_unique<ClipTask>(read(next));
+                                                    return next++;
+                                                }) &
+                tbb::make_filter<std::size_t, std::size_t>(tbb::filter_mode::parallel,
+                                                           [&](std::size_t i) {
+                                                               tasks[i]->compute();
+                                                               return i;
+                                                           }) &
+                tbb::make_filter<std::size_t, void>(tbb::filter_mode::serial_in_order, [&](std::size_t i) {
+                    tasks[i]->write();
+                    tasks[i].reset();
+                }));
     });
 }
 
