@@ -459,6 +459,14 @@ template <> hid_t file_type<std::int64_t>() { return H5T_STD_I64LE; }
 
 hid_t file_type(Precision p) { return p == Precision::f64 ? H5T_IEEE_F64LE : H5T_IEEE_F32LE; }
 
+/// True for the four IEEE 754 binary32/binary64 types (either byte order). A float type of the
+/// same size with other fields (exponent position, normalization, padding) is not one of them.
+bool is_ieee_float(hid_t type) {
+    for (hid_t ieee : {H5T_IEEE_F32LE, H5T_IEEE_F32BE, H5T_IEEE_F64LE, H5T_IEEE_F64BE})
+        if (H5Tequal(type, ieee) > 0) return true;
+    return false;
+}
+
 /// Chunk shape of about `target` values: the leading dimensions are split into blocks, the
 /// trailing ones are covered whole ([min(frames, K), joints, 4] for rotations).
 std::vector<hsize_t> chunk_shape(const std::vector<hsize_t>& dims, std::size_t target) {
@@ -510,46 +518,6 @@ void create_and_write(hid_t loc, const std::string& name, hid_t ftype, hid_t mty
     }
 }
 
-/// Selects rows [first, first + count) (along the first dimension) of a dataset of shape `dims`
-/// in its file space, and returns the matching memory space.
-Handle select_rows(hid_t file_space, std::vector<hsize_t> dims, std::size_t first, std::size_t count, const Where& w) {
-    std::vector<hsize_t> start(dims.size(), 0);
-    start[0] = first;
-    dims[0] = count;
-    check(H5Sselect_hyperslab(file_space, H5S_SELECT_SET, start.data(), nullptr, dims.data(), nullptr), w,
-          "H5Sselect_hyperslab");
-    return check_id(H5Screate_simple(static_cast<int>(dims.size()), dims.data(), nullptr), w, "H5Screate_simple");
-}
-
-/// An opened dataset of quaternions [n, joints, 4] in float32 or float64.
-struct QuatDataset {
-    Handle ds;
-    std::size_t rows = 0;
-    std::size_t joints = 0;
-    Precision precision = Precision::f32;
-};
-
-QuatDataset open_quat_dataset(hid_t loc, const std::string& name, const Where& w, const char* rows_word) {
-    if (!link_exists(loc, name, w)) fail(w, "missing");
-    QuatDataset q;
-    q.ds = open_dataset(loc, name, w);
-    Handle space = check_id(H5Dget_space(q.ds.get()), w, "H5Dget_space");
-    const auto dims = extent(space.get(), w);
-    if (!dims || dims->size() != 3 || (*dims)[2] != 4)
-        fail(w, std::string("expected shape [") + rows_word + ", joints, 4], found " + extent_str(dims));
-    Handle type = check_id(H5Dget_type(q.ds.get()), w, "H5Dget_type");
-    const std::size_t size = H5Tget_size(type.get());
-    if (H5Tget_class(type.get()) != H5T_FLOAT || (size != 4 && size != 8))
-        fail(w, "expected float32 or float64, found " + type_str(type.get()));
-    q.precision = size == 8 ? Precision::f64 : Precision::f32;
-    if ((*dims)[0] > std::numeric_limits<std::size_t>::max() || (*dims)[1] > std::numeric_limits<std::size_t>::max())
-        fail(w, "size overflows");
-    q.rows = static_cast<std::size_t>((*dims)[0]);
-    q.joints = static_cast<std::size_t>((*dims)[1]);
-    (void)element_count(*dims, w);
-    return q;
-}
-
 // A header may declare any size (chunked storage need not back it): refuse what this machine
 // could never hold instead of dying in the allocator.
 void check_fits_in_memory(std::size_t rows, std::size_t joints, std::size_t value_size, const Where& w) {
@@ -581,6 +549,77 @@ void check_chunks_written(hid_t ds, const Where& w) {
     check(H5Dget_num_chunks(ds, space.get(), &written), w, "H5Dget_num_chunks");
     if (written < expected)
         fail(w, "only " + num(written) + " of its " + num(expected) + " chunks are written (the header declares more data than the file holds)");
+}
+
+// A dataset's header may declare more data than its file can hold: refuse it before allocating
+// for it. Unfiltered data takes its full size in the file; deflate packs at most 1032 bytes into
+// one, so a file of S bytes holds at most about 1032 S of deflated data. Chunks never written
+// are refused first (check_chunks_written). Other filters and external storage are not bounded.
+void check_declared_size(hid_t ds, double bytes, const Where& w) {
+    check_chunks_written(ds, w);
+    hsize_t file_size = 0;
+    Handle file = check_id(H5Iget_file_id(ds), w, "H5Iget_file_id");
+    check(H5Fget_filesize(file.get(), &file_size), w, "H5Fget_filesize");
+    Handle dcpl = check_id(H5Dget_create_plist(ds), w, "H5Dget_create_plist");
+    const H5D_layout_t layout = H5Pget_layout(dcpl.get());
+    if (layout == H5D_VIRTUAL || H5Pget_external_count(dcpl.get()) > 0) return;
+    double ratio = 1;
+    if (layout == H5D_CHUNKED) {
+        const int filters = H5Pget_nfilters(dcpl.get());
+        for (int i = 0; i < filters; ++i) {
+            unsigned flags = 0, cd[8] = {};
+            std::size_t ncd = 8;
+            const H5Z_filter_t f = H5Pget_filter2(dcpl.get(), unsigned(i), &flags, &ncd, cd, 0, nullptr, nullptr);
+            if (f == H5Z_FILTER_DEFLATE) ratio = 1032;
+            else if (f != H5Z_FILTER_SHUFFLE && f != H5Z_FILTER_FLETCHER32) return;
+        }
+    }
+    if (bytes > ratio * double(file_size) + 65536)
+        fail(w, "declares " + num(bytes / 1e6) + " MB of data, more than a file of " + num(double(file_size) / 1e6) +
+                    " MB can hold" + (ratio > 1 ? " even deflated" : "") + " (a damaged header)");
+}
+
+/// Selects rows [first, first + count) (along the first dimension) of a dataset of shape `dims`
+/// in its file space, and returns the matching memory space.
+Handle select_rows(hid_t file_space, std::vector<hsize_t> dims, std::size_t first, std::size_t count, const Where& w) {
+    std::vector<hsize_t> start(dims.size(), 0);
+    start[0] = first;
+    dims[0] = count;
+    check(H5Sselect_hyperslab(file_space, H5S_SELECT_SET, start.data(), nullptr, dims.data(), nullptr), w,
+          "H5Sselect_hyperslab");
+    return check_id(H5Screate_simple(static_cast<int>(dims.size()), dims.data(), nullptr), w, "H5Screate_simple");
+}
+
+/// An opened dataset of quaternions [n, joints, 4] in float32 or float64.
+struct QuatDataset {
+    Handle ds;
+    std::size_t rows = 0;
+    std::size_t joints = 0;
+    Precision precision = Precision::f32;
+};
+
+QuatDataset open_quat_dataset(hid_t loc, const std::string& name, const Where& w, const char* rows_word) {
+    if (!link_exists(loc, name, w)) fail(w, "missing");
+    QuatDataset q;
+    q.ds = open_dataset(loc, name, w);
+    Handle space = check_id(H5Dget_space(q.ds.get()), w, "H5Dget_space");
+    const auto dims = extent(space.get(), w);
+    if (!dims || dims->size() != 3 || (*dims)[2] != 4)
+        fail(w, std::string("expected shape [") + rows_word + ", joints, 4], found " + extent_str(dims));
+    Handle type = check_id(H5Dget_type(q.ds.get()), w, "H5Dget_type");
+    const std::size_t size = H5Tget_size(type.get());
+    if (H5Tget_class(type.get()) != H5T_FLOAT || (size != 4 && size != 8))
+        fail(w, "expected float32 or float64, found " + type_str(type.get()));
+    if (!is_ieee_float(type.get()))
+        fail(w, "expected IEEE 754 float32 or float64, found a " + num(size * 8) +
+                    "-bit float with another bit layout (HDF5 converts such types inconsistently)");
+    q.precision = size == 8 ? Precision::f64 : Precision::f32;
+    if ((*dims)[0] > std::numeric_limits<std::size_t>::max() || (*dims)[1] > std::numeric_limits<std::size_t>::max())
+        fail(w, "size overflows");
+    q.rows = static_cast<std::size_t>((*dims)[0]);
+    q.joints = static_cast<std::size_t>((*dims)[1]);
+    check_declared_size(q.ds.get(), double(element_count(*dims, w)) * double(size), w);
+    return q;
 }
 
 template <class T>
@@ -1077,6 +1116,10 @@ OpenedDataset open_clip_dataset(hid_t clip_group, const std::string& name, const
     if (!dims) fail(w, "expected values, found " + extent_str(dims));
     d.dims = *dims;
     d.count = element_count(d.dims, w);
+    if (d.cls == H5T_FLOAT && !is_ieee_float(d.type.get()))
+        fail(w, "expected IEEE 754 floats, found a " + num(H5Tget_size(d.type.get()) * 8) +
+                    "-bit float with another bit layout");
+    check_declared_size(d.ds.get(), double(d.count) * double(H5Tget_size(d.type.get())), w);
     // As in read_quats: a header may declare any size; refuse what this machine could never
     // hold (8 bytes per value is what the readers below allocate at most, strings aside).
     const double bytes = double(d.count) * 8.0;

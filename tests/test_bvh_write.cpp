@@ -1048,6 +1048,11 @@ TEST(ArchiveGenericRead, HugeDeclaredSizeIsRefusedBeforeAllocating) {
         const hid_t ds = H5Dcreate2(g, "translations", H5T_IEEE_F64LE, space, H5P_DEFAULT, dcpl, H5P_DEFAULT);
         EXPECT_GE(ds, 0);
         H5Dclose(ds);
+        // Contiguous, 4 GB declared, never written (storage is allocated late): a file of KBs.
+        const hsize_t offsets_dims[2] = {178956970, 3};
+        const hid_t offsets_space = H5Screate_simple(2, offsets_dims, nullptr);
+        H5Dclose(H5Dcreate2(g, "offsets", H5T_IEEE_F64LE, offsets_space, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT));
+        H5Sclose(offsets_space);
         H5Pclose(dcpl);
         H5Sclose(space);
         H5Gclose(g);
@@ -1059,9 +1064,17 @@ TEST(ArchiveGenericRead, HugeDeclaredSizeIsRefusedBeforeAllocating) {
         ADD_FAILURE() << "no error";
     } catch (const ArchiveError& e) {
         const std::string msg = e.what();
-        EXPECT_EQ(msg.rfind(path.string() + ": clip 'c', dataset 'translations': [100000000000, 18, 3] needs ", 0), 0u)
+        EXPECT_EQ(msg, path.string() + ": clip 'c', dataset 'translations': only 0 of its 97656250 chunks are written "
+                                       "(the header declares more data than the file holds)");
+    }
+    try {
+        (void)in.read_dataset<double>("c", "offsets");
+        ADD_FAILURE() << "no error";
+    } catch (const ArchiveError& e) {
+        const std::string msg = e.what();
+        EXPECT_EQ(msg.rfind(path.string() + ": clip 'c', dataset 'offsets': declares 4294.97 MB of data, more than a file of ", 0), 0u)
             << msg;
-        EXPECT_NE(msg.find("GiB of memory"), std::string::npos) << msg;
+        EXPECT_NE(msg.find("MB can hold (a damaged header)"), std::string::npos) << msg;
     }
 }
 

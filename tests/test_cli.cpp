@@ -489,14 +489,24 @@ TEST_F(Cli, AbsurdSizeInAHeaderIsRefusedNotAllocated) {
     H5Sclose(sp);
     H5Gclose(c);
     H5Fclose(f);
-    // Such a clip is processed in frame blocks, so its size alone is no reason to refuse it: the
-    // chunks it lacks are.
+    // Such a clip would be processed in frame blocks, so its size alone is no reason to refuse it:
+    // the chunks it lacks are, before anything is read, by every command.
     expect_refused("denoise " + path("huge.h5").string() + " " + path("o.h5").string() + " --levels 2 --zero 1", path("o.h5"),
                    {"huge.h5", "clip 'c'", "rotations", "only 0 of its 97656250 chunks are written"});
-    // In one piece (a block as long as the clip) it would not fit in memory.
-    expect_refused("denoise " + path("huge.h5").string() + " " + path("o.h5").string() +
-                       " --levels 2 --zero 1 --block-frames 100000000000",
-                   path("o.h5"), {"huge.h5", "clip 'c'", "rotations", "GiB, more than this machine's"});
+    const Result info = qlift("info " + path("huge.h5").string());
+    EXPECT_EQ(info.status, 1);
+    EXPECT_NE(info.err.find("only 0 of its 97656250 chunks are written"), std::string::npos) << info.err;
+}
+
+// A float type of the right size but not IEEE 754 (another exponent position; made by fuzzing):
+// HDF5 converts it differently for a whole read and a range read, so it is refused.
+TEST_F(Cli, NonIeeeFloatRotationsAreRefused) {
+    const hid_t t = H5Tcopy(H5T_IEEE_F64LE);
+    H5Tset_fields(t, 63, 56, 7, 0, 56);
+    raw_archive(path("odd.h5"), {8, 1, 4}, t, identities(8));
+    H5Tclose(t);
+    expect_refused("info " + path("odd.h5").string(), path("o.h5"),
+                   {"odd.h5", "clip 'c', dataset 'rotations'", "expected IEEE 754 float32 or float64, found a 64-bit float"});
 }
 
 TEST_F(Cli, ChunkedRotationsWithUnwrittenChunksAreRefused) {
