@@ -13,9 +13,6 @@
 
 namespace qlift::cli {
 
-/// A clip of `frames` frames as one block.
-inline FrameBlock whole_clip(std::size_t frames) { return {0, frames, 0, frames}; }
-
 /// The block's rows of every band of the decomposition of a clip of `frames` frames, from the
 /// block's window ([b.begin, b.end) of the clip); meta describes the whole clip.
 template <class T>

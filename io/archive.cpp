@@ -1314,6 +1314,18 @@ struct ArchiveWriter::Impl {
             fail(w, "no such clip in the archive being written (create_clip or copy_clip it first)");
         return open_group(clips.get(), clip, w);
     }
+
+    /// An existing float dataset of a clip being written, to write values into; `if_missing`
+    /// ends the error when there is none.
+    Handle float_dataset(const std::string& clip, const std::string& name, const char* if_missing) const {
+        const Where w = where(clip).in(name);
+        Handle g = clip_group(clip);
+        if (!link_exists(g.get(), name, w)) fail(w, std::string("missing (") + if_missing + ")");
+        Handle ds = open_dataset(g.get(), name, w);
+        Handle type = check_id(H5Dget_type(ds.get()), w, "H5Dget_type");
+        if (H5Tget_class(type.get()) != H5T_FLOAT) fail(w, "expected float32 or float64, found " + type_str(type.get()));
+        return ds;
+    }
 };
 
 ArchiveWriter::ArchiveWriter(const std::filesystem::path& dest, bool overwrite) : impl_(std::make_unique<Impl>()) {
@@ -1497,19 +1509,13 @@ void ArchiveWriter::overwrite_rotations(const std::string& clip, const QuatArray
     SilenceErrors quiet;
     const Where w = impl_->where(clip).in("rotations");
     check_quats(q, w, "frames");
-    Handle g = impl_->clip_group(clip);
-    if (!link_exists(g.get(), "rotations", w)) fail(w, "missing (nothing to overwrite)");
-    Handle ds = open_dataset(g.get(), "rotations", w);
-    Handle type = check_id(H5Dget_type(ds.get()), w, "H5Dget_type");
-    if (H5Tget_class(type.get()) != H5T_FLOAT)
-        fail(w, "expected float32 or float64, found " + type_str(type.get()));
+    Handle ds = impl_->float_dataset(clip, "rotations", "nothing to overwrite");
     Handle space = check_id(H5Dget_space(ds.get()), w, "H5Dget_space");
     const auto dims = extent(space.get(), w);
     const std::vector<hsize_t> want{q.frames, q.joints, 4};
     if (!dims || *dims != want)
         fail(w, "expected shape " + shape_str(want) + " (the new values), found " + extent_str(dims));
-    if (!q.data.empty())
-        check(H5Dwrite(ds.get(), native_type<T>(), H5S_ALL, H5S_ALL, H5P_DEFAULT, q.data.data()), w, "H5Dwrite");
+    write_quat_rows(ds.get(), 0, q, w);
 }
 
 void ArchiveWriter::write_rotation_chunks(const std::string& clip, const ChunkLayout& layout,
@@ -1574,25 +1580,15 @@ template <class T>
 void ArchiveWriter::write_rows(const std::string& clip, const std::string& name, std::size_t first, const T* data,
                                std::size_t rows) {
     SilenceErrors quiet;
-    const Where w = impl_->where(clip).in(name);
-    Handle g = impl_->clip_group(clip);
-    if (!link_exists(g.get(), name, w)) fail(w, "missing (create_rows_dataset it first)");
-    Handle ds = open_dataset(g.get(), name, w);
-    Handle type = check_id(H5Dget_type(ds.get()), w, "H5Dget_type");
-    if (H5Tget_class(type.get()) != H5T_FLOAT) fail(w, "expected float32 or float64, found " + type_str(type.get()));
-    write_rows_raw(ds.get(), first, rows, native_type<T>(), data, w);
+    Handle ds = impl_->float_dataset(clip, name, "create_rows_dataset it first");
+    write_rows_raw(ds.get(), first, rows, native_type<T>(), data, impl_->where(clip).in(name));
 }
 
 template <class T>
 void ArchiveWriter::overwrite_rotation_frames(const std::string& clip, std::size_t first, const QuatArray<T>& q) {
     SilenceErrors quiet;
-    const Where w = impl_->where(clip).in("rotations");
-    Handle g = impl_->clip_group(clip);
-    if (!link_exists(g.get(), "rotations", w)) fail(w, "missing (nothing to overwrite)");
-    Handle ds = open_dataset(g.get(), "rotations", w);
-    Handle type = check_id(H5Dget_type(ds.get()), w, "H5Dget_type");
-    if (H5Tget_class(type.get()) != H5T_FLOAT) fail(w, "expected float32 or float64, found " + type_str(type.get()));
-    write_quat_rows(ds.get(), first, q, w);
+    Handle ds = impl_->float_dataset(clip, "rotations", "nothing to overwrite");
+    write_quat_rows(ds.get(), first, q, impl_->where(clip).in("rotations"));
 }
 
 void ArchiveWriter::create_wavelet(const std::string& clip, const WaveletMeta& meta, std::size_t joints, Precision p) {
