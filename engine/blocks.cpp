@@ -38,12 +38,12 @@ std::vector<FrameBlock> frame_blocks_with_context(std::size_t frames, int levels
 }
 
 BandSlice window_detail_rows(const FrameBlock& b, std::size_t, int level) noexcept {
-    return {b.begin >> level, level_length(b.end - b.begin, level - 1) / 2, 0};
+    return {b.begin >> level, detail_length(b.end - b.begin, level), 0};
 }
 
 BandSlice block_detail_rows(const FrameBlock& b, std::size_t frames, int level) noexcept {
     const std::size_t first = b.first >> level;
-    const std::size_t end = b.last == frames ? level_length(frames, level - 1) / 2 : b.last >> level;
+    const std::size_t end = b.last == frames ? detail_length(frames, level) : b.last >> level;
     return {first, end - first, first - (b.begin >> level)};
 }
 

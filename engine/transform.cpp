@@ -15,18 +15,6 @@
 
 namespace qlift {
 
-int max_levels(std::size_t frames) noexcept {
-    int levels = 0;
-    for (std::size_t n = frames; n >= 2; n = (n + 1) / 2) ++levels;
-    return levels;
-}
-
-std::size_t level_length(std::size_t frames, int level) noexcept {
-    std::size_t n = frames;
-    for (int j = 0; j < level; ++j) n = (n + 1) / 2;
-    return n;
-}
-
 void check_levels(std::size_t frames, int levels) {
     const int allowed = max_levels(frames);
     if (levels < 1 || levels > allowed)
@@ -38,7 +26,7 @@ void check_levels(std::size_t frames, int levels) {
 }
 
 Band detail_band(std::size_t frames, int level) noexcept {
-    return {std::size_t(1) << (level - 1), std::size_t(1) << level, level_length(frames, level - 1) / 2};
+    return {std::size_t(1) << (level - 1), std::size_t(1) << level, detail_length(frames, level)};
 }
 
 Band coarse_band(std::size_t frames, int levels) noexcept {

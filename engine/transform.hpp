@@ -9,6 +9,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "base/levels.hpp"
 #include "engine/exec.hpp"
 #include "engine/planes.hpp"
 #include "engine/scheme.hpp"
@@ -22,10 +23,6 @@ public:
     using std::invalid_argument::invalid_argument;
 };
 
-/// Levels a signal of `frames` samples allows: a level needs at least two samples.
-int max_levels(std::size_t frames) noexcept;
-/// n_level: the coarse length after `level` levels (n_0 = frames, n_j = ceil(n_(j-1) / 2)).
-std::size_t level_length(std::size_t frames, int level) noexcept;
 /// Throws TransformError unless 1 <= levels <= max_levels(frames).
 void check_levels(std::size_t frames, int levels);
 

@@ -9,6 +9,7 @@
 
 #include <cstddef>
 
+#include "base/levels.hpp"
 #include "engine/scheme.hpp"
 #include "kernels/rows.hpp"
 
@@ -49,8 +50,10 @@ struct Block {
     Row<T> odd(const LevelShape& l, std::size_t i) const noexcept { return row((2 * i + 1) * l.step); }
     // Shapes of levels 1..levels into shape[0..levels-1].
     void shapes(int levels, LevelShape* shape) const noexcept {
-        std::size_t n = s.frames;
-        for (int j = 0; j < levels; ++j, n = (n + 1) / 2) shape[j] = {n, (n + 1) / 2, n / 2, std::size_t(1) << j};
+        for (int j = 1; j <= levels; ++j) {
+            const std::size_t n = level_length(s.frames, j - 1);
+            shape[j - 1] = {n, level_length(s.frames, j), detail_length(s.frames, j), std::size_t(1) << (j - 1)};
+        }
     }
 };
 
@@ -107,8 +110,6 @@ std::size_t inverse_advance(const Block<V, T>& x, Scheme scheme, const LevelShap
     return after_updates < after_predicts ? after_updates : after_predicts;
 }
 
-inline constexpr int max_supported_levels = 64;
-
 }  // namespace detail
 
 /// Contract: 1 <= levels <= max_levels(s.frames); lane0 and lanes multiples of lanes_per<V>.
@@ -119,8 +120,8 @@ template <class V, class T>
 void forward_levels(const PlanesView<T>& s, Scheme scheme, int levels, std::size_t lane0, std::size_t lanes,
                     std::size_t window = 256) noexcept {
     const detail::Block<V, T> x{s, lane0, lanes};
-    detail::LevelShape shape[detail::max_supported_levels];
-    detail::Progress progress[detail::max_supported_levels];
+    detail::LevelShape shape[max_supported_levels];
+    detail::Progress progress[max_supported_levels];
     x.shapes(levels, shape);
     for (std::size_t fed = 0; fed < s.frames;) {
         fed = fed + window < s.frames ? fed + window : s.frames;
@@ -134,8 +135,8 @@ template <class V, class T>
 void inverse_levels(const PlanesView<T>& s, Scheme scheme, int levels, std::size_t lane0, std::size_t lanes,
                     std::size_t window = 256) noexcept {
     const detail::Block<V, T> x{s, lane0, lanes};
-    detail::LevelShape shape[detail::max_supported_levels];
-    detail::Progress progress[detail::max_supported_levels];
+    detail::LevelShape shape[max_supported_levels];
+    detail::Progress progress[max_supported_levels];
     x.shapes(levels, shape);
     const std::size_t coarse = shape[levels - 1].n_even;
     const std::size_t step = window >> levels > 0 ? window >> levels : 1;
