@@ -45,10 +45,12 @@ target_link_libraries(qlift_engine PUBLIC xsimd TBB::tbb)
 # (kernels/arch_impl.hpp explains the one-definition trap this layout avoids).
 set_source_files_properties(kernels/arch_sse4_2.cpp PROPERTIES COMPILE_OPTIONS "-msse4.2")
 set_source_files_properties(kernels/arch_avx2.cpp PROPERTIES COMPILE_OPTIONS "-mavx2;-mfma;-ffp-contract=fast")
-# GCC 12 warns inside its own avx512fintrin.h (_mm512_undefined_* used by xsimd's masked
-# selects reads as uninitialized): a known false positive, silenced for this file only.
+# GCC 12 warns inside its own avx512fintrin.h (the `__m512 __Y = __Y` of _mm512_undefined_*, used
+# by xsimd's masked selects and rsqrt14, reads as uninitialized): a known false positive,
+# silenced for this file only. The same kernel bodies are compiled with every warning on in the
+# other architectures' files.
 set_source_files_properties(kernels/arch_avx512.cpp PROPERTIES COMPILE_OPTIONS
-  "-mavx512f;-mavx512cd;-mavx512dq;-mavx512bw;-ffp-contract=fast;-Wno-maybe-uninitialized")
+  "-mavx512f;-mavx512cd;-mavx512dq;-mavx512bw;-ffp-contract=fast;-Wno-maybe-uninitialized;-Wno-uninitialized")
 
 # ---- io ---------------------------------------------------------------------------------
 file(GLOB QLIFT_IO_SOURCES CONFIGURE_DEPENDS io/*.cpp)

@@ -41,6 +41,12 @@ struct Quat {
     V w, x, y, z;
 };
 
+/// Per lane: a where mask is set, else b.
+template <class M, class V>
+Quat<V> select(const M& mask, const Quat<V>& a, const Quat<V>& b) noexcept {
+    return {select(mask, a.w, b.w), select(mask, a.x, b.x), select(mask, a.y, b.y), select(mask, a.z, b.z)};
+}
+
 template <class V>
 constexpr Quat<V> identity() noexcept {
     return {V(1), V(0), V(0), V(0)};
@@ -265,20 +271,25 @@ Quat<V> half_rotation(const Quat<V>& q) noexcept {
     return normalize(Quat<V>{p.w + V(1), p.x, p.y, p.z});
 }
 
-/// half_rotation(midpoint(a, b)) in one normalization: with u = a + b' (b' = align_to(a, b)),
-/// the midpoint is u/|u|, and 1 + sign(u_w)·u/|u| is parallel to (|u| + |u_w|, sign(u_w)·u_xyz),
-/// whose squared norm is 2|u|(|u| + |u_w|). Saves a division and a norm per sample of the
-/// linear update.
+/// half_rotation(normalize(a + s·b)) for s = +1 or -1, in one normalization: with u = a + s·b,
+/// 1 + sign(u_w)·u/|u| is parallel to (|u| + |u_w|, sign(u_w)·u_xyz), whose squared norm is
+/// 2|u|(|u| + |u_w|). Saves a division and a norm per sample of the linear update.
 template <class V>
-Quat<V> half_of_midpoint(const Quat<V>& a, const Quat<V>& b) noexcept {
+Quat<V> half_of_sum(const Quat<V>& a, const Quat<V>& b, const V& s) noexcept {
     using std::abs;
-    const Quat<V> u = a + align_to(a, b);
+    const Quat<V> u = a + b * s;
     const V u2 = norm2(u);
     const V n = u2 * inv_sqrt(u2);
     const V aw = abs(u.w);
     const V r = inv_sqrt(V(2) * n * (n + aw));
     const V k = select(u.w < V(0), -r, r);
     return {(n + aw) * r, u.x * k, u.y * k, u.z * k};
+}
+
+/// half_rotation(midpoint(a, b)): half_of_sum with b's sign taken by align_to(a, b).
+template <class V>
+Quat<V> half_of_midpoint(const Quat<V>& a, const Quat<V>& b) noexcept {
+    return half_of_sum(a, b, select(dot(a, b) < V(0), V(-1), V(1)));
 }
 
 /// slerp(o, m, 2) = 2(o·m)m - o for unit o, m: o reflected through m along their great

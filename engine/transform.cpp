@@ -1,6 +1,8 @@
 #include "engine/transform.hpp"
 
 #include <algorithm>
+#include <cmath>
+#include <limits>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -112,8 +114,11 @@ void renormalize(QuatPlanes<T>& q) noexcept {
     T* x = q.plane(1);
     T* y = q.plane(2);
     T* z = q.plane(3);
+    constexpr T unit_to_rounding = 64 * std::numeric_limits<T>::epsilon();
     for (std::size_t i = 0, n = q.frames() * q.stride(); i < n; ++i) {
-        const Quat<T> u = normalize(Quat<T>{w[i], x[i], y[i], z[i]});
+        const Quat<T> p{w[i], x[i], y[i], z[i]};
+        if (std::abs(norm2(p) - T(1)) <= unit_to_rounding) continue;
+        const Quat<T> u = normalize(p);
         w[i] = u.w, x[i] = u.x, y[i] = u.y, z[i] = u.z;
     }
 }

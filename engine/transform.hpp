@@ -43,7 +43,10 @@ void forward(QuatPlanes<T>& q, Scheme scheme, int levels, const Exec& exec = {})
 template <class T>
 void inverse(QuatPlanes<T>& q, Scheme scheme, int levels, const Exec& exec = {});
 
-/// Scales every quaternion to unit norm. Contract: no quaternion is zero.
+/// Scales every quaternion to unit norm, leaving those already unit to rounding (| |q|^2 - 1 |
+/// <= 64 epsilon) bit for bit: so it is a no-op on a valid decomposition, whose details carry the
+/// linear scheme's recorded choices in their lowest bits (kernels/rows.hpp). Contract: no
+/// quaternion is zero.
 template <class T>
 void renormalize(QuatPlanes<T>& q) noexcept;
 

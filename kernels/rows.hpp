@@ -7,8 +7,12 @@
 // All steps use the closed forms of engine/quat.hpp (midpoint, half_rotation,
 // reflect_through): no transcendental function is evaluated per sample.
 
+#include <bit>
 #include <concepts>
 #include <cstddef>
+#include <cstdint>
+#include <limits>
+#include <type_traits>
 
 #include <xsimd/xsimd.hpp>
 
@@ -88,33 +92,123 @@ void haar_inverse_row(Row<T> even, Row<T> odd, std::size_t n) noexcept {
 }
 
 // ---- Linear (paper V.C) -------------------------------------------------------------------
-// predict: d_i = slerp(e_i, e_i+1, 1/2)^-1 · o_i  (o -> d in place)
+// The scheme's two decisions take b or -b by the sign of a dot product g = a·b: the predict's
+// midpoint(e_i, e_i+1) and the update's midpoint(d_i-1, d_i). Near g = 0 (a and b a 180° turn
+// apart) the two candidates are themselves a 180° turn apart, and the inverse may compute g
+// with other rounding: the predict's evens are only reconstructed, and another architecture
+// rounds the update's (exactly stored) details' dot product differently (FMA). Deciding by its
+// own g, the inverse could take the other candidate and return a sample turned by about 180°.
+// So where the forward's |g| <= Band::forward it records its choice in the lowest mantissa bit
+// of a detail component (a change of at most one ulp), and where the inverse's
+// |g| <= Band::inverse it reads the choice there instead of from g. The two agree while the
+// inverse's g is within Band::inverse of the forward's: inside the inverse's band the forward
+// (whose band is twice as wide) recorded its choice, and outside it g has the forward's sign.
+// A sign could not carry the bit: d's sign decides the reconstructed odd's, on which the next
+// finer level's decisions depend. An edited detail's bit picks either candidate, and in the
+// band either is a valid one.
+template <class T>
+struct predict_band {  // reconstruction error of the evens: ~1e-13 in double, ~1e-5 in float
+    static constexpr T inverse = sizeof(T) == 4 ? T(0x1p-12) : T(0x1p-30);  // 2.4e-4 | 9.3e-10
+    static constexpr T forward = 2 * inverse;
+};
+template <class T>
+struct update_band {  // the details' dot product across architectures: a few ulp
+    static constexpr T inverse = sizeof(T) == 4 ? T(0x1p-16) : T(0x1p-44);  // 1.5e-5 | 5.7e-14
+    static constexpr T forward = 2 * inverse;
+};
+
+template <std::floating_point T>
+using bits_of = std::conditional_t<sizeof(T) == 4, std::uint32_t, std::uint64_t>;
+
+/// -1 if the lowest mantissa bit of x is set, else +1.
+template <std::floating_point T>
+T low_bit_sign(T x) noexcept {
+    return (std::bit_cast<bits_of<T>>(x) & 1) ? T(-1) : T(1);
+}
+template <class T, class A>
+xsimd::batch<T, A> low_bit_sign(const xsimd::batch<T, A>& x) noexcept {
+    using B = xsimd::batch<T, A>;
+    const B one(1), lowest(std::bit_cast<T>(bits_of<T>(1)));
+    // 1 with x's low bit is 1 or 1 + epsilon: plain arithmetic from there (no subnormal compare).
+    const B bit = ((x & lowest) | one) - one;
+    return one - bit * B(2 / std::numeric_limits<T>::epsilon());
+}
+
+/// x with its lowest mantissa bit set where s < 0, cleared where s > 0.
+template <std::floating_point T>
+T with_low_bit_sign(T x, T s) noexcept {
+    return std::bit_cast<T>((std::bit_cast<bits_of<T>>(x) & ~bits_of<T>(1)) | bits_of<T>(s < 0));
+}
+template <class T, class A>
+xsimd::batch<T, A> with_low_bit_sign(const xsimd::batch<T, A>& x, const xsimd::batch<T, A>& s) noexcept {
+    using B = xsimd::batch<T, A>;
+    // Bit masks as values of T (the second one is a NaN): only ever combined bitwise. (Not
+    // xsimd::bitwise_andnot, which complements its first operand on SSE.)
+    const B lowest(std::bit_cast<T>(bits_of<T>(1))), all_but_lowest(std::bit_cast<T>(~bits_of<T>(1)));
+    return (x & all_but_lowest) | xsimd::select(s < B(0), lowest, B(0));
+}
+
+/// The forward's choice for g: -1 if g < 0, else +1, recorded in `carrier` where |g| is in the band.
+template <template <class> class Band, class V>
+V record_choice(const V& g, V& carrier) noexcept {
+    using std::abs;
+    const V s = select(g < V(0), V(-1), V(1));
+    carrier = select(abs(g) <= V(Band<typename vec<V>::element>::forward), with_low_bit_sign(carrier, s), carrier);
+    return s;
+}
+
+/// The inverse's reading of the forward's choice.
+template <template <class> class Band, class V>
+V recorded_choice(const V& g, const V& carrier) noexcept {
+    using std::abs;
+    return select(abs(g) <= V(Band<typename vec<V>::element>::inverse), low_bit_sign(carrier),
+                  select(g < V(0), V(-1), V(1)));
+}
+
+// predict: d_i = slerp(e_i, e_i+1, 1/2)^-1 · o_i  (o -> d in place; the choice in d_i.w)
 template <class V, class T>
 void linear_predict_row(Row<const T> e0, Row<const T> e1, Row<T> o, std::size_t n) noexcept {
-    for (std::size_t i = 0; i < n; i += lanes_per<V>)
-        store(o, i, conj_mul(midpoint(load<V>(e0, i), load<V>(e1, i)), load<V>(o, i)));
+    for (std::size_t i = 0; i < n; i += lanes_per<V>) {
+        const Quat<V> a = load<V>(e0, i), b = load<V>(e1, i);
+        const V g = dot(a, b);
+        Quat<V> d = conj_mul(normalize(a + b * select(g < V(0), V(-1), V(1))), load<V>(o, i));
+        record_choice<predict_band>(g, d.w);
+        store(o, i, d);
+    }
 }
 
 // undo predict: o_i = slerp(e_i, e_i+1, 1/2) · d_i  (d -> o in place)
 template <class V, class T>
 void linear_undo_predict_row(Row<const T> e0, Row<const T> e1, Row<T> d, std::size_t n) noexcept {
-    for (std::size_t i = 0; i < n; i += lanes_per<V>)
-        store(d, i, midpoint(load<V>(e0, i), load<V>(e1, i)) * load<V>(d, i));
+    for (std::size_t i = 0; i < n; i += lanes_per<V>) {
+        const Quat<V> a = load<V>(e0, i), b = load<V>(e1, i), q = load<V>(d, i);
+        store(d, i, normalize(a + b * recorded_choice<predict_band>(dot(a, b), q.w)) * q);
+    }
 }
 
-// update: c_i = e_i · slerp(d_i-1, d_i, 1/2)^(1/2)  (e -> c in place)
+// update: c_i = e_i · slerp(d_i-1, d_i, 1/2)^(1/2)  (e -> c in place; the choice in d_i.x, so
+// d1 is written too: each d_i is the second detail of one update only, c_i's)
 template <class V, class T>
-void linear_update_row(Row<const T> d0, Row<const T> d1, Row<T> e, std::size_t n) noexcept {
-    for (std::size_t i = 0; i < n; i += lanes_per<V>)
-        store(e, i, load<V>(e, i) * half_of_midpoint(load<V>(d0, i), load<V>(d1, i)));
+void linear_update_row(Row<const T> d0, Row<T> d1, Row<T> e, std::size_t n) noexcept {
+    using std::abs;
+    for (std::size_t i = 0; i < n; i += lanes_per<V>) {
+        const Quat<V> a = load<V>(d0, i);
+        Quat<V> b = load<V>(d1, i);
+        const V g = dot(a, b);
+        const V s = record_choice<update_band>(g, b.x);
+        if (any(abs(g) <= V(update_band<T>::forward))) vec<V>::store(d1.x + i, b.x);
+        store(e, i, load<V>(e, i) * half_of_sum(a, b, s));
+    }
 }
 
 // undo update: e_i = c_i · slerp(d_i-1, d_i, 1/2)^(-1/2)  (c -> e in place; the paper prints
 // the forward exponent here, the true inverse is this one)
 template <class V, class T>
 void linear_undo_update_row(Row<const T> d0, Row<const T> d1, Row<T> c, std::size_t n) noexcept {
-    for (std::size_t i = 0; i < n; i += lanes_per<V>)
-        store(c, i, mul_conj(load<V>(c, i), half_of_midpoint(load<V>(d0, i), load<V>(d1, i))));
+    for (std::size_t i = 0; i < n; i += lanes_per<V>) {
+        const Quat<V> a = load<V>(d0, i), b = load<V>(d1, i);
+        store(c, i, mul_conj(load<V>(c, i), half_of_sum(a, b, recorded_choice<update_band>(dot(a, b), b.x))));
+    }
 }
 
 // ---- Building blocks, exposed for per-kernel tests and benchmarks --------------------------
