@@ -3,8 +3,9 @@ project(qlift VERSION 0.1.0 LANGUAGES C CXX)
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
-# Strict ISO mode also keeps GCC from contracting a*b+c into FMA behind our back, so the
-# scalar reference and the SIMD kernels round identically.
+# Strict ISO mode: no GNU extensions. It also keeps GCC from contracting a*b+c into FMA in the
+# baseline files, so the scalar reference rounds as written; the AVX2 and AVX-512 files ask for
+# contraction (-ffp-contract=fast, below), and the kernels make no decision that depends on it.
 set(CMAKE_CXX_EXTENSIONS OFF)
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
@@ -35,12 +36,17 @@ if(QLIFT_SANITIZE)
   add_link_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
 endif()
 
-# ---- kernels + engine -------------------------------------------------------------------
+# ---- base (header-only) <- kernels <- engine ---------------------------------------------
+# base/: quaternion algebra, scheme and architecture names, level lengths; depends on nothing.
+add_library(qlift_base INTERFACE)
+add_library(qlift::base ALIAS qlift_base)
+target_include_directories(qlift_base INTERFACE ${CMAKE_CURRENT_SOURCE_DIR})
+
 file(GLOB QLIFT_ENGINE_SOURCES CONFIGURE_DEPENDS engine/*.cpp kernels/*.cpp)
 add_library(qlift_engine STATIC ${QLIFT_ENGINE_SOURCES})
 add_library(qlift::engine ALIAS qlift_engine)
 target_include_directories(qlift_engine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(qlift_engine PUBLIC xsimd TBB::tbb)
+target_link_libraries(qlift_engine PUBLIC qlift_base xsimd TBB::tbb)
 # One translation unit per architecture, each with that architecture's flags only
 # (kernels/arch_impl.hpp explains the one-definition trap this layout avoids).
 set_source_files_properties(kernels/arch_sse4_2.cpp PROPERTIES COMPILE_OPTIONS "-msse4.2")
@@ -61,7 +67,8 @@ target_include_directories(qlift_io PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} PRIVATE $
 # the zlib format HDF5's deflate filter reads (io/chunks.hpp).
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(LIBDEFLATE REQUIRED IMPORTED_TARGET libdeflate)
-target_link_libraries(qlift_io PUBLIC qlift_engine PRIVATE ${HDF5_C_LIBRARIES} PkgConfig::LIBDEFLATE)
+# io/ sits beside the engine: it uses base/ (the one quaternion algebra) and never the engine.
+target_link_libraries(qlift_io PUBLIC qlift_base PRIVATE ${HDF5_C_LIBRARIES} PkgConfig::LIBDEFLATE)
 target_compile_definitions(qlift_io PRIVATE ${HDF5_C_DEFINITIONS} ${HDF5_DEFINITIONS})
 
 # ---- command line -----------------------------------------------------------------------
@@ -95,6 +102,8 @@ if(QLIFT_BUILD_TESTS)
     add_dependencies(qlift_${name} qlift)
     gtest_discover_tests(qlift_${name} DISCOVERY_TIMEOUT 60)
   endforeach()
+  # No weak symbol shared between an architecture's object and another (kernels/arch_impl.hpp).
+  add_test(NAME odr_architecture_files COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/odr_check.sh $<TARGET_FILE:qlift_engine>)
   # scripts/plot end to end (Python, Debian's matplotlib and h5py); exit 77 = skipped.
   add_test(NAME plot_script COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/plot_test.sh $<TARGET_FILE:qlift>)
   set_tests_properties(plot_script PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)

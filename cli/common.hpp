@@ -11,7 +11,7 @@
 #include <vector>
 
 #include "engine/exec.hpp"
-#include "engine/scheme.hpp"
+#include "base/scheme.hpp"
 #include "io/archive.hpp"
 
 namespace qlift::cli {

@@ -4,7 +4,7 @@
 #include <string>
 
 #include "engine/planes.hpp"
-#include "engine/quat.hpp"
+#include "base/quat.hpp"
 #include "engine/transform.hpp"
 
 namespace qlift::cli {

@@ -8,7 +8,7 @@
 
 #include "engine/blocks.hpp"
 #include "engine/exec.hpp"
-#include "engine/scheme.hpp"
+#include "base/scheme.hpp"
 #include "io/archive.hpp"
 
 namespace qlift::cli {

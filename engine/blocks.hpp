@@ -12,7 +12,7 @@
 #include <cstddef>
 #include <vector>
 
-#include "engine/scheme.hpp"
+#include "base/scheme.hpp"
 
 namespace qlift {
 

@@ -2,24 +2,9 @@
 
 #include <cstdlib>
 #include <stdexcept>
+#include <string>
 
 namespace qlift {
-
-std::string_view arch_name(Arch a) noexcept {
-    switch (a) {
-    case Arch::scalar: return "scalar";
-    case Arch::sse4_2: return "sse4.2";
-    case Arch::avx2: return "avx2";
-    case Arch::avx512: return "avx512";
-    }
-    return "?";
-}
-
-std::optional<Arch> parse_arch(std::string_view name) noexcept {
-    for (Arch a : {Arch::scalar, Arch::sse4_2, Arch::avx2, Arch::avx512})
-        if (name == arch_name(a)) return a;
-    return std::nullopt;
-}
 
 Arch default_arch() {
     const char* env = std::getenv("QLIFT_ARCH");

@@ -12,7 +12,7 @@
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 
-#include "engine/quat.hpp"
+#include "base/quat.hpp"
 #include "kernels/dispatch.hpp"
 
 namespace qlift {

@@ -12,7 +12,7 @@
 #include "base/levels.hpp"
 #include "engine/exec.hpp"
 #include "engine/planes.hpp"
-#include "engine/scheme.hpp"
+#include "base/scheme.hpp"
 
 namespace qlift {
 

@@ -1,12 +1,13 @@
 #pragma once
 // The entry points each architecture's translation unit exports (kernels/arch_*.cpp), and the
-// table that picks one at run time. No SIMD type appears here: callers pass raw planes.
+// table that picks one at run time. No SIMD type appears here, and nothing here includes xsimd:
+// callers pass raw planes (kernels/views.hpp).
 
 #include <cstddef>
 
-#include "engine/exec.hpp"
-#include "engine/scheme.hpp"
-#include "kernels/levels.hpp"
+#include "base/arch.hpp"
+#include "base/scheme.hpp"
+#include "kernels/views.hpp"
 
 namespace qlift::kernels {
 

@@ -7,7 +7,7 @@
 
 #include <xsimd/xsimd.hpp>
 
-#include "engine/quat.hpp"
+#include "base/quat.hpp"
 
 namespace qlift {
 

@@ -10,18 +10,10 @@
 #include <cstddef>
 
 #include "base/levels.hpp"
-#include "engine/scheme.hpp"
+#include "base/scheme.hpp"
 #include "kernels/rows.hpp"
 
 namespace qlift::kernels {
-
-/// The four planes of a QuatPlanes, as raw pointers.
-template <class T>
-struct PlanesView {
-    T* plane[4];
-    std::size_t stride;  ///< elements between consecutive rows
-    std::size_t frames;
-};
 
 namespace detail {
 

@@ -4,7 +4,7 @@
 // lanes; a kernel walks `n` lanes of its rows, n a multiple of lanes_per<V> (QuatPlanes pads
 // rows to 64 bytes, so this holds for every lane block aligned to lane_pad<T>).
 //
-// All steps use the closed forms of engine/quat.hpp (midpoint, half_rotation,
+// All steps use the closed forms of base/quat.hpp (midpoint, half_rotation,
 // reflect_through): no transcendental function is evaluated per sample.
 
 #include <bit>
@@ -16,21 +16,10 @@
 
 #include <xsimd/xsimd.hpp>
 
-#include "engine/quat.hpp"
+#include "base/quat.hpp"
+#include "kernels/views.hpp"
 
 namespace qlift::kernels {
-
-/// Lane 0 of one row in each of the four planes.
-template <class T>
-struct Row {
-    T* w;
-    T* x;
-    T* y;
-    T* z;
-    // Not templated on the architecture, so it must never be emitted out of line by an
-    // architecture's file (the one-definition trap, kernels/arch_impl.hpp): always inlined.
-    [[gnu::always_inline]] operator Row<const T>() const noexcept { return {w, x, y, z}; }
-};
 
 template <class V>
 struct vec;  // how V moves lanes of its element type to and from memory

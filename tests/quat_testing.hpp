@@ -8,7 +8,7 @@
 
 #include <gtest/gtest.h>
 
-#include "engine/quat.hpp"
+#include "base/quat.hpp"
 
 namespace qlift::testing {
 
@@ -30,7 +30,7 @@ Quat<T> random_rotation(std::mt19937_64& rng) {
 }
 
 /// Rotation angle between a and b in double, sign- and norm-invariant: the robust formula
-/// 2 atan2(|vec(a* b)|, |w(a* b)|), evaluated here independently of engine/quat.hpp.
+/// 2 atan2(|vec(a* b)|, |w(a* b)|), evaluated here independently of base/quat.hpp.
 template <class T>
 double rotation_distance(const Quat<T>& a, const Quat<T>& b) {
     const double aw = a.w, ax = a.x, ay = a.y, az = a.z, bw = b.w, bx = b.x, by = b.y, bz = b.z;

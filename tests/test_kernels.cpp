@@ -14,6 +14,7 @@
 #include "engine/planes.hpp"
 #include "engine/transform.hpp"
 #include "kernels/dispatch.hpp"
+#include "kernels/levels.hpp"
 #include "tests/quat_testing.hpp"
 
 namespace qlift {

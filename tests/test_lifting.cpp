@@ -1,7 +1,7 @@
 // Multi-level Haar and linear lifting (engine/transform.hpp): perfect reconstruction, the
 // paper's properties, and coefficients against a direct, slow implementation of the paper's
 // formulas written here with its own slerp and power (sin-weighted slerp, axis-angle power),
-// independent of engine/quat.hpp.
+// independent of base/quat.hpp.
 
 #include <cmath>
 #include <string>

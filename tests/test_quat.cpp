@@ -1,4 +1,4 @@
-// Algebra identities and interpolation properties of engine/quat.hpp, in float and double.
+// Algebra identities and interpolation properties of base/quat.hpp, in float and double.
 // Expected values come from closed forms (axis-angle constructions, known products), never
 // from the functions under test.
 
@@ -7,7 +7,7 @@
 
 #include <gtest/gtest.h>
 
-#include "engine/quat.hpp"
+#include "base/quat.hpp"
 #include "tests/quat_testing.hpp"
 
 namespace qlift {
