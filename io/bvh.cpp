@@ -1,4 +1,5 @@
 #include "io/bvh.hpp"
+#include "io/euler.hpp"
 #include "io/quote.hpp"
 
 #include <algorithm>
@@ -8,7 +9,6 @@
 #include <cstdio>
 #include <cstring>
 #include <memory>
-#include <numbers>
 #include <system_error>
 #include <utility>
 
@@ -23,8 +23,6 @@ constexpr std::string_view channel_list = "Xposition|Yposition|Zposition|Xrotati
 
 // A joint has at most one of each channel, so CHANNELS can never list more than this.
 constexpr std::uint64_t max_channels_per_joint = channel_names.size();
-
-bool is_rotation(BvhChannel c) noexcept { return c >= BvhChannel::Xrotation; }
 
 // '\n' is not blank here: line structure matters (one frame per line, arguments on their
 // keyword's line), so callers handle it themselves.
@@ -371,23 +369,6 @@ private:
     BvhMotion m_;
 };
 
-using Quat = std::array<double, 4>;  // (w, x, y, z)
-
-Quat hamilton(const Quat& a, const Quat& b) noexcept {
-    return {a[0] * b[0] - a[1] * b[1] - a[2] * b[2] - a[3] * b[3],
-            a[0] * b[1] + a[1] * b[0] + a[2] * b[3] - a[3] * b[2],
-            a[0] * b[2] - a[1] * b[3] + a[2] * b[0] + a[3] * b[1],
-            a[0] * b[3] + a[1] * b[2] - a[2] * b[1] + a[3] * b[0]};
-}
-
-/// Rotation by `degrees` about the channel's axis.
-Quat axis_quat(BvhChannel rotation, double degrees) noexcept {
-    const double half = degrees * (std::numbers::pi / 360.0);
-    Quat q{std::cos(half), 0, 0, 0};
-    q[1 + static_cast<std::size_t>(rotation) - static_cast<std::size_t>(BvhChannel::Xrotation)] = std::sin(half);
-    return q;
-}
-
 // The motion may have been built by hand rather than parsed; reading past `values` would be
 // silent memory corruption.
 std::size_t checked_channel_count(const BvhMotion& m, const char* caller) {
@@ -455,20 +436,22 @@ void bvh_rotations(const BvhMotion& m, std::size_t first, std::size_t count, con
         double* frame_out = out + f * joints * 4;
         const double* prev_frame = f > 0 ? frame_out - joints * 4 : previous;
         for (std::size_t j = 0; j < joints; ++j) {
-            Quat q{1, 0, 0, 0};
+            Quat<double> q = identity<double>();
             for (const BvhChannel c : m.joints[j].channels) {
-                if (is_rotation(c)) q = hamilton(q, axis_quat(c, *values));
+                if (is_rotation_channel(c)) q = q * channel_rotation(c, *values);
                 ++values;
             }
-            const double norm = std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
             double* o = frame_out + j * 4;
-            bool flip = q[0] < 0;
+            bool flip = q.w < 0;
             if (prev_frame) {
                 const double* prev = prev_frame + j * 4;
-                flip = q[0] * prev[0] + q[1] * prev[1] + q[2] * prev[2] + q[3] * prev[3] < 0;
+                flip = dot(q, Quat<double>{prev[0], prev[1], prev[2], prev[3]}) < 0;
             }
-            const double scale = (flip ? -1.0 : 1.0) / norm;
-            for (std::size_t k = 0; k < 4; ++k) o[k] = q[k] * scale;
+            const Quat<double> r = q * ((flip ? -1.0 : 1.0) / norm(q));
+            o[0] = r.w;
+            o[1] = r.x;
+            o[2] = r.y;
+            o[3] = r.z;
         }
     }
 }
@@ -489,7 +472,7 @@ void bvh_translations(const BvhMotion& m, std::size_t first, std::size_t count, 
         double* frame_out = out + f * joints * 3;
         for (std::size_t j = 0; j < joints; ++j) {
             for (const BvhChannel c : m.joints[j].channels) {
-                if (!is_rotation(c)) frame_out[j * 3 + static_cast<std::size_t>(c)] = *values;
+                if (!is_rotation_channel(c)) frame_out[j * 3 + static_cast<std::size_t>(c)] = *values;
                 ++values;
             }
         }
