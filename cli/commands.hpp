@@ -2,6 +2,7 @@
 // The qlift commands; cli/main.cpp maps the command line onto these.
 
 #include <cstddef>
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -14,6 +15,7 @@ struct ImportArgs {
     std::string precision = "float";
     bool force = false;
     bool strict = false;             ///< one bad file fails the whole import
+    std::uint64_t max_bvh_mib = 1024;  ///< a larger BVH file is refused (skipped)
     ExecOptions exec;
 };
 /// Returns the exit status: 0, or 2 when files were skipped (the archive holds the rest).

@@ -69,6 +69,9 @@ int run_import(const ImportArgs& a) {
     if (a.precision != "float" && a.precision != "double")
         throw UserError("unknown precision '" + a.precision + "' (expected float or double)");
     const io::Precision precision = a.precision == "float" ? io::Precision::f32 : io::Precision::f64;
+    if (a.max_bvh_mib == 0 || a.max_bvh_mib > (std::uint64_t(1) << 43))
+        throw UserError("--max-bvh-mib must be 1 to 8388608 (8 TiB), found " + std::to_string(a.max_bvh_mib));
+    const std::uint64_t max_bytes = a.max_bvh_mib << 20;
     const fs::path out = a.paths.back();
     const std::vector<Source> sources = collect({a.paths.begin(), a.paths.end() - 1});
     if (sources.empty()) throw UserError("no .bvh files found in the given folders");
@@ -88,10 +91,10 @@ int run_import(const ImportArgs& a) {
         const Source& src = *by_clip.at(clip);
         auto parsed = std::make_shared<Parsed>();
         return ClipTask{
-            [parsed, &src] {
+            [parsed, &src, max_bytes] {
                 try {
-                    parsed->motion = io::read_bvh(src.path);
-                    if (parsed->motion.frames == 0) throw io::BvhError(src.path.string(), 0, "the file has no frames");
+                    parsed->motion = io::read_bvh(src.path, max_bytes);
+                    if (parsed->motion.frames == 0) throw io::BvhError(src.path.string(), 0, "the file has no frames (Frames: 0)");
                     if (parsed->motion.joints.empty()) throw io::BvhError(src.path.string(), 0, "the file has no joints");
                 } catch (const io::BvhError& e) {
                     parsed->error = e.what();

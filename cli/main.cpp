@@ -51,6 +51,7 @@ int main(int argc, char** argv) {
     import_cmd->add_flag("--force", imp.force, "Overwrite OUT if it exists");
     import_cmd->add_flag("--strict", imp.strict,
                          "Fail on the first bad file (default: report it with file and line, skip it, exit with status 2)");
+    import_cmd->add_option("--max-bvh-mib", imp.max_bvh_mib, "Refuse BVH files larger than this many MiB")->capture_default_str();
     add_exec_options(import_cmd, imp.exec, false);
 
     std::string info_path;

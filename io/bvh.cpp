@@ -2,14 +2,17 @@
 #include "io/euler.hpp"
 #include "io/quote.hpp"
 
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <charconv>
 #include <cerrno>
 #include <cmath>
-#include <cstdio>
 #include <cstring>
-#include <memory>
 #include <system_error>
+#include <unordered_map>
 #include <utility>
 
 namespace qlift::io {
@@ -79,6 +82,12 @@ public:
     }
 
     BvhMotion parse() {
+        // UTF-16 (and UTF-32) text would otherwise read as binary noise with NUL bytes.
+        if (text_.starts_with("\xFF\xFE") || text_.starts_with("\xFE\xFF"))
+            fail(1, "UTF-16 is not supported (the file starts with a UTF-16 byte order mark): save it as UTF-8 or ASCII");
+        if (text_.starts_with(std::string_view("H\0", 2)) || text_.starts_with(std::string_view("\0H", 2)))
+            fail(1, "UTF-16 is not supported (the file starts with 'H' and a NUL byte, as UTF-16 text does): save it "
+                    "as UTF-8 or ASCII");
         expect(next(), "HIERARCHY", "expected HIERARCHY");
         Token t = next();
         if (t.text != "ROOT") fail(t.line, "expected ROOT, found " + describe(t));
@@ -167,6 +176,11 @@ private:
             name += word->text;
         }
         if (name.empty()) fail(keyword.line, "expected a joint name after " + std::string(keyword.text));
+        // The archive stores names as UTF-8 strings, and export writes them back as they are.
+        for (const char ch : name)
+            if (const auto c = static_cast<unsigned char>(ch); c < 0x20 || c == 0x7F)
+                fail(keyword.line, "joint name " + in_quotes(name) + " contains a control character");
+        if (!is_valid_utf8(name)) fail(keyword.line, "joint name " + in_quotes(name) + " is not valid UTF-8");
         return name;
     }
 
@@ -224,13 +238,21 @@ private:
     }
 
     void open_joint(const Token& keyword, int parent, std::vector<OpenJoint>& open) {
+        if (open.size() >= max_bvh_depth)
+            fail(keyword.line, "the hierarchy is deeper than " + std::to_string(max_bvh_depth) +
+                                   " joints (real skeletons have fewer than 100 levels)");
         BvhJoint joint;
         joint.name = read_name(keyword);
+        // Joints are looked up by name (joint_names in the archive, every BVH tool): two joints
+        // of one name make that ambiguous.
+        if (const auto [it, fresh] = name_lines_.emplace(joint.name, keyword.line); !fresh)
+            fail(keyword.line, "joint name " + in_quotes(joint.name) + " is already used on line " +
+                                   std::to_string(it->second) + " (joint names must be distinct)");
         joint.parent = parent;
         m_.joints.push_back(std::move(joint));
         const std::size_t index = m_.joints.size() - 1;
         const Token brace = next();
-        expect(brace, "{", "expected '{' after " + std::string(keyword.text) + " " + m_.joints[index].name);
+        expect(brace, "{", "expected '{' after " + std::string(keyword.text) + " " + in_quotes(m_.joints[index].name));
         open.push_back({index, brace.line});
     }
 
@@ -366,6 +388,7 @@ private:
     std::size_t pos_ = 0;
     std::size_t line_ = 1;
     std::optional<Token> peeked_;
+    std::unordered_map<std::string, std::size_t> name_lines_;  // each joint name's line
     BvhMotion m_;
 };
 
@@ -406,20 +429,65 @@ std::size_t BvhMotion::channel_count() const noexcept {
 }
 
 BvhError::BvhError(const std::string& file, std::size_t line, const std::string& message)
-    : std::runtime_error(file + ":" + std::to_string(line) + ": " + message), file_(file), line_(line) {}
+    : std::runtime_error(escaped(file) + (line > 0 ? ":" + std::to_string(line) : std::string()) + ": " + message),
+      file_(file),
+      line_(line) {}
 
-BvhMotion read_bvh(const std::filesystem::path& path) {
+namespace {
+
+std::string file_type_name(mode_t mode) {
+    if (S_ISDIR(mode)) return "a folder";
+    if (S_ISFIFO(mode)) return "a FIFO";
+    if (S_ISCHR(mode)) return "a character device";
+    if (S_ISBLK(mode)) return "a block device";
+    if (S_ISSOCK(mode)) return "a socket";
+    return "not a regular file";
+}
+
+std::string limit_text(std::uint64_t bytes) {
+    if (bytes % (std::uint64_t(1) << 20) != 0) return std::to_string(bytes) + " bytes";
+    return std::to_string(bytes >> 20) + " MiB";
+}
+
+std::string too_large(std::uint64_t max_bytes, const std::string& how_large) {
+    return "the file is " + how_large + ", more than the " + limit_text(max_bytes) +
+           " a BVH file may have (qlift import --max-bvh-mib N raises the limit)";
+}
+
+}  // namespace
+
+BvhMotion read_bvh(const std::filesystem::path& path, std::uint64_t max_bytes) {
     const std::string name = path.string();
-    const std::unique_ptr<std::FILE, int (*)(std::FILE*)> file(std::fopen(name.c_str(), "rb"), &std::fclose);
-    if (!file) throw BvhError(name, 0, "cannot open file (" + std::generic_category().message(errno) + ")");
+    auto errno_text = [] { return std::generic_category().message(errno); };
+    // O_NONBLOCK: opening a FIFO without a writer would otherwise wait forever; it changes
+    // nothing for a regular file.
+    const int fd = ::open(name.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK);
+    if (fd < 0) throw BvhError(name, 0, "cannot open file (" + errno_text() + ")");
+    struct Closer {
+        int fd;
+        ~Closer() { ::close(fd); }
+    } closer{fd};
+    struct stat st {};
+    if (::fstat(fd, &st) != 0) throw BvhError(name, 0, "cannot read file (" + errno_text() + ")");
+    if (!S_ISREG(st.st_mode))
+        throw BvhError(name, 0, "is " + file_type_name(st.st_mode) + ", not a regular file (a BVH file is read whole)");
+    const auto size = static_cast<std::uint64_t>(st.st_size);
+    if (size > max_bytes) throw BvhError(name, 0, too_large(max_bytes, std::to_string(size) + " bytes"));
     std::string text;
-    std::error_code size_error;
-    if (const auto size = std::filesystem::file_size(path, size_error); !size_error) text.reserve(size);
-    // Read to EOF rather than trusting the size: the file may change, or not be a regular file.
+    text.reserve(size);
+    // Read to EOF rather than trusting the size (the file may change), but never past the limit.
     char buffer[1 << 16];
-    while (const std::size_t n = std::fread(buffer, 1, sizeof buffer, file.get())) text.append(buffer, n);
-    if (std::ferror(file.get()))
-        throw BvhError(name, 0, "cannot read file (" + std::generic_category().message(errno) + ")");
+    while (true) {
+        const ssize_t n = ::read(fd, buffer, sizeof buffer);
+        if (n < 0) {
+            if (errno == EINTR) continue;
+            throw BvhError(name, 0, "cannot read file (" + errno_text() + ")");
+        }
+        if (n == 0) break;
+        if (static_cast<std::uint64_t>(n) > max_bytes - text.size())
+            throw BvhError(name, 0, too_large(max_bytes, "growing while being read, and now larger"));
+        text.append(buffer, static_cast<std::size_t>(n));
+    }
     return parse_bvh(text, name);
 }
 

@@ -40,7 +40,14 @@ struct BvhMotion {
     std::size_t channel_count() const noexcept;
 };
 
-/// A malformed file: what() is "<file>:<line>: <what was expected, what was found>".
+/// A hierarchy deeper than this many joints (ROOT, JOINT, JOINT, ...) is refused.
+inline constexpr std::size_t max_bvh_depth = 1000;
+/// A file larger than this is refused unless the caller allows more (qlift import --max-bvh-mib).
+inline constexpr std::uint64_t default_max_bvh_bytes = std::uint64_t(1) << 30;
+
+/// A malformed file: what() is "<file>:<line>: <what was expected, what was found>", or
+/// "<file>: <what>" with line 0 (the file as a whole: cannot be read, too large, no frames).
+/// The file name is escaped (io/quote.hpp); echoed tokens are quoted, escaped and cut.
 class BvhError : public std::runtime_error {
 public:
     BvhError(const std::string& file, std::size_t line, const std::string& message);
@@ -51,9 +58,12 @@ private:
     std::size_t line_;
 };
 
-/// Reads and parses a file. Throws BvhError (with line 0 if the file cannot be read).
-BvhMotion read_bvh(const std::filesystem::path& path);
-/// Parses BVH text; `source_name` is used in error messages.
+/// Reads and parses a file. Throws BvhError with line 0 if the file cannot be read, is not a
+/// regular file (a FIFO or /dev/zero would never end), or is larger than max_bytes.
+BvhMotion read_bvh(const std::filesystem::path& path, std::uint64_t max_bytes = default_max_bvh_bytes);
+/// Parses BVH text; `source_name` is used in error messages. Refuses (BvhError) anything
+/// malformed, UTF-16 text, joint names that repeat, have control characters or are not UTF-8,
+/// and hierarchies deeper than max_bvh_depth.
 BvhMotion parse_bvh(std::string_view text, const std::string& source_name);
 
 /// Local joint rotations as unit quaternions, interleaved [frames, joints, 4] in (w, x, y, z)

@@ -83,7 +83,11 @@ void append_frame_time(std::string& out, double t) {
     append_exact(out, t);
 }
 
-void indent(std::string& out, std::size_t depth) { out.append(depth, '\t'); }
+/// Indentation is for people; BVH readers go by the braces. Tabs up to depth 32 show any real
+/// skeleton (fewer than 100 levels, mostly fewer than 20) as it is, and capping them keeps the
+/// text linear in the joints: full indentation of a 10,000-deep chain alone is 300 MB.
+constexpr std::size_t kMaxIndent = 32;
+void indent(std::string& out, std::size_t depth) { out.append(std::min(depth, kMaxIndent), '\t'); }
 
 void append_offset(std::string& out, std::size_t depth, const std::array<double, 3>& v) {
     indent(out, depth);

@@ -19,7 +19,8 @@
 
 namespace qlift::io {
 
-/// The BVH text of a motion: HIERARCHY with ROOT / JOINT / End Site blocks indented by tabs,
+/// The BVH text of a motion: HIERARCHY with ROOT / JOINT / End Site blocks indented by one tab
+/// per level up to 32 (deeper lines stay at 32 tabs, so the text is linear in the joints),
 /// MOTION, "Frames: N", "Frame Time: T", one line per frame, LF line endings and a final newline.
 /// Numbers are in fixed notation (no exponents, which some readers reject):
 /// - offsets, end sites and position channels: the shortest text that reads back as the same

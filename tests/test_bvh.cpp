@@ -6,10 +6,15 @@
 
 #include <gtest/gtest.h>
 
+#include <sys/stat.h>
+#include <unistd.h>
+
 #include <array>
 #include <cctype>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
+#include <filesystem>
 #include <numbers>
 #include <ostream>
 #include <string>
@@ -471,7 +476,7 @@ struct Malformed {
     const char* what;
     std::string text;
     std::size_t line;
-    const char* phrase;
+    std::string phrase;
 };
 
 void PrintTo(const Malformed& c, std::ostream* os) { *os << c.what; }
@@ -490,6 +495,18 @@ TEST_P(BvhMalformed, ThrowsWithLineAndReason) {
         EXPECT_EQ(message.rfind("bad.bvh:" + std::to_string(c.line) + ": ", 0), 0u) << message;
         EXPECT_NE(message.find(c.phrase), std::string::npos) << "'" << c.phrase << "' not in: " << message;
     }
+}
+
+/// A chain ROOT J0 { JOINT J1 { ... } } of `depth` joints, each on four lines (name, brace,
+/// OFFSET, CHANNELS), one frame of zeros.
+std::string deep_chain(std::size_t depth) {
+    std::string t = "HIERARCHY\n";
+    for (std::size_t i = 0; i < depth; ++i)
+        t += (i == 0 ? "ROOT J" : "JOINT J") + std::to_string(i) + "\n{\nOFFSET 0 1 0\nCHANNELS 1 Zrotation\n";
+    for (std::size_t i = 0; i < depth; ++i) t += "}\n";
+    t += "MOTION\nFrames: 1\nFrame Time: 0.01\n";
+    for (std::size_t i = 0; i < depth; ++i) t += "0 ";
+    return t + "\n";
 }
 
 std::vector<Malformed> malformed_cases() {
@@ -533,7 +550,7 @@ std::vector<Malformed> malformed_cases() {
          replaced(s, "CHANNELS 3 Xrotation Yrotation Zrotation", "CHANNELS 4 Xrotation Yrotation Zrotation Yrotation"),
          9, "duplicate channel 'Yrotation'"},
         {"missing '{'", replaced(s, "\t{\n\t\tOFFSET 0 1e-05", "\n\t\tOFFSET 0 1e-05"), 8,
-         "expected '{' after JOINT Spine, found 'OFFSET'"},
+         "expected '{' after JOINT 'Spine', found 'OFFSET'"},
         {"missing last '}'", replaced(s, "}\nMOTION", "\nMOTION"), 26,
          "expected '}' closing joint 'Hips' (opened on line 3), found 'MOTION'"},
         {"hierarchy cut off", s.substr(0, s.find("\tJOINT Leg")), 18,
@@ -558,6 +575,23 @@ std::vector<Malformed> malformed_cases() {
         {"data after last frame", replaced(s, "\n  \n", "\n  9\n"), 33,
          "expected end of file after 3 frames, found '9'"},
         {"no channels but frames", without_channels, 27, "Frames: 3 but no joint has channels"},
+        // Hostile input: each echoed token is one printable line, cut when long.
+        {"UTF-16 with byte order mark", std::string("\xFF\xFEH\0I\0E\0", 8), 1, "UTF-16 is not supported"},
+        {"UTF-16 big-endian mark", std::string("\xFE\xFF\0H\0I", 6), 1, "UTF-16 is not supported"},
+        {"UTF-16 without mark", std::string("H\0I\0E\0R\0", 8), 1, "UTF-16 is not supported"},
+        {"duplicate joint name", replaced(s, "JOINT Leg", "JOINT Spine"), 19,
+         "joint name 'Spine' is already used on line 6"},
+        {"escape sequence in a number", replaced(s, "180", "\x1b]0;owned\x07"), 30,
+         "bad number '\\x1b]0;owned\\x07' in frame 2"},
+        {"byte that is not UTF-8 in a number", replaced(s, "180", "1\xff"), 30, "bad number '1\\xff'"},
+        {"C1 control in a number", replaced(s, "180", "1\xC2\x9B"), 30, "bad number '1\\u009b'"},
+        {"escape sequence in a name", replaced(s, "JOINT Leg", "JOINT L\x1b]0;x\x07" "eg"), 19,
+         "joint name 'L\\x1b]0;x\\x07eg' contains a control character"},
+        {"name that is not UTF-8", replaced(s, "JOINT Leg", "JOINT L\xC3" "eg"), 19,
+         "joint name 'L\\xc3eg' is not valid UTF-8"},
+        {"long number cut", replaced(s, "180", std::string(100000, '9') + "x"), 30,
+         "bad number '" + std::string(64, '9') + "'\xE2\x80\xA6(100001 bytes) in frame 2"},
+        {"hierarchy deeper than 1000", deep_chain(1001), 4002, "the hierarchy is deeper than 1000 joints"},
     };
 }
 
@@ -595,6 +629,98 @@ TEST(BvhReadFile, MissingFileNamesPath) {
 
 TEST(BvhReadFile, DirectoryIsNotReadable) {
     EXPECT_THROW(read_bvh(data_dir), BvhError);
+}
+
+TEST(BvhHostile, DeepestAllowedHierarchyParses) {
+    const BvhMotion m = parse_bvh(deep_chain(1000), "deep.bvh");
+    ASSERT_EQ(m.joints.size(), 1000u);
+    EXPECT_EQ(m.joints[999].parent, 998);
+}
+
+TEST(BvhHostile, MessageIsOneLineWithoutRawControls) {
+    // A 50 MB number, a terminal escape in it, a newline in the file name.
+    const std::string text = replaced(small_bvh, "180", "\x1b]0;t\x07" + std::string(50'000'000, '7'));
+    try {
+        parse_bvh(text, "a\nb.bvh");
+        FAIL() << "no error";
+    } catch (const BvhError& e) {
+        const std::string message = e.what();
+        EXPECT_LT(message.size(), 300u) << message.substr(0, 300);
+        EXPECT_EQ(message.find('\n'), std::string::npos);
+        EXPECT_EQ(message.find('\x1b'), std::string::npos);
+        EXPECT_EQ(message.find('\x07'), std::string::npos);
+        EXPECT_EQ(message.rfind("a\\nb.bvh:30: bad number '\\x1b]0;t\\x07" + std::string(58, '7') +
+                                    "'\xE2\x80\xA6(50000006 bytes)",
+                                0),
+                  0u)
+            << message;
+        EXPECT_EQ(e.file(), "a\nb.bvh");
+    }
+}
+
+TEST(BvhHostile, Utf8ByteOrderMarkIsSkipped) {
+    const BvhMotion m = parse_bvh("\xEF\xBB\xBF" + small_bvh, "bom.bvh");
+    EXPECT_EQ(m.joints.size(), 4u);
+    EXPECT_EQ(m.frames, 3u);
+}
+
+TEST(BvhHostile, WholeFileErrorsHaveNoLineZero) {
+    const std::string path = data_dir + "/no_such_file.bvh";
+    try {
+        read_bvh(path);
+        FAIL() << "no error";
+    } catch (const BvhError& e) {
+        EXPECT_EQ(std::string(e.what()).rfind(path + ": cannot open file (", 0), 0u) << e.what();
+    }
+}
+
+TEST(BvhHostile, NotARegularFileIsRefusedAtOnce) {
+    for (const char* device : {"/dev/zero", "/dev/null"}) {
+        const auto start = std::chrono::steady_clock::now();
+        try {
+            read_bvh(device);
+            FAIL() << "no error for " << device;
+        } catch (const BvhError& e) {
+            EXPECT_EQ(std::string(e.what()), std::string(device) + ": is a character device, not a regular file (a BVH "
+                                                                   "file is read whole)");
+        }
+        EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::seconds(5));
+    }
+    try {
+        read_bvh(data_dir);
+        FAIL() << "no error";
+    } catch (const BvhError& e) {
+        EXPECT_NE(std::string(e.what()).find("is a folder, not a regular file"), std::string::npos) << e.what();
+    }
+}
+
+TEST(BvhHostile, FifoIsRefusedWithoutWaitingForAWriter) {
+    const std::filesystem::path fifo =
+        std::filesystem::temp_directory_path() / ("qlift-test-bvh-fifo-" + std::to_string(::getpid()));
+    std::filesystem::remove(fifo);
+    ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+    try {
+        read_bvh(fifo);
+        ADD_FAILURE() << "no error";
+    } catch (const BvhError& e) {
+        EXPECT_NE(std::string(e.what()).find(": is a FIFO, not a regular file"), std::string::npos) << e.what();
+    }
+    std::filesystem::remove(fifo);
+}
+
+TEST(BvhHostile, SizeCapStatesTheLimitAndTheWayAround) {
+    const std::string path = data_dir + "/louise.bvh";
+    const auto size = std::filesystem::file_size(path);
+    ASSERT_GT(size, std::uintmax_t(1) << 20);
+    try {
+        read_bvh(path, std::uint64_t(1) << 20);
+        FAIL() << "no error";
+    } catch (const BvhError& e) {
+        EXPECT_EQ(std::string(e.what()), path + ": the file is " + std::to_string(size) +
+                                             " bytes, more than the 1 MiB a BVH file may have (qlift import "
+                                             "--max-bvh-mib N raises the limit)");
+    }
+    EXPECT_EQ(read_bvh(path, size).frames, 2998u);  // exactly at the limit is fine
 }
 
 }  // namespace

@@ -416,6 +416,55 @@ TEST(FormatBvh, SeveralRootsAndNoFrames) {
     EXPECT_EQ(back.frame_time, 1.0 / 120);
 }
 
+/// A chain of `depth` joints J0 (root) ... J<depth-1>, no channels, no frames, an End Site last.
+BvhMotion chain(std::size_t depth) {
+    BvhMotion m;
+    m.frame_time = 0.01;
+    for (std::size_t i = 0; i < depth; ++i) {
+        BvhJoint j;
+        j.name = std::to_string(i);
+        j.name.insert(0, 1, 'J');  // not "J" + ...: a false -Wrestrict in GCC 12
+        j.parent = static_cast<int>(i) - 1;
+        j.offset = {0, 1, 0};
+        m.joints.push_back(j);
+    }
+    m.joints.back().end_site = std::array<double, 3>{0, 1, 0};
+    return m;
+}
+
+/// The lines, each after `tabs` tabs and ending in '\n'. (Appended piecewise: "\n" +
+/// std::string(n, c) trips a false -Wrestrict in GCC 12.)
+std::string tabbed(std::size_t tabs, std::initializer_list<const char*> lines) {
+    std::string out;
+    for (const char* line : lines) {
+        out.append(tabs, '\t');
+        out += line;
+        out += '\n';
+    }
+    return out;
+}
+
+TEST(FormatBvh, IndentationStopsAt32Tabs) {
+    const std::string text = format_bvh(chain(40));
+    // One tab per level up to 32: J31 sits at depth 31, J32 and everything deeper at 32.
+    EXPECT_NE(text.find(tabbed(30, {"JOINT J30", "{"}) + tabbed(31, {"OFFSET 0 1 0", "CHANNELS 0", "JOINT J31", "{"}) +
+                        tabbed(32, {"OFFSET 0 1 0", "CHANNELS 0", "JOINT J32", "{", "OFFSET 0 1 0"})),
+              std::string::npos);
+    EXPECT_NE(text.find(tabbed(32, {"JOINT J39", "{", "OFFSET 0 1 0", "CHANNELS 0", "End Site", "{", "OFFSET 0 1 0",
+                                    "}", "}", "}"})),
+              std::string::npos);
+    EXPECT_EQ(text.find(std::string(33, '\t')), std::string::npos);
+    EXPECT_EQ(parse_bvh(text, "chain.bvh").joints.size(), 40u);
+}
+
+TEST(FormatBvh, DeepHierarchyTextIsLinearInTheJoints) {
+    // 10,000 joints, 5 lines each (name, '{', OFFSET, CHANNELS, '}'): at most 32 tabs and about
+    // 16 other characters a line. Indentation by depth would be 250 MB.
+    const std::size_t depth = 10000;
+    const std::string text = format_bvh(chain(depth));
+    EXPECT_LT(text.size(), depth * 5 * (32 + 16));
+}
+
 TEST(FormatBvh, FrameTimeDigits) {
     BvhMotion m;
     m.joints.push_back(joint("R", -1, {0, 0, 0}, {C::Xrotation}));

@@ -1,0 +1,125 @@
+// qlift import (and export) against hostile input, end to end through the executable: inputs
+// that are not regular files, oversized files, folders with symlink loops and odd names, an
+// output name that is not an archive's. Every BVH text here is written by hand.
+
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+namespace fs = std::filesystem;
+
+namespace {
+
+const std::string data_dir = QLIFT_TEST_DATA_DIR;
+
+/// One joint, three rotation channels, one frame.
+const std::string ok_bvh =
+    "HIERARCHY\n"
+    "ROOT A\n"
+    "{\n"
+    "  OFFSET 0 0 0\n"
+    "  CHANNELS 3 Zrotation Xrotation Yrotation\n"
+    "  End Site { OFFSET 0 1 0 }\n"
+    "}\n"
+    "MOTION\n"
+    "Frames: 1\n"
+    "Frame Time: 0.01\n"
+    "10 20 30\n";
+
+/// The executable under test: QLIFT_CLI_PATH, or $QLIFT_TEST_CLI (to run these tests against
+/// another build, e.g. to see them fail before a fix).
+std::string cli() {
+    const char* other = std::getenv("QLIFT_TEST_CLI");
+    return other != nullptr && *other != '\0' ? other : QLIFT_CLI_PATH;
+}
+
+struct Result {
+    int status;
+    std::string out, err;
+};
+
+std::string slurp(const fs::path& p) {
+    std::ifstream f(p, std::ios::binary);
+    std::stringstream s;
+    s << f.rdbuf();
+    return s.str();
+}
+
+void write_file(const fs::path& p, const std::string& text) {
+    std::ofstream f(p, std::ios::binary);
+    f << text;
+}
+
+class ImportHostile : public ::testing::Test {
+protected:
+    void SetUp() override {
+        dir_ = fs::temp_directory_path() / ("qlift_hostile_" + std::to_string(::getpid()) + "_" +
+                                            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+        fs::remove_all(dir_);
+        fs::create_directories(dir_);
+    }
+    void TearDown() override { fs::remove_all(dir_); }
+
+    fs::path path(const std::string& name) const { return dir_ / name; }
+
+    /// Runs qlift with `args` in the test's folder, killed after 60 s (a hang fails, not blocks).
+    Result qlift(const std::string& args) const {
+        const fs::path out = dir_ / ".stdout", err = dir_ / ".stderr";
+        const std::string cmd = "cd '" + dir_.string() + "' && ulimit -v 4000000 && timeout -s KILL 60 " +
+                                cli() + " " + args + " >" + out.string() + " 2>" + err.string();
+        const int rc = std::system(cmd.c_str());
+        Result r{WIFEXITED(rc) ? WEXITSTATUS(rc) : -1, slurp(out), slurp(err)};
+        fs::remove(out);
+        fs::remove(err);
+        return r;
+    }
+
+    fs::path dir_;
+};
+
+TEST_F(ImportHostile, DevZeroAndFifoAreSkippedAtOnce) {
+    write_file(path("ok.bvh"), ok_bvh);
+    ASSERT_EQ(::mkfifo(path("pipe.bvh").c_str(), 0600), 0);
+    const Result r = qlift("import /dev/zero pipe.bvh ok.bvh out.h5");
+    EXPECT_EQ(r.status, 2) << r.err;
+    EXPECT_NE(r.err.find("qlift: skipped /dev/zero: is a character device, not a regular file"), std::string::npos)
+        << r.err;
+    EXPECT_NE(r.err.find("qlift: skipped pipe.bvh: is a FIFO, not a regular file"), std::string::npos) << r.err;
+    EXPECT_NE(r.out.find("imported 1 clip"), std::string::npos) << r.out;
+}
+
+TEST_F(ImportHostile, SizeCapNamesTheLimitAndTheOption) {
+    write_file(path("ok.bvh"), ok_bvh);
+    const Result r = qlift("import " + data_dir + "/louise.bvh ok.bvh out.h5 --max-bvh-mib 1");
+    EXPECT_EQ(r.status, 2) << r.err;
+    EXPECT_NE(r.err.find("louise.bvh: the file is 2261401 bytes, more than the 1 MiB a BVH file may have (qlift import "
+                         "--max-bvh-mib N raises the limit)"),
+              std::string::npos)
+        << r.err;
+    const Result all = qlift("import " + data_dir + "/louise.bvh ok.bvh all.h5 --max-bvh-mib 3");
+    EXPECT_EQ(all.status, 0) << all.err;
+}
+
+TEST_F(ImportHostile, NoFramesHasNoLineZero) {
+    std::string none = ok_bvh;
+    none.replace(none.find("Frames: 1"), 9, "Frames: 0");
+    none.erase(none.find("10 20 30"));
+    write_file(path("none.bvh"), none);
+    write_file(path("ok.bvh"), ok_bvh);
+    const Result r = qlift("import none.bvh ok.bvh out.h5");
+    EXPECT_EQ(r.status, 2) << r.err;
+    EXPECT_NE(r.err.find("qlift: skipped none.bvh: the file has no frames"), std::string::npos) << r.err;
+    EXPECT_EQ(r.err.find(":0:"), std::string::npos) << r.err;
+}
+
+}  // namespace
