@@ -122,4 +122,71 @@ TEST_F(ImportHostile, NoFramesHasNoLineZero) {
     EXPECT_EQ(r.err.find(":0:"), std::string::npos) << r.err;
 }
 
+// A folder with two good files and every kind of *.bvh entry that cannot be imported.
+class ImportHostileFolder : public ImportHostile {
+protected:
+    void SetUp() override {
+        ImportHostile::SetUp();
+        fs::create_directories(path("in/sub"));
+        write_file(path("in/good.bvh"), ok_bvh);
+        write_file(path("in/sub/walk.bvh"), ok_bvh);
+        write_file(path("in/.bvh"), ok_bvh);
+        write_file(path("in/notes.txt"), "not BVH, not reported\n");
+        fs::create_symlink("loop.bvh", path("in/loop.bvh"));  // a link to itself
+        fs::create_symlink("b.bvh", path("in/a.bvh"));        // a -> b -> a
+        fs::create_symlink("a.bvh", path("in/b.bvh"));
+        fs::create_symlink("nowhere.bvh", path("in/dangling.bvh"));
+    }
+};
+
+TEST_F(ImportHostileFolder, EachSkippedPathIsReportedAndTheRestImported) {
+    const Result r = qlift("import in out.h5");
+    EXPECT_EQ(r.status, 2) << r.err;
+    EXPECT_NE(r.out.find("imported 2 clips"), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("skipped 5 bad files"), std::string::npos) << r.out;
+    for (const std::string line : {"qlift: skipped in/loop.bvh: a symbolic link loop",
+                                   "qlift: skipped in/a.bvh: a symbolic link loop",
+                                   "qlift: skipped in/b.bvh: a symbolic link loop",
+                                   "qlift: skipped in/dangling.bvh: a symbolic link whose target does not exist",
+                                   "qlift: skipped in/.bvh: the name '.bvh' has no stem to name a clip after"}) {
+        const std::size_t at = r.err.find(line);
+        EXPECT_NE(at, std::string::npos) << line << " not in:\n" << r.err;
+        if (at != std::string::npos) {
+            // One line each.
+            EXPECT_TRUE(at == 0 || r.err[at - 1] == '\n') << r.err;
+            const std::string whole = r.err.substr(at, r.err.find('\n', at) - at);
+            EXPECT_EQ(whole.find("qlift:", 1), std::string::npos) << whole;
+        }
+    }
+    std::size_t skip_lines = 0;
+    std::istringstream lines(r.err);
+    for (std::string line; std::getline(lines, line);) skip_lines += line.rfind("qlift: skipped ", 0) == 0;
+    EXPECT_EQ(skip_lines, 5u) << r.err;
+    EXPECT_EQ(r.err.find("notes.txt"), std::string::npos) << r.err;
+    EXPECT_EQ(r.err.find("filesystem error"), std::string::npos) << r.err;
+    EXPECT_TRUE(fs::exists(path("out.h5")));
+}
+
+TEST_F(ImportHostileFolder, StrictFailsOnTheFirstSkippedPath) {
+    const Result r = qlift("import in out.h5 --strict");
+    EXPECT_EQ(r.status, 1) << r.err;
+    EXPECT_EQ(r.err,
+              "qlift: error: in/.bvh: the name '.bvh' has no stem to name a clip after (rename the file) (--strict: "
+              "nothing imported)\n");
+    EXPECT_FALSE(fs::exists(path("out.h5")));
+}
+
+TEST_F(ImportHostile, OutputMustBeNamedLikeAnArchive) {
+    write_file(path("a.bvh"), ok_bvh);
+    write_file(path("b.bvh"), ok_bvh);
+    const Result r = qlift("import a.bvh b.bvh --force");
+    EXPECT_EQ(r.status, 1);
+    EXPECT_EQ(r.err,
+              "qlift: error: import: the last argument, 'b.bvh', is taken as the output archive but does not end in .h5 "
+              "or .hdf5; did you forget OUT?\n");
+    EXPECT_EQ(slurp(path("b.bvh")), ok_bvh);  // untouched
+    EXPECT_EQ(qlift("import a.bvh b.bvh OUT.HDF5").status, 0);
+    EXPECT_EQ(qlift("import a.bvh b.bvh c.h5").status, 0);
+}
+
 }  // namespace
