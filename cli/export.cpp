@@ -13,12 +13,16 @@ void run_export(const ExportArgs& a) {
     const io::ArchiveReader in(a.in);
     const auto clips = selected_clips(in, a.sel);
     std::error_code ec;
-    fs::create_directories(a.out_dir, ec);
-    if (ec || !fs::is_directory(a.out_dir)) throw UserError(a.out_dir + ": cannot create the folder (" + ec.message() + ")");
+    if (fs::exists(a.out_dir, ec) && !fs::is_directory(a.out_dir, ec))
+        throw UserError(a.out_dir + ": exists and is not a folder");
     if (!a.force)  // refuse before writing anything rather than after half the clips
         for (const auto& c : clips)
             if (fs::exists(fs::path(a.out_dir) / (c + ".bvh")))
                 throw UserError((fs::path(a.out_dir) / (c + ".bvh")).string() + ": exists (use --force to overwrite)");
+    // The whole set or nothing: files go to a staging folder that becomes OUTDIR (or whose
+    // files move into an existing OUTDIR) once every clip is written; a failure or a signal
+    // before that removes it.
+    io::BvhFileSet set(a.out_dir, a.force);
     Progress progress(clips.size(), "clips");
     run_clips(clips, thread_count(a.exec.threads), [&](const std::string& c) {
         const io::ClipInfo info = in.info(c);
@@ -27,7 +31,7 @@ void run_export(const ExportArgs& a) {
             a.block_frames ? a.block_frames : std::max<std::size_t>(1, (std::size_t(64) << 20) / (info.joints * 7 * sizeof(double)));
         if (info.frames > block) {  // a long clip: read, formatted and written block by block
             return ClipTask{[] {}, [&, c, info, block] {
-                                const fs::path file = fs::path(a.out_dir) / (c + ".bvh");
+                                const fs::path file = set.folder() / (c + ".bvh");
                                 std::size_t first = 0;
                                 std::vector<std::array<double, 3>> angles;  // continuity across blocks
                                 io::write_bvh_pieces(
@@ -41,8 +45,8 @@ void run_export(const ExportArgs& a) {
                                         first += count;
                                         return true;
                                     },
-                                    a.force);
-                                progress.step(file.string() + ": " + std::to_string(info.frames) + " frames, " +
+                                    false);
+                                progress.step((fs::path(a.out_dir) / (c + ".bvh")).string() + ": " + std::to_string(info.frames) + " frames, " +
                                               std::to_string(info.joints) + " joints");
                             }};
         }
@@ -50,12 +54,12 @@ void run_export(const ExportArgs& a) {
         auto text = std::make_shared<std::string>();
         return ClipTask{[motion, text] { *text = io::format_bvh(*motion); },
                         [&, motion, text, c] {
-                            const fs::path file = fs::path(a.out_dir) / (c + ".bvh");
-                            io::write_bvh_text(file, *text, a.force);
-                            progress.step(file.string() + ": " + std::to_string(motion->frames) + " frames, " +
+                            io::write_bvh_text(set.folder() / (c + ".bvh"), *text, false);
+                            progress.step((fs::path(a.out_dir) / (c + ".bvh")).string() + ": " + std::to_string(motion->frames) + " frames, " +
                                           std::to_string(motion->joints.size()) + " joints");
                         }};
     });
+    set.commit();
     progress.finish();
     std::printf("exported %zu clip%s to %s\n", clips.size(), clips.size() == 1 ? "" : "s", a.out_dir.c_str());
 }

@@ -13,11 +13,16 @@
 #include "io/interrupt.hpp"
 
 #include <fcntl.h>
+#include <signal.h>
+#include <stdio.h>
 #include <sys/stat.h>
+#include <sys/syscall.h>
 #include <unistd.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cerrno>
+#include <cstring>
 #include <charconv>
 #include <cmath>
 #include <cstdint>
@@ -131,7 +136,205 @@ struct TempFile {
     }
 };
 
+// ---- a set of files ---------------------------------------------------------------------------
+
+// The one live staging folder, for the signal handler: a fixed buffer, no allocation.
+std::atomic<bool> set_alive{false};
+std::atomic<bool> set_folder_live{false};
+char set_folder[4096];
+constexpr int set_signals[] = {SIGINT, SIGTERM, SIGHUP};
+struct sigaction set_previous[3];
+bool set_installed[3] = {false, false, false};
+
+struct Dirent64 {  // the kernel's struct linux_dirent64
+    std::uint64_t d_ino;
+    std::int64_t d_off;
+    unsigned short d_reclen;
+    unsigned char d_type;
+    char d_name[1];
+};
+
+/// Empties the folder (files only: the set is flat) and removes it, with async-signal-safe
+/// calls only (open, getdents64, unlinkat, rmdir).
+void remove_flat_folder(const char* folder) noexcept {
+    const int fd = ::open(folder, O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+    if (fd >= 0) {
+        alignas(8) char buf[8192];
+        for (int pass = 0; pass < 64; ++pass) {  // a pass that removes nothing ends it
+            bool removed = false;
+            ::lseek(fd, 0, SEEK_SET);
+            while (true) {
+                const long n = ::syscall(SYS_getdents64, fd, buf, sizeof buf);
+                if (n <= 0) break;
+                for (long off = 0; off < n;) {
+                    const auto* d = reinterpret_cast<const Dirent64*>(buf + off);
+                    const char* name = d->d_name;
+                    const bool dots = name[0] == '.' && (name[1] == '\0' || (name[1] == '.' && name[2] == '\0'));
+                    if (!dots && ::unlinkat(fd, name, 0) == 0) removed = true;
+                    off += d->d_reclen;
+                }
+            }
+            if (!removed) break;
+        }
+        ::close(fd);
+    }
+    ::rmdir(folder);
+}
+
+extern "C" void remove_set_and_pass_on(int sig) {
+    if (set_folder_live.load(std::memory_order_acquire)) remove_flat_folder(set_folder);
+    for (std::size_t i = 0; i < 3; ++i) {
+        if (set_signals[i] != sig) continue;
+        const struct sigaction& prev = set_previous[i];
+        if (!(prev.sa_flags & SA_SIGINFO) && prev.sa_handler != SIG_DFL && prev.sa_handler != SIG_IGN) {
+            prev.sa_handler(sig);  // io/interrupt.hpp's: removes its temporaries, re-raises
+            return;
+        }
+    }
+    ::signal(sig, SIG_DFL);
+    ::raise(sig);
+}
+
+std::string random_suffix() {
+    std::random_device rd;
+    std::mt19937_64 rng((std::uint64_t{rd()} << 32) ^ rd() ^ static_cast<std::uint64_t>(::getpid()));
+    std::ostringstream o;
+    o << ".tmp-" << ::getpid() << '-' << std::hex << rng();
+    return o.str();
+}
+
 }  // namespace
+
+BvhFileSet::BvhFileSet(const std::filesystem::path& out_dir, bool overwrite) : out_(out_dir), overwrite_(overwrite) {
+    const std::string shown = out_.string();
+    auto fail = [&](const std::string& what) { throw BvhWriteError(shown + ": " + what); };
+    if (set_alive.exchange(true)) throw std::logic_error("BvhFileSet: one set at a time");
+    try {
+        std::error_code ec;
+        const fs::file_status st = fs::status(out_, ec);
+        fresh_ = !fs::exists(st);
+        if (!fresh_ && !fs::is_directory(st)) fail("exists and is not a folder");
+        fs::path name = out_.filename();
+        if (name.empty()) name = out_.parent_path().filename();  // "out/"
+        if (name.empty() || name == "." || name == "..") {
+            if (fresh_) fail("not a folder name");
+        }
+        const fs::path parent = out_.has_parent_path() && !out_.filename().empty() ? out_.parent_path() : fs::path(".");
+        if (fresh_ && !parent.empty()) {
+            fs::create_directories(parent, ec);
+            if (ec) fail("cannot create the folder '" + parent.string() + "' (" + ec.message() + ")");
+        }
+        const fs::path where = fresh_ ? parent : out_;
+        for (int attempt = 0; staging_.empty(); ++attempt) {
+            std::string leaf = fresh_ ? name.string() : std::string("qlift-export");
+            leaf.insert(0, 1, '.');  // piecewise: "." + s trips a false -Wrestrict in GCC 12
+            leaf += random_suffix();
+            const fs::path candidate = where / leaf;
+            if (candidate.native().size() >= sizeof set_folder) fail("the path is too long");
+            if (::mkdir(candidate.c_str(), 0777) == 0) {
+                staging_ = candidate;
+            } else if (errno != EEXIST || attempt >= 8) {
+                const int err = errno;
+                fail("cannot create the folder '" + candidate.string() + "' (" + errno_text(err) + ")");
+            }
+        }
+        std::memcpy(set_folder, staging_.c_str(), staging_.native().size() + 1);
+        set_folder_live.store(true, std::memory_order_release);
+        // Registering installs io/interrupt.hpp's handlers (once per process): ours go in front.
+        register_temporary(staging_, out_);
+        struct sigaction sa {};
+        sa.sa_handler = remove_set_and_pass_on;
+        sigemptyset(&sa.sa_mask);
+        for (std::size_t i = 0; i < 3; ++i) {
+            struct sigaction old {};
+            if (::sigaction(set_signals[i], nullptr, &old) != 0 || old.sa_handler == SIG_IGN) continue;
+            set_previous[i] = old;
+            set_installed[i] = ::sigaction(set_signals[i], &sa, nullptr) == 0;
+        }
+    } catch (...) {
+        if (!staging_.empty()) {
+            set_folder_live.store(false, std::memory_order_release);
+            ::rmdir(staging_.c_str());
+        }
+        set_alive.store(false);
+        throw;
+    }
+}
+
+BvhFileSet::~BvhFileSet() {
+    if (!committed_) {
+        std::error_code ec;
+        fs::remove_all(staging_, ec);
+    }
+    set_folder_live.store(false, std::memory_order_release);
+    for (std::size_t i = 0; i < 3; ++i)
+        if (set_installed[i]) {
+            ::sigaction(set_signals[i], &set_previous[i], nullptr);
+            set_installed[i] = false;
+        }
+    unregister_temporary(staging_);
+    set_alive.store(false);
+}
+
+void BvhFileSet::commit() {
+    const std::string shown = out_.string();
+    auto fail = [&](const std::string& what) { throw BvhWriteError(shown + ": " + what); };
+    if (committed_) return;
+    auto sync_folder = [](const fs::path& dir) {
+        const int dfd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+        if (dfd >= 0) {
+            ::fsync(dfd);
+            ::close(dfd);
+        }
+    };
+    sync_folder(staging_);
+    if (fresh_) {
+        // One step, and never onto a folder that appeared meanwhile (plain rename() would
+        // replace an empty one).
+        if (::renameat2(AT_FDCWD, staging_.c_str(), AT_FDCWD, out_.c_str(), RENAME_NOREPLACE) == 0) {
+            committed_ = true;
+            sync_folder(out_.has_parent_path() && !out_.filename().empty() ? out_.parent_path() : fs::path("."));
+            return;
+        }
+        const int err = errno;
+        if (err != EEXIST && err != ENOTEMPTY && err != EINVAL && err != ENOSYS)
+            fail("cannot rename the folder '" + staging_.string() + "' to it (" + errno_text(err) + ")");
+        std::error_code ec;
+        if (err == EINVAL || err == ENOSYS) {  // no RENAME_NOREPLACE here: check, then rename
+            if (!fs::exists(out_, ec)) {
+                fs::rename(staging_, out_, ec);
+                if (ec) fail("cannot rename the folder '" + staging_.string() + "' to it (" + ec.message() + ")");
+                committed_ = true;
+                return;
+            }
+        }
+        if (!fs::is_directory(out_, ec)) fail("appeared meanwhile and is not a folder");
+        // It appeared meanwhile: move the files in, as for an existing folder.
+    }
+    std::vector<fs::path> files;
+    std::error_code ec;
+    for (const auto& e : fs::directory_iterator(staging_, ec)) files.push_back(e.path());
+    if (ec) fail("cannot list the folder '" + staging_.string() + "' (" + ec.message() + ")");
+    std::sort(files.begin(), files.end());
+    for (const fs::path& f : files) {
+        const fs::path dest = out_ / f.filename();
+        if (overwrite_) {
+            fs::rename(f, dest, ec);
+            if (ec) fail("cannot move '" + f.string() + "' to '" + dest.string() + "' (" + ec.message() + ")");
+        } else {
+            // link() fails with EEXIST if the destination appeared meanwhile: no clobbering.
+            if (::link(f.c_str(), dest.c_str()) != 0) {
+                const int err = errno;
+                fail(err == EEXIST ? "'" + dest.string() + "' exists (use --force to overwrite)"
+                                   : "cannot link '" + f.string() + "' to '" + dest.string() + "' (" + errno_text(err) + ")");
+            }
+            ::unlink(f.c_str());
+        }
+    }
+    sync_folder(out_);
+    committed_ = true;
+    fs::remove_all(staging_, ec);
+}
 
 // ---- text ----------------------------------------------------------------------------------------
 

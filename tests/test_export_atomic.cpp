@@ -1,0 +1,193 @@
+// qlift export writes its set of BVH files whole or not at all: a real SIGINT sent to a running
+// export of many clips leaves no OUTDIR and no staging folder, and the rerun needs no --force.
+// The archive is made in the test by `qlift import` from the bundled tests/data files.
+
+#include <fcntl.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "io/bvh_write.hpp"
+
+namespace fs = std::filesystem;
+
+namespace {
+
+const std::string data_dir = QLIFT_TEST_DATA_DIR;
+
+/// QLIFT_CLI_PATH, or $QLIFT_TEST_CLI (another build, e.g. to see the test fail before a fix).
+std::string cli() {
+    const char* other = std::getenv("QLIFT_TEST_CLI");
+    return other != nullptr && *other != '\0' ? other : QLIFT_CLI_PATH;
+}
+
+std::string slurp(const fs::path& p) {
+    std::ifstream f(p, std::ios::binary);
+    std::stringstream s;
+    s << f.rdbuf();
+    return s.str();
+}
+
+std::size_t count_files(const fs::path& dir) {
+    std::size_t n = 0;
+    std::error_code ec;
+    for (auto it = fs::directory_iterator(dir, ec); !ec && it != fs::directory_iterator(); it.increment(ec)) ++n;
+    return n;
+}
+
+class ExportAtomic : public ::testing::Test {
+protected:
+    void SetUp() override {
+        dir_ = fs::temp_directory_path() / ("qlift_export_atomic_" + std::to_string(::getpid()) + "_" +
+                                            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+        fs::remove_all(dir_);
+        fs::create_directories(dir_);
+    }
+    void TearDown() override { fs::remove_all(dir_); }
+
+    fs::path path(const std::string& name) const { return dir_ / name; }
+
+    int qlift(const std::string& args) const {
+        const std::string cmd = "cd '" + dir_.string() + "' && " + cli() + " " + args + " >/dev/null 2>" +
+                                (dir_ / ".stderr").string();
+        const int rc = std::system(cmd.c_str());
+        return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
+    }
+
+    /// Entries of the test folder other than the named ones.
+    std::vector<std::string> strays(std::initializer_list<std::string> expected) const {
+        std::vector<std::string> s;
+        for (const auto& e : fs::directory_iterator(dir_)) {
+            const std::string n = e.path().filename().string();
+            if (n != ".stderr" && std::find(expected.begin(), expected.end(), n) == expected.end()) s.push_back(n);
+        }
+        return s;
+    }
+
+    /// An archive of `clips` clips: the first 200 frames of tests/data/cmu_131_03.bvh, imported
+    /// under as many names (links to one file).
+    void make_archive(int clips) {
+        const std::string text = slurp(data_dir + "/cmu_131_03.bvh");
+        const std::size_t frames_at = text.find("Frames:");
+        ASSERT_NE(frames_at, std::string::npos);
+        const std::size_t time_at = text.find("Frame Time:", frames_at);
+        std::size_t end = text.find('\n', time_at) + 1;
+        for (int f = 0; f < 200; ++f) end = text.find('\n', end) + 1;
+        std::ofstream(path("short.bvh"), std::ios::binary)
+            << text.substr(0, frames_at) << "Frames: 200\n" << text.substr(time_at, end - time_at);
+        fs::create_directories(path("many"));
+        for (int i = 0; i < clips; ++i)
+            fs::create_symlink(path("short.bvh"), path("many/take" + std::to_string(i) + ".bvh"));
+        ASSERT_EQ(qlift("import many m.h5"), 0) << slurp(path(".stderr"));
+    }
+
+    fs::path dir_;
+};
+
+TEST_F(ExportAtomic, SigintMidExportLeavesNothingAndTheRerunNeedsNoForce) {
+    const int clips = 300;
+    make_archive(clips);
+    const std::string exe = cli(), in = path("m.h5").string(), out = path("out").string();
+    const char* argv[] = {exe.c_str(), "export", in.c_str(), out.c_str(), nullptr};
+    posix_spawn_file_actions_t quiet;
+    posix_spawn_file_actions_init(&quiet);
+    posix_spawn_file_actions_addopen(&quiet, 1, "/dev/null", O_WRONLY, 0);
+    posix_spawn_file_actions_addopen(&quiet, 2, "/dev/null", O_WRONLY, 0);
+    posix_spawnattr_t attr;  // SIGINT as a terminal would deliver it, even if ctest ignores it
+    posix_spawnattr_init(&attr);
+    sigset_t defaults;
+    sigemptyset(&defaults);
+    sigaddset(&defaults, SIGINT);
+    posix_spawnattr_setsigdefault(&attr, &defaults);
+    posix_spawnattr_setflags(&attr, POSIX_SPAWN_SETSIGDEF);
+    pid_t pid = 0;
+    ASSERT_EQ(posix_spawn(&pid, argv[0], &quiet, &attr, const_cast<char* const*>(argv), environ), 0);
+    posix_spawn_file_actions_destroy(&quiet);
+    posix_spawnattr_destroy(&attr);
+
+    // Wait until at least 20 files are written (wherever this build writes them: the staging
+    // folder, or out/ itself before the fix), then interrupt.
+    std::size_t written = 0;
+    for (int i = 0; i < 20000 && written < 20; ++i) {
+        written = 0;
+        std::error_code ec;
+        for (auto it = fs::directory_iterator(dir_, ec); !ec && it != fs::directory_iterator(); it.increment(ec)) {
+            const std::string n = it->path().filename().string();
+            if (n == "out" || n.rfind(".out.", 0) == 0) written += count_files(it->path());
+        }
+        if (written < 20) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    }
+    ASSERT_GE(written, 20u) << "the export never started writing";
+    ASSERT_EQ(::kill(pid, SIGINT), 0);
+    int status = 0;
+    ASSERT_EQ(::waitpid(pid, &status, 0), pid);
+    ASSERT_TRUE(WIFSIGNALED(status) && WTERMSIG(status) == SIGINT)
+        << "status " << status << " (did the export finish before the signal?)";
+    EXPECT_FALSE(fs::exists(path("out"))) << count_files(path("out")) << " files left in out/";
+    EXPECT_EQ(strays({"short.bvh", "many", "m.h5"}), std::vector<std::string>{});
+
+    // The rerun needs no --force and writes the whole set.
+    ASSERT_EQ(qlift("export m.h5 out"), 0) << slurp(path(".stderr"));
+    EXPECT_EQ(count_files(path("out")), std::size_t(clips));
+    EXPECT_EQ(strays({"short.bvh", "many", "m.h5", "out"}), std::vector<std::string>{});
+}
+
+TEST_F(ExportAtomic, IntoAnExistingFolderWithForceLeavesNoStagingFolder) {
+    make_archive(3);
+    fs::create_directories(path("out"));
+    std::ofstream(path("out/keep.txt")) << "mine";
+    ASSERT_EQ(qlift("export m.h5 out"), 0) << slurp(path(".stderr"));
+    EXPECT_EQ(qlift("export m.h5 out"), 1);  // every file exists
+    EXPECT_NE(slurp(path(".stderr")).find("take0.bvh: exists (use --force to overwrite)"), std::string::npos);
+    std::ofstream(path("out/take1.bvh")) << "old";
+    ASSERT_EQ(qlift("export m.h5 out --force"), 0) << slurp(path(".stderr"));
+    EXPECT_EQ(count_files(path("out")), 4u);  // take0..2 and keep.txt, no staging folder
+    EXPECT_EQ(slurp(path("out/keep.txt")), "mine");
+    EXPECT_EQ(slurp(path("out/take1.bvh")).rfind("HIERARCHY\n", 0), 0u);
+}
+
+// The set itself, without the executable.
+TEST(ExportAtomicSet, UncommittedSetLeavesNothingCommittedSetAppearsWhole) {
+    const fs::path base = fs::temp_directory_path() / ("qlift_bvh_set_" + std::to_string(::getpid()));
+    fs::remove_all(base);
+    fs::create_directories(base);
+    {
+        qlift::io::BvhFileSet set(base / "a" / "out", false);
+        std::ofstream(set.folder() / "x.bvh") << "x";
+        EXPECT_FALSE(fs::exists(base / "a" / "out"));
+    }  // not committed: as after an exception
+    EXPECT_TRUE(fs::exists(base / "a"));  // parents are created (and stay)
+    EXPECT_EQ(count_files(base / "a"), 0u);
+    {
+        qlift::io::BvhFileSet set(base / "a" / "out", false);
+        std::ofstream(set.folder() / "x.bvh") << "x";
+        std::ofstream(set.folder() / "y.bvh") << "y";
+        set.commit();
+    }
+    EXPECT_EQ(count_files(base / "a"), 1u);
+    EXPECT_EQ(slurp(base / "a" / "out" / "x.bvh"), "x");
+    EXPECT_EQ(slurp(base / "a" / "out" / "y.bvh"), "y");
+    {
+        // An existing folder: files move in; without overwrite an existing one is refused.
+        qlift::io::BvhFileSet set(base / "a" / "out", false);
+        std::ofstream(set.folder() / "x.bvh") << "new";
+        EXPECT_THROW(set.commit(), qlift::io::BvhWriteError);
+    }
+    EXPECT_EQ(slurp(base / "a" / "out" / "x.bvh"), "x");
+    EXPECT_EQ(count_files(base / "a" / "out"), 2u);
+    fs::remove_all(base);
+}
+
+}  // namespace
