@@ -1,0 +1,493 @@
+// ArchiveReader (io/archive.hpp): opening an archive read-only and reading its clips — the
+// checked rotations and wavelet groups, parts of them for frame blocks, raw chunks, and the
+// generic datasets BVH export reads.
+
+#include "io/archive_reader_impl.hpp"
+
+#include "io/hdf5_attr.hpp"
+#include "io/interrupt.hpp"
+
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <system_error>
+#include <type_traits>
+
+namespace qlift::io {
+
+using namespace detail;
+namespace fs = std::filesystem;
+
+void skip_hdf5_cleanup_at_exit() noexcept { H5dont_atexit(); }
+
+std::vector<std::string> ArchiveReader::Impl::clip_names() const {
+    const Where w = where();
+    if (!link_exists(fid.get(), "clips", w)) return {};
+    Handle clips = open_group(fid.get(), "clips", w);
+    std::vector<std::string> out;
+    for (std::string& name : link_names(clips.get(), w)) {
+        H5I_type_t kind{};
+        Handle obj = open_object(clips.get(), name, where(name), kind);
+        if (kind == H5I_GROUP) out.push_back(std::move(name));
+    }
+    std::sort(out.begin(), out.end());
+    return out;
+}
+
+Handle ArchiveReader::Impl::open_clip(const std::string& clip) const {
+    const Where w = where(clip);
+    check_link_name(clip, w, "clip");
+    auto missing = [&] {
+        std::vector<std::string> names = clip_names();
+        std::string list;
+        for (std::size_t i = 0; i < names.size() && i < 10; ++i) list += (i ? ", " : "") + names[i];
+        if (names.size() > 10) list += ", ...";
+        fail(w, names.empty() ? std::string("no such clip (the archive has no clips)")
+                              : "no such clip (the archive has: " + list + ")");
+    };
+    if (!link_exists(fid.get(), "clips", w)) missing();
+    Handle clips = open_group(fid.get(), "clips", w);
+    if (!link_exists(clips.get(), clip, w)) missing();
+    H5I_type_t kind{};
+    Handle g = open_object(clips.get(), clip, w, kind);
+    if (kind != H5I_GROUP) fail(w, std::string("expected a group, found ") + kind_str(kind));
+    return g;
+}
+
+WaveletLayout ArchiveReader::Impl::required_wavelet(hid_t clip_group, const std::string& clip) const {
+    const QuatDataset rot = open_rotations(clip_group, clip);
+    if (!link_exists(clip_group, "wavelet", where(clip)))
+        fail(where(clip).in("wavelet", "group"), "missing (the clip has no wavelet decomposition)");
+    return open_wavelet(clip_group, rot, where(clip));
+}
+
+ArchiveReader::ArchiveReader(const std::filesystem::path& path) : impl_(std::make_unique<Impl>()) {
+    SilenceErrors quiet;
+    impl_->path = path;
+    impl_->file = path.string();
+    register_input(path);  // named if HDF5 crashes on it (io/interrupt.hpp)
+    try {
+        open_checked();
+    } catch (...) {
+        unregister_input(path);
+        throw;
+    }
+}
+
+void ArchiveReader::open_checked() {
+    const Where w = impl_->where();
+
+    std::error_code ec;
+    const fs::file_status st = fs::status(impl_->path, ec);
+    if (!fs::exists(st)) fail(w, "no such file");
+    if (fs::is_directory(st)) fail(w, "is a directory, not an HDF5 file");
+    const htri_t is_h5 = H5Fis_hdf5(impl_->file.c_str());
+    if (is_h5 == 0) fail(w, "not an HDF5 file");
+    if (is_h5 < 0) {
+        const int fd = ::open(impl_->file.c_str(), O_RDONLY);
+        if (fd < 0) fail(w, "cannot be opened for reading (" + std::generic_category().message(errno) + ")");
+        ::close(fd);
+        fail(w, "not an HDF5 file");
+    }
+    Handle fapl;
+    impl_->fid = check_id(H5Fopen(impl_->file.c_str(), H5F_ACC_RDONLY, file_access_plist(w, fapl, false)), w,
+                          "H5Fopen (read-only)");
+
+    const hid_t root = impl_->fid.get();
+    const char* not_qlift = "not a qlift archive (root attribute format = \"qlift\" missing)";
+    if (!attr_exists(root, "format", w)) fail(w, not_qlift);
+    std::optional<std::string> format;
+    try {
+        format = read_string_attr(root, "format", w);
+    } catch (const ArchiveError&) {
+        format.reset();  // e.g. an array of strings: not ours either
+    }
+    if (!format) fail(w, not_qlift);
+    if (*format != "qlift")
+        fail(w, "not a qlift archive (root attribute format is \"" + *format + "\", expected \"qlift\")");
+    if (!attr_exists(root, "format_version", w)) fail(w, "root attribute format_version missing (expected 1)");
+    const OpenAttr ver = open_single_attr(root, "format_version", w);
+    if (ver.cls != H5T_INTEGER)
+        fail(w, "root attribute format_version: expected an integer, found " + type_str(ver.type.get()));
+    const std::int64_t version = read_int_attr(root, "format_version", w);
+    if (version != 1)
+        fail(w, "unsupported format_version " + num(version) + " (this build reads format_version 1)");
+}
+
+ArchiveReader::~ArchiveReader() {
+    if (impl_) {
+        unregister_input(impl_->path);
+        SilenceErrors quiet;
+        impl_->fid.reset();
+    }
+}
+ArchiveReader::ArchiveReader(ArchiveReader&&) noexcept = default;
+ArchiveReader& ArchiveReader::operator=(ArchiveReader&& o) noexcept {
+    if (this != &o) {
+        if (impl_) {
+            unregister_input(impl_->path);
+            SilenceErrors quiet;
+            impl_->fid.reset();
+        }
+        impl_ = std::move(o.impl_);
+    }
+    return *this;
+}
+
+const std::filesystem::path& ArchiveReader::path() const noexcept {
+    static const fs::path empty;
+    return impl_ ? impl_->path : empty;
+}
+
+namespace {
+const ArchiveReader::Impl& reader_impl(const std::unique_ptr<ArchiveReader::Impl>& p) {
+    if (!p) throw ArchiveError("ArchiveReader: used after being moved from");
+    return *p;
+}
+}  // namespace
+
+std::vector<std::string> ArchiveReader::clips() const {
+    SilenceErrors quiet;
+    return reader_impl(impl_).clip_names();
+}
+
+ClipInfo ArchiveReader::info(const std::string& clip) const {
+    SilenceErrors quiet;
+    const Impl& r = reader_impl(impl_);
+    Handle g = r.open_clip(clip);
+    const QuatDataset rot = r.open_rotations(g.get(), clip);
+    ClipInfo out;
+    out.name = clip;
+    out.frames = rot.rows;
+    out.joints = rot.joints;
+    out.precision = rot.precision;
+    out.frame_rate = read_frame_rate(g.get(), rot, r.where(clip));
+    if (link_exists(g.get(), "wavelet", r.where(clip))) out.wavelet = open_wavelet(g.get(), rot, r.where(clip)).meta;
+    return out;
+}
+
+ChunkLayout ArchiveReader::rotations_layout(const std::string& clip) const {
+    SilenceErrors quiet;
+    const Impl& r = reader_impl(impl_);
+    Handle g = r.open_clip(clip);
+    const QuatDataset rot = r.open_rotations(g.get(), clip);
+    return layout_of(rot.ds.get(), rot.rows, rot.joints, r.where(clip).in("rotations"));
+}
+
+template <class T>
+QuatArray<T> ArchiveReader::rotations(const std::string& clip, std::size_t* off_unit) const {
+    SilenceErrors quiet;
+    const Impl& r = reader_impl(impl_);
+    Handle g = r.open_clip(clip);
+    const QuatDataset rot = r.open_rotations(g.get(), clip);
+    QuatArray<T> q = read_quats<T>(rot, r.where(clip).in("rotations"));
+    check_rotations(clip, q, off_unit);
+    return q;
+}
+
+template <class T>
+void ArchiveReader::check_rotations(const std::string& clip, const QuatArray<T>& q, std::size_t* off_unit,
+                                    std::size_t first_frame, std::size_t rows_first, std::size_t rows_count) const {
+    const Where w = reader_impl(impl_).where(clip).in("rotations");
+    const std::size_t rows_end = rows_first + std::min(rows_count, q.frames - std::min(rows_first, q.frames));
+    for (std::size_t f = rows_first; f < rows_end; ++f) {
+        const T* p = q.data.data() + f * q.joints * 4;
+        for (std::size_t j = 0; j < q.joints; ++j, p += 4) {
+            for (int c = 0; c < 4; ++c)
+                if (!std::isfinite(p[c]))
+                    fail(w, "non-finite value at frame " + num(first_frame + f) + ", joint " + num(j) + " (" +
+                                kComponent[c] + " = " + num(p[c]) + ")");
+            const double n2 = double(p[0]) * double(p[0]) + double(p[1]) * double(p[1]) +
+                              double(p[2]) * double(p[2]) + double(p[3]) * double(p[3]);
+            const double norm = std::sqrt(n2);
+            if (std::abs(norm - 1.0) <= unit_tolerance) continue;
+            if (off_unit && norm >= 1e-6) {
+                ++*off_unit;
+                continue;
+            }
+            fail(w, "quaternion at frame " + num(first_frame + f) + ", joint " + num(j) + " has norm " + num(norm) +
+                        (off_unit ? " (too small to renormalize)"
+                                  : " (expected 1 within " + num(unit_tolerance) + "; --renormalize accepts it)"));
+        }
+    }
+}
+
+std::vector<EncodedChunk> ArchiveReader::read_rotation_chunks(const std::string& clip) const {
+    return read_rotation_chunks(clip, 0, std::size_t(-1));
+}
+
+std::vector<EncodedChunk> ArchiveReader::read_rotation_chunks(const std::string& clip, std::size_t first,
+                                                              std::size_t count) const {
+    SilenceErrors quiet;
+    const Impl& r = reader_impl(impl_);
+    Handle g = r.open_clip(clip);
+    const QuatDataset rot = r.open_rotations(g.get(), clip);
+    const Where w = r.where(clip).in("rotations");
+    const ChunkLayout layout = layout_of(rot.ds.get(), rot.rows, rot.joints, w);
+    if (!layout.direct) fail(w, "not stored in chunks qlift can decode (internal error)");
+    if (count == std::size_t(-1) && first <= layout.rows) count = layout.rows - first;  // to the end
+    if (first > layout.rows || count > layout.rows - first)
+        fail(w, "rows " + num(first) + " to " + num(first + count) + " asked for, but the dataset has " + num(layout.rows));
+    check_fits_in_memory(count, layout.joints, layout.element_size, w);
+    check_chunks_written(rot.ds.get(), w);
+    std::vector<EncodedChunk> chunks;
+    for (std::size_t row = first / layout.chunk_rows * layout.chunk_rows; row < first + count; row += layout.chunk_rows) {
+        const hsize_t offset[3] = {row, 0, 0};
+        hsize_t size = 0;
+        check(H5Dget_chunk_storage_size(rot.ds.get(), offset, &size), w, "H5Dget_chunk_storage_size");
+        if (size == 0) fail(w, "the chunk holding frame " + num(row) + " was never written");
+        EncodedChunk c{row, std::vector<unsigned char>(size), 0};
+        std::uint32_t mask = 0;
+        check(H5Dread_chunk(rot.ds.get(), H5P_DEFAULT, offset, &mask, c.bytes.data()), w, "H5Dread_chunk");
+        c.filter_mask = mask;
+        chunks.push_back(std::move(c));
+    }
+    return chunks;
+}
+
+template <class T>
+WaveletArrays<T> ArchiveReader::wavelet(const std::string& clip) const {
+    SilenceErrors quiet;
+    const Impl& r = reader_impl(impl_);
+    Handle g = r.open_clip(clip);
+    const WaveletLayout layout = r.required_wavelet(g.get(), clip);
+    WaveletArrays<T> out;
+    out.meta = layout.meta;
+    {
+        const Where w = r.where(clip).in("wavelet/coarse");
+        out.coarse = read_quats<T>(layout.coarse, w);
+        check_finite(out.coarse, w, "row");
+    }
+    for (std::size_t i = 0; i < layout.details.size(); ++i) {
+        const Where w = r.where(clip).in("wavelet/detail_" + num(i + 1));
+        out.details.push_back(read_quats<T>(layout.details[i], w));
+        check_finite(out.details.back(), w, "row");
+    }
+    return out;
+}
+
+template <class T>
+QuatArray<T> ArchiveReader::rotation_frames(const std::string& clip, std::size_t first, std::size_t count) const {
+    SilenceErrors quiet;
+    const Impl& r = reader_impl(impl_);
+    Handle g = r.open_clip(clip);
+    const QuatDataset rot = r.open_rotations(g.get(), clip);
+    return read_quat_rows<T>(rot, first, count, r.where(clip).in("rotations"));
+}
+
+template <class T>
+QuatArray<T> ArchiveReader::wavelet_rows(const std::string& clip, int part, std::size_t first, std::size_t count) const {
+    SilenceErrors quiet;
+    const Impl& r = reader_impl(impl_);
+    Handle g = r.open_clip(clip);
+    const WaveletLayout layout = r.required_wavelet(g.get(), clip);
+    if (part < 0 || part > layout.meta.levels)
+        fail(r.where(clip).in("wavelet", "group"), "no part " + num(part) + " (internal error)");
+    const Where w = r.where(clip).in(part == 0 ? std::string("wavelet/coarse") : "wavelet/detail_" + num(part));
+    QuatArray<T> q = read_quat_rows<T>(part == 0 ? layout.coarse : layout.details[std::size_t(part - 1)], first, count, w);
+    check_finite(q, w, "row", first);
+    return q;
+}
+
+template QuatArray<float> ArchiveReader::rotations<float>(const std::string&, std::size_t*) const;
+template QuatArray<double> ArchiveReader::rotations<double>(const std::string&, std::size_t*) const;
+template void ArchiveReader::check_rotations<float>(const std::string&, const QuatArray<float>&, std::size_t*,
+                                                    std::size_t, std::size_t, std::size_t) const;
+template void ArchiveReader::check_rotations<double>(const std::string&, const QuatArray<double>&, std::size_t*,
+                                                     std::size_t, std::size_t, std::size_t) const;
+template QuatArray<float> ArchiveReader::rotation_frames<float>(const std::string&, std::size_t, std::size_t) const;
+template QuatArray<double> ArchiveReader::rotation_frames<double>(const std::string&, std::size_t, std::size_t) const;
+template QuatArray<float> ArchiveReader::wavelet_rows<float>(const std::string&, int, std::size_t, std::size_t) const;
+template QuatArray<double> ArchiveReader::wavelet_rows<double>(const std::string&, int, std::size_t, std::size_t) const;
+template WaveletArrays<float> ArchiveReader::wavelet<float>(const std::string&) const;
+template WaveletArrays<double> ArchiveReader::wavelet<double>(const std::string&) const;
+
+// ---- generic dataset access (BVH export) --------------------------------------------------
+
+namespace {
+/// The dataset `name` of a clip group, with its dimensions; "missing" if there is none.
+struct OpenedDataset {
+    Handle ds;
+    Handle type;
+    H5T_class_t cls = H5T_NO_CLASS;
+    std::vector<hsize_t> dims;
+    std::size_t count = 0;
+};
+
+OpenedDataset open_clip_dataset(hid_t clip_group, const std::string& name, const Where& w) {
+    check_link_name(name, w, "dataset");
+    if (!link_exists(clip_group, name, w)) fail(w, "missing");
+    OpenedDataset d;
+    d.ds = open_dataset(clip_group, name, w);
+    d.type = check_id(H5Dget_type(d.ds.get()), w, "H5Dget_type");
+    d.cls = H5Tget_class(d.type.get());
+    if (d.cls == H5T_NO_CLASS) fail_h5(w, "H5Tget_class");
+    Handle space = check_id(H5Dget_space(d.ds.get()), w, "H5Dget_space");
+    const auto dims = extent(space.get(), w);
+    if (!dims) fail(w, "expected values, found " + extent_str(dims));
+    d.dims = *dims;
+    d.count = element_count(d.dims, w);
+    if (d.cls == H5T_FLOAT && !is_ieee_float(d.type.get()))
+        fail(w, "expected IEEE 754 floats, found a " + num(H5Tget_size(d.type.get()) * 8) +
+                    "-bit float with another bit layout");
+    check_declared_size(d.ds.get(), double(d.count) * double(H5Tget_size(d.type.get())), w);
+    // As in read_quats: a header may declare any size; refuse what this machine could never
+    // hold (8 bytes per value is what the readers below allocate at most, strings aside).
+    const double bytes = double(d.count) * 8.0;
+    const double memory = double(::sysconf(_SC_PHYS_PAGES)) * double(::sysconf(_SC_PAGE_SIZE));
+    if (memory > 0 && bytes > memory)
+        fail(w, shape_str(d.dims) + " needs " + num(bytes / double(1ull << 30)) + " GiB, more than this machine's " +
+                    num(memory / double(1ull << 30)) + " GiB of memory");
+    return d;
+}
+
+template <class T>
+constexpr const char* type_word() {
+    if constexpr (std::is_same_v<T, float>) return "float32";
+    else if constexpr (std::is_same_v<T, double>) return "float64";
+    else if constexpr (std::is_same_v<T, std::int32_t>) return "int32";
+    else return "int64";
+}
+}  // namespace
+
+bool ArchiveReader::has_dataset(const std::string& clip, const std::string& name) const {
+    SilenceErrors quiet;
+    const Impl& r = reader_impl(impl_);
+    Handle g = r.open_clip(clip);
+    const Where w = r.where(clip).in(name);
+    check_link_name(name, w, "dataset");
+    return link_exists(g.get(), name, w);
+}
+
+template <class T>
+std::vector<T> ArchiveReader::read_dataset(const std::string& clip, const std::string& name,
+                                           std::vector<std::size_t>* shape) const {
+    SilenceErrors quiet;
+    const Impl& r = reader_impl(impl_);
+    Handle g = r.open_clip(clip);
+    const Where w = r.where(clip).in(name);
+    OpenedDataset d = open_clip_dataset(g.get(), name, w);
+    std::vector<T> out(d.count);
+    if constexpr (std::is_floating_point_v<T>) {
+        if (d.cls != H5T_FLOAT && d.cls != H5T_INTEGER)
+            fail(w, std::string("expected numbers (to read as ") + type_word<T>() + "), found " + type_str(d.type.get()));
+        if (d.count > 0)
+            check(H5Dread(d.ds.get(), native_type<T>(), H5S_ALL, H5S_ALL, H5P_DEFAULT, out.data()), w, "H5Dread");
+    } else {
+        if (d.cls != H5T_INTEGER)
+            fail(w, std::string("expected integers (to read as ") + type_word<T>() + "), found " + type_str(d.type.get()));
+        // Read wide, then range-check: HDF5's own conversion would clamp out-of-range values
+        // silently. Unsigned 64-bit data is read as such so that large values are not clamped.
+        const bool wide_unsigned = H5Tget_sign(d.type.get()) == H5T_SGN_NONE && H5Tget_size(d.type.get()) >= 8;
+        if (wide_unsigned) {
+            std::vector<std::uint64_t> buf(d.count);
+            if (d.count > 0)
+                check(H5Dread(d.ds.get(), H5T_NATIVE_UINT64, H5S_ALL, H5S_ALL, H5P_DEFAULT, buf.data()), w, "H5Dread");
+            for (std::size_t i = 0; i < d.count; ++i) {
+                if (buf[i] > static_cast<std::uint64_t>(std::numeric_limits<T>::max()))
+                    fail(w, "value " + num(buf[i]) + " at index " + num(i) + " is out of the range of " + type_word<T>());
+                out[i] = static_cast<T>(buf[i]);
+            }
+        } else {
+            std::vector<std::int64_t> buf(d.count);
+            if (d.count > 0)
+                check(H5Dread(d.ds.get(), H5T_NATIVE_INT64, H5S_ALL, H5S_ALL, H5P_DEFAULT, buf.data()), w, "H5Dread");
+            for (std::size_t i = 0; i < d.count; ++i) {
+                if (buf[i] < std::numeric_limits<T>::min() || buf[i] > std::numeric_limits<T>::max())
+                    fail(w, "value " + num(buf[i]) + " at index " + num(i) + " is out of the range of " + type_word<T>());
+                out[i] = static_cast<T>(buf[i]);
+            }
+        }
+    }
+    if (shape != nullptr) shape->assign(d.dims.begin(), d.dims.end());
+    return out;
+}
+
+template <class T>
+std::vector<T> ArchiveReader::read_rows(const std::string& clip, const std::string& name, std::size_t first,
+                                        std::size_t count, std::vector<std::size_t>* shape) const {
+    SilenceErrors quiet;
+    const Impl& r = reader_impl(impl_);
+    Handle g = r.open_clip(clip);
+    const Where w = r.where(clip).in(name);
+    OpenedDataset d = open_clip_dataset(g.get(), name, w);
+    if (d.cls != H5T_FLOAT && d.cls != H5T_INTEGER)
+        fail(w, std::string("expected numbers (to read as ") + type_word<T>() + "), found " + type_str(d.type.get()));
+    if (d.dims.empty() || first > d.dims[0] || count > d.dims[0] - first)
+        fail(w, "rows " + num(first) + " to " + num(first + count) + " asked for, but its shape is " + shape_str(d.dims));
+    std::size_t n = count;
+    for (std::size_t i = 1; i < d.dims.size(); ++i) n = checked_mul(n, std::size_t(d.dims[i]), w);
+    std::vector<T> out(n);
+    if (n > 0) {
+        Handle file_space = check_id(H5Dget_space(d.ds.get()), w, "H5Dget_space");
+        Handle mem_space = select_rows(file_space.get(), d.dims, first, count, w);
+        check(H5Dread(d.ds.get(), native_type<T>(), mem_space.get(), file_space.get(), H5P_DEFAULT, out.data()), w,
+              "H5Dread");
+    }
+    if (shape != nullptr) shape->assign(d.dims.begin(), d.dims.end());
+    return out;
+}
+
+std::vector<std::string> ArchiveReader::read_strings(const std::string& clip, const std::string& name) const {
+    SilenceErrors quiet;
+    const Impl& r = reader_impl(impl_);
+    Handle g = r.open_clip(clip);
+    const Where w = r.where(clip).in(name);
+    OpenedDataset d = open_clip_dataset(g.get(), name, w);
+    if (d.cls != H5T_STRING) fail(w, "expected strings, found " + type_str(d.type.get()));
+    if (d.dims.size() != 1) fail(w, "expected a 1-D dataset of strings, found shape " + shape_str(d.dims));
+    std::vector<std::string> out;
+    out.reserve(d.count);
+    if (d.count == 0) return out;
+    const StallGuard guard("reading strings");
+    const htri_t is_var = H5Tis_variable_str(d.type.get());
+    if (is_var < 0) fail_h5(w, "H5Tis_variable_str");
+    if (is_var > 0) {
+        Handle mem = check_id(H5Tcopy(H5T_C_S1), w, "H5Tcopy");
+        check(H5Tset_size(mem.get(), H5T_VARIABLE), w, "H5Tset_size");
+        check(H5Tset_cset(mem.get(), H5Tget_cset(d.type.get())), w, "H5Tset_cset");
+        std::vector<char*> ptrs(d.count, nullptr);
+        check(H5Dread(d.ds.get(), mem.get(), H5S_ALL, H5S_ALL, H5P_DEFAULT, ptrs.data()), w, "H5Dread");
+        Handle space = check_id(H5Dget_space(d.ds.get()), w, "H5Dget_space");
+        try {
+            for (const char* p : ptrs) out.emplace_back(p != nullptr ? p : "");
+        } catch (...) {
+            reclaim(mem.get(), space.get(), ptrs.data());
+            throw;
+        }
+        reclaim(mem.get(), space.get(), ptrs.data());
+        return out;
+    }
+    const std::size_t size = H5Tget_size(d.type.get());
+    if (size == 0) fail_h5(w, "H5Tget_size");
+    std::string buf(checked_mul(d.count, size, w), '\0');
+    check(H5Dread(d.ds.get(), d.type.get(), H5S_ALL, H5S_ALL, H5P_DEFAULT, buf.data()), w, "H5Dread");
+    const bool space_pad = H5Tget_strpad(d.type.get()) == H5T_STR_SPACEPAD;
+    for (std::size_t i = 0; i < d.count; ++i) {
+        std::string s = buf.substr(i * size, size);
+        if (const auto nul = s.find('\0'); nul != std::string::npos) s.resize(nul);
+        if (space_pad)
+            while (!s.empty() && s.back() == ' ') s.pop_back();
+        out.push_back(std::move(s));
+    }
+    return out;
+}
+
+template std::vector<float> ArchiveReader::read_rows<float>(const std::string&, const std::string&, std::size_t,
+                                                          std::size_t, std::vector<std::size_t>*) const;
+template std::vector<double> ArchiveReader::read_rows<double>(const std::string&, const std::string&, std::size_t,
+                                                            std::size_t, std::vector<std::size_t>*) const;
+template std::vector<float> ArchiveReader::read_dataset<float>(const std::string&, const std::string&,
+                                                               std::vector<std::size_t>*) const;
+template std::vector<double> ArchiveReader::read_dataset<double>(const std::string&, const std::string&,
+                                                                 std::vector<std::size_t>*) const;
+template std::vector<std::int32_t> ArchiveReader::read_dataset<std::int32_t>(const std::string&, const std::string&,
+                                                                             std::vector<std::size_t>*) const;
+template std::vector<std::int64_t> ArchiveReader::read_dataset<std::int64_t>(const std::string&, const std::string&,
+                                                                             std::vector<std::size_t>*) const;
+
+}  // namespace qlift::io

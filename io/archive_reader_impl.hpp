@@ -1,0 +1,31 @@
+#pragma once
+// Private to qlift_io: the state of an ArchiveReader (the open file), shared with the writer's
+// copy_clip, which copies from it.
+
+#include "io/archive_schema.hpp"
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+namespace qlift::io {
+
+struct ArchiveReader::Impl {
+    std::filesystem::path path;
+    std::string file;  ///< path as shown in messages
+    detail::Handle fid;
+
+    detail::Where where(const std::string& clip = {}) const { return detail::Where{file, clip, {}, "dataset"}; }
+
+    /// Names of the groups in /clips, sorted.
+    std::vector<std::string> clip_names() const;
+    /// /clips/<clip>, which must be a group ("no such clip" lists the clips there are).
+    detail::Handle open_clip(const std::string& clip) const;
+    detail::QuatDataset open_rotations(hid_t clip_group, const std::string& clip) const {
+        return detail::open_rotations(clip_group, where(clip));
+    }
+    /// The clip's wavelet group, which must exist.
+    detail::WaveletLayout required_wavelet(hid_t clip_group, const std::string& clip) const;
+};
+
+}  // namespace qlift::io

@@ -1,0 +1,103 @@
+// The archive schema (io/archive_schema.hpp): what a clip and a wavelet group must hold.
+
+#include "io/archive_schema.hpp"
+
+#include "base/levels.hpp"
+#include "io/hdf5_attr.hpp"
+
+#include <cmath>
+#include <cstdint>
+#include <limits>
+
+namespace qlift::io {
+
+std::string_view precision_name(Precision p) noexcept {
+    return p == Precision::f64 ? "float64" : "float32";
+}
+
+namespace detail {
+
+std::string wavelet_part_name(int part) { return part == 0 ? std::string("coarse") : "detail_" + num(part); }
+
+std::size_t wavelet_part_rows(std::size_t frames, int levels, int part) {
+    return part == 0 ? level_length(frames, levels) : detail_length(frames, part);
+}
+
+QuatDataset open_rotations(hid_t clip_group, const Where& clip) {
+    const Where w = clip.in("rotations");
+    QuatDataset q = open_quat_dataset(clip_group, "rotations", w, "frames");
+    if (q.rows < 1 || q.joints < 1)
+        fail(w, "expected at least 1 frame and 1 joint, found shape [" + num(q.rows) + ", " + num(q.joints) + ", 4]");
+    return q;
+}
+
+double read_frame_rate(hid_t clip_group, const QuatDataset& rot, const Where& clip) {
+    Where w = clip.in({});
+    double rate = 0;
+    if (attr_exists(clip_group, "frame_rate", w)) {
+        rate = read_real_attr(clip_group, "frame_rate", w);
+    } else if (attr_exists(rot.ds.get(), "frame_rate", w.in("rotations"))) {
+        w = w.in("rotations");
+        rate = read_real_attr(rot.ds.get(), "frame_rate", w);
+    } else {
+        fail(w, "attribute 'frame_rate' missing (expected a float64 attribute on the clip group)");
+    }
+    if (!std::isfinite(rate) || rate <= 0)
+        fail(w, "attribute 'frame_rate': expected a finite value > 0, found " + num(rate));
+    return rate;
+}
+
+WaveletLayout open_wavelet(hid_t clip_group, const QuatDataset& rot, const Where& clip) {
+    const Where wc = clip.in({});
+    const Where wg = clip.in("wavelet", "group");
+    Handle g = open_group(clip_group, "wavelet", wc);
+    WaveletLayout out;
+
+    const auto scheme = read_string_attr_required(g.get(), "scheme", wg);
+    out.meta.scheme = scheme;
+    const std::int64_t levels = read_int_attr_required(g.get(), "levels", wg);
+    if (levels < 1 || levels > std::numeric_limits<int>::max())
+        fail(wg, "attribute 'levels': expected an integer >= 1, found " + num(levels));
+    out.meta.levels = static_cast<int>(levels);
+    const std::int64_t frames = read_int_attr_required(g.get(), "frames", wg);
+    if (frames < 1) fail(wg, "attribute 'frames': expected an integer >= 1, found " + num(frames));
+    if (static_cast<std::uint64_t>(frames) != rot.rows)
+        fail(wg, "attribute 'frames': expected " + num(rot.rows) + " (the frames of rotations), found " + num(frames));
+    out.meta.frames = static_cast<std::size_t>(frames);
+
+    auto open_part = [&](const std::string& name, std::size_t expected_rows, const std::string& why) {
+        const Where w = wc.in("wavelet/" + name);
+        QuatDataset q = open_quat_dataset(g.get(), name, w, "n");
+        if (q.joints != rot.joints)
+            fail(w, "expected " + num(rot.joints) + " joints (as rotations), found shape [" + num(q.rows) + ", " +
+                        num(q.joints) + ", 4]");
+        if (q.precision != rot.precision)
+            fail(w, std::string("expected ") + std::string(precision_name(rot.precision)) +
+                        " (the precision of rotations), found " + std::string(precision_name(q.precision)));
+        if (q.rows != expected_rows)
+            fail(w, "expected " + num(expected_rows) + (expected_rows == 1 ? " row" : " rows") + " (" + why +
+                        "), found shape [" + num(q.rows) + ", " + num(q.joints) + ", 4]");
+        return q;
+    };
+    for (int j = 1; j <= out.meta.levels; ++j) {
+        const std::size_t n = level_length(out.meta.frames, j - 1);
+        const std::string why =
+            "floor(" + num(n) + " / 2) for level " + num(j) + " of " + num(out.meta.frames) + " frames";
+        out.details.push_back(open_part(wavelet_part_name(j), wavelet_part_rows(out.meta.frames, out.meta.levels, j), why));
+    }
+    out.coarse = open_part("coarse", wavelet_part_rows(out.meta.frames, out.meta.levels, 0),
+                           "the length after " + num(out.meta.levels) + " levels of " + num(out.meta.frames) + " frames");
+    return out;
+}
+
+void check_wavelet_meta(const WaveletMeta& meta, std::size_t joints, const Where& wg) {
+    check_string_value(meta.scheme, wg, "attribute 'scheme'");
+    if (meta.levels < 1) fail(wg, "levels: expected an integer >= 1, found " + num(meta.levels));
+    if (meta.frames < 1) fail(wg, "frames: expected an integer >= 1, found " + num(meta.frames));
+    if (joints < 1) fail(wg, "expected at least 1 joint, found 0");
+    if (meta.frames > static_cast<std::uint64_t>(std::numeric_limits<std::int64_t>::max()))
+        fail(wg, "frames: too large");
+}
+
+}  // namespace detail
+}  // namespace qlift::io

@@ -1,0 +1,395 @@
+// ArchiveWriter (io/archive.hpp): a new archive written to an AtomicFile (io/atomic_file.hpp) and
+// committed whole — clips copied or created, datasets, rotations, wavelet groups, rows for frame
+// blocks, raw chunks.
+
+#include "io/archive_reader_impl.hpp"
+#include "io/atomic_file.hpp"
+#include "io/hdf5_attr.hpp"
+
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <optional>
+
+namespace qlift::io {
+
+using namespace detail;
+namespace fs = std::filesystem;
+
+struct ArchiveWriter::Impl {
+    fs::path dest;
+    std::string file;  ///< dest as shown in messages
+    std::optional<AtomicFile> out;
+    Handle fid;
+
+    ~Impl() {
+        // Never throws: closing, then (out's destructor) removing the temporary if not committed.
+        SilenceErrors quiet;
+        fid.reset();
+    }
+
+    Where where(const std::string& clip = {}) const { return Where{file, clip, {}, "dataset"}; }
+
+    hid_t file_id(const Where& w) const {
+        if (out && out->committed()) fail(w, "the archive was already committed");
+        if (!fid) fail(w, "the archive is not open (a previous commit failed)");
+        return fid.get();
+    }
+
+    Handle clips_group(const Where& w) const { return open_group(file_id(w), "clips", w); }
+
+    Handle clip_group(const std::string& clip) const {
+        const Where w = where(clip);
+        check_link_name(clip, w, "clip");
+        Handle clips = clips_group(w);
+        if (!link_exists(clips.get(), clip, w))
+            fail(w, "no such clip in the archive being written (create_clip or copy_clip it first)");
+        return open_group(clips.get(), clip, w);
+    }
+
+    /// An existing float dataset of a clip being written, to write values into; `if_missing`
+    /// ends the error when there is none.
+    Handle float_dataset(const std::string& clip, const std::string& name, const char* if_missing) const {
+        const Where w = where(clip).in(name);
+        Handle g = clip_group(clip);
+        if (!link_exists(g.get(), name, w)) fail(w, std::string("missing (") + if_missing + ")");
+        Handle ds = open_dataset(g.get(), name, w);
+        Handle type = check_id(H5Dget_type(ds.get()), w, "H5Dget_type");
+        if (H5Tget_class(type.get()) != H5T_FLOAT) fail(w, "expected float32 or float64, found " + type_str(type.get()));
+        return ds;
+    }
+};
+
+ArchiveWriter::ArchiveWriter(const std::filesystem::path& dest, bool overwrite) : impl_(std::make_unique<Impl>()) {
+    SilenceErrors quiet;
+    Impl& m = *impl_;
+    m.dest = dest;
+    m.file = dest.string();
+    const Where w = m.where();
+    try {
+        m.out.emplace(dest, overwrite);
+        m.out->create();
+        m.out->close_fd();
+    } catch (const AtomicFileError& e) {
+        throw ArchiveError(e.what());
+    }
+    Handle fapl;
+    file_access_plist(w, fapl, true);  // strong close: H5Fclose closes every object still open
+    // The temporary was created exclusively and is empty: HDF5 makes it an HDF5 file.
+    m.fid = check_id(H5Fcreate(m.out->temp().c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl.get()), w,
+                     ("H5Fcreate of the temporary file '" + m.out->temp().string() + "'").c_str());
+    write_string_attr(m.fid.get(), "format", "qlift", w);
+    write_scalar_attr<std::int32_t>(m.fid.get(), "format_version", H5T_STD_I32LE, H5T_NATIVE_INT32, 1, w);
+    check_id(H5Gcreate2(m.fid.get(), "clips", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), w, "H5Gcreate2('clips')");
+}
+
+ArchiveWriter::~ArchiveWriter() = default;
+
+const std::filesystem::path& ArchiveWriter::dest() const noexcept { return impl_->dest; }
+
+void ArchiveWriter::copy_clip(const ArchiveReader& from, const std::string& clip, bool drop_wavelet) {
+    SilenceErrors quiet;
+    Impl& m = *impl_;
+    const Where w = m.where(clip);
+    if (from.path().empty()) throw ArchiveError(m.file + ": copy_clip from an ArchiveReader that was moved from");
+    const ArchiveReader::Impl& r = from.impl();
+    Handle src = r.open_clip(clip);  // errors name the source file
+    Handle dst_clips = m.clips_group(w);
+    if (link_exists(dst_clips.get(), clip, w)) fail(w, "already exists in the archive being written");
+
+    Handle ocpypl = check_id(H5Pcreate(H5P_OBJECT_COPY), w, "H5Pcreate(object copy)");
+    const bool has_wavelet = link_exists(src.get(), "wavelet", r.where(clip));
+    if (!drop_wavelet || !has_wavelet) {
+        Handle src_clips = open_group(r.fid.get(), "clips", r.where(clip));
+        check(H5Ocopy(src_clips.get(), clip.c_str(), dst_clips.get(), clip.c_str(), ocpypl.get(), H5P_DEFAULT), w,
+              ("H5Ocopy of the clip from '" + r.file + "'").c_str());
+        return;
+    }
+
+    // Without the wavelet: a new group with the source's creation properties and attributes,
+    // then every other member copied one by one (no unreachable space left in the file).
+    Handle gcpl = check_id(H5Gget_create_plist(src.get()), w, "H5Gget_create_plist");
+    Handle dst = check_id(H5Gcreate2(dst_clips.get(), clip.c_str(), H5P_DEFAULT, gcpl.get(), H5P_DEFAULT), w,
+                          "H5Gcreate2");
+    try {
+        unsigned link_order = 0, attr_order = 0;
+        check(H5Pget_link_creation_order(gcpl.get(), &link_order), w, "H5Pget_link_creation_order");
+        check(H5Pget_attr_creation_order(gcpl.get(), &attr_order), w, "H5Pget_attr_creation_order");
+        copy_attributes(src.get(), dst.get(), (attr_order & H5P_CRT_ORDER_TRACKED) ? H5_INDEX_CRT_ORDER : H5_INDEX_NAME,
+                        w);
+        const auto names =
+            link_names(src.get(), r.where(clip), (link_order & H5P_CRT_ORDER_TRACKED) ? H5_INDEX_CRT_ORDER : H5_INDEX_NAME);
+        for (const std::string& name : names) {
+            if (name == "wavelet") continue;
+            const Where wn = w.in(name);
+            H5L_info_t li{};
+            check(H5Lget_info(src.get(), name.c_str(), &li, H5P_DEFAULT), wn, "H5Lget_info");
+            if (li.type == H5L_TYPE_HARD) {
+                check(H5Ocopy(src.get(), name.c_str(), dst.get(), name.c_str(), ocpypl.get(), H5P_DEFAULT), wn,
+                      "H5Ocopy");
+            } else if (li.type == H5L_TYPE_SOFT || li.type == H5L_TYPE_EXTERNAL) {
+                std::vector<char> val(li.u.val_size + 1, '\0');
+                check(H5Lget_val(src.get(), name.c_str(), val.data(), li.u.val_size, H5P_DEFAULT), wn, "H5Lget_val");
+                if (li.type == H5L_TYPE_SOFT) {
+                    check(H5Lcreate_soft(val.data(), dst.get(), name.c_str(), H5P_DEFAULT, H5P_DEFAULT), wn,
+                          "H5Lcreate_soft");
+                } else {
+                    const char* ext_file = nullptr;
+                    const char* ext_obj = nullptr;
+                    check(H5Lunpack_elink_val(val.data(), li.u.val_size, nullptr, &ext_file, &ext_obj), wn,
+                          "H5Lunpack_elink_val");
+                    check(H5Lcreate_external(ext_file, ext_obj, dst.get(), name.c_str(), H5P_DEFAULT, H5P_DEFAULT),
+                          wn, "H5Lcreate_external");
+                }
+            } else {
+                fail(wn, "cannot copy a user-defined link");
+            }
+        }
+    } catch (...) {
+        dst.reset();
+        H5Ldelete(dst_clips.get(), clip.c_str(), H5P_DEFAULT);
+        throw;
+    }
+}
+
+void ArchiveWriter::create_clip(const std::string& clip, double frame_rate) {
+    SilenceErrors quiet;
+    Impl& m = *impl_;
+    const Where w = m.where(clip);
+    check_link_name(clip, w, "clip");
+    if (!std::isfinite(frame_rate) || frame_rate <= 0)
+        fail(w, "frame_rate must be finite and > 0, got " + num(frame_rate));
+    Handle clips = m.clips_group(w);
+    if (link_exists(clips.get(), clip, w)) fail(w, "already exists in the archive being written");
+    Handle g = check_id(H5Gcreate2(clips.get(), clip.c_str(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), w, "H5Gcreate2");
+    write_scalar_attr<double>(g.get(), "frame_rate", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, frame_rate, w);
+}
+
+template <class T>
+void ArchiveWriter::write_dataset(const std::string& clip, const std::string& name, const T* data,
+                                  const std::vector<std::size_t>& shape) {
+    SilenceErrors quiet;
+    const Where w = impl_->where(clip).in(name);
+    check_link_name(name, w, "dataset");
+    Handle g = impl_->clip_group(clip);
+    const std::vector<hsize_t> dims(shape.begin(), shape.end());
+    if (element_count(dims, w) > 0 && data == nullptr) fail(w, "no data given for shape " + shape_str(dims));
+    create_and_write(g.get(), name, file_type<T>(), native_type<T>(), dims, data, true, w);
+}
+
+void ArchiveWriter::write_strings(const std::string& clip, const std::string& name,
+                                  const std::vector<std::string>& values) {
+    SilenceErrors quiet;
+    const Where w = impl_->where(clip).in(name);
+    check_link_name(name, w, "dataset");
+    std::vector<const char*> ptrs;
+    ptrs.reserve(values.size());
+    for (std::size_t i = 0; i < values.size(); ++i) {
+        check_string_value(values[i], w, "string " + num(i));
+        ptrs.push_back(values[i].c_str());
+    }
+    Handle g = impl_->clip_group(clip);
+    Handle type = utf8_string_type(w);
+    // Variable-length strings are stored as heap references: compressing them gains nothing.
+    create_and_write(g.get(), name, type.get(), type.get(), {static_cast<hsize_t>(values.size())}, ptrs.data(),
+                     false, w);
+}
+
+
+template <class T>
+void ArchiveWriter::write_rotations(const std::string& clip, const QuatArray<T>& q, Precision p) {
+    SilenceErrors quiet;
+    const Where w = impl_->where(clip).in("rotations");
+    if (q.frames < 1 || q.joints < 1)
+        fail(w, "expected at least 1 frame and 1 joint, found [" + num(q.frames) + ", " + num(q.joints) + ", 4]");
+    check_quats(q, w, "frames");
+    Handle g = impl_->clip_group(clip);
+    create_and_write(g.get(), "rotations", file_type(p), native_type<T>(), {q.frames, q.joints, 4}, q.data.data(),
+                     true, w);
+}
+
+template <class T>
+void ArchiveWriter::overwrite_rotations(const std::string& clip, const QuatArray<T>& q) {
+    SilenceErrors quiet;
+    const Where w = impl_->where(clip).in("rotations");
+    check_quats(q, w, "frames");
+    Handle ds = impl_->float_dataset(clip, "rotations", "nothing to overwrite");
+    Handle space = check_id(H5Dget_space(ds.get()), w, "H5Dget_space");
+    const auto dims = extent(space.get(), w);
+    const std::vector<hsize_t> want{q.frames, q.joints, 4};
+    if (!dims || *dims != want)
+        fail(w, "expected shape " + shape_str(want) + " (the new values), found " + extent_str(dims));
+    write_quat_rows(ds.get(), 0, q, w);
+}
+
+void ArchiveWriter::write_rotation_chunks(const std::string& clip, const ChunkLayout& layout,
+                                          const std::vector<EncodedChunk>& chunks) {
+    SilenceErrors quiet;
+    const Where w = impl_->where(clip).in("rotations");
+    Handle g = impl_->clip_group(clip);
+    if (!link_exists(g.get(), "rotations", w)) fail(w, "missing (nothing to overwrite)");
+    Handle ds = open_dataset(g.get(), "rotations", w);
+    const ChunkLayout have = layout_of(ds.get(), layout.rows, layout.joints, w);
+    Handle space = check_id(H5Dget_space(ds.get()), w, "H5Dget_space");
+    const auto dims = extent(space.get(), w);
+    const std::vector<hsize_t> want{layout.rows, layout.joints, 4};
+    if (!dims || *dims != want) fail(w, "expected shape " + shape_str(want) + ", found " + extent_str(dims));
+    if (!have.direct || have.chunk_rows != layout.chunk_rows || have.element_size != layout.element_size ||
+        have.shuffle != layout.shuffle || have.deflate_level != layout.deflate_level)
+        fail(w, "stored differently from the chunks written to it (internal error)");
+    for (const EncodedChunk& c : chunks) {
+        const hsize_t offset[3] = {c.first_row, 0, 0};
+        check(H5Dwrite_chunk(ds.get(), H5P_DEFAULT, 0, offset, c.bytes.size(), c.bytes.data()), w, "H5Dwrite_chunk");
+    }
+}
+
+
+void ArchiveWriter::create_rows_dataset(const std::string& clip, const std::string& name,
+                                        const std::vector<std::size_t>& shape, Precision p) {
+    SilenceErrors quiet;
+    const Where w = impl_->where(clip).in(name);
+    check_link_name(name, w, "dataset");
+    if (shape.empty()) fail(w, "expected at least one dimension");
+    Handle g = impl_->clip_group(clip);
+    create_dataset(g.get(), name, file_type(p), std::vector<hsize_t>(shape.begin(), shape.end()), true, w);
+}
+
+template <class T>
+void ArchiveWriter::write_rows(const std::string& clip, const std::string& name, std::size_t first, const T* data,
+                               std::size_t rows) {
+    SilenceErrors quiet;
+    Handle ds = impl_->float_dataset(clip, name, "create_rows_dataset it first");
+    write_rows_raw(ds.get(), first, rows, native_type<T>(), data, impl_->where(clip).in(name));
+}
+
+template <class T>
+void ArchiveWriter::overwrite_rotation_frames(const std::string& clip, std::size_t first, const QuatArray<T>& q) {
+    SilenceErrors quiet;
+    Handle ds = impl_->float_dataset(clip, "rotations", "nothing to overwrite");
+    write_quat_rows(ds.get(), first, q, impl_->where(clip).in("rotations"));
+}
+
+void ArchiveWriter::create_wavelet(const std::string& clip, const WaveletMeta& meta, std::size_t joints, Precision p) {
+    SilenceErrors quiet;
+    Impl& m = *impl_;
+    const Where wg = m.where(clip).in("wavelet", "group");
+    check_wavelet_meta(meta, joints, wg);
+
+    Handle g = m.clip_group(clip);
+    if (link_exists(g.get(), "rotations", m.where(clip))) {
+        const Where wr = m.where(clip).in("rotations");
+        Handle rot = open_dataset(g.get(), "rotations", wr);
+        Handle space = check_id(H5Dget_space(rot.get()), wr, "H5Dget_space");
+        Handle type = check_id(H5Dget_type(rot.get()), wr, "H5Dget_type");
+        const auto dims = extent(space.get(), wr);
+        if (dims && dims->size() == 3 && ((*dims)[0] != meta.frames || (*dims)[1] != joints))
+            fail(wg, "expected frames and joints of rotations " + shape_str(*dims) + ", found " + num(meta.frames) +
+                         " frames and " + num(joints) + " joints");
+        const std::size_t size = H5Tget_size(type.get());
+        if (H5Tget_class(type.get()) == H5T_FLOAT && (size == 4 || size == 8) &&
+            (size == 8) != (p == Precision::f64))
+            fail(wg, "expected the precision of rotations (" + std::string(size == 8 ? "float64" : "float32") +
+                         "), found " + std::string(precision_name(p)));
+    }
+
+    if (link_exists(g.get(), "wavelet", m.where(clip)))
+        check(H5Ldelete(g.get(), "wavelet", H5P_DEFAULT), wg, "H5Ldelete (replacing the wavelet group)");
+    Handle wgrp = check_id(H5Gcreate2(g.get(), "wavelet", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), wg, "H5Gcreate2");
+    try {
+        write_string_attr(wgrp.get(), "scheme", meta.scheme, wg);
+        write_scalar_attr<std::int32_t>(wgrp.get(), "levels", H5T_STD_I32LE, H5T_NATIVE_INT32, meta.levels, wg);
+        write_scalar_attr<std::int64_t>(wgrp.get(), "frames", H5T_STD_I64LE, H5T_NATIVE_INT64,
+                                        static_cast<std::int64_t>(meta.frames), wg);
+        // The same shape rules as the reader, so the writer never produces what it cannot read.
+        for (int j = 1; j <= meta.levels + 1; ++j) {
+            const int part = j > meta.levels ? 0 : j;  // detail_1 ... detail_<levels>, then coarse
+            const std::string name = wavelet_part_name(part);
+            create_dataset(wgrp.get(), name, file_type(p), {wavelet_part_rows(meta.frames, meta.levels, part), joints, 4},
+                           true, m.where(clip).in("wavelet/" + name));
+        }
+    } catch (...) {
+        wgrp.reset();
+        H5Ldelete(g.get(), "wavelet", H5P_DEFAULT);
+        throw;
+    }
+}
+
+template <class T>
+void ArchiveWriter::write_wavelet_rows(const std::string& clip, int part, std::size_t first, const QuatArray<T>& q) {
+    SilenceErrors quiet;
+    const std::string name = "wavelet/" + wavelet_part_name(part);
+    const Where w = impl_->where(clip).in(name);
+    Handle g = impl_->clip_group(clip);
+    if (!link_exists(g.get(), "wavelet", impl_->where(clip)))
+        fail(impl_->where(clip).in("wavelet", "group"), "missing (create_wavelet it first)");
+    Handle wgrp = open_group(g.get(), "wavelet", impl_->where(clip));
+    if (!link_exists(wgrp.get(), wavelet_part_name(part), w)) fail(w, "missing (create_wavelet it first)");
+    Handle ds = open_dataset(wgrp.get(), wavelet_part_name(part), w);
+    write_quat_rows(ds.get(), first, q, w);
+}
+
+template <class T>
+void ArchiveWriter::write_wavelet(const std::string& clip, const WaveletArrays<T>& wa, Precision p) {
+    SilenceErrors quiet;
+    Impl& m = *impl_;
+    const Where wg = m.where(clip).in("wavelet", "group");
+    const WaveletMeta& meta = wa.meta;
+    if (meta.levels < 1) fail(wg, "levels: expected an integer >= 1, found " + num(meta.levels));
+    if (wa.details.size() != static_cast<std::size_t>(meta.levels))
+        fail(wg, "expected " + num(meta.levels) + " detail arrays for levels = " + num(meta.levels) + ", found " +
+                     num(wa.details.size()));
+    const std::size_t joints = wa.coarse.joints;
+    auto check_part = [&](const QuatArray<T>& q, const std::string& name, std::size_t rows) {
+        const Where w = m.where(clip).in("wavelet/" + name);
+        check_quats(q, w, "rows");
+        if (q.joints != joints || joints < 1)
+            fail(w, "expected " + num(joints) + " joints (as coarse, at least 1), found " + num(q.joints));
+        if (q.frames != rows)
+            fail(w, "expected " + num(rows) + (rows == 1 ? " row" : " rows") + " for " + num(meta.frames) +
+                        " frames and " + num(meta.levels) + " levels, found " + num(q.frames));
+    };
+    for (int j = 1; j <= meta.levels; ++j)
+        check_part(wa.details[static_cast<std::size_t>(j - 1)], wavelet_part_name(j),
+                   wavelet_part_rows(meta.frames, meta.levels, j));
+    check_part(wa.coarse, "coarse", wavelet_part_rows(meta.frames, meta.levels, 0));
+    create_wavelet(clip, meta, joints, p);
+    write_wavelet_rows(clip, 0, 0, wa.coarse);
+    for (int j = 1; j <= meta.levels; ++j) write_wavelet_rows(clip, j, 0, wa.details[std::size_t(j - 1)]);
+}
+
+void ArchiveWriter::commit() {
+    SilenceErrors quiet;
+    Impl& m = *impl_;
+    const Where w = m.where();
+    m.file_id(w);  // throws if already committed or not open
+    // Strong close degree: this closes anything still open in the file, then the file.
+    if (H5Fclose(m.fid.release()) < 0) fail_h5(w, "H5Fclose of the temporary file '" + m.out->temp().string() + "'");
+    try {
+        m.out->commit();
+    } catch (const AtomicFileError& e) {
+        throw ArchiveError(e.what());
+    }
+}
+
+template void ArchiveWriter::write_dataset<float>(const std::string&, const std::string&, const float*,
+                                                  const std::vector<std::size_t>&);
+template void ArchiveWriter::write_dataset<double>(const std::string&, const std::string&, const double*,
+                                                   const std::vector<std::size_t>&);
+template void ArchiveWriter::write_dataset<std::int32_t>(const std::string&, const std::string&, const std::int32_t*,
+                                                         const std::vector<std::size_t>&);
+template void ArchiveWriter::write_dataset<std::int64_t>(const std::string&, const std::string&, const std::int64_t*,
+                                                         const std::vector<std::size_t>&);
+template void ArchiveWriter::write_rotations<float>(const std::string&, const QuatArray<float>&, Precision);
+template void ArchiveWriter::write_rotations<double>(const std::string&, const QuatArray<double>&, Precision);
+template void ArchiveWriter::overwrite_rotations<float>(const std::string&, const QuatArray<float>&);
+template void ArchiveWriter::overwrite_rotations<double>(const std::string&, const QuatArray<double>&);
+template void ArchiveWriter::write_wavelet<float>(const std::string&, const WaveletArrays<float>&, Precision);
+template void ArchiveWriter::write_wavelet<double>(const std::string&, const WaveletArrays<double>&, Precision);
+template void ArchiveWriter::overwrite_rotation_frames<float>(const std::string&, std::size_t, const QuatArray<float>&);
+template void ArchiveWriter::overwrite_rotation_frames<double>(const std::string&, std::size_t, const QuatArray<double>&);
+template void ArchiveWriter::write_rows<float>(const std::string&, const std::string&, std::size_t, const float*, std::size_t);
+template void ArchiveWriter::write_rows<double>(const std::string&, const std::string&, std::size_t, const double*, std::size_t);
+template void ArchiveWriter::write_wavelet_rows<float>(const std::string&, int, std::size_t, const QuatArray<float>&);
+template void ArchiveWriter::write_wavelet_rows<double>(const std::string&, int, std::size_t, const QuatArray<double>&);
+
+}  // namespace qlift::io

@@ -1,0 +1,218 @@
+// HDF5 error text and checked wrappers (io/hdf5_checked.hpp): one-line messages naming file,
+// clip and dataset, and the checked helpers over links, objects and dataspaces.
+
+#include "io/hdf5_checked.hpp"
+
+#include <limits>
+
+namespace qlift::io::detail {
+
+namespace {
+std::string single_line(std::string s) {
+    for (char& c : s)
+        if (c == '\n' || c == '\r') c = ' ';
+    while (!s.empty() && s.back() == ' ') s.pop_back();
+    return s;
+}
+}  // namespace
+
+std::string message(const Where& w, const std::string& what) {
+    std::string s = w.file;
+    if (!w.clip.empty()) s += ": clip '" + w.clip + "'";
+    if (!w.object.empty()) s += std::string(w.clip.empty() ? ": " : ", ") + w.kind + " '" + w.object + "'";
+    return single_line(s + ": " + what);
+}
+
+[[noreturn]] void fail(const Where& w, const std::string& what) {
+    throw ArchiveError(message(w, what));
+}
+
+std::string hdf5_detail() {
+    std::string out;
+    auto walk = [](unsigned n, const H5E_error2_t* e, void* data) -> herr_t {
+        if (n == 0 && e != nullptr && e->desc != nullptr) *static_cast<std::string*>(data) = e->desc;
+        return 0;
+    };
+    H5Ewalk2(H5E_DEFAULT, H5E_WALK_UPWARD, walk, &out);
+    return out;
+}
+
+std::string with_detail(std::string text) {
+    const std::string d = hdf5_detail();
+    if (!d.empty()) text += " (HDF5: " + d + ")";
+    return text;
+}
+
+[[noreturn]] void fail_h5(const Where& w, const std::string& what) { fail(w, with_detail(what + " failed")); }
+
+Handle check_id(hid_t id, const Where& w, const char* what) {
+    if (id < 0) fail_h5(w, what);
+    return Handle(id);
+}
+void check(herr_t rc, const Where& w, const char* what) {
+    if (rc < 0) fail_h5(w, what);
+}
+bool check_tri(htri_t rc, const Where& w, const char* what) {
+    if (rc < 0) fail_h5(w, what);
+    return rc > 0;
+}
+
+std::string shape_str(const std::vector<hsize_t>& dims) {
+    std::string s = "[";
+    for (std::size_t i = 0; i < dims.size(); ++i) s += (i ? ", " : "") + num(dims[i]);
+    return s + "]";
+}
+
+std::string type_str(hid_t type) {
+    const H5T_class_t cls = H5Tget_class(type);
+    const std::size_t bits = H5Tget_size(type) * 8;
+    switch (cls) {
+        case H5T_FLOAT: return "float" + num(bits);
+        case H5T_INTEGER: return (H5Tget_sign(type) == H5T_SGN_NONE ? "uint" : "int") + num(bits);
+        case H5T_STRING: return H5Tis_variable_str(type) > 0 ? "variable-length string" : "fixed-length string";
+        case H5T_COMPOUND: return "compound";
+        case H5T_ENUM: return "enum";
+        case H5T_ARRAY: return "array";
+        case H5T_VLEN: return "variable-length sequence";
+        case H5T_REFERENCE: return "reference";
+        case H5T_OPAQUE: return "opaque";
+        case H5T_BITFIELD: return "bitfield";
+        case H5T_TIME: return "time";
+        default: return "unknown type";
+    }
+}
+
+std::size_t checked_mul(std::size_t a, std::size_t b, const Where& w) {
+    if (a != 0 && b > std::numeric_limits<std::size_t>::max() / a) fail(w, "size overflows");
+    return a * b;
+}
+
+std::size_t element_count(const std::vector<hsize_t>& dims, const Where& w) {
+    std::size_t n = 1;
+    for (hsize_t d : dims) {
+        if (d > std::numeric_limits<std::size_t>::max()) fail(w, "size overflows");
+        n = checked_mul(n, static_cast<std::size_t>(d), w);
+    }
+    return n;
+}
+
+void check_link_name(const std::string& name, const Where& w, const char* what) {
+    if (name.empty()) fail(w, std::string(what) + " name is empty");
+    if (name == "." || name.find('/') != std::string::npos)
+        fail(w, std::string(what) + " name '" + name + "' is not a single HDF5 link name (no '/', not '.')");
+    if (name.find('\0') != std::string::npos) fail(w, std::string(what) + " name contains a NUL byte");
+}
+
+bool valid_utf8(std::string_view s) {
+    std::size_t i = 0;
+    while (i < s.size()) {
+        const auto c = static_cast<unsigned char>(s[i]);
+        std::size_t len = 0;
+        std::uint32_t cp = 0;
+        if (c < 0x80) { ++i; continue; }
+        if ((c >> 5) == 0x6) { len = 2; cp = c & 0x1F; }
+        else if ((c >> 4) == 0xE) { len = 3; cp = c & 0x0F; }
+        else if ((c >> 3) == 0x1E) { len = 4; cp = c & 0x07; }
+        else return false;
+        if (i + len > s.size()) return false;
+        for (std::size_t k = 1; k < len; ++k) {
+            const auto cc = static_cast<unsigned char>(s[i + k]);
+            if ((cc >> 6) != 0x2) return false;
+            cp = (cp << 6) | (cc & 0x3F);
+        }
+        if ((len == 2 && cp < 0x80) || (len == 3 && cp < 0x800) || (len == 4 && cp < 0x10000) ||
+            cp > 0x10FFFF || (cp >= 0xD800 && cp <= 0xDFFF))
+            return false;
+        i += len;
+    }
+    return true;
+}
+
+void check_string_value(const std::string& s, const Where& w, const std::string& what) {
+    if (s.find('\0') != std::string::npos) fail(w, what + " contains a NUL byte");
+    if (!valid_utf8(s)) fail(w, what + " is not valid UTF-8");
+}
+
+bool link_exists(hid_t loc, const std::string& name, const Where& w) {
+    return check_tri(H5Lexists(loc, name.c_str(), H5P_DEFAULT), w, ("H5Lexists('" + name + "')").c_str());
+}
+
+bool attr_exists(hid_t obj, const char* name, const Where& w) {
+    return check_tri(H5Aexists(obj, name), w, (std::string("H5Aexists('") + name + "')").c_str());
+}
+
+Handle open_object(hid_t loc, const std::string& name, const Where& w, H5I_type_t& kind) {
+    Handle h = check_id(H5Oopen(loc, name.c_str(), H5P_DEFAULT), w, ("H5Oopen('" + name + "')").c_str());
+    kind = H5Iget_type(h.get());
+    return h;
+}
+
+const char* kind_str(H5I_type_t kind) {
+    switch (kind) {
+        case H5I_GROUP: return "a group";
+        case H5I_DATASET: return "a dataset";
+        case H5I_DATATYPE: return "a committed datatype";
+        default: return "an object of another kind";
+    }
+}
+
+Handle open_group(hid_t loc, const std::string& name, const Where& w) {
+    H5I_type_t kind{};
+    Handle h = open_object(loc, name, w, kind);
+    if (kind != H5I_GROUP) fail(w, "expected '" + name + "' to be a group, found " + kind_str(kind));
+    return h;
+}
+
+Handle open_dataset(hid_t loc, const std::string& name, const Where& w) {
+    H5I_type_t kind{};
+    Handle h = open_object(loc, name, w, kind);
+    if (kind != H5I_DATASET) fail(w, std::string("expected a dataset, found ") + kind_str(kind));
+    return h;
+}
+
+std::vector<std::string> link_names(hid_t group, const Where& w, H5_index_t index) {
+    H5G_info_t gi{};
+    check(H5Gget_info(group, &gi), w, "H5Gget_info");
+    std::vector<std::string> names;
+    names.reserve(static_cast<std::size_t>(gi.nlinks));
+    for (hsize_t i = 0; i < gi.nlinks; ++i) {
+        const ssize_t n = H5Lget_name_by_idx(group, ".", index, H5_ITER_INC, i, nullptr, 0, H5P_DEFAULT);
+        if (n < 0) fail_h5(w, "H5Lget_name_by_idx");
+        std::string s(static_cast<std::size_t>(n) + 1, '\0');
+        if (H5Lget_name_by_idx(group, ".", index, H5_ITER_INC, i, s.data(), s.size(), H5P_DEFAULT) < 0)
+            fail_h5(w, "H5Lget_name_by_idx");
+        s.resize(static_cast<std::size_t>(n));
+        names.push_back(std::move(s));
+    }
+    return names;
+}
+
+std::optional<std::vector<hsize_t>> extent(hid_t space, const Where& w) {
+    const H5S_class_t cls = H5Sget_simple_extent_type(space);
+    if (cls == H5S_NO_CLASS) fail_h5(w, "H5Sget_simple_extent_type");
+    if (cls == H5S_NULL) return std::nullopt;
+    const int rank = H5Sget_simple_extent_ndims(space);
+    if (rank < 0) fail_h5(w, "H5Sget_simple_extent_ndims");
+    std::vector<hsize_t> dims(static_cast<std::size_t>(rank));
+    if (rank > 0 && H5Sget_simple_extent_dims(space, dims.data(), nullptr) < 0)
+        fail_h5(w, "H5Sget_simple_extent_dims");
+    return dims;
+}
+
+std::string extent_str(const std::optional<std::vector<hsize_t>>& dims) {
+    if (!dims) return "an empty (null) dataspace";
+    if (dims->empty()) return "a scalar";
+    return shape_str(*dims);
+}
+
+hid_t file_access_plist(const Where& w, Handle& holder, bool strong_close) {
+    holder = check_id(H5Pcreate(H5P_FILE_ACCESS), w, "H5Pcreate(file access)");
+    if (strong_close) check(H5Pset_fclose_degree(holder.get(), H5F_CLOSE_STRONG), w, "H5Pset_fclose_degree");
+#if H5_VERSION_GE(1, 12, 1) || (H5_VERS_MAJOR == 1 && H5_VERS_MINOR == 10 && H5_VERS_RELEASE >= 7)
+    // Lock as usual, but do not fail on file systems without locking support.
+    check(H5Pset_file_locking(holder.get(), true, true), w, "H5Pset_file_locking");
+#endif
+    return holder.get();
+}
+
+}  // namespace qlift::io::detail
