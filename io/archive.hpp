@@ -159,12 +159,16 @@ private:
     std::unique_ptr<Impl> impl_;
 };
 
-/// Writes a new archive to a temporary file beside `dest` and renames it to `dest` on commit().
+/// Writes a new archive to a temporary file beside `dest` and makes it `dest` on commit()
+/// (io/atomic_file.hpp: without overwrite, a file that appeared at `dest` meanwhile is never
+/// replaced). An existing `dest` that is not a qlift archive (not HDF5, or no root attribute
+/// format = "qlift") is never replaced, even with overwrite.
 /// Destroyed without commit() (an exception, an early return), it removes the temporary and
 /// leaves `dest` as it was.
 class ArchiveWriter {
 public:
-    /// Throws ArchiveError if `dest` exists and !overwrite, or its folder is not writable.
+    /// Throws ArchiveError if `dest` exists and !overwrite ("exists (use --force to
+    /// overwrite)"), if it exists and is not a qlift archive, or its folder is not writable.
     ArchiveWriter(const std::filesystem::path& dest, bool overwrite);
     ~ArchiveWriter();
     ArchiveWriter(const ArchiveWriter&) = delete;
@@ -225,7 +229,8 @@ public:
     template <class T>
     void write_wavelet_rows(const std::string& clip, int part, std::size_t first, const QuatArray<T>& q);
 
-    /// Flushes, closes and atomically renames the temporary to dest.
+    /// Flushes and closes the temporary and makes it dest (without overwrite: refused if dest
+    /// exists by now; with overwrite: refused if dest is by now a file that is not a qlift archive).
     void commit();
 
     struct Impl;

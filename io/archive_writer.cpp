@@ -16,6 +16,28 @@ namespace qlift::io {
 using namespace detail;
 namespace fs = std::filesystem;
 
+namespace {
+/// Why an existing `p` must not be replaced ("" if it may): qlift replaces only its own archives.
+std::string not_a_qlift_archive(const fs::path& p) {
+    SilenceErrors quiet;
+    std::error_code ec;
+    if (!fs::is_regular_file(p, ec)) return "is not a qlift archive (not a regular file)";
+    if (H5Fis_hdf5(p.c_str()) <= 0) return "is not a qlift archive (not an HDF5 file)";
+    const Where w{p.string(), {}, {}, "dataset"};
+    Handle fapl;
+    try {
+        Handle f(H5Fopen(p.c_str(), H5F_ACC_RDONLY, file_access_plist(w, fapl, false)));
+        if (!f) return "is not a qlift archive (HDF5 cannot open it)";
+        if (attr_exists(f.get(), "format", w)) {
+            const std::optional<std::string> format = read_string_attr(f.get(), "format", w);
+            if (format && *format == "qlift") return "";
+        }
+    } catch (const ArchiveError&) {
+    }
+    return "is not a qlift archive (no root attribute format = \"qlift\")";
+}
+}  // namespace
+
 struct ArchiveWriter::Impl {
     fs::path dest;
     std::string file;  ///< dest as shown in messages
@@ -67,7 +89,7 @@ ArchiveWriter::ArchiveWriter(const std::filesystem::path& dest, bool overwrite) 
     m.file = dest.string();
     const Where w = m.where();
     try {
-        m.out.emplace(dest, overwrite);
+        m.out.emplace(dest, overwrite, not_a_qlift_archive);
         m.out->create();
         m.out->close_fd();
     } catch (const AtomicFileError& e) {

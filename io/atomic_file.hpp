@@ -9,12 +9,20 @@
 //   ... write to fd (or close_fd() and write temp() by path) ...
 //   out.commit();                      // sync, make it dest, sync the folder
 //
+// The temporary is registered with io/interrupt.hpp before it is created (so SIGINT/SIGTERM/
+// SIGHUP remove it at any moment) and created with O_EXCL. create() first removes temporaries
+// of the same dest that processes no longer alive left behind (".<name>.tmp-<pid>-*" whose pid
+// does not exist); those of live processes are kept. Commit without overwrite never replaces a
+// file: link() (EEXIST: refused, the file that appeared meanwhile is left untouched), or where
+// the file system has no hard links renameat2(RENAME_NOREPLACE); never exists() + rename().
+// Commit with overwrite is rename(). The file is synced before, the folder after.
 // Destroyed without commit() (an exception, an early return), it removes the temporary and
-// leaves dest as it was. The temporary is registered with io/interrupt.hpp meanwhile, so
-// SIGINT/SIGTERM/SIGHUP remove it as well.
+// leaves dest as it was.
 
 #include <filesystem>
+#include <functional>
 #include <stdexcept>
+#include <string>
 
 namespace qlift::io {
 
@@ -26,9 +34,14 @@ public:
 
 class AtomicFile {
 public:
+    /// Says why an existing dest must never be replaced ("" if it may be), e.g. "not an HDF5
+    /// file". Asked in the constructor and again in commit() when dest exists.
+    using ReplaceCheck = std::function<std::string(const std::filesystem::path& dest)>;
+
     /// Throws AtomicFileError if dest is not a file name, is a directory, its folder does not
-    /// exist, or it exists and !overwrite ("exists (use --force to overwrite)").
-    AtomicFile(std::filesystem::path dest, bool overwrite);
+    /// exist, may_replace refuses it ("exists and <reason>: never replaced, even with --force"),
+    /// or it exists and !overwrite ("exists (use --force to overwrite)").
+    AtomicFile(std::filesystem::path dest, bool overwrite, ReplaceCheck may_replace = {});
     /// Without commit(): closes the descriptor and removes the temporary. Never throws.
     ~AtomicFile();
     AtomicFile(const AtomicFile&) = delete;
@@ -40,23 +53,29 @@ public:
     bool overwrite() const noexcept { return overwrite_; }
     bool committed() const noexcept { return committed_; }
 
-    /// Creates the temporary (mode 0666 less the umask, open for writing) and returns its
-    /// descriptor, which this object owns: commit() syncs and closes it. Once only.
+    /// Removes stale temporaries of dest (see above), then creates the temporary (mode 0666
+    /// less the umask, open for reading and writing) and returns its descriptor, which this
+    /// object owns: commit() syncs and closes it. Once only.
     int create();
     /// Closes the descriptor (before a library opens temp() by path). commit() then syncs the
     /// file reopened by path.
     void close_fd();
 
     /// Syncs the temporary, makes it dest, syncs the folder. Throws AtomicFileError (the
-    /// temporary is still removed by the destructor) if it cannot.
+    /// temporary is still removed by the destructor) if it cannot, and without overwrite if
+    /// dest appeared meanwhile ("was created by another program while this one was being
+    /// written; left untouched (use --force to overwrite)").
     void commit();
 
 private:
     [[noreturn]] void fail(const std::string& what) const;
+    void check_replaceable() const;
+    void remove_stale_temporaries() const noexcept;
 
     std::filesystem::path dest_;
     std::filesystem::path dir_;
     std::filesystem::path temp_;
+    ReplaceCheck may_replace_;
     bool overwrite_ = false;
     bool committed_ = false;
     int fd_ = -1;

@@ -1167,11 +1167,16 @@ TEST(ArchiveWriterTest, TemporaryBesideDestUntilCommit) {
 TEST(ArchiveWriterTest, ExistingDestWithoutOverwrite) {
     TempDir dir;
     const fs::path p = dir / "out.h5";
-    write_text(p, "precious");
+    write_simple(p);
+    const std::string before = slurp(p);
     EXPECT_EQ(expect_error([&] { ArchiveWriter w(p, false); }, {}),
               p.string() + ": exists (use --force to overwrite)");
-    EXPECT_EQ(slurp(p), "precious");
+    EXPECT_EQ(slurp(p), before);
     EXPECT_EQ(entries(dir.path()), std::vector<std::string>{"out.h5"});
+    // A file that is not an archive is never replaced: the refusal says so (test_archive_atomic).
+    write_text(p, "precious");
+    EXPECT_EQ(expect_error([&] { ArchiveWriter w(p, false); }, {}),
+              p.string() + ": exists and is not a qlift archive (not an HDF5 file): never replaced, even with --force");
 }
 
 TEST(ArchiveWriterTest, DestroyedWithoutCommitLeavesTheFolderAsItWas) {
@@ -1184,14 +1189,15 @@ TEST(ArchiveWriterTest, DestroyedWithoutCommitLeavesTheFolderAsItWas) {
     }
     EXPECT_TRUE(entries(dir.path()).empty());
 
-    // With an existing file and overwrite: still untouched without commit.
-    write_text(p, "precious");
+    // With an existing archive and overwrite: still untouched without commit.
+    write_simple(p);
+    const std::string before = slurp(p);
     {
         ArchiveWriter w(p, true);
         w.create_clip("walk", 30);
     }
     EXPECT_EQ(entries(dir.path()), std::vector<std::string>{"out.h5"});
-    EXPECT_EQ(slurp(p), "precious");
+    EXPECT_EQ(slurp(p), before);
 }
 
 TEST(ArchiveWriterTest, ExceptionBeforeCommitLeavesNoFileAndNoTemporary) {

@@ -561,8 +561,8 @@ TEST_F(Cli, ExistingOutputIsKeptWithoutForce) {
     EXPECT_NE(r.status, 0);
     EXPECT_NE(r.err.find("--force"), std::string::npos) << r.err;
     EXPECT_EQ(slurp(path("keep.h5")), "precious");
-    EXPECT_EQ(qlift("denoise " + a + " " + path("keep.h5").string() + " --levels 2 --zero 1 --force").status, 0);
-    EXPECT_NE(slurp(path("keep.h5")), "precious");
+    EXPECT_EQ(qlift("denoise " + a + " " + path("keep.h5").string() + " --levels 2 --zero 1 --force").status, 1);
+    EXPECT_EQ(slurp(path("keep.h5")), "precious");  // not an archive: never replaced, even with --force
     EXPECT_EQ(strays({"louise.h5", "keep.h5"}), std::vector<std::string>{});
 }
 
@@ -620,7 +620,7 @@ TEST_F(Cli, InterruptedRunLeavesTheDestinationAsItWasAndNoTemporary) {
     fs::create_directories(path("many"));
     for (int i = 0; i < 400; ++i) fs::create_symlink(data_dir + "/cmu_131_03.bvh", path("many/take" + std::to_string(i) + ".bvh"));
     for (int sig : {SIGINT, SIGTERM}) {
-        std::ofstream(path("dest.h5")) << "precious";
+        raw_archive(path("dest.h5"), {1, 1, 4}, H5T_IEEE_F64LE, {1, 0, 0, 0});  // --force replaces only archives
         const std::string cli = QLIFT_CLI_PATH, many = path("many").string(), dest = path("dest.h5").string();
         const char* argv[] = {cli.c_str(), "import", many.c_str(), dest.c_str(), "--force", nullptr};
         posix_spawn_file_actions_t quiet;
@@ -641,7 +641,7 @@ TEST_F(Cli, InterruptedRunLeavesTheDestinationAsItWasAndNoTemporary) {
         int status = 0;
         ASSERT_EQ(::waitpid(pid, &status, 0), pid);
         EXPECT_TRUE(WIFSIGNALED(status) && WTERMSIG(status) == sig) << "status " << status;
-        EXPECT_EQ(slurp(path("dest.h5")), "precious");
+        EXPECT_EQ(qlift::io::ArchiveReader(path("dest.h5")).clips(), std::vector<std::string>{"c"});
         EXPECT_EQ(strays({"dest.h5", "many"}), std::vector<std::string>{}) << "signal " << sig;
     }
 }
