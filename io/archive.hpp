@@ -40,7 +40,7 @@ public:
 };
 
 struct WaveletMeta {
-    std::string scheme;      ///< as stored: "haar" | "linear" (validated by the engine, not here)
+    std::string scheme;      ///< "haar" | "linear"
     int levels = 0;
     std::size_t frames = 0;  ///< length of the original signal
 };
@@ -90,8 +90,12 @@ public:
     /// Clip names, sorted.
     std::vector<std::string> clips() const;
     /// Validates the clip's rotations (rank 3, last dimension 4, float32/float64, frames >= 1,
-    /// joints >= 1), frame_rate (finite, > 0) and, if present, the wavelet group's metadata
-    /// and dataset shapes.
+    /// joints >= 1), frame_rate (finite, > 0) and, if present, the wavelet group: every
+    /// attribute before any arithmetic uses it — scheme "haar" | "linear"; frames an integer
+    /// equal to the frames of rotations (every clip has rotations) and >= 2; levels an integer
+    /// in 1 .. max_levels(frames) (base/levels.hpp) — then each dataset's shape (rows from
+    /// base/levels.hpp, the joints and the precision of rotations). One line names file, clip,
+    /// attribute or dataset, what was found and what was expected.
     ClipInfo info(const std::string& clip) const;
     /// Reads rotations converted to T; throws if any value is non-finite or any quaternion's
     /// norm is off 1 by more than unit_tolerance (naming frame and joint). Given `off_unit`,

@@ -4,6 +4,7 @@
 
 #include "base/levels.hpp"
 #include "io/hdf5_attr.hpp"
+#include "io/quote.hpp"
 
 #include <cmath>
 #include <cstdint>
@@ -53,17 +54,25 @@ WaveletLayout open_wavelet(hid_t clip_group, const QuatDataset& rot, const Where
     Handle g = open_group(clip_group, "wavelet", wc);
     WaveletLayout out;
 
-    const auto scheme = read_string_attr_required(g.get(), "scheme", wg);
-    out.meta.scheme = scheme;
-    const std::int64_t levels = read_int_attr_required(g.get(), "levels", wg);
-    if (levels < 1 || levels > std::numeric_limits<int>::max())
-        fail(wg, "attribute 'levels': expected an integer >= 1, found " + num(levels));
-    out.meta.levels = static_cast<int>(levels);
-    const std::int64_t frames = read_int_attr_required(g.get(), "frames", wg);
-    if (frames < 1) fail(wg, "attribute 'frames': expected an integer >= 1, found " + num(frames));
-    if (static_cast<std::uint64_t>(frames) != rot.rows)
-        fail(wg, "attribute 'frames': expected " + num(rot.rows) + " (the frames of rotations), found " + num(frames));
+    // Every attribute is checked against the others and against rotations before any
+    // arithmetic uses it: scheme, then frames, then levels (whose range frames sets).
+    out.meta.scheme = read_string_attr_required(g.get(), "scheme", wg);
+    if (!known_scheme(out.meta.scheme))
+        fail(wg, "attribute 'scheme' is " + in_quotes(out.meta.scheme) + "; expected 'haar' or 'linear'");
+    std::string text;
+    const std::int64_t frames = read_int_attr_required(g.get(), "frames", wg, &text);
+    if (rot.rows < 2)
+        fail(wg, "attribute 'frames' is " + text + "; the clip has " + num(rot.rows) +
+                     " frame, too few for a decomposition (at least 2)");
+    if (frames < 0 || static_cast<std::uint64_t>(frames) != rot.rows)
+        fail(wg, "attribute 'frames' is " + text + "; expected " + num(rot.rows) + " (the frames of rotations)");
     out.meta.frames = static_cast<std::size_t>(frames);
+    const std::int64_t levels = read_int_attr_required(g.get(), "levels", wg, &text);
+    const int most = max_levels(out.meta.frames);
+    if (levels < 1 || levels > most)
+        fail(wg, "attribute 'levels' is " + text + "; expected 1 to " + num(most) + " for " + num(out.meta.frames) +
+                     " frames");
+    out.meta.levels = static_cast<int>(levels);
 
     auto open_part = [&](const std::string& name, std::size_t expected_rows, const std::string& why) {
         const Where w = wc.in("wavelet/" + name);
@@ -90,13 +99,19 @@ WaveletLayout open_wavelet(hid_t clip_group, const QuatDataset& rot, const Where
     return out;
 }
 
+bool known_scheme(const std::string& scheme) { return scheme == "haar" || scheme == "linear"; }
+
 void check_wavelet_meta(const WaveletMeta& meta, std::size_t joints, const Where& wg) {
     check_string_value(meta.scheme, wg, "attribute 'scheme'");
-    if (meta.levels < 1) fail(wg, "levels: expected an integer >= 1, found " + num(meta.levels));
-    if (meta.frames < 1) fail(wg, "frames: expected an integer >= 1, found " + num(meta.frames));
-    if (joints < 1) fail(wg, "expected at least 1 joint, found 0");
+    if (!known_scheme(meta.scheme))
+        fail(wg, "scheme is " + in_quotes(meta.scheme) + "; expected 'haar' or 'linear'");
+    if (meta.frames < 2) fail(wg, "frames is " + num(meta.frames) + "; expected at least 2");
     if (meta.frames > static_cast<std::uint64_t>(std::numeric_limits<std::int64_t>::max()))
         fail(wg, "frames: too large");
+    const int most = max_levels(meta.frames);
+    if (meta.levels < 1 || meta.levels > most)
+        fail(wg, "levels is " + num(meta.levels) + "; expected 1 to " + num(most) + " for " + num(meta.frames) + " frames");
+    if (joints < 1) fail(wg, "expected at least 1 joint, found 0");
 }
 
 }  // namespace detail

@@ -32,7 +32,10 @@ double read_frame_rate(hid_t clip_group, const QuatDataset& rot, const Where& cl
 /// Opens the clip's wavelet group and checks its attributes and datasets against `rot`.
 WaveletLayout open_wavelet(hid_t clip_group, const QuatDataset& rot, const Where& clip);
 
-/// What create_wavelet checks of its arguments before creating anything (`wg` names the group).
+/// "haar" | "linear".
+bool known_scheme(const std::string& scheme);
+/// What create_wavelet checks of its arguments before creating anything (`wg` names the group):
+/// the rules open_wavelet applies to what it reads.
 void check_wavelet_meta(const WaveletMeta& meta, std::size_t joints, const Where& wg);
 
 }  // namespace qlift::io::detail

@@ -356,7 +356,7 @@ void ArchiveWriter::write_wavelet(const std::string& clip, const WaveletArrays<T
     Impl& m = *impl_;
     const Where wg = m.where(clip).in("wavelet", "group");
     const WaveletMeta& meta = wa.meta;
-    if (meta.levels < 1) fail(wg, "levels: expected an integer >= 1, found " + num(meta.levels));
+    check_wavelet_meta(meta, wa.coarse.joints, wg);
     if (wa.details.size() != static_cast<std::size_t>(meta.levels))
         fail(wg, "expected " + num(meta.levels) + " detail arrays for levels = " + num(meta.levels) + ", found " +
                      num(wa.details.size()));

@@ -5,6 +5,7 @@
 
 #include "io/interrupt.hpp"
 
+#include <limits>
 #include <vector>
 
 namespace qlift::io::detail {
@@ -32,12 +33,22 @@ double read_real_attr(hid_t obj, const char* name, const Where& w) {
     return v;
 }
 
-std::int64_t read_int_attr(hid_t obj, const char* name, const Where& w) {
+std::int64_t read_int_attr(hid_t obj, const char* name, const Where& w, std::string* as_text) {
     OpenAttr a = open_single_attr(obj, name, w);
     if (a.cls != H5T_INTEGER)
         fail(w, std::string("attribute '") + name + "': expected an integer, found " + type_str(a.type.get()));
+    const std::string what = std::string("H5Aread('") + name + "')";
+    if (H5Tget_sign(a.type.get()) == H5T_SGN_NONE) {
+        // Read unsigned as such: HDF5's conversion would clamp a value above INT64_MAX silently.
+        std::uint64_t u = 0;
+        check(H5Aread(a.attr.get(), H5T_NATIVE_UINT64, &u), w, what.c_str());
+        if (as_text != nullptr) *as_text = num(u);
+        return u > std::uint64_t(std::numeric_limits<std::int64_t>::max()) ? std::numeric_limits<std::int64_t>::max()
+                                                                           : std::int64_t(u);
+    }
     std::int64_t v = 0;
-    check(H5Aread(a.attr.get(), H5T_NATIVE_INT64, &v), w, (std::string("H5Aread('") + name + "')").c_str());
+    check(H5Aread(a.attr.get(), H5T_NATIVE_INT64, &v), w, what.c_str());
+    if (as_text != nullptr) *as_text = num(v);
     return v;
 }
 
@@ -94,9 +105,9 @@ std::string read_string_attr_required(hid_t obj, const char* name, const Where& 
     return *s;
 }
 
-std::int64_t read_int_attr_required(hid_t obj, const char* name, const Where& w) {
+std::int64_t read_int_attr_required(hid_t obj, const char* name, const Where& w, std::string* as_text) {
     if (!attr_exists(obj, name, w)) fail(w, std::string("attribute '") + name + "' missing (expected an integer)");
-    return read_int_attr(obj, name, w);
+    return read_int_attr(obj, name, w, as_text);
 }
 
 void reclaim(hid_t type, hid_t space, void* buf) noexcept {

@@ -20,15 +20,16 @@ struct OpenAttr {
 OpenAttr open_single_attr(hid_t obj, const char* name, const Where& w);
 /// A single number (integer or float), as double.
 double read_real_attr(hid_t obj, const char* name, const Where& w);
-/// A single integer (of any integer type), as int64.
-std::int64_t read_int_attr(hid_t obj, const char* name, const Where& w);
+/// A single integer (of any integer type), as int64 (an unsigned value above INT64_MAX reads
+/// as INT64_MAX); `as_text`, if given, receives the value as stored, for messages.
+std::int64_t read_int_attr(hid_t obj, const char* name, const Where& w, std::string* as_text = nullptr);
 /// Reads a string attribute, fixed- or variable-length, in any character set.
 /// Returns nullopt if the attribute is not a string.
 std::optional<std::string> read_string_attr(hid_t obj, const char* name, const Where& w);
 /// read_string_attr, throwing if the attribute is missing or not a string.
 std::string read_string_attr_required(hid_t obj, const char* name, const Where& w);
 /// read_int_attr, throwing if the attribute is missing.
-std::int64_t read_int_attr_required(hid_t obj, const char* name, const Where& w);
+std::int64_t read_int_attr_required(hid_t obj, const char* name, const Where& w, std::string* as_text = nullptr);
 
 /// A variable-length UTF-8 string type (as h5py writes str).
 Handle utf8_string_type(const Where& w);

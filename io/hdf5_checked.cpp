@@ -19,7 +19,10 @@ std::string single_line(std::string s) {
 std::string message(const Where& w, const std::string& what) {
     std::string s = w.file;
     if (!w.clip.empty()) s += ": clip '" + w.clip + "'";
-    if (!w.object.empty()) s += std::string(w.clip.empty() ? ": " : ", ") + w.kind + " '" + w.object + "'";
+    // A dataset is named "dataset 'wavelet/coarse'", a group "wavelet group".
+    if (!w.object.empty())
+        s += std::string(w.clip.empty() ? ": " : ", ") +
+             (std::string_view(w.kind) == "group" ? w.object + " group" : std::string(w.kind) + " '" + w.object + "'");
     return single_line(s + ": " + what);
 }
 

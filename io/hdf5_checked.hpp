@@ -27,14 +27,14 @@ struct Where {
     std::string file;
     std::string clip;
     std::string object;             ///< dataset (or group) path inside the clip
-    const char* kind = "dataset";   ///< "dataset" | "group"
+    const char* kind = "dataset";   ///< "dataset" ("dataset 'name'") | "group" ("name group")
 
     Where in(std::string obj, const char* k = "dataset") const {
         return Where{file, clip, std::move(obj), k};
     }
 };
 
-/// "<file>: clip '<clip>', dataset '<object>': <what>" on one line.
+/// "<file>: clip '<clip>', dataset '<object>': <what>" (a group: "<object> group") on one line.
 std::string message(const Where& w, const std::string& what);
 [[noreturn]] void fail(const Where& w, const std::string& what);
 

@@ -565,14 +565,14 @@ TEST(ArchiveWavelet, WriterRejectsInconsistentShapes) {
     expect_error([&] { w.write_wavelet("c", bad, Precision::f64); }, {"dataset 'wavelet/coarse'", "expected 2 rows"});
     bad = wavelet_5_2<double>(2);
     bad.details.pop_back();
-    expect_error([&] { w.write_wavelet("c", bad, Precision::f64); }, {"group 'wavelet'", "expected 2 detail arrays"});
+    expect_error([&] { w.write_wavelet("c", bad, Precision::f64); }, {"wavelet group", "expected 2 detail arrays"});
     bad = wavelet_5_2<double>(2);
     bad.details[1].data.pop_back();
     expect_error([&] { w.write_wavelet("c", bad, Precision::f64); }, {"dataset 'wavelet/detail_2'", "expected 8 values"});
     bad = wavelet_5_2<double>(3);  // rotations have 2 joints
-    expect_error([&] { w.write_wavelet("c", bad, Precision::f64); }, {"group 'wavelet'", "joints"});
+    expect_error([&] { w.write_wavelet("c", bad, Precision::f64); }, {"wavelet group", "joints"});
     expect_error([&] { w.write_wavelet("c", wavelet_5_2<double>(2), Precision::f32); },
-                 {"group 'wavelet'", "precision of rotations (float64)"});
+                 {"wavelet group", "precision of rotations (float64)"});
     // Nothing half-written was left behind by the failures.
     w.commit();
     ArchiveReader r(p);
@@ -620,28 +620,28 @@ TEST(ArchiveWavelet, ReaderRejectsInconsistentShapes) {
         {[](hid_t g) { raw_replace_dataset(g, "detail_1", {2, 2, 4}, H5T_IEEE_F64LE); },
          {"dataset 'wavelet/detail_1'", "expected float32", "found float64"}},
         {[](hid_t g) { ASSERT_GE(H5Ldelete(g, "detail_2", H5P_DEFAULT), 0); }, {"dataset 'wavelet/detail_2'", "missing"}},
-        {[](hid_t g) { ASSERT_GE(H5Adelete(g, "levels"), 0); }, {"group 'wavelet'", "attribute 'levels' missing"}},
-        {[](hid_t g) { ASSERT_GE(H5Adelete(g, "scheme"), 0); }, {"group 'wavelet'", "attribute 'scheme' missing"}},
+        {[](hid_t g) { ASSERT_GE(H5Adelete(g, "levels"), 0); }, {"wavelet group", "attribute 'levels' missing"}},
+        {[](hid_t g) { ASSERT_GE(H5Adelete(g, "scheme"), 0); }, {"wavelet group", "attribute 'scheme' missing"}},
         {[](hid_t g) {
              ASSERT_GE(H5Adelete(g, "levels"), 0);
              raw_write_attr<std::int32_t>(g, "levels", H5T_STD_I32LE, H5T_NATIVE_INT32, {0});
          },
-         {"group 'wavelet'", "attribute 'levels'", "expected an integer >= 1, found 0"}},
+         {"wavelet group", "attribute 'levels' is 0; expected 1 to 3 for 5 frames"}},
         {[](hid_t g) {
              ASSERT_GE(H5Adelete(g, "levels"), 0);
              raw_write_attr<double>(g, "levels", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {2.0});
          },
-         {"group 'wavelet'", "attribute 'levels'", "expected an integer, found float64"}},
+         {"wavelet group", "attribute 'levels'", "expected an integer, found float64"}},
         {[](hid_t g) {
              ASSERT_GE(H5Adelete(g, "frames"), 0);
              raw_write_attr<std::int64_t>(g, "frames", H5T_STD_I64LE, H5T_NATIVE_INT64, {6});
          },
-         {"group 'wavelet'", "attribute 'frames'", "expected 5", "found 6"}},
+         {"wavelet group", "attribute 'frames' is 6; expected 5 (the frames of rotations)"}},
         {[](hid_t g) {
              ASSERT_GE(H5Adelete(g, "scheme"), 0);
              raw_write_attr<std::int32_t>(g, "scheme", H5T_STD_I32LE, H5T_NATIVE_INT32, {1});
          },
-         {"group 'wavelet'", "attribute 'scheme'", "expected a string"}},
+         {"wavelet group", "attribute 'scheme'", "expected a string"}},
     };
     int i = 0;
     for (const Case& c : cases) {
@@ -676,7 +676,7 @@ TEST(ArchiveWavelet, NonFiniteCoefficientRejectedAndMissingGroupNamed) {
     EXPECT_NO_THROW(r.info("c"));
     expect_error([&] { r.wavelet<double>("c"); },
                  {"clip 'c', dataset 'wavelet/detail_2'", "non-finite value at row 0, joint 1"});
-    expect_error([&] { r.wavelet<double>("plain"); }, {"clip 'plain', group 'wavelet'", "missing"});
+    expect_error([&] { r.wavelet<double>("plain"); }, {"clip 'plain', wavelet group", "missing"});
 }
 
 // ---- copy_clip -----------------------------------------------------------------------------
@@ -880,7 +880,7 @@ TEST(ArchiveRows, FramesAndWaveletRowsInPieces) {
                      {"clip 'c', dataset 'wavelet/detail_2'", "cannot hold rows 700 to 751", "[750, 3, 4]"});
         expect_error([&] { w.write_wavelet_rows("c", 3, 0, piece(d2, 0, 1)); }, {"dataset 'wavelet/detail_3'", "missing"});
         expect_error([&] { w.create_wavelet("c", {"linear", 2, 2999}, 3, Precision::f64); },
-                     {"group 'wavelet'", "expected frames and joints of rotations [3000, 3, 4]"});
+                     {"wavelet group", "expected frames and joints of rotations [3000, 3, 4]"});
         w.commit();
     }
     ArchiveReader r(p);

@@ -1,0 +1,318 @@
+// Tests of what the reader accepts in a wavelet group (io/archive.hpp, io/archive_schema.hpp):
+// every attribute checked against the others and against the datasets before any arithmetic,
+// and coefficients that are unit quaternions. The archives are built here with the HDF5 C API;
+// band lengths come from the closed form n_j = ceil(frames / 2^j), detail_j = n_(j-1) - n_j, and
+// the most levels from 2^(L-1) < frames <= 2^L, not from base/levels.hpp.
+
+#include "tests/temp_dir.hpp"
+#include "io/archive.hpp"
+#include "io/hdf5_handle.hpp"
+
+#include <gtest/gtest.h>
+#include <hdf5.h>
+#include <sys/wait.h>
+
+#include <cstdint>
+#include <cstdio>
+#include <filesystem>
+#include <functional>
+#include <limits>
+#include <string>
+#include <vector>
+
+namespace fs = std::filesystem;
+using namespace qlift::io;
+using qlift::io::h5::Handle;
+
+namespace {
+
+struct TempDir : qlift::testing::TempDir {
+    TempDir() : qlift::testing::TempDir("archive-wavelet") {}
+};
+
+/// Runs fn, expects an ArchiveError; returns its message (one line).
+std::string error_of(const std::function<void()>& fn) {
+    try {
+        fn();
+    } catch (const ArchiveError& e) {
+        const std::string msg = e.what();
+        EXPECT_EQ(msg.find('\n'), std::string::npos) << msg;
+        return msg;
+    } catch (const std::exception& e) {
+        ADD_FAILURE() << "expected ArchiveError, got another exception: " << e.what();
+        return {};
+    }
+    ADD_FAILURE() << "expected ArchiveError, nothing was thrown";
+    return {};
+}
+
+// ---- hand-built archives -----------------------------------------------------------------
+
+/// n_j = ceil(frames / 2^j) (j < 64).
+std::size_t coarse_len(std::size_t frames, int j) {
+    if (j >= 63) return frames > 0 ? 1 : 0;
+    const std::size_t p = std::size_t{1} << j;
+    return frames / p + (frames % p != 0 ? 1 : 0);
+}
+
+void attr_str(hid_t obj, const char* name, const std::string& value) {
+    Handle t(H5Tcopy(H5T_C_S1));
+    H5Tset_size(t.get(), H5T_VARIABLE);
+    H5Tset_cset(t.get(), H5T_CSET_UTF8);
+    Handle s(H5Screate(H5S_SCALAR));
+    Handle a(H5Acreate2(obj, name, t.get(), s.get(), H5P_DEFAULT, H5P_DEFAULT));
+    ASSERT_TRUE(a.valid());
+    const char* p = value.c_str();
+    ASSERT_GE(H5Awrite(a.get(), t.get(), &p), 0);
+}
+
+template <class V>
+void attr_num(hid_t obj, const char* name, hid_t ftype, hid_t mtype, V value) {
+    Handle s(H5Screate(H5S_SCALAR));
+    Handle a(H5Acreate2(obj, name, ftype, s.get(), H5P_DEFAULT, H5P_DEFAULT));
+    ASSERT_TRUE(a.valid());
+    ASSERT_GE(H5Awrite(a.get(), mtype, &value), 0);
+}
+void attr_i32(hid_t g, const char* n, std::int32_t v) { attr_num(g, n, H5T_STD_I32LE, H5T_NATIVE_INT32, v); }
+void attr_i64(hid_t g, const char* n, std::int64_t v) { attr_num(g, n, H5T_STD_I64LE, H5T_NATIVE_INT64, v); }
+void attr_u64(hid_t g, const char* n, std::uint64_t v) { attr_num(g, n, H5T_STD_U64LE, H5T_NATIVE_UINT64, v); }
+void attr_f64(hid_t g, const char* n, double v) { attr_num(g, n, H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, v); }
+
+/// [rows, joints, 4] float32 identity quaternions, with `edit` applied to the values.
+void quat_dataset(hid_t loc, const char* name, std::size_t rows, std::size_t joints, hid_t ftype = H5T_IEEE_F32LE,
+                  const std::function<void(std::vector<double>&)>& edit = {}) {
+    const hsize_t dims[3] = {rows, joints, 4};
+    std::vector<double> v(rows * joints * 4, 0.0);
+    for (std::size_t i = 0; i < rows * joints; ++i) v[i * 4] = 1.0;
+    if (edit) edit(v);
+    Handle s(H5Screate_simple(3, dims, nullptr));
+    Handle d(H5Dcreate2(loc, name, ftype, s.get(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT));
+    ASSERT_TRUE(d.valid());
+    if (!v.empty()) {
+        ASSERT_GE(H5Dwrite(d.get(), H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data()), 0);
+    }
+}
+
+struct Clip {
+    std::size_t frames = 1102;
+    std::size_t joints = 2;
+    int dataset_levels = 3;  ///< detail_1 .. detail_<dataset_levels> and coarse are made for this
+    /// Writes the wavelet group's attributes (default: haar, levels = dataset_levels, frames).
+    std::function<void(hid_t wavelet_group)> attrs = {};
+    /// Edits the group after its datasets are made (replace one, ...).
+    std::function<void(hid_t wavelet_group)> edit = {};
+    /// Edits the values of one part (0 = coarse) before it is written.
+    int edit_part = -1;
+    std::function<void(std::vector<double>&)> edit_values = {};
+};
+
+/// /clips/c with frame_rate, identity rotations [frames, joints, 4] float32 and a wavelet group.
+void make_archive(const fs::path& p, const Clip& c) {
+    Handle f(H5Fcreate(p.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT));
+    ASSERT_TRUE(f.valid());
+    attr_str(f.get(), "format", "qlift");
+    attr_i32(f.get(), "format_version", 1);
+    Handle clips(H5Gcreate2(f.get(), "clips", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT));
+    Handle g(H5Gcreate2(clips.get(), "c", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT));
+    attr_f64(g.get(), "frame_rate", 120.0);
+    quat_dataset(g.get(), "rotations", c.frames, c.joints);
+    Handle w(H5Gcreate2(g.get(), "wavelet", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT));
+    if (c.attrs) {
+        c.attrs(w.get());
+    } else {
+        attr_str(w.get(), "scheme", "haar");
+        attr_i32(w.get(), "levels", c.dataset_levels);
+        attr_i64(w.get(), "frames", static_cast<std::int64_t>(c.frames));
+    }
+    for (int j = 1; j <= c.dataset_levels; ++j) {
+        const std::string name = "detail_" + std::to_string(j);
+        quat_dataset(w.get(), name.c_str(), coarse_len(c.frames, j - 1) - coarse_len(c.frames, j), c.joints,
+                     H5T_IEEE_F32LE, c.edit_part == j ? c.edit_values : nullptr);
+    }
+    quat_dataset(w.get(), "coarse", coarse_len(c.frames, c.dataset_levels), c.joints, H5T_IEEE_F32LE,
+                 c.edit_part == 0 ? c.edit_values : nullptr);
+    if (c.edit) c.edit(w.get());
+}
+
+/// Attributes scheme / levels / frames written by the given writers.
+std::function<void(hid_t)> attrs(std::function<void(hid_t)> scheme, std::function<void(hid_t)> levels,
+                                 std::function<void(hid_t)> frames) {
+    return [=](hid_t g) {
+        if (scheme) scheme(g);
+        if (levels) levels(g);
+        if (frames) frames(g);
+    };
+}
+auto scheme_is(std::string s) { return [=](hid_t g) { attr_str(g, "scheme", s); }; }
+auto levels_i32(std::int32_t v) { return [=](hid_t g) { attr_i32(g, "levels", v); }; }
+auto levels_i64(std::int64_t v) { return [=](hid_t g) { attr_i64(g, "levels", v); }; }
+auto frames_i64(std::int64_t v) { return [=](hid_t g) { attr_i64(g, "frames", v); }; }
+
+/// The reader's three ways in to a wavelet group refuse with the same one line.
+void expect_refused(const fs::path& p, const std::string& line) {
+    ArchiveReader r(p);
+    EXPECT_EQ(error_of([&] { (void)r.info("c"); }), line);
+    EXPECT_EQ(error_of([&] { (void)r.wavelet<float>("c"); }), line);
+    EXPECT_EQ(error_of([&] { (void)r.wavelet<double>("c"); }), line);
+    EXPECT_EQ(error_of([&] { (void)r.wavelet_rows<float>("c", 0, 0, 1); }), line);
+    EXPECT_NO_THROW((void)r.rotations<float>("c"));  // the rotations themselves are fine
+}
+
+// ---- attributes --------------------------------------------------------------------------
+
+TEST(ArchiveWaveletAttributes, ValidGroupIsAccepted) {
+    TempDir dir;
+    const fs::path p = dir / "ok.h5";
+    make_archive(p, Clip{});
+    ArchiveReader r(p);
+    const ClipInfo info = r.info("c");
+    ASSERT_TRUE(info.wavelet.has_value());
+    EXPECT_EQ(info.wavelet->levels, 3);
+    EXPECT_EQ(info.wavelet->frames, 1102u);
+    const auto w = r.wavelet<float>("c");
+    ASSERT_EQ(w.details.size(), 3u);
+    EXPECT_EQ(w.details[0].frames, 551u);
+    EXPECT_EQ(w.details[2].frames, 138u);
+    EXPECT_EQ(w.coarse.frames, 138u);
+
+    // The most levels 1102 frames allow: 2^10 < 1102 <= 2^11.
+    const fs::path most = dir / "most.h5";
+    make_archive(most, Clip{.dataset_levels = 11});
+    EXPECT_EQ(ArchiveReader(most).info("c").wavelet->levels, 11);
+    EXPECT_EQ(ArchiveReader(most).wavelet<float>("c").coarse.frames, 1u);
+}
+
+TEST(ArchiveWaveletAttributes, LevelsOutOfRangeNamedWithTheRange) {
+    TempDir dir;
+    struct Case {
+        std::function<void(hid_t)> levels;
+        int dataset_levels;
+        std::string found;
+    };
+    const std::int32_t i32max = std::numeric_limits<std::int32_t>::max();
+    const std::vector<Case> cases = {
+        {levels_i32(0), 3, "0"},
+        {levels_i32(-1), 3, "-1"},
+        {levels_i32(12), 12, "12"},  // one more than 1102 frames allow, with every dataset there
+        {levels_i32(64), 64, "64"},  // a shift by 64 if it got through
+        {levels_i32(1000), 11, "1000"},
+        {levels_i32(i32max), 11, std::to_string(i32max)},
+        {levels_i64(std::int64_t{1} << 32), 11, "4294967296"},
+        {levels_i64(std::numeric_limits<std::int64_t>::max()), 11, "9223372036854775807"},
+        {levels_i64(std::numeric_limits<std::int64_t>::min()), 11, "-9223372036854775808"},
+        {[](hid_t g) { attr_u64(g, "levels", std::numeric_limits<std::uint64_t>::max()); }, 11, "18446744073709551615"},
+    };
+    int i = 0;
+    for (const Case& c : cases) {
+        SCOPED_TRACE("levels " + c.found);
+        const fs::path p = dir / ("l" + std::to_string(i++) + ".h5");
+        make_archive(p, Clip{.dataset_levels = c.dataset_levels,
+                             .attrs = attrs(scheme_is("haar"), c.levels, frames_i64(1102))});
+        expect_refused(p, p.string() + ": clip 'c', wavelet group: attribute 'levels' is " + c.found +
+                              "; expected 1 to 11 for 1102 frames");
+    }
+}
+
+TEST(ArchiveWaveletAttributes, SchemeFramesAndTypes) {
+    TempDir dir;
+    struct Case {
+        Clip clip;
+        std::string what;  ///< after "<file>: clip 'c', wavelet group: "
+    };
+    const std::string rest_haar = "haar";
+    const std::vector<Case> cases = {
+        {Clip{.attrs = attrs(scheme_is("cubic"), levels_i32(3), frames_i64(1102))},
+         "attribute 'scheme' is 'cubic'; expected 'haar' or 'linear'"},
+        {Clip{.attrs = attrs(scheme_is("Haar"), levels_i32(3), frames_i64(1102))},
+         "attribute 'scheme' is 'Haar'; expected 'haar' or 'linear'"},
+        {Clip{.attrs = attrs(scheme_is(""), levels_i32(3), frames_i64(1102))},
+         "attribute 'scheme' is ''; expected 'haar' or 'linear'"},
+        {Clip{.attrs = attrs([](hid_t g) { attr_i32(g, "scheme", 1); }, levels_i32(3), frames_i64(1102))},
+         "attribute 'scheme': expected a string, found int32"},
+        {Clip{.attrs = attrs(scheme_is("linear"), [](hid_t g) { attr_f64(g, "levels", 3.0); }, frames_i64(1102))},
+         "attribute 'levels': expected an integer, found float64"},
+        {Clip{.attrs = attrs(scheme_is("linear"), [](hid_t g) { attr_str(g, "levels", "3"); }, frames_i64(1102))},
+         "attribute 'levels': expected an integer, found variable-length string"},
+        {Clip{.attrs = attrs(scheme_is("linear"), levels_i32(3), [](hid_t g) { attr_f64(g, "frames", 1102.0); })},
+         "attribute 'frames': expected an integer, found float64"},
+        {Clip{.attrs = attrs(scheme_is("linear"), levels_i32(3), nullptr)},
+         "attribute 'frames' missing (expected an integer)"},
+        {Clip{.attrs = attrs(scheme_is("haar"), levels_i32(3), frames_i64(1101))},
+         "attribute 'frames' is 1101; expected 1102 (the frames of rotations)"},
+        {Clip{.attrs = attrs(scheme_is("haar"), levels_i32(3), frames_i64(0))},
+         "attribute 'frames' is 0; expected 1102 (the frames of rotations)"},
+        {Clip{.attrs = attrs(scheme_is("haar"), levels_i32(3), frames_i64(-5))},
+         "attribute 'frames' is -5; expected 1102 (the frames of rotations)"},
+        {Clip{.attrs = attrs(scheme_is("haar"), levels_i32(3), frames_i64(std::numeric_limits<std::int64_t>::max()))},
+         "attribute 'frames' is 9223372036854775807; expected 1102 (the frames of rotations)"},
+        {Clip{.attrs = attrs(scheme_is("haar"), levels_i32(3),
+                             [](hid_t g) { attr_u64(g, "frames", (std::uint64_t{1} << 63) + 1102); })},
+         "attribute 'frames' is 9223372036854776910; expected 1102 (the frames of rotations)"},
+        {Clip{.frames = 1, .dataset_levels = 1, .attrs = attrs(scheme_is("haar"), levels_i32(1), frames_i64(1))},
+         "attribute 'frames' is 1; the clip has 1 frame, too few for a decomposition (at least 2)"},
+    };
+    int i = 0;
+    for (const Case& c : cases) {
+        SCOPED_TRACE(c.what);
+        const fs::path p = dir / ("s" + std::to_string(i++) + ".h5");
+        make_archive(p, c.clip);
+        expect_refused(p, p.string() + ": clip 'c', wavelet group: " + c.what);
+    }
+}
+
+TEST(ArchiveWaveletAttributes, DatasetsAgreeWithTheAttributes) {
+    TempDir dir;
+    struct Case {
+        std::function<void(hid_t)> edit;
+        std::string what;  ///< after "<file>: clip 'c', "
+    };
+    auto replace = [](const char* name, std::size_t rows, std::size_t joints, hid_t type = H5T_IEEE_F32LE) {
+        return [=](hid_t g) {
+            ASSERT_GE(H5Ldelete(g, name, H5P_DEFAULT), 0);
+            quat_dataset(g, name, rows, joints, type);
+        };
+    };
+    const std::vector<Case> cases = {
+        {replace("detail_3", 139, 2), "dataset 'wavelet/detail_3': expected 138 rows (floor(276 / 2) for level 3 of 1102 "
+                                      "frames), found shape [139, 2, 4]"},
+        {replace("detail_1", 550, 2), "dataset 'wavelet/detail_1': expected 551 rows (floor(1102 / 2) for level 1 of "
+                                      "1102 frames), found shape [550, 2, 4]"},
+        {replace("coarse", 137, 2), "dataset 'wavelet/coarse': expected 138 rows (the length after 3 levels of 1102 "
+                                    "frames), found shape [137, 2, 4]"},
+        {replace("detail_2", 276, 3), "dataset 'wavelet/detail_2': expected 2 joints (as rotations), found shape "
+                                      "[276, 3, 4]"},
+        {replace("coarse", 138, 2, H5T_IEEE_F64LE), "dataset 'wavelet/coarse': expected float32 (the precision of "
+                                                    "rotations), found float64"},
+        {[](hid_t g) { ASSERT_GE(H5Ldelete(g, "detail_2", H5P_DEFAULT), 0); }, "dataset 'wavelet/detail_2': missing"},
+    };
+    int i = 0;
+    for (const Case& c : cases) {
+        SCOPED_TRACE(c.what);
+        const fs::path p = dir / ("d" + std::to_string(i++) + ".h5");
+        make_archive(p, Clip{.edit = c.edit});
+        expect_refused(p, p.string() + ": clip 'c', " + c.what);
+    }
+}
+
+// The CLI reaches the transform only through the reader: a hostile levels is refused there,
+// with status 1 and one line, before any shift by it.
+TEST(ArchiveWaveletAttributes, ReconstructRefusesHostileLevels) {
+    TempDir dir;
+    const fs::path in = dir / "in.h5", out = dir / "out.h5";
+    make_archive(in, Clip{.frames = 2, .joints = 1, .dataset_levels = 64,
+                          .attrs = attrs(scheme_is("haar"), levels_i32(64), frames_i64(2))});
+    const std::string cmd = std::string(QLIFT_CLI_PATH) + " reconstruct " + in.string() + " " + out.string() + " 2>&1";
+    FILE* pipe = ::popen(cmd.c_str(), "r");
+    ASSERT_NE(pipe, nullptr);
+    std::string text;
+    char buf[4096];
+    for (std::size_t n; (n = std::fread(buf, 1, sizeof buf, pipe)) > 0;) text.append(buf, n);
+    const int status = ::pclose(pipe);
+    ASSERT_TRUE(WIFEXITED(status)) << text;
+    EXPECT_EQ(WEXITSTATUS(status), 1) << text;
+    EXPECT_EQ(text, "qlift: error: " + in.string() +
+                        ": clip 'c', wavelet group: attribute 'levels' is 64; expected 1 to 1 for 2 frames\n");
+    EXPECT_FALSE(fs::exists(out));
+}
+
+}  // namespace
