@@ -8,6 +8,7 @@
 
 #include "io/bvh_write.hpp"
 
+#include "io/atomic_file.hpp"
 #include "io/bvh_checks.hpp"
 #include "io/euler.hpp"
 #include "io/interrupt.hpp"
@@ -107,34 +108,6 @@ void append_offset(std::string& out, std::size_t depth, const std::array<double,
 // ---- writing a file ------------------------------------------------------------------------
 
 std::string errno_text(int err) { return std::generic_category().message(err); }
-
-/// The temporary beside the destination: removed on destruction unless released, and
-/// registered with io/interrupt.hpp meanwhile so that SIGINT/SIGTERM/SIGHUP remove it too.
-struct TempFile {
-    fs::path path;
-    int fd = -1;
-
-    TempFile() = default;
-    TempFile(const TempFile&) = delete;
-    TempFile& operator=(const TempFile&) = delete;
-    ~TempFile() {
-        if (fd >= 0) ::close(fd);
-        if (!path.empty()) {
-            ::unlink(path.c_str());
-            unregister_temporary(path);  // after the unlink: no window without either
-        }
-    }
-    void adopt(fs::path p, int descriptor) {
-        path = std::move(p);
-        fd = descriptor;
-        register_temporary(path);
-    }
-    /// After the rename: nothing left to remove.
-    void release() noexcept {
-        unregister_temporary(path);
-        path.clear();
-    }
-};
 
 // ---- a set of files ---------------------------------------------------------------------------
 
@@ -440,82 +413,29 @@ void write_bvh_text(const std::filesystem::path& path, std::string_view text, bo
 
 void write_bvh_pieces(const std::filesystem::path& path, const std::function<bool(std::string& piece)>& next,
                       bool overwrite) {
-    const std::string file = path.string();
-    auto fail = [&](const std::string& what) -> void { throw BvhWriteError(file + ": " + what); };
-
-    const fs::path name = path.filename();
-    if (name.empty() || name == "." || name == "..") fail("not a file name");
-    std::error_code ec;
-    const fs::file_status st = fs::status(path, ec);
-    if (fs::exists(st)) {
-        if (fs::is_directory(st)) fail("is a directory");
-        if (!overwrite) fail("exists (use --force to overwrite)");
-    }
-    const fs::path dir = path.has_parent_path() ? path.parent_path() : fs::path(".");
-    if (!fs::is_directory(dir, ec)) fail("folder '" + dir.string() + "' does not exist");
-
-    TempFile tmp;
-    std::random_device rd;
-    std::mt19937_64 rng((std::uint64_t{rd()} << 32) ^ rd() ^ static_cast<std::uint64_t>(::getpid()));
-    for (int attempt = 0; tmp.fd < 0; ++attempt) {
-        std::ostringstream tmp_name;
-        tmp_name << '.' << name.string() << ".tmp-" << ::getpid() << '-' << std::hex << rng();
-        const fs::path candidate = dir / tmp_name.str();
-        const int fd = ::open(candidate.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
-        const int err = errno;
-        if (fd >= 0) {
-            tmp.adopt(candidate, fd);
-        } else if (err != EEXIST || attempt >= 8) {
-            fail("cannot create the temporary file '" + candidate.string() + "' (" + errno_text(err) + ")");
-        }
-    }
-
-    for (std::string text; next(text);) {
-        for (std::size_t done = 0; done < text.size();) {
-            const ssize_t n = ::write(tmp.fd, text.data() + done, text.size() - done);
-            if (n < 0) {
-                const int err = errno;
-                if (err == EINTR) continue;
-                fail("cannot write the temporary file '" + tmp.path.string() + "' (" + errno_text(err) + ")");
+    // One atomic-output helper for every writer (io/atomic_file.hpp); its errors are this
+    // writer's, with the same "<file>: <what failed>" text.
+    try {
+        AtomicFile out(path, overwrite);
+        const int fd = out.create();
+        for (std::string text; next(text);) {
+            for (std::size_t done = 0; done < text.size();) {
+                const ssize_t n = ::write(fd, text.data() + done, text.size() - done);
+                if (n < 0) {
+                    const int err = errno;
+                    if (err == EINTR) continue;
+                    std::string what = path.string();  // piecewise: a false -Wrestrict in GCC 12
+                    what += ": cannot write the temporary file '";
+                    what += out.temp().string();
+                    what += "' (" + errno_text(err) + ")";
+                    throw BvhWriteError(what);
+                }
+                done += static_cast<std::size_t>(n);
             }
-            done += static_cast<std::size_t>(n);
         }
-    }
-    // Durable before the rename makes it visible.
-    if (::fsync(tmp.fd) != 0) {
-        const int err = errno;
-        fail("cannot sync the temporary file '" + tmp.path.string() + "' (" + errno_text(err) + ")");
-    }
-    if (::close(std::exchange(tmp.fd, -1)) != 0) {
-        const int err = errno;
-        fail("cannot close the temporary file '" + tmp.path.string() + "' (" + errno_text(err) + ")");
-    }
-
-    bool placed = false;
-    if (!overwrite) {
-        // link() fails with EEXIST if the destination appeared meanwhile: no clobbering.
-        const int err = ::link(tmp.path.c_str(), path.c_str()) == 0 ? 0 : errno;
-        if (err == 0) {
-            placed = true;  // the temporary's own name is unlinked by TempFile
-        } else if (err == EEXIST) {
-            fail("exists (use --force to overwrite)");
-        } else if (err != EPERM && err != ENOTSUP && err != EOPNOTSUPP && err != EMLINK && err != ENOSYS) {
-            fail("cannot link the temporary file '" + tmp.path.string() + "' to it (" + errno_text(err) + ")");
-        } else if (fs::exists(path, ec)) {  // no hard links on this file system: check, then rename
-            fail("exists (use --force to overwrite)");
-        }
-    }
-    if (!placed) {
-        fs::rename(tmp.path, path, ec);
-        if (ec) fail("cannot rename the temporary file '" + tmp.path.string() + "' onto it (" + ec.message() + ")");
-        tmp.release();
-    }
-
-    // Persist the directory entry (best effort).
-    const int dfd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
-    if (dfd >= 0) {
-        ::fsync(dfd);
-        ::close(dfd);
+        out.commit();
+    } catch (const AtomicFileError& e) {
+        throw BvhWriteError(e.what());
     }
 }
 

@@ -49,12 +49,13 @@ public:
     using std::runtime_error::runtime_error;
 };
 
-/// Writes format_bvh(m) to `path`: first to a temporary file in the same folder (".<name>.tmp-
-/// <pid>-<random>"), synced, then renamed onto `path`, so `path` is either untouched or the
-/// complete new file. On any failure the temporary is removed and BvhWriteError thrown; it is
-/// registered with io/interrupt.hpp meanwhile, so SIGINT/SIGTERM/SIGHUP remove it as well.
-/// An existing `path` is replaced only with overwrite (without it, the final step is an
-/// atomic no-clobber link where the file system allows it). std::invalid_argument from
+/// Writes format_bvh(m) to `path` through io/atomic_file.hpp's AtomicFile: first to a temporary
+/// file in the same folder (".<name>.tmp-<pid>-<random>"; stale ones of dead processes are
+/// removed), synced, then made `path`, so `path` is either untouched or the complete new file.
+/// On any failure the temporary is removed and BvhWriteError thrown; it is registered with
+/// io/interrupt.hpp meanwhile, so SIGINT/SIGTERM/SIGHUP remove it as well. An existing `path`
+/// is replaced only with overwrite (without it, the final step never replaces a file: link(),
+/// or renameat2(RENAME_NOREPLACE) where there are no hard links). std::invalid_argument from
 /// format_bvh is thrown before any file is touched.
 void write_bvh(const std::filesystem::path& path, const BvhMotion& m, bool overwrite = false);
 /// write_bvh with the text already formatted (format_bvh may run on another thread).
