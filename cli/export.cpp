@@ -6,6 +6,7 @@
 
 #include "cli/commands.hpp"
 #include "io/bvh_write.hpp"
+#include "io/quote.hpp"
 
 namespace qlift::cli {
 
@@ -46,7 +47,7 @@ void run_export(const ExportArgs& a) {
                                         return true;
                                     },
                                     false);
-                                progress.step((fs::path(a.out_dir) / (c + ".bvh")).string() + ": " + std::to_string(info.frames) + " frames, " +
+                                progress.step(io::escaped((fs::path(a.out_dir) / (c + ".bvh")).string()) + ": " + std::to_string(info.frames) + " frames, " +
                                               std::to_string(info.joints) + " joints");
                             }};
         }
@@ -55,7 +56,7 @@ void run_export(const ExportArgs& a) {
         return ClipTask{[motion, text] { *text = io::format_bvh(*motion); },
                         [&, motion, text, c] {
                             io::write_bvh_text(set.folder() / (c + ".bvh"), *text, false);
-                            progress.step((fs::path(a.out_dir) / (c + ".bvh")).string() + ": " + std::to_string(motion->frames) + " frames, " +
+                            progress.step(io::escaped((fs::path(a.out_dir) / (c + ".bvh")).string()) + ": " + std::to_string(motion->frames) + " frames, " +
                                           std::to_string(motion->joints.size()) + " joints");
                         }};
     });

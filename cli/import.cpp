@@ -167,7 +167,7 @@ int run_import(const ImportArgs& a) {
                     if (a.strict) throw UserError(*parsed->error + " (--strict: nothing imported)");
                     ++skipped;
                     progress.note("qlift: skipped " + *parsed->error);
-                    progress.step(clip + ": skipped");
+                    progress.step(io::escaped(clip) + ": skipped");
                     return;
                 }
                 io::write_bvh_clip(w, clip, parsed->motion, precision);
@@ -175,7 +175,7 @@ int run_import(const ImportArgs& a) {
                 ++imported;
                 frames += m.frames;
                 max_joints = std::max(max_joints, m.joints.size());
-                progress.step(clip + ": " + std::to_string(m.frames) + " frames, " + std::to_string(m.joints.size()) +
+                progress.step(io::escaped(clip) + ": " + std::to_string(m.frames) + " frames, " + std::to_string(m.joints.size()) +
                               " joints, " + std::to_string(1.0 / m.frame_time) + " Hz");
                 parsed->motion = {};  // free it now: memory stays bounded to the clips in flight
             }};

@@ -7,6 +7,7 @@
 // contract (io/bvh.hpp) and a violation aborts, so it is a finding too.
 
 #include "io/bvh.hpp"
+#include "io/quote.hpp"
 
 #include <cmath>
 #include <cstddef>
@@ -41,6 +42,13 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     } catch (const qlift::io::BvhError& e) {
         if (e.file() != source) violated("BvhError names another file");
         if (e.line() < 1 || e.line() > count_lines(text)) violated("BvhError line outside the text");
+        // Hostile input never reaches the terminal raw: one short line of printable text.
+        const std::string_view what = e.what();
+        if (what.size() > 1024) violated("BvhError message longer than 1024 bytes (a token not cut)");
+        for (const char ch : what)
+            if (const auto c = static_cast<unsigned char>(ch); c < 0x20 || c == 0x7F)
+                violated("BvhError message with a control character (a token not escaped)");
+        if (!qlift::io::is_valid_utf8(what)) violated("BvhError message not UTF-8");
         return 0;
     }
 
@@ -51,6 +59,11 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
         const auto& b = m.joints[j];
         if (b.parent < -1 || b.parent >= static_cast<int>(j)) violated("parent is not an earlier joint");
         if (b.name.empty()) violated("empty joint name");
+        if (!qlift::io::is_valid_utf8(b.name)) violated("joint name not UTF-8");
+        for (const char ch : b.name)
+            if (const auto c = static_cast<unsigned char>(ch); c < 0x20 || c == 0x7F) violated("control character in a joint name");
+        for (std::size_t k = 0; k < j; ++k)
+            if (m.joints[k].name == b.name) violated("two joints of one name");
         if (b.channels.size() > 6) violated("more than 6 channels");
         for (double v : b.offset)
             if (!std::isfinite(v)) violated("non-finite offset");
