@@ -168,6 +168,33 @@ extern "C" void remove_set_and_pass_on(int sig) {
     ::raise(sig);
 }
 
+/// Removes the staging folders ".<name>.tmp-<pid>-<hex>" in `parent` that processes no longer
+/// alive left behind (killed by SIGKILL, or crashed): the same rule as io/atomic_file.hpp's
+/// temporaries. Those of live processes (another export running) are kept.
+void remove_stale_staging(const fs::path& parent, const std::string& name) noexcept {
+    std::string prefix = ".";
+    prefix += name;
+    prefix += ".tmp-";
+    std::error_code ec;
+    for (auto it = fs::directory_iterator(parent, ec); !ec && it != fs::directory_iterator(); it.increment(ec)) {
+        const std::string entry = it->path().filename().string();
+        if (entry.compare(0, prefix.size(), prefix) != 0) continue;
+        std::size_t i = prefix.size();
+        long long pid = 0;
+        while (i < entry.size() && i - prefix.size() < 10 && entry[i] >= '0' && entry[i] <= '9') pid = pid * 10 + (entry[i++] - '0');
+        if (i == prefix.size() || i + 1 >= entry.size() || entry[i] != '-') continue;
+        if (!std::all_of(entry.begin() + static_cast<std::ptrdiff_t>(i) + 1, entry.end(),
+                         [](char c) { return (c >= '0' && c <= '9') || (c >= 'a' && c <= 'f'); }))
+            continue;
+        if (pid <= 0 || pid > 0x7fffffff || pid == ::getpid()) continue;
+        // ESRCH: no such process. EPERM (another user's live process) and success keep it.
+        if (::kill(static_cast<pid_t>(pid), 0) == 0 || errno != ESRCH) continue;
+        std::error_code sec;
+        if (!fs::is_directory(fs::symlink_status(it->path(), sec))) continue;  // never follow a link
+        fs::remove_all(it->path(), sec);
+    }
+}
+
 std::string random_suffix() {
     std::random_device rd;
     std::mt19937_64 rng((std::uint64_t{rd()} << 32) ^ rd() ^ static_cast<std::uint64_t>(::getpid()));
@@ -183,17 +210,16 @@ BvhFileSet::BvhFileSet(const std::filesystem::path& out_dir, bool overwrite) : o
     auto fail = [&](const std::string& what) { throw BvhWriteError(shown + ": " + what); };
     if (set_alive.exchange(true)) throw std::logic_error("BvhFileSet: one set at a time");
     try {
+        if (out_.filename().empty() && out_.has_parent_path()) out_ = out_.parent_path();  // "a/out/" is "a/out"
         std::error_code ec;
         const fs::file_status st = fs::status(out_, ec);
         fresh_ = !fs::exists(st);
         if (!fresh_ && !fs::is_directory(st)) fail("exists and is not a folder");
-        fs::path name = out_.filename();
-        if (name.empty()) name = out_.parent_path().filename();  // "out/"
-        if (name.empty() || name == "." || name == "..") {
-            if (fresh_) fail("not a folder name");
-        }
-        const fs::path parent = out_.has_parent_path() && !out_.filename().empty() ? out_.parent_path() : fs::path(".");
-        if (fresh_ && !parent.empty()) {
+        const fs::path name = out_.filename();
+        if (fresh_ && (name.empty() || name == "." || name == "..")) fail("not a folder name");
+        const fs::path parent = out_.has_parent_path() ? out_.parent_path() : fs::path(".");
+        if (fresh_) {
+            remove_stale_staging(parent, name.string());
             fs::create_directories(parent, ec);
             if (ec) fail("cannot create the folder '" + parent.string() + "' (" + ec.message() + ")");
         }

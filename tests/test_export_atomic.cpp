@@ -190,4 +190,30 @@ TEST(ExportAtomicSet, UncommittedSetLeavesNothingCommittedSetAppearsWhole) {
     fs::remove_all(base);
 }
 
+TEST(ExportAtomicSet, StaleStagingFoldersOfDeadProcessesAreRemoved) {
+    const fs::path base = fs::temp_directory_path() / ("qlift_bvh_stale_" + std::to_string(::getpid()));
+    fs::remove_all(base);
+    fs::create_directories(base);
+    const pid_t dead = ::fork();  // a pid that surely has no process after the wait
+    if (dead == 0) ::_exit(0);
+    ASSERT_GT(dead, 0);
+    ASSERT_EQ(::waitpid(dead, nullptr, 0), dead);
+    const fs::path stale = base / (".out.tmp-" + std::to_string(dead) + "-1f2e");
+    const fs::path live = base / (".out.tmp-" + std::to_string(::getppid()) + "-3a4b");
+    const fs::path other = base / ".outside.tmp-1-ab";  // another OUTDIR's
+    for (const auto& d : {stale, live, other}) {
+        fs::create_directories(d);
+        std::ofstream(d / "x.bvh") << "x";
+    }
+    {
+        qlift::io::BvhFileSet set(base / "out", false);
+        set.commit();
+    }
+    EXPECT_FALSE(fs::exists(stale));
+    EXPECT_TRUE(fs::exists(live / "x.bvh"));
+    EXPECT_TRUE(fs::exists(other / "x.bvh"));
+    EXPECT_TRUE(fs::is_directory(base / "out"));
+    fs::remove_all(base);
+}
+
 }  // namespace
