@@ -134,7 +134,8 @@ BvhMotion motion_from_clip(const ArchiveReader& archive, const std::string& clip
                            std::vector<std::array<double, 3>>& angles) {
     const ClipInfo info = archive.info(clip);  // validates rotations and frame_rate
     const std::string file = archive.path().string();
-    const std::string at_clip = file + ": clip '" + clip + "'";
+    // The clip name comes from the archive: quoted and escaped like any name from a file.
+    const std::string at_clip = escaped(file) + ": clip " + in_quotes(clip);
     auto at = [&](const std::string& dataset) { return at_clip + ", dataset '" + dataset + "'"; };
     auto require = [&](const char* dataset) {
         if (!archive.has_dataset(clip, dataset))

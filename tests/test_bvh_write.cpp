@@ -897,6 +897,27 @@ TEST(MotionFromClip, ArchiveWithoutBvhDatasetsNamesTheMissingOne) {
     EXPECT_THROW((void)motion_from_clip(in, "nope"), ArchiveError);
 }
 
+TEST(MotionFromClip, ClipNameIsEscapedInMessages) {
+    TempDir dir;
+    const BvhMotion orig = read_bvh(data_dir + "/cmu_131_03.bvh");
+    const std::string name = "x\x1b]0;t\x07y";
+    {
+        ArchiveWriter w(dir / "esc.h5", false);
+        w.create_clip(name, 120);
+        w.write_rotations(name, QuatArray<double>{orig.frames, orig.joints.size(), bvh_rotations(orig)}, Precision::f32);
+        w.commit();
+    }
+    const ArchiveReader in(dir / "esc.h5");
+    try {
+        (void)motion_from_clip(in, name);
+        ADD_FAILURE() << "no error";
+    } catch (const ArchiveError& e) {
+        EXPECT_EQ(std::string(e.what()), (dir / "esc.h5").string() +
+                                             ": clip 'x\\x1b]0;t\\x07y': dataset 'joint_names' missing: export needs "
+                                             "a clip imported from BVH");
+    }
+}
+
 /// An archive of louise.bvh as `qlift import` writes it (float64), except that the datasets in
 /// `skip` are left out and `add` may write replacements.
 fs::path archive_with(const TempDir& dir, const std::vector<std::string>& skip,
