@@ -40,7 +40,7 @@ public:
 };
 
 struct WaveletMeta {
-    std::string scheme;      ///< as stored: "haar" | "linear" (validated by the engine, not here)
+    std::string scheme;      ///< "haar" | "linear"
     int levels = 0;
     std::size_t frames = 0;  ///< length of the original signal
 };
@@ -90,8 +90,12 @@ public:
     /// Clip names, sorted.
     std::vector<std::string> clips() const;
     /// Validates the clip's rotations (rank 3, last dimension 4, float32/float64, frames >= 1,
-    /// joints >= 1), frame_rate (finite, > 0) and, if present, the wavelet group's metadata
-    /// and dataset shapes.
+    /// joints >= 1), frame_rate (finite, > 0) and, if present, the wavelet group: every
+    /// attribute before any arithmetic uses it — scheme "haar" | "linear"; frames an integer
+    /// equal to the frames of rotations (every clip has rotations) and >= 2; levels an integer
+    /// in 1 .. max_levels(frames) (base/levels.hpp) — then each dataset's shape (rows from
+    /// base/levels.hpp, the joints and the precision of rotations). One line names file, clip,
+    /// attribute or dataset, what was found and what was expected.
     ClipInfo info(const std::string& clip) const;
     /// Reads rotations converted to T; throws if any value is non-finite or any quaternion's
     /// norm is off 1 by more than unit_tolerance (naming frame and joint). Given `off_unit`,
@@ -159,12 +163,16 @@ private:
     std::unique_ptr<Impl> impl_;
 };
 
-/// Writes a new archive to a temporary file beside `dest` and renames it to `dest` on commit().
+/// Writes a new archive to a temporary file beside `dest` and makes it `dest` on commit()
+/// (io/atomic_file.hpp: without overwrite, a file that appeared at `dest` meanwhile is never
+/// replaced). An existing `dest` that is not a qlift archive (not HDF5, or no root attribute
+/// format = "qlift") is never replaced, even with overwrite.
 /// Destroyed without commit() (an exception, an early return), it removes the temporary and
 /// leaves `dest` as it was.
 class ArchiveWriter {
 public:
-    /// Throws ArchiveError if `dest` exists and !overwrite, or its folder is not writable.
+    /// Throws ArchiveError if `dest` exists and !overwrite ("exists (use --force to
+    /// overwrite)"), if it exists and is not a qlift archive, or its folder is not writable.
     ArchiveWriter(const std::filesystem::path& dest, bool overwrite);
     ~ArchiveWriter();
     ArchiveWriter(const ArchiveWriter&) = delete;
@@ -225,7 +233,8 @@ public:
     template <class T>
     void write_wavelet_rows(const std::string& clip, int part, std::size_t first, const QuatArray<T>& q);
 
-    /// Flushes, closes and atomically renames the temporary to dest.
+    /// Flushes and closes the temporary and makes it dest (without overwrite: refused if dest
+    /// exists by now; with overwrite: refused if dest is by now a file that is not a qlift archive).
     void commit();
 
     struct Impl;
