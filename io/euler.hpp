@@ -1,5 +1,5 @@
 #pragma once
-// Euler angles in BVH channel order on top of the one quaternion algebra (engine/quat.hpp):
+// Euler angles in BVH channel order on top of the one quaternion algebra (base/quat.hpp):
 // the rotation of one channel, a quaternion's rotation matrix, and the inverse of the reader's
 // composition, euler_from_quat.
 //
@@ -7,7 +7,7 @@
 // R = Ra(a) * Rb(b) * Rc(c) (intrinsic, degrees), with Rx, Ry, Rz the usual right-handed
 // active rotations and quaternions (w, x, y, z) composed by the Hamilton product.
 
-#include "engine/quat.hpp"
+#include "base/quat.hpp"
 #include "io/bvh.hpp"
 
 #include <array>
