@@ -103,10 +103,14 @@ public:
     /// *off_unit; a quaternion of norm below 1e-6 is still refused (it has no direction).
     template <class T>
     QuatArray<T> rotations(const std::string& clip, std::size_t* off_unit = nullptr) const;
-    /// Reads the wavelet group converted to T (finite values required, no unit check:
-    /// coefficients of a valid decomposition are unit up to rounding, but edits may not be).
+    /// Reads the wavelet group converted to T. Every coefficient must pass the rule rotations
+    /// do: finite, norm within unit_tolerance of 1 (a decomposition's coefficients are unit
+    /// quaternions up to rounding; an edited zero or off-unit one would reconstruct to NaN or
+    /// garbage), else ArchiveError naming the dataset, row and joint. Given `off_unit`,
+    /// off-unit coefficients (finite, norm >= 1e-6) are accepted and counted into *off_unit
+    /// instead; the caller renormalizes them (a norm below 1e-6 is still refused).
     template <class T>
-    WaveletArrays<T> wavelet(const std::string& clip) const;
+    WaveletArrays<T> wavelet(const std::string& clip, std::size_t* off_unit = nullptr) const;
 
     /// How the clip's rotations are stored (chunking and filters), for ArchiveWriter::
     /// write_rotation_chunks after copy_clip (which keeps the layout).
@@ -132,9 +136,11 @@ public:
     template <class T>
     QuatArray<T> rotation_frames(const std::string& clip, std::size_t first, std::size_t count) const;
     /// Rows [first, first + count) of the wavelet group's coarse (part 0) or detail_<part>
-    /// dataset, converted to T; finite values required (rows named as in the dataset).
+    /// dataset, converted to T, checked as wavelet() checks them (rows named as in the
+    /// dataset; off-unit ones counted into *off_unit when given).
     template <class T>
-    QuatArray<T> wavelet_rows(const std::string& clip, int part, std::size_t first, std::size_t count) const;
+    QuatArray<T> wavelet_rows(const std::string& clip, int part, std::size_t first, std::size_t count,
+                              std::size_t* off_unit = nullptr) const;
 
     // ---- generic access to the other datasets of a clip (used by BVH export) ----
     /// True if /clips/<clip>/<name> exists (a link of any kind). Throws if the clip does not.

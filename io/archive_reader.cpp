@@ -192,28 +192,8 @@ QuatArray<T> ArchiveReader::rotations(const std::string& clip, std::size_t* off_
 template <class T>
 void ArchiveReader::check_rotations(const std::string& clip, const QuatArray<T>& q, std::size_t* off_unit,
                                     std::size_t first_frame, std::size_t rows_first, std::size_t rows_count) const {
-    const Where w = reader_impl(impl_).where(clip).in("rotations");
-    const std::size_t rows_end = rows_first + std::min(rows_count, q.frames - std::min(rows_first, q.frames));
-    for (std::size_t f = rows_first; f < rows_end; ++f) {
-        const T* p = q.data.data() + f * q.joints * 4;
-        for (std::size_t j = 0; j < q.joints; ++j, p += 4) {
-            for (int c = 0; c < 4; ++c)
-                if (!std::isfinite(p[c]))
-                    fail(w, "non-finite value at frame " + num(first_frame + f) + ", joint " + num(j) + " (" +
-                                kComponent[c] + " = " + num(p[c]) + ")");
-            const double n2 = double(p[0]) * double(p[0]) + double(p[1]) * double(p[1]) +
-                              double(p[2]) * double(p[2]) + double(p[3]) * double(p[3]);
-            const double norm = std::sqrt(n2);
-            if (std::abs(norm - 1.0) <= unit_tolerance) continue;
-            if (off_unit && norm >= 1e-6) {
-                ++*off_unit;
-                continue;
-            }
-            fail(w, "quaternion at frame " + num(first_frame + f) + ", joint " + num(j) + " has norm " + num(norm) +
-                        (off_unit ? " (too small to renormalize)"
-                                  : " (expected 1 within " + num(unit_tolerance) + "; --renormalize accepts it)"));
-        }
-    }
+    check_unit_quats(q, reader_impl(impl_).where(clip).in("rotations"), "frame", first_frame, off_unit,
+                     "; --renormalize accepts it", rows_first, rows_count);
 }
 
 std::vector<EncodedChunk> ArchiveReader::read_rotation_chunks(const std::string& clip) const {
@@ -250,7 +230,7 @@ std::vector<EncodedChunk> ArchiveReader::read_rotation_chunks(const std::string&
 }
 
 template <class T>
-WaveletArrays<T> ArchiveReader::wavelet(const std::string& clip) const {
+WaveletArrays<T> ArchiveReader::wavelet(const std::string& clip, std::size_t* off_unit) const {
     SilenceErrors quiet;
     const Impl& r = reader_impl(impl_);
     Handle g = r.open_clip(clip);
@@ -260,12 +240,12 @@ WaveletArrays<T> ArchiveReader::wavelet(const std::string& clip) const {
     {
         const Where w = r.where(clip).in("wavelet/coarse");
         out.coarse = read_quats<T>(layout.coarse, w);
-        check_finite(out.coarse, w, "row");
+        check_unit_quats(out.coarse, w, "row", 0, off_unit, "");
     }
     for (std::size_t i = 0; i < layout.details.size(); ++i) {
         const Where w = r.where(clip).in("wavelet/detail_" + num(i + 1));
         out.details.push_back(read_quats<T>(layout.details[i], w));
-        check_finite(out.details.back(), w, "row");
+        check_unit_quats(out.details.back(), w, "row", 0, off_unit, "");
     }
     return out;
 }
@@ -280,7 +260,8 @@ QuatArray<T> ArchiveReader::rotation_frames(const std::string& clip, std::size_t
 }
 
 template <class T>
-QuatArray<T> ArchiveReader::wavelet_rows(const std::string& clip, int part, std::size_t first, std::size_t count) const {
+QuatArray<T> ArchiveReader::wavelet_rows(const std::string& clip, int part, std::size_t first, std::size_t count,
+                                         std::size_t* off_unit) const {
     SilenceErrors quiet;
     const Impl& r = reader_impl(impl_);
     Handle g = r.open_clip(clip);
@@ -289,7 +270,7 @@ QuatArray<T> ArchiveReader::wavelet_rows(const std::string& clip, int part, std:
         fail(r.where(clip).in("wavelet", "group"), "no part " + num(part) + " (internal error)");
     const Where w = r.where(clip).in(part == 0 ? std::string("wavelet/coarse") : "wavelet/detail_" + num(part));
     QuatArray<T> q = read_quat_rows<T>(part == 0 ? layout.coarse : layout.details[std::size_t(part - 1)], first, count, w);
-    check_finite(q, w, "row", first);
+    check_unit_quats(q, w, "row", first, off_unit, "");
     return q;
 }
 
@@ -301,10 +282,12 @@ template void ArchiveReader::check_rotations<double>(const std::string&, const Q
                                                      std::size_t, std::size_t, std::size_t) const;
 template QuatArray<float> ArchiveReader::rotation_frames<float>(const std::string&, std::size_t, std::size_t) const;
 template QuatArray<double> ArchiveReader::rotation_frames<double>(const std::string&, std::size_t, std::size_t) const;
-template QuatArray<float> ArchiveReader::wavelet_rows<float>(const std::string&, int, std::size_t, std::size_t) const;
-template QuatArray<double> ArchiveReader::wavelet_rows<double>(const std::string&, int, std::size_t, std::size_t) const;
-template WaveletArrays<float> ArchiveReader::wavelet<float>(const std::string&) const;
-template WaveletArrays<double> ArchiveReader::wavelet<double>(const std::string&) const;
+template QuatArray<float> ArchiveReader::wavelet_rows<float>(const std::string&, int, std::size_t, std::size_t,
+                                                              std::size_t*) const;
+template QuatArray<double> ArchiveReader::wavelet_rows<double>(const std::string&, int, std::size_t, std::size_t,
+                                                                std::size_t*) const;
+template WaveletArrays<float> ArchiveReader::wavelet<float>(const std::string&, std::size_t*) const;
+template WaveletArrays<double> ArchiveReader::wavelet<double>(const std::string&, std::size_t*) const;
 
 // ---- generic dataset access (BVH export) --------------------------------------------------
 

@@ -6,6 +6,8 @@
 
 #include "io/hdf5_dataset.hpp"
 
+#include <algorithm>
+#include <cmath>
 #include <string>
 #include <vector>
 
@@ -31,6 +33,39 @@ QuatDataset open_rotations(hid_t clip_group, const Where& clip);
 double read_frame_rate(hid_t clip_group, const QuatDataset& rot, const Where& clip);
 /// Opens the clip's wavelet group and checks its attributes and datasets against `rot`.
 WaveletLayout open_wavelet(hid_t clip_group, const QuatDataset& rot, const Where& clip);
+
+/// The value rule for every quaternion qlift reads, rotations and coefficients alike: finite,
+/// and a norm within unit_tolerance of 1. Given `off_unit`, a quaternion off unit norm but not
+/// below 1e-6 is counted into *off_unit instead of refused (the caller renormalizes it).
+/// Checks rows [rows_first, rows_first + rows_count) of q; q's row 0 is named "<row_word>
+/// <first_row>" in messages; `hint` ends the refusal of an off-unit quaternion.
+template <class T>
+void check_unit_quats(const QuatArray<T>& q, const Where& w, const char* row_word, std::size_t first_row,
+                      std::size_t* off_unit, const char* hint, std::size_t rows_first = 0,
+                      std::size_t rows_count = std::size_t(-1)) {
+    const std::size_t rows_end = rows_first + std::min(rows_count, q.frames - std::min(rows_first, q.frames));
+    for (std::size_t f = rows_first; f < rows_end; ++f) {
+        const T* p = q.data.data() + f * q.joints * 4;
+        for (std::size_t j = 0; j < q.joints; ++j, p += 4) {
+            for (int c = 0; c < 4; ++c)
+                if (!std::isfinite(p[c]))
+                    fail(w, std::string("non-finite value at ") + row_word + " " + num(first_row + f) + ", joint " +
+                                num(j) + " (" + kComponent[c] + " = " + num(p[c]) + ")");
+            const double n2 = double(p[0]) * double(p[0]) + double(p[1]) * double(p[1]) +
+                              double(p[2]) * double(p[2]) + double(p[3]) * double(p[3]);
+            const double norm = std::sqrt(n2);
+            if (std::abs(norm - 1.0) <= unit_tolerance) continue;
+            if (off_unit && norm >= 1e-6) {
+                ++*off_unit;
+                continue;
+            }
+            fail(w, std::string("quaternion at ") + row_word + " " + num(first_row + f) + ", joint " + num(j) +
+                        " has norm " + num(norm) +
+                        (off_unit ? " (too small to renormalize)"
+                                  : " (expected 1 within " + num(unit_tolerance) + hint + ")"));
+        }
+    }
+}
 
 /// "haar" | "linear".
 bool known_scheme(const std::string& scheme);

@@ -110,19 +110,6 @@ QuatArray<T> read_quat_rows(const QuatDataset& q, std::size_t first, std::size_t
 
 inline const char* const kComponent[4] = {"w", "x", "y", "z"};
 
-/// Throws at the first quaternion holding a non-finite value (rows are called `row_word`;
-/// q's row 0 is row `first_row` of its dataset).
-template <class T>
-void check_finite(const QuatArray<T>& q, const Where& w, const char* row_word, std::size_t first_row = 0) {
-    const T* p = q.data.data();
-    for (std::size_t f = 0; f < q.frames; ++f)
-        for (std::size_t j = 0; j < q.joints; ++j, p += 4)
-            for (int c = 0; c < 4; ++c)
-                if (!std::isfinite(p[c]))
-                    fail(w, std::string("non-finite value at ") + row_word + " " + num(first_row + f) + ", joint " + num(j) +
-                                " (" + kComponent[c] + " = " + num(p[c]) + ")");
-}
-
 /// Throws unless q.data holds frames * joints * 4 values.
 template <class T>
 void check_quats(const QuatArray<T>& q, const Where& w, const char* rows_word) {

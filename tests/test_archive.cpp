@@ -67,14 +67,22 @@ QuatArray<T> unit_quats(std::size_t frames, std::size_t joints, unsigned seed) {
     return q;
 }
 
-/// Arbitrary finite values (wavelet coefficients need not be unit).
+/// Distinct unit quaternions (start + 0.1 i, normalized per quaternion in double): the reader
+/// accepts only unit wavelet coefficients.
 template <class T>
 QuatArray<T> filled(std::size_t rows, std::size_t joints, double start) {
     QuatArray<T> q;
     q.frames = rows;
     q.joints = joints;
     q.data.resize(rows * joints * 4);
-    for (std::size_t i = 0; i < q.data.size(); ++i) q.data[i] = static_cast<T>(start + 0.1 * static_cast<double>(i));
+    for (std::size_t i = 0; i < q.data.size(); i += 4) {
+        double v[4], n2 = 0;
+        for (std::size_t c = 0; c < 4; ++c) {
+            v[c] = start + 0.1 * static_cast<double>(i + c);
+            n2 += v[c] * v[c];
+        }
+        for (std::size_t c = 0; c < 4; ++c) q.data[i + c] = static_cast<T>(v[c] / std::sqrt(n2));
+    }
     return q;
 }
 

@@ -12,12 +12,14 @@
 #include <hdf5.h>
 #include <sys/wait.h>
 
+#include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <filesystem>
 #include <functional>
 #include <limits>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace fs = std::filesystem;
@@ -205,7 +207,7 @@ TEST(ArchiveWaveletAttributes, LevelsOutOfRangeNamedWithTheRange) {
     int i = 0;
     for (const Case& c : cases) {
         SCOPED_TRACE("levels " + c.found);
-        const fs::path p = dir / ("l" + std::to_string(i++) + ".h5");
+        const fs::path p = dir.path() / std::string("l").append(std::to_string(i++)).append(".h5");
         make_archive(p, Clip{.dataset_levels = c.dataset_levels,
                              .attrs = attrs(scheme_is("haar"), c.levels, frames_i64(1102))});
         expect_refused(p, p.string() + ": clip 'c', wavelet group: attribute 'levels' is " + c.found +
@@ -254,7 +256,7 @@ TEST(ArchiveWaveletAttributes, SchemeFramesAndTypes) {
     int i = 0;
     for (const Case& c : cases) {
         SCOPED_TRACE(c.what);
-        const fs::path p = dir / ("s" + std::to_string(i++) + ".h5");
+        const fs::path p = dir.path() / std::string("s").append(std::to_string(i++)).append(".h5");
         make_archive(p, c.clip);
         expect_refused(p, p.string() + ": clip 'c', wavelet group: " + c.what);
     }
@@ -288,7 +290,7 @@ TEST(ArchiveWaveletAttributes, DatasetsAgreeWithTheAttributes) {
     int i = 0;
     for (const Case& c : cases) {
         SCOPED_TRACE(c.what);
-        const fs::path p = dir / ("d" + std::to_string(i++) + ".h5");
+        const fs::path p = dir.path() / std::string("d").append(std::to_string(i++)).append(".h5");
         make_archive(p, Clip{.edit = c.edit});
         expect_refused(p, p.string() + ": clip 'c', " + c.what);
     }
@@ -313,6 +315,107 @@ TEST(ArchiveWaveletAttributes, ReconstructRefusesHostileLevels) {
     EXPECT_EQ(text, "qlift: error: " + in.string() +
                         ": clip 'c', wavelet group: attribute 'levels' is 64; expected 1 to 1 for 2 frames\n");
     EXPECT_FALSE(fs::exists(out));
+}
+
+// ---- coefficient values ------------------------------------------------------------------
+
+/// Sets quaternion (row, joint) of a part with `joints` joints to (w, x, y, z).
+std::function<void(std::vector<double>&)> set_quat(std::size_t row, std::size_t joint, std::size_t joints,
+                                                   std::vector<double> q) {
+    return [=](std::vector<double>& v) {
+        for (std::size_t c = 0; c < 4; ++c) v[(row * joints + joint) * 4 + c] = q[c];
+    };
+}
+
+/// Runs `args` through the built qlift; returns (exit status, stderr).
+std::pair<int, std::string> run_cli(const std::string& args) {
+    const std::string cmd = std::string(QLIFT_CLI_PATH) + " " + args + " 2>&1 >/dev/null";  // stderr only
+    FILE* pipe = ::popen(cmd.c_str(), "r");
+    if (pipe == nullptr) return {-1, "popen failed"};
+    std::string text;
+    char buf[4096];
+    for (std::size_t n; (n = std::fread(buf, 1, sizeof buf, pipe)) > 0;) text.append(buf, n);
+    const int status = ::pclose(pipe);
+    return {WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status), text};
+}
+
+TEST(ArchiveWaveletCoefficients, ZeroQuaternionRefusedWithDatasetRowAndJoint) {
+    TempDir dir;
+    const fs::path p = dir / "zero.h5";
+    make_archive(p, Clip{.edit_part = 2, .edit_values = set_quat(5, 1, 2, {0, 0, 0, 0})});
+    ArchiveReader r(p);
+    EXPECT_NO_THROW((void)r.info("c"));  // metadata and shapes are fine
+    const std::string line =
+        p.string() + ": clip 'c', dataset 'wavelet/detail_2': quaternion at row 5, joint 1 has norm 0 (expected 1 within 0.001)";
+    EXPECT_EQ(error_of([&] { (void)r.wavelet<float>("c"); }), line);
+    EXPECT_EQ(error_of([&] { (void)r.wavelet<double>("c"); }), line);
+    // The block path: rows are named as in the dataset, and only the rows read are checked.
+    EXPECT_EQ(error_of([&] { (void)r.wavelet_rows<float>("c", 2, 0, 275); }), line);
+    EXPECT_EQ(error_of([&] { (void)r.wavelet_rows<double>("c", 2, 3, 10); }), line);
+    EXPECT_NO_THROW((void)r.wavelet_rows<float>("c", 2, 6, 100));
+    EXPECT_NO_THROW((void)r.wavelet_rows<float>("c", 1, 0, 551));
+    // A zero has no direction: refused even when off-unit coefficients are accepted.
+    std::size_t off = 0;
+    const std::string small = p.string() + ": clip 'c', dataset 'wavelet/detail_2': quaternion at row 5, joint 1 has "
+                                           "norm 0 (too small to renormalize)";
+    EXPECT_EQ(error_of([&] { (void)r.wavelet<float>("c", &off); }), small);
+    EXPECT_EQ(error_of([&] { (void)r.wavelet_rows<float>("c", 2, 0, 10, &off); }), small);
+}
+
+TEST(ArchiveWaveletCoefficients, OffUnitRefusedOrCountedNonFiniteRefused) {
+    TempDir dir;
+    const fs::path p = dir / "off.h5";
+    // 1.25 = |(0.75, 1, 0, 0)|: off unit, finite, with a direction.
+    make_archive(p, Clip{.edit_part = 0, .edit_values = set_quat(137, 0, 2, {0.75, 1, 0, 0})});
+    ArchiveReader r(p);
+    EXPECT_EQ(error_of([&] { (void)r.wavelet<float>("c"); }),
+              p.string() + ": clip 'c', dataset 'wavelet/coarse': quaternion at row 137, joint 0 has norm 1.25 "
+                           "(expected 1 within 0.001)");
+    EXPECT_EQ(error_of([&] { (void)r.wavelet_rows<double>("c", 0, 130, 8); }),
+              p.string() + ": clip 'c', dataset 'wavelet/coarse': quaternion at row 137, joint 0 has norm 1.25 "
+                           "(expected 1 within 0.001)");
+    std::size_t off = 0;
+    const auto w = r.wavelet<double>("c", &off);
+    EXPECT_EQ(off, 1u);
+    EXPECT_EQ(w.coarse.data[137 * 2 * 4 + 0], 0.75);  // as stored: the caller renormalizes
+    EXPECT_EQ(w.coarse.data[137 * 2 * 4 + 1], 1.0);
+    off = 0;
+    (void)r.wavelet_rows<float>("c", 0, 100, 38, &off);
+    EXPECT_EQ(off, 1u);
+    off = 0;
+    (void)r.wavelet_rows<float>("c", 0, 0, 137, &off);  // row 137 not among them
+    EXPECT_EQ(off, 0u);
+
+    const fs::path nan = dir / "nan.h5";
+    make_archive(nan, Clip{.edit_part = 1, .edit_values = set_quat(9, 1, 2, {1, std::nan(""), 0, 0})});
+    ArchiveReader rn(nan);
+    const std::string line = nan.string() + ": clip 'c', dataset 'wavelet/detail_1': non-finite value at row 9, joint 1 (x = nan)";
+    EXPECT_EQ(error_of([&] { (void)rn.wavelet<float>("c", &off); }), line);
+    EXPECT_EQ(error_of([&] { (void)rn.wavelet_rows<double>("c", 1, 0, 20); }), line);
+}
+
+TEST(ArchiveWaveletCoefficients, ReconstructRefusesAZeroDetailAndWritesNothing) {
+    TempDir dir;
+    const fs::path in = dir / "in.h5", out = dir / "out.h5";
+    make_archive(in, Clip{.edit_part = 3, .edit_values = set_quat(100, 0, 2, {0, 0, 0, 0})});
+    for (const char* extra : {"", " --block-frames 256"}) {
+        SCOPED_TRACE(extra);
+        const auto [status, text] = run_cli("reconstruct " + in.string() + " " + out.string() + extra);
+        EXPECT_EQ(status, 1) << text;
+        // Progress lines ("[1/4] c: frames 0 to 256", block path) aside, one error line.
+        std::vector<std::string> errors;
+        for (std::size_t at = 0, end; at < text.size(); at = end + 1) {
+            end = text.find('\n', at);
+            if (end == std::string::npos) end = text.size();
+            if (text.compare(at, 7, "qlift: ") == 0) errors.push_back(text.substr(at, end - at));
+        }
+        EXPECT_EQ(errors, std::vector<std::string>{"qlift: error: " + in.string() +
+                                                   ": clip 'c', dataset 'wavelet/detail_3': quaternion at row 100, "
+                                                   "joint 0 has norm 0 (expected 1 within 0.001)"})
+            << text;
+        EXPECT_FALSE(fs::exists(out));
+        EXPECT_EQ(qlift::testing::entries(dir.path()), std::vector<std::string>{"in.h5"});
+    }
 }
 
 }  // namespace
