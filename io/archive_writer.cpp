@@ -38,6 +38,33 @@ std::string not_a_qlift_archive(const fs::path& p) {
 }
 }  // namespace
 
+namespace {
+/// Follows every soft and external link of a clip (at any depth of its own groups), refusing
+/// one that dangles or loops with one line naming it (open_object).
+void check_clip_links(hid_t clip_group, const Where& clip) {
+    struct Found {
+        std::vector<std::string> links;
+        bool failed = false;
+    } found;
+    auto cb = [](hid_t, const char* name, const H5L_info_t* info, void* data) -> herr_t {
+        auto* f = static_cast<Found*>(data);
+        try {
+            if (info->type == H5L_TYPE_SOFT || info->type == H5L_TYPE_EXTERNAL) f->links.emplace_back(name);
+        } catch (...) {
+            f->failed = true;
+            return -1;
+        }
+        return 0;
+    };
+    if (H5Lvisit(clip_group, H5_INDEX_NAME, H5_ITER_INC, cb, &found) < 0 || found.failed)
+        fail_h5(clip, "H5Lvisit (listing the links of the clip)");
+    for (const std::string& name : found.links) {
+        H5I_type_t kind{};
+        (void)open_object(clip_group, name, clip.in(name), kind);
+    }
+}
+}  // namespace
+
 struct ArchiveWriter::Impl {
     fs::path dest;
     std::string file;  ///< dest as shown in messages
@@ -75,9 +102,18 @@ struct ArchiveWriter::Impl {
         const Where w = where(clip).in(name);
         Handle g = clip_group(clip);
         if (!link_exists(g.get(), name, w)) fail(w, std::string("missing (") + if_missing + ")");
-        Handle ds = open_dataset(g.get(), name, w);
+        Handle ds = own_dataset(g.get(), name, w);
         Handle type = check_id(H5Dget_type(ds.get()), w, "H5Dget_type");
         if (H5Tget_class(type.get()) != H5T_FLOAT) fail(w, "expected float32 or float64, found " + type_str(type.get()));
+        return ds;
+    }
+
+    /// Opens a dataset to write into, refusing one that lives in another file (reached through
+    /// an external link): every write goes to this archive's own file.
+    Handle own_dataset(hid_t loc, const std::string& name, const Where& w) const {
+        Handle ds = open_dataset(loc, name, w);
+        if (file_number(ds.get(), w) != file_number(file_id(w), w))
+            fail(w, "lives in another file (reached through an external link); qlift writes only " + file);
         return ds;
     }
 };
@@ -119,7 +155,14 @@ void ArchiveWriter::copy_clip(const ArchiveReader& from, const std::string& clip
     Handle dst_clips = m.clips_group(w);
     if (link_exists(dst_clips.get(), clip, w)) fail(w, "already exists in the archive being written");
 
+    // Links are followed for reading and what they point to is copied as data: the copy holds
+    // no soft or external link, so nothing written into it can reach another file (qlift
+    // writes only the file it was asked to write). A link that dangles or loops is refused
+    // first, naming it.
+    check_clip_links(src.get(), r.where(clip));
     Handle ocpypl = check_id(H5Pcreate(H5P_OBJECT_COPY), w, "H5Pcreate(object copy)");
+    check(H5Pset_copy_object(ocpypl.get(), H5O_COPY_EXPAND_EXT_LINK_FLAG | H5O_COPY_EXPAND_SOFT_LINK_FLAG), w,
+          "H5Pset_copy_object");
     const bool has_wavelet = link_exists(src.get(), "wavelet", r.where(clip));
     if (!drop_wavelet || !has_wavelet) {
         Handle src_clips = open_group(r.fid.get(), "clips", r.where(clip));
@@ -146,26 +189,10 @@ void ArchiveWriter::copy_clip(const ArchiveReader& from, const std::string& clip
             const Where wn = w.in(name);
             H5L_info_t li{};
             check(H5Lget_info(src.get(), name.c_str(), &li, H5P_DEFAULT), wn, "H5Lget_info");
-            if (li.type == H5L_TYPE_HARD) {
-                check(H5Ocopy(src.get(), name.c_str(), dst.get(), name.c_str(), ocpypl.get(), H5P_DEFAULT), wn,
-                      "H5Ocopy");
-            } else if (li.type == H5L_TYPE_SOFT || li.type == H5L_TYPE_EXTERNAL) {
-                std::vector<char> val(li.u.val_size + 1, '\0');
-                check(H5Lget_val(src.get(), name.c_str(), val.data(), li.u.val_size, H5P_DEFAULT), wn, "H5Lget_val");
-                if (li.type == H5L_TYPE_SOFT) {
-                    check(H5Lcreate_soft(val.data(), dst.get(), name.c_str(), H5P_DEFAULT, H5P_DEFAULT), wn,
-                          "H5Lcreate_soft");
-                } else {
-                    const char* ext_file = nullptr;
-                    const char* ext_obj = nullptr;
-                    check(H5Lunpack_elink_val(val.data(), li.u.val_size, nullptr, &ext_file, &ext_obj), wn,
-                          "H5Lunpack_elink_val");
-                    check(H5Lcreate_external(ext_file, ext_obj, dst.get(), name.c_str(), H5P_DEFAULT, H5P_DEFAULT),
-                          wn, "H5Lcreate_external");
-                }
-            } else {
+            if (li.type != H5L_TYPE_HARD && li.type != H5L_TYPE_SOFT && li.type != H5L_TYPE_EXTERNAL)
                 fail(wn, "cannot copy a user-defined link");
-            }
+            // H5Ocopy follows a soft or external source link and copies its target as data.
+            check(H5Ocopy(src.get(), name.c_str(), dst.get(), name.c_str(), ocpypl.get(), H5P_DEFAULT), wn, "H5Ocopy");
         }
     } catch (...) {
         dst.reset();
@@ -250,7 +277,7 @@ void ArchiveWriter::write_rotation_chunks(const std::string& clip, const ChunkLa
     const Where w = impl_->where(clip).in("rotations");
     Handle g = impl_->clip_group(clip);
     if (!link_exists(g.get(), "rotations", w)) fail(w, "missing (nothing to overwrite)");
-    Handle ds = open_dataset(g.get(), "rotations", w);
+    Handle ds = impl_->own_dataset(g.get(), "rotations", w);
     const ChunkLayout have = layout_of(ds.get(), layout.rows, layout.joints, w);
     Handle space = check_id(H5Dget_space(ds.get()), w, "H5Dget_space");
     const auto dims = extent(space.get(), w);
@@ -346,7 +373,7 @@ void ArchiveWriter::write_wavelet_rows(const std::string& clip, int part, std::s
         fail(impl_->where(clip).in("wavelet", "group"), "missing (create_wavelet it first)");
     Handle wgrp = open_group(g.get(), "wavelet", impl_->where(clip));
     if (!link_exists(wgrp.get(), wavelet_part_name(part), w)) fail(w, "missing (create_wavelet it first)");
-    Handle ds = open_dataset(wgrp.get(), wavelet_part_name(part), w);
+    Handle ds = impl_->own_dataset(wgrp.get(), wavelet_part_name(part), w);
     write_quat_rows(ds.get(), first, q, w);
 }
 

@@ -144,10 +144,55 @@ bool attr_exists(hid_t obj, const char* name, const Where& w) {
     return check_tri(H5Aexists(obj, name), w, (std::string("H5Aexists('") + name + "')").c_str());
 }
 
+namespace {
+/// If `name` in `loc` is a soft or external link that cannot be followed, throws saying so
+/// (`detail`: the HDF5 error of the failed attempt). Returns otherwise.
+void refuse_broken_link(hid_t loc, const std::string& name, const Where& w, const std::string& detail) {
+    H5L_info_t li{};
+    if (H5Lget_info(loc, name.c_str(), &li, H5P_DEFAULT) < 0) return;
+    if (li.type != H5L_TYPE_SOFT && li.type != H5L_TYPE_EXTERNAL) return;
+    std::vector<char> val(li.u.val_size + 1, '\0');
+    if (H5Lget_val(loc, name.c_str(), val.data(), li.u.val_size, H5P_DEFAULT) < 0) return;
+    std::string what;
+    if (li.type == H5L_TYPE_SOFT) {
+        what = "soft link to '" + std::string(val.data()) + "'";
+    } else {
+        const char* file = nullptr;
+        const char* obj = nullptr;
+        if (H5Lunpack_elink_val(val.data(), li.u.val_size, nullptr, &file, &obj) < 0) return;
+        what = "external link to '" + std::string(obj ? obj : "") + "' in '" + std::string(file ? file : "") + "'";
+    }
+    // HDF5 follows at most 16 links in a row (H5L_NUM_LINKS) and then reports "too many links".
+    const bool loops = detail.find("too many links") != std::string::npos;
+    // Named by its path in the clip where the caller knows it ("wavelet/coarse"), once.
+    const Where at{w.file, w.clip, {}, "dataset"};
+    fail(at, "link '" + (w.object.empty() ? name : w.object) + "' (" + what + ") " +
+                (loops ? "loops (HDF5 gave up after following 16 links)"
+                       : "dangles: it leads to nothing" + (detail.empty() ? std::string() : " (HDF5: " + detail + ")")));
+}
+}  // namespace
+
 Handle open_object(hid_t loc, const std::string& name, const Where& w, H5I_type_t& kind) {
-    Handle h = check_id(H5Oopen(loc, name.c_str(), H5P_DEFAULT), w, ("H5Oopen('" + name + "')").c_str());
+    const hid_t id = H5Oopen(loc, name.c_str(), H5P_DEFAULT);
+    if (id < 0) {
+        const std::string detail = hdf5_detail();
+        refuse_broken_link(loc, name, w, detail);
+        fail(w, "H5Oopen('" + name + "') failed" + (detail.empty() ? std::string() : " (HDF5: " + detail + ")"));
+    }
+    Handle h(id);
     kind = H5Iget_type(h.get());
     return h;
+}
+
+unsigned long file_number(hid_t obj, const Where& w) {
+#if H5_VERSION_GE(1, 12, 0)
+    H5O_info2_t info{};
+    check(H5Oget_info3(obj, &info, H5O_INFO_BASIC), w, "H5Oget_info3");
+#else
+    H5O_info_t info{};
+    check(H5Oget_info2(obj, &info, H5O_INFO_BASIC), w, "H5Oget_info2");
+#endif
+    return info.fileno;
 }
 
 const char* kind_str(H5I_type_t kind) {

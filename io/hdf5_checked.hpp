@@ -73,8 +73,12 @@ void check_string_value(const std::string& s, const Where& w, const std::string&
 
 bool link_exists(hid_t loc, const std::string& name, const Where& w);
 bool attr_exists(hid_t obj, const char* name, const Where& w);
-/// Opens the object at `name` (group or dataset) and returns it with its kind.
+/// Opens the object at `name` (group or dataset), following soft and external links, and returns
+/// it with its kind. A link that dangles or loops is refused with one line naming it and its
+/// target.
 Handle open_object(hid_t loc, const std::string& name, const Where& w, H5I_type_t& kind);
+/// The number HDF5 gives the file an object (or a file) lives in: equal for objects of one file.
+unsigned long file_number(hid_t obj, const Where& w);
 /// "a group", "a dataset", ... for messages.
 const char* kind_str(H5I_type_t kind);
 Handle open_group(hid_t loc, const std::string& name, const Where& w);

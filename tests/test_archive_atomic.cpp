@@ -155,8 +155,8 @@ TEST(ArchiveAtomic, NonArchiveIsNeverReplacedEvenWithOverwrite) {
         expect_error([&] { ArchiveWriter w(other, overwrite); }, {other.string(), "not a qlift archive", "even with --force"});
     }
     EXPECT_EQ(slurp(text), "precious");
-    EXPECT_EQ(slurp(plain), plain_bytes);
-    EXPECT_EQ(slurp(other), other_bytes);
+    EXPECT_TRUE(slurp(plain) == plain_bytes);
+    EXPECT_TRUE(slurp(other) == other_bytes);
     EXPECT_EQ(entries(dir.path()), (std::vector<std::string>{"notes.h5", "other.h5", "plain.h5"}));
 }
 
