@@ -24,6 +24,18 @@ endif()
 find_package(xsimd REQUIRED)
 find_package(TBB REQUIRED)
 find_package(HDF5 REQUIRED COMPONENTS C)
+# The read and write pipeline stages call HDF5 from two threads at once (each call under HDF5's
+# global lock): that needs an HDF5 built thread-safe, as Debian's is. Refuse any other.
+include(CheckSymbolExists)
+set(CMAKE_REQUIRED_INCLUDES ${HDF5_C_INCLUDE_DIRS} ${HDF5_INCLUDE_DIRS})
+check_symbol_exists(H5_HAVE_THREADSAFE "H5pubconf.h" QLIFT_HDF5_THREADSAFE)
+unset(CMAKE_REQUIRED_INCLUDES)
+if(NOT QLIFT_HDF5_THREADSAFE)
+  message(FATAL_ERROR "qlift needs an HDF5 C library built thread-safe (H5_HAVE_THREADSAFE in "
+                      "H5pubconf.h): its pipeline calls HDF5 from two threads at once. The HDF5 found "
+                      "(include dirs: ${HDF5_C_INCLUDE_DIRS} ${HDF5_INCLUDE_DIRS}) is not; install "
+                      "Debian's libhdf5-dev (built with --enable-threadsafe) or build HDF5 with it.")
+endif()
 find_package(CLI11 REQUIRED)
 
 add_compile_options(-Wall -Wextra)

@@ -14,6 +14,12 @@
 //
 // Every HDF5 call is checked; failures throw ArchiveError naming the file, the clip and the
 // dataset. The HDF5 library's own error printing is silenced.
+//
+// Threads: qlift requires an HDF5 built thread-safe (checked at configure time and by an
+// #error in io/hdf5_checked.cpp), so HDF5 calls from several threads are serialized by HDF5's
+// global lock: a reader and a writer may be used from different threads at the same time (the
+// pipeline's read and write stages do). One ArchiveReader or ArchiveWriter object must still
+// not be used from two threads at once (its members are not synchronized).
 
 #include <cstddef>
 #include <cstdint>

@@ -5,6 +5,13 @@
 
 #include <limits>
 
+// The read and write pipeline stages call HDF5 from two threads at once; HDF5 serializes them
+// with its global lock only when built thread-safe (CMakeLists.txt refuses any other at
+// configure time; this catches a build set up by other means).
+#ifndef H5_HAVE_THREADSAFE
+#error "qlift needs an HDF5 built thread-safe (H5_HAVE_THREADSAFE): the pipeline calls HDF5 from two threads"
+#endif
+
 namespace qlift::io::detail {
 
 namespace {
