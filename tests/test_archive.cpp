@@ -759,8 +759,9 @@ void expect_rich_extras(const fs::path& p) {
     EXPECT_EQ(raw_string_attr(sub.get(), "note"), "nested");
     H5L_info_t li{};
     ASSERT_GE(H5Lget_info(g.get(), "velocity_alias", &li, H5P_DEFAULT), 0);
-    EXPECT_EQ(li.type, H5L_TYPE_SOFT);
-    EXPECT_EQ(raw_read<double>(g.get(), "velocity_alias", H5T_NATIVE_DOUBLE).size(), 6u);
+    // Links are followed and their targets copied as data (tests/test_archive_links.cpp).
+    EXPECT_EQ(li.type, H5L_TYPE_HARD);
+    EXPECT_EQ(raw_read<double>(g.get(), "velocity_alias", H5T_NATIVE_DOUBLE), (std::vector<double>{1, 2, 3, 4, 5, 6}));
 }
 
 TEST(ArchiveCopy, CarriesEverythingThroughAndDropWaveletDropsOnlyTheGroup) {
