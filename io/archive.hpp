@@ -88,6 +88,11 @@ class ArchiveReader {
 public:
     /// Throws ArchiveError if the file is missing, not HDF5, or lacks format = "qlift".
     explicit ArchiveReader(const std::filesystem::path& path);
+    /// Opens an archive held in memory — the bytes of a whole HDF5 file — read-only, through
+    /// HDF5's core driver (H5Pset_fapl_core + H5Pset_file_image: the bytes are copied, no file
+    /// is opened or written). `name` stands for the file in messages and is path(). Throws
+    /// ArchiveError as the path constructor does (not HDF5, not a qlift archive, ...).
+    static ArchiveReader from_image(const void* data, std::size_t size, const std::string& name = "(memory)");
     ~ArchiveReader();
     ArchiveReader(ArchiveReader&&) noexcept;
     ArchiveReader& operator=(ArchiveReader&&) noexcept;
@@ -171,7 +176,9 @@ public:
     struct Impl;
     const Impl& impl() const noexcept { return *impl_; }
 private:
+    explicit ArchiveReader(std::unique_ptr<Impl> impl) noexcept;
     void open_checked();
+    void check_format() const;
     std::unique_ptr<Impl> impl_;
 };
 

@@ -96,7 +96,34 @@ void ArchiveReader::open_checked() {
     Handle fapl;
     impl_->fid = check_id(H5Fopen(impl_->file.c_str(), H5F_ACC_RDONLY, file_access_plist(w, fapl, false)), w,
                           "H5Fopen (read-only)");
+    check_format();
+}
 
+ArchiveReader::ArchiveReader(std::unique_ptr<Impl> impl) noexcept : impl_(std::move(impl)) {}
+
+ArchiveReader ArchiveReader::from_image(const void* data, std::size_t size, const std::string& name) {
+    SilenceErrors quiet;
+    auto impl = std::make_unique<Impl>();
+    impl->path = name;
+    impl->file = name;
+    const Where w = impl->where();
+    // Without an image the core driver would open `name` from disk: refuse an empty one first.
+    if (data == nullptr || size == 0) fail(w, "not an HDF5 file (no bytes)");
+    Handle fapl;
+    file_access_plist(w, fapl, false);
+    check(H5Pset_fapl_core(fapl.get(), std::size_t{1} << 16, /*backing_store=*/0), w, "H5Pset_fapl_core");
+    check(H5Pset_file_image(fapl.get(), const_cast<void*>(data), size), w, "H5Pset_file_image");
+    const hid_t id = H5Fopen(name.c_str(), H5F_ACC_RDONLY, fapl.get());
+    if (id < 0) fail(w, with_detail("not an HDF5 file (H5Fopen of the image failed)"));
+    impl->fid = Handle(id);
+    register_input(impl->path);  // named if HDF5 crashes on it (io/interrupt.hpp)
+    ArchiveReader r(std::move(impl));  // unregisters on destruction, also when check_format throws
+    r.check_format();
+    return r;
+}
+
+void ArchiveReader::check_format() const {
+    const Where w = impl_->where();
     const hid_t root = impl_->fid.get();
     const char* not_qlift = "not a qlift archive (root attribute format = \"qlift\" missing)";
     if (!attr_exists(root, "format", w)) fail(w, not_qlift);
