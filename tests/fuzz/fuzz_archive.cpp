@@ -6,8 +6,10 @@
 // the whole reads) and the generic readers
 // (has_dataset, read_dataset, read_strings) on the datasets qlift import writes.
 //
-// ArchiveReader opens a path, so each input is written to one file in a private temporary
-// folder (under $TMPDIR, else /dev/shm, else /tmp) made at start-up and removed at exit.
+// Each input is opened from memory (ArchiveReader::from_image: HDF5's core driver on a copy of the
+// bytes), with no file in between. QLIFT_FUZZ_FILE=1 writes each input to one file in a private
+// temporary folder (under $TMPDIR, else /dev/shm, else /tmp; made at start-up, removed at exit)
+// and opens that path instead, as the target did before (about 10x slower; for comparison).
 // The only expected rejection is qlift::io::ArchiveError; any other exception escaping is a
 // finding (libFuzzer reports it as a crash), as are sanitizer reports, leaks, time-outs,
 // allocations past -malloc_limit_mb and violations of the documented contract (io/archive.hpp)
@@ -17,6 +19,7 @@
 // Crashes inside libhdf5 itself (Debian's 1.10, not instrumented) show up as SEGV with frames in
 // libhdf5.so: those are HDF5 findings, not qlift's (tests/fuzz/README-section.md).
 
+#include "base/levels.hpp"
 #include "io/archive.hpp"
 #include "io/chunks.hpp"
 
@@ -109,8 +112,16 @@ template <class T>
 void check_part(const qlift::io::QuatArray<T>& q, std::size_t rows, std::size_t joints, const char* what) {
     if (q.frames != rows || q.joints != joints || q.data.size() != rows * joints * 4)
         violated(std::string("wavelet: wrong shape of ") + what);
-    for (T v : q.data)
-        if (!std::isfinite(v)) violated(std::string("wavelet: non-finite value in ") + what);
+    for (std::size_t i = 0; i < q.data.size(); i += 4) {
+        double n2 = 0;
+        for (int c = 0; c < 4; ++c) {
+            const double v = q.data[i + c];
+            if (!std::isfinite(v)) violated(std::string("wavelet: non-finite value in ") + what);
+            n2 += v * v;
+        }
+        if (!(std::abs(std::sqrt(n2) - 1.0) <= qlift::io::unit_tolerance * 1.0001))
+            violated(std::string("wavelet: coefficient off unit norm returned in ") + what);
+    }
 }
 
 template <class T>
@@ -119,14 +130,13 @@ void check_wavelet(const qlift::io::WaveletArrays<T>& w, const qlift::io::ClipIn
     const auto& m = *info.wavelet;
     if (w.meta.scheme != m.scheme || w.meta.levels != m.levels || w.meta.frames != m.frames)
         violated("wavelet meta differs from info()");
-    if (m.frames != info.frames || m.levels < 1) violated("wavelet meta frames/levels");
+    if (m.frames != info.frames || m.levels < 1 || m.levels > qlift::max_levels(m.frames))
+        violated("wavelet meta frames/levels");
+    if (m.scheme != "haar" && m.scheme != "linear") violated("wavelet: unknown scheme accepted");
     if (w.details.size() != static_cast<std::size_t>(m.levels)) violated("wavelet: details.size() != levels");
-    std::size_t n = m.frames;
-    for (int j = 0; j < m.levels; ++j) {
-        check_part(w.details[static_cast<std::size_t>(j)], n / 2, info.joints, "detail");
-        n -= n / 2;
-    }
-    check_part(w.coarse, n, info.joints, "coarse");
+    for (int j = 1; j <= m.levels; ++j)
+        check_part(w.details[static_cast<std::size_t>(j - 1)], qlift::detail_length(m.frames, j), info.joints, "detail");
+    check_part(w.coarse, qlift::level_length(m.frames, m.levels), info.joints, "coarse");
 }
 
 template <class T>
@@ -249,8 +259,7 @@ void walk_datasets(const ArchiveReader& r, const std::string& clip) {
     }
 }
 
-void walk(const fs::path& path) {
-    const ArchiveReader r(path);
+void walk(const ArchiveReader& r) {
     const std::vector<std::string> clips = r.clips();
     for (std::size_t i = 1; i < clips.size(); ++i)
         if (!(clips[i - 1] < clips[i])) violated("clips() not sorted and unique");
@@ -282,7 +291,14 @@ void walk(const fs::path& path) {
 
 }  // namespace
 
+/// QLIFT_FUZZ_FILE=1: each input goes through a file on disk (the path constructor).
+bool g_through_file = false;
+
 extern "C" int LLVMFuzzerInitialize(int*, char***) {
+    H5open();
+    const char* e = std::getenv("QLIFT_FUZZ_FILE");
+    g_through_file = e != nullptr && std::string(e) == "1";
+    if (!g_through_file) return 0;
     // $TMPDIR if set (scripts/fuzz points it into its own work folder, so that files of
     // crashed runs are removed with it), else /dev/shm (memory, fast), else /tmp.
     std::string base = fs::is_directory("/dev/shm") ? "/dev/shm" : "/tmp";
@@ -295,7 +311,6 @@ extern "C" int LLVMFuzzerInitialize(int*, char***) {
     g_dir = templ;
     g_file = g_dir / "input.h5";
     std::atexit(remove_dir);
-    H5open();
     return 0;
 }
 
@@ -318,15 +333,17 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
         return e != nullptr && std::string(e) == "1";
     }();
     if (!keep_hangs && hdf5_global_heap_hang(data, size)) return -1;
-    {
-        std::FILE* f = std::fopen(g_file.c_str(), "wb");
-        if (f == nullptr || std::fwrite(data, 1, size, f) != size || std::fclose(f) != 0) {
-            std::perror("fuzz_archive: writing the input file");
-            std::abort();
-        }
-    }
     try {
-        walk(g_file);
+        if (g_through_file) {
+            std::FILE* f = std::fopen(g_file.c_str(), "wb");
+            if (f == nullptr || std::fwrite(data, 1, size, f) != size || std::fclose(f) != 0) {
+                std::perror("fuzz_archive: writing the input file");
+                std::abort();
+            }
+            walk(ArchiveReader(g_file));
+        } else {
+            walk(ArchiveReader::from_image(data, size, "input.h5"));
+        }
     } catch (const ArchiveError&) {
     }
     if (const ssize_t open = H5Fget_obj_count(H5F_OBJ_ALL, H5F_OBJ_ALL); open != 0)
