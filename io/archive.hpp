@@ -14,6 +14,12 @@
 //
 // Every HDF5 call is checked; failures throw ArchiveError naming the file, the clip and the
 // dataset. The HDF5 library's own error printing is silenced.
+//
+// Threads: qlift requires an HDF5 built thread-safe (checked at configure time and by an
+// #error in io/hdf5_checked.cpp), so HDF5 calls from several threads are serialized by HDF5's
+// global lock: a reader and a writer may be used from different threads at the same time (the
+// pipeline's read and write stages do). One ArchiveReader or ArchiveWriter object must still
+// not be used from two threads at once (its members are not synchronized).
 
 #include <cstddef>
 #include <cstdint>
@@ -82,6 +88,11 @@ class ArchiveReader {
 public:
     /// Throws ArchiveError if the file is missing, not HDF5, or lacks format = "qlift".
     explicit ArchiveReader(const std::filesystem::path& path);
+    /// Opens an archive held in memory — the bytes of a whole HDF5 file — read-only, through
+    /// HDF5's core driver (H5Pset_fapl_core + H5Pset_file_image: the bytes are copied, no file
+    /// is opened or written). `name` stands for the file in messages and is path(). Throws
+    /// ArchiveError as the path constructor does (not HDF5, not a qlift archive, ...).
+    static ArchiveReader from_image(const void* data, std::size_t size, const std::string& name = "(memory)");
     ~ArchiveReader();
     ArchiveReader(ArchiveReader&&) noexcept;
     ArchiveReader& operator=(ArchiveReader&&) noexcept;
@@ -103,10 +114,14 @@ public:
     /// *off_unit; a quaternion of norm below 1e-6 is still refused (it has no direction).
     template <class T>
     QuatArray<T> rotations(const std::string& clip, std::size_t* off_unit = nullptr) const;
-    /// Reads the wavelet group converted to T (finite values required, no unit check:
-    /// coefficients of a valid decomposition are unit up to rounding, but edits may not be).
+    /// Reads the wavelet group converted to T. Every coefficient must pass the rule rotations
+    /// do: finite, norm within unit_tolerance of 1 (a decomposition's coefficients are unit
+    /// quaternions up to rounding; an edited zero or off-unit one would reconstruct to NaN or
+    /// garbage), else ArchiveError naming the dataset, row and joint. Given `off_unit`,
+    /// off-unit coefficients (finite, norm >= 1e-6) are accepted and counted into *off_unit
+    /// instead; the caller renormalizes them (a norm below 1e-6 is still refused).
     template <class T>
-    WaveletArrays<T> wavelet(const std::string& clip) const;
+    WaveletArrays<T> wavelet(const std::string& clip, std::size_t* off_unit = nullptr) const;
 
     /// How the clip's rotations are stored (chunking and filters), for ArchiveWriter::
     /// write_rotation_chunks after copy_clip (which keeps the layout).
@@ -132,9 +147,11 @@ public:
     template <class T>
     QuatArray<T> rotation_frames(const std::string& clip, std::size_t first, std::size_t count) const;
     /// Rows [first, first + count) of the wavelet group's coarse (part 0) or detail_<part>
-    /// dataset, converted to T; finite values required (rows named as in the dataset).
+    /// dataset, converted to T, checked as wavelet() checks them (rows named as in the
+    /// dataset; off-unit ones counted into *off_unit when given).
     template <class T>
-    QuatArray<T> wavelet_rows(const std::string& clip, int part, std::size_t first, std::size_t count) const;
+    QuatArray<T> wavelet_rows(const std::string& clip, int part, std::size_t first, std::size_t count,
+                              std::size_t* off_unit = nullptr) const;
 
     // ---- generic access to the other datasets of a clip (used by BVH export) ----
     /// True if /clips/<clip>/<name> exists (a link of any kind). Throws if the clip does not.
@@ -159,7 +176,9 @@ public:
     struct Impl;
     const Impl& impl() const noexcept { return *impl_; }
 private:
+    explicit ArchiveReader(std::unique_ptr<Impl> impl) noexcept;
     void open_checked();
+    void check_format() const;
     std::unique_ptr<Impl> impl_;
 };
 
