@@ -62,6 +62,14 @@ pkg_check_modules(LIBDEFLATE REQUIRED IMPORTED_TARGET libdeflate)
 target_link_libraries(qlift_io PUBLIC qlift_engine PRIVATE ${HDF5_C_LIBRARIES} PkgConfig::LIBDEFLATE)
 target_compile_definitions(qlift_io PRIVATE ${HDF5_C_DEFINITIONS} ${HDF5_DEFINITIONS})
 
+# ---- jobs: the archive jobs the CLI (and a future Python module) run --------------------
+# engine/jobs/ sits above the engine and io: read a clip -> plan frame blocks -> transform ->
+# write, with a progress callback; no command-line parsing and no printing.
+file(GLOB QLIFT_JOBS_SOURCES CONFIGURE_DEPENDS engine/jobs/*.cpp)
+add_library(qlift_jobs STATIC ${QLIFT_JOBS_SOURCES})
+add_library(qlift::jobs ALIAS qlift_jobs)
+target_link_libraries(qlift_jobs PUBLIC qlift_engine qlift_io)
+
 # ---- command line -----------------------------------------------------------------------
 file(GLOB QLIFT_CLI_SOURCES CONFIGURE_DEPENDS cli/*.cpp)
 add_executable(qlift ${QLIFT_CLI_SOURCES})
@@ -70,7 +78,7 @@ add_executable(qlift ${QLIFT_CLI_SOURCES})
 # 700 MB for 5200) while the live heap stayed near 40 MB: clip-sized buffers freed between
 # HDF5's long-lived small allocations left holes the next clip could not use. With tbbmalloc
 # the same 400-clip denoise peaks at 66 MB, and runs no slower.
-target_link_libraries(qlift PRIVATE qlift_io qlift_engine CLI11::CLI11)
+target_link_libraries(qlift PRIVATE qlift_jobs qlift_io qlift_engine CLI11::CLI11)
 if(NOT QLIFT_SANITIZE)  # AddressSanitizer brings its own malloc
   target_link_libraries(qlift PRIVATE TBB::tbbmalloc_proxy)
 endif()

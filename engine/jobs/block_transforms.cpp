@@ -1,4 +1,4 @@
-#include "cli/pipeline.hpp"
+#include "engine/jobs/block_transforms.hpp"
 
 #include <algorithm>
 #include <string>
@@ -7,7 +7,7 @@
 #include "engine/quat.hpp"
 #include "engine/transform.hpp"
 
-namespace qlift::cli {
+namespace qlift::jobs {
 namespace {
 
 // Stored rotations are unit within io::unit_tolerance; the schemes need them exactly unit.
@@ -94,4 +94,4 @@ QLIFT_INSTANTIATE(float)
 QLIFT_INSTANTIATE(double)
 #undef QLIFT_INSTANTIATE
 
-}  // namespace qlift::cli
+}  // namespace qlift::jobs

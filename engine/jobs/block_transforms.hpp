@@ -11,7 +11,7 @@
 #include "engine/scheme.hpp"
 #include "io/archive.hpp"
 
-namespace qlift::cli {
+namespace qlift::jobs {
 
 /// The block's rows of every band of the decomposition of a clip of `frames` frames, from the
 /// block's window ([b.begin, b.end) of the clip); meta describes the whole clip.
@@ -37,4 +37,4 @@ struct Change {
 template <class T>
 Change rotation_change(const io::QuatArray<T>& a, const io::QuatArray<T>& b, std::size_t a_first = 0);
 
-}  // namespace qlift::cli
+}  // namespace qlift::jobs

@@ -1,0 +1,314 @@
+#include "engine/jobs/archive_transform.hpp"
+
+#include <algorithm>
+#include <functional>
+#include <memory>
+#include <numeric>
+
+#include "engine/jobs/common.hpp"
+#include "engine/jobs/pipeline.hpp"
+#include "engine/transform.hpp"
+#include "io/archive.hpp"
+#include "io/chunks.hpp"
+
+namespace qlift::jobs {
+
+std::string_view operation_gerund(Operation op) noexcept {
+    switch (op) {
+    case Operation::decompose: return "decomposing";
+    case Operation::reconstruct: return "reconstructing";
+    case Operation::denoise: break;
+    }
+    return "denoising";
+}
+
+namespace {
+
+// Engine errors carry no file or clip: name them.
+template <class F>
+void in_clip(const fs::path& file, const std::string& clip, F&& f) {
+    try {
+        f();
+    } catch (const TransformError& e) {
+        throw UserError(where(file, clip) + ": " + e.what());
+    }
+}
+
+// Frames [first, first + count) of a clip's stored rotations (the whole clip, or a block's
+// window): on the reading thread only the raw chunks are fetched; inflating, unshuffling and
+// checking them runs on the compute threads (io/chunks.hpp). Layouts qlift cannot decode itself
+// are read through HDF5 instead.
+template <class T>
+struct StoredRotations {
+    io::ChunkLayout layout;
+    std::size_t first = 0, count = 0;
+    std::vector<io::EncodedChunk> chunks;
+    io::QuatArray<T> values;
+    std::size_t off_unit = 0;
+    bool renormalize = false;
+
+    void read(const io::ArchiveReader& in, const std::string& clip, bool accept_off_unit, const io::ChunkLayout& stored,
+              std::size_t first_frame, std::size_t frames) {
+        renormalize = accept_off_unit;
+        layout = stored;
+        first = first_frame, count = frames;
+        if (layout.direct && layout.element_size == sizeof(T)) chunks = in.read_rotation_chunks(clip, first, count);
+        else values = in.rotation_frames<T>(clip, first, count);
+    }
+    // Decodes, then checks (and counts off-unit quaternions of) clip frames [from, from + n) only:
+    // the frames of the block, not the context it shares with its neighbours.
+    void decode(const io::ArchiveReader& in, const std::string& clip, std::size_t from, std::size_t n) {
+        if (!chunks.empty()) {
+            try {
+                values = io::decode_chunks<T>(layout, chunks, first, count);
+            } catch (const std::runtime_error& e) {
+                throw io::ArchiveError(where(in.path(), clip) + ", dataset 'rotations': " + e.what());
+            }
+            chunks = {};
+        }
+        in.check_rotations(clip, values, renormalize ? &off_unit : nullptr, first, from - first, n);
+    }
+};
+
+// New rotations for clip frames [first, first + values.frames) of a copied clip, compressed on
+// the compute thread when the stored layout allows it and they fill whole chunks (io/chunks.hpp),
+// else handed to HDF5 to compress on the writing thread.
+template <class T>
+struct NewRotations {
+    io::ChunkLayout layout;
+    std::size_t first = 0;
+    io::QuatArray<T> values;
+    std::vector<io::EncodedChunk> chunks;
+
+    void encode() {
+        if (!layout.direct || layout.element_size != sizeof(T) || layout.chunk_rows == 0) return;
+        const bool whole_chunks = first % layout.chunk_rows == 0 &&
+                                  (values.frames % layout.chunk_rows == 0 || first + values.frames == layout.rows);
+        if (!whole_chunks) return;
+        chunks = io::encode_chunks(layout, values, first);
+        values = {};
+    }
+    void write(io::ArchiveWriter& w, const std::string& clip) const {
+        if (chunks.empty()) w.overwrite_rotation_frames(clip, first, values);
+        else w.write_rotation_chunks(clip, layout, chunks);
+    }
+};
+
+// Rotations per block when no block length is given: about this many bytes of them.
+// A few blocks are in flight at once (read ahead, computed on each thread, being written), each
+// compute holding its window, its planes and its share: about 3 blocks' worth per thread.
+constexpr std::size_t kAutoBlockBytes = std::size_t(64) << 20;
+
+// The frame blocks of a clip (one for a clip that fits in one). Where the stored chunks are
+// qlift's to encode and no longer than a block, blocks hold whole chunks, so that each block's
+// rotations are compressed on its compute thread; otherwise HDF5 completes a chunk that two
+// blocks share, at the cost of one chunk per block.
+template <class T>
+std::vector<FrameBlock> blocks_of(const io::ClipInfo& info, const io::ChunkLayout& layout, Scheme scheme, int levels,
+                                  std::size_t block_frames) {
+    if (block_frames == 0) block_frames = std::max<std::size_t>(1, kAutoBlockBytes / (info.joints * 4 * sizeof(T)));
+    std::size_t align = 1;
+    if (layout.direct && layout.element_size == sizeof(T) && layout.chunk_rows > 0 &&
+        std::lcm(std::size_t(1) << levels, layout.chunk_rows) <= block_frames)
+        align = layout.chunk_rows;
+    return frame_blocks(info.frames, scheme, levels, block_frames, align);
+}
+
+TransformProgress silent;
+
+// The whole job's state; lives for the duration of transform_archive().
+struct Job {
+    const TransformRequest& r;
+    const io::ArchiveReader& in;
+    io::ArchiveWriter& w;
+    TransformProgress& progress;
+    Exec exec;
+    int threads;
+    TransformResult total;
+    std::size_t quaternions = 0;
+};
+
+// One block's data, from its read to its write.
+template <class T>
+struct BlockWork {
+    StoredRotations<T> original;  // decompose, denoise: the window's rotations
+    io::WaveletArrays<T> window;  // reconstruct: the window's rows of every band
+    io::WaveletArrays<T> share;   // decompose: the block's rows of every band
+    NewRotations<T> rotations;    // reconstruct, denoise: the block's new rotations
+    Change change;                // denoise: between the block's original and new rotations
+};
+
+// A clip of the job, in its own precision: what the operations differ in, step by step.
+template <class T>
+struct ClipJob {
+    const Job& job;
+    std::string clip;
+    io::ClipInfo info;
+    Scheme scheme;
+    int levels;
+    io::ChunkLayout layout;
+
+    Operation op() const { return job.r.op; }
+
+    // On the writing thread, before the clip's first block is written.
+    void prepare() const {
+        job.w.copy_clip(job.in, clip, /*drop_wavelet=*/true);
+        if (op() == Operation::decompose)
+            job.w.create_wavelet(clip, {std::string(scheme_name(scheme)), levels, info.frames}, info.joints, info.precision);
+    }
+    // On the reading thread.
+    void read(BlockWork<T>& k, const FrameBlock& b) const {
+        if (op() == Operation::reconstruct) {
+            k.window.meta = {info.wavelet->scheme, levels, b.end - b.begin};
+            const BandSlice s = window_coarse_rows(b, info.frames, levels);
+            k.window.coarse = job.in.wavelet_rows<T>(clip, 0, s.first, s.count);
+            for (int j = 1; j <= levels; ++j) {
+                const BandSlice d = window_detail_rows(b, info.frames, j);
+                k.window.details.push_back(job.in.wavelet_rows<T>(clip, j, d.first, d.count));
+            }
+        } else {
+            k.original.read(job.in, clip, job.r.renormalize, layout, b.begin, b.end - b.begin);
+        }
+        k.rotations.layout = layout;
+        k.rotations.first = b.first;
+    }
+    // On any thread.
+    void compute(BlockWork<T>& k, const FrameBlock& b) const {
+        if (op() != Operation::reconstruct) k.original.decode(job.in, clip, b.first, b.last - b.first);
+        switch (op()) {
+        case Operation::decompose:
+            k.share = decompose_block(k.original.values, b, info.frames, scheme, levels, job.exec);
+            break;
+        case Operation::reconstruct:
+            k.rotations.values = reconstruct_block(k.window, b, job.exec);
+            k.window = {};
+            break;
+        case Operation::denoise:
+            k.rotations.values = denoise_block(k.original.values, b, scheme, levels, job.r.zero, job.exec);
+            k.change = rotation_change(k.original.values, k.rotations.values, b.first - b.begin);
+            break;
+        }
+        k.original.values = {};
+        if (op() != Operation::decompose) k.rotations.encode();
+    }
+    // On the writing thread, in order.
+    void write(const BlockWork<T>& k, const FrameBlock& b) const {
+        if (op() != Operation::decompose) return k.rotations.write(job.w, clip);
+        job.w.write_wavelet_rows(clip, 0, block_coarse_rows(b, info.frames, levels).first, k.share.coarse);
+        for (int j = 1; j <= levels; ++j)
+            job.w.write_wavelet_rows(clip, j, block_detail_rows(b, info.frames, j).first, k.share.details[std::size_t(j - 1)]);
+    }
+};
+
+// One clip's work from the tasks of its blocks: a clip of one block is one task (read with
+// the clip, computed in parallel with other clips); a longer clip runs its blocks as a pipeline
+// of their own (read, compute, write in order) inside the clip's write step, reporting its
+// blocks. prepare() runs on the writing thread before the blocks are written, finish() after.
+Task clip_task(const std::string& clip, const std::vector<FrameBlock>& plan, int threads, TransformProgress& progress,
+               const std::function<Task(const FrameBlock&)>& block, const std::function<void()>& prepare,
+               const std::function<void()>& finish) {
+    if (plan.size() == 1) {
+        Task t = block(plan[0]);
+        return {std::move(t.compute), [prepare, write = std::move(t.write), finish] {
+                    prepare();
+                    write();
+                    finish();
+                }};
+    }
+    return {[] {}, [=, &progress] {
+                prepare();
+                progress.blocks_started(clip, plan.size());
+                run_in_order(plan.size(), threads, [&](std::size_t i) {
+                    Task t = block(plan[i]);
+                    t.write = [write = std::move(t.write), &progress, &plan, i, &clip] {
+                        write();
+                        progress.block_done(clip, plan[i]);
+                    };
+                    return t;
+                });
+                progress.blocks_finished(clip);
+                finish();
+            }};
+}
+
+template <class T>
+Task clip_task_of(Job& job, const std::string& c, const io::ClipInfo& info, Scheme scheme, int levels) {
+    auto cj = std::make_shared<const ClipJob<T>>(ClipJob<T>{job, c, info, scheme, levels, job.in.rotations_layout(c)});
+    auto result = std::make_shared<ClipResult>(ClipResult{c, info.frames, info.joints, scheme, levels, 0, {}});
+    auto block = [cj, result](const FrameBlock& b) {
+        auto k = std::make_shared<BlockWork<T>>();
+        cj->read(*k, b);
+        return Task{[cj, k, b] { cj->compute(*k, b); },
+                    [cj, k, b, result] {
+                        cj->write(*k, b);
+                        // The clip's change, summed over its blocks: mean weighted by frames.
+                        result->change.mean += k->change.mean * double(b.last - b.first) / double(cj->info.frames);
+                        result->change.max = std::max(result->change.max, k->change.max);
+                        result->off_unit += k->original.off_unit;
+                        *k = {};
+                    }};
+    };
+    return clip_task(
+        c, blocks_of<T>(info, cj->layout, scheme, levels, job.r.block_frames), job.threads, job.progress, block,
+        [cj] { cj->prepare(); },
+        [&job, result] {
+            const std::size_t n = result->frames * result->joints;
+            job.total.off_unit += result->off_unit;
+            job.total.change.mean += result->change.mean * double(n);
+            job.total.change.max = std::max(job.total.change.max, result->change.max);
+            job.quaternions += n;
+            ++job.total.clips;
+            job.progress.clip_done(*result);
+        });
+}
+
+// Measured or reasoned sizes of the output against the input's.
+double room_factor(Operation op) {
+    switch (op) {
+    case Operation::decompose: return 2.2;    // the rotations stay, the coefficients come on top
+    case Operation::reconstruct: return 0.6;  // the wavelet group, about half the input, is dropped
+    case Operation::denoise: break;
+    }
+    return 1.1;  // measured: a denoised archive is up to 6% larger
+}
+
+}  // namespace
+
+TransformResult transform_archive(const TransformRequest& r, TransformProgress* progress) {
+    const io::ArchiveReader in(r.in);
+    const auto clips = selected_clips(in, r.clips);
+    check_room(r.out, {r.in}, room_factor(r.op));
+    io::ArchiveWriter w(r.out, r.overwrite);
+    Job job{r, in, w, progress ? *progress : silent, r.exec, thread_count(r.exec.threads), {}, 0};
+    job.progress.started(clips.size());
+    run_clips(clips, job.threads, [&](const std::string& c) {
+        const io::ClipInfo info = in.info(c);
+        Scheme scheme = r.scheme;
+        int levels = r.levels;
+        if (r.op == Operation::reconstruct) {
+            if (!info.wavelet)
+                throw UserError(where(r.in, c) + ": no wavelet group to reconstruct from (make one with qlift decompose)");
+            const auto stored = parse_scheme(info.wavelet->scheme);
+            if (!stored)
+                throw UserError(where(r.in, c) + ", group 'wavelet': unknown scheme '" + info.wavelet->scheme +
+                                "' (expected haar or linear)");
+            scheme = *stored;
+            levels = info.wavelet->levels;
+        } else {
+            in_clip(r.in, c, [&] {
+                check_levels(info.frames, levels);
+                if (r.op == Operation::denoise && (r.zero < 0 || r.zero > levels))
+                    throw TransformError("--zero " + std::to_string(r.zero) + " must be between 0 and --levels " +
+                                         std::to_string(levels));
+            });
+        }
+        Task task;
+        with_precision(info.precision, [&]<class T>() { task = clip_task_of<T>(job, c, info, scheme, levels); });
+        return task;
+    });
+    w.commit();
+    if (job.quaternions) job.total.change.mean /= double(job.quaternions);
+    return job.total;
+}
+
+}  // namespace qlift::jobs

@@ -1,0 +1,78 @@
+#pragma once
+// An archive transform in one call: decompose, reconstruct or denoise the selected clips of an
+// archive into a new one. Clip by clip, read and written in order, transformed in parallel, a
+// few clips in memory at a time; a clip longer than one block is processed in frame blocks the
+// same way (engine/blocks.hpp), so memory follows the block length, not the clip length, and the
+// result is bitwise the same.
+//
+// The three commands are one job: read a clip's input (its rotations, or its wavelet group for
+// reconstruct) block by block -> transform -> write the output (rotations, or a wavelet group
+// for decompose) into a copy of the clip. No printing: progress goes to a TransformProgress.
+
+#include <cstddef>
+#include <filesystem>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "engine/blocks.hpp"
+#include "engine/exec.hpp"
+#include "engine/jobs/block_transforms.hpp"
+#include "engine/scheme.hpp"
+
+namespace qlift::jobs {
+
+enum class Operation {
+    decompose,    ///< rotations -> wavelet group (the rotations stay)
+    reconstruct,  ///< wavelet group -> rotations (the wavelet group is dropped)
+    denoise,      ///< rotations -> denoised rotations
+};
+/// "decomposing", "reconstructing", "denoising"
+std::string_view operation_gerund(Operation op) noexcept;
+
+struct TransformRequest {
+    Operation op = Operation::denoise;
+    std::filesystem::path in, out;
+    Scheme scheme = Scheme::linear;  ///< decompose, denoise (reconstruct uses the stored one)
+    int levels = 0;                  ///< decompose, denoise (reconstruct uses the stored one)
+    int zero = 0;                    ///< denoise: the finest levels whose details are reset
+    bool overwrite = false;          ///< replace an existing `out`
+    bool renormalize = false;        ///< accept rotations off unit norm beyond the tolerance (counted)
+    std::size_t block_frames = 0;    ///< clips longer than this go in frame blocks (0: about 64 MiB of rotations)
+    std::vector<std::string> clips;  ///< empty: every clip
+    Exec exec;                       ///< exec.threads: 0 = all cores
+};
+
+/// One clip done.
+struct ClipResult {
+    std::string clip;
+    std::size_t frames = 0, joints = 0;
+    Scheme scheme = Scheme::linear;  ///< the transform's (reconstruct: the stored one)
+    int levels = 0;
+    std::size_t off_unit = 0;        ///< rotations renormalized (with renormalize)
+    Change change;                   ///< denoise: rotation change per quaternion (radians)
+};
+
+struct TransformResult {
+    std::size_t clips = 0;
+    std::size_t off_unit = 0;
+    Change change;  ///< denoise: mean over every quaternion of every clip, and max
+};
+
+/// Where a job reports how far it is. Every call comes from the thread that writes, one at a
+/// time, in order; a long clip's blocks are reported between blocks_started and blocks_finished.
+class TransformProgress {
+public:
+    virtual ~TransformProgress() = default;
+    virtual void started(std::size_t /*clips*/) {}
+    virtual void blocks_started(const std::string& /*clip*/, std::size_t /*blocks*/) {}
+    virtual void block_done(const std::string& /*clip*/, const FrameBlock& /*block*/) {}
+    virtual void blocks_finished(const std::string& /*clip*/) {}
+    virtual void clip_done(const ClipResult& /*result*/) {}
+};
+
+/// Runs the job. Throws UserError (bad input, phrased for the user; no output is left),
+/// io::ArchiveError. The output is complete and renamed into place on return.
+TransformResult transform_archive(const TransformRequest& request, TransformProgress* progress = nullptr);
+
+}  // namespace qlift::jobs
