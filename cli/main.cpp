@@ -2,23 +2,47 @@
 // temporary beside OUT and renames it only when complete, and on any error prints one line
 // (file, clip, dataset or line, what was expected) and exits non-zero with no output left.
 
+#include <cerrno>
 #include <cstdio>
 #include <cstdlib>
+#include <new>
+#include <set>
 #include <utility>
 
 #include <CLI/CLI.hpp>
 
 #include "cli/commands.hpp"
+#include "engine/jobs/archive_transform.hpp"
 #include "io/interrupt.hpp"
 
 using namespace qlift::cli;
 
 namespace {
 
+// A usage error (the command line itself is wrong): one line, this status, before any work.
+constexpr int kUsageStatus = 64;  // EX_USAGE (sysexits.h)
+
+// A whole number from lo to hi (hi < 0: no upper bound), refused with a message that says what
+// was given and what is expected ("0 is out of range; expected 1 to 64"); CLI11 names the option.
+CLI::Validator whole_number(long long lo, long long hi) {
+    const std::string expected = std::to_string(lo) + (hi < 0 ? " or more" : " to " + std::to_string(hi));
+    return CLI::Validator(
+        [=](std::string& s) -> std::string {
+            const std::size_t digits = s.find_first_not_of("0123456789", s[0] == '-' ? 1 : 0);
+            if (s.empty() || s == "-" || digits != std::string::npos)
+                return "'" + s + "' is not a whole number; expected " + expected;
+            errno = 0;
+            const long long v = std::strtoll(s.c_str(), nullptr, 10);
+            if (errno == ERANGE || v < lo || (hi >= 0 && v > hi)) return s + " is out of range; expected " + expected;
+            return {};
+        },
+        hi < 0 ? ">= " + std::to_string(lo) : std::to_string(lo) + ".." + std::to_string(hi), "whole number");
+}
+
 void add_exec_options(CLI::App* cmd, ExecOptions& o, bool arch) {
     cmd->add_option("--threads", o.threads, "Worker threads (0: all cores; 1: serial). Results are identical for any count")
         ->capture_default_str()
-        ->check(CLI::NonNegativeNumber);
+        ->check(whole_number(0, 1024));
     if (arch)
         cmd->add_option("--arch", o.arch,
                         "Instruction set: scalar (the reference), sse4.2, avx2 or avx512 (default: the best this CPU has, or $QLIFT_ARCH)");
@@ -72,7 +96,7 @@ int main(int argc, char** argv) {
             cmd->add_option("--scheme", args->scheme, "Lifting scheme: haar (paper V.B) or linear (V.C)")->capture_default_str();
             cmd->add_option("--levels", args->levels, "Decomposition levels L; each needs at least 2 samples")
                 ->required()
-                ->check(CLI::PositiveNumber);
+                ->check(whole_number(1, 64));
         }
         cmd->add_option("--clip", args->sel.clips, "Only this clip (repeat for several; default: every clip)");
         cmd->add_flag("--force", args->force, "Overwrite OUT if it exists");
@@ -80,12 +104,12 @@ int main(int argc, char** argv) {
                         "Process a clip longer than N frames in blocks of about N frames, each with enough neighbouring\n"
                         "frames that the result is bitwise the same as in one piece; memory then follows N, not the\n"
                         "clip (default 0: blocks of about 64 MiB of rotations)")
-            ->check(CLI::NonNegativeNumber);
+            ->check(whole_number(0, -1));
         add_exec_options(cmd, args->exec, true);
     }
     den_cmd->add_option("--zero", den.zero, "K: how many of the finest levels lose their details (0..L)")
         ->required()
-        ->check(CLI::NonNegativeNumber);
+        ->check(whole_number(0, 64));
 
     ExportArgs exp;
     auto* export_cmd = app.add_subcommand("export", "Write clips back as BVH files (OUTDIR/<clip>.bvh) with their original hierarchy,\n"
@@ -97,10 +121,32 @@ int main(int argc, char** argv) {
     export_cmd->add_option("--block-frames", exp.block_frames,
                            "Read and write a clip longer than N frames in blocks of N frames (the same file; memory then\n"
                            "follows N; default 0: blocks of about 64 MiB of rotations and positions)")
-        ->check(CLI::NonNegativeNumber);
+        ->check(whole_number(0, -1));
     add_exec_options(export_cmd, exp.exec, false);
 
-    CLI11_PARSE(app, argc, argv);
+    // Usage errors: one line, status kUsageStatus; --help (CLI11's "errors" of status 0) prints help.
+    auto usage_error = [&](const std::string& what) {
+        std::string cmd = "qlift";
+        for (const CLI::App* sub : app.get_subcommands()) cmd += " " + sub->get_name();
+        std::fprintf(stderr, "qlift: error: %s (%s --help explains the options)\n", what.c_str(), cmd.c_str());
+        return kUsageStatus;
+    };
+    try {
+        app.parse(argc, argv);
+    } catch (const CLI::ParseError& e) {
+        if (e.get_exit_code() == 0) return app.exit(e);
+        if (app.get_subcommands().empty()) {
+            const std::string commands = "expected import, info, decompose, reconstruct, denoise or export";
+            if (argc < 2) return usage_error("no command given; " + commands);
+            if (argv[1][0] != '-') return usage_error("unknown command '" + std::string(argv[1]) + "'; " + commands);
+        }
+        return usage_error(e.what());
+    }
+    for (const Selection* sel : {&info_sel, &dec.sel, &rec.sel, &den.sel, &exp.sel}) {
+        std::set<std::string> seen;
+        for (const auto& c : sel->clips)
+            if (!seen.insert(c).second) return usage_error("--clip " + c + ": given twice");
+    }
 #if !defined(__SANITIZE_ADDRESS__)  // a sanitizer build reports faults itself
     {
         // Damaged files can crash Debian's HDF5 or loop it forever: end such a run with one line
@@ -122,6 +168,14 @@ int main(int argc, char** argv) {
         else if (*rec_cmd) run_reconstruct(rec);
         else if (*den_cmd) run_denoise(den);
         else if (*export_cmd) run_export(exp);
+    } catch (const qlift::jobs::OutOfMemory& e) {
+        std::fprintf(stderr, "qlift: error: %s; try a smaller --block-frames or --threads 1\n", e.what());
+        return 1;
+    } catch (const std::bad_alloc&) {
+        std::fprintf(stderr, "qlift: error: out of memory while running qlift %s; try %s--threads 1\n",
+                     app.get_subcommands().empty() ? "" : app.get_subcommands()[0]->get_name().c_str(),
+                     *export_cmd ? "a smaller --block-frames or " : "");
+        return 1;
     } catch (const std::exception& e) {
         std::fprintf(stderr, "qlift: error: %s\n", e.what());
         return 1;

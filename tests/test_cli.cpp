@@ -5,6 +5,7 @@
 #include <fcntl.h>
 #include <hdf5.h>
 #include <signal.h>
+#include <sys/resource.h>
 #include <spawn.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -64,6 +65,61 @@ protected:
         fs::remove(out);
         fs::remove(err);
         return r;
+    }
+
+    // qlift under an address-space limit (RLIMIT_AS, what `ulimit -v` sets), in a child process.
+    Result qlift_limited(const std::string& args, rlim_t address_space) const {
+        const fs::path out = dir_ / ".stdout", err = dir_ / ".stderr";
+        const std::string cmd = std::string(QLIFT_CLI_PATH) + " " + args + " >" + out.string() + " 2>" + err.string();
+        const pid_t pid = ::fork();
+        if (pid == 0) {
+            const rlimit limit{address_space, address_space};
+            if (::setrlimit(RLIMIT_AS, &limit) != 0) ::_exit(126);
+            ::execl("/bin/sh", "sh", "-c", cmd.c_str(), static_cast<char*>(nullptr));
+            ::_exit(127);
+        }
+        int rc = 0;
+        ::waitpid(pid, &rc, 0);
+        Result r{WIFEXITED(rc) ? WEXITSTATUS(rc) : -1, slurp(out), slurp(err)};
+        fs::remove(out);
+        fs::remove(err);
+        return r;
+    }
+
+    // An archive with one clip 'c' of `frames` identity rotations of `joints` joints, float32,
+    // chunked (1024 frames) with shuffle + deflate as qlift writes them: every chunk is the first
+    // one's bytes, written raw, so that a clip of gigabytes takes a few megabytes and no time.
+    void identity_archive(const fs::path& p, hsize_t frames, hsize_t joints) {
+        raw_archive(p, {}, H5T_IEEE_F32LE, {});
+        const hid_t f = H5Fopen(p.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+        const hid_t c = H5Gopen2(f, "clips/c", H5P_DEFAULT);
+        const hsize_t dims[3] = {frames, joints, 4}, chunk[3] = {1024, joints, 4};
+        const hid_t sp = H5Screate_simple(3, dims, nullptr);
+        const hid_t dcpl = H5Pcreate(H5P_DATASET_CREATE);
+        H5Pset_chunk(dcpl, 3, chunk);
+        H5Pset_shuffle(dcpl);
+        H5Pset_deflate(dcpl, 1);
+        const hid_t d = H5Dcreate2(c, "rotations", H5T_IEEE_F32LE, sp, H5P_DEFAULT, dcpl, H5P_DEFAULT);
+        const std::vector<double> one = identities(std::size_t(1024 * joints));
+        const hid_t mem = H5Screate_simple(3, chunk, nullptr);
+        const hsize_t start[3] = {0, 0, 0};
+        H5Sselect_hyperslab(sp, H5S_SELECT_SET, start, nullptr, chunk, nullptr);
+        H5Dwrite(d, H5T_NATIVE_DOUBLE, mem, sp, H5P_DEFAULT, one.data());
+        H5Sclose(mem);
+        hsize_t size = 0;
+        H5Dget_chunk_storage_size(d, start, &size);
+        std::vector<unsigned char> bytes(size);
+        uint32_t mask = 0;
+        H5Dread_chunk(d, H5P_DEFAULT, start, &mask, bytes.data());
+        for (hsize_t first = 1024; first < frames; first += 1024) {
+            const hsize_t at[3] = {first, 0, 0};
+            H5Dwrite_chunk(d, H5P_DEFAULT, mask, at, bytes.size(), bytes.data());
+        }
+        H5Dclose(d);
+        H5Pclose(dcpl);
+        H5Sclose(sp);
+        H5Gclose(c);
+        H5Fclose(f);
     }
 
     // Files in the folder other than the named ones (no temporaries may be left behind).
@@ -552,6 +608,67 @@ TEST_F(Cli, TooManyLevelsUnknownSchemeUnknownClip) {
     expect_refused("decompose " + a + " " + path("o.h5").string() + " --levels 2 --clip walk", path("o.h5"),
                    {"louise.h5", "no clip 'walk'", "louise"});
     expect_refused("reconstruct " + a + " " + path("o.h5").string(), path("o.h5"), {"louise.h5", "clip 'louise'", "no wavelet"});
+}
+
+// Memory running out is reported like any other error: one line naming what ran out (the
+// operation, the clip, the file, the blocks' shape) and what to change, status 1, no output.
+// The clip is 1,000,000 frames x 31 joints (496 MB of float rotations) in one block, under a
+// 512 MB address-space limit, which is plenty for a small clip.
+TEST_F(Cli, OutOfMemoryNamesTheClipAndWhatToChange) {
+    const rlim_t limit = rlim_t(512) << 20;
+    const std::string small = imported();
+    const Result fine = qlift_limited("denoise " + small + " " + path("small.h5").string() + " --levels 3 --zero 1", limit);
+    ASSERT_EQ(fine.status, 0) << fine.err;
+    identity_archive(path("big.h5"), 1000000, 31);
+    const std::string big = path("big.h5").string(), out = path("o.h5").string();
+    for (const std::string op : {"denoise", "decompose"}) {
+        const std::string verb = op == "denoise" ? "denoising" : "decomposing";
+        const Result r = qlift_limited(op + " " + big + " " + out + " --levels 3" + (op == "denoise" ? " --zero 1" : "") +
+                                           " --block-frames 1000000",
+                                       limit);
+        EXPECT_EQ(r.status, 1) << r.err;
+        EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+        EXPECT_EQ(r.err.rfind("qlift: error: out of memory while " + verb + " clip 'c' of " + big +
+                                  " (blocks of 1000000 frames x 31 joints); try a smaller --block-frames or --threads 1\n",
+                              0),
+                  0u)
+            << r.err;
+        EXPECT_EQ(strays({"louise.h5", "small.h5", "big.h5"}), std::vector<std::string>{}) << op;
+    }
+}
+
+// Mistakes on the command line are refused before any work, in one line that names the option,
+// what was given and what is expected, with one exit status for all of them (64, EX_USAGE).
+TEST_F(Cli, UsageErrorsSayWhatIsExpected) {
+    const std::string a = imported(), o = path("o.h5").string();
+    struct Case {
+        std::string args, expected;
+    };
+    for (const Case& c : std::vector<Case>{
+             {"decompose " + a + " " + o + " --levels 0", "--levels: 0 is out of range; expected 1 to 64"},
+             {"decompose " + a + " " + o + " --levels 65", "--levels: 65 is out of range; expected 1 to 64"},
+             {"decompose " + a + " " + o + " --levels two", "--levels: 'two' is not a whole number; expected 1 to 64"},
+             {"denoise " + a + " " + o + " --levels 3 --zero -1", "--zero: -1 is out of range; expected 0 to 64"},
+             {"denoise " + a + " " + o + " --levels 3 --zero 1 --threads -2", "--threads: -2 is out of range; expected 0 to 1024"},
+             {"denoise " + a + " " + o + " --levels 3 --zero 1 --block-frames -5", "--block-frames: -5 is out of range; expected 0 or more"},
+             {"export " + a + " " + path("x").string() + " --block-frames 1.5", "--block-frames: '1.5' is not a whole number; expected 0 or more"},
+             {"import " + data_dir + "/louise.bvh " + o + " --threads 100000", "--threads: 100000 is out of range; expected 0 to 1024"},
+             {"decompose " + a + " " + o + " --levels 2 --clip louise --clip louise", "--clip louise: given twice"},
+             {"info " + a + " --clip louise --clip louise", "--clip louise: given twice"},
+             {"decompose " + a + " " + o, "--levels is required"},
+             {"denose " + a + " " + o, "unknown command 'denose'; expected import, info, decompose, reconstruct, denoise or export"},
+             {"denoise " + a + " " + o + " --levels 2 --zero 1 --frobnicate", "--frobnicate"},
+         }) {
+        const Result r = qlift(c.args);
+        EXPECT_EQ(r.status, 64) << c.args << "\n" << r.err;
+        EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+        EXPECT_EQ(r.err.rfind("qlift: error: ", 0), 0u) << r.err;
+        EXPECT_NE(r.err.find(c.expected), std::string::npos) << "missing '" << c.expected << "' in: " << r.err;
+        EXPECT_LT(r.err.size(), 200u) << r.err;
+        EXPECT_EQ(strays({"louise.h5"}), std::vector<std::string>{}) << c.args;
+    }
+    // --help is not an error.
+    EXPECT_EQ(qlift("denoise --help").status, 0);
 }
 
 TEST_F(Cli, ExistingOutputIsKeptWithoutForce) {

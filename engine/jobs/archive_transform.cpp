@@ -22,6 +22,12 @@ std::string_view operation_gerund(Operation op) noexcept {
     return "denoising";
 }
 
+OutOfMemory::OutOfMemory(Operation o, const std::filesystem::path& file, const std::string& clip, std::size_t frames,
+                         std::size_t joint_count)
+    : op(o), block_frames(frames), joints(joint_count),
+      message_("out of memory while " + std::string(operation_gerund(o)) + " clip '" + clip + "' of " + file.string() +
+               " (blocks of " + std::to_string(frames) + " frames x " + std::to_string(joint_count) + " joints)") {}
+
 namespace {
 
 // Engine errors carry no file or clip: name them.
@@ -231,6 +237,28 @@ Task clip_task(const std::string& clip, const std::vector<FrameBlock>& plan, int
             }};
 }
 
+// What a clip's work was doing, for OutOfMemory.
+struct MemoryContext {
+    Operation op;
+    const fs::path& file;
+    std::string clip;
+    std::size_t block_frames, joints;
+
+    template <class F>
+    void run(F&& f) const {
+        try {
+            f();
+        } catch (const OutOfMemory&) {
+            throw;
+        } catch (const std::bad_alloc&) {
+            throw OutOfMemory(op, file, clip, block_frames, joints);
+        }
+    }
+    Task guard(Task t) const {
+        return {[*this, f = std::move(t.compute)] { run(f); }, [*this, f = std::move(t.write)] { run(f); }};
+    }
+};
+
 template <class T>
 Task clip_task_of(Job& job, const std::string& c, const io::ClipInfo& info, Scheme scheme, int levels) {
     auto cj = std::make_shared<const ClipJob<T>>(ClipJob<T>{job, c, info, scheme, levels, job.in.rotations_layout(c)});
@@ -248,9 +276,11 @@ Task clip_task_of(Job& job, const std::string& c, const io::ClipInfo& info, Sche
                         *k = {};
                     }};
     };
-    return clip_task(
-        c, blocks_of<T>(info, cj->layout, scheme, levels, job.r.block_frames), job.threads, job.progress, block,
-        [cj] { cj->prepare(); },
+    const auto plan = blocks_of<T>(info, cj->layout, scheme, levels, job.r.block_frames);
+    const MemoryContext memory{job.r.op, job.r.in, c, plan[0].last - plan[0].first, info.joints};
+    Task task;
+    memory.run([&] {
+        task = clip_task(c, plan, job.threads, job.progress, block, [cj] { cj->prepare(); },
         [&job, result] {
             const std::size_t n = result->frames * result->joints;
             job.total.off_unit += result->off_unit;
@@ -260,6 +290,8 @@ Task clip_task_of(Job& job, const std::string& c, const io::ClipInfo& info, Sche
             ++job.total.clips;
             job.progress.clip_done(*result);
         });
+    });
+    return memory.guard(std::move(task));
 }
 
 // Measured or reasoned sizes of the output against the input's.

@@ -11,6 +11,8 @@
 
 #include <cstddef>
 #include <filesystem>
+#include <new>
+#include <stdexcept>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -71,8 +73,23 @@ public:
     virtual void clip_done(const ClipResult& /*result*/) {}
 };
 
+/// Memory ran out while a clip was transformed: what() names the operation, the clip, the file
+/// and the blocks' shape ("out of memory while denoising clip 'c' of big.h5 (blocks of 50000
+/// frames x 31 joints)"); the fields let a caller say what to change.
+class OutOfMemory : public std::bad_alloc {
+public:
+    OutOfMemory(Operation op, const std::filesystem::path& file, const std::string& clip, std::size_t block_frames,
+                std::size_t joints);
+    const char* what() const noexcept override { return message_.what(); }
+    Operation op;
+    std::size_t block_frames, joints;
+
+private:
+    std::runtime_error message_;  // a copy that cannot throw
+};
+
 /// Runs the job. Throws UserError (bad input, phrased for the user; no output is left),
-/// io::ArchiveError. The output is complete and renamed into place on return.
+/// io::ArchiveError, OutOfMemory. The output is complete and renamed into place on return.
 TransformResult transform_archive(const TransformRequest& request, TransformProgress* progress = nullptr);
 
 }  // namespace qlift::jobs
