@@ -55,7 +55,8 @@ void remove_temporaries() noexcept {
         if (s.state.load(std::memory_order_acquire) == 2) ::unlink(s.path);
 }
 
-constexpr int interrupts[] = {SIGINT, SIGTERM, SIGHUP};
+// SIGXFSZ: a write went over the file-size limit (ulimit -f); its default action ends the process.
+constexpr int interrupts[] = {SIGINT, SIGTERM, SIGHUP, SIGXFSZ};
 
 extern "C" void remove_temporaries_and_reraise(int sig) {
     remove_temporaries();
@@ -123,6 +124,9 @@ bool say_names(const Slot* begin, const Slot* end, bool shown) noexcept {
 }
 
 extern "C" void on_fault(int sig) {
+    if (sig == SIGXFSZ)
+        fail_fast("a write went over the file-size limit (SIGXFSZ)",
+                  "raise the limit (ulimit -f) or write the output where it may grow");
     fail_fast(sig == SIGSEGV   ? "the process crashed (SIGSEGV)"
               : sig == SIGBUS  ? "the process crashed (SIGBUS)"
               : sig == SIGILL  ? "the process crashed (SIGILL)"
@@ -190,6 +194,10 @@ void install_fault_guard(double stall_cpu_seconds) noexcept {
         sigemptyset(&sa.sa_mask);
         sa.sa_flags = SA_NODEFER | SA_RESETHAND;  // a fault inside the handler ends the process
         for (int sig : {SIGSEGV, SIGBUS, SIGILL, SIGFPE, SIGABRT}) ::sigaction(sig, &sa, nullptr);
+        // SIGXFSZ too, unless the parent ignores it: then the write fails with EFBIG instead, and
+        // that error (or HDF5's crash on it) is reported.
+        struct sigaction old {};
+        if (::sigaction(SIGXFSZ, nullptr, &old) == 0 && old.sa_handler != SIG_IGN) ::sigaction(SIGXFSZ, &sa, nullptr);
         try {
             std::thread(watch).detach();
             guard_installed.store(true, std::memory_order_release);

@@ -1,8 +1,8 @@
 #pragma once
 // What must not outlive a run, and what must not end it silently.
 //
-// Temporaries: a path registered here is unlinked if the process receives SIGINT, SIGTERM or
-// SIGHUP before it is unregistered; the signal then takes its default action (the process ends
+// Temporaries: a path registered here is unlinked if the process receives SIGINT, SIGTERM,
+// SIGHUP or SIGXFSZ (a write over the file-size limit) before it is unregistered; the signal then takes its default action (the process ends
 // with that signal).
 //
 // Faults (for the qlift executable; see install_fault_guard): Debian's HDF5 1.10 is not hardened
@@ -21,7 +21,7 @@ void register_temporary(const std::filesystem::path& p, const std::filesystem::p
 void unregister_temporary(const std::filesystem::path& p) noexcept;
 
 /// For the qlift executable only (fuzzers and sanitizer builds handle faults themselves): on
-/// SIGSEGV, SIGBUS, SIGILL, SIGFPE or SIGABRT, prints "qlift: error: <inputs>: ..." (naming the
+/// SIGSEGV, SIGBUS, SIGILL, SIGFPE, SIGABRT or SIGXFSZ (unless ignored), prints "qlift: error: <inputs>: ..." (naming the
 /// outputs being written too) on stderr, removes live temporaries and exits with status 1. Also
 /// starts a watchdog that does the same when one StallGuard'ed HDF5 call has used more than
 /// `stall_cpu_seconds` of its thread's CPU time (CPU time, not wall time: waiting for HDF5's

@@ -67,20 +67,22 @@ protected:
         return r;
     }
 
-    // qlift under an address-space limit (RLIMIT_AS, what `ulimit -v` sets), in a child process.
-    Result qlift_limited(const std::string& args, rlim_t address_space) const {
+    // qlift in a child process under a resource limit (RLIMIT_AS: `ulimit -v`; RLIMIT_FSIZE:
+    // `ulimit -f`), with SIGXFSZ at its default disposition unless `ignore_xfsz`.
+    Result qlift_limited(const std::string& args, int resource, rlim_t limit, bool ignore_xfsz = false) const {
         const fs::path out = dir_ / ".stdout", err = dir_ / ".stderr";
         const std::string cmd = std::string(QLIFT_CLI_PATH) + " " + args + " >" + out.string() + " 2>" + err.string();
         const pid_t pid = ::fork();
         if (pid == 0) {
-            const rlimit limit{address_space, address_space};
-            if (::setrlimit(RLIMIT_AS, &limit) != 0) ::_exit(126);
+            const rlimit l{limit, limit};
+            if (::setrlimit(resource, &l) != 0) ::_exit(126);
+            ::signal(SIGXFSZ, ignore_xfsz ? SIG_IGN : SIG_DFL);
             ::execl("/bin/sh", "sh", "-c", cmd.c_str(), static_cast<char*>(nullptr));
             ::_exit(127);
         }
         int rc = 0;
         ::waitpid(pid, &rc, 0);
-        Result r{WIFEXITED(rc) ? WEXITSTATUS(rc) : -1, slurp(out), slurp(err)};
+        Result r{WIFEXITED(rc) ? WEXITSTATUS(rc) : WIFSIGNALED(rc) ? 128 + WTERMSIG(rc) : -1, slurp(out), slurp(err)};
         fs::remove(out);
         fs::remove(err);
         return r;
@@ -508,26 +510,28 @@ TEST_F(Cli, AnOutputThatCannotFitIsRefusedBeforeStarting) {
 
 // A write that fails midway (here: a file-size limit, as a full disk would) can crash Debian's
 // HDF5 inside H5Ocopy: the run still ends with status 1, an error as its last line naming the
-// output, and neither the output nor a temporary left behind.
+// output, and neither the output nor a temporary left behind. With SIGXFSZ at its default
+// disposition (what `ulimit -f` gives a process) the signal ends the run; ignored, the write
+// fails with EFBIG and HDF5 sees the error.
 TEST_F(Cli, AWriteThatFailsMidwayLeavesNothingBehind) {
 #if defined(__SANITIZE_ADDRESS__)
     GTEST_SKIP() << "sanitizer build: faults are the sanitizer's to report";
 #else
     const std::string a = imported("cmu_131_03.bvh", "--precision double");
-    for (const std::string& command : {"denoise " + a + " " + path("o.h5").string() + " --levels 3 --zero 1",
-                                      "decompose " + a + " " + path("o.h5").string() + " --levels 3"}) {
-        const fs::path err = path("err.txt");
-        const std::string cmd = "sh -c 'ulimit -f 64; trap \"\" XFSZ; exec " + std::string(QLIFT_CLI_PATH) + " " + command +
-                                "' 2>" + err.string() + " >/dev/null";
-        const int rc = std::system(cmd.c_str());
-        const std::string text = slurp(err);
-        fs::remove(err);
-        EXPECT_TRUE(WIFEXITED(rc) && WEXITSTATUS(rc) == 1) << command << ": " << rc << "\n" << text;
-        const std::string last = text.substr(text.rfind('\n', text.size() - 2) + 1);
-        EXPECT_EQ(last.rfind("qlift: error: ", 0), 0u) << text;
-        EXPECT_NE(last.find("o.h5"), std::string::npos) << text;
-        EXPECT_EQ(strays({"cmu_131_03.h5"}), std::vector<std::string>{}) << command;
-    }
+    for (const bool ignore_xfsz : {false, true})
+        for (const std::string& command : {"denoise " + a + " " + path("o.h5").string() + " --levels 3 --zero 1",
+                                          "decompose " + a + " " + path("o.h5").string() + " --levels 3"}) {
+            SCOPED_TRACE(command + (ignore_xfsz ? ", SIGXFSZ ignored" : ", SIGXFSZ default"));
+            const Result r = qlift_limited(command, RLIMIT_FSIZE, 64 * 1024, ignore_xfsz);
+            EXPECT_EQ(r.status, 1) << r.err;
+            const std::string last = r.err.substr(r.err.rfind('\n', r.err.size() - 2) + 1);
+            EXPECT_EQ(last.rfind("qlift: error: ", 0), 0u) << r.err;
+            EXPECT_NE(last.find("o.h5"), std::string::npos) << r.err;
+            if (!ignore_xfsz) {
+                EXPECT_NE(last.find("file-size limit"), std::string::npos) << r.err;
+            }
+            EXPECT_EQ(strays({"cmu_131_03.h5"}), std::vector<std::string>{});
+        }
 #endif
 }
 
@@ -617,7 +621,7 @@ TEST_F(Cli, TooManyLevelsUnknownSchemeUnknownClip) {
 TEST_F(Cli, OutOfMemoryNamesTheClipAndWhatToChange) {
     const rlim_t limit = rlim_t(512) << 20;
     const std::string small = imported();
-    const Result fine = qlift_limited("denoise " + small + " " + path("small.h5").string() + " --levels 3 --zero 1", limit);
+    const Result fine = qlift_limited("denoise " + small + " " + path("small.h5").string() + " --levels 3 --zero 1", RLIMIT_AS, limit);
     ASSERT_EQ(fine.status, 0) << fine.err;
     identity_archive(path("big.h5"), 1000000, 31);
     const std::string big = path("big.h5").string(), out = path("o.h5").string();
@@ -625,7 +629,7 @@ TEST_F(Cli, OutOfMemoryNamesTheClipAndWhatToChange) {
         const std::string verb = op == "denoise" ? "denoising" : "decomposing";
         const Result r = qlift_limited(op + " " + big + " " + out + " --levels 3" + (op == "denoise" ? " --zero 1" : "") +
                                            " --block-frames 1000000",
-                                       limit);
+                                       RLIMIT_AS, limit);
         EXPECT_EQ(r.status, 1) << r.err;
         EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
         EXPECT_EQ(r.err.rfind("qlift: error: out of memory while " + verb + " clip 'c' of " + big +
