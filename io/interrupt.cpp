@@ -8,6 +8,7 @@
 #include <array>
 #include <atomic>
 #include <chrono>
+#include <cstdint>
 #include <cstdio>
 #include <cstring>
 #include <mutex>
@@ -136,15 +137,23 @@ extern "C" void on_fault(int sig) {
               "(tests/fuzz/hdf5-known/README.md); if neither applies, please report it");
 }
 
+// A slot of a StallGuard'ed call. `word` is the slot's generation times 4 plus its state (0
+// free, 1 being written, 2 live); a guard's release bumps the generation, so a word the watchdog
+// reads twice unchanged means the same guard held the slot throughout: the clock and the start
+// time read in between belong together (a seqlock; the fields are atomics, so that a read
+// racing a new owner's writes is not a data race, merely a value the re-check discards).
 struct Stall {
-    std::atomic<int> state{0};  // 0 free, 1 being written, 2 live
-    clockid_t clock{};
-    double cpu_start = 0;
-    const char* what = nullptr;
+    std::atomic<std::uint64_t> word{0};
+    std::atomic<clockid_t> clock{};
+    std::atomic<double> cpu_start{0};
+    std::atomic<const char*> what{nullptr};
 };
+static_assert(std::atomic<std::uint64_t>::is_always_lock_free && std::atomic<double>::is_always_lock_free);
+constexpr std::uint64_t kFree = 0, kWriting = 1, kLive = 2, kStateMask = 3, kNextGeneration = 4;
 std::array<Stall, 16> stalls;
 std::atomic<bool> guard_installed{false};
 double stall_limit = 60;
+double poll_period = 0.2;  // seconds between the watchdog's looks
 
 double cpu_seconds(clockid_t c) noexcept {
     timespec t{};
@@ -154,14 +163,23 @@ double cpu_seconds(clockid_t c) noexcept {
 
 void watch() noexcept {
     for (;;) {
-        std::this_thread::sleep_for(std::chrono::milliseconds(200));
+        if (poll_period > 0) std::this_thread::sleep_for(std::chrono::duration<double>(poll_period));
+        else std::this_thread::yield();
         for (auto& s : stalls) {
-            if (s.state.load(std::memory_order_acquire) != 2) continue;
-            const double now = cpu_seconds(s.clock);
-            if (now >= 0 && now - s.cpu_start > stall_limit && s.state.load(std::memory_order_acquire) == 2) {
+            const std::uint64_t word = s.word.load(std::memory_order_acquire);
+            if ((word & kStateMask) != kLive) continue;
+            const clockid_t clock = s.clock.load(std::memory_order_relaxed);
+            const double start = s.cpu_start.load(std::memory_order_relaxed);
+            const char* what_call = s.what.load(std::memory_order_relaxed);
+            // The clock is read while the guard still holds the slot (checked below), so its
+            // thread is alive and inside the guarded call, and the clock is that thread's.
+            const double now = cpu_seconds(clock);
+            std::atomic_thread_fence(std::memory_order_acquire);
+            if (s.word.load(std::memory_order_relaxed) != word) continue;  // released or reused meanwhile
+            if (now >= 0 && now - start > stall_limit) {
                 static char what[256];
                 std::snprintf(what, sizeof what, "HDF5 spent over %g s of CPU time %s, where it loops forever on some damaged files",
-                              stall_limit, s.what ? s.what : "on a short read");
+                              stall_limit, what_call ? what_call : "on a short read");
                 fail_fast(what, "the file is probably damaged (tests/fuzz/hdf5-known/README.md)");
             }
         }
@@ -183,11 +201,12 @@ void register_input(const std::filesystem::path& p) noexcept { put(inputs.data()
 
 void unregister_input(const std::filesystem::path& p) noexcept { take(inputs.data(), inputs.data() + inputs.size(), p); }
 
-void install_fault_guard(double stall_cpu_seconds) noexcept {
+void install_fault_guard(double stall_cpu_seconds, double poll_seconds) noexcept {
     static std::once_flag once;
     std::call_once(once, [&] {
         install_once();
         stall_limit = stall_cpu_seconds;
+        poll_period = poll_seconds;
         stderr_is_tty = ::isatty(STDERR_FILENO) == 1;
         struct sigaction sa {};
         sa.sa_handler = on_fault;
@@ -212,19 +231,27 @@ StallGuard::StallGuard(const char* what) noexcept {
     clockid_t clock{};
     if (::pthread_getcpuclockid(::pthread_self(), &clock) != 0) return;
     for (std::size_t i = 0; i < stalls.size(); ++i) {
-        int expected = 0;
-        if (!stalls[i].state.compare_exchange_strong(expected, 1, std::memory_order_acq_rel)) continue;
-        stalls[i].clock = clock;
-        stalls[i].cpu_start = cpu_seconds(clock);
-        stalls[i].what = what;
-        stalls[i].state.store(2, std::memory_order_release);
+        Stall& s = stalls[i];
+        std::uint64_t word = s.word.load(std::memory_order_relaxed);
+        if ((word & kStateMask) != kFree ||
+            !s.word.compare_exchange_strong(word, word | kWriting, std::memory_order_acquire, std::memory_order_relaxed))
+            continue;
+        // The seqlock's writer side: the fields' new values are never seen with the old word.
+        std::atomic_thread_fence(std::memory_order_release);
+        s.clock.store(clock, std::memory_order_relaxed);
+        s.cpu_start.store(cpu_seconds(clock), std::memory_order_relaxed);
+        s.what.store(what, std::memory_order_relaxed);
+        s.word.store((word & ~kStateMask) | kLive, std::memory_order_release);
         slot_ = int(i);
         return;
     }
 }
 
 StallGuard::~StallGuard() {
-    if (slot_ >= 0) stalls[std::size_t(slot_)].state.store(0, std::memory_order_release);
+    if (slot_ < 0) return;
+    Stall& s = stalls[std::size_t(slot_)];
+    const std::uint64_t word = s.word.load(std::memory_order_relaxed);
+    s.word.store((word & ~kStateMask) + kNextGeneration, std::memory_order_release);
 }
 
 }  // namespace qlift::io

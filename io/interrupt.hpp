@@ -25,8 +25,9 @@ void unregister_temporary(const std::filesystem::path& p) noexcept;
 /// outputs being written too) on stderr, removes live temporaries and exits with status 1. Also
 /// starts a watchdog that does the same when one StallGuard'ed HDF5 call has used more than
 /// `stall_cpu_seconds` of its thread's CPU time (CPU time, not wall time: waiting for HDF5's
-/// global lock or for the disk does not count).
-void install_fault_guard(double stall_cpu_seconds) noexcept;
+/// global lock or for the disk does not count). The watchdog looks every `poll_seconds` (0: as
+/// often as it can, for tests).
+void install_fault_guard(double stall_cpu_seconds, double poll_seconds = 0.2) noexcept;
 
 /// Archives being read, named in the fault line (up to 8 at a time).
 void register_input(const std::filesystem::path& p) noexcept;
