@@ -34,6 +34,16 @@ if(QLIFT_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
 endif()
+# ThreadSanitizer (scripts/sanitize --thread): every target, qlift's own code instrumented; oneTBB
+# and HDF5 are Debian's, uninstrumented (tests/tsan.supp says what that costs).
+option(QLIFT_SANITIZE_THREAD "Build everything with ThreadSanitizer" OFF)
+if(QLIFT_SANITIZE_THREAD)
+  if(QLIFT_SANITIZE)
+    message(FATAL_ERROR "QLIFT_SANITIZE and QLIFT_SANITIZE_THREAD exclude each other")
+  endif()
+  add_compile_options(-fsanitize=thread -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=thread -fno-omit-frame-pointer)
+endif()
 
 # ---- kernels + engine -------------------------------------------------------------------
 file(GLOB QLIFT_ENGINE_SOURCES CONFIGURE_DEPENDS engine/*.cpp kernels/*.cpp)
@@ -79,7 +89,7 @@ add_executable(qlift ${QLIFT_CLI_SOURCES})
 # HDF5's long-lived small allocations left holes the next clip could not use. With tbbmalloc
 # the same 400-clip denoise peaks at 66 MB, and runs no slower.
 target_link_libraries(qlift PRIVATE qlift_jobs qlift_io qlift_engine CLI11::CLI11)
-if(NOT QLIFT_SANITIZE)  # AddressSanitizer brings its own malloc
+if(NOT QLIFT_SANITIZE AND NOT QLIFT_SANITIZE_THREAD)  # the sanitizers bring their own malloc
   target_link_libraries(qlift PRIVATE TBB::tbbmalloc_proxy)
 endif()
 
@@ -94,7 +104,7 @@ if(QLIFT_BUILD_TESTS)
     get_filename_component(name ${src} NAME_WE)
     add_executable(qlift_${name} ${src})
     target_include_directories(qlift_${name} PRIVATE ${HDF5_C_INCLUDE_DIRS} ${HDF5_INCLUDE_DIRS})
-    target_link_libraries(qlift_${name} PRIVATE qlift_io qlift_engine GTest::gtest_main ${HDF5_C_LIBRARIES})
+    target_link_libraries(qlift_${name} PRIVATE qlift_jobs qlift_io qlift_engine GTest::gtest_main ${HDF5_C_LIBRARIES})
     target_compile_definitions(qlift_${name} PRIVATE
       QLIFT_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/tests/data"
       QLIFT_CLI_PATH="$<TARGET_FILE:qlift>")

@@ -18,7 +18,9 @@ std::vector<std::string> selected_clips(const io::ArchiveReader& in, const std::
         return all;
     }
     const std::set<std::string> have(all.begin(), all.end());
+    std::set<std::string> seen;
     for (const auto& c : names) {
+        if (!seen.insert(c).second) throw UserError(in.path().string() + ": clip '" + c + "' is selected twice");
         if (!have.count(c)) {
             std::string list;
             for (const auto& a : all) {

@@ -24,7 +24,7 @@ struct UserError : std::runtime_error {
 std::string where(const fs::path& file, const std::string& clip);
 
 /// The named clips of `in` in the order given (every clip, sorted, when `names` is empty);
-/// UserError for an unknown name, or an empty archive.
+/// UserError for an unknown or repeated name, or an empty archive.
 std::vector<std::string> selected_clips(const io::ArchiveReader& in, const std::vector<std::string>& names);
 
 /// Refuses (UserError) to start an output that would not fit: when the free space in OUT's
