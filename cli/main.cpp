@@ -36,7 +36,7 @@ CLI::Validator whole_number(long long lo, long long hi) {
             if (errno == ERANGE || v < lo || (hi >= 0 && v > hi)) return s + " is out of range; expected " + expected;
             return {};
         },
-        hi < 0 ? ">= " + std::to_string(lo) : std::to_string(lo) + ".." + std::to_string(hi), "whole number");
+        hi < 0 ? std::string() : std::to_string(lo) + ".." + std::to_string(hi), "whole number");
 }
 
 void add_exec_options(CLI::App* cmd, ExecOptions& o, bool arch) {
@@ -64,13 +64,16 @@ int main(int argc, char** argv) {
         "  qlift decompose motions.h5 coeffs.h5 --levels 6 && qlift reconstruct coeffs.h5 back.h5\n\n"
         "Outputs are written to a temporary file and renamed when complete; an existing output is kept\n"
         "unless --force. The archive layout is documented in README.md."};
+    app.footer("Run 'qlift COMMAND --help' for a command's options, defaults and an example.\n"
+               "Exit status: 0 done; 1 an error (one line: file, clip, what was expected; no output left);\n"
+               "2 import skipped bad files; 64 a usage error (an unknown option, a value out of range).");
     app.require_subcommand(1);
     app.set_help_all_flag("--help-all", "Print help for every command");
 
     ImportArgs imp;
     auto* import_cmd = app.add_subcommand(
         "import", "Import BVH files and folders (recursively, *.bvh) into a new archive, one clip per file");
-    import_cmd->add_option("paths", imp.paths, "BVH files or folders, then the output archive: A.bvh [DIR ...] OUT.h5")->required();
+    import_cmd->add_option("PATHS", imp.paths, "BVH files or folders, then the output archive: A.bvh [DIR ...] OUT.h5")->required();
     import_cmd->add_option("--precision", imp.precision, "Stored rotation precision: float or double")->capture_default_str();
     import_cmd->add_flag("--force", imp.force, "Overwrite OUT if it exists");
     import_cmd->add_flag("--strict", imp.strict,
@@ -80,7 +83,7 @@ int main(int argc, char** argv) {
     std::string info_path;
     Selection info_sel;
     auto* info_cmd = app.add_subcommand("info", "List an archive's clips: frames, joints, rate, precision, decompositions");
-    info_cmd->add_option("archive", info_path, "Archive to describe")->required();
+    info_cmd->add_option("ARCHIVE", info_path, "Archive to describe")->required();
     info_cmd->add_option("--clip", info_sel.clips, "Only this clip (repeat for several)");
 
     TransformArgs dec, rec, den;
@@ -88,8 +91,8 @@ int main(int argc, char** argv) {
     auto* rec_cmd = app.add_subcommand("reconstruct", "Rebuild each clip's rotations from its wavelet group (possibly edited)");
     auto* den_cmd = app.add_subcommand("denoise", "Decompose, reset the details of the finest K levels to the identity, reconstruct");
     for (auto [cmd, args] : {std::pair{dec_cmd, &dec}, std::pair{rec_cmd, &rec}, std::pair{den_cmd, &den}}) {
-        cmd->add_option("in", args->in, "Input archive")->required();
-        cmd->add_option("out", args->out, "Output archive")->required();
+        cmd->add_option("IN", args->in, "Input archive")->required();
+        cmd->add_option("OUT", args->out, "Output archive")->required();
         if (cmd != rec_cmd) {
             cmd->add_flag("--renormalize", args->renormalize,
                           "Accept rotations whose norm is off 1 by more than 0.001 (they are renormalized and counted)");
@@ -103,7 +106,8 @@ int main(int argc, char** argv) {
         cmd->add_option("--block-frames", args->block_frames,
                         "Process a clip longer than N frames in blocks of about N frames, each with enough neighbouring\n"
                         "frames that the result is bitwise the same as in one piece; memory then follows N, not the\n"
-                        "clip (default 0: blocks of about 64 MiB of rotations)")
+                        "clip (0: blocks of about 64 MiB of rotations)")
+            ->capture_default_str()
             ->check(whole_number(0, -1));
         add_exec_options(cmd, args->exec, true);
     }
@@ -114,15 +118,25 @@ int main(int argc, char** argv) {
     ExportArgs exp;
     auto* export_cmd = app.add_subcommand("export", "Write clips back as BVH files (OUTDIR/<clip>.bvh) with their original hierarchy,\n"
                                                     "offsets, channel orders and position channels");
-    export_cmd->add_option("in", exp.in, "Input archive (clips made by qlift import)")->required();
-    export_cmd->add_option("outdir", exp.out_dir, "Output folder (created if missing)")->required();
+    export_cmd->add_option("IN", exp.in, "Input archive (clips made by qlift import)")->required();
+    export_cmd->add_option("OUTDIR", exp.out_dir, "Output folder (created if missing)")->required();
     export_cmd->add_option("--clip", exp.sel.clips, "Only this clip (repeat for several; default: every clip)");
     export_cmd->add_flag("--force", exp.force, "Overwrite existing BVH files");
     export_cmd->add_option("--block-frames", exp.block_frames,
                            "Read and write a clip longer than N frames in blocks of N frames (the same file; memory then\n"
-                           "follows N; default 0: blocks of about 64 MiB of rotations and positions)")
+                           "follows N; 0: blocks of about 64 MiB of rotations and positions)")
+        ->capture_default_str()
         ->check(whole_number(0, -1));
     add_exec_options(export_cmd, exp.exec, false);
+
+    // An example per command, below its options.
+    for (auto [cmd, example] : {std::pair{import_cmd, "qlift import captures/ motions.h5 --precision double   # every *.bvh below captures/"},
+                                std::pair{info_cmd, "qlift info motions.h5 --clip subject01_walk"},
+                                std::pair{dec_cmd, "qlift decompose motions.h5 coeffs.h5 --scheme linear --levels 6"},
+                                std::pair{rec_cmd, "qlift reconstruct coeffs.h5 back.h5   # the scheme and levels are the stored ones"},
+                                std::pair{den_cmd, "qlift denoise motions.h5 clean.h5 --scheme linear --levels 4 --zero 2"},
+                                std::pair{export_cmd, "qlift export clean.h5 bvh/ --clip subject01_walk   # writes bvh/subject01_walk.bvh"}})
+        cmd->footer(std::string("Example:\n  ") + example);
 
     // Usage errors: one line, status kUsageStatus; --help (CLI11's "errors" of status 0) prints help.
     auto usage_error = [&](const std::string& what) {

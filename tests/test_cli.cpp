@@ -306,8 +306,20 @@ TEST_F(Cli, ImportExportImportReproducesRotationsAndPositions) {
 TEST_F(Cli, HelpTeaches) {
     const Result r = qlift("--help");
     EXPECT_EQ(r.status, 0);
-    for (const char* word : {"import", "info", "decompose", "reconstruct", "denoise", "--force"})
+    for (const char* word : {"import", "info", "decompose", "reconstruct", "denoise", "--force", "COMMAND --help",
+                             "Exit status", "64 a usage error"})
         EXPECT_NE(r.out.find(word), std::string::npos) << word;
+    // Each command's help ends with an example of it, and shows the defaults of its options.
+    for (const std::string command : {"import", "info", "decompose", "reconstruct", "denoise", "export"}) {
+        const Result h = qlift(command + " --help");
+        EXPECT_EQ(h.status, 0) << command;
+        EXPECT_NE(h.out.find("Example:\n  qlift " + command + " "), std::string::npos) << h.out;
+    }
+    const Result d = qlift("denoise --help");
+    for (const char* shown : {"--scheme TEXT=linear", "--threads INT:0..1024=0", "--levels INT:1..64 REQUIRED", "IN TEXT REQUIRED"})
+        EXPECT_NE(d.out.find(shown), std::string::npos) << shown << " in:\n" << d.out;
+    EXPECT_NE(d.out.find("--block-frames"), std::string::npos);
+    EXPECT_NE(d.out.find("=0"), std::string::npos);
 }
 
 TEST_F(Cli, MissingInputFile) {
@@ -619,6 +631,9 @@ TEST_F(Cli, TooManyLevelsUnknownSchemeUnknownClip) {
 // The clip is 1,000,000 frames x 31 joints (496 MB of float rotations) in one block, under a
 // 512 MB address-space limit, which is plenty for a small clip.
 TEST_F(Cli, OutOfMemoryNamesTheClipAndWhatToChange) {
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+    GTEST_SKIP() << "sanitizer build: the sanitizer's shadow memory does not fit an address-space limit";
+#else
     const rlim_t limit = rlim_t(512) << 20;
     const std::string small = imported();
     const Result fine = qlift_limited("denoise " + small + " " + path("small.h5").string() + " --levels 3 --zero 1", RLIMIT_AS, limit);
@@ -639,6 +654,7 @@ TEST_F(Cli, OutOfMemoryNamesTheClipAndWhatToChange) {
             << r.err;
         EXPECT_EQ(strays({"louise.h5", "small.h5", "big.h5"}), std::vector<std::string>{}) << op;
     }
+#endif
 }
 
 // Mistakes on the command line are refused before any work, in one line that names the option,
