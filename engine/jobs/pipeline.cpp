@@ -1,11 +1,42 @@
 #include "engine/jobs/pipeline.hpp"
 
 #include <memory>
+#include <utility>
 
 #include <tbb/parallel_pipeline.h>
 #include <tbb/task_arena.h>
 
+// oneTBB orders the pipeline's stages (one serial filter call after the other; a token's stages
+// one after the other) inside its library, which ThreadSanitizer does not see: Debian's libtbb is
+// not instrumented. Under TSan the order is announced where it is made, so that what TSan reports
+// is what the pipeline does not order, and only that.
+#if defined(__SANITIZE_THREAD__)
+#include <sanitizer/tsan_interface.h>
+#define QLIFT_ORDER_AFTER(p) __tsan_acquire(const_cast<void*>(static_cast<const volatile void*>(p)))
+#define QLIFT_ORDER_BEFORE(p) __tsan_release(const_cast<void*>(static_cast<const volatile void*>(p)))
+#else
+#define QLIFT_ORDER_AFTER(p) ((void)(p))
+#define QLIFT_ORDER_BEFORE(p) ((void)(p))
+#endif
+
 namespace qlift::jobs {
+namespace {
+
+// A stage's body, whose copies (oneTBB copies the bodies into the pipeline it builds, inside the
+// library) are announced to TSan before any call reads them.
+template <class F>
+struct Body {
+    F f;
+    explicit Body(F g) : f(std::move(g)) { QLIFT_ORDER_BEFORE(this); }
+    Body(const Body& o) : f(o.f) { QLIFT_ORDER_BEFORE(this); }
+    template <class... A>
+    auto operator()(A&&... a) const {
+        QLIFT_ORDER_AFTER(this);
+        return f(std::forward<A>(a)...);
+    }
+};
+
+}  // namespace
 
 void run_in_order(std::size_t count, int threads, const std::function<Task(std::size_t i)>& read) {
     if (threads <= 1) {
@@ -21,28 +52,56 @@ void run_in_order(std::size_t count, int threads, const std::function<Task(std::
     // them leaked (LeakSanitizer saw it in a nested pipeline of frame blocks).
     std::vector<std::unique_ptr<Task>> tasks(count);
     std::size_t next = 0;
+    char reading = 0, writing = 0;  // the serial stages' orders, for TSan
+    struct Joined {  // what the stages did comes before the return, or the exception
+        char* reading;
+        char* writing;
+        std::vector<std::unique_ptr<Task>>* tasks;
+        ~Joined() {
+            QLIFT_ORDER_AFTER(reading);
+            QLIFT_ORDER_AFTER(writing);
+            for (auto& t : *tasks) QLIFT_ORDER_AFTER(&t);
+        }
+    } joined{&reading, &writing, &tasks};
+    struct Computed {  // a token's compute comes before its write, or the caller's cleanup
+        const void* token;
+        ~Computed() { QLIFT_ORDER_BEFORE(token); }
+    };
     tbb::task_arena arena(threads);
     arena.execute([&] {
-        tbb::parallel_pipeline(
-            std::size_t(threads) + 1,
+        const auto stages =
             tbb::make_filter<void, std::size_t>(tbb::filter_mode::serial_in_order,
-                                                [&](tbb::flow_control& fc) -> std::size_t {
+                                                Body{[&](tbb::flow_control& fc) -> std::size_t {
+                                                    QLIFT_ORDER_AFTER(&reading);
                                                     if (next == count) {
                                                         fc.stop();
+                                                        QLIFT_ORDER_BEFORE(&reading);
                                                         return 0;
                                                     }
-                                                    tasks[next] = std::make_unique<Task>(read(next));
-                                                    return next++;
-                                                }) &
+                                                    const std::size_t i = next++;
+                                                    tasks[i] = std::make_unique<Task>(read(i));
+                                                    QLIFT_ORDER_BEFORE(&tasks[i]);
+                                                    QLIFT_ORDER_BEFORE(&reading);
+                                                    return i;
+                                                }}) &
                 tbb::make_filter<std::size_t, std::size_t>(tbb::filter_mode::parallel,
-                                                           [&](std::size_t i) {
+                                                           Body{[&](std::size_t i) {
+                                                               QLIFT_ORDER_AFTER(&tasks[i]);
+                                                               const Computed computed{&tasks[i]};
                                                                tasks[i]->compute();
                                                                return i;
-                                                           }) &
-                tbb::make_filter<std::size_t, void>(tbb::filter_mode::serial_in_order, [&](std::size_t i) {
+                                                           }}) &
+                tbb::make_filter<std::size_t, void>(tbb::filter_mode::serial_in_order, Body{[&](std::size_t i) {
+                    QLIFT_ORDER_AFTER(&writing);
+                    QLIFT_ORDER_AFTER(&tasks[i]);
                     tasks[i]->write();
                     tasks[i].reset();
-                }));
+                    QLIFT_ORDER_BEFORE(&writing);
+                }});
+        // What the caller did, the stages included, comes before every stage.
+        QLIFT_ORDER_BEFORE(&reading);
+        QLIFT_ORDER_BEFORE(&writing);
+        tbb::parallel_pipeline(std::size_t(threads) + 1, stages);
     });
 }
 
