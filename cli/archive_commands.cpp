@@ -96,7 +96,9 @@ void run_decompose(const TransformArgs& a) {
 
 void run_reconstruct(const TransformArgs& a) {
     const auto r = transform(jobs::Operation::reconstruct, a);
-    std::printf("reconstructed %zu clip%s into %s\n", r.clips, plural(r.clips), a.out.c_str());
+    std::printf("reconstructed %zu clip%s%s into %s\n", r.clips, plural(r.clips),
+                r.off_unit ? ("; " + std::to_string(r.off_unit) + " off-unit coefficients renormalized").c_str() : "",
+                a.out.c_str());
 }
 
 void run_denoise(const TransformArgs& a) {

@@ -94,9 +94,10 @@ int main(int argc, char** argv) {
     for (auto [cmd, args] : {std::pair{dec_cmd, &dec}, std::pair{rec_cmd, &rec}, std::pair{den_cmd, &den}}) {
         cmd->add_option("IN", args->in, "Input archive")->required();
         cmd->add_option("OUT", args->out, "Output archive")->required();
+        cmd->add_flag("--renormalize", args->renormalize,
+                      cmd == rec_cmd ? "Accept coefficients whose norm is off 1 by more than 0.001 (they are renormalized and counted)"
+                                     : "Accept rotations whose norm is off 1 by more than 0.001 (they are renormalized and counted)");
         if (cmd != rec_cmd) {
-            cmd->add_flag("--renormalize", args->renormalize,
-                          "Accept rotations whose norm is off 1 by more than 0.001 (they are renormalized and counted)");
             cmd->add_option("--scheme", args->scheme, "Lifting scheme: haar (paper V.B) or linear (V.C)")->capture_default_str();
             cmd->add_option("--levels", args->levels, "Decomposition levels L; each needs at least 2 samples")
                 ->required()

@@ -267,12 +267,12 @@ WaveletArrays<T> ArchiveReader::wavelet(const std::string& clip, std::size_t* of
     {
         const Where w = r.where(clip).in("wavelet/coarse");
         out.coarse = read_quats<T>(layout.coarse, w);
-        check_unit_quats(out.coarse, w, "row", 0, off_unit, "");
+        check_unit_quats(out.coarse, w, "row", 0, off_unit, "; reconstruct --renormalize accepts it");
     }
     for (std::size_t i = 0; i < layout.details.size(); ++i) {
         const Where w = r.where(clip).in("wavelet/detail_" + num(i + 1));
         out.details.push_back(read_quats<T>(layout.details[i], w));
-        check_unit_quats(out.details.back(), w, "row", 0, off_unit, "");
+        check_unit_quats(out.details.back(), w, "row", 0, off_unit, "; reconstruct --renormalize accepts it");
     }
     return out;
 }
@@ -297,7 +297,7 @@ QuatArray<T> ArchiveReader::wavelet_rows(const std::string& clip, int part, std:
         fail(r.where(clip).in("wavelet", "group"), "no part " + num(part) + " (internal error)");
     const Where w = r.where(clip).in(part == 0 ? std::string("wavelet/coarse") : "wavelet/detail_" + num(part));
     QuatArray<T> q = read_quat_rows<T>(part == 0 ? layout.coarse : layout.details[std::size_t(part - 1)], first, count, w);
-    check_unit_quats(q, w, "row", first, off_unit, "");
+    check_unit_quats(q, w, "row", first, off_unit, "; reconstruct --renormalize accepts it");
     return q;
 }
 

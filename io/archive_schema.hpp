@@ -38,7 +38,8 @@ WaveletLayout open_wavelet(hid_t clip_group, const QuatDataset& rot, const Where
 /// and a norm within unit_tolerance of 1. Given `off_unit`, a quaternion off unit norm but not
 /// below 1e-6 is counted into *off_unit instead of refused (the caller renormalizes it).
 /// Checks rows [rows_first, rows_first + rows_count) of q; q's row 0 is named "<row_word>
-/// <first_row>" in messages; `hint` ends the refusal of an off-unit quaternion.
+/// <first_row>" in messages; `hint` ends the refusal of an off-unit quaternion that could be
+/// renormalized.
 template <class T>
 void check_unit_quats(const QuatArray<T>& q, const Where& w, const char* row_word, std::size_t first_row,
                       std::size_t* off_unit, const char* hint, std::size_t rows_first = 0,
@@ -62,7 +63,7 @@ void check_unit_quats(const QuatArray<T>& q, const Where& w, const char* row_wor
             fail(w, std::string("quaternion at ") + row_word + " " + num(first_row + f) + ", joint " + num(j) +
                         " has norm " + num(norm) +
                         (off_unit ? " (too small to renormalize)"
-                                  : " (expected 1 within " + num(unit_tolerance) + hint + ")"));
+                                  : " (expected 1 within " + num(unit_tolerance) + (norm >= 1e-6 ? hint : "") + ")"));
         }
     }
 }

@@ -370,10 +370,10 @@ TEST(ArchiveWaveletCoefficients, OffUnitRefusedOrCountedNonFiniteRefused) {
     ArchiveReader r(p);
     EXPECT_EQ(error_of([&] { (void)r.wavelet<float>("c"); }),
               p.string() + ": clip 'c', dataset 'wavelet/coarse': quaternion at row 137, joint 0 has norm 1.25 "
-                           "(expected 1 within 0.001)");
+                           "(expected 1 within 0.001; reconstruct --renormalize accepts it)");
     EXPECT_EQ(error_of([&] { (void)r.wavelet_rows<double>("c", 0, 130, 8); }),
               p.string() + ": clip 'c', dataset 'wavelet/coarse': quaternion at row 137, joint 0 has norm 1.25 "
-                           "(expected 1 within 0.001)");
+                           "(expected 1 within 0.001; reconstruct --renormalize accepts it)");
     std::size_t off = 0;
     const auto w = r.wavelet<double>("c", &off);
     EXPECT_EQ(off, 1u);
@@ -415,6 +415,44 @@ TEST(ArchiveWaveletCoefficients, ReconstructRefusesAZeroDetailAndWritesNothing) 
             << text;
         EXPECT_FALSE(fs::exists(out));
         EXPECT_EQ(qlift::testing::entries(dir.path()), std::vector<std::string>{"in.h5"});
+    }
+}
+
+/// Runs `args` through the built qlift; returns (exit status, stdout and stderr).
+std::pair<int, std::string> run_cli_all(const std::string& args) {
+    FILE* pipe = ::popen((std::string(QLIFT_CLI_PATH) + " " + args + " 2>&1").c_str(), "r");
+    if (pipe == nullptr) return {-1, "popen failed"};
+    std::string text;
+    char buf[4096];
+    for (std::size_t n; (n = std::fread(buf, 1, sizeof buf, pipe)) > 0;) text.append(buf, n);
+    const int status = ::pclose(pipe);
+    return {WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status), text};
+}
+
+TEST(ArchiveWaveletCoefficients, ReconstructRenormalizeAcceptsOffUnitAndCountsEachOnce) {
+    TempDir dir;
+    const fs::path in = dir / "in.h5", out = dir / "out.h5";
+    // 1.25 = |(0.75, 1, 0, 0)| at coarse row 32 (frame 256) of a linear group: in the windows
+    // (block and context) of the blocks on both sides of frame 256, for blocks of 256 or 64 frames.
+    make_archive(in, Clip{.attrs = attrs(scheme_is("linear"), levels_i32(3), frames_i64(1102)), .edit_part = 0,
+                          .edit_values = set_quat(32, 0, 2, {0.75, 1, 0, 0})});
+    const auto [refused, why] = run_cli("reconstruct " + in.string() + " " + out.string());
+    EXPECT_EQ(refused, 1);
+    EXPECT_NE(why.find("has norm 1.25 (expected 1 within 0.001; reconstruct --renormalize accepts it)"), std::string::npos)
+        << why;
+    EXPECT_FALSE(fs::exists(out));
+    for (const char* extra : {"", " --block-frames 256", " --block-frames 64"}) {
+        SCOPED_TRACE(extra);
+        const auto [status, text] =
+            run_cli_all("reconstruct " + in.string() + " " + out.string() + " --force --renormalize" + extra);
+        EXPECT_EQ(status, 0) << text;
+        EXPECT_NE(text.find("reconstructed 1 clip; 1 off-unit coefficients renormalized into"), std::string::npos) << text;
+        const auto q = ArchiveReader(out).rotations<double>("c");
+        for (std::size_t i = 0; i < q.data.size(); i += 4) {
+            const double n = std::sqrt(q.data[i] * q.data[i] + q.data[i + 1] * q.data[i + 1] +
+                                       q.data[i + 2] * q.data[i + 2] + q.data[i + 3] * q.data[i + 3]);
+            ASSERT_NEAR(n, 1.0, 1e-6) << "quaternion " << i / 4;
+        }
     }
 }
 

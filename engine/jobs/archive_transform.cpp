@@ -1,5 +1,6 @@
 #include "engine/jobs/archive_transform.hpp"
 
+#include <cmath>
 #include <algorithm>
 #include <functional>
 #include <memory>
@@ -142,7 +143,20 @@ struct BlockWork {
     io::WaveletArrays<T> share;   // decompose: the block's rows of every band
     NewRotations<T> rotations;    // reconstruct, denoise: the block's new rotations
     Change change;                // denoise: between the block's original and new rotations
+    std::size_t off_unit_coefficients = 0;  // reconstruct: in the block's own rows (not its context)
 };
+
+// Quaternions of rows [first, first + count) of a whose norm is off 1 by more than the reader's
+// tolerance: the ones reconstruct --renormalize accepted and renormalizes.
+template <class T>
+std::size_t off_unit_rows(const io::QuatArray<T>& a, std::size_t first, std::size_t count) {
+    std::size_t n = 0;
+    for (std::size_t i = first * a.joints * 4, end = (first + count) * a.joints * 4; i < end; i += 4) {
+        const double w = a.data[i], x = a.data[i + 1], y = a.data[i + 2], z = a.data[i + 3];
+        n += std::abs(std::sqrt(w * w + x * x + y * y + z * z) - 1) > io::unit_tolerance;
+    }
+    return n;
+}
 
 // A clip of the job, in its own precision: what the operations differ in, step by step.
 template <class T>
@@ -165,12 +179,18 @@ struct ClipJob {
     // On the reading thread.
     void read(BlockWork<T>& k, const FrameBlock& b) const {
         if (op() == Operation::reconstruct) {
+            // With renormalize, off-unit coefficients are accepted here (the reader counts every
+            // row it reads, context included) and counted once, in the block's own rows, below.
+            std::size_t accepted = 0;
+            std::size_t* accept = job.r.renormalize ? &accepted : nullptr;
             k.window.meta = {info.wavelet->scheme, levels, b.end - b.begin};
-            const BandSlice s = window_coarse_rows(b, info.frames, levels);
-            k.window.coarse = job.in.wavelet_rows<T>(clip, 0, s.first, s.count);
+            const BandSlice s = window_coarse_rows(b, info.frames, levels), own = block_coarse_rows(b, info.frames, levels);
+            k.window.coarse = job.in.wavelet_rows<T>(clip, 0, s.first, s.count, accept);
+            if (accept) k.off_unit_coefficients += off_unit_rows(k.window.coarse, own.first - s.first, own.count);
             for (int j = 1; j <= levels; ++j) {
-                const BandSlice d = window_detail_rows(b, info.frames, j);
-                k.window.details.push_back(job.in.wavelet_rows<T>(clip, j, d.first, d.count));
+                const BandSlice d = window_detail_rows(b, info.frames, j), mine = block_detail_rows(b, info.frames, j);
+                k.window.details.push_back(job.in.wavelet_rows<T>(clip, j, d.first, d.count, accept));
+                if (accept) k.off_unit_coefficients += off_unit_rows(k.window.details.back(), mine.first - d.first, mine.count);
             }
         } else {
             k.original.read(job.in, clip, job.r.renormalize, layout, b.begin, b.end - b.begin);
@@ -272,7 +292,7 @@ Task clip_task_of(Job& job, const std::string& c, const io::ClipInfo& info, Sche
                         // The clip's change, summed over its blocks: mean weighted by frames.
                         result->change.mean += k->change.mean * double(b.last - b.first) / double(cj->info.frames);
                         result->change.max = std::max(result->change.max, k->change.max);
-                        result->off_unit += k->original.off_unit;
+                        result->off_unit += k->original.off_unit + k->off_unit_coefficients;
                         *k = {};
                     }};
     };

@@ -51,7 +51,7 @@ struct ClipResult {
     std::size_t frames = 0, joints = 0;
     Scheme scheme = Scheme::linear;  ///< the transform's (reconstruct: the stored one)
     int levels = 0;
-    std::size_t off_unit = 0;        ///< rotations renormalized (with renormalize)
+    std::size_t off_unit = 0;        ///< rotations (reconstruct: coefficients) renormalized (with renormalize)
     Change change;                   ///< denoise: rotation change per quaternion (radians)
 };
 
