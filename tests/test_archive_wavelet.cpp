@@ -327,9 +327,9 @@ std::function<void(std::vector<double>&)> set_quat(std::size_t row, std::size_t 
     };
 }
 
-/// Runs `args` through the built qlift; returns (exit status, stderr).
-std::pair<int, std::string> run_cli(const std::string& args) {
-    const std::string cmd = std::string(QLIFT_CLI_PATH) + " " + args + " 2>&1 >/dev/null";  // stderr only
+/// Runs `args` through the built qlift; returns (exit status, stderr, and stdout if asked).
+std::pair<int, std::string> run_cli(const std::string& args, bool with_stdout = false) {
+    const std::string cmd = std::string(QLIFT_CLI_PATH) + " " + args + (with_stdout ? " 2>&1" : " 2>&1 >/dev/null");
     FILE* pipe = ::popen(cmd.c_str(), "r");
     if (pipe == nullptr) return {-1, "popen failed"};
     std::string text;
@@ -418,17 +418,6 @@ TEST(ArchiveWaveletCoefficients, ReconstructRefusesAZeroDetailAndWritesNothing) 
     }
 }
 
-/// Runs `args` through the built qlift; returns (exit status, stdout and stderr).
-std::pair<int, std::string> run_cli_all(const std::string& args) {
-    FILE* pipe = ::popen((std::string(QLIFT_CLI_PATH) + " " + args + " 2>&1").c_str(), "r");
-    if (pipe == nullptr) return {-1, "popen failed"};
-    std::string text;
-    char buf[4096];
-    for (std::size_t n; (n = std::fread(buf, 1, sizeof buf, pipe)) > 0;) text.append(buf, n);
-    const int status = ::pclose(pipe);
-    return {WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status), text};
-}
-
 TEST(ArchiveWaveletCoefficients, ReconstructRenormalizeAcceptsOffUnitAndCountsEachOnce) {
     TempDir dir;
     const fs::path in = dir / "in.h5", out = dir / "out.h5";
@@ -444,7 +433,7 @@ TEST(ArchiveWaveletCoefficients, ReconstructRenormalizeAcceptsOffUnitAndCountsEa
     for (const char* extra : {"", " --block-frames 256", " --block-frames 64"}) {
         SCOPED_TRACE(extra);
         const auto [status, text] =
-            run_cli_all("reconstruct " + in.string() + " " + out.string() + " --force --renormalize" + extra);
+            run_cli("reconstruct " + in.string() + " " + out.string() + " --force --renormalize" + extra, true);
         EXPECT_EQ(status, 0) << text;
         EXPECT_NE(text.find("reconstructed 1 clip; 1 off-unit coefficients renormalized into"), std::string::npos) << text;
         const auto q = ArchiveReader(out).rotations<double>("c");
