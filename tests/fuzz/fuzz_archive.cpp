@@ -9,7 +9,7 @@
 // Each input is opened from memory (ArchiveReader::from_image: HDF5's core driver on a copy of the
 // bytes), with no file in between. QLIFT_FUZZ_FILE=1 writes each input to one file in a private
 // temporary folder (under $TMPDIR, else /dev/shm, else /tmp; made at start-up, removed at exit)
-// and opens that path instead, as the target did before (about 10x slower; for comparison).
+// and opens that path instead, as the target did before (for comparison; about as fast).
 // The only expected rejection is qlift::io::ArchiveError; any other exception escaping is a
 // finding (libFuzzer reports it as a crash), as are sanitizer reports, leaks, time-outs,
 // allocations past -malloc_limit_mb and violations of the documented contract (io/archive.hpp)
@@ -68,8 +68,13 @@ std::uint64_t le(const std::uint8_t* p, int bytes) {
 bool hdf5_global_heap_hang(const std::uint8_t* data, std::size_t size) {
     constexpr std::size_t kHeader = 16;  // "GCOL", version, 3 reserved, 8-byte collection size
     constexpr std::size_t kObject = 16;  // index(2) refcount(2) reserved(4) size(8)
+    // One memmem per occurrence, not a memcmp per offset: every call goes through the ASan
+    // interceptor and libFuzzer's comparison hook, which made this scan ~13% of the run.
     for (std::size_t o = 0; o + kHeader <= size; ++o) {
-        if (std::memcmp(data + o, "GCOL", 4) != 0) continue;
+        const void* hit = ::memmem(data + o, size - o, "GCOL", 4);
+        if (hit == nullptr) break;
+        o = static_cast<std::size_t>(static_cast<const std::uint8_t*>(hit) - data);
+        if (o + kHeader > size) break;
         const std::uint64_t length = le(data + o + 8, 8);
         if (length > size - o) continue;  // HDF5 cannot load it: no loop
         const std::size_t end = o + static_cast<std::size_t>(length);
