@@ -65,16 +65,16 @@ std::uint64_t le(const std::uint8_t* p, int bytes) {
 /// does not advance at all, and a size near 2^64 wraps `p` backwards into the objects already
 /// read. Every "GCOL" in the bytes is checked (HDF5 only reads the ones an object points at), so
 /// this over-approximates.
-bool hdf5_global_heap_hang(const std::uint8_t* data, std::size_t size) {
+///
+/// Not coverage-instrumented, and no memcmp/memmem: a call per byte offset goes through the ASan
+/// interceptor and libFuzzer's comparison hooks (a memcmp per offset was 13% of a fuzzing
+/// profile), and those hooks would also steer the mutations towards the bytes of this filter,
+/// which is no part of what is tested.
+__attribute__((no_sanitize("coverage"))) bool hdf5_global_heap_hang(const std::uint8_t* data, std::size_t size) {
     constexpr std::size_t kHeader = 16;  // "GCOL", version, 3 reserved, 8-byte collection size
     constexpr std::size_t kObject = 16;  // index(2) refcount(2) reserved(4) size(8)
-    // One memmem per occurrence, not a memcmp per offset: every call goes through the ASan
-    // interceptor and libFuzzer's comparison hook, which made this scan ~13% of the run.
     for (std::size_t o = 0; o + kHeader <= size; ++o) {
-        const void* hit = ::memmem(data + o, size - o, "GCOL", 4);
-        if (hit == nullptr) break;
-        o = static_cast<std::size_t>(static_cast<const std::uint8_t*>(hit) - data);
-        if (o + kHeader > size) break;
+        if (data[o] != 'G' || data[o + 1] != 'C' || data[o + 2] != 'O' || data[o + 3] != 'L') continue;
         const std::uint64_t length = le(data + o + 8, 8);
         if (length > size - o) continue;  // HDF5 cannot load it: no loop
         const std::size_t end = o + static_cast<std::size_t>(length);
