@@ -7,12 +7,12 @@
 #include <memory>
 #include <mutex>
 
-#include <tbb/blocked_range.h>
 #include <tbb/info.h>
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 
 #include "base/quat.hpp"
+#include "engine/thread_order.hpp"
 #include "kernels/dispatch.hpp"
 
 namespace qlift {
@@ -67,6 +67,48 @@ std::size_t window_rows(std::size_t block) noexcept {
     return rows < 16 ? 16 : rows;
 }
 
+// tbb::parallel_for's range and body as oneTBB needs them (its Range and Body concepts), with
+// every copy and split, which oneTBB makes on one thread for another inside its uninstrumented
+// library, announced to ThreadSanitizer (engine/thread_order.hpp). No effect outside TSan builds.
+struct LaneBlocks {
+    std::size_t first, last;
+    LaneBlocks(std::size_t f, std::size_t l) noexcept : first(f), last(l) { QLIFT_ORDER_BEFORE(this); }
+    LaneBlocks(const LaneBlocks& o) noexcept {
+        QLIFT_ORDER_AFTER(&o);
+        first = o.first, last = o.last;
+        QLIFT_ORDER_BEFORE(this);
+    }
+    LaneBlocks(LaneBlocks& o, tbb::split) noexcept {
+        QLIFT_ORDER_AFTER(&o);
+        first = o.first + (o.last - o.first) / 2, last = o.last, o.last = first;
+        QLIFT_ORDER_BEFORE(&o);
+        QLIFT_ORDER_BEFORE(this);
+    }
+    bool empty() const noexcept {
+        QLIFT_ORDER_AFTER(this);
+        return first >= last;
+    }
+    bool is_divisible() const noexcept {
+        QLIFT_ORDER_AFTER(this);
+        return last - first > 1;
+    }
+};
+template <class F>
+struct LaneBlocksBody {
+    const F* run;
+    explicit LaneBlocksBody(const F& f) noexcept : run(&f) { QLIFT_ORDER_BEFORE(this); }
+    LaneBlocksBody(const LaneBlocksBody& o) noexcept {
+        QLIFT_ORDER_AFTER(&o);
+        run = o.run;
+        QLIFT_ORDER_BEFORE(this);
+    }
+    void operator()(const LaneBlocks& r) const {
+        QLIFT_ORDER_AFTER(this);
+        QLIFT_ORDER_AFTER(&r);
+        (*run)(r.first, r.last);
+    }
+};
+
 template <class T>
 void run(QuatPlanes<T>& q, kernels::Direction d, Scheme scheme, int levels, const Exec& exec) {
     check_levels(q.frames(), levels);
@@ -90,10 +132,17 @@ void run(QuatPlanes<T>& q, kernels::Direction d, Scheme scheme, int levels, cons
         run_blocks(0, blocks);
         return;
     }
-    arena_for(threads).execute([&] {
-        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, blocks, 1),
-                          [&](const tbb::blocked_range<std::size_t>& r) { run_blocks(r.begin(), r.end()); });
-    });
+    // The caller's writes before every task, every task's before the caller's reads after the
+    // join: ordered by oneTBB, announced to ThreadSanitizer (engine/thread_order.hpp).
+    char order = 0;
+    QLIFT_ORDER_BEFORE(&order);
+    auto task = [&](std::size_t b0, std::size_t b1) {
+        QLIFT_ORDER_AFTER(&order);
+        run_blocks(b0, b1);
+        QLIFT_ORDER_BEFORE(&order);
+    };
+    arena_for(threads).execute([&] { tbb::parallel_for(LaneBlocks(0, blocks), LaneBlocksBody(task)); });
+    QLIFT_ORDER_AFTER(&order);
 }
 
 }  // namespace

@@ -7,17 +7,9 @@
 #include <tbb/task_arena.h>
 
 // oneTBB orders the pipeline's stages (one serial filter call after the other; a token's stages
-// one after the other) inside its library, which ThreadSanitizer does not see: Debian's libtbb is
-// not instrumented. Under TSan the order is announced where it is made, so that what TSan reports
-// is what the pipeline does not order, and only that.
-#if defined(__SANITIZE_THREAD__)
-#include <sanitizer/tsan_interface.h>
-#define QLIFT_ORDER_AFTER(p) __tsan_acquire(const_cast<void*>(static_cast<const volatile void*>(p)))
-#define QLIFT_ORDER_BEFORE(p) __tsan_release(const_cast<void*>(static_cast<const volatile void*>(p)))
-#else
-#define QLIFT_ORDER_AFTER(p) ((void)(p))
-#define QLIFT_ORDER_BEFORE(p) ((void)(p))
-#endif
+// one after the other) inside its library; under TSan the order is announced where it is made
+// (engine/thread_order.hpp), so that what TSan reports is what the pipeline does not order.
+#include "engine/thread_order.hpp"
 
 namespace qlift::jobs {
 namespace {
