@@ -106,18 +106,20 @@ struct update_band {  // the details' dot product across architectures: a few ul
     static constexpr T forward = 2 * inverse;
 };
 
+// __builtin_bit_cast rather than std::bit_cast: a builtin is never emitted as a function that
+// two architectures' objects would share (kernels/arch_impl.hpp).
 template <std::floating_point T>
 using bits_of = std::conditional_t<sizeof(T) == 4, std::uint32_t, std::uint64_t>;
 
 /// -1 if the lowest mantissa bit of x is set, else +1.
 template <std::floating_point T>
 T low_bit_sign(T x) noexcept {
-    return (std::bit_cast<bits_of<T>>(x) & 1) ? T(-1) : T(1);
+    return (__builtin_bit_cast(bits_of<T>, x) & 1) ? T(-1) : T(1);
 }
 template <class T, class A>
 xsimd::batch<T, A> low_bit_sign(const xsimd::batch<T, A>& x) noexcept {
     using B = xsimd::batch<T, A>;
-    const B one(1), lowest(std::bit_cast<T>(bits_of<T>(1)));
+    const B one(1), lowest(__builtin_bit_cast(T, bits_of<T>(1)));
     // 1 with x's low bit is 1 or 1 + epsilon: plain arithmetic from there (no subnormal compare).
     const B bit = ((x & lowest) | one) - one;
     return one - bit * B(2 / std::numeric_limits<T>::epsilon());
@@ -126,14 +128,14 @@ xsimd::batch<T, A> low_bit_sign(const xsimd::batch<T, A>& x) noexcept {
 /// x with its lowest mantissa bit set where s < 0, cleared where s > 0.
 template <std::floating_point T>
 T with_low_bit_sign(T x, T s) noexcept {
-    return std::bit_cast<T>((std::bit_cast<bits_of<T>>(x) & ~bits_of<T>(1)) | bits_of<T>(s < 0));
+    return __builtin_bit_cast(T, (__builtin_bit_cast(bits_of<T>, x) & ~bits_of<T>(1)) | bits_of<T>(s < 0));
 }
 template <class T, class A>
 xsimd::batch<T, A> with_low_bit_sign(const xsimd::batch<T, A>& x, const xsimd::batch<T, A>& s) noexcept {
     using B = xsimd::batch<T, A>;
     // Bit masks as values of T (the second one is a NaN): only ever combined bitwise. (Not
     // xsimd::bitwise_andnot, which complements its first operand on SSE.)
-    const B lowest(std::bit_cast<T>(bits_of<T>(1))), all_but_lowest(std::bit_cast<T>(~bits_of<T>(1)));
+    const B lowest(__builtin_bit_cast(T, bits_of<T>(1))), all_but_lowest(__builtin_bit_cast(T, ~bits_of<T>(1)));
     return (x & all_but_lowest) | xsimd::select(s < B(0), lowest, B(0));
 }
 

@@ -72,10 +72,17 @@ protected:
 
     fs::path path(const std::string& name) const { return dir_ / name; }
 
-    /// Runs qlift with `args` in the test's folder, killed after 60 s (a hang fails, not blocks).
+    /// Runs qlift with `args` in the test's folder, killed after 60 s (a hang fails, not blocks),
+    /// with at most 4 GB of address space (a runaway read fails, not swaps) — except under a
+    /// sanitizer, whose shadow memory alone is larger than any such limit.
     Result qlift(const std::string& args) const {
         const fs::path out = dir_ / ".stdout", err = dir_ / ".stderr";
-        const std::string cmd = "cd '" + dir_.string() + "' && ulimit -v 4000000 && timeout -s KILL 60 " +
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+        const char* memory_limit = "";
+#else
+        const char* memory_limit = "ulimit -v 4000000 && ";
+#endif
+        const std::string cmd = "cd '" + dir_.string() + "' && " + memory_limit + "timeout -s KILL 60 " +
                                 cli() + " " + args + " >" + out.string() + " 2>" + err.string();
         const int rc = std::system(cmd.c_str());
         Result r{WIFEXITED(rc) ? WEXITSTATUS(rc) : -1, slurp(out), slurp(err)};
