@@ -7,7 +7,6 @@
 // All steps use the closed forms of base/quat.hpp (midpoint, half_rotation,
 // reflect_through): no transcendental function is evaluated per sample.
 
-#include <bit>
 #include <concepts>
 #include <cstddef>
 #include <cstdint>
