@@ -41,12 +41,6 @@ struct Quat {
     V w, x, y, z;
 };
 
-/// Per lane: a where mask is set, else b.
-template <class M, class V>
-Quat<V> select(const M& mask, const Quat<V>& a, const Quat<V>& b) noexcept {
-    return {select(mask, a.w, b.w), select(mask, a.x, b.x), select(mask, a.y, b.y), select(mask, a.z, b.z)};
-}
-
 template <class V>
 constexpr Quat<V> identity() noexcept {
     return {V(1), V(0), V(0), V(0)};
