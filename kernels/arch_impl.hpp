@@ -9,6 +9,7 @@
 #include "kernels/dispatch.hpp"
 #include "kernels/fast_math.hpp"
 #include "kernels/levels.hpp"
+#include "kernels/resample_rows.hpp"
 #include "kernels/rows.hpp"
 
 namespace qlift::kernels {
@@ -37,7 +38,7 @@ void run_row(RowOp op, Row<T> a, Row<T> b, Row<T> c, std::size_t n) noexcept {
 
 template <class V, class T>
 ArchKernels<T> make_kernels() noexcept {
-    return {&run_levels<V, T>, &run_row<V, T>, lanes_per<V>};
+    return {&run_levels<V, T>, &run_row<V, T>, lanes_per<V>, &control_row<V, T>, &interpolate_row<V, T>};
 }
 
 }  // namespace qlift::kernels

@@ -6,6 +6,7 @@
 #include <cstddef>
 
 #include "base/arch.hpp"
+#include "base/interp.hpp"
 #include "base/scheme.hpp"
 #include "kernels/views.hpp"
 
@@ -34,6 +35,11 @@ struct ArchKernels {
                    std::size_t window) noexcept;
     void (*row)(RowOp, Row<T> a, Row<T> b, Row<T> c, std::size_t lanes) noexcept;
     std::size_t lanes_per_vector;
+    /// Resampling (kernels/resample_rows.hpp): out = control point of q between prev and next.
+    void (*control)(Row<const T> prev, Row<const T> q, Row<const T> next, Row<T> out, std::size_t lanes) noexcept;
+    /// out = interpolation m between keys q0, q1 (control points s0, s1) at h in [0, 1].
+    void (*interpolate)(Interp m, Row<const T> q0, Row<const T> q1, Row<const T> s0, Row<const T> s1, T h, Row<T> out,
+                        std::size_t lanes) noexcept;
 };
 
 /// Contract: arch_supported(a).
