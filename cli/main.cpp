@@ -11,6 +11,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "cli/analysis_commands.hpp"
 #include "cli/commands.hpp"
 #include "engine/jobs/archive_transform.hpp"
 #include "io/interrupt.hpp"
@@ -131,6 +132,9 @@ int main(int argc, char** argv) {
         ->check(whole_number(0, -1));
     add_exec_options(export_cmd, exp.exec, false);
 
+    const RegisteredCommand resample_cmd = add_resample_command(app);
+    const RegisteredCommand features_cmd = add_features_command(app);
+
     // An example per command, below its options.
     for (auto [cmd, example] : {std::pair{import_cmd, "qlift import captures/ motions.h5 --precision double   # every *.bvh below captures/"},
                                 std::pair{info_cmd, "qlift info motions.h5 --clip subject01_walk"},
@@ -152,7 +156,7 @@ int main(int argc, char** argv) {
     } catch (const CLI::ParseError& e) {
         if (e.get_exit_code() == 0) return app.exit(e);
         if (app.get_subcommands().empty()) {
-            const std::string commands = "expected import, info, decompose, reconstruct, denoise or export";
+            const std::string commands = "expected import, info, decompose, reconstruct, denoise, export, resample or features";
             if (argc < 2) return usage_error("no command given; " + commands);
             if (argv[1][0] != '-') return usage_error("unknown command '" + std::string(argv[1]) + "'; " + commands);
         }
@@ -184,6 +188,8 @@ int main(int argc, char** argv) {
         else if (*rec_cmd) run_reconstruct(rec);
         else if (*den_cmd) run_denoise(den);
         else if (*export_cmd) run_export(exp);
+        else if (*resample_cmd.cmd) resample_cmd.run();
+        else if (*features_cmd.cmd) features_cmd.run();
     } catch (const qlift::jobs::OutOfMemory& e) {
         std::fprintf(stderr, "qlift: error: %s; try a smaller --block-frames or --threads 1\n", e.what());
         return 1;

@@ -202,6 +202,11 @@ public:
     /// Copies /clips/<clip> of `from` (all datasets, groups and attributes) into this archive.
     /// With drop_wavelet, the copy has no wavelet group.
     void copy_clip(const ArchiveReader& from, const std::string& clip, bool drop_wavelet);
+    /// Copies /clips/<clip> of `from` as copy_clip does, without the members named in `skip`
+    /// (datasets or groups; names that are not there are ignored).
+    void copy_clip_without(const ArchiveReader& from, const std::string& clip, const std::vector<std::string>& skip);
+    /// Sets (replaces) the frame_rate attribute of /clips/<clip>. Throws unless finite and > 0.
+    void set_frame_rate(const std::string& clip, double frame_rate);
     /// Creates an empty /clips/<clip> group with attribute frame_rate.
     void create_clip(const std::string& clip, double frame_rate);
 

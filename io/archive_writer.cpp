@@ -6,6 +6,7 @@
 #include "io/atomic_file.hpp"
 #include "io/hdf5_attr.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -146,6 +147,11 @@ ArchiveWriter::~ArchiveWriter() = default;
 const std::filesystem::path& ArchiveWriter::dest() const noexcept { return impl_->dest; }
 
 void ArchiveWriter::copy_clip(const ArchiveReader& from, const std::string& clip, bool drop_wavelet) {
+    copy_clip_without(from, clip, drop_wavelet ? std::vector<std::string>{"wavelet"} : std::vector<std::string>{});
+}
+
+void ArchiveWriter::copy_clip_without(const ArchiveReader& from, const std::string& clip,
+                                      const std::vector<std::string>& skip) {
     SilenceErrors quiet;
     Impl& m = *impl_;
     const Where w = m.where(clip);
@@ -163,8 +169,9 @@ void ArchiveWriter::copy_clip(const ArchiveReader& from, const std::string& clip
     Handle ocpypl = check_id(H5Pcreate(H5P_OBJECT_COPY), w, "H5Pcreate(object copy)");
     check(H5Pset_copy_object(ocpypl.get(), H5O_COPY_EXPAND_EXT_LINK_FLAG | H5O_COPY_EXPAND_SOFT_LINK_FLAG), w,
           "H5Pset_copy_object");
-    const bool has_wavelet = link_exists(src.get(), "wavelet", r.where(clip));
-    if (!drop_wavelet || !has_wavelet) {
+    bool skips_any = false;
+    for (const std::string& name : skip) skips_any = skips_any || link_exists(src.get(), name, r.where(clip));
+    if (!skips_any) {
         Handle src_clips = open_group(r.fid.get(), "clips", r.where(clip));
         check(H5Ocopy(src_clips.get(), clip.c_str(), dst_clips.get(), clip.c_str(), ocpypl.get(), H5P_DEFAULT), w,
               ("H5Ocopy of the clip from '" + r.file + "'").c_str());
@@ -185,7 +192,7 @@ void ArchiveWriter::copy_clip(const ArchiveReader& from, const std::string& clip
         const auto names =
             link_names(src.get(), r.where(clip), (link_order & H5P_CRT_ORDER_TRACKED) ? H5_INDEX_CRT_ORDER : H5_INDEX_NAME);
         for (const std::string& name : names) {
-            if (name == "wavelet") continue;
+            if (std::find(skip.begin(), skip.end(), name) != skip.end()) continue;
             const Where wn = w.in(name);
             H5L_info_t li{};
             check(H5Lget_info(src.get(), name.c_str(), &li, H5P_DEFAULT), wn, "H5Lget_info");
@@ -199,6 +206,17 @@ void ArchiveWriter::copy_clip(const ArchiveReader& from, const std::string& clip
         H5Ldelete(dst_clips.get(), clip.c_str(), H5P_DEFAULT);
         throw;
     }
+}
+
+void ArchiveWriter::set_frame_rate(const std::string& clip, double frame_rate) {
+    SilenceErrors quiet;
+    Impl& m = *impl_;
+    const Where w = m.where(clip);
+    if (!std::isfinite(frame_rate) || frame_rate <= 0)
+        fail(w, "frame_rate must be finite and > 0, got " + num(frame_rate));
+    Handle g = m.clip_group(clip);
+    if (attr_exists(g.get(), "frame_rate", w)) check(H5Adelete(g.get(), "frame_rate"), w, "H5Adelete('frame_rate')");
+    write_scalar_attr<double>(g.get(), "frame_rate", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, frame_rate, w);
 }
 
 void ArchiveWriter::create_clip(const std::string& clip, double frame_rate) {

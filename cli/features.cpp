@@ -1,0 +1,99 @@
+// qlift features IN.h5 OUT.h5|OUT.csv: the jobs layer's features_archive
+// (engine/jobs/feature_archive.hpp) with a progress display and a summary.
+
+#include <cstdio>
+#include <memory>
+#include <optional>
+
+#include "cli/analysis_commands.hpp"
+#include "cli/common.hpp"
+#include "engine/jobs/feature_archive.hpp"
+
+namespace qlift::cli {
+namespace {
+
+struct FeatureArgs {
+    std::string in, out, scheme = "linear", method = "squad";
+    int levels = 4;
+    double rate = 30;
+    std::optional<double> window, hop;
+    bool force = false;
+    Selection sel;
+    ExecOptions exec;
+};
+
+class Display : public jobs::FeatureProgress {
+public:
+    void started(std::size_t clips) override { bar_.emplace(clips, "clips"); }
+    void clip_done(const jobs::FeatureClip& c) override {
+        bar_->step(c.clip + ": " + std::to_string(c.frames) + " frames, " + std::to_string(c.frames_at_rate) +
+                   " at the common rate, " + std::to_string(c.rows) + " row" + (c.rows == 1 ? "" : "s") + ", " +
+                   std::to_string(c.levels) + " levels");
+    }
+    void finish() {
+        if (bar_) bar_->finish();
+    }
+
+private:
+    std::optional<Progress> bar_;
+};
+
+void run(const FeatureArgs& a) {
+    jobs::FeatureRequest r;
+    r.in = a.in;
+    r.out = a.out;
+    r.options.scheme = scheme_or_throw(a.scheme);
+    r.options.levels = a.levels;
+    r.options.rate = a.rate;
+    r.options.method = *parse_interp(a.method);
+    r.window = a.window;
+    r.hop = a.hop;
+    r.overwrite = a.force;
+    r.clips = a.sel.clips;
+    r.exec = resolve(a.exec);
+    r.options.exec = r.exec;
+    Display d;
+    const jobs::FeatureResult res = jobs::features_archive(r, &d);
+    d.finish();
+    std::printf("features of %zu clip%s: %zu row%s x %zu columns (%s, %d levels at %g Hz%s) into %s\n", res.clips,
+                res.clips == 1 ? "" : "s", res.rows, res.rows == 1 ? "" : "s", res.columns, a.scheme.c_str(), a.levels, a.rate,
+                res.short_clips ? ("; " + std::to_string(res.short_clips) + " clip(s) too short for every level").c_str() : "",
+                a.out.c_str());
+}
+
+}  // namespace
+
+RegisteredCommand add_features_command(CLI::App& app) {
+    auto a = std::make_shared<FeatureArgs>();
+    CLI::App* cmd = app.add_subcommand(
+        "features", "Fixed-length recognition features per clip (or window): resample to a common rate, decompose,\n"
+                    "statistics of detail angles per joint and level and of the coarse signal (README: Features)");
+    cmd->add_option("IN", a->in, "Input archive (one skeleton)")->required();
+    cmd->add_option("OUT", a->out, "Output: OUT.csv (CSV with a header row) or OUT.h5 (HDF5: features, columns, clip, ...)")
+        ->required();
+    cmd->add_option("--scheme", a->scheme, "Lifting scheme: haar or linear")
+        ->capture_default_str()
+        ->check(CLI::IsMember({"haar", "linear"}));
+    cmd->add_option("--levels", a->levels, "Decomposition levels (a shorter clip uses the levels it allows)")
+        ->capture_default_str()
+        ->check(CLI::Range(1, 16));
+    cmd->add_option("--rate", a->rate, "Common rate in Hz every clip is resampled to first (levels then mean the same Hz bands)")
+        ->capture_default_str()
+        ->check(positive_hz());
+    cmd->add_option("--method", a->method, "Resampling curve: slerp, squad or bezier")
+        ->capture_default_str()
+        ->check(CLI::IsMember({"slerp", "squad", "bezier"}));
+    auto* win = cmd->add_option("--window", a->window, "One row per window of this many seconds (default: one row per clip)")
+                    ->check(positive_seconds());
+    cmd->add_option("--hop", a->hop, "Seconds between window starts (default: the window)")->check(positive_seconds())->needs(win);
+    cmd->add_option("--clip", a->sel.clips, "Only this clip (repeat for several; default: every clip)");
+    cmd->add_flag("--force", a->force, "Overwrite OUT if it exists");
+    cmd->add_option("--threads", a->exec.threads, "Worker threads (0: all cores; 1: serial). Results are identical for any count")
+        ->capture_default_str()
+        ->check(CLI::Range(0, 1024));
+    cmd->add_option("--arch", a->exec.arch, "Instruction set: scalar (the reference), sse4.2, avx2 or avx512");
+    cmd->footer("Example:\n  qlift features motions.h5 features.csv --levels 4 --rate 30 --window 2 --hop 1");
+    return {cmd, [a] { run(*a); }};
+}
+
+}  // namespace qlift::cli

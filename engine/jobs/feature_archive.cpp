@@ -1,0 +1,156 @@
+#include "engine/jobs/feature_archive.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <memory>
+
+#include "base/levels.hpp"
+#include "engine/jobs/common.hpp"
+#include "engine/jobs/pipeline.hpp"
+#include "engine/resample.hpp"
+#include "io/archive.hpp"
+#include "io/feature_table.hpp"
+
+namespace qlift::jobs {
+
+namespace {
+
+std::string num(double v) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.6g", v);
+    return buf;
+}
+
+std::vector<std::string> joint_names(const io::ArchiveReader& in, const std::string& clip, std::size_t joints) {
+    if (in.has_dataset(clip, "joint_names")) {
+        std::vector<std::string> n = in.read_strings(clip, "joint_names");
+        if (n.size() == joints) return n;
+    }
+    std::vector<std::string> n;
+    for (std::size_t j = 0; j < joints; ++j) n.push_back("joint" + std::to_string(j));
+    return n;
+}
+
+bool is_csv(const std::filesystem::path& p) {
+    std::string e = p.extension().string();
+    std::transform(e.begin(), e.end(), e.begin(), [](unsigned char c) { return char(std::tolower(c)); });
+    return e == ".csv";
+}
+
+}  // namespace
+
+FeatureResult features_archive(const FeatureRequest& r, FeatureProgress* progress) {
+    const FeatureOptions& o = r.options;
+    if (!std::isfinite(o.rate) || o.rate <= 0) throw UserError("the rate must be a finite number of Hz > 0, got " + num(o.rate));
+    if (o.levels < 1 || o.levels > 16) throw UserError("levels must be 1 to 16, got " + std::to_string(o.levels));
+    if (r.hop && !r.window) throw UserError("a hop needs a window");
+    if (r.window && (!std::isfinite(*r.window) || *r.window <= 0)) throw UserError("the window must be > 0 seconds");
+    if (r.hop && (!std::isfinite(*r.hop) || *r.hop <= 0)) throw UserError("the hop must be > 0 seconds");
+    const std::size_t win = r.window ? std::max<std::size_t>(1, std::size_t(std::llround(*r.window * o.rate))) : 0;
+    const std::size_t hop = r.window ? std::max<std::size_t>(1, std::size_t(std::llround((r.hop ? *r.hop : *r.window) * o.rate))) : 0;
+
+    const io::ArchiveReader in(r.in);
+    const std::vector<std::string> clips = selected_clips(in, r.clips);
+
+    // One skeleton, and every clip long enough for a window: checked before any work.
+    std::vector<io::ClipInfo> infos;
+    std::vector<std::string> joints;
+    for (const auto& c : clips) {
+        infos.push_back(in.info(c));
+        const io::ClipInfo& i = infos.back();
+        std::vector<std::string> names = joint_names(in, c, i.joints);
+        if (joints.empty()) joints = names;
+        else if (names != joints)
+            throw UserError(where(r.in, c) + ": its skeleton (" + std::to_string(i.joints) + " joints, first '" + names[0] +
+                            "') differs from clip '" + clips[0] + "' (" + std::to_string(joints.size()) + " joints, first '" +
+                            joints[0] + "'); features need one skeleton per run: select clips of one skeleton with --clip");
+        if (win) {
+            const std::size_t n = resampled_frames(i.frames, i.frame_rate, o.rate);
+            if (win > n)
+                throw UserError(where(r.in, c) + ": the window of " + num(*r.window) + " s (" + std::to_string(win) +
+                                " frames at " + num(o.rate) + " Hz) is longer than the clip (" + std::to_string(n) +
+                                " frames at " + num(o.rate) + " Hz, " + num(double(i.frames) / i.frame_rate) + " s)");
+        }
+    }
+
+    io::FeatureTable table;
+    table.columns = feature_columns(joints, o.levels);
+    const std::size_t cols = table.columns.size();
+    FeatureProgress none;
+    FeatureProgress& report = progress ? *progress : none;
+    report.started(clips.size());
+    FeatureResult result;
+    result.columns = cols;
+    Exec exec = r.exec;
+    exec.threads = 1;  // clips run in parallel, each serially: the same result for any thread count
+
+    std::size_t index = 0;
+    run_clips(clips, thread_count(r.exec.threads), [&](const std::string& clip) -> Task {
+        const io::ClipInfo info = infos[index++];
+        struct State {
+            FeatureClip done;
+            std::vector<float> values;
+            std::vector<std::int64_t> start, end;
+        };
+        auto st = std::make_shared<State>();
+        st->done.clip = clip;
+        st->done.frames = info.frames;
+        std::function<void()> compute;
+        with_precision(info.precision, [&]<class T>() {
+            auto a = std::make_shared<io::QuatArray<T>>(in.rotations<T>(clip));
+            compute = [&, a, st, info] {
+                ResampleOptions ro;
+                ro.method = o.method;
+                ro.exec = exec;
+                const QuatPlanes<T> q =
+                    resample(QuatPlanes<T>::from_interleaved(a->data.data(), a->frames, a->joints), info.frame_rate, o.rate, ro);
+                a->data.clear();
+                const std::size_t n = q.frames();
+                st->done.frames_at_rate = n;
+                const std::size_t w = win ? win : n, h = win ? hop : n;
+                FeatureOptions fo = o;
+                fo.exec = exec;
+                st->done.levels = std::min(o.levels, max_levels(w));
+                // Input frame of a time in frames at the common rate (clamped to the clip).
+                auto input_frame = [&](double k) {
+                    const double f = std::round(k * info.frame_rate / o.rate);
+                    return std::int64_t(std::min(std::max(f, 0.0), double(info.frames)));
+                };
+                for (std::size_t s = 0; s + w <= n; s += h) {
+                    const std::size_t at = st->values.size();
+                    st->values.resize(at + cols);
+                    window_features(q, s, w, fo, st->values.data() + at);
+                    st->start.push_back(input_frame(double(s)));
+                    st->end.push_back(win ? std::min<std::int64_t>(input_frame(double(s + w - 1)) + 1, std::int64_t(info.frames))
+                                          : std::int64_t(info.frames));
+                }
+                st->done.rows = st->start.size();
+            };
+        });
+        return {std::move(compute), [&, st] {
+                    table.values.insert(table.values.end(), st->values.begin(), st->values.end());
+                    table.start_frame.insert(table.start_frame.end(), st->start.begin(), st->start.end());
+                    table.end_frame.insert(table.end_frame.end(), st->end.begin(), st->end.end());
+                    table.clip.insert(table.clip.end(), st->done.rows, st->done.clip);
+                    ++result.clips;
+                    result.rows += st->done.rows;
+                    result.short_clips += st->done.levels < o.levels;
+                    report.clip_done(st->done);
+                }};
+    });
+
+    table.text_params = {{"qlift_features", "per joint and level statistics of detail rotation angles and the coarse signal"},
+                         {"scheme", std::string(scheme_name(o.scheme))},
+                         {"resample_method", std::string(interp_name(o.method))},
+                         {"source", r.in.string()}};
+    table.number_params = {{"rate_hz", o.rate}, {"levels", double(o.levels)}};
+    if (r.window) {
+        table.number_params.push_back({"window_seconds", *r.window});
+        table.number_params.push_back({"hop_seconds", r.hop ? *r.hop : *r.window});
+    }
+    if (is_csv(r.out)) io::write_feature_table_csv(r.out, table, r.overwrite);
+    else io::write_feature_table_h5(r.out, table, r.overwrite);
+    return result;
+}
+
+}  // namespace qlift::jobs

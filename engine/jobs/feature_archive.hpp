@@ -1,0 +1,53 @@
+#pragma once
+// qlift features as one call: the features of every selected clip of an archive
+// (engine/features.hpp), one row per clip or per window, written as HDF5 or CSV
+// (io/feature_table.hpp). Clips are read in order and computed in parallel; the table is written
+// at the end, atomically.
+//
+// All clips must share one skeleton (the same joint count and joint_names, or the same count
+// where names are absent): columns are named by joint, and a row of another skeleton would not
+// fit them. Otherwise UserError names the first clip that differs (select clips with --clip).
+
+#include <cstddef>
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "engine/features.hpp"
+
+namespace qlift::jobs {
+
+struct FeatureRequest {
+    std::filesystem::path in, out;   ///< out: *.csv is CSV, anything else HDF5
+    FeatureOptions options;
+    std::optional<double> window;    ///< seconds: one row per window instead of per clip
+    std::optional<double> hop;       ///< seconds between window starts (default: the window)
+    bool overwrite = false;
+    std::vector<std::string> clips;  ///< empty: every clip
+    Exec exec;                       ///< exec.threads: 0 = all cores
+};
+
+struct FeatureClip {
+    std::string clip;
+    std::size_t frames = 0, frames_at_rate = 0, rows = 0;
+    int levels = 0;  ///< levels the clip (or its windows) allowed, <= options.levels
+};
+
+struct FeatureResult {
+    std::size_t clips = 0, rows = 0, columns = 0;
+    std::size_t short_clips = 0;  ///< clips (or windows) decomposed into fewer levels than asked
+};
+
+class FeatureProgress {
+public:
+    virtual ~FeatureProgress() = default;
+    virtual void started(std::size_t /*clips*/) {}
+    virtual void clip_done(const FeatureClip& /*clip*/) {}
+};
+
+/// Throws UserError (a bad option, a window longer than a clip, mixed skeletons, ...; nothing is
+/// written) or io::ArchiveError.
+FeatureResult features_archive(const FeatureRequest& request, FeatureProgress* progress = nullptr);
+
+}  // namespace qlift::jobs

@@ -1,0 +1,134 @@
+// io/feature_table.hpp: a feature table as HDF5 or CSV, through AtomicFile.
+
+#include "io/feature_table.hpp"
+
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <optional>
+
+#include "io/atomic_file.hpp"
+#include "io/hdf5_attr.hpp"
+#include "io/hdf5_checked.hpp"
+#include "io/hdf5_dataset.hpp"
+
+namespace qlift::io {
+
+using namespace detail;
+namespace fs = std::filesystem;
+
+namespace {
+
+void check_shape(const FeatureTable& t, const std::string& file) {
+    const std::size_t rows = t.clip.size();
+    if (t.start_frame.size() != rows || t.end_frame.size() != rows || t.values.size() != rows * t.columns.size())
+        throw ArchiveError(file + ": feature table of inconsistent shape");
+}
+
+void write_strings(hid_t loc, const char* name, const std::vector<std::string>& values, const Where& w) {
+    std::vector<const char*> ptrs;
+    for (std::size_t i = 0; i < values.size(); ++i) {
+        check_string_value(values[i], w.in(name), "string " + num(i));
+        ptrs.push_back(values[i].c_str());
+    }
+    Handle type = utf8_string_type(w);
+    create_and_write(loc, name, type.get(), type.get(), {hsize_t(values.size())}, ptrs.data(), false, w.in(name));
+}
+
+}  // namespace
+
+void write_feature_table_h5(const fs::path& dest, const FeatureTable& t, bool overwrite) {
+    SilenceErrors quiet;
+    const std::string file = dest.string();
+    check_shape(t, file);
+    const Where w{file, {}, {}, "dataset"};
+    std::optional<AtomicFile> out;
+    try {
+        out.emplace(dest, overwrite);
+        out->create();
+        out->close_fd();
+    } catch (const AtomicFileError& e) {
+        throw ArchiveError(e.what());
+    }
+    {
+        Handle fapl;
+        file_access_plist(w, fapl, true);
+        Handle fid = check_id(H5Fcreate(out->temp().c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl.get()), w,
+                              "H5Fcreate of the temporary file");
+        const hid_t f = fid.get();
+        const hsize_t rows = t.clip.size(), cols = t.columns.size();
+        create_and_write(f, "features", file_type<float>(), native_type<float>(), {rows, cols}, t.values.data(), rows * cols > 4096,
+                         w.in("features"));
+        write_strings(f, "columns", t.columns, w);
+        write_strings(f, "clip", t.clip, w);
+        create_and_write(f, "start_frame", file_type<std::int64_t>(), native_type<std::int64_t>(), {rows}, t.start_frame.data(),
+                         false, w.in("start_frame"));
+        create_and_write(f, "end_frame", file_type<std::int64_t>(), native_type<std::int64_t>(), {rows}, t.end_frame.data(),
+                         false, w.in("end_frame"));
+        for (const auto& [k, v] : t.text_params) write_string_attr(f, k.c_str(), v, w);
+        for (const auto& [k, v] : t.number_params)
+            write_scalar_attr<double>(f, k.c_str(), H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, v, w);
+        check(H5Fflush(f, H5F_SCOPE_GLOBAL), w, "H5Fflush");
+        fid.reset();
+    }
+    try {
+        out->commit();
+    } catch (const AtomicFileError& e) {
+        throw ArchiveError(e.what());
+    }
+}
+
+void write_feature_table_csv(const fs::path& dest, const FeatureTable& t, bool overwrite) {
+    const std::string file = dest.string();
+    check_shape(t, file);
+    auto quoted = [](const std::string& s) {
+        if (s.find_first_of(",\"\n\r") == std::string::npos) return s;
+        std::string q = "\"";
+        for (char c : s) {
+            if (c == '"') q.push_back('"');
+            q.push_back(c);
+        }
+        q.push_back('"');
+        return q;
+    };
+    std::string text;
+    auto line = [&](const std::string& k, const std::string& v) {
+        text.append("# ").append(k).append(": ").append(v).append("\n");
+    };
+    for (const auto& [k, v] : t.text_params) line(k, v);
+    char buf[64];
+    for (const auto& [k, v] : t.number_params) {
+        std::snprintf(buf, sizeof buf, "%.17g", v);
+        line(k, buf);
+    }
+    text += "clip,start_frame,end_frame";
+    for (const auto& c : t.columns) text.append(",").append(quoted(c));
+    text += "\n";
+    const std::size_t cols = t.columns.size();
+    for (std::size_t r = 0; r < t.clip.size(); ++r) {
+        text.append(quoted(t.clip[r])).append(",").append(std::to_string(t.start_frame[r]));
+        text.append(",").append(std::to_string(t.end_frame[r]));
+        for (std::size_t c = 0; c < cols; ++c) {
+            std::snprintf(buf, sizeof buf, ",%.9g", double(t.values[r * cols + c]));
+            text += buf;
+        }
+        text += "\n";
+    }
+    try {
+        AtomicFile out(dest, overwrite);
+        const int fd = out.create();
+        for (std::size_t done = 0; done < text.size();) {
+            const ssize_t n = ::write(fd, text.data() + done, text.size() - done);
+            if (n < 0 && errno == EINTR) continue;
+            if (n <= 0) throw ArchiveError(file + ": write failed: " + std::strerror(errno));
+            done += std::size_t(n);
+        }
+        out.commit();
+    } catch (const AtomicFileError& e) {
+        throw ArchiveError(e.what());
+    }
+}
+
+}  // namespace qlift::io
