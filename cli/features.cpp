@@ -13,8 +13,9 @@ namespace qlift::cli {
 namespace {
 
 struct FeatureArgs {
-    std::string in, out, scheme = "linear", method = "squad";
-    int levels = 4;
+    std::string in, out, scheme = "linear", method = "squad", frame = "both";
+    int levels = 3;
+    std::string statistics = "default";
     double rate = 30;
     std::optional<double> window, hop;
     bool force = false;
@@ -46,6 +47,8 @@ void run(const FeatureArgs& a) {
     r.options.levels = a.levels;
     r.options.rate = a.rate;
     r.options.method = *parse_interp(a.method);
+    r.options.frame = a.frame == "local" ? JointFrame::local : a.frame == "root" ? JointFrame::root : JointFrame::both;
+    r.all_statistics = a.statistics == "all";
     r.window = a.window;
     r.hop = a.hop;
     r.overwrite = a.force;
@@ -83,6 +86,16 @@ RegisteredCommand add_features_command(CLI::App& app) {
     cmd->add_option("--method", a->method, "Resampling curve: slerp, squad or bezier")
         ->capture_default_str()
         ->check(CLI::IsMember({"slerp", "squad", "bezier"}));
+    cmd->add_option("--frame", a->frame,
+                    "Joint rotations described: local (each relative to its parent, as stored), root (each non-root\n"
+                    "joint relative to the root: columns <joint>@root/...) or both")
+        ->capture_default_str()
+        ->check(CLI::IsMember({"local", "root", "both"}));
+    cmd->add_option("--statistics", a->statistics,
+                    "default: every coarse statistic of every lane and the detail log_energy per level of the local\n"
+                    "lanes (the set that recognized best, README: Features); all: every statistic of every lane")
+        ->capture_default_str()
+        ->check(CLI::IsMember({"default", "all"}));
     auto* win = cmd->add_option("--window", a->window, "One row per window of this many seconds (default: one row per clip)")
                     ->check(positive_seconds());
     cmd->add_option("--hop", a->hop, "Seconds between window starts (default: the window)")->check(positive_seconds())->needs(win);

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <stdexcept>
 
 #include "base/levels.hpp"
 #include "base/quat.hpp"
@@ -40,7 +41,7 @@ const std::vector<std::string>& detail_statistics() {
     return s;
 }
 const std::vector<std::string>& coarse_statistics() {
-    static const std::vector<std::string> s = {"mean_x",   "mean_y",   "mean_z",     "spread",   "spread_x",
+    static const std::vector<std::string> s = {"mean_x",   "mean_y",   "mean_z",     "spread",   "range",    "spread_x",
                                                "spread_y", "spread_z", "speed_mean", "speed_p90"};
     return s;
 }
@@ -107,11 +108,12 @@ void window_features(const QuatPlanes<T>& q, std::size_t first, std::size_t coun
         for (std::size_t i = 0; i < cb.count; ++i) sum = sum + align_to(c0, at(w, cb.first + i * cb.step, l));
         const Quat<double> mu = normalize(sum);
         const Quat<double> mv = rotation_vector(mu);
-        double a2 = 0, sx = 0, sy = 0, sz = 0;
+        double a2 = 0, amax = 0, sx = 0, sy = 0, sz = 0;
         for (std::size_t i = 0; i < cb.count; ++i) {
             const Quat<double> c = at(w, cb.first + i * cb.step, l);
             const double a = angle_between(mu, c);
             a2 += a * a;
+            amax = std::max(amax, a);
             const Quat<double> r = rotation_vector(conj_mul(mu, c));
             sx += r.x * r.x, sy += r.y * r.y, sz += r.z * r.z;
         }
@@ -124,12 +126,68 @@ void window_features(const QuatPlanes<T>& q, std::size_t first, std::size_t coun
         const double n = double(cb.count);
         f[0] = float(mv.x), f[1] = float(mv.y), f[2] = float(mv.z);
         f[3] = float(std::sqrt(a2 / n));
-        f[4] = float(std::sqrt(sx / n)), f[5] = float(std::sqrt(sy / n)), f[6] = float(std::sqrt(sz / n));
-        f[7] = float(theta.empty() ? 0.0 : speed / double(theta.size()));
-        f[8] = float(p90(theta));
+        f[4] = float(amax);
+        f[5] = float(std::sqrt(sx / n)), f[6] = float(std::sqrt(sy / n)), f[7] = float(std::sqrt(sz / n));
+        f[8] = float(theta.empty() ? 0.0 : speed / double(theta.size()));
+        f[9] = float(p90(theta));
     }
 }
 
+namespace {
+void check_parents(const std::vector<int>& parents, std::size_t lanes) {
+    if (parents.size() != lanes)
+        throw std::invalid_argument("parents: " + std::to_string(parents.size()) + " entries for " + std::to_string(lanes) +
+                                    " joints");
+    for (std::size_t j = 0; j < parents.size(); ++j)
+        if (parents[j] < -1 || parents[j] >= int(j))
+            throw std::invalid_argument("parents: joint " + std::to_string(j) + " has parent " + std::to_string(parents[j]) +
+                                        " (expected -1 or an earlier joint)");
+}
+}  // namespace
+
+template <class T>
+QuatPlanes<T> feature_lanes(const QuatPlanes<T>& q, const std::vector<int>& parents, JointFrame frame) {
+    if (frame == JointFrame::local) return q.clone();
+    check_parents(parents, q.lanes());
+    std::vector<std::size_t> body;  // non-root joints
+    for (std::size_t j = 0; j < parents.size(); ++j)
+        if (parents[j] >= 0) body.push_back(j);
+    const std::size_t local = frame == JointFrame::both ? q.lanes() : 0;
+    QuatPlanes<T> out(q.frames(), local + body.size());
+    std::vector<Quat<double>> g(q.lanes());
+    for (std::size_t f = 0; f < q.frames(); ++f) {
+        auto get = [&](std::size_t l) {
+            const std::size_t o = f * q.stride() + l;
+            return Quat<double>{q.plane(0)[o], q.plane(1)[o], q.plane(2)[o], q.plane(3)[o]};
+        };
+        auto put = [&](std::size_t l, const Quat<double>& v) {
+            const std::size_t o = f * out.stride() + l;
+            out.plane(0)[o] = T(v.w), out.plane(1)[o] = T(v.x), out.plane(2)[o] = T(v.y), out.plane(3)[o] = T(v.z);
+        };
+        // g_j: the joint's rotation relative to the root (a root's child: its own rotation).
+        for (std::size_t j = 0; j < parents.size(); ++j) {
+            const int p = parents[j];
+            g[j] = p < 0 ? identity<double>() : normalize(g[std::size_t(p)] * get(j));
+        }
+        for (std::size_t l = 0; l < local; ++l) put(l, get(l));
+        for (std::size_t k = 0; k < body.size(); ++k) put(local + k, g[body[k]]);
+    }
+    return out;
+}
+
+std::vector<std::string> feature_lane_names(const std::vector<std::string>& joints, const std::vector<int>& parents,
+                                            JointFrame frame) {
+    std::vector<std::string> n;
+    if (frame != JointFrame::root) n = joints;
+    if (frame == JointFrame::local) return n;
+    check_parents(parents, joints.size());
+    for (std::size_t j = 0; j < joints.size(); ++j)
+        if (parents[j] >= 0) n.push_back(joints[j] + "@root");
+    return n;
+}
+
+template QuatPlanes<float> feature_lanes(const QuatPlanes<float>&, const std::vector<int>&, JointFrame);
+template QuatPlanes<double> feature_lanes(const QuatPlanes<double>&, const std::vector<int>&, JointFrame);
 template void window_features(const QuatPlanes<float>&, std::size_t, std::size_t, const FeatureOptions&, float*);
 template void window_features(const QuatPlanes<double>&, std::size_t, std::size_t, const FeatureOptions&, float*);
 

@@ -15,6 +15,7 @@
 //     mean_x, mean_y, mean_z the mean rotation mu (the normalized sum of the c_i, each taken in
 //                            the hemisphere of c_0) as a rotation vector 2 log(mu), radians
 //     spread                 RMS angle between c_i and mu, radians
+//     range                  largest angle between c_i and mu, radians
 //     spread_x, _y, _z       RMS of each component of the rotation vector 2 log(mu^-1 c_i)
 //     speed_mean, speed_p90  angular speed between consecutive coarse samples, rad/s:
 //                            angle(c_i, c_(i+1)) * rate / 2^levels (0 for a single sample)
@@ -36,11 +37,17 @@
 
 namespace qlift {
 
+/// Which rotations of a joint are described: its own (relative to its parent, as stored), the
+/// rotation relative to the root (the product of the chain from below the root down to the
+/// joint: the limb's orientation in the body's frame, whatever the parents do), or both.
+enum class JointFrame { local, root, both };
+
 struct FeatureOptions {
     Scheme scheme = Scheme::linear;
-    int levels = 4;                 ///< 1 .. 16
+    int levels = 3;                 ///< 1 .. 16
     double rate = 30;               ///< Hz: clips are resampled to it first
     Interp method = Interp::squad;  ///< the resampling curve
+    JointFrame frame = JointFrame::both;
     Exec exec;                      ///< exec.threads: 0 = all cores, 1 = serial; the result does not depend on it
 };
 
@@ -52,6 +59,14 @@ const std::vector<std::string>& coarse_statistics();
 std::size_t columns_per_joint(int levels);
 /// "<joint>/<level>/<stat>" for every joint, levels 1 .. levels then "coarse", in output order.
 std::vector<std::string> feature_columns(const std::vector<std::string>& joints, int levels);
+
+/// The lanes features are computed over: the joints (frame local), the non-root joints relative to
+/// the root (frame root, named "<joint>@root"), or both (local lanes first). `parents[j]` is -1 for
+/// a root, else < j. Throws std::invalid_argument for parents that do not fit.
+template <class T>
+QuatPlanes<T> feature_lanes(const QuatPlanes<T>& q, const std::vector<int>& parents, JointFrame frame);
+std::vector<std::string> feature_lane_names(const std::vector<std::string>& joints, const std::vector<int>& parents,
+                                            JointFrame frame);
 
 /// The features of rows [first, first + count) of q, a clip already at options.rate, into
 /// out[0 .. q.lanes() * columns_per_joint(levels)). Contract: count >= 1, unit quaternions.

@@ -55,12 +55,20 @@ FeatureResult features_archive(const FeatureRequest& r, FeatureProgress* progres
     // One skeleton, and every clip long enough for a window: checked before any work.
     std::vector<io::ClipInfo> infos;
     std::vector<std::string> joints;
+    std::vector<int> parents;
     for (const auto& c : clips) {
         infos.push_back(in.info(c));
         const io::ClipInfo& i = infos.back();
         std::vector<std::string> names = joint_names(in, c, i.joints);
-        if (joints.empty()) joints = names;
-        else if (names != joints)
+        std::vector<int> pars;
+        if (o.frame != JointFrame::local) {
+            if (!in.has_dataset(c, "parents"))
+                throw UserError(where(r.in, c) + ": dataset 'parents' missing (rotations relative to the root need the "
+                                "hierarchy; use --frame local)");
+            for (std::int32_t p : in.read_dataset<std::int32_t>(c, "parents")) pars.push_back(int(p));
+        }
+        if (joints.empty()) joints = names, parents = pars;
+        else if (names != joints || pars != parents)
             throw UserError(where(r.in, c) + ": its skeleton (" + std::to_string(i.joints) + " joints, first '" + names[0] +
                             "') differs from clip '" + clips[0] + "' (" + std::to_string(joints.size()) + " joints, first '" +
                             joints[0] + "'); features need one skeleton per run: select clips of one skeleton with --clip");
@@ -74,7 +82,29 @@ FeatureResult features_archive(const FeatureRequest& r, FeatureProgress* progres
     }
 
     io::FeatureTable table;
-    table.columns = feature_columns(joints, o.levels);
+    try {
+        table.columns = feature_columns(feature_lane_names(joints, parents, o.frame), o.levels);
+    } catch (const std::invalid_argument& e) {
+        throw UserError(where(r.in, clips[0]) + ": " + e.what());
+    }
+    // The columns kept (the default set, or all), from the full set window_features computes.
+    const std::size_t full = table.columns.size();
+    std::vector<std::size_t> keep;
+    for (std::size_t c = 0; c < full; ++c) {
+        const std::string& name = table.columns[c];
+        // "<lane>/<level>/<stat>": the lane (a joint name may hold '/'), level and statistic from the right.
+        const std::size_t s2 = name.rfind('/'), s1 = name.rfind('/', s2 - 1);
+        const std::string lane = name.substr(0, s1), level = name.substr(s1 + 1, s2 - s1 - 1), stat = name.substr(s2 + 1);
+        const bool coarse = level == "coarse";
+        const bool root_lane = lane.size() > 5 && lane.compare(lane.size() - 5, 5, "@root") == 0;
+        if (r.all_statistics || coarse || (!root_lane && stat == "log_energy"))
+            keep.push_back(c);
+    }
+    {
+        std::vector<std::string> kept;
+        for (std::size_t c : keep) kept.push_back(table.columns[c]);
+        table.columns = std::move(kept);
+    }
     const std::size_t cols = table.columns.size();
     FeatureProgress none;
     FeatureProgress& report = progress ? *progress : none;
@@ -102,8 +132,9 @@ FeatureResult features_archive(const FeatureRequest& r, FeatureProgress* progres
                 ResampleOptions ro;
                 ro.method = o.method;
                 ro.exec = exec;
-                const QuatPlanes<T> q =
-                    resample(QuatPlanes<T>::from_interleaved(a->data.data(), a->frames, a->joints), info.frame_rate, o.rate, ro);
+                const QuatPlanes<T> q = feature_lanes(
+                    resample(QuatPlanes<T>::from_interleaved(a->data.data(), a->frames, a->joints), info.frame_rate, o.rate, ro),
+                    parents, o.frame);
                 a->data.clear();
                 const std::size_t n = q.frames();
                 st->done.frames_at_rate = n;
@@ -116,10 +147,10 @@ FeatureResult features_archive(const FeatureRequest& r, FeatureProgress* progres
                     const double f = std::round(k * info.frame_rate / o.rate);
                     return std::int64_t(std::min(std::max(f, 0.0), double(info.frames)));
                 };
+                std::vector<float> row(full);
                 for (std::size_t s = 0; s + w <= n; s += h) {
-                    const std::size_t at = st->values.size();
-                    st->values.resize(at + cols);
-                    window_features(q, s, w, fo, st->values.data() + at);
+                    window_features(q, s, w, fo, row.data());
+                    for (std::size_t c : keep) st->values.push_back(row[c]);
                     st->start.push_back(input_frame(double(s)));
                     st->end.push_back(win ? std::min<std::int64_t>(input_frame(double(s + w - 1)) + 1, std::int64_t(info.frames))
                                           : std::int64_t(info.frames));
@@ -142,7 +173,9 @@ FeatureResult features_archive(const FeatureRequest& r, FeatureProgress* progres
     table.text_params = {{"qlift_features", "per joint and level statistics of detail rotation angles and the coarse signal"},
                          {"scheme", std::string(scheme_name(o.scheme))},
                          {"resample_method", std::string(interp_name(o.method))},
+                         {"frame", o.frame == JointFrame::local ? "local" : o.frame == JointFrame::root ? "root" : "both"},
                          {"source", r.in.string()}};
+    table.text_params.push_back({"statistics", r.all_statistics ? "all" : "default"});
     table.number_params = {{"rate_hz", o.rate}, {"levels", double(o.levels)}};
     if (r.window) {
         table.number_params.push_back({"window_seconds", *r.window});

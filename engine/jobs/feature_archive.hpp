@@ -21,6 +21,9 @@ namespace qlift::jobs {
 struct FeatureRequest {
     std::filesystem::path in, out;   ///< out: *.csv is CSV, anything else HDF5
     FeatureOptions options;
+    /// false (the default set): every coarse statistic of every lane, and the detail log_energy
+    /// of each level of the local (parent-relative) lanes; true: every statistic of every lane.
+    bool all_statistics = false;
     std::optional<double> window;    ///< seconds: one row per window instead of per clip
     std::optional<double> hop;       ///< seconds between window starts (default: the window)
     bool overwrite = false;
