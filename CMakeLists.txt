@@ -137,6 +137,9 @@ if(QLIFT_BUILD_TESTS)
   # scripts/plot end to end (Python, Debian's matplotlib and h5py); exit 77 = skipped.
   add_test(NAME plot_script COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/plot_test.sh $<TARGET_FILE:qlift>)
   set_tests_properties(plot_script PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
+  # qlift features' CSV and HDF5 outputs read by Python's csv and h5py; exit 77 = skipped.
+  add_test(NAME features_output COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/features_output_test.sh $<TARGET_FILE:qlift>)
+  set_tests_properties(features_output PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120)
 endif()
 
 # ---- benchmarks -------------------------------------------------------------------------

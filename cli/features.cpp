@@ -13,7 +13,7 @@ namespace qlift::cli {
 namespace {
 
 struct FeatureArgs {
-    std::string in, out, scheme = "linear", method = "squad", frame = "both";
+    std::string in, out, scheme = "haar", method = "squad", frame = "both";
     int levels = 3;
     std::string statistics = "default";
     double rate = 30;

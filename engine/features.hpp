@@ -43,7 +43,7 @@ namespace qlift {
 enum class JointFrame { local, root, both };
 
 struct FeatureOptions {
-    Scheme scheme = Scheme::linear;
+    Scheme scheme = Scheme::haar;   ///< recognized best (README: Features)
     int levels = 3;                 ///< 1 .. 16
     double rate = 30;               ///< Hz: clips are resampled to it first
     Interp method = Interp::squad;  ///< the resampling curve
