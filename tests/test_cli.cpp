@@ -676,7 +676,7 @@ TEST_F(Cli, UsageErrorsSayWhatIsExpected) {
              {"decompose " + a + " " + o + " --levels 2 --clip louise --clip louise", "--clip louise: given twice"},
              {"info " + a + " --clip louise --clip louise", "--clip louise: given twice"},
              {"decompose " + a + " " + o, "--levels is required"},
-             {"denose " + a + " " + o, "unknown command 'denose'; expected import, info, decompose, reconstruct, denoise or export"},
+             {"denose " + a + " " + o, "unknown command 'denose'; expected import, info, decompose, reconstruct, denoise, export, resample or features"},
              {"denoise " + a + " " + o + " --levels 2 --zero 1 --frobnicate", "--frobnicate"},
          }) {
         const Result r = qlift(c.args);
