@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <memory>
 
 #include "base/levels.hpp"
@@ -49,6 +50,9 @@ FeatureResult features_archive(const FeatureRequest& r, FeatureProgress* progres
     const std::size_t win = r.window ? std::max<std::size_t>(1, std::size_t(std::llround(*r.window * o.rate))) : 0;
     const std::size_t hop = r.window ? std::max<std::size_t>(1, std::size_t(std::llround((r.hop ? *r.hop : *r.window) * o.rate))) : 0;
 
+    // Refused before any work (the writer checks again when it commits).
+    if (!r.overwrite && std::filesystem::exists(r.out))
+        throw UserError(r.out.string() + ": exists (use --force to overwrite)");
     const io::ArchiveReader in(r.in);
     const std::vector<std::string> clips = selected_clips(in, r.clips);
 
