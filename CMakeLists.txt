@@ -80,6 +80,14 @@ set_source_files_properties(kernels/arch_avx2.cpp PROPERTIES COMPILE_OPTIONS "-m
 set_source_files_properties(kernels/arch_avx512.cpp PROPERTIES COMPILE_OPTIONS
   "-mavx512f;-mavx512cd;-mavx512dq;-mavx512bw;-ffp-contract=fast;-Wno-maybe-uninitialized;-Wno-uninitialized")
 
+# The architecture files are always optimized, also in -O0 (sanitizer, debug) builds: at -O0 GCC
+# emits xsimd's scalar helpers behind sin, cos and atan2 (constants, numeric_limits, register
+# constructors; used by the resampling kernels) out of line, as weak symbols every architecture's
+# object shares (the one-definition trap; tests/odr_check.sh lists them). At -O2 they are inlined.
+foreach(arch_file kernels/arch_sse4_2.cpp kernels/arch_avx2.cpp kernels/arch_avx512.cpp)
+  set_property(SOURCE ${arch_file} APPEND PROPERTY COMPILE_OPTIONS "-O2")
+endforeach()
+
 # ---- io ---------------------------------------------------------------------------------
 file(GLOB QLIFT_IO_SOURCES CONFIGURE_DEPENDS io/*.cpp)
 add_library(qlift_io STATIC ${QLIFT_IO_SOURCES})

@@ -221,14 +221,40 @@ Quat<V> lerp(const Quat<V>& a, const Quat<V>& b, const V& t) noexcept {
     return normalize(a * (V(1) - t) + align_to(a, b) * t);
 }
 
+/// log(q) of a unit quaternion: the pure quaternion (0, atan2(|v|, w) v/|v|), the real part
+/// log|q| = 0 taken as exact. No logarithm is evaluated (xsimd 8.1's batch log does not compile
+/// for AVX-512 at -O0: an integer select of avx512bw).
+template <class V>
+Quat<V> log_unit(const Quat<V>& q) noexcept {
+    using std::atan2;
+    using std::sqrt;
+    const V vnorm = sqrt(q.x * q.x + q.y * q.y + q.z * q.z);
+    const V theta = atan2(vnorm, q.w);
+    const V qnorm = sqrt(q.w * q.w + vnorm * vnorm);
+    const V safe_v = select(vnorm == V(0), V(1), vnorm);
+    const V k = select(vnorm < V(1e-30) * qnorm, V(1) / qnorm, theta / safe_v);
+    return {V(0), q.x * k, q.y * k, q.z * k};
+}
+
+/// exp(p) of a pure quaternion p = (0, v): (cos|v|, sin|v| v/|v|), a unit quaternion.
+template <class V>
+Quat<V> exp_pure(const Quat<V>& p) noexcept {
+    using std::cos;
+    using std::sqrt;
+    const V angle = sqrt(p.x * p.x + p.y * p.y + p.z * p.z);
+    const V k = detail::sinc(angle);
+    return {cos(angle), p.x * k, p.y * k, p.z * k};
+}
+
 /// The squad control point of key q with neighbours prev and next (paper, section IV):
 /// s = q·exp(-(log(q^-1 next) + log(q^-1 prev)) / 4), logs taken on the shortest arc.
+/// Contract: unit quaternions.
 template <class V>
 Quat<V> squad_control(const Quat<V>& prev, const Quat<V>& q, const Quat<V>& next) noexcept {
-    const Quat<V> ln = log(shortest_arc(conj_mul(q, next)));
-    const Quat<V> lp = log(shortest_arc(conj_mul(q, prev)));
+    const Quat<V> ln = log_unit(shortest_arc(conj_mul(q, next)));
+    const Quat<V> lp = log_unit(shortest_arc(conj_mul(q, prev)));
     const V k(-0.25);
-    return q * exp(Quat<V>{V(0), (ln.x + lp.x) * k, (ln.y + lp.y) * k, (ln.z + lp.z) * k});
+    return q * exp_pure(Quat<V>{V(0), (ln.x + lp.x) * k, (ln.y + lp.y) * k, (ln.z + lp.z) * k});
 }
 
 /// squad(q0, q1, s0, s1, h) = slerp(slerp(q0, q1, h), slerp(s0, s1, h), 2h(1-h)).

@@ -67,6 +67,21 @@ struct Uniform {
     }
 };
 
+// The logarithm-free forms squad_control uses (base/quat.hpp) against the general log and exp.
+TEST(ResampleAlgebra, LogUnitAndExpPureMatchLogAndExp) {
+    std::mt19937_64 rng(9);
+    for (int i = 0; i < 200; ++i) {
+        const Quat<double> q = testing::random_rotation<double>(rng);
+        const Quat<double> a = log_unit(q), b = log(q);
+        EXPECT_EQ(a.w, 0.0);
+        EXPECT_LE(testing::component_distance(Quat<double>{0, a.x, a.y, a.z}, Quat<double>{0, b.x, b.y, b.z}), 1e-15);
+        const Quat<double> p{0, a.x * 0.7, a.y * 0.7, a.z * 0.7};
+        EXPECT_LE(testing::component_distance(exp_pure(p), exp(p)), 1e-15);
+    }
+    EXPECT_LE(testing::component_distance(log_unit(identity<double>()), Quat<double>{0, 0, 0, 0}), 0.0);
+    EXPECT_LE(testing::component_distance(exp_pure(Quat<double>{0, 0, 0, 0}), identity<double>()), 0.0);
+}
+
 TEST(ResampleFrames, CountsUpToTheLastInputTime) {
     EXPECT_EQ(resampled_frames(1102, 120, 30), 276u);  // 1101 / 4 = 275.25
     EXPECT_EQ(resampled_frames(1102, 120.00048, 30), 276u);
