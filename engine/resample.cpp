@@ -72,15 +72,24 @@ QuatPlanes<T> resample(const QuatPlanes<T>& q, double rate_in, double rate_out, 
     const kernels::ArchKernels<T> k = kernels::kernels_for<T>(arch);
     const std::size_t lanes = q.stride();
 
-    // The control points s_i, once per key (squad and bezier); s_i = q_i at the end keys.
+    // The control points s_i (squad and bezier), once for each key an output frame uses (when
+    // downsampling, most keys are not used); s_i = q_i at the end keys.
     QuatPlanes<T> s;
     if (options.method != Interp::slerp) {
         s = q.clone();
-        if (n >= 3)
-            for_rows(n - 2, options.exec.threads, [&](std::size_t a, std::size_t b) {
-                for (std::size_t i = a + 1; i < b + 1; ++i)
-                    k.control(row(q, i - 1), row(q, i), row(q, i + 1), row(s, i), lanes);
-            });
+        std::vector<std::size_t> used;
+        std::vector<bool> mark(n, false);
+        for (std::size_t j = 0; j < m; ++j) {
+            const std::size_t i = sample_point(j, n, rate_in, rate_out).key;
+            for (std::size_t u : {i, i + 1})
+                if (u > 0 && u + 1 < n && !mark[u]) mark[u] = true, used.push_back(u);
+        }
+        for_rows(used.size(), options.exec.threads, [&](std::size_t a, std::size_t b) {
+            for (std::size_t x = a; x < b; ++x) {
+                const std::size_t i = used[x];
+                k.control(row(q, i - 1), row(q, i), row(q, i + 1), row(s, i), lanes);
+            }
+        });
     }
     const QuatPlanes<T>& ctrl = options.method == Interp::slerp ? q : s;
     QuatPlanes<T> out(m, q.lanes());
