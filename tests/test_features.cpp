@@ -184,6 +184,31 @@ TEST(Features, RateIndependentOnABundledCapture) {
     }
 }
 
+// Length independence: a periodic motion (period 32 frames at 30 Hz) described over 4 and over 8
+// periods gives the same features (means over samples, never sums) up to the ends' effect.
+TEST(Features, LengthIndependentOnAPeriodicMotion) {
+    const std::size_t lanes = 5, period = 32;
+    QuatPlanes<double> q(8 * period, lanes);
+    for (std::size_t f = 0; f < q.frames(); ++f)
+        for (std::size_t l = 0; l < lanes; ++l) {
+            const double t = 2 * M_PI * double(f) / double(period);
+            const Quat<double> a = axis_angle<double>(1, 0.3 * double(l), 0.1, 0.6 * std::sin(t + double(l)));
+            const Quat<double> b = axis_angle<double>(0, 1, 0.2, 0.2 * std::cos(3 * t));
+            put(q, f, l, {a.w * b.w - a.x * b.x - a.y * b.y - a.z * b.z, a.w * b.x + a.x * b.w + a.y * b.z - a.z * b.y,
+                          a.w * b.y - a.x * b.z + a.y * b.w + a.z * b.x, a.w * b.z + a.x * b.y - a.y * b.x + a.z * b.w});
+        }
+    FeatureOptions o;
+    const auto cols = feature_columns(std::vector<std::string>(lanes, "j"), o.levels);
+    std::vector<float> shorter(cols.size()), longer(cols.size());
+    window_features(q, 0, 4 * period, o, shorter.data());
+    window_features(q, 0, 8 * period, o, longer.data());
+    for (std::size_t c = 0; c < cols.size(); ++c) {
+        const std::size_t k = c % columns_per_joint(o.levels);
+        const double tol = k < std::size_t(o.levels) * 4 && k % 4 == 0 ? 0.05 : 0.01 + 0.03 * std::abs(double(longer[c]));
+        EXPECT_NEAR(shorter[c], longer[c], tol) << cols[c] << " column " << c;
+    }
+}
+
 class FeatureJob : public ::testing::Test {
 protected:
     testing::TempDir dir{"qlift_features"};
