@@ -7,6 +7,7 @@
 
 #include "cli/commands.hpp"
 #include "engine/jobs/archive_transform.hpp"
+#include "io/compression.hpp"
 
 namespace qlift::cli {
 namespace {
@@ -66,6 +67,7 @@ jobs::TransformResult transform(jobs::Operation op, const TransformArgs& a) {
     r.renormalize = a.renormalize;
     r.block_frames = a.block_frames;
     r.clips = a.sel.clips;
+    if (!a.compression.empty()) r.compression = io::parse_compression(a.compression);
     ProgressDisplay progress(op);
     const jobs::TransformResult result = jobs::transform_archive(r, &progress);
     progress.finish();

@@ -16,6 +16,7 @@ struct ImportArgs {
     bool force = false;
     bool strict = false;             ///< one bad file fails the whole import
     std::uint64_t max_bvh_mib = 1024;  ///< a larger BVH file is refused (skipped)
+    std::string compression;         ///< rotations: none|deflate[:N] ("": io::kDefaultQuatCompression)
     ExecOptions exec;
 };
 /// Returns the exit status: 0, or 2 when files were skipped (the archive holds the rest).
@@ -31,6 +32,7 @@ struct TransformArgs {
     bool force = false;
     bool renormalize = false;  ///< accept rotations off unit norm beyond the tolerance
     std::size_t block_frames = 0;  ///< clips longer than this go in frame blocks (0: about 64 MiB of rotations)
+    std::string compression;       ///< none|deflate[:N] ("": as the input's rotations)
     Selection sel;
     ExecOptions exec;
 };

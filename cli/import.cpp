@@ -9,6 +9,7 @@
 
 #include "cli/commands.hpp"
 #include "io/bvh.hpp"
+#include "io/compression.hpp"
 #include "io/bvh_write.hpp"
 #include "io/quote.hpp"
 
@@ -142,6 +143,7 @@ int run_import(const ImportArgs& a) {
     for (const auto& s : sources) files.push_back(s.path);
     check_room(out, files, 1.0);  // measured: an archive of doubles is 0.85 x its BVH text
     io::ArchiveWriter w(out, a.force);
+    if (!a.compression.empty()) w.set_quaternion_compression(*io::parse_compression(a.compression));
     Progress progress(sources.size(), "files");
     std::map<std::string, const Source*> by_clip;
     for (const auto& s : sources) by_clip[s.clip] = &s;

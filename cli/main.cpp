@@ -13,6 +13,7 @@
 
 #include "cli/commands.hpp"
 #include "engine/jobs/archive_transform.hpp"
+#include "io/compression.hpp"
 #include "io/interrupt.hpp"
 
 using namespace qlift::cli;
@@ -37,6 +38,16 @@ CLI::Validator whole_number(long long lo, long long hi) {
             return {};
         },
         hi < 0 ? std::string() : std::to_string(lo) + ".." + std::to_string(hi), "whole number");
+}
+
+// --compression none|deflate[:LEVEL] (io/compression.hpp), refused with what it accepts.
+void add_compression_option(CLI::App* cmd, std::string& value, const char* what) {
+    cmd->add_option("--compression", value, what)->check(CLI::Validator(
+        [](std::string& s) -> std::string {
+            if (qlift::io::parse_compression(s)) return {};
+            return "'" + s + "' is not a compression; expected none, deflate or deflate:1 to deflate:9";
+        },
+        "none|deflate[:1-9]", "compression"));
 }
 
 void add_exec_options(CLI::App* cmd, ExecOptions& o, bool arch) {
@@ -79,6 +90,9 @@ int main(int argc, char** argv) {
     import_cmd->add_flag("--strict", imp.strict,
                          "Fail on the first bad file (default: report it with file and line, skip it, exit with status 2)");
     import_cmd->add_option("--max-bvh-mib", imp.max_bvh_mib, "Refuse BVH files larger than this many MiB")->capture_default_str();
+    add_compression_option(import_cmd, imp.compression,
+                           "Storage of the rotations: none, deflate or deflate:1..9 (shuffle + deflate; default none:\n"
+                           "README \"Storage\"). Translations are always shuffled and deflated (level 1)");
     add_exec_options(import_cmd, imp.exec, false);
 
     std::string info_path;
@@ -111,6 +125,11 @@ int main(int argc, char** argv) {
                         "clip (0: blocks of about 64 MiB of rotations)")
             ->capture_default_str()
             ->check(whole_number(0, -1));
+        add_compression_option(cmd, args->compression,
+                               cmd == dec_cmd ? "Storage of the wavelet groups: none, deflate or deflate:1..9 (shuffle + deflate;\n"
+                                                "default: as the input's rotations are stored; README \"Storage\")"
+                                              : "Storage of the new rotations: none, deflate or deflate:1..9 (shuffle + deflate;\n"
+                                                "default: as the input's rotations are stored; README \"Storage\")");
         add_exec_options(cmd, args->exec, true);
     }
     den_cmd->add_option("--zero", den.zero, "K: how many of the finest levels lose their details (0..L)")

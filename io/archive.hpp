@@ -36,6 +36,7 @@ namespace qlift::io {
 enum class Precision { f32, f64 };
 struct ChunkLayout;   // io/chunks.hpp
 struct EncodedChunk;  // io/chunks.hpp
+struct Compression;   // io/compression.hpp
 std::string_view precision_name(Precision p) noexcept;  // "float32" | "float64"
 
 /// what() is one line: "<file>: clip '<clip>', dataset '<dataset>': <what was expected, found>"
@@ -202,6 +203,17 @@ public:
     /// Copies /clips/<clip> of `from` (all datasets, groups and attributes) into this archive.
     /// With drop_wavelet, the copy has no wavelet group.
     void copy_clip(const ArchiveReader& from, const std::string& clip, bool drop_wavelet);
+    /// copy_clip without the rotations either (with drop_rotations), for
+    /// create_rotations_like to make them anew.
+    void copy_clip(const ArchiveReader& from, const std::string& clip, bool drop_wavelet, bool drop_rotations);
+    /// How the rotations and wavelet datasets created from now on are stored (io/compression.hpp;
+    /// default kDefaultQuatCompression). Other datasets keep shuffle + deflate level 1.
+    void set_quaternion_compression(Compression c) noexcept;
+    /// Creates /clips/<clip>/rotations (copied without them) with the shape, precision and
+    /// attributes of `from`'s, stored with `c` in chunks of chunk_rows rows (0: the default),
+    /// and returns its layout (for encode_chunks / write_rotation_chunks).
+    ChunkLayout create_rotations_like(const ArchiveReader& from, const std::string& clip, Compression c,
+                                      std::size_t chunk_rows);
     /// Creates an empty /clips/<clip> group with attribute frame_rate.
     void create_clip(const std::string& clip, double frame_rate);
 

@@ -4,6 +4,7 @@
 
 #include "io/archive_reader_impl.hpp"
 #include "io/atomic_file.hpp"
+#include "io/compression.hpp"
 #include "io/hdf5_attr.hpp"
 
 #include <cmath>
@@ -70,6 +71,7 @@ struct ArchiveWriter::Impl {
     std::string file;  ///< dest as shown in messages
     std::optional<AtomicFile> out;
     Handle fid;
+    Compression quats = kDefaultQuatCompression;  ///< rotations and wavelet datasets created
 
     ~Impl() {
         // Never throws: closing, then (out's destructor) removing the temporary if not committed.
@@ -146,6 +148,37 @@ ArchiveWriter::~ArchiveWriter() = default;
 const std::filesystem::path& ArchiveWriter::dest() const noexcept { return impl_->dest; }
 
 void ArchiveWriter::copy_clip(const ArchiveReader& from, const std::string& clip, bool drop_wavelet) {
+    copy_clip(from, clip, drop_wavelet, false);
+}
+
+void ArchiveWriter::set_quaternion_compression(Compression c) noexcept { impl_->quats = c; }
+
+ChunkLayout ArchiveWriter::create_rotations_like(const ArchiveReader& from, const std::string& clip, Compression c,
+                                                 std::size_t chunk_rows) {
+    SilenceErrors quiet;
+    Impl& m = *impl_;
+    const Where w = m.where(clip).in("rotations");
+    const ArchiveReader::Impl& r = from.impl();
+    Handle src_clip = r.open_clip(clip);
+    const QuatDataset src = r.open_rotations(src_clip.get(), clip);
+    Handle g = m.clip_group(clip);
+    Handle ds = create_dataset(g.get(), "rotations", file_type(src.precision), {src.rows, src.joints, 4}, true,
+                               c.deflate_level, chunk_rows, w);
+    try {
+        Handle plist = check_id(H5Dget_create_plist(src.ds.get()), w, "H5Dget_create_plist");
+        unsigned attr_order = 0;
+        check(H5Pget_attr_creation_order(plist.get(), &attr_order), w, "H5Pget_attr_creation_order");
+        copy_attributes(src.ds.get(), ds.get(), (attr_order & H5P_CRT_ORDER_TRACKED) ? H5_INDEX_CRT_ORDER : H5_INDEX_NAME, w);
+        return layout_of(ds.get(), src.rows, src.joints, w);
+    } catch (...) {
+        ds.reset();
+        H5Ldelete(g.get(), "rotations", H5P_DEFAULT);
+        throw;
+    }
+}
+
+void ArchiveWriter::copy_clip(const ArchiveReader& from, const std::string& clip, bool drop_wavelet,
+                              bool drop_rotations) {
     SilenceErrors quiet;
     Impl& m = *impl_;
     const Where w = m.where(clip);
@@ -164,7 +197,7 @@ void ArchiveWriter::copy_clip(const ArchiveReader& from, const std::string& clip
     check(H5Pset_copy_object(ocpypl.get(), H5O_COPY_EXPAND_EXT_LINK_FLAG | H5O_COPY_EXPAND_SOFT_LINK_FLAG), w,
           "H5Pset_copy_object");
     const bool has_wavelet = link_exists(src.get(), "wavelet", r.where(clip));
-    if (!drop_wavelet || !has_wavelet) {
+    if ((!drop_wavelet || !has_wavelet) && !drop_rotations) {
         Handle src_clips = open_group(r.fid.get(), "clips", r.where(clip));
         check(H5Ocopy(src_clips.get(), clip.c_str(), dst_clips.get(), clip.c_str(), ocpypl.get(), H5P_DEFAULT), w,
               ("H5Ocopy of the clip from '" + r.file + "'").c_str());
@@ -185,7 +218,8 @@ void ArchiveWriter::copy_clip(const ArchiveReader& from, const std::string& clip
         const auto names =
             link_names(src.get(), r.where(clip), (link_order & H5P_CRT_ORDER_TRACKED) ? H5_INDEX_CRT_ORDER : H5_INDEX_NAME);
         for (const std::string& name : names) {
-            if (name == "wavelet") continue;
+            if (name == "wavelet" && drop_wavelet) continue;
+            if (name == "rotations" && drop_rotations) continue;
             const Where wn = w.in(name);
             H5L_info_t li{};
             check(H5Lget_info(src.get(), name.c_str(), &li, H5P_DEFAULT), wn, "H5Lget_info");
@@ -253,8 +287,15 @@ void ArchiveWriter::write_rotations(const std::string& clip, const QuatArray<T>&
         fail(w, "expected at least 1 frame and 1 joint, found [" + num(q.frames) + ", " + num(q.joints) + ", 4]");
     check_quats(q, w, "frames");
     Handle g = impl_->clip_group(clip);
-    create_and_write(g.get(), "rotations", file_type(p), native_type<T>(), {q.frames, q.joints, 4}, q.data.data(),
-                     true, w);
+    Handle ds = create_dataset(g.get(), "rotations", file_type(p), {q.frames, q.joints, 4}, true,
+                               impl_->quats.deflate_level, 0, w);
+    try {
+        check(H5Dwrite(ds.get(), native_type<T>(), H5S_ALL, H5S_ALL, H5P_DEFAULT, q.data.data()), w, "H5Dwrite");
+    } catch (...) {
+        ds.reset();
+        H5Ldelete(g.get(), "rotations", H5P_DEFAULT);
+        throw;
+    }
 }
 
 template <class T>
@@ -300,7 +341,9 @@ void ArchiveWriter::create_rows_dataset(const std::string& clip, const std::stri
     check_link_name(name, w, "dataset");
     if (shape.empty()) fail(w, "expected at least one dimension");
     Handle g = impl_->clip_group(clip);
-    create_dataset(g.get(), name, file_type(p), std::vector<hsize_t>(shape.begin(), shape.end()), true, w);
+    const std::vector<hsize_t> dims(shape.begin(), shape.end());
+    if (name == "rotations") create_dataset(g.get(), name, file_type(p), dims, true, impl_->quats.deflate_level, 0, w);
+    else create_dataset(g.get(), name, file_type(p), dims, true, w);
 }
 
 template <class T>
@@ -354,7 +397,7 @@ void ArchiveWriter::create_wavelet(const std::string& clip, const WaveletMeta& m
             const int part = j > meta.levels ? 0 : j;  // detail_1 ... detail_<levels>, then coarse
             const std::string name = wavelet_part_name(part);
             create_dataset(wgrp.get(), name, file_type(p), {wavelet_part_rows(meta.frames, meta.levels, part), joints, 4},
-                           true, m.where(clip).in("wavelet/" + name));
+                           true, m.quats.deflate_level, 0, m.where(clip).in("wavelet/" + name));
         }
     } catch (...) {
         wgrp.reset();

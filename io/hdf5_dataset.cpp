@@ -25,6 +25,13 @@ std::vector<hsize_t> chunk_shape(const std::vector<hsize_t>& dims, std::size_t t
         for (std::size_t j = i + 1; j < dims.size(); ++j) rest *= dims[j];
         if (rest <= target) {
             chunk[i] = std::clamp<hsize_t>(target / rest, 1, dims[i]);
+            // Edge chunks are stored full size: split dimension i into chunks of even size instead,
+            // a multiple of 64 (so that blocks of 2^levels frames, levels <= 6, hold whole chunks)
+            // — an unfiltered clip of 1.2 chunks then takes 1.2 chunks, not 2.
+            if (chunk[i] >= 64 && chunk[i] < dims[i]) {
+                const hsize_t n = (dims[i] + chunk[i] - 1) / chunk[i];
+                chunk[i] = std::min<hsize_t>(((dims[i] + n - 1) / n + 63) / 64 * 64, dims[i]);
+            }
             for (std::size_t j = i + 1; j < dims.size(); ++j) chunk[j] = dims[j];
             break;
         }
@@ -36,18 +43,25 @@ std::vector<hsize_t> chunk_shape(const std::vector<hsize_t>& dims, std::size_t t
 
 Handle create_dataset(hid_t loc, const std::string& name, hid_t ftype, const std::vector<hsize_t>& dims,
                       bool compress, const Where& w) {
+    if (!compress) return create_dataset(loc, name, ftype, dims, false, -1, 0, w);
+    return create_dataset(loc, name, ftype, dims, true, int(kDeflateLevel), 0, w);
+}
+
+Handle create_dataset(hid_t loc, const std::string& name, hid_t ftype, const std::vector<hsize_t>& dims, bool chunked,
+                      int deflate_level, std::size_t chunk_rows, const Where& w) {
     if (link_exists(loc, name, w)) fail(w, "already exists");
     Handle space = dims.empty() ? check_id(H5Screate(H5S_SCALAR), w, "H5Screate")
                                 : check_id(H5Screate_simple(static_cast<int>(dims.size()), dims.data(), nullptr),
                                            w, "H5Screate_simple");
     Handle dcpl = check_id(H5Pcreate(H5P_DATASET_CREATE), w, "H5Pcreate(dataset create)");
     const std::size_t count = element_count(dims, w);
-    if (compress && !dims.empty() && count >= kChunkMinElements) {
-        const std::vector<hsize_t> chunk = chunk_shape(dims, kChunkTargetElements);
+    if (chunked && !dims.empty() && (count >= kChunkMinElements || chunk_rows > 0)) {
+        std::vector<hsize_t> chunk = chunk_shape(dims, kChunkTargetElements);
+        if (chunk_rows > 0) chunk[0] = std::min<hsize_t>(chunk_rows, dims[0]);
         check(H5Pset_chunk(dcpl.get(), static_cast<int>(chunk.size()), chunk.data()), w, "H5Pset_chunk");
-        if (check_tri(H5Zfilter_avail(H5Z_FILTER_DEFLATE), w, "H5Zfilter_avail")) {
+        if (deflate_level >= 0 && check_tri(H5Zfilter_avail(H5Z_FILTER_DEFLATE), w, "H5Zfilter_avail")) {
             check(H5Pset_shuffle(dcpl.get()), w, "H5Pset_shuffle");
-            check(H5Pset_deflate(dcpl.get(), kDeflateLevel), w, "H5Pset_deflate");
+            check(H5Pset_deflate(dcpl.get(), unsigned(deflate_level)), w, "H5Pset_deflate");
         }
     }
     return check_id(H5Dcreate2(loc, name.c_str(), ftype, space.get(), H5P_DEFAULT, dcpl.get(), H5P_DEFAULT), w,

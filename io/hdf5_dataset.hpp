@@ -44,6 +44,10 @@ bool is_ieee_float(hid_t type);
 /// Creates a dataset; `compress` allows chunked, shuffled, deflated storage for large ones.
 Handle create_dataset(hid_t loc, const std::string& name, hid_t ftype, const std::vector<hsize_t>& dims,
                       bool compress, const Where& w);
+/// Creates a dataset, chunked when `chunked` and large (chunk_rows rows per chunk, 0: about
+/// kChunkTargetElements values), shuffled and deflated at deflate_level when that is >= 0.
+Handle create_dataset(hid_t loc, const std::string& name, hid_t ftype, const std::vector<hsize_t>& dims, bool chunked,
+                      int deflate_level, std::size_t chunk_rows, const Where& w);
 /// Creates a dataset and writes it; on failure the half-made dataset is unlinked again.
 void create_and_write(hid_t loc, const std::string& name, hid_t ftype, hid_t mtype, const std::vector<hsize_t>& dims,
                       const void* data, bool compress, const Where& w);

@@ -408,10 +408,14 @@ TEST(ArchiveRoundTrip, LargeDatasetsAreChunkedAndCompressedSmallOnesAreNot) {
     ASSERT_EQ(H5Pget_layout(dcpl.get()), H5D_CHUNKED);
     hsize_t chunk[3] = {};
     ASSERT_EQ(H5Pget_chunk(dcpl.get(), 3, chunk), 3);
-    // [min(frames, K), joints, 4] with K * 60 * 4 about 64 Ki values.
+    // [K, joints, 4]: about 64 Ki values (273 frames) would take 2 chunks of 300 frames, so
+    // the 300 frames are split evenly, rounded up to a multiple of 64: 150 -> 192.
     EXPECT_EQ(chunk[1], 60u);
     EXPECT_EQ(chunk[2], 4u);
-    EXPECT_EQ(chunk[0], std::min<hsize_t>(300, 65536 / (60 * 4)));
+    EXPECT_EQ(chunk[0], 192u);
+    // Rotations are stored unfiltered by default (io/compression.hpp); translations-like
+    // datasets keep shuffle + deflate 1.
+    EXPECT_EQ(H5Pget_nfilters(dcpl.get()), 0);
     bool deflate = false, shuffle = false;
     for (int i = 0; i < H5Pget_nfilters(dcpl.get()); ++i) {
         unsigned flags = 0, cd[4] = {};
@@ -423,8 +427,8 @@ TEST(ArchiveRoundTrip, LargeDatasetsAreChunkedAndCompressedSmallOnesAreNot) {
         }
         if (id == H5Z_FILTER_SHUFFLE) shuffle = true;
     }
-    EXPECT_TRUE(deflate);
-    EXPECT_TRUE(shuffle);
+    EXPECT_FALSE(deflate);
+    EXPECT_FALSE(shuffle);
 
     Handle walk(H5Dopen2(f.get(), "/clips/walk/rotations", H5P_DEFAULT));
     Handle dcpl2(H5Dget_create_plist(walk.get()));
@@ -447,7 +451,8 @@ TEST(ArchiveRoundTrip, LongClipChunksCoverJointsAndComponents) {
         Handle dcpl(H5Dget_create_plist(d.get()));
         hsize_t chunk[3] = {};
         ASSERT_EQ(H5Pget_chunk(dcpl.get(), 3, chunk), 3);
-        EXPECT_EQ(chunk[0], 65536u / 80u);  // 819 frames per chunk
+        // 819 frames (64 Ki values) would take 7 chunks: 5000 / 7 = 715, rounded up to 768.
+        EXPECT_EQ(chunk[0], 768u);
         EXPECT_EQ(chunk[1], 20u);
         EXPECT_EQ(chunk[2], 4u);
     }

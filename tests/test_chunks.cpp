@@ -14,6 +14,7 @@
 
 #include "io/archive.hpp"
 #include "io/chunks.hpp"
+#include "io/compression.hpp"
 
 namespace fs = std::filesystem;
 using namespace qlift::io;
@@ -47,6 +48,7 @@ TYPED_TEST(DirectChunks, ReadBackThroughHdf5Filters) {
     const QuatArray<T> original = random_unit<T>(5000, 7, 1), replacement = random_unit<T>(5000, 7, 2);
     {
         ArchiveWriter w(dir / "a.h5", true);
+        w.set_quaternion_compression(Compression{1});
         w.create_clip("c", 100);
         w.write_rotations("c", original, p);
         w.commit();

@@ -416,17 +416,17 @@ TEST_F(Cli, LongClipsInFrameBlocksGiveTheSameBits) {
     }
 }
 
-// Blocks that hold whole stored chunks (cmu_131_03 in double: chunks of 528 frames) are encoded
+// Blocks that hold whole stored chunks (cmu_131_03 in double: chunks of 384 frames) are encoded
 // by qlift on the compute threads, the others by HDF5: both give the bits of one piece.
 TEST_F(Cli, FrameBlocksOfWholeChunksGiveTheSameBits) {
     const std::string a = imported("cmu_131_03.bvh", "--precision double");
     for (const std::string scheme : {"haar", "linear"}) {
         const std::string opts = " --scheme " + scheme + " --levels 4 --force";
         ASSERT_EQ(qlift("denoise " + a + " " + path("whole.h5").string() + opts + " --zero 2").status, 0);
-        for (const std::string block : {"528", "300"}) {  // 300 < one chunk: blocks of 304 frames, through HDF5
+        for (const std::string block : {"384", "300"}) {  // 300 < one chunk: blocks of 304 frames, through HDF5
             const Result r = qlift("denoise " + a + " " + path("parts.h5").string() + opts + " --zero 2 --block-frames " + block);
             ASSERT_EQ(r.status, 0) << r.err;
-            EXPECT_NE(r.err.find("cmu_131_03: frames 0 to " + std::string(block == "528" ? "528" : "304")), std::string::npos) << r.err;
+            EXPECT_NE(r.err.find("cmu_131_03: frames 0 to " + std::string(block == "384" ? "384" : "304")), std::string::npos) << r.err;
             EXPECT_EQ(qlift::io::ArchiveReader(path("whole.h5")).rotations<double>("cmu_131_03").data,
                       qlift::io::ArchiveReader(path("parts.h5")).rotations<double>("cmu_131_03").data)
                 << scheme << ", block " << block;

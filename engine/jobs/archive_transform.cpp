@@ -166,15 +166,29 @@ struct ClipJob {
     io::ClipInfo info;
     Scheme scheme;
     int levels;
-    io::ChunkLayout layout;
+    io::ChunkLayout layout;      // the input's rotations
+    io::Compression compression;  // the output's rotations or wavelet group
+    io::ChunkLayout out_layout;  // the output's rotations (reconstruct, denoise)
 
     Operation op() const { return job.r.op; }
 
-    // On the writing thread, before the clip's first block is written.
+    // On the writing thread, before the clip's first block is written. New rotations go into a
+    // dataset made anew (the input's are not copied only to be overwritten), chunked as the
+    // input's so that blocks stay aligned to whole chunks.
     void prepare() const {
-        job.w.copy_clip(job.in, clip, /*drop_wavelet=*/true);
-        if (op() == Operation::decompose)
+        if (op() == Operation::decompose) {
+            job.w.copy_clip(job.in, clip, /*drop_wavelet=*/true);
+            job.w.set_quaternion_compression(compression);
             job.w.create_wavelet(clip, {std::string(scheme_name(scheme)), levels, info.frames}, info.joints, info.precision);
+            return;
+        }
+        job.w.copy_clip(job.in, clip, /*drop_wavelet=*/true, /*drop_rotations=*/true);
+        const io::ChunkLayout made =
+            job.w.create_rotations_like(job.in, clip, compression, layout.direct ? layout.chunk_rows : 0);
+        if (out_layout.direct && (!made.direct || made.chunk_rows != out_layout.chunk_rows ||
+                                  made.deflate_level != out_layout.deflate_level || made.shuffle != out_layout.shuffle))
+            throw io::ArchiveError(where(job.w.dest(), clip) + ", dataset 'rotations': not stored as " +
+                                   io::compression_name(compression) + " asked (internal error)");
     }
     // On the reading thread.
     void read(BlockWork<T>& k, const FrameBlock& b) const {
@@ -195,7 +209,7 @@ struct ClipJob {
         } else {
             k.original.read(job.in, clip, job.r.renormalize, layout, b.begin, b.end - b.begin);
         }
-        k.rotations.layout = layout;
+        k.rotations.layout = out_layout;
         k.rotations.first = b.first;
     }
     // On any thread.
@@ -281,7 +295,16 @@ struct MemoryContext {
 
 template <class T>
 Task clip_task_of(Job& job, const std::string& c, const io::ClipInfo& info, Scheme scheme, int levels) {
-    auto cj = std::make_shared<const ClipJob<T>>(ClipJob<T>{job, c, info, scheme, levels, job.in.rotations_layout(c)});
+    const io::ChunkLayout in_layout = job.in.rotations_layout(c);
+    const io::Compression kept = in_layout.direct && (in_layout.shuffle || in_layout.deflate_level < 0)
+                                     ? io::Compression{in_layout.deflate_level}
+                                     : io::kDefaultQuatCompression;
+    const io::Compression compression = job.r.compression.value_or(kept);
+    io::ChunkLayout out_layout = in_layout;
+    out_layout.shuffle = compression.deflate_level >= 0;
+    out_layout.deflate_level = compression.deflate_level;
+    auto cj = std::make_shared<const ClipJob<T>>(
+        ClipJob<T>{job, c, info, scheme, levels, in_layout, compression, out_layout});
     auto result = std::make_shared<ClipResult>(ClipResult{c, info.frames, info.joints, scheme, levels, 0, {}});
     auto block = [cj, result](const FrameBlock& b) {
         auto k = std::make_shared<BlockWork<T>>();

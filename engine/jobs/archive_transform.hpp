@@ -12,6 +12,7 @@
 #include <cstddef>
 #include <filesystem>
 #include <new>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <string_view>
@@ -21,6 +22,7 @@
 #include "engine/exec.hpp"
 #include "engine/jobs/block_transforms.hpp"
 #include "base/scheme.hpp"
+#include "io/compression.hpp"
 
 namespace qlift::jobs {
 
@@ -42,6 +44,9 @@ struct TransformRequest {
     bool renormalize = false;        ///< accept rotations off unit norm beyond the tolerance (counted)
     std::size_t block_frames = 0;    ///< clips longer than this go in frame blocks (0: about 64 MiB of rotations)
     std::vector<std::string> clips;  ///< empty: every clip
+    /// New rotations (denoise, reconstruct) and wavelet groups (decompose); unset: as the input's
+    /// rotations are stored (io::kDefaultQuatCompression when qlift cannot re-encode that layout).
+    std::optional<io::Compression> compression;
     Exec exec;                       ///< exec.threads: 0 = all cores
 };
 
