@@ -137,6 +137,12 @@ if(QLIFT_BUILD_TESTS)
   # scripts/plot end to end (Python, Debian's matplotlib and h5py); exit 77 = skipped.
   add_test(NAME plot_script COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/plot_test.sh $<TARGET_FILE:qlift>)
   set_tests_properties(plot_script PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
+  # Every --compression output read by h5py with no plugin (Python, Debian's h5py); exit 77 =
+  # skipped; not registered in sanitizer builds (the Python interpreter is not instrumented).
+  if(NOT QLIFT_SANITIZE AND NOT QLIFT_SANITIZE_THREAD)
+    add_test(NAME h5py_storage COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/h5py_storage_test.py $<TARGET_FILE:qlift>)
+    set_tests_properties(h5py_storage PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120)
+  endif()
 endif()
 
 # ---- benchmarks -------------------------------------------------------------------------

@@ -111,6 +111,7 @@ void check_output_name(const fs::path& out) {
 
 struct Parsed {
     io::BvhMotion motion;
+    std::optional<io::BvhClipArrays> arrays;  // converted on the compute thread (small enough files)
     std::optional<std::string> error;  // why the file is skipped
 };
 
@@ -155,11 +156,13 @@ int run_import(const ImportArgs& a) {
         const Source& src = *by_clip.at(clip);
         auto parsed = std::make_shared<Parsed>();
         return ClipTask{
-            [parsed, &src, max_bytes] {
+            [parsed, &src, max_bytes, precision] {
                 try {
                     parsed->motion = io::read_bvh(src.path, max_bytes);
                     if (parsed->motion.frames == 0) throw io::BvhError(src.path.string(), 0, "the file has no frames (Frames: 0)");
                     if (parsed->motion.joints.empty()) throw io::BvhError(src.path.string(), 0, "the file has no joints");
+                    // Converted here, in parallel, unless larger than a block of write_bvh_clip.
+                    parsed->arrays = io::convert_bvh_clip(parsed->motion, precision, std::size_t(64) << 20);
                 } catch (const io::BvhError& e) {
                     parsed->error = e.what();
                 }
@@ -172,7 +175,8 @@ int run_import(const ImportArgs& a) {
                     progress.step(io::escaped(clip) + ": skipped");
                     return;
                 }
-                io::write_bvh_clip(w, clip, parsed->motion, precision);
+                if (parsed->arrays) io::write_bvh_clip(w, clip, parsed->motion, *parsed->arrays);
+                else io::write_bvh_clip(w, clip, parsed->motion, precision);
                 const io::BvhMotion& m = parsed->motion;
                 ++imported;
                 frames += m.frames;
@@ -180,6 +184,7 @@ int run_import(const ImportArgs& a) {
                 progress.step(io::escaped(clip) + ": " + std::to_string(m.frames) + " frames, " + std::to_string(m.joints.size()) +
                               " joints, " + std::to_string(1.0 / m.frame_time) + " Hz");
                 parsed->motion = {};  // free it now: memory stays bounded to the clips in flight
+                parsed->arrays.reset();
             }};
     });
     progress.finish();

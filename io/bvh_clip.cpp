@@ -79,6 +79,35 @@ void set_motion_values(BvhMotion& m, std::span<const double> rotations, std::spa
     if (frames > 0) continued = std::move(previous);
 }
 
+namespace {
+void write_skeleton(ArchiveWriter& w, const std::string& name, const BvhMotion& m);
+}
+
+std::optional<BvhClipArrays> convert_bvh_clip(const BvhMotion& m, Precision precision, std::size_t max_bytes) {
+    const std::size_t joints = m.joints.size();
+    if (joints == 0 || m.frames > max_bytes / (joints * 7 * sizeof(double))) return std::nullopt;
+    BvhClipArrays a;
+    a.precision = precision;
+    a.f64 = bvh_rotations(m);
+    if (precision == Precision::f32) {
+        a.f32.assign(a.f64.begin(), a.f64.end());  // rounded to nearest, as HDF5's conversion does
+        a.f64 = {};
+    }
+    a.translations = bvh_translations(m);
+    return a;
+}
+
+void write_bvh_clip(ArchiveWriter& w, const std::string& name, const BvhMotion& m, const BvhClipArrays& a) {
+    const std::size_t joints = m.joints.size();
+    w.create_clip(name, 1.0 / m.frame_time);
+    w.create_rows_dataset(name, "rotations", {m.frames, joints, 4}, a.precision);
+    w.create_rows_dataset(name, "translations", {m.frames, joints, 3}, Precision::f64);
+    if (a.precision == Precision::f32) w.write_rows(name, "rotations", 0, a.f32.data(), m.frames);
+    else w.write_rows(name, "rotations", 0, a.f64.data(), m.frames);
+    w.write_rows(name, "translations", 0, a.translations.data(), m.frames);
+    write_skeleton(w, name, m);
+}
+
 void write_bvh_clip(ArchiveWriter& w, const std::string& name, const BvhMotion& m, Precision precision,
                     std::size_t block_frames) {
     const std::size_t joints = m.joints.size();
@@ -98,6 +127,12 @@ void write_bvh_clip(ArchiveWriter& w, const std::string& name, const BvhMotion& 
             w.write_rows(name, "translations", first, translations.data(), count);
         }
     }
+    write_skeleton(w, name, m);
+}
+
+namespace {
+void write_skeleton(ArchiveWriter& w, const std::string& name, const BvhMotion& m) {
+    const std::size_t joints = m.joints.size();
     std::vector<std::string> joint_names, channels;
     std::vector<std::int32_t> parents, end_site_joints;
     std::vector<double> offsets, end_site_offsets;
@@ -124,6 +159,7 @@ void write_bvh_clip(ArchiveWriter& w, const std::string& name, const BvhMotion& 
     w.write_dataset(name, "end_site_joints", end_site_joints.data(), {end_site_joints.size()});
     w.write_dataset(name, "end_site_offsets", end_site_offsets.data(), {end_site_joints.size(), 3});
 }
+}  // namespace
 
 BvhMotion motion_from_clip(const ArchiveReader& archive, const std::string& clip) {
     std::vector<std::array<double, 3>> angles;

@@ -7,6 +7,7 @@
 #include "io/bvh.hpp"
 
 #include <array>
+#include <optional>
 #include <span>
 #include <string>
 #include <vector>
@@ -34,6 +35,20 @@ void set_motion_values(BvhMotion& m, std::span<const double> rotations, std::spa
 /// joints (a file of many joints without channels is small but would be large converted).
 void write_bvh_clip(ArchiveWriter& w, const std::string& name, const BvhMotion& m, Precision precision,
                     std::size_t block_frames = 0);
+
+/// A parsed file's rotations and translations converted ahead of writing (on any thread, no
+/// HDF5 call), so that the thread that writes only writes: rotations in the stored precision
+/// (float32 in `f32`, float64 in `f64`), translations in float64.
+struct BvhClipArrays {
+    Precision precision = Precision::f32;
+    std::vector<float> f32;
+    std::vector<double> f64, translations;
+};
+/// The arrays of write_bvh_clip for `m`, or an empty optional when they would exceed `max_bytes`
+/// (write_bvh_clip then converts block by block while it writes).
+std::optional<BvhClipArrays> convert_bvh_clip(const BvhMotion& m, Precision precision, std::size_t max_bytes);
+/// write_bvh_clip with the rotations and translations already converted (convert_bvh_clip).
+void write_bvh_clip(ArchiveWriter& w, const std::string& name, const BvhMotion& m, const BvhClipArrays& arrays);
 
 /// Rebuilds the BVH motion of a clip made by `qlift import`: hierarchy from joint_names,
 /// parents, offsets, channels and end_site_joints / end_site_offsets (both or neither),
