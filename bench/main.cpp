@@ -154,11 +154,16 @@ void print_summary(const std::map<std::string, Measured>& results, std::ostream&
             std::snprintf(line, sizeof line, "  %5s of memcpy roofline (no memcpy/%s run)", "-", f[3].c_str());
         }
         row += line;
+        const Measured* inplace = find("inplace/" + f[3] + (f[2] == "double" ? "/double" : ""));
+        if (inplace && inplace->ok()) {
+            std::snprintf(line, sizeof line, "  %5.2f of in-place streaming", inplace->time() / m.time());
+            row += line;
+        }
         out << row << "\n";
     }
     bool peers = false;
     for (const auto& [name, m] : results) {
-        if (name.rfind("peer_eigen/", 0) != 0 && name.rfind("memcpy/", 0) != 0) continue;
+        if (name.rfind("peer_eigen/", 0) != 0 && name.rfind("memcpy/", 0) != 0 && name.rfind("inplace/", 0) != 0) continue;
         if (!peers) out << "peers:\n", peers = true;
         std::snprintf(line, sizeof line, "%-*s", int(width), name.c_str());
         if (!m.ok()) {

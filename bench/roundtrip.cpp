@@ -6,6 +6,8 @@
 //                                                 Eigen's slerp, float, one thread
 //   memcpy/<lanes>x<frames>[/double]              two memcpy passes (src -> dst -> src) over the
 //                                                 SoA planes' bytes of the float [double] case
+//   inplace/<lanes>x<frames>[/double]             two in-place streaming passes p = p * s + t
+//                                                 over the same planes (the in-place limit)
 //
 // Every case counts items = lanes * frames quaternions once per iteration (one round trip, or
 // the two memcpy passes) and bytes = 16 B per float quaternion, 32 B per double, so items/s and
@@ -425,6 +427,29 @@ void bm_memcpy(benchmark::State& state, Shape shape) {
     if (std::memcmp(src.plane(0), dst.plane(0), bytes) != 0) state.SkipWithError("memcpy passes disagree");
 }
 
+// The true limit of an in-place round trip: two streaming passes p[i] = p[i] * s + t over the
+// same SoA planes (no second buffer, so no write-allocate), s = 1 and t = 0 chosen at run time so
+// that the values stay and the compiler cannot drop the passes. One thread.
+template <class T>
+void bm_inplace(benchmark::State& state, Shape shape) {
+    Dataset& ds = dataset(shape);
+    QuatPlanes<T>& q = ds.work<T>();
+    const std::size_t n = plane_bytes(q) / sizeof(T);
+    T scale = 1, shift = 0;
+    benchmark::DoNotOptimize(scale);
+    benchmark::DoNotOptimize(shift);
+    T* p = q.plane(0);
+    for (auto _ : state) {
+        for (int pass = 0; pass < 2; ++pass) {
+            for (std::size_t i = 0; i < n; ++i) p[i] = p[i] * scale + shift;
+            benchmark::ClobberMemory();
+        }
+    }
+    label_and_count(state, shape, 4 * sizeof(T), "2 in-place passes of " + std::to_string(n * sizeof(T) >> 20) + " MiB, 1 thread");
+    state.counters["stream_bytes_per_second"] = benchmark::Counter(double(state.iterations()) * 4 * double(n * sizeof(T)),
+                                                                   benchmark::Counter::kIsRate, benchmark::Counter::kIs1024);
+}
+
 }  // namespace
 
 void register_roundtrip_cases() {
@@ -438,6 +463,11 @@ void register_roundtrip_cases() {
             ->Unit(benchmark::kMillisecond);
         benchmark::RegisterBenchmark(("memcpy/" + shape + "/double").c_str(),
                                      [s](benchmark::State& st) { bm_memcpy<double>(st, s); })
+            ->Unit(benchmark::kMillisecond);
+        benchmark::RegisterBenchmark(("inplace/" + shape).c_str(), [s](benchmark::State& st) { bm_inplace<float>(st, s); })
+            ->Unit(benchmark::kMillisecond);
+        benchmark::RegisterBenchmark(("inplace/" + shape + "/double").c_str(),
+                                     [s](benchmark::State& st) { bm_inplace<double>(st, s); })
             ->Unit(benchmark::kMillisecond);
         for (Scheme scheme : {Scheme::haar, Scheme::linear}) {
             const std::string sn(scheme_name(scheme));

@@ -128,6 +128,40 @@ void run(QuatPlanes<T>& q, kernels::Direction d, Scheme scheme, int levels, cons
             k.levels(d, v, scheme, levels, lane0, std::min(block, stride - lane0), window);
         }
     };
+    // Haar: blocks of 2^levels frames are independent (each level pairs rows within its block),
+    // so when there are fewer lane blocks than threads (tall, thin shapes such as 64 x 131072)
+    // the frames are split too, into pieces of whole 2^levels blocks; the last piece takes the
+    // rest, as one transform would. The same arithmetic on the same rows: bitwise the same.
+    const std::size_t period = std::size_t(1) << levels;
+    const std::size_t pieces_per_block =
+        scheme == Scheme::haar && threads > 1 && blocks < std::size_t(threads)
+            ? std::min<std::size_t>(4 * std::size_t(threads), q.frames() / (4 * period))
+            : 1;
+    if (pieces_per_block > 1) {
+        const std::size_t piece = (q.frames() / pieces_per_block) / period * period;  // >= 4 periods
+        auto run_pieces = [&](std::size_t t0, std::size_t t1) {
+            for (std::size_t t = t0; t < t1; ++t) {
+                const std::size_t b = t / pieces_per_block, p = t % pieces_per_block;
+                const std::size_t f0 = p * piece, f1 = p + 1 == pieces_per_block ? q.frames() : f0 + piece;
+                const kernels::PlanesView<T> part{{v.plane[0] + f0 * stride, v.plane[1] + f0 * stride,
+                                                   v.plane[2] + f0 * stride, v.plane[3] + f0 * stride},
+                                                  stride, f1 - f0};
+                const std::size_t lane0 = b * block;
+                k.levels(d, part, scheme, levels, lane0, std::min(block, stride - lane0), window);
+            }
+        };
+        char order = 0;
+        QLIFT_ORDER_BEFORE(&order);
+        auto task = [&](std::size_t t0, std::size_t t1) {
+            QLIFT_ORDER_AFTER(&order);
+            run_pieces(t0, t1);
+            QLIFT_ORDER_BEFORE(&order);
+        };
+        arena_for(threads).execute(
+            [&] { tbb::parallel_for(LaneBlocks(0, blocks * pieces_per_block), LaneBlocksBody(task)); });
+        QLIFT_ORDER_AFTER(&order);
+        return;
+    }
     if (threads == 1 || blocks == 1) {
         run_blocks(0, blocks);
         return;

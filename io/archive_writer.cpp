@@ -7,6 +7,9 @@
 #include "io/compression.hpp"
 #include "io/hdf5_attr.hpp"
 
+#include <fcntl.h>
+#include <unistd.h>
+
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -72,11 +75,26 @@ struct ArchiveWriter::Impl {
     std::optional<AtomicFile> out;
     Handle fid;
     Compression quats = kDefaultQuatCompression;  ///< rotations and wavelet datasets created
+    int writeback_fd = -1;        ///< the temporary, read-only, for write-behind (wrote())
+    std::size_t unsynced = 0;     ///< bytes of values written since the last write-behind
 
     ~Impl() {
         // Never throws: closing, then (out's destructor) removing the temporary if not committed.
         SilenceErrors quiet;
         fid.reset();
+        if (writeback_fd >= 0) ::close(writeback_fd);
+    }
+
+    /// Write-behind: every 32 MiB of values written, the kernel is asked to start writing the
+    /// temporary's dirty pages to the disk (sync_file_range, SYNC_FILE_RANGE_WRITE: no wait), so
+    /// the disk works while the job computes and commit()'s fsync finds little left to do.
+    /// Only a hint: failures are ignored (commit() syncs and checks).
+    void wrote(std::size_t bytes) noexcept {
+        unsynced += bytes;
+        if (unsynced < (std::size_t(32) << 20) || !out) return;
+        unsynced = 0;
+        if (writeback_fd < 0) writeback_fd = ::open(out->temp().c_str(), O_RDONLY | O_CLOEXEC);
+        if (writeback_fd >= 0) (void)::sync_file_range(writeback_fd, 0, 0, SYNC_FILE_RANGE_WRITE);
     }
 
     Where where(const std::string& clip = {}) const { return Where{file, clip, {}, "dataset"}; }
@@ -330,6 +348,7 @@ void ArchiveWriter::write_rotation_chunks(const std::string& clip, const ChunkLa
     for (const EncodedChunk& c : chunks) {
         const hsize_t offset[3] = {c.first_row, 0, 0};
         check(H5Dwrite_chunk(ds.get(), H5P_DEFAULT, 0, offset, c.bytes.size(), c.bytes.data()), w, "H5Dwrite_chunk");
+        impl_->wrote(c.bytes.size());
     }
 }
 
@@ -352,6 +371,12 @@ void ArchiveWriter::write_rows(const std::string& clip, const std::string& name,
     SilenceErrors quiet;
     Handle ds = impl_->float_dataset(clip, name, "create_rows_dataset it first");
     write_rows_raw(ds.get(), first, rows, native_type<T>(), data, impl_->where(clip).in(name));
+    Handle space = check_id(H5Dget_space(ds.get()), impl_->where(clip).in(name), "H5Dget_space");
+    const auto dims = extent(space.get(), impl_->where(clip).in(name));
+    std::size_t row_values = 1;
+    if (dims)
+        for (std::size_t i = 1; i < dims->size(); ++i) row_values *= std::size_t((*dims)[i]);
+    impl_->wrote(rows * row_values * sizeof(T));
 }
 
 template <class T>
@@ -359,6 +384,7 @@ void ArchiveWriter::overwrite_rotation_frames(const std::string& clip, std::size
     SilenceErrors quiet;
     Handle ds = impl_->float_dataset(clip, "rotations", "nothing to overwrite");
     write_quat_rows(ds.get(), first, q, impl_->where(clip).in("rotations"));
+    impl_->wrote(q.data.size() * sizeof(T));
 }
 
 void ArchiveWriter::create_wavelet(const std::string& clip, const WaveletMeta& meta, std::size_t joints, Precision p) {
@@ -418,6 +444,7 @@ void ArchiveWriter::write_wavelet_rows(const std::string& clip, int part, std::s
     if (!link_exists(wgrp.get(), wavelet_part_name(part), w)) fail(w, "missing (create_wavelet it first)");
     Handle ds = impl_->own_dataset(wgrp.get(), wavelet_part_name(part), w);
     write_quat_rows(ds.get(), first, q, w);
+    impl_->wrote(q.data.size() * sizeof(T));
 }
 
 template <class T>

@@ -189,6 +189,30 @@ TYPED_TEST(Kernels, ResultsAreBitwiseIdenticalForAnyThreadCount) {
     }
 }
 
+// Tall, thin signals (fewer lane blocks than threads): Haar splits the frames across threads in
+// pieces of whole 2^levels blocks (engine/transform.cpp); every length, period and count of
+// pieces gives the bits of one thread, the last piece's odd rest included.
+TYPED_TEST(Kernels, HaarFramePiecesGiveTheBitsOfOneThread) {
+    using T = TypeParam;
+    for (std::size_t lanes : {std::size_t(1), std::size_t(lane_pad<T>), std::size_t(3 * lane_pad<T> + 1)})
+        for (std::size_t frames : {std::size_t(512), std::size_t(4096 + 13), std::size_t(64 * 37 + 63)})
+            for (int levels : {1, 3, 6}) {
+                const QuatPlanes<T> input = random_signal<T>(frames, lanes, frames + lanes + std::size_t(levels));
+                QuatPlanes<T> one = input.clone();
+                forward(one, Scheme::haar, levels, Exec{std::nullopt, 1});
+                for (int threads : {2, 3, 8}) {
+                    QuatPlanes<T> many = input.clone();
+                    forward(many, Scheme::haar, levels, Exec{std::nullopt, threads});
+                    EXPECT_TRUE(bitwise_equal(one, many)) << lanes << " x " << frames << ", L " << levels << ", " << threads;
+                    inverse(many, Scheme::haar, levels, Exec{std::nullopt, threads});
+                    QuatPlanes<T> back = one.clone();
+                    inverse(back, Scheme::haar, levels, Exec{std::nullopt, 1});
+                    EXPECT_TRUE(bitwise_equal(back, many)) << lanes << " x " << frames << ", L " << levels << ", " << threads
+                                                           << " threads, inverse";
+                }
+            }
+}
+
 TYPED_TEST(Kernels, AnyWavefrontWindowComputesTheSameBits) {
     using T = TypeParam;
     for (std::size_t frames : {2, 3, 10, 129, 1000}) {

@@ -1,6 +1,8 @@
 #include "engine/jobs/block_transforms.hpp"
 
 #include <algorithm>
+
+#include <xsimd/xsimd.hpp>
 #include <string>
 
 #include "engine/planes.hpp"
@@ -71,7 +73,30 @@ template <class T>
 Change rotation_change(const io::QuatArray<T>& a, const io::QuatArray<T>& b, std::size_t a_first) {
     Change c;
     const std::size_t n = b.frames * b.joints;
-    for (std::size_t i = 0; i < n; ++i) {
+    // angle_between on batches of the baseline architecture (xsimd's atan2 and sqrt: a quarter
+    // of the job's time went to the scalar atan2), the rest one by one. The mean is summed per
+    // batch lane, so it may differ from a sequential sum in its last bits.
+    using B = xsimd::batch<double>;
+    constexpr std::size_t W = B::size;
+    B sum(0.0), top(0.0);
+    std::size_t i = 0;
+    for (; i + W <= n; i += W) {
+        alignas(64) double pa[4][W], pb[4][W];
+        const T* p = &a.data[4 * (a_first * a.joints + i)];
+        const T* r = &b.data[4 * i];
+        for (std::size_t k = 0; k < W; ++k)
+            for (int c4 = 0; c4 < 4; ++c4) pa[c4][k] = double(p[4 * k + std::size_t(c4)]), pb[c4][k] = double(r[4 * k + std::size_t(c4)]);
+        const Quat<B> qa{B::load_aligned(pa[0]), B::load_aligned(pa[1]), B::load_aligned(pa[2]), B::load_aligned(pa[3])};
+        const Quat<B> qb{B::load_aligned(pb[0]), B::load_aligned(pb[1]), B::load_aligned(pb[2]), B::load_aligned(pb[3])};
+        const B d = angle_between(qa, qb);
+        sum += d;
+        top = xsimd::max(top, d);
+    }
+    alignas(64) double sums[W], tops[W];
+    sum.store_aligned(sums);
+    top.store_aligned(tops);
+    for (std::size_t k = 0; k < W; ++k) c.mean += sums[k], c.max = std::max(c.max, tops[k]);
+    for (; i < n; ++i) {
         const T* p = &a.data[4 * (a_first * a.joints + i)];
         const T* r = &b.data[4 * i];
         const Quat<double> qa{p[0], p[1], p[2], p[3]}, qb{r[0], r[1], r[2], r[3]};
