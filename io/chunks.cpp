@@ -51,6 +51,15 @@ std::vector<EncodedChunk> encode_chunks(const ChunkLayout& layout, const QuatArr
     for (std::size_t row = first_row; row < end; row += layout.chunk_rows) {
         // An edge chunk is stored full size; HDF5 ignores the values past the dataset's end.
         const std::size_t values = std::min(layout.chunk_rows, end - row) * row_values;
+        if (!layout.shuffle && !compressor) {  // unfiltered: the values, zeros past the end, one copy
+            const auto* src = reinterpret_cast<const unsigned char*>(q.data.data() + (row - first_row) * row_values);
+            EncodedChunk c{row, {}};
+            c.bytes.reserve(chunk_bytes);
+            c.bytes.assign(src, src + values * sizeof(T));
+            c.bytes.resize(chunk_bytes);
+            chunks.push_back(std::move(c));
+            continue;
+        }
         std::memcpy(plain.data(), q.data.data() + (row - first_row) * row_values, values * sizeof(T));
         std::memset(plain.data() + values * sizeof(T), 0, chunk_bytes - values * sizeof(T));
         const unsigned char* in = plain.data();
@@ -93,7 +102,11 @@ QuatArray<T> decode_chunks(const ChunkLayout& layout, const std::vector<EncodedC
         throw std::runtime_error("rows " + std::to_string(first_row) + " to " + std::to_string(first_row + rows) +
                                  " asked for, the dataset has " + std::to_string(layout.rows));
     const std::size_t end = first_row + rows;
-    QuatArray<T> q{rows, layout.joints, std::vector<T>(rows * row_values)};
+    // Filled by appending while the chunks come in order (no zeroing pass first), by copying
+    // into place otherwise.
+    QuatArray<T> q{rows, layout.joints, {}};
+    const std::size_t total = rows * row_values;
+    q.data.reserve(total);
     std::size_t covered = 0;
     std::vector<unsigned char> inflated(chunk_bytes), plain(chunk_bytes);
     for (const EncodedChunk& c : chunks) {
@@ -121,10 +134,16 @@ QuatArray<T> decode_chunks(const ChunkLayout& layout, const std::vector<EncodedC
         const std::size_t from = std::max(c.first_row, first_row);
         const std::size_t to = std::min({c.first_row + layout.chunk_rows, layout.rows, end});
         if (from >= to) continue;
-        std::memcpy(q.data.data() + (from - first_row) * row_values, in + (from - c.first_row) * row_values * sizeof(T),
-                    (to - from) * row_values * sizeof(T));
+        const T* src = reinterpret_cast<const T*>(in + (from - c.first_row) * row_values * sizeof(T));
+        if (q.data.size() < total && (from - first_row) * row_values == q.data.size()) {
+            q.data.insert(q.data.end(), src, src + (to - from) * row_values);
+        } else {
+            q.data.resize(total);
+            std::memcpy(q.data.data() + (from - first_row) * row_values, src, (to - from) * row_values * sizeof(T));
+        }
         covered += to - from;
     }
+    q.data.resize(total);
     if (covered != rows)
         throw std::runtime_error("the chunks cover " + std::to_string(covered) + " of rows " + std::to_string(first_row) +
                                  " to " + std::to_string(end));
