@@ -69,13 +69,30 @@ io::QuatArray<T> denoise_block(const io::QuatArray<T>& window, const FrameBlock&
     return array_of(q, Band{b.first - b.begin, 1, b.last - b.first});
 }
 
+namespace {
+// 2 atan2(s, c) for s, c >= 0 (the rotation angle of a quaternion with |vec| = s, |w| = c) to
+// about 1e-7 relative: t = min/max in [0, 1], reduced to |u| <= tan(pi/8) around pi/4, Cephes'
+// single-precision atan polynomial there. A statistic, not a reconstruction: a quarter of
+// denoise's instructions went to the exact atan2 (callgrind), this takes about a fifth of that.
+template <class B>
+B half_turns_angle(B s, B c) noexcept {
+    const B lo = xsimd::min(s, c), hi = xsimd::max(s, c);
+    const B t = lo / xsimd::max(hi, B(1e-300));  // both 0: t = 0, angle 0
+    const auto big = t > B(0.41421356237309503);
+    const B x = xsimd::select(big, (t - B(1)) / (t + B(1)), t);
+    const B z = x * x;
+    const B p = ((B(8.05374449538e-2) * z - B(1.38776856032e-1)) * z + B(1.99777106478e-1)) * z - B(3.33329491539e-1);
+    const B at = xsimd::select(big, B(0.78539816339744831), B(0)) + (x + x * z * p);  // atan(t)
+    return B(2) * xsimd::select(s > c, B(1.5707963267948966) - at, at);
+}
+}  // namespace
+
 template <class T>
 Change rotation_change(const io::QuatArray<T>& a, const io::QuatArray<T>& b, std::size_t a_first) {
     Change c;
     const std::size_t n = b.frames * b.joints;
-    // angle_between on batches of the baseline architecture (xsimd's atan2 and sqrt: a quarter
-    // of the job's time went to the scalar atan2), the rest one by one. The mean is summed per
-    // batch lane, so it may differ from a sequential sum in its last bits.
+    // angle_between's formula on batches of the baseline architecture with a cheaper atan
+    // (half_turns_angle), the rest one by one (exact). The mean is summed per batch lane.
     using B = xsimd::batch<double>;
     constexpr std::size_t W = B::size;
     B sum(0.0), top(0.0);
@@ -88,7 +105,8 @@ Change rotation_change(const io::QuatArray<T>& a, const io::QuatArray<T>& b, std
             for (int c4 = 0; c4 < 4; ++c4) pa[c4][k] = double(p[4 * k + std::size_t(c4)]), pb[c4][k] = double(r[4 * k + std::size_t(c4)]);
         const Quat<B> qa{B::load_aligned(pa[0]), B::load_aligned(pa[1]), B::load_aligned(pa[2]), B::load_aligned(pa[3])};
         const Quat<B> qb{B::load_aligned(pb[0]), B::load_aligned(pb[1]), B::load_aligned(pb[2]), B::load_aligned(pb[3])};
-        const B d = angle_between(qa, qb);
+        const Quat<B> rel = conj_mul(qa, qb);  // as angle_between
+        const B d = half_turns_angle(xsimd::sqrt(rel.x * rel.x + rel.y * rel.y + rel.z * rel.z), xsimd::abs(rel.w));
         sum += d;
         top = xsimd::max(top, d);
     }
