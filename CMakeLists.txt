@@ -148,6 +148,12 @@ if(QLIFT_BUILD_TESTS)
   # qlift features' CSV and HDF5 outputs read by Python's csv and h5py; exit 77 = skipped.
   add_test(NAME features_output COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/features_output_test.sh $<TARGET_FILE:qlift>)
   set_tests_properties(features_output PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120)
+  # Every --compression output read by h5py with no plugin (Python, Debian's h5py); exit 77 =
+  # skipped; not registered in sanitizer builds (the Python interpreter is not instrumented).
+  if(NOT QLIFT_SANITIZE AND NOT QLIFT_SANITIZE_THREAD)
+    add_test(NAME h5py_storage COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/h5py_storage_test.py $<TARGET_FILE:qlift>)
+    set_tests_properties(h5py_storage PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120)
+  endif()
 endif()
 
 # ---- benchmarks -------------------------------------------------------------------------

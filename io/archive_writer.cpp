@@ -4,9 +4,13 @@
 
 #include "io/archive_reader_impl.hpp"
 #include "io/atomic_file.hpp"
+#include "io/compression.hpp"
 #include "io/hdf5_attr.hpp"
 
 #include <algorithm>
+#include <fcntl.h>
+#include <unistd.h>
+
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -71,11 +75,27 @@ struct ArchiveWriter::Impl {
     std::string file;  ///< dest as shown in messages
     std::optional<AtomicFile> out;
     Handle fid;
+    Compression quats = kDefaultQuatCompression;  ///< rotations and wavelet datasets created
+    int writeback_fd = -1;        ///< the temporary, read-only, for write-behind (wrote())
+    std::size_t unsynced = 0;     ///< bytes of values written since the last write-behind
 
     ~Impl() {
         // Never throws: closing, then (out's destructor) removing the temporary if not committed.
         SilenceErrors quiet;
         fid.reset();
+        if (writeback_fd >= 0) ::close(writeback_fd);
+    }
+
+    /// Write-behind: every 32 MiB of values written, the kernel is asked to start writing the
+    /// temporary's dirty pages to the disk (sync_file_range, SYNC_FILE_RANGE_WRITE: no wait), so
+    /// the disk works while the job computes and commit()'s fsync finds little left to do.
+    /// Only a hint: failures are ignored (commit() syncs and checks).
+    void wrote(std::size_t bytes) noexcept {
+        unsynced += bytes;
+        if (unsynced < (std::size_t(32) << 20) || !out) return;
+        unsynced = 0;
+        if (writeback_fd < 0) writeback_fd = ::open(out->temp().c_str(), O_RDONLY | O_CLOEXEC);
+        if (writeback_fd >= 0) (void)::sync_file_range(writeback_fd, 0, 0, SYNC_FILE_RANGE_WRITE);
     }
 
     Where where(const std::string& clip = {}) const { return Where{file, clip, {}, "dataset"}; }
@@ -147,7 +167,41 @@ ArchiveWriter::~ArchiveWriter() = default;
 const std::filesystem::path& ArchiveWriter::dest() const noexcept { return impl_->dest; }
 
 void ArchiveWriter::copy_clip(const ArchiveReader& from, const std::string& clip, bool drop_wavelet) {
-    copy_clip_without(from, clip, drop_wavelet ? std::vector<std::string>{"wavelet"} : std::vector<std::string>{});
+    copy_clip(from, clip, drop_wavelet, false);
+}
+
+void ArchiveWriter::copy_clip(const ArchiveReader& from, const std::string& clip, bool drop_wavelet,
+                              bool drop_rotations) {
+    std::vector<std::string> skip;
+    if (drop_wavelet) skip.push_back("wavelet");
+    if (drop_rotations) skip.push_back("rotations");
+    copy_clip_without(from, clip, skip);
+}
+
+void ArchiveWriter::set_quaternion_compression(Compression c) noexcept { impl_->quats = c; }
+
+ChunkLayout ArchiveWriter::create_rotations_like(const ArchiveReader& from, const std::string& clip, Compression c,
+                                                 std::size_t chunk_rows) {
+    SilenceErrors quiet;
+    Impl& m = *impl_;
+    const Where w = m.where(clip).in("rotations");
+    const ArchiveReader::Impl& r = from.impl();
+    Handle src_clip = r.open_clip(clip);
+    const QuatDataset src = r.open_rotations(src_clip.get(), clip);
+    Handle g = m.clip_group(clip);
+    Handle ds = create_dataset(g.get(), "rotations", file_type(src.precision), {src.rows, src.joints, 4}, true,
+                               c.deflate_level, chunk_rows, w);
+    try {
+        Handle plist = check_id(H5Dget_create_plist(src.ds.get()), w, "H5Dget_create_plist");
+        unsigned attr_order = 0;
+        check(H5Pget_attr_creation_order(plist.get(), &attr_order), w, "H5Pget_attr_creation_order");
+        copy_attributes(src.ds.get(), ds.get(), (attr_order & H5P_CRT_ORDER_TRACKED) ? H5_INDEX_CRT_ORDER : H5_INDEX_NAME, w);
+        return layout_of(ds.get(), src.rows, src.joints, w);
+    } catch (...) {
+        ds.reset();
+        H5Ldelete(g.get(), "rotations", H5P_DEFAULT);
+        throw;
+    }
 }
 
 void ArchiveWriter::copy_clip_without(const ArchiveReader& from, const std::string& clip,
@@ -271,8 +325,15 @@ void ArchiveWriter::write_rotations(const std::string& clip, const QuatArray<T>&
         fail(w, "expected at least 1 frame and 1 joint, found [" + num(q.frames) + ", " + num(q.joints) + ", 4]");
     check_quats(q, w, "frames");
     Handle g = impl_->clip_group(clip);
-    create_and_write(g.get(), "rotations", file_type(p), native_type<T>(), {q.frames, q.joints, 4}, q.data.data(),
-                     true, w);
+    Handle ds = create_dataset(g.get(), "rotations", file_type(p), {q.frames, q.joints, 4}, true,
+                               impl_->quats.deflate_level, 0, w);
+    try {
+        check(H5Dwrite(ds.get(), native_type<T>(), H5S_ALL, H5S_ALL, H5P_DEFAULT, q.data.data()), w, "H5Dwrite");
+    } catch (...) {
+        ds.reset();
+        H5Ldelete(g.get(), "rotations", H5P_DEFAULT);
+        throw;
+    }
 }
 
 template <class T>
@@ -307,6 +368,7 @@ void ArchiveWriter::write_rotation_chunks(const std::string& clip, const ChunkLa
     for (const EncodedChunk& c : chunks) {
         const hsize_t offset[3] = {c.first_row, 0, 0};
         check(H5Dwrite_chunk(ds.get(), H5P_DEFAULT, 0, offset, c.bytes.size(), c.bytes.data()), w, "H5Dwrite_chunk");
+        impl_->wrote(c.bytes.size());
     }
 }
 
@@ -318,7 +380,9 @@ void ArchiveWriter::create_rows_dataset(const std::string& clip, const std::stri
     check_link_name(name, w, "dataset");
     if (shape.empty()) fail(w, "expected at least one dimension");
     Handle g = impl_->clip_group(clip);
-    create_dataset(g.get(), name, file_type(p), std::vector<hsize_t>(shape.begin(), shape.end()), true, w);
+    const std::vector<hsize_t> dims(shape.begin(), shape.end());
+    if (name == "rotations") create_dataset(g.get(), name, file_type(p), dims, true, impl_->quats.deflate_level, 0, w);
+    else create_dataset(g.get(), name, file_type(p), dims, true, w);
 }
 
 template <class T>
@@ -327,6 +391,12 @@ void ArchiveWriter::write_rows(const std::string& clip, const std::string& name,
     SilenceErrors quiet;
     Handle ds = impl_->float_dataset(clip, name, "create_rows_dataset it first");
     write_rows_raw(ds.get(), first, rows, native_type<T>(), data, impl_->where(clip).in(name));
+    Handle space = check_id(H5Dget_space(ds.get()), impl_->where(clip).in(name), "H5Dget_space");
+    const auto dims = extent(space.get(), impl_->where(clip).in(name));
+    std::size_t row_values = 1;
+    if (dims)
+        for (std::size_t i = 1; i < dims->size(); ++i) row_values *= std::size_t((*dims)[i]);
+    impl_->wrote(rows * row_values * sizeof(T));
 }
 
 template <class T>
@@ -334,6 +404,7 @@ void ArchiveWriter::overwrite_rotation_frames(const std::string& clip, std::size
     SilenceErrors quiet;
     Handle ds = impl_->float_dataset(clip, "rotations", "nothing to overwrite");
     write_quat_rows(ds.get(), first, q, impl_->where(clip).in("rotations"));
+    impl_->wrote(q.data.size() * sizeof(T));
 }
 
 void ArchiveWriter::create_wavelet(const std::string& clip, const WaveletMeta& meta, std::size_t joints, Precision p) {
@@ -372,7 +443,7 @@ void ArchiveWriter::create_wavelet(const std::string& clip, const WaveletMeta& m
             const int part = j > meta.levels ? 0 : j;  // detail_1 ... detail_<levels>, then coarse
             const std::string name = wavelet_part_name(part);
             create_dataset(wgrp.get(), name, file_type(p), {wavelet_part_rows(meta.frames, meta.levels, part), joints, 4},
-                           true, m.where(clip).in("wavelet/" + name));
+                           true, m.quats.deflate_level, 0, m.where(clip).in("wavelet/" + name));
         }
     } catch (...) {
         wgrp.reset();
@@ -393,6 +464,7 @@ void ArchiveWriter::write_wavelet_rows(const std::string& clip, int part, std::s
     if (!link_exists(wgrp.get(), wavelet_part_name(part), w)) fail(w, "missing (create_wavelet it first)");
     Handle ds = impl_->own_dataset(wgrp.get(), wavelet_part_name(part), w);
     write_quat_rows(ds.get(), first, q, w);
+    impl_->wrote(q.data.size() * sizeof(T));
 }
 
 template <class T>
