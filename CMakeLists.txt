@@ -62,13 +62,17 @@ endif()
 # base/: quaternion algebra, scheme and architecture names, level lengths; depends on nothing.
 add_library(qlift_base INTERFACE)
 add_library(qlift::base ALIAS qlift_base)
-target_include_directories(qlift_base INTERFACE ${CMAKE_CURRENT_SOURCE_DIR})
+target_include_directories(qlift_base INTERFACE $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>
+                                                $<INSTALL_INTERFACE:include/qlift>)
 
 file(GLOB QLIFT_ENGINE_SOURCES CONFIGURE_DEPENDS engine/*.cpp kernels/*.cpp)
 add_library(qlift_engine STATIC ${QLIFT_ENGINE_SOURCES})
 add_library(qlift::engine ALIAS qlift_engine)
-target_include_directories(qlift_engine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(qlift_engine PUBLIC qlift_base xsimd TBB::tbb)
+target_include_directories(qlift_engine PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>)
+# No public header needs xsimd or oneTBB (engine/qlift.hpp): both PRIVATE. xsimd is header-only
+# (not in the installed link interface at all); oneTBB reaches the link of a static library's
+# users as $<LINK_ONLY:TBB::tbb> (cmake/qlift-config.cmake.in finds it).
+target_link_libraries(qlift_engine PUBLIC qlift_base PRIVATE $<BUILD_INTERFACE:xsimd> TBB::tbb)
 # One translation unit per architecture, each with that architecture's flags only
 # (kernels/arch_impl.hpp explains the one-definition trap this layout avoids).
 set_source_files_properties(kernels/arch_sse4_2.cpp PROPERTIES COMPILE_OPTIONS "-msse4.2")
@@ -84,13 +88,14 @@ set_source_files_properties(kernels/arch_avx512.cpp PROPERTIES COMPILE_OPTIONS
 file(GLOB QLIFT_IO_SOURCES CONFIGURE_DEPENDS io/*.cpp)
 add_library(qlift_io STATIC ${QLIFT_IO_SOURCES})
 add_library(qlift::io ALIAS qlift_io)
-target_include_directories(qlift_io PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} PRIVATE ${HDF5_C_INCLUDE_DIRS} ${HDF5_INCLUDE_DIRS})
+target_include_directories(qlift_io PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}> PRIVATE ${HDF5_C_INCLUDE_DIRS} ${HDF5_INCLUDE_DIRS})
 # libdeflate: compresses archive chunks several times faster than zlib at the same level, in
 # the zlib format HDF5's deflate filter reads (io/chunks.hpp).
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(LIBDEFLATE REQUIRED IMPORTED_TARGET libdeflate)
 # io/ sits beside the engine: it uses base/ (the one quaternion algebra) and never the engine.
-target_link_libraries(qlift_io PUBLIC qlift_base PRIVATE ${HDF5_C_LIBRARIES} PkgConfig::LIBDEFLATE)
+target_link_libraries(qlift_io PUBLIC qlift_base PRIVATE ${HDF5_C_LIBRARIES} $<BUILD_INTERFACE:PkgConfig::LIBDEFLATE>
+                                $<INSTALL_INTERFACE:${LIBDEFLATE_LINK_LIBRARIES}>)
 target_compile_definitions(qlift_io PRIVATE ${HDF5_C_DEFINITIONS} ${HDF5_DEFINITIONS})
 
 # ---- jobs: the archive jobs the CLI (and a future Python module) run --------------------
@@ -99,7 +104,15 @@ target_compile_definitions(qlift_io PRIVATE ${HDF5_C_DEFINITIONS} ${HDF5_DEFINIT
 file(GLOB QLIFT_JOBS_SOURCES CONFIGURE_DEPENDS engine/jobs/*.cpp)
 add_library(qlift_jobs STATIC ${QLIFT_JOBS_SOURCES})
 add_library(qlift::jobs ALIAS qlift_jobs)
-target_link_libraries(qlift_jobs PUBLIC qlift_engine qlift_io)
+target_link_libraries(qlift_jobs PUBLIC qlift_engine qlift_io PRIVATE TBB::tbb)
+
+# ---- the public API: engine/qlift.hpp over the engine, io and the jobs ----------------------
+# qlift::qlift (in the build tree and from find_package(qlift)) is what a program links.
+file(GLOB QLIFT_API_SOURCES CONFIGURE_DEPENDS engine/api/*.cpp)
+add_library(qlift_api STATIC ${QLIFT_API_SOURCES})
+add_library(qlift::qlift ALIAS qlift_api)
+set_target_properties(qlift_api PROPERTIES EXPORT_NAME qlift OUTPUT_NAME qlift)
+target_link_libraries(qlift_api PUBLIC qlift_jobs qlift_engine qlift_io qlift_base PRIVATE TBB::tbb)
 
 # ---- command line -----------------------------------------------------------------------
 file(GLOB QLIFT_CLI_SOURCES CONFIGURE_DEPENDS cli/*.cpp)
@@ -109,7 +122,7 @@ add_executable(qlift ${QLIFT_CLI_SOURCES})
 # 700 MB for 5200) while the live heap stayed near 40 MB: clip-sized buffers freed between
 # HDF5's long-lived small allocations left holes the next clip could not use. With tbbmalloc
 # the same 400-clip denoise peaks at 66 MB, and runs no slower.
-target_link_libraries(qlift PRIVATE qlift_jobs qlift_io qlift_engine CLI11::CLI11)
+target_link_libraries(qlift PRIVATE qlift_api qlift_jobs qlift_io qlift_engine CLI11::CLI11)
 if(NOT QLIFT_SANITIZE AND NOT QLIFT_SANITIZE_THREAD)  # the sanitizers bring their own malloc
   target_link_libraries(qlift PRIVATE TBB::tbbmalloc_proxy)
 endif()
@@ -125,7 +138,7 @@ if(QLIFT_BUILD_TESTS)
     get_filename_component(name ${src} NAME_WE)
     add_executable(qlift_${name} ${src})
     target_include_directories(qlift_${name} PRIVATE ${HDF5_C_INCLUDE_DIRS} ${HDF5_INCLUDE_DIRS})
-    target_link_libraries(qlift_${name} PRIVATE qlift_jobs qlift_io qlift_engine GTest::gtest_main ${HDF5_C_LIBRARIES})
+    target_link_libraries(qlift_${name} PRIVATE qlift_api qlift_jobs qlift_io qlift_engine xsimd TBB::tbb GTest::gtest_main ${HDF5_C_LIBRARIES})
     target_compile_definitions(qlift_${name} PRIVATE
       QLIFT_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/tests/data"
       QLIFT_CLI_PATH="$<TARGET_FILE:qlift>")
@@ -146,7 +159,7 @@ if(QLIFT_BUILD_BENCH)
   if(QLIFT_BENCH_SOURCES)
     find_package(Eigen3 REQUIRED NO_MODULE)
     add_executable(qlift_bench ${QLIFT_BENCH_SOURCES})
-    target_link_libraries(qlift_bench PRIVATE qlift_engine benchmark::benchmark Eigen3::Eigen)
+    target_link_libraries(qlift_bench PRIVATE qlift_engine xsimd TBB::tbb benchmark::benchmark Eigen3::Eigen)
     if(QLIFT_BUILD_TESTS)
       # Smoke test so the bench binary cannot rot: one small kernel case, well under a second.
       add_test(NAME qlift_bench_smoke

@@ -181,7 +181,7 @@ int main(int argc, char** argv) {
     benchmark::Initialize(&argc, argv);
     if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
     try {
-        benchmark::AddCustomContext("arch", std::string(qlift::arch_name(qlift::default_arch())));
+        benchmark::AddCustomContext("arch", std::string(qlift::arch_name(qlift::arch_from_environment().value_or(qlift::default_arch()))));
     } catch (const std::exception& e) {  // a bad $QLIFT_ARCH
         std::cerr << "qlift_bench: " << e.what() << "\n";
         return 1;

@@ -324,7 +324,7 @@ double eigen_vs_qlift_coefficients(const Dataset& ds, Scheme scheme) {
             for (std::size_t p = 0; p < 4; ++p) q.plane(p)[fr * q.stride() + k] = ds.f.plane(p)[fr * ds.f.stride() + lanes[k]];
         eigen_forward(e[k], scheme, kLevels);
     }
-    forward(q, scheme, kLevels, Exec{std::nullopt, 1});
+    forward(q, scheme, kLevels, Exec{arch_from_environment(), 1});
     WorstAngle worst;
     for (std::size_t k = 0; k < take; ++k)
         for (std::size_t fr = 0; fr < ds.shape.frames; ++fr) {
@@ -349,11 +349,12 @@ void bm_roundtrip(benchmark::State& state, Shape shape, Scheme scheme, int threa
     Dataset& ds = dataset(shape);
     const QuatPlanes<T>& original = ds.original<T>();
     QuatPlanes<T>& q = ds.work<T>();
-    const Exec exec{std::nullopt, threads};
+    Exec exec{std::nullopt, threads};
     std::string arch;
     double process_cpu = 0;  // CPU seconds of all the process's threads (TBB workers too)
     try {
-        arch = std::string(arch_name(default_arch()));
+        exec.arch = arch_from_environment().value_or(default_arch());
+        arch = std::string(arch_name(*exec.arch));
         for (auto _ : state) {
             state.PauseTiming();
             copy_planes(q, original);  // every round trip starts from the signal itself

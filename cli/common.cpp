@@ -14,7 +14,7 @@ Exec resolve(const ExecOptions& o) {
     e.threads = o.threads;
     if (o.arch.empty()) {
         try {
-            e.arch = default_arch();
+            e.arch = arch_from_environment();  // the library reads no environment variable
         } catch (const std::invalid_argument& err) {
             throw UserError(err.what());
         }

@@ -163,6 +163,9 @@ int main(int argc, char** argv) {
         for (const auto& c : sel->clips)
             if (!seen.insert(c).second) return usage_error("--clip " + c + ": given twice");
     }
+    // SIGINT, SIGTERM, SIGHUP, SIGXFSZ remove the temporaries being written (io/interrupt.hpp):
+    // the executable's choice, never the library's.
+    qlift::io::install_interrupt_handlers();
 #if !defined(__SANITIZE_ADDRESS__)  // a sanitizer build reports faults itself
     {
         // Damaged files can crash Debian's HDF5 or loop it forever: end such a run with one line

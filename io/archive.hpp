@@ -31,6 +31,8 @@
 #include <string_view>
 #include <vector>
 
+#include "base/arrays.hpp"
+
 namespace qlift::io {
 
 enum class Precision { f32, f64 };
@@ -60,13 +62,8 @@ struct ClipInfo {
     std::optional<WaveletMeta> wavelet;
 };
 
-/// Interleaved quaternions [frames, joints, 4], (w, x, y, z).
-template <class T>
-struct QuatArray {
-    std::size_t frames = 0;
-    std::size_t joints = 0;
-    std::vector<T> data;  ///< frames * joints * 4
-};
+/// Interleaved quaternions [frames, joints, 4], (w, x, y, z): the one array type of every layer.
+using qlift::QuatArray;
 
 template <class T>
 struct WaveletArrays {

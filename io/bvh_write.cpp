@@ -17,7 +17,6 @@
 #include <signal.h>
 #include <stdio.h>
 #include <sys/stat.h>
-#include <sys/syscall.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -111,62 +110,8 @@ std::string errno_text(int err) { return std::generic_category().message(err); }
 
 // ---- a set of files ---------------------------------------------------------------------------
 
-// The one live staging folder, for the signal handler: a fixed buffer, no allocation.
+// One set at a time (its staging folder is in io/interrupt.hpp's cleanup registry).
 std::atomic<bool> set_alive{false};
-std::atomic<bool> set_folder_live{false};
-char set_folder[4096];
-constexpr int set_signals[] = {SIGINT, SIGTERM, SIGHUP};
-struct sigaction set_previous[3];
-bool set_installed[3] = {false, false, false};
-
-struct Dirent64 {  // the kernel's struct linux_dirent64
-    std::uint64_t d_ino;
-    std::int64_t d_off;
-    unsigned short d_reclen;
-    unsigned char d_type;
-    char d_name[1];
-};
-
-/// Empties the folder (files only: the set is flat) and removes it, with async-signal-safe
-/// calls only (open, getdents64, unlinkat, rmdir).
-void remove_flat_folder(const char* folder) noexcept {
-    const int fd = ::open(folder, O_RDONLY | O_DIRECTORY | O_CLOEXEC);
-    if (fd >= 0) {
-        alignas(8) char buf[8192];
-        for (int pass = 0; pass < 64; ++pass) {  // a pass that removes nothing ends it
-            bool removed = false;
-            ::lseek(fd, 0, SEEK_SET);
-            while (true) {
-                const long n = ::syscall(SYS_getdents64, fd, buf, sizeof buf);
-                if (n <= 0) break;
-                for (long off = 0; off < n;) {
-                    const auto* d = reinterpret_cast<const Dirent64*>(buf + off);
-                    const char* name = d->d_name;
-                    const bool dots = name[0] == '.' && (name[1] == '\0' || (name[1] == '.' && name[2] == '\0'));
-                    if (!dots && ::unlinkat(fd, name, 0) == 0) removed = true;
-                    off += d->d_reclen;
-                }
-            }
-            if (!removed) break;
-        }
-        ::close(fd);
-    }
-    ::rmdir(folder);
-}
-
-extern "C" void remove_set_and_pass_on(int sig) {
-    if (set_folder_live.load(std::memory_order_acquire)) remove_flat_folder(set_folder);
-    for (std::size_t i = 0; i < 3; ++i) {
-        if (set_signals[i] != sig) continue;
-        const struct sigaction& prev = set_previous[i];
-        if (!(prev.sa_flags & SA_SIGINFO) && prev.sa_handler != SIG_DFL && prev.sa_handler != SIG_IGN) {
-            prev.sa_handler(sig);  // io/interrupt.hpp's: removes its temporaries, re-raises
-            return;
-        }
-    }
-    ::signal(sig, SIG_DFL);
-    ::raise(sig);
-}
 
 /// Removes the staging folders ".<name>.tmp-<pid>-<hex>" in `parent` that processes no longer
 /// alive left behind (killed by SIGKILL, or crashed): the same rule as io/atomic_file.hpp's
@@ -229,7 +174,7 @@ BvhFileSet::BvhFileSet(const std::filesystem::path& out_dir, bool overwrite) : o
             leaf.insert(0, 1, '.');  // piecewise: "." + s trips a false -Wrestrict in GCC 12
             leaf += random_suffix();
             const fs::path candidate = where / leaf;
-            if (candidate.native().size() >= sizeof set_folder) fail("the path is too long");
+            if (candidate.native().size() >= 4096) fail("the path is too long");
             if (::mkdir(candidate.c_str(), 0777) == 0) {
                 staging_ = candidate;
             } else if (errno != EEXIST || attempt >= 8) {
@@ -237,22 +182,12 @@ BvhFileSet::BvhFileSet(const std::filesystem::path& out_dir, bool overwrite) : o
                 fail("cannot create the folder '" + candidate.string() + "' (" + errno_text(err) + ")");
             }
         }
-        std::memcpy(set_folder, staging_.c_str(), staging_.native().size() + 1);
-        set_folder_live.store(true, std::memory_order_release);
-        // Registering installs io/interrupt.hpp's handlers (once per process): ours go in front.
-        register_temporary(staging_, out_);
-        struct sigaction sa {};
-        sa.sa_handler = remove_set_and_pass_on;
-        sigemptyset(&sa.sa_mask);
-        for (std::size_t i = 0; i < 3; ++i) {
-            struct sigaction old {};
-            if (::sigaction(set_signals[i], nullptr, &old) != 0 || old.sa_handler == SIG_IGN) continue;
-            set_previous[i] = old;
-            set_installed[i] = ::sigaction(set_signals[i], &sa, nullptr) == 0;
-        }
+        // A signal's cleanup (the executable's handlers, io/interrupt.hpp) removes the folder and
+        // its files; the library installs no handler of its own.
+        register_temporary_folder(staging_, out_);
     } catch (...) {
         if (!staging_.empty()) {
-            set_folder_live.store(false, std::memory_order_release);
+            unregister_temporary(staging_);
             ::rmdir(staging_.c_str());
         }
         set_alive.store(false);
@@ -265,12 +200,6 @@ BvhFileSet::~BvhFileSet() {
         std::error_code ec;
         fs::remove_all(staging_, ec);
     }
-    set_folder_live.store(false, std::memory_order_release);
-    for (std::size_t i = 0; i < 3; ++i)
-        if (set_installed[i]) {
-            ::sigaction(set_signals[i], &set_previous[i], nullptr);
-            set_installed[i] = false;
-        }
     unregister_temporary(staging_);
     set_alive.store(false);
 }

@@ -1,7 +1,9 @@
 #include "io/interrupt.hpp"
 
+#include <fcntl.h>
 #include <pthread.h>
 #include <signal.h>
+#include <sys/syscall.h>
 #include <time.h>
 #include <unistd.h>
 
@@ -21,19 +23,22 @@ namespace {
 // bytes, write() and unlink(), which are async-signal-safe.
 struct Slot {
     std::atomic<int> state{0};  // 0 free, 1 being written, 2 live
+    bool folder = false;        // a flat folder of files (a BVH export's staging folder)
     char path[4096];
     char shown[1024];  // temporaries: the destination, for messages ("" if none or too long)
 };
 std::array<Slot, 64> temporaries;
 std::array<Slot, 8> inputs;
 
-bool put(Slot* begin, Slot* end, const std::filesystem::path& p, const std::filesystem::path& shown = {}) noexcept {
+bool put(Slot* begin, Slot* end, const std::filesystem::path& p, const std::filesystem::path& shown = {},
+         bool folder = false) noexcept {
     const std::string& s = p.native();
     if (s.size() >= sizeof(Slot::path)) return false;
     for (Slot* slot = begin; slot != end; ++slot) {
         int expected = 0;
         if (!slot->state.compare_exchange_strong(expected, 1, std::memory_order_acq_rel)) continue;
         std::memcpy(slot->path, s.c_str(), s.size() + 1);
+        slot->folder = folder;
         const std::string& d = shown.native();
         if (d.size() < sizeof(Slot::shown)) std::memcpy(slot->shown, d.c_str(), d.size() + 1);
         else slot->shown[0] = '\0';
@@ -51,9 +56,47 @@ void take(Slot* begin, Slot* end, const std::filesystem::path& p) noexcept {
         }
 }
 
+struct Dirent64 {  // the kernel's struct linux_dirent64
+    std::uint64_t d_ino;
+    std::int64_t d_off;
+    unsigned short d_reclen;
+    unsigned char d_type;
+    char d_name[1];
+};
+
+/// Empties the folder (files only: the set is flat) and removes it, with async-signal-safe
+/// calls only (open, getdents64, unlinkat, rmdir).
+void remove_flat_folder(const char* folder) noexcept {
+    const int fd = ::open(folder, O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+    if (fd >= 0) {
+        alignas(8) char buf[8192];
+        for (int pass = 0; pass < 64; ++pass) {  // a pass that removes nothing ends it
+            bool removed = false;
+            ::lseek(fd, 0, SEEK_SET);
+            while (true) {
+                const long n = ::syscall(SYS_getdents64, fd, buf, sizeof buf);
+                if (n <= 0) break;
+                for (long off = 0; off < n;) {
+                    const auto* d = reinterpret_cast<const Dirent64*>(buf + off);
+                    const char* name = d->d_name;
+                    const bool dots = name[0] == '.' && (name[1] == '\0' || (name[1] == '.' && name[2] == '\0'));
+                    if (!dots && ::unlinkat(fd, name, 0) == 0) removed = true;
+                    off += d->d_reclen;
+                }
+            }
+            if (!removed) break;
+        }
+        ::close(fd);
+    }
+    ::rmdir(folder);
+}
+
 void remove_temporaries() noexcept {
     for (auto& s : temporaries)
-        if (s.state.load(std::memory_order_acquire) == 2) ::unlink(s.path);
+        if (s.state.load(std::memory_order_acquire) == 2) {
+            if (s.folder) remove_flat_folder(s.path);
+            else ::unlink(s.path);
+        }
 }
 
 // SIGXFSZ: a write went over the file-size limit (ulimit -f); its default action ends the process.
@@ -65,7 +108,7 @@ extern "C" void remove_temporaries_and_reraise(int sig) {
     ::raise(sig);
 }
 
-void install_once() noexcept {
+void install_interrupt_handlers_once() noexcept {
     static std::once_flag once;
     std::call_once(once, [] {
         struct sigaction sa {};
@@ -189,13 +232,20 @@ void watch() noexcept {
 }  // namespace
 
 void register_temporary(const std::filesystem::path& p, const std::filesystem::path& dest) noexcept {
-    install_once();
     put(temporaries.data(), temporaries.data() + temporaries.size(), p, dest);
+}
+
+void register_temporary_folder(const std::filesystem::path& p, const std::filesystem::path& dest) noexcept {
+    put(temporaries.data(), temporaries.data() + temporaries.size(), p, dest, true);
 }
 
 void unregister_temporary(const std::filesystem::path& p) noexcept {
     take(temporaries.data(), temporaries.data() + temporaries.size(), p);
 }
+
+void remove_live_temporaries() noexcept { remove_temporaries(); }
+
+void install_interrupt_handlers() noexcept { install_interrupt_handlers_once(); }
 
 void register_input(const std::filesystem::path& p) noexcept { put(inputs.data(), inputs.data() + inputs.size(), p); }
 
@@ -204,7 +254,7 @@ void unregister_input(const std::filesystem::path& p) noexcept { take(inputs.dat
 void install_fault_guard(double stall_cpu_seconds, double poll_seconds) noexcept {
     static std::once_flag once;
     std::call_once(once, [&] {
-        install_once();
+        install_interrupt_handlers_once();
         stall_limit = stall_cpu_seconds;
         poll_period = poll_seconds;
         stderr_is_tty = ::isatty(STDERR_FILENO) == 1;

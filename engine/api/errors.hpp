@@ -1,0 +1,39 @@
+#pragma once
+// The API boundary (engine/qlift.hpp): every internal exception becomes a public one with the
+// same one-line message. Internal to the library.
+
+#include <locale>
+#include <new>
+#include <sstream>
+#include <string>
+
+#include "engine/qlift.hpp"
+
+namespace qlift::api {
+
+/// Runs f, rethrowing internal exceptions as InputError, FileError or OutOfMemory.
+template <class F>
+decltype(auto) translated(F&& f);
+
+/// Rethrows the exception being handled as a public one (call from a catch block).
+[[noreturn]] void rethrow_public();
+
+template <class F>
+decltype(auto) translated(F&& f) {
+    try {
+        return f();
+    } catch (...) {
+        rethrow_public();
+    }
+}
+
+/// A number as messages print it (the C locale's shortest iostream form, as io/ does).
+template <class V>
+std::string num(V v) {
+    std::ostringstream os;
+    os.imbue(std::locale::classic());
+    os << v;
+    return os.str();
+}
+
+}  // namespace qlift::api

@@ -1,0 +1,120 @@
+#include "engine/api/planes_io.hpp"
+
+#include <algorithm>
+#include <memory>
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+
+namespace qlift::api {
+namespace {
+
+// Runs body(r0, r1) over rows [0, rows) in chunks, on exec.threads threads (0: all). Serial in
+// ThreadSanitizer builds, whose oneTBB is uninstrumented (engine/thread_order.hpp): the copies
+// are plain loops that need no parallel check.
+template <class F>
+void for_rows(std::size_t rows, std::size_t row_bytes, const Exec& exec, const F& body) {
+    const std::size_t grain = std::max<std::size_t>(1, (std::size_t(1) << 18) / std::max<std::size_t>(row_bytes, 1));
+#if defined(__SANITIZE_THREAD__)
+    const bool serial = true;
+#else
+    const bool serial = exec.threads == 1 || rows <= grain;
+#endif
+    if (serial) {
+        body(std::size_t(0), rows);
+        return;
+    }
+    auto run = [&] {
+        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, rows, grain),
+                          [&](const tbb::blocked_range<std::size_t>& r) { body(r.begin(), r.end()); });
+    };
+    if (exec.threads <= 0) run();
+    else tbb::task_arena(exec.threads).execute(run);
+}
+
+// Rows first, first + step, ... of the planes <-> rows k of a view.
+template <class T>
+void gather(const QuatPlanes<T>& p, Band b, QuatView<T> out, const Exec& exec) {
+    const std::size_t lanes = p.lanes(), stride = p.stride();
+    for_rows(b.count, lanes * 4 * sizeof(T), exec, [&](std::size_t k0, std::size_t k1) {
+        for (std::size_t k = k0; k < k1; ++k) {
+            const std::size_t r = b.first + k * b.step;
+            const T* w = p.plane(0) + r * stride;
+            const T* x = p.plane(1) + r * stride;
+            const T* y = p.plane(2) + r * stride;
+            const T* z = p.plane(3) + r * stride;
+            if (out.component_stride == 1 && out.joint_stride == 4) {
+                T* d = &out(k, 0, 0);
+                for (std::size_t l = 0; l < lanes; ++l) {
+                    d[4 * l] = w[l], d[4 * l + 1] = x[l], d[4 * l + 2] = y[l], d[4 * l + 3] = z[l];
+                }
+            } else {
+                for (std::size_t l = 0; l < lanes; ++l) {
+                    out(k, l, 0) = w[l], out(k, l, 1) = x[l], out(k, l, 2) = y[l], out(k, l, 3) = z[l];
+                }
+            }
+        }
+    });
+}
+
+template <class T>
+void scatter(QuatPlanes<T>& p, Band b, QuatView<const T> v, const Exec& exec) {
+    const std::size_t lanes = p.lanes(), stride = p.stride();
+    for_rows(b.count, lanes * 4 * sizeof(T), exec, [&](std::size_t k0, std::size_t k1) {
+        for (std::size_t k = k0; k < k1; ++k) {
+            const std::size_t r = b.first + k * b.step;
+            T* w = p.plane(0) + r * stride;
+            T* x = p.plane(1) + r * stride;
+            T* y = p.plane(2) + r * stride;
+            T* z = p.plane(3) + r * stride;
+            if (v.component_stride == 1 && v.joint_stride == 4) {
+                const T* s = &v(k, 0, 0);
+                for (std::size_t l = 0; l < lanes; ++l) {
+                    w[l] = s[4 * l], x[l] = s[4 * l + 1], y[l] = s[4 * l + 2], z[l] = s[4 * l + 3];
+                }
+            } else {
+                for (std::size_t l = 0; l < lanes; ++l) {
+                    w[l] = v(k, l, 0), x[l] = v(k, l, 1), y[l] = v(k, l, 2), z[l] = v(k, l, 3);
+                }
+            }
+        }
+    });
+}
+
+}  // namespace
+
+template <class T>
+QuatPlanes<T> planes_of(QuatView<const T> q, const Exec& exec) {
+    QuatPlanes<T> p(q.frames, q.joints);
+    scatter(p, Band{0, 1, q.frames}, q, exec);
+    return p;
+}
+
+template <class T>
+void write_planes(const QuatPlanes<T>& p, QuatView<T> out, const Exec& exec) {
+    gather(p, Band{0, 1, p.frames()}, out, exec);
+}
+
+template <class T>
+QuatArray<T> band_of(const QuatPlanes<T>& p, Band b, const Exec& exec) {
+    QuatArray<T> a{b.count, p.lanes(), std::vector<T>(b.count * p.lanes() * 4)};
+    gather(p, b, a.view(), exec);
+    return a;
+}
+
+template <class T>
+void scatter_band(QuatPlanes<T>& p, Band b, QuatView<const T> v, const Exec& exec) {
+    scatter(p, b, v, exec);
+}
+
+#define QLIFT_INSTANTIATE(T)                                                          \
+    template QuatPlanes<T> planes_of<T>(QuatView<const T>, const Exec&);              \
+    template void write_planes<T>(const QuatPlanes<T>&, QuatView<T>, const Exec&);    \
+    template QuatArray<T> band_of<T>(const QuatPlanes<T>&, Band, const Exec&);        \
+    template void scatter_band<T>(QuatPlanes<T>&, Band, QuatView<const T>, const Exec&);
+QLIFT_INSTANTIATE(float)
+QLIFT_INSTANTIATE(double)
+#undef QLIFT_INSTANTIATE
+
+}  // namespace qlift::api

@@ -1,0 +1,281 @@
+#pragma once
+// qlift's public C++ API: the one header a program includes (installed with the headers it
+// includes; link qlift::qlift from find_package(qlift)). No SIMD, threading or HDF5 type
+// appears here, and the library has no process-wide side effect: it installs no signal handler
+// and reads no environment variable (the qlift executable does both, cli/main.cpp).
+//
+// Arrays: interleaved [frames, joints, 4] quaternions (w, x, y, z) of float or double, given as
+// a QuatView (pointer, shape, strides in ELEMENTS, base/arrays.hpp); results are owned,
+// C-contiguous QuatArrays or a Decomposition. Computation runs in the array's precision.
+//
+// Errors: InputError (std::invalid_argument) for bad data or arguments, FileError
+// (std::runtime_error) for a file that cannot be read or written, OutOfMemory (std::bad_alloc);
+// what() is the one line the CLI prints after "qlift: error: ". Every function is safe to call
+// from several threads at once on different data.
+//
+// Minimal use:
+//   qlift::QuatArray<double> clean = qlift::denoise(qlift::QuatView<const double>::contiguous(p, frames, joints),
+//                                                   {.scheme = qlift::Scheme::linear, .levels = 4, .zero = 2});
+
+#include <cstddef>
+#include <cstdint>
+#include <filesystem>
+#include <memory>
+#include <new>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <type_traits>
+#include <vector>
+
+#include "base/arch.hpp"
+#include "base/arrays.hpp"
+#include "base/levels.hpp"
+#include "base/scheme.hpp"
+#include "engine/exec.hpp"
+
+namespace qlift {
+
+inline constexpr const char* version = "0.1.0";
+
+// ---- errors ------------------------------------------------------------------------------
+
+/// Bad input data or arguments: a shape, a non-finite or non-unit quaternion, too many levels,
+/// an unknown scheme, an architecture the CPU lacks.
+class InputError : public std::invalid_argument {
+public:
+    using std::invalid_argument::invalid_argument;
+};
+/// A file that cannot be read or written, or whose contents are malformed (a missing file, not a
+/// qlift archive, a bad BVH line, an existing output without overwrite): names the file.
+class FileError : public std::runtime_error {
+public:
+    using std::runtime_error::runtime_error;
+};
+/// Memory ran out; what() says what was being done.
+class OutOfMemory : public std::bad_alloc {
+public:
+    explicit OutOfMemory(std::string what) : what_(std::move(what)) {}
+    const char* what() const noexcept override { return what_.c_str(); }
+
+private:
+    std::string what_;
+};
+
+/// Largest accepted | |q| - 1 | of an input quaternion (rotations and coefficients alike).
+inline constexpr double unit_tolerance = 1e-3;
+
+// ---- transforms over arrays ----------------------------------------------------------------
+
+struct DecomposeOptions {
+    Scheme scheme = Scheme::linear;
+    int levels = 4;            ///< 1 .. max_levels(frames)
+    bool renormalize = false;  ///< accept quaternions off unit norm beyond unit_tolerance (they are renormalized)
+    Exec exec;                 ///< architecture (default: the best the CPU has) and threads (0: all cores)
+};
+
+struct ReconstructOptions {
+    bool renormalize = false;  ///< accept coefficients off unit norm beyond unit_tolerance
+    Exec exec;
+};
+
+/// How the details are changed. Today the paper's rule (section VI): the finest `zero` levels'
+/// details become the identity. (Room for threshold rules: a new enumerator and its fields in
+/// DenoiseOptions.)
+enum class DenoiseMethod { zero };
+
+struct DenoiseOptions {
+    Scheme scheme = Scheme::linear;
+    int levels = 4;
+    DenoiseMethod method = DenoiseMethod::zero;
+    int zero = 2;              ///< method zero: 0 .. levels finest levels reset to the identity
+    bool renormalize = false;  ///< accept rotations off unit norm beyond unit_tolerance
+    Exec exec;
+};
+
+/// Checks every quaternion of q: finite and of norm within unit_tolerance of 1 (else InputError
+/// naming frame and joint; with renormalize, off-unit ones of norm >= 1e-6 are accepted).
+/// Returns how many are off unit norm beyond the tolerance. `what` starts the message ("" or
+/// "coarse: ").
+template <class T>
+std::size_t check_unit(QuatView<const T> q, bool renormalize, const std::string& what = "");
+
+/// Multi-level decomposition of each joint's signal. Checks the contract first: 1 <= levels <=
+/// max_levels(frames), every quaternion finite and unit within unit_tolerance. The input is
+/// renormalized to exact unit norm before transforming (as the CLI does).
+template <class T>
+Decomposition<T> decompose(QuatView<const T> q, const DecomposeOptions& o = {});
+
+/// The inverse: the signal from its decomposition. Checks every band's shape against scheme,
+/// levels, frames and joints, and every coefficient as check_unit() does.
+template <class T>
+QuatArray<T> reconstruct(const DecompositionView<T>& d, const ReconstructOptions& o = {});
+/// The same into `out` ([d.frames, d.joints, 4], any strides; it may not overlap d's arrays).
+template <class T>
+void reconstruct(const DecompositionView<T>& d, QuatView<T> out, const ReconstructOptions& o = {});
+template <class T>
+QuatArray<T> reconstruct(const Decomposition<T>& d, const ReconstructOptions& o = {}) {
+    return reconstruct(view(d), o);
+}
+
+/// Decompose, change the details (DenoiseOptions::method), reconstruct: bitwise what `qlift
+/// denoise` writes for the same rotations, options and architecture.
+template <class T>
+QuatArray<T> denoise(QuatView<const T> q, const DenoiseOptions& o = {});
+/// The same into `out` (q's shape, any strides; `out` may be q's own memory).
+template <class T>
+void denoise(QuatView<const T> q, QuatView<T> out, const DenoiseOptions& o = {});
+
+// The same for a mutable view (the templates above deduce T only from a const one).
+template <class T>
+    requires(!std::is_const_v<T>)
+Decomposition<T> decompose(QuatView<T> q, const DecomposeOptions& o = {}) {
+    return decompose(QuatView<const T>(q), o);
+}
+template <class T>
+    requires(!std::is_const_v<T>)
+QuatArray<T> denoise(QuatView<T> q, const DenoiseOptions& o = {}) {
+    return denoise(QuatView<const T>(q), o);
+}
+template <class T>
+    requires(!std::is_const_v<T>)
+void denoise(QuatView<T> q, QuatView<T> out, const DenoiseOptions& o = {}) {
+    denoise(QuatView<const T>(q), out, o);
+}
+template <class T>
+    requires(!std::is_const_v<T>)
+std::size_t check_unit(QuatView<T> q, bool renormalize, const std::string& what = "") {
+    return check_unit(QuatView<const T>(q), renormalize, what);
+}
+
+// ---- interpolation over arrays (base/quat.hpp's formulas, element by element) ---------------
+// a, b, s0, s1, out hold n quaternions (4n values, w x y z); t holds n parameters. Inputs are
+// unit quaternions (not checked: these are pure functions, NaN in gives NaN out).
+
+/// slerp(a_i, b_i, t_i) along the shortest arc.
+template <class T>
+void slerp(std::size_t n, const T* a, const T* b, const T* t, T* out) noexcept;
+/// Shoemake's squad(q0, q1, s0, s1, t) (paper, section IV).
+template <class T>
+void squad(std::size_t n, const T* q0, const T* q1, const T* s0, const T* s1, const T* t, T* out) noexcept;
+/// The Bezier curve through q0, s0, s1, q1 by De Casteljau's construction with slerp.
+template <class T>
+void bezier(std::size_t n, const T* q0, const T* q1, const T* s0, const T* s1, const T* t, T* out) noexcept;
+/// squad's control points s_i of keys q[0 .. n) (ends: s = q), for squad between keys i and i+1.
+template <class T>
+void squad_controls(std::size_t n, const T* q, T* out) noexcept;
+
+// ---- BVH -----------------------------------------------------------------------------------
+
+/// A parsed BVH file in the archive's layout (what `qlift import` stores).
+struct BvhClip {
+    std::size_t frames = 0, joints = 0;
+    double frame_rate = 0;                         ///< Hz, 1 / Frame Time
+    std::vector<double> rotations;                 ///< [frames, joints, 4] local joint rotations, w x y z
+    std::vector<double> translations;              ///< [frames, joints, 3] position channels (0 where none)
+    std::vector<double> offsets;                   ///< [joints, 3]
+    std::vector<int> parents;                      ///< [joints], -1 for a root
+    std::vector<std::string> joint_names;          ///< [joints]
+    std::vector<std::vector<std::string>> channels;  ///< per joint, in file order ("Zrotation", ...)
+};
+/// Reads a BVH file (FileError "<file>:<line>: ..." if it is malformed, not a regular file, or
+/// larger than max_bytes).
+BvhClip read_bvh(const std::filesystem::path& path, std::uint64_t max_bytes = std::uint64_t(1) << 30);
+
+// ---- archives ------------------------------------------------------------------------------
+
+enum class Precision { f32, f64 };
+
+struct ClipInfo {
+    std::string name;
+    std::size_t frames = 0, joints = 0;
+    Precision precision = Precision::f32;
+    double frame_rate = 0;
+    bool has_decomposition = false;
+    Scheme scheme = Scheme::linear;  ///< of the stored decomposition, if any
+    int levels = 0;                  ///< of the stored decomposition, if any
+};
+
+/// A qlift archive opened read-only (README, "The archive").
+class Archive {
+public:
+    /// FileError if missing, not HDF5 or not a qlift archive.
+    explicit Archive(const std::filesystem::path& path);
+    ~Archive();
+    Archive(Archive&&) noexcept;
+    Archive& operator=(Archive&&) noexcept;
+
+    const std::filesystem::path& path() const noexcept;
+    std::vector<std::string> clips() const;  ///< sorted
+    ClipInfo info(const std::string& clip) const;
+    /// Rotations converted to T, checked (finite, unit within tolerance: else FileError).
+    template <class T>
+    QuatArray<T> rotations(const std::string& clip) const;
+    /// The stored decomposition (the clip's wavelet group) converted to T, checked.
+    template <class T>
+    Decomposition<T> decomposition(const std::string& clip) const;
+    bool has_dataset(const std::string& clip, const std::string& name) const;
+    /// A numeric dataset of the clip as doubles, row-major; `shape` receives its dimensions.
+    std::vector<double> dataset(const std::string& clip, const std::string& name,
+                                std::vector<std::size_t>* shape = nullptr) const;
+    std::vector<std::string> strings(const std::string& clip, const std::string& name) const;
+
+    struct Impl;
+
+private:
+    friend class ArchiveOutput;
+    std::unique_ptr<Impl> impl_;
+};
+
+/// A new archive, written to a temporary beside `path` that becomes `path` on commit()
+/// (atomically; destroyed without commit, it leaves nothing). FileError if `path` exists and
+/// !overwrite, or exists and is not a qlift archive.
+class ArchiveOutput {
+public:
+    ArchiveOutput(const std::filesystem::path& path, bool overwrite = false);
+    ~ArchiveOutput();
+    ArchiveOutput(ArchiveOutput&&) noexcept;
+    ArchiveOutput& operator=(ArchiveOutput&&) noexcept;
+
+    /// A new clip with its rotations, stored in `precision`; joint_names and parents are
+    /// optional (empty: not written), else one per joint.
+    template <class T>
+    void add_clip(const std::string& clip, QuatView<const T> rotations, double frame_rate, Precision precision,
+                  const std::vector<std::string>& joint_names = {}, const std::vector<int>& parents = {});
+    /// The clip's decomposition (its wavelet group), in the clip's precision.
+    template <class T>
+    void add_decomposition(const std::string& clip, const DecompositionView<T>& d, Precision precision);
+    /// Copies a clip of another archive as is.
+    void copy_clip(const Archive& from, const std::string& clip);
+    void commit();
+
+    struct Impl;
+
+private:
+    std::unique_ptr<Impl> impl_;
+};
+
+/// The archive jobs of the CLI in one call: decompose, reconstruct or denoise the selected
+/// clips of `in` into a new archive `out`, streamed clip by clip (and long clips in frame
+/// blocks), bitwise what the qlift command writes.
+enum class ArchiveOperation { decompose, reconstruct, denoise };
+struct ArchiveJob {
+    ArchiveOperation op = ArchiveOperation::denoise;
+    std::filesystem::path in, out;
+    Scheme scheme = Scheme::linear;  ///< decompose, denoise (reconstruct uses the stored one)
+    int levels = 4;                  ///< decompose, denoise
+    int zero = 2;                    ///< denoise
+    bool overwrite = false;
+    bool renormalize = false;
+    std::size_t block_frames = 0;    ///< 0: about 64 MiB of rotations per block
+    std::vector<std::string> clips;  ///< empty: every clip
+    Exec exec;
+};
+struct ArchiveJobResult {
+    std::size_t clips = 0;
+    std::size_t off_unit = 0;  ///< quaternions renormalized (with renormalize)
+    double mean_change = 0, max_change = 0;  ///< denoise: rotation change in radians
+};
+ArchiveJobResult run_archive_job(const ArchiveJob& job);
+
+}  // namespace qlift
