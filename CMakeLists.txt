@@ -127,6 +127,39 @@ if(NOT QLIFT_SANITIZE AND NOT QLIFT_SANITIZE_THREAD)  # the sanitizers bring the
   target_link_libraries(qlift PRIVATE TBB::tbbmalloc_proxy)
 endif()
 
+# ---- Python module (python/): built by default when pybind11 (Debian: pybind11-dev) is found ----
+# Not in the sanitizer or fuzz builds (an uninstrumented interpreter would load it).
+option(QLIFT_PYTHON "Build the Python module qlift (python/) when pybind11 is found" ON)
+if(QLIFT_PYTHON AND NOT QLIFT_SANITIZE AND NOT QLIFT_SANITIZE_THREAD AND NOT QLIFT_FUZZ)
+  if(NOT DEFINED Python3_EXECUTABLE AND EXISTS /usr/bin/python3)
+    set(Python3_EXECUTABLE /usr/bin/python3)  # Debian's, with its numpy (not a pyenv shim on PATH)
+  endif()
+  find_package(Python3 COMPONENTS Interpreter Development.Module)
+  set(PYBIND11_FINDPYTHON ON)
+  find_package(pybind11 CONFIG QUIET)
+  if(Python3_FOUND AND pybind11_FOUND)
+    add_subdirectory(python)
+  else()
+    message(STATUS "qlift: no pybind11 or Python 3 development files: the Python module is not built")
+  endif()
+endif()
+
+# ---- install and export: headers, static libraries, find_package(qlift) ----------------------
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+# The public header and what it includes (engine/qlift.hpp lists them), below include/qlift.
+install(FILES engine/qlift.hpp engine/exec.hpp DESTINATION include/qlift/engine)
+install(FILES base/arch.hpp base/arrays.hpp base/levels.hpp base/scheme.hpp DESTINATION include/qlift/base)
+install(FILES kernels/cpu.hpp DESTINATION include/qlift/kernels)
+install(TARGETS qlift_api qlift_jobs qlift_engine qlift_io qlift_base EXPORT qliftTargets
+        ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} INCLUDES DESTINATION include/qlift)
+install(EXPORT qliftTargets NAMESPACE qlift:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/qlift)
+configure_package_config_file(cmake/qlift-config.cmake.in ${CMAKE_BINARY_DIR}/qlift-config.cmake
+                              INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/qlift)
+write_basic_package_version_file(${CMAKE_BINARY_DIR}/qlift-config-version.cmake COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_BINARY_DIR}/qlift-config.cmake ${CMAKE_BINARY_DIR}/qlift-config-version.cmake
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/qlift)
+
 # ---- tests ------------------------------------------------------------------------------
 if(QLIFT_BUILD_TESTS)
   find_package(GTest REQUIRED)

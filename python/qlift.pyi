@@ -1,0 +1,77 @@
+"""qlift: multi-resolution analysis of motion-capture rotations with the quaternion lifting scheme.
+
+Arrays are numpy arrays of unit quaternions (w, x, y, z), [frames, joints, 4] or [frames, 4],
+float32 or float64, any strides; results keep the dtype and rank. Bad input raises ValueError,
+file problems OSError, with the command line's one-line messages.
+"""
+from os import PathLike
+from typing import Any, Optional, Sequence, Union
+
+import numpy as np
+import numpy.typing as npt
+
+__version__: str
+
+_Path = Union[str, PathLike[str]]
+_Quats = npt.NDArray[np.floating[Any]]
+
+class Decomposition:
+    """A multi-level decomposition: coarse [n_L, joints, 4], details finest first."""
+    coarse: _Quats
+    details: list[_Quats]
+    scheme: str
+    levels: int
+    frames: int
+    def __init__(self, coarse: _Quats, details: Sequence[_Quats], scheme: str, levels: int, frames: int) -> None: ...
+
+def decompose(q: npt.ArrayLike, scheme: str = "linear", levels: int = 4, renormalize: bool = False,
+              threads: int = 0, arch: Optional[str] = None) -> Decomposition:
+    """Decomposes each joint's rotation signal into `levels` levels (Haar or linear lifting)."""
+def reconstruct(dec: Decomposition, renormalize: bool = False, threads: int = 0,
+                arch: Optional[str] = None) -> _Quats:
+    """Rebuilds the rotations from a Decomposition."""
+def denoise(q: npt.ArrayLike, scheme: str = "linear", levels: int = 4, method: str = "zero", zero: int = 2,
+            renormalize: bool = False, threads: int = 0, arch: Optional[str] = None) -> _Quats:
+    """Decompose, reset the finest `zero` levels' details to the identity, reconstruct (`qlift denoise`)."""
+def slerp(a: npt.ArrayLike, b: npt.ArrayLike, t: npt.ArrayLike) -> _Quats:
+    """Spherical linear interpolation, broadcast over a [..., 4], b [..., 4], t [...]."""
+def squad(q0: npt.ArrayLike, q1: npt.ArrayLike, s0: npt.ArrayLike, s1: npt.ArrayLike, t: npt.ArrayLike) -> _Quats:
+    """Shoemake's squad, broadcast."""
+def bezier(q0: npt.ArrayLike, q1: npt.ArrayLike, s0: npt.ArrayLike, s1: npt.ArrayLike, t: npt.ArrayLike) -> _Quats:
+    """Bezier curve through q0, s0, s1, q1 (De Casteljau with slerp), broadcast."""
+def squad_controls(keys: npt.ArrayLike) -> _Quats:
+    """squad's control points of keys [n, 4]."""
+def read_bvh(path: _Path) -> dict[str, Any]:
+    """rotations, translations, offsets, parents, joint_names, channels, frame_rate, frames, joints."""
+
+class Archive:
+    """A qlift archive opened by qlift.open()."""
+    @property
+    def path(self) -> str: ...
+    def clips(self) -> list[str]: ...
+    def info(self, clip: str) -> dict[str, Any]: ...
+    def rotations(self, clip: str) -> _Quats: ...
+    def decomposition(self, clip: str) -> Decomposition: ...
+    def has_dataset(self, clip: str, name: str) -> bool: ...
+    def dataset(self, clip: str, name: str) -> npt.NDArray[np.float64]: ...
+    def strings(self, clip: str, name: str) -> list[str]: ...
+    def add_clip(self, clip: str, rotations: npt.ArrayLike, frame_rate: float, precision: Optional[str] = None,
+                 joint_names: Sequence[str] = ..., parents: Sequence[int] = ...) -> None: ...
+    def add_decomposition(self, clip: str, dec: Decomposition, precision: Optional[str] = None) -> None: ...
+    def copy_clip(self, source: "Archive", clip: str) -> None: ...
+    def commit(self) -> None: ...
+    def close(self) -> None: ...
+    def __enter__(self) -> "Archive": ...
+    def __exit__(self, *args: Any) -> bool: ...
+
+def open(path: _Path, mode: str = "r", overwrite: bool = False) -> Archive:
+    """Opens an archive for reading ('r') or writes a new one atomically ('w')."""
+def decompose_archive(input: _Path, output: _Path, scheme: str = "linear", levels: int = 4, zero: int = 2,
+                      overwrite: bool = False, renormalize: bool = False, clips: Sequence[str] = ...,
+                      block_frames: int = 0, threads: int = 0, arch: Optional[str] = None) -> dict[str, Any]: ...
+def reconstruct_archive(input: _Path, output: _Path, scheme: str = "linear", levels: int = 4, zero: int = 2,
+                        overwrite: bool = False, renormalize: bool = False, clips: Sequence[str] = ...,
+                        block_frames: int = 0, threads: int = 0, arch: Optional[str] = None) -> dict[str, Any]: ...
+def denoise_archive(input: _Path, output: _Path, scheme: str = "linear", levels: int = 4, zero: int = 2,
+                    overwrite: bool = False, renormalize: bool = False, clips: Sequence[str] = ...,
+                    block_frames: int = 0, threads: int = 0, arch: Optional[str] = None) -> dict[str, Any]: ...

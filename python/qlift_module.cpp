@@ -1,0 +1,593 @@
+// The Python module `qlift`: engine/qlift.hpp over numpy arrays. Arrays are [frames, joints, 4]
+// or [frames, 4], float32 or float64, w x y z, any strides (read in place: the only copy is the
+// engine's SoA transpose); results keep the input's dtype and rank. The GIL is released while
+// the engine computes. InputError -> ValueError, FileError -> OSError, OutOfMemory -> MemoryError.
+
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+#include <pybind11/stl/filesystem.h>
+
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "engine/qlift.hpp"
+
+namespace py = pybind11;
+using namespace pybind11::literals;
+
+namespace {
+
+// ---- arguments ----------------------------------------------------------------------------
+
+qlift::Scheme scheme_arg(const std::string& s) {
+    if (auto v = qlift::parse_scheme(s)) return *v;
+    throw qlift::InputError("scheme: unknown scheme '" + s + "' (expected haar or linear)");
+}
+
+qlift::Exec exec_arg(int threads, const std::optional<std::string>& arch) {
+    if (threads < 0) throw qlift::InputError("threads: " + std::to_string(threads) + " is out of range; expected 0 (all cores) or more");
+    qlift::Exec e;
+    e.threads = threads;
+    if (arch && !arch->empty()) {
+        e.arch = qlift::parse_arch(*arch);
+        if (!e.arch) throw qlift::InputError("arch: unknown architecture '" + *arch + "' (expected scalar, sse4.2, avx2 or avx512)");
+        if (!qlift::arch_supported(*e.arch))
+            throw qlift::InputError("arch: " + *arch + ": this CPU does not support it (best: " +
+                                    std::string(qlift::arch_name(qlift::best_arch())) + ")");
+    }
+    return e;
+}
+
+enum class DType { f32, f64 };
+
+std::string shape_text(const py::array& a) {
+    std::string s = "(";
+    for (py::ssize_t i = 0; i < a.ndim(); ++i) s += (i ? ", " : "") + std::to_string(a.shape(i));
+    return s + (a.ndim() == 1 ? ",)" : ")");
+}
+
+/// q as a numpy array of quaternions: float32/float64, [frames, joints, 4] or [frames, 4].
+struct QuatArg {
+    py::array array;
+    DType dtype;
+    bool rank2;  // [frames, 4]
+};
+
+QuatArg quat_arg(const py::handle& obj, const char* name) {
+    py::array a = py::array::ensure(obj);
+    if (!a) throw qlift::InputError(std::string(name) + ": expected a numpy array of quaternions");
+    DType dt;
+    if (a.dtype().is(py::dtype::of<float>())) dt = DType::f32;
+    else if (a.dtype().is(py::dtype::of<double>())) dt = DType::f64;
+    else
+        throw qlift::InputError(std::string(name) + ": dtype " + std::string(py::str(a.dtype())) +
+                                " is not supported; expected float32 or float64");
+    if ((a.ndim() != 3 && a.ndim() != 2) || a.shape(a.ndim() - 1) != 4)
+        throw qlift::InputError(std::string(name) + " has shape " + shape_text(a) +
+                                "; expected [frames, joints, 4] or [frames, 4] (w, x, y, z)");
+    // Strides that are not whole elements (a view into a structured array): copy.
+    for (py::ssize_t i = 0; i < a.ndim(); ++i)
+        if (a.strides(i) % a.itemsize() != 0) {
+            a = py::array::ensure(a, py::array::c_style | py::array::forcecast);
+            break;
+        }
+    return {a, dt, a.ndim() == 2};
+}
+
+template <class T>
+qlift::QuatView<const T> view_of(const QuatArg& q) {
+    const py::array& a = q.array;
+    const auto e = [&](py::ssize_t i) { return std::ptrdiff_t(a.strides(i) / py::ssize_t(sizeof(T))); };
+    const T* data = static_cast<const T*>(a.data());
+    if (q.rank2) return {data, std::size_t(a.shape(0)), 1, e(0), 4, e(1)};
+    return {data, std::size_t(a.shape(0)), std::size_t(a.shape(1)), e(0), e(1), e(2)};
+}
+
+template <class T>
+qlift::QuatView<T> mutable_view(py::array_t<T>& a, bool rank2) {
+    const auto e = [&](py::ssize_t i) { return std::ptrdiff_t(a.strides(i) / py::ssize_t(sizeof(T))); };
+    T* data = a.mutable_data();
+    if (rank2) return {data, std::size_t(a.shape(0)), 1, e(0), 4, e(1)};
+    return {data, std::size_t(a.shape(0)), std::size_t(a.shape(1)), e(0), e(1), e(2)};
+}
+
+/// A new C-contiguous numpy array that owns `a`'s vector (no copy).
+template <class T>
+py::array_t<T> to_numpy(qlift::QuatArray<T>&& a, bool rank2) {
+    auto* v = new std::vector<T>(std::move(a.data));
+    py::capsule owner(v, [](void* p) { delete static_cast<std::vector<T>*>(p); });
+    if (rank2) return py::array_t<T>({py::ssize_t(a.frames), py::ssize_t(4)}, v->data(), owner);
+    return py::array_t<T>({py::ssize_t(a.frames), py::ssize_t(a.joints), py::ssize_t(4)}, v->data(), owner);
+}
+
+template <class T>
+py::array_t<T> new_like(std::size_t frames, std::size_t joints, bool rank2) {
+    if (rank2) return py::array_t<T>({py::ssize_t(frames), py::ssize_t(4)});
+    return py::array_t<T>({py::ssize_t(frames), py::ssize_t(joints), py::ssize_t(4)});
+}
+
+// ---- Decomposition ------------------------------------------------------------------------
+
+struct PyDecomposition {
+    py::array coarse;
+    py::list details;  // finest first
+    std::string scheme;
+    int levels = 0;
+    std::size_t frames = 0;
+};
+
+template <class T>
+PyDecomposition to_python(qlift::Decomposition<T>&& d, bool rank2) {
+    PyDecomposition p;
+    p.coarse = to_numpy(std::move(d.coarse), rank2);
+    for (auto& a : d.details) p.details.append(to_numpy(std::move(a), rank2));
+    p.scheme = std::string(qlift::scheme_name(d.scheme));
+    p.levels = d.levels;
+    p.frames = d.frames;
+    return p;
+}
+
+/// The arrays of a Python Decomposition, checked for dtype and rank (shapes: by the library).
+struct DecArgs {
+    QuatArg coarse;
+    std::vector<QuatArg> details;
+};
+
+DecArgs dec_args(const PyDecomposition& d) {
+    DecArgs r{quat_arg(d.coarse, "coarse"), {}};
+    std::size_t j = 1;
+    for (const py::handle h : d.details) {
+        const std::string name = "detail_" + std::to_string(j++);
+        QuatArg a = quat_arg(h, name.c_str());
+        if (a.dtype != r.coarse.dtype)
+            throw qlift::InputError(name + ": dtype " + std::string(py::str(a.array.dtype())) + " differs from coarse's " +
+                                    std::string(py::str(r.coarse.array.dtype())));
+        if (a.rank2 != r.coarse.rank2)
+            throw qlift::InputError(name + " has shape " + shape_text(a.array) + "; coarse has shape " +
+                                    shape_text(r.coarse.array) + " (every band has the same rank)");
+        r.details.push_back(std::move(a));
+    }
+    return r;
+}
+
+template <class T>
+qlift::DecompositionView<T> dec_view(const PyDecomposition& d, const DecArgs& a) {
+    qlift::DecompositionView<T> v;
+    v.scheme = scheme_arg(d.scheme);
+    v.levels = d.levels;
+    v.frames = d.frames;
+    v.coarse = view_of<T>(a.coarse);
+    v.joints = v.coarse.joints;
+    for (const auto& x : a.details) v.details.push_back(view_of<T>(x));
+    return v;
+}
+
+// ---- transforms ---------------------------------------------------------------------------
+
+PyDecomposition decompose(const py::handle& q, const std::string& scheme, int levels, bool renormalize, int threads,
+                          const std::optional<std::string>& arch) {
+    const QuatArg a = quat_arg(q, "q");
+    const qlift::DecomposeOptions o{scheme_arg(scheme), levels, renormalize, exec_arg(threads, arch)};
+    if (a.dtype == DType::f32) {
+        qlift::Decomposition<float> d;
+        {
+            py::gil_scoped_release nogil;
+            d = qlift::decompose(view_of<float>(a), o);
+        }
+        return to_python(std::move(d), a.rank2);
+    }
+    qlift::Decomposition<double> d;
+    {
+        py::gil_scoped_release nogil;
+        d = qlift::decompose(view_of<double>(a), o);
+    }
+    return to_python(std::move(d), a.rank2);
+}
+
+template <class T>
+py::array reconstruct_t(const PyDecomposition& d, const DecArgs& a, const qlift::ReconstructOptions& o) {
+    const qlift::DecompositionView<T> v = dec_view<T>(d, a);
+    py::array_t<T> out = new_like<T>(v.frames, v.joints, a.coarse.rank2);
+    const qlift::QuatView<T> ov = mutable_view(out, a.coarse.rank2);
+    {
+        py::gil_scoped_release nogil;
+        qlift::reconstruct(v, ov, o);
+    }
+    return out;
+}
+
+py::array reconstruct(const PyDecomposition& d, bool renormalize, int threads, const std::optional<std::string>& arch) {
+    const DecArgs a = dec_args(d);
+    const qlift::ReconstructOptions o{renormalize, exec_arg(threads, arch)};
+    return a.coarse.dtype == DType::f32 ? reconstruct_t<float>(d, a, o) : reconstruct_t<double>(d, a, o);
+}
+
+template <class T>
+py::array denoise_t(const QuatArg& a, const qlift::DenoiseOptions& o) {
+    const qlift::QuatView<const T> v = view_of<T>(a);
+    py::array_t<T> out = new_like<T>(v.frames, v.joints, a.rank2);
+    const qlift::QuatView<T> ov = mutable_view(out, a.rank2);
+    {
+        py::gil_scoped_release nogil;
+        qlift::denoise(v, ov, o);
+    }
+    return out;
+}
+
+py::array denoise(const py::handle& q, const std::string& scheme, int levels, const std::string& method, int zero,
+                  bool renormalize, int threads, const std::optional<std::string>& arch) {
+    const QuatArg a = quat_arg(q, "q");
+    if (method != "zero") throw qlift::InputError("method: unknown method '" + method + "' (expected zero)");
+    qlift::DenoiseOptions o;
+    o.scheme = scheme_arg(scheme);
+    o.levels = levels;
+    o.method = qlift::DenoiseMethod::zero;
+    o.zero = zero;
+    o.renormalize = renormalize;
+    o.exec = exec_arg(threads, arch);
+    return a.dtype == DType::f32 ? denoise_t<float>(a, o) : denoise_t<double>(a, o);
+}
+
+// ---- interpolation ------------------------------------------------------------------------
+
+// Broadcasts quaternion arrays [..., 4] and a parameter array [...] against each other
+// (numpy's rules), in float32 when every quaternion array is float32, else float64.
+struct Broadcast {
+    std::vector<py::array> quats;
+    py::array t;
+    py::tuple shape;  // of the result
+    bool f32;
+};
+
+Broadcast broadcast(const std::vector<std::pair<py::object, const char*>>& quats, const py::object& t) {
+    py::module_ np = py::module_::import("numpy");
+    bool f32 = true;
+    std::vector<py::array> qs;
+    for (const auto& [obj, name] : quats) {
+        py::array a = np.attr("asarray")(obj);
+        if (a.ndim() < 1 || a.shape(a.ndim() - 1) != 4)
+            throw qlift::InputError(std::string(name) + " has shape " + shape_text(a) + "; expected [..., 4] (w, x, y, z)");
+        if (!a.dtype().is(py::dtype::of<float>())) f32 = false;
+        qs.push_back(a);
+    }
+    const py::dtype dt = f32 ? py::dtype::of<float>() : py::dtype::of<double>();
+    py::list lead;
+    for (auto& a : qs) lead.append(py::tuple(a.attr("shape"))[py::slice(0, a.ndim() - 1, 1)]);
+    py::array ta = np.attr("asarray")(t, dt);
+    lead.append(ta.attr("shape"));
+    py::tuple shape;
+    try {
+        shape = np.attr("broadcast_shapes")(*lead);
+    } catch (py::error_already_set& e) {
+        throw qlift::InputError("the arguments' shapes do not broadcast together: " + std::string(py::str(lead)));
+    }
+    Broadcast b{{}, {}, shape, f32};
+    py::tuple qshape = shape + py::make_tuple(4);
+    for (auto& a : qs)
+        b.quats.push_back(np.attr("ascontiguousarray")(np.attr("broadcast_to")(np.attr("asarray")(a, dt), qshape)));
+    b.t = np.attr("ascontiguousarray")(np.attr("broadcast_to")(ta, shape));
+    return b;
+}
+
+template <class T, class F>
+py::array interpolate(const Broadcast& b, F f) {
+    std::vector<py::ssize_t> shape;
+    for (auto s : b.shape) shape.push_back(s.cast<py::ssize_t>());
+    shape.push_back(4);
+    py::array_t<T> out(shape);
+    const std::size_t n = std::size_t(b.t.size());
+    std::vector<const T*> q;
+    for (const auto& a : b.quats) q.push_back(static_cast<const T*>(a.data()));
+    const T* t = static_cast<const T*>(b.t.data());
+    T* o = out.mutable_data();
+    {
+        py::gil_scoped_release nogil;
+        f(n, q, t, o);
+    }
+    return out;
+}
+
+py::array slerp(const py::object& a, const py::object& b, const py::object& t) {
+    const Broadcast br = broadcast({{a, "a"}, {b, "b"}}, t);
+    auto run = [](auto n, const auto& q, auto t, auto o) { qlift::slerp(n, q[0], q[1], t, o); };
+    return br.f32 ? interpolate<float>(br, run) : interpolate<double>(br, run);
+}
+
+template <bool Squad>
+py::array four_point(const py::object& q0, const py::object& q1, const py::object& s0, const py::object& s1,
+                     const py::object& t) {
+    const Broadcast br = broadcast({{q0, "q0"}, {q1, "q1"}, {s0, "s0"}, {s1, "s1"}}, t);
+    auto run = [](auto n, const auto& q, auto t, auto o) {
+        if constexpr (Squad) qlift::squad(n, q[0], q[1], q[2], q[3], t, o);
+        else qlift::bezier(n, q[0], q[1], q[2], q[3], t, o);
+    };
+    return br.f32 ? interpolate<float>(br, run) : interpolate<double>(br, run);
+}
+
+py::array squad_controls(const py::object& keys) {
+    py::module_ np = py::module_::import("numpy");
+    py::array k = np.attr("asarray")(keys);
+    if (k.ndim() != 2 || k.shape(1) != 4) throw qlift::InputError("keys has shape " + shape_text(k) + "; expected [n, 4]");
+    auto run = [&]<class T>() -> py::array {
+        py::array_t<T, py::array::c_style | py::array::forcecast> c(k);
+        py::array_t<T> out({k.shape(0), py::ssize_t(4)});
+        qlift::squad_controls(std::size_t(k.shape(0)), c.data(), out.mutable_data());
+        return out;
+    };
+    return k.dtype().is(py::dtype::of<float>()) ? run.template operator()<float>() : run.template operator()<double>();
+}
+
+// ---- files --------------------------------------------------------------------------------
+
+template <class T>
+py::array_t<T> owned(std::vector<T>&& v, std::vector<py::ssize_t> shape) {
+    auto* p = new std::vector<T>(std::move(v));
+    py::capsule owner(p, [](void* x) { delete static_cast<std::vector<T>*>(x); });
+    return py::array_t<T>(shape, p->data(), owner);
+}
+
+py::dict read_bvh(const std::filesystem::path& path) {
+    qlift::BvhClip c;
+    {
+        py::gil_scoped_release nogil;
+        c = qlift::read_bvh(path);
+    }
+    const auto f = py::ssize_t(c.frames), j = py::ssize_t(c.joints);
+    return py::dict("rotations"_a = owned(std::move(c.rotations), {f, j, 4}),
+                    "translations"_a = owned(std::move(c.translations), {f, j, 3}),
+                    "offsets"_a = owned(std::move(c.offsets), {j, 3}),
+                    "parents"_a = owned(std::vector<int>(c.parents), {j}), "joint_names"_a = c.joint_names,
+                    "channels"_a = c.channels, "frame_rate"_a = c.frame_rate, "frames"_a = c.frames, "joints"_a = c.joints);
+}
+
+py::dict info_dict(const qlift::ClipInfo& i) {
+    py::dict d("name"_a = i.name, "frames"_a = i.frames, "joints"_a = i.joints,
+               "precision"_a = i.precision == qlift::Precision::f32 ? "float32" : "float64", "frame_rate"_a = i.frame_rate);
+    if (i.has_decomposition)
+        d["decomposition"] = py::dict("scheme"_a = std::string(qlift::scheme_name(i.scheme)), "levels"_a = i.levels);
+    else d["decomposition"] = py::none();
+    return d;
+}
+
+struct PyArchive {
+    std::optional<qlift::Archive> reader;
+    std::optional<qlift::ArchiveOutput> writer;
+    std::filesystem::path path;
+
+    qlift::Archive& r() {
+        if (!reader) throw qlift::InputError(path.string() + ": opened for writing (mode 'w'), not reading");
+        return *reader;
+    }
+    qlift::ArchiveOutput& w() {
+        if (!writer) throw qlift::InputError(path.string() + ": opened for reading (mode 'r'), or already committed");
+        return *writer;
+    }
+};
+
+PyArchive open_archive(const std::filesystem::path& path, const std::string& mode, bool overwrite) {
+    PyArchive a;
+    a.path = path;
+    if (mode == "r") a.reader.emplace(path);
+    else if (mode == "w") a.writer.emplace(path, overwrite);
+    else throw qlift::InputError("mode: unknown mode '" + mode + "' (expected 'r' or 'w')");
+    return a;
+}
+
+py::array archive_rotations(PyArchive& a, const std::string& clip) {
+    qlift::Archive& r = a.r();
+    if (r.info(clip).precision == qlift::Precision::f32) {
+        qlift::QuatArray<float> q;
+        {
+            py::gil_scoped_release nogil;
+            q = r.rotations<float>(clip);
+        }
+        return to_numpy(std::move(q), false);
+    }
+    qlift::QuatArray<double> q;
+    {
+        py::gil_scoped_release nogil;
+        q = r.rotations<double>(clip);
+    }
+    return to_numpy(std::move(q), false);
+}
+
+PyDecomposition archive_decomposition(PyArchive& a, const std::string& clip) {
+    qlift::Archive& r = a.r();
+    if (r.info(clip).precision == qlift::Precision::f32) return to_python(r.decomposition<float>(clip), false);
+    return to_python(r.decomposition<double>(clip), false);
+}
+
+py::array archive_dataset(PyArchive& a, const std::string& clip, const std::string& name) {
+    std::vector<std::size_t> shape;
+    std::vector<double> v = a.r().dataset(clip, name, &shape);
+    std::vector<py::ssize_t> s(shape.begin(), shape.end());
+    return owned(std::move(v), s);
+}
+
+qlift::Precision precision_arg(const std::optional<std::string>& p, DType dt) {
+    if (!p) return dt == DType::f32 ? qlift::Precision::f32 : qlift::Precision::f64;
+    if (*p == "float32" || *p == "float") return qlift::Precision::f32;
+    if (*p == "float64" || *p == "double") return qlift::Precision::f64;
+    throw qlift::InputError("precision: unknown precision '" + *p + "' (expected float32 or float64)");
+}
+
+void archive_add_clip(PyArchive& a, const std::string& clip, const py::handle& rotations, double frame_rate,
+                      const std::optional<std::string>& precision, const std::vector<std::string>& joint_names,
+                      const std::vector<int>& parents) {
+    const QuatArg q = quat_arg(rotations, "rotations");
+    qlift::ArchiveOutput& w = a.w();
+    const qlift::Precision p = precision_arg(precision, q.dtype);
+    py::gil_scoped_release nogil;
+    if (q.dtype == DType::f32) w.add_clip<float>(clip, view_of<float>(q), frame_rate, p, joint_names, parents);
+    else w.add_clip<double>(clip, view_of<double>(q), frame_rate, p, joint_names, parents);
+}
+
+void archive_add_decomposition(PyArchive& a, const std::string& clip, const PyDecomposition& d,
+                               const std::optional<std::string>& precision) {
+    const DecArgs args = dec_args(d);
+    qlift::ArchiveOutput& w = a.w();
+    const qlift::Precision p = precision_arg(precision, args.coarse.dtype);
+    if (args.coarse.dtype == DType::f32) w.add_decomposition<float>(clip, dec_view<float>(d, args), p);
+    else w.add_decomposition<double>(clip, dec_view<double>(d, args), p);
+}
+
+py::dict archive_job(qlift::ArchiveOperation op, const std::filesystem::path& in, const std::filesystem::path& out,
+                     const std::string& scheme, int levels, int zero, bool overwrite, bool renormalize,
+                     const std::vector<std::string>& clips, std::size_t block_frames, int threads,
+                     const std::optional<std::string>& arch) {
+    qlift::ArchiveJob j;
+    j.op = op;
+    j.in = in;
+    j.out = out;
+    if (op != qlift::ArchiveOperation::reconstruct) j.scheme = scheme_arg(scheme);
+    j.levels = levels;
+    j.zero = zero;
+    j.overwrite = overwrite;
+    j.renormalize = renormalize;
+    j.clips = clips;
+    j.block_frames = block_frames;
+    j.exec = exec_arg(threads, arch);
+    qlift::ArchiveJobResult r;
+    {
+        py::gil_scoped_release nogil;
+        r = qlift::run_archive_job(j);
+    }
+    return py::dict("clips"_a = r.clips, "off_unit"_a = r.off_unit, "mean_change"_a = r.mean_change,
+                    "max_change"_a = r.max_change);
+}
+
+}  // namespace
+
+PYBIND11_MODULE(qlift, m) {
+    m.doc() =
+        "qlift: multi-resolution analysis of motion-capture rotations with the quaternion lifting scheme.\n\n"
+        "Arrays are numpy arrays of unit quaternions (w, x, y, z), [frames, joints, 4] or [frames, 4], float32 or\n"
+        "float64, any strides; results keep the dtype and rank. Bad input raises ValueError, file problems OSError,\n"
+        "with the command line's one-line messages. The GIL is released while the engine computes.";
+    m.attr("__version__") = qlift::version;
+
+    py::register_exception_translator([](std::exception_ptr p) {
+        try {
+            if (p) std::rethrow_exception(p);
+        } catch (const qlift::InputError& e) {
+            PyErr_SetString(PyExc_ValueError, e.what());
+        } catch (const qlift::FileError& e) {
+            PyErr_SetString(PyExc_OSError, e.what());
+        } catch (const qlift::OutOfMemory& e) {
+            PyErr_SetString(PyExc_MemoryError, e.what());
+        }
+    });
+
+    py::class_<PyDecomposition>(m, "Decomposition",
+                                "A multi-level decomposition: `coarse` [n_L, joints, 4], `details` (finest first: "
+                                "details[0] is level 1), `scheme`, `levels`, `frames` (the signal's length).")
+        .def(py::init([](py::array coarse, py::list details, std::string scheme, int levels, std::size_t frames) {
+                 scheme_arg(scheme);
+                 return PyDecomposition{std::move(coarse), std::move(details), std::move(scheme), levels, frames};
+             }),
+             "coarse"_a, "details"_a, "scheme"_a, "levels"_a, "frames"_a,
+             "Builds a decomposition from arrays (e.g. edited coefficients); checked by reconstruct().")
+        .def_readwrite("coarse", &PyDecomposition::coarse, "The coarse signal after `levels` levels.")
+        .def_readwrite("details", &PyDecomposition::details, "Detail arrays, finest first (details[0] is level 1).")
+        .def_readwrite("scheme", &PyDecomposition::scheme, "'haar' or 'linear'.")
+        .def_readwrite("levels", &PyDecomposition::levels, "Number of levels.")
+        .def_readwrite("frames", &PyDecomposition::frames, "Length of the decomposed signal.")
+        .def("__repr__", [](const PyDecomposition& d) {
+            return "<qlift.Decomposition " + d.scheme + ", " + std::to_string(d.levels) + " levels of " +
+                   std::to_string(d.frames) + " frames, coarse " + shape_text(d.coarse) + ">";
+        });
+
+    m.def("decompose", &decompose, "q"_a, "scheme"_a = "linear", "levels"_a = 4, "renormalize"_a = false,
+          "threads"_a = 0, "arch"_a = py::none(),
+          "Decomposes each joint's rotation signal into `levels` levels of the paper's Haar or linear lifting scheme.\n\n"
+          "q: [frames, joints, 4] or [frames, 4] unit quaternions (w, x, y, z), float32 or float64.\n"
+          "renormalize: accept quaternions whose norm is off 1 by more than 0.001 (they are renormalized).\n"
+          "threads: worker threads (0: all cores; results are bitwise the same for any count).\n"
+          "arch: 'scalar', 'sse4.2', 'avx2' or 'avx512' (default: the best this CPU has).\n"
+          "Returns a Decomposition. Raises ValueError for a bad shape, dtype, non-unit quaternion or too many levels.");
+    m.def("reconstruct", &reconstruct, "dec"_a, "renormalize"_a = false, "threads"_a = 0, "arch"_a = py::none(),
+          "Rebuilds the rotations from a Decomposition (the exact inverse of decompose, to rounding).\n"
+          "renormalize: accept coefficients off unit norm. Raises ValueError for inconsistent shapes or coefficients.");
+    m.def("denoise", &denoise, "q"_a, "scheme"_a = "linear", "levels"_a = 4, "method"_a = "zero", "zero"_a = 2,
+          "renormalize"_a = false, "threads"_a = 0, "arch"_a = py::none(),
+          "Denoises as `qlift denoise` does (paper, section VI): decompose into `levels` levels, reset the details of\n"
+          "the finest `zero` levels to the identity, reconstruct. Bitwise the command's result for the same input,\n"
+          "options and architecture. Returns an array of q's shape and dtype.");
+    m.def("slerp", &slerp, "a"_a, "b"_a, "t"_a,
+          "Spherical linear interpolation along the shortest arc, element by element: a, b [..., 4], t [...],\n"
+          "broadcast together (numpy rules). float32 if a and b are, else float64.");
+    m.def("squad", &four_point<true>, "q0"_a, "q1"_a, "s0"_a, "s1"_a, "t"_a,
+          "Shoemake's squad(q0, q1, s0, s1, t) = slerp(slerp(q0, q1, t), slerp(s0, s1, t), 2t(1-t)), broadcast.");
+    m.def("bezier", &four_point<false>, "q0"_a, "q1"_a, "s0"_a, "s1"_a, "t"_a,
+          "The Bezier curve through control points q0, s0, s1, q1 (De Casteljau with slerp), broadcast.");
+    m.def("squad_controls", &squad_controls, "keys"_a,
+          "squad's control points s_i of keys [n, 4] (the ends are the keys themselves).");
+    m.def("read_bvh", &read_bvh, "path"_a,
+          "Reads a BVH file into a dict: rotations [frames, joints, 4] (local, w x y z), translations [frames, joints, 3],\n"
+          "offsets [joints, 3], parents [joints] (-1 for a root), joint_names, channels, frame_rate (Hz), frames, joints.\n"
+          "Raises OSError naming the file and line for a malformed file.");
+
+    py::class_<PyArchive>(m, "Archive", "A qlift archive (HDF5), opened by qlift.open().")
+        .def("clips", [](PyArchive& a) { return a.r().clips(); }, "Clip names, sorted.")
+        .def("info", [](PyArchive& a, const std::string& c) { return info_dict(a.r().info(c)); }, "clip"_a,
+             "frames, joints, precision, frame_rate and decomposition (scheme, levels, or None) of a clip.")
+        .def("rotations", &archive_rotations, "clip"_a, "The clip's rotations [frames, joints, 4] in the stored precision.")
+        .def("decomposition", &archive_decomposition, "clip"_a, "The clip's stored decomposition (its wavelet group).")
+        .def("has_dataset", [](PyArchive& a, const std::string& c, const std::string& n) { return a.r().has_dataset(c, n); },
+             "clip"_a, "name"_a, "Whether the clip has this dataset.")
+        .def("dataset", &archive_dataset, "clip"_a, "name"_a, "A numeric dataset of the clip, as float64.")
+        .def("strings", [](PyArchive& a, const std::string& c, const std::string& n) { return a.r().strings(c, n); },
+             "clip"_a, "name"_a, "A string dataset of the clip (joint_names, channels).")
+        .def("add_clip", &archive_add_clip, "clip"_a, "rotations"_a, "frame_rate"_a, "precision"_a = py::none(),
+             "joint_names"_a = std::vector<std::string>{}, "parents"_a = std::vector<int>{},
+             "Writes a new clip (mode 'w'); precision 'float32' or 'float64' (default: the array's).")
+        .def("add_decomposition", &archive_add_decomposition, "clip"_a, "dec"_a, "precision"_a = py::none(),
+             "Writes a clip's decomposition as its wavelet group (mode 'w').")
+        .def("copy_clip", [](PyArchive& a, PyArchive& from, const std::string& c) { a.w().copy_clip(from.r(), c); },
+             "source"_a, "clip"_a, "Copies a clip of another (read) archive as is (mode 'w').")
+        .def("commit", [](PyArchive& a) {
+            a.w().commit();
+            a.writer.reset();
+        }, "Makes the written archive appear at its path (mode 'w'); without it nothing is left.")
+        .def("close", [](PyArchive& a) {
+            a.reader.reset();
+            a.writer.reset();  // uncommitted: removes the temporary
+        }, "Closes the archive; an uncommitted written archive is discarded.")
+        .def("__enter__", [](py::object self) { return self; })
+        .def("__exit__", [](PyArchive& a, py::object type, py::object, py::object) {
+            if (type.is_none() && a.writer) {
+                a.writer->commit();
+            }
+            a.reader.reset();
+            a.writer.reset();
+            return false;
+        })
+        .def_property_readonly("path", [](const PyArchive& a) { return a.path; });
+
+    m.def("open", &open_archive, "path"_a, "mode"_a = "r", "overwrite"_a = false,
+          "Opens a qlift archive: mode 'r' reads (OSError if missing or not a qlift archive), mode 'w' writes a new one\n"
+          "atomically (it appears on commit(), or on leaving a `with` block without an exception). h5py reads every\n"
+          "archive as is too.");
+
+    auto job = [&](const char* name, qlift::ArchiveOperation op, const char* doc) {
+        m.def(name,
+              [op](const std::filesystem::path& in, const std::filesystem::path& out, const std::string& scheme, int levels,
+                   int zero, bool overwrite, bool renormalize, const std::vector<std::string>& clips,
+                   std::size_t block_frames, int threads, const std::optional<std::string>& arch) {
+                  return archive_job(op, in, out, scheme, levels, zero, overwrite, renormalize, clips, block_frames,
+                                     threads, arch);
+              },
+              "input"_a, "output"_a, "scheme"_a = "linear", "levels"_a = 4, "zero"_a = 2, "overwrite"_a = false,
+              "renormalize"_a = false, "clips"_a = std::vector<std::string>{}, "block_frames"_a = 0, "threads"_a = 0,
+              "arch"_a = py::none(), doc);
+    };
+    job("decompose_archive", qlift::ArchiveOperation::decompose,
+        "`qlift decompose` in one call: writes each selected clip's decomposition into a new archive. Returns a summary dict.");
+    job("reconstruct_archive", qlift::ArchiveOperation::reconstruct,
+        "`qlift reconstruct` in one call (scheme and levels are the stored ones). Returns a summary dict.");
+    job("denoise_archive", qlift::ArchiveOperation::denoise,
+        "`qlift denoise` in one call. Returns a summary dict (clips, off_unit, mean_change, max_change in radians).");
+}
