@@ -183,6 +183,10 @@ if(QLIFT_BUILD_TESTS)
   # scripts/plot end to end (Python, Debian's matplotlib and h5py); exit 77 = skipped.
   add_test(NAME plot_script COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/plot_test.sh $<TARGET_FILE:qlift>)
   set_tests_properties(plot_script PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
+  # The Python module's pytest suite (tests/python/); exit 77 = skipped (module not built).
+  add_test(NAME python_module COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/python_test.sh $<TARGET_FILE:qlift>
+                                      ${CMAKE_BINARY_DIR}/python)
+  set_tests_properties(python_module PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120)
 endif()
 
 # ---- benchmarks -------------------------------------------------------------------------

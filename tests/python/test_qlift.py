@@ -1,0 +1,298 @@
+"""The Python module qlift (python/qlift_module.cpp), run by tests/python_test.sh from ctest.
+
+References are independent of the module: the CLI's output files, rotation angles computed here
+with numpy, closed forms, and identities (reconstruct(decompose(q)) == q to rounding).
+"""
+import os
+import signal
+import subprocess
+import threading
+
+import numpy as np
+import pytest
+
+import qlift
+
+CLI = os.environ.get("QLIFT_CLI", "qlift")
+DATA = os.environ.get("QLIFT_TEST_DATA", os.path.join(os.path.dirname(__file__), "..", "data"))
+ARCH = os.environ.get("QLIFT_ARCH") or None  # the CLI honours it; pass the same to the module
+
+
+def rotation_distance(a, b):
+    """2 atan2(|vec(conj(a) b)|, |w(conj(a) b)|), element by element, in float64."""
+    a = np.asarray(a, np.float64)
+    b = np.asarray(b, np.float64)
+    aw, ax, ay, az = np.moveaxis(a, -1, 0)
+    bw, bx, by, bz = np.moveaxis(b, -1, 0)
+    rw = aw * bw + ax * bx + ay * by + az * bz
+    rx = aw * bx - ax * bw - ay * bz + az * by
+    ry = aw * by + ax * bz - ay * bw - az * bx
+    rz = aw * bz - ax * by + ay * bx - az * bw
+    return 2 * np.arctan2(np.sqrt(rx * rx + ry * ry + rz * rz), np.abs(rw))
+
+
+def random_signal(frames, joints, dtype, seed=0, step=0.2):
+    """A random walk of rotations per joint (each frame turns by up to `step` radians)."""
+    rng = np.random.default_rng(seed)
+    q = rng.normal(size=(joints, 4))
+    q /= np.linalg.norm(q, axis=-1, keepdims=True)
+    out = np.empty((frames, joints, 4))
+    for f in range(frames):
+        axis = rng.normal(size=(joints, 3))
+        axis /= np.linalg.norm(axis, axis=-1, keepdims=True)
+        half = step * rng.uniform(-1, 1, size=(joints, 1)) / 2
+        r = np.concatenate([np.cos(half), np.sin(half) * axis], axis=-1)
+        w1, x1, y1, z1 = q.T
+        w2, x2, y2, z2 = r.T
+        q = np.stack([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2, w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+                      w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2, w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2], axis=-1)
+        q /= np.linalg.norm(q, axis=-1, keepdims=True)
+        out[f] = q
+    return out.astype(dtype)
+
+
+def run_cli(*args):
+    r = subprocess.run([CLI, *map(str, args)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    return r
+
+
+# ---- round trips ---------------------------------------------------------------------------
+
+@pytest.mark.parametrize("dtype,tol", [(np.float32, 2e-5), (np.float64, 1e-12)])
+@pytest.mark.parametrize("scheme", ["haar", "linear"])
+def test_round_trip_is_exact_to_rounding(dtype, tol, scheme):
+    q = random_signal(37, 5, dtype, seed=1)
+    for levels in range(1, 6):
+        d = qlift.decompose(q, scheme=scheme, levels=levels)
+        assert (d.scheme, d.levels, d.frames) == (scheme, levels, 37)
+        assert len(d.details) == levels
+        n = 37
+        for j, det in enumerate(d.details, start=1):  # finest first: floor(n_(j-1) / 2) rows
+            assert det.shape == (n // 2, 5, 4) and det.dtype == dtype
+            n = (n + 1) // 2
+        assert d.coarse.shape == (n, 5, 4) and d.coarse.dtype == dtype
+        back = qlift.reconstruct(d)
+        assert back.dtype == dtype and back.shape == q.shape
+        assert rotation_distance(back, q).max() <= tol
+
+
+def test_haar_level_one_is_the_midpoint():
+    q = random_signal(40, 3, np.float64, seed=2, step=1.0)
+    d = qlift.decompose(q, scheme="haar", levels=1)
+    e, o = q[0::2], q[1::2]
+    half = rotation_distance(e, o) / 2
+    np.testing.assert_allclose(rotation_distance(d.coarse, e), half, atol=1e-13)
+    np.testing.assert_allclose(rotation_distance(d.coarse, o), half, atol=1e-13)
+
+
+def test_edited_coefficients_reconstruct():
+    q = random_signal(64, 2, np.float64, seed=3)
+    d = qlift.decompose(q, levels=3)
+    d.details[0][...] = [1, 0, 0, 0]  # what denoise(zero=1) does
+    assert np.array_equal(qlift.reconstruct(d), qlift.denoise(q, levels=3, zero=1))
+    built = qlift.Decomposition(d.coarse, list(d.details), "linear", 3, 64)
+    assert np.array_equal(qlift.reconstruct(built), qlift.reconstruct(d))
+
+
+# ---- agreement with the CLI ------------------------------------------------------------------
+
+@pytest.mark.parametrize("precision", ["float", "double"])
+@pytest.mark.parametrize("clip", ["cmu_131_03", "louise"])
+def test_bitwise_the_cli(tmp_path, precision, clip):
+    src = tmp_path / "in.h5"
+    run_cli("import", os.path.join(DATA, clip + ".bvh"), src, "--precision", precision)
+    run_cli("denoise", src, tmp_path / "den.h5", "--scheme", "linear", "--levels", 4, "--zero", 2)
+    run_cli("decompose", src, tmp_path / "dec.h5", "--scheme", "haar", "--levels", 3)
+    a = qlift.open(src)
+    q = a.rotations(clip)
+    assert q.dtype == (np.float32 if precision == "float" else np.float64)
+    mine = qlift.denoise(q, scheme="linear", levels=4, zero=2, arch=ARCH)
+    theirs = qlift.open(tmp_path / "den.h5").rotations(clip)
+    assert mine.dtype == theirs.dtype and np.array_equal(mine, theirs)
+    d = qlift.decompose(q, scheme="haar", levels=3, arch=ARCH)
+    stored = qlift.open(tmp_path / "dec.h5").decomposition(clip)
+    assert (stored.scheme, stored.levels, stored.frames) == ("haar", 3, q.shape[0])
+    assert np.array_equal(d.coarse, stored.coarse)
+    for x, y in zip(d.details, stored.details):
+        assert np.array_equal(x, y)
+    # read_bvh gives the rotations `qlift import` stored (in double).
+    if precision == "double":
+        bvh = qlift.read_bvh(os.path.join(DATA, clip + ".bvh"))
+        assert np.array_equal(bvh["rotations"], q)
+        assert bvh["joint_names"] == a.strings(clip, "joint_names")
+        assert np.array_equal(bvh["parents"], a.dataset(clip, "parents"))
+        assert bvh["rotations"].shape == (bvh["frames"], bvh["joints"], 4)
+        assert bvh["translations"].shape == (bvh["frames"], bvh["joints"], 3)
+        assert abs(bvh["frame_rate"] - a.info(clip)["frame_rate"]) < 1e-9
+    # The archive job is the command.
+    r = qlift.denoise_archive(src, tmp_path / "job.h5", levels=4, zero=2, arch=ARCH)
+    assert r["clips"] == 1 and r["max_change"] > 0
+    assert np.array_equal(qlift.open(tmp_path / "job.h5").rotations(clip), theirs)
+
+
+# ---- dtypes and strides ----------------------------------------------------------------------
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_any_strides_give_the_contiguous_result(dtype):
+    q = random_signal(50, 4, dtype, seed=4)
+    want = qlift.denoise(q, levels=3, zero=1)
+    fortran = np.asfortranarray(q)
+    assert not fortran.flags.c_contiguous
+    assert np.array_equal(qlift.denoise(fortran, levels=3, zero=1), want)
+    longer = np.repeat(q, 2, axis=0)  # every other frame of it is q
+    assert np.array_equal(qlift.denoise(longer[::2], levels=3, zero=1), want)
+    assert np.array_equal(qlift.denoise(q[::-1][::-1], levels=3, zero=1), want)
+    reversed_joints = q[:, ::-1]
+    assert np.array_equal(qlift.denoise(reversed_joints, levels=3, zero=1), want[:, ::-1])
+    # [frames, 4]: one joint, results in the same rank.
+    one = q[:, 2]
+    out = qlift.denoise(one, levels=3, zero=1)
+    assert out.shape == (50, 4) and out.dtype == dtype
+    assert np.array_equal(out, want[:, 2])
+    d = qlift.decompose(one, levels=3)
+    assert d.coarse.ndim == 2 and d.details[0].shape == (25, 4)
+    assert np.array_equal(qlift.reconstruct(d), qlift.reconstruct(qlift.decompose(q, levels=3))[:, 2])
+    # The input is never modified.
+    copy = q.copy()
+    qlift.decompose(q)
+    assert np.array_equal(q, copy)
+
+
+# ---- errors ------------------------------------------------------------------------------------
+
+def test_every_error_path_has_the_cli_message(tmp_path):
+    q = random_signal(10, 2, np.float64, seed=5)
+    with pytest.raises(ValueError, match=r"^cannot decompose 10 frames into 5 levels: allowed 1 to 4 "
+                                         r"\(each level needs at least 2 samples\)$"):
+        qlift.decompose(q, levels=5)
+    with pytest.raises(ValueError, match=r"^q: dtype int64 is not supported; expected float32 or float64$"):
+        qlift.decompose(np.ones((10, 2, 4), np.int64))
+    with pytest.raises(ValueError, match=r"^q has shape \(10, 2, 3\); expected \[frames, joints, 4\] or \[frames, 4\]"):
+        qlift.denoise(q[..., :3])
+    with pytest.raises(ValueError, match=r"^q has shape \(4,\)"):
+        qlift.decompose(q[0, 0])
+    bad = q.copy()
+    bad[3, 1] *= 1.25
+    with pytest.raises(ValueError, match=r"^quaternion at frame 3, joint 1 has norm 1.25 \(expected 1 within 0.001; "
+                                         r"renormalize accepts it\)$"):
+        qlift.decompose(bad)
+    fixed = bad.copy()
+    fixed[3, 1] /= 1.25
+    assert rotation_distance(qlift.denoise(bad, levels=2, renormalize=True), qlift.denoise(fixed, levels=2)).max() < 1e-12
+    bad[0, 1, 1] = np.nan
+    with pytest.raises(ValueError, match=r"^non-finite value at frame 0, joint 1 \(x = nan\)$"):
+        qlift.denoise(bad)
+    with pytest.raises(ValueError, match=r"^scheme: unknown scheme 'cubic' \(expected haar or linear\)$"):
+        qlift.decompose(q, scheme="cubic", levels=2)
+    with pytest.raises(ValueError, match=r"^zero: cannot reset the details of 3 levels of a 2-level decomposition"):
+        qlift.denoise(q, levels=2, zero=3)
+    with pytest.raises(ValueError, match=r"^method: unknown method 'soft' \(expected zero\)$"):
+        qlift.denoise(q, levels=2, method="soft")
+    with pytest.raises(ValueError, match=r"^threads: -1 is out of range"):
+        qlift.denoise(q, levels=2, threads=-1)
+    with pytest.raises(ValueError, match=r"^arch: unknown architecture 'neon'"):
+        qlift.denoise(q, levels=2, arch="neon")
+    with pytest.raises(ValueError, match=r"^the rotations array has shape \[0, 2, 4\]"):
+        qlift.decompose(q[:0])
+    d = qlift.decompose(q, levels=2)
+    with pytest.raises(ValueError, match=r"^the decomposition has 1 detail arrays; expected 2"):
+        qlift.reconstruct(qlift.Decomposition(d.coarse, d.details[:1], "linear", 2, 10))
+    with pytest.raises(ValueError, match=r"^detail_1 has shape \[2, 2, 4\]; expected \[5, 2, 4\] for linear, 2 levels of 10"):
+        qlift.reconstruct(qlift.Decomposition(d.coarse, d.details[::-1], "linear", 2, 10))
+    with pytest.raises(ValueError, match=r"^detail_2: dtype float32 differs from coarse's float64$"):
+        qlift.reconstruct(qlift.Decomposition(d.coarse, [d.details[0], d.details[1].astype(np.float32)], "linear", 2, 10))
+    with pytest.raises(ValueError, match=r"^scheme: unknown scheme 'x'"):
+        qlift.Decomposition(d.coarse, d.details, "x", 2, 10)
+    edited = qlift.Decomposition(d.coarse, [d.details[0], d.details[1] * 2], "linear", 2, 10)
+    with pytest.raises(ValueError, match=r"^detail_2: quaternion at frame 0, joint 0 has norm 2"):
+        qlift.reconstruct(edited)
+    with pytest.raises(OSError, match=r"missing\.h5: no such file"):
+        qlift.open(tmp_path / "missing.h5")
+    (tmp_path / "bad.bvh").write_text("HIERARCHY\nROOT a\n{\n")
+    with pytest.raises(OSError, match=r"bad\.bvh:"):
+        qlift.read_bvh(tmp_path / "bad.bvh")
+    with pytest.raises(ValueError, match=r"^mode: unknown mode 'a'"):
+        qlift.open(tmp_path / "x.h5", "a")
+    with pytest.raises(ValueError, match=r"^a has shape \(3,\); expected \[\.\.\., 4\]"):
+        qlift.slerp([1, 0, 0], [1, 0, 0, 0], 0.5)
+
+
+# ---- archives and side effects -----------------------------------------------------------------
+
+def test_archive_write_read_and_no_signal_handler(tmp_path):
+    q = random_signal(20, 3, np.float32, seed=6)
+    with qlift.open(tmp_path / "a.h5", "w") as out:
+        out.add_clip("walk", q, 30.0, joint_names=["a", "b", "c"], parents=[-1, 0, 1])
+        out.add_decomposition("walk", qlift.decompose(q, scheme="haar", levels=2))
+    a = qlift.open(tmp_path / "a.h5")
+    assert a.clips() == ["walk"]
+    info = a.info("walk")
+    assert (info["frames"], info["joints"], info["precision"]) == (20, 3, "float32")
+    assert info["decomposition"] == {"scheme": "haar", "levels": 2}
+    assert np.array_equal(a.rotations("walk"), q)
+    assert np.array_equal(qlift.reconstruct(a.decomposition("walk")), qlift.reconstruct(qlift.decompose(q, "haar", 2)))
+    with pytest.raises(OSError, match=r"exists \(use --force to overwrite\)"):
+        qlift.open(tmp_path / "a.h5", "w")
+    # An uncommitted archive leaves nothing behind.
+    with pytest.raises(RuntimeError):
+        with qlift.open(tmp_path / "b.h5", "w") as out:
+            out.add_clip("c", q, 30.0)
+            raise RuntimeError("abandon")
+    assert sorted(os.listdir(tmp_path)) == ["a.h5"]
+    # The library installed no signal handler: Ctrl-C is still KeyboardInterrupt.
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+    with pytest.raises(KeyboardInterrupt):
+        os.kill(os.getpid(), signal.SIGINT)
+        for _ in range(1000):  # the handler runs between bytecodes
+            pass
+
+
+# ---- interpolation -----------------------------------------------------------------------------
+
+def test_interpolation_broadcasts_and_follows_the_closed_forms():
+    rng = np.random.default_rng(7)
+    a = rng.normal(size=(6, 4))
+    a /= np.linalg.norm(a, axis=-1, keepdims=True)
+    b = rng.normal(size=(6, 4))
+    b /= np.linalg.norm(b, axis=-1, keepdims=True)
+    t = np.linspace(0, 1, 5)[:, None]  # broadcasts to [5, 6]
+    s = qlift.slerp(a, b, t)
+    assert s.shape == (5, 6, 4) and s.dtype == np.float64
+    whole = rotation_distance(a, b)
+    np.testing.assert_allclose(rotation_distance(a, s), t * whole, atol=1e-12)
+    np.testing.assert_allclose(rotation_distance(s, b), (1 - t) * whole, atol=1e-12)
+    assert qlift.slerp(a.astype(np.float32), b.astype(np.float32), 0.5).dtype == np.float32
+    np.testing.assert_allclose(rotation_distance(qlift.squad(a, b, a, b, t), s), 0, atol=1e-12)
+    np.testing.assert_allclose(rotation_distance(qlift.bezier(a, b, a, b, 0.0), a), 0, atol=1e-12)
+    np.testing.assert_allclose(rotation_distance(qlift.bezier(a, b, a, b, 1.0), b), 0, atol=1e-12)
+    c = qlift.squad_controls(a)
+    assert c.shape == a.shape and np.array_equal(c[0], a[0]) and np.array_equal(c[-1], a[-1])
+
+
+# ---- threads -----------------------------------------------------------------------------------
+
+def test_two_python_threads_at_once_give_the_serial_results():
+    qs = [random_signal(400, 30, np.float32, seed=s) for s in (8, 9)]
+    want = [qlift.denoise(q, levels=4, zero=2) for q in qs]
+    got = [None, None]
+    errors = []
+
+    def work(i):
+        try:
+            for _ in range(5):
+                r = qlift.denoise(qs[i], levels=4, zero=2)
+                if not np.array_equal(r, want[i]):
+                    errors.append(f"thread {i}: a different result")
+            got[i] = qlift.reconstruct(qlift.decompose(qs[i], levels=4))
+        except Exception as e:  # noqa: BLE001 - reported below
+            errors.append(repr(e))
+
+    threads = [threading.Thread(target=work, args=(i,)) for i in range(2)]
+    for th in threads:
+        th.start()
+    for th in threads:
+        th.join()
+    assert errors == []
+    for i in range(2):
+        assert rotation_distance(got[i], qs[i]).max() < 2e-5
