@@ -151,6 +151,7 @@ include(CMakePackageConfigHelpers)
 install(FILES engine/qlift.hpp engine/exec.hpp DESTINATION include/qlift/engine)
 install(FILES base/arch.hpp base/arrays.hpp base/levels.hpp base/scheme.hpp DESTINATION include/qlift/base)
 install(FILES kernels/cpu.hpp DESTINATION include/qlift/kernels)
+install(TARGETS qlift RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(TARGETS qlift_api qlift_jobs qlift_engine qlift_io qlift_base EXPORT qliftTargets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} INCLUDES DESTINATION include/qlift)
 install(EXPORT qliftTargets NAMESPACE qlift:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/qlift)
@@ -187,6 +188,12 @@ if(QLIFT_BUILD_TESTS)
   add_test(NAME python_module COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/python_test.sh $<TARGET_FILE:qlift>
                                       ${CMAKE_BINARY_DIR}/python)
   set_tests_properties(python_module PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120)
+  # cmake --install into a temporary prefix; tests/consumer/ builds against it (find_package(qlift)).
+  # Not in sanitizer builds: their instrumented libraries need the sanitizer's runtime in the consumer.
+  if(NOT QLIFT_SANITIZE AND NOT QLIFT_SANITIZE_THREAD)
+    add_test(NAME install_consumer COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/install_test.sh ${CMAKE_BINARY_DIR})
+    set_tests_properties(install_consumer PROPERTIES TIMEOUT 300)
+  endif()
 endif()
 
 # ---- benchmarks -------------------------------------------------------------------------
