@@ -1,0 +1,110 @@
+#!/usr/bin/python3
+"""The Python module's overhead over the C++ engine, measured in one run (same machine state):
+
+1. qlift.decompose + qlift.reconstruct of a C-contiguous float32 [8192, 1000, 4] array (linear,
+   6 levels, all cores) against qlift_bench's roundtrip/linear/float/1000x8192/threads:N (the
+   engine's forward + inverse on planes already in SoA form). Target: <= 1.3x.
+2. Two Python threads calling qlift.denoise at once (each threads=1) against one call alone.
+   Target: < 1.3x the time of one call (the GIL is released while the engine computes).
+
+Usage: PYTHONPATH=build/python bench/python_overhead.py [--bench build/bin/qlift_bench] [--reps 5]
+Prints a table; --json FILE also writes the figures.
+"""
+import argparse
+import json
+import os
+import subprocess
+import sys
+import threading
+import time
+
+import numpy as np
+
+import qlift
+
+
+def random_rotations(frames, joints, seed=0):
+    """Smooth unit quaternions (a random walk per joint), float32, C-contiguous."""
+    rng = np.random.default_rng(seed)
+    steps = rng.normal(scale=0.02, size=(frames, joints, 4)).astype(np.float32)
+    steps[..., 0] += 1
+    q = np.cumsum(steps, axis=0, dtype=np.float32)
+    q /= np.linalg.norm(q, axis=-1, keepdims=True)
+    return np.ascontiguousarray(q, dtype=np.float32)
+
+
+def best_of(reps, f):
+    times = []
+    for _ in range(reps):
+        t0 = time.perf_counter()
+        f()
+        times.append(time.perf_counter() - t0)
+    return min(times), float(np.median(times))
+
+
+def cpp_round_trip(bench, threads, reps):
+    name = f"roundtrip/linear/float/1000x8192/threads:{threads}"
+    out = subprocess.run([bench, f"--benchmark_filter=^{name}$", "--benchmark_format=json",
+                          f"--benchmark_repetitions={reps}", "--benchmark_min_time=0.5"],
+                         capture_output=True, text=True, check=True)
+    runs = [b for b in json.loads(out.stdout)["benchmarks"] if b.get("run_type") == "iteration"]
+    if not runs:
+        sys.exit(f"qlift_bench has no case {name}")
+    scale = {"ns": 1e-9, "us": 1e-6, "ms": 1e-3, "s": 1.0}
+    times = [r["real_time"] * scale[r["time_unit"]] for r in runs]
+    return min(times), float(np.median(times))
+
+
+def main():
+    here = os.path.dirname(os.path.abspath(__file__))
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--bench", default=os.path.join(here, "..", "build", "bin", "qlift_bench"))
+    ap.add_argument("--reps", type=int, default=5)
+    ap.add_argument("--json")
+    a = ap.parse_args()
+    threads = os.cpu_count() or 1
+
+    # 1. overhead of the module's round trip
+    q = random_rotations(8192, 1000)
+    rt = lambda: qlift.reconstruct(qlift.decompose(q, scheme="linear", levels=6, threads=0), threads=0)  # noqa: E731
+    back = rt()
+    err = float(np.max(np.abs(np.abs(np.sum(back.astype(np.float64) * q, axis=-1)) - 1)))
+    py_min, py_med = best_of(a.reps, rt)
+    cpp_min, cpp_med = cpp_round_trip(a.bench, threads, a.reps)
+    del q, back
+
+    # 2. two Python threads at once vs one call
+    qs = [random_rotations(4096, 500, seed=s) for s in (1, 2)]
+    den = lambda i: qlift.denoise(qs[i], scheme="linear", levels=4, zero=2, threads=1)  # noqa: E731
+    den(0)
+    one_min, one_med = best_of(a.reps, lambda: den(0))
+
+    def two():
+        ts = [threading.Thread(target=den, args=(i,)) for i in range(2)]
+        for t in ts:
+            t.start()
+        for t in ts:
+            t.join()
+
+    two_min, two_med = best_of(a.reps, two)
+
+    rows = [
+        ("round trip 8192x1000x4 float32, linear L=6, qlift (Python)", py_min, py_med),
+        (f"round trip, qlift_bench roundtrip/linear/float/1000x8192/threads:{threads} (C++)", cpp_min, cpp_med),
+        ("denoise 4096x500x4 float32 threads=1, one call", one_min, one_med),
+        ("denoise, two Python threads at once (one call each)", two_min, two_med),
+    ]
+    print(f"{'case':<82} {'min s':>8} {'median s':>9}")
+    for name, mn, md in rows:
+        print(f"{name:<82} {mn:8.4f} {md:9.4f}")
+    print(f"overhead Python / C++ round trip: {py_min / cpp_min:.3f}x (min), {py_med / cpp_med:.3f}x (median); target <= 1.3")
+    print(f"two threads / one call: {two_min / one_min:.3f}x (min), {two_med / one_med:.3f}x (median); target < 1.3")
+    print(f"round-trip check: max | |a.b| - 1 | = {err:.2e}")
+    if a.json:
+        with open(a.json, "w") as f:
+            json.dump({"rows": rows, "overhead_min": py_min / cpp_min, "overhead_median": py_med / cpp_med,
+                       "threads_ratio_min": two_min / one_min, "threads_ratio_median": two_med / one_med}, f, indent=1)
+
+
+if __name__ == "__main__":
+    main()
