@@ -67,6 +67,13 @@ struct DecompositionView {
     std::vector<QuatView<const T>> details;  ///< details[0] is detail_1, the finest
 };
 
+/// Where decompose() may write a decomposition's bands (shapes as in Decomposition).
+template <class T>
+struct DecompositionSpan {
+    QuatView<T> coarse;
+    std::vector<QuatView<T>> details;  ///< details[0] is detail_1, the finest
+};
+
 template <class T>
 DecompositionView<T> view(const Decomposition<T>& d) {
     DecompositionView<T> v{d.scheme, d.levels, d.frames, d.joints, d.coarse.view(), {}};

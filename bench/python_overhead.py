@@ -44,7 +44,7 @@ def best_of(reps, f):
 
 def cpp_round_trip(bench, threads, reps):
     name = f"roundtrip/linear/float/1000x8192/threads:{threads}"
-    out = subprocess.run([bench, f"--benchmark_filter=^{name}$", "--benchmark_format=json",
+    out = subprocess.run([bench, f"--benchmark_filter=^{name}(/real_time)?$", "--benchmark_format=json",
                           f"--benchmark_repetitions={reps}", "--benchmark_min_time=0.5"],
                          capture_output=True, text=True, check=True)
     runs = [b for b in json.loads(out.stdout)["benchmarks"] if b.get("run_type") == "iteration"]

@@ -13,16 +13,41 @@
 #include <new>
 #include <span>
 
+#include <sys/mman.h>
+
 namespace qlift {
+
+/// madvise(MADV_HUGEPAGE) where the system has it; nothing otherwise.
+inline void advise_huge_pages(void* p, std::size_t bytes) noexcept {
+#ifdef MADV_HUGEPAGE
+    ::madvise(p, bytes, MADV_HUGEPAGE);
+#else
+    (void)p, (void)bytes;
+#endif
+}
 
 inline constexpr std::size_t simd_alignment = 64;  // widest vector register (AVX-512), bytes
 template <class T>
 inline constexpr std::size_t lane_pad = simd_alignment / sizeof(T);
 
+/// QuatPlanes(frames, lanes, rows_unset): the caller writes every lane of every row itself.
+struct RowsUnset {};
+inline constexpr RowsUnset rows_unset{};
+
 template <class T>
 class QuatPlanes {
 public:
     QuatPlanes() = default;
+    /// Only the padding lanes [lanes, stride()) are set (to the identity); lanes [0, lanes) of
+    /// every row are left for the caller to write (one pass over the memory fewer).
+    QuatPlanes(std::size_t frames, std::size_t lanes, RowsUnset)
+        : frames_(frames), lanes_(lanes), stride_(padded_stride(lanes)), data_(allocate(4 * frames_ * stride_)) {
+        for (std::size_t p = 0; p < 4; ++p) {
+            T* base = plane(p);
+            const T fill = p == 0 ? T(1) : T(0);
+            for (std::size_t f = 0; f < frames_; ++f) std::fill(base + f * stride_ + lanes_, base + (f + 1) * stride_, fill);
+        }
+    }
     QuatPlanes(std::size_t frames, std::size_t lanes)
         : frames_(frames), lanes_(lanes), stride_(padded_stride(lanes)), data_(allocate(4 * frames_ * stride_)) {
         for (std::size_t p = 0; p < 4; ++p) {
@@ -34,7 +59,7 @@ public:
 
     /// From interleaved [frames, lanes, 4] (w, x, y, z).
     static QuatPlanes from_interleaved(const T* src, std::size_t frames, std::size_t lanes) {
-        QuatPlanes q(frames, lanes);
+        QuatPlanes q(frames, lanes, rows_unset);  // every row is written below
         for (std::size_t f = 0; f < frames; ++f)
             for (std::size_t p = 0; p < 4; ++p) {
                 T* row = q.plane(p) + f * q.stride_;
@@ -89,12 +114,21 @@ private:
         return s;
     }
 
+    // Large planes are placed on 2 MiB boundaries and advised to use transparent huge pages:
+    // a fresh allocation's page faults (one per 4 KiB page otherwise) measured as costly as the
+    // transform itself for a 128 MiB signal in a virtual machine. The advice is only advice.
+    static constexpr std::size_t huge_page = std::size_t(2) << 20;
     struct Free {
-        void operator()(T* p) const noexcept { ::operator delete[](p, std::align_val_t(simd_alignment)); }
+        void operator()(T* p) const noexcept { std::free(p); }
     };
     static std::unique_ptr<T[], Free> allocate(std::size_t n) {
-        return std::unique_ptr<T[], Free>(
-            static_cast<T*>(::operator new[](n * sizeof(T), std::align_val_t(simd_alignment))));
+        const std::size_t bytes = std::max<std::size_t>(n * sizeof(T), 1);
+        const bool huge = bytes >= 4 * huge_page;
+        const std::size_t align = huge ? huge_page : simd_alignment;
+        void* p = std::aligned_alloc(align, (bytes + align - 1) / align * align);
+        if (!p) throw std::bad_alloc();
+        if (huge) advise_huge_pages(p, (bytes + align - 1) / align * align);
+        return std::unique_ptr<T[], Free>(static_cast<T*>(p));
     }
 
     std::size_t frames_ = 0;

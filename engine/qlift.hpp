@@ -93,6 +93,9 @@ struct DenoiseOptions {
     Exec exec;
 };
 
+/// InputError unless 1 <= levels <= max_levels(frames) (the message every transform gives).
+void check_levels_or_throw(std::size_t frames, int levels);
+
 /// Checks every quaternion of q: finite and of norm within unit_tolerance of 1 (else InputError
 /// naming frame and joint; with renormalize, off-unit ones of norm >= 1e-6 are accepted).
 /// Returns how many are off unit norm beyond the tolerance. `what` starts the message ("" or
@@ -105,6 +108,11 @@ std::size_t check_unit(QuatView<const T> q, bool renormalize, const std::string&
 /// renormalized to exact unit norm before transforming (as the CLI does).
 template <class T>
 Decomposition<T> decompose(QuatView<const T> q, const DecomposeOptions& o = {});
+
+/// The same into arrays the caller holds (out.coarse, out.details[j - 1] of the shapes a
+/// Decomposition's bands have, any strides): no allocation beyond the engine's planes.
+template <class T>
+void decompose(QuatView<const T> q, const DecompositionSpan<T>& out, const DecomposeOptions& o = {});
 
 /// The inverse: the signal from its decomposition. Checks every band's shape against scheme,
 /// levels, frames and joints, and every coefficient as check_unit() does.

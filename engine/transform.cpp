@@ -159,12 +159,17 @@ void inverse(QuatPlanes<T>& q, Scheme scheme, int levels, const Exec& exec) {
 
 template <class T>
 void renormalize(QuatPlanes<T>& q) noexcept {
+    renormalize_rows(q, 0, q.frames());
+}
+
+template <class T>
+void renormalize_rows(QuatPlanes<T>& q, std::size_t first, std::size_t last) noexcept {
     T* w = q.plane(0);
     T* x = q.plane(1);
     T* y = q.plane(2);
     T* z = q.plane(3);
     constexpr T unit_to_rounding = 64 * std::numeric_limits<T>::epsilon();
-    for (std::size_t i = 0, n = q.frames() * q.stride(); i < n; ++i) {
+    for (std::size_t i = first * q.stride(), n = last * q.stride(); i < n; ++i) {
         const Quat<T> p{w[i], x[i], y[i], z[i]};
         if (std::abs(norm2(p) - T(1)) <= unit_to_rounding) continue;
         const Quat<T> u = normalize(p);
@@ -203,6 +208,7 @@ void denoise(QuatPlanes<T>& q, Scheme scheme, int levels, int zero, const Exec& 
     template void inverse<T>(QuatPlanes<T>&, Scheme, int, const Exec&); \
     template void reset_details<T>(QuatPlanes<T>&, int);       \
     template void renormalize<T>(QuatPlanes<T>&) noexcept;     \
+    template void renormalize_rows<T>(QuatPlanes<T>&, std::size_t, std::size_t) noexcept; \
     template void denoise<T>(QuatPlanes<T>&, Scheme, int, int, const Exec&);
 QLIFT_INSTANTIATE(float)
 QLIFT_INSTANTIATE(double)

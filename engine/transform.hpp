@@ -49,6 +49,9 @@ void inverse(QuatPlanes<T>& q, Scheme scheme, int levels, const Exec& exec = {})
 /// quaternion is zero.
 template <class T>
 void renormalize(QuatPlanes<T>& q) noexcept;
+/// renormalize() of rows [first, last) only (for callers that split the rows among threads).
+template <class T>
+void renormalize_rows(QuatPlanes<T>& q, std::size_t first, std::size_t last) noexcept;
 
 /// Sets every quaternion of detail_1 ... detail_zero (the finest `zero` levels) to the
 /// identity. Contract: q holds a decomposition with >= zero levels.

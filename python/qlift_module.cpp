@@ -167,24 +167,35 @@ qlift::DecompositionView<T> dec_view(const PyDecomposition& d, const DecArgs& a)
 
 // ---- transforms ---------------------------------------------------------------------------
 
+// The bands are numpy arrays written by the engine in place (no copy beyond the transpose).
+template <class T>
+PyDecomposition decompose_t(const QuatArg& a, const qlift::DecomposeOptions& o) {
+    const qlift::QuatView<const T> v = view_of<T>(a);
+    qlift::check_levels_or_throw(v.frames, o.levels);
+    PyDecomposition d;
+    d.scheme = std::string(qlift::scheme_name(o.scheme));
+    d.levels = o.levels;
+    d.frames = v.frames;
+    py::array_t<T> coarse = new_like<T>(qlift::level_length(v.frames, o.levels), v.joints, a.rank2);
+    qlift::DecompositionSpan<T> out{mutable_view(coarse, a.rank2), {}};
+    for (int j = 1; j <= o.levels; ++j) {
+        py::array_t<T> det = new_like<T>(qlift::detail_length(v.frames, j), v.joints, a.rank2);
+        out.details.push_back(mutable_view(det, a.rank2));
+        d.details.append(det);
+    }
+    d.coarse = coarse;
+    {
+        py::gil_scoped_release nogil;
+        qlift::decompose(v, out, o);
+    }
+    return d;
+}
+
 PyDecomposition decompose(const py::handle& q, const std::string& scheme, int levels, bool renormalize, int threads,
                           const std::optional<std::string>& arch) {
     const QuatArg a = quat_arg(q, "q");
     const qlift::DecomposeOptions o{scheme_arg(scheme), levels, renormalize, exec_arg(threads, arch)};
-    if (a.dtype == DType::f32) {
-        qlift::Decomposition<float> d;
-        {
-            py::gil_scoped_release nogil;
-            d = qlift::decompose(view_of<float>(a), o);
-        }
-        return to_python(std::move(d), a.rank2);
-    }
-    qlift::Decomposition<double> d;
-    {
-        py::gil_scoped_release nogil;
-        d = qlift::decompose(view_of<double>(a), o);
-    }
-    return to_python(std::move(d), a.rank2);
+    return a.dtype == DType::f32 ? decompose_t<float>(a, o) : decompose_t<double>(a, o);
 }
 
 template <class T>

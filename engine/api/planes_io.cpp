@@ -8,13 +8,10 @@
 #include <tbb/task_arena.h>
 
 namespace qlift::api {
-namespace {
-
-// Runs body(r0, r1) over rows [0, rows) in chunks, on exec.threads threads (0: all). Serial in
-// ThreadSanitizer builds, whose oneTBB is uninstrumented (engine/thread_order.hpp): the copies
-// are plain loops that need no parallel check.
-template <class F>
-void for_rows(std::size_t rows, std::size_t row_bytes, const Exec& exec, const F& body) {
+// Serial in ThreadSanitizer builds, whose oneTBB is uninstrumented (engine/thread_order.hpp):
+// the copies are plain loops that need no parallel check.
+void parallel_rows(std::size_t rows, std::size_t row_bytes, const Exec& exec,
+                   const std::function<void(std::size_t, std::size_t)>& body) {
     const std::size_t grain = std::max<std::size_t>(1, (std::size_t(1) << 18) / std::max<std::size_t>(row_bytes, 1));
 #if defined(__SANITIZE_THREAD__)
     const bool serial = true;
@@ -31,6 +28,13 @@ void for_rows(std::size_t rows, std::size_t row_bytes, const Exec& exec, const F
     };
     if (exec.threads <= 0) run();
     else tbb::task_arena(exec.threads).execute(run);
+}
+
+namespace {
+
+template <class F>
+void for_rows(std::size_t rows, std::size_t row_bytes, const Exec& exec, const F& body) {
+    parallel_rows(rows, row_bytes, exec, std::function<void(std::size_t, std::size_t)>(std::cref(body)));
 }
 
 // Rows first, first + step, ... of the planes <-> rows k of a view.
@@ -59,7 +63,7 @@ void gather(const QuatPlanes<T>& p, Band b, QuatView<T> out, const Exec& exec) {
 }
 
 template <class T>
-void scatter(QuatPlanes<T>& p, Band b, QuatView<const T> v, const Exec& exec) {
+void scatter(QuatPlanes<T>& p, Band b, QuatView<const T> v, const Exec& exec, bool unit = false) {
     const std::size_t lanes = p.lanes(), stride = p.stride();
     for_rows(b.count, lanes * 4 * sizeof(T), exec, [&](std::size_t k0, std::size_t k1) {
         for (std::size_t k = k0; k < k1; ++k) {
@@ -79,16 +83,24 @@ void scatter(QuatPlanes<T>& p, Band b, QuatView<const T> v, const Exec& exec) {
                 }
             }
         }
+        // Whole-signal rows (b.step = 1) renormalized while they are in cache.
+        if (unit) renormalize_rows(p, b.first + k0, b.first + k1);
     });
 }
 
 }  // namespace
 
 template <class T>
-QuatPlanes<T> planes_of(QuatView<const T> q, const Exec& exec) {
-    QuatPlanes<T> p(q.frames, q.joints);
-    scatter(p, Band{0, 1, q.frames}, q, exec);
+QuatPlanes<T> unit_planes_of(QuatView<const T> q, const Exec& exec) {
+    QuatPlanes<T> p(q.frames, q.joints, rows_unset);  // every row is written below
+    scatter(p, Band{0, 1, q.frames}, q, exec, true);
     return p;
+}
+
+template <class T>
+void renormalize_parallel(QuatPlanes<T>& p, const Exec& exec) {
+    for_rows(p.frames(), p.stride() * 4 * sizeof(T), exec,
+             [&](std::size_t r0, std::size_t r1) { renormalize_rows(p, r0, r1); });
 }
 
 template <class T>
@@ -104,15 +116,22 @@ QuatArray<T> band_of(const QuatPlanes<T>& p, Band b, const Exec& exec) {
 }
 
 template <class T>
+void gather_band(const QuatPlanes<T>& p, Band b, QuatView<T> out, const Exec& exec) {
+    gather(p, b, out, exec);
+}
+
+template <class T>
 void scatter_band(QuatPlanes<T>& p, Band b, QuatView<const T> v, const Exec& exec) {
     scatter(p, b, v, exec);
 }
 
 #define QLIFT_INSTANTIATE(T)                                                          \
-    template QuatPlanes<T> planes_of<T>(QuatView<const T>, const Exec&);              \
+    template QuatPlanes<T> unit_planes_of<T>(QuatView<const T>, const Exec&);         \
+    template void renormalize_parallel<T>(QuatPlanes<T>&, const Exec&);               \
     template void write_planes<T>(const QuatPlanes<T>&, QuatView<T>, const Exec&);    \
     template QuatArray<T> band_of<T>(const QuatPlanes<T>&, Band, const Exec&);        \
-    template void scatter_band<T>(QuatPlanes<T>&, Band, QuatView<const T>, const Exec&);
+    template void scatter_band<T>(QuatPlanes<T>&, Band, QuatView<const T>, const Exec&); \
+    template void gather_band<T>(const QuatPlanes<T>&, Band, QuatView<T>, const Exec&);
 QLIFT_INSTANTIATE(float)
 QLIFT_INSTANTIATE(double)
 #undef QLIFT_INSTANTIATE

@@ -2,6 +2,8 @@
 // Between the API's strided views and the engine's planes (engine/planes.hpp), in parallel over
 // frames. Internal to the library.
 
+#include <functional>
+
 #include "engine/exec.hpp"
 #include "engine/planes.hpp"
 #include "engine/transform.hpp"
@@ -9,15 +11,27 @@
 
 namespace qlift::api {
 
-/// The planes of q (a copy: the SoA transpose).
+/// Runs body(r0, r1) over consecutive row ranges covering [0, rows), in parallel on
+/// exec.threads threads (0: all; serial for 1, for few rows, and in ThreadSanitizer builds).
+void parallel_rows(std::size_t rows, std::size_t row_bytes, const Exec& exec,
+                   const std::function<void(std::size_t, std::size_t)>& body);
+
+/// The planes of q (a copy: the SoA transpose), renormalized (engine/transform.hpp) row by row
+/// as they are written.
 template <class T>
-QuatPlanes<T> planes_of(QuatView<const T> q, const Exec& exec);
+QuatPlanes<T> unit_planes_of(QuatView<const T> q, const Exec& exec);
+/// renormalize(p), in parallel.
+template <class T>
+void renormalize_parallel(QuatPlanes<T>& p, const Exec& exec);
 /// Every row of p into out (same frames and lanes).
 template <class T>
 void write_planes(const QuatPlanes<T>& p, QuatView<T> out, const Exec& exec);
 /// The rows of a band as an array.
 template <class T>
 QuatArray<T> band_of(const QuatPlanes<T>& p, Band b, const Exec& exec);
+/// The rows of a band into out (b.count rows, p.lanes() joints).
+template <class T>
+void gather_band(const QuatPlanes<T>& p, Band b, QuatView<T> out, const Exec& exec);
 /// The rows of a band from v (b.count rows, p.lanes() joints).
 template <class T>
 void scatter_band(QuatPlanes<T>& p, Band b, QuatView<const T> v, const Exec& exec);

@@ -2,6 +2,7 @@
 // transpose into the engine's planes, transform, gather the bands back out.
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <string>
 
@@ -48,10 +49,15 @@ void check_band(const char* name, int level, QuatView<const T> v, std::size_t ro
 
 }  // namespace
 
+void check_levels_or_throw(std::size_t frames, int levels) {
+    api::translated([&] { check_levels(frames, levels); });
+}
+
+// The exact check (io/archive_schema.hpp's rule and messages), from frame `from` on.
 template <class T>
-std::size_t check_unit(QuatView<const T> q, bool renormalize, const std::string& what) {
+std::size_t check_unit_from(QuatView<const T> q, bool renormalize, const std::string& what, std::size_t from) {
     std::size_t off = 0;
-    for (std::size_t f = 0; f < q.frames; ++f)
+    for (std::size_t f = from; f < q.frames; ++f)
         for (std::size_t j = 0; j < q.joints; ++j) {
             const T w = q(f, j, 0), x = q(f, j, 1), y = q(f, j, 2), z = q(f, j, 3);
             const double n2 = double(w) * double(w) + double(x) * double(x) + double(y) * double(y) + double(z) * double(z);
@@ -76,20 +82,74 @@ std::size_t check_unit(QuatView<const T> q, bool renormalize, const std::string&
     return off;
 }
 
+namespace {
+
+// The first frame holding a quaternion whose squared norm is not clearly within the tolerance
+// (q.frames if none): a parallel scan, so that valid input costs one quick pass.
+template <class T>
+std::size_t first_doubtful_frame(QuatView<const T> q, const Exec& exec) {
+    std::atomic<std::size_t> first{q.frames};
+    api::parallel_rows(q.frames, q.joints * 4 * sizeof(T), exec, [&](std::size_t f0, std::size_t f1) {
+        for (std::size_t f = f0; f < f1 && f < first.load(std::memory_order_relaxed); ++f)
+            for (std::size_t j = 0; j < q.joints; ++j) {
+                const double w = q(f, j, 0), x = q(f, j, 1), y = q(f, j, 2), z = q(f, j, 3);
+                if (!(std::abs(w * w + x * x + y * y + z * z - 1.0) <= kInside)) {  // NaN too
+                    for (std::size_t seen = first.load(); f < seen && !first.compare_exchange_weak(seen, f);) {
+                    }
+                    return;
+                }
+            }
+    });
+    return first.load();
+}
+
+}  // namespace
+
+template <class T>
+std::size_t check_unit_exec(QuatView<const T> q, bool renormalize, const std::string& what, const Exec& exec) {
+    return check_unit_from(q, renormalize, what, first_doubtful_frame(q, exec));
+}
+
+template <class T>
+std::size_t check_unit(QuatView<const T> q, bool renormalize, const std::string& what) {
+    return check_unit_exec(q, renormalize, what, Exec{});
+}
+
 template <class T>
 Decomposition<T> decompose(QuatView<const T> q, const DecomposeOptions& o) {
     return api::translated([&] {
         check_nonempty(q.frames, q.joints, "the rotations array");
         check_levels(q.frames, o.levels);
-        check_unit(q, o.renormalize);
-        QuatPlanes<T> p = api::planes_of(q, o.exec);
-        renormalize(p);
+        check_unit_exec(q, o.renormalize, "", o.exec);
+        QuatPlanes<T> p = api::unit_planes_of(q, o.exec);
         forward(p, o.scheme, o.levels, o.exec);
         Decomposition<T> d{o.scheme, o.levels, q.frames, q.joints, {}, {}};
         d.coarse = api::band_of(p, coarse_band(q.frames, o.levels), o.exec);
         d.details.reserve(std::size_t(o.levels));
         for (int j = 1; j <= o.levels; ++j) d.details.push_back(api::band_of(p, detail_band(q.frames, j), o.exec));
         return d;
+    });
+}
+
+template <class T>
+void decompose(QuatView<const T> q, const DecompositionSpan<T>& out, const DecomposeOptions& o) {
+    api::translated([&] {
+        check_nonempty(q.frames, q.joints, "the rotations array");
+        check_levels(q.frames, o.levels);
+        const DecompositionView<T> shape{o.scheme, o.levels, q.frames, q.joints, {}, {}};
+        if (out.details.size() != std::size_t(o.levels))
+            throw InputError("the output has " + std::to_string(out.details.size()) + " detail arrays; expected " +
+                             std::to_string(o.levels) + " (one per level, finest first)");
+        check_band("coarse", 0, QuatView<const T>(out.coarse), level_length(q.frames, o.levels), q.joints, shape);
+        for (int j = 1; j <= o.levels; ++j)
+            check_band("detail", j, QuatView<const T>(out.details[std::size_t(j - 1)]), detail_length(q.frames, j),
+                       q.joints, shape);
+        check_unit_exec(q, o.renormalize, "", o.exec);
+        QuatPlanes<T> p = api::unit_planes_of(q, o.exec);
+        forward(p, o.scheme, o.levels, o.exec);
+        api::gather_band(p, coarse_band(q.frames, o.levels), out.coarse, o.exec);
+        for (int j = 1; j <= o.levels; ++j)
+            api::gather_band(p, detail_band(q.frames, j), out.details[std::size_t(j - 1)], o.exec);
     });
 }
 
@@ -107,14 +167,14 @@ void reconstruct(const DecompositionView<T>& d, QuatView<T> out, const Reconstru
         if (out.frames != d.frames || out.joints != d.joints)
             throw InputError("the output has shape [" + std::to_string(out.frames) + ", " + std::to_string(out.joints) +
                              ", 4]; expected [" + std::to_string(d.frames) + ", " + std::to_string(d.joints) + ", 4]");
-        check_unit(d.coarse, o.renormalize, "coarse: ");
+        check_unit_exec(d.coarse, o.renormalize, "coarse: ", o.exec);
         for (int j = 1; j <= d.levels; ++j)
-            check_unit(d.details[std::size_t(j - 1)], o.renormalize, "detail_" + std::to_string(j) + ": ");
-        QuatPlanes<T> p(d.frames, d.joints);
+            check_unit_exec(d.details[std::size_t(j - 1)], o.renormalize, "detail_" + std::to_string(j) + ": ", o.exec);
+        QuatPlanes<T> p(d.frames, d.joints, rows_unset);  // the bands cover every row
         api::scatter_band(p, coarse_band(d.frames, d.levels), d.coarse, o.exec);
         for (int j = 1; j <= d.levels; ++j)
             api::scatter_band(p, detail_band(d.frames, j), d.details[std::size_t(j - 1)], o.exec);
-        renormalize(p);  // coefficients are rotations; edited ones may be off unit norm
+        api::renormalize_parallel(p, o.exec);  // coefficients are rotations; edited ones may be off unit norm
         inverse(p, d.scheme, d.levels, o.exec);
         api::write_planes(p, out, o.exec);
     });
@@ -136,9 +196,8 @@ void denoise(QuatView<const T> q, QuatView<T> out, const DenoiseOptions& o) {
         if (out.frames != q.frames || out.joints != q.joints)
             throw InputError("the output has shape [" + std::to_string(out.frames) + ", " + std::to_string(out.joints) +
                              ", 4]; expected [" + std::to_string(q.frames) + ", " + std::to_string(q.joints) + ", 4]");
-        check_unit(q, o.renormalize);
-        QuatPlanes<T> p = api::planes_of(q, o.exec);
-        renormalize(p);
+        check_unit_exec(q, o.renormalize, "", o.exec);
+        QuatPlanes<T> p = api::unit_planes_of(q, o.exec);
         qlift::denoise(p, o.scheme, o.levels, o.zero, o.exec);
         api::write_planes(p, out, o.exec);
     });
@@ -155,6 +214,7 @@ QuatArray<T> denoise(QuatView<const T> q, const DenoiseOptions& o) {
 #define QLIFT_INSTANTIATE(T)                                                                                 \
     template std::size_t check_unit<T>(QuatView<const T>, bool, const std::string&);                         \
     template Decomposition<T> decompose<T>(QuatView<const T>, const DecomposeOptions&);                      \
+    template void decompose<T>(QuatView<const T>, const DecompositionSpan<T>&, const DecomposeOptions&);     \
     template QuatArray<T> reconstruct<T>(const DecompositionView<T>&, const ReconstructOptions&);            \
     template void reconstruct<T>(const DecompositionView<T>&, QuatView<T>, const ReconstructOptions&);       \
     template QuatArray<T> denoise<T>(QuatView<const T>, const DenoiseOptions&);                              \
