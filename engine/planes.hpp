@@ -13,18 +13,15 @@
 #include <new>
 #include <span>
 
-#include <sys/mman.h>
-
 namespace qlift {
 
-/// madvise(MADV_HUGEPAGE) where the system has it; nothing otherwise.
-inline void advise_huge_pages(void* p, std::size_t bytes) noexcept {
-#ifdef MADV_HUGEPAGE
-    ::madvise(p, bytes, MADV_HUGEPAGE);
-#else
-    (void)p, (void)bytes;
-#endif
-}
+/// The planes' memory (engine/planes_memory.cpp): 64-byte aligned; throws std::bad_alloc.
+/// Large blocks are placed on 2 MiB boundaries and advised to use transparent huge pages, and
+/// the last two large blocks freed are kept for the next planes of about their size: a fresh
+/// block's page faults and the kernel's zeroing measured as costly as the transform itself for
+/// a 128 MiB signal (in a virtual machine). At most two blocks are held, freed at exit.
+void* allocate_planes(std::size_t bytes);
+void free_planes(void* p, std::size_t bytes) noexcept;
 
 inline constexpr std::size_t simd_alignment = 64;  // widest vector register (AVX-512), bytes
 template <class T>
@@ -114,21 +111,13 @@ private:
         return s;
     }
 
-    // Large planes are placed on 2 MiB boundaries and advised to use transparent huge pages:
-    // a fresh allocation's page faults (one per 4 KiB page otherwise) measured as costly as the
-    // transform itself for a 128 MiB signal in a virtual machine. The advice is only advice.
-    static constexpr std::size_t huge_page = std::size_t(2) << 20;
     struct Free {
-        void operator()(T* p) const noexcept { std::free(p); }
+        std::size_t bytes = 0;
+        void operator()(T* p) const noexcept { free_planes(p, bytes); }
     };
     static std::unique_ptr<T[], Free> allocate(std::size_t n) {
-        const std::size_t bytes = std::max<std::size_t>(n * sizeof(T), 1);
-        const bool huge = bytes >= 4 * huge_page;
-        const std::size_t align = huge ? huge_page : simd_alignment;
-        void* p = std::aligned_alloc(align, (bytes + align - 1) / align * align);
-        if (!p) throw std::bad_alloc();
-        if (huge) advise_huge_pages(p, (bytes + align - 1) / align * align);
-        return std::unique_ptr<T[], Free>(static_cast<T*>(p));
+        const std::size_t bytes = n * sizeof(T);
+        return std::unique_ptr<T[], Free>(static_cast<T*>(allocate_planes(bytes)), Free{bytes});
     }
 
     std::size_t frames_ = 0;
