@@ -171,6 +171,7 @@ qlift::DecompositionView<T> dec_view(const PyDecomposition& d, const DecArgs& a)
 template <class T>
 PyDecomposition decompose_t(const QuatArg& a, const qlift::DecomposeOptions& o) {
     const qlift::QuatView<const T> v = view_of<T>(a);
+    if (v.frames == 0 || v.joints == 0) return to_python(qlift::decompose(v, o), a.rank2);  // throws: empty
     qlift::check_levels_or_throw(v.frames, o.levels);
     PyDecomposition d;
     d.scheme = std::string(qlift::scheme_name(o.scheme));
