@@ -7,6 +7,7 @@
 #include <new>
 
 #include "engine/planes.hpp"
+#include "engine/qlift.hpp"
 
 namespace qlift {
 namespace {
@@ -22,7 +23,7 @@ struct Block {
 // The kept blocks; freed at exit.
 struct Cache {
     std::mutex guard;
-    std::array<Block, 2> kept{};
+    std::array<Block, 4> kept{};
     ~Cache() {
         for (Block& b : kept) std::free(b.p);
     }
@@ -60,6 +61,19 @@ void* allocate_planes(std::size_t bytes) {
 #endif
     return p;
 }
+
+void* allocate_array_memory(std::size_t bytes) {
+    const std::size_t align = bytes >= large ? huge_page : simd_alignment;
+    const std::size_t capacity = round_up(std::max<std::size_t>(bytes, 1), align);
+    void* p = std::aligned_alloc(align, capacity);
+    if (!p) throw std::bad_alloc();
+#ifdef MADV_HUGEPAGE
+    if (align == huge_page) ::madvise(p, capacity, MADV_HUGEPAGE);
+#endif
+    return p;
+}
+
+void free_array_memory(void* p) noexcept { std::free(p); }
 
 void free_planes(void* p, std::size_t bytes) noexcept {
     if (!p) return;

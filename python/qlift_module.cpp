@@ -103,10 +103,14 @@ py::array_t<T> to_numpy(qlift::QuatArray<T>&& a, bool rank2) {
     return py::array_t<T>({py::ssize_t(a.frames), py::ssize_t(a.joints), py::ssize_t(4)}, v->data(), owner);
 }
 
+/// A new C-contiguous result array, in the library's huge-page-advised memory.
 template <class T>
 py::array_t<T> new_like(std::size_t frames, std::size_t joints, bool rank2) {
-    if (rank2) return py::array_t<T>({py::ssize_t(frames), py::ssize_t(4)});
-    return py::array_t<T>({py::ssize_t(frames), py::ssize_t(joints), py::ssize_t(4)});
+    void* p = qlift::allocate_array_memory(frames * joints * 4 * sizeof(T));
+    py::capsule owner(p, [](void* x) { qlift::free_array_memory(x); });
+    T* data = static_cast<T*>(p);
+    if (rank2) return py::array_t<T>({py::ssize_t(frames), py::ssize_t(4)}, data, owner);
+    return py::array_t<T>({py::ssize_t(frames), py::ssize_t(joints), py::ssize_t(4)}, data, owner);
 }
 
 // ---- Decomposition ------------------------------------------------------------------------

@@ -296,3 +296,34 @@ def test_two_python_threads_at_once_give_the_serial_results():
     assert errors == []
     for i in range(2):
         assert rotation_distance(got[i], qs[i]).max() < 2e-5
+
+
+def test_the_gil_is_released_while_the_engine_computes():
+    """Another Python thread runs bytecode in the middle of a qlift.denoise call.
+
+    The counter thread timestamps its loop; the main thread times each call. Were the GIL held
+    inside the call, no timestamp could fall in the middle half of a call's interval (the counter
+    may run only until the main thread gets the GIL back and enters the call).
+    """
+    import time
+    q = random_signal(64, 8, np.float32, seed=10)
+    big = np.ascontiguousarray(np.tile(q, (128, 40, 1)))  # [8192, 320, 4]
+    stamps = []
+    done = threading.Event()
+
+    def count():
+        while not done.is_set():
+            stamps.append(time.perf_counter())
+
+    counter = threading.Thread(target=count)
+    counter.start()
+    calls = []
+    for _ in range(3):
+        t0 = time.perf_counter()
+        qlift.denoise(big, levels=4, zero=2, threads=1)
+        calls.append((t0, time.perf_counter()))
+    done.set()
+    counter.join()
+    ts = np.array(stamps)
+    inside = [int(np.count_nonzero((ts > t0 + (t1 - t0) / 4) & (ts < t1 - (t1 - t0) / 4))) for t0, t1 in calls]
+    assert sum(n > 0 for n in inside) >= 2, inside
