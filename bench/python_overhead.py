@@ -34,12 +34,16 @@ def random_rotations(frames, joints, seed=0):
 
 
 def best_of(reps, f):
-    times = []
+    """(min, median) of the wall time and the min of the process's CPU time (user + sys, all threads)."""
+    times, cpu = [], []
     for _ in range(reps):
+        c0 = os.times()
         t0 = time.perf_counter()
         f()
         times.append(time.perf_counter() - t0)
-    return min(times), float(np.median(times))
+        c1 = os.times()
+        cpu.append(c1.user - c0.user + c1.system - c0.system)
+    return min(times), float(np.median(times)), min(cpu)
 
 
 def cpp_round_trip(bench, threads, reps):
@@ -52,7 +56,8 @@ def cpp_round_trip(bench, threads, reps):
         sys.exit(f"qlift_bench has no case {name}")
     scale = {"ns": 1e-9, "us": 1e-6, "ms": 1e-3, "s": 1.0}
     times = [r["real_time"] * scale[r["time_unit"]] for r in runs]
-    return min(times), float(np.median(times))
+    cpu = [r["process_cpu_ms"] * 1e-3 for r in runs if "process_cpu_ms" in r]
+    return min(times), float(np.median(times)), min(cpu) if cpu else float("nan")
 
 
 def main():
@@ -69,15 +74,15 @@ def main():
     rt = lambda: qlift.reconstruct(qlift.decompose(q, scheme="linear", levels=6, threads=0), threads=0)  # noqa: E731
     back = rt()
     err = float(np.max(np.abs(np.abs(np.sum(back.astype(np.float64) * q, axis=-1)) - 1)))
-    py_min, py_med = best_of(a.reps, rt)
-    cpp_min, cpp_med = cpp_round_trip(a.bench, threads, a.reps)
+    py_min, py_med, py_cpu = best_of(a.reps, rt)
+    cpp_min, cpp_med, cpp_cpu = cpp_round_trip(a.bench, threads, a.reps)
     del q, back
 
     # 2. two Python threads at once vs one call
     qs = [random_rotations(4096, 500, seed=s) for s in (1, 2)]
     den = lambda i: qlift.denoise(qs[i], scheme="linear", levels=4, zero=2, threads=1)  # noqa: E731
     den(0)
-    one_min, one_med = best_of(a.reps, lambda: den(0))
+    one_min, one_med, one_cpu = best_of(a.reps, lambda: den(0))
 
     def two():
         ts = [threading.Thread(target=den, args=(i,)) for i in range(2)]
@@ -86,19 +91,22 @@ def main():
         for t in ts:
             t.join()
 
-    two_min, two_med = best_of(a.reps, two)
+    two_min, two_med, two_cpu = best_of(a.reps, two)
 
     rows = [
-        ("round trip 8192x1000x4 float32, linear L=6, qlift (Python)", py_min, py_med),
-        (f"round trip, qlift_bench roundtrip/linear/float/1000x8192/threads:{threads} (C++)", cpp_min, cpp_med),
-        ("denoise 4096x500x4 float32 threads=1, one call", one_min, one_med),
-        ("denoise, two Python threads at once (one call each)", two_min, two_med),
+        ("round trip 8192x1000x4 float32, linear L=6, qlift (Python)", py_min, py_med, py_cpu),
+        (f"round trip, qlift_bench roundtrip/linear/float/1000x8192/threads:{threads} (C++)", cpp_min, cpp_med, cpp_cpu),
+        ("denoise 4096x500x4 float32 threads=1, one call", one_min, one_med, one_cpu),
+        ("denoise, two Python threads at once (one call each)", two_min, two_med, two_cpu),
     ]
-    print(f"{'case':<82} {'min s':>8} {'median s':>9}")
-    for name, mn, md in rows:
-        print(f"{name:<82} {mn:8.4f} {md:9.4f}")
+    print(f"load average {os.getloadavg()[0]:.2f} on {threads} cores")
+    print(f"{'case':<82} {'min s':>8} {'median s':>9} {'min CPU s':>10}")
+    for name, mn, md, cp in rows:
+        print(f"{name:<82} {mn:8.4f} {md:9.4f} {cp:10.4f}")
     print(f"overhead Python / C++ round trip: {py_min / cpp_min:.3f}x (min), {py_med / cpp_med:.3f}x (median); target <= 1.3")
+    print(f"  in CPU time (less sensitive to other processes): {py_cpu / cpp_cpu:.3f}x")
     print(f"two threads / one call: {two_min / one_min:.3f}x (min), {two_med / one_med:.3f}x (median); target < 1.3")
+    print(f"  CPU time of the two calls / twice one call's: {two_cpu / (2 * one_cpu):.3f} (1 = no cost from running together)")
     print(f"round-trip check: max | |a.b| - 1 | = {err:.2e}")
     if a.json:
         with open(a.json, "w") as f:
