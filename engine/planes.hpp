@@ -17,10 +17,10 @@ namespace qlift {
 
 /// The planes' memory (engine/planes_memory.cpp): 64-byte aligned; throws std::bad_alloc.
 /// Large blocks are placed on 2 MiB boundaries and advised to use transparent huge pages, and
-/// the last four large blocks freed are kept for the next planes of about their size: a fresh
+/// the last six large blocks freed (planes, or result arrays: allocate_array_memory) are kept for the next planes of about their size: a fresh
 /// block's page faults and the kernel's zeroing measured as costly as the transform itself for
 /// a 128 MiB signal (in a virtual machine), and serialized two threads' calls in the kernel's
-/// memory management. At most four blocks are held, freed at exit.
+/// memory management. At most six blocks are held, freed at exit.
 void* allocate_planes(std::size_t bytes);
 void free_planes(void* p, std::size_t bytes) noexcept;
 

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cstdlib>
+#include <cstring>
 #include <mutex>
 #include <new>
 
@@ -23,7 +24,7 @@ struct Block {
 // The kept blocks; freed at exit.
 struct Cache {
     std::mutex guard;
-    std::array<Block, 4> kept{};
+    std::array<Block, 6> kept{};
     ~Cache() {
         for (Block& b : kept) std::free(b.p);
     }
@@ -62,18 +63,21 @@ void* allocate_planes(std::size_t bytes) {
     return p;
 }
 
+// A result array is a planes block with its size in a 64-byte header, so that the block
+// returns to the cache when numpy frees the array.
 void* allocate_array_memory(std::size_t bytes) {
-    const std::size_t align = bytes >= large ? huge_page : simd_alignment;
-    const std::size_t capacity = round_up(std::max<std::size_t>(bytes, 1), align);
-    void* p = std::aligned_alloc(align, capacity);
-    if (!p) throw std::bad_alloc();
-#ifdef MADV_HUGEPAGE
-    if (align == huge_page) ::madvise(p, capacity, MADV_HUGEPAGE);
-#endif
-    return p;
+    char* block = static_cast<char*>(allocate_planes(bytes + simd_alignment));
+    std::memcpy(block, &bytes, sizeof bytes);
+    return block + simd_alignment;
 }
 
-void free_array_memory(void* p) noexcept { std::free(p); }
+void free_array_memory(void* p) noexcept {
+    if (!p) return;
+    char* block = static_cast<char*>(p) - simd_alignment;
+    std::size_t bytes = 0;
+    std::memcpy(&bytes, block, sizeof bytes);
+    free_planes(block, bytes + simd_alignment);
+}
 
 void free_planes(void* p, std::size_t bytes) noexcept {
     if (!p) return;

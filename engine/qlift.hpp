@@ -65,10 +65,10 @@ private:
 /// Largest accepted | |q| - 1 | of an input quaternion (rotations and coefficients alike).
 inline constexpr double unit_tolerance = 1e-3;
 
-/// Memory for a large result array (64-byte aligned; from 16 MiB on, on 2 MiB boundaries and
-/// advised to use transparent huge pages, which saves most page faults of a fresh array): what
-/// the Python module gives numpy for its results. Free with free_array_memory. Throws
-/// std::bad_alloc.
+/// Memory for a large result array (64-byte aligned; from 16 MiB on, advised to use
+/// transparent huge pages, and kept for reuse when freed, like the engine's own buffers: a
+/// fresh array's page faults and zeroing cost as much as the transform): what the Python
+/// module gives numpy for its results. Free with free_array_memory. Throws std::bad_alloc.
 void* allocate_array_memory(std::size_t bytes);
 void free_array_memory(void* p) noexcept;
 
