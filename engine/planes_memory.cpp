@@ -79,6 +79,18 @@ void free_array_memory(void* p) noexcept {
     free_planes(block, bytes + simd_alignment);
 }
 
+std::size_t release_cached_memory() noexcept {
+    std::size_t bytes = 0;
+    Cache& c = cache();
+    const std::lock_guard<std::mutex> lock(c.guard);
+    for (Block& b : c.kept) {
+        bytes += b.bytes;
+        std::free(b.p);
+        b = {};
+    }
+    return bytes;
+}
+
 void free_planes(void* p, std::size_t bytes) noexcept {
     if (!p) return;
     if (bytes >= large) {

@@ -71,6 +71,9 @@ inline constexpr double unit_tolerance = 1e-3;
 /// module gives numpy for its results. Free with free_array_memory. Throws std::bad_alloc.
 void* allocate_array_memory(std::size_t bytes);
 void free_array_memory(void* p) noexcept;
+/// Returns the kept blocks (at most six, each the size of a large signal's planes or result) to
+/// the system; the number of bytes released.
+std::size_t release_cached_memory() noexcept;
 
 // ---- transforms over arrays ----------------------------------------------------------------
 

@@ -41,6 +41,8 @@ def bezier(q0: npt.ArrayLike, q1: npt.ArrayLike, s0: npt.ArrayLike, s1: npt.Arra
     """Bezier curve through q0, s0, s1, q1 (De Casteljau with slerp), broadcast."""
 def squad_controls(keys: npt.ArrayLike) -> _Quats:
     """squad's control points of keys [n, 4]."""
+def release_memory() -> int:
+    """Returns the large buffers kept for reuse to the system; the bytes released."""
 def read_bvh(path: _Path) -> dict[str, Any]:
     """rotations, translations, offsets, parents, joint_names, channels, frame_rate, frames, joints."""
 

@@ -250,6 +250,14 @@ def test_archive_write_read_and_no_signal_handler(tmp_path):
 
 # ---- interpolation -----------------------------------------------------------------------------
 
+def test_release_memory_returns_the_kept_buffers():
+    q = random_signal(2, 1, np.float32, seed=11)
+    big = np.ascontiguousarray(np.tile(q, (2048, 1024, 1)))  # [4096, 1024, 4]: 64 MiB, planes cached
+    qlift.denoise(big, levels=2, zero=1)
+    assert qlift.release_memory() >= big.nbytes
+    assert qlift.release_memory() == 0
+
+
 def test_interpolation_broadcasts_and_follows_the_closed_forms():
     rng = np.random.default_rng(7)
     a = rng.normal(size=(6, 4))
