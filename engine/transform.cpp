@@ -147,6 +147,8 @@ void run(QuatPlanes<T>& q, kernels::Direction d, Scheme scheme, int levels, cons
 
 }  // namespace
 
+void run_in_arena(int threads, const std::function<void()>& f) { arena_for(threads).execute(f); }
+
 template <class T>
 void forward(QuatPlanes<T>& q, Scheme scheme, int levels, const Exec& exec) {
     run(q, kernels::Direction::forward, scheme, levels, exec);

@@ -6,6 +6,7 @@
 // detail_band(frames, j), the coarse signal in coarse_band(frames, L). inverse() undoes it.
 
 #include <cstddef>
+#include <functional>
 #include <stdexcept>
 #include <string>
 
@@ -22,6 +23,10 @@ class TransformError : public std::invalid_argument {
 public:
     using std::invalid_argument::invalid_argument;
 };
+
+/// Runs f inside the process's oneTBB arena of `threads` threads (threads >= 2), the one the
+/// transforms use (made on first use and kept).
+void run_in_arena(int threads, const std::function<void()>& f);
 
 /// Throws TransformError unless 1 <= levels <= max_levels(frames).
 void check_levels(std::size_t frames, int levels);

@@ -7,7 +7,7 @@
 #include <string>
 
 #include "engine/api/errors.hpp"
-#include "engine/api/planes_io.hpp"
+#include "engine/view_planes.hpp"
 #include "engine/planes.hpp"
 #include "engine/qlift.hpp"
 #include "engine/transform.hpp"
@@ -89,7 +89,7 @@ namespace {
 template <class T>
 std::size_t first_doubtful_frame(QuatView<const T> q, const Exec& exec) {
     std::atomic<std::size_t> first{q.frames};
-    api::parallel_rows(q.frames, q.joints * 4 * sizeof(T), exec, [&](std::size_t f0, std::size_t f1) {
+    parallel_rows(q.frames, q.joints * 4 * sizeof(T), exec, [&](std::size_t f0, std::size_t f1) {
         for (std::size_t f = f0; f < f1 && f < first.load(std::memory_order_relaxed); ++f)
             for (std::size_t j = 0; j < q.joints; ++j) {
                 const double w = q(f, j, 0), x = q(f, j, 1), y = q(f, j, 2), z = q(f, j, 3);
@@ -121,12 +121,12 @@ Decomposition<T> decompose(QuatView<const T> q, const DecomposeOptions& o) {
         check_nonempty(q.frames, q.joints, "the rotations array");
         check_levels(q.frames, o.levels);
         check_unit_exec(q, o.renormalize, "", o.exec);
-        QuatPlanes<T> p = api::unit_planes_of(q, o.exec);
+        QuatPlanes<T> p = unit_planes_of(q, o.exec);
         forward(p, o.scheme, o.levels, o.exec);
         Decomposition<T> d{o.scheme, o.levels, q.frames, q.joints, {}, {}};
-        d.coarse = api::band_of(p, coarse_band(q.frames, o.levels), o.exec);
+        d.coarse = band_of(p, coarse_band(q.frames, o.levels), o.exec);
         d.details.reserve(std::size_t(o.levels));
-        for (int j = 1; j <= o.levels; ++j) d.details.push_back(api::band_of(p, detail_band(q.frames, j), o.exec));
+        for (int j = 1; j <= o.levels; ++j) d.details.push_back(band_of(p, detail_band(q.frames, j), o.exec));
         return d;
     });
 }
@@ -145,11 +145,11 @@ void decompose(QuatView<const T> q, const DecompositionSpan<T>& out, const Decom
             check_band("detail", j, QuatView<const T>(out.details[std::size_t(j - 1)]), detail_length(q.frames, j),
                        q.joints, shape);
         check_unit_exec(q, o.renormalize, "", o.exec);
-        QuatPlanes<T> p = api::unit_planes_of(q, o.exec);
+        QuatPlanes<T> p = unit_planes_of(q, o.exec);
         forward(p, o.scheme, o.levels, o.exec);
-        api::gather_band(p, coarse_band(q.frames, o.levels), out.coarse, o.exec);
+        gather_band(p, coarse_band(q.frames, o.levels), out.coarse, o.exec);
         for (int j = 1; j <= o.levels; ++j)
-            api::gather_band(p, detail_band(q.frames, j), out.details[std::size_t(j - 1)], o.exec);
+            gather_band(p, detail_band(q.frames, j), out.details[std::size_t(j - 1)], o.exec);
     });
 }
 
@@ -171,12 +171,12 @@ void reconstruct(const DecompositionView<T>& d, QuatView<T> out, const Reconstru
         for (int j = 1; j <= d.levels; ++j)
             check_unit_exec(d.details[std::size_t(j - 1)], o.renormalize, "detail_" + std::to_string(j) + ": ", o.exec);
         QuatPlanes<T> p(d.frames, d.joints, rows_unset);  // the bands cover every row
-        api::scatter_band(p, coarse_band(d.frames, d.levels), d.coarse, o.exec);
+        scatter_band(p, coarse_band(d.frames, d.levels), d.coarse, o.exec);
         for (int j = 1; j <= d.levels; ++j)
-            api::scatter_band(p, detail_band(d.frames, j), d.details[std::size_t(j - 1)], o.exec);
-        api::renormalize_parallel(p, o.exec);  // coefficients are rotations; edited ones may be off unit norm
+            scatter_band(p, detail_band(d.frames, j), d.details[std::size_t(j - 1)], o.exec);
+        renormalize_parallel(p, o.exec);  // coefficients are rotations; edited ones may be off unit norm
         inverse(p, d.scheme, d.levels, o.exec);
-        api::write_planes(p, out, o.exec);
+        write_planes(p, out, o.exec);
     });
 }
 
@@ -197,9 +197,9 @@ void denoise(QuatView<const T> q, QuatView<T> out, const DenoiseOptions& o) {
             throw InputError("the output has shape [" + std::to_string(out.frames) + ", " + std::to_string(out.joints) +
                              ", 4]; expected [" + std::to_string(q.frames) + ", " + std::to_string(q.joints) + ", 4]");
         check_unit_exec(q, o.renormalize, "", o.exec);
-        QuatPlanes<T> p = api::unit_planes_of(q, o.exec);
+        QuatPlanes<T> p = unit_planes_of(q, o.exec);
         qlift::denoise(p, o.scheme, o.levels, o.zero, o.exec);
-        api::write_planes(p, out, o.exec);
+        write_planes(p, out, o.exec);
     });
 }
 

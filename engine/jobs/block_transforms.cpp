@@ -6,23 +6,20 @@
 #include "engine/planes.hpp"
 #include "base/quat.hpp"
 #include "engine/transform.hpp"
+#include "engine/view_planes.hpp"
 
 namespace qlift::jobs {
 namespace {
 
 // Stored rotations are unit within io::unit_tolerance; the schemes need them exactly unit.
 template <class T>
-QuatPlanes<T> unit_planes_of(const io::QuatArray<T>& a) {
-    QuatPlanes<T> q = QuatPlanes<T>::from_interleaved(a.data.data(), a.frames, a.joints);
-    renormalize(q);
-    return q;
+QuatPlanes<T> unit_planes_of(const io::QuatArray<T>& a, const Exec& exec) {
+    return qlift::unit_planes_of(a.view(), exec);
 }
 
 template <class T>
-io::QuatArray<T> array_of(const QuatPlanes<T>& q, Band b) {
-    io::QuatArray<T> a{b.count, q.lanes(), std::vector<T>(b.count * q.lanes() * 4)};
-    q.gather_rows(b.first, b.step, b.count, a.data.data());
-    return a;
+io::QuatArray<T> array_of(const QuatPlanes<T>& q, Band b, const Exec& exec) {
+    return band_of(q, b, exec);
 }
 
 }  // namespace
@@ -30,13 +27,13 @@ io::QuatArray<T> array_of(const QuatPlanes<T>& q, Band b) {
 template <class T>
 io::WaveletArrays<T> decompose_block(const io::QuatArray<T>& window, const FrameBlock& b, std::size_t frames,
                                      Scheme scheme, int levels, const Exec& exec) {
-    QuatPlanes<T> q = unit_planes_of(window);
+    QuatPlanes<T> q = unit_planes_of(window, exec);
     forward(q, scheme, levels, exec);
     io::WaveletArrays<T> w;
     w.meta = {std::string(scheme_name(scheme)), levels, frames};
     // The block's rows of a band of the window's in-place layout.
     auto share = [&](Band band, const BandSlice& s) {
-        return array_of(q, Band{band.first + s.local * band.step, band.step, s.count});
+        return array_of(q, Band{band.first + s.local * band.step, band.step, s.count}, exec);
     };
     const std::size_t m = window.frames;
     w.coarse = share(coarse_band(m, levels), block_coarse_rows(b, frames, levels));
@@ -56,15 +53,15 @@ io::QuatArray<T> reconstruct_block(const io::WaveletArrays<T>& w, const FrameBlo
     }
     renormalize(q);  // coefficients are rotations; edited ones may be off unit norm
     inverse(q, *parse_scheme(w.meta.scheme), w.meta.levels, exec);
-    return array_of(q, Band{b.first - b.begin, 1, b.last - b.first});
+    return array_of(q, Band{b.first - b.begin, 1, b.last - b.first}, exec);
 }
 
 template <class T>
 io::QuatArray<T> denoise_block(const io::QuatArray<T>& window, const FrameBlock& b, Scheme scheme, int levels, int zero,
                                const Exec& exec) {
-    QuatPlanes<T> q = unit_planes_of(window);
+    QuatPlanes<T> q = unit_planes_of(window, exec);
     denoise(q, scheme, levels, zero, exec);
-    return array_of(q, Band{b.first - b.begin, 1, b.last - b.first});
+    return array_of(q, Band{b.first - b.begin, 1, b.last - b.first}, exec);
 }
 
 template <class T>

@@ -1,15 +1,16 @@
 #pragma once
-// Between the API's strided views and the engine's planes (engine/planes.hpp), in parallel over
-// frames. Internal to the library.
+// Between strided views of interleaved quaternions (base/arrays.hpp) and the engine's planes
+// (engine/planes.hpp), in parallel over frames: the one transpose the public API
+// (engine/qlift.hpp) and the archive jobs (engine/jobs/block_transforms.cpp) use.
 
 #include <functional>
 
 #include "engine/exec.hpp"
 #include "engine/planes.hpp"
 #include "engine/transform.hpp"
-#include "engine/qlift.hpp"
+#include "base/arrays.hpp"
 
-namespace qlift::api {
+namespace qlift {
 
 /// Runs body(r0, r1) over consecutive row ranges covering [0, rows), in parallel on
 /// exec.threads threads (0: all; serial for 1, for few rows, and in ThreadSanitizer builds).
@@ -36,4 +37,4 @@ void gather_band(const QuatPlanes<T>& p, Band b, QuatView<T> out, const Exec& ex
 template <class T>
 void scatter_band(QuatPlanes<T>& p, Band b, QuatView<const T> v, const Exec& exec);
 
-}  // namespace qlift::api
+}  // namespace qlift

@@ -1,13 +1,15 @@
-#include "engine/api/planes_io.hpp"
+#include "engine/view_planes.hpp"
 
 #include <algorithm>
 #include <memory>
+
+#include "engine/transform.hpp"
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 
-namespace qlift::api {
+namespace qlift {
 // Serial in ThreadSanitizer builds, whose oneTBB is uninstrumented (engine/thread_order.hpp):
 // the copies are plain loops that need no parallel check.
 void parallel_rows(std::size_t rows, std::size_t row_bytes, const Exec& exec,
@@ -27,7 +29,7 @@ void parallel_rows(std::size_t rows, std::size_t row_bytes, const Exec& exec,
                           [&](const tbb::blocked_range<std::size_t>& r) { body(r.begin(), r.end()); });
     };
     if (exec.threads <= 0) run();
-    else tbb::task_arena(exec.threads).execute(run);
+    else run_in_arena(exec.threads, run);
 }
 
 namespace {
@@ -136,4 +138,4 @@ QLIFT_INSTANTIATE(float)
 QLIFT_INSTANTIATE(double)
 #undef QLIFT_INSTANTIATE
 
-}  // namespace qlift::api
+}  // namespace qlift
