@@ -37,12 +37,11 @@ def best_of(reps, f):
     """(min, median) of the wall time and the min of the process's CPU time (user + sys, all threads)."""
     times, cpu = [], []
     for _ in range(reps):
-        c0 = os.times()
+        c0 = time.process_time()
         t0 = time.perf_counter()
         f()
         times.append(time.perf_counter() - t0)
-        c1 = os.times()
-        cpu.append(c1.user - c0.user + c1.system - c0.system)
+        cpu.append(time.process_time() - c0)
     return min(times), float(np.median(times)), min(cpu)
 
 
