@@ -62,13 +62,17 @@ endif()
 # base/: quaternion algebra, scheme and architecture names, level lengths; depends on nothing.
 add_library(qlift_base INTERFACE)
 add_library(qlift::base ALIAS qlift_base)
-target_include_directories(qlift_base INTERFACE ${CMAKE_CURRENT_SOURCE_DIR})
+target_include_directories(qlift_base INTERFACE $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>
+                                                $<INSTALL_INTERFACE:include/qlift>)
 
 file(GLOB QLIFT_ENGINE_SOURCES CONFIGURE_DEPENDS engine/*.cpp kernels/*.cpp)
 add_library(qlift_engine STATIC ${QLIFT_ENGINE_SOURCES})
 add_library(qlift::engine ALIAS qlift_engine)
-target_include_directories(qlift_engine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(qlift_engine PUBLIC qlift_base xsimd TBB::tbb)
+target_include_directories(qlift_engine PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>)
+# No public header needs xsimd or oneTBB (engine/qlift.hpp): both PRIVATE. xsimd is header-only
+# (not in the installed link interface at all); oneTBB reaches the link of a static library's
+# users as $<LINK_ONLY:TBB::tbb> (cmake/qlift-config.cmake.in finds it).
+target_link_libraries(qlift_engine PUBLIC qlift_base PRIVATE $<BUILD_INTERFACE:xsimd> TBB::tbb)
 # One translation unit per architecture, each with that architecture's flags only
 # (kernels/arch_impl.hpp explains the one-definition trap this layout avoids).
 set_source_files_properties(kernels/arch_sse4_2.cpp PROPERTIES COMPILE_OPTIONS "-msse4.2")
@@ -92,13 +96,14 @@ endforeach()
 file(GLOB QLIFT_IO_SOURCES CONFIGURE_DEPENDS io/*.cpp)
 add_library(qlift_io STATIC ${QLIFT_IO_SOURCES})
 add_library(qlift::io ALIAS qlift_io)
-target_include_directories(qlift_io PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} PRIVATE ${HDF5_C_INCLUDE_DIRS} ${HDF5_INCLUDE_DIRS})
+target_include_directories(qlift_io PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}> PRIVATE ${HDF5_C_INCLUDE_DIRS} ${HDF5_INCLUDE_DIRS})
 # libdeflate: compresses archive chunks several times faster than zlib at the same level, in
 # the zlib format HDF5's deflate filter reads (io/chunks.hpp).
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(LIBDEFLATE REQUIRED IMPORTED_TARGET libdeflate)
 # io/ sits beside the engine: it uses base/ (the one quaternion algebra) and never the engine.
-target_link_libraries(qlift_io PUBLIC qlift_base PRIVATE ${HDF5_C_LIBRARIES} PkgConfig::LIBDEFLATE)
+target_link_libraries(qlift_io PUBLIC qlift_base PRIVATE ${HDF5_C_LIBRARIES} $<BUILD_INTERFACE:PkgConfig::LIBDEFLATE>
+                                $<INSTALL_INTERFACE:${LIBDEFLATE_LINK_LIBRARIES}>)
 target_compile_definitions(qlift_io PRIVATE ${HDF5_C_DEFINITIONS} ${HDF5_DEFINITIONS})
 
 # ---- jobs: the archive jobs the CLI (and a future Python module) run --------------------
@@ -107,7 +112,15 @@ target_compile_definitions(qlift_io PRIVATE ${HDF5_C_DEFINITIONS} ${HDF5_DEFINIT
 file(GLOB QLIFT_JOBS_SOURCES CONFIGURE_DEPENDS engine/jobs/*.cpp)
 add_library(qlift_jobs STATIC ${QLIFT_JOBS_SOURCES})
 add_library(qlift::jobs ALIAS qlift_jobs)
-target_link_libraries(qlift_jobs PUBLIC qlift_engine qlift_io)
+target_link_libraries(qlift_jobs PUBLIC qlift_engine qlift_io PRIVATE TBB::tbb)
+
+# ---- the public API: engine/qlift.hpp over the engine, io and the jobs ----------------------
+# qlift::qlift (in the build tree and from find_package(qlift)) is what a program links.
+file(GLOB QLIFT_API_SOURCES CONFIGURE_DEPENDS engine/api/*.cpp)
+add_library(qlift_api STATIC ${QLIFT_API_SOURCES})
+add_library(qlift::qlift ALIAS qlift_api)
+set_target_properties(qlift_api PROPERTIES EXPORT_NAME qlift OUTPUT_NAME qlift)
+target_link_libraries(qlift_api PUBLIC qlift_jobs qlift_engine qlift_io qlift_base PRIVATE TBB::tbb)
 
 # ---- command line -----------------------------------------------------------------------
 file(GLOB QLIFT_CLI_SOURCES CONFIGURE_DEPENDS cli/*.cpp)
@@ -117,10 +130,44 @@ add_executable(qlift ${QLIFT_CLI_SOURCES})
 # 700 MB for 5200) while the live heap stayed near 40 MB: clip-sized buffers freed between
 # HDF5's long-lived small allocations left holes the next clip could not use. With tbbmalloc
 # the same 400-clip denoise peaks at 66 MB, and runs no slower.
-target_link_libraries(qlift PRIVATE qlift_jobs qlift_io qlift_engine CLI11::CLI11)
+target_link_libraries(qlift PRIVATE qlift_api qlift_jobs qlift_io qlift_engine CLI11::CLI11)
 if(NOT QLIFT_SANITIZE AND NOT QLIFT_SANITIZE_THREAD)  # the sanitizers bring their own malloc
   target_link_libraries(qlift PRIVATE TBB::tbbmalloc_proxy)
 endif()
+
+# ---- Python module (python/): built by default when pybind11 (Debian: pybind11-dev) is found ----
+# Not in the sanitizer or fuzz builds (an uninstrumented interpreter would load it).
+option(QLIFT_PYTHON "Build the Python module qlift (python/) when pybind11 is found" ON)
+if(QLIFT_PYTHON AND NOT QLIFT_SANITIZE AND NOT QLIFT_SANITIZE_THREAD AND NOT QLIFT_FUZZ)
+  if(NOT DEFINED Python3_EXECUTABLE AND EXISTS /usr/bin/python3)
+    set(Python3_EXECUTABLE /usr/bin/python3)  # Debian's, with its numpy (not a pyenv shim on PATH)
+  endif()
+  find_package(Python3 COMPONENTS Interpreter Development.Module)
+  set(PYBIND11_FINDPYTHON ON)
+  find_package(pybind11 CONFIG QUIET)
+  if(Python3_FOUND AND pybind11_FOUND)
+    add_subdirectory(python)
+  else()
+    message(STATUS "qlift: no pybind11 or Python 3 development files: the Python module is not built")
+  endif()
+endif()
+
+# ---- install and export: headers, static libraries, find_package(qlift) ----------------------
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+# The public header and what it includes (engine/qlift.hpp lists them), below include/qlift.
+install(FILES engine/qlift.hpp engine/exec.hpp DESTINATION include/qlift/engine)
+install(FILES base/arch.hpp base/arrays.hpp base/levels.hpp base/scheme.hpp DESTINATION include/qlift/base)
+install(FILES kernels/cpu.hpp DESTINATION include/qlift/kernels)
+install(TARGETS qlift RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(TARGETS qlift_api qlift_jobs qlift_engine qlift_io qlift_base EXPORT qliftTargets
+        ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} INCLUDES DESTINATION include/qlift)
+install(EXPORT qliftTargets NAMESPACE qlift:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/qlift)
+configure_package_config_file(cmake/qlift-config.cmake.in ${CMAKE_BINARY_DIR}/qlift-config.cmake
+                              INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/qlift)
+write_basic_package_version_file(${CMAKE_BINARY_DIR}/qlift-config-version.cmake COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_BINARY_DIR}/qlift-config.cmake ${CMAKE_BINARY_DIR}/qlift-config-version.cmake
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/qlift)
 
 # ---- tests ------------------------------------------------------------------------------
 if(QLIFT_BUILD_TESTS)
@@ -133,7 +180,7 @@ if(QLIFT_BUILD_TESTS)
     get_filename_component(name ${src} NAME_WE)
     add_executable(qlift_${name} ${src})
     target_include_directories(qlift_${name} PRIVATE ${HDF5_C_INCLUDE_DIRS} ${HDF5_INCLUDE_DIRS})
-    target_link_libraries(qlift_${name} PRIVATE qlift_jobs qlift_io qlift_engine GTest::gtest_main ${HDF5_C_LIBRARIES})
+    target_link_libraries(qlift_${name} PRIVATE qlift_api qlift_jobs qlift_io qlift_engine xsimd TBB::tbb GTest::gtest_main ${HDF5_C_LIBRARIES})
     target_compile_definitions(qlift_${name} PRIVATE
       QLIFT_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/tests/data"
       QLIFT_CLI_PATH="$<TARGET_FILE:qlift>")
@@ -154,6 +201,16 @@ if(QLIFT_BUILD_TESTS)
     add_test(NAME h5py_storage COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/h5py_storage_test.py $<TARGET_FILE:qlift>)
     set_tests_properties(h5py_storage PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120)
   endif()
+  # The Python module's pytest suite (tests/python/); exit 77 = skipped (module not built).
+  add_test(NAME python_module COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/python_test.sh $<TARGET_FILE:qlift>
+                                      ${CMAKE_BINARY_DIR}/python)
+  set_tests_properties(python_module PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120)
+  # cmake --install into a temporary prefix; tests/consumer/ builds against it (find_package(qlift)).
+  # Not in sanitizer builds: their instrumented libraries need the sanitizer's runtime in the consumer.
+  if(NOT QLIFT_SANITIZE AND NOT QLIFT_SANITIZE_THREAD)
+    add_test(NAME install_consumer COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/install_test.sh ${CMAKE_BINARY_DIR})
+    set_tests_properties(install_consumer PROPERTIES TIMEOUT 300)
+  endif()
 endif()
 
 # ---- benchmarks -------------------------------------------------------------------------
@@ -163,7 +220,7 @@ if(QLIFT_BUILD_BENCH)
   if(QLIFT_BENCH_SOURCES)
     find_package(Eigen3 REQUIRED NO_MODULE)
     add_executable(qlift_bench ${QLIFT_BENCH_SOURCES})
-    target_link_libraries(qlift_bench PRIVATE qlift_engine benchmark::benchmark Eigen3::Eigen)
+    target_link_libraries(qlift_bench PRIVATE qlift_engine xsimd TBB::tbb benchmark::benchmark Eigen3::Eigen)
     if(QLIFT_BUILD_TESTS)
       # Smoke test so the bench binary cannot rot: one small kernel case, well under a second.
       add_test(NAME qlift_bench_smoke

@@ -15,14 +15,37 @@
 
 namespace qlift {
 
+/// The planes' memory (engine/planes_memory.cpp): 64-byte aligned; throws std::bad_alloc.
+/// Large blocks are placed on 2 MiB boundaries and advised to use transparent huge pages, and
+/// the last six large blocks freed (planes, or result arrays: allocate_array_memory) are kept for the next planes of about their size: a fresh
+/// block's page faults and the kernel's zeroing measured as costly as the transform itself for
+/// a 128 MiB signal (in a virtual machine), and serialized two threads' calls in the kernel's
+/// memory management. At most six blocks are held, freed at exit.
+void* allocate_planes(std::size_t bytes);
+void free_planes(void* p, std::size_t bytes) noexcept;
+
 inline constexpr std::size_t simd_alignment = 64;  // widest vector register (AVX-512), bytes
 template <class T>
 inline constexpr std::size_t lane_pad = simd_alignment / sizeof(T);
+
+/// QuatPlanes(frames, lanes, rows_unset): the caller writes every lane of every row itself.
+struct RowsUnset {};
+inline constexpr RowsUnset rows_unset{};
 
 template <class T>
 class QuatPlanes {
 public:
     QuatPlanes() = default;
+    /// Only the padding lanes [lanes, stride()) are set (to the identity); lanes [0, lanes) of
+    /// every row are left for the caller to write (one pass over the memory fewer).
+    QuatPlanes(std::size_t frames, std::size_t lanes, RowsUnset)
+        : frames_(frames), lanes_(lanes), stride_(padded_stride(lanes)), data_(allocate(4 * frames_ * stride_)) {
+        for (std::size_t p = 0; p < 4; ++p) {
+            T* base = plane(p);
+            const T fill = p == 0 ? T(1) : T(0);
+            for (std::size_t f = 0; f < frames_; ++f) std::fill(base + f * stride_ + lanes_, base + (f + 1) * stride_, fill);
+        }
+    }
     QuatPlanes(std::size_t frames, std::size_t lanes)
         : frames_(frames), lanes_(lanes), stride_(padded_stride(lanes)), data_(allocate(4 * frames_ * stride_)) {
         for (std::size_t p = 0; p < 4; ++p) {
@@ -34,7 +57,7 @@ public:
 
     /// From interleaved [frames, lanes, 4] (w, x, y, z).
     static QuatPlanes from_interleaved(const T* src, std::size_t frames, std::size_t lanes) {
-        QuatPlanes q(frames, lanes);
+        QuatPlanes q(frames, lanes, rows_unset);  // every row is written below
         for (std::size_t f = 0; f < frames; ++f)
             for (std::size_t p = 0; p < 4; ++p) {
                 T* row = q.plane(p) + f * q.stride_;
@@ -90,11 +113,12 @@ private:
     }
 
     struct Free {
-        void operator()(T* p) const noexcept { ::operator delete[](p, std::align_val_t(simd_alignment)); }
+        std::size_t bytes = 0;
+        void operator()(T* p) const noexcept { free_planes(p, bytes); }
     };
     static std::unique_ptr<T[], Free> allocate(std::size_t n) {
-        return std::unique_ptr<T[], Free>(
-            static_cast<T*>(::operator new[](n * sizeof(T), std::align_val_t(simd_alignment))));
+        const std::size_t bytes = n * sizeof(T);
+        return std::unique_ptr<T[], Free>(static_cast<T*>(allocate_planes(bytes)), Free{bytes});
     }
 
     std::size_t frames_ = 0;

@@ -6,6 +6,7 @@
 // detail_band(frames, j), the coarse signal in coarse_band(frames, L). inverse() undoes it.
 
 #include <cstddef>
+#include <functional>
 #include <stdexcept>
 #include <string>
 
@@ -22,6 +23,10 @@ class TransformError : public std::invalid_argument {
 public:
     using std::invalid_argument::invalid_argument;
 };
+
+/// Runs f inside the process's oneTBB arena of `threads` threads (threads >= 2), the one the
+/// transforms use (made on first use and kept).
+void run_in_arena(int threads, const std::function<void()>& f);
 
 /// Throws TransformError unless 1 <= levels <= max_levels(frames).
 void check_levels(std::size_t frames, int levels);
@@ -49,6 +54,9 @@ void inverse(QuatPlanes<T>& q, Scheme scheme, int levels, const Exec& exec = {})
 /// quaternion is zero.
 template <class T>
 void renormalize(QuatPlanes<T>& q) noexcept;
+/// renormalize() of rows [first, last) only (for callers that split the rows among threads).
+template <class T>
+void renormalize_rows(QuatPlanes<T>& q, std::size_t first, std::size_t last) noexcept;
 
 /// Sets every quaternion of detail_1 ... detail_zero (the finest `zero` levels) to the
 /// identity. Contract: q holds a decomposition with >= zero levels.

@@ -1,0 +1,226 @@
+// decompose / reconstruct / denoise over strided views (engine/qlift.hpp): check the contract,
+// transpose into the engine's planes, transform, gather the bands back out.
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <string>
+
+#include "engine/api/errors.hpp"
+#include "engine/view_planes.hpp"
+#include "engine/planes.hpp"
+#include "engine/qlift.hpp"
+#include "engine/transform.hpp"
+
+namespace qlift {
+namespace {
+
+constexpr const char* kComponent[] = {"w", "x", "y", "z"};
+// |n - 1| <= tol  <=>  -2 tol + tol^2 <= n^2 - 1 <= 2 tol + tol^2: squared norms this close to 1
+// pass without a square root; the rest are decided as io/archive_schema.hpp decides them.
+constexpr double kInside = 2 * unit_tolerance - unit_tolerance * unit_tolerance - 1e-9;
+
+template <class T>
+void check_levels_and_zero(std::size_t frames, const DenoiseOptions& o) {
+    check_levels(frames, o.levels);
+    if (o.method != DenoiseMethod::zero) throw InputError("unknown denoising method");
+    if (o.zero < 0 || o.zero > o.levels)
+        throw InputError("zero: cannot reset the details of " + std::to_string(o.zero) + " levels of a " +
+                         std::to_string(o.levels) + "-level decomposition (allowed 0 to " + std::to_string(o.levels) +
+                         ")");
+}
+
+void check_nonempty(std::size_t frames, std::size_t joints, const char* what) {
+    if (frames == 0 || joints == 0)
+        throw InputError(std::string(what) + " has shape [" + std::to_string(frames) + ", " + std::to_string(joints) +
+                         ", 4]; expected at least one frame and one joint");
+}
+
+template <class T>
+void check_band(const char* name, int level, QuatView<const T> v, std::size_t rows, std::size_t joints,
+                const DecompositionView<T>& d) {
+    const std::string what = level ? std::string(name) + "_" + std::to_string(level) : std::string(name);
+    if (v.frames != rows || v.joints != joints)
+        throw InputError(what + " has shape [" + std::to_string(v.frames) + ", " + std::to_string(v.joints) +
+                         ", 4]; expected [" + std::to_string(rows) + ", " + std::to_string(joints) + ", 4] for " +
+                         std::string(scheme_name(d.scheme)) + ", " + std::to_string(d.levels) + " levels of " +
+                         std::to_string(d.frames) + " frames");
+}
+
+}  // namespace
+
+void check_levels_or_throw(std::size_t frames, int levels) {
+    api::translated([&] { check_levels(frames, levels); });
+}
+
+// The exact check (io/archive_schema.hpp's rule and messages), from frame `from` on.
+template <class T>
+std::size_t check_unit_from(QuatView<const T> q, bool renormalize, const std::string& what, std::size_t from) {
+    std::size_t off = 0;
+    for (std::size_t f = from; f < q.frames; ++f)
+        for (std::size_t j = 0; j < q.joints; ++j) {
+            const T w = q(f, j, 0), x = q(f, j, 1), y = q(f, j, 2), z = q(f, j, 3);
+            const double n2 = double(w) * double(w) + double(x) * double(x) + double(y) * double(y) + double(z) * double(z);
+            if (std::abs(n2 - 1.0) <= kInside) continue;  // NaN falls through
+            const T c[4] = {w, x, y, z};
+            for (int k = 0; k < 4; ++k)
+                if (!std::isfinite(c[k]))
+                    throw InputError(what + "non-finite value at frame " + std::to_string(f) + ", joint " +
+                                     std::to_string(j) + " (" + kComponent[k] + " = " + api::num(c[k]) + ")");
+            const double norm = std::sqrt(n2);
+            if (std::abs(norm - 1.0) <= unit_tolerance) continue;
+            if (renormalize && norm >= 1e-6) {
+                ++off;
+                continue;
+            }
+            throw InputError(what + "quaternion at frame " + std::to_string(f) + ", joint " + std::to_string(j) +
+                             " has norm " + api::num(norm) +
+                             (renormalize ? std::string(" (too small to renormalize)")
+                                          : " (expected 1 within " + api::num(unit_tolerance) +
+                                                (norm >= 1e-6 ? "; renormalize accepts it" : "") + ")"));
+        }
+    return off;
+}
+
+namespace {
+
+// The first frame holding a quaternion whose squared norm is not clearly within the tolerance
+// (q.frames if none): a parallel scan, so that valid input costs one quick pass.
+template <class T>
+std::size_t first_doubtful_frame(QuatView<const T> q, const Exec& exec) {
+    std::atomic<std::size_t> first{q.frames};
+    parallel_rows(q.frames, q.joints * 4 * sizeof(T), exec, [&](std::size_t f0, std::size_t f1) {
+        for (std::size_t f = f0; f < f1 && f < first.load(std::memory_order_relaxed); ++f)
+            for (std::size_t j = 0; j < q.joints; ++j) {
+                const double w = q(f, j, 0), x = q(f, j, 1), y = q(f, j, 2), z = q(f, j, 3);
+                if (!(std::abs(w * w + x * x + y * y + z * z - 1.0) <= kInside)) {  // NaN too
+                    for (std::size_t seen = first.load(); f < seen && !first.compare_exchange_weak(seen, f);) {
+                    }
+                    return;
+                }
+            }
+    });
+    return first.load();
+}
+
+}  // namespace
+
+template <class T>
+std::size_t check_unit_exec(QuatView<const T> q, bool renormalize, const std::string& what, const Exec& exec) {
+    return check_unit_from(q, renormalize, what, first_doubtful_frame(q, exec));
+}
+
+template <class T>
+std::size_t check_unit(QuatView<const T> q, bool renormalize, const std::string& what) {
+    return check_unit_exec(q, renormalize, what, Exec{});
+}
+
+template <class T>
+Decomposition<T> decompose(QuatView<const T> q, const DecomposeOptions& o) {
+    return api::translated([&] {
+        check_nonempty(q.frames, q.joints, "the rotations array");
+        check_levels(q.frames, o.levels);
+        check_unit_exec(q, o.renormalize, "", o.exec);
+        QuatPlanes<T> p = unit_planes_of(q, o.exec);
+        forward(p, o.scheme, o.levels, o.exec);
+        Decomposition<T> d{o.scheme, o.levels, q.frames, q.joints, {}, {}};
+        d.coarse = band_of(p, coarse_band(q.frames, o.levels), o.exec);
+        d.details.reserve(std::size_t(o.levels));
+        for (int j = 1; j <= o.levels; ++j) d.details.push_back(band_of(p, detail_band(q.frames, j), o.exec));
+        return d;
+    });
+}
+
+template <class T>
+void decompose(QuatView<const T> q, const DecompositionSpan<T>& out, const DecomposeOptions& o) {
+    api::translated([&] {
+        check_nonempty(q.frames, q.joints, "the rotations array");
+        check_levels(q.frames, o.levels);
+        const DecompositionView<T> shape{o.scheme, o.levels, q.frames, q.joints, {}, {}};
+        if (out.details.size() != std::size_t(o.levels))
+            throw InputError("the output has " + std::to_string(out.details.size()) + " detail arrays; expected " +
+                             std::to_string(o.levels) + " (one per level, finest first)");
+        check_band("coarse", 0, QuatView<const T>(out.coarse), level_length(q.frames, o.levels), q.joints, shape);
+        for (int j = 1; j <= o.levels; ++j)
+            check_band("detail", j, QuatView<const T>(out.details[std::size_t(j - 1)]), detail_length(q.frames, j),
+                       q.joints, shape);
+        check_unit_exec(q, o.renormalize, "", o.exec);
+        QuatPlanes<T> p = unit_planes_of(q, o.exec);
+        forward(p, o.scheme, o.levels, o.exec);
+        gather_band(p, coarse_band(q.frames, o.levels), out.coarse, o.exec);
+        for (int j = 1; j <= o.levels; ++j)
+            gather_band(p, detail_band(q.frames, j), out.details[std::size_t(j - 1)], o.exec);
+    });
+}
+
+template <class T>
+void reconstruct(const DecompositionView<T>& d, QuatView<T> out, const ReconstructOptions& o) {
+    api::translated([&] {
+        check_nonempty(d.frames, d.joints, "the decomposition");
+        check_levels(d.frames, d.levels);
+        if (d.details.size() != std::size_t(d.levels))
+            throw InputError("the decomposition has " + std::to_string(d.details.size()) + " detail arrays; expected " +
+                             std::to_string(d.levels) + " (one per level, finest first)");
+        check_band("coarse", 0, d.coarse, level_length(d.frames, d.levels), d.joints, d);
+        for (int j = 1; j <= d.levels; ++j)
+            check_band("detail", j, d.details[std::size_t(j - 1)], detail_length(d.frames, j), d.joints, d);
+        if (out.frames != d.frames || out.joints != d.joints)
+            throw InputError("the output has shape [" + std::to_string(out.frames) + ", " + std::to_string(out.joints) +
+                             ", 4]; expected [" + std::to_string(d.frames) + ", " + std::to_string(d.joints) + ", 4]");
+        check_unit_exec(d.coarse, o.renormalize, "coarse: ", o.exec);
+        for (int j = 1; j <= d.levels; ++j)
+            check_unit_exec(d.details[std::size_t(j - 1)], o.renormalize, "detail_" + std::to_string(j) + ": ", o.exec);
+        QuatPlanes<T> p(d.frames, d.joints, rows_unset);  // the bands cover every row
+        scatter_band(p, coarse_band(d.frames, d.levels), d.coarse, o.exec);
+        for (int j = 1; j <= d.levels; ++j)
+            scatter_band(p, detail_band(d.frames, j), d.details[std::size_t(j - 1)], o.exec);
+        renormalize_parallel(p, o.exec);  // coefficients are rotations; edited ones may be off unit norm
+        inverse(p, d.scheme, d.levels, o.exec);
+        write_planes(p, out, o.exec);
+    });
+}
+
+template <class T>
+QuatArray<T> reconstruct(const DecompositionView<T>& d, const ReconstructOptions& o) {
+    QuatArray<T> a{d.frames, d.joints, {}};
+    api::translated([&] { a.data.resize(d.frames * d.joints * 4); });
+    reconstruct(d, a.view(), o);
+    return a;
+}
+
+template <class T>
+void denoise(QuatView<const T> q, QuatView<T> out, const DenoiseOptions& o) {
+    api::translated([&] {
+        check_nonempty(q.frames, q.joints, "the rotations array");
+        check_levels_and_zero<T>(q.frames, o);
+        if (out.frames != q.frames || out.joints != q.joints)
+            throw InputError("the output has shape [" + std::to_string(out.frames) + ", " + std::to_string(out.joints) +
+                             ", 4]; expected [" + std::to_string(q.frames) + ", " + std::to_string(q.joints) + ", 4]");
+        check_unit_exec(q, o.renormalize, "", o.exec);
+        QuatPlanes<T> p = unit_planes_of(q, o.exec);
+        qlift::denoise(p, o.scheme, o.levels, o.zero, o.exec);
+        write_planes(p, out, o.exec);
+    });
+}
+
+template <class T>
+QuatArray<T> denoise(QuatView<const T> q, const DenoiseOptions& o) {
+    QuatArray<T> a{q.frames, q.joints, {}};
+    api::translated([&] { a.data.resize(q.frames * q.joints * 4); });
+    denoise(q, a.view(), o);
+    return a;
+}
+
+#define QLIFT_INSTANTIATE(T)                                                                                 \
+    template std::size_t check_unit<T>(QuatView<const T>, bool, const std::string&);                         \
+    template Decomposition<T> decompose<T>(QuatView<const T>, const DecomposeOptions&);                      \
+    template void decompose<T>(QuatView<const T>, const DecompositionSpan<T>&, const DecomposeOptions&);     \
+    template QuatArray<T> reconstruct<T>(const DecompositionView<T>&, const ReconstructOptions&);            \
+    template void reconstruct<T>(const DecompositionView<T>&, QuatView<T>, const ReconstructOptions&);       \
+    template QuatArray<T> denoise<T>(QuatView<const T>, const DenoiseOptions&);                              \
+    template void denoise<T>(QuatView<const T>, QuatView<T>, const DenoiseOptions&);
+QLIFT_INSTANTIATE(float)
+QLIFT_INSTANTIATE(double)
+#undef QLIFT_INSTANTIATE
+
+}  // namespace qlift
