@@ -20,7 +20,7 @@ std::string renormalized(std::size_t off_unit) {
 // The job's progress on stderr: a bar of clips, and one of the blocks of a long clip.
 class ProgressDisplay : public jobs::TransformProgress {
 public:
-    explicit ProgressDisplay(jobs::Operation op) : op_(op) {}
+    explicit ProgressDisplay(jobs::Operation op, bool thresholds = false) : op_(op), thresholds_(thresholds) {}
     void started(std::size_t clips) override { clips_.emplace(clips, "clips"); }
     void blocks_started(const std::string& clip, std::size_t blocks) override {
         blocks_.emplace(blocks, "blocks of clip '" + clip + "'");
@@ -40,7 +40,8 @@ public:
         case jobs::Operation::reconstruct: clips_->step(r.clip + ": reconstructed"); break;
         case jobs::Operation::denoise:
             clips_->step(r.clip + ": " + std::to_string(r.frames) + " frames x " + std::to_string(r.joints) +
-                         " joints; rotation change mean " + degrees(r.change.mean) + ", max " + degrees(r.change.max));
+                         " joints; " + (thresholds_ ? "noise " + degrees(r.noise) + "; " : std::string()) +
+                         "rotation change mean " + degrees(r.change.mean) + ", max " + degrees(r.change.max));
             break;
         }
     }
@@ -50,6 +51,7 @@ public:
 
 private:
     jobs::Operation op_;
+    bool thresholds_;
     std::optional<Progress> clips_, blocks_;
 };
 
@@ -62,11 +64,23 @@ jobs::TransformResult transform(jobs::Operation op, const TransformArgs& a) {
     r.out = a.out;
     r.levels = a.levels;
     r.zero = a.zero;
+    if (op == jobs::Operation::denoise && a.zero < 0) {
+        // Thresholds: the automatic default, or what --threshold/--rule/--tau/--shifts ask.
+        DenoiseOptions o = default_denoise_options();
+        if (!a.threshold.empty()) o.mode = *parse_threshold_mode(a.threshold);
+        if (!a.rule.empty()) o.rule = *parse_threshold_rule(a.rule);
+        if (a.tau_degrees >= 0) o.rule = ThresholdRule::fixed, o.tau = a.tau_degrees * 3.14159265358979323846 / 180;
+        if (a.shifts > 0) o.shifts = a.shifts;
+        r.thresholds = o;
+        r.zero = 0;
+        if (!a.scheme_given) r.scheme = default_denoise_scheme();
+        if (!a.levels_given) r.levels = 0;
+    }
     r.overwrite = a.force;
     r.renormalize = a.renormalize;
     r.block_frames = a.block_frames;
     r.clips = a.sel.clips;
-    ProgressDisplay progress(op);
+    ProgressDisplay progress(op, r.thresholds.has_value());
     const jobs::TransformResult result = jobs::transform_archive(r, &progress);
     progress.finish();
     return result;
@@ -102,6 +116,24 @@ void run_reconstruct(const TransformArgs& a) {
 }
 
 void run_denoise(const TransformArgs& a) {
+    if (a.zero < 0) {
+        const auto r = transform(jobs::Operation::denoise, a);
+        const DenoiseOptions d = default_denoise_options();
+        const bool automatic = a.threshold.empty() && a.rule.empty() && a.tau_degrees < 0 && a.shifts == 0;
+        const std::string scheme = a.scheme_given ? a.scheme : std::string(scheme_name(default_denoise_scheme()));
+        const std::string levels = a.levels_given ? std::to_string(a.levels) + " levels" : "default levels";
+        const std::string mode = a.threshold.empty() ? std::string(threshold_mode_name(d.mode)) : a.threshold;
+        const std::string rule = a.tau_degrees >= 0 ? "tau " + degrees(a.tau_degrees * 3.14159265358979323846 / 180)
+                                 : a.rule.empty()   ? std::string(threshold_rule_name(d.rule))
+                                                    : a.rule;
+        const int shifts = a.shifts > 0 ? a.shifts : d.shifts;
+        std::printf("denoised %zu clip%s (%s%s, %s, %s thresholds by %s, %d shift%s%s; estimated noise %s per axis; "
+                    "rotation change mean %s, max %s) into %s\n",
+                    r.clips, plural(r.clips), automatic ? "automatic: " : "", scheme.c_str(), levels.c_str(), mode.c_str(),
+                    rule.c_str(), shifts, plural(std::size_t(shifts)), renormalized(r.off_unit).c_str(),
+                    degrees(r.noise).c_str(), degrees(r.change.mean).c_str(), degrees(r.change.max).c_str(), a.out.c_str());
+        return;
+    }
     const auto r = transform(jobs::Operation::denoise, a);
     std::printf("denoised %zu clip%s (%s, %d levels, finest %d zeroed%s; rotation change mean %s, max %s) into %s\n", r.clips,
                 plural(r.clips), a.scheme.c_str(), a.levels, a.zero, renormalized(r.off_unit).c_str(),

@@ -27,7 +27,12 @@ struct TransformArgs {
     std::string in, out;
     std::string scheme = "linear";
     int levels = 0;
-    int zero = 0;
+    int zero = -1;                 ///< denoise: -1 when not given
+    std::string threshold;         ///< denoise: hard | soft; empty: not given
+    std::string rule;              ///< denoise: universal | sure | bayes; empty: the default's
+    double tau_degrees = -1;       ///< denoise: a fixed threshold; < 0: not given
+    int shifts = 0;                ///< denoise: 0: the default's
+    bool scheme_given = false, levels_given = false;
     bool force = false;
     bool renormalize = false;  ///< accept rotations off unit norm beyond the tolerance
     std::size_t block_frames = 0;  ///< clips longer than this go in frame blocks (0: about 64 MiB of rotations)

@@ -90,7 +90,8 @@ int main(int argc, char** argv) {
     TransformArgs dec, rec, den;
     auto* dec_cmd = app.add_subcommand("decompose", "Write each clip's wavelet coefficients (group /clips/<name>/wavelet) to OUT");
     auto* rec_cmd = app.add_subcommand("reconstruct", "Rebuild each clip's rotations from its wavelet group (possibly edited)");
-    auto* den_cmd = app.add_subcommand("denoise", "Decompose, reset the details of the finest K levels to the identity, reconstruct");
+    auto* den_cmd = app.add_subcommand("denoise", "Decompose, shrink the details by thresholds (default) or reset the finest K\n"
+                                                  "levels' details to the identity, reconstruct");
     for (auto [cmd, args] : {std::pair{dec_cmd, &dec}, std::pair{rec_cmd, &rec}, std::pair{den_cmd, &den}}) {
         cmd->add_option("IN", args->in, "Input archive")->required();
         cmd->add_option("OUT", args->out, "Output archive")->required();
@@ -99,9 +100,12 @@ int main(int argc, char** argv) {
                                      : "Accept rotations whose norm is off 1 by more than 0.001 (they are renormalized and counted)");
         if (cmd != rec_cmd) {
             cmd->add_option("--scheme", args->scheme, "Lifting scheme: haar (paper V.B) or linear (V.C)")->capture_default_str();
-            cmd->add_option("--levels", args->levels, "Decomposition levels L; each needs at least 2 samples")
-                ->required()
-                ->check(whole_number(1, 64));
+            auto* levels = cmd->add_option("--levels", args->levels,
+                                           cmd == den_cmd ? "Decomposition levels L; each needs at least 2 samples (required with\n"
+                                                            "--zero; default for thresholds: min(5, what the clip allows))"
+                                                          : "Decomposition levels L; each needs at least 2 samples")
+                               ->check(whole_number(1, 64));
+            if (cmd != den_cmd) levels->required();
         }
         cmd->add_option("--clip", args->sel.clips, "Only this clip (repeat for several; default: every clip)");
         cmd->add_flag("--force", args->force, "Overwrite OUT if it exists");
@@ -113,9 +117,21 @@ int main(int argc, char** argv) {
             ->check(whole_number(0, -1));
         add_exec_options(cmd, args->exec, true);
     }
-    den_cmd->add_option("--zero", den.zero, "K: how many of the finest levels lose their details (0..L)")
-        ->required()
+    den_cmd->add_option("--zero", den.zero, "K: how many of the finest levels lose their details (0..L); the paper's\n"
+                                            "denoiser. Without --zero and --threshold: the automatic default (soft\n"
+                                            "thresholds by SURE, 4 shifts; README \"Denoising\")")
         ->check(whole_number(0, 64));
+    den_cmd->add_option("--threshold", den.threshold, "Shrink each detail's rotation angle instead: hard (below tau -> identity)\n"
+                                                      "or soft (the angle shrunk by tau)")
+        ->check(CLI::IsMember({"hard", "soft"}));
+    den_cmd->add_option("--rule", den.rule, "How tau is chosen per joint and level from the estimated noise:\n"
+                                            "universal (VisuShrink), sure (Stein's risk) or bayes (BayesShrink)")
+        ->check(CLI::IsMember({"universal", "sure", "bayes"}));
+    den_cmd->add_option("--tau", den.tau_degrees, "A fixed threshold in degrees, at every level (instead of --rule)")
+        ->check(CLI::NonNegativeNumber);
+    den_cmd->add_option("--shifts", den.shifts, "Average the denoised results of N shifts of the signal (cycle spinning;\n"
+                                                "1 to 2^L)")
+        ->check(whole_number(1, 1 << 20));
 
     ExportArgs exp;
     auto* export_cmd = app.add_subcommand("export", "Write clips back as BVH files (OUTDIR/<clip>.bvh) with their original hierarchy,\n"
@@ -136,7 +152,9 @@ int main(int argc, char** argv) {
                                 std::pair{info_cmd, "qlift info motions.h5 --clip subject01_walk"},
                                 std::pair{dec_cmd, "qlift decompose motions.h5 coeffs.h5 --scheme linear --levels 6"},
                                 std::pair{rec_cmd, "qlift reconstruct coeffs.h5 back.h5   # the scheme and levels are the stored ones"},
-                                std::pair{den_cmd, "qlift denoise motions.h5 clean.h5 --scheme linear --levels 4 --zero 2"},
+                                std::pair{den_cmd, "qlift denoise motions.h5 clean.h5   # the automatic default\n"
+                                                   "  qlift denoise motions.h5 clean.h5 --threshold soft --rule bayes --shifts 8\n"
+                                                   "  qlift denoise motions.h5 clean.h5 --scheme linear --levels 4 --zero 2   # the paper's"},
                                 std::pair{export_cmd, "qlift export clean.h5 bvh/ --clip subject01_walk   # writes bvh/subject01_walk.bvh"}})
         cmd->footer(std::string("Example:\n  ") + example);
 
@@ -157,6 +175,17 @@ int main(int argc, char** argv) {
             if (argv[1][0] != '-') return usage_error("unknown command '" + std::string(argv[1]) + "'; " + commands);
         }
         return usage_error(e.what());
+    }
+    if (*den_cmd) {
+        den.scheme_given = den_cmd->count("--scheme") > 0;
+        den.levels_given = den_cmd->count("--levels") > 0;
+        const bool zero = den_cmd->count("--zero") > 0;
+        if (zero && !den.threshold.empty()) return usage_error("--zero and --threshold: give one of them");
+        if (zero && !den.levels_given) return usage_error("--levels is required with --zero");
+        for (const char* o : {"--rule", "--tau", "--shifts"})
+            if (zero && den_cmd->count(o)) return usage_error(std::string(o) + ": not with --zero (it applies to thresholds)");
+        if (den_cmd->count("--rule") && den_cmd->count("--tau")) return usage_error("--tau and --rule: give one of them");
+        if (!zero) den.zero = -1;
     }
     for (const Selection* sel : {&info_sel, &dec.sel, &rec.sel, &den.sel, &exp.sel}) {
         std::set<std::string> seen;

@@ -10,6 +10,7 @@
 #include "kernels/fast_math.hpp"
 #include "kernels/levels.hpp"
 #include "kernels/rows.hpp"
+#include "kernels/threshold.hpp"
 
 namespace qlift::kernels {
 
@@ -37,7 +38,7 @@ void run_row(RowOp op, Row<T> a, Row<T> b, Row<T> c, std::size_t n) noexcept {
 
 template <class V, class T>
 ArchKernels<T> make_kernels() noexcept {
-    return {&run_levels<V, T>, &run_row<V, T>, lanes_per<V>};
+    return {&run_levels<V, T>, &run_row<V, T>, lanes_per<V>, &threshold_row<V, T>};
 }
 
 }  // namespace qlift::kernels

@@ -13,6 +13,9 @@ namespace qlift::kernels {
 
 enum class Direction { forward, inverse };
 
+/// Detail thresholds (kernels/threshold.hpp).
+enum class ThresholdKind { hard, soft };
+
 /// The per-row kernels, one code each, for tests and benchmarks. For haar_* rows a and b are
 /// (even, odd) in place and c is unused; for linear_* (a, b, c) = (e_i or d_(i-1), e_(i+1) or
 /// d_i, the row transformed in place); for the rest c = op(a, b).
@@ -34,6 +37,9 @@ struct ArchKernels {
                    std::size_t window) noexcept;
     void (*row)(RowOp, Row<T> a, Row<T> b, Row<T> c, std::size_t lanes) noexcept;
     std::size_t lanes_per_vector;
+    /// Thresholds `lanes` details of row d in place; lane i's threshold tau_i as cos(tau_i / 2),
+    /// sin(tau_i / 2) in cos_half[i], sin_half[i] (64-byte aligned, lanes a multiple of the vector).
+    void (*threshold)(ThresholdKind, Row<T> d, const T* cos_half, const T* sin_half, std::size_t lanes) noexcept;
 };
 
 /// Contract: arch_supported(a).

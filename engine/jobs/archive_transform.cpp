@@ -133,6 +133,7 @@ struct Job {
     int threads;
     TransformResult total;
     std::size_t quaternions = 0;
+    std::size_t joints = 0;  // of every clip done, for the mean noise
 };
 
 // One block's data, from its read to its write.
@@ -143,6 +144,7 @@ struct BlockWork {
     io::WaveletArrays<T> share;   // decompose: the block's rows of every band
     NewRotations<T> rotations;    // reconstruct, denoise: the block's new rotations
     Change change;                // denoise: between the block's original and new rotations
+    double noise = 0;             // denoise with thresholds: the clip's estimated noise
     std::size_t off_unit_coefficients = 0;  // reconstruct: in the block's own rows (not its context)
 };
 
@@ -210,7 +212,11 @@ struct ClipJob {
             k.window = {};
             break;
         case Operation::denoise:
-            k.rotations.values = denoise_block(k.original.values, b, scheme, levels, job.r.zero, job.exec);
+            if (job.r.thresholds)  // one block: the whole clip (blocks_of)
+                k.rotations.values =
+                    threshold_denoise_clip(k.original.values, scheme, levels, *job.r.thresholds, job.exec, k.noise);
+            else
+                k.rotations.values = denoise_block(k.original.values, b, scheme, levels, job.r.zero, job.exec);
             k.change = rotation_change(k.original.values, k.rotations.values, b.first - b.begin);
             break;
         }
@@ -282,7 +288,7 @@ struct MemoryContext {
 template <class T>
 Task clip_task_of(Job& job, const std::string& c, const io::ClipInfo& info, Scheme scheme, int levels) {
     auto cj = std::make_shared<const ClipJob<T>>(ClipJob<T>{job, c, info, scheme, levels, job.in.rotations_layout(c)});
-    auto result = std::make_shared<ClipResult>(ClipResult{c, info.frames, info.joints, scheme, levels, 0, {}});
+    auto result = std::make_shared<ClipResult>(ClipResult{c, info.frames, info.joints, scheme, levels, 0, {}, 0});
     auto block = [cj, result](const FrameBlock& b) {
         auto k = std::make_shared<BlockWork<T>>();
         cj->read(*k, b);
@@ -293,10 +299,13 @@ Task clip_task_of(Job& job, const std::string& c, const io::ClipInfo& info, Sche
                         result->change.mean += k->change.mean * double(b.last - b.first) / double(cj->info.frames);
                         result->change.max = std::max(result->change.max, k->change.max);
                         result->off_unit += k->original.off_unit + k->off_unit_coefficients;
+                        result->noise = k->noise;
                         *k = {};
                     }};
     };
-    const auto plan = blocks_of<T>(info, cj->layout, scheme, levels, job.r.block_frames);
+    // Thresholds: one block (their rules need the whole clip's details).
+    const auto plan = blocks_of<T>(info, cj->layout, scheme, levels,
+                                   job.r.op == Operation::denoise && job.r.thresholds ? info.frames : job.r.block_frames);
     const MemoryContext memory{job.r.op, job.r.in, c, plan[0].last - plan[0].first, info.joints};
     Task task;
     memory.run([&] {
@@ -306,6 +315,8 @@ Task clip_task_of(Job& job, const std::string& c, const io::ClipInfo& info, Sche
             job.total.off_unit += result->off_unit;
             job.total.change.mean += result->change.mean * double(n);
             job.total.change.max = std::max(job.total.change.max, result->change.max);
+            job.total.noise += result->noise * double(result->joints);
+            job.joints += result->joints;
             job.quaternions += n;
             ++job.total.clips;
             job.progress.clip_done(*result);
@@ -331,12 +342,13 @@ TransformResult transform_archive(const TransformRequest& r, TransformProgress* 
     const auto clips = selected_clips(in, r.clips);
     check_room(r.out, {r.in}, room_factor(r.op));
     io::ArchiveWriter w(r.out, r.overwrite);
-    Job job{r, in, w, progress ? *progress : silent, r.exec, thread_count(r.exec.threads), {}, 0};
+    Job job{r, in, w, progress ? *progress : silent, r.exec, thread_count(r.exec.threads), {}, 0, 0};
     job.progress.started(clips.size());
     run_clips(clips, job.threads, [&](const std::string& c) {
         const io::ClipInfo info = in.info(c);
         Scheme scheme = r.scheme;
         int levels = r.levels;
+        if (r.op == Operation::denoise && r.thresholds && levels == 0) levels = default_denoise_levels(info.frames);
         if (r.op == Operation::reconstruct) {
             if (!info.wavelet)
                 throw UserError(where(r.in, c) + ": no wavelet group to reconstruct from (make one with qlift decompose)");
@@ -349,7 +361,12 @@ TransformResult transform_archive(const TransformRequest& r, TransformProgress* 
         } else {
             in_clip(r.in, c, [&] {
                 check_levels(info.frames, levels);
-                if (r.op == Operation::denoise && (r.zero < 0 || r.zero > levels))
+                if (r.op == Operation::denoise && r.thresholds) {
+                    const int shifts = r.thresholds->shifts;
+                    if (shifts < 1 || (levels < 20 && shifts > (1 << levels)))
+                        throw TransformError("--shifts " + std::to_string(shifts) + " must be between 1 and 2^levels = " +
+                                             std::to_string(1 << std::min(levels, 20)));
+                } else if (r.op == Operation::denoise && (r.zero < 0 || r.zero > levels))
                     throw TransformError("--zero " + std::to_string(r.zero) + " must be between 0 and --levels " +
                                          std::to_string(levels));
             });
@@ -360,6 +377,7 @@ TransformResult transform_archive(const TransformRequest& r, TransformProgress* 
     });
     w.commit();
     if (job.quaternions) job.total.change.mean /= double(job.quaternions);
+    if (job.joints) job.total.noise /= double(job.joints);
     return job.total;
 }
 

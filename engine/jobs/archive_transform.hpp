@@ -12,12 +12,14 @@
 #include <cstddef>
 #include <filesystem>
 #include <new>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <string_view>
 #include <vector>
 
 #include "engine/blocks.hpp"
+#include "engine/denoise.hpp"
 #include "engine/exec.hpp"
 #include "engine/jobs/block_transforms.hpp"
 #include "base/scheme.hpp"
@@ -38,6 +40,10 @@ struct TransformRequest {
     Scheme scheme = Scheme::linear;  ///< decompose, denoise (reconstruct uses the stored one)
     int levels = 0;                  ///< decompose, denoise (reconstruct uses the stored one)
     int zero = 0;                    ///< denoise: the finest levels whose details are reset
+    /// denoise: thresholds (engine/denoise.hpp) instead of resetting `zero` levels. Their rules need
+    /// the whole clip's details, so such a clip is denoised in one piece (block_frames is ignored);
+    /// levels = 0 then picks default_denoise_levels(frames).
+    std::optional<DenoiseOptions> thresholds;
     bool overwrite = false;          ///< replace an existing `out`
     bool renormalize = false;        ///< accept rotations off unit norm beyond the tolerance (counted)
     std::size_t block_frames = 0;    ///< clips longer than this go in frame blocks (0: about 64 MiB of rotations)
@@ -53,12 +59,14 @@ struct ClipResult {
     int levels = 0;
     std::size_t off_unit = 0;        ///< rotations (reconstruct: coefficients) renormalized (with renormalize)
     Change change;                   ///< denoise: rotation change per quaternion (radians)
+    double noise = 0;                ///< denoise with thresholds: estimated noise per axis, mean over joints (radians)
 };
 
 struct TransformResult {
     std::size_t clips = 0;
     std::size_t off_unit = 0;
     Change change;  ///< denoise: mean over every quaternion of every clip, and max
+    double noise = 0;  ///< denoise with thresholds: estimated noise per axis, mean over every joint of every clip (radians)
 };
 
 /// Where a job reports how far it is. Every call comes from the thread that writes, one at a

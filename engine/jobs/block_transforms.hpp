@@ -7,6 +7,7 @@
 #include <cstddef>
 
 #include "engine/blocks.hpp"
+#include "engine/denoise.hpp"
 #include "engine/exec.hpp"
 #include "base/scheme.hpp"
 #include "io/archive.hpp"
@@ -28,6 +29,12 @@ io::QuatArray<T> reconstruct_block(const io::WaveletArrays<T>& w, const FrameBlo
 template <class T>
 io::QuatArray<T> denoise_block(const io::QuatArray<T>& window, const FrameBlock& b, Scheme scheme, int levels, int zero,
                                const Exec& exec);
+
+/// The whole clip denoised by thresholds (engine/denoise.hpp); `noise` receives the estimated noise
+/// per axis, mean over the joints (radians).
+template <class T>
+io::QuatArray<T> threshold_denoise_clip(const io::QuatArray<T>& clip, Scheme scheme, int levels,
+                                        const DenoiseOptions& options, const Exec& exec, double& noise);
 
 /// Rotation angle between corresponding quaternions of a, from row `a_first` on, and b (b's
 /// shape), in radians.

@@ -1,0 +1,82 @@
+#pragma once
+// Threshold denoising of rotation signals (issue #9): decompose, shrink each detail's rotation
+// angle by a threshold chosen per joint (lane) and per level from the data, reconstruct, and
+// average over several shifts of the signal (cycle spinning) with a rotation mean.
+//
+// Pipeline for a signal of n frames and L levels:
+//  1. Boundary: the signal is extended by P = min(n - 1, 2^(L+1)) frames at each end by point
+//     reflection through the end frame (x_-i = x_0 x_i^-1 x_0): the extension continues the motion's
+//     trend, so that the scheme's boundary rules meet no jump and the end frames keep their value up
+//     to the thresholds' (symmetric) effect.
+//  2. For each shift s = 0 .. shifts-1: the extended signal without its first s frames is decomposed
+//     (engine/transform.hpp), each level's details thresholded (kernels/threshold.hpp), reconstructed.
+//  3. Noise (shift 0): sigma per lane from the finest details of the original frames' range
+//     (engine/noise.hpp); level j's details then carry sigma_j = sigma * detail_gain(scheme, j) per axis.
+//  4. Thresholds (shift 0's details, used for every shift): tau_j per lane by the rule, from the
+//     detail angles theta = 2 atan2(|v|, |w|) of the original frames' range:
+//       fixed:     tau_j = tau (options.tau) at every level;
+//       universal: tau_j = sigma_j sqrt(2 ln n_j) (VisuShrink);
+//       sure:      tau_j minimizing Stein's unbiased risk estimate of the 3-D soft threshold
+//                  (block soft threshold: for |x| = r in units of sigma_j, r <= t: r^2 - 3,
+//                  r > t: t^2 + 3 - 4 t / r), over t = 0, 1/16, ..., 8 (a histogram: O(n));
+//       bayes:     tau_j = sigma_j^2 / sigma_x, sigma_x^2 = max(mean(theta^2) / 3 - sigma_j^2, 0)
+//                  per axis (BayesShrink; no signal: every detail goes).
+//  5. The shifts' results are sign-aligned to the input frame, summed in shift order, normalized:
+//     a rotation mean, bitwise the same for any thread count.
+
+#include <cstddef>
+#include <stdexcept>
+#include <string_view>
+#include <optional>
+#include <vector>
+
+#include "base/scheme.hpp"
+#include "engine/exec.hpp"
+#include "engine/planes.hpp"
+
+namespace qlift {
+
+enum class ThresholdMode { hard, soft };
+enum class ThresholdRule { fixed, universal, sure, bayes };
+
+std::string_view threshold_mode_name(ThresholdMode m) noexcept;
+std::string_view threshold_rule_name(ThresholdRule r) noexcept;
+std::optional<ThresholdMode> parse_threshold_mode(std::string_view s) noexcept;
+std::optional<ThresholdRule> parse_threshold_rule(std::string_view s) noexcept;
+
+struct DenoiseOptions {
+    ThresholdMode mode = ThresholdMode::soft;
+    ThresholdRule rule = ThresholdRule::sure;
+    double tau = 0;   ///< radians, rule fixed; >= pi (or infinity) resets every detail
+    int shifts = 1;   ///< cycle spinning: 1 .. 2^levels shifts
+    /// Thresholds of level j scaled by this (all rules but fixed).
+    double scale = 1;
+};
+
+/// The method `qlift denoise` runs with neither --zero nor --threshold (chosen by bench/quality;
+/// README "Denoising"), and its levels for a clip of `frames` frames.
+DenoiseOptions default_denoise_options() noexcept;
+Scheme default_denoise_scheme() noexcept;
+int default_denoise_levels(std::size_t frames) noexcept;
+
+struct DenoiseReport {
+    std::vector<double> noise;  ///< per lane: estimated sigma per axis, radians
+};
+
+/// Throws TransformError for bad levels (1 .. max_levels(frames)), shifts (1 .. 2^levels) or tau (< 0, NaN).
+/// Contract: unit quaternions (renormalize() first).
+template <class T>
+DenoiseReport threshold_denoise(QuatPlanes<T>& q, Scheme scheme, int levels, const DenoiseOptions& options,
+                                const Exec& exec = {});
+
+/// Rotation mean of `count` unit quaternions per lane, given as `count` QuatPlanes of one shape:
+/// each sign-aligned to `reference` (same shape), summed in order, normalized. Identical inputs give
+/// the input (to rounding); flipping any input's sign changes nothing.
+template <class T>
+QuatPlanes<T> rotation_mean(const std::vector<const QuatPlanes<T>*>& inputs, const QuatPlanes<T>& reference);
+
+/// Level thresholds of one lane from its detail angles (radians, any order; reordered) by a rule;
+/// sigma_j is the level's noise per axis. Exposed for tests.
+double rule_threshold(ThresholdRule rule, std::vector<double>& angles, double sigma_j);
+
+}  // namespace qlift
