@@ -137,6 +137,9 @@ if(QLIFT_BUILD_TESTS)
   # scripts/plot end to end (Python, Debian's matplotlib and h5py); exit 77 = skipped.
   add_test(NAME plot_script COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/plot_test.sh $<TARGET_FILE:qlift>)
   set_tests_properties(plot_script PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
+  # bench/quality --quick end to end (Python: numpy, scipy, pywt, h5py, matplotlib); exit 77 = skipped.
+  add_test(NAME quality_smoke COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/quality_test.sh $<TARGET_FILE:qlift>)
+  set_tests_properties(quality_smoke PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
 endif()
 
 # ---- benchmarks -------------------------------------------------------------------------

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <limits>
 #include <string>
 
@@ -10,6 +11,10 @@
 #include "engine/noise.hpp"
 #include "engine/transform.hpp"
 #include "kernels/dispatch.hpp"
+
+#include <tbb/info.h>
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
 
 namespace qlift {
 
@@ -44,15 +49,17 @@ DenoiseOptions default_denoise_options() noexcept {
 Scheme default_denoise_scheme() noexcept { return Scheme::linear; }
 int default_denoise_levels(std::size_t frames) noexcept { return std::max(1, std::min(5, max_levels(frames))); }
 
-double rule_threshold(ThresholdRule rule, std::vector<double>& angles, double sigma_j) {
-    const std::size_t n = angles.size();
+namespace {
+
+template <class A>
+double rule_threshold_of(ThresholdRule rule, const A* angles, std::size_t n, double sigma_j) {
     if (n == 0 || !(sigma_j > 0)) return 0;
     switch (rule) {
     case ThresholdRule::fixed: return 0;
     case ThresholdRule::universal: return sigma_j * std::sqrt(2 * std::log(double(std::max<std::size_t>(n, 2))));
     case ThresholdRule::bayes: {
         double s2 = 0;
-        for (double a : angles) s2 += a * a;
+        for (std::size_t i = 0; i < n; ++i) s2 += double(angles[i]) * double(angles[i]);
         const double var_x = s2 / (3 * double(n)) - sigma_j * sigma_j;
         if (var_x <= 0) return std::numeric_limits<double>::infinity();
         return sigma_j * sigma_j / std::sqrt(var_x);
@@ -62,17 +69,21 @@ double rule_threshold(ThresholdRule rule, std::vector<double>& angles, double si
         // over t = k / 16, k = 0 .. 128: per bin the count, the sum of r^2 and of 1/r.
         constexpr int bins = 128, per_unit = 16;
         double count[bins + 1] = {}, sum_r2[bins + 1] = {}, sum_inv[bins + 1] = {};
-        double total_inv = 0;
-        for (double a : angles) {
-            const double r = a / sigma_j;
+        const float scale = float(per_unit / sigma_j);  // r * per_unit
+        for (std::size_t i = 0; i < n; ++i) {
+            const float u = float(angles[i]) * scale;
             // bin k holds r in (t_(k-1), t_k]; bin `bins` holds r > t_(bins-1)
-            const double kf = std::ceil(r * per_unit);
-            const int k = kf >= bins ? bins : int(kf);
+            const int fl = u >= float(bins) ? bins : int(u);
+            const int k = fl + (fl < bins && float(fl) < u);
             count[k] += 1;
-            sum_r2[k] += r * r;
-            const double inv = r > 0 ? 1 / r : 0;
-            sum_inv[k] += inv;
-            total_inv += inv;
+            sum_r2[k] += double(u) * double(u);
+            sum_inv[k] += u > 0 ? 1 / double(u) : 0.0;
+        }
+        double total_inv = 0;
+        for (int k = 0; k <= bins; ++k) {
+            sum_r2[k] *= 1.0 / (per_unit * per_unit);  // back to units of sigma_j
+            sum_inv[k] *= per_unit;
+            total_inv += sum_inv[k];
         }
         double below_n = 0, below_r2 = 0, below_inv = 0, best = std::numeric_limits<double>::infinity();
         int best_k = 0;
@@ -88,13 +99,13 @@ double rule_threshold(ThresholdRule rule, std::vector<double>& angles, double si
     return 0;
 }
 
-namespace {
+}  // namespace
 
-template <class T>
-Quat<double> quat_at(const QuatPlanes<T>& q, std::size_t row, std::size_t lane) {
-    const std::size_t i = row * q.stride() + lane;
-    return {double(q.plane(0)[i]), double(q.plane(1)[i]), double(q.plane(2)[i]), double(q.plane(3)[i])};
+double rule_threshold(ThresholdRule rule, std::vector<double>& angles, double sigma_j) {
+    return rule_threshold_of(rule, angles.data(), angles.size(), sigma_j);
 }
+
+namespace {
 
 template <class T>
 void set_quat(QuatPlanes<T>& q, std::size_t row, std::size_t lane, const Quat<T>& v) {
@@ -108,29 +119,81 @@ Quat<T> get(const QuatPlanes<T>& q, std::size_t row, std::size_t lane) {
     return {q.plane(0)[i], q.plane(1)[i], q.plane(2)[i], q.plane(3)[i]};
 }
 
-// The extended signal's frames [first, n + 2P): frame t of it is the input's t - P, point-reflected
-// through the end frames outside [0, n).
+// How the signal is continued beyond its ends (engine/denoise.hpp, step 1).
+enum class Extension { point, mirror, fit };
+
+Extension extension_mode() {
+    static const Extension e = [] {
+        const char* v = std::getenv("QLIFT_DENOISE_EXTENSION");  // tuning only (bench/quality)
+        if (v && std::string(v) == "point") return Extension::point;
+        if (v && std::string(v) == "mirror") return Extension::mirror;
+        return Extension::fit;
+    }();
+    return e;
+}
+
+// The rotation an end of a lane is point-reflected through (Extension::fit): the value at the end
+// of a straight line (in the tangent space at the end frame x_0) fitted by least squares to the K
+// frames nearest the end, for the largest K of 32, 16, 8 whose residuals are no more than noise
+// (their variance per axis at most 1.5 sigma^2); x_0 itself when none is, or sigma = 0. So a
+// noisy end frame is replaced by a local linear estimate wherever the motion is straight enough
+// over K frames, without the bias a mirror gives a moving end.
 template <class T>
-QuatPlanes<T> extended_window(const QuatPlanes<T>& q, std::size_t pad, std::size_t first) {
-    const std::size_t n = q.frames(), lanes = q.lanes(), m = n + 2 * pad - first;
-    QuatPlanes<T> w(m, lanes);
-    for (std::size_t r = 0; r < m; ++r) {
-        const std::size_t t = r + first;  // index in the extended signal
-        for (std::size_t l = 0; l < lanes; ++l) {
-            Quat<T> v;
-            if (t < pad) {
-                const Quat<T> a = get(q, 0, l), b = get(q, pad - t, l);
-                v = normalize(a * conj(b) * a);
-            } else if (t >= pad + n) {
-                const Quat<T> a = get(q, n - 1, l), b = get(q, n - 1 - (t - pad - n + 1), l);
-                v = normalize(a * conj(b) * a);
-            } else {
-                v = get(q, t - pad, l);
+Quat<T> end_anchor(const QuatPlanes<T>& e, std::size_t end_row, bool forward_dir, std::size_t avail, std::size_t lane,
+                   double sigma) {
+    const Quat<T> x0t = get(e, end_row, lane);
+    if (!(sigma > 0)) return x0t;
+    const Quat<double> x0{double(x0t.w), double(x0t.x), double(x0t.y), double(x0t.z)};
+    double u[32][3];
+    const std::size_t most = std::min<std::size_t>(32, avail);
+    for (std::size_t i = 0; i < most; ++i) {
+        const Quat<T> xt = get(e, forward_dir ? end_row + i : end_row - i, lane);
+        const Quat<double> r = shortest_arc(conj_mul(x0, Quat<double>{double(xt.w), double(xt.x), double(xt.y), double(xt.z)}));
+        const Quat<double> l = log(r);  // half the rotation vector
+        u[i][0] = 2 * l.x, u[i][1] = 2 * l.y, u[i][2] = 2 * l.z;
+    }
+    for (std::size_t k : {32u, 16u, 8u}) {
+        if (k > most) continue;
+        // Least squares u = a + b i, i = 0 .. k-1, per axis.
+        const double kd = double(k), si = kd * (kd - 1) / 2, sii = (kd - 1) * kd * (2 * kd - 1) / 6;
+        const double det = kd * sii - si * si;
+        double a[3], ssr = 0;
+        for (int c = 0; c < 3; ++c) {
+            double su = 0, siu = 0;
+            for (std::size_t i = 0; i < k; ++i) su += u[i][c], siu += double(i) * u[i][c];
+            a[c] = (sii * su - si * siu) / det;
+            const double b = (kd * siu - si * su) / det;
+            for (std::size_t i = 0; i < k; ++i) {
+                const double r = u[i][c] - a[c] - b * double(i);
+                ssr += r * r;
             }
-            set_quat(w, r, l, v);
+        }
+        if (ssr / (3 * (kd - 2)) <= 1.5 * sigma * sigma) {
+            const Quat<double> c = x0 * exp(Quat<double>{0, a[0] / 2, a[1] / 2, a[2] / 2});
+            return {T(c.w), T(c.x), T(c.y), T(c.z)};
         }
     }
-    return w;
+    return x0t;
+}
+
+// Rows [0, left) and [left + n, left + n + right) of e from its rows [left, left + n) (the input),
+// by the extension.
+template <class T>
+void extend_in_place(QuatPlanes<T>& e, std::size_t n, std::size_t left, std::size_t right, std::size_t lanes, Extension ext,
+                     const double* sigma) {
+    for (std::size_t l = 0; l < lanes; ++l) {
+        Quat<T> a0 = get(e, left, l), a1 = get(e, left + n - 1, l);
+        if (ext == Extension::fit) {
+            a0 = end_anchor(e, left, true, n, l, sigma[l]);
+            a1 = end_anchor(e, left + n - 1, false, n, l, sigma[l]);
+        }
+        auto put = [&](std::size_t r, const Quat<T>& anchor, std::size_t mirror) {
+            const Quat<T> b = get(e, mirror, l);
+            set_quat(e, r, l, ext == Extension::mirror ? b : normalize(anchor * conj(b) * anchor));
+        };
+        for (std::size_t r = 0; r < left; ++r) put(r, a0, 2 * left - r);
+        for (std::size_t i = 1; i <= right; ++i) put(left + n - 1 + i, a1, left + n - 1 - i);
+    }
 }
 
 // Rows of level j's details (their index k in the band) whose frames lie within the original
@@ -148,26 +211,181 @@ RowRange interior_rows(std::size_t n, std::size_t pad, std::size_t first, std::s
     return {b, e};
 }
 
-double detail_angle(const Quat<double>& d) {
-    const double v = std::sqrt(d.x * d.x + d.y * d.y + d.z * d.z);
-    return 2 * std::atan2(v, std::abs(d.w));
+// Detail angles of rows [rr.begin, rr.end) of a band, lane-major: out[l * count + k]. The angle
+// 2 asin(|v|) (= 2 atan2(|v|, |w|) for a unit quaternion) by its series to s^5, within 0.1% up to
+// 90 degrees (the rules look at angles of a few noise sigmas; above, the estimate matters little).
+template <class T>
+void detail_angles(const QuatPlanes<T>& w, const Band& b, const RowRange& rr, std::vector<float>& out) {
+    const std::size_t count = rr.end - rr.begin, lanes = w.lanes(), stride = w.stride();
+    out.resize(count * lanes);
+    std::vector<float> row(lanes);
+    for (std::size_t k = 0; k < count; ++k) {
+        const std::size_t r = (b.first + (rr.begin + k) * b.step) * stride;
+        const T* x = w.plane(1) + r;
+        const T* y = w.plane(2) + r;
+        const T* z = w.plane(3) + r;
+        for (std::size_t l = 0; l < lanes; ++l) {
+            const float s2 = std::min(1.0f, float(x[l]) * float(x[l]) + float(y[l]) * float(y[l]) + float(z[l]) * float(z[l]));
+            row[l] = 2 * std::sqrt(s2) * (1 + s2 * (1.0f / 6 + s2 * (3.0f / 40)));
+        }
+        for (std::size_t l = 0; l < lanes; ++l) out[l * count + k] = row[l];
+    }
 }
 
 }  // namespace
 
 template <class T>
 QuatPlanes<T> rotation_mean(const std::vector<const QuatPlanes<T>*>& inputs, const QuatPlanes<T>& reference) {
-    const std::size_t n = reference.frames(), lanes = reference.lanes();
-    QuatPlanes<T> acc(n, lanes);
-    for (std::size_t r = 0; r < n; ++r)
-        for (std::size_t l = 0; l < lanes; ++l) {
-            const Quat<T> ref = get(reference, r, l);
-            Quat<T> s{0, 0, 0, 0};
-            for (const QuatPlanes<T>* in : inputs) s = s + align_to(ref, get(*in, r, l));
-            set_quat(acc, r, l, normalize(s));
-        }
+    const std::size_t n = reference.frames(), stride = reference.stride();
+    const kernels::ArchKernels<T> k = kernels::kernels_for<T>(default_arch());
+    QuatPlanes<T> acc(n, reference.lanes());
+    auto row = [&](const QuatPlanes<T>& p, std::size_t r) -> kernels::Row<T> {
+        auto* m = const_cast<QuatPlanes<T>*>(&p);
+        return {m->plane(0) + r * stride, m->plane(1) + r * stride, m->plane(2) + r * stride, m->plane(3) + r * stride};
+    };
+    for (std::size_t r = 0; r < n; ++r) {
+        for (std::size_t i = 0; i < inputs.size(); ++i) k.mean_add(row(reference, r), row(*inputs[i], r), row(acc, r), i == 0, stride);
+        k.normalize(row(acc, r), stride);
+    }
     return acc;
 }
+
+namespace {
+
+// Per lane, sigma from the input's finest details: the pairs (2k, 2k+1) (Haar) or triples
+// (2k, 2k+1, 2k+2) (linear) of the input, through the scheme's own row kernels on scratch rows,
+// so that every lane's estimate is the one a decomposition from frame 0 gives. Then each lane's
+// estimate is capped by the first quartile of the lanes' (positive) estimates: a capture's joints
+// share their noise, and a fast joint's finest details also hold motion, which would inflate its
+// own estimate (measured: running at 30 Hz); a smaller sigma only means gentler thresholds.
+template <class T>
+std::vector<double> lane_noise(const QuatPlanes<T>& q, Scheme scheme, const kernels::ArchKernels<T>& k) {
+    const std::size_t n = q.frames(), lanes = q.lanes(), stride = q.stride();
+    const std::size_t pairs = scheme == Scheme::haar ? n / 2 : (n - 1) / 2;
+    // Lane blocks of 64 floats (32 doubles): the block's angles, lane-major, stay in cache.
+    const std::size_t block = 4 * lane_pad<T>;
+    QuatPlanes<T> scratch(2, block);
+    auto at = [](const QuatPlanes<T>& p, std::size_t r, std::size_t lane0) -> kernels::Row<T> {
+        const std::size_t i = r * p.stride() + lane0;
+        auto* m = const_cast<QuatPlanes<T>*>(&p);
+        return {m->plane(0) + i, m->plane(1) + i, m->plane(2) + i, m->plane(3) + i};
+    };
+    std::vector<float> angles(pairs * block);
+    std::vector<double> sigma(lanes, 0.0), one;
+    for (std::size_t lane0 = 0; lane0 < lanes; lane0 += block) {
+        const std::size_t width = std::min(block, stride - lane0), used = std::min(block, lanes - lane0);
+        for (std::size_t kk = 0; kk < pairs; ++kk) {
+            for (std::size_t p = 0; p < 4; ++p) {
+                const T* src = q.plane(p) + 2 * kk * stride + lane0;
+                std::copy(src, src + width, scratch.plane(p));
+                std::copy(src + stride, src + stride + width, scratch.plane(p) + scratch.stride());
+            }
+            if (scheme == Scheme::haar)
+                k.row(kernels::RowOp::haar_forward, at(scratch, 0, 0), at(scratch, 1, 0), at(scratch, 1, 0), width);
+            else
+                k.row(kernels::RowOp::linear_predict, at(q, 2 * kk, lane0), at(q, 2 * kk + 2, lane0), at(scratch, 1, 0), width);
+            const T* x = scratch.plane(1) + scratch.stride();
+            const T* y = scratch.plane(2) + scratch.stride();
+            const T* z = scratch.plane(3) + scratch.stride();
+            for (std::size_t l = 0; l < used; ++l) {
+                const float s2 = std::min(1.0f, float(x[l]) * float(x[l]) + float(y[l]) * float(y[l]) + float(z[l]) * float(z[l]));
+                angles[l * pairs + kk] = 2 * std::sqrt(s2) * (1 + s2 * (1.0f / 6 + s2 * (3.0f / 40)));
+            }
+        }
+        for (std::size_t l = 0; l < used; ++l) {
+            one.assign(angles.begin() + std::ptrdiff_t(l * pairs), angles.begin() + std::ptrdiff_t((l + 1) * pairs));
+            sigma[lane0 + l] = noise_from_finest(scheme, one);
+        }
+    }
+    std::vector<double> positive;
+    for (double v : sigma)
+        if (v > 0) positive.push_back(v);
+    if (!positive.empty()) {
+        const std::size_t qi = positive.size() / 4;
+        std::nth_element(positive.begin(), positive.begin() + std::ptrdiff_t(qi), positive.end());
+        for (double& v : sigma) v = std::min(v, positive[qi]);
+    }
+    return sigma;
+}
+
+// One worker's buffers, for lane blocks of `block` lanes, reused from block to block.
+template <class T>
+struct Workspace {
+    QuatPlanes<T> ext, w, sum, taus;
+    std::vector<float> angles;
+};
+
+// Lanes [lane0, lane0 + used) of q denoised in place (one lane block; independent of the others).
+template <class T>
+void denoise_lanes(QuatPlanes<T>& q, std::size_t lane0, std::size_t used, Scheme scheme, int levels,
+                   const DenoiseOptions& o, const Exec& exec, const kernels::ArchKernels<T>& k,
+                   const std::vector<double>& sigma, Workspace<T>& ws) {
+    const std::size_t n = q.frames(), stride = q.stride();
+    const kernels::ThresholdKind kind =
+        o.mode == ThresholdMode::hard ? kernels::ThresholdKind::hard : kernels::ThresholdKind::soft;
+    // Every shift's window has m frames: frames [s, s + m) of the input extended by `pad` frames
+    // before and `right` after; frame 0 is the window's row pad - s.
+    const std::size_t shifts = std::size_t(o.shifts);
+    const std::size_t pad = std::min<std::size_t>(n - 1, std::size_t(2) << levels);
+    const std::size_t right = std::min<std::size_t>(n - 1, pad + shifts - 1);
+    const std::size_t m = pad + n + right - (shifts - 1);
+    QuatPlanes<T>&ext = ws.ext, &w = ws.w, &sum = ws.sum, &taus = ws.taus;
+    const std::size_t bs = w.stride();
+    for (std::size_t r = 0; r < n; ++r)
+        for (std::size_t p = 0; p < 4; ++p)
+            std::copy(q.plane(p) + r * stride + lane0, q.plane(p) + r * stride + lane0 + used, ext.plane(p) + (pad + r) * bs);
+    extend_in_place(ext, n, pad, right, used, extension_mode(), sigma.data() + lane0);
+
+    auto set_tau = [&](int j, std::size_t l, double tau) {
+        const std::size_t i = std::size_t(j - 1) * taus.stride() + l;
+        const bool all = !(tau < 3.141592653589793);
+        taus.plane(0)[i] = all ? T(0) : T(std::cos(tau / 2));
+        taus.plane(1)[i] = all ? T(1) : T(std::sin(tau / 2));
+    };
+    auto row = [&](QuatPlanes<T>& p, std::size_t r) -> kernels::Row<T> {
+        const std::size_t i = r * p.stride();
+        return {p.plane(0) + i, p.plane(1) + i, p.plane(2) + i, p.plane(3) + i};
+    };
+    for (std::size_t s = 0; s < shifts; ++s) {
+        for (std::size_t p = 0; p < 4; ++p) std::copy(ext.plane(p) + s * bs, ext.plane(p) + (s + m) * bs, w.plane(p));
+        forward(w, scheme, levels, exec);
+        if (s == 0)  // the thresholds, from shift 0's details, for every shift
+            for (int j = 1; j <= levels; ++j) {
+                if (o.rule == ThresholdRule::fixed) {
+                    for (std::size_t l = 0; l < used; ++l) set_tau(j, l, o.tau);
+                    continue;
+                }
+                const RowRange rr = interior_rows(n, pad, 0, m, j);
+                detail_angles(w, detail_band(m, j), rr, ws.angles);
+                const std::size_t count = rr.end - rr.begin;
+                const double gain = detail_gain(scheme, j);
+                for (std::size_t l = 0; l < used; ++l)
+                    set_tau(j, l, o.scale * rule_threshold_of(o.rule, ws.angles.data() + l * count, count, sigma[lane0 + l] * gain));
+            }
+        for (int j = 1; j <= levels; ++j) {
+            const Band b = detail_band(m, j);
+            const T* c = taus.plane(0) + std::size_t(j - 1) * taus.stride();
+            const T* sn = taus.plane(1) + std::size_t(j - 1) * taus.stride();
+            for (std::size_t r = 0; r < b.count; ++r) k.threshold(kind, row(w, b.first + r * b.step), c, sn, bs);
+        }
+        inverse(w, scheme, levels, exec);
+        const std::size_t first = pad - s;  // the window's row of frame 0
+        if (shifts == 1) {
+            for (std::size_t p = 0; p < 4; ++p) std::copy(w.plane(p) + first * bs, w.plane(p) + (first + n) * bs, sum.plane(p));
+            break;
+        }
+        // Sign-aligned to the input frame, summed in shift order.
+        for (std::size_t r = 0; r < n; ++r) k.mean_add(row(ext, pad + r), row(w, first + r), row(sum, r), s == 0, bs);
+    }
+    // Normalized (the rotation mean) and written back.
+    for (std::size_t r = 0; r < n; ++r) {
+        if (shifts > 1) k.normalize(row(sum, r), bs);
+        for (std::size_t p = 0; p < 4; ++p)
+            std::copy(sum.plane(p) + r * bs, sum.plane(p) + r * bs + used, q.plane(p) + r * stride + lane0);
+    }
+}
+
+}  // namespace
 
 template <class T>
 DenoiseReport threshold_denoise(QuatPlanes<T>& q, Scheme scheme, int levels, const DenoiseOptions& o, const Exec& exec) {
@@ -182,73 +400,36 @@ DenoiseReport threshold_denoise(QuatPlanes<T>& q, Scheme scheme, int levels, con
     if (!arch_supported(arch))
         throw TransformError("architecture " + std::string(arch_name(arch)) + " is not supported by this CPU");
     const kernels::ArchKernels<T> k = kernels::kernels_for<T>(arch);
-    const kernels::ThresholdKind kind =
-        o.mode == ThresholdMode::hard ? kernels::ThresholdKind::hard : kernels::ThresholdKind::soft;
-
-    const std::size_t pad = std::min<std::size_t>(n - 1, std::size_t(2) << levels);
-    // Per level j (row j - 1): cos(tau/2) in plane 0, sin(tau/2) in plane 1, per lane.
-    QuatPlanes<T> taus(std::size_t(levels), lanes);
     DenoiseReport report;
-    report.noise.assign(lanes, 0.0);
-    auto set_tau = [&](int j, std::size_t l, double tau) {
-        const std::size_t i = std::size_t(j - 1) * taus.stride() + l;
-        const bool all = !(tau < 3.141592653589793);
-        taus.plane(0)[i] = all ? T(0) : T(std::cos(tau / 2));
-        taus.plane(1)[i] = all ? T(1) : T(std::sin(tau / 2));
+    report.noise = lane_noise(q, scheme, k);
+    // Lane blocks of 64 floats (32 doubles) in small buffers that stay warm, reused from block to
+    // block; each block is independent of the others, so any thread count gives the same bits.
+    const std::size_t block = 4 * lane_pad<T>, blocks = (lanes + block - 1) / block;
+    const std::size_t shifts = std::size_t(o.shifts);
+    const std::size_t pad = std::min<std::size_t>(n - 1, std::size_t(2) << levels);
+    const std::size_t right = std::min<std::size_t>(n - 1, pad + shifts - 1);
+    const std::size_t m = pad + n + right - (shifts - 1);
+    const Exec one{arch, 1};
+    auto run = [&](std::size_t b0, std::size_t b1) {
+        Workspace<T> ws{QuatPlanes<T>(pad + n + right, block), QuatPlanes<T>(m, block), QuatPlanes<T>(n, block),
+                        QuatPlanes<T>(std::size_t(levels), block), {}};
+        for (std::size_t b = b0; b < b1; ++b) {
+            const std::size_t lane0 = b * block;
+            denoise_lanes(q, lane0, std::min(block, lanes - lane0), scheme, levels, o, one, k, report.noise, ws);
+        }
     };
-
-    std::vector<QuatPlanes<T>> results;
-    results.reserve(std::size_t(o.shifts));
-    std::vector<double> angles;
-    for (int s = 0; s < o.shifts; ++s) {
-        QuatPlanes<T> w = extended_window(q, pad, std::size_t(s));
-        const std::size_t m = w.frames();
-        forward(w, scheme, levels, exec);
-        if (s == 0) {
-            for (std::size_t l = 0; l < lanes; ++l) {
-                double sigma = 0;
-                for (int j = 1; j <= levels; ++j) {
-                    const Band b = detail_band(m, j);
-                    const RowRange rr = interior_rows(n, pad, 0, m, j);
-                    angles.clear();
-                    for (std::size_t r = rr.begin; r < rr.end; ++r)
-                        angles.push_back(detail_angle(quat_at(w, b.first + r * b.step, l)));
-                    if (j == 1) {
-                        sigma = noise_from_finest(scheme, angles);
-                        report.noise[l] = sigma;
-                    }
-                    double tau = o.tau;
-                    if (o.rule != ThresholdRule::fixed)
-                        tau = o.scale * rule_threshold(o.rule, angles, sigma * detail_gain(scheme, j));
-                    set_tau(j, l, tau);
-                }
-            }
-        }
-        for (int j = 1; j <= levels; ++j) {
-            const Band b = detail_band(m, j);
-            const T* c = taus.plane(0) + std::size_t(j - 1) * taus.stride();
-            const T* sn = taus.plane(1) + std::size_t(j - 1) * taus.stride();
-            for (std::size_t r = 0; r < b.count; ++r) {
-                const std::size_t row = (b.first + r * b.step) * w.stride();
-                k.threshold(kind, {w.plane(0) + row, w.plane(1) + row, w.plane(2) + row, w.plane(3) + row}, c, sn,
-                            w.stride());
-            }
-        }
-        inverse(w, scheme, levels, exec);
-        // Keep the original frames' rows only.
-        QuatPlanes<T> out(n, lanes);
-        for (std::size_t p = 0; p < 4; ++p)
-            std::copy(w.plane(p) + (pad - std::size_t(s)) * w.stride(), w.plane(p) + (pad - std::size_t(s) + n) * w.stride(),
-                      out.plane(p));
-        results.push_back(std::move(out));
+    const int threads = std::min<int>(exec.threads > 0 ? exec.threads : tbb::info::default_concurrency(), int(blocks));
+    if (threads <= 1) {
+        run(0, blocks);
+    } else {
+        // One contiguous group of blocks per thread, each with its own workspace.
+        tbb::task_arena arena(threads);
+        arena.execute([&] {
+            tbb::parallel_for(0, threads, [&](int t) {
+                run(blocks * std::size_t(t) / std::size_t(threads), blocks * std::size_t(t + 1) / std::size_t(threads));
+            });
+        });
     }
-    if (o.shifts == 1) {
-        q = std::move(results[0]);
-        return report;
-    }
-    std::vector<const QuatPlanes<T>*> ptrs;
-    for (const auto& r : results) ptrs.push_back(&r);
-    q = rotation_mean(ptrs, q);
     return report;
 }
 

@@ -33,9 +33,10 @@ void haar_level(std::vector<double>& x, std::size_t step) {
 }
 
 double compute_gain(Scheme scheme, int level) {
-    // The detail of `level` at the middle of a signal of 16 * 2^level samples, as a linear function of
-    // the samples: its coefficients are the impulse responses; the gain is their norm.
-    const std::size_t n = std::size_t(16) << level, row = (n / 2) | (std::size_t(1) << (level - 1));
+    // The detail of `level` at the middle of a signal of 8 * 2^level samples, as a linear function of
+    // the samples: its coefficients are the impulse responses (their support: under 3 * 2^level
+    // samples); the gain is their norm.
+    const std::size_t n = std::size_t(8) << level, row = (n / 2) | (std::size_t(1) << (level - 1));
     double sum = 0;
     std::vector<double> x(n);
     for (std::size_t i = 0; i < n; ++i) {

@@ -38,7 +38,8 @@ void run_row(RowOp op, Row<T> a, Row<T> b, Row<T> c, std::size_t n) noexcept {
 
 template <class V, class T>
 ArchKernels<T> make_kernels() noexcept {
-    return {&run_levels<V, T>, &run_row<V, T>, lanes_per<V>, &threshold_row<V, T>};
+    return {&run_levels<V, T>, &run_row<V, T>, lanes_per<V>, &threshold_row<V, T>, &mean_add_row<V, T>,
+            &normalize_row<V, T>};
 }
 
 }  // namespace qlift::kernels

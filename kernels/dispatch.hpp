@@ -40,6 +40,10 @@ struct ArchKernels {
     /// Thresholds `lanes` details of row d in place; lane i's threshold tau_i as cos(tau_i / 2),
     /// sin(tau_i / 2) in cos_half[i], sin_half[i] (64-byte aligned, lanes a multiple of the vector).
     void (*threshold)(ThresholdKind, Row<T> d, const T* cos_half, const T* sin_half, std::size_t lanes) noexcept;
+    /// sum = (first ? 0 : sum) + x or -x, whichever lies in ref's hemisphere (kernels/threshold.hpp).
+    void (*mean_add)(Row<const T> ref, Row<const T> x, Row<T> sum, bool first, std::size_t lanes) noexcept;
+    /// q = q / |q| in place.
+    void (*normalize)(Row<T> q, std::size_t lanes) noexcept;
 };
 
 /// Contract: arch_supported(a).

@@ -54,4 +54,21 @@ void threshold_row(ThresholdKind kind, Row<T> d, const T* cos_half, const T* sin
     }
 }
 
+// ---- The rotation mean of cycle spinning (engine/denoise.hpp) ------------------------------
+// sum = (first ? 0 : sum) + x * sign(dot(ref, x)): x in ref's hemisphere, added.
+template <class V, class T>
+void mean_add_row(Row<const T> ref, Row<const T> x, Row<T> sum, bool first, std::size_t n) noexcept {
+    for (std::size_t i = 0; i < n; i += lanes_per<V>) {
+        const Quat<V> a = load<V>(x, i);
+        const Quat<V> b = a * select(dot(load<V>(ref, i), a) < V(0), V(-1), V(1));
+        store(sum, i, first ? b : load<V>(Row<const T>(sum), i) + b);
+    }
+}
+
+// q = q / |q|. Contract: q != 0.
+template <class V, class T>
+void normalize_row(Row<T> q, std::size_t n) noexcept {
+    for (std::size_t i = 0; i < n; i += lanes_per<V>) store(q, i, normalize(load<V>(Row<const T>(q), i)));
+}
+
 }  // namespace qlift::kernels
