@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdlib>
 #include <limits>
 #include <string>
 
@@ -43,7 +42,7 @@ DenoiseOptions default_denoise_options() noexcept {
     DenoiseOptions o;
     o.mode = ThresholdMode::soft;
     o.rule = ThresholdRule::sure;
-    o.shifts = 4;
+    o.shifts = 3;
     return o;
 }
 Scheme default_denoise_scheme() noexcept { return Scheme::linear; }
@@ -119,30 +118,19 @@ Quat<T> get(const QuatPlanes<T>& q, std::size_t row, std::size_t lane) {
     return {q.plane(0)[i], q.plane(1)[i], q.plane(2)[i], q.plane(3)[i]};
 }
 
-// How the signal is continued beyond its ends (engine/denoise.hpp, step 1).
-enum class Extension { point, mirror, fit };
-
-Extension extension_mode() {
-    static const Extension e = [] {
-        const char* v = std::getenv("QLIFT_DENOISE_EXTENSION");  // tuning only (bench/quality)
-        if (v && std::string(v) == "point") return Extension::point;
-        if (v && std::string(v) == "mirror") return Extension::mirror;
-        return Extension::fit;
-    }();
-    return e;
-}
-
-// The rotation an end of a lane is point-reflected through (Extension::fit): the value at the end
+// The rotation an end of a lane is point-reflected through (engine/denoise.hpp, step 1): the value at the end
 // of a straight line (in the tangent space at the end frame x_0) fitted by least squares to the K
 // frames nearest the end, for the largest K of 32, 16, 8 whose residuals are no more than noise
-// (their variance per axis at most 1.5 sigma^2); x_0 itself when none is, or sigma = 0. So a
-// noisy end frame is replaced by a local linear estimate wherever the motion is straight enough
-// over K frames, without the bias a mirror gives a moving end.
+// (their variance per axis at most 1.5 sigma^2); none when no K is, or sigma = 0: that end is then
+// mirrored (x_-i = x_i). So a noisy end frame is replaced by a local linear estimate wherever the
+// motion is straight enough over K frames, without the bias a mirror gives a moving end; a curved
+// or still end is mirrored (measured: point reflection through x_0 itself there keeps x_0's noise
+// and makes the ends of 1 clip in 3 worse than the input).
 template <class T>
-Quat<T> end_anchor(const QuatPlanes<T>& e, std::size_t end_row, bool forward_dir, std::size_t avail, std::size_t lane,
-                   double sigma) {
+std::optional<Quat<T>> end_anchor(const QuatPlanes<T>& e, std::size_t end_row, bool forward_dir, std::size_t avail,
+                                  std::size_t lane, double sigma) {
     const Quat<T> x0t = get(e, end_row, lane);
-    if (!(sigma > 0)) return x0t;
+    if (!(sigma > 0)) return std::nullopt;
     const Quat<double> x0{double(x0t.w), double(x0t.x), double(x0t.y), double(x0t.z)};
     double u[32][3];
     const std::size_t most = std::min<std::size_t>(32, avail);
@@ -170,26 +158,23 @@ Quat<T> end_anchor(const QuatPlanes<T>& e, std::size_t end_row, bool forward_dir
         }
         if (ssr / (3 * (kd - 2)) <= 1.5 * sigma * sigma) {
             const Quat<double> c = x0 * exp(Quat<double>{0, a[0] / 2, a[1] / 2, a[2] / 2});
-            return {T(c.w), T(c.x), T(c.y), T(c.z)};
+            return Quat<T>{T(c.w), T(c.x), T(c.y), T(c.z)};
         }
     }
-    return x0t;
+    return std::nullopt;
 }
 
 // Rows [0, left) and [left + n, left + n + right) of e from its rows [left, left + n) (the input),
 // by the extension.
 template <class T>
-void extend_in_place(QuatPlanes<T>& e, std::size_t n, std::size_t left, std::size_t right, std::size_t lanes, Extension ext,
+void extend_in_place(QuatPlanes<T>& e, std::size_t n, std::size_t left, std::size_t right, std::size_t lanes,
                      const double* sigma) {
     for (std::size_t l = 0; l < lanes; ++l) {
-        Quat<T> a0 = get(e, left, l), a1 = get(e, left + n - 1, l);
-        if (ext == Extension::fit) {
-            a0 = end_anchor(e, left, true, n, l, sigma[l]);
-            a1 = end_anchor(e, left + n - 1, false, n, l, sigma[l]);
-        }
-        auto put = [&](std::size_t r, const Quat<T>& anchor, std::size_t mirror) {
+        const std::optional<Quat<T>> a0 = end_anchor(e, left, true, n, l, sigma[l]),
+                                     a1 = end_anchor(e, left + n - 1, false, n, l, sigma[l]);
+        auto put = [&](std::size_t r, const std::optional<Quat<T>>& anchor, std::size_t mirror) {
             const Quat<T> b = get(e, mirror, l);
-            set_quat(e, r, l, ext == Extension::mirror ? b : normalize(anchor * conj(b) * anchor));
+            set_quat(e, r, l, anchor ? normalize(*anchor * conj(b) * *anchor) : b);
         };
         for (std::size_t r = 0; r < left; ++r) put(r, a0, 2 * left - r);
         for (std::size_t i = 1; i <= right; ++i) put(left + n - 1 + i, a1, left + n - 1 - i);
@@ -334,7 +319,7 @@ void denoise_lanes(QuatPlanes<T>& q, std::size_t lane0, std::size_t used, Scheme
     for (std::size_t r = 0; r < n; ++r)
         for (std::size_t p = 0; p < 4; ++p)
             std::copy(q.plane(p) + r * stride + lane0, q.plane(p) + r * stride + lane0 + used, ext.plane(p) + (pad + r) * bs);
-    extend_in_place(ext, n, pad, right, used, extension_mode(), sigma.data() + lane0);
+    extend_in_place(ext, n, pad, right, used, sigma.data() + lane0);
 
     auto set_tau = [&](int j, std::size_t l, double tau) {
         const std::size_t i = std::size_t(j - 1) * taus.stride() + l;

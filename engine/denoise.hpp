@@ -4,16 +4,21 @@
 // average over several shifts of the signal (cycle spinning) with a rotation mean.
 //
 // Pipeline for a signal of n frames and L levels:
-//  1. Boundary: the signal is extended by P = min(n - 1, 2^(L+1)) frames at each end by point
-//     reflection through the end frame (x_-i = x_0 x_i^-1 x_0): the extension continues the motion's
-//     trend, so that the scheme's boundary rules meet no jump and the end frames keep their value up
-//     to the thresholds' (symmetric) effect.
+//  1. Boundary: the signal is extended by P = min(n - 1, 2^(L+1)) frames at each end (P + shifts - 1
+//     after the end), so that the scheme's own boundary rules meet no jump: where the frames nearest
+//     an end lie on a straight line within the noise (a least-squares line through the nearest 32,
+//     16 or 8 frames whose residual variance is at most 1.5 sigma^2), the extension is the point
+//     reflection x_-i = c x_i^-1 c through the line's value c at the end (continuing the motion's
+//     trend, and replacing the noisy end frame by a local linear estimate); elsewhere (a curved or
+//     still end) it is the mirror x_-i = x_i.
 //  2. For each shift s = 0 .. shifts-1: the extended signal without its first s frames is decomposed
 //     (engine/transform.hpp), each level's details thresholded (kernels/threshold.hpp), reconstructed.
-//  3. Noise (shift 0): sigma per lane from the finest details of the original frames' range
-//     (engine/noise.hpp); level j's details then carry sigma_j = sigma * detail_gain(scheme, j) per axis.
+//  3. Noise: sigma per lane from the input's finest details (frame pairs from frame 0, the scheme's
+//     own kernels; engine/noise.hpp), capped by the first quartile of the lanes' estimates (a
+//     capture's joints share their noise; a fast joint's finest details also hold motion). Level j's
+//     details then carry sigma_j = sigma * detail_gain(scheme, j) per axis.
 //  4. Thresholds (shift 0's details, used for every shift): tau_j per lane by the rule, from the
-//     detail angles theta = 2 atan2(|v|, |w|) of the original frames' range:
+//     detail angles theta = 2 atan2(|v|, |w|) (by a series in |v|) of the original frames' range:
 //       fixed:     tau_j = tau (options.tau) at every level;
 //       universal: tau_j = sigma_j sqrt(2 ln n_j) (VisuShrink);
 //       sure:      tau_j minimizing Stein's unbiased risk estimate of the 3-D soft threshold
@@ -22,7 +27,8 @@
 //       bayes:     tau_j = sigma_j^2 / sigma_x, sigma_x^2 = max(mean(theta^2) / 3 - sigma_j^2, 0)
 //                  per axis (BayesShrink; no signal: every detail goes).
 //  5. The shifts' results are sign-aligned to the input frame, summed in shift order, normalized:
-//     a rotation mean, bitwise the same for any thread count.
+//     a rotation mean, bitwise the same for any thread count (lanes go in independent blocks of
+//     64 floats / 32 doubles, one group of blocks per thread).
 
 #include <cstddef>
 #include <stdexcept>
@@ -48,7 +54,7 @@ struct DenoiseOptions {
     ThresholdMode mode = ThresholdMode::soft;
     ThresholdRule rule = ThresholdRule::sure;
     double tau = 0;   ///< radians, rule fixed; >= pi (or infinity) resets every detail
-    int shifts = 1;   ///< cycle spinning: 1 .. 2^levels shifts
+    int shifts = 1;   ///< cycle spinning: 1 .. 2^levels shifts s = 0 .. shifts-1
     /// Thresholds of level j scaled by this (all rules but fixed).
     double scale = 1;
 };
