@@ -316,8 +316,10 @@ TEST_F(Cli, HelpTeaches) {
         EXPECT_NE(h.out.find("Example:\n  qlift " + command + " "), std::string::npos) << h.out;
     }
     const Result d = qlift("denoise --help");
-    for (const char* shown : {"--scheme TEXT=linear", "--threads INT:0..1024=0", "--levels INT:1..64 REQUIRED", "IN TEXT REQUIRED"})
+    // (denoise's --levels is required only with --zero: thresholds pick their own levels)
+    for (const char* shown : {"--scheme TEXT=linear", "--threads INT:0..1024=0", "--levels INT:1..64", "IN TEXT REQUIRED"})
         EXPECT_NE(d.out.find(shown), std::string::npos) << shown << " in:\n" << d.out;
+    EXPECT_NE(qlift("decompose --help").out.find("--levels INT:1..64 REQUIRED"), std::string::npos);
     EXPECT_NE(d.out.find("--block-frames"), std::string::npos);
     EXPECT_NE(d.out.find("=0"), std::string::npos);
 }
