@@ -199,13 +199,18 @@ RowRange interior_rows(std::size_t n, std::size_t pad, std::size_t first, std::s
 // Detail angles of rows [rr.begin, rr.end) of a band, lane-major: out[l * count + k]. The angle
 // 2 asin(|v|) (= 2 atan2(|v|, |w|) for a unit quaternion) by its series to s^5, within 0.1% up to
 // 90 degrees (the rules look at angles of a few noise sigmas; above, the estimate matters little).
+// At most this many details per lane and level feed a rule, evenly spaced over the range (a
+// rule's threshold from 1024 details is as good as from all; this bounds its cost on long clips).
+constexpr std::size_t kRuleSamples = 1024;
+std::size_t rule_samples(const RowRange& rr) { return std::min(rr.end - rr.begin, kRuleSamples); }
+
 template <class T>
 void detail_angles(const QuatPlanes<T>& w, const Band& b, const RowRange& rr, std::vector<float>& out) {
-    const std::size_t count = rr.end - rr.begin, lanes = w.lanes(), stride = w.stride();
+    const std::size_t all = rr.end - rr.begin, count = rule_samples(rr), lanes = w.lanes(), stride = w.stride();
     out.resize(count * lanes);
     std::vector<float> row(lanes);
     for (std::size_t k = 0; k < count; ++k) {
-        const std::size_t r = (b.first + (rr.begin + k) * b.step) * stride;
+        const std::size_t r = (b.first + (rr.begin + k * all / count) * b.step) * stride;
         const T* x = w.plane(1) + r;
         const T* y = w.plane(2) + r;
         const T* z = w.plane(3) + r;
@@ -246,7 +251,10 @@ namespace {
 template <class T>
 std::vector<double> lane_noise(const QuatPlanes<T>& q, Scheme scheme, const kernels::ArchKernels<T>& k) {
     const std::size_t n = q.frames(), lanes = q.lanes(), stride = q.stride();
-    const std::size_t pairs = scheme == Scheme::haar ? n / 2 : (n - 1) / 2;
+    // At most 2048 frame pairs per lane, evenly spaced (the median's relative error from 2048 of
+    // them is about 1.5%).
+    const std::size_t all_pairs = scheme == Scheme::haar ? n / 2 : (n - 1) / 2;
+    const std::size_t pairs = std::min<std::size_t>(all_pairs, 2048);
     // Lane blocks of 64 floats (32 doubles): the block's angles, lane-major, stay in cache.
     const std::size_t block = 4 * lane_pad<T>;
     QuatPlanes<T> scratch(2, block);
@@ -259,7 +267,8 @@ std::vector<double> lane_noise(const QuatPlanes<T>& q, Scheme scheme, const kern
     std::vector<double> sigma(lanes, 0.0), one;
     for (std::size_t lane0 = 0; lane0 < lanes; lane0 += block) {
         const std::size_t width = std::min(block, stride - lane0), used = std::min(block, lanes - lane0);
-        for (std::size_t kk = 0; kk < pairs; ++kk) {
+        for (std::size_t i = 0; i < pairs; ++i) {
+            const std::size_t kk = i * all_pairs / pairs;  // the pair (2kk, 2kk + 1)
             for (std::size_t p = 0; p < 4; ++p) {
                 const T* src = q.plane(p) + 2 * kk * stride + lane0;
                 std::copy(src, src + width, scratch.plane(p));
@@ -274,7 +283,7 @@ std::vector<double> lane_noise(const QuatPlanes<T>& q, Scheme scheme, const kern
             const T* z = scratch.plane(3) + scratch.stride();
             for (std::size_t l = 0; l < used; ++l) {
                 const float s2 = std::min(1.0f, float(x[l]) * float(x[l]) + float(y[l]) * float(y[l]) + float(z[l]) * float(z[l]));
-                angles[l * pairs + kk] = 2 * std::sqrt(s2) * (1 + s2 * (1.0f / 6 + s2 * (3.0f / 40)));
+                angles[l * pairs + i] = 2 * std::sqrt(s2) * (1 + s2 * (1.0f / 6 + s2 * (3.0f / 40)));
             }
         }
         for (std::size_t l = 0; l < used; ++l) {
@@ -342,7 +351,7 @@ void denoise_lanes(QuatPlanes<T>& q, std::size_t lane0, std::size_t used, Scheme
                 }
                 const RowRange rr = interior_rows(n, pad, 0, m, j);
                 detail_angles(w, detail_band(m, j), rr, ws.angles);
-                const std::size_t count = rr.end - rr.begin;
+                const std::size_t count = rule_samples(rr);
                 const double gain = detail_gain(scheme, j);
                 for (std::size_t l = 0; l < used; ++l)
                     set_tau(j, l, o.scale * rule_threshold_of(o.rule, ws.angles.data() + l * count, count, sigma[lane0 + l] * gain));

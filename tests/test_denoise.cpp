@@ -240,7 +240,7 @@ TEST(Denoise, SureRuleAgainstBruteForceRisk) {
 
 TEST(Denoise, BitwiseForAnyThreadCountAndCloseAcrossArchitectures) {
     for (Scheme scheme : {Scheme::haar, Scheme::linear}) {
-        const QuatPlanes<float> noisy = noisy_motion<float>(700, 70, 0.03, 5);
+        const QuatPlanes<float> noisy = noisy_motion<float>(400, 70, 0.03, 5);  // 70 lanes: two blocks, one partial
         const DenoiseOptions o = default_denoise_options();
         QuatPlanes<float> one = noisy.clone();
         threshold_denoise(one, scheme, 4, o, Exec{Arch::scalar, 1});
