@@ -211,6 +211,9 @@ if(QLIFT_BUILD_TESTS)
     add_test(NAME install_consumer COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/install_test.sh ${CMAKE_BINARY_DIR})
     set_tests_properties(install_consumer PROPERTIES TIMEOUT 300)
   endif()
+  # bench/quality --quick end to end (Python: numpy, scipy, pywt, h5py, matplotlib); exit 77 = skipped.
+  add_test(NAME quality_smoke COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/quality_test.sh $<TARGET_FILE:qlift>)
+  set_tests_properties(quality_smoke PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
 endif()
 
 # ---- benchmarks -------------------------------------------------------------------------

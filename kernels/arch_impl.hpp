@@ -11,6 +11,7 @@
 #include "kernels/levels.hpp"
 #include "kernels/resample_rows.hpp"
 #include "kernels/rows.hpp"
+#include "kernels/threshold.hpp"
 
 namespace qlift::kernels {
 
@@ -38,7 +39,8 @@ void run_row(RowOp op, Row<T> a, Row<T> b, Row<T> c, std::size_t n) noexcept {
 
 template <class V, class T>
 ArchKernels<T> make_kernels() noexcept {
-    return {&run_levels<V, T>, &run_row<V, T>, lanes_per<V>, &control_row<V, T>, &interpolate_row<V, T>};
+    return {&run_levels<V, T>, &run_row<V, T>, lanes_per<V>, &control_row<V, T>, &interpolate_row<V, T>,
+            &threshold_row<V, T>, &mean_add_row<V, T>, &normalize_row<V, T>};
 }
 
 }  // namespace qlift::kernels

@@ -14,6 +14,9 @@ namespace qlift::kernels {
 
 enum class Direction { forward, inverse };
 
+/// Detail thresholds (kernels/threshold.hpp).
+enum class ThresholdKind { hard, soft };
+
 /// The per-row kernels, one code each, for tests and benchmarks. For haar_* rows a and b are
 /// (even, odd) in place and c is unused; for linear_* (a, b, c) = (e_i or d_(i-1), e_(i+1) or
 /// d_i, the row transformed in place); for the rest c = op(a, b).
@@ -40,6 +43,13 @@ struct ArchKernels {
     /// out = interpolation m between keys q0, q1 (control points s0, s1) at h in [0, 1].
     void (*interpolate)(Interp m, Row<const T> q0, Row<const T> q1, Row<const T> s0, Row<const T> s1, T h, Row<T> out,
                         std::size_t lanes) noexcept;
+    /// Thresholds `lanes` details of row d in place; lane i's threshold tau_i as cos(tau_i / 2),
+    /// sin(tau_i / 2) in cos_half[i], sin_half[i] (64-byte aligned, lanes a multiple of the vector).
+    void (*threshold)(ThresholdKind, Row<T> d, const T* cos_half, const T* sin_half, std::size_t lanes) noexcept;
+    /// sum = (first ? 0 : sum) + x or -x, whichever lies in ref's hemisphere (kernels/threshold.hpp).
+    void (*mean_add)(Row<const T> ref, Row<const T> x, Row<T> sum, bool first, std::size_t lanes) noexcept;
+    /// q = q / |q| in place.
+    void (*normalize)(Row<T> q, std::size_t lanes) noexcept;
 };
 
 /// Contract: arch_supported(a).
