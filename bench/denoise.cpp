@@ -2,7 +2,7 @@
 // (issue #9's speed target: at most 4x), one thread, float:
 //
 //   denoise/zero/float/1000x8192      decompose (linear, default levels), reset the finest 2 levels, reconstruct
-//   denoise/default/float/1000x8192   qlift denoise's default (engine/denoise.hpp: default_denoise_options())
+//   denoise/default/float/1000x8192   qlift denoise's default (engine/denoise.hpp: default_threshold_options())
 //
 // items = lanes * frames quaternions per iteration. The input is restored before each iteration
 // (untimed). The signal: smooth motions of every lane plus 1 degree of tangent-space noise per axis.
@@ -53,7 +53,7 @@ void run_case(benchmark::State& state) {
     const QuatPlanes<float>& in = signal();
     const int levels = default_denoise_levels(kFrames);
     const Scheme scheme = default_denoise_scheme();
-    const DenoiseOptions o = default_denoise_options();
+    const ThresholdOptions o = default_threshold_options();
     const Exec exec{std::nullopt, 1};
     QuatPlanes<float> q = in.clone();
     for (auto _ : state) {

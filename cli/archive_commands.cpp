@@ -67,7 +67,7 @@ jobs::TransformResult transform(jobs::Operation op, const TransformArgs& a) {
     r.zero = a.zero;
     if (op == jobs::Operation::denoise && a.zero < 0) {
         // Thresholds: the automatic default, or what --threshold/--rule/--tau/--shifts ask.
-        DenoiseOptions o = default_denoise_options();
+        ThresholdOptions o = default_threshold_options();
         if (!a.threshold.empty()) o.mode = *parse_threshold_mode(a.threshold);
         if (!a.rule.empty()) o.rule = *parse_threshold_rule(a.rule);
         if (a.tau_degrees >= 0) o.rule = ThresholdRule::fixed, o.tau = a.tau_degrees * 3.14159265358979323846 / 180;
@@ -120,7 +120,7 @@ void run_reconstruct(const TransformArgs& a) {
 void run_denoise(const TransformArgs& a) {
     if (a.zero < 0) {
         const auto r = transform(jobs::Operation::denoise, a);
-        const DenoiseOptions d = default_denoise_options();
+        const ThresholdOptions d = default_threshold_options();
         const bool automatic = a.threshold.empty() && a.rule.empty() && a.tau_degrees < 0 && a.shifts == 0;
         const std::string scheme = a.scheme_given ? a.scheme : std::string(scheme_name(default_denoise_scheme()));
         const std::string levels = a.levels_given ? std::to_string(a.levels) + " levels" : "default levels";

@@ -38,8 +38,8 @@ std::optional<ThresholdRule> parse_threshold_rule(std::string_view s) noexcept {
     return std::nullopt;
 }
 
-DenoiseOptions default_denoise_options() noexcept {
-    DenoiseOptions o;
+ThresholdOptions default_threshold_options() noexcept {
+    ThresholdOptions o;
     o.mode = ThresholdMode::soft;
     o.rule = ThresholdRule::sure;
     o.shifts = 3;
@@ -312,7 +312,7 @@ struct Workspace {
 // Lanes [lane0, lane0 + used) of q denoised in place (one lane block; independent of the others).
 template <class T>
 void denoise_lanes(QuatPlanes<T>& q, std::size_t lane0, std::size_t used, Scheme scheme, int levels,
-                   const DenoiseOptions& o, const Exec& exec, const kernels::ArchKernels<T>& k,
+                   const ThresholdOptions& o, const Exec& exec, const kernels::ArchKernels<T>& k,
                    const std::vector<double>& sigma, Workspace<T>& ws) {
     const std::size_t n = q.frames(), stride = q.stride();
     const kernels::ThresholdKind kind =
@@ -382,7 +382,7 @@ void denoise_lanes(QuatPlanes<T>& q, std::size_t lane0, std::size_t used, Scheme
 }  // namespace
 
 template <class T>
-DenoiseReport threshold_denoise(QuatPlanes<T>& q, Scheme scheme, int levels, const DenoiseOptions& o, const Exec& exec) {
+DenoiseReport threshold_denoise(QuatPlanes<T>& q, Scheme scheme, int levels, const ThresholdOptions& o, const Exec& exec) {
     const std::size_t n = q.frames(), lanes = q.lanes();
     check_levels(n, levels);
     const std::size_t max_shifts = std::size_t(1) << std::min(levels, 20);
@@ -428,7 +428,7 @@ DenoiseReport threshold_denoise(QuatPlanes<T>& q, Scheme scheme, int levels, con
 }
 
 #define QLIFT_INSTANTIATE(T)                                                                                    \
-    template DenoiseReport threshold_denoise<T>(QuatPlanes<T>&, Scheme, int, const DenoiseOptions&, const Exec&); \
+    template DenoiseReport threshold_denoise<T>(QuatPlanes<T>&, Scheme, int, const ThresholdOptions&, const Exec&); \
     template QuatPlanes<T> rotation_mean<T>(const std::vector<const QuatPlanes<T>*>&, const QuatPlanes<T>&);
 QLIFT_INSTANTIATE(float)
 QLIFT_INSTANTIATE(double)

@@ -50,7 +50,7 @@ std::string_view threshold_rule_name(ThresholdRule r) noexcept;
 std::optional<ThresholdMode> parse_threshold_mode(std::string_view s) noexcept;
 std::optional<ThresholdRule> parse_threshold_rule(std::string_view s) noexcept;
 
-struct DenoiseOptions {
+struct ThresholdOptions {
     ThresholdMode mode = ThresholdMode::soft;
     ThresholdRule rule = ThresholdRule::sure;
     double tau = 0;   ///< radians, rule fixed; >= pi (or infinity) resets every detail
@@ -61,7 +61,7 @@ struct DenoiseOptions {
 
 /// The method `qlift denoise` runs with neither --zero nor --threshold (chosen by bench/quality;
 /// README "Denoising"), and its levels for a clip of `frames` frames.
-DenoiseOptions default_denoise_options() noexcept;
+ThresholdOptions default_threshold_options() noexcept;
 Scheme default_denoise_scheme() noexcept;
 int default_denoise_levels(std::size_t frames) noexcept;
 
@@ -72,7 +72,7 @@ struct DenoiseReport {
 /// Throws TransformError for bad levels (1 .. max_levels(frames)), shifts (1 .. 2^levels) or tau (< 0, NaN).
 /// Contract: unit quaternions (renormalize() first).
 template <class T>
-DenoiseReport threshold_denoise(QuatPlanes<T>& q, Scheme scheme, int levels, const DenoiseOptions& options,
+DenoiseReport threshold_denoise(QuatPlanes<T>& q, Scheme scheme, int levels, const ThresholdOptions& options,
                                 const Exec& exec = {});
 
 /// Rotation mean of `count` unit quaternions per lane, given as `count` QuatPlanes of one shape:

@@ -130,7 +130,7 @@ TEST(Denoise, ZeroThresholdReproducesTheInput) {
             SCOPED_TRACE(std::string(scheme_name(scheme)) + " frames " + std::to_string(frames));
             QuatPlanes<double> q = noisy_motion<double>(frames, 5, 0.02, 3);
             const QuatPlanes<double> in = q.clone();
-            DenoiseOptions o;
+            ThresholdOptions o;
             o.rule = ThresholdRule::fixed, o.tau = 0;
             for (int shifts : {1, 2}) {
                 QuatPlanes<double> r = q.clone();
@@ -150,7 +150,7 @@ TEST(Denoise, InfiniteThresholdEqualsZeroing) {
     for (int levels : {1, 3}) {
         QuatPlanes<double> zeroed = q.clone(), thresholded = q.clone();
         denoise(zeroed, Scheme::haar, levels, levels);
-        DenoiseOptions o;
+        ThresholdOptions o;
         o.rule = ThresholdRule::fixed, o.tau = std::numeric_limits<double>::infinity(), o.shifts = 1;
         threshold_denoise(thresholded, Scheme::haar, levels, o);
         for (std::size_t f = 0; f < frames; ++f)
@@ -161,7 +161,7 @@ TEST(Denoise, InfiniteThresholdEqualsZeroing) {
     for (int levels : {1, 2}) {
         QuatPlanes<double> zeroed = q.clone(), thresholded = q.clone();
         denoise(zeroed, Scheme::linear, levels, levels);
-        DenoiseOptions o;
+        ThresholdOptions o;
         o.rule = ThresholdRule::fixed, o.tau = 1e9, o.shifts = 1;
         threshold_denoise(thresholded, Scheme::linear, levels, o);
         const std::size_t margin = std::size_t(4) << levels;
@@ -201,7 +201,7 @@ TEST(Denoise, RulesReduceTheErrorOnNoisySmoothMotion) {
         for (Scheme scheme : {Scheme::haar, Scheme::linear}) {
             SCOPED_TRACE(std::string(threshold_rule_name(rule)) + " " + std::string(scheme_name(scheme)));
             QuatPlanes<float> q = noisy.clone();
-            DenoiseOptions o;
+            ThresholdOptions o;
             o.rule = rule, o.shifts = 4;
             threshold_denoise(q, scheme, 5, o);
             EXPECT_LT(mean_error(q, clean), (rule == ThresholdRule::universal ? 0.75 : 0.6) * before);
@@ -241,7 +241,7 @@ TEST(Denoise, SureRuleAgainstBruteForceRisk) {
 TEST(Denoise, BitwiseForAnyThreadCountAndCloseAcrossArchitectures) {
     for (Scheme scheme : {Scheme::haar, Scheme::linear}) {
         const QuatPlanes<float> noisy = noisy_motion<float>(400, 70, 0.03, 5);  // 70 lanes: two blocks, one partial
-        const DenoiseOptions o = default_denoise_options();
+        const ThresholdOptions o = default_threshold_options();
         QuatPlanes<float> one = noisy.clone();
         threshold_denoise(one, scheme, 4, o, Exec{Arch::scalar, 1});
         for (Arch arch : all_archs) {
@@ -261,7 +261,7 @@ TEST(Denoise, BitwiseForAnyThreadCountAndCloseAcrossArchitectures) {
 
 TEST(Denoise, BadArgumentsAreRefused) {
     QuatPlanes<float> q = noisy_motion<float>(64, 2, 0.01, 1);
-    DenoiseOptions o;
+    ThresholdOptions o;
     o.shifts = 9;
     EXPECT_THROW(threshold_denoise(q, Scheme::haar, 3, o), TransformError);
     o.shifts = 0;

@@ -81,7 +81,7 @@ TEST(Noise, EstimateWithinThreePercentForEachScheme) {
             EXPECT_NEAR(noise_from_finest(scheme, angles) / sigma, 1.0, 0.03);
             // Through the denoiser's report: per lane (2048 details each), their mean.
             QuatPlanes<float> f = noisy_signal<float>(4096, 8, sigma, 11);
-            DenoiseOptions o;
+            ThresholdOptions o;
             o.rule = ThresholdRule::fixed;
             const DenoiseReport r = threshold_denoise(f, scheme, 3, o);
             double mean = 0;

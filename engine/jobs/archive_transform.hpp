@@ -44,7 +44,7 @@ struct TransformRequest {
     /// denoise: thresholds (engine/denoise.hpp) instead of resetting `zero` levels. Their rules need
     /// the whole clip's details, so such a clip is denoised in one piece (block_frames is ignored);
     /// levels = 0 then picks default_denoise_levels(frames).
-    std::optional<DenoiseOptions> thresholds;
+    std::optional<ThresholdOptions> thresholds;
     bool overwrite = false;          ///< replace an existing `out`
     bool renormalize = false;        ///< accept rotations off unit norm beyond the tolerance (counted)
     std::size_t block_frames = 0;    ///< clips longer than this go in frame blocks (0: about 64 MiB of rotations)

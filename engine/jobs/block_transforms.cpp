@@ -86,13 +86,13 @@ B half_turns_angle(B s, B c) noexcept {
 
 template <class T>
 io::QuatArray<T> threshold_denoise_clip(const io::QuatArray<T>& clip, Scheme scheme, int levels,
-                                        const DenoiseOptions& options, const Exec& exec, double& noise) {
-    QuatPlanes<T> q = unit_planes_of(clip);
+                                        const ThresholdOptions& options, const Exec& exec, double& noise) {
+    QuatPlanes<T> q = unit_planes_of(clip, exec);
     const DenoiseReport r = threshold_denoise(q, scheme, levels, options, exec);
     noise = 0;
     for (double s : r.noise) noise += s;
     if (!r.noise.empty()) noise /= double(r.noise.size());
-    return array_of(q, Band{0, 1, clip.frames});
+    return array_of(q, Band{0, 1, clip.frames}, exec);
 }
 
 template <class T>
@@ -140,7 +140,7 @@ Change rotation_change(const io::QuatArray<T>& a, const io::QuatArray<T>& b, std
     template io::QuatArray<T> reconstruct_block<T>(const io::WaveletArrays<T>&, const FrameBlock&, const Exec&);     \
     template io::QuatArray<T> denoise_block<T>(const io::QuatArray<T>&, const FrameBlock&, Scheme, int, int,          \
                                                const Exec&);                                                       \
-    template io::QuatArray<T> threshold_denoise_clip<T>(const io::QuatArray<T>&, Scheme, int, const DenoiseOptions&,   \
+    template io::QuatArray<T> threshold_denoise_clip<T>(const io::QuatArray<T>&, Scheme, int, const ThresholdOptions&,   \
                                                         const Exec&, double&);                                     \
     template Change rotation_change<T>(const io::QuatArray<T>&, const io::QuatArray<T>&, std::size_t);
 QLIFT_INSTANTIATE(float)

@@ -34,7 +34,7 @@ io::QuatArray<T> denoise_block(const io::QuatArray<T>& window, const FrameBlock&
 /// per axis, mean over the joints (radians).
 template <class T>
 io::QuatArray<T> threshold_denoise_clip(const io::QuatArray<T>& clip, Scheme scheme, int levels,
-                                        const DenoiseOptions& options, const Exec& exec, double& noise);
+                                        const ThresholdOptions& options, const Exec& exec, double& noise);
 
 /// Rotation angle between corresponding quaternions of a, from row `a_first` on, and b (b's
 /// shape), in radians.
