@@ -16,41 +16,16 @@
 #include <gtest/gtest.h>
 
 #include "io/archive.hpp"
+#include "tests/cli_testing.hpp"
 
 namespace fs = std::filesystem;
 namespace {
 
-struct Result {
-    int status;
-    std::string out, err;
-};
+using Result = qlift::testing::CliResult;
+using qlift::testing::slurp;
 
-std::string slurp(const fs::path& p) {
-    std::ifstream f(p, std::ios::binary);
-    std::stringstream s;
-    s << f.rdbuf();
-    return s.str();
-}
-
-class AnalysisCli : public ::testing::Test {
+class AnalysisCli : public qlift::testing::CliFixture {
 protected:
-    void SetUp() override {
-        dir_ = fs::temp_directory_path() / ("qlift_acli_" + std::to_string(::getpid()) + "_" +
-                                            ::testing::UnitTest::GetInstance()->current_test_info()->name());
-        fs::remove_all(dir_);
-        fs::create_directories(dir_);
-    }
-    void TearDown() override { fs::remove_all(dir_); }
-    fs::path path(const std::string& n) const { return dir_ / n; }
-    Result qlift(const std::string& args) const {
-        const fs::path out = dir_ / ".stdout", err = dir_ / ".stderr";
-        const std::string cmd = std::string(QLIFT_CLI_PATH) + " " + args + " >" + out.string() + " 2>" + err.string();
-        const int rc = std::system(cmd.c_str());
-        Result r{WIFEXITED(rc) ? WEXITSTATUS(rc) : -1, slurp(out), slurp(err)};
-        fs::remove(out);
-        fs::remove(err);
-        return r;
-    }
     std::string imported() {
         const fs::path p = path("in.h5");
         if (!fs::exists(p)) {
@@ -60,7 +35,6 @@ protected:
     }
     static int lines(const std::string& s) { return int(std::count(s.begin(), s.end(), '\n')); }
 
-    fs::path dir_;
 };
 
 TEST_F(AnalysisCli, ResampleUpdatesRateTranslationsAndDropsAStaleWavelet) {

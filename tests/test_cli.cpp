@@ -25,6 +25,7 @@
 #include <gtest/gtest.h>
 
 #include "io/archive.hpp"
+#include "tests/cli_testing.hpp"
 #include "tests/quat_testing.hpp"
 
 namespace fs = std::filesystem;
@@ -33,40 +34,11 @@ namespace {
 
 const std::string data_dir = QLIFT_TEST_DATA_DIR;
 
-struct Result {
-    int status;
-    std::string out, err;
-};
+using Result = qlift::testing::CliResult;
+using qlift::testing::slurp;
 
-std::string slurp(const fs::path& p) {
-    std::ifstream f(p, std::ios::binary);
-    std::stringstream s;
-    s << f.rdbuf();
-    return s.str();
-}
-
-class Cli : public ::testing::Test {
+class Cli : public qlift::testing::CliFixture {
 protected:
-    void SetUp() override {
-        dir_ = fs::temp_directory_path() / ("qlift_cli_" + std::to_string(::getpid()) + "_" +
-                                            ::testing::UnitTest::GetInstance()->current_test_info()->name());
-        fs::remove_all(dir_);
-        fs::create_directories(dir_);
-    }
-    void TearDown() override { fs::remove_all(dir_); }
-
-    fs::path path(const std::string& name) const { return dir_ / name; }
-
-    Result qlift(const std::string& args) const {
-        const fs::path out = dir_ / ".stdout", err = dir_ / ".stderr";
-        const std::string cmd = std::string(QLIFT_CLI_PATH) + " " + args + " >" + out.string() + " 2>" + err.string();
-        const int rc = std::system(cmd.c_str());
-        Result r{WIFEXITED(rc) ? WEXITSTATUS(rc) : -1, slurp(out), slurp(err)};
-        fs::remove(out);
-        fs::remove(err);
-        return r;
-    }
-
     // qlift in a child process under a resource limit (RLIMIT_AS: `ulimit -v`; RLIMIT_FSIZE:
     // `ulimit -f`), with SIGXFSZ at its default disposition unless `ignore_xfsz`.
     Result qlift_limited(const std::string& args, int resource, rlim_t limit, bool ignore_xfsz = false) const {
@@ -196,7 +168,6 @@ protected:
         EXPECT_FALSE(fs::exists(out)) << out;
     }
 
-    fs::path dir_;
 };
 
 TEST_F(Cli, ImportDenoiseInfoOnRealData) {

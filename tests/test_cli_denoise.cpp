@@ -17,6 +17,7 @@
 #include <gtest/gtest.h>
 
 #include "io/archive.hpp"
+#include "tests/cli_testing.hpp"
 #include "tests/quat_testing.hpp"
 
 namespace fs = std::filesystem;
@@ -25,37 +26,12 @@ namespace {
 
 const std::string data_dir = QLIFT_TEST_DATA_DIR;
 
-struct Result {
-    int status;
-    std::string out, err;
-};
+using Result = qlift::testing::CliResult;
+using qlift::testing::slurp;
 
-std::string slurp(const fs::path& p) {
-    std::ifstream f(p, std::ios::binary);
-    std::stringstream s;
-    s << f.rdbuf();
-    return s.str();
-}
-
-class CliDenoise : public ::testing::Test {
+class CliDenoise : public qlift::testing::CliFixture {
 protected:
-    void SetUp() override {
-        dir_ = fs::temp_directory_path() / ("qlift_cli_denoise_" + std::to_string(::getpid()) + "_" +
-                                            ::testing::UnitTest::GetInstance()->current_test_info()->name());
-        fs::remove_all(dir_);
-        fs::create_directories(dir_);
-    }
-    void TearDown() override { fs::remove_all(dir_); }
     std::string path(const std::string& name) const { return (dir_ / name).string(); }
-    Result qlift(const std::string& args) const {
-        const fs::path out = dir_ / ".stdout", err = dir_ / ".stderr";
-        const std::string cmd = std::string(QLIFT_CLI_PATH) + " " + args + " >" + out.string() + " 2>" + err.string();
-        const int rc = std::system(cmd.c_str());
-        Result r{WIFEXITED(rc) ? WEXITSTATUS(rc) : -1, slurp(out), slurp(err)};
-        fs::remove(out);
-        fs::remove(err);
-        return r;
-    }
     std::string imported() const {
         const std::string a = path("in.h5");
         if (!fs::exists(a)) {
@@ -63,7 +39,6 @@ protected:
         }
         return a;
     }
-    fs::path dir_;
 };
 
 TEST_F(CliDenoise, DefaultRunsThresholdsAndReportsTheNoise) {

@@ -16,6 +16,8 @@
 
 #include <gtest/gtest.h>
 
+#include "tests/cli_testing.hpp"
+
 namespace fs = std::filesystem;
 
 namespace {
@@ -43,55 +45,28 @@ std::string cli() {
     return other != nullptr && *other != '\0' ? other : QLIFT_CLI_PATH;
 }
 
-struct Result {
-    int status;
-    std::string out, err;
-};
-
-std::string slurp(const fs::path& p) {
-    std::ifstream f(p, std::ios::binary);
-    std::stringstream s;
-    s << f.rdbuf();
-    return s.str();
-}
+using Result = qlift::testing::CliResult;
+using qlift::testing::slurp;
 
 void write_file(const fs::path& p, const std::string& text) {
     std::ofstream f(p, std::ios::binary);
     f << text;
 }
 
-class ImportHostile : public ::testing::Test {
+class ImportHostile : public qlift::testing::CliFixture {
 protected:
-    void SetUp() override {
-        dir_ = fs::temp_directory_path() / ("qlift_hostile_" + std::to_string(::getpid()) + "_" +
-                                            ::testing::UnitTest::GetInstance()->current_test_info()->name());
-        fs::remove_all(dir_);
-        fs::create_directories(dir_);
-    }
-    void TearDown() override { fs::remove_all(dir_); }
-
-    fs::path path(const std::string& name) const { return dir_ / name; }
-
     /// Runs qlift with `args` in the test's folder, killed after 60 s (a hang fails, not blocks),
     /// with at most 4 GB of address space (a runaway read fails, not swaps) — except under a
     /// sanitizer, whose shadow memory alone is larger than any such limit.
     Result qlift(const std::string& args) const {
-        const fs::path out = dir_ / ".stdout", err = dir_ / ".stderr";
 #if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
         const char* memory_limit = "";
 #else
         const char* memory_limit = "ulimit -v 4000000 && ";
 #endif
-        const std::string cmd = "cd '" + dir_.string() + "' && " + memory_limit + "timeout -s KILL 60 " +
-                                cli() + " " + args + " >" + out.string() + " 2>" + err.string();
-        const int rc = std::system(cmd.c_str());
-        Result r{WIFEXITED(rc) ? WEXITSTATUS(rc) : -1, slurp(out), slurp(err)};
-        fs::remove(out);
-        fs::remove(err);
-        return r;
+        return qlift::testing::run_captured(
+            "cd '" + dir_.string() + "' && " + memory_limit + "timeout -s KILL 60 " + cli() + " " + args, dir_);
     }
-
-    fs::path dir_;
 };
 
 TEST_F(ImportHostile, DevZeroAndFifoAreSkippedAtOnce) {
