@@ -153,20 +153,30 @@ Quat<V> exp(const Quat<V>& q) noexcept {
     return {ew * cos(angle), q.x * k, q.y * k, q.z * k};
 }
 
-/// Quaternion logarithm (principal branch), q != 0: (log|q|, atan2(|v|, w) v/|v|).
-/// atan2 keeps full precision at small angles where acos(w/|q|) would not.
+/// The vector part of log(q), atan2(|v|, w) v/|v|, with the real part 0: log(q) of a unit
+/// quaternion, log|q| = 0 taken as exact. No logarithm is evaluated (xsimd 8.1's batch log does not compile
+/// for AVX-512 at -O0: an integer select of avx512bw).
 template <class V>
-Quat<V> log(const Quat<V>& q) noexcept {
+Quat<V> log_unit(const Quat<V>& q) noexcept {
     using std::atan2;
-    using std::log;
     using std::sqrt;
     const V vnorm = sqrt(q.x * q.x + q.y * q.y + q.z * q.z);
     const V theta = atan2(vnorm, q.w);
     const V qnorm = sqrt(q.w * q.w + vnorm * vnorm);
-    // theta / vnorm -> 1/|q| as vnorm -> 0 (with w > 0).
     const V safe_v = select(vnorm == V(0), V(1), vnorm);
     const V k = select(vnorm < V(1e-30) * qnorm, V(1) / qnorm, theta / safe_v);
-    return {log(qnorm), q.x * k, q.y * k, q.z * k};
+    return {V(0), q.x * k, q.y * k, q.z * k};
+}
+
+/// Quaternion logarithm (principal branch), q != 0: (log|q|, atan2(|v|, w) v/|v|).
+/// atan2 keeps full precision at small angles where acos(w/|q|) would not.
+template <class V>
+Quat<V> log(const Quat<V>& q) noexcept {
+    using std::log;
+    using std::sqrt;
+    Quat<V> r = log_unit(q);  // the vector part is the same for any norm
+    r.w = log(sqrt(q.w * q.w + q.x * q.x + q.y * q.y + q.z * q.z));
+    return r;
 }
 
 namespace detail {
@@ -219,21 +229,6 @@ Quat<V> slerp(const Quat<V>& a, const Quat<V>& b, const V& t) noexcept {
 template <class V>
 Quat<V> lerp(const Quat<V>& a, const Quat<V>& b, const V& t) noexcept {
     return normalize(a * (V(1) - t) + align_to(a, b) * t);
-}
-
-/// log(q) of a unit quaternion: the pure quaternion (0, atan2(|v|, w) v/|v|), the real part
-/// log|q| = 0 taken as exact. No logarithm is evaluated (xsimd 8.1's batch log does not compile
-/// for AVX-512 at -O0: an integer select of avx512bw).
-template <class V>
-Quat<V> log_unit(const Quat<V>& q) noexcept {
-    using std::atan2;
-    using std::sqrt;
-    const V vnorm = sqrt(q.x * q.x + q.y * q.y + q.z * q.z);
-    const V theta = atan2(vnorm, q.w);
-    const V qnorm = sqrt(q.w * q.w + vnorm * vnorm);
-    const V safe_v = select(vnorm == V(0), V(1), vnorm);
-    const V k = select(vnorm < V(1e-30) * qnorm, V(1) / qnorm, theta / safe_v);
-    return {V(0), q.x * k, q.y * k, q.z * k};
 }
 
 /// exp(p) of a pure quaternion p = (0, v): (cos|v|, sin|v| v/|v|), a unit quaternion.

@@ -7,6 +7,7 @@
 
 #include "cli/analysis_commands.hpp"
 #include "cli/common.hpp"
+#include "cli/options.hpp"
 #include "engine/jobs/feature_archive.hpp"
 
 namespace qlift::cli {
@@ -101,10 +102,7 @@ RegisteredCommand add_features_command(CLI::App& app) {
     cmd->add_option("--hop", a->hop, "Seconds between window starts (default: the window)")->check(positive_seconds())->needs(win);
     cmd->add_option("--clip", a->sel.clips, "Only this clip (repeat for several; default: every clip)");
     cmd->add_flag("--force", a->force, "Overwrite OUT if it exists");
-    cmd->add_option("--threads", a->exec.threads, "Worker threads (0: all cores; 1: serial). Results are identical for any count")
-        ->capture_default_str()
-        ->check(CLI::Range(0, 1024));
-    cmd->add_option("--arch", a->exec.arch, "Instruction set: scalar (the reference), sse4.2, avx2 or avx512");
+    add_exec_options(cmd, a->exec, true);
     cmd->footer("Example:\n  qlift features motions.h5 features.csv --levels 4 --rate 30 --window 2 --hop 1");
     return {cmd, [a] { run(*a); }};
 }

@@ -9,6 +9,7 @@
 
 #include "cli/analysis_commands.hpp"
 #include "cli/common.hpp"
+#include "cli/options.hpp"
 #include "engine/jobs/resample_archive.hpp"
 
 namespace qlift::cli {
@@ -98,10 +99,7 @@ RegisteredCommand add_resample_command(CLI::App& app) {
         ->check(CLI::IsMember({"slerp", "squad", "bezier"}));
     cmd->add_option("--clip", a->sel.clips, "Only this clip (repeat for several; default: every clip)");
     cmd->add_flag("--force", a->force, "Overwrite OUT if it exists");
-    cmd->add_option("--threads", a->exec.threads, "Worker threads (0: all cores; 1: serial). Results are identical for any count")
-        ->capture_default_str()
-        ->check(CLI::Range(0, 1024));
-    cmd->add_option("--arch", a->exec.arch, "Instruction set: scalar (the reference), sse4.2, avx2 or avx512");
+    add_exec_options(cmd, a->exec, true);
     cmd->footer("Example:\n  qlift resample motions.h5 motions30.h5 --rate 30 --method squad");
     return {cmd, [a] { run(*a); }};
 }
