@@ -17,27 +17,6 @@
 
 namespace qlift {
 
-std::string_view threshold_mode_name(ThresholdMode m) noexcept { return m == ThresholdMode::hard ? "hard" : "soft"; }
-std::string_view threshold_rule_name(ThresholdRule r) noexcept {
-    switch (r) {
-    case ThresholdRule::fixed: return "fixed";
-    case ThresholdRule::universal: return "universal";
-    case ThresholdRule::sure: return "sure";
-    case ThresholdRule::bayes: return "bayes";
-    }
-    return "?";
-}
-std::optional<ThresholdMode> parse_threshold_mode(std::string_view s) noexcept {
-    for (ThresholdMode m : {ThresholdMode::hard, ThresholdMode::soft})
-        if (s == threshold_mode_name(m)) return m;
-    return std::nullopt;
-}
-std::optional<ThresholdRule> parse_threshold_rule(std::string_view s) noexcept {
-    for (ThresholdRule r : {ThresholdRule::universal, ThresholdRule::sure, ThresholdRule::bayes})
-        if (s == threshold_rule_name(r)) return r;
-    return std::nullopt;
-}
-
 ThresholdOptions default_threshold_options() noexcept {
     ThresholdOptions o;
     o.mode = ThresholdMode::soft;
@@ -382,7 +361,7 @@ void denoise_lanes(QuatPlanes<T>& q, std::size_t lane0, std::size_t used, Scheme
 }  // namespace
 
 template <class T>
-DenoiseReport threshold_denoise(QuatPlanes<T>& q, Scheme scheme, int levels, const ThresholdOptions& o, const Exec& exec) {
+ThresholdReport threshold_denoise(QuatPlanes<T>& q, Scheme scheme, int levels, const ThresholdOptions& o, const Exec& exec) {
     const std::size_t n = q.frames(), lanes = q.lanes();
     check_levels(n, levels);
     const std::size_t max_shifts = std::size_t(1) << std::min(levels, 20);
@@ -394,7 +373,7 @@ DenoiseReport threshold_denoise(QuatPlanes<T>& q, Scheme scheme, int levels, con
     if (!arch_supported(arch))
         throw TransformError("architecture " + std::string(arch_name(arch)) + " is not supported by this CPU");
     const kernels::ArchKernels<T> k = kernels::kernels_for<T>(arch);
-    DenoiseReport report;
+    ThresholdReport report;
     report.noise = lane_noise(q, scheme, k);
     // Lane blocks of 64 floats (32 doubles) in small buffers that stay warm, reused from block to
     // block; each block is independent of the others, so any thread count gives the same bits.
@@ -428,7 +407,7 @@ DenoiseReport threshold_denoise(QuatPlanes<T>& q, Scheme scheme, int levels, con
 }
 
 #define QLIFT_INSTANTIATE(T)                                                                                    \
-    template DenoiseReport threshold_denoise<T>(QuatPlanes<T>&, Scheme, int, const ThresholdOptions&, const Exec&); \
+    template ThresholdReport threshold_denoise<T>(QuatPlanes<T>&, Scheme, int, const ThresholdOptions&, const Exec&); \
     template QuatPlanes<T> rotation_mean<T>(const std::vector<const QuatPlanes<T>*>&, const QuatPlanes<T>&);
 QLIFT_INSTANTIATE(float)
 QLIFT_INSTANTIATE(double)

@@ -37,18 +37,11 @@
 #include <vector>
 
 #include "base/scheme.hpp"
+#include "base/threshold.hpp"  // ThresholdMode, ThresholdRule and their names
 #include "engine/exec.hpp"
 #include "engine/planes.hpp"
 
 namespace qlift {
-
-enum class ThresholdMode { hard, soft };
-enum class ThresholdRule { fixed, universal, sure, bayes };
-
-std::string_view threshold_mode_name(ThresholdMode m) noexcept;
-std::string_view threshold_rule_name(ThresholdRule r) noexcept;
-std::optional<ThresholdMode> parse_threshold_mode(std::string_view s) noexcept;
-std::optional<ThresholdRule> parse_threshold_rule(std::string_view s) noexcept;
 
 struct ThresholdOptions {
     ThresholdMode mode = ThresholdMode::soft;
@@ -65,14 +58,14 @@ ThresholdOptions default_threshold_options() noexcept;
 Scheme default_denoise_scheme() noexcept;
 int default_denoise_levels(std::size_t frames) noexcept;
 
-struct DenoiseReport {
+struct ThresholdReport {
     std::vector<double> noise;  ///< per lane: estimated sigma per axis, radians
 };
 
 /// Throws TransformError for bad levels (1 .. max_levels(frames)), shifts (1 .. 2^levels) or tau (< 0, NaN).
 /// Contract: unit quaternions (renormalize() first).
 template <class T>
-DenoiseReport threshold_denoise(QuatPlanes<T>& q, Scheme scheme, int levels, const ThresholdOptions& options,
+ThresholdReport threshold_denoise(QuatPlanes<T>& q, Scheme scheme, int levels, const ThresholdOptions& options,
                                 const Exec& exec = {});
 
 /// Rotation mean of `count` unit quaternions per lane, given as `count` QuatPlanes of one shape:

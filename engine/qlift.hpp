@@ -15,7 +15,8 @@
 //
 // Minimal use:
 //   qlift::QuatArray<double> clean = qlift::denoise(qlift::QuatView<const double>::contiguous(p, frames, joints),
-//                                                   {.scheme = qlift::Scheme::linear, .levels = 4, .zero = 2});
+//                                                   {.scheme = qlift::Scheme::linear, .levels = 4,
+//                                                    .method = qlift::DenoiseMethod::zero, .zero = 2});
 
 #include <cstddef>
 #include <cstdint>
@@ -32,6 +33,7 @@
 #include "base/arrays.hpp"
 #include "base/levels.hpp"
 #include "base/scheme.hpp"
+#include "base/threshold.hpp"
 #include "engine/exec.hpp"
 
 namespace qlift {
@@ -89,18 +91,39 @@ struct ReconstructOptions {
     Exec exec;
 };
 
-/// How the details are changed. Today the paper's rule (section VI): the finest `zero` levels'
-/// details become the identity. (Room for threshold rules: a new enumerator and its fields in
-/// DenoiseOptions.)
-enum class DenoiseMethod { zero };
+/// How the details are changed (the methods of `qlift denoise`):
+///  - automatic: what `qlift denoise IN OUT` runs with neither --zero nor --threshold (the
+///    default): soft thresholds by SURE, 3 shifts (README "Denoising"); mode, rule, tau and
+///    shifts are ignored;
+///  - threshold: each detail's rotation angle shrunk by a threshold per joint and level
+///    (`--threshold MODE --rule RULE | --tau DEG --shifts N`);
+///  - zero: the paper's rule (section VI): the finest `zero` levels' details become the identity
+///    (`--zero K`).
+enum class DenoiseMethod { automatic, threshold, zero };
 
 struct DenoiseOptions {
     Scheme scheme = Scheme::linear;
-    int levels = 4;
-    DenoiseMethod method = DenoiseMethod::zero;
+    /// 1 .. max_levels(frames); 0 (the default): min(5, max_levels(frames)) for automatic and
+    /// threshold, as the CLI picks without --levels (method zero needs levels given).
+    int levels = 0;
+    DenoiseMethod method = DenoiseMethod::automatic;
     int zero = 2;              ///< method zero: 0 .. levels finest levels reset to the identity
+    ThresholdMode mode = ThresholdMode::soft;   ///< method threshold
+    ThresholdRule rule = ThresholdRule::sure;   ///< method threshold; fixed: `tau` at every level
+    double tau = 0;            ///< rule fixed: the threshold in RADIANS (the CLI's --tau is degrees), >= 0
+    int shifts = 3;            ///< method threshold: cycle spinning over 1 .. 2^levels shifts
     bool renormalize = false;  ///< accept rotations off unit norm beyond unit_tolerance
     Exec exec;
+};
+
+/// What a denoising did (denoise()'s optional `report`).
+struct DenoiseReport {
+    Scheme scheme = Scheme::linear;
+    int levels = 0;                  ///< the levels used (the default picked when options.levels is 0)
+    /// automatic, threshold: the estimated noise per joint, radians per axis (capped by the first
+    /// quartile of the joints' estimates, as the thresholds use it); zero: empty.
+    std::vector<double> noise;
+    double mean_noise = 0;           ///< mean of `noise`: what `qlift denoise` prints as "estimated noise"
 };
 
 /// InputError unless 1 <= levels <= max_levels(frames) (the message every transform gives).
@@ -138,11 +161,12 @@ QuatArray<T> reconstruct(const Decomposition<T>& d, const ReconstructOptions& o 
 
 /// Decompose, change the details (DenoiseOptions::method), reconstruct: bitwise what `qlift
 /// denoise` writes for the same rotations, options and architecture.
+/// `report`, if given, receives the levels used and the estimated noise.
 template <class T>
-QuatArray<T> denoise(QuatView<const T> q, const DenoiseOptions& o = {});
+QuatArray<T> denoise(QuatView<const T> q, const DenoiseOptions& o = {}, DenoiseReport* report = nullptr);
 /// The same into `out` (q's shape, any strides; `out` may be q's own memory).
 template <class T>
-void denoise(QuatView<const T> q, QuatView<T> out, const DenoiseOptions& o = {});
+void denoise(QuatView<const T> q, QuatView<T> out, const DenoiseOptions& o = {}, DenoiseReport* report = nullptr);
 
 // The same for a mutable view (the templates above deduce T only from a const one).
 template <class T>
@@ -152,13 +176,13 @@ Decomposition<T> decompose(QuatView<T> q, const DecomposeOptions& o = {}) {
 }
 template <class T>
     requires(!std::is_const_v<T>)
-QuatArray<T> denoise(QuatView<T> q, const DenoiseOptions& o = {}) {
-    return denoise(QuatView<const T>(q), o);
+QuatArray<T> denoise(QuatView<T> q, const DenoiseOptions& o = {}, DenoiseReport* report = nullptr) {
+    return denoise(QuatView<const T>(q), o, report);
 }
 template <class T>
     requires(!std::is_const_v<T>)
-void denoise(QuatView<T> q, QuatView<T> out, const DenoiseOptions& o = {}) {
-    denoise(QuatView<const T>(q), out, o);
+void denoise(QuatView<T> q, QuatView<T> out, const DenoiseOptions& o = {}, DenoiseReport* report = nullptr) {
+    denoise(QuatView<const T>(q), out, o, report);
 }
 template <class T>
     requires(!std::is_const_v<T>)
@@ -281,8 +305,18 @@ struct ArchiveJob {
     ArchiveOperation op = ArchiveOperation::denoise;
     std::filesystem::path in, out;
     Scheme scheme = Scheme::linear;  ///< decompose, denoise (reconstruct uses the stored one)
-    int levels = 4;                  ///< decompose, denoise
-    int zero = 2;                    ///< denoise
+    int levels = 0;                  ///< decompose: 1 .. max_levels; denoise: as DenoiseOptions::levels
+    int zero = 2;                    ///< denoise, method zero
+    /// denoise: as DenoiseOptions (levels 0: min(5, max_levels(frames)) per clip for automatic and
+    /// threshold; tau in radians).
+    DenoiseMethod method = DenoiseMethod::automatic;
+    ThresholdMode mode = ThresholdMode::soft;
+    ThresholdRule rule = ThresholdRule::sure;
+    double tau = 0;
+    int shifts = 3;
+    /// The quaternion datasets written, as `--compression` ("none", "deflate", "deflate:N");
+    /// empty: as the input's rotations are stored.
+    std::string compression;
     bool overwrite = false;
     bool renormalize = false;
     std::size_t block_frames = 0;    ///< 0: about 64 MiB of rotations per block
@@ -293,6 +327,7 @@ struct ArchiveJobResult {
     std::size_t clips = 0;
     std::size_t off_unit = 0;  ///< quaternions renormalized (with renormalize)
     double mean_change = 0, max_change = 0;  ///< denoise: rotation change in radians
+    double noise = 0;  ///< denoise, automatic and threshold: estimated noise per axis, mean over joints (radians)
 };
 ArchiveJobResult run_archive_job(const ArchiveJob& job);
 

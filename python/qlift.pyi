@@ -30,9 +30,19 @@ def decompose(q: npt.ArrayLike, scheme: str = "linear", levels: int = 4, renorma
 def reconstruct(dec: Decomposition, renormalize: bool = False, threads: int = 0,
                 arch: Optional[str] = None) -> _Quats:
     """Rebuilds the rotations from a Decomposition."""
-def denoise(q: npt.ArrayLike, scheme: str = "linear", levels: int = 4, method: str = "zero", zero: int = 2,
-            renormalize: bool = False, threads: int = 0, arch: Optional[str] = None) -> _Quats:
-    """Decompose, reset the finest `zero` levels' details to the identity, reconstruct (`qlift denoise`)."""
+def denoise(q: npt.ArrayLike, method: str = "automatic", scheme: str = "linear", levels: Optional[int] = None,
+            zero: Optional[int] = None, mode: Optional[str] = None, rule: Optional[str] = None,
+            tau: Optional[float] = None, shifts: Optional[int] = None, renormalize: bool = False, threads: int = 0,
+            arch: Optional[str] = None, return_report: bool = False) -> Any:
+    """Denoises as `qlift denoise` does (bitwise, same architecture).
+
+    method: "automatic" (default: soft thresholds by SURE, 3 shifts, levels min(5, allowed)),
+    "threshold" (mode "hard"|"soft", rule "universal"|"sure"|"bayes" or tau in RADIANS, shifts 1..2**levels)
+    or "zero" (the finest `zero` levels' details reset; needs levels). zero= selects "zero", and
+    mode/rule/tau/shifts select "threshold", as the CLI's options do. Returns an array of q's shape and
+    dtype, or with return_report=True (array, {"scheme", "levels", "noise": per-joint radians per axis,
+    "mean_noise"}).
+    """
 def slerp(a: npt.ArrayLike, b: npt.ArrayLike, t: npt.ArrayLike) -> _Quats:
     """Spherical linear interpolation, broadcast over a [..., 4], b [..., 4], t [...]."""
 def squad(q0: npt.ArrayLike, q1: npt.ArrayLike, s0: npt.ArrayLike, s1: npt.ArrayLike, t: npt.ArrayLike) -> _Quats:
@@ -68,12 +78,16 @@ class Archive:
 
 def open(path: _Path, mode: str = "r", overwrite: bool = False) -> Archive:
     """Opens an archive for reading ('r') or writes a new one atomically ('w')."""
-def decompose_archive(input: _Path, output: _Path, scheme: str = "linear", levels: int = 4, zero: int = 2,
+def decompose_archive(input: _Path, output: _Path, scheme: str = "linear", levels: int = 4, compression: str = "",
                       overwrite: bool = False, renormalize: bool = False, clips: Sequence[str] = ...,
                       block_frames: int = 0, threads: int = 0, arch: Optional[str] = None) -> dict[str, Any]: ...
-def reconstruct_archive(input: _Path, output: _Path, scheme: str = "linear", levels: int = 4, zero: int = 2,
+def reconstruct_archive(input: _Path, output: _Path, scheme: str = "linear", levels: int = 4, compression: str = "",
                         overwrite: bool = False, renormalize: bool = False, clips: Sequence[str] = ...,
                         block_frames: int = 0, threads: int = 0, arch: Optional[str] = None) -> dict[str, Any]: ...
-def denoise_archive(input: _Path, output: _Path, scheme: str = "linear", levels: int = 4, zero: int = 2,
-                    overwrite: bool = False, renormalize: bool = False, clips: Sequence[str] = ...,
-                    block_frames: int = 0, threads: int = 0, arch: Optional[str] = None) -> dict[str, Any]: ...
+def denoise_archive(input: _Path, output: _Path, method: str = "automatic", scheme: str = "linear",
+                    levels: Optional[int] = None, zero: Optional[int] = None, mode: Optional[str] = None,
+                    rule: Optional[str] = None, tau: Optional[float] = None, shifts: Optional[int] = None,
+                    compression: str = "", overwrite: bool = False, renormalize: bool = False,
+                    clips: Sequence[str] = ..., block_frames: int = 0, threads: int = 0,
+                    arch: Optional[str] = None) -> dict[str, Any]:
+    """`qlift denoise` in one call (denoise()'s options; compression as --compression). Summary dict with noise."""

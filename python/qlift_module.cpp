@@ -221,30 +221,94 @@ py::array reconstruct(const PyDecomposition& d, bool renormalize, int threads, c
     return a.coarse.dtype == DType::f32 ? reconstruct_t<float>(d, a, o) : reconstruct_t<double>(d, a, o);
 }
 
+// The denoising method and its settings from Python's keywords, with the CLI's rules: "automatic"
+// (the default) with zero= given is the paper's method (like --zero), with mode/rule/tau/shifts
+// given it is threshold (like --threshold/--rule/--tau/--shifts); an option of the other method
+// is refused, as the CLI refuses it.
+struct DenoiseArgs {
+    qlift::DenoiseMethod method = qlift::DenoiseMethod::automatic;
+    int zero = 2;
+    qlift::ThresholdMode mode = qlift::ThresholdMode::soft;
+    qlift::ThresholdRule rule = qlift::ThresholdRule::sure;
+    double tau = 0;
+    int shifts = 3;
+};
+
+DenoiseArgs denoise_args(const std::string& method, const std::optional<int>& zero, const std::optional<std::string>& mode,
+                         const std::optional<std::string>& rule, const std::optional<double>& tau,
+                         const std::optional<int>& shifts) {
+    DenoiseArgs d;
+    const bool threshold_given = mode || rule || tau || shifts;
+    if (method == "zero" || (method == "automatic" && zero)) d.method = qlift::DenoiseMethod::zero;
+    else if (method == "threshold" || (method == "automatic" && threshold_given)) d.method = qlift::DenoiseMethod::threshold;
+    else if (method != "automatic")
+        throw qlift::InputError("method: '" + method + "' not in {automatic,threshold,zero}");
+    if (d.method == qlift::DenoiseMethod::zero) {
+        if (mode) throw qlift::InputError("mode and zero: give one of them");
+        for (const auto& [given, name] : {std::pair{bool(rule), "rule"}, std::pair{bool(tau), "tau"}, std::pair{bool(shifts), "shifts"}})
+            if (given) throw qlift::InputError(std::string(name) + ": not with method zero (it applies to thresholds)");
+        if (zero) d.zero = *zero;
+        return d;
+    }
+    if (zero) throw qlift::InputError("zero: not with method " + method + " (it applies to method zero)");
+    if (mode) {
+        const auto m = qlift::parse_threshold_mode(*mode);
+        if (!m) throw qlift::InputError("mode: " + *mode + " not in {hard,soft}");
+        d.mode = *m;
+    }
+    if (rule && tau) throw qlift::InputError("tau and rule: give one of them");
+    if (rule) {
+        const auto r = qlift::parse_threshold_rule(*rule);
+        if (!r) throw qlift::InputError("rule: " + *rule + " not in {universal,sure,bayes}");
+        d.rule = *r;
+    }
+    if (tau) {
+        if (!(*tau >= 0)) throw qlift::InputError("tau: " + py::str(py::float_(*tau)).cast<std::string>() + " is not a threshold (expected radians >= 0)");
+        d.rule = qlift::ThresholdRule::fixed;
+        d.tau = *tau;
+    }
+    if (shifts) d.shifts = *shifts;
+    return d;
+}
+
 template <class T>
-py::array denoise_t(const QuatArg& a, const qlift::DenoiseOptions& o) {
+py::array denoise_t(const QuatArg& a, const qlift::DenoiseOptions& o, qlift::DenoiseReport* report) {
     const qlift::QuatView<const T> v = view_of<T>(a);
     py::array_t<T> out = new_like<T>(v.frames, v.joints, a.rank2);
     const qlift::QuatView<T> ov = mutable_view(out, a.rank2);
     {
         py::gil_scoped_release nogil;
-        qlift::denoise(v, ov, o);
+        qlift::denoise(v, ov, o, report);
     }
     return out;
 }
 
-py::array denoise(const py::handle& q, const std::string& scheme, int levels, const std::string& method, int zero,
-                  bool renormalize, int threads, const std::optional<std::string>& arch) {
+py::object denoise(const py::handle& q, const std::string& method, const std::string& scheme,
+                   const std::optional<int>& levels, const std::optional<int>& zero,
+                   const std::optional<std::string>& mode, const std::optional<std::string>& rule,
+                   const std::optional<double>& tau, const std::optional<int>& shifts, bool renormalize, int threads,
+                   const std::optional<std::string>& arch, bool return_report) {
     const QuatArg a = quat_arg(q, "q");
-    if (method != "zero") throw qlift::InputError("method: unknown method '" + method + "' (expected zero)");
+    const DenoiseArgs d = denoise_args(method, zero, mode, rule, tau, shifts);
     qlift::DenoiseOptions o;
     o.scheme = scheme_arg(scheme);
-    o.levels = levels;
-    o.method = qlift::DenoiseMethod::zero;
-    o.zero = zero;
+    o.levels = levels.value_or(0);
+    if (levels && *levels == 0) throw qlift::InputError("levels: 0 is out of range; expected 1 to 64");
+    o.method = d.method;
+    o.zero = d.zero;
+    o.mode = d.mode;
+    o.rule = d.rule;
+    o.tau = d.tau;
+    o.shifts = d.shifts;
     o.renormalize = renormalize;
     o.exec = exec_arg(threads, arch);
-    return a.dtype == DType::f32 ? denoise_t<float>(a, o) : denoise_t<double>(a, o);
+    qlift::DenoiseReport r;
+    py::array out = a.dtype == DType::f32 ? denoise_t<float>(a, o, &r) : denoise_t<double>(a, o, &r);
+    if (!return_report) return out;
+    py::array_t<double> noise(py::ssize_t(r.noise.size()));
+    std::copy(r.noise.begin(), r.noise.end(), noise.mutable_data());
+    return py::make_tuple(out, py::dict("scheme"_a = std::string(qlift::scheme_name(r.scheme)), "levels"_a = r.levels,
+                                        "noise"_a = noise, "mean_noise"_a = r.mean_noise));
 }
 
 // ---- interpolation ------------------------------------------------------------------------
@@ -451,16 +515,22 @@ void archive_add_decomposition(PyArchive& a, const std::string& clip, const PyDe
 }
 
 py::dict archive_job(qlift::ArchiveOperation op, const std::filesystem::path& in, const std::filesystem::path& out,
-                     const std::string& scheme, int levels, int zero, bool overwrite, bool renormalize,
-                     const std::vector<std::string>& clips, std::size_t block_frames, int threads,
-                     const std::optional<std::string>& arch) {
+                     const std::string& scheme, int levels, const DenoiseArgs& d, const std::string& compression,
+                     bool overwrite, bool renormalize, const std::vector<std::string>& clips, std::size_t block_frames,
+                     int threads, const std::optional<std::string>& arch) {
     qlift::ArchiveJob j;
     j.op = op;
     j.in = in;
     j.out = out;
     if (op != qlift::ArchiveOperation::reconstruct) j.scheme = scheme_arg(scheme);
     j.levels = levels;
-    j.zero = zero;
+    j.zero = d.zero;
+    j.method = d.method;
+    j.mode = d.mode;
+    j.rule = d.rule;
+    j.tau = d.tau;
+    j.shifts = d.shifts;
+    j.compression = compression;
     j.overwrite = overwrite;
     j.renormalize = renormalize;
     j.clips = clips;
@@ -472,7 +542,7 @@ py::dict archive_job(qlift::ArchiveOperation op, const std::filesystem::path& in
         r = qlift::run_archive_job(j);
     }
     return py::dict("clips"_a = r.clips, "off_unit"_a = r.off_unit, "mean_change"_a = r.mean_change,
-                    "max_change"_a = r.max_change);
+                    "max_change"_a = r.max_change, "noise"_a = r.noise);
 }
 
 }  // namespace
@@ -527,11 +597,21 @@ PYBIND11_MODULE(qlift, m) {
     m.def("reconstruct", &reconstruct, "dec"_a, "renormalize"_a = false, "threads"_a = 0, "arch"_a = py::none(),
           "Rebuilds the rotations from a Decomposition (the exact inverse of decompose, to rounding).\n"
           "renormalize: accept coefficients off unit norm. Raises ValueError for inconsistent shapes or coefficients.");
-    m.def("denoise", &denoise, "q"_a, "scheme"_a = "linear", "levels"_a = 4, "method"_a = "zero", "zero"_a = 2,
-          "renormalize"_a = false, "threads"_a = 0, "arch"_a = py::none(),
-          "Denoises as `qlift denoise` does (paper, section VI): decompose into `levels` levels, reset the details of\n"
-          "the finest `zero` levels to the identity, reconstruct. Bitwise the command's result for the same input,\n"
-          "options and architecture. Returns an array of q's shape and dtype.");
+    m.def("denoise", &denoise, "q"_a, "method"_a = "automatic", "scheme"_a = "linear", "levels"_a = py::none(),
+          "zero"_a = py::none(), "mode"_a = py::none(), "rule"_a = py::none(), "tau"_a = py::none(),
+          "shifts"_a = py::none(), "renormalize"_a = false, "threads"_a = 0, "arch"_a = py::none(),
+          "return_report"_a = false,
+          "Denoises as `qlift denoise` does; bitwise the command's result for the same input, options and architecture.\n"
+          "method: 'automatic' (the default, `qlift denoise IN OUT`: soft thresholds by SURE, 3 shifts, linear scheme,\n"
+          "  levels min(5, what the signal allows)); 'threshold' (each detail's rotation angle shrunk: mode 'hard' or\n"
+          "  'soft' (default), rule 'universal', 'sure' (default) or 'bayes', or tau: a fixed threshold in RADIANS\n"
+          "  (the CLI's --tau is degrees); shifts: cycle spinning over 1 to 2**levels shifts, default 3); 'zero' (the\n"
+          "  paper's, section VI: the details of the finest `zero` levels (default 2) reset to the identity; needs levels).\n"
+          "  Like the CLI, giving zero= selects 'zero', giving mode/rule/tau/shifts selects 'threshold'.\n"
+          "levels: None = the default for thresholds. Returns an array of q's shape and dtype; with return_report=True\n"
+          "a tuple (array, report) where report is a dict: scheme, levels (those used), noise (the estimated noise per\n"
+          "joint, radians per axis; empty for 'zero'), mean_noise (what `qlift denoise` prints as estimated noise).\n"
+          "Raises ValueError with the CLI's message for a bad option, shape, dtype, non-unit quaternion or too many levels.");
     m.def("slerp", &slerp, "a"_a, "b"_a, "t"_a,
           "Spherical linear interpolation along the shortest arc, element by element: a, b [..., 4], t [...],\n"
           "broadcast together (numpy rules). float32 if a and b are, else float64.");
@@ -594,19 +674,39 @@ PYBIND11_MODULE(qlift, m) {
     auto job = [&](const char* name, qlift::ArchiveOperation op, const char* doc) {
         m.def(name,
               [op](const std::filesystem::path& in, const std::filesystem::path& out, const std::string& scheme, int levels,
-                   int zero, bool overwrite, bool renormalize, const std::vector<std::string>& clips,
+                   const std::string& compression, bool overwrite, bool renormalize, const std::vector<std::string>& clips,
                    std::size_t block_frames, int threads, const std::optional<std::string>& arch) {
-                  return archive_job(op, in, out, scheme, levels, zero, overwrite, renormalize, clips, block_frames,
-                                     threads, arch);
+                  return archive_job(op, in, out, scheme, levels, DenoiseArgs{}, compression, overwrite, renormalize,
+                                     clips, block_frames, threads, arch);
               },
-              "input"_a, "output"_a, "scheme"_a = "linear", "levels"_a = 4, "zero"_a = 2, "overwrite"_a = false,
+              "input"_a, "output"_a, "scheme"_a = "linear", "levels"_a = 4, "compression"_a = "", "overwrite"_a = false,
               "renormalize"_a = false, "clips"_a = std::vector<std::string>{}, "block_frames"_a = 0, "threads"_a = 0,
               "arch"_a = py::none(), doc);
     };
     job("decompose_archive", qlift::ArchiveOperation::decompose,
-        "`qlift decompose` in one call: writes each selected clip's decomposition into a new archive. Returns a summary dict.");
+        "`qlift decompose` in one call: writes each selected clip's decomposition into a new archive.\n"
+        "compression: as --compression ('none', 'deflate', 'deflate:N'; '' keeps the input's layout).\n"
+        "Returns a summary dict.");
     job("reconstruct_archive", qlift::ArchiveOperation::reconstruct,
-        "`qlift reconstruct` in one call (scheme and levels are the stored ones). Returns a summary dict.");
-    job("denoise_archive", qlift::ArchiveOperation::denoise,
-        "`qlift denoise` in one call. Returns a summary dict (clips, off_unit, mean_change, max_change in radians).");
+        "`qlift reconstruct` in one call (scheme and levels are the stored ones; `scheme`, `levels` are ignored).\n"
+        "Returns a summary dict.");
+    m.def("denoise_archive",
+          [](const std::filesystem::path& in, const std::filesystem::path& out, const std::string& method,
+             const std::string& scheme, const std::optional<int>& levels, const std::optional<int>& zero,
+             const std::optional<std::string>& mode, const std::optional<std::string>& rule,
+             const std::optional<double>& tau, const std::optional<int>& shifts, const std::string& compression,
+             bool overwrite, bool renormalize, const std::vector<std::string>& clips, std::size_t block_frames,
+             int threads, const std::optional<std::string>& arch) {
+              const DenoiseArgs d = denoise_args(method, zero, mode, rule, tau, shifts);
+              if (levels && *levels == 0) throw qlift::InputError("levels: 0 is out of range; expected 1 to 64");
+              return archive_job(qlift::ArchiveOperation::denoise, in, out, scheme, levels.value_or(0), d, compression,
+                                 overwrite, renormalize, clips, block_frames, threads, arch);
+          },
+          "input"_a, "output"_a, "method"_a = "automatic", "scheme"_a = "linear", "levels"_a = py::none(),
+          "zero"_a = py::none(), "mode"_a = py::none(), "rule"_a = py::none(), "tau"_a = py::none(),
+          "shifts"_a = py::none(), "compression"_a = "", "overwrite"_a = false, "renormalize"_a = false,
+          "clips"_a = std::vector<std::string>{}, "block_frames"_a = 0, "threads"_a = 0, "arch"_a = py::none(),
+          "`qlift denoise` in one call, with denoise()'s methods and options (tau in radians); compression as\n"
+          "--compression. Returns a summary dict (clips, off_unit, mean_change, max_change in radians, noise:\n"
+          "the estimated noise per axis in radians, mean over the joints of every clip; 0 for method zero).");
 }

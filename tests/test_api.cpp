@@ -21,6 +21,14 @@
 namespace qlift {
 namespace {
 
+// The paper's method with its options (DenoiseOptions' default method is automatic).
+DenoiseOptions zero_options(Scheme scheme, int levels, int zero, bool renormalize, Exec exec) {
+    DenoiseOptions o;
+    o.scheme = scheme, o.levels = levels, o.method = DenoiseMethod::zero, o.zero = zero, o.renormalize = renormalize;
+    o.exec = exec;
+    return o;
+}
+
 using testing::random_rotation;
 using testing::rotation_distance;
 
@@ -135,7 +143,7 @@ TYPED_TEST(ApiRoundTrip, StridedViewsGiveTheContiguousResult) {
             }
     const QuatView<const T> fv{fortran.data(), frames, joints, 1, std::ptrdiff_t(frames), std::ptrdiff_t(frames * joints)};
     const QuatView<const T> sv{stepped.data(), frames, joints, std::ptrdiff_t(2 * joints * 4), 4, 1};
-    const DenoiseOptions o{Scheme::linear, 3, DenoiseMethod::zero, 2, false, {}};
+    const DenoiseOptions o = zero_options(Scheme::linear, 3, 2, false, {});
     const QuatArray<T> want = denoise(q.view(), o);
     EXPECT_TRUE(bitwise_equal<T>(denoise(fv, o).view(), want.view()));
     EXPECT_TRUE(bitwise_equal<T>(denoise(sv, o).view(), want.view()));
@@ -156,7 +164,7 @@ TYPED_TEST(ApiRoundTrip, StridedViewsGiveTheContiguousResult) {
 TYPED_TEST(ApiRoundTrip, ThreadCountDoesNotChangeResults) {
     using T = TypeParam;
     const QuatArray<T> q = random_signal<T>(300, 70, 11);
-    DenoiseOptions one{Scheme::linear, 4, DenoiseMethod::zero, 2, false, {std::nullopt, 1}}, all = one;
+    DenoiseOptions one = zero_options(Scheme::linear, 4, 2, false, Exec{std::nullopt, 1}), all = one;
     all.exec.threads = 0;
     EXPECT_TRUE(bitwise_equal<T>(denoise(q.view(), one).view(), denoise(q.view(), all).view()));
 }
@@ -169,8 +177,8 @@ TEST(ApiErrors, EveryContractIsCheckedWithTheCliPhrasing) {
               "InputError: cannot decompose 10 frames into 5 levels: allowed 1 to 4 (each level needs at least 2 samples)");
     EXPECT_EQ(error_of([&] { decompose(q.view(), {Scheme::haar, 0, false, {}}); }),
               "InputError: cannot decompose 10 frames into 0 levels: allowed 1 to 4 (each level needs at least 2 samples)");
-    EXPECT_EQ(error_of([&] { denoise(q.view(), {Scheme::haar, 2, DenoiseMethod::zero, 3, false, {}}); }),
-              "InputError: zero: cannot reset the details of 3 levels of a 2-level decomposition (allowed 0 to 2)");
+    EXPECT_EQ(error_of([&] { denoise(q.view(), zero_options(Scheme::haar, 2, 3, false, {})); }),
+              "InputError: zero 3 must be between 0 and levels 2");
     EXPECT_EQ(error_of([&] { decompose(QuatView<const double>::contiguous(q.data.data(), 0, 2)); }),
               "InputError: the rotations array has shape [0, 2, 4]; expected at least one frame and one joint");
     QuatArray<double> bad = q;
@@ -185,8 +193,8 @@ TEST(ApiErrors, EveryContractIsCheckedWithTheCliPhrasing) {
     QuatArray<double> fixed = bad;
     const Quat<double> u = normalize(Quat<double>{fixed.data[28], fixed.data[29], fixed.data[30], fixed.data[31]});
     fixed.data[28] = u.w, fixed.data[29] = u.x, fixed.data[30] = u.y, fixed.data[31] = u.z;
-    EXPECT_LE(max_distance<double>(denoise(bad.view(), {Scheme::linear, 2, DenoiseMethod::zero, 1, true, {}}).view(),
-                                   denoise(fixed.view(), {Scheme::linear, 2, DenoiseMethod::zero, 1, false, {}}).view()),
+    EXPECT_LE(max_distance<double>(denoise(bad.view(), zero_options(Scheme::linear, 2, 1, true, {})).view(),
+                                   denoise(fixed.view(), zero_options(Scheme::linear, 2, 1, false, {})).view()),
               1e-15);
     bad.data[5] = std::nan("");
     EXPECT_EQ(error_of([&] { decompose(bad.view()); }), "InputError: non-finite value at frame 0, joint 1 (x = nan)");
@@ -250,7 +258,7 @@ TEST(ApiVsCli, DenoiseAndDecomposeAreBitwiseTheCommands) {
         const Exec exec{arch_from_environment(), 0};
         auto check = [&]<class T>() {
             const QuatArray<T> q = a.rotations<T>("cmu_131_03");
-            const QuatArray<T> mine = denoise(q.view(), {Scheme::linear, 4, DenoiseMethod::zero, 2, false, exec});
+            const QuatArray<T> mine = denoise(q.view(), zero_options(Scheme::linear, 4, 2, false, exec));
             EXPECT_TRUE(bitwise_equal<T>(mine.view(), den.rotations<T>("cmu_131_03").view()));
             const Decomposition<T> d = decompose(q.view(), {Scheme::haar, 3, false, exec});
             const Decomposition<T> stored = dec.decomposition<T>("cmu_131_03");
@@ -267,12 +275,104 @@ TEST(ApiVsCli, DenoiseAndDecomposeAreBitwiseTheCommands) {
         job.out = dir / "job.h5";
         job.overwrite = true;
         job.exec = exec;
+        job.method = DenoiseMethod::zero;
+        job.levels = 4;
+        job.zero = 2;
         const ArchiveJobResult r = run_archive_job(job);
         EXPECT_EQ(r.clips, 1u);
         EXPECT_GT(r.max_change, 0);
         EXPECT_TRUE(bitwise_equal<double>(Archive(job.out).rotations<double>("cmu_131_03").view(),
                                           den.rotations<double>("cmu_131_03").view()));
     }
+}
+
+// The threshold methods: the automatic default (`qlift denoise IN OUT`, no option) and a chosen
+// threshold are bitwise the command's output, in float and double; the report's noise is the
+// figure the archive job (and so the command's summary) gives.
+std::string cli_error(const std::string& args, const std::string& err_file) {
+    const int rc = std::system((std::string(QLIFT_CLI_PATH) + " " + args + " >/dev/null 2>" + err_file).c_str());
+    EXPECT_TRUE(WIFEXITED(rc) && WEXITSTATUS(rc) == 1) << args;
+    std::string line;
+    if (FILE* f = std::fopen(err_file.c_str(), "r")) {
+        char buf[1024];
+        if (std::fgets(buf, sizeof buf, f)) line = buf;
+        std::fclose(f);
+    }
+    if (!line.empty() && line.back() == '\n') line.pop_back();
+    return line;
+}
+
+TEST(ApiVsCli, ThresholdDenoisingIsBitwiseTheCommand) {
+    testing::TempDir dir("api-cli-thr");
+    const std::string in = (dir / "in.h5").string(), aut = (dir / "auto.h5").string(), thr = (dir / "thr.h5").string();
+    const Exec exec{arch_from_environment(), 0};
+    for (const char* precision : {"float", "double"}) {
+        SCOPED_TRACE(precision);
+        ASSERT_EQ(run_cli("import " + data_dir + "/cmu_131_03.bvh " + in + " --force --precision " + precision), 0);
+        ASSERT_EQ(run_cli("denoise " + in + " " + aut + " --force"), 0);
+        ASSERT_EQ(run_cli("denoise " + in + " " + thr + " --force --threshold hard --rule bayes --shifts 2 --levels 3 --scheme haar"), 0);
+        const Archive a(in), da(aut), dt(thr);
+        auto check = [&]<class T>() {
+            const QuatArray<T> q = a.rotations<T>("cmu_131_03");
+            DenoiseOptions o;  // the defaults: automatic
+            o.exec = exec;
+            DenoiseReport rep;
+            const QuatArray<T> mine = denoise(q.view(), o, &rep);
+            EXPECT_TRUE(bitwise_equal<T>(mine.view(), da.rotations<T>("cmu_131_03").view()));
+            EXPECT_EQ(rep.levels, 5);  // min(5, max_levels(1102))
+            EXPECT_EQ(rep.noise.size(), q.joints);
+            double mean = 0;
+            for (double s : rep.noise) {
+                EXPECT_GE(s, 0);  // a still joint has none
+                mean += s;
+            }
+            EXPECT_GT(mean, 0);
+            EXPECT_NEAR(rep.mean_noise, mean / double(q.joints), 1e-15);
+            // The archive job's defaults are the command's too, with the same noise figure.
+            ArchiveJob job;
+            job.in = in;
+            job.out = dir / "job.h5";
+            job.overwrite = true;
+            job.exec = exec;
+            const ArchiveJobResult r = run_archive_job(job);
+            EXPECT_EQ(r.noise, rep.mean_noise);
+            EXPECT_TRUE(bitwise_equal<T>(Archive(job.out).rotations<T>("cmu_131_03").view(), mine.view()));
+            DenoiseOptions t;
+            t.method = DenoiseMethod::threshold, t.scheme = Scheme::haar, t.levels = 3;
+            t.mode = ThresholdMode::hard, t.rule = ThresholdRule::bayes, t.shifts = 2, t.exec = exec;
+            EXPECT_TRUE(bitwise_equal<T>(denoise(q.view(), t).view(), dt.rotations<T>("cmu_131_03").view()));
+            // A fixed tau: radians in the API, degrees on the command line; and with compression.
+            ASSERT_EQ(run_cli("denoise " + in + " " + thr + " --force --threshold soft --tau 2 --compression deflate"), 0);
+            t.mode = ThresholdMode::soft, t.rule = ThresholdRule::fixed, t.tau = 2 * 3.14159265358979323846 / 180;
+            t.scheme = Scheme::linear, t.levels = 0, t.shifts = 3;
+            EXPECT_TRUE(bitwise_equal<T>(denoise(q.view(), t).view(), Archive(thr).rotations<T>("cmu_131_03").view()));
+            job.method = DenoiseMethod::threshold, job.mode = t.mode, job.rule = t.rule, job.tau = t.tau;
+            job.compression = "deflate";
+            run_archive_job(job);
+            EXPECT_TRUE(bitwise_equal<T>(Archive(job.out).rotations<T>("cmu_131_03").view(),
+                                         Archive(thr).rotations<T>("cmu_131_03").view()));
+        };
+        if (std::string(precision) == "float") check.template operator()<float>();
+        else check.template operator()<double>();
+    }
+    // Error paths in the CLI's words (the API's without the option dashes).
+    const QuatArray<double> q = Archive(in).rotations<double>("cmu_131_03");
+    DenoiseOptions t;
+    t.method = DenoiseMethod::threshold, t.levels = 3, t.shifts = 9;
+    const std::string api = error_of([&] { denoise(q.view(), t); });
+    EXPECT_EQ(api, "InputError: shifts 9 must be between 1 and 2^levels = 8");
+    const std::string cli = cli_error("denoise " + in + " " + thr + " --force --levels 3 --shifts 9", (dir / "err").string());
+    EXPECT_NE(cli.find("--" + api.substr(std::string("InputError: ").size())), std::string::npos) << cli;
+    t.shifts = 0;
+    EXPECT_EQ(error_of([&] { denoise(q.view(), t); }), "InputError: shifts 0 must be between 1 and 2^levels = 8");
+    t.shifts = 1, t.rule = ThresholdRule::fixed, t.tau = -1;
+    EXPECT_EQ(error_of([&] { denoise(q.view(), t); }), "InputError: tau -1 is not a threshold (expected radians >= 0)");
+    DenoiseOptions z;
+    z.method = DenoiseMethod::zero;
+    EXPECT_EQ(error_of([&] { denoise(q.view(), z); }), "InputError: levels is required with method zero");
+    z.levels = 12;
+    EXPECT_EQ(error_of([&] { denoise(q.view(), z); }),
+              "InputError: cannot decompose 1102 frames into 12 levels: allowed 1 to 11 (each level needs at least 2 samples)");
 }
 
 // ---- files and side effects ----------------------------------------------------------------

@@ -83,7 +83,7 @@ TEST(Noise, EstimateWithinThreePercentForEachScheme) {
             QuatPlanes<float> f = noisy_signal<float>(4096, 8, sigma, 11);
             ThresholdOptions o;
             o.rule = ThresholdRule::fixed;
-            const DenoiseReport r = threshold_denoise(f, scheme, 3, o);
+            const ThresholdReport r = threshold_denoise(f, scheme, 3, o);
             double mean = 0;
             for (double s : r.noise) mean += s / double(r.noise.size());
             EXPECT_NEAR(mean / sigma, 1.0, 0.03);

@@ -186,13 +186,34 @@ ArchiveJobResult run_archive_job(const ArchiveJob& job) {
         r.scheme = job.scheme;
         r.levels = job.levels;
         r.zero = job.zero;
+        if (job.op == ArchiveOperation::denoise && job.method != DenoiseMethod::zero) {
+            // The CLI's thresholds: automatic, or the given mode, rule, tau and shifts.
+            ThresholdOptions t = default_threshold_options();
+            if (job.method == DenoiseMethod::threshold) {
+                t.mode = job.mode;
+                t.rule = job.rule;
+                t.tau = job.rule == ThresholdRule::fixed ? job.tau : 0;
+                t.shifts = job.shifts;
+                if (job.rule == ThresholdRule::fixed && !(job.tau >= 0))
+                    throw InputError("tau " + api::num(job.tau) + " is not a threshold (expected radians >= 0)");
+            }
+            r.thresholds = t;
+            r.zero = 0;
+        } else if (job.op == ArchiveOperation::denoise && job.levels == 0) {
+            throw InputError("levels is required with method zero");
+        }
+        if (!job.compression.empty()) {
+            const auto c = io::parse_compression(job.compression);
+            if (!c) throw InputError("compression: '" + job.compression + "' is not none, deflate or deflate:N (N = 1..9)");
+            r.compression = *c;
+        }
         r.overwrite = job.overwrite;
         r.renormalize = job.renormalize;
         r.block_frames = job.block_frames;
         r.clips = job.clips;
         r.exec = job.exec;
         const jobs::TransformResult t = jobs::transform_archive(r);
-        return ArchiveJobResult{t.clips, t.off_unit, t.change.mean, t.change.max};
+        return ArchiveJobResult{t.clips, t.off_unit, t.change.mean, t.change.max, t.noise};
     });
 }
 

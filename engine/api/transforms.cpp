@@ -7,6 +7,7 @@
 #include <string>
 
 #include "engine/api/errors.hpp"
+#include "engine/denoise.hpp"
 #include "engine/view_planes.hpp"
 #include "engine/planes.hpp"
 #include "engine/qlift.hpp"
@@ -20,14 +21,41 @@ constexpr const char* kComponent[] = {"w", "x", "y", "z"};
 // pass without a square root; the rest are decided as io/archive_schema.hpp decides them.
 constexpr double kInside = 2 * unit_tolerance - unit_tolerance * unit_tolerance - 1e-9;
 
-template <class T>
-void check_levels_and_zero(std::size_t frames, const DenoiseOptions& o) {
-    check_levels(frames, o.levels);
-    if (o.method != DenoiseMethod::zero) throw InputError("unknown denoising method");
-    if (o.zero < 0 || o.zero > o.levels)
-        throw InputError("zero: cannot reset the details of " + std::to_string(o.zero) + " levels of a " +
-                         std::to_string(o.levels) + "-level decomposition (allowed 0 to " + std::to_string(o.levels) +
-                         ")");
+// The levels a denoising uses, after checking them and the method's options (the CLI's rules, in
+// the API's words: "shifts 9 must be between 1 and 2^levels = 8").
+int checked_denoise_levels(std::size_t frames, const DenoiseOptions& o) {
+    if (o.method != DenoiseMethod::automatic && o.method != DenoiseMethod::threshold && o.method != DenoiseMethod::zero)
+        throw InputError("unknown denoising method");
+    if (o.method == DenoiseMethod::zero && o.levels == 0)
+        throw InputError("levels is required with method zero");
+    const int levels = o.levels == 0 ? default_denoise_levels(frames) : o.levels;
+    check_levels(frames, levels);
+    if (o.method == DenoiseMethod::zero) {
+        if (o.zero < 0 || o.zero > levels)
+            throw InputError("zero " + std::to_string(o.zero) + " must be between 0 and levels " + std::to_string(levels));
+    } else if (o.method == DenoiseMethod::threshold) {
+        if (o.shifts < 1 || (levels < 20 && o.shifts > (1 << levels)))
+            throw InputError("shifts " + std::to_string(o.shifts) + " must be between 1 and 2^levels = " +
+                             std::to_string(1 << std::min(levels, 20)));
+        if (o.mode != ThresholdMode::hard && o.mode != ThresholdMode::soft) throw InputError("unknown threshold mode");
+        if (o.rule != ThresholdRule::fixed && o.rule != ThresholdRule::universal && o.rule != ThresholdRule::sure &&
+            o.rule != ThresholdRule::bayes)
+            throw InputError("unknown threshold rule");
+        if (o.rule == ThresholdRule::fixed && !(o.tau >= 0))
+            throw InputError("tau " + api::num(o.tau) + " is not a threshold (expected radians >= 0)");
+    }
+    return levels;
+}
+
+// The engine's settings for a threshold method (automatic: the CLI's default).
+ThresholdOptions threshold_options_of(const DenoiseOptions& o) {
+    if (o.method == DenoiseMethod::automatic) return default_threshold_options();
+    ThresholdOptions t = default_threshold_options();
+    t.mode = o.mode;
+    t.rule = o.rule;
+    t.tau = o.rule == ThresholdRule::fixed ? o.tau : 0;
+    t.shifts = o.shifts;
+    return t;
 }
 
 void check_nonempty(std::size_t frames, std::size_t joints, const char* what) {
@@ -189,25 +217,33 @@ QuatArray<T> reconstruct(const DecompositionView<T>& d, const ReconstructOptions
 }
 
 template <class T>
-void denoise(QuatView<const T> q, QuatView<T> out, const DenoiseOptions& o) {
+void denoise(QuatView<const T> q, QuatView<T> out, const DenoiseOptions& o, DenoiseReport* report) {
     api::translated([&] {
         check_nonempty(q.frames, q.joints, "the rotations array");
-        check_levels_and_zero<T>(q.frames, o);
+        const int levels = checked_denoise_levels(q.frames, o);
         if (out.frames != q.frames || out.joints != q.joints)
             throw InputError("the output has shape [" + std::to_string(out.frames) + ", " + std::to_string(out.joints) +
                              ", 4]; expected [" + std::to_string(q.frames) + ", " + std::to_string(q.joints) + ", 4]");
         check_unit_exec(q, o.renormalize, "", o.exec);
         QuatPlanes<T> p = unit_planes_of(q, o.exec);
-        qlift::denoise(p, o.scheme, o.levels, o.zero, o.exec);
+        DenoiseReport r{o.scheme, levels, {}, 0};
+        if (o.method == DenoiseMethod::zero) {
+            qlift::denoise(p, o.scheme, levels, o.zero, o.exec);
+        } else {
+            r.noise = threshold_denoise(p, o.scheme, levels, threshold_options_of(o), o.exec).noise;
+            for (double s : r.noise) r.mean_noise += s;  // summed as the archive job sums (bitwise its figure)
+            if (!r.noise.empty()) r.mean_noise /= double(r.noise.size());
+        }
         write_planes(p, out, o.exec);
+        if (report) *report = std::move(r);
     });
 }
 
 template <class T>
-QuatArray<T> denoise(QuatView<const T> q, const DenoiseOptions& o) {
+QuatArray<T> denoise(QuatView<const T> q, const DenoiseOptions& o, DenoiseReport* report) {
     QuatArray<T> a{q.frames, q.joints, {}};
     api::translated([&] { a.data.resize(q.frames * q.joints * 4); });
-    denoise(q, a.view(), o);
+    denoise(q, a.view(), o, report);
     return a;
 }
 
@@ -217,8 +253,8 @@ QuatArray<T> denoise(QuatView<const T> q, const DenoiseOptions& o) {
     template void decompose<T>(QuatView<const T>, const DecompositionSpan<T>&, const DecomposeOptions&);     \
     template QuatArray<T> reconstruct<T>(const DecompositionView<T>&, const ReconstructOptions&);            \
     template void reconstruct<T>(const DecompositionView<T>&, QuatView<T>, const ReconstructOptions&);       \
-    template QuatArray<T> denoise<T>(QuatView<const T>, const DenoiseOptions&);                              \
-    template void denoise<T>(QuatView<const T>, QuatView<T>, const DenoiseOptions&);
+    template QuatArray<T> denoise<T>(QuatView<const T>, const DenoiseOptions&, DenoiseReport*);              \
+    template void denoise<T>(QuatView<const T>, QuatView<T>, const DenoiseOptions&, DenoiseReport*);
 QLIFT_INSTANTIATE(float)
 QLIFT_INSTANTIATE(double)
 #undef QLIFT_INSTANTIATE

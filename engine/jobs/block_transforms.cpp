@@ -88,7 +88,7 @@ template <class T>
 io::QuatArray<T> threshold_denoise_clip(const io::QuatArray<T>& clip, Scheme scheme, int levels,
                                         const ThresholdOptions& options, const Exec& exec, double& noise) {
     QuatPlanes<T> q = unit_planes_of(clip, exec);
-    const DenoiseReport r = threshold_denoise(q, scheme, levels, options, exec);
+    const ThresholdReport r = threshold_denoise(q, scheme, levels, options, exec);
     noise = 0;
     for (double s : r.noise) noise += s;
     if (!r.noise.empty()) noise /= double(r.noise.size());

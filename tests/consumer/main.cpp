@@ -15,7 +15,7 @@ int main(int argc, char** argv) {
         const auto q = qlift::QuatView<const double>::contiguous(clip.rotations.data(), clip.frames, clip.joints);
 
         const qlift::QuatArray<double> clean =
-            qlift::denoise(q, {.scheme = qlift::Scheme::linear, .levels = 4, .zero = 2});
+            qlift::denoise(q, {.scheme = qlift::Scheme::linear, .levels = 4, .method = qlift::DenoiseMethod::zero, .zero = 2});
         const qlift::Decomposition<double> d = qlift::decompose(clean.view(), {.scheme = qlift::Scheme::haar, .levels = 3});
         const qlift::QuatArray<double> back = qlift::reconstruct(d);
 

@@ -4,6 +4,7 @@ References are independent of the module: the CLI's output files, rotation angle
 with numpy, closed forms, and identities (reconstruct(decompose(q)) == q to rounding).
 """
 import os
+import re
 import signal
 import subprocess
 import threading
@@ -131,6 +132,64 @@ def test_bitwise_the_cli(tmp_path, precision, clip):
     assert np.array_equal(qlift.open(tmp_path / "job.h5").rotations(clip), theirs)
 
 
+def cli_error(*args):
+    r = subprocess.run([CLI, *map(str, args)], capture_output=True, text=True)
+    assert r.returncode in (1, 64), r
+    return r.returncode, r.stderr.strip()
+
+
+@pytest.mark.parametrize("precision", ["float", "double"])
+def test_threshold_methods_bitwise_the_cli(tmp_path, precision):
+    clip = "cmu_131_03"
+    src = tmp_path / "in.h5"
+    run_cli("import", os.path.join(DATA, clip + ".bvh"), src, "--precision", precision)
+    out = run_cli("denoise", src, tmp_path / "auto.h5").stdout  # the automatic default
+    run_cli("denoise", src, tmp_path / "thr.h5", "--threshold", "hard", "--rule", "universal", "--shifts", 4,
+            "--scheme", "haar", "--levels", 3)
+    run_cli("denoise", src, tmp_path / "tau.h5", "--tau", 1.5)
+    q = qlift.open(src).rotations(clip)
+    mine, report = qlift.denoise(q, arch=ARCH, return_report=True)  # method="automatic"
+    assert np.array_equal(mine, qlift.open(tmp_path / "auto.h5").rotations(clip))
+    assert report["levels"] == 5 and report["scheme"] == "linear"
+    assert report["noise"].shape == (q.shape[1],)
+    assert abs(report["mean_noise"] - report["noise"].mean()) < 1e-15
+    # The command prints the same estimated noise (degrees, rounded).
+    m = re.search(r"estimated noise ([0-9.e+-]+) deg", out)
+    assert m, out
+    assert abs(float(m.group(1)) - np.degrees(report["mean_noise"])) <= 1e-3 * float(m.group(1))
+    thr = qlift.denoise(q, method="threshold", mode="hard", rule="universal", shifts=4, scheme="haar", levels=3,
+                        arch=ARCH)
+    assert np.array_equal(thr, qlift.open(tmp_path / "thr.h5").rotations(clip))
+    # Giving threshold options selects the threshold method, as --threshold/--tau do; tau is in radians
+    # (the CLI converts --tau as deg * pi / 180; np.radians rounds differently in the last bit).
+    tau = qlift.denoise(q, tau=1.5 * np.pi / 180, arch=ARCH)
+    assert np.array_equal(tau, qlift.open(tmp_path / "tau.h5").rotations(clip))
+    r = qlift.denoise_archive(src, tmp_path / "job.h5", tau=1.5 * np.pi / 180, compression="deflate", arch=ARCH)
+    assert np.array_equal(qlift.open(tmp_path / "job.h5").rotations(clip), tau)
+    r = qlift.denoise_archive(src, tmp_path / "job.h5", overwrite=True, arch=ARCH)
+    assert r["noise"] == report["mean_noise"]
+    assert np.array_equal(qlift.open(tmp_path / "job.h5").rotations(clip), mine)
+    # Errors in the CLI's words (without the option's dashes).
+    code, err = cli_error("denoise", src, tmp_path / "x.h5", "--levels", 3, "--shifts", 9)
+    with pytest.raises(ValueError, match=r"^shifts 9 must be between 1 and 2\^levels = 8$") as e:
+        qlift.denoise(q, levels=3, shifts=9)
+    assert "--" + str(e.value) in err
+    code, err = cli_error("denoise", src, tmp_path / "x.h5", "--rule", "median")
+    assert code == 64
+    with pytest.raises(ValueError, match=r"^rule: median not in \{universal,sure,bayes\}$") as e:
+        qlift.denoise(q, rule="median")
+    assert "--" + str(e.value) in err
+    with pytest.raises(ValueError, match=r"^mode: median not in \{hard,soft\}$"):
+        qlift.denoise(q, mode="median")
+    with pytest.raises(ValueError, match=r"^tau and rule: give one of them$"):
+        qlift.denoise(q, rule="sure", tau=0.1)
+    with pytest.raises(ValueError, match=r"^shifts: not with method zero \(it applies to thresholds\)$"):
+        qlift.denoise(q, levels=3, zero=1, shifts=2)
+    with pytest.raises(ValueError, match=r"^levels is required with method zero$"):
+        qlift.denoise(q, method="zero")
+    assert not os.path.exists(tmp_path / "x.h5")
+
+
 # ---- dtypes and strides ----------------------------------------------------------------------
 
 @pytest.mark.parametrize("dtype", [np.float32, np.float64])
@@ -185,9 +244,9 @@ def test_every_error_path_has_the_cli_message(tmp_path):
         qlift.denoise(bad)
     with pytest.raises(ValueError, match=r"^scheme: unknown scheme 'cubic' \(expected haar or linear\)$"):
         qlift.decompose(q, scheme="cubic", levels=2)
-    with pytest.raises(ValueError, match=r"^zero: cannot reset the details of 3 levels of a 2-level decomposition"):
+    with pytest.raises(ValueError, match=r"^zero 3 must be between 0 and levels 2$"):
         qlift.denoise(q, levels=2, zero=3)
-    with pytest.raises(ValueError, match=r"^method: unknown method 'soft' \(expected zero\)$"):
+    with pytest.raises(ValueError, match=r"^method: 'soft' not in \{automatic,threshold,zero\}$"):
         qlift.denoise(q, levels=2, method="soft")
     with pytest.raises(ValueError, match=r"^threads: -1 is out of range"):
         qlift.denoise(q, levels=2, threads=-1)

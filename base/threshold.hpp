@@ -1,0 +1,39 @@
+#pragma once
+// Threshold denoising's modes and rules (engine/denoise.hpp), and their names as the command line
+// and the Python module spell them. Public (engine/qlift.hpp uses them).
+
+#include <optional>
+#include <string_view>
+
+namespace qlift {
+
+/// hard: a detail whose rotation angle is below tau becomes the identity; soft: every detail's
+/// angle is shrunk by tau (and those below become the identity).
+enum class ThresholdMode { hard, soft };
+/// How tau is chosen per joint and level: fixed (given), universal (VisuShrink), sure (Stein's
+/// unbiased risk estimate), bayes (BayesShrink).
+enum class ThresholdRule { fixed, universal, sure, bayes };
+
+constexpr std::string_view threshold_mode_name(ThresholdMode m) noexcept { return m == ThresholdMode::hard ? "hard" : "soft"; }
+constexpr std::string_view threshold_rule_name(ThresholdRule r) noexcept {
+    switch (r) {
+    case ThresholdRule::fixed: return "fixed";
+    case ThresholdRule::universal: return "universal";
+    case ThresholdRule::sure: return "sure";
+    case ThresholdRule::bayes: return "bayes";
+    }
+    return "?";
+}
+constexpr std::optional<ThresholdMode> parse_threshold_mode(std::string_view s) noexcept {
+    for (ThresholdMode m : {ThresholdMode::hard, ThresholdMode::soft})
+        if (s == threshold_mode_name(m)) return m;
+    return std::nullopt;
+}
+/// universal, sure or bayes (fixed is chosen by giving a threshold, not by name).
+constexpr std::optional<ThresholdRule> parse_threshold_rule(std::string_view s) noexcept {
+    for (ThresholdRule r : {ThresholdRule::universal, ThresholdRule::sure, ThresholdRule::bayes})
+        if (s == threshold_rule_name(r)) return r;
+    return std::nullopt;
+}
+
+}  // namespace qlift
