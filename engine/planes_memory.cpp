@@ -6,6 +6,7 @@
 #include <cstring>
 #include <mutex>
 #include <new>
+#include <unordered_map>
 
 #include "engine/planes.hpp"
 #include "engine/qlift.hpp"
@@ -21,10 +22,15 @@ struct Block {
     std::size_t bytes = 0;
 };
 
-// The kept blocks; freed at exit.
+// The kept blocks (at most kept_blocks, kept_memory_limit bytes in all); freed at exit. `out`
+// holds the capacity of every large block handed out, so that a reused block (up to twice the
+// size asked) is accounted at its true size when it comes back.
+constexpr std::size_t kept_blocks = 6;
 struct Cache {
     std::mutex guard;
-    std::array<Block, 6> kept{};
+    std::array<Block, kept_blocks> kept{};
+    std::size_t kept_bytes = 0;
+    std::unordered_map<void*, std::size_t> out;
     ~Cache() {
         for (Block& b : kept) std::free(b.p);
     }
@@ -48,9 +54,12 @@ void* allocate_planes(std::size_t bytes) {
     {
         Cache& c = cache();
         const std::lock_guard<std::mutex> lock(c.guard);
+        c.out.reserve(16);  // may throw bad_alloc before anything is taken
         for (Block& b : c.kept)
             if (b.p && b.bytes >= capacity && b.bytes <= 2 * capacity) {
                 void* p = b.p;
+                c.out.emplace(p, b.bytes);
+                c.kept_bytes -= b.bytes;
                 b = {};
                 return p;
             }
@@ -60,6 +69,14 @@ void* allocate_planes(std::size_t bytes) {
 #ifdef MADV_HUGEPAGE
     ::madvise(p, capacity, MADV_HUGEPAGE);  // only advice
 #endif
+    try {
+        Cache& c = cache();
+        const std::lock_guard<std::mutex> lock(c.guard);
+        c.out.emplace(p, capacity);
+    } catch (...) {
+        std::free(p);
+        throw;
+    }
     return p;
 }
 
@@ -88,28 +105,52 @@ std::size_t release_cached_memory() noexcept {
         std::free(b.p);
         b = {};
     }
+    c.kept_bytes = 0;
     return bytes;
+}
+
+std::size_t cached_memory() noexcept {
+    Cache& c = cache();
+    const std::lock_guard<std::mutex> lock(c.guard);
+    return c.kept_bytes;
 }
 
 void free_planes(void* p, std::size_t bytes) noexcept {
     if (!p) return;
     if (bytes >= large) {
-        // Kept with the capacity it was allocated with at least (a reused block may be larger).
-        Block mine{p, round_up(bytes, huge_page)};
         Cache& c = cache();
         const std::lock_guard<std::mutex> lock(c.guard);
-        for (Block& b : c.kept)
-            if (!b.p) {
-                b = mine;
+        Block mine{p, round_up(bytes, huge_page)};
+        if (const auto it = c.out.find(p); it != c.out.end()) {
+            mine.bytes = it->second;  // its true capacity (a reused block may be larger than asked)
+            c.out.erase(it);
+        }
+        // Kept unless it alone passes the limit; the smallest kept blocks make room for a larger
+        // one (large signals' blocks are the ones worth keeping), within kept_blocks and the limit.
+        if (mine.bytes > kept_memory_limit) {
+            std::free(mine.p);
+            return;
+        }
+        for (;;) {
+            Block* free_slot = nullptr;
+            Block* smallest = nullptr;
+            for (Block& b : c.kept) {
+                if (!b.p) free_slot = free_slot ? free_slot : &b;
+                else if (!smallest || b.bytes < smallest->bytes) smallest = &b;
+            }
+            if (free_slot && c.kept_bytes + mine.bytes <= kept_memory_limit) {
+                *free_slot = mine;
+                c.kept_bytes += mine.bytes;
                 return;
             }
-        // Full: keep the larger blocks.
-        Block* smallest = &c.kept[0];
-        for (Block& b : c.kept)
-            if (b.bytes < smallest->bytes) smallest = &b;
-        if (smallest->bytes < mine.bytes) std::swap(*smallest, mine);
-        std::free(mine.p);
-        return;
+            if (!smallest || smallest->bytes >= mine.bytes) {  // keep what is kept
+                std::free(mine.p);
+                return;
+            }
+            c.kept_bytes -= smallest->bytes;
+            std::free(smallest->p);
+            *smallest = {};
+        }
     }
     std::free(p);
 }

@@ -73,9 +73,14 @@ inline constexpr double unit_tolerance = 1e-3;
 /// module gives numpy for its results. Free with free_array_memory. Throws std::bad_alloc.
 void* allocate_array_memory(std::size_t bytes);
 void free_array_memory(void* p) noexcept;
-/// Returns the kept blocks (at most six, each the size of a large signal's planes or result) to
-/// the system; the number of bytes released.
+/// The most memory the kept blocks may hold together (at most six blocks, each the size of a
+/// large signal's planes or result; a block larger than this is never kept, and the smallest
+/// kept blocks make room for a larger one). What a process keeps between calls is bounded by it.
+inline constexpr std::size_t kept_memory_limit = std::size_t(256) << 20;
+/// Returns the kept blocks to the system; the number of bytes released.
 std::size_t release_cached_memory() noexcept;
+/// The bytes the kept blocks hold now (<= kept_memory_limit).
+std::size_t cached_memory() noexcept;
 
 // ---- transforms over arrays ----------------------------------------------------------------
 

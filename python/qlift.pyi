@@ -53,6 +53,9 @@ def squad_controls(keys: npt.ArrayLike) -> _Quats:
     """squad's control points of keys [n, 4]."""
 def release_memory() -> int:
     """Returns the large buffers kept for reuse to the system; the bytes released."""
+def cached_memory() -> int:
+    """The bytes of the buffers kept for reuse now (at most cached_memory_limit)."""
+cached_memory_limit: int  # 256 MiB: the kept buffers' total, at most six of them
 def read_bvh(path: _Path) -> dict[str, Any]:
     """rotations, translations, offsets, parents, joint_names, channels, frame_rate, frames, joints."""
 

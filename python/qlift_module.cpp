@@ -622,8 +622,11 @@ PYBIND11_MODULE(qlift, m) {
     m.def("squad_controls", &squad_controls, "keys"_a,
           "squad's control points s_i of keys [n, 4] (the ends are the keys themselves).");
     m.def("release_memory", &qlift::release_cached_memory,
-          "Returns the large buffers qlift keeps for reuse (at most six, each about one signal's size, kept so that\n"
-          "repeated calls cause no page faults) to the system; the number of bytes released.");
+          "Returns the large buffers qlift keeps for reuse (at most six, each about one signal's size, 256 MiB in all,\n"
+          "kept so that repeated calls cause no page faults) to the system; the number of bytes released.");
+    m.def("cached_memory", &qlift::cached_memory,
+          "The bytes of the large buffers qlift keeps for reuse now (at most cached_memory_limit).");
+    m.attr("cached_memory_limit") = qlift::kept_memory_limit;
     m.def("read_bvh", &read_bvh, "path"_a,
           "Reads a BVH file into a dict: rotations [frames, joints, 4] (local, w x y z), translations [frames, joints, 3],\n"
           "offsets [joints, 3], parents [joints] (-1 for a root), joint_names, channels, frame_rate (Hz), frames, joints.\n"

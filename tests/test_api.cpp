@@ -375,6 +375,30 @@ TEST(ApiVsCli, ThresholdDenoisingIsBitwiseTheCommand) {
               "InputError: cannot decompose 1102 frames into 12 levels: allowed 1 to 11 (each level needs at least 2 samples)");
 }
 
+// The kept blocks are bounded in bytes, not only in number: freeing more than the limit keeps
+// at most kept_memory_limit, preferring the larger blocks; a block past the limit is never kept.
+TEST(ApiMemory, KeptBlocksAreCappedInBytes) {
+    release_cached_memory();
+    constexpr std::size_t mib = std::size_t(1) << 20;
+    std::vector<void*> blocks;
+    for (std::size_t size : {100 * mib, 100 * mib, 60 * mib, 40 * mib, 20 * mib, 20 * mib, 20 * mib})
+        blocks.push_back(allocate_array_memory(size));  // untouched: no page is faulted in
+    for (void* p : blocks) free_array_memory(p);
+    EXPECT_LE(cached_memory(), kept_memory_limit);
+    EXPECT_GE(cached_memory(), 240 * mib);  // 100 + 100 + 40 (the 60 MiB one would pass the limit), give or take headers
+    void* huge = allocate_array_memory(kept_memory_limit + mib);
+    const std::size_t before = cached_memory();
+    free_array_memory(huge);
+    EXPECT_EQ(cached_memory(), before);
+    // A reused block is accounted at its true size when it comes back.
+    void* again = allocate_array_memory(90 * mib);  // takes one of the 100 MiB blocks
+    EXPECT_LT(cached_memory(), before);
+    free_array_memory(again);
+    EXPECT_EQ(cached_memory(), before);
+    EXPECT_EQ(release_cached_memory(), before);
+    EXPECT_EQ(cached_memory(), 0u);
+}
+
 // ---- files and side effects ----------------------------------------------------------------
 
 TEST(ApiFiles, BvhArchiveWriteAndReadBack) {
@@ -403,7 +427,7 @@ TEST(ApiFiles, BvhArchiveWriteAndReadBack) {
     EXPECT_EQ(a.strings("walk", "joint_names"), c.joint_names);
     EXPECT_EQ(a.rotations<double>("walk").data, c.rotations);
     EXPECT_EQ(error_of([&] { ArchiveOutput again(dir / "a.h5"); }),
-              "FileError: " + (dir / "a.h5").string() + ": exists (use --force to overwrite)");
+              "FileError: " + (dir / "a.h5").string() + ": exists (overwrite replaces it)");
     EXPECT_EQ(error_of([&] { Archive missing(dir / "missing.h5"); }).rfind("FileError: " + (dir / "missing.h5").string(), 0), 0u);
     EXPECT_EQ(error_of([&] { read_bvh(dir / "missing.bvh"); }).rfind("FileError: " + (dir / "missing.bvh").string(), 0), 0u);
 }

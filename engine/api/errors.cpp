@@ -1,6 +1,9 @@
 #include "engine/api/errors.hpp"
 
+#include <cstring>
 #include <exception>
+#include <string>
+#include <utility>
 #include <stdexcept>
 
 #include "engine/jobs/archive_transform.hpp"
@@ -11,6 +14,27 @@
 #include "io/bvh_write.hpp"
 
 namespace qlift::api {
+namespace {
+
+// The library's wording for the few messages io/ and the jobs phrase for the command line: the
+// API's option is `overwrite` (Python: overwrite=True), not --force; the jobs' "--shifts 9 must
+// be ..." is "shifts 9 must be ...". (The CLI does not go through here and keeps its hints.)
+std::string api_wording(std::string m) {
+    static const std::pair<const char*, const char*> replacements[] = {
+        {"(use --force to overwrite)", "(overwrite replaces it)"},
+        {"never replaced, even with --force", "never replaced, even with overwrite"},
+        {"(use --force to replace without that check)", "(overwrite replaces it without that check)"},
+        {": --shifts ", ": shifts "},
+        {": --zero ", ": zero "},
+        {" and --levels ", " and levels "},
+    };
+    for (const auto& [from, to] : replacements)
+        for (std::size_t at = m.find(from); at != std::string::npos; at = m.find(from, at + std::strlen(to)))
+            m.replace(at, std::strlen(from), to);
+    return m;
+}
+
+}  // namespace
 
 void rethrow_public() {
     try {
@@ -26,17 +50,17 @@ void rethrow_public() {
     } catch (const std::bad_alloc&) {
         throw OutOfMemory("out of memory");
     } catch (const io::ArchiveError& e) {
-        throw FileError(e.what());
+        throw FileError(api_wording(e.what()));
     } catch (const io::BvhError& e) {
-        throw FileError(e.what());
+        throw FileError(api_wording(e.what()));
     } catch (const jobs::UserError& e) {
-        throw FileError(e.what());
+        throw FileError(api_wording(e.what()));
     } catch (const std::invalid_argument& e) {  // TransformError, bad $QLIFT_ARCH-like arguments
-        throw InputError(e.what());
+        throw InputError(api_wording(e.what()));
     } catch (const std::system_error& e) {
-        throw FileError(e.what());
+        throw FileError(api_wording(e.what()));
     } catch (const std::exception& e) {
-        throw FileError(e.what());
+        throw FileError(api_wording(e.what()));
     }
 }
 

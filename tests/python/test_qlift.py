@@ -188,6 +188,16 @@ def test_threshold_methods_bitwise_the_cli(tmp_path, precision):
     with pytest.raises(ValueError, match=r"^levels is required with method zero$"):
         qlift.denoise(q, method="zero")
     assert not os.path.exists(tmp_path / "x.h5")
+    # The jobs' messages in the API's words: no --force, no option dashes (the CLI keeps its own).
+    with pytest.raises(OSError, match=r"job\.h5: exists \(overwrite replaces it\)$"):
+        qlift.denoise_archive(src, tmp_path / "job.h5")
+    code, err = cli_error("denoise", src, tmp_path / "job.h5")
+    assert err.endswith("exists (use --force to overwrite)"), err
+    # (per clip, so named with the file and clip: OSError, as every error of an archive job)
+    with pytest.raises(OSError, match=r"in\.h5: clip 'cmu_131_03': shifts 9 must be between 1 and 2\^levels = 8$"):
+        qlift.denoise_archive(src, tmp_path / "y.h5", levels=3, shifts=9)
+    with pytest.raises(OSError, match=r"in\.h5: clip 'cmu_131_03': zero 3 must be between 0 and levels 2$"):
+        qlift.denoise_archive(src, tmp_path / "y.h5", levels=2, zero=3)
 
 
 # ---- dtypes and strides ----------------------------------------------------------------------
@@ -291,7 +301,7 @@ def test_archive_write_read_and_no_signal_handler(tmp_path):
     assert info["decomposition"] == {"scheme": "haar", "levels": 2}
     assert np.array_equal(a.rotations("walk"), q)
     assert np.array_equal(qlift.reconstruct(a.decomposition("walk")), qlift.reconstruct(qlift.decompose(q, "haar", 2)))
-    with pytest.raises(OSError, match=r"exists \(use --force to overwrite\)"):
+    with pytest.raises(OSError, match=r"exists \(overwrite replaces it\)$"):
         qlift.open(tmp_path / "a.h5", "w")
     # An uncommitted archive leaves nothing behind.
     with pytest.raises(RuntimeError):
@@ -313,8 +323,10 @@ def test_release_memory_returns_the_kept_buffers():
     q = random_signal(2, 1, np.float32, seed=11)
     big = np.ascontiguousarray(np.tile(q, (2048, 1024, 1)))  # [4096, 1024, 4]: 64 MiB, planes cached
     qlift.denoise(big, levels=2, zero=1)
+    assert qlift.cached_memory() >= big.nbytes
+    assert qlift.cached_memory() <= qlift.cached_memory_limit == 256 << 20
     assert qlift.release_memory() >= big.nbytes
-    assert qlift.release_memory() == 0
+    assert qlift.release_memory() == 0 and qlift.cached_memory() == 0
 
 
 def test_interpolation_broadcasts_and_follows_the_closed_forms():
