@@ -157,7 +157,7 @@ include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
 # The public header and what it includes (engine/qlift.hpp lists them), below include/qlift.
 install(FILES engine/qlift.hpp engine/exec.hpp DESTINATION include/qlift/engine)
-install(FILES base/arch.hpp base/arrays.hpp base/levels.hpp base/scheme.hpp base/threshold.hpp DESTINATION include/qlift/base)
+install(FILES base/arch.hpp base/arrays.hpp base/levels.hpp base/scheme.hpp base/threshold.hpp base/interp.hpp base/joint_frame.hpp DESTINATION include/qlift/base)
 install(FILES kernels/cpu.hpp DESTINATION include/qlift/kernels)
 install(TARGETS qlift RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(TARGETS qlift_api qlift_jobs qlift_engine qlift_io qlift_base EXPORT qliftTargets

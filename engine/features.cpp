@@ -191,4 +191,18 @@ template QuatPlanes<double> feature_lanes(const QuatPlanes<double>&, const std::
 template void window_features(const QuatPlanes<float>&, std::size_t, std::size_t, const FeatureOptions&, float*);
 template void window_features(const QuatPlanes<double>&, std::size_t, std::size_t, const FeatureOptions&, float*);
 
+std::vector<std::size_t> kept_feature_columns(const std::vector<std::string>& columns, bool all_statistics) {
+    std::vector<std::size_t> keep;
+    for (std::size_t c = 0; c < columns.size(); ++c) {
+        const std::string& name = columns[c];
+        // "<lane>/<level>/<stat>": the lane (a joint name may hold '/'), level and statistic from the right.
+        const std::size_t s2 = name.rfind('/'), s1 = name.rfind('/', s2 - 1);
+        const std::string lane = name.substr(0, s1), level = name.substr(s1 + 1, s2 - s1 - 1), stat = name.substr(s2 + 1);
+        const bool coarse = level == "coarse";
+        const bool root_lane = lane.size() > 5 && lane.compare(lane.size() - 5, 5, "@root") == 0;
+        if (all_statistics || coarse || (!root_lane && stat == "log_energy")) keep.push_back(c);
+    }
+    return keep;
+}
+
 }  // namespace qlift

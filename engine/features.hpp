@@ -31,16 +31,12 @@
 #include <vector>
 
 #include "base/interp.hpp"
+#include "base/joint_frame.hpp"
 #include "base/scheme.hpp"
 #include "engine/exec.hpp"
 #include "engine/planes.hpp"
 
 namespace qlift {
-
-/// Which rotations of a joint are described: its own (relative to its parent, as stored), the
-/// rotation relative to the root (the product of the chain from below the root down to the
-/// joint: the limb's orientation in the body's frame, whatever the parents do), or both.
-enum class JointFrame { local, root, both };
 
 struct FeatureOptions {
     Scheme scheme = Scheme::haar;   ///< recognized best (README: Features)
@@ -54,6 +50,11 @@ struct FeatureOptions {
 /// The statistics of each detail level and of the coarse signal, in column order.
 const std::vector<std::string>& detail_statistics();
 const std::vector<std::string>& coarse_statistics();
+
+/// The columns a features table keeps of feature_columns(...)'s full set, as indices: all of
+/// them, or the default set (every coarse statistic of every lane, and the detail log_energy of
+/// each level of the local, parent-relative lanes).
+std::vector<std::size_t> kept_feature_columns(const std::vector<std::string>& columns, bool all_statistics);
 
 /// Columns per joint: levels * detail_statistics().size() + coarse_statistics().size().
 std::size_t columns_per_joint(int levels);

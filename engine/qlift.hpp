@@ -33,6 +33,8 @@
 #include "base/arrays.hpp"
 #include "base/levels.hpp"
 #include "base/scheme.hpp"
+#include "base/interp.hpp"
+#include "base/joint_frame.hpp"
 #include "base/threshold.hpp"
 #include "engine/exec.hpp"
 
@@ -211,6 +213,48 @@ void bezier(std::size_t n, const T* q0, const T* q1, const T* s0, const T* s1, c
 /// squad's control points s_i of keys q[0 .. n) (ends: s = q), for squad between keys i and i+1.
 template <class T>
 void squad_controls(std::size_t n, const T* q, T* out) noexcept;
+
+// ---- resampling and recognition features (engine/api/analysis.cpp) ------------------------
+
+/// The signal q, sampled at rate_in Hz, at rate_out Hz with the paper's curves (slerp, squad,
+/// Bezier; README "Resampling"): floor((frames - 1) rate_out / rate_in) + 1 frames, bitwise what
+/// `qlift resample` writes. Rotations are checked as check_unit() does (not renormalized).
+/// InputError for a rate that is not finite and > 0.
+template <class T>
+QuatArray<T> resample(QuatView<const T> q, double rate_in, double rate_out, Interp method = Interp::squad,
+                      const Exec& exec = {});
+
+struct FeaturesOptions {
+    Scheme scheme = Scheme::haar;   ///< `qlift features` defaults
+    int levels = 3;                 ///< 1 .. 16
+    double rate = 30;               ///< Hz: the clip is resampled to it first
+    Interp method = Interp::squad;  ///< the resampling curve
+    JointFrame frame = JointFrame::both;  ///< root and both need parents
+    bool all_statistics = false;    ///< false: the command's default set of columns
+    double window = 0;              ///< seconds; > 0: one row per window instead of one per clip
+    double hop = 0;                 ///< seconds between window starts (0: the window)
+    Exec exec;
+};
+/// A features table: rows x columns float32, row-major, one row per clip or window.
+struct FeatureTable {
+    std::vector<std::string> columns;  ///< "<joint>/<level>/<statistic>" (README "Features")
+    std::vector<float> values;
+    std::size_t rows = 0;
+    std::vector<std::int64_t> start_frame, end_frame;  ///< per row: the input frames [start, end)
+    int levels = 0;                    ///< the levels the clip (or its windows) allowed
+};
+/// The recognition features of one clip (q at `rate` Hz): bitwise the row `qlift features`
+/// writes for it. joint_names name the columns (empty: "joint<i>"); parents (-1 for a root) are
+/// needed for JointFrame::root and both.
+template <class T>
+FeatureTable features(QuatView<const T> q, double rate, const std::vector<std::string>& joint_names,
+                      const std::vector<int>& parents, const FeaturesOptions& o = {});
+
+template <class T>
+    requires(!std::is_const_v<T>)
+QuatArray<T> resample(QuatView<T> q, double rate_in, double rate_out, Interp method = Interp::squad, const Exec& exec = {}) {
+    return resample(QuatView<const T>(q), rate_in, rate_out, method, exec);
+}
 
 // ---- BVH -----------------------------------------------------------------------------------
 

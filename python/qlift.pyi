@@ -43,6 +43,16 @@ def denoise(q: npt.ArrayLike, method: str = "automatic", scheme: str = "linear",
     dtype, or with return_report=True (array, {"scheme", "levels", "noise": per-joint radians per axis,
     "mean_noise"}).
     """
+def resample(q: npt.ArrayLike, rate_in: float, rate_out: float, method: str = "squad", threads: int = 0,
+             arch: Optional[str] = None) -> _Quats:
+    """q (at rate_in Hz) at rate_out Hz by "slerp", "squad" or "bezier" (`qlift resample`, bitwise)."""
+def features(q: npt.ArrayLike, rate: float, joint_names: Optional[Sequence[str]] = None,
+             parents: Optional[Sequence[int]] = None, scheme: str = "haar", levels: int = 3,
+             feature_rate: float = 30.0, method: str = "squad", frame: str = "both", all_statistics: bool = False,
+             window: Optional[float] = None, hop: Optional[float] = None, threads: int = 0,
+             arch: Optional[str] = None) -> tuple[npt.NDArray[np.float32], list[str], npt.NDArray[np.int64]]:
+    """Recognition features of one clip (`qlift features`, bitwise): (values [rows, columns], column names,
+    input frames [rows, 2] of each row)."""
 def slerp(a: npt.ArrayLike, b: npt.ArrayLike, t: npt.ArrayLike) -> _Quats:
     """Spherical linear interpolation, broadcast over a [..., 4], b [..., 4], t [...]."""
 def squad(q0: npt.ArrayLike, q1: npt.ArrayLike, s0: npt.ArrayLike, s1: npt.ArrayLike, t: npt.ArrayLike) -> _Quats:

@@ -311,6 +311,71 @@ py::object denoise(const py::handle& q, const std::string& method, const std::st
                                         "noise"_a = noise, "mean_noise"_a = r.mean_noise));
 }
 
+// ---- resampling and features --------------------------------------------------------------
+
+template <class T>
+py::array_t<T> owned(std::vector<T>&& v, std::vector<py::ssize_t> shape);
+
+qlift::Interp interp_arg(const std::string& s) {
+    const auto m = qlift::parse_interp(s);
+    if (!m) throw qlift::InputError("method: " + s + " not in {slerp,squad,bezier}");
+    return *m;
+}
+
+py::array resample(const py::handle& q, double rate_in, double rate_out, const std::string& method, int threads,
+                   const std::optional<std::string>& arch) {
+    const QuatArg a = quat_arg(q, "q");
+    const qlift::Interp m = interp_arg(method);
+    const qlift::Exec e = exec_arg(threads, arch);
+    auto run = [&]<class T>() -> py::array {
+        qlift::QuatArray<T> r;
+        {
+            py::gil_scoped_release nogil;
+            r = qlift::resample(view_of<T>(a), rate_in, rate_out, m, e);
+        }
+        return to_numpy(std::move(r), a.rank2);
+    };
+    return a.dtype == DType::f32 ? run.template operator()<float>() : run.template operator()<double>();
+}
+
+py::tuple features(const py::handle& q, double rate, const std::optional<std::vector<std::string>>& joint_names,
+                   const std::optional<std::vector<int>>& parents, const std::string& scheme, int levels,
+                   double feature_rate, const std::string& method, const std::string& frame, bool all_statistics,
+                   const std::optional<double>& window, const std::optional<double>& hop, int threads,
+                   const std::optional<std::string>& arch) {
+    const QuatArg a = quat_arg(q, "q");
+    qlift::FeaturesOptions o;
+    o.scheme = scheme_arg(scheme);
+    o.levels = levels;
+    o.rate = feature_rate;
+    o.method = interp_arg(method);
+    if (frame == "local") o.frame = qlift::JointFrame::local;
+    else if (frame == "root") o.frame = qlift::JointFrame::root;
+    else if (frame == "both") o.frame = qlift::JointFrame::both;
+    else throw qlift::InputError("frame: " + frame + " not in {local,root,both}");
+    o.all_statistics = all_statistics;
+    if (window && !(*window > 0)) throw qlift::InputError("the window must be > 0 seconds");
+    if (hop && !(*hop > 0)) throw qlift::InputError("the hop must be > 0 seconds");
+    o.window = window.value_or(0);
+    o.hop = hop.value_or(0);
+    o.exec = exec_arg(threads, arch);
+    const std::vector<std::string> names = joint_names.value_or(std::vector<std::string>{});
+    const std::vector<int> pars = parents.value_or(std::vector<int>{});
+    qlift::FeatureTable t;
+    {
+        py::gil_scoped_release nogil;
+        t = a.dtype == DType::f32 ? qlift::features(view_of<float>(a), rate, names, pars, o)
+                                  : qlift::features(view_of<double>(a), rate, names, pars, o);
+    }
+    const py::ssize_t rows = py::ssize_t(t.rows), cols = py::ssize_t(t.columns.size());
+    py::array_t<float> values = owned(std::move(t.values), {rows, cols});
+    std::vector<std::int64_t> se;
+    for (std::size_t r = 0; r < t.rows; ++r) se.push_back(t.start_frame[r]), se.push_back(t.end_frame[r]);
+    py::list columns;
+    for (const auto& c : t.columns) columns.append(c);
+    return py::make_tuple(values, columns, owned(std::move(se), {rows, 2}));
+}
+
 // ---- interpolation ------------------------------------------------------------------------
 
 // Broadcasts quaternion arrays [..., 4] and a parameter array [...] against each other
@@ -612,6 +677,21 @@ PYBIND11_MODULE(qlift, m) {
           "a tuple (array, report) where report is a dict: scheme, levels (those used), noise (the estimated noise per\n"
           "joint, radians per axis; empty for 'zero'), mean_noise (what `qlift denoise` prints as estimated noise).\n"
           "Raises ValueError with the CLI's message for a bad option, shape, dtype, non-unit quaternion or too many levels.");
+    m.def("resample", &resample, "q"_a, "rate_in"_a, "rate_out"_a, "method"_a = "squad", "threads"_a = 0,
+          "arch"_a = py::none(),
+          "The signal q (frames at rate_in Hz) at rate_out Hz with the paper's curves: method 'slerp', 'squad' (the\n"
+          "default) or 'bezier'; floor((frames - 1) rate_out / rate_in) + 1 frames, bitwise what `qlift resample` writes\n"
+          "for the rotations. Returns an array of q's rank and dtype. Raises ValueError for a rate that is not > 0.");
+    m.def("features", &features, "q"_a, "rate"_a, "joint_names"_a = py::none(), "parents"_a = py::none(),
+          "scheme"_a = "haar", "levels"_a = 3, "feature_rate"_a = 30.0, "method"_a = "squad", "frame"_a = "both",
+          "all_statistics"_a = false, "window"_a = py::none(), "hop"_a = py::none(), "threads"_a = 0,
+          "arch"_a = py::none(),
+          "Recognition features of one clip (q at `rate` Hz), as `qlift features` computes them (README \"Features\"):\n"
+          "resampled to feature_rate Hz, decomposed (scheme, levels), statistics per joint and level. frame: 'local',\n"
+          "'root' or 'both' (the default; root and both need parents, -1 for a root); joint_names name the columns\n"
+          "(default joint<i>); all_statistics: every statistic instead of the default set; window, hop: seconds, one row\n"
+          "per window. Returns (values [rows, columns] float32, column names, frames [rows, 2] int64: the input frames\n"
+          "[start, end) of each row) — bitwise the command's rows.");
     m.def("slerp", &slerp, "a"_a, "b"_a, "t"_a,
           "Spherical linear interpolation along the shortest arc, element by element: a, b [..., 4], t [...],\n"
           "broadcast together (numpy rules). float32 if a and b are, else float64.");

@@ -375,6 +375,40 @@ TEST(ApiVsCli, ThresholdDenoisingIsBitwiseTheCommand) {
               "InputError: cannot decompose 1102 frames into 12 levels: allowed 1 to 11 (each level needs at least 2 samples)");
 }
 
+// resample gives `qlift resample`'s rotations bitwise on a bundled clip; features has the
+// command's columns and windows (its values are compared with the command's table bitwise in
+// tests/python, which reads the HDF5 table with h5py).
+TEST(ApiVsCli, ResampleIsBitwiseTheCommandAndFeaturesHaveItsColumns) {
+    testing::TempDir dir("api-cli-res");
+    const std::string in = (dir / "in.h5").string(), out = (dir / "r.h5").string();
+    ASSERT_EQ(run_cli("import " + data_dir + "/cmu_131_03.bvh " + in + " --force --precision float"), 0);
+    ASSERT_EQ(run_cli("resample " + in + " " + out + " --force --rate 50 --method bezier"), 0);
+    const Archive a(in);
+    const QuatArray<float> q = a.rotations<float>("cmu_131_03");
+    const double rate = a.info("cmu_131_03").frame_rate;
+    const Exec exec{arch_from_environment(), 0};
+    const QuatArray<float> mine = resample(q.view(), rate, 50.0, Interp::bezier, exec);
+    EXPECT_EQ(mine.frames, std::size_t(std::floor((q.frames - 1) * 50.0 / rate)) + 1);
+    EXPECT_TRUE(bitwise_equal<float>(mine.view(), Archive(out).rotations<float>("cmu_131_03").view()));
+    EXPECT_TRUE(bitwise_equal<float>(resample(q.view(), rate, rate).view(), q.view()));  // same rate: the input
+    EXPECT_EQ(error_of([&] { resample(q.view(), rate, 0.0); }).rfind("InputError: ", 0), 0u);
+
+    const std::vector<std::string> names = a.strings("cmu_131_03", "joint_names");
+    std::vector<int> parents;
+    for (double p : a.dataset("cmu_131_03", "parents")) parents.push_back(int(p));
+    FeaturesOptions o;
+    o.frame = JointFrame::local, o.all_statistics = true, o.window = 2, o.hop = 1;
+    const FeatureTable t = features(q.view(), rate, names, parents, o);
+    // Every statistic of every joint: 3 levels x 4 detail statistics + 10 coarse ones.
+    EXPECT_EQ(t.columns.size(), names.size() * (3 * 4 + 10));
+    EXPECT_EQ(t.columns[0], names[0] + "/1/log_energy");
+    EXPECT_EQ(t.values.size(), t.rows * t.columns.size());
+    // 1102 frames at 120 Hz = 9.18 s: windows of 2 s every 1 s start at 0 .. 7 s.
+    EXPECT_EQ(t.rows, 8u);
+    EXPECT_EQ(t.start_frame[1], 120);
+    EXPECT_EQ(error_of([&] { features(q.view(), rate, names, {}); }).rfind("InputError: parents missing", 0), 0u);
+}
+
 // The kept blocks are bounded in bytes, not only in number: freeing more than the limit keeps
 // at most kept_memory_limit, preferring the larger blocks; a block past the limit is never kept.
 TEST(ApiMemory, KeptBlocksAreCappedInBytes) {

@@ -93,17 +93,7 @@ FeatureResult features_archive(const FeatureRequest& r, FeatureProgress* progres
     }
     // The columns kept (the default set, or all), from the full set window_features computes.
     const std::size_t full = table.columns.size();
-    std::vector<std::size_t> keep;
-    for (std::size_t c = 0; c < full; ++c) {
-        const std::string& name = table.columns[c];
-        // "<lane>/<level>/<stat>": the lane (a joint name may hold '/'), level and statistic from the right.
-        const std::size_t s2 = name.rfind('/'), s1 = name.rfind('/', s2 - 1);
-        const std::string lane = name.substr(0, s1), level = name.substr(s1 + 1, s2 - s1 - 1), stat = name.substr(s2 + 1);
-        const bool coarse = level == "coarse";
-        const bool root_lane = lane.size() > 5 && lane.compare(lane.size() - 5, 5, "@root") == 0;
-        if (r.all_statistics || coarse || (!root_lane && stat == "log_energy"))
-            keep.push_back(c);
-    }
+    const std::vector<std::size_t> keep = kept_feature_columns(table.columns, r.all_statistics);
     {
         std::vector<std::string> kept;
         for (std::size_t c : keep) kept.push_back(table.columns[c]);

@@ -406,3 +406,38 @@ def test_the_gil_is_released_while_the_engine_computes():
     ts = np.array(stamps)
     inside = [int(np.count_nonzero((ts > t0 + (t1 - t0) / 4) & (ts < t1 - (t1 - t0) / 4))) for t0, t1 in calls]
     assert sum(n > 0 for n in inside) >= 2, inside
+
+
+# ---- resampling and features vs the commands ---------------------------------------------------
+
+@pytest.mark.parametrize("precision", ["float", "double"])
+def test_resample_and_features_bitwise_the_cli(tmp_path, precision):
+    h5py = pytest.importorskip("h5py")
+    clip = "cmu_131_03"
+    src = tmp_path / "in.h5"
+    run_cli("import", os.path.join(DATA, clip + ".bvh"), src, "--precision", precision)
+    a = qlift.open(src)
+    q, rate = a.rotations(clip), a.info(clip)["frame_rate"]
+    for method in ("slerp", "squad", "bezier"):
+        run_cli("resample", src, tmp_path / "r.h5", "--rate", 50, "--method", method, "--force")
+        mine = qlift.resample(q, rate, 50, method=method, arch=ARCH)
+        theirs = qlift.open(tmp_path / "r.h5").rotations(clip)
+        assert mine.dtype == q.dtype and np.array_equal(mine, theirs), method
+    assert np.array_equal(qlift.resample(q[:, 0], rate, rate), q[:, 0])  # [frames, 4], same rate: the input
+    names, parents = a.strings(clip, "joint_names"), [int(p) for p in a.dataset(clip, "parents")]
+    for extra, kw in (([], {}), (["--statistics", "all", "--window", 2, "--hop", 1, "--frame", "local", "--levels", 2],
+                                 dict(all_statistics=True, window=2.0, hop=1.0, frame="local", levels=2))):
+        run_cli("features", src, tmp_path / "f.h5", "--force", *extra)
+        with h5py.File(tmp_path / "f.h5", "r") as f:
+            want = f["features"][()]
+            cols = [c.decode() if isinstance(c, bytes) else c for c in f["columns"][()]]
+        values, columns, frames = qlift.features(q, rate, names, parents, arch=ARCH, **kw)
+        assert columns == cols
+        assert values.dtype == np.float32 and values.shape == want.shape and np.array_equal(values, want)
+        assert frames.shape == (values.shape[0], 2) and frames[0, 0] == 0
+    with pytest.raises(ValueError, match=r"^method: cubic not in \{slerp,squad,bezier\}$"):
+        qlift.resample(q, rate, 50, method="cubic")
+    with pytest.raises(ValueError, match=r"rate"):
+        qlift.resample(q, rate, 0)
+    with pytest.raises(ValueError, match=r"^parents missing"):
+        qlift.features(q, rate)
