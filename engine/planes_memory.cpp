@@ -30,6 +30,7 @@ struct Cache {
     std::mutex guard;
     std::array<Block, kept_blocks> kept{};
     std::size_t kept_bytes = 0;
+    std::size_t limit = kept_memory_limit;
     std::unordered_map<void*, std::size_t> out;
     ~Cache() {
         for (Block& b : kept) std::free(b.p);
@@ -109,6 +110,22 @@ std::size_t release_cached_memory() noexcept {
     return bytes;
 }
 
+std::size_t set_cached_memory_limit(std::size_t bytes) noexcept {
+    Cache& c = cache();
+    const std::lock_guard<std::mutex> lock(c.guard);
+    const std::size_t old = c.limit;
+    c.limit = bytes;
+    while (c.kept_bytes > c.limit) {  // the smallest go first
+        Block* smallest = nullptr;
+        for (Block& b : c.kept)
+            if (b.p && (!smallest || b.bytes < smallest->bytes)) smallest = &b;
+        c.kept_bytes -= smallest->bytes;
+        std::free(smallest->p);
+        *smallest = {};
+    }
+    return old;
+}
+
 std::size_t cached_memory() noexcept {
     Cache& c = cache();
     const std::lock_guard<std::mutex> lock(c.guard);
@@ -127,7 +144,7 @@ void free_planes(void* p, std::size_t bytes) noexcept {
         }
         // Kept unless it alone passes the limit; the smallest kept blocks make room for a larger
         // one (large signals' blocks are the ones worth keeping), within kept_blocks and the limit.
-        if (mine.bytes > kept_memory_limit) {
+        if (mine.bytes > c.limit) {
             std::free(mine.p);
             return;
         }
@@ -138,7 +155,7 @@ void free_planes(void* p, std::size_t bytes) noexcept {
                 if (!b.p) free_slot = free_slot ? free_slot : &b;
                 else if (!smallest || b.bytes < smallest->bytes) smallest = &b;
             }
-            if (free_slot && c.kept_bytes + mine.bytes <= kept_memory_limit) {
+            if (free_slot && c.kept_bytes + mine.bytes <= c.limit) {
                 *free_slot = mine;
                 c.kept_bytes += mine.bytes;
                 return;

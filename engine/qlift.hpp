@@ -75,10 +75,15 @@ inline constexpr double unit_tolerance = 1e-3;
 /// module gives numpy for its results. Free with free_array_memory. Throws std::bad_alloc.
 void* allocate_array_memory(std::size_t bytes);
 void free_array_memory(void* p) noexcept;
-/// The most memory the kept blocks may hold together (at most six blocks, each the size of a
-/// large signal's planes or result; a block larger than this is never kept, and the smallest
-/// kept blocks make room for a larger one). What a process keeps between calls is bounded by it.
+/// The default of the most memory the kept blocks may hold together (at most six blocks, each
+/// the size of a large signal's planes or result; a block larger than the limit is never kept,
+/// and the smallest kept blocks make room for a larger one). What a process keeps between calls
+/// is bounded by it. A round trip of a [frames, joints, 4] signal of B bytes uses about 3 B of
+/// large blocks (planes, bands, result): past about 85 MB signals pay page faults again unless
+/// the limit is raised.
 inline constexpr std::size_t kept_memory_limit = std::size_t(256) << 20;
+/// Sets the limit (bytes; 0 keeps nothing), releasing kept blocks beyond it; returns the old one.
+std::size_t set_cached_memory_limit(std::size_t bytes) noexcept;
 /// Returns the kept blocks to the system; the number of bytes released.
 std::size_t release_cached_memory() noexcept;
 /// The bytes the kept blocks hold now (<= kept_memory_limit).

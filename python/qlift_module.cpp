@@ -707,6 +707,9 @@ PYBIND11_MODULE(qlift, m) {
     m.def("cached_memory", &qlift::cached_memory,
           "The bytes of the large buffers qlift keeps for reuse now (at most cached_memory_limit).");
     m.attr("cached_memory_limit") = qlift::kept_memory_limit;
+    m.def("set_memory_limit", &qlift::set_cached_memory_limit, "bytes"_a,
+          "Sets the most memory the kept buffers may hold (default cached_memory_limit = 256 MiB; a round trip of a\n"
+          "signal of B bytes uses about 3 B of them), releasing those beyond it; returns the old limit.");
     m.def("read_bvh", &read_bvh, "path"_a,
           "Reads a BVH file into a dict: rotations [frames, joints, 4] (local, w x y z), translations [frames, joints, 3],\n"
           "offsets [joints, 3], parents [joints] (-1 for a root), joint_names, channels, frame_rate (Hz), frames, joints.\n"

@@ -429,7 +429,13 @@ TEST(ApiMemory, KeptBlocksAreCappedInBytes) {
     EXPECT_LT(cached_memory(), before);
     free_array_memory(again);
     EXPECT_EQ(cached_memory(), before);
-    EXPECT_EQ(release_cached_memory(), before);
+    // A lower limit releases the smallest blocks beyond it; a higher one keeps more.
+    EXPECT_EQ(set_cached_memory_limit(210 * mib), kept_memory_limit);
+    EXPECT_LE(cached_memory(), 210 * mib);
+    EXPECT_GE(cached_memory(), 200 * mib);  // the two 100 MiB blocks
+    EXPECT_EQ(set_cached_memory_limit(kept_memory_limit), 210 * mib);
+    const std::size_t kept = cached_memory();
+    EXPECT_EQ(release_cached_memory(), kept);
     EXPECT_EQ(cached_memory(), 0u);
 }
 

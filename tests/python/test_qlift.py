@@ -325,6 +325,10 @@ def test_release_memory_returns_the_kept_buffers():
     qlift.denoise(big, levels=2, zero=1)
     assert qlift.cached_memory() >= big.nbytes
     assert qlift.cached_memory() <= qlift.cached_memory_limit == 256 << 20
+    old = qlift.set_memory_limit(0)  # keeps nothing: what was kept is released
+    assert old == qlift.cached_memory_limit and qlift.cached_memory() == 0
+    assert qlift.set_memory_limit(old) == 0
+    qlift.denoise(big, levels=2, zero=1)
     assert qlift.release_memory() >= big.nbytes
     assert qlift.release_memory() == 0 and qlift.cached_memory() == 0
 
