@@ -15,7 +15,8 @@
 //
 // Minimal use:
 //   qlift::QuatArray<double> clean = qlift::denoise(qlift::QuatView<const double>::contiguous(p, frames, joints),
-//                                                   {.scheme = qlift::Scheme::linear, .levels = 4, .zero = 2});
+//                                                   {.scheme = qlift::Scheme::linear, .levels = 4,
+//                                                    .method = qlift::DenoiseMethod::zero, .zero = 2});
 
 #include <cstddef>
 #include <cstdint>
@@ -32,6 +33,9 @@
 #include "base/arrays.hpp"
 #include "base/levels.hpp"
 #include "base/scheme.hpp"
+#include "base/interp.hpp"
+#include "base/joint_frame.hpp"
+#include "base/threshold.hpp"
 #include "engine/exec.hpp"
 
 namespace qlift {
@@ -71,9 +75,19 @@ inline constexpr double unit_tolerance = 1e-3;
 /// module gives numpy for its results. Free with free_array_memory. Throws std::bad_alloc.
 void* allocate_array_memory(std::size_t bytes);
 void free_array_memory(void* p) noexcept;
-/// Returns the kept blocks (at most six, each the size of a large signal's planes or result) to
-/// the system; the number of bytes released.
+/// The default of the most memory the kept blocks may hold together (at most six blocks, each
+/// the size of a large signal's planes or result; a block larger than the limit is never kept,
+/// and the smallest kept blocks make room for a larger one). What a process keeps between calls
+/// is bounded by it. A round trip of a [frames, joints, 4] signal of B bytes uses about 3 B of
+/// large blocks (planes, bands, result): past about 85 MB signals pay page faults again unless
+/// the limit is raised.
+inline constexpr std::size_t kept_memory_limit = std::size_t(256) << 20;
+/// Sets the limit (bytes; 0 keeps nothing), releasing kept blocks beyond it; returns the old one.
+std::size_t set_cached_memory_limit(std::size_t bytes) noexcept;
+/// Returns the kept blocks to the system; the number of bytes released.
 std::size_t release_cached_memory() noexcept;
+/// The bytes the kept blocks hold now (<= kept_memory_limit).
+std::size_t cached_memory() noexcept;
 
 // ---- transforms over arrays ----------------------------------------------------------------
 
@@ -89,18 +103,39 @@ struct ReconstructOptions {
     Exec exec;
 };
 
-/// How the details are changed. Today the paper's rule (section VI): the finest `zero` levels'
-/// details become the identity. (Room for threshold rules: a new enumerator and its fields in
-/// DenoiseOptions.)
-enum class DenoiseMethod { zero };
+/// How the details are changed (the methods of `qlift denoise`):
+///  - automatic: what `qlift denoise IN OUT` runs with neither --zero nor --threshold (the
+///    default): soft thresholds by SURE, 3 shifts (README "Denoising"); mode, rule, tau and
+///    shifts are ignored;
+///  - threshold: each detail's rotation angle shrunk by a threshold per joint and level
+///    (`--threshold MODE --rule RULE | --tau DEG --shifts N`);
+///  - zero: the paper's rule (section VI): the finest `zero` levels' details become the identity
+///    (`--zero K`).
+enum class DenoiseMethod { automatic, threshold, zero };
 
 struct DenoiseOptions {
     Scheme scheme = Scheme::linear;
-    int levels = 4;
-    DenoiseMethod method = DenoiseMethod::zero;
+    /// 1 .. max_levels(frames); 0 (the default): min(5, max_levels(frames)) for automatic and
+    /// threshold, as the CLI picks without --levels (method zero needs levels given).
+    int levels = 0;
+    DenoiseMethod method = DenoiseMethod::automatic;
     int zero = 2;              ///< method zero: 0 .. levels finest levels reset to the identity
+    ThresholdMode mode = ThresholdMode::soft;   ///< method threshold
+    ThresholdRule rule = ThresholdRule::sure;   ///< method threshold; fixed: `tau` at every level
+    double tau = 0;            ///< rule fixed: the threshold in RADIANS (the CLI's --tau is degrees), >= 0
+    int shifts = 3;            ///< method threshold: cycle spinning over 1 .. 2^levels shifts
     bool renormalize = false;  ///< accept rotations off unit norm beyond unit_tolerance
     Exec exec;
+};
+
+/// What a denoising did (denoise()'s optional `report`).
+struct DenoiseReport {
+    Scheme scheme = Scheme::linear;
+    int levels = 0;                  ///< the levels used (the default picked when options.levels is 0)
+    /// automatic, threshold: the estimated noise per joint, radians per axis (capped by the first
+    /// quartile of the joints' estimates, as the thresholds use it); zero: empty.
+    std::vector<double> noise;
+    double mean_noise = 0;           ///< mean of `noise`: what `qlift denoise` prints as "estimated noise"
 };
 
 /// InputError unless 1 <= levels <= max_levels(frames) (the message every transform gives).
@@ -138,11 +173,12 @@ QuatArray<T> reconstruct(const Decomposition<T>& d, const ReconstructOptions& o 
 
 /// Decompose, change the details (DenoiseOptions::method), reconstruct: bitwise what `qlift
 /// denoise` writes for the same rotations, options and architecture.
+/// `report`, if given, receives the levels used and the estimated noise.
 template <class T>
-QuatArray<T> denoise(QuatView<const T> q, const DenoiseOptions& o = {});
+QuatArray<T> denoise(QuatView<const T> q, const DenoiseOptions& o = {}, DenoiseReport* report = nullptr);
 /// The same into `out` (q's shape, any strides; `out` may be q's own memory).
 template <class T>
-void denoise(QuatView<const T> q, QuatView<T> out, const DenoiseOptions& o = {});
+void denoise(QuatView<const T> q, QuatView<T> out, const DenoiseOptions& o = {}, DenoiseReport* report = nullptr);
 
 // The same for a mutable view (the templates above deduce T only from a const one).
 template <class T>
@@ -152,13 +188,13 @@ Decomposition<T> decompose(QuatView<T> q, const DecomposeOptions& o = {}) {
 }
 template <class T>
     requires(!std::is_const_v<T>)
-QuatArray<T> denoise(QuatView<T> q, const DenoiseOptions& o = {}) {
-    return denoise(QuatView<const T>(q), o);
+QuatArray<T> denoise(QuatView<T> q, const DenoiseOptions& o = {}, DenoiseReport* report = nullptr) {
+    return denoise(QuatView<const T>(q), o, report);
 }
 template <class T>
     requires(!std::is_const_v<T>)
-void denoise(QuatView<T> q, QuatView<T> out, const DenoiseOptions& o = {}) {
-    denoise(QuatView<const T>(q), out, o);
+void denoise(QuatView<T> q, QuatView<T> out, const DenoiseOptions& o = {}, DenoiseReport* report = nullptr) {
+    denoise(QuatView<const T>(q), out, o, report);
 }
 template <class T>
     requires(!std::is_const_v<T>)
@@ -182,6 +218,48 @@ void bezier(std::size_t n, const T* q0, const T* q1, const T* s0, const T* s1, c
 /// squad's control points s_i of keys q[0 .. n) (ends: s = q), for squad between keys i and i+1.
 template <class T>
 void squad_controls(std::size_t n, const T* q, T* out) noexcept;
+
+// ---- resampling and recognition features (engine/api/analysis.cpp) ------------------------
+
+/// The signal q, sampled at rate_in Hz, at rate_out Hz with the paper's curves (slerp, squad,
+/// Bezier; README "Resampling"): floor((frames - 1) rate_out / rate_in) + 1 frames, bitwise what
+/// `qlift resample` writes. Rotations are checked as check_unit() does (not renormalized).
+/// InputError for a rate that is not finite and > 0.
+template <class T>
+QuatArray<T> resample(QuatView<const T> q, double rate_in, double rate_out, Interp method = Interp::squad,
+                      const Exec& exec = {});
+
+struct FeaturesOptions {
+    Scheme scheme = Scheme::haar;   ///< `qlift features` defaults
+    int levels = 3;                 ///< 1 .. 16
+    double rate = 30;               ///< Hz: the clip is resampled to it first
+    Interp method = Interp::squad;  ///< the resampling curve
+    JointFrame frame = JointFrame::both;  ///< root and both need parents
+    bool all_statistics = false;    ///< false: the command's default set of columns
+    double window = 0;              ///< seconds; > 0: one row per window instead of one per clip
+    double hop = 0;                 ///< seconds between window starts (0: the window)
+    Exec exec;
+};
+/// A features table: rows x columns float32, row-major, one row per clip or window.
+struct FeatureTable {
+    std::vector<std::string> columns;  ///< "<joint>/<level>/<statistic>" (README "Features")
+    std::vector<float> values;
+    std::size_t rows = 0;
+    std::vector<std::int64_t> start_frame, end_frame;  ///< per row: the input frames [start, end)
+    int levels = 0;                    ///< the levels the clip (or its windows) allowed
+};
+/// The recognition features of one clip (q at `rate` Hz): bitwise the row `qlift features`
+/// writes for it. joint_names name the columns (empty: "joint<i>"); parents (-1 for a root) are
+/// needed for JointFrame::root and both.
+template <class T>
+FeatureTable features(QuatView<const T> q, double rate, const std::vector<std::string>& joint_names,
+                      const std::vector<int>& parents, const FeaturesOptions& o = {});
+
+template <class T>
+    requires(!std::is_const_v<T>)
+QuatArray<T> resample(QuatView<T> q, double rate_in, double rate_out, Interp method = Interp::squad, const Exec& exec = {}) {
+    return resample(QuatView<const T>(q), rate_in, rate_out, method, exec);
+}
 
 // ---- BVH -----------------------------------------------------------------------------------
 
@@ -281,8 +359,18 @@ struct ArchiveJob {
     ArchiveOperation op = ArchiveOperation::denoise;
     std::filesystem::path in, out;
     Scheme scheme = Scheme::linear;  ///< decompose, denoise (reconstruct uses the stored one)
-    int levels = 4;                  ///< decompose, denoise
-    int zero = 2;                    ///< denoise
+    int levels = 0;                  ///< decompose: 1 .. max_levels; denoise: as DenoiseOptions::levels
+    int zero = 2;                    ///< denoise, method zero
+    /// denoise: as DenoiseOptions (levels 0: min(5, max_levels(frames)) per clip for automatic and
+    /// threshold; tau in radians).
+    DenoiseMethod method = DenoiseMethod::automatic;
+    ThresholdMode mode = ThresholdMode::soft;
+    ThresholdRule rule = ThresholdRule::sure;
+    double tau = 0;
+    int shifts = 3;
+    /// The quaternion datasets written, as `--compression` ("none", "deflate", "deflate:N");
+    /// empty: as the input's rotations are stored.
+    std::string compression;
     bool overwrite = false;
     bool renormalize = false;
     std::size_t block_frames = 0;    ///< 0: about 64 MiB of rotations per block
@@ -293,6 +381,7 @@ struct ArchiveJobResult {
     std::size_t clips = 0;
     std::size_t off_unit = 0;  ///< quaternions renormalized (with renormalize)
     double mean_change = 0, max_change = 0;  ///< denoise: rotation change in radians
+    double noise = 0;  ///< denoise, automatic and threshold: estimated noise per axis, mean over joints (radians)
 };
 ArchiveJobResult run_archive_job(const ArchiveJob& job);
 

@@ -30,9 +30,29 @@ def decompose(q: npt.ArrayLike, scheme: str = "linear", levels: int = 4, renorma
 def reconstruct(dec: Decomposition, renormalize: bool = False, threads: int = 0,
                 arch: Optional[str] = None) -> _Quats:
     """Rebuilds the rotations from a Decomposition."""
-def denoise(q: npt.ArrayLike, scheme: str = "linear", levels: int = 4, method: str = "zero", zero: int = 2,
-            renormalize: bool = False, threads: int = 0, arch: Optional[str] = None) -> _Quats:
-    """Decompose, reset the finest `zero` levels' details to the identity, reconstruct (`qlift denoise`)."""
+def denoise(q: npt.ArrayLike, method: str = "automatic", scheme: str = "linear", levels: Optional[int] = None,
+            zero: Optional[int] = None, mode: Optional[str] = None, rule: Optional[str] = None,
+            tau: Optional[float] = None, shifts: Optional[int] = None, renormalize: bool = False, threads: int = 0,
+            arch: Optional[str] = None, return_report: bool = False) -> Any:
+    """Denoises as `qlift denoise` does (bitwise, same architecture).
+
+    method: "automatic" (default: soft thresholds by SURE, 3 shifts, levels min(5, allowed)),
+    "threshold" (mode "hard"|"soft", rule "universal"|"sure"|"bayes" or tau in RADIANS, shifts 1..2**levels)
+    or "zero" (the finest `zero` levels' details reset; needs levels). zero= selects "zero", and
+    mode/rule/tau/shifts select "threshold", as the CLI's options do. Returns an array of q's shape and
+    dtype, or with return_report=True (array, {"scheme", "levels", "noise": per-joint radians per axis,
+    "mean_noise"}).
+    """
+def resample(q: npt.ArrayLike, rate_in: float, rate_out: float, method: str = "squad", threads: int = 0,
+             arch: Optional[str] = None) -> _Quats:
+    """q (at rate_in Hz) at rate_out Hz by "slerp", "squad" or "bezier" (`qlift resample`, bitwise)."""
+def features(q: npt.ArrayLike, rate: float, joint_names: Optional[Sequence[str]] = None,
+             parents: Optional[Sequence[int]] = None, scheme: str = "haar", levels: int = 3,
+             feature_rate: float = 30.0, method: str = "squad", frame: str = "both", all_statistics: bool = False,
+             window: Optional[float] = None, hop: Optional[float] = None, threads: int = 0,
+             arch: Optional[str] = None) -> tuple[npt.NDArray[np.float32], list[str], npt.NDArray[np.int64]]:
+    """Recognition features of one clip (`qlift features`, bitwise): (values [rows, columns], column names,
+    input frames [rows, 2] of each row)."""
 def slerp(a: npt.ArrayLike, b: npt.ArrayLike, t: npt.ArrayLike) -> _Quats:
     """Spherical linear interpolation, broadcast over a [..., 4], b [..., 4], t [...]."""
 def squad(q0: npt.ArrayLike, q1: npt.ArrayLike, s0: npt.ArrayLike, s1: npt.ArrayLike, t: npt.ArrayLike) -> _Quats:
@@ -43,6 +63,11 @@ def squad_controls(keys: npt.ArrayLike) -> _Quats:
     """squad's control points of keys [n, 4]."""
 def release_memory() -> int:
     """Returns the large buffers kept for reuse to the system; the bytes released."""
+def cached_memory() -> int:
+    """The bytes of the buffers kept for reuse now (at most cached_memory_limit)."""
+cached_memory_limit: int  # 256 MiB: the default of the kept buffers' total, at most six of them
+def set_memory_limit(bytes: int) -> int:
+    """Sets the kept buffers' limit in bytes (0: keep nothing), releasing those beyond it; the old limit."""
 def read_bvh(path: _Path) -> dict[str, Any]:
     """rotations, translations, offsets, parents, joint_names, channels, frame_rate, frames, joints."""
 
@@ -68,12 +93,16 @@ class Archive:
 
 def open(path: _Path, mode: str = "r", overwrite: bool = False) -> Archive:
     """Opens an archive for reading ('r') or writes a new one atomically ('w')."""
-def decompose_archive(input: _Path, output: _Path, scheme: str = "linear", levels: int = 4, zero: int = 2,
+def decompose_archive(input: _Path, output: _Path, scheme: str = "linear", levels: int = 4, compression: str = "",
                       overwrite: bool = False, renormalize: bool = False, clips: Sequence[str] = ...,
                       block_frames: int = 0, threads: int = 0, arch: Optional[str] = None) -> dict[str, Any]: ...
-def reconstruct_archive(input: _Path, output: _Path, scheme: str = "linear", levels: int = 4, zero: int = 2,
+def reconstruct_archive(input: _Path, output: _Path, scheme: str = "linear", levels: int = 4, compression: str = "",
                         overwrite: bool = False, renormalize: bool = False, clips: Sequence[str] = ...,
                         block_frames: int = 0, threads: int = 0, arch: Optional[str] = None) -> dict[str, Any]: ...
-def denoise_archive(input: _Path, output: _Path, scheme: str = "linear", levels: int = 4, zero: int = 2,
-                    overwrite: bool = False, renormalize: bool = False, clips: Sequence[str] = ...,
-                    block_frames: int = 0, threads: int = 0, arch: Optional[str] = None) -> dict[str, Any]: ...
+def denoise_archive(input: _Path, output: _Path, method: str = "automatic", scheme: str = "linear",
+                    levels: Optional[int] = None, zero: Optional[int] = None, mode: Optional[str] = None,
+                    rule: Optional[str] = None, tau: Optional[float] = None, shifts: Optional[int] = None,
+                    compression: str = "", overwrite: bool = False, renormalize: bool = False,
+                    clips: Sequence[str] = ..., block_frames: int = 0, threads: int = 0,
+                    arch: Optional[str] = None) -> dict[str, Any]:
+    """`qlift denoise` in one call (denoise()'s options; compression as --compression). Summary dict with noise."""

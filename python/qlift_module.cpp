@@ -221,30 +221,159 @@ py::array reconstruct(const PyDecomposition& d, bool renormalize, int threads, c
     return a.coarse.dtype == DType::f32 ? reconstruct_t<float>(d, a, o) : reconstruct_t<double>(d, a, o);
 }
 
+// The denoising method and its settings from Python's keywords, with the CLI's rules: "automatic"
+// (the default) with zero= given is the paper's method (like --zero), with mode/rule/tau/shifts
+// given it is threshold (like --threshold/--rule/--tau/--shifts); an option of the other method
+// is refused, as the CLI refuses it.
+struct DenoiseArgs {
+    qlift::DenoiseMethod method = qlift::DenoiseMethod::automatic;
+    int zero = 2;
+    qlift::ThresholdMode mode = qlift::ThresholdMode::soft;
+    qlift::ThresholdRule rule = qlift::ThresholdRule::sure;
+    double tau = 0;
+    int shifts = 3;
+};
+
+DenoiseArgs denoise_args(const std::string& method, const std::optional<int>& zero, const std::optional<std::string>& mode,
+                         const std::optional<std::string>& rule, const std::optional<double>& tau,
+                         const std::optional<int>& shifts) {
+    DenoiseArgs d;
+    const bool threshold_given = mode || rule || tau || shifts;
+    if (method == "zero" || (method == "automatic" && zero)) d.method = qlift::DenoiseMethod::zero;
+    else if (method == "threshold" || (method == "automatic" && threshold_given)) d.method = qlift::DenoiseMethod::threshold;
+    else if (method != "automatic")
+        throw qlift::InputError("method: '" + method + "' not in {automatic,threshold,zero}");
+    if (d.method == qlift::DenoiseMethod::zero) {
+        if (mode) throw qlift::InputError("mode and zero: give one of them");
+        for (const auto& [given, name] : {std::pair{bool(rule), "rule"}, std::pair{bool(tau), "tau"}, std::pair{bool(shifts), "shifts"}})
+            if (given) throw qlift::InputError(std::string(name) + ": not with method zero (it applies to thresholds)");
+        if (zero) d.zero = *zero;
+        return d;
+    }
+    if (zero) throw qlift::InputError("zero: not with method " + method + " (it applies to method zero)");
+    if (mode) {
+        const auto m = qlift::parse_threshold_mode(*mode);
+        if (!m) throw qlift::InputError("mode: " + *mode + " not in {hard,soft}");
+        d.mode = *m;
+    }
+    if (rule && tau) throw qlift::InputError("tau and rule: give one of them");
+    if (rule) {
+        const auto r = qlift::parse_threshold_rule(*rule);
+        if (!r) throw qlift::InputError("rule: " + *rule + " not in {universal,sure,bayes}");
+        d.rule = *r;
+    }
+    if (tau) {
+        if (!(*tau >= 0)) throw qlift::InputError("tau: " + py::str(py::float_(*tau)).cast<std::string>() + " is not a threshold (expected radians >= 0)");
+        d.rule = qlift::ThresholdRule::fixed;
+        d.tau = *tau;
+    }
+    if (shifts) d.shifts = *shifts;
+    return d;
+}
+
 template <class T>
-py::array denoise_t(const QuatArg& a, const qlift::DenoiseOptions& o) {
+py::array denoise_t(const QuatArg& a, const qlift::DenoiseOptions& o, qlift::DenoiseReport* report) {
     const qlift::QuatView<const T> v = view_of<T>(a);
     py::array_t<T> out = new_like<T>(v.frames, v.joints, a.rank2);
     const qlift::QuatView<T> ov = mutable_view(out, a.rank2);
     {
         py::gil_scoped_release nogil;
-        qlift::denoise(v, ov, o);
+        qlift::denoise(v, ov, o, report);
     }
     return out;
 }
 
-py::array denoise(const py::handle& q, const std::string& scheme, int levels, const std::string& method, int zero,
-                  bool renormalize, int threads, const std::optional<std::string>& arch) {
+py::object denoise(const py::handle& q, const std::string& method, const std::string& scheme,
+                   const std::optional<int>& levels, const std::optional<int>& zero,
+                   const std::optional<std::string>& mode, const std::optional<std::string>& rule,
+                   const std::optional<double>& tau, const std::optional<int>& shifts, bool renormalize, int threads,
+                   const std::optional<std::string>& arch, bool return_report) {
     const QuatArg a = quat_arg(q, "q");
-    if (method != "zero") throw qlift::InputError("method: unknown method '" + method + "' (expected zero)");
+    const DenoiseArgs d = denoise_args(method, zero, mode, rule, tau, shifts);
     qlift::DenoiseOptions o;
     o.scheme = scheme_arg(scheme);
-    o.levels = levels;
-    o.method = qlift::DenoiseMethod::zero;
-    o.zero = zero;
+    o.levels = levels.value_or(0);
+    if (levels && *levels == 0) throw qlift::InputError("levels: 0 is out of range; expected 1 to 64");
+    o.method = d.method;
+    o.zero = d.zero;
+    o.mode = d.mode;
+    o.rule = d.rule;
+    o.tau = d.tau;
+    o.shifts = d.shifts;
     o.renormalize = renormalize;
     o.exec = exec_arg(threads, arch);
-    return a.dtype == DType::f32 ? denoise_t<float>(a, o) : denoise_t<double>(a, o);
+    qlift::DenoiseReport r;
+    py::array out = a.dtype == DType::f32 ? denoise_t<float>(a, o, &r) : denoise_t<double>(a, o, &r);
+    if (!return_report) return out;
+    py::array_t<double> noise(py::ssize_t(r.noise.size()));
+    std::copy(r.noise.begin(), r.noise.end(), noise.mutable_data());
+    return py::make_tuple(out, py::dict("scheme"_a = std::string(qlift::scheme_name(r.scheme)), "levels"_a = r.levels,
+                                        "noise"_a = noise, "mean_noise"_a = r.mean_noise));
+}
+
+// ---- resampling and features --------------------------------------------------------------
+
+template <class T>
+py::array_t<T> owned(std::vector<T>&& v, std::vector<py::ssize_t> shape);
+
+qlift::Interp interp_arg(const std::string& s) {
+    const auto m = qlift::parse_interp(s);
+    if (!m) throw qlift::InputError("method: " + s + " not in {slerp,squad,bezier}");
+    return *m;
+}
+
+py::array resample(const py::handle& q, double rate_in, double rate_out, const std::string& method, int threads,
+                   const std::optional<std::string>& arch) {
+    const QuatArg a = quat_arg(q, "q");
+    const qlift::Interp m = interp_arg(method);
+    const qlift::Exec e = exec_arg(threads, arch);
+    auto run = [&]<class T>() -> py::array {
+        qlift::QuatArray<T> r;
+        {
+            py::gil_scoped_release nogil;
+            r = qlift::resample(view_of<T>(a), rate_in, rate_out, m, e);
+        }
+        return to_numpy(std::move(r), a.rank2);
+    };
+    return a.dtype == DType::f32 ? run.template operator()<float>() : run.template operator()<double>();
+}
+
+py::tuple features(const py::handle& q, double rate, const std::optional<std::vector<std::string>>& joint_names,
+                   const std::optional<std::vector<int>>& parents, const std::string& scheme, int levels,
+                   double feature_rate, const std::string& method, const std::string& frame, bool all_statistics,
+                   const std::optional<double>& window, const std::optional<double>& hop, int threads,
+                   const std::optional<std::string>& arch) {
+    const QuatArg a = quat_arg(q, "q");
+    qlift::FeaturesOptions o;
+    o.scheme = scheme_arg(scheme);
+    o.levels = levels;
+    o.rate = feature_rate;
+    o.method = interp_arg(method);
+    if (frame == "local") o.frame = qlift::JointFrame::local;
+    else if (frame == "root") o.frame = qlift::JointFrame::root;
+    else if (frame == "both") o.frame = qlift::JointFrame::both;
+    else throw qlift::InputError("frame: " + frame + " not in {local,root,both}");
+    o.all_statistics = all_statistics;
+    if (window && !(*window > 0)) throw qlift::InputError("the window must be > 0 seconds");
+    if (hop && !(*hop > 0)) throw qlift::InputError("the hop must be > 0 seconds");
+    o.window = window.value_or(0);
+    o.hop = hop.value_or(0);
+    o.exec = exec_arg(threads, arch);
+    const std::vector<std::string> names = joint_names.value_or(std::vector<std::string>{});
+    const std::vector<int> pars = parents.value_or(std::vector<int>{});
+    qlift::FeatureTable t;
+    {
+        py::gil_scoped_release nogil;
+        t = a.dtype == DType::f32 ? qlift::features(view_of<float>(a), rate, names, pars, o)
+                                  : qlift::features(view_of<double>(a), rate, names, pars, o);
+    }
+    const py::ssize_t rows = py::ssize_t(t.rows), cols = py::ssize_t(t.columns.size());
+    py::array_t<float> values = owned(std::move(t.values), {rows, cols});
+    std::vector<std::int64_t> se;
+    for (std::size_t r = 0; r < t.rows; ++r) se.push_back(t.start_frame[r]), se.push_back(t.end_frame[r]);
+    py::list columns;
+    for (const auto& c : t.columns) columns.append(c);
+    return py::make_tuple(values, columns, owned(std::move(se), {rows, 2}));
 }
 
 // ---- interpolation ------------------------------------------------------------------------
@@ -451,16 +580,22 @@ void archive_add_decomposition(PyArchive& a, const std::string& clip, const PyDe
 }
 
 py::dict archive_job(qlift::ArchiveOperation op, const std::filesystem::path& in, const std::filesystem::path& out,
-                     const std::string& scheme, int levels, int zero, bool overwrite, bool renormalize,
-                     const std::vector<std::string>& clips, std::size_t block_frames, int threads,
-                     const std::optional<std::string>& arch) {
+                     const std::string& scheme, int levels, const DenoiseArgs& d, const std::string& compression,
+                     bool overwrite, bool renormalize, const std::vector<std::string>& clips, std::size_t block_frames,
+                     int threads, const std::optional<std::string>& arch) {
     qlift::ArchiveJob j;
     j.op = op;
     j.in = in;
     j.out = out;
     if (op != qlift::ArchiveOperation::reconstruct) j.scheme = scheme_arg(scheme);
     j.levels = levels;
-    j.zero = zero;
+    j.zero = d.zero;
+    j.method = d.method;
+    j.mode = d.mode;
+    j.rule = d.rule;
+    j.tau = d.tau;
+    j.shifts = d.shifts;
+    j.compression = compression;
     j.overwrite = overwrite;
     j.renormalize = renormalize;
     j.clips = clips;
@@ -472,7 +607,7 @@ py::dict archive_job(qlift::ArchiveOperation op, const std::filesystem::path& in
         r = qlift::run_archive_job(j);
     }
     return py::dict("clips"_a = r.clips, "off_unit"_a = r.off_unit, "mean_change"_a = r.mean_change,
-                    "max_change"_a = r.max_change);
+                    "max_change"_a = r.max_change, "noise"_a = r.noise);
 }
 
 }  // namespace
@@ -527,11 +662,36 @@ PYBIND11_MODULE(qlift, m) {
     m.def("reconstruct", &reconstruct, "dec"_a, "renormalize"_a = false, "threads"_a = 0, "arch"_a = py::none(),
           "Rebuilds the rotations from a Decomposition (the exact inverse of decompose, to rounding).\n"
           "renormalize: accept coefficients off unit norm. Raises ValueError for inconsistent shapes or coefficients.");
-    m.def("denoise", &denoise, "q"_a, "scheme"_a = "linear", "levels"_a = 4, "method"_a = "zero", "zero"_a = 2,
-          "renormalize"_a = false, "threads"_a = 0, "arch"_a = py::none(),
-          "Denoises as `qlift denoise` does (paper, section VI): decompose into `levels` levels, reset the details of\n"
-          "the finest `zero` levels to the identity, reconstruct. Bitwise the command's result for the same input,\n"
-          "options and architecture. Returns an array of q's shape and dtype.");
+    m.def("denoise", &denoise, "q"_a, "method"_a = "automatic", "scheme"_a = "linear", "levels"_a = py::none(),
+          "zero"_a = py::none(), "mode"_a = py::none(), "rule"_a = py::none(), "tau"_a = py::none(),
+          "shifts"_a = py::none(), "renormalize"_a = false, "threads"_a = 0, "arch"_a = py::none(),
+          "return_report"_a = false,
+          "Denoises as `qlift denoise` does; bitwise the command's result for the same input, options and architecture.\n"
+          "method: 'automatic' (the default, `qlift denoise IN OUT`: soft thresholds by SURE, 3 shifts, linear scheme,\n"
+          "  levels min(5, what the signal allows)); 'threshold' (each detail's rotation angle shrunk: mode 'hard' or\n"
+          "  'soft' (default), rule 'universal', 'sure' (default) or 'bayes', or tau: a fixed threshold in RADIANS\n"
+          "  (the CLI's --tau is degrees); shifts: cycle spinning over 1 to 2**levels shifts, default 3); 'zero' (the\n"
+          "  paper's, section VI: the details of the finest `zero` levels (default 2) reset to the identity; needs levels).\n"
+          "  Like the CLI, giving zero= selects 'zero', giving mode/rule/tau/shifts selects 'threshold'.\n"
+          "levels: None = the default for thresholds. Returns an array of q's shape and dtype; with return_report=True\n"
+          "a tuple (array, report) where report is a dict: scheme, levels (those used), noise (the estimated noise per\n"
+          "joint, radians per axis; empty for 'zero'), mean_noise (what `qlift denoise` prints as estimated noise).\n"
+          "Raises ValueError with the CLI's message for a bad option, shape, dtype, non-unit quaternion or too many levels.");
+    m.def("resample", &resample, "q"_a, "rate_in"_a, "rate_out"_a, "method"_a = "squad", "threads"_a = 0,
+          "arch"_a = py::none(),
+          "The signal q (frames at rate_in Hz) at rate_out Hz with the paper's curves: method 'slerp', 'squad' (the\n"
+          "default) or 'bezier'; floor((frames - 1) rate_out / rate_in) + 1 frames, bitwise what `qlift resample` writes\n"
+          "for the rotations. Returns an array of q's rank and dtype. Raises ValueError for a rate that is not > 0.");
+    m.def("features", &features, "q"_a, "rate"_a, "joint_names"_a = py::none(), "parents"_a = py::none(),
+          "scheme"_a = "haar", "levels"_a = 3, "feature_rate"_a = 30.0, "method"_a = "squad", "frame"_a = "both",
+          "all_statistics"_a = false, "window"_a = py::none(), "hop"_a = py::none(), "threads"_a = 0,
+          "arch"_a = py::none(),
+          "Recognition features of one clip (q at `rate` Hz), as `qlift features` computes them (README \"Features\"):\n"
+          "resampled to feature_rate Hz, decomposed (scheme, levels), statistics per joint and level. frame: 'local',\n"
+          "'root' or 'both' (the default; root and both need parents, -1 for a root); joint_names name the columns\n"
+          "(default joint<i>); all_statistics: every statistic instead of the default set; window, hop: seconds, one row\n"
+          "per window. Returns (values [rows, columns] float32, column names, frames [rows, 2] int64: the input frames\n"
+          "[start, end) of each row) — bitwise the command's rows.");
     m.def("slerp", &slerp, "a"_a, "b"_a, "t"_a,
           "Spherical linear interpolation along the shortest arc, element by element: a, b [..., 4], t [...],\n"
           "broadcast together (numpy rules). float32 if a and b are, else float64.");
@@ -542,8 +702,14 @@ PYBIND11_MODULE(qlift, m) {
     m.def("squad_controls", &squad_controls, "keys"_a,
           "squad's control points s_i of keys [n, 4] (the ends are the keys themselves).");
     m.def("release_memory", &qlift::release_cached_memory,
-          "Returns the large buffers qlift keeps for reuse (at most six, each about one signal's size, kept so that\n"
-          "repeated calls cause no page faults) to the system; the number of bytes released.");
+          "Returns the large buffers qlift keeps for reuse (at most six, each about one signal's size, 256 MiB in all,\n"
+          "kept so that repeated calls cause no page faults) to the system; the number of bytes released.");
+    m.def("cached_memory", &qlift::cached_memory,
+          "The bytes of the large buffers qlift keeps for reuse now (at most cached_memory_limit).");
+    m.attr("cached_memory_limit") = qlift::kept_memory_limit;
+    m.def("set_memory_limit", &qlift::set_cached_memory_limit, "bytes"_a,
+          "Sets the most memory the kept buffers may hold (default cached_memory_limit = 256 MiB; a round trip of a\n"
+          "signal of B bytes uses about 3 B of them), releasing those beyond it; returns the old limit.");
     m.def("read_bvh", &read_bvh, "path"_a,
           "Reads a BVH file into a dict: rotations [frames, joints, 4] (local, w x y z), translations [frames, joints, 3],\n"
           "offsets [joints, 3], parents [joints] (-1 for a root), joint_names, channels, frame_rate (Hz), frames, joints.\n"
@@ -594,19 +760,39 @@ PYBIND11_MODULE(qlift, m) {
     auto job = [&](const char* name, qlift::ArchiveOperation op, const char* doc) {
         m.def(name,
               [op](const std::filesystem::path& in, const std::filesystem::path& out, const std::string& scheme, int levels,
-                   int zero, bool overwrite, bool renormalize, const std::vector<std::string>& clips,
+                   const std::string& compression, bool overwrite, bool renormalize, const std::vector<std::string>& clips,
                    std::size_t block_frames, int threads, const std::optional<std::string>& arch) {
-                  return archive_job(op, in, out, scheme, levels, zero, overwrite, renormalize, clips, block_frames,
-                                     threads, arch);
+                  return archive_job(op, in, out, scheme, levels, DenoiseArgs{}, compression, overwrite, renormalize,
+                                     clips, block_frames, threads, arch);
               },
-              "input"_a, "output"_a, "scheme"_a = "linear", "levels"_a = 4, "zero"_a = 2, "overwrite"_a = false,
+              "input"_a, "output"_a, "scheme"_a = "linear", "levels"_a = 4, "compression"_a = "", "overwrite"_a = false,
               "renormalize"_a = false, "clips"_a = std::vector<std::string>{}, "block_frames"_a = 0, "threads"_a = 0,
               "arch"_a = py::none(), doc);
     };
     job("decompose_archive", qlift::ArchiveOperation::decompose,
-        "`qlift decompose` in one call: writes each selected clip's decomposition into a new archive. Returns a summary dict.");
+        "`qlift decompose` in one call: writes each selected clip's decomposition into a new archive.\n"
+        "compression: as --compression ('none', 'deflate', 'deflate:N'; '' keeps the input's layout).\n"
+        "Returns a summary dict.");
     job("reconstruct_archive", qlift::ArchiveOperation::reconstruct,
-        "`qlift reconstruct` in one call (scheme and levels are the stored ones). Returns a summary dict.");
-    job("denoise_archive", qlift::ArchiveOperation::denoise,
-        "`qlift denoise` in one call. Returns a summary dict (clips, off_unit, mean_change, max_change in radians).");
+        "`qlift reconstruct` in one call (scheme and levels are the stored ones; `scheme`, `levels` are ignored).\n"
+        "Returns a summary dict.");
+    m.def("denoise_archive",
+          [](const std::filesystem::path& in, const std::filesystem::path& out, const std::string& method,
+             const std::string& scheme, const std::optional<int>& levels, const std::optional<int>& zero,
+             const std::optional<std::string>& mode, const std::optional<std::string>& rule,
+             const std::optional<double>& tau, const std::optional<int>& shifts, const std::string& compression,
+             bool overwrite, bool renormalize, const std::vector<std::string>& clips, std::size_t block_frames,
+             int threads, const std::optional<std::string>& arch) {
+              const DenoiseArgs d = denoise_args(method, zero, mode, rule, tau, shifts);
+              if (levels && *levels == 0) throw qlift::InputError("levels: 0 is out of range; expected 1 to 64");
+              return archive_job(qlift::ArchiveOperation::denoise, in, out, scheme, levels.value_or(0), d, compression,
+                                 overwrite, renormalize, clips, block_frames, threads, arch);
+          },
+          "input"_a, "output"_a, "method"_a = "automatic", "scheme"_a = "linear", "levels"_a = py::none(),
+          "zero"_a = py::none(), "mode"_a = py::none(), "rule"_a = py::none(), "tau"_a = py::none(),
+          "shifts"_a = py::none(), "compression"_a = "", "overwrite"_a = false, "renormalize"_a = false,
+          "clips"_a = std::vector<std::string>{}, "block_frames"_a = 0, "threads"_a = 0, "arch"_a = py::none(),
+          "`qlift denoise` in one call, with denoise()'s methods and options (tau in radians); compression as\n"
+          "--compression. Returns a summary dict (clips, off_unit, mean_change, max_change in radians, noise:\n"
+          "the estimated noise per axis in radians, mean over the joints of every clip; 0 for method zero).");
 }

@@ -4,6 +4,7 @@ References are independent of the module: the CLI's output files, rotation angle
 with numpy, closed forms, and identities (reconstruct(decompose(q)) == q to rounding).
 """
 import os
+import re
 import signal
 import subprocess
 import threading
@@ -131,6 +132,74 @@ def test_bitwise_the_cli(tmp_path, precision, clip):
     assert np.array_equal(qlift.open(tmp_path / "job.h5").rotations(clip), theirs)
 
 
+def cli_error(*args):
+    r = subprocess.run([CLI, *map(str, args)], capture_output=True, text=True)
+    assert r.returncode in (1, 64), r
+    return r.returncode, r.stderr.strip()
+
+
+@pytest.mark.parametrize("precision", ["float", "double"])
+def test_threshold_methods_bitwise_the_cli(tmp_path, precision):
+    clip = "cmu_131_03"
+    src = tmp_path / "in.h5"
+    run_cli("import", os.path.join(DATA, clip + ".bvh"), src, "--precision", precision)
+    out = run_cli("denoise", src, tmp_path / "auto.h5").stdout  # the automatic default
+    run_cli("denoise", src, tmp_path / "thr.h5", "--threshold", "hard", "--rule", "universal", "--shifts", 4,
+            "--scheme", "haar", "--levels", 3)
+    run_cli("denoise", src, tmp_path / "tau.h5", "--tau", 1.5)
+    q = qlift.open(src).rotations(clip)
+    mine, report = qlift.denoise(q, arch=ARCH, return_report=True)  # method="automatic"
+    assert np.array_equal(mine, qlift.open(tmp_path / "auto.h5").rotations(clip))
+    assert report["levels"] == 5 and report["scheme"] == "linear"
+    assert report["noise"].shape == (q.shape[1],)
+    assert abs(report["mean_noise"] - report["noise"].mean()) < 1e-15
+    # The command prints the same estimated noise (degrees, rounded).
+    m = re.search(r"estimated noise ([0-9.e+-]+) deg", out)
+    assert m, out
+    assert abs(float(m.group(1)) - np.degrees(report["mean_noise"])) <= 1e-3 * float(m.group(1))
+    thr = qlift.denoise(q, method="threshold", mode="hard", rule="universal", shifts=4, scheme="haar", levels=3,
+                        arch=ARCH)
+    assert np.array_equal(thr, qlift.open(tmp_path / "thr.h5").rotations(clip))
+    # Giving threshold options selects the threshold method, as --threshold/--tau do; tau is in radians
+    # (the CLI converts --tau as deg * pi / 180; np.radians rounds differently in the last bit).
+    tau = qlift.denoise(q, tau=1.5 * np.pi / 180, arch=ARCH)
+    assert np.array_equal(tau, qlift.open(tmp_path / "tau.h5").rotations(clip))
+    r = qlift.denoise_archive(src, tmp_path / "job.h5", tau=1.5 * np.pi / 180, compression="deflate", arch=ARCH)
+    assert np.array_equal(qlift.open(tmp_path / "job.h5").rotations(clip), tau)
+    r = qlift.denoise_archive(src, tmp_path / "job.h5", overwrite=True, arch=ARCH)
+    assert r["noise"] == report["mean_noise"]
+    assert np.array_equal(qlift.open(tmp_path / "job.h5").rotations(clip), mine)
+    # Errors in the CLI's words (without the option's dashes).
+    code, err = cli_error("denoise", src, tmp_path / "x.h5", "--levels", 3, "--shifts", 9)
+    with pytest.raises(ValueError, match=r"^shifts 9 must be between 1 and 2\^levels = 8$") as e:
+        qlift.denoise(q, levels=3, shifts=9)
+    assert "--" + str(e.value) in err
+    code, err = cli_error("denoise", src, tmp_path / "x.h5", "--rule", "median")
+    assert code == 64
+    with pytest.raises(ValueError, match=r"^rule: median not in \{universal,sure,bayes\}$") as e:
+        qlift.denoise(q, rule="median")
+    assert "--" + str(e.value) in err
+    with pytest.raises(ValueError, match=r"^mode: median not in \{hard,soft\}$"):
+        qlift.denoise(q, mode="median")
+    with pytest.raises(ValueError, match=r"^tau and rule: give one of them$"):
+        qlift.denoise(q, rule="sure", tau=0.1)
+    with pytest.raises(ValueError, match=r"^shifts: not with method zero \(it applies to thresholds\)$"):
+        qlift.denoise(q, levels=3, zero=1, shifts=2)
+    with pytest.raises(ValueError, match=r"^levels is required with method zero$"):
+        qlift.denoise(q, method="zero")
+    assert not os.path.exists(tmp_path / "x.h5")
+    # The jobs' messages in the API's words: no --force, no option dashes (the CLI keeps its own).
+    with pytest.raises(OSError, match=r"job\.h5: exists \(overwrite replaces it\)$"):
+        qlift.denoise_archive(src, tmp_path / "job.h5")
+    code, err = cli_error("denoise", src, tmp_path / "job.h5")
+    assert err.endswith("exists (use --force to overwrite)"), err
+    # (per clip, so named with the file and clip: OSError, as every error of an archive job)
+    with pytest.raises(OSError, match=r"in\.h5: clip 'cmu_131_03': shifts 9 must be between 1 and 2\^levels = 8$"):
+        qlift.denoise_archive(src, tmp_path / "y.h5", levels=3, shifts=9)
+    with pytest.raises(OSError, match=r"in\.h5: clip 'cmu_131_03': zero 3 must be between 0 and levels 2$"):
+        qlift.denoise_archive(src, tmp_path / "y.h5", levels=2, zero=3)
+
+
 # ---- dtypes and strides ----------------------------------------------------------------------
 
 @pytest.mark.parametrize("dtype", [np.float32, np.float64])
@@ -185,9 +254,9 @@ def test_every_error_path_has_the_cli_message(tmp_path):
         qlift.denoise(bad)
     with pytest.raises(ValueError, match=r"^scheme: unknown scheme 'cubic' \(expected haar or linear\)$"):
         qlift.decompose(q, scheme="cubic", levels=2)
-    with pytest.raises(ValueError, match=r"^zero: cannot reset the details of 3 levels of a 2-level decomposition"):
+    with pytest.raises(ValueError, match=r"^zero 3 must be between 0 and levels 2$"):
         qlift.denoise(q, levels=2, zero=3)
-    with pytest.raises(ValueError, match=r"^method: unknown method 'soft' \(expected zero\)$"):
+    with pytest.raises(ValueError, match=r"^method: 'soft' not in \{automatic,threshold,zero\}$"):
         qlift.denoise(q, levels=2, method="soft")
     with pytest.raises(ValueError, match=r"^threads: -1 is out of range"):
         qlift.denoise(q, levels=2, threads=-1)
@@ -232,7 +301,7 @@ def test_archive_write_read_and_no_signal_handler(tmp_path):
     assert info["decomposition"] == {"scheme": "haar", "levels": 2}
     assert np.array_equal(a.rotations("walk"), q)
     assert np.array_equal(qlift.reconstruct(a.decomposition("walk")), qlift.reconstruct(qlift.decompose(q, "haar", 2)))
-    with pytest.raises(OSError, match=r"exists \(use --force to overwrite\)"):
+    with pytest.raises(OSError, match=r"exists \(overwrite replaces it\)$"):
         qlift.open(tmp_path / "a.h5", "w")
     # An uncommitted archive leaves nothing behind.
     with pytest.raises(RuntimeError):
@@ -254,8 +323,14 @@ def test_release_memory_returns_the_kept_buffers():
     q = random_signal(2, 1, np.float32, seed=11)
     big = np.ascontiguousarray(np.tile(q, (2048, 1024, 1)))  # [4096, 1024, 4]: 64 MiB, planes cached
     qlift.denoise(big, levels=2, zero=1)
+    assert qlift.cached_memory() >= big.nbytes
+    assert qlift.cached_memory() <= qlift.cached_memory_limit == 256 << 20
+    old = qlift.set_memory_limit(0)  # keeps nothing: what was kept is released
+    assert old == qlift.cached_memory_limit and qlift.cached_memory() == 0
+    assert qlift.set_memory_limit(old) == 0
+    qlift.denoise(big, levels=2, zero=1)
     assert qlift.release_memory() >= big.nbytes
-    assert qlift.release_memory() == 0
+    assert qlift.release_memory() == 0 and qlift.cached_memory() == 0
 
 
 def test_interpolation_broadcasts_and_follows_the_closed_forms():
@@ -335,3 +410,38 @@ def test_the_gil_is_released_while_the_engine_computes():
     ts = np.array(stamps)
     inside = [int(np.count_nonzero((ts > t0 + (t1 - t0) / 4) & (ts < t1 - (t1 - t0) / 4))) for t0, t1 in calls]
     assert sum(n > 0 for n in inside) >= 2, inside
+
+
+# ---- resampling and features vs the commands ---------------------------------------------------
+
+@pytest.mark.parametrize("precision", ["float", "double"])
+def test_resample_and_features_bitwise_the_cli(tmp_path, precision):
+    h5py = pytest.importorskip("h5py")
+    clip = "cmu_131_03"
+    src = tmp_path / "in.h5"
+    run_cli("import", os.path.join(DATA, clip + ".bvh"), src, "--precision", precision)
+    a = qlift.open(src)
+    q, rate = a.rotations(clip), a.info(clip)["frame_rate"]
+    for method in ("slerp", "squad", "bezier"):
+        run_cli("resample", src, tmp_path / "r.h5", "--rate", 50, "--method", method, "--force")
+        mine = qlift.resample(q, rate, 50, method=method, arch=ARCH)
+        theirs = qlift.open(tmp_path / "r.h5").rotations(clip)
+        assert mine.dtype == q.dtype and np.array_equal(mine, theirs), method
+    assert np.array_equal(qlift.resample(q[:, 0], rate, rate), q[:, 0])  # [frames, 4], same rate: the input
+    names, parents = a.strings(clip, "joint_names"), [int(p) for p in a.dataset(clip, "parents")]
+    for extra, kw in (([], {}), (["--statistics", "all", "--window", 2, "--hop", 1, "--frame", "local", "--levels", 2],
+                                 dict(all_statistics=True, window=2.0, hop=1.0, frame="local", levels=2))):
+        run_cli("features", src, tmp_path / "f.h5", "--force", *extra)
+        with h5py.File(tmp_path / "f.h5", "r") as f:
+            want = f["features"][()]
+            cols = [c.decode() if isinstance(c, bytes) else c for c in f["columns"][()]]
+        values, columns, frames = qlift.features(q, rate, names, parents, arch=ARCH, **kw)
+        assert columns == cols
+        assert values.dtype == np.float32 and values.shape == want.shape and np.array_equal(values, want)
+        assert frames.shape == (values.shape[0], 2) and frames[0, 0] == 0
+    with pytest.raises(ValueError, match=r"^method: cubic not in \{slerp,squad,bezier\}$"):
+        qlift.resample(q, rate, 50, method="cubic")
+    with pytest.raises(ValueError, match=r"rate"):
+        qlift.resample(q, rate, 0)
+    with pytest.raises(ValueError, match=r"^parents missing"):
+        qlift.features(q, rate)
