@@ -7,13 +7,13 @@
 
 #include "base/levels.hpp"
 #include "base/quat.hpp"
+#include "engine/lane_blocks.hpp"
 #include "engine/noise.hpp"
 #include "engine/transform.hpp"
 #include "kernels/dispatch.hpp"
 
 #include <tbb/info.h>
 #include <tbb/parallel_for.h>
-#include <tbb/task_arena.h>
 
 namespace qlift {
 
@@ -416,13 +416,20 @@ DenoiseReport threshold_denoise(QuatPlanes<T>& q, Scheme scheme, int levels, con
     if (threads <= 1) {
         run(0, blocks);
     } else {
-        // One contiguous group of blocks per thread, each with its own workspace.
-        tbb::task_arena arena(threads);
-        arena.execute([&] {
-            tbb::parallel_for(0, threads, [&](int t) {
-                run(blocks * std::size_t(t) / std::size_t(threads), blocks * std::size_t(t + 1) / std::size_t(threads));
-            });
-        });
+        // One contiguous group of blocks per thread, each with its own workspace, in the engine's
+        // kept arena (one made per call can lose its worker: engine/transform.cpp). The caller's
+        // writes before every task, every task's before the caller's reads after the join:
+        // ordered by oneTBB, announced to ThreadSanitizer (engine/thread_order.hpp).
+        const std::size_t groups = std::size_t(threads);
+        char order = 0;
+        QLIFT_ORDER_BEFORE(&order);
+        auto task = [&](std::size_t g0, std::size_t g1) {
+            QLIFT_ORDER_AFTER(&order);
+            run(blocks * g0 / groups, blocks * g1 / groups);
+            QLIFT_ORDER_BEFORE(&order);
+        };
+        run_in_arena(threads, [&] { tbb::parallel_for(LaneBlocks(0, groups), LaneBlocksBody(task)); });
+        QLIFT_ORDER_AFTER(&order);
     }
     return report;
 }

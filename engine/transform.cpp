@@ -12,6 +12,7 @@
 #include <tbb/task_arena.h>
 
 #include "base/quat.hpp"
+#include "engine/lane_blocks.hpp"
 #include "engine/thread_order.hpp"
 #include "kernels/dispatch.hpp"
 
@@ -66,48 +67,6 @@ std::size_t window_rows(std::size_t block) noexcept {
     const std::size_t rows = (std::size_t(256) << 10) / (block * 4 * sizeof(T));
     return rows < 16 ? 16 : rows;
 }
-
-// tbb::parallel_for's range and body as oneTBB needs them (its Range and Body concepts), with
-// every copy and split, which oneTBB makes on one thread for another inside its uninstrumented
-// library, announced to ThreadSanitizer (engine/thread_order.hpp). No effect outside TSan builds.
-struct LaneBlocks {
-    std::size_t first, last;
-    LaneBlocks(std::size_t f, std::size_t l) noexcept : first(f), last(l) { QLIFT_ORDER_BEFORE(this); }
-    LaneBlocks(const LaneBlocks& o) noexcept {
-        QLIFT_ORDER_AFTER(&o);
-        first = o.first, last = o.last;
-        QLIFT_ORDER_BEFORE(this);
-    }
-    LaneBlocks(LaneBlocks& o, tbb::split) noexcept {
-        QLIFT_ORDER_AFTER(&o);
-        first = o.first + (o.last - o.first) / 2, last = o.last, o.last = first;
-        QLIFT_ORDER_BEFORE(&o);
-        QLIFT_ORDER_BEFORE(this);
-    }
-    bool empty() const noexcept {
-        QLIFT_ORDER_AFTER(this);
-        return first >= last;
-    }
-    bool is_divisible() const noexcept {
-        QLIFT_ORDER_AFTER(this);
-        return last - first > 1;
-    }
-};
-template <class F>
-struct LaneBlocksBody {
-    const F* run;
-    explicit LaneBlocksBody(const F& f) noexcept : run(&f) { QLIFT_ORDER_BEFORE(this); }
-    LaneBlocksBody(const LaneBlocksBody& o) noexcept {
-        QLIFT_ORDER_AFTER(&o);
-        run = o.run;
-        QLIFT_ORDER_BEFORE(this);
-    }
-    void operator()(const LaneBlocks& r) const {
-        QLIFT_ORDER_AFTER(this);
-        QLIFT_ORDER_AFTER(&r);
-        (*run)(r.first, r.last);
-    }
-};
 
 template <class T>
 void run(QuatPlanes<T>& q, kernels::Direction d, Scheme scheme, int levels, const Exec& exec) {
