@@ -302,6 +302,38 @@ std::vector<double> lane_noise(const QuatPlanes<T>& q, Scheme scheme, const kern
     return sigma;
 }
 
+// The ends' safeguard (engine/denoise.hpp, step 6): the first and the last result frame y of
+// each lane is moved toward the input frame x by the positive-part James-Stein factor of its
+// residual d = 2 log(y^-1 x) (3 coordinates, noise sigma^2 each, plus the result's own error):
+// y -> y exp(f d / 2), f = max(0, 1 - sigma^2 / |d|^2). For a y independent of x's noise this is
+// no worse than x in expected squared error (Stein; (p - 2) sigma^2 with p = 3 is the constant of
+// least risk), and where the one-sided end estimate is biased (a fast or turning motion at the
+// end: |d|^2 well above 3 sigma^2) it returns almost to x. Only the end frames: applied to the 4
+// frames nearest each end it raised the mean error by 3% at 5 degrees (interior frames are not
+// biased, and Stein moves them toward the noise too); a larger constant (2 sigma^2) or a group
+// factor over 2 to 4 frames left 12 to 44 of 664 clip x sigma cases' ends worse than the input
+// in bench/quality, a line fit to the residuals 66 (measured; README "Denoising"). Not for a fixed
+// --tau: that is the user's threshold, kept exact (tau = infinity is the paper's zeroing).
+template <class T>
+void guard_ends(QuatPlanes<T>& result, const QuatPlanes<T>& input, std::size_t input_row0, std::size_t n,
+                std::size_t lanes, const double* sigma) {
+    auto q64 = [](const Quat<T>& a) { return Quat<double>{double(a.w), double(a.x), double(a.y), double(a.z)}; };
+    for (std::size_t l = 0; l < lanes; ++l) {
+        const double s2 = sigma[l] * sigma[l];
+        if (!(s2 > 0)) continue;
+        for (std::size_t r : {std::size_t(0), n - 1}) {
+            if (r == 0 && n == 1) continue;
+            const Quat<double> y = q64(get(result, r, l)), x = q64(get(input, input_row0 + r, l));
+            const Quat<double> h = log(shortest_arc(conj_mul(y, x)));  // half the rotation vector d / 2
+            const double d2 = 4 * (h.x * h.x + h.y * h.y + h.z * h.z);
+            const double f = d2 > 0 ? std::max(0.0, 1 - s2 / d2) : 0.0;
+            if (!(f > 0)) continue;
+            const Quat<double> z = normalize(y * exp(Quat<double>{0, f * h.x, f * h.y, f * h.z}));
+            set_quat(result, r, l, Quat<T>{T(z.w), T(z.x), T(z.y), T(z.z)});
+        }
+    }
+}
+
 // One worker's buffers, for lane blocks of `block` lanes, reused from block to block.
 template <class T>
 struct Workspace {
@@ -371,9 +403,11 @@ void denoise_lanes(QuatPlanes<T>& q, std::size_t lane0, std::size_t used, Scheme
         // Sign-aligned to the input frame, summed in shift order.
         for (std::size_t r = 0; r < n; ++r) k.mean_add(row(ext, pad + r), row(w, first + r), row(sum, r), s == 0, bs);
     }
-    // Normalized (the rotation mean) and written back.
+    // Normalized (the rotation mean), the ends guarded, written back.
+    if (shifts > 1)
+        for (std::size_t r = 0; r < n; ++r) k.normalize(row(sum, r), bs);
+    if (o.rule != ThresholdRule::fixed) guard_ends(sum, ext, pad, n, used, sigma.data() + lane0);  // a rule's ends
     for (std::size_t r = 0; r < n; ++r) {
-        if (shifts > 1) k.normalize(row(sum, r), bs);
         for (std::size_t p = 0; p < 4; ++p)
             std::copy(sum.plane(p) + r * bs, sum.plane(p) + r * bs + used, q.plane(p) + r * stride + lane0);
     }

@@ -29,6 +29,10 @@
 //  5. The shifts' results are sign-aligned to the input frame, summed in shift order, normalized:
 //     a rotation mean, bitwise the same for any thread count (lanes go in independent blocks of
 //     64 floats / 32 doubles, one group of blocks per thread).
+//  6. Ends (every rule but fixed): the first and last frame of each lane are moved toward the input frame by the
+//     positive-part James-Stein factor of their residual, f = max(0, 1 - sigma^2 / |d|^2) with
+//     d = 2 log(y^-1 x): a biased one-sided end estimate returns toward the input, an end that
+//     agrees with the input within the noise stays nearly as it is (engine/denoise.cpp).
 
 #include <cstddef>
 #include <stdexcept>
