@@ -1,0 +1,87 @@
+// The ends of a threshold denoise (engine/denoise.cpp, guard_ends): on motions whose ends a
+// one-sided estimate gets wrong (a fast turn starting at the very end) the first and last frames
+// are no worse than the noisy input, and on a motion whose ends are easy (a slow straight turn)
+// they stay well below the input's error. Errors against the clean signal, the angle
+// 2 atan2(|vec(a^-1 b)|, |w|), averaged over many lanes of independent noise.
+
+#include <cmath>
+#include <random>
+
+#include <gtest/gtest.h>
+
+#include "engine/denoise.hpp"
+#include "engine/transform.hpp"
+#include "tests/quat_testing.hpp"
+
+namespace qlift {
+namespace {
+
+constexpr double deg = 3.14159265358979323846 / 180;
+
+template <class T>
+Quat<double> at(const QuatPlanes<T>& q, std::size_t row, std::size_t lane) {
+    const std::size_t i = row * q.stride() + lane;
+    return {double(q.plane(0)[i]), double(q.plane(1)[i]), double(q.plane(2)[i]), double(q.plane(3)[i])};
+}
+template <class T>
+void put(QuatPlanes<T>& q, std::size_t row, std::size_t lane, const Quat<double>& v) {
+    const std::size_t i = row * q.stride() + lane;
+    q.plane(0)[i] = T(v.w), q.plane(1)[i] = T(v.x), q.plane(2)[i] = T(v.y), q.plane(3)[i] = T(v.z);
+}
+
+struct EndErrors {
+    double denoised, noisy;  // mean over lanes of frames 0 and n-1
+};
+
+// angle(f) of the rotation about a per-lane axis at frame f; noise sigma per axis (radians).
+template <class F>
+EndErrors end_errors(std::size_t frames, std::size_t lanes, double sigma, const F& angle, std::uint64_t seed) {
+    std::mt19937_64 rng(seed);
+    std::normal_distribution<double> g(0.0, sigma);
+    QuatPlanes<float> clean(frames, lanes), noisy(frames, lanes);
+    for (std::size_t l = 0; l < lanes; ++l) {
+        const Quat<double> base = testing::random_rotation<double>(rng);
+        for (std::size_t f = 0; f < frames; ++f) {
+            const Quat<double> c = base * testing::axis_angle<double>(1, double(l % 5) - 2, 0.5, angle(f));
+            const double nx = g(rng), ny = g(rng), nz = g(rng), t = std::sqrt(nx * nx + ny * ny + nz * nz);
+            put(clean, f, l, c);
+            put(noisy, f, l, c * testing::axis_angle<double>(nx, ny, nz, t));
+        }
+    }
+    renormalize(clean), renormalize(noisy);
+    QuatPlanes<float> out = noisy.clone();
+    threshold_denoise(out, default_denoise_scheme(), default_denoise_levels(frames), default_threshold_options());
+    EndErrors e{0, 0};
+    for (std::size_t l = 0; l < lanes; ++l)
+        for (std::size_t f : {std::size_t(0), frames - 1}) {
+            e.denoised += testing::rotation_distance(at(out, f, l), at(clean, f, l));
+            e.noisy += testing::rotation_distance(at(noisy, f, l), at(clean, f, l));
+        }
+    e.denoised /= double(2 * lanes), e.noisy /= double(2 * lanes);
+    return e;
+}
+
+TEST(DenoiseEnds, FastTurnsAtTheEndsAreNoWorseThanTheInput) {
+    // Still in the middle; from 6 frames before each end a turn accelerating to 60 degrees at the
+    // end, which the extension (a mirror or a line) cannot follow.
+    const std::size_t frames = 256;
+    for (double sigma : {0.5 * deg, 2 * deg}) {
+        const auto angle = [&](std::size_t f) {
+            const double a = std::max(0.0, 6.0 - double(f)), b = std::max(0.0, double(f) - double(frames - 7));
+            return 60 * deg / 36 * (a * a - b * b);
+        };
+        const EndErrors e = end_errors(frames, 256, sigma, angle, 11);
+        EXPECT_LE(e.denoised, e.noisy) << "sigma " << sigma / deg << " deg: " << e.denoised / deg << " vs "
+                                        << e.noisy / deg << " deg";
+    }
+}
+
+TEST(DenoiseEnds, StraightEndsStayDenoised) {
+    // A slow straight turn (0.2 degrees a frame): the ends keep most of the denoising.
+    const std::size_t frames = 256;
+    const EndErrors e = end_errors(frames, 256, 1 * deg, [](std::size_t f) { return 0.2 * deg * double(f); }, 12);
+    EXPECT_LT(e.denoised, 0.8 * e.noisy) << e.denoised / deg << " vs " << e.noisy / deg << " deg";
+}
+
+}  // namespace
+}  // namespace qlift
