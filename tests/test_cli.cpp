@@ -277,11 +277,12 @@ TEST_F(Cli, ImportExportImportReproducesRotationsAndPositions) {
 TEST_F(Cli, HelpTeaches) {
     const Result r = qlift("--help");
     EXPECT_EQ(r.status, 0);
-    for (const char* word : {"import", "info", "decompose", "reconstruct", "denoise", "--force", "COMMAND --help",
-                             "Exit status", "64 a usage error"})
+    for (const char* word : {"import", "info", "decompose", "reconstruct", "denoise", "export", "resample", "features",
+                             "--force", "COMMAND --help", "Exit status", "64 a usage error"})
         EXPECT_NE(r.out.find(word), std::string::npos) << word;
     // Each command's help ends with an example of it, and shows the defaults of its options.
-    for (const std::string command : {"import", "info", "decompose", "reconstruct", "denoise", "export"}) {
+    for (const std::string command :
+         {"import", "info", "decompose", "reconstruct", "denoise", "export", "resample", "features"}) {
         const Result h = qlift(command + " --help");
         EXPECT_EQ(h.status, 0) << command;
         EXPECT_NE(h.out.find("Example:\n  qlift " + command + " "), std::string::npos) << h.out;
