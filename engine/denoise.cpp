@@ -434,15 +434,8 @@ ThresholdReport threshold_denoise(QuatPlanes<T>& q, Scheme scheme, int levels, c
         // writes before every task, every task's before the caller's reads after the join:
         // ordered by oneTBB, announced to ThreadSanitizer (engine/thread_order.hpp).
         const std::size_t groups = std::size_t(threads);
-        char order = 0;
-        QLIFT_ORDER_BEFORE(&order);
-        auto task = [&](std::size_t g0, std::size_t g1) {
-            QLIFT_ORDER_AFTER(&order);
-            run(blocks * g0 / groups, blocks * g1 / groups);
-            QLIFT_ORDER_BEFORE(&order);
-        };
-        run_in_arena(threads, [&] { tbb::parallel_for(LaneBlocks(0, groups), LaneBlocksBody(task)); });
-        QLIFT_ORDER_AFTER(&order);
+        auto task = [&](std::size_t g0, std::size_t g1) { run(blocks * g0 / groups, blocks * g1 / groups); };
+        run_in_arena(threads, [&] { parallel_blocks(groups, task); });
     }
     return report;
 }

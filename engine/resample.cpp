@@ -1,13 +1,14 @@
 #include "engine/resample.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 
-#include <tbb/blocked_range.h>
 #include <tbb/info.h>
 #include <tbb/parallel_for.h>
-#include <tbb/task_arena.h>
 
+#include "engine/lane_blocks.hpp"
+#include "engine/transform.hpp"
 #include "kernels/dispatch.hpp"
 
 namespace qlift {
@@ -30,18 +31,18 @@ kernels::Row<const T> row(const QuatPlanes<T>& q, std::size_t r) noexcept {
     return {q.plane(0) + o, q.plane(1) + o, q.plane(2) + o, q.plane(3) + o};
 }
 
-// Runs body(first, last) over [0, n) in chunks, on `threads` threads (1: in this thread).
+// Runs body(first, last) over [0, n) in chunks of 32 rows, on `threads` threads (1: in this
+// thread), in the engine's kept arena with the TSan-announced blocks (engine/lane_blocks.hpp).
 template <class F>
 void for_rows(std::size_t n, int threads, F&& body) {
     if (threads == 1 || n < 64) {
         body(std::size_t(0), n);
         return;
     }
-    tbb::task_arena arena(threads > 0 ? threads : tbb::info::default_concurrency());
-    arena.execute([&] {
-        tbb::parallel_for(tbb::blocked_range<std::size_t>(0, n, 32),
-                          [&](const tbb::blocked_range<std::size_t>& r) { body(r.begin(), r.end()); });
-    });
+    constexpr std::size_t chunk = 32;
+    auto task = [&](std::size_t c0, std::size_t c1) { body(c0 * chunk, std::min(n, c1 * chunk)); };
+    run_in_arena(threads > 0 ? threads : tbb::info::default_concurrency(),
+                 [&] { parallel_blocks((n + chunk - 1) / chunk, task); });
 }
 
 }  // namespace

@@ -109,33 +109,14 @@ void run(QuatPlanes<T>& q, kernels::Direction d, Scheme scheme, int levels, cons
                 k.levels(d, part, scheme, levels, lane0, std::min(block, stride - lane0), window);
             }
         };
-        char order = 0;
-        QLIFT_ORDER_BEFORE(&order);
-        auto task = [&](std::size_t t0, std::size_t t1) {
-            QLIFT_ORDER_AFTER(&order);
-            run_pieces(t0, t1);
-            QLIFT_ORDER_BEFORE(&order);
-        };
-        arena_for(threads).execute(
-            [&] { tbb::parallel_for(LaneBlocks(0, blocks * pieces_per_block), LaneBlocksBody(task)); });
-        QLIFT_ORDER_AFTER(&order);
+        arena_for(threads).execute([&] { parallel_blocks(blocks * pieces_per_block, run_pieces); });
         return;
     }
     if (threads == 1 || blocks == 1) {
         run_blocks(0, blocks);
         return;
     }
-    // The caller's writes before every task, every task's before the caller's reads after the
-    // join: ordered by oneTBB, announced to ThreadSanitizer (engine/thread_order.hpp).
-    char order = 0;
-    QLIFT_ORDER_BEFORE(&order);
-    auto task = [&](std::size_t b0, std::size_t b1) {
-        QLIFT_ORDER_AFTER(&order);
-        run_blocks(b0, b1);
-        QLIFT_ORDER_BEFORE(&order);
-    };
-    arena_for(threads).execute([&] { tbb::parallel_for(LaneBlocks(0, blocks), LaneBlocksBody(task)); });
-    QLIFT_ORDER_AFTER(&order);
+    arena_for(threads).execute([&] { parallel_blocks(blocks, run_blocks); });
 }
 
 }  // namespace
