@@ -10,6 +10,8 @@
 
 #include "base/quat.hpp"
 
+#include "engine/planes.hpp"
+
 namespace qlift::testing {
 
 /// (cos(angle/2), sin(angle/2) * axis/|axis|), built directly, not through the code under test.
@@ -60,6 +62,18 @@ inline ::testing::AssertionResult same_rotation(const Quat<double>& a, const Qua
 template <class T>
 Quat<double> to_double(const Quat<T>& q) {
     return {double(q.w), double(q.x), double(q.y), double(q.z)};
+}
+
+/// The quaternion at (row, lane) of SoA planes, in double; and the other way.
+template <class T>
+Quat<double> at(const QuatPlanes<T>& q, std::size_t row, std::size_t lane) {
+    const std::size_t i = row * q.stride() + lane;
+    return {double(q.plane(0)[i]), double(q.plane(1)[i]), double(q.plane(2)[i]), double(q.plane(3)[i])};
+}
+template <class T>
+void put(QuatPlanes<T>& q, std::size_t row, std::size_t lane, const Quat<double>& v) {
+    const std::size_t i = row * q.stride() + lane;
+    q.plane(0)[i] = T(v.w), q.plane(1)[i] = T(v.x), q.plane(2)[i] = T(v.y), q.plane(3)[i] = T(v.z);
 }
 
 }  // namespace qlift::testing

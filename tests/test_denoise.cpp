@@ -21,16 +21,8 @@ namespace {
 constexpr double pi = 3.14159265358979323846;
 constexpr Arch all_archs[] = {Arch::scalar, Arch::sse4_2, Arch::avx2, Arch::avx512};
 
-template <class T>
-Quat<double> at(const QuatPlanes<T>& q, std::size_t row, std::size_t lane) {
-    const std::size_t i = row * q.stride() + lane;
-    return {double(q.plane(0)[i]), double(q.plane(1)[i]), double(q.plane(2)[i]), double(q.plane(3)[i])};
-}
-template <class T>
-void put(QuatPlanes<T>& q, std::size_t row, std::size_t lane, const Quat<double>& v) {
-    const std::size_t i = row * q.stride() + lane;
-    q.plane(0)[i] = T(v.w), q.plane(1)[i] = T(v.x), q.plane(2)[i] = T(v.y), q.plane(3)[i] = T(v.z);
-}
+using testing::at;
+using testing::put;
 
 // The slow formula: axis and angle by atan2 (of the shortest-arc representative), the angle
 // shrunk (soft) or the detail kept or dropped (hard), rebuilt by cos/sin.
