@@ -21,39 +21,89 @@ namespace {
 
 // Fixed tables, so that the handlers touch no allocator and no lock: only atomics, the path
 // bytes, write() and unlink(), which are async-signal-safe.
+//
+// A slot is a seqlock, like the watchdog's Stall below: `word` is its generation times 4 plus
+// its state (0 free, 1 being written, 2 live), and releasing a slot bumps the generation. A
+// reader (a signal handler, on any thread) copies the path out and uses the copy only if the
+// word is unchanged afterwards, so it never acts on a path torn between an unregistered
+// temporary and a new one taking its slot. The bytes are relaxed atomics, so that a copy racing
+// a new owner's writes is not a data race, merely a copy the re-check discards.
+constexpr std::uint64_t kFree = 0, kWriting = 1, kLive = 2, kStateMask = 3, kNextGeneration = 4;
+
 struct Slot {
-    std::atomic<int> state{0};  // 0 free, 1 being written, 2 live
-    bool folder = false;        // a flat folder of files (a BVH export's staging folder)
-    char path[4096];
-    char shown[1024];  // temporaries: the destination, for messages ("" if none or too long)
+    std::atomic<std::uint64_t> word{0};
+    std::atomic<bool> folder{false};     // a flat folder of files (a BVH export's staging folder)
+    std::atomic<char> path[4096];
+    std::atomic<char> shown[1024];       // temporaries: the destination, for messages ("" if none or too long)
 };
+static_assert(std::atomic<std::uint64_t>::is_always_lock_free && std::atomic<char>::is_always_lock_free);
 std::array<Slot, 64> temporaries;
 std::array<Slot, 8> inputs;
+
+template <std::size_t N>
+void store_text(std::atomic<char> (&to)[N], const std::string& s) noexcept {
+    const std::size_t n = s.size() < N ? s.size() : 0;  // too long: stored as ""
+    for (std::size_t i = 0; i < n; ++i) to[i].store(s[i], std::memory_order_relaxed);
+    to[n].store('\0', std::memory_order_relaxed);
+}
+
+/// Copies the text into `out` (N bytes, always terminated); the caller validates the copy.
+template <std::size_t N>
+void load_text(const std::atomic<char> (&from)[N], char (&out)[N]) noexcept {
+    std::size_t i = 0;
+    for (; i + 1 < N; ++i)
+        if ((out[i] = from[i].load(std::memory_order_relaxed)) == '\0') return;
+    out[i] = '\0';
+}
 
 bool put(Slot* begin, Slot* end, const std::filesystem::path& p, const std::filesystem::path& shown = {},
          bool folder = false) noexcept {
     const std::string& s = p.native();
     if (s.size() >= sizeof(Slot::path)) return false;
     for (Slot* slot = begin; slot != end; ++slot) {
-        int expected = 0;
-        if (!slot->state.compare_exchange_strong(expected, 1, std::memory_order_acq_rel)) continue;
-        std::memcpy(slot->path, s.c_str(), s.size() + 1);
-        slot->folder = folder;
-        const std::string& d = shown.native();
-        if (d.size() < sizeof(Slot::shown)) std::memcpy(slot->shown, d.c_str(), d.size() + 1);
-        else slot->shown[0] = '\0';
-        slot->state.store(2, std::memory_order_release);
+        std::uint64_t word = slot->word.load(std::memory_order_relaxed);
+        if ((word & kStateMask) != kFree ||
+            !slot->word.compare_exchange_strong(word, word | kWriting, std::memory_order_acquire,
+                                                std::memory_order_relaxed))
+            continue;
+        // The seqlock's writer side: the new bytes are never seen with the old word.
+        std::atomic_thread_fence(std::memory_order_release);
+        store_text(slot->path, s);
+        slot->folder.store(folder, std::memory_order_relaxed);
+        store_text(slot->shown, shown.native());
+        slot->word.store((word & ~kStateMask) | kLive, std::memory_order_release);
         return true;
     }
     return false;
 }
 
+/// A live slot's path and destination as they were at one moment, or false if the slot was not
+/// live throughout the copy. Async-signal-safe.
+struct SlotCopy {
+    char path[sizeof(Slot::path)];
+    char shown[sizeof(Slot::shown)];
+    bool folder;
+};
+bool copy_live(const Slot& slot, SlotCopy& out) noexcept {
+    const std::uint64_t word = slot.word.load(std::memory_order_acquire);
+    if ((word & kStateMask) != kLive) return false;
+    load_text(slot.path, out.path);
+    load_text(slot.shown, out.shown);
+    out.folder = slot.folder.load(std::memory_order_relaxed);
+    std::atomic_thread_fence(std::memory_order_acquire);
+    return slot.word.load(std::memory_order_relaxed) == word;
+}
+
 void take(Slot* begin, Slot* end, const std::filesystem::path& p) noexcept {
-    for (Slot* slot = begin; slot != end; ++slot)
-        if (slot->state.load(std::memory_order_acquire) == 2 && p.native() == slot->path) {
-            slot->state.store(0, std::memory_order_release);
+    for (Slot* slot = begin; slot != end; ++slot) {
+        SlotCopy c;
+        if (!copy_live(*slot, c) || p.native() != c.path) continue;
+        std::uint64_t word = slot->word.load(std::memory_order_relaxed);
+        if ((word & kStateMask) == kLive &&
+            slot->word.compare_exchange_strong(word, (word & ~kStateMask) + kNextGeneration,
+                                               std::memory_order_release, std::memory_order_relaxed))
             return;
-        }
+    }
 }
 
 struct Dirent64 {  // the kernel's struct linux_dirent64
@@ -92,11 +142,12 @@ void remove_flat_folder(const char* folder) noexcept {
 }
 
 void remove_temporaries() noexcept {
-    for (auto& s : temporaries)
-        if (s.state.load(std::memory_order_acquire) == 2) {
-            if (s.folder) remove_flat_folder(s.path);
-            else ::unlink(s.path);
-        }
+    for (const auto& s : temporaries) {
+        SlotCopy c;  // on the stack: two threads may be in handlers at once
+        if (!copy_live(s, c)) continue;
+        if (c.folder) remove_flat_folder(c.path);
+        else ::unlink(c.path);
+    }
 }
 
 // SIGXFSZ: a write went over the file-size limit (ulimit -f); its default action ends the process.
@@ -138,12 +189,13 @@ bool stderr_is_tty = false;
 // Names the live entries of a table, ", "-separated (the `shown` names where given); false if none.
 bool say_names(const Slot* begin, const Slot* end, bool shown) noexcept {
     bool any = false;
-    for (const Slot* s = begin; s != end; ++s)
-        if (s->state.load(std::memory_order_acquire) == 2 && (!shown || s->shown[0] != '\0')) {
-            if (any) say(", ");
-            say(shown ? s->shown : s->path);
-            any = true;
-        }
+    for (const Slot* s = begin; s != end; ++s) {
+        SlotCopy c;
+        if (!copy_live(*s, c) || (shown && c.shown[0] == '\0')) continue;
+        if (any) say(", ");
+        say(shown ? c.shown : c.path);
+        any = true;
+    }
     return any;
 }
 
@@ -155,7 +207,10 @@ bool say_names(const Slot* begin, const Slot* end, bool shown) noexcept {
     if (say_names(inputs.data(), inputs.data() + inputs.size(), false)) say(": ");
     say(what);
     bool writing = false;
-    for (const auto& t : temporaries) writing = writing || (t.state.load(std::memory_order_acquire) == 2 && t.shown[0]);
+    for (const auto& t : temporaries) {
+        SlotCopy c;
+        writing = writing || (copy_live(t, c) && c.shown[0] != '\0');
+    }
     if (writing) {
         say(" while writing ");
         say_names(temporaries.data(), temporaries.data() + temporaries.size(), true);
@@ -191,8 +246,7 @@ struct Stall {
     std::atomic<double> cpu_start{0};
     std::atomic<const char*> what{nullptr};
 };
-static_assert(std::atomic<std::uint64_t>::is_always_lock_free && std::atomic<double>::is_always_lock_free);
-constexpr std::uint64_t kFree = 0, kWriting = 1, kLive = 2, kStateMask = 3, kNextGeneration = 4;
+static_assert(std::atomic<double>::is_always_lock_free);
 std::array<Stall, 16> stalls;
 std::atomic<bool> guard_installed{false};
 double stall_limit = 60;

@@ -1,5 +1,6 @@
-// The fault guard's stall watchdog (io/interrupt.hpp) against slots reused by other threads.
-// Each scenario runs in a forked child, since the guard ends its process with _exit(1).
+// The cleanup registry and the fault guard's stall watchdog (io/interrupt.hpp) against slots
+// reused by other threads. The watchdog's scenarios run in a forked child, since the guard ends
+// its process with _exit(1).
 
 #include <fcntl.h>
 #include <sys/wait.h>
@@ -8,12 +9,16 @@
 
 #include <atomic>
 #include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <vector>
 #include <string>
 #include <thread>
 
 #include <gtest/gtest.h>
 
 #include "io/interrupt.hpp"
+#include "tests/temp_dir.hpp"
 
 namespace {
 
@@ -99,6 +104,48 @@ TEST(FaultGuard, AStallIsStillEnded) {
     });
     EXPECT_EQ(c.status, 1);
     EXPECT_NE(c.err.find("HDF5 spent over 0.3 s of CPU time in a spinning test call"), std::string::npos) << c.err;
+}
+
+// One slot, reused by a long and a short temporary in turn while another thread runs the signal
+// handlers' cleanup without pause. A cleanup that read the path while the slot changed owner
+// unlinked a mix of the two: a path starting with one's bytes and ending with the other's (or
+// cut at the other's terminator). Every such mix exists here as a decoy file, and none may go.
+TEST(Cleanup, AReusedSlotIsNeverReadAsAMixOfTwoPaths) {
+    qlift::testing::TempDir dir("cleanup");
+    const std::size_t long_n = 120, short_n = 60;
+    const auto a = dir.path() / std::string(long_n, 'a');
+    const auto b = dir.path() / std::string(short_n, 'b');
+    std::vector<std::filesystem::path> decoys;
+    for (std::size_t k = 1; k < short_n; ++k)  // a's bytes, then b's up to b's end
+        decoys.push_back(dir.path() / (std::string(k, 'a') + std::string(short_n - k, 'b')));
+    for (std::size_t k = 1; k < long_n; ++k)  // b's bytes, then a's up to a's end
+        decoys.push_back(dir.path() / (std::string(k, 'b') + std::string(long_n - k, 'a')));
+    for (std::size_t k = 1; k < long_n; ++k)  // cut short anywhere
+        if (k != short_n) decoys.push_back(dir.path() / std::string(k, 'a'));
+    for (std::size_t k = 1; k < short_n; ++k) decoys.push_back(dir.path() / std::string(k, 'b'));
+    for (const auto& d : decoys) std::ofstream(d) << "decoy";
+
+    std::atomic<bool> stop{false};
+    std::thread owners([&] {
+        while (!stop.load(std::memory_order_relaxed))
+            for (const auto* p : {&a, &b}) {
+                qlift::io::register_temporary(*p);
+                qlift::io::unregister_temporary(*p);
+            }
+    });
+    const auto end = std::chrono::steady_clock::now() + std::chrono::milliseconds(1500);
+    long cleanups = 0;
+    while (std::chrono::steady_clock::now() < end) {
+        qlift::io::remove_live_temporaries();
+        ++cleanups;
+    }
+    stop = true;
+    owners.join();
+
+    std::size_t gone = 0;
+    for (const auto& d : decoys) gone += !std::filesystem::exists(d);
+    EXPECT_EQ(gone, 0u) << "of " << decoys.size() << " decoys, after " << cleanups << " cleanups";
+    EXPECT_GT(cleanups, 1000);  // the race was really run
 }
 
 }  // namespace
