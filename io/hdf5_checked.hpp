@@ -4,6 +4,7 @@
 // failed HDF5 call into such an error carrying the innermost HDF5 error-stack description; and
 // the small checked helpers over links, objects and dataspaces every archive file uses.
 
+#include "base/text.hpp"
 #include "io/archive.hpp"
 #include "io/hdf5_handle.hpp"
 
@@ -49,14 +50,7 @@ Handle check_id(hid_t id, const Where& w, const char* what);
 void check(herr_t rc, const Where& w, const char* what);
 bool check_tri(htri_t rc, const Where& w, const char* what);
 
-/// A number as text, in the classic locale.
-template <class V>
-std::string num(V v) {
-    std::ostringstream os;
-    os.imbue(std::locale::classic());
-    os << v;
-    return os.str();
-}
+using ::qlift::num;  // base/text.hpp
 
 std::string shape_str(const std::vector<hsize_t>& dims);
 /// A short description of a datatype for messages: float32, int64, uint8, string, ...

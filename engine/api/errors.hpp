@@ -7,6 +7,7 @@
 #include <sstream>
 #include <string>
 
+#include "base/text.hpp"
 #include "engine/qlift.hpp"
 
 namespace qlift::api {
@@ -27,13 +28,6 @@ decltype(auto) translated(F&& f) {
     }
 }
 
-/// A number as messages print it (the C locale's shortest iostream form, as io/ does).
-template <class V>
-std::string num(V v) {
-    std::ostringstream os;
-    os.imbue(std::locale::classic());
-    os << v;
-    return os.str();
-}
+using ::qlift::num;  // base/text.hpp
 
 }  // namespace qlift::api
