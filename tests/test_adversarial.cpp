@@ -53,11 +53,7 @@ QuatPlanes<T> planes(const std::vector<std::vector<Quat<double>>>& signal) {
     return p;
 }
 
-template <class T>
-Quat<double> at(const QuatPlanes<T>& p, std::size_t row, std::size_t lane) {
-    const std::size_t i = row * p.stride() + lane;
-    return {double(p.plane(0)[i]), double(p.plane(1)[i]), double(p.plane(2)[i]), double(p.plane(3)[i])};
-}
+using testing::at;  // tests/quat_testing.hpp
 
 struct Errors {
     double worst = 0;        // largest rotation distance

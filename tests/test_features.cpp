@@ -28,11 +28,7 @@ namespace {
 
 using testing::axis_angle;
 
-template <class T>
-void put(QuatPlanes<T>& q, std::size_t f, std::size_t l, const Quat<double>& v) {
-    const std::size_t o = f * q.stride() + l;
-    q.plane(0)[o] = T(v.w), q.plane(1)[o] = T(v.x), q.plane(2)[o] = T(v.y), q.plane(3)[o] = T(v.z);
-}
+using testing::put;  // tests/quat_testing.hpp
 
 std::size_t column(const std::vector<std::string>& cols, const std::string& name) {
     const auto it = std::find(cols.begin(), cols.end(), name);

@@ -27,11 +27,7 @@ Quat<T> get(const QuatPlanes<T>& q, std::size_t f, std::size_t l) {
     const std::size_t o = f * q.stride() + l;
     return {q.plane(0)[o], q.plane(1)[o], q.plane(2)[o], q.plane(3)[o]};
 }
-template <class T>
-void put(QuatPlanes<T>& q, std::size_t f, std::size_t l, const Quat<double>& v) {
-    const std::size_t o = f * q.stride() + l;
-    q.plane(0)[o] = T(v.w), q.plane(1)[o] = T(v.x), q.plane(2)[o] = T(v.y), q.plane(3)[o] = T(v.z);
-}
+using testing::put;  // tests/quat_testing.hpp
 
 // Hamilton product in double, written out here (not base/quat.hpp's).
 Quat<double> mul(const Quat<double>& a, const Quat<double>& b) {
