@@ -78,10 +78,11 @@ void free_array_memory(void* p) noexcept;
 /// The default of the most memory the kept blocks may hold together (at most six blocks, each
 /// the size of a large signal's planes or result; a block larger than the limit is never kept,
 /// and the smallest kept blocks make room for a larger one). What a process keeps between calls
-/// is bounded by it. A round trip of a [frames, joints, 4] signal of B bytes uses about 3 B of
-/// large blocks (planes, bands, result): past about 85 MB signals pay page faults again unless
-/// the limit is raised.
-inline constexpr std::size_t kept_memory_limit = std::size_t(256) << 20;
+/// is bounded by it. A round trip through a PlanarDecomposition (the Python module's) of a
+/// [frames, joints, 4] signal of B bytes uses three large blocks of about B (coefficient planes,
+/// their copy the inverse works in, result): past about 170 MB signals pay page faults again
+/// unless the limit is raised (at 256 MiB, 131 MB signals paid a third of the round trip's time).
+inline constexpr std::size_t kept_memory_limit = std::size_t(512) << 20;
 /// Sets the limit (bytes; 0 keeps nothing), releasing kept blocks beyond it; returns the old one.
 std::size_t set_cached_memory_limit(std::size_t bytes) noexcept;
 /// Returns the kept blocks to the system; the number of bytes released.
@@ -169,6 +170,51 @@ void reconstruct(const DecompositionView<T>& d, QuatView<T> out, const Reconstru
 template <class T>
 QuatArray<T> reconstruct(const Decomposition<T>& d, const ReconstructOptions& o = {}) {
     return reconstruct(view(d), o);
+}
+
+/// A decomposition kept in the engine's own layout (four planes w, x, y, z; the bands' rows
+/// interleaved in place, as the lifting leaves them): decompose_planar() returns it without
+/// transposing the bands out, and reconstruct() reads it without transposing them in. Its bands
+/// are strided views into that memory: view() read-only, span() writable (after span() has been
+/// called, reconstruct() checks every coefficient as for any DecompositionView, and renormalizes
+/// a copy; the memory itself is never changed by the library). Copies share the memory; it is
+/// freed with the last of them. What the Python module's Decomposition holds.
+template <class T>
+class PlanarDecomposition {
+public:
+    struct Memory;  ///< the planes (engine/api/planar.cpp)
+    Scheme scheme = Scheme::linear;
+    int levels = 0;
+    std::size_t frames = 0, joints = 0;
+
+    PlanarDecomposition() = default;
+    PlanarDecomposition(Scheme s, int l, std::size_t f, std::size_t j, std::shared_ptr<Memory> m) noexcept
+        : scheme(s), levels(l), frames(f), joints(j), memory_(std::move(m)) {}
+    /// The bands (coarse, details finest first) as views into the planes.
+    DecompositionView<T> view() const;
+    /// The same, writable; from now on reconstruct() checks the coefficients.
+    DecompositionSpan<T> span();
+    /// Whether span() was ever called (on this object or a copy).
+    bool edited() const noexcept;
+    /// The memory kept alive by this object (for a numpy base object, say).
+    const std::shared_ptr<Memory>& memory() const noexcept { return memory_; }
+
+private:
+    std::shared_ptr<Memory> memory_;
+};
+
+/// decompose() into the engine's layout: the checks of decompose(), then one pass through the
+/// input and one through the planes (engine/strips.hpp).
+template <class T>
+PlanarDecomposition<T> decompose_planar(QuatView<const T> q, const DecomposeOptions& o = {});
+/// reconstruct() of a planar decomposition into `out` ([d.frames, d.joints, 4], any strides):
+/// one pass through the planes and one through `out`; bitwise reconstruct(d.view(), out).
+template <class T>
+void reconstruct(const PlanarDecomposition<T>& d, QuatView<T> out, const ReconstructOptions& o = {});
+template <class T>
+    requires(!std::is_const_v<T>)
+PlanarDecomposition<T> decompose_planar(QuatView<T> q, const DecomposeOptions& o = {}) {
+    return decompose_planar(QuatView<const T>(q), o);
 }
 
 /// Decompose, change the details (DenoiseOptions::method), reconstruct: bitwise what `qlift

@@ -1,6 +1,10 @@
 #include "engine/view_planes.hpp"
 
 #include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <cstring>
+#include <limits>
 #include <memory>
 
 #include "engine/transform.hpp"
@@ -90,6 +94,22 @@ void scatter(QuatPlanes<T>& p, Band b, QuatView<const T> v, const Exec& exec, bo
     });
 }
 
+// Bit 0: some quaternion of a row (w, x, y, z: n lanes) is off unit norm by more than 16 eps
+// (or NaN), bit 1: by more than planes_check_slack. The sum in T, as renormalize_rows() takes it
+// (a few eps from its own, whatever the rounding).
+template <class T>
+unsigned norm_flags(const T* __restrict w, const T* __restrict x, const T* __restrict y, const T* __restrict z,
+                    std::size_t n) noexcept {
+    const T renorm = 16 * std::numeric_limits<T>::epsilon(), check = T(planes_check_slack);
+    unsigned far = 0, very = 0;
+    for (std::size_t l = 0; l < n; ++l) {
+        const T dev = std::abs(w[l] * w[l] + x[l] * x[l] + y[l] * y[l] + z[l] * z[l] - T(1));
+        far |= !(dev <= renorm);
+        very |= !(dev <= check);
+    }
+    return far | (very << 1);
+}
+
 }  // namespace
 
 template <class T>
@@ -97,6 +117,52 @@ QuatPlanes<T> unit_planes_of(QuatView<const T> q, const Exec& exec) {
     QuatPlanes<T> p(q.frames, q.joints, rows_unset);  // every row is written below
     scatter(p, Band{0, 1, q.frames}, q, exec, true);
     return p;
+}
+
+template <class T>
+QuatPlanes<T> unit_planes_checked(QuatView<const T> q, const Exec& exec, std::size_t& first_doubtful) {
+    QuatPlanes<T> p(q.frames, q.joints, rows_unset);  // every row is written below
+    std::atomic<std::size_t> first{q.frames};
+    const std::size_t lanes = p.lanes(), stride = p.stride();
+    const bool interleaved = q.component_stride == 1 && q.joint_stride == 4;
+    for_rows(q.frames, lanes * 4 * sizeof(T), exec, [&](std::size_t f0, std::size_t f1) {
+        std::size_t doubt = q.frames;
+        for (std::size_t f = f0; f < f1; ++f) {
+            T* __restrict w = p.plane(0) + f * stride;
+            T* __restrict x = p.plane(1) + f * stride;
+            T* __restrict y = p.plane(2) + f * stride;
+            T* __restrict z = p.plane(3) + f * stride;
+            if (interleaved) {
+                const T* __restrict s = &q(f, 0, 0);
+                for (std::size_t l = 0; l < lanes; ++l) w[l] = s[4 * l], x[l] = s[4 * l + 1], y[l] = s[4 * l + 2], z[l] = s[4 * l + 3];
+            } else {
+                for (std::size_t l = 0; l < lanes; ++l) w[l] = q(f, l, 0), x[l] = q(f, l, 1), y[l] = q(f, l, 2), z[l] = q(f, l, 3);
+            }
+            const unsigned flags = norm_flags(w, x, y, z, lanes);
+            if (flags & 1u) renormalize_rows(p, f, f + 1);
+            if ((flags & 2u) && doubt == q.frames) doubt = f;
+        }
+        for (std::size_t seen = first.load(); doubt < seen && !first.compare_exchange_weak(seen, doubt);) {
+        }
+    });
+    first_doubtful = first.load();
+    return p;
+}
+
+template <class T>
+QuatPlanes<T> unit_copy(const QuatPlanes<T>& p, const Exec& exec) {
+    QuatPlanes<T> c(p.frames(), p.lanes(), rows_unset);
+    const std::size_t stride = p.stride();
+    for_rows(p.frames(), stride * 4 * sizeof(T), exec, [&](std::size_t r0, std::size_t r1) {
+        for (std::size_t k = 0; k < 4; ++k)
+            std::memcpy(c.plane(k) + r0 * stride, p.plane(k) + r0 * stride, (r1 - r0) * stride * sizeof(T));
+        for (std::size_t r = r0; r < r1; ++r) {
+            const std::size_t o = r * stride;
+            if (norm_flags(c.plane(0) + o, c.plane(1) + o, c.plane(2) + o, c.plane(3) + o, stride) & 1u)
+                renormalize_rows(c, r, r + 1);
+        }
+    });
+    return c;
 }
 
 template <class T>
@@ -129,6 +195,8 @@ void scatter_band(QuatPlanes<T>& p, Band b, QuatView<const T> v, const Exec& exe
 
 #define QLIFT_INSTANTIATE(T)                                                          \
     template QuatPlanes<T> unit_planes_of<T>(QuatView<const T>, const Exec&);         \
+    template QuatPlanes<T> unit_planes_checked<T>(QuatView<const T>, const Exec&, std::size_t&); \
+    template QuatPlanes<T> unit_copy<T>(const QuatPlanes<T>&, const Exec&);           \
     template void renormalize_parallel<T>(QuatPlanes<T>&, const Exec&);               \
     template void write_planes<T>(const QuatPlanes<T>&, QuatView<T>, const Exec&);    \
     template QuatArray<T> band_of<T>(const QuatPlanes<T>&, Band, const Exec&);        \

@@ -21,6 +21,18 @@ void parallel_rows(std::size_t rows, std::size_t row_bytes, const Exec& exec,
 /// as they are written.
 template <class T>
 QuatPlanes<T> unit_planes_of(QuatView<const T> q, const Exec& exec);
+/// unit_planes_of(q) in the same single pass as a first look at the norms: returns the planes
+/// and the first frame holding a quaternion whose squared norm is off 1 by more than
+/// planes_check_slack, or not finite (q.frames if none; the frames before it pass any unit
+/// check). Rows are renormalized only where a quaternion is off by more than 16 eps (those
+/// within 64 eps renormalize_rows() leaves as they are): bitwise unit_planes_of(q).
+template <class T>
+QuatPlanes<T> unit_planes_checked(QuatView<const T> q, const Exec& exec, std::size_t& first_doubtful);
+inline constexpr double planes_check_slack = 1e-3;
+/// A copy of p, renormalized as renormalize_parallel() does (rows passing the 16 eps look are
+/// copied only), in parallel: bitwise p.clone() then renormalize_parallel().
+template <class T>
+QuatPlanes<T> unit_copy(const QuatPlanes<T>& p, const Exec& exec);
 /// renormalize(p), in parallel.
 template <class T>
 void renormalize_parallel(QuatPlanes<T>& p, const Exec& exec);

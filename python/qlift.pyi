@@ -65,7 +65,7 @@ def release_memory() -> int:
     """Returns the large buffers kept for reuse to the system; the bytes released."""
 def cached_memory() -> int:
     """The bytes of the buffers kept for reuse now (at most cached_memory_limit)."""
-cached_memory_limit: int  # 256 MiB: the default of the kept buffers' total, at most six of them
+cached_memory_limit: int  # 512 MiB: the default of the kept buffers' total, at most six of them
 def set_memory_limit(bytes: int) -> int:
     """Sets the kept buffers' limit in bytes (0: keep nothing), releasing those beyond it; the old limit."""
 def read_bvh(path: _Path) -> dict[str, Any]:

@@ -94,6 +94,91 @@ qlift::QuatView<T> mutable_view(py::array_t<T>& a, bool rank2) {
     return {data, std::size_t(a.shape(0)), std::size_t(a.shape(1)), e(0), e(1), e(2)};
 }
 
+// ---- Decomposition ------------------------------------------------------------------------
+// decompose() leaves the coefficients in the engine's planes (qlift::PlanarDecomposition): no
+// band is transposed out, and reconstruct() reads the planes directly. `coarse` and `details`
+// are built on first access as numpy VIEWS into those planes (strided, writable; they keep the
+// planes alive), the same objects on every access: writes to them are what reconstruct() reads
+// (it then checks every coefficient, as for any arrays). A band replaced by another array
+// (d.details[0] = a, d.coarse = a), or a changed scheme, levels or frames, makes reconstruct()
+// read the arrays the object holds instead, as for a Decomposition built from arrays.
+
+struct PyDecomposition {
+    py::object coarse_;   // None: not built yet (planar)
+    py::object details_;  // a list (finest first) or None
+    std::string scheme;
+    int levels = 0;
+    std::size_t frames = 0;
+    // Set by decompose(): the planes, and the views handed out from them (to tell them from
+    // replacements).
+    std::optional<qlift::PlanarDecomposition<float>> planar_f;
+    std::optional<qlift::PlanarDecomposition<double>> planar_d;
+    bool rank2 = false;
+    py::object view_coarse;
+    std::vector<py::object> view_details;
+
+    bool planar() const { return planar_f || planar_d; }
+    const py::object& coarse();
+    const py::object& details();
+};
+
+template <class T>
+py::object memory_owner(const qlift::PlanarDecomposition<T>& p) {
+    using M = std::shared_ptr<typename qlift::PlanarDecomposition<T>::Memory>;
+    auto* keep = new M(p.memory());
+    return py::capsule(keep, [](void* x) { delete static_cast<M*>(x); });
+}
+
+template <class T>
+py::array band_array(const qlift::QuatView<T>& v, bool rank2, const py::object& owner) {
+    const auto b = [](std::ptrdiff_t e) { return py::ssize_t(e * std::ptrdiff_t(sizeof(T))); };
+    if (rank2)
+        return py::array_t<T>({py::ssize_t(v.frames), py::ssize_t(4)}, {b(v.frame_stride), b(v.component_stride)}, v.data,
+                              owner);
+    return py::array_t<T>({py::ssize_t(v.frames), py::ssize_t(v.joints), py::ssize_t(4)},
+                          {b(v.frame_stride), b(v.joint_stride), b(v.component_stride)}, v.data, owner);
+}
+
+template <class T>
+void build_views(PyDecomposition& d, qlift::PlanarDecomposition<T>& p) {
+    const qlift::DecompositionSpan<T> s = p.span();  // from now on reconstruct checks the coefficients
+    const py::object owner = memory_owner(p);
+    d.view_coarse = band_array(s.coarse, d.rank2, owner);
+    py::list details;
+    for (const auto& v : s.details) {
+        d.view_details.push_back(band_array(v, d.rank2, owner));
+        details.append(d.view_details.back());
+    }
+    d.coarse_ = d.view_coarse;
+    d.details_ = details;
+}
+
+const py::object& PyDecomposition::coarse() {
+    if (planar() && !view_coarse) {
+        if (planar_f) build_views(*this, *planar_f);
+        else build_views(*this, *planar_d);
+    }
+    return coarse_;
+}
+
+const py::object& PyDecomposition::details() {
+    coarse();
+    return details_;
+}
+
+// Whether reconstruct may read the planes: nothing replaced or changed since decompose().
+template <class T>
+bool planes_current(const PyDecomposition& d, const qlift::PlanarDecomposition<T>& p) {
+    if (std::string(qlift::scheme_name(p.scheme)) != d.scheme || p.levels != d.levels || p.frames != d.frames) return false;
+    if (!d.view_coarse) return true;  // never handed out
+    if (!d.coarse_.is(d.view_coarse) || !py::isinstance<py::list>(d.details_)) return false;
+    const py::list l = d.details_;
+    if (l.size() != d.view_details.size()) return false;
+    for (std::size_t j = 0; j < d.view_details.size(); ++j)
+        if (l[j].ptr() != d.view_details[j].ptr()) return false;
+    return true;
+}
+
 /// A new C-contiguous numpy array that owns `a`'s vector (no copy).
 template <class T>
 py::array_t<T> to_numpy(qlift::QuatArray<T>&& a, bool rank2) {
@@ -113,21 +198,13 @@ py::array_t<T> new_like(std::size_t frames, std::size_t joints, bool rank2) {
     return py::array_t<T>({py::ssize_t(frames), py::ssize_t(joints), py::ssize_t(4)}, data, owner);
 }
 
-// ---- Decomposition ------------------------------------------------------------------------
-
-struct PyDecomposition {
-    py::array coarse;
-    py::list details;  // finest first
-    std::string scheme;
-    int levels = 0;
-    std::size_t frames = 0;
-};
-
 template <class T>
 PyDecomposition to_python(qlift::Decomposition<T>&& d, bool rank2) {
     PyDecomposition p;
-    p.coarse = to_numpy(std::move(d.coarse), rank2);
-    for (auto& a : d.details) p.details.append(to_numpy(std::move(a), rank2));
+    p.coarse_ = to_numpy(std::move(d.coarse), rank2);
+    py::list details;
+    for (auto& a : d.details) details.append(to_numpy(std::move(a), rank2));
+    p.details_ = details;
     p.scheme = std::string(qlift::scheme_name(d.scheme));
     p.levels = d.levels;
     p.frames = d.frames;
@@ -140,10 +217,12 @@ struct DecArgs {
     std::vector<QuatArg> details;
 };
 
-DecArgs dec_args(const PyDecomposition& d) {
-    DecArgs r{quat_arg(d.coarse, "coarse"), {}};
+DecArgs dec_args(PyDecomposition& d) {
+    DecArgs r{quat_arg(d.coarse(), "coarse"), {}};
     std::size_t j = 1;
-    for (const py::handle h : d.details) {
+    if (!py::isinstance<py::list>(d.details()) && !py::isinstance<py::tuple>(d.details()))
+        throw qlift::InputError("details: expected a list of arrays (finest first)");
+    for (const py::handle h : d.details()) {
         const std::string name = "detail_" + std::to_string(j++);
         QuatArg a = quat_arg(h, name.c_str());
         if (a.dtype != r.coarse.dtype)
@@ -171,27 +250,21 @@ qlift::DecompositionView<T> dec_view(const PyDecomposition& d, const DecArgs& a)
 
 // ---- transforms ---------------------------------------------------------------------------
 
-// The bands are numpy arrays written by the engine in place (no copy beyond the transpose).
 template <class T>
 PyDecomposition decompose_t(const QuatArg& a, const qlift::DecomposeOptions& o) {
     const qlift::QuatView<const T> v = view_of<T>(a);
-    if (v.frames == 0 || v.joints == 0) return to_python(qlift::decompose(v, o), a.rank2);  // throws: empty
-    qlift::check_levels_or_throw(v.frames, o.levels);
     PyDecomposition d;
+    d.coarse_ = py::none();
+    d.details_ = py::none();
     d.scheme = std::string(qlift::scheme_name(o.scheme));
     d.levels = o.levels;
     d.frames = v.frames;
-    py::array_t<T> coarse = new_like<T>(qlift::level_length(v.frames, o.levels), v.joints, a.rank2);
-    qlift::DecompositionSpan<T> out{mutable_view(coarse, a.rank2), {}};
-    for (int j = 1; j <= o.levels; ++j) {
-        py::array_t<T> det = new_like<T>(qlift::detail_length(v.frames, j), v.joints, a.rank2);
-        out.details.push_back(mutable_view(det, a.rank2));
-        d.details.append(det);
-    }
-    d.coarse = coarse;
+    d.rank2 = a.rank2;
     {
         py::gil_scoped_release nogil;
-        qlift::decompose(v, out, o);
+        auto p = qlift::decompose_planar(v, o);
+        if constexpr (std::is_same_v<T, float>) d.planar_f = std::move(p);
+        else d.planar_d = std::move(p);
     }
     return d;
 }
@@ -201,6 +274,18 @@ PyDecomposition decompose(const py::handle& q, const std::string& scheme, int le
     const QuatArg a = quat_arg(q, "q");
     const qlift::DecomposeOptions o{scheme_arg(scheme), levels, renormalize, exec_arg(threads, arch)};
     return a.dtype == DType::f32 ? decompose_t<float>(a, o) : decompose_t<double>(a, o);
+}
+
+template <class T>
+py::array reconstruct_planar(const PyDecomposition& d, const qlift::PlanarDecomposition<T>& p,
+                             const qlift::ReconstructOptions& o) {
+    py::array_t<T> out = new_like<T>(p.frames, p.joints, d.rank2);
+    const qlift::QuatView<T> ov = mutable_view(out, d.rank2);
+    {
+        py::gil_scoped_release nogil;
+        qlift::reconstruct(p, ov, o);
+    }
+    return out;
 }
 
 template <class T>
@@ -215,9 +300,11 @@ py::array reconstruct_t(const PyDecomposition& d, const DecArgs& a, const qlift:
     return out;
 }
 
-py::array reconstruct(const PyDecomposition& d, bool renormalize, int threads, const std::optional<std::string>& arch) {
-    const DecArgs a = dec_args(d);
+py::array reconstruct(PyDecomposition& d, bool renormalize, int threads, const std::optional<std::string>& arch) {
     const qlift::ReconstructOptions o{renormalize, exec_arg(threads, arch)};
+    if (d.planar_f && planes_current(d, *d.planar_f)) return reconstruct_planar(d, *d.planar_f, o);
+    if (d.planar_d && planes_current(d, *d.planar_d)) return reconstruct_planar(d, *d.planar_d, o);
+    const DecArgs a = dec_args(d);
     return a.coarse.dtype == DType::f32 ? reconstruct_t<float>(d, a, o) : reconstruct_t<double>(d, a, o);
 }
 
@@ -570,7 +657,7 @@ void archive_add_clip(PyArchive& a, const std::string& clip, const py::handle& r
     else w.add_clip<double>(clip, view_of<double>(q), frame_rate, p, joint_names, parents);
 }
 
-void archive_add_decomposition(PyArchive& a, const std::string& clip, const PyDecomposition& d,
+void archive_add_decomposition(PyArchive& a, const std::string& clip, PyDecomposition& d,
                                const std::optional<std::string>& precision) {
     const DecArgs args = dec_args(d);
     qlift::ArchiveOutput& w = a.w();
@@ -637,18 +724,39 @@ PYBIND11_MODULE(qlift, m) {
                                 "details[0] is level 1), `scheme`, `levels`, `frames` (the signal's length).")
         .def(py::init([](py::array coarse, py::list details, std::string scheme, int levels, std::size_t frames) {
                  scheme_arg(scheme);
-                 return PyDecomposition{std::move(coarse), std::move(details), std::move(scheme), levels, frames};
+                 PyDecomposition d;
+                 d.coarse_ = std::move(coarse);
+                 d.details_ = std::move(details);
+                 d.scheme = std::move(scheme);
+                 d.levels = levels;
+                 d.frames = frames;
+                 return d;
              }),
              "coarse"_a, "details"_a, "scheme"_a, "levels"_a, "frames"_a,
              "Builds a decomposition from arrays (e.g. edited coefficients); checked by reconstruct().")
-        .def_readwrite("coarse", &PyDecomposition::coarse, "The coarse signal after `levels` levels.")
-        .def_readwrite("details", &PyDecomposition::details, "Detail arrays, finest first (details[0] is level 1).")
+        .def_property(
+            "coarse", [](PyDecomposition& d) { return d.coarse(); },
+            [](PyDecomposition& d, py::object a) {
+                d.coarse();  // the views of the planes exist first, so that a replacement is told from them
+                d.coarse_ = std::move(a);
+            },
+            "The coarse signal after `levels` levels. From decompose(): a view into the engine's memory, built on\n"
+            "first access, the same object every time; writes to it are what reconstruct() reads.")
+        .def_property(
+            "details", [](PyDecomposition& d) { return d.details(); },
+            [](PyDecomposition& d, py::object l) {
+                d.coarse();
+                d.details_ = std::move(l);
+            },
+            "Detail arrays, finest first (details[0] is level 1). From decompose(): views as `coarse` is.")
         .def_readwrite("scheme", &PyDecomposition::scheme, "'haar' or 'linear'.")
         .def_readwrite("levels", &PyDecomposition::levels, "Number of levels.")
         .def_readwrite("frames", &PyDecomposition::frames, "Length of the decomposed signal.")
-        .def("__repr__", [](const PyDecomposition& d) {
+        .def("__repr__", [](PyDecomposition& d) {
+            const py::object c = d.coarse();
             return "<qlift.Decomposition " + d.scheme + ", " + std::to_string(d.levels) + " levels of " +
-                   std::to_string(d.frames) + " frames, coarse " + shape_text(d.coarse) + ">";
+                   std::to_string(d.frames) + " frames, coarse " +
+                   (py::isinstance<py::array>(c) ? shape_text(py::array(c)) : std::string(py::repr(c))) + ">";
         });
 
     m.def("decompose", &decompose, "q"_a, "scheme"_a = "linear", "levels"_a = 4, "renormalize"_a = false,
@@ -702,13 +810,13 @@ PYBIND11_MODULE(qlift, m) {
     m.def("squad_controls", &squad_controls, "keys"_a,
           "squad's control points s_i of keys [n, 4] (the ends are the keys themselves).");
     m.def("release_memory", &qlift::release_cached_memory,
-          "Returns the large buffers qlift keeps for reuse (at most six, each about one signal's size, 256 MiB in all,\n"
+          "Returns the large buffers qlift keeps for reuse (at most six, each about one signal's size, 512 MiB in all,\n"
           "kept so that repeated calls cause no page faults) to the system; the number of bytes released.");
     m.def("cached_memory", &qlift::cached_memory,
           "The bytes of the large buffers qlift keeps for reuse now (at most cached_memory_limit).");
     m.attr("cached_memory_limit") = qlift::kept_memory_limit;
     m.def("set_memory_limit", &qlift::set_cached_memory_limit, "bytes"_a,
-          "Sets the most memory the kept buffers may hold (default cached_memory_limit = 256 MiB; a round trip of a\n"
+          "Sets the most memory the kept buffers may hold (default cached_memory_limit = 512 MiB; a round trip of a\n"
           "signal of B bytes uses about 3 B of them), releasing those beyond it; returns the old limit.");
     m.def("read_bvh", &read_bvh, "path"_a,
           "Reads a BVH file into a dict: rotations [frames, joints, 4] (local, w x y z), translations [frames, joints, 3],\n"

@@ -414,13 +414,15 @@ TEST(ApiVsCli, ResampleIsBitwiseTheCommandAndFeaturesHaveItsColumns) {
 TEST(ApiMemory, KeptBlocksAreCappedInBytes) {
     release_cached_memory();
     constexpr std::size_t mib = std::size_t(1) << 20;
+    const std::size_t default_limit = set_cached_memory_limit(256 * mib);  // the figures below are for 256 MiB
+    EXPECT_EQ(default_limit, kept_memory_limit);
     std::vector<void*> blocks;
     for (std::size_t size : {100 * mib, 100 * mib, 60 * mib, 40 * mib, 20 * mib, 20 * mib, 20 * mib})
         blocks.push_back(allocate_array_memory(size));  // untouched: no page is faulted in
     for (void* p : blocks) free_array_memory(p);
-    EXPECT_LE(cached_memory(), kept_memory_limit);
+    EXPECT_LE(cached_memory(), 256 * mib);
     EXPECT_GE(cached_memory(), 240 * mib);  // 100 + 100 + 40 (the 60 MiB one would pass the limit), give or take headers
-    void* huge = allocate_array_memory(kept_memory_limit + mib);
+    void* huge = allocate_array_memory(256 * mib + mib);
     const std::size_t before = cached_memory();
     free_array_memory(huge);
     EXPECT_EQ(cached_memory(), before);
@@ -430,7 +432,7 @@ TEST(ApiMemory, KeptBlocksAreCappedInBytes) {
     free_array_memory(again);
     EXPECT_EQ(cached_memory(), before);
     // A lower limit releases the smallest blocks beyond it; a higher one keeps more.
-    EXPECT_EQ(set_cached_memory_limit(210 * mib), kept_memory_limit);
+    EXPECT_EQ(set_cached_memory_limit(210 * mib), 256 * mib);
     EXPECT_LE(cached_memory(), 210 * mib);
     EXPECT_GE(cached_memory(), 200 * mib);  // the two 100 MiB blocks
     EXPECT_EQ(set_cached_memory_limit(kept_memory_limit), 210 * mib);

@@ -7,6 +7,7 @@
 #include <string>
 
 #include "engine/api/errors.hpp"
+#include "engine/api/unit_check.hpp"
 #include "engine/denoise.hpp"
 #include "engine/view_planes.hpp"
 #include "engine/planes.hpp"
@@ -249,6 +250,8 @@ QuatArray<T> denoise(QuatView<const T> q, const DenoiseOptions& o, DenoiseReport
 
 #define QLIFT_INSTANTIATE(T)                                                                                 \
     template std::size_t check_unit<T>(QuatView<const T>, bool, const std::string&);                         \
+    template std::size_t check_unit_from<T>(QuatView<const T>, bool, const std::string&, std::size_t);       \
+    template std::size_t check_unit_exec<T>(QuatView<const T>, bool, const std::string&, const Exec&);      \
     template Decomposition<T> decompose<T>(QuatView<const T>, const DecomposeOptions&);                      \
     template void decompose<T>(QuatView<const T>, const DecompositionSpan<T>&, const DecomposeOptions&);     \
     template QuatArray<T> reconstruct<T>(const DecompositionView<T>&, const ReconstructOptions&);            \

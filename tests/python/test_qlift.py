@@ -324,7 +324,7 @@ def test_release_memory_returns_the_kept_buffers():
     big = np.ascontiguousarray(np.tile(q, (2048, 1024, 1)))  # [4096, 1024, 4]: 64 MiB, planes cached
     qlift.denoise(big, levels=2, zero=1)
     assert qlift.cached_memory() >= big.nbytes
-    assert qlift.cached_memory() <= qlift.cached_memory_limit == 256 << 20
+    assert qlift.cached_memory() <= qlift.cached_memory_limit == 512 << 20
     old = qlift.set_memory_limit(0)  # keeps nothing: what was kept is released
     assert old == qlift.cached_memory_limit and qlift.cached_memory() == 0
     assert qlift.set_memory_limit(old) == 0

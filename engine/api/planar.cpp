@@ -1,0 +1,108 @@
+// PlanarDecomposition (engine/qlift.hpp): a decomposition left in the engine's planes. The
+// round trip through it: decompose = one fused pass (transpose in, unit check, renormalization)
+// + forward in place; reconstruct = a parallel copy of the planes (renormalized as the copy
+// goes) + inverse + transpose out.
+
+#include <atomic>
+#include <memory>
+#include <string>
+
+#include "engine/api/errors.hpp"
+#include "engine/api/unit_check.hpp"
+#include "engine/planes.hpp"
+#include "engine/qlift.hpp"
+#include "engine/view_planes.hpp"
+#include "engine/transform.hpp"
+
+namespace qlift {
+
+template <class T>
+struct PlanarDecomposition<T>::Memory {
+    QuatPlanes<T> planes;
+    std::atomic<bool> edited{false};
+};
+
+namespace {
+
+// Band b of planes p as a view [b.count, p.lanes(), 4] (joint stride 1, component stride one plane).
+template <class T>
+QuatView<T> band_view(QuatPlanes<T>& p, Band b) noexcept {
+    return {p.plane(0) + b.first * p.stride(), b.count, p.lanes(), std::ptrdiff_t(b.step * p.stride()), 1,
+            std::ptrdiff_t(p.frames() * p.stride())};
+}
+
+void check_shape(std::size_t frames, std::size_t joints, const char* what) {
+    if (frames == 0 || joints == 0)
+        throw InputError(std::string(what) + " has shape [" + std::to_string(frames) + ", " + std::to_string(joints) +
+                         ", 4]; expected at least one frame and one joint");
+}
+
+}  // namespace
+
+template <class T>
+DecompositionSpan<T> PlanarDecomposition<T>::span() {
+    DecompositionSpan<T> s;
+    if (!memory_) return s;
+    memory_->edited.store(true);
+    QuatPlanes<T>& p = memory_->planes;
+    s.coarse = band_view(p, coarse_band(frames, levels));
+    for (int j = 1; j <= levels; ++j) s.details.push_back(band_view(p, detail_band(frames, j)));
+    return s;
+}
+
+template <class T>
+DecompositionView<T> PlanarDecomposition<T>::view() const {
+    DecompositionView<T> v{scheme, levels, frames, joints, {}, {}};
+    if (!memory_) return v;
+    QuatPlanes<T>& p = memory_->planes;
+    v.coarse = band_view(p, coarse_band(frames, levels));
+    for (int j = 1; j <= levels; ++j) v.details.push_back(band_view(p, detail_band(frames, j)));
+    return v;
+}
+
+template <class T>
+bool PlanarDecomposition<T>::edited() const noexcept {
+    return memory_ && memory_->edited.load();
+}
+
+template <class T>
+PlanarDecomposition<T> decompose_planar(QuatView<const T> q, const DecomposeOptions& o) {
+    return api::translated([&] {
+        check_shape(q.frames, q.joints, "the rotations array");
+        check_levels(q.frames, o.levels);
+        auto m = std::make_shared<typename PlanarDecomposition<T>::Memory>();
+        std::size_t first = 0;
+        m->planes = unit_planes_checked(q, o.exec, first);
+        // The frames before `first` pass; from there the exact check throws or counts.
+        if (first < q.frames) check_unit_from(q, o.renormalize, "", first);
+        forward(m->planes, o.scheme, o.levels, o.exec);
+        return PlanarDecomposition<T>(o.scheme, o.levels, q.frames, q.joints, std::move(m));
+    });
+}
+
+template <class T>
+void reconstruct(const PlanarDecomposition<T>& d, QuatView<T> out, const ReconstructOptions& o) {
+    if (d.edited() || !d.memory()) {  // coefficients may have been written: every check
+        reconstruct(d.view(), out, o);
+        return;
+    }
+    api::translated([&] {
+        if (out.frames != d.frames || out.joints != d.joints)
+            throw InputError("the output has shape [" + std::to_string(out.frames) + ", " + std::to_string(out.joints) +
+                             ", 4]; expected [" + std::to_string(d.frames) + ", " + std::to_string(d.joints) + ", 4]");
+        // As decompose_planar() left them: a valid decomposition, checked when it was made.
+        QuatPlanes<T> p = unit_copy(d.memory()->planes, o.exec);
+        inverse(p, d.scheme, d.levels, o.exec);
+        write_planes(p, out, o.exec);
+    });
+}
+
+#define QLIFT_INSTANTIATE(T)                                                                          \
+    template class PlanarDecomposition<T>;                                                            \
+    template PlanarDecomposition<T> decompose_planar<T>(QuatView<const T>, const DecomposeOptions&);  \
+    template void reconstruct<T>(const PlanarDecomposition<T>&, QuatView<T>, const ReconstructOptions&);
+QLIFT_INSTANTIATE(float)
+QLIFT_INSTANTIATE(double)
+#undef QLIFT_INSTANTIATE
+
+}  // namespace qlift
