@@ -225,8 +225,11 @@ void denoise(QuatView<const T> q, QuatView<T> out, const DenoiseOptions& o, Deno
         if (out.frames != q.frames || out.joints != q.joints)
             throw InputError("the output has shape [" + std::to_string(out.frames) + ", " + std::to_string(out.joints) +
                              ", 4]; expected [" + std::to_string(q.frames) + ", " + std::to_string(q.joints) + ", 4]");
-        check_unit_exec(q, o.renormalize, "", o.exec);
-        QuatPlanes<T> p = unit_planes_of(q, o.exec);
+        // One pass: the transpose, its renormalization and a first look at the norms; the exact
+        // check from the first doubtful frame on (it throws or counts).
+        std::size_t first = 0;
+        QuatPlanes<T> p = unit_planes_checked(q, o.exec, first);
+        if (first < q.frames) check_unit_from(q, o.renormalize, "", first);
         DenoiseReport r{o.scheme, levels, {}, 0};
         if (o.method == DenoiseMethod::zero) {
             qlift::denoise(p, o.scheme, levels, o.zero, o.exec);

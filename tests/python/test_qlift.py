@@ -96,6 +96,86 @@ def test_edited_coefficients_reconstruct():
     assert np.array_equal(qlift.reconstruct(built), qlift.reconstruct(d))
 
 
+# ---- the Decomposition's arrays: lazy views into the engine's planes ----------------------------
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_bands_are_views_built_once_and_writes_are_seen(dtype):
+    q = random_signal(70, 4, dtype, seed=12)
+    d = qlift.decompose(q, "linear", 3)
+    c = d.coarse
+    assert d.coarse is c and d.details is d.details and d.details[1] is d.details[1]
+    assert not c.flags.owndata and c.base is not None and c.flags.writeable  # a view, not a copy
+    # The bands hold what the array path computes (a Decomposition built from copies).
+    built = qlift.Decomposition(c.copy(), [x.copy() for x in d.details], "linear", 3, 70)
+    assert np.array_equal(qlift.reconstruct(d), qlift.reconstruct(built))
+    assert np.array_equal(qlift.reconstruct(qlift.decompose(q, "linear", 3)), qlift.reconstruct(built))
+    # A write through a view is what reconstruct reads; a non-unit one is refused as the CLI does.
+    d.details[0][...] = [1, 0, 0, 0]
+    assert np.array_equal(qlift.reconstruct(d), qlift.denoise(q, levels=3, zero=1))
+    d.details[1][3, 2] = [2, 0, 0, 0]
+    with pytest.raises(ValueError, match=r"^detail_2: quaternion at frame 3, joint 2 has norm 2 "):
+        qlift.reconstruct(d)
+    qlift.reconstruct(d, renormalize=True)  # accepted; the coefficient itself stays as written
+    assert np.array_equal(d.details[1][3, 2], [2, 0, 0, 0])
+
+
+def test_replaced_bands_and_changed_fields_are_read():
+    q = random_signal(64, 3, np.float64, seed=13)
+    d = qlift.decompose(q, "haar", 2)
+    want = qlift.reconstruct(qlift.decompose(q, "haar", 2))
+    zeroed = np.zeros_like(d.details[0])
+    zeroed[..., 0] = 1
+    d.details[0] = zeroed  # a new array in the list: reconstruct reads it, not the planes
+    assert np.array_equal(qlift.reconstruct(d), qlift.denoise(q, scheme="haar", levels=2, zero=1))
+    d.details = list(qlift.decompose(q, "haar", 2).details)
+    assert np.array_equal(qlift.reconstruct(d), want)
+    d.coarse = d.coarse[:3]
+    with pytest.raises(ValueError, match=r"^coarse has shape \[3, 3, 4\]; expected \[16, 3, 4\]"):
+        qlift.reconstruct(d)
+    e = qlift.decompose(q, "haar", 2)
+    e.levels = 3  # no longer what the planes hold: the arrays are checked against it
+    with pytest.raises(ValueError, match=r"^the decomposition has 2 detail arrays; expected 3"):
+        qlift.reconstruct(e)
+    f = qlift.decompose(q, "linear", 2)
+    f.scheme = "haar"  # the arrays inverted with the other scheme, as for built ones
+    assert np.array_equal(qlift.reconstruct(f),
+                          qlift.reconstruct(qlift.Decomposition(f.coarse, list(f.details), "haar", 2, 64)))
+
+
+def test_views_keep_the_memory_alive():
+    import gc
+    q = random_signal(128, 5, np.float32, seed=14)
+    d = qlift.decompose(q, "linear", 4)
+    c, det, want = d.coarse, d.details[3], d.coarse.copy()
+    del d
+    gc.collect()
+    qlift.decompose(q * np.float32(-1), "linear", 4)  # other planes may take freed memory
+    assert np.array_equal(c, want) and det.shape == (8, 5, 4)
+
+
+def test_one_decomposition_from_two_threads():
+    q = random_signal(512, 40, np.float32, seed=15)
+    d = qlift.decompose(q, "linear", 5)
+    want = qlift.reconstruct(d)
+    got, errors = [], []
+
+    def work():
+        try:
+            for _ in range(5):
+                got.append(qlift.reconstruct(d, threads=1))
+        except Exception as e:  # noqa: BLE001 - reported below
+            errors.append(repr(e))
+
+    threads = [threading.Thread(target=work) for _ in range(2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert errors == [] and len(got) == 10
+    assert all(np.array_equal(g, want) for g in got)
+    assert rotation_distance(want, q).max() < 2e-5
+
+
 # ---- agreement with the CLI ------------------------------------------------------------------
 
 @pytest.mark.parametrize("precision", ["float", "double"])
