@@ -223,7 +223,8 @@ if(QLIFT_BUILD_BENCH)
   if(QLIFT_BENCH_SOURCES)
     find_package(Eigen3 REQUIRED NO_MODULE)
     add_executable(qlift_bench ${QLIFT_BENCH_SOURCES})
-    target_link_libraries(qlift_bench PRIVATE qlift_engine xsimd TBB::tbb benchmark::benchmark Eigen3::Eigen)
+    # qlift_api: bench/api_roundtrip.cpp times the public API (engine/qlift.hpp).
+    target_link_libraries(qlift_bench PRIVATE qlift_api qlift_engine xsimd TBB::tbb benchmark::benchmark Eigen3::Eigen)
     if(QLIFT_BUILD_TESTS)
       # Smoke test so the bench binary cannot rot: one small kernel case, well under a second.
       add_test(NAME qlift_bench_smoke

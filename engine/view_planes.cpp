@@ -132,13 +132,23 @@ QuatPlanes<T> unit_planes_checked(QuatView<const T> q, const Exec& exec, std::si
             T* __restrict x = p.plane(1) + f * stride;
             T* __restrict y = p.plane(2) + f * stride;
             T* __restrict z = p.plane(3) + f * stride;
-            if (interleaved) {
+            unsigned flags;
+            if (interleaved) {  // one loop: the row is read once
                 const T* __restrict s = &q(f, 0, 0);
-                for (std::size_t l = 0; l < lanes; ++l) w[l] = s[4 * l], x[l] = s[4 * l + 1], y[l] = s[4 * l + 2], z[l] = s[4 * l + 3];
+                const T renorm = 16 * std::numeric_limits<T>::epsilon(), check = T(planes_check_slack);
+                unsigned far = 0, very = 0;
+                for (std::size_t l = 0; l < lanes; ++l) {
+                    const T a = s[4 * l], b = s[4 * l + 1], c = s[4 * l + 2], d = s[4 * l + 3];
+                    w[l] = a, x[l] = b, y[l] = c, z[l] = d;
+                    const T dev = std::abs(a * a + b * b + c * c + d * d - T(1));
+                    far |= !(dev <= renorm);
+                    very |= !(dev <= check);
+                }
+                flags = far | (very << 1);
             } else {
                 for (std::size_t l = 0; l < lanes; ++l) w[l] = q(f, l, 0), x[l] = q(f, l, 1), y[l] = q(f, l, 2), z[l] = q(f, l, 3);
+                flags = norm_flags(w, x, y, z, lanes);
             }
-            const unsigned flags = norm_flags(w, x, y, z, lanes);
             if (flags & 1u) renormalize_rows(p, f, f + 1);
             if ((flags & 2u) && doubt == q.frames) doubt = f;
         }

@@ -16,7 +16,12 @@ _Path = Union[str, PathLike[str]]
 _Quats = npt.NDArray[np.floating[Any]]
 
 class Decomposition:
-    """A multi-level decomposition: coarse [n_L, joints, 4], details finest first."""
+    """A multi-level decomposition: coarse [n_L, joints, 4], details finest first.
+
+    From decompose(): the coefficients stay in the engine's memory; coarse and details are
+    writable strided views into it, built on first access (the same objects every time). Writes
+    to them are what reconstruct() reads (then checked as any arrays); a replaced band or a
+    changed scheme/levels/frames makes reconstruct() read the arrays held instead."""
     coarse: _Quats
     details: list[_Quats]
     scheme: str

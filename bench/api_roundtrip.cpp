@@ -1,0 +1,174 @@
+// The public API's round trip over an interleaved [8192, 1000, 4] float array (what the Python
+// module runs), and its stages, against a memcpy of the same bytes (issue #11):
+//
+//   api/planar/linear/float/1000x8192/threads:<n>   decompose_planar + reconstruct(planar, out):
+//                                                   the Python module's path
+//   api/arrays/linear/float/1000x8192/threads:<n>   decompose into band arrays + reconstruct from
+//                                                   them (the module's path before)
+//   api/stage/<transpose_in|copy|transpose_out>/1000x8192/threads:<n>
+//                                                   unit_planes_checked, unit_copy, write_planes
+//   api/stage/memcpy/1000x8192                      one memcpy of the array's bytes (one thread)
+//
+// items = lanes * frames quaternions per iteration, like roundtrip/ (bench/roundtrip.cpp), whose
+// roundtrip/linear/float/1000x8192 case is the engine alone on planes. Output buffers are
+// allocated once, before timing (the module's come from the kept blocks, engine/planes_memory.cpp).
+// Registered at static initialization (no entry in bench/main.cpp).
+
+#include <benchmark/benchmark.h>
+
+#include <tbb/info.h>
+
+#include <cmath>
+#include <cstring>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "engine/qlift.hpp"
+#include "engine/transform.hpp"
+#include "engine/view_planes.hpp"
+
+namespace qlift::bench {
+namespace {
+
+constexpr std::size_t kLanes = 1000, kFrames = 8192;
+constexpr int kLevels = 6;
+
+struct Freer {
+    void operator()(float* p) const noexcept { free_array_memory(p); }
+};
+using Buffer = std::unique_ptr<float[], Freer>;
+Buffer buffer(std::size_t floats) { return Buffer(static_cast<float*>(allocate_array_memory(floats * sizeof(float)))); }
+
+// A smooth unit signal per lane (rotations about a wandering axis), deterministic.
+const float* signal() {
+    static const Buffer s = [] {
+        Buffer b = buffer(kFrames * kLanes * 4);
+        for (std::size_t f = 0; f < kFrames; ++f)
+            for (std::size_t l = 0; l < kLanes; ++l) {
+                const double t = double(f) / 120, a = 0.3 + 0.001 * double(l);
+                const double ax = std::cos(a * t + double(l)), ay = std::sin(1.3 * a * t), az = 0.7;
+                const double n = std::sqrt(ax * ax + ay * ay + az * az), h = 0.5 * std::sin(2 * a * t + 0.1 * double(l));
+                float* q = &b[(f * kLanes + l) * 4];
+                q[0] = float(std::cos(h)), q[1] = float(std::sin(h) * ax / n), q[2] = float(std::sin(h) * ay / n),
+                q[3] = float(std::sin(h) * az / n);
+                const double m = std::sqrt(double(q[0]) * q[0] + double(q[1]) * q[1] + double(q[2]) * q[2] + double(q[3]) * q[3]);
+                for (int k = 0; k < 4; ++k) q[k] = float(q[k] / m);
+            }
+        return b;
+    }();
+    return s.get();
+}
+
+QuatView<const float> input() { return QuatView<const float>::contiguous(signal(), kFrames, kLanes); }
+
+void items(benchmark::State& st) { st.SetItemsProcessed(std::int64_t(st.iterations()) * std::int64_t(kLanes * kFrames)); }
+
+// Largest 1 - |a.b| of back against the input (unit float quaternions round to ~1e-7): a wrong
+// result fails.
+void check(benchmark::State& st, const float* back) {
+    const float* q = signal();
+    double worst = 0;
+    for (std::size_t i = 0; i < kFrames * kLanes; ++i) {
+        double d = 0;
+        for (int k = 0; k < 4; ++k) d += double(q[4 * i + k]) * back[4 * i + k];
+        worst = std::max(worst, 1 - std::abs(d));
+    }
+    if (!(worst < 5e-6)) st.SkipWithError(("round trip off: 1 - |a.b| = " + std::to_string(worst)).c_str());
+}
+
+void bm_planar(benchmark::State& st, int threads) {
+    const DecomposeOptions o{Scheme::linear, kLevels, false, Exec{std::nullopt, threads}};
+    const ReconstructOptions r{false, Exec{std::nullopt, threads}};
+    Buffer out = buffer(kFrames * kLanes * 4);
+    const auto ov = QuatView<float>::contiguous(out.get(), kFrames, kLanes);
+    for (auto _ : st) {
+        const PlanarDecomposition<float> d = decompose_planar(input(), o);
+        reconstruct(d, ov, r);
+        benchmark::ClobberMemory();
+    }
+    items(st);
+    check(st, out.get());
+}
+
+void bm_arrays(benchmark::State& st, int threads) {
+    const DecomposeOptions o{Scheme::linear, kLevels, false, Exec{std::nullopt, threads}};
+    const ReconstructOptions r{false, Exec{std::nullopt, threads}};
+    std::vector<Buffer> bands;
+    DecompositionSpan<float> span;
+    DecompositionView<float> view{Scheme::linear, kLevels, kFrames, kLanes, {}, {}};
+    for (int j = 0; j <= kLevels; ++j) {
+        const std::size_t rows = j == 0 ? level_length(kFrames, kLevels) : detail_length(kFrames, j);
+        bands.push_back(buffer(rows * kLanes * 4));
+        const auto v = QuatView<float>::contiguous(bands.back().get(), rows, kLanes);
+        if (j == 0) span.coarse = v, view.coarse = v;
+        else span.details.push_back(v), view.details.push_back(v);
+    }
+    Buffer out = buffer(kFrames * kLanes * 4);
+    const auto ov = QuatView<float>::contiguous(out.get(), kFrames, kLanes);
+    for (auto _ : st) {
+        decompose(input(), span, o);
+        reconstruct(view, ov, r);
+        benchmark::ClobberMemory();
+    }
+    items(st);
+    check(st, out.get());
+}
+
+void bm_transpose_in(benchmark::State& st, int threads) {
+    std::size_t first = 0;
+    for (auto _ : st) benchmark::DoNotOptimize(unit_planes_checked(input(), Exec{std::nullopt, threads}, first));
+    items(st);
+}
+
+void bm_copy(benchmark::State& st, int threads) {
+    std::size_t first = 0;
+    const QuatPlanes<float> p = unit_planes_checked(input(), Exec{}, first);
+    for (auto _ : st) benchmark::DoNotOptimize(unit_copy(p, Exec{std::nullopt, threads}));
+    items(st);
+}
+
+void bm_transpose_out(benchmark::State& st, int threads) {
+    std::size_t first = 0;
+    const QuatPlanes<float> p = unit_planes_checked(input(), Exec{}, first);
+    Buffer out = buffer(kFrames * kLanes * 4);
+    for (auto _ : st) {
+        write_planes(p, QuatView<float>::contiguous(out.get(), kFrames, kLanes), Exec{std::nullopt, threads});
+        benchmark::ClobberMemory();
+    }
+    items(st);
+    check(st, out.get());
+}
+
+void bm_memcpy(benchmark::State& st) {
+    Buffer out = buffer(kFrames * kLanes * 4);
+    for (auto _ : st) {
+        std::memcpy(out.get(), signal(), kFrames * kLanes * 4 * sizeof(float));
+        benchmark::ClobberMemory();
+    }
+    items(st);
+}
+
+const bool registered = [] {
+    const std::string shape = std::to_string(kLanes) + "x" + std::to_string(kFrames);
+    std::vector<int> counts{1};
+    if (tbb::info::default_concurrency() > 1) counts.push_back(tbb::info::default_concurrency());
+    for (int n : counts) {
+        const std::string t = "/threads:" + std::to_string(n);
+        auto reg = [&](const std::string& name, void (*f)(benchmark::State&, int)) {
+            auto* b = benchmark::RegisterBenchmark(name.c_str(), [f, n](benchmark::State& st) { f(st, n); });
+            b->Unit(benchmark::kMillisecond);
+            if (n > 1) b->UseRealTime();
+        };
+        reg("api/planar/linear/float/" + shape + t, bm_planar);
+        reg("api/arrays/linear/float/" + shape + t, bm_arrays);
+        reg("api/stage/transpose_in/" + shape + t, bm_transpose_in);
+        reg("api/stage/copy/" + shape + t, bm_copy);
+        reg("api/stage/transpose_out/" + shape + t, bm_transpose_out);
+    }
+    benchmark::RegisterBenchmark(("api/stage/memcpy/" + shape).c_str(), bm_memcpy)->Unit(benchmark::kMillisecond);
+    return true;
+}();
+
+}  // namespace
+}  // namespace qlift::bench
