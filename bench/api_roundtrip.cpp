@@ -20,6 +20,9 @@
 
 #include <cmath>
 #include <cstring>
+#include <ctime>
+#include <optional>
+#include <algorithm>
 #include <memory>
 #include <string>
 #include <vector>
@@ -64,6 +67,18 @@ QuatView<const float> input() { return QuatView<const float>::contiguous(signal(
 
 void items(benchmark::State& st) { st.SetItemsProcessed(std::int64_t(st.iterations()) * std::int64_t(kLanes * kFrames)); }
 
+double process_cpu_seconds() noexcept {
+    timespec t;
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+    return double(t.tv_sec) + 1e-9 * double(t.tv_nsec);
+}
+// CPU seconds of all the process's threads per iteration, as roundtrip/ reports it.
+struct ProcessCpu {
+    benchmark::State& st;
+    double t0 = process_cpu_seconds();
+    ~ProcessCpu() { st.counters["process_cpu_ms"] = 1e3 * (process_cpu_seconds() - t0) / double(std::max<benchmark::IterationCount>(st.iterations(), 1)); }
+};
+
 // Largest 1 - |a.b| of back against the input (unit float quaternions round to ~1e-7): a wrong
 // result fails.
 void check(benchmark::State& st, const float* back) {
@@ -82,11 +97,13 @@ void bm_planar(benchmark::State& st, int threads) {
     const ReconstructOptions r{false, Exec{std::nullopt, threads}};
     Buffer out = buffer(kFrames * kLanes * 4);
     const auto ov = QuatView<float>::contiguous(out.get(), kFrames, kLanes);
+    std::optional<ProcessCpu> cpu(std::in_place, st);
     for (auto _ : st) {
         const PlanarDecomposition<float> d = decompose_planar(input(), o);
         reconstruct(d, ov, r);
         benchmark::ClobberMemory();
     }
+    cpu.reset();
     items(st);
     check(st, out.get());
 }
@@ -106,11 +123,13 @@ void bm_arrays(benchmark::State& st, int threads) {
     }
     Buffer out = buffer(kFrames * kLanes * 4);
     const auto ov = QuatView<float>::contiguous(out.get(), kFrames, kLanes);
+    std::optional<ProcessCpu> cpu(std::in_place, st);
     for (auto _ : st) {
         decompose(input(), span, o);
         reconstruct(view, ov, r);
         benchmark::ClobberMemory();
     }
+    cpu.reset();
     items(st);
     check(st, out.get());
 }

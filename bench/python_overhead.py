@@ -3,7 +3,9 @@
 
 1. qlift.decompose + qlift.reconstruct of a C-contiguous float32 [8192, 1000, 4] array (linear,
    6 levels, all cores) against qlift_bench's roundtrip/linear/float/1000x8192/threads:N (the
-   engine's forward + inverse on planes already in SoA form). Target: <= 1.3x.
+   engine's forward + inverse on planes already in SoA form; target: <= 1.3x) and against
+   api/planar/linear/float/1000x8192/threads:N (the C++ public API's decompose_planar +
+   reconstruct on the same interleaved array: what the module adds itself).
 2. Two Python threads calling qlift.denoise at once (each threads=1) against one call alone.
    Target: < 1.3x the time of one call (the GIL is released while the engine computes).
 
@@ -45,8 +47,8 @@ def best_of(reps, f):
     return min(times), float(np.median(times)), min(cpu)
 
 
-def cpp_round_trip(bench, threads, reps):
-    name = f"roundtrip/linear/float/1000x8192/threads:{threads}"
+def cpp_round_trip(bench, threads, reps, case="roundtrip"):
+    name = f"{case}/linear/float/1000x8192/threads:{threads}"
     out = subprocess.run([bench, f"--benchmark_filter=^{name}(/real_time)?$", "--benchmark_format=json",
                           f"--benchmark_repetitions={reps}", "--benchmark_min_time=0.5"],
                          capture_output=True, text=True, check=True)
@@ -75,6 +77,7 @@ def main():
     err = float(np.max(np.abs(np.abs(np.sum(back.astype(np.float64) * q, axis=-1)) - 1)))
     py_min, py_med, py_cpu = best_of(a.reps, rt)
     cpp_min, cpp_med, cpp_cpu = cpp_round_trip(a.bench, threads, a.reps)
+    api_min, api_med, api_cpu = cpp_round_trip(a.bench, threads, a.reps, "api/planar")
     del q, back
 
     # 2. two Python threads at once vs one call
@@ -95,6 +98,7 @@ def main():
     rows = [
         ("round trip 8192x1000x4 float32, linear L=6, qlift (Python)", py_min, py_med, py_cpu),
         (f"round trip, qlift_bench roundtrip/linear/float/1000x8192/threads:{threads} (C++)", cpp_min, cpp_med, cpp_cpu),
+        (f"round trip, qlift_bench api/planar/linear/float/1000x8192/threads:{threads} (C++ API)", api_min, api_med, api_cpu),
         ("denoise 4096x500x4 float32 threads=1, one call", one_min, one_med, one_cpu),
         ("denoise, two Python threads at once (one call each)", two_min, two_med, two_cpu),
     ]
@@ -104,12 +108,14 @@ def main():
         print(f"{name:<82} {mn:8.4f} {md:9.4f} {cp:10.4f}")
     print(f"overhead Python / C++ round trip: {py_min / cpp_min:.3f}x (min), {py_med / cpp_med:.3f}x (median); target <= 1.3")
     print(f"  in CPU time (less sensitive to other processes): {py_cpu / cpp_cpu:.3f}x")
+    print(f"overhead Python / C++ API on the same interleaved array: {py_min / api_min:.3f}x (min), "
+          f"{py_med / api_med:.3f}x (median), CPU {py_cpu / api_cpu:.3f}x")
     print(f"two threads / one call: {two_min / one_min:.3f}x (min), {two_med / one_med:.3f}x (median); target < 1.3")
     print(f"  CPU time of the two calls / twice one call's: {two_cpu / (2 * one_cpu):.3f} (1 = no cost from running together)")
     print(f"round-trip check: max | |a.b| - 1 | = {err:.2e}")
     if a.json:
         with open(a.json, "w") as f:
-            json.dump({"rows": rows, "overhead_min": py_min / cpp_min, "overhead_median": py_med / cpp_med,
+            json.dump({"rows": rows, "overhead_min": py_min / cpp_min, "overhead_api_min": py_min / api_min, "overhead_median": py_med / cpp_med,
                        "threads_ratio_min": two_min / one_min, "threads_ratio_median": two_med / one_med}, f, indent=1)
 
 
