@@ -753,6 +753,13 @@ PYBIND11_MODULE(qlift, m) {
         .def_readwrite("levels", &PyDecomposition::levels, "Number of levels.")
         .def_readwrite("frames", &PyDecomposition::frames, "Length of the decomposed signal.")
         .def("__repr__", [](PyDecomposition& d) {
+            if (d.planar() && !d.view_coarse) {  // not building the views (reconstruct would then check)
+                const std::size_t rows = qlift::level_length(d.frames, d.levels);
+                const std::size_t joints = d.planar_f ? d.planar_f->joints : d.planar_d->joints;
+                return "<qlift.Decomposition " + d.scheme + ", " + std::to_string(d.levels) + " levels of " +
+                       std::to_string(d.frames) + " frames, coarse (" + std::to_string(rows) +
+                       (d.rank2 ? "" : ", " + std::to_string(joints)) + ", 4)>";
+            }
             const py::object c = d.coarse();
             return "<qlift.Decomposition " + d.scheme + ", " + std::to_string(d.levels) + " levels of " +
                    std::to_string(d.frames) + " frames, coarse " +

@@ -102,7 +102,9 @@ def test_edited_coefficients_reconstruct():
 def test_bands_are_views_built_once_and_writes_are_seen(dtype):
     q = random_signal(70, 4, dtype, seed=12)
     d = qlift.decompose(q, "linear", 3)
+    assert repr(d) == "<qlift.Decomposition linear, 3 levels of 70 frames, coarse (9, 4, 4)>"
     c = d.coarse
+    assert repr(d) == "<qlift.Decomposition linear, 3 levels of 70 frames, coarse (9, 4, 4)>"
     assert d.coarse is c and d.details is d.details and d.details[1] is d.details[1]
     assert not c.flags.owndata and c.base is not None and c.flags.writeable  # a view, not a copy
     # The bands hold what the array path computes (a Decomposition built from copies).
