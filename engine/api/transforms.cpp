@@ -149,8 +149,9 @@ Decomposition<T> decompose(QuatView<const T> q, const DecomposeOptions& o) {
     return api::translated([&] {
         check_nonempty(q.frames, q.joints, "the rotations array");
         check_levels(q.frames, o.levels);
-        check_unit_exec(q, o.renormalize, "", o.exec);
-        QuatPlanes<T> p = unit_planes_of(q, o.exec);
+        std::size_t first = 0;  // one pass: transpose, renormalization, first look at the norms
+        QuatPlanes<T> p = unit_planes_checked(q, o.exec, first);
+        if (first < q.frames) check_unit_from(q, o.renormalize, "", first);
         forward(p, o.scheme, o.levels, o.exec);
         Decomposition<T> d{o.scheme, o.levels, q.frames, q.joints, {}, {}};
         d.coarse = band_of(p, coarse_band(q.frames, o.levels), o.exec);
@@ -173,8 +174,9 @@ void decompose(QuatView<const T> q, const DecompositionSpan<T>& out, const Decom
         for (int j = 1; j <= o.levels; ++j)
             check_band("detail", j, QuatView<const T>(out.details[std::size_t(j - 1)]), detail_length(q.frames, j),
                        q.joints, shape);
-        check_unit_exec(q, o.renormalize, "", o.exec);
-        QuatPlanes<T> p = unit_planes_of(q, o.exec);
+        std::size_t first = 0;  // one pass: transpose, renormalization, first look at the norms
+        QuatPlanes<T> p = unit_planes_checked(q, o.exec, first);
+        if (first < q.frames) check_unit_from(q, o.renormalize, "", first);
         forward(p, o.scheme, o.levels, o.exec);
         gather_band(p, coarse_band(q.frames, o.levels), out.coarse, o.exec);
         for (int j = 1; j <= o.levels; ++j)
