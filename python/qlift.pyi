@@ -16,7 +16,12 @@ _Path = Union[str, PathLike[str]]
 _Quats = npt.NDArray[np.floating[Any]]
 
 class Decomposition:
-    """A multi-level decomposition: coarse [n_L, joints, 4], details finest first."""
+    """A multi-level decomposition: coarse [n_L, joints, 4], details finest first.
+
+    From decompose(): the coefficients stay in the engine's memory; coarse and details are
+    writable strided views into it, built on first access (the same objects every time). Writes
+    to them are what reconstruct() reads (then checked as any arrays); a replaced band or a
+    changed scheme/levels/frames makes reconstruct() read the arrays held instead."""
     coarse: _Quats
     details: list[_Quats]
     scheme: str
@@ -65,7 +70,7 @@ def release_memory() -> int:
     """Returns the large buffers kept for reuse to the system; the bytes released."""
 def cached_memory() -> int:
     """The bytes of the buffers kept for reuse now (at most cached_memory_limit)."""
-cached_memory_limit: int  # 256 MiB: the default of the kept buffers' total, at most six of them
+cached_memory_limit: int  # 512 MiB: the default of the kept buffers' total, at most six of them
 def set_memory_limit(bytes: int) -> int:
     """Sets the kept buffers' limit in bytes (0: keep nothing), releasing those beyond it; the old limit."""
 def read_bvh(path: _Path) -> dict[str, Any]:

@@ -7,6 +7,7 @@
 #include <string>
 
 #include "engine/api/errors.hpp"
+#include "engine/api/unit_check.hpp"
 #include "engine/denoise.hpp"
 #include "engine/view_planes.hpp"
 #include "engine/planes.hpp"
@@ -148,8 +149,9 @@ Decomposition<T> decompose(QuatView<const T> q, const DecomposeOptions& o) {
     return api::translated([&] {
         check_nonempty(q.frames, q.joints, "the rotations array");
         check_levels(q.frames, o.levels);
-        check_unit_exec(q, o.renormalize, "", o.exec);
-        QuatPlanes<T> p = unit_planes_of(q, o.exec);
+        std::size_t first = 0;  // one pass: transpose, renormalization, first look at the norms
+        QuatPlanes<T> p = unit_planes_checked(q, o.exec, first);
+        if (first < q.frames) check_unit_from(q, o.renormalize, "", first);
         forward(p, o.scheme, o.levels, o.exec);
         Decomposition<T> d{o.scheme, o.levels, q.frames, q.joints, {}, {}};
         d.coarse = band_of(p, coarse_band(q.frames, o.levels), o.exec);
@@ -172,8 +174,9 @@ void decompose(QuatView<const T> q, const DecompositionSpan<T>& out, const Decom
         for (int j = 1; j <= o.levels; ++j)
             check_band("detail", j, QuatView<const T>(out.details[std::size_t(j - 1)]), detail_length(q.frames, j),
                        q.joints, shape);
-        check_unit_exec(q, o.renormalize, "", o.exec);
-        QuatPlanes<T> p = unit_planes_of(q, o.exec);
+        std::size_t first = 0;  // one pass: transpose, renormalization, first look at the norms
+        QuatPlanes<T> p = unit_planes_checked(q, o.exec, first);
+        if (first < q.frames) check_unit_from(q, o.renormalize, "", first);
         forward(p, o.scheme, o.levels, o.exec);
         gather_band(p, coarse_band(q.frames, o.levels), out.coarse, o.exec);
         for (int j = 1; j <= o.levels; ++j)
@@ -224,8 +227,11 @@ void denoise(QuatView<const T> q, QuatView<T> out, const DenoiseOptions& o, Deno
         if (out.frames != q.frames || out.joints != q.joints)
             throw InputError("the output has shape [" + std::to_string(out.frames) + ", " + std::to_string(out.joints) +
                              ", 4]; expected [" + std::to_string(q.frames) + ", " + std::to_string(q.joints) + ", 4]");
-        check_unit_exec(q, o.renormalize, "", o.exec);
-        QuatPlanes<T> p = unit_planes_of(q, o.exec);
+        // One pass: the transpose, its renormalization and a first look at the norms; the exact
+        // check from the first doubtful frame on (it throws or counts).
+        std::size_t first = 0;
+        QuatPlanes<T> p = unit_planes_checked(q, o.exec, first);
+        if (first < q.frames) check_unit_from(q, o.renormalize, "", first);
         DenoiseReport r{o.scheme, levels, {}, 0};
         if (o.method == DenoiseMethod::zero) {
             qlift::denoise(p, o.scheme, levels, o.zero, o.exec);
@@ -249,6 +255,8 @@ QuatArray<T> denoise(QuatView<const T> q, const DenoiseOptions& o, DenoiseReport
 
 #define QLIFT_INSTANTIATE(T)                                                                                 \
     template std::size_t check_unit<T>(QuatView<const T>, bool, const std::string&);                         \
+    template std::size_t check_unit_from<T>(QuatView<const T>, bool, const std::string&, std::size_t);       \
+    template std::size_t check_unit_exec<T>(QuatView<const T>, bool, const std::string&, const Exec&);      \
     template Decomposition<T> decompose<T>(QuatView<const T>, const DecomposeOptions&);                      \
     template void decompose<T>(QuatView<const T>, const DecompositionSpan<T>&, const DecomposeOptions&);     \
     template QuatArray<T> reconstruct<T>(const DecompositionView<T>&, const ReconstructOptions&);            \
