@@ -204,7 +204,7 @@ private:
 };
 
 /// decompose() into the engine's layout: the checks of decompose(), then one pass through the
-/// input and one through the planes (engine/strips.hpp).
+/// input and one through the planes (engine/view_planes.hpp).
 template <class T>
 PlanarDecomposition<T> decompose_planar(QuatView<const T> q, const DecomposeOptions& o = {});
 /// reconstruct() of a planar decomposition into `out` ([d.frames, d.joints, 4], any strides):
