@@ -11,6 +11,13 @@
 #include <cmath>
 #include <concepts>
 
+// The small algebra below is always inlined into its caller: GCC otherwise emitted the Hamilton
+// product out of line in the AVX-512 kernels (a call per vector, all four operands spilled to
+// the stack and a vzeroupper on every call). Inlining changes no result: no product or sum here
+// is rounded differently (every rounding is that of the expression as written, FMA contraction
+// included, which is decided within each expression).
+#define QLIFT_ALGEBRA [[gnu::always_inline]] inline
+
 namespace qlift {
 
 // Scalar twins of xsimd::select / xsimd::any, so generic code reads the same for both.
@@ -32,7 +39,7 @@ struct inv_sqrt_impl {
     }
 };
 template <class V>
-V inv_sqrt(const V& x) noexcept {
+QLIFT_ALGEBRA V inv_sqrt(const V& x) noexcept {
     return inv_sqrt_impl<V>::apply(x);
 }
 
@@ -47,21 +54,21 @@ constexpr Quat<V> identity() noexcept {
 }
 
 template <class V>
-Quat<V> operator+(const Quat<V>& a, const Quat<V>& b) noexcept {
+QLIFT_ALGEBRA Quat<V> operator+(const Quat<V>& a, const Quat<V>& b) noexcept {
     return {a.w + b.w, a.x + b.x, a.y + b.y, a.z + b.z};
 }
 template <class V>
-Quat<V> operator-(const Quat<V>& a, const Quat<V>& b) noexcept {
+QLIFT_ALGEBRA Quat<V> operator-(const Quat<V>& a, const Quat<V>& b) noexcept {
     return {a.w - b.w, a.x - b.x, a.y - b.y, a.z - b.z};
 }
 template <class V>
-Quat<V> operator*(const Quat<V>& q, const V& s) noexcept {
+QLIFT_ALGEBRA Quat<V> operator*(const Quat<V>& q, const V& s) noexcept {
     return {q.w * s, q.x * s, q.y * s, q.z * s};
 }
 
 /// Hamilton product a·b (rotation b first, then a).
 template <class V>
-Quat<V> operator*(const Quat<V>& a, const Quat<V>& b) noexcept {
+QLIFT_ALGEBRA Quat<V> operator*(const Quat<V>& a, const Quat<V>& b) noexcept {
     return {a.w * b.w - a.x * b.x - a.y * b.y - a.z * b.z,
             a.w * b.x + a.x * b.w + a.y * b.z - a.z * b.y,
             a.w * b.y - a.x * b.z + a.y * b.w + a.z * b.x,
@@ -69,29 +76,29 @@ Quat<V> operator*(const Quat<V>& a, const Quat<V>& b) noexcept {
 }
 
 template <class V>
-Quat<V> conj(const Quat<V>& q) noexcept {
+QLIFT_ALGEBRA Quat<V> conj(const Quat<V>& q) noexcept {
     return {q.w, -q.x, -q.y, -q.z};
 }
 
 /// conj(a)·b without forming conj(a): the rotation taking a to b.
 template <class V>
-Quat<V> conj_mul(const Quat<V>& a, const Quat<V>& b) noexcept {
+QLIFT_ALGEBRA Quat<V> conj_mul(const Quat<V>& a, const Quat<V>& b) noexcept {
     return conj(a) * b;
 }
 
 /// a·conj(b).
 template <class V>
-Quat<V> mul_conj(const Quat<V>& a, const Quat<V>& b) noexcept {
+QLIFT_ALGEBRA Quat<V> mul_conj(const Quat<V>& a, const Quat<V>& b) noexcept {
     return a * conj(b);
 }
 
 template <class V>
-V dot(const Quat<V>& a, const Quat<V>& b) noexcept {
+QLIFT_ALGEBRA V dot(const Quat<V>& a, const Quat<V>& b) noexcept {
     return a.w * b.w + a.x * b.x + a.y * b.y + a.z * b.z;
 }
 
 template <class V>
-V norm2(const Quat<V>& q) noexcept {
+QLIFT_ALGEBRA V norm2(const Quat<V>& q) noexcept {
     return dot(q, q);
 }
 
@@ -103,26 +110,26 @@ V norm(const Quat<V>& q) noexcept {
 
 /// q / |q|. Contract: q != 0.
 template <class V>
-Quat<V> normalize(const Quat<V>& q) noexcept {
+QLIFT_ALGEBRA Quat<V> normalize(const Quat<V>& q) noexcept {
     return q * inv_sqrt(norm2(q));
 }
 
 /// q^-1 = conj(q) / |q|^2 (for a unit quaternion, conj(q)).
 template <class V>
-Quat<V> inverse(const Quat<V>& q) noexcept {
+QLIFT_ALGEBRA Quat<V> inverse(const Quat<V>& q) noexcept {
     return conj(q) * (V(1) / norm2(q));
 }
 
 /// q or -q, whichever has w >= 0: the representative whose powers take the short way round.
 template <class V>
-Quat<V> shortest_arc(const Quat<V>& q) noexcept {
+QLIFT_ALGEBRA Quat<V> shortest_arc(const Quat<V>& q) noexcept {
     const V s = select(q.w < V(0), V(-1), V(1));
     return q * s;
 }
 
 /// b or -b, whichever lies in a's hemisphere (dot >= 0).
 template <class V>
-Quat<V> align_to(const Quat<V>& a, const Quat<V>& b) noexcept {
+QLIFT_ALGEBRA Quat<V> align_to(const Quat<V>& a, const Quat<V>& b) noexcept {
     const V s = select(dot(a, b) < V(0), V(-1), V(1));
     return b * s;
 }
@@ -275,13 +282,13 @@ Quat<V> bezier(const Quat<V>& q0, const Quat<V>& q1, const Quat<V>& s0, const Qu
 
 /// slerp(a, b, 1/2) for unit a, b: the geodesic midpoint (a + b')/|a + b'|, b' = align_to(a, b).
 template <class V>
-Quat<V> midpoint(const Quat<V>& a, const Quat<V>& b) noexcept {
+QLIFT_ALGEBRA Quat<V> midpoint(const Quat<V>& a, const Quat<V>& b) noexcept {
     return normalize(a + align_to(a, b));
 }
 
 /// q^(1/2) for a unit q, on the shortest arc: (1 + q')/|1 + q'|, q' = shortest_arc(q).
 template <class V>
-Quat<V> half_rotation(const Quat<V>& q) noexcept {
+QLIFT_ALGEBRA Quat<V> half_rotation(const Quat<V>& q) noexcept {
     const Quat<V> p = shortest_arc(q);
     return normalize(Quat<V>{p.w + V(1), p.x, p.y, p.z});
 }
@@ -290,7 +297,7 @@ Quat<V> half_rotation(const Quat<V>& q) noexcept {
 /// 1 + sign(u_w)·u/|u| is parallel to (|u| + |u_w|, sign(u_w)·u_xyz), whose squared norm is
 /// 2|u|(|u| + |u_w|). Saves a division and a norm per sample of the linear update.
 template <class V>
-Quat<V> half_of_sum(const Quat<V>& a, const Quat<V>& b, const V& s) noexcept {
+QLIFT_ALGEBRA Quat<V> half_of_sum(const Quat<V>& a, const Quat<V>& b, const V& s) noexcept {
     using std::abs;
     const Quat<V> u = a + b * s;
     const V u2 = norm2(u);
@@ -303,7 +310,7 @@ Quat<V> half_of_sum(const Quat<V>& a, const Quat<V>& b, const V& s) noexcept {
 
 /// half_rotation(midpoint(a, b)): half_of_sum with b's sign taken by align_to(a, b).
 template <class V>
-Quat<V> half_of_midpoint(const Quat<V>& a, const Quat<V>& b) noexcept {
+QLIFT_ALGEBRA Quat<V> half_of_midpoint(const Quat<V>& a, const Quat<V>& b) noexcept {
     return half_of_sum(a, b, select(dot(a, b) < V(0), V(-1), V(1)));
 }
 
@@ -314,7 +321,7 @@ Quat<V> half_of_midpoint(const Quat<V>& a, const Quat<V>& b) noexcept {
 /// norm by rounding: with the unit formula a norm error of m grows threefold per level of a
 /// multi-level inverse.
 template <class V>
-Quat<V> reflect_through(const Quat<V>& o, const Quat<V>& m) noexcept {
+QLIFT_ALGEBRA Quat<V> reflect_through(const Quat<V>& o, const Quat<V>& m) noexcept {
     using std::abs;
     const V om = dot(o, m);
     const V s = select(om < V(0), V(-1), V(1));

@@ -159,11 +159,26 @@ void print_summary(const std::map<std::string, Measured>& results, std::ostream&
             std::snprintf(line, sizeof line, "  %5.2f of in-place streaming", inplace->time() / m.time());
             row += line;
         }
+        if (f[4] != "threads:1") {  // issue #12: all cores >= 1.8x one thread; the streaming passes' own scaling
+            const Measured* one = find("roundtrip/" + f[1] + "/" + f[2] + "/" + f[3] + "/threads:1");
+            if (one && one->ok()) {
+                std::snprintf(line, sizeof line, "  %4.2fx threads:1%s", one->time() / m.time(),
+                              one->time() / m.time() >= 1.8 ? "" : " < 1.8");
+                row += line;
+            }
+            const Measured* ceiling = find("inplace_threads/" + f[3] + "/" + f[4]);
+            if (ceiling && ceiling->ok() && inplace && inplace->ok() && f[2] == "float") {
+                std::snprintf(line, sizeof line, "  (in-place streaming itself %4.2fx)", inplace->time() / ceiling->time());
+                row += line;
+            }
+        }
         out << row << "\n";
     }
     bool peers = false;
     for (const auto& [name, m] : results) {
-        if (name.rfind("peer_eigen/", 0) != 0 && name.rfind("memcpy/", 0) != 0 && name.rfind("inplace/", 0) != 0) continue;
+        if (name.rfind("peer_eigen/", 0) != 0 && name.rfind("memcpy/", 0) != 0 && name.rfind("inplace/", 0) != 0 &&
+            name.rfind("inplace_threads/", 0) != 0)
+            continue;
         if (!peers) out << "peers:\n", peers = true;
         std::snprintf(line, sizeof line, "%-*s", int(width), name.c_str());
         if (!m.ok()) {

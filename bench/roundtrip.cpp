@@ -33,6 +33,7 @@
 #include <vector>
 
 #include "engine/exec.hpp"
+#include "engine/lane_blocks.hpp"
 #include "engine/planes.hpp"
 #include "engine/transform.hpp"
 
@@ -431,8 +432,10 @@ void bm_memcpy(benchmark::State& state, Shape shape) {
 // The true limit of an in-place round trip: two streaming passes p[i] = p[i] * s + t over the
 // same SoA planes (no second buffer, so no write-allocate), s = 1 and t = 0 chosen at run time so
 // that the values stay and the compiler cannot drop the passes. One thread.
+// With threads > 1 the planes' bytes are split into contiguous pieces over the transforms' own
+// arena (run_in_arena, parallel_blocks): the ceiling of the threaded round trips.
 template <class T>
-void bm_inplace(benchmark::State& state, Shape shape) {
+void bm_inplace(benchmark::State& state, Shape shape, int threads) {
     Dataset& ds = dataset(shape);
     QuatPlanes<T>& q = ds.work<T>();
     const std::size_t n = plane_bytes(q) / sizeof(T);
@@ -440,13 +443,21 @@ void bm_inplace(benchmark::State& state, Shape shape) {
     benchmark::DoNotOptimize(scale);
     benchmark::DoNotOptimize(shift);
     T* p = q.plane(0);
+    constexpr std::size_t pieces = 64;
+    auto stream = [&](std::size_t b0, std::size_t b1) {
+        const std::size_t i1 = n / pieces * b1 + (b1 == pieces ? n % pieces : 0);
+        for (std::size_t i = n / pieces * b0; i < i1; ++i) p[i] = p[i] * scale + shift;
+    };
     for (auto _ : state) {
         for (int pass = 0; pass < 2; ++pass) {
-            for (std::size_t i = 0; i < n; ++i) p[i] = p[i] * scale + shift;
+            if (threads == 1) stream(0, pieces);
+            else run_in_arena(threads, [&] { parallel_blocks(pieces, stream); });
             benchmark::ClobberMemory();
         }
     }
-    label_and_count(state, shape, 4 * sizeof(T), "2 in-place passes of " + std::to_string(n * sizeof(T) >> 20) + " MiB, 1 thread");
+    label_and_count(state, shape, 4 * sizeof(T),
+                    "2 in-place passes of " + std::to_string(n * sizeof(T) >> 20) + " MiB, " + std::to_string(threads) +
+                        (threads == 1 ? " thread" : " threads"));
     state.counters["stream_bytes_per_second"] = benchmark::Counter(double(state.iterations()) * 4 * double(n * sizeof(T)),
                                                                    benchmark::Counter::kIsRate, benchmark::Counter::kIs1024);
 }
@@ -465,11 +476,16 @@ void register_roundtrip_cases() {
         benchmark::RegisterBenchmark(("memcpy/" + shape + "/double").c_str(),
                                      [s](benchmark::State& st) { bm_memcpy<double>(st, s); })
             ->Unit(benchmark::kMillisecond);
-        benchmark::RegisterBenchmark(("inplace/" + shape).c_str(), [s](benchmark::State& st) { bm_inplace<float>(st, s); })
+        benchmark::RegisterBenchmark(("inplace/" + shape).c_str(), [s](benchmark::State& st) { bm_inplace<float>(st, s, 1); })
             ->Unit(benchmark::kMillisecond);
         benchmark::RegisterBenchmark(("inplace/" + shape + "/double").c_str(),
-                                     [s](benchmark::State& st) { bm_inplace<double>(st, s); })
+                                     [s](benchmark::State& st) { bm_inplace<double>(st, s, 1); })
             ->Unit(benchmark::kMillisecond);
+        if (all > 1)  // the threaded round trips' ceiling (real time)
+            benchmark::RegisterBenchmark(("inplace_threads/" + shape + "/threads:" + std::to_string(all)).c_str(),
+                                         [s, all](benchmark::State& st) { bm_inplace<float>(st, s, all); })
+                ->Unit(benchmark::kMillisecond)
+                ->UseRealTime();
         for (Scheme scheme : {Scheme::haar, Scheme::linear}) {
             const std::string sn(scheme_name(scheme));
             benchmark::RegisterBenchmark(("peer_eigen/" + sn + "/" + shape).c_str(),
