@@ -43,12 +43,37 @@ kernels::PlanesView<T> view(QuatPlanes<T>& q) noexcept {
     return {{q.plane(0), q.plane(1), q.plane(2), q.plane(3)}, q.stride(), q.frames()};
 }
 
-// Lanes per task: 256 bytes of each plane's row (4 AVX-512 vectors, 4 cache lines). Not
-// fewer, even if that leaves a thread idle: two tasks sharing each row's cache lines each pull
-// the whole rows through memory (the prefetcher fetches line pairs), which measured 2.3x
-// slower on 64 lanes x 131072 frames than one task alone.
+// How a transform splits the lanes into blocks, each transformed by one task through all levels
+// as a wavefront over the frames (kernels/levels.hpp), `window` rows at a time.
+//
+// Memory: a block is as wide as possible, whole rows when they fit (up to `widest_block` bytes of
+// each plane's row): a block walks down its columns, and narrow blocks (256 bytes of a 4 KiB row,
+// as before) left the hardware prefetchers half-used pages, measured 1.45x slower for Haar on
+// 1,000 x 8,192 float than whole rows, one thread. The window keeps the rows of one step within
+// about half of L2 (1 MiB here). Threads: at least one block per thread, a multiple of the thread
+// count (TBB halves the range), never narrower than 128 bytes of a row (an aligned line pair: two
+// tasks sharing lines each pull the whole rows through memory, measured 2.3x slower). Lanes are
+// independent and any window computes the same: every split gives bitwise the same result.
 template <class T>
-constexpr std::size_t lane_block = 4 * lane_pad<T>;
+constexpr std::size_t widest_block = 4096 / sizeof(T);  // lanes: 4 KiB of each plane's row
+template <class T>
+constexpr std::size_t narrowest_block = 2 * lane_pad<T>;  // lanes: 128 bytes
+
+struct Split {
+    std::size_t block, blocks, window;
+};
+
+template <class T>
+Split split_lanes(std::size_t stride, int threads) noexcept {
+    const std::size_t pad = lane_pad<T>;
+    std::size_t blocks = (stride + widest_block<T> - 1) / widest_block<T>;
+    if (threads > 1) blocks = (std::max(blocks, std::size_t(threads)) + threads - 1) / threads * threads;
+    std::size_t block = ((stride + blocks - 1) / blocks + pad - 1) / pad * pad;
+    block = std::max(block, std::min(stride, narrowest_block<T>));
+    blocks = (stride + block - 1) / block;
+    const std::size_t rows = (std::size_t(512) << 10) / (block * 4 * sizeof(T));
+    return {block, blocks, std::clamp<std::size_t>(rows, 16, 256)};
+}
 
 // One arena per thread count, kept for the process: an arena made per call measured losing its
 // worker on back-to-back calls (1 thread's throughput with 2 asked).
@@ -59,13 +84,6 @@ tbb::task_arena& arena_for(int threads) {
     auto& a = arenas[threads];
     if (!a) a = std::make_unique<tbb::task_arena>(threads);
     return *a;
-}
-
-// Wavefront window in rows: the rows a block touches per step stay within ~256 KiB (L2).
-template <class T>
-std::size_t window_rows(std::size_t block) noexcept {
-    const std::size_t rows = (std::size_t(256) << 10) / (block * 4 * sizeof(T));
-    return rows < 16 ? 16 : rows;
 }
 
 template <class T>
@@ -79,8 +97,13 @@ void run(QuatPlanes<T>& q, kernels::Direction d, Scheme scheme, int levels, cons
     const kernels::PlanesView<T> v = view(q);
     const std::size_t stride = q.stride();
     const int threads = exec.threads > 0 ? exec.threads : tbb::info::default_concurrency();
-    const std::size_t block = lane_block<T>, window = window_rows<T>(block);
-    const std::size_t blocks = (stride + block - 1) / block;
+    // Haar on rows narrower than one block per thread (tall, thin shapes such as 64 x 131072)
+    // splits the frames instead (below), each task on whole rows.
+    const std::size_t period = std::size_t(1) << levels;
+    const bool frame_pieces = scheme == Scheme::haar && threads > 1 &&
+                              split_lanes<T>(stride, 1).blocks < std::size_t(threads) && q.frames() >= 8 * period;
+    const Split split = split_lanes<T>(stride, frame_pieces ? 1 : threads);
+    const std::size_t block = split.block, blocks = split.blocks, window = split.window;
     auto run_blocks = [&](std::size_t b0, std::size_t b1) {
         for (std::size_t b = b0; b < b1; ++b) {
             const std::size_t lane0 = b * block;
@@ -88,14 +111,11 @@ void run(QuatPlanes<T>& q, kernels::Direction d, Scheme scheme, int levels, cons
         }
     };
     // Haar: blocks of 2^levels frames are independent (each level pairs rows within its block),
-    // so when there are fewer lane blocks than threads (tall, thin shapes such as 64 x 131072)
-    // the frames are split too, into pieces of whole 2^levels blocks; the last piece takes the
-    // rest, as one transform would. The same arithmetic on the same rows: bitwise the same.
-    const std::size_t period = std::size_t(1) << levels;
+    // so when there are fewer lane blocks than threads the frames are split too, into pieces of
+    // whole 2^levels blocks; the last piece takes the rest, as one transform would. The same
+    // arithmetic on the same rows: bitwise the same.
     const std::size_t pieces_per_block =
-        scheme == Scheme::haar && threads > 1 && blocks < std::size_t(threads)
-            ? std::min<std::size_t>(4 * std::size_t(threads), q.frames() / (4 * period))
-            : 1;
+        frame_pieces ? std::min<std::size_t>(4 * std::size_t(threads), q.frames() / (4 * period)) : 1;
     if (pieces_per_block > 1) {
         const std::size_t piece = (q.frames() / pieces_per_block) / period * period;  // >= 4 periods
         auto run_pieces = [&](std::size_t t0, std::size_t t1) {
