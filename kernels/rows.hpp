@@ -18,6 +18,10 @@
 #include "base/quat.hpp"
 #include "kernels/views.hpp"
 
+// The helpers of the row kernels below are always inlined (GCC left record_choice out of line, a
+// call per vector, in a larger kernel); the kernels themselves are the functions emitted.
+#define QLIFT_KERNEL_INLINE [[gnu::always_inline]] inline
+
 namespace qlift::kernels {
 
 template <class V>
@@ -44,12 +48,12 @@ template <class V>
 inline constexpr std::size_t lanes_per = vec<V>::size;
 
 template <class V, class T>
-Quat<V> load(const Row<T>& r, std::size_t i) noexcept {
+QLIFT_KERNEL_INLINE Quat<V> load(const Row<T>& r, std::size_t i) noexcept {
     return {vec<V>::load(r.w + i), vec<V>::load(r.x + i), vec<V>::load(r.y + i), vec<V>::load(r.z + i)};
 }
 
 template <class V, class T>
-void store(const Row<T>& r, std::size_t i, const Quat<V>& q) noexcept {
+QLIFT_KERNEL_INLINE void store(const Row<T>& r, std::size_t i, const Quat<V>& q) noexcept {
     vec<V>::store(r.w + i, q.w);
     vec<V>::store(r.x + i, q.x);
     vec<V>::store(r.y + i, q.y);
@@ -112,11 +116,11 @@ using bits_of = std::conditional_t<sizeof(T) == 4, std::uint32_t, std::uint64_t>
 
 /// -1 if the lowest mantissa bit of x is set, else +1.
 template <std::floating_point T>
-T low_bit_sign(T x) noexcept {
+QLIFT_KERNEL_INLINE T low_bit_sign(T x) noexcept {
     return (__builtin_bit_cast(bits_of<T>, x) & 1) ? T(-1) : T(1);
 }
 template <class T, class A>
-xsimd::batch<T, A> low_bit_sign(const xsimd::batch<T, A>& x) noexcept {
+QLIFT_KERNEL_INLINE xsimd::batch<T, A> low_bit_sign(const xsimd::batch<T, A>& x) noexcept {
     using B = xsimd::batch<T, A>;
     const B one(1), lowest(__builtin_bit_cast(T, bits_of<T>(1)));
     // 1 with x's low bit is 1 or 1 + epsilon: plain arithmetic from there (no subnormal compare).
@@ -126,11 +130,11 @@ xsimd::batch<T, A> low_bit_sign(const xsimd::batch<T, A>& x) noexcept {
 
 /// x with its lowest mantissa bit set where s < 0, cleared where s > 0.
 template <std::floating_point T>
-T with_low_bit_sign(T x, T s) noexcept {
+QLIFT_KERNEL_INLINE T with_low_bit_sign(T x, T s) noexcept {
     return __builtin_bit_cast(T, (__builtin_bit_cast(bits_of<T>, x) & ~bits_of<T>(1)) | bits_of<T>(s < 0));
 }
 template <class T, class A>
-xsimd::batch<T, A> with_low_bit_sign(const xsimd::batch<T, A>& x, const xsimd::batch<T, A>& s) noexcept {
+QLIFT_KERNEL_INLINE xsimd::batch<T, A> with_low_bit_sign(const xsimd::batch<T, A>& x, const xsimd::batch<T, A>& s) noexcept {
     using B = xsimd::batch<T, A>;
     // Bit masks as values of T (the second one is a NaN): only ever combined bitwise. (Not
     // xsimd::bitwise_andnot, which complements its first operand on SSE.)
@@ -140,7 +144,7 @@ xsimd::batch<T, A> with_low_bit_sign(const xsimd::batch<T, A>& x, const xsimd::b
 
 /// The forward's choice for g: -1 if g < 0, else +1, recorded in `carrier` where |g| is in the band.
 template <template <class> class Band, class V>
-V record_choice(const V& g, V& carrier) noexcept {
+QLIFT_KERNEL_INLINE V record_choice(const V& g, V& carrier) noexcept {
     using std::abs;
     const V s = select(g < V(0), V(-1), V(1));
     carrier = select(abs(g) <= V(Band<typename vec<V>::element>::forward), with_low_bit_sign(carrier, s), carrier);
@@ -149,7 +153,7 @@ V record_choice(const V& g, V& carrier) noexcept {
 
 /// The inverse's reading of the forward's choice.
 template <template <class> class Band, class V>
-V recorded_choice(const V& g, const V& carrier) noexcept {
+QLIFT_KERNEL_INLINE V recorded_choice(const V& g, const V& carrier) noexcept {
     using std::abs;
     return select(abs(g) <= V(Band<typename vec<V>::element>::inverse), low_bit_sign(carrier),
                   select(g < V(0), V(-1), V(1)));
