@@ -51,13 +51,14 @@ kernels::PlanesView<T> view(QuatPlanes<T>& q) noexcept {
 // as before) left the hardware prefetchers half-used pages, measured 1.45x slower for Haar on
 // 1,000 x 8,192 float than whole rows, one thread. The window keeps the rows of one step within
 // about half of L2 (1 MiB here). Threads: at least one block per thread, a multiple of the thread
-// count (TBB halves the range), never narrower than 128 bytes of a row (an aligned line pair: two
-// tasks sharing lines each pull the whole rows through memory, measured 2.3x slower). Lanes are
+// count (TBB halves the range), never narrower than 256 bytes of a row (4 lines: two tasks sharing
+// each row's line pairs each pull the whole rows through memory, measured 2.3x slower on 64 x
+// 131072; 128-byte blocks there took 1.8x the CPU time of one task, on a loaded machine). Lanes are
 // independent and any window computes the same: every split gives bitwise the same result.
 template <class T>
 constexpr std::size_t widest_block = 4096 / sizeof(T);  // lanes: 4 KiB of each plane's row
 template <class T>
-constexpr std::size_t narrowest_block = 2 * lane_pad<T>;  // lanes: 128 bytes
+constexpr std::size_t narrowest_block = 4 * lane_pad<T>;  // lanes: 256 bytes
 
 struct Split {
     std::size_t block, blocks, window;

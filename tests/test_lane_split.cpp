@@ -2,8 +2,9 @@
 // engine/transform.cpp) and Haar's frames into pieces; lanes are independent, so whatever the
 // split, every lane must come out bit for bit as when it is transformed alone (a one-lane
 // signal: a single block, one vector, no split at all). Checked on the scalar reference and the
-// best architecture this CPU runs (the splits are the same for all), for shapes that give several blocks on one thread (more than 4 KiB of a plane's row),
-// blocks of the narrowest width on two threads (tall, thin signals) and uneven last blocks.
+// best architecture this CPU runs (the splits are the same for all), for shapes that give several
+// blocks on one thread (more than 4 KiB of a plane's row), blocks of the narrowest width on two
+// and three threads and uneven last blocks, and Haar's frame pieces (tall, thin signals).
 
 #include <cstring>
 #include <random>
@@ -78,9 +79,10 @@ TYPED_TEST(LaneSplit, EveryLaneComesOutAsWhenTransformedAlone) {
     struct Shape {
         std::size_t lanes, frames;
     };
-    // 1100 lanes: 2 (float) or 3 (double) blocks on one thread, uneven; 64 and 40 lanes: the
-    // narrowest blocks (an uneven last one) on two and three threads, and Haar's frame pieces.
-    const Shape shapes[] = {{1100, 40}, {64, 600}, {40, 530}};
+    // 1100 lanes: 2 (float) or 3 (double) blocks on one thread, uneven; 128 lanes: the narrowest
+    // blocks on two and three threads (double: an uneven last one); 64 and 40 lanes: Haar's
+    // frame pieces (and for double 64, two narrowest blocks).
+    const Shape shapes[] = {{1100, 40}, {128, 300}, {64, 600}, {40, 530}};
     for (const Shape& s : shapes) {
         const QuatPlanes<T> input = signal<T>(s.frames, s.lanes, s.lanes * 31 + s.frames);
         const int levels = std::min(6, max_levels(s.frames));
