@@ -35,6 +35,7 @@
 //     agrees with the input within the noise stays nearly as it is (engine/denoise.cpp).
 
 #include <cstddef>
+#include <memory>
 #include <stdexcept>
 #include <string_view>
 #include <optional>
@@ -42,6 +43,7 @@
 
 #include "base/scheme.hpp"
 #include "base/threshold.hpp"  // ThresholdMode, ThresholdRule and their names
+#include "engine/blocks.hpp"
 #include "engine/exec.hpp"
 #include "engine/planes.hpp"
 
@@ -71,6 +73,45 @@ struct ThresholdReport {
 template <class T>
 ThresholdReport threshold_denoise(QuatPlanes<T>& q, Scheme scheme, int levels, const ThresholdOptions& options,
                                 const Exec& exec = {});
+
+/// A threshold denoise of a long signal in frame blocks, bitwise what threshold_denoise() gives
+/// in one piece, with memory following the block length (plus a fixed amount per lane: the noise
+/// and rule samples, and the first and last frames). Three passes over the blocks of blocks():
+///   1. add_noise(window, b) for every block (any order), then finish_noise();
+///   2. add_details(window, b) for every block (any order), then finish_details();
+///   3. denoise(window, b) for each block (any order, from any thread: const): frames [b.first, b.last).
+/// `window` holds input frames [b.begin, b.end) (unit quaternions, renormalize() first).
+/// threshold_denoise() is the same passes over one block, its pass 2 fused into pass 3.
+template <class T>
+class ThresholdStream {
+public:
+    ThresholdStream(std::size_t frames, std::size_t lanes, Scheme scheme, int levels, const ThresholdOptions& options,
+                    const Exec& exec = {});
+    ~ThresholdStream();
+    ThresholdStream(ThresholdStream&&) noexcept;
+    ThresholdStream& operator=(ThresholdStream&&) noexcept;
+
+    /// Input frames a block's window needs beyond the block on each side (a multiple of 2^levels).
+    std::size_t context() const noexcept;
+    /// frame_blocks_with_context(frames, levels, block_frames, align, context()).
+    std::vector<FrameBlock> blocks(std::size_t block_frames, std::size_t align = 1) const;
+
+    void add_noise(const QuatPlanes<T>& window, const FrameBlock& b);
+    void finish_noise();
+    void add_details(const QuatPlanes<T>& window, const FrameBlock& b);
+    void finish_details();
+    QuatPlanes<T> denoise(const QuatPlanes<T>& window, const FrameBlock& b) const;
+    /// One piece: passes 2 and 3 fused, q (every frame, after pass 1) denoised in place.
+    void denoise_whole(QuatPlanes<T>& q);
+
+    /// Per lane: the estimated sigma per axis (radians), after finish_noise().
+    const std::vector<double>& noise() const noexcept;
+
+    struct State;
+
+private:
+    std::unique_ptr<State> s_;
+};
 
 /// Rotation mean of `count` unit quaternions per lane, given as `count` QuatPlanes of one shape:
 /// each sign-aligned to `reference` (same shape), summed in order, normalized. Identical inputs give

@@ -23,6 +23,7 @@ using testing::put;
 
 struct EndErrors {
     double denoised, noisy;  // mean over lanes of frames 0 and n-1
+    double denoised2, noisy2;  // mean squared
 };
 
 // angle(f) of the rotation about a per-lane axis at frame f; noise sigma per axis (radians).
@@ -43,13 +44,15 @@ EndErrors end_errors(std::size_t frames, std::size_t lanes, double sigma, const 
     renormalize(clean), renormalize(noisy);
     QuatPlanes<float> out = noisy.clone();
     threshold_denoise(out, default_denoise_scheme(), default_denoise_levels(frames), default_threshold_options());
-    EndErrors e{0, 0};
+    EndErrors e{0, 0, 0, 0};
     for (std::size_t l = 0; l < lanes; ++l)
         for (std::size_t f : {std::size_t(0), frames - 1}) {
-            e.denoised += testing::rotation_distance(at(out, f, l), at(clean, f, l));
-            e.noisy += testing::rotation_distance(at(noisy, f, l), at(clean, f, l));
+            const double a = testing::rotation_distance(at(out, f, l), at(clean, f, l));
+            const double b = testing::rotation_distance(at(noisy, f, l), at(clean, f, l));
+            e.denoised += a, e.noisy += b, e.denoised2 += a * a, e.noisy2 += b * b;
         }
     e.denoised /= double(2 * lanes), e.noisy /= double(2 * lanes);
+    e.denoised2 /= double(2 * lanes), e.noisy2 /= double(2 * lanes);
     return e;
 }
 
@@ -64,8 +67,30 @@ TEST(DenoiseEnds, FastTurnsAtTheEndsAreNoWorseThanTheInput) {
         };
         const EndErrors e = end_errors(frames, 256, sigma, angle, 11);
         EXPECT_LE(e.denoised, e.noisy) << "sigma " << sigma / deg << " deg: " << e.denoised / deg << " vs "
-                                        << e.noisy / deg << " deg";
+                                        << e.noisy / deg << " deg; rms " << std::sqrt(e.denoised2) / deg << " vs "
+                                        << std::sqrt(e.noisy2) / deg;
     }
+}
+
+TEST(DenoiseEnds, NoWorseThanTheInputForAnyEndSpeed) {
+    // The guard's mechanism (engine/denoise_stream.cpp, guard_end): James-Stein toward the end's
+    // leave-one-out estimate, its own weight measured, is no worse than the input in expected
+    // squared error whatever the motion at the end. Here an end turn that accelerates over the last
+    // 4, 8 or 16 frames to 5 ... 90 degrees, the ends of 30 Hz running and turning clips (where
+    // the guard without the measured weight was worse than the input), at 0.5 and 2 degrees of noise.
+    const std::size_t frames = 192;
+    for (double sigma : {0.5 * deg, 2 * deg})
+        for (double width : {4.0, 8.0, 16.0})
+            for (double total : {5 * deg, 20 * deg, 90 * deg}) {
+                const auto angle = [&](std::size_t f) {
+                    const double a = std::max(0.0, width - double(f)), b = std::max(0.0, double(f) - double(frames - 1 - width));
+                    return total / (width * width) * (a * a + b * b);
+                };
+                const EndErrors e = end_errors(frames, 128, sigma, angle, 21);
+                EXPECT_LE(e.denoised2, 1.05 * e.noisy2)
+                    << "sigma " << sigma / deg << " deg, " << total / deg << " deg over " << width << " frames: rms "
+                    << std::sqrt(e.denoised2) / deg << " vs " << std::sqrt(e.noisy2) / deg << " deg";
+            }
 }
 
 TEST(DenoiseEnds, StraightEndsStayDenoised) {

@@ -112,12 +112,13 @@ constexpr std::size_t kAutoBlockBytes = std::size_t(64) << 20;
 // blocks share, at the cost of one chunk per block.
 template <class T>
 std::vector<FrameBlock> blocks_of(const io::ClipInfo& info, const io::ChunkLayout& layout, Scheme scheme, int levels,
-                                  std::size_t block_frames) {
+                                  std::size_t block_frames, std::optional<std::size_t> context = std::nullopt) {
     if (block_frames == 0) block_frames = std::max<std::size_t>(1, kAutoBlockBytes / (info.joints * 4 * sizeof(T)));
     std::size_t align = 1;
     if (layout.direct && layout.element_size == sizeof(T) && layout.chunk_rows > 0 &&
         std::lcm(std::size_t(1) << levels, layout.chunk_rows) <= block_frames)
         align = layout.chunk_rows;
+    if (context) return frame_blocks_with_context(info.frames, levels, block_frames, align, *context);
     return frame_blocks(info.frames, scheme, levels, block_frames, align);
 }
 
@@ -171,6 +172,8 @@ struct ClipJob {
     io::ChunkLayout layout;      // the input's rotations
     io::Compression compression;  // the output's rotations or wavelet group
     io::ChunkLayout out_layout;  // the output's rotations (reconstruct, denoise)
+    // Thresholds on a clip of several blocks: the passes' state (engine/denoise.hpp).
+    std::shared_ptr<ThresholdStream<T>> stream;
 
     Operation op() const { return job.r.op; }
 
@@ -226,16 +229,39 @@ struct ClipJob {
             k.window = {};
             break;
         case Operation::denoise:
-            if (job.r.thresholds)  // one block: the whole clip (blocks_of)
+            if (job.r.thresholds && stream) {  // a block of a long clip, after the first passes
+                k.rotations.values = threshold_denoise_block(*stream, k.original.values, b, job.exec);
+                k.noise = mean_noise();
+            } else if (job.r.thresholds) {  // one block: the whole clip
                 k.rotations.values =
                     threshold_denoise_clip(k.original.values, scheme, levels, *job.r.thresholds, job.exec, k.noise);
-            else
+            } else
                 k.rotations.values = denoise_block(k.original.values, b, scheme, levels, job.r.zero, job.exec);
             k.change = rotation_change(k.original.values, k.rotations.values, b.first - b.begin);
             break;
         }
         k.original.values = {};
         if (op() != Operation::decompose) k.rotations.encode();
+    }
+    // On the writing thread, before the blocks of a long clip denoised by thresholds: passes 1
+    // and 2 over every block's window (read and checked as the blocks are, then dropped).
+    void first_passes(const std::vector<FrameBlock>& plan) const {
+        for (int pass = 1; pass <= 2; ++pass) {
+            for (const FrameBlock& b : plan) {
+                StoredRotations<T> r;
+                r.read(job.in, clip, job.r.renormalize, layout, b.begin, b.end - b.begin);
+                r.decode(job.in, clip, b.first, b.last - b.first);
+                if (pass == 1) threshold_noise_pass(*stream, r.values, b, job.exec);
+                else threshold_details_pass(*stream, r.values, b, job.exec);
+            }
+            if (pass == 1) stream->finish_noise();
+            else stream->finish_details();
+        }
+    }
+    double mean_noise() const {
+        double sum = 0;
+        for (double v : stream->noise()) sum += v;
+        return stream->noise().empty() ? 0 : sum / double(stream->noise().size());
     }
     // On the writing thread, in order.
     void write(const BlockWork<T>& k, const FrameBlock& b) const {
@@ -309,8 +335,15 @@ Task clip_task_of(Job& job, const std::string& c, const io::ClipInfo& info, Sche
     io::ChunkLayout out_layout = in_layout;
     out_layout.shuffle = compression.deflate_level >= 0;
     out_layout.deflate_level = compression.deflate_level;
+    std::shared_ptr<ThresholdStream<T>> stream;
+    if (job.r.op == Operation::denoise && job.r.thresholds)
+        stream = std::make_shared<ThresholdStream<T>>(info.frames, info.joints, scheme, levels, *job.r.thresholds, job.exec);
+    // Thresholds: blocks with the context their shifts need; one block is the whole clip.
+    const auto plan = stream ? blocks_of<T>(info, in_layout, scheme, levels, job.r.block_frames, stream->context())
+                             : blocks_of<T>(info, in_layout, scheme, levels, job.r.block_frames);
+    if (plan.size() == 1) stream.reset();
     auto cj = std::make_shared<const ClipJob<T>>(
-        ClipJob<T>{job, c, info, scheme, levels, in_layout, compression, out_layout});
+        ClipJob<T>{job, c, info, scheme, levels, in_layout, compression, out_layout, stream});
     auto result = std::make_shared<ClipResult>(ClipResult{c, info.frames, info.joints, scheme, levels, 0, {}, 0});
     auto block = [cj, result](const FrameBlock& b) {
         auto k = std::make_shared<BlockWork<T>>();
@@ -326,13 +359,14 @@ Task clip_task_of(Job& job, const std::string& c, const io::ClipInfo& info, Sche
                         *k = {};
                     }};
     };
-    // Thresholds: one block (their rules need the whole clip's details).
-    const auto plan = blocks_of<T>(info, cj->layout, scheme, levels,
-                                   job.r.op == Operation::denoise && job.r.thresholds ? info.frames : job.r.block_frames);
     const MemoryContext memory{job.r.op, job.r.in, c, plan[0].last - plan[0].first, info.joints};
     Task task;
     memory.run([&] {
-        task = clip_task(c, plan, job.threads, job.progress, block, [cj] { cj->prepare(); },
+        task = clip_task(c, plan, job.threads, job.progress, block,
+                         [cj, plan] {
+                             cj->prepare();
+                             if (cj->stream) cj->first_passes(plan);
+                         },
         [&job, result] {
             const std::size_t n = result->frames * result->joints;
             job.total.off_unit += result->off_unit;

@@ -41,9 +41,9 @@ struct TransformRequest {
     Scheme scheme = Scheme::linear;  ///< decompose, denoise (reconstruct uses the stored one)
     int levels = 0;                  ///< decompose, denoise (reconstruct uses the stored one)
     int zero = 0;                    ///< denoise: the finest levels whose details are reset
-    /// denoise: thresholds (engine/denoise.hpp) instead of resetting `zero` levels. Their rules need
-    /// the whole clip's details, so such a clip is denoised in one piece (block_frames is ignored);
-    /// levels = 0 then picks default_denoise_levels(frames).
+    /// denoise: thresholds (engine/denoise.hpp) instead of resetting `zero` levels; levels = 0 then
+    /// picks default_denoise_levels(frames). A clip longer than a block is read three times (noise,
+    /// the rules' details, the denoise: ThresholdStream), bitwise what one piece gives.
     std::optional<ThresholdOptions> thresholds;
     bool overwrite = false;          ///< replace an existing `out`
     bool renormalize = false;        ///< accept rotations off unit norm beyond the tolerance (counted)

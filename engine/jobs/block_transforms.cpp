@@ -96,6 +96,25 @@ io::QuatArray<T> threshold_denoise_clip(const io::QuatArray<T>& clip, Scheme sch
 }
 
 template <class T>
+void threshold_noise_pass(ThresholdStream<T>& stream, const io::QuatArray<T>& window, const FrameBlock& b,
+                          const Exec& exec) {
+    stream.add_noise(unit_planes_of(window, exec), b);
+}
+
+template <class T>
+void threshold_details_pass(ThresholdStream<T>& stream, const io::QuatArray<T>& window, const FrameBlock& b,
+                            const Exec& exec) {
+    stream.add_details(unit_planes_of(window, exec), b);
+}
+
+template <class T>
+io::QuatArray<T> threshold_denoise_block(const ThresholdStream<T>& stream, const io::QuatArray<T>& window,
+                                         const FrameBlock& b, const Exec& exec) {
+    const QuatPlanes<T> out = stream.denoise(unit_planes_of(window, exec), b);
+    return array_of(out, Band{0, 1, b.last - b.first}, exec);
+}
+
+template <class T>
 Change rotation_change(const io::QuatArray<T>& a, const io::QuatArray<T>& b, std::size_t a_first) {
     Change c;
     const std::size_t n = b.frames * b.joints;
@@ -142,6 +161,11 @@ Change rotation_change(const io::QuatArray<T>& a, const io::QuatArray<T>& b, std
                                                const Exec&);                                                       \
     template io::QuatArray<T> threshold_denoise_clip<T>(const io::QuatArray<T>&, Scheme, int, const ThresholdOptions&,   \
                                                         const Exec&, double&);                                     \
+    template void threshold_noise_pass<T>(ThresholdStream<T>&, const io::QuatArray<T>&, const FrameBlock&, const Exec&); \
+    template void threshold_details_pass<T>(ThresholdStream<T>&, const io::QuatArray<T>&, const FrameBlock&,            \
+                                            const Exec&);                                                             \
+    template io::QuatArray<T> threshold_denoise_block<T>(const ThresholdStream<T>&, const io::QuatArray<T>&,           \
+                                                         const FrameBlock&, const Exec&);                             \
     template Change rotation_change<T>(const io::QuatArray<T>&, const io::QuatArray<T>&, std::size_t);
 QLIFT_INSTANTIATE(float)
 QLIFT_INSTANTIATE(double)

@@ -36,6 +36,19 @@ template <class T>
 io::QuatArray<T> threshold_denoise_clip(const io::QuatArray<T>& clip, Scheme scheme, int levels,
                                         const ThresholdOptions& options, const Exec& exec, double& noise);
 
+/// A clip longer than one block denoised by thresholds (engine/denoise.hpp, ThresholdStream):
+/// passes 1 and 2 see every block's window (input frames [b.begin, b.end)), pass 3 gives frames
+/// [b.first, b.last) of the denoised clip, bitwise what threshold_denoise_clip() gives.
+template <class T>
+void threshold_noise_pass(ThresholdStream<T>& stream, const io::QuatArray<T>& window, const FrameBlock& b,
+                          const Exec& exec);
+template <class T>
+void threshold_details_pass(ThresholdStream<T>& stream, const io::QuatArray<T>& window, const FrameBlock& b,
+                            const Exec& exec);
+template <class T>
+io::QuatArray<T> threshold_denoise_block(const ThresholdStream<T>& stream, const io::QuatArray<T>& window,
+                                         const FrameBlock& b, const Exec& exec);
+
 /// Rotation angle between corresponding quaternions of a, from row `a_first` on, and b (b's
 /// shape), in radians.
 struct Change {

@@ -1,0 +1,613 @@
+// The threshold denoiser's passes (engine/denoise.hpp, ThresholdStream): noise, rule samples and
+// the shifts' transforms over windows of the signal, so that a clip in frame blocks gives bitwise
+// what it gives in one piece (threshold_denoise() is one block).
+//
+// Why blocks are exact: shift s's signal S_s is the extended input without its first s frames
+// (engine/denoise.hpp, steps 1-2); a block's output frames come from a window of S_s that starts
+// on a multiple of 2^levels and reaches block_context() beyond them (or to S_s's ends), so each
+// coefficient is computed by the same row kernels from the same samples as in the whole S_s
+// (engine/blocks.hpp); the thresholds are fixed per lane and level before pass 3, and the
+// rotation mean, the normalization and the end guard are per frame. The extension's frames come
+// from the signal's first and last frames, kept by pass 1.
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+#include <string>
+
+#include "base/levels.hpp"
+#include "base/quat.hpp"
+#include "engine/denoise.hpp"
+#include "engine/denoise_rules.hpp"
+#include "engine/lane_blocks.hpp"
+#include "engine/noise.hpp"
+#include "engine/transform.hpp"
+#include "kernels/dispatch.hpp"
+
+#include <tbb/info.h>
+
+namespace qlift {
+
+namespace {
+
+// At most this many details per lane and level feed a rule, evenly spaced over the original
+// frames' rows (a rule's threshold from 1024 details is as good as from all; this bounds its cost
+// and memory on long clips); at most this many finest-detail angles per lane feed the noise median
+// (its relative error from 2048 of them is about 1.5%).
+constexpr std::size_t kRuleSamples = 1024;
+constexpr std::size_t kNoisePairs = 2048;
+
+// Rows of level j's details (their index k in the band) whose frames lie within the original
+// signal: row k covers S_0 rows [k 2^j, (k + 1) 2^j).
+struct RowRange {
+    std::size_t begin, end;
+};
+RowRange interior_rows(std::size_t n, std::size_t pad, std::size_t m, int level) {
+    const std::size_t span = std::size_t(1) << level, count = detail_length(m, level);
+    std::size_t b = (pad + span - 1) / span, e = std::min((pad + n) / span, count);
+    if (b >= e) b = 0, e = count;  // a short signal: use every row
+    return {b, e};
+}
+
+// The rotation angle 2 asin(|v|) (= 2 atan2(|v|, |w|) for a unit quaternion) by its series to s^5,
+// within 0.1% up to 90 degrees (the rules and the noise look at angles of a few sigmas).
+inline float detail_angle(float x, float y, float z) {
+    const float s2 = std::min(1.0f, x * x + y * y + z * z);
+    return 2 * std::sqrt(s2) * (1 + s2 * (1.0f / 6 + s2 * (3.0f / 40)));
+}
+
+// Input frames [first, first + count) of one lane block: plane pointers at its first lane.
+template <class T>
+struct Frames {
+    const T* p[4] = {nullptr, nullptr, nullptr, nullptr};
+    std::size_t stride = 0, first = 0, count = 0;
+    bool has(std::size_t f) const noexcept { return f >= first && f - first < count; }
+};
+template <class T>
+Frames<T> frames_of(const QuatPlanes<T>& q, std::size_t first, std::size_t lane0) {
+    return {{q.plane(0) + lane0, q.plane(1) + lane0, q.plane(2) + lane0, q.plane(3) + lane0}, q.stride(), first,
+            q.frames()};
+}
+
+// What one lane block reads: a window of the input, and the signal's first and last frames.
+template <class T>
+struct Input {
+    Frames<T> src, head, tail;
+    const Frames<T>& of(std::size_t f) const {
+        if (src.has(f)) return src;
+        if (head.has(f)) return head;
+        if (tail.has(f)) return tail;
+        throw std::logic_error("threshold denoise: frame " + std::to_string(f) + " is outside the block's window");
+    }
+    Quat<T> get(std::size_t f, std::size_t l) const {
+        const Frames<T>& r = of(f);
+        const std::size_t i = (f - r.first) * r.stride + l;
+        return {r.p[0][i], r.p[1][i], r.p[2][i], r.p[3][i]};
+    }
+    kernels::Row<const T> row(std::size_t f) const {
+        const Frames<T>& r = of(f);
+        const std::size_t i = (f - r.first) * r.stride;
+        return {r.p[0] + i, r.p[1] + i, r.p[2] + i, r.p[3] + i};
+    }
+};
+
+template <class T>
+struct Anchor {
+    Quat<T> q[2];
+    bool has[2] = {false, false};
+};
+
+template <class T>
+void set_quat(QuatPlanes<T>& q, std::size_t row, std::size_t lane, const Quat<T>& v) {
+    const std::size_t i = row * q.stride() + lane;
+    q.plane(0)[i] = v.w, q.plane(1)[i] = v.x, q.plane(2)[i] = v.y, q.plane(3)[i] = v.z;
+}
+template <class T>
+Quat<T> get_quat(const QuatPlanes<T>& q, std::size_t row, std::size_t lane) {
+    const std::size_t i = row * q.stride() + lane;
+    return {q.plane(0)[i], q.plane(1)[i], q.plane(2)[i], q.plane(3)[i]};
+}
+template <class T>
+kernels::Row<T> row_of(QuatPlanes<T>& p, std::size_t r) {
+    const std::size_t i = r * p.stride();
+    return {p.plane(0) + i, p.plane(1) + i, p.plane(2) + i, p.plane(3) + i};
+}
+template <class T>
+Quat<double> q64(const Quat<T>& a) {
+    return {double(a.w), double(a.x), double(a.y), double(a.z)};
+}
+
+// The rotation an end of a lane is point-reflected through (engine/denoise.hpp, step 1): the value at the end
+// of a straight line (in the tangent space at the end frame x_0) fitted by least squares to the K
+// frames nearest the end, for the largest K of 32, 16, 8 whose residuals are no more than noise
+// (their variance per axis at most 1.5 sigma^2); none when no K is, or sigma = 0: that end is then
+// mirrored (x_-i = x_i). So a noisy end frame is replaced by a local linear estimate wherever the
+// motion is straight enough over K frames, without the bias a mirror gives a moving end; a curved
+// or still end is mirrored (measured: point reflection through x_0 itself there keeps x_0's noise
+// and makes the ends of 1 clip in 3 worse than the input).
+template <class T>
+bool end_anchor(const Input<T>& in, std::size_t n, int end, std::size_t lane, double sigma, Quat<T>& out) {
+    if (!(sigma > 0)) return false;
+    auto frame = [&](std::size_t i) { return in.get(end == 0 ? i : n - 1 - i, lane); };
+    const Quat<double> x0 = q64(frame(0));
+    double u[32][3];
+    const std::size_t most = std::min<std::size_t>(32, n);
+    for (std::size_t i = 0; i < most; ++i) {
+        const Quat<double> r = shortest_arc(conj_mul(x0, q64(frame(i))));
+        const Quat<double> l = log(r);  // half the rotation vector
+        u[i][0] = 2 * l.x, u[i][1] = 2 * l.y, u[i][2] = 2 * l.z;
+    }
+    for (std::size_t k : {32u, 16u, 8u}) {
+        if (k > most) continue;
+        // Least squares u = a + b i, i = 0 .. k-1, per axis.
+        const double kd = double(k), si = kd * (kd - 1) / 2, sii = (kd - 1) * kd * (2 * kd - 1) / 6;
+        const double det = kd * sii - si * si;
+        double a[3], ssr = 0;
+        for (int c = 0; c < 3; ++c) {
+            double su = 0, siu = 0;
+            for (std::size_t i = 0; i < k; ++i) su += u[i][c], siu += double(i) * u[i][c];
+            a[c] = (sii * su - si * siu) / det;
+            const double b = (kd * siu - si * su) / det;
+            for (std::size_t i = 0; i < k; ++i) {
+                const double r = u[i][c] - a[c] - b * double(i);
+                ssr += r * r;
+            }
+        }
+        if (ssr / (3 * (kd - 2)) <= 1.5 * sigma * sigma) {
+            const Quat<double> c = x0 * exp(Quat<double>{0, a[0] / 2, a[1] / 2, a[2] / 2});
+            out = Quat<T>{T(c.w), T(c.x), T(c.y), T(c.z)};
+            return true;
+        }
+    }
+    return false;
+}
+
+template <class T>
+Anchor<T> anchors_of(const Input<T>& in, std::size_t n, std::size_t lane, double sigma) {
+    Anchor<T> a;
+    for (int e = 0; e < 2; ++e) a.has[e] = end_anchor(in, n, e, lane, sigma, a.q[e]);
+    return a;
+}
+
+// One worker's buffers, reused from lane block to lane block (grown as needed).
+template <class T>
+struct Workspace {
+    QuatPlanes<T> w, sum, pert;
+    std::unique_ptr<Workspace> fd;  // the end guard's own runs
+    std::vector<Anchor<T>> anchors;
+};
+template <class T>
+void ensure(QuatPlanes<T>& p, std::size_t rows, std::size_t lanes) {
+    if (p.frames() < rows || p.lanes() != lanes) p = QuatPlanes<T>(rows, lanes);
+}
+
+enum class Pass {
+    details,  // shift 0's forward transform only, its rule samples gathered
+    apply,    // every shift with the thresholds found
+    fused,    // both: shift 0's samples gathered, the lanes' thresholds set, then every shift
+};
+
+}  // namespace
+
+template <class T>
+struct ThresholdStream<T>::State {
+    std::size_t n, lanes;
+    Scheme scheme;
+    int levels;
+    ThresholdOptions o;
+    Exec exec;
+    kernels::ArchKernels<T> k;
+    std::size_t shifts, pad, right, m, period, context, head_frames;
+    // Pass 1.
+    std::size_t all_pairs, pairs;
+    std::vector<float> noise_angles;  // lane-major: [lane * pairs + i]
+    QuatPlanes<T> head, tail;         // input frames [0, H) and [n - H, n)
+    std::vector<double> sigma;
+    std::vector<Anchor<T>> anchors;
+    // Pass 2.
+    std::vector<RowRange> rows;                // per level
+    std::vector<std::vector<float>> samples;   // per level, lane-major: [lane * count + k]
+    QuatPlanes<T> taus;                        // levels x lanes: cos(tau / 2) in plane 0, sin in plane 1
+    bool noise_done = false, details_done = false;
+
+    std::size_t block() const noexcept { return 4 * lane_pad<T>; }
+    std::size_t count(int j) const noexcept { return std::min(rows[std::size_t(j - 1)].end - rows[std::size_t(j - 1)].begin, kRuleSamples); }
+
+    // The rows [B, E) of S_s a block's output frames [o0, o1) are computed from.
+    std::pair<std::size_t, std::size_t> window_of(std::size_t s, std::size_t o0, std::size_t o1) const {
+        const std::size_t lo = pad - s + o0, hi = pad - s + o1;
+        const std::size_t ctx = block_context(scheme, levels);
+        const std::size_t b = o0 == 0 || lo <= ctx ? 0 : (lo - ctx) / period * period;
+        const std::size_t e = o1 == n ? m : std::min(m, (hi + ctx + period - 1) / period * period);
+        return {b, e};
+    }
+
+    Input<T> input_of(const Frames<T>& src, std::size_t lane0) const {
+        return {src, frames_of(head, 0, lane0), frames_of(tail, n - tail.frames(), lane0)};
+    }
+
+    void set_tau(int j, std::size_t l, double tau) {
+        const std::size_t i = std::size_t(j - 1) * taus.stride() + l;
+        const bool all = !(tau < 3.141592653589793);
+        taus.plane(0)[i] = all ? T(0) : T(std::cos(tau / 2));
+        taus.plane(1)[i] = all ? T(1) : T(std::sin(tau / 2));
+    }
+
+    void rules_for(std::size_t l0, std::size_t l1) {
+        for (int j = 1; j <= levels; ++j) {
+            if (o.rule == ThresholdRule::fixed) {
+                for (std::size_t l = l0; l < l1; ++l) set_tau(j, l, o.tau);
+                continue;
+            }
+            const std::size_t c = count(j);
+            const double gain = detail_gain(scheme, j);
+            const float* a = samples[std::size_t(j - 1)].data();
+            for (std::size_t l = l0; l < l1; ++l)
+                set_tau(j, l, o.scale * rule_threshold_samples(o.rule, a + l * c, c, sigma[l] * gain));
+        }
+    }
+
+    // Rows [0, E - B) of w: rows [B, E) of S_s, lanes [0, used) of the block.
+    void fill(const Input<T>& in, const Anchor<T>* an, std::size_t s, std::size_t B, std::size_t E, std::size_t used,
+              QuatPlanes<T>& w) const {
+        for (std::size_t r = 0; r < E - B; ++r) {
+            const std::size_t e = B + r + s;  // extended row; input frame e - pad
+            if (e >= pad && e - pad < n) {
+                const kernels::Row<const T> src = in.row(e - pad);
+                const std::size_t i = r * w.stride();
+                std::copy(src.w, src.w + used, w.plane(0) + i);
+                std::copy(src.x, src.x + used, w.plane(1) + i);
+                std::copy(src.y, src.y + used, w.plane(2) + i);
+                std::copy(src.z, src.z + used, w.plane(3) + i);
+                continue;
+            }
+            const bool left = e < pad;
+            const std::size_t mirror = left ? pad - e : 2 * (n - 1) - (e - pad);  // x_-i = x_i, x_(n-1+i) = x_(n-1-i)
+            const int end = left ? 0 : 1;
+            for (std::size_t l = 0; l < used; ++l) {
+                const Quat<T> b = in.get(mirror, l);
+                set_quat(w, r, l, an[l].has[end] ? normalize(an[l].q[end] * conj(b) * an[l].q[end]) : b);
+            }
+        }
+    }
+
+    // Shift 0's rule samples from its window [B, B + wf) (transformed), for the rows of the block's
+    // output frames [o0, o1).
+    void gather(const QuatPlanes<T>& w, std::size_t B, std::size_t wf, std::size_t o0, std::size_t o1,
+                std::size_t lane0, std::size_t used) {
+        for (int j = 1; j <= levels; ++j) {
+            const RowRange rr = rows[std::size_t(j - 1)];
+            const std::size_t c = count(j), all = rr.end - rr.begin;
+            const Band band = detail_band(wf, j);
+            float* out = samples[std::size_t(j - 1)].data();
+            for (std::size_t kk = 0; kk < c; ++kk) {
+                const std::size_t g = rr.begin + kk * all / c, start = g << j;
+                if ((o0 != 0 && start < pad + o0) || (o1 != n && start >= pad + o1)) continue;
+                if (g < (B >> j) || g - (B >> j) >= band.count)
+                    throw std::logic_error("threshold denoise: a rule's detail is outside the block's window");
+                const std::size_t r = (band.first + (g - (B >> j)) * band.step) * w.stride();
+                const T* x = w.plane(1) + r;
+                const T* y = w.plane(2) + r;
+                const T* z = w.plane(3) + r;
+                for (std::size_t l = 0; l < used; ++l)
+                    out[(lane0 + l) * c + kk] = detail_angle(float(x[l]), float(y[l]), float(z[l]));
+            }
+        }
+    }
+
+    // Output frames [o0, o1) of lanes [lane0, lane0 + used) into ws.sum rows [0, o1 - o0) (no end
+    // guard); Pass::details stops after shift 0's samples.
+    void run(const Input<T>& in, const Anchor<T>* an, std::size_t o0, std::size_t o1, std::size_t lane0,
+             std::size_t used, Pass pass, Workspace<T>& ws) {
+        const std::size_t bs = block(), vl = (used + lane_pad<T> - 1) / lane_pad<T> * lane_pad<T>;
+        const std::size_t count_shifts = pass == Pass::details ? 1 : shifts;
+        const std::size_t window = std::max<std::size_t>(16, (std::size_t(256) << 10) / (bs * 4 * sizeof(T)));
+        const kernels::ThresholdKind kind =
+            o.mode == ThresholdMode::hard ? kernels::ThresholdKind::hard : kernels::ThresholdKind::soft;
+        if (pass != Pass::details) ensure(ws.sum, o1 - o0, bs);
+        for (std::size_t s = 0; s < count_shifts; ++s) {
+            const auto [B, E] = window_of(s, o0, o1);
+            const std::size_t wf = E - B;
+            ensure(ws.w, wf, bs);
+            QuatPlanes<T>& w = ws.w;
+            fill(in, an, s, B, E, used, w);
+            const kernels::PlanesView<T> v{{w.plane(0), w.plane(1), w.plane(2), w.plane(3)}, w.stride(), wf};
+            k.levels(kernels::Direction::forward, v, scheme, levels, 0, bs, window);
+            if (s == 0 && pass != Pass::apply) {
+                if (o.rule != ThresholdRule::fixed) gather(w, B, wf, o0, o1, lane0, used);
+                if (pass == Pass::details) return;
+                rules_for(lane0, lane0 + used);
+            }
+            for (int j = 1; j <= levels; ++j) {
+                const Band b = detail_band(wf, j);
+                const T* c = taus.plane(0) + std::size_t(j - 1) * taus.stride() + lane0;
+                const T* sn = taus.plane(1) + std::size_t(j - 1) * taus.stride() + lane0;
+                for (std::size_t r = 0; r < b.count; ++r) k.threshold(kind, row_of(w, b.first + r * b.step), c, sn, bs);
+            }
+            k.levels(kernels::Direction::inverse, v, scheme, levels, 0, bs, window);
+            for (std::size_t f = o0; f < o1; ++f) {
+                const std::size_t wr = pad - s + f - B;
+                if (count_shifts == 1) {
+                    for (std::size_t p = 0; p < 4; ++p)
+                        std::copy(w.plane(p) + wr * bs, w.plane(p) + (wr + 1) * bs, ws.sum.plane(p) + (f - o0) * bs);
+                } else {
+                    // Sign-aligned to the input frame, summed in shift order.
+                    k.mean_add(in.row(f), row_of(w, wr), row_of(ws.sum, f - o0), s == 0, vl);
+                }
+            }
+        }
+        if (count_shifts > 1)
+            for (std::size_t r = 0; r < o1 - o0; ++r) k.normalize(row_of(ws.sum, r), vl);
+    }
+
+    // The ends' safeguard (engine/denoise.hpp, step 6) for the result y of input frame x = frame
+    // `end == 0 ? 0 : n - 1`, in ws.sum row `row`. A linear smoother's result is y = a x + (1 - a) z,
+    // a the end frame's own weight and z what the other frames say, independent of x's noise; the
+    // positive-part James-Stein estimator toward z, x - min(1 - a, sigma^2 / |x - z|^2) (x - z), is
+    // no worse than x in expected squared error for any motion (Stein; p = 3 axes, (p - 2) sigma^2
+    // the constant of least risk; the cap at 1 - a keeps y where y and x agree within the noise).
+    // With d = 2 log(y^-1 x) = (1 - a)(x - z) it is y exp(f d / 2), f = max(0, 1 - (1 - a) sigma^2 /
+    // |d|^2). The weight a = e.(dy/dx)e along e = d / |d| is measured: the lane's end is denoised
+    // again (every shift, from the first or last frames, thresholds fixed, the line anchor refitted)
+    // with x turned by delta = sigma / 16 about e; a is clamped to [0, 1]. A fast or turning end,
+    // where the details the thresholds keep make y follow x (a near 1), so returns almost to x.
+    void guard_end(const Input<T>& in, int end, std::size_t row, std::size_t lane0, std::size_t used,
+                   Workspace<T>& ws) {
+        const std::size_t bs = block(), f_in = end == 0 ? 0 : n - 1;
+        if (!ws.fd) ws.fd = std::make_unique<Workspace<T>>();
+        Workspace<T>& fd = *ws.fd;
+        const Frames<T>& ends = end == 0 ? in.head : in.tail;
+        ensure(ws.pert, ends.count, bs);
+        for (std::size_t r = 0; r < ends.count; ++r)
+            for (std::size_t p = 0; p < 4; ++p)
+                std::copy(ends.p[p] + r * ends.stride, ends.p[p] + r * ends.stride + used, ws.pert.plane(p) + r * bs);
+        double e[64][3], delta[64], d2[64];
+        Quat<double> y[64];
+        for (std::size_t l = 0; l < used; ++l) {
+            y[l] = q64(get_quat(ws.sum, row, l));
+            const Quat<double> x = q64(in.get(f_in, l));
+            const Quat<double> h = log(shortest_arc(conj_mul(y[l], x)));  // d / 2
+            d2[l] = 4 * (h.x * h.x + h.y * h.y + h.z * h.z);
+            delta[l] = sigma[lane0 + l] / 16;
+            if (!(d2[l] > 0) || !(delta[l] > 0)) {
+                delta[l] = 0;
+                continue;
+            }
+            const double dn = std::sqrt(d2[l]);
+            e[l][0] = 2 * h.x / dn, e[l][1] = 2 * h.y / dn, e[l][2] = 2 * h.z / dn;
+            const Quat<double> t = normalize(x * exp(Quat<double>{0, delta[l] * e[l][0] / 2, delta[l] * e[l][1] / 2,
+                                                                   delta[l] * e[l][2] / 2}));
+            set_quat(ws.pert, f_in - ends.first, l, Quat<T>{T(t.w), T(t.x), T(t.y), T(t.z)});
+        }
+        Frames<T> pf{{ws.pert.plane(0), ws.pert.plane(1), ws.pert.plane(2), ws.pert.plane(3)}, bs, ends.first, ends.count};
+        const Input<T> pin{pf, in.head, in.tail};
+        fd.anchors.resize(used);
+        for (std::size_t l = 0; l < used; ++l) fd.anchors[l] = anchors_of(pin, n, l, sigma[lane0 + l]);
+        run(pin, fd.anchors.data(), f_in, f_in + 1, lane0, used, Pass::apply, fd);
+        for (std::size_t l = 0; l < used; ++l) {
+            if (!(delta[l] > 0)) continue;
+            const Quat<double> yp = q64(get_quat(fd.sum, 0, l));
+            const Quat<double> g = log(shortest_arc(conj_mul(y[l], yp)));  // the change / 2
+            const double a = std::clamp(2 * (g.x * e[l][0] + g.y * e[l][1] + g.z * e[l][2]) / delta[l], 0.0, 1.0);
+            const double s2 = sigma[lane0 + l] * sigma[lane0 + l];
+            const double f = std::max(0.0, 1 - (1 - a) * s2 / d2[l]);
+            if (!(f > 0)) continue;
+            const double dn = std::sqrt(d2[l]) / 2;  // |d| / 2
+            const Quat<double> z =
+                normalize(y[l] * exp(Quat<double>{0, f * dn * e[l][0], f * dn * e[l][1], f * dn * e[l][2]}));
+            set_quat(ws.sum, row, l, Quat<T>{T(z.w), T(z.x), T(z.y), T(z.z)});
+        }
+    }
+
+    // Output frames [o0, o1) of every lane, from a window of input frames (src_first on) into
+    // `out` rows [out_row0, ...); lane blocks in parallel, each with its own workspace.
+    void run_all(const QuatPlanes<T>& src, std::size_t src_first, std::size_t o0, std::size_t o1, Pass pass,
+                 QuatPlanes<T>* out, std::size_t out_row0) {
+        const std::size_t bs = block(), blocks = (lanes + bs - 1) / bs;
+        auto work = [&](std::size_t b0, std::size_t b1) {
+            Workspace<T> ws;
+            for (std::size_t b = b0; b < b1; ++b) {
+                const std::size_t lane0 = b * bs, used = std::min(bs, lanes - lane0);
+                const Input<T> in = input_of(frames_of(src, src_first, lane0), lane0);
+                run(in, anchors.data() + lane0, o0, o1, lane0, used, pass, ws);
+                if (pass == Pass::details) continue;
+                if (o.rule != ThresholdRule::fixed) {
+                    if (o0 == 0) guard_end(in, 0, 0, lane0, used, ws);
+                    if (o1 == n) guard_end(in, 1, o1 - o0 - 1, lane0, used, ws);
+                }
+                for (std::size_t r = 0; r < o1 - o0; ++r)
+                    for (std::size_t p = 0; p < 4; ++p)
+                        std::copy(ws.sum.plane(p) + r * bs, ws.sum.plane(p) + r * bs + used,
+                                  out->plane(p) + (out_row0 + r) * out->stride() + lane0);
+            }
+        };
+        const int threads = std::min<int>(exec.threads > 0 ? exec.threads : tbb::info::default_concurrency(), int(blocks));
+        if (threads <= 1) {
+            work(0, blocks);
+            return;
+        }
+        // One contiguous group of blocks per thread, in the engine's kept arena (engine/transform.cpp);
+        // ordered by oneTBB, announced to ThreadSanitizer (engine/thread_order.hpp).
+        const std::size_t groups = std::size_t(threads);
+        auto task = [&](std::size_t g0, std::size_t g1) { work(blocks * g0 / groups, blocks * g1 / groups); };
+        run_in_arena(threads, [&] { parallel_blocks(groups, task); });
+    }
+};
+
+template <class T>
+ThresholdStream<T>::ThresholdStream(std::size_t frames, std::size_t lanes, Scheme scheme, int levels,
+                                    const ThresholdOptions& o, const Exec& exec) {
+    check_levels(frames, levels);
+    const std::size_t max_shifts = std::size_t(1) << std::min(levels, 20);
+    if (o.shifts < 1 || std::size_t(o.shifts) > max_shifts)
+        throw TransformError("cannot average " + std::to_string(o.shifts) + " shifts of a " + std::to_string(levels) +
+                             "-level decomposition (allowed 1 to " + std::to_string(max_shifts) + ")");
+    if (!(o.tau >= 0)) throw TransformError("a threshold must be >= 0 degrees");
+    const Arch arch = exec.arch ? *exec.arch : default_arch();
+    if (!arch_supported(arch))
+        throw TransformError("architecture " + std::string(arch_name(arch)) + " is not supported by this CPU");
+    s_ = std::make_unique<State>();
+    State& s = *s_;
+    s.n = frames, s.lanes = lanes, s.scheme = scheme, s.levels = levels, s.o = o, s.exec = exec;
+    s.k = kernels::kernels_for<T>(arch);
+    s.shifts = std::size_t(o.shifts);
+    s.period = std::size_t(1) << levels;
+    s.pad = std::min<std::size_t>(frames - 1, 2 * s.period);
+    s.right = std::min<std::size_t>(frames - 1, s.pad + s.shifts - 1);
+    s.m = s.pad + frames + s.right - (s.shifts - 1);
+    // A window reaches block_context() beyond its output frames in S_s, rounded out to 2^levels.
+    s.context = block_context(scheme, levels) + s.period;
+    // The ends: the extension's mirror frames (up to pad), the line anchors' 32 frames, and the
+    // end guard's windows (its output frame plus the context).
+    s.head_frames = std::min(frames, std::max<std::size_t>(33, s.context + s.pad + 2));
+    s.all_pairs = scheme == Scheme::haar ? frames / 2 : (frames - 1) / 2;
+    s.pairs = std::min(s.all_pairs, kNoisePairs);
+    s.noise_angles.assign(s.pairs * lanes, 0.0f);
+    s.head = QuatPlanes<T>(s.head_frames, lanes);
+    s.tail = QuatPlanes<T>(s.head_frames, lanes);
+    for (int j = 1; j <= levels; ++j) {
+        s.rows.push_back(interior_rows(frames, s.pad, s.m, j));
+        s.samples.emplace_back(o.rule == ThresholdRule::fixed ? 0 : s.count(j) * lanes, 0.0f);
+    }
+    const std::size_t bs = s.block();
+    s.taus = QuatPlanes<T>(std::size_t(levels), (lanes + bs - 1) / bs * bs);  // identity: tau = 0
+}
+
+template <class T>
+ThresholdStream<T>::~ThresholdStream() = default;
+template <class T>
+ThresholdStream<T>::ThresholdStream(ThresholdStream&&) noexcept = default;
+template <class T>
+ThresholdStream<T>& ThresholdStream<T>::operator=(ThresholdStream&&) noexcept = default;
+
+template <class T>
+std::size_t ThresholdStream<T>::context() const noexcept {
+    return s_->context;
+}
+
+template <class T>
+std::vector<FrameBlock> ThresholdStream<T>::blocks(std::size_t block_frames, std::size_t align) const {
+    return frame_blocks_with_context(s_->n, s_->levels, block_frames, align, s_->context);
+}
+
+template <class T>
+const std::vector<double>& ThresholdStream<T>::noise() const noexcept {
+    return s_->sigma;
+}
+
+// Pass 1: the signal's first and last frames, and per lane the finest details' angles of the
+// frame pairs (2k, 2k+1) (Haar) or triples (2k, 2k+1, 2k+2) (linear) that start in the block,
+// through the scheme's own row kernels, as a decomposition from frame 0 gives them.
+template <class T>
+void ThresholdStream<T>::add_noise(const QuatPlanes<T>& window, const FrameBlock& b) {
+    State& s = *s_;
+    const std::size_t n = s.n, H = s.head_frames, stride = window.stride();
+    for (std::size_t f = b.begin; f < b.end; ++f) {
+        const std::size_t r = f - b.begin;
+        for (std::size_t p = 0; p < 4; ++p) {
+            const T* src = window.plane(p) + r * stride;
+            if (f < H) std::copy(src, src + stride, s.head.plane(p) + f * stride);
+            if (f >= n - H) std::copy(src, src + stride, s.tail.plane(p) + (f - (n - H)) * stride);
+        }
+    }
+    const std::size_t block = s.block(), lanes = s.lanes;
+    QuatPlanes<T> scratch(2, block);
+    auto at = [](const QuatPlanes<T>& p, std::size_t r, std::size_t lane0) -> kernels::Row<T> {
+        const std::size_t i = r * p.stride() + lane0;
+        auto* m = const_cast<QuatPlanes<T>*>(&p);
+        return {m->plane(0) + i, m->plane(1) + i, m->plane(2) + i, m->plane(3) + i};
+    };
+    std::size_t i0 = 0, i1 = s.pairs;
+    while (i0 < s.pairs && 2 * (i0 * s.all_pairs / s.pairs) < b.first) ++i0;
+    i1 = i0;
+    while (i1 < s.pairs && 2 * (i1 * s.all_pairs / s.pairs) < b.last) ++i1;
+    for (std::size_t lane0 = 0; lane0 < lanes; lane0 += block) {
+        const std::size_t width = std::min(block, stride - lane0), used = std::min(block, lanes - lane0);
+        for (std::size_t i = i0; i < i1; ++i) {
+            const std::size_t r0 = 2 * (i * s.all_pairs / s.pairs) - b.begin;  // the pair's first frame in the window
+            for (std::size_t p = 0; p < 4; ++p) {
+                const T* src = window.plane(p) + r0 * stride + lane0;
+                std::copy(src, src + width, scratch.plane(p));
+                std::copy(src + stride, src + stride + width, scratch.plane(p) + scratch.stride());
+            }
+            if (s.scheme == Scheme::haar)
+                s.k.row(kernels::RowOp::haar_forward, at(scratch, 0, 0), at(scratch, 1, 0), at(scratch, 1, 0), width);
+            else
+                s.k.row(kernels::RowOp::linear_predict, at(window, r0, lane0), at(window, r0 + 2, lane0), at(scratch, 1, 0),
+                        width);
+            const T* x = scratch.plane(1) + scratch.stride();
+            const T* y = scratch.plane(2) + scratch.stride();
+            const T* z = scratch.plane(3) + scratch.stride();
+            for (std::size_t l = 0; l < used; ++l)
+                s.noise_angles[(lane0 + l) * s.pairs + i] = detail_angle(float(x[l]), float(y[l]), float(z[l]));
+        }
+    }
+}
+
+// sigma per lane: the median's estimate, capped by the first quartile of the lanes' (positive)
+// estimates (a capture's joints share their noise; a fast joint's finest details also hold motion,
+// which would inflate its own estimate: measured at 30 Hz); then the line anchors of both ends.
+template <class T>
+void ThresholdStream<T>::finish_noise() {
+    State& s = *s_;
+    s.sigma.assign(s.lanes, 0.0);
+    std::vector<double> one;
+    for (std::size_t l = 0; l < s.lanes; ++l) {
+        one.assign(s.noise_angles.begin() + std::ptrdiff_t(l * s.pairs), s.noise_angles.begin() + std::ptrdiff_t((l + 1) * s.pairs));
+        s.sigma[l] = noise_from_finest(s.scheme, one);
+    }
+    s.noise_angles = {};
+    std::vector<double> positive;
+    for (double v : s.sigma)
+        if (v > 0) positive.push_back(v);
+    if (!positive.empty()) {
+        const std::size_t qi = positive.size() / 4;
+        std::nth_element(positive.begin(), positive.begin() + std::ptrdiff_t(qi), positive.end());
+        for (double& v : s.sigma) v = std::min(v, positive[qi]);
+    }
+    s.anchors.resize((s.lanes + s.block() - 1) / s.block() * s.block());
+    const Input<T> in = s.input_of(Frames<T>{}, 0);
+    for (std::size_t l = 0; l < s.lanes; ++l) s.anchors[l] = anchors_of(in, s.n, l, s.sigma[l]);
+    s.noise_done = true;
+}
+
+template <class T>
+void ThresholdStream<T>::add_details(const QuatPlanes<T>& window, const FrameBlock& b) {
+    State& s = *s_;
+    if (!s.noise_done) throw std::logic_error("ThresholdStream: add_details before finish_noise");
+    if (s.o.rule == ThresholdRule::fixed) return;
+    s.run_all(window, b.begin, b.first, b.last, Pass::details, nullptr, 0);
+}
+
+template <class T>
+void ThresholdStream<T>::finish_details() {
+    State& s = *s_;
+    s.rules_for(0, s.lanes);
+    s.samples = {};
+    s.details_done = true;
+}
+
+template <class T>
+QuatPlanes<T> ThresholdStream<T>::denoise(const QuatPlanes<T>& window, const FrameBlock& b) const {
+    State& s = *s_;
+    if (!s.details_done) throw std::logic_error("ThresholdStream: denoise before finish_details");
+    QuatPlanes<T> out(b.last - b.first, s.lanes, rows_unset);
+    s.run_all(window, b.begin, b.first, b.last, Pass::apply, &out, 0);
+    return out;
+}
+
+template <class T>
+void ThresholdStream<T>::denoise_whole(QuatPlanes<T>& q) {
+    State& s = *s_;
+    if (!s.noise_done) throw std::logic_error("ThresholdStream: denoise_whole before finish_noise");
+    if (s.o.rule == ThresholdRule::fixed) finish_details();
+    // In place: each lane block reads only its own lanes, and writes them last.
+    s.run_all(q, 0, 0, s.n, s.details_done ? Pass::apply : Pass::fused, &q, 0);
+    s.details_done = true;
+}
+
+template class ThresholdStream<float>;
+template class ThresholdStream<double>;
+
+}  // namespace qlift
