@@ -12,6 +12,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <stdexcept>
 #include <string>
@@ -173,7 +174,7 @@ Anchor<T> anchors_of(const Input<T>& in, std::size_t n, std::size_t lane, double
 // One worker's buffers, reused from lane block to lane block (grown as needed).
 template <class T>
 struct Workspace {
-    QuatPlanes<T> w, sum, pert;
+    QuatPlanes<T> w, sum, pert, ext;  // ext: the extension's rows, left (pad) then right
     std::unique_ptr<Workspace> fd;  // the end guard's own runs
     std::vector<Anchor<T>> anchors;
 };
@@ -248,27 +249,38 @@ struct ThresholdStream<T>::State {
         }
     }
 
-    // Rows [0, E - B) of w: rows [B, E) of S_s, lanes [0, used) of the block.
-    void fill(const Input<T>& in, const Anchor<T>* an, std::size_t s, std::size_t B, std::size_t E, std::size_t used,
-              QuatPlanes<T>& w) const {
-        for (std::size_t r = 0; r < E - B; ++r) {
-            const std::size_t e = B + r + s;  // extended row; input frame e - pad
-            if (e >= pad && e - pad < n) {
-                const kernels::Row<const T> src = in.row(e - pad);
-                const std::size_t i = r * w.stride();
-                std::copy(src.w, src.w + used, w.plane(0) + i);
-                std::copy(src.x, src.x + used, w.plane(1) + i);
-                std::copy(src.y, src.y + used, w.plane(2) + i);
-                std::copy(src.z, src.z + used, w.plane(3) + i);
-                continue;
-            }
-            const bool left = e < pad;
-            const std::size_t mirror = left ? pad - e : 2 * (n - 1) - (e - pad);  // x_-i = x_i, x_(n-1+i) = x_(n-1-i)
+    // The extension's rows (extended rows [0, pad) and [pad + n, pad + n + right)) into ext rows
+    // [0, pad + right), lanes [0, used) of the block.
+    void extend(const Input<T>& in, const Anchor<T>* an, std::size_t used, QuatPlanes<T>& ext) const {
+        ensure(ext, pad + right, block());
+        for (std::size_t r = 0; r < pad + right; ++r) {
+            const bool left = r < pad;
+            const std::size_t mirror = left ? pad - r : n - 1 - (r - pad + 1);  // x_-i = x_i, x_(n-1+i) = x_(n-1-i)
             const int end = left ? 0 : 1;
             for (std::size_t l = 0; l < used; ++l) {
                 const Quat<T> b = in.get(mirror, l);
-                set_quat(w, r, l, an[l].has[end] ? normalize(an[l].q[end] * conj(b) * an[l].q[end]) : b);
+                set_quat(ext, r, l, an[l].has[end] ? normalize(an[l].q[end] * conj(b) * an[l].q[end]) : b);
             }
+        }
+    }
+
+    // Rows [0, E - B) of w: rows [B, E) of S_s (the lanes [0, vl) of the block; ext from extend()).
+    void fill(const Input<T>& in, const QuatPlanes<T>& ext, std::size_t s, std::size_t B, std::size_t E, std::size_t vl,
+              QuatPlanes<T>& w) const {
+        const std::size_t bs = w.stride();
+        for (std::size_t r = 0; r < E - B; ++r) {
+            const std::size_t e = B + r + s;  // extended row; input frame e - pad
+            kernels::Row<const T> src;
+            if (e >= pad && e - pad < n) src = in.row(e - pad);
+            else {
+                const std::size_t i = (e < pad ? e : e - n) * ext.stride();
+                src = {ext.plane(0) + i, ext.plane(1) + i, ext.plane(2) + i, ext.plane(3) + i};
+            }
+            const std::size_t i = r * bs;
+            std::memcpy(w.plane(0) + i, src.w, vl * sizeof(T));
+            std::memcpy(w.plane(1) + i, src.x, vl * sizeof(T));
+            std::memcpy(w.plane(2) + i, src.y, vl * sizeof(T));
+            std::memcpy(w.plane(3) + i, src.z, vl * sizeof(T));
         }
     }
 
@@ -290,8 +302,9 @@ struct ThresholdStream<T>::State {
                 const T* x = w.plane(1) + r;
                 const T* y = w.plane(2) + r;
                 const T* z = w.plane(3) + r;
-                for (std::size_t l = 0; l < used; ++l)
-                    out[(lane0 + l) * c + kk] = detail_angle(float(x[l]), float(y[l]), float(z[l]));
+                float a[64];
+                for (std::size_t l = 0; l < w.stride(); ++l) a[l] = detail_angle(float(x[l]), float(y[l]), float(z[l]));
+                for (std::size_t l = 0; l < used; ++l) out[(lane0 + l) * c + kk] = a[l];
             }
         }
     }
@@ -306,12 +319,19 @@ struct ThresholdStream<T>::State {
         const kernels::ThresholdKind kind =
             o.mode == ThresholdMode::hard ? kernels::ThresholdKind::hard : kernels::ThresholdKind::soft;
         if (pass != Pass::details) ensure(ws.sum, o1 - o0, bs);
+        // The extension, once for every shift, where a window reaches it.
+        bool extended = false;
+        for (std::size_t s = 0; s < count_shifts; ++s) {
+            const auto [B, E] = window_of(s, o0, o1);
+            extended = extended || B + s < pad || E + s > pad + n;
+        }
+        if (extended) extend(in, an, used, ws.ext);
         for (std::size_t s = 0; s < count_shifts; ++s) {
             const auto [B, E] = window_of(s, o0, o1);
             const std::size_t wf = E - B;
             ensure(ws.w, wf, bs);
             QuatPlanes<T>& w = ws.w;
-            fill(in, an, s, B, E, used, w);
+            fill(in, ws.ext, s, B, E, vl, w);
             const kernels::PlanesView<T> v{{w.plane(0), w.plane(1), w.plane(2), w.plane(3)}, w.stride(), wf};
             k.levels(kernels::Direction::forward, v, scheme, levels, 0, bs, window);
             if (s == 0 && pass != Pass::apply) {
