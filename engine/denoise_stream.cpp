@@ -352,13 +352,13 @@ struct ThresholdStream<T>::State {
                     for (std::size_t p = 0; p < 4; ++p)
                         std::copy(w.plane(p) + wr * bs, w.plane(p) + (wr + 1) * bs, ws.sum.plane(p) + (f - o0) * bs);
                 } else {
-                    // Sign-aligned to the input frame, summed in shift order.
+                    // Sign-aligned to the input frame, summed in shift order; after the last shift
+                    // normalized (the rotation mean) while the row is in cache.
                     k.mean_add(in.row(f), row_of(w, wr), row_of(ws.sum, f - o0), s == 0, vl);
+                    if (s + 1 == count_shifts) k.normalize(row_of(ws.sum, f - o0), vl);
                 }
             }
         }
-        if (count_shifts > 1)
-            for (std::size_t r = 0; r < o1 - o0; ++r) k.normalize(row_of(ws.sum, r), vl);
     }
 
     // The ends' safeguard (engine/denoise.hpp, step 6) for the result y of input frame x = frame

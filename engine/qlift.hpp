@@ -105,7 +105,7 @@ struct ReconstructOptions {
 
 /// How the details are changed (the methods of `qlift denoise`):
 ///  - automatic: what `qlift denoise IN OUT` runs with neither --zero nor --threshold (the
-///    default): soft thresholds by SURE, 3 shifts (README "Denoising"); mode, rule, tau and
+///    default): soft thresholds by SURE, 2 shifts (README "Denoising"); mode, rule, tau and
 ///    shifts are ignored;
 ///  - threshold: each detail's rotation angle shrunk by a threshold per joint and level
 ///    (`--threshold MODE --rule RULE | --tau DEG --shifts N`);
@@ -123,7 +123,7 @@ struct DenoiseOptions {
     ThresholdMode mode = ThresholdMode::soft;   ///< method threshold
     ThresholdRule rule = ThresholdRule::sure;   ///< method threshold; fixed: `tau` at every level
     double tau = 0;            ///< rule fixed: the threshold in RADIANS (the CLI's --tau is degrees), >= 0
-    int shifts = 3;            ///< method threshold: cycle spinning over 1 .. 2^levels shifts
+    int shifts = 2;            ///< method threshold: cycle spinning over 1 .. 2^levels shifts
     bool renormalize = false;  ///< accept rotations off unit norm beyond unit_tolerance
     Exec exec;
 };
@@ -367,7 +367,7 @@ struct ArchiveJob {
     ThresholdMode mode = ThresholdMode::soft;
     ThresholdRule rule = ThresholdRule::sure;
     double tau = 0;
-    int shifts = 3;
+    int shifts = 2;
     /// The quaternion datasets written, as `--compression` ("none", "deflate", "deflate:N");
     /// empty: as the input's rotations are stored.
     std::string compression;
