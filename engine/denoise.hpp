@@ -29,10 +29,14 @@
 //  5. The shifts' results are sign-aligned to the input frame, summed in shift order, normalized:
 //     a rotation mean, bitwise the same for any thread count (lanes go in independent blocks of
 //     64 floats / 32 doubles, one group of blocks per thread).
-//  6. Ends (every rule but fixed): the first and last frame of each lane are moved toward the input frame by the
-//     positive-part James-Stein factor of their residual, f = max(0, 1 - sigma^2 / |d|^2) with
-//     d = 2 log(y^-1 x): a biased one-sided end estimate returns toward the input, an end that
-//     agrees with the input within the noise stays nearly as it is (engine/denoise.cpp).
+//  6. Ends (every rule but fixed): the first and last frame y of each lane is moved toward the input
+//     frame x by the positive-part James-Stein factor toward the end's leave-one-out estimate z
+//     (y = a x + (1 - a) z, a the end frame's own weight, measured by denoising the end again with x
+//     turned slightly): y -> y exp(f d / 2), d = 2 log(y^-1 x), f = max(0, 1 - (1 - a) sigma^2 / |d|^2),
+//     no worse than x in expected squared error for any motion at the end (engine/denoise_stream.cpp,
+//     guard_end).
+// Long signals: ThresholdStream runs the same steps over frame blocks (noise; rule samples; the
+// shifts over windows of each block), bitwise what one piece gives (threshold_denoise is one block).
 
 #include <cstddef>
 #include <memory>

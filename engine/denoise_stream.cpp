@@ -175,6 +175,7 @@ Anchor<T> anchors_of(const Input<T>& in, std::size_t n, std::size_t lane, double
 template <class T>
 struct Workspace {
     QuatPlanes<T> w, sum, pert, ext;  // ext: the extension's rows, left (pad) then right
+    QuatPlanes<T> in;                 // the block's lanes of the input window, contiguous
     std::unique_ptr<Workspace> fd;  // the end guard's own runs
     std::vector<Anchor<T>> anchors;
 };
@@ -429,7 +430,17 @@ struct ThresholdStream<T>::State {
             Workspace<T> ws;
             for (std::size_t b = b0; b < b1; ++b) {
                 const std::size_t lane0 = b * bs, used = std::min(bs, lanes - lane0);
-                const Input<T> in = input_of(frames_of(src, src_first, lane0), lane0);
+                // The block's lanes copied once into contiguous rows: every shift reads them twice
+                // (its window, the rotation mean's reference), which from the signal's long rows
+                // measured slower than the copy.
+                const std::size_t vl = (used + lane_pad<T> - 1) / lane_pad<T> * lane_pad<T>;
+                ensure(ws.in, src.frames(), bs);
+                for (std::size_t r = 0; r < src.frames(); ++r)
+                    for (std::size_t p = 0; p < 4; ++p)
+                        std::memcpy(ws.in.plane(p) + r * bs, src.plane(p) + r * src.stride() + lane0, vl * sizeof(T));
+                const Input<T> in = input_of(
+                    Frames<T>{{ws.in.plane(0), ws.in.plane(1), ws.in.plane(2), ws.in.plane(3)}, bs, src_first, src.frames()},
+                    lane0);
                 run(in, anchors.data() + lane0, o0, o1, lane0, used, pass, ws);
                 if (pass == Pass::details) continue;
                 if (o.rule != ThresholdRule::fixed) {

@@ -136,7 +136,11 @@ TEST(DenoiseBlocks, ArchiveJobWithBlockFramesIsBitwiseOnePiece) {
         return io::ArchiveReader(r.out).rotations<double>("long").data;
     };
     const std::vector<double> whole = run(0, "whole.h5");
-    for (std::size_t bf : {std::size_t(100), std::size_t(333)}) EXPECT_EQ(run(bf, "b" + std::to_string(bf) + ".h5"), whole) << bf;
+    for (std::size_t bf : {std::size_t(100), std::size_t(333)}) {
+        std::string name = std::to_string(bf);
+        name += "-frame-blocks.h5";
+        EXPECT_EQ(run(bf, name), whole) << bf;
+    }
     // One piece through the job is the engine's threshold_denoise.
     QuatPlanes<double> e = q.clone();
     threshold_denoise(e, default_denoise_scheme(), default_denoise_levels(frames), default_threshold_options());
