@@ -54,11 +54,11 @@ QuatPlanes<T> rows_of(const QuatPlanes<T>& q, std::size_t first, std::size_t las
 
 template <class T>
 void expect_blocks_bitwise(std::size_t frames, std::size_t lanes, int levels, const ThresholdOptions& o,
-                           std::size_t block_frames, const std::string& what) {
+                           std::size_t block_frames, const std::string& what, Scheme scheme = Scheme::linear) {
     const QuatPlanes<T> in = noisy_motion<T>(frames, lanes, 7 + frames);
     QuatPlanes<T> whole = in.clone();
-    threshold_denoise(whole, Scheme::linear, levels, o, Exec{std::nullopt, 1});
-    ThresholdStream<T> stream(frames, lanes, Scheme::linear, levels, o, Exec{std::nullopt, 2});
+    threshold_denoise(whole, scheme, levels, o, Exec{std::nullopt, 1});
+    ThresholdStream<T> stream(frames, lanes, scheme, levels, o, Exec{std::nullopt, 2});
     const std::vector<FrameBlock> blocks = stream.blocks(block_frames);
     ASSERT_GE(blocks.size(), 3u) << what;
     // Passes 1 and 2 in reverse order of blocks: any order gives the same statistics.
@@ -106,6 +106,13 @@ TEST(DenoiseBlocks, DefaultWithFourShiftsAndMoreLanesThanABlock) {
     ThresholdOptions o = default_threshold_options();
     o.shifts = 4;
     expect_blocks_bitwise<float>(900, 70, 5, o, 200, "default, 4 shifts, 70 lanes");
+}
+
+TEST(DenoiseBlocks, HaarBlocksAreBitwiseToo) {
+    ThresholdOptions o = default_threshold_options();
+    o.shifts = 3;
+    expect_blocks_bitwise<float>(800, 20, 4, o, 90, "haar, 3 shifts", Scheme::haar);
+    expect_blocks_bitwise<double>(800, 20, 3, o, 50, "haar, 3 shifts, double", Scheme::haar);
 }
 
 TEST(DenoiseBlocks, ArchiveJobWithBlockFramesIsBitwiseOnePiece) {
