@@ -29,12 +29,17 @@
 //  5. The shifts' results are sign-aligned to the input frame, summed in shift order, normalized:
 //     a rotation mean, bitwise the same for any thread count (lanes go in independent blocks of
 //     64 floats / 32 doubles, one group of blocks per thread).
-//  6. Ends (every rule but fixed): the first and last frame of each lane are moved toward the input frame by the
-//     positive-part James-Stein factor of their residual, f = max(0, 1 - sigma^2 / |d|^2) with
-//     d = 2 log(y^-1 x): a biased one-sided end estimate returns toward the input, an end that
-//     agrees with the input within the noise stays nearly as it is (engine/denoise.cpp).
+//  6. Ends (every rule but fixed): the first and last frame y of each lane is moved toward the input
+//     frame x by the positive-part James-Stein factor toward the end's leave-one-out estimate z
+//     (y = a x + (1 - a) z, a the end frame's own weight, measured by denoising the end again with x
+//     turned slightly): y -> y exp(f d / 2), d = 2 log(y^-1 x), f = max(0, 1 - (1 - a) sigma^2 / |d|^2),
+//     no worse than x in expected squared error for any motion at the end (engine/denoise_stream.cpp,
+//     guard_end).
+// Long signals: ThresholdStream runs the same steps over frame blocks (noise; rule samples; the
+// shifts over windows of each block), bitwise what one piece gives (threshold_denoise is one block).
 
 #include <cstddef>
+#include <memory>
 #include <stdexcept>
 #include <string_view>
 #include <optional>
@@ -42,6 +47,7 @@
 
 #include "base/scheme.hpp"
 #include "base/threshold.hpp"  // ThresholdMode, ThresholdRule and their names
+#include "engine/blocks.hpp"
 #include "engine/exec.hpp"
 #include "engine/planes.hpp"
 
@@ -71,6 +77,45 @@ struct ThresholdReport {
 template <class T>
 ThresholdReport threshold_denoise(QuatPlanes<T>& q, Scheme scheme, int levels, const ThresholdOptions& options,
                                 const Exec& exec = {});
+
+/// A threshold denoise of a long signal in frame blocks, bitwise what threshold_denoise() gives
+/// in one piece, with memory following the block length (plus a fixed amount per lane: the noise
+/// and rule samples, and the first and last frames). Three passes over the blocks of blocks():
+///   1. add_noise(window, b) for every block (any order), then finish_noise();
+///   2. add_details(window, b) for every block (any order), then finish_details();
+///   3. denoise(window, b) for each block (any order, from any thread: const): frames [b.first, b.last).
+/// `window` holds input frames [b.begin, b.end) (unit quaternions, renormalize() first).
+/// threshold_denoise() is the same passes over one block, its pass 2 fused into pass 3.
+template <class T>
+class ThresholdStream {
+public:
+    ThresholdStream(std::size_t frames, std::size_t lanes, Scheme scheme, int levels, const ThresholdOptions& options,
+                    const Exec& exec = {});
+    ~ThresholdStream();
+    ThresholdStream(ThresholdStream&&) noexcept;
+    ThresholdStream& operator=(ThresholdStream&&) noexcept;
+
+    /// Input frames a block's window needs beyond the block on each side (a multiple of 2^levels).
+    std::size_t context() const noexcept;
+    /// frame_blocks_with_context(frames, levels, block_frames, align, context()).
+    std::vector<FrameBlock> blocks(std::size_t block_frames, std::size_t align = 1) const;
+
+    void add_noise(const QuatPlanes<T>& window, const FrameBlock& b);
+    void finish_noise();
+    void add_details(const QuatPlanes<T>& window, const FrameBlock& b);
+    void finish_details();
+    QuatPlanes<T> denoise(const QuatPlanes<T>& window, const FrameBlock& b) const;
+    /// One piece: passes 2 and 3 fused, q (every frame, after pass 1) denoised in place.
+    void denoise_whole(QuatPlanes<T>& q);
+
+    /// Per lane: the estimated sigma per axis (radians), after finish_noise().
+    const std::vector<double>& noise() const noexcept;
+
+    struct State;
+
+private:
+    std::unique_ptr<State> s_;
+};
 
 /// Rotation mean of `count` unit quaternions per lane, given as `count` QuatPlanes of one shape:
 /// each sign-aligned to `reference` (same shape), summed in order, normalized. Identical inputs give
