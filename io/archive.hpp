@@ -38,6 +38,7 @@ namespace qlift::io {
 enum class Precision { f32, f64 };
 struct ChunkLayout;   // io/chunks.hpp
 struct EncodedChunk;  // io/chunks.hpp
+struct RawRows;       // io/raw_rows.hpp
 struct Compression;   // io/compression.hpp
 std::string_view precision_name(Precision p) noexcept;  // "float32" | "float64"
 
@@ -129,6 +130,12 @@ public:
     std::vector<EncodedChunk> read_rotation_chunks(const std::string& clip) const;
     /// The stored chunks that hold frames [first, first + count) (decode_chunks with that range).
     std::vector<EncodedChunk> read_rotation_chunks(const std::string& clip, std::size_t first, std::size_t count) const;
+    /// Where the clip's rotations are in the file, for io::read_raw_rows on any thread
+    /// (io/raw_rows.hpp), when they are stored unfiltered, little-endian, in chunks that are all
+    /// written, full size and inside the file; not valid() otherwise (read them with
+    /// read_rotation_chunks or rotation_frames then, which say what is wrong). Valid while the
+    /// reader lives. The first call opens the file a second time, read-only.
+    RawRows raw_rotations(const std::string& clip) const;
     /// The checks rotations<T>() makes (finite; unit within unit_tolerance, or counted into
     /// *off_unit when given), on values decoded elsewhere. No HDF5 call: safe on any thread.
     /// For part of a clip (rotation_frames): q's row 0 is frame `first_frame` of the clip
@@ -216,6 +223,15 @@ public:
     /// and returns its layout (for encode_chunks / write_rotation_chunks).
     ChunkLayout create_rotations_like(const ArchiveReader& from, const std::string& clip, Compression c,
                                       std::size_t chunk_rows);
+    /// With raw allocation on, the unfiltered rotations and wavelet datasets created from now on
+    /// (create_rotations_like, create_wavelet) have all their chunks allocated at creation, so
+    /// that raw_rows() can say where their rows go.
+    void set_raw_allocation(bool on) noexcept;
+    /// Where the rows of /clips/<clip>/<name> ("rotations", "wavelet/coarse", "wavelet/detail_J")
+    /// are in the temporary file, for io::write_raw_rows from any thread (io/raw_rows.hpp); the
+    /// RawRows stays valid until commit(). Not valid (valid() false) for a dataset whose chunks
+    /// are filtered or not all allocated: write it through HDF5 then.
+    RawRows raw_rows(const std::string& clip, const std::string& name);
     /// Creates an empty /clips/<clip> group with attribute frame_rate.
     void create_clip(const std::string& clip, double frame_rate);
 

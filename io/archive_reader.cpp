@@ -8,6 +8,7 @@
 #include "io/interrupt.hpp"
 
 #include <fcntl.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -106,6 +107,7 @@ ArchiveReader ArchiveReader::from_image(const void* data, std::size_t size, cons
     auto impl = std::make_unique<Impl>();
     impl->path = name;
     impl->file = name;
+    impl->on_disk = false;
     const Where w = impl->where();
     // Without an image the core driver would open `name` from disk: refuse an empty one first.
     if (data == nullptr || size == 0) fail(w, "not an HDF5 file (no bytes)");
@@ -254,6 +256,42 @@ std::vector<EncodedChunk> ArchiveReader::read_rotation_chunks(const std::string&
         chunks.push_back(std::move(c));
     }
     return chunks;
+}
+
+RawRows ArchiveReader::raw_rotations(const std::string& clip) const {
+    SilenceErrors quiet;
+    const Impl& r = reader_impl(impl_);
+    Handle g = r.open_clip(clip);
+    const QuatDataset rot = r.open_rotations(g.get(), clip);
+    const Where w = r.where(clip).in("rotations");
+    const ChunkLayout l = layout_of(rot.ds.get(), rot.rows, rot.joints, w);
+    RawRows out;
+    if (!r.on_disk || !l.direct || l.shuffle || l.deflate_level >= 0 || l.chunk_rows == 0) return out;
+    std::call_once(r.raw_opened, [&] {
+        auto f = std::make_unique<RawFile>();
+        f->fd = ::open(r.file.c_str(), O_RDONLY | O_CLOEXEC);
+        struct stat st {};
+        if (f->fd >= 0 && ::fstat(f->fd, &st) == 0 && S_ISREG(st.st_mode)) f->size = std::uint64_t(st.st_size);
+        else if (f->fd >= 0) ::close(f->fd), f->fd = -1;
+        r.raw = std::move(f);
+    });
+    if (!r.raw || r.raw->fd < 0) return out;
+    const std::uint64_t chunk_bytes = std::uint64_t(l.chunk_rows) * l.joints * 4 * l.element_size;
+    std::vector<std::uint64_t> offsets;
+    for (std::size_t row = 0; row < l.rows; row += l.chunk_rows) {
+        const hsize_t offset[3] = {row, 0, 0};
+        unsigned mask = 0;
+        haddr_t addr = HADDR_UNDEF;
+        hsize_t size = 0;
+        if (H5Dget_chunk_info_by_coord(rot.ds.get(), offset, &mask, &addr, &size) < 0 || addr == HADDR_UNDEF ||
+            size != chunk_bytes || mask != 0 || addr > r.raw->size || size > r.raw->size - addr)
+            return out;
+        offsets.push_back(std::uint64_t(addr));
+    }
+    out.file = r.raw.get();
+    out.rows = l.rows, out.joints = l.joints, out.chunk_rows = l.chunk_rows, out.element_size = l.element_size;
+    out.chunk_offsets = std::move(offsets);
+    return out;
 }
 
 template <class T>

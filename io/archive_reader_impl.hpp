@@ -3,8 +3,13 @@
 // copy_clip, which copies from it.
 
 #include "io/archive_schema.hpp"
+#include "io/raw_rows.hpp"
+
+#include <unistd.h>
 
 #include <filesystem>
+#include <memory>
+#include <mutex>
 #include <string>
 #include <vector>
 
@@ -14,6 +19,13 @@ struct ArchiveReader::Impl {
     std::filesystem::path path;
     std::string file;  ///< path as shown in messages
     detail::Handle fid;
+    bool on_disk = true;  ///< false for an image in memory (from_image): no raw reads
+    mutable std::once_flag raw_opened;
+    mutable std::unique_ptr<RawFile> raw;  ///< the file, read-only, for raw_rotations (fd -1: could not open)
+
+    ~Impl() {
+        if (raw && raw->fd >= 0) ::close(raw->fd);
+    }
 
     detail::Where where(const std::string& clip = {}) const { return detail::Where{file, clip, {}, "dataset"}; }
 

@@ -6,6 +6,7 @@
 #include "io/atomic_file.hpp"
 #include "io/compression.hpp"
 #include "io/hdf5_attr.hpp"
+#include "io/raw_rows.hpp"
 
 #include <algorithm>
 #include <fcntl.h>
@@ -15,6 +16,8 @@
 #include <cstdint>
 #include <limits>
 #include <optional>
+#include <system_error>
+#include <utility>
 
 namespace qlift::io {
 
@@ -78,12 +81,15 @@ struct ArchiveWriter::Impl {
     Compression quats = kDefaultQuatCompression;  ///< rotations and wavelet datasets created
     int writeback_fd = -1;        ///< the temporary, read-only, for write-behind (wrote())
     std::size_t unsynced = 0;     ///< bytes of values written since the last write-behind
+    bool raw_allocation = false;  ///< set_raw_allocation
+    std::unique_ptr<RawFile> raw; ///< the temporary, open for raw_rows' writes
 
     ~Impl() {
         // Never throws: closing, then (out's destructor) removing the temporary if not committed.
         SilenceErrors quiet;
         fid.reset();
         if (writeback_fd >= 0) ::close(writeback_fd);
+        if (raw && raw->fd >= 0) ::close(raw->fd);
     }
 
     /// Write-behind: every 32 MiB of values written, the kernel is asked to start writing the
@@ -190,7 +196,7 @@ ChunkLayout ArchiveWriter::create_rotations_like(const ArchiveReader& from, cons
     const QuatDataset src = r.open_rotations(src_clip.get(), clip);
     Handle g = m.clip_group(clip);
     Handle ds = create_dataset(g.get(), "rotations", file_type(src.precision), {src.rows, src.joints, 4}, true,
-                               c.deflate_level, chunk_rows, w);
+                               c.deflate_level, chunk_rows, w, m.raw_allocation);
     try {
         Handle plist = check_id(H5Dget_create_plist(src.ds.get()), w, "H5Dget_create_plist");
         unsigned attr_order = 0;
@@ -443,7 +449,7 @@ void ArchiveWriter::create_wavelet(const std::string& clip, const WaveletMeta& m
             const int part = j > meta.levels ? 0 : j;  // detail_1 ... detail_<levels>, then coarse
             const std::string name = wavelet_part_name(part);
             create_dataset(wgrp.get(), name, file_type(p), {wavelet_part_rows(meta.frames, meta.levels, part), joints, 4},
-                           true, m.quats.deflate_level, 0, m.where(clip).in("wavelet/" + name));
+                           true, m.quats.deflate_level, 0, m.where(clip).in("wavelet/" + name), m.raw_allocation);
         }
     } catch (...) {
         wgrp.reset();
@@ -496,11 +502,67 @@ void ArchiveWriter::write_wavelet(const std::string& clip, const WaveletArrays<T
     for (int j = 1; j <= meta.levels; ++j) write_wavelet_rows(clip, j, 0, wa.details[std::size_t(j - 1)]);
 }
 
+void ArchiveWriter::set_raw_allocation(bool on) noexcept { impl_->raw_allocation = on; }
+
+RawRows ArchiveWriter::raw_rows(const std::string& clip, const std::string& name) {
+    SilenceErrors quiet;
+    Impl& m = *impl_;
+    const Where w = m.where(clip).in(name);
+    Handle g = m.clip_group(clip);
+    Handle parent;
+    std::string leaf = name;
+    if (const auto slash = name.find('/'); slash != std::string::npos) {
+        parent = open_group(g.get(), name.substr(0, slash), m.where(clip));
+        leaf = name.substr(slash + 1);
+    }
+    const hid_t loc = parent ? parent.get() : g.get();
+    if (!link_exists(loc, leaf, w)) fail(w, "missing (internal error)");
+    Handle ds = m.own_dataset(loc, leaf, w);
+    Handle space = check_id(H5Dget_space(ds.get()), w, "H5Dget_space");
+    const auto dims = extent(space.get(), w);
+    RawRows r;
+    if (!dims || dims->size() != 3 || (*dims)[2] != 4) return r;
+    const ChunkLayout l = layout_of(ds.get(), std::size_t((*dims)[0]), std::size_t((*dims)[1]), w);
+    if (!l.direct || l.shuffle || l.deflate_level >= 0 || l.chunk_rows == 0) return r;
+    const std::uint64_t chunk_bytes = std::uint64_t(l.chunk_rows) * l.joints * 4 * l.element_size;
+    std::vector<std::uint64_t> offsets;
+    for (std::size_t row = 0; row < l.rows; row += l.chunk_rows) {
+        const hsize_t offset[3] = {row, 0, 0};
+        unsigned mask = 0;
+        haddr_t addr = HADDR_UNDEF;
+        hsize_t size = 0;
+        if (H5Dget_chunk_info_by_coord(ds.get(), offset, &mask, &addr, &size) < 0 || addr == HADDR_UNDEF ||
+            size != chunk_bytes || mask != 0)
+            return r;  // not allocated as raw_allocation makes it: HDF5 writes it
+        offsets.push_back(std::uint64_t(addr));
+    }
+    if (!m.raw) {
+        auto f = std::make_unique<RawFile>();
+        f->fd = ::open(m.out->temp().c_str(), O_WRONLY | O_CLOEXEC);
+        if (f->fd < 0)
+            fail(w, "cannot open the temporary file '" + m.out->temp().string() + "' for writing (" +
+                        std::generic_category().message(errno) + ")");
+        m.raw = std::move(f);
+    }
+    r.file = m.raw.get();
+    r.rows = l.rows, r.joints = l.joints, r.chunk_rows = l.chunk_rows, r.element_size = l.element_size;
+    r.chunk_offsets = std::move(offsets);
+    return r;
+}
+
 void ArchiveWriter::commit() {
     SilenceErrors quiet;
     Impl& m = *impl_;
     const Where w = m.where();
     m.file_id(w);  // throws if already committed or not open
+    if (m.raw) {  // values written raw: synced and checked here (write errors may surface only now)
+        const int fd = std::exchange(m.raw->fd, -1);
+        const bool synced = ::fsync(fd) == 0;
+        const int err = errno;
+        ::close(fd);
+        if (!synced) fail(w, "cannot sync the values written to '" + m.out->temp().string() + "' (" +
+                                 std::generic_category().message(err) + ")");
+    }
     // Strong close degree: this closes anything still open in the file, then the file.
     if (H5Fclose(m.fid.release()) < 0) fail_h5(w, "H5Fclose of the temporary file '" + m.out->temp().string() + "'");
     try {

@@ -48,7 +48,7 @@ Handle create_dataset(hid_t loc, const std::string& name, hid_t ftype, const std
 }
 
 Handle create_dataset(hid_t loc, const std::string& name, hid_t ftype, const std::vector<hsize_t>& dims, bool chunked,
-                      int deflate_level, std::size_t chunk_rows, const Where& w) {
+                      int deflate_level, std::size_t chunk_rows, const Where& w, bool allocate_early) {
     if (link_exists(loc, name, w)) fail(w, "already exists");
     Handle space = dims.empty() ? check_id(H5Screate(H5S_SCALAR), w, "H5Screate")
                                 : check_id(H5Screate_simple(static_cast<int>(dims.size()), dims.data(), nullptr),
@@ -62,6 +62,9 @@ Handle create_dataset(hid_t loc, const std::string& name, hid_t ftype, const std
         if (deflate_level >= 0 && check_tri(H5Zfilter_avail(H5Z_FILTER_DEFLATE), w, "H5Zfilter_avail")) {
             check(H5Pset_shuffle(dcpl.get()), w, "H5Pset_shuffle");
             check(H5Pset_deflate(dcpl.get(), unsigned(deflate_level)), w, "H5Pset_deflate");
+        } else if (allocate_early) {
+            check(H5Pset_alloc_time(dcpl.get(), H5D_ALLOC_TIME_EARLY), w, "H5Pset_alloc_time");
+            check(H5Pset_fill_time(dcpl.get(), H5D_FILL_TIME_NEVER), w, "H5Pset_fill_time");
         }
     }
     return check_id(H5Dcreate2(loc, name.c_str(), ftype, space.get(), H5P_DEFAULT, dcpl.get(), H5P_DEFAULT), w,

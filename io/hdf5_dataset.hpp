@@ -46,8 +46,10 @@ Handle create_dataset(hid_t loc, const std::string& name, hid_t ftype, const std
                       bool compress, const Where& w);
 /// Creates a dataset, chunked when `chunked` and large (chunk_rows rows per chunk, 0: about
 /// kChunkTargetElements values), shuffled and deflated at deflate_level when that is >= 0.
+/// With allocate_early, an unfiltered chunked dataset has all its chunks allocated at creation
+/// and no fill value written (for its rows to be written raw: io/raw_rows.hpp).
 Handle create_dataset(hid_t loc, const std::string& name, hid_t ftype, const std::vector<hsize_t>& dims, bool chunked,
-                      int deflate_level, std::size_t chunk_rows, const Where& w);
+                      int deflate_level, std::size_t chunk_rows, const Where& w, bool allocate_early = false);
 /// Creates a dataset and writes it; on failure the half-made dataset is unlinked again.
 void create_and_write(hid_t loc, const std::string& name, hid_t ftype, hid_t mtype, const std::vector<hsize_t>& dims,
                       const void* data, bool compress, const Where& w);

@@ -2,15 +2,19 @@
 
 #include <cmath>
 #include <algorithm>
+#include <cstdlib>
 #include <functional>
 #include <memory>
+#include <mutex>
 #include <numeric>
 
 #include "engine/jobs/common.hpp"
 #include "engine/jobs/pipeline.hpp"
+#include "engine/jobs/profile.hpp"
 #include "engine/transform.hpp"
 #include "io/archive.hpp"
 #include "io/chunks.hpp"
+#include "io/raw_rows.hpp"
 
 namespace qlift::jobs {
 
@@ -45,11 +49,18 @@ void in_clip(const fs::path& file, const std::string& clip, F&& f) {
 // window): on the reading thread only the raw chunks are fetched; inflating, unshuffling and
 // checking them runs on the compute threads (io/chunks.hpp). Layouts qlift cannot decode itself
 // are read through HDF5 instead.
+// QLIFT_RAW_READS=0: read unfiltered rotations through HDF5's chunk calls instead (for comparison).
+const bool raw_reads = [] {
+    const char* v = std::getenv("QLIFT_RAW_READS");
+    return v == nullptr || std::string_view(v) != "0";
+}();
+
 template <class T>
 struct StoredRotations {
     io::ChunkLayout layout;
     std::size_t first = 0, count = 0;
     std::vector<io::EncodedChunk> chunks;
+    io::RawRows raw;  // unfiltered chunks: read with pread on the compute thread (io/raw_rows.hpp)
     io::QuatArray<T> values;
     std::size_t off_unit = 0;
     bool renormalize = false;
@@ -59,13 +70,23 @@ struct StoredRotations {
         renormalize = accept_off_unit;
         layout = stored;
         first = first_frame, count = frames;
+        if (layout.direct && layout.element_size == sizeof(T) && !layout.shuffle && layout.deflate_level < 0 && raw_reads)
+            raw = in.raw_rotations(clip);
+        if (raw.valid()) return;
         if (layout.direct && layout.element_size == sizeof(T)) chunks = in.read_rotation_chunks(clip, first, count);
         else values = in.rotation_frames<T>(clip, first, count);
     }
     // Decodes, then checks (and counts off-unit quaternions of) clip frames [from, from + n) only:
     // the frames of the block, not the context it shares with its neighbours.
     void decode(const io::ArchiveReader& in, const std::string& clip, std::size_t from, std::size_t n) {
-        if (!chunks.empty()) {
+        if (raw.valid()) {
+            try {
+                values = io::read_raw_rows<T>(raw, first, count);
+            } catch (const std::runtime_error& e) {
+                throw io::ArchiveError(where(in.path(), clip) + ", dataset 'rotations': " + e.what());
+            }
+            raw = {};
+        } else if (!chunks.empty()) {
             try {
                 values = io::decode_chunks<T>(layout, chunks, first, count);
             } catch (const std::runtime_error& e) {
@@ -86,6 +107,7 @@ struct NewRotations {
     std::size_t first = 0;
     io::QuatArray<T> values;
     std::vector<io::EncodedChunk> chunks;
+    bool written = false;  // raw, on the compute thread (io/raw_rows.hpp)
 
     void encode() {
         if (!layout.direct || layout.element_size != sizeof(T) || layout.chunk_rows == 0) return;
@@ -96,6 +118,7 @@ struct NewRotations {
         values = {};
     }
     void write(io::ArchiveWriter& w, const std::string& clip) const {
+        if (written) return;
         if (chunks.empty()) w.overwrite_rotation_frames(clip, first, values);
         else w.write_rotation_chunks(clip, layout, chunks);
     }
@@ -123,6 +146,11 @@ std::vector<FrameBlock> blocks_of(const io::ClipInfo& info, const io::ChunkLayou
 
 TransformProgress silent;
 
+bool raw_writes_enabled() {
+    const char* v = std::getenv("QLIFT_RAW_WRITES");
+    return v == nullptr || std::string_view(v) != "0";
+}
+
 // The whole job's state; lives for the duration of transform_archive().
 struct Job {
     const TransformRequest& r;
@@ -134,6 +162,19 @@ struct Job {
     TransformResult total;
     std::size_t quaternions = 0;
     std::size_t joints = 0;  // of every clip done, for the mean noise
+    // Held for every call on `w`: a clip of one block creates its output on the reading thread
+    // (ClipJob::prepare), while the writing thread writes earlier clips.
+    mutable std::mutex writing;
+    // New unfiltered values are written raw from the compute threads (io/raw_rows.hpp), not
+    // through HDF5 on the writing thread; QLIFT_RAW_WRITES=0 turns that off (for comparison).
+    bool raw = true;
+};
+
+// Where a clip's new values go when they are written raw, from the compute threads
+// (io/raw_rows.hpp): set by prepare() before any of the clip's blocks is computed.
+struct RawTargets {
+    io::RawRows rotations;           // denoise, reconstruct: the new rotations; decompose: the copied ones
+    std::vector<io::RawRows> parts;  // decompose: coarse, detail_1 .. detail_levels (empty: through HDF5)
 };
 
 // One block's data, from its read to its write.
@@ -142,6 +183,7 @@ struct BlockWork {
     StoredRotations<T> original;  // decompose, denoise: the window's rotations
     io::WaveletArrays<T> window;  // reconstruct: the window's rows of every band
     io::WaveletArrays<T> share;   // decompose: the block's rows of every band
+    bool share_written = false;   // decompose: written raw on the compute thread
     NewRotations<T> rotations;    // reconstruct, denoise: the block's new rotations
     Change change;                // denoise: between the block's original and new rotations
     double noise = 0;             // denoise with thresholds: the clip's estimated noise
@@ -171,22 +213,60 @@ struct ClipJob {
     io::ChunkLayout layout;      // the input's rotations
     io::Compression compression;  // the output's rotations or wavelet group
     io::ChunkLayout out_layout;  // the output's rotations (reconstruct, denoise)
+    std::shared_ptr<RawTargets> raw = std::make_shared<RawTargets>();
 
     Operation op() const { return job.r.op; }
+
+    static bool unfiltered(const io::ChunkLayout& l) {
+        return l.direct && !l.shuffle && l.deflate_level < 0 && l.element_size == sizeof(T) && l.chunk_rows > 0;
+    }
+    // Values written raw name the output and the clip when that fails.
+    template <class F>
+    void raw_write(F&& f) const {
+        try {
+            f();
+        } catch (const std::runtime_error& e) {
+            throw io::ArchiveError(where(job.w.dest(), clip) + ": " + e.what());
+        }
+    }
 
     // On the writing thread, before the clip's first block is written. New rotations go into a
     // dataset made anew (the input's are not copied only to be overwritten), chunked as the
     // input's so that blocks stay aligned to whole chunks.
     void prepare() const {
+        const profile::Scope timed(profile::write_prepare);
+        const std::lock_guard lock(job.writing);
         if (op() == Operation::decompose) {
-            job.w.copy_clip(job.in, clip, /*drop_wavelet=*/true);
+            // Unfiltered rotations are not copied by HDF5 but written raw from the values read
+            // for the transform (compute); others are copied as they are.
+            if (unfiltered(layout) && job.raw) {
+                job.w.copy_clip(job.in, clip, /*drop_wavelet=*/true, /*drop_rotations=*/true);
+                job.w.create_rotations_like(job.in, clip, io::Compression{-1}, layout.chunk_rows);
+                raw->rotations = job.w.raw_rows(clip, "rotations");
+                if (!raw->rotations.valid())
+                    throw io::ArchiveError(where(job.w.dest(), clip) + ", dataset 'rotations': not allocated for raw "
+                                           "writes (internal error)");
+            } else {
+                job.w.copy_clip(job.in, clip, /*drop_wavelet=*/true);
+            }
             job.w.set_quaternion_compression(compression);
             job.w.create_wavelet(clip, {std::string(scheme_name(scheme)), levels, info.frames}, info.joints, info.precision);
+            if (compression.deflate_level < 0 && job.raw) {
+                for (int j = 0; j <= levels; ++j) {
+                    raw->parts.push_back(
+                        job.w.raw_rows(clip, "wavelet/" + (j == 0 ? std::string("coarse") : "detail_" + std::to_string(j))));
+                    if (!raw->parts.back().valid()) {
+                        raw->parts.clear();
+                        break;
+                    }
+                }
+            }
             return;
         }
         job.w.copy_clip(job.in, clip, /*drop_wavelet=*/true, /*drop_rotations=*/true);
         const io::ChunkLayout made =
             job.w.create_rotations_like(job.in, clip, compression, layout.direct ? layout.chunk_rows : 0);
+        if (unfiltered(out_layout) && job.raw) raw->rotations = job.w.raw_rows(clip, "rotations");
         if (out_layout.direct && (!made.direct || made.chunk_rows != out_layout.chunk_rows ||
                                   made.deflate_level != out_layout.deflate_level || made.shuffle != out_layout.shuffle))
             throw io::ArchiveError(where(job.w.dest(), clip) + ", dataset 'rotations': not stored as " +
@@ -194,6 +274,7 @@ struct ClipJob {
     }
     // On the reading thread.
     void read(BlockWork<T>& k, const FrameBlock& b) const {
+        const profile::Scope timed(profile::read);
         if (op() == Operation::reconstruct) {
             // With renormalize, off-unit coefficients are accepted here (the reader counts every
             // row it reads, context included) and counted once, in the block's own rows, below.
@@ -216,7 +297,11 @@ struct ClipJob {
     }
     // On any thread.
     void compute(BlockWork<T>& k, const FrameBlock& b) const {
-        if (op() != Operation::reconstruct) k.original.decode(job.in, clip, b.first, b.last - b.first);
+        if (op() != Operation::reconstruct) {
+            const profile::Scope timed(profile::decode);
+            k.original.decode(job.in, clip, b.first, b.last - b.first);
+        }
+        profile::Scope timed(profile::transform);
         switch (op()) {
         case Operation::decompose:
             k.share = decompose_block(k.original.values, b, info.frames, scheme, levels, job.exec);
@@ -231,14 +316,45 @@ struct ClipJob {
                     threshold_denoise_clip(k.original.values, scheme, levels, *job.r.thresholds, job.exec, k.noise);
             else
                 k.rotations.values = denoise_block(k.original.values, b, scheme, levels, job.r.zero, job.exec);
+            timed.then(profile::change);
             k.change = rotation_change(k.original.values, k.rotations.values, b.first - b.begin);
             break;
         }
+        timed.then(profile::encode);
+        if (op() == Operation::decompose) {
+            if (raw->rotations.valid())  // the block's own rows of the copied rotations
+                raw_write([&] {
+                    io::write_raw_rows(raw->rotations, b.first,
+                                       k.original.values.data.data() + (b.first - b.begin) * info.joints * 4,
+                                       b.last - b.first);
+                });
+            if (!raw->parts.empty()) {
+                raw_write([&] {
+                    io::write_raw_rows(raw->parts[0], block_coarse_rows(b, info.frames, levels).first, k.share.coarse);
+                    for (int j = 1; j <= levels; ++j)
+                        io::write_raw_rows(raw->parts[std::size_t(j)], block_detail_rows(b, info.frames, j).first,
+                                           k.share.details[std::size_t(j - 1)]);
+                });
+                k.share = {};
+                k.share_written = true;
+            }
+        }
         k.original.values = {};
-        if (op() != Operation::decompose) k.rotations.encode();
+        if (op() != Operation::decompose) {
+            if (raw->rotations.valid()) {
+                raw_write([&] { io::write_raw_rows(raw->rotations, k.rotations.first, k.rotations.values); });
+                k.rotations.values = {};
+                k.rotations.written = true;
+            } else {
+                k.rotations.encode();
+            }
+        }
     }
     // On the writing thread, in order.
     void write(const BlockWork<T>& k, const FrameBlock& b) const {
+        const profile::Scope timed(profile::write_values);
+        if (k.rotations.written || k.share_written) return;
+        const std::lock_guard lock(job.writing);
         if (op() != Operation::decompose) return k.rotations.write(job.w, clip);
         job.w.write_wavelet_rows(clip, 0, block_coarse_rows(b, info.frames, levels).first, k.share.coarse);
         for (int j = 1; j <= levels; ++j)
@@ -249,14 +365,16 @@ struct ClipJob {
 // One clip's work from the tasks of its blocks: a clip of one block is one task (read with
 // the clip, computed in parallel with other clips); a longer clip runs its blocks as a pipeline
 // of their own (read, compute, write in order) inside the clip's write step, reporting its
-// blocks. prepare() runs on the writing thread before the blocks are written, finish() after.
+// blocks. prepare() runs before the blocks are computed — for a clip of one block on the reading
+// thread, with the clip's read (so that its compute may write its values raw), for a longer clip
+// in its write step — and finish() after they are written.
 Task clip_task(const std::string& clip, const std::vector<FrameBlock>& plan, int threads, TransformProgress& progress,
                const std::function<Task(const FrameBlock&)>& block, const std::function<void()>& prepare,
                const std::function<void()>& finish) {
     if (plan.size() == 1) {
+        prepare();
         Task t = block(plan[0]);
-        return {std::move(t.compute), [prepare, write = std::move(t.write), finish] {
-                    prepare();
+        return {std::move(t.compute), [write = std::move(t.write), finish] {
                     write();
                     finish();
                 }};
@@ -365,7 +483,8 @@ TransformResult transform_archive(const TransformRequest& r, TransformProgress* 
     const auto clips = selected_clips(in, r.clips);
     check_room(r.out, {r.in}, room_factor(r.op));
     io::ArchiveWriter w(r.out, r.overwrite);
-    Job job{r, in, w, progress ? *progress : silent, r.exec, thread_count(r.exec.threads), {}, 0, 0};
+    Job job{r, in, w, progress ? *progress : silent, r.exec, thread_count(r.exec.threads), {}, 0, 0, {}, raw_writes_enabled()};
+    w.set_raw_allocation(job.raw);
     job.progress.started(clips.size());
     run_clips(clips, job.threads, [&](const std::string& c) {
         const io::ClipInfo info = in.info(c);
@@ -398,7 +517,10 @@ TransformResult transform_archive(const TransformRequest& r, TransformProgress* 
         with_precision(info.precision, [&]<class T>() { task = clip_task_of<T>(job, c, info, scheme, levels); });
         return task;
     });
-    w.commit();
+    {
+        const profile::Scope timed(profile::commit);
+        w.commit();
+    }
     if (job.quaternions) job.total.change.mean /= double(job.quaternions);
     if (job.joints) job.total.noise /= double(job.joints);
     return job.total;
