@@ -56,7 +56,7 @@ void write_raw_rows(const RawRows& r, std::size_t first_row, const T* data, std:
     });
     // Write-behind (as ArchiveWriter does for HDF5's writes): only a hint, failures ignored;
     // commit() syncs and checks.
-    auto* file = const_cast<RawFile*>(r.file);
+    const RawFile* file = r.file;
     if (file->unsynced.fetch_add(total, std::memory_order_relaxed) + total >= kWriteBehindBytes) {
         file->unsynced.store(0, std::memory_order_relaxed);
         (void)::sync_file_range(file->fd, 0, 0, SYNC_FILE_RANGE_WRITE);

@@ -18,7 +18,7 @@ namespace qlift::io {
 struct RawFile {
     int fd = -1;
     std::uint64_t size = 0;                  ///< reading: the file's size when opened
-    std::atomic<std::size_t> unsynced{0};    ///< writing: bytes since the last write-behind hint
+    mutable std::atomic<std::size_t> unsynced{0};  ///< writing: bytes since the last write-behind hint
 };
 
 /// Where the rows of one dataset are: chunk i holds rows [i * chunk_rows, (i + 1) * chunk_rows).

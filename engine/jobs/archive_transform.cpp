@@ -487,6 +487,7 @@ TransformResult transform_archive(const TransformRequest& r, TransformProgress* 
     w.set_raw_allocation(job.raw);
     job.progress.started(clips.size());
     run_clips(clips, job.threads, [&](const std::string& c) {
+        const profile::Scope timed(profile::reading);
         const io::ClipInfo info = in.info(c);
         Scheme scheme = r.scheme;
         int levels = r.levels;

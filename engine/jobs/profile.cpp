@@ -7,7 +7,7 @@
 namespace qlift::jobs::profile {
 namespace {
 
-constexpr const char* names[stages] = {"read",   "decode", "transform",     "change",
+constexpr const char* names[stages] = {"reading stage", "read",   "decode", "transform",     "change",
                                        "encode", "write_prepare", "write_values", "commit"};
 
 struct Totals {

@@ -11,6 +11,7 @@
 namespace qlift::jobs::profile {
 
 enum Stage : std::size_t {
+    reading,        ///< the reading stage in all: opening and checking a clip, prepare of a clip of one block, read
     read,           ///< reading thread: HDF5 reads (raw chunks, or rows through HDF5)
     decode,         ///< compute: inflating / copying chunks into interleaved arrays, unit checks
     transform,      ///< compute: interleaved -> planes, the transform, planes -> interleaved
