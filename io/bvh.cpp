@@ -365,16 +365,26 @@ private:
             while (i < line.size() && is_blank(line[i])) ++i;
             if (i == line.size()) break;
             const std::size_t start = i;
-            while (i < line.size() && !is_blank(line[i])) ++i;
             // Past the expected count the values are only counted, for the error message.
             if (found < channels) {
-                const std::string_view token = line.substr(start, i - start);
-                const auto v = to_double(token);
-                if (!v)
+                // One pass: from_chars reads the number where the token starts, and the token is
+                // good when the number ends where the token does (as to_double decides it).
+                std::size_t from = start;
+                if (line[from] == '+' && from + 1 < line.size() && line[from + 1] != '-' && line[from + 1] != '+') ++from;
+                double v = 0;
+                const auto [end, ec] = std::from_chars(line.data() + from, line.data() + line.size(), v);
+                i = std::size_t(end - line.data());
+                if (ec != std::errc{} || (i < line.size() && !is_blank(line[i])) || !std::isfinite(v) || from == i) {
+                    i = start;
+                    while (i < line.size() && !is_blank(line[i])) ++i;
+                    const std::string_view token = line.substr(start, i - start);
                     fail(line_number, "bad number " + in_quotes(token) + " in frame " + std::to_string(frame) +
                                           " (value " + std::to_string(found + 1) + " of " +
                                           std::to_string(channels) + ")");
-                m_.values.push_back(*v);
+                }
+                m_.values.push_back(v);
+            } else {
+                while (i < line.size() && !is_blank(line[i])) ++i;
             }
             ++found;
         }
