@@ -130,7 +130,8 @@ add_executable(qlift ${QLIFT_CLI_SOURCES})
 # 700 MB for 5200) while the live heap stayed near 40 MB: clip-sized buffers freed between
 # HDF5's long-lived small allocations left holes the next clip could not use. With tbbmalloc
 # the same 400-clip denoise peaks at 66 MB, and runs no slower.
-target_link_libraries(qlift PRIVATE qlift_api qlift_jobs qlift_io qlift_engine CLI11::CLI11)
+# The CLI is a client of the public API only (tests/cli_includes_test.sh holds cli/ to it).
+target_link_libraries(qlift PRIVATE qlift_api CLI11::CLI11)
 if(NOT QLIFT_SANITIZE AND NOT QLIFT_SANITIZE_THREAD)  # the sanitizers bring their own malloc
   target_link_libraries(qlift PRIVATE TBB::tbbmalloc_proxy)
 endif()
@@ -156,7 +157,7 @@ endif()
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
 # The public header and what it includes (engine/qlift.hpp lists them), below include/qlift.
-install(FILES engine/qlift.hpp engine/exec.hpp DESTINATION include/qlift/engine)
+install(FILES engine/qlift.hpp engine/qlift_jobs.hpp engine/exec.hpp DESTINATION include/qlift/engine)
 install(FILES base/arch.hpp base/arrays.hpp base/levels.hpp base/scheme.hpp base/threshold.hpp base/interp.hpp base/joint_frame.hpp DESTINATION include/qlift/base)
 install(FILES kernels/cpu.hpp DESTINATION include/qlift/kernels)
 install(TARGETS qlift RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
@@ -187,6 +188,9 @@ if(QLIFT_BUILD_TESTS)
     add_dependencies(qlift_${name} qlift)
     gtest_discover_tests(qlift_${name} DISCOVERY_TIMEOUT 60)
   endforeach()
+  # cli/ includes only the public API (engine/qlift*.hpp), cli/ headers and io/interrupt.hpp; the
+  # script also checks that it catches an injected internal include.
+  add_test(NAME cli_includes COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/cli_includes_test.sh ${CMAKE_CURRENT_SOURCE_DIR}/cli)
   # No weak symbol shared between an architecture's object and another (kernels/arch_impl.hpp).
   add_test(NAME odr_architecture_files COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/odr_check.sh $<TARGET_FILE:qlift_engine>)
   # scripts/plot end to end (Python, Debian's matplotlib and h5py); exit 77 = skipped.

@@ -5,10 +5,6 @@
 
 namespace qlift::cli {
 
-std::vector<std::string> selected_clips(const io::ArchiveReader& in, const Selection& sel) {
-    return jobs::selected_clips(in, sel.clips);
-}
-
 Exec resolve(const ExecOptions& o) {
     Exec e;
     e.threads = o.threads;

@@ -1,38 +1,38 @@
 #pragma once
-// What every qlift command shares: the execution options, progress on the terminal, and (from
-// the jobs layer, engine/jobs/) user-facing errors, clip selection and the clip pipeline.
+// What every qlift command shares: the execution options, progress on the terminal, and the
+// command's own errors. The commands are clients of the public API (engine/qlift.hpp): the jobs
+// run there; here they get their arguments, a progress display and a summary line.
 
 #include <cstddef>
 #include <cstdio>
 #include <filesystem>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
-#include "engine/exec.hpp"
-#include "base/scheme.hpp"
-#include "engine/jobs/common.hpp"
-#include "engine/jobs/pipeline.hpp"
-#include "io/archive.hpp"
+#include "engine/qlift.hpp"
 
 namespace qlift::cli {
 
 namespace fs = std::filesystem;
 
-using jobs::UserError;
-using jobs::where;
-using jobs::check_room;
-using jobs::thread_count;
-using jobs::with_precision;
-using ClipTask = jobs::Task;
-using jobs::run_in_order;
-using jobs::run_clips;
+/// An error of the command's own arguments, phrased for the user (one line, status 1).
+struct UserError : std::runtime_error {
+    using std::runtime_error::runtime_error;
+};
+
+/// What the commands ask of every job: the command's wording, progress to `observer`.
+inline JobControl command_control(JobObserver* observer) {
+    JobControl c;
+    c.observer = observer;
+    c.wording = Wording::command_line;
+    return c;
+}
 
 /// --clip NAME (repeatable); empty selects every clip.
 struct Selection {
     std::vector<std::string> clips;
 };
-/// The selected clips of `in`, in order (jobs::selected_clips).
-std::vector<std::string> selected_clips(const io::ArchiveReader& in, const Selection& sel);
 
 /// --threads and --arch as given on the command line.
 struct ExecOptions {

@@ -1,5 +1,5 @@
-// qlift features IN.h5 OUT.h5|OUT.csv: the jobs layer's features_archive
-// (engine/jobs/feature_archive.hpp) with a progress display and a summary.
+// qlift features IN.h5 OUT.h5|OUT.csv: the public API's features_archive
+// (engine/qlift_jobs.hpp) with a progress display and a summary.
 
 #include <cstdio>
 #include <memory>
@@ -8,7 +8,6 @@
 #include "cli/analysis_commands.hpp"
 #include "cli/common.hpp"
 #include "cli/options.hpp"
-#include "engine/jobs/feature_archive.hpp"
 
 namespace qlift::cli {
 namespace {
@@ -24,11 +23,11 @@ struct FeatureArgs {
     ExecOptions exec;
 };
 
-class Display : public jobs::FeatureProgress {
+class Display : public JobObserver {
 public:
     void started(std::size_t clips) override { bar_.emplace(clips, "clips"); }
-    void clip_done(const jobs::FeatureClip& c) override {
-        bar_->step(c.clip + ": " + std::to_string(c.frames) + " frames, " + std::to_string(c.frames_at_rate) +
+    void clip_done(const JobClip& c) override {
+        bar_->step(c.clip + ": " + std::to_string(c.frames) + " frames, " + std::to_string(c.frames_out) +
                    " at the common rate, " + std::to_string(c.rows) + " row" + (c.rows == 1 ? "" : "s") + ", " +
                    std::to_string(c.levels) + " levels");
     }
@@ -41,7 +40,7 @@ private:
 };
 
 void run(const FeatureArgs& a) {
-    jobs::FeatureRequest r;
+    FeaturesJob r;
     r.in = a.in;
     r.out = a.out;
     r.options.scheme = scheme_or_throw(a.scheme);
@@ -49,15 +48,14 @@ void run(const FeatureArgs& a) {
     r.options.rate = a.rate;
     r.options.method = *parse_interp(a.method);
     r.options.frame = a.frame == "local" ? JointFrame::local : a.frame == "root" ? JointFrame::root : JointFrame::both;
-    r.all_statistics = a.statistics == "all";
-    r.window = a.window;
-    r.hop = a.hop;
+    r.options.all_statistics = a.statistics == "all";
+    r.options.window = a.window.value_or(0);  // given: > 0 (positive_seconds)
+    r.options.hop = a.hop.value_or(0);
     r.overwrite = a.force;
     r.clips = a.sel.clips;
-    r.exec = resolve(a.exec);
-    r.options.exec = r.exec;
+    r.options.exec = resolve(a.exec);
     Display d;
-    const jobs::FeatureResult res = jobs::features_archive(r, &d);
+    const FeaturesJobResult res = features_archive(r, command_control(&d));
     d.finish();
     std::printf("features of %zu clip%s: %zu row%s x %zu columns (%s, %d levels at %g Hz%s) into %s\n", res.clips,
                 res.clips == 1 ? "" : "s", res.rows, res.rows == 1 ? "" : "s", res.columns, a.scheme.c_str(), a.levels, a.rate,

@@ -14,8 +14,9 @@
 #include "cli/analysis_commands.hpp"
 #include "cli/commands.hpp"
 #include "cli/options.hpp"
-#include "engine/jobs/archive_transform.hpp"
-#include "io/compression.hpp"
+#include "engine/qlift.hpp"
+// The process-wide parts the library must not own (engine/qlift.hpp installs no handler): the
+// signal handlers that remove the temporaries being written, and the fault guard / watchdog.
 #include "io/interrupt.hpp"
 
 using namespace qlift::cli;
@@ -29,7 +30,7 @@ constexpr int kUsageStatus = 64;  // EX_USAGE (sysexits.h)
 }  // namespace
 
 int main(int argc, char** argv) {
-    qlift::io::skip_hdf5_cleanup_at_exit();
+    qlift::skip_hdf5_cleanup_at_exit();
     CLI::App app{
         "qlift: multi-resolution analysis of motion-capture rotations with the quaternion lifting scheme\n"
         "(Szczesna, Slupik, Janiak). Joint rotations are unit-quaternion signals; qlift splits them into a\n"
@@ -210,7 +211,7 @@ int main(int argc, char** argv) {
         else if (*export_cmd) run_export(exp);
         else if (*resample_cmd.cmd) resample_cmd.run();
         else if (*features_cmd.cmd) features_cmd.run();
-    } catch (const qlift::jobs::OutOfMemory& e) {
+    } catch (const qlift::OutOfMemory& e) {  // the job says what ran out (Wording::command_line)
         std::fprintf(stderr, "qlift: error: %s; try a smaller --block-frames or --threads 1\n", e.what());
         return 1;
     } catch (const std::bad_alloc&) {

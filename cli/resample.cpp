@@ -1,5 +1,5 @@
-// qlift resample IN OUT --rate HZ [--method slerp|squad|bezier]: the jobs layer's
-// resample_archive (engine/jobs/resample_archive.hpp) with a progress display and a summary.
+// qlift resample IN OUT --rate HZ [--method slerp|squad|bezier]: the public API's
+// resample_archive (engine/qlift_jobs.hpp) with a progress display and a summary.
 
 #include <cmath>
 #include <cstdio>
@@ -10,7 +10,6 @@
 #include "cli/analysis_commands.hpp"
 #include "cli/common.hpp"
 #include "cli/options.hpp"
-#include "engine/jobs/resample_archive.hpp"
 
 namespace qlift::cli {
 namespace {
@@ -37,13 +36,13 @@ struct ResampleArgs {
     ExecOptions exec;
 };
 
-class Display : public jobs::ResampleProgress {
+class Display : public JobObserver {
 public:
     explicit Display(double rate) : rate_(rate) {}
     void started(std::size_t clips) override { bar_.emplace(clips, "clips"); }
-    void clip_done(const jobs::ResampledClip& c) override {
+    void clip_done(const JobClip& c) override {
         char buf[160];
-        std::snprintf(buf, sizeof buf, ": %zu frames at %.6g Hz -> %zu at %.6g Hz%s", c.frames_in, c.rate_in, c.frames_out,
+        std::snprintf(buf, sizeof buf, ": %zu frames at %.6g Hz -> %zu at %.6g Hz%s", c.frames, c.frame_rate, c.frames_out,
                       rate_, c.dropped_wavelet ? " (wavelet group dropped)" : "");
         bar_->step(c.clip + buf);
     }
@@ -57,7 +56,7 @@ private:
 };
 
 void run(const ResampleArgs& a) {
-    jobs::ResampleRequest r;
+    ResampleJob r;
     r.in = a.in;
     r.out = a.out;
     r.rate = a.rate;
@@ -66,7 +65,7 @@ void run(const ResampleArgs& a) {
     r.clips = a.sel.clips;
     r.exec = resolve(a.exec);
     Display d(a.rate);
-    const jobs::ResampleResult res = jobs::resample_archive(r, &d);
+    const ResampleJobResult res = resample_archive(r, command_control(&d));
     d.finish();
     std::printf("resampled %zu clip%s to %.6g Hz (%s)%s into %s\n", res.clips, res.clips == 1 ? "" : "s", a.rate,
                 a.method.c_str(),

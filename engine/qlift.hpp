@@ -320,6 +320,7 @@ public:
 
 private:
     friend class ArchiveOutput;
+    friend std::vector<std::string> select_clips(const Archive&, const std::vector<std::string>&);
     std::unique_ptr<Impl> impl_;
 };
 
@@ -386,3 +387,6 @@ struct ArchiveJobResult {
 ArchiveJobResult run_archive_job(const ArchiveJob& job);
 
 }  // namespace qlift
+
+// The dataset-scale jobs (import, export, resample, features; progress, cancellation).
+#include "engine/qlift_jobs.hpp"

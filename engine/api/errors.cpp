@@ -27,6 +27,7 @@ std::string api_wording(std::string m) {
         {": --shifts ", ": shifts "},
         {": --zero ", ": zero "},
         {" and --levels ", " and levels "},
+        {"(--strict: nothing imported)", "(strict: nothing imported)"},
     };
     for (const auto& [from, to] : replacements)
         for (std::size_t at = m.find(from); at != std::string::npos; at = m.find(from, at + std::strlen(to)))
@@ -36,7 +37,8 @@ std::string api_wording(std::string m) {
 
 }  // namespace
 
-void rethrow_public() {
+void rethrow_public(bool command_line) {
+    auto words = [command_line](const char* m) { return command_line ? std::string(m) : api_wording(m); };
     try {
         throw;
     } catch (const InputError&) {
@@ -45,22 +47,25 @@ void rethrow_public() {
         throw;
     } catch (const OutOfMemory&) {
         throw;
+    } catch (const Cancelled&) {
+        throw;
     } catch (const jobs::OutOfMemory& e) {
         throw OutOfMemory(e.what());
     } catch (const std::bad_alloc&) {
+        if (command_line) throw;
         throw OutOfMemory("out of memory");
     } catch (const io::ArchiveError& e) {
-        throw FileError(api_wording(e.what()));
+        throw FileError(words(e.what()));
     } catch (const io::BvhError& e) {
-        throw FileError(api_wording(e.what()));
+        throw FileError(words(e.what()));
     } catch (const jobs::UserError& e) {
-        throw FileError(api_wording(e.what()));
+        throw FileError(words(e.what()));
     } catch (const std::invalid_argument& e) {  // TransformError, bad $QLIFT_ARCH-like arguments
-        throw InputError(api_wording(e.what()));
+        throw InputError(words(e.what()));
     } catch (const std::system_error& e) {
-        throw FileError(api_wording(e.what()));
+        throw FileError(words(e.what()));
     } catch (const std::exception& e) {
-        throw FileError(api_wording(e.what()));
+        throw FileError(words(e.what()));
     }
 }
 

@@ -15,8 +15,10 @@ namespace qlift::api {
 template <class F>
 decltype(auto) translated(F&& f);
 
-/// Rethrows the exception being handled as a public one (call from a catch block).
-[[noreturn]] void rethrow_public();
+/// Rethrows the exception being handled as a public one (call from a catch block). With
+/// `command_line` (JobControl::wording) messages keep the command's option names and a plain
+/// std::bad_alloc stays one.
+[[noreturn]] void rethrow_public(bool command_line = false);
 
 template <class F>
 decltype(auto) translated(F&& f) {

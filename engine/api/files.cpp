@@ -6,7 +6,7 @@
 #include <utility>
 
 #include "engine/api/errors.hpp"
-#include "engine/jobs/archive_transform.hpp"
+#include "engine/jobs/common.hpp"
 #include "engine/qlift.hpp"
 #include "io/archive.hpp"
 #include "io/bvh.hpp"
@@ -173,48 +173,10 @@ void ArchiveOutput::commit() {
     api::translated([&] { impl_->writer.commit(); });
 }
 
-// ---- archive jobs -------------------------------------------------------------------------
+// ---- selecting clips (the jobs' rule and messages) -----------------------------------------
 
-ArchiveJobResult run_archive_job(const ArchiveJob& job) {
-    return api::translated([&] {
-        jobs::TransformRequest r;
-        r.op = job.op == ArchiveOperation::decompose     ? jobs::Operation::decompose
-               : job.op == ArchiveOperation::reconstruct ? jobs::Operation::reconstruct
-                                                         : jobs::Operation::denoise;
-        r.in = job.in;
-        r.out = job.out;
-        r.scheme = job.scheme;
-        r.levels = job.levels;
-        r.zero = job.zero;
-        if (job.op == ArchiveOperation::denoise && job.method != DenoiseMethod::zero) {
-            // The CLI's thresholds: automatic, or the given mode, rule, tau and shifts.
-            ThresholdOptions t = default_threshold_options();
-            if (job.method == DenoiseMethod::threshold) {
-                t.mode = job.mode;
-                t.rule = job.rule;
-                t.tau = job.rule == ThresholdRule::fixed ? job.tau : 0;
-                t.shifts = job.shifts;
-                if (job.rule == ThresholdRule::fixed && !(job.tau >= 0))
-                    throw InputError("tau " + api::num(job.tau) + " is not a threshold (expected radians >= 0)");
-            }
-            r.thresholds = t;
-            r.zero = 0;
-        } else if (job.op == ArchiveOperation::denoise && job.levels == 0) {
-            throw InputError("levels is required with method zero");
-        }
-        if (!job.compression.empty()) {
-            const auto c = io::parse_compression(job.compression);
-            if (!c) throw InputError("compression: '" + job.compression + "' is not none, deflate or deflate:N (N = 1..9)");
-            r.compression = *c;
-        }
-        r.overwrite = job.overwrite;
-        r.renormalize = job.renormalize;
-        r.block_frames = job.block_frames;
-        r.clips = job.clips;
-        r.exec = job.exec;
-        const jobs::TransformResult t = jobs::transform_archive(r);
-        return ArchiveJobResult{t.clips, t.off_unit, t.change.mean, t.change.max, t.noise};
-    });
+std::vector<std::string> select_clips(const Archive& archive, const std::vector<std::string>& names) {
+    return api::translated([&] { return jobs::selected_clips(archive.impl_->reader, names); });
 }
 
 #define QLIFT_INSTANTIATE(T)                                                                                       \

@@ -1,9 +1,47 @@
-// The README's example program: read a BVH file, denoise its rotations, decompose them, write an
-// archive, and check the round trip. Usage: consumer FILE.bvh OUT.h5
+// The README's example programs: read a BVH file, denoise its rotations, decompose them, write an
+// archive, and check the round trip; then the archive jobs: import the BVH file into an archive
+// and denoise that archive (beside OUT.h5: OUT.imported.h5, OUT.denoised.h5), with progress.
+// Usage: consumer FILE.bvh OUT.h5
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 
 #include <engine/qlift.hpp>
+
+namespace {
+
+// Progress of a job: one line per clip.
+struct Lines : qlift::JobObserver {
+    std::size_t clips = 0;
+    void clip_done(const qlift::JobClip& c) override {
+        ++clips;
+        std::printf("  %s: %zu frames\n", c.clip.c_str(), c.frames);
+    }
+};
+
+// Import, then denoise the archive (the automatic default of `qlift denoise`); the job's
+// rotations are what qlift::denoise gives on the imported ones. Returns the exit status.
+int archive_jobs(const char* bvh, const std::filesystem::path& out) {
+    const std::filesystem::path imported = std::filesystem::path(out).replace_extension(".imported.h5");
+    const std::filesystem::path denoised = std::filesystem::path(out).replace_extension(".denoised.h5");
+    Lines lines;
+    const qlift::ImportResult i =
+        qlift::import_bvh({.inputs = {bvh}, .out = imported, .overwrite = true}, {.observer = &lines});
+    qlift::ArchiveJob job;
+    job.in = imported;
+    job.out = denoised;
+    job.overwrite = true;
+    const qlift::ArchiveJobResult d = qlift::run_archive_job(job, {.observer = &lines});
+    const qlift::Archive in(imported), den(denoised);
+    const std::string clip = in.clips().at(0);
+    const qlift::QuatArray<float> q = in.rotations<float>(clip);
+    const bool same = qlift::denoise(q.view()).data == den.rotations<float>(clip).data;
+    std::printf("archive jobs: imported %zu clip(s), denoised %zu (estimated noise %.3g rad); %s the per-array denoise\n",
+                i.clips, d.clips, d.noise, same ? "bitwise" : "NOT");
+    return same && lines.clips == 2 ? 0 : 1;
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
     if (argc != 3) {
@@ -31,7 +69,8 @@ int main(int argc, char** argv) {
         out.commit();
         std::printf("%zu frames x %zu joints; coarse %zu rows; round trip: 1 - |a.b| <= %.3g\n", clip.frames, clip.joints,
                     d.coarse.frames, worst);
-        return worst < 1e-12 ? 0 : 1;
+        if (worst >= 1e-12) return 1;
+        return archive_jobs(argv[1], argv[2]);
     } catch (const qlift::InputError& e) {
         std::fprintf(stderr, "consumer: bad input: %s\n", e.what());
     } catch (const std::exception& e) {

@@ -1,31 +1,54 @@
-// qlift export: clips back to BVH, each file written whole or not at all; a long clip in blocks of
-// frames, so that memory follows the block, not the clip.
+// qlift export (engine/qlift_jobs.hpp, export_bvh): clips back to BVH, each file written whole or
+// not at all; a long clip in blocks of frames, so that memory follows the block, not the clip.
 
 #include <algorithm>
+#include <array>
 #include <memory>
 
-#include "cli/commands.hpp"
+#include "engine/api/job_control.hpp"
+#include "engine/jobs/common.hpp"
+#include "engine/jobs/pipeline.hpp"
+#include "engine/qlift.hpp"
 #include "io/bvh_write.hpp"
 #include "io/quote.hpp"
 
-namespace qlift::cli {
+namespace qlift {
+namespace {
 
-void run_export(const ExportArgs& a) {
+namespace fs = std::filesystem;
+using jobs::UserError;
+using ClipTask = jobs::Task;
+
+ExportResult export_files(const ExportJob& a, const JobControl& control) {
+    JobObserver* const observer = control.observer;
     const io::ArchiveReader in(a.in);
-    const auto clips = selected_clips(in, a.sel);
+    const auto clips = jobs::selected_clips(in, a.clips);
     std::error_code ec;
     if (fs::exists(a.out_dir, ec) && !fs::is_directory(a.out_dir, ec))
-        throw UserError(a.out_dir + ": exists and is not a folder");
-    if (!a.force)  // refuse before writing anything rather than after half the clips
+        throw UserError(a.out_dir.string() + ": exists and is not a folder");
+    if (!a.overwrite)  // refuse before writing anything rather than after half the clips
         for (const auto& c : clips)
             if (fs::exists(fs::path(a.out_dir) / (c + ".bvh")))
                 throw UserError((fs::path(a.out_dir) / (c + ".bvh")).string() + ": exists (use --force to overwrite)");
     // The whole set or nothing: files go to a staging folder that becomes OUTDIR (or whose
     // files move into an existing OUTDIR) once every clip is written; a failure or a signal
     // before that removes it.
-    io::BvhFileSet set(a.out_dir, a.force);
-    Progress progress(clips.size(), "clips");
-    run_clips(clips, thread_count(a.exec.threads), [&](const std::string& c) {
+    io::BvhFileSet set(a.out_dir, a.overwrite);
+    if (observer) observer->started(clips.size());
+    api::check_cancelled(control, a.out_dir);
+    // Reported as done: the file's final name, its frames and joints.
+    auto done = [&](const std::string& c, std::size_t frames, std::size_t joints) {
+        if (observer) {
+            JobClip j;
+            j.clip = c;
+            j.file = a.out_dir / (c + ".bvh");
+            j.frames = frames;
+            j.joints = joints;
+            observer->clip_done(j);
+        }
+        api::check_cancelled(control, a.out_dir);
+    };
+    jobs::run_clips(clips, jobs::thread_count(a.threads), [&](const std::string& c) {
         const io::ClipInfo info = in.info(c);
         // About 64 MiB of rotations and positions per block (the text takes about as much again).
         const std::size_t block =
@@ -47,8 +70,7 @@ void run_export(const ExportArgs& a) {
                                         return true;
                                     },
                                     false);
-                                progress.step(io::escaped((fs::path(a.out_dir) / (c + ".bvh")).string()) + ": " + std::to_string(info.frames) + " frames, " +
-                                              std::to_string(info.joints) + " joints");
+                                done(c, info.frames, info.joints);
                             }};
         }
         auto motion = std::make_shared<io::BvhMotion>(io::motion_from_clip(in, c));
@@ -56,13 +78,17 @@ void run_export(const ExportArgs& a) {
         return ClipTask{[motion, text] { *text = io::format_bvh(*motion); },
                         [&, motion, text, c] {
                             io::write_bvh_text(set.folder() / (c + ".bvh"), *text, false);
-                            progress.step(io::escaped((fs::path(a.out_dir) / (c + ".bvh")).string()) + ": " + std::to_string(motion->frames) + " frames, " +
-                                          std::to_string(motion->joints.size()) + " joints");
+                            done(c, motion->frames, motion->joints.size());
                         }};
     });
     set.commit();
-    progress.finish();
-    std::printf("exported %zu clip%s to %s\n", clips.size(), clips.size() == 1 ? "" : "s", a.out_dir.c_str());
+    return ExportResult{clips.size()};
 }
 
-}  // namespace qlift::cli
+}  // namespace
+
+ExportResult export_bvh(const ExportJob& job, const JobControl& control) {
+    return api::run_job(control, job.out_dir, [&] { return export_files(job, control); });
+}
+
+}  // namespace qlift

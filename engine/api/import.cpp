@@ -1,20 +1,29 @@
-// qlift import: BVH files and folders into one archive, parsed in parallel, written in order.
+// qlift import (engine/qlift_jobs.hpp, import_bvh): BVH files and folders into one archive,
+// parsed in parallel, written in order.
 
 #include <algorithm>
 #include <cctype>
 #include <cerrno>
 #include <cstdio>
 #include <map>
+#include <memory>
 #include <optional>
 
-#include "cli/commands.hpp"
+#include "engine/api/job_control.hpp"
+#include "engine/jobs/common.hpp"
+#include "engine/jobs/pipeline.hpp"
+#include "engine/qlift.hpp"
 #include "io/bvh.hpp"
 #include "io/compression.hpp"
 #include "io/bvh_write.hpp"
 #include "io/quote.hpp"
 
-namespace qlift::cli {
+namespace qlift {
 namespace {
+
+namespace fs = std::filesystem;
+using jobs::UserError;
+using ClipTask = jobs::Task;
 
 struct Source {
     fs::path path;
@@ -100,40 +109,24 @@ std::vector<Source> collect(const std::vector<fs::path>& inputs, std::vector<Ski
     return found;
 }
 
-/// OUT must look like an archive: `qlift import a.bvh b.bvh --force` would otherwise overwrite
-/// b.bvh with HDF5.
-void check_output_name(const fs::path& out) {
-    const std::string ext = lowercase(out.extension().string());
-    if (ext != ".h5" && ext != ".hdf5")
-        throw UserError("import: the last argument, " + io::in_quotes(out.string()) +
-                        ", is taken as the output archive but does not end in .h5 or .hdf5; did you forget OUT?");
-}
-
 struct Parsed {
     io::BvhMotion motion;
     std::optional<io::BvhClipArrays> arrays;  // converted on the compute thread (small enough files)
     std::optional<std::string> error;  // why the file is skipped
 };
 
-}  // namespace
-
-int run_import(const ImportArgs& a) {
-    if (a.paths.size() < 2)
-        throw UserError("import needs BVH files or folders, then the output archive: qlift import A.bvh [DIR ...] OUT.h5");
-    if (a.precision != "float" && a.precision != "double")
-        throw UserError("unknown precision '" + a.precision + "' (expected float or double)");
-    const io::Precision precision = a.precision == "float" ? io::Precision::f32 : io::Precision::f64;
-    if (a.max_bvh_mib == 0 || a.max_bvh_mib > (std::uint64_t(1) << 43))
-        throw UserError("--max-bvh-mib must be 1 to 8388608 (8 TiB), found " + std::to_string(a.max_bvh_mib));
-    const std::uint64_t max_bytes = a.max_bvh_mib << 20;
-    const fs::path out = a.paths.back();
-    check_output_name(out);
+ImportResult import_files(const ImportJob& a, const JobControl& control) {
+    const io::Precision precision = a.precision == Precision::f32 ? io::Precision::f32 : io::Precision::f64;
+    const std::uint64_t max_bytes = a.max_bvh_bytes;
+    const fs::path out = a.out;
+    JobObserver* const observer = control.observer;
     std::vector<Skip> skips;
-    const std::vector<Source> sources = collect({a.paths.begin(), a.paths.end() - 1}, skips);
+    const std::vector<Source> sources = collect(a.inputs, skips);
     if (!skips.empty() && a.strict)
         throw UserError(io::escaped(skips.front().path.string()) + ": " + skips.front().why +
                         " (--strict: nothing imported)");
-    for (const Skip& s : skips) std::fprintf(stderr, "qlift: skipped %s: %s\n", io::escaped(s.path.string()).c_str(), s.why.c_str());
+    if (observer)
+        for (const Skip& s : skips) observer->skipped(s.path, io::escaped(s.path.string()) + ": " + s.why);
     if (sources.empty()) {
         if (!skips.empty())
             throw UserError("none of the " + std::to_string(skips.size()) + " .bvh files found could be imported");
@@ -142,17 +135,22 @@ int run_import(const ImportArgs& a) {
 
     std::vector<fs::path> files;
     for (const auto& s : sources) files.push_back(s.path);
-    check_room(out, files, 1.0);  // measured: an archive of doubles is 0.85 x its BVH text
-    io::ArchiveWriter w(out, a.force);
-    if (!a.compression.empty()) w.set_quaternion_compression(*io::parse_compression(a.compression));
-    Progress progress(sources.size(), "files");
+    jobs::check_room(out, files, 1.0);  // measured: an archive of doubles is 0.85 x its BVH text
+    io::ArchiveWriter w(out, a.overwrite);
+    if (!a.compression.empty()) {
+        const auto c = io::parse_compression(a.compression);
+        if (!c) throw InputError("compression: '" + a.compression + "' is not none, deflate or deflate:N (N = 1..9)");
+        w.set_quaternion_compression(*c);
+    }
+    if (observer) observer->started(sources.size());
+    api::check_cancelled(control, out);
     std::map<std::string, const Source*> by_clip;
     for (const auto& s : sources) by_clip[s.clip] = &s;
     std::vector<std::string> clips;
     for (const auto& s : sources) clips.push_back(s.clip);
 
     std::size_t imported = 0, skipped = skips.size(), frames = 0, max_joints = 0;
-    run_clips(clips, thread_count(a.exec.threads), [&](const std::string& clip) {
+    jobs::run_clips(clips, jobs::thread_count(a.threads), [&](const std::string& clip) {
         const Source& src = *by_clip.at(clip);
         auto parsed = std::make_shared<Parsed>();
         return ClipTask{
@@ -171,8 +169,15 @@ int run_import(const ImportArgs& a) {
                 if (parsed->error) {
                     if (a.strict) throw UserError(*parsed->error + " (--strict: nothing imported)");
                     ++skipped;
-                    progress.note("qlift: skipped " + *parsed->error);
-                    progress.step(io::escaped(clip) + ": skipped");
+                    if (observer) {
+                        observer->skipped(src.path, *parsed->error);
+                        JobClip j;
+                        j.clip = clip;
+                        j.file = src.path;
+                        j.skipped = true;
+                        observer->clip_done(j);
+                    }
+                    api::check_cancelled(control, out);
                     return;
                 }
                 if (parsed->arrays) io::write_bvh_clip(w, clip, parsed->motion, *parsed->arrays);
@@ -181,20 +186,29 @@ int run_import(const ImportArgs& a) {
                 ++imported;
                 frames += m.frames;
                 max_joints = std::max(max_joints, m.joints.size());
-                progress.step(io::escaped(clip) + ": " + std::to_string(m.frames) + " frames, " + std::to_string(m.joints.size()) +
-                              " joints, " + std::to_string(1.0 / m.frame_time) + " Hz");
+                if (observer) {
+                    JobClip j;
+                    j.clip = clip;
+                    j.file = src.path;
+                    j.frames = m.frames;
+                    j.joints = m.joints.size();
+                    j.frame_rate = 1.0 / m.frame_time;
+                    observer->clip_done(j);
+                }
                 parsed->motion = {};  // free it now: memory stays bounded to the clips in flight
                 parsed->arrays.reset();
+                api::check_cancelled(control, out);
             }};
     });
-    progress.finish();
     if (imported == 0) throw UserError("none of the " + std::to_string(sources.size() + skips.size()) + " files could be imported");
     w.commit();
-    std::printf("imported %zu clip%s (%zu frames, up to %zu joints) into %s", imported, imported == 1 ? "" : "s", frames,
-                max_joints, out.string().c_str());
-    if (skipped) std::printf("; skipped %zu bad file%s (listed above)", skipped, skipped == 1 ? "" : "s");
-    std::printf("\n");
-    return skipped ? 2 : 0;
+    return ImportResult{imported, skipped, frames, max_joints};
 }
 
-}  // namespace qlift::cli
+}  // namespace
+
+ImportResult import_bvh(const ImportJob& job, const JobControl& control) {
+    return api::run_job(control, job.out, [&] { return import_files(job, control); });
+}
+
+}  // namespace qlift

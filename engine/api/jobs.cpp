@@ -1,0 +1,235 @@
+// The archive jobs of the public API (engine/qlift_jobs.hpp) over engine/jobs/: decompose,
+// reconstruct, denoise, resample and features of an archive, with progress reported to a
+// JobObserver, a CancelFlag checked between clips and blocks, and the API's exceptions.
+
+#include <filesystem>
+#include <string>
+#include <utility>
+
+#include "engine/api/errors.hpp"
+#include "engine/api/job_control.hpp"
+#include "engine/denoise.hpp"
+#include "engine/jobs/archive_transform.hpp"
+#include "engine/jobs/common.hpp"
+#include "engine/jobs/feature_archive.hpp"
+#include "engine/jobs/resample_archive.hpp"
+#include "engine/qlift.hpp"
+#include "io/archive.hpp"
+#include "io/compression.hpp"
+#include "io/quote.hpp"
+
+namespace qlift {
+namespace api {
+
+void check_cancelled(const JobControl& c, const std::filesystem::path& out) {
+    if (c.cancel && c.cancel->requested()) throw Cancelled(out.string() + ": cancelled; nothing written");
+}
+
+}  // namespace api
+
+namespace {
+
+// The jobs layer's progress interfaces, forwarded to the public observer.
+class TransformObserver : public jobs::TransformProgress {
+public:
+    TransformObserver(const JobControl& c, std::filesystem::path out) : c_(c), out_(std::move(out)) {}
+    void started(std::size_t clips) override {
+        if (c_.observer) c_.observer->started(clips);
+        api::check_cancelled(c_, out_);
+    }
+    void blocks_started(const std::string& clip, std::size_t blocks) override {
+        if (c_.observer) c_.observer->blocks_started(clip, blocks);
+    }
+    void block_done(const std::string& clip, const FrameBlock& b) override {
+        if (c_.observer) c_.observer->block_done(clip, b.first, b.last);
+        api::check_cancelled(c_, out_);
+    }
+    void blocks_finished(const std::string& clip) override {
+        if (c_.observer) c_.observer->blocks_finished(clip);
+    }
+    void clip_done(const jobs::ClipResult& r) override {
+        if (c_.observer) {
+            JobClip j;
+            j.clip = r.clip;
+            j.frames = r.frames;
+            j.joints = r.joints;
+            j.scheme = r.scheme;
+            j.levels = r.levels;
+            j.off_unit = r.off_unit;
+            j.mean_change = r.change.mean;
+            j.max_change = r.change.max;
+            j.noise = r.noise;
+            c_.observer->clip_done(j);
+        }
+        api::check_cancelled(c_, out_);
+    }
+
+private:
+    const JobControl& c_;
+    std::filesystem::path out_;
+};
+
+class ResampleObserver : public jobs::ResampleProgress {
+public:
+    ResampleObserver(const JobControl& c, std::filesystem::path out) : c_(c), out_(std::move(out)) {}
+    void started(std::size_t clips) override {
+        if (c_.observer) c_.observer->started(clips);
+        api::check_cancelled(c_, out_);
+    }
+    void clip_done(const jobs::ResampledClip& r) override {
+        if (c_.observer) {
+            JobClip j;
+            j.clip = r.clip;
+            j.frames = r.frames_in;
+            j.frames_out = r.frames_out;
+            j.joints = r.joints;
+            j.frame_rate = r.rate_in;
+            j.dropped_wavelet = r.dropped_wavelet;
+            c_.observer->clip_done(j);
+        }
+        api::check_cancelled(c_, out_);
+    }
+
+private:
+    const JobControl& c_;
+    std::filesystem::path out_;
+};
+
+class FeatureObserver : public jobs::FeatureProgress {
+public:
+    FeatureObserver(const JobControl& c, std::filesystem::path out) : c_(c), out_(std::move(out)) {}
+    void started(std::size_t clips) override {
+        if (c_.observer) c_.observer->started(clips);
+        api::check_cancelled(c_, out_);
+    }
+    void clip_done(const jobs::FeatureClip& r) override {
+        if (c_.observer) {
+            JobClip j;
+            j.clip = r.clip;
+            j.frames = r.frames;
+            j.frames_out = r.frames_at_rate;
+            j.rows = r.rows;
+            j.levels = r.levels;
+            c_.observer->clip_done(j);
+        }
+        api::check_cancelled(c_, out_);
+    }
+
+private:
+    const JobControl& c_;
+    std::filesystem::path out_;
+};
+
+}  // namespace
+
+// ---- decompose, reconstruct, denoise ------------------------------------------------------
+
+ArchiveJobResult run_archive_job(const ArchiveJob& job) { return run_archive_job(job, JobControl{}); }
+
+ArchiveJobResult run_archive_job(const ArchiveJob& job, const JobControl& control) {
+    return api::run_job(control, job.out, [&] {
+        jobs::TransformRequest r;
+        r.op = job.op == ArchiveOperation::decompose     ? jobs::Operation::decompose
+               : job.op == ArchiveOperation::reconstruct ? jobs::Operation::reconstruct
+                                                         : jobs::Operation::denoise;
+        r.in = job.in;
+        r.out = job.out;
+        r.scheme = job.scheme;
+        r.levels = job.levels;
+        r.zero = job.zero;
+        if (job.op == ArchiveOperation::denoise && job.method != DenoiseMethod::zero) {
+            // The CLI's thresholds: automatic, or the given mode, rule, tau and shifts.
+            ThresholdOptions t = default_threshold_options();
+            if (job.method == DenoiseMethod::threshold) {
+                t.mode = job.mode;
+                t.rule = job.rule;
+                t.tau = job.rule == ThresholdRule::fixed ? job.tau : 0;
+                t.shifts = job.shifts;
+                if (job.rule == ThresholdRule::fixed && !(job.tau >= 0))
+                    throw InputError("tau " + api::num(job.tau) + " is not a threshold (expected radians >= 0)");
+            }
+            r.thresholds = t;
+            r.zero = 0;
+        } else if (job.op == ArchiveOperation::denoise && job.levels == 0) {
+            throw InputError("levels is required with method zero");
+        }
+        if (!job.compression.empty()) {
+            const auto c = io::parse_compression(job.compression);
+            if (!c) throw InputError("compression: '" + job.compression + "' is not none, deflate or deflate:N (N = 1..9)");
+            r.compression = *c;
+        }
+        r.overwrite = job.overwrite;
+        r.renormalize = job.renormalize;
+        r.block_frames = job.block_frames;
+        r.clips = job.clips;
+        r.exec = job.exec;
+        TransformObserver progress(control, job.out);
+        const jobs::TransformResult t = jobs::transform_archive(r, &progress);
+        return ArchiveJobResult{t.clips, t.off_unit, t.change.mean, t.change.max, t.noise};
+    });
+}
+
+DenoiseOptions automatic_denoise_options() noexcept {
+    const ThresholdOptions t = default_threshold_options();
+    DenoiseOptions o;
+    o.method = DenoiseMethod::threshold;
+    o.scheme = default_denoise_scheme();
+    o.mode = t.mode;
+    o.rule = t.rule;
+    o.tau = t.tau;
+    o.shifts = t.shifts;
+    return o;
+}
+
+// ---- resample, features -------------------------------------------------------------------
+
+ResampleJobResult resample_archive(const ResampleJob& job, const JobControl& control) {
+    return api::run_job(control, job.out, [&] {
+        jobs::ResampleRequest r;
+        r.in = job.in;
+        r.out = job.out;
+        r.rate = job.rate;
+        r.method = job.method;
+        r.overwrite = job.overwrite;
+        r.clips = job.clips;
+        r.exec = job.exec;
+        ResampleObserver progress(control, job.out);
+        const jobs::ResampleResult res = jobs::resample_archive(r, &progress);
+        return ResampleJobResult{res.clips, res.dropped_wavelets};
+    });
+}
+
+FeaturesJobResult features_archive(const FeaturesJob& job, const JobControl& control) {
+    return api::run_job(control, job.out, [&] {
+        const FeaturesOptions& o = job.options;
+        jobs::FeatureRequest r;
+        r.in = job.in;
+        r.out = job.out;
+        r.options.scheme = o.scheme;
+        r.options.levels = o.levels;
+        r.options.rate = o.rate;
+        r.options.method = o.method;
+        r.options.frame = o.frame;
+        r.options.exec = o.exec;
+        r.all_statistics = o.all_statistics;
+        if (o.window != 0) r.window = o.window;  // the job checks them (> 0, finite)
+        if (o.hop != 0) r.hop = o.hop;
+        r.overwrite = job.overwrite;
+        r.clips = job.clips;
+        r.exec = o.exec;
+        FeatureObserver progress(control, job.out);
+        const jobs::FeatureResult res = jobs::features_archive(r, &progress);
+        return FeaturesJobResult{res.clips, res.rows, res.columns, res.short_clips};
+    });
+}
+
+// ---- helpers ------------------------------------------------------------------------------
+
+bool valid_compression(const std::string& s) noexcept { return io::parse_compression(s).has_value(); }
+
+std::string escaped(std::string_view s) { return io::escaped(s); }
+std::string in_quotes(std::string_view s) { return io::in_quotes(s); }
+
+void skip_hdf5_cleanup_at_exit() noexcept { io::skip_hdf5_cleanup_at_exit(); }
+
+}  // namespace qlift
