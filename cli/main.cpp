@@ -186,7 +186,10 @@ int main(int argc, char** argv) {
             if (!seen.insert(c).second) return usage_error("--clip " + c + ": given twice");
     }
     // SIGINT, SIGTERM, SIGHUP, SIGXFSZ remove the temporaries being written (io/interrupt.hpp):
-    // the executable's choice, never the library's.
+    // the executable's choice, never the library's. The command ends at once (the signal's
+    // default action, after the cleanup) rather than through the jobs' CancelFlag
+    // (engine/qlift_jobs.hpp), which would wait for the clip or block in progress: a program
+    // that keeps running after Ctrl-C (Python) uses the flag instead.
     qlift::io::install_interrupt_handlers();
 #if !defined(__SANITIZE_ADDRESS__)  // a sanitizer build reports faults itself
     {
