@@ -5,7 +5,7 @@ float32 or float64, any strides; results keep the dtype and rank. Bad input rais
 file problems OSError, with the command line's one-line messages.
 """
 from os import PathLike
-from typing import Any, Optional, Sequence, Union
+from typing import Any, Callable, Optional, Sequence, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -106,3 +106,13 @@ def denoise_archive(input: _Path, output: _Path, method: str = "automatic", sche
                     clips: Sequence[str] = ..., block_frames: int = 0, threads: int = 0,
                     arch: Optional[str] = None) -> dict[str, Any]:
     """`qlift denoise` in one call (denoise()'s options; compression as --compression). Summary dict with noise."""
+
+# ---- BVH jobs (python/archive_jobs.cpp) ----
+def import_bvh(inputs: Sequence[_Path], output: _Path, precision: str = "float", compression: str = "",
+               overwrite: bool = False, strict: bool = False, max_bvh_bytes: int = 1 << 30, threads: int = 0,
+               progress: Optional[Callable[[dict[str, Any]], None]] = None) -> dict[str, Any]:
+    """`qlift import` in one call; progress per file; Ctrl-C stops it leaving nothing. Summary dict."""
+def export_bvh(input: _Path, output_dir: _Path, clips: Sequence[str] = ..., overwrite: bool = False,
+               block_frames: int = 0, threads: int = 0,
+               progress: Optional[Callable[[dict[str, Any]], None]] = None) -> dict[str, Any]:
+    """`qlift export` in one call: <output_dir>/<clip>.bvh per clip, all or nothing. Summary dict."""

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "engine/qlift.hpp"
+#include "python/archive_jobs.hpp"
 
 namespace py = pybind11;
 using namespace pybind11::literals;
@@ -795,4 +796,6 @@ PYBIND11_MODULE(qlift, m) {
           "`qlift denoise` in one call, with denoise()'s methods and options (tau in radians); compression as\n"
           "--compression. Returns a summary dict (clips, off_unit, mean_change, max_change in radians, noise:\n"
           "the estimated noise per axis in radians, mean over the joints of every clip; 0 for method zero).");
+
+    add_archive_jobs(m);  // import_bvh, export_bvh (python/archive_jobs.cpp)
 }

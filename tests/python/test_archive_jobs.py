@@ -1,0 +1,84 @@
+"""qlift.import_bvh and qlift.export_bvh (python/archive_jobs.cpp): the archive `qlift import`
+writes, progress per file, skipped files, and a stop from Ctrl-C or from the progress callback
+that leaves nothing behind."""
+
+import os
+import shutil
+import signal
+import subprocess
+
+import numpy as np
+import pytest
+
+import qlift
+
+CLI = os.environ.get("QLIFT_CLI", "qlift")
+DATA = os.environ.get("QLIFT_TEST_DATA", os.path.join(os.path.dirname(__file__), "..", "data"))
+BVH = [os.path.join(DATA, "cmu_131_03.bvh"), os.path.join(DATA, "louise.bvh")]
+
+
+def test_import_is_the_commands_archive(tmp_path):
+    seen = []
+    summary = qlift.import_bvh(BVH, tmp_path / "api.h5", precision="double", progress=seen.append)
+    subprocess.run([CLI, "import", *BVH, str(tmp_path / "cli.h5"), "--precision", "double"], check=True,
+                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    assert summary["clips"] == 2 and summary["skipped"] == 0
+    assert [s["clip"] for s in seen] == ["cmu_131_03", "louise"]
+    with qlift.open(tmp_path / "api.h5") as a, qlift.open(tmp_path / "cli.h5") as c:
+        assert a.clips() == c.clips()
+        for clip in a.clips():
+            assert np.array_equal(a.rotations(clip), c.rotations(clip))
+            assert a.strings(clip, "joint_names") == c.strings(clip, "joint_names")
+    bvh = qlift.read_bvh(BVH[0])
+    assert seen[0]["frames"] == bvh["rotations"].shape[0]
+    assert seen[0]["frame_rate"] == pytest.approx(bvh["frame_rate"])
+
+
+def test_skipped_files_and_strict(tmp_path):
+    folder = tmp_path / "in"
+    folder.mkdir()
+    shutil.copy(BVH[0], folder / "good.bvh")
+    (folder / "bad.bvh").write_text("HIERARCHY\nROOT Hips\n{\n")
+    summary = qlift.import_bvh([folder], tmp_path / "m.h5")
+    assert summary["clips"] == 1 and summary["skipped"] == 1
+    assert len(summary["skipped_files"]) == 1 and "bad.bvh" in summary["skipped_files"][0]
+    with pytest.raises(OSError, match=r"\(strict: nothing imported\)"):
+        qlift.import_bvh([folder], tmp_path / "strict.h5", strict=True)
+    assert not (tmp_path / "strict.h5").exists()
+    with pytest.raises(OSError, match=r"overwrite replaces it"):
+        qlift.import_bvh([folder], tmp_path / "m.h5")
+
+
+def test_export_reads_back(tmp_path):
+    qlift.import_bvh(BVH[:1], tmp_path / "m.h5", precision="double")
+    files = []
+    assert qlift.export_bvh(tmp_path / "m.h5", tmp_path / "bvh", progress=lambda c: files.append(c["file"]))["clips"] == 1
+    assert files == [str(tmp_path / "bvh" / "cmu_131_03.bvh")]
+    a, b = qlift.read_bvh(BVH[0])["rotations"], qlift.read_bvh(files[0])["rotations"]
+    assert np.max(np.abs(np.abs(np.sum(a * b, axis=-1)) - 1)) < 1e-8
+
+
+def test_an_exception_in_progress_stops_the_job_leaving_nothing(tmp_path):
+    class Stop(Exception):
+        pass
+
+    def progress(_):
+        raise Stop()
+
+    with pytest.raises(Stop):
+        qlift.import_bvh(BVH, tmp_path / "m.h5", progress=progress)
+    assert os.listdir(tmp_path) == []
+
+
+def test_ctrl_c_raises_keyboard_interrupt_leaving_nothing(tmp_path):
+    calls = []
+
+    def progress(c):  # SIGINT to the process after the first file, as Ctrl-C would send it
+        calls.append(c)
+        if len(calls) == 1:
+            os.kill(os.getpid(), signal.SIGINT)
+
+    with pytest.raises(KeyboardInterrupt):
+        qlift.import_bvh(BVH, tmp_path / "m.h5", progress=progress)
+    assert len(calls) == 1
+    assert os.listdir(tmp_path) == []
