@@ -222,9 +222,11 @@ TEST(ApiJobs, DenoiseResampleFeaturesAreThePerArrayResults) {
 // A cancel request before the start or during the job: Cancelled, and nothing in the folder
 // but the input.
 TEST(ApiJobs, CancelLeavesNothing) {
-    testing::TempDir dir("api-jobs");
+    testing::TempDir dir("api-jobs"), src("api-jobs-src");
+    fs::copy_file(data_dir / "cmu_131_03.bvh", src / "a.bvh");  // two small clips
+    fs::copy_file(data_dir / "cmu_131_03.bvh", src / "b.bvh");
     ImportJob imp;
-    imp.inputs = {data_dir / "cmu_131_03.bvh", data_dir / "louise.bvh"};
+    imp.inputs = {src / "a.bvh", src / "b.bvh"};
     imp.out = dir / "m.h5";
     import_bvh(imp);
     ASSERT_EQ(files_in(dir.path()), 1u);
