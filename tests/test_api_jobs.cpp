@@ -263,6 +263,21 @@ TEST(ApiJobs, CancelLeavesNothing) {
     EXPECT_EQ(files_in(dir.path()), 1u);
 
     cancel.reset();
+    ResampleJob rs;
+    rs.in = job.in;
+    rs.out = dir / "r.h5";
+    rs.rate = 30;
+    EXPECT_THROW(resample_archive(rs, {.observer = &observer, .cancel = &cancel}), Cancelled);
+    EXPECT_EQ(files_in(dir.path()), 1u);
+
+    cancel.reset();
+    FeaturesJob fj;
+    fj.in = job.in;
+    fj.out = dir / "f.csv";
+    EXPECT_THROW(features_archive(fj, {.observer = &observer, .cancel = &cancel}), Cancelled);
+    EXPECT_EQ(files_in(dir.path()), 1u);
+
+    cancel.reset();
     ExportJob exp;
     exp.in = job.in;
     exp.out_dir = dir / "bvh";
