@@ -6,6 +6,7 @@ import os
 import shutil
 import signal
 import subprocess
+import time
 
 import numpy as np
 import pytest
@@ -77,6 +78,7 @@ def test_ctrl_c_raises_keyboard_interrupt_leaving_nothing(tmp_path):
         calls.append(c)
         if len(calls) == 1:
             os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(0.5)  # the calling thread looks every 50 ms: it has seen the signal before the next file
 
     with pytest.raises(KeyboardInterrupt):
         qlift.import_bvh(BVH, tmp_path / "m.h5", progress=progress)
