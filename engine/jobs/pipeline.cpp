@@ -55,7 +55,7 @@ void run_in_order(std::size_t count, int threads, const std::function<Task(std::
             for (auto& t : *tasks) QLIFT_ORDER_AFTER(&t);
         }
     } joined{&reading, &writing, &tasks};
-    struct Computed {  // a token's compute comes before its write, or the caller's cleanup
+    struct Computed {  // a token's compute (or a serial stage) comes before what follows, or the caller's cleanup
         const void* token;
         ~Computed() { QLIFT_ORDER_BEFORE(token); }
     };
@@ -65,15 +65,14 @@ void run_in_order(std::size_t count, int threads, const std::function<Task(std::
             tbb::make_filter<void, std::size_t>(tbb::filter_mode::serial_in_order,
                                                 Body{[&](tbb::flow_control& fc) -> std::size_t {
                                                     QLIFT_ORDER_AFTER(&reading);
+                                                    const Computed read_done{&reading};  // a throwing read() too
                                                     if (next == count) {
                                                         fc.stop();
-                                                        QLIFT_ORDER_BEFORE(&reading);
                                                         return 0;
                                                     }
                                                     const std::size_t i = next++;
                                                     tasks[i] = std::make_unique<Task>(read(i));
                                                     QLIFT_ORDER_BEFORE(&tasks[i]);
-                                                    QLIFT_ORDER_BEFORE(&reading);
                                                     return i;
                                                 }}) &
                 tbb::make_filter<std::size_t, std::size_t>(tbb::filter_mode::parallel,
@@ -85,10 +84,12 @@ void run_in_order(std::size_t count, int threads, const std::function<Task(std::
                                                            }}) &
                 tbb::make_filter<std::size_t, void>(tbb::filter_mode::serial_in_order, Body{[&](std::size_t i) {
                     QLIFT_ORDER_AFTER(&writing);
+                    // Announced on the way out, a throwing write() (a strict import's bad file, a
+                    // cancelled job) included: the caller's cleanup of the tasks comes after it.
+                    const Computed written{&writing};
                     QLIFT_ORDER_AFTER(&tasks[i]);
                     tasks[i]->write();
                     tasks[i].reset();
-                    QLIFT_ORDER_BEFORE(&writing);
                 }});
         // What the caller did, the stages included, comes before every stage.
         QLIFT_ORDER_BEFORE(&reading);
