@@ -14,6 +14,10 @@ enum class ThresholdMode { hard, soft };
 /// unbiased risk estimate), bayes (BayesShrink).
 enum class ThresholdRule { fixed, universal, sure, bayes };
 
+/// The automatic denoiser's cycle spinning (chosen by bench/quality, README "Denoising"): the
+/// default of every entry point (the CLI, the C++ API's options, the Python module).
+inline constexpr int automatic_shifts = 2;
+
 constexpr std::string_view threshold_mode_name(ThresholdMode m) noexcept { return m == ThresholdMode::hard ? "hard" : "soft"; }
 constexpr std::string_view threshold_rule_name(ThresholdRule r) noexcept {
     switch (r) {

@@ -19,7 +19,7 @@ ThresholdOptions default_threshold_options() noexcept {
     ThresholdOptions o;
     o.mode = ThresholdMode::soft;
     o.rule = ThresholdRule::sure;
-    o.shifts = 2;
+    o.shifts = automatic_shifts;
     return o;
 }
 Scheme default_denoise_scheme() noexcept { return Scheme::linear; }

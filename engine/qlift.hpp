@@ -124,7 +124,7 @@ struct DenoiseOptions {
     ThresholdMode mode = ThresholdMode::soft;   ///< method threshold
     ThresholdRule rule = ThresholdRule::sure;   ///< method threshold; fixed: `tau` at every level
     double tau = 0;            ///< rule fixed: the threshold in RADIANS (the CLI's --tau is degrees), >= 0
-    int shifts = 2;            ///< method threshold: cycle spinning over 1 .. 2^levels shifts
+    int shifts = automatic_shifts;  ///< method threshold: cycle spinning over 1 .. 2^levels shifts
     bool renormalize = false;  ///< accept rotations off unit norm beyond unit_tolerance
     Exec exec;
 };
@@ -414,7 +414,7 @@ struct ArchiveJob {
     ThresholdMode mode = ThresholdMode::soft;
     ThresholdRule rule = ThresholdRule::sure;
     double tau = 0;
-    int shifts = 2;
+    int shifts = automatic_shifts;
     /// The quaternion datasets written, as `--compression` ("none", "deflate", "deflate:N");
     /// empty: as the input's rotations are stored.
     std::string compression;

@@ -319,7 +319,7 @@ struct DenoiseArgs {
     qlift::ThresholdMode mode = qlift::ThresholdMode::soft;
     qlift::ThresholdRule rule = qlift::ThresholdRule::sure;
     double tau = 0;
-    int shifts = 2;
+    int shifts = qlift::automatic_shifts;
 };
 
 DenoiseArgs denoise_args(const std::string& method, const std::optional<int>& zero, const std::optional<std::string>& mode,
