@@ -276,21 +276,11 @@ RawRows ArchiveReader::raw_rotations(const std::string& clip) const {
         r.raw = std::move(f);
     });
     if (!r.raw || r.raw->fd < 0) return out;
-    const std::uint64_t chunk_bytes = std::uint64_t(l.chunk_rows) * l.joints * 4 * l.element_size;
-    std::vector<std::uint64_t> offsets;
-    for (std::size_t row = 0; row < l.rows; row += l.chunk_rows) {
-        const hsize_t offset[3] = {row, 0, 0};
-        unsigned mask = 0;
-        haddr_t addr = HADDR_UNDEF;
-        hsize_t size = 0;
-        if (H5Dget_chunk_info_by_coord(rot.ds.get(), offset, &mask, &addr, &size) < 0 || addr == HADDR_UNDEF ||
-            size != chunk_bytes || mask != 0 || addr > r.raw->size || size > r.raw->size - addr)
-            return out;
-        offsets.push_back(std::uint64_t(addr));
-    }
+    auto offsets = raw_chunk_offsets(rot.ds.get(), l, r.raw->size);
+    if (!offsets) return out;
     out.file = r.raw.get();
     out.rows = l.rows, out.joints = l.joints, out.chunk_rows = l.chunk_rows, out.element_size = l.element_size;
-    out.chunk_offsets = std::move(offsets);
+    out.chunk_offsets = std::move(*offsets);
     return out;
 }
 

@@ -524,18 +524,8 @@ RawRows ArchiveWriter::raw_rows(const std::string& clip, const std::string& name
     if (!dims || dims->size() != 3 || (*dims)[2] != 4) return r;
     const ChunkLayout l = layout_of(ds.get(), std::size_t((*dims)[0]), std::size_t((*dims)[1]), w);
     if (!l.direct || l.shuffle || l.deflate_level >= 0 || l.chunk_rows == 0) return r;
-    const std::uint64_t chunk_bytes = std::uint64_t(l.chunk_rows) * l.joints * 4 * l.element_size;
-    std::vector<std::uint64_t> offsets;
-    for (std::size_t row = 0; row < l.rows; row += l.chunk_rows) {
-        const hsize_t offset[3] = {row, 0, 0};
-        unsigned mask = 0;
-        haddr_t addr = HADDR_UNDEF;
-        hsize_t size = 0;
-        if (H5Dget_chunk_info_by_coord(ds.get(), offset, &mask, &addr, &size) < 0 || addr == HADDR_UNDEF ||
-            size != chunk_bytes || mask != 0)
-            return r;  // not allocated as raw_allocation makes it: HDF5 writes it
-        offsets.push_back(std::uint64_t(addr));
-    }
+    auto offsets = raw_chunk_offsets(ds.get(), l);
+    if (!offsets) return r;  // not allocated as raw_allocation makes it: HDF5 writes it
     if (!m.raw) {
         auto f = std::make_unique<RawFile>();
         f->fd = ::open(m.out->temp().c_str(), O_WRONLY | O_CLOEXEC);
@@ -546,7 +536,7 @@ RawRows ArchiveWriter::raw_rows(const std::string& clip, const std::string& name
     }
     r.file = m.raw.get();
     r.rows = l.rows, r.joints = l.joints, r.chunk_rows = l.chunk_rows, r.element_size = l.element_size;
-    r.chunk_offsets = std::move(offsets);
+    r.chunk_offsets = std::move(*offsets);
     return r;
 }
 

@@ -217,4 +217,21 @@ ChunkLayout layout_of(hid_t ds, std::size_t rows, std::size_t joints, const Wher
     return l;
 }
 
+std::optional<std::vector<std::uint64_t>> raw_chunk_offsets(hid_t ds, const ChunkLayout& l,
+                                                            std::optional<std::uint64_t> file_size) {
+    const std::uint64_t chunk_bytes = std::uint64_t(l.chunk_rows) * l.joints * 4 * l.element_size;
+    std::vector<std::uint64_t> offsets;
+    for (std::size_t row = 0; row < l.rows; row += l.chunk_rows) {
+        const hsize_t offset[3] = {row, 0, 0};
+        unsigned mask = 0;
+        haddr_t addr = HADDR_UNDEF;
+        hsize_t size = 0;
+        if (H5Dget_chunk_info_by_coord(ds, offset, &mask, &addr, &size) < 0 || addr == HADDR_UNDEF ||
+            size != chunk_bytes || mask != 0 || (file_size && (addr > *file_size || size > *file_size - addr)))
+            return std::nullopt;
+        offsets.push_back(std::uint64_t(addr));
+    }
+    return offsets;
+}
+
 }  // namespace qlift::io::detail

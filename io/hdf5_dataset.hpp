@@ -9,6 +9,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -142,5 +143,12 @@ void write_quat_rows(hid_t ds, std::size_t first, const QuatArray<T>& q, const W
 
 /// What direct chunk writing needs to know of a [rows, joints, 4] dataset (io/chunks.hpp).
 ChunkLayout layout_of(hid_t ds, std::size_t rows, std::size_t joints, const Where& w);
+
+/// The file offsets of the chunks of an unfiltered chunked dataset laid out as `l`, in row order
+/// (chunk i holds rows [i * chunk_rows, (i + 1) * chunk_rows)), for raw reads and writes
+/// (io/raw_rows.hpp); nullopt if a chunk is unallocated, filtered or not a whole chunk's bytes, or
+/// ends beyond `file_size` when one is given.
+std::optional<std::vector<std::uint64_t>> raw_chunk_offsets(hid_t ds, const ChunkLayout& l,
+                                                            std::optional<std::uint64_t> file_size = std::nullopt);
 
 }  // namespace qlift::io::detail

@@ -8,6 +8,7 @@
 
 #include <gtest/gtest.h>
 
+#include "base/arrays.hpp"
 #include "base/quat.hpp"
 
 #include "engine/planes.hpp"
@@ -29,6 +30,20 @@ Quat<T> random_rotation(std::mt19937_64& rng) {
     double w = n(rng), x = n(rng), y = n(rng), z = n(rng);
     const double s = 1 / std::sqrt(w * w + x * x + y * y + z * z);
     return {T(w * s), T(x * s), T(y * s), T(z * s)};
+}
+
+/// A [frames, joints, 4] array of independent uniformly distributed unit quaternions.
+template <class T>
+QuatArray<T> random_unit_array(std::size_t frames, std::size_t joints, unsigned seed) {
+    std::mt19937 rng(seed);
+    std::normal_distribution<double> n;
+    QuatArray<T> q{frames, joints, std::vector<T>(frames * joints * 4)};
+    for (std::size_t i = 0; i < frames * joints; ++i) {
+        double v[4], s = 0;
+        for (double& c : v) c = n(rng), s += c * c;
+        for (int c = 0; c < 4; ++c) q.data[4 * i + c] = T(v[c] / std::sqrt(s));
+    }
+    return q;
 }
 
 /// Rotation angle between a and b in double, sign- and norm-invariant: the robust formula

@@ -18,6 +18,7 @@
 #include "io/chunks.hpp"
 #include "io/compression.hpp"
 #include "io/raw_rows.hpp"
+#include "tests/quat_testing.hpp"
 #include "tests/temp_dir.hpp"
 
 namespace fs = std::filesystem;
@@ -27,15 +28,7 @@ namespace {
 
 template <class T>
 QuatArray<T> random_unit(std::size_t frames, std::size_t joints, unsigned seed) {
-    std::mt19937 rng(seed);
-    std::normal_distribution<double> n;
-    QuatArray<T> q{frames, joints, std::vector<T>(frames * joints * 4)};
-    for (std::size_t i = 0; i < frames * joints; ++i) {
-        double v[4], s = 0;
-        for (double& c : v) c = n(rng), s += c * c;
-        for (int c = 0; c < 4; ++c) q.data[4 * i + c] = T(v[c] / std::sqrt(s));
-    }
-    return q;
+    return qlift::testing::random_unit_array<T>(frames, joints, seed);  // tests/quat_testing.hpp
 }
 
 template <class T>
