@@ -91,6 +91,14 @@ set_source_files_properties(kernels/arch_avx512.cpp PROPERTIES COMPILE_OPTIONS
 foreach(arch_file kernels/arch_sse4_2.cpp kernels/arch_avx2.cpp kernels/arch_avx512.cpp)
   set_property(SOURCE ${arch_file} APPEND PROPERTY COMPILE_OPTIONS "-O2")
 endforeach()
+# Under AddressSanitizer, GCC 12 at -O2 also warns inside xsimd's own rem_pio2 (the argument
+# reduction behind sin and cos: its `fq` array is filled by a loop the instrumentation hides from
+# the analysis), a false positive; silenced in the sanitizer builds' architecture files only.
+if(QLIFT_SANITIZE)
+  foreach(arch_file kernels/arch_sse4_2.cpp kernels/arch_avx2.cpp)
+    set_property(SOURCE ${arch_file} APPEND PROPERTY COMPILE_OPTIONS "-Wno-maybe-uninitialized")
+  endforeach()
+endif()
 
 # ---- io ---------------------------------------------------------------------------------
 file(GLOB QLIFT_IO_SOURCES CONFIGURE_DEPENDS io/*.cpp)
