@@ -111,12 +111,6 @@ public:
     /// Per lane: the estimated sigma per axis (radians), after finish_noise().
     const std::vector<double>& noise() const noexcept;
 
-    /// Output frames per tile: each lane block's passes run over tiles of this many frames
-    /// (each with its window's context), so that a tile's rows stay in cache through them.
-    /// 0: one tile per block. Any value gives bitwise the same result (tests/test_denoise_blocks.cpp).
-    std::size_t tile_frames() const noexcept;
-    void set_tile_frames(std::size_t frames) noexcept;
-
     struct State;
 
 private:

@@ -212,11 +212,6 @@ struct ThresholdStream<T>::State {
     std::vector<std::vector<float>> samples;   // per level, lane-major: [lane * count + k]
     QuatPlanes<T> taus;                        // levels x lanes: cos(tau / 2) in plane 0, sin in plane 1
     bool noise_done = false, details_done = false;
-    // Output frames per tile (rounded up to a multiple of 2^levels). A tile's window of 64 lanes is about 1 KiB
-    // a row: 1,024 frames and their context stay within L2, where a whole column of a long clip
-    // went through memory once per pass (copies, transforms, thresholds, the mean), measured
-    // ~2x slower in all on 1,000 x 8,192 float; the context's frames are transformed twice.
-    std::size_t tile = 1024;
 
     std::size_t block() const noexcept { return 4 * lane_pad<T>; }
     std::size_t count(int j) const noexcept { return std::min(rows[std::size_t(j - 1)].end - rows[std::size_t(j - 1)].begin, kRuleSamples); }
@@ -446,27 +441,16 @@ struct ThresholdStream<T>::State {
                 const Input<T> in = input_of(
                     Frames<T>{{ws.in.plane(0), ws.in.plane(1), ws.in.plane(2), ws.in.plane(3)}, bs, src_first, src.frames()},
                     lane0);
-                const Anchor<T>* an = anchors.data() + lane0;
-                const std::size_t t = tile == 0 ? o1 - o0 : (tile + period - 1) / period * period;
-                Pass each = pass;
-                if (pass == Pass::fused && o1 - o0 > t) {  // every tile's samples first, then the rules
-                    for (std::size_t a = o0; a < o1; a += t) run(in, an, a, std::min(o1, a + t), lane0, used, Pass::details, ws);
-                    rules_for(lane0, lane0 + used);
-                    each = Pass::apply;
+                run(in, anchors.data() + lane0, o0, o1, lane0, used, pass, ws);
+                if (pass == Pass::details) continue;
+                if (o.rule != ThresholdRule::fixed) {
+                    if (o0 == 0) guard_end(in, 0, 0, lane0, used, ws);
+                    if (o1 == n) guard_end(in, 1, o1 - o0 - 1, lane0, used, ws);
                 }
-                for (std::size_t a = o0; a < o1; a += t) {
-                    const std::size_t e = std::min(o1, a + t);
-                    run(in, an, a, e, lane0, used, each, ws);
-                    if (pass == Pass::details) continue;
-                    if (o.rule != ThresholdRule::fixed) {
-                        if (a == 0) guard_end(in, 0, 0, lane0, used, ws);
-                        if (e == n) guard_end(in, 1, e - a - 1, lane0, used, ws);
-                    }
-                    for (std::size_t r = 0; r < e - a; ++r)
-                        for (std::size_t p = 0; p < 4; ++p)
-                            std::copy(ws.sum.plane(p) + r * bs, ws.sum.plane(p) + r * bs + used,
-                                      out->plane(p) + (out_row0 + (a - o0) + r) * out->stride() + lane0);
-                }
+                for (std::size_t r = 0; r < o1 - o0; ++r)
+                    for (std::size_t p = 0; p < 4; ++p)
+                        std::copy(ws.sum.plane(p) + r * bs, ws.sum.plane(p) + r * bs + used,
+                                  out->plane(p) + (out_row0 + r) * out->stride() + lane0);
             }
         };
         const int threads = std::min<int>(exec.threads > 0 ? exec.threads : tbb::info::default_concurrency(), int(blocks));
@@ -541,16 +525,6 @@ std::vector<FrameBlock> ThresholdStream<T>::blocks(std::size_t block_frames, std
 template <class T>
 const std::vector<double>& ThresholdStream<T>::noise() const noexcept {
     return s_->sigma;
-}
-
-template <class T>
-std::size_t ThresholdStream<T>::tile_frames() const noexcept {
-    return s_->tile;
-}
-
-template <class T>
-void ThresholdStream<T>::set_tile_frames(std::size_t frames) noexcept {
-    s_->tile = frames;
 }
 
 // Pass 1: the signal's first and last frames, and per lane the finest details' angles of the

@@ -1,7 +1,7 @@
 // A threshold denoise in frame blocks (engine/denoise.hpp, ThresholdStream; the archive job's
 // --block-frames) is bitwise the one-piece threshold_denoise(): for each rule, float and double,
 // blocks that are and are not multiples of 2^levels, the first and last block included, and
-// through transform_archive with block_frames. So are the tiles each lane block runs in.
+// through transform_archive with block_frames.
 
 #include <cmath>
 #include <cstring>
@@ -90,63 +90,6 @@ void each_rule(std::size_t frames, std::size_t block_frames) {
         expect_blocks_bitwise<T>(frames, 37, 4, o, block_frames,
                                  std::string(threshold_rule_name(rule)) + ", blocks of " + std::to_string(block_frames));
     }
-}
-
-// One piece in tiles of `tile` frames (ThresholdStream::set_tile_frames) against one untiled
-// piece, and frame blocks in tiles against the same.
-template <class T>
-void expect_tiles_bitwise(std::size_t frames, int levels, const ThresholdOptions& o, std::size_t tile,
-                          const std::string& what, Scheme scheme = Scheme::linear) {
-    const QuatPlanes<T> in = noisy_motion<T>(frames, 37, 11 + frames);
-    const FrameBlock all{0, frames, 0, frames};
-    auto one_piece = [&](std::size_t t) {
-        ThresholdStream<T> s(frames, in.lanes(), scheme, levels, o, Exec{std::nullopt, 2});
-        s.set_tile_frames(t);
-        s.add_noise(in, all);
-        s.finish_noise();
-        QuatPlanes<T> q = in.clone();
-        s.denoise_whole(q);
-        return q;
-    };
-    const QuatPlanes<T> untiled = one_piece(0), tiled = one_piece(tile);
-    ThresholdStream<T> blocks(frames, in.lanes(), scheme, levels, o, Exec{std::nullopt, 1});
-    blocks.set_tile_frames(tile);
-    const std::vector<FrameBlock> plan = blocks.blocks(frames / 3);
-    for (const FrameBlock& b : plan) blocks.add_noise(rows_of(in, b.begin, b.end), b);
-    blocks.finish_noise();
-    for (const FrameBlock& b : plan) blocks.add_details(rows_of(in, b.begin, b.end), b);
-    blocks.finish_details();
-    std::size_t differ = 0, differ_blocks = 0;
-    for (std::size_t f = 0; f < frames; ++f)
-        for (std::size_t p = 0; p < 4; ++p)
-            differ += std::memcmp(tiled.plane(p) + f * tiled.stride(), untiled.plane(p) + f * untiled.stride(),
-                                  in.lanes() * sizeof(T)) != 0;
-    for (const FrameBlock& b : plan) {
-        const QuatPlanes<T> out = blocks.denoise(rows_of(in, b.begin, b.end), b);
-        for (std::size_t f = b.first; f < b.last; ++f)
-            for (std::size_t p = 0; p < 4; ++p)
-                differ_blocks += std::memcmp(out.plane(p) + (f - b.first) * out.stride(),
-                                             untiled.plane(p) + f * untiled.stride(), in.lanes() * sizeof(T)) != 0;
-    }
-    EXPECT_EQ(differ, 0u) << what << ", tiles of " << tile << ": rows that differ from one untiled piece";
-    EXPECT_EQ(differ_blocks, 0u) << what << ", blocks in tiles of " << tile << ": rows that differ from one untiled piece";
-    EXPECT_GT(testing::rotation_distance(testing::at(tiled, frames / 2, 0), testing::at(in, frames / 2, 0)), 0) << what;
-}
-
-TEST(DenoiseBlocks, TilesAreBitwiseOneUntiledPiece) {
-    for (ThresholdRule rule : {ThresholdRule::sure, ThresholdRule::bayes, ThresholdRule::universal, ThresholdRule::fixed}) {
-        ThresholdOptions o = default_threshold_options();
-        o.rule = rule;
-        o.tau = rule == ThresholdRule::fixed ? 1.5 * deg : 0;
-        const std::string what(threshold_rule_name(rule));
-        expect_tiles_bitwise<float>(1000, 4, o, 64, what);    // tiles shorter than the context
-        expect_tiles_bitwise<float>(1000, 4, o, 250, what);   // not a multiple of 2^4: rounded to 256
-        expect_tiles_bitwise<double>(777, 3, o, 128, what);
-    }
-    ThresholdOptions o = default_threshold_options();
-    o.shifts = 3;
-    expect_tiles_bitwise<float>(1200, 5, o, 96, "3 shifts");
-    expect_tiles_bitwise<float>(1200, 3, o, 40, "haar, 3 shifts", Scheme::haar);
 }
 
 TEST(DenoiseBlocks, BitwiseAsOnePieceFloat) {
