@@ -266,7 +266,7 @@ RawRows ArchiveReader::raw_rotations(const std::string& clip) const {
     const Where w = r.where(clip).in("rotations");
     const ChunkLayout l = layout_of(rot.ds.get(), rot.rows, rot.joints, w);
     RawRows out;
-    if (!r.on_disk || !l.direct || l.shuffle || l.deflate_level >= 0 || l.chunk_rows == 0) return out;
+    if (!r.on_disk || !l.unfiltered()) return out;
     std::call_once(r.raw_opened, [&] {
         auto f = std::make_unique<RawFile>();
         f->fd = ::open(r.file.c_str(), O_RDONLY | O_CLOEXEC);

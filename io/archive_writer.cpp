@@ -523,7 +523,7 @@ RawRows ArchiveWriter::raw_rows(const std::string& clip, const std::string& name
     RawRows r;
     if (!dims || dims->size() != 3 || (*dims)[2] != 4) return r;
     const ChunkLayout l = layout_of(ds.get(), std::size_t((*dims)[0]), std::size_t((*dims)[1]), w);
-    if (!l.direct || l.shuffle || l.deflate_level >= 0 || l.chunk_rows == 0) return r;
+    if (!l.unfiltered()) return r;
     auto offsets = raw_chunk_offsets(ds.get(), l);
     if (!offsets) return r;  // not allocated as raw_allocation makes it: HDF5 writes it
     if (!m.raw) {

@@ -21,6 +21,10 @@ struct ChunkLayout {
     std::size_t element_size = 0; ///< bytes per value in the file: 4 or 8
     bool shuffle = false;
     int deflate_level = -1;       ///< -1: no deflate
+
+    /// Chunked with no filter: each chunk's bytes are its rows' values, as raw reads and writes
+    /// move them (io/raw_rows.hpp).
+    bool unfiltered() const noexcept { return direct && !shuffle && deflate_level < 0 && chunk_rows > 0; }
 };
 
 struct EncodedChunk {

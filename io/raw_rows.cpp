@@ -13,8 +13,7 @@ namespace {
 
 constexpr std::size_t kWriteBehindBytes = std::size_t(32) << 20;
 
-[[noreturn]] void fail_io(const RawRows& r, const char* what, int err) {
-    (void)r;
+[[noreturn]] void fail_io(const char* what, int err) {
     throw std::runtime_error(std::string(what) + " (" + std::generic_category().message(err) + ")");
 }
 
@@ -48,7 +47,7 @@ void write_raw_rows(const RawRows& r, std::size_t first_row, const T* data, std:
             const ssize_t k = ::pwrite(r.file->fd, bytes + from + done, n - done, off_t(at + done));
             if (k < 0) {
                 if (errno == EINTR) continue;
-                fail_io(r, "cannot write the values", errno);
+                fail_io("cannot write the values", errno);
             }
             done += std::size_t(k);
         }
@@ -81,7 +80,7 @@ QuatArray<T> read_raw_rows(const RawRows& r, std::size_t first_row, std::size_t 
             const ssize_t k = ::pread(r.file->fd, bytes + to + done, n - done, off_t(at + done));
             if (k < 0) {
                 if (errno == EINTR) continue;
-                fail_io(r, "cannot read the values", errno);
+                fail_io("cannot read the values", errno);
             }
             if (k == 0) throw std::runtime_error("a chunk ends past the end of the file (it was truncated)");
             done += std::size_t(k);

@@ -322,6 +322,17 @@ struct DenoiseArgs {
     int shifts = qlift::automatic_shifts;
 };
 
+// The method's fields of DenoiseOptions or ArchiveJob (they share these names).
+template <class Options>
+void set_denoise(Options& o, const DenoiseArgs& d) {
+    o.method = d.method;
+    o.zero = d.zero;
+    o.mode = d.mode;
+    o.rule = d.rule;
+    o.tau = d.tau;
+    o.shifts = d.shifts;
+}
+
 DenoiseArgs denoise_args(const std::string& method, const std::optional<int>& zero, const std::optional<std::string>& mode,
                          const std::optional<std::string>& rule, const std::optional<double>& tau,
                          const std::optional<int>& shifts) {
@@ -382,12 +393,7 @@ py::object denoise(const py::handle& q, const std::string& method, const std::st
     o.scheme = scheme_arg(scheme);
     o.levels = levels.value_or(0);
     if (levels && *levels == 0) throw qlift::InputError("levels: 0 is out of range; expected 1 to 64");
-    o.method = d.method;
-    o.zero = d.zero;
-    o.mode = d.mode;
-    o.rule = d.rule;
-    o.tau = d.tau;
-    o.shifts = d.shifts;
+    set_denoise(o, d);
     o.renormalize = renormalize;
     o.exec = exec_arg(threads, arch);
     qlift::DenoiseReport r;
@@ -677,12 +683,7 @@ py::dict archive_job(qlift::ArchiveOperation op, const std::filesystem::path& in
     j.out = out;
     if (op != qlift::ArchiveOperation::reconstruct) j.scheme = scheme_arg(scheme);
     j.levels = levels;
-    j.zero = d.zero;
-    j.method = d.method;
-    j.mode = d.mode;
-    j.rule = d.rule;
-    j.tau = d.tau;
-    j.shifts = d.shifts;
+    set_denoise(j, d);
     j.compression = compression;
     j.overwrite = overwrite;
     j.renormalize = renormalize;

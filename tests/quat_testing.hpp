@@ -46,6 +46,17 @@ QuatArray<T> random_unit_array(std::size_t frames, std::size_t joints, unsigned 
     return q;
 }
 
+/// Whether two views hold the same shape and the same values, bit for bit (as ==: -0 == +0).
+template <class T>
+bool bitwise_equal(QuatView<const T> a, QuatView<const T> b) {
+    if (a.frames != b.frames || a.joints != b.joints) return false;
+    for (std::size_t f = 0; f < a.frames; ++f)
+        for (std::size_t j = 0; j < a.joints; ++j)
+            for (std::size_t c = 0; c < 4; ++c)
+                if (a(f, j, c) != b(f, j, c)) return false;
+    return true;
+}
+
 /// Rotation angle between a and b in double, sign- and norm-invariant: the robust formula
 /// 2 atan2(|vec(a* b)|, |w(a* b)|), evaluated here independently of base/quat.hpp.
 template <class T>

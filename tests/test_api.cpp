@@ -64,15 +64,7 @@ double max_distance(QuatView<const T> a, QuatView<const T> b) {
     return worst;
 }
 
-template <class T>
-bool bitwise_equal(QuatView<const T> a, QuatView<const T> b) {
-    if (a.frames != b.frames || a.joints != b.joints) return false;
-    for (std::size_t f = 0; f < a.frames; ++f)
-        for (std::size_t j = 0; j < a.joints; ++j)
-            for (std::size_t c = 0; c < 4; ++c)
-                if (a(f, j, c) != b(f, j, c)) return false;
-    return true;
-}
+using testing::bitwise_equal;  // tests/quat_testing.hpp
 
 template <class F>
 std::string error_of(F f) {

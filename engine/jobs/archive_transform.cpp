@@ -70,7 +70,7 @@ struct StoredRotations {
         renormalize = accept_off_unit;
         layout = stored;
         first = first_frame, count = frames;
-        if (layout.direct && layout.element_size == sizeof(T) && !layout.shuffle && layout.deflate_level < 0 && raw_reads)
+        if (layout.unfiltered() && layout.element_size == sizeof(T) && raw_reads)
             raw = in.raw_rotations(clip);
         if (raw.valid()) return;
         if (layout.direct && layout.element_size == sizeof(T)) chunks = in.read_rotation_chunks(clip, first, count);
@@ -221,7 +221,7 @@ struct ClipJob {
     Operation op() const { return job.r.op; }
 
     static bool unfiltered(const io::ChunkLayout& l) {
-        return l.direct && !l.shuffle && l.deflate_level < 0 && l.element_size == sizeof(T) && l.chunk_rows > 0;
+        return l.unfiltered() && l.element_size == sizeof(T);
     }
     // Values written raw name the output and the clip when that fails.
     template <class F>
