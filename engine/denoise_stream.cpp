@@ -334,7 +334,7 @@ struct ThresholdStream<T>::State {
             QuatPlanes<T>& w = ws.w;
             fill(in, ws.ext, s, B, E, vl, w);
             const kernels::PlanesView<T> v{{w.plane(0), w.plane(1), w.plane(2), w.plane(3)}, w.stride(), wf};
-            k.levels(kernels::Direction::forward, v, scheme, levels, 0, bs, window);
+            k.levels(kernels::Direction::forward, v, scheme, levels, 0, bs, window, nullptr);
             if (s == 0 && pass != Pass::apply) {
                 if (o.rule != ThresholdRule::fixed) gather(w, B, wf, o0, o1, lane0, used);
                 if (pass == Pass::details) return;
@@ -346,7 +346,7 @@ struct ThresholdStream<T>::State {
                 const T* sn = taus.plane(1) + std::size_t(j - 1) * taus.stride() + lane0;
                 for (std::size_t r = 0; r < b.count; ++r) k.threshold(kind, row_of(w, b.first + r * b.step), c, sn, bs);
             }
-            k.levels(kernels::Direction::inverse, v, scheme, levels, 0, bs, window);
+            k.levels(kernels::Direction::inverse, v, scheme, levels, 0, bs, window, nullptr);
             for (std::size_t f = o0; f < o1; ++f) {
                 const std::size_t wr = pad - s + f - B;
                 if (count_shifts == 1) {

@@ -108,7 +108,7 @@ void run(QuatPlanes<T>& q, kernels::Direction d, Scheme scheme, int levels, cons
     auto run_blocks = [&](std::size_t b0, std::size_t b1) {
         for (std::size_t b = b0; b < b1; ++b) {
             const std::size_t lane0 = b * block;
-            k.levels(d, v, scheme, levels, lane0, std::min(block, stride - lane0), window);
+            k.levels(d, v, scheme, levels, lane0, std::min(block, stride - lane0), window, nullptr);
         }
     };
     // Haar: blocks of 2^levels frames are independent (each level pairs rows within its block),
@@ -127,7 +127,7 @@ void run(QuatPlanes<T>& q, kernels::Direction d, Scheme scheme, int levels, cons
                                                    v.plane[2] + f0 * stride, v.plane[3] + f0 * stride},
                                                   stride, f1 - f0};
                 const std::size_t lane0 = b * block;
-                k.levels(d, part, scheme, levels, lane0, std::min(block, stride - lane0), window);
+                k.levels(d, part, scheme, levels, lane0, std::min(block, stride - lane0), window, nullptr);
             }
         };
         arena_for(threads).execute([&] { parallel_blocks(blocks * pieces_per_block, run_pieces); });

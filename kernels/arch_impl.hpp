@@ -17,9 +17,12 @@ namespace qlift::kernels {
 
 template <class V, class T>
 void run_levels(Direction d, const PlanesView<T>& s, Scheme scheme, int levels, std::size_t lane0, std::size_t lanes,
-                std::size_t window) noexcept {
-    if (d == Direction::forward) forward_levels<V>(s, scheme, levels, lane0, lanes, window);
-    else inverse_levels<V>(s, scheme, levels, lane0, lanes, window);
+                std::size_t window, const LevelHooks* hooks) noexcept {
+    switch (d) {
+    case Direction::forward: forward_levels<V>(s, scheme, levels, lane0, lanes, window, hooks); break;
+    case Direction::inverse: inverse_levels<V>(s, scheme, levels, lane0, lanes, window, hooks); break;
+    case Direction::round_trip: round_trip_levels<V>(s, scheme, levels, lane0, lanes, window, hooks); break;
+    }
 }
 
 template <class V, class T>

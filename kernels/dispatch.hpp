@@ -12,7 +12,9 @@
 
 namespace qlift::kernels {
 
-enum class Direction { forward, inverse };
+/// What a multi-level call does (kernels/levels.hpp); round_trip: forward then inverse as one
+/// wavefront, the details hook between them.
+enum class Direction { forward, inverse, round_trip };
 
 /// Detail thresholds (kernels/threshold.hpp).
 enum class ThresholdKind { hard, soft };
@@ -35,7 +37,7 @@ enum class RowOp {
 template <class T>
 struct ArchKernels {
     void (*levels)(Direction, const PlanesView<T>&, Scheme, int levels, std::size_t lane0, std::size_t lanes,
-                   std::size_t window) noexcept;
+                   std::size_t window, const LevelHooks* hooks) noexcept;
     void (*row)(RowOp, Row<T> a, Row<T> b, Row<T> c, std::size_t lanes) noexcept;
     std::size_t lanes_per_vector;
     /// Resampling (kernels/resample_rows.hpp): out = control point of q between prev and next.

@@ -104,39 +104,125 @@ std::size_t inverse_advance(const Block<V, T>& x, Scheme scheme, const LevelShap
 
 }  // namespace detail
 
+namespace detail {
+
+// The hooks' calls, each a no-op without its hook.
+struct Hooks {
+    const LevelHooks* h;
+    std::size_t fed = 0, done = 0;  // rows fed, rows reported done
+    std::size_t hooked[max_supported_levels] = {};  // per level: details handed to the details hook
+    void feed(std::size_t to) noexcept {
+        if (to > fed && h && h->feed) h->feed(h->ctx, fed, to);
+        fed = to > fed ? to : fed;
+    }
+    void details(int j, std::size_t to) noexcept {
+        std::size_t& from = hooked[j - 1];
+        if (to > from && h && h->details) h->details(h->ctx, j, from, to);
+        from = to > from ? to : from;
+    }
+    void finished(std::size_t to) noexcept {
+        if (to > done && h && h->done) h->done(h->ctx, done, to);
+        done = to > done ? to : done;
+    }
+};
+
+// One forward step of the wavefront with the first `fed` rows available; the details that
+// became final go to the details hook level by level. Returns the coarsest level's final count.
+template <class V, class T>
+std::size_t forward_step(const Block<V, T>& x, Scheme scheme, int levels, const LevelShape* shape, Progress* progress,
+                         std::size_t fed, Hooks& hooks) noexcept {
+    hooks.feed(fed);
+    std::size_t ready = fed;
+    for (int j = 0; j < levels; ++j) {
+        const LevelShape& l = shape[j];
+        const Progress& p = progress[j];
+        ready = forward_advance<V>(x, scheme, l, progress[j], ready);
+        // Details this level's forward never reads again. Haar: pairs done. Linear: d_i is read
+        // by the updates of e_i and e_(i+1).
+        const std::size_t free = scheme == Scheme::haar ? p.a : p.b == l.n_even ? l.n_odd : p.b > 0 ? p.b - 1 : 0;
+        hooks.details(j + 1, free);
+    }
+    return ready;
+}
+
+// One inverse step with the coarsest level's first `coarse_ready` samples available; details go
+// to the details hook before a step first reads them, unless `hooked` (a forward step did: then
+// each level's steps stop short of the details the forward has not released yet). Returns the
+// output rows that are final.
+template <class V, class T>
+std::size_t inverse_step(const Block<V, T>& x, Scheme scheme, int levels, const LevelShape* shape, Progress* progress,
+                         std::size_t coarse_ready, bool hooked, Hooks& hooks) noexcept {
+    std::size_t ready = coarse_ready;
+    for (int j = levels - 1; j >= 0; --j) {
+        // A level's steps with `ready` coarse samples read details < min(ready, n_odd).
+        if (!hooked) hooks.details(j + 1, ready < shape[j].n_odd ? ready : shape[j].n_odd);
+        else if (const std::size_t free = hooks.hooked[j]; free < shape[j].n_odd && ready > free) ready = free;
+        ready = inverse_advance<V>(x, scheme, shape[j], progress[j], ready);
+    }
+    hooks.finished(ready);
+    return ready;
+}
+
+}  // namespace detail
+
 /// Contract: 1 <= levels <= max_levels(s.frames); lane0 and lanes multiples of lanes_per<V>.
 /// All levels advance together as a wavefront over the frames, `window` input rows at a time,
 /// so that a block of lanes stays in cache across levels; every step computes exactly what
-/// the level-by-level order computes (any window gives bitwise the same result).
+/// the level-by-level order computes (any window gives bitwise the same result). `hooks`
+/// (optional) feed the input rows as they are first read and see each detail once it is final.
 template <class V, class T>
 void forward_levels(const PlanesView<T>& s, Scheme scheme, int levels, std::size_t lane0, std::size_t lanes,
-                    std::size_t window = 256) noexcept {
+                    std::size_t window = 256, const LevelHooks* hooks = nullptr) noexcept {
     const detail::Block<V, T> x{s, lane0, lanes};
     detail::LevelShape shape[max_supported_levels];
     detail::Progress progress[max_supported_levels];
+    detail::Hooks h{hooks};
     x.shapes(levels, shape);
     for (std::size_t fed = 0; fed < s.frames;) {
         fed = fed + window < s.frames ? fed + window : s.frames;
-        std::size_t ready = fed;
-        for (int j = 0; j < levels; ++j) ready = detail::forward_advance<V>(x, scheme, shape[j], progress[j], ready);
+        detail::forward_step<V>(x, scheme, levels, shape, progress, fed, h);
     }
 }
 
-/// The exact inverse of forward_levels with the same scheme and levels (any window).
+/// The exact inverse of forward_levels with the same scheme and levels (any window). `hooks`
+/// (optional) feed the coefficients' rows as they are first read, see each detail before it is
+/// first read, and take the output rows as they become final.
 template <class V, class T>
 void inverse_levels(const PlanesView<T>& s, Scheme scheme, int levels, std::size_t lane0, std::size_t lanes,
-                    std::size_t window = 256) noexcept {
+                    std::size_t window = 256, const LevelHooks* hooks = nullptr) noexcept {
     const detail::Block<V, T> x{s, lane0, lanes};
     detail::LevelShape shape[max_supported_levels];
     detail::Progress progress[max_supported_levels];
+    detail::Hooks h{hooks};
     x.shapes(levels, shape);
     const std::size_t coarse = shape[levels - 1].n_even;
     const std::size_t step = window >> levels > 0 ? window >> levels : 1;
     for (std::size_t fed = 0, done = 0; done < s.frames;) {
         fed = fed + step < coarse ? fed + step : coarse;
-        std::size_t ready = fed;
-        for (int j = levels - 1; j >= 0; --j) ready = detail::inverse_advance<V>(x, scheme, shape[j], progress[j], ready);
-        done = ready;
+        // With `fed` coarse samples, every level's steps read rows below fed 2^levels.
+        const std::size_t rows = fed == coarse ? s.frames : fed << levels;
+        h.feed(rows < s.frames ? rows : s.frames);
+        done = detail::inverse_step<V>(x, scheme, levels, shape, progress, fed, false, h);
+    }
+}
+
+/// forward_levels then inverse_levels as one wavefront: the inverse follows the forward as
+/// closely as the coarsest level allows, so a block's rows are transformed, changed by the
+/// details hook and restored while they are in cache. Bitwise the same as the two calls with
+/// the details hook run between them. (In place: the inverse writes only rows the forward
+/// never reads again, engine tests hold it.)
+template <class V, class T>
+void round_trip_levels(const PlanesView<T>& s, Scheme scheme, int levels, std::size_t lane0, std::size_t lanes,
+                       std::size_t window = 256, const LevelHooks* hooks = nullptr) noexcept {
+    const detail::Block<V, T> x{s, lane0, lanes};
+    detail::LevelShape shape[max_supported_levels];
+    detail::Progress forward[max_supported_levels], inverse[max_supported_levels];
+    detail::Hooks h{hooks};
+    x.shapes(levels, shape);
+    for (std::size_t fed = 0; fed < s.frames;) {
+        fed = fed + window < s.frames ? fed + window : s.frames;
+        const std::size_t coarse = detail::forward_step<V>(x, scheme, levels, shape, forward, fed, h);
+        detail::inverse_step<V>(x, scheme, levels, shape, inverse, coarse, true, h);
     }
 }
 

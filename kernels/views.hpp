@@ -26,4 +26,23 @@ struct PlanesView {
     std::size_t frames;
 };
 
+/// What a multi-level driver (kernels/levels.hpp) calls between its wavefront's steps, so that a
+/// caller's per-row work runs while the rows are still in cache; every member is optional. One
+/// block of lanes per call: the hooks address the same lanes the driver was given. Hooks must not
+/// throw (the drivers are noexcept).
+struct LevelHooks {
+    void* ctx = nullptr;
+    /// Rows [r0, r1) are about to be read for the first time: write them now (forward: input
+    /// frames; inverse: coefficients). Called in order, the ranges consecutive from row 0, every
+    /// row exactly once.
+    void (*feed)(void* ctx, std::size_t r0, std::size_t r1) noexcept = nullptr;
+    /// Level `level`'s details [d0, d1) (rows (2i + 1) 2^(level - 1)) are final, the forward
+    /// never reads them again, and no inverse step has read them yet: they may be changed now
+    /// (e.g. thresholded). Each detail exactly once, in order within a level.
+    void (*details)(void* ctx, int level, std::size_t d0, std::size_t d1) noexcept = nullptr;
+    /// Inverse: output rows [r0, r1) are final and never touched again by the driver. Consecutive
+    /// from row 0, every row exactly once.
+    void (*done)(void* ctx, std::size_t r0, std::size_t r1) noexcept = nullptr;
+};
+
 }  // namespace qlift::kernels
