@@ -7,9 +7,12 @@
 // (has_dataset, read_dataset, read_strings) on the datasets qlift import writes.
 //
 // Each input is opened from memory (ArchiveReader::from_image: HDF5's core driver on a copy of the
-// bytes), with no file in between. QLIFT_FUZZ_FILE=1 writes each input to one file in a private
-// temporary folder (under $TMPDIR, else /dev/shm, else /tmp; made at start-up, removed at exit)
-// and opens that path instead, as the target did before (for comparison; about as fast).
+// bytes), with no file in between. An input with a clip whose rotations are stored unfiltered is
+// then also written to one file in a private temporary folder (under $TMPDIR, else /dev/shm, else
+// /tmp; made at start-up, removed at exit) and opened from there, for the raw path (io/raw_rows.hpp:
+// raw_rotations, read_raw_rows by pread at the chunks' offsets, checked against HDF5's reads),
+// which only a reader on disk takes. QLIFT_FUZZ_FILE=1 opens every input from that file instead,
+// as the target did before (for comparison; about as fast).
 // The only expected rejection is qlift::io::ArchiveError; any other exception escaping is a
 // finding (libFuzzer reports it as a crash), as are sanitizer reports, leaks, time-outs,
 // allocations past -malloc_limit_mb and violations of the documented contract (io/archive.hpp)
@@ -22,6 +25,7 @@
 #include "base/levels.hpp"
 #include "io/archive.hpp"
 #include "io/chunks.hpp"
+#include "io/raw_rows.hpp"
 
 #include <hdf5.h>
 #include <unistd.h>
@@ -46,6 +50,8 @@ namespace {
 
 fs::path g_dir;
 fs::path g_file;
+bool g_unfiltered_seen = false;  // this input has a clip whose rotations raw reads could move
+std::size_t g_raw_inputs = 0, g_raw_reads = 0;  // inputs through walk_raw; clips read raw (at exit)
 
 [[noreturn]] void violated(const std::string& what) {
     std::fprintf(stderr, "fuzz_archive: contract violated: %s\n", what.c_str());
@@ -93,6 +99,8 @@ __attribute__((no_sanitize("coverage"))) bool hdf5_global_heap_hang(const std::u
 }
 
 void remove_dir() {
+    std::fprintf(stderr, "fuzz_archive: raw path: %zu inputs opened from a file, %zu clip reads by pread\n", g_raw_inputs,
+                 g_raw_reads);
     std::error_code ec;
     if (!g_dir.empty()) fs::remove_all(g_dir, ec);
 }
@@ -145,6 +153,64 @@ void check_wavelet(const qlift::io::WaveletArrays<T>& w, const qlift::io::ClipIn
 }
 
 template <class T>
+bool same_rows(const qlift::io::QuatArray<T>& part, const qlift::io::QuatArray<T>& whole, std::size_t first) {
+    return part.joints == whole.joints && part.data.size() == part.frames * part.joints * 4 &&
+           std::memcmp(part.data.data(), whole.data.data() + first * whole.joints * 4, part.data.size() * sizeof(T)) == 0;
+}
+std::pair<std::size_t, std::size_t> middle(std::size_t rows) { return {rows / 3, rows - rows / 3 - rows / 4}; }
+
+/// The raw path, valid only for a reader on disk: the whole clip and a middle range read by pread
+/// must be what HDF5 reads (when HDF5 accepted the rotations).
+template <class T>
+void check_raw(const ArchiveReader& r, const std::string& clip, const qlift::io::ClipInfo& info,
+               const std::optional<qlift::io::QuatArray<T>>& through_hdf5) {
+    try {
+        const qlift::io::RawRows raw = r.raw_rotations(clip);
+        if (!raw.valid()) return;
+        if (raw.rows != info.frames || raw.joints != info.joints) violated("raw_rotations: shape differs from info()");
+        if (raw.element_size != sizeof(T)) return;
+        try {
+            const auto whole = qlift::io::read_raw_rows<T>(raw, 0, info.frames);
+            const auto [first, count] = middle(info.frames);
+            const auto part = qlift::io::read_raw_rows<T>(raw, first, count);
+            ++g_raw_reads;
+            if (whole.frames != info.frames || part.frames != count) violated("read_raw_rows: wrong number of rows");
+            if (through_hdf5 && (!same_rows(whole, *through_hdf5, 0) || !same_rows(part, *through_hdf5, first)))
+                violated("read_raw_rows differs from HDF5's read of the same rows");
+        } catch (const ArchiveError&) {
+            throw;
+        } catch (const std::runtime_error&) {
+            // documented (io/raw_rows.hpp): a chunk outside the file, a short read
+        }
+    } catch (const ArchiveError&) {
+    }
+}
+
+template <class T>
+std::optional<qlift::io::QuatArray<T>> strict_rotations(const ArchiveReader& r, const std::string& clip) {
+    try {
+        return r.rotations<T>(clip);
+    } catch (const ArchiveError&) {
+        return std::nullopt;
+    }
+}
+
+/// The raw path over every clip of a reader opened from the input's file.
+void walk_raw(const ArchiveReader& r) {
+    ++g_raw_inputs;
+    for (const std::string& clip : r.clips()) {
+        qlift::io::ClipInfo info;
+        try {
+            info = r.info(clip);
+        } catch (const ArchiveError&) {
+            continue;
+        }
+        check_raw<float>(r, clip, info, strict_rotations<float>(r, clip));
+        check_raw<double>(r, clip, info, strict_rotations<double>(r, clip));
+    }
+}
+
+template <class T>
 void walk_precision(const ArchiveReader& r, const std::string& clip, const qlift::io::ClipInfo& info) {
     std::optional<qlift::io::QuatArray<T>> through_hdf5;
     try {
@@ -170,11 +236,6 @@ void walk_precision(const ArchiveReader& r, const std::string& clip, const qlift
     } catch (const ArchiveError&) {
     }
     // The frame-block path: a middle range of rows must read as that part of the whole read.
-    auto middle = [](std::size_t rows) { return std::pair{rows / 3, rows - rows / 3 - rows / 4}; };
-    auto same_rows = [](const qlift::io::QuatArray<T>& part, const qlift::io::QuatArray<T>& whole, std::size_t first) {
-        return part.joints == whole.joints && part.data.size() == part.frames * part.joints * 4 &&
-               std::memcmp(part.data.data(), whole.data.data() + first * whole.joints * 4, part.data.size() * sizeof(T)) == 0;
-    };
     try {
         const auto [first, count] = middle(info.frames);
         const auto q = r.rotation_frames<T>(clip, first, count);
@@ -186,6 +247,7 @@ void walk_precision(const ArchiveReader& r, const std::string& clip, const qlift
     }
     try {  // the same range through qlift's chunk decoding
         const qlift::io::ChunkLayout layout = r.rotations_layout(clip);
+        g_unfiltered_seen = g_unfiltered_seen || layout.unfiltered();
         if (layout.direct && layout.element_size == sizeof(T)) {
             const auto [first, count] = middle(info.frames);
             const auto chunks = r.read_rotation_chunks(clip, first, count);
@@ -303,7 +365,6 @@ extern "C" int LLVMFuzzerInitialize(int*, char***) {
     H5open();
     const char* e = std::getenv("QLIFT_FUZZ_FILE");
     g_through_file = e != nullptr && std::string(e) == "1";
-    if (!g_through_file) return 0;
     // $TMPDIR if set (scripts/fuzz points it into its own work folder, so that files of
     // crashed runs are removed with it), else /dev/shm (memory, fast), else /tmp.
     std::string base = fs::is_directory("/dev/shm") ? "/dev/shm" : "/tmp";
@@ -328,6 +389,14 @@ extern "C" int LLVMFuzzerInitialize(int*, char***) {
 // qlift itself allocates are still reported by LeakSanitizer.
 extern "C" const char* __lsan_default_suppressions() { return "leak:libhdf5\n"; }
 
+void write_input(const std::uint8_t* data, std::size_t size) {
+    std::FILE* f = std::fopen(g_file.c_str(), "wb");
+    if (f == nullptr || std::fwrite(data, 1, size, f) != size || std::fclose(f) != 0) {
+        std::perror("fuzz_archive: writing the input file");
+        std::abort();
+    }
+}
+
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
     // A documented limit, not a qlift fix: the HDF5 hang above (an HDF5 finding, see
     // tests/fuzz/README-section.md) costs a full -timeout per hit and is found again within
@@ -339,17 +408,23 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     }();
     if (!keep_hangs && hdf5_global_heap_hang(data, size)) return -1;
     try {
+        g_unfiltered_seen = false;
         if (g_through_file) {
-            std::FILE* f = std::fopen(g_file.c_str(), "wb");
-            if (f == nullptr || std::fwrite(data, 1, size, f) != size || std::fclose(f) != 0) {
-                std::perror("fuzz_archive: writing the input file");
-                std::abort();
-            }
-            walk(ArchiveReader(g_file));
+            write_input(data, size);
+            const ArchiveReader r(g_file);
+            walk(r);
+            walk_raw(r);
         } else {
             walk(ArchiveReader::from_image(data, size, "input.h5"));
         }
     } catch (const ArchiveError&) {
+    }
+    if (g_unfiltered_seen && !g_through_file) {
+        try {
+            write_input(data, size);
+            walk_raw(ArchiveReader(g_file));
+        } catch (const ArchiveError&) {
+        }
     }
     if (const ssize_t open = H5Fget_obj_count(H5F_OBJ_ALL, H5F_OBJ_ALL); open != 0)
         violated("HDF5 objects left open after the reader was destroyed: " + std::to_string(open));

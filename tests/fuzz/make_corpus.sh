@@ -3,7 +3,8 @@
 #   tests/fuzz/corpus/bvh/      hand-made edge cases + the bundled captures cut down to their
 #                               hierarchy and a few frames (CRLF and tabs kept)
 #   tests/fuzz/corpus/archive/  small valid archives made with the qlift CLI (import, decompose),
-#                               float and double, contiguous and chunked+deflated, 1 and 2 clips
+#                               float and double, contiguous, chunked unfiltered and chunked+deflated,
+#                               1 and 2 clips
 # Usage: tests/fuzz/make_corpus.sh [path/to/qlift]   (default build-plot/bin/qlift, then build/bin/qlift)
 # scripts/fuzz adds the two full bundled BVH files to its working copy of the corpus at run time,
 # so they are not duplicated here.
@@ -44,12 +45,14 @@ printf 'HIERARCHY\nROOT Hips\n{\n  OFFSET 0 0 0\n  CHANNELS 3 Zrotation Xrotatio
 # Archives. Temporary BVH cuts live in a scratch folder.
 tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
 cut tests/data/cmu_131_03.bvh 16 "$tmp/cmu16.bvh"      # 16 x 31 x 4 < 4096 values: contiguous
-cut tests/data/cmu_131_03.bvh 40 "$tmp/cmu40.bvh"      # 40 x 31 x 4 >= 4096 values: chunked + deflate
+cut tests/data/cmu_131_03.bvh 40 "$tmp/cmu40.bvh"      # 40 x 31 x 4 >= 4096 values: chunked
 cut tests/data/louise.bvh 9 "$tmp/louise9.bvh"
 rm -f "$arc"/*.h5
 "$qlift" import "$tmp/cmu16.bvh" "$arc/cmu16_float.h5" >/dev/null 2>&1
 "$qlift" decompose "$arc/cmu16_float.h5" "$arc/cmu16_haar3.h5" --scheme haar --levels 3 >/dev/null 2>&1
-"$qlift" import "$tmp/cmu40.bvh" "$tmp/cmu40.h5" >/dev/null 2>&1
+"$qlift" import --compression deflate "$tmp/cmu40.bvh" "$tmp/cmu40.h5" >/dev/null 2>&1
+# The default storage (unfiltered chunks): the only layout the raw read path (io/raw_rows.hpp) takes.
+"$qlift" import "$tmp/cmu40.bvh" "$arc/cmu40_raw_chunked.h5" >/dev/null 2>&1
 "$qlift" decompose "$tmp/cmu40.h5" "$arc/cmu40_linear2_chunked.h5" --scheme linear --levels 2 >/dev/null 2>&1
 "$qlift" import --precision double "$tmp/louise9.bvh" "$tmp/cmu16.bvh" "$tmp/two_clips_double.h5" >/dev/null 2>&1
 "$qlift" decompose "$tmp/two_clips_double.h5" "$arc/two_clips_double_linear1.h5" --scheme linear --levels 1 >/dev/null 2>&1
