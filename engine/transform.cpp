@@ -88,7 +88,8 @@ tbb::task_arena& arena_for(int threads) {
 }
 
 template <class T>
-void run(QuatPlanes<T>& q, kernels::Direction d, Scheme scheme, int levels, const Exec& exec) {
+void run(QuatPlanes<T>& q, kernels::Direction d, Scheme scheme, int levels, const Exec& exec,
+         const kernels::LevelHooks* per_block = nullptr) {
     check_levels(q.frames(), levels);
     const Arch arch = exec.arch ? *exec.arch : default_arch();
     if (!arch_supported(arch))
@@ -105,11 +106,17 @@ void run(QuatPlanes<T>& q, kernels::Direction d, Scheme scheme, int levels, cons
                               split_lanes<T>(stride, 1).blocks < std::size_t(threads) && q.frames() >= 8 * period;
     const Split split = split_lanes<T>(stride, frame_pieces ? 1 : threads);
     const std::size_t block = split.block, blocks = split.blocks, window = split.window;
+    // One block's driver, with its hooks (transform_blocks) if any.
+    auto levels_of = [&](const kernels::PlanesView<T>& part, std::size_t frame0, std::size_t lane0) {
+        const std::size_t lanes = std::min(block, stride - lane0);
+        if (!per_block) return k.levels(d, part, scheme, levels, lane0, lanes, window, nullptr);
+        HookBlock b{per_block->ctx, lane0, lanes, frame0};
+        kernels::LevelHooks h = *per_block;
+        h.ctx = &b;
+        k.levels(d, part, scheme, levels, lane0, lanes, window, &h);
+    };
     auto run_blocks = [&](std::size_t b0, std::size_t b1) {
-        for (std::size_t b = b0; b < b1; ++b) {
-            const std::size_t lane0 = b * block;
-            k.levels(d, v, scheme, levels, lane0, std::min(block, stride - lane0), window, nullptr);
-        }
+        for (std::size_t b = b0; b < b1; ++b) levels_of(v, 0, b * block);
     };
     // Haar: blocks of 2^levels frames are independent (each level pairs rows within its block),
     // so when there are fewer lane blocks than threads the frames are split too, into pieces of
@@ -126,8 +133,7 @@ void run(QuatPlanes<T>& q, kernels::Direction d, Scheme scheme, int levels, cons
                 const kernels::PlanesView<T> part{{v.plane[0] + f0 * stride, v.plane[1] + f0 * stride,
                                                    v.plane[2] + f0 * stride, v.plane[3] + f0 * stride},
                                                   stride, f1 - f0};
-                const std::size_t lane0 = b * block;
-                k.levels(d, part, scheme, levels, lane0, std::min(block, stride - lane0), window, nullptr);
+                levels_of(part, f0, b * block);
             }
         };
         arena_for(threads).execute([&] { parallel_blocks(blocks * pieces_per_block, run_pieces); });
@@ -155,18 +161,26 @@ void inverse(QuatPlanes<T>& q, Scheme scheme, int levels, const Exec& exec) {
 }
 
 template <class T>
+void transform_blocks(QuatPlanes<T>& q, kernels::Direction d, Scheme scheme, int levels,
+                      const kernels::LevelHooks& per_block, const Exec& exec) {
+    run(q, d, scheme, levels, exec, &per_block);
+}
+
+template <class T>
 void renormalize(QuatPlanes<T>& q) noexcept {
     renormalize_rows(q, 0, q.frames());
 }
 
 template <class T>
 void renormalize_rows(QuatPlanes<T>& q, std::size_t first, std::size_t last) noexcept {
-    T* w = q.plane(0);
-    T* x = q.plane(1);
-    T* y = q.plane(2);
-    T* z = q.plane(3);
+    const std::size_t o = first * q.stride(), n = (last - first) * q.stride();
+    renormalize_span(q.plane(0) + o, q.plane(1) + o, q.plane(2) + o, q.plane(3) + o, n);
+}
+
+template <class T>
+void renormalize_span(T* w, T* x, T* y, T* z, std::size_t n) noexcept {
     constexpr T unit_to_rounding = 64 * std::numeric_limits<T>::epsilon();
-    for (std::size_t i = first * q.stride(), n = last * q.stride(); i < n; ++i) {
+    for (std::size_t i = 0; i < n; ++i) {
         const Quat<T> p{w[i], x[i], y[i], z[i]};
         if (std::abs(norm2(p) - T(1)) <= unit_to_rounding) continue;
         const Quat<T> u = normalize(p);
@@ -206,6 +220,8 @@ void denoise(QuatPlanes<T>& q, Scheme scheme, int levels, int zero, const Exec& 
     template void reset_details<T>(QuatPlanes<T>&, int);       \
     template void renormalize<T>(QuatPlanes<T>&) noexcept;     \
     template void renormalize_rows<T>(QuatPlanes<T>&, std::size_t, std::size_t) noexcept; \
+    template void renormalize_span<T>(T*, T*, T*, T*, std::size_t) noexcept; \
+    template void transform_blocks<T>(QuatPlanes<T>&, kernels::Direction, Scheme, int, const kernels::LevelHooks&, const Exec&); \
     template void denoise<T>(QuatPlanes<T>&, Scheme, int, int, const Exec&);
 QLIFT_INSTANTIATE(float)
 QLIFT_INSTANTIATE(double)

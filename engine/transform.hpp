@@ -14,6 +14,7 @@
 #include "engine/exec.hpp"
 #include "engine/planes.hpp"
 #include "base/scheme.hpp"
+#include "kernels/dispatch.hpp"  // Direction, LevelHooks
 
 namespace qlift {
 
@@ -48,6 +49,21 @@ void forward(QuatPlanes<T>& q, Scheme scheme, int levels, const Exec& exec = {})
 template <class T>
 void inverse(QuatPlanes<T>& q, Scheme scheme, int levels, const Exec& exec = {});
 
+/// What each lane block's hooks get as their ctx from transform_blocks(): a `const HookBlock*`.
+struct HookBlock {
+    void* ctx;                 ///< transform_blocks()'s per_block.ctx
+    std::size_t lane0, lanes;  ///< the block's lanes (the last block's may reach into the padding)
+    std::size_t frame0;        ///< the hooks' rows r are the planes' rows frame0 + r (a multiple of 2^levels)
+};
+/// forward(), inverse() or both as one wavefront (kernels/levels.hpp), with per_block's hooks
+/// (kernels/views.hpp) run for each block of lanes (or of lanes and frames) the transform splits
+/// q into, by the thread transforming it; each hook's ctx is a `const HookBlock*` naming the block.
+/// The same splits as forward() and inverse(): hooks that feed the rows those would find give
+/// bitwise their result.
+template <class T>
+void transform_blocks(QuatPlanes<T>& q, kernels::Direction d, Scheme scheme, int levels,
+                      const kernels::LevelHooks& per_block, const Exec& exec = {});
+
 /// Scales every quaternion to unit norm, leaving those already unit to rounding (| |q|^2 - 1 |
 /// <= 64 epsilon) bit for bit: so it is a no-op on a valid decomposition, whose details carry the
 /// linear scheme's recorded choices in their lowest bits (kernels/rows.hpp). Contract: no
@@ -57,6 +73,9 @@ void renormalize(QuatPlanes<T>& q) noexcept;
 /// renormalize() of rows [first, last) only (for callers that split the rows among threads).
 template <class T>
 void renormalize_rows(QuatPlanes<T>& q, std::size_t first, std::size_t last) noexcept;
+/// The same for n quaternions given as four arrays (part of a row, say).
+template <class T>
+void renormalize_span(T* w, T* x, T* y, T* z, std::size_t n) noexcept;
 
 /// Sets every quaternion of detail_1 ... detail_zero (the finest `zero` levels) to the
 /// identity. Contract: q holds a decomposition with >= zero levels.

@@ -8,6 +8,7 @@
 #include <memory>
 
 #include "engine/transform.hpp"
+#include "engine/view_rows.hpp"
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
@@ -46,68 +47,18 @@ void for_rows(std::size_t rows, std::size_t row_bytes, const Exec& exec, const F
 // Rows first, first + step, ... of the planes <-> rows k of a view.
 template <class T>
 void gather(const QuatPlanes<T>& p, Band b, QuatView<T> out, const Exec& exec) {
-    const std::size_t lanes = p.lanes(), stride = p.stride();
-    for_rows(b.count, lanes * 4 * sizeof(T), exec, [&](std::size_t k0, std::size_t k1) {
-        for (std::size_t k = k0; k < k1; ++k) {
-            const std::size_t r = b.first + k * b.step;
-            const T* w = p.plane(0) + r * stride;
-            const T* x = p.plane(1) + r * stride;
-            const T* y = p.plane(2) + r * stride;
-            const T* z = p.plane(3) + r * stride;
-            if (out.component_stride == 1 && out.joint_stride == 4) {
-                T* d = &out(k, 0, 0);
-                for (std::size_t l = 0; l < lanes; ++l) {
-                    d[4 * l] = w[l], d[4 * l + 1] = x[l], d[4 * l + 2] = y[l], d[4 * l + 3] = z[l];
-                }
-            } else {
-                for (std::size_t l = 0; l < lanes; ++l) {
-                    out(k, l, 0) = w[l], out(k, l, 1) = x[l], out(k, l, 2) = y[l], out(k, l, 3) = z[l];
-                }
-            }
-        }
+    for_rows(b.count, p.lanes() * 4 * sizeof(T), exec, [&](std::size_t k0, std::size_t k1) {
+        for (std::size_t k = k0; k < k1; ++k) rows::store(rows::row_of(p, b.first + k * b.step), out, k, 0, p.lanes());
     });
 }
 
 template <class T>
 void scatter(QuatPlanes<T>& p, Band b, QuatView<const T> v, const Exec& exec, bool unit = false) {
-    const std::size_t lanes = p.lanes(), stride = p.stride();
-    for_rows(b.count, lanes * 4 * sizeof(T), exec, [&](std::size_t k0, std::size_t k1) {
-        for (std::size_t k = k0; k < k1; ++k) {
-            const std::size_t r = b.first + k * b.step;
-            T* w = p.plane(0) + r * stride;
-            T* x = p.plane(1) + r * stride;
-            T* y = p.plane(2) + r * stride;
-            T* z = p.plane(3) + r * stride;
-            if (v.component_stride == 1 && v.joint_stride == 4) {
-                const T* s = &v(k, 0, 0);
-                for (std::size_t l = 0; l < lanes; ++l) {
-                    w[l] = s[4 * l], x[l] = s[4 * l + 1], y[l] = s[4 * l + 2], z[l] = s[4 * l + 3];
-                }
-            } else {
-                for (std::size_t l = 0; l < lanes; ++l) {
-                    w[l] = v(k, l, 0), x[l] = v(k, l, 1), y[l] = v(k, l, 2), z[l] = v(k, l, 3);
-                }
-            }
-        }
+    for_rows(b.count, p.lanes() * 4 * sizeof(T), exec, [&](std::size_t k0, std::size_t k1) {
+        for (std::size_t k = k0; k < k1; ++k) rows::load(v, k, rows::row_of(p, b.first + k * b.step), 0, p.lanes());
         // Whole-signal rows (b.step = 1) renormalized while they are in cache.
         if (unit) renormalize_rows(p, b.first + k0, b.first + k1);
     });
-}
-
-// Bit 0: some quaternion of a row (w, x, y, z: n lanes) is off unit norm by more than 16 eps
-// (or NaN), bit 1: by more than planes_check_slack. The sum in T, as renormalize_rows() takes it
-// (a few eps from its own, whatever the rounding).
-template <class T>
-unsigned norm_flags(const T* __restrict w, const T* __restrict x, const T* __restrict y, const T* __restrict z,
-                    std::size_t n) noexcept {
-    const T renorm = 16 * std::numeric_limits<T>::epsilon(), check = T(planes_check_slack);
-    unsigned far = 0, very = 0;
-    for (std::size_t l = 0; l < n; ++l) {
-        const T dev = std::abs(w[l] * w[l] + x[l] * x[l] + y[l] * y[l] + z[l] * z[l] - T(1));
-        far |= !(dev <= renorm);
-        very |= !(dev <= check);
-    }
-    return far | (very << 1);
 }
 
 }  // namespace
@@ -123,35 +74,10 @@ template <class T>
 QuatPlanes<T> unit_planes_checked(QuatView<const T> q, const Exec& exec, std::size_t& first_doubtful) {
     QuatPlanes<T> p(q.frames, q.joints, rows_unset);  // every row is written below
     std::atomic<std::size_t> first{q.frames};
-    const std::size_t lanes = p.lanes(), stride = p.stride();
-    const bool interleaved = q.component_stride == 1 && q.joint_stride == 4;
-    for_rows(q.frames, lanes * 4 * sizeof(T), exec, [&](std::size_t f0, std::size_t f1) {
+    for_rows(q.frames, p.lanes() * 4 * sizeof(T), exec, [&](std::size_t f0, std::size_t f1) {
         std::size_t doubt = q.frames;
-        for (std::size_t f = f0; f < f1; ++f) {
-            T* __restrict w = p.plane(0) + f * stride;
-            T* __restrict x = p.plane(1) + f * stride;
-            T* __restrict y = p.plane(2) + f * stride;
-            T* __restrict z = p.plane(3) + f * stride;
-            unsigned flags;
-            if (interleaved) {  // one loop: the row is read once
-                const T* __restrict s = &q(f, 0, 0);
-                const T renorm = 16 * std::numeric_limits<T>::epsilon(), check = T(planes_check_slack);
-                unsigned far = 0, very = 0;
-                for (std::size_t l = 0; l < lanes; ++l) {
-                    const T a = s[4 * l], b = s[4 * l + 1], c = s[4 * l + 2], d = s[4 * l + 3];
-                    w[l] = a, x[l] = b, y[l] = c, z[l] = d;
-                    const T dev = std::abs(a * a + b * b + c * c + d * d - T(1));
-                    far |= !(dev <= renorm);
-                    very |= !(dev <= check);
-                }
-                flags = far | (very << 1);
-            } else {
-                for (std::size_t l = 0; l < lanes; ++l) w[l] = q(f, l, 0), x[l] = q(f, l, 1), y[l] = q(f, l, 2), z[l] = q(f, l, 3);
-                flags = norm_flags(w, x, y, z, lanes);
-            }
-            if (flags & 1u) renormalize_rows(p, f, f + 1);
-            if ((flags & 2u) && doubt == q.frames) doubt = f;
-        }
+        for (std::size_t f = f0; f < f1; ++f)
+            if ((rows::load_unit(q, f, rows::row_of(p, f), 0, q.joints) & rows::doubtful) && doubt == q.frames) doubt = f;
         for (std::size_t seen = first.load(); doubt < seen && !first.compare_exchange_weak(seen, doubt);) {
         }
     });
@@ -167,9 +93,8 @@ QuatPlanes<T> unit_copy(const QuatPlanes<T>& p, const Exec& exec) {
         for (std::size_t k = 0; k < 4; ++k)
             std::memcpy(c.plane(k) + r0 * stride, p.plane(k) + r0 * stride, (r1 - r0) * stride * sizeof(T));
         for (std::size_t r = r0; r < r1; ++r) {
-            const std::size_t o = r * stride;
-            if (norm_flags(c.plane(0) + o, c.plane(1) + o, c.plane(2) + o, c.plane(3) + o, stride) & 1u)
-                renormalize_rows(c, r, r + 1);
+            const rows::PlaneRow<T> row = rows::row_of(c, r);
+            rows::renormalize_flagged(rows::norm_flags(row, 0, stride), row, 0, stride);
         }
     });
     return c;

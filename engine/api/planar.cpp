@@ -1,7 +1,7 @@
 // PlanarDecomposition (engine/qlift.hpp): a decomposition left in the engine's planes. The
-// round trip through it: decompose = one fused pass (transpose in, unit check, renormalization)
-// + forward in place; reconstruct = a parallel copy of the planes (renormalized as the copy
-// goes) + inverse + transpose out.
+// round trip through it (engine/view_transforms.hpp): decompose = the forward with the transpose
+// in (unit check, renormalization) fused into its wavefront; reconstruct = the inverse with the
+// copy of the planes (renormalized as the copy goes) and the transpose out fused into it.
 
 #include <atomic>
 #include <memory>
@@ -12,6 +12,7 @@
 #include "engine/planes.hpp"
 #include "engine/qlift.hpp"
 #include "engine/view_planes.hpp"
+#include "engine/view_transforms.hpp"
 #include "engine/transform.hpp"
 
 namespace qlift {
@@ -71,11 +72,11 @@ PlanarDecomposition<T> decompose_planar(QuatView<const T> q, const DecomposeOpti
         check_shape(q.frames, q.joints, "the rotations array");
         check_levels(q.frames, o.levels);
         auto m = std::make_shared<typename PlanarDecomposition<T>::Memory>();
+        // The transpose, renormalization and first look at the norms fused into the forward. The
+        // frames before `first` pass; from there the exact check throws or counts.
         std::size_t first = 0;
-        m->planes = unit_planes_checked(q, o.exec, first);
-        // The frames before `first` pass; from there the exact check throws or counts.
+        m->planes = forward_of_view(q, o.scheme, o.levels, o.exec, first);
         if (first < q.frames) check_unit_from(q, o.renormalize, "", first);
-        forward(m->planes, o.scheme, o.levels, o.exec);
         return PlanarDecomposition<T>(o.scheme, o.levels, q.frames, q.joints, std::move(m));
     });
 }
@@ -91,9 +92,9 @@ void reconstruct(const PlanarDecomposition<T>& d, QuatView<T> out, const Reconst
             throw InputError("the output has shape [" + std::to_string(out.frames) + ", " + std::to_string(out.joints) +
                              ", 4]; expected [" + std::to_string(d.frames) + ", " + std::to_string(d.joints) + ", 4]");
         // As decompose_planar() left them: a valid decomposition, checked when it was made.
-        QuatPlanes<T> p = unit_copy(d.memory()->planes, o.exec);
-        inverse(p, d.scheme, d.levels, o.exec);
-        write_planes(p, out, o.exec);
+        // Copied (renormalized as unit_copy() does it) into the inverse's planes as it first
+        // reads them, and transposed out as its rows become final.
+        inverse_of_planes(d.memory()->planes, d.scheme, d.levels, out, o.exec);
     });
 }
 

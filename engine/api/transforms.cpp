@@ -10,6 +10,7 @@
 #include "engine/api/unit_check.hpp"
 #include "engine/denoise.hpp"
 #include "engine/view_planes.hpp"
+#include "engine/view_transforms.hpp"
 #include "engine/planes.hpp"
 #include "engine/qlift.hpp"
 #include "engine/transform.hpp"
@@ -59,6 +60,12 @@ ThresholdOptions threshold_options_of(const DenoiseOptions& o) {
     return t;
 }
 
+template <class T>
+bool same_view(QuatView<const T> a, QuatView<T> b) noexcept {
+    return a.data == b.data && a.frames == b.frames && a.joints == b.joints && a.frame_stride == b.frame_stride &&
+           a.joint_stride == b.joint_stride && a.component_stride == b.component_stride;
+}
+
 void check_nonempty(std::size_t frames, std::size_t joints, const char* what) {
     if (frames == 0 || joints == 0)
         throw InputError(std::string(what) + " has shape [" + std::to_string(frames) + ", " + std::to_string(joints) +
@@ -74,6 +81,26 @@ void check_band(const char* name, int level, QuatView<const T> v, std::size_t ro
                          ", 4]; expected [" + std::to_string(rows) + ", " + std::to_string(joints) + ", 4] for " +
                          std::string(scheme_name(d.scheme)) + ", " + std::to_string(d.levels) + " levels of " +
                          std::to_string(d.frames) + " frames");
+}
+
+// The bands of q's decomposition into out (shapes checked): the transpose, renormalization and
+// first look at the norms fused into the forward, each detail written out as it becomes final;
+// the exact check from the first doubtful frame on (it throws or counts). Bands overlapping the
+// input are written only after the transform has read all of it.
+template <class T>
+void decompose_into(QuatView<const T> q, const DecompositionSpan<T>& out, const DecomposeOptions& o) {
+    bool overlap = views_overlap<T>(q, out.coarse);
+    for (const auto& v : out.details) overlap = overlap || views_overlap<T>(q, v);
+    std::size_t first = 0;
+    if (!overlap) {
+        forward_of_view(q, o.scheme, o.levels, o.exec, first, &out);
+        if (first < q.frames) check_unit_from(q, o.renormalize, "", first);
+        return;
+    }
+    QuatPlanes<T> p = forward_of_view(q, o.scheme, o.levels, o.exec, first);
+    if (first < q.frames) check_unit_from(q, o.renormalize, "", first);
+    gather_band(p, coarse_band(q.frames, o.levels), out.coarse, o.exec);
+    for (int j = 1; j <= o.levels; ++j) gather_band(p, detail_band(q.frames, j), out.details[std::size_t(j - 1)], o.exec);
 }
 
 }  // namespace
@@ -149,14 +176,13 @@ Decomposition<T> decompose(QuatView<const T> q, const DecomposeOptions& o) {
     return api::translated([&] {
         check_nonempty(q.frames, q.joints, "the rotations array");
         check_levels(q.frames, o.levels);
-        std::size_t first = 0;  // one pass: transpose, renormalization, first look at the norms
-        QuatPlanes<T> p = unit_planes_checked(q, o.exec, first);
-        if (first < q.frames) check_unit_from(q, o.renormalize, "", first);
-        forward(p, o.scheme, o.levels, o.exec);
         Decomposition<T> d{o.scheme, o.levels, q.frames, q.joints, {}, {}};
-        d.coarse = band_of(p, coarse_band(q.frames, o.levels), o.exec);
-        d.details.reserve(std::size_t(o.levels));
-        for (int j = 1; j <= o.levels; ++j) d.details.push_back(band_of(p, detail_band(q.frames, j), o.exec));
+        const auto band = [&](std::size_t rows) { return QuatArray<T>{rows, q.joints, std::vector<T>(rows * q.joints * 4)}; };
+        d.coarse = band(level_length(q.frames, o.levels));
+        for (int j = 1; j <= o.levels; ++j) d.details.push_back(band(detail_length(q.frames, j)));
+        DecompositionSpan<T> out{d.coarse.view(), {}};
+        for (auto& a : d.details) out.details.push_back(a.view());
+        decompose_into(q, out, o);
         return d;
     });
 }
@@ -174,13 +200,7 @@ void decompose(QuatView<const T> q, const DecompositionSpan<T>& out, const Decom
         for (int j = 1; j <= o.levels; ++j)
             check_band("detail", j, QuatView<const T>(out.details[std::size_t(j - 1)]), detail_length(q.frames, j),
                        q.joints, shape);
-        std::size_t first = 0;  // one pass: transpose, renormalization, first look at the norms
-        QuatPlanes<T> p = unit_planes_checked(q, o.exec, first);
-        if (first < q.frames) check_unit_from(q, o.renormalize, "", first);
-        forward(p, o.scheme, o.levels, o.exec);
-        gather_band(p, coarse_band(q.frames, o.levels), out.coarse, o.exec);
-        for (int j = 1; j <= o.levels; ++j)
-            gather_band(p, detail_band(q.frames, j), out.details[std::size_t(j - 1)], o.exec);
+        decompose_into(q, out, o);
     });
 }
 
@@ -198,16 +218,17 @@ void reconstruct(const DecompositionView<T>& d, QuatView<T> out, const Reconstru
         if (out.frames != d.frames || out.joints != d.joints)
             throw InputError("the output has shape [" + std::to_string(out.frames) + ", " + std::to_string(out.joints) +
                              ", 4]; expected [" + std::to_string(d.frames) + ", " + std::to_string(d.joints) + ", 4]");
-        check_unit_exec(d.coarse, o.renormalize, "coarse: ", o.exec);
+        // The bands into the planes (renormalized: coefficients are rotations, edited ones may be
+        // off unit norm) and a first look at their norms fused into the inverse, the rows written
+        // out as they become final; then the exact check of each band from its first doubtful row
+        // (it throws or counts: on a throw, out's contents are unspecified).
+        std::vector<std::size_t> first;
+        inverse_of_bands(d, out, o.exec, first);
+        if (first[0] < d.coarse.frames) check_unit_from(d.coarse, o.renormalize, "coarse: ", first[0]);
         for (int j = 1; j <= d.levels; ++j)
-            check_unit_exec(d.details[std::size_t(j - 1)], o.renormalize, "detail_" + std::to_string(j) + ": ", o.exec);
-        QuatPlanes<T> p(d.frames, d.joints, rows_unset);  // the bands cover every row
-        scatter_band(p, coarse_band(d.frames, d.levels), d.coarse, o.exec);
-        for (int j = 1; j <= d.levels; ++j)
-            scatter_band(p, detail_band(d.frames, j), d.details[std::size_t(j - 1)], o.exec);
-        renormalize_parallel(p, o.exec);  // coefficients are rotations; edited ones may be off unit norm
-        inverse(p, d.scheme, d.levels, o.exec);
-        write_planes(p, out, o.exec);
+            if (first[std::size_t(j)] < d.details[std::size_t(j - 1)].frames)
+                check_unit_from(d.details[std::size_t(j - 1)], o.renormalize, "detail_" + std::to_string(j) + ": ",
+                                first[std::size_t(j)]);
     });
 }
 
@@ -227,12 +248,24 @@ void denoise(QuatView<const T> q, QuatView<T> out, const DenoiseOptions& o, Deno
         if (out.frames != q.frames || out.joints != q.joints)
             throw InputError("the output has shape [" + std::to_string(out.frames) + ", " + std::to_string(out.joints) +
                              ", 4]; expected [" + std::to_string(q.frames) + ", " + std::to_string(q.joints) + ", 4]");
+        DenoiseReport r{o.scheme, levels, {}, 0};
+        std::size_t first = 0;
+        const bool overlap = views_overlap<T>(q, out);
+        if (o.method == DenoiseMethod::zero && (!overlap || same_view(q, out))) {
+            // One wavefront: the transpose in (with its renormalization and a first look at the
+            // norms), forward, zeroing, inverse, transpose out; then the exact check from the
+            // first doubtful frame (it throws or counts). Into q itself: checked first, so that
+            // a throw leaves q as it was.
+            if (overlap) check_unit_exec(q, o.renormalize, "", o.exec);
+            zero_denoise_of_view(q, out, o.scheme, levels, o.zero, o.exec, first);
+            if (first < q.frames) check_unit_from(q, o.renormalize, "", first);
+            if (report) *report = std::move(r);
+            return;
+        }
         // One pass: the transpose, its renormalization and a first look at the norms; the exact
         // check from the first doubtful frame on (it throws or counts).
-        std::size_t first = 0;
         QuatPlanes<T> p = unit_planes_checked(q, o.exec, first);
         if (first < q.frames) check_unit_from(q, o.renormalize, "", first);
-        DenoiseReport r{o.scheme, levels, {}, 0};
         if (o.method == DenoiseMethod::zero) {
             qlift::denoise(p, o.scheme, levels, o.zero, o.exec);
         } else {

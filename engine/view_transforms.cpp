@@ -1,0 +1,273 @@
+#include "engine/view_transforms.hpp"
+
+#include <algorithm>
+#include <atomic>
+#include <bit>
+#include <cstdint>
+#include <cstring>
+#include <memory>
+
+#include "engine/view_planes.hpp"
+#include "engine/view_rows.hpp"
+#include "kernels/dispatch.hpp"
+
+namespace qlift {
+namespace {
+
+// The least row some hook offered (an atomic minimum; `none` if none).
+struct FirstRow {
+    std::atomic<std::size_t> row{0};
+    FirstRow() noexcept = default;
+    explicit FirstRow(std::size_t none) noexcept : row(none) {}
+    void offer(std::size_t r) noexcept {
+        for (std::size_t seen = row.load(std::memory_order_relaxed); r < seen && !row.compare_exchange_weak(seen, r);) {
+        }
+    }
+};
+
+// A hook's block (transform_blocks() passes a const HookBlock* as ctx) and the job behind it.
+const HookBlock& block_of(void* ctx) noexcept { return *static_cast<const HookBlock*>(ctx); }
+template <class Job>
+Job& job_of(const HookBlock& b) noexcept {
+    return *static_cast<Job*>(b.ctx);
+}
+
+// The block's lanes that hold joints (the last block may reach into the padding).
+struct Lanes {
+    std::size_t l0, l1;
+};
+Lanes joint_lanes(const HookBlock& b, std::size_t joints) noexcept {
+    const std::size_t l1 = std::min(b.lane0 + b.lanes, joints);
+    return {std::min(b.lane0, l1), l1};
+}
+
+// Row (2i + 1) 2^(level - 1) of the block's hooks, and the band row it is: hooks count a
+// level's details from the block's first frame, a multiple of 2^levels.
+std::size_t detail_row(const HookBlock& b, int level, std::size_t i) noexcept {
+    return b.frame0 + ((2 * i + 1) << (level - 1));
+}
+std::size_t detail_index(const HookBlock& b, int level, std::size_t i) noexcept { return (b.frame0 >> level) + i; }
+
+template <class T>
+void set_identity(QuatPlanes<T>& p, std::size_t r, std::size_t l0, std::size_t l1) noexcept {
+    const rows::PlaneRow<T> row = rows::row_of(p, r);
+    std::fill(row.w + l0, row.w + l1, T(1));
+    std::fill(row.x + l0, row.x + l1, T(0));
+    std::fill(row.y + l0, row.y + l1, T(0));
+    std::fill(row.z + l0, row.z + l1, T(0));
+}
+
+kernels::LevelHooks hooks(void* ctx, void (*feed)(void*, std::size_t, std::size_t) noexcept,
+                          void (*details)(void*, int, std::size_t, std::size_t) noexcept,
+                          void (*done)(void*, std::size_t, std::size_t) noexcept) noexcept {
+    kernels::LevelHooks h;
+    h.ctx = ctx, h.feed = feed, h.details = details, h.done = done;
+    return h;
+}
+
+// ---- the jobs' hooks ----------------------------------------------------------------------
+
+// The input's rows into the planes as unit_planes_checked() writes them.
+template <class T>
+struct FromView {
+    QuatView<const T> q;
+    QuatPlanes<T>& p;
+    FirstRow doubt;
+    FromView(QuatView<const T> v, QuatPlanes<T>& planes) noexcept : q(v), p(planes), doubt(v.frames) {}
+
+    void feed(const HookBlock& b, std::size_t r0, std::size_t r1) noexcept {
+        const Lanes l = joint_lanes(b, q.joints);
+        for (std::size_t r = b.frame0 + r0; r < b.frame0 + r1; ++r)
+            if (rows::load_unit(q, r, rows::row_of(p, r), l.l0, l.l1) & rows::doubtful) doubt.offer(r);
+    }
+};
+
+template <class T>
+struct Decompose : FromView<T> {
+    const DecompositionSpan<T>* bands;
+    Decompose(QuatView<const T> v, QuatPlanes<T>& planes, const DecompositionSpan<T>* b) noexcept
+        : FromView<T>(v, planes), bands(b) {}
+
+    static void feed(void* ctx, std::size_t r0, std::size_t r1) noexcept {
+        const HookBlock& b = block_of(ctx);
+        job_of<Decompose>(b).FromView<T>::feed(b, r0, r1);
+    }
+    static void details(void* ctx, int level, std::size_t d0, std::size_t d1) noexcept {
+        const HookBlock& b = block_of(ctx);
+        Decompose& j = job_of<Decompose>(b);
+        const Lanes l = joint_lanes(b, j.q.joints);
+        const QuatView<T>& out = j.bands->details[std::size_t(level - 1)];
+        for (std::size_t i = d0; i < d1; ++i)
+            rows::store(rows::row_of(j.p, detail_row(b, level, i)), out, detail_index(b, level, i), l.l0, l.l1);
+    }
+};
+
+// The rows written out to a view as they become final.
+template <class T>
+void store_rows(const QuatPlanes<T>& p, QuatView<T> out, const HookBlock& b, std::size_t r0, std::size_t r1) noexcept {
+    const Lanes l = joint_lanes(b, out.joints);
+    for (std::size_t r = b.frame0 + r0; r < b.frame0 + r1; ++r) rows::store(rows::row_of(p, r), out, r, l.l0, l.l1);
+}
+
+template <class T>
+struct FromPlanes {
+    const QuatPlanes<T>& c;
+    QuatPlanes<T>& p;
+    QuatView<T> out;
+
+    // unit_copy()'s rows: the block's lanes as they are (padding too), renormalized where the
+    // 16 eps look says so.
+    static void feed(void* ctx, std::size_t r0, std::size_t r1) noexcept {
+        const HookBlock& b = block_of(ctx);
+        FromPlanes& j = job_of<FromPlanes>(b);
+        const std::size_t l0 = b.lane0, l1 = b.lane0 + b.lanes, stride = j.p.stride();
+        for (std::size_t r = b.frame0 + r0; r < b.frame0 + r1; ++r) {
+            for (std::size_t k = 0; k < 4; ++k)
+                std::memcpy(j.p.plane(k) + r * stride + l0, j.c.plane(k) + r * stride + l0, (l1 - l0) * sizeof(T));
+            const rows::PlaneRow<T> row = rows::row_of(j.p, r);
+            rows::renormalize_flagged(rows::norm_flags(row, l0, l1), row, l0, l1);
+        }
+    }
+    static void done(void* ctx, std::size_t r0, std::size_t r1) noexcept {
+        const HookBlock& b = block_of(ctx);
+        FromPlanes& j = job_of<FromPlanes>(b);
+        store_rows(j.p, j.out, b, r0, r1);
+    }
+};
+
+template <class T>
+struct FromBands {
+    const DecompositionView<T>& d;
+    QuatPlanes<T>& p;
+    QuatView<T> out;
+    std::unique_ptr<FirstRow[]> doubt;  // coarse, detail_1, ...
+
+    static void feed(void* ctx, std::size_t r0, std::size_t r1) noexcept {
+        const HookBlock& b = block_of(ctx);
+        FromBands& j = job_of<FromBands>(b);
+        const Lanes l = joint_lanes(b, j.out.joints);
+        const unsigned levels = unsigned(j.d.levels);
+        const std::size_t coarse_mask = (std::size_t(1) << levels) - 1;
+        for (std::size_t r = b.frame0 + r0; r < b.frame0 + r1; ++r) {
+            // Row r of the in-place layout: coarse row r / 2^L, or detail_k row r / 2^k with
+            // k - 1 the trailing zeros of r.
+            const unsigned k = (r & coarse_mask) == 0 ? 0 : unsigned(std::countr_zero(r)) + 1;
+            const std::size_t i = r >> (k == 0 ? levels : k);
+            const QuatView<const T>& band = k == 0 ? j.d.coarse : j.d.details[k - 1];
+            const rows::PlaneRow<T> row = rows::row_of(j.p, r);
+            rows::load(band, i, row, l.l0, l.l1);
+            if (rows::renormalize_flagged(rows::norm_flags(row, l.l0, l.l1), row, l.l0, l.l1) & rows::doubtful)
+                j.doubt[k].offer(i);
+        }
+    }
+    static void done(void* ctx, std::size_t r0, std::size_t r1) noexcept {
+        const HookBlock& b = block_of(ctx);
+        FromBands& j = job_of<FromBands>(b);
+        store_rows(j.p, j.out, b, r0, r1);
+    }
+};
+
+template <class T>
+struct ZeroDenoise : FromView<T> {
+    QuatView<T> out;
+    int zero;
+    ZeroDenoise(QuatView<const T> v, QuatPlanes<T>& planes, QuatView<T> o, int z) noexcept
+        : FromView<T>(v, planes), out(o), zero(z) {}
+
+    static void feed(void* ctx, std::size_t r0, std::size_t r1) noexcept {
+        const HookBlock& b = block_of(ctx);
+        job_of<ZeroDenoise>(b).FromView<T>::feed(b, r0, r1);
+    }
+    // reset_details(): the finest `zero` levels' details become the identity (every lane of
+    // the block; padding lanes are the identity already).
+    static void details(void* ctx, int level, std::size_t d0, std::size_t d1) noexcept {
+        const HookBlock& b = block_of(ctx);
+        ZeroDenoise& j = job_of<ZeroDenoise>(b);
+        if (level > j.zero) return;
+        for (std::size_t i = d0; i < d1; ++i) set_identity(j.p, detail_row(b, level, i), b.lane0, b.lane0 + b.lanes);
+    }
+    static void done(void* ctx, std::size_t r0, std::size_t r1) noexcept {
+        const HookBlock& b = block_of(ctx);
+        ZeroDenoise& j = job_of<ZeroDenoise>(b);
+        store_rows(j.p, j.out, b, r0, r1);
+    }
+};
+
+// The first and one-past-last element a view addresses (as integers: the views may be unrelated).
+template <class T>
+std::pair<std::uintptr_t, std::uintptr_t> extent(QuatView<const T> v) noexcept {
+    std::ptrdiff_t lo = 0, hi = 0;
+    for (const auto& [n, s] : {std::pair{v.frames, v.frame_stride}, std::pair{v.joints, v.joint_stride},
+                              std::pair{std::size_t(4), v.component_stride}}) {
+        const std::ptrdiff_t span = std::ptrdiff_t(n - 1) * s;
+        (span < 0 ? lo : hi) += span;
+    }
+    const auto base = reinterpret_cast<std::uintptr_t>(v.data);
+    return {base + std::uintptr_t(lo * std::ptrdiff_t(sizeof(T))), base + std::uintptr_t((hi + 1) * std::ptrdiff_t(sizeof(T)))};
+}
+
+}  // namespace
+
+template <class T>
+QuatPlanes<T> forward_of_view(QuatView<const T> q, Scheme scheme, int levels, const Exec& exec, std::size_t& first_doubtful,
+                              const DecompositionSpan<T>* bands) {
+    QuatPlanes<T> p(q.frames, q.joints, rows_unset);  // every row is fed
+    Decompose<T> job(q, p, bands);
+    transform_blocks(p, kernels::Direction::forward, scheme, levels,
+                     hooks(&job, &Decompose<T>::feed, bands ? &Decompose<T>::details : nullptr, nullptr), exec);
+    if (bands) gather_band(p, coarse_band(q.frames, levels), bands->coarse, exec);
+    first_doubtful = job.doubt.row.load();
+    return p;
+}
+
+template <class T>
+void inverse_of_planes(const QuatPlanes<T>& c, Scheme scheme, int levels, QuatView<T> out, const Exec& exec) {
+    QuatPlanes<T> p(c.frames(), c.lanes(), rows_unset);  // every row is fed
+    FromPlanes<T> job{c, p, out};
+    transform_blocks(p, kernels::Direction::inverse, scheme, levels,
+                     hooks(&job, &FromPlanes<T>::feed, nullptr, &FromPlanes<T>::done), exec);
+}
+
+template <class T>
+void inverse_of_bands(const DecompositionView<T>& d, QuatView<T> out, const Exec& exec,
+                      std::vector<std::size_t>& first_doubtful) {
+    QuatPlanes<T> p(d.frames, d.joints, rows_unset);  // the bands cover every row
+    FromBands<T> job{d, p, out, std::make_unique<FirstRow[]>(std::size_t(d.levels) + 1)};
+    job.doubt[0].row = d.coarse.frames;
+    for (int j = 1; j <= d.levels; ++j) job.doubt[j].row = d.details[std::size_t(j - 1)].frames;
+    transform_blocks(p, kernels::Direction::inverse, d.scheme, d.levels,
+                     hooks(&job, &FromBands<T>::feed, nullptr, &FromBands<T>::done), exec);
+    first_doubtful.resize(std::size_t(d.levels) + 1);
+    for (int j = 0; j <= d.levels; ++j) first_doubtful[std::size_t(j)] = job.doubt[j].row.load();
+}
+
+template <class T>
+void zero_denoise_of_view(QuatView<const T> q, QuatView<T> out, Scheme scheme, int levels, int zero, const Exec& exec,
+                          std::size_t& first_doubtful) {
+    QuatPlanes<T> p(q.frames, q.joints, rows_unset);  // every row is fed
+    ZeroDenoise<T> job(q, p, out, zero);
+    transform_blocks(p, kernels::Direction::round_trip, scheme, levels,
+                     hooks(&job, &ZeroDenoise<T>::feed, &ZeroDenoise<T>::details, &ZeroDenoise<T>::done), exec);
+    first_doubtful = job.doubt.row.load();
+}
+
+template <class T>
+bool views_overlap(QuatView<const T> a, QuatView<const T> b) noexcept {
+    if (a.frames == 0 || a.joints == 0 || b.frames == 0 || b.joints == 0) return false;
+    const auto [a0, a1] = extent(a);
+    const auto [b0, b1] = extent(b);
+    return a0 < b1 && b0 < a1;
+}
+
+#define QLIFT_INSTANTIATE(T)                                                                                        \
+    template QuatPlanes<T> forward_of_view<T>(QuatView<const T>, Scheme, int, const Exec&, std::size_t&,            \
+                                              const DecompositionSpan<T>*);                                         \
+    template void inverse_of_planes<T>(const QuatPlanes<T>&, Scheme, int, QuatView<T>, const Exec&);                \
+    template void inverse_of_bands<T>(const DecompositionView<T>&, QuatView<T>, const Exec&, std::vector<std::size_t>&); \
+    template void zero_denoise_of_view<T>(QuatView<const T>, QuatView<T>, Scheme, int, int, const Exec&, std::size_t&); \
+    template bool views_overlap<T>(QuatView<const T>, QuatView<const T>) noexcept;
+QLIFT_INSTANTIATE(float)
+QLIFT_INSTANTIATE(double)
+#undef QLIFT_INSTANTIATE
+
+}  // namespace qlift
