@@ -2,14 +2,19 @@
 """The Python module's overhead over the C++ engine, measured in one run (same machine state):
 
 1. qlift.decompose + qlift.reconstruct of a C-contiguous float32 [8192, 1000, 4] array (linear,
-   6 levels, all cores) against qlift_bench's roundtrip/linear/float/1000x8192/threads:N (the
-   engine's forward + inverse on planes already in SoA form; target: <= 1.3x) and against
-   api/planar/linear/float/1000x8192/threads:N (the C++ public API's decompose_planar +
-   reconstruct on the same interleaved array: what the module adds itself).
+   6 levels, --threads T, default 1) against qlift_bench's
+   - roundtrip/linear/float/1000x8192/threads:T: the engine's forward + inverse on planes already
+     in SoA form (issue #11's target: <= 1.3x);
+   - api/arrays/linear/float/1000x8192/threads:T: the C++ public API's decompose into band arrays
+     + reconstruct from them, on the same interleaved array;
+   - api/planar/linear/float/1000x8192/threads:T: the C++ API's decompose_planar + reconstruct
+     (the module's own path: what the module adds itself is the rest).
+   The three C++ cases run in one qlift_bench process, right after the Python timings.
 2. Two Python threads calling qlift.denoise at once (each threads=1) against one call alone.
    Target: < 1.3x the time of one call (the GIL is released while the engine computes).
 
 Usage: PYTHONPATH=build/python bench/python_overhead.py [--bench build/bin/qlift_bench] [--reps 5]
+       [--threads 1]   (run it under the shared lock: flock /work/briefs/bench.lock ...)
 Prints a table; --json FILE also writes the figures.
 """
 import argparse
@@ -47,18 +52,24 @@ def best_of(reps, f):
     return min(times), float(np.median(times)), min(cpu)
 
 
-def cpp_round_trip(bench, threads, reps, case="roundtrip"):
-    name = f"{case}/linear/float/1000x8192/threads:{threads}"
-    out = subprocess.run([bench, f"--benchmark_filter=^{name}(/real_time)?$", "--benchmark_format=json",
-                          f"--benchmark_repetitions={reps}", "--benchmark_min_time=0.5"],
+def cpp_cases(bench, names, reps):
+    """{name: (min, median, min CPU) seconds} of qlift_bench cases, run in one process."""
+    pattern = "^(" + "|".join(names) + ")(/real_time)?$"
+    out = subprocess.run([bench, f"--benchmark_filter={pattern}", "--benchmark_format=json",
+                          f"--benchmark_repetitions={reps}", "--benchmark_min_time=0.5",
+                          "--benchmark_min_warmup_time=0.2"],
                          capture_output=True, text=True, check=True)
-    runs = [b for b in json.loads(out.stdout)["benchmarks"] if b.get("run_type") == "iteration"]
-    if not runs:
-        sys.exit(f"qlift_bench has no case {name}")
     scale = {"ns": 1e-9, "us": 1e-6, "ms": 1e-3, "s": 1.0}
-    times = [r["real_time"] * scale[r["time_unit"]] for r in runs]
-    cpu = [r["process_cpu_ms"] * 1e-3 for r in runs if "process_cpu_ms" in r]
-    return min(times), float(np.median(times)), min(cpu) if cpu else float("nan")
+    runs = [b for b in json.loads(out.stdout)["benchmarks"] if b.get("run_type") == "iteration"]
+    result = {}
+    for name in names:
+        mine = [r for r in runs if r["run_name"].split("/real_time")[0] == name]
+        if not mine:
+            sys.exit(f"qlift_bench has no case {name}")
+        times = [r["real_time"] * scale[r["time_unit"]] for r in mine]
+        cpu = [r["process_cpu_ms"] * 1e-3 for r in mine if "process_cpu_ms" in r]
+        result[name] = (min(times), float(np.median(times)), min(cpu) if cpu else float("nan"))
+    return result
 
 
 def main():
@@ -66,19 +77,25 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--bench", default=os.path.join(here, "..", "build", "bin", "qlift_bench"))
     ap.add_argument("--reps", type=int, default=5)
+    ap.add_argument("--threads", type=int, default=1,
+                    help="threads of the round trip, Python and C++ alike (default 1, the target's case)")
     ap.add_argument("--json")
     a = ap.parse_args()
-    threads = os.cpu_count() or 1
+    threads = a.threads if a.threads > 0 else (os.cpu_count() or 1)
 
     # 1. overhead of the module's round trip
     q = random_rotations(8192, 1000)
-    rt = lambda: qlift.reconstruct(qlift.decompose(q, scheme="linear", levels=6, threads=0), threads=0)  # noqa: E731
+    rt = lambda: qlift.reconstruct(qlift.decompose(q, scheme="linear", levels=6, threads=threads),  # noqa: E731
+                                   threads=threads)
     back = rt()
     err = float(np.max(np.abs(np.abs(np.sum(back.astype(np.float64) * q, axis=-1)) - 1)))
     py_min, py_med, py_cpu = best_of(a.reps, rt)
-    cpp_min, cpp_med, cpp_cpu = cpp_round_trip(a.bench, threads, a.reps)
-    api_min, api_med, api_cpu = cpp_round_trip(a.bench, threads, a.reps, "api/planar")
     del q, back
+    case = {k: f"{k}/linear/float/1000x8192/threads:{threads}" for k in ("roundtrip", "api/arrays", "api/planar")}
+    cpp = cpp_cases(a.bench, list(case.values()), a.reps)
+    cpp_min, cpp_med, cpp_cpu = cpp[case["roundtrip"]]
+    arr_min, arr_med, arr_cpu = cpp[case["api/arrays"]]
+    api_min, api_med, api_cpu = cpp[case["api/planar"]]
 
     # 2. two Python threads at once vs one call
     qs = [random_rotations(4096, 500, seed=s) for s in (1, 2)]
@@ -96,26 +113,32 @@ def main():
     two_min, two_med, two_cpu = best_of(a.reps, two)
 
     rows = [
-        ("round trip 8192x1000x4 float32, linear L=6, qlift (Python)", py_min, py_med, py_cpu),
-        (f"round trip, qlift_bench roundtrip/linear/float/1000x8192/threads:{threads} (C++)", cpp_min, cpp_med, cpp_cpu),
-        (f"round trip, qlift_bench api/planar/linear/float/1000x8192/threads:{threads} (C++ API)", api_min, api_med, api_cpu),
+        (f"round trip 8192x1000x4 float32, linear L=6, threads={threads}, qlift (Python)", py_min, py_med, py_cpu),
+        (f"round trip, qlift_bench {case['roundtrip']} (C++, planes)", cpp_min, cpp_med, cpp_cpu),
+        (f"round trip, qlift_bench {case['api/arrays']} (C++ API, arrays)", arr_min, arr_med, arr_cpu),
+        (f"round trip, qlift_bench {case['api/planar']} (C++ API, planar)", api_min, api_med, api_cpu),
         ("denoise 4096x500x4 float32 threads=1, one call", one_min, one_med, one_cpu),
         ("denoise, two Python threads at once (one call each)", two_min, two_med, two_cpu),
     ]
-    print(f"load average {os.getloadavg()[0]:.2f} on {threads} cores")
-    print(f"{'case':<82} {'min s':>8} {'median s':>9} {'min CPU s':>10}")
+    print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
+    print(f"{'case':<90} {'min s':>8} {'median s':>9} {'min CPU s':>10}")
     for name, mn, md, cp in rows:
-        print(f"{name:<82} {mn:8.4f} {md:9.4f} {cp:10.4f}")
-    print(f"overhead Python / C++ round trip: {py_min / cpp_min:.3f}x (min), {py_med / cpp_med:.3f}x (median); target <= 1.3")
+        print(f"{name:<90} {mn:8.4f} {md:9.4f} {cp:10.4f}")
+    print(f"overhead Python / C++ round trip on planes: {py_min / cpp_min:.3f}x (min), {py_med / cpp_med:.3f}x (median); "
+          f"target <= 1.3")
     print(f"  in CPU time (less sensitive to other processes): {py_cpu / cpp_cpu:.3f}x")
-    print(f"overhead Python / C++ API on the same interleaved array: {py_min / api_min:.3f}x (min), "
-          f"{py_med / api_med:.3f}x (median), CPU {py_cpu / api_cpu:.3f}x")
+    print(f"overhead Python / C++ API arrays round trip: {py_min / arr_min:.3f}x (min), {py_med / arr_med:.3f}x (median), "
+          f"CPU {py_cpu / arr_cpu:.3f}x")
+    print(f"overhead Python / C++ API planar round trip: {py_min / api_min:.3f}x (min), {py_med / api_med:.3f}x (median), "
+          f"CPU {py_cpu / api_cpu:.3f}x")
+    print(f"C++ API arrays / planes: {arr_min / cpp_min:.3f}x (min); planar / planes: {api_min / cpp_min:.3f}x (min)")
     print(f"two threads / one call: {two_min / one_min:.3f}x (min), {two_med / one_med:.3f}x (median); target < 1.3")
     print(f"  CPU time of the two calls / twice one call's: {two_cpu / (2 * one_cpu):.3f} (1 = no cost from running together)")
     print(f"round-trip check: max | |a.b| - 1 | = {err:.2e}")
     if a.json:
         with open(a.json, "w") as f:
-            json.dump({"rows": rows, "overhead_min": py_min / cpp_min, "overhead_api_min": py_min / api_min, "overhead_median": py_med / cpp_med,
+            json.dump({"rows": rows, "overhead_min": py_min / cpp_min, "overhead_arrays_min": py_min / arr_min,
+                       "overhead_api_min": py_min / api_min, "overhead_median": py_med / cpp_med,
                        "threads_ratio_min": two_min / one_min, "threads_ratio_median": two_med / one_med}, f, indent=1)
 
 
