@@ -310,6 +310,39 @@ def test_any_strides_give_the_contiguous_result(dtype):
     assert np.array_equal(q, copy)
 
 
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+@pytest.mark.parametrize("scheme", ["haar", "linear"])
+def test_fused_transposes_any_layout_and_threads(dtype, scheme):
+    """The transposes run inside the transforms' wavefront, per block of lanes (2 threads split 300
+    joints into blocks): every layout and thread count gives the contiguous serial result bit for
+    bit, the bands from the planes equal those gathered through the arrays' path, and the three
+    ways back (planes, edited views, arrays) agree."""
+    q = random_signal(97, 300, dtype, seed=21, step=0.3)
+    d1 = qlift.decompose(q, scheme, 4, threads=1)
+    want = qlift.reconstruct(d1, threads=1)  # from the planes, before any view exists
+    want_denoised = qlift.denoise(q, scheme=scheme, levels=4, zero=2, threads=1)
+    assert rotation_distance(want, q).max() < (2e-5 if dtype == np.float32 else 1e-12)
+    layouts = {"fortran": np.asfortranarray(q), "step": np.repeat(q, 2, axis=0)[::2],
+               "reversed": q[:, ::-1].copy()[:, ::-1]}
+    for name, v in layouts.items():
+        for threads in (1, 2):
+            d = qlift.decompose(v, scheme, 4, threads=threads)
+            assert np.array_equal(qlift.reconstruct(d, threads=threads), want), (name, threads)
+            assert np.array_equal(d.coarse, d1.coarse), (name, threads)
+            for a, b in zip(d.details, d1.details):
+                assert np.array_equal(a, b), (name, threads)
+            assert np.array_equal(qlift.denoise(v, scheme=scheme, levels=4, zero=2, threads=threads), want_denoised)
+    # Views handed out: reconstruct reads them (the arrays' path), as copies do.
+    built = qlift.Decomposition(d1.coarse.copy(), [x.copy() for x in d1.details], scheme, 4, 97)
+    for threads in (1, 2):
+        assert np.array_equal(qlift.reconstruct(d1, threads=threads), want)
+        assert np.array_equal(qlift.reconstruct(built, threads=threads), want)
+    # [frames, 4]: one joint.
+    one = qlift.decompose(q[:, 7], scheme, 4)
+    assert np.array_equal(qlift.reconstruct(one), want[:, 7])
+    assert np.array_equal(qlift.denoise(q[:, 7], scheme=scheme, levels=4, zero=2), want_denoised[:, 7])
+
+
 # ---- errors ------------------------------------------------------------------------------------
 
 def test_every_error_path_has_the_cli_message(tmp_path):
