@@ -217,6 +217,17 @@ PlanarDecomposition<T> decompose_planar(QuatView<T> q, const DecomposeOptions& o
     return decompose_planar(QuatView<const T>(q), o);
 }
 
+/// The elements of a result buffer for reconstruct_in_buffer() and denoise_in_buffer(): at least
+/// frames * joints * 4, with room for the engine's planes, which a one-thread transform then keeps
+/// in the buffer itself instead of planes of its own (a third less memory traffic).
+template <class T>
+std::size_t result_buffer_elements(std::size_t frames, std::size_t joints) noexcept;
+/// reconstruct(d, out) with out the C-contiguous [d.frames, d.joints, 4] at the start of `buffer`
+/// (64-byte aligned, result_buffer_elements(d.frames, d.joints) elements; the rest is scratch):
+/// bitwise the same. With o.exec.threads == 1 and d not edited, the inverse runs in the buffer.
+template <class T>
+void reconstruct_in_buffer(const PlanarDecomposition<T>& d, T* buffer, const ReconstructOptions& o = {});
+
 /// Decompose, change the details (DenoiseOptions::method), reconstruct: bitwise what `qlift
 /// denoise` writes for the same rotations, options and architecture.
 /// `report`, if given, receives the levels used and the estimated noise.
@@ -225,6 +236,11 @@ QuatArray<T> denoise(QuatView<const T> q, const DenoiseOptions& o = {}, DenoiseR
 /// The same into `out` (q's shape, any strides; `out` may be q's own memory).
 template <class T>
 void denoise(QuatView<const T> q, QuatView<T> out, const DenoiseOptions& o = {}, DenoiseReport* report = nullptr);
+/// The same into the C-contiguous [frames, joints, 4] at the start of `buffer` (64-byte aligned,
+/// result_buffer_elements() elements, not overlapping q): with method zero and o.exec.threads == 1
+/// the transform runs in the buffer itself.
+template <class T>
+void denoise_in_buffer(QuatView<const T> q, T* buffer, const DenoiseOptions& o = {}, DenoiseReport* report = nullptr);
 
 // The same for a mutable view (the templates above deduce T only from a const one).
 template <class T>

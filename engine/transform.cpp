@@ -87,9 +87,30 @@ tbb::task_arena& arena_for(int threads) {
     return *a;
 }
 
+// Planes in another layout, as run() sees them (transform_blocks over a view): stride() is the
+// lanes, view() the rows' own stride.
 template <class T>
-void run(QuatPlanes<T>& q, kernels::Direction d, Scheme scheme, int levels, const Exec& exec,
-         const kernels::LevelHooks* per_block = nullptr) {
+struct ViewedPlanes {
+    kernels::PlanesView<T> v;
+    std::size_t lanes;
+    std::size_t frames() const noexcept { return v.frames; }
+    std::size_t stride() const noexcept { return lanes; }
+};
+template <class T>
+kernels::PlanesView<T> view(ViewedPlanes<T>& q) noexcept {
+    return q.v;
+}
+
+// One block of all lanes (whole_rows).
+template <class T>
+Split whole_block(std::size_t stride) noexcept {
+    const std::size_t rows = (std::size_t(512) << 10) / (stride * 4 * sizeof(T));
+    return {stride, 1, std::clamp<std::size_t>(rows, 16, 256)};
+}
+
+template <class T, template <class> class Planes>
+void run(Planes<T>& q, kernels::Direction d, Scheme scheme, int levels, const Exec& exec,
+         const kernels::LevelHooks* per_block = nullptr, bool whole_rows = false) {
     check_levels(q.frames(), levels);
     const Arch arch = exec.arch ? *exec.arch : default_arch();
     if (!arch_supported(arch))
@@ -102,9 +123,9 @@ void run(QuatPlanes<T>& q, kernels::Direction d, Scheme scheme, int levels, cons
     // Haar on rows narrower than one block per thread (tall, thin shapes such as 64 x 131072)
     // splits the frames instead (below), each task on whole rows.
     const std::size_t period = std::size_t(1) << levels;
-    const bool frame_pieces = scheme == Scheme::haar && threads > 1 &&
+    const bool frame_pieces = !whole_rows && scheme == Scheme::haar && threads > 1 &&
                               split_lanes<T>(stride, 1).blocks < std::size_t(threads) && q.frames() >= 8 * period;
-    const Split split = split_lanes<T>(stride, frame_pieces ? 1 : threads);
+    const Split split = whole_rows ? whole_block<T>(stride) : split_lanes<T>(stride, frame_pieces ? 1 : threads);
     const std::size_t block = split.block, blocks = split.blocks, window = split.window;
     // One block's driver, with its hooks (transform_blocks) if any.
     auto levels_of = [&](const kernels::PlanesView<T>& part, std::size_t frame0, std::size_t lane0) {
@@ -167,6 +188,13 @@ void transform_blocks(QuatPlanes<T>& q, kernels::Direction d, Scheme scheme, int
 }
 
 template <class T>
+void transform_blocks(const kernels::PlanesView<T>& v, std::size_t lanes, kernels::Direction d, Scheme scheme, int levels,
+                      const kernels::LevelHooks& per_block, const Exec& exec) {
+    ViewedPlanes<T> q{v, lanes};
+    run(q, d, scheme, levels, exec, &per_block, true);
+}
+
+template <class T>
 void renormalize(QuatPlanes<T>& q) noexcept {
     renormalize_rows(q, 0, q.frames());
 }
@@ -222,6 +250,8 @@ void denoise(QuatPlanes<T>& q, Scheme scheme, int levels, int zero, const Exec& 
     template void renormalize_rows<T>(QuatPlanes<T>&, std::size_t, std::size_t) noexcept; \
     template void renormalize_span<T>(T*, T*, T*, T*, std::size_t) noexcept; \
     template void transform_blocks<T>(QuatPlanes<T>&, kernels::Direction, Scheme, int, const kernels::LevelHooks&, const Exec&); \
+    template void transform_blocks<T>(const kernels::PlanesView<T>&, std::size_t, kernels::Direction, Scheme, int, \
+                                      const kernels::LevelHooks&, const Exec&);                                  \
     template void denoise<T>(QuatPlanes<T>&, Scheme, int, int, const Exec&);
 QLIFT_INSTANTIATE(float)
 QLIFT_INSTANTIATE(double)

@@ -63,6 +63,11 @@ struct HookBlock {
 template <class T>
 void transform_blocks(QuatPlanes<T>& q, kernels::Direction d, Scheme scheme, int levels,
                       const kernels::LevelHooks& per_block, const Exec& exec = {});
+/// The same over planes in any layout (v.stride elements between a plane's rows, each row 64-byte
+/// aligned, `lanes` a multiple of lane_pad<T>), as ONE block of all lanes on the calling thread.
+template <class T>
+void transform_blocks(const kernels::PlanesView<T>& v, std::size_t lanes, kernels::Direction d, Scheme scheme, int levels,
+                      const kernels::LevelHooks& per_block, const Exec& exec = {});
 
 /// Scales every quaternion to unit norm, leaving those already unit to rounding (| |q|^2 - 1 |
 /// <= 64 epsilon) bit for bit: so it is a no-op on a valid decomposition, whose details carry the

@@ -193,6 +193,99 @@ struct ZeroDenoise : FromView<T> {
     }
 };
 
+// ---- planes inside the result's own buffer --------------------------------------------------
+// Frame r's four plane rows side by side at buffer + 4 S r (S: the joints padded to lane_pad<T>),
+// the result's frame r at buffer + 4 J r. Result row r covers plane rows r - 1 and r at most, so
+// with one block of all lanes (rows done in order, each saved before it is overwritten) the rows
+// are transposed in place as they become final: no planes of their own to fill and write back.
+
+std::size_t padded_lanes(std::size_t joints, std::size_t pad) noexcept { return (joints + pad - 1) / pad * pad; }
+
+template <class T>
+struct InBuffer {
+    T* buffer;
+    std::size_t frames, joints, lanes;  // lanes: S
+    std::vector<T> row;                 // the frame being transposed out
+    kernels::PlanesView<T> planes() const noexcept {
+        return {{buffer, buffer + lanes, buffer + 2 * lanes, buffer + 3 * lanes}, 4 * lanes, frames};
+    }
+    rows::PlaneRow<T> plane_row(std::size_t r) const noexcept {
+        T* p = buffer + 4 * lanes * r;
+        return {p, p + lanes, p + 2 * lanes, p + 3 * lanes};
+    }
+    void pad(std::size_t r) noexcept {  // the padding lanes: the identity
+        const rows::PlaneRow<T> p = plane_row(r);
+        std::fill(p.w + joints, p.w + lanes, T(1));
+        std::fill(p.x + joints, p.x + lanes, T(0));
+        std::fill(p.y + joints, p.y + lanes, T(0));
+        std::fill(p.z + joints, p.z + lanes, T(0));
+    }
+    void transpose_out(std::size_t r0, std::size_t r1) noexcept {
+        const QuatView<T> out = QuatView<T>::contiguous(buffer, frames, joints);
+        for (std::size_t r = r0; r < r1; ++r) {
+            std::memcpy(row.data(), buffer + 4 * lanes * r, 4 * lanes * sizeof(T));
+            const rows::PlaneRow<const T> p{row.data(), row.data() + lanes, row.data() + 2 * lanes, row.data() + 3 * lanes};
+            rows::store(p, out, r, 0, joints);
+        }
+    }
+};
+
+template <class T>
+struct PlanesInBuffer : InBuffer<T> {
+    const QuatPlanes<T>& c;
+    PlanesInBuffer(const QuatPlanes<T>& coefficients, T* buffer)
+        : InBuffer<T>{buffer, coefficients.frames(), coefficients.lanes(), padded_lanes(coefficients.lanes(), lane_pad<T>),
+                      std::vector<T>(4 * padded_lanes(coefficients.lanes(), lane_pad<T>))},
+          c(coefficients) {}
+    // unit_copy()'s rows (the padding lanes too: the identity).
+    static void feed(void* ctx, std::size_t r0, std::size_t r1) noexcept {
+        PlanesInBuffer& j = job_of<PlanesInBuffer>(block_of(ctx));
+        for (std::size_t r = r0; r < r1; ++r) {
+            const rows::PlaneRow<T> p = j.plane_row(r);
+            const rows::PlaneRow<const T> from = rows::row_of(j.c, r);
+            std::memcpy(p.w, from.w, j.lanes * sizeof(T)), std::memcpy(p.x, from.x, j.lanes * sizeof(T));
+            std::memcpy(p.y, from.y, j.lanes * sizeof(T)), std::memcpy(p.z, from.z, j.lanes * sizeof(T));
+            rows::renormalize_flagged(rows::norm_flags(p, 0, j.lanes), p, 0, j.lanes);
+        }
+    }
+    static void done(void* ctx, std::size_t r0, std::size_t r1) noexcept {
+        job_of<PlanesInBuffer>(block_of(ctx)).transpose_out(r0, r1);
+    }
+};
+
+template <class T>
+struct DenoiseInBuffer : InBuffer<T> {
+    QuatView<const T> q;
+    int zero;
+    FirstRow doubt;
+    DenoiseInBuffer(QuatView<const T> v, T* buffer, int z)
+        : InBuffer<T>{buffer, v.frames, v.joints, padded_lanes(v.joints, lane_pad<T>),
+                      std::vector<T>(4 * padded_lanes(v.joints, lane_pad<T>))},
+          q(v), zero(z), doubt(v.frames) {}
+    static void feed(void* ctx, std::size_t r0, std::size_t r1) noexcept {
+        DenoiseInBuffer& j = job_of<DenoiseInBuffer>(block_of(ctx));
+        for (std::size_t r = r0; r < r1; ++r) {
+            j.pad(r);
+            if (rows::load_unit(j.q, r, j.plane_row(r), 0, j.joints) & rows::doubtful) j.doubt.offer(r);
+        }
+    }
+    static void details(void* ctx, int level, std::size_t d0, std::size_t d1) noexcept {
+        const HookBlock& b = block_of(ctx);
+        DenoiseInBuffer& j = job_of<DenoiseInBuffer>(b);
+        if (level > j.zero) return;
+        for (std::size_t i = d0; i < d1; ++i) {
+            const rows::PlaneRow<T> p = j.plane_row(detail_row(b, level, i));
+            std::fill(p.w, p.w + j.lanes, T(1));
+            std::fill(p.x, p.x + j.lanes, T(0));
+            std::fill(p.y, p.y + j.lanes, T(0));
+            std::fill(p.z, p.z + j.lanes, T(0));
+        }
+    }
+    static void done(void* ctx, std::size_t r0, std::size_t r1) noexcept {
+        job_of<DenoiseInBuffer>(block_of(ctx)).transpose_out(r0, r1);
+    }
+};
+
 // The first and one-past-last element a view addresses (as integers: the views may be unrelated).
 template <class T>
 std::pair<std::uintptr_t, std::uintptr_t> extent(QuatView<const T> v) noexcept {
@@ -252,6 +345,27 @@ void zero_denoise_of_view(QuatView<const T> q, QuatView<T> out, Scheme scheme, i
 }
 
 template <class T>
+std::size_t result_buffer_elements(std::size_t frames, std::size_t joints) noexcept {
+    return frames * 4 * padded_lanes(joints, lane_pad<T>);
+}
+
+template <class T>
+void inverse_of_planes_in_buffer(const QuatPlanes<T>& c, Scheme scheme, int levels, T* buffer, const Exec& exec) {
+    PlanesInBuffer<T> job(c, buffer);
+    transform_blocks(job.planes(), job.lanes, kernels::Direction::inverse, scheme, levels,
+                     hooks(&job, &PlanesInBuffer<T>::feed, nullptr, &PlanesInBuffer<T>::done), exec);
+}
+
+template <class T>
+void zero_denoise_in_buffer(QuatView<const T> q, T* buffer, Scheme scheme, int levels, int zero, const Exec& exec,
+                            std::size_t& first_doubtful) {
+    DenoiseInBuffer<T> job(q, buffer, zero);
+    transform_blocks(job.planes(), job.lanes, kernels::Direction::round_trip, scheme, levels,
+                     hooks(&job, &DenoiseInBuffer<T>::feed, &DenoiseInBuffer<T>::details, &DenoiseInBuffer<T>::done), exec);
+    first_doubtful = job.doubt.row.load();
+}
+
+template <class T>
 bool views_overlap(QuatView<const T> a, QuatView<const T> b) noexcept {
     if (a.frames == 0 || a.joints == 0 || b.frames == 0 || b.joints == 0) return false;
     const auto [a0, a1] = extent(a);
@@ -265,7 +379,10 @@ bool views_overlap(QuatView<const T> a, QuatView<const T> b) noexcept {
     template void inverse_of_planes<T>(const QuatPlanes<T>&, Scheme, int, QuatView<T>, const Exec&);                \
     template void inverse_of_bands<T>(const DecompositionView<T>&, QuatView<T>, const Exec&, std::vector<std::size_t>&); \
     template void zero_denoise_of_view<T>(QuatView<const T>, QuatView<T>, Scheme, int, int, const Exec&, std::size_t&); \
-    template bool views_overlap<T>(QuatView<const T>, QuatView<const T>) noexcept;
+    template bool views_overlap<T>(QuatView<const T>, QuatView<const T>) noexcept;                                 \
+    template std::size_t result_buffer_elements<T>(std::size_t, std::size_t) noexcept;                            \
+    template void inverse_of_planes_in_buffer<T>(const QuatPlanes<T>&, Scheme, int, T*, const Exec&);             \
+    template void zero_denoise_in_buffer<T>(QuatView<const T>, T*, Scheme, int, int, const Exec&, std::size_t&);
 QLIFT_INSTANTIATE(float)
 QLIFT_INSTANTIATE(double)
 #undef QLIFT_INSTANTIATE

@@ -46,6 +46,21 @@ template <class T>
 void zero_denoise_of_view(QuatView<const T> q, QuatView<T> out, Scheme scheme, int levels, int zero, const Exec& exec,
                           std::size_t& first_doubtful);
 
+/// The elements of a result buffer for the *_in_buffer functions: [frames, joints, 4] and the
+/// engine's planes of it (each frame's four rows side by side, the lanes padded), which the
+/// transform then uses in place of planes of its own: a third less memory traffic.
+template <class T>
+std::size_t result_buffer_elements(std::size_t frames, std::size_t joints) noexcept;
+/// inverse_of_planes(c, ..., out) with out = the C-contiguous [frames, joints, 4] at the start of
+/// `buffer` (result_buffer_elements(), 64-byte aligned): bitwise the same. One block of all lanes,
+/// on the calling thread.
+template <class T>
+void inverse_of_planes_in_buffer(const QuatPlanes<T>& c, Scheme scheme, int levels, T* buffer, const Exec& exec);
+/// zero_denoise_of_view(q, out, ...) the same way; q must not overlap the buffer.
+template <class T>
+void zero_denoise_in_buffer(QuatView<const T> q, T* buffer, Scheme scheme, int levels, int zero, const Exec& exec,
+                            std::size_t& first_doubtful);
+
 /// Whether two views' memory ranges overlap.
 template <class T>
 bool views_overlap(QuatView<const T> a, QuatView<const T> b) noexcept;

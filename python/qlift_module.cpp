@@ -8,6 +8,7 @@
 #include <pybind11/stl.h>
 #include <pybind11/stl/filesystem.h>
 
+#include <algorithm>
 #include <optional>
 #include <string>
 #include <utility>
@@ -189,10 +190,12 @@ py::array_t<T> to_numpy(qlift::QuatArray<T>&& a, bool rank2) {
     return py::array_t<T>({py::ssize_t(a.frames), py::ssize_t(a.joints), py::ssize_t(4)}, v->data(), owner);
 }
 
-/// A new C-contiguous result array, in the library's huge-page-advised memory.
+/// A new C-contiguous result array, in the library's huge-page-advised memory, with the room
+/// behind it that reconstruct_in_buffer() and denoise_in_buffer() use for the engine's planes.
 template <class T>
 py::array_t<T> new_like(std::size_t frames, std::size_t joints, bool rank2) {
-    void* p = qlift::allocate_array_memory(frames * joints * 4 * sizeof(T));
+    const std::size_t n = std::max(frames * joints * 4, qlift::result_buffer_elements<T>(frames, joints));
+    void* p = qlift::allocate_array_memory(n * sizeof(T));
     py::capsule owner(p, [](void* x) { qlift::free_array_memory(x); });
     T* data = static_cast<T*>(p);
     if (rank2) return py::array_t<T>({py::ssize_t(frames), py::ssize_t(4)}, data, owner);
@@ -281,10 +284,10 @@ template <class T>
 py::array reconstruct_planar(const PyDecomposition& d, const qlift::PlanarDecomposition<T>& p,
                              const qlift::ReconstructOptions& o) {
     py::array_t<T> out = new_like<T>(p.frames, p.joints, d.rank2);
-    const qlift::QuatView<T> ov = mutable_view(out, d.rank2);
+    T* buffer = out.mutable_data();
     {
         py::gil_scoped_release nogil;
-        qlift::reconstruct(p, ov, o);
+        qlift::reconstruct_in_buffer(p, buffer, o);
     }
     return out;
 }
@@ -374,10 +377,10 @@ template <class T>
 py::array denoise_t(const QuatArg& a, const qlift::DenoiseOptions& o, qlift::DenoiseReport* report) {
     const qlift::QuatView<const T> v = view_of<T>(a);
     py::array_t<T> out = new_like<T>(v.frames, v.joints, a.rank2);
-    const qlift::QuatView<T> ov = mutable_view(out, a.rank2);
+    T* buffer = out.mutable_data();
     {
         py::gil_scoped_release nogil;
-        qlift::denoise(v, ov, o, report);
+        qlift::denoise_in_buffer(v, buffer, o, report);
     }
     return out;
 }

@@ -11,6 +11,7 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <memory>
 #include <random>
 #include <string>
 #include <vector>
@@ -18,6 +19,7 @@
 #include <gtest/gtest.h>
 
 #include "base/quat.hpp"
+#include "engine/qlift.hpp"  // allocate_array_memory
 #include "engine/transform.hpp"
 #include "engine/view_planes.hpp"
 #include "engine/view_transforms.hpp"
@@ -254,6 +256,47 @@ TYPED_TEST(ViewTransforms, ZeroDenoiseIsOneWavefrontOfTheThreePasses) {
                         zero_denoise_of_view(QuatView<const T>(in), in, scheme, c.levels, zero, e, first);
                         EXPECT_TRUE(same_bits(sig, want));
                     }
+}
+
+// The transforms whose planes live in the result's own buffer: bitwise the transforms into a
+// separate output, for joints that fill whole vectors or not, and signals wider than one block.
+TYPED_TEST(ViewTransforms, PlanesInTheResultBufferGiveTheSameResult) {
+    using T = TypeParam;
+    const Case cases[] = {{77, 19, 4}, {64, 16, 6}, {130, 1100, 3}, {33, 1, 5}};
+    for (const Case& c : cases)
+        for (Arch arch : supported_arches())
+            for (Scheme scheme : {Scheme::haar, Scheme::linear}) {
+                if (c.joints > 100 && arch != supported_arches().back()) continue;
+                SCOPED_TRACE(std::to_string(c.frames) + "x" + std::to_string(c.joints) + " " +
+                             std::string(scheme_name(scheme)) + " " + std::string(arch_name(arch)));
+                const Exec e{arch, 1};
+                std::vector<T> sig = random_signal<T>(c.frames, c.joints, unsigned(7 * c.frames + c.joints));
+                const auto in = QuatView<T>::contiguous(sig.data(), c.frames, c.joints);
+                scale(in, 1, 0, 0.02);
+                const std::size_t n = c.frames * c.joints * 4, room = result_buffer_elements<T>(c.frames, c.joints);
+                ASSERT_GE(room, n);
+                std::size_t first = 0, want_first = 0;
+                QuatPlanes<T> coef = forward_of_view(QuatView<const T>(in), scheme, c.levels, e, first);
+                coef.plane(1)[3 * coef.stride()] *= T(1 + 1e-4);  // renormalized by the copy
+                std::vector<T> want(n);
+                // The buffer 64-byte aligned, as the planes' rows must be; NaN where nothing is written.
+                const std::unique_ptr<T, void (*)(void*)> buffer(static_cast<T*>(allocate_array_memory(room * sizeof(T))),
+                                                                 &free_array_memory);
+                const auto got = [&] { return std::vector<T>(buffer.get(), buffer.get() + n); };
+                std::fill(buffer.get(), buffer.get() + room, std::numeric_limits<T>::quiet_NaN());
+                inverse_of_planes(coef, scheme, c.levels, QuatView<T>::contiguous(want.data(), c.frames, c.joints), e);
+                inverse_of_planes_in_buffer(coef, scheme, c.levels, buffer.get(), e);
+                EXPECT_TRUE(same_bits(got(), want));
+                for (int zero : {1, c.levels}) {
+                    zero_denoise_of_view(QuatView<const T>(in), QuatView<T>::contiguous(want.data(), c.frames, c.joints), scheme,
+                                         c.levels, zero, e, want_first);
+                    std::fill(buffer.get(), buffer.get() + room, std::numeric_limits<T>::quiet_NaN());
+                    zero_denoise_in_buffer(QuatView<const T>(in), buffer.get(), scheme, c.levels, zero, e, first);
+                    EXPECT_TRUE(same_bits(got(), want)) << "zero " << zero;
+                    EXPECT_EQ(first, want_first);
+                    EXPECT_EQ(first, 1u);
+                }
+            }
 }
 
 TEST(ViewTransforms, OverlapOfViews) {

@@ -98,10 +98,20 @@ void reconstruct(const PlanarDecomposition<T>& d, QuatView<T> out, const Reconst
     });
 }
 
+template <class T>
+void reconstruct_in_buffer(const PlanarDecomposition<T>& d, T* buffer, const ReconstructOptions& o) {
+    if (o.exec.threads != 1 || d.edited() || !d.memory()) {
+        reconstruct(d, QuatView<T>::contiguous(buffer, d.frames, d.joints), o);
+        return;
+    }
+    api::translated([&] { inverse_of_planes_in_buffer(d.memory()->planes, d.scheme, d.levels, buffer, o.exec); });
+}
+
 #define QLIFT_INSTANTIATE(T)                                                                          \
     template class PlanarDecomposition<T>;                                                            \
     template PlanarDecomposition<T> decompose_planar<T>(QuatView<const T>, const DecomposeOptions&);  \
-    template void reconstruct<T>(const PlanarDecomposition<T>&, QuatView<T>, const ReconstructOptions&);
+    template void reconstruct<T>(const PlanarDecomposition<T>&, QuatView<T>, const ReconstructOptions&); \
+    template void reconstruct_in_buffer<T>(const PlanarDecomposition<T>&, T*, const ReconstructOptions&);
 QLIFT_INSTANTIATE(float)
 QLIFT_INSTANTIATE(double)
 #undef QLIFT_INSTANTIATE

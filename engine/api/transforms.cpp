@@ -279,6 +279,26 @@ void denoise(QuatView<const T> q, QuatView<T> out, const DenoiseOptions& o, Deno
 }
 
 template <class T>
+void denoise_in_buffer(QuatView<const T> q, T* buffer, const DenoiseOptions& o, DenoiseReport* report) {
+    const QuatView<T> out = QuatView<T>::contiguous(buffer, q.frames, q.joints);
+    const std::size_t room = result_buffer_elements<T>(q.frames, q.joints);
+    if (o.method != DenoiseMethod::zero || o.exec.threads != 1 ||
+        views_overlap<T>(q, QuatView<const T>::contiguous(buffer, room / 4, 1))) {
+        denoise(q, out, o, report);
+        return;
+    }
+    api::translated([&] {
+        check_nonempty(q.frames, q.joints, "the rotations array");
+        const int levels = checked_denoise_levels(q.frames, o);
+        // The wavefront in the buffer; then the exact check from the first doubtful frame.
+        std::size_t first = 0;
+        zero_denoise_in_buffer(q, buffer, o.scheme, levels, o.zero, o.exec, first);
+        if (first < q.frames) check_unit_from(q, o.renormalize, "", first);
+        if (report) *report = DenoiseReport{o.scheme, levels, {}, 0};
+    });
+}
+
+template <class T>
 QuatArray<T> denoise(QuatView<const T> q, const DenoiseOptions& o, DenoiseReport* report) {
     QuatArray<T> a{q.frames, q.joints, {}};
     api::translated([&] { a.data.resize(q.frames * q.joints * 4); });
@@ -295,7 +315,8 @@ QuatArray<T> denoise(QuatView<const T> q, const DenoiseOptions& o, DenoiseReport
     template QuatArray<T> reconstruct<T>(const DecompositionView<T>&, const ReconstructOptions&);            \
     template void reconstruct<T>(const DecompositionView<T>&, QuatView<T>, const ReconstructOptions&);       \
     template QuatArray<T> denoise<T>(QuatView<const T>, const DenoiseOptions&, DenoiseReport*);              \
-    template void denoise<T>(QuatView<const T>, QuatView<T>, const DenoiseOptions&, DenoiseReport*);
+    template void denoise<T>(QuatView<const T>, QuatView<T>, const DenoiseOptions&, DenoiseReport*);           \
+    template void denoise_in_buffer<T>(QuatView<const T>, T*, const DenoiseOptions&, DenoiseReport*);
 QLIFT_INSTANTIATE(float)
 QLIFT_INSTANTIATE(double)
 #undef QLIFT_INSTANTIATE
