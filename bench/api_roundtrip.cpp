@@ -1,7 +1,7 @@
 // The public API's round trip over an interleaved [8192, 1000, 4] float array (what the Python
 // module runs), and its stages, against a memcpy of the same bytes (issue #11):
 //
-//   api/planar/linear/float/1000x8192/threads:<n>   decompose_planar + reconstruct(planar, out):
+//   api/planar/linear/float/1000x8192/threads:<n>   decompose_planar + reconstruct_in_buffer:
 //                                                   the Python module's path
 //   api/arrays/linear/float/1000x8192/threads:<n>   decompose into band arrays + reconstruct from
 //                                                   them (the module's path before)
@@ -95,12 +95,12 @@ void check(benchmark::State& st, const float* back) {
 void bm_planar(benchmark::State& st, int threads) {
     const DecomposeOptions o{Scheme::linear, kLevels, false, Exec{std::nullopt, threads}};
     const ReconstructOptions r{false, Exec{std::nullopt, threads}};
-    Buffer out = buffer(kFrames * kLanes * 4);
-    const auto ov = QuatView<float>::contiguous(out.get(), kFrames, kLanes);
+    // The result's buffer with the room the one-thread inverse keeps its planes in, as the module's.
+    Buffer out = buffer(std::max(kFrames * kLanes * 4, result_buffer_elements<float>(kFrames, kLanes)));
     std::optional<ProcessCpu> cpu(std::in_place, st);
     for (auto _ : st) {
         const PlanarDecomposition<float> d = decompose_planar(input(), o);
-        reconstruct(d, ov, r);
+        reconstruct_in_buffer(d, out.get(), r);
         benchmark::ClobberMemory();
     }
     cpu.reset();
