@@ -156,7 +156,9 @@ template <class T>
 Decomposition<T> decompose(QuatView<const T> q, const DecomposeOptions& o = {});
 
 /// The same into arrays the caller holds (out.coarse, out.details[j - 1] of the shapes a
-/// Decomposition's bands have, any strides): no allocation beyond the engine's planes.
+/// Decomposition's bands have, any strides): no allocation beyond the engine's planes. The
+/// details are written as the transform finishes them: on an InputError for a non-unit
+/// quaternion, the arrays' contents are unspecified.
 template <class T>
 void decompose(QuatView<const T> q, const DecompositionSpan<T>& out, const DecomposeOptions& o = {});
 
@@ -165,6 +167,8 @@ void decompose(QuatView<const T> q, const DecompositionSpan<T>& out, const Decom
 template <class T>
 QuatArray<T> reconstruct(const DecompositionView<T>& d, const ReconstructOptions& o = {});
 /// The same into `out` ([d.frames, d.joints, 4], any strides; it may not overlap d's arrays).
+/// The coefficients' unit check finishes after the transform: on an InputError for a non-unit
+/// coefficient, out's contents are unspecified.
 template <class T>
 void reconstruct(const DecompositionView<T>& d, QuatView<T> out, const ReconstructOptions& o = {});
 template <class T>
@@ -233,7 +237,8 @@ void reconstruct_in_buffer(const PlanarDecomposition<T>& d, T* buffer, const Rec
 /// `report`, if given, receives the levels used and the estimated noise.
 template <class T>
 QuatArray<T> denoise(QuatView<const T> q, const DenoiseOptions& o = {}, DenoiseReport* report = nullptr);
-/// The same into `out` (q's shape, any strides; `out` may be q's own memory).
+/// The same into `out` (q's shape, any strides; `out` may be q's own memory: an InputError then
+/// leaves q as it was; otherwise out's contents are unspecified after one).
 template <class T>
 void denoise(QuatView<const T> q, QuatView<T> out, const DenoiseOptions& o = {}, DenoiseReport* report = nullptr);
 /// The same into the C-contiguous [frames, joints, 4] at the start of `buffer` (64-byte aligned,

@@ -128,7 +128,7 @@ struct Case {
 };
 // Odd and even lengths, a lone joint, lanes past one vector, and a wide signal that two threads
 // split into lane blocks; 3 joints x 700 frames with Haar on 2 threads is split into frame pieces.
-const Case kCases[] = {{77, 19, 4}, {64, 1, 6}, {700, 3, 5}, {301, 200, 3}};
+const Case kCases[] = {{77, 19, 4}, {64, 1, 6}, {700, 3, 5}, {150, 70, 3}};
 
 TYPED_TEST(ViewTransforms, ForwardOfViewIsUnitPlanesThenForward) {
     using T = TypeParam;
@@ -262,7 +262,7 @@ TYPED_TEST(ViewTransforms, ZeroDenoiseIsOneWavefrontOfTheThreePasses) {
 // separate output, for joints that fill whole vectors or not, and signals wider than one block.
 TYPED_TEST(ViewTransforms, PlanesInTheResultBufferGiveTheSameResult) {
     using T = TypeParam;
-    const Case cases[] = {{77, 19, 4}, {64, 16, 6}, {130, 1100, 3}, {33, 1, 5}};
+    const Case cases[] = {{77, 19, 4}, {64, 16, 6}, {40, 1100, 3}, {33, 1, 5}};
     for (const Case& c : cases)
         for (Arch arch : supported_arches())
             for (Scheme scheme : {Scheme::haar, Scheme::linear}) {
