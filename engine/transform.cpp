@@ -88,7 +88,8 @@ tbb::task_arena& arena_for(int threads) {
 }
 
 // Planes in another layout, as run() sees them (transform_blocks over a view): stride() is the
-// lanes, view() the rows' own stride.
+// lanes, view() the rows' own stride. Always whole_rows: the frame pieces, which offset rows by
+// stride(), are never taken for them.
 template <class T>
 struct ViewedPlanes {
     kernels::PlanesView<T> v;
