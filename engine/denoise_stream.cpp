@@ -174,15 +174,37 @@ Anchor<T> anchors_of(const Input<T>& in, std::size_t n, std::size_t lane, double
 // One worker's buffers, reused from lane block to lane block (grown as needed).
 template <class T>
 struct Workspace {
-    QuatPlanes<T> w, sum, pert, ext;  // ext: the extension's rows, left (pad) then right
-    QuatPlanes<T> in;                 // the block's lanes of the input window, contiguous
+    QuatPlanes<T> buf;              // a group of shifts' windows side by side: shift s in lanes (s - g0) * block
+    QuatPlanes<T> sum, row;         // the rotation mean over groups (more than kGroup shifts), one frame's mean
+    QuatPlanes<T> pert, ext;        // ext: the extension's rows, left (pad) then right
     std::unique_ptr<Workspace> fd;  // the end guard's own runs
     std::vector<Anchor<T>> anchors;
 };
 template <class T>
 void ensure(QuatPlanes<T>& p, std::size_t rows, std::size_t lanes) {
-    if (p.frames() < rows || p.lanes() != lanes) p = QuatPlanes<T>(rows, lanes);
+    if (p.frames() < rows || p.lanes() != lanes) p = QuatPlanes<T>(rows, lanes, rows_unset);
 }
+
+// Where a lane block's results go: row r holds output frame o0 + r, lane 0 the block's first lane.
+template <class T>
+struct Sink {
+    T* p[4] = {nullptr, nullptr, nullptr, nullptr};
+    std::size_t stride = 0;
+    kernels::Row<T> row(std::size_t r) const noexcept {
+        const std::size_t i = r * stride;
+        return {p[0] + i, p[1] + i, p[2] + i, p[3] + i};
+    }
+};
+template <class T>
+Sink<T> sink_of(QuatPlanes<T>& q, std::size_t row0, std::size_t lane0) {
+    const std::size_t i = row0 * q.stride() + lane0;
+    return {{q.plane(0) + i, q.plane(1) + i, q.plane(2) + i, q.plane(3) + i}, q.stride()};
+}
+
+// At most this many shifts go through the level drivers together (their windows side by side in
+// one buffer, one wavefront); more shifts run in groups of this many, their rotation mean summed
+// in a block of its own.
+constexpr std::size_t kGroup = 4;
 
 enum class Pass {
     details,  // shift 0's forward transform only, its rule samples gathered
@@ -265,11 +287,12 @@ struct ThresholdStream<T>::State {
         }
     }
 
-    // Rows [0, E - B) of w: rows [B, E) of S_s (the lanes [0, vl) of the block; ext from extend()).
-    void fill(const Input<T>& in, const QuatPlanes<T>& ext, std::size_t s, std::size_t B, std::size_t E, std::size_t vl,
-              QuatPlanes<T>& w) const {
-        const std::size_t bs = w.stride();
-        for (std::size_t r = 0; r < E - B; ++r) {
+    // Rows [r0, r1) of a window of S_s starting at row B (the lanes [0, vl) of the block; ext from
+    // extend()) into buf's rows [r0, r1), lanes [lane, lane + block()); lanes [vl, block()) the identity.
+    void fill(const Input<T>& in, const QuatPlanes<T>& ext, std::size_t s, std::size_t B, std::size_t r0, std::size_t r1,
+              std::size_t vl, QuatPlanes<T>& buf, std::size_t lane) const noexcept {
+        const std::size_t bs = buf.stride(), width = block();
+        for (std::size_t r = r0; r < r1; ++r) {
             const std::size_t e = B + r + s;  // extended row; input frame e - pad
             kernels::Row<const T> src;
             if (e >= pad && e - pad < n) src = in.row(e - pad);
@@ -277,11 +300,13 @@ struct ThresholdStream<T>::State {
                 const std::size_t i = (e < pad ? e : e - n) * ext.stride();
                 src = {ext.plane(0) + i, ext.plane(1) + i, ext.plane(2) + i, ext.plane(3) + i};
             }
-            const std::size_t i = r * bs;
-            std::memcpy(w.plane(0) + i, src.w, vl * sizeof(T));
-            std::memcpy(w.plane(1) + i, src.x, vl * sizeof(T));
-            std::memcpy(w.plane(2) + i, src.y, vl * sizeof(T));
-            std::memcpy(w.plane(3) + i, src.z, vl * sizeof(T));
+            const std::size_t i = r * bs + lane;
+            std::memcpy(buf.plane(0) + i, src.w, vl * sizeof(T));
+            std::memcpy(buf.plane(1) + i, src.x, vl * sizeof(T));
+            std::memcpy(buf.plane(2) + i, src.y, vl * sizeof(T));
+            std::memcpy(buf.plane(3) + i, src.z, vl * sizeof(T));
+            if (vl < width)
+                for (std::size_t p = 0; p < 4; ++p) std::fill(buf.plane(p) + i + vl, buf.plane(p) + i + width, p == 0 ? T(1) : T(0));
         }
     }
 
@@ -303,62 +328,147 @@ struct ThresholdStream<T>::State {
                 const T* x = w.plane(1) + r;
                 const T* y = w.plane(2) + r;
                 const T* z = w.plane(3) + r;
-                float a[64];
-                for (std::size_t l = 0; l < w.stride(); ++l) a[l] = detail_angle(float(x[l]), float(y[l]), float(z[l]));
-                for (std::size_t l = 0; l < used; ++l) out[(lane0 + l) * c + kk] = a[l];
+                for (std::size_t l = 0; l < used; ++l) out[(lane0 + l) * c + kk] = detail_angle(float(x[l]), float(y[l]), float(z[l]));
             }
         }
     }
 
-    // Output frames [o0, o1) of lanes [lane0, lane0 + used) into ws.sum rows [0, o1 - o0) (no end
-    // guard); Pass::details stops after shift 0's samples.
+    // One lane block's passes through the level drivers' hooks (kernels/views.hpp, LevelHooks): the
+    // window's rows of every shift are filled just before the drivers first read them, the details
+    // thresholded once final, and each output frame's rotation mean taken once its rows are final,
+    // while they are in cache. The row operations, their operands and their order per row are
+    // those of a fill, forward, threshold, inverse and mean over whole windows, one shift after the
+    // other (bitwise the same: tests/test_denoise_fused.cpp holds it against that reference).
+    struct Fuse {
+        const State* st;
+        const Input<T>* in;
+        const QuatPlanes<T>* ext;
+        Workspace<T>* ws;
+        std::size_t B, rows;          // the window: rows [B, B + rows) of S_s
+        std::size_t g0, g1;           // the group of shifts; shift s in buf lanes [(s - g0) block, ...)
+        std::size_t s0, s1;           // the shifts the driver runs (fed and thresholded by the hooks)
+        std::size_t lane0, used, vl;  // the lane block
+        kernels::ThresholdKind kind;
+        std::size_t o0, o1, next;     // output frames; the next to finish
+        bool last;                    // the last group: normalize, write the output
+        Sink<T> out;
+
+        kernels::Row<T> at(std::size_t r, std::size_t s) const noexcept {
+            const QuatPlanes<T>& b = ws->buf;
+            const std::size_t i = r * b.stride() + (s - g0) * st->block();
+            auto* m = const_cast<QuatPlanes<T>*>(&b);
+            return {m->plane(0) + i, m->plane(1) + i, m->plane(2) + i, m->plane(3) + i};
+        }
+        static void feed(void* c, std::size_t r0, std::size_t r1) noexcept {
+            const Fuse& f = *static_cast<const Fuse*>(c);
+            for (std::size_t s = f.s0; s < f.s1; ++s)
+                f.st->fill(*f.in, *f.ext, s, f.B, r0, r1, f.vl, f.ws->buf, (s - f.g0) * f.st->block());
+        }
+        static void details(void* c, int j, std::size_t d0, std::size_t d1) noexcept {
+            const Fuse& f = *static_cast<const Fuse*>(c);
+            const State& st = *f.st;
+            const std::size_t bs = st.block(), t = std::size_t(j - 1) * st.taus.stride() + f.lane0;
+            const T* cs = st.taus.plane(0) + t;
+            const T* sn = st.taus.plane(1) + t;
+            const Band b = detail_band(f.rows, j);
+            for (std::size_t i = d0; i < d1; ++i)
+                for (std::size_t s = f.s0; s < f.s1; ++s) st.k.threshold(f.kind, f.at(b.first + i * b.step, s), cs, sn, bs);
+        }
+        // Output frame f: its rows of the group's shifts (shift s: window row pad - s + f - B).
+        void finish(std::size_t fr) const noexcept {
+            const State& st = *this->st;
+            const Sink<T>& o = out;
+            const kernels::Row<T> dst = o.row(fr - o0);
+            auto put = [&](kernels::Row<const T> r) {
+                std::memcpy(dst.w, r.w, used * sizeof(T));
+                std::memcpy(dst.x, r.x, used * sizeof(T));
+                std::memcpy(dst.y, r.y, used * sizeof(T));
+                std::memcpy(dst.z, r.z, used * sizeof(T));
+            };
+            if (st.shifts == 1) {
+                put(at(st.pad + fr - B, 0));
+                return;
+            }
+            // Sign-aligned to the input frame, summed in shift order; after the last shift
+            // normalized (the rotation mean). The input frame is read before the output (which may be
+            // the input: in place) is written.
+            const kernels::Row<const T> ref = in->row(fr);
+            const kernels::Row<T> acc = g0 == 0 && last ? row_of(ws->row, 0) : row_of(ws->sum, fr - o0);
+            for (std::size_t s = g0; s < g1; ++s) st.k.mean_add(ref, at(st.pad - s + fr - B, s), acc, s == 0, vl);
+            if (!last) return;
+            st.k.normalize(acc, vl);
+            put(acc);
+        }
+        static void done(void* c, std::size_t, std::size_t r1) noexcept {
+            Fuse& f = *static_cast<Fuse*>(c);
+            // Frame fr is final when its row of the driver's first shift (the highest) is.
+            const std::size_t final_to = r1 + f.B + f.s0 > f.st->pad ? r1 + f.B + f.s0 - f.st->pad : 0;
+            const std::size_t to = std::min(f.o1, final_to);
+            for (; f.next < to; ++f.next) f.finish(f.next);
+        }
+    };
+
+    // The driver's rows per wavefront step for `lanes` lanes: about 256 KiB of them.
+    static std::size_t step_rows(std::size_t lanes) noexcept {
+        return std::max<std::size_t>(16, (std::size_t(256) << 10) / (lanes * 4 * sizeof(T)));
+    }
+
+    // Output frames [o0, o1) of lanes [lane0, lane0 + used) into `out` (no end guard); Pass::details
+    // stops after shift 0's samples. Pass::fused: shift 0's forward, its samples and the lanes'
+    // thresholds, then the other shifts' round trips, then shift 0's inverse with the means.
     void run(const Input<T>& in, const Anchor<T>* an, std::size_t o0, std::size_t o1, std::size_t lane0,
-             std::size_t used, Pass pass, Workspace<T>& ws) {
+             std::size_t used, Pass pass, Workspace<T>& ws, Sink<T> out) {
         const std::size_t bs = block(), vl = (used + lane_pad<T> - 1) / lane_pad<T> * lane_pad<T>;
         const std::size_t count_shifts = pass == Pass::details ? 1 : shifts;
-        const std::size_t window = std::max<std::size_t>(16, (std::size_t(256) << 10) / (bs * 4 * sizeof(T)));
         const kernels::ThresholdKind kind =
             o.mode == ThresholdMode::hard ? kernels::ThresholdKind::hard : kernels::ThresholdKind::soft;
-        if (pass != Pass::details) ensure(ws.sum, o1 - o0, bs);
-        // The extension, once for every shift, where a window reaches it.
-        bool extended = false;
+        // One window for every shift: the union of theirs (each starts on a multiple of 2^levels
+        // and reaches the context beyond the output frames, so the union does too).
+        std::size_t B = m, E = 0;
         for (std::size_t s = 0; s < count_shifts; ++s) {
-            const auto [B, E] = window_of(s, o0, o1);
-            extended = extended || B + s < pad || E + s > pad + n;
+            const auto [b, e] = window_of(s, o0, o1);
+            B = std::min(B, b), E = std::max(E, e);
         }
+        const std::size_t rows = E - B;
+        // The hooks must not throw: every input frame they read must be in the block's input.
+        const bool extended = B < pad || E + count_shifts - 1 > pad + n;
         if (extended) extend(in, an, used, ws.ext);
-        for (std::size_t s = 0; s < count_shifts; ++s) {
-            const auto [B, E] = window_of(s, o0, o1);
-            const std::size_t wf = E - B;
-            ensure(ws.w, wf, bs);
-            QuatPlanes<T>& w = ws.w;
-            fill(in, ws.ext, s, B, E, vl, w);
-            const kernels::PlanesView<T> v{{w.plane(0), w.plane(1), w.plane(2), w.plane(3)}, w.stride(), wf};
-            k.levels(kernels::Direction::forward, v, scheme, levels, 0, bs, window, nullptr);
-            if (s == 0 && pass != Pass::apply) {
-                if (o.rule != ThresholdRule::fixed) gather(w, B, wf, o0, o1, lane0, used);
-                if (pass == Pass::details) return;
-                rules_for(lane0, lane0 + used);
-            }
-            for (int j = 1; j <= levels; ++j) {
-                const Band b = detail_band(wf, j);
-                const T* c = taus.plane(0) + std::size_t(j - 1) * taus.stride() + lane0;
-                const T* sn = taus.plane(1) + std::size_t(j - 1) * taus.stride() + lane0;
-                for (std::size_t r = 0; r < b.count; ++r) k.threshold(kind, row_of(w, b.first + r * b.step), c, sn, bs);
-            }
-            k.levels(kernels::Direction::inverse, v, scheme, levels, 0, bs, window, nullptr);
-            for (std::size_t f = o0; f < o1; ++f) {
-                const std::size_t wr = pad - s + f - B;
-                if (count_shifts == 1) {
-                    for (std::size_t p = 0; p < 4; ++p)
-                        std::copy(w.plane(p) + wr * bs, w.plane(p) + (wr + 1) * bs, ws.sum.plane(p) + (f - o0) * bs);
-                } else {
-                    // Sign-aligned to the input frame, summed in shift order; after the last shift
-                    // normalized (the rotation mean) while the row is in cache.
-                    k.mean_add(in.row(f), row_of(w, wr), row_of(ws.sum, f - o0), s == 0, vl);
-                    if (s + 1 == count_shifts) k.normalize(row_of(ws.sum, f - o0), vl);
+        for (std::size_t e = std::max(B, pad); e < std::min(E + count_shifts - 1, pad + n); ++e) (void)in.of(e - pad);
+        for (std::size_t f = o0; f < o1 && count_shifts > 1; ++f) (void)in.of(f);
+        const std::size_t group = std::min(shifts, kGroup);
+        ensure(ws.buf, rows, group * bs);
+        ensure(ws.row, 1, bs);
+        if (shifts > group && pass != Pass::details) ensure(ws.sum, o1 - o0, bs);
+        const kernels::PlanesView<T> v{{ws.buf.plane(0), ws.buf.plane(1), ws.buf.plane(2), ws.buf.plane(3)},
+                                       ws.buf.stride(), rows};
+        Fuse fu{this, &in, &ws.ext, &ws, B, rows, 0, group, 0, 1, lane0, used, vl, kind, o0, o1, o0, group == shifts, out};
+        if (pass != Pass::apply) {
+            const kernels::LevelHooks h{&fu, &Fuse::feed, nullptr, nullptr};
+            k.levels(kernels::Direction::forward, v, scheme, levels, 0, bs, step_rows(bs), &h);
+            if (o.rule != ThresholdRule::fixed) gather(ws.buf, B, rows, o0, o1, lane0, used);
+            if (pass == Pass::details) return;
+            rules_for(lane0, lane0 + used);
+        }
+        for (std::size_t g0 = 0; g0 < shifts; g0 += group) {
+            fu.g0 = g0, fu.g1 = std::min(shifts, g0 + group), fu.next = o0, fu.last = fu.g1 == shifts;
+            if (g0 == 0 && pass != Pass::apply) {
+                // Shift 0 is transformed: the group's other shifts first, then shift 0's inverse.
+                if (fu.g1 > 1) {
+                    fu.s0 = 1, fu.s1 = fu.g1;
+                    const kernels::LevelHooks h{&fu, &Fuse::feed, &Fuse::details, nullptr};
+                    k.levels(kernels::Direction::round_trip, v, scheme, levels, bs, (fu.g1 - 1) * bs,
+                             step_rows((fu.g1 - 1) * bs), &h);
                 }
+                fu.s0 = 0, fu.s1 = 1;
+                const kernels::LevelHooks h{&fu, nullptr, &Fuse::details, &Fuse::done};
+                k.levels(kernels::Direction::inverse, v, scheme, levels, 0, bs, step_rows(bs), &h);
+            } else {
+                fu.s0 = g0, fu.s1 = fu.g1;
+                const kernels::LevelHooks h{&fu, &Fuse::feed, &Fuse::details, &Fuse::done};
+                k.levels(kernels::Direction::round_trip, v, scheme, levels, 0, (fu.g1 - g0) * bs,
+                         step_rows((fu.g1 - g0) * bs), &h);
             }
+            if (fu.next != o1) throw std::logic_error("threshold denoise: a shift's window missed output frames");
         }
     }
 
@@ -374,7 +484,7 @@ struct ThresholdStream<T>::State {
     // with x turned by delta = sigma / 16 about e; a is clamped to [0, 1]. A fast or turning end,
     // where the details the thresholds keep make y follow x (a near 1), so returns almost to x.
     void guard_end(const Input<T>& in, int end, std::size_t row, std::size_t lane0, std::size_t used,
-                   Workspace<T>& ws) {
+                   Workspace<T>& ws, const Sink<T>& out) {
         const std::size_t bs = block(), f_in = end == 0 ? 0 : n - 1;
         if (!ws.fd) ws.fd = std::make_unique<Workspace<T>>();
         Workspace<T>& fd = *ws.fd;
@@ -386,7 +496,8 @@ struct ThresholdStream<T>::State {
         double e[64][3], delta[64], d2[64];
         Quat<double> y[64];
         for (std::size_t l = 0; l < used; ++l) {
-            y[l] = q64(get_quat(ws.sum, row, l));
+            const kernels::Row<T> yr = out.row(row);
+            y[l] = q64(Quat<T>{yr.w[l], yr.x[l], yr.y[l], yr.z[l]});
             const Quat<double> x = q64(in.get(f_in, l));
             const Quat<double> h = log(shortest_arc(conj_mul(y[l], x)));  // d / 2
             d2[l] = 4 * (h.x * h.x + h.y * h.y + h.z * h.z);
@@ -405,7 +516,8 @@ struct ThresholdStream<T>::State {
         const Input<T> pin{pf, in.head, in.tail};
         fd.anchors.resize(used);
         for (std::size_t l = 0; l < used; ++l) fd.anchors[l] = anchors_of(pin, n, l, sigma[lane0 + l]);
-        run(pin, fd.anchors.data(), f_in, f_in + 1, lane0, used, Pass::apply, fd);
+        ensure(fd.sum, 1, bs);
+        run(pin, fd.anchors.data(), f_in, f_in + 1, lane0, used, Pass::apply, fd, sink_of(fd.sum, 0, 0));
         for (std::size_t l = 0; l < used; ++l) {
             if (!(delta[l] > 0)) continue;
             const Quat<double> yp = q64(get_quat(fd.sum, 0, l));
@@ -417,7 +529,8 @@ struct ThresholdStream<T>::State {
             const double dn = std::sqrt(d2[l]) / 2;  // |d| / 2
             const Quat<double> z =
                 normalize(y[l] * exp(Quat<double>{0, f * dn * e[l][0], f * dn * e[l][1], f * dn * e[l][2]}));
-            set_quat(ws.sum, row, l, Quat<T>{T(z.w), T(z.x), T(z.y), T(z.z)});
+            const kernels::Row<T> zr = out.row(row);
+            zr.w[l] = T(z.w), zr.x[l] = T(z.x), zr.y[l] = T(z.y), zr.z[l] = T(z.z);
         }
     }
 
@@ -430,27 +543,15 @@ struct ThresholdStream<T>::State {
             Workspace<T> ws;
             for (std::size_t b = b0; b < b1; ++b) {
                 const std::size_t lane0 = b * bs, used = std::min(bs, lanes - lane0);
-                // The block's lanes copied once into contiguous rows: every shift reads them twice
-                // (its window, the rotation mean's reference), which from the signal's long rows
-                // measured slower than the copy.
-                const std::size_t vl = (used + lane_pad<T> - 1) / lane_pad<T> * lane_pad<T>;
-                ensure(ws.in, src.frames(), bs);
-                for (std::size_t r = 0; r < src.frames(); ++r)
-                    for (std::size_t p = 0; p < 4; ++p)
-                        std::memcpy(ws.in.plane(p) + r * bs, src.plane(p) + r * src.stride() + lane0, vl * sizeof(T));
-                const Input<T> in = input_of(
-                    Frames<T>{{ws.in.plane(0), ws.in.plane(1), ws.in.plane(2), ws.in.plane(3)}, bs, src_first, src.frames()},
-                    lane0);
-                run(in, anchors.data() + lane0, o0, o1, lane0, used, pass, ws);
-                if (pass == Pass::details) continue;
-                if (o.rule != ThresholdRule::fixed) {
-                    if (o0 == 0) guard_end(in, 0, 0, lane0, used, ws);
-                    if (o1 == n) guard_end(in, 1, o1 - o0 - 1, lane0, used, ws);
-                }
-                for (std::size_t r = 0; r < o1 - o0; ++r)
-                    for (std::size_t p = 0; p < 4; ++p)
-                        std::copy(ws.sum.plane(p) + r * bs, ws.sum.plane(p) + r * bs + used,
-                                  out->plane(p) + (out_row0 + r) * out->stride() + lane0);
+                const Input<T> in = input_of(frames_of(src, src_first, lane0), lane0);
+                const Sink<T> sink = out ? sink_of(*out, out_row0, lane0) : Sink<T>{};
+                run(in, anchors.data() + lane0, o0, o1, lane0, used, pass, ws, sink);
+                if (pass == Pass::details || o.rule == ThresholdRule::fixed) continue;
+                // The end frames from the kept first and last frames: in place, the window's are
+                // the output now.
+                const Input<T> ends{Frames<T>{}, in.head, in.tail};
+                if (o0 == 0) guard_end(ends, 0, 0, lane0, used, ws, sink);
+                if (o1 == n) guard_end(ends, 1, o1 - o0 - 1, lane0, used, ws, sink);
             }
         };
         const int threads = std::min<int>(exec.threads > 0 ? exec.threads : tbb::info::default_concurrency(), int(blocks));
@@ -482,13 +583,17 @@ ThresholdStream<T>::ThresholdStream(std::size_t frames, std::size_t lanes, Schem
     State& s = *s_;
     s.n = frames, s.lanes = lanes, s.scheme = scheme, s.levels = levels, s.o = o, s.exec = exec;
     s.k = kernels::kernels_for<T>(arch);
-    s.shifts = std::size_t(o.shifts);
+    // A shift's signal must hold frame 0 (shift s starts at extended row s, frame 0 at row pad = n - 1
+    // at most): a signal shorter than 2^levels averages at most n shifts (before, more read out of
+    // bounds).
+    s.shifts = std::min<std::size_t>(std::size_t(o.shifts), frames);
     s.period = std::size_t(1) << levels;
     s.pad = std::min<std::size_t>(frames - 1, 2 * s.period);
     s.right = std::min<std::size_t>(frames - 1, s.pad + s.shifts - 1);
     s.m = s.pad + frames + s.right - (s.shifts - 1);
     // A window reaches block_context() beyond its output frames in S_s, rounded out to 2^levels.
-    s.context = block_context(scheme, levels) + s.period;
+    // One more 2^levels for the shifts' common window (State::run: the union of theirs; shifts <= 2^levels).
+    s.context = block_context(scheme, levels) + 2 * s.period;
     // The ends: the extension's mirror frames (up to pad), the line anchors' 32 frames, and the
     // end guard's windows (its output frame plus the context).
     s.head_frames = std::min(frames, std::max<std::size_t>(33, s.context + s.pad + 2));
