@@ -17,6 +17,9 @@ enum class ThresholdRule { fixed, universal, sure, bayes };
 /// The automatic denoiser's cycle spinning (chosen by bench/quality, README "Denoising"): the
 /// default of every entry point (the CLI, the C++ API's options, the Python module).
 inline constexpr int automatic_shifts = 2;
+/// ... and its shifts at the clip's first and last frames (engine/denoise.hpp, ThresholdOptions::end_shifts):
+/// the ends, where one-sided estimates vary most with the shift, average more of them.
+inline constexpr int automatic_end_shifts = 4;
 
 constexpr std::string_view threshold_mode_name(ThresholdMode m) noexcept { return m == ThresholdMode::hard ? "hard" : "soft"; }
 constexpr std::string_view threshold_rule_name(ThresholdRule r) noexcept {

@@ -20,6 +20,7 @@ ThresholdOptions default_threshold_options() noexcept {
     o.mode = ThresholdMode::soft;
     o.rule = ThresholdRule::sure;
     o.shifts = automatic_shifts;
+    o.end_shifts = automatic_end_shifts;
     return o;
 }
 Scheme default_denoise_scheme() noexcept { return Scheme::linear; }

@@ -58,6 +58,10 @@ struct ThresholdOptions {
     ThresholdRule rule = ThresholdRule::sure;
     double tau = 0;   ///< radians, rule fixed; >= pi (or infinity) resets every detail
     int shifts = 1;   ///< cycle spinning: 1 .. 2^levels shifts s = 0 .. shifts-1
+    /// The ends (all rules but fixed): this many shifts (at most 2^levels and the frames; none if
+    /// <= shifts) at the first and last frame, the ones beyond `shifts` weighted down linearly to 0
+    /// over 2^(levels+1) frames from each end (step 5).
+    int end_shifts = 0;
     /// Thresholds of level j scaled by this (all rules but fixed).
     double scale = 1;
 };

@@ -223,6 +223,9 @@ struct ThresholdStream<T>::State {
     Exec exec;
     kernels::ArchKernels<T> k;
     std::size_t shifts, pad, right, m, period, context, head_frames;
+    // The ends (engine/denoise.hpp, step 5): end_shifts >= shifts averaged at the first and last
+    // `ramp` frames, the shifts beyond `shifts` weighted 1 at the end frame down to 0 at `ramp`.
+    std::size_t end_shifts, ramp;
     // Pass 1.
     std::size_t all_pairs, pairs;
     std::vector<float> noise_angles;  // lane-major: [lane * pairs + i]
@@ -352,6 +355,7 @@ struct ThresholdStream<T>::State {
         std::size_t o0, o1, next;     // output frames; the next to finish
         bool last;                    // the last group: normalize, write the output
         Sink<T> out;
+        std::size_t ns;               // the shifts averaged (shifts, or end_shifts at the ends)
 
         kernels::Row<T> at(std::size_t r, std::size_t s) const noexcept {
             const QuatPlanes<T>& b = ws->buf;
@@ -385,7 +389,7 @@ struct ThresholdStream<T>::State {
                 std::memcpy(dst.y, r.y, used * sizeof(T));
                 std::memcpy(dst.z, r.z, used * sizeof(T));
             };
-            if (st.shifts == 1) {
+            if (ns == 1) {
                 put(at(st.pad + fr - B, 0));
                 return;
             }
@@ -394,10 +398,22 @@ struct ThresholdStream<T>::State {
             // the input: in place) is written.
             const kernels::Row<const T> ref = in->row(fr);
             const kernels::Row<T> acc = g0 == 0 && last ? row_of(ws->row, 0) : row_of(ws->sum, fr - o0);
-            for (std::size_t s = g0; s < g1; ++s) st.k.mean_add(ref, at(st.pad - s + fr - B, s), acc, s == 0, vl);
+            for (std::size_t s = g0; s < g1; ++s) {
+                if (s < st.shifts) st.k.mean_add(ref, at(st.pad - s + fr - B, s), acc, s == 0, vl);
+                else add_weighted(ref, at(st.pad - s + fr - B, s), acc, T(st.end_weight(fr)), vl);
+            }
             if (!last) return;
             st.k.normalize(acc, vl);
             put(acc);
+        }
+        // sum += w x or -w x, whichever lies in ref's hemisphere (mean_add with a weight).
+        static void add_weighted(kernels::Row<const T> ref, kernels::Row<const T> x, kernels::Row<T> sum, T w,
+                                 std::size_t lanes) noexcept {
+            for (std::size_t l = 0; l < lanes; ++l) {
+                const T d = ref.w[l] * x.w[l] + ref.x[l] * x.x[l] + ref.y[l] * x.y[l] + ref.z[l] * x.z[l];
+                const T f = d < T(0) ? -w : w;
+                sum.w[l] += f * x.w[l], sum.x[l] += f * x.x[l], sum.y[l] += f * x.y[l], sum.z[l] += f * x.z[l];
+            }
         }
         static void done(void* c, std::size_t, std::size_t r1) noexcept {
             Fuse& f = *static_cast<Fuse*>(c);
@@ -408,6 +424,14 @@ struct ThresholdStream<T>::State {
         }
     };
 
+    // The weight of the shifts beyond `shifts` at output frame f: 1 at the first and last frame, down
+    // linearly to 0 at `ramp` frames from them (0 beyond; no end shifts: 0).
+    double end_weight(std::size_t f) const noexcept {
+        if (end_shifts <= shifts) return 0;
+        const std::size_t d = std::min(f, n - 1 - f);
+        return d >= ramp ? 0.0 : 1 - double(d) / double(ramp);
+    }
+
     // The driver's rows per wavefront step for `lanes` lanes: about 256 KiB of them.
     static std::size_t step_rows(std::size_t lanes) noexcept {
         return std::max<std::size_t>(16, (std::size_t(256) << 10) / (lanes * 4 * sizeof(T)));
@@ -416,10 +440,12 @@ struct ThresholdStream<T>::State {
     // Output frames [o0, o1) of lanes [lane0, lane0 + used) into `out` (no end guard); Pass::details
     // stops after shift 0's samples. Pass::fused: shift 0's forward, its samples and the lanes'
     // thresholds, then the other shifts' round trips, then shift 0's inverse with the means.
+    // `ns`: the shifts to average (0: `shifts`; end_shifts for the ends' frames, Pass::apply).
     void run(const Input<T>& in, const Anchor<T>* an, std::size_t o0, std::size_t o1, std::size_t lane0,
-             std::size_t used, Pass pass, Workspace<T>& ws, Sink<T> out) {
+             std::size_t used, Pass pass, Workspace<T>& ws, Sink<T> out, std::size_t ns = 0) {
         const std::size_t bs = block(), vl = (used + lane_pad<T> - 1) / lane_pad<T> * lane_pad<T>;
-        const std::size_t count_shifts = pass == Pass::details ? 1 : shifts;
+        if (ns == 0) ns = shifts;
+        const std::size_t count_shifts = pass == Pass::details ? 1 : ns;
         const kernels::ThresholdKind kind =
             o.mode == ThresholdMode::hard ? kernels::ThresholdKind::hard : kernels::ThresholdKind::soft;
         // One window for every shift: the union of theirs (each starts on a multiple of 2^levels
@@ -435,13 +461,13 @@ struct ThresholdStream<T>::State {
         if (extended) extend(in, an, used, ws.ext);
         for (std::size_t e = std::max(B, pad); e < std::min(E + count_shifts - 1, pad + n); ++e) (void)in.of(e - pad);
         for (std::size_t f = o0; f < o1 && count_shifts > 1; ++f) (void)in.of(f);
-        const std::size_t group = std::min(shifts, kGroup);
+        const std::size_t group = std::min(ns, kGroup);
         ensure(ws.buf, rows, group * bs);
         ensure(ws.row, 1, bs);
-        if (shifts > group && pass != Pass::details) ensure(ws.sum, o1 - o0, bs);
+        if (ns > group && pass != Pass::details) ensure(ws.sum, o1 - o0, bs);
         const kernels::PlanesView<T> v{{ws.buf.plane(0), ws.buf.plane(1), ws.buf.plane(2), ws.buf.plane(3)},
                                        ws.buf.stride(), rows};
-        Fuse fu{this, &in, &ws.ext, &ws, B, rows, 0, group, 0, 1, lane0, used, vl, kind, o0, o1, o0, group == shifts, out};
+        Fuse fu{this, &in, &ws.ext, &ws, B, rows, 0, group, 0, 1, lane0, used, vl, kind, o0, o1, o0, group == ns, out, ns};
         if (pass != Pass::apply) {
             const kernels::LevelHooks h{&fu, &Fuse::feed, nullptr, nullptr};
             k.levels(kernels::Direction::forward, v, scheme, levels, 0, bs, step_rows(bs), &h);
@@ -449,8 +475,8 @@ struct ThresholdStream<T>::State {
             if (pass == Pass::details) return;
             rules_for(lane0, lane0 + used);
         }
-        for (std::size_t g0 = 0; g0 < shifts; g0 += group) {
-            fu.g0 = g0, fu.g1 = std::min(shifts, g0 + group), fu.next = o0, fu.last = fu.g1 == shifts;
+        for (std::size_t g0 = 0; g0 < ns; g0 += group) {
+            fu.g0 = g0, fu.g1 = std::min(ns, g0 + group), fu.next = o0, fu.last = fu.g1 == ns;
             if (g0 == 0 && pass != Pass::apply) {
                 // Shift 0 is transformed: the group's other shifts first, then shift 0's inverse.
                 if (fu.g1 > 1) {
@@ -517,7 +543,8 @@ struct ThresholdStream<T>::State {
         fd.anchors.resize(used);
         for (std::size_t l = 0; l < used; ++l) fd.anchors[l] = anchors_of(pin, n, l, sigma[lane0 + l]);
         ensure(fd.sum, 1, bs);
-        run(pin, fd.anchors.data(), f_in, f_in + 1, lane0, used, Pass::apply, fd, sink_of(fd.sum, 0, 0));
+        run(pin, fd.anchors.data(), f_in, f_in + 1, lane0, used, Pass::apply, fd, sink_of(fd.sum, 0, 0),
+            std::max(shifts, end_shifts));
         for (std::size_t l = 0; l < used; ++l) {
             if (!(delta[l] > 0)) continue;
             const Quat<double> yp = q64(get_quat(fd.sum, 0, l));
@@ -550,6 +577,18 @@ struct ThresholdStream<T>::State {
                 // The end frames from the kept first and last frames: in place, the window's are
                 // the output now.
                 const Input<T> ends{Frames<T>{}, in.head, in.tail};
+                if (end_shifts > shifts) {
+                    // The ends' frames again with end_shifts shifts (the first `shifts` of them give
+                    // the same rows as above, bitwise: the frames' windows are exact).
+                    const std::size_t regions[2][2] = {{0, ramp}, {n - ramp, n}};
+                    for (const auto& r : regions) {
+                        const std::size_t a = std::max(o0, r[0]), e = std::min(o1, r[1]);
+                        if (a >= e) continue;
+                        Sink<T> at = sink;
+                        for (std::size_t p = 0; p < 4; ++p) at.p[p] += (a - o0) * at.stride;
+                        run(ends, anchors.data() + lane0, a, e, lane0, used, Pass::apply, ws, at, end_shifts);
+                    }
+                }
                 if (o0 == 0) guard_end(ends, 0, 0, lane0, used, ws, sink);
                 if (o1 == n) guard_end(ends, 1, o1 - o0 - 1, lane0, used, ws, sink);
             }
@@ -591,6 +630,13 @@ ThresholdStream<T>::ThresholdStream(std::size_t frames, std::size_t lanes, Schem
     s.pad = std::min<std::size_t>(frames - 1, 2 * s.period);
     s.right = std::min<std::size_t>(frames - 1, s.pad + s.shifts - 1);
     s.m = s.pad + frames + s.right - (s.shifts - 1);
+    // The ends' shifts need a longer extension after the end (S_s has m rows for every s): as many
+    // as it can hold, at most 2^levels.
+    const std::size_t asked = o.rule == ThresholdRule::fixed ? 0 : std::size_t(std::max(0, o.end_shifts));
+    s.end_shifts = std::min<std::size_t>(std::max(s.shifts, asked), std::min(max_shifts, frames));
+    s.right = std::min<std::size_t>(frames - 1, s.pad + s.end_shifts - 1);
+    s.end_shifts = std::min(s.end_shifts, s.pad + frames + s.right - s.m + 1);
+    s.ramp = std::max<std::size_t>(1, std::min(s.pad, frames / 2));
     // A window reaches block_context() beyond its output frames in S_s, rounded out to 2^levels.
     // One more 2^levels for the shifts' common window (State::run: the union of theirs; shifts <= 2^levels).
     s.context = block_context(scheme, levels) + 2 * s.period;

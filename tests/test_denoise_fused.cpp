@@ -1,0 +1,174 @@
+// The threshold denoiser runs its passes through the level drivers' hooks (engine/denoise_stream.cpp:
+// rows filled as first read, details thresholded once final, each frame's rotation mean once its
+// rows are final). This holds it, bit for bit, to the plain order written here from the public
+// kernels: for each shift s, a window of S_s (the input without its first s - pad frames, away from
+// the ends, so no extension is involved) copied whole, transformed forward, every detail
+// thresholded, transformed back; then the shifts' rows of each frame sign-aligned to the input,
+// summed in shift order and normalized (engine/denoise.hpp, steps 2 and 5). The window starts on a
+// multiple of 2^levels and reaches block_context() + 2^levels beyond the frames compared, which makes
+// its coefficients those of the whole S_s (engine/blocks.hpp; tests/test_blocks.cpp). Every
+// architecture, both schemes, hard and soft, 1 to 5 shifts (5: two groups of the drivers' shifts),
+// two lane blocks. And the ends' extra shifts (ThresholdOptions::end_shifts) leave every frame
+// beyond their ramp bit for bit as it was.
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <random>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "engine/blocks.hpp"
+#include "engine/denoise.hpp"
+#include "engine/transform.hpp"
+#include "kernels/dispatch.hpp"
+#include "tests/quat_testing.hpp"
+
+namespace qlift {
+namespace {
+
+constexpr double deg = 3.14159265358979323846 / 180;
+
+template <class T>
+QuatPlanes<T> noisy_motion(std::size_t frames, std::size_t lanes, std::uint64_t seed) {
+    std::mt19937_64 rng(seed);
+    std::normal_distribution<double> g(0.0, 1 * deg);
+    QuatPlanes<T> q(frames, lanes);
+    for (std::size_t l = 0; l < lanes; ++l) {
+        const Quat<double> base = testing::random_rotation<double>(rng);
+        const double speed = double(l % 4) * 0.02;
+        for (std::size_t f = 0; f < frames; ++f) {
+            const Quat<double> c = base * testing::axis_angle<double>(1, double(l % 3), 0.5, 0.8 * std::sin(speed * double(f)));
+            const double nx = g(rng), ny = g(rng), nz = g(rng), t = std::sqrt(nx * nx + ny * ny + nz * nz);
+            testing::put(q, f, l, c * testing::axis_angle<double>(nx, ny, nz, t));
+        }
+    }
+    renormalize(q);
+    return q;
+}
+
+template <class T>
+kernels::Row<T> row(QuatPlanes<T>& q, std::size_t r) {
+    const std::size_t i = r * q.stride();
+    return {q.plane(0) + i, q.plane(1) + i, q.plane(2) + i, q.plane(3) + i};
+}
+
+// Frames [lo, hi) by the plain order (fixed threshold tau: no rule, no end guard), into out rows
+// [0, hi - lo).
+template <class T>
+QuatPlanes<T> plain_reference(const QuatPlanes<T>& in, Scheme scheme, int levels, ThresholdMode mode, double tau,
+                              std::size_t shifts, Arch arch, std::size_t lo, std::size_t hi) {
+    const kernels::ArchKernels<T> k = kernels::kernels_for<T>(arch);
+    const std::size_t n = in.frames(), period = std::size_t(1) << levels;
+    const std::size_t pad = std::min(n - 1, 2 * period), reach = block_context(scheme, levels) + period;
+    const std::size_t lanes = in.stride();
+    // The threshold kernel's cos(tau/2), sin(tau/2) per lane (64-byte aligned: a QuatPlanes row).
+    QuatPlanes<T> halves(1, in.lanes());
+    T* c = halves.plane(0);
+    T* s = halves.plane(1);
+    std::fill(c, c + lanes, T(std::cos(tau / 2)));
+    std::fill(s, s + lanes, T(std::sin(tau / 2)));
+    std::vector<QuatPlanes<T>> rec;
+    std::vector<std::size_t> first;  // per shift: the S_s row of window row 0
+    for (std::size_t sh = 0; sh < shifts; ++sh) {
+        // S_s row r is input frame r + s - pad; frame f is row pad - s + f.
+        const std::size_t B = (pad - sh + lo - reach) / period * period;
+        const std::size_t E = std::min((pad - sh + hi + reach + period - 1) / period * period, pad - sh + n);
+        EXPECT_GE(B + sh, pad);  // the window holds input frames only
+        QuatPlanes<T> w(E - B, in.lanes());
+        for (std::size_t r = 0; r < E - B; ++r)
+            for (std::size_t p = 0; p < 4; ++p)
+                std::memcpy(w.plane(p) + r * w.stride(), in.plane(p) + (B + r + sh - pad) * in.stride(), lanes * sizeof(T));
+        const kernels::PlanesView<T> v{{w.plane(0), w.plane(1), w.plane(2), w.plane(3)}, w.stride(), E - B};
+        k.levels(kernels::Direction::forward, v, scheme, levels, 0, lanes, 256, nullptr);
+        for (int j = 1; j <= levels; ++j) {
+            const Band b = detail_band(E - B, j);
+            for (std::size_t i = 0; i < b.count; ++i)
+                k.threshold(mode == ThresholdMode::hard ? kernels::ThresholdKind::hard : kernels::ThresholdKind::soft,
+                            row(w, b.first + i * b.step), c, s, lanes);
+        }
+        k.levels(kernels::Direction::inverse, v, scheme, levels, 0, lanes, 256, nullptr);
+        rec.push_back(std::move(w));
+        first.push_back(B);
+    }
+    QuatPlanes<T> out(hi - lo, in.lanes());
+    auto& ref = const_cast<QuatPlanes<T>&>(in);
+    for (std::size_t f = lo; f < hi; ++f) {
+        for (std::size_t sh = 0; sh < shifts; ++sh) {
+            const kernels::Row<T> x = row(rec[sh], pad - sh + f - first[sh]);
+            if (shifts == 1) {
+                for (std::size_t p = 0; p < 4; ++p)
+                    std::memcpy(out.plane(p) + (f - lo) * out.stride(), rec[sh].plane(p) + (pad + f - first[sh]) * lanes,
+                                lanes * sizeof(T));
+            } else {
+                k.mean_add(row(ref, f), x, row(out, f - lo), sh == 0, lanes);
+            }
+        }
+        if (shifts > 1) k.normalize(row(out, f - lo), lanes);
+    }
+    return out;
+}
+
+template <class T>
+void fused_is_the_plain_order() {
+    const std::size_t frames = 700, lanes = 2 * 4 * lane_pad<T> - 5;  // two lane blocks, the second partial
+    const QuatPlanes<T> in = noisy_motion<T>(frames, lanes, 11);
+    for (Arch arch : {Arch::scalar, Arch::sse4_2, Arch::avx2, Arch::avx512}) {
+        if (!arch_supported(arch)) continue;
+        for (Scheme scheme : {Scheme::haar, Scheme::linear})
+            for (ThresholdMode mode : {ThresholdMode::soft, ThresholdMode::hard})
+                for (std::size_t shifts : {1, 2, 3, 5}) {
+                    const int levels = 4;
+                    const std::size_t period = std::size_t(1) << levels;
+                    const std::size_t margin = 2 * period + block_context(scheme, levels) + 2 * period + shifts;
+                    const std::size_t lo = margin, hi = frames - margin;
+                    ThresholdOptions o;
+                    o.mode = mode, o.rule = ThresholdRule::fixed, o.tau = 1.5 * deg, o.shifts = int(shifts);
+                    QuatPlanes<T> q = in.clone();
+                    threshold_denoise(q, scheme, levels, o, Exec{arch, 1});
+                    const QuatPlanes<T> want = plain_reference(in, scheme, levels, mode, o.tau, shifts, arch, lo, hi);
+                    const std::string what = std::string(arch_name(arch)) + " " + std::string(scheme_name(scheme)) + " " +
+                                             std::string(threshold_mode_name(mode)) + ", " + std::to_string(shifts) + " shifts";
+                    std::size_t differ = 0;
+                    for (std::size_t f = lo; f < hi; ++f)
+                        for (std::size_t p = 0; p < 4; ++p)
+                            differ += std::memcmp(q.plane(p) + f * q.stride(), want.plane(p) + (f - lo) * want.stride(),
+                                                  lanes * sizeof(T)) != 0;
+                    EXPECT_EQ(differ, 0u) << what;
+                }
+    }
+}
+
+TEST(DenoiseFused, BitwiseThePlainOrderFloat) { fused_is_the_plain_order<float>(); }
+TEST(DenoiseFused, BitwiseThePlainOrderDouble) { fused_is_the_plain_order<double>(); }
+
+// The ends' extra shifts change only the first and last 2^(levels+1) frames (their ramp), and move
+// the end frames.
+TEST(DenoiseFused, EndShiftsChangeOnlyTheirRamp) {
+    const std::size_t frames = 500, lanes = 70;
+    const int levels = 4;
+    const std::size_t ramp = std::size_t(2) << levels;
+    const QuatPlanes<float> in = noisy_motion<float>(frames, lanes, 5);
+    for (ThresholdRule rule : {ThresholdRule::sure, ThresholdRule::bayes}) {
+        ThresholdOptions o;
+        o.rule = rule, o.shifts = 2;
+        QuatPlanes<float> plain = in.clone(), ends = in.clone();
+        threshold_denoise(plain, Scheme::linear, levels, o, Exec{std::nullopt, 1});
+        o.end_shifts = 4;
+        threshold_denoise(ends, Scheme::linear, levels, o, Exec{std::nullopt, 1});
+        std::size_t inner_differ = 0, end_differ = 0;
+        for (std::size_t f = 0; f < frames; ++f)
+            for (std::size_t p = 0; p < 4; ++p) {
+                const bool d = std::memcmp(plain.plane(p) + f * plain.stride(), ends.plane(p) + f * ends.stride(),
+                                           lanes * sizeof(float)) != 0;
+                if (f >= ramp && f < frames - ramp) inner_differ += d;
+                if (f == 0 || f == frames - 1) end_differ += d;
+            }
+        EXPECT_EQ(inner_differ, 0u) << threshold_rule_name(rule);
+        EXPECT_GT(end_differ, 0u) << threshold_rule_name(rule);
+    }
+}
+
+}  // namespace
+}  // namespace qlift
