@@ -179,6 +179,7 @@ struct Workspace {
     QuatPlanes<T> pert, ext;        // ext: the extension's rows, left (pad) then right
     std::unique_ptr<Workspace> fd;  // the end guard's own runs
     std::vector<Anchor<T>> anchors;
+    std::vector<std::vector<float>> samples;  // one piece: the block's rule samples (State::samples' layout)
 };
 template <class T>
 void ensure(QuatPlanes<T>& p, std::size_t rows, std::size_t lanes) {
@@ -261,7 +262,8 @@ struct ThresholdStream<T>::State {
         taus.plane(1)[i] = all ? T(1) : T(std::sin(tau / 2));
     }
 
-    void rules_for(std::size_t l0, std::size_t l1) {
+    // Lanes [l0, l1)'s thresholds from their samples, lane l's at src[j - 1][(l - first) * count(j)].
+    void rules_for(std::size_t l0, std::size_t l1, const std::vector<std::vector<float>>& src, std::size_t first) {
         for (int j = 1; j <= levels; ++j) {
             if (o.rule == ThresholdRule::fixed) {
                 for (std::size_t l = l0; l < l1; ++l) set_tau(j, l, o.tau);
@@ -269,9 +271,9 @@ struct ThresholdStream<T>::State {
             }
             const std::size_t c = count(j);
             const double gain = detail_gain(scheme, j);
-            const float* a = samples[std::size_t(j - 1)].data();
+            const float* a = src[std::size_t(j - 1)].data();
             for (std::size_t l = l0; l < l1; ++l)
-                set_tau(j, l, o.scale * rule_threshold_samples(o.rule, a + l * c, c, sigma[l] * gain));
+                set_tau(j, l, o.scale * rule_threshold_samples(o.rule, a + (l - first) * c, c, sigma[l] * gain));
         }
     }
 
@@ -314,14 +316,14 @@ struct ThresholdStream<T>::State {
     }
 
     // Shift 0's rule samples from its window [B, B + wf) (transformed), for the rows of the block's
-    // output frames [o0, o1).
+    // output frames [o0, o1), lane l's into dst[j - 1][(lane0 + l - first) * count(j)].
     void gather(const QuatPlanes<T>& w, std::size_t B, std::size_t wf, std::size_t o0, std::size_t o1,
-                std::size_t lane0, std::size_t used) {
+                std::size_t lane0, std::size_t used, std::vector<std::vector<float>>& dst, std::size_t first) {
         for (int j = 1; j <= levels; ++j) {
             const RowRange rr = rows[std::size_t(j - 1)];
             const std::size_t c = count(j), all = rr.end - rr.begin;
             const Band band = detail_band(wf, j);
-            float* out = samples[std::size_t(j - 1)].data();
+            float* out = dst[std::size_t(j - 1)].data() + (lane0 - first) * c;
             for (std::size_t kk = 0; kk < c; ++kk) {
                 const std::size_t g = rr.begin + kk * all / c, start = g << j;
                 if ((o0 != 0 && start < pad + o0) || (o1 != n && start >= pad + o1)) continue;
@@ -331,7 +333,7 @@ struct ThresholdStream<T>::State {
                 const T* x = w.plane(1) + r;
                 const T* y = w.plane(2) + r;
                 const T* z = w.plane(3) + r;
-                for (std::size_t l = 0; l < used; ++l) out[(lane0 + l) * c + kk] = detail_angle(float(x[l]), float(y[l]), float(z[l]));
+                for (std::size_t l = 0; l < used; ++l) out[l * c + kk] = detail_angle(float(x[l]), float(y[l]), float(z[l]));
             }
         }
     }
@@ -471,9 +473,15 @@ struct ThresholdStream<T>::State {
         if (pass != Pass::apply) {
             const kernels::LevelHooks h{&fu, &Fuse::feed, nullptr, nullptr};
             k.levels(kernels::Direction::forward, v, scheme, levels, 0, bs, step_rows(bs), &h);
-            if (o.rule != ThresholdRule::fixed) gather(ws.buf, B, rows, o0, o1, lane0, used);
-            if (pass == Pass::details) return;
-            rules_for(lane0, lane0 + used);
+            if (pass == Pass::details) {
+                if (o.rule != ThresholdRule::fixed) gather(ws.buf, B, rows, o0, o1, lane0, used, samples, 0);
+                return;
+            }
+            // One piece: the block's samples are its own (no memory for every lane's).
+            ws.samples.resize(std::size_t(levels));
+            for (int j = 1; j <= levels; ++j) ws.samples[std::size_t(j - 1)].resize(count(j) * bs);
+            if (o.rule != ThresholdRule::fixed) gather(ws.buf, B, rows, o0, o1, lane0, used, ws.samples, lane0);
+            rules_for(lane0, lane0 + used, ws.samples, lane0);
         }
         for (std::size_t g0 = 0; g0 < ns; g0 += group) {
             fu.g0 = g0, fu.g1 = std::min(ns, g0 + group), fu.next = o0, fu.last = fu.g1 == ns;
@@ -650,7 +658,6 @@ ThresholdStream<T>::ThresholdStream(std::size_t frames, std::size_t lanes, Schem
     s.tail = QuatPlanes<T>(s.head_frames, lanes);
     for (int j = 1; j <= levels; ++j) {
         s.rows.push_back(interior_rows(frames, s.pad, s.m, j));
-        s.samples.emplace_back(o.rule == ThresholdRule::fixed ? 0 : s.count(j) * lanes, 0.0f);
     }
     const std::size_t bs = s.block();
     s.taus = QuatPlanes<T>(std::size_t(levels), (lanes + bs - 1) / bs * bs);  // identity: tau = 0
@@ -734,11 +741,8 @@ template <class T>
 void ThresholdStream<T>::finish_noise() {
     State& s = *s_;
     s.sigma.assign(s.lanes, 0.0);
-    std::vector<double> one;
-    for (std::size_t l = 0; l < s.lanes; ++l) {
-        one.assign(s.noise_angles.begin() + std::ptrdiff_t(l * s.pairs), s.noise_angles.begin() + std::ptrdiff_t((l + 1) * s.pairs));
-        s.sigma[l] = noise_from_finest(s.scheme, one);
-    }
+    for (std::size_t l = 0; l < s.lanes; ++l)
+        s.sigma[l] = noise_from_finest(s.scheme, std::span<const float>(s.noise_angles.data() + l * s.pairs, s.pairs));
     s.noise_angles = {};
     std::vector<double> positive;
     for (double v : s.sigma)
@@ -759,13 +763,17 @@ void ThresholdStream<T>::add_details(const QuatPlanes<T>& window, const FrameBlo
     State& s = *s_;
     if (!s.noise_done) throw std::logic_error("ThresholdStream: add_details before finish_noise");
     if (s.o.rule == ThresholdRule::fixed) return;
+    if (s.samples.empty())  // every lane's samples, kept until finish_details
+        for (int j = 1; j <= s.levels; ++j) s.samples.emplace_back(s.count(j) * s.lanes, 0.0f);
     s.run_all(window, b.begin, b.first, b.last, Pass::details, nullptr, 0);
 }
 
 template <class T>
 void ThresholdStream<T>::finish_details() {
     State& s = *s_;
-    s.rules_for(0, s.lanes);
+    if (s.samples.empty())
+        for (int j = 1; j <= s.levels; ++j) s.samples.emplace_back(s.o.rule == ThresholdRule::fixed ? 0 : s.count(j) * s.lanes, 0.0f);
+    s.rules_for(0, s.lanes, s.samples, 0);
     s.samples = {};
     s.details_done = true;
 }

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdint>
 #include <mutex>
 #include <vector>
 
@@ -81,6 +82,54 @@ double noise_from_finest(Scheme scheme, std::span<double> angles) {
     double m = angles[mid];
     if (angles.size() % 2 == 0) m = (m + *std::max_element(angles.begin(), angles.begin() + mid)) / 2;
     return m / (chi3_median * detail_gain(scheme, 1));
+}
+
+namespace {
+
+// The k-th smallest (from 0) of finite non-negative floats, whose bit patterns order as unsigned
+// integers: three passes of a histogram of the next 11, 11 and 10 bits among the values that share
+// the bits found so far. false when a value is negative or not finite.
+bool kth_nonnegative(std::span<const float> a, std::size_t k, float& out) {
+    constexpr int shift[3] = {21, 10, 0}, width[3] = {11, 11, 10};
+    std::uint32_t prefix = 0, mask = 0;
+    for (int p = 0; p < 3; ++p) {
+        std::array<std::uint32_t, 2048> count{};
+        const std::uint32_t digit = (1u << width[p]) - 1;
+        std::uint32_t bad = 0;
+        for (float v : a) {
+            const std::uint32_t u = __builtin_bit_cast(std::uint32_t, v);
+            bad |= u >= 0x7f800000u;  // inf, NaN, or the sign bit
+            if ((u & mask) == prefix) ++count[(u >> shift[p]) & digit];
+        }
+        if (bad) return false;
+        std::uint32_t b = 0;
+        for (; count[b] <= k; ++b) k -= count[b];
+        prefix |= b << shift[p], mask |= digit << shift[p];
+    }
+    out = __builtin_bit_cast(float, prefix);
+    return true;
+}
+
+}  // namespace
+
+double noise_from_finest(Scheme scheme, std::span<const float> angles) {
+    if (angles.empty()) return 0;
+    const std::size_t mid = angles.size() / 2;
+    float m = 0;
+    if (!kth_nonnegative(angles, mid, m)) {
+        std::vector<double> copy(angles.begin(), angles.end());
+        return noise_from_finest(scheme, copy);
+    }
+    double med = m;
+    if (angles.size() % 2 == 0) {
+        // The largest of the lower half: the largest value below m if `mid` values are, else m.
+        std::size_t below = 0;
+        float most = 0;
+        for (float v : angles)
+            if (v < m) ++below, most = std::max(most, v);
+        med = (med + double(below == mid ? most : m)) / 2;
+    }
+    return med / (chi3_median * detail_gain(scheme, 1));
 }
 
 }  // namespace qlift

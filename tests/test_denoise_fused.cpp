@@ -15,12 +15,15 @@
 #include <cmath>
 #include <cstring>
 #include <random>
+#include <span>
+#include <vector>
 #include <string>
 
 #include <gtest/gtest.h>
 
 #include "engine/blocks.hpp"
 #include "engine/denoise.hpp"
+#include "engine/noise.hpp"
 #include "engine/transform.hpp"
 #include "kernels/dispatch.hpp"
 #include "tests/quat_testing.hpp"
@@ -168,6 +171,30 @@ TEST(DenoiseFused, EndShiftsChangeOnlyTheirRamp) {
         EXPECT_EQ(inner_differ, 0u) << threshold_rule_name(rule);
         EXPECT_GT(end_differ, 0u) << threshold_rule_name(rule);
     }
+}
+
+// The noise estimate from float angles (a radix selection) is bitwise the sorted one's
+// (nth_element over doubles), odd and even counts, ties and zeros included.
+TEST(DenoiseFused, NoiseFromFloatAnglesIsTheSortedEstimate) {
+    std::mt19937_64 rng(3);
+    std::gamma_distribution<double> chi2(1.5, 2.0);
+    for (std::size_t n : {1, 2, 3, 4, 7, 100, 2047, 2048}) {
+        for (int kind = 0; kind < 3; ++kind) {
+            std::vector<float> a(n);
+            for (float& v : a) {
+                v = float(std::sqrt(chi2(rng)) * 0.01);
+                if (kind == 1) v = std::round(v * 300) / 300;  // many ties
+                if (kind == 2 && rng() % 3 == 0) v = 0;        // zeros
+            }
+            for (Scheme scheme : {Scheme::haar, Scheme::linear}) {
+                std::vector<double> d(a.begin(), a.end());
+                const double want = noise_from_finest(scheme, std::span<double>(d));
+                const double got = noise_from_finest(scheme, std::span<const float>(a));
+                EXPECT_EQ(std::memcmp(&want, &got, sizeof want), 0) << n << " angles, kind " << kind << ": " << want << " vs " << got;
+            }
+        }
+    }
+    EXPECT_EQ(noise_from_finest(Scheme::linear, std::span<const float>()), 0.0);
 }
 
 }  // namespace
