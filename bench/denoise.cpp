@@ -3,6 +3,7 @@
 //
 //   denoise/zero/float/1000x8192      decompose (linear, default levels), reset the finest 2 levels, reconstruct
 //   denoise/default/float/1000x8192   qlift denoise's default (engine/denoise.hpp: default_threshold_options())
+//   denoise/default-3-shifts/..., denoise/default-4-shifts/...   the default with --shifts 3 or 4
 //
 // items = lanes * frames quaternions per iteration. The input is restored before each iteration
 // (untimed). The signal: smooth motions of every lane plus 1 degree of tangent-space noise per axis.
@@ -48,12 +49,13 @@ const QuatPlanes<float>& signal() {
     return q;
 }
 
-template <bool automatic>
+template <bool automatic, int shifts = 0>
 void run_case(benchmark::State& state) {
     const QuatPlanes<float>& in = signal();
     const int levels = default_denoise_levels(kFrames);
     const Scheme scheme = default_denoise_scheme();
-    const ThresholdOptions o = default_threshold_options();
+    ThresholdOptions o = default_threshold_options();
+    if (shifts > 0) o.shifts = shifts;
     const Exec exec{std::nullopt, 1};
     QuatPlanes<float> q = in.clone();
     for (auto _ : state) {
@@ -66,11 +68,15 @@ void run_case(benchmark::State& state) {
     }
     state.SetItemsProcessed(std::int64_t(state.iterations()) * std::int64_t(kLanes * kFrames));
     state.SetLabel(std::string(scheme_name(scheme)) + ", " + std::to_string(levels) + " levels" +
-                   (automatic ? ", " + std::to_string(o.shifts) + " shifts" : ", zero 2"));
+                   (automatic ? ", " + std::to_string(o.shifts) + " shifts" +
+                                    (o.end_shifts > o.shifts ? " (" + std::to_string(o.end_shifts) + " at the ends)" : "")
+                              : ", zero 2"));
 }
 
 BENCHMARK(run_case<false>)->Name("denoise/zero/float/1000x8192")->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(run_case<true>)->Name("denoise/default/float/1000x8192")->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(run_case<true, 3>)->Name("denoise/default-3-shifts/float/1000x8192")->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(run_case<true, 4>)->Name("denoise/default-4-shifts/float/1000x8192")->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace
 }  // namespace qlift::bench
