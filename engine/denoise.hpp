@@ -28,7 +28,10 @@
 //                  per axis (BayesShrink; no signal: every detail goes).
 //  5. The shifts' results are sign-aligned to the input frame, summed in shift order, normalized:
 //     a rotation mean, bitwise the same for any thread count (lanes go in independent blocks of
-//     64 floats / 32 doubles, one group of blocks per thread).
+//     64 floats / 32 doubles, one group of blocks per thread). At the ends (end_shifts > shifts,
+//     every rule but fixed) shifts shifts .. end_shifts-1 join the sum with weight 1 - d / R at d
+//     frames from the first or last frame, R = min(pad, n / 2) (0 from R on: those frames are the
+//     shifts-shift mean bit for bit).
 //  6. Ends (every rule but fixed): the first and last frame y of each lane is moved toward the input
 //     frame x by the positive-part James-Stein factor toward the end's leave-one-out estimate z
 //     (y = a x + (1 - a) z, a the end frame's own weight, measured by denoising the end again with x

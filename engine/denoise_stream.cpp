@@ -20,6 +20,7 @@
 #include "base/levels.hpp"
 #include "base/quat.hpp"
 #include "engine/denoise.hpp"
+#include "engine/denoise_ends.hpp"
 #include "engine/denoise_rules.hpp"
 #include "engine/lane_blocks.hpp"
 #include "engine/noise.hpp"
@@ -119,55 +120,19 @@ Quat<double> q64(const Quat<T>& a) {
     return {double(a.w), double(a.x), double(a.y), double(a.z)};
 }
 
-// The rotation an end of a lane is point-reflected through (engine/denoise.hpp, step 1): the value at the end
-// of a straight line (in the tangent space at the end frame x_0) fitted by least squares to the K
-// frames nearest the end, for the largest K of 32, 16, 8 whose residuals are no more than noise
-// (their variance per axis at most 1.5 sigma^2); none when no K is, or sigma = 0: that end is then
-// mirrored (x_-i = x_i). So a noisy end frame is replaced by a local linear estimate wherever the
-// motion is straight enough over K frames, without the bias a mirror gives a moving end; a curved
-// or still end is mirrored (measured: point reflection through x_0 itself there keeps x_0's noise
-// and makes the ends of 1 clip in 3 worse than the input).
-template <class T>
-bool end_anchor(const Input<T>& in, std::size_t n, int end, std::size_t lane, double sigma, Quat<T>& out) {
-    if (!(sigma > 0)) return false;
-    auto frame = [&](std::size_t i) { return in.get(end == 0 ? i : n - 1 - i, lane); };
-    const Quat<double> x0 = q64(frame(0));
-    double u[32][3];
-    const std::size_t most = std::min<std::size_t>(32, n);
-    for (std::size_t i = 0; i < most; ++i) {
-        const Quat<double> r = shortest_arc(conj_mul(x0, q64(frame(i))));
-        const Quat<double> l = log(r);  // half the rotation vector
-        u[i][0] = 2 * l.x, u[i][1] = 2 * l.y, u[i][2] = 2 * l.z;
-    }
-    for (std::size_t k : {32u, 16u, 8u}) {
-        if (k > most) continue;
-        // Least squares u = a + b i, i = 0 .. k-1, per axis.
-        const double kd = double(k), si = kd * (kd - 1) / 2, sii = (kd - 1) * kd * (2 * kd - 1) / 6;
-        const double det = kd * sii - si * si;
-        double a[3], ssr = 0;
-        for (int c = 0; c < 3; ++c) {
-            double su = 0, siu = 0;
-            for (std::size_t i = 0; i < k; ++i) su += u[i][c], siu += double(i) * u[i][c];
-            a[c] = (sii * su - si * siu) / det;
-            const double b = (kd * siu - si * su) / det;
-            for (std::size_t i = 0; i < k; ++i) {
-                const double r = u[i][c] - a[c] - b * double(i);
-                ssr += r * r;
-            }
-        }
-        if (ssr / (3 * (kd - 2)) <= 1.5 * sigma * sigma) {
-            const Quat<double> c = x0 * exp(Quat<double>{0, a[0] / 2, a[1] / 2, a[2] / 2});
-            out = Quat<T>{T(c.w), T(c.x), T(c.y), T(c.z)};
-            return true;
-        }
-    }
-    return false;
-}
-
+// The line anchors of a lane's two ends (engine/denoise_ends.hpp, line_anchor).
 template <class T>
 Anchor<T> anchors_of(const Input<T>& in, std::size_t n, std::size_t lane, double sigma) {
     Anchor<T> a;
-    for (int e = 0; e < 2; ++e) a.has[e] = end_anchor(in, n, e, lane, sigma, a.q[e]);
+    if (!(sigma > 0)) return a;
+    Quat<double> frames[32];
+    const std::size_t most = std::min<std::size_t>(32, n);
+    for (int e = 0; e < 2; ++e) {
+        for (std::size_t i = 0; i < most; ++i) frames[i] = q64(in.get(e == 0 ? i : n - 1 - i, lane));
+        Quat<double> c;
+        a.has[e] = line_anchor(frames, most, sigma, c);
+        if (a.has[e]) a.q[e] = Quat<T>{T(c.w), T(c.x), T(c.y), T(c.z)};
+    }
     return a;
 }
 
@@ -506,17 +471,10 @@ struct ThresholdStream<T>::State {
         }
     }
 
-    // The ends' safeguard (engine/denoise.hpp, step 6) for the result y of input frame x = frame
-    // `end == 0 ? 0 : n - 1`, in ws.sum row `row`. A linear smoother's result is y = a x + (1 - a) z,
-    // a the end frame's own weight and z what the other frames say, independent of x's noise; the
-    // positive-part James-Stein estimator toward z, x - min(1 - a, sigma^2 / |x - z|^2) (x - z), is
-    // no worse than x in expected squared error for any motion (Stein; p = 3 axes, (p - 2) sigma^2
-    // the constant of least risk; the cap at 1 - a keeps y where y and x agree within the noise).
-    // With d = 2 log(y^-1 x) = (1 - a)(x - z) it is y exp(f d / 2), f = max(0, 1 - (1 - a) sigma^2 /
-    // |d|^2). The weight a = e.(dy/dx)e along e = d / |d| is measured: the lane's end is denoised
+    // The ends' safeguard (engine/denoise.hpp, step 6; engine/denoise_ends.hpp) for the result y of
+    // input frame x = frame `end == 0 ? 0 : n - 1`, in `out` row `row`: the lane block's end denoised
     // again (every shift, from the first or last frames, thresholds fixed, the line anchor refitted)
-    // with x turned by delta = sigma / 16 about e; a is clamped to [0, 1]. A fast or turning end,
-    // where the details the thresholds keep make y follow x (a near 1), so returns almost to x.
+    // with x turned about the guard's direction, then the James-Stein step.
     void guard_end(const Input<T>& in, int end, std::size_t row, std::size_t lane0, std::size_t used,
                    Workspace<T>& ws, const Sink<T>& out) {
         const std::size_t bs = block(), f_in = end == 0 ? 0 : n - 1;
@@ -527,24 +485,14 @@ struct ThresholdStream<T>::State {
         for (std::size_t r = 0; r < ends.count; ++r)
             for (std::size_t p = 0; p < 4; ++p)
                 std::copy(ends.p[p] + r * ends.stride, ends.p[p] + r * ends.stride + used, ws.pert.plane(p) + r * bs);
-        double e[64][3], delta[64], d2[64];
+        EndProbe probe[64];
         Quat<double> y[64];
         for (std::size_t l = 0; l < used; ++l) {
             const kernels::Row<T> yr = out.row(row);
             y[l] = q64(Quat<T>{yr.w[l], yr.x[l], yr.y[l], yr.z[l]});
-            const Quat<double> x = q64(in.get(f_in, l));
-            const Quat<double> h = log(shortest_arc(conj_mul(y[l], x)));  // d / 2
-            d2[l] = 4 * (h.x * h.x + h.y * h.y + h.z * h.z);
-            delta[l] = sigma[lane0 + l] / 16;
-            if (!(d2[l] > 0) || !(delta[l] > 0)) {
-                delta[l] = 0;
-                continue;
-            }
-            const double dn = std::sqrt(d2[l]);
-            e[l][0] = 2 * h.x / dn, e[l][1] = 2 * h.y / dn, e[l][2] = 2 * h.z / dn;
-            const Quat<double> t = normalize(x * exp(Quat<double>{0, delta[l] * e[l][0] / 2, delta[l] * e[l][1] / 2,
-                                                                   delta[l] * e[l][2] / 2}));
-            set_quat(ws.pert, f_in - ends.first, l, Quat<T>{T(t.w), T(t.x), T(t.y), T(t.z)});
+            Quat<double> t;
+            if (end_probe(y[l], q64(in.get(f_in, l)), sigma[lane0 + l], probe[l], t))
+                set_quat(ws.pert, f_in - ends.first, l, Quat<T>{T(t.w), T(t.x), T(t.y), T(t.z)});
         }
         Frames<T> pf{{ws.pert.plane(0), ws.pert.plane(1), ws.pert.plane(2), ws.pert.plane(3)}, bs, ends.first, ends.count};
         const Input<T> pin{pf, in.head, in.tail};
@@ -554,16 +502,8 @@ struct ThresholdStream<T>::State {
         run(pin, fd.anchors.data(), f_in, f_in + 1, lane0, used, Pass::apply, fd, sink_of(fd.sum, 0, 0),
             std::max(shifts, end_shifts));
         for (std::size_t l = 0; l < used; ++l) {
-            if (!(delta[l] > 0)) continue;
-            const Quat<double> yp = q64(get_quat(fd.sum, 0, l));
-            const Quat<double> g = log(shortest_arc(conj_mul(y[l], yp)));  // the change / 2
-            const double a = std::clamp(2 * (g.x * e[l][0] + g.y * e[l][1] + g.z * e[l][2]) / delta[l], 0.0, 1.0);
-            const double s2 = sigma[lane0 + l] * sigma[lane0 + l];
-            const double f = std::max(0.0, 1 - (1 - a) * s2 / d2[l]);
-            if (!(f > 0)) continue;
-            const double dn = std::sqrt(d2[l]) / 2;  // |d| / 2
-            const Quat<double> z =
-                normalize(y[l] * exp(Quat<double>{0, f * dn * e[l][0], f * dn * e[l][1], f * dn * e[l][2]}));
+            Quat<double> z;
+            if (!end_guard(y[l], q64(get_quat(fd.sum, 0, l)), probe[l], sigma[lane0 + l], z)) continue;
             const kernels::Row<T> zr = out.row(row);
             zr.w[l] = T(z.w), zr.x[l] = T(z.x), zr.y[l] = T(z.y), zr.z[l] = T(z.z);
         }
