@@ -141,6 +141,7 @@ template <class T>
 struct Workspace {
     QuatPlanes<T> buf;              // a group of shifts' windows side by side: shift s in lanes (s - g0) * block
     QuatPlanes<T> sum, row;         // the rotation mean over groups (more than kGroup shifts), one frame's mean
+    QuatPlanes<T> ramp;             // the ends' ramps: the first `shifts` shifts' sums (State::ramp_row)
     QuatPlanes<T> pert, ext;        // ext: the extension's rows, left (pad) then right
     std::unique_ptr<Workspace> fd;  // the end guard's own runs
     std::vector<Anchor<T>> anchors;
@@ -323,6 +324,7 @@ struct ThresholdStream<T>::State {
         bool last;                    // the last group: normalize, write the output
         Sink<T> out;
         std::size_t ns;               // the shifts averaged (shifts, or end_shifts at the ends)
+        std::size_t first;            // the first shift computed (shifts at the ends: the others' sum is kept)
 
         kernels::Row<T> at(std::size_t r, std::size_t s) const noexcept {
             const QuatPlanes<T>& b = ws->buf;
@@ -356,22 +358,34 @@ struct ThresholdStream<T>::State {
                 std::memcpy(dst.y, r.y, used * sizeof(T));
                 std::memcpy(dst.z, r.z, used * sizeof(T));
             };
+            // The main pass keeps its sums of the ends' ramps for their extra shifts (run_all).
+            const std::size_t keep = ns == st.shifts && st.end_shifts > st.shifts ? st.ramp_row(fr) : st.n;
+            const kernels::Row<const T> ref = in->row(fr);
             if (ns == 1) {
+                // (ref before put: in place, the output row is the input row)
+                if (keep < st.n) st.k.mean_add(ref, at(st.pad + fr - B, 0), row_of(ws->ramp, keep), true, vl);
                 put(at(st.pad + fr - B, 0));
                 return;
             }
             // Sign-aligned to the input frame, summed in shift order; after the last shift
             // normalized (the rotation mean). The input frame is read before the output (which may be
             // the input: in place) is written.
-            const kernels::Row<const T> ref = in->row(fr);
-            const kernels::Row<T> acc = g0 == 0 && last ? row_of(ws->row, 0) : row_of(ws->sum, fr - o0);
+            const kernels::Row<T> acc = g0 == first && last ? row_of(ws->row, 0) : row_of(ws->sum, fr - o0);
+            if (g0 == first && first > 0) copy_row(row_of(ws->ramp, st.ramp_row(fr)), acc, vl);
             for (std::size_t s = g0; s < g1; ++s) {
                 if (s < st.shifts) st.k.mean_add(ref, at(st.pad - s + fr - B, s), acc, s == 0, vl);
                 else add_weighted(ref, at(st.pad - s + fr - B, s), acc, T(st.end_weight(fr)), vl);
             }
             if (!last) return;
+            if (keep < st.n) copy_row(acc, row_of(ws->ramp, keep), vl);
             st.k.normalize(acc, vl);
             put(acc);
+        }
+        static void copy_row(kernels::Row<const T> from, kernels::Row<T> to, std::size_t lanes) noexcept {
+            std::memcpy(to.w, from.w, lanes * sizeof(T));
+            std::memcpy(to.x, from.x, lanes * sizeof(T));
+            std::memcpy(to.y, from.y, lanes * sizeof(T));
+            std::memcpy(to.z, from.z, lanes * sizeof(T));
         }
         // sum += w x or -w x, whichever lies in ref's hemisphere (mean_add with a weight).
         static void add_weighted(kernels::Row<const T> ref, kernels::Row<const T> x, kernels::Row<T> sum, T w,
@@ -399,6 +413,11 @@ struct ThresholdStream<T>::State {
         return d >= ramp ? 0.0 : 1 - double(d) / double(ramp);
     }
 
+    // Frame f's row in Workspace::ramp (the left ramp, then the right one), n if f is in neither.
+    std::size_t ramp_row(std::size_t f) const noexcept {
+        return f < ramp ? f : f >= n - ramp ? ramp + f - (n - ramp) : n;
+    }
+
     // The driver's rows per wavefront step for `lanes` lanes: about 256 KiB of them.
     static std::size_t step_rows(std::size_t lanes) noexcept {
         return std::max<std::size_t>(16, (std::size_t(256) << 10) / (lanes * 4 * sizeof(T)));
@@ -407,9 +426,10 @@ struct ThresholdStream<T>::State {
     // Output frames [o0, o1) of lanes [lane0, lane0 + used) into `out` (no end guard); Pass::details
     // stops after shift 0's samples. Pass::fused: shift 0's forward, its samples and the lanes'
     // thresholds, then the other shifts' round trips, then shift 0's inverse with the means.
-    // `ns`: the shifts to average (0: `shifts`; end_shifts for the ends' frames, Pass::apply).
+    // `ns`: the shifts to average (0: `shifts`; end_shifts for the ends' frames, Pass::apply);
+    // `first`: the first shift to compute (shifts at the ends: the sums of the others are in ws.ramp).
     void run(const Input<T>& in, const Anchor<T>* an, std::size_t o0, std::size_t o1, std::size_t lane0,
-             std::size_t used, Pass pass, Workspace<T>& ws, Sink<T> out, std::size_t ns = 0) {
+             std::size_t used, Pass pass, Workspace<T>& ws, Sink<T> out, std::size_t ns = 0, std::size_t first = 0) {
         const std::size_t bs = block(), vl = (used + lane_pad<T> - 1) / lane_pad<T> * lane_pad<T>;
         if (ns == 0) ns = shifts;
         const std::size_t count_shifts = pass == Pass::details ? 1 : ns;
@@ -418,7 +438,7 @@ struct ThresholdStream<T>::State {
         // One window for every shift: the union of theirs (each starts on a multiple of 2^levels
         // and reaches the context beyond the output frames, so the union does too).
         std::size_t B = m, E = 0;
-        for (std::size_t s = 0; s < count_shifts; ++s) {
+        for (std::size_t s = first; s < count_shifts; ++s) {
             const auto [b, e] = window_of(s, o0, o1);
             B = std::min(B, b), E = std::max(E, e);
         }
@@ -427,14 +447,15 @@ struct ThresholdStream<T>::State {
         const bool extended = B < pad || E + count_shifts - 1 > pad + n;
         if (extended) extend(in, an, used, ws.ext);
         for (std::size_t e = std::max(B, pad); e < std::min(E + count_shifts - 1, pad + n); ++e) (void)in.of(e - pad);
-        for (std::size_t f = o0; f < o1 && count_shifts > 1; ++f) (void)in.of(f);
-        const std::size_t group = std::min(ns, kGroup);
+        for (std::size_t f = o0; f < o1 && pass != Pass::details; ++f) (void)in.of(f);
+        const std::size_t group = std::min(ns - first, kGroup);
         ensure(ws.buf, rows, group * bs);
         ensure(ws.row, 1, bs);
-        if (ns > group && pass != Pass::details) ensure(ws.sum, o1 - o0, bs);
+        if (ns - first > group && pass != Pass::details) ensure(ws.sum, o1 - o0, bs);
         const kernels::PlanesView<T> v{{ws.buf.plane(0), ws.buf.plane(1), ws.buf.plane(2), ws.buf.plane(3)},
                                        ws.buf.stride(), rows};
-        Fuse fu{this, &in, &ws.ext, &ws, B, rows, 0, group, 0, 1, lane0, used, vl, kind, o0, o1, o0, group == ns, out, ns};
+        Fuse fu{this, &in, &ws.ext, &ws, B, rows, first, first + group, first, first + 1, lane0, used, vl, kind, o0, o1, o0,
+                first + group == ns, out, ns, first};
         if (pass != Pass::apply) {
             const kernels::LevelHooks h{&fu, &Fuse::feed, nullptr, nullptr};
             k.levels(kernels::Direction::forward, v, scheme, levels, 0, bs, step_rows(bs), &h);
@@ -448,7 +469,7 @@ struct ThresholdStream<T>::State {
             if (o.rule != ThresholdRule::fixed) gather(ws.buf, B, rows, o0, o1, lane0, used, ws.samples, lane0);
             rules_for(lane0, lane0 + used, ws.samples, lane0);
         }
-        for (std::size_t g0 = 0; g0 < ns; g0 += group) {
+        for (std::size_t g0 = first; g0 < ns; g0 += group) {
             fu.g0 = g0, fu.g1 = std::min(ns, g0 + group), fu.next = o0, fu.last = fu.g1 == ns;
             if (g0 == 0 && pass != Pass::apply) {
                 // Shift 0 is transformed: the group's other shifts first, then shift 0's inverse.
@@ -520,21 +541,22 @@ struct ThresholdStream<T>::State {
                 const std::size_t lane0 = b * bs, used = std::min(bs, lanes - lane0);
                 const Input<T> in = input_of(frames_of(src, src_first, lane0), lane0);
                 const Sink<T> sink = out ? sink_of(*out, out_row0, lane0) : Sink<T>{};
+                if (pass != Pass::details && end_shifts > shifts) ensure(ws.ramp, 2 * ramp, bs);
                 run(in, anchors.data() + lane0, o0, o1, lane0, used, pass, ws, sink);
                 if (pass == Pass::details || o.rule == ThresholdRule::fixed) continue;
                 // The end frames from the kept first and last frames: in place, the window's are
                 // the output now.
                 const Input<T> ends{Frames<T>{}, in.head, in.tail};
                 if (end_shifts > shifts) {
-                    // The ends' frames again with end_shifts shifts (the first `shifts` of them give
-                    // the same rows as above, bitwise: the frames' windows are exact).
+                    // The ends' frames with the shifts beyond `shifts`, added to the main pass's sums
+                    // of the first `shifts` (kept in ws.ramp).
                     const std::size_t regions[2][2] = {{0, ramp}, {n - ramp, n}};
                     for (const auto& r : regions) {
                         const std::size_t a = std::max(o0, r[0]), e = std::min(o1, r[1]);
                         if (a >= e) continue;
                         Sink<T> at = sink;
                         for (std::size_t p = 0; p < 4; ++p) at.p[p] += (a - o0) * at.stride;
-                        run(ends, anchors.data() + lane0, a, e, lane0, used, Pass::apply, ws, at, end_shifts);
+                        run(ends, anchors.data() + lane0, a, e, lane0, used, Pass::apply, ws, at, end_shifts, shifts);
                     }
                 }
                 if (o0 == 0) guard_end(ends, 0, 0, lane0, used, ws, sink);

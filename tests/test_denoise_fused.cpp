@@ -173,6 +173,47 @@ TEST(DenoiseFused, EndShiftsChangeOnlyTheirRamp) {
     }
 }
 
+// In place (one piece) and out of place (frame blocks, the output apart from the input) agree bit
+// for bit with the ends' shifts, for 1 to 5 shifts: the ramps' kept sums and the rotation mean read
+// the input before the output overwrites it.
+TEST(DenoiseFused, EndShiftsInPlaceAreTheBlocksResult) {
+    const std::size_t frames = 300, lanes = 70;
+    const int levels = 4;
+    QuatPlanes<float> in = noisy_motion<float>(frames, lanes, 9);
+    std::mt19937_64 rng(4);  // signs at random (q and -q are one rotation): the mean aligns to the input's
+    for (std::size_t f = 0; f < frames; ++f)
+        for (std::size_t l = 0; l < lanes; ++l)
+            if (rng() % 2) testing::put(in, f, l, Quat<double>{0, 0, 0, 0} - testing::at(in, f, l));
+    for (int shifts : {1, 2, 3, 5})
+        for (std::size_t block_frames : {40, 1000}) {
+            ThresholdOptions o;
+            o.rule = ThresholdRule::sure, o.shifts = shifts, o.end_shifts = 4;
+            QuatPlanes<float> whole = in.clone();
+            threshold_denoise(whole, Scheme::linear, levels, o, Exec{std::nullopt, 1});
+            ThresholdStream<float> stream(frames, lanes, Scheme::linear, levels, o, Exec{std::nullopt, 1});
+            const std::vector<FrameBlock> blocks = stream.blocks(block_frames);
+            auto window = [&](const FrameBlock& b) {
+                QuatPlanes<float> w(b.end - b.begin, lanes);
+                for (std::size_t p = 0; p < 4; ++p)
+                    std::memcpy(w.plane(p), in.plane(p) + b.begin * in.stride(), (b.end - b.begin) * in.stride() * sizeof(float));
+                return w;
+            };
+            for (const FrameBlock& b : blocks) stream.add_noise(window(b), b);
+            stream.finish_noise();
+            for (const FrameBlock& b : blocks) stream.add_details(window(b), b);
+            stream.finish_details();
+            std::size_t differ = 0;
+            for (const FrameBlock& b : blocks) {
+                const QuatPlanes<float> out = stream.denoise(window(b), b);
+                for (std::size_t f = b.first; f < b.last; ++f)
+                    for (std::size_t p = 0; p < 4; ++p)
+                        differ += std::memcmp(out.plane(p) + (f - b.first) * out.stride(), whole.plane(p) + f * whole.stride(),
+                                              lanes * sizeof(float)) != 0;
+            }
+            EXPECT_EQ(differ, 0u) << shifts << " shifts, blocks of " << block_frames;
+        }
+}
+
 // The noise estimate from float angles (a radix selection) is bitwise the sorted one's
 // (nth_element over doubles), odd and even counts, ties and zeros included.
 TEST(DenoiseFused, NoiseFromFloatAnglesIsTheSortedEstimate) {
