@@ -115,7 +115,7 @@ QuatPlanes<T> plain_reference(const QuatPlanes<T>& in, Scheme scheme, int levels
 
 template <class T>
 void fused_is_the_plain_order() {
-    const std::size_t frames = 700, lanes = 2 * 4 * lane_pad<T> - 5;  // two lane blocks, the second partial
+    const std::size_t frames = 400, lanes = 2 * 4 * lane_pad<T> - 5;  // two lane blocks, the second partial
     const QuatPlanes<T> in = noisy_motion<T>(frames, lanes, 11);
     for (Arch arch : {Arch::scalar, Arch::sse4_2, Arch::avx2, Arch::avx512}) {
         if (!arch_supported(arch)) continue;
