@@ -28,7 +28,10 @@
 //                  per axis (BayesShrink; no signal: every detail goes).
 //  5. The shifts' results are sign-aligned to the input frame, summed in shift order, normalized:
 //     a rotation mean, bitwise the same for any thread count (lanes go in independent blocks of
-//     64 floats / 32 doubles, one group of blocks per thread).
+//     64 floats / 32 doubles, one group of blocks per thread). At the ends (end_shifts > shifts,
+//     every rule but fixed) shifts shifts .. end_shifts-1 join the sum with weight 1 - d / R at d
+//     frames from the first or last frame, R = min(pad, n / 2) (0 from R on: those frames are the
+//     shifts-shift mean bit for bit).
 //  6. Ends (every rule but fixed): the first and last frame y of each lane is moved toward the input
 //     frame x by the positive-part James-Stein factor toward the end's leave-one-out estimate z
 //     (y = a x + (1 - a) z, a the end frame's own weight, measured by denoising the end again with x
@@ -58,6 +61,10 @@ struct ThresholdOptions {
     ThresholdRule rule = ThresholdRule::sure;
     double tau = 0;   ///< radians, rule fixed; >= pi (or infinity) resets every detail
     int shifts = 1;   ///< cycle spinning: 1 .. 2^levels shifts s = 0 .. shifts-1
+    /// The ends (all rules but fixed): this many shifts (at most 2^levels and the frames; none if
+    /// <= shifts) at the first and last frame, the ones beyond `shifts` weighted down linearly to 0
+    /// over 2^(levels+1) frames from each end (step 5).
+    int end_shifts = 0;
     /// Thresholds of level j scaled by this (all rules but fixed).
     double scale = 1;
 };

@@ -20,6 +20,7 @@
 #include "base/levels.hpp"
 #include "base/quat.hpp"
 #include "engine/denoise.hpp"
+#include "engine/denoise_ends.hpp"
 #include "engine/denoise_rules.hpp"
 #include "engine/lane_blocks.hpp"
 #include "engine/noise.hpp"
@@ -119,70 +120,58 @@ Quat<double> q64(const Quat<T>& a) {
     return {double(a.w), double(a.x), double(a.y), double(a.z)};
 }
 
-// The rotation an end of a lane is point-reflected through (engine/denoise.hpp, step 1): the value at the end
-// of a straight line (in the tangent space at the end frame x_0) fitted by least squares to the K
-// frames nearest the end, for the largest K of 32, 16, 8 whose residuals are no more than noise
-// (their variance per axis at most 1.5 sigma^2); none when no K is, or sigma = 0: that end is then
-// mirrored (x_-i = x_i). So a noisy end frame is replaced by a local linear estimate wherever the
-// motion is straight enough over K frames, without the bias a mirror gives a moving end; a curved
-// or still end is mirrored (measured: point reflection through x_0 itself there keeps x_0's noise
-// and makes the ends of 1 clip in 3 worse than the input).
-template <class T>
-bool end_anchor(const Input<T>& in, std::size_t n, int end, std::size_t lane, double sigma, Quat<T>& out) {
-    if (!(sigma > 0)) return false;
-    auto frame = [&](std::size_t i) { return in.get(end == 0 ? i : n - 1 - i, lane); };
-    const Quat<double> x0 = q64(frame(0));
-    double u[32][3];
-    const std::size_t most = std::min<std::size_t>(32, n);
-    for (std::size_t i = 0; i < most; ++i) {
-        const Quat<double> r = shortest_arc(conj_mul(x0, q64(frame(i))));
-        const Quat<double> l = log(r);  // half the rotation vector
-        u[i][0] = 2 * l.x, u[i][1] = 2 * l.y, u[i][2] = 2 * l.z;
-    }
-    for (std::size_t k : {32u, 16u, 8u}) {
-        if (k > most) continue;
-        // Least squares u = a + b i, i = 0 .. k-1, per axis.
-        const double kd = double(k), si = kd * (kd - 1) / 2, sii = (kd - 1) * kd * (2 * kd - 1) / 6;
-        const double det = kd * sii - si * si;
-        double a[3], ssr = 0;
-        for (int c = 0; c < 3; ++c) {
-            double su = 0, siu = 0;
-            for (std::size_t i = 0; i < k; ++i) su += u[i][c], siu += double(i) * u[i][c];
-            a[c] = (sii * su - si * siu) / det;
-            const double b = (kd * siu - si * su) / det;
-            for (std::size_t i = 0; i < k; ++i) {
-                const double r = u[i][c] - a[c] - b * double(i);
-                ssr += r * r;
-            }
-        }
-        if (ssr / (3 * (kd - 2)) <= 1.5 * sigma * sigma) {
-            const Quat<double> c = x0 * exp(Quat<double>{0, a[0] / 2, a[1] / 2, a[2] / 2});
-            out = Quat<T>{T(c.w), T(c.x), T(c.y), T(c.z)};
-            return true;
-        }
-    }
-    return false;
-}
-
+// The line anchors of a lane's two ends (engine/denoise_ends.hpp, line_anchor).
 template <class T>
 Anchor<T> anchors_of(const Input<T>& in, std::size_t n, std::size_t lane, double sigma) {
     Anchor<T> a;
-    for (int e = 0; e < 2; ++e) a.has[e] = end_anchor(in, n, e, lane, sigma, a.q[e]);
+    if (!(sigma > 0)) return a;
+    Quat<double> frames[32];
+    const std::size_t most = std::min<std::size_t>(32, n);
+    for (int e = 0; e < 2; ++e) {
+        for (std::size_t i = 0; i < most; ++i) frames[i] = q64(in.get(e == 0 ? i : n - 1 - i, lane));
+        Quat<double> c;
+        a.has[e] = line_anchor(frames, most, sigma, c);
+        if (a.has[e]) a.q[e] = Quat<T>{T(c.w), T(c.x), T(c.y), T(c.z)};
+    }
     return a;
 }
 
 // One worker's buffers, reused from lane block to lane block (grown as needed).
 template <class T>
 struct Workspace {
-    QuatPlanes<T> w, sum, pert, ext;  // ext: the extension's rows, left (pad) then right
-    QuatPlanes<T> in;                 // the block's lanes of the input window, contiguous
+    QuatPlanes<T> buf;              // a group of shifts' windows side by side: shift s in lanes (s - g0) * block
+    QuatPlanes<T> sum, row;         // the rotation mean over groups (more than kGroup shifts), one frame's mean
+    QuatPlanes<T> ramp;             // the ends' ramps: the first `shifts` shifts' sums (State::ramp_row)
+    QuatPlanes<T> pert, ext;        // ext: the extension's rows, left (pad) then right
     std::unique_ptr<Workspace> fd;  // the end guard's own runs
     std::vector<Anchor<T>> anchors;
+    std::vector<std::vector<float>> samples;  // one piece: the block's rule samples (State::samples' layout)
 };
 template <class T>
 void ensure(QuatPlanes<T>& p, std::size_t rows, std::size_t lanes) {
-    if (p.frames() < rows || p.lanes() != lanes) p = QuatPlanes<T>(rows, lanes);
+    if (p.frames() < rows || p.lanes() != lanes) p = QuatPlanes<T>(rows, lanes, rows_unset);
 }
+
+// Where a lane block's results go: row r holds output frame o0 + r, lane 0 the block's first lane.
+template <class T>
+struct Sink {
+    T* p[4] = {nullptr, nullptr, nullptr, nullptr};
+    std::size_t stride = 0;
+    kernels::Row<T> row(std::size_t r) const noexcept {
+        const std::size_t i = r * stride;
+        return {p[0] + i, p[1] + i, p[2] + i, p[3] + i};
+    }
+};
+template <class T>
+Sink<T> sink_of(QuatPlanes<T>& q, std::size_t row0, std::size_t lane0) {
+    const std::size_t i = row0 * q.stride() + lane0;
+    return {{q.plane(0) + i, q.plane(1) + i, q.plane(2) + i, q.plane(3) + i}, q.stride()};
+}
+
+// At most this many shifts go through the level drivers together (their windows side by side in
+// one buffer, one wavefront); more shifts run in groups of this many, their rotation mean summed
+// in a block of its own.
+constexpr std::size_t kGroup = 4;
 
 enum class Pass {
     details,  // shift 0's forward transform only, its rule samples gathered
@@ -201,6 +190,9 @@ struct ThresholdStream<T>::State {
     Exec exec;
     kernels::ArchKernels<T> k;
     std::size_t shifts, pad, right, m, period, context, head_frames;
+    // The ends (engine/denoise.hpp, step 5): end_shifts >= shifts averaged at the first and last
+    // `ramp` frames, the shifts beyond `shifts` weighted 1 at the end frame down to 0 at `ramp`.
+    std::size_t end_shifts, ramp;
     // Pass 1.
     std::size_t all_pairs, pairs;
     std::vector<float> noise_angles;  // lane-major: [lane * pairs + i]
@@ -236,7 +228,8 @@ struct ThresholdStream<T>::State {
         taus.plane(1)[i] = all ? T(1) : T(std::sin(tau / 2));
     }
 
-    void rules_for(std::size_t l0, std::size_t l1) {
+    // Lanes [l0, l1)'s thresholds from their samples, lane l's at src[j - 1][(l - first) * count(j)].
+    void rules_for(std::size_t l0, std::size_t l1, const std::vector<std::vector<float>>& src, std::size_t first) {
         for (int j = 1; j <= levels; ++j) {
             if (o.rule == ThresholdRule::fixed) {
                 for (std::size_t l = l0; l < l1; ++l) set_tau(j, l, o.tau);
@@ -244,9 +237,9 @@ struct ThresholdStream<T>::State {
             }
             const std::size_t c = count(j);
             const double gain = detail_gain(scheme, j);
-            const float* a = samples[std::size_t(j - 1)].data();
+            const float* a = src[std::size_t(j - 1)].data();
             for (std::size_t l = l0; l < l1; ++l)
-                set_tau(j, l, o.scale * rule_threshold_samples(o.rule, a + l * c, c, sigma[l] * gain));
+                set_tau(j, l, o.scale * rule_threshold_samples(o.rule, a + (l - first) * c, c, sigma[l] * gain));
         }
     }
 
@@ -265,11 +258,12 @@ struct ThresholdStream<T>::State {
         }
     }
 
-    // Rows [0, E - B) of w: rows [B, E) of S_s (the lanes [0, vl) of the block; ext from extend()).
-    void fill(const Input<T>& in, const QuatPlanes<T>& ext, std::size_t s, std::size_t B, std::size_t E, std::size_t vl,
-              QuatPlanes<T>& w) const {
-        const std::size_t bs = w.stride();
-        for (std::size_t r = 0; r < E - B; ++r) {
+    // Rows [r0, r1) of a window of S_s starting at row B (the lanes [0, vl) of the block; ext from
+    // extend()) into buf's rows [r0, r1), lanes [lane, lane + block()); lanes [vl, block()) the identity.
+    void fill(const Input<T>& in, const QuatPlanes<T>& ext, std::size_t s, std::size_t B, std::size_t r0, std::size_t r1,
+              std::size_t vl, QuatPlanes<T>& buf, std::size_t lane) const noexcept {
+        const std::size_t bs = buf.stride(), width = block();
+        for (std::size_t r = r0; r < r1; ++r) {
             const std::size_t e = B + r + s;  // extended row; input frame e - pad
             kernels::Row<const T> src;
             if (e >= pad && e - pad < n) src = in.row(e - pad);
@@ -277,23 +271,25 @@ struct ThresholdStream<T>::State {
                 const std::size_t i = (e < pad ? e : e - n) * ext.stride();
                 src = {ext.plane(0) + i, ext.plane(1) + i, ext.plane(2) + i, ext.plane(3) + i};
             }
-            const std::size_t i = r * bs;
-            std::memcpy(w.plane(0) + i, src.w, vl * sizeof(T));
-            std::memcpy(w.plane(1) + i, src.x, vl * sizeof(T));
-            std::memcpy(w.plane(2) + i, src.y, vl * sizeof(T));
-            std::memcpy(w.plane(3) + i, src.z, vl * sizeof(T));
+            const std::size_t i = r * bs + lane;
+            std::memcpy(buf.plane(0) + i, src.w, vl * sizeof(T));
+            std::memcpy(buf.plane(1) + i, src.x, vl * sizeof(T));
+            std::memcpy(buf.plane(2) + i, src.y, vl * sizeof(T));
+            std::memcpy(buf.plane(3) + i, src.z, vl * sizeof(T));
+            if (vl < width)
+                for (std::size_t p = 0; p < 4; ++p) std::fill(buf.plane(p) + i + vl, buf.plane(p) + i + width, p == 0 ? T(1) : T(0));
         }
     }
 
     // Shift 0's rule samples from its window [B, B + wf) (transformed), for the rows of the block's
-    // output frames [o0, o1).
+    // output frames [o0, o1), lane l's into dst[j - 1][(lane0 + l - first) * count(j)].
     void gather(const QuatPlanes<T>& w, std::size_t B, std::size_t wf, std::size_t o0, std::size_t o1,
-                std::size_t lane0, std::size_t used) {
+                std::size_t lane0, std::size_t used, std::vector<std::vector<float>>& dst, std::size_t first) {
         for (int j = 1; j <= levels; ++j) {
             const RowRange rr = rows[std::size_t(j - 1)];
             const std::size_t c = count(j), all = rr.end - rr.begin;
             const Band band = detail_band(wf, j);
-            float* out = samples[std::size_t(j - 1)].data();
+            float* out = dst[std::size_t(j - 1)].data() + (lane0 - first) * c;
             for (std::size_t kk = 0; kk < c; ++kk) {
                 const std::size_t g = rr.begin + kk * all / c, start = g << j;
                 if ((o0 != 0 && start < pad + o0) || (o1 != n && start >= pad + o1)) continue;
@@ -303,78 +299,205 @@ struct ThresholdStream<T>::State {
                 const T* x = w.plane(1) + r;
                 const T* y = w.plane(2) + r;
                 const T* z = w.plane(3) + r;
-                float a[64];
-                for (std::size_t l = 0; l < w.stride(); ++l) a[l] = detail_angle(float(x[l]), float(y[l]), float(z[l]));
-                for (std::size_t l = 0; l < used; ++l) out[(lane0 + l) * c + kk] = a[l];
+                for (std::size_t l = 0; l < used; ++l) out[l * c + kk] = detail_angle(float(x[l]), float(y[l]), float(z[l]));
             }
         }
     }
 
-    // Output frames [o0, o1) of lanes [lane0, lane0 + used) into ws.sum rows [0, o1 - o0) (no end
-    // guard); Pass::details stops after shift 0's samples.
+    // One lane block's passes through the level drivers' hooks (kernels/views.hpp, LevelHooks): the
+    // window's rows of every shift are filled just before the drivers first read them, the details
+    // thresholded once final, and each output frame's rotation mean taken once its rows are final,
+    // while they are in cache. The row operations, their operands and their order per row are
+    // those of a fill, forward, threshold, inverse and mean over whole windows, one shift after the
+    // other (bitwise the same: tests/test_denoise_fused.cpp holds it against that reference).
+    struct Fuse {
+        const State* st;
+        const Input<T>* in;
+        const QuatPlanes<T>* ext;
+        Workspace<T>* ws;
+        std::size_t B, rows;          // the window: rows [B, B + rows) of S_s
+        std::size_t g0, g1;           // the group of shifts; shift s in buf lanes [(s - g0) block, ...)
+        std::size_t s0, s1;           // the shifts the driver runs (fed and thresholded by the hooks)
+        std::size_t lane0, used, vl;  // the lane block
+        kernels::ThresholdKind kind;
+        std::size_t o0, o1, next;     // output frames; the next to finish
+        bool last;                    // the last group: normalize, write the output
+        Sink<T> out;
+        std::size_t ns;               // the shifts averaged (shifts, or end_shifts at the ends)
+        std::size_t first;            // the first shift computed (shifts at the ends: the others' sum is kept)
+
+        kernels::Row<T> at(std::size_t r, std::size_t s) const noexcept {
+            const QuatPlanes<T>& b = ws->buf;
+            const std::size_t i = r * b.stride() + (s - g0) * st->block();
+            auto* m = const_cast<QuatPlanes<T>*>(&b);
+            return {m->plane(0) + i, m->plane(1) + i, m->plane(2) + i, m->plane(3) + i};
+        }
+        static void feed(void* c, std::size_t r0, std::size_t r1) noexcept {
+            const Fuse& f = *static_cast<const Fuse*>(c);
+            for (std::size_t s = f.s0; s < f.s1; ++s)
+                f.st->fill(*f.in, *f.ext, s, f.B, r0, r1, f.vl, f.ws->buf, (s - f.g0) * f.st->block());
+        }
+        static void details(void* c, int j, std::size_t d0, std::size_t d1) noexcept {
+            const Fuse& f = *static_cast<const Fuse*>(c);
+            const State& st = *f.st;
+            const std::size_t bs = st.block(), t = std::size_t(j - 1) * st.taus.stride() + f.lane0;
+            const T* cs = st.taus.plane(0) + t;
+            const T* sn = st.taus.plane(1) + t;
+            const Band b = detail_band(f.rows, j);
+            for (std::size_t i = d0; i < d1; ++i)
+                for (std::size_t s = f.s0; s < f.s1; ++s) st.k.threshold(f.kind, f.at(b.first + i * b.step, s), cs, sn, bs);
+        }
+        // Output frame f: its rows of the group's shifts (shift s: window row pad - s + f - B).
+        void finish(std::size_t fr) const noexcept {
+            const State& st = *this->st;
+            const Sink<T>& o = out;
+            const kernels::Row<T> dst = o.row(fr - o0);
+            auto put = [&](kernels::Row<const T> r) {
+                std::memcpy(dst.w, r.w, used * sizeof(T));
+                std::memcpy(dst.x, r.x, used * sizeof(T));
+                std::memcpy(dst.y, r.y, used * sizeof(T));
+                std::memcpy(dst.z, r.z, used * sizeof(T));
+            };
+            // The main pass keeps its sums of the ends' ramps for their extra shifts (run_all).
+            const std::size_t keep = ns == st.shifts && st.end_shifts > st.shifts ? st.ramp_row(fr) : st.n;
+            const kernels::Row<const T> ref = in->row(fr);
+            if (ns == 1) {
+                // (ref before put: in place, the output row is the input row)
+                if (keep < st.n) st.k.mean_add(ref, at(st.pad + fr - B, 0), row_of(ws->ramp, keep), true, vl);
+                put(at(st.pad + fr - B, 0));
+                return;
+            }
+            // Sign-aligned to the input frame, summed in shift order; after the last shift
+            // normalized (the rotation mean). The input frame is read before the output (which may be
+            // the input: in place) is written.
+            const kernels::Row<T> acc = g0 == first && last ? row_of(ws->row, 0) : row_of(ws->sum, fr - o0);
+            if (g0 == first && first > 0) copy_row(row_of(ws->ramp, st.ramp_row(fr)), acc, vl);
+            for (std::size_t s = g0; s < g1; ++s) {
+                if (s < st.shifts) st.k.mean_add(ref, at(st.pad - s + fr - B, s), acc, s == 0, vl);
+                else add_weighted(ref, at(st.pad - s + fr - B, s), acc, T(st.end_weight(fr)), vl);
+            }
+            if (!last) return;
+            if (keep < st.n) copy_row(acc, row_of(ws->ramp, keep), vl);
+            st.k.normalize(acc, vl);
+            put(acc);
+        }
+        static void copy_row(kernels::Row<const T> from, kernels::Row<T> to, std::size_t lanes) noexcept {
+            std::memcpy(to.w, from.w, lanes * sizeof(T));
+            std::memcpy(to.x, from.x, lanes * sizeof(T));
+            std::memcpy(to.y, from.y, lanes * sizeof(T));
+            std::memcpy(to.z, from.z, lanes * sizeof(T));
+        }
+        // sum += w x or -w x, whichever lies in ref's hemisphere (mean_add with a weight).
+        static void add_weighted(kernels::Row<const T> ref, kernels::Row<const T> x, kernels::Row<T> sum, T w,
+                                 std::size_t lanes) noexcept {
+            for (std::size_t l = 0; l < lanes; ++l) {
+                const T d = ref.w[l] * x.w[l] + ref.x[l] * x.x[l] + ref.y[l] * x.y[l] + ref.z[l] * x.z[l];
+                const T f = d < T(0) ? -w : w;
+                sum.w[l] += f * x.w[l], sum.x[l] += f * x.x[l], sum.y[l] += f * x.y[l], sum.z[l] += f * x.z[l];
+            }
+        }
+        static void done(void* c, std::size_t, std::size_t r1) noexcept {
+            Fuse& f = *static_cast<Fuse*>(c);
+            // Frame fr is final when its row of the driver's first shift (the highest) is.
+            const std::size_t final_to = r1 + f.B + f.s0 > f.st->pad ? r1 + f.B + f.s0 - f.st->pad : 0;
+            const std::size_t to = std::min(f.o1, final_to);
+            for (; f.next < to; ++f.next) f.finish(f.next);
+        }
+    };
+
+    // The weight of the shifts beyond `shifts` at output frame f: 1 at the first and last frame, down
+    // linearly to 0 at `ramp` frames from them (0 beyond; no end shifts: 0).
+    double end_weight(std::size_t f) const noexcept {
+        if (end_shifts <= shifts) return 0;
+        const std::size_t d = std::min(f, n - 1 - f);
+        return d >= ramp ? 0.0 : 1 - double(d) / double(ramp);
+    }
+
+    // Frame f's row in Workspace::ramp (the left ramp, then the right one), n if f is in neither.
+    std::size_t ramp_row(std::size_t f) const noexcept {
+        return f < ramp ? f : f >= n - ramp ? ramp + f - (n - ramp) : n;
+    }
+
+    // The driver's rows per wavefront step for `lanes` lanes: about 256 KiB of them.
+    static std::size_t step_rows(std::size_t lanes) noexcept {
+        return std::max<std::size_t>(16, (std::size_t(256) << 10) / (lanes * 4 * sizeof(T)));
+    }
+
+    // Output frames [o0, o1) of lanes [lane0, lane0 + used) into `out` (no end guard); Pass::details
+    // stops after shift 0's samples. Pass::fused: shift 0's forward, its samples and the lanes'
+    // thresholds, then the other shifts' round trips, then shift 0's inverse with the means.
+    // `ns`: the shifts to average (0: `shifts`; end_shifts for the ends' frames, Pass::apply);
+    // `first`: the first shift to compute (shifts at the ends: the sums of the others are in ws.ramp).
     void run(const Input<T>& in, const Anchor<T>* an, std::size_t o0, std::size_t o1, std::size_t lane0,
-             std::size_t used, Pass pass, Workspace<T>& ws) {
+             std::size_t used, Pass pass, Workspace<T>& ws, Sink<T> out, std::size_t ns = 0, std::size_t first = 0) {
         const std::size_t bs = block(), vl = (used + lane_pad<T> - 1) / lane_pad<T> * lane_pad<T>;
-        const std::size_t count_shifts = pass == Pass::details ? 1 : shifts;
-        const std::size_t window = std::max<std::size_t>(16, (std::size_t(256) << 10) / (bs * 4 * sizeof(T)));
+        if (ns == 0) ns = shifts;
+        const std::size_t count_shifts = pass == Pass::details ? 1 : ns;
         const kernels::ThresholdKind kind =
             o.mode == ThresholdMode::hard ? kernels::ThresholdKind::hard : kernels::ThresholdKind::soft;
-        if (pass != Pass::details) ensure(ws.sum, o1 - o0, bs);
-        // The extension, once for every shift, where a window reaches it.
-        bool extended = false;
-        for (std::size_t s = 0; s < count_shifts; ++s) {
-            const auto [B, E] = window_of(s, o0, o1);
-            extended = extended || B + s < pad || E + s > pad + n;
+        // One window for every shift: the union of theirs (each starts on a multiple of 2^levels
+        // and reaches the context beyond the output frames, so the union does too).
+        std::size_t B = m, E = 0;
+        for (std::size_t s = first; s < count_shifts; ++s) {
+            const auto [b, e] = window_of(s, o0, o1);
+            B = std::min(B, b), E = std::max(E, e);
         }
+        const std::size_t rows = E - B;
+        // The hooks must not throw: every input frame they read must be in the block's input.
+        const bool extended = B < pad || E + count_shifts - 1 > pad + n;
         if (extended) extend(in, an, used, ws.ext);
-        for (std::size_t s = 0; s < count_shifts; ++s) {
-            const auto [B, E] = window_of(s, o0, o1);
-            const std::size_t wf = E - B;
-            ensure(ws.w, wf, bs);
-            QuatPlanes<T>& w = ws.w;
-            fill(in, ws.ext, s, B, E, vl, w);
-            const kernels::PlanesView<T> v{{w.plane(0), w.plane(1), w.plane(2), w.plane(3)}, w.stride(), wf};
-            k.levels(kernels::Direction::forward, v, scheme, levels, 0, bs, window, nullptr);
-            if (s == 0 && pass != Pass::apply) {
-                if (o.rule != ThresholdRule::fixed) gather(w, B, wf, o0, o1, lane0, used);
-                if (pass == Pass::details) return;
-                rules_for(lane0, lane0 + used);
+        for (std::size_t e = std::max(B, pad); e < std::min(E + count_shifts - 1, pad + n); ++e) (void)in.of(e - pad);
+        for (std::size_t f = o0; f < o1 && pass != Pass::details; ++f) (void)in.of(f);
+        const std::size_t group = std::min(ns - first, kGroup);
+        ensure(ws.buf, rows, group * bs);
+        ensure(ws.row, 1, bs);
+        if (ns - first > group && pass != Pass::details) ensure(ws.sum, o1 - o0, bs);
+        const kernels::PlanesView<T> v{{ws.buf.plane(0), ws.buf.plane(1), ws.buf.plane(2), ws.buf.plane(3)},
+                                       ws.buf.stride(), rows};
+        Fuse fu{this, &in, &ws.ext, &ws, B, rows, first, first + group, first, first + 1, lane0, used, vl, kind, o0, o1, o0,
+                first + group == ns, out, ns, first};
+        if (pass != Pass::apply) {
+            const kernels::LevelHooks h{&fu, &Fuse::feed, nullptr, nullptr};
+            k.levels(kernels::Direction::forward, v, scheme, levels, 0, bs, step_rows(bs), &h);
+            if (pass == Pass::details) {
+                if (o.rule != ThresholdRule::fixed) gather(ws.buf, B, rows, o0, o1, lane0, used, samples, 0);
+                return;
             }
-            for (int j = 1; j <= levels; ++j) {
-                const Band b = detail_band(wf, j);
-                const T* c = taus.plane(0) + std::size_t(j - 1) * taus.stride() + lane0;
-                const T* sn = taus.plane(1) + std::size_t(j - 1) * taus.stride() + lane0;
-                for (std::size_t r = 0; r < b.count; ++r) k.threshold(kind, row_of(w, b.first + r * b.step), c, sn, bs);
-            }
-            k.levels(kernels::Direction::inverse, v, scheme, levels, 0, bs, window, nullptr);
-            for (std::size_t f = o0; f < o1; ++f) {
-                const std::size_t wr = pad - s + f - B;
-                if (count_shifts == 1) {
-                    for (std::size_t p = 0; p < 4; ++p)
-                        std::copy(w.plane(p) + wr * bs, w.plane(p) + (wr + 1) * bs, ws.sum.plane(p) + (f - o0) * bs);
-                } else {
-                    // Sign-aligned to the input frame, summed in shift order; after the last shift
-                    // normalized (the rotation mean) while the row is in cache.
-                    k.mean_add(in.row(f), row_of(w, wr), row_of(ws.sum, f - o0), s == 0, vl);
-                    if (s + 1 == count_shifts) k.normalize(row_of(ws.sum, f - o0), vl);
+            // One piece: the block's samples are its own (no memory for every lane's).
+            ws.samples.resize(std::size_t(levels));
+            for (int j = 1; j <= levels; ++j) ws.samples[std::size_t(j - 1)].resize(count(j) * bs);
+            if (o.rule != ThresholdRule::fixed) gather(ws.buf, B, rows, o0, o1, lane0, used, ws.samples, lane0);
+            rules_for(lane0, lane0 + used, ws.samples, lane0);
+        }
+        for (std::size_t g0 = first; g0 < ns; g0 += group) {
+            fu.g0 = g0, fu.g1 = std::min(ns, g0 + group), fu.next = o0, fu.last = fu.g1 == ns;
+            if (g0 == 0 && pass != Pass::apply) {
+                // Shift 0 is transformed: the group's other shifts first, then shift 0's inverse.
+                if (fu.g1 > 1) {
+                    fu.s0 = 1, fu.s1 = fu.g1;
+                    const kernels::LevelHooks h{&fu, &Fuse::feed, &Fuse::details, nullptr};
+                    k.levels(kernels::Direction::round_trip, v, scheme, levels, bs, (fu.g1 - 1) * bs,
+                             step_rows((fu.g1 - 1) * bs), &h);
                 }
+                fu.s0 = 0, fu.s1 = 1;
+                const kernels::LevelHooks h{&fu, nullptr, &Fuse::details, &Fuse::done};
+                k.levels(kernels::Direction::inverse, v, scheme, levels, 0, bs, step_rows(bs), &h);
+            } else {
+                fu.s0 = g0, fu.s1 = fu.g1;
+                const kernels::LevelHooks h{&fu, &Fuse::feed, &Fuse::details, &Fuse::done};
+                k.levels(kernels::Direction::round_trip, v, scheme, levels, 0, (fu.g1 - g0) * bs,
+                         step_rows((fu.g1 - g0) * bs), &h);
             }
+            if (fu.next != o1) throw std::logic_error("threshold denoise: a shift's window missed output frames");
         }
     }
 
-    // The ends' safeguard (engine/denoise.hpp, step 6) for the result y of input frame x = frame
-    // `end == 0 ? 0 : n - 1`, in ws.sum row `row`. A linear smoother's result is y = a x + (1 - a) z,
-    // a the end frame's own weight and z what the other frames say, independent of x's noise; the
-    // positive-part James-Stein estimator toward z, x - min(1 - a, sigma^2 / |x - z|^2) (x - z), is
-    // no worse than x in expected squared error for any motion (Stein; p = 3 axes, (p - 2) sigma^2
-    // the constant of least risk; the cap at 1 - a keeps y where y and x agree within the noise).
-    // With d = 2 log(y^-1 x) = (1 - a)(x - z) it is y exp(f d / 2), f = max(0, 1 - (1 - a) sigma^2 /
-    // |d|^2). The weight a = e.(dy/dx)e along e = d / |d| is measured: the lane's end is denoised
+    // The ends' safeguard (engine/denoise.hpp, step 6; engine/denoise_ends.hpp) for the result y of
+    // input frame x = frame `end == 0 ? 0 : n - 1`, in `out` row `row`: the lane block's end denoised
     // again (every shift, from the first or last frames, thresholds fixed, the line anchor refitted)
-    // with x turned by delta = sigma / 16 about e; a is clamped to [0, 1]. A fast or turning end,
-    // where the details the thresholds keep make y follow x (a near 1), so returns almost to x.
+    // with x turned about the guard's direction, then the James-Stein step.
     void guard_end(const Input<T>& in, int end, std::size_t row, std::size_t lane0, std::size_t used,
-                   Workspace<T>& ws) {
+                   Workspace<T>& ws, const Sink<T>& out) {
         const std::size_t bs = block(), f_in = end == 0 ? 0 : n - 1;
         if (!ws.fd) ws.fd = std::make_unique<Workspace<T>>();
         Workspace<T>& fd = *ws.fd;
@@ -383,41 +506,27 @@ struct ThresholdStream<T>::State {
         for (std::size_t r = 0; r < ends.count; ++r)
             for (std::size_t p = 0; p < 4; ++p)
                 std::copy(ends.p[p] + r * ends.stride, ends.p[p] + r * ends.stride + used, ws.pert.plane(p) + r * bs);
-        double e[64][3], delta[64], d2[64];
+        EndProbe probe[64];
         Quat<double> y[64];
         for (std::size_t l = 0; l < used; ++l) {
-            y[l] = q64(get_quat(ws.sum, row, l));
-            const Quat<double> x = q64(in.get(f_in, l));
-            const Quat<double> h = log(shortest_arc(conj_mul(y[l], x)));  // d / 2
-            d2[l] = 4 * (h.x * h.x + h.y * h.y + h.z * h.z);
-            delta[l] = sigma[lane0 + l] / 16;
-            if (!(d2[l] > 0) || !(delta[l] > 0)) {
-                delta[l] = 0;
-                continue;
-            }
-            const double dn = std::sqrt(d2[l]);
-            e[l][0] = 2 * h.x / dn, e[l][1] = 2 * h.y / dn, e[l][2] = 2 * h.z / dn;
-            const Quat<double> t = normalize(x * exp(Quat<double>{0, delta[l] * e[l][0] / 2, delta[l] * e[l][1] / 2,
-                                                                   delta[l] * e[l][2] / 2}));
-            set_quat(ws.pert, f_in - ends.first, l, Quat<T>{T(t.w), T(t.x), T(t.y), T(t.z)});
+            const kernels::Row<T> yr = out.row(row);
+            y[l] = q64(Quat<T>{yr.w[l], yr.x[l], yr.y[l], yr.z[l]});
+            Quat<double> t;
+            if (end_probe(y[l], q64(in.get(f_in, l)), sigma[lane0 + l], probe[l], t))
+                set_quat(ws.pert, f_in - ends.first, l, Quat<T>{T(t.w), T(t.x), T(t.y), T(t.z)});
         }
         Frames<T> pf{{ws.pert.plane(0), ws.pert.plane(1), ws.pert.plane(2), ws.pert.plane(3)}, bs, ends.first, ends.count};
         const Input<T> pin{pf, in.head, in.tail};
         fd.anchors.resize(used);
         for (std::size_t l = 0; l < used; ++l) fd.anchors[l] = anchors_of(pin, n, l, sigma[lane0 + l]);
-        run(pin, fd.anchors.data(), f_in, f_in + 1, lane0, used, Pass::apply, fd);
+        ensure(fd.sum, 1, bs);
+        run(pin, fd.anchors.data(), f_in, f_in + 1, lane0, used, Pass::apply, fd, sink_of(fd.sum, 0, 0),
+            std::max(shifts, end_shifts));
         for (std::size_t l = 0; l < used; ++l) {
-            if (!(delta[l] > 0)) continue;
-            const Quat<double> yp = q64(get_quat(fd.sum, 0, l));
-            const Quat<double> g = log(shortest_arc(conj_mul(y[l], yp)));  // the change / 2
-            const double a = std::clamp(2 * (g.x * e[l][0] + g.y * e[l][1] + g.z * e[l][2]) / delta[l], 0.0, 1.0);
-            const double s2 = sigma[lane0 + l] * sigma[lane0 + l];
-            const double f = std::max(0.0, 1 - (1 - a) * s2 / d2[l]);
-            if (!(f > 0)) continue;
-            const double dn = std::sqrt(d2[l]) / 2;  // |d| / 2
-            const Quat<double> z =
-                normalize(y[l] * exp(Quat<double>{0, f * dn * e[l][0], f * dn * e[l][1], f * dn * e[l][2]}));
-            set_quat(ws.sum, row, l, Quat<T>{T(z.w), T(z.x), T(z.y), T(z.z)});
+            Quat<double> z;
+            if (!end_guard(y[l], q64(get_quat(fd.sum, 0, l)), probe[l], sigma[lane0 + l], z)) continue;
+            const kernels::Row<T> zr = out.row(row);
+            zr.w[l] = T(z.w), zr.x[l] = T(z.x), zr.y[l] = T(z.y), zr.z[l] = T(z.z);
         }
     }
 
@@ -430,27 +539,28 @@ struct ThresholdStream<T>::State {
             Workspace<T> ws;
             for (std::size_t b = b0; b < b1; ++b) {
                 const std::size_t lane0 = b * bs, used = std::min(bs, lanes - lane0);
-                // The block's lanes copied once into contiguous rows: every shift reads them twice
-                // (its window, the rotation mean's reference), which from the signal's long rows
-                // measured slower than the copy.
-                const std::size_t vl = (used + lane_pad<T> - 1) / lane_pad<T> * lane_pad<T>;
-                ensure(ws.in, src.frames(), bs);
-                for (std::size_t r = 0; r < src.frames(); ++r)
-                    for (std::size_t p = 0; p < 4; ++p)
-                        std::memcpy(ws.in.plane(p) + r * bs, src.plane(p) + r * src.stride() + lane0, vl * sizeof(T));
-                const Input<T> in = input_of(
-                    Frames<T>{{ws.in.plane(0), ws.in.plane(1), ws.in.plane(2), ws.in.plane(3)}, bs, src_first, src.frames()},
-                    lane0);
-                run(in, anchors.data() + lane0, o0, o1, lane0, used, pass, ws);
-                if (pass == Pass::details) continue;
-                if (o.rule != ThresholdRule::fixed) {
-                    if (o0 == 0) guard_end(in, 0, 0, lane0, used, ws);
-                    if (o1 == n) guard_end(in, 1, o1 - o0 - 1, lane0, used, ws);
+                const Input<T> in = input_of(frames_of(src, src_first, lane0), lane0);
+                const Sink<T> sink = out ? sink_of(*out, out_row0, lane0) : Sink<T>{};
+                if (pass != Pass::details && end_shifts > shifts) ensure(ws.ramp, 2 * ramp, bs);
+                run(in, anchors.data() + lane0, o0, o1, lane0, used, pass, ws, sink);
+                if (pass == Pass::details || o.rule == ThresholdRule::fixed) continue;
+                // The end frames from the kept first and last frames: in place, the window's are
+                // the output now.
+                const Input<T> ends{Frames<T>{}, in.head, in.tail};
+                if (end_shifts > shifts) {
+                    // The ends' frames with the shifts beyond `shifts`, added to the main pass's sums
+                    // of the first `shifts` (kept in ws.ramp).
+                    const std::size_t regions[2][2] = {{0, ramp}, {n - ramp, n}};
+                    for (const auto& r : regions) {
+                        const std::size_t a = std::max(o0, r[0]), e = std::min(o1, r[1]);
+                        if (a >= e) continue;
+                        Sink<T> at = sink;
+                        for (std::size_t p = 0; p < 4; ++p) at.p[p] += (a - o0) * at.stride;
+                        run(ends, anchors.data() + lane0, a, e, lane0, used, Pass::apply, ws, at, end_shifts, shifts);
+                    }
                 }
-                for (std::size_t r = 0; r < o1 - o0; ++r)
-                    for (std::size_t p = 0; p < 4; ++p)
-                        std::copy(ws.sum.plane(p) + r * bs, ws.sum.plane(p) + r * bs + used,
-                                  out->plane(p) + (out_row0 + r) * out->stride() + lane0);
+                if (o0 == 0) guard_end(ends, 0, 0, lane0, used, ws, sink);
+                if (o1 == n) guard_end(ends, 1, o1 - o0 - 1, lane0, used, ws, sink);
             }
         };
         const int threads = std::min<int>(exec.threads > 0 ? exec.threads : tbb::info::default_concurrency(), int(blocks));
@@ -482,13 +592,24 @@ ThresholdStream<T>::ThresholdStream(std::size_t frames, std::size_t lanes, Schem
     State& s = *s_;
     s.n = frames, s.lanes = lanes, s.scheme = scheme, s.levels = levels, s.o = o, s.exec = exec;
     s.k = kernels::kernels_for<T>(arch);
-    s.shifts = std::size_t(o.shifts);
+    // A shift's signal must hold frame 0 (shift s starts at extended row s, frame 0 at row pad = n - 1
+    // at most): a signal shorter than 2^levels averages at most n shifts (before, more read out of
+    // bounds).
+    s.shifts = std::min<std::size_t>(std::size_t(o.shifts), frames);
     s.period = std::size_t(1) << levels;
     s.pad = std::min<std::size_t>(frames - 1, 2 * s.period);
     s.right = std::min<std::size_t>(frames - 1, s.pad + s.shifts - 1);
     s.m = s.pad + frames + s.right - (s.shifts - 1);
+    // The ends' shifts need a longer extension after the end (S_s has m rows for every s): as many
+    // as it can hold, at most 2^levels.
+    const std::size_t asked = o.rule == ThresholdRule::fixed ? 0 : std::size_t(std::max(0, o.end_shifts));
+    s.end_shifts = std::min<std::size_t>(std::max(s.shifts, asked), std::min(max_shifts, frames));
+    s.right = std::min<std::size_t>(frames - 1, s.pad + s.end_shifts - 1);
+    s.end_shifts = std::min(s.end_shifts, s.pad + frames + s.right - s.m + 1);
+    s.ramp = std::max<std::size_t>(1, std::min(s.pad, frames / 2));
     // A window reaches block_context() beyond its output frames in S_s, rounded out to 2^levels.
-    s.context = block_context(scheme, levels) + s.period;
+    // One more 2^levels for the shifts' common window (State::run: the union of theirs; shifts <= 2^levels).
+    s.context = block_context(scheme, levels) + 2 * s.period;
     // The ends: the extension's mirror frames (up to pad), the line anchors' 32 frames, and the
     // end guard's windows (its output frame plus the context).
     s.head_frames = std::min(frames, std::max<std::size_t>(33, s.context + s.pad + 2));
@@ -499,7 +620,6 @@ ThresholdStream<T>::ThresholdStream(std::size_t frames, std::size_t lanes, Schem
     s.tail = QuatPlanes<T>(s.head_frames, lanes);
     for (int j = 1; j <= levels; ++j) {
         s.rows.push_back(interior_rows(frames, s.pad, s.m, j));
-        s.samples.emplace_back(o.rule == ThresholdRule::fixed ? 0 : s.count(j) * lanes, 0.0f);
     }
     const std::size_t bs = s.block();
     s.taus = QuatPlanes<T>(std::size_t(levels), (lanes + bs - 1) / bs * bs);  // identity: tau = 0
@@ -583,11 +703,8 @@ template <class T>
 void ThresholdStream<T>::finish_noise() {
     State& s = *s_;
     s.sigma.assign(s.lanes, 0.0);
-    std::vector<double> one;
-    for (std::size_t l = 0; l < s.lanes; ++l) {
-        one.assign(s.noise_angles.begin() + std::ptrdiff_t(l * s.pairs), s.noise_angles.begin() + std::ptrdiff_t((l + 1) * s.pairs));
-        s.sigma[l] = noise_from_finest(s.scheme, one);
-    }
+    for (std::size_t l = 0; l < s.lanes; ++l)
+        s.sigma[l] = noise_from_finest(s.scheme, std::span<const float>(s.noise_angles.data() + l * s.pairs, s.pairs));
     s.noise_angles = {};
     std::vector<double> positive;
     for (double v : s.sigma)
@@ -608,13 +725,17 @@ void ThresholdStream<T>::add_details(const QuatPlanes<T>& window, const FrameBlo
     State& s = *s_;
     if (!s.noise_done) throw std::logic_error("ThresholdStream: add_details before finish_noise");
     if (s.o.rule == ThresholdRule::fixed) return;
+    if (s.samples.empty())  // every lane's samples, kept until finish_details
+        for (int j = 1; j <= s.levels; ++j) s.samples.emplace_back(s.count(j) * s.lanes, 0.0f);
     s.run_all(window, b.begin, b.first, b.last, Pass::details, nullptr, 0);
 }
 
 template <class T>
 void ThresholdStream<T>::finish_details() {
     State& s = *s_;
-    s.rules_for(0, s.lanes);
+    if (s.samples.empty())
+        for (int j = 1; j <= s.levels; ++j) s.samples.emplace_back(s.o.rule == ThresholdRule::fixed ? 0 : s.count(j) * s.lanes, 0.0f);
+    s.rules_for(0, s.lanes, s.samples, 0);
     s.samples = {};
     s.details_done = true;
 }
