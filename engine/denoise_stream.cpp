@@ -59,6 +59,36 @@ inline float detail_angle(float x, float y, float z) {
     return 2 * std::sqrt(s2) * (1 + s2 * (1.0f / 6 + s2 * (3.0f / 40)));
 }
 
+// Per-lane values of a run of indices k into a lane-major array (dst[lane * count + k]), buffered
+// `depth` indices at a time so that each lane's stretch is written in one piece: written one index
+// at a time, every value touched its own cache line (lanes are `count` floats apart).
+class LaneMajorTile {
+public:
+    static constexpr std::size_t depth = 16;
+    LaneMajorTile(float* dst, std::size_t count, std::size_t used, std::size_t width)
+        : dst_(dst), count_(count), used_(used), width_(width), buf_(depth * width) {}
+    ~LaneMajorTile() { flush(); }
+    LaneMajorTile(const LaneMajorTile&) = delete;
+    LaneMajorTile& operator=(const LaneMajorTile&) = delete;
+    /// Where index k's values go (lanes [0, used)); flushes first when k does not extend the run.
+    float* slot(std::size_t k) {
+        if (n_ > 0 && (k != k0_ + n_ || n_ == depth)) flush();
+        if (n_ == 0) k0_ = k;
+        return buf_.data() + width_ * n_++;
+    }
+    void flush() noexcept {
+        for (std::size_t l = 0; l < used_; ++l)
+            for (std::size_t q = 0; q < n_; ++q) dst_[l * count_ + k0_ + q] = buf_[q * width_ + l];
+        n_ = 0;
+    }
+
+private:
+    float* dst_;
+    std::size_t count_, used_, width_;
+    std::vector<float> buf_;
+    std::size_t k0_ = 0, n_ = 0;
+};
+
 // Input frames [first, first + count) of one lane block: plane pointers at its first lane.
 template <class T>
 struct Frames {
@@ -205,7 +235,11 @@ struct ThresholdStream<T>::State {
     QuatPlanes<T> taus;                        // levels x lanes: cos(tau / 2) in plane 0, sin in plane 1
     bool noise_done = false, details_done = false;
 
-    std::size_t block() const noexcept { return 4 * lane_pad<T>; }
+    // 1 KiB of each plane's row (256 float lanes): the fill reads that much of every input row,
+    // which the hardware prefetchers follow better than the 256 bytes of 64 lanes (measured on
+    // 1,000 x 8,192 float, one thread, alternating runs: 261-266 against 293-296 ms).
+    static constexpr std::size_t block_lanes = 16 * lane_pad<T>;
+    std::size_t block() const noexcept { return block_lanes; }
     std::size_t count(int j) const noexcept { return std::min(rows[std::size_t(j - 1)].end - rows[std::size_t(j - 1)].begin, kRuleSamples); }
 
     // The rows [B, E) of S_s a block's output frames [o0, o1) are computed from.
@@ -289,7 +323,7 @@ struct ThresholdStream<T>::State {
             const RowRange rr = rows[std::size_t(j - 1)];
             const std::size_t c = count(j), all = rr.end - rr.begin;
             const Band band = detail_band(wf, j);
-            float* out = dst[std::size_t(j - 1)].data() + (lane0 - first) * c;
+            LaneMajorTile out(dst[std::size_t(j - 1)].data() + (lane0 - first) * c, c, used, used);
             for (std::size_t kk = 0; kk < c; ++kk) {
                 const std::size_t g = rr.begin + kk * all / c, start = g << j;
                 if ((o0 != 0 && start < pad + o0) || (o1 != n && start >= pad + o1)) continue;
@@ -299,7 +333,8 @@ struct ThresholdStream<T>::State {
                 const T* x = w.plane(1) + r;
                 const T* y = w.plane(2) + r;
                 const T* z = w.plane(3) + r;
-                for (std::size_t l = 0; l < used; ++l) out[l * c + kk] = detail_angle(float(x[l]), float(y[l]), float(z[l]));
+                float* a = out.slot(kk);
+                for (std::size_t l = 0; l < used; ++l) a[l] = detail_angle(float(x[l]), float(y[l]), float(z[l]));
             }
         }
     }
@@ -506,8 +541,8 @@ struct ThresholdStream<T>::State {
         for (std::size_t r = 0; r < ends.count; ++r)
             for (std::size_t p = 0; p < 4; ++p)
                 std::copy(ends.p[p] + r * ends.stride, ends.p[p] + r * ends.stride + used, ws.pert.plane(p) + r * bs);
-        EndProbe probe[64];
-        Quat<double> y[64];
+        EndProbe probe[block_lanes];
+        Quat<double> y[block_lanes];
         for (std::size_t l = 0; l < used; ++l) {
             const kernels::Row<T> yr = out.row(row);
             y[l] = q64(Quat<T>{yr.w[l], yr.x[l], yr.y[l], yr.z[l]});
@@ -675,6 +710,7 @@ void ThresholdStream<T>::add_noise(const QuatPlanes<T>& window, const FrameBlock
     while (i1 < s.pairs && 2 * (i1 * s.all_pairs / s.pairs) < b.last) ++i1;
     for (std::size_t lane0 = 0; lane0 < lanes; lane0 += block) {
         const std::size_t width = std::min(block, stride - lane0), used = std::min(block, lanes - lane0);
+        LaneMajorTile angles(s.noise_angles.data() + lane0 * s.pairs, s.pairs, used, used);
         for (std::size_t i = i0; i < i1; ++i) {
             const std::size_t r0 = 2 * (i * s.all_pairs / s.pairs) - b.begin;  // the pair's first frame in the window
             for (std::size_t p = 0; p < 4; ++p) {
@@ -690,8 +726,8 @@ void ThresholdStream<T>::add_noise(const QuatPlanes<T>& window, const FrameBlock
             const T* x = scratch.plane(1) + scratch.stride();
             const T* y = scratch.plane(2) + scratch.stride();
             const T* z = scratch.plane(3) + scratch.stride();
-            for (std::size_t l = 0; l < used; ++l)
-                s.noise_angles[(lane0 + l) * s.pairs + i] = detail_angle(float(x[l]), float(y[l]), float(z[l]));
+            float* a = angles.slot(i);
+            for (std::size_t l = 0; l < used; ++l) a[l] = detail_angle(float(x[l]), float(y[l]), float(z[l]));
         }
     }
 }
