@@ -299,9 +299,10 @@ QLIFT_ALGEBRA Quat<V> half_rotation(const Quat<V>& q) noexcept {
 template <class V>
 QLIFT_ALGEBRA Quat<V> half_of_sum(const Quat<V>& a, const Quat<V>& b, const V& s) noexcept {
     using std::abs;
+    using std::sqrt;
     const Quat<V> u = a + b * s;
     const V u2 = norm2(u);
-    const V n = u2 * inv_sqrt(u2);
+    const V n = sqrt(u2);
     const V aw = abs(u.w);
     const V r = inv_sqrt(V(2) * n * (n + aw));
     const V k = select(u.w < V(0), -r, r);
