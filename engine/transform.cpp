@@ -12,6 +12,7 @@
 #include <tbb/task_arena.h>
 
 #include "base/quat.hpp"
+#include "engine/frame_pieces.hpp"
 #include "engine/lane_blocks.hpp"
 #include "engine/thread_order.hpp"
 #include "kernels/dispatch.hpp"
@@ -103,6 +104,18 @@ void run(QuatPlanes<T>& q, kernels::Direction d, Scheme scheme, int levels, cons
     const std::size_t period = std::size_t(1) << levels;
     const bool frame_pieces = scheme == Scheme::haar && threads > 1 &&
                               split_lanes<T>(stride, 1).blocks < std::size_t(threads) && q.frames() >= 8 * period;
+    // Linear: the same for fewer lane blocks than threads, in pieces with their context
+    // (engine/frame_pieces.hpp).
+    const std::size_t linear_pieces = scheme == Scheme::linear && threads > 1 && d != kernels::Direction::round_trip &&
+                                              split_lanes<T>(stride, 1).blocks < std::size_t(threads)
+                                          ? linear_frame_pieces(q.frames(), levels, threads)
+                                          : 1;
+    if (linear_pieces > 1) {
+        const Split whole = split_lanes<T>(stride, 1), zones = split_lanes<T>(stride, threads);
+        run_linear_frame_pieces(k, v, d, levels, linear_pieces, threads, whole.block, whole.window, zones.block,
+                                zones.window);
+        return;
+    }
     const Split split = split_lanes<T>(stride, frame_pieces ? 1 : threads);
     const std::size_t block = split.block, blocks = split.blocks, window = split.window;
     auto run_blocks = [&](std::size_t b0, std::size_t b1) {

@@ -11,6 +11,7 @@
 
 #include <gtest/gtest.h>
 
+#include "engine/frame_pieces.hpp"
 #include "engine/planes.hpp"
 #include "engine/transform.hpp"
 #include "kernels/dispatch.hpp"
@@ -207,6 +208,32 @@ TYPED_TEST(Kernels, HaarFramePiecesGiveTheBitsOfOneThread) {
                     inverse(many, Scheme::haar, levels, Exec{std::nullopt, threads});
                     QuatPlanes<T> back = one.clone();
                     inverse(back, Scheme::haar, levels, Exec{std::nullopt, 1});
+                    EXPECT_TRUE(bitwise_equal(back, many)) << lanes << " x " << frames << ", L " << levels << ", " << threads
+                                                           << " threads, inverse";
+                }
+            }
+}
+
+// The linear scheme on tall, thin signals splits the frames too, in pieces whose rows near an
+// inner end are recomputed from a zone around it (engine/frame_pieces.hpp): every length, level
+// count and piece count gives the bits of one thread, white-noise lanes included (every seventh).
+TYPED_TEST(Kernels, LinearFramePiecesGiveTheBitsOfOneThread) {
+    using T = TypeParam;
+    for (std::size_t lanes : {std::size_t(1), std::size_t(3 * lane_pad<T> + 1)})
+        for (std::size_t frames : {std::size_t(64 * 37 + 63), std::size_t(4096 + 13)})
+            for (int levels : {1, 3, 6}) {
+                ASSERT_GE(linear_frame_pieces(frames, levels, 2), 2u) << "the case must split";
+                const QuatPlanes<T> input = random_signal<T>(frames, lanes, frames + lanes + std::size_t(levels));
+                QuatPlanes<T> one = input.clone();
+                forward(one, Scheme::linear, levels, Exec{std::nullopt, 1});
+                QuatPlanes<T> back = one.clone();
+                inverse(back, Scheme::linear, levels, Exec{std::nullopt, 1});
+                for (int threads : {2, 3, 8}) {
+                    QuatPlanes<T> many = input.clone();
+                    forward(many, Scheme::linear, levels, Exec{std::nullopt, threads});
+                    EXPECT_TRUE(bitwise_equal(one, many)) << lanes << " x " << frames << ", L " << levels << ", " << threads;
+                    many = one.clone();
+                    inverse(many, Scheme::linear, levels, Exec{std::nullopt, threads});
                     EXPECT_TRUE(bitwise_equal(back, many)) << lanes << " x " << frames << ", L " << levels << ", " << threads
                                                            << " threads, inverse";
                 }

@@ -1,0 +1,92 @@
+#include "engine/frame_pieces.hpp"
+
+#include <algorithm>
+#include <cstring>
+#include <vector>
+
+#include "engine/blocks.hpp"
+#include "engine/lane_blocks.hpp"
+#include "engine/planes.hpp"
+#include "engine/transform.hpp"
+
+namespace qlift {
+
+std::size_t linear_frame_pieces(std::size_t frames, int levels, int threads) noexcept {
+    const std::size_t context = block_context(Scheme::linear, levels);
+    std::size_t pieces = threads > 1 ? std::size_t(threads) : 1;
+    while (pieces > 1 && frames / pieces < 4 * context) --pieces;
+    return pieces;
+}
+
+namespace {
+
+template <class T>
+kernels::PlanesView<T> rows_of(const kernels::PlanesView<T>& v, std::size_t first, std::size_t count) noexcept {
+    const std::size_t o = first * v.stride;
+    return {{v.plane[0] + o, v.plane[1] + o, v.plane[2] + o, v.plane[3] + o}, v.stride, count};
+}
+
+// Lanes [lane0, lane0 + lanes) of `count` rows from row `from` of src to row `to` of dst (same stride).
+template <class T>
+void copy_rows(const kernels::PlanesView<T>& src, std::size_t from, const kernels::PlanesView<T>& dst, std::size_t to,
+               std::size_t count, std::size_t lane0, std::size_t lanes) noexcept {
+    for (std::size_t p = 0; p < 4; ++p)
+        for (std::size_t r = 0; r < count; ++r)
+            std::memcpy(dst.plane[p] + (to + r) * dst.stride + lane0, src.plane[p] + (from + r) * src.stride + lane0,
+                        lanes * sizeof(T));
+}
+
+}  // namespace
+
+template <class T>
+void run_linear_frame_pieces(const kernels::ArchKernels<T>& k, const kernels::PlanesView<T>& v, kernels::Direction d,
+                             int levels, std::size_t pieces, int threads, std::size_t piece_block,
+                             std::size_t piece_window, std::size_t zone_block, std::size_t zone_window) {
+    const std::size_t period = std::size_t(1) << levels, context = block_context(Scheme::linear, levels);
+    const std::size_t zone_rows = 4 * context, half = 2 * context;
+    // Piece p is frames [bound[p], bound[p + 1]), every inner bound a multiple of 2^levels.
+    std::vector<std::size_t> bound(pieces + 1);
+    for (std::size_t p = 0; p < pieces; ++p) bound[p] = v.frames * p / pieces / period * period;
+    bound[pieces] = v.frames;
+    // Zone i: rows [bound[i + 1] - 2C, bound[i + 1] + 2C) of the signal, as it was before step 1.
+    std::vector<QuatPlanes<T>> zone_planes;
+    std::vector<kernels::PlanesView<T>> zone;
+    zone_planes.reserve(pieces - 1);
+    for (std::size_t i = 0; i + 1 < pieces; ++i) {
+        QuatPlanes<T>& z = zone_planes.emplace_back(zone_rows, v.stride, rows_unset);  // every row copied below
+        zone.push_back({{z.plane(0), z.plane(1), z.plane(2), z.plane(3)}, z.stride(), zone_rows});
+    }
+    const std::size_t piece_blocks = (v.stride + piece_block - 1) / piece_block;
+    auto run_pieces = [&](std::size_t t0, std::size_t t1) {
+        for (std::size_t t = t0; t < t1; ++t) {
+            const std::size_t p = t / piece_blocks, lane0 = t % piece_blocks * piece_block;
+            const std::size_t lanes = std::min(piece_block, v.stride - lane0);
+            if (p > 0) copy_rows(v, bound[p], zone[p - 1], half, half, lane0, lanes);
+            if (p + 1 < pieces) copy_rows(v, bound[p + 1] - half, zone[p], 0, half, lane0, lanes);
+            k.levels(d, rows_of(v, bound[p], bound[p + 1] - bound[p]), Scheme::linear, levels, lane0, lanes,
+                     piece_window, nullptr);
+        }
+    };
+    const std::size_t zone_blocks = (v.stride + zone_block - 1) / zone_block;
+    auto run_zones = [&](std::size_t t0, std::size_t t1) {
+        for (std::size_t t = t0; t < t1; ++t) {
+            const std::size_t i = t / zone_blocks, lane0 = t % zone_blocks * zone_block;
+            const std::size_t lanes = std::min(zone_block, v.stride - lane0);
+            k.levels(d, zone[i], Scheme::linear, levels, lane0, lanes, zone_window, nullptr);
+            copy_rows(zone[i], context, v, bound[i + 1] - context, 2 * context, lane0, lanes);
+        }
+    };
+    run_in_arena(threads, [&] {
+        parallel_blocks(pieces * piece_blocks, run_pieces);
+        parallel_blocks((pieces - 1) * zone_blocks, run_zones);
+    });
+}
+
+template void run_linear_frame_pieces<float>(const kernels::ArchKernels<float>&, const kernels::PlanesView<float>&,
+                                             kernels::Direction, int, std::size_t, int, std::size_t, std::size_t,
+                                             std::size_t, std::size_t);
+template void run_linear_frame_pieces<double>(const kernels::ArchKernels<double>&, const kernels::PlanesView<double>&,
+                                              kernels::Direction, int, std::size_t, int, std::size_t, std::size_t,
+                                              std::size_t, std::size_t);
+
+}  // namespace qlift
