@@ -122,10 +122,11 @@ QLIFT_KERNEL_INLINE T low_bit_sign(T x) noexcept {
 template <class T, class A>
 QLIFT_KERNEL_INLINE xsimd::batch<T, A> low_bit_sign(const xsimd::batch<T, A>& x) noexcept {
     using B = xsimd::batch<T, A>;
-    const B one(1), lowest(__builtin_bit_cast(T, bits_of<T>(1)));
-    // 1 with x's low bit is 1 or 1 + epsilon: plain arithmetic from there (no subnormal compare).
-    const B bit = ((x & lowest) | one) - one;
-    return one - bit * B(2 / std::numeric_limits<T>::epsilon());
+    using I = xsimd::batch<std::make_signed_t<bits_of<T>>, A>;
+    // The low bit shifted into the sign bit of 1: bit operations only (no subnormal compare, and
+    // no arithmetic beside the multiplications that bound the kernels).
+    const I sign = xsimd::bitwise_cast<I>(x) << int(8 * sizeof(T) - 1);
+    return xsimd::bitwise_cast<B>(sign) | B(1);
 }
 
 /// x with its lowest mantissa bit set where s < 0, cleared where s > 0.
