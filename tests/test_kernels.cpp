@@ -240,6 +240,61 @@ TYPED_TEST(Kernels, LinearFramePiecesGiveTheBitsOfOneThread) {
             }
 }
 
+// The linear scheme level by level from the dispatched row kernels, in the paper's order (all
+// predicts, then all updates; the inverse in reverse): the multi-level drivers, whose wavefront
+// interleaves the steps of all levels (kernels/levels.hpp), must give these bits on every
+// architecture, recorded choices included.
+template <class T>
+void linear_by_rows(const kernels::ArchKernels<T>& k, QuatPlanes<T>& q, int levels, bool inverse) {
+    auto row = [&](std::size_t r) {
+        const std::size_t o = r * q.stride();
+        return kernels::Row<T>{q.plane(0) + o, q.plane(1) + o, q.plane(2) + o, q.plane(3) + o};
+    };
+    for (int n = 0; n < levels; ++n) {
+        const int j = inverse ? levels - n : n + 1;
+        const std::size_t len = level_length(q.frames(), j - 1), step = std::size_t(1) << (j - 1);
+        const std::size_t n_even = (len + 1) / 2, n_odd = len / 2;
+        auto e = [&](std::size_t i) { return row(2 * i * step); };
+        auto d = [&](std::size_t i) { return row((2 * i + 1) * step); };
+        auto predicts = [&](RowOp op) {
+            for (std::size_t i = 0; i < n_odd; ++i) k.row(op, e(i), e(i + 1 < n_even ? i + 1 : i), d(i), q.stride());
+        };
+        auto updates = [&](RowOp op) {
+            for (std::size_t i = 0; i < n_even; ++i) k.row(op, d(i > 0 ? i - 1 : 0), d(i < n_odd ? i : i - 1), e(i), q.stride());
+        };
+        if (!inverse) predicts(RowOp::linear_predict), updates(RowOp::linear_update);
+        else updates(RowOp::linear_undo_update), predicts(RowOp::linear_undo_predict);
+    }
+}
+
+TYPED_TEST(Kernels, LinearDriversGiveTheBitsOfTheRowKernels) {
+    using T = TypeParam;
+    for (Arch arch : {Arch::scalar, Arch::sse4_2, Arch::avx2, Arch::avx512}) {
+        if (!arch_supported(arch)) continue;
+        const auto k = kernels::kernels_for<T>(arch);
+        for (std::size_t frames : {2, 3, 4, 7, 64, 333, 1001}) {
+            const int levels = std::min(6, max_levels(frames));
+            QuatPlanes<T> input = random_signal<T>(frames, 2 * lane_pad<T> + 3, frames);
+            // Lane 1: identity evens, odds alternating identity and a turn by just over 180°: the
+            // finest updates' two details are nearly orthogonal (g = -1e-6), so each records its
+            // choice (a set bit).
+            for (std::size_t f = 0; f < frames; ++f) {
+                const bool turned = f % 4 == 3;
+                input.plane(0)[f * input.stride() + 1] = turned ? T(-1e-6) : T(1);
+                input.plane(1)[f * input.stride() + 1] = turned ? T(1) : T(0);
+                input.plane(2)[f * input.stride() + 1] = input.plane(3)[f * input.stride() + 1] = T(0);
+            }
+            QuatPlanes<T> rows = input.clone(), fused = input.clone();
+            linear_by_rows(k, rows, levels, false);
+            forward(fused, Scheme::linear, levels, Exec{arch, 1});
+            EXPECT_TRUE(bitwise_equal(rows, fused)) << name(arch) << " frames " << frames;
+            linear_by_rows(k, rows, levels, true);
+            inverse(fused, Scheme::linear, levels, Exec{arch, 1});
+            EXPECT_TRUE(bitwise_equal(rows, fused)) << name(arch) << " frames " << frames << " inverse";
+        }
+    }
+}
+
 TYPED_TEST(Kernels, AnyWavefrontWindowComputesTheSameBits) {
     using T = TypeParam;
     for (std::size_t frames : {2, 3, 10, 129, 1000}) {
