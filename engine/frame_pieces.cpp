@@ -11,8 +11,17 @@
 
 namespace qlift {
 
+namespace {
+// The reach of the linear scheme's artificial ends: block_context() proves that a coefficient
+// depends on samples less than 2^(levels+1) frames away, forward and inverse, and takes twice that
+// for room; tests/test_blocks.cpp measures 2^(levels+1) as the least exact context (levels 1 to
+// 6), and tests/test_kernels.cpp holds the pieces to one thread's bits. Half of block_context():
+// each inner boundary costs 4 of them in extra rows, 1/16 of 1,000 x 8,192 at 6 levels.
+std::size_t piece_context(int levels) noexcept { return block_context(Scheme::linear, levels) / 2; }
+}  // namespace
+
 std::size_t linear_frame_pieces(std::size_t frames, int levels, int threads) noexcept {
-    const std::size_t context = block_context(Scheme::linear, levels);
+    const std::size_t context = piece_context(levels);
     std::size_t pieces = threads > 1 ? std::size_t(threads) : 1;
     while (pieces > 1 && frames / pieces < 4 * context) --pieces;
     return pieces;
@@ -42,7 +51,7 @@ template <class T>
 void run_linear_frame_pieces(const kernels::ArchKernels<T>& k, const kernels::PlanesView<T>& v, kernels::Direction d,
                              int levels, std::size_t pieces, int threads, std::size_t piece_block,
                              std::size_t piece_window, std::size_t zone_block, std::size_t zone_window) {
-    const std::size_t period = std::size_t(1) << levels, context = block_context(Scheme::linear, levels);
+    const std::size_t period = std::size_t(1) << levels, context = piece_context(levels);
     const std::size_t zone_rows = 4 * context, half = 2 * context;
     // Piece p is frames [bound[p], bound[p + 1]), every inner bound a multiple of 2^levels.
     std::vector<std::size_t> bound(pieces + 1);

@@ -3,9 +3,10 @@
 // threads (tall, thin shapes such as 64 x 131072, or 1,000 x 8,192 on two cores), bitwise the
 // transform of the whole signal.
 //
-// A coefficient of the linear scheme depends on the samples within block_context() frames of it
-// (engine/blocks.hpp), so a piece of the frames transformed as a signal of its own is exact
-// except within that context C of an end it does not share with the signal. In place:
+// A coefficient of the linear scheme depends on the samples less than C = 2^(levels+1) frames
+// away (half of block_context(), engine/blocks.hpp, which proves the reach and doubles it), so a
+// piece of the frames transformed as a signal of its own is exact except within C of an end it
+// does not share with the signal. In place:
 //   1. every piece [b_p, b_p+1) (b_p multiples of 2^levels) is transformed alone, in parallel;
 //      before it writes, it saves its rows within 2C of each inner end to that boundary's zone
 //      (a small buffer of 4C rows: [b - 2C, b + 2C) around boundary b, each half saved by the
@@ -25,7 +26,7 @@ namespace qlift {
 
 /// How many frame pieces run() splits a linear transform of `frames` frames into on `threads`
 /// threads when the lanes give fewer blocks than threads (1: no split). Each piece holds at least
-/// 4 block_context() frames, so that its boundary zones stay inside it and its neighbour.
+/// 4C frames, so that its boundary zones stay inside it and its neighbour.
 std::size_t linear_frame_pieces(std::size_t frames, int levels, int threads) noexcept;
 
 /// The forward or inverse linear transform of `v` in `pieces` frame pieces (as above) on `threads`
