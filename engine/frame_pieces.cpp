@@ -23,7 +23,9 @@ std::size_t piece_context(int levels) noexcept { return block_context(Scheme::li
 std::size_t linear_frame_pieces(std::size_t frames, int levels, int threads) noexcept {
     const std::size_t context = piece_context(levels);
     std::size_t pieces = threads > 1 ? std::size_t(threads) : 1;
-    while (pieces > 1 && frames / pieces < 4 * context) --pieces;
+    // Pieces of at least 16C frames: the zones' rows (4C per inner boundary), extra work and
+    // extra memory, stay within a quarter of the signal's.
+    while (pieces > 1 && frames / pieces < 16 * context) --pieces;
     return pieces;
 }
 

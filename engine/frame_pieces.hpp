@@ -26,7 +26,8 @@ namespace qlift {
 
 /// How many frame pieces run() splits a linear transform of `frames` frames into on `threads`
 /// threads when the lanes give fewer blocks than threads (1: no split). Each piece holds at least
-/// 4C frames, so that its boundary zones stay inside it and its neighbour.
+/// 16C frames: its boundary zones stay inside it and its neighbour, and the zones' extra rows
+/// within a quarter of the signal's.
 std::size_t linear_frame_pieces(std::size_t frames, int levels, int threads) noexcept;
 
 /// The forward or inverse linear transform of `v` in `pieces` frame pieces (as above) on `threads`

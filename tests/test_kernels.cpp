@@ -220,7 +220,7 @@ TYPED_TEST(Kernels, HaarFramePiecesGiveTheBitsOfOneThread) {
 TYPED_TEST(Kernels, LinearFramePiecesGiveTheBitsOfOneThread) {
     using T = TypeParam;
     for (std::size_t lanes : {std::size_t(1), std::size_t(3 * lane_pad<T> + 1)})
-        for (std::size_t frames : {std::size_t(64 * 37 + 63), std::size_t(4096 + 13)})
+        for (std::size_t frames : {std::size_t(64 * 73 + 63), std::size_t(4096 + 13)})
             for (int levels : {1, 3, 6}) {
                 ASSERT_GE(linear_frame_pieces(frames, levels, 2), 2u) << "the case must split";
                 const QuatPlanes<T> input = random_signal<T>(frames, lanes, frames + lanes + std::size_t(levels));
