@@ -295,7 +295,9 @@ QLIFT_ALGEBRA Quat<V> half_rotation(const Quat<V>& q) noexcept {
 
 /// half_rotation(normalize(a + s·b)) for s = +1 or -1, in one normalization: with u = a + s·b,
 /// 1 + sign(u_w)·u/|u| is parallel to (|u| + |u_w|, sign(u_w)·u_xyz), whose squared norm is
-/// 2|u|(|u| + |u_w|). Saves a division and a norm per sample of the linear update.
+/// 2|u|(|u| + |u_w|). Saves a division and a norm per sample of the linear update. |u| is the
+/// square root itself, not u2·inv_sqrt(u2): a vector square root runs on the divider, beside the
+/// multiplications that bound the vector kernels, where the estimate and its Newton step cost five.
 template <class V>
 QLIFT_ALGEBRA Quat<V> half_of_sum(const Quat<V>& a, const Quat<V>& b, const V& s) noexcept {
     using std::abs;
