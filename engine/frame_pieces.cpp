@@ -1,7 +1,11 @@
 #include "engine/frame_pieces.hpp"
 
 #include <algorithm>
+#include <cstdlib>
 #include <cstring>
+#include <mutex>
+#include <new>
+#include <utility>
 #include <vector>
 
 #include "engine/blocks.hpp"
@@ -37,6 +41,45 @@ kernels::PlanesView<T> rows_of(const kernels::PlanesView<T>& v, std::size_t firs
     return {{v.plane[0] + o, v.plane[1] + o, v.plane[2] + o, v.plane[3] + o}, v.stride, count};
 }
 
+// The zones' memory, kept for the next call: a fresh block of a few MiB is page-faulted in on
+// every call (glibc maps it anew), which measured 12 ms per call for 1,000 x 8,192 float, more
+// than the zones' transform. One block is kept (the largest returned), freed at exit.
+struct KeptBlock {
+    std::mutex guard;
+    void* p = nullptr;
+    std::size_t bytes = 0;
+    ~KeptBlock() { std::free(p); }
+};
+KeptBlock& kept_block() {
+    static KeptBlock k;
+    return k;
+}
+struct Workspace {
+    void* p = nullptr;
+    std::size_t bytes = 0;
+    explicit Workspace(std::size_t want) {
+        KeptBlock& k = kept_block();
+        {
+            const std::lock_guard<std::mutex> lock(k.guard);
+            if (k.p && k.bytes >= want) {
+                p = k.p, bytes = k.bytes, k.p = nullptr, k.bytes = 0;
+                return;
+            }
+        }
+        bytes = (want + simd_alignment - 1) / simd_alignment * simd_alignment;
+        p = std::aligned_alloc(simd_alignment, bytes);
+        if (!p) throw std::bad_alloc();
+    }
+    ~Workspace() {
+        KeptBlock& k = kept_block();
+        const std::lock_guard<std::mutex> lock(k.guard);
+        if (bytes > k.bytes) std::swap(p, k.p), std::swap(bytes, k.bytes);
+        std::free(p);
+    }
+    Workspace(const Workspace&) = delete;
+    Workspace& operator=(const Workspace&) = delete;
+};
+
 // Lanes [lane0, lane0 + lanes) of `count` rows from row `from` of src to row `to` of dst (same stride).
 template <class T>
 void copy_rows(const kernels::PlanesView<T>& src, std::size_t from, const kernels::PlanesView<T>& dst, std::size_t to,
@@ -60,12 +103,13 @@ void run_linear_frame_pieces(const kernels::ArchKernels<T>& k, const kernels::Pl
     for (std::size_t p = 0; p < pieces; ++p) bound[p] = v.frames * p / pieces / period * period;
     bound[pieces] = v.frames;
     // Zone i: rows [bound[i + 1] - 2C, bound[i + 1] + 2C) of the signal, as it was before step 1.
-    std::vector<QuatPlanes<T>> zone_planes;
+    // (Every row of every zone is copied in by step 1 before it is read.)
+    const std::size_t plane_elems = zone_rows * v.stride;
+    const Workspace memory(4 * plane_elems * (pieces - 1) * sizeof(T));
     std::vector<kernels::PlanesView<T>> zone;
-    zone_planes.reserve(pieces - 1);
     for (std::size_t i = 0; i + 1 < pieces; ++i) {
-        QuatPlanes<T>& z = zone_planes.emplace_back(zone_rows, v.stride, rows_unset);  // every row copied below
-        zone.push_back({{z.plane(0), z.plane(1), z.plane(2), z.plane(3)}, z.stride(), zone_rows});
+        T* z = static_cast<T*>(memory.p) + 4 * plane_elems * i;
+        zone.push_back({{z, z + plane_elems, z + 2 * plane_elems, z + 3 * plane_elems}, v.stride, zone_rows});
     }
     const std::size_t piece_blocks = (v.stride + piece_block - 1) / piece_block;
     auto run_pieces = [&](std::size_t t0, std::size_t t1) {
