@@ -12,6 +12,7 @@
 #include <tbb/task_arena.h>
 
 #include "base/quat.hpp"
+#include "engine/frame_pieces.hpp"
 #include "engine/lane_blocks.hpp"
 #include "engine/thread_order.hpp"
 #include "kernels/dispatch.hpp"
@@ -126,6 +127,19 @@ void run(Planes<T>& q, kernels::Direction d, Scheme scheme, int levels, const Ex
     const std::size_t period = std::size_t(1) << levels;
     const bool frame_pieces = !whole_rows && scheme == Scheme::haar && threads > 1 &&
                               split_lanes<T>(stride, 1).blocks < std::size_t(threads) && q.frames() >= 8 * period;
+    // Linear: the same for fewer lane blocks than threads, in pieces with their context
+    // (engine/frame_pieces.hpp); not with per-block hooks (a piece's rows are transformed twice).
+    const std::size_t linear_pieces = !whole_rows && !per_block && scheme == Scheme::linear && threads > 1 &&
+                                              d != kernels::Direction::round_trip &&
+                                              split_lanes<T>(stride, 1).blocks < std::size_t(threads)
+                                          ? linear_frame_pieces(q.frames(), levels, threads)
+                                          : 1;
+    if (linear_pieces > 1) {
+        const Split whole = split_lanes<T>(stride, 1), zones = split_lanes<T>(stride, threads);
+        run_linear_frame_pieces(k, v, d, levels, linear_pieces, threads, whole.block, whole.window, zones.block,
+                                zones.window);
+        return;
+    }
     const Split split = whole_rows ? whole_block<T>(stride) : split_lanes<T>(stride, frame_pieces ? 1 : threads);
     const std::size_t block = split.block, blocks = split.blocks, window = split.window;
     // One block's driver, with its hooks (transform_blocks) if any.
