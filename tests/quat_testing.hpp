@@ -46,6 +46,24 @@ QuatArray<T> random_unit_array(std::size_t frames, std::size_t joints, unsigned 
     return q;
 }
 
+/// A C-contiguous [frames, joints, 4] array: per joint a random walk of rotations (steps up to
+/// about 0.15 rad about random axes) from a random start.
+template <class T>
+std::vector<T> random_walk_array(std::size_t frames, std::size_t joints, unsigned seed) {
+    std::mt19937_64 rng(seed);
+    std::uniform_real_distribution<double> u(-1, 1);
+    std::vector<T> a(frames * joints * 4);
+    for (std::size_t j = 0; j < joints; ++j) {
+        Quat<double> q = random_rotation<double>(rng);
+        for (std::size_t f = 0; f < frames; ++f) {
+            q = normalize(q * axis_angle<double>(u(rng), u(rng), u(rng) + 0.01, 0.3 * u(rng)));
+            T* p = &a[(f * joints + j) * 4];
+            p[0] = T(q.w), p[1] = T(q.x), p[2] = T(q.y), p[3] = T(q.z);
+        }
+    }
+    return a;
+}
+
 /// Whether two views hold the same shape and the same values, bit for bit (as ==: -0 == +0).
 template <class T>
 bool bitwise_equal(QuatView<const T> a, QuatView<const T> b) {

@@ -22,22 +22,6 @@
 namespace qlift {
 namespace {
 
-template <class T>
-std::vector<T> random_signal(std::size_t frames, std::size_t joints, unsigned seed) {
-    std::mt19937_64 rng(seed);
-    std::uniform_real_distribution<double> u(-1, 1);
-    std::vector<T> a(frames * joints * 4);
-    for (std::size_t j = 0; j < joints; ++j) {
-        Quat<double> q = testing::random_rotation<double>(rng);
-        for (std::size_t f = 0; f < frames; ++f) {
-            q = normalize(q * testing::axis_angle<double>(u(rng), u(rng), u(rng) + 0.01, 0.3 * u(rng)));
-            T* p = &a[(f * joints + j) * 4];
-            p[0] = T(q.w), p[1] = T(q.x), p[2] = T(q.y), p[3] = T(q.z);
-        }
-    }
-    return a;
-}
-
 // Scales quaternion (f, j) so that |q|^2 - 1 is about `dev`.
 template <class T>
 void off_unit(std::vector<T>& a, std::size_t joints, std::size_t f, std::size_t j, double dev) {
@@ -78,7 +62,7 @@ TYPED_TEST(Planar, FusedTransposeIsUnitPlanesOf) {
     const double eps = std::numeric_limits<T>::epsilon();
     const std::size_t frames = 2000, joints = 21;  // past parallel_rows' grain: 2 threads split the rows
     for (int threads : {1, 2}) {
-        std::vector<T> a = random_signal<T>(frames, joints, 3);
+        std::vector<T> a = testing::random_walk_array<T>(frames, joints, 3);
         off_unit(a, joints, 2, 5, 8 * eps);
         off_unit(a, joints, 4, 20, 40 * eps);
         off_unit(a, joints, 9, 0, 200 * eps);
@@ -101,7 +85,7 @@ TYPED_TEST(Planar, FusedTransposeIsUnitPlanesOf) {
         EXPECT_EQ(first, 1u);
     }
     // Any strides: a view with a step over frames and joints in reverse.
-    std::vector<T> a = random_signal<T>(2 * frames, joints, 4);
+    std::vector<T> a = testing::random_walk_array<T>(2 * frames, joints, 4);
     const QuatView<const T> v{a.data() + (joints - 1) * 4, frames, joints, std::ptrdiff_t(2 * joints * 4), -4, 1};
     std::size_t first = 0;
     EXPECT_TRUE(same_bits(unit_planes_checked(v, Exec{}, first), unit_planes_of(v, Exec{})));
@@ -111,7 +95,7 @@ TYPED_TEST(Planar, UnitCopyIsCloneThenRenormalize) {
     using T = TypeParam;
     const double eps = std::numeric_limits<T>::epsilon();
     const std::size_t frames = 3000, joints = 9;
-    std::vector<T> a = random_signal<T>(frames, joints, 5);
+    std::vector<T> a = testing::random_walk_array<T>(frames, joints, 5);
     QuatPlanes<T> p = QuatPlanes<T>::from_interleaved(a.data(), frames, joints);
     const auto scale = [&](std::size_t f, std::size_t j, double dev) {
         for (std::size_t k = 0; k < 4; ++k) p.plane(k)[f * p.stride() + j] *= T(std::sqrt(1 + dev));
@@ -131,7 +115,7 @@ TYPED_TEST(Planar, RoundTripIsTheArrayPath) {
             for (int threads : {1, 2}) {
                 const std::size_t frames = 77, joints = 19;
                 const int levels = 4;
-                const std::vector<T> a = random_signal<T>(frames, joints, 6);
+                const std::vector<T> a = testing::random_walk_array<T>(frames, joints, 6);
                 const auto v = QuatView<const T>::contiguous(a.data(), frames, joints);
                 const DecomposeOptions o{scheme, levels, false, Exec{arch, threads}};
                 const Decomposition<T> want = decompose(v, o);
@@ -163,7 +147,7 @@ TYPED_TEST(Planar, RoundTripIsTheArrayPath) {
 TYPED_TEST(Planar, EditedCoefficientsAreChecked) {
     using T = TypeParam;
     const std::size_t frames = 40, joints = 3;
-    const std::vector<T> a = random_signal<T>(frames, joints, 7);
+    const std::vector<T> a = testing::random_walk_array<T>(frames, joints, 7);
     const auto v = QuatView<const T>::contiguous(a.data(), frames, joints);
     PlanarDecomposition<T> p = decompose_planar(v, {Scheme::linear, 3, false, {}});
     const PlanarDecomposition<T> copy = p;
@@ -196,7 +180,7 @@ TYPED_TEST(Planar, EditedCoefficientsAreChecked) {
 TYPED_TEST(Planar, ErrorsAreDecomposes) {
     using T = TypeParam;
     const std::size_t frames = 16, joints = 2;
-    std::vector<T> a = random_signal<T>(frames, joints, 8);
+    std::vector<T> a = testing::random_walk_array<T>(frames, joints, 8);
     const auto v = QuatView<const T>::contiguous(a.data(), frames, joints);
     const auto message = [](auto&& f) -> std::string {
         try {

@@ -35,24 +35,6 @@ std::vector<Arch> supported_arches() {
     return r;
 }
 
-// A random walk of rotations per joint in a buffer of `room` times the signal's size (for
-// strided views into it), C-contiguous [frames, joints, 4] at its start.
-template <class T>
-std::vector<T> random_signal(std::size_t frames, std::size_t joints, unsigned seed) {
-    std::mt19937_64 rng(seed);
-    std::uniform_real_distribution<double> u(-1, 1);
-    std::vector<T> a(frames * joints * 4);
-    for (std::size_t j = 0; j < joints; ++j) {
-        Quat<double> q = testing::random_rotation<double>(rng);
-        for (std::size_t f = 0; f < frames; ++f) {
-            q = normalize(q * testing::axis_angle<double>(u(rng), u(rng), u(rng) + 0.01, 0.3 * u(rng)));
-            T* p = &a[(f * joints + j) * 4];
-            p[0] = T(q.w), p[1] = T(q.x), p[2] = T(q.y), p[3] = T(q.z);
-        }
-    }
-    return a;
-}
-
 // Quaternion (f, j) of a view scaled so that |q|^2 - 1 is about dev.
 template <class T>
 void scale(QuatView<T> v, std::size_t f, std::size_t j, double dev) {
@@ -142,7 +124,7 @@ TYPED_TEST(ViewTransforms, ForwardOfViewIsUnitPlanesThenForward) {
                         SCOPED_TRACE(std::to_string(c.frames) + "x" + std::to_string(c.joints) + " " +
                                      std::string(scheme_name(scheme)) + " " + std::string(arch_name(arch)) + " threads " +
                                      std::to_string(threads) + " layout " + std::to_string(int(layout)));
-                        const std::vector<T> sig = random_signal<T>(c.frames, c.joints, unsigned(c.frames + c.joints));
+                        const std::vector<T> sig = testing::random_walk_array<T>(c.frames, c.joints, unsigned(c.frames + c.joints));
                         std::vector<T> store;
                         QuatView<T> v = laid_out(sig, c.frames, c.joints, layout, store);
                         scale(v, 1, c.joints - 1, 8 * eps);    // left alone
@@ -180,7 +162,7 @@ TYPED_TEST(ViewTransforms, InversesAreTheCopyOrScatterThenInverseThenWrite) {
                                      std::string(scheme_name(scheme)) + " " + std::string(arch_name(arch)) + " threads " +
                                      std::to_string(threads) + " layout " + std::to_string(int(layout)));
                         const Exec e{arch, threads};
-                        const std::vector<T> sig = random_signal<T>(c.frames, c.joints, unsigned(3 * c.frames + c.joints));
+                        const std::vector<T> sig = testing::random_walk_array<T>(c.frames, c.joints, unsigned(3 * c.frames + c.joints));
                         std::size_t first = 0;
                         QuatPlanes<T> coef = unit_planes_checked(QuatView<const T>::contiguous(sig.data(), c.frames, c.joints), e, first);
                         forward(coef, scheme, c.levels, e);
@@ -239,7 +221,7 @@ TYPED_TEST(ViewTransforms, ZeroDenoiseIsOneWavefrontOfTheThreePasses) {
                                      std::string(scheme_name(scheme)) + " " + std::string(arch_name(arch)) + " threads " +
                                      std::to_string(threads) + " zero " + std::to_string(zero));
                         const Exec e{arch, threads};
-                        std::vector<T> sig = random_signal<T>(c.frames, c.joints, unsigned(5 * c.frames + c.joints));
+                        std::vector<T> sig = testing::random_walk_array<T>(c.frames, c.joints, unsigned(5 * c.frames + c.joints));
                         const auto in = QuatView<T>::contiguous(sig.data(), c.frames, c.joints);
                         scale(in, 2, 0, 0.02);  // renormalized, and doubtful
                         std::size_t want_first = 0, first = 0;
@@ -270,7 +252,7 @@ TYPED_TEST(ViewTransforms, PlanesInTheResultBufferGiveTheSameResult) {
                 SCOPED_TRACE(std::to_string(c.frames) + "x" + std::to_string(c.joints) + " " +
                              std::string(scheme_name(scheme)) + " " + std::string(arch_name(arch)));
                 const Exec e{arch, 1};
-                std::vector<T> sig = random_signal<T>(c.frames, c.joints, unsigned(7 * c.frames + c.joints));
+                std::vector<T> sig = testing::random_walk_array<T>(c.frames, c.joints, unsigned(7 * c.frames + c.joints));
                 const auto in = QuatView<T>::contiguous(sig.data(), c.frames, c.joints);
                 scale(in, 1, 0, 0.02);
                 const std::size_t n = c.frames * c.joints * 4, room = result_buffer_elements<T>(c.frames, c.joints);
