@@ -12,6 +12,7 @@
 #include "base/quat.hpp"
 
 #include "engine/planes.hpp"
+#include "engine/transform.hpp"
 
 namespace qlift::testing {
 
@@ -118,6 +119,28 @@ template <class T>
 void put(QuatPlanes<T>& q, std::size_t row, std::size_t lane, const Quat<double>& v) {
     const std::size_t i = row * q.stride() + lane;
     q.plane(0)[i] = T(v.w), q.plane(1)[i] = T(v.x), q.plane(2)[i] = T(v.y), q.plane(3)[i] = T(v.z);
+}
+
+/// Planes of smooth motion per lane (an oscillation about a lane's axis, faster for some lanes,
+/// still for every fourth, plus `drift` radians per unit of speed and frame) with tangent-space
+/// Gaussian noise of 1 degree per axis, renormalized.
+template <class T>
+QuatPlanes<T> noisy_motion(std::size_t frames, std::size_t lanes, std::uint64_t seed, double drift) {
+    std::mt19937_64 rng(seed);
+    std::normal_distribution<double> g(0.0, 3.14159265358979323846 / 180);
+    QuatPlanes<T> q(frames, lanes);
+    for (std::size_t l = 0; l < lanes; ++l) {
+        const Quat<double> base = random_rotation<double>(rng);
+        const double speed = double(l % 4) * 0.02;
+        for (std::size_t f = 0; f < frames; ++f) {
+            const Quat<double> c =
+                base * axis_angle<double>(1, double(l % 3), 0.5, 0.8 * std::sin(speed * double(f)) + drift * speed * double(f));
+            const double nx = g(rng), ny = g(rng), nz = g(rng), t = std::sqrt(nx * nx + ny * ny + nz * nz);
+            put(q, f, l, c * axis_angle<double>(nx, ny, nz, t));
+        }
+    }
+    renormalize(q);
+    return q;
 }
 
 }  // namespace qlift::testing

@@ -23,26 +23,6 @@ namespace {
 
 constexpr double deg = 3.14159265358979323846 / 180;
 
-// Smooth motion per lane (some lanes fast, some still) plus tangent-space noise of 1 degree.
-template <class T>
-QuatPlanes<T> noisy_motion(std::size_t frames, std::size_t lanes, std::uint64_t seed) {
-    std::mt19937_64 rng(seed);
-    std::normal_distribution<double> g(0.0, 1 * deg);
-    QuatPlanes<T> q(frames, lanes);
-    for (std::size_t l = 0; l < lanes; ++l) {
-        const Quat<double> base = testing::random_rotation<double>(rng);
-        const double speed = double(l % 4) * 0.02;
-        for (std::size_t f = 0; f < frames; ++f) {
-            const Quat<double> c =
-                base * testing::axis_angle<double>(1, double(l % 3), 0.5, 0.8 * std::sin(speed * double(f)) + 0.3 * speed * double(f));
-            const double nx = g(rng), ny = g(rng), nz = g(rng), t = std::sqrt(nx * nx + ny * ny + nz * nz);
-            testing::put(q, f, l, c * testing::axis_angle<double>(nx, ny, nz, t));
-        }
-    }
-    renormalize(q);
-    return q;
-}
-
 // Frames [first, last) of q as a QuatPlanes of their own.
 template <class T>
 QuatPlanes<T> rows_of(const QuatPlanes<T>& q, std::size_t first, std::size_t last) {
@@ -55,7 +35,7 @@ QuatPlanes<T> rows_of(const QuatPlanes<T>& q, std::size_t first, std::size_t las
 template <class T>
 void expect_blocks_bitwise(std::size_t frames, std::size_t lanes, int levels, const ThresholdOptions& o,
                            std::size_t block_frames, const std::string& what, Scheme scheme = Scheme::linear) {
-    const QuatPlanes<T> in = noisy_motion<T>(frames, lanes, 7 + frames);
+    const QuatPlanes<T> in = testing::noisy_motion<T>(frames, lanes, 7 + frames, 0.3);
     QuatPlanes<T> whole = in.clone();
     threshold_denoise(whole, scheme, levels, o, Exec{std::nullopt, 1});
     ThresholdStream<T> stream(frames, lanes, scheme, levels, o, Exec{std::nullopt, 2});
@@ -118,7 +98,7 @@ TEST(DenoiseBlocks, HaarBlocksAreBitwiseToo) {
 TEST(DenoiseBlocks, ArchiveJobWithBlockFramesIsBitwiseOnePiece) {
     testing::TempDir dir{"denoise-blocks"};
     const std::size_t frames = 1300, joints = 5;
-    const QuatPlanes<double> q = noisy_motion<double>(frames, joints, 3);
+    const QuatPlanes<double> q = testing::noisy_motion<double>(frames, joints, 3, 0.3);
     io::QuatArray<double> a{frames, joints, std::vector<double>(frames * joints * 4)};
     q.to_interleaved(a.data.data());
     const auto in = dir.path() / "in.h5";

@@ -34,24 +34,6 @@ namespace {
 constexpr double deg = 3.14159265358979323846 / 180;
 
 template <class T>
-QuatPlanes<T> noisy_motion(std::size_t frames, std::size_t lanes, std::uint64_t seed) {
-    std::mt19937_64 rng(seed);
-    std::normal_distribution<double> g(0.0, 1 * deg);
-    QuatPlanes<T> q(frames, lanes);
-    for (std::size_t l = 0; l < lanes; ++l) {
-        const Quat<double> base = testing::random_rotation<double>(rng);
-        const double speed = double(l % 4) * 0.02;
-        for (std::size_t f = 0; f < frames; ++f) {
-            const Quat<double> c = base * testing::axis_angle<double>(1, double(l % 3), 0.5, 0.8 * std::sin(speed * double(f)));
-            const double nx = g(rng), ny = g(rng), nz = g(rng), t = std::sqrt(nx * nx + ny * ny + nz * nz);
-            testing::put(q, f, l, c * testing::axis_angle<double>(nx, ny, nz, t));
-        }
-    }
-    renormalize(q);
-    return q;
-}
-
-template <class T>
 kernels::Row<T> row(QuatPlanes<T>& q, std::size_t r) {
     const std::size_t i = r * q.stride();
     return {q.plane(0) + i, q.plane(1) + i, q.plane(2) + i, q.plane(3) + i};
@@ -116,7 +98,7 @@ QuatPlanes<T> plain_reference(const QuatPlanes<T>& in, Scheme scheme, int levels
 template <class T>
 void fused_is_the_plain_order() {
     const std::size_t frames = 400, lanes = 2 * 4 * lane_pad<T> - 5;  // two lane blocks, the second partial
-    const QuatPlanes<T> in = noisy_motion<T>(frames, lanes, 11);
+    const QuatPlanes<T> in = testing::noisy_motion<T>(frames, lanes, 11, 0);
     for (Arch arch : {Arch::scalar, Arch::sse4_2, Arch::avx2, Arch::avx512}) {
         if (!arch_supported(arch)) continue;
         for (Scheme scheme : {Scheme::haar, Scheme::linear})
@@ -152,7 +134,7 @@ TEST(DenoiseFused, EndShiftsChangeOnlyTheirRamp) {
     const std::size_t frames = 500, lanes = 70;
     const int levels = 4;
     const std::size_t ramp = std::size_t(2) << levels;
-    const QuatPlanes<float> in = noisy_motion<float>(frames, lanes, 5);
+    const QuatPlanes<float> in = testing::noisy_motion<float>(frames, lanes, 5, 0);
     for (ThresholdRule rule : {ThresholdRule::sure, ThresholdRule::bayes}) {
         ThresholdOptions o;
         o.rule = rule, o.shifts = 2;
@@ -179,7 +161,7 @@ TEST(DenoiseFused, EndShiftsChangeOnlyTheirRamp) {
 TEST(DenoiseFused, EndShiftsInPlaceAreTheBlocksResult) {
     const std::size_t frames = 300, lanes = 70;
     const int levels = 4;
-    QuatPlanes<float> in = noisy_motion<float>(frames, lanes, 9);
+    QuatPlanes<float> in = testing::noisy_motion<float>(frames, lanes, 9, 0);
     std::mt19937_64 rng(4);  // signs at random (q and -q are one rotation): the mean aligns to the input's
     for (std::size_t f = 0; f < frames; ++f)
         for (std::size_t l = 0; l < lanes; ++l)
