@@ -91,6 +91,17 @@ set_source_files_properties(kernels/arch_avx512.cpp PROPERTIES COMPILE_OPTIONS
 foreach(arch_file kernels/arch_sse4_2.cpp kernels/arch_avx2.cpp kernels/arch_avx512.cpp)
   set_property(SOURCE ${arch_file} APPEND PROPERTY COMPILE_OPTIONS "-O2")
 endforeach()
+# kernels/interleave.hpp's rows (the public API's transposes inside the wavefront): one file per
+# architecture too, at -O3 (GCC vectorizes the deinterleave only there) and without contraction,
+# so that the norms, and so the unit checks' verdicts, are bitwise the scalar reference's.
+set_source_files_properties(kernels/interleave_sse4_2.cpp PROPERTIES COMPILE_OPTIONS "-msse4.2")
+set_source_files_properties(kernels/interleave_avx2.cpp PROPERTIES COMPILE_OPTIONS "-mavx2;-mfma")
+set_source_files_properties(kernels/interleave_avx512.cpp PROPERTIES COMPILE_OPTIONS
+  "-mavx512f;-mavx512cd;-mavx512dq;-mavx512bw")
+foreach(arch_file kernels/interleave_scalar.cpp kernels/interleave_sse4_2.cpp kernels/interleave_avx2.cpp
+                  kernels/interleave_avx512.cpp)
+  set_property(SOURCE ${arch_file} APPEND PROPERTY COMPILE_OPTIONS "-O3;-ffp-contract=off")
+endforeach()
 # Under AddressSanitizer, GCC 12 at -O2 also warns inside xsimd's own rem_pio2 (the argument
 # reduction behind sin and cos: its `fq` array is filled by a loop the instrumentation hides from
 # the analysis), a false positive; silenced in the sanitizer builds' architecture files only.

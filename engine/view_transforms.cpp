@@ -6,10 +6,12 @@
 #include <cstdint>
 #include <cstring>
 #include <memory>
+#include <utility>
 
 #include "engine/view_planes.hpp"
 #include "engine/view_rows.hpp"
 #include "kernels/dispatch.hpp"
+#include "kernels/interleave.hpp"
 
 namespace qlift {
 namespace {
@@ -57,6 +59,64 @@ void set_identity(QuatPlanes<T>& p, std::size_t r, std::size_t l0, std::size_t l
     std::fill(row.z + l0, row.z + l1, T(0));
 }
 
+// ---- the rows' copies ------------------------------------------------------------------------
+// rows::load_unit(), rows::store() and unit_copy()'s rows with the architecture's rows
+// (kernels/interleave.hpp: bitwise the same) where the view is interleaved (components side by
+// side, joints one after another), else as engine/view_rows.hpp makes them.
+
+template <class T>
+using Interleave = kernels::InterleaveKernels<T>;
+
+template <class T>
+Interleave<T> interleave_for(const Exec& exec) noexcept {
+    const Arch a = exec.arch ? *exec.arch : default_arch();
+    return kernels::interleave_kernels_for<T>(arch_supported(a) ? a : Arch::scalar);  // else the transform throws
+}
+
+template <class T>
+bool interleaved(const QuatView<T>& v) noexcept {
+    return v.component_stride == 1 && v.joint_stride == 4;
+}
+
+template <class T>
+kernels::Row<T> lanes_from(const rows::PlaneRow<T>& r, std::size_t l0) noexcept {
+    return {r.w + l0, r.x + l0, r.y + l0, r.z + l0};
+}
+
+template <class T>
+unsigned load_unit(const Interleave<T>& k, QuatView<const T> q, std::size_t f, const rows::PlaneRow<T>& r, std::size_t l0,
+                   std::size_t l1) noexcept {
+    if (!interleaved(q) || l0 >= l1) return rows::load_unit(q, f, r, l0, l1);
+    return rows::renormalize_flagged(k.load(&q(f, l0, 0), lanes_from(r, l0), l1 - l0, T(planes_check_slack)), r, l0, l1);
+}
+
+// rows::load() then norm_flags() of what was loaded.
+template <class T>
+unsigned load_flags(const Interleave<T>& k, QuatView<const T> q, std::size_t f, const rows::PlaneRow<T>& r, std::size_t l0,
+                    std::size_t l1) noexcept {
+    if (!interleaved(q) || l0 >= l1) {
+        rows::load(q, f, r, l0, l1);
+        return rows::norm_flags(r, l0, l1);
+    }
+    return k.load(&q(f, l0, 0), lanes_from(r, l0), l1 - l0, T(planes_check_slack));
+}
+
+template <class T>
+void store(const Interleave<T>& k, const rows::PlaneRow<const T>& r, QuatView<T> out, std::size_t f, std::size_t l0,
+           std::size_t l1) noexcept {
+    if (!interleaved(out) || l0 >= l1) return rows::store(r, out, f, l0, l1);
+    k.store(lanes_from(r, l0), &out(f, l0, 0), l1 - l0);
+}
+
+// unit_copy()'s row: lanes [l0, l1) of `from` into `to`, renormalized where the 16 eps look
+// says so.
+template <class T>
+void unit_copy_row(const Interleave<T>& k, const rows::PlaneRow<const T>& from, const rows::PlaneRow<T>& to, std::size_t l0,
+                   std::size_t l1) noexcept {
+    if (l0 >= l1) return;
+    rows::renormalize_flagged(k.copy(lanes_from(from, l0), lanes_from(to, l0), l1 - l0, T(planes_check_slack)), to, l0, l1);
+}
+
 kernels::LevelHooks hooks(void* ctx, void (*feed)(void*, std::size_t, std::size_t) noexcept,
                           void (*details)(void*, int, std::size_t, std::size_t) noexcept,
                           void (*done)(void*, std::size_t, std::size_t) noexcept) noexcept {
@@ -72,21 +132,23 @@ template <class T>
 struct FromView {
     QuatView<const T> q;
     QuatPlanes<T>& p;
+    Interleave<T> k;
     FirstRow doubt;
-    FromView(QuatView<const T> v, QuatPlanes<T>& planes) noexcept : q(v), p(planes), doubt(v.frames) {}
+    FromView(QuatView<const T> v, QuatPlanes<T>& planes, const Interleave<T>& kernels) noexcept
+        : q(v), p(planes), k(kernels), doubt(v.frames) {}
 
     void feed(const HookBlock& b, std::size_t r0, std::size_t r1) noexcept {
         const Lanes l = joint_lanes(b, q.joints);
         for (std::size_t r = b.frame0 + r0; r < b.frame0 + r1; ++r)
-            if (rows::load_unit(q, r, rows::row_of(p, r), l.l0, l.l1) & rows::doubtful) doubt.offer(r);
+            if (load_unit(k, q, r, rows::row_of(p, r), l.l0, l.l1) & rows::doubtful) doubt.offer(r);
     }
 };
 
 template <class T>
 struct Decompose : FromView<T> {
     const DecompositionSpan<T>* bands;
-    Decompose(QuatView<const T> v, QuatPlanes<T>& planes, const DecompositionSpan<T>* b) noexcept
-        : FromView<T>(v, planes), bands(b) {}
+    Decompose(QuatView<const T> v, QuatPlanes<T>& planes, const DecompositionSpan<T>* b, const Interleave<T>& k) noexcept
+        : FromView<T>(v, planes, k), bands(b) {}
 
     static void feed(void* ctx, std::size_t r0, std::size_t r1) noexcept {
         const HookBlock& b = block_of(ctx);
@@ -98,15 +160,16 @@ struct Decompose : FromView<T> {
         const Lanes l = joint_lanes(b, j.q.joints);
         const QuatView<T>& out = j.bands->details[std::size_t(level - 1)];
         for (std::size_t i = d0; i < d1; ++i)
-            rows::store(rows::row_of(j.p, detail_row(b, level, i)), out, detail_index(b, level, i), l.l0, l.l1);
+            store(j.k, rows::row_of(std::as_const(j.p), detail_row(b, level, i)), out, detail_index(b, level, i), l.l0, l.l1);
     }
 };
 
 // The rows written out to a view as they become final.
 template <class T>
-void store_rows(const QuatPlanes<T>& p, QuatView<T> out, const HookBlock& b, std::size_t r0, std::size_t r1) noexcept {
+void store_rows(const Interleave<T>& k, const QuatPlanes<T>& p, QuatView<T> out, const HookBlock& b, std::size_t r0,
+                std::size_t r1) noexcept {
     const Lanes l = joint_lanes(b, out.joints);
-    for (std::size_t r = b.frame0 + r0; r < b.frame0 + r1; ++r) rows::store(rows::row_of(p, r), out, r, l.l0, l.l1);
+    for (std::size_t r = b.frame0 + r0; r < b.frame0 + r1; ++r) store(k, rows::row_of(p, r), out, r, l.l0, l.l1);
 }
 
 template <class T>
@@ -114,24 +177,20 @@ struct FromPlanes {
     const QuatPlanes<T>& c;
     QuatPlanes<T>& p;
     QuatView<T> out;
+    Interleave<T> k;
 
     // unit_copy()'s rows: the block's lanes as they are (padding too), renormalized where the
     // 16 eps look says so.
     static void feed(void* ctx, std::size_t r0, std::size_t r1) noexcept {
         const HookBlock& b = block_of(ctx);
         FromPlanes& j = job_of<FromPlanes>(b);
-        const std::size_t l0 = b.lane0, l1 = b.lane0 + b.lanes, stride = j.p.stride();
-        for (std::size_t r = b.frame0 + r0; r < b.frame0 + r1; ++r) {
-            for (std::size_t k = 0; k < 4; ++k)
-                std::memcpy(j.p.plane(k) + r * stride + l0, j.c.plane(k) + r * stride + l0, (l1 - l0) * sizeof(T));
-            const rows::PlaneRow<T> row = rows::row_of(j.p, r);
-            rows::renormalize_flagged(rows::norm_flags(row, l0, l1), row, l0, l1);
-        }
+        for (std::size_t r = b.frame0 + r0; r < b.frame0 + r1; ++r)
+            unit_copy_row(j.k, rows::row_of(j.c, r), rows::row_of(j.p, r), b.lane0, b.lane0 + b.lanes);
     }
     static void done(void* ctx, std::size_t r0, std::size_t r1) noexcept {
         const HookBlock& b = block_of(ctx);
         FromPlanes& j = job_of<FromPlanes>(b);
-        store_rows(j.p, j.out, b, r0, r1);
+        store_rows(j.k, j.p, j.out, b, r0, r1);
     }
 };
 
@@ -141,6 +200,7 @@ struct FromBands {
     QuatPlanes<T>& p;
     QuatView<T> out;
     std::unique_ptr<FirstRow[]> doubt;  // coarse, detail_1, ...
+    Interleave<T> k;
 
     static void feed(void* ctx, std::size_t r0, std::size_t r1) noexcept {
         const HookBlock& b = block_of(ctx);
@@ -155,15 +215,14 @@ struct FromBands {
             const std::size_t i = r >> (k == 0 ? levels : k);
             const QuatView<const T>& band = k == 0 ? j.d.coarse : j.d.details[k - 1];
             const rows::PlaneRow<T> row = rows::row_of(j.p, r);
-            rows::load(band, i, row, l.l0, l.l1);
-            if (rows::renormalize_flagged(rows::norm_flags(row, l.l0, l.l1), row, l.l0, l.l1) & rows::doubtful)
+            if (rows::renormalize_flagged(load_flags(j.k, band, i, row, l.l0, l.l1), row, l.l0, l.l1) & rows::doubtful)
                 j.doubt[k].offer(i);
         }
     }
     static void done(void* ctx, std::size_t r0, std::size_t r1) noexcept {
         const HookBlock& b = block_of(ctx);
         FromBands& j = job_of<FromBands>(b);
-        store_rows(j.p, j.out, b, r0, r1);
+        store_rows(j.k, j.p, j.out, b, r0, r1);
     }
 };
 
@@ -171,8 +230,8 @@ template <class T>
 struct ZeroDenoise : FromView<T> {
     QuatView<T> out;
     int zero;
-    ZeroDenoise(QuatView<const T> v, QuatPlanes<T>& planes, QuatView<T> o, int z) noexcept
-        : FromView<T>(v, planes), out(o), zero(z) {}
+    ZeroDenoise(QuatView<const T> v, QuatPlanes<T>& planes, QuatView<T> o, int z, const Interleave<T>& k) noexcept
+        : FromView<T>(v, planes, k), out(o), zero(z) {}
 
     static void feed(void* ctx, std::size_t r0, std::size_t r1) noexcept {
         const HookBlock& b = block_of(ctx);
@@ -189,7 +248,7 @@ struct ZeroDenoise : FromView<T> {
     static void done(void* ctx, std::size_t r0, std::size_t r1) noexcept {
         const HookBlock& b = block_of(ctx);
         ZeroDenoise& j = job_of<ZeroDenoise>(b);
-        store_rows(j.p, j.out, b, r0, r1);
+        store_rows(j.k, j.p, j.out, b, r0, r1);
     }
 };
 
@@ -206,6 +265,7 @@ struct InBuffer {
     T* buffer;
     std::size_t frames, joints, lanes;  // lanes: S
     std::vector<T> row;                 // the frame being transposed out
+    Interleave<T> k;
     kernels::PlanesView<T> planes() const noexcept {
         return {{buffer, buffer + lanes, buffer + 2 * lanes, buffer + 3 * lanes}, 4 * lanes, frames};
     }
@@ -225,7 +285,7 @@ struct InBuffer {
         for (std::size_t r = r0; r < r1; ++r) {
             std::memcpy(row.data(), buffer + 4 * lanes * r, 4 * lanes * sizeof(T));
             const rows::PlaneRow<const T> p{row.data(), row.data() + lanes, row.data() + 2 * lanes, row.data() + 3 * lanes};
-            rows::store(p, out, r, 0, joints);
+            store(k, p, out, r, 0, joints);
         }
     }
 };
@@ -233,20 +293,14 @@ struct InBuffer {
 template <class T>
 struct PlanesInBuffer : InBuffer<T> {
     const QuatPlanes<T>& c;
-    PlanesInBuffer(const QuatPlanes<T>& coefficients, T* buffer)
+    PlanesInBuffer(const QuatPlanes<T>& coefficients, T* buffer, const Interleave<T>& k)
         : InBuffer<T>{buffer, coefficients.frames(), coefficients.lanes(), padded_lanes(coefficients.lanes(), lane_pad<T>),
-                      std::vector<T>(4 * padded_lanes(coefficients.lanes(), lane_pad<T>))},
+                      std::vector<T>(4 * padded_lanes(coefficients.lanes(), lane_pad<T>)), k},
           c(coefficients) {}
     // unit_copy()'s rows (the padding lanes too: the identity).
     static void feed(void* ctx, std::size_t r0, std::size_t r1) noexcept {
         PlanesInBuffer& j = job_of<PlanesInBuffer>(block_of(ctx));
-        for (std::size_t r = r0; r < r1; ++r) {
-            const rows::PlaneRow<T> p = j.plane_row(r);
-            const rows::PlaneRow<const T> from = rows::row_of(j.c, r);
-            std::memcpy(p.w, from.w, j.lanes * sizeof(T)), std::memcpy(p.x, from.x, j.lanes * sizeof(T));
-            std::memcpy(p.y, from.y, j.lanes * sizeof(T)), std::memcpy(p.z, from.z, j.lanes * sizeof(T));
-            rows::renormalize_flagged(rows::norm_flags(p, 0, j.lanes), p, 0, j.lanes);
-        }
+        for (std::size_t r = r0; r < r1; ++r) unit_copy_row(j.k, rows::row_of(j.c, r), j.plane_row(r), 0, j.lanes);
     }
     static void done(void* ctx, std::size_t r0, std::size_t r1) noexcept {
         job_of<PlanesInBuffer>(block_of(ctx)).transpose_out(r0, r1);
@@ -258,15 +312,15 @@ struct DenoiseInBuffer : InBuffer<T> {
     QuatView<const T> q;
     int zero;
     FirstRow doubt;
-    DenoiseInBuffer(QuatView<const T> v, T* buffer, int z)
+    DenoiseInBuffer(QuatView<const T> v, T* buffer, int z, const Interleave<T>& k)
         : InBuffer<T>{buffer, v.frames, v.joints, padded_lanes(v.joints, lane_pad<T>),
-                      std::vector<T>(4 * padded_lanes(v.joints, lane_pad<T>))},
+                      std::vector<T>(4 * padded_lanes(v.joints, lane_pad<T>)), k},
           q(v), zero(z), doubt(v.frames) {}
     static void feed(void* ctx, std::size_t r0, std::size_t r1) noexcept {
         DenoiseInBuffer& j = job_of<DenoiseInBuffer>(block_of(ctx));
         for (std::size_t r = r0; r < r1; ++r) {
             j.pad(r);
-            if (rows::load_unit(j.q, r, j.plane_row(r), 0, j.joints) & rows::doubtful) j.doubt.offer(r);
+            if (load_unit(j.k, j.q, r, j.plane_row(r), 0, j.joints) & rows::doubtful) j.doubt.offer(r);
         }
     }
     static void details(void* ctx, int level, std::size_t d0, std::size_t d1) noexcept {
@@ -305,7 +359,7 @@ template <class T>
 QuatPlanes<T> forward_of_view(QuatView<const T> q, Scheme scheme, int levels, const Exec& exec, std::size_t& first_doubtful,
                               const DecompositionSpan<T>* bands) {
     QuatPlanes<T> p(q.frames, q.joints, rows_unset);  // every row is fed
-    Decompose<T> job(q, p, bands);
+    Decompose<T> job(q, p, bands, interleave_for<T>(exec));
     transform_blocks(p, kernels::Direction::forward, scheme, levels,
                      hooks(&job, &Decompose<T>::feed, bands ? &Decompose<T>::details : nullptr, nullptr), exec);
     if (bands) gather_band(p, coarse_band(q.frames, levels), bands->coarse, exec);
@@ -316,7 +370,7 @@ QuatPlanes<T> forward_of_view(QuatView<const T> q, Scheme scheme, int levels, co
 template <class T>
 void inverse_of_planes(const QuatPlanes<T>& c, Scheme scheme, int levels, QuatView<T> out, const Exec& exec) {
     QuatPlanes<T> p(c.frames(), c.lanes(), rows_unset);  // every row is fed
-    FromPlanes<T> job{c, p, out};
+    FromPlanes<T> job{c, p, out, interleave_for<T>(exec)};
     transform_blocks(p, kernels::Direction::inverse, scheme, levels,
                      hooks(&job, &FromPlanes<T>::feed, nullptr, &FromPlanes<T>::done), exec);
 }
@@ -325,7 +379,7 @@ template <class T>
 void inverse_of_bands(const DecompositionView<T>& d, QuatView<T> out, const Exec& exec,
                       std::vector<std::size_t>& first_doubtful) {
     QuatPlanes<T> p(d.frames, d.joints, rows_unset);  // the bands cover every row
-    FromBands<T> job{d, p, out, std::make_unique<FirstRow[]>(std::size_t(d.levels) + 1)};
+    FromBands<T> job{d, p, out, std::make_unique<FirstRow[]>(std::size_t(d.levels) + 1), interleave_for<T>(exec)};
     job.doubt[0].row = d.coarse.frames;
     for (int j = 1; j <= d.levels; ++j) job.doubt[j].row = d.details[std::size_t(j - 1)].frames;
     transform_blocks(p, kernels::Direction::inverse, d.scheme, d.levels,
@@ -338,7 +392,7 @@ template <class T>
 void zero_denoise_of_view(QuatView<const T> q, QuatView<T> out, Scheme scheme, int levels, int zero, const Exec& exec,
                           std::size_t& first_doubtful) {
     QuatPlanes<T> p(q.frames, q.joints, rows_unset);  // every row is fed
-    ZeroDenoise<T> job(q, p, out, zero);
+    ZeroDenoise<T> job(q, p, out, zero, interleave_for<T>(exec));
     transform_blocks(p, kernels::Direction::round_trip, scheme, levels,
                      hooks(&job, &ZeroDenoise<T>::feed, &ZeroDenoise<T>::details, &ZeroDenoise<T>::done), exec);
     first_doubtful = job.doubt.row.load();
@@ -351,7 +405,7 @@ std::size_t result_buffer_elements(std::size_t frames, std::size_t joints) noexc
 
 template <class T>
 void inverse_of_planes_in_buffer(const QuatPlanes<T>& c, Scheme scheme, int levels, T* buffer, const Exec& exec) {
-    PlanesInBuffer<T> job(c, buffer);
+    PlanesInBuffer<T> job(c, buffer, interleave_for<T>(exec));
     transform_blocks(job.planes(), job.lanes, kernels::Direction::inverse, scheme, levels,
                      hooks(&job, &PlanesInBuffer<T>::feed, nullptr, &PlanesInBuffer<T>::done), exec);
 }
@@ -359,7 +413,7 @@ void inverse_of_planes_in_buffer(const QuatPlanes<T>& c, Scheme scheme, int leve
 template <class T>
 void zero_denoise_in_buffer(QuatView<const T> q, T* buffer, Scheme scheme, int levels, int zero, const Exec& exec,
                             std::size_t& first_doubtful) {
-    DenoiseInBuffer<T> job(q, buffer, zero);
+    DenoiseInBuffer<T> job(q, buffer, zero, interleave_for<T>(exec));
     transform_blocks(job.planes(), job.lanes, kernels::Direction::round_trip, scheme, levels,
                      hooks(&job, &DenoiseInBuffer<T>::feed, &DenoiseInBuffer<T>::details, &DenoiseInBuffer<T>::done), exec);
     first_doubtful = job.doubt.row.load();

@@ -15,7 +15,7 @@ shared=$(awk '
   $(NF - 1) !~ /^[A-Zuvw]$/ { next }  # local symbols (.LC constants, static functions) cannot clash
   sym ~ /^DW\.ref\./ { next }          # the exception personality reference: data, identical everywhere
   { if (!((sym, obj) in seen)) { seen[sym, obj] = 1; count[sym]++; where[sym] = where[sym] " " obj }
-    if (obj ~ /^arch_(sse4_2|avx2|avx512)\./) in_arch[sym] = 1 }
+    if (obj ~ /^(arch|interleave)_(sse4_2|avx2|avx512)\./) in_arch[sym] = 1 }
   END { for (s in in_arch) if (count[s] > 1) print s ":" where[s] }' <<<"$listing")
 objects=$(awk '{ n = split($1, p, ":"); print p[2] }' <<<"$listing" | sort -u | tr '\n' ' ')
 case "$objects" in

@@ -1,0 +1,35 @@
+#pragma once
+// Rows between interleaved quaternions (w x y z side by side, one quaternion after another) and
+// the engine's planes, with the look at the norms that the unit checks make (engine/view_rows.hpp
+// is the scalar reference: these are its contiguous loops, compiled for each architecture).
+// They are the copies the public API's fused transforms make inside the wavefront
+// (engine/view_transforms.cpp): at the baseline's SSE2 they took as long as the lifting itself.
+// Every result is bitwise the reference's on every architecture: copies, and the norms in the
+// reference's order without contraction (the files are compiled with -ffp-contract=off).
+
+#include <cstddef>
+
+#include "base/arch.hpp"
+#include "kernels/views.hpp"
+
+namespace qlift::kernels {
+
+/// norm flags: bit 0 (1) some quaternion's | |q|^2 - 1 | is not <= 16 epsilon (or NaN), bit 1
+/// (2) not <= slack; |q|^2 = ((w w + x x) + y y) + z z in T.
+template <class T>
+struct InterleaveKernels {
+    /// n quaternions of src (4 n values) into lanes 0..n-1 of dst; the flags of what was read.
+    unsigned (*load)(const T* src, Row<T> dst, std::size_t n, T slack) noexcept;
+    /// Lanes 0..n-1 of src into 4 n values at dst.
+    void (*store)(Row<const T> src, T* dst, std::size_t n) noexcept;
+    /// Lanes 0..n-1 of src into those of dst (no overlap); the flags of what was copied.
+    unsigned (*copy)(Row<const T> src, Row<T> dst, std::size_t n, T slack) noexcept;
+    /// The flags of lanes 0..n-1 of src.
+    unsigned (*flags)(Row<const T> src, std::size_t n, T slack) noexcept;
+};
+
+/// Contract: arch_supported(a).
+template <class T>
+InterleaveKernels<T> interleave_kernels_for(Arch a) noexcept;
+
+}  // namespace qlift::kernels
