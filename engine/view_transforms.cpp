@@ -280,9 +280,17 @@ struct InBuffer {
         std::fill(p.y + joints, p.y + lanes, T(0));
         std::fill(p.z + joints, p.z + lanes, T(0));
     }
+    // Result frame r is [4 J r, 4 J (r + 1)), plane row r [4 S r, 4 S (r + 1)): from the first r
+    // with J (r + 1) <= S r (when S > J) they are apart and the row goes out directly; before,
+    // through `row`.
     void transpose_out(std::size_t r0, std::size_t r1) noexcept {
         const QuatView<T> out = QuatView<T>::contiguous(buffer, frames, joints);
         for (std::size_t r = r0; r < r1; ++r) {
+            if (joints * (r + 1) <= lanes * r) {
+                const T* p = buffer + 4 * lanes * r;
+                store(k, rows::PlaneRow<const T>{p, p + lanes, p + 2 * lanes, p + 3 * lanes}, out, r, 0, joints);
+                continue;
+            }
             std::memcpy(row.data(), buffer + 4 * lanes * r, 4 * lanes * sizeof(T));
             const rows::PlaneRow<const T> p{row.data(), row.data() + lanes, row.data() + 2 * lanes, row.data() + 3 * lanes};
             store(k, p, out, r, 0, joints);
