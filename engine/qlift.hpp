@@ -211,6 +211,13 @@ private:
 /// input and one through the planes (engine/view_planes.hpp).
 template <class T>
 PlanarDecomposition<T> decompose_planar(QuatView<const T> q, const DecomposeOptions& o = {});
+/// decompose_planar(q, o) into `into` (a decomposition's memory reused for the next clip of the
+/// same shape: no allocation): its planes are overwritten when they have q's frames and joints and
+/// nothing else holds them (no copy of `into`, no band view: memory().use_count() == 1), else it
+/// gets new ones, as decompose_planar() makes them. Bitwise decompose_planar(q, o). On an
+/// exception `into` is left empty.
+template <class T>
+void decompose_planar_into(QuatView<const T> q, const DecomposeOptions& o, PlanarDecomposition<T>& into);
 /// reconstruct() of a planar decomposition into `out` ([d.frames, d.joints, 4], any strides):
 /// one pass through the planes and one through `out`; bitwise reconstruct(d.view(), out).
 template <class T>

@@ -364,14 +364,20 @@ std::pair<std::uintptr_t, std::uintptr_t> extent(QuatView<const T> v) noexcept {
 }  // namespace
 
 template <class T>
-QuatPlanes<T> forward_of_view(QuatView<const T> q, Scheme scheme, int levels, const Exec& exec, std::size_t& first_doubtful,
-                              const DecompositionSpan<T>* bands) {
-    QuatPlanes<T> p(q.frames, q.joints, rows_unset);  // every row is fed
+void forward_of_view(QuatView<const T> q, Scheme scheme, int levels, const Exec& exec, std::size_t& first_doubtful,
+                     QuatPlanes<T>& p, const DecompositionSpan<T>* bands) {
     Decompose<T> job(q, p, bands, interleave_for<T>(exec));
     transform_blocks(p, kernels::Direction::forward, scheme, levels,
                      hooks(&job, &Decompose<T>::feed, bands ? &Decompose<T>::details : nullptr, nullptr), exec);
     if (bands) gather_band(p, coarse_band(q.frames, levels), bands->coarse, exec);
     first_doubtful = job.doubt.row.load();
+}
+
+template <class T>
+QuatPlanes<T> forward_of_view(QuatView<const T> q, Scheme scheme, int levels, const Exec& exec, std::size_t& first_doubtful,
+                              const DecompositionSpan<T>* bands) {
+    QuatPlanes<T> p(q.frames, q.joints, rows_unset);  // every row is fed
+    forward_of_view(q, scheme, levels, exec, first_doubtful, p, bands);
     return p;
 }
 
@@ -438,6 +444,8 @@ bool views_overlap(QuatView<const T> a, QuatView<const T> b) noexcept {
 #define QLIFT_INSTANTIATE(T)                                                                                        \
     template QuatPlanes<T> forward_of_view<T>(QuatView<const T>, Scheme, int, const Exec&, std::size_t&,            \
                                               const DecompositionSpan<T>*);                                         \
+    template void forward_of_view<T>(QuatView<const T>, Scheme, int, const Exec&, std::size_t&, QuatPlanes<T>&,     \
+                                     const DecompositionSpan<T>*);                                                  \
     template void inverse_of_planes<T>(const QuatPlanes<T>&, Scheme, int, QuatView<T>, const Exec&);                \
     template void inverse_of_bands<T>(const DecompositionView<T>&, QuatView<T>, const Exec&, std::vector<std::size_t>&); \
     template void zero_denoise_of_view<T>(QuatView<const T>, QuatView<T>, Scheme, int, int, const Exec&, std::size_t&); \

@@ -26,6 +26,11 @@ namespace qlift {
 template <class T>
 QuatPlanes<T> forward_of_view(QuatView<const T> q, Scheme scheme, int levels, const Exec& exec, std::size_t& first_doubtful,
                               const DecompositionSpan<T>* bands = nullptr);
+/// The same into planes p of q's shape (p.frames() == q.frames, p.lanes() == q.joints), every
+/// row of which it writes (e.g. the planes of an earlier decomposition, reused).
+template <class T>
+void forward_of_view(QuatView<const T> q, Scheme scheme, int levels, const Exec& exec, std::size_t& first_doubtful,
+                     QuatPlanes<T>& p, const DecompositionSpan<T>* bands = nullptr);
 
 /// unit_copy(c) then inverse(scheme, levels) then write_planes(out): c is left as it is.
 template <class T>

@@ -30,11 +30,15 @@ class Decomposition:
     def __init__(self, coarse: _Quats, details: Sequence[_Quats], scheme: str, levels: int, frames: int) -> None: ...
 
 def decompose(q: npt.ArrayLike, scheme: str = "linear", levels: int = 4, renormalize: bool = False,
-              threads: int = 0, arch: Optional[str] = None) -> Decomposition:
-    """Decomposes each joint's rotation signal into `levels` levels (Haar or linear lifting)."""
+              threads: int = 0, arch: Optional[str] = None, out: Optional[Decomposition] = None) -> Decomposition:
+    """Decomposes each joint's rotation signal into `levels` levels (Haar or linear lifting).
+
+    out: a Decomposition to reuse (its memory, when it fits and no band view is alive); returned."""
 def reconstruct(dec: Decomposition, renormalize: bool = False, threads: int = 0,
-                arch: Optional[str] = None) -> _Quats:
-    """Rebuilds the rotations from a Decomposition."""
+                arch: Optional[str] = None, out: Optional[_Quats] = None) -> _Quats:
+    """Rebuilds the rotations from a Decomposition.
+
+    out: an array of the result's dtype and shape to write into (fastest: one an earlier reconstruct() returned)."""
 def denoise(q: npt.ArrayLike, method: str = "automatic", scheme: str = "linear", levels: Optional[int] = None,
             zero: Optional[int] = None, mode: Optional[str] = None, rule: Optional[str] = None,
             tau: Optional[float] = None, shifts: Optional[int] = None, renormalize: bool = False, threads: int = 0,

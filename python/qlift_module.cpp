@@ -9,6 +9,8 @@
 #include <pybind11/stl/filesystem.h>
 
 #include <algorithm>
+#include <cstdint>
+#include <initializer_list>
 #include <optional>
 #include <string>
 #include <utility>
@@ -192,11 +194,19 @@ py::array_t<T> to_numpy(qlift::QuatArray<T>&& a, bool rank2) {
 
 /// A new C-contiguous result array, in the library's huge-page-advised memory, with the room
 /// behind it that reconstruct_in_buffer() and denoise_in_buffer() use for the engine's planes.
+/// Its base is a capsule named result_capsule (so that out= can tell such an array: has_room()).
+constexpr const char* result_capsule = "qlift.result";
 template <class T>
 py::array_t<T> new_like(std::size_t frames, std::size_t joints, bool rank2) {
     const std::size_t n = std::max(frames * joints * 4, qlift::result_buffer_elements<T>(frames, joints));
     void* p = qlift::allocate_array_memory(n * sizeof(T));
-    py::capsule owner(p, [](void* x) { qlift::free_array_memory(x); });
+    py::capsule owner;
+    try {
+        owner = py::capsule(p, result_capsule, [](PyObject* c) { qlift::free_array_memory(PyCapsule_GetPointer(c, result_capsule)); });
+    } catch (...) {
+        qlift::free_array_memory(p);
+        throw;
+    }
     T* data = static_cast<T*>(p);
     if (rank2) return py::array_t<T>({py::ssize_t(frames), py::ssize_t(4)}, data, owner);
     return py::array_t<T>({py::ssize_t(frames), py::ssize_t(joints), py::ssize_t(4)}, data, owner);
@@ -273,29 +283,149 @@ PyDecomposition decompose_t(const QuatArg& a, const qlift::DecomposeOptions& o) 
     return d;
 }
 
-PyDecomposition decompose(const py::handle& q, const std::string& scheme, int levels, bool renormalize, int threads,
-                          const std::optional<std::string>& arch) {
+// decompose(q, out=d): d's planes reused when they have q's dtype and shape and no band view of
+// them is alive (decompose_planar_into); d is then the decomposition of q, as a new one would be.
+template <class T>
+void decompose_into(const QuatArg& a, const qlift::DecomposeOptions& o, PyDecomposition& d) {
+    const qlift::QuatView<const T> v = view_of<T>(a);
+    std::optional<qlift::PlanarDecomposition<T>>& mine = [&]() -> auto& {
+        if constexpr (std::is_same_v<T, float>) return d.planar_f;
+        else return d.planar_d;
+    }();
+    qlift::PlanarDecomposition<T> p = mine ? std::move(*mine) : qlift::PlanarDecomposition<T>();
+    // The object becomes an empty decomposition first (its views, if any, dropped: they keep the
+    // old coefficients), so that an exception leaves nothing half made.
+    d.planar_f.reset(), d.planar_d.reset();
+    d.view_coarse = py::object(), d.view_details.clear();
+    d.coarse_ = py::none(), d.details_ = py::none();
+    d.scheme = std::string(qlift::scheme_name(o.scheme));
+    d.levels = 0, d.frames = 0;
+    {
+        py::gil_scoped_release nogil;
+        qlift::decompose_planar_into(v, o, p);
+    }
+    d.levels = o.levels, d.frames = v.frames, d.rank2 = a.rank2;
+    mine = std::move(p);
+}
+
+py::object decompose(const py::handle& q, const std::string& scheme, int levels, bool renormalize, int threads,
+                     const std::optional<std::string>& arch, const py::object& out) {
     const QuatArg a = quat_arg(q, "q");
     const qlift::DecomposeOptions o{scheme_arg(scheme), levels, renormalize, exec_arg(threads, arch)};
-    return a.dtype == DType::f32 ? decompose_t<float>(a, o) : decompose_t<double>(a, o);
+    if (out.is_none()) return py::cast(a.dtype == DType::f32 ? decompose_t<float>(a, o) : decompose_t<double>(a, o));
+    if (!py::isinstance<PyDecomposition>(out)) throw qlift::InputError("out: expected a qlift.Decomposition");
+    PyDecomposition& d = out.cast<PyDecomposition&>();
+    if (a.dtype == DType::f32) decompose_into<float>(a, o, d);
+    else decompose_into<double>(a, o, d);
+    return out;
+}
+
+// ---- out= ---------------------------------------------------------------------------------
+
+/// The first and one-past-last byte an array or a view addresses (as integers).
+std::pair<std::uintptr_t, std::uintptr_t> byte_extent(const char* data, std::initializer_list<std::pair<std::size_t, std::ptrdiff_t>> dims,
+                                                      std::size_t item) {
+    std::ptrdiff_t lo = 0, hi = 0;
+    for (const auto& [n, stride] : dims) {
+        if (n == 0) return {0, 0};
+        const std::ptrdiff_t span = std::ptrdiff_t(n - 1) * stride;
+        (span < 0 ? lo : hi) += span;
+    }
+    const auto base = reinterpret_cast<std::uintptr_t>(data);
+    return {base + std::uintptr_t(lo), base + std::uintptr_t(hi) + item};
+}
+std::pair<std::uintptr_t, std::uintptr_t> array_extent(const py::array& a) {
+    if (a.ndim() == 3)
+        return byte_extent(static_cast<const char*>(a.data()),
+                           {{std::size_t(a.shape(0)), a.strides(0)}, {std::size_t(a.shape(1)), a.strides(1)}, {4, a.strides(2)}},
+                           std::size_t(a.itemsize()));
+    return byte_extent(static_cast<const char*>(a.data()), {{std::size_t(a.shape(0)), a.strides(0)}, {4, a.strides(1)}},
+                       std::size_t(a.itemsize()));
+}
+template <class T>
+std::pair<std::uintptr_t, std::uintptr_t> view_extent(const qlift::QuatView<T>& v) {
+    const auto b = [](std::ptrdiff_t e) { return e * std::ptrdiff_t(sizeof(T)); };
+    return byte_extent(reinterpret_cast<const char*>(v.data),
+                       {{v.frames, b(v.frame_stride)}, {v.joints, b(v.joint_stride)}, {4, b(v.component_stride)}}, sizeof(T));
+}
+bool apart(std::pair<std::uintptr_t, std::uintptr_t> a, std::pair<std::uintptr_t, std::uintptr_t> b) {
+    return a.first == a.second || b.first == b.second || a.second <= b.first || b.second <= a.first;
+}
+
+/// reconstruct()'s out=: a writable numpy array of the result's dtype and shape (any strides),
+/// not overlapping the coefficients it is computed from (`bands`).
+template <class T>
+py::array_t<T> out_arg(const py::object& obj, std::size_t frames, std::size_t joints, bool rank2,
+                       const std::vector<std::pair<std::uintptr_t, std::uintptr_t>>& bands) {
+    if (!py::isinstance<py::array>(obj)) throw qlift::InputError("out: expected a numpy array");
+    py::array a = py::reinterpret_borrow<py::array>(obj);
+    const py::dtype want = py::dtype::of<T>();
+    if (!a.dtype().is(want))
+        throw qlift::InputError("out: dtype " + std::string(py::str(a.dtype())) + " differs from the decomposition's " +
+                                std::string(py::str(py::handle(want))));
+    const bool shape_ok = rank2 ? a.ndim() == 2 && std::size_t(a.shape(0)) == frames && a.shape(1) == 4
+                                : a.ndim() == 3 && std::size_t(a.shape(0)) == frames && std::size_t(a.shape(1)) == joints &&
+                                      a.shape(2) == 4;
+    if (!shape_ok)
+        throw qlift::InputError("out has shape " + shape_text(a) + "; expected " +
+                                (rank2 ? "(" + std::to_string(frames) + ", 4)"
+                                       : "(" + std::to_string(frames) + ", " + std::to_string(joints) + ", 4)"));
+    if (!a.writeable()) throw qlift::InputError("out: the array is read-only");
+    for (py::ssize_t i = 0; i < a.ndim(); ++i)
+        if (a.strides(i) % a.itemsize() != 0) throw qlift::InputError("out: strides that are not whole elements");
+    const auto e = array_extent(a);
+    for (const auto& b : bands)
+        if (!apart(e, b)) throw qlift::InputError("out: overlaps the decomposition's coefficients");
+    return py::array_t<T>(a);
+}
+
+/// Whether `a` is a result array made by new_like() for this shape (its own object, C-contiguous),
+/// with the room for the engine's planes behind it.
+template <class T>
+bool has_room(const py::array_t<T>& a) {
+    const py::handle base = py::detail::array_proxy(a.ptr())->base;
+    return base && PyCapsule_IsValid(base.ptr(), result_capsule) &&
+           PyCapsule_GetPointer(base.ptr(), result_capsule) == a.data() && (a.flags() & py::array::c_style);
+}
+
+template <class T>
+std::vector<std::pair<std::uintptr_t, std::uintptr_t>> extents(const qlift::DecompositionView<T>& v) {
+    std::vector<std::pair<std::uintptr_t, std::uintptr_t>> r{view_extent(v.coarse)};
+    for (const auto& b : v.details) r.push_back(view_extent(b));
+    return r;
 }
 
 template <class T>
 py::array reconstruct_planar(const PyDecomposition& d, const qlift::PlanarDecomposition<T>& p,
-                             const qlift::ReconstructOptions& o) {
-    py::array_t<T> out = new_like<T>(p.frames, p.joints, d.rank2);
-    T* buffer = out.mutable_data();
-    {
+                             const qlift::ReconstructOptions& o, const py::object& out_obj) {
+    if (out_obj.is_none()) {
+        py::array_t<T> out = new_like<T>(p.frames, p.joints, d.rank2);
+        T* buffer = out.mutable_data();
+        {
+            py::gil_scoped_release nogil;
+            qlift::reconstruct_in_buffer(p, buffer, o);
+        }
+        return out;
+    }
+    py::array_t<T> out = out_arg<T>(out_obj, p.frames, p.joints, d.rank2, extents(p.view()));
+    if (has_room(out)) {
+        T* buffer = out.mutable_data();
         py::gil_scoped_release nogil;
         qlift::reconstruct_in_buffer(p, buffer, o);
+    } else {
+        const qlift::QuatView<T> ov = mutable_view(out, d.rank2);
+        py::gil_scoped_release nogil;
+        qlift::reconstruct(p, ov, o);
     }
     return out;
 }
 
 template <class T>
-py::array reconstruct_t(const PyDecomposition& d, const DecArgs& a, const qlift::ReconstructOptions& o) {
+py::array reconstruct_t(const PyDecomposition& d, const DecArgs& a, const qlift::ReconstructOptions& o,
+                        const py::object& out_obj) {
     const qlift::DecompositionView<T> v = dec_view<T>(d, a);
-    py::array_t<T> out = new_like<T>(v.frames, v.joints, a.coarse.rank2);
+    py::array_t<T> out = out_obj.is_none() ? new_like<T>(v.frames, v.joints, a.coarse.rank2)
+                                           : out_arg<T>(out_obj, v.frames, v.joints, a.coarse.rank2, extents(v));
     const qlift::QuatView<T> ov = mutable_view(out, a.coarse.rank2);
     {
         py::gil_scoped_release nogil;
@@ -304,12 +434,13 @@ py::array reconstruct_t(const PyDecomposition& d, const DecArgs& a, const qlift:
     return out;
 }
 
-py::array reconstruct(PyDecomposition& d, bool renormalize, int threads, const std::optional<std::string>& arch) {
+py::array reconstruct(PyDecomposition& d, bool renormalize, int threads, const std::optional<std::string>& arch,
+                      const py::object& out) {
     const qlift::ReconstructOptions o{renormalize, exec_arg(threads, arch)};
-    if (d.planar_f && planes_current(d, *d.planar_f)) return reconstruct_planar(d, *d.planar_f, o);
-    if (d.planar_d && planes_current(d, *d.planar_d)) return reconstruct_planar(d, *d.planar_d, o);
+    if (d.planar_f && planes_current(d, *d.planar_f)) return reconstruct_planar(d, *d.planar_f, o, out);
+    if (d.planar_d && planes_current(d, *d.planar_d)) return reconstruct_planar(d, *d.planar_d, o, out);
     const DecArgs a = dec_args(d);
-    return a.coarse.dtype == DType::f32 ? reconstruct_t<float>(d, a, o) : reconstruct_t<double>(d, a, o);
+    return a.coarse.dtype == DType::f32 ? reconstruct_t<float>(d, a, o, out) : reconstruct_t<double>(d, a, o, out);
 }
 
 // The denoising method and its settings from Python's keywords, with the CLI's rules: "automatic"
@@ -772,16 +903,22 @@ PYBIND11_MODULE(qlift, m) {
         });
 
     m.def("decompose", &decompose, "q"_a, "scheme"_a = "linear", "levels"_a = 4, "renormalize"_a = false,
-          "threads"_a = 0, "arch"_a = py::none(),
+          "threads"_a = 0, "arch"_a = py::none(), "out"_a = py::none(),
           "Decomposes each joint's rotation signal into `levels` levels of the paper's Haar or linear lifting scheme.\n\n"
           "q: [frames, joints, 4] or [frames, 4] unit quaternions (w, x, y, z), float32 or float64.\n"
           "renormalize: accept quaternions whose norm is off 1 by more than 0.001 (they are renormalized).\n"
           "threads: worker threads (0: all cores; results are bitwise the same for any count).\n"
           "arch: 'scalar', 'sse4.2', 'avx2' or 'avx512' (default: the best this CPU has).\n"
+          "out: a Decomposition to reuse (clips of one shape in a loop): it becomes q's decomposition, in its own memory\n"
+          "  when that has q's dtype and shape and no view of its bands is alive, else in new memory; returned.\n"
           "Returns a Decomposition. Raises ValueError for a bad shape, dtype, non-unit quaternion or too many levels.");
     m.def("reconstruct", &reconstruct, "dec"_a, "renormalize"_a = false, "threads"_a = 0, "arch"_a = py::none(),
+          "out"_a = py::none(),
           "Rebuilds the rotations from a Decomposition (the exact inverse of decompose, to rounding).\n"
-          "renormalize: accept coefficients off unit norm. Raises ValueError for inconsistent shapes or coefficients.");
+          "renormalize: accept coefficients off unit norm.\n"
+          "out: an array to write the result into and return (the dtype of the bands, shape [frames, joints, 4] or\n"
+          "  [frames, 4] as the input was, any strides, not overlapping the bands); fastest when it is an array an\n"
+          "  earlier reconstruct() returned. Raises ValueError for inconsistent shapes or coefficients, or a bad out.");
     m.def("denoise", &denoise, "q"_a, "method"_a = "automatic", "scheme"_a = "linear", "levels"_a = py::none(),
           "zero"_a = py::none(), "mode"_a = py::none(), "rule"_a = py::none(), "tau"_a = py::none(),
           "shifts"_a = py::none(), "renormalize"_a = false, "threads"_a = 0, "arch"_a = py::none(),

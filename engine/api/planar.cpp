@@ -82,6 +82,25 @@ PlanarDecomposition<T> decompose_planar(QuatView<const T> q, const DecomposeOpti
 }
 
 template <class T>
+void decompose_planar_into(QuatView<const T> q, const DecomposeOptions& o, PlanarDecomposition<T>& into) {
+    std::shared_ptr<typename PlanarDecomposition<T>::Memory> m = into.memory();
+    into = PlanarDecomposition<T>();  // empty on an exception
+    if (!m || m.use_count() != 1 || m->planes.frames() != q.frames || m->planes.lanes() != q.joints) {
+        into = decompose_planar(q, o);
+        return;
+    }
+    api::translated([&] {
+        check_shape(q.frames, q.joints, "the rotations array");
+        check_levels(q.frames, o.levels);
+        std::size_t first = 0;
+        forward_of_view(q, o.scheme, o.levels, o.exec, first, m->planes);
+        if (first < q.frames) check_unit_from(q, o.renormalize, "", first);
+        m->edited.store(false);  // nothing else holds the planes: no band view is left to write them
+        into = PlanarDecomposition<T>(o.scheme, o.levels, q.frames, q.joints, std::move(m));
+    });
+}
+
+template <class T>
 void reconstruct(const PlanarDecomposition<T>& d, QuatView<T> out, const ReconstructOptions& o) {
     if (d.edited() || !d.memory()) {  // coefficients may have been written: every check
         reconstruct(d.view(), out, o);
@@ -110,6 +129,7 @@ void reconstruct_in_buffer(const PlanarDecomposition<T>& d, T* buffer, const Rec
 #define QLIFT_INSTANTIATE(T)                                                                          \
     template class PlanarDecomposition<T>;                                                            \
     template PlanarDecomposition<T> decompose_planar<T>(QuatView<const T>, const DecomposeOptions&);  \
+    template void decompose_planar_into<T>(QuatView<const T>, const DecomposeOptions&, PlanarDecomposition<T>&); \
     template void reconstruct<T>(const PlanarDecomposition<T>&, QuatView<T>, const ReconstructOptions&); \
     template void reconstruct_in_buffer<T>(const PlanarDecomposition<T>&, T*, const ReconstructOptions&);
 QLIFT_INSTANTIATE(float)
