@@ -10,6 +10,12 @@
    - api/planar/linear/float/1000x8192/threads:T: the C++ API's decompose_planar + reconstruct
      (the module's own path: what the module adds itself is the rest).
    The three C++ cases run in one qlift_bench process, right after the Python timings.
+   Two ways to call it, each its own row:
+   - plain: qlift.reconstruct(qlift.decompose(q)), new objects every call (their memory comes from
+     the kept blocks, engine/planes_memory.cpp, after the first call);
+   - reuse: qlift.decompose(q, out=dec) and qlift.reconstruct(dec, out=back), the objects of the
+     previous call reused (for loops over clips of one shape);
+   and, for the record, the first plain call of the process (the kept blocks empty: page faults).
 2. Two Python threads calling qlift.denoise at once (each threads=1) against one call alone.
    Target: < 1.3x the time of one call (the GIL is released while the engine computes).
 
@@ -87,10 +93,24 @@ def main():
     q = random_rotations(8192, 1000)
     rt = lambda: qlift.reconstruct(qlift.decompose(q, scheme="linear", levels=6, threads=threads),  # noqa: E731
                                    threads=threads)
+    t0 = time.perf_counter()
     back = rt()
+    first = time.perf_counter() - t0
     err = float(np.max(np.abs(np.abs(np.sum(back.astype(np.float64) * q, axis=-1)) - 1)))
+    del back
     py_min, py_med, py_cpu = best_of(a.reps, rt)
-    del q, back
+    dec = qlift.decompose(q, scheme="linear", levels=6, threads=threads)
+    out = qlift.reconstruct(dec, threads=threads)
+
+    def reuse():
+        qlift.decompose(q, scheme="linear", levels=6, threads=threads, out=dec)
+        qlift.reconstruct(dec, threads=threads, out=out)
+
+    reuse()
+    if not np.array_equal(out, rt()):
+        sys.exit("the reuse path differs from the plain calls")
+    re_min, re_med, re_cpu = best_of(a.reps, reuse)
+    del q, dec, out
     case = {k: f"{k}/linear/float/1000x8192/threads:{threads}" for k in ("roundtrip", "api/arrays", "api/planar")}
     cpp = cpp_cases(a.bench, list(case.values()), a.reps)
     cpp_min, cpp_med, cpp_cpu = cpp[case["roundtrip"]]
@@ -113,7 +133,9 @@ def main():
     two_min, two_med, two_cpu = best_of(a.reps, two)
 
     rows = [
-        (f"round trip 8192x1000x4 float32, linear L=6, threads={threads}, qlift (Python)", py_min, py_med, py_cpu),
+        (f"round trip 8192x1000x4 float32, linear L=6, threads={threads}, qlift (Python), plain", py_min, py_med, py_cpu),
+        ("round trip, qlift (Python), reuse: decompose(out=dec), reconstruct(out=back)", re_min, re_med, re_cpu),
+        ("round trip, qlift (Python), plain, first call of the process (one run)", first, first, float("nan")),
         (f"round trip, qlift_bench {case['roundtrip']} (C++, planes)", cpp_min, cpp_med, cpp_cpu),
         (f"round trip, qlift_bench {case['api/arrays']} (C++ API, arrays)", arr_min, arr_med, arr_cpu),
         (f"round trip, qlift_bench {case['api/planar']} (C++ API, planar)", api_min, api_med, api_cpu),
@@ -127,6 +149,8 @@ def main():
     print(f"overhead Python / C++ round trip on planes: {py_min / cpp_min:.3f}x (min), {py_med / cpp_med:.3f}x (median); "
           f"target <= 1.3")
     print(f"  in CPU time (less sensitive to other processes): {py_cpu / cpp_cpu:.3f}x")
+    print(f"overhead Python reuse path / C++ round trip on planes: {re_min / cpp_min:.3f}x (min), "
+          f"{re_med / cpp_med:.3f}x (median), CPU {re_cpu / cpp_cpu:.3f}x")
     print(f"overhead Python / C++ API arrays round trip: {py_min / arr_min:.3f}x (min), {py_med / arr_med:.3f}x (median), "
           f"CPU {py_cpu / arr_cpu:.3f}x")
     print(f"overhead Python / C++ API planar round trip: {py_min / api_min:.3f}x (min), {py_med / api_med:.3f}x (median), "
@@ -137,7 +161,7 @@ def main():
     print(f"round-trip check: max | |a.b| - 1 | = {err:.2e}")
     if a.json:
         with open(a.json, "w") as f:
-            json.dump({"rows": rows, "overhead_min": py_min / cpp_min, "overhead_arrays_min": py_min / arr_min,
+            json.dump({"rows": rows, "overhead_min": py_min / cpp_min, "overhead_reuse_min": re_min / cpp_min, "overhead_arrays_min": py_min / arr_min,
                        "overhead_api_min": py_min / api_min, "overhead_median": py_med / cpp_med,
                        "threads_ratio_min": two_min / one_min, "threads_ratio_median": two_med / one_med}, f, indent=1)
 
