@@ -3,6 +3,10 @@
 //
 //   api/planar/linear/float/1000x8192/threads:<n>   decompose_planar + reconstruct_in_buffer:
 //                                                   the Python module's path
+//   api/planar_reuse/linear/float/1000x8192/threads:<n>
+//                                                   decompose_planar_into (the last iteration's planes
+//                                                   reused) + reconstruct_in_buffer: the module's
+//                                                   decompose(out=) / reconstruct(out=) path
 //   api/arrays/linear/float/1000x8192/threads:<n>   decompose into band arrays + reconstruct from
 //                                                   them (the module's path before)
 //   api/stage/<transpose_in|copy|transpose_out>/1000x8192/threads:<n>
@@ -108,6 +112,22 @@ void bm_planar(benchmark::State& st, int threads) {
     check(st, out.get());
 }
 
+void bm_planar_reuse(benchmark::State& st, int threads) {
+    const DecomposeOptions o{Scheme::linear, kLevels, false, Exec{std::nullopt, threads}};
+    const ReconstructOptions r{false, Exec{std::nullopt, threads}};
+    Buffer out = buffer(std::max(kFrames * kLanes * 4, result_buffer_elements<float>(kFrames, kLanes)));
+    PlanarDecomposition<float> d = decompose_planar(input(), o);
+    std::optional<ProcessCpu> cpu(std::in_place, st);
+    for (auto _ : st) {
+        decompose_planar_into(input(), o, d);
+        reconstruct_in_buffer(d, out.get(), r);
+        benchmark::ClobberMemory();
+    }
+    cpu.reset();
+    items(st);
+    check(st, out.get());
+}
+
 void bm_arrays(benchmark::State& st, int threads) {
     const DecomposeOptions o{Scheme::linear, kLevels, false, Exec{std::nullopt, threads}};
     const ReconstructOptions r{false, Exec{std::nullopt, threads}};
@@ -180,6 +200,7 @@ const bool registered = [] {
             if (n > 1) b->UseRealTime();
         };
         reg("api/planar/linear/float/" + shape + t, bm_planar);
+        reg("api/planar_reuse/linear/float/" + shape + t, bm_planar_reuse);
         reg("api/arrays/linear/float/" + shape + t, bm_arrays);
         reg("api/stage/transpose_in/" + shape + t, bm_transpose_in);
         reg("api/stage/copy/" + shape + t, bm_copy);

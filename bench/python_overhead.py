@@ -9,7 +9,9 @@
      + reconstruct from them, on the same interleaved array;
    - api/planar/linear/float/1000x8192/threads:T: the C++ API's decompose_planar + reconstruct
      (the module's own path: what the module adds itself is the rest).
-   The three C++ cases run in one qlift_bench process, right after the Python timings.
+   - api/planar_reuse/linear/float/1000x8192/threads:T: the same with the planes and the result
+     buffer of the previous iteration reused (decompose_planar_into: the reuse path's engine side).
+   The four C++ cases run in one qlift_bench process, right after the Python timings.
    Two ways to call it, each its own row:
    - plain: qlift.reconstruct(qlift.decompose(q)), new objects every call (their memory comes from
      the kept blocks, engine/planes_memory.cpp, after the first call);
@@ -111,11 +113,13 @@ def main():
         sys.exit("the reuse path differs from the plain calls")
     re_min, re_med, re_cpu = best_of(a.reps, reuse)
     del q, dec, out
-    case = {k: f"{k}/linear/float/1000x8192/threads:{threads}" for k in ("roundtrip", "api/arrays", "api/planar")}
+    case = {k: f"{k}/linear/float/1000x8192/threads:{threads}"
+            for k in ("roundtrip", "api/arrays", "api/planar", "api/planar_reuse")}
     cpp = cpp_cases(a.bench, list(case.values()), a.reps)
     cpp_min, cpp_med, cpp_cpu = cpp[case["roundtrip"]]
     arr_min, arr_med, arr_cpu = cpp[case["api/arrays"]]
     api_min, api_med, api_cpu = cpp[case["api/planar"]]
+    apr_min, apr_med, apr_cpu = cpp[case["api/planar_reuse"]]
 
     # 2. two Python threads at once vs one call
     qs = [random_rotations(4096, 500, seed=s) for s in (1, 2)]
@@ -139,13 +143,14 @@ def main():
         (f"round trip, qlift_bench {case['roundtrip']} (C++, planes)", cpp_min, cpp_med, cpp_cpu),
         (f"round trip, qlift_bench {case['api/arrays']} (C++ API, arrays)", arr_min, arr_med, arr_cpu),
         (f"round trip, qlift_bench {case['api/planar']} (C++ API, planar)", api_min, api_med, api_cpu),
+        (f"round trip, qlift_bench {case['api/planar_reuse']} (C++ API, planar, reuse)", apr_min, apr_med, apr_cpu),
         ("denoise 4096x500x4 float32 threads=1, one call", one_min, one_med, one_cpu),
         ("denoise, two Python threads at once (one call each)", two_min, two_med, two_cpu),
     ]
     print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
-    print(f"{'case':<90} {'min s':>8} {'median s':>9} {'min CPU s':>10}")
+    print(f"{'case':<96} {'min s':>8} {'median s':>9} {'min CPU s':>10}")
     for name, mn, md, cp in rows:
-        print(f"{name:<90} {mn:8.4f} {md:9.4f} {cp:10.4f}")
+        print(f"{name:<96} {mn:8.4f} {md:9.4f} {cp:10.4f}")
     print(f"overhead Python / C++ round trip on planes: {py_min / cpp_min:.3f}x (min), {py_med / cpp_med:.3f}x (median); "
           f"target <= 1.3")
     print(f"  in CPU time (less sensitive to other processes): {py_cpu / cpp_cpu:.3f}x")
@@ -155,6 +160,7 @@ def main():
           f"CPU {py_cpu / arr_cpu:.3f}x")
     print(f"overhead Python / C++ API planar round trip: {py_min / api_min:.3f}x (min), {py_med / api_med:.3f}x (median), "
           f"CPU {py_cpu / api_cpu:.3f}x")
+    print(f"overhead Python reuse / C++ API planar reuse: {re_min / apr_min:.3f}x (min), CPU {re_cpu / apr_cpu:.3f}x")
     print(f"C++ API arrays / planes: {arr_min / cpp_min:.3f}x (min); planar / planes: {api_min / cpp_min:.3f}x (min)")
     print(f"two threads / one call: {two_min / one_min:.3f}x (min), {two_med / one_med:.3f}x (median); target < 1.3")
     print(f"  CPU time of the two calls / twice one call's: {two_cpu / (2 * one_cpu):.3f} (1 = no cost from running together)")

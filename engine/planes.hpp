@@ -31,6 +31,10 @@ inline constexpr std::size_t lane_pad = simd_alignment / sizeof(T);
 /// QuatPlanes(frames, lanes, rows_unset): the caller writes every lane of every row itself.
 struct RowsUnset {};
 inline constexpr RowsUnset rows_unset{};
+/// QuatPlanes(frames, lanes, padding_unset): the caller writes the padding lanes too (e.g. as it
+/// writes each row, while it is in cache: the padding's own pass touches a line of every row).
+struct PaddingUnset {};
+inline constexpr PaddingUnset padding_unset{};
 
 template <class T>
 class QuatPlanes {
@@ -46,6 +50,8 @@ public:
             for (std::size_t f = 0; f < frames_; ++f) std::fill(base + f * stride_ + lanes_, base + (f + 1) * stride_, fill);
         }
     }
+    QuatPlanes(std::size_t frames, std::size_t lanes, PaddingUnset)
+        : frames_(frames), lanes_(lanes), stride_(padded_stride(lanes)), data_(allocate(4 * frames_ * stride_)) {}
     QuatPlanes(std::size_t frames, std::size_t lanes)
         : frames_(frames), lanes_(lanes), stride_(padded_stride(lanes)), data_(allocate(4 * frames_ * stride_)) {
         for (std::size_t p = 0; p < 4; ++p) {

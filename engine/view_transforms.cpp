@@ -139,8 +139,13 @@ struct FromView {
 
     void feed(const HookBlock& b, std::size_t r0, std::size_t r1) noexcept {
         const Lanes l = joint_lanes(b, q.joints);
-        for (std::size_t r = b.frame0 + r0; r < b.frame0 + r1; ++r)
+        // The planes' padding lanes within the block (the last block reaches them): the identity,
+        // as QuatPlanes sets them (forward_of_view's planes leave them to this).
+        const std::size_t pad0 = std::max(b.lane0, q.joints), pad1 = b.lane0 + b.lanes;
+        for (std::size_t r = b.frame0 + r0; r < b.frame0 + r1; ++r) {
+            if (pad0 < pad1) set_identity(p, r, pad0, pad1);
             if (load_unit(k, q, r, rows::row_of(p, r), l.l0, l.l1) & rows::doubtful) doubt.offer(r);
+        }
     }
 };
 
@@ -376,7 +381,7 @@ void forward_of_view(QuatView<const T> q, Scheme scheme, int levels, const Exec&
 template <class T>
 QuatPlanes<T> forward_of_view(QuatView<const T> q, Scheme scheme, int levels, const Exec& exec, std::size_t& first_doubtful,
                               const DecompositionSpan<T>* bands) {
-    QuatPlanes<T> p(q.frames, q.joints, rows_unset);  // every row is fed
+    QuatPlanes<T> p(q.frames, q.joints, padding_unset);  // every row is fed, its padding lanes too
     forward_of_view(q, scheme, levels, exec, first_doubtful, p, bands);
     return p;
 }

@@ -95,10 +95,10 @@ def test_reconstruct_out_is_the_plain_result(dtype, threads):
 
 def test_a_loop_over_clips_with_both_outs():
     clips = [random_signal(128, 4, np.float32, seed=s) for s in range(4)]
-    d, out = None, None
+    d = out = None  # out=None: the plain calls (the README's loop)
     for q in clips:
-        d = qlift.decompose(q, levels=5) if d is None else qlift.decompose(q, levels=5, out=d)
-        out = qlift.reconstruct(d) if out is None else qlift.reconstruct(d, out=out)
+        d = qlift.decompose(q, levels=5, out=d)
+        out = qlift.reconstruct(d, out=out)
         assert np.array_equal(out, qlift.reconstruct(qlift.decompose(q, levels=5)))
 
 
