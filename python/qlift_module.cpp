@@ -383,7 +383,7 @@ py::array_t<T> out_arg(const py::object& obj, std::size_t frames, std::size_t jo
 /// with the room for the engine's planes behind it.
 template <class T>
 bool has_room(const py::array_t<T>& a) {
-    const py::handle base = py::detail::array_proxy(a.ptr())->base;
+    const py::object base = a.base();
     return base && PyCapsule_IsValid(base.ptr(), result_capsule) &&
            PyCapsule_GetPointer(base.ptr(), result_capsule) == a.data() && (a.flags() & py::array::c_style);
 }
