@@ -910,7 +910,8 @@ PYBIND11_MODULE(qlift, m) {
           "threads: worker threads (0: all cores; results are bitwise the same for any count).\n"
           "arch: 'scalar', 'sse4.2', 'avx2' or 'avx512' (default: the best this CPU has).\n"
           "out: a Decomposition to reuse (clips of one shape in a loop): it becomes q's decomposition, in its own memory\n"
-          "  when that has q's dtype and shape and no view of its bands is alive, else in new memory; returned.\n"
+          "  when that has q's dtype and shape and no view of its bands is alive, else in new memory; returned\n"
+          "  (left empty if this raises).\n"
           "Returns a Decomposition. Raises ValueError for a bad shape, dtype, non-unit quaternion or too many levels.");
     m.def("reconstruct", &reconstruct, "dec"_a, "renormalize"_a = false, "threads"_a = 0, "arch"_a = py::none(),
           "out"_a = py::none(),

@@ -124,3 +124,15 @@ def test_bad_outs_raise_value_error():
         qlift.reconstruct(d, out=inside)
     # nothing was written: the bands are still q's
     assert np.array_equal(qlift.reconstruct(d), qlift.reconstruct(qlift.decompose(q, levels=3)))
+
+
+def test_a_failed_decompose_into_leaves_out_empty():
+    q = random_signal(40, 3, np.float64, seed=10)
+    d = qlift.decompose(q, levels=3)
+    bad = q.copy()
+    bad[5, 1] *= 3
+    with pytest.raises(ValueError, match="norm"):
+        qlift.decompose(bad, levels=3, out=d)
+    assert d.coarse is None and d.details is None and d.frames == 0
+    assert qlift.decompose(q, levels=3, out=d) is d  # usable again
+    assert same_bands(d, qlift.decompose(q, levels=3))
