@@ -12,6 +12,7 @@
 #include "engine/planes.hpp"
 #include "engine/transform.hpp"
 #include "engine/view_planes.hpp"  // planes_check_slack
+#include "kernels/interleave.hpp"   // the unit look's rule
 
 namespace qlift::rows {
 
@@ -47,10 +48,10 @@ unsigned norm_flags(const PlaneRow<const T>& r, std::size_t l0, std::size_t l1) 
     const T* __restrict x = r.x;
     const T* __restrict y = r.y;
     const T* __restrict z = r.z;
-    const T renorm = 16 * std::numeric_limits<T>::epsilon(), check = T(planes_check_slack);
+    const T renorm = kernels::unit_renorm_tolerance<T>, check = T(planes_check_slack);
     unsigned far = 0, very = 0;
     for (std::size_t l = l0; l < l1; ++l) {
-        const T dev = std::abs(w[l] * w[l] + x[l] * x[l] + y[l] * y[l] + z[l] * z[l] - T(1));
+        const T dev = kernels::unit_deviation(w[l], x[l], y[l], z[l]);
         far |= !(dev <= renorm);
         very |= !(dev <= check);
     }
@@ -80,12 +81,12 @@ unsigned load_unit(QuatView<const T> q, std::size_t f, const PlaneRow<T>& r, std
     unsigned flags;
     if (q.component_stride == 1 && q.joint_stride == 4) {  // one loop: the row is read once
         const T* __restrict s = &q(f, 0, 0);
-        const T renorm = 16 * std::numeric_limits<T>::epsilon(), check = T(planes_check_slack);
+        const T renorm = kernels::unit_renorm_tolerance<T>, check = T(planes_check_slack);
         unsigned far = 0, very = 0;
         for (std::size_t l = l0; l < l1; ++l) {
             const T a = s[4 * l], b = s[4 * l + 1], c = s[4 * l + 2], d = s[4 * l + 3];
             w[l] = a, x[l] = b, y[l] = c, z[l] = d;
-            const T dev = std::abs(a * a + b * b + c * c + d * d - T(1));
+            const T dev = kernels::unit_deviation(a, b, c, d);
             far |= !(dev <= renorm);
             very |= !(dev <= check);
         }

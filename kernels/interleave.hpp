@@ -7,14 +7,26 @@
 // Every result is bitwise the reference's on every architecture: copies, and the norms in the
 // reference's order without contraction (the files are compiled with -ffp-contract=off).
 
+#include <cmath>
 #include <cstddef>
+#include <limits>
 
 #include "base/arch.hpp"
 #include "kernels/views.hpp"
 
 namespace qlift::kernels {
 
-/// norm flags: bit 0 (1) some quaternion's | |q|^2 - 1 | is not <= 16 epsilon (or NaN), bit 1
+/// The unit look's rule, for these rows and engine/view_rows.hpp's reference alike: a quaternion
+/// is renormalized when unit_deviation() is not <= unit_renorm_tolerance (or NaN), and doubtful when
+/// it is not <= the caller's slack. |q|^2 = ((w w + x x) + y y) + z z in T, in that order.
+template <class T>
+inline constexpr T unit_renorm_tolerance = 16 * std::numeric_limits<T>::epsilon();
+template <class T>
+inline T unit_deviation(T w, T x, T y, T z) noexcept {
+    return std::abs(w * w + x * x + y * y + z * z - T(1));
+}
+
+/// norm flags: bit 0 (1) some quaternion's unit_deviation() is not <= unit_renorm_tolerance (or NaN), bit 1
 /// (2) not <= slack; |q|^2 = ((w w + x x) + y y) + z z in T.
 template <class T>
 struct InterleaveKernels {

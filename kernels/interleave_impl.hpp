@@ -18,12 +18,12 @@ namespace qlift::kernels::interleave {
 template <Arch A, class T>
 unsigned load_lanes(const T* __restrict s, T* __restrict w, T* __restrict x, T* __restrict y, T* __restrict z,
                     std::size_t n, T slack) noexcept {
-    constexpr T renorm = 16 * std::numeric_limits<T>::epsilon();
+    constexpr T renorm = unit_renorm_tolerance<T>;
     unsigned far = 0, very = 0;
     for (std::size_t l = 0; l < n; ++l) {
         const T a = s[4 * l], b = s[4 * l + 1], c = s[4 * l + 2], d = s[4 * l + 3];
         w[l] = a, x[l] = b, y[l] = c, z[l] = d;
-        const T dev = __builtin_fabs(a * a + b * b + c * c + d * d - T(1));
+        const T dev = unit_deviation(a, b, c, d);
         far |= !(dev <= renorm);
         very |= !(dev <= slack);
     }
@@ -39,12 +39,12 @@ void store_lanes(const T* __restrict w, const T* __restrict x, const T* __restri
 template <Arch A, class T>
 unsigned copy_lanes(const T* __restrict sw, const T* __restrict sx, const T* __restrict sy, const T* __restrict sz,
                     T* __restrict w, T* __restrict x, T* __restrict y, T* __restrict z, std::size_t n, T slack) noexcept {
-    constexpr T renorm = 16 * std::numeric_limits<T>::epsilon();
+    constexpr T renorm = unit_renorm_tolerance<T>;
     unsigned far = 0, very = 0;
     for (std::size_t l = 0; l < n; ++l) {
         const T a = sw[l], b = sx[l], c = sy[l], d = sz[l];
         w[l] = a, x[l] = b, y[l] = c, z[l] = d;
-        const T dev = __builtin_fabs(a * a + b * b + c * c + d * d - T(1));
+        const T dev = unit_deviation(a, b, c, d);
         far |= !(dev <= renorm);
         very |= !(dev <= slack);
     }
@@ -54,10 +54,10 @@ unsigned copy_lanes(const T* __restrict sw, const T* __restrict sx, const T* __r
 template <Arch A, class T>
 unsigned flags_lanes(const T* __restrict w, const T* __restrict x, const T* __restrict y, const T* __restrict z,
                      std::size_t n, T slack) noexcept {
-    constexpr T renorm = 16 * std::numeric_limits<T>::epsilon();
+    constexpr T renorm = unit_renorm_tolerance<T>;
     unsigned far = 0, very = 0;
     for (std::size_t l = 0; l < n; ++l) {
-        const T dev = __builtin_fabs(w[l] * w[l] + x[l] * x[l] + y[l] * y[l] + z[l] * z[l] - T(1));
+        const T dev = unit_deviation(w[l], x[l], y[l], z[l]);
         far |= !(dev <= renorm);
         very |= !(dev <= slack);
     }
