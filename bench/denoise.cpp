@@ -75,6 +75,8 @@ void run_case(benchmark::State& state) {
 
 BENCHMARK(run_case<false>)->Name("denoise/zero/float/1000x8192")->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(run_case<true>)->Name("denoise/default/float/1000x8192")->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(run_case<true, 1>)->Name("denoise/default-1-shift/float/1000x8192")->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(run_case<true, 2>)->Name("denoise/default-2-shifts/float/1000x8192")->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(run_case<true, 3>)->Name("denoise/default-3-shifts/float/1000x8192")->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(run_case<true, 4>)->Name("denoise/default-4-shifts/float/1000x8192")->Unit(benchmark::kMillisecond)->UseRealTime();
 

@@ -166,10 +166,19 @@ Anchor<T> anchors_of(const Input<T>& in, std::size_t n, std::size_t lane, double
     return a;
 }
 
+// At most this many shifts go through the level drivers together (their windows side by side in
+// one buffer, one wavefront); more shifts run in groups of this many, their rotation mean summed
+// in a block of its own.
+constexpr std::size_t kGroup = 4;
+
 // One worker's buffers, reused from lane block to lane block (grown as needed).
 template <class T>
 struct Workspace {
-    QuatPlanes<T> buf;              // a group of shifts' windows side by side: shift s in lanes (s - g0) * block
+    // A group of shifts' windows side by side (shift s in lanes (s - g0) * block): one buffer per group
+    // size, so that the ends' runs (more shifts, few rows) do not make the main pass's buffer be
+    // allocated afresh for every lane block (fresh pages: the kernel clears them).
+    QuatPlanes<T> bufs[kGroup];
+    QuatPlanes<T>* buf = nullptr;  // the current run's, one of bufs
     QuatPlanes<T> sum, row;         // the rotation mean over groups (more than kGroup shifts), one frame's mean
     QuatPlanes<T> ramp;             // the ends' ramps: the first `shifts` shifts' sums (State::ramp_row)
     QuatPlanes<T> pert, ext;        // ext: the extension's rows, left (pad) then right
@@ -197,11 +206,6 @@ Sink<T> sink_of(QuatPlanes<T>& q, std::size_t row0, std::size_t lane0) {
     const std::size_t i = row0 * q.stride() + lane0;
     return {{q.plane(0) + i, q.plane(1) + i, q.plane(2) + i, q.plane(3) + i}, q.stride()};
 }
-
-// At most this many shifts go through the level drivers together (their windows side by side in
-// one buffer, one wavefront); more shifts run in groups of this many, their rotation mean summed
-// in a block of its own.
-constexpr std::size_t kGroup = 4;
 
 enum class Pass {
     details,  // shift 0's forward transform only, its rule samples gathered
@@ -362,7 +366,7 @@ struct ThresholdStream<T>::State {
         std::size_t first;            // the first shift computed (shifts at the ends: the others' sum is kept)
 
         kernels::Row<T> at(std::size_t r, std::size_t s) const noexcept {
-            const QuatPlanes<T>& b = ws->buf;
+            const QuatPlanes<T>& b = *ws->buf;
             const std::size_t i = r * b.stride() + (s - g0) * st->block();
             auto* m = const_cast<QuatPlanes<T>*>(&b);
             return {m->plane(0) + i, m->plane(1) + i, m->plane(2) + i, m->plane(3) + i};
@@ -370,7 +374,7 @@ struct ThresholdStream<T>::State {
         static void feed(void* c, std::size_t r0, std::size_t r1) noexcept {
             const Fuse& f = *static_cast<const Fuse*>(c);
             for (std::size_t s = f.s0; s < f.s1; ++s)
-                f.st->fill(*f.in, *f.ext, s, f.B, r0, r1, f.vl, f.ws->buf, (s - f.g0) * f.st->block());
+                f.st->fill(*f.in, *f.ext, s, f.B, r0, r1, f.vl, *f.ws->buf, (s - f.g0) * f.st->block());
         }
         static void details(void* c, int j, std::size_t d0, std::size_t d1) noexcept {
             const Fuse& f = *static_cast<const Fuse*>(c);
@@ -484,24 +488,25 @@ struct ThresholdStream<T>::State {
         for (std::size_t e = std::max(B, pad); e < std::min(E + count_shifts - 1, pad + n); ++e) (void)in.of(e - pad);
         for (std::size_t f = o0; f < o1 && pass != Pass::details; ++f) (void)in.of(f);
         const std::size_t group = std::min(ns - first, kGroup);
-        ensure(ws.buf, rows, group * bs);
+        ws.buf = &ws.bufs[group - 1];
+        ensure(*ws.buf, rows, group * bs);
         ensure(ws.row, 1, bs);
         if (ns - first > group && pass != Pass::details) ensure(ws.sum, o1 - o0, bs);
-        const kernels::PlanesView<T> v{{ws.buf.plane(0), ws.buf.plane(1), ws.buf.plane(2), ws.buf.plane(3)},
-                                       ws.buf.stride(), rows};
+        QuatPlanes<T>& buf = *ws.buf;
+        const kernels::PlanesView<T> v{{buf.plane(0), buf.plane(1), buf.plane(2), buf.plane(3)}, buf.stride(), rows};
         Fuse fu{this, &in, &ws.ext, &ws, B, rows, first, first + group, first, first + 1, lane0, used, vl, kind, o0, o1, o0,
                 first + group == ns, out, ns, first};
         if (pass != Pass::apply) {
             const kernels::LevelHooks h{&fu, &Fuse::feed, nullptr, nullptr};
             k.levels(kernels::Direction::forward, v, scheme, levels, 0, bs, step_rows(bs), &h);
             if (pass == Pass::details) {
-                if (o.rule != ThresholdRule::fixed) gather(ws.buf, B, rows, o0, o1, lane0, used, samples, 0);
+                if (o.rule != ThresholdRule::fixed) gather(buf, B, rows, o0, o1, lane0, used, samples, 0);
                 return;
             }
             // One piece: the block's samples are its own (no memory for every lane's).
             ws.samples.resize(std::size_t(levels));
             for (int j = 1; j <= levels; ++j) ws.samples[std::size_t(j - 1)].resize(count(j) * bs);
-            if (o.rule != ThresholdRule::fixed) gather(ws.buf, B, rows, o0, o1, lane0, used, ws.samples, lane0);
+            if (o.rule != ThresholdRule::fixed) gather(buf, B, rows, o0, o1, lane0, used, ws.samples, lane0);
             rules_for(lane0, lane0 + used, ws.samples, lane0);
         }
         for (std::size_t g0 = first; g0 < ns; g0 += group) {
