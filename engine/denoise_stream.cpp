@@ -182,6 +182,7 @@ struct Workspace {
     QuatPlanes<T> sum, row;         // the rotation mean over groups (more than kGroup shifts), one frame's mean
     QuatPlanes<T> ramp;             // the ends' ramps: the first `shifts` shifts' sums (State::ramp_row)
     QuatPlanes<T> pert, ext;        // ext: the extension's rows, left (pad) then right
+    unsigned ext_sides = 0;         // ext's sides computed for the current lane block (1 left, 2 right)
     std::unique_ptr<Workspace> fd;  // the end guard's own runs
     std::vector<Anchor<T>> anchors;
     std::vector<std::vector<float>> samples;  // one piece: the block's rule samples (State::samples' layout)
@@ -229,7 +230,7 @@ struct ThresholdStream<T>::State {
     std::size_t end_shifts, ramp;
     // Pass 1.
     std::size_t all_pairs, pairs;
-    std::vector<float> noise_angles;  // lane-major: [lane * pairs + i]
+    std::unique_ptr<float[]> noise_angles;  // lane-major: [lane * pairs + i]
     QuatPlanes<T> head, tail;         // input frames [0, H) and [n - H, n)
     std::vector<double> sigma;
     std::vector<Anchor<T>> anchors;
@@ -281,19 +282,28 @@ struct ThresholdStream<T>::State {
         }
     }
 
-    // The extension's rows (extended rows [0, pad) and [pad + n, pad + n + right)) into ext rows
-    // [0, pad + right), lanes [0, used) of the block.
-    void extend(const Input<T>& in, const Anchor<T>* an, std::size_t used, QuatPlanes<T>& ext) const {
-        ensure(ext, pad + right, block());
+    // The extension's rows (extended rows [0, pad) and [pad + n, pad + n + right)) into ws.ext rows
+    // [0, pad + right), lanes [0, used) of the block: the sides in `need` (1 left, 2 right) that
+    // ws.ext_sides does not hold yet (the caller resets it when the input or the anchors change).
+    void extend(const Input<T>& in, const Anchor<T>* an, std::size_t used, Workspace<T>& ws, unsigned need) const {
+        QuatPlanes<T>& ext = ws.ext;
+        if (ext.frames() < pad + right || ext.lanes() != block()) {
+            ext = QuatPlanes<T>(pad + right, block(), rows_unset);
+            ws.ext_sides = 0;
+        }
+        need &= ~ws.ext_sides;
         for (std::size_t r = 0; r < pad + right; ++r) {
             const bool left = r < pad;
+            if (!(need & (left ? 1u : 2u))) continue;
             const std::size_t mirror = left ? pad - r : n - 1 - (r - pad + 1);  // x_-i = x_i, x_(n-1+i) = x_(n-1-i)
             const int end = left ? 0 : 1;
+            const kernels::Row<const T> src = in.row(mirror);
             for (std::size_t l = 0; l < used; ++l) {
-                const Quat<T> b = in.get(mirror, l);
+                const Quat<T> b{src.w[l], src.x[l], src.y[l], src.z[l]};
                 set_quat(ext, r, l, an[l].has[end] ? normalize(an[l].q[end] * conj(b) * an[l].q[end]) : b);
             }
         }
+        ws.ext_sides |= need;
     }
 
     // Rows [r0, r1) of a window of S_s starting at row B (the lanes [0, vl) of the block; ext from
@@ -483,8 +493,8 @@ struct ThresholdStream<T>::State {
         }
         const std::size_t rows = E - B;
         // The hooks must not throw: every input frame they read must be in the block's input.
-        const bool extended = B < pad || E + count_shifts - 1 > pad + n;
-        if (extended) extend(in, an, used, ws.ext);
+        const unsigned sides = (B < pad ? 1u : 0u) | (E + count_shifts - 1 > pad + n ? 2u : 0u);
+        if (sides) extend(in, an, used, ws, sides);
         for (std::size_t e = std::max(B, pad); e < std::min(E + count_shifts - 1, pad + n); ++e) (void)in.of(e - pad);
         for (std::size_t f = o0; f < o1 && pass != Pass::details; ++f) (void)in.of(f);
         const std::size_t group = std::min(ns - first, kGroup);
@@ -560,6 +570,7 @@ struct ThresholdStream<T>::State {
         fd.anchors.resize(used);
         for (std::size_t l = 0; l < used; ++l) fd.anchors[l] = anchors_of(pin, n, l, sigma[lane0 + l]);
         ensure(fd.sum, 1, bs);
+        fd.ext_sides = 0;  // x and the anchors are new
         run(pin, fd.anchors.data(), f_in, f_in + 1, lane0, used, Pass::apply, fd, sink_of(fd.sum, 0, 0),
             std::max(shifts, end_shifts));
         for (std::size_t l = 0; l < used; ++l) {
@@ -582,6 +593,7 @@ struct ThresholdStream<T>::State {
                 const Input<T> in = input_of(frames_of(src, src_first, lane0), lane0);
                 const Sink<T> sink = out ? sink_of(*out, out_row0, lane0) : Sink<T>{};
                 if (pass != Pass::details && end_shifts > shifts) ensure(ws.ramp, 2 * ramp, bs);
+                ws.ext_sides = 0;  // the ends' runs below reuse this block's extension (the same frames, anchors)
                 run(in, anchors.data() + lane0, o0, o1, lane0, used, pass, ws, sink);
                 if (pass == Pass::details || o.rule == ThresholdRule::fixed) continue;
                 // The end frames from the kept first and last frames: in place, the window's are
@@ -655,9 +667,11 @@ ThresholdStream<T>::ThresholdStream(std::size_t frames, std::size_t lanes, Schem
     s.head_frames = std::min(frames, std::max<std::size_t>(33, s.context + s.pad + 2));
     s.all_pairs = scheme == Scheme::haar ? frames / 2 : (frames - 1) / 2;
     s.pairs = std::min(s.all_pairs, kNoisePairs);
-    s.noise_angles.assign(s.pairs * lanes, 0.0f);
-    s.head = QuatPlanes<T>(s.head_frames, lanes);
-    s.tail = QuatPlanes<T>(s.head_frames, lanes);
+    // Not initialized: add_noise writes every pair's angle of every lane and every lane of the first
+    // and last frames (the blocks cover the signal).
+    s.noise_angles.reset(new float[s.pairs * lanes]);
+    s.head = QuatPlanes<T>(s.head_frames, lanes, rows_unset);
+    s.tail = QuatPlanes<T>(s.head_frames, lanes, rows_unset);
     for (int j = 1; j <= levels; ++j) {
         s.rows.push_back(interior_rows(frames, s.pad, s.m, j));
     }
@@ -715,19 +729,25 @@ void ThresholdStream<T>::add_noise(const QuatPlanes<T>& window, const FrameBlock
     while (i1 < s.pairs && 2 * (i1 * s.all_pairs / s.pairs) < b.last) ++i1;
     for (std::size_t lane0 = 0; lane0 < lanes; lane0 += block) {
         const std::size_t width = std::min(block, stride - lane0), used = std::min(block, lanes - lane0);
-        LaneMajorTile angles(s.noise_angles.data() + lane0 * s.pairs, s.pairs, used, used);
+        LaneMajorTile angles(s.noise_angles.get() + lane0 * s.pairs, s.pairs, used, used);
         for (std::size_t i = i0; i < i1; ++i) {
             const std::size_t r0 = 2 * (i * s.all_pairs / s.pairs) - b.begin;  // the pair's first frame in the window
-            for (std::size_t p = 0; p < 4; ++p) {
-                const T* src = window.plane(p) + r0 * stride + lane0;
-                std::copy(src, src + width, scratch.plane(p));
-                std::copy(src + stride, src + stride + width, scratch.plane(p) + scratch.stride());
-            }
-            if (s.scheme == Scheme::haar)
+            if (s.scheme == Scheme::haar) {
+                for (std::size_t p = 0; p < 4; ++p) {
+                    const T* src = window.plane(p) + r0 * stride + lane0;
+                    std::copy(src, src + width, scratch.plane(p));
+                    std::copy(src + stride, src + stride + width, scratch.plane(p) + scratch.stride());
+                }
                 s.k.row(kernels::RowOp::haar_forward, at(scratch, 0, 0), at(scratch, 1, 0), at(scratch, 1, 0), width);
-            else
+            } else {
+                // The detail of frame r0 + 1 (copied: the row's output operand) from frames r0, r0 + 2.
+                for (std::size_t p = 0; p < 4; ++p) {
+                    const T* src = window.plane(p) + (r0 + 1) * stride + lane0;
+                    std::copy(src, src + width, scratch.plane(p) + scratch.stride());
+                }
                 s.k.row(kernels::RowOp::linear_predict, at(window, r0, lane0), at(window, r0 + 2, lane0), at(scratch, 1, 0),
                         width);
+            }
             const T* x = scratch.plane(1) + scratch.stride();
             const T* y = scratch.plane(2) + scratch.stride();
             const T* z = scratch.plane(3) + scratch.stride();
@@ -745,8 +765,8 @@ void ThresholdStream<T>::finish_noise() {
     State& s = *s_;
     s.sigma.assign(s.lanes, 0.0);
     for (std::size_t l = 0; l < s.lanes; ++l)
-        s.sigma[l] = noise_from_finest(s.scheme, std::span<const float>(s.noise_angles.data() + l * s.pairs, s.pairs));
-    s.noise_angles = {};
+        s.sigma[l] = noise_from_finest(s.scheme, std::span<const float>(s.noise_angles.get() + l * s.pairs, s.pairs));
+    s.noise_angles.reset();
     std::vector<double> positive;
     for (double v : s.sigma)
         if (v > 0) positive.push_back(v);

@@ -87,26 +87,58 @@ double noise_from_finest(Scheme scheme, std::span<double> angles) {
 namespace {
 
 // The k-th smallest (from 0) of finite non-negative floats, whose bit patterns order as unsigned
-// integers: three passes of a histogram of the next 11, 11 and 10 bits among the values that share
-// the bits found so far. false when a value is negative or not finite.
-bool kth_nonnegative(std::span<const float> a, std::size_t k, float& out) {
-    constexpr int shift[3] = {21, 10, 0}, width[3] = {11, 11, 10};
+// integers: a histogram of the top 11 bits over every value, then the values in the k-th one's bin
+// (and in the (k-1)-th's when `below`: both are wanted for an even count's median) copied out, and
+// two histograms of the next 11 and 10 bits over those alone. false when a value is negative or
+// not finite. out_below: the (k-1)-th smallest (k >= 1).
+//
+// select_bits: the low 21 bits of the k-th smallest of values that share their top 11 bits.
+std::uint32_t select_bits(std::vector<std::uint32_t>& u, std::size_t k) {
+    constexpr int shift[2] = {10, 0}, width[2] = {11, 10};
     std::uint32_t prefix = 0, mask = 0;
-    for (int p = 0; p < 3; ++p) {
+    for (int p = 0; p < 2; ++p) {
         std::array<std::uint32_t, 2048> count{};
         const std::uint32_t digit = (1u << width[p]) - 1;
-        std::uint32_t bad = 0;
-        for (float v : a) {
-            const std::uint32_t u = __builtin_bit_cast(std::uint32_t, v);
-            bad |= u >= 0x7f800000u;  // inf, NaN, or the sign bit
-            if ((u & mask) == prefix) ++count[(u >> shift[p]) & digit];
-        }
-        if (bad) return false;
+        for (std::uint32_t v : u)
+            if ((v & mask) == prefix) ++count[(v >> shift[p]) & digit];
         std::uint32_t b = 0;
         for (; count[b] <= k; ++b) k -= count[b];
         prefix |= b << shift[p], mask |= digit << shift[p];
     }
-    out = __builtin_bit_cast(float, prefix);
+    return prefix;
+}
+
+bool kth_nonnegative(std::span<const float> a, std::size_t k, float& out, float* out_below) {
+    std::array<std::uint32_t, 2048> count{};
+    std::uint32_t bad = 0;
+    for (float v : a) {
+        const std::uint32_t u = __builtin_bit_cast(std::uint32_t, v);
+        bad |= u >= 0x7f800000u;  // inf, NaN, or the sign bit
+        ++count[(u >> 21) & 2047];
+    }
+    if (bad) return false;
+    auto bin_of = [&](std::size_t r, std::size_t& rest) {
+        std::uint32_t b = 0;
+        for (; count[b] <= r; ++b) r -= count[b];
+        rest = r;
+        return b;
+    };
+    std::size_t rest = 0, rest_below = 0;
+    const std::uint32_t b = bin_of(k, rest);
+    const std::uint32_t b_below = out_below ? bin_of(k - 1, rest_below) : b;
+    // The one or two bins' values (their order does not matter).
+    std::vector<std::uint32_t> in_b(count[b]), in_below(b_below == b ? 0 : count[b_below]);
+    std::size_t nb = 0, nl = 0;
+    std::uint32_t* pb = in_b.data();
+    std::uint32_t* pl = in_below.data();
+    for (float v : a) {
+        const std::uint32_t u = __builtin_bit_cast(std::uint32_t, v), top = u >> 21;
+        if (top == b) pb[nb++] = u;
+        else if (top == b_below && pl) pl[nl++] = u;
+    }
+    out = __builtin_bit_cast(float, (b << 21) | select_bits(in_b, rest));
+    if (out_below)
+        *out_below = __builtin_bit_cast(float, (b_below << 21) | select_bits(b_below == b ? in_b : in_below, rest_below));
     return true;
 }
 
@@ -115,20 +147,15 @@ bool kth_nonnegative(std::span<const float> a, std::size_t k, float& out) {
 double noise_from_finest(Scheme scheme, std::span<const float> angles) {
     if (angles.empty()) return 0;
     const std::size_t mid = angles.size() / 2;
-    float m = 0;
-    if (!kth_nonnegative(angles, mid, m)) {
+    const bool even = angles.size() % 2 == 0;
+    float m = 0, below = 0;
+    if (!kth_nonnegative(angles, mid, m, even ? &below : nullptr)) {
         std::vector<double> copy(angles.begin(), angles.end());
         return noise_from_finest(scheme, copy);
     }
-    double med = m;
-    if (angles.size() % 2 == 0) {
-        // The largest of the lower half: the largest value below m if `mid` values are, else m.
-        std::size_t below = 0;
-        float most = 0;
-        for (float v : angles)
-            if (v < m) ++below, most = std::max(most, v);
-        med = (med + double(below == mid ? most : m)) / 2;
-    }
+    // An even count: the mean of the two middle values (the largest of the lower half is the
+    // (mid - 1)-th smallest).
+    const double med = even ? (double(m) + double(below)) / 2 : double(m);
     return med / (chi3_median * detail_gain(scheme, 1));
 }
 

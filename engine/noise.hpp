@@ -40,7 +40,8 @@ double detail_gain(Scheme scheme, int level);
 /// over chi3_median * detail_gain(scheme, 1). `angles` is reordered. 0 for no angles.
 double noise_from_finest(Scheme scheme, std::span<double> angles);
 /// The same from float angles, not reordered (the threshold denoiser's samples): bitwise the same
-/// result, the median found by a radix selection (four passes, no sort).
+/// result, the median found by a radix selection (two passes over every value, two over the
+/// middle one's top-11-bit bin; no sort).
 double noise_from_finest(Scheme scheme, std::span<const float> angles);
 
 }  // namespace qlift
