@@ -16,6 +16,8 @@
 #include <limits>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
+#include <vector>
 
 #include "base/levels.hpp"
 #include "base/quat.hpp"
@@ -52,11 +54,23 @@ RowRange interior_rows(std::size_t n, std::size_t pad, std::size_t m, int level)
     return {b, e};
 }
 
-// The rotation angle 2 asin(|v|) (= 2 atan2(|v|, |w|) for a unit quaternion) by its series to s^5,
-// within 0.1% up to 90 degrees (the rules and the noise look at angles of a few sigmas).
-inline float detail_angle(float x, float y, float z) {
-    const float s2 = std::min(1.0f, x * x + y * y + z * z);
-    return 2 * std::sqrt(s2) * (1 + s2 * (1.0f / 6 + s2 * (3.0f / 40)));
+// The rotation angles 2 asin(|v|) (= 2 atan2(|v|, |w|) for a unit quaternion) of `used` details
+// (vector planes x, y, z from lane 0; readable up to angle_width(used) lanes) into out[0, used)
+// (writable up to angle_width(used)), by the angles kernel (kernels/angles.hpp; float: double rows
+// are converted first, into `tmp`).
+inline std::size_t angle_width(std::size_t used) noexcept { return (used + 15) / 16 * 16; }
+template <class T>
+void detail_angles(const kernels::ArchKernels<T>& k, const T* x, const T* y, const T* z, std::size_t used, float* out,
+                   std::vector<float>& tmp) {
+    const std::size_t w = angle_width(used);
+    if constexpr (std::is_same_v<T, float>) {
+        (void)tmp;
+        k.angles(x, y, z, out, w);
+    } else {
+        tmp.resize(3 * w);
+        for (std::size_t l = 0; l < w; ++l) tmp[l] = float(x[l]), tmp[w + l] = float(y[l]), tmp[2 * w + l] = float(z[l]);
+        k.angles(tmp.data(), tmp.data() + w, tmp.data() + 2 * w, out, w);
+    }
 }
 
 // Per-lane values of a run of indices k into a lane-major array (dst[lane * count + k]), buffered
@@ -150,14 +164,16 @@ Quat<double> q64(const Quat<T>& a) {
     return {double(a.w), double(a.x), double(a.y), double(a.z)};
 }
 
-// The line anchors of a lane's two ends (engine/denoise_ends.hpp, line_anchor).
+// The line anchors of a lane's two ends (engine/denoise_ends.hpp, line_anchor); only end `only`
+// (0 or 1) when it is given.
 template <class T>
-Anchor<T> anchors_of(const Input<T>& in, std::size_t n, std::size_t lane, double sigma) {
+Anchor<T> anchors_of(const Input<T>& in, std::size_t n, std::size_t lane, double sigma, int only = -1) {
     Anchor<T> a;
     if (!(sigma > 0)) return a;
     Quat<double> frames[32];
     const std::size_t most = std::min<std::size_t>(32, n);
     for (int e = 0; e < 2; ++e) {
+        if (only >= 0 && e != only) continue;
         for (std::size_t i = 0; i < most; ++i) frames[i] = q64(in.get(e == 0 ? i : n - 1 - i, lane));
         Quat<double> c;
         a.has[e] = line_anchor(frames, most, sigma, c);
@@ -333,11 +349,12 @@ struct ThresholdStream<T>::State {
     // output frames [o0, o1), lane l's into dst[j - 1][(lane0 + l - first) * count(j)].
     void gather(const QuatPlanes<T>& w, std::size_t B, std::size_t wf, std::size_t o0, std::size_t o1,
                 std::size_t lane0, std::size_t used, std::vector<std::vector<float>>& dst, std::size_t first) {
+        std::vector<float> tmp;
         for (int j = 1; j <= levels; ++j) {
             const RowRange rr = rows[std::size_t(j - 1)];
             const std::size_t c = count(j), all = rr.end - rr.begin;
             const Band band = detail_band(wf, j);
-            LaneMajorTile out(dst[std::size_t(j - 1)].data() + (lane0 - first) * c, c, used, used);
+            LaneMajorTile out(dst[std::size_t(j - 1)].data() + (lane0 - first) * c, c, used, angle_width(used));
             for (std::size_t kk = 0; kk < c; ++kk) {
                 const std::size_t g = rr.begin + kk * all / c, start = g << j;
                 if ((o0 != 0 && start < pad + o0) || (o1 != n && start >= pad + o1)) continue;
@@ -347,8 +364,7 @@ struct ThresholdStream<T>::State {
                 const T* x = w.plane(1) + r;
                 const T* y = w.plane(2) + r;
                 const T* z = w.plane(3) + r;
-                float* a = out.slot(kk);
-                for (std::size_t l = 0; l < used; ++l) a[l] = detail_angle(float(x[l]), float(y[l]), float(z[l]));
+                detail_angles(k, x, y, z, used, out.slot(kk), tmp);
             }
         }
     }
@@ -567,8 +583,19 @@ struct ThresholdStream<T>::State {
         }
         Frames<T> pf{{ws.pert.plane(0), ws.pert.plane(1), ws.pert.plane(2), ws.pert.plane(3)}, bs, ends.first, ends.count};
         const Input<T> pin{pf, in.head, in.tail};
+        // The anchors refitted with x turned: this end's; the other end's frames are not x's when the
+        // 32 frames of each end do not overlap (else both refitted).
         fd.anchors.resize(used);
-        for (std::size_t l = 0; l < used; ++l) fd.anchors[l] = anchors_of(pin, n, l, sigma[lane0 + l]);
+        const bool apart = n >= 64;
+        for (std::size_t l = 0; l < used; ++l) {
+            const Anchor<T> mine = anchors_of(pin, n, l, sigma[lane0 + l], apart ? end : -1);
+            if (!apart) {
+                fd.anchors[l] = mine;
+                continue;
+            }
+            fd.anchors[l] = anchors[lane0 + l];
+            fd.anchors[l].q[end] = mine.q[end], fd.anchors[l].has[end] = mine.has[end];
+        }
         ensure(fd.sum, 1, bs);
         fd.ext_sides = 0;  // x and the anchors are new
         run(pin, fd.anchors.data(), f_in, f_in + 1, lane0, used, Pass::apply, fd, sink_of(fd.sum, 0, 0),
@@ -718,6 +745,7 @@ void ThresholdStream<T>::add_noise(const QuatPlanes<T>& window, const FrameBlock
     }
     const std::size_t block = s.block(), lanes = s.lanes;
     QuatPlanes<T> scratch(2, block);
+    std::vector<float> tmp;
     auto at = [](const QuatPlanes<T>& p, std::size_t r, std::size_t lane0) -> kernels::Row<T> {
         const std::size_t i = r * p.stride() + lane0;
         auto* m = const_cast<QuatPlanes<T>*>(&p);
@@ -729,7 +757,7 @@ void ThresholdStream<T>::add_noise(const QuatPlanes<T>& window, const FrameBlock
     while (i1 < s.pairs && 2 * (i1 * s.all_pairs / s.pairs) < b.last) ++i1;
     for (std::size_t lane0 = 0; lane0 < lanes; lane0 += block) {
         const std::size_t width = std::min(block, stride - lane0), used = std::min(block, lanes - lane0);
-        LaneMajorTile angles(s.noise_angles.get() + lane0 * s.pairs, s.pairs, used, used);
+        LaneMajorTile angles(s.noise_angles.get() + lane0 * s.pairs, s.pairs, used, angle_width(used));
         for (std::size_t i = i0; i < i1; ++i) {
             const std::size_t r0 = 2 * (i * s.all_pairs / s.pairs) - b.begin;  // the pair's first frame in the window
             if (s.scheme == Scheme::haar) {
@@ -751,8 +779,7 @@ void ThresholdStream<T>::add_noise(const QuatPlanes<T>& window, const FrameBlock
             const T* x = scratch.plane(1) + scratch.stride();
             const T* y = scratch.plane(2) + scratch.stride();
             const T* z = scratch.plane(3) + scratch.stride();
-            float* a = angles.slot(i);
-            for (std::size_t l = 0; l < used; ++l) a[l] = detail_angle(float(x[l]), float(y[l]), float(z[l]));
+            detail_angles(s.k, x, y, z, used, angles.slot(i), tmp);
         }
     }
 }

@@ -6,6 +6,7 @@
 // on the vector type V (the batch carries the architecture) or always inlined, and scalar
 // code lives in the baseline file arch_scalar.cpp.
 
+#include "kernels/angles.hpp"
 #include "kernels/dispatch.hpp"
 #include "kernels/fast_math.hpp"
 #include "kernels/levels.hpp"
@@ -43,7 +44,8 @@ void run_row(RowOp op, Row<T> a, Row<T> b, Row<T> c, std::size_t n) noexcept {
 template <class V, class T>
 ArchKernels<T> make_kernels() noexcept {
     return {&run_levels<V, T>, &run_row<V, T>, lanes_per<V>, &control_row<V, T>, &interpolate_row<V, T>,
-            &threshold_row<V, T>, &mean_add_row<V, T>, &normalize_row<V, T>};
+            &threshold_row<V, T>, &mean_add_row<V, T>, &normalize_row<V, T>,
+            &detail_angles_row<typename float_vec<V>::type>};
 }
 
 }  // namespace qlift::kernels

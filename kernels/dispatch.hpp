@@ -52,6 +52,9 @@ struct ArchKernels {
     void (*mean_add)(Row<const T> ref, Row<const T> x, Row<T> sum, bool first, std::size_t lanes) noexcept;
     /// q = q / |q| in place.
     void (*normalize)(Row<T> q, std::size_t lanes) noexcept;
+    /// out[i] = the rotation angle of a unit detail with vector part (x[i], y[i], z[i]), in float for
+    /// both T (kernels/angles.hpp); lanes a multiple of 16, no alignment needed.
+    void (*angles)(const float* x, const float* y, const float* z, float* out, std::size_t lanes) noexcept;
 };
 
 /// Contract: arch_supported(a).
