@@ -3,6 +3,7 @@
 //
 //   denoise/zero/float/1000x8192      decompose (linear, default levels), reset the finest 2 levels, reconstruct
 //   denoise/default/float/1000x8192   qlift denoise's default (engine/denoise.hpp: default_threshold_options())
+//   denoise/default-2-shifts/...   the default with --shifts 2 (the default before the speed work)
 //   denoise/default-3-shifts/..., denoise/default-4-shifts/...   the default with --shifts 3 or 4
 //
 // items = lanes * frames quaternions per iteration. The input is restored before each iteration
@@ -75,7 +76,6 @@ void run_case(benchmark::State& state) {
 
 BENCHMARK(run_case<false>)->Name("denoise/zero/float/1000x8192")->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(run_case<true>)->Name("denoise/default/float/1000x8192")->Unit(benchmark::kMillisecond)->UseRealTime();
-BENCHMARK(run_case<true, 1>)->Name("denoise/default-1-shift/float/1000x8192")->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(run_case<true, 2>)->Name("denoise/default-2-shifts/float/1000x8192")->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(run_case<true, 3>)->Name("denoise/default-3-shifts/float/1000x8192")->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(run_case<true, 4>)->Name("denoise/default-4-shifts/float/1000x8192")->Unit(benchmark::kMillisecond)->UseRealTime();

@@ -109,7 +109,7 @@ int main(int argc, char** argv) {
     }
     den_cmd->add_option("--zero", den.zero, "K: how many of the finest levels lose their details (0..L); the paper's\n"
                                             "denoiser. Without --zero and --threshold: the automatic default (soft\n"
-                                            "thresholds by SURE, 2 shifts, 4 at the ends; README \"Denoising\")")
+                                            "thresholds by SURE, 1 shift, 4 at the ends; README \"Denoising\")")
         ->check(whole_number(0, 64));
     den_cmd->add_option("--threshold", den.threshold, "Shrink each detail's rotation angle instead: hard (below tau -> identity)\n"
                                                       "or soft (the angle shrunk by tau)")

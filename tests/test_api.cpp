@@ -336,7 +336,7 @@ TEST(ApiVsCli, ThresholdDenoisingIsBitwiseTheCommand) {
             // A fixed tau: radians in the API, degrees on the command line; and with compression.
             ASSERT_EQ(run_cli("denoise " + in + " " + thr + " --force --threshold soft --tau 2 --compression deflate"), 0);
             t.mode = ThresholdMode::soft, t.rule = ThresholdRule::fixed, t.tau = 2 * 3.14159265358979323846 / 180;
-            t.scheme = Scheme::linear, t.levels = 0, t.shifts = 2;
+            t.scheme = Scheme::linear, t.levels = 0, t.shifts = automatic_shifts;  // the command's default
             EXPECT_TRUE(bitwise_equal<T>(denoise(q.view(), t).view(), Archive(thr).rotations<T>("cmu_131_03").view()));
             job.method = DenoiseMethod::threshold, job.mode = t.mode, job.rule = t.rule, job.tau = t.tau;
             job.compression = "deflate";
