@@ -69,7 +69,7 @@ void run_case(benchmark::State& state) {
     }
     state.SetItemsProcessed(std::int64_t(state.iterations()) * std::int64_t(kLanes * kFrames));
     state.SetLabel(std::string(scheme_name(scheme)) + ", " + std::to_string(levels) + " levels" +
-                   (automatic ? ", " + std::to_string(o.shifts) + " shifts" +
+                   (automatic ? ", " + std::to_string(o.shifts) + (o.shifts == 1 ? " shift" : " shifts") +
                                     (o.end_shifts > o.shifts ? " (" + std::to_string(o.end_shifts) + " at the ends)" : "")
                               : ", zero 2"));
 }
