@@ -16,11 +16,14 @@
 #include <limits>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
+#include <vector>
 
 #include "base/levels.hpp"
 #include "base/quat.hpp"
 #include "engine/denoise.hpp"
 #include "engine/denoise_ends.hpp"
+#include "engine/denoise_lanes.hpp"
 #include "engine/denoise_rules.hpp"
 #include "engine/lane_blocks.hpp"
 #include "engine/noise.hpp"
@@ -31,185 +34,8 @@
 
 namespace qlift {
 
-namespace {
-
-// At most this many details per lane and level feed a rule, evenly spaced over the original
-// frames' rows (a rule's threshold from 1024 details is as good as from all; this bounds its cost
-// and memory on long clips); at most this many finest-detail angles per lane feed the noise median
-// (its relative error from 2048 of them is about 1.5%).
-constexpr std::size_t kRuleSamples = 1024;
-constexpr std::size_t kNoisePairs = 2048;
-
-// Rows of level j's details (their index k in the band) whose frames lie within the original
-// signal: row k covers S_0 rows [k 2^j, (k + 1) 2^j).
-struct RowRange {
-    std::size_t begin, end;
-};
-RowRange interior_rows(std::size_t n, std::size_t pad, std::size_t m, int level) {
-    const std::size_t span = std::size_t(1) << level, count = detail_length(m, level);
-    std::size_t b = (pad + span - 1) / span, e = std::min((pad + n) / span, count);
-    if (b >= e) b = 0, e = count;  // a short signal: use every row
-    return {b, e};
-}
-
-// The rotation angle 2 asin(|v|) (= 2 atan2(|v|, |w|) for a unit quaternion) by its series to s^5,
-// within 0.1% up to 90 degrees (the rules and the noise look at angles of a few sigmas).
-inline float detail_angle(float x, float y, float z) {
-    const float s2 = std::min(1.0f, x * x + y * y + z * z);
-    return 2 * std::sqrt(s2) * (1 + s2 * (1.0f / 6 + s2 * (3.0f / 40)));
-}
-
-// Per-lane values of a run of indices k into a lane-major array (dst[lane * count + k]), buffered
-// `depth` indices at a time so that each lane's stretch is written in one piece: written one index
-// at a time, every value touched its own cache line (lanes are `count` floats apart).
-class LaneMajorTile {
-public:
-    static constexpr std::size_t depth = 16;
-    LaneMajorTile(float* dst, std::size_t count, std::size_t used, std::size_t width)
-        : dst_(dst), count_(count), used_(used), width_(width), buf_(depth * width) {}
-    ~LaneMajorTile() { flush(); }
-    LaneMajorTile(const LaneMajorTile&) = delete;
-    LaneMajorTile& operator=(const LaneMajorTile&) = delete;
-    /// Where index k's values go (lanes [0, used)); flushes first when k does not extend the run.
-    float* slot(std::size_t k) {
-        if (n_ > 0 && (k != k0_ + n_ || n_ == depth)) flush();
-        if (n_ == 0) k0_ = k;
-        return buf_.data() + width_ * n_++;
-    }
-    void flush() noexcept {
-        for (std::size_t l = 0; l < used_; ++l)
-            for (std::size_t q = 0; q < n_; ++q) dst_[l * count_ + k0_ + q] = buf_[q * width_ + l];
-        n_ = 0;
-    }
-
-private:
-    float* dst_;
-    std::size_t count_, used_, width_;
-    std::vector<float> buf_;
-    std::size_t k0_ = 0, n_ = 0;
-};
-
-// Input frames [first, first + count) of one lane block: plane pointers at its first lane.
-template <class T>
-struct Frames {
-    const T* p[4] = {nullptr, nullptr, nullptr, nullptr};
-    std::size_t stride = 0, first = 0, count = 0;
-    bool has(std::size_t f) const noexcept { return f >= first && f - first < count; }
-};
-template <class T>
-Frames<T> frames_of(const QuatPlanes<T>& q, std::size_t first, std::size_t lane0) {
-    return {{q.plane(0) + lane0, q.plane(1) + lane0, q.plane(2) + lane0, q.plane(3) + lane0}, q.stride(), first,
-            q.frames()};
-}
-
-// What one lane block reads: a window of the input, and the signal's first and last frames.
-template <class T>
-struct Input {
-    Frames<T> src, head, tail;
-    const Frames<T>& of(std::size_t f) const {
-        if (src.has(f)) return src;
-        if (head.has(f)) return head;
-        if (tail.has(f)) return tail;
-        throw std::logic_error("threshold denoise: frame " + std::to_string(f) + " is outside the block's window");
-    }
-    Quat<T> get(std::size_t f, std::size_t l) const {
-        const Frames<T>& r = of(f);
-        const std::size_t i = (f - r.first) * r.stride + l;
-        return {r.p[0][i], r.p[1][i], r.p[2][i], r.p[3][i]};
-    }
-    kernels::Row<const T> row(std::size_t f) const {
-        const Frames<T>& r = of(f);
-        const std::size_t i = (f - r.first) * r.stride;
-        return {r.p[0] + i, r.p[1] + i, r.p[2] + i, r.p[3] + i};
-    }
-};
-
-template <class T>
-struct Anchor {
-    Quat<T> q[2];
-    bool has[2] = {false, false};
-};
-
-template <class T>
-void set_quat(QuatPlanes<T>& q, std::size_t row, std::size_t lane, const Quat<T>& v) {
-    const std::size_t i = row * q.stride() + lane;
-    q.plane(0)[i] = v.w, q.plane(1)[i] = v.x, q.plane(2)[i] = v.y, q.plane(3)[i] = v.z;
-}
-template <class T>
-Quat<T> get_quat(const QuatPlanes<T>& q, std::size_t row, std::size_t lane) {
-    const std::size_t i = row * q.stride() + lane;
-    return {q.plane(0)[i], q.plane(1)[i], q.plane(2)[i], q.plane(3)[i]};
-}
-template <class T>
-kernels::Row<T> row_of(QuatPlanes<T>& p, std::size_t r) {
-    const std::size_t i = r * p.stride();
-    return {p.plane(0) + i, p.plane(1) + i, p.plane(2) + i, p.plane(3) + i};
-}
-template <class T>
-Quat<double> q64(const Quat<T>& a) {
-    return {double(a.w), double(a.x), double(a.y), double(a.z)};
-}
-
-// The line anchors of a lane's two ends (engine/denoise_ends.hpp, line_anchor).
-template <class T>
-Anchor<T> anchors_of(const Input<T>& in, std::size_t n, std::size_t lane, double sigma) {
-    Anchor<T> a;
-    if (!(sigma > 0)) return a;
-    Quat<double> frames[32];
-    const std::size_t most = std::min<std::size_t>(32, n);
-    for (int e = 0; e < 2; ++e) {
-        for (std::size_t i = 0; i < most; ++i) frames[i] = q64(in.get(e == 0 ? i : n - 1 - i, lane));
-        Quat<double> c;
-        a.has[e] = line_anchor(frames, most, sigma, c);
-        if (a.has[e]) a.q[e] = Quat<T>{T(c.w), T(c.x), T(c.y), T(c.z)};
-    }
-    return a;
-}
-
-// One worker's buffers, reused from lane block to lane block (grown as needed).
-template <class T>
-struct Workspace {
-    QuatPlanes<T> buf;              // a group of shifts' windows side by side: shift s in lanes (s - g0) * block
-    QuatPlanes<T> sum, row;         // the rotation mean over groups (more than kGroup shifts), one frame's mean
-    QuatPlanes<T> ramp;             // the ends' ramps: the first `shifts` shifts' sums (State::ramp_row)
-    QuatPlanes<T> pert, ext;        // ext: the extension's rows, left (pad) then right
-    std::unique_ptr<Workspace> fd;  // the end guard's own runs
-    std::vector<Anchor<T>> anchors;
-    std::vector<std::vector<float>> samples;  // one piece: the block's rule samples (State::samples' layout)
-};
-template <class T>
-void ensure(QuatPlanes<T>& p, std::size_t rows, std::size_t lanes) {
-    if (p.frames() < rows || p.lanes() != lanes) p = QuatPlanes<T>(rows, lanes, rows_unset);
-}
-
-// Where a lane block's results go: row r holds output frame o0 + r, lane 0 the block's first lane.
-template <class T>
-struct Sink {
-    T* p[4] = {nullptr, nullptr, nullptr, nullptr};
-    std::size_t stride = 0;
-    kernels::Row<T> row(std::size_t r) const noexcept {
-        const std::size_t i = r * stride;
-        return {p[0] + i, p[1] + i, p[2] + i, p[3] + i};
-    }
-};
-template <class T>
-Sink<T> sink_of(QuatPlanes<T>& q, std::size_t row0, std::size_t lane0) {
-    const std::size_t i = row0 * q.stride() + lane0;
-    return {{q.plane(0) + i, q.plane(1) + i, q.plane(2) + i, q.plane(3) + i}, q.stride()};
-}
-
-// At most this many shifts go through the level drivers together (their windows side by side in
-// one buffer, one wavefront); more shifts run in groups of this many, their rotation mean summed
-// in a block of its own.
-constexpr std::size_t kGroup = 4;
-
-enum class Pass {
-    details,  // shift 0's forward transform only, its rule samples gathered
-    apply,    // every shift with the thresholds found
-    fused,    // both: shift 0's samples gathered, the lanes' thresholds set, then every shift
-};
-
-}  // namespace
+// The lane blocks' data: engine/denoise_lanes.hpp.
+using namespace denoise_detail;
 
 template <class T>
 struct ThresholdStream<T>::State {
@@ -225,7 +51,7 @@ struct ThresholdStream<T>::State {
     std::size_t end_shifts, ramp;
     // Pass 1.
     std::size_t all_pairs, pairs;
-    std::vector<float> noise_angles;  // lane-major: [lane * pairs + i]
+    std::unique_ptr<float[]> noise_angles;  // lane-major: [lane * pairs + i]
     QuatPlanes<T> head, tail;         // input frames [0, H) and [n - H, n)
     std::vector<double> sigma;
     std::vector<Anchor<T>> anchors;
@@ -277,19 +103,28 @@ struct ThresholdStream<T>::State {
         }
     }
 
-    // The extension's rows (extended rows [0, pad) and [pad + n, pad + n + right)) into ext rows
-    // [0, pad + right), lanes [0, used) of the block.
-    void extend(const Input<T>& in, const Anchor<T>* an, std::size_t used, QuatPlanes<T>& ext) const {
-        ensure(ext, pad + right, block());
+    // The extension's rows (extended rows [0, pad) and [pad + n, pad + n + right)) into ws.ext rows
+    // [0, pad + right), lanes [0, used) of the block: the sides in `need` (1 left, 2 right) that
+    // ws.ext_sides does not hold yet (the caller resets it when the input or the anchors change).
+    void extend(const Input<T>& in, const Anchor<T>* an, std::size_t used, Workspace<T>& ws, unsigned need) const {
+        QuatPlanes<T>& ext = ws.ext;
+        if (ext.frames() < pad + right || ext.lanes() != block()) {
+            ext = QuatPlanes<T>(pad + right, block(), rows_unset);
+            ws.ext_sides = 0;
+        }
+        need &= ~ws.ext_sides;
         for (std::size_t r = 0; r < pad + right; ++r) {
             const bool left = r < pad;
+            if (!(need & (left ? 1u : 2u))) continue;
             const std::size_t mirror = left ? pad - r : n - 1 - (r - pad + 1);  // x_-i = x_i, x_(n-1+i) = x_(n-1-i)
             const int end = left ? 0 : 1;
+            const kernels::Row<const T> src = in.row(mirror);
             for (std::size_t l = 0; l < used; ++l) {
-                const Quat<T> b = in.get(mirror, l);
+                const Quat<T> b{src.w[l], src.x[l], src.y[l], src.z[l]};
                 set_quat(ext, r, l, an[l].has[end] ? normalize(an[l].q[end] * conj(b) * an[l].q[end]) : b);
             }
         }
+        ws.ext_sides |= need;
     }
 
     // Rows [r0, r1) of a window of S_s starting at row B (the lanes [0, vl) of the block; ext from
@@ -319,11 +154,12 @@ struct ThresholdStream<T>::State {
     // output frames [o0, o1), lane l's into dst[j - 1][(lane0 + l - first) * count(j)].
     void gather(const QuatPlanes<T>& w, std::size_t B, std::size_t wf, std::size_t o0, std::size_t o1,
                 std::size_t lane0, std::size_t used, std::vector<std::vector<float>>& dst, std::size_t first) {
+        std::vector<float> tmp;
         for (int j = 1; j <= levels; ++j) {
             const RowRange rr = rows[std::size_t(j - 1)];
             const std::size_t c = count(j), all = rr.end - rr.begin;
             const Band band = detail_band(wf, j);
-            LaneMajorTile out(dst[std::size_t(j - 1)].data() + (lane0 - first) * c, c, used, used);
+            LaneMajorTile out(dst[std::size_t(j - 1)].data() + (lane0 - first) * c, c, used, angle_width(used));
             for (std::size_t kk = 0; kk < c; ++kk) {
                 const std::size_t g = rr.begin + kk * all / c, start = g << j;
                 if ((o0 != 0 && start < pad + o0) || (o1 != n && start >= pad + o1)) continue;
@@ -333,8 +169,7 @@ struct ThresholdStream<T>::State {
                 const T* x = w.plane(1) + r;
                 const T* y = w.plane(2) + r;
                 const T* z = w.plane(3) + r;
-                float* a = out.slot(kk);
-                for (std::size_t l = 0; l < used; ++l) a[l] = detail_angle(float(x[l]), float(y[l]), float(z[l]));
+                detail_angles(k, x, y, z, used, out.slot(kk), tmp);
             }
         }
     }
@@ -362,7 +197,7 @@ struct ThresholdStream<T>::State {
         std::size_t first;            // the first shift computed (shifts at the ends: the others' sum is kept)
 
         kernels::Row<T> at(std::size_t r, std::size_t s) const noexcept {
-            const QuatPlanes<T>& b = ws->buf;
+            const QuatPlanes<T>& b = *ws->buf;
             const std::size_t i = r * b.stride() + (s - g0) * st->block();
             auto* m = const_cast<QuatPlanes<T>*>(&b);
             return {m->plane(0) + i, m->plane(1) + i, m->plane(2) + i, m->plane(3) + i};
@@ -370,7 +205,7 @@ struct ThresholdStream<T>::State {
         static void feed(void* c, std::size_t r0, std::size_t r1) noexcept {
             const Fuse& f = *static_cast<const Fuse*>(c);
             for (std::size_t s = f.s0; s < f.s1; ++s)
-                f.st->fill(*f.in, *f.ext, s, f.B, r0, r1, f.vl, f.ws->buf, (s - f.g0) * f.st->block());
+                f.st->fill(*f.in, *f.ext, s, f.B, r0, r1, f.vl, *f.ws->buf, (s - f.g0) * f.st->block());
         }
         static void details(void* c, int j, std::size_t d0, std::size_t d1) noexcept {
             const Fuse& f = *static_cast<const Fuse*>(c);
@@ -479,29 +314,30 @@ struct ThresholdStream<T>::State {
         }
         const std::size_t rows = E - B;
         // The hooks must not throw: every input frame they read must be in the block's input.
-        const bool extended = B < pad || E + count_shifts - 1 > pad + n;
-        if (extended) extend(in, an, used, ws.ext);
+        const unsigned sides = (B < pad ? 1u : 0u) | (E + count_shifts - 1 > pad + n ? 2u : 0u);
+        if (sides) extend(in, an, used, ws, sides);
         for (std::size_t e = std::max(B, pad); e < std::min(E + count_shifts - 1, pad + n); ++e) (void)in.of(e - pad);
         for (std::size_t f = o0; f < o1 && pass != Pass::details; ++f) (void)in.of(f);
         const std::size_t group = std::min(ns - first, kGroup);
-        ensure(ws.buf, rows, group * bs);
+        ws.buf = &ws.bufs[group - 1];
+        ensure(*ws.buf, rows, group * bs);
         ensure(ws.row, 1, bs);
         if (ns - first > group && pass != Pass::details) ensure(ws.sum, o1 - o0, bs);
-        const kernels::PlanesView<T> v{{ws.buf.plane(0), ws.buf.plane(1), ws.buf.plane(2), ws.buf.plane(3)},
-                                       ws.buf.stride(), rows};
+        QuatPlanes<T>& buf = *ws.buf;
+        const kernels::PlanesView<T> v{{buf.plane(0), buf.plane(1), buf.plane(2), buf.plane(3)}, buf.stride(), rows};
         Fuse fu{this, &in, &ws.ext, &ws, B, rows, first, first + group, first, first + 1, lane0, used, vl, kind, o0, o1, o0,
                 first + group == ns, out, ns, first};
         if (pass != Pass::apply) {
             const kernels::LevelHooks h{&fu, &Fuse::feed, nullptr, nullptr};
             k.levels(kernels::Direction::forward, v, scheme, levels, 0, bs, step_rows(bs), &h);
             if (pass == Pass::details) {
-                if (o.rule != ThresholdRule::fixed) gather(ws.buf, B, rows, o0, o1, lane0, used, samples, 0);
+                if (o.rule != ThresholdRule::fixed) gather(buf, B, rows, o0, o1, lane0, used, samples, 0);
                 return;
             }
             // One piece: the block's samples are its own (no memory for every lane's).
             ws.samples.resize(std::size_t(levels));
             for (int j = 1; j <= levels; ++j) ws.samples[std::size_t(j - 1)].resize(count(j) * bs);
-            if (o.rule != ThresholdRule::fixed) gather(ws.buf, B, rows, o0, o1, lane0, used, ws.samples, lane0);
+            if (o.rule != ThresholdRule::fixed) gather(buf, B, rows, o0, o1, lane0, used, ws.samples, lane0);
             rules_for(lane0, lane0 + used, ws.samples, lane0);
         }
         for (std::size_t g0 = first; g0 < ns; g0 += group) {
@@ -552,9 +388,21 @@ struct ThresholdStream<T>::State {
         }
         Frames<T> pf{{ws.pert.plane(0), ws.pert.plane(1), ws.pert.plane(2), ws.pert.plane(3)}, bs, ends.first, ends.count};
         const Input<T> pin{pf, in.head, in.tail};
+        // The anchors refitted with x turned: this end's; the other end's frames are not x's when the
+        // 32 frames of each end do not overlap (else both refitted).
         fd.anchors.resize(used);
-        for (std::size_t l = 0; l < used; ++l) fd.anchors[l] = anchors_of(pin, n, l, sigma[lane0 + l]);
+        const bool apart = n >= 64;
+        for (std::size_t l = 0; l < used; ++l) {
+            const Anchor<T> mine = anchors_of(pin, n, l, sigma[lane0 + l], apart ? end : -1);
+            if (!apart) {
+                fd.anchors[l] = mine;
+                continue;
+            }
+            fd.anchors[l] = anchors[lane0 + l];
+            fd.anchors[l].q[end] = mine.q[end], fd.anchors[l].has[end] = mine.has[end];
+        }
         ensure(fd.sum, 1, bs);
+        fd.ext_sides = 0;  // x and the anchors are new
         run(pin, fd.anchors.data(), f_in, f_in + 1, lane0, used, Pass::apply, fd, sink_of(fd.sum, 0, 0),
             std::max(shifts, end_shifts));
         for (std::size_t l = 0; l < used; ++l) {
@@ -577,6 +425,7 @@ struct ThresholdStream<T>::State {
                 const Input<T> in = input_of(frames_of(src, src_first, lane0), lane0);
                 const Sink<T> sink = out ? sink_of(*out, out_row0, lane0) : Sink<T>{};
                 if (pass != Pass::details && end_shifts > shifts) ensure(ws.ramp, 2 * ramp, bs);
+                ws.ext_sides = 0;  // the ends' runs below reuse this block's extension (the same frames, anchors)
                 run(in, anchors.data() + lane0, o0, o1, lane0, used, pass, ws, sink);
                 if (pass == Pass::details || o.rule == ThresholdRule::fixed) continue;
                 // The end frames from the kept first and last frames: in place, the window's are
@@ -650,9 +499,11 @@ ThresholdStream<T>::ThresholdStream(std::size_t frames, std::size_t lanes, Schem
     s.head_frames = std::min(frames, std::max<std::size_t>(33, s.context + s.pad + 2));
     s.all_pairs = scheme == Scheme::haar ? frames / 2 : (frames - 1) / 2;
     s.pairs = std::min(s.all_pairs, kNoisePairs);
-    s.noise_angles.assign(s.pairs * lanes, 0.0f);
-    s.head = QuatPlanes<T>(s.head_frames, lanes);
-    s.tail = QuatPlanes<T>(s.head_frames, lanes);
+    // Not initialized: add_noise writes every pair's angle of every lane and every lane of the first
+    // and last frames (the blocks cover the signal).
+    s.noise_angles.reset(new float[s.pairs * lanes]);
+    s.head = QuatPlanes<T>(s.head_frames, lanes, rows_unset);
+    s.tail = QuatPlanes<T>(s.head_frames, lanes, rows_unset);
     for (int j = 1; j <= levels; ++j) {
         s.rows.push_back(interior_rows(frames, s.pad, s.m, j));
     }
@@ -699,6 +550,7 @@ void ThresholdStream<T>::add_noise(const QuatPlanes<T>& window, const FrameBlock
     }
     const std::size_t block = s.block(), lanes = s.lanes;
     QuatPlanes<T> scratch(2, block);
+    std::vector<float> tmp;
     auto at = [](const QuatPlanes<T>& p, std::size_t r, std::size_t lane0) -> kernels::Row<T> {
         const std::size_t i = r * p.stride() + lane0;
         auto* m = const_cast<QuatPlanes<T>*>(&p);
@@ -710,24 +562,29 @@ void ThresholdStream<T>::add_noise(const QuatPlanes<T>& window, const FrameBlock
     while (i1 < s.pairs && 2 * (i1 * s.all_pairs / s.pairs) < b.last) ++i1;
     for (std::size_t lane0 = 0; lane0 < lanes; lane0 += block) {
         const std::size_t width = std::min(block, stride - lane0), used = std::min(block, lanes - lane0);
-        LaneMajorTile angles(s.noise_angles.data() + lane0 * s.pairs, s.pairs, used, used);
+        LaneMajorTile angles(s.noise_angles.get() + lane0 * s.pairs, s.pairs, used, angle_width(used));
         for (std::size_t i = i0; i < i1; ++i) {
             const std::size_t r0 = 2 * (i * s.all_pairs / s.pairs) - b.begin;  // the pair's first frame in the window
-            for (std::size_t p = 0; p < 4; ++p) {
-                const T* src = window.plane(p) + r0 * stride + lane0;
-                std::copy(src, src + width, scratch.plane(p));
-                std::copy(src + stride, src + stride + width, scratch.plane(p) + scratch.stride());
-            }
-            if (s.scheme == Scheme::haar)
+            if (s.scheme == Scheme::haar) {
+                for (std::size_t p = 0; p < 4; ++p) {
+                    const T* src = window.plane(p) + r0 * stride + lane0;
+                    std::copy(src, src + width, scratch.plane(p));
+                    std::copy(src + stride, src + stride + width, scratch.plane(p) + scratch.stride());
+                }
                 s.k.row(kernels::RowOp::haar_forward, at(scratch, 0, 0), at(scratch, 1, 0), at(scratch, 1, 0), width);
-            else
+            } else {
+                // The detail of frame r0 + 1 (copied: the row's output operand) from frames r0, r0 + 2.
+                for (std::size_t p = 0; p < 4; ++p) {
+                    const T* src = window.plane(p) + (r0 + 1) * stride + lane0;
+                    std::copy(src, src + width, scratch.plane(p) + scratch.stride());
+                }
                 s.k.row(kernels::RowOp::linear_predict, at(window, r0, lane0), at(window, r0 + 2, lane0), at(scratch, 1, 0),
                         width);
+            }
             const T* x = scratch.plane(1) + scratch.stride();
             const T* y = scratch.plane(2) + scratch.stride();
             const T* z = scratch.plane(3) + scratch.stride();
-            float* a = angles.slot(i);
-            for (std::size_t l = 0; l < used; ++l) a[l] = detail_angle(float(x[l]), float(y[l]), float(z[l]));
+            detail_angles(s.k, x, y, z, used, angles.slot(i), tmp);
         }
     }
 }
@@ -740,8 +597,8 @@ void ThresholdStream<T>::finish_noise() {
     State& s = *s_;
     s.sigma.assign(s.lanes, 0.0);
     for (std::size_t l = 0; l < s.lanes; ++l)
-        s.sigma[l] = noise_from_finest(s.scheme, std::span<const float>(s.noise_angles.data() + l * s.pairs, s.pairs));
-    s.noise_angles = {};
+        s.sigma[l] = noise_from_finest(s.scheme, std::span<const float>(s.noise_angles.get() + l * s.pairs, s.pairs));
+    s.noise_angles.reset();
     std::vector<double> positive;
     for (double v : s.sigma)
         if (v > 0) positive.push_back(v);
