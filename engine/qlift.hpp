@@ -106,7 +106,7 @@ struct ReconstructOptions {
 
 /// How the details are changed (the methods of `qlift denoise`):
 ///  - automatic: what `qlift denoise IN OUT` runs with neither --zero nor --threshold (the
-///    default): soft thresholds by SURE, 2 shifts, 4 at the ends (README "Denoising"); mode, rule, tau and
+///    default): soft thresholds by SURE, 1 shift, 4 at the ends (README "Denoising"); mode, rule, tau and
 ///    shifts are ignored;
 ///  - threshold: each detail's rotation angle shrunk by a threshold per joint and level
 ///    (`--threshold MODE --rule RULE | --tau DEG --shifts N`);

@@ -45,7 +45,7 @@ def denoise(q: npt.ArrayLike, method: str = "automatic", scheme: str = "linear",
             arch: Optional[str] = None, return_report: bool = False) -> Any:
     """Denoises as `qlift denoise` does (bitwise, same architecture).
 
-    method: "automatic" (default: soft thresholds by SURE, 2 shifts (4 at the ends), levels min(5, allowed)),
+    method: "automatic" (default: soft thresholds by SURE, 1 shift (4 at the ends), levels min(5, allowed)),
     "threshold" (mode "hard"|"soft", rule "universal"|"sure"|"bayes" or tau in RADIANS, shifts 1..2**levels)
     or "zero" (the finest `zero` levels' details reset; needs levels). zero= selects "zero", and
     mode/rule/tau/shifts select "threshold", as the CLI's options do. Returns an array of q's shape and

@@ -925,10 +925,10 @@ PYBIND11_MODULE(qlift, m) {
           "shifts"_a = py::none(), "renormalize"_a = false, "threads"_a = 0, "arch"_a = py::none(),
           "return_report"_a = false,
           "Denoises as `qlift denoise` does; bitwise the command's result for the same input, options and architecture.\n"
-          "method: 'automatic' (the default, `qlift denoise IN OUT`: soft thresholds by SURE, 2 shifts (4 at the ends), linear scheme,\n"
+          "method: 'automatic' (the default, `qlift denoise IN OUT`: soft thresholds by SURE, 1 shift (4 at the ends), linear scheme,\n"
           "  levels min(5, what the signal allows)); 'threshold' (each detail's rotation angle shrunk: mode 'hard' or\n"
           "  'soft' (default), rule 'universal', 'sure' (default) or 'bayes', or tau: a fixed threshold in RADIANS\n"
-          "  (the CLI's --tau is degrees); shifts: cycle spinning over 1 to 2**levels shifts, default 3); 'zero' (the\n"
+          "  (the CLI's --tau is degrees); shifts: cycle spinning over 1 to 2**levels shifts, default 1, and 4 at the ends but with tau); 'zero' (the\n"
           "  paper's, section VI: the details of the finest `zero` levels (default 2) reset to the identity; needs levels).\n"
           "  Like the CLI, giving zero= selects 'zero', giving mode/rule/tau/shifts selects 'threshold'.\n"
           "levels: None = the default for thresholds. Returns an array of q's shape and dtype; with return_report=True\n"
