@@ -166,7 +166,7 @@ void linear_predict_row(Row<const T> e0, Row<const T> e1, Row<T> o, std::size_t 
     for (std::size_t i = 0; i < n; i += lanes_per<V>) {
         const Quat<V> a = load<V>(e0, i), b = load<V>(e1, i);
         const V g = dot(a, b);
-        Quat<V> d = conj_mul(normalize(a + b * select(g < V(0), V(-1), V(1))), load<V>(o, i));
+        Quat<V> d = conj_mul_normalized(a + b * select(g < V(0), V(-1), V(1)), load<V>(o, i));
         record_choice<predict_band>(g, d.w);
         store(o, i, d);
     }
@@ -177,7 +177,7 @@ template <class V, class T>
 void linear_undo_predict_row(Row<const T> e0, Row<const T> e1, Row<T> d, std::size_t n) noexcept {
     for (std::size_t i = 0; i < n; i += lanes_per<V>) {
         const Quat<V> a = load<V>(e0, i), b = load<V>(e1, i), q = load<V>(d, i);
-        store(d, i, normalize(a + b * recorded_choice<predict_band>(dot(a, b), q.w)) * q);
+        store(d, i, mul_normalized(a + b * recorded_choice<predict_band>(dot(a, b), q.w), q));
     }
 }
 
@@ -192,7 +192,7 @@ void linear_update_row(Row<const T> d0, Row<T> d1, Row<T> e, std::size_t n) noex
         const V g = dot(a, b);
         const V s = record_choice<update_band>(g, b.x);
         if (any(abs(g) <= V(update_band<T>::forward))) vec<V>::store(d1.x + i, b.x);
-        store(e, i, load<V>(e, i) * half_of_sum(a, b, s));
+        store(e, i, mul_half_of_sum(load<V>(e, i), a, b, s));
     }
 }
 
@@ -202,7 +202,7 @@ template <class V, class T>
 void linear_undo_update_row(Row<const T> d0, Row<const T> d1, Row<T> c, std::size_t n) noexcept {
     for (std::size_t i = 0; i < n; i += lanes_per<V>) {
         const Quat<V> a = load<V>(d0, i), b = load<V>(d1, i);
-        store(c, i, mul_conj(load<V>(c, i), half_of_sum(a, b, recorded_choice<update_band>(dot(a, b), b.x))));
+        store(c, i, mul_conj_half_of_sum(load<V>(c, i), a, b, recorded_choice<update_band>(dot(a, b), b.x)));
     }
 }
 
