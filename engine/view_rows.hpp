@@ -48,14 +48,9 @@ unsigned norm_flags(const PlaneRow<const T>& r, std::size_t l0, std::size_t l1) 
     const T* __restrict x = r.x;
     const T* __restrict y = r.y;
     const T* __restrict z = r.z;
-    const T renorm = kernels::unit_renorm_tolerance<T>, check = T(planes_check_slack);
-    unsigned far = 0, very = 0;
-    for (std::size_t l = l0; l < l1; ++l) {
-        const T dev = kernels::unit_deviation(w[l], x[l], y[l], z[l]);
-        far |= !(dev <= renorm);
-        very |= !(dev <= check);
-    }
-    return far | (very << 1);
+    kernels::UnitLook<T> look{T(planes_check_slack)};
+    for (std::size_t l = l0; l < l1; ++l) look(w[l], x[l], y[l], z[l]);
+    return look.flags();
 }
 template <class T>
 unsigned norm_flags(const PlaneRow<T>& r, std::size_t l0, std::size_t l1) noexcept {
@@ -81,16 +76,13 @@ unsigned load_unit(QuatView<const T> q, std::size_t f, const PlaneRow<T>& r, std
     unsigned flags;
     if (q.component_stride == 1 && q.joint_stride == 4) {  // one loop: the row is read once
         const T* __restrict s = &q(f, 0, 0);
-        const T renorm = kernels::unit_renorm_tolerance<T>, check = T(planes_check_slack);
-        unsigned far = 0, very = 0;
+        kernels::UnitLook<T> look{T(planes_check_slack)};
         for (std::size_t l = l0; l < l1; ++l) {
             const T a = s[4 * l], b = s[4 * l + 1], c = s[4 * l + 2], d = s[4 * l + 3];
             w[l] = a, x[l] = b, y[l] = c, z[l] = d;
-            const T dev = kernels::unit_deviation(a, b, c, d);
-            far |= !(dev <= renorm);
-            very |= !(dev <= check);
+            look(a, b, c, d);
         }
-        flags = far | (very << 1);
+        flags = look.flags();
     } else {
         for (std::size_t l = l0; l < l1; ++l) w[l] = q(f, l, 0), x[l] = q(f, l, 1), y[l] = q(f, l, 2), z[l] = q(f, l, 3);
         flags = norm_flags(r, l0, l1);

@@ -26,8 +26,21 @@ inline T unit_deviation(T w, T x, T y, T z) noexcept {
     return std::abs(w * w + x * x + y * y + z * z - T(1));
 }
 
-/// norm flags: bit 0 (1) some quaternion's unit_deviation() is not <= unit_renorm_tolerance (or NaN), bit 1
-/// (2) not <= slack; |q|^2 = ((w w + x x) + y y) + z z in T.
+/// The look over quaternions one at a time: flags() is bit 0 (1) if some quaternion's
+/// unit_deviation() was not <= unit_renorm_tolerance (or NaN), bit 1 (2) if not <= slack.
+template <class T>
+struct UnitLook {
+    T slack;
+    unsigned far = 0, very = 0;
+    void operator()(T w, T x, T y, T z) noexcept {
+        const T dev = unit_deviation(w, x, y, z);
+        far |= !(dev <= unit_renorm_tolerance<T>);
+        very |= !(dev <= slack);
+    }
+    unsigned flags() const noexcept { return far | (very << 1); }
+};
+
+/// The rows' flags are UnitLook's.
 template <class T>
 struct InterleaveKernels {
     /// n quaternions of src (4 n values) into lanes 0..n-1 of dst; the flags of what was read.

@@ -5,9 +5,7 @@
 // files emit the same symbol (tests/odr_check.sh checks these objects too). Plain loops, which
 // GCC vectorizes for the file's instruction set (the deinterleave into permutes).
 
-#include <cmath>
 #include <cstddef>
-#include <limits>
 
 #include "kernels/interleave.hpp"
 
@@ -18,16 +16,13 @@ namespace qlift::kernels::interleave {
 template <Arch A, class T>
 unsigned load_lanes(const T* __restrict s, T* __restrict w, T* __restrict x, T* __restrict y, T* __restrict z,
                     std::size_t n, T slack) noexcept {
-    constexpr T renorm = unit_renorm_tolerance<T>;
-    unsigned far = 0, very = 0;
+    UnitLook<T> look{slack};
     for (std::size_t l = 0; l < n; ++l) {
         const T a = s[4 * l], b = s[4 * l + 1], c = s[4 * l + 2], d = s[4 * l + 3];
         w[l] = a, x[l] = b, y[l] = c, z[l] = d;
-        const T dev = unit_deviation(a, b, c, d);
-        far |= !(dev <= renorm);
-        very |= !(dev <= slack);
+        look(a, b, c, d);
     }
-    return far | (very << 1);
+    return look.flags();
 }
 
 template <Arch A, class T>
@@ -39,29 +34,21 @@ void store_lanes(const T* __restrict w, const T* __restrict x, const T* __restri
 template <Arch A, class T>
 unsigned copy_lanes(const T* __restrict sw, const T* __restrict sx, const T* __restrict sy, const T* __restrict sz,
                     T* __restrict w, T* __restrict x, T* __restrict y, T* __restrict z, std::size_t n, T slack) noexcept {
-    constexpr T renorm = unit_renorm_tolerance<T>;
-    unsigned far = 0, very = 0;
+    UnitLook<T> look{slack};
     for (std::size_t l = 0; l < n; ++l) {
         const T a = sw[l], b = sx[l], c = sy[l], d = sz[l];
         w[l] = a, x[l] = b, y[l] = c, z[l] = d;
-        const T dev = unit_deviation(a, b, c, d);
-        far |= !(dev <= renorm);
-        very |= !(dev <= slack);
+        look(a, b, c, d);
     }
-    return far | (very << 1);
+    return look.flags();
 }
 
 template <Arch A, class T>
 unsigned flags_lanes(const T* __restrict w, const T* __restrict x, const T* __restrict y, const T* __restrict z,
                      std::size_t n, T slack) noexcept {
-    constexpr T renorm = unit_renorm_tolerance<T>;
-    unsigned far = 0, very = 0;
-    for (std::size_t l = 0; l < n; ++l) {
-        const T dev = unit_deviation(w[l], x[l], y[l], z[l]);
-        far |= !(dev <= renorm);
-        very |= !(dev <= slack);
-    }
-    return far | (very << 1);
+    UnitLook<T> look{slack};
+    for (std::size_t l = 0; l < n; ++l) look(w[l], x[l], y[l], z[l]);
+    return look.flags();
 }
 
 template <Arch A, class T>
