@@ -4,7 +4,7 @@
 # QLIFT_PYTHON_INSTALL_DIR (default: the interpreter's site folder below the install prefix).
 
 # NO_EXTRAS: no link-time optimization (GCC 12 warns falsely inside std::string when LTO inlines it).
-pybind11_add_module(qlift_python MODULE NO_EXTRAS qlift_module.cpp archive_jobs.cpp)
+pybind11_add_module(qlift_python MODULE NO_EXTRAS qlift_module.cpp decomposition.cpp archive_jobs.cpp)
 target_link_libraries(qlift_python PRIVATE qlift_api)
 set_target_properties(qlift_python PROPERTIES OUTPUT_NAME qlift LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/python)
 # The stub (editors' completion) beside the module, in the build tree and installed.
