@@ -77,7 +77,7 @@ struct Planes {
 
 template <class T>
 bool same_bits(const T* a, const T* b, std::size_t n) {
-    return std::memcmp(a, b, n * sizeof(T)) == 0;
+    return n == 0 || std::memcmp(a, b, n * sizeof(T)) == 0;  // memcmp's pointers may not be null, even for 0 bytes
 }
 
 template <class T>
