@@ -66,38 +66,41 @@ bool PlanarDecomposition<T>::edited() const noexcept {
     return memory_ && memory_->edited.load();
 }
 
+namespace {
+
+// decompose_planar() into m's planes as they are (`reuse`: nothing else holds them, and they
+// have q's shape) or into new ones.
 template <class T>
-PlanarDecomposition<T> decompose_planar(QuatView<const T> q, const DecomposeOptions& o) {
+PlanarDecomposition<T> decompose_into_memory(QuatView<const T> q, const DecomposeOptions& o,
+                                             std::shared_ptr<typename PlanarDecomposition<T>::Memory> m, bool reuse) {
     return api::translated([&] {
         check_shape(q.frames, q.joints, "the rotations array");
         check_levels(q.frames, o.levels);
-        auto m = std::make_shared<typename PlanarDecomposition<T>::Memory>();
         // The transpose, renormalization and first look at the norms fused into the forward. The
         // frames before `first` pass; from there the exact check throws or counts.
         std::size_t first = 0;
-        m->planes = forward_of_view(q, o.scheme, o.levels, o.exec, first);
+        if (reuse) forward_of_view(q, o.scheme, o.levels, o.exec, first, m->planes);
+        else m->planes = forward_of_view(q, o.scheme, o.levels, o.exec, first);
         if (first < q.frames) check_unit_from(q, o.renormalize, "", first);
+        m->edited.store(false);  // reused: no band view is left to write them
         return PlanarDecomposition<T>(o.scheme, o.levels, q.frames, q.joints, std::move(m));
     });
+}
+
+}  // namespace
+
+template <class T>
+PlanarDecomposition<T> decompose_planar(QuatView<const T> q, const DecomposeOptions& o) {
+    return decompose_into_memory(q, o, std::make_shared<typename PlanarDecomposition<T>::Memory>(), false);
 }
 
 template <class T>
 void decompose_planar_into(QuatView<const T> q, const DecomposeOptions& o, PlanarDecomposition<T>& into) {
     std::shared_ptr<typename PlanarDecomposition<T>::Memory> m = into.memory();
     into = PlanarDecomposition<T>();  // empty on an exception
-    if (!m || m.use_count() != 1 || m->planes.frames() != q.frames || m->planes.lanes() != q.joints) {
-        into = decompose_planar(q, o);
-        return;
-    }
-    api::translated([&] {
-        check_shape(q.frames, q.joints, "the rotations array");
-        check_levels(q.frames, o.levels);
-        std::size_t first = 0;
-        forward_of_view(q, o.scheme, o.levels, o.exec, first, m->planes);
-        if (first < q.frames) check_unit_from(q, o.renormalize, "", first);
-        m->edited.store(false);  // nothing else holds the planes: no band view is left to write them
-        into = PlanarDecomposition<T>(o.scheme, o.levels, q.frames, q.joints, std::move(m));
-    });
+    const bool reuse = m && m.use_count() == 1 && m->planes.frames() == q.frames && m->planes.lanes() == q.joints;
+    if (!reuse) m = std::make_shared<typename PlanarDecomposition<T>::Memory>();
+    into = decompose_into_memory(q, o, std::move(m), reuse);
 }
 
 template <class T>
