@@ -302,15 +302,27 @@ QLIFT_ALGEBRA Quat<V> half_rotation(const Quat<V>& q) noexcept {
 /// 2|u|(|u| + |u_w|). Saves a division and a norm per sample of the linear update. |u| is the
 /// square root itself, not u2·inv_sqrt(u2): a vector square root runs on the divider, beside the
 /// multiplications that bound the vector kernels, where the estimate and its Newton step cost five.
+namespace detail {
+// The sum u = a + s·b of half_of_sum() and its two roots: n = |u| and r = 1/sqrt(2n(n + |u_w|)).
 template <class V>
-QLIFT_ALGEBRA Quat<V> half_of_sum(const Quat<V>& a, const Quat<V>& b, const V& s) noexcept {
+struct SumRoots {
+    Quat<V> u;
+    V n, aw, r;
+};
+template <class V>
+QLIFT_ALGEBRA SumRoots<V> sum_roots(const Quat<V>& a, const Quat<V>& b, const V& s) noexcept {
     using std::abs;
     using std::sqrt;
     const Quat<V> u = a + b * s;
-    const V u2 = norm2(u);
-    const V n = sqrt(u2);
+    const V n = sqrt(norm2(u));
     const V aw = abs(u.w);
-    const V r = inv_sqrt(V(2) * n * (n + aw));
+    return {u, n, aw, inv_sqrt(V(2) * n * (n + aw))};
+}
+}  // namespace detail
+
+template <class V>
+QLIFT_ALGEBRA Quat<V> half_of_sum(const Quat<V>& a, const Quat<V>& b, const V& s) noexcept {
+    const auto [u, n, aw, r] = detail::sum_roots(a, b, s);
     const V k = select(u.w < V(0), -r, r);
     return {(n + aw) * r, u.x * k, u.y * k, u.z * k};
 }
@@ -337,15 +349,12 @@ namespace detail {
 // Q (12 of the product's 16 multiplications) needs only u; p needs n; σr the second root.
 template <class V, bool conjugate>
 QLIFT_ALGEBRA Quat<V> mul_half_of_sum(const Quat<V>& e, const Quat<V>& a, const Quat<V>& b, const V& s) noexcept {
-    using std::abs;
-    using std::sqrt;
-    const Quat<V> u = a + b * s;
+    const auto [u, n, aw, r] = sum_roots(a, b, s);
     const Quat<V> q{-(e.x * u.x + e.y * u.y + e.z * u.z), e.w * u.x + e.y * u.z - e.z * u.y,
                     e.w * u.y - e.x * u.z + e.z * u.x, e.w * u.z + e.x * u.y - e.y * u.x};
-    const V n = sqrt(norm2(u));
     const V sigma = select(u.w < V(0), V(-1), V(1));
     const V p = sigma * n + u.w;
-    const V k = sigma * inv_sqrt(V(2) * n * (n + abs(u.w)));
+    const V k = sigma * r;
     if constexpr (conjugate) return Quat<V>{p * e.w - q.w, p * e.x - q.x, p * e.y - q.y, p * e.z - q.z} * k;
     else return Quat<V>{p * e.w + q.w, p * e.x + q.x, p * e.y + q.y, p * e.z + q.z} * k;
 }
