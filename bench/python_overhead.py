@@ -17,8 +17,13 @@
      the kept blocks, engine/planes_memory.cpp, after the first call);
    - reuse: qlift.decompose(q, out=dec) and qlift.reconstruct(dec, out=back), the objects of the
      previous call reused (for loops over clips of one shape);
+   - keep: b = qlift.reconstruct(qlift.decompose(q)) with the previous b still alive while the new
+     one is made (a pipeline that keeps its results; the kept blocks then hold three);
+   - the plain call's two halves timed apart (decompose; reconstruct of that decomposition);
    and, for the record, the first plain call of the process (the kept blocks empty: page faults).
-2. Two Python threads calling qlift.denoise at once (each threads=1) against one call alone.
+2. Two Python threads calling qlift.denoise at once (each threads=1) against one call alone, for two
+   calls on 4096 x 500 float32: zero=2 (linear, 4 levels: the paper's zeroing, a memory-bound call)
+   and the default method (qlift.denoise(q, threads=1), the call users make).
    Target: < 1.3x the time of one call (the GIL is released while the engine computes).
 
 Usage: PYTHONPATH=build/python bench/python_overhead.py [--bench build/bin/qlift_bench] [--reps 5]
@@ -112,7 +117,30 @@ def main():
     if not np.array_equal(out, rt()):
         sys.exit("the reuse path differs from the plain calls")
     re_min, re_med, re_cpu = best_of(a.reps, reuse)
-    del q, dec, out
+    del dec, out
+    kept = {}
+
+    def keep():
+        kept["b"] = rt()
+
+    keep()
+    kp_min, kp_med, kp_cpu = best_of(a.reps, keep)
+    kept.clear()
+    halves = {}
+
+    def dec_half():
+        halves["d"] = qlift.decompose(q, scheme="linear", levels=6, threads=threads)
+
+    def rec_half():
+        qlift.reconstruct(halves.pop("d"), threads=threads)
+
+    dh, rh = [], []
+    for _ in range(a.reps):
+        dh.append(best_of(1, dec_half))
+        rh.append(best_of(1, rec_half))
+    dh_min, dh_med, dh_cpu = min(x[0] for x in dh), float(np.median([x[0] for x in dh])), min(x[2] for x in dh)
+    rh_min, rh_med, rh_cpu = min(x[0] for x in rh), float(np.median([x[0] for x in rh])), min(x[2] for x in rh)
+    del q
     case = {k: f"{k}/linear/float/1000x8192/threads:{threads}"
             for k in ("roundtrip", "api/arrays", "api/planar", "api/planar_reuse")}
     cpp = cpp_cases(a.bench, list(case.values()), a.reps)
@@ -123,29 +151,39 @@ def main():
 
     # 2. two Python threads at once vs one call
     qs = [random_rotations(4096, 500, seed=s) for s in (1, 2)]
-    den = lambda i: qlift.denoise(qs[i], scheme="linear", levels=4, zero=2, threads=1)  # noqa: E731
-    den(0)
-    one_min, one_med, one_cpu = best_of(a.reps, lambda: den(0))
 
-    def two():
-        ts = [threading.Thread(target=den, args=(i,)) for i in range(2)]
-        for t in ts:
-            t.start()
-        for t in ts:
-            t.join()
+    def one_and_two(den):
+        den(0)
+        one = best_of(a.reps, lambda: den(0))
 
-    two_min, two_med, two_cpu = best_of(a.reps, two)
+        def two():
+            ts = [threading.Thread(target=den, args=(i,)) for i in range(2)]
+            for t in ts:
+                t.start()
+            for t in ts:
+                t.join()
+
+        return one, best_of(a.reps, two)
+
+    (one_min, one_med, one_cpu), (two_min, two_med, two_cpu) = one_and_two(
+        lambda i: qlift.denoise(qs[i], scheme="linear", levels=4, zero=2, threads=1))
+    (dd1_min, dd1_med, dd1_cpu), (dd2_min, dd2_med, dd2_cpu) = one_and_two(lambda i: qlift.denoise(qs[i], threads=1))
 
     rows = [
         (f"round trip 8192x1000x4 float32, linear L=6, threads={threads}, qlift (Python), plain", py_min, py_med, py_cpu),
         ("round trip, qlift (Python), reuse: decompose(out=dec), reconstruct(out=back)", re_min, re_med, re_cpu),
+        ("round trip, qlift (Python), keep: the previous result alive while the next is made", kp_min, kp_med, kp_cpu),
+        ("  its decompose alone (qlift.decompose)", dh_min, dh_med, dh_cpu),
+        ("  its reconstruct alone (qlift.reconstruct of that decomposition)", rh_min, rh_med, rh_cpu),
         ("round trip, qlift (Python), plain, first call of the process (one run)", first, first, float("nan")),
         (f"round trip, qlift_bench {case['roundtrip']} (C++, planes)", cpp_min, cpp_med, cpp_cpu),
         (f"round trip, qlift_bench {case['api/arrays']} (C++ API, arrays)", arr_min, arr_med, arr_cpu),
         (f"round trip, qlift_bench {case['api/planar']} (C++ API, planar)", api_min, api_med, api_cpu),
         (f"round trip, qlift_bench {case['api/planar_reuse']} (C++ API, planar, reuse)", apr_min, apr_med, apr_cpu),
-        ("denoise 4096x500x4 float32 threads=1, one call", one_min, one_med, one_cpu),
-        ("denoise, two Python threads at once (one call each)", two_min, two_med, two_cpu),
+        ("denoise 4096x500x4 float32 zero=2 (linear, 4 levels) threads=1, one call", one_min, one_med, one_cpu),
+        ("denoise zero=2, two Python threads at once (one call each)", two_min, two_med, two_cpu),
+        ("denoise 4096x500x4 float32 default method (automatic) threads=1, one call", dd1_min, dd1_med, dd1_cpu),
+        ("denoise default method, two Python threads at once (one call each)", dd2_min, dd2_med, dd2_cpu),
     ]
     print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
     print(f"{'case':<96} {'min s':>8} {'median s':>9} {'min CPU s':>10}")
@@ -162,14 +200,22 @@ def main():
           f"CPU {py_cpu / api_cpu:.3f}x")
     print(f"overhead Python reuse / C++ API planar reuse: {re_min / apr_min:.3f}x (min), CPU {re_cpu / apr_cpu:.3f}x")
     print(f"C++ API arrays / planes: {arr_min / cpp_min:.3f}x (min); planar / planes: {api_min / cpp_min:.3f}x (min)")
-    print(f"two threads / one call: {two_min / one_min:.3f}x (min), {two_med / one_med:.3f}x (median); target < 1.3")
+    print(f"overhead Python keep / C++ round trip on planes: {kp_min / cpp_min:.3f}x (min); keep / plain: {kp_min / py_min:.3f}x")
+    print(f"two threads / one call, denoise zero=2: {two_min / one_min:.3f}x (min), {two_med / one_med:.3f}x (median); "
+          f"target < 1.3")
     print(f"  CPU time of the two calls / twice one call's: {two_cpu / (2 * one_cpu):.3f} (1 = no cost from running together)")
+    print(f"two threads / one call, denoise default method: {dd2_min / dd1_min:.3f}x (min), {dd2_med / dd1_med:.3f}x (median); "
+          f"target < 1.3")
+    print(f"  CPU time of the two calls / twice one call's: {dd2_cpu / (2 * dd1_cpu):.3f}")
     print(f"round-trip check: max | |a.b| - 1 | = {err:.2e}")
     if a.json:
         with open(a.json, "w") as f:
             json.dump({"rows": rows, "overhead_min": py_min / cpp_min, "overhead_reuse_min": re_min / cpp_min, "overhead_arrays_min": py_min / arr_min,
                        "overhead_api_min": py_min / api_min, "overhead_median": py_med / cpp_med,
-                       "threads_ratio_min": two_min / one_min, "threads_ratio_median": two_med / one_med}, f, indent=1)
+                       "overhead_keep_min": kp_min / cpp_min,
+                       "threads_ratio_min": two_min / one_min, "threads_ratio_median": two_med / one_med,
+                       "threads_ratio_default_min": dd2_min / dd1_min,
+                       "threads_ratio_default_median": dd2_med / dd1_med}, f, indent=1)
 
 
 if __name__ == "__main__":
