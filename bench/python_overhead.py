@@ -11,7 +11,8 @@
      (the module's own path: what the module adds itself is the rest).
    - api/planar_reuse/linear/float/1000x8192/threads:T: the same with the planes and the result
      buffer of the previous iteration reused (decompose_planar_into: the reuse path's engine side).
-   The four C++ cases run in one qlift_bench process, right after the Python timings.
+   The four C++ cases run in one qlift_bench process after the Python timings, and the two take
+   turns --rounds times (a change in the machine's load then touches both sides of the ratio).
    Two ways to call it, each its own row:
    - plain: qlift.reconstruct(qlift.decompose(q)), new objects every call (their memory comes from
      the kept blocks, engine/planes_memory.cpp, after the first call);
@@ -27,7 +28,7 @@
    Target: < 1.3x the time of one call (the GIL is released while the engine computes).
 
 Usage: PYTHONPATH=build/python bench/python_overhead.py [--bench build/bin/qlift_bench] [--reps 5]
-       [--threads 1]   (run it under the shared lock: flock /work/briefs/bench.lock ...)
+       [--rounds 2] [--threads 1]   (run it under the shared lock: flock /work/briefs/bench.lock ...)
 Prints a table; --json FILE also writes the figures.
 """
 import argparse
@@ -53,20 +54,25 @@ def random_rotations(frames, joints, seed=0):
     return np.ascontiguousarray(q, dtype=np.float32)
 
 
-def best_of(reps, f):
-    """(min, median) of the wall time and the min of the process's CPU time (user + sys, all threads)."""
-    times, cpu = [], []
+def samples(reps, f):
+    """[(wall, CPU)] seconds of reps calls of f (CPU: the process's user + sys, all threads)."""
+    runs = []
     for _ in range(reps):
         c0 = time.process_time()
         t0 = time.perf_counter()
         f()
-        times.append(time.perf_counter() - t0)
-        cpu.append(time.process_time() - c0)
-    return min(times), float(np.median(times)), min(cpu)
+        runs.append((time.perf_counter() - t0, time.process_time() - c0))
+    return runs
+
+
+def summary(runs):
+    """(min, median) of the wall times and the min of the CPU times."""
+    wall = [w for w, _ in runs]
+    return min(wall), float(np.median(wall)), min(c for _, c in runs)
 
 
 def cpp_cases(bench, names, reps):
-    """{name: (min, median, min CPU) seconds} of qlift_bench cases, run in one process."""
+    """{name: [(wall, CPU)]} seconds of qlift_bench cases' repetitions, run in one process."""
     pattern = "^(" + "|".join(names) + ")(/real_time)?$"
     out = subprocess.run([bench, f"--benchmark_filter={pattern}", "--benchmark_format=json",
                           f"--benchmark_repetitions={reps}", "--benchmark_min_time=0.5",
@@ -79,9 +85,8 @@ def cpp_cases(bench, names, reps):
         mine = [r for r in runs if r["run_name"].split("/real_time")[0] == name]
         if not mine:
             sys.exit(f"qlift_bench has no case {name}")
-        times = [r["real_time"] * scale[r["time_unit"]] for r in mine]
-        cpu = [r["process_cpu_ms"] * 1e-3 for r in mine if "process_cpu_ms" in r]
-        result[name] = (min(times), float(np.median(times)), min(cpu) if cpu else float("nan"))
+        result[name] = [(r["real_time"] * scale[r["time_unit"]], r.get("process_cpu_ms", float("nan")) * 1e-3)
+                        for r in mine]
     return result
 
 
@@ -90,13 +95,17 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--bench", default=os.path.join(here, "..", "build", "bin", "qlift_bench"))
     ap.add_argument("--reps", type=int, default=5)
+    ap.add_argument("--rounds", type=int, default=2,
+                    help="turns of the Python and the C++ cases (default 2); figures are over all of them")
     ap.add_argument("--threads", type=int, default=1,
                     help="threads of the round trip, Python and C++ alike (default 1, the target's case)")
     ap.add_argument("--json")
     a = ap.parse_args()
     threads = a.threads if a.threads > 0 else (os.cpu_count() or 1)
 
-    # 1. overhead of the module's round trip
+    # 1. overhead of the module's round trip. The Python cases and the C++ cases take turns,
+    # --rounds times, so that a change in the machine's load between them touches both sides; each
+    # figure is the min (median) over all the rounds' repetitions.
     q = random_rotations(8192, 1000)
     rt = lambda: qlift.reconstruct(qlift.decompose(q, scheme="linear", levels=6, threads=threads),  # noqa: E731
                                    threads=threads)
@@ -105,7 +114,6 @@ def main():
     first = time.perf_counter() - t0
     err = float(np.max(np.abs(np.abs(np.sum(back.astype(np.float64) * q, axis=-1)) - 1)))
     del back
-    py_min, py_med, py_cpu = best_of(a.reps, rt)
     dec = qlift.decompose(q, scheme="linear", levels=6, threads=threads)
     out = qlift.reconstruct(dec, threads=threads)
 
@@ -116,17 +124,10 @@ def main():
     reuse()
     if not np.array_equal(out, rt()):
         sys.exit("the reuse path differs from the plain calls")
-    re_min, re_med, re_cpu = best_of(a.reps, reuse)
-    del dec, out
-    kept = {}
+    kept, halves = {}, {}
 
     def keep():
         kept["b"] = rt()
-
-    keep()
-    kp_min, kp_med, kp_cpu = best_of(a.reps, keep)
-    kept.clear()
-    halves = {}
 
     def dec_half():
         halves["d"] = qlift.decompose(q, scheme="linear", levels=6, threads=threads)
@@ -134,28 +135,37 @@ def main():
     def rec_half():
         qlift.reconstruct(halves.pop("d"), threads=threads)
 
-    dh, rh = [], []
-    for _ in range(a.reps):
-        dh.append(best_of(1, dec_half))
-        rh.append(best_of(1, rec_half))
-    dh_min, dh_med, dh_cpu = min(x[0] for x in dh), float(np.median([x[0] for x in dh])), min(x[2] for x in dh)
-    rh_min, rh_med, rh_cpu = min(x[0] for x in rh), float(np.median([x[0] for x in rh])), min(x[2] for x in rh)
-    del q
     case = {k: f"{k}/linear/float/1000x8192/threads:{threads}"
             for k in ("roundtrip", "api/arrays", "api/planar", "api/planar_reuse")}
-    cpp = cpp_cases(a.bench, list(case.values()), a.reps)
-    cpp_min, cpp_med, cpp_cpu = cpp[case["roundtrip"]]
-    arr_min, arr_med, arr_cpu = cpp[case["api/arrays"]]
-    api_min, api_med, api_cpu = cpp[case["api/planar"]]
-    apr_min, apr_med, apr_cpu = cpp[case["api/planar_reuse"]]
+    py = {k: [] for k in ("plain", "reuse", "keep", "dec", "rec")}
+    cpp = {name: [] for name in case.values()}
+    keep()
+    for _ in range(a.rounds):
+        py["plain"] += samples(a.reps, rt)
+        py["reuse"] += samples(a.reps, reuse)
+        py["keep"] += samples(a.reps, keep)
+        kept.clear()
+        for _ in range(a.reps):
+            py["dec"] += samples(1, dec_half)
+            py["rec"] += samples(1, rec_half)
+        for name, runs in cpp_cases(a.bench, list(case.values()), a.reps).items():
+            cpp[name] += runs
+    del q, dec, out
+    py_min, py_med, py_cpu = summary(py["plain"])
+    re_min, re_med, re_cpu = summary(py["reuse"])
+    kp_min, kp_med, kp_cpu = summary(py["keep"])
+    dh_min, dh_med, dh_cpu = summary(py["dec"])
+    rh_min, rh_med, rh_cpu = summary(py["rec"])
+    cpp_min, cpp_med, cpp_cpu = summary(cpp[case["roundtrip"]])
+    arr_min, arr_med, arr_cpu = summary(cpp[case["api/arrays"]])
+    api_min, api_med, api_cpu = summary(cpp[case["api/planar"]])
+    apr_min, apr_med, apr_cpu = summary(cpp[case["api/planar_reuse"]])
 
-    # 2. two Python threads at once vs one call
+    # 2. two Python threads at once vs one call, taking turns (one call, then two at once) in
+    # every repetition.
     qs = [random_rotations(4096, 500, seed=s) for s in (1, 2)]
 
     def one_and_two(den):
-        den(0)
-        one = best_of(a.reps, lambda: den(0))
-
         def two():
             ts = [threading.Thread(target=den, args=(i,)) for i in range(2)]
             for t in ts:
@@ -163,7 +173,13 @@ def main():
             for t in ts:
                 t.join()
 
-        return one, best_of(a.reps, two)
+        den(0)
+        two()
+        one_runs, two_runs = [], []
+        for _ in range(a.rounds * a.reps):
+            one_runs += samples(1, lambda: den(0))
+            two_runs += samples(1, two)
+        return summary(one_runs), summary(two_runs)
 
     (one_min, one_med, one_cpu), (two_min, two_med, two_cpu) = one_and_two(
         lambda i: qlift.denoise(qs[i], scheme="linear", levels=4, zero=2, threads=1))
