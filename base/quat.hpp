@@ -80,16 +80,25 @@ QLIFT_ALGEBRA Quat<V> conj(const Quat<V>& q) noexcept {
     return {q.w, -q.x, -q.y, -q.z};
 }
 
-/// conj(a)·b without forming conj(a): the rotation taking a to b.
+/// conj(a)·b without forming conj(a): the rotation taking a to b. The Hamilton product with
+/// conj(a)'s signs taken into its terms: bitwise conj(a) * b (a negation is exact, x - (-y) is
+/// x + y, and the terms and their order are the product's), without the three negations that
+/// the vector kernels otherwise spend on conj(a) before the product.
 template <class V>
 QLIFT_ALGEBRA Quat<V> conj_mul(const Quat<V>& a, const Quat<V>& b) noexcept {
-    return conj(a) * b;
+    return {a.w * b.w + a.x * b.x + a.y * b.y + a.z * b.z,
+            a.w * b.x - a.x * b.w - a.y * b.z + a.z * b.y,
+            a.w * b.y + a.x * b.z - a.y * b.w - a.z * b.x,
+            a.w * b.z - a.x * b.y + a.y * b.x - a.z * b.w};
 }
 
-/// a·conj(b).
+/// a·conj(b), the signs taken into the terms as in conj_mul (bitwise a * conj(b)).
 template <class V>
 QLIFT_ALGEBRA Quat<V> mul_conj(const Quat<V>& a, const Quat<V>& b) noexcept {
-    return a * conj(b);
+    return {a.w * b.w + a.x * b.x + a.y * b.y + a.z * b.z,
+            -(a.w * b.x) + a.x * b.w - a.y * b.z + a.z * b.y,
+            -(a.w * b.y) + a.x * b.z + a.y * b.w - a.z * b.x,
+            -(a.w * b.z) - a.x * b.y + a.y * b.x + a.z * b.w};
 }
 
 /// Summed pairwise, (w + x) + (y + z): two multiply-adds and an add deep instead of four, so the
@@ -304,25 +313,24 @@ QLIFT_ALGEBRA Quat<V> half_rotation(const Quat<V>& q) noexcept {
 /// multiplications that bound the vector kernels, where the estimate and its Newton step cost five.
 namespace detail {
 // The sum u = a + s·b of half_of_sum() and its two roots: n = |u| and r = 1/sqrt(2n(n + |u_w|)).
+// Results through references, not a returned struct: GCC kept a struct of seven AVX-512 vectors
+// in memory (nine dead stores to the stack per vector of the linear updates).
 template <class V>
-struct SumRoots {
-    Quat<V> u;
-    V n, aw, r;
-};
-template <class V>
-QLIFT_ALGEBRA SumRoots<V> sum_roots(const Quat<V>& a, const Quat<V>& b, const V& s) noexcept {
+QLIFT_ALGEBRA void sum_roots(const Quat<V>& a, const Quat<V>& b, const V& s, Quat<V>& u, V& n, V& aw, V& r) noexcept {
     using std::abs;
     using std::sqrt;
-    const Quat<V> u = a + b * s;
-    const V n = sqrt(norm2(u));
-    const V aw = abs(u.w);
-    return {u, n, aw, inv_sqrt(V(2) * n * (n + aw))};
+    u = a + b * s;
+    n = sqrt(norm2(u));
+    aw = abs(u.w);
+    r = inv_sqrt(V(2) * n * (n + aw));
 }
 }  // namespace detail
 
 template <class V>
 QLIFT_ALGEBRA Quat<V> half_of_sum(const Quat<V>& a, const Quat<V>& b, const V& s) noexcept {
-    const auto [u, n, aw, r] = detail::sum_roots(a, b, s);
+    Quat<V> u;
+    V n, aw, r;
+    detail::sum_roots(a, b, s, u, n, aw, r);
     const V k = select(u.w < V(0), -r, r);
     return {(n + aw) * r, u.x * k, u.y * k, u.z * k};
 }
@@ -349,14 +357,18 @@ namespace detail {
 // Q (12 of the product's 16 multiplications) needs only u; p needs n; σr the second root.
 template <class V, bool conjugate>
 QLIFT_ALGEBRA Quat<V> mul_half_of_sum(const Quat<V>& e, const Quat<V>& a, const Quat<V>& b, const V& s) noexcept {
-    const auto [u, n, aw, r] = sum_roots(a, b, s);
-    const Quat<V> q{-(e.x * u.x + e.y * u.y + e.z * u.z), e.w * u.x + e.y * u.z - e.z * u.y,
-                    e.w * u.y - e.x * u.z + e.z * u.x, e.w * u.z + e.x * u.y - e.y * u.x};
+    Quat<V> u;
+    V n, aw, r;
+    sum_roots(a, b, s, u, n, aw, r);
+    // Q = (-qw, qx, qy, qz): its real part's sign is taken into the sums below (x - (-y) is x + y).
+    const V qw = e.x * u.x + e.y * u.y + e.z * u.z;
+    const V qx = e.w * u.x + e.y * u.z - e.z * u.y, qy = e.w * u.y - e.x * u.z + e.z * u.x,
+            qz = e.w * u.z + e.x * u.y - e.y * u.x;
     const V sigma = select(u.w < V(0), V(-1), V(1));
     const V p = sigma * n + u.w;
     const V k = sigma * r;
-    if constexpr (conjugate) return Quat<V>{p * e.w - q.w, p * e.x - q.x, p * e.y - q.y, p * e.z - q.z} * k;
-    else return Quat<V>{p * e.w + q.w, p * e.x + q.x, p * e.y + q.y, p * e.z + q.z} * k;
+    if constexpr (conjugate) return Quat<V>{p * e.w + qw, p * e.x - qx, p * e.y - qy, p * e.z - qz} * k;
+    else return Quat<V>{p * e.w - qw, p * e.x + qx, p * e.y + qy, p * e.z + qz} * k;
 }
 }  // namespace detail
 
