@@ -102,6 +102,36 @@ std::size_t inverse_advance(const Block<V, T>& x, Scheme scheme, const LevelShap
     return after_updates < after_predicts ? after_updates : after_predicts;
 }
 
+// Haar, levels l and u = l + 1 together (haar_forward_rows4) as far as the wavefront allows: group
+// g is l's pairs 2g and 2g + 1 and u's pair g, run while neither level has gone past the group's
+// start, and l's samples 4g .. 4g + 3 are final. The same row operations on the same rows, each
+// after the ones it reads: forward_advance of l and u then go on from where this stopped (odd
+// tails), with the results and progress of the two levels run one after the other.
+template <class V, class T>
+void haar_forward_two_levels(const Block<V, T>& x, const LevelShape& l, const LevelShape& u, Progress& p, Progress& q,
+                             std::size_t ready) noexcept {
+    for (; q.a < u.n_odd && p.a == 2 * q.a && 4 * q.a + 3 < ready; p.a += 2, ++q.a) {
+        const std::size_t r = 4 * q.a;
+        haar_forward_rows4<V>(x.row(r * l.step), x.row((r + 1) * l.step), x.row((r + 2) * l.step),
+                              x.row((r + 3) * l.step), x.lanes);
+    }
+}
+
+// Haar inverse, levels u and l = u - 1 together (haar_inverse_rows4): group g is u's pair g and
+// l's pairs 2g and 2g + 1, run while neither level has gone past the group's start, u's pair g
+// is ready and l's details 2g, 2g + 1 have been released (< l_free). inverse_advance of u and l
+// then go on from where this stopped, as in haar_forward_two_levels.
+template <class V, class T>
+void haar_inverse_two_levels(const Block<V, T>& x, const LevelShape& u, const LevelShape& l, Progress& q, Progress& p,
+                             std::size_t ready, std::size_t l_free) noexcept {
+    for (; q.a < u.n_odd && q.a < ready && p.a == 2 * q.a && 2 * q.a + 1 < l.n_odd && 2 * q.a + 1 < l_free;
+         ++q.a, p.a += 2) {
+        const std::size_t r = 4 * q.a;
+        haar_inverse_rows4<V>(x.row(r * l.step), x.row((r + 1) * l.step), x.row((r + 2) * l.step),
+                              x.row((r + 3) * l.step), x.lanes);
+    }
+}
+
 }  // namespace detail
 
 namespace detail {
@@ -120,6 +150,7 @@ struct Hooks {
         if (to > from && h && h->details) h->details(h->ctx, j, from, to);
         from = to > from ? to : from;
     }
+    bool has_details() const noexcept { return h && h->details; }
     void finished(std::size_t to) noexcept {
         if (to > done && h && h->done) h->done(h->ctx, done, to);
         done = to > done ? to : done;
@@ -136,6 +167,9 @@ std::size_t forward_step(const Block<V, T>& x, Scheme scheme, int levels, const 
     for (int j = 0; j < levels; ++j) {
         const LevelShape& l = shape[j];
         const Progress& p = progress[j];
+        // Haar: levels 1 and 2, 3 and 4, 5 and 6 in one pass over their rows where they can.
+        if (scheme == Scheme::haar && j % 2 == 0 && j + 1 < levels)
+            haar_forward_two_levels<V>(x, l, shape[j + 1], progress[j], progress[j + 1], ready);
         ready = forward_advance<V>(x, scheme, l, progress[j], ready);
         // Details this level's forward never reads again. Haar: pairs done. Linear: d_i is read
         // by the updates of e_i and e_(i+1).
@@ -157,6 +191,11 @@ std::size_t inverse_step(const Block<V, T>& x, Scheme scheme, int levels, const 
         // A level's steps with `ready` coarse samples read details < min(ready, n_odd).
         if (!hooked) hooks.details(j + 1, ready < shape[j].n_odd ? ready : shape[j].n_odd);
         else if (const std::size_t free = hooks.hooked[j]; free < shape[j].n_odd && ready > free) ready = free;
+        // Haar: levels 6 and 5, 4 and 3, 2 and 1 in one pass, as the forward pairs them; without
+        // `hooked`, only when no details hook is waiting to see level j - 1's details first.
+        if (scheme == Scheme::haar && j % 2 == 1 && (hooked || !hooks.has_details()))
+            haar_inverse_two_levels<V>(x, shape[j], shape[j - 1], progress[j], progress[j - 1], ready,
+                                       hooked ? hooks.hooked[j - 1] : shape[j - 1].n_odd);
         ready = inverse_advance<V>(x, scheme, shape[j], progress[j], ready);
     }
     hooks.finished(ready);

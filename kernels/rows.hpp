@@ -83,6 +83,40 @@ void haar_inverse_row(Row<T> even, Row<T> odd, std::size_t n) noexcept {
     }
 }
 
+// Two levels in one pass over four rows: the pairs (r0, r1) and (r2, r3) of a level, then the
+// pair of their coarse samples (r0, r2) of the next, held in registers: the same arithmetic as
+// haar_forward_row on (r0, r1), (r2, r3), then (r0, r2), so bitwise its results, with the coarse
+// samples of the first level neither stored nor loaded again. (The drivers' wavefront runs the
+// pairs of levels 1 and 2, 3 and 4, 5 and 6 so: levels.hpp.)
+template <class V, class T>
+void haar_forward_rows4(Row<T> r0, Row<T> r1, Row<T> r2, Row<T> r3, std::size_t n) noexcept {
+    for (std::size_t i = 0; i < n; i += lanes_per<V>) {
+        const Quat<V> e0 = load<V>(r0, i), o0 = load<V>(r1, i), e1 = load<V>(r2, i), o1 = load<V>(r3, i);
+        const Quat<V> m0 = midpoint(e0, o0), m1 = midpoint(e1, o1);
+        store(r1, i, mul_conj(o0, m0));
+        store(r3, i, mul_conj(o1, m1));
+        const Quat<V> m = midpoint(m0, m1);
+        store(r2, i, mul_conj(m1, m));
+        store(r0, i, m);
+    }
+}
+
+// The inverse of haar_forward_rows4: haar_inverse_row on (r0, r2), then on (r0, r1) and (r2, r3).
+template <class V, class T>
+void haar_inverse_rows4(Row<T> r0, Row<T> r1, Row<T> r2, Row<T> r3, std::size_t n) noexcept {
+    for (std::size_t i = 0; i < n; i += lanes_per<V>) {
+        const Quat<V> c = load<V>(r0, i), d = load<V>(r2, i);
+        const Quat<V> m1 = d * c;
+        const Quat<V> m0 = reflect_through(m1, c);
+        const Quat<V> d0 = load<V>(r1, i), d1 = load<V>(r3, i);
+        const Quat<V> o0 = d0 * m0, o1 = d1 * m1;
+        store(r0, i, reflect_through(o0, m0));
+        store(r1, i, o0);
+        store(r2, i, reflect_through(o1, m1));
+        store(r3, i, o1);
+    }
+}
+
 // ---- Linear (paper V.C) -------------------------------------------------------------------
 // The scheme's two decisions take b or -b by the sign of a dot product g = a·b: the predict's
 // midpoint(e_i, e_i+1) and the update's midpoint(d_i-1, d_i). Near g = 0 (a and b a 180° turn

@@ -295,6 +295,55 @@ TYPED_TEST(Kernels, LinearDriversGiveTheBitsOfTheRowKernels) {
     }
 }
 
+// Haar level by level from the dispatched pair kernels (every pair of a level, then the next
+// level): the drivers, which run two levels at once over four rows where they can
+// (kernels/levels.hpp, haar_forward_rows4), must give these bits on every architecture, with
+// odd lengths and odd level counts (a level left alone, tails of single pairs), forward and
+// inverse, also through the round-trip driver.
+template <class T>
+void haar_by_rows(const kernels::ArchKernels<T>& k, QuatPlanes<T>& q, int levels, bool inverse) {
+    auto row = [&](std::size_t r) {
+        const std::size_t o = r * q.stride();
+        return kernels::Row<T>{q.plane(0) + o, q.plane(1) + o, q.plane(2) + o, q.plane(3) + o};
+    };
+    for (int n = 0; n < levels; ++n) {
+        const int j = inverse ? levels - n : n + 1;
+        const std::size_t len = level_length(q.frames(), j - 1), step = std::size_t(1) << (j - 1);
+        for (std::size_t i = 0; i < len / 2; ++i)
+            k.row(inverse ? RowOp::haar_inverse : RowOp::haar_forward, row(2 * i * step), row((2 * i + 1) * step),
+                  row(0), q.stride());
+    }
+}
+
+TYPED_TEST(Kernels, HaarDriversGiveTheBitsOfThePairKernels) {
+    using T = TypeParam;
+    for (Arch arch : {Arch::scalar, Arch::sse4_2, Arch::avx2, Arch::avx512}) {
+        if (!arch_supported(arch)) continue;
+        const auto k = kernels::kernels_for<T>(arch);
+        for (std::size_t frames : {2, 3, 4, 5, 6, 7, 8, 11, 64, 67, 333}) {
+            for (int levels = 1; levels <= std::min(6, max_levels(frames)); ++levels) {
+                const QuatPlanes<T> input = random_signal<T>(frames, lane_pad<T> + 3, frames + 17 * levels);
+                QuatPlanes<T> rows = input.clone(), driven = input.clone();
+                haar_by_rows(k, rows, levels, false);
+                forward(driven, Scheme::haar, levels, Exec{arch, 1});
+                EXPECT_TRUE(bitwise_equal(rows, driven)) << name(arch) << " frames " << frames << " L " << levels;
+                haar_by_rows(k, rows, levels, true);
+                inverse(driven, Scheme::haar, levels, Exec{arch, 1});
+                EXPECT_TRUE(bitwise_equal(rows, driven)) << name(arch) << " frames " << frames << " L " << levels << " inverse";
+                // The round-trip driver (forward and inverse in one wavefront, windows of 1 to 16 rows).
+                for (std::size_t window : {1, 5, 16}) {
+                    QuatPlanes<T> trip = input.clone();
+                    const kernels::PlanesView<T> v{{trip.plane(0), trip.plane(1), trip.plane(2), trip.plane(3)},
+                                                   trip.stride(), trip.frames()};
+                    k.levels(kernels::Direction::round_trip, v, Scheme::haar, levels, 0, trip.stride(), window, nullptr);
+                    EXPECT_TRUE(bitwise_equal(rows, trip)) << name(arch) << " frames " << frames << " L " << levels
+                                                           << " round trip, window " << window;
+                }
+            }
+        }
+    }
+}
+
 TYPED_TEST(Kernels, AnyWavefrontWindowComputesTheSameBits) {
     using T = TypeParam;
     for (std::size_t frames : {2, 3, 10, 129, 1000}) {
