@@ -178,11 +178,16 @@ QLIFT_KERNEL_INLINE xsimd::batch<T, A> with_low_bit_sign(const xsimd::batch<T, A
 }
 
 /// The forward's choice for g: -1 if g < 0, else +1, recorded in `carrier` where |g| is in the band.
+/// The bit work is skipped when no lane is in the band (nearly always): the same values either way,
+/// callgrind (AVX2, 1,008 x 1,024, 6 levels) 8.40 -> 7.91 instructions per signal quaternion for the
+/// predicts, 9.75 -> 8.89 for the updates. (The inverse's reading stays one select: the early-out
+/// added instructions there.)
 template <template <class> class Band, class V>
 QLIFT_KERNEL_INLINE V record_choice(const V& g, V& carrier) noexcept {
     using std::abs;
     const V s = select(g < V(0), V(-1), V(1));
-    carrier = select(abs(g) <= V(Band<typename vec<V>::element>::forward), with_low_bit_sign(carrier, s), carrier);
+    const auto in_band = abs(g) <= V(Band<typename vec<V>::element>::forward);
+    if (any(in_band)) carrier = select(in_band, with_low_bit_sign(carrier, s), carrier);
     return s;
 }
 
