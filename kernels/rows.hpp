@@ -19,7 +19,10 @@
 #include "kernels/views.hpp"
 
 // The helpers of the row kernels below are always inlined (GCC left record_choice out of line, a
-// call per vector, in a larger kernel); the kernels themselves are the functions emitted.
+// call per vector, in a larger kernel). So are the linear row kernels and the four-row Haar kernels,
+// into the drivers' loops (kernels/levels.hpp): a call per row, its 12-16 row pointers passed on
+// the stack, cost 9-14% of a round trip on rows of 64 lanes (64 x 131072, one thread); they are
+// emitted on their own only for run_row (tests, benchmarks). Inlining changes no result.
 #define QLIFT_KERNEL_INLINE [[gnu::always_inline]] inline
 
 namespace qlift::kernels {
@@ -89,7 +92,7 @@ void haar_inverse_row(Row<T> even, Row<T> odd, std::size_t n) noexcept {
 // samples of the first level neither stored nor loaded again. (The drivers' wavefront runs the
 // pairs of levels 1 and 2, 3 and 4, 5 and 6 so: levels.hpp.)
 template <class V, class T>
-void haar_forward_rows4(Row<T> r0, Row<T> r1, Row<T> r2, Row<T> r3, std::size_t n) noexcept {
+QLIFT_KERNEL_INLINE void haar_forward_rows4(Row<T> r0, Row<T> r1, Row<T> r2, Row<T> r3, std::size_t n) noexcept {
     for (std::size_t i = 0; i < n; i += lanes_per<V>) {
         const Quat<V> e0 = load<V>(r0, i), o0 = load<V>(r1, i), e1 = load<V>(r2, i), o1 = load<V>(r3, i);
         const Quat<V> m0 = midpoint(e0, o0), m1 = midpoint(e1, o1);
@@ -103,7 +106,7 @@ void haar_forward_rows4(Row<T> r0, Row<T> r1, Row<T> r2, Row<T> r3, std::size_t 
 
 // The inverse of haar_forward_rows4: haar_inverse_row on (r0, r2), then on (r0, r1) and (r2, r3).
 template <class V, class T>
-void haar_inverse_rows4(Row<T> r0, Row<T> r1, Row<T> r2, Row<T> r3, std::size_t n) noexcept {
+QLIFT_KERNEL_INLINE void haar_inverse_rows4(Row<T> r0, Row<T> r1, Row<T> r2, Row<T> r3, std::size_t n) noexcept {
     for (std::size_t i = 0; i < n; i += lanes_per<V>) {
         const Quat<V> c = load<V>(r0, i), d = load<V>(r2, i);
         const Quat<V> m1 = d * c;
@@ -201,7 +204,7 @@ QLIFT_KERNEL_INLINE V recorded_choice(const V& g, const V& carrier) noexcept {
 
 // predict: d_i = slerp(e_i, e_i+1, 1/2)^-1 · o_i  (o -> d in place; the choice in d_i.w)
 template <class V, class T>
-void linear_predict_row(Row<const T> e0, Row<const T> e1, Row<T> o, std::size_t n) noexcept {
+QLIFT_KERNEL_INLINE void linear_predict_row(Row<const T> e0, Row<const T> e1, Row<T> o, std::size_t n) noexcept {
     for (std::size_t i = 0; i < n; i += lanes_per<V>) {
         const Quat<V> a = load<V>(e0, i), b = load<V>(e1, i);
         const V g = dot(a, b);
@@ -213,7 +216,7 @@ void linear_predict_row(Row<const T> e0, Row<const T> e1, Row<T> o, std::size_t 
 
 // undo predict: o_i = slerp(e_i, e_i+1, 1/2) · d_i  (d -> o in place)
 template <class V, class T>
-void linear_undo_predict_row(Row<const T> e0, Row<const T> e1, Row<T> d, std::size_t n) noexcept {
+QLIFT_KERNEL_INLINE void linear_undo_predict_row(Row<const T> e0, Row<const T> e1, Row<T> d, std::size_t n) noexcept {
     for (std::size_t i = 0; i < n; i += lanes_per<V>) {
         const Quat<V> a = load<V>(e0, i), b = load<V>(e1, i), q = load<V>(d, i);
         store(d, i, mul_normalized(a + b * recorded_choice<predict_band>(dot(a, b), q.w), q));
@@ -223,7 +226,7 @@ void linear_undo_predict_row(Row<const T> e0, Row<const T> e1, Row<T> d, std::si
 // update: c_i = e_i · slerp(d_i-1, d_i, 1/2)^(1/2)  (e -> c in place; the choice in d_i.x, so
 // d1 is written too: each d_i is the second detail of one update only, c_i's)
 template <class V, class T>
-void linear_update_row(Row<const T> d0, Row<T> d1, Row<T> e, std::size_t n) noexcept {
+QLIFT_KERNEL_INLINE void linear_update_row(Row<const T> d0, Row<T> d1, Row<T> e, std::size_t n) noexcept {
     using std::abs;
     for (std::size_t i = 0; i < n; i += lanes_per<V>) {
         const Quat<V> a = load<V>(d0, i);
@@ -238,7 +241,7 @@ void linear_update_row(Row<const T> d0, Row<T> d1, Row<T> e, std::size_t n) noex
 // undo update: e_i = c_i · slerp(d_i-1, d_i, 1/2)^(-1/2)  (c -> e in place; the paper prints
 // the forward exponent here, the true inverse is this one)
 template <class V, class T>
-void linear_undo_update_row(Row<const T> d0, Row<const T> d1, Row<T> c, std::size_t n) noexcept {
+QLIFT_KERNEL_INLINE void linear_undo_update_row(Row<const T> d0, Row<const T> d1, Row<T> c, std::size_t n) noexcept {
     for (std::size_t i = 0; i < n; i += lanes_per<V>) {
         const Quat<V> a = load<V>(d0, i), b = load<V>(d1, i);
         store(c, i, mul_conj_half_of_sum(load<V>(c, i), a, b, recorded_choice<update_band>(dot(a, b), b.x)));
