@@ -240,19 +240,27 @@ TYPED_TEST(Kernels, LinearFramePiecesGiveTheBitsOfOneThread) {
             }
 }
 
-// The linear scheme level by level from the dispatched row kernels, in the paper's order (all
-// predicts, then all updates; the inverse in reverse): the multi-level drivers, whose wavefront
-// interleaves the steps of all levels (kernels/levels.hpp), must give these bits on every
-// architecture, recorded choices included.
-template <class T>
-void linear_by_rows(const kernels::ArchKernels<T>& k, QuatPlanes<T>& q, int levels, bool inverse) {
+// level(row, len, step) for levels 1..levels (inverse: levels..1), row(r) the planes' row r and
+// len the level's input length.
+template <class T, class F>
+void level_by_level(QuatPlanes<T>& q, int levels, bool inverse, F&& level) {
     auto row = [&](std::size_t r) {
         const std::size_t o = r * q.stride();
         return kernels::Row<T>{q.plane(0) + o, q.plane(1) + o, q.plane(2) + o, q.plane(3) + o};
     };
     for (int n = 0; n < levels; ++n) {
         const int j = inverse ? levels - n : n + 1;
-        const std::size_t len = level_length(q.frames(), j - 1), step = std::size_t(1) << (j - 1);
+        level(row, level_length(q.frames(), j - 1), std::size_t(1) << (j - 1));
+    }
+}
+
+// The linear scheme level by level from the dispatched row kernels, in the paper's order (all
+// predicts, then all updates; the inverse in reverse): the multi-level drivers, whose wavefront
+// interleaves the steps of all levels (kernels/levels.hpp), must give these bits on every
+// architecture, recorded choices included.
+template <class T>
+void linear_by_rows(const kernels::ArchKernels<T>& k, QuatPlanes<T>& q, int levels, bool inverse) {
+    level_by_level(q, levels, inverse, [&](auto row, std::size_t len, std::size_t step) {
         const std::size_t n_even = (len + 1) / 2, n_odd = len / 2;
         auto e = [&](std::size_t i) { return row(2 * i * step); };
         auto d = [&](std::size_t i) { return row((2 * i + 1) * step); };
@@ -264,7 +272,7 @@ void linear_by_rows(const kernels::ArchKernels<T>& k, QuatPlanes<T>& q, int leve
         };
         if (!inverse) predicts(RowOp::linear_predict), updates(RowOp::linear_update);
         else updates(RowOp::linear_undo_update), predicts(RowOp::linear_undo_predict);
-    }
+    });
 }
 
 TYPED_TEST(Kernels, LinearDriversGiveTheBitsOfTheRowKernels) {
@@ -302,17 +310,11 @@ TYPED_TEST(Kernels, LinearDriversGiveTheBitsOfTheRowKernels) {
 // inverse, also through the round-trip driver.
 template <class T>
 void haar_by_rows(const kernels::ArchKernels<T>& k, QuatPlanes<T>& q, int levels, bool inverse) {
-    auto row = [&](std::size_t r) {
-        const std::size_t o = r * q.stride();
-        return kernels::Row<T>{q.plane(0) + o, q.plane(1) + o, q.plane(2) + o, q.plane(3) + o};
-    };
-    for (int n = 0; n < levels; ++n) {
-        const int j = inverse ? levels - n : n + 1;
-        const std::size_t len = level_length(q.frames(), j - 1), step = std::size_t(1) << (j - 1);
+    level_by_level(q, levels, inverse, [&](auto row, std::size_t len, std::size_t step) {
         for (std::size_t i = 0; i < len / 2; ++i)
             k.row(inverse ? RowOp::haar_inverse : RowOp::haar_forward, row(2 * i * step), row((2 * i + 1) * step),
                   row(0), q.stride());
-    }
+    });
 }
 
 TYPED_TEST(Kernels, HaarDriversGiveTheBitsOfThePairKernels) {
