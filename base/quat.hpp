@@ -306,11 +306,6 @@ QLIFT_ALGEBRA Quat<V> half_rotation(const Quat<V>& q) noexcept {
     return normalize(Quat<V>{p.w + V(1), p.x, p.y, p.z});
 }
 
-/// half_rotation(normalize(a + s·b)) for s = +1 or -1, in one normalization: with u = a + s·b,
-/// 1 + sign(u_w)·u/|u| is parallel to (|u| + |u_w|, sign(u_w)·u_xyz), whose squared norm is
-/// 2|u|(|u| + |u_w|). Saves a division and a norm per sample of the linear update. |u| is the
-/// square root itself, not u2·inv_sqrt(u2): a vector square root runs on the divider, beside the
-/// multiplications that bound the vector kernels, where the estimate and its Newton step cost five.
 namespace detail {
 // The sum u = a + s·b of half_of_sum() and its two roots: n = |u| and r = 1/sqrt(2n(n + |u_w|)).
 // Results through references, not a returned struct: GCC kept a struct of seven AVX-512 vectors
@@ -326,6 +321,11 @@ QLIFT_ALGEBRA void sum_roots(const Quat<V>& a, const Quat<V>& b, const V& s, Qua
 }
 }  // namespace detail
 
+/// half_rotation(normalize(a + s·b)) for s = +1 or -1, in one normalization: with u = a + s·b,
+/// 1 + sign(u_w)·u/|u| is parallel to (|u| + |u_w|, sign(u_w)·u_xyz), whose squared norm is
+/// 2|u|(|u| + |u_w|). Saves a division and a norm per sample of the linear update. |u| is the
+/// square root itself, not u2·inv_sqrt(u2): a vector square root runs on the divider, beside the
+/// multiplications that bound the vector kernels, where the estimate and its Newton step cost five.
 template <class V>
 QLIFT_ALGEBRA Quat<V> half_of_sum(const Quat<V>& a, const Quat<V>& b, const V& s) noexcept {
     Quat<V> u;
