@@ -107,7 +107,7 @@ struct NewRotations {
     std::size_t first = 0;
     io::QuatArray<T> values;
     std::vector<io::EncodedChunk> chunks;
-    bool written = false;  // raw, on the compute thread (io/raw_rows.hpp)
+    bool written = false;  // raw (io/raw_rows.hpp), by write_raw()
 
     void encode() {
         if (!layout.direct || layout.element_size != sizeof(T) || layout.chunk_rows == 0) return;
@@ -166,13 +166,13 @@ struct Job {
     // Held for every call on `w`: a clip of one block creates its output on the reading thread
     // (ClipJob::prepare), while the writing thread writes earlier clips.
     mutable std::mutex writing;
-    // New unfiltered values are written raw from the compute threads (io/raw_rows.hpp), not
-    // through HDF5 on the writing thread; QLIFT_RAW_WRITES=0 turns that off (for comparison).
+    // New unfiltered values are written raw (io/raw_rows.hpp) by the writing thread, not through
+    // HDF5 (its chunk path and global lock); QLIFT_RAW_WRITES=0 turns that off (for comparison).
     bool raw = true;
 };
 
-// Where a clip's new values go when they are written raw, from the compute threads
-// (io/raw_rows.hpp): set by prepare() before any of the clip's blocks is computed.
+// Where a clip's new values go when they are written raw (io/raw_rows.hpp): set by prepare()
+// before any of the clip's blocks is computed.
 struct RawTargets {
     io::RawRows rotations;           // denoise, reconstruct: the new rotations; decompose: the copied ones
     std::vector<io::RawRows> parts;  // decompose: coarse, detail_1 .. detail_levels (empty: through HDF5)
@@ -184,7 +184,7 @@ struct BlockWork {
     StoredRotations<T> original;  // decompose, denoise: the window's rotations
     io::WaveletArrays<T> window;  // reconstruct: the window's rows of every band
     io::WaveletArrays<T> share;   // decompose: the block's rows of every band
-    bool share_written = false;   // decompose: written raw on the compute thread
+    bool share_written = false;   // decompose: written raw, by write_raw()
     NewRotations<T> rotations;    // reconstruct, denoise: the block's new rotations
     Change change;                // denoise: between the block's original and new rotations
     double noise = 0;             // denoise with thresholds: the clip's estimated noise
@@ -327,14 +327,27 @@ struct ClipJob {
             break;
         }
         timed.then(profile::encode);
+        if (op() != Operation::decompose) {
+            if (raw->rotations.valid()) k.rotations.written = true;
+            else k.rotations.encode();
+        } else if (!raw->parts.empty())
+            k.share_written = true;
+        if (op() != Operation::decompose || !raw->rotations.valid()) k.original.values = {};  // else written raw
+    }
+    // The values that go out raw (io/raw_rows.hpp), on the writing thread: one writer per file.
+    // From the compute threads, two pwrites into one file at once spun on the file's lock in the
+    // kernel (4-6 s of system time in some runs of the 800-clip archive, 1.3-2.3 s in others).
+    void write_raw(BlockWork<T>& k, const FrameBlock& b) const {
         if (op() == Operation::decompose) {
-            if (raw->rotations.valid())  // the block's own rows of the copied rotations
+            if (raw->rotations.valid() && !k.original.values.data.empty()) {  // the block's own rows of the copied rotations
                 raw_write([&] {
                     io::write_raw_rows(raw->rotations, b.first,
                                        k.original.values.data.data() + (b.first - b.begin) * info.joints * 4,
                                        b.last - b.first);
                 });
-            if (!raw->parts.empty()) {
+                k.original.values = {};
+            }
+            if (!raw->parts.empty() && !k.share.details.empty()) {
                 raw_write([&] {
                     io::write_raw_rows(raw->parts[0], block_coarse_rows(b, info.frames, levels).first, k.share.coarse);
                     for (int j = 1; j <= levels; ++j)
@@ -342,18 +355,10 @@ struct ClipJob {
                                            k.share.details[std::size_t(j - 1)]);
                 });
                 k.share = {};
-                k.share_written = true;
             }
-        }
-        k.original.values = {};
-        if (op() != Operation::decompose) {
-            if (raw->rotations.valid()) {
-                raw_write([&] { io::write_raw_rows(raw->rotations, k.rotations.first, k.rotations.values); });
-                k.rotations.values = {};
-                k.rotations.written = true;
-            } else {
-                k.rotations.encode();
-            }
+        } else if (raw->rotations.valid() && k.rotations.values.frames > 0) {
+            raw_write([&] { io::write_raw_rows(raw->rotations, k.rotations.first, k.rotations.values); });
+            k.rotations.values = {};
         }
     }
     // On the writing thread, before the blocks of a long clip denoised by thresholds: passes 1
@@ -377,8 +382,9 @@ struct ClipJob {
         return stream->noise().empty() ? 0 : sum / double(stream->noise().size());
     }
     // On the writing thread, in order.
-    void write(const BlockWork<T>& k, const FrameBlock& b) const {
+    void write(BlockWork<T>& k, const FrameBlock& b) const {
         const profile::Scope timed(profile::write_values);
+        write_raw(k, b);
         if (k.rotations.written || k.share_written) return;
         const std::lock_guard lock(job.writing);
         if (op() != Operation::decompose) return k.rotations.write(job.w, clip);
@@ -392,8 +398,8 @@ struct ClipJob {
 // the clip, computed in parallel with other clips); a longer clip runs its blocks as a pipeline
 // of their own (read, compute, write in order) inside the clip's write step, reporting its
 // blocks. prepare() runs before the blocks are computed — for a clip of one block on the reading
-// thread, with the clip's read (so that its compute may write its values raw), for a longer clip
-// in its write step — and finish() after they are written.
+// thread, with the clip's read, for a longer clip in its write step — and finish() after they
+// are written.
 Task clip_task(const std::string& clip, const std::vector<FrameBlock>& plan, int threads, TransformProgress& progress,
                const std::function<Task(const FrameBlock&)>& block, const std::function<void()>& prepare,
                const std::function<void()>& finish) {
