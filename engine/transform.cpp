@@ -112,7 +112,8 @@ Split whole_block(std::size_t stride) noexcept {
 
 template <class T, template <class> class Planes>
 void run(Planes<T>& q, kernels::Direction d, Scheme scheme, int levels, const Exec& exec,
-         const kernels::LevelHooks* per_block = nullptr, bool whole_rows = false) {
+         const kernels::LevelHooks* per_block = nullptr, bool whole_rows = false,
+         const kernels::PlanesView<const T>* source = nullptr) {
     check_levels(q.frames(), levels);
     const Arch arch = exec.arch ? *exec.arch : default_arch();
     if (!arch_supported(arch))
@@ -129,7 +130,7 @@ void run(Planes<T>& q, kernels::Direction d, Scheme scheme, int levels, const Ex
                               split_lanes<T>(stride, 1).blocks < std::size_t(threads) && q.frames() >= 8 * period;
     // Linear: the same for fewer lane blocks than threads, in pieces with their context
     // (engine/frame_pieces.hpp); not with per-block hooks (a piece's rows are transformed twice).
-    const std::size_t linear_pieces = !whole_rows && !per_block && scheme == Scheme::linear && threads > 1 &&
+    const std::size_t linear_pieces = !whole_rows && !per_block && !source && scheme == Scheme::linear && threads > 1 &&
                                               d != kernels::Direction::round_trip &&
                                               split_lanes<T>(stride, 1).blocks < std::size_t(threads)
                                           ? linear_frame_pieces(q.frames(), levels, threads)
@@ -145,10 +146,17 @@ void run(Planes<T>& q, kernels::Direction d, Scheme scheme, int levels, const Ex
     // One block's driver, with its hooks (transform_blocks) if any.
     auto levels_of = [&](const kernels::PlanesView<T>& part, std::size_t frame0, std::size_t lane0) {
         const std::size_t lanes = std::min(block, stride - lane0);
-        if (!per_block) return k.levels(d, part, scheme, levels, lane0, lanes, window, nullptr);
-        HookBlock b{per_block->ctx, lane0, lanes, frame0};
-        kernels::LevelHooks h = *per_block;
+        HookBlock b{per_block ? per_block->ctx : nullptr, lane0, lanes, frame0};
+        kernels::LevelHooks h = per_block ? *per_block : kernels::LevelHooks{};
         h.ctx = &b;
+        if (source) {  // the out-of-place inverse: the source's rows of the same frames
+            const std::size_t o = frame0 * source->stride;
+            const kernels::PlanesView<const T> from{{source->plane[0] + o, source->plane[1] + o, source->plane[2] + o,
+                                                     source->plane[3] + o},
+                                                    source->stride, part.frames};
+            return k.inverse_from(from, part, scheme, levels, lane0, lanes, window, per_block ? &h : nullptr);
+        }
+        if (!per_block) return k.levels(d, part, scheme, levels, lane0, lanes, window, nullptr);
         k.levels(d, part, scheme, levels, lane0, lanes, window, &h);
     };
     auto run_blocks = [&](std::size_t b0, std::size_t b1) {
@@ -210,6 +218,19 @@ void transform_blocks(const kernels::PlanesView<T>& v, std::size_t lanes, kernel
 }
 
 template <class T>
+void inverse_blocks_from(const kernels::PlanesView<const T>& source, QuatPlanes<T>& q, Scheme scheme, int levels,
+                         const kernels::LevelHooks& per_block, const Exec& exec) {
+    run(q, kernels::Direction::inverse, scheme, levels, exec, &per_block, false, &source);
+}
+
+template <class T>
+void inverse_blocks_from(const kernels::PlanesView<const T>& source, const kernels::PlanesView<T>& v, std::size_t lanes,
+                         Scheme scheme, int levels, const kernels::LevelHooks& per_block, const Exec& exec) {
+    ViewedPlanes<T> q{v, lanes};
+    run(q, kernels::Direction::inverse, scheme, levels, exec, &per_block, true, &source);
+}
+
+template <class T>
 void renormalize(QuatPlanes<T>& q) noexcept {
     renormalize_rows(q, 0, q.frames());
 }
@@ -267,7 +288,11 @@ void denoise(QuatPlanes<T>& q, Scheme scheme, int levels, int zero, const Exec& 
     template void transform_blocks<T>(QuatPlanes<T>&, kernels::Direction, Scheme, int, const kernels::LevelHooks&, const Exec&); \
     template void transform_blocks<T>(const kernels::PlanesView<T>&, std::size_t, kernels::Direction, Scheme, int, \
                                       const kernels::LevelHooks&, const Exec&);                                  \
-    template void denoise<T>(QuatPlanes<T>&, Scheme, int, int, const Exec&);
+    template void denoise<T>(QuatPlanes<T>&, Scheme, int, int, const Exec&);                                       \
+    template void inverse_blocks_from<T>(const kernels::PlanesView<const T>&, QuatPlanes<T>&, Scheme, int,          \
+                                         const kernels::LevelHooks&, const Exec&);                                  \
+    template void inverse_blocks_from<T>(const kernels::PlanesView<const T>&, const kernels::PlanesView<T>&,        \
+                                         std::size_t, Scheme, int, const kernels::LevelHooks&, const Exec&);
 QLIFT_INSTANTIATE(float)
 QLIFT_INSTANTIATE(double)
 #undef QLIFT_INSTANTIATE

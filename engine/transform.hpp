@@ -69,6 +69,19 @@ template <class T>
 void transform_blocks(const kernels::PlanesView<T>& v, std::size_t lanes, kernels::Direction d, Scheme scheme, int levels,
                       const kernels::LevelHooks& per_block, const Exec& exec = {});
 
+/// transform_blocks() of the inverse, out of place (kernels/levels.hpp, inverse_levels with a
+/// source): the coefficients are read from `source` (q's frames, at least q's lanes, rows 64-byte
+/// aligned; never written) and the result is built in q, whose rows need hold nothing before (the
+/// done hook sees rows written in full). Bitwise transform_blocks() of the inverse on q holding a
+/// copy of `source`. The feed hook is called as there; the details hook must not change anything.
+template <class T>
+void inverse_blocks_from(const kernels::PlanesView<const T>& source, QuatPlanes<T>& q, Scheme scheme, int levels,
+                         const kernels::LevelHooks& per_block, const Exec& exec = {});
+/// The same over planes in any layout, as transform_blocks() over a view does it.
+template <class T>
+void inverse_blocks_from(const kernels::PlanesView<const T>& source, const kernels::PlanesView<T>& v, std::size_t lanes,
+                         Scheme scheme, int levels, const kernels::LevelHooks& per_block, const Exec& exec = {});
+
 /// Scales every quaternion to unit norm, leaving those already unit to rounding (| |q|^2 - 1 |
 /// <= 64 epsilon) bit for bit: so it is a no-op on a valid decomposition, whose details carry the
 /// linear scheme's recorded choices in their lowest bits (kernels/rows.hpp). Contract: no

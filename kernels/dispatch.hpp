@@ -55,6 +55,10 @@ struct ArchKernels {
     /// out[i] = the rotation angle of a unit detail with vector part (x[i], y[i], z[i]), in float for
     /// both T (kernels/angles.hpp); lanes a multiple of 16, no alignment needed.
     void (*angles)(const float* x, const float* y, const float* z, float* out, std::size_t lanes) noexcept;
+    /// The out-of-place inverse (kernels/levels.hpp, inverse_levels with a source): the
+    /// coefficients read from `source`, the result built in `s`.
+    void (*inverse_from)(const PlanesView<const T>& source, const PlanesView<T>& s, Scheme, int levels, std::size_t lane0,
+                         std::size_t lanes, std::size_t window, const LevelHooks* hooks) noexcept;
 };
 
 /// Contract: arch_supported(a).

@@ -34,9 +34,20 @@ template <class V, class T>
 struct Block {
     const PlanesView<T>& s;
     std::size_t lane0, lanes;
+    const PlanesView<const T>* source = nullptr;  // the out-of-place inverse's coefficients
     Row<T> row(std::size_t r) const noexcept {
         const std::size_t o = r * s.stride + lane0;
         return {s.plane[0] + o, s.plane[1] + o, s.plane[2] + o, s.plane[3] + o};
+    }
+    // Row r where the inverse first reads it: the source's (sourced) or the planes' own.
+    template <bool sourced>
+    Row<const T> in(std::size_t r) const noexcept {
+        if constexpr (sourced) {
+            const std::size_t o = r * source->stride + lane0;
+            return {source->plane[0] + o, source->plane[1] + o, source->plane[2] + o, source->plane[3] + o};
+        } else {
+            return row(r);
+        }
     }
     Row<T> even(const LevelShape& l, std::size_t i) const noexcept { return row(2 * i * l.step); }
     Row<T> odd(const LevelShape& l, std::size_t i) const noexcept { return row((2 * i + 1) * l.step); }
@@ -75,27 +86,52 @@ std::size_t forward_advance(const Block<V, T>& x, Scheme scheme, const LevelShap
     return p.b;
 }
 
+// Lanes of row `from` into row `to` (the out-of-place inverse's rows that no level writes).
+template <class V, class T>
+void copy_row(Row<const T> from, Row<T> to, std::size_t n) noexcept {
+    for (std::size_t i = 0; i < n; i += lanes_per<V>) store(to, i, load<V>(from, i));
+}
+
 // Runs level l's inverse as far as its first `ready` coarse samples allow and returns how many
 // of its output samples are final and never read again by this level, so that the next finer
 // level may overwrite them: pending undo-updates read odds >= 2a - 1, pending undo-predicts
 // read samples >= 2b.
-template <class V, class T>
-std::size_t inverse_advance(const Block<V, T>& x, Scheme scheme, const LevelShape& l, Progress& p,
-                            std::size_t ready) noexcept {
+//
+// Sourced (the out-of-place inverse): every operand a step reads for the first time comes from
+// the source, the results go to the planes. Level l's details are read only from the source and
+// written once, by the undo-predicts (Haar: the pairs); its evens come from the planes, written
+// by level l + 1, except at the coarsest level, whose coarse samples come from the source. The
+// one row no level writes (Haar, odd length at the coarsest level: the last even passes through)
+// is copied into the planes once final. In place (not sourced), in and out are the same rows.
+template <bool sourced, class V, class T>
+std::size_t inverse_advance(const Block<V, T>& x, Scheme scheme, const LevelShape& l, Progress& p, std::size_t ready,
+                            bool coarsest) noexcept {
+    const auto in_even = [&](std::size_t i) -> Row<const T> {
+        return coarsest ? x.template in<sourced>(2 * i * l.step) : Row<const T>(x.even(l, i));
+    };
+    const auto in_odd = [&](std::size_t i) { return x.template in<sourced>((2 * i + 1) * l.step); };
     if (scheme == Scheme::haar) {
-        for (; p.a < l.n_odd && p.a < ready; ++p.a) haar_inverse_row<V>(x.even(l, p.a), x.odd(l, p.a), x.lanes);
-        return p.a == l.n_odd && ready >= l.n_even ? l.n : 2 * p.a;
+        for (; p.a < l.n_odd && p.a < ready; ++p.a)
+            haar_inverse_row<V, T>(in_even(p.a), in_odd(p.a), x.even(l, p.a), x.odd(l, p.a), x.lanes);
+        const bool final = p.a == l.n_odd && ready >= l.n_even;
+        if constexpr (sourced) {  // p.b: the passed-through even copied
+            if (final && coarsest && l.n_even > l.n_odd && p.b == 0) {
+                copy_row<V, T>(in_even(l.n_odd), x.even(l, l.n_odd), x.lanes);
+                p.b = 1;
+            }
+        }
+        return final ? l.n : 2 * p.a;
     }
     for (; p.a < l.n_even && p.a < ready; ++p.a) {
         const std::size_t i = p.a;
         const std::size_t d1 = i < l.n_odd ? i : i - 1;
-        linear_undo_update_row<V, T>(x.odd(l, i > 0 ? i - 1 : 0), x.odd(l, d1), x.even(l, i), x.lanes);
+        linear_undo_update_row<V, T>(in_odd(i > 0 ? i - 1 : 0), in_odd(d1), in_even(i), x.even(l, i), x.lanes);
     }
     for (; p.b < l.n_odd; ++p.b) {
         const std::size_t i = p.b;
         const bool has_next = i + 1 < l.n_even;
         if ((has_next ? i + 1 : i) >= p.a) break;  // needs e_i and e_(i+1) restored
-        linear_undo_predict_row<V, T>(x.even(l, i), x.even(l, has_next ? i + 1 : i), x.odd(l, i), x.lanes);
+        linear_undo_predict_row<V, T>(x.even(l, i), x.even(l, has_next ? i + 1 : i), in_odd(i), x.odd(l, i), x.lanes);
     }
     const std::size_t after_updates = p.a == l.n_even ? l.n : (p.a > 0 ? 2 * p.a - 1 : 0);
     const std::size_t after_predicts = p.b == l.n_odd ? l.n : 2 * p.b;
@@ -120,15 +156,19 @@ void haar_forward_two_levels(const Block<V, T>& x, const LevelShape& l, const Le
 // Haar inverse, levels u and l = u - 1 together (haar_inverse_rows4): group g is u's pair g and
 // l's pairs 2g and 2g + 1, run while neither level has gone past the group's start, u's pair g
 // is ready and l's details 2g, 2g + 1 have been released (< l_free). inverse_advance of u and l
-// then go on from where this stopped, as in haar_forward_two_levels.
-template <class V, class T>
+// then go on from where this stopped, as in haar_forward_two_levels. Sourced: u's coarse sample
+// from the source where u is the coarsest level, the three details from the source.
+template <bool sourced, class V, class T>
 void haar_inverse_two_levels(const Block<V, T>& x, const LevelShape& u, const LevelShape& l, Progress& q, Progress& p,
-                             std::size_t ready, std::size_t l_free) noexcept {
+                             std::size_t ready, std::size_t l_free, bool u_coarsest) noexcept {
     for (; q.a < u.n_odd && q.a < ready && p.a == 2 * q.a && 2 * q.a + 1 < l.n_odd && 2 * q.a + 1 < l_free;
          ++q.a, p.a += 2) {
         const std::size_t r = 4 * q.a;
-        haar_inverse_rows4<V>(x.row(r * l.step), x.row((r + 1) * l.step), x.row((r + 2) * l.step),
-                              x.row((r + 3) * l.step), x.lanes);
+        const Row<T> r0 = x.row(r * l.step), r1 = x.row((r + 1) * l.step), r2 = x.row((r + 2) * l.step),
+                     r3 = x.row((r + 3) * l.step);
+        haar_inverse_rows4<V, T>(u_coarsest ? x.template in<sourced>(r * l.step) : Row<const T>(r0),
+                                 x.template in<sourced>((r + 1) * l.step), x.template in<sourced>((r + 2) * l.step),
+                                 x.template in<sourced>((r + 3) * l.step), r0, r1, r2, r3, x.lanes);
     }
 }
 
@@ -182,8 +222,8 @@ std::size_t forward_step(const Block<V, T>& x, Scheme scheme, int levels, const 
 // One inverse step with the coarsest level's first `coarse_ready` samples available; details go
 // to the details hook before a step first reads them, unless `hooked` (a forward step did: then
 // each level's steps stop short of the details the forward has not released yet). Returns the
-// output rows that are final.
-template <class V, class T>
+// output rows that are final. Sourced: see inverse_advance (no hook may change a detail then).
+template <bool sourced, class V, class T>
 std::size_t inverse_step(const Block<V, T>& x, Scheme scheme, int levels, const LevelShape* shape, Progress* progress,
                          std::size_t coarse_ready, bool hooked, Hooks& hooks) noexcept {
     std::size_t ready = coarse_ready;
@@ -194,9 +234,9 @@ std::size_t inverse_step(const Block<V, T>& x, Scheme scheme, int levels, const 
         // Haar: levels 6 and 5, 4 and 3, 2 and 1 in one pass, as the forward pairs them; without
         // `hooked`, only when no details hook is waiting to see level j - 1's details first.
         if (scheme == Scheme::haar && j % 2 == 1 && (hooked || !hooks.has_details()))
-            haar_inverse_two_levels<V>(x, shape[j], shape[j - 1], progress[j], progress[j - 1], ready,
-                                       hooked ? hooks.hooked[j - 1] : shape[j - 1].n_odd);
-        ready = inverse_advance<V>(x, scheme, shape[j], progress[j], ready);
+            haar_inverse_two_levels<sourced, V>(x, shape[j], shape[j - 1], progress[j], progress[j - 1], ready,
+                                                hooked ? hooks.hooked[j - 1] : shape[j - 1].n_odd, j == levels - 1);
+        ready = inverse_advance<sourced, V>(x, scheme, shape[j], progress[j], ready, j == levels - 1);
     }
     hooks.finished(ready);
     return ready;
@@ -223,26 +263,45 @@ void forward_levels(const PlanesView<T>& s, Scheme scheme, int levels, std::size
     }
 }
 
+namespace detail {
+template <bool sourced, class V, class T>
+void inverse_levels(const Block<V, T>& x, Scheme scheme, int levels, std::size_t window, Hooks& h) noexcept {
+    LevelShape shape[max_supported_levels];
+    Progress progress[max_supported_levels];
+    x.shapes(levels, shape);
+    const std::size_t frames = x.s.frames;
+    const std::size_t coarse = shape[levels - 1].n_even;
+    const std::size_t step = window >> levels > 0 ? window >> levels : 1;
+    for (std::size_t fed = 0, done = 0; done < frames;) {
+        fed = fed + step < coarse ? fed + step : coarse;
+        // With `fed` coarse samples, every level's steps read rows below fed 2^levels.
+        const std::size_t rows = fed == coarse ? frames : fed << levels;
+        h.feed(rows < frames ? rows : frames);
+        done = inverse_step<sourced, V>(x, scheme, levels, shape, progress, fed, false, h);
+    }
+}
+}  // namespace detail
+
 /// The exact inverse of forward_levels with the same scheme and levels (any window). `hooks`
 /// (optional) feed the coefficients' rows as they are first read, see each detail before it is
 /// first read, and take the output rows as they become final.
+///
+/// With a `source` (out of place): the coefficients are read from `source` (same frames, rows
+/// 64-byte aligned, its own stride; never written) and the result is built in `s`, whose rows
+/// need not hold anything before: each row of `s` is written before it is read, and the done hook
+/// sees only rows written in full. Bitwise the in-place inverse of a copy of `source`. The feed
+/// hook is called as without a source (the rows may be ignored), the details hook sees the
+/// source's details (read-only: changing them is not allowed here).
 template <class V, class T>
 void inverse_levels(const PlanesView<T>& s, Scheme scheme, int levels, std::size_t lane0, std::size_t lanes,
-                    std::size_t window = 256, const LevelHooks* hooks = nullptr) noexcept {
-    const detail::Block<V, T> x{s, lane0, lanes};
-    detail::LevelShape shape[max_supported_levels];
-    detail::Progress progress[max_supported_levels];
+                    std::size_t window = 256, const LevelHooks* hooks = nullptr,
+                    const PlanesView<const T>* source = nullptr) noexcept {
+    const detail::Block<V, T> x{s, lane0, lanes, source};
     detail::Hooks h{hooks};
-    x.shapes(levels, shape);
-    const std::size_t coarse = shape[levels - 1].n_even;
-    const std::size_t step = window >> levels > 0 ? window >> levels : 1;
-    for (std::size_t fed = 0, done = 0; done < s.frames;) {
-        fed = fed + step < coarse ? fed + step : coarse;
-        // With `fed` coarse samples, every level's steps read rows below fed 2^levels.
-        const std::size_t rows = fed == coarse ? s.frames : fed << levels;
-        h.feed(rows < s.frames ? rows : s.frames);
-        done = detail::inverse_step<V>(x, scheme, levels, shape, progress, fed, false, h);
-    }
+    if (source)
+        detail::inverse_levels<true, V>(x, scheme, levels, window, h);
+    else
+        detail::inverse_levels<false, V>(x, scheme, levels, window, h);
 }
 
 /// forward_levels then inverse_levels as one wavefront: the inverse follows the forward as
@@ -261,7 +320,7 @@ void round_trip_levels(const PlanesView<T>& s, Scheme scheme, int levels, std::s
     for (std::size_t fed = 0; fed < s.frames;) {
         fed = fed + window < s.frames ? fed + window : s.frames;
         const std::size_t coarse = detail::forward_step<V>(x, scheme, levels, shape, forward, fed, h);
-        detail::inverse_step<V>(x, scheme, levels, shape, inverse, coarse, true, h);
+        detail::inverse_step<false, V>(x, scheme, levels, shape, inverse, coarse, true, h);
     }
 }
 

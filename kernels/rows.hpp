@@ -75,15 +75,26 @@ void haar_forward_row(Row<T> even, Row<T> odd, std::size_t n) noexcept {
     }
 }
 
+// The inverse kernels read their operands from `in` rows and write `out` rows: the same rows for
+// the in-place inverse, a read-only source's rows (the coefficients) for the out-of-place one
+// (kernels/levels.hpp). Each lane's inputs are all loaded before its outputs are stored, so in ==
+// out is the in-place kernel. (The in rows' type is not deduced: Row<T> converts to it.)
+template <class T>
+using InRow = std::type_identity_t<Row<const T>>;
+
 // inverse: o = d·c; e = slerp(o, c, 2), with the sign that restores e exactly.
 template <class V, class T>
-void haar_inverse_row(Row<T> even, Row<T> odd, std::size_t n) noexcept {
+void haar_inverse_row(InRow<T> even_in, InRow<T> odd_in, Row<T> even, Row<T> odd, std::size_t n) noexcept {
     for (std::size_t i = 0; i < n; i += lanes_per<V>) {
-        const Quat<V> c = load<V>(even, i), d = load<V>(odd, i);
+        const Quat<V> c = load<V>(even_in, i), d = load<V>(odd_in, i);
         const Quat<V> o = d * c;
         store(even, i, reflect_through(o, c));
         store(odd, i, o);
     }
+}
+template <class V, class T>
+void haar_inverse_row(Row<T> even, Row<T> odd, std::size_t n) noexcept {
+    haar_inverse_row<V, T>(even, odd, even, odd, n);
 }
 
 // Two levels in one pass over four rows: the pairs (r0, r1) and (r2, r3) of a level, then the
@@ -104,14 +115,16 @@ QLIFT_KERNEL_INLINE void haar_forward_rows4(Row<T> r0, Row<T> r1, Row<T> r2, Row
     }
 }
 
-// The inverse of haar_forward_rows4: haar_inverse_row on (r0, r2), then on (r0, r1) and (r2, r3).
+// The inverse of haar_forward_rows4: haar_inverse_row on (r0, r2), then on (r0, r1) and (r2, r3);
+// rows i0..i3 in, r0..r3 out (the same rows in place).
 template <class V, class T>
-QLIFT_KERNEL_INLINE void haar_inverse_rows4(Row<T> r0, Row<T> r1, Row<T> r2, Row<T> r3, std::size_t n) noexcept {
+QLIFT_KERNEL_INLINE void haar_inverse_rows4(InRow<T> i0, InRow<T> i1, InRow<T> i2, InRow<T> i3, Row<T> r0, Row<T> r1,
+                                            Row<T> r2, Row<T> r3, std::size_t n) noexcept {
     for (std::size_t i = 0; i < n; i += lanes_per<V>) {
-        const Quat<V> c = load<V>(r0, i), d = load<V>(r2, i);
+        const Quat<V> c = load<V>(i0, i), d = load<V>(i2, i);
         const Quat<V> m1 = d * c;
         const Quat<V> m0 = reflect_through(m1, c);
-        const Quat<V> d0 = load<V>(r1, i), d1 = load<V>(r3, i);
+        const Quat<V> d0 = load<V>(i1, i), d1 = load<V>(i3, i);
         const Quat<V> o0 = d0 * m0, o1 = d1 * m1;
         store(r0, i, reflect_through(o0, m0));
         store(r1, i, o0);
@@ -214,13 +227,18 @@ QLIFT_KERNEL_INLINE void linear_predict_row(Row<const T> e0, Row<const T> e1, Ro
     }
 }
 
-// undo predict: o_i = slerp(e_i, e_i+1, 1/2) · d_i  (d -> o in place)
+// undo predict: o_i = slerp(e_i, e_i+1, 1/2) · d_i  (d_in -> o in d; in place: d_in = d)
 template <class V, class T>
-QLIFT_KERNEL_INLINE void linear_undo_predict_row(Row<const T> e0, Row<const T> e1, Row<T> d, std::size_t n) noexcept {
+QLIFT_KERNEL_INLINE void linear_undo_predict_row(Row<const T> e0, Row<const T> e1, InRow<T> d_in, Row<T> d,
+                                                 std::size_t n) noexcept {
     for (std::size_t i = 0; i < n; i += lanes_per<V>) {
-        const Quat<V> a = load<V>(e0, i), b = load<V>(e1, i), q = load<V>(d, i);
+        const Quat<V> a = load<V>(e0, i), b = load<V>(e1, i), q = load<V>(d_in, i);
         store(d, i, mul_normalized(a + b * recorded_choice<predict_band>(dot(a, b), q.w), q));
     }
+}
+template <class V, class T>
+QLIFT_KERNEL_INLINE void linear_undo_predict_row(Row<const T> e0, Row<const T> e1, Row<T> d, std::size_t n) noexcept {
+    linear_undo_predict_row<V, T>(e0, e1, d, d, n);
 }
 
 // update: c_i = e_i · slerp(d_i-1, d_i, 1/2)^(1/2)  (e -> c in place; the choice in d_i.x, so
@@ -240,12 +258,18 @@ QLIFT_KERNEL_INLINE void linear_update_row(Row<const T> d0, Row<T> d1, Row<T> e,
 
 // undo update: e_i = c_i · slerp(d_i-1, d_i, 1/2)^(-1/2)  (c -> e in place; the paper prints
 // the forward exponent here, the true inverse is this one)
+// (c_in -> e in c; in place: c_in = c)
 template <class V, class T>
-QLIFT_KERNEL_INLINE void linear_undo_update_row(Row<const T> d0, Row<const T> d1, Row<T> c, std::size_t n) noexcept {
+QLIFT_KERNEL_INLINE void linear_undo_update_row(Row<const T> d0, Row<const T> d1, InRow<T> c_in, Row<T> c,
+                                                std::size_t n) noexcept {
     for (std::size_t i = 0; i < n; i += lanes_per<V>) {
         const Quat<V> a = load<V>(d0, i), b = load<V>(d1, i);
-        store(c, i, mul_conj_half_of_sum(load<V>(c, i), a, b, recorded_choice<update_band>(dot(a, b), b.x)));
+        store(c, i, mul_conj_half_of_sum(load<V>(c_in, i), a, b, recorded_choice<update_band>(dot(a, b), b.x)));
     }
+}
+template <class V, class T>
+QLIFT_KERNEL_INLINE void linear_undo_update_row(Row<const T> d0, Row<const T> d1, Row<T> c, std::size_t n) noexcept {
+    linear_undo_update_row<V, T>(d0, d1, c, c, n);
 }
 
 // ---- Building blocks, exposed for per-kernel tests and benchmarks --------------------------
