@@ -201,35 +201,25 @@ struct FromPlanes {
 
 // ---- the out-of-place inverse's jobs ----------------------------------------------------------
 // The inverse reads the coefficients directly (inverse_blocks_from): no copy of them into the
-// planes first. It runs optimistically, as if no quaternion needed the copy's renormalization: the
-// done hook takes the look at the coefficients' rows [r0, r1) (read moments ago: in cache) and, if
-// some joint's lane is off unit (the look unit_copy_row() takes; NaN too), says so, and the
-// caller then redoes the whole inverse the copying way. Without such a lane the copy leaves every
-// row bitwise as it is (renormalize_flagged() changes only flagged rows), so both ways give its
-// bits. Only the joints' lanes are looked at: lanes are independent and the padding never goes
-// out. Once a look has failed the done hook writes nothing more (the redo writes every row).
+// planes first. It runs optimistically, as if no quaternion needed the copy's renormalization,
+// and takes the look unit_copy_row() takes (its off_unit flag: NaN too) in its row kernels, at
+// every quaternion it reads (the blocks' lanes: the padding too). If one is off unit, the
+// off_unit hook says so and the caller redoes the whole inverse the copying way, which writes
+// every row of the output again. Without such a quaternion the copy leaves every row bitwise as
+// it is (renormalize_flagged() changes only flagged rows), so both ways give its bits.
 
 template <class T>
 kernels::PlanesView<const T> source_of(const QuatPlanes<T>& c) noexcept {
     return {{c.plane(0), c.plane(1), c.plane(2), c.plane(3)}, c.stride(), c.frames()};
 }
 
-template <class T>
 struct OffUnit {
     std::atomic<bool> seen{false};
-    // Whether rows [r0, r1) of c are unit in lanes [l0, l1) (and none seen off unit before).
-    bool unit(const Interleave<T>& k, const QuatPlanes<T>& c, std::size_t r0, std::size_t r1, std::size_t l0,
-              std::size_t l1) noexcept {
-        if (seen.load(std::memory_order_relaxed)) return false;
-        if (l0 >= l1) return true;
-        for (std::size_t r = r0; r < r1; ++r)
-            if (k.flags(lanes_from(rows::row_of(c, r), l0), l1 - l0, T(planes_check_slack)) & rows::off_unit) {
-                seen.store(true, std::memory_order_relaxed);
-                return false;
-            }
-        return true;
-    }
 };
+template <class Job>
+void off_unit(void* ctx) noexcept {
+    job_of<Job>(block_of(ctx)).off.seen.store(true, std::memory_order_relaxed);
+}
 
 // inverse_of_planes()'s optimistic job: the final rows written out to `out`.
 template <class T>
@@ -238,12 +228,11 @@ struct FromPlanesDirect {
     QuatPlanes<T>& p;
     QuatView<T> out;
     Interleave<T> k;
-    OffUnit<T> off;
+    OffUnit off;
     static void done(void* ctx, std::size_t r0, std::size_t r1) noexcept {
         const HookBlock& b = block_of(ctx);
         FromPlanesDirect& j = job_of<FromPlanesDirect>(b);
-        const Lanes l = joint_lanes(b, j.out.joints);
-        if (j.off.unit(j.k, j.c, b.frame0 + r0, b.frame0 + r1, l.l0, l.l1)) store_rows(j.k, j.p, j.out, b, r0, r1);
+        store_rows(j.k, j.p, j.out, b, r0, r1);
     }
 };
 
@@ -372,14 +361,13 @@ struct PlanesInBuffer : InBuffer<T> {
 template <class T>
 struct PlanesInBufferDirect : InBuffer<T> {
     const QuatPlanes<T>& c;
-    OffUnit<T> off;
+    OffUnit off;
     PlanesInBufferDirect(const QuatPlanes<T>& coefficients, T* buffer, const Interleave<T>& k)
         : InBuffer<T>{buffer, coefficients.frames(), coefficients.lanes(), padded_lanes(coefficients.lanes(), lane_pad<T>),
                       std::vector<T>(4 * padded_lanes(coefficients.lanes(), lane_pad<T>)), k},
           c(coefficients) {}
     static void done(void* ctx, std::size_t r0, std::size_t r1) noexcept {
-        PlanesInBufferDirect& j = job_of<PlanesInBufferDirect>(block_of(ctx));
-        if (j.off.unit(j.k, j.c, r0, r1, 0, j.joints)) j.transpose_out(r0, r1);
+        job_of<PlanesInBufferDirect>(block_of(ctx)).transpose_out(r0, r1);
     }
 };
 
@@ -454,7 +442,9 @@ void inverse_of_planes(const QuatPlanes<T>& c, Scheme scheme, int levels, QuatVi
     QuatPlanes<T> p(c.frames(), c.lanes(), rows_unset);  // every row is written (or fed) before it is read
     {
         FromPlanesDirect<T> job{c, p, out, interleave_for<T>(exec), {}};
-        inverse_blocks_from(source_of(c), p, scheme, levels, hooks(&job, nullptr, nullptr, &FromPlanesDirect<T>::done), exec);
+        kernels::LevelHooks h = hooks(&job, nullptr, nullptr, &FromPlanesDirect<T>::done);
+        h.off_unit = &off_unit<FromPlanesDirect<T>>;
+        inverse_blocks_from(source_of(c), p, scheme, levels, h, exec);
         if (!job.off.seen.load()) return;
     }
     // Some coefficient is off unit: the copying way (out is written again in full).
@@ -495,8 +485,9 @@ template <class T>
 void inverse_of_planes_in_buffer(const QuatPlanes<T>& c, Scheme scheme, int levels, T* buffer, const Exec& exec) {
     {
         PlanesInBufferDirect<T> job(c, buffer, interleave_for<T>(exec));
-        inverse_blocks_from(source_of(c), job.planes(), job.lanes, scheme, levels,
-                            hooks(&job, nullptr, nullptr, &PlanesInBufferDirect<T>::done), exec);
+        kernels::LevelHooks h = hooks(&job, nullptr, nullptr, &PlanesInBufferDirect<T>::done);
+        h.off_unit = &off_unit<PlanesInBufferDirect<T>>;
+        inverse_blocks_from(source_of(c), job.planes(), job.lanes, scheme, levels, h, exec);
         if (!job.off.seen.load()) return;
     }
     // Some coefficient is off unit: the copying way (every row of the buffer written again).

@@ -35,6 +35,7 @@ struct Block {
     const PlanesView<T>& s;
     std::size_t lane0, lanes;
     const PlanesView<const T>* source = nullptr;  // the out-of-place inverse's coefficients
+    UnitLooks<V>* look = nullptr;                 // and the look at them
     Row<T> row(std::size_t r) const noexcept {
         const std::size_t o = r * s.stride + lane0;
         return {s.plane[0] + o, s.plane[1] + o, s.plane[2] + o, s.plane[3] + o};
@@ -87,9 +88,13 @@ std::size_t forward_advance(const Block<V, T>& x, Scheme scheme, const LevelShap
 }
 
 // Lanes of row `from` into row `to` (the out-of-place inverse's rows that no level writes).
-template <class V, class T>
-void copy_row(Row<const T> from, Row<T> to, std::size_t n) noexcept {
-    for (std::size_t i = 0; i < n; i += lanes_per<V>) store(to, i, load<V>(from, i));
+template <class V, class T, class L>
+void copy_row(Row<const T> from, Row<T> to, std::size_t n, L& look) noexcept {
+    for (std::size_t i = 0; i < n; i += lanes_per<V>) {
+        const Quat<V> q = load<V>(from, i);
+        look(q);
+        store(to, i, q);
+    }
 }
 
 // Runs level l's inverse as far as its first `ready` coarse samples allow and returns how many
@@ -103,20 +108,22 @@ void copy_row(Row<const T> from, Row<T> to, std::size_t n) noexcept {
 // by level l + 1, except at the coarsest level, whose coarse samples come from the source. The
 // one row no level writes (Haar, odd length at the coarsest level: the last even passes through)
 // is copied into the planes once final. In place (not sourced), in and out are the same rows.
-template <bool sourced, class V, class T>
+// look_even takes the evens read (the coarse samples at the coarsest level), look_odd the
+// details, each detail once (sourced: x.look, or NoLook for the evens the planes hold).
+template <bool sourced, class V, class T, class LE, class LO>
 std::size_t inverse_advance(const Block<V, T>& x, Scheme scheme, const LevelShape& l, Progress& p, std::size_t ready,
-                            bool coarsest) noexcept {
+                            bool coarsest, LE& look_even, LO& look_odd) noexcept {
     const auto in_even = [&](std::size_t i) -> Row<const T> {
         return coarsest ? x.template in<sourced>(2 * i * l.step) : Row<const T>(x.even(l, i));
     };
     const auto in_odd = [&](std::size_t i) { return x.template in<sourced>((2 * i + 1) * l.step); };
     if (scheme == Scheme::haar) {
         for (; p.a < l.n_odd && p.a < ready; ++p.a)
-            haar_inverse_row<V, T>(in_even(p.a), in_odd(p.a), x.even(l, p.a), x.odd(l, p.a), x.lanes);
+            haar_inverse_row<V, T>(in_even(p.a), in_odd(p.a), x.even(l, p.a), x.odd(l, p.a), x.lanes, look_even, look_odd);
         const bool final = p.a == l.n_odd && ready >= l.n_even;
         if constexpr (sourced) {  // p.b: the passed-through even copied
             if (final && coarsest && l.n_even > l.n_odd && p.b == 0) {
-                copy_row<V, T>(in_even(l.n_odd), x.even(l, l.n_odd), x.lanes);
+                copy_row<V, T>(in_even(l.n_odd), x.even(l, l.n_odd), x.lanes, look_even);
                 p.b = 1;
             }
         }
@@ -125,7 +132,8 @@ std::size_t inverse_advance(const Block<V, T>& x, Scheme scheme, const LevelShap
     for (; p.a < l.n_even && p.a < ready; ++p.a) {
         const std::size_t i = p.a;
         const std::size_t d1 = i < l.n_odd ? i : i - 1;
-        linear_undo_update_row<V, T>(in_odd(i > 0 ? i - 1 : 0), in_odd(d1), in_even(i), x.even(l, i), x.lanes);
+        linear_undo_update_row<V, T>(in_odd(i > 0 ? i - 1 : 0), in_odd(d1), in_even(i), x.even(l, i), x.lanes, look_even,
+                                     look_odd);
     }
     for (; p.b < l.n_odd; ++p.b) {
         const std::size_t i = p.b;
@@ -136,6 +144,19 @@ std::size_t inverse_advance(const Block<V, T>& x, Scheme scheme, const LevelShap
     const std::size_t after_updates = p.a == l.n_even ? l.n : (p.a > 0 ? 2 * p.a - 1 : 0);
     const std::size_t after_predicts = p.b == l.n_odd ? l.n : 2 * p.b;
     return after_updates < after_predicts ? after_updates : after_predicts;
+}
+
+// inverse_advance with its looks: sourced, x.look takes every quaternion of the source read.
+template <bool sourced, class V, class T>
+std::size_t inverse_advance(const Block<V, T>& x, Scheme scheme, const LevelShape& l, Progress& p, std::size_t ready,
+                            bool coarsest) noexcept {
+    NoLook none;
+    if constexpr (sourced) {
+        if (coarsest) return inverse_advance<sourced>(x, scheme, l, p, ready, true, *x.look, *x.look);
+        return inverse_advance<sourced>(x, scheme, l, p, ready, false, none, *x.look);
+    } else {
+        return inverse_advance<sourced>(x, scheme, l, p, ready, coarsest, none, none);
+    }
 }
 
 // Haar, levels l and u = l + 1 together (haar_forward_rows4) as far as the wavefront allows: group
@@ -166,9 +187,18 @@ void haar_inverse_two_levels(const Block<V, T>& x, const LevelShape& u, const Le
         const std::size_t r = 4 * q.a;
         const Row<T> r0 = x.row(r * l.step), r1 = x.row((r + 1) * l.step), r2 = x.row((r + 2) * l.step),
                      r3 = x.row((r + 3) * l.step);
-        haar_inverse_rows4<V, T>(u_coarsest ? x.template in<sourced>(r * l.step) : Row<const T>(r0),
-                                 x.template in<sourced>((r + 1) * l.step), x.template in<sourced>((r + 2) * l.step),
-                                 x.template in<sourced>((r + 3) * l.step), r0, r1, r2, r3, x.lanes);
+        const Row<const T> i1 = x.template in<sourced>((r + 1) * l.step), i2 = x.template in<sourced>((r + 2) * l.step),
+                           i3 = x.template in<sourced>((r + 3) * l.step);
+        NoLook none;
+        if constexpr (sourced) {
+            if (u_coarsest)
+                haar_inverse_rows4<V, T>(x.template in<sourced>(r * l.step), i1, i2, i3, r0, r1, r2, r3, x.lanes, *x.look,
+                                         *x.look);
+            else
+                haar_inverse_rows4<V, T>(r0, i1, i2, i3, r0, r1, r2, r3, x.lanes, none, *x.look);
+        } else {
+            haar_inverse_rows4<V, T>(r0, i1, i2, i3, r0, r1, r2, r3, x.lanes, none, none);
+        }
     }
 }
 
@@ -194,6 +224,9 @@ struct Hooks {
     void finished(std::size_t to) noexcept {
         if (to > done && h && h->done) h->done(h->ctx, done, to);
         done = to > done ? to : done;
+    }
+    void off_unit() noexcept {
+        if (h && h->off_unit) h->off_unit(h->ctx);
     }
 };
 
@@ -291,17 +324,24 @@ void inverse_levels(const Block<V, T>& x, Scheme scheme, int levels, std::size_t
 /// need not hold anything before: each row of `s` is written before it is read, and the done hook
 /// sees only rows written in full. Bitwise the in-place inverse of a copy of `source`. The feed
 /// hook is called as without a source (the rows may be ignored), the details hook sees the
-/// source's details (read-only: changing them is not allowed here).
+/// source's details (read-only: changing them is not allowed here). The driver looks at every
+/// quaternion of the source it reads (all of the block's lanes, in the row kernels: no pass of
+/// its own) and, if one is off unit norm by the 16 eps look (kernels/interleave.hpp's UnitLook,
+/// its first flag; NaN too), calls the off_unit hook once, after the last done hook.
 template <class V, class T>
 void inverse_levels(const PlanesView<T>& s, Scheme scheme, int levels, std::size_t lane0, std::size_t lanes,
                     std::size_t window = 256, const LevelHooks* hooks = nullptr,
                     const PlanesView<const T>* source = nullptr) noexcept {
-    const detail::Block<V, T> x{s, lane0, lanes, source};
     detail::Hooks h{hooks};
-    if (source)
+    if (source) {
+        UnitLooks<V> look;
+        const detail::Block<V, T> x{s, lane0, lanes, source, &look};
         detail::inverse_levels<true, V>(x, scheme, levels, window, h);
-    else
+        if (look.seen()) h.off_unit();
+    } else {
+        const detail::Block<V, T> x{s, lane0, lanes};
         detail::inverse_levels<false, V>(x, scheme, levels, window, h);
+    }
 }
 
 /// forward_levels then inverse_levels as one wavefront: the inverse follows the forward as

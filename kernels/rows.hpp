@@ -79,18 +79,64 @@ void haar_forward_row(Row<T> even, Row<T> odd, std::size_t n) noexcept {
 // the in-place inverse, a read-only source's rows (the coefficients) for the out-of-place one
 // (kernels/levels.hpp). Each lane's inputs are all loaded before its outputs are stored, so in ==
 // out is the in-place kernel. (The in rows' type is not deduced: Row<T> converts to it.)
+//
+// The out-of-place inverse also takes the look at the coefficients it reads (a Look per operand:
+// NoLook, or UnitLooks accumulating), so that it needs no pass over them of its own.
 template <class T>
 using InRow = std::type_identity_t<Row<const T>>;
 
+struct NoLook {
+    template <class V>
+    QLIFT_KERNEL_INLINE void operator()(const Quat<V>&) noexcept {}
+};
+
+// v as it is, but opaque to the compiler: a product passed through it is never contracted into a
+// fused multiply-add (the architectures' files are compiled with contraction on).
+template <std::floating_point T>
+QLIFT_KERNEL_INLINE T opaque(T v) noexcept {
+    asm("" : "+v"(v));
+    return v;
+}
+template <class T, class A>
+QLIFT_KERNEL_INLINE xsimd::batch<T, A> opaque(const xsimd::batch<T, A>& v) noexcept {
+    typename xsimd::batch<T, A>::register_type r = v;
+    asm("" : "+v"(r));
+    return r;
+}
+
+/// kernels/interleave.hpp's UnitLook, its `far` bit, over vectors: the same |q|^2 (((w w + x x) +
+/// y y) + z z in T, no contraction), so the same quaternions seen off unit (NaN too).
+template <class V>
+struct UnitLooks {
+    V off = V(0);  // 1 in a lane that saw a quaternion off unit
+    QLIFT_KERNEL_INLINE void operator()(const Quat<V>& q) noexcept {
+        using std::abs;
+        using T = typename vec<V>::element;
+        // The components through opaque() too: their products are then never shared with the
+        // kernel's own (which would change how those contract, and so the kernel's bits).
+        const V w = opaque(q.w), x = opaque(q.x), y = opaque(q.y), z = opaque(q.z);
+        const V n2 = ((opaque(w * w) + opaque(x * x)) + opaque(y * y)) + opaque(z * z);
+        off = select(abs(n2 - V(1)) <= V(16 * std::numeric_limits<T>::epsilon()), off, V(1));
+    }
+    QLIFT_KERNEL_INLINE bool seen() const noexcept { return any(off > V(0)); }
+};
+
 // inverse: o = d·c; e = slerp(o, c, 2), with the sign that restores e exactly.
-template <class V, class T>
-void haar_inverse_row(InRow<T> even_in, InRow<T> odd_in, Row<T> even, Row<T> odd, std::size_t n) noexcept {
+template <class V, class T, class LE, class LO>
+void haar_inverse_row(InRow<T> even_in, InRow<T> odd_in, Row<T> even, Row<T> odd, std::size_t n,
+                                          LE& look_even, LO& look_odd) noexcept {
     for (std::size_t i = 0; i < n; i += lanes_per<V>) {
         const Quat<V> c = load<V>(even_in, i), d = load<V>(odd_in, i);
+        look_even(c), look_odd(d);
         const Quat<V> o = d * c;
         store(even, i, reflect_through(o, c));
         store(odd, i, o);
     }
+}
+template <class V, class T>
+void haar_inverse_row(InRow<T> even_in, InRow<T> odd_in, Row<T> even, Row<T> odd, std::size_t n) noexcept {
+    NoLook none;
+    haar_inverse_row<V, T>(even_in, odd_in, even, odd, n, none, none);
 }
 template <class V, class T>
 void haar_inverse_row(Row<T> even, Row<T> odd, std::size_t n) noexcept {
@@ -117,14 +163,17 @@ QLIFT_KERNEL_INLINE void haar_forward_rows4(Row<T> r0, Row<T> r1, Row<T> r2, Row
 
 // The inverse of haar_forward_rows4: haar_inverse_row on (r0, r2), then on (r0, r1) and (r2, r3);
 // rows i0..i3 in, r0..r3 out (the same rows in place).
-template <class V, class T>
+// look0 takes i0's quaternions, look the rest.
+template <class V, class T, class L0, class L>
 QLIFT_KERNEL_INLINE void haar_inverse_rows4(InRow<T> i0, InRow<T> i1, InRow<T> i2, InRow<T> i3, Row<T> r0, Row<T> r1,
-                                            Row<T> r2, Row<T> r3, std::size_t n) noexcept {
+                                            Row<T> r2, Row<T> r3, std::size_t n, L0& look0, L& look) noexcept {
     for (std::size_t i = 0; i < n; i += lanes_per<V>) {
         const Quat<V> c = load<V>(i0, i), d = load<V>(i2, i);
+        look0(c), look(d);
         const Quat<V> m1 = d * c;
         const Quat<V> m0 = reflect_through(m1, c);
         const Quat<V> d0 = load<V>(i1, i), d1 = load<V>(i3, i);
+        look(d0), look(d1);
         const Quat<V> o0 = d0 * m0, o1 = d1 * m1;
         store(r0, i, reflect_through(o0, m0));
         store(r1, i, o0);
@@ -227,7 +276,8 @@ QLIFT_KERNEL_INLINE void linear_predict_row(Row<const T> e0, Row<const T> e1, Ro
     }
 }
 
-// undo predict: o_i = slerp(e_i, e_i+1, 1/2) · d_i  (d_in -> o in d; in place: d_in = d)
+// undo predict: o_i = slerp(e_i, e_i+1, 1/2) · d_i  (d_in -> o in d; in place: d_in = d; d_in is
+// the second detail of an undo-update before: looked at there)
 template <class V, class T>
 QLIFT_KERNEL_INLINE void linear_undo_predict_row(Row<const T> e0, Row<const T> e1, InRow<T> d_in, Row<T> d,
                                                  std::size_t n) noexcept {
@@ -258,14 +308,22 @@ QLIFT_KERNEL_INLINE void linear_update_row(Row<const T> d0, Row<T> d1, Row<T> e,
 
 // undo update: e_i = c_i · slerp(d_i-1, d_i, 1/2)^(-1/2)  (c -> e in place; the paper prints
 // the forward exponent here, the true inverse is this one)
-// (c_in -> e in c; in place: c_in = c)
+// (c_in -> e in c; in place: c_in = c; look_c takes c_in's quaternions, look_d d1's: each detail
+// is the second detail of one undo-update)
+template <class V, class T, class LC, class LD>
+QLIFT_KERNEL_INLINE void linear_undo_update_row(Row<const T> d0, Row<const T> d1, InRow<T> c_in, Row<T> c, std::size_t n,
+                                                LC& look_c, LD& look_d) noexcept {
+    for (std::size_t i = 0; i < n; i += lanes_per<V>) {
+        const Quat<V> a = load<V>(d0, i), b = load<V>(d1, i), e = load<V>(c_in, i);
+        look_c(e), look_d(b);
+        store(c, i, mul_conj_half_of_sum(e, a, b, recorded_choice<update_band>(dot(a, b), b.x)));
+    }
+}
 template <class V, class T>
 QLIFT_KERNEL_INLINE void linear_undo_update_row(Row<const T> d0, Row<const T> d1, InRow<T> c_in, Row<T> c,
                                                 std::size_t n) noexcept {
-    for (std::size_t i = 0; i < n; i += lanes_per<V>) {
-        const Quat<V> a = load<V>(d0, i), b = load<V>(d1, i);
-        store(c, i, mul_conj_half_of_sum(load<V>(c_in, i), a, b, recorded_choice<update_band>(dot(a, b), b.x)));
-    }
+    NoLook none;
+    linear_undo_update_row<V, T>(d0, d1, c_in, c, n, none, none);
 }
 template <class V, class T>
 QLIFT_KERNEL_INLINE void linear_undo_update_row(Row<const T> d0, Row<const T> d1, Row<T> c, std::size_t n) noexcept {

@@ -43,6 +43,10 @@ struct LevelHooks {
     /// Inverse: output rows [r0, r1) are final and never touched again by the driver. Consecutive
     /// from row 0, every row exactly once.
     void (*done)(void* ctx, std::size_t r0, std::size_t r1) noexcept = nullptr;
+    /// The out-of-place inverse (inverse_levels with a source): some quaternion of the source, in
+    /// the block's lanes, is off unit norm by the 16 eps look, or NaN (kernels/interleave.hpp's
+    /// UnitLook, its first flag). Called at most once, after the last done hook.
+    void (*off_unit)(void* ctx) noexcept = nullptr;
 };
 
 }  // namespace qlift::kernels

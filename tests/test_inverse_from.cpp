@@ -7,7 +7,8 @@
 // only rows written in full; the source is left as it was. And the reconstructs that run it
 // optimistically (engine/view_transforms.hpp): coefficients off unit norm beyond the 16 eps look,
 // NaN and zero give the copying way's bits (unit_copy, inverse, write_planes: the pass-by-pass
-// functions), padding lanes are not looked at.
+// functions), and so do NaN padding lanes; and the kernels' look flags exactly what the copy's
+// look flags.
 
 #include <algorithm>
 #include <cmath>
@@ -27,6 +28,7 @@
 #include "engine/transform.hpp"
 #include "engine/view_planes.hpp"
 #include "engine/view_transforms.hpp"
+#include "kernels/interleave.hpp"  // UnitLook
 #include "kernels/dispatch.hpp"
 #include "tests/quat_testing.hpp"
 
@@ -157,6 +159,57 @@ TYPED_TEST(InverseFrom, DriversGiveTheBitsOfTheInPlaceInverseOfACopy) {
                             EXPECT_LT(worst, sizeof(T) == 4 ? 1e-3 : 1e-9);
                         }
                     }
+    }
+}
+
+// The look the out-of-place inverse takes in its row kernels: the off_unit hook is called exactly
+// when UnitLook (the copy's look, kernels/interleave.hpp) flags some quaternion of the source,
+// for one quaternion scaled across the 16 eps threshold in a coarse row, a detail row and the row
+// that Haar passes through (33 frames, 5 levels: n_4 = 3), and for NaN.
+TYPED_TEST(InverseFrom, TheKernelsLookFlagsWhatTheCopysLookFlags) {
+    using T = TypeParam;
+    constexpr T eps = std::numeric_limits<T>::epsilon();
+    const std::size_t pad = lane_pad<T>, frames = 33;
+    const int levels = 5;
+    for (Arch arch : {Arch::scalar, Arch::sse4_2, Arch::avx2, Arch::avx512}) {
+        if (!arch_supported(arch)) continue;
+        const kernels::ArchKernels<T> k = kernels::kernels_for<T>(arch);
+        for (Scheme scheme : {Scheme::haar, Scheme::linear}) {
+            QuatPlanes<T> c = random_planes<T>(frames, 2 * pad, 5);
+            k.levels(Direction::forward, view_of(c), scheme, levels, 0, c.stride(), 256, nullptr);
+            kernels::UnitLook<T> before{T(1)};
+            for (std::size_t r = 0; r < frames; ++r)
+                for (std::size_t l = 0; l < c.stride(); ++l)
+                    before(c.plane(0)[r * c.stride() + l], c.plane(1)[r * c.stride() + l], c.plane(2)[r * c.stride() + l],
+                           c.plane(3)[r * c.stride() + l]);
+            ASSERT_EQ(before.flags() & 1, 0u);  // a forward's coefficients pass the look
+            struct Seen {
+                bool off = false;
+                static void hook(void* ctx) noexcept { static_cast<Seen*>(ctx)->off = true; }
+            };
+            std::size_t flagged = 0, passed = 0;
+            for (std::size_t row : {std::size_t(0), std::size_t(8), std::size_t(7), std::size_t(32)})
+                for (int step = 0; step <= 48; ++step) {
+                    SCOPED_TRACE(std::string(arch_name(arch)) + " " + std::string(scheme_name(scheme)) + " row " +
+                                 std::to_string(row) + " step " + std::to_string(step));
+                    QuatPlanes<T> e = c.clone();
+                    const std::size_t at = row * e.stride() + pad + 3;
+                    const T s = step == 48 ? std::numeric_limits<T>::quiet_NaN() : T(1) + T(step) * eps / 4;
+                    for (std::size_t p = 0; p < 4; ++p) e.plane(p)[at] *= s;
+                    kernels::UnitLook<T> look{T(1)};
+                    look(e.plane(0)[at], e.plane(1)[at], e.plane(2)[at], e.plane(3)[at]);
+                    const bool want = look.flags() & 1;
+                    (want ? flagged : passed) += 1;
+                    Seen seen;
+                    kernels::LevelHooks h;
+                    h.ctx = &seen, h.off_unit = &Seen::hook;
+                    QuatPlanes<T> out(frames, 2 * pad);
+                    k.inverse_from(source_of(e), view_of(out), scheme, levels, 0, out.stride(), 7, &h);
+                    EXPECT_EQ(seen.off, want);
+                }
+            EXPECT_GT(flagged, 20u);  // both sides of the threshold were tried
+            EXPECT_GT(passed, 20u);
+        }
     }
 }
 
