@@ -88,6 +88,18 @@ using InRow = std::type_identity_t<Row<const T>>;
 struct NoLook {
     template <class V>
     QLIFT_KERNEL_INLINE void operator()(const Quat<V>&) noexcept {}
+    QLIFT_KERNEL_INLINE void operator()(std::size_t) noexcept {}  // as a prefetch: none
+};
+
+// Prefetches the line at lane i of each plane of a row (the row a driver's next kernel call first
+// touches), to read (write = 0) or to write (1). Always inlined (not templated on the architecture).
+template <class T, int write>
+struct Prefetch {
+    Row<const T> r;
+    QLIFT_KERNEL_INLINE void operator()(std::size_t i) noexcept {
+        __builtin_prefetch(r.w + i, write), __builtin_prefetch(r.x + i, write);
+        __builtin_prefetch(r.y + i, write), __builtin_prefetch(r.z + i, write);
+    }
 };
 
 // v as it is, but opaque to the compiler: a product passed through it is never contracted into a
@@ -278,13 +290,20 @@ QLIFT_KERNEL_INLINE void linear_predict_row(Row<const T> e0, Row<const T> e1, Ro
 
 // undo predict: o_i = slerp(e_i, e_i+1, 1/2) · d_i  (d_in -> o in d; in place: d_in = d; d_in is
 // the second detail of an undo-update before: looked at there)
-template <class V, class T>
-QLIFT_KERNEL_INLINE void linear_undo_predict_row(Row<const T> e0, Row<const T> e1, InRow<T> d_in, Row<T> d,
-                                                 std::size_t n) noexcept {
+template <class V, class T, class P>
+QLIFT_KERNEL_INLINE void linear_undo_predict_row(Row<const T> e0, Row<const T> e1, InRow<T> d_in, Row<T> d, std::size_t n,
+                                                 P& prefetch) noexcept {
     for (std::size_t i = 0; i < n; i += lanes_per<V>) {
+        prefetch(i);
         const Quat<V> a = load<V>(e0, i), b = load<V>(e1, i), q = load<V>(d_in, i);
         store(d, i, mul_normalized(a + b * recorded_choice<predict_band>(dot(a, b), q.w), q));
     }
+}
+template <class V, class T>
+QLIFT_KERNEL_INLINE void linear_undo_predict_row(Row<const T> e0, Row<const T> e1, InRow<T> d_in, Row<T> d,
+                                                 std::size_t n) noexcept {
+    NoLook none;
+    linear_undo_predict_row<V, T>(e0, e1, d_in, d, n, none);
 }
 template <class V, class T>
 QLIFT_KERNEL_INLINE void linear_undo_predict_row(Row<const T> e0, Row<const T> e1, Row<T> d, std::size_t n) noexcept {
@@ -310,10 +329,11 @@ QLIFT_KERNEL_INLINE void linear_update_row(Row<const T> d0, Row<T> d1, Row<T> e,
 // the forward exponent here, the true inverse is this one)
 // (c_in -> e in c; in place: c_in = c; look_c takes c_in's quaternions, look_d d1's: each detail
 // is the second detail of one undo-update)
-template <class V, class T, class LC, class LD>
+template <class V, class T, class LC, class LD, class P = NoLook>
 QLIFT_KERNEL_INLINE void linear_undo_update_row(Row<const T> d0, Row<const T> d1, InRow<T> c_in, Row<T> c, std::size_t n,
-                                                LC& look_c, LD& look_d) noexcept {
+                                                LC& look_c, LD& look_d, P&& prefetch = P{}) noexcept {
     for (std::size_t i = 0; i < n; i += lanes_per<V>) {
+        prefetch(i);
         const Quat<V> a = load<V>(d0, i), b = load<V>(d1, i), e = load<V>(c_in, i);
         look_c(e), look_d(b);
         store(c, i, mul_conj_half_of_sum(e, a, b, recorded_choice<update_band>(dot(a, b), b.x)));
