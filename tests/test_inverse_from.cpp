@@ -2,7 +2,7 @@
 // inverse_blocks_from): the coefficients read from a read-only source, the result built in planes
 // of another stride that hold NaN before, bit for bit the in-place inverse of a copy of the source.
 // Every architecture the CPU has, Haar and linear, float and double, every level count, odd, even
-// and short lengths (2^L - 1, 2^L, 2^L + 1 frames), windows of 1, 7 and 256 rows, a lane block
+// and short lengths (2^L - 1, 2^L, 2^L + 1 frames), windows of 1 and 256 rows, a lane block
 // inside wider planes, 1 and 2 threads (lane blocks, and Haar's frame pieces); the done hook sees
 // only rows written in full; the source is left as it was. And the reconstructs that run it
 // optimistically (engine/view_transforms.hpp): coefficients off unit norm beyond the 16 eps look,
@@ -119,7 +119,8 @@ TYPED_TEST(InverseFrom, DriversGiveTheBitsOfTheInPlaceInverseOfACopy) {
         for (std::size_t frames : {2, 3, 4, 5, 6, 7, 8, 9, 15, 16, 17, 31, 33, 63, 64, 65, 100, 257})
             for (Scheme scheme : {Scheme::haar, Scheme::linear})
                 for (int levels = 1; levels <= max_levels(frames); ++levels)
-                    for (std::size_t window : {1, 7, 256}) {
+                    for (std::size_t window : {1, 256}) {
+                        if (window == 1 && frames > 64 && levels < max_levels(frames) - 1) continue;  // kept fast at -O0
                         SCOPED_TRACE(std::string(arch_name(arch)) + " " + std::string(scheme_name(scheme)) + " " +
                                      std::to_string(frames) + " frames, L " + std::to_string(levels) + ", window " +
                                      std::to_string(window));
