@@ -199,6 +199,43 @@ struct FromPlanes {
     }
 };
 
+// ---- the out-of-place inverse's jobs ----------------------------------------------------------
+// The inverse reads the coefficients directly (inverse_blocks_from): no copy of them into the
+// planes first. It runs optimistically, as if no quaternion needed the copy's renormalization,
+// and takes the look unit_copy_row() takes (its off_unit flag: NaN too) in its row kernels, at
+// every quaternion it reads (the blocks' lanes: the padding too). If one is off unit, the
+// off_unit hook says so and the caller redoes the whole inverse the copying way, which writes
+// every row of the output again. Without such a quaternion the copy leaves every row bitwise as
+// it is (renormalize_flagged() changes only flagged rows), so both ways give its bits.
+
+template <class T>
+kernels::PlanesView<const T> source_of(const QuatPlanes<T>& c) noexcept {
+    return {{c.plane(0), c.plane(1), c.plane(2), c.plane(3)}, c.stride(), c.frames()};
+}
+
+struct OffUnit {
+    std::atomic<bool> seen{false};
+};
+template <class Job>
+void off_unit(void* ctx) noexcept {
+    job_of<Job>(block_of(ctx)).off.seen.store(true, std::memory_order_relaxed);
+}
+
+// inverse_of_planes()'s optimistic job: the final rows written out to `out`.
+template <class T>
+struct FromPlanesDirect {
+    const QuatPlanes<T>& c;
+    QuatPlanes<T>& p;
+    QuatView<T> out;
+    Interleave<T> k;
+    OffUnit off;
+    static void done(void* ctx, std::size_t r0, std::size_t r1) noexcept {
+        const HookBlock& b = block_of(ctx);
+        FromPlanesDirect& j = job_of<FromPlanesDirect>(b);
+        store_rows(j.k, j.p, j.out, b, r0, r1);
+    }
+};
+
 template <class T>
 struct FromBands {
     const DecompositionView<T>& d;
@@ -320,6 +357,20 @@ struct PlanesInBuffer : InBuffer<T> {
     }
 };
 
+// inverse_of_planes_in_buffer()'s optimistic job (see FromPlanesDirect).
+template <class T>
+struct PlanesInBufferDirect : InBuffer<T> {
+    const QuatPlanes<T>& c;
+    OffUnit off;
+    PlanesInBufferDirect(const QuatPlanes<T>& coefficients, T* buffer, const Interleave<T>& k)
+        : InBuffer<T>{buffer, coefficients.frames(), coefficients.lanes(), padded_lanes(coefficients.lanes(), lane_pad<T>),
+                      std::vector<T>(4 * padded_lanes(coefficients.lanes(), lane_pad<T>)), k},
+          c(coefficients) {}
+    static void done(void* ctx, std::size_t r0, std::size_t r1) noexcept {
+        job_of<PlanesInBufferDirect>(block_of(ctx)).transpose_out(r0, r1);
+    }
+};
+
 template <class T>
 struct DenoiseInBuffer : InBuffer<T> {
     QuatView<const T> q;
@@ -388,7 +439,15 @@ QuatPlanes<T> forward_of_view(QuatView<const T> q, Scheme scheme, int levels, co
 
 template <class T>
 void inverse_of_planes(const QuatPlanes<T>& c, Scheme scheme, int levels, QuatView<T> out, const Exec& exec) {
-    QuatPlanes<T> p(c.frames(), c.lanes(), rows_unset);  // every row is fed
+    QuatPlanes<T> p(c.frames(), c.lanes(), rows_unset);  // every row is written (or fed) before it is read
+    {
+        FromPlanesDirect<T> job{c, p, out, interleave_for<T>(exec), {}};
+        kernels::LevelHooks h = hooks(&job, nullptr, nullptr, &FromPlanesDirect<T>::done);
+        h.off_unit = &off_unit<FromPlanesDirect<T>>;
+        inverse_blocks_from(source_of(c), p, scheme, levels, h, exec);
+        if (!job.off.seen.load()) return;
+    }
+    // Some coefficient is off unit: the copying way (out is written again in full).
     FromPlanes<T> job{c, p, out, interleave_for<T>(exec)};
     transform_blocks(p, kernels::Direction::inverse, scheme, levels,
                      hooks(&job, &FromPlanes<T>::feed, nullptr, &FromPlanes<T>::done), exec);
@@ -424,6 +483,14 @@ std::size_t result_buffer_elements(std::size_t frames, std::size_t joints) noexc
 
 template <class T>
 void inverse_of_planes_in_buffer(const QuatPlanes<T>& c, Scheme scheme, int levels, T* buffer, const Exec& exec) {
+    {
+        PlanesInBufferDirect<T> job(c, buffer, interleave_for<T>(exec));
+        kernels::LevelHooks h = hooks(&job, nullptr, nullptr, &PlanesInBufferDirect<T>::done);
+        h.off_unit = &off_unit<PlanesInBufferDirect<T>>;
+        inverse_blocks_from(source_of(c), job.planes(), job.lanes, scheme, levels, h, exec);
+        if (!job.off.seen.load()) return;
+    }
+    // Some coefficient is off unit: the copying way (every row of the buffer written again).
     PlanesInBuffer<T> job(c, buffer, interleave_for<T>(exec));
     transform_blocks(job.planes(), job.lanes, kernels::Direction::inverse, scheme, levels,
                      hooks(&job, &PlanesInBuffer<T>::feed, nullptr, &PlanesInBuffer<T>::done), exec);
