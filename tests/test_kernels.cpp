@@ -299,6 +299,15 @@ TYPED_TEST(Kernels, LinearDriversGiveTheBitsOfTheRowKernels) {
             linear_by_rows(k, rows, levels, true);
             inverse(fused, Scheme::linear, levels, Exec{arch, 1});
             EXPECT_TRUE(bitwise_equal(rows, fused)) << name(arch) << " frames " << frames << " inverse";
+            // The round-trip driver (forward and inverse in one wavefront, windows of 1 to 16 rows).
+            for (std::size_t window : {1, 5, 16}) {
+                QuatPlanes<T> trip = input.clone();
+                const kernels::PlanesView<T> v{{trip.plane(0), trip.plane(1), trip.plane(2), trip.plane(3)},
+                                               trip.stride(), trip.frames()};
+                k.levels(kernels::Direction::round_trip, v, Scheme::linear, levels, 0, trip.stride(), window, nullptr);
+                EXPECT_TRUE(bitwise_equal(rows, trip)) << name(arch) << " frames " << frames << " round trip, window "
+                                                       << window;
+            }
         }
     }
 }
