@@ -64,20 +64,7 @@ std::size_t forward_advance(const Block<V, T>& x, Scheme scheme, const LevelShap
         const std::size_t i = p.a;
         const bool has_next = i + 1 < l.n_even;  // else e_(i+1) is e_i
         if ((has_next ? 2 * i + 2 : 2 * i + 1) >= ready) break;
-        // Where the updates have caught up (b = i), e_i's update follows d_i's predict in the same
-        // pass (linear_predict_update_row): it reads d_(i-1), d_i and e_i, and no pending predict
-        // reads e_i (d_(i-1) is done). d_0's update (d_(-1) is d_0) runs right after d_0's predict.
-        if (i > 0 && p.b == i) {
-            linear_predict_update_row<V, T>(x.even(l, i), x.even(l, has_next ? i + 1 : i), x.odd(l, i),
-                                            x.odd(l, i - 1), x.lanes);
-            ++p.b;
-            continue;
-        }
         linear_predict_row<V, T>(x.even(l, i), x.even(l, has_next ? i + 1 : i), x.odd(l, i), x.lanes);
-        if (i == 0 && p.b == 0) {
-            linear_update_row<V, T>(x.odd(l, 0), x.odd(l, 0), x.even(l, 0), x.lanes);
-            ++p.b;
-        }
     }
     for (; p.b < l.n_even; ++p.b) {
         const std::size_t i = p.b;
@@ -102,13 +89,6 @@ std::size_t inverse_advance(const Block<V, T>& x, Scheme scheme, const LevelShap
     for (; p.a < l.n_even && p.a < ready; ++p.a) {
         const std::size_t i = p.a;
         const std::size_t d1 = i < l.n_odd ? i : i - 1;
-        // Where the undo-predicts have caught up (b = i - 1), d_(i-1)'s undo-predict, which waits
-        // only for e_i, follows e_i's undo-update in the same pass (linear_undo_update_predict_row).
-        if (i > 0 && p.b + 1 == i) {
-            linear_undo_update_predict_row<V, T>(x.odd(l, i - 1), x.odd(l, d1), x.even(l, i), x.even(l, i - 1), x.lanes);
-            ++p.b;
-            continue;
-        }
         linear_undo_update_row<V, T>(x.odd(l, i > 0 ? i - 1 : 0), x.odd(l, d1), x.even(l, i), x.lanes);
     }
     for (; p.b < l.n_odd; ++p.b) {

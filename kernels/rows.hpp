@@ -238,26 +238,6 @@ QLIFT_KERNEL_INLINE void linear_update_row(Row<const T> d0, Row<T> d1, Row<T> e,
     }
 }
 
-// predict d_i, then update e_i, in one pass over the lanes (forward, i >= 1; e_(i+1) may be e_i's
-// row): linear_predict_row(e_i, e_(i+1), o_i) then linear_update_row(d_(i-1), d_i, e_i), each value
-// by the same expression from the same operands, so bitwise the two calls' results; d_i stays in
-// registers between the two steps and e_i is loaded once (levels.hpp runs it wherever the level's
-// updates have caught up with its predicts, i.e. in every step after the first row).
-template <class V, class T>
-QLIFT_KERNEL_INLINE void linear_predict_update_row(Row<T> e0, Row<const T> e1, Row<T> o, Row<const T> dp,
-                                                   std::size_t n) noexcept {
-    for (std::size_t i = 0; i < n; i += lanes_per<V>) {
-        const Quat<V> a = load<V>(e0, i), b = load<V>(e1, i);
-        const V g = dot(a, b);
-        Quat<V> d = conj_mul_normalized(a + b * select(g < V(0), V(-1), V(1)), load<V>(o, i));
-        record_choice<predict_band>(g, d.w);
-        const Quat<V> p = load<V>(dp, i);
-        const V s = record_choice<update_band>(dot(p, d), d.x);
-        store(o, i, d);
-        store(e0, i, mul_half_of_sum(a, p, d, s));
-    }
-}
-
 // undo update: e_i = c_i · slerp(d_i-1, d_i, 1/2)^(-1/2)  (c -> e in place; the paper prints
 // the forward exponent here, the true inverse is this one)
 template <class V, class T>
@@ -265,23 +245,6 @@ QLIFT_KERNEL_INLINE void linear_undo_update_row(Row<const T> d0, Row<const T> d1
     for (std::size_t i = 0; i < n; i += lanes_per<V>) {
         const Quat<V> a = load<V>(d0, i), b = load<V>(d1, i);
         store(c, i, mul_conj_half_of_sum(load<V>(c, i), a, b, recorded_choice<update_band>(dot(a, b), b.x)));
-    }
-}
-
-// undo update e_j, then undo predict d_(j-1), in one pass over the lanes (inverse, j >= 1):
-// linear_undo_update_row(d_(j-1), dj, c_j) then linear_undo_predict_row(e_(j-1), e_j, d_(j-1)),
-// dj = d_j (or d_(j-1) for the last even of an odd length), each value by the same expression from
-// the same operands, so bitwise the two calls' results; e_j stays in registers between the two
-// steps and d_(j-1) is loaded once.
-template <class V, class T>
-QLIFT_KERNEL_INLINE void linear_undo_update_predict_row(Row<T> dp, Row<const T> dj, Row<T> c, Row<const T> ep,
-                                                        std::size_t n) noexcept {
-    for (std::size_t i = 0; i < n; i += lanes_per<V>) {
-        const Quat<V> q = load<V>(dp, i), b = load<V>(dj, i);
-        const Quat<V> e = mul_conj_half_of_sum(load<V>(c, i), q, b, recorded_choice<update_band>(dot(q, b), b.x));
-        store(c, i, e);
-        const Quat<V> a = load<V>(ep, i);
-        store(dp, i, mul_normalized(a + e * recorded_choice<predict_band>(dot(a, e), q.w), q));
     }
 }
 
