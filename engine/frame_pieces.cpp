@@ -80,13 +80,14 @@ struct Workspace {
     Workspace& operator=(const Workspace&) = delete;
 };
 
-// Lanes [lane0, lane0 + lanes) of `count` rows from row `from` of src to row `to` of dst (same stride).
+// Lanes [lane0, lane0 + lanes) of `count` rows from row `from` of src to lanes [to_lane, to_lane + lanes)
+// of row `to` of dst (each view with its own stride).
 template <class T>
-void copy_rows(const kernels::PlanesView<T>& src, std::size_t from, const kernels::PlanesView<T>& dst, std::size_t to,
-               std::size_t count, std::size_t lane0, std::size_t lanes) noexcept {
+void copy_rows(const kernels::PlanesView<T>& src, std::size_t from, std::size_t lane0, const kernels::PlanesView<T>& dst,
+               std::size_t to, std::size_t to_lane, std::size_t count, std::size_t lanes) noexcept {
     for (std::size_t p = 0; p < 4; ++p)
         for (std::size_t r = 0; r < count; ++r)
-            std::memcpy(dst.plane[p] + (to + r) * dst.stride + lane0, src.plane[p] + (from + r) * src.stride + lane0,
+            std::memcpy(dst.plane[p] + (to + r) * dst.stride + to_lane, src.plane[p] + (from + r) * src.stride + lane0,
                         lanes * sizeof(T));
 }
 
@@ -102,33 +103,46 @@ void run_linear_frame_pieces(const kernels::ArchKernels<T>& k, const kernels::Pl
     std::vector<std::size_t> bound(pieces + 1);
     for (std::size_t p = 0; p < pieces; ++p) bound[p] = v.frames * p / pieces / period * period;
     bound[pieces] = v.frames;
-    // Zone i: rows [bound[i + 1] - 2C, bound[i + 1] + 2C) of the signal, as it was before step 1.
-    // (Every row of every zone is copied in by step 1 before it is read.)
-    const std::size_t plane_elems = zone_rows * v.stride;
-    const Workspace memory(4 * plane_elems * (pieces - 1) * sizeof(T));
-    std::vector<kernels::PlanesView<T>> zone;
-    for (std::size_t i = 0; i + 1 < pieces; ++i) {
-        T* z = static_cast<T*>(memory.p) + 4 * plane_elems * i;
-        zone.push_back({{z, z + plane_elems, z + 2 * plane_elems, z + 3 * plane_elems}, v.stride, zone_rows});
-    }
+    // Zone i: rows [bound[i + 1] - 2C, bound[i + 1] + 2C) of the signal, as it was before step 1,
+    // one buffer per zone lane block (zone_block lanes wide, its own rows' stride): a block's rows are
+    // then whole rows of its buffer, which its transform walks as it walks a piece's (lane blocks
+    // inside the signal's rows, half rows of 1,000 x 8,192 float, took 0.6-1.0 ms each on two
+    // threads, as long as the whole zone on one). (Every row of every zone is copied in by step 1
+    // before it is read.)
+    const std::size_t zone_blocks = (v.stride + zone_block - 1) / zone_block;
+    const std::size_t block_elems = zone_rows * zone_block;  // per plane
+    const Workspace memory(4 * block_elems * zone_blocks * (pieces - 1) * sizeof(T));
+    // zone(i, b): zone i's lane block b, lanes [b zone_block, b zone_block + its width) of the signal.
+    auto zone = [&](std::size_t i, std::size_t b) {
+        T* z = static_cast<T*>(memory.p) + 4 * block_elems * (i * zone_blocks + b);
+        return kernels::PlanesView<T>{{z, z + block_elems, z + 2 * block_elems, z + 3 * block_elems}, zone_block, zone_rows};
+    };
+    auto zone_width = [&](std::size_t b) { return std::min(zone_block, v.stride - b * zone_block); };
+    // Lanes [lane0, lane0 + lanes) of `count` signal rows from `from` into zone i's rows from `to`.
+    auto copy_in = [&](std::size_t i, std::size_t from, std::size_t to, std::size_t count, std::size_t lane0,
+                       std::size_t lanes) {
+        for (std::size_t b = lane0 / zone_block; b < zone_blocks && b * zone_block < lane0 + lanes; ++b) {
+            const std::size_t l0 = std::max(lane0, b * zone_block), l1 = std::min(lane0 + lanes, b * zone_block + zone_width(b));
+            copy_rows(v, from, l0, zone(i, b), to, l0 - b * zone_block, count, l1 - l0);
+        }
+    };
     const std::size_t piece_blocks = (v.stride + piece_block - 1) / piece_block;
     auto run_pieces = [&](std::size_t t0, std::size_t t1) {
         for (std::size_t t = t0; t < t1; ++t) {
             const std::size_t p = t / piece_blocks, lane0 = t % piece_blocks * piece_block;
             const std::size_t lanes = std::min(piece_block, v.stride - lane0);
-            if (p > 0) copy_rows(v, bound[p], zone[p - 1], half, half, lane0, lanes);
-            if (p + 1 < pieces) copy_rows(v, bound[p + 1] - half, zone[p], 0, half, lane0, lanes);
+            if (p > 0) copy_in(p - 1, bound[p], half, half, lane0, lanes);
+            if (p + 1 < pieces) copy_in(p, bound[p + 1] - half, 0, half, lane0, lanes);
             k.levels(d, rows_of(v, bound[p], bound[p + 1] - bound[p]), Scheme::linear, levels, lane0, lanes,
                      piece_window, nullptr);
         }
     };
-    const std::size_t zone_blocks = (v.stride + zone_block - 1) / zone_block;
     auto run_zones = [&](std::size_t t0, std::size_t t1) {
         for (std::size_t t = t0; t < t1; ++t) {
-            const std::size_t i = t / zone_blocks, lane0 = t % zone_blocks * zone_block;
-            const std::size_t lanes = std::min(zone_block, v.stride - lane0);
-            k.levels(d, zone[i], Scheme::linear, levels, lane0, lanes, zone_window, nullptr);
-            copy_rows(zone[i], context, v, bound[i + 1] - context, 2 * context, lane0, lanes);
+            const std::size_t i = t / zone_blocks, b = t % zone_blocks, lanes = zone_width(b);
+            const kernels::PlanesView<T> z = zone(i, b);
+            k.levels(d, z, Scheme::linear, levels, 0, lanes, zone_window, nullptr);
+            copy_rows(z, context, 0, v, bound[i + 1] - context, b * zone_block, 2 * context, lanes);
         }
     };
     run_in_arena(threads, [&] {
