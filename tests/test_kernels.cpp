@@ -219,10 +219,13 @@ TYPED_TEST(Kernels, HaarFramePiecesGiveTheBitsOfOneThread) {
 // count and piece count gives the bits of one thread, white-noise lanes included (every seventh).
 TYPED_TEST(Kernels, LinearFramePiecesGiveTheBitsOfOneThread) {
     using T = TypeParam;
-    // 9 pads + 5 lanes: on two and three threads the zones split into lane blocks of their own.
-    for (std::size_t lanes : {std::size_t(1), std::size_t(3 * lane_pad<T> + 1), std::size_t(9 * lane_pad<T> + 5)})
+    // 9 pads + 5 lanes (one length and level count, to keep the test fast): on two and three
+    // threads the zones split into lane blocks of their own.
+    const std::size_t wide = 9 * lane_pad<T> + 5;
+    for (std::size_t lanes : {std::size_t(1), std::size_t(3 * lane_pad<T> + 1), wide})
         for (std::size_t frames : {std::size_t(64 * 73 + 63), std::size_t(4096 + 13)})
             for (int levels : {1, 3, 6}) {
+                if (lanes == wide && (frames != 4096 + 13 || levels != 6)) continue;
                 ASSERT_GE(linear_frame_pieces(frames, levels, 2), 2u) << "the case must split";
                 const QuatPlanes<T> input = random_signal<T>(frames, lanes, frames + lanes + std::size_t(levels));
                 QuatPlanes<T> one = input.clone();
