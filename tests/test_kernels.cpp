@@ -219,9 +219,13 @@ TYPED_TEST(Kernels, HaarFramePiecesGiveTheBitsOfOneThread) {
 // count and piece count gives the bits of one thread, white-noise lanes included (every seventh).
 TYPED_TEST(Kernels, LinearFramePiecesGiveTheBitsOfOneThread) {
     using T = TypeParam;
-    for (std::size_t lanes : {std::size_t(1), std::size_t(3 * lane_pad<T> + 1)})
+    // 9 pads + 5 lanes (one length and level count, to keep the test fast): on two and three
+    // threads the zones split into lane blocks of their own.
+    const std::size_t wide = 9 * lane_pad<T> + 5;
+    for (std::size_t lanes : {std::size_t(1), std::size_t(3 * lane_pad<T> + 1), wide})
         for (std::size_t frames : {std::size_t(64 * 73 + 63), std::size_t(4096 + 13)})
             for (int levels : {1, 3, 6}) {
+                if (lanes == wide && (frames != 4096 + 13 || levels != 6)) continue;
                 ASSERT_GE(linear_frame_pieces(frames, levels, 2), 2u) << "the case must split";
                 const QuatPlanes<T> input = random_signal<T>(frames, lanes, frames + lanes + std::size_t(levels));
                 QuatPlanes<T> one = input.clone();
@@ -299,6 +303,15 @@ TYPED_TEST(Kernels, LinearDriversGiveTheBitsOfTheRowKernels) {
             linear_by_rows(k, rows, levels, true);
             inverse(fused, Scheme::linear, levels, Exec{arch, 1});
             EXPECT_TRUE(bitwise_equal(rows, fused)) << name(arch) << " frames " << frames << " inverse";
+            // The round-trip driver (forward and inverse in one wavefront, windows of 1 to 16 rows).
+            for (std::size_t window : {1, 5, 16}) {
+                QuatPlanes<T> trip = input.clone();
+                const kernels::PlanesView<T> v{{trip.plane(0), trip.plane(1), trip.plane(2), trip.plane(3)},
+                                               trip.stride(), trip.frames()};
+                k.levels(kernels::Direction::round_trip, v, Scheme::linear, levels, 0, trip.stride(), window, nullptr);
+                EXPECT_TRUE(bitwise_equal(rows, trip)) << name(arch) << " frames " << frames << " round trip, window "
+                                                       << window;
+            }
         }
     }
 }
