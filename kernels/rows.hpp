@@ -16,6 +16,7 @@
 #include <xsimd/xsimd.hpp>
 
 #include "base/quat.hpp"
+#include "kernels/interleave.hpp"
 #include "kernels/views.hpp"
 
 // The helpers of the row kernels below are always inlined (GCC left record_choice out of line, a
@@ -128,7 +129,7 @@ struct UnitLooks {
         // kernel's own (which would change how those contract, and so the kernel's bits).
         const V w = opaque(q.w), x = opaque(q.x), y = opaque(q.y), z = opaque(q.z);
         const V n2 = ((opaque(w * w) + opaque(x * x)) + opaque(y * y)) + opaque(z * z);
-        off = select(abs(n2 - V(1)) <= V(16 * std::numeric_limits<T>::epsilon()), off, V(1));
+        off = select(abs(n2 - V(1)) <= V(unit_renorm_tolerance<T>), off, V(1));
     }
     QLIFT_KERNEL_INLINE bool seen() const noexcept { return any(off > V(0)); }
 };
