@@ -121,6 +121,23 @@ void put(QuatPlanes<T>& q, std::size_t row, std::size_t lane, const Quat<double>
     q.plane(0)[i] = T(v.w), q.plane(1)[i] = T(v.x), q.plane(2)[i] = T(v.y), q.plane(3)[i] = T(v.z);
 }
 
+/// Random unit quaternions, a random walk in most lanes (steps of about 0.05 rad) and random in
+/// every 5th lane (adversarial for the linear scheme's recorded choices after a forward).
+template <class T>
+QuatPlanes<T> random_walk_planes(std::size_t frames, std::size_t lanes, unsigned seed) {
+    std::mt19937_64 rng(seed);
+    std::normal_distribution<double> step(0, 0.05);
+    QuatPlanes<T> q(frames, lanes);
+    for (std::size_t l = 0; l < lanes; ++l) {
+        Quat<double> v = random_rotation<double>(rng);
+        for (std::size_t f = 0; f < frames; ++f) {
+            v = l % 5 == 0 ? random_rotation<double>(rng) : normalize(v * Quat<double>{1, step(rng), step(rng), step(rng)});
+            put(q, f, l, v);
+        }
+    }
+    return q;
+}
+
 /// Planes of smooth motion per lane (an oscillation about a lane's axis, faster for some lanes,
 /// still for every fourth, plus `drift` radians per unit of speed and frame) with tangent-space
 /// Gaussian noise of 1 degree per axis, renormalized.

@@ -37,23 +37,6 @@ namespace {
 
 using kernels::Direction;
 
-// Random unit quaternions, smooth in most lanes (every 5th lane jumps about: adversarial for the
-// linear scheme's recorded choices after a forward).
-template <class T>
-QuatPlanes<T> random_planes(std::size_t frames, std::size_t lanes, unsigned seed) {
-    std::mt19937_64 rng(seed);
-    std::normal_distribution<double> step(0, 0.05);
-    QuatPlanes<T> q(frames, lanes);
-    for (std::size_t l = 0; l < lanes; ++l) {
-        Quat<double> v = testing::random_rotation<double>(rng);
-        for (std::size_t f = 0; f < frames; ++f) {
-            v = l % 5 == 0 ? testing::random_rotation<double>(rng) : normalize(v * Quat<double>{1, step(rng), step(rng), step(rng)});
-            testing::put(q, f, l, v);
-        }
-    }
-    return q;
-}
-
 template <class T>
 kernels::PlanesView<T> view_of(QuatPlanes<T>& q) {
     return {{q.plane(0), q.plane(1), q.plane(2), q.plane(3)}, q.stride(), q.frames()};
@@ -126,7 +109,7 @@ TYPED_TEST(InverseFrom, DriversGiveTheBitsOfTheInPlaceInverseOfACopy) {
                                      std::to_string(window));
                         // Coefficients of three vectors' lanes (a forward's: real recorded choices); the
                         // block is the middle one, the result planes wider than the source.
-                        QuatPlanes<T> c = random_planes<T>(frames, 3 * pad, unsigned(frames * 131 + levels));
+                        QuatPlanes<T> c = testing::random_walk_planes<T>(frames, 3 * pad, unsigned(frames * 131 + levels));
                         k.levels(Direction::forward, view_of(c), scheme, levels, 0, c.stride(), 256, nullptr);
                         const QuatPlanes<T> kept = c.clone();
                         QuatPlanes<T> want = c.clone();
@@ -152,7 +135,7 @@ TYPED_TEST(InverseFrom, DriversGiveTheBitsOfTheInPlaceInverseOfACopy) {
                         // And the inverse it undoes: back to the signal up to rounding (a check that the
                         // reference above is an inverse at all).
                         if (window == 256 && levels == max_levels(frames)) {
-                            const QuatPlanes<T> signal = random_planes<T>(frames, 3 * pad, unsigned(frames * 131 + levels));
+                            const QuatPlanes<T> signal = testing::random_walk_planes<T>(frames, 3 * pad, unsigned(frames * 131 + levels));
                             double worst = 0;
                             for (std::size_t f = 0; f < frames; ++f)
                                 for (std::size_t l = 0; l < 3 * pad; ++l)
@@ -176,7 +159,7 @@ TYPED_TEST(InverseFrom, TheKernelsLookFlagsWhatTheCopysLookFlags) {
         if (!arch_supported(arch)) continue;
         const kernels::ArchKernels<T> k = kernels::kernels_for<T>(arch);
         for (Scheme scheme : {Scheme::haar, Scheme::linear}) {
-            QuatPlanes<T> c = random_planes<T>(frames, 2 * pad, 5);
+            QuatPlanes<T> c = testing::random_walk_planes<T>(frames, 2 * pad, 5);
             k.levels(Direction::forward, view_of(c), scheme, levels, 0, c.stride(), 256, nullptr);
             kernels::UnitLook<T> before{T(1)};
             for (std::size_t r = 0; r < frames; ++r)
@@ -228,7 +211,7 @@ TYPED_TEST(InverseFrom, EngineBlocksOnOneAndTwoThreadsGiveTheBitsOfTheInPlaceInv
                 SCOPED_TRACE(std::to_string(cs.frames) + "x" + std::to_string(cs.lanes) + " " +
                              std::string(scheme_name(scheme)) + ", threads " + std::to_string(threads));
                 const Exec e{std::nullopt, threads};
-                QuatPlanes<T> c = random_planes<T>(cs.frames, cs.lanes, unsigned(cs.frames + cs.lanes));
+                QuatPlanes<T> c = testing::random_walk_planes<T>(cs.frames, cs.lanes, unsigned(cs.frames + cs.lanes));
                 forward(c, scheme, cs.levels, e);
                 QuatPlanes<T> want = c.clone();
                 inverse(want, scheme, cs.levels, e);
@@ -259,7 +242,7 @@ TYPED_TEST(InverseFrom, ReconstructsGiveTheCopyingWaysBitsForAnyCoefficients) {
                                  std::string(scheme_name(scheme)) + ", edit " + std::to_string(int(edit)) + ", threads " +
                                  std::to_string(threads));
                     const Exec e{std::nullopt, threads};
-                    QuatPlanes<T> c = random_planes<T>(cs.frames, cs.joints, unsigned(cs.frames * 7 + cs.joints));
+                    QuatPlanes<T> c = testing::random_walk_planes<T>(cs.frames, cs.joints, unsigned(cs.frames * 7 + cs.joints));
                     forward(c, scheme, cs.levels, e);
                     // An edit in the last row (the last look) and one in a detail row in the middle.
                     const std::size_t r = cs.frames - 1, m = (cs.frames / 2) | 1, j = cs.joints - 1;

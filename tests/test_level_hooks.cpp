@@ -26,21 +26,6 @@ namespace {
 using kernels::Direction;
 
 template <class T>
-QuatPlanes<T> random_planes(std::size_t frames, std::size_t lanes, unsigned seed) {
-    std::mt19937_64 rng(seed);
-    std::normal_distribution<double> step(0, 0.05);
-    QuatPlanes<T> q(frames, lanes);
-    for (std::size_t l = 0; l < lanes; ++l) {
-        Quat<double> v = testing::random_rotation<double>(rng);
-        for (std::size_t f = 0; f < frames; ++f) {
-            v = l % 5 == 0 ? testing::random_rotation<double>(rng) : normalize(v * Quat<double>{1, step(rng), step(rng), step(rng)});
-            testing::put(q, f, l, v);
-        }
-    }
-    return q;
-}
-
-template <class T>
 bool same_bits(const QuatPlanes<T>& a, const QuatPlanes<T>& b) {
     if (a.frames() != b.frames() || a.stride() != b.stride()) return false;
     for (std::size_t p = 0; p < 4; ++p)
@@ -138,7 +123,7 @@ TYPED_TEST(LevelHooks, FedDetailedAndDoneRowsGiveTheBitsOfThePlainDrivers) {
                                                   std::to_string(frames) + " frames, L " + std::to_string(levels) +
                                                   ", window " + std::to_string(window);
                         const std::size_t lanes = lane_pad<T>;
-                        const QuatPlanes<T> input = random_planes<T>(frames, lanes, unsigned(frames * 31 + levels));
+                        const QuatPlanes<T> input = testing::random_walk_planes<T>(frames, lanes, unsigned(frames * 31 + levels));
                         auto plain = [&](QuatPlanes<T>& q, Direction d) {
                             auto v = view_of(q);
                             k.levels(d, v, scheme, levels, 0, q.stride(), window, nullptr);
