@@ -177,36 +177,15 @@ void store_rows(const Interleave<T>& k, const QuatPlanes<T>& p, QuatView<T> out,
     for (std::size_t r = b.frame0 + r0; r < b.frame0 + r1; ++r) store(k, rows::row_of(p, r), out, r, l.l0, l.l1);
 }
 
-template <class T>
-struct FromPlanes {
-    const QuatPlanes<T>& c;
-    QuatPlanes<T>& p;
-    QuatView<T> out;
-    Interleave<T> k;
-
-    // unit_copy()'s rows: the block's lanes as they are (padding too), renormalized where the
-    // 16 eps look says so.
-    static void feed(void* ctx, std::size_t r0, std::size_t r1) noexcept {
-        const HookBlock& b = block_of(ctx);
-        FromPlanes& j = job_of<FromPlanes>(b);
-        for (std::size_t r = b.frame0 + r0; r < b.frame0 + r1; ++r)
-            unit_copy_row(j.k, rows::row_of(j.c, r), rows::row_of(j.p, r), b.lane0, b.lane0 + b.lanes);
-    }
-    static void done(void* ctx, std::size_t r0, std::size_t r1) noexcept {
-        const HookBlock& b = block_of(ctx);
-        FromPlanes& j = job_of<FromPlanes>(b);
-        store_rows(j.k, j.p, j.out, b, r0, r1);
-    }
-};
-
-// ---- the out-of-place inverse's jobs ----------------------------------------------------------
-// The inverse reads the coefficients directly (inverse_blocks_from): no copy of them into the
-// planes first. It runs optimistically, as if no quaternion needed the copy's renormalization,
-// and takes the look unit_copy_row() takes (its off_unit flag: NaN too) in its row kernels, at
-// every quaternion it reads (the blocks' lanes: the padding too). If one is off unit, the
-// off_unit hook says so and the caller redoes the whole inverse the copying way, which writes
-// every row of the output again. Without such a quaternion the copy leaves every row bitwise as
-// it is (renormalize_flagged() changes only flagged rows), so both ways give its bits.
+// ---- the reconstructs' jobs -----------------------------------------------------------------
+// The inverse first reads the coefficients directly (inverse_blocks_from, with the job's done and
+// off_unit hooks): no copy of them into the planes. It runs optimistically, as if no quaternion
+// needed the copy's renormalization, and takes the look unit_copy_row() takes (its off_unit flag:
+// NaN too) in its row kernels, at every quaternion it reads (the blocks' lanes: the padding too).
+// If one is off unit, the off_unit hook says so and the caller redoes the whole inverse the
+// copying way (the same job with its feed hook: unit_copy()'s rows), which writes every row of
+// the output again. Without such a quaternion the copy leaves every row bitwise as it is
+// (renormalize_flagged() changes only flagged rows), so both ways give its bits.
 
 template <class T>
 kernels::PlanesView<const T> source_of(const QuatPlanes<T>& c) noexcept {
@@ -221,17 +200,25 @@ void off_unit(void* ctx) noexcept {
     job_of<Job>(block_of(ctx)).off.seen.store(true, std::memory_order_relaxed);
 }
 
-// inverse_of_planes()'s optimistic job: the final rows written out to `out`.
 template <class T>
-struct FromPlanesDirect {
+struct FromPlanes {
     const QuatPlanes<T>& c;
     QuatPlanes<T>& p;
     QuatView<T> out;
     Interleave<T> k;
     OffUnit off;
+
+    // unit_copy()'s rows: the block's lanes as they are (padding too), renormalized where the
+    // 16 eps look says so.
+    static void feed(void* ctx, std::size_t r0, std::size_t r1) noexcept {
+        const HookBlock& b = block_of(ctx);
+        FromPlanes& j = job_of<FromPlanes>(b);
+        for (std::size_t r = b.frame0 + r0; r < b.frame0 + r1; ++r)
+            unit_copy_row(j.k, rows::row_of(j.c, r), rows::row_of(j.p, r), b.lane0, b.lane0 + b.lanes);
+    }
     static void done(void* ctx, std::size_t r0, std::size_t r1) noexcept {
         const HookBlock& b = block_of(ctx);
-        FromPlanesDirect& j = job_of<FromPlanesDirect>(b);
+        FromPlanes& j = job_of<FromPlanes>(b);
         store_rows(j.k, j.p, j.out, b, r0, r1);
     }
 };
@@ -343,6 +330,7 @@ struct InBuffer {
 template <class T>
 struct PlanesInBuffer : InBuffer<T> {
     const QuatPlanes<T>& c;
+    OffUnit off;
     PlanesInBuffer(const QuatPlanes<T>& coefficients, T* buffer, const Interleave<T>& k)
         : InBuffer<T>{buffer, coefficients.frames(), coefficients.lanes(), padded_lanes(coefficients.lanes(), lane_pad<T>),
                       std::vector<T>(4 * padded_lanes(coefficients.lanes(), lane_pad<T>)), k},
@@ -354,20 +342,6 @@ struct PlanesInBuffer : InBuffer<T> {
     }
     static void done(void* ctx, std::size_t r0, std::size_t r1) noexcept {
         job_of<PlanesInBuffer>(block_of(ctx)).transpose_out(r0, r1);
-    }
-};
-
-// inverse_of_planes_in_buffer()'s optimistic job (see FromPlanesDirect).
-template <class T>
-struct PlanesInBufferDirect : InBuffer<T> {
-    const QuatPlanes<T>& c;
-    OffUnit off;
-    PlanesInBufferDirect(const QuatPlanes<T>& coefficients, T* buffer, const Interleave<T>& k)
-        : InBuffer<T>{buffer, coefficients.frames(), coefficients.lanes(), padded_lanes(coefficients.lanes(), lane_pad<T>),
-                      std::vector<T>(4 * padded_lanes(coefficients.lanes(), lane_pad<T>)), k},
-          c(coefficients) {}
-    static void done(void* ctx, std::size_t r0, std::size_t r1) noexcept {
-        job_of<PlanesInBufferDirect>(block_of(ctx)).transpose_out(r0, r1);
     }
 };
 
@@ -440,15 +414,12 @@ QuatPlanes<T> forward_of_view(QuatView<const T> q, Scheme scheme, int levels, co
 template <class T>
 void inverse_of_planes(const QuatPlanes<T>& c, Scheme scheme, int levels, QuatView<T> out, const Exec& exec) {
     QuatPlanes<T> p(c.frames(), c.lanes(), rows_unset);  // every row is written (or fed) before it is read
-    {
-        FromPlanesDirect<T> job{c, p, out, interleave_for<T>(exec), {}};
-        kernels::LevelHooks h = hooks(&job, nullptr, nullptr, &FromPlanesDirect<T>::done);
-        h.off_unit = &off_unit<FromPlanesDirect<T>>;
-        inverse_blocks_from(source_of(c), p, scheme, levels, h, exec);
-        if (!job.off.seen.load()) return;
-    }
+    FromPlanes<T> job{c, p, out, interleave_for<T>(exec), {}};
+    kernels::LevelHooks direct = hooks(&job, nullptr, nullptr, &FromPlanes<T>::done);
+    direct.off_unit = &off_unit<FromPlanes<T>>;
+    inverse_blocks_from(source_of(c), p, scheme, levels, direct, exec);
+    if (!job.off.seen.load()) return;
     // Some coefficient is off unit: the copying way (out is written again in full).
-    FromPlanes<T> job{c, p, out, interleave_for<T>(exec)};
     transform_blocks(p, kernels::Direction::inverse, scheme, levels,
                      hooks(&job, &FromPlanes<T>::feed, nullptr, &FromPlanes<T>::done), exec);
 }
@@ -483,15 +454,12 @@ std::size_t result_buffer_elements(std::size_t frames, std::size_t joints) noexc
 
 template <class T>
 void inverse_of_planes_in_buffer(const QuatPlanes<T>& c, Scheme scheme, int levels, T* buffer, const Exec& exec) {
-    {
-        PlanesInBufferDirect<T> job(c, buffer, interleave_for<T>(exec));
-        kernels::LevelHooks h = hooks(&job, nullptr, nullptr, &PlanesInBufferDirect<T>::done);
-        h.off_unit = &off_unit<PlanesInBufferDirect<T>>;
-        inverse_blocks_from(source_of(c), job.planes(), job.lanes, scheme, levels, h, exec);
-        if (!job.off.seen.load()) return;
-    }
-    // Some coefficient is off unit: the copying way (every row of the buffer written again).
     PlanesInBuffer<T> job(c, buffer, interleave_for<T>(exec));
+    kernels::LevelHooks direct = hooks(&job, nullptr, nullptr, &PlanesInBuffer<T>::done);
+    direct.off_unit = &off_unit<PlanesInBuffer<T>>;
+    inverse_blocks_from(source_of(c), job.planes(), job.lanes, scheme, levels, direct, exec);
+    if (!job.off.seen.load()) return;
+    // Some coefficient is off unit: the copying way (every row of the buffer written again).
     transform_blocks(job.planes(), job.lanes, kernels::Direction::inverse, scheme, levels,
                      hooks(&job, &PlanesInBuffer<T>::feed, nullptr, &PlanesInBuffer<T>::done), exec);
 }

@@ -136,8 +136,8 @@ struct UnitLooks {
 
 // inverse: o = d·c; e = slerp(o, c, 2), with the sign that restores e exactly.
 template <class V, class T, class LE, class LO>
-void haar_inverse_row(InRow<T> even_in, InRow<T> odd_in, Row<T> even, Row<T> odd, std::size_t n,
-                                          LE& look_even, LO& look_odd) noexcept {
+void haar_inverse_row(InRow<T> even_in, InRow<T> odd_in, Row<T> even, Row<T> odd, std::size_t n, LE& look_even,
+                      LO& look_odd) noexcept {
     for (std::size_t i = 0; i < n; i += lanes_per<V>) {
         const Quat<V> c = load<V>(even_in, i), d = load<V>(odd_in, i);
         look_even(c), look_odd(d);
@@ -147,13 +147,9 @@ void haar_inverse_row(InRow<T> even_in, InRow<T> odd_in, Row<T> even, Row<T> odd
     }
 }
 template <class V, class T>
-void haar_inverse_row(InRow<T> even_in, InRow<T> odd_in, Row<T> even, Row<T> odd, std::size_t n) noexcept {
-    NoLook none;
-    haar_inverse_row<V, T>(even_in, odd_in, even, odd, n, none, none);
-}
-template <class V, class T>
 void haar_inverse_row(Row<T> even, Row<T> odd, std::size_t n) noexcept {
-    haar_inverse_row<V, T>(even, odd, even, odd, n);
+    NoLook none;
+    haar_inverse_row<V, T>(even, odd, even, odd, n, none, none);
 }
 
 // Two levels in one pass over four rows: the pairs (r0, r1) and (r2, r3) of a level, then the
@@ -291,20 +287,14 @@ QLIFT_KERNEL_INLINE void linear_predict_row(Row<const T> e0, Row<const T> e1, Ro
 
 // undo predict: o_i = slerp(e_i, e_i+1, 1/2) · d_i  (d_in -> o in d; in place: d_in = d; d_in is
 // the second detail of an undo-update before: looked at there)
-template <class V, class T, class P>
+template <class V, class T, class P = NoLook>
 QLIFT_KERNEL_INLINE void linear_undo_predict_row(Row<const T> e0, Row<const T> e1, InRow<T> d_in, Row<T> d, std::size_t n,
-                                                 P& prefetch) noexcept {
+                                                 P&& prefetch = P{}) noexcept {
     for (std::size_t i = 0; i < n; i += lanes_per<V>) {
         prefetch(i);
         const Quat<V> a = load<V>(e0, i), b = load<V>(e1, i), q = load<V>(d_in, i);
         store(d, i, mul_normalized(a + b * recorded_choice<predict_band>(dot(a, b), q.w), q));
     }
-}
-template <class V, class T>
-QLIFT_KERNEL_INLINE void linear_undo_predict_row(Row<const T> e0, Row<const T> e1, InRow<T> d_in, Row<T> d,
-                                                 std::size_t n) noexcept {
-    NoLook none;
-    linear_undo_predict_row<V, T>(e0, e1, d_in, d, n, none);
 }
 template <class V, class T>
 QLIFT_KERNEL_INLINE void linear_undo_predict_row(Row<const T> e0, Row<const T> e1, Row<T> d, std::size_t n) noexcept {
@@ -341,14 +331,9 @@ QLIFT_KERNEL_INLINE void linear_undo_update_row(Row<const T> d0, Row<const T> d1
     }
 }
 template <class V, class T>
-QLIFT_KERNEL_INLINE void linear_undo_update_row(Row<const T> d0, Row<const T> d1, InRow<T> c_in, Row<T> c,
-                                                std::size_t n) noexcept {
-    NoLook none;
-    linear_undo_update_row<V, T>(d0, d1, c_in, c, n, none, none);
-}
-template <class V, class T>
 QLIFT_KERNEL_INLINE void linear_undo_update_row(Row<const T> d0, Row<const T> d1, Row<T> c, std::size_t n) noexcept {
-    linear_undo_update_row<V, T>(d0, d1, c, c, n);
+    NoLook none;
+    linear_undo_update_row<V, T>(d0, d1, c, c, n, none, none);
 }
 
 // ---- Building blocks, exposed for per-kernel tests and benchmarks --------------------------
