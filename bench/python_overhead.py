@@ -24,8 +24,10 @@
    and, for the record, the first plain call of the process (the kept blocks empty: page faults).
 2. Two Python threads calling qlift.denoise at once (each threads=1) against one call alone, for two
    calls on 4096 x 500 float32: zero=2 (linear, 4 levels: the paper's zeroing, a memory-bound call)
-   and the default method (qlift.denoise(q, threads=1), the call users make).
-   Target: < 1.3x the time of one call (the GIL is released while the engine computes).
+   and the default method (qlift.denoise(q, threads=1), the call users make). Two ways: a pool of
+   two worker threads kept for the run (one call on one worker against one on each: the target's
+   figure), and new threads every time (one new thread against two: Python's thread start-up on
+   both sides). Target: < 1.3x the time of one call (the GIL is released while the engine computes).
 
 Usage: PYTHONPATH=build/python bench/python_overhead.py [--bench build/bin/qlift_bench] [--reps 5]
        [--rounds 2] [--threads 1]   (run it under the shared lock: flock /work/briefs/bench.lock ...)
@@ -162,28 +164,65 @@ def main():
     apr_min, apr_med, apr_cpu = summary(cpp[case["api/planar_reuse"]])
 
     # 2. two Python threads at once vs one call, taking turns (one call, then two at once) in
-    # every repetition.
+    # every repetition, two ways: (a) a pool of two threads kept for the whole run (the way a
+    # pipeline calls: concurrent.futures, a worker per core), one call on one worker against a call
+    # on each; (b) new threads for every repetition, one new thread against two (thread start-up is
+    # timed on both sides). The same two inputs in both.
     qs = [random_rotations(4096, 500, seed=s) for s in (1, 2)]
 
+    class Pool:
+        """Two worker threads that run den(i) when told to: go(1) runs worker 0 only, go(2) both."""
+
+        def __init__(self, den):
+            self.den, self.n, self.quit = den, 0, False
+            self.start, self.end = threading.Barrier(3), threading.Barrier(3)
+            self.workers = [threading.Thread(target=self.work, args=(i,), daemon=True) for i in range(2)]
+            for w in self.workers:
+                w.start()
+
+        def work(self, i):
+            while True:
+                self.start.wait()
+                if self.quit:
+                    return
+                if i < self.n:
+                    self.den(i)
+                self.end.wait()
+
+        def go(self, n):
+            self.n = n
+            self.start.wait()
+            self.end.wait()
+
+        def close(self):
+            self.quit = True
+            self.start.wait()
+            for w in self.workers:
+                w.join()
+
+    def on_new_threads(den, n):
+        ts = [threading.Thread(target=den, args=(i,)) for i in range(n)]
+        for t in ts:
+            t.start()
+        for t in ts:
+            t.join()
+
     def one_and_two(den):
-        def two():
-            ts = [threading.Thread(target=den, args=(i,)) for i in range(2)]
-            for t in ts:
-                t.start()
-            for t in ts:
-                t.join()
-
-        den(0)
-        two()
-        one_runs, two_runs = [], []
+        pool = Pool(den)
+        pool.go(1), pool.go(2), on_new_threads(den, 1), on_new_threads(den, 2)
+        runs = {k: [] for k in ("one", "two", "new one", "new two")}
         for _ in range(a.rounds * a.reps):
-            one_runs += samples(1, lambda: den(0))
-            two_runs += samples(1, two)
-        return summary(one_runs), summary(two_runs)
+            runs["one"] += samples(1, lambda: pool.go(1))
+            runs["two"] += samples(1, lambda: pool.go(2))
+            runs["new one"] += samples(1, lambda: on_new_threads(den, 1))
+            runs["new two"] += samples(1, lambda: on_new_threads(den, 2))
+        pool.close()
+        return {k: summary(v) for k, v in runs.items()}
 
-    (one_min, one_med, one_cpu), (two_min, two_med, two_cpu) = one_and_two(
-        lambda i: qlift.denoise(qs[i], scheme="linear", levels=4, zero=2, threads=1))
-    (dd1_min, dd1_med, dd1_cpu), (dd2_min, dd2_med, dd2_cpu) = one_and_two(lambda i: qlift.denoise(qs[i], threads=1))
+    zero2 = one_and_two(lambda i: qlift.denoise(qs[i], scheme="linear", levels=4, zero=2, threads=1))
+    default = one_and_two(lambda i: qlift.denoise(qs[i], threads=1))
+    (one_min, one_med, one_cpu), (two_min, two_med, two_cpu) = zero2["one"], zero2["two"]
+    (dd1_min, dd1_med, dd1_cpu), (dd2_min, dd2_med, dd2_cpu) = default["one"], default["two"]
 
     rows = [
         (f"round trip 8192x1000x4 float32, linear L=6, threads={threads}, qlift (Python), plain", py_min, py_med, py_cpu),
@@ -196,10 +235,14 @@ def main():
         (f"round trip, qlift_bench {case['api/arrays']} (C++ API, arrays)", arr_min, arr_med, arr_cpu),
         (f"round trip, qlift_bench {case['api/planar']} (C++ API, planar)", api_min, api_med, api_cpu),
         (f"round trip, qlift_bench {case['api/planar_reuse']} (C++ API, planar, reuse)", apr_min, apr_med, apr_cpu),
-        ("denoise 4096x500x4 float32 zero=2 (linear, 4 levels) threads=1, one call", one_min, one_med, one_cpu),
-        ("denoise zero=2, two Python threads at once (one call each)", two_min, two_med, two_cpu),
-        ("denoise 4096x500x4 float32 default method (automatic) threads=1, one call", dd1_min, dd1_med, dd1_cpu),
-        ("denoise default method, two Python threads at once (one call each)", dd2_min, dd2_med, dd2_cpu),
+        ("denoise 4096x500x4 float32 zero=2 (linear, 4 levels) threads=1, one call (pool of two threads)", one_min, one_med, one_cpu),
+        ("denoise zero=2, two Python threads at once (one call each, pool)", two_min, two_med, two_cpu),
+        ("denoise zero=2, one call on a new thread", *zero2["new one"]),
+        ("denoise zero=2, two calls on two new threads", *zero2["new two"]),
+        ("denoise 4096x500x4 float32 default method (automatic) threads=1, one call (pool)", dd1_min, dd1_med, dd1_cpu),
+        ("denoise default method, two Python threads at once (one call each, pool)", dd2_min, dd2_med, dd2_cpu),
+        ("denoise default method, one call on a new thread", *default["new one"]),
+        ("denoise default method, two calls on two new threads", *default["new two"]),
     ]
     print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
     print(f"{'case':<96} {'min s':>8} {'median s':>9} {'min CPU s':>10}")
@@ -223,6 +266,9 @@ def main():
     print(f"two threads / one call, denoise default method: {dd2_min / dd1_min:.3f}x (min), {dd2_med / dd1_med:.3f}x (median); "
           f"target < 1.3")
     print(f"  CPU time of the two calls / twice one call's: {dd2_cpu / (2 * dd1_cpu):.3f}")
+    for name, r in (("zero=2", zero2), ("default method", default)):
+        print(f"new threads each time, denoise {name}: two / one {r['new two'][0] / r['new one'][0]:.3f}x (min), "
+              f"{r['new two'][1] / r['new one'][1]:.3f}x (median)")
     print(f"round-trip check: max | |a.b| - 1 | = {err:.2e}")
     if a.json:
         with open(a.json, "w") as f:
@@ -231,7 +277,9 @@ def main():
                        "overhead_keep_min": kp_min / cpp_min,
                        "threads_ratio_min": two_min / one_min, "threads_ratio_median": two_med / one_med,
                        "threads_ratio_default_min": dd2_min / dd1_min,
-                       "threads_ratio_default_median": dd2_med / dd1_med}, f, indent=1)
+                       "threads_ratio_default_median": dd2_med / dd1_med,
+                       "threads_ratio_new_threads_min": zero2["new two"][0] / zero2["new one"][0],
+                       "threads_ratio_default_new_threads_min": default["new two"][0] / default["new one"][0]}, f, indent=1)
 
 
 if __name__ == "__main__":
