@@ -29,14 +29,31 @@ void check_cancelled(const JobControl& c, const std::filesystem::path& out) {
 
 namespace {
 
-// The jobs layer's progress interfaces, forwarded to the public observer.
-class TransformObserver : public jobs::TransformProgress {
+// The jobs layer's progress interfaces (one per job kind), forwarded to the public observer,
+// with the cancel flag checked after each report.
+template <class Progress>
+class Forwarding : public Progress {
 public:
-    TransformObserver(const JobControl& c, std::filesystem::path out) : c_(c), out_(std::move(out)) {}
+    Forwarding(const JobControl& c, std::filesystem::path out) : c_(c), out_(std::move(out)) {}
     void started(std::size_t clips) override {
         if (c_.observer) c_.observer->started(clips);
         api::check_cancelled(c_, out_);
     }
+
+protected:
+    // A clip's summary to the observer (made only when there is one).
+    template <class MakeClip>
+    void report_clip(MakeClip&& make) {
+        if (c_.observer) c_.observer->clip_done(make());
+        api::check_cancelled(c_, out_);
+    }
+    const JobControl& c_;
+    std::filesystem::path out_;
+};
+
+class TransformObserver : public Forwarding<jobs::TransformProgress> {
+public:
+    using Forwarding::Forwarding;
     void blocks_started(const std::string& clip, std::size_t blocks) override {
         if (c_.observer) c_.observer->blocks_started(clip, blocks);
     }
@@ -48,7 +65,7 @@ public:
         if (c_.observer) c_.observer->blocks_finished(clip);
     }
     void clip_done(const jobs::ClipResult& r) override {
-        if (c_.observer) {
+        report_clip([&] {
             JobClip j;
             j.clip = r.clip;
             j.frames = r.frames;
@@ -59,25 +76,16 @@ public:
             j.mean_change = r.change.mean;
             j.max_change = r.change.max;
             j.noise = r.noise;
-            c_.observer->clip_done(j);
-        }
-        api::check_cancelled(c_, out_);
+            return j;
+        });
     }
-
-private:
-    const JobControl& c_;
-    std::filesystem::path out_;
 };
 
-class ResampleObserver : public jobs::ResampleProgress {
+class ResampleObserver : public Forwarding<jobs::ResampleProgress> {
 public:
-    ResampleObserver(const JobControl& c, std::filesystem::path out) : c_(c), out_(std::move(out)) {}
-    void started(std::size_t clips) override {
-        if (c_.observer) c_.observer->started(clips);
-        api::check_cancelled(c_, out_);
-    }
+    using Forwarding::Forwarding;
     void clip_done(const jobs::ResampledClip& r) override {
-        if (c_.observer) {
+        report_clip([&] {
             JobClip j;
             j.clip = r.clip;
             j.frames = r.frames_in;
@@ -85,39 +93,25 @@ public:
             j.joints = r.joints;
             j.frame_rate = r.rate_in;
             j.dropped_wavelet = r.dropped_wavelet;
-            c_.observer->clip_done(j);
-        }
-        api::check_cancelled(c_, out_);
+            return j;
+        });
     }
-
-private:
-    const JobControl& c_;
-    std::filesystem::path out_;
 };
 
-class FeatureObserver : public jobs::FeatureProgress {
+class FeatureObserver : public Forwarding<jobs::FeatureProgress> {
 public:
-    FeatureObserver(const JobControl& c, std::filesystem::path out) : c_(c), out_(std::move(out)) {}
-    void started(std::size_t clips) override {
-        if (c_.observer) c_.observer->started(clips);
-        api::check_cancelled(c_, out_);
-    }
+    using Forwarding::Forwarding;
     void clip_done(const jobs::FeatureClip& r) override {
-        if (c_.observer) {
+        report_clip([&] {
             JobClip j;
             j.clip = r.clip;
             j.frames = r.frames;
             j.frames_out = r.frames_at_rate;
             j.rows = r.rows;
             j.levels = r.levels;
-            c_.observer->clip_done(j);
-        }
-        api::check_cancelled(c_, out_);
+            return j;
+        });
     }
-
-private:
-    const JobControl& c_;
-    std::filesystem::path out_;
 };
 
 }  // namespace
