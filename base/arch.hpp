@@ -14,6 +14,9 @@ enum class Arch {
     avx512,  ///< AVX-512 F, CD, DQ, BW
 };
 
+/// Every architecture, the reference first (tests and benchmarks walk it, with arch_supported()).
+inline constexpr Arch all_archs[] = {Arch::scalar, Arch::sse4_2, Arch::avx2, Arch::avx512};
+
 constexpr std::string_view arch_name(Arch a) noexcept {
     switch (a) {
     case Arch::scalar: return "scalar";
@@ -25,7 +28,7 @@ constexpr std::string_view arch_name(Arch a) noexcept {
 }
 
 constexpr std::optional<Arch> parse_arch(std::string_view name) noexcept {
-    for (Arch a : {Arch::scalar, Arch::sse4_2, Arch::avx2, Arch::avx512})
+    for (Arch a : all_archs)
         if (name == arch_name(a)) return a;
     return std::nullopt;
 }

@@ -152,7 +152,7 @@ void bm_kernel(benchmark::State& state, Arch arch, OpInfo op) {
 void register_kernel_cases() {
     for (const OpInfo& op : kOps)
         for (bool is_float : {true, false})
-            for (Arch arch : {Arch::scalar, Arch::sse4_2, Arch::avx2, Arch::avx512}) {
+            for (Arch arch : all_archs) {
                 if (!arch_supported(arch)) continue;
                 const std::string name = std::string("kernel/") + op.name + "/" + (is_float ? "float" : "double") + "/" +
                                          std::string(arch_name(arch));

@@ -71,7 +71,7 @@ void bm_memcpy(benchmark::State& state) {
 
 const bool registered = [] {
     for (Interp m : {Interp::slerp, Interp::squad, Interp::bezier})
-        for (Arch a : {Arch::scalar, Arch::sse4_2, Arch::avx2, Arch::avx512}) {
+        for (Arch a : all_archs) {
             if (!arch_supported(a)) continue;
             const std::string name =
                 "resample/" + std::string(interp_name(m)) + "/float/" + std::string(arch_name(a));

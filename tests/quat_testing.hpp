@@ -13,8 +13,17 @@
 
 #include "engine/planes.hpp"
 #include "engine/transform.hpp"
+#include "kernels/cpu.hpp"
 
 namespace qlift::testing {
+
+/// The architectures this CPU runs, the scalar reference first.
+inline std::vector<Arch> supported_archs() {
+    std::vector<Arch> r;
+    for (Arch a : all_archs)
+        if (arch_supported(a)) r.push_back(a);
+    return r;
+}
 
 /// (cos(angle/2), sin(angle/2) * axis/|axis|), built directly, not through the code under test.
 template <class T>

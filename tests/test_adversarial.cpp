@@ -23,8 +23,6 @@ using testing::axis_angle;
 using testing::random_rotation;
 using testing::rotation_distance;
 
-constexpr Arch all_archs[] = {Arch::scalar, Arch::sse4_2, Arch::avx2, Arch::avx512};
-
 // Hamilton product in double, written here, not taken from the code under test.
 Quat<double> mul(const Quat<double>& a, const Quat<double>& b) {
     return {a.w * b.w - a.x * b.x - a.y * b.y - a.z * b.z, a.w * b.x + a.x * b.w + a.y * b.z - a.z * b.y,

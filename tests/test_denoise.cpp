@@ -19,8 +19,6 @@ namespace qlift {
 namespace {
 
 constexpr double pi = 3.14159265358979323846;
-constexpr Arch all_archs[] = {Arch::scalar, Arch::sse4_2, Arch::avx2, Arch::avx512};
-
 using testing::at;
 using testing::put;
 

@@ -99,7 +99,7 @@ template <class T>
 void fused_is_the_plain_order() {
     const std::size_t frames = 400, lanes = 2 * 4 * lane_pad<T> - 5;  // two lane blocks, the second partial
     const QuatPlanes<T> in = testing::noisy_motion<T>(frames, lanes, 11, 0);
-    for (Arch arch : {Arch::scalar, Arch::sse4_2, Arch::avx2, Arch::avx512}) {
+    for (Arch arch : all_archs) {
         if (!arch_supported(arch)) continue;
         for (Scheme scheme : {Scheme::haar, Scheme::linear})
             for (ThresholdMode mode : {ThresholdMode::soft, ThresholdMode::hard})

@@ -16,8 +16,6 @@ namespace qlift {
 namespace {
 
 constexpr double pi = 3.14159265358979323846;
-constexpr Arch all_archs[] = {Arch::scalar, Arch::sse4_2, Arch::avx2, Arch::avx512};
-
 struct Details {
     std::vector<float> x, y, z;
     std::vector<double> theta;  // the direct angle of the unit quaternion each stands for

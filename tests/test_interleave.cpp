@@ -18,8 +18,6 @@
 namespace qlift {
 namespace {
 
-constexpr Arch all_archs[] = {Arch::scalar, Arch::sse4_2, Arch::avx2, Arch::avx512};
-
 // The flags of one quaternion, directly: | ((w w + x x) + y y) + z z - 1 | against 16 eps and slack.
 template <class T>
 unsigned flags_of(const T* q, T slack) {

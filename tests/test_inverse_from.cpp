@@ -96,7 +96,7 @@ TYPED_TEST_SUITE(InverseFrom, Precisions);
 TYPED_TEST(InverseFrom, DriversGiveTheBitsOfTheInPlaceInverseOfACopy) {
     using T = TypeParam;
     const std::size_t pad = lane_pad<T>;
-    for (Arch arch : {Arch::scalar, Arch::sse4_2, Arch::avx2, Arch::avx512}) {
+    for (Arch arch : all_archs) {
         if (!arch_supported(arch)) continue;
         const kernels::ArchKernels<T> k = kernels::kernels_for<T>(arch);
         for (std::size_t frames : {2, 3, 4, 5, 6, 7, 8, 9, 15, 16, 17, 31, 33, 63, 64, 65, 100, 257})
@@ -155,7 +155,7 @@ TYPED_TEST(InverseFrom, TheKernelsLookFlagsWhatTheCopysLookFlags) {
     constexpr T eps = std::numeric_limits<T>::epsilon();
     const std::size_t pad = lane_pad<T>, frames = 33;
     const int levels = 5;
-    for (Arch arch : {Arch::scalar, Arch::sse4_2, Arch::avx2, Arch::avx512}) {
+    for (Arch arch : all_archs) {
         if (!arch_supported(arch)) continue;
         const kernels::ArchKernels<T> k = kernels::kernels_for<T>(arch);
         for (Scheme scheme : {Scheme::haar, Scheme::linear}) {

@@ -112,7 +112,7 @@ TYPED_TEST(Kernels, EveryRowOpMatchesTheScalarReference) {
 
 TYPED_TEST(Kernels, KernelsTouchOnlyTheirLanes) {
     using T = TypeParam;
-    for (Arch arch : {Arch::scalar, Arch::sse4_2, Arch::avx2, Arch::avx512}) {
+    for (Arch arch : all_archs) {
         if (!arch_supported(arch)) continue;
         const auto k = kernels::kernels_for<T>(arch);
         const std::size_t pad = lane_pad<T>;
@@ -281,7 +281,7 @@ void linear_by_rows(const kernels::ArchKernels<T>& k, QuatPlanes<T>& q, int leve
 
 TYPED_TEST(Kernels, LinearDriversGiveTheBitsOfTheRowKernels) {
     using T = TypeParam;
-    for (Arch arch : {Arch::scalar, Arch::sse4_2, Arch::avx2, Arch::avx512}) {
+    for (Arch arch : all_archs) {
         if (!arch_supported(arch)) continue;
         const auto k = kernels::kernels_for<T>(arch);
         for (std::size_t frames : {2, 3, 4, 7, 64, 333, 1001}) {
@@ -332,7 +332,7 @@ void haar_by_rows(const kernels::ArchKernels<T>& k, QuatPlanes<T>& q, int levels
 
 TYPED_TEST(Kernels, HaarDriversGiveTheBitsOfThePairKernels) {
     using T = TypeParam;
-    for (Arch arch : {Arch::scalar, Arch::sse4_2, Arch::avx2, Arch::avx512}) {
+    for (Arch arch : all_archs) {
         if (!arch_supported(arch)) continue;
         const auto k = kernels::kernels_for<T>(arch);
         for (std::size_t frames : {2, 3, 4, 5, 6, 7, 8, 11, 64, 67, 333}) {

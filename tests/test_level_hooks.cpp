@@ -111,7 +111,7 @@ TYPED_TEST_SUITE(LevelHooks, Precisions);
 
 TYPED_TEST(LevelHooks, FedDetailedAndDoneRowsGiveTheBitsOfThePlainDrivers) {
     using T = TypeParam;
-    for (Arch arch : {Arch::scalar, Arch::sse4_2, Arch::avx2, Arch::avx512}) {
+    for (Arch arch : all_archs) {
         if (!arch_supported(arch)) continue;
         const kernels::ArchKernels<T> k = kernels::kernels_for<T>(arch);
         for (std::size_t frames : {2, 3, 5, 17, 64, 100, 257, 1000})

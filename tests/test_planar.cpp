@@ -42,13 +42,6 @@ bool same_bits(const std::vector<T>& a, const std::vector<T>& b) {
     return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(T)) == 0;
 }
 
-std::vector<Arch> supported_arches() {
-    std::vector<Arch> r;
-    for (Arch a : {Arch::scalar, Arch::sse4_2, Arch::avx2, Arch::avx512})
-        if (arch_supported(a)) r.push_back(a);
-    return r;
-}
-
 template <class T>
 class Planar : public ::testing::Test {};
 using Types = ::testing::Types<float, double>;
@@ -110,7 +103,7 @@ TYPED_TEST(Planar, UnitCopyIsCloneThenRenormalize) {
 // bit, on every architecture, and the views hold decompose()'s bands.
 TYPED_TEST(Planar, RoundTripIsTheArrayPath) {
     using T = TypeParam;
-    for (Arch arch : supported_arches())
+    for (Arch arch : testing::supported_archs())
         for (Scheme scheme : {Scheme::haar, Scheme::linear})
             for (int threads : {1, 2}) {
                 const std::size_t frames = 77, joints = 19;

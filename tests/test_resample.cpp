@@ -96,7 +96,7 @@ TEST(Resample, UniformRotationIsExactForSlerpAndSquad) {
     const double rate_in = 30, rate_out = 47;
     const auto q = u.sample<float>(40, rate_in);
     for (Interp m : {Interp::slerp, Interp::squad}) {
-        for (Arch a : {Arch::scalar, Arch::sse4_2, Arch::avx2, Arch::avx512}) {
+        for (Arch a : all_archs) {
             if (!arch_supported(a)) continue;
             ResampleOptions o;
             o.method = m;
@@ -184,7 +184,7 @@ TEST(Resample, MatchesTheCurvesWrittenOutDirectly) {
 TEST(Resample, CurvesPassThroughTheirKeys) {
     const auto q = wobble<float>(20, 21, 4);
     for (Interp m : {Interp::slerp, Interp::squad, Interp::bezier})
-        for (Arch a : {Arch::scalar, Arch::sse4_2, Arch::avx2, Arch::avx512}) {
+        for (Arch a : all_archs) {
             if (!arch_supported(a)) continue;
             ResampleOptions o;
             o.method = m;

@@ -28,13 +28,6 @@
 namespace qlift {
 namespace {
 
-std::vector<Arch> supported_arches() {
-    std::vector<Arch> r;
-    for (Arch a : {Arch::scalar, Arch::sse4_2, Arch::avx2, Arch::avx512})
-        if (arch_supported(a)) r.push_back(a);
-    return r;
-}
-
 // Quaternion (f, j) of a view scaled so that |q|^2 - 1 is about dev.
 template <class T>
 void scale(QuatView<T> v, std::size_t f, std::size_t j, double dev) {
@@ -116,11 +109,11 @@ TYPED_TEST(ViewTransforms, ForwardOfViewIsUnitPlanesThenForward) {
     using T = TypeParam;
     const double eps = std::numeric_limits<T>::epsilon();
     for (const Case& c : kCases)
-        for (Arch arch : supported_arches())
+        for (Arch arch : testing::supported_archs())
             for (Scheme scheme : {Scheme::haar, Scheme::linear})
                 for (int threads : {1, 2})
                     for (Layout layout : {Layout::contiguous, Layout::fortran, Layout::every_other_frame, Layout::joints_reversed}) {
-                        if (layout != Layout::contiguous && arch != supported_arches().back()) continue;
+                        if (layout != Layout::contiguous && arch != testing::supported_archs().back()) continue;
                         SCOPED_TRACE(std::to_string(c.frames) + "x" + std::to_string(c.joints) + " " +
                                      std::string(scheme_name(scheme)) + " " + std::string(arch_name(arch)) + " threads " +
                                      std::to_string(threads) + " layout " + std::to_string(int(layout)));
@@ -153,11 +146,11 @@ TYPED_TEST(ViewTransforms, InversesAreTheCopyOrScatterThenInverseThenWrite) {
     using T = TypeParam;
     const double eps = std::numeric_limits<T>::epsilon();
     for (const Case& c : kCases)
-        for (Arch arch : supported_arches())
+        for (Arch arch : testing::supported_archs())
             for (Scheme scheme : {Scheme::haar, Scheme::linear})
                 for (int threads : {1, 2})
                     for (Layout layout : {Layout::contiguous, Layout::fortran, Layout::joints_reversed}) {
-                        if (layout != Layout::contiguous && arch != supported_arches().back()) continue;
+                        if (layout != Layout::contiguous && arch != testing::supported_archs().back()) continue;
                         SCOPED_TRACE(std::to_string(c.frames) + "x" + std::to_string(c.joints) + " " +
                                      std::string(scheme_name(scheme)) + " " + std::string(arch_name(arch)) + " threads " +
                                      std::to_string(threads) + " layout " + std::to_string(int(layout)));
@@ -213,7 +206,7 @@ TYPED_TEST(ViewTransforms, InversesAreTheCopyOrScatterThenInverseThenWrite) {
 TYPED_TEST(ViewTransforms, ZeroDenoiseIsOneWavefrontOfTheThreePasses) {
     using T = TypeParam;
     for (const Case& c : kCases)
-        for (Arch arch : supported_arches())
+        for (Arch arch : testing::supported_archs())
             for (Scheme scheme : {Scheme::haar, Scheme::linear})
                 for (int threads : {1, 2})
                     for (int zero : {1, c.levels}) {
@@ -246,9 +239,9 @@ TYPED_TEST(ViewTransforms, PlanesInTheResultBufferGiveTheSameResult) {
     using T = TypeParam;
     const Case cases[] = {{77, 19, 4}, {64, 16, 6}, {40, 1100, 3}, {33, 1, 5}};
     for (const Case& c : cases)
-        for (Arch arch : supported_arches())
+        for (Arch arch : testing::supported_archs())
             for (Scheme scheme : {Scheme::haar, Scheme::linear}) {
-                if (c.joints > 100 && arch != supported_arches().back()) continue;
+                if (c.joints > 100 && arch != testing::supported_archs().back()) continue;
                 SCOPED_TRACE(std::to_string(c.frames) + "x" + std::to_string(c.joints) + " " +
                              std::string(scheme_name(scheme)) + " " + std::string(arch_name(arch)));
                 const Exec e{arch, 1};
