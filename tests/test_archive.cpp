@@ -1,6 +1,7 @@
 // Tests of the HDF5 archive layer (io/archive.hpp). Expected values are built here; what the
 // archive code writes is checked with raw HDF5 C calls wherever the layout is the point.
 
+#include "tests/raw_hdf5.hpp"
 #include "tests/temp_dir.hpp"
 #include "io/archive.hpp"
 #include "io/hdf5_handle.hpp"
@@ -216,26 +217,8 @@ std::vector<std::string> raw_read_strings(hid_t loc, const std::string& name, bo
     return out;
 }
 
-void raw_write_string_attr(hid_t obj, const char* name, const std::string& value) {
-    Handle t(H5Tcopy(H5T_C_S1));
-    H5Tset_size(t.get(), H5T_VARIABLE);
-    H5Tset_cset(t.get(), H5T_CSET_UTF8);
-    Handle s(H5Screate(H5S_SCALAR));
-    Handle a(H5Acreate2(obj, name, t.get(), s.get(), H5P_DEFAULT, H5P_DEFAULT));
-    ASSERT_TRUE(a.valid());
-    const char* p = value.c_str();
-    ASSERT_GE(H5Awrite(a.get(), t.get(), &p), 0);
-}
-
-template <class V>
-void raw_write_attr(hid_t obj, const char* name, hid_t ftype, hid_t mtype, const std::vector<V>& values,
-                    bool scalar = true) {
-    const hsize_t n = values.size();
-    Handle s(scalar ? H5Screate(H5S_SCALAR) : H5Screate_simple(1, &n, nullptr));
-    Handle a(H5Acreate2(obj, name, ftype, s.get(), H5P_DEFAULT, H5P_DEFAULT));
-    ASSERT_TRUE(a.valid());
-    ASSERT_GE(H5Awrite(a.get(), mtype, values.data()), 0);
-}
+using qlift::testing::write_attr;
+using qlift::testing::write_string_attr;
 
 /// A committed archive with one float32 clip "walk" (frames x joints) at 30 Hz.
 QuatArray<float> write_simple(const fs::path& p, std::size_t frames = 6, std::size_t joints = 3,
@@ -637,22 +620,22 @@ TEST(ArchiveWavelet, ReaderRejectsInconsistentShapes) {
         {[](hid_t g) { ASSERT_GE(H5Adelete(g, "scheme"), 0); }, {"wavelet group", "attribute 'scheme' missing"}},
         {[](hid_t g) {
              ASSERT_GE(H5Adelete(g, "levels"), 0);
-             raw_write_attr<std::int32_t>(g, "levels", H5T_STD_I32LE, H5T_NATIVE_INT32, {0});
+             write_attr<std::int32_t>(g, "levels", H5T_STD_I32LE, H5T_NATIVE_INT32, {0});
          },
          {"wavelet group", "attribute 'levels' is 0; expected 1 to 3 for 5 frames"}},
         {[](hid_t g) {
              ASSERT_GE(H5Adelete(g, "levels"), 0);
-             raw_write_attr<double>(g, "levels", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {2.0});
+             write_attr<double>(g, "levels", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {2.0});
          },
          {"wavelet group", "attribute 'levels'", "expected an integer, found float64"}},
         {[](hid_t g) {
              ASSERT_GE(H5Adelete(g, "frames"), 0);
-             raw_write_attr<std::int64_t>(g, "frames", H5T_STD_I64LE, H5T_NATIVE_INT64, {6});
+             write_attr<std::int64_t>(g, "frames", H5T_STD_I64LE, H5T_NATIVE_INT64, {6});
          },
          {"wavelet group", "attribute 'frames' is 6; expected 5 (the frames of rotations)"}},
         {[](hid_t g) {
              ASSERT_GE(H5Adelete(g, "scheme"), 0);
-             raw_write_attr<std::int32_t>(g, "scheme", H5T_STD_I32LE, H5T_NATIVE_INT32, {1});
+             write_attr<std::int32_t>(g, "scheme", H5T_STD_I32LE, H5T_NATIVE_INT32, {1});
          },
          {"wavelet group", "attribute 'scheme'", "expected a string"}},
     };
@@ -718,18 +701,18 @@ void write_rich_source(const fs::path& p) {
     // Extras the writer API does not make: attributes of several kinds and a subgroup.
     Handle f = raw_open(p, H5F_ACC_RDWR);
     Handle g = raw_obj(f.get(), "/clips/walk");
-    raw_write_string_attr(g.get(), "subject", "Louise — take 3");
-    raw_write_attr<std::int32_t>(g.get(), "tags", H5T_STD_I32LE, H5T_NATIVE_INT32, {7, 8, 9}, false);
-    raw_write_attr<double>(g.get(), "scale", H5T_IEEE_F64BE, H5T_NATIVE_DOUBLE, {0.01});
+    write_string_attr(g.get(), "subject", "Louise — take 3");
+    write_attr<std::int32_t>(g.get(), "tags", H5T_STD_I32LE, H5T_NATIVE_INT32, {7, 8, 9}, false);
+    write_attr<double>(g.get(), "scale", H5T_IEEE_F64BE, H5T_NATIVE_DOUBLE, {0.01});
     Handle rot = raw_obj(g.get(), "rotations");
-    raw_write_string_attr(rot.get(), "units", "quaternion wxyz");
+    write_string_attr(rot.get(), "units", "quaternion wxyz");
     Handle sub(H5Gcreate2(g.get(), "meta", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT));
     const std::vector<std::int64_t> ids{10, 20};
     const hsize_t n = 2;
     Handle s(H5Screate_simple(1, &n, nullptr));
     Handle d(H5Dcreate2(sub.get(), "ids", H5T_STD_I64LE, s.get(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT));
     ASSERT_GE(H5Dwrite(d.get(), H5T_NATIVE_INT64, H5S_ALL, H5S_ALL, H5P_DEFAULT, ids.data()), 0);
-    raw_write_string_attr(sub.get(), "note", "nested");
+    write_string_attr(sub.get(), "note", "nested");
     ASSERT_GE(H5Lcreate_soft("/clips/walk/velocity", g.get(), "velocity_alias", H5P_DEFAULT, H5P_DEFAULT), 0);
 }
 
@@ -974,20 +957,20 @@ TEST(ArchiveErrors, WrongFormatAndVersion) {
         return p;
     };
     const fs::path other = make("other.h5", [](hid_t f) {
-        raw_write_string_attr(f, "format", "nexus");
-        raw_write_attr<std::int32_t>(f, "format_version", H5T_STD_I32LE, H5T_NATIVE_INT32, {1});
+        write_string_attr(f, "format", "nexus");
+        write_attr<std::int32_t>(f, "format_version", H5T_STD_I32LE, H5T_NATIVE_INT32, {1});
     });
     expect_error([&] { ArchiveReader r(other); }, {other.string(), "not a qlift archive", "\"nexus\""});
     const fs::path numeric = make("numeric.h5", [](hid_t f) {
-        raw_write_attr<std::int32_t>(f, "format", H5T_STD_I32LE, H5T_NATIVE_INT32, {1});
+        write_attr<std::int32_t>(f, "format", H5T_STD_I32LE, H5T_NATIVE_INT32, {1});
     });
     expect_error([&] { ArchiveReader r(numeric); }, {numeric.string(), "not a qlift archive"});
     const fs::path v2 = make("v2.h5", [](hid_t f) {
-        raw_write_string_attr(f, "format", "qlift");
-        raw_write_attr<std::int32_t>(f, "format_version", H5T_STD_I32LE, H5T_NATIVE_INT32, {2});
+        write_string_attr(f, "format", "qlift");
+        write_attr<std::int32_t>(f, "format_version", H5T_STD_I32LE, H5T_NATIVE_INT32, {2});
     });
     expect_error([&] { ArchiveReader r(v2); }, {v2.string(), "unsupported format_version 2"});
-    const fs::path nov = make("nov.h5", [](hid_t f) { raw_write_string_attr(f, "format", "qlift"); });
+    const fs::path nov = make("nov.h5", [](hid_t f) { write_string_attr(f, "format", "qlift"); });
     expect_error([&] { ArchiveReader r(nov); }, {nov.string(), "format_version missing"});
     // A fixed-length ASCII "qlift" (as h5py writes numpy bytes) is accepted; no /clips = no clips.
     const fs::path fixed = make("fixed.h5", [](hid_t f) {
@@ -997,7 +980,7 @@ TEST(ArchiveErrors, WrongFormatAndVersion) {
         Handle s(H5Screate(H5S_SCALAR));
         Handle a(H5Acreate2(f, "format", t.get(), s.get(), H5P_DEFAULT, H5P_DEFAULT));
         H5Awrite(a.get(), t.get(), "qlift");
-        raw_write_attr<std::int64_t>(f, "format_version", H5T_STD_I64LE, H5T_NATIVE_INT64, {1});
+        write_attr<std::int64_t>(f, "format_version", H5T_STD_I64LE, H5T_NATIVE_INT64, {1});
     });
     ArchiveReader r(fixed);
     EXPECT_TRUE(r.clips().empty());
@@ -1062,7 +1045,7 @@ TEST(ArchiveErrors, FrameRate) {
     {  // fallback: an attribute on the rotations dataset
         Handle f = raw_open(p, H5F_ACC_RDWR);
         Handle d = raw_obj(f.get(), "/clips/walk/rotations");
-        raw_write_attr<double>(d.get(), "frame_rate", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {50.0});
+        write_attr<double>(d.get(), "frame_rate", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {50.0});
     }
     {
         ArchiveReader r(p);
@@ -1071,7 +1054,7 @@ TEST(ArchiveErrors, FrameRate) {
     {  // an invalid value on the group
         Handle f = raw_open(p, H5F_ACC_RDWR);
         Handle g = raw_obj(f.get(), "/clips/walk");
-        raw_write_attr<double>(g.get(), "frame_rate", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {-24.0});
+        write_attr<double>(g.get(), "frame_rate", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, {-24.0});
     }
     {
         ArchiveReader r(p);

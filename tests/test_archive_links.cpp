@@ -3,6 +3,7 @@
 // link points into is never written, and a link that dangles or loops is refused with one line.
 // The files are built here with the HDF5 C API; the commands run through the built qlift.
 
+#include "tests/raw_hdf5.hpp"
 #include "tests/temp_dir.hpp"
 #include "io/archive.hpp"
 #include "io/hdf5_handle.hpp"
@@ -31,20 +32,8 @@ struct TempDir : qlift::testing::TempDir {
     TempDir() : qlift::testing::TempDir("archive-links") {}
 };
 
-void attr_str(hid_t obj, const char* name, const std::string& value) {
-    Handle t(H5Tcopy(H5T_C_S1));
-    H5Tset_size(t.get(), H5T_VARIABLE);
-    Handle s(H5Screate(H5S_SCALAR));
-    Handle a(H5Acreate2(obj, name, t.get(), s.get(), H5P_DEFAULT, H5P_DEFAULT));
-    const char* p = value.c_str();
-    ASSERT_GE(H5Awrite(a.get(), t.get(), &p), 0);
-}
-template <class V>
-void attr_num(hid_t obj, const char* name, hid_t ftype, hid_t mtype, V v) {
-    Handle s(H5Screate(H5S_SCALAR));
-    Handle a(H5Acreate2(obj, name, ftype, s.get(), H5P_DEFAULT, H5P_DEFAULT));
-    ASSERT_GE(H5Awrite(a.get(), mtype, &v), 0);
-}
+using qlift::testing::write_num_attr;
+using qlift::testing::write_string_attr;
 
 /// [rows, joints, 4] float32 unit quaternions (a slow turn about z), chunked + deflated if asked.
 void quats(hid_t loc, const char* name, std::size_t rows, std::size_t joints, bool chunked = false) {
@@ -72,15 +61,15 @@ void quats(hid_t loc, const char* name, std::size_t rows, std::size_t joints, bo
 Handle new_archive(const fs::path& p) {
     Handle f(H5Fcreate(p.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT));
     EXPECT_TRUE(f.valid());
-    attr_str(f.get(), "format", "qlift");
-    attr_num<std::int32_t>(f.get(), "format_version", H5T_STD_I32LE, H5T_NATIVE_INT32, 1);
+    write_string_attr(f.get(), "format", "qlift");
+    write_num_attr<std::int32_t>(f.get(), "format_version", H5T_STD_I32LE, H5T_NATIVE_INT32, 1);
     Handle(H5Gcreate2(f.get(), "clips", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT));
     return f;
 }
 
 Handle new_clip(hid_t f, const char* name) {
     Handle g(H5Gcreate2(f, (std::string("clips/") + name).c_str(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT));
-    attr_num<double>(g.get(), "frame_rate", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 120.0);
+    write_num_attr<double>(g.get(), "frame_rate", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, 120.0);
     return g;
 }
 
@@ -94,9 +83,9 @@ void make_linked(const fs::path& dir) {
         quats(o.get(), "x", kFrames, kJoints);
         quats(o.get(), "xk", kFrames, kJoints, true);
         Handle w(H5Gcreate2(o.get(), "wavelet", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT));
-        attr_str(w.get(), "scheme", "haar");
-        attr_num<std::int32_t>(w.get(), "levels", H5T_STD_I32LE, H5T_NATIVE_INT32, 2);
-        attr_num<std::int64_t>(w.get(), "frames", H5T_STD_I64LE, H5T_NATIVE_INT64, std::int64_t(kFrames));
+        write_string_attr(w.get(), "scheme", "haar");
+        write_num_attr<std::int32_t>(w.get(), "levels", H5T_STD_I32LE, H5T_NATIVE_INT32, 2);
+        write_num_attr<std::int64_t>(w.get(), "frames", H5T_STD_I64LE, H5T_NATIVE_INT64, std::int64_t(kFrames));
         // n0 = 1102, n1 = 551, n2 = 276: detail_1 551 rows, detail_2 275, coarse 276.
         for (auto [name, rows] : {std::pair{"detail_1", 551}, {"detail_2", 275}, {"coarse", 276}}) {
             const hsize_t dims[3] = {hsize_t(rows), kJoints, 4};

@@ -4,6 +4,7 @@
 // band lengths come from the closed form n_j = ceil(frames / 2^j), detail_j = n_(j-1) - n_j, and
 // the most levels from 2^(L-1) < frames <= 2^L, not from base/levels.hpp.
 
+#include "tests/raw_hdf5.hpp"
 #include "tests/temp_dir.hpp"
 #include "io/archive.hpp"
 #include "io/hdf5_handle.hpp"
@@ -57,28 +58,12 @@ std::size_t coarse_len(std::size_t frames, int j) {
     return frames / p + (frames % p != 0 ? 1 : 0);
 }
 
-void attr_str(hid_t obj, const char* name, const std::string& value) {
-    Handle t(H5Tcopy(H5T_C_S1));
-    H5Tset_size(t.get(), H5T_VARIABLE);
-    H5Tset_cset(t.get(), H5T_CSET_UTF8);
-    Handle s(H5Screate(H5S_SCALAR));
-    Handle a(H5Acreate2(obj, name, t.get(), s.get(), H5P_DEFAULT, H5P_DEFAULT));
-    ASSERT_TRUE(a.valid());
-    const char* p = value.c_str();
-    ASSERT_GE(H5Awrite(a.get(), t.get(), &p), 0);
-}
-
-template <class V>
-void attr_num(hid_t obj, const char* name, hid_t ftype, hid_t mtype, V value) {
-    Handle s(H5Screate(H5S_SCALAR));
-    Handle a(H5Acreate2(obj, name, ftype, s.get(), H5P_DEFAULT, H5P_DEFAULT));
-    ASSERT_TRUE(a.valid());
-    ASSERT_GE(H5Awrite(a.get(), mtype, &value), 0);
-}
-void attr_i32(hid_t g, const char* n, std::int32_t v) { attr_num(g, n, H5T_STD_I32LE, H5T_NATIVE_INT32, v); }
-void attr_i64(hid_t g, const char* n, std::int64_t v) { attr_num(g, n, H5T_STD_I64LE, H5T_NATIVE_INT64, v); }
-void attr_u64(hid_t g, const char* n, std::uint64_t v) { attr_num(g, n, H5T_STD_U64LE, H5T_NATIVE_UINT64, v); }
-void attr_f64(hid_t g, const char* n, double v) { attr_num(g, n, H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, v); }
+using qlift::testing::write_num_attr;
+using qlift::testing::write_string_attr;
+void attr_i32(hid_t g, const char* n, std::int32_t v) { write_num_attr(g, n, H5T_STD_I32LE, H5T_NATIVE_INT32, v); }
+void attr_i64(hid_t g, const char* n, std::int64_t v) { write_num_attr(g, n, H5T_STD_I64LE, H5T_NATIVE_INT64, v); }
+void attr_u64(hid_t g, const char* n, std::uint64_t v) { write_num_attr(g, n, H5T_STD_U64LE, H5T_NATIVE_UINT64, v); }
+void attr_f64(hid_t g, const char* n, double v) { write_num_attr(g, n, H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, v); }
 
 /// [rows, joints, 4] float32 identity quaternions, with `edit` applied to the values.
 void quat_dataset(hid_t loc, const char* name, std::size_t rows, std::size_t joints, hid_t ftype = H5T_IEEE_F32LE,
@@ -112,7 +97,7 @@ struct Clip {
 void make_archive(const fs::path& p, const Clip& c) {
     Handle f(H5Fcreate(p.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT));
     ASSERT_TRUE(f.valid());
-    attr_str(f.get(), "format", "qlift");
+    write_string_attr(f.get(), "format", "qlift");
     attr_i32(f.get(), "format_version", 1);
     Handle clips(H5Gcreate2(f.get(), "clips", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT));
     Handle g(H5Gcreate2(clips.get(), "c", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT));
@@ -122,7 +107,7 @@ void make_archive(const fs::path& p, const Clip& c) {
     if (c.attrs) {
         c.attrs(w.get());
     } else {
-        attr_str(w.get(), "scheme", "haar");
+        write_string_attr(w.get(), "scheme", "haar");
         attr_i32(w.get(), "levels", c.dataset_levels);
         attr_i64(w.get(), "frames", static_cast<std::int64_t>(c.frames));
     }
@@ -145,7 +130,7 @@ std::function<void(hid_t)> attrs(std::function<void(hid_t)> scheme, std::functio
         if (frames) frames(g);
     };
 }
-auto scheme_is(std::string s) { return [=](hid_t g) { attr_str(g, "scheme", s); }; }
+auto scheme_is(std::string s) { return [=](hid_t g) { write_string_attr(g, "scheme", s); }; }
 auto levels_i32(std::int32_t v) { return [=](hid_t g) { attr_i32(g, "levels", v); }; }
 auto levels_i64(std::int64_t v) { return [=](hid_t g) { attr_i64(g, "levels", v); }; }
 auto frames_i64(std::int64_t v) { return [=](hid_t g) { attr_i64(g, "frames", v); }; }
@@ -233,7 +218,7 @@ TEST(ArchiveWaveletAttributes, SchemeFramesAndTypes) {
          "attribute 'scheme': expected a string, found int32"},
         {Clip{.attrs = attrs(scheme_is("linear"), [](hid_t g) { attr_f64(g, "levels", 3.0); }, frames_i64(1102))},
          "attribute 'levels': expected an integer, found float64"},
-        {Clip{.attrs = attrs(scheme_is("linear"), [](hid_t g) { attr_str(g, "levels", "3"); }, frames_i64(1102))},
+        {Clip{.attrs = attrs(scheme_is("linear"), [](hid_t g) { write_string_attr(g, "levels", "3"); }, frames_i64(1102))},
          "attribute 'levels': expected an integer, found variable-length string"},
         {Clip{.attrs = attrs(scheme_is("linear"), levels_i32(3), [](hid_t g) { attr_f64(g, "frames", 1102.0); })},
          "attribute 'frames': expected an integer, found float64"},
