@@ -1,8 +1,10 @@
 #include "engine/frame_pieces.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <cstdlib>
 #include <cstring>
+#include <memory>
 #include <mutex>
 #include <new>
 #include <utility>
@@ -96,12 +98,23 @@ void copy_rows(const kernels::PlanesView<T>& src, std::size_t from, std::size_t 
 template <class T>
 void run_linear_frame_pieces(const kernels::ArchKernels<T>& k, const kernels::PlanesView<T>& v, kernels::Direction d,
                              int levels, std::size_t pieces, int threads, std::size_t piece_block,
-                             std::size_t piece_window, std::size_t zone_block, std::size_t zone_window) {
+                             std::size_t piece_window, std::size_t zone_block, std::size_t zone_window,
+                             ZoneOrder order) {
     const std::size_t period = std::size_t(1) << levels, context = piece_context(levels);
     const std::size_t zone_rows = 4 * context, half = 2 * context;
-    // Piece p is frames [bound[p], bound[p + 1]), every inner bound a multiple of 2^levels.
+    const std::size_t piece_blocks = (v.stride + piece_block - 1) / piece_block;
+    // Zones in the pieces' tasks (below) when each piece is one task of whole rows; a zone is then
+    // one block of whole rows too, its piece's window.
+    const bool in_tasks = order == ZoneOrder::in_tasks && piece_blocks == 1;
+    if (in_tasks) zone_block = v.stride, zone_window = piece_window;
+    // Piece p is frames [bound[p], bound[p + 1]), every inner bound a multiple of 2^levels. With the
+    // zones in the tasks, piece p < pieces - 1 also transforms zone p (4C rows, as many as 4C rows
+    // of a piece cost), so it is 4C frames shorter than the last, which has none: the same work per
+    // task, (frames + (pieces - 1) 4C) / pieces.
     std::vector<std::size_t> bound(pieces + 1);
-    for (std::size_t p = 0; p < pieces; ++p) bound[p] = v.frames * p / pieces / period * period;
+    const std::size_t extra = in_tasks ? zone_rows : 0;
+    const std::size_t share = (v.frames + (pieces - 1) * extra) / pieces;
+    for (std::size_t p = 0; p < pieces; ++p) bound[p] = (p * share - (p > 0 ? p * extra : 0)) / period * period;
     bound[pieces] = v.frames;
     // Zone i: rows [bound[i + 1] - 2C, bound[i + 1] + 2C) of the signal, as it was before step 1,
     // one buffer per zone lane block (zone_block lanes wide, its own rows' stride): a block's rows are
@@ -126,23 +139,55 @@ void run_linear_frame_pieces(const kernels::ArchKernels<T>& k, const kernels::Pl
             copy_rows(v, from, l0, zone(i, b), to, l0 - b * zone_block, count, l1 - l0);
         }
     };
-    const std::size_t piece_blocks = (v.stride + piece_block - 1) / piece_block;
+    auto transform_zone = [&](std::size_t i, std::size_t b) {
+        k.levels(d, zone(i, b), Scheme::linear, levels, 0, zone_width(b), zone_window, nullptr);
+    };
+    // Zone i's exact rows into the signal: the lower half [b - C, b) (piece i's rows), the upper
+    // half [b, b + C) (piece i + 1's), each only once its piece is transformed.
+    auto copy_out = [&](std::size_t i, std::size_t b, bool lower) {
+        copy_rows(zone(i, b), lower ? context : half, 0, v, bound[i + 1] - (lower ? context : 0), b * zone_block, context,
+                  zone_width(b));
+    };
+    // With the zones in the tasks (no task waits for another: oneTBB may run them in any order, on
+    // any thread): task p saves its rows into its zones (the lower half of zone p, the upper half of
+    // zone p - 1, then says so: saved[p - 1]) and transforms its piece; then, if zone p's upper half
+    // is saved, it transforms zone p and writes the zone's lower half into its own rows (done[p]),
+    // and, if zone p - 1 is done, that zone's upper half into its own rows (out[p - 1]). What no
+    // task could do is done after them.
+    std::unique_ptr<std::atomic<bool>[]> saved(new std::atomic<bool>[pieces]), done(new std::atomic<bool>[pieces]),
+        out(new std::atomic<bool>[pieces]);
+    for (std::size_t i = 0; i < pieces; ++i) saved[i] = false, done[i] = false, out[i] = false;
     auto run_pieces = [&](std::size_t t0, std::size_t t1) {
         for (std::size_t t = t0; t < t1; ++t) {
             const std::size_t p = t / piece_blocks, lane0 = t % piece_blocks * piece_block;
             const std::size_t lanes = std::min(piece_block, v.stride - lane0);
             if (p > 0) copy_in(p - 1, bound[p], half, half, lane0, lanes);
             if (p + 1 < pieces) copy_in(p, bound[p + 1] - half, 0, half, lane0, lanes);
+            if (in_tasks && p > 0) saved[p - 1].store(true, std::memory_order_release);
             k.levels(d, rows_of(v, bound[p], bound[p + 1] - bound[p]), Scheme::linear, levels, lane0, lanes,
                      piece_window, nullptr);
+            if (!in_tasks) continue;
+            if (p + 1 < pieces && saved[p].load(std::memory_order_acquire)) {
+                transform_zone(p, 0);
+                copy_out(p, 0, true);
+                done[p].store(true, std::memory_order_release);
+            }
+            if (p > 0 && done[p - 1].load(std::memory_order_acquire)) {
+                copy_out(p - 1, 0, false);
+                out[p - 1].store(true, std::memory_order_relaxed);
+            }
         }
     };
     auto run_zones = [&](std::size_t t0, std::size_t t1) {
         for (std::size_t t = t0; t < t1; ++t) {
-            const std::size_t i = t / zone_blocks, b = t % zone_blocks, lanes = zone_width(b);
-            const kernels::PlanesView<T> z = zone(i, b);
-            k.levels(d, z, Scheme::linear, levels, 0, lanes, zone_window, nullptr);
-            copy_rows(z, context, 0, v, bound[i + 1] - context, b * zone_block, 2 * context, lanes);
+            const std::size_t i = t / zone_blocks, b = t % zone_blocks;
+            if (!done[i].load(std::memory_order_relaxed)) {
+                transform_zone(i, b);
+                copy_out(i, b, true);
+                copy_out(i, b, false);
+            } else if (!out[i].load(std::memory_order_relaxed)) {
+                copy_out(i, b, false);
+            }
         }
     };
     run_in_arena(threads, [&] {
@@ -153,9 +198,9 @@ void run_linear_frame_pieces(const kernels::ArchKernels<T>& k, const kernels::Pl
 
 template void run_linear_frame_pieces<float>(const kernels::ArchKernels<float>&, const kernels::PlanesView<float>&,
                                              kernels::Direction, int, std::size_t, int, std::size_t, std::size_t,
-                                             std::size_t, std::size_t);
+                                             std::size_t, std::size_t, ZoneOrder);
 template void run_linear_frame_pieces<double>(const kernels::ArchKernels<double>&, const kernels::PlanesView<double>&,
                                               kernels::Direction, int, std::size_t, int, std::size_t, std::size_t,
-                                              std::size_t, std::size_t);
+                                              std::size_t, std::size_t, ZoneOrder);
 
 }  // namespace qlift

@@ -244,6 +244,40 @@ TYPED_TEST(Kernels, LinearFramePiecesGiveTheBitsOfOneThread) {
             }
 }
 
+// Both zone orders (engine/frame_pieces.hpp) called directly: the zones in the pieces' tasks
+// (where a task may find its neighbour's half not saved yet, and the zone is left to after the
+// pieces) and all zones after the pieces give the bits of one thread, forward and inverse, for two
+// to four pieces on one to four threads.
+TYPED_TEST(Kernels, LinearFramePiecesEitherZoneOrderGivesTheBitsOfOneThread) {
+    using T = TypeParam;
+    const std::size_t lanes = 2 * lane_pad<T> + 3, frames = 4 * 16 * 32 + 77;
+    const int levels = 3;
+    ASSERT_GE(linear_frame_pieces(frames, levels, 4), 4u);
+    const QuatPlanes<T> input = random_signal<T>(frames, lanes, 5);
+    QuatPlanes<T> one = input.clone();
+    forward(one, Scheme::linear, levels, Exec{std::nullopt, 1});
+    QuatPlanes<T> back = one.clone();
+    inverse(back, Scheme::linear, levels, Exec{std::nullopt, 1});
+    const kernels::ArchKernels<T> k = kernels::kernels_for<T>(default_arch());
+    const std::size_t stride = one.stride();
+    for (ZoneOrder order : {ZoneOrder::in_tasks, ZoneOrder::after})
+        for (std::size_t pieces : {std::size_t(2), std::size_t(3), std::size_t(4)})
+            for (int threads : {1, 2, 4}) {  // one thread: the tasks in turn, every zone left to after them
+                const std::string what = std::string(order == ZoneOrder::in_tasks ? "in tasks" : "after") + ", " +
+                                         std::to_string(pieces) + " pieces, " + std::to_string(threads) + " threads";
+                QuatPlanes<T> many = input.clone();
+                kernels::PlanesView<T> v{{many.plane(0), many.plane(1), many.plane(2), many.plane(3)}, stride, frames};
+                run_linear_frame_pieces(k, v, kernels::Direction::forward, levels, pieces, threads, stride, 32,
+                                        lane_pad<T>, 16, order);
+                EXPECT_TRUE(bitwise_equal(one, many)) << what;
+                many = one.clone();
+                v = {{many.plane(0), many.plane(1), many.plane(2), many.plane(3)}, stride, frames};
+                run_linear_frame_pieces(k, v, kernels::Direction::inverse, levels, pieces, threads, stride, 32,
+                                        lane_pad<T>, 16, order);
+                EXPECT_TRUE(bitwise_equal(back, many)) << what << ", inverse";
+            }
+}
+
 // level(row, len, step) for levels 1..levels (inverse: levels..1), row(r) the planes' row r and
 // len the level's input length.
 template <class T, class F>
