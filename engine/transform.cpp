@@ -113,7 +113,7 @@ Split whole_block(std::size_t stride) noexcept {
 template <class T, template <class> class Planes>
 void run(Planes<T>& q, kernels::Direction d, Scheme scheme, int levels, const Exec& exec,
          const kernels::LevelHooks* per_block = nullptr, bool whole_rows = false,
-         const kernels::PlanesView<const T>* source = nullptr) {
+         const kernels::PlanesView<const T>* source = nullptr, const kernels::InterleavedView<T>* input = nullptr) {
     check_levels(q.frames(), levels);
     const Arch arch = exec.arch ? *exec.arch : default_arch();
     if (!arch_supported(arch))
@@ -130,7 +130,7 @@ void run(Planes<T>& q, kernels::Direction d, Scheme scheme, int levels, const Ex
                               split_lanes<T>(stride, 1).blocks < std::size_t(threads) && q.frames() >= 8 * period;
     // Linear: the same for fewer lane blocks than threads, in pieces with their context
     // (engine/frame_pieces.hpp); not with per-block hooks (a piece's rows are transformed twice).
-    const std::size_t linear_pieces = !whole_rows && !per_block && !source && scheme == Scheme::linear && threads > 1 &&
+    const std::size_t linear_pieces = !whole_rows && !per_block && !source && !input && scheme == Scheme::linear && threads > 1 &&
                                               d != kernels::Direction::round_trip &&
                                               split_lanes<T>(stride, 1).blocks < std::size_t(threads)
                                           ? linear_frame_pieces(q.frames(), levels, threads)
@@ -155,6 +155,11 @@ void run(Planes<T>& q, kernels::Direction d, Scheme scheme, int levels, const Ex
                                                      source->plane[3] + o},
                                                     source->stride, part.frames};
             return k.inverse_from(from, part, scheme, levels, lane0, lanes, window, per_block ? &h : nullptr);
+        }
+        if (input) {  // the forward from an interleaved input: its frames of the same rows
+            const kernels::InterleavedView<T> from{input->q + std::ptrdiff_t(frame0) * input->frame_stride,
+                                                   input->frame_stride, input->joints};
+            return k.forward_from(from, part, scheme, levels, lane0, lanes, window, per_block ? &h : nullptr);
         }
         if (!per_block) return k.levels(d, part, scheme, levels, lane0, lanes, window, nullptr);
         k.levels(d, part, scheme, levels, lane0, lanes, window, &h);
@@ -231,6 +236,13 @@ void inverse_blocks_from(const kernels::PlanesView<const T>& source, const kerne
 }
 
 template <class T>
+void forward_blocks_from(const kernels::InterleavedView<T>& input, QuatPlanes<T>& q, Scheme scheme, int levels,
+                         const kernels::LevelHooks& per_block, const Exec& exec) {
+    run(q, kernels::Direction::forward, scheme, levels, exec, &per_block, false,
+        static_cast<const kernels::PlanesView<const T>*>(nullptr), &input);
+}
+
+template <class T>
 void renormalize(QuatPlanes<T>& q) noexcept {
     renormalize_rows(q, 0, q.frames());
 }
@@ -292,7 +304,9 @@ void denoise(QuatPlanes<T>& q, Scheme scheme, int levels, int zero, const Exec& 
     template void inverse_blocks_from<T>(const kernels::PlanesView<const T>&, QuatPlanes<T>&, Scheme, int,          \
                                          const kernels::LevelHooks&, const Exec&);                                  \
     template void inverse_blocks_from<T>(const kernels::PlanesView<const T>&, const kernels::PlanesView<T>&,        \
-                                         std::size_t, Scheme, int, const kernels::LevelHooks&, const Exec&);
+                                         std::size_t, Scheme, int, const kernels::LevelHooks&, const Exec&); \
+    template void forward_blocks_from<T>(const kernels::InterleavedView<T>&, QuatPlanes<T>&, Scheme, int,           \
+                                         const kernels::LevelHooks&, const Exec&);
 QLIFT_INSTANTIATE(float)
 QLIFT_INSTANTIATE(double)
 #undef QLIFT_INSTANTIATE

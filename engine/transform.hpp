@@ -82,6 +82,16 @@ template <class T>
 void inverse_blocks_from(const kernels::PlanesView<const T>& source, const kernels::PlanesView<T>& v, std::size_t lanes,
                          Scheme scheme, int levels, const kernels::LevelHooks& per_block, const Exec& exec = {});
 
+/// transform_blocks() of the forward from an interleaved input (kernels/levels.hpp, forward_levels
+/// with an input): level 1 reads `input` (q's frames, lanes from input.joints on the identity) in
+/// its row kernels, and q's rows need hold nothing before. Bitwise transform_blocks() of the
+/// forward on q holding the input, unless some input quaternion fails the 16 eps unit look (NaN
+/// too): then the off_unit hook is called (per block, at its end) and q holds no result. The feed
+/// hook is called as there (its rows may be ignored).
+template <class T>
+void forward_blocks_from(const kernels::InterleavedView<T>& input, QuatPlanes<T>& q, Scheme scheme, int levels,
+                         const kernels::LevelHooks& per_block, const Exec& exec = {});
+
 /// Scales every quaternion to unit norm, leaving those already unit to rounding (| |q|^2 - 1 |
 /// <= 64 epsilon) bit for bit: so it is a no-op on a valid decomposition, whose details carry the
 /// linear scheme's recorded choices in their lowest bits (kernels/rows.hpp). Contract: no

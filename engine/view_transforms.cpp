@@ -34,6 +34,15 @@ Job& job_of(const HookBlock& b) noexcept {
     return *static_cast<Job*>(b.ctx);
 }
 
+// Whether some off_unit hook was called (the direct ways' look found a quaternion off unit).
+struct OffUnit {
+    std::atomic<bool> seen{false};
+};
+template <class Job>
+void off_unit(void* ctx) noexcept {
+    job_of<Job>(block_of(ctx)).off.seen.store(true, std::memory_order_relaxed);
+}
+
 // The block's lanes that hold joints (the last block may reach into the padding).
 struct Lanes {
     std::size_t l0, l1;
@@ -152,6 +161,7 @@ struct FromView {
 template <class T>
 struct Decompose : FromView<T> {
     const DecompositionSpan<T>* bands;
+    OffUnit off;
     Decompose(QuatView<const T> v, QuatPlanes<T>& planes, const DecompositionSpan<T>* b, const Interleave<T>& k) noexcept
         : FromView<T>(v, planes, k), bands(b) {}
 
@@ -192,13 +202,6 @@ kernels::PlanesView<const T> source_of(const QuatPlanes<T>& c) noexcept {
     return {{c.plane(0), c.plane(1), c.plane(2), c.plane(3)}, c.stride(), c.frames()};
 }
 
-struct OffUnit {
-    std::atomic<bool> seen{false};
-};
-template <class Job>
-void off_unit(void* ctx) noexcept {
-    job_of<Job>(block_of(ctx)).off.seen.store(true, std::memory_order_relaxed);
-}
 
 template <class T>
 struct FromPlanes {
@@ -391,12 +394,33 @@ std::pair<std::uintptr_t, std::uintptr_t> extent(QuatView<const T> v) noexcept {
     return {base + std::uintptr_t(lo * std::ptrdiff_t(sizeof(T))), base + std::uintptr_t((hi + 1) * std::ptrdiff_t(sizeof(T)))};
 }
 
+std::atomic<bool> forward_direct{true};
+
 }  // namespace
 
+void set_forward_direct(bool on) noexcept { forward_direct.store(on); }
+
+// The forward first reads an interleaved input directly (forward_blocks_from: level 1's row
+// kernels deinterleave it in registers), optimistically, as if no quaternion needed the feed's
+// renormalization, with the feed's look (its off_unit flag: NaN too) taken in the row kernels.
+// If one is off unit, the off_unit hook says so and the whole forward is redone the feeding way
+// (the same job with its feed hook), which writes every row of the planes and every detail again.
+// Without such a quaternion the feed renormalizes nothing and none is doubtful (the doubt's slack
+// is wider than the look's 16 eps), so both ways give the same bits and first_doubtful = frames.
 template <class T>
 void forward_of_view(QuatView<const T> q, Scheme scheme, int levels, const Exec& exec, std::size_t& first_doubtful,
                      QuatPlanes<T>& p, const DecompositionSpan<T>* bands) {
     Decompose<T> job(q, p, bands, interleave_for<T>(exec));
+    if (interleaved(q) && forward_direct.load(std::memory_order_relaxed)) {
+        kernels::LevelHooks direct = hooks(&job, nullptr, bands ? &Decompose<T>::details : nullptr, nullptr);
+        direct.off_unit = &off_unit<Decompose<T>>;
+        forward_blocks_from(kernels::InterleavedView<T>{q.data, q.frame_stride, q.joints}, p, scheme, levels, direct, exec);
+        if (!job.off.seen.load()) {
+            if (bands) gather_band(p, coarse_band(q.frames, levels), bands->coarse, exec);
+            first_doubtful = q.frames;
+            return;
+        }
+    }
     transform_blocks(p, kernels::Direction::forward, scheme, levels,
                      hooks(&job, &Decompose<T>::feed, bands ? &Decompose<T>::details : nullptr, nullptr), exec);
     if (bands) gather_band(p, coarse_band(q.frames, levels), bands->coarse, exec);

@@ -32,6 +32,11 @@ template <class T>
 void forward_of_view(QuatView<const T> q, Scheme scheme, int levels, const Exec& exec, std::size_t& first_doubtful,
                      QuatPlanes<T>& p, const DecompositionSpan<T>* bands = nullptr);
 
+/// Whether forward_of_view() first tries the forward that reads an interleaved input directly
+/// (default: yes; off, it always feeds the planes first, as before). Both give the same bits: a
+/// switch for benchmarks (A/B in one process) and tests, not for callers. Process-wide.
+void set_forward_direct(bool on) noexcept;
+
 /// unit_copy(c) then inverse(scheme, levels) then write_planes(out): c is left as it is.
 template <class T>
 void inverse_of_planes(const QuatPlanes<T>& c, Scheme scheme, int levels, QuatView<T> out, const Exec& exec);

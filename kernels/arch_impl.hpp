@@ -33,6 +33,12 @@ void run_inverse_from(const PlanesView<const T>& source, const PlanesView<T>& s,
 }
 
 template <class V, class T>
+void run_forward_from(const InterleavedView<T>& input, const PlanesView<T>& s, Scheme scheme, int levels,
+                      std::size_t lane0, std::size_t lanes, std::size_t window, const LevelHooks* hooks) noexcept {
+    forward_levels<V>(s, scheme, levels, lane0, lanes, window, hooks, &input);
+}
+
+template <class V, class T>
 void run_row(RowOp op, Row<T> a, Row<T> b, Row<T> c, std::size_t n) noexcept {
     switch (op) {
     case RowOp::midpoint: midpoint_row<V, T>(a, b, c, n); break;
@@ -51,7 +57,8 @@ template <class V, class T>
 ArchKernels<T> make_kernels() noexcept {
     return {&run_levels<V, T>, &run_row<V, T>, lanes_per<V>, &control_row<V, T>, &interpolate_row<V, T>,
             &threshold_row<V, T>, &mean_add_row<V, T>, &normalize_row<V, T>,
-            &detail_angles_row<typename float_vec<V>::type>, &run_inverse_from<V, T>};
+            &detail_angles_row<typename float_vec<V>::type>, &run_inverse_from<V, T>,
+            &run_forward_from<V, T>};
 }
 
 }  // namespace qlift::kernels

@@ -59,6 +59,10 @@ struct ArchKernels {
     /// coefficients read from `source`, the result built in `s`.
     void (*inverse_from)(const PlanesView<const T>& source, const PlanesView<T>& s, Scheme, int levels, std::size_t lane0,
                          std::size_t lanes, std::size_t window, const LevelHooks* hooks) noexcept;
+    /// The forward from an interleaved input (kernels/levels.hpp, forward_levels with an input):
+    /// level 1 reads `input`'s frames, the result is built in `s`.
+    void (*forward_from)(const InterleavedView<T>& input, const PlanesView<T>& s, Scheme, int levels, std::size_t lane0,
+                         std::size_t lanes, std::size_t window, const LevelHooks* hooks) noexcept;
 };
 
 /// Contract: arch_supported(a).

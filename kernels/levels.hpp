@@ -35,7 +35,8 @@ struct Block {
     const PlanesView<T>& s;
     std::size_t lane0, lanes;
     const PlanesView<const T>* source = nullptr;  // the out-of-place inverse's coefficients
-    UnitLooks<V>* look = nullptr;                 // and the look at them
+    UnitLooks<V>* look = nullptr;                 // and the look at them (or at the forward's input)
+    const InterleavedView<T>* input = nullptr;    // the forward's interleaved input (its frame 0, lane 0)
     Row<T> row(std::size_t r) const noexcept {
         const std::size_t o = r * s.stride + lane0;
         return {s.plane[0] + o, s.plane[1] + o, s.plane[2] + o, s.plane[3] + o};
@@ -49,6 +50,12 @@ struct Block {
         } else {
             return row(r);
         }
+    }
+    // Frame r of the forward's input, the block's lanes (kept: also stored into row r).
+    InterleavedRow<T> from(std::size_t r, bool kept) const noexcept {
+        const std::size_t real = input->joints > lane0 ? input->joints - lane0 : 0;
+        return {input->q + std::ptrdiff_t(r) * input->frame_stride + std::ptrdiff_t(4 * lane0), real < lanes ? real : lanes,
+                kept ? row(r) : Row<T>{}};
     }
     Row<T> even(const LevelShape& l, std::size_t i) const noexcept { return row(2 * i * l.step); }
     Row<T> odd(const LevelShape& l, std::size_t i) const noexcept { return row((2 * i + 1) * l.step); }
@@ -64,19 +71,55 @@ struct Block {
 // Runs level l forward as far as its first `ready` input samples allow and returns how many of
 // its coarse samples are final. Those may be handed to the next level at once: no later step
 // of this level reads them (pending predicts read evens >= a >= b, updates read odds).
-template <class V, class T>
+//
+// Sourced (level 1 of the forward from an interleaved input): every row a step reads for the
+// first time comes from the input (deinterleaved in the row kernel, looked at by x.look), the
+// results go to the planes. Linear: predict i reads o_i and e_(i+1) first (e_0 too, for i = 0)
+// and also stores the even into its planes' row (the update reads it there, cache-hot): every
+// input row is read once. Haar: the pairs read both rows; with odd length the last even, which
+// no pair reads, is copied in once final (p.b: copied).
+template <bool sourced, class V, class T>
 std::size_t forward_advance(const Block<V, T>& x, Scheme scheme, const LevelShape& l, Progress& p,
                             std::size_t ready) noexcept {
     if (scheme == Scheme::haar) {
-        for (; p.a < l.n_odd && 2 * p.a + 1 < ready; ++p.a) haar_forward_row<V>(x.even(l, p.a), x.odd(l, p.a), x.lanes);
+        for (; p.a < l.n_odd && 2 * p.a + 1 < ready; ++p.a) {
+            if constexpr (sourced)
+                haar_forward_row<V, T>(x.from(2 * p.a, false), x.from(2 * p.a + 1, false), x.even(l, p.a), x.odd(l, p.a),
+                                       x.lanes, *x.look);
+            else
+                haar_forward_row<V>(x.even(l, p.a), x.odd(l, p.a), x.lanes);
+        }
         // With odd length the last even passes to the coarse signal unchanged.
-        return p.a == l.n_odd && ready >= l.n ? l.n_even : p.a;
+        const bool final = p.a == l.n_odd && ready >= l.n;
+        if constexpr (sourced) {
+            if (final && l.n_even > l.n_odd && p.b == 0) {
+                copy_in_row<V, T>(x.from(2 * l.n_odd, true), x.lanes, *x.look);
+                p.b = 1;
+            }
+        }
+        return final ? l.n_even : p.a;
     }
     for (; p.a < l.n_odd; ++p.a) {
         const std::size_t i = p.a;
         const bool has_next = i + 1 < l.n_even;  // else e_(i+1) is e_i
         if ((has_next ? 2 * i + 2 : 2 * i + 1) >= ready) break;
-        linear_predict_row<V, T>(x.even(l, i), x.even(l, has_next ? i + 1 : i), x.odd(l, i), x.lanes);
+        if constexpr (sourced) {
+            if (i == 0)  // e_0 from the input too (and, without e_1, read again as e_(i+1))
+                linear_predict_row<V, T>(x.from(0, true), x.from(has_next ? 2 : 0, has_next), x.from(1, false), x.odd(l, 0),
+                                         x.lanes, *x.look);
+            else if (has_next && 2 * i + 4 < l.n)  // the next predict's two input rows prefetched
+                linear_predict_row<V, T>(Row<const T>(x.even(l, i)), x.from(2 * i + 2, true), x.from(2 * i + 1, false),
+                                         x.odd(l, i), x.lanes, *x.look,
+                                         PrefetchInterleaved<V, T, 2>{x.from(2 * i + 3, false).q, x.input->frame_stride});
+            else if (has_next)
+                linear_predict_row<V, T>(Row<const T>(x.even(l, i)), x.from(2 * i + 2, true), x.from(2 * i + 1, false),
+                                         x.odd(l, i), x.lanes, *x.look);
+            else
+                linear_predict_row<V, T>(Row<const T>(x.even(l, i)), Row<const T>(x.even(l, i)), x.from(2 * i + 1, false),
+                                         x.odd(l, i), x.lanes, *x.look);
+        } else {
+            linear_predict_row<V, T>(x.even(l, i), x.even(l, has_next ? i + 1 : i), x.odd(l, i), x.lanes);
+        }
     }
     for (; p.b < l.n_even; ++p.b) {
         const std::size_t i = p.b;
@@ -180,13 +223,18 @@ std::size_t inverse_advance(const Block<V, T>& x, Scheme scheme, const LevelShap
 // start, and l's samples 4g .. 4g + 3 are final. The same row operations on the same rows, each
 // after the ones it reads: forward_advance of l and u then go on from where this stopped (odd
 // tails), with the results and progress of the two levels run one after the other.
-template <class V, class T>
+// Sourced (l is level 1 of the forward from an interleaved input): the four rows from the input.
+template <bool sourced, class V, class T>
 void haar_forward_two_levels(const Block<V, T>& x, const LevelShape& l, const LevelShape& u, Progress& p, Progress& q,
                              std::size_t ready) noexcept {
     for (; q.a < u.n_odd && p.a == 2 * q.a && 4 * q.a + 3 < ready; p.a += 2, ++q.a) {
         const std::size_t r = 4 * q.a;
-        haar_forward_rows4<V>(x.row(r * l.step), x.row((r + 1) * l.step), x.row((r + 2) * l.step),
-                              x.row((r + 3) * l.step), x.lanes);
+        if constexpr (sourced)
+            haar_forward_rows4<V, T>(x.from(r, false), x.from(r + 1, false), x.from(r + 2, false), x.from(r + 3, false),
+                                     x.row(r), x.row(r + 1), x.row(r + 2), x.row(r + 3), x.lanes, *x.look);
+        else
+            haar_forward_rows4<V>(x.row(r * l.step), x.row((r + 1) * l.step), x.row((r + 2) * l.step),
+                                  x.row((r + 3) * l.step), x.lanes);
     }
 }
 
@@ -248,7 +296,8 @@ struct Hooks {
 
 // One forward step of the wavefront with the first `fed` rows available; the details that
 // became final go to the details hook level by level. Returns the coarsest level's final count.
-template <class V, class T>
+// Sourced: level 1 reads the input (forward_advance); the feed hook is called all the same.
+template <bool sourced, class V, class T>
 std::size_t forward_step(const Block<V, T>& x, Scheme scheme, int levels, const LevelShape* shape, Progress* progress,
                          std::size_t fed, Hooks& hooks) noexcept {
     hooks.feed(fed);
@@ -257,9 +306,20 @@ std::size_t forward_step(const Block<V, T>& x, Scheme scheme, int levels, const 
         const LevelShape& l = shape[j];
         const Progress& p = progress[j];
         // Haar: levels 1 and 2, 3 and 4, 5 and 6 in one pass over their rows where they can.
-        if (scheme == Scheme::haar && j % 2 == 0 && j + 1 < levels)
-            haar_forward_two_levels<V>(x, l, shape[j + 1], progress[j], progress[j + 1], ready);
-        ready = forward_advance<V>(x, scheme, l, progress[j], ready);
+        bool first = false;  // level 1 from the input
+        if constexpr (sourced) {
+            if (j == 0) {
+                if (scheme == Scheme::haar && j + 1 < levels)
+                    haar_forward_two_levels<true, V>(x, l, shape[j + 1], progress[j], progress[j + 1], ready);
+                ready = forward_advance<true, V>(x, scheme, l, progress[j], ready);
+                first = true;
+            }
+        }
+        if (!first) {
+            if (scheme == Scheme::haar && j % 2 == 0 && j + 1 < levels)
+                haar_forward_two_levels<false, V>(x, l, shape[j + 1], progress[j], progress[j + 1], ready);
+            ready = forward_advance<false, V>(x, scheme, l, progress[j], ready);
+        }
         // Details this level's forward never reads again. Haar: pairs done. Linear: d_i is read
         // by the updates of e_i and e_(i+1).
         const std::size_t free = scheme == Scheme::haar ? p.a : p.b == l.n_even ? l.n_odd : p.b > 0 ? p.b - 1 : 0;
@@ -293,22 +353,47 @@ std::size_t inverse_step(const Block<V, T>& x, Scheme scheme, int levels, const 
 
 }  // namespace detail
 
+namespace detail {
+template <bool sourced, class V, class T>
+void forward_levels(const Block<V, T>& x, Scheme scheme, int levels, std::size_t window, Hooks& h) noexcept {
+    LevelShape shape[max_supported_levels];
+    Progress progress[max_supported_levels];
+    x.shapes(levels, shape);
+    for (std::size_t fed = 0; fed < x.s.frames;) {
+        fed = fed + window < x.s.frames ? fed + window : x.s.frames;
+        forward_step<sourced, V>(x, scheme, levels, shape, progress, fed, h);
+    }
+}
+}  // namespace detail
+
 /// Contract: 1 <= levels <= max_levels(s.frames); lane0 and lanes multiples of lanes_per<V>.
 /// All levels advance together as a wavefront over the frames, `window` input rows at a time,
 /// so that a block of lanes stays in cache across levels; every step computes exactly what
 /// the level-by-level order computes (any window gives bitwise the same result). `hooks`
 /// (optional) feed the input rows as they are first read and see each detail once it is final.
+///
+/// With an `input` (from an interleaved input): level 1 reads the input's frames (s's frames;
+/// the block's lanes from input->q + 4 lane0; lanes from input->joints on are padding, the
+/// identity) in its row kernels, deinterleaved in registers, and the planes' rows need hold
+/// nothing before: every row of `s` in the block's lanes is written before it is read. Bitwise
+/// forward_levels on planes holding the input (padding lanes the identity) when every input
+/// quaternion passes the 16 eps look (kernels/interleave.hpp's UnitLook, its first flag): the
+/// driver takes that look at every quaternion it reads and, if one fails (NaN too), calls the
+/// off_unit hook once, at the end (the caller then redoes the forward with the renormalizing
+/// feed). The feed hook is called as without an input (the rows may be ignored).
 template <class V, class T>
 void forward_levels(const PlanesView<T>& s, Scheme scheme, int levels, std::size_t lane0, std::size_t lanes,
-                    std::size_t window = 256, const LevelHooks* hooks = nullptr) noexcept {
-    const detail::Block<V, T> x{s, lane0, lanes};
-    detail::LevelShape shape[max_supported_levels];
-    detail::Progress progress[max_supported_levels];
+                    std::size_t window = 256, const LevelHooks* hooks = nullptr,
+                    const InterleavedView<T>* input = nullptr) noexcept {
     detail::Hooks h{hooks};
-    x.shapes(levels, shape);
-    for (std::size_t fed = 0; fed < s.frames;) {
-        fed = fed + window < s.frames ? fed + window : s.frames;
-        detail::forward_step<V>(x, scheme, levels, shape, progress, fed, h);
+    if (input) {
+        UnitLooks<V> look;
+        const detail::Block<V, T> x{s, lane0, lanes, nullptr, &look, input};
+        detail::forward_levels<true, V>(x, scheme, levels, window, h);
+        if (look.seen()) h.off_unit();
+    } else {
+        const detail::Block<V, T> x{s, lane0, lanes};
+        detail::forward_levels<false, V>(x, scheme, levels, window, h);
     }
 }
 
@@ -375,7 +460,7 @@ void round_trip_levels(const PlanesView<T>& s, Scheme scheme, int levels, std::s
     x.shapes(levels, shape);
     for (std::size_t fed = 0; fed < s.frames;) {
         fed = fed + window < s.frames ? fed + window : s.frames;
-        const std::size_t coarse = detail::forward_step<V>(x, scheme, levels, shape, forward, fed, h);
+        const std::size_t coarse = detail::forward_step<false, V>(x, scheme, levels, shape, forward, fed, h);
         detail::inverse_step<false, V>(x, scheme, levels, shape, inverse, coarse, true, h);
     }
 }

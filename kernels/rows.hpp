@@ -16,6 +16,7 @@
 #include <xsimd/xsimd.hpp>
 
 #include "base/quat.hpp"
+#include "kernels/deinterleave.hpp"
 #include "kernels/interleave.hpp"
 #include "kernels/views.hpp"
 
@@ -64,17 +65,6 @@ QLIFT_KERNEL_INLINE void store(const Row<T>& r, std::size_t i, const Quat<V>& q)
     vec<V>::store(r.z + i, q.z);
 }
 
-// ---- Haar (paper V.B), one (even, odd) pair in place ------------------------------------
-// forward: m = slerp(e, o, 1/2); d = o·m^-1 -> odd; c = d·e = m (up to sign) -> even.
-template <class V, class T>
-void haar_forward_row(Row<T> even, Row<T> odd, std::size_t n) noexcept {
-    for (std::size_t i = 0; i < n; i += lanes_per<V>) {
-        const Quat<V> e = load<V>(even, i), o = load<V>(odd, i);
-        const Quat<V> m = midpoint(e, o);
-        store(odd, i, mul_conj(o, m));
-        store(even, i, m);
-    }
-}
 
 // The inverse kernels read their operands from `in` rows and write `out` rows: the same rows for
 // the in-place inverse, a read-only source's rows (the coefficients) for the out-of-place one
@@ -134,6 +124,76 @@ struct UnitLooks {
     QLIFT_KERNEL_INLINE bool seen() const noexcept { return any(off > V(0)); }
 };
 
+// The forward's operands: a planes' row (Row<const T>: loaded as it is) or, at level 1 of the
+// forward from an interleaved input (kernels/levels.hpp), a frame of the input, deinterleaved in
+// registers (kernels/deinterleave.hpp), looked at (the kernel's Look: UnitLooks there) and, with
+// `keep`, also stored into its planes' row for the steps that read it later.
+template <class T>
+struct InterleavedRow {
+    const T* q;         // the block's lane 0 quaternion in this frame
+    std::size_t real;   // lanes [0, real) are the input's, the rest padding: the identity
+    Row<T> keep{};      // where the row is stored as read (keep.w == nullptr: nowhere)
+};
+
+template <class V, class T, class L>
+QLIFT_KERNEL_INLINE Quat<V> fetch(const Row<const T>& r, std::size_t i, L&) noexcept {
+    return load<V>(r, i);
+}
+template <class V, class T, class L>
+QLIFT_KERNEL_INLINE Quat<V> fetch(const InterleavedRow<T>& r, std::size_t i, L& look) noexcept {
+    constexpr std::size_t n = lanes_per<V>;
+    const Quat<V> q = i + n <= r.real ? deinterleave4<V>(r.q + 4 * i) : deinterleave4_part<V>(r.q + 4 * i, r.real > i ? r.real - i : 0);
+    look(q);
+    if (r.keep.w) store(r.keep, i, q);
+    return q;
+}
+
+// ---- Haar (paper V.B), one (even, odd) pair ---------------------------------------------
+// forward: m = slerp(e, o, 1/2); d = o·m^-1 -> odd; c = d·e = m (up to sign) -> even. In place,
+// or with operands from the input (the lanes of each loaded before any is stored).
+template <class V, class T, class E, class O, class L>
+void haar_forward_row(const E& even_in, const O& odd_in, Row<T> even, Row<T> odd, std::size_t n, L& look) noexcept {
+    for (std::size_t i = 0; i < n; i += lanes_per<V>) {
+        const Quat<V> e = fetch<V, T>(even_in, i, look), o = fetch<V, T>(odd_in, i, look);
+        const Quat<V> m = midpoint(e, o);
+        store(odd, i, mul_conj(o, m));
+        store(even, i, m);
+    }
+}
+template <class V, class T>
+void haar_forward_row(Row<T> even, Row<T> odd, std::size_t n) noexcept {
+    NoLook none;
+    haar_forward_row<V, T>(Row<const T>(even), Row<const T>(odd), even, odd, n, none);
+}
+
+/// Prefetches, for the vector at lane i, the lines of `rows` interleaved frames starting at q
+/// (frame stride apart), to read: the input rows the driver's next level-1 kernel first reads.
+template <class V, class T, int rows>
+struct PrefetchInterleaved {
+    const T* q;
+    std::ptrdiff_t stride;
+    QLIFT_KERNEL_INLINE void operator()(std::size_t i) noexcept {
+        constexpr std::size_t lines = 4 * lanes_per<V> * sizeof(T) / 64;
+#pragma GCC unroll 8
+        for (int r = 0; r < rows; ++r) {
+            const char* p = reinterpret_cast<const char*>(q + std::ptrdiff_t(r) * stride + std::ptrdiff_t(4 * i));
+            if constexpr (lines == 0) {
+                if ((4 * i * sizeof(T)) % 64 == 0) __builtin_prefetch(p, 0);
+            } else {
+#pragma GCC unroll 8
+                for (std::size_t b = 0; b < lines; ++b) __builtin_prefetch(p + 64 * b, 0);
+            }
+        }
+    }
+};
+
+/// A row of the input into its planes' row (with the look): the rows of level 1 no kernel reads
+/// (Haar, odd length: the last even passes through).
+template <class V, class T, class L>
+QLIFT_KERNEL_INLINE void copy_in_row(const InterleavedRow<T>& from, std::size_t n, L& look) noexcept {
+    for (std::size_t i = 0; i < n; i += lanes_per<V>) fetch<V, T>(from, i, look);
+}
+
 // inverse: o = d·c; e = slerp(o, c, 2), with the sign that restores e exactly.
 template <class V, class T, class LE, class LO>
 void haar_inverse_row(InRow<T> even_in, InRow<T> odd_in, Row<T> even, Row<T> odd, std::size_t n, LE& look_even,
@@ -157,10 +217,13 @@ void haar_inverse_row(Row<T> even, Row<T> odd, std::size_t n) noexcept {
 // haar_forward_row on (r0, r1), (r2, r3), then (r0, r2), so bitwise its results, with the coarse
 // samples of the first level neither stored nor loaded again. (The drivers' wavefront runs the
 // pairs of levels 1 and 2, 3 and 4, 5 and 6 so: levels.hpp.)
-template <class V, class T>
-QLIFT_KERNEL_INLINE void haar_forward_rows4(Row<T> r0, Row<T> r1, Row<T> r2, Row<T> r3, std::size_t n) noexcept {
+// Rows i0..i3 in (the planes' own, or the input's), r0..r3 out.
+template <class V, class T, class I0, class I1, class I2, class I3, class L>
+QLIFT_KERNEL_INLINE void haar_forward_rows4(const I0& i0, const I1& i1, const I2& i2, const I3& i3, Row<T> r0, Row<T> r1,
+                                            Row<T> r2, Row<T> r3, std::size_t n, L& look) noexcept {
     for (std::size_t i = 0; i < n; i += lanes_per<V>) {
-        const Quat<V> e0 = load<V>(r0, i), o0 = load<V>(r1, i), e1 = load<V>(r2, i), o1 = load<V>(r3, i);
+        const Quat<V> e0 = fetch<V, T>(i0, i, look), o0 = fetch<V, T>(i1, i, look), e1 = fetch<V, T>(i2, i, look),
+                      o1 = fetch<V, T>(i3, i, look);
         const Quat<V> m0 = midpoint(e0, o0), m1 = midpoint(e1, o1);
         store(r1, i, mul_conj(o0, m0));
         store(r3, i, mul_conj(o1, m1));
@@ -168,6 +231,12 @@ QLIFT_KERNEL_INLINE void haar_forward_rows4(Row<T> r0, Row<T> r1, Row<T> r2, Row
         store(r2, i, mul_conj(m1, m));
         store(r0, i, m);
     }
+}
+template <class V, class T>
+QLIFT_KERNEL_INLINE void haar_forward_rows4(Row<T> r0, Row<T> r1, Row<T> r2, Row<T> r3, std::size_t n) noexcept {
+    NoLook none;
+    haar_forward_rows4<V, T>(Row<const T>(r0), Row<const T>(r1), Row<const T>(r2), Row<const T>(r3), r0, r1, r2, r3, n,
+                             none);
 }
 
 // The inverse of haar_forward_rows4: haar_inverse_row on (r0, r2), then on (r0, r1) and (r2, r3);
@@ -273,16 +342,25 @@ QLIFT_KERNEL_INLINE V recorded_choice(const V& g, const V& carrier) noexcept {
                   select(g < V(0), V(-1), V(1)));
 }
 
-// predict: d_i = slerp(e_i, e_i+1, 1/2)^-1 · o_i  (o -> d in place; the choice in d_i.w)
-template <class V, class T>
-QLIFT_KERNEL_INLINE void linear_predict_row(Row<const T> e0, Row<const T> e1, Row<T> o, std::size_t n) noexcept {
+// predict: d_i = slerp(e_i, e_i+1, 1/2)^-1 · o_i  (o -> d in place; the choice in d_i.w). With
+// operands from the input (level 1 of the forward from an interleaved input): e0, e1 and o_in
+// each a planes' row or an InterleavedRow, the result into o.
+template <class V, class T, class E0, class E1, class O, class L, class P = NoLook>
+QLIFT_KERNEL_INLINE void linear_predict_row(const E0& e0, const E1& e1, const O& o_in, Row<T> o, std::size_t n,
+                                            L& look, P&& prefetch = P{}) noexcept {
     for (std::size_t i = 0; i < n; i += lanes_per<V>) {
-        const Quat<V> a = load<V>(e0, i), b = load<V>(e1, i);
+        prefetch(i);
+        const Quat<V> a = fetch<V, T>(e0, i, look), b = fetch<V, T>(e1, i, look);
         const V g = dot(a, b);
-        Quat<V> d = conj_mul_normalized(a + b * select(g < V(0), V(-1), V(1)), load<V>(o, i));
+        Quat<V> d = conj_mul_normalized(a + b * select(g < V(0), V(-1), V(1)), fetch<V, T>(o_in, i, look));
         record_choice<predict_band>(g, d.w);
         store(o, i, d);
     }
+}
+template <class V, class T>
+QLIFT_KERNEL_INLINE void linear_predict_row(Row<const T> e0, Row<const T> e1, Row<T> o, std::size_t n) noexcept {
+    NoLook none;
+    linear_predict_row<V, T>(e0, e1, Row<const T>(o), o, n, none);
 }
 
 // undo predict: o_i = slerp(e_i, e_i+1, 1/2) · d_i  (d_in -> o in d; in place: d_in = d; d_in is

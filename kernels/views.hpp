@@ -26,6 +26,16 @@ struct PlanesView {
     std::size_t frames;
 };
 
+/// An interleaved input (w x y z side by side, joints one after another) as the forward reads it
+/// (kernels/levels.hpp, forward_levels with an input): q is frame 0's joint 0, frame f's joint j
+/// at q + f frame_stride + 4 j; lanes from `joints` on are padding.
+template <class T>
+struct InterleavedView {
+    const T* q;
+    std::ptrdiff_t frame_stride;
+    std::size_t joints;
+};
+
 /// What a multi-level driver (kernels/levels.hpp) calls between its wavefront's steps, so that a
 /// caller's per-row work runs while the rows are still in cache; every member is optional. One
 /// block of lanes per call: the hooks address the same lanes the driver was given. Hooks must not
@@ -45,7 +55,9 @@ struct LevelHooks {
     void (*done)(void* ctx, std::size_t r0, std::size_t r1) noexcept = nullptr;
     /// The out-of-place inverse (inverse_levels with a source): some quaternion of the source, in
     /// the block's lanes, is off unit norm by the 16 eps look, or NaN (kernels/interleave.hpp's
-    /// UnitLook, its first flag). Called at most once, after the last done hook.
+    /// UnitLook, its first flag). Called at most once, after the last done hook. The forward
+    /// from an interleaved input (forward_levels with an input) the same for the input's
+    /// quaternions, at its end.
     void (*off_unit)(void* ctx) noexcept = nullptr;
 };
 

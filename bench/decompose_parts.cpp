@@ -1,0 +1,127 @@
+// The public API's decompose of an interleaved [8192, 1000, 4] float array (the Python module's
+// qlift.decompose, linear or Haar, 6 levels) and its parts, one thread (issue #11):
+//
+//   decompose/forward/<scheme>/float/1000x8192       the in-place forward alone, on planes already
+//                                                    holding the input (restored before each
+//                                                    iteration, not timed)
+//   decompose/feed/float/1000x8192                   the feed alone: every input row deinterleaved
+//                                                    into the planes with the unit look
+//                                                    (kernels/interleave.hpp's load), no lifting
+//   decompose/feeding/<scheme>/float/1000x8192       forward_of_view the feeding way (the rows fed by
+//                                                    the deinterleave between the driver's steps)
+//   decompose/direct/<scheme>/float/1000x8192        forward_of_view the direct way (level 1's row
+//                                                    kernels read the interleaved input)
+//
+// Compare feeding and direct in one run with --benchmark_enable_random_interleaving=true and
+// repetitions (min). items = lanes * frames quaternions per iteration. The planes are made once.
+
+#include <benchmark/benchmark.h>
+
+#include <cmath>
+#include <cstring>
+#include <memory>
+#include <string>
+
+#include "engine/planes.hpp"
+#include "engine/qlift.hpp"
+#include "engine/transform.hpp"
+#include "engine/view_planes.hpp"
+#include "engine/view_rows.hpp"
+#include "engine/view_transforms.hpp"
+#include "kernels/interleave.hpp"
+
+namespace qlift::bench {
+namespace {
+
+constexpr std::size_t kLanes = 1000, kFrames = 8192;
+constexpr int kLevels = 6;
+
+struct Freer {
+    void operator()(float* p) const noexcept { free_array_memory(p); }
+};
+using Buffer = std::unique_ptr<float[], Freer>;
+
+// A smooth unit signal per lane, as bench/api_roundtrip.cpp's.
+const float* signal() {
+    static const Buffer s = [] {
+        Buffer b(static_cast<float*>(allocate_array_memory(kFrames * kLanes * 4 * sizeof(float))));
+        for (std::size_t f = 0; f < kFrames; ++f)
+            for (std::size_t l = 0; l < kLanes; ++l) {
+                const double t = double(f) / 120, a = 0.3 + 0.001 * double(l);
+                const double ax = std::cos(a * t + double(l)), ay = std::sin(1.3 * a * t), az = 0.7;
+                const double n = std::sqrt(ax * ax + ay * ay + az * az), h = 0.5 * std::sin(2 * a * t + 0.1 * double(l));
+                float* q = &b[(f * kLanes + l) * 4];
+                q[0] = float(std::cos(h)), q[1] = float(std::sin(h) * ax / n), q[2] = float(std::sin(h) * ay / n),
+                q[3] = float(std::sin(h) * az / n);
+                const double m = std::sqrt(double(q[0]) * q[0] + double(q[1]) * q[1] + double(q[2]) * q[2] + double(q[3]) * q[3]);
+                for (int k = 0; k < 4; ++k) q[k] = float(q[k] / m);
+            }
+        return b;
+    }();
+    return s.get();
+}
+
+QuatView<const float> input() { return QuatView<const float>::contiguous(signal(), kFrames, kLanes); }
+void items(benchmark::State& st) { st.SetItemsProcessed(std::int64_t(st.iterations()) * std::int64_t(kLanes * kFrames)); }
+const Exec one{std::nullopt, 1};
+
+void bm_forward(benchmark::State& st, Scheme scheme) {
+    std::size_t first = 0;
+    const QuatPlanes<float> pristine = unit_planes_checked(input(), one, first);
+    QuatPlanes<float> p(kFrames, kLanes);
+    const std::size_t bytes = p.frames() * p.stride() * sizeof(float);
+    for (auto _ : st) {
+        st.PauseTiming();
+        for (std::size_t c = 0; c < 4; ++c) std::memcpy(p.plane(c), pristine.plane(c), bytes);
+        st.ResumeTiming();
+        forward(p, scheme, kLevels, one);
+        benchmark::ClobberMemory();
+    }
+    items(st);
+}
+
+void bm_feed(benchmark::State& st) {
+    QuatPlanes<float> p(kFrames, kLanes);
+    const auto k = kernels::interleave_kernels_for<float>(default_arch());
+    const QuatView<const float> q = input();
+    for (auto _ : st) {
+        unsigned flags = 0;
+        for (std::size_t r = 0; r < kFrames; ++r) {
+            const rows::PlaneRow<float> row = rows::row_of(p, r);
+            flags |= k.load(&q(r, 0, 0), kernels::Row<float>{row.w, row.x, row.y, row.z}, kLanes, float(planes_check_slack));
+        }
+        benchmark::DoNotOptimize(flags);
+        benchmark::ClobberMemory();
+    }
+    items(st);
+}
+
+void bm_decompose(benchmark::State& st, Scheme scheme, bool direct) {
+    QuatPlanes<float> p(kFrames, kLanes, padding_unset);
+    std::size_t first = 0;
+    for (auto _ : st) {
+        set_forward_direct(direct);
+        forward_of_view(input(), scheme, kLevels, one, first, p);
+        benchmark::ClobberMemory();
+    }
+    set_forward_direct(true);
+    if (first != kFrames) st.SkipWithError("a doubtful row in the bench's signal");
+    items(st);
+}
+
+const bool registered = [] {
+    const std::string shape = "/float/" + std::to_string(kLanes) + "x" + std::to_string(kFrames);
+    for (Scheme s : {Scheme::linear, Scheme::haar}) {
+        const std::string name = s == Scheme::linear ? "linear" : "haar";
+        benchmark::RegisterBenchmark(("decompose/forward/" + name + shape).c_str(), bm_forward, s)->Unit(benchmark::kMillisecond);
+        benchmark::RegisterBenchmark(("decompose/feeding/" + name + shape).c_str(), bm_decompose, s, false)
+            ->Unit(benchmark::kMillisecond);
+        benchmark::RegisterBenchmark(("decompose/direct/" + name + shape).c_str(), bm_decompose, s, true)
+            ->Unit(benchmark::kMillisecond);
+    }
+    benchmark::RegisterBenchmark(("decompose/feed" + shape).c_str(), bm_feed)->Unit(benchmark::kMillisecond);
+    return true;
+}();
+
+}  // namespace
+}  // namespace qlift::bench
