@@ -99,6 +99,7 @@ void bm_feed(benchmark::State& st) {
 void bm_decompose(benchmark::State& st, Scheme scheme, bool direct) {
     QuatPlanes<float> p(kFrames, kLanes, padding_unset);
     std::size_t first = 0;
+    signal();  // made before the timing
     for (auto _ : st) {
         set_forward_direct(direct);
         forward_of_view(input(), scheme, kLevels, one, first, p);

@@ -107,7 +107,11 @@ std::size_t forward_advance(const Block<V, T>& x, Scheme scheme, const LevelShap
             if (i == 0)  // e_0 from the input too (and, without e_1, read again as e_(i+1))
                 linear_predict_row<V, T>(x.from(0, true), x.from(has_next ? 2 : 0, has_next), x.from(1, false), x.odd(l, 0),
                                          x.lanes, *x.look);
-            else if (has_next && 2 * i + 4 < l.n)  // the next predict's two input rows prefetched
+            // The next predict's two input rows prefetched: without it the direct way measured slower
+            // than the feeding one (21.1 against 17.4 ms, bench/decompose_parts.cpp; the loads of
+            // the input stalled in these compute-heavy loops), and prefetching 2-8 predicts ahead
+            // or the planes' rows to be written no faster.
+            else if (has_next && 2 * i + 4 < l.n)
                 linear_predict_row<V, T>(Row<const T>(x.even(l, i)), x.from(2 * i + 2, true), x.from(2 * i + 1, false),
                                          x.odd(l, i), x.lanes, *x.look,
                                          PrefetchInterleaved<V, T, 2>{x.from(2 * i + 3, false).q, x.input->frame_stride});
@@ -229,12 +233,19 @@ void haar_forward_two_levels(const Block<V, T>& x, const LevelShape& l, const Le
                              std::size_t ready) noexcept {
     for (; q.a < u.n_odd && p.a == 2 * q.a && 4 * q.a + 3 < ready; p.a += 2, ++q.a) {
         const std::size_t r = 4 * q.a;
-        if constexpr (sourced)
-            haar_forward_rows4<V, T>(x.from(r, false), x.from(r + 1, false), x.from(r + 2, false), x.from(r + 3, false),
-                                     x.row(r), x.row(r + 1), x.row(r + 2), x.row(r + 3), x.lanes, *x.look);
-        else
+        if constexpr (sourced) {
+            if (r + 8 <= l.n)  // the next group's four input rows prefetched (Haar decompose 10.9-11.2 -> 10.3 ms)
+                haar_forward_rows4<V, T>(x.from(r, false), x.from(r + 1, false), x.from(r + 2, false), x.from(r + 3, false),
+                                         x.row(r), x.row(r + 1), x.row(r + 2), x.row(r + 3), x.lanes, *x.look,
+                                         PrefetchInterleaved<V, T, 4>{x.from(r + 4, false).q, x.input->frame_stride});
+            else
+                haar_forward_rows4<V, T>(x.from(r, false), x.from(r + 1, false), x.from(r + 2, false), x.from(r + 3, false),
+                                         x.row(r), x.row(r + 1), x.row(r + 2), x.row(r + 3), x.lanes, *x.look);
+        }
+        else {
             haar_forward_rows4<V>(x.row(r * l.step), x.row((r + 1) * l.step), x.row((r + 2) * l.step),
                                   x.row((r + 3) * l.step), x.lanes);
+        }
     }
 }
 

@@ -218,10 +218,11 @@ void haar_inverse_row(Row<T> even, Row<T> odd, std::size_t n) noexcept {
 // samples of the first level neither stored nor loaded again. (The drivers' wavefront runs the
 // pairs of levels 1 and 2, 3 and 4, 5 and 6 so: levels.hpp.)
 // Rows i0..i3 in (the planes' own, or the input's), r0..r3 out.
-template <class V, class T, class I0, class I1, class I2, class I3, class L>
+template <class V, class T, class I0, class I1, class I2, class I3, class L, class P = NoLook>
 QLIFT_KERNEL_INLINE void haar_forward_rows4(const I0& i0, const I1& i1, const I2& i2, const I3& i3, Row<T> r0, Row<T> r1,
-                                            Row<T> r2, Row<T> r3, std::size_t n, L& look) noexcept {
+                                            Row<T> r2, Row<T> r3, std::size_t n, L& look, P&& prefetch = P{}) noexcept {
     for (std::size_t i = 0; i < n; i += lanes_per<V>) {
+        prefetch(i);
         const Quat<V> e0 = fetch<V, T>(i0, i, look), o0 = fetch<V, T>(i1, i, look), e1 = fetch<V, T>(i2, i, look),
                       o1 = fetch<V, T>(i3, i, look);
         const Quat<V> m0 = midpoint(e0, o0), m1 = midpoint(e1, o1);
