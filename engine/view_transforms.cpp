@@ -202,7 +202,6 @@ kernels::PlanesView<const T> source_of(const QuatPlanes<T>& c) noexcept {
     return {{c.plane(0), c.plane(1), c.plane(2), c.plane(3)}, c.stride(), c.frames()};
 }
 
-
 template <class T>
 struct FromPlanes {
     const QuatPlanes<T>& c;
