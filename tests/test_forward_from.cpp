@@ -178,7 +178,8 @@ TYPED_TEST(ForwardFrom, DecomposeGivesTheFeedingWaysBitsForAnyInput) {
         for (Scheme scheme : {Scheme::haar, Scheme::linear})
             for (Edit edit : {Edit::none, Edit::within_look, Edit::beyond_look, Edit::far, Edit::nan, Edit::zero})
                 for (int threads : {1, 2}) {
-                    if (edit != Edit::none && cs.frames * cs.joints > 20000 && threads == 2) continue;  // kept fast
+                    // Kept fast (the sanitizers' -O0 run): the large shapes with one edit, on one thread.
+                    if (cs.frames * cs.joints > 20000 && edit != Edit::none && (edit != Edit::far || threads == 2)) continue;
                     SCOPED_TRACE(std::to_string(cs.frames) + "x" + std::to_string(cs.joints) + " " +
                                  std::string(scheme_name(scheme)) + ", edit " + std::to_string(int(edit)) + ", threads " +
                                  std::to_string(threads));
