@@ -101,11 +101,9 @@ void bm_decompose(benchmark::State& st, Scheme scheme, bool direct) {
     std::size_t first = 0;
     signal();  // made before the timing
     for (auto _ : st) {
-        set_forward_direct(direct);
-        forward_of_view(input(), scheme, kLevels, one, first, p);
+        forward_of_view<float>(input(), scheme, kLevels, one, first, p, nullptr, direct ? InputWay::direct_first : InputWay::feed);
         benchmark::ClobberMemory();
     }
-    set_forward_direct(true);
     if (first != kFrames) st.SkipWithError("a doubtful row in the bench's signal");
     items(st);
 }

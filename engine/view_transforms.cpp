@@ -393,11 +393,7 @@ std::pair<std::uintptr_t, std::uintptr_t> extent(QuatView<const T> v) noexcept {
     return {base + std::uintptr_t(lo * std::ptrdiff_t(sizeof(T))), base + std::uintptr_t((hi + 1) * std::ptrdiff_t(sizeof(T)))};
 }
 
-std::atomic<bool> forward_direct{true};
-
 }  // namespace
-
-void set_forward_direct(bool on) noexcept { forward_direct.store(on); }
 
 // The forward first reads an interleaved input directly (forward_blocks_from: level 1's row
 // kernels deinterleave it in registers), optimistically, as if no quaternion needed the feed's
@@ -408,9 +404,9 @@ void set_forward_direct(bool on) noexcept { forward_direct.store(on); }
 // is wider than the look's 16 eps), so both ways give the same bits and first_doubtful = frames.
 template <class T>
 void forward_of_view(QuatView<const T> q, Scheme scheme, int levels, const Exec& exec, std::size_t& first_doubtful,
-                     QuatPlanes<T>& p, const DecompositionSpan<T>* bands) {
+                     QuatPlanes<T>& p, const DecompositionSpan<T>* bands, InputWay way) {
     Decompose<T> job(q, p, bands, interleave_for<T>(exec));
-    if (interleaved(q) && forward_direct.load(std::memory_order_relaxed)) {
+    if (interleaved(q) && way == InputWay::direct_first) {
         kernels::LevelHooks direct = hooks(&job, nullptr, bands ? &Decompose<T>::details : nullptr, nullptr);
         direct.off_unit = &off_unit<Decompose<T>>;
         forward_blocks_from(kernels::InterleavedView<T>{q.data, q.frame_stride, q.joints}, p, scheme, levels, direct, exec);
@@ -428,9 +424,9 @@ void forward_of_view(QuatView<const T> q, Scheme scheme, int levels, const Exec&
 
 template <class T>
 QuatPlanes<T> forward_of_view(QuatView<const T> q, Scheme scheme, int levels, const Exec& exec, std::size_t& first_doubtful,
-                              const DecompositionSpan<T>* bands) {
+                              const DecompositionSpan<T>* bands, InputWay way) {
     QuatPlanes<T> p(q.frames, q.joints, padding_unset);  // every row is fed, its padding lanes too
-    forward_of_view(q, scheme, levels, exec, first_doubtful, p, bands);
+    forward_of_view(q, scheme, levels, exec, first_doubtful, p, bands, way);
     return p;
 }
 
@@ -506,9 +502,9 @@ bool views_overlap(QuatView<const T> a, QuatView<const T> b) noexcept {
 
 #define QLIFT_INSTANTIATE(T)                                                                                        \
     template QuatPlanes<T> forward_of_view<T>(QuatView<const T>, Scheme, int, const Exec&, std::size_t&,            \
-                                              const DecompositionSpan<T>*);                                         \
+                                              const DecompositionSpan<T>*, InputWay);                               \
     template void forward_of_view<T>(QuatView<const T>, Scheme, int, const Exec&, std::size_t&, QuatPlanes<T>&,     \
-                                     const DecompositionSpan<T>*);                                                  \
+                                     const DecompositionSpan<T>*, InputWay);                                                     \
     template void inverse_of_planes<T>(const QuatPlanes<T>&, Scheme, int, QuatView<T>, const Exec&);                \
     template void inverse_of_bands<T>(const DecompositionView<T>&, QuatView<T>, const Exec&, std::vector<std::size_t>&); \
     template void zero_denoise_of_view<T>(QuatView<const T>, QuatView<T>, Scheme, int, int, const Exec&, std::size_t&); \

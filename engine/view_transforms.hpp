@@ -22,20 +22,18 @@ namespace qlift {
 
 /// unit_planes_checked(q, exec, first_doubtful) then forward(scheme, levels): the decomposition
 /// in the in-place layout. With `bands`, also gather_band() of every band into *bands (the
-/// details as they become final, the coarse band after the transform).
+/// details as they become final, the coarse band after the transform). `way`: whether an
+/// interleaved input is first read directly by level 1's row kernels (the default) or always fed
+/// into the planes first; both give the same bits (a choice for tests and benchmarks).
+enum class InputWay { direct_first, feed };
 template <class T>
 QuatPlanes<T> forward_of_view(QuatView<const T> q, Scheme scheme, int levels, const Exec& exec, std::size_t& first_doubtful,
-                              const DecompositionSpan<T>* bands = nullptr);
+                              const DecompositionSpan<T>* bands = nullptr, InputWay way = InputWay::direct_first);
 /// The same into planes p of q's shape (p.frames() == q.frames, p.lanes() == q.joints), every
 /// row of which it writes (e.g. the planes of an earlier decomposition, reused).
 template <class T>
 void forward_of_view(QuatView<const T> q, Scheme scheme, int levels, const Exec& exec, std::size_t& first_doubtful,
-                     QuatPlanes<T>& p, const DecompositionSpan<T>* bands = nullptr);
-
-/// Whether forward_of_view() first tries the forward that reads an interleaved input directly
-/// (default: yes; off, it always feeds the planes first, as before). Both give the same bits: a
-/// switch for benchmarks (A/B in one process) and tests, not for callers. Process-wide.
-void set_forward_direct(bool on) noexcept;
+                     QuatPlanes<T>& p, const DecompositionSpan<T>* bands = nullptr, InputWay way = InputWay::direct_first);
 
 /// unit_copy(c) then inverse(scheme, levels) then write_planes(out): c is left as it is.
 template <class T>

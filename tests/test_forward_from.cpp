@@ -80,7 +80,7 @@ TYPED_TEST_SUITE(ForwardFrom, Precisions);
 TYPED_TEST(ForwardFrom, DriversGiveTheBitsOfTheInPlaceForwardOfTheInput) {
     using T = TypeParam;
     const std::size_t pad = lane_pad<T>;
-    for (Arch arch : {Arch::scalar, Arch::sse4_2, Arch::avx2, Arch::avx512}) {
+    for (Arch arch : all_archs) {
         if (!arch_supported(arch)) continue;
         const kernels::ArchKernels<T> k = kernels::kernels_for<T>(arch);
         for (std::size_t frames : {2, 3, 4, 5, 6, 7, 8, 9, 15, 16, 17, 31, 33, 63, 64, 65, 100, 257})
@@ -127,7 +127,7 @@ TYPED_TEST(ForwardFrom, TheKernelsLookFlagsWhatTheFeedsLookFlags) {
     using T = TypeParam;
     constexpr T eps = std::numeric_limits<T>::epsilon();
     const std::size_t frames = 33, joints = 19;
-    for (Arch arch : {Arch::scalar, Arch::sse4_2, Arch::avx2, Arch::avx512}) {
+    for (Arch arch : all_archs) {
         if (!arch_supported(arch)) continue;
         const kernels::ArchKernels<T> k = kernels::kernels_for<T>(arch);
         for (Scheme scheme : {Scheme::haar, Scheme::linear})
@@ -161,7 +161,7 @@ TYPED_TEST(ForwardFrom, TheKernelsLookFlagsWhatTheFeedsLookFlags) {
 }
 
 // The decompose: direct where every input quaternion passes the look, else the feeding way;
-// either way the feeding way's planes, bands and first doubtful row (set_forward_direct(false)),
+// either way the feeding way's planes, bands and first doubtful row (InputWay::feed),
 // and, for a unit input, the bits of the pass-by-pass functions (unit_planes_checked, forward).
 TYPED_TEST(ForwardFrom, DecomposeGivesTheFeedingWaysBitsForAnyInput) {
     using T = TypeParam;
@@ -224,9 +224,8 @@ TYPED_TEST(ForwardFrom, DecomposeGivesTheFeedingWaysBitsForAnyInput) {
                     };
                     Bands want_bands = bands(), got_bands = bands();
                     std::size_t want_first = 0, got_first = 1;
-                    set_forward_direct(false);
-                    const QuatPlanes<T> want = forward_of_view(v, scheme, cs.levels, e, want_first, &want_bands.span);
-                    set_forward_direct(true);
+                    const QuatPlanes<T> want =
+                        forward_of_view(v, scheme, cs.levels, e, want_first, &want_bands.span, InputWay::feed);
                     const QuatPlanes<T> got = forward_of_view(v, scheme, cs.levels, e, got_first, &got_bands.span);
                     EXPECT_TRUE(same_rows(got, want, 0, got.stride()));
                     EXPECT_EQ(got_first, want_first);
