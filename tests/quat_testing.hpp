@@ -4,12 +4,15 @@
 
 #include <cmath>
 #include <random>
+#include <string>
 #include <vector>
 
 #include <gtest/gtest.h>
 
 #include "base/arrays.hpp"
+#include "base/levels.hpp"
 #include "base/quat.hpp"
+#include "base/scheme.hpp"
 
 #include "engine/planes.hpp"
 #include "engine/transform.hpp"
@@ -23,6 +26,25 @@ inline std::vector<Arch> supported_archs() {
     for (Arch a : all_archs)
         if (arch_supported(a)) r.push_back(a);
     return r;
+}
+
+/// The level drivers' cases the out-of-place drivers' tests walk: every architecture the CPU runs,
+/// 18 lengths (short, odd, even, 2^L - 1, 2^L, 2^L + 1, ...), Haar and linear, every level count,
+/// windows of 1 and 256 rows (window 1 only for the two coarsest level counts past 64 frames: kept
+/// fast at -O0). case_(arch, frames, scheme, levels, window) runs with the case in a SCOPED_TRACE.
+template <class F>
+void for_each_driver_case(F&& case_) {
+    for (Arch arch : supported_archs())
+        for (std::size_t frames : {2, 3, 4, 5, 6, 7, 8, 9, 15, 16, 17, 31, 33, 63, 64, 65, 100, 257})
+            for (Scheme scheme : {Scheme::haar, Scheme::linear})
+                for (int levels = 1; levels <= max_levels(frames); ++levels)
+                    for (std::size_t window : {1, 256}) {
+                        if (window == 1 && frames > 64 && levels < max_levels(frames) - 1) continue;
+                        SCOPED_TRACE(std::string(arch_name(arch)) + " " + std::string(scheme_name(scheme)) + " " +
+                                     std::to_string(frames) + " frames, L " + std::to_string(levels) + ", window " +
+                                     std::to_string(window));
+                        case_(arch, frames, scheme, levels, window);
+                    }
 }
 
 /// (cos(angle/2), sin(angle/2) * axis/|axis|), built directly, not through the code under test.

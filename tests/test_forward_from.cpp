@@ -80,43 +80,34 @@ TYPED_TEST_SUITE(ForwardFrom, Precisions);
 TYPED_TEST(ForwardFrom, DriversGiveTheBitsOfTheInPlaceForwardOfTheInput) {
     using T = TypeParam;
     const std::size_t pad = lane_pad<T>;
-    for (Arch arch : all_archs) {
-        if (!arch_supported(arch)) continue;
+    testing::for_each_driver_case([&](Arch arch, std::size_t frames, Scheme scheme, int levels, std::size_t window) {
         const kernels::ArchKernels<T> k = kernels::kernels_for<T>(arch);
-        for (std::size_t frames : {2, 3, 4, 5, 6, 7, 8, 9, 15, 16, 17, 31, 33, 63, 64, 65, 100, 257})
-            for (Scheme scheme : {Scheme::haar, Scheme::linear})
-                for (int levels = 1; levels <= max_levels(frames); ++levels)
-                    for (std::size_t window : {1, 256}) {
-                        if (window == 1 && frames > 64 && levels < max_levels(frames) - 1) continue;  // kept fast at -O0
-                        // Joints: every count 1..33 on a few shapes, a few elsewhere (kept fast).
-                        const bool all_joints = window == 256 && (frames == 17 || frames == 64) && levels <= 2;
-                        for (std::size_t joints = 1; joints <= 33; ++joints) {
-                            if (!all_joints && joints != 1 && joints != 3 && joints != pad - 1 && joints != 2 * pad + 1)
-                                continue;
-                            SCOPED_TRACE(std::string(arch_name(arch)) + " " + std::string(scheme_name(scheme)) + " " +
-                                         std::to_string(frames) + "x" + std::to_string(joints) + ", L " +
-                                         std::to_string(levels) + ", window " + std::to_string(window));
-                            QuatPlanes<T> want = testing::random_walk_planes<T>(frames, joints, unsigned(frames * 131 + joints));
-                            const std::size_t extra = joints % 2 == 0 ? 0 : 8;
-                            const std::vector<T> in = interleaved(want, extra);
-                            const kernels::InterleavedView<T> input{in.data(), std::ptrdiff_t(4 * joints + extra), joints};
-                            k.levels(Direction::forward, view_of(want), scheme, levels, 0, want.stride(), window, nullptr);
-                            // One block of all lanes, then one block per vector row of 64 bytes.
-                            QuatPlanes<T> got(frames, joints);
-                            fill_nan(got);
-                            Seen seen;
-                            kernels::LevelHooks h;
-                            h.ctx = &seen, h.off_unit = &Seen::hook;
-                            k.forward_from(input, view_of(got), scheme, levels, 0, got.stride(), window, &h);
-                            EXPECT_FALSE(seen.off);
-                            EXPECT_TRUE(same_rows(got, want, 0, got.stride()));
-                            fill_nan(got);
-                            for (std::size_t l0 = 0; l0 < got.stride(); l0 += pad)
-                                k.forward_from(input, view_of(got), scheme, levels, l0, pad, window, nullptr);
-                            EXPECT_TRUE(same_rows(got, want, 0, got.stride()));
-                        }
-                    }
-    }
+        // Joints: every count 1..33 on a few shapes, a few elsewhere (kept fast).
+        const bool all_joints = window == 256 && (frames == 17 || frames == 64) && levels <= 2;
+        for (std::size_t joints = 1; joints <= 33; ++joints) {
+            if (!all_joints && joints != 1 && joints != 3 && joints != pad - 1 && joints != 2 * pad + 1)
+                continue;
+            SCOPED_TRACE(std::to_string(joints) + " joints");
+            QuatPlanes<T> want = testing::random_walk_planes<T>(frames, joints, unsigned(frames * 131 + joints));
+            const std::size_t extra = joints % 2 == 0 ? 0 : 8;
+            const std::vector<T> in = interleaved(want, extra);
+            const kernels::InterleavedView<T> input{in.data(), std::ptrdiff_t(4 * joints + extra), joints};
+            k.levels(Direction::forward, view_of(want), scheme, levels, 0, want.stride(), window, nullptr);
+            // One block of all lanes, then one block per vector row of 64 bytes.
+            QuatPlanes<T> got(frames, joints);
+            fill_nan(got);
+            Seen seen;
+            kernels::LevelHooks h;
+            h.ctx = &seen, h.off_unit = &Seen::hook;
+            k.forward_from(input, view_of(got), scheme, levels, 0, got.stride(), window, &h);
+            EXPECT_FALSE(seen.off);
+            EXPECT_TRUE(same_rows(got, want, 0, got.stride()));
+            fill_nan(got);
+            for (std::size_t l0 = 0; l0 < got.stride(); l0 += pad)
+                k.forward_from(input, view_of(got), scheme, levels, l0, pad, window, nullptr);
+            EXPECT_TRUE(same_rows(got, want, 0, got.stride()));
+        }
+    });
 }
 
 // The look the kernels take: the off_unit hook is called exactly when UnitLook flags some input

@@ -96,54 +96,44 @@ TYPED_TEST_SUITE(InverseFrom, Precisions);
 TYPED_TEST(InverseFrom, DriversGiveTheBitsOfTheInPlaceInverseOfACopy) {
     using T = TypeParam;
     const std::size_t pad = lane_pad<T>;
-    for (Arch arch : all_archs) {
-        if (!arch_supported(arch)) continue;
+    testing::for_each_driver_case([&](Arch arch, std::size_t frames, Scheme scheme, int levels, std::size_t window) {
         const kernels::ArchKernels<T> k = kernels::kernels_for<T>(arch);
-        for (std::size_t frames : {2, 3, 4, 5, 6, 7, 8, 9, 15, 16, 17, 31, 33, 63, 64, 65, 100, 257})
-            for (Scheme scheme : {Scheme::haar, Scheme::linear})
-                for (int levels = 1; levels <= max_levels(frames); ++levels)
-                    for (std::size_t window : {1, 256}) {
-                        if (window == 1 && frames > 64 && levels < max_levels(frames) - 1) continue;  // kept fast at -O0
-                        SCOPED_TRACE(std::string(arch_name(arch)) + " " + std::string(scheme_name(scheme)) + " " +
-                                     std::to_string(frames) + " frames, L " + std::to_string(levels) + ", window " +
-                                     std::to_string(window));
-                        // Coefficients of three vectors' lanes (a forward's: real recorded choices); the
-                        // block is the middle one, the result planes wider than the source.
-                        QuatPlanes<T> c = testing::random_walk_planes<T>(frames, 3 * pad, unsigned(frames * 131 + levels));
-                        k.levels(Direction::forward, view_of(c), scheme, levels, 0, c.stride(), 256, nullptr);
-                        const QuatPlanes<T> kept = c.clone();
-                        QuatPlanes<T> want = c.clone();
-                        k.levels(Direction::inverse, view_of(want), scheme, levels, pad, pad, window, nullptr);
-                        QuatPlanes<T> got(frames, 5 * pad);
-                        fill_nan(got);
-                        DoneCheck<T> check{&got, &want, pad, 2 * pad};
-                        kernels::LevelHooks h;
-                        h.ctx = &check, h.done = &DoneCheck<T>::done;
-                        k.inverse_from(source_of(c), view_of(got), scheme, levels, pad, pad, window, &h);
-                        EXPECT_TRUE(check.ok);
-                        EXPECT_EQ(check.next, frames);
-                        EXPECT_TRUE(same_rows(got, want, 0, frames, pad, 2 * pad));
-                        EXPECT_TRUE(untouched(got, 0, frames, 0, pad));
-                        EXPECT_TRUE(untouched(got, 0, frames, 2 * pad, got.stride()));
-                        EXPECT_TRUE(same_rows(c, kept, 0, frames, 0, c.stride()));
-                        // Without hooks, over all lanes.
-                        QuatPlanes<T> all = c.clone(), out(frames, 3 * pad);
-                        k.levels(Direction::inverse, view_of(all), scheme, levels, 0, all.stride(), window, nullptr);
-                        fill_nan(out);
-                        k.inverse_from(source_of(c), view_of(out), scheme, levels, 0, out.stride(), window, nullptr);
-                        EXPECT_TRUE(same_rows(out, all, 0, frames, 0, out.stride()));
-                        // And the inverse it undoes: back to the signal up to rounding (a check that the
-                        // reference above is an inverse at all).
-                        if (window == 256 && levels == max_levels(frames)) {
-                            const QuatPlanes<T> signal = testing::random_walk_planes<T>(frames, 3 * pad, unsigned(frames * 131 + levels));
-                            double worst = 0;
-                            for (std::size_t f = 0; f < frames; ++f)
-                                for (std::size_t l = 0; l < 3 * pad; ++l)
-                                    worst = std::max(worst, testing::rotation_distance(testing::at(out, f, l), testing::at(signal, f, l)));
-                            EXPECT_LT(worst, sizeof(T) == 4 ? 1e-3 : 1e-9);
-                        }
-                    }
-    }
+        // Coefficients of three vectors' lanes (a forward's: real recorded choices); the
+        // block is the middle one, the result planes wider than the source.
+        QuatPlanes<T> c = testing::random_walk_planes<T>(frames, 3 * pad, unsigned(frames * 131 + levels));
+        k.levels(Direction::forward, view_of(c), scheme, levels, 0, c.stride(), 256, nullptr);
+        const QuatPlanes<T> kept = c.clone();
+        QuatPlanes<T> want = c.clone();
+        k.levels(Direction::inverse, view_of(want), scheme, levels, pad, pad, window, nullptr);
+        QuatPlanes<T> got(frames, 5 * pad);
+        fill_nan(got);
+        DoneCheck<T> check{&got, &want, pad, 2 * pad};
+        kernels::LevelHooks h;
+        h.ctx = &check, h.done = &DoneCheck<T>::done;
+        k.inverse_from(source_of(c), view_of(got), scheme, levels, pad, pad, window, &h);
+        EXPECT_TRUE(check.ok);
+        EXPECT_EQ(check.next, frames);
+        EXPECT_TRUE(same_rows(got, want, 0, frames, pad, 2 * pad));
+        EXPECT_TRUE(untouched(got, 0, frames, 0, pad));
+        EXPECT_TRUE(untouched(got, 0, frames, 2 * pad, got.stride()));
+        EXPECT_TRUE(same_rows(c, kept, 0, frames, 0, c.stride()));
+        // Without hooks, over all lanes.
+        QuatPlanes<T> all = c.clone(), out(frames, 3 * pad);
+        k.levels(Direction::inverse, view_of(all), scheme, levels, 0, all.stride(), window, nullptr);
+        fill_nan(out);
+        k.inverse_from(source_of(c), view_of(out), scheme, levels, 0, out.stride(), window, nullptr);
+        EXPECT_TRUE(same_rows(out, all, 0, frames, 0, out.stride()));
+        // And the inverse it undoes: back to the signal up to rounding (a check that the
+        // reference above is an inverse at all).
+        if (window == 256 && levels == max_levels(frames)) {
+            const QuatPlanes<T> signal = testing::random_walk_planes<T>(frames, 3 * pad, unsigned(frames * 131 + levels));
+            double worst = 0;
+            for (std::size_t f = 0; f < frames; ++f)
+                for (std::size_t l = 0; l < 3 * pad; ++l)
+                    worst = std::max(worst, testing::rotation_distance(testing::at(out, f, l), testing::at(signal, f, l)));
+            EXPECT_LT(worst, sizeof(T) == 4 ? 1e-3 : 1e-9);
+        }
+    });
 }
 
 // The look the out-of-place inverse takes in its row kernels: the off_unit hook is called exactly
