@@ -31,6 +31,7 @@
 #include <string>
 #include <vector>
 
+#include "bench/array_signal.hpp"
 #include "engine/qlift.hpp"
 #include "engine/transform.hpp"
 #include "engine/view_planes.hpp"
@@ -41,29 +42,10 @@ namespace {
 constexpr std::size_t kLanes = 1000, kFrames = 8192;
 constexpr int kLevels = 6;
 
-struct Freer {
-    void operator()(float* p) const noexcept { free_array_memory(p); }
-};
-using Buffer = std::unique_ptr<float[], Freer>;
-Buffer buffer(std::size_t floats) { return Buffer(static_cast<float*>(allocate_array_memory(floats * sizeof(float)))); }
 
-// A smooth unit signal per lane (rotations about a wandering axis), deterministic.
+// bench/array_signal.hpp's signal, made once.
 const float* signal() {
-    static const Buffer s = [] {
-        Buffer b = buffer(kFrames * kLanes * 4);
-        for (std::size_t f = 0; f < kFrames; ++f)
-            for (std::size_t l = 0; l < kLanes; ++l) {
-                const double t = double(f) / 120, a = 0.3 + 0.001 * double(l);
-                const double ax = std::cos(a * t + double(l)), ay = std::sin(1.3 * a * t), az = 0.7;
-                const double n = std::sqrt(ax * ax + ay * ay + az * az), h = 0.5 * std::sin(2 * a * t + 0.1 * double(l));
-                float* q = &b[(f * kLanes + l) * 4];
-                q[0] = float(std::cos(h)), q[1] = float(std::sin(h) * ax / n), q[2] = float(std::sin(h) * ay / n),
-                q[3] = float(std::sin(h) * az / n);
-                const double m = std::sqrt(double(q[0]) * q[0] + double(q[1]) * q[1] + double(q[2]) * q[2] + double(q[3]) * q[3]);
-                for (int k = 0; k < 4; ++k) q[k] = float(q[k] / m);
-            }
-        return b;
-    }();
+    static const ArrayBuffer s = wandering_signal(kFrames, kLanes);
     return s.get();
 }
 
@@ -100,7 +82,7 @@ void bm_planar(benchmark::State& st, int threads) {
     const DecomposeOptions o{Scheme::linear, kLevels, false, Exec{std::nullopt, threads}};
     const ReconstructOptions r{false, Exec{std::nullopt, threads}};
     // The result's buffer with the room the one-thread inverse keeps its planes in, as the module's.
-    Buffer out = buffer(std::max(kFrames * kLanes * 4, result_buffer_elements<float>(kFrames, kLanes)));
+    ArrayBuffer out = array_buffer(std::max(kFrames * kLanes * 4, result_buffer_elements<float>(kFrames, kLanes)));
     std::optional<ProcessCpu> cpu(std::in_place, st);
     for (auto _ : st) {
         const PlanarDecomposition<float> d = decompose_planar(input(), o);
@@ -115,7 +97,7 @@ void bm_planar(benchmark::State& st, int threads) {
 void bm_planar_reuse(benchmark::State& st, int threads) {
     const DecomposeOptions o{Scheme::linear, kLevels, false, Exec{std::nullopt, threads}};
     const ReconstructOptions r{false, Exec{std::nullopt, threads}};
-    Buffer out = buffer(std::max(kFrames * kLanes * 4, result_buffer_elements<float>(kFrames, kLanes)));
+    ArrayBuffer out = array_buffer(std::max(kFrames * kLanes * 4, result_buffer_elements<float>(kFrames, kLanes)));
     PlanarDecomposition<float> d = decompose_planar(input(), o);
     std::optional<ProcessCpu> cpu(std::in_place, st);
     for (auto _ : st) {
@@ -131,17 +113,17 @@ void bm_planar_reuse(benchmark::State& st, int threads) {
 void bm_arrays(benchmark::State& st, int threads) {
     const DecomposeOptions o{Scheme::linear, kLevels, false, Exec{std::nullopt, threads}};
     const ReconstructOptions r{false, Exec{std::nullopt, threads}};
-    std::vector<Buffer> bands;
+    std::vector<ArrayBuffer> bands;
     DecompositionSpan<float> span;
     DecompositionView<float> view{Scheme::linear, kLevels, kFrames, kLanes, {}, {}};
     for (int j = 0; j <= kLevels; ++j) {
         const std::size_t rows = j == 0 ? level_length(kFrames, kLevels) : detail_length(kFrames, j);
-        bands.push_back(buffer(rows * kLanes * 4));
+        bands.push_back(array_buffer(rows * kLanes * 4));
         const auto v = QuatView<float>::contiguous(bands.back().get(), rows, kLanes);
         if (j == 0) span.coarse = v, view.coarse = v;
         else span.details.push_back(v), view.details.push_back(v);
     }
-    Buffer out = buffer(kFrames * kLanes * 4);
+    ArrayBuffer out = array_buffer(kFrames * kLanes * 4);
     const auto ov = QuatView<float>::contiguous(out.get(), kFrames, kLanes);
     std::optional<ProcessCpu> cpu(std::in_place, st);
     for (auto _ : st) {
@@ -170,7 +152,7 @@ void bm_copy(benchmark::State& st, int threads) {
 void bm_transpose_out(benchmark::State& st, int threads) {
     std::size_t first = 0;
     const QuatPlanes<float> p = unit_planes_checked(input(), Exec{}, first);
-    Buffer out = buffer(kFrames * kLanes * 4);
+    ArrayBuffer out = array_buffer(kFrames * kLanes * 4);
     for (auto _ : st) {
         write_planes(p, QuatView<float>::contiguous(out.get(), kFrames, kLanes), Exec{std::nullopt, threads});
         benchmark::ClobberMemory();
@@ -180,7 +162,7 @@ void bm_transpose_out(benchmark::State& st, int threads) {
 }
 
 void bm_memcpy(benchmark::State& st) {
-    Buffer out = buffer(kFrames * kLanes * 4);
+    ArrayBuffer out = array_buffer(kFrames * kLanes * 4);
     for (auto _ : st) {
         std::memcpy(out.get(), signal(), kFrames * kLanes * 4 * sizeof(float));
         benchmark::ClobberMemory();

@@ -23,6 +23,7 @@
 #include <string>
 
 #include "engine/planes.hpp"
+#include "bench/array_signal.hpp"
 #include "engine/qlift.hpp"
 #include "engine/transform.hpp"
 #include "engine/view_planes.hpp"
@@ -36,28 +37,10 @@ namespace {
 constexpr std::size_t kLanes = 1000, kFrames = 8192;
 constexpr int kLevels = 6;
 
-struct Freer {
-    void operator()(float* p) const noexcept { free_array_memory(p); }
-};
-using Buffer = std::unique_ptr<float[], Freer>;
 
-// A smooth unit signal per lane, as bench/api_roundtrip.cpp's.
+// bench/array_signal.hpp's signal, made once.
 const float* signal() {
-    static const Buffer s = [] {
-        Buffer b(static_cast<float*>(allocate_array_memory(kFrames * kLanes * 4 * sizeof(float))));
-        for (std::size_t f = 0; f < kFrames; ++f)
-            for (std::size_t l = 0; l < kLanes; ++l) {
-                const double t = double(f) / 120, a = 0.3 + 0.001 * double(l);
-                const double ax = std::cos(a * t + double(l)), ay = std::sin(1.3 * a * t), az = 0.7;
-                const double n = std::sqrt(ax * ax + ay * ay + az * az), h = 0.5 * std::sin(2 * a * t + 0.1 * double(l));
-                float* q = &b[(f * kLanes + l) * 4];
-                q[0] = float(std::cos(h)), q[1] = float(std::sin(h) * ax / n), q[2] = float(std::sin(h) * ay / n),
-                q[3] = float(std::sin(h) * az / n);
-                const double m = std::sqrt(double(q[0]) * q[0] + double(q[1]) * q[1] + double(q[2]) * q[2] + double(q[3]) * q[3]);
-                for (int k = 0; k < 4; ++k) q[k] = float(q[k] / m);
-            }
-        return b;
-    }();
+    static const ArrayBuffer s = wandering_signal(kFrames, kLanes);
     return s.get();
 }
 
