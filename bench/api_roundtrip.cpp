@@ -43,6 +43,11 @@ constexpr std::size_t kLanes = 1000, kFrames = 8192;
 constexpr int kLevels = 6;
 
 
+// untimed_first: every case runs its body once before the timing. That first run makes the signal
+// (about 1 s, in the first case) and faults in the memory the later runs reuse (the kept blocks:
+// 0.4 s); it is longer than the minimum time, so a case that timed it reported that one run
+// (1,246 ms for api/planar, in a run of that case alone).
+
 // bench/array_signal.hpp's signal, made once.
 const float* signal() {
     static const ArrayBuffer s = wandering_signal(kFrames, kLanes);
@@ -83,12 +88,14 @@ void bm_planar(benchmark::State& st, int threads) {
     const ReconstructOptions r{false, Exec{std::nullopt, threads}};
     // The result's buffer with the room the one-thread inverse keeps its planes in, as the module's.
     ArrayBuffer out = array_buffer(std::max(kFrames * kLanes * 4, result_buffer_elements<float>(kFrames, kLanes)));
-    std::optional<ProcessCpu> cpu(std::in_place, st);
-    for (auto _ : st) {
+    auto once = [&] {
         const PlanarDecomposition<float> d = decompose_planar(input(), o);
         reconstruct_in_buffer(d, out.get(), r);
         benchmark::ClobberMemory();
-    }
+    };
+    once();  // untimed: see untimed_first
+    std::optional<ProcessCpu> cpu(std::in_place, st);
+    for (auto _ : st) once();
     cpu.reset();
     items(st);
     check(st, out.get());
@@ -99,12 +106,14 @@ void bm_planar_reuse(benchmark::State& st, int threads) {
     const ReconstructOptions r{false, Exec{std::nullopt, threads}};
     ArrayBuffer out = array_buffer(std::max(kFrames * kLanes * 4, result_buffer_elements<float>(kFrames, kLanes)));
     PlanarDecomposition<float> d = decompose_planar(input(), o);
-    std::optional<ProcessCpu> cpu(std::in_place, st);
-    for (auto _ : st) {
+    auto once = [&] {
         decompose_planar_into(input(), o, d);
         reconstruct_in_buffer(d, out.get(), r);
         benchmark::ClobberMemory();
-    }
+    };
+    once();  // untimed: see untimed_first
+    std::optional<ProcessCpu> cpu(std::in_place, st);
+    for (auto _ : st) once();
     cpu.reset();
     items(st);
     check(st, out.get());
@@ -125,12 +134,14 @@ void bm_arrays(benchmark::State& st, int threads) {
     }
     ArrayBuffer out = array_buffer(kFrames * kLanes * 4);
     const auto ov = QuatView<float>::contiguous(out.get(), kFrames, kLanes);
-    std::optional<ProcessCpu> cpu(std::in_place, st);
-    for (auto _ : st) {
+    auto once = [&] {
         decompose(input(), span, o);
         reconstruct(view, ov, r);
         benchmark::ClobberMemory();
-    }
+    };
+    once();  // untimed: see untimed_first
+    std::optional<ProcessCpu> cpu(std::in_place, st);
+    for (auto _ : st) once();
     cpu.reset();
     items(st);
     check(st, out.get());
@@ -138,14 +149,18 @@ void bm_arrays(benchmark::State& st, int threads) {
 
 void bm_transpose_in(benchmark::State& st, int threads) {
     std::size_t first = 0;
-    for (auto _ : st) benchmark::DoNotOptimize(unit_planes_checked(input(), Exec{std::nullopt, threads}, first));
+    auto once = [&] { benchmark::DoNotOptimize(unit_planes_checked(input(), Exec{std::nullopt, threads}, first)); };
+    once();  // untimed: see untimed_first
+    for (auto _ : st) once();
     items(st);
 }
 
 void bm_copy(benchmark::State& st, int threads) {
     std::size_t first = 0;
     const QuatPlanes<float> p = unit_planes_checked(input(), Exec{}, first);
-    for (auto _ : st) benchmark::DoNotOptimize(unit_copy(p, Exec{std::nullopt, threads}));
+    auto once = [&] { benchmark::DoNotOptimize(unit_copy(p, Exec{std::nullopt, threads})); };
+    once();  // untimed: see untimed_first
+    for (auto _ : st) once();
     items(st);
 }
 
@@ -153,20 +168,24 @@ void bm_transpose_out(benchmark::State& st, int threads) {
     std::size_t first = 0;
     const QuatPlanes<float> p = unit_planes_checked(input(), Exec{}, first);
     ArrayBuffer out = array_buffer(kFrames * kLanes * 4);
-    for (auto _ : st) {
+    auto once = [&] {
         write_planes(p, QuatView<float>::contiguous(out.get(), kFrames, kLanes), Exec{std::nullopt, threads});
         benchmark::ClobberMemory();
-    }
+    };
+    once();  // untimed: see untimed_first
+    for (auto _ : st) once();
     items(st);
     check(st, out.get());
 }
 
 void bm_memcpy(benchmark::State& st) {
     ArrayBuffer out = array_buffer(kFrames * kLanes * 4);
-    for (auto _ : st) {
+    auto once = [&] {
         std::memcpy(out.get(), signal(), kFrames * kLanes * 4 * sizeof(float));
         benchmark::ClobberMemory();
-    }
+    };
+    once();  // untimed: see untimed_first
+    for (auto _ : st) once();
     items(st);
 }
 
