@@ -241,8 +241,7 @@ void haar_forward_two_levels(const Block<V, T>& x, const LevelShape& l, const Le
             else
                 haar_forward_rows4<V, T>(x.from(r, false), x.from(r + 1, false), x.from(r + 2, false), x.from(r + 3, false),
                                          x.row(r), x.row(r + 1), x.row(r + 2), x.row(r + 3), x.lanes, *x.look);
-        }
-        else {
+        } else {
             haar_forward_rows4<V>(x.row(r * l.step), x.row((r + 1) * l.step), x.row((r + 2) * l.step),
                                   x.row((r + 3) * l.step), x.lanes);
         }

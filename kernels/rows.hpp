@@ -65,7 +65,6 @@ QLIFT_KERNEL_INLINE void store(const Row<T>& r, std::size_t i, const Quat<V>& q)
     vec<V>::store(r.z + i, q.z);
 }
 
-
 // The inverse kernels read their operands from `in` rows and write `out` rows: the same rows for
 // the in-place inverse, a read-only source's rows (the coefficients) for the out-of-place one
 // (kernels/levels.hpp). Each lane's inputs are all loaded before its outputs are stored, so in ==
