@@ -42,19 +42,12 @@ namespace {
 constexpr std::size_t kLanes = 1000, kFrames = 8192;
 constexpr int kLevels = 6;
 
-
 // untimed_first: every case runs its body once before the timing. That first run makes the signal
 // (about 1 s, in the first case) and faults in the memory the later runs reuse (the kept blocks:
 // 0.4 s); it is longer than the minimum time, so a case that timed it reported that one run
 // (1,246 ms for api/planar, in a run of that case alone).
 
-// bench/array_signal.hpp's signal, made once.
-const float* signal() {
-    static const ArrayBuffer s = wandering_signal(kFrames, kLanes);
-    return s.get();
-}
-
-QuatView<const float> input() { return QuatView<const float>::contiguous(signal(), kFrames, kLanes); }
+QuatView<const float> input() { return wandering_input(kFrames, kLanes); }  // bench/array_signal.hpp
 
 void items(benchmark::State& st) { st.SetItemsProcessed(std::int64_t(st.iterations()) * std::int64_t(kLanes * kFrames)); }
 
@@ -73,7 +66,7 @@ struct ProcessCpu {
 // Largest 1 - |a.b| of back against the input (unit float quaternions round to ~1e-7): a wrong
 // result fails.
 void check(benchmark::State& st, const float* back) {
-    const float* q = signal();
+    const float* q = input().data;
     double worst = 0;
     for (std::size_t i = 0; i < kFrames * kLanes; ++i) {
         double d = 0;
@@ -181,7 +174,7 @@ void bm_transpose_out(benchmark::State& st, int threads) {
 void bm_memcpy(benchmark::State& st) {
     ArrayBuffer out = array_buffer(kFrames * kLanes * 4);
     auto once = [&] {
-        std::memcpy(out.get(), signal(), kFrames * kLanes * 4 * sizeof(float));
+        std::memcpy(out.get(), input().data, kFrames * kLanes * 4 * sizeof(float));
         benchmark::ClobberMemory();
     };
     once();  // untimed: see untimed_first

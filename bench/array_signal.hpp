@@ -5,7 +5,9 @@
 
 #include <cmath>
 #include <cstddef>
+#include <map>
 #include <memory>
+#include <utility>
 
 #include "engine/qlift.hpp"
 
@@ -35,6 +37,15 @@ inline ArrayBuffer wandering_signal(std::size_t frames, std::size_t lanes) {
             for (int k = 0; k < 4; ++k) q[k] = float(q[k] / m);
         }
     return b;
+}
+
+/// wandering_signal(frames, lanes) made once per process (benchmark setup runs on one thread), as
+/// a view of [frames, lanes] quaternions.
+inline QuatView<const float> wandering_input(std::size_t frames, std::size_t lanes) {
+    static std::map<std::pair<std::size_t, std::size_t>, ArrayBuffer> made;
+    auto it = made.find({frames, lanes});
+    if (it == made.end()) it = made.emplace(std::pair{frames, lanes}, wandering_signal(frames, lanes)).first;
+    return QuatView<const float>::contiguous(it->second.get(), frames, lanes);
 }
 
 }  // namespace qlift::bench

@@ -37,14 +37,7 @@ namespace {
 constexpr std::size_t kLanes = 1000, kFrames = 8192;
 constexpr int kLevels = 6;
 
-
-// bench/array_signal.hpp's signal, made once.
-const float* signal() {
-    static const ArrayBuffer s = wandering_signal(kFrames, kLanes);
-    return s.get();
-}
-
-QuatView<const float> input() { return QuatView<const float>::contiguous(signal(), kFrames, kLanes); }
+QuatView<const float> input() { return wandering_input(kFrames, kLanes); }  // bench/array_signal.hpp
 void items(benchmark::State& st) { st.SetItemsProcessed(std::int64_t(st.iterations()) * std::int64_t(kLanes * kFrames)); }
 const Exec one{std::nullopt, 1};
 
@@ -82,7 +75,7 @@ void bm_feed(benchmark::State& st) {
 void bm_decompose(benchmark::State& st, Scheme scheme, bool direct) {
     QuatPlanes<float> p(kFrames, kLanes, padding_unset);
     std::size_t first = 0;
-    signal();  // made before the timing
+    input();  // made before the timing
     for (auto _ : st) {
         forward_of_view<float>(input(), scheme, kLevels, one, first, p, nullptr, direct ? InputWay::direct_first : InputWay::feed);
         benchmark::ClobberMemory();

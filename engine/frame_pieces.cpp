@@ -4,7 +4,6 @@
 #include <atomic>
 #include <cstdlib>
 #include <cstring>
-#include <memory>
 #include <mutex>
 #include <new>
 #include <utility>
@@ -154,9 +153,7 @@ void run_linear_frame_pieces(const kernels::ArchKernels<T>& k, const kernels::Pl
     // is saved, it transforms zone p and writes the zone's lower half into its own rows (done[p]),
     // and, if zone p - 1 is done, that zone's upper half into its own rows (out[p - 1]). What no
     // task could do is done after them.
-    std::unique_ptr<std::atomic<bool>[]> saved(new std::atomic<bool>[pieces]), done(new std::atomic<bool>[pieces]),
-        out(new std::atomic<bool>[pieces]);
-    for (std::size_t i = 0; i < pieces; ++i) saved[i] = false, done[i] = false, out[i] = false;
+    std::vector<std::atomic<bool>> saved(pieces), done(pieces), out(pieces);  // all false
     auto run_pieces = [&](std::size_t t0, std::size_t t1) {
         for (std::size_t t = t0; t < t1; ++t) {
             const std::size_t p = t / piece_blocks, lane0 = t % piece_blocks * piece_block;

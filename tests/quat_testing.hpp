@@ -2,7 +2,10 @@
 // Shared helpers for the tests: random rotations, rotation comparison that knows q == -q,
 // and an independent angle-axis construction.
 
+#include <algorithm>
 #include <cmath>
+#include <cstring>
+#include <limits>
 #include <random>
 #include <string>
 #include <vector>
@@ -16,6 +19,7 @@
 
 #include "engine/planes.hpp"
 #include "engine/transform.hpp"
+#include "kernels/views.hpp"
 #include "kernels/cpu.hpp"
 
 namespace qlift::testing {
@@ -26,6 +30,30 @@ inline std::vector<Arch> supported_archs() {
     for (Arch a : all_archs)
         if (arch_supported(a)) r.push_back(a);
     return r;
+}
+
+/// The planes as the level drivers take them (kernels/views.hpp).
+template <class T>
+kernels::PlanesView<T> view_of(QuatPlanes<T>& q) {
+    return {{q.plane(0), q.plane(1), q.plane(2), q.plane(3)}, q.stride(), q.frames()};
+}
+
+/// Every element of q NaN (rows a driver must write before it reads them show if it does not).
+template <class T>
+void fill_nan(QuatPlanes<T>& q) {
+    for (std::size_t p = 0; p < 4; ++p)
+        std::fill(q.plane(p), q.plane(p) + q.frames() * q.stride(), std::numeric_limits<T>::quiet_NaN());
+}
+
+/// Rows [r0, r1), lanes [l0, l1) of a and b bitwise the same.
+template <class T>
+bool same_rows(const QuatPlanes<T>& a, const QuatPlanes<T>& b, std::size_t r0, std::size_t r1, std::size_t l0,
+               std::size_t l1) {
+    for (std::size_t r = r0; r < r1; ++r)
+        for (std::size_t p = 0; p < 4; ++p)
+            if (std::memcmp(a.plane(p) + r * a.stride() + l0, b.plane(p) + r * b.stride() + l0, (l1 - l0) * sizeof(T)) != 0)
+                return false;
+    return true;
 }
 
 /// The level drivers' cases the out-of-place drivers' tests walk: every architecture the CPU runs,

@@ -34,26 +34,9 @@ namespace qlift {
 namespace {
 
 using kernels::Direction;
-
-template <class T>
-kernels::PlanesView<T> view_of(QuatPlanes<T>& q) {
-    return {{q.plane(0), q.plane(1), q.plane(2), q.plane(3)}, q.stride(), q.frames()};
-}
-
-template <class T>
-void fill_nan(QuatPlanes<T>& q) {
-    for (std::size_t p = 0; p < 4; ++p)
-        std::fill(q.plane(p), q.plane(p) + q.frames() * q.stride(), std::numeric_limits<T>::quiet_NaN());
-}
-
-template <class T>
-bool same_rows(const QuatPlanes<T>& a, const QuatPlanes<T>& b, std::size_t l0, std::size_t l1) {
-    for (std::size_t r = 0; r < a.frames(); ++r)
-        for (std::size_t p = 0; p < 4; ++p)
-            if (std::memcmp(a.plane(p) + r * a.stride() + l0, b.plane(p) + r * b.stride() + l0, (l1 - l0) * sizeof(T)) != 0)
-                return false;
-    return true;
-}
+using testing::fill_nan;
+using testing::same_rows;
+using testing::view_of;
 
 // An interleaved input of the planes' lanes [0, lanes()), each frame `extra` elements wider than
 // its joints (a strided view; the gap NaN).
@@ -101,11 +84,11 @@ TYPED_TEST(ForwardFrom, DriversGiveTheBitsOfTheInPlaceForwardOfTheInput) {
             h.ctx = &seen, h.off_unit = &Seen::hook;
             k.forward_from(input, view_of(got), scheme, levels, 0, got.stride(), window, &h);
             EXPECT_FALSE(seen.off);
-            EXPECT_TRUE(same_rows(got, want, 0, got.stride()));
+            EXPECT_TRUE(same_rows(got, want, 0, got.frames(), 0, got.stride()));
             fill_nan(got);
             for (std::size_t l0 = 0; l0 < got.stride(); l0 += pad)
                 k.forward_from(input, view_of(got), scheme, levels, l0, pad, window, nullptr);
-            EXPECT_TRUE(same_rows(got, want, 0, got.stride()));
+            EXPECT_TRUE(same_rows(got, want, 0, got.frames(), 0, got.stride()));
         }
     });
 }
@@ -218,7 +201,7 @@ TYPED_TEST(ForwardFrom, DecomposeGivesTheFeedingWaysBitsForAnyInput) {
                     const QuatPlanes<T> want =
                         forward_of_view(v, scheme, cs.levels, e, want_first, &want_bands.span, InputWay::feed);
                     const QuatPlanes<T> got = forward_of_view(v, scheme, cs.levels, e, got_first, &got_bands.span);
-                    EXPECT_TRUE(same_rows(got, want, 0, got.stride()));
+                    EXPECT_TRUE(same_rows(got, want, 0, got.frames(), 0, got.stride()));
                     EXPECT_EQ(got_first, want_first);
                     for (int j = 0; j <= cs.levels; ++j)
                         EXPECT_EQ(std::memcmp(got_bands.data[std::size_t(j)].data(), want_bands.data[std::size_t(j)].data(),
@@ -230,14 +213,14 @@ TYPED_TEST(ForwardFrom, DecomposeGivesTheFeedingWaysBitsForAnyInput) {
                     fill_nan(reused);
                     std::size_t reused_first = 1;
                     forward_of_view(v, scheme, cs.levels, e, reused_first, reused);
-                    EXPECT_TRUE(same_rows(reused, want, 0, reused.stride()));
+                    EXPECT_TRUE(same_rows(reused, want, 0, reused.frames(), 0, reused.stride()));
                     EXPECT_EQ(reused_first, want_first);
                     if (edit == Edit::none) {  // the pass-by-pass functions
                         EXPECT_EQ(got_first, cs.frames);
                         std::size_t first = 0;
                         QuatPlanes<T> ref = unit_planes_checked(v, e, first);
                         forward(ref, scheme, cs.levels, e);
-                        EXPECT_TRUE(same_rows(got, ref, 0, got.stride()));
+                        EXPECT_TRUE(same_rows(got, ref, 0, got.frames(), 0, got.stride()));
                     }
                 }
 }

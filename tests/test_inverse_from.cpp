@@ -36,31 +36,13 @@ namespace qlift {
 namespace {
 
 using kernels::Direction;
+using testing::fill_nan;
+using testing::same_rows;
+using testing::view_of;
 
-template <class T>
-kernels::PlanesView<T> view_of(QuatPlanes<T>& q) {
-    return {{q.plane(0), q.plane(1), q.plane(2), q.plane(3)}, q.stride(), q.frames()};
-}
 template <class T>
 kernels::PlanesView<const T> source_of(const QuatPlanes<T>& q) {
     return {{q.plane(0), q.plane(1), q.plane(2), q.plane(3)}, q.stride(), q.frames()};
-}
-
-template <class T>
-void fill_nan(QuatPlanes<T>& q) {
-    for (std::size_t p = 0; p < 4; ++p)
-        std::fill(q.plane(p), q.plane(p) + q.frames() * q.stride(), std::numeric_limits<T>::quiet_NaN());
-}
-
-// Rows [r0, r1), lanes [l0, l1) of a and b bitwise the same.
-template <class T>
-bool same_rows(const QuatPlanes<T>& a, const QuatPlanes<T>& b, std::size_t r0, std::size_t r1, std::size_t l0,
-               std::size_t l1) {
-    for (std::size_t r = r0; r < r1; ++r)
-        for (std::size_t p = 0; p < 4; ++p)
-            if (std::memcmp(a.plane(p) + r * a.stride() + l0, b.plane(p) + r * b.stride() + l0, (l1 - l0) * sizeof(T)) != 0)
-                return false;
-    return true;
 }
 
 // Rows [r0, r1), lanes [l0, l1) of q all NaN (never written).

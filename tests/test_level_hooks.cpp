@@ -33,10 +33,7 @@ bool same_bits(const QuatPlanes<T>& a, const QuatPlanes<T>& b) {
     return true;
 }
 
-template <class T>
-kernels::PlanesView<T> view_of(QuatPlanes<T>& q) {
-    return {{q.plane(0), q.plane(1), q.plane(2), q.plane(3)}, q.stride(), q.frames()};
-}
+using testing::view_of;
 
 template <class T>
 void copy_rows(const QuatPlanes<T>& from, QuatPlanes<T>& to, std::size_t r0, std::size_t r1) {
