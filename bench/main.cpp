@@ -166,8 +166,8 @@ void print_summary(const std::map<std::string, Measured>& results, std::ostream&
                               one->time() / m.time() >= 1.8 ? "" : " < 1.8");
                 row += line;
             }
-            const Measured* ceiling = find("inplace_threads/" + f[3] + "/" + f[4]);
-            if (ceiling && ceiling->ok() && inplace && inplace->ok() && f[2] == "float") {
+            const Measured* ceiling = find("inplace_threads/" + f[3] + (f[2] == "double" ? "/double/" : "/") + f[4]);
+            if (ceiling && ceiling->ok() && inplace && inplace->ok()) {
                 std::snprintf(line, sizeof line, "  (in-place streaming itself %4.2fx)", inplace->time() / ceiling->time());
                 row += line;
             }

@@ -481,11 +481,16 @@ void register_roundtrip_cases() {
         benchmark::RegisterBenchmark(("inplace/" + shape + "/double").c_str(),
                                      [s](benchmark::State& st) { bm_inplace<double>(st, s, 1); })
             ->Unit(benchmark::kMillisecond);
-        if (all > 1)  // the threaded round trips' ceiling (real time)
+        if (all > 1) {  // the threaded round trips' ceiling (real time)
             benchmark::RegisterBenchmark(("inplace_threads/" + shape + "/threads:" + std::to_string(all)).c_str(),
                                          [s, all](benchmark::State& st) { bm_inplace<float>(st, s, all); })
                 ->Unit(benchmark::kMillisecond)
                 ->UseRealTime();
+            benchmark::RegisterBenchmark(("inplace_threads/" + shape + "/double/threads:" + std::to_string(all)).c_str(),
+                                         [s, all](benchmark::State& st) { bm_inplace<double>(st, s, all); })
+                ->Unit(benchmark::kMillisecond)
+                ->UseRealTime();
+        }
         for (Scheme scheme : {Scheme::haar, Scheme::linear}) {
             const std::string sn(scheme_name(scheme));
             benchmark::RegisterBenchmark(("peer_eigen/" + sn + "/" + shape).c_str(),
