@@ -25,6 +25,7 @@
 
 #include <tbb/info.h>
 
+#include "bench/median.hpp"
 #include "engine/exec.hpp"
 
 namespace qlift::bench {
@@ -33,6 +34,8 @@ void register_kernel_cases();     // kernels.cpp
 }  // namespace qlift::bench
 
 namespace {
+
+using qlift::bench::median;
 
 double seconds_per_unit(benchmark::TimeUnit u) {
     switch (u) {
@@ -47,18 +50,15 @@ double seconds_per_unit(benchmark::TimeUnit u) {
 struct Measured {
     std::vector<double> real;       // seconds per iteration, one per repetition
     std::vector<double> items;      // items_per_second as reported
+    std::vector<double> speedups;   // the paired_threads/ cases' speedup counter
     double median_real = -1;        // the "median" aggregate, when repetitions ran
     double median_items = -1;
+    double median_speedup = -1;
     std::string error;
 
-    static double median(std::vector<double> v) {
-        if (v.empty()) return -1;
-        std::sort(v.begin(), v.end());
-        const std::size_t n = v.size();
-        return n % 2 ? v[n / 2] : (v[n / 2 - 1] + v[n / 2]) / 2;
-    }
     double time() const { return median_real >= 0 ? median_real : median(real); }
     double items_per_second() const { return median_items >= 0 ? median_items : median(items); }
+    double speedup() const { return median_speedup >= 0 ? median_speedup : median(speedups); }
     bool ok() const { return error.empty() && time() > 0; }
 };
 
@@ -75,14 +75,19 @@ public:
                 m.error = r.error_message;
                 continue;
             }
-            const auto ips = r.counters.find("items_per_second");
-            const double items = ips == r.counters.end() ? -1 : double(ips->second);
+            auto counter = [&](const char* name) {
+                const auto c = r.counters.find(name);
+                return c == r.counters.end() ? -1 : double(c->second);
+            };
+            const double items = counter("items_per_second"), speedup = counter("speedup");
             if (r.run_type == Run::RT_Iteration) {
                 m.real.push_back(r.GetAdjustedRealTime() * seconds_per_unit(r.time_unit));
                 m.items.push_back(items);
+                if (speedup >= 0) m.speedups.push_back(speedup);
             } else if (r.aggregate_name == "median") {
                 m.median_real = r.GetAdjustedRealTime() * seconds_per_unit(r.time_unit);
                 m.median_items = items;
+                m.median_speedup = speedup;
             }
         }
     }
@@ -164,6 +169,12 @@ void print_summary(const std::map<std::string, Measured>& results, std::ostream&
             if (one && one->ok()) {
                 std::snprintf(line, sizeof line, "  %4.2fx threads:1%s", one->time() / m.time(),
                               one->time() / m.time() >= 1.8 ? "" : " < 1.8");
+                row += line;
+            }
+            const Measured* paired = find("paired_threads/" + f[1] + "/" + f[2] + "/" + f[3] + "/" + f[4]);
+            if (paired && paired->ok() && paired->speedup() > 0) {
+                std::snprintf(line, sizeof line, "  (in adjacent pairs %4.2fx%s)", paired->speedup(),
+                              paired->speedup() >= 1.8 ? "" : " < 1.8");
                 row += line;
             }
             const Measured* ceiling = find("inplace_threads/" + f[3] + (f[2] == "double" ? "/double/" : "/") + f[4]);

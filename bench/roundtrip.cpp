@@ -21,6 +21,7 @@
 #include <tbb/info.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
@@ -32,6 +33,7 @@
 #include <string>
 #include <vector>
 
+#include "bench/median.hpp"
 #include "engine/exec.hpp"
 #include "engine/lane_blocks.hpp"
 #include "engine/planes.hpp"
@@ -411,6 +413,47 @@ void bm_eigen(benchmark::State& state, Shape shape, Scheme scheme) {
     }
 }
 
+// All cores against one thread in adjacent pairs: every iteration runs the round trip on one
+// thread and on all cores back to back (which goes first alternates), so that both halves of a
+// pair meet the same state of a shared host. roundtrip/.../threads:N against threads:1 compares
+// repetitions that lie minutes apart. The counters are medians over the pairs.
+template <class T>
+void bm_paired_threads(benchmark::State& state, Shape shape, Scheme scheme, int threads) {
+    Dataset& ds = dataset(shape);
+    const QuatPlanes<T>& original = ds.original<T>();
+    QuatPlanes<T>& q = ds.work<T>();
+    std::vector<double> one, all, speedup;
+    try {
+        const Arch arch = arch_from_environment().value_or(default_arch());
+        auto timed = [&](int n) {
+            copy_planes(q, original);
+            const auto t0 = std::chrono::steady_clock::now();
+            forward(q, scheme, kLevels, Exec{arch, n});
+            inverse(q, scheme, kLevels, Exec{arch, n});
+            benchmark::ClobberMemory();
+            return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        };
+        bool one_first = true;
+        for (auto _ : state) {
+            double t1, tn;
+            if (one_first) t1 = timed(1), tn = timed(threads);
+            else tn = timed(threads), t1 = timed(1);
+            one_first = !one_first;
+            state.SetIterationTime(t1 + tn);
+            one.push_back(t1), all.push_back(tn), speedup.push_back(t1 / tn);
+        }
+        state.SetLabel(std::string(arch_name(arch)));
+    } catch (const std::exception& e) {
+        state.SkipWithError(e.what());
+        return;
+    }
+    state.counters["one_thread_ms"] = 1e3 * median(one);
+    state.counters["all_threads_ms"] = 1e3 * median(all);
+    state.counters["speedup"] = median(speedup);
+    const double err = max_angle(q, original), tol = sizeof(T) == 4 ? kTolFloat : kTolDouble;
+    if (!(err <= tol)) state.SkipWithError(("round trip does not reconstruct the input: max error " + angle_text(err)).c_str());
+}
+
 template <class T>
 void bm_memcpy(benchmark::State& state, Shape shape) {
     Dataset& ds = dataset(shape);
@@ -508,6 +551,17 @@ void register_roundtrip_cases() {
                                                                       [=](benchmark::State& st) { bm_roundtrip<double>(st, s, scheme, n); });
                     b->Unit(benchmark::kMillisecond);
                     if (n > 1) b->UseRealTime();
+                }
+        if (all > 1)
+            for (Scheme scheme : {Scheme::haar, Scheme::linear})
+                for (bool is_float : {true, false}) {
+                    const std::string name = "paired_threads/" + std::string(scheme_name(scheme)) + "/" +
+                                             (is_float ? "float" : "double") + "/" + shape + "/threads:" + std::to_string(all);
+                    auto* b = is_float ? benchmark::RegisterBenchmark(
+                                             name.c_str(), [=](benchmark::State& st) { bm_paired_threads<float>(st, s, scheme, all); })
+                                       : benchmark::RegisterBenchmark(
+                                             name.c_str(), [=](benchmark::State& st) { bm_paired_threads<double>(st, s, scheme, all); });
+                    b->Unit(benchmark::kMillisecond)->UseManualTime();
                 }
     }
 }
