@@ -123,11 +123,13 @@ void run(Planes<T>& q, kernels::Direction d, Scheme scheme, int levels, const Ex
     const kernels::PlanesView<T> v = view(q);
     const std::size_t stride = q.stride();
     const int threads = exec.threads > 0 ? exec.threads : tbb::info::default_concurrency();
-    // Haar on rows narrower than one block per thread (tall, thin shapes such as 64 x 131072)
-    // splits the frames instead (below), each task on whole rows.
+    // Haar with no more lane blocks than threads (tall, thin shapes such as 64 x 131072, and
+    // 1000 x 8192 double on two cores) splits the frames too (below): a task per lane block
+    // would be one per thread, and a static split waits for the slower core (two vCPUs measured
+    // running the same work 5-10% apart); several pieces per thread balance themselves.
     const std::size_t period = std::size_t(1) << levels;
     const bool frame_pieces = !whole_rows && scheme == Scheme::haar && threads > 1 &&
-                              split_lanes<T>(stride, 1).blocks < std::size_t(threads) && q.frames() >= 8 * period;
+                              split_lanes<T>(stride, 1).blocks <= std::size_t(threads) && q.frames() >= 8 * period;
     // Linear: the same for fewer lane blocks than threads, in pieces with their context
     // (engine/frame_pieces.hpp); not with per-block hooks (a piece's rows are transformed twice).
     const std::size_t linear_pieces = !whole_rows && !per_block && !source && !input && scheme == Scheme::linear && threads > 1 &&

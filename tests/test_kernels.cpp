@@ -190,14 +190,17 @@ TYPED_TEST(Kernels, ResultsAreBitwiseIdenticalForAnyThreadCount) {
     }
 }
 
-// Tall, thin signals (fewer lane blocks than threads): Haar splits the frames across threads in
-// pieces of whole 2^levels blocks (engine/transform.cpp); every length, period and count of
-// pieces gives the bits of one thread, the last piece's odd rest included.
+// Tall, thin signals (no more lane blocks than threads): Haar splits the frames across threads in
+// pieces of whole 2^levels blocks (engine/transform.cpp), every lane block in the same pieces;
+// every length, period and count of pieces gives the bits of one thread, the last piece's odd
+// rest included. 4096 / sizeof(T) + 1 lanes are two lane blocks.
 TYPED_TEST(Kernels, HaarFramePiecesGiveTheBitsOfOneThread) {
     using T = TypeParam;
-    for (std::size_t lanes : {std::size_t(1), std::size_t(lane_pad<T>), std::size_t(3 * lane_pad<T> + 1)})
+    for (std::size_t lanes : {std::size_t(1), std::size_t(lane_pad<T>), std::size_t(3 * lane_pad<T> + 1),
+                              4096 / sizeof(T) + 1})
         for (std::size_t frames : {std::size_t(512), std::size_t(4096 + 13), std::size_t(64 * 37 + 63)})
             for (int levels : {1, 3, 6}) {
+                if (lanes > 1024 && frames > 512 && levels != 6) continue;  // the two-block case kept short
                 const QuatPlanes<T> input = random_signal<T>(frames, lanes, frames + lanes + std::size_t(levels));
                 QuatPlanes<T> one = input.clone();
                 forward(one, Scheme::haar, levels, Exec{std::nullopt, 1});
