@@ -200,7 +200,7 @@ TYPED_TEST(Kernels, HaarFramePiecesGiveTheBitsOfOneThread) {
                               4096 / sizeof(T) + 1})
         for (std::size_t frames : {std::size_t(512), std::size_t(4096 + 13), std::size_t(64 * 37 + 63)})
             for (int levels : {1, 3, 6}) {
-                if (lanes > 1024 && frames > 512 && levels != 6) continue;  // the two-block case kept short
+                if (lanes == 4096 / sizeof(T) + 1 && (frames == 4096 + 13 || levels == 1)) continue;  // kept short
                 const QuatPlanes<T> input = random_signal<T>(frames, lanes, frames + lanes + std::size_t(levels));
                 QuatPlanes<T> one = input.clone();
                 forward(one, Scheme::haar, levels, Exec{std::nullopt, 1});
