@@ -125,8 +125,8 @@ void run(Planes<T>& q, kernels::Direction d, Scheme scheme, int levels, const Ex
     const int threads = exec.threads > 0 ? exec.threads : tbb::info::default_concurrency();
     // Haar with no more lane blocks than threads (tall, thin shapes such as 64 x 131072, and
     // 1000 x 8192 double on two cores) splits the frames too (below): a task per lane block
-    // would be one per thread, and a static split waits for the slower core (two vCPUs measured
-    // running the same work 5-10% apart); several pieces per thread balance themselves.
+    // would be one per thread, and a static split waits for the slower core (with both busy, one
+    // of this VM's two vCPUs measured 5-17% slower); several pieces per thread balance themselves.
     const std::size_t period = std::size_t(1) << levels;
     const bool frame_pieces = !whole_rows && scheme == Scheme::haar && threads > 1 &&
                               split_lanes<T>(stride, 1).blocks <= std::size_t(threads) && q.frames() >= 8 * period;
