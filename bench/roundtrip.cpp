@@ -46,6 +46,8 @@ constexpr int kLevels = 6;
 // Reconstruction tolerances of one round trip, as rotation angles (the tests' tolerances).
 constexpr double kTolFloat = 2e-5;
 constexpr double kTolDouble = 1e-12;
+template <class T>
+constexpr double kTol = sizeof(T) == 4 ? kTolFloat : kTolDouble;
 
 struct Shape {
     std::size_t lanes, frames;
@@ -349,6 +351,14 @@ void label_and_count(benchmark::State& state, const Shape& shape, std::size_t by
     state.SetLabel(label);
 }
 
+// The timed body of every qlift round trip case: forward + inverse in place, L = kLevels.
+template <class T>
+void round_trip(QuatPlanes<T>& q, Scheme scheme, const Exec& exec) {
+    forward(q, scheme, kLevels, exec);
+    inverse(q, scheme, kLevels, exec);
+    benchmark::ClobberMemory();
+}
+
 template <class T>
 void bm_roundtrip(benchmark::State& state, Shape shape, Scheme scheme, int threads) {
     Dataset& ds = dataset(shape);
@@ -365,9 +375,7 @@ void bm_roundtrip(benchmark::State& state, Shape shape, Scheme scheme, int threa
             copy_planes(q, original);  // every round trip starts from the signal itself
             state.ResumeTiming();
             const double t0 = process_cpu_seconds();
-            forward(q, scheme, kLevels, exec);
-            inverse(q, scheme, kLevels, exec);
-            benchmark::ClobberMemory();
+            round_trip(q, scheme, exec);
             process_cpu += process_cpu_seconds() - t0;
         }
     } catch (const std::exception& e) {
@@ -378,7 +386,7 @@ void bm_roundtrip(benchmark::State& state, Shape shape, Scheme scheme, int threa
     // Per round trip; with threads:1 about the CPU time, with more threads the sum over them
     // (work, waiting for memory and TBB's spinning), which shows how well the threads are used.
     state.counters["process_cpu_ms"] = 1e3 * process_cpu / double(state.iterations());
-    const double err = max_angle(q, original), tol = sizeof(T) == 4 ? kTolFloat : kTolDouble;
+    const double err = max_angle(q, original), tol = kTol<T>;
     state.counters["max_err_rad"] = err;
     if (!(err <= tol)) {
         const std::string msg = "round trip does not reconstruct the input: max error " + angle_text(err) + " > " + angle_text(tol);
@@ -428,9 +436,7 @@ void bm_paired_threads(benchmark::State& state, Shape shape, Scheme scheme, int 
         auto timed = [&](int n) {
             copy_planes(q, original);
             const auto t0 = std::chrono::steady_clock::now();
-            forward(q, scheme, kLevels, Exec{arch, n});
-            inverse(q, scheme, kLevels, Exec{arch, n});
-            benchmark::ClobberMemory();
+            round_trip(q, scheme, Exec{arch, n});
             return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
         };
         bool one_first = true;
@@ -450,7 +456,7 @@ void bm_paired_threads(benchmark::State& state, Shape shape, Scheme scheme, int 
     state.counters["one_thread_ms"] = 1e3 * median(one);
     state.counters["all_threads_ms"] = 1e3 * median(all);
     state.counters["speedup"] = median(speedup);
-    const double err = max_angle(q, original), tol = sizeof(T) == 4 ? kTolFloat : kTolDouble;
+    const double err = max_angle(q, original), tol = kTol<T>;
     if (!(err <= tol)) state.SkipWithError(("round trip does not reconstruct the input: max error " + angle_text(err)).c_str());
 }
 

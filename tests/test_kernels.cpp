@@ -196,11 +196,11 @@ TYPED_TEST(Kernels, ResultsAreBitwiseIdenticalForAnyThreadCount) {
 // rest included. 4096 / sizeof(T) + 1 lanes are two lane blocks.
 TYPED_TEST(Kernels, HaarFramePiecesGiveTheBitsOfOneThread) {
     using T = TypeParam;
-    for (std::size_t lanes : {std::size_t(1), std::size_t(lane_pad<T>), std::size_t(3 * lane_pad<T> + 1),
-                              4096 / sizeof(T) + 1})
+    const std::size_t two_blocks = 4096 / sizeof(T) + 1;
+    for (std::size_t lanes : {std::size_t(1), std::size_t(lane_pad<T>), std::size_t(3 * lane_pad<T> + 1), two_blocks})
         for (std::size_t frames : {std::size_t(512), std::size_t(4096 + 13), std::size_t(64 * 37 + 63)})
             for (int levels : {1, 3, 6}) {
-                if (lanes == 4096 / sizeof(T) + 1 && (frames == 4096 + 13 || levels == 1)) continue;  // kept short
+                if (lanes == two_blocks && (frames == 4096 + 13 || levels == 1)) continue;  // kept short
                 const QuatPlanes<T> input = random_signal<T>(frames, lanes, frames + lanes + std::size_t(levels));
                 QuatPlanes<T> one = input.clone();
                 forward(one, Scheme::haar, levels, Exec{std::nullopt, 1});
