@@ -47,18 +47,27 @@ double seconds_per_unit(benchmark::TimeUnit u) {
     return 1;
 }
 
+// The paired_threads/ cases' ratio counters (bench/roundtrip.cpp) the summary reads.
+constexpr const char* paired_ratios[] = {"speedup", "host_ceiling", "of_ceiling"};
+
 struct Measured {
     std::vector<double> real;       // seconds per iteration, one per repetition
     std::vector<double> items;      // items_per_second as reported
-    std::vector<double> speedups;   // the paired_threads/ cases' speedup counter
+    std::map<std::string, std::vector<double>> counters;  // the paired_threads/ cases' ratios
     double median_real = -1;        // the "median" aggregate, when repetitions ran
     double median_items = -1;
-    double median_speedup = -1;
+    std::map<std::string, double> median_counters;
     std::string error;
 
     double time() const { return median_real >= 0 ? median_real : median(real); }
     double items_per_second() const { return median_items >= 0 ? median_items : median(items); }
-    double speedup() const { return median_speedup >= 0 ? median_speedup : median(speedups); }
+    // A paired_threads/ ratio (speedup, host_ceiling, of_ceiling): the median aggregate's, else the
+    // median over the repetitions; -1 if the case has none.
+    double ratio(const std::string& name) const {
+        if (const auto m = median_counters.find(name); m != median_counters.end()) return m->second;
+        const auto c = counters.find(name);
+        return c == counters.end() || c->second.empty() ? -1 : median(c->second);
+    }
     bool ok() const { return error.empty() && time() > 0; }
 };
 
@@ -79,15 +88,17 @@ public:
                 const auto c = r.counters.find(name);
                 return c == r.counters.end() ? -1 : double(c->second);
             };
-            const double items = counter("items_per_second"), speedup = counter("speedup");
+            const double items = counter("items_per_second");
             if (r.run_type == Run::RT_Iteration) {
                 m.real.push_back(r.GetAdjustedRealTime() * seconds_per_unit(r.time_unit));
                 m.items.push_back(items);
-                if (speedup >= 0) m.speedups.push_back(speedup);
+                for (const char* name : paired_ratios)
+                    if (const double v = counter(name); v >= 0) m.counters[name].push_back(v);
             } else if (r.aggregate_name == "median") {
                 m.median_real = r.GetAdjustedRealTime() * seconds_per_unit(r.time_unit);
                 m.median_items = items;
-                m.median_speedup = speedup;
+                for (const char* name : paired_ratios)
+                    if (const double v = counter(name); v >= 0) m.median_counters[name] = v;
             }
         }
     }
@@ -172,10 +183,16 @@ void print_summary(const std::map<std::string, Measured>& results, std::ostream&
                 row += line;
             }
             const Measured* paired = find("paired_threads/" + f[1] + "/" + f[2] + "/" + f[3] + "/" + f[4]);
-            if (paired && paired->ok() && paired->speedup() > 0) {
-                std::snprintf(line, sizeof line, "  (in adjacent pairs %4.2fx%s)", paired->speedup(),
-                              paired->speedup() >= 1.8 ? "" : " < 1.8");
+            if (paired && paired->ok() && paired->ratio("speedup") > 0) {
+                const double s = paired->ratio("speedup");
+                std::snprintf(line, sizeof line, "  (in adjacent pairs %4.2fx%s", s, s >= 1.8 ? "" : " < 1.8");
                 row += line;
+                if (paired->ratio("host_ceiling") > 0) {
+                    std::snprintf(line, sizeof line, "; host ceiling %4.2fx, %3.0f%% of it", paired->ratio("host_ceiling"),
+                                  100 * paired->ratio("of_ceiling"));
+                    row += line;
+                }
+                row += ")";
             }
             const Measured* ceiling = find("inplace_threads/" + f[3] + (f[2] == "double" ? "/double/" : "/") + f[4]);
             if (ceiling && ceiling->ok() && inplace && inplace->ok()) {

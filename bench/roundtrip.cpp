@@ -28,9 +28,11 @@
 #include <cstring>
 #include <ctime>
 #include <exception>
+#include <latch>
 #include <memory>
 #include <optional>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "bench/median.hpp"
@@ -422,15 +424,20 @@ void bm_eigen(benchmark::State& state, Shape shape, Scheme scheme) {
 }
 
 // All cores against one thread in adjacent pairs: every iteration runs the round trip on one
-// thread and on all cores back to back (which goes first alternates), so that both halves of a
-// pair meet the same state of a shared host. roundtrip/.../threads:N against threads:1 compares
-// repetitions that lie minutes apart. The counters are medians over the pairs.
+// thread and on all cores back to back, and then the host's own ceiling for it: `threads` copies
+// of the one-thread round trip at once, each on planes of its own (no sharing, no scheduling, no
+// synchronization: what `threads` cores give this job at best on this host, where cores slow each
+// other down through shared caches and memory). The order of the three rotates, so that each
+// meets the same state of a shared host. roundtrip/.../threads:N against threads:1 compares
+// repetitions that lie minutes apart. The counters are medians over the iterations: speedup =
+// one / all, host_ceiling = threads * one / twins, of_ceiling = speedup / host_ceiling.
 template <class T>
 void bm_paired_threads(benchmark::State& state, Shape shape, Scheme scheme, int threads) {
     Dataset& ds = dataset(shape);
     const QuatPlanes<T>& original = ds.original<T>();
     QuatPlanes<T>& q = ds.work<T>();
-    std::vector<double> one, all, speedup;
+    std::vector<QuatPlanes<T>> twins;
+    std::vector<double> one, all, twin, speedup, ceiling, of_ceiling;
     try {
         const Arch arch = arch_from_environment().value_or(default_arch());
         auto timed = [&](int n) {
@@ -439,14 +446,34 @@ void bm_paired_threads(benchmark::State& state, Shape shape, Scheme scheme, int 
             round_trip(q, scheme, Exec{arch, n});
             return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
         };
-        bool one_first = true;
+        for (int i = 0; i < threads; ++i) twins.emplace_back(shape.frames, shape.lanes);
+        auto twins_timed = [&] {
+            for (QuatPlanes<T>& t : twins) copy_planes(t, original);
+            std::latch start(threads);
+            std::vector<std::thread> others;
+            for (int i = 1; i < threads; ++i)
+                others.emplace_back([&, i] {
+                    start.arrive_and_wait();
+                    round_trip(twins[std::size_t(i)], scheme, Exec{arch, 1});
+                });
+            start.arrive_and_wait();
+            const auto t0 = std::chrono::steady_clock::now();
+            round_trip(twins[0], scheme, Exec{arch, 1});
+            for (std::thread& t : others) t.join();
+            return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        };
+        int turn = 0;
         for (auto _ : state) {
-            double t1, tn;
-            if (one_first) t1 = timed(1), tn = timed(threads);
-            else tn = timed(threads), t1 = timed(1);
-            one_first = !one_first;
-            state.SetIterationTime(t1 + tn);
-            one.push_back(t1), all.push_back(tn), speedup.push_back(t1 / tn);
+            double t1 = 0, tn = 0, tt = 0;
+            for (int k = 0; k < 3; ++k) switch ((turn + k) % 3) {
+                case 0: t1 = timed(1); break;
+                case 1: tn = timed(threads); break;
+                default: tt = twins_timed();
+                }
+            turn = (turn + 1) % 3;
+            state.SetIterationTime(t1 + tn + tt);
+            one.push_back(t1), all.push_back(tn), twin.push_back(tt);
+            speedup.push_back(t1 / tn), ceiling.push_back(threads * t1 / tt), of_ceiling.push_back(speedup.back() / ceiling.back());
         }
         state.SetLabel(std::string(arch_name(arch)));
     } catch (const std::exception& e) {
@@ -455,9 +482,13 @@ void bm_paired_threads(benchmark::State& state, Shape shape, Scheme scheme, int 
     }
     state.counters["one_thread_ms"] = 1e3 * median(one);
     state.counters["all_threads_ms"] = 1e3 * median(all);
+    state.counters["twins_ms"] = 1e3 * median(twin);
     state.counters["speedup"] = median(speedup);
-    const double err = max_angle(q, original), tol = kTol<T>;
-    if (!(err <= tol)) state.SkipWithError(("round trip does not reconstruct the input: max error " + angle_text(err)).c_str());
+    state.counters["host_ceiling"] = median(ceiling);
+    state.counters["of_ceiling"] = median(of_ceiling);
+    double err = max_angle(q, original);
+    for (const QuatPlanes<T>& t : twins) err = std::max(err, max_angle(t, original));
+    if (!(err <= kTol<T>)) state.SkipWithError(("round trip does not reconstruct the input: max error " + angle_text(err)).c_str());
 }
 
 template <class T>
