@@ -423,8 +423,8 @@ void bm_eigen(benchmark::State& state, Shape shape, Scheme scheme) {
     }
 }
 
-// All cores against one thread in adjacent pairs: every iteration runs the round trip on one
-// thread and on all cores back to back, and then the host's own ceiling for it: `threads` copies
+// All cores against one thread in adjacent pairs: every iteration runs, back to back, the round
+// trip on one thread, on all cores, and the host's own ceiling for it: `threads` copies
 // of the one-thread round trip at once, each on planes of its own (no sharing, no scheduling, no
 // synchronization: what `threads` cores give this job at best on this host, where cores slow each
 // other down through shared caches and memory). The order of the three rotates, so that each
