@@ -1,4 +1,5 @@
 #include "io/bvh.hpp"
+#include "io/decimal.hpp"
 #include "io/euler.hpp"
 #include "io/quote.hpp"
 
@@ -51,7 +52,7 @@ std::string_view strip_plus(std::string_view s) noexcept {
 std::optional<double> to_double(std::string_view token) noexcept {
     const std::string_view s = strip_plus(token);
     double v = 0;
-    const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
+    const auto [end, ec] = read_double(s.data(), s.data() + s.size(), v);
     if (ec != std::errc{} || end != s.data() + s.size() || !std::isfinite(v)) return std::nullopt;
     return v;
 }
@@ -367,12 +368,12 @@ private:
             const std::size_t start = i;
             // Past the expected count the values are only counted, for the error message.
             if (found < channels) {
-                // One pass: from_chars reads the number where the token starts, and the token is
+                // One pass: read_double reads the number where the token starts, and the token is
                 // good when the number ends where the token does (as to_double decides it).
                 std::size_t from = start;
                 if (line[from] == '+' && from + 1 < line.size() && line[from + 1] != '-' && line[from + 1] != '+') ++from;
                 double v = 0;
-                const auto [end, ec] = std::from_chars(line.data() + from, line.data() + line.size(), v);
+                const auto [end, ec] = read_double(line.data() + from, line.data() + line.size(), v);
                 i = std::size_t(end - line.data());
                 if (ec != std::errc{} || (i < line.size() && !is_blank(line[i])) || !std::isfinite(v) || from == i) {
                     i = start;
