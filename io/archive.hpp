@@ -245,6 +245,11 @@ public:
     /// pieces; every row must be written before commit().
     void create_rows_dataset(const std::string& clip, const std::string& name, const std::vector<std::size_t>& shape,
                              Precision p);
+    /// The layout create_rows_dataset will give /clips/<c>/<name> of shape [rows, joints,
+    /// components] in precision p, for encode_chunks and write_chunks. No HDF5 call: safe on any
+    /// thread while this writer works on another (set_quaternion_compression must not run meanwhile).
+    ChunkLayout planned_rows_layout(const std::string& name, std::size_t rows, std::size_t joints,
+                                    std::size_t components, Precision p) const noexcept;
     /// Writes rows [first, first + rows) of a float dataset of /clips/<clip> (data holds `rows`
     /// rows of the dataset's row shape), converting from T (float or double).
     template <class T>
@@ -264,6 +269,10 @@ public:
     /// encode_chunks for `layout`; throws unless the dataset is stored exactly as `layout` says.
     void write_rotation_chunks(const std::string& clip, const ChunkLayout& layout,
                                const std::vector<EncodedChunk>& chunks);
+    /// The same for any existing [rows, joints, components] dataset /clips/<clip>/<name>, such as
+    /// one made by create_rows_dataset as planned_rows_layout said.
+    void write_chunks(const std::string& clip, const std::string& name, const ChunkLayout& layout,
+                      const std::vector<EncodedChunk>& chunks);
     /// Writes /clips/<clip>/wavelet in precision P, replacing any existing one.
     template <class T>
     void write_wavelet(const std::string& clip, const WaveletArrays<T>& w, Precision p);

@@ -82,6 +82,12 @@ struct ArchiveWriter::Impl {
     int writeback_fd = -1;        ///< the temporary, read-only, for write-behind (wrote())
     std::size_t unsynced = 0;     ///< bytes of values written since the last write-behind
     bool raw_allocation = false;  ///< set_raw_allocation
+    bool deflate_available = false;  ///< H5Zfilter_avail(H5Z_FILTER_DEFLATE), asked once, for planned_rows_layout
+
+    /// The deflate level create_rows_dataset gives a dataset of this name (-1: none).
+    int rows_deflate_level(const std::string& name) const noexcept {
+        return name == "rotations" ? quats.deflate_level : int(kDeflateLevel);
+    }
     std::unique_ptr<RawFile> raw; ///< the temporary, open for raw_rows' writes
 
     ~Impl() {
@@ -166,6 +172,7 @@ ArchiveWriter::ArchiveWriter(const std::filesystem::path& dest, bool overwrite) 
     write_string_attr(m.fid.get(), "format", "qlift", w);
     write_scalar_attr<std::int32_t>(m.fid.get(), "format_version", H5T_STD_I32LE, H5T_NATIVE_INT32, 1, w);
     check_id(H5Gcreate2(m.fid.get(), "clips", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), w, "H5Gcreate2('clips')");
+    m.deflate_available = check_tri(H5Zfilter_avail(H5Z_FILTER_DEFLATE), w, "H5Zfilter_avail");
 }
 
 ArchiveWriter::~ArchiveWriter() = default;
@@ -358,15 +365,20 @@ void ArchiveWriter::overwrite_rotations(const std::string& clip, const QuatArray
 
 void ArchiveWriter::write_rotation_chunks(const std::string& clip, const ChunkLayout& layout,
                                           const std::vector<EncodedChunk>& chunks) {
+    write_chunks(clip, "rotations", layout, chunks);
+}
+
+void ArchiveWriter::write_chunks(const std::string& clip, const std::string& name, const ChunkLayout& layout,
+                                 const std::vector<EncodedChunk>& chunks) {
     SilenceErrors quiet;
-    const Where w = impl_->where(clip).in("rotations");
+    const Where w = impl_->where(clip).in(name);
     Handle g = impl_->clip_group(clip);
-    if (!link_exists(g.get(), "rotations", w)) fail(w, "missing (nothing to overwrite)");
-    Handle ds = impl_->own_dataset(g.get(), "rotations", w);
-    const ChunkLayout have = layout_of(ds.get(), layout.rows, layout.joints, w);
+    if (!link_exists(g.get(), name, w)) fail(w, "missing (nothing to overwrite)");
+    Handle ds = impl_->own_dataset(g.get(), name, w);
+    const ChunkLayout have = layout_of(ds.get(), layout.rows, layout.joints, w, layout.components);
     Handle space = check_id(H5Dget_space(ds.get()), w, "H5Dget_space");
     const auto dims = extent(space.get(), w);
-    const std::vector<hsize_t> want{layout.rows, layout.joints, 4};
+    const std::vector<hsize_t> want{layout.rows, layout.joints, layout.components};
     if (!dims || *dims != want) fail(w, "expected shape " + shape_str(want) + ", found " + extent_str(dims));
     if (!have.direct || have.chunk_rows != layout.chunk_rows || have.element_size != layout.element_size ||
         have.shuffle != layout.shuffle || have.deflate_level != layout.deflate_level)
@@ -387,8 +399,13 @@ void ArchiveWriter::create_rows_dataset(const std::string& clip, const std::stri
     if (shape.empty()) fail(w, "expected at least one dimension");
     Handle g = impl_->clip_group(clip);
     const std::vector<hsize_t> dims(shape.begin(), shape.end());
-    if (name == "rotations") create_dataset(g.get(), name, file_type(p), dims, true, impl_->quats.deflate_level, 0, w);
-    else create_dataset(g.get(), name, file_type(p), dims, true, w);
+    create_dataset(g.get(), name, file_type(p), dims, true, impl_->rows_deflate_level(name), 0, w);
+}
+
+ChunkLayout ArchiveWriter::planned_rows_layout(const std::string& name, std::size_t rows, std::size_t joints,
+                                               std::size_t components, Precision p) const noexcept {
+    return planned_layout(rows, joints, components, p == Precision::f64 ? 8 : 4, true, impl_->rows_deflate_level(name), 0,
+                          impl_->deflate_available);
 }
 
 template <class T>

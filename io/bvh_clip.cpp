@@ -83,7 +83,8 @@ namespace {
 void write_skeleton(ArchiveWriter& w, const std::string& name, const BvhMotion& m);
 }
 
-std::optional<BvhClipArrays> convert_bvh_clip(const BvhMotion& m, Precision precision, std::size_t max_bytes) {
+std::optional<BvhClipArrays> convert_bvh_clip(const BvhMotion& m, Precision precision, std::size_t max_bytes,
+                                              const ArchiveWriter& w) {
     const std::size_t joints = m.joints.size();
     if (joints == 0 || m.frames > max_bytes / (joints * 7 * sizeof(double))) return std::nullopt;
     BvhClipArrays a;
@@ -94,6 +95,17 @@ std::optional<BvhClipArrays> convert_bvh_clip(const BvhMotion& m, Precision prec
         a.f64 = {};
     }
     a.translations = bvh_translations(m);
+    a.rotation_layout = w.planned_rows_layout("rotations", m.frames, joints, 4, precision);
+    if (a.rotation_layout.direct) {
+        if (precision == Precision::f32) a.rotation_chunks = encode_chunks<float>(a.rotation_layout, a.f32, 0);
+        else a.rotation_chunks = encode_chunks<double>(a.rotation_layout, a.f64, 0);
+        a.f32 = {}, a.f64 = {};
+    }
+    a.translation_layout = w.planned_rows_layout("translations", m.frames, joints, 3, Precision::f64);
+    if (a.translation_layout.direct) {
+        a.translation_chunks = encode_chunks<double>(a.translation_layout, a.translations, 0);
+        a.translations = {};
+    }
     return a;
 }
 
@@ -102,9 +114,11 @@ void write_bvh_clip(ArchiveWriter& w, const std::string& name, const BvhMotion& 
     w.create_clip(name, 1.0 / m.frame_time);
     w.create_rows_dataset(name, "rotations", {m.frames, joints, 4}, a.precision);
     w.create_rows_dataset(name, "translations", {m.frames, joints, 3}, Precision::f64);
-    if (a.precision == Precision::f32) w.write_rows(name, "rotations", 0, a.f32.data(), m.frames);
+    if (a.rotation_layout.direct) w.write_chunks(name, "rotations", a.rotation_layout, a.rotation_chunks);
+    else if (a.precision == Precision::f32) w.write_rows(name, "rotations", 0, a.f32.data(), m.frames);
     else w.write_rows(name, "rotations", 0, a.f64.data(), m.frames);
-    w.write_rows(name, "translations", 0, a.translations.data(), m.frames);
+    if (a.translation_layout.direct) w.write_chunks(name, "translations", a.translation_layout, a.translation_chunks);
+    else w.write_rows(name, "translations", 0, a.translations.data(), m.frames);
     write_skeleton(w, name, m);
 }
 

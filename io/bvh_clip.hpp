@@ -5,6 +5,7 @@
 
 #include "io/archive.hpp"
 #include "io/bvh.hpp"
+#include "io/chunks.hpp"
 
 #include <array>
 #include <optional>
@@ -38,15 +39,21 @@ void write_bvh_clip(ArchiveWriter& w, const std::string& name, const BvhMotion& 
 
 /// A parsed file's rotations and translations converted ahead of writing (on any thread, no
 /// HDF5 call), so that the thread that writes only writes: rotations in the stored precision
-/// (float32 in `f32`, float64 in `f64`), translations in float64.
+/// (float32 in `f32`, float64 in `f64`), translations in float64, each either as values or, when
+/// the writer stores the dataset in chunks (its planned_rows_layout), as those chunks encoded
+/// (shuffled and deflated here, on the converting thread, when the layout says so).
 struct BvhClipArrays {
     Precision precision = Precision::f32;
     std::vector<float> f32;
     std::vector<double> f64, translations;
+    ChunkLayout rotation_layout, translation_layout;  ///< direct: the values are in the chunks below
+    std::vector<EncodedChunk> rotation_chunks, translation_chunks;
 };
-/// The arrays of write_bvh_clip for `m`, or an empty optional when they would exceed `max_bytes`
-/// (write_bvh_clip then converts block by block while it writes).
-std::optional<BvhClipArrays> convert_bvh_clip(const BvhMotion& m, Precision precision, std::size_t max_bytes);
+/// The arrays of write_bvh_clip for `m` as `w` will store them, or an empty optional when they
+/// would exceed `max_bytes` (write_bvh_clip then converts block by block while it writes).
+/// Safe on any thread while `w` writes on another (ArchiveWriter::planned_rows_layout).
+std::optional<BvhClipArrays> convert_bvh_clip(const BvhMotion& m, Precision precision, std::size_t max_bytes,
+                                              const ArchiveWriter& w);
 /// write_bvh_clip with the rotations and translations already converted (convert_bvh_clip).
 void write_bvh_clip(ArchiveWriter& w, const std::string& name, const BvhMotion& m, const BvhClipArrays& arrays);
 

@@ -38,7 +38,12 @@ std::vector<EncodedChunk> encode_chunks(const ChunkLayout& layout, const QuatArr
 
 template <class T>
 std::vector<EncodedChunk> encode_chunks(const ChunkLayout& layout, const QuatArray<T>& q, std::size_t first_row) {
-    const std::size_t row_values = layout.joints * 4;
+    return encode_chunks(layout, std::span<const T>(q.data.data(), q.frames * q.joints * 4), first_row);
+}
+
+template <class T>
+std::vector<EncodedChunk> encode_chunks(const ChunkLayout& layout, std::span<const T> values, std::size_t first_row) {
+    const std::size_t row_values = layout.row_values();
     const std::size_t chunk_values = layout.chunk_rows * row_values;
     const std::size_t chunk_bytes = chunk_values * sizeof(T);
     const std::unique_ptr<libdeflate_compressor, decltype(&libdeflate_free_compressor)> compressor(
@@ -47,21 +52,21 @@ std::vector<EncodedChunk> encode_chunks(const ChunkLayout& layout, const QuatArr
 
     std::vector<EncodedChunk> chunks;
     std::vector<unsigned char> plain(chunk_bytes), shuffled(chunk_bytes);
-    const std::size_t end = first_row + q.frames;
+    const std::size_t end = first_row + values.size() / row_values;
     for (std::size_t row = first_row; row < end; row += layout.chunk_rows) {
         // An edge chunk is stored full size; HDF5 ignores the values past the dataset's end.
-        const std::size_t values = std::min(layout.chunk_rows, end - row) * row_values;
+        const std::size_t count = std::min(layout.chunk_rows, end - row) * row_values;
         if (!layout.shuffle && !compressor) {  // unfiltered: the values, zeros past the end, one copy
-            const auto* src = reinterpret_cast<const unsigned char*>(q.data.data() + (row - first_row) * row_values);
+            const auto* src = reinterpret_cast<const unsigned char*>(values.data() + (row - first_row) * row_values);
             EncodedChunk c{row, {}};
             c.bytes.reserve(chunk_bytes);
-            c.bytes.assign(src, src + values * sizeof(T));
+            c.bytes.assign(src, src + count * sizeof(T));
             c.bytes.resize(chunk_bytes);
             chunks.push_back(std::move(c));
             continue;
         }
-        std::memcpy(plain.data(), q.data.data() + (row - first_row) * row_values, values * sizeof(T));
-        std::memset(plain.data() + values * sizeof(T), 0, chunk_bytes - values * sizeof(T));
+        std::memcpy(plain.data(), values.data() + (row - first_row) * row_values, count * sizeof(T));
+        std::memset(plain.data() + count * sizeof(T), 0, chunk_bytes - count * sizeof(T));
         const unsigned char* in = plain.data();
         if (layout.shuffle) {
             // HDF5's shuffle: byte k of element i goes to k * count + i.
@@ -90,7 +95,7 @@ QuatArray<T> decode_chunks(const ChunkLayout& layout, const std::vector<EncodedC
 template <class T>
 QuatArray<T> decode_chunks(const ChunkLayout& layout, const std::vector<EncodedChunk>& chunks, std::size_t first_row,
                            std::size_t rows) {
-    const std::size_t row_values = layout.joints * 4;
+    const std::size_t row_values = layout.row_values();
     const std::size_t chunk_values = layout.chunk_rows * row_values;
     const std::size_t chunk_bytes = chunk_values * sizeof(T);
     const std::unique_ptr<libdeflate_decompressor, decltype(&libdeflate_free_decompressor)> decompressor(
@@ -160,5 +165,7 @@ template std::vector<EncodedChunk> encode_chunks<float>(const ChunkLayout&, cons
 template std::vector<EncodedChunk> encode_chunks<double>(const ChunkLayout&, const QuatArray<double>&);
 template std::vector<EncodedChunk> encode_chunks<float>(const ChunkLayout&, const QuatArray<float>&, std::size_t);
 template std::vector<EncodedChunk> encode_chunks<double>(const ChunkLayout&, const QuatArray<double>&, std::size_t);
+template std::vector<EncodedChunk> encode_chunks<float>(const ChunkLayout&, std::span<const float>, std::size_t);
+template std::vector<EncodedChunk> encode_chunks<double>(const ChunkLayout&, std::span<const double>, std::size_t);
 
 }  // namespace qlift::io

@@ -1,22 +1,24 @@
 #pragma once
-// Direct chunk writing: chunks of a [rows, joints, 4] dataset shuffled and deflated by qlift
+// Direct chunk writing: chunks of a [rows, joints, 4] (or [rows, joints, 3]) dataset shuffled and deflated by qlift
 // itself, so that compression runs on every core (HDF5's own filter pipeline runs serially,
 // inside H5Dwrite) and with libdeflate, which is several times faster than zlib at the same
 // level. The output is what HDF5's shuffle and deflate filters produce (zlib format): any
 // HDF5 reader, h5py included, decodes it with the standard filters.
 
 #include <cstddef>
+#include <span>
 #include <vector>
 
 #include "io/archive.hpp"
 
 namespace qlift::io {
 
-/// How a [rows, joints, 4] dataset is stored, as far as writing its chunks directly needs.
+/// How a [rows, joints, components] dataset is stored, as far as writing its chunks directly needs.
 struct ChunkLayout {
-    bool direct = false;          ///< chunked [chunk_rows, joints, 4], filters a prefix-free subset of
+    bool direct = false;          ///< chunked [chunk_rows, joints, components], filters a prefix-free subset of
                                   ///< (shuffle, deflate) in that order; otherwise write through HDF5
     std::size_t rows = 0, joints = 0;
+    std::size_t components = 4;   ///< values per joint: 4 (quaternions), 3 (translations)
     std::size_t chunk_rows = 0;
     std::size_t element_size = 0; ///< bytes per value in the file: 4 or 8
     bool shuffle = false;
@@ -25,6 +27,8 @@ struct ChunkLayout {
     /// Chunked with no filter: each chunk's bytes are its rows' values, as raw reads and writes
     /// move them (io/raw_rows.hpp).
     bool unfiltered() const noexcept { return direct && !shuffle && deflate_level < 0 && chunk_rows > 0; }
+    std::size_t row_values() const noexcept { return joints * components; }
+    bool operator==(const ChunkLayout&) const = default;
 };
 
 struct EncodedChunk {
@@ -38,6 +42,11 @@ struct EncodedChunk {
 /// layout.element_size (little-endian host).
 template <class T>
 std::vector<EncodedChunk> encode_chunks(const ChunkLayout& layout, const QuatArray<T>& q);
+/// The same for rows [first_row, first_row + values.size() / layout.row_values()) of any
+/// [rows, joints, components] dataset (values in row order), with first_row and the row count
+/// as below.
+template <class T>
+std::vector<EncodedChunk> encode_chunks(const ChunkLayout& layout, std::span<const T> values, std::size_t first_row);
 /// The chunks of rows [first_row, first_row + q.frames) of the dataset, from q (a frame block).
 /// Contract as above, with first_row a multiple of layout.chunk_rows, and q.frames one too
 /// unless the rows reach the dataset's end.

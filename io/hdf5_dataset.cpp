@@ -39,6 +39,15 @@ std::vector<hsize_t> chunk_shape(const std::vector<hsize_t>& dims, std::size_t t
     return chunk;
 }
 
+/// The chunk shape create_dataset gives, or nothing for contiguous storage.
+std::optional<std::vector<hsize_t>> chunk_dims(const std::vector<hsize_t>& dims, std::size_t count, bool chunked,
+                                               std::size_t chunk_rows) {
+    if (!chunked || dims.empty() || (count < kChunkMinElements && chunk_rows == 0)) return std::nullopt;
+    std::vector<hsize_t> chunk = chunk_shape(dims, kChunkTargetElements);
+    if (chunk_rows > 0) chunk[0] = std::min<hsize_t>(chunk_rows, dims[0]);
+    return chunk;
+}
+
 }  // namespace
 
 Handle create_dataset(hid_t loc, const std::string& name, hid_t ftype, const std::vector<hsize_t>& dims,
@@ -54,11 +63,8 @@ Handle create_dataset(hid_t loc, const std::string& name, hid_t ftype, const std
                                 : check_id(H5Screate_simple(static_cast<int>(dims.size()), dims.data(), nullptr),
                                            w, "H5Screate_simple");
     Handle dcpl = check_id(H5Pcreate(H5P_DATASET_CREATE), w, "H5Pcreate(dataset create)");
-    const std::size_t count = element_count(dims, w);
-    if (chunked && !dims.empty() && (count >= kChunkMinElements || chunk_rows > 0)) {
-        std::vector<hsize_t> chunk = chunk_shape(dims, kChunkTargetElements);
-        if (chunk_rows > 0) chunk[0] = std::min<hsize_t>(chunk_rows, dims[0]);
-        check(H5Pset_chunk(dcpl.get(), static_cast<int>(chunk.size()), chunk.data()), w, "H5Pset_chunk");
+    if (const auto chunk = chunk_dims(dims, element_count(dims, w), chunked, chunk_rows)) {
+        check(H5Pset_chunk(dcpl.get(), static_cast<int>(chunk->size()), chunk->data()), w, "H5Pset_chunk");
         if (deflate_level >= 0 && check_tri(H5Zfilter_avail(H5Z_FILTER_DEFLATE), w, "H5Zfilter_avail")) {
             check(H5Pset_shuffle(dcpl.get()), w, "H5Pset_shuffle");
             check(H5Pset_deflate(dcpl.get(), unsigned(deflate_level)), w, "H5Pset_deflate");
@@ -75,8 +81,18 @@ void create_and_write(hid_t loc, const std::string& name, hid_t ftype, hid_t mty
                       const void* data, bool compress, const Where& w) {
     Handle ds = create_dataset(loc, name, ftype, dims, compress, w);
     try {
-        if (element_count(dims, w) > 0)
-            check(H5Dwrite(ds.get(), mtype, H5S_ALL, H5S_ALL, H5P_DEFAULT, data), w, "H5Dwrite");
+        const std::size_t count = element_count(dims, w);
+        if (count > 0) {
+            // A conversion (variable-length strings always need one) allocates and zeroes
+            // buffers of H5Pset_buffer's size, 1 MiB unless told: small datasets (an import
+            // writes two per clip) then cost a megabyte of memset each. Sized to the data
+            // here, with room for both types' elements, and never above the default.
+            Handle dxpl = check_id(H5Pcreate(H5P_DATASET_XFER), w, "H5Pcreate(dataset transfer)");
+            const std::size_t element = std::max({H5Tget_size(ftype), H5Tget_size(mtype), std::size_t(16)});
+            check(H5Pset_buffer(dxpl.get(), std::min(count, std::size_t(1) << 16) * element, nullptr, nullptr), w,
+                  "H5Pset_buffer");
+            check(H5Dwrite(ds.get(), mtype, H5S_ALL, H5S_ALL, dxpl.get(), data), w, "H5Dwrite");
+        }
     } catch (...) {
         ds.reset();
         H5Ldelete(loc, name.c_str(), H5P_DEFAULT);
@@ -188,16 +204,29 @@ void write_rows_raw(hid_t ds, std::size_t first, std::size_t rows, hid_t mem_typ
     check(H5Dwrite(ds, mem_type, mem_space.get(), file_space.get(), H5P_DEFAULT, data), w, "H5Dwrite");
 }
 
-ChunkLayout layout_of(hid_t ds, std::size_t rows, std::size_t joints, const Where& w) {
+ChunkLayout planned_layout(std::size_t rows, std::size_t joints, std::size_t components, std::size_t value_size,
+                           bool chunked, int deflate_level, std::size_t chunk_rows, bool deflate_available) {
     ChunkLayout l;
-    l.rows = rows, l.joints = joints;
+    l.rows = rows, l.joints = joints, l.components = components, l.element_size = value_size;
+    const auto chunk = chunk_dims({rows, joints, components}, rows * joints * components, chunked, chunk_rows);
+    if (!chunk || (*chunk)[1] != joints || (*chunk)[2] != components) return l;
+    l.chunk_rows = (*chunk)[0];
+    if (deflate_level >= 0 && deflate_available) l.shuffle = true, l.deflate_level = deflate_level;
+    l.direct = true;
+    return l;
+}
+
+ChunkLayout layout_of(hid_t ds, std::size_t rows, std::size_t joints, const Where& w, std::size_t components) {
+    ChunkLayout l;
+    l.rows = rows, l.joints = joints, l.components = components;
     Handle type = check_id(H5Dget_type(ds), w, "H5Dget_type");
     l.element_size = H5Tget_size(type.get());
     if (H5Tget_order(type.get()) != H5T_ORDER_LE) return l;
     Handle dcpl = check_id(H5Dget_create_plist(ds), w, "H5Dget_create_plist");
     if (H5Pget_layout(dcpl.get()) != H5D_CHUNKED) return l;
     hsize_t chunk[3] = {0, 0, 0};
-    if (H5Pget_chunk(dcpl.get(), 3, chunk) != 3 || chunk[1] != joints || chunk[2] != 4 || chunk[0] == 0) return l;
+    if (H5Pget_chunk(dcpl.get(), 3, chunk) != 3 || chunk[1] != joints || chunk[2] != components || chunk[0] == 0)
+        return l;
     l.chunk_rows = chunk[0];
     const int filters = H5Pget_nfilters(dcpl.get());
     int position = 0;  // shuffle must come before deflate
@@ -219,7 +248,7 @@ ChunkLayout layout_of(hid_t ds, std::size_t rows, std::size_t joints, const Wher
 
 std::optional<std::vector<std::uint64_t>> raw_chunk_offsets(hid_t ds, const ChunkLayout& l,
                                                             std::optional<std::uint64_t> file_size) {
-    const std::uint64_t chunk_bytes = std::uint64_t(l.chunk_rows) * l.joints * 4 * l.element_size;
+    const std::uint64_t chunk_bytes = std::uint64_t(l.chunk_rows) * l.row_values() * l.element_size;
     std::vector<std::uint64_t> offsets;
     for (std::size_t row = 0; row < l.rows; row += l.chunk_rows) {
         const hsize_t offset[3] = {row, 0, 0};

@@ -141,8 +141,14 @@ void write_quat_rows(hid_t ds, std::size_t first, const QuatArray<T>& q, const W
     write_rows_raw(ds, first, q.frames, native_type<T>(), q.data.data(), w);
 }
 
-/// What direct chunk writing needs to know of a [rows, joints, 4] dataset (io/chunks.hpp).
-ChunkLayout layout_of(hid_t ds, std::size_t rows, std::size_t joints, const Where& w);
+/// What direct chunk writing needs to know of a [rows, joints, components] dataset (io/chunks.hpp).
+ChunkLayout layout_of(hid_t ds, std::size_t rows, std::size_t joints, const Where& w, std::size_t components = 4);
+/// The layout create_dataset(..., chunked, deflate_level, chunk_rows, ...) gives a [rows, joints,
+/// components] dataset of value_size-byte little-endian floats, known before it exists (for
+/// chunks encoded on other threads meanwhile). No HDF5 call: `deflate_available` is what
+/// H5Zfilter_avail(H5Z_FILTER_DEFLATE) said, asked beforehand on the HDF5 thread.
+ChunkLayout planned_layout(std::size_t rows, std::size_t joints, std::size_t components, std::size_t value_size,
+                           bool chunked, int deflate_level, std::size_t chunk_rows, bool deflate_available);
 
 /// The file offsets of the chunks of an unfiltered chunked dataset laid out as `l`, in row order
 /// (chunk i holds rows [i * chunk_rows, (i + 1) * chunk_rows)), for raw reads and writes

@@ -3,7 +3,9 @@
 // observer sees every clip, block and skipped file; a CancelFlag stops a job with nothing left;
 // messages come in the API's or the command's wording.
 
+#include <bit>
 #include <cmath>
+#include <cstdint>
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -86,6 +88,46 @@ TEST(ApiJobs, ImportStoresWhatReadBvhReads) {
     const QuatArray<double> stored = out.rotations<double>("a");
     EXPECT_TRUE(bitwise_equal<double>(stored.view(), QuatView<const double>::contiguous(a.rotations.data(), a.frames, a.joints)));
     EXPECT_EQ(out.strings("a", "joint_names"), a.joint_names);
+}
+
+// Whatever the precision and storage, every clip's rotations are read_bvh's (rounded to nearest
+// in float32) and its translations read_bvh's, bit for bit: the import encodes the chunks on
+// its own threads, and HDF5's filters must read back what the parser read.
+TEST(ApiJobs, ImportStoresReadBvhValuesInEveryPrecisionAndStorage) {
+    testing::TempDir dir("api-jobs");
+    fs::create_directories(dir / "in");
+    fs::copy_file(data_dir / "cmu_131_03.bvh", dir / "in" / "a.bvh");
+    fs::copy_file(data_dir / "louise.bvh", dir / "in" / "b.bvh");
+    const BvhClip parsed[2] = {read_bvh(data_dir / "cmu_131_03.bvh"), read_bvh(data_dir / "louise.bvh")};
+    for (const Precision precision : {Precision::f32, Precision::f64})
+        for (const char* compression : {"none", "deflate:2"}) {
+            ImportJob job;
+            job.inputs = {dir / "in"};
+            job.out = dir / (std::string(compression == std::string("none") ? "n" : "d") +
+                             (precision == Precision::f32 ? "32" : "64") + ".h5");
+            job.precision = precision;
+            job.compression = compression;
+            import_bvh(job);
+            const Archive out(job.out);
+            for (int i = 0; i < 2; ++i) {
+                const std::string clip = i == 0 ? "a" : "b";
+                SCOPED_TRACE(clip + " " + compression + (precision == Precision::f32 ? " f32" : " f64"));
+                const BvhClip& c = parsed[i];
+                std::vector<std::size_t> shape;
+                const std::vector<double> rotations = out.dataset(clip, "rotations", &shape);
+                EXPECT_EQ(shape, (std::vector<std::size_t>{c.frames, c.joints, 4}));
+                ASSERT_EQ(rotations.size(), c.rotations.size());
+                std::size_t differ = 0;
+                for (std::size_t k = 0; k < rotations.size(); ++k) {
+                    const double want = precision == Precision::f32 ? double(float(c.rotations[k])) : c.rotations[k];
+                    differ += std::bit_cast<std::uint64_t>(rotations[k]) != std::bit_cast<std::uint64_t>(want);
+                }
+                EXPECT_EQ(differ, 0u);
+                const std::vector<double> translations = out.dataset(clip, "translations", &shape);
+                EXPECT_EQ(shape, (std::vector<std::size_t>{c.frames, c.joints, 3}));
+                EXPECT_EQ(translations, c.translations);
+            }
+        }
 }
 
 // A bad file in a folder is reported and skipped; strict refuses the whole import; an existing

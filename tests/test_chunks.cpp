@@ -104,6 +104,67 @@ TEST(DirectChunks, RangesOfRows) {
     }
 }
 
+// planned_rows_layout must be the layout create_rows_dataset then gives (write_chunks refuses
+// any other), for rotations and translations, both precisions and storages, chunked or not;
+// chunks encoded for it must read back through HDF5 as the values they were made from.
+TEST(DirectChunks, PlannedLayoutIsTheCreatedOne) {
+    const fs::path dir = fs::temp_directory_path() / ("qlift_planned_" + std::to_string(::getpid()));
+    fs::create_directories(dir);
+    std::mt19937_64 rng(11);
+    std::uniform_real_distribution<double> value(-100, 100);
+    struct Case {
+        std::size_t frames, joints;
+        bool rotations_chunked, translations_chunked;  // 4096 values or more
+    };
+    for (const Case k : {Case{5000, 7, true, true}, Case{2998, 18, true, true}, Case{70, 16, true, false},
+                         Case{10, 3, false, false}, Case{1, 1, false, false}})
+        for (const Precision p : {Precision::f32, Precision::f64})
+            for (const int level : {-1, 3}) {
+                const std::string what = std::to_string(k.frames) + "x" + std::to_string(k.joints) +
+                                         (p == Precision::f32 ? " f32" : " f64") + " level " + std::to_string(level);
+                SCOPED_TRACE(what);
+                std::vector<double> rot(k.frames * k.joints * 4), tr(k.frames * k.joints * 3);
+                for (double& v : rot) v = value(rng);
+                for (std::size_t i = 0; i < tr.size(); ++i) tr[i] = i % 5 == 0 ? value(rng) : 0.0;
+                const std::vector<float> rot32(rot.begin(), rot.end());
+                const fs::path file = dir / "p.h5";
+                {
+                    ArchiveWriter w(file, true);
+                    w.set_quaternion_compression(Compression{level});
+                    w.create_clip("c", 100);
+                    const ChunkLayout lr = w.planned_rows_layout("rotations", k.frames, k.joints, 4, p);
+                    const ChunkLayout lt = w.planned_rows_layout("translations", k.frames, k.joints, 3, Precision::f64);
+                    ASSERT_EQ(lr.direct, k.rotations_chunked);
+                    ASSERT_EQ(lt.direct, k.translations_chunked);
+                    if (lr.direct) {
+                        EXPECT_EQ(lr.deflate_level, level);
+                        EXPECT_EQ(lr.shuffle, level >= 0);
+                    }
+                    if (lt.direct) {
+                        EXPECT_EQ(lt.deflate_level, 1);  // translations: always shuffle + deflate 1
+                        EXPECT_TRUE(lt.shuffle);
+                    }
+                    w.create_rows_dataset("c", "rotations", {k.frames, k.joints, 4}, p);
+                    w.create_rows_dataset("c", "translations", {k.frames, k.joints, 3}, Precision::f64);
+                    if (!lr.direct) w.write_rows("c", "rotations", 0, rot.data(), k.frames);
+                    else if (p == Precision::f32) w.write_chunks("c", "rotations", lr, encode_chunks<float>(lr, rot32, 0));
+                    else w.write_chunks("c", "rotations", lr, encode_chunks<double>(lr, rot, 0));
+                    if (!lt.direct) w.write_rows("c", "translations", 0, tr.data(), k.frames);
+                    else w.write_chunks("c", "translations", lt, encode_chunks<double>(lt, tr, 0));
+                    // A layout that is not the dataset's is refused, not written.
+                    ChunkLayout wrong = lt;
+                    wrong.direct = true, wrong.chunk_rows = lt.chunk_rows + 64, wrong.shuffle = false;
+                    EXPECT_THROW(w.write_chunks("c", "translations", wrong, {}), ArchiveError);
+                    w.commit();
+                }
+                const ArchiveReader a(file);
+                const std::vector<double> want_rot = p == Precision::f32 ? std::vector<double>(rot32.begin(), rot32.end()) : rot;
+                EXPECT_EQ(a.read_rows<double>("c", "rotations", 0, k.frames), want_rot);
+                EXPECT_EQ(a.read_rows<double>("c", "translations", 0, k.frames), tr);
+            }
+    fs::remove_all(dir);
+}
+
 TEST(DirectChunks, UnshuffledAndUncompressedLayoutsEncodeToo) {
     const QuatArray<float> q = random_unit<float>(10, 3, 3);
     ChunkLayout l;

@@ -154,13 +154,13 @@ ImportResult import_files(const ImportJob& a, const JobControl& control) {
         const Source& src = *by_clip.at(clip);
         auto parsed = std::make_shared<Parsed>();
         return ClipTask{
-            [parsed, &src, max_bytes, precision] {
+            [parsed, &src, &w, max_bytes, precision] {
                 try {
                     parsed->motion = io::read_bvh(src.path, max_bytes);
                     if (parsed->motion.frames == 0) throw io::BvhError(src.path.string(), 0, "the file has no frames (Frames: 0)");
                     if (parsed->motion.joints.empty()) throw io::BvhError(src.path.string(), 0, "the file has no joints");
                     // Converted here, in parallel, unless larger than a block of write_bvh_clip.
-                    parsed->arrays = io::convert_bvh_clip(parsed->motion, precision, std::size_t(64) << 20);
+                    parsed->arrays = io::convert_bvh_clip(parsed->motion, precision, std::size_t(64) << 20, w);
                 } catch (const io::BvhError& e) {
                     parsed->error = e.what();
                 }
