@@ -46,10 +46,13 @@ TEST(Decimal, HandPickedEdgesMatchFromChars) {
 }
 
 // Random texts of the shapes a BVH file holds and some it should not, each followed by what
-// may come after a number in a frame line (or by something that continues it).
+// may come after a number in a frame line (or by something that continues it). Their lengths
+// vary, so numbers are read both 8 bytes at a time and, near the end of the text, digit by digit.
 TEST(Decimal, RandomTextsMatchFromChars) {
     std::mt19937_64 rng(20261217);
-    const std::vector<std::string> tails{"", " ", "\t", "\r", "x", "e", "e7", "E-2", ".", ".5", "+", "-1"};
+    // Bytes next to the digits ('/' and ':'..'?'), and high bytes, test the 8-byte digit scan.
+    const std::vector<std::string> tails{"", " ", "\t", "\r", "x", "e", "e7", "E-2", ".", ".5", "+", "-1", "/", ":",
+                                         ";", "?", "\x7f", "\xff", "\xfa" "7", "0123456789"};
     auto digits = [&](int n) {
         std::string d;
         for (int i = 0; i < n; ++i) d += char('0' + rng() % 10);
