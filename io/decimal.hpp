@@ -21,19 +21,25 @@ inline const char* read_plain_decimal(const char* first, const char* last, doubl
     const char* p = first;
     const bool negative = p != last && *p == '-';
     if (negative) ++p;
+    // At most 19 digits in all (they cannot overflow 64 bits); a longer number is left to
+    // from_chars as soon as its 20th digit is seen.
     std::uint64_t m = 0;
     int digits = 0, fraction = 0;
     const char* const integer = p;
-    for (; p != last && static_cast<unsigned char>(*p - '0') < 10; ++p, ++digits) m = m * 10 + unsigned(*p - '0');
+    for (; p != last && static_cast<unsigned char>(*p - '0') < 10; ++p) {
+        if (++digits > 19) return nullptr;
+        m = m * 10 + unsigned(*p - '0');
+    }
     if (p == integer) return nullptr;
     if (p != last && *p == '.') {
         const char* const after_point = ++p;
-        for (; p != last && static_cast<unsigned char>(*p - '0') < 10; ++p, ++fraction)
+        for (; p != last && static_cast<unsigned char>(*p - '0') < 10; ++p) {
+            if (digits + ++fraction > 19) return nullptr;
             m = m * 10 + unsigned(*p - '0');
+        }
         if (p == after_point) return nullptr;  // "1.": left to from_chars
     }
-    // 19 digits cannot overflow 64 bits; the mantissa must also be an exact double.
-    if (digits + fraction > 19 || m > (std::uint64_t(1) << 53)) return nullptr;
+    if (m > (std::uint64_t(1) << 53)) return nullptr;  // not an exact double
     const double v = double(m) / kExactPowersOf10[fraction];
     value = negative ? -v : v;
     return p;
