@@ -123,7 +123,7 @@ public:
     WaveletArrays<T> wavelet(const std::string& clip, std::size_t* off_unit = nullptr) const;
 
     /// How the clip's rotations are stored (chunking and filters), for ArchiveWriter::
-    /// write_rotation_chunks after copy_clip (which keeps the layout).
+    /// write_chunks after copy_clip (which keeps the layout).
     ChunkLayout rotations_layout(const std::string& clip) const;
     /// The stored chunks of the clip's rotations, undecoded (decode_chunks decodes them on any
     /// thread). Contract: rotations_layout(clip).direct. Every chunk must be allocated.
@@ -220,7 +220,7 @@ public:
     void set_quaternion_compression(Compression c) noexcept;
     /// Creates /clips/<clip>/rotations (copied without them) with the shape, precision and
     /// attributes of `from`'s, stored with `c` in chunks of chunk_rows rows (0: the default),
-    /// and returns its layout (for encode_chunks / write_rotation_chunks).
+    /// and returns its layout (for encode_chunks / write_chunks).
     ChunkLayout create_rotations_like(const ArchiveReader& from, const std::string& clip, Compression c,
                                       std::size_t chunk_rows);
     /// With raw allocation on, the unfiltered rotations and wavelet datasets created from now on
@@ -265,12 +265,10 @@ public:
     /// attributes and storage layout are kept), converting from T.
     template <class T>
     void overwrite_rotations(const std::string& clip, const QuatArray<T>& q);
-    /// Overwrites an existing /clips/<clip>/rotations chunk by chunk with chunks encoded by
-    /// encode_chunks for `layout`; throws unless the dataset is stored exactly as `layout` says.
-    void write_rotation_chunks(const std::string& clip, const ChunkLayout& layout,
-                               const std::vector<EncodedChunk>& chunks);
-    /// The same for any existing [rows, joints, components] dataset /clips/<clip>/<name>, such as
-    /// one made by create_rows_dataset as planned_rows_layout said.
+    /// Overwrites an existing [rows, joints, components] dataset /clips/<clip>/<name> (the
+    /// rotations, or one made by create_rows_dataset as planned_rows_layout said) chunk by chunk
+    /// with chunks encoded by encode_chunks for `layout`; throws unless the dataset is stored
+    /// exactly as `layout` says.
     void write_chunks(const std::string& clip, const std::string& name, const ChunkLayout& layout,
                       const std::vector<EncodedChunk>& chunks);
     /// Writes /clips/<clip>/wavelet in precision P, replacing any existing one.

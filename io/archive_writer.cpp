@@ -363,11 +363,6 @@ void ArchiveWriter::overwrite_rotations(const std::string& clip, const QuatArray
     write_quat_rows(ds.get(), 0, q, w);
 }
 
-void ArchiveWriter::write_rotation_chunks(const std::string& clip, const ChunkLayout& layout,
-                                          const std::vector<EncodedChunk>& chunks) {
-    write_chunks(clip, "rotations", layout, chunks);
-}
-
 void ArchiveWriter::write_chunks(const std::string& clip, const std::string& name, const ChunkLayout& layout,
                                  const std::vector<EncodedChunk>& chunks) {
     SilenceErrors quiet;
@@ -380,8 +375,7 @@ void ArchiveWriter::write_chunks(const std::string& clip, const std::string& nam
     const auto dims = extent(space.get(), w);
     const std::vector<hsize_t> want{layout.rows, layout.joints, layout.components};
     if (!dims || *dims != want) fail(w, "expected shape " + shape_str(want) + ", found " + extent_str(dims));
-    if (!have.direct || have.chunk_rows != layout.chunk_rows || have.element_size != layout.element_size ||
-        have.shuffle != layout.shuffle || have.deflate_level != layout.deflate_level)
+    if (!have.direct || have != layout)
         fail(w, "stored differently from the chunks written to it (internal error)");
     for (const EncodedChunk& c : chunks) {
         const hsize_t offset[3] = {c.first_row, 0, 0};

@@ -86,11 +86,13 @@ void create_and_write(hid_t loc, const std::string& name, hid_t ftype, hid_t mty
             // A conversion (variable-length strings always need one) allocates and zeroes
             // buffers of H5Pset_buffer's size, 1 MiB unless told: small datasets (an import
             // writes two per clip) then cost a megabyte of memset each. Sized to the data
-            // here, with room for both types' elements, and never above the default.
+            // here (at least one element of either type, 16 bytes for a stored variable-length
+            // string), and never above the default.
             Handle dxpl = check_id(H5Pcreate(H5P_DATASET_XFER), w, "H5Pcreate(dataset transfer)");
             const std::size_t element = std::max({H5Tget_size(ftype), H5Tget_size(mtype), std::size_t(16)});
-            check(H5Pset_buffer(dxpl.get(), std::min(count, std::size_t(1) << 16) * element, nullptr, nullptr), w,
-                  "H5Pset_buffer");
+            const std::size_t default_bytes = std::size_t(1) << 20;
+            check(H5Pset_buffer(dxpl.get(), std::max(element, std::min(count * element, default_bytes)), nullptr, nullptr),
+                  w, "H5Pset_buffer");
             check(H5Dwrite(ds.get(), mtype, H5S_ALL, H5S_ALL, dxpl.get(), data), w, "H5Dwrite");
         }
     } catch (...) {

@@ -60,7 +60,7 @@ TYPED_TEST(DirectChunks, ReadBackThroughHdf5Filters) {
     {
         ArchiveWriter w(dir / "b.h5", true);
         w.copy_clip(a, "c", false);
-        w.write_rotation_chunks("c", layout, chunks);
+        w.write_chunks("c", "rotations", layout, chunks);
         w.commit();
     }
     // Chunks qlift compressed, decoded by HDF5 and by qlift.

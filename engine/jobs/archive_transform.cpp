@@ -120,7 +120,7 @@ struct NewRotations {
     void write(io::ArchiveWriter& w, const std::string& clip) const {
         if (written) return;
         if (chunks.empty()) w.overwrite_rotation_frames(clip, first, values);
-        else w.write_rotation_chunks(clip, layout, chunks);
+        else w.write_chunks(clip, "rotations", layout, chunks);
     }
 };
 
