@@ -65,11 +65,12 @@ add_library(qlift::base ALIAS qlift_base)
 target_include_directories(qlift_base INTERFACE $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>
                                                 $<INSTALL_INTERFACE:include/qlift>)
 
-file(GLOB QLIFT_ENGINE_SOURCES CONFIGURE_DEPENDS engine/*.cpp kernels/*.cpp)
+file(GLOB QLIFT_ENGINE_SOURCES CONFIGURE_DEPENDS engine/parallel/*.cpp engine/transform/*.cpp engine/interleaved/*.cpp
+     engine/denoise/*.cpp engine/analysis/*.cpp kernels/*.cpp)
 add_library(qlift_engine STATIC ${QLIFT_ENGINE_SOURCES})
 add_library(qlift::engine ALIAS qlift_engine)
 target_include_directories(qlift_engine PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>)
-# No public header needs xsimd or oneTBB (engine/qlift.hpp): both PRIVATE. xsimd is header-only
+# No public header needs xsimd or oneTBB (engine/api/qlift.hpp): both PRIVATE. xsimd is header-only
 # (not in the installed link interface at all); oneTBB reaches the link of a static library's
 # users as $<LINK_ONLY:TBB::tbb> (cmake/qlift-config.cmake.in finds it).
 target_link_libraries(qlift_engine PUBLIC qlift_base PRIVATE $<BUILD_INTERFACE:xsimd> TBB::tbb)
@@ -87,7 +88,7 @@ set_source_files_properties(kernels/arch_avx512.cpp PROPERTIES COMPILE_OPTIONS
 # The architecture files are always optimized, also in -O0 (sanitizer, debug) builds: at -O0 GCC
 # emits xsimd's scalar helpers behind sin, cos and atan2 (constants, numeric_limits, register
 # constructors; used by the resampling kernels) out of line, as weak symbols every architecture's
-# object shares (the one-definition trap; tests/odr_check.sh lists them). At -O2 they are inlined.
+# object shares (the one-definition trap; tests/kernels/odr_check.sh lists them). At -O2 they are inlined.
 foreach(arch_file kernels/arch_sse4_2.cpp kernels/arch_avx2.cpp kernels/arch_avx512.cpp)
   set_property(SOURCE ${arch_file} APPEND PROPERTY COMPILE_OPTIONS "-O2")
 endforeach()
@@ -140,7 +141,7 @@ add_library(qlift_jobs STATIC ${QLIFT_JOBS_SOURCES})
 add_library(qlift::jobs ALIAS qlift_jobs)
 target_link_libraries(qlift_jobs PUBLIC qlift_engine qlift_io PRIVATE TBB::tbb)
 
-# ---- the public API: engine/qlift.hpp over the engine, io and the jobs ----------------------
+# ---- the public API: engine/api/qlift.hpp over the engine, io and the jobs ----------------------
 # qlift::qlift (in the build tree and from find_package(qlift)) is what a program links.
 file(GLOB QLIFT_API_SOURCES CONFIGURE_DEPENDS engine/api/*.cpp)
 add_library(qlift_api STATIC ${QLIFT_API_SOURCES})
@@ -156,7 +157,7 @@ add_executable(qlift ${QLIFT_CLI_SOURCES})
 # 700 MB for 5200) while the live heap stayed near 40 MB: clip-sized buffers freed between
 # HDF5's long-lived small allocations left holes the next clip could not use. With tbbmalloc
 # the same 400-clip denoise peaks at 66 MB, and runs no slower.
-# The CLI is a client of the public API only (tests/cli_includes_test.sh holds cli/ to it).
+# The CLI is a client of the public API only (tests/layers/include_layers_test.py holds cli/ to it).
 target_link_libraries(qlift PRIVATE qlift_api CLI11::CLI11)
 if(NOT QLIFT_SANITIZE AND NOT QLIFT_SANITIZE_THREAD)  # the sanitizers bring their own malloc
   target_link_libraries(qlift PRIVATE TBB::tbbmalloc_proxy)
@@ -182,9 +183,10 @@ endif()
 # ---- install and export: headers, static libraries, find_package(qlift) ----------------------
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
-# The public header and what it includes (engine/qlift.hpp lists them), below include/qlift.
-install(FILES engine/qlift.hpp engine/qlift_jobs.hpp engine/exec.hpp DESTINATION include/qlift/engine)
-install(FILES base/arch.hpp base/arrays.hpp base/levels.hpp base/scheme.hpp base/threshold.hpp base/interp.hpp base/joint_frame.hpp DESTINATION include/qlift/base)
+# The public header and what it includes (engine/api/qlift.hpp lists them), below include/qlift.
+install(FILES engine/api/qlift.hpp engine/api/jobs.hpp DESTINATION include/qlift/engine/api)
+install(FILES engine/parallel/exec.hpp DESTINATION include/qlift/engine/parallel)
+install(FILES base/arch.hpp base/errors.hpp base/arrays.hpp base/levels.hpp base/scheme.hpp base/threshold.hpp base/interp.hpp base/joint_frame.hpp DESTINATION include/qlift/base)
 install(FILES kernels/cpu.hpp DESTINATION include/qlift/kernels)
 install(TARGETS qlift RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(TARGETS qlift_api qlift_jobs qlift_engine qlift_io qlift_base EXPORT qliftTargets
@@ -202,7 +204,7 @@ if(QLIFT_BUILD_TESTS)
   enable_testing()
   include(GoogleTest)
   # One executable per test file, so a file being worked on never blocks the others.
-  file(GLOB QLIFT_TEST_SOURCES CONFIGURE_DEPENDS tests/test_*.cpp)
+  file(GLOB QLIFT_TEST_SOURCES CONFIGURE_DEPENDS tests/*/test_*.cpp)
   foreach(src ${QLIFT_TEST_SOURCES})
     get_filename_component(name ${src} NAME_WE)
     add_executable(qlift_${name} ${src})
@@ -214,35 +216,35 @@ if(QLIFT_BUILD_TESTS)
     add_dependencies(qlift_${name} qlift)
     gtest_discover_tests(qlift_${name} DISCOVERY_TIMEOUT 60)
   endforeach()
-  # cli/ includes only the public API (engine/qlift*.hpp), cli/ headers and io/interrupt.hpp; the
-  # script also checks that it catches an injected internal include.
-  add_test(NAME cli_includes COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/cli_includes_test.sh ${CMAKE_CURRENT_SOURCE_DIR}/cli)
+  # The layers' includes run one way, cli/ and python/ include only the public headers, and
+  # engine/ holds only sub-folders; the script also checks that it catches injected violations.
+  add_test(NAME include_layers COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/layers/include_layers_test.py ${CMAKE_CURRENT_SOURCE_DIR})
   # No weak symbol shared between an architecture's object and another (kernels/arch_impl.hpp).
-  add_test(NAME odr_architecture_files COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/odr_check.sh $<TARGET_FILE:qlift_engine>)
+  add_test(NAME odr_architecture_files COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/kernels/odr_check.sh $<TARGET_FILE:qlift_engine>)
   # scripts/plot end to end (Python, Debian's matplotlib and h5py); exit 77 = skipped.
-  add_test(NAME plot_script COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/plot_test.sh $<TARGET_FILE:qlift>)
+  add_test(NAME plot_script COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/scripts/plot_test.sh $<TARGET_FILE:qlift>)
   set_tests_properties(plot_script PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
   # qlift features' CSV and HDF5 outputs read by Python's csv and h5py; exit 77 = skipped.
-  add_test(NAME features_output COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/features_output_test.sh $<TARGET_FILE:qlift>)
+  add_test(NAME features_output COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/cli/features_output_test.sh $<TARGET_FILE:qlift>)
   set_tests_properties(features_output PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120)
   # Every --compression output read by h5py with no plugin (Python, Debian's h5py); exit 77 =
   # skipped; not registered in sanitizer builds (the Python interpreter is not instrumented).
   if(NOT QLIFT_SANITIZE AND NOT QLIFT_SANITIZE_THREAD)
-    add_test(NAME h5py_storage COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/h5py_storage_test.py $<TARGET_FILE:qlift>)
+    add_test(NAME h5py_storage COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/cli/h5py_storage_test.py $<TARGET_FILE:qlift>)
     set_tests_properties(h5py_storage PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120)
   endif()
   # The Python module's pytest suite (tests/python/); exit 77 = skipped (module not built).
-  add_test(NAME python_module COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/python_test.sh $<TARGET_FILE:qlift>
+  add_test(NAME python_module COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/python/python_test.sh $<TARGET_FILE:qlift>
                                       ${CMAKE_BINARY_DIR}/python)
   set_tests_properties(python_module PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120)
-  # cmake --install into a temporary prefix; tests/consumer/ builds against it (find_package(qlift)).
+  # cmake --install into a temporary prefix; tests/api/consumer/ builds against it (find_package(qlift)).
   # Not in sanitizer builds: their instrumented libraries need the sanitizer's runtime in the consumer.
   if(NOT QLIFT_SANITIZE AND NOT QLIFT_SANITIZE_THREAD)
-    add_test(NAME install_consumer COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/install_test.sh ${CMAKE_BINARY_DIR})
+    add_test(NAME install_consumer COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/api/install_test.sh ${CMAKE_BINARY_DIR})
     set_tests_properties(install_consumer PROPERTIES TIMEOUT 300)
   endif()
   # bench/quality --quick end to end (Python: numpy, scipy, pywt, h5py, matplotlib); exit 77 = skipped.
-  add_test(NAME quality_smoke COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/quality_test.sh $<TARGET_FILE:qlift>)
+  add_test(NAME quality_smoke COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/scripts/quality_test.sh $<TARGET_FILE:qlift>)
   set_tests_properties(quality_smoke PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
 endif()
 
@@ -253,7 +255,7 @@ if(QLIFT_BUILD_BENCH)
   if(QLIFT_BENCH_SOURCES)
     find_package(Eigen3 REQUIRED NO_MODULE)
     add_executable(qlift_bench ${QLIFT_BENCH_SOURCES})
-    # qlift_api: bench/api_roundtrip.cpp times the public API (engine/qlift.hpp).
+    # qlift_api: bench/api_roundtrip.cpp times the public API (engine/api/qlift.hpp).
     target_link_libraries(qlift_bench PRIVATE qlift_api qlift_engine xsimd TBB::tbb benchmark::benchmark Eigen3::Eigen)
     if(QLIFT_BUILD_TESTS)
       # Smoke test so the bench binary cannot rot: one small kernel case, well under a second.

@@ -1,6 +1,6 @@
 #pragma once
 // The array types every layer passes quaternion signals in (part of the public API,
-// engine/qlift.hpp): a strided view of interleaved [frames, joints, 4] quaternions (w, x, y, z),
+// engine/api/qlift.hpp): a strided view of interleaved [frames, joints, 4] quaternions (w, x, y, z),
 // an owned contiguous array, and a decomposition as a value. Standard library only.
 
 #include <cstddef>

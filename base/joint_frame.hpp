@@ -1,6 +1,6 @@
 #pragma once
-// Which rotations of a joint recognition features describe (engine/features.hpp). Public
-// (engine/qlift.hpp uses it).
+// Which rotations of a joint recognition features describe (engine/analysis/features.hpp). Public
+// (engine/api/qlift.hpp uses it).
 
 namespace qlift {
 

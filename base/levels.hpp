@@ -8,7 +8,7 @@
 
 // Always inlined: the kernels' architecture files call these, and an out-of-line copy (as -O0
 // would emit) would be one weak symbol shared by every architecture's object, possibly compiled
-// for AVX-512 (the one-definition trap, kernels/arch_impl.hpp; tests/odr_check.sh finds it).
+// for AVX-512 (the one-definition trap, kernels/arch_impl.hpp; tests/kernels/odr_check.sh finds it).
 #define QLIFT_BASE_INLINE [[gnu::always_inline]] inline
 
 namespace qlift {

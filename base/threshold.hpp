@@ -1,6 +1,6 @@
 #pragma once
-// Threshold denoising's modes and rules (engine/denoise.hpp), and their names as the command line
-// and the Python module spell them. Public (engine/qlift.hpp uses them).
+// Threshold denoising's modes and rules (engine/denoise/denoise.hpp), and their names as the command line
+// and the Python module spell them. Public (engine/api/qlift.hpp uses them).
 
 #include <optional>
 #include <string_view>
@@ -18,7 +18,7 @@ enum class ThresholdRule { fixed, universal, sure, bayes };
 /// "Denoising"): the default of every entry point (the CLI, the C++ API's options, the Python module).
 /// One shift in the interior (2 cost 1.44x the time for 2.6-3.0% less error), more at the ends (below).
 inline constexpr int automatic_shifts = 1;
-/// ... and its shifts at the clip's first and last frames (engine/denoise.hpp, ThresholdOptions::end_shifts):
+/// ... and its shifts at the clip's first and last frames (engine/denoise/denoise.hpp, ThresholdOptions::end_shifts):
 /// the ends, where one-sided estimates vary most with the shift, average more of them.
 inline constexpr int automatic_end_shifts = 4;
 

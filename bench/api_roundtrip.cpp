@@ -15,7 +15,7 @@
 //
 // items = lanes * frames quaternions per iteration, like roundtrip/ (bench/roundtrip.cpp), whose
 // roundtrip/linear/float/1000x8192 case is the engine alone on planes. Output buffers are
-// allocated once, before timing (the module's come from the kept blocks, engine/planes_memory.cpp).
+// allocated once, before timing (the module's come from the kept blocks, engine/transform/planes_memory.cpp).
 // Registered at static initialization (no entry in bench/main.cpp).
 
 #include <benchmark/benchmark.h>
@@ -32,9 +32,9 @@
 #include <vector>
 
 #include "bench/array_signal.hpp"
-#include "engine/qlift.hpp"
-#include "engine/transform.hpp"
-#include "engine/view_planes.hpp"
+#include "engine/api/qlift.hpp"
+#include "engine/transform/transform.hpp"
+#include "engine/interleaved/transpose.hpp"
 
 namespace qlift::bench {
 namespace {

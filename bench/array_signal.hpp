@@ -9,7 +9,7 @@
 #include <memory>
 #include <utility>
 
-#include "engine/qlift.hpp"
+#include "engine/api/qlift.hpp"
 
 namespace qlift::bench {
 

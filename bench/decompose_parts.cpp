@@ -22,13 +22,13 @@
 #include <memory>
 #include <string>
 
-#include "engine/planes.hpp"
+#include "engine/transform/planes.hpp"
 #include "bench/array_signal.hpp"
-#include "engine/qlift.hpp"
-#include "engine/transform.hpp"
-#include "engine/view_planes.hpp"
-#include "engine/view_rows.hpp"
-#include "engine/view_transforms.hpp"
+#include "engine/api/qlift.hpp"
+#include "engine/transform/transform.hpp"
+#include "engine/interleaved/transpose.hpp"
+#include "engine/interleaved/rows.hpp"
+#include "engine/interleaved/fused.hpp"
 #include "kernels/interleave.hpp"
 
 namespace qlift::bench {

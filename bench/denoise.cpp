@@ -2,7 +2,7 @@
 // (issue #9's speed target: at most 4x), one thread, float:
 //
 //   denoise/zero/float/1000x8192      decompose (linear, default levels), reset the finest 2 levels, reconstruct
-//   denoise/default/float/1000x8192   qlift denoise's default (engine/denoise.hpp: default_threshold_options())
+//   denoise/default/float/1000x8192   qlift denoise's default (engine/denoise/denoise.hpp: default_threshold_options())
 //   denoise/default-2-shifts/...   the default with --shifts 2 (the default before the speed work)
 //   denoise/default-3-shifts/..., denoise/default-4-shifts/...   the default with --shifts 3 or 4
 //
@@ -17,9 +17,9 @@
 #include <random>
 #include <string>
 
-#include "engine/denoise.hpp"
-#include "engine/planes.hpp"
-#include "engine/transform.hpp"
+#include "engine/denoise/denoise.hpp"
+#include "engine/transform/planes.hpp"
+#include "engine/transform/transform.hpp"
 
 namespace qlift::bench {
 namespace {

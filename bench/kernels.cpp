@@ -14,8 +14,8 @@
 #include <optional>
 #include <string>
 
-#include "engine/exec.hpp"
-#include "engine/planes.hpp"
+#include "engine/parallel/exec.hpp"
+#include "engine/transform/planes.hpp"
 #include "kernels/dispatch.hpp"
 
 namespace qlift::bench {

@@ -20,8 +20,8 @@
 #include <string>
 #include <utility>
 
-#include "engine/exec.hpp"
-#include "engine/planes.hpp"
+#include "engine/parallel/exec.hpp"
+#include "engine/transform/planes.hpp"
 #include "kernels/dispatch.hpp"
 
 namespace qlift::bench {

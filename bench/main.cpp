@@ -26,7 +26,7 @@
 #include <tbb/info.h>
 
 #include "bench/median.hpp"
-#include "engine/exec.hpp"
+#include "engine/parallel/exec.hpp"
 
 namespace qlift::bench {
 void register_roundtrip_cases();  // roundtrip.cpp

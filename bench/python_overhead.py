@@ -15,7 +15,7 @@
    turns --rounds times (a change in the machine's load then touches both sides of the ratio).
    Two ways to call it, each its own row:
    - plain: qlift.reconstruct(qlift.decompose(q)), new objects every call (their memory comes from
-     the kept blocks, engine/planes_memory.cpp, after the first call);
+     the kept blocks, engine/transform/planes_memory.cpp, after the first call);
    - reuse: qlift.decompose(q, out=dec) and qlift.reconstruct(dec, out=back), the objects of the
      previous call reused (for loops over clips of one shape);
    - keep: b = qlift.reconstruct(qlift.decompose(q)) with the previous b still alive while the new

@@ -1,4 +1,4 @@
-// Resampling (engine/resample.hpp): resample/<method>/float/<arch>, a 4096-frame clip of 32
+// Resampling (engine/analysis/resample.hpp): resample/<method>/float/<arch>, a 4096-frame clip of 32
 // joints (about 34 s at 120 Hz) to 50 Hz (every output frame between two keys), serial. items =
 // output quaternions; bytes = the output's quaternion bytes. resample/memcpy copies the same
 // bytes (the output's planes) in the same run: the floor a resampler cannot beat.
@@ -11,8 +11,8 @@
 #include <string>
 #include <vector>
 
-#include "engine/planes.hpp"
-#include "engine/resample.hpp"
+#include "engine/transform/planes.hpp"
+#include "engine/analysis/resample.hpp"
 
 namespace qlift::bench {
 namespace {

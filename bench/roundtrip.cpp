@@ -36,10 +36,10 @@
 #include <vector>
 
 #include "bench/median.hpp"
-#include "engine/exec.hpp"
-#include "engine/lane_blocks.hpp"
-#include "engine/planes.hpp"
-#include "engine/transform.hpp"
+#include "engine/parallel/exec.hpp"
+#include "engine/parallel/lane_blocks.hpp"
+#include "engine/transform/planes.hpp"
+#include "engine/transform/transform.hpp"
 
 namespace qlift::bench {
 namespace {

@@ -1,5 +1,5 @@
 // qlift info, decompose, reconstruct, denoise. The three transforms are one job of the public
-// API (run_archive_job, engine/qlift.hpp); here they are given their arguments, a progress
+// API (run_archive_job, engine/api/qlift.hpp); here they are given their arguments, a progress
 // display and a summary line.
 
 #include <optional>

@@ -1,5 +1,5 @@
 // qlift import and qlift export: the public API's import_bvh and export_bvh
-// (engine/qlift_jobs.hpp) with the command's own argument checks, a progress display and a
+// (engine/api/jobs.hpp) with the command's own argument checks, a progress display and a
 // summary line.
 
 #include <cctype>

@@ -1,6 +1,6 @@
 #pragma once
 // What every qlift command shares: the execution options, progress on the terminal, and the
-// command's own errors. The commands are clients of the public API (engine/qlift.hpp): the jobs
+// command's own errors. The commands are clients of the public API (engine/api/qlift.hpp): the jobs
 // run there; here they get their arguments, a progress display and a summary line.
 
 #include <cstddef>
@@ -10,7 +10,7 @@
 #include <string>
 #include <vector>
 
-#include "engine/qlift.hpp"
+#include "engine/api/qlift.hpp"
 
 namespace qlift::cli {
 

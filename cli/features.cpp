@@ -1,5 +1,5 @@
 // qlift features IN.h5 OUT.h5|OUT.csv: the public API's features_archive
-// (engine/qlift_jobs.hpp) with a progress display and a summary.
+// (engine/api/jobs.hpp) with a progress display and a summary.
 
 #include <cstdio>
 #include <memory>

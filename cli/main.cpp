@@ -14,8 +14,8 @@
 #include "cli/analysis_commands.hpp"
 #include "cli/commands.hpp"
 #include "cli/options.hpp"
-#include "engine/qlift.hpp"
-// The process-wide parts the library must not own (engine/qlift.hpp installs no handler): the
+#include "engine/api/qlift.hpp"
+// The process-wide parts the library must not own (engine/api/qlift.hpp installs no handler): the
 // signal handlers that remove the temporaries being written, and the fault guard / watchdog.
 #include "io/interrupt.hpp"
 
@@ -188,7 +188,7 @@ int main(int argc, char** argv) {
     // SIGINT, SIGTERM, SIGHUP, SIGXFSZ remove the temporaries being written (io/interrupt.hpp):
     // the executable's choice, never the library's. The command ends at once (the signal's
     // default action, after the cleanup) rather than through the jobs' CancelFlag
-    // (engine/qlift_jobs.hpp), which would wait for the clip or block in progress: a program
+    // (engine/api/jobs.hpp), which would wait for the clip or block in progress: a program
     // that keeps running after Ctrl-C (Python) uses the flag instead.
     qlift::io::install_interrupt_handlers();
 #if !defined(__SANITIZE_ADDRESS__)  // a sanitizer build reports faults itself

@@ -1,5 +1,5 @@
 // qlift resample IN OUT --rate HZ [--method slerp|squad|bezier]: the public API's
-// resample_archive (engine/qlift_jobs.hpp) with a progress display and a summary.
+// resample_archive (engine/api/jobs.hpp) with a progress display and a summary.
 
 #include <cmath>
 #include <cstdio>

@@ -146,7 +146,7 @@ public:
                          std::size_t first_frame = 0, std::size_t rows_first = 0,
                          std::size_t rows_count = std::size_t(-1)) const;
 
-    // ---- parts of a clip, for clips processed in frame blocks (engine/blocks.hpp) ----
+    // ---- parts of a clip, for clips processed in frame blocks (engine/transform/frame_blocks.hpp) ----
     /// Frames [first, first + count) of the clip's rotations, converted to T and not checked:
     /// check_rotations() them (with first_frame = first).
     template <class T>
@@ -275,7 +275,7 @@ public:
     template <class T>
     void write_wavelet(const std::string& clip, const WaveletArrays<T>& w, Precision p);
 
-    // ---- parts of a clip, for clips processed in frame blocks (engine/blocks.hpp) ----
+    // ---- parts of a clip, for clips processed in frame blocks (engine/transform/frame_blocks.hpp) ----
     /// Overwrites frames [first, first + q.frames) of an existing /clips/<clip>/rotations
     /// (q.joints must match), converting from T.
     template <class T>

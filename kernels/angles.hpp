@@ -1,13 +1,13 @@
 #pragma once
 // The detail angles the threshold rules and the noise estimate read (issue #9;
-// engine/denoise_stream.cpp): theta = 2 asin(|v|) of a unit detail (w, v), by its series to |v|^5,
+// engine/denoise/stream.cpp): theta = 2 asin(|v|) of a unit detail (w, v), by its series to |v|^5,
 //   s2 = min(1, x^2 + y^2 + z^2),  theta = 2 sqrt(s2) (1 + s2 (1/6 + s2 3/40)),
 // within 0.1% of 2 atan2(|v|, |w|) up to 60 degrees, 0.8% below it at 90 (the rules and the noise
 // look at angles of a few sigmas). In float for both element types (the callers convert double rows). One body for the
 // scalar reference (V = float) and every SIMD architecture (V = xsimd::batch<float, A>), like
 // kernels/rows.hpp; unaligned loads and stores (the rules' sample tiles are not 64-byte aligned).
 // The architectures' translation units contract a*b+c into FMA: results differ from the scalar
-// reference's by rounding (tests/test_detail_angles.cpp holds them to a few ulp).
+// reference's by rounding (tests/kernels/test_detail_angles.cpp holds them to a few ulp).
 
 #include <algorithm>
 #include <cmath>

@@ -5,7 +5,7 @@
 // xsimd's sin and cos (the resampling kernels, kernels/resample_rows.hpp) reduce large
 // arguments with two non-template inline functions of xsimd/math/xsimd_rem_pio2.hpp; emitted by
 // every architecture's object they would be one weak symbol, possibly the AVX-512 copy (the
-// one-definition trap, kernels/arch_impl.hpp; tests/odr_check.sh). Named per architecture here.
+// one-definition trap, kernels/arch_impl.hpp; tests/kernels/odr_check.sh). Named per architecture here.
 #define __ieee754_rem_pio2 qlift_avx512_ieee754_rem_pio2
 #define __kernel_rem_pio2 qlift_avx512_kernel_rem_pio2
 #include "kernels/arch_impl.hpp"

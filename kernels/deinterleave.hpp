@@ -4,7 +4,7 @@
 // the input so (kernels/rows.hpp, InterleavedRow). xsimd 8.1 has no four-way deinterleave, so
 // one body per architecture family (the permutes of each); V = float or double is the scalar
 // reference. Only moves: bitwise the values in memory on every architecture
-// (tests/test_forward_from.cpp).
+// (tests/engine/test_forward_from.cpp).
 //
 // Everything is always inlined or templated on V (the one-definition trap, kernels/arch_impl.hpp).
 

@@ -1,9 +1,9 @@
 #pragma once
 // Rows between interleaved quaternions (w x y z side by side, one quaternion after another) and
-// the engine's planes, with the look at the norms that the unit checks make (engine/view_rows.hpp
+// the engine's planes, with the look at the norms that the unit checks make (engine/interleaved/rows.hpp
 // is the scalar reference: these are its contiguous loops, compiled for each architecture).
 // They are the copies the public API's fused transforms make inside the wavefront
-// (engine/view_transforms.cpp): at the baseline's SSE2 they took as long as the lifting itself.
+// (engine/interleaved/fused.cpp): at the baseline's SSE2 they took as long as the lifting itself.
 // Every result is bitwise the reference's on every architecture: copies, and the norms in the
 // reference's order without contraction (the files are compiled with -ffp-contract=off).
 
@@ -16,7 +16,7 @@
 
 namespace qlift::kernels {
 
-/// The unit look's rule, for these rows and engine/view_rows.hpp's reference alike: a quaternion
+/// The unit look's rule, for these rows and engine/interleaved/rows.hpp's reference alike: a quaternion
 /// is renormalized when unit_deviation() is not <= unit_renorm_tolerance (or NaN), and doubtful when
 /// it is not <= the caller's slack. |q|^2 = ((w w + x x) + y y) + z z in T, in that order.
 template <class T>

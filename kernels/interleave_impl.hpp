@@ -2,7 +2,7 @@
 // The body of kernels/interleave.hpp's rows, instantiated by kernels/interleave_<arch>.cpp, each
 // compiled with its architecture's flags and -ffp-contract=off. The one-definition trap
 // (kernels/arch_impl.hpp): everything here is templated on the architecture A, so that no two
-// files emit the same symbol (tests/odr_check.sh checks these objects too). Plain loops, which
+// files emit the same symbol (tests/kernels/odr_check.sh checks these objects too). Plain loops, which
 // GCC vectorizes for the file's instruction set (the deinterleave into permutes).
 
 #include <cstddef>

@@ -2,7 +2,7 @@
 // The per-row resampling kernels (paper, section IV), one body for every element type V like
 // kernels/rows.hpp: V = float or double is the scalar reference, V = xsimd::batch the vectorized
 // path over lanes (joints). Rows are padded to whole vectors with identity quaternions
-// (engine/planes.hpp), so `n` is a multiple of lanes_per<V>.
+// (engine/transform/planes.hpp), so `n` is a multiple of lanes_per<V>.
 
 #include <cstddef>
 

@@ -54,7 +54,7 @@ void threshold_row(ThresholdKind kind, Row<T> d, const T* cos_half, const T* sin
     }
 }
 
-// ---- The rotation mean of cycle spinning (engine/denoise.hpp) ------------------------------
+// ---- The rotation mean of cycle spinning (engine/denoise/denoise.hpp) ------------------------------
 // sum = (first ? 0 : sum) + x * sign(dot(ref, x)): x in ref's hemisphere, added.
 template <class V, class T>
 void mean_add_row(Row<const T> ref, Row<const T> x, Row<T> sum, bool first, std::size_t n) noexcept {

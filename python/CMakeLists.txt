@@ -1,4 +1,4 @@
-# The Python module `qlift` (pybind11 over engine/qlift.hpp). Included by the top-level
+# The Python module `qlift` (pybind11 over engine/api/qlift.hpp). Included by the top-level
 # CMakeLists.txt when pybind11 and Python 3 are found, outside sanitizer and fuzz builds.
 # Importable from the build tree with PYTHONPATH=<build>/python; `cmake --install` puts it in
 # QLIFT_PYTHON_INSTALL_DIR (default: the interpreter's site folder below the install prefix).

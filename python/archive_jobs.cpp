@@ -1,4 +1,4 @@
-// qlift.import_bvh and qlift.export_bvh: the public API's BVH jobs (engine/qlift_jobs.hpp) from
+// qlift.import_bvh and qlift.export_bvh: the public API's BVH jobs (engine/api/jobs.hpp) from
 // Python, with a progress callback and Ctrl-C. The job runs on its own thread, the GIL released;
 // the calling thread looks for signals every 50 ms and, on one (KeyboardInterrupt) or on an
 // exception from the callback, raises the job's CancelFlag: the job stops after the file in
@@ -16,7 +16,7 @@
 #include <thread>
 #include <vector>
 
-#include "engine/qlift.hpp"
+#include "engine/api/qlift.hpp"
 #include "python/archive_jobs.hpp"
 
 namespace py = pybind11;

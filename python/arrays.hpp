@@ -14,7 +14,7 @@
 #include <utility>
 #include <vector>
 
-#include "engine/qlift.hpp"
+#include "engine/api/qlift.hpp"
 
 namespace qlift_python {
 

@@ -1,4 +1,4 @@
-// qlift.Decomposition, qlift.decompose and qlift.reconstruct over engine/qlift.hpp's planar
+// qlift.Decomposition, qlift.decompose and qlift.reconstruct over engine/api/qlift.hpp's planar
 // decompositions (python/decomposition.hpp).
 
 #include "python/decomposition.hpp"

@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "engine/qlift.hpp"
+#include "engine/api/qlift.hpp"
 #include "python/arrays.hpp"
 
 namespace qlift_python {

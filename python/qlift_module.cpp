@@ -1,4 +1,4 @@
-// The Python module `qlift`: engine/qlift.hpp over numpy arrays. Arrays are [frames, joints, 4]
+// The Python module `qlift`: engine/api/qlift.hpp over numpy arrays. Arrays are [frames, joints, 4]
 // or [frames, 4], float32 or float64, w x y z, any strides (read in place: the only copy is the
 // engine's SoA transpose); results keep the input's dtype and rank. The GIL is released while
 // the engine computes. InputError -> ValueError, FileError -> OSError, OutOfMemory -> MemoryError.
@@ -16,7 +16,7 @@
 #include <utility>
 #include <vector>
 
-#include "engine/qlift.hpp"
+#include "engine/api/qlift.hpp"
 #include "python/archive_jobs.hpp"
 #include "python/arrays.hpp"
 #include "python/decomposition.hpp"

@@ -1,4 +1,4 @@
-// Resampling and recognition features over strided views (engine/qlift.hpp): the computations
+// Resampling and recognition features over strided views (engine/api/qlift.hpp): the computations
 // of `qlift resample` and `qlift features` (engine/jobs/resample_archive.cpp,
 // engine/jobs/feature_archive.cpp) for one clip held by the caller.
 
@@ -8,11 +8,11 @@
 #include <vector>
 
 #include "base/levels.hpp"
-#include "engine/api/errors.hpp"
-#include "engine/features.hpp"
-#include "engine/planes.hpp"
-#include "engine/qlift.hpp"
-#include "engine/resample.hpp"
+#include "engine/api/detail/errors.hpp"
+#include "engine/analysis/features.hpp"
+#include "engine/transform/planes.hpp"
+#include "engine/api/qlift.hpp"
+#include "engine/analysis/resample.hpp"
 
 namespace qlift {
 namespace {

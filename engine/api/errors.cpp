@@ -1,4 +1,4 @@
-#include "engine/api/errors.hpp"
+#include "engine/api/detail/errors.hpp"
 
 #include <cstring>
 #include <exception>
@@ -8,7 +8,7 @@
 
 #include "engine/jobs/archive_transform.hpp"
 #include "engine/jobs/common.hpp"
-#include "engine/transform.hpp"
+#include "engine/transform/transform.hpp"
 #include "io/archive.hpp"
 #include "io/bvh.hpp"
 #include "io/bvh_write.hpp"

@@ -1,14 +1,14 @@
-// qlift export (engine/qlift_jobs.hpp, export_bvh): clips back to BVH, each file written whole or
+// qlift export (engine/api/jobs.hpp, export_bvh): clips back to BVH, each file written whole or
 // not at all; a long clip in blocks of frames, so that memory follows the block, not the clip.
 
 #include <algorithm>
 #include <array>
 #include <memory>
 
-#include "engine/api/job_control.hpp"
+#include "engine/api/detail/job_control.hpp"
 #include "engine/jobs/common.hpp"
 #include "engine/jobs/pipeline.hpp"
-#include "engine/qlift.hpp"
+#include "engine/api/qlift.hpp"
 #include "io/bvh_write.hpp"
 #include "io/quote.hpp"
 

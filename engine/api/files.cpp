@@ -1,13 +1,13 @@
-// BVH reading, archive reading and writing, and the archive jobs (engine/qlift.hpp), over io/ and
+// BVH reading, archive reading and writing, and the archive jobs (engine/api/qlift.hpp), over io/ and
 // engine/jobs/.
 
 #include <cstdint>
 #include <string>
 #include <utility>
 
-#include "engine/api/errors.hpp"
+#include "engine/api/detail/errors.hpp"
 #include "engine/jobs/common.hpp"
-#include "engine/qlift.hpp"
+#include "engine/api/qlift.hpp"
 #include "io/archive.hpp"
 #include "io/bvh.hpp"
 

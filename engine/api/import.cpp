@@ -1,4 +1,4 @@
-// qlift import (engine/qlift_jobs.hpp, import_bvh): BVH files and folders into one archive,
+// qlift import (engine/api/jobs.hpp, import_bvh): BVH files and folders into one archive,
 // parsed in parallel, written in order.
 
 #include <algorithm>
@@ -9,10 +9,10 @@
 #include <memory>
 #include <optional>
 
-#include "engine/api/job_control.hpp"
+#include "engine/api/detail/job_control.hpp"
 #include "engine/jobs/common.hpp"
 #include "engine/jobs/pipeline.hpp"
-#include "engine/qlift.hpp"
+#include "engine/api/qlift.hpp"
 #include "io/bvh.hpp"
 #include "io/compression.hpp"
 #include "io/bvh_write.hpp"

@@ -1,7 +1,7 @@
-// slerp, squad, bezier over arrays (engine/qlift.hpp): base/quat.hpp's formulas, element by element.
+// slerp, squad, bezier over arrays (engine/api/qlift.hpp): base/quat.hpp's formulas, element by element.
 
 #include "base/quat.hpp"
-#include "engine/qlift.hpp"
+#include "engine/api/qlift.hpp"
 
 namespace qlift {
 namespace {

@@ -1,4 +1,4 @@
-// The archive jobs of the public API (engine/qlift_jobs.hpp) over engine/jobs/: decompose,
+// The archive jobs of the public API (engine/api/jobs.hpp) over engine/jobs/: decompose,
 // reconstruct, denoise, resample and features of an archive, with progress reported to a
 // JobObserver, a CancelFlag checked between clips and blocks, and the API's exceptions.
 
@@ -6,14 +6,14 @@
 #include <string>
 #include <utility>
 
-#include "engine/api/errors.hpp"
-#include "engine/api/job_control.hpp"
-#include "engine/denoise.hpp"
+#include "engine/api/detail/errors.hpp"
+#include "engine/api/detail/job_control.hpp"
+#include "engine/denoise/denoise.hpp"
 #include "engine/jobs/archive_transform.hpp"
 #include "engine/jobs/common.hpp"
 #include "engine/jobs/feature_archive.hpp"
 #include "engine/jobs/resample_archive.hpp"
-#include "engine/qlift.hpp"
+#include "engine/api/qlift.hpp"
 #include "io/archive.hpp"
 #include "io/compression.hpp"
 #include "io/quote.hpp"

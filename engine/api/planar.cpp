@@ -1,5 +1,5 @@
-// PlanarDecomposition (engine/qlift.hpp): a decomposition left in the engine's planes. The
-// round trip through it (engine/view_transforms.hpp): decompose = the forward with the transpose
+// PlanarDecomposition (engine/api/qlift.hpp): a decomposition left in the engine's planes. The
+// round trip through it (engine/interleaved/fused.hpp): decompose = the forward with the transpose
 // in (unit check, renormalization) fused into its wavefront; reconstruct = the inverse with the
 // copy of the planes (renormalized as the copy goes) and the transpose out fused into it.
 
@@ -7,13 +7,13 @@
 #include <memory>
 #include <string>
 
-#include "engine/api/errors.hpp"
-#include "engine/api/unit_check.hpp"
-#include "engine/planes.hpp"
-#include "engine/qlift.hpp"
-#include "engine/view_planes.hpp"
-#include "engine/view_transforms.hpp"
-#include "engine/transform.hpp"
+#include "engine/api/detail/errors.hpp"
+#include "engine/api/detail/unit_check.hpp"
+#include "engine/transform/planes.hpp"
+#include "engine/api/qlift.hpp"
+#include "engine/interleaved/transpose.hpp"
+#include "engine/interleaved/fused.hpp"
+#include "engine/transform/transform.hpp"
 
 namespace qlift {
 

@@ -1,4 +1,4 @@
-// decompose / reconstruct / denoise over strided views (engine/qlift.hpp): check the contract,
+// decompose / reconstruct / denoise over strided views (engine/api/qlift.hpp): check the contract,
 // transpose into the engine's planes, transform, gather the bands back out.
 
 #include <algorithm>
@@ -6,14 +6,14 @@
 #include <cmath>
 #include <string>
 
-#include "engine/api/errors.hpp"
-#include "engine/api/unit_check.hpp"
-#include "engine/denoise.hpp"
-#include "engine/view_planes.hpp"
-#include "engine/view_transforms.hpp"
-#include "engine/planes.hpp"
-#include "engine/qlift.hpp"
-#include "engine/transform.hpp"
+#include "engine/api/detail/errors.hpp"
+#include "engine/api/detail/unit_check.hpp"
+#include "engine/denoise/denoise.hpp"
+#include "engine/interleaved/transpose.hpp"
+#include "engine/interleaved/fused.hpp"
+#include "engine/transform/planes.hpp"
+#include "engine/api/qlift.hpp"
+#include "engine/transform/transform.hpp"
 
 namespace qlift {
 namespace {

@@ -11,7 +11,7 @@
 #include "engine/jobs/common.hpp"
 #include "engine/jobs/pipeline.hpp"
 #include "engine/jobs/profile.hpp"
-#include "engine/transform.hpp"
+#include "engine/transform/transform.hpp"
 #include "io/archive.hpp"
 #include "io/chunks.hpp"
 #include "io/raw_rows.hpp"
@@ -214,7 +214,7 @@ struct ClipJob {
     io::ChunkLayout layout;      // the input's rotations
     io::Compression compression;  // the output's rotations or wavelet group
     io::ChunkLayout out_layout;  // the output's rotations (reconstruct, denoise)
-    // Thresholds on a clip of several blocks: the passes' state (engine/denoise.hpp).
+    // Thresholds on a clip of several blocks: the passes' state (engine/denoise/denoise.hpp).
     std::shared_ptr<ThresholdStream<T>> stream;
     std::shared_ptr<RawTargets> raw = std::make_shared<RawTargets>();
 

@@ -2,7 +2,7 @@
 // An archive transform in one call: decompose, reconstruct or denoise the selected clips of an
 // archive into a new one. Clip by clip, read and written in order, transformed in parallel, a
 // few clips in memory at a time; a clip longer than one block is processed in frame blocks the
-// same way (engine/blocks.hpp), so memory follows the block length, not the clip length, and the
+// same way (engine/transform/frame_blocks.hpp), so memory follows the block length, not the clip length, and the
 // result is bitwise the same.
 //
 // The three commands are one job: read a clip's input (its rotations, or its wavelet group for
@@ -18,9 +18,9 @@
 #include <string_view>
 #include <vector>
 
-#include "engine/blocks.hpp"
-#include "engine/denoise.hpp"
-#include "engine/exec.hpp"
+#include "engine/transform/frame_blocks.hpp"
+#include "engine/denoise/denoise.hpp"
+#include "engine/parallel/exec.hpp"
 #include "engine/jobs/block_transforms.hpp"
 #include "base/scheme.hpp"
 #include "io/compression.hpp"
@@ -41,7 +41,7 @@ struct TransformRequest {
     Scheme scheme = Scheme::linear;  ///< decompose, denoise (reconstruct uses the stored one)
     int levels = 0;                  ///< decompose, denoise (reconstruct uses the stored one)
     int zero = 0;                    ///< denoise: the finest levels whose details are reset
-    /// denoise: thresholds (engine/denoise.hpp) instead of resetting `zero` levels; levels = 0 then
+    /// denoise: thresholds (engine/denoise/denoise.hpp) instead of resetting `zero` levels; levels = 0 then
     /// picks default_denoise_levels(frames). A clip longer than a block is read three times (noise,
     /// the rules' details, the denoise: ThresholdStream), bitwise what one piece gives.
     std::optional<ThresholdOptions> thresholds;

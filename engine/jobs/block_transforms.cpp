@@ -5,10 +5,10 @@
 #include <xsimd/xsimd.hpp>
 #include <string>
 
-#include "engine/planes.hpp"
+#include "engine/transform/planes.hpp"
 #include "base/quat.hpp"
-#include "engine/transform.hpp"
-#include "engine/view_planes.hpp"
+#include "engine/transform/transform.hpp"
+#include "engine/interleaved/transpose.hpp"
 
 namespace qlift::jobs {
 namespace {

@@ -1,14 +1,14 @@
 #pragma once
 // The bridge between archive arrays (interleaved, io/) and the engine's planes: decomposition,
-// reconstruction and denoising of a clip, or of one frame block of it (engine/blocks.hpp), in
+// reconstruction and denoising of a clip, or of one frame block of it (engine/transform/frame_blocks.hpp), in
 // the clip's own precision. A block's functions take the block's window and return only the
 // block's share of the result, so that no window-sized copy is made beyond the planes.
 
 #include <cstddef>
 
-#include "engine/blocks.hpp"
-#include "engine/denoise.hpp"
-#include "engine/exec.hpp"
+#include "engine/transform/frame_blocks.hpp"
+#include "engine/denoise/denoise.hpp"
+#include "engine/parallel/exec.hpp"
 #include "base/scheme.hpp"
 #include "io/archive.hpp"
 
@@ -30,13 +30,13 @@ template <class T>
 io::QuatArray<T> denoise_block(const io::QuatArray<T>& window, const FrameBlock& b, Scheme scheme, int levels, int zero,
                                const Exec& exec);
 
-/// The whole clip denoised by thresholds (engine/denoise.hpp); `noise` receives the estimated noise
+/// The whole clip denoised by thresholds (engine/denoise/denoise.hpp); `noise` receives the estimated noise
 /// per axis, mean over the joints (radians).
 template <class T>
 io::QuatArray<T> threshold_denoise_clip(const io::QuatArray<T>& clip, Scheme scheme, int levels,
                                         const ThresholdOptions& options, const Exec& exec, double& noise);
 
-/// A clip longer than one block denoised by thresholds (engine/denoise.hpp, ThresholdStream):
+/// A clip longer than one block denoised by thresholds (engine/denoise/denoise.hpp, ThresholdStream):
 /// passes 1 and 2 see every block's window (input frames [b.begin, b.end)), pass 3 gives frames
 /// [b.first, b.last) of the denoised clip, bitwise what threshold_denoise_clip() gives.
 template <class T>

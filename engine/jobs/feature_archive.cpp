@@ -8,7 +8,7 @@
 #include "base/levels.hpp"
 #include "engine/jobs/common.hpp"
 #include "engine/jobs/pipeline.hpp"
-#include "engine/resample.hpp"
+#include "engine/analysis/resample.hpp"
 #include "io/archive.hpp"
 #include "io/feature_table.hpp"
 

@@ -1,6 +1,6 @@
 #pragma once
 // qlift features as one call: the features of every selected clip of an archive
-// (engine/features.hpp), one row per clip or per window, written as HDF5 or CSV
+// (engine/analysis/features.hpp), one row per clip or per window, written as HDF5 or CSV
 // (io/feature_table.hpp). Clips are read in order and computed in parallel; the table is written
 // at the end, atomically.
 //
@@ -14,7 +14,7 @@
 #include <string>
 #include <vector>
 
-#include "engine/features.hpp"
+#include "engine/analysis/features.hpp"
 
 namespace qlift::jobs {
 

@@ -8,8 +8,8 @@
 
 // oneTBB orders the pipeline's stages (one serial filter call after the other; a token's stages
 // one after the other) inside its library; under TSan the order is announced where it is made
-// (engine/thread_order.hpp), so that what TSan reports is what the pipeline does not order.
-#include "engine/thread_order.hpp"
+// (engine/parallel/thread_order.hpp), so that what TSan reports is what the pipeline does not order.
+#include "engine/parallel/thread_order.hpp"
 
 namespace qlift::jobs {
 namespace {

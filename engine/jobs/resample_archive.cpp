@@ -6,7 +6,7 @@
 
 #include "engine/jobs/common.hpp"
 #include "engine/jobs/pipeline.hpp"
-#include "engine/resample.hpp"
+#include "engine/analysis/resample.hpp"
 #include "io/archive.hpp"
 
 namespace qlift::jobs {

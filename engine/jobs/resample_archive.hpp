@@ -1,6 +1,6 @@
 #pragma once
 // qlift resample as one call: every selected clip of an archive to another frame rate
-// (engine/resample.hpp) into a new archive. Per clip: rotations resampled with the chosen curve,
+// (engine/analysis/resample.hpp) into a new archive. Per clip: rotations resampled with the chosen curve,
 // translations (if present, [frames, joints, 3]) linearly, frame_rate set to the new rate, every
 // other member carried through unchanged — except a wavelet group, which describes the old
 // frames and is dropped (a clip already at the rate is copied whole, its wavelet group kept).
@@ -12,7 +12,7 @@
 #include <vector>
 
 #include "base/interp.hpp"
-#include "engine/exec.hpp"
+#include "engine/parallel/exec.hpp"
 
 namespace qlift::jobs {
 

@@ -1,4 +1,4 @@
-"""The Python module qlift (python/qlift_module.cpp), run by tests/python_test.sh from ctest.
+"""The Python module qlift (python/qlift_module.cpp), run by tests/python/python_test.sh from ctest.
 
 References are independent of the module: the CLI's output files, rotation angles computed here
 with numpy, closed forms, and identities (reconstruct(decompose(q)) == q to rounding).

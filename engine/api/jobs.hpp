@@ -1,0 +1,199 @@
+#pragma once
+// qlift's public C++ API, part two: the dataset-scale jobs the qlift command runs, one call each
+// (engine/api/qlift.hpp includes this header; include that one). Import BVH files into an archive,
+// export clips as BVH, decompose / reconstruct / denoise an archive (run_archive_job), resample
+// it, compute its features, list its clips. Every job reads its input read-only and writes its
+// output atomically (a temporary renamed when complete; nothing is left on failure), and gives
+// bitwise what the command writes for the same options.
+//
+// Progress goes to a JobObserver (plain virtuals, called from the thread that writes, one call
+// at a time, in order); a CancelFlag stops a job between clips or blocks (Cancelled, nothing
+// left). Errors are the API's (InputError, FileError, OutOfMemory) with the command's one-line
+// messages (file, clip, dataset, what was expected); by default they name the API's options
+// ("overwrite replaces it"), with JobControl::wording = command_line the command's ("use
+// --force to overwrite"), as the qlift executable prints them.
+//
+// The library installs no signal handler: a program that wants SIGINT to stop a job calls
+// CancelFlag::request() from its own handler (async-signal-safe) or from another thread.
+
+#include <atomic>
+#include <cstddef>
+#include <cstdint>
+#include <filesystem>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "engine/api/qlift.hpp"
+
+namespace qlift {
+
+// ---- progress, cancellation, wording -------------------------------------------------------
+
+/// One clip a job has finished (import: one file read). Each job fills the fields it knows (the
+/// others stay 0 / empty).
+struct JobClip {
+    std::string clip;            ///< the clip's name in the archive
+    std::filesystem::path file;  ///< import: the BVH file read; export: the BVH file written
+    bool skipped = false;        ///< import: the file was skipped (JobObserver::skipped said why)
+    std::size_t frames = 0, joints = 0;
+    double frame_rate = 0;       ///< import: the file's rate (1 / Frame Time); resample: the input's rate
+    Scheme scheme = Scheme::linear;  ///< decompose, reconstruct, denoise
+    int levels = 0;              ///< decompose, reconstruct, denoise; features: the levels the clip allowed
+    std::size_t off_unit = 0;    ///< decompose, reconstruct, denoise: quaternions renormalized
+    double mean_change = 0, max_change = 0;  ///< denoise: rotation change per quaternion, radians
+    double noise = 0;            ///< denoise with thresholds: estimated noise per axis, mean over joints, radians
+    /// resample: the frames at the new rate; features: the frames at the common rate.
+    std::size_t frames_out = 0;
+    bool dropped_wavelet = false;  ///< resample: the clip's wavelet group was not carried
+    std::size_t rows = 0;          ///< features: rows of the table
+};
+
+/// Where a job reports how far it is. Every call comes from one thread at a time, in order.
+class JobObserver {
+public:
+    virtual ~JobObserver() = default;
+    /// The job's clips (import: files) are known: `clips` of them will be reported by clip_done.
+    virtual void started(std::size_t /*clips*/) {}
+    /// A long clip is processed in `blocks` frame blocks, each reported by block_done.
+    virtual void blocks_started(const std::string& /*clip*/, std::size_t /*blocks*/) {}
+    /// Frames [first, last) of a long clip are done.
+    virtual void block_done(const std::string& /*clip*/, std::size_t /*first*/, std::size_t /*last*/) {}
+    virtual void blocks_finished(const std::string& /*clip*/) {}
+    virtual void clip_done(const JobClip& /*clip*/) {}
+    /// import: a file not imported; `message` is one line naming it (and the line) and why
+    /// ("walk.bvh:12: expected ..."). Files found in folders are reported before started().
+    virtual void skipped(const std::filesystem::path& /*file*/, const std::string& /*message*/) {}
+};
+
+/// A job's cancellation hook. request() is async-signal-safe (a lock-free atomic store): a
+/// signal handler or another thread may call it. A job checks it before it starts and after
+/// each clip, file and block, and then throws Cancelled, leaving no output.
+class CancelFlag {
+public:
+    void request() noexcept { flag_.store(true, std::memory_order_relaxed); }
+    bool requested() const noexcept { return flag_.load(std::memory_order_relaxed); }
+    void reset() noexcept { flag_.store(false, std::memory_order_relaxed); }
+
+private:
+    std::atomic<bool> flag_{false};
+    static_assert(std::atomic<bool>::is_always_lock_free);
+};
+
+/// Whose options the messages name.
+enum class Wording {
+    api,           ///< the API's: "exists (overwrite replaces it)", "shifts 9 must be ..."
+    command_line,  ///< the qlift command's: "exists (use --force to overwrite)", "--shifts 9 ...";
+                   ///< and memory running out where the job cannot say more is a plain std::bad_alloc
+};
+
+struct JobControl {
+    JobObserver* observer = nullptr;
+    const CancelFlag* cancel = nullptr;
+    Wording wording = Wording::api;
+};
+
+/// The decompose / reconstruct / denoise job (ArchiveJob, engine/api/qlift.hpp) with progress,
+/// cancellation and wording.
+ArchiveJobResult run_archive_job(const ArchiveJob& job, const JobControl& control);
+
+/// The thresholds DenoiseMethod::automatic runs (method threshold with these fields gives the
+/// same result): its scheme, mode, rule and shifts.
+DenoiseOptions automatic_denoise_options() noexcept;
+
+// ---- import and export ---------------------------------------------------------------------
+
+struct ImportJob {
+    /// BVH files, and folders searched recursively for *.bvh (in sorted order). A file names its
+    /// clip by stem; a file found in a folder by its path below the folder, '/' turned into '_'.
+    std::vector<std::filesystem::path> inputs{};
+    std::filesystem::path out{};      ///< the new archive
+    Precision precision = Precision::f32;  ///< of the stored rotations
+    std::string compression{};        ///< of the rotations: "none", "deflate", "deflate:N"; empty: none
+    bool overwrite = false;
+    /// false: a file that cannot be read is reported (JobObserver::skipped) and skipped; true:
+    /// the job fails on the first one, importing nothing.
+    bool strict = false;
+    std::uint64_t max_bvh_bytes = std::uint64_t(1) << 30;  ///< a larger file is refused (skipped)
+    int threads = 0;                  ///< files parsed in parallel (0: all cores)
+};
+struct ImportResult {
+    std::size_t clips = 0, skipped = 0;  ///< clips imported, files skipped
+    std::size_t frames = 0;              ///< frames imported, over every clip
+    std::size_t max_joints = 0;
+};
+/// FileError when no file can be imported (or, strict, when one cannot), when two files would
+/// name the same clip, or when an input is missing.
+ImportResult import_bvh(const ImportJob& job, const JobControl& control = {});
+
+struct ExportJob {
+    std::filesystem::path in{};     ///< an archive made by import (clips keep their BVH hierarchy)
+    std::filesystem::path out_dir{};  ///< <out_dir>/<clip>.bvh; created if missing
+    std::vector<std::string> clips{}; ///< empty: every clip
+    bool overwrite = false;         ///< replace existing BVH files
+    std::size_t block_frames = 0;   ///< clips longer than this are written in blocks (0: about 64 MiB of motion)
+    int threads = 0;
+};
+struct ExportResult {
+    std::size_t clips = 0;
+};
+/// Writes every selected clip back as BVH; the whole set appears or nothing does.
+ExportResult export_bvh(const ExportJob& job, const JobControl& control = {});
+
+// ---- resampling and features of an archive ------------------------------------------------
+
+struct ResampleJob {
+    std::filesystem::path in{}, out{};
+    double rate = 0;                 ///< Hz, finite and > 0
+    Interp method = Interp::squad;
+    bool overwrite = false;
+    std::vector<std::string> clips{};  ///< empty: every clip
+    Exec exec{};
+};
+struct ResampleJobResult {
+    std::size_t clips = 0;
+    std::size_t dropped_wavelets = 0;  ///< stale wavelet groups not carried
+};
+/// Every selected clip at `rate` Hz (resample() per clip; translations linearly; frame_rate
+/// updated; a stale wavelet group dropped), bitwise what `qlift resample` writes.
+ResampleJobResult resample_archive(const ResampleJob& job, const JobControl& control = {});
+
+struct FeaturesJob {
+    std::filesystem::path in{};
+    std::filesystem::path out{};      ///< *.csv: CSV with a header row; otherwise HDF5
+    /// scheme, levels, rate, method, frame, all_statistics, window (> 0: one row per window),
+    /// hop (0: the window), exec.
+    FeaturesOptions options{};
+    bool overwrite = false;
+    std::vector<std::string> clips{};  ///< empty: every clip; they must share one skeleton
+};
+struct FeaturesJobResult {
+    std::size_t clips = 0, rows = 0, columns = 0;
+    std::size_t short_clips = 0;  ///< clips (or windows) decomposed into fewer levels than asked
+};
+/// The features table of every selected clip (features() per clip), written as `qlift features` does.
+FeaturesJobResult features_archive(const FeaturesJob& job, const JobControl& control = {});
+
+// ---- small helpers the command shares -----------------------------------------------------
+
+/// The named clips of `archive` in the order given (every clip, sorted, when `names` is
+/// empty); FileError for an unknown or repeated name, or an archive without clips.
+std::vector<std::string> select_clips(const Archive& archive, const std::vector<std::string>& names);
+
+/// Whether `s` is a compression the jobs accept: "none", "deflate", "deflate:1" .. "deflate:9".
+bool valid_compression(const std::string& s) noexcept;
+
+/// A name, token or path as messages echo it: one line of printable text (controls and invalid
+/// UTF-8 escaped).
+std::string escaped(std::string_view s);
+/// The same in single quotes (a quote inside as \'), cut after a few hundred characters.
+std::string in_quotes(std::string_view s);
+
+/// For executables, once, before any other call: skips HDF5's library cleanup at exit, which after
+/// some damaged files prints "HDF5: infinite loop closing library" and a page of object codes
+/// (harmless to skip: every archive is closed explicitly). A process-wide choice, so never made
+/// by the library itself.
+void skip_hdf5_cleanup_at_exit() noexcept;
+
+}  // namespace qlift

@@ -1,0 +1,316 @@
+#include "engine/transform/transform.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <map>
+#include <memory>
+#include <mutex>
+
+#include <tbb/info.h>
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+
+#include "base/quat.hpp"
+#include "engine/transform/frame_pieces.hpp"
+#include "engine/parallel/lane_blocks.hpp"
+#include "engine/parallel/thread_order.hpp"
+#include "kernels/dispatch.hpp"
+
+namespace qlift {
+
+void check_levels(std::size_t frames, int levels) {
+    const int allowed = max_levels(frames);
+    if (levels < 1 || levels > allowed)
+        throw TransformError("cannot decompose " + std::to_string(frames) + " frames into " +
+                             std::to_string(levels) + " levels: " +
+                             (allowed == 0 ? std::string("a level needs at least 2 frames")
+                                           : "allowed 1 to " + std::to_string(allowed) +
+                                                 " (each level needs at least 2 samples)"));
+}
+
+Band detail_band(std::size_t frames, int level) noexcept {
+    return {std::size_t(1) << (level - 1), std::size_t(1) << level, detail_length(frames, level)};
+}
+
+Band coarse_band(std::size_t frames, int levels) noexcept {
+    return {0, std::size_t(1) << levels, level_length(frames, levels)};
+}
+
+namespace {
+
+template <class T>
+kernels::PlanesView<T> view(QuatPlanes<T>& q) noexcept {
+    return {{q.plane(0), q.plane(1), q.plane(2), q.plane(3)}, q.stride(), q.frames()};
+}
+
+// How a transform splits the lanes into blocks, each transformed by one task through all levels
+// as a wavefront over the frames (kernels/levels.hpp), `window` rows at a time.
+//
+// Memory: a block is as wide as possible, whole rows when they fit (up to `widest_block` bytes of
+// each plane's row): a block walks down its columns, and narrow blocks (256 bytes of a 4 KiB row,
+// as before) left the hardware prefetchers half-used pages, measured 1.45x slower for Haar on
+// 1,000 x 8,192 float than whole rows, one thread. The window keeps the rows of one step within
+// about half of L2 (1 MiB here). Threads: at least one block per thread, a multiple of the thread
+// count (TBB halves the range), never narrower than 256 bytes of a row (4 lines: two tasks sharing
+// each row's line pairs each pull the whole rows through memory, measured 2.3x slower on 64 x
+// 131072; 128-byte blocks there took 1.8x the CPU time of one task, on a loaded machine). Lanes are
+// independent and any window computes the same: every split gives bitwise the same result.
+template <class T>
+constexpr std::size_t widest_block = 4096 / sizeof(T);  // lanes: 4 KiB of each plane's row
+template <class T>
+constexpr std::size_t narrowest_block = 4 * lane_pad<T>;  // lanes: 256 bytes
+
+struct Split {
+    std::size_t block, blocks, window;
+};
+
+template <class T>
+Split split_lanes(std::size_t stride, int threads) noexcept {
+    const std::size_t pad = lane_pad<T>;
+    std::size_t blocks = (stride + widest_block<T> - 1) / widest_block<T>;
+    if (threads > 1) blocks = (std::max(blocks, std::size_t(threads)) + threads - 1) / threads * threads;
+    std::size_t block = ((stride + blocks - 1) / blocks + pad - 1) / pad * pad;
+    block = std::max(block, std::min(stride, narrowest_block<T>));
+    blocks = (stride + block - 1) / block;
+    const std::size_t rows = (std::size_t(512) << 10) / (block * 4 * sizeof(T));
+    return {block, blocks, std::clamp<std::size_t>(rows, 16, 256)};
+}
+
+// One arena per thread count, kept for the process: an arena made per call measured losing its
+// worker on back-to-back calls (1 thread's throughput with 2 asked).
+tbb::task_arena& arena_for(int threads) {
+    static std::mutex guard;
+    static std::map<int, std::unique_ptr<tbb::task_arena>> arenas;
+    const std::lock_guard<std::mutex> lock(guard);
+    auto& a = arenas[threads];
+    if (!a) a = std::make_unique<tbb::task_arena>(threads);
+    return *a;
+}
+
+// Planes in another layout, as run() sees them (transform_blocks over a view): stride() is the
+// lanes, view() the rows' own stride. Always whole_rows: the frame pieces, which offset rows by
+// stride(), are never taken for them.
+template <class T>
+struct ViewedPlanes {
+    kernels::PlanesView<T> v;
+    std::size_t lanes;
+    std::size_t frames() const noexcept { return v.frames; }
+    std::size_t stride() const noexcept { return lanes; }
+};
+template <class T>
+kernels::PlanesView<T> view(ViewedPlanes<T>& q) noexcept {
+    return q.v;
+}
+
+// One block of all lanes (whole_rows).
+template <class T>
+Split whole_block(std::size_t stride) noexcept {
+    const std::size_t rows = (std::size_t(512) << 10) / (stride * 4 * sizeof(T));
+    return {stride, 1, std::clamp<std::size_t>(rows, 16, 256)};
+}
+
+template <class T, template <class> class Planes>
+void run(Planes<T>& q, kernels::Direction d, Scheme scheme, int levels, const Exec& exec,
+         const kernels::LevelHooks* per_block = nullptr, bool whole_rows = false,
+         const kernels::PlanesView<const T>* source = nullptr, const kernels::InterleavedView<T>* input = nullptr) {
+    check_levels(q.frames(), levels);
+    const Arch arch = exec.arch ? *exec.arch : default_arch();
+    if (!arch_supported(arch))
+        throw TransformError("architecture " + std::string(arch_name(arch)) + " is not supported by this CPU (best: " +
+                             std::string(arch_name(best_arch())) + ")");
+    const kernels::ArchKernels<T> k = kernels::kernels_for<T>(arch);
+    const kernels::PlanesView<T> v = view(q);
+    const std::size_t stride = q.stride();
+    const int threads = exec.threads > 0 ? exec.threads : tbb::info::default_concurrency();
+    // Haar with no more lane blocks than threads (tall, thin shapes such as 64 x 131072, and
+    // 1000 x 8192 double on two cores) splits the frames too (below): a task per lane block
+    // would be one per thread, and a static split waits for the slower core (with both busy, one
+    // of this VM's two vCPUs measured 5-17% slower); several pieces per thread balance themselves.
+    const std::size_t period = std::size_t(1) << levels;
+    const bool frame_pieces = !whole_rows && scheme == Scheme::haar && threads > 1 &&
+                              split_lanes<T>(stride, 1).blocks <= std::size_t(threads) && q.frames() >= 8 * period;
+    // Linear: the same for fewer lane blocks than threads, in pieces with their context
+    // (engine/transform/frame_pieces.hpp); not with per-block hooks (a piece's rows are transformed twice).
+    const std::size_t linear_pieces = !whole_rows && !per_block && !source && !input && scheme == Scheme::linear && threads > 1 &&
+                                              d != kernels::Direction::round_trip &&
+                                              split_lanes<T>(stride, 1).blocks < std::size_t(threads)
+                                          ? linear_frame_pieces(q.frames(), levels, threads)
+                                          : 1;
+    if (linear_pieces > 1) {
+        const Split whole = split_lanes<T>(stride, 1), zones = split_lanes<T>(stride, threads);
+        run_linear_frame_pieces(k, v, d, levels, linear_pieces, threads, whole.block, whole.window, zones.block,
+                                zones.window);
+        return;
+    }
+    const Split split = whole_rows ? whole_block<T>(stride) : split_lanes<T>(stride, frame_pieces ? 1 : threads);
+    const std::size_t block = split.block, blocks = split.blocks, window = split.window;
+    // One block's driver, with its hooks (transform_blocks) if any.
+    auto levels_of = [&](const kernels::PlanesView<T>& part, std::size_t frame0, std::size_t lane0) {
+        const std::size_t lanes = std::min(block, stride - lane0);
+        HookBlock b{per_block ? per_block->ctx : nullptr, lane0, lanes, frame0};
+        kernels::LevelHooks h = per_block ? *per_block : kernels::LevelHooks{};
+        h.ctx = &b;
+        if (source) {  // the out-of-place inverse: the source's rows of the same frames
+            const std::size_t o = frame0 * source->stride;
+            const kernels::PlanesView<const T> from{{source->plane[0] + o, source->plane[1] + o, source->plane[2] + o,
+                                                     source->plane[3] + o},
+                                                    source->stride, part.frames};
+            return k.inverse_from(from, part, scheme, levels, lane0, lanes, window, per_block ? &h : nullptr);
+        }
+        if (input) {  // the forward from an interleaved input: its frames of the same rows
+            const kernels::InterleavedView<T> from{input->q + std::ptrdiff_t(frame0) * input->frame_stride,
+                                                   input->frame_stride, input->joints};
+            return k.forward_from(from, part, scheme, levels, lane0, lanes, window, per_block ? &h : nullptr);
+        }
+        if (!per_block) return k.levels(d, part, scheme, levels, lane0, lanes, window, nullptr);
+        k.levels(d, part, scheme, levels, lane0, lanes, window, &h);
+    };
+    auto run_blocks = [&](std::size_t b0, std::size_t b1) {
+        for (std::size_t b = b0; b < b1; ++b) levels_of(v, 0, b * block);
+    };
+    // Haar: blocks of 2^levels frames are independent (each level pairs rows within its block),
+    // so when there are fewer lane blocks than threads the frames are split too, into pieces of
+    // whole 2^levels blocks; the last piece takes the rest, as one transform would. The same
+    // arithmetic on the same rows: bitwise the same.
+    const std::size_t pieces_per_block =
+        frame_pieces ? std::min<std::size_t>(4 * std::size_t(threads), q.frames() / (4 * period)) : 1;
+    if (pieces_per_block > 1) {
+        const std::size_t piece = (q.frames() / pieces_per_block) / period * period;  // >= 4 periods
+        auto run_pieces = [&](std::size_t t0, std::size_t t1) {
+            for (std::size_t t = t0; t < t1; ++t) {
+                const std::size_t b = t / pieces_per_block, p = t % pieces_per_block;
+                const std::size_t f0 = p * piece, f1 = p + 1 == pieces_per_block ? q.frames() : f0 + piece;
+                const kernels::PlanesView<T> part{{v.plane[0] + f0 * stride, v.plane[1] + f0 * stride,
+                                                   v.plane[2] + f0 * stride, v.plane[3] + f0 * stride},
+                                                  stride, f1 - f0};
+                levels_of(part, f0, b * block);
+            }
+        };
+        arena_for(threads).execute([&] { parallel_blocks(blocks * pieces_per_block, run_pieces); });
+        return;
+    }
+    if (threads == 1 || blocks == 1) {
+        run_blocks(0, blocks);
+        return;
+    }
+    arena_for(threads).execute([&] { parallel_blocks(blocks, run_blocks); });
+}
+
+}  // namespace
+
+void run_in_arena(int threads, const std::function<void()>& f) { arena_for(threads).execute(f); }
+
+template <class T>
+void forward(QuatPlanes<T>& q, Scheme scheme, int levels, const Exec& exec) {
+    run(q, kernels::Direction::forward, scheme, levels, exec);
+}
+
+template <class T>
+void inverse(QuatPlanes<T>& q, Scheme scheme, int levels, const Exec& exec) {
+    run(q, kernels::Direction::inverse, scheme, levels, exec);
+}
+
+template <class T>
+void transform_blocks(QuatPlanes<T>& q, kernels::Direction d, Scheme scheme, int levels,
+                      const kernels::LevelHooks& per_block, const Exec& exec) {
+    run(q, d, scheme, levels, exec, &per_block);
+}
+
+template <class T>
+void transform_blocks(const kernels::PlanesView<T>& v, std::size_t lanes, kernels::Direction d, Scheme scheme, int levels,
+                      const kernels::LevelHooks& per_block, const Exec& exec) {
+    ViewedPlanes<T> q{v, lanes};
+    run(q, d, scheme, levels, exec, &per_block, true);
+}
+
+template <class T>
+void inverse_blocks_from(const kernels::PlanesView<const T>& source, QuatPlanes<T>& q, Scheme scheme, int levels,
+                         const kernels::LevelHooks& per_block, const Exec& exec) {
+    run(q, kernels::Direction::inverse, scheme, levels, exec, &per_block, false, &source);
+}
+
+template <class T>
+void inverse_blocks_from(const kernels::PlanesView<const T>& source, const kernels::PlanesView<T>& v, std::size_t lanes,
+                         Scheme scheme, int levels, const kernels::LevelHooks& per_block, const Exec& exec) {
+    ViewedPlanes<T> q{v, lanes};
+    run(q, kernels::Direction::inverse, scheme, levels, exec, &per_block, true, &source);
+}
+
+template <class T>
+void forward_blocks_from(const kernels::InterleavedView<T>& input, QuatPlanes<T>& q, Scheme scheme, int levels,
+                         const kernels::LevelHooks& per_block, const Exec& exec) {
+    run(q, kernels::Direction::forward, scheme, levels, exec, &per_block, false,
+        static_cast<const kernels::PlanesView<const T>*>(nullptr), &input);
+}
+
+template <class T>
+void renormalize(QuatPlanes<T>& q) noexcept {
+    renormalize_rows(q, 0, q.frames());
+}
+
+template <class T>
+void renormalize_rows(QuatPlanes<T>& q, std::size_t first, std::size_t last) noexcept {
+    const std::size_t o = first * q.stride(), n = (last - first) * q.stride();
+    renormalize_span(q.plane(0) + o, q.plane(1) + o, q.plane(2) + o, q.plane(3) + o, n);
+}
+
+template <class T>
+void renormalize_span(T* w, T* x, T* y, T* z, std::size_t n) noexcept {
+    constexpr T unit_to_rounding = 64 * std::numeric_limits<T>::epsilon();
+    for (std::size_t i = 0; i < n; ++i) {
+        const Quat<T> p{w[i], x[i], y[i], z[i]};
+        if (std::abs(norm2(p) - T(1)) <= unit_to_rounding) continue;
+        const Quat<T> u = normalize(p);
+        w[i] = u.w, x[i] = u.x, y[i] = u.y, z[i] = u.z;
+    }
+}
+
+template <class T>
+void reset_details(QuatPlanes<T>& q, int zero) {
+    for (int j = 1; j <= zero; ++j) {
+        const Band b = detail_band(q.frames(), j);
+        for (std::size_t k = 0; k < b.count; ++k) {
+            const std::size_t r = b.first + k * b.step;
+            for (std::size_t p = 0; p < 4; ++p) {
+                T* row = q.plane(p) + r * q.stride();
+                std::fill(row, row + q.stride(), p == 0 ? T(1) : T(0));
+            }
+        }
+    }
+}
+
+template <class T>
+void denoise(QuatPlanes<T>& q, Scheme scheme, int levels, int zero, const Exec& exec) {
+    check_levels(q.frames(), levels);
+    if (zero < 0 || zero > levels)
+        throw TransformError("cannot reset the details of " + std::to_string(zero) + " levels of a " +
+                             std::to_string(levels) + "-level decomposition (allowed 0 to " +
+                             std::to_string(levels) + ")");
+    forward(q, scheme, levels, exec);
+    reset_details(q, zero);
+    inverse(q, scheme, levels, exec);
+}
+
+#define QLIFT_INSTANTIATE(T)                                   \
+    template void forward<T>(QuatPlanes<T>&, Scheme, int, const Exec&); \
+    template void inverse<T>(QuatPlanes<T>&, Scheme, int, const Exec&); \
+    template void reset_details<T>(QuatPlanes<T>&, int);       \
+    template void renormalize<T>(QuatPlanes<T>&) noexcept;     \
+    template void renormalize_rows<T>(QuatPlanes<T>&, std::size_t, std::size_t) noexcept; \
+    template void renormalize_span<T>(T*, T*, T*, T*, std::size_t) noexcept; \
+    template void transform_blocks<T>(QuatPlanes<T>&, kernels::Direction, Scheme, int, const kernels::LevelHooks&, const Exec&); \
+    template void transform_blocks<T>(const kernels::PlanesView<T>&, std::size_t, kernels::Direction, Scheme, int, \
+                                      const kernels::LevelHooks&, const Exec&);                                  \
+    template void denoise<T>(QuatPlanes<T>&, Scheme, int, int, const Exec&);                                       \
+    template void inverse_blocks_from<T>(const kernels::PlanesView<const T>&, QuatPlanes<T>&, Scheme, int,          \
+                                         const kernels::LevelHooks&, const Exec&);                                  \
+    template void inverse_blocks_from<T>(const kernels::PlanesView<const T>&, const kernels::PlanesView<T>&,        \
+                                         std::size_t, Scheme, int, const kernels::LevelHooks&, const Exec&); \
+    template void forward_blocks_from<T>(const kernels::InterleavedView<T>&, QuatPlanes<T>&, Scheme, int,           \
+                                         const kernels::LevelHooks&, const Exec&);
+QLIFT_INSTANTIATE(float)
+QLIFT_INSTANTIATE(double)
+#undef QLIFT_INSTANTIATE
+
+}  // namespace qlift

@@ -1,0 +1,33 @@
+#!/usr/bin/env bash
+# ctest smoke test of bench/quality --quick (tests/data, 600 frames, sigma 0.5 and 2): the table and
+# the plot are written, and the automatic default beats the noisy input on every clip by 20%.
+#   tests/scripts/quality_test.sh PATH/TO/qlift
+# Exits 77 (ctest: skipped) when Debian's python3-numpy/scipy/pywt/h5py/matplotlib are missing.
+set -euo pipefail
+here=$(cd "$(dirname "$0")" && pwd)
+root=$(dirname "$(dirname "$here")")
+qlift=${1:?usage: tests/scripts/quality_test.sh PATH/TO/qlift}
+if ! /usr/bin/python3 -c 'import numpy, scipy, pywt, h5py, matplotlib' 2>/dev/null; then
+  echo "quality_test: python3-numpy/scipy/pywt/h5py/matplotlib missing (scripts/setup installs them): skipped"
+  exit 77
+fi
+if grep -q __asan_init "$qlift" 2>/dev/null; then
+  echo "quality_test: a sanitizer build (the benchmark's runs would take minutes at -O0): skipped"
+  exit 77
+fi
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+/usr/bin/python3 "$root/bench/quality" --quick --qlift "$qlift" --out "$tmp" --threads 1 >/dev/null
+test -s "$tmp/quality.md" && test -s "$tmp/quality.png"
+/usr/bin/python3 - "$tmp/quality.json" <<'PY'
+import json, sys
+d = json.load(open(sys.argv[1]))
+auto, noisy = d["qlift default (automatic)"], d["noisy input"]
+for s in auto:
+    for clip, f in auto[s].items():
+        assert f["mean"] < 0.8 * noisy[s][clip]["mean"], (s, clip, f["mean"], noisy[s][clip]["mean"])
+        assert not f["worse"], (s, clip, f)
+        # (the first and last frames alone are not asserted: the default does not yet always beat the
+        # noisy input there; README "Denoising" reports how often)
+print("quality_test: ok")
+PY
