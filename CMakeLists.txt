@@ -184,9 +184,10 @@ endif()
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
 # The public header and what it includes (engine/api/qlift.hpp lists them), below include/qlift.
-install(FILES engine/api/qlift.hpp engine/api/jobs.hpp DESTINATION include/qlift/engine/api)
+install(FILES engine/api/qlift.hpp engine/api/transforms.hpp engine/api/planar.hpp engine/api/archives.hpp engine/api/jobs.hpp
+        DESTINATION include/qlift/engine/api)
 install(FILES engine/parallel/exec.hpp DESTINATION include/qlift/engine/parallel)
-install(FILES base/arch.hpp base/errors.hpp base/arrays.hpp base/levels.hpp base/scheme.hpp base/threshold.hpp base/interp.hpp base/joint_frame.hpp DESTINATION include/qlift/base)
+install(FILES base/arch.hpp base/compression.hpp base/errors.hpp base/quote.hpp base/arrays.hpp base/levels.hpp base/scheme.hpp base/threshold.hpp base/interp.hpp base/joint_frame.hpp DESTINATION include/qlift/base)
 install(FILES kernels/cpu.hpp DESTINATION include/qlift/kernels)
 install(TARGETS qlift RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(TARGETS qlift_api qlift_jobs qlift_engine qlift_io qlift_base EXPORT qliftTargets

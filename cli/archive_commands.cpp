@@ -85,7 +85,7 @@ ArchiveJobResult transform(ArchiveOperation op, const TransformArgs& a) {
     r.renormalize = a.renormalize;
     r.block_frames = a.block_frames;
     r.clips = a.sel.clips;
-    r.compression = a.compression;
+    if (!a.compression.empty()) r.compression = Compression::parse(a.compression);  // checked by the option
     ProgressDisplay progress(op, thresholds);
     const ArchiveJobResult result = run_archive_job(r, command_control(&progress));
     progress.finish();

@@ -77,7 +77,7 @@ int run_import(const ImportArgs& a) {
     job.inputs.assign(a.paths.begin(), a.paths.end() - 1);
     job.out = out;
     job.precision = a.precision == "float" ? Precision::f32 : Precision::f64;
-    job.compression = a.compression;
+    if (!a.compression.empty()) job.compression = *Compression::parse(a.compression);  // checked by the option
     job.overwrite = a.force;
     job.strict = a.strict;
     job.max_bvh_bytes = a.max_bvh_mib << 20;

@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "base/quote.hpp"
 #include "engine/api/qlift.hpp"
 
 namespace qlift::cli {

@@ -30,7 +30,7 @@ constexpr int kUsageStatus = 64;  // EX_USAGE (sysexits.h)
 }  // namespace
 
 int main(int argc, char** argv) {
-    qlift::skip_hdf5_cleanup_at_exit();
+    qlift::io::skip_hdf5_cleanup_at_exit();
     CLI::App app{
         "qlift: multi-resolution analysis of motion-capture rotations with the quaternion lifting scheme\n"
         "(Szczesna, Slupik, Janiak). Joint rotations are unit-quaternion signals; qlift splits them into a\n"

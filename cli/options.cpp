@@ -23,7 +23,7 @@ CLI::Validator whole_number(long long lo, long long hi) {
 void add_compression_option(CLI::App* cmd, std::string& value, const char* what) {
     cmd->add_option("--compression", value, what)->check(CLI::Validator(
         [](std::string& s) -> std::string {
-            if (qlift::valid_compression(s)) return {};
+            if (qlift::Compression::parse(s)) return {};
             return "'" + s + "' is not a compression; expected none, deflate or deflate:1 to deflate:9";
         },
         "none|deflate[:1-9]", "compression"));

@@ -32,6 +32,7 @@
 #include <vector>
 
 #include "base/arrays.hpp"
+#include "base/compression.hpp"
 
 namespace qlift::io {
 
@@ -39,7 +40,7 @@ enum class Precision { f32, f64 };
 struct ChunkLayout;   // io/chunks.hpp
 struct EncodedChunk;  // io/chunks.hpp
 struct RawRows;       // io/raw_rows.hpp
-struct Compression;   // io/compression.hpp
+using qlift::Compression;  // base/compression.hpp
 std::string_view precision_name(Precision p) noexcept;  // "float32" | "float64"
 
 /// what() is one line: "<file>: clip '<clip>', dataset '<dataset>': <what was expected, found>"
@@ -76,11 +77,6 @@ struct WaveletArrays {
 
 /// Largest accepted | |q| - 1 | for a stored rotation.
 inline constexpr double unit_tolerance = 1e-3;
-
-/// For the qlift executable, before any other call: skips HDF5's library cleanup at exit, which
-/// after some damaged files prints "HDF5: infinite loop closing library" and a page of object
-/// codes. Harmless because every archive is closed explicitly (ArchiveWriter::commit, destructors).
-void skip_hdf5_cleanup_at_exit() noexcept;
 
 /// An archive opened read-only. The file is never modified.
 class ArchiveReader {

@@ -23,8 +23,6 @@ namespace qlift::io {
 using namespace detail;
 namespace fs = std::filesystem;
 
-void skip_hdf5_cleanup_at_exit() noexcept { H5dont_atexit(); }
-
 std::vector<std::string> ArchiveReader::Impl::clip_names() const {
     const Where w = where();
     if (!link_exists(fid.get(), "clips", w)) return {};

@@ -4,7 +4,7 @@
 
 #include "base/levels.hpp"
 #include "io/hdf5_attr.hpp"
-#include "io/quote.hpp"
+#include "base/quote.hpp"
 
 #include <cmath>
 #include <cstdint>

@@ -1,7 +1,7 @@
 #include "io/bvh.hpp"
 #include "io/decimal.hpp"
 #include "io/euler.hpp"
-#include "io/quote.hpp"
+#include "base/quote.hpp"
 
 #include <fcntl.h>
 #include <sys/stat.h>

@@ -3,7 +3,7 @@
 #include "io/bvh_checks.hpp"
 
 #include "io/euler.hpp"
-#include "io/quote.hpp"
+#include "base/quote.hpp"
 
 #include <algorithm>
 #include <array>

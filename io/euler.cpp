@@ -18,7 +18,7 @@
 
 #include "io/euler.hpp"
 
-#include "io/quote.hpp"
+#include "base/quote.hpp"
 
 #include <cmath>
 #include <numbers>

@@ -7,6 +7,8 @@
 #include <time.h>
 #include <unistd.h>
 
+#include <hdf5.h>
+
 #include <array>
 #include <atomic>
 #include <chrono>
@@ -17,6 +19,9 @@
 #include <thread>
 
 namespace qlift::io {
+
+void skip_hdf5_cleanup_at_exit() noexcept { H5dont_atexit(); }
+
 namespace {
 
 // Fixed tables, so that the handlers touch no allocator and no lock: only atomics, the path

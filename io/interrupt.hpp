@@ -30,6 +30,12 @@ void unregister_temporary(const std::filesystem::path& p) noexcept;
 /// program's own signal handlers.
 void remove_live_temporaries() noexcept;
 
+/// For executables (the qlift CLI), once, before any HDF5 call: skips HDF5's library cleanup at
+/// exit, which after some damaged files prints "HDF5: infinite loop closing library" and a page of
+/// object codes. Harmless because every archive is closed explicitly (ArchiveWriter::commit,
+/// destructors); a process-wide choice, so never made by the library.
+void skip_hdf5_cleanup_at_exit() noexcept;
+
 /// For executables (the qlift CLI), once, before work: on SIGINT, SIGTERM, SIGHUP and SIGXFSZ
 /// (each unless the parent ignores it), remove_live_temporaries() and re-raise the signal with
 /// its default action. Never called by the library.

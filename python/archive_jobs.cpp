@@ -18,6 +18,7 @@
 
 #include "engine/api/qlift.hpp"
 #include "python/archive_jobs.hpp"
+#include "python/arrays.hpp"
 
 namespace py = pybind11;
 using namespace pybind11::literals;
@@ -114,7 +115,7 @@ void add_archive_jobs(py::module_& m) {
             if (precision != "float" && precision != "double")
                 throw qlift::InputError("precision: " + precision + " not in {float,double}");
             j.precision = precision == "float" ? qlift::Precision::f32 : qlift::Precision::f64;
-            j.compression = compression;
+            j.compression = qlift_python::compression_arg(compression).value_or(qlift::Compression::none());
             j.overwrite = overwrite;
             j.strict = strict;
             j.max_bvh_bytes = max_bvh_bytes;

@@ -27,6 +27,13 @@ inline qlift::Scheme scheme_arg(const std::string& s) {
     throw qlift::InputError("scheme: unknown scheme '" + s + "' (expected haar or linear)");
 }
 
+/// compression='': unset (as the input's rotations are stored; import: unfiltered).
+inline std::optional<qlift::Compression> compression_arg(const std::string& s) {
+    if (s.empty()) return std::nullopt;
+    if (auto c = qlift::Compression::parse(s)) return c;
+    throw qlift::InputError("compression: '" + s + "' is not " + qlift::compression_choices);
+}
+
 inline qlift::Exec exec_arg(int threads, const std::optional<std::string>& arch) {
     if (threads < 0) throw qlift::InputError("threads: " + std::to_string(threads) + " is out of range; expected 0 (all cores) or more");
     qlift::Exec e;

@@ -392,7 +392,7 @@ py::dict archive_job(qlift::ArchiveOperation op, const std::filesystem::path& in
     if (op != qlift::ArchiveOperation::reconstruct) j.scheme = scheme_arg(scheme);
     j.levels = levels;
     set_denoise(j, d);
-    j.compression = compression;
+    j.compression = compression_arg(compression);
     j.overwrite = overwrite;
     j.renormalize = renormalize;
     j.clips = clips;

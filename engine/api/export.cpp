@@ -10,7 +10,7 @@
 #include "engine/jobs/pipeline.hpp"
 #include "engine/api/qlift.hpp"
 #include "io/bvh_write.hpp"
-#include "io/quote.hpp"
+#include "base/quote.hpp"
 
 namespace qlift {
 namespace {

@@ -16,7 +16,7 @@
 #include "io/bvh.hpp"
 #include "io/compression.hpp"
 #include "io/bvh_write.hpp"
-#include "io/quote.hpp"
+#include "base/quote.hpp"
 
 namespace qlift {
 namespace {
@@ -74,7 +74,7 @@ std::vector<Source> collect(const std::vector<fs::path>& inputs, std::vector<Ski
     for (const auto& in : inputs) {
         std::error_code ec;
         const auto status = fs::status(in, ec);
-        if (ec || !fs::exists(status)) throw UserError(io::escaped(in.string()) + ": no such file or folder");
+        if (ec || !fs::exists(status)) throw UserError(escaped(in.string()) + ": no such file or folder");
         if (!fs::is_directory(status)) {
             found.push_back({in, in.stem().string()});
             continue;
@@ -91,7 +91,7 @@ std::vector<Source> collect(const std::vector<fs::path>& inputs, std::vector<Ski
             else
                 files.push_back(p);
         }
-        if (ec) throw UserError(io::escaped(in.string()) + ": cannot list the folder (" + ec.message() + ")");
+        if (ec) throw UserError(escaped(in.string()) + ": cannot list the folder (" + ec.message() + ")");
         std::sort(files.begin(), files.end());
         for (const auto& f : files) {
             std::string name = f.lexically_relative(in).replace_extension().generic_string();  // not fs::relative: it resolves links
@@ -103,8 +103,8 @@ std::vector<Source> collect(const std::vector<fs::path>& inputs, std::vector<Ski
     std::map<std::string, fs::path> seen;
     for (const auto& s : found)
         if (auto [it, fresh] = seen.emplace(s.clip, s.path); !fresh)
-            throw UserError(io::escaped(s.path.string()) + ": clip name " + io::in_quotes(s.clip) + " is taken by " +
-                            io::escaped(it->second.string()) +
+            throw UserError(escaped(s.path.string()) + ": clip name " + in_quotes(s.clip) + " is taken by " +
+                            escaped(it->second.string()) +
                             " (clips are named after the file stem, or the path below a folder)");
     return found;
 }
@@ -123,10 +123,10 @@ ImportResult import_files(const ImportJob& a, const JobControl& control) {
     std::vector<Skip> skips;
     const std::vector<Source> sources = collect(a.inputs, skips);
     if (!skips.empty() && a.strict)
-        throw UserError(io::escaped(skips.front().path.string()) + ": " + skips.front().why +
+        throw UserError(escaped(skips.front().path.string()) + ": " + skips.front().why +
                         " (--strict: nothing imported)");
     if (observer)
-        for (const Skip& s : skips) observer->skipped(s.path, io::escaped(s.path.string()) + ": " + s.why);
+        for (const Skip& s : skips) observer->skipped(s.path, escaped(s.path.string()) + ": " + s.why);
     if (sources.empty()) {
         if (!skips.empty())
             throw UserError("none of the " + std::to_string(skips.size()) + " .bvh files found could be imported");
@@ -137,11 +137,7 @@ ImportResult import_files(const ImportJob& a, const JobControl& control) {
     for (const auto& s : sources) files.push_back(s.path);
     jobs::check_room(out, files, 1.0);  // measured: an archive of doubles is 0.85 x its BVH text
     io::ArchiveWriter w(out, a.overwrite);
-    if (!a.compression.empty()) {
-        const auto c = io::parse_compression(a.compression);
-        if (!c) throw InputError("compression: '" + a.compression + "' is not none, deflate or deflate:N (N = 1..9)");
-        w.set_quaternion_compression(*c);
-    }
+    w.set_quaternion_compression(a.compression);
     if (observer) observer->started(sources.size());
     api::check_cancelled(control, out);
     std::map<std::string, const Source*> by_clip;

@@ -16,7 +16,7 @@
 #include "engine/api/qlift.hpp"
 #include "io/archive.hpp"
 #include "io/compression.hpp"
-#include "io/quote.hpp"
+#include "base/quote.hpp"
 
 namespace qlift {
 namespace api {
@@ -147,11 +147,7 @@ ArchiveJobResult run_archive_job(const ArchiveJob& job, const JobControl& contro
         } else if (job.op == ArchiveOperation::denoise && job.levels == 0) {
             throw InputError("levels is required with method zero");
         }
-        if (!job.compression.empty()) {
-            const auto c = io::parse_compression(job.compression);
-            if (!c) throw InputError("compression: '" + job.compression + "' is not none, deflate or deflate:N (N = 1..9)");
-            r.compression = *c;
-        }
+        r.compression = job.compression;
         r.overwrite = job.overwrite;
         r.renormalize = job.renormalize;
         r.block_frames = job.block_frames;
@@ -216,14 +212,5 @@ FeaturesJobResult features_archive(const FeaturesJob& job, const JobControl& con
         return FeaturesJobResult{res.clips, res.rows, res.columns, res.short_clips};
     });
 }
-
-// ---- helpers ------------------------------------------------------------------------------
-
-bool valid_compression(const std::string& s) noexcept { return io::parse_compression(s).has_value(); }
-
-std::string escaped(std::string_view s) { return io::escaped(s); }
-std::string in_quotes(std::string_view s) { return io::in_quotes(s); }
-
-void skip_hdf5_cleanup_at_exit() noexcept { io::skip_hdf5_cleanup_at_exit(); }
 
 }  // namespace qlift

@@ -20,12 +20,15 @@
 #include <cstddef>
 #include <cstdint>
 #include <filesystem>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <string_view>
 #include <vector>
 
-#include "engine/api/qlift.hpp"
+#include "base/compression.hpp"
+#include "engine/api/archives.hpp"
+#include "engine/api/transforms.hpp"
 
 namespace qlift {
 
@@ -94,8 +97,41 @@ struct JobControl {
     Wording wording = Wording::api;
 };
 
-/// The decompose / reconstruct / denoise job (ArchiveJob, engine/api/qlift.hpp) with progress,
-/// cancellation and wording.
+// ---- decompose, reconstruct, denoise an archive ---------------------------------------------
+
+/// The archive jobs of the CLI in one call: decompose, reconstruct or denoise the selected
+/// clips of `in` into a new archive `out`, streamed clip by clip (and long clips in frame
+/// blocks), bitwise what the qlift command writes.
+enum class ArchiveOperation { decompose, reconstruct, denoise };
+struct ArchiveJob {
+    ArchiveOperation op = ArchiveOperation::denoise;
+    std::filesystem::path in, out;
+    Scheme scheme = Scheme::linear;  ///< decompose, denoise (reconstruct uses the stored one)
+    int levels = 0;                  ///< decompose: 1 .. max_levels; denoise: as DenoiseOptions::levels
+    int zero = 2;                    ///< denoise, method zero
+    /// denoise: as DenoiseOptions (levels 0: min(5, max_levels(frames)) per clip for automatic and
+    /// threshold; tau in radians).
+    DenoiseMethod method = DenoiseMethod::automatic;
+    ThresholdMode mode = ThresholdMode::soft;
+    ThresholdRule rule = ThresholdRule::sure;
+    double tau = 0;
+    int shifts = automatic_shifts;
+    /// How the quaternion datasets written are stored; unset: as the input's rotations are.
+    std::optional<Compression> compression;
+    bool overwrite = false;
+    bool renormalize = false;
+    std::size_t block_frames = 0;    ///< 0: about 64 MiB of rotations per block
+    std::vector<std::string> clips;  ///< empty: every clip
+    Exec exec;
+};
+struct ArchiveJobResult {
+    std::size_t clips = 0;
+    std::size_t off_unit = 0;  ///< quaternions renormalized (with renormalize)
+    double mean_change = 0, max_change = 0;  ///< denoise: rotation change in radians
+    double noise = 0;  ///< denoise, automatic and threshold: estimated noise per axis, mean over joints (radians)
+};
+ArchiveJobResult run_archive_job(const ArchiveJob& job);
+/// The same with progress, cancellation and wording.
 ArchiveJobResult run_archive_job(const ArchiveJob& job, const JobControl& control);
 
 /// The thresholds DenoiseMethod::automatic runs (method threshold with these fields gives the
@@ -110,7 +146,7 @@ struct ImportJob {
     std::vector<std::filesystem::path> inputs{};
     std::filesystem::path out{};      ///< the new archive
     Precision precision = Precision::f32;  ///< of the stored rotations
-    std::string compression{};        ///< of the rotations: "none", "deflate", "deflate:N"; empty: none
+    Compression compression{};        ///< of the rotations (default: unfiltered)
     bool overwrite = false;
     /// false: a file that cannot be read is reported (JobObserver::skipped) and skipped; true:
     /// the job fails on the first one, importing nothing.
@@ -180,20 +216,5 @@ FeaturesJobResult features_archive(const FeaturesJob& job, const JobControl& con
 /// The named clips of `archive` in the order given (every clip, sorted, when `names` is
 /// empty); FileError for an unknown or repeated name, or an archive without clips.
 std::vector<std::string> select_clips(const Archive& archive, const std::vector<std::string>& names);
-
-/// Whether `s` is a compression the jobs accept: "none", "deflate", "deflate:1" .. "deflate:9".
-bool valid_compression(const std::string& s) noexcept;
-
-/// A name, token or path as messages echo it: one line of printable text (controls and invalid
-/// UTF-8 escaped).
-std::string escaped(std::string_view s);
-/// The same in single quotes (a quote inside as \'), cut after a few hundred characters.
-std::string in_quotes(std::string_view s);
-
-/// For executables, once, before any other call: skips HDF5's library cleanup at exit, which after
-/// some damaged files prints "HDF5: infinite loop closing library" and a page of object codes
-/// (harmless to skip: every archive is closed explicitly). A process-wide choice, so never made
-/// by the library itself.
-void skip_hdf5_cleanup_at_exit() noexcept;
 
 }  // namespace qlift

@@ -273,7 +273,7 @@ struct ClipJob {
         if (out_layout.direct && (!made.direct || made.chunk_rows != out_layout.chunk_rows ||
                                   made.deflate_level != out_layout.deflate_level || made.shuffle != out_layout.shuffle))
             throw io::ArchiveError(where(job.w.dest(), clip) + ", dataset 'rotations': not stored as " +
-                                   io::compression_name(compression) + " asked (internal error)");
+                                   compression.name() + " asked (internal error)");
     }
     // On the reading thread.
     void read(BlockWork<T>& k, const FrameBlock& b) const {

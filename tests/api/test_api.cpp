@@ -339,7 +339,7 @@ TEST(ApiVsCli, ThresholdDenoisingIsBitwiseTheCommand) {
             t.scheme = Scheme::linear, t.levels = 0, t.shifts = automatic_shifts;  // the command's default
             EXPECT_TRUE(bitwise_equal<T>(denoise(q.view(), t).view(), Archive(thr).rotations<T>("cmu_131_03").view()));
             job.method = DenoiseMethod::threshold, job.mode = t.mode, job.rule = t.rule, job.tau = t.tau;
-            job.compression = "deflate";
+            job.compression = Compression::deflate(1);
             run_archive_job(job);
             EXPECT_TRUE(bitwise_equal<T>(Archive(job.out).rotations<T>("cmu_131_03").view(),
                                          Archive(thr).rotations<T>("cmu_131_03").view()));

@@ -106,7 +106,7 @@ TEST(ApiJobs, ImportStoresReadBvhValuesInEveryPrecisionAndStorage) {
             job.out = dir / (std::string(compression == std::string("none") ? "n" : "d") +
                              (precision == Precision::f32 ? "32" : "64") + ".h5");
             job.precision = precision;
-            job.compression = compression;
+            job.compression = *Compression::parse(compression);
             import_bvh(job);
             const Archive out(job.out);
             for (int i = 0; i < 2; ++i) {
@@ -361,9 +361,8 @@ TEST(ApiJobs, SelectClipsNamesWhatIsWrong) {
     } catch (const FileError& e) {
         EXPECT_EQ(std::string(e.what()), imp.out.string() + ": no clip 'walk' (clips: cmu_131_03)");
     }
-    EXPECT_TRUE(valid_compression("deflate:9"));
-    EXPECT_FALSE(valid_compression("deflate:10"));
-    EXPECT_EQ(escaped("a\nb"), "a\\nb");
+    EXPECT_EQ(Compression::parse("deflate:9"), Compression::deflate(9));
+    EXPECT_FALSE(Compression::parse("deflate:10"));
 }
 
 }  // namespace

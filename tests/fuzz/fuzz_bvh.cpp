@@ -7,7 +7,7 @@
 // contract (io/bvh.hpp) and a violation aborts, so it is a finding too.
 
 #include "io/bvh.hpp"
-#include "io/quote.hpp"
+#include "base/quote.hpp"
 
 #include <cmath>
 #include <cstddef>

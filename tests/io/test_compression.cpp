@@ -21,7 +21,6 @@
 
 namespace fs = std::filesystem;
 using qlift::io::Compression;
-using qlift::io::parse_compression;
 
 namespace {
 
@@ -81,13 +80,13 @@ protected:
 }  // namespace
 
 TEST(CompressionParse, AcceptsNoneDeflateAndLevelsOneToNine) {
-    EXPECT_EQ(parse_compression("none"), Compression{-1});
-    EXPECT_EQ(parse_compression("deflate"), Compression{1});
-    for (int l = 1; l <= 9; ++l) EXPECT_EQ(parse_compression("deflate:" + std::to_string(l)), Compression{l});
+    EXPECT_EQ(Compression::parse("none"), Compression{-1});
+    EXPECT_EQ(Compression::parse("deflate"), Compression{1});
+    for (int l = 1; l <= 9; ++l) EXPECT_EQ(Compression::parse("deflate:" + std::to_string(l)), Compression{l});
     for (const char* bad : {"", "deflate:0", "deflate:10", "deflate:", "gzip", "Deflate", "none:1", "deflate:1x", "lzf"})
-        EXPECT_FALSE(parse_compression(bad)) << bad;
-    EXPECT_EQ(qlift::io::compression_name(Compression{-1}), "none");
-    EXPECT_EQ(qlift::io::compression_name(Compression{4}), "deflate:4");
+        EXPECT_FALSE(Compression::parse(bad)) << bad;
+    EXPECT_EQ(Compression{-1}.name(), "none");
+    EXPECT_EQ(Compression{4}.name(), "deflate:4");
 }
 
 TEST_F(Compress, ImportStoresRotationsAsAskedTranslationsAlwaysDeflated) {

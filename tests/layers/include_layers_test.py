@@ -5,8 +5,8 @@ the same folder or to a lower layer, never up or sideways.
     base  <-  kernels  <-  engine/parallel  <-  engine/transform  <-  engine/{interleaved, denoise,
     analysis}  <-  engine/jobs  <-  engine/api  <-  cli, python;  io beside the engine, on base only.
 
-cli/ and python/ are clients of the public API alone: engine/api/qlift.hpp and engine/api/jobs.hpp
-(cli/ also io/interrupt.hpp: the signal handlers and cleanup registry a program owns, not the
+cli/ and python/ are clients of the public API alone: the headers CMakeLists.txt installs
+(engine/api/*.hpp but engine/api/detail/, and the base/ headers they include; cli/ also io/interrupt.hpp: the signal handlers and cleanup registry a program owns, not the
 library), never a SIMD, threading or HDF5 header. engine/ itself holds only its sub-folders.
 
     tests/layers/include_layers_test.py [SOURCE_ROOT]
@@ -36,11 +36,20 @@ RANKS = {
 }
 # io/ sits beside the engine: it may include base/ and itself; the jobs and the API above include it.
 IO_ALLOWED = {"base", "io"}
-PUBLIC = {"engine/api/qlift.hpp", "engine/api/jobs.hpp"}
+PUBLIC = set()  # what CMakeLists.txt installs: the public headers (read by public_headers())
 CLIENT_EXTRA = {"cli": {"io/interrupt.hpp"}, "python": set()}
 FORBIDDEN_SYSTEM = re.compile(r"^(xsimd|tbb|oneapi|hdf5|H5)")
 INCLUDE = re.compile(r'^\s*#\s*include\s*([<"])([^>"]+)[>"]')
 SOURCES = ("base", "kernels", "engine", "io", "cli", "python")
+
+
+def public_headers(root):
+    """The headers CMakeLists.txt installs (its install(FILES ...) lines): the public API."""
+    text = open(os.path.join(root, "CMakeLists.txt"), encoding="utf-8").read()
+    found = set()
+    for m in re.finditer(r"install\(FILES ([^)]*)\)", text):
+        found.update(w for w in m.group(1).split() if w.endswith(".hpp"))
+    return found
 
 
 def folder_of(path):
@@ -70,7 +79,7 @@ def violations(includes):
             if layer in ("cli", "python"):
                 if tfolder == layer or target in PUBLIC or target in CLIENT_EXTRA[layer]:
                     continue
-                bad.append(f"{src}: includes \"{target}\" (only the public headers {sorted(PUBLIC)})")
+                bad.append(f"{src}: includes \"{target}\" (only the installed public headers)")
                 continue
             if layer == "io":
                 if tfolder not in IO_ALLOWED:
@@ -117,6 +126,10 @@ def scan(root):
 def main():
     root = sys.argv[1] if len(sys.argv) > 1 else os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..")
     includes = scan(root)
+    PUBLIC.update(public_headers(root))
+    if "engine/api/qlift.hpp" not in PUBLIC:
+        print("include_layers: CMakeLists.txt installs no engine/api/qlift.hpp: cannot tell the public headers")
+        return 1
     if len(includes) < 50:
         print(f"include_layers: only {len(includes)} source files under {root}: wrong root?")
         return 1
@@ -139,6 +152,7 @@ def main():
         ("cli/main.cpp", ("<", "xsimd/xsimd.hpp")),
         ("python/qlift_module.cpp", ('"', "engine/api/detail/errors.hpp")),
         ("python/qlift_module.cpp", ('"', "io/interrupt.hpp")),
+        ("cli/main.cpp", ('"', "base/quat.hpp")),
     ]
     for src, line in injected:
         copy = {k: list(v) for k, v in includes.items()}

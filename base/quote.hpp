@@ -1,5 +1,5 @@
 #pragma once
-// Private to io/: how readers and writers echo a name, token or path in an error message.
+// How every message echoes a name, token or path (readers, writers, jobs and the front ends alike).
 //
 // Input is hostile: a token may be 50 MB long, hold binary bytes, a newline or a terminal escape
 // sequence (ESC ] 0 ; ... BEL retitles a terminal window). So an echo is always one line of
@@ -12,7 +12,7 @@
 #include <string>
 #include <string_view>
 
-namespace qlift::io {
+namespace qlift {
 
 namespace quote_detail {
 
@@ -130,4 +130,4 @@ inline std::string in_quotes(std::string_view s) {
     return out;
 }
 
-}  // namespace qlift::io
+}  // namespace qlift
