@@ -1,5 +1,12 @@
 #pragma once
-// An output file that appears complete or not at all: written to a temporary beside its
+// Outputs that appear complete or not at all: one file (AtomicFile) or a folder of files
+// (AtomicFolder), by one mechanism: a temporary beside the destination, named
+// ".<name>.tmp-<pid>-<random>", registered with io/interrupt.hpp before it is created (so
+// SIGINT/SIGTERM/SIGHUP remove it at any moment), synced, and made the destination in one step
+// that never replaces what it was not allowed to; temporaries that dead processes left behind are
+// removed by the next writer of the same destination.
+//
+// AtomicFile: an output file that appears complete or not at all: written to a temporary beside its
 // destination, then made the destination on commit(). For a file written through a descriptor
 // (create() returns it) as well as for one a library creates by path (create(), close_fd(), then
 // the library truncates and fills temp(): HDF5's H5Fcreate(temp(), H5F_ACC_TRUNC, ...)).
@@ -79,6 +86,52 @@ private:
     bool overwrite_ = false;
     bool committed_ = false;
     int fd_ = -1;
+};
+
+/// A folder of files (`qlift export`'s OUTDIR) that appears whole or not at all. The files are
+/// written into staging() (a folder beside dest, ".<name>.tmp-<pid>-<random>"; dest's missing
+/// parents are created); commit() then makes them dest's in one step:
+///  - dest missing: the staging folder becomes dest (renameat2 RENAME_NOREPLACE: a folder that
+///    appeared meanwhile is never replaced, and is then treated as an existing one);
+///  - dest an existing folder of files: the staging folder receives hard links of dest's other
+///    files (and copies of its symbolic links) and dest's permission bits, and the two folders are
+///    exchanged (renameat2 RENAME_EXCHANGE), so a reader sees the old set or the new one, never a
+///    mix; then the old folder's names are removed (a file that appeared in it meanwhile is moved
+///    into the new dest, or, if its name is taken, the old folder is kept beside dest as
+///    ".<name>.left-<pid>-<random>", never deleted).
+/// Before anything changes, commit() refuses a staged file whose name exists in dest without
+/// overwrite, or names a folder there. Where the exchange cannot be made (dest holds folders or
+/// special files, is a mount point, or the file system has no hard links or no RENAME_EXCHANGE),
+/// the files are moved into dest one by one instead, each without replacing a file that appeared
+/// meanwhile unless overwrite: the one case where a failure midway leaves part of the set.
+/// Destroyed without commit(), the staging folder and its files are removed. Several sets may be
+/// written at once. Throws AtomicFileError ("<dest>: ...").
+class AtomicFolder {
+public:
+    AtomicFolder(std::filesystem::path dest, bool overwrite);
+    ~AtomicFolder();
+    AtomicFolder(const AtomicFolder&) = delete;
+    AtomicFolder& operator=(const AtomicFolder&) = delete;
+
+    const std::filesystem::path& dest() const noexcept { return dest_; }
+    /// Where the set's files are written (flat: files only).
+    const std::filesystem::path& staging() const noexcept { return staging_; }
+    /// Puts the files in place; afterwards the destructor removes nothing.
+    void commit();
+    /// How the last commit() was made: true for one step (a new folder, or the exchange).
+    bool committed_in_one_step() const noexcept { return one_step_; }
+
+private:
+    [[noreturn]] void fail(const std::string& what) const;
+    bool exchange_into_existing();
+    void move_into_existing();
+
+    std::filesystem::path dest_;
+    std::filesystem::path parent_;
+    std::filesystem::path staging_;
+    bool overwrite_ = false;
+    bool committed_ = false;
+    bool one_step_ = false;
 };
 
 }  // namespace qlift::io

@@ -65,37 +65,4 @@ void write_bvh_text(const std::filesystem::path& path, std::string_view text, bo
 void write_bvh_pieces(const std::filesystem::path& path, const std::function<bool(std::string& piece)>& next,
                       bool overwrite = false);
 
-/// A set of BVH files (`qlift export`'s OUTDIR) that appears whole or not at all. The files are
-/// written into a staging folder (folder()), made here next to `out_dir` if `out_dir` does not
-/// exist (".<name>.tmp-<pid>-<random>"; its missing parents are created), else inside it;
-/// commit() then renames the staging folder to `out_dir` in one step (no-clobber: if `out_dir`
-/// appeared meanwhile, the files are moved into it as below), or, for an existing `out_dir`,
-/// moves each file into it (an existing file is replaced only with overwrite).
-///
-/// Until commit() the staging folder and everything in it is removed when this object goes away
-/// (an exception, a failed clip) and also on SIGINT, SIGTERM or SIGHUP: the folder is registered
-/// with io/interrupt.hpp once (naming out_dir in the fault line), and since that registry only
-/// unlinks files, a handler chained in front of its own empties and removes the folder before
-/// passing the signal on. (A crash caught by the fault guard leaves the folder behind.) One set
-/// at a time per process. Throws BvhWriteError ("<out_dir>: ...").
-class BvhFileSet {
-public:
-    BvhFileSet(const std::filesystem::path& out_dir, bool overwrite);
-    ~BvhFileSet();
-    BvhFileSet(const BvhFileSet&) = delete;
-    BvhFileSet& operator=(const BvhFileSet&) = delete;
-
-    /// Where the set's files are written (write_bvh_pieces(folder() / name, ...)).
-    const std::filesystem::path& folder() const noexcept { return staging_; }
-    /// Puts the files in place; afterwards the destructor removes nothing.
-    void commit();
-
-private:
-    std::filesystem::path out_;
-    std::filesystem::path staging_;
-    bool overwrite_;
-    bool fresh_;       ///< out_dir did not exist: the staging folder becomes it
-    bool committed_ = false;
-};
-
 }  // namespace qlift::io

@@ -9,6 +9,7 @@
 #include "engine/jobs/common.hpp"
 #include "engine/jobs/pipeline.hpp"
 #include "engine/api/qlift.hpp"
+#include "io/atomic_file.hpp"
 #include "io/bvh_write.hpp"
 #include "base/quote.hpp"
 
@@ -30,10 +31,10 @@ ExportResult export_files(const ExportJob& a, const JobControl& control) {
         for (const auto& c : clips)
             if (fs::exists(fs::path(a.out_dir) / (c + ".bvh")))
                 throw UserError((fs::path(a.out_dir) / (c + ".bvh")).string() + ": exists (use --force to overwrite)");
-    // The whole set or nothing: files go to a staging folder that becomes OUTDIR (or whose
-    // files move into an existing OUTDIR) once every clip is written; a failure or a signal
-    // before that removes it.
-    io::BvhFileSet set(a.out_dir, a.overwrite);
+    // The whole set or nothing (io/atomic_file.hpp): files go to a staging folder that becomes
+    // OUTDIR, or is exchanged with an existing one, once every clip is written; a failure or a
+    // signal before that removes it.
+    io::AtomicFolder set(a.out_dir, a.overwrite);
     if (observer) observer->started(clips.size());
     api::check_cancelled(control, a.out_dir);
     // Reported as done: the file's final name, its frames and joints.
@@ -55,7 +56,7 @@ ExportResult export_files(const ExportJob& a, const JobControl& control) {
             a.block_frames ? a.block_frames : std::max<std::size_t>(1, (std::size_t(64) << 20) / (info.joints * 7 * sizeof(double)));
         if (info.frames > block) {  // a long clip: read, formatted and written block by block
             return ClipTask{[] {}, [&, c, info, block] {
-                                const fs::path file = set.folder() / (c + ".bvh");
+                                const fs::path file = set.staging() / (c + ".bvh");
                                 std::size_t first = 0;
                                 std::vector<std::array<double, 3>> angles;  // continuity across blocks
                                 io::write_bvh_pieces(
@@ -77,7 +78,7 @@ ExportResult export_files(const ExportJob& a, const JobControl& control) {
         auto text = std::make_shared<std::string>();
         return ClipTask{[motion, text] { *text = io::format_bvh(*motion); },
                         [&, motion, text, c] {
-                            io::write_bvh_text(set.folder() / (c + ".bvh"), *text, false);
+                            io::write_bvh_text(set.staging() / (c + ".bvh"), *text, false);
                             done(c, motion->frames, motion->joints.size());
                         }};
     });

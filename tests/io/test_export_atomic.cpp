@@ -5,6 +5,7 @@
 #include <fcntl.h>
 #include <signal.h>
 #include <spawn.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -19,7 +20,7 @@
 
 #include <gtest/gtest.h>
 
-#include "io/bvh_write.hpp"
+#include "io/atomic_file.hpp"
 
 namespace fs = std::filesystem;
 
@@ -164,26 +165,27 @@ TEST(ExportAtomicSet, UncommittedSetLeavesNothingCommittedSetAppearsWhole) {
     fs::remove_all(base);
     fs::create_directories(base);
     {
-        qlift::io::BvhFileSet set(base / "a" / "out", false);
-        std::ofstream(set.folder() / "x.bvh") << "x";
+        qlift::io::AtomicFolder set(base / "a" / "out", false);
+        std::ofstream(set.staging() / "x.bvh") << "x";
         EXPECT_FALSE(fs::exists(base / "a" / "out"));
     }  // not committed: as after an exception
     EXPECT_TRUE(fs::exists(base / "a"));  // parents are created (and stay)
     EXPECT_EQ(count_files(base / "a"), 0u);
     {
-        qlift::io::BvhFileSet set(base / "a" / "out", false);
-        std::ofstream(set.folder() / "x.bvh") << "x";
-        std::ofstream(set.folder() / "y.bvh") << "y";
+        qlift::io::AtomicFolder set(base / "a" / "out", false);
+        std::ofstream(set.staging() / "x.bvh") << "x";
+        std::ofstream(set.staging() / "y.bvh") << "y";
         set.commit();
     }
     EXPECT_EQ(count_files(base / "a"), 1u);
     EXPECT_EQ(slurp(base / "a" / "out" / "x.bvh"), "x");
     EXPECT_EQ(slurp(base / "a" / "out" / "y.bvh"), "y");
     {
-        // An existing folder: files move in; without overwrite an existing one is refused.
-        qlift::io::BvhFileSet set(base / "a" / "out", false);
-        std::ofstream(set.folder() / "x.bvh") << "new";
-        EXPECT_THROW(set.commit(), qlift::io::BvhWriteError);
+        // An existing folder: without overwrite a file that exists there is refused, before
+        // anything changes.
+        qlift::io::AtomicFolder set(base / "a" / "out", false);
+        std::ofstream(set.staging() / "x.bvh") << "new";
+        EXPECT_THROW(set.commit(), qlift::io::AtomicFileError);
     }
     EXPECT_EQ(slurp(base / "a" / "out" / "x.bvh"), "x");
     EXPECT_EQ(count_files(base / "a" / "out"), 2u);
@@ -206,13 +208,90 @@ TEST(ExportAtomicSet, StaleStagingFoldersOfDeadProcessesAreRemoved) {
         std::ofstream(d / "x.bvh") << "x";
     }
     {
-        qlift::io::BvhFileSet set(base / "out", false);
+        qlift::io::AtomicFolder set(base / "out", false);
         set.commit();
     }
     EXPECT_FALSE(fs::exists(stale));
     EXPECT_TRUE(fs::exists(live / "x.bvh"));
     EXPECT_TRUE(fs::exists(other / "x.bvh"));
     EXPECT_TRUE(fs::is_directory(base / "out"));
+    fs::remove_all(base);
+}
+
+// Committing into an existing folder is one exchange: the new files and the folder's others
+// appear together (hard links, the same inodes), the old versions of replaced files go, and a
+// reader holding the old folder open sees the old set whole.
+TEST(ExportAtomicSet, ExistingFolderIsExchangedWhole) {
+    const fs::path base = fs::temp_directory_path() / ("qlift_bvh_exchange_" + std::to_string(::getpid()));
+    fs::remove_all(base);
+    fs::create_directories(base / "out");
+    std::ofstream(base / "out" / "keep.txt") << "mine";
+    std::ofstream(base / "out" / "x.bvh") << "old x";
+    fs::create_symlink("keep.txt", base / "out" / "link.txt");
+    fs::permissions(base / "out", fs::perms::owner_all | fs::perms::group_read | fs::perms::group_exec);
+    struct stat kept_before {};
+    ASSERT_EQ(::stat((base / "out" / "keep.txt").c_str(), &kept_before), 0);
+    const int old_fd = ::open((base / "out").c_str(), O_RDONLY | O_DIRECTORY);
+    ASSERT_GE(old_fd, 0);
+    {
+        qlift::io::AtomicFolder set(base / "out", true);
+        std::ofstream(set.staging() / "x.bvh") << "new x";
+        std::ofstream(set.staging() / "y.bvh") << "new y";
+        EXPECT_FALSE(fs::exists(base / "out" / "y.bvh"));
+        set.commit();
+        EXPECT_TRUE(set.committed_in_one_step());
+    }
+    EXPECT_EQ(slurp(base / "out" / "x.bvh"), "new x");
+    EXPECT_EQ(slurp(base / "out" / "y.bvh"), "new y");
+    EXPECT_EQ(slurp(base / "out" / "keep.txt"), "mine");
+    EXPECT_EQ(fs::read_symlink(base / "out" / "link.txt"), fs::path("keep.txt"));
+    struct stat kept_after {};
+    ASSERT_EQ(::stat((base / "out" / "keep.txt").c_str(), &kept_after), 0);
+    EXPECT_EQ(kept_after.st_ino, kept_before.st_ino);  // the same file, not a copy
+    EXPECT_EQ(fs::status(base / "out").permissions() & fs::perms::all,
+              fs::perms::owner_all | fs::perms::group_read | fs::perms::group_exec);
+    EXPECT_EQ(count_files(base), 1u);  // no staging folder, no old folder left beside
+    // The descriptor opened before the commit is the old folder, now emptied and gone.
+    struct stat old_st {};
+    ASSERT_EQ(::fstat(old_fd, &old_st), 0);
+    EXPECT_EQ(old_st.st_nlink, 0u);
+    ::close(old_fd);
+    fs::remove_all(base);
+}
+
+// A folder inside the existing OUTDIR cannot be carried by hard links: the files move in one by
+// one, and the folder with its contents stays.
+TEST(ExportAtomicSet, ExistingFolderWithSubfoldersTakesTheFilesOneByOne) {
+    const fs::path base = fs::temp_directory_path() / ("qlift_bvh_subdir_" + std::to_string(::getpid()));
+    fs::remove_all(base);
+    fs::create_directories(base / "out" / "sub");
+    std::ofstream(base / "out" / "sub" / "a.txt") << "a";
+    {
+        qlift::io::AtomicFolder set(base / "out", false);
+        std::ofstream(set.staging() / "x.bvh") << "x";
+        set.commit();
+        EXPECT_FALSE(set.committed_in_one_step());
+    }
+    EXPECT_EQ(slurp(base / "out" / "x.bvh"), "x");
+    EXPECT_EQ(slurp(base / "out" / "sub" / "a.txt"), "a");
+    EXPECT_EQ(count_files(base), 1u);
+    fs::remove_all(base);
+}
+
+// Several sets at once (no process-wide one-set limit), each committed whole.
+TEST(ExportAtomicSet, SeveralSetsAtOnce) {
+    const fs::path base = fs::temp_directory_path() / ("qlift_bvh_sets_" + std::to_string(::getpid()));
+    fs::remove_all(base);
+    fs::create_directories(base);
+    {
+        qlift::io::AtomicFolder a(base / "a", false), b(base / "b", false);
+        std::ofstream(a.staging() / "x.bvh") << "a";
+        std::ofstream(b.staging() / "x.bvh") << "b";
+        b.commit();
+        a.commit();
+    }
+    EXPECT_EQ(slurp(base / "a" / "x.bvh"), "a");
+    EXPECT_EQ(slurp(base / "b" / "x.bvh"), "b");
     fs::remove_all(base);
 }
 
