@@ -2,6 +2,7 @@
 // API (run_archive_job, engine/api/qlift.hpp); here they are given their arguments, a progress
 // display and a summary line.
 
+#include <chrono>
 #include <optional>
 #include <string>
 
@@ -87,8 +88,14 @@ ArchiveJobResult transform(ArchiveOperation op, const TransformArgs& a) {
     r.clips = a.sel.clips;
     if (!a.compression.empty()) r.compression = Compression::parse(a.compression);  // checked by the option
     ProgressDisplay progress(op, thresholds);
-    const ArchiveJobResult result = run_archive_job(r, command_control(&progress));
+    JobControl control = command_control(&progress);
+    std::vector<StageTime> stages;
+    if (profile_requested()) control.stage_times = &stages;
+    const auto t0 = std::chrono::steady_clock::now();
+    const ArchiveJobResult result = run_archive_job(r, control);
     progress.finish();
+    if (control.stage_times)
+        print_stage_times(stages, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
     return result;
 }
 

@@ -2,6 +2,9 @@
 
 #include <unistd.h>
 
+#include <cstdio>
+#include <cstdlib>
+
 
 namespace qlift::cli {
 
@@ -61,6 +64,17 @@ void Progress::note(const std::string& line) {
 void Progress::finish() {
     if (drawn_) std::fprintf(stderr, "\r\033[K");
     drawn_ = false;
+}
+
+bool profile_requested() noexcept {
+    const char* v = std::getenv("QLIFT_PROFILE");
+    return v != nullptr && *v != '\0' && *v != '0';
+}
+
+void print_stage_times(const std::vector<StageTime>& stages, double wall_seconds) {
+    std::fprintf(stderr, "QLIFT_PROFILE: wall %.3f s (the job); thread-seconds per stage:\n", wall_seconds);
+    for (const StageTime& s : stages)
+        std::fprintf(stderr, "  %-14s %8.3f s  %7zu calls\n", s.stage.c_str(), s.seconds, s.calls);
 }
 
 }  // namespace qlift::cli

@@ -30,6 +30,11 @@ inline JobControl command_control(JobObserver* observer) {
     return c;
 }
 
+/// $QLIFT_PROFILE set (and not "0"): the archive commands print where the job spent its time.
+bool profile_requested() noexcept;
+/// Prints a job's stage times to stderr, after its wall time.
+void print_stage_times(const std::vector<StageTime>& stages, double wall_seconds);
+
 /// --clip NAME (repeatable); empty selects every clip.
 struct Selection {
     std::vector<std::string> clips;

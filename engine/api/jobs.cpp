@@ -12,6 +12,7 @@
 #include "engine/jobs/archive_transform.hpp"
 #include "engine/jobs/common.hpp"
 #include "engine/jobs/feature_archive.hpp"
+#include "engine/jobs/profile.hpp"
 #include "engine/jobs/resample_archive.hpp"
 #include "engine/api/qlift.hpp"
 #include "io/archive.hpp"
@@ -154,7 +155,16 @@ ArchiveJobResult run_archive_job(const ArchiveJob& job, const JobControl& contro
         r.clips = job.clips;
         r.exec = job.exec;
         TransformObserver progress(control, job.out);
+        jobs::profile::Totals totals;
+        const jobs::profile::Recording recording(control.stage_times ? &totals : nullptr);
         const jobs::TransformResult t = jobs::transform_archive(r, &progress);
+        if (control.stage_times) {
+            control.stage_times->clear();
+            for (std::size_t i = 0; i < jobs::profile::stages; ++i)
+                if (const long long n = totals.calls[i].load())
+                    control.stage_times->push_back({jobs::profile::stage_name(jobs::profile::Stage(i)),
+                                                    double(totals.ns[i].load()) * 1e-9, std::size_t(n)});
+        }
         return ArchiveJobResult{t.clips, t.off_unit, t.change.mean, t.change.max, t.noise};
     });
 }

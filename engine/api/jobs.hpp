@@ -91,9 +91,20 @@ enum class Wording {
                    ///< and memory running out where the job cannot say more is a plain std::bad_alloc
 };
 
+/// One stage of a job's time (JobControl::stage_times): seconds summed over the threads that
+/// ran it, and how many times it ran.
+struct StageTime {
+    std::string stage;
+    double seconds = 0;
+    std::size_t calls = 0;
+};
+
 struct JobControl {
     JobObserver* observer = nullptr;
     const CancelFlag* cancel = nullptr;
+    /// decompose, reconstruct, denoise: receives where the job spent its time, stage by stage (a
+    /// diagnostic, off when null; the stage names follow the code and are not a stable interface).
+    std::vector<StageTime>* stage_times = nullptr;
     Wording wording = Wording::api;
 };
 

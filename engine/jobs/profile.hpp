@@ -1,10 +1,11 @@
 #pragma once
-// QLIFT_PROFILE=1: where an archive job spends its time, stage by stage. A debug switch, off by
-// default (one relaxed load per stage when off). Each stage's time is summed over every thread
-// that ran it; at exit the totals are printed to stderr with the job's wall time, so that the
-// serial stages (reading and writing: one HDF5 call at a time) can be told from the parallel
-// ones. Not a stable interface: the stage names follow the code.
+// Where an archive job spends its time, stage by stage: a diagnostic the caller asks for per job
+// (JobControl::stage_times), off by default (one relaxed load per stage when off). Each stage's
+// time is summed over every thread that ran it, so that the serial stages (reading and writing:
+// one HDF5 call at a time) can be told from the parallel ones. Not a stable interface: the
+// stage names follow the code.
 
+#include <atomic>
 #include <chrono>
 #include <cstddef>
 
@@ -23,10 +24,31 @@ enum Stage : std::size_t {
     stages
 };
 
+/// The stage's name as reported ("read", "transform", ...).
+const char* stage_name(Stage s) noexcept;
+
+/// One job's totals: nanoseconds and calls per stage.
+struct Totals {
+    std::atomic<long long> ns[stages]{};
+    std::atomic<long long> calls[stages]{};
+};
+
+/// While a Recording is alive, every stage timed in the process is added to its Totals (a job
+/// records only when its caller asked; two recording jobs at once share one Totals: the first).
+class Recording {
+public:
+    explicit Recording(Totals* into) noexcept;  ///< nullptr: records nothing
+    ~Recording();
+    Recording(const Recording&) = delete;
+    Recording& operator=(const Recording&) = delete;
+
+private:
+    bool owner_ = false;
+};
+
+/// Whether a Recording is alive.
 bool enabled() noexcept;
 void add(Stage s, std::chrono::steady_clock::duration d) noexcept;
-/// Prints the totals (once, if enabled and anything was timed) to stderr.
-void report() noexcept;
 
 /// Times its scope into a stage when profiling is enabled.
 class Scope {

@@ -3,6 +3,7 @@
 // observer sees every clip, block and skipped file; a CancelFlag stops a job with nothing left;
 // messages come in the API's or the command's wording.
 
+#include <map>
 #include <bit>
 #include <cmath>
 #include <cstdint>
@@ -345,6 +346,38 @@ TEST(ApiJobs, ExportReadsBackAsTheArchive) {
         worst = std::max(worst, rotation_distance(a, b));
     }
     EXPECT_LT(worst, 1e-4);  // BVH text keeps about 6 significant digits of degrees
+}
+
+// Stage times are an option of the call, not a process-wide switch: the library reads no
+// QLIFT_PROFILE and prints nothing; asked, it reports every stage the job ran.
+TEST(ApiJobs, StageTimesOnlyWhenAskedAndNeverPrinted) {
+    testing::TempDir dir("api-jobs");
+    ImportJob imp;
+    imp.inputs = {data_dir / "cmu_131_03.bvh", data_dir / "louise.bvh"};
+    imp.out = dir / "m.h5";
+    import_bvh(imp);
+    ::setenv("QLIFT_PROFILE", "1", 1);
+    ArchiveJob job;
+    job.in = imp.out;
+    job.out = dir / "plain.h5";
+    ::testing::internal::CaptureStderr();
+    run_archive_job(job);
+    EXPECT_EQ(::testing::internal::GetCapturedStderr(), "");
+    std::vector<StageTime> stages{{"stale", 1, 1}};
+    job.out = dir / "timed.h5";
+    ::testing::internal::CaptureStderr();
+    run_archive_job(job, {.stage_times = &stages});
+    EXPECT_EQ(::testing::internal::GetCapturedStderr(), "");
+    ::unsetenv("QLIFT_PROFILE");
+    std::map<std::string, std::size_t> calls;
+    for (const StageTime& s : stages) {
+        calls[s.stage] = s.calls;
+        EXPECT_GE(s.seconds, 0) << s.stage;
+    }
+    EXPECT_EQ(calls.count("stale"), 0u);
+    EXPECT_EQ(calls["transform"], 2u);  // one per clip, each one block
+    EXPECT_EQ(calls["commit"], 1u);
+    EXPECT_EQ(calls["write_values"], 2u);
 }
 
 TEST(ApiJobs, SelectClipsNamesWhatIsWrong) {
