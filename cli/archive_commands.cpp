@@ -3,10 +3,12 @@
 // display and a summary line.
 
 #include <chrono>
+#include <memory>
 #include <optional>
 #include <string>
 
 #include "cli/commands.hpp"
+#include "cli/options.hpp"
 
 namespace qlift::cli {
 namespace {
@@ -153,6 +155,142 @@ void run_denoise(const TransformArgs& a) {
     std::printf("denoised %zu clip%s (%s, %d levels, finest %d zeroed%s; rotation change mean %s, max %s) into %s\n", r.clips,
                 plural(r.clips), a.scheme.c_str(), a.levels, a.zero, renormalized(r.off_unit).c_str(),
                 degrees(r.mean_change).c_str(), degrees(r.max_change).c_str(), a.out.c_str());
+}
+
+RegisteredCommand add_info_command(CLI::App& app) {
+    struct InfoArgs {
+        std::string path;
+        Selection sel;
+    };
+    auto a = std::make_shared<InfoArgs>();
+    auto* cmd = app.add_subcommand("info", "List an archive's clips: frames, joints, rate, precision, decompositions");
+    cmd->add_option("ARCHIVE", a->path, "Archive to describe")->required();
+    cmd->add_option("--clip", a->sel.clips, "Only this clip (repeat for several)");
+    cmd->footer("Example:\n  qlift info motions.h5 --clip subject01_walk");
+    RegisteredCommand r;
+    r.cmd = cmd;
+    r.run = [a] {
+        run_info(a->path, a->sel);
+        return 0;
+    };
+    r.selection = &a->sel;
+    return r;
+}
+
+namespace {
+
+// The options decompose, reconstruct and denoise share.
+RegisteredCommand add_transform_command(CLI::App& app, ArchiveOperation op, const std::shared_ptr<TransformArgs>& args,
+                                        const char* name, const char* about, const char* example) {
+    auto* cmd = app.add_subcommand(name, about);
+    cmd->add_option("IN", args->in, "Input archive")->required();
+    cmd->add_option("OUT", args->out, "Output archive")->required();
+    cmd->add_flag("--renormalize", args->renormalize,
+                  op == ArchiveOperation::reconstruct
+                      ? "Accept coefficients whose norm is off 1 by more than 0.001 (they are renormalized and counted)"
+                      : "Accept rotations whose norm is off 1 by more than 0.001 (they are renormalized and counted)");
+    if (op != ArchiveOperation::reconstruct) {
+        cmd->add_option("--scheme", args->scheme, "Lifting scheme: haar (paper V.B) or linear (V.C)")->capture_default_str();
+        auto* levels = cmd->add_option("--levels", args->levels,
+                                       op == ArchiveOperation::denoise
+                                           ? "Decomposition levels L; each needs at least 2 samples (required with\n"
+                                             "--zero; default for thresholds: min(5, what the clip allows))"
+                                           : "Decomposition levels L; each needs at least 2 samples")
+                           ->check(whole_number(1, 64));
+        if (op == ArchiveOperation::decompose) levels->required();
+    }
+    cmd->add_option("--clip", args->sel.clips, "Only this clip (repeat for several; default: every clip)");
+    cmd->add_flag("--force", args->force, "Overwrite OUT if it exists");
+    cmd->add_option("--block-frames", args->block_frames,
+                    "Process a clip longer than N frames in blocks of about N frames, each with enough neighbouring\n"
+                    "frames that the result is bitwise the same as in one piece; memory then follows N, not the\n"
+                    "clip (0: blocks of about 64 MiB of rotations)")
+        ->capture_default_str()
+        ->check(whole_number(0, -1));
+    add_compression_option(cmd, args->compression,
+                           op == ArchiveOperation::decompose
+                               ? "Storage of the wavelet groups: none, deflate or deflate:1..9 (shuffle + deflate;\n"
+                                 "default: as the input's rotations are stored; README \"Storage\")"
+                               : "Storage of the new rotations: none, deflate or deflate:1..9 (shuffle + deflate;\n"
+                                 "default: as the input's rotations are stored; README \"Storage\")");
+    add_exec_options(cmd, args->exec, true);
+    cmd->footer(std::string("Example:\n  ") + example);
+    RegisteredCommand r;
+    r.cmd = cmd;
+    r.selection = &args->sel;
+    return r;
+}
+
+}  // namespace
+
+RegisteredCommand add_decompose_command(CLI::App& app) {
+    auto a = std::make_shared<TransformArgs>();
+    RegisteredCommand r = add_transform_command(
+        app, ArchiveOperation::decompose, a, "decompose",
+        "Write each clip's wavelet coefficients (group /clips/<name>/wavelet) to OUT",
+        "qlift decompose motions.h5 coeffs.h5 --scheme linear --levels 6");
+    r.run = [a] {
+        run_decompose(*a);
+        return 0;
+    };
+    return r;
+}
+
+RegisteredCommand add_reconstruct_command(CLI::App& app) {
+    auto a = std::make_shared<TransformArgs>();
+    RegisteredCommand r = add_transform_command(
+        app, ArchiveOperation::reconstruct, a, "reconstruct",
+        "Rebuild each clip's rotations from its wavelet group (possibly edited)",
+        "qlift reconstruct coeffs.h5 back.h5   # the scheme and levels are the stored ones");
+    r.run = [a] {
+        run_reconstruct(*a);
+        return 0;
+    };
+    return r;
+}
+
+RegisteredCommand add_denoise_command(CLI::App& app) {
+    auto den = std::make_shared<TransformArgs>();
+    RegisteredCommand r = add_transform_command(
+        app, ArchiveOperation::denoise, den, "denoise",
+        "Decompose, shrink the details by thresholds (default) or reset the finest K\n"
+        "levels' details to the identity, reconstruct",
+        "qlift denoise motions.h5 clean.h5   # the automatic default\n"
+        "  qlift denoise motions.h5 clean.h5 --threshold soft --rule bayes --shifts 8\n"
+        "  qlift denoise motions.h5 clean.h5 --scheme linear --levels 4 --zero 2   # the paper's");
+    CLI::App* cmd = r.cmd;
+    cmd->add_option("--zero", den->zero, "K: how many of the finest levels lose their details (0..L); the paper's\n"
+                                         "denoiser. Without --zero and --threshold: the automatic default (soft\n"
+                                         "thresholds by SURE, 1 shift, 4 at the ends; README \"Denoising\")")
+        ->check(whole_number(0, 64));
+    cmd->add_option("--threshold", den->threshold, "Shrink each detail's rotation angle instead: hard (below tau -> identity)\n"
+                                                   "or soft (the angle shrunk by tau)")
+        ->check(CLI::IsMember({"hard", "soft"}));
+    cmd->add_option("--rule", den->rule, "How tau is chosen per joint and level from the estimated noise:\n"
+                                         "universal (VisuShrink), sure (Stein's risk) or bayes (BayesShrink)")
+        ->check(CLI::IsMember({"universal", "sure", "bayes"}));
+    cmd->add_option("--tau", den->tau_degrees, "A fixed threshold in degrees, at every level (instead of --rule)")
+        ->check(CLI::NonNegativeNumber);
+    cmd->add_option("--shifts", den->shifts, "Average the denoised results of N shifts of the signal (cycle spinning;\n"
+                                             "1 to 2^L)")
+        ->check(whole_number(1, 1 << 20));
+    r.check = [den, cmd]() -> std::string {
+        den->scheme_given = cmd->count("--scheme") > 0;
+        den->levels_given = cmd->count("--levels") > 0;
+        const bool zero = cmd->count("--zero") > 0;
+        if (zero && !den->threshold.empty()) return "--zero and --threshold: give one of them";
+        if (zero && !den->levels_given) return "--levels is required with --zero";
+        for (const char* o : {"--rule", "--tau", "--shifts"})
+            if (zero && cmd->count(o)) return std::string(o) + ": not with --zero (it applies to thresholds)";
+        if (cmd->count("--rule") && cmd->count("--tau")) return "--tau and --rule: give one of them";
+        if (!zero) den->zero = -1;
+        return {};
+    };
+    r.run = [den] {
+        run_denoise(*den);
+        return 0;
+    };
+    return r;
 }
 
 }  // namespace qlift::cli

@@ -4,9 +4,11 @@
 
 #include <cctype>
 #include <cstdio>
+#include <memory>
 #include <optional>
 
 #include "cli/commands.hpp"
+#include "cli/options.hpp"
 
 namespace qlift::cli {
 namespace {
@@ -104,6 +106,52 @@ void run_export(const ExportArgs& a) {
     const ExportResult r = export_bvh(job, command_control(&progress));
     progress.finish();
     std::printf("exported %zu clip%s to %s\n", r.clips, r.clips == 1 ? "" : "s", a.out_dir.c_str());
+}
+
+RegisteredCommand add_import_command(CLI::App& app) {
+    auto imp = std::make_shared<ImportArgs>();
+    auto* cmd = app.add_subcommand("import",
+                                   "Import BVH files and folders (recursively, *.bvh) into a new archive, one clip per file");
+    cmd->add_option("PATHS", imp->paths, "BVH files or folders, then the output archive: A.bvh [DIR ...] OUT.h5")->required();
+    cmd->add_option("--precision", imp->precision, "Stored rotation precision: float or double")->capture_default_str();
+    cmd->add_flag("--force", imp->force, "Overwrite OUT if it exists");
+    cmd->add_flag("--strict", imp->strict,
+                  "Fail on the first bad file (default: report it with file and line, skip it, exit with status 2)");
+    cmd->add_option("--max-bvh-mib", imp->max_bvh_mib, "Refuse BVH files larger than this many MiB")->capture_default_str();
+    add_compression_option(cmd, imp->compression,
+                           "Storage of the rotations: none, deflate or deflate:1..9 (shuffle + deflate; default none:\n"
+                           "README \"Storage\"). Translations are always shuffled and deflated (level 1)");
+    add_exec_options(cmd, imp->exec, false);
+    cmd->footer("Example:\n  qlift import captures/ motions.h5 --precision double   # every *.bvh below captures/");
+    RegisteredCommand r;
+    r.cmd = cmd;
+    r.run = [imp] { return run_import(*imp); };
+    return r;
+}
+
+RegisteredCommand add_export_command(CLI::App& app) {
+    auto exp = std::make_shared<ExportArgs>();
+    auto* cmd = app.add_subcommand("export", "Write clips back as BVH files (OUTDIR/<clip>.bvh) with their original hierarchy,\n"
+                                             "offsets, channel orders and position channels");
+    cmd->add_option("IN", exp->in, "Input archive (clips made by qlift import)")->required();
+    cmd->add_option("OUTDIR", exp->out_dir, "Output folder (created if missing)")->required();
+    cmd->add_option("--clip", exp->sel.clips, "Only this clip (repeat for several; default: every clip)");
+    cmd->add_flag("--force", exp->force, "Overwrite existing BVH files");
+    cmd->add_option("--block-frames", exp->block_frames,
+                    "Read and write a clip longer than N frames in blocks of N frames (the same file; memory then\n"
+                    "follows N; 0: blocks of about 64 MiB of rotations and positions)")
+        ->capture_default_str()
+        ->check(whole_number(0, -1));
+    add_exec_options(cmd, exp->exec, false);
+    cmd->footer("Example:\n  qlift export clean.h5 bvh/ --clip subject01_walk   # writes bvh/subject01_walk.bvh");
+    RegisteredCommand r;
+    r.cmd = cmd;
+    r.run = [exp] {
+        run_export(*exp);
+        return 0;
+    };
+    r.selection = &exp->sel;
+    return r;
 }
 
 }  // namespace qlift::cli

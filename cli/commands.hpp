@@ -1,14 +1,39 @@
 #pragma once
-// The qlift commands; cli/main.cpp maps the command line onto these.
+// The qlift commands. Each registers its subcommand, options and example with add_*_command and
+// returns what checks and runs it, so cli/main.cpp is a list of commands.
 
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
+
+#include <CLI/CLI.hpp>
 
 #include "cli/common.hpp"
 
 namespace qlift::cli {
+
+/// A registered command: its subcommand, the usage check that runs after parsing and before any
+/// work, and what runs it.
+struct RegisteredCommand {
+    CLI::App* cmd = nullptr;
+    /// The exit status: 0, or (import) 2 when files were skipped; throws as the jobs do.
+    std::function<int()> run;
+    /// A usage error in the parsed options ("--tau and --rule: give one of them"), or "".
+    std::function<std::string()> check = [] { return std::string(); };
+    /// Its --clip names (refused when one is given twice), if it takes them.
+    const Selection* selection = nullptr;
+};
+
+RegisteredCommand add_import_command(CLI::App& app);
+RegisteredCommand add_info_command(CLI::App& app);
+RegisteredCommand add_decompose_command(CLI::App& app);
+RegisteredCommand add_reconstruct_command(CLI::App& app);
+RegisteredCommand add_denoise_command(CLI::App& app);
+RegisteredCommand add_export_command(CLI::App& app);
+RegisteredCommand add_resample_command(CLI::App& app);
+RegisteredCommand add_features_command(CLI::App& app);
 
 struct ImportArgs {
     std::vector<std::string> paths;  ///< BVH files and folders, then the output archive

@@ -6,6 +6,7 @@
 #include <optional>
 
 #include "cli/analysis_commands.hpp"
+#include "cli/commands.hpp"
 #include "cli/common.hpp"
 #include "cli/options.hpp"
 
@@ -102,7 +103,14 @@ RegisteredCommand add_features_command(CLI::App& app) {
     cmd->add_flag("--force", a->force, "Overwrite OUT if it exists");
     add_exec_options(cmd, a->exec, true);
     cmd->footer("Example:\n  qlift features motions.h5 features.csv --levels 4 --rate 30 --window 2 --hop 1");
-    return {cmd, [a] { run(*a); }};
+    RegisteredCommand r;
+    r.cmd = cmd;
+    r.run = [a] {
+        run(*a);
+        return 0;
+    };
+    r.selection = &a->sel;
+    return r;
 }
 
 }  // namespace qlift::cli

@@ -7,11 +7,11 @@
 #include <cstdlib>
 #include <new>
 #include <set>
-#include <utility>
+#include <iterator>
+#include <string>
 
 #include <CLI/CLI.hpp>
 
-#include "cli/analysis_commands.hpp"
 #include "cli/commands.hpp"
 #include "cli/options.hpp"
 #include "engine/api/qlift.hpp"
@@ -52,104 +52,11 @@ int main(int argc, char** argv) {
     app.require_subcommand(1);
     app.set_help_all_flag("--help-all", "Print help for every command");
 
-    ImportArgs imp;
-    auto* import_cmd = app.add_subcommand(
-        "import", "Import BVH files and folders (recursively, *.bvh) into a new archive, one clip per file");
-    import_cmd->add_option("PATHS", imp.paths, "BVH files or folders, then the output archive: A.bvh [DIR ...] OUT.h5")->required();
-    import_cmd->add_option("--precision", imp.precision, "Stored rotation precision: float or double")->capture_default_str();
-    import_cmd->add_flag("--force", imp.force, "Overwrite OUT if it exists");
-    import_cmd->add_flag("--strict", imp.strict,
-                         "Fail on the first bad file (default: report it with file and line, skip it, exit with status 2)");
-    import_cmd->add_option("--max-bvh-mib", imp.max_bvh_mib, "Refuse BVH files larger than this many MiB")->capture_default_str();
-    add_compression_option(import_cmd, imp.compression,
-                           "Storage of the rotations: none, deflate or deflate:1..9 (shuffle + deflate; default none:\n"
-                           "README \"Storage\"). Translations are always shuffled and deflated (level 1)");
-    add_exec_options(import_cmd, imp.exec, false);
-
-    std::string info_path;
-    Selection info_sel;
-    auto* info_cmd = app.add_subcommand("info", "List an archive's clips: frames, joints, rate, precision, decompositions");
-    info_cmd->add_option("ARCHIVE", info_path, "Archive to describe")->required();
-    info_cmd->add_option("--clip", info_sel.clips, "Only this clip (repeat for several)");
-
-    TransformArgs dec, rec, den;
-    auto* dec_cmd = app.add_subcommand("decompose", "Write each clip's wavelet coefficients (group /clips/<name>/wavelet) to OUT");
-    auto* rec_cmd = app.add_subcommand("reconstruct", "Rebuild each clip's rotations from its wavelet group (possibly edited)");
-    auto* den_cmd = app.add_subcommand("denoise", "Decompose, shrink the details by thresholds (default) or reset the finest K\n"
-                                                  "levels' details to the identity, reconstruct");
-    for (auto [cmd, args] : {std::pair{dec_cmd, &dec}, std::pair{rec_cmd, &rec}, std::pair{den_cmd, &den}}) {
-        cmd->add_option("IN", args->in, "Input archive")->required();
-        cmd->add_option("OUT", args->out, "Output archive")->required();
-        cmd->add_flag("--renormalize", args->renormalize,
-                      cmd == rec_cmd ? "Accept coefficients whose norm is off 1 by more than 0.001 (they are renormalized and counted)"
-                                     : "Accept rotations whose norm is off 1 by more than 0.001 (they are renormalized and counted)");
-        if (cmd != rec_cmd) {
-            cmd->add_option("--scheme", args->scheme, "Lifting scheme: haar (paper V.B) or linear (V.C)")->capture_default_str();
-            auto* levels = cmd->add_option("--levels", args->levels,
-                                           cmd == den_cmd ? "Decomposition levels L; each needs at least 2 samples (required with\n"
-                                                            "--zero; default for thresholds: min(5, what the clip allows))"
-                                                          : "Decomposition levels L; each needs at least 2 samples")
-                               ->check(whole_number(1, 64));
-            if (cmd != den_cmd) levels->required();
-        }
-        cmd->add_option("--clip", args->sel.clips, "Only this clip (repeat for several; default: every clip)");
-        cmd->add_flag("--force", args->force, "Overwrite OUT if it exists");
-        cmd->add_option("--block-frames", args->block_frames,
-                        "Process a clip longer than N frames in blocks of about N frames, each with enough neighbouring\n"
-                        "frames that the result is bitwise the same as in one piece; memory then follows N, not the\n"
-                        "clip (0: blocks of about 64 MiB of rotations)")
-            ->capture_default_str()
-            ->check(whole_number(0, -1));
-        add_compression_option(cmd, args->compression,
-                               cmd == dec_cmd ? "Storage of the wavelet groups: none, deflate or deflate:1..9 (shuffle + deflate;\n"
-                                                "default: as the input's rotations are stored; README \"Storage\")"
-                                              : "Storage of the new rotations: none, deflate or deflate:1..9 (shuffle + deflate;\n"
-                                                "default: as the input's rotations are stored; README \"Storage\")");
-        add_exec_options(cmd, args->exec, true);
-    }
-    den_cmd->add_option("--zero", den.zero, "K: how many of the finest levels lose their details (0..L); the paper's\n"
-                                            "denoiser. Without --zero and --threshold: the automatic default (soft\n"
-                                            "thresholds by SURE, 1 shift, 4 at the ends; README \"Denoising\")")
-        ->check(whole_number(0, 64));
-    den_cmd->add_option("--threshold", den.threshold, "Shrink each detail's rotation angle instead: hard (below tau -> identity)\n"
-                                                      "or soft (the angle shrunk by tau)")
-        ->check(CLI::IsMember({"hard", "soft"}));
-    den_cmd->add_option("--rule", den.rule, "How tau is chosen per joint and level from the estimated noise:\n"
-                                            "universal (VisuShrink), sure (Stein's risk) or bayes (BayesShrink)")
-        ->check(CLI::IsMember({"universal", "sure", "bayes"}));
-    den_cmd->add_option("--tau", den.tau_degrees, "A fixed threshold in degrees, at every level (instead of --rule)")
-        ->check(CLI::NonNegativeNumber);
-    den_cmd->add_option("--shifts", den.shifts, "Average the denoised results of N shifts of the signal (cycle spinning;\n"
-                                                "1 to 2^L)")
-        ->check(whole_number(1, 1 << 20));
-
-    ExportArgs exp;
-    auto* export_cmd = app.add_subcommand("export", "Write clips back as BVH files (OUTDIR/<clip>.bvh) with their original hierarchy,\n"
-                                                    "offsets, channel orders and position channels");
-    export_cmd->add_option("IN", exp.in, "Input archive (clips made by qlift import)")->required();
-    export_cmd->add_option("OUTDIR", exp.out_dir, "Output folder (created if missing)")->required();
-    export_cmd->add_option("--clip", exp.sel.clips, "Only this clip (repeat for several; default: every clip)");
-    export_cmd->add_flag("--force", exp.force, "Overwrite existing BVH files");
-    export_cmd->add_option("--block-frames", exp.block_frames,
-                           "Read and write a clip longer than N frames in blocks of N frames (the same file; memory then\n"
-                           "follows N; 0: blocks of about 64 MiB of rotations and positions)")
-        ->capture_default_str()
-        ->check(whole_number(0, -1));
-    add_exec_options(export_cmd, exp.exec, false);
-
-    const RegisteredCommand resample_cmd = add_resample_command(app);
-    const RegisteredCommand features_cmd = add_features_command(app);
-
-    // An example per command, below its options.
-    for (auto [cmd, example] : {std::pair{import_cmd, "qlift import captures/ motions.h5 --precision double   # every *.bvh below captures/"},
-                                std::pair{info_cmd, "qlift info motions.h5 --clip subject01_walk"},
-                                std::pair{dec_cmd, "qlift decompose motions.h5 coeffs.h5 --scheme linear --levels 6"},
-                                std::pair{rec_cmd, "qlift reconstruct coeffs.h5 back.h5   # the scheme and levels are the stored ones"},
-                                std::pair{den_cmd, "qlift denoise motions.h5 clean.h5   # the automatic default\n"
-                                                   "  qlift denoise motions.h5 clean.h5 --threshold soft --rule bayes --shifts 8\n"
-                                                   "  qlift denoise motions.h5 clean.h5 --scheme linear --levels 4 --zero 2   # the paper's"},
-                                std::pair{export_cmd, "qlift export clean.h5 bvh/ --clip subject01_walk   # writes bvh/subject01_walk.bvh"}})
-        cmd->footer(std::string("Example:\n  ") + example);
+    // The commands, in the order --help lists them.
+    const RegisteredCommand commands[] = {add_import_command(app),      add_info_command(app),
+                                          add_decompose_command(app),   add_reconstruct_command(app),
+                                          add_denoise_command(app),     add_export_command(app),
+                                          add_resample_command(app),    add_features_command(app)};
 
     // Usage errors: one line, status kUsageStatus; --help (CLI11's "errors" of status 0) prints help.
     auto usage_error = [&](const std::string& what) {
@@ -163,26 +70,21 @@ int main(int argc, char** argv) {
     } catch (const CLI::ParseError& e) {
         if (e.get_exit_code() == 0) return app.exit(e);
         if (app.get_subcommands().empty()) {
-            const std::string commands = "expected import, info, decompose, reconstruct, denoise, export, resample or features";
-            if (argc < 2) return usage_error("no command given; " + commands);
-            if (argv[1][0] != '-') return usage_error("unknown command '" + std::string(argv[1]) + "'; " + commands);
+            std::string expected = "expected ";
+            for (std::size_t i = 0; i < std::size(commands); ++i)
+                expected += (i == 0 ? "" : i + 1 == std::size(commands) ? " or " : ", ") + commands[i].cmd->get_name();
+            if (argc < 2) return usage_error("no command given; " + expected);
+            if (argv[1][0] != '-') return usage_error("unknown command '" + std::string(argv[1]) + "'; " + expected);
         }
         return usage_error(e.what());
     }
-    if (*den_cmd) {
-        den.scheme_given = den_cmd->count("--scheme") > 0;
-        den.levels_given = den_cmd->count("--levels") > 0;
-        const bool zero = den_cmd->count("--zero") > 0;
-        if (zero && !den.threshold.empty()) return usage_error("--zero and --threshold: give one of them");
-        if (zero && !den.levels_given) return usage_error("--levels is required with --zero");
-        for (const char* o : {"--rule", "--tau", "--shifts"})
-            if (zero && den_cmd->count(o)) return usage_error(std::string(o) + ": not with --zero (it applies to thresholds)");
-        if (den_cmd->count("--rule") && den_cmd->count("--tau")) return usage_error("--tau and --rule: give one of them");
-        if (!zero) den.zero = -1;
-    }
-    for (const Selection* sel : {&info_sel, &dec.sel, &rec.sel, &den.sel, &exp.sel}) {
+    const RegisteredCommand* chosen = nullptr;
+    for (const RegisteredCommand& c : commands)
+        if (*c.cmd) chosen = &c;
+    if (const std::string wrong = chosen->check(); !wrong.empty()) return usage_error(wrong);
+    if (chosen->selection) {
         std::set<std::string> seen;
-        for (const auto& c : sel->clips)
+        for (const auto& c : chosen->selection->clips)
             if (!seen.insert(c).second) return usage_error("--clip " + c + ": given twice");
     }
     // SIGINT, SIGTERM, SIGHUP, SIGXFSZ remove the temporaries being written (io/interrupt.hpp):
@@ -206,25 +108,17 @@ int main(int argc, char** argv) {
     }
 #endif
     try {
-        if (*import_cmd) return run_import(imp);
-        if (*info_cmd) run_info(info_path, info_sel);
-        else if (*dec_cmd) run_decompose(dec);
-        else if (*rec_cmd) run_reconstruct(rec);
-        else if (*den_cmd) run_denoise(den);
-        else if (*export_cmd) run_export(exp);
-        else if (*resample_cmd.cmd) resample_cmd.run();
-        else if (*features_cmd.cmd) features_cmd.run();
+        return chosen->run();
     } catch (const qlift::OutOfMemory& e) {  // the job says what ran out (Wording::command_line)
         std::fprintf(stderr, "qlift: error: %s; try a smaller --block-frames or --threads 1\n", e.what());
         return 1;
     } catch (const std::bad_alloc&) {
         std::fprintf(stderr, "qlift: error: out of memory while running qlift %s; try %s--threads 1\n",
                      app.get_subcommands().empty() ? "" : app.get_subcommands()[0]->get_name().c_str(),
-                     *export_cmd ? "a smaller --block-frames or " : "");
+                     chosen->cmd->get_name() == "export" ? "a smaller --block-frames or " : "");
         return 1;
     } catch (const std::exception& e) {
         std::fprintf(stderr, "qlift: error: %s\n", e.what());
         return 1;
     }
-    return 0;
 }

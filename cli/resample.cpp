@@ -8,6 +8,7 @@
 #include <optional>
 
 #include "cli/analysis_commands.hpp"
+#include "cli/commands.hpp"
 #include "cli/common.hpp"
 #include "cli/options.hpp"
 
@@ -100,7 +101,14 @@ RegisteredCommand add_resample_command(CLI::App& app) {
     cmd->add_flag("--force", a->force, "Overwrite OUT if it exists");
     add_exec_options(cmd, a->exec, true);
     cmd->footer("Example:\n  qlift resample motions.h5 motions30.h5 --rate 30 --method squad");
-    return {cmd, [a] { run(*a); }};
+    RegisteredCommand r;
+    r.cmd = cmd;
+    r.run = [a] {
+        run(*a);
+        return 0;
+    };
+    r.selection = &a->sel;
+    return r;
 }
 
 }  // namespace qlift::cli
