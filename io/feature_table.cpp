@@ -2,6 +2,9 @@
 
 #include "io/feature_table.hpp"
 
+#include "base/quote.hpp"
+
+#include <fcntl.h>
 #include <unistd.h>
 
 #include <cerrno>
@@ -37,6 +40,46 @@ void write_strings(hid_t loc, const char* name, const std::vector<std::string>& 
     create_and_write(loc, name, type.get(), type.get(), {hsize_t(values.size())}, ptrs.data(), false, w.in(name));
 }
 
+/// Why an existing `p` must not be replaced by an HDF5 feature table ("" if it may): only a
+/// feature table (a regular HDF5 file with root datasets features and columns) is replaced.
+std::string not_an_h5_feature_table(const fs::path& p) {
+    SilenceErrors quiet;
+    std::error_code ec;
+    if (!fs::is_regular_file(p, ec)) return "is not a feature table (not a regular file)";
+    if (H5Fis_hdf5(p.c_str()) <= 0) return "is not a feature table (not an HDF5 file)";
+    const hid_t f = H5Fopen(p.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+    if (f < 0) return "is not a feature table (HDF5 cannot open it)";
+    const bool table = H5Lexists(f, "features", H5P_DEFAULT) > 0 && H5Lexists(f, "columns", H5P_DEFAULT) > 0;
+    H5Fclose(f);
+    return table ? "" : "is not a feature table (no datasets features and columns)";
+}
+
+/// The same for a CSV feature table: a regular file whose first line that is not a "# " comment
+/// is the header qlift writes ("clip,start_frame,end_frame,...").
+std::string not_a_csv_feature_table(const fs::path& p) {
+    std::error_code ec;
+    if (!fs::is_regular_file(p, ec)) return "is not a feature table (not a regular file)";
+    const int fd = ::open(p.c_str(), O_RDONLY | O_CLOEXEC | O_NOFOLLOW);
+    if (fd < 0) return "is not a feature table (cannot be read)";
+    std::string head(1 << 16, '\0');
+    std::size_t got = 0;
+    while (got < head.size()) {
+        const ssize_t n = ::read(fd, head.data() + got, head.size() - got);
+        if (n < 0 && errno == EINTR) continue;
+        if (n <= 0) break;
+        got += std::size_t(n);
+    }
+    ::close(fd);
+    head.resize(got);
+    std::size_t at = 0;
+    while (head.compare(at, 2, "# ") == 0) {
+        const std::size_t end = head.find('\n', at);
+        if (end == std::string::npos) break;
+        at = end + 1;
+    }
+    return head.compare(at, 26, "clip,start_frame,end_frame") == 0 ? "" : "is not a feature table (no qlift header row)";
+}
+
 }  // namespace
 
 void write_feature_table_h5(const fs::path& dest, const FeatureTable& t, bool overwrite) {
@@ -46,7 +89,7 @@ void write_feature_table_h5(const fs::path& dest, const FeatureTable& t, bool ov
     const Where w{file, {}, {}, "dataset"};
     std::optional<AtomicFile> out;
     try {
-        out.emplace(dest, overwrite);
+        out.emplace(dest, overwrite, not_an_h5_feature_table);
         out->create();
         out->close_fd();
     } catch (const AtomicFileError& e) {
@@ -95,7 +138,8 @@ void write_feature_table_csv(const fs::path& dest, const FeatureTable& t, bool o
     };
     std::string text;
     auto line = [&](const std::string& k, const std::string& v) {
-        text.append("# ").append(k).append(": ").append(v).append("\n");
+        // One line each whatever the value holds (a path with a newline): escaped as messages are.
+        text.append("# ").append(escaped(k)).append(": ").append(escaped(v)).append("\n");
     };
     for (const auto& [k, v] : t.text_params) line(k, v);
     char buf[64];
@@ -117,7 +161,7 @@ void write_feature_table_csv(const fs::path& dest, const FeatureTable& t, bool o
         text += "\n";
     }
     try {
-        AtomicFile out(dest, overwrite);
+        AtomicFile out(dest, overwrite, not_a_csv_feature_table);
         const int fd = out.create();
         for (std::size_t done = 0; done < text.size();) {
             const ssize_t n = ::write(fd, text.data() + done, text.size() - done);
@@ -126,6 +170,14 @@ void write_feature_table_csv(const fs::path& dest, const FeatureTable& t, bool o
             done += std::size_t(n);
         }
         out.commit();
+    } catch (const AtomicFileError& e) {
+        throw ArchiveError(e.what());
+    }
+}
+
+void check_feature_table_dest(const fs::path& dest, bool csv, bool overwrite) {
+    try {
+        const AtomicFile probe(dest, overwrite, csv ? not_a_csv_feature_table : not_an_h5_feature_table);  // creates nothing
     } catch (const AtomicFileError& e) {
         throw ArchiveError(e.what());
     }

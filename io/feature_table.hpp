@@ -25,9 +25,12 @@ struct FeatureTable {
     std::vector<std::pair<std::string, double>> number_params;
 };
 
-/// Throws ArchiveError (one line naming the file) if dest exists and !overwrite, or on failure;
-/// nothing is left at dest then.
+/// Throws ArchiveError (one line naming the file) if dest exists and !overwrite, or exists and is
+/// not a feature table of that kind (never replaced, even with overwrite), or on failure; nothing
+/// is left at dest then.
 void write_feature_table_h5(const std::filesystem::path& dest, const FeatureTable& t, bool overwrite);
 void write_feature_table_csv(const std::filesystem::path& dest, const FeatureTable& t, bool overwrite);
+/// The writers' checks of an existing dest, made before any work (ArchiveError as they throw it).
+void check_feature_table_dest(const std::filesystem::path& dest, bool csv, bool overwrite);
 
 }  // namespace qlift::io

@@ -53,6 +53,7 @@ FeatureResult features_archive(const FeatureRequest& r, FeatureProgress* progres
     // Refused before any work (the writer checks again when it commits).
     if (!r.overwrite && std::filesystem::exists(r.out))
         throw UserError(r.out.string() + ": exists (use --force to overwrite)");
+    io::check_feature_table_dest(r.out, is_csv(r.out), r.overwrite);
     const io::ArchiveReader in(r.in);
     const std::vector<std::string> clips = selected_clips(in, r.clips);
 

@@ -1,6 +1,7 @@
 // qlift resample and qlift features end to end: outputs (frame_rate, translations, carried and
 // dropped members) and usage and input errors (exit 64 / 1, one line, no output left).
 
+#include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -116,6 +117,48 @@ TEST_F(AnalysisCli, InputErrorsExit1WithOneLineAndNoOutput) {
     r = qlift("features " + in + " " + out + " --clip cmu_131_03");
     EXPECT_EQ(r.status, 1);
     EXPECT_NE(r.err.find("--force"), std::string::npos) << r.err;
+}
+
+// A feature table replaces only a feature table, even with --force: a user's CSV, a text file
+// or a FIFO named as OUT is refused with one line and left as it was.
+TEST_F(AnalysisCli, FeaturesForceReplacesOnlyAFeatureTable) {
+    const std::string in = imported();
+    for (const char* name : {"notes.csv", "notes.h5"}) {
+        std::ofstream(path(name)) << "hi\n";
+        const Result r = qlift("features " + in + " " + path(name).string() + " --force");
+        EXPECT_EQ(r.status, 1) << name << ": " << r.err;
+        EXPECT_EQ(lines(r.err), 1) << r.err;
+        EXPECT_NE(r.err.find("is not a feature table"), std::string::npos) << r.err;
+        EXPECT_EQ(slurp(path(name)), "hi\n") << name;
+    }
+    ASSERT_EQ(::mkfifo(path("pipe.csv").c_str(), 0600), 0);
+    Result r = qlift("features " + in + " " + path("pipe.csv").string() + " --force");
+    EXPECT_EQ(r.status, 1) << r.err;
+    EXPECT_TRUE(fs::is_fifo(path("pipe.csv")));
+    // An HDF5 file that is not a feature table (an archive) is refused too.
+    r = qlift("features " + in + " " + in + " --force");
+    EXPECT_EQ(r.status, 1) << r.err;
+    EXPECT_NE(r.err.find("is not a feature table"), std::string::npos) << r.err;
+    // A feature table of either kind is replaced with --force.
+    for (const char* name : {"t.csv", "t.h5"}) {
+        ASSERT_EQ(qlift("features " + in + " " + path(name).string()).status, 0) << name;
+        r = qlift("features " + in + " " + path(name).string() + " --force --levels 2");
+        EXPECT_EQ(r.status, 0) << name << ": " << r.err;
+    }
+}
+
+// The CSV's comment lines hold one line each whatever their values hold (an input path with a
+// newline): every line before the header is a "# " comment.
+TEST_F(AnalysisCli, FeaturesCsvCommentsStayOneLine) {
+    const std::string in = imported();
+    const fs::path odd = path("two\nlines.h5");
+    fs::copy_file(in, odd);
+    const Result r = qlift("features '" + odd.string() + "' " + path("f.csv").string());
+    ASSERT_EQ(r.status, 0) << r.err;
+    std::istringstream text(slurp(path("f.csv")));
+    std::string line;
+    while (std::getline(text, line) && line.rfind("clip,", 0) != 0) EXPECT_EQ(line.rfind("# ", 0), 0u) << line;
+    EXPECT_EQ(line.rfind("clip,start_frame,end_frame", 0), 0u);
 }
 
 TEST_F(AnalysisCli, HelpHasAnExample) {
