@@ -219,6 +219,10 @@ if(QLIFT_BUILD_TESTS)
   # The layers' includes run one way, cli/ and python/ include only the public headers, and
   # engine/ holds only sub-folders; the script also checks that it catches injected violations.
   add_test(NAME include_layers COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/layers/include_layers_test.py ${CMAKE_CURRENT_SOURCE_DIR})
+  # README.md is a short user's guide that starts with the two commands, every relative link and
+  # anchor in README.md and docs/ resolves, and no source or doc cites an issue number; the script
+  # also checks that it catches injected violations.
+  add_test(NAME docs COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/layers/docs_test.py ${CMAKE_CURRENT_SOURCE_DIR})
   # No weak symbol shared between an architecture's object and another (kernels/arch_impl.hpp).
   add_test(NAME odr_architecture_files COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/kernels/odr_check.sh $<TARGET_FILE:qlift_engine>)
   # scripts/plot end to end (Python, Debian's matplotlib and h5py); exit 77 = skipped.
