@@ -103,8 +103,7 @@ QLIFT_ALGEBRA Quat<V> mul_conj(const Quat<V>& a, const Quat<V>& b) noexcept {
 
 /// Summed pairwise, (w + x) + (y + z): two multiply-adds and an add deep instead of four, so the
 /// vector kernels' chains of dependent steps (dot, sign, sum, norm, root, product) are shorter and
-/// more of a row's vectors are in flight at once (AVX-512 float, rows in L1: linear predict 0.67 ->
-/// 0.62 ns per quaternion from this alone).
+/// more of a row's vectors are in flight at once.
 template <class V>
 QLIFT_ALGEBRA V dot(const Quat<V>& a, const Quat<V>& b) noexcept {
     return (a.w * b.w + a.x * b.x) + (a.y * b.y + a.z * b.z);

@@ -14,9 +14,10 @@ enum class ThresholdMode { hard, soft };
 /// unbiased risk estimate), bayes (BayesShrink).
 enum class ThresholdRule { fixed, universal, sure, bayes };
 
-/// The automatic denoiser's cycle spinning (chosen by bench/quality and the speed target, README
-/// "Denoising"): the default of every entry point (the CLI, the C++ API's options, the Python module).
-/// One shift in the interior (2 cost 1.44x the time for 2.6-3.0% less error), more at the ends (below).
+/// The automatic denoiser's cycle spinning (chosen by bench/quality and the speed target,
+/// docs/method.md "Why this default"): the default of every entry point (the CLI, the C++ API's
+/// options, the Python module). One shift in the interior (a second one is a second trip of every
+/// window through memory for a few percent less error), more at the ends (below).
 inline constexpr int automatic_shifts = 1;
 /// ... and its shifts at the clip's first and last frames (engine/denoise/denoise.hpp, ThresholdOptions::end_shifts):
 /// the ends, where one-sided estimates vary most with the shift, average more of them.

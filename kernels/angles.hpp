@@ -1,5 +1,5 @@
 #pragma once
-// The detail angles the threshold rules and the noise estimate read (issue #9;
+// The detail angles the threshold rules and the noise estimate read (threshold denoising;
 // engine/denoise/stream.cpp): theta = 2 asin(|v|) of a unit detail (w, v), by its series to |v|^5,
 //   s2 = min(1, x^2 + y^2 + z^2),  theta = 2 sqrt(s2) (1 + s2 (1/6 + s2 3/40)),
 // within 0.1% of 2 atan2(|v|, |w|) up to 60 degrees, 0.8% below it at 90 (the rules and the noise

@@ -107,10 +107,10 @@ std::size_t forward_advance(const Block<V, T>& x, Scheme scheme, const LevelShap
             if (i == 0)  // e_0 from the input too (and, without e_1, read again as e_(i+1))
                 linear_predict_row<V, T>(x.from(0, true), x.from(has_next ? 2 : 0, has_next), x.from(1, false), x.odd(l, 0),
                                          x.lanes, *x.look);
-            // The next predict's two input rows prefetched: without it the direct way measured slower
-            // than the feeding one (21.1 against 17.4 ms, bench/decompose_parts.cpp; the loads of
-            // the input stalled in these compute-heavy loops), and prefetching 2-8 predicts ahead
-            // or the planes' rows to be written no faster.
+            // The next predict's two input rows prefetched: without it the direct way is slower
+            // than the feeding one (bench/decompose_parts.cpp; the loads of the input stall in
+            // these compute-heavy loops); prefetching 2-8 predicts ahead, or the planes' rows to be
+            // written, is no faster.
             else if (has_next && 2 * i + 4 < l.n)
                 linear_predict_row<V, T>(Row<const T>(x.even(l, i)), x.from(2 * i + 2, true), x.from(2 * i + 1, false),
                                          x.odd(l, i), x.lanes, *x.look,
@@ -180,9 +180,8 @@ std::size_t inverse_advance(const Block<V, T>& x, Scheme scheme, const LevelShap
         const std::size_t i = p.a;
         const std::size_t d1 = i < l.n_odd ? i : i - 1;
         // Sourced: the next undo-update's new detail is prefetched from the source as this one
-        // runs (the rows of a step are 2^(level - 1) rows apart, the hardware prefetchers
-        // start anew on each: measured 21.7 -> 18.4 ms for the Python reconstruct of 8192 x 1000
-        // float, linear, 6 levels).
+        // runs (the rows of a step are 2^(level - 1) rows apart, and the hardware prefetchers
+        // start anew on each: the prefetch is what overlaps the coefficients' reads with the work).
         if (sourced && i + 1 < l.n_odd)
             linear_undo_update_row<V, T>(in_odd(i > 0 ? i - 1 : 0), in_odd(d1), in_even(i), x.even(l, i), x.lanes, look_even,
                                          look_odd, Prefetch<T, 0>{in_odd(i + 1)});
@@ -234,7 +233,7 @@ void haar_forward_two_levels(const Block<V, T>& x, const LevelShape& l, const Le
     for (; q.a < u.n_odd && p.a == 2 * q.a && 4 * q.a + 3 < ready; p.a += 2, ++q.a) {
         const std::size_t r = 4 * q.a;
         if constexpr (sourced) {
-            if (r + 8 <= l.n)  // the next group's four input rows prefetched (Haar decompose 10.9-11.2 -> 10.3 ms)
+            if (r + 8 <= l.n)  // the next group's four input rows prefetched (it makes the direct Haar decompose faster)
                 haar_forward_rows4<V, T>(x.from(r, false), x.from(r + 1, false), x.from(r + 2, false), x.from(r + 3, false),
                                          x.row(r), x.row(r + 1), x.row(r + 2), x.row(r + 3), x.lanes, *x.look,
                                          PrefetchInterleaved<V, T, 4>{x.from(r + 4, false).q, x.input->frame_stride});

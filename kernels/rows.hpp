@@ -23,7 +23,7 @@
 // The helpers of the row kernels below are always inlined (GCC left record_choice out of line, a
 // call per vector, in a larger kernel). So are the linear row kernels and the four-row Haar kernels,
 // into the drivers' loops (kernels/levels.hpp): a call per row, its 12-16 row pointers passed on
-// the stack, cost 9-14% of a round trip on rows of 64 lanes (64 x 131072, one thread); they are
+// the stack, costs a noticeable share of a round trip on narrow rows (64 lanes); they are
 // emitted on their own only for run_row (tests, benchmarks). Inlining changes no result.
 #define QLIFT_KERNEL_INLINE [[gnu::always_inline]] inline
 
@@ -322,9 +322,8 @@ QLIFT_KERNEL_INLINE xsimd::batch<T, A> with_low_bit_sign(const xsimd::batch<T, A
 
 /// The forward's choice for g: -1 if g < 0, else +1, recorded in `carrier` where |g| is in the band.
 /// The bit work is skipped when no lane is in the band (nearly always): the same values either way,
-/// callgrind (AVX2, 1,008 x 1,024, 6 levels) 8.40 -> 7.91 instructions per signal quaternion for the
-/// predicts, 9.75 -> 8.89 for the updates. (The inverse's reading stays one select: the early-out
-/// added instructions there.)
+/// and fewer instructions per quaternion. (The inverse's reading stays one select: an early-out
+/// adds instructions there.)
 template <template <class> class Band, class V>
 QLIFT_KERNEL_INLINE V record_choice(const V& g, V& carrier) noexcept {
     using std::abs;

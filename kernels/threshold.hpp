@@ -1,5 +1,5 @@
 #pragma once
-// The detail-threshold row kernel (issue #9), one body for the scalar reference (V = T) and every
+// The detail-threshold row kernel of threshold denoising, one body for the scalar reference (V = T) and every
 // SIMD architecture (V = xsimd::batch<T, A>), like kernels/rows.hpp.
 //
 // A detail d = (w, v) is a rotation by theta = 2 atan2(|v|, |w|) about v / |v|. Each lane i has its

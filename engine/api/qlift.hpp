@@ -61,7 +61,7 @@ void free_array_memory(void* p) noexcept;
 /// is bounded by it. A round trip through a PlanarDecomposition (the Python module's) of a
 /// [frames, joints, 4] signal of B bytes uses three large blocks of about B (coefficient planes,
 /// their copy the inverse works in, result): past about 170 MB signals pay page faults again
-/// unless the limit is raised (at 256 MiB, 131 MB signals paid a third of the round trip's time).
+/// unless the limit is raised, and a fresh block's page faults cost as much as the transform.
 inline constexpr std::size_t kept_memory_limit = std::size_t(512) << 20;
 /// Sets the limit (bytes; 0 keeps nothing), releasing kept blocks beyond it; returns the old one.
 std::size_t set_cached_memory_limit(std::size_t bytes) noexcept;

@@ -1,5 +1,5 @@
 #pragma once
-// Threshold denoising of rotation signals (issue #9): decompose, shrink each detail's rotation
+// Threshold denoising of rotation signals: decompose, shrink each detail's rotation
 // angle by a threshold chosen per joint (lane) and per level from the data, reconstruct, and
 // average over several shifts of the signal (cycle spinning) with a rotation mean.
 //

@@ -1,5 +1,5 @@
 #pragma once
-// Noise of a rotation signal, as seen by the lifting schemes' details (issue #9).
+// Noise of a rotation signal, as seen by the lifting schemes' details.
 //
 // Model: each sample is the clean rotation turned by exp(n / 2) with n ~ N(0, sigma^2 I_3), isotropic
 // Gaussian noise of sigma per axis in the tangent space (rotation vectors, radians).

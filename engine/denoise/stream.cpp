@@ -62,8 +62,7 @@ struct ThresholdStream<T>::State {
     bool noise_done = false, details_done = false;
 
     // 1 KiB of each plane's row (256 float lanes): the fill reads that much of every input row,
-    // which the hardware prefetchers follow better than the 256 bytes of 64 lanes (measured on
-    // 1,000 x 8,192 float, one thread, alternating runs: 261-266 against 293-296 ms).
+    // which the hardware prefetchers follow better than the 256 bytes of 64 lanes.
     static constexpr std::size_t block_lanes = 16 * lane_pad<T>;
     std::size_t block() const noexcept { return block_lanes; }
     std::size_t count(int j) const noexcept { return std::min(rows[std::size_t(j - 1)].end - rows[std::size_t(j - 1)].begin, kRuleSamples); }

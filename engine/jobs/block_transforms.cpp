@@ -69,8 +69,8 @@ io::QuatArray<T> denoise_block(const io::QuatArray<T>& window, const FrameBlock&
 namespace {
 // 2 atan2(s, c) for s, c >= 0 (the rotation angle of a quaternion with |vec| = s, |w| = c) to
 // about 1e-7 relative: t = min/max in [0, 1], reduced to |u| <= tan(pi/8) around pi/4, Cephes'
-// single-precision atan polynomial there. A statistic, not a reconstruction: a quarter of
-// denoise's instructions went to the exact atan2 (callgrind), this takes about a fifth of that.
+// single-precision atan polynomial there. A statistic, not a reconstruction: the exact atan2
+// would be a large share of denoise's instructions, this is a fraction of its cost.
 template <class B>
 B half_turns_angle(B s, B c) noexcept {
     const B lo = xsimd::min(s, c), hi = xsimd::max(s, c);

@@ -43,8 +43,8 @@ kernels::PlanesView<T> rows_of(const kernels::PlanesView<T>& v, std::size_t firs
 }
 
 // The zones' memory, kept for the next call: a fresh block of a few MiB is page-faulted in on
-// every call (glibc maps it anew), which measured 12 ms per call for 1,000 x 8,192 float, more
-// than the zones' transform. One block is kept (the largest returned), freed at exit.
+// every call (glibc maps it anew), which costs more than the zones' transform. One block is kept
+// (the largest returned), freed at exit.
 struct KeptBlock {
     std::mutex guard;
     void* p = nullptr;
@@ -118,9 +118,8 @@ void run_linear_frame_pieces(const kernels::ArchKernels<T>& k, const kernels::Pl
     // Zone i: rows [bound[i + 1] - 2C, bound[i + 1] + 2C) of the signal, as it was before step 1,
     // one buffer per zone lane block (zone_block lanes wide, its own rows' stride): a block's rows are
     // then whole rows of its buffer, which its transform walks as it walks a piece's (lane blocks
-    // inside the signal's rows, half rows of 1,000 x 8,192 float, took 0.6-1.0 ms each on two
-    // threads, as long as the whole zone on one). (Every row of every zone is copied in by step 1
-    // before it is read.)
+    // inside the signal's rows, half rows each, take as long on two threads as the whole zone on
+    // one). (Every row of every zone is copied in by step 1 before it is read.)
     const std::size_t zone_blocks = (v.stride + zone_block - 1) / zone_block;
     const std::size_t block_elems = zone_rows * zone_block;  // per plane
     const Workspace memory(4 * block_elems * zone_blocks * (pieces - 1) * sizeof(T));

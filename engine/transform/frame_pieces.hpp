@@ -17,8 +17,8 @@
 //      boundary transforms its zone right after itself, if the piece above has saved its half by
 //      then (no task waits for another), and is 4C frames shorter for it; what no task could do
 //      runs after them, in parallel (zones split into lane blocks), as every zone does with
-//      ZoneOrder::after. On two threads the zone then costs no step of its own (1,000 x 8,192
-//      float, L = 6: the zone step took 1.0-1.5 ms of each direction's 8.2-8.6 ms).
+//      ZoneOrder::after. On two threads the zone then costs no step of its own (as a step after
+//      the pieces it is a sizeable share of each direction's time on short signals).
 // The same row kernels on the same samples in every exact row: the bits of one transform, for
 // the forward and the inverse alike. The cost: 4C rows of extra work per inner boundary.
 

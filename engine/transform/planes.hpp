@@ -18,9 +18,9 @@ namespace qlift {
 /// The planes' memory (engine/transform/planes_memory.cpp): 64-byte aligned; throws std::bad_alloc.
 /// Large blocks are placed on 2 MiB boundaries and advised to use transparent huge pages, and
 /// the last six large blocks freed (planes, or result arrays: allocate_array_memory) are kept for the next planes of about their size: a fresh
-/// block's page faults and the kernel's zeroing measured as costly as the transform itself for
-/// a 128 MiB signal (in a virtual machine), and serialized two threads' calls in the kernel's
-/// memory management. At most six blocks are held, freed at exit.
+/// block's page faults and the kernel's zeroing cost as much as the transform itself, and
+/// serialize two threads' calls in the kernel's memory management. At most six blocks are held,
+/// freed at exit.
 void* allocate_planes(std::size_t bytes);
 void free_planes(void* p, std::size_t bytes) noexcept;
 
@@ -124,7 +124,7 @@ public:
 private:
     // Lanes rounded up to lane_pad<T>, plus one more pad when a row would be a multiple of 4 KiB:
     // rows 64 KiB apart (16384 float lanes) all fall into the same cache sets, and a lane block
-    // walking down them measured no faster on two threads than on one.
+    // walking down them runs no faster on two threads than on one.
     static std::size_t padded_stride(std::size_t lanes) noexcept {
         std::size_t s = (lanes + lane_pad<T> - 1) / lane_pad<T> * lane_pad<T>;
         if (s * sizeof(T) % 4096 == 0) s += lane_pad<T>;

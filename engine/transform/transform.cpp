@@ -48,13 +48,11 @@ kernels::PlanesView<T> view(QuatPlanes<T>& q) noexcept {
 // as a wavefront over the frames (kernels/levels.hpp), `window` rows at a time.
 //
 // Memory: a block is as wide as possible, whole rows when they fit (up to `widest_block` bytes of
-// each plane's row): a block walks down its columns, and narrow blocks (256 bytes of a 4 KiB row,
-// as before) left the hardware prefetchers half-used pages, measured 1.45x slower for Haar on
-// 1,000 x 8,192 float than whole rows, one thread. The window keeps the rows of one step within
-// about half of L2 (1 MiB here). Threads: at least one block per thread, a multiple of the thread
-// count (TBB halves the range), never narrower than 256 bytes of a row (4 lines: two tasks sharing
-// each row's line pairs each pull the whole rows through memory, measured 2.3x slower on 64 x
-// 131072; 128-byte blocks there took 1.8x the CPU time of one task, on a loaded machine). Lanes are
+// each plane's row): a block walks down its columns, and narrow blocks (256 bytes of a 4 KiB row)
+// leave the hardware prefetchers half-used pages, clearly slower than whole rows. The window keeps
+// the rows of one step within about half of L2 (1 MiB). Threads: at least one block per thread, a
+// multiple of the thread count (TBB halves the range), never narrower than 256 bytes of a row (4
+// lines: two tasks sharing each row's line pairs each pull the whole rows through memory). Lanes are
 // independent and any window computes the same: every split gives bitwise the same result.
 template <class T>
 constexpr std::size_t widest_block = 4096 / sizeof(T);  // lanes: 4 KiB of each plane's row
@@ -77,8 +75,8 @@ Split split_lanes(std::size_t stride, int threads) noexcept {
     return {block, blocks, std::clamp<std::size_t>(rows, 16, 256)};
 }
 
-// One arena per thread count, kept for the process: an arena made per call measured losing its
-// worker on back-to-back calls (1 thread's throughput with 2 asked).
+// One arena per thread count, kept for the process: an arena made per call can lose its worker
+// on back-to-back calls (one thread's throughput with two asked).
 tbb::task_arena& arena_for(int threads) {
     static std::mutex guard;
     static std::map<int, std::unique_ptr<tbb::task_arena>> arenas;
@@ -125,8 +123,8 @@ void run(Planes<T>& q, kernels::Direction d, Scheme scheme, int levels, const Ex
     const int threads = exec.threads > 0 ? exec.threads : tbb::info::default_concurrency();
     // Haar with no more lane blocks than threads (tall, thin shapes such as 64 x 131072, and
     // 1000 x 8192 double on two cores) splits the frames too (below): a task per lane block
-    // would be one per thread, and a static split waits for the slower core (with both busy, one
-    // of this VM's two vCPUs measured 5-17% slower); several pieces per thread balance themselves.
+    // would be one per thread, and a static split waits for the slower core (the cores of a shared
+    // machine need not run at the same speed); several pieces per thread balance themselves.
     const std::size_t period = std::size_t(1) << levels;
     const bool frame_pieces = !whole_rows && scheme == Scheme::haar && threads > 1 &&
                               split_lanes<T>(stride, 1).blocks <= std::size_t(threads) && q.frames() >= 8 * period;
