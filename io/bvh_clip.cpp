@@ -1,5 +1,5 @@
 // The BVH-in-archive schema: what `qlift import` stores of a BVH file and what `qlift export`
-// needs of a clip (see io/bvh_clip.hpp and the README), and the quaternion -> channel values
+// needs of a clip (see io/bvh_clip.hpp and docs/archive-format.md), and the quaternion -> channel values
 // conversion between them.
 
 #include "io/bvh_clip.hpp"

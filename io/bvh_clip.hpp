@@ -1,6 +1,6 @@
 #pragma once
 // The BVH-in-archive schema: a parsed BVH file stored as a clip in the layout `qlift import`
-// writes (see README, "The archive"), and the BVH motion rebuilt from such a clip for
+// writes (docs/archive-format.md), and the BVH motion rebuilt from such a clip for
 // `qlift export`, with the quaternion -> channel values conversion in between.
 
 #include "io/archive.hpp"
@@ -29,7 +29,7 @@ void set_motion_values(BvhMotion& m, std::span<const double> rotations, std::spa
                        std::vector<std::array<double, 3>>& angles);
 
 /// Stores a parsed BVH file as a new clip `name` in the layout `qlift import` writes (see
-/// README): rotations (bvh_rotations, stored in `precision`), joint_names, parents, offsets,
+/// docs/archive-format.md): rotations (bvh_rotations, stored in `precision`), joint_names, parents, offsets,
 /// translations, channels, end_site_joints, end_site_offsets, and frame_rate = 1/frame_time.
 /// Rotations and translations are converted from m.values and written `block_frames` frames at
 /// a time (0: about 64 MiB of them), so that memory follows the parsed file, not frames x

@@ -1,7 +1,7 @@
 #pragma once
 // How qlift stores the quaternion datasets it writes (rotations, wavelet coefficients): the
 // layouts every HDF5 reader opens without a plugin. Chosen from measurements
-// (scripts/storage-table, README "Storage"): shuffle + deflate packs float rotations and wavelet
+// (scripts/storage-table, docs/archive-format.md "Storage and compression"): shuffle + deflate packs float rotations and wavelet
 // coefficients to only 72-84% of their size, at a cost several times the transform's, so they
 // are stored unfiltered by default; translations (5-7% with deflate) and the small datasets keep
 // shuffle + deflate level 1 whatever is chosen here.

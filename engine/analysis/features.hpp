@@ -39,7 +39,7 @@
 namespace qlift {
 
 struct FeatureOptions {
-    Scheme scheme = Scheme::haar;   ///< recognized best (README: Features)
+    Scheme scheme = Scheme::haar;   ///< recognized best (docs/benchmarks.md "Recognition")
     int levels = 3;                 ///< 1 .. 16
     double rate = 30;               ///< Hz: clips are resampled to it first
     Interp method = Interp::squad;  ///< the resampling curve

@@ -86,7 +86,7 @@ struct ReconstructOptions {
 
 /// How the details are changed (the methods of `qlift denoise`):
 ///  - automatic: what `qlift denoise IN OUT` runs with neither --zero nor --threshold (the
-///    default): soft thresholds by SURE, 1 shift, 4 at the ends (README "Denoising"); mode, rule, tau and
+///    default): soft thresholds by SURE, 1 shift, 4 at the ends (docs/method.md "Denoising"); mode, rule, tau and
 ///    shifts are ignored;
 ///  - threshold: each detail's rotation angle shrunk by a threshold per joint and level
 ///    (`--threshold MODE --rule RULE | --tau DEG --shifts N`);
@@ -276,7 +276,7 @@ void squad_controls(std::size_t n, const T* q, T* out) noexcept;
 // ---- resampling and recognition features (engine/api/analysis.cpp) ------------------------
 
 /// The signal q, sampled at rate_in Hz, at rate_out Hz with the paper's curves (slerp, squad,
-/// Bezier; README "Resampling"): floor((frames - 1) rate_out / rate_in) + 1 frames, bitwise what
+/// Bezier; docs/method.md "Resampling"): floor((frames - 1) rate_out / rate_in) + 1 frames, bitwise what
 /// `qlift resample` writes. Rotations are checked as check_unit() does (not renormalized).
 /// InputError for a rate that is not finite and > 0.
 template <class T>
@@ -296,7 +296,7 @@ struct FeaturesOptions {
 };
 /// A features table: rows x columns float32, row-major, one row per clip or window.
 struct FeatureTable {
-    std::vector<std::string> columns;  ///< "<joint>/<level>/<statistic>" (README "Features")
+    std::vector<std::string> columns;  ///< "<joint>/<level>/<statistic>" (docs/method.md "Recognition features")
     std::vector<float> values;
     std::size_t rows = 0;
     std::vector<std::int64_t> start_frame, end_frame;  ///< per row: the input frames [start, end)
@@ -346,7 +346,7 @@ struct ClipInfo {
     int levels = 0;                  ///< of the stored decomposition, if any
 };
 
-/// A qlift archive opened read-only (README, "The archive").
+/// A qlift archive opened read-only (docs/archive-format.md).
 class Archive {
 public:
     /// FileError if missing, not HDF5 or not a qlift archive.

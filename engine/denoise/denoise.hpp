@@ -70,7 +70,7 @@ struct ThresholdOptions {
 };
 
 /// The method `qlift denoise` runs with neither --zero nor --threshold (chosen by bench/quality;
-/// README "Denoising"), and its levels for a clip of `frames` frames.
+/// docs/method.md "Denoising"), and its levels for a clip of `frames` frames.
 ThresholdOptions default_threshold_options() noexcept;
 Scheme default_denoise_scheme() noexcept;
 int default_denoise_levels(std::size_t frames) noexcept;

@@ -261,7 +261,7 @@ TEST(ResampleLinear, InterpolatesRowsAtTheSamePoints) {
 }
 
 // 120 -> 30 -> 120 Hz on a real capture (CMU 131_03, 120 fps, 31 joints). Documented in
-// README.md: the error is what 30 Hz cannot hold (motion above 15 Hz) plus the curve's own error.
+// docs/method.md ("Resampling"): the error is what 30 Hz cannot hold (motion above 15 Hz) plus the curve's own error.
 TEST(Resample, RoundTripOfABundledCaptureStaysWithinTheDocumentedError) {
     const io::BvhMotion m = io::read_bvh(QLIFT_TEST_DATA_DIR "/cmu_131_03.bvh");
     const std::vector<double> rot = io::bvh_rotations(m);

@@ -20,7 +20,7 @@
 // would keep the file open, and HDF5 would then serve the next input from the stale open file.
 //
 // Crashes inside libhdf5 itself (Debian's 1.10, not instrumented) show up as SEGV with frames in
-// libhdf5.so: those are HDF5 findings, not qlift's (tests/fuzz/README-section.md).
+// libhdf5.so: those are HDF5 findings, not qlift's (docs/robustness.md).
 
 #include "base/levels.hpp"
 #include "io/archive.hpp"
@@ -382,7 +382,7 @@ extern "C" int LLVMFuzzerInitialize(int*, char***) {
 
 // Debian's libhdf5 1.10.8 leaks small metadata-cache blocks on some corrupted files (object
 // header deserialization failing inside H5Fopen/H5Oopen; a pure-HDF5 reproducer, without qlift,
-// leaks the same way: tests/fuzz/README-section.md). Those are HDF5 findings, not ours, and they
+// leaks the same way: docs/robustness.md). Those are HDF5 findings, not ours, and they
 // would stop every run within seconds, so leaks allocated inside libhdf5 are suppressed. qlift's
 // own share, leaking an HDF5 identifier of an open file (file, group, dataset, datatype,
 // attribute), is still caught by the H5Fget_obj_count check below, and leaks of memory that
@@ -399,7 +399,7 @@ void write_input(const std::uint8_t* data, std::size_t size) {
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
     // A documented limit, not a qlift fix: the HDF5 hang above (an HDF5 finding, see
-    // tests/fuzz/README-section.md) costs a full -timeout per hit and is found again within
+    // docs/robustness.md) costs a full -timeout per hit and is found again within
     // seconds, so such inputs are rejected (-1: not added to the corpus) unless
     // QLIFT_FUZZ_HDF5_HANGS=1 asks to see them.
     static const bool keep_hangs = [] {

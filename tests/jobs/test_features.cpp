@@ -129,7 +129,7 @@ TEST(Features, RootLanesAreTheChainProducts) {
 }
 
 // The same motion at 60 and at 120 fps: features at the common 30 Hz agree within the
-// documented tolerance (README: Features).
+// documented tolerance (docs/method.md "Recognition features").
 TEST(Features, RateIndependentOnABundledCapture) {
     const io::BvhMotion m = io::read_bvh(QLIFT_TEST_DATA_DIR "/cmu_131_03.bvh");
     const std::vector<double> rot = io::bvh_rotations(m);

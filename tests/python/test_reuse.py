@@ -95,7 +95,7 @@ def test_reconstruct_out_is_the_plain_result(dtype, threads):
 
 def test_a_loop_over_clips_with_both_outs():
     clips = [random_signal(128, 4, np.float32, seed=s) for s in range(4)]
-    d = out = None  # out=None: the plain calls (the README's loop)
+    d = out = None  # out=None: the plain calls (docs/python-api.md's loop)
     for q in clips:
         d = qlift.decompose(q, levels=5, out=d)
         out = qlift.reconstruct(d, out=out)

@@ -28,6 +28,6 @@ for s in auto:
         assert f["mean"] < 0.8 * noisy[s][clip]["mean"], (s, clip, f["mean"], noisy[s][clip]["mean"])
         assert not f["worse"], (s, clip, f)
         # (the first and last frames alone are not asserted: the default does not yet always beat the
-        # noisy input there; README "Denoising" reports how often)
+        # noisy input there; docs/benchmarks.md "Denoising quality" reports how often)
 print("quality_test: ok")
 PY

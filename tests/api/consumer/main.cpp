@@ -1,4 +1,4 @@
-// The README's example programs: read a BVH file, denoise its rotations, decompose them, write an
+// The example programs of README.md and docs/cpp-api.md: read a BVH file, denoise its rotations, decompose them, write an
 // archive, and check the round trip; then the archive jobs: import the BVH file into an archive
 // and denoise that archive (beside OUT.h5: OUT.imported.h5, OUT.denoised.h5), with progress.
 // Usage: consumer FILE.bvh OUT.h5
