@@ -110,8 +110,8 @@ if(QLIFT_SANITIZE)
   foreach(arch_file kernels/arch_sse4_2.cpp kernels/arch_avx2.cpp)
     set_property(SOURCE ${arch_file} APPEND PROPERTY COMPILE_OPTIONS "-Wno-maybe-uninitialized")
   endforeach()
-  # Use-after-scope poisoning of every inlined xsimd temporary made GCC take 636 s for
-  # arch_avx2.cpp alone (88 s without), most of the sanitizer build's time; these files hold no
+  # Use-after-scope poisoning of every inlined xsimd temporary makes GCC take several times as
+  # long for arch_avx2.cpp alone, most of the sanitizer build's time; these files hold no
   # stack object that outlives its scope by design (their kernels work on the caller's rows), and
   # every other ASan check (heap, stack and global bounds, use after free) stays on.
   foreach(arch_file kernels/arch_sse4_2.cpp kernels/arch_avx2.cpp kernels/arch_avx512.cpp)

@@ -1,5 +1,5 @@
 // The public API's round trip over an interleaved [8192, 1000, 4] float array (what the Python
-// module runs), and its stages, against a memcpy of the same bytes (issue #11):
+// module runs), and its stages, against a memcpy of the same bytes (target: within 1.3x of the engine's):
 //
 //   api/planar/linear/float/1000x8192/threads:<n>   decompose_planar + reconstruct_in_buffer:
 //                                                   the Python module's path

@@ -1,5 +1,5 @@
 // The public API's decompose of an interleaved [8192, 1000, 4] float array (the Python module's
-// qlift.decompose, linear or Haar, 6 levels) and its parts, one thread (issue #11):
+// qlift.decompose, linear or Haar, 6 levels) and its parts, one thread:
 //
 //   decompose/forward/<scheme>/float/1000x8192       the in-place forward alone, on planes already
 //                                                    holding the input (restored before each

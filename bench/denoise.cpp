@@ -1,9 +1,9 @@
 // The automatic denoiser against the paper's zeroing of the same levels, on the same data
-// (issue #9's speed target: at most 4x), one thread, float:
+// (the speed target: at most 4x), one thread, float:
 //
 //   denoise/zero/float/1000x8192      decompose (linear, default levels), reset the finest 2 levels, reconstruct
 //   denoise/default/float/1000x8192   qlift denoise's default (engine/denoise/denoise.hpp: default_threshold_options())
-//   denoise/default-2-shifts/...   the default with --shifts 2 (the default before the speed work)
+//   denoise/default-2-shifts/...   the default with --shifts 2 (a second interior shift)
 //   denoise/default-3-shifts/..., denoise/default-4-shifts/...   the default with --shifts 3 or 4
 //
 // items = lanes * frames quaternions per iteration. The input is restored before each iteration

@@ -175,7 +175,7 @@ void print_summary(const std::map<std::string, Measured>& results, std::ostream&
             std::snprintf(line, sizeof line, "  %5.2f of in-place streaming", inplace->time() / m.time());
             row += line;
         }
-        if (f[4] != "threads:1") {  // issue #12: all cores >= 1.8x one thread; the streaming passes' own scaling
+        if (f[4] != "threads:1") {  // the target: all cores >= 1.8x one thread; the streaming passes' own scaling
             const Measured* one = find("roundtrip/" + f[1] + "/" + f[2] + "/" + f[3] + "/threads:1");
             if (one && one->ok()) {
                 std::snprintf(line, sizeof line, "  %4.2fx threads:1%s", one->time() / m.time(),

@@ -4,7 +4,7 @@
 1. qlift.decompose + qlift.reconstruct of a C-contiguous float32 [8192, 1000, 4] array (linear,
    6 levels, --threads T, default 1) against qlift_bench's
    - roundtrip/linear/float/1000x8192/threads:T: the engine's forward + inverse on planes already
-     in SoA form (issue #11's target: <= 1.3x);
+     in SoA form (the target: <= 1.3x);
    - api/arrays/linear/float/1000x8192/threads:T: the C++ public API's decompose into band arrays
      + reconstruct from them, on the same interleaved array;
    - api/planar/linear/float/1000x8192/threads:T: the C++ API's decompose_planar + reconstruct

@@ -426,7 +426,7 @@ void bm_eigen(benchmark::State& state, Shape shape, Scheme scheme) {
 // All cores against one thread in adjacent pairs: every iteration runs, back to back, the round
 // trip on one thread, on all cores, and the host's own ceiling for it: `threads` copies
 // of the one-thread round trip at once, each on planes of its own (no sharing, no scheduling, no
-// synchronization: what `threads` cores give this job at best on this host, where cores slow each
+// synchronization: what `threads` cores give this job at best on the host it runs on, where cores slow each
 // other down through shared caches and memory). The order of the three rotates, so that each
 // meets the same state of a shared host. roundtrip/.../threads:N against threads:1 compares
 // repetitions that lie minutes apart. The counters are medians over the iterations: speedup =

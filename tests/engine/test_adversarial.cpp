@@ -103,7 +103,7 @@ void expect_exact(const std::vector<std::vector<Quat<double>>>& signal, const st
         expect_exact<double>(signal, what);   \
     } while (0)
 
-// The reproducer: frames e0, o, e0·(0, a), a pure 180° turn between the two evens.
+// The case that needs the recorded choice: frames e0, o, e0·(0, a), a pure 180° turn between the two evens.
 TEST(Adversarial, EvensExactly180DegreesApart) {
     std::mt19937_64 rng(1);
     std::vector<std::vector<Quat<double>>> s(3, std::vector<Quat<double>>(4096));

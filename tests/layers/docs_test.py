@@ -5,9 +5,10 @@
   commands a new user runs, `scripts/demo` and `scripts/test`, each with its one-line comment;
 - every relative link in README.md and docs/*.md names a file that exists, and every `#anchor`
   names a heading of the file it points to (GitHub's heading slugs);
-- no issue reference (`issue 12`, `#12`) and no who-measured-when phrase ("this session", "this VM",
-  "that hour", "the issue's") in README.md, docs/, or any text file under base kernels engine io
-  cli python bench scripts tests (test data and fuzz corpora excepted).
+- no issue reference (a '#' and digits, or the word issue and a number) and no who-measured-when
+  phrase (WHO_WHEN below) in README.md, docs/, or any text file under base kernels engine io cli
+  python bench scripts tests (test data and fuzz corpora excepted). This file writes its own
+  examples in pieces, so that it passes its own check.
 
     tests/layers/docs_test.py [SOURCE_ROOT]
 
@@ -34,8 +35,8 @@ EXCLUDED = ("tests/data/", "tests/fuzz/corpus/", "tests/fuzz/hdf5-known/")
 EXCLUDED_KEEP = ("tests/fuzz/hdf5-known/README.md", "tests/fuzz/hdf5-known/h5walk.c")
 BINARY_SUFFIXES = (".h5", ".hdf5", ".png", ".bvh", ".gz")
 
-# An issue number: "#12" not preceded by a word character or '&' (so "&#12;" and "a#1" are not),
-# and "issue 12" / "issues #3, #4".
+# An issue number: a '#' and digits not preceded by a word character, '&' or '/' (so an HTML
+# entity, "a#1" and a URL fragment are not), and the word issue (or issues) followed by a number.
 ISSUE_REFS = [re.compile(r"(?<![\w&/])#[0-9]+\b"), re.compile(r"\bissues?\s*#?\s*[0-9]+", re.I)]
 WHO_WHEN = re.compile(r"\bthis session\b|\bthis VM\b|\bthat hour\b|\bthe issue's\b", re.I)
 
@@ -220,9 +221,9 @@ def main():
         ("a link to a missing file", link_problems({**docs, "docs/method.md": docs["docs/method.md"] + ["[x](no-such-file.md)"]})),
         ("a link to a missing anchor", link_problems({**docs, "README.md": readme + ["[x](docs/method.md#no-such-heading)"]})),
         ("a link to a missing anchor in the same file", link_problems({**docs, "docs/benchmarks.md": docs["docs/benchmarks.md"] + ["[x](#nowhere)"]})),
-        ("'#12' in a comment", issue_problems({"engine/denoise/denoise.hpp": texts["engine/denoise/denoise.hpp"] + "// as #12 asks\n"})),
-        ("'issue 9' in a script", issue_problems({"scripts/bench": "# the target of issue 9\n"})),
-        ("'this VM' in docs", issue_problems({"docs/benchmarks.md": "measured on this VM\n"})),
+        ("a '#' number in a comment", issue_problems({"engine/denoise/denoise.hpp": texts["engine/denoise/denoise.hpp"] + "// as #" + "12 asks\n"})),
+        ("an issue number in a script", issue_problems({"scripts/bench": "# the target of iss" + "ue 9\n"})),
+        ("who measured when in docs", issue_problems({"docs/benchmarks.md": "measured on this " + "VM\n"})),
     ]
     # ... and must not flag what is fine: a valid link and anchor, a hex colour, a heading.
     fine = link_problems({**docs, "README.md": readme + ["[m](docs/method.md)", "[c](#qlift)"]}) + \
