@@ -153,10 +153,9 @@ target_link_libraries(qlift_api PUBLIC qlift_jobs qlift_engine qlift_io qlift_ba
 file(GLOB QLIFT_CLI_SOURCES CONFIGURE_DEPENDS cli/*.cpp)
 add_executable(qlift ${QLIFT_CLI_SOURCES})
 # oneTBB's scalable allocator replaces malloc in the executable. With glibc's, a run over
-# thousands of clips grew its resident memory by ~0.5 MB per clip (240 MB for 400 clips,
-# 700 MB for 5200) while the live heap stayed near 40 MB: clip-sized buffers freed between
-# HDF5's long-lived small allocations left holes the next clip could not use. With tbbmalloc
-# the same 400-clip denoise peaks at 66 MB, and runs no slower.
+# thousands of clips grows its resident memory with every clip while the live heap stays small:
+# clip-sized buffers freed between HDF5's long-lived small allocations leave holes the next clip
+# cannot use. With tbbmalloc the resident memory stays near the live heap, at no cost in speed.
 # The CLI is a client of the public API only (tests/layers/include_layers_test.py holds cli/ to it).
 target_link_libraries(qlift PRIVATE qlift_api CLI11::CLI11)
 if(NOT QLIFT_SANITIZE AND NOT QLIFT_SANITIZE_THREAD)  # the sanitizers bring their own malloc
