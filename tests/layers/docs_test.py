@@ -6,8 +6,8 @@
 - every relative link in README.md and docs/*.md names a file that exists, and every `#anchor`
   names a heading of the file it points to (GitHub's heading slugs);
 - no issue reference (a '#' and digits, or the word issue and a number) and no who-measured-when
-  phrase (WHO_WHEN below) in README.md, docs/, or any text file under base kernels engine io cli
-  python bench scripts tests (test data and fuzz corpora excepted). This file writes its own
+  phrase (WHO_WHEN below) in README.md, docs/, CMakeLists.txt, or any text file under base kernels
+  engine io cli python bench scripts tests cmake (test data and fuzz corpora excepted). This file writes its own
   examples in pieces, so that it passes its own check.
 
     tests/layers/docs_test.py [SOURCE_ROOT]
@@ -29,7 +29,8 @@ COMMANDS = [
 ]
 # How far down the block may start: the title, a blank line, the fence.
 COMMANDS_WITHIN = 4
-SOURCE_DIRS = ("base", "kernels", "engine", "io", "cli", "python", "bench", "scripts", "tests")
+SOURCE_DIRS = ("base", "kernels", "engine", "io", "cli", "python", "bench", "scripts", "tests", "cmake")
+SOURCE_FILES = ("CMakeLists.txt",)
 # Test data: BVH captures, archives, fuzz seeds and reproducers (their bytes are not prose).
 EXCLUDED = ("tests/data/", "tests/fuzz/corpus/", "tests/fuzz/hdf5-known/")
 EXCLUDED_KEEP = ("tests/fuzz/hdf5-known/README.md", "tests/fuzz/hdf5-known/h5walk.c")
@@ -168,7 +169,7 @@ def read_text(path):
 
 def scan_texts(root):
     texts = {}
-    for rel in ["README.md"] + [f"docs/{n}" for n in sorted(os.listdir(os.path.join(root, "docs")))]:
+    for rel in ["README.md"] + [f"docs/{n}" for n in sorted(os.listdir(os.path.join(root, "docs")))] + list(SOURCE_FILES):
         texts[rel] = read_text(os.path.join(root, rel))
     for top in SOURCE_DIRS:
         for d, dirs, files in os.walk(os.path.join(root, top)):
