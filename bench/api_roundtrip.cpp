@@ -43,9 +43,8 @@ constexpr std::size_t kLanes = 1000, kFrames = 8192;
 constexpr int kLevels = 6;
 
 // untimed_first: every case runs its body once before the timing. That first run makes the signal
-// (about 1 s, in the first case) and faults in the memory the later runs reuse (the kept blocks:
-// 0.4 s); it is longer than the minimum time, so a case that timed it reported that one run
-// (1,246 ms for api/planar, in a run of that case alone).
+// (in the first case) and faults in the memory the later runs reuse (the kept blocks); it takes
+// longer than the minimum time, so a case that timed it would report that one run alone.
 
 QuatView<const float> input() { return wandering_input(kFrames, kLanes); }  // bench/array_signal.hpp
 
