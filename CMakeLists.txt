@@ -110,8 +110,8 @@ if(QLIFT_SANITIZE)
   foreach(arch_file kernels/arch_sse4_2.cpp kernels/arch_avx2.cpp)
     set_property(SOURCE ${arch_file} APPEND PROPERTY COMPILE_OPTIONS "-Wno-maybe-uninitialized")
   endforeach()
-  # Use-after-scope poisoning of every inlined xsimd temporary made GCC take 636 s for
-  # arch_avx2.cpp alone (88 s without), most of the sanitizer build's time; these files hold no
+  # Use-after-scope poisoning of every inlined xsimd temporary makes GCC take several times as
+  # long for arch_avx2.cpp alone, most of the sanitizer build's time; these files hold no
   # stack object that outlives its scope by design (their kernels work on the caller's rows), and
   # every other ASan check (heap, stack and global bounds, use after free) stays on.
   foreach(arch_file kernels/arch_sse4_2.cpp kernels/arch_avx2.cpp kernels/arch_avx512.cpp)
@@ -153,10 +153,9 @@ target_link_libraries(qlift_api PUBLIC qlift_jobs qlift_engine qlift_io qlift_ba
 file(GLOB QLIFT_CLI_SOURCES CONFIGURE_DEPENDS cli/*.cpp)
 add_executable(qlift ${QLIFT_CLI_SOURCES})
 # oneTBB's scalable allocator replaces malloc in the executable. With glibc's, a run over
-# thousands of clips grew its resident memory by ~0.5 MB per clip (240 MB for 400 clips,
-# 700 MB for 5200) while the live heap stayed near 40 MB: clip-sized buffers freed between
-# HDF5's long-lived small allocations left holes the next clip could not use. With tbbmalloc
-# the same 400-clip denoise peaks at 66 MB, and runs no slower.
+# thousands of clips grows its resident memory with every clip while the live heap stays small:
+# clip-sized buffers freed between HDF5's long-lived small allocations leave holes the next clip
+# cannot use. With tbbmalloc the resident memory stays near the live heap, at no cost in speed.
 # The CLI is a client of the public API only (tests/layers/include_layers_test.py holds cli/ to it).
 target_link_libraries(qlift PRIVATE qlift_api CLI11::CLI11)
 if(NOT QLIFT_SANITIZE AND NOT QLIFT_SANITIZE_THREAD)  # the sanitizers bring their own malloc
@@ -220,6 +219,10 @@ if(QLIFT_BUILD_TESTS)
   # The layers' includes run one way, cli/ and python/ include only the public headers, and
   # engine/ holds only sub-folders; the script also checks that it catches injected violations.
   add_test(NAME include_layers COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/layers/include_layers_test.py ${CMAKE_CURRENT_SOURCE_DIR})
+  # README.md is a short user's guide that starts with the two commands, every relative link and
+  # anchor in README.md and docs/ resolves, and no source or doc cites an issue number; the script
+  # also checks that it catches injected violations.
+  add_test(NAME docs COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/layers/docs_test.py ${CMAKE_CURRENT_SOURCE_DIR})
   # No weak symbol shared between an architecture's object and another (kernels/arch_impl.hpp).
   add_test(NAME odr_architecture_files COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/kernels/odr_check.sh $<TARGET_FILE:qlift_engine>)
   # scripts/plot end to end (Python, Debian's matplotlib and h5py); exit 77 = skipped.

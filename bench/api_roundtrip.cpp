@@ -1,5 +1,5 @@
 // The public API's round trip over an interleaved [8192, 1000, 4] float array (what the Python
-// module runs), and its stages, against a memcpy of the same bytes (issue #11):
+// module runs), and its stages, against a memcpy of the same bytes (target: within 1.3x of the engine's):
 //
 //   api/planar/linear/float/1000x8192/threads:<n>   decompose_planar + reconstruct_in_buffer:
 //                                                   the Python module's path
@@ -43,9 +43,8 @@ constexpr std::size_t kLanes = 1000, kFrames = 8192;
 constexpr int kLevels = 6;
 
 // untimed_first: every case runs its body once before the timing. That first run makes the signal
-// (about 1 s, in the first case) and faults in the memory the later runs reuse (the kept blocks:
-// 0.4 s); it is longer than the minimum time, so a case that timed it reported that one run
-// (1,246 ms for api/planar, in a run of that case alone).
+// (in the first case) and faults in the memory the later runs reuse (the kept blocks); it takes
+// longer than the minimum time, so a case that timed it would report that one run alone.
 
 QuatView<const float> input() { return wandering_input(kFrames, kLanes); }  // bench/array_signal.hpp
 

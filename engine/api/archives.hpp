@@ -49,7 +49,7 @@ struct ClipInfo {
     int levels = 0;                  ///< of the stored decomposition, if any
 };
 
-/// A qlift archive opened read-only (README, "The archive").
+/// A qlift archive opened read-only (docs/archive-format.md).
 class Archive {
 public:
     /// FileError if missing, not HDF5 or not a qlift archive.

@@ -1,5 +1,5 @@
 #pragma once
-// Threshold denoising of rotation signals (issue #9): decompose, shrink each detail's rotation
+// Threshold denoising of rotation signals: decompose, shrink each detail's rotation
 // angle by a threshold chosen per joint (lane) and per level from the data, reconstruct, and
 // average over several shifts of the signal (cycle spinning) with a rotation mean.
 //
@@ -70,7 +70,7 @@ struct ThresholdOptions {
 };
 
 /// The method `qlift denoise` runs with neither --zero nor --threshold (chosen by bench/quality;
-/// README "Denoising"), and its levels for a clip of `frames` frames.
+/// docs/method.md "Denoising"), and its levels for a clip of `frames` frames.
 ThresholdOptions default_threshold_options() noexcept;
 Scheme default_denoise_scheme() noexcept;
 int default_denoise_levels(std::size_t frames) noexcept;
