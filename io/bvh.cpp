@@ -324,6 +324,10 @@ private:
         const auto frame_time = to_double(time_token.text);
         if (!frame_time || *frame_time <= 0)
             fail(time_token.line, "expected a finite Frame Time > 0, found " + describe(time_token));
+        // A subnormal time parses but its rate, 1 / Frame Time, is infinite: refused here, with
+        // the line, rather than by the archive writer (which would end the whole import).
+        if (!std::isfinite(1.0 / *frame_time))
+            fail(time_token.line, "Frame Time " + describe(time_token) + " is too small: its rate, 1 / Frame Time, is not finite");
         m_.frames = *frames;
         m_.frame_time = *frame_time;
 

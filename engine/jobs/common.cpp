@@ -1,5 +1,6 @@
 #include "engine/jobs/common.hpp"
 
+#include <iterator>
 #include <cstdio>
 #include <set>
 
@@ -44,14 +45,20 @@ void check_room(const fs::path& out, const std::vector<fs::path>& inputs, double
     const fs::path dir = out.has_parent_path() ? out.parent_path() : fs::path(".");
     const fs::space_info room = fs::space(dir, ec);
     if (ec || double(room.available) >= needed) return;
-    auto gb = [](double b) {
-        char buf[32];
-        if (b >= 1e9) std::snprintf(buf, sizeof buf, "%.2f GB", b / 1e9);
-        else std::snprintf(buf, sizeof buf, "%.1f MB", b / 1e6);
-        return std::string(buf);
-    };
-    throw UserError(out.string() + ": its folder has " + gb(double(room.available)) + " free, and this output needs about " +
-                    gb(needed) + " (an estimate from the input's size); free some space or write it elsewhere");
+    throw UserError(out.string() + ": its folder has " + size_text(double(room.available)) +
+                    " free, and this output needs about " + size_text(needed) +
+                    " (an estimate from the input's size); free some space or write it elsewhere");
+}
+
+std::string size_text(double bytes) {
+    static const char* const units[] = {"B", "kB", "MB", "GB", "TB", "PB", "EB"};
+    std::size_t u = 0;
+    while (u + 1 < std::size(units) && bytes >= 999.5) bytes /= 1000, ++u;
+    char buf[64];
+    if (u == 0) std::snprintf(buf, sizeof buf, "%.0f B", bytes);
+    else if (bytes < 999.5) std::snprintf(buf, sizeof buf, "%.3g %s", bytes, units[u]);
+    else std::snprintf(buf, sizeof buf, "%.2e %s", bytes, units[u]);
+    return buf;
 }
 
 int thread_count(int requested) {

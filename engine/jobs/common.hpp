@@ -32,6 +32,10 @@ std::vector<std::string> selected_clips(const io::ArchiveReader& in, const std::
 /// Failing early beats failing late: a write that fails midway can crash Debian's HDF5.
 void check_room(const fs::path& out, const std::vector<fs::path>& inputs, double factor);
 
+/// A byte count as a message shows it: three significant digits and a unit from B to EB
+/// ("512 B", "1.5 GB", "2.00e+06 EB"), whatever its size.
+std::string size_text(double bytes);
+
 /// Worker threads that a requested count stands for (0: all cores).
 int thread_count(int requested);
 

@@ -570,6 +570,8 @@ std::vector<Malformed> malformed_cases() {
          "expected a finite Frame Time > 0, found '0'"},
         {"Frame Time negative", replaced(s, "Frame Time: .5", "Frame Time: -0.01"), 28, "Frame Time > 0"},
         {"Frame Time infinite", replaced(s, "Frame Time: .5", "Frame Time: inf"), 28, "Frame Time > 0"},
+        {"Frame Time subnormal", replaced(s, "Frame Time: .5", "Frame Time: 1e-320"), 28,
+         "Frame Time '1e-320' is too small: its rate, 1 / Frame Time, is not finite"},
         {"junk after Frame Time", replaced(s, "Frame Time: .5", "Frame Time: .5 s"), 28,
          "expected end of line after Frame Time, found 's'"},
         {"data after last frame", replaced(s, "\n  \n", "\n  9\n"), 33,

@@ -134,4 +134,19 @@ TEST_F(Jobs, ARepeatedOrUnknownClipIsRefusedBeforeAnyOutput) {
 }
 
 }  // namespace
+// The free-space refusal's sizes: a unit for every magnitude, never cut (a 32-byte buffer used to
+// cut "1000000000000000000000.00 GB").
+TEST(JobsText, SizeTextHasAUnitForEveryMagnitude) {
+    using qlift::jobs::size_text;
+    EXPECT_EQ(size_text(0), "0 B");
+    EXPECT_EQ(size_text(512), "512 B");
+    EXPECT_EQ(size_text(1500), "1.5 kB");
+    EXPECT_EQ(size_text(2.5e9), "2.5 GB");
+    EXPECT_EQ(size_text(999.4e6), "999 MB");
+    EXPECT_EQ(size_text(999.6e6), "1 GB");
+    EXPECT_EQ(size_text(7.25e18), "7.25 EB");
+    EXPECT_EQ(size_text(2e24), "2.00e+06 EB");
+    EXPECT_EQ(size_text(1e300), "1.00e+282 EB");
+}
+
 }  // namespace qlift
