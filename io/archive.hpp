@@ -32,6 +32,7 @@
 #include <vector>
 
 #include "base/arrays.hpp"
+#include "base/scheme.hpp"
 
 namespace qlift::io {
 
@@ -50,7 +51,7 @@ public:
 };
 
 struct WaveletMeta {
-    std::string scheme;      ///< "haar" | "linear"
+    Scheme scheme = Scheme::linear;  ///< stored as its name, "haar" | "linear" (base/scheme.hpp)
     int levels = 0;
     std::size_t frames = 0;  ///< length of the original signal
 };

@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <optional>
 
 namespace qlift::io {
 
@@ -56,9 +57,11 @@ WaveletLayout open_wavelet(hid_t clip_group, const QuatDataset& rot, const Where
 
     // Every attribute is checked against the others and against rotations before any
     // arithmetic uses it: scheme, then frames, then levels (whose range frames sets).
-    out.meta.scheme = read_string_attr_required(g.get(), "scheme", wg);
-    if (!known_scheme(out.meta.scheme))
-        fail(wg, "attribute 'scheme' is " + in_quotes(out.meta.scheme) + "; expected 'haar' or 'linear'");
+    // The one place the stored name is parsed: WaveletMeta holds the Scheme from here on.
+    const std::string scheme = read_string_attr_required(g.get(), "scheme", wg);
+    const std::optional<Scheme> parsed = parse_scheme(scheme);
+    if (!parsed) fail(wg, "attribute 'scheme' is " + in_quotes(scheme) + "; expected 'haar' or 'linear'");
+    out.meta.scheme = *parsed;
     std::string text;
     const std::int64_t frames = read_int_attr_required(g.get(), "frames", wg, &text);
     if (rot.rows < 2)
@@ -99,12 +102,7 @@ WaveletLayout open_wavelet(hid_t clip_group, const QuatDataset& rot, const Where
     return out;
 }
 
-bool known_scheme(const std::string& scheme) { return scheme == "haar" || scheme == "linear"; }
-
 void check_wavelet_meta(const WaveletMeta& meta, std::size_t joints, const Where& wg) {
-    check_string_value(meta.scheme, wg, "attribute 'scheme'");
-    if (!known_scheme(meta.scheme))
-        fail(wg, "scheme is " + in_quotes(meta.scheme) + "; expected 'haar' or 'linear'");
     if (meta.frames < 2) fail(wg, "frames is " + num(meta.frames) + "; expected at least 2");
     if (meta.frames > static_cast<std::uint64_t>(std::numeric_limits<std::int64_t>::max()))
         fail(wg, "frames: too large");

@@ -68,8 +68,6 @@ void check_unit_quats(const QuatArray<T>& q, const Where& w, const char* row_wor
     }
 }
 
-/// "haar" | "linear".
-bool known_scheme(const std::string& scheme);
 /// What create_wavelet checks of its arguments before creating anything (`wg` names the group):
 /// the rules open_wavelet applies to what it reads.
 void check_wavelet_meta(const WaveletMeta& meta, std::size_t joints, const Where& wg);

@@ -451,7 +451,7 @@ void ArchiveWriter::create_wavelet(const std::string& clip, const WaveletMeta& m
         check(H5Ldelete(g.get(), "wavelet", H5P_DEFAULT), wg, "H5Ldelete (replacing the wavelet group)");
     Handle wgrp = check_id(H5Gcreate2(g.get(), "wavelet", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), wg, "H5Gcreate2");
     try {
-        write_string_attr(wgrp.get(), "scheme", meta.scheme, wg);
+        write_string_attr(wgrp.get(), "scheme", std::string(scheme_name(meta.scheme)), wg);
         write_scalar_attr<std::int32_t>(wgrp.get(), "levels", H5T_STD_I32LE, H5T_NATIVE_INT32, meta.levels, wg);
         write_scalar_attr<std::int64_t>(wgrp.get(), "frames", H5T_STD_I64LE, H5T_NATIVE_INT64,
                                         static_cast<std::int64_t>(meta.frames), wg);

@@ -76,7 +76,7 @@ ClipInfo Archive::info(const std::string& clip) const {
                    i.frame_rate, false, Scheme::linear, 0};
         if (i.wavelet) {
             c.has_decomposition = true;
-            c.scheme = parse_scheme(i.wavelet->scheme).value_or(Scheme::linear);  // checked by info()
+            c.scheme = i.wavelet->scheme;
             c.levels = i.wavelet->levels;
         }
         return c;
@@ -93,7 +93,7 @@ Decomposition<T> Archive::decomposition(const std::string& clip) const {
     return api::translated([&] {
         io::WaveletArrays<T> w = impl_->reader.wavelet<T>(clip);
         Decomposition<T> d;
-        d.scheme = parse_scheme(w.meta.scheme).value_or(Scheme::linear);  // checked by the reader
+        d.scheme = w.meta.scheme;
         d.levels = w.meta.levels;
         d.frames = w.meta.frames;
         d.joints = w.coarse.joints;
@@ -158,7 +158,7 @@ template <class T>
 void ArchiveOutput::add_decomposition(const std::string& clip, const DecompositionView<T>& d, Precision precision) {
     api::translated([&] {
         io::WaveletArrays<T> w;
-        w.meta = {std::string(scheme_name(d.scheme)), d.levels, d.frames};
+        w.meta = {d.scheme, d.levels, d.frames};
         w.coarse = contiguous_copy(d.coarse);
         for (const auto& v : d.details) w.details.push_back(contiguous_copy(v));
         impl_->writer.write_wavelet(clip, w, to_io(precision));

@@ -253,7 +253,7 @@ struct ClipJob {
                 job.w.copy_clip(job.in, clip, /*drop_wavelet=*/true);
             }
             job.w.set_quaternion_compression(compression);
-            job.w.create_wavelet(clip, {std::string(scheme_name(scheme)), levels, info.frames}, info.joints, info.precision);
+            job.w.create_wavelet(clip, {scheme, levels, info.frames}, info.joints, info.precision);
             if (compression.deflate_level < 0 && job.raw) {
                 for (int j = 0; j <= levels; ++j) {
                     raw->parts.push_back(
@@ -535,11 +535,7 @@ TransformResult transform_archive(const TransformRequest& r, TransformProgress* 
         if (r.op == Operation::reconstruct) {
             if (!info.wavelet)
                 throw UserError(where(r.in, c) + ": no wavelet group to reconstruct from (make one with qlift decompose)");
-            const auto stored = parse_scheme(info.wavelet->scheme);
-            if (!stored)
-                throw UserError(where(r.in, c) + ", group 'wavelet': unknown scheme '" + info.wavelet->scheme +
-                                "' (expected haar or linear)");
-            scheme = *stored;
+            scheme = info.wavelet->scheme;  // parsed and checked by info()
             levels = info.wavelet->levels;
         } else {
             in_clip(r.in, c, [&] {

@@ -32,7 +32,7 @@ io::WaveletArrays<T> decompose_block(const io::QuatArray<T>& window, const Frame
     QuatPlanes<T> q = unit_planes_of(window, exec);
     forward(q, scheme, levels, exec);
     io::WaveletArrays<T> w;
-    w.meta = {std::string(scheme_name(scheme)), levels, frames};
+    w.meta = {scheme, levels, frames};
     // The block's rows of a band of the window's in-place layout.
     auto share = [&](Band band, const BandSlice& s) {
         return array_of(q, Band{band.first + s.local * band.step, band.step, s.count}, exec);
@@ -54,7 +54,7 @@ io::QuatArray<T> reconstruct_block(const io::WaveletArrays<T>& w, const FrameBlo
         q.scatter_rows(d.first, d.step, d.count, w.details[j - 1].data.data());
     }
     renormalize(q);  // coefficients are rotations; edited ones may be off unit norm
-    inverse(q, *parse_scheme(w.meta.scheme), w.meta.levels, exec);
+    inverse(q, w.meta.scheme, w.meta.levels, exec);
     return array_of(q, Band{b.first - b.begin, 1, b.last - b.first}, exec);
 }
 

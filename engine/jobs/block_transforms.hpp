@@ -21,8 +21,7 @@ io::WaveletArrays<T> decompose_block(const io::QuatArray<T>& window, const Frame
                                      Scheme scheme, int levels, const Exec& exec);
 /// Frames [b.first, b.last) of the reconstruction, from the window's rows of every band (as
 /// window_coarse_rows and window_detail_rows give them; w.meta.frames = b.end - b.begin).
-/// Contract: w.meta.scheme is a valid scheme name and the shapes are consistent (ArchiveReader
-/// checks both).
+/// Contract: the shapes are consistent (ArchiveReader checks them).
 template <class T>
 io::QuatArray<T> reconstruct_block(const io::WaveletArrays<T>& w, const FrameBlock& b, const Exec& exec);
 /// Frames [b.first, b.last) of the denoised clip, from the block's window.

@@ -371,7 +371,7 @@ TEST_F(Cli, LongClipsInFrameBlocksGiveTheSameBits) {
             const qlift::io::ArchiveReader w(whole), p(parts);
             for (const std::string clip : {"louise", "cmu_131_03"}) {
                 const auto x = w.wavelet<double>(clip), y = p.wavelet<double>(clip);
-                EXPECT_EQ(y.meta.scheme, scheme);
+                EXPECT_EQ(qlift::scheme_name(y.meta.scheme), scheme);
                 EXPECT_EQ(y.meta.levels, 5);
                 EXPECT_EQ(y.meta.frames, in.info(clip).frames);
                 EXPECT_EQ(x.coarse.data, y.coarse.data) << clip;

@@ -145,7 +145,7 @@ void check_wavelet(const qlift::io::WaveletArrays<T>& w, const qlift::io::ClipIn
         violated("wavelet meta differs from info()");
     if (m.frames != info.frames || m.levels < 1 || m.levels > qlift::max_levels(m.frames))
         violated("wavelet meta frames/levels");
-    if (m.scheme != "haar" && m.scheme != "linear") violated("wavelet: unknown scheme accepted");
+    if (m.scheme != qlift::Scheme::haar && m.scheme != qlift::Scheme::linear) violated("wavelet: unknown scheme accepted");
     if (w.details.size() != static_cast<std::size_t>(m.levels)) violated("wavelet: details.size() != levels");
     for (int j = 1; j <= m.levels; ++j)
         check_part(w.details[static_cast<std::size_t>(j - 1)], qlift::detail_length(m.frames, j), info.joints, "detail");

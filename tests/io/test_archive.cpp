@@ -449,7 +449,7 @@ template <class T>
 WaveletArrays<T> wavelet_5_2(std::size_t joints) {
     // frames 5, levels 2: detail_1 floor(5/2) = 2 rows, n1 = 3; detail_2 1 row, coarse 2 rows.
     WaveletArrays<T> w;
-    w.meta = WaveletMeta{"haar", 2, 5};
+    w.meta = WaveletMeta{qlift::Scheme::haar, 2, 5};
     w.details.push_back(filled<T>(2, joints, 0.25));
     w.details.push_back(filled<T>(1, joints, -3.0));
     w.coarse = filled<T>(2, joints, 7.0);
@@ -476,12 +476,12 @@ TEST(ArchiveWavelet, RoundTripFiveFramesTwoLevels) {
     ArchiveReader r(p);
     const ClipInfo info = r.info("d");
     ASSERT_TRUE(info.wavelet.has_value());
-    EXPECT_EQ(info.wavelet->scheme, "haar");
+    EXPECT_EQ(info.wavelet->scheme, qlift::Scheme::haar);
     EXPECT_EQ(info.wavelet->levels, 2);
     EXPECT_EQ(info.wavelet->frames, 5u);
 
     const auto got = r.wavelet<double>("d");
-    EXPECT_EQ(got.meta.scheme, "haar");
+    EXPECT_EQ(got.meta.scheme, qlift::Scheme::haar);
     EXPECT_EQ(got.meta.levels, 2);
     EXPECT_EQ(got.meta.frames, 5u);
     ASSERT_EQ(got.details.size(), 2u);
@@ -525,7 +525,7 @@ TEST(ArchiveWavelet, ThreeLevelsOfFiveFramesAndReplacement) {
     const fs::path p = dir / "w.h5";
     // n0 = 5: detail_1 2 rows (n1 = 3), detail_2 1 row (n2 = 2), detail_3 1 row (n3 = 1), coarse 1.
     WaveletArrays<double> w3;
-    w3.meta = WaveletMeta{"linear", 3, 5};
+    w3.meta = WaveletMeta{qlift::Scheme::linear, 3, 5};
     w3.details = {filled<double>(2, 1, 1), filled<double>(1, 1, 2), filled<double>(1, 1, 3)};
     w3.coarse = filled<double>(1, 1, 4);
     {
@@ -538,7 +538,7 @@ TEST(ArchiveWavelet, ThreeLevelsOfFiveFramesAndReplacement) {
     }
     ArchiveReader r(p);
     const auto got = r.wavelet<double>("c");
-    EXPECT_EQ(got.meta.scheme, "linear");
+    EXPECT_EQ(got.meta.scheme, qlift::Scheme::linear);
     EXPECT_EQ(got.meta.levels, 3);
     ASSERT_EQ(got.details.size(), 3u);
     for (int i = 0; i < 3; ++i) EXPECT_TRUE(bit_equal(got.details[i].data, w3.details[i].data));
@@ -689,7 +689,7 @@ void write_rich_source(const fs::path& p) {
         w.write_dataset("walk", "velocity", vel.data(), {3, 2});
         w.write_strings("walk", "joint_names", {"a", "b", "c", "d", "e", "f", "g", "h", "i", "j"});
         WaveletArrays<float> wv;
-        wv.meta = WaveletMeta{"haar", 1, frames};
+        wv.meta = WaveletMeta{qlift::Scheme::haar, 1, frames};
         // Random values: they do not compress away, so the wavelet shows in the file size.
         wv.details.push_back(unit_quats<float>(frames / 2, joints, 22));
         wv.coarse = unit_quats<float>(frames / 2, joints, 23);
@@ -860,7 +860,7 @@ TEST(ArchiveRows, FramesAndWaveletRowsInPieces) {
                       a.data.begin() + std::ptrdiff_t((first + count) * a.joints * 4));
         return q;
     };
-    const WaveletMeta meta{"linear", 2, 3000};
+    const WaveletMeta meta{qlift::Scheme::linear, 2, 3000};
     const auto coarse = filled<double>(750, 3, 0.5), d1 = filled<double>(1500, 3, -7), d2 = filled<double>(750, 3, 3);
     {
         ArchiveWriter w(p, false);
@@ -876,7 +876,7 @@ TEST(ArchiveRows, FramesAndWaveletRowsInPieces) {
         expect_error([&] { w.write_wavelet_rows("c", 2, 700, piece(d2, 0, 51)); },
                      {"clip 'c', dataset 'wavelet/detail_2'", "cannot hold rows 700 to 751", "[750, 3, 4]"});
         expect_error([&] { w.write_wavelet_rows("c", 3, 0, piece(d2, 0, 1)); }, {"dataset 'wavelet/detail_3'", "missing"});
-        expect_error([&] { w.create_wavelet("c", {"linear", 2, 2999}, 3, Precision::f64); },
+        expect_error([&] { w.create_wavelet("c", {qlift::Scheme::linear, 2, 2999}, 3, Precision::f64); },
                      {"wavelet group", "expected frames and joints of rotations [3000, 3, 4]"});
         w.commit();
     }

@@ -116,7 +116,7 @@ TYPED_TEST(RawRowsTest, WaveletPartsWrittenRaw) {
     const QuatArray<T> q = random_unit<T>(3000, 5, 4);
     make_archive(dir.path() / "a.h5", q, Compression{-1});
     const ArchiveReader a(dir.path() / "a.h5");
-    const WaveletMeta meta{"linear", 2, 3000};
+    const WaveletMeta meta{qlift::Scheme::linear, 2, 3000};
     // The parts' values: any unit quaternions of their shapes (rows 750 coarse, 1500, 750 details).
     const QuatArray<T> coarse = random_unit<T>(750, 5, 5), d1 = random_unit<T>(1500, 5, 6), d2 = random_unit<T>(750, 5, 7);
     {
