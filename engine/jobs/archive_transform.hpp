@@ -24,6 +24,7 @@
 #include "engine/jobs/block_transforms.hpp"
 #include "base/scheme.hpp"
 #include "io/compression.hpp"
+#include "io/rotation_io.hpp"
 
 namespace qlift::jobs {
 
@@ -52,6 +53,9 @@ struct TransformRequest {
     /// New rotations (denoise, reconstruct) and wavelet groups (decompose); unset: as the input's
     /// rotations are stored (io::kDefaultQuatCompression when qlift cannot re-encode that layout).
     std::optional<io::Compression> compression;
+    /// How rotations and wavelet bands are moved (io/rotation_io.hpp); the defaults are the fast
+    /// paths, the switches are for comparing them (the outputs' values are the same).
+    io::StorageOptions storage;
     Exec exec;                       ///< exec.threads: 0 = all cores
 };
 
