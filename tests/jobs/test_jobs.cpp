@@ -3,6 +3,7 @@
 // order, block by block for a long clip.
 
 #include <cmath>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -115,6 +116,63 @@ TEST_F(Jobs, DecomposeThenReconstructGivesTheClipBack) {
     const auto back = io::ArchiveReader(r.out).rotations<double>("walk");
     ASSERT_EQ(back.data.size(), walk.data.size());
     for (std::size_t i = 0; i < back.data.size(); ++i) ASSERT_NEAR(back.data[i], walk.data[i], 1e-12) << i;
+}
+
+// TransformRequest::storage only switches how values move (io/rotation_io.hpp): with the raw
+// reads or writes off (chunks or HDF5 instead), in blocks or whole, into unfiltered or deflated
+// outputs, every value is what the engine gives and what the default paths store.
+TEST_F(Jobs, StorageSwitchesChangeNoValue) {
+    walk = motion(3000, 31);  // large enough that later blocks' windows start in later chunks
+    const std::vector<double> walk_denoised = denoised_whole(walk, Scheme::linear, 3, 1),
+                              run_denoised = denoised_whole(run, Scheme::linear, 3, 1);
+    std::optional<io::WaveletArrays<double>> first_wavelet;
+    std::optional<std::vector<double>> first_back;
+    const jobs::TransformRequest base = request(jobs::Operation::denoise, "n.h5", Scheme::linear, 3);
+    ASSERT_GT(io::ArchiveReader(base.in).rotations_layout("walk").chunk_rows, 0u);
+    ASSERT_LT(io::ArchiveReader(base.in).rotations_layout("walk").chunk_rows, 1000u);
+    int n = 0;
+    for (const std::optional<io::Compression> c : {std::optional<io::Compression>(), std::optional(io::Compression{1})})
+        for (const std::size_t block_frames : {std::size_t(0), std::size_t(500)})
+            for (const bool raw_reads : {true, false})
+                for (const bool raw_writes : {true, false}) {
+                    SCOPED_TRACE(std::string(c ? "deflate" : "as stored") + ", block frames " + std::to_string(block_frames) +
+                                 (raw_reads ? ", raw reads" : "") + (raw_writes ? ", raw writes" : ""));
+                    const std::string tag = std::to_string(n++);
+                    jobs::TransformRequest r = base;
+                    r.out = dir.path() / ("n" + tag + ".h5");
+                    r.zero = 1;
+                    r.compression = c;
+                    r.block_frames = block_frames;
+                    r.storage = io::StorageOptions{raw_reads, raw_writes};
+                    r.exec.threads = 2;
+                    jobs::transform_archive(r);
+                    {
+                        const io::ArchiveReader out(r.out);
+                        EXPECT_EQ(out.rotations<double>("walk").data, walk_denoised);
+                        EXPECT_EQ(out.rotations<double>("run").data, run_denoised);
+                    }
+                    r.op = jobs::Operation::decompose;
+                    r.out = dir.path() / ("w" + tag + ".h5");
+                    jobs::transform_archive(r);
+                    {
+                        const io::ArchiveReader w(r.out);
+                        EXPECT_EQ(w.rotations<double>("walk").data, walk.data);  // the rotations stay
+                        const io::WaveletArrays<double> got = w.wavelet<double>("walk");
+                        if (!first_wavelet) first_wavelet = got;
+                        EXPECT_EQ(got.coarse.data, first_wavelet->coarse.data);
+                        ASSERT_EQ(got.details.size(), 3u);
+                        for (std::size_t j = 0; j < 3; ++j) EXPECT_EQ(got.details[j].data, first_wavelet->details[j].data);
+                    }
+                    r.op = jobs::Operation::reconstruct;
+                    r.in = r.out;
+                    r.out = dir.path() / ("b" + tag + ".h5");
+                    jobs::transform_archive(r);
+                    const std::vector<double> back = io::ArchiveReader(r.out).rotations<double>("walk").data;
+                    if (!first_back) first_back = back;
+                    EXPECT_EQ(back, *first_back);
+                    ASSERT_EQ(back.size(), walk.data.size());
+                    for (std::size_t i = 0; i < back.size(); ++i) ASSERT_NEAR(back[i], walk.data[i], 1e-12) << i;
+                }
 }
 
 TEST_F(Jobs, ARepeatedOrUnknownClipIsRefusedBeforeAnyOutput) {
