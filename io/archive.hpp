@@ -123,6 +123,10 @@ public:
     template <class T>
     WaveletArrays<T> wavelet(const std::string& clip, std::size_t* off_unit = nullptr) const;
 
+    // The three ways to rotations' values below (rotation_frames through HDF5, read_rotation_chunks
+    // + decode_chunks, raw_rotations + read_raw_rows) are what io::RotationReader
+    // (io/rotation_io.hpp) chooses among from the layout; the jobs use that reader.
+
     /// How the clip's rotations are stored (chunking and filters), for ArchiveWriter::
     /// write_chunks after copy_clip (which keeps the layout).
     ChunkLayout rotations_layout(const std::string& clip) const;
@@ -224,6 +228,10 @@ public:
     /// and returns its layout (for encode_chunks / write_chunks).
     ChunkLayout create_rotations_like(const ArchiveReader& from, const std::string& clip, Compression c,
                                       std::size_t chunk_rows);
+    // The ways to new rotations and wavelet bands below (HDF5 writes, write_chunks of encoded
+    // chunks, raw_rows + write_raw_rows) are what io::RowsWriter (io/rotation_io.hpp) chooses
+    // among from the layout it creates; the jobs use those writers.
+
     /// With raw allocation on, the unfiltered rotations and wavelet datasets created from now on
     /// (create_rotations_like, create_wavelet) have all their chunks allocated at creation, so
     /// that raw_rows() can say where their rows go.
