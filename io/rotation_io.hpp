@@ -50,6 +50,28 @@ struct StorageOptions {
     bool raw_writes = true;
 };
 
+// ---- how a clip's rotations are stored again (reconstruct, denoise) ---------------------------
+
+/// The compression new rotations of a clip stored as `stored` keep unless asked otherwise: its
+/// own where qlift encodes those chunks itself (shuffle + deflate at its level, or none), else
+/// kDefaultQuatCompression.
+inline Compression kept_compression(const ChunkLayout& stored) noexcept {
+    return stored.direct && (stored.shuffle || stored.deflate_level < 0) ? Compression{stored.deflate_level}
+                                                                         : kDefaultQuatCompression;
+}
+/// The chunk_rows for create_rotations of new rotations of a clip stored as `stored`: its chunks'
+/// where qlift writes chunks of that layout itself, else 0 (HDF5 chunks them).
+inline std::size_t kept_chunk_rows(const ChunkLayout& stored) noexcept {
+    return stored.direct ? stored.chunk_rows : 0;
+}
+/// The rows frame blocks of the clip (in precision T) start on so that each block's new rows fill
+/// whole chunks of kept_chunk_rows, encoded on its compute thread: the chunks' length where qlift
+/// writes them, else 1 (any row).
+template <class T>
+std::size_t whole_chunk_rows(const ChunkLayout& stored) noexcept {
+    return stored.direct && stored.element_size == sizeof(T) && stored.chunk_rows > 0 ? stored.chunk_rows : 1;
+}
+
 template <class T>
 class RotationReader;
 

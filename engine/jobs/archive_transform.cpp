@@ -56,10 +56,8 @@ template <class T>
 std::vector<FrameBlock> blocks_of(const io::ClipInfo& info, const io::ChunkLayout& layout, Scheme scheme, int levels,
                                   std::size_t block_frames, std::optional<std::size_t> context = std::nullopt) {
     if (block_frames == 0) block_frames = std::max<std::size_t>(1, kAutoBlockBytes / (info.joints * 4 * sizeof(T)));
-    std::size_t align = 1;
-    if (layout.direct && layout.element_size == sizeof(T) && layout.chunk_rows > 0 &&
-        std::lcm(std::size_t(1) << levels, layout.chunk_rows) <= block_frames)
-        align = layout.chunk_rows;
+    const std::size_t chunk = io::whole_chunk_rows<T>(layout);
+    const std::size_t align = std::lcm(std::size_t(1) << levels, chunk) <= block_frames ? chunk : 1;
     if (context) return frame_blocks_with_context(info.frames, levels, block_frames, align, *context);
     return frame_blocks(info.frames, scheme, levels, block_frames, align);
 }
@@ -151,7 +149,7 @@ struct ClipJob {
             return;
         }
         job.w.copy_clip(job.in, clip, /*drop_wavelet=*/true, /*drop_rotations=*/true);
-        out->rotations = io::create_rotations<T>(job.w, job.in, clip, compression, layout.direct ? layout.chunk_rows : 0,
+        out->rotations = io::create_rotations<T>(job.w, job.in, clip, compression, io::kept_chunk_rows(layout),
                                                  job.r.storage, &job.writing);
     }
     // On the reading thread.
@@ -305,10 +303,7 @@ Task clip_task_of(Job& job, const std::string& c, const io::ClipInfo& info, Sche
     std::shared_ptr<const io::RotationReader<T>> input;
     if (job.r.op != Operation::reconstruct) input = std::make_shared<const io::RotationReader<T>>(job.in, c, job.r.storage);
     const io::ChunkLayout in_layout = input ? input->layout() : job.in.rotations_layout(c);
-    const io::Compression kept = in_layout.direct && (in_layout.shuffle || in_layout.deflate_level < 0)
-                                     ? io::Compression{in_layout.deflate_level}
-                                     : io::kDefaultQuatCompression;
-    const io::Compression compression = job.r.compression.value_or(kept);
+    const io::Compression compression = job.r.compression.value_or(io::kept_compression(in_layout));
     std::shared_ptr<ThresholdStream<T>> stream;
     if (job.r.op == Operation::denoise && job.r.thresholds)
         stream = std::make_shared<ThresholdStream<T>>(info.frames, info.joints, scheme, levels, *job.r.thresholds, job.exec);
