@@ -14,9 +14,10 @@
 //           their bytes moved by pread / pwrite at the chunks' offsets (io/raw_rows.hpp), without
 //           HDF5's global lock; reads on the decoding thread, writes on the writing thread (one
 //           writer per file: concurrent pwrites into one file contend on its lock in the kernel)
-//   chunks  chunked with filters qlift encodes itself (shuffle, deflate; io/chunks.hpp): stored
-//           chunks fetched undecoded (H5Dread_chunk) and decoded on a compute thread; new rows that
-//           fill whole chunks encoded on a compute thread and stored by H5Dwrite_chunk
+//   chunks  chunked with filters qlift encodes itself (none, shuffle, deflate, both; io/chunks.hpp)
+//           and not raw: stored chunks fetched undecoded (H5Dread_chunk) and decoded on a compute
+//           thread; new rows that fill whole chunks encoded on a compute thread and stored by
+//           H5Dwrite_chunk on the writing thread
 //   hdf5    anything else (contiguous, other filters, another precision, rows that share a chunk
 //           with another block): H5Dread / H5Dwrite, converting, on the reading / writing thread
 //
