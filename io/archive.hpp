@@ -33,6 +33,7 @@
 
 #include "base/arrays.hpp"
 #include "base/compression.hpp"
+#include "base/scheme.hpp"
 
 namespace qlift::io {
 
@@ -51,7 +52,7 @@ public:
 };
 
 struct WaveletMeta {
-    std::string scheme;      ///< "haar" | "linear"
+    Scheme scheme = Scheme::linear;  ///< stored as its name, "haar" | "linear" (base/scheme.hpp)
     int levels = 0;
     std::size_t frames = 0;  ///< length of the original signal
 };
@@ -117,6 +118,10 @@ public:
     /// instead; the caller renormalizes them (a norm below 1e-6 is still refused).
     template <class T>
     WaveletArrays<T> wavelet(const std::string& clip, std::size_t* off_unit = nullptr) const;
+
+    // The three ways to rotations' values below (rotation_frames through HDF5, read_rotation_chunks
+    // + decode_chunks, raw_rotations + read_raw_rows) are what io::RotationReader
+    // (io/rotation_io.hpp) chooses among from the layout; the jobs use that reader.
 
     /// How the clip's rotations are stored (chunking and filters), for ArchiveWriter::
     /// write_chunks after copy_clip (which keeps the layout).
@@ -219,6 +224,10 @@ public:
     /// and returns its layout (for encode_chunks / write_chunks).
     ChunkLayout create_rotations_like(const ArchiveReader& from, const std::string& clip, Compression c,
                                       std::size_t chunk_rows);
+    // The ways to new rotations and wavelet bands below (HDF5 writes, write_chunks of encoded
+    // chunks, raw_rows + write_raw_rows) are what io::RowsWriter (io/rotation_io.hpp) chooses
+    // among from the layout it creates; the jobs use those writers.
+
     /// With raw allocation on, the unfiltered rotations and wavelet datasets created from now on
     /// (create_rotations_like, create_wavelet) have all their chunks allocated at creation, so
     /// that raw_rows() can say where their rows go.
