@@ -8,6 +8,7 @@
 #include <tbb/parallel_for.h>
 
 #include "engine/parallel/lane_blocks.hpp"
+#include "base/text.hpp"
 #include "engine/transform/transform.hpp"
 #include "kernels/dispatch.hpp"
 
@@ -52,8 +53,14 @@ std::size_t resampled_frames(std::size_t frames, double rate_in, double rate_out
     check_rate(rate_out, "the output frame rate");
     if (frames == 0) throw ResampleError("cannot resample a clip of 0 frames");
     if (rate_in == rate_out) return frames;
-    const double last = double(frames - 1) * rate_out / rate_in;
-    return std::size_t(std::floor(last * (1 + 1e-9))) + 1;
+    const double last = std::floor(double(frames - 1) * rate_out / rate_in * (1 + 1e-9));
+    // Bounded before any work: a tiny input rate would otherwise ask for more frames than a
+    // size_t holds (the count wrapped) or than any memory holds (the control points' walk ran for hours).
+    if (!(last < double(max_resampled_frames)))
+        throw ResampleError("resampling " + std::to_string(frames) + " frames from " + num(rate_in) + " Hz to " + num(rate_out) +
+                            " Hz gives " + num(last + 1) + " frames, more than the " + std::to_string(max_resampled_frames) +
+                            " a clip may have");
+    return std::size_t(last) + 1;
 }
 
 SamplePoint sample_point(std::size_t k, std::size_t frames, double rate_in, double rate_out) noexcept {

@@ -39,8 +39,12 @@ struct ResampleOptions {
     Exec exec;  ///< exec.threads: 0 = all cores, 1 = serial; the result does not depend on it
 };
 
+/// The most frames a resampled clip may have (2^32: more than a year at 120 Hz).
+inline constexpr std::size_t max_resampled_frames = std::size_t(1) << 32;
+
 /// Output frames for `frames` input frames: floor((frames - 1) rate_out / rate_in) + 1.
-/// Throws ResampleError for frames == 0 or a rate that is not finite and > 0.
+/// Throws ResampleError for frames == 0, a rate that is not finite and > 0, or more than
+/// max_resampled_frames output frames.
 std::size_t resampled_frames(std::size_t frames, double rate_in, double rate_out);
 
 /// Where output frame k falls: between keys `key` and key + 1 at `h` in [0, 1).

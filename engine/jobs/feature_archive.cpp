@@ -77,8 +77,14 @@ FeatureResult features_archive(const FeatureRequest& r, FeatureProgress* progres
             throw UserError(where(r.in, c) + ": its skeleton (" + std::to_string(i.joints) + " joints, first '" + names[0] +
                             "') differs from clip '" + clips[0] + "' (" + std::to_string(joints.size()) + " joints, first '" +
                             joints[0] + "'); features need one skeleton per run: select clips of one skeleton with --clip");
+        // Every clip's count at the common rate, checked (and bounded) before any work.
+        std::size_t n = 0;
+        try {
+            n = resampled_frames(i.frames, i.frame_rate, o.rate);
+        } catch (const ResampleError& e) {
+            throw UserError(where(r.in, c) + ": " + e.what());
+        }
         if (win) {
-            const std::size_t n = resampled_frames(i.frames, i.frame_rate, o.rate);
             if (win > n)
                 throw UserError(where(r.in, c) + ": the window of " + num(*r.window) + " s (" + std::to_string(win) +
                                 " frames at " + num(o.rate) + " Hz) is longer than the clip (" + std::to_string(n) +

@@ -161,6 +161,23 @@ TEST_F(AnalysisCli, FeaturesCsvCommentsStayOneLine) {
     EXPECT_EQ(line.rfind("clip,start_frame,end_frame", 0), 0u);
 }
 
+// A clip at a tiny frame rate (Frame Time: 1e8 s) would need trillions of frames at the common
+// rate: refused before any work with one line naming the clip, not walked for hours.
+TEST_F(AnalysisCli, FeaturesOfATinyRateClipAreRefusedAtOnce) {
+    std::string text = slurp(fs::path(QLIFT_TEST_DATA_DIR) / "cmu_131_03.bvh");
+    const std::size_t at = text.find("Frame Time:");
+    ASSERT_NE(at, std::string::npos);
+    text.replace(at, text.find('\n', at) - at, "Frame Time: 1e8");
+    std::ofstream(path("slow.bvh"), std::ios::binary) << text;
+    ASSERT_EQ(qlift("import " + path("slow.bvh").string() + " " + path("slow.h5").string()).status, 0);
+    const Result r = qlift("features " + path("slow.h5").string() + " " + path("f.csv").string());
+    EXPECT_EQ(r.status, 1) << r.err;
+    EXPECT_EQ(lines(r.err), 1) << r.err;
+    EXPECT_NE(r.err.find("clip 'slow'"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("more than the 4294967296 a clip may have"), std::string::npos) << r.err;
+    EXPECT_FALSE(fs::exists(path("f.csv")));
+}
+
 TEST_F(AnalysisCli, HelpHasAnExample) {
     for (const char* c : {"resample", "features"}) {
         const Result r = qlift(std::string(c) + " --help");

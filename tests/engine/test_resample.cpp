@@ -91,6 +91,24 @@ TEST(ResampleFrames, CountsUpToTheLastInputTime) {
     EXPECT_THROW(resampled_frames(5, 30, std::nan("")), ResampleError);
 }
 
+// A count past what a clip may have is refused, never wrapped (10 frames at 1 Hz to 1e300 Hz
+// used to give 1 frame) and never walked (6.2e18 frames spun for hours): the bound is exact.
+TEST(ResampleFrames, ACountPastTheBoundIsRefusedNotWrapped) {
+    EXPECT_THROW(resampled_frames(10, 1, 1e300), ResampleError);
+    EXPECT_THROW(resampled_frames(10, 30, 6.2e18), ResampleError);
+    EXPECT_THROW(resampled_frames(10, 1e-300, 30), ResampleError);
+    static_assert(max_resampled_frames == std::size_t(1) << 32);
+    const std::size_t below = resampled_frames(2, 1, 4.2e9);  // frames 0 .. about 4.2e9 < 2^32
+    EXPECT_GT(below, std::size_t(4.2e9));
+    EXPECT_LE(below, max_resampled_frames);
+    EXPECT_THROW(resampled_frames(2, 1, 4.3e9), ResampleError);  // > 2^32 = 4.295e9
+    try {
+        resampled_frames(10, 1, 1e300);
+    } catch (const ResampleError& e) {
+        EXPECT_NE(std::string(e.what()).find("more than the 4294967296 a clip may have"), std::string::npos) << e.what();
+    }
+}
+
 TEST(Resample, UniformRotationIsExactForSlerpAndSquad) {
     const Uniform u(37, 1);
     const double rate_in = 30, rate_out = 47;
