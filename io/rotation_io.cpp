@@ -4,6 +4,7 @@
 
 #include "io/rotation_io.hpp"
 
+#include <algorithm>
 #include <stdexcept>
 #include <utility>
 
@@ -133,7 +134,8 @@ RowsWriter<T> create_rotations(ArchiveWriter& w, const ArchiveReader& from, cons
     if (chunk_rows == 0) return out;  // HDF5's chunks: blocks need not fill them
     const ChunkLayout& made = out.layout_;
     if (made.unfiltered() && made.element_size == sizeof(T) && options.raw_writes) out.raw_ = w.raw_rows(clip, "rotations");
-    if (!made.direct || made.chunk_rows != chunk_rows || made.deflate_level != c.deflate_level ||
+    // A chunk longer than the clip (a resizable dataset's) is made as long as the clip.
+    if (!made.direct || made.chunk_rows != std::min(chunk_rows, made.rows) || made.deflate_level != c.deflate_level ||
         made.shuffle != (c.deflate_level >= 0))
         throw ArchiveError(clip_where(w.dest(), clip) + ", dataset 'rotations': not stored as " + c.name() +
                            " asked (internal error)");

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include <gtest/gtest.h>
+#include <hdf5.h>
 
 #include "engine/transform/frame_blocks.hpp"
 #include "engine/jobs/archive_transform.hpp"
@@ -192,6 +193,38 @@ TEST_F(Jobs, ARepeatedOrUnknownClipIsRefusedBeforeAnyOutput) {
 }
 
 }  // namespace
+// A valid archive whose rotations are resizable with a chunk longer than the clip (as h5py's
+// maxshape=(None, j, 4), chunks=(128, j, 4) stores 90 frames): the new rotations get a chunk as
+// long as the clip, and the jobs give the values of the contiguous input.
+TEST_F(Jobs, AChunkLongerThanTheClipIsAccepted) {
+    const auto in = archive();
+    {
+        const hid_t f = H5Fopen(in.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+        ASSERT_GE(f, 0);
+        ASSERT_GE(H5Ldelete(f, "clips/run/rotations", H5P_DEFAULT), 0);
+        const hsize_t dims[3] = {90, 2, 4}, maxdims[3] = {H5S_UNLIMITED, 2, 4}, chunk[3] = {128, 2, 4};
+        const hid_t space = H5Screate_simple(3, dims, maxdims);
+        const hid_t dcpl = H5Pcreate(H5P_DATASET_CREATE);
+        H5Pset_chunk(dcpl, 3, chunk);
+        const hid_t ds = H5Dcreate2(f, "clips/run/rotations", H5T_IEEE_F64LE, space, H5P_DEFAULT, dcpl, H5P_DEFAULT);
+        ASSERT_GE(ds, 0);
+        ASSERT_GE(H5Dwrite(ds, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, run.data.data()), 0);
+        H5Dclose(ds), H5Pclose(dcpl), H5Sclose(space), H5Fclose(f);
+    }
+    for (const std::size_t block : {std::size_t(0), std::size_t(16)}) {
+        jobs::TransformRequest r;
+        r.op = jobs::Operation::denoise;
+        r.in = in;
+        r.out = dir.path() / ("long_chunk_" + std::to_string(block) + ".h5");
+        r.scheme = Scheme::linear;
+        r.levels = 3;
+        r.zero = 1;
+        r.block_frames = block;
+        jobs::transform_archive(r);
+        EXPECT_EQ(io::ArchiveReader(r.out).rotations<double>("run").data, denoised_whole(run, Scheme::linear, 3, 1)) << block;
+    }
+}
+
 // The free-space refusal's sizes: a unit for every magnitude, never cut (a 32-byte buffer used to
 // cut "1000000000000000000000.00 GB").
 TEST(JobsText, SizeTextHasAUnitForEveryMagnitude) {
