@@ -5,6 +5,7 @@
 #include "io/euler.hpp"
 #include "base/quote.hpp"
 
+#include <unordered_map>
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -20,6 +21,8 @@ std::optional<std::string> joint_name_problem(const std::string& name) {
         if (c < 0x20 || c == 0x7F) return "joint name " + in_quotes(name) + " contains a control character";
         if (c == '{' || c == '}') return "joint name " + in_quotes(name) + " contains a brace";
     }
+    // The reader refuses names that are not UTF-8 (the archive stores names as UTF-8 strings).
+    if (!is_valid_utf8(name)) return "joint name " + in_quotes(name) + " is not valid UTF-8";
     if (name.front() == ' ' || name.back() == ' ')
         return "joint name " + in_quotes(name) + " has a leading or trailing space";
     if (name.find("  ") != std::string::npos) return "joint name " + in_quotes(name) + " has two spaces in a row";
@@ -43,6 +46,15 @@ std::string joint_label(const std::vector<BvhJoint>& joints, std::size_t j) {
 
 /// Whether the joints can be written as nested BVH blocks in their own order: every parent
 /// before its children and each subtree contiguous (depth-first pre-order, as read).
+std::optional<std::string> duplicate_name_problem(const std::vector<BvhJoint>& joints) {
+    std::unordered_map<std::string_view, std::size_t> seen;
+    for (std::size_t j = 0; j < joints.size(); ++j)
+        if (const auto [at, fresh] = seen.emplace(joints[j].name, j); !fresh)
+            return joint_label(joints, j) + ": the name is also " + joint_label(joints, at->second) +
+                   "'s (the reader needs each joint's name once)";
+    return std::nullopt;
+}
+
 std::optional<std::string> hierarchy_problem(const std::vector<BvhJoint>& joints) {
     if (joints.empty()) return "no joints (BVH needs at least one ROOT)";
     std::vector<std::size_t> open;  // the ancestors of the joint being placed, root first
@@ -87,6 +99,7 @@ std::optional<std::string> motion_problem(const BvhMotion& m) {
     auto finite3 = [](const std::array<double, 3>& v) {
         return std::isfinite(v[0]) && std::isfinite(v[1]) && std::isfinite(v[2]);
     };
+    if (auto p = duplicate_name_problem(m.joints)) return p;
     for (std::size_t j = 0; j < m.joints.size(); ++j) {
         const BvhJoint& b = m.joints[j];
         if (auto p = joint_name_problem(b.name)) return joint_label(m.joints, j) + ": " + *p;

@@ -14,6 +14,8 @@ namespace qlift::io::detail {
 /// A name the reader gives back unchanged: non-empty, no control character, brace,
 /// leading/trailing/double space or keyword word.
 std::optional<std::string> joint_name_problem(const std::string& name);
+/// A name used by two joints (the reader refuses that).
+std::optional<std::string> duplicate_name_problem(const std::vector<BvhJoint>& joints);
 /// "joint 'name' (index j)".
 std::string joint_label(const std::vector<BvhJoint>& joints, std::size_t j);
 /// Whether the joints can be written as nested BVH blocks in their own order: every parent

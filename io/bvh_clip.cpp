@@ -19,6 +19,7 @@
 namespace qlift::io {
 
 using detail::channels_problem;
+using detail::duplicate_name_problem;
 using detail::hierarchy_problem;
 using detail::joint_name_problem;
 
@@ -282,6 +283,7 @@ BvhMotion motion_from_clip(const ArchiveReader& archive, const std::string& clip
     for (std::size_t j = 0; j < joints; ++j)
         if (auto p = joint_name_problem(m.joints[j].name))
             throw ArchiveError(at("joint_names") + ": index " + std::to_string(j) + ": " + *p);
+    if (auto p = duplicate_name_problem(m.joints)) throw ArchiveError(at("joint_names") + ": " + *p);
 
     std::vector<double> translations;
     if (any_position) {

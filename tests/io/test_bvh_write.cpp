@@ -9,6 +9,7 @@
 #include "tests/fixtures/temp_dir.hpp"
 #include "io/archive.hpp"
 #include "io/bvh.hpp"
+#include "io/bvh_checks.hpp"
 #include "io/bvh_write.hpp"
 
 #include <gtest/gtest.h>
@@ -1018,6 +1019,18 @@ TEST(MotionFromClip, MissingAndMalformedDatasets) {
         EXPECT_NE(export_error(a).find("dataset 'joint_names': index 4: joint name 'Bad{Name' contains a brace"),
                   std::string::npos)
             << export_error(a);
+    }
+    // What import refuses, export never writes: a name that is not UTF-8 (h5py can store one; the
+    // archive writer cannot), a name used twice.
+    EXPECT_EQ(qlift::io::detail::joint_name_problem("Bad\xffName").value_or(""), "joint name 'Bad\\xffName' is not valid UTF-8");
+    {
+        const fs::path a = archive_with(dir, {"joint_names"}, [](ArchiveWriter& w) {
+            std::vector<std::string> n(18, "J");
+            for (std::size_t i = 0; i < n.size(); ++i) n[i] += std::to_string(i);
+            n[4] = n[3];
+            w.write_strings("c", "joint_names", n);
+        });
+        EXPECT_NE(export_error(a).find("the name is also joint 'J3' (index 3)'s"), std::string::npos) << export_error(a);
     }
 }
 
