@@ -55,6 +55,10 @@ struct ArchKernels {
     /// out[i] = the rotation angle of a unit detail with vector part (x[i], y[i], z[i]), in float for
     /// both T (kernels/angles.hpp); lanes a multiple of 16, no alignment needed.
     void (*angles)(const float* x, const float* y, const float* z, float* out, std::size_t lanes) noexcept;
+    /// sum and max of the rotation angles between interleaved quaternions a[i] and b[i] (w x y z at
+    /// 4 i), i < n, in double for both T, each angle to about 1e-7 relative (kernels/angles.hpp);
+    /// any n, no alignment needed.
+    void (*rotation_change)(const T* a, const T* b, std::size_t n, double& sum, double& max) noexcept;
     /// The out-of-place inverse (kernels/levels.hpp, inverse_levels with a source): the
     /// coefficients read from `source`, the result built in `s`.
     void (*inverse_from)(const PlanesView<const T>& source, const PlanesView<T>& s, Scheme, int levels, std::size_t lane0,

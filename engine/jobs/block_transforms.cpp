@@ -2,13 +2,13 @@
 
 #include <algorithm>
 
-#include <xsimd/xsimd.hpp>
 #include <string>
 
 #include "engine/transform/planes.hpp"
 #include "base/quat.hpp"
 #include "engine/transform/transform.hpp"
 #include "engine/interleaved/transpose.hpp"
+#include "kernels/dispatch.hpp"
 
 namespace qlift::jobs {
 namespace {
@@ -66,24 +66,6 @@ io::QuatArray<T> denoise_block(const io::QuatArray<T>& window, const FrameBlock&
     return array_of(q, Band{b.first - b.begin, 1, b.last - b.first}, exec);
 }
 
-namespace {
-// 2 atan2(s, c) for s, c >= 0 (the rotation angle of a quaternion with |vec| = s, |w| = c) to
-// about 1e-7 relative: t = min/max in [0, 1], reduced to |u| <= tan(pi/8) around pi/4, Cephes'
-// single-precision atan polynomial there. A statistic, not a reconstruction: a quarter of
-// denoise's instructions went to the exact atan2 (callgrind), this takes about a fifth of that.
-template <class B>
-B half_turns_angle(B s, B c) noexcept {
-    const B lo = xsimd::min(s, c), hi = xsimd::max(s, c);
-    const B t = lo / xsimd::max(hi, B(1e-300));  // both 0: t = 0, angle 0
-    const auto big = t > B(0.41421356237309503);
-    const B x = xsimd::select(big, (t - B(1)) / (t + B(1)), t);
-    const B z = x * x;
-    const B p = ((B(8.05374449538e-2) * z - B(1.38776856032e-1)) * z + B(1.99777106478e-1)) * z - B(3.33329491539e-1);
-    const B at = xsimd::select(big, B(0.78539816339744831), B(0)) + (x + x * z * p);  // atan(t)
-    return B(2) * xsimd::select(s > c, B(1.5707963267948966) - at, at);
-}
-}  // namespace
-
 template <class T>
 io::QuatArray<T> threshold_denoise_clip(const io::QuatArray<T>& clip, Scheme scheme, int levels,
                                         const ThresholdOptions& options, const Exec& exec, double& noise) {
@@ -115,40 +97,13 @@ io::QuatArray<T> threshold_denoise_block(const ThresholdStream<T>& stream, const
 }
 
 template <class T>
-Change rotation_change(const io::QuatArray<T>& a, const io::QuatArray<T>& b, std::size_t a_first) {
+Change rotation_change(const io::QuatArray<T>& a, const io::QuatArray<T>& b, std::size_t a_first, const Exec& exec) {
     Change c;
     const std::size_t n = b.frames * b.joints;
-    // angle_between's formula on batches of the baseline architecture with a cheaper atan
-    // (half_turns_angle), the rest one by one (exact). The mean is summed per batch lane.
-    using B = xsimd::batch<double>;
-    constexpr std::size_t W = B::size;
-    B sum(0.0), top(0.0);
-    std::size_t i = 0;
-    for (; i + W <= n; i += W) {
-        alignas(64) double pa[4][W], pb[4][W];
-        const T* p = &a.data[4 * (a_first * a.joints + i)];
-        const T* r = &b.data[4 * i];
-        for (std::size_t k = 0; k < W; ++k)
-            for (int c4 = 0; c4 < 4; ++c4) pa[c4][k] = double(p[4 * k + std::size_t(c4)]), pb[c4][k] = double(r[4 * k + std::size_t(c4)]);
-        const Quat<B> qa{B::load_aligned(pa[0]), B::load_aligned(pa[1]), B::load_aligned(pa[2]), B::load_aligned(pa[3])};
-        const Quat<B> qb{B::load_aligned(pb[0]), B::load_aligned(pb[1]), B::load_aligned(pb[2]), B::load_aligned(pb[3])};
-        const Quat<B> rel = conj_mul(qa, qb);  // as angle_between
-        const B d = half_turns_angle(xsimd::sqrt(rel.x * rel.x + rel.y * rel.y + rel.z * rel.z), xsimd::abs(rel.w));
-        sum += d;
-        top = xsimd::max(top, d);
-    }
-    alignas(64) double sums[W], tops[W];
-    sum.store_aligned(sums);
-    top.store_aligned(tops);
-    for (std::size_t k = 0; k < W; ++k) c.mean += sums[k], c.max = std::max(c.max, tops[k]);
-    for (; i < n; ++i) {
-        const T* p = &a.data[4 * (a_first * a.joints + i)];
-        const T* r = &b.data[4 * i];
-        const Quat<double> qa{p[0], p[1], p[2], p[3]}, qb{r[0], r[1], r[2], r[3]};
-        const double d = angle_between(qa, qb);
-        c.mean += d;
-        c.max = std::max(c.max, d);
-    }
+    // A statistic, not a reconstruction: angle_between's formula with a cheaper atan (the kernels'
+    // rotation_change, kernels/angles.hpp), summed in double.
+    kernels::kernels_for<T>(exec.arch.value_or(default_arch()))
+        .rotation_change(a.data.data() + 4 * a_first * a.joints, b.data.data(), n, c.mean, c.max);
     if (n) c.mean /= double(n);
     return c;
 }
@@ -166,7 +121,7 @@ Change rotation_change(const io::QuatArray<T>& a, const io::QuatArray<T>& b, std
                                             const Exec&);                                                             \
     template io::QuatArray<T> threshold_denoise_block<T>(const ThresholdStream<T>&, const io::QuatArray<T>&,           \
                                                          const FrameBlock&, const Exec&);                             \
-    template Change rotation_change<T>(const io::QuatArray<T>&, const io::QuatArray<T>&, std::size_t);
+    template Change rotation_change<T>(const io::QuatArray<T>&, const io::QuatArray<T>&, std::size_t, const Exec&);
 QLIFT_INSTANTIATE(float)
 QLIFT_INSTANTIATE(double)
 #undef QLIFT_INSTANTIATE

@@ -50,11 +50,12 @@ io::QuatArray<T> threshold_denoise_block(const ThresholdStream<T>& stream, const
                                          const FrameBlock& b, const Exec& exec);
 
 /// Rotation angle between corresponding quaternions of a, from row `a_first` on, and b (b's
-/// shape), in radians.
+/// shape), in radians, each to about 1e-7 relative, by exec's architecture (only exec.arch is read).
 struct Change {
     double mean = 0, max = 0;
 };
 template <class T>
-Change rotation_change(const io::QuatArray<T>& a, const io::QuatArray<T>& b, std::size_t a_first = 0);
+Change rotation_change(const io::QuatArray<T>& a, const io::QuatArray<T>& b, std::size_t a_first = 0,
+                       const Exec& exec = {});
 
 }  // namespace qlift::jobs
