@@ -39,26 +39,37 @@ using namespace denoise_detail;
 
 template <class T>
 struct ThresholdStream<T>::State {
-    std::size_t n, lanes;
+    // The clip and the options (fixed at construction).
+    std::size_t frames;  // the clip's frames, n
+    std::size_t lanes;   // the clip's joints (each plane's row is padded beyond them)
     Scheme scheme;
     int levels;
-    ThresholdOptions o;
+    ThresholdOptions options;
     Exec exec;
-    kernels::ArchKernels<T> k;
-    std::size_t shifts, pad, right, m, period, context, head_frames;
+    kernels::ArchKernels<T> arch_kernels;  // exec's architecture's
+    // The shifted signals S_s (engine/denoise/denoise.hpp, steps 1-2), fixed at construction:
+    // S_s's rows are the extended signal's rows [s, s + signal_rows), the extended signal being
+    // left_pad mirrored frames, the clip's frames, right_pad mirrored frames.
+    std::size_t shifts;       // the shifts averaged away from the ends
+    std::size_t left_pad;     // extended row left_pad is frame 0
+    std::size_t right_pad;    // extension rows after frame n - 1
+    std::size_t signal_rows;  // every S_s's length
+    std::size_t period;       // 2^levels: a window of S_s starts on a multiple of it
+    std::size_t context;      // a block's frames of context on each side (ThresholdStream::context)
+    std::size_t end_frames;   // the first and the last frames kept by pass 1 (head, tail)
     // The ends (engine/denoise/denoise.hpp, step 5): end_shifts >= shifts averaged at the first and last
     // `ramp` frames, the shifts beyond `shifts` weighted 1 at the end frame down to 0 at `ramp`.
     std::size_t end_shifts, ramp;
-    // Pass 1.
-    std::size_t all_pairs, pairs;
-    std::unique_ptr<float[]> noise_angles;  // lane-major: [lane * pairs + i]
-    QuatPlanes<T> head, tail;         // input frames [0, H) and [n - H, n)
-    std::vector<double> sigma;
-    std::vector<Anchor<T>> anchors;
-    // Pass 2.
-    std::vector<RowRange> rows;                // per level
-    std::vector<std::vector<float>> samples;   // per level, lane-major: [lane * count + k]
-    QuatPlanes<T> taus;                        // levels x lanes: cos(tau / 2) in plane 0, sin in plane 1
+    // Pass 1 (add_noise, finish_noise) writes these; passes 2 and 3 read them.
+    std::size_t all_pairs, pairs;           // the finest details' frame pairs; those sampled (<= kNoisePairs)
+    std::unique_ptr<float[]> noise_angles;  // the sampled pairs' angles, lane-major: [lane * pairs + i]
+    QuatPlanes<T> head, tail;               // input frames [0, end_frames) and [frames - end_frames, frames)
+    std::vector<double> sigma;              // per lane: the noise estimate (radians)
+    std::vector<Anchor<T>> anchors;         // per lane: the line anchors of both ends
+    // Pass 2 (add_details, finish_details) writes these; pass 3 reads taus.
+    std::vector<RowRange> rows;               // per level: the detail rows inside the clip's frames
+    std::vector<std::vector<float>> samples;  // per level, lane-major: [lane * count + k]
+    QuatPlanes<T> taus;                       // levels x lanes: cos(tau / 2) in plane 0, sin in plane 1
     bool noise_done = false, details_done = false;
 
     // 1 KiB of each plane's row (256 float lanes): the fill reads that much of every input row,
@@ -66,21 +77,26 @@ struct ThresholdStream<T>::State {
     // 1,000 x 8,192 float, one thread, alternating runs: 261-266 against 293-296 ms).
     static constexpr std::size_t block_lanes = 16 * lane_pad<T>;
     std::size_t block() const noexcept { return block_lanes; }
-    std::size_t count(int j) const noexcept { return std::min(rows[std::size_t(j - 1)].end - rows[std::size_t(j - 1)].begin, kRuleSamples); }
+    std::size_t count(int j) const noexcept {
+        return std::min(rows[std::size_t(j - 1)].end - rows[std::size_t(j - 1)].begin, kRuleSamples);
+    }
 
     // The rows [B, E) of S_s a block's output frames [o0, o1) are computed from.
     std::pair<std::size_t, std::size_t> window_of(std::size_t s, std::size_t o0, std::size_t o1) const {
-        const std::size_t lo = pad - s + o0, hi = pad - s + o1;
+        const std::size_t lo = left_pad - s + o0, hi = left_pad - s + o1;
         const std::size_t ctx = block_context(scheme, levels);
         const std::size_t b = o0 == 0 || lo <= ctx ? 0 : (lo - ctx) / period * period;
-        const std::size_t e = o1 == n ? m : std::min(m, (hi + ctx + period - 1) / period * period);
+        const std::size_t e =
+            o1 == frames ? signal_rows : std::min(signal_rows, (hi + ctx + period - 1) / period * period);
         return {b, e};
     }
 
+    // What a lane block from lane0 reads: src, and pass 1's kept first and last frames.
     Input<T> input_of(const Frames<T>& src, std::size_t lane0) const {
-        return {src, frames_of(head, 0, lane0), frames_of(tail, n - tail.frames(), lane0)};
+        return {src, frames_of(head, 0, lane0), frames_of(tail, frames - tail.frames(), lane0)};
     }
 
+    // Writes lane l's level-j threshold tau (radians; >= pi: every detail) into taus.
     void set_tau(int j, std::size_t l, double tau) {
         const std::size_t i = std::size_t(j - 1) * taus.stride() + l;
         const bool all = !(tau < 3.141592653589793);
@@ -88,35 +104,39 @@ struct ThresholdStream<T>::State {
         taus.plane(1)[i] = all ? T(1) : T(std::sin(tau / 2));
     }
 
-    // Lanes [l0, l1)'s thresholds from their samples, lane l's at src[j - 1][(l - first) * count(j)].
+    // Reads lanes [l0, l1)'s samples (lane l's at src[j - 1][(l - first) * count(j)]) and sigma;
+    // writes their thresholds into taus.
     void rules_for(std::size_t l0, std::size_t l1, const std::vector<std::vector<float>>& src, std::size_t first) {
         for (int j = 1; j <= levels; ++j) {
-            if (o.rule == ThresholdRule::fixed) {
-                for (std::size_t l = l0; l < l1; ++l) set_tau(j, l, o.tau);
+            if (options.rule == ThresholdRule::fixed) {
+                for (std::size_t l = l0; l < l1; ++l) set_tau(j, l, options.tau);
                 continue;
             }
             const std::size_t c = count(j);
             const double gain = detail_gain(scheme, j);
             const float* a = src[std::size_t(j - 1)].data();
             for (std::size_t l = l0; l < l1; ++l)
-                set_tau(j, l, o.scale * rule_threshold_samples(o.rule, a + (l - first) * c, c, sigma[l] * gain));
+                set_tau(j, l,
+                        options.scale * rule_threshold_samples(options.rule, a + (l - first) * c, c, sigma[l] * gain));
         }
     }
 
-    // The extension's rows (extended rows [0, pad) and [pad + n, pad + n + right)) into ws.ext rows
-    // [0, pad + right), lanes [0, used) of the block: the sides in `need` (1 left, 2 right) that
+    // Reads the block's input and anchors; writes the extension's rows (extended rows [0, left_pad)
+    // and [left_pad + frames, left_pad + frames + right_pad)) into ws.ext rows [0, left_pad +
+    // right_pad), lanes [0, used) of the block: the sides in `need` (1 left, 2 right) that
     // ws.ext_sides does not hold yet (the caller resets it when the input or the anchors change).
     void extend(const Input<T>& in, const Anchor<T>* an, std::size_t used, Workspace<T>& ws, unsigned need) const {
         QuatPlanes<T>& ext = ws.ext;
-        if (ext.frames() < pad + right || ext.lanes() != block()) {
-            ext = QuatPlanes<T>(pad + right, block(), rows_unset);
+        if (ext.frames() < left_pad + right_pad || ext.lanes() != block()) {
+            ext = QuatPlanes<T>(left_pad + right_pad, block(), rows_unset);
             ws.ext_sides = 0;
         }
         need &= ~ws.ext_sides;
-        for (std::size_t r = 0; r < pad + right; ++r) {
-            const bool left = r < pad;
+        for (std::size_t r = 0; r < left_pad + right_pad; ++r) {
+            const bool left = r < left_pad;
             if (!(need & (left ? 1u : 2u))) continue;
-            const std::size_t mirror = left ? pad - r : n - 1 - (r - pad + 1);  // x_-i = x_i, x_(n-1+i) = x_(n-1-i)
+            const std::size_t mirror =
+                left ? left_pad - r : frames - 1 - (r - left_pad + 1);  // x_-i = x_i, x_(n-1+i) = x_(n-1-i)
             const int end = left ? 0 : 1;
             const kernels::Row<const T> src = in.row(mirror);
             for (std::size_t l = 0; l < used; ++l) {
@@ -127,17 +147,18 @@ struct ThresholdStream<T>::State {
         ws.ext_sides |= need;
     }
 
-    // Rows [r0, r1) of a window of S_s starting at row B (the lanes [0, vl) of the block; ext from
-    // extend()) into buf's rows [r0, r1), lanes [lane, lane + block()); lanes [vl, block()) the identity.
-    void fill(const Input<T>& in, const QuatPlanes<T>& ext, std::size_t s, std::size_t B, std::size_t r0, std::size_t r1,
-              std::size_t vl, QuatPlanes<T>& buf, std::size_t lane) const noexcept {
+    // Reads rows [r0, r1) of a window of S_s starting at row B (the lanes [0, vl) of the block: the
+    // input, or ext from extend()); writes them into buf's rows [r0, r1), lanes [lane, lane +
+    // block()), lanes [vl, block()) the identity.
+    void fill(const Input<T>& in, const QuatPlanes<T>& ext, std::size_t s, std::size_t B, std::size_t r0,
+              std::size_t r1, std::size_t vl, QuatPlanes<T>& buf, std::size_t lane) const noexcept {
         const std::size_t bs = buf.stride(), width = block();
         for (std::size_t r = r0; r < r1; ++r) {
-            const std::size_t e = B + r + s;  // extended row; input frame e - pad
+            const std::size_t e = B + r + s;  // extended row; input frame e - left_pad
             kernels::Row<const T> src;
-            if (e >= pad && e - pad < n) src = in.row(e - pad);
+            if (e >= left_pad && e - left_pad < frames) src = in.row(e - left_pad);
             else {
-                const std::size_t i = (e < pad ? e : e - n) * ext.stride();
+                const std::size_t i = (e < left_pad ? e : e - frames) * ext.stride();
                 src = {ext.plane(0) + i, ext.plane(1) + i, ext.plane(2) + i, ext.plane(3) + i};
             }
             const std::size_t i = r * bs + lane;
@@ -146,12 +167,13 @@ struct ThresholdStream<T>::State {
             std::memcpy(buf.plane(2) + i, src.y, vl * sizeof(T));
             std::memcpy(buf.plane(3) + i, src.z, vl * sizeof(T));
             if (vl < width)
-                for (std::size_t p = 0; p < 4; ++p) std::fill(buf.plane(p) + i + vl, buf.plane(p) + i + width, p == 0 ? T(1) : T(0));
+                for (std::size_t p = 0; p < 4; ++p)
+                    std::fill(buf.plane(p) + i + vl, buf.plane(p) + i + width, p == 0 ? T(1) : T(0));
         }
     }
 
-    // Shift 0's rule samples from its window [B, B + wf) (transformed), for the rows of the block's
-    // output frames [o0, o1), lane l's into dst[j - 1][(lane0 + l - first) * count(j)].
+    // Reads shift 0's transformed window (rows [B, B + wf) of S_0); writes the rule samples of the
+    // block's output frames [o0, o1), lane l's into dst[j - 1][(lane0 + l - first) * count(j)].
     void gather(const QuatPlanes<T>& w, std::size_t B, std::size_t wf, std::size_t o0, std::size_t o1,
                 std::size_t lane0, std::size_t used, std::vector<std::vector<float>>& dst, std::size_t first) {
         std::vector<float> tmp;
@@ -162,14 +184,14 @@ struct ThresholdStream<T>::State {
             LaneMajorTile out(dst[std::size_t(j - 1)].data() + (lane0 - first) * c, c, used, angle_width(used));
             for (std::size_t kk = 0; kk < c; ++kk) {
                 const std::size_t g = rr.begin + kk * all / c, start = g << j;
-                if ((o0 != 0 && start < pad + o0) || (o1 != n && start >= pad + o1)) continue;
+                if ((o0 != 0 && start < left_pad + o0) || (o1 != frames && start >= left_pad + o1)) continue;
                 if (g < (B >> j) || g - (B >> j) >= band.count)
                     throw std::logic_error("threshold denoise: a rule's detail is outside the block's window");
                 const std::size_t r = (band.first + (g - (B >> j)) * band.step) * w.stride();
                 const T* x = w.plane(1) + r;
                 const T* y = w.plane(2) + r;
                 const T* z = w.plane(3) + r;
-                detail_angles(k, x, y, z, used, out.slot(kk), tmp);
+                detail_angles(arch_kernels, x, y, z, used, out.slot(kk), tmp);
             }
         }
     }
@@ -183,45 +205,53 @@ struct ThresholdStream<T>::State {
     struct Fuse {
         const State* st;
         const Input<T>* in;
-        const QuatPlanes<T>* ext;
+        const QuatPlanes<T>* ext;  // the extension's rows (State::extend)
         Workspace<T>* ws;
-        std::size_t B, rows;          // the window: rows [B, B + rows) of S_s
-        std::size_t g0, g1;           // the group of shifts; shift s in buf lanes [(s - g0) block, ...)
-        std::size_t s0, s1;           // the shifts the driver runs (fed and thresholded by the hooks)
-        std::size_t lane0, used, vl;  // the lane block
+        std::size_t window_row0, window_rows;  // the window: rows [window_row0, window_row0 + window_rows) of S_s
+        std::size_t group_begin, group_end;    // the group of shifts: shift s in buf lanes from (s - group_begin) block
+        std::size_t run_begin, run_end;        // the shifts the driver runs (fed and thresholded by the hooks)
+        std::size_t lane0, used;               // the lane block: lanes [lane0, lane0 + used) of the clip
+        std::size_t padded_used;               // used rounded up to lane_pad<T>: the lanes the row kernels walk
         kernels::ThresholdKind kind;
-        std::size_t o0, o1, next;     // output frames; the next to finish
-        bool last;                    // the last group: normalize, write the output
+        std::size_t out_begin, out_end;  // the output frames
+        std::size_t next_out;            // the next output frame to finish
+        bool last;                       // the last group: normalize, write the output
         Sink<T> out;
-        std::size_t ns;               // the shifts averaged (shifts, or end_shifts at the ends)
-        std::size_t first;            // the first shift computed (shifts at the ends: the others' sum is kept)
+        std::size_t averaged;     // the shifts averaged (shifts, or end_shifts at the ends)
+        std::size_t first_shift;  // the first shift computed (shifts at the ends: the others' sum is kept)
 
+        // Row r of shift s's window in ws->buf.
         kernels::Row<T> at(std::size_t r, std::size_t s) const noexcept {
             const QuatPlanes<T>& b = *ws->buf;
-            const std::size_t i = r * b.stride() + (s - g0) * st->block();
-            auto* m = const_cast<QuatPlanes<T>*>(&b);
-            return {m->plane(0) + i, m->plane(1) + i, m->plane(2) + i, m->plane(3) + i};
+            const std::size_t i = r * b.stride() + (s - group_begin) * st->block();
+            auto* planes = const_cast<QuatPlanes<T>*>(&b);
+            return {planes->plane(0) + i, planes->plane(1) + i, planes->plane(2) + i, planes->plane(3) + i};
         }
+        // LevelHooks::feed: writes rows [r0, r1) of the driven shifts' windows (State::fill).
         static void feed(void* c, std::size_t r0, std::size_t r1) noexcept {
             const Fuse& f = *static_cast<const Fuse*>(c);
-            for (std::size_t s = f.s0; s < f.s1; ++s)
-                f.st->fill(*f.in, *f.ext, s, f.B, r0, r1, f.vl, *f.ws->buf, (s - f.g0) * f.st->block());
+            for (std::size_t s = f.run_begin; s < f.run_end; ++s)
+                f.st->fill(*f.in, *f.ext, s, f.window_row0, r0, r1, f.padded_used, *f.ws->buf,
+                           (s - f.group_begin) * f.st->block());
         }
+        // LevelHooks::details: reads taus; thresholds the driven shifts' level-j details [d0, d1).
         static void details(void* c, int j, std::size_t d0, std::size_t d1) noexcept {
             const Fuse& f = *static_cast<const Fuse*>(c);
             const State& st = *f.st;
             const std::size_t bs = st.block(), t = std::size_t(j - 1) * st.taus.stride() + f.lane0;
             const T* cs = st.taus.plane(0) + t;
             const T* sn = st.taus.plane(1) + t;
-            const Band b = detail_band(f.rows, j);
+            const Band b = detail_band(f.window_rows, j);
             for (std::size_t i = d0; i < d1; ++i)
-                for (std::size_t s = f.s0; s < f.s1; ++s) st.k.threshold(f.kind, f.at(b.first + i * b.step, s), cs, sn, bs);
+                for (std::size_t s = f.run_begin; s < f.run_end; ++s)
+                    st.arch_kernels.threshold(f.kind, f.at(b.first + i * b.step, s), cs, sn, bs);
         }
-        // Output frame f: its rows of the group's shifts (shift s: window row pad - s + f - B).
+        // Reads output frame fr's rows of the group's shifts (shift s: window row left_pad - s + fr -
+        // window_row0) and its input frame; adds them to its sum (ws->sum, ws->row, ws->ramp), and in
+        // the last group writes the normalized mean into out.
         void finish(std::size_t fr) const noexcept {
             const State& st = *this->st;
-            const Sink<T>& o = out;
-            const kernels::Row<T> dst = o.row(fr - o0);
+            const kernels::Row<T> dst = out.row(fr - out_begin);
             auto put = [&](kernels::Row<const T> r) {
                 std::memcpy(dst.w, r.w, used * sizeof(T));
                 std::memcpy(dst.x, r.x, used * sizeof(T));
@@ -229,26 +259,33 @@ struct ThresholdStream<T>::State {
                 std::memcpy(dst.z, r.z, used * sizeof(T));
             };
             // The main pass keeps its sums of the ends' ramps for their extra shifts (run_all).
-            const std::size_t keep = ns == st.shifts && st.end_shifts > st.shifts ? st.ramp_row(fr) : st.n;
+            const std::size_t keep = averaged == st.shifts && st.end_shifts > st.shifts ? st.ramp_row(fr) : st.frames;
             const kernels::Row<const T> ref = in->row(fr);
-            if (ns == 1) {
+            if (averaged == 1) {
                 // (ref before put: in place, the output row is the input row)
-                if (keep < st.n) st.k.mean_add(ref, at(st.pad + fr - B, 0), row_of(ws->ramp, keep), true, vl);
-                put(at(st.pad + fr - B, 0));
+                if (keep < st.frames)
+                    st.arch_kernels.mean_add(ref, at(st.left_pad + fr - window_row0, 0), row_of(ws->ramp, keep), true,
+                                             padded_used);
+                put(at(st.left_pad + fr - window_row0, 0));
                 return;
             }
             // Sign-aligned to the input frame, summed in shift order; after the last shift
             // normalized (the rotation mean). The input frame is read before the output (which may be
             // the input: in place) is written.
-            const kernels::Row<T> acc = g0 == first && last ? row_of(ws->row, 0) : row_of(ws->sum, fr - o0);
-            if (g0 == first && first > 0) copy_row(row_of(ws->ramp, st.ramp_row(fr)), acc, vl);
-            for (std::size_t s = g0; s < g1; ++s) {
-                if (s < st.shifts) st.k.mean_add(ref, at(st.pad - s + fr - B, s), acc, s == 0, vl);
-                else add_weighted(ref, at(st.pad - s + fr - B, s), acc, T(st.end_weight(fr)), vl);
+            const kernels::Row<T> acc =
+                group_begin == first_shift && last ? row_of(ws->row, 0) : row_of(ws->sum, fr - out_begin);
+            if (group_begin == first_shift && first_shift > 0)
+                copy_row(row_of(ws->ramp, st.ramp_row(fr)), acc, padded_used);
+            for (std::size_t s = group_begin; s < group_end; ++s) {
+                if (s < st.shifts)
+                    st.arch_kernels.mean_add(ref, at(st.left_pad - s + fr - window_row0, s), acc, s == 0, padded_used);
+                else
+                    add_weighted(ref, at(st.left_pad - s + fr - window_row0, s), acc, T(st.end_weight(fr)),
+                                 padded_used);
             }
             if (!last) return;
-            if (keep < st.n) copy_row(acc, row_of(ws->ramp, keep), vl);
-            st.k.normalize(acc, vl);
+            if (keep < st.frames) copy_row(acc, row_of(ws->ramp, keep), padded_used);
+            st.arch_kernels.normalize(acc, padded_used);
             put(acc);
         }
         static void copy_row(kernels::Row<const T> from, kernels::Row<T> to, std::size_t lanes) noexcept {
@@ -266,12 +303,15 @@ struct ThresholdStream<T>::State {
                 sum.w[l] += f * x.w[l], sum.x[l] += f * x.x[l], sum.y[l] += f * x.y[l], sum.z[l] += f * x.z[l];
             }
         }
+        // LevelHooks::done: finishes the output frames whose rows are final once rows [0, r1) are.
         static void done(void* c, std::size_t, std::size_t r1) noexcept {
             Fuse& f = *static_cast<Fuse*>(c);
             // Frame fr is final when its row of the driver's first shift (the highest) is.
-            const std::size_t final_to = r1 + f.B + f.s0 > f.st->pad ? r1 + f.B + f.s0 - f.st->pad : 0;
-            const std::size_t to = std::min(f.o1, final_to);
-            for (; f.next < to; ++f.next) f.finish(f.next);
+            const std::size_t final_to = r1 + f.window_row0 + f.run_begin > f.st->left_pad
+                                             ? r1 + f.window_row0 + f.run_begin - f.st->left_pad
+                                             : 0;
+            const std::size_t to = std::min(f.out_end, final_to);
+            for (; f.next_out < to; ++f.next_out) f.finish(f.next_out);
         }
     };
 
@@ -279,13 +319,13 @@ struct ThresholdStream<T>::State {
     // linearly to 0 at `ramp` frames from them (0 beyond; no end shifts: 0).
     double end_weight(std::size_t f) const noexcept {
         if (end_shifts <= shifts) return 0;
-        const std::size_t d = std::min(f, n - 1 - f);
+        const std::size_t d = std::min(f, frames - 1 - f);
         return d >= ramp ? 0.0 : 1 - double(d) / double(ramp);
     }
 
-    // Frame f's row in Workspace::ramp (the left ramp, then the right one), n if f is in neither.
+    // Frame f's row in Workspace::ramp (the left ramp, then the right one), `frames` if f is in neither.
     std::size_t ramp_row(std::size_t f) const noexcept {
-        return f < ramp ? f : f >= n - ramp ? ramp + f - (n - ramp) : n;
+        return f < ramp ? f : f >= frames - ramp ? ramp + f - (frames - ramp) : frames;
     }
 
     // The driver's rows per wavefront step for `lanes` lanes: about 256 KiB of them.
@@ -300,76 +340,130 @@ struct ThresholdStream<T>::State {
     // `first`: the first shift to compute (shifts at the ends: the sums of the others are in ws.ramp).
     void run(const Input<T>& in, const Anchor<T>* an, std::size_t o0, std::size_t o1, std::size_t lane0,
              std::size_t used, Pass pass, Workspace<T>& ws, Sink<T> out, std::size_t ns = 0, std::size_t first = 0) {
-        const std::size_t bs = block(), vl = (used + lane_pad<T> - 1) / lane_pad<T> * lane_pad<T>;
         if (ns == 0) ns = shifts;
+        Fuse fu = prepare_window(in, an, o0, o1, lane0, used, pass, ws, out, ns, first);
+        QuatPlanes<T>& buf = *ws.buf;
+        const kernels::PlanesView<T> v{
+            {buf.plane(0), buf.plane(1), buf.plane(2), buf.plane(3)}, buf.stride(), fu.window_rows};
+        if (pass != Pass::apply) {
+            forward_shift0(fu, v);
+            if (pass == Pass::details) {
+                if (options.rule != ThresholdRule::fixed)
+                    gather(buf, fu.window_row0, fu.window_rows, o0, o1, lane0, used, samples, 0);
+                return;
+            }
+            block_rules(fu, ws);
+        }
+        average_shifts(fu, v, pass);
+    }
+
+    // Reads the block's input, the anchors; writes the extension's missing sides into ws.ext, sizes
+    // ws's buffers, and returns the hooks' state for one window of S_s holding every shift's rows for
+    // output frames [o0, o1) (Pass::details: shift 0's only). Throws if an input frame the hooks
+    // would read is outside the block's input (the hooks must not throw).
+    Fuse prepare_window(const Input<T>& in, const Anchor<T>* an, std::size_t o0, std::size_t o1, std::size_t lane0,
+                        std::size_t used, Pass pass, Workspace<T>& ws, Sink<T> out, std::size_t ns, std::size_t first) {
+        const std::size_t bs = block();
         const std::size_t count_shifts = pass == Pass::details ? 1 : ns;
-        const kernels::ThresholdKind kind =
-            o.mode == ThresholdMode::hard ? kernels::ThresholdKind::hard : kernels::ThresholdKind::soft;
         // One window for every shift: the union of theirs (each starts on a multiple of 2^levels
         // and reaches the context beyond the output frames, so the union does too).
-        std::size_t B = m, E = 0;
+        std::size_t B = signal_rows, E = 0;
         for (std::size_t s = first; s < count_shifts; ++s) {
             const auto [b, e] = window_of(s, o0, o1);
             B = std::min(B, b), E = std::max(E, e);
         }
-        const std::size_t rows = E - B;
-        // The hooks must not throw: every input frame they read must be in the block's input.
-        const unsigned sides = (B < pad ? 1u : 0u) | (E + count_shifts - 1 > pad + n ? 2u : 0u);
+        const unsigned sides = (B < left_pad ? 1u : 0u) | (E + count_shifts - 1 > left_pad + frames ? 2u : 0u);
         if (sides) extend(in, an, used, ws, sides);
-        for (std::size_t e = std::max(B, pad); e < std::min(E + count_shifts - 1, pad + n); ++e) (void)in.of(e - pad);
+        for (std::size_t e = std::max(B, left_pad); e < std::min(E + count_shifts - 1, left_pad + frames); ++e)
+            (void)in.of(e - left_pad);
         for (std::size_t f = o0; f < o1 && pass != Pass::details; ++f) (void)in.of(f);
         const std::size_t group = std::min(ns - first, kGroup);
         ws.buf = &ws.bufs[group - 1];
-        ensure(*ws.buf, rows, group * bs);
+        ensure(*ws.buf, E - B, group * bs);
         ensure(ws.row, 1, bs);
         if (ns - first > group && pass != Pass::details) ensure(ws.sum, o1 - o0, bs);
-        QuatPlanes<T>& buf = *ws.buf;
-        const kernels::PlanesView<T> v{{buf.plane(0), buf.plane(1), buf.plane(2), buf.plane(3)}, buf.stride(), rows};
-        Fuse fu{this, &in, &ws.ext, &ws, B, rows, first, first + group, first, first + 1, lane0, used, vl, kind, o0, o1, o0,
-                first + group == ns, out, ns, first};
-        if (pass != Pass::apply) {
-            const kernels::LevelHooks h{&fu, &Fuse::feed, nullptr, nullptr};
-            k.levels(kernels::Direction::forward, v, scheme, levels, 0, bs, step_rows(bs), &h);
-            if (pass == Pass::details) {
-                if (o.rule != ThresholdRule::fixed) gather(buf, B, rows, o0, o1, lane0, used, samples, 0);
-                return;
-            }
-            // One piece: the block's samples are its own (no memory for every lane's).
-            ws.samples.resize(std::size_t(levels));
-            for (int j = 1; j <= levels; ++j) ws.samples[std::size_t(j - 1)].resize(count(j) * bs);
-            if (o.rule != ThresholdRule::fixed) gather(buf, B, rows, o0, o1, lane0, used, ws.samples, lane0);
-            rules_for(lane0, lane0 + used, ws.samples, lane0);
-        }
-        for (std::size_t g0 = first; g0 < ns; g0 += group) {
-            fu.g0 = g0, fu.g1 = std::min(ns, g0 + group), fu.next = o0, fu.last = fu.g1 == ns;
+        return Fuse{
+            .st = this,
+            .in = &in,
+            .ext = &ws.ext,
+            .ws = &ws,
+            .window_row0 = B,
+            .window_rows = E - B,
+            .group_begin = first,
+            .group_end = first + group,
+            .run_begin = first,
+            .run_end = first + 1,
+            .lane0 = lane0,
+            .used = used,
+            .padded_used = (used + lane_pad<T> - 1) / lane_pad<T> * lane_pad<T>,
+            .kind = options.mode == ThresholdMode::hard ? kernels::ThresholdKind::hard : kernels::ThresholdKind::soft,
+            .out_begin = o0,
+            .out_end = o1,
+            .next_out = o0,
+            .last = first + group == ns,
+            .out = out,
+            .averaged = ns,
+            .first_shift = first,
+        };
+    }
+
+    // Reads the block's input (fed by the hooks); writes shift 0's forward transform into the
+    // window's lanes [0, block()) of v.
+    void forward_shift0(Fuse& fu, const kernels::PlanesView<T>& v) const {
+        const std::size_t bs = block();
+        const kernels::LevelHooks h{&fu, &Fuse::feed, nullptr, nullptr};
+        arch_kernels.levels(kernels::Direction::forward, v, scheme, levels, 0, bs, step_rows(bs), &h);
+    }
+
+    // One piece (Pass::fused): reads shift 0's transformed window and sigma; writes the block's rule
+    // samples into ws.samples and its lanes' thresholds into taus (no memory for every lane's samples).
+    void block_rules(const Fuse& fu, Workspace<T>& ws) {
+        const std::size_t bs = block();
+        ws.samples.resize(std::size_t(levels));
+        for (int j = 1; j <= levels; ++j) ws.samples[std::size_t(j - 1)].resize(count(j) * bs);
+        if (options.rule != ThresholdRule::fixed)
+            gather(*ws.buf, fu.window_row0, fu.window_rows, fu.out_begin, fu.out_end, fu.lane0, fu.used, ws.samples,
+                   fu.lane0);
+        rules_for(fu.lane0, fu.lane0 + fu.used, ws.samples, fu.lane0);
+    }
+
+    // Reads the block's input (fed by the hooks), taus, and shift 0's forward in v unless
+    // pass == Pass::apply; writes the rotation mean of the shifts [first_shift, averaged) of every
+    // output frame into fu.out (groups of kGroup shifts, their sums in ws.sum between groups).
+    void average_shifts(Fuse& fu, const kernels::PlanesView<T>& v, Pass pass) const {
+        const std::size_t bs = block(), ns = fu.averaged, group = fu.group_end - fu.group_begin;
+        for (std::size_t g0 = fu.first_shift; g0 < ns; g0 += group) {
+            fu.group_begin = g0, fu.group_end = std::min(ns, g0 + group), fu.next_out = fu.out_begin;
+            fu.last = fu.group_end == ns;
             if (g0 == 0 && pass != Pass::apply) {
                 // Shift 0 is transformed: the group's other shifts first, then shift 0's inverse.
-                if (fu.g1 > 1) {
-                    fu.s0 = 1, fu.s1 = fu.g1;
+                if (fu.group_end > 1) {
+                    fu.run_begin = 1, fu.run_end = fu.group_end;
                     const kernels::LevelHooks h{&fu, &Fuse::feed, &Fuse::details, nullptr};
-                    k.levels(kernels::Direction::round_trip, v, scheme, levels, bs, (fu.g1 - 1) * bs,
-                             step_rows((fu.g1 - 1) * bs), &h);
+                    arch_kernels.levels(kernels::Direction::round_trip, v, scheme, levels, bs, (fu.group_end - 1) * bs,
+                                        step_rows((fu.group_end - 1) * bs), &h);
                 }
-                fu.s0 = 0, fu.s1 = 1;
+                fu.run_begin = 0, fu.run_end = 1;
                 const kernels::LevelHooks h{&fu, nullptr, &Fuse::details, &Fuse::done};
-                k.levels(kernels::Direction::inverse, v, scheme, levels, 0, bs, step_rows(bs), &h);
+                arch_kernels.levels(kernels::Direction::inverse, v, scheme, levels, 0, bs, step_rows(bs), &h);
             } else {
-                fu.s0 = g0, fu.s1 = fu.g1;
+                fu.run_begin = g0, fu.run_end = fu.group_end;
                 const kernels::LevelHooks h{&fu, &Fuse::feed, &Fuse::details, &Fuse::done};
-                k.levels(kernels::Direction::round_trip, v, scheme, levels, 0, (fu.g1 - g0) * bs,
-                         step_rows((fu.g1 - g0) * bs), &h);
+                arch_kernels.levels(kernels::Direction::round_trip, v, scheme, levels, 0, (fu.group_end - g0) * bs,
+                                    step_rows((fu.group_end - g0) * bs), &h);
             }
-            if (fu.next != o1) throw std::logic_error("threshold denoise: a shift's window missed output frames");
+            if (fu.next_out != fu.out_end)
+                throw std::logic_error("threshold denoise: a shift's window missed output frames");
         }
     }
 
     // The ends' safeguard (engine/denoise/denoise.hpp, step 6; engine/denoise/ends.hpp) for the result y of
-    // input frame x = frame `end == 0 ? 0 : n - 1`, in `out` row `row`: the lane block's end denoised
+    // input frame x = frame `end == 0 ? 0 : frames - 1`, in `out` row `row`: the lane block's end denoised
     // again (every shift, from the first or last frames, thresholds fixed, the line anchor refitted)
     // with x turned about the guard's direction, then the James-Stein step.
     void guard_end(const Input<T>& in, int end, std::size_t row, std::size_t lane0, std::size_t used,
                    Workspace<T>& ws, const Sink<T>& out) {
-        const std::size_t bs = block(), f_in = end == 0 ? 0 : n - 1;
+        const std::size_t bs = block(), f_in = end == 0 ? 0 : frames - 1;
         if (!ws.fd) ws.fd = std::make_unique<Workspace<T>>();
         Workspace<T>& fd = *ws.fd;
         const Frames<T>& ends = end == 0 ? in.head : in.tail;
@@ -386,14 +480,15 @@ struct ThresholdStream<T>::State {
             if (end_probe(y[l], q64(in.get(f_in, l)), sigma[lane0 + l], probe[l], t))
                 set_quat(ws.pert, f_in - ends.first, l, Quat<T>{T(t.w), T(t.x), T(t.y), T(t.z)});
         }
-        Frames<T> pf{{ws.pert.plane(0), ws.pert.plane(1), ws.pert.plane(2), ws.pert.plane(3)}, bs, ends.first, ends.count};
+        Frames<T> pf{
+            {ws.pert.plane(0), ws.pert.plane(1), ws.pert.plane(2), ws.pert.plane(3)}, bs, ends.first, ends.count};
         const Input<T> pin{pf, in.head, in.tail};
         // The anchors refitted with x turned: this end's; the other end's frames are not x's when the
         // 32 frames of each end do not overlap (else both refitted).
         fd.anchors.resize(used);
-        const bool apart = n >= 64;
+        const bool apart = frames >= 64;
         for (std::size_t l = 0; l < used; ++l) {
-            const Anchor<T> mine = anchors_of(pin, n, l, sigma[lane0 + l], apart ? end : -1);
+            const Anchor<T> mine = anchors_of(pin, frames, l, sigma[lane0 + l], apart ? end : -1);
             if (!apart) {
                 fd.anchors[l] = mine;
                 continue;
@@ -413,8 +508,9 @@ struct ThresholdStream<T>::State {
         }
     }
 
-    // Output frames [o0, o1) of every lane, from a window of input frames (src_first on) into
-    // `out` rows [out_row0, ...); lane blocks in parallel, each with its own workspace.
+    // Reads a window of input frames (src's rows, frame src_first on); writes output frames [o0, o1)
+    // of every lane into `out` rows [out_row0, ...) (Pass::details: the samples instead); lane blocks
+    // in parallel, each with its own workspace.
     void run_all(const QuatPlanes<T>& src, std::size_t src_first, std::size_t o0, std::size_t o1, Pass pass,
                  QuatPlanes<T>* out, std::size_t out_row0) {
         const std::size_t bs = block(), blocks = (lanes + bs - 1) / bs;
@@ -427,14 +523,14 @@ struct ThresholdStream<T>::State {
                 if (pass != Pass::details && end_shifts > shifts) ensure(ws.ramp, 2 * ramp, bs);
                 ws.ext_sides = 0;  // the ends' runs below reuse this block's extension (the same frames, anchors)
                 run(in, anchors.data() + lane0, o0, o1, lane0, used, pass, ws, sink);
-                if (pass == Pass::details || o.rule == ThresholdRule::fixed) continue;
+                if (pass == Pass::details || options.rule == ThresholdRule::fixed) continue;
                 // The end frames from the kept first and last frames: in place, the window's are
                 // the output now.
                 const Input<T> ends{Frames<T>{}, in.head, in.tail};
                 if (end_shifts > shifts) {
                     // The ends' frames with the shifts beyond `shifts`, added to the main pass's sums
                     // of the first `shifts` (kept in ws.ramp).
-                    const std::size_t regions[2][2] = {{0, ramp}, {n - ramp, n}};
+                    const std::size_t regions[2][2] = {{0, ramp}, {frames - ramp, frames}};
                     for (const auto& r : regions) {
                         const std::size_t a = std::max(o0, r[0]), e = std::min(o1, r[1]);
                         if (a >= e) continue;
@@ -444,10 +540,11 @@ struct ThresholdStream<T>::State {
                     }
                 }
                 if (o0 == 0) guard_end(ends, 0, 0, lane0, used, ws, sink);
-                if (o1 == n) guard_end(ends, 1, o1 - o0 - 1, lane0, used, ws, sink);
+                if (o1 == frames) guard_end(ends, 1, o1 - o0 - 1, lane0, used, ws, sink);
             }
         };
-        const int threads = std::min<int>(exec.threads > 0 ? exec.threads : tbb::info::default_concurrency(), int(blocks));
+        const int threads =
+            std::min<int>(exec.threads > 0 ? exec.threads : tbb::info::default_concurrency(), int(blocks));
         if (threads <= 1) {
             work(0, blocks);
             return;
@@ -474,38 +571,39 @@ ThresholdStream<T>::ThresholdStream(std::size_t frames, std::size_t lanes, Schem
         throw TransformError("architecture " + std::string(arch_name(arch)) + " is not supported by this CPU");
     s_ = std::make_unique<State>();
     State& s = *s_;
-    s.n = frames, s.lanes = lanes, s.scheme = scheme, s.levels = levels, s.o = o, s.exec = exec;
-    s.k = kernels::kernels_for<T>(arch);
-    // A shift's signal must hold frame 0 (shift s starts at extended row s, frame 0 at row pad = n - 1
+    s.frames = frames, s.lanes = lanes, s.scheme = scheme, s.levels = levels, s.options = o, s.exec = exec;
+    s.arch_kernels = kernels::kernels_for<T>(arch);
+    // A shift's signal must hold frame 0 (shift s starts at extended row s, frame 0 at row left_pad = n - 1
     // at most): a signal shorter than 2^levels averages at most n shifts (before, more read out of
     // bounds).
     s.shifts = std::min<std::size_t>(std::size_t(o.shifts), frames);
     s.period = std::size_t(1) << levels;
-    s.pad = std::min<std::size_t>(frames - 1, 2 * s.period);
-    s.right = std::min<std::size_t>(frames - 1, s.pad + s.shifts - 1);
-    s.m = s.pad + frames + s.right - (s.shifts - 1);
-    // The ends' shifts need a longer extension after the end (S_s has m rows for every s): as many
+    s.left_pad = std::min<std::size_t>(frames - 1, 2 * s.period);
+    s.right_pad = std::min<std::size_t>(frames - 1, s.left_pad + s.shifts - 1);
+    s.signal_rows = s.left_pad + frames + s.right_pad - (s.shifts - 1);
+    // The ends' shifts need a longer extension after the end (S_s has signal_rows for every s): as many
     // as it can hold, at most 2^levels.
     const std::size_t asked = o.rule == ThresholdRule::fixed ? 0 : std::size_t(std::max(0, o.end_shifts));
     s.end_shifts = std::min<std::size_t>(std::max(s.shifts, asked), std::min(max_shifts, frames));
-    s.right = std::min<std::size_t>(frames - 1, s.pad + s.end_shifts - 1);
-    s.end_shifts = std::min(s.end_shifts, s.pad + frames + s.right - s.m + 1);
-    s.ramp = std::max<std::size_t>(1, std::min(s.pad, frames / 2));
+    s.right_pad = std::min<std::size_t>(frames - 1, s.left_pad + s.end_shifts - 1);
+    s.end_shifts = std::min(s.end_shifts, s.left_pad + frames + s.right_pad - s.signal_rows + 1);
+    s.ramp = std::max<std::size_t>(1, std::min(s.left_pad, frames / 2));
     // A window reaches block_context() beyond its output frames in S_s, rounded out to 2^levels.
-    // One more 2^levels for the shifts' common window (State::run: the union of theirs; shifts <= 2^levels).
+    // One more 2^levels for the shifts' common window (State::prepare_window: the union of theirs;
+    // shifts <= 2^levels).
     s.context = block_context(scheme, levels) + 2 * s.period;
-    // The ends: the extension's mirror frames (up to pad), the line anchors' 32 frames, and the
+    // The ends: the extension's mirror frames (up to left_pad), the line anchors' 32 frames, and the
     // end guard's windows (its output frame plus the context).
-    s.head_frames = std::min(frames, std::max<std::size_t>(33, s.context + s.pad + 2));
+    s.end_frames = std::min(frames, std::max<std::size_t>(33, s.context + s.left_pad + 2));
     s.all_pairs = scheme == Scheme::haar ? frames / 2 : (frames - 1) / 2;
     s.pairs = std::min(s.all_pairs, kNoisePairs);
     // Not initialized: add_noise writes every pair's angle of every lane and every lane of the first
     // and last frames (the blocks cover the signal).
     s.noise_angles.reset(new float[s.pairs * lanes]);
-    s.head = QuatPlanes<T>(s.head_frames, lanes, rows_unset);
-    s.tail = QuatPlanes<T>(s.head_frames, lanes, rows_unset);
+    s.head = QuatPlanes<T>(s.end_frames, lanes, rows_unset);
+    s.tail = QuatPlanes<T>(s.end_frames, lanes, rows_unset);
     for (int j = 1; j <= levels; ++j) {
-        s.rows.push_back(interior_rows(frames, s.pad, s.m, j));
+        s.rows.push_back(interior_rows(frames, s.left_pad, s.signal_rows, j));
     }
     const std::size_t bs = s.block();
     s.taus = QuatPlanes<T>(std::size_t(levels), (lanes + bs - 1) / bs * bs);  // identity: tau = 0
@@ -525,7 +623,7 @@ std::size_t ThresholdStream<T>::context() const noexcept {
 
 template <class T>
 std::vector<FrameBlock> ThresholdStream<T>::blocks(std::size_t block_frames, std::size_t align) const {
-    return frame_blocks_with_context(s_->n, s_->levels, block_frames, align, s_->context);
+    return frame_blocks_with_context(s_->frames, s_->levels, block_frames, align, s_->context);
 }
 
 template <class T>
@@ -539,7 +637,7 @@ const std::vector<double>& ThresholdStream<T>::noise() const noexcept {
 template <class T>
 void ThresholdStream<T>::add_noise(const QuatPlanes<T>& window, const FrameBlock& b) {
     State& s = *s_;
-    const std::size_t n = s.n, H = s.head_frames, stride = window.stride();
+    const std::size_t n = s.frames, H = s.end_frames, stride = window.stride();
     for (std::size_t f = b.begin; f < b.end; ++f) {
         const std::size_t r = f - b.begin;
         for (std::size_t p = 0; p < 4; ++p) {
@@ -571,20 +669,21 @@ void ThresholdStream<T>::add_noise(const QuatPlanes<T>& window, const FrameBlock
                     std::copy(src, src + width, scratch.plane(p));
                     std::copy(src + stride, src + stride + width, scratch.plane(p) + scratch.stride());
                 }
-                s.k.row(kernels::RowOp::haar_forward, at(scratch, 0, 0), at(scratch, 1, 0), at(scratch, 1, 0), width);
+                s.arch_kernels.row(kernels::RowOp::haar_forward, at(scratch, 0, 0), at(scratch, 1, 0),
+                                   at(scratch, 1, 0), width);
             } else {
                 // The detail of frame r0 + 1 (copied: the row's output operand) from frames r0, r0 + 2.
                 for (std::size_t p = 0; p < 4; ++p) {
                     const T* src = window.plane(p) + (r0 + 1) * stride + lane0;
                     std::copy(src, src + width, scratch.plane(p) + scratch.stride());
                 }
-                s.k.row(kernels::RowOp::linear_predict, at(window, r0, lane0), at(window, r0 + 2, lane0), at(scratch, 1, 0),
-                        width);
+                s.arch_kernels.row(kernels::RowOp::linear_predict, at(window, r0, lane0), at(window, r0 + 2, lane0),
+                                   at(scratch, 1, 0), width);
             }
             const T* x = scratch.plane(1) + scratch.stride();
             const T* y = scratch.plane(2) + scratch.stride();
             const T* z = scratch.plane(3) + scratch.stride();
-            detail_angles(s.k, x, y, z, used, angles.slot(i), tmp);
+            detail_angles(s.arch_kernels, x, y, z, used, angles.slot(i), tmp);
         }
     }
 }
@@ -609,7 +708,7 @@ void ThresholdStream<T>::finish_noise() {
     }
     s.anchors.resize((s.lanes + s.block() - 1) / s.block() * s.block());
     const Input<T> in = s.input_of(Frames<T>{}, 0);
-    for (std::size_t l = 0; l < s.lanes; ++l) s.anchors[l] = anchors_of(in, s.n, l, s.sigma[l]);
+    for (std::size_t l = 0; l < s.lanes; ++l) s.anchors[l] = anchors_of(in, s.frames, l, s.sigma[l]);
     s.noise_done = true;
 }
 
@@ -617,7 +716,7 @@ template <class T>
 void ThresholdStream<T>::add_details(const QuatPlanes<T>& window, const FrameBlock& b) {
     State& s = *s_;
     if (!s.noise_done) throw std::logic_error("ThresholdStream: add_details before finish_noise");
-    if (s.o.rule == ThresholdRule::fixed) return;
+    if (s.options.rule == ThresholdRule::fixed) return;
     if (s.samples.empty())  // every lane's samples, kept until finish_details
         for (int j = 1; j <= s.levels; ++j) s.samples.emplace_back(s.count(j) * s.lanes, 0.0f);
     s.run_all(window, b.begin, b.first, b.last, Pass::details, nullptr, 0);
@@ -627,7 +726,8 @@ template <class T>
 void ThresholdStream<T>::finish_details() {
     State& s = *s_;
     if (s.samples.empty())
-        for (int j = 1; j <= s.levels; ++j) s.samples.emplace_back(s.o.rule == ThresholdRule::fixed ? 0 : s.count(j) * s.lanes, 0.0f);
+        for (int j = 1; j <= s.levels; ++j)
+            s.samples.emplace_back(s.options.rule == ThresholdRule::fixed ? 0 : s.count(j) * s.lanes, 0.0f);
     s.rules_for(0, s.lanes, s.samples, 0);
     s.samples = {};
     s.details_done = true;
@@ -646,9 +746,9 @@ template <class T>
 void ThresholdStream<T>::denoise_whole(QuatPlanes<T>& q) {
     State& s = *s_;
     if (!s.noise_done) throw std::logic_error("ThresholdStream: denoise_whole before finish_noise");
-    if (s.o.rule == ThresholdRule::fixed) finish_details();
+    if (s.options.rule == ThresholdRule::fixed) finish_details();
     // In place: each lane block reads only its own lanes, and writes them last.
-    s.run_all(q, 0, 0, s.n, s.details_done ? Pass::apply : Pass::fused, &q, 0);
+    s.run_all(q, 0, 0, s.frames, s.details_done ? Pass::apply : Pass::fused, &q, 0);
     s.details_done = true;
 }
 
