@@ -88,8 +88,8 @@ tbb::task_arena& arena_for(int threads) {
     return *a;
 }
 
-// Planes in another layout, as run() sees them (transform_blocks over a view): stride() is the
-// lanes, view() the rows' own stride. Always whole_rows: the frame pieces, which offset rows by
+// Planes in another layout, as run() sees them (Request::one_block): stride() is the
+// lanes, view() the rows' own stride. Always one block: the frame pieces, which offset rows by
 // stride(), are never taken for them.
 template <class T>
 struct ViewedPlanes {
@@ -103,17 +103,44 @@ kernels::PlanesView<T> view(ViewedPlanes<T>& q) noexcept {
     return q.v;
 }
 
-// One block of all lanes (whole_rows).
+// One block of all lanes (one_block).
 template <class T>
 Split whole_block(std::size_t stride) noexcept {
     const std::size_t rows = (std::size_t(512) << 10) / (stride * 4 * sizeof(T));
     return {stride, 1, std::clamp<std::size_t>(rows, 16, 256)};
 }
 
+// What run() is asked for: which transform, of which planes' rows, with which hooks. Each entry
+// point below names the fields it sets; the others keep these defaults (all lanes split among
+// threads, rows transformed in place, no hooks).
+template <class T>
+struct Request {
+    kernels::Direction direction;
+    Scheme scheme;
+    int levels;
+    const Exec& exec;
+    /// Each lane block's hooks (kernels/views.hpp), their ctx a `const HookBlock*`; none: no hooks.
+    const kernels::LevelHooks* per_block = nullptr;
+    /// One block of all lanes on the calling thread, no frame pieces (planes in another layout).
+    bool one_block = false;
+    /// The out-of-place inverse: the coefficients are read from here (direction: inverse).
+    const kernels::PlanesView<const T>* coefficients = nullptr;
+    /// The forward from an interleaved input: level 1 reads these frames (direction: forward).
+    const kernels::InterleavedView<T>* interleaved_input = nullptr;
+};
+
+// Every entry point's body: the request's transform of q's rows, in lane blocks (and frame pieces)
+// over the threads, each block by one driver call of the kernels.
 template <class T, template <class> class Planes>
-void run(Planes<T>& q, kernels::Direction d, Scheme scheme, int levels, const Exec& exec,
-         const kernels::LevelHooks* per_block = nullptr, bool whole_rows = false,
-         const kernels::PlanesView<const T>* source = nullptr, const kernels::InterleavedView<T>* input = nullptr) {
+void run(Planes<T>& q, const Request<T>& request) {
+    const kernels::Direction d = request.direction;
+    const Scheme scheme = request.scheme;
+    const int levels = request.levels;
+    const Exec& exec = request.exec;
+    const kernels::LevelHooks* per_block = request.per_block;
+    const bool one_block = request.one_block;
+    const kernels::PlanesView<const T>* source = request.coefficients;
+    const kernels::InterleavedView<T>* input = request.interleaved_input;
     check_levels(q.frames(), levels);
     const Arch arch = exec.arch ? *exec.arch : default_arch();
     if (!arch_supported(arch))
@@ -128,11 +155,12 @@ void run(Planes<T>& q, kernels::Direction d, Scheme scheme, int levels, const Ex
     // would be one per thread, and a static split waits for the slower core (with both busy, one
     // of this VM's two vCPUs measured 5-17% slower); several pieces per thread balance themselves.
     const std::size_t period = std::size_t(1) << levels;
-    const bool frame_pieces = !whole_rows && scheme == Scheme::haar && threads > 1 &&
+    const bool frame_pieces = !one_block && scheme == Scheme::haar && threads > 1 &&
                               split_lanes<T>(stride, 1).blocks <= std::size_t(threads) && q.frames() >= 8 * period;
     // Linear: the same for fewer lane blocks than threads, in pieces with their context
     // (engine/transform/frame_pieces.hpp); not with per-block hooks (a piece's rows are transformed twice).
-    const std::size_t linear_pieces = !whole_rows && !per_block && !source && !input && scheme == Scheme::linear && threads > 1 &&
+    const bool plain = !one_block && !per_block && !source && !input;
+    const std::size_t linear_pieces = plain && scheme == Scheme::linear && threads > 1 &&
                                               d != kernels::Direction::round_trip &&
                                               split_lanes<T>(stride, 1).blocks < std::size_t(threads)
                                           ? linear_frame_pieces(q.frames(), levels, threads)
@@ -143,7 +171,7 @@ void run(Planes<T>& q, kernels::Direction d, Scheme scheme, int levels, const Ex
                                 zones.window);
         return;
     }
-    const Split split = whole_rows ? whole_block<T>(stride) : split_lanes<T>(stride, frame_pieces ? 1 : threads);
+    const Split split = one_block ? whole_block<T>(stride) : split_lanes<T>(stride, frame_pieces ? 1 : threads);
     const std::size_t block = split.block, blocks = split.blocks, window = split.window;
     // One block's driver, with its hooks (transform_blocks) if any.
     auto levels_of = [&](const kernels::PlanesView<T>& part, std::size_t frame0, std::size_t lane0) {
@@ -203,45 +231,61 @@ void run_in_arena(int threads, const std::function<void()>& f) { arena_for(threa
 
 template <class T>
 void forward(QuatPlanes<T>& q, Scheme scheme, int levels, const Exec& exec) {
-    run(q, kernels::Direction::forward, scheme, levels, exec);
+    run(q, Request<T>{.direction = kernels::Direction::forward, .scheme = scheme, .levels = levels, .exec = exec});
 }
 
 template <class T>
 void inverse(QuatPlanes<T>& q, Scheme scheme, int levels, const Exec& exec) {
-    run(q, kernels::Direction::inverse, scheme, levels, exec);
+    run(q, Request<T>{.direction = kernels::Direction::inverse, .scheme = scheme, .levels = levels, .exec = exec});
 }
 
 template <class T>
 void transform_blocks(QuatPlanes<T>& q, kernels::Direction d, Scheme scheme, int levels,
                       const kernels::LevelHooks& per_block, const Exec& exec) {
-    run(q, d, scheme, levels, exec, &per_block);
+    run(q, Request<T>{.direction = d, .scheme = scheme, .levels = levels, .exec = exec, .per_block = &per_block});
 }
 
 template <class T>
 void transform_blocks(const kernels::PlanesView<T>& v, std::size_t lanes, kernels::Direction d, Scheme scheme, int levels,
                       const kernels::LevelHooks& per_block, const Exec& exec) {
     ViewedPlanes<T> q{v, lanes};
-    run(q, d, scheme, levels, exec, &per_block, true);
+    run(q, Request<T>{
+               .direction = d, .scheme = scheme, .levels = levels, .exec = exec, .per_block = &per_block, .one_block = true});
 }
 
 template <class T>
 void inverse_blocks_from(const kernels::PlanesView<const T>& source, QuatPlanes<T>& q, Scheme scheme, int levels,
                          const kernels::LevelHooks& per_block, const Exec& exec) {
-    run(q, kernels::Direction::inverse, scheme, levels, exec, &per_block, false, &source);
+    run(q, Request<T>{.direction = kernels::Direction::inverse,
+                      .scheme = scheme,
+                      .levels = levels,
+                      .exec = exec,
+                      .per_block = &per_block,
+                      .coefficients = &source});
 }
 
 template <class T>
 void inverse_blocks_from(const kernels::PlanesView<const T>& source, const kernels::PlanesView<T>& v, std::size_t lanes,
                          Scheme scheme, int levels, const kernels::LevelHooks& per_block, const Exec& exec) {
     ViewedPlanes<T> q{v, lanes};
-    run(q, kernels::Direction::inverse, scheme, levels, exec, &per_block, true, &source);
+    run(q, Request<T>{.direction = kernels::Direction::inverse,
+                      .scheme = scheme,
+                      .levels = levels,
+                      .exec = exec,
+                      .per_block = &per_block,
+                      .one_block = true,
+                      .coefficients = &source});
 }
 
 template <class T>
 void forward_blocks_from(const kernels::InterleavedView<T>& input, QuatPlanes<T>& q, Scheme scheme, int levels,
                          const kernels::LevelHooks& per_block, const Exec& exec) {
-    run(q, kernels::Direction::forward, scheme, levels, exec, &per_block, false,
-        static_cast<const kernels::PlanesView<const T>*>(nullptr), &input);
+    run(q, Request<T>{.direction = kernels::Direction::forward,
+                      .scheme = scheme,
+                      .levels = levels,
+                      .exec = exec,
+                      .per_block = &per_block,
+                      .interleaved_input = &input});
 }
 
 template <class T>
