@@ -63,7 +63,7 @@ void bm_feed(benchmark::State& st) {
     for (auto _ : st) {
         unsigned flags = 0;
         for (std::size_t r = 0; r < kFrames; ++r) {
-            const rows::PlaneRow<float> row = rows::row_of(p, r);
+            const kernels::Row<float> row = p.row(r);
             flags |= k.load(&q(r, 0, 0), kernels::Row<float>{row.w, row.x, row.y, row.z}, kLanes, float(planes_check_slack));
         }
         benchmark::DoNotOptimize(flags);

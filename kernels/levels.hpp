@@ -37,16 +37,12 @@ struct Block {
     const PlanesView<const T>* source = nullptr;  // the out-of-place inverse's coefficients
     UnitLooks<V>* look = nullptr;                 // and the look at them (or at the forward's input)
     const InterleavedView<T>* input = nullptr;    // the forward's interleaved input (its frame 0, lane 0)
-    Row<T> row(std::size_t r) const noexcept {
-        const std::size_t o = r * s.stride + lane0;
-        return {s.plane[0] + o, s.plane[1] + o, s.plane[2] + o, s.plane[3] + o};
-    }
+    Row<T> row(std::size_t r) const noexcept { return row_at(s.plane, s.stride, r, lane0); }
     // Row r where the inverse first reads it: the source's (sourced) or the planes' own.
     template <bool sourced>
     Row<const T> in(std::size_t r) const noexcept {
         if constexpr (sourced) {
-            const std::size_t o = r * source->stride + lane0;
-            return {source->plane[0] + o, source->plane[1] + o, source->plane[2] + o, source->plane[3] + o};
+            return row_at(source->plane, source->stride, r, lane0);
         } else {
             return row(r);
         }

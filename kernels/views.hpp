@@ -26,6 +26,24 @@ struct PlanesView {
     std::size_t frames;
 };
 
+/// Row r from lane `lane0` of the four planes at plane[0..3], whose rows are `stride` elements
+/// apart: the one place that points into a row of planes (QuatPlanes::row, rows_from, the
+/// drivers' blocks, a lane block's frames). Always inlined, as Row's conversion.
+template <class T>
+[[gnu::always_inline]] inline Row<T> row_at(T* const* plane, std::size_t stride, std::size_t r,
+                                            std::size_t lane0 = 0) noexcept {
+    const std::size_t i = r * stride + lane0;
+    return {plane[0] + i, plane[1] + i, plane[2] + i, plane[3] + i};
+}
+
+/// Rows [first, first + count) of v, as planes of their own.
+template <class T>
+[[gnu::always_inline]] inline PlanesView<T> rows_from(const PlanesView<T>& v, std::size_t first,
+                                                      std::size_t count) noexcept {
+    const Row<T> r = row_at(v.plane, v.stride, first);
+    return {{r.w, r.x, r.y, r.z}, v.stride, count};
+}
+
 /// An interleaved input (w x y z side by side, joints one after another) as the forward reads it
 /// (kernels/levels.hpp, forward_levels with an input): q is frame 0's joint 0, frame f's joint j
 /// at q + f frame_stride + 4 j; lanes from `joints` on are padding.

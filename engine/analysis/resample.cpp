@@ -22,13 +22,11 @@ void check_rate(double rate, const char* which) {
 
 template <class T>
 kernels::Row<T> row(QuatPlanes<T>& q, std::size_t r) noexcept {
-    const std::size_t o = r * q.stride();
-    return {q.plane(0) + o, q.plane(1) + o, q.plane(2) + o, q.plane(3) + o};
+    return q.row(r);
 }
 template <class T>
 kernels::Row<const T> row(const QuatPlanes<T>& q, std::size_t r) noexcept {
-    const std::size_t o = r * q.stride();
-    return {q.plane(0) + o, q.plane(1) + o, q.plane(2) + o, q.plane(3) + o};
+    return q.row(r);
 }
 
 // Runs body(first, last) over [0, n) in chunks of 32 rows, on `threads` threads (1: in this

@@ -92,8 +92,7 @@ QuatPlanes<T> rotation_mean(const std::vector<const QuatPlanes<T>*>& inputs, con
     const kernels::ArchKernels<T> k = kernels::kernels_for<T>(default_arch());
     QuatPlanes<T> acc(n, reference.lanes());
     auto row = [&](const QuatPlanes<T>& p, std::size_t r) -> kernels::Row<T> {
-        auto* m = const_cast<QuatPlanes<T>*>(&p);
-        return {m->plane(0) + r * stride, m->plane(1) + r * stride, m->plane(2) + r * stride, m->plane(3) + r * stride};
+        return const_cast<QuatPlanes<T>&>(p).row(r);  // the kernels take Row<T> for every operand
     };
     for (std::size_t r = 0; r < n; ++r) {
         for (std::size_t i = 0; i < inputs.size(); ++i) k.mean_add(row(reference, r), row(*inputs[i], r), row(acc, r), i == 0, stride);

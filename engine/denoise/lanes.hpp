@@ -98,8 +98,8 @@ struct Frames {
 };
 template <class T>
 Frames<T> frames_of(const QuatPlanes<T>& q, std::size_t first, std::size_t lane0) {
-    return {{q.plane(0) + lane0, q.plane(1) + lane0, q.plane(2) + lane0, q.plane(3) + lane0}, q.stride(), first,
-            q.frames()};
+    const kernels::Row<const T> r = q.row(0, lane0);
+    return {{r.w, r.x, r.y, r.z}, q.stride(), first, q.frames()};
 }
 
 // What one lane block reads: a window of the input, and the signal's first and last frames.
@@ -119,8 +119,7 @@ struct Input {
     }
     kernels::Row<const T> row(std::size_t f) const {
         const Frames<T>& r = of(f);
-        const std::size_t i = (f - r.first) * r.stride;
-        return {r.p[0] + i, r.p[1] + i, r.p[2] + i, r.p[3] + i};
+        return kernels::row_at(r.p, r.stride, f - r.first);
     }
 };
 
@@ -142,8 +141,7 @@ Quat<T> get_quat(const QuatPlanes<T>& q, std::size_t row, std::size_t lane) {
 }
 template <class T>
 kernels::Row<T> row_of(QuatPlanes<T>& p, std::size_t r) {
-    const std::size_t i = r * p.stride();
-    return {p.plane(0) + i, p.plane(1) + i, p.plane(2) + i, p.plane(3) + i};
+    return p.row(r);
 }
 template <class T>
 Quat<double> q64(const Quat<T>& a) {
@@ -200,14 +198,13 @@ struct Sink {
     T* p[4] = {nullptr, nullptr, nullptr, nullptr};
     std::size_t stride = 0;
     kernels::Row<T> row(std::size_t r) const noexcept {
-        const std::size_t i = r * stride;
-        return {p[0] + i, p[1] + i, p[2] + i, p[3] + i};
+        return kernels::row_at(p, stride, r);
     }
 };
 template <class T>
 Sink<T> sink_of(QuatPlanes<T>& q, std::size_t row0, std::size_t lane0) {
-    const std::size_t i = row0 * q.stride() + lane0;
-    return {{q.plane(0) + i, q.plane(1) + i, q.plane(2) + i, q.plane(3) + i}, q.stride()};
+    const kernels::Row<T> r = q.row(row0, lane0);
+    return {{r.w, r.x, r.y, r.z}, q.stride()};
 }
 
 enum class Pass {

@@ -158,8 +158,7 @@ struct ThresholdStream<T>::State {
             kernels::Row<const T> src;
             if (e >= left_pad && e - left_pad < frames) src = in.row(e - left_pad);
             else {
-                const std::size_t i = (e < left_pad ? e : e - frames) * ext.stride();
-                src = {ext.plane(0) + i, ext.plane(1) + i, ext.plane(2) + i, ext.plane(3) + i};
+                src = ext.row(e < left_pad ? e : e - frames);
             }
             const std::size_t i = r * bs + lane;
             std::memcpy(buf.plane(0) + i, src.w, vl * sizeof(T));
@@ -222,10 +221,7 @@ struct ThresholdStream<T>::State {
 
         // Row r of shift s's window in ws->buf.
         kernels::Row<T> at(std::size_t r, std::size_t s) const noexcept {
-            const QuatPlanes<T>& b = *ws->buf;
-            const std::size_t i = r * b.stride() + (s - group_begin) * st->block();
-            auto* planes = const_cast<QuatPlanes<T>*>(&b);
-            return {planes->plane(0) + i, planes->plane(1) + i, planes->plane(2) + i, planes->plane(3) + i};
+            return ws->buf->row(r, (s - group_begin) * st->block());
         }
         // LevelHooks::feed: writes rows [r0, r1) of the driven shifts' windows (State::fill).
         static void feed(void* c, std::size_t r0, std::size_t r1) noexcept {
@@ -650,9 +646,7 @@ void ThresholdStream<T>::add_noise(const QuatPlanes<T>& window, const FrameBlock
     QuatPlanes<T> scratch(2, block);
     std::vector<float> tmp;
     auto at = [](const QuatPlanes<T>& p, std::size_t r, std::size_t lane0) -> kernels::Row<T> {
-        const std::size_t i = r * p.stride() + lane0;
-        auto* m = const_cast<QuatPlanes<T>*>(&p);
-        return {m->plane(0) + i, m->plane(1) + i, m->plane(2) + i, m->plane(3) + i};
+        return const_cast<QuatPlanes<T>&>(p).row(r, lane0);  // the row kernels take Row<T> operands
     };
     std::size_t i0 = 0, i1 = s.pairs;
     while (i0 < s.pairs && 2 * (i0 * s.all_pairs / s.pairs) < b.first) ++i0;

@@ -61,70 +61,22 @@ std::size_t detail_index(const HookBlock& b, int level, std::size_t i) noexcept 
 
 template <class T>
 void set_identity(QuatPlanes<T>& p, std::size_t r, std::size_t l0, std::size_t l1) noexcept {
-    const rows::PlaneRow<T> row = rows::row_of(p, r);
+    const kernels::Row<T> row = p.row(r);
     std::fill(row.w + l0, row.w + l1, T(1));
     std::fill(row.x + l0, row.x + l1, T(0));
     std::fill(row.y + l0, row.y + l1, T(0));
     std::fill(row.z + l0, row.z + l1, T(0));
 }
 
-// ---- the rows' copies ------------------------------------------------------------------------
-// rows::load_unit(), rows::store() and unit_copy()'s rows with the architecture's rows
-// (kernels/interleave.hpp: bitwise the same) where the view is interleaved (components side by
-// side, joints one after another), else as engine/interleaved/rows.hpp makes them.
+// ---- the rows' copies: engine/interleaved/rows.hpp ---------------------------------------------
 
-template <class T>
-using Interleave = kernels::InterleaveKernels<T>;
-
-template <class T>
-Interleave<T> interleave_for(const Exec& exec) noexcept {
-    const Arch a = exec.arch ? *exec.arch : default_arch();
-    return kernels::interleave_kernels_for<T>(arch_supported(a) ? a : Arch::scalar);  // else the transform throws
-}
-
-template <class T>
-bool interleaved(const QuatView<T>& v) noexcept {
-    return v.component_stride == 1 && v.joint_stride == 4;
-}
-
-template <class T>
-kernels::Row<T> lanes_from(const rows::PlaneRow<T>& r, std::size_t l0) noexcept {
-    return {r.w + l0, r.x + l0, r.y + l0, r.z + l0};
-}
-
-template <class T>
-unsigned load_unit(const Interleave<T>& k, QuatView<const T> q, std::size_t f, const rows::PlaneRow<T>& r, std::size_t l0,
-                   std::size_t l1) noexcept {
-    if (!interleaved(q) || l0 >= l1) return rows::load_unit(q, f, r, l0, l1);
-    return rows::renormalize_flagged(k.load(&q(f, l0, 0), lanes_from(r, l0), l1 - l0, T(planes_check_slack)), r, l0, l1);
-}
-
-// rows::load() then norm_flags() of what was loaded.
-template <class T>
-unsigned load_flags(const Interleave<T>& k, QuatView<const T> q, std::size_t f, const rows::PlaneRow<T>& r, std::size_t l0,
-                    std::size_t l1) noexcept {
-    if (!interleaved(q) || l0 >= l1) {
-        rows::load(q, f, r, l0, l1);
-        return rows::norm_flags(r, l0, l1);
-    }
-    return k.load(&q(f, l0, 0), lanes_from(r, l0), l1 - l0, T(planes_check_slack));
-}
-
-template <class T>
-void store(const Interleave<T>& k, const rows::PlaneRow<const T>& r, QuatView<T> out, std::size_t f, std::size_t l0,
-           std::size_t l1) noexcept {
-    if (!interleaved(out) || l0 >= l1) return rows::store(r, out, f, l0, l1);
-    k.store(lanes_from(r, l0), &out(f, l0, 0), l1 - l0);
-}
-
-// unit_copy()'s row: lanes [l0, l1) of `from` into `to`, renormalized where the 16 eps look
-// says so.
-template <class T>
-void unit_copy_row(const Interleave<T>& k, const rows::PlaneRow<const T>& from, const rows::PlaneRow<T>& to, std::size_t l0,
-                   std::size_t l1) noexcept {
-    if (l0 >= l1) return;
-    rows::renormalize_flagged(k.copy(lanes_from(from, l0), lanes_from(to, l0), l1 - l0, T(planes_check_slack)), to, l0, l1);
-}
+using rows::Interleave;
+using rows::interleave_for;
+using rows::interleaved;
+using rows::load_flags;
+using rows::load_unit;
+using rows::store;
+using rows::unit_copy_row;
 
 kernels::LevelHooks hooks(void* ctx, void (*feed)(void*, std::size_t, std::size_t) noexcept,
                           void (*details)(void*, int, std::size_t, std::size_t) noexcept,
@@ -153,7 +105,7 @@ struct FromView {
         const std::size_t pad0 = std::max(b.lane0, q.joints), pad1 = b.lane0 + b.lanes;
         for (std::size_t r = b.frame0 + r0; r < b.frame0 + r1; ++r) {
             if (pad0 < pad1) set_identity(p, r, pad0, pad1);
-            if (load_unit(k, q, r, rows::row_of(p, r), l.l0, l.l1) & rows::doubtful) doubt.offer(r);
+            if (load_unit(k, q, r, p.row(r), l.l0, l.l1) & rows::doubtful) doubt.offer(r);
         }
     }
 };
@@ -175,7 +127,7 @@ struct Decompose : FromView<T> {
         const Lanes l = joint_lanes(b, j.q.joints);
         const QuatView<T>& out = j.bands->details[std::size_t(level - 1)];
         for (std::size_t i = d0; i < d1; ++i)
-            store(j.k, rows::row_of(std::as_const(j.p), detail_row(b, level, i)), out, detail_index(b, level, i), l.l0, l.l1);
+            store(j.k, std::as_const(j.p).row(detail_row(b, level, i)), out, detail_index(b, level, i), l.l0, l.l1);
     }
 };
 
@@ -184,7 +136,7 @@ template <class T>
 void store_rows(const Interleave<T>& k, const QuatPlanes<T>& p, QuatView<T> out, const HookBlock& b, std::size_t r0,
                 std::size_t r1) noexcept {
     const Lanes l = joint_lanes(b, out.joints);
-    for (std::size_t r = b.frame0 + r0; r < b.frame0 + r1; ++r) store(k, rows::row_of(p, r), out, r, l.l0, l.l1);
+    for (std::size_t r = b.frame0 + r0; r < b.frame0 + r1; ++r) store(k, p.row(r), out, r, l.l0, l.l1);
 }
 
 // ---- the reconstructs' jobs -----------------------------------------------------------------
@@ -216,7 +168,7 @@ struct FromPlanes {
         const HookBlock& b = block_of(ctx);
         FromPlanes& j = job_of<FromPlanes>(b);
         for (std::size_t r = b.frame0 + r0; r < b.frame0 + r1; ++r)
-            unit_copy_row(j.k, rows::row_of(j.c, r), rows::row_of(j.p, r), b.lane0, b.lane0 + b.lanes);
+            unit_copy_row(j.k, std::as_const(j.c).row(r), j.p.row(r), b.lane0, b.lane0 + b.lanes);
     }
     static void done(void* ctx, std::size_t r0, std::size_t r1) noexcept {
         const HookBlock& b = block_of(ctx);
@@ -245,7 +197,7 @@ struct FromBands {
             const unsigned k = (r & coarse_mask) == 0 ? 0 : unsigned(std::countr_zero(r)) + 1;
             const std::size_t i = r >> (k == 0 ? levels : k);
             const QuatView<const T>& band = k == 0 ? j.d.coarse : j.d.details[k - 1];
-            const rows::PlaneRow<T> row = rows::row_of(j.p, r);
+            const kernels::Row<T> row = j.p.row(r);
             if (rows::renormalize_flagged(load_flags(j.k, band, i, row, l.l0, l.l1), row, l.l0, l.l1) & rows::doubtful)
                 j.doubt[k].offer(i);
         }
@@ -300,12 +252,9 @@ struct InBuffer {
     kernels::PlanesView<T> planes() const noexcept {
         return {{buffer, buffer + lanes, buffer + 2 * lanes, buffer + 3 * lanes}, 4 * lanes, frames};
     }
-    rows::PlaneRow<T> plane_row(std::size_t r) const noexcept {
-        T* p = buffer + 4 * lanes * r;
-        return {p, p + lanes, p + 2 * lanes, p + 3 * lanes};
-    }
+    kernels::Row<T> plane_row(std::size_t r) const noexcept { return kernels::row_at(planes().plane, 4 * lanes, r); }
     void pad(std::size_t r) noexcept {  // the padding lanes: the identity
-        const rows::PlaneRow<T> p = plane_row(r);
+        const kernels::Row<T> p = plane_row(r);
         std::fill(p.w + joints, p.w + lanes, T(1));
         std::fill(p.x + joints, p.x + lanes, T(0));
         std::fill(p.y + joints, p.y + lanes, T(0));
@@ -318,12 +267,11 @@ struct InBuffer {
         const QuatView<T> out = QuatView<T>::contiguous(buffer, frames, joints);
         for (std::size_t r = r0; r < r1; ++r) {
             if (joints * (r + 1) <= lanes * r) {
-                const T* p = buffer + 4 * lanes * r;
-                store(k, rows::PlaneRow<const T>{p, p + lanes, p + 2 * lanes, p + 3 * lanes}, out, r, 0, joints);
+                store(k, kernels::Row<const T>(plane_row(r)), out, r, 0, joints);
                 continue;
             }
             std::memcpy(row.data(), buffer + 4 * lanes * r, 4 * lanes * sizeof(T));
-            const rows::PlaneRow<const T> p{row.data(), row.data() + lanes, row.data() + 2 * lanes, row.data() + 3 * lanes};
+            const kernels::Row<const T> p{row.data(), row.data() + lanes, row.data() + 2 * lanes, row.data() + 3 * lanes};
             store(k, p, out, r, 0, joints);
         }
     }
@@ -340,7 +288,7 @@ struct PlanesInBuffer : InBuffer<T> {
     // unit_copy()'s rows (the padding lanes too: the identity).
     static void feed(void* ctx, std::size_t r0, std::size_t r1) noexcept {
         PlanesInBuffer& j = job_of<PlanesInBuffer>(block_of(ctx));
-        for (std::size_t r = r0; r < r1; ++r) unit_copy_row(j.k, rows::row_of(j.c, r), j.plane_row(r), 0, j.lanes);
+        for (std::size_t r = r0; r < r1; ++r) unit_copy_row(j.k, std::as_const(j.c).row(r), j.plane_row(r), 0, j.lanes);
     }
     static void done(void* ctx, std::size_t r0, std::size_t r1) noexcept {
         job_of<PlanesInBuffer>(block_of(ctx)).transpose_out(r0, r1);
@@ -368,7 +316,7 @@ struct DenoiseInBuffer : InBuffer<T> {
         DenoiseInBuffer& j = job_of<DenoiseInBuffer>(b);
         if (level > j.zero) return;
         for (std::size_t i = d0; i < d1; ++i) {
-            const rows::PlaneRow<T> p = j.plane_row(detail_row(b, level, i));
+            const kernels::Row<T> p = j.plane_row(detail_row(b, level, i));
             std::fill(p.w, p.w + j.lanes, T(1));
             std::fill(p.x, p.x + j.lanes, T(0));
             std::fill(p.y, p.y + j.lanes, T(0));

@@ -47,15 +47,17 @@ void for_rows(std::size_t rows, std::size_t row_bytes, const Exec& exec, const F
 // Rows first, first + step, ... of the planes <-> rows k of a view.
 template <class T>
 void gather(const QuatPlanes<T>& p, Band b, QuatView<T> out, const Exec& exec) {
+    const rows::Interleave<T> ik = rows::interleave_for<T>(exec);
     for_rows(b.count, p.lanes() * 4 * sizeof(T), exec, [&](std::size_t k0, std::size_t k1) {
-        for (std::size_t k = k0; k < k1; ++k) rows::store(rows::row_of(p, b.first + k * b.step), out, k, 0, p.lanes());
+        for (std::size_t k = k0; k < k1; ++k) rows::store(ik, p.row(b.first + k * b.step), out, k, 0, p.lanes());
     });
 }
 
 template <class T>
 void scatter(QuatPlanes<T>& p, Band b, QuatView<const T> v, const Exec& exec, bool unit = false) {
+    const rows::Interleave<T> ik = rows::interleave_for<T>(exec);
     for_rows(b.count, p.lanes() * 4 * sizeof(T), exec, [&](std::size_t k0, std::size_t k1) {
-        for (std::size_t k = k0; k < k1; ++k) rows::load(v, k, rows::row_of(p, b.first + k * b.step), 0, p.lanes());
+        for (std::size_t k = k0; k < k1; ++k) rows::load(ik, v, k, p.row(b.first + k * b.step), 0, p.lanes());
         // Whole-signal rows (b.step = 1) renormalized while they are in cache.
         if (unit) renormalize_rows(p, b.first + k0, b.first + k1);
     });
@@ -74,10 +76,11 @@ template <class T>
 QuatPlanes<T> unit_planes_checked(QuatView<const T> q, const Exec& exec, std::size_t& first_doubtful) {
     QuatPlanes<T> p(q.frames, q.joints, rows_unset);  // every row is written below
     std::atomic<std::size_t> first{q.frames};
+    const rows::Interleave<T> ik = rows::interleave_for<T>(exec);
     for_rows(q.frames, p.lanes() * 4 * sizeof(T), exec, [&](std::size_t f0, std::size_t f1) {
         std::size_t doubt = q.frames;
         for (std::size_t f = f0; f < f1; ++f)
-            if ((rows::load_unit(q, f, rows::row_of(p, f), 0, q.joints) & rows::doubtful) && doubt == q.frames) doubt = f;
+            if ((rows::load_unit(ik, q, f, p.row(f), 0, q.joints) & rows::doubtful) && doubt == q.frames) doubt = f;
         for (std::size_t seen = first.load(); doubt < seen && !first.compare_exchange_weak(seen, doubt);) {
         }
     });
@@ -89,12 +92,13 @@ template <class T>
 QuatPlanes<T> unit_copy(const QuatPlanes<T>& p, const Exec& exec) {
     QuatPlanes<T> c(p.frames(), p.lanes(), rows_unset);
     const std::size_t stride = p.stride();
+    const rows::Interleave<T> ik = rows::interleave_for<T>(exec);
     for_rows(p.frames(), stride * 4 * sizeof(T), exec, [&](std::size_t r0, std::size_t r1) {
         for (std::size_t k = 0; k < 4; ++k)
             std::memcpy(c.plane(k) + r0 * stride, p.plane(k) + r0 * stride, (r1 - r0) * stride * sizeof(T));
         for (std::size_t r = r0; r < r1; ++r) {
-            const rows::PlaneRow<T> row = rows::row_of(c, r);
-            rows::renormalize_flagged(rows::norm_flags(row, 0, stride), row, 0, stride);
+            const kernels::Row<T> row = c.row(r);
+            rows::renormalize_flagged(rows::norm_flags(ik, kernels::Row<const T>(row), 0, stride), row, 0, stride);
         }
     });
     return c;

@@ -1,7 +1,9 @@
 #pragma once
 // Between strided views of interleaved quaternions (base/arrays.hpp) and the engine's planes
-// (engine/transform/planes.hpp), in parallel over frames: the one transpose the public API
-// (engine/api/qlift.hpp) and the archive jobs (engine/jobs/block_transforms.cpp) use.
+// (engine/transform/planes.hpp), in parallel over frames, for the public API (engine/api/qlift.hpp)
+// and the archive jobs (engine/jobs/block_transforms.cpp). Each row goes through
+// engine/interleaved/rows.hpp, so through the kernels' rows (kernels/interleave.hpp), the one
+// transpose, on exec's architecture.
 
 #include <functional>
 

@@ -38,8 +38,7 @@ namespace {
 
 template <class T>
 kernels::PlanesView<T> rows_of(const kernels::PlanesView<T>& v, std::size_t first, std::size_t count) noexcept {
-    const std::size_t o = first * v.stride;
-    return {{v.plane[0] + o, v.plane[1] + o, v.plane[2] + o, v.plane[3] + o}, v.stride, count};
+    return kernels::rows_from(v, first, count);
 }
 
 // The zones' memory, kept for the next call: a fresh block of a few MiB is page-faulted in on

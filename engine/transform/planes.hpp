@@ -13,6 +13,10 @@
 #include <new>
 #include <span>
 
+#include "engine/parallel/exec.hpp"  // default_arch
+#include "kernels/interleave.hpp"
+#include "kernels/views.hpp"
+
 namespace qlift {
 
 /// The planes' memory (engine/transform/planes_memory.cpp): 64-byte aligned; throws std::bad_alloc.
@@ -74,36 +78,23 @@ public:
         }
     }
 
-    /// From interleaved [frames, lanes, 4] (w, x, y, z).
+    /// From interleaved [frames, lanes, 4] (w, x, y, z), by the kernels' rows (kernels/interleave.hpp).
     static QuatPlanes from_interleaved(const T* src, std::size_t frames, std::size_t lanes) {
         QuatPlanes q(frames, lanes, rows_unset);  // every row is written below
-        for (std::size_t f = 0; f < frames; ++f)
-            for (std::size_t p = 0; p < 4; ++p) {
-                T* row = q.plane(p) + f * q.stride_;
-                const T* s = src + f * lanes * 4 + p;
-                for (std::size_t l = 0; l < lanes; ++l) row[l] = s[4 * l];
-            }
+        q.scatter_rows(0, 1, frames, src);
         return q;
     }
     /// To interleaved [frames, lanes, 4] (w, x, y, z); `dst` holds frames * lanes * 4.
     void to_interleaved(T* dst) const { gather_rows(0, 1, frames_, dst); }
     /// Rows first, first + step, ..., (count of them) to interleaved [count, lanes, 4].
     void gather_rows(std::size_t first, std::size_t step, std::size_t count, T* dst) const {
-        for (std::size_t k = 0; k < count; ++k)
-            for (std::size_t p = 0; p < 4; ++p) {
-                const T* row = plane(p) + (first + k * step) * stride_;
-                T* d = dst + k * lanes_ * 4 + p;
-                for (std::size_t l = 0; l < lanes_; ++l) d[4 * l] = row[l];
-            }
+        const kernels::InterleaveKernels<T> k = kernels::interleave_kernels_for<T>(default_arch());
+        for (std::size_t i = 0; i < count; ++i) k.store(row(first + i * step), dst + i * lanes_ * 4, lanes_);
     }
     /// The inverse of gather_rows.
     void scatter_rows(std::size_t first, std::size_t step, std::size_t count, const T* src) {
-        for (std::size_t k = 0; k < count; ++k)
-            for (std::size_t p = 0; p < 4; ++p) {
-                T* row = plane(p) + (first + k * step) * stride_;
-                const T* s = src + k * lanes_ * 4 + p;
-                for (std::size_t l = 0; l < lanes_; ++l) row[l] = s[4 * l];
-            }
+        const kernels::InterleaveKernels<T> k = kernels::interleave_kernels_for<T>(default_arch());
+        for (std::size_t i = 0; i < count; ++i) (void)k.load(src + i * lanes_ * 4, row(first + i * step), lanes_, T(1));
     }
 
     std::size_t frames() const noexcept { return frames_; }
@@ -114,6 +105,18 @@ public:
     /// Plane p: 0 = w, 1 = x, 2 = y, 3 = z.
     T* plane(std::size_t p) noexcept { return data_.get() + p * frames_ * stride_; }
     const T* plane(std::size_t p) const noexcept { return data_.get() + p * frames_ * stride_; }
+
+    /// Row r of the four planes from lane `lane0` (kernels/views.hpp, row_at).
+    kernels::Row<T> row(std::size_t r, std::size_t lane0 = 0) noexcept {
+        T* const p[4] = {plane(0), plane(1), plane(2), plane(3)};
+        return kernels::row_at(p, stride_, r, lane0);
+    }
+    kernels::Row<const T> row(std::size_t r, std::size_t lane0 = 0) const noexcept {
+        const T* const p[4] = {plane(0), plane(1), plane(2), plane(3)};
+        return kernels::row_at(p, stride_, r, lane0);
+    }
+    /// Every row, as the kernels see the planes.
+    kernels::PlanesView<T> view() noexcept { return {{plane(0), plane(1), plane(2), plane(3)}, stride_, frames_}; }
 
     QuatPlanes clone() const {
         QuatPlanes q(frames_, lanes_);

@@ -41,7 +41,7 @@ namespace {
 
 template <class T>
 kernels::PlanesView<T> view(QuatPlanes<T>& q) noexcept {
-    return {{q.plane(0), q.plane(1), q.plane(2), q.plane(3)}, q.stride(), q.frames()};
+    return q.view();
 }
 
 // How a transform splits the lanes into blocks, each transformed by one task through all levels
@@ -180,10 +180,7 @@ void run(Planes<T>& q, const Request<T>& request) {
         kernels::LevelHooks h = per_block ? *per_block : kernels::LevelHooks{};
         h.ctx = &b;
         if (source) {  // the out-of-place inverse: the source's rows of the same frames
-            const std::size_t o = frame0 * source->stride;
-            const kernels::PlanesView<const T> from{{source->plane[0] + o, source->plane[1] + o, source->plane[2] + o,
-                                                     source->plane[3] + o},
-                                                    source->stride, part.frames};
+            const kernels::PlanesView<const T> from = kernels::rows_from(*source, frame0, part.frames);
             return k.inverse_from(from, part, scheme, levels, lane0, lanes, window, per_block ? &h : nullptr);
         }
         if (input) {  // the forward from an interleaved input: its frames of the same rows
@@ -209,9 +206,7 @@ void run(Planes<T>& q, const Request<T>& request) {
             for (std::size_t t = t0; t < t1; ++t) {
                 const std::size_t b = t / pieces_per_block, p = t % pieces_per_block;
                 const std::size_t f0 = p * piece, f1 = p + 1 == pieces_per_block ? q.frames() : f0 + piece;
-                const kernels::PlanesView<T> part{{v.plane[0] + f0 * stride, v.plane[1] + f0 * stride,
-                                                   v.plane[2] + f0 * stride, v.plane[3] + f0 * stride},
-                                                  stride, f1 - f0};
+                const kernels::PlanesView<T> part = kernels::rows_from(v, f0, f1 - f0);
                 levels_of(part, f0, b * block);
             }
         };
@@ -295,8 +290,8 @@ void renormalize(QuatPlanes<T>& q) noexcept {
 
 template <class T>
 void renormalize_rows(QuatPlanes<T>& q, std::size_t first, std::size_t last) noexcept {
-    const std::size_t o = first * q.stride(), n = (last - first) * q.stride();
-    renormalize_span(q.plane(0) + o, q.plane(1) + o, q.plane(2) + o, q.plane(3) + o, n);
+    const kernels::Row<T> r = q.row(first);
+    renormalize_span(r.w, r.x, r.y, r.z, (last - first) * q.stride());
 }
 
 template <class T>
