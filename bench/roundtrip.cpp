@@ -37,7 +37,7 @@
 
 #include "bench/median.hpp"
 #include "engine/parallel/exec.hpp"
-#include "engine/parallel/lane_blocks.hpp"
+#include "engine/parallel/tasks.hpp"
 #include "engine/transform/planes.hpp"
 #include "engine/transform/transform.hpp"
 
@@ -513,7 +513,7 @@ void bm_memcpy(benchmark::State& state, Shape shape) {
 // same SoA planes (no second buffer, so no write-allocate), s = 1 and t = 0 chosen at run time so
 // that the values stay and the compiler cannot drop the passes. One thread.
 // With threads > 1 the planes' bytes are split into contiguous pieces over the transforms' own
-// arena (run_in_arena, parallel_blocks): the ceiling of the threaded round trips.
+// arena (run_in_arena, parallel_tasks): the ceiling of the threaded round trips.
 template <class T>
 void bm_inplace(benchmark::State& state, Shape shape, int threads) {
     Dataset& ds = dataset(shape);
@@ -531,7 +531,7 @@ void bm_inplace(benchmark::State& state, Shape shape, int threads) {
     for (auto _ : state) {
         for (int pass = 0; pass < 2; ++pass) {
             if (threads == 1) stream(0, pieces);
-            else run_in_arena(threads, [&] { parallel_blocks(pieces, stream); });
+            else run_in_arena(threads, [&] { parallel_tasks(pieces, stream); });
             benchmark::ClobberMemory();
         }
     }

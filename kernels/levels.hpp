@@ -30,8 +30,10 @@ struct Progress {
 // Every function here is templated on V, including this plain arithmetic: a function that an
 // architecture's file emits must not have a twin of the same name compiled for another
 // architecture (the linker would keep just one; see kernels/arch_impl.hpp).
+// A lane block: lanes [lane0, lane0 + lanes) of the planes s (lanes a multiple of the vector, so it
+// may reach into the padding lanes), transformed through every level by one driver call.
 template <class V, class T>
-struct Block {
+struct LaneBlock {
     const PlanesView<T>& s;
     std::size_t lane0, lanes;
     const PlanesView<const T>* source = nullptr;  // the out-of-place inverse's coefficients
@@ -75,7 +77,7 @@ struct Block {
 // input row is read once. Haar: the pairs read both rows; with odd length the last even, which
 // no pair reads, is copied in once final (p.b: copied).
 template <bool sourced, class V, class T>
-std::size_t forward_advance(const Block<V, T>& x, Scheme scheme, const LevelShape& l, Progress& p,
+std::size_t forward_advance(const LaneBlock<V, T>& x, Scheme scheme, const LevelShape& l, Progress& p,
                             std::size_t ready) noexcept {
     if (scheme == Scheme::haar) {
         for (; p.a < l.n_odd && 2 * p.a + 1 < ready; ++p.a) {
@@ -154,7 +156,7 @@ void copy_row(Row<const T> from, Row<T> to, std::size_t n, L& look) noexcept {
 // look_even takes the evens read (the coarse samples at the coarsest level), look_odd the
 // details, each detail once (sourced: x.look, or NoLook for the evens the planes hold).
 template <bool sourced, class V, class T, class LE, class LO>
-std::size_t inverse_advance(const Block<V, T>& x, Scheme scheme, const LevelShape& l, Progress& p, std::size_t ready,
+std::size_t inverse_advance(const LaneBlock<V, T>& x, Scheme scheme, const LevelShape& l, Progress& p, std::size_t ready,
                             bool coarsest, LE& look_even, LO& look_odd) noexcept {
     const auto in_even = [&](std::size_t i) -> Row<const T> {
         return coarsest ? x.template in<sourced>(2 * i * l.step) : Row<const T>(x.even(l, i));
@@ -207,7 +209,7 @@ std::size_t inverse_advance(const Block<V, T>& x, Scheme scheme, const LevelShap
 
 // inverse_advance with its looks: sourced, x.look takes every quaternion of the source read.
 template <bool sourced, class V, class T>
-std::size_t inverse_advance(const Block<V, T>& x, Scheme scheme, const LevelShape& l, Progress& p, std::size_t ready,
+std::size_t inverse_advance(const LaneBlock<V, T>& x, Scheme scheme, const LevelShape& l, Progress& p, std::size_t ready,
                             bool coarsest) noexcept {
     NoLook none;
     if constexpr (sourced) {
@@ -225,7 +227,7 @@ std::size_t inverse_advance(const Block<V, T>& x, Scheme scheme, const LevelShap
 // tails), with the results and progress of the two levels run one after the other.
 // Sourced (l is level 1 of the forward from an interleaved input): the four rows from the input.
 template <bool sourced, class V, class T>
-void haar_forward_two_levels(const Block<V, T>& x, const LevelShape& l, const LevelShape& u, Progress& p, Progress& q,
+void haar_forward_two_levels(const LaneBlock<V, T>& x, const LevelShape& l, const LevelShape& u, Progress& p, Progress& q,
                              std::size_t ready) noexcept {
     for (; q.a < u.n_odd && p.a == 2 * q.a && 4 * q.a + 3 < ready; p.a += 2, ++q.a) {
         const std::size_t r = 4 * q.a;
@@ -250,7 +252,7 @@ void haar_forward_two_levels(const Block<V, T>& x, const LevelShape& l, const Le
 // then go on from where this stopped, as in haar_forward_two_levels. Sourced: u's coarse sample
 // from the source where u is the coarsest level, the three details from the source.
 template <bool sourced, class V, class T>
-void haar_inverse_two_levels(const Block<V, T>& x, const LevelShape& u, const LevelShape& l, Progress& q, Progress& p,
+void haar_inverse_two_levels(const LaneBlock<V, T>& x, const LevelShape& u, const LevelShape& l, Progress& q, Progress& p,
                              std::size_t ready, std::size_t l_free, bool u_coarsest) noexcept {
     for (; q.a < u.n_odd && q.a < ready && p.a == 2 * q.a && 2 * q.a + 1 < l.n_odd && 2 * q.a + 1 < l_free;
          ++q.a, p.a += 2) {
@@ -304,7 +306,7 @@ struct Hooks {
 // became final go to the details hook level by level. Returns the coarsest level's final count.
 // Sourced: level 1 reads the input (forward_advance); the feed hook is called all the same.
 template <bool sourced, class V, class T>
-std::size_t forward_step(const Block<V, T>& x, Scheme scheme, int levels, const LevelShape* shape, Progress* progress,
+std::size_t forward_step(const LaneBlock<V, T>& x, Scheme scheme, int levels, const LevelShape* shape, Progress* progress,
                          std::size_t fed, Hooks& hooks) noexcept {
     hooks.feed(fed);
     std::size_t ready = fed;
@@ -339,7 +341,7 @@ std::size_t forward_step(const Block<V, T>& x, Scheme scheme, int levels, const 
 // each level's steps stop short of the details the forward has not released yet). Returns the
 // output rows that are final. Sourced: see inverse_advance (no hook may change a detail then).
 template <bool sourced, class V, class T>
-std::size_t inverse_step(const Block<V, T>& x, Scheme scheme, int levels, const LevelShape* shape, Progress* progress,
+std::size_t inverse_step(const LaneBlock<V, T>& x, Scheme scheme, int levels, const LevelShape* shape, Progress* progress,
                          std::size_t coarse_ready, bool hooked, Hooks& hooks) noexcept {
     std::size_t ready = coarse_ready;
     for (int j = levels - 1; j >= 0; --j) {
@@ -361,7 +363,7 @@ std::size_t inverse_step(const Block<V, T>& x, Scheme scheme, int levels, const 
 
 namespace detail {
 template <bool sourced, class V, class T>
-void forward_levels(const Block<V, T>& x, Scheme scheme, int levels, std::size_t window, Hooks& h) noexcept {
+void forward_levels(const LaneBlock<V, T>& x, Scheme scheme, int levels, std::size_t window, Hooks& h) noexcept {
     LevelShape shape[max_supported_levels];
     Progress progress[max_supported_levels];
     x.shapes(levels, shape);
@@ -394,18 +396,18 @@ void forward_levels(const PlanesView<T>& s, Scheme scheme, int levels, std::size
     detail::Hooks h{hooks};
     if (input) {
         UnitLooks<V> look;
-        const detail::Block<V, T> x{s, lane0, lanes, nullptr, &look, input};
+        const detail::LaneBlock<V, T> x{s, lane0, lanes, nullptr, &look, input};
         detail::forward_levels<true, V>(x, scheme, levels, window, h);
         if (look.seen()) h.off_unit();
     } else {
-        const detail::Block<V, T> x{s, lane0, lanes};
+        const detail::LaneBlock<V, T> x{s, lane0, lanes};
         detail::forward_levels<false, V>(x, scheme, levels, window, h);
     }
 }
 
 namespace detail {
 template <bool sourced, class V, class T>
-void inverse_levels(const Block<V, T>& x, Scheme scheme, int levels, std::size_t window, Hooks& h) noexcept {
+void inverse_levels(const LaneBlock<V, T>& x, Scheme scheme, int levels, std::size_t window, Hooks& h) noexcept {
     LevelShape shape[max_supported_levels];
     Progress progress[max_supported_levels];
     x.shapes(levels, shape);
@@ -442,11 +444,11 @@ void inverse_levels(const PlanesView<T>& s, Scheme scheme, int levels, std::size
     detail::Hooks h{hooks};
     if (source) {
         UnitLooks<V> look;
-        const detail::Block<V, T> x{s, lane0, lanes, source, &look};
+        const detail::LaneBlock<V, T> x{s, lane0, lanes, source, &look};
         detail::inverse_levels<true, V>(x, scheme, levels, window, h);
         if (look.seen()) h.off_unit();
     } else {
-        const detail::Block<V, T> x{s, lane0, lanes};
+        const detail::LaneBlock<V, T> x{s, lane0, lanes};
         detail::inverse_levels<false, V>(x, scheme, levels, window, h);
     }
 }
@@ -459,7 +461,7 @@ void inverse_levels(const PlanesView<T>& s, Scheme scheme, int levels, std::size
 template <class V, class T>
 void round_trip_levels(const PlanesView<T>& s, Scheme scheme, int levels, std::size_t lane0, std::size_t lanes,
                        std::size_t window = 256, const LevelHooks* hooks = nullptr) noexcept {
-    const detail::Block<V, T> x{s, lane0, lanes};
+    const detail::LaneBlock<V, T> x{s, lane0, lanes};
     detail::LevelShape shape[max_supported_levels];
     detail::Progress forward[max_supported_levels], inverse[max_supported_levels];
     detail::Hooks h{hooks};

@@ -7,7 +7,7 @@
 #include <tbb/info.h>
 #include <tbb/parallel_for.h>
 
-#include "engine/parallel/lane_blocks.hpp"
+#include "engine/parallel/tasks.hpp"
 #include "engine/transform/transform.hpp"
 #include "kernels/dispatch.hpp"
 
@@ -30,7 +30,7 @@ kernels::Row<const T> row(const QuatPlanes<T>& q, std::size_t r) noexcept {
 }
 
 // Runs body(first, last) over [0, n) in chunks of 32 rows, on `threads` threads (1: in this
-// thread), in the engine's kept arena with the TSan-announced blocks (engine/parallel/lane_blocks.hpp).
+// thread), in the engine's kept arena with the TSan-announced blocks (engine/parallel/tasks.hpp).
 template <class F>
 void for_rows(std::size_t n, int threads, F&& body) {
     if (threads == 1 || n < 64) {
@@ -40,7 +40,7 @@ void for_rows(std::size_t n, int threads, F&& body) {
     constexpr std::size_t chunk = 32;
     auto task = [&](std::size_t c0, std::size_t c1) { body(c0 * chunk, std::min(n, c1 * chunk)); };
     run_in_arena(threads > 0 ? threads : tbb::info::default_concurrency(),
-                 [&] { parallel_blocks((n + chunk - 1) / chunk, task); });
+                 [&] { parallel_tasks((n + chunk - 1) / chunk, task); });
 }
 
 }  // namespace

@@ -25,7 +25,7 @@
 #include "engine/denoise/ends.hpp"
 #include "engine/denoise/lanes.hpp"
 #include "engine/denoise/rules.hpp"
-#include "engine/parallel/lane_blocks.hpp"
+#include "engine/parallel/tasks.hpp"
 #include "engine/denoise/noise.hpp"
 #include "engine/transform/transform.hpp"
 #include "kernels/dispatch.hpp"
@@ -76,7 +76,6 @@ struct ThresholdStream<T>::State {
     // which the hardware prefetchers follow better than the 256 bytes of 64 lanes (measured on
     // 1,000 x 8,192 float, one thread, alternating runs: 261-266 against 293-296 ms).
     static constexpr std::size_t block_lanes = 16 * lane_pad<T>;
-    std::size_t block() const noexcept { return block_lanes; }
     std::size_t count(int j) const noexcept {
         return std::min(rows[std::size_t(j - 1)].end - rows[std::size_t(j - 1)].begin, kRuleSamples);
     }
@@ -127,8 +126,8 @@ struct ThresholdStream<T>::State {
     // ws.ext_sides does not hold yet (the caller resets it when the input or the anchors change).
     void extend(const Input<T>& in, const Anchor<T>* an, std::size_t used, Workspace<T>& ws, unsigned need) const {
         QuatPlanes<T>& ext = ws.ext;
-        if (ext.frames() < left_pad + right_pad || ext.lanes() != block()) {
-            ext = QuatPlanes<T>(left_pad + right_pad, block(), rows_unset);
+        if (ext.frames() < left_pad + right_pad || ext.lanes() != block_lanes) {
+            ext = QuatPlanes<T>(left_pad + right_pad, block_lanes, rows_unset);
             ws.ext_sides = 0;
         }
         need &= ~ws.ext_sides;
@@ -149,10 +148,10 @@ struct ThresholdStream<T>::State {
 
     // Reads rows [r0, r1) of a window of S_s starting at row B (the lanes [0, vl) of the block: the
     // input, or ext from extend()); writes them into buf's rows [r0, r1), lanes [lane, lane +
-    // block()), lanes [vl, block()) the identity.
+    // block_lanes), lanes [vl, block_lanes) the identity.
     void fill(const Input<T>& in, const QuatPlanes<T>& ext, std::size_t s, std::size_t B, std::size_t r0,
               std::size_t r1, std::size_t vl, QuatPlanes<T>& buf, std::size_t lane) const noexcept {
-        const std::size_t bs = buf.stride(), width = block();
+        const std::size_t bs = buf.stride(), width = block_lanes;
         for (std::size_t r = r0; r < r1; ++r) {
             const std::size_t e = B + r + s;  // extended row; input frame e - left_pad
             kernels::Row<const T> src;
@@ -221,20 +220,20 @@ struct ThresholdStream<T>::State {
 
         // Row r of shift s's window in ws->buf.
         kernels::Row<T> at(std::size_t r, std::size_t s) const noexcept {
-            return ws->buf->row(r, (s - group_begin) * st->block());
+            return ws->buf->row(r, (s - group_begin) * st->block_lanes);
         }
         // LevelHooks::feed: writes rows [r0, r1) of the driven shifts' windows (State::fill).
         static void feed(void* c, std::size_t r0, std::size_t r1) noexcept {
             const Fuse& f = *static_cast<const Fuse*>(c);
             for (std::size_t s = f.run_begin; s < f.run_end; ++s)
                 f.st->fill(*f.in, *f.ext, s, f.window_row0, r0, r1, f.padded_used, *f.ws->buf,
-                           (s - f.group_begin) * f.st->block());
+                           (s - f.group_begin) * f.st->block_lanes);
         }
         // LevelHooks::details: reads taus; thresholds the driven shifts' level-j details [d0, d1).
         static void details(void* c, int j, std::size_t d0, std::size_t d1) noexcept {
             const Fuse& f = *static_cast<const Fuse*>(c);
             const State& st = *f.st;
-            const std::size_t bs = st.block(), t = std::size_t(j - 1) * st.taus.stride() + f.lane0;
+            const std::size_t bs = st.block_lanes, t = std::size_t(j - 1) * st.taus.stride() + f.lane0;
             const T* cs = st.taus.plane(0) + t;
             const T* sn = st.taus.plane(1) + t;
             const Band b = detail_band(f.window_rows, j);
@@ -359,7 +358,7 @@ struct ThresholdStream<T>::State {
     // would read is outside the block's input (the hooks must not throw).
     Fuse prepare_window(const Input<T>& in, const Anchor<T>* an, std::size_t o0, std::size_t o1, std::size_t lane0,
                         std::size_t used, Pass pass, Workspace<T>& ws, Sink<T> out, std::size_t ns, std::size_t first) {
-        const std::size_t bs = block();
+        const std::size_t bs = block_lanes;
         const std::size_t count_shifts = pass == Pass::details ? 1 : ns;
         // One window for every shift: the union of theirs (each starts on a multiple of 2^levels
         // and reaches the context beyond the output frames, so the union does too).
@@ -404,9 +403,9 @@ struct ThresholdStream<T>::State {
     }
 
     // Reads the block's input (fed by the hooks); writes shift 0's forward transform into the
-    // window's lanes [0, block()) of v.
+    // window's lanes [0, block_lanes) of v.
     void forward_shift0(Fuse& fu, const kernels::PlanesView<T>& v) const {
-        const std::size_t bs = block();
+        const std::size_t bs = block_lanes;
         const kernels::LevelHooks h{&fu, &Fuse::feed, nullptr, nullptr};
         arch_kernels.levels(kernels::Direction::forward, v, scheme, levels, 0, bs, step_rows(bs), &h);
     }
@@ -414,7 +413,7 @@ struct ThresholdStream<T>::State {
     // One piece (Pass::fused): reads shift 0's transformed window and sigma; writes the block's rule
     // samples into ws.samples and its lanes' thresholds into taus (no memory for every lane's samples).
     void block_rules(const Fuse& fu, Workspace<T>& ws) {
-        const std::size_t bs = block();
+        const std::size_t bs = block_lanes;
         ws.samples.resize(std::size_t(levels));
         for (int j = 1; j <= levels; ++j) ws.samples[std::size_t(j - 1)].resize(count(j) * bs);
         if (options.rule != ThresholdRule::fixed)
@@ -427,7 +426,7 @@ struct ThresholdStream<T>::State {
     // pass == Pass::apply; writes the rotation mean of the shifts [first_shift, averaged) of every
     // output frame into fu.out (groups of kGroup shifts, their sums in ws.sum between groups).
     void average_shifts(Fuse& fu, const kernels::PlanesView<T>& v, Pass pass) const {
-        const std::size_t bs = block(), ns = fu.averaged, group = fu.group_end - fu.group_begin;
+        const std::size_t bs = block_lanes, ns = fu.averaged, group = fu.group_end - fu.group_begin;
         for (std::size_t g0 = fu.first_shift; g0 < ns; g0 += group) {
             fu.group_begin = g0, fu.group_end = std::min(ns, g0 + group), fu.next_out = fu.out_begin;
             fu.last = fu.group_end == ns;
@@ -459,7 +458,7 @@ struct ThresholdStream<T>::State {
     // with x turned about the guard's direction, then the James-Stein step.
     void guard_end(const Input<T>& in, int end, std::size_t row, std::size_t lane0, std::size_t used,
                    Workspace<T>& ws, const Sink<T>& out) {
-        const std::size_t bs = block(), f_in = end == 0 ? 0 : frames - 1;
+        const std::size_t bs = block_lanes, f_in = end == 0 ? 0 : frames - 1;
         if (!ws.fd) ws.fd = std::make_unique<Workspace<T>>();
         Workspace<T>& fd = *ws.fd;
         const Frames<T>& ends = end == 0 ? in.head : in.tail;
@@ -509,7 +508,7 @@ struct ThresholdStream<T>::State {
     // in parallel, each with its own workspace.
     void run_all(const QuatPlanes<T>& src, std::size_t src_first, std::size_t o0, std::size_t o1, Pass pass,
                  QuatPlanes<T>* out, std::size_t out_row0) {
-        const std::size_t bs = block(), blocks = (lanes + bs - 1) / bs;
+        const std::size_t bs = block_lanes, blocks = (lanes + bs - 1) / bs;
         auto work = [&](std::size_t b0, std::size_t b1) {
             Workspace<T> ws;
             for (std::size_t b = b0; b < b1; ++b) {
@@ -549,7 +548,7 @@ struct ThresholdStream<T>::State {
         // ordered by oneTBB, announced to ThreadSanitizer (engine/parallel/thread_order.hpp).
         const std::size_t groups = std::size_t(threads);
         auto task = [&](std::size_t g0, std::size_t g1) { work(blocks * g0 / groups, blocks * g1 / groups); };
-        run_in_arena(threads, [&] { parallel_blocks(groups, task); });
+        run_in_arena(threads, [&] { parallel_tasks(groups, task); });
     }
 };
 
@@ -601,7 +600,7 @@ ThresholdStream<T>::ThresholdStream(std::size_t frames, std::size_t lanes, Schem
     for (int j = 1; j <= levels; ++j) {
         s.rows.push_back(interior_rows(frames, s.left_pad, s.signal_rows, j));
     }
-    const std::size_t bs = s.block();
+    const std::size_t bs = s.block_lanes;
     s.taus = QuatPlanes<T>(std::size_t(levels), (lanes + bs - 1) / bs * bs);  // identity: tau = 0
 }
 
@@ -642,7 +641,7 @@ void ThresholdStream<T>::add_noise(const QuatPlanes<T>& window, const FrameBlock
             if (f >= n - H) std::copy(src, src + stride, s.tail.plane(p) + (f - (n - H)) * stride);
         }
     }
-    const std::size_t block = s.block(), lanes = s.lanes;
+    const std::size_t block = s.block_lanes, lanes = s.lanes;
     QuatPlanes<T> scratch(2, block);
     std::vector<float> tmp;
     auto at = [](const QuatPlanes<T>& p, std::size_t r, std::size_t lane0) -> kernels::Row<T> {
@@ -700,7 +699,7 @@ void ThresholdStream<T>::finish_noise() {
         std::nth_element(positive.begin(), positive.begin() + std::ptrdiff_t(qi), positive.end());
         for (double& v : s.sigma) v = std::min(v, positive[qi]);
     }
-    s.anchors.resize((s.lanes + s.block() - 1) / s.block() * s.block());
+    s.anchors.resize((s.lanes + s.block_lanes - 1) / s.block_lanes * s.block_lanes);
     const Input<T> in = s.input_of(Frames<T>{}, 0);
     for (std::size_t l = 0; l < s.lanes; ++l) s.anchors[l] = anchors_of(in, s.frames, l, s.sigma[l]);
     s.noise_done = true;

@@ -10,7 +10,7 @@
 #include <vector>
 
 #include "engine/transform/frame_blocks.hpp"
-#include "engine/parallel/lane_blocks.hpp"
+#include "engine/parallel/tasks.hpp"
 #include "engine/transform/planes.hpp"
 #include "engine/transform/transform.hpp"
 
@@ -44,21 +44,21 @@ kernels::PlanesView<T> rows_of(const kernels::PlanesView<T>& v, std::size_t firs
 // The zones' memory, kept for the next call: a fresh block of a few MiB is page-faulted in on
 // every call (glibc maps it anew), which measured 12 ms per call for 1,000 x 8,192 float, more
 // than the zones' transform. One block is kept (the largest returned), freed at exit.
-struct KeptBlock {
+struct KeptZoneMemory {
     std::mutex guard;
     void* p = nullptr;
     std::size_t bytes = 0;
-    ~KeptBlock() { std::free(p); }
+    ~KeptZoneMemory() { std::free(p); }
 };
-KeptBlock& kept_block() {
-    static KeptBlock k;
+KeptZoneMemory& kept_zone_memory() {
+    static KeptZoneMemory k;
     return k;
 }
-struct Workspace {
+struct ZoneMemory {
     void* p = nullptr;
     std::size_t bytes = 0;
-    explicit Workspace(std::size_t want) {
-        KeptBlock& k = kept_block();
+    explicit ZoneMemory(std::size_t want) {
+        KeptZoneMemory& k = kept_zone_memory();
         {
             const std::lock_guard<std::mutex> lock(k.guard);
             if (k.p && k.bytes >= want) {
@@ -70,14 +70,14 @@ struct Workspace {
         p = std::aligned_alloc(simd_alignment, bytes);
         if (!p) throw std::bad_alloc();
     }
-    ~Workspace() {
-        KeptBlock& k = kept_block();
+    ~ZoneMemory() {
+        KeptZoneMemory& k = kept_zone_memory();
         const std::lock_guard<std::mutex> lock(k.guard);
         if (bytes > k.bytes) std::swap(p, k.p), std::swap(bytes, k.bytes);
         std::free(p);
     }
-    Workspace(const Workspace&) = delete;
-    Workspace& operator=(const Workspace&) = delete;
+    ZoneMemory(const ZoneMemory&) = delete;
+    ZoneMemory& operator=(const ZoneMemory&) = delete;
 };
 
 // Lanes [lane0, lane0 + lanes) of `count` rows from row `from` of src to lanes [to_lane, to_lane + lanes)
@@ -122,7 +122,7 @@ void run_linear_frame_pieces(const kernels::ArchKernels<T>& k, const kernels::Pl
     // before it is read.)
     const std::size_t zone_blocks = (v.stride + zone_block - 1) / zone_block;
     const std::size_t block_elems = zone_rows * zone_block;  // per plane
-    const Workspace memory(4 * block_elems * zone_blocks * (pieces - 1) * sizeof(T));
+    const ZoneMemory memory(4 * block_elems * zone_blocks * (pieces - 1) * sizeof(T));
     // zone(i, b): zone i's lane block b, lanes [b zone_block, b zone_block + its width) of the signal.
     auto zone = [&](std::size_t i, std::size_t b) {
         T* z = static_cast<T*>(memory.p) + 4 * block_elems * (i * zone_blocks + b);
@@ -187,8 +187,8 @@ void run_linear_frame_pieces(const kernels::ArchKernels<T>& k, const kernels::Pl
         }
     };
     run_in_arena(threads, [&] {
-        parallel_blocks(pieces * piece_blocks, run_pieces);
-        parallel_blocks((pieces - 1) * zone_blocks, run_zones);
+        parallel_tasks(pieces * piece_blocks, run_pieces);
+        parallel_tasks((pieces - 1) * zone_blocks, run_zones);
     });
 }
 

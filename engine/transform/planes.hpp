@@ -5,6 +5,12 @@
 // of a plane holds lane 0 .. lanes-1 contiguously (a lane is one joint of one clip), padded
 // to a multiple of `lane_pad<T>` with identity quaternions so that every SIMD width up to
 // 64 bytes sees whole, finite rows. Every row starts on a 64-byte boundary.
+//
+// Names, here and in every engine folder: `lanes` (QuatPlanes::lanes(), the denoiser's and the
+// jobs' `lanes`) counts the signals, never the padding; the padding lanes are those from
+// lanes() to stride(), and a count that includes them is `stride` or a lane block's width
+// (engine/transform/transform.hpp, which names lane blocks and frame pieces;
+// engine/transform/frame_blocks.hpp names frame blocks).
 
 #include <algorithm>
 #include <cstddef>

@@ -13,7 +13,7 @@
 
 #include "base/quat.hpp"
 #include "engine/transform/frame_pieces.hpp"
-#include "engine/parallel/lane_blocks.hpp"
+#include "engine/parallel/tasks.hpp"
 #include "engine/parallel/thread_order.hpp"
 #include "kernels/dispatch.hpp"
 
@@ -210,14 +210,14 @@ void run(Planes<T>& q, const Request<T>& request) {
                 levels_of(part, f0, b * block);
             }
         };
-        arena_for(threads).execute([&] { parallel_blocks(blocks * pieces_per_block, run_pieces); });
+        arena_for(threads).execute([&] { parallel_tasks(blocks * pieces_per_block, run_pieces); });
         return;
     }
     if (threads == 1 || blocks == 1) {
         run_blocks(0, blocks);
         return;
     }
-    arena_for(threads).execute([&] { parallel_blocks(blocks, run_blocks); });
+    arena_for(threads).execute([&] { parallel_tasks(blocks, run_blocks); });
 }
 
 }  // namespace

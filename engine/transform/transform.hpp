@@ -4,6 +4,18 @@
 // After forward(q, scheme, L) the rows of q hold the decomposition in the interleaved
 // in-place layout of the lifting scheme: detail_j (j = 1 is the finest) in the rows of
 // detail_band(frames, j), the coarse signal in coarse_band(frames, L). inverse() undoes it.
+//
+// How a transform splits its work (the names every engine folder uses):
+//   lane block   consecutive lanes, a multiple of lane_pad<T> wide (so the last may reach into the
+//                padding lanes), transformed through every level by one driver call
+//                (kernels/levels.hpp, LaneBlock); HookBlock is what its hooks see of it.
+//   frame piece  a run of a lane block's frames transformed as a task of its own when there are
+//                fewer lane blocks than threads (Haar: independent 2^levels groups; linear:
+//                engine/transform/frame_pieces.hpp).
+//   frame block  a long signal's part transformed alone over a window with context, for the
+//                archive jobs' memory (engine/transform/frame_blocks.hpp, FrameBlock).
+//   task         an index of parallel_tasks() (engine/parallel/tasks.hpp): a lane block, a frame
+//                piece or a group of them.
 
 #include <cstddef>
 #include <functional>
@@ -52,7 +64,7 @@ void inverse(QuatPlanes<T>& q, Scheme scheme, int levels, const Exec& exec = {})
 /// What each lane block's hooks get as their ctx from transform_blocks(): a `const HookBlock*`.
 struct HookBlock {
     void* ctx;                 ///< transform_blocks()'s per_block.ctx
-    std::size_t lane0, lanes;  ///< the block's lanes (the last block's may reach into the padding)
+    std::size_t lane0, lanes;  ///< the lane block's width from lane0 (the last block's may reach into the padding)
     std::size_t frame0;        ///< the hooks' rows r are the planes' rows frame0 + r (a multiple of 2^levels)
 };
 /// forward(), inverse() or both as one wavefront (kernels/levels.hpp), with per_block's hooks

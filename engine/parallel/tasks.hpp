@@ -1,5 +1,5 @@
 #pragma once
-// A tbb::parallel_for over a range of blocks [first, last), with every copy and split of the
+// A tbb::parallel_for over a range of task indices [first, last), with every copy and split of the
 // range and body announced to ThreadSanitizer (engine/parallel/thread_order.hpp). Used by the transforms
 // (engine/transform/transform.cpp), the threshold denoiser (engine/denoise/denoise.cpp) and resampling
 // (engine/analysis/resample.cpp), inside run_in_arena.
@@ -17,21 +17,21 @@ namespace qlift {
 // library, announced to ThreadSanitizer (engine/parallel/thread_order.hpp). No effect outside TSan builds.
 // oneTBB also recycles a finished task's memory for a task on another thread (its small-object
 // pool): each object announces its end on its address, and a new one takes that order first.
-struct LaneBlocks {
+struct TaskRange {
     std::size_t first, last;
-    LaneBlocks(std::size_t f, std::size_t l) noexcept {
+    TaskRange(std::size_t f, std::size_t l) noexcept {
         QLIFT_ORDER_AFTER(this);
         first = f, last = l;
         QLIFT_ORDER_BEFORE(this);
     }
-    ~LaneBlocks() { QLIFT_ORDER_BEFORE(this); }
-    LaneBlocks(const LaneBlocks& o) noexcept {
+    ~TaskRange() { QLIFT_ORDER_BEFORE(this); }
+    TaskRange(const TaskRange& o) noexcept {
         QLIFT_ORDER_AFTER(this);
         QLIFT_ORDER_AFTER(&o);
         first = o.first, last = o.last;
         QLIFT_ORDER_BEFORE(this);
     }
-    LaneBlocks(LaneBlocks& o, tbb::split) noexcept {
+    TaskRange(TaskRange& o, tbb::split) noexcept {
         QLIFT_ORDER_AFTER(this);
         QLIFT_ORDER_AFTER(&o);
         first = o.first + (o.last - o.first) / 2, last = o.last, o.last = first;
@@ -48,32 +48,33 @@ struct LaneBlocks {
     }
 };
 template <class F>
-struct LaneBlocksBody {
+struct TaskRangeBody {
     const F* run;
-    explicit LaneBlocksBody(const F& f) noexcept {
+    explicit TaskRangeBody(const F& f) noexcept {
         QLIFT_ORDER_AFTER(this);
         run = &f;
         QLIFT_ORDER_BEFORE(this);
     }
-    ~LaneBlocksBody() { QLIFT_ORDER_BEFORE(this); }
-    LaneBlocksBody(const LaneBlocksBody& o) noexcept {
+    ~TaskRangeBody() { QLIFT_ORDER_BEFORE(this); }
+    TaskRangeBody(const TaskRangeBody& o) noexcept {
         QLIFT_ORDER_AFTER(this);
         QLIFT_ORDER_AFTER(&o);
         run = o.run;
         QLIFT_ORDER_BEFORE(this);
     }
-    void operator()(const LaneBlocks& r) const {
+    void operator()(const TaskRange& r) const {
         QLIFT_ORDER_AFTER(this);
         QLIFT_ORDER_AFTER(&r);
         (*run)(r.first, r.last);
     }
 };
 
-/// body(first, last) over [0, blocks) by tbb::parallel_for in the current arena: the caller's writes
-/// before every task, every task's before the caller's reads after the join, ordered by oneTBB and
-/// announced to ThreadSanitizer.
+/// body(first, last) over task indices [0, tasks) by tbb::parallel_for in the current arena (a
+/// task index is whatever the caller splits its work into: lane blocks, frame pieces, groups of
+/// them): the caller's writes before every task, every task's before the caller's reads after the
+/// join, ordered by oneTBB and announced to ThreadSanitizer.
 template <class F>
-void parallel_blocks(std::size_t blocks, const F& body) {
+void parallel_tasks(std::size_t tasks, const F& body) {
     char order = 0;
     QLIFT_ORDER_BEFORE(&order);
     auto task = [&](std::size_t b0, std::size_t b1) {
@@ -81,7 +82,7 @@ void parallel_blocks(std::size_t blocks, const F& body) {
         body(b0, b1);
         QLIFT_ORDER_BEFORE(&order);
     };
-    tbb::parallel_for(LaneBlocks(0, blocks), LaneBlocksBody(task));
+    tbb::parallel_for(TaskRange(0, tasks), TaskRangeBody(task));
     QLIFT_ORDER_AFTER(&order);
 }
 
