@@ -48,7 +48,7 @@ struct Lanes {
     std::size_t l0, l1;
 };
 Lanes joint_lanes(const HookBlock& b, std::size_t joints) noexcept {
-    const std::size_t l1 = std::min(b.lane0 + b.lanes, joints);
+    const std::size_t l1 = std::min(b.lane0 + b.width, joints);
     return {std::min(b.lane0, l1), l1};
 }
 
@@ -102,7 +102,7 @@ struct FromView {
         const Lanes l = joint_lanes(b, q.joints);
         // The planes' padding lanes within the block (the last block reaches them): the identity,
         // as QuatPlanes sets them (forward_of_view's planes leave them to this).
-        const std::size_t pad0 = std::max(b.lane0, q.joints), pad1 = b.lane0 + b.lanes;
+        const std::size_t pad0 = std::max(b.lane0, q.joints), pad1 = b.lane0 + b.width;
         for (std::size_t r = b.frame0 + r0; r < b.frame0 + r1; ++r) {
             if (pad0 < pad1) set_identity(p, r, pad0, pad1);
             if (load_unit(k, q, r, p.row(r), l.l0, l.l1) & rows::doubtful) doubt.offer(r);
@@ -168,7 +168,7 @@ struct FromPlanes {
         const HookBlock& b = block_of(ctx);
         FromPlanes& j = job_of<FromPlanes>(b);
         for (std::size_t r = b.frame0 + r0; r < b.frame0 + r1; ++r)
-            unit_copy_row(j.k, std::as_const(j.c).row(r), j.p.row(r), b.lane0, b.lane0 + b.lanes);
+            unit_copy_row(j.k, std::as_const(j.c).row(r), j.p.row(r), b.lane0, b.lane0 + b.width);
     }
     static void done(void* ctx, std::size_t r0, std::size_t r1) noexcept {
         const HookBlock& b = block_of(ctx);
@@ -226,7 +226,7 @@ struct ZeroDenoise : FromView<T> {
         const HookBlock& b = block_of(ctx);
         ZeroDenoise& j = job_of<ZeroDenoise>(b);
         if (level > j.zero) return;
-        for (std::size_t i = d0; i < d1; ++i) set_identity(j.p, detail_row(b, level, i), b.lane0, b.lane0 + b.lanes);
+        for (std::size_t i = d0; i < d1; ++i) set_identity(j.p, detail_row(b, level, i), b.lane0, b.lane0 + b.width);
     }
     static void done(void* ctx, std::size_t r0, std::size_t r1) noexcept {
         const HookBlock& b = block_of(ctx);
@@ -246,19 +246,20 @@ std::size_t padded_lanes(std::size_t joints, std::size_t pad) noexcept { return 
 template <class T>
 struct InBuffer {
     T* buffer;
-    std::size_t frames, joints, lanes;  // lanes: S
+    std::size_t frames, joints;
+    std::size_t width;                  // S: joints rounded up to lane_pad<T>, padding lanes included
     std::vector<T> row;                 // the frame being transposed out
     Interleave<T> k;
     kernels::PlanesView<T> planes() const noexcept {
-        return {{buffer, buffer + lanes, buffer + 2 * lanes, buffer + 3 * lanes}, 4 * lanes, frames};
+        return {{buffer, buffer + width, buffer + 2 * width, buffer + 3 * width}, 4 * width, frames};
     }
-    kernels::Row<T> plane_row(std::size_t r) const noexcept { return kernels::row_at(planes().plane, 4 * lanes, r); }
+    kernels::Row<T> plane_row(std::size_t r) const noexcept { return kernels::row_at(planes().plane, 4 * width, r); }
     void pad(std::size_t r) noexcept {  // the padding lanes: the identity
         const kernels::Row<T> p = plane_row(r);
-        std::fill(p.w + joints, p.w + lanes, T(1));
-        std::fill(p.x + joints, p.x + lanes, T(0));
-        std::fill(p.y + joints, p.y + lanes, T(0));
-        std::fill(p.z + joints, p.z + lanes, T(0));
+        std::fill(p.w + joints, p.w + width, T(1));
+        std::fill(p.x + joints, p.x + width, T(0));
+        std::fill(p.y + joints, p.y + width, T(0));
+        std::fill(p.z + joints, p.z + width, T(0));
     }
     // Result frame r is [4 J r, 4 J (r + 1)), plane row r [4 S r, 4 S (r + 1)): from the first r
     // with J (r + 1) <= S r (when S > J) they are apart and the row goes out directly; before,
@@ -266,12 +267,12 @@ struct InBuffer {
     void transpose_out(std::size_t r0, std::size_t r1) noexcept {
         const QuatView<T> out = QuatView<T>::contiguous(buffer, frames, joints);
         for (std::size_t r = r0; r < r1; ++r) {
-            if (joints * (r + 1) <= lanes * r) {
+            if (joints * (r + 1) <= width * r) {
                 store(k, kernels::Row<const T>(plane_row(r)), out, r, 0, joints);
                 continue;
             }
-            std::memcpy(row.data(), buffer + 4 * lanes * r, 4 * lanes * sizeof(T));
-            const kernels::Row<const T> p{row.data(), row.data() + lanes, row.data() + 2 * lanes, row.data() + 3 * lanes};
+            std::memcpy(row.data(), buffer + 4 * width * r, 4 * width * sizeof(T));
+            const kernels::Row<const T> p{row.data(), row.data() + width, row.data() + 2 * width, row.data() + 3 * width};
             store(k, p, out, r, 0, joints);
         }
     }
@@ -288,7 +289,7 @@ struct PlanesInBuffer : InBuffer<T> {
     // unit_copy()'s rows (the padding lanes too: the identity).
     static void feed(void* ctx, std::size_t r0, std::size_t r1) noexcept {
         PlanesInBuffer& j = job_of<PlanesInBuffer>(block_of(ctx));
-        for (std::size_t r = r0; r < r1; ++r) unit_copy_row(j.k, std::as_const(j.c).row(r), j.plane_row(r), 0, j.lanes);
+        for (std::size_t r = r0; r < r1; ++r) unit_copy_row(j.k, std::as_const(j.c).row(r), j.plane_row(r), 0, j.width);
     }
     static void done(void* ctx, std::size_t r0, std::size_t r1) noexcept {
         job_of<PlanesInBuffer>(block_of(ctx)).transpose_out(r0, r1);
@@ -317,10 +318,10 @@ struct DenoiseInBuffer : InBuffer<T> {
         if (level > j.zero) return;
         for (std::size_t i = d0; i < d1; ++i) {
             const kernels::Row<T> p = j.plane_row(detail_row(b, level, i));
-            std::fill(p.w, p.w + j.lanes, T(1));
-            std::fill(p.x, p.x + j.lanes, T(0));
-            std::fill(p.y, p.y + j.lanes, T(0));
-            std::fill(p.z, p.z + j.lanes, T(0));
+            std::fill(p.w, p.w + j.width, T(1));
+            std::fill(p.x, p.x + j.width, T(0));
+            std::fill(p.y, p.y + j.width, T(0));
+            std::fill(p.z, p.z + j.width, T(0));
         }
     }
     static void done(void* ctx, std::size_t r0, std::size_t r1) noexcept {
@@ -424,10 +425,10 @@ void inverse_of_planes_in_buffer(const QuatPlanes<T>& c, Scheme scheme, int leve
     PlanesInBuffer<T> job(c, buffer, interleave_for<T>(exec));
     kernels::LevelHooks direct = hooks(&job, nullptr, nullptr, &PlanesInBuffer<T>::done);
     direct.off_unit = &off_unit<PlanesInBuffer<T>>;
-    inverse_blocks_from(source_of(c), job.planes(), job.lanes, scheme, levels, direct, exec);
+    inverse_blocks_from(source_of(c), job.planes(), job.width, scheme, levels, direct, exec);
     if (!job.off.seen.load()) return;
     // Some coefficient is off unit: the copying way (every row of the buffer written again).
-    transform_blocks(job.planes(), job.lanes, kernels::Direction::inverse, scheme, levels,
+    transform_blocks(job.planes(), job.width, kernels::Direction::inverse, scheme, levels,
                      hooks(&job, &PlanesInBuffer<T>::feed, nullptr, &PlanesInBuffer<T>::done), exec);
 }
 
@@ -435,7 +436,7 @@ template <class T>
 void zero_denoise_in_buffer(QuatView<const T> q, T* buffer, Scheme scheme, int levels, int zero, const Exec& exec,
                             std::size_t& first_doubtful) {
     DenoiseInBuffer<T> job(q, buffer, zero, interleave_for<T>(exec));
-    transform_blocks(job.planes(), job.lanes, kernels::Direction::round_trip, scheme, levels,
+    transform_blocks(job.planes(), job.width, kernels::Direction::round_trip, scheme, levels,
                      hooks(&job, &DenoiseInBuffer<T>::feed, &DenoiseInBuffer<T>::details, &DenoiseInBuffer<T>::done), exec);
     first_doubtful = job.doubt.row.load();
 }

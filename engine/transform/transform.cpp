@@ -94,9 +94,9 @@ tbb::task_arena& arena_for(int threads) {
 template <class T>
 struct ViewedPlanes {
     kernels::PlanesView<T> v;
-    std::size_t lanes;
+    std::size_t width;  // the lanes transformed, padding lanes included
     std::size_t frames() const noexcept { return v.frames; }
-    std::size_t stride() const noexcept { return lanes; }
+    std::size_t stride() const noexcept { return width; }
 };
 template <class T>
 kernels::PlanesView<T> view(ViewedPlanes<T>& q) noexcept {
@@ -175,21 +175,21 @@ void run(Planes<T>& q, const Request<T>& request) {
     const std::size_t block = split.block, blocks = split.blocks, window = split.window;
     // One block's driver, with its hooks (transform_blocks) if any.
     auto levels_of = [&](const kernels::PlanesView<T>& part, std::size_t frame0, std::size_t lane0) {
-        const std::size_t lanes = std::min(block, stride - lane0);
-        HookBlock b{per_block ? per_block->ctx : nullptr, lane0, lanes, frame0};
+        const std::size_t width = std::min(block, stride - lane0);
+        HookBlock b{per_block ? per_block->ctx : nullptr, lane0, width, frame0};
         kernels::LevelHooks h = per_block ? *per_block : kernels::LevelHooks{};
         h.ctx = &b;
         if (source) {  // the out-of-place inverse: the source's rows of the same frames
             const kernels::PlanesView<const T> from = kernels::rows_from(*source, frame0, part.frames);
-            return k.inverse_from(from, part, scheme, levels, lane0, lanes, window, per_block ? &h : nullptr);
+            return k.inverse_from(from, part, scheme, levels, lane0, width, window, per_block ? &h : nullptr);
         }
         if (input) {  // the forward from an interleaved input: its frames of the same rows
             const kernels::InterleavedView<T> from{input->q + std::ptrdiff_t(frame0) * input->frame_stride,
                                                    input->frame_stride, input->joints};
-            return k.forward_from(from, part, scheme, levels, lane0, lanes, window, per_block ? &h : nullptr);
+            return k.forward_from(from, part, scheme, levels, lane0, width, window, per_block ? &h : nullptr);
         }
-        if (!per_block) return k.levels(d, part, scheme, levels, lane0, lanes, window, nullptr);
-        k.levels(d, part, scheme, levels, lane0, lanes, window, &h);
+        if (!per_block) return k.levels(d, part, scheme, levels, lane0, width, window, nullptr);
+        k.levels(d, part, scheme, levels, lane0, width, window, &h);
     };
     auto run_blocks = [&](std::size_t b0, std::size_t b1) {
         for (std::size_t b = b0; b < b1; ++b) levels_of(v, 0, b * block);
@@ -241,9 +241,9 @@ void transform_blocks(QuatPlanes<T>& q, kernels::Direction d, Scheme scheme, int
 }
 
 template <class T>
-void transform_blocks(const kernels::PlanesView<T>& v, std::size_t lanes, kernels::Direction d, Scheme scheme, int levels,
+void transform_blocks(const kernels::PlanesView<T>& v, std::size_t width, kernels::Direction d, Scheme scheme, int levels,
                       const kernels::LevelHooks& per_block, const Exec& exec) {
-    ViewedPlanes<T> q{v, lanes};
+    ViewedPlanes<T> q{v, width};
     run(q, Request<T>{
                .direction = d, .scheme = scheme, .levels = levels, .exec = exec, .per_block = &per_block, .one_block = true});
 }
@@ -260,9 +260,9 @@ void inverse_blocks_from(const kernels::PlanesView<const T>& source, QuatPlanes<
 }
 
 template <class T>
-void inverse_blocks_from(const kernels::PlanesView<const T>& source, const kernels::PlanesView<T>& v, std::size_t lanes,
+void inverse_blocks_from(const kernels::PlanesView<const T>& source, const kernels::PlanesView<T>& v, std::size_t width,
                          Scheme scheme, int levels, const kernels::LevelHooks& per_block, const Exec& exec) {
-    ViewedPlanes<T> q{v, lanes};
+    ViewedPlanes<T> q{v, width};
     run(q, Request<T>{.direction = kernels::Direction::inverse,
                       .scheme = scheme,
                       .levels = levels,

@@ -64,7 +64,8 @@ void inverse(QuatPlanes<T>& q, Scheme scheme, int levels, const Exec& exec = {})
 /// What each lane block's hooks get as their ctx from transform_blocks(): a `const HookBlock*`.
 struct HookBlock {
     void* ctx;                 ///< transform_blocks()'s per_block.ctx
-    std::size_t lane0, lanes;  ///< the lane block's width from lane0 (the last block's may reach into the padding)
+    std::size_t lane0;         ///< the lane block's first lane
+    std::size_t width;         ///< its lanes from lane0, padding lanes included (the last block's may reach into them)
     std::size_t frame0;        ///< the hooks' rows r are the planes' rows frame0 + r (a multiple of 2^levels)
 };
 /// forward(), inverse() or both as one wavefront (kernels/levels.hpp), with per_block's hooks
@@ -76,9 +77,10 @@ template <class T>
 void transform_blocks(QuatPlanes<T>& q, kernels::Direction d, Scheme scheme, int levels,
                       const kernels::LevelHooks& per_block, const Exec& exec = {});
 /// The same over planes in any layout (v.stride elements between a plane's rows, each row 64-byte
-/// aligned, `lanes` a multiple of lane_pad<T>), as ONE block of all lanes on the calling thread.
+/// aligned; `width` lanes, padding lanes included, a multiple of lane_pad<T>), as ONE lane block
+/// on the calling thread.
 template <class T>
-void transform_blocks(const kernels::PlanesView<T>& v, std::size_t lanes, kernels::Direction d, Scheme scheme, int levels,
+void transform_blocks(const kernels::PlanesView<T>& v, std::size_t width, kernels::Direction d, Scheme scheme, int levels,
                       const kernels::LevelHooks& per_block, const Exec& exec = {});
 
 /// transform_blocks() of the inverse, out of place (kernels/levels.hpp, inverse_levels with a
@@ -91,7 +93,7 @@ void inverse_blocks_from(const kernels::PlanesView<const T>& source, QuatPlanes<
                          const kernels::LevelHooks& per_block, const Exec& exec = {});
 /// The same over planes in any layout, as transform_blocks() over a view does it.
 template <class T>
-void inverse_blocks_from(const kernels::PlanesView<const T>& source, const kernels::PlanesView<T>& v, std::size_t lanes,
+void inverse_blocks_from(const kernels::PlanesView<const T>& source, const kernels::PlanesView<T>& v, std::size_t width,
                          Scheme scheme, int levels, const kernels::LevelHooks& per_block, const Exec& exec = {});
 
 /// transform_blocks() of the forward from an interleaved input (kernels/levels.hpp, forward_levels
