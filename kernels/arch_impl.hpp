@@ -17,25 +17,25 @@
 namespace qlift::kernels {
 
 template <class V, class T>
-void run_levels(Direction d, const PlanesView<T>& s, Scheme scheme, int levels, std::size_t lane0, std::size_t lanes,
+void run_levels(Direction d, const PlanesView<T>& s, Scheme scheme, int levels, std::size_t lane0, std::size_t width,
                 std::size_t window, const LevelHooks* hooks) noexcept {
     switch (d) {
-    case Direction::forward: forward_levels<V>(s, scheme, levels, lane0, lanes, window, hooks); break;
-    case Direction::inverse: inverse_levels<V>(s, scheme, levels, lane0, lanes, window, hooks); break;
-    case Direction::round_trip: round_trip_levels<V>(s, scheme, levels, lane0, lanes, window, hooks); break;
+    case Direction::forward: forward_levels<V>(s, scheme, levels, lane0, width, window, hooks); break;
+    case Direction::inverse: inverse_levels<V>(s, scheme, levels, lane0, width, window, hooks); break;
+    case Direction::round_trip: round_trip_levels<V>(s, scheme, levels, lane0, width, window, hooks); break;
     }
 }
 
 template <class V, class T>
 void run_inverse_from(const PlanesView<const T>& source, const PlanesView<T>& s, Scheme scheme, int levels,
-                      std::size_t lane0, std::size_t lanes, std::size_t window, const LevelHooks* hooks) noexcept {
-    inverse_levels<V>(s, scheme, levels, lane0, lanes, window, hooks, &source);
+                      std::size_t lane0, std::size_t width, std::size_t window, const LevelHooks* hooks) noexcept {
+    inverse_levels<V>(s, scheme, levels, lane0, width, window, hooks, &source);
 }
 
 template <class V, class T>
 void run_forward_from(const InterleavedView<T>& input, const PlanesView<T>& s, Scheme scheme, int levels,
-                      std::size_t lane0, std::size_t lanes, std::size_t window, const LevelHooks* hooks) noexcept {
-    forward_levels<V>(s, scheme, levels, lane0, lanes, window, hooks, &input);
+                      std::size_t lane0, std::size_t width, std::size_t window, const LevelHooks* hooks) noexcept {
+    forward_levels<V>(s, scheme, levels, lane0, width, window, hooks, &input);
 }
 
 template <class V, class T>

@@ -30,12 +30,12 @@ struct Progress {
 // Every function here is templated on V, including this plain arithmetic: a function that an
 // architecture's file emits must not have a twin of the same name compiled for another
 // architecture (the linker would keep just one; see kernels/arch_impl.hpp).
-// A lane block: lanes [lane0, lane0 + lanes) of the planes s (lanes a multiple of the vector, so it
+// A lane block: lanes [lane0, lane0 + width) of the planes s (width a multiple of the vector, so it
 // may reach into the padding lanes), transformed through every level by one driver call.
 template <class V, class T>
 struct LaneBlock {
     const PlanesView<T>& s;
-    std::size_t lane0, lanes;
+    std::size_t lane0, width;
     const PlanesView<const T>* source = nullptr;  // the out-of-place inverse's coefficients
     UnitLooks<V>* look = nullptr;                 // and the look at them (or at the forward's input)
     const InterleavedView<T>* input = nullptr;    // the forward's interleaved input (its frame 0, lane 0)
@@ -52,7 +52,7 @@ struct LaneBlock {
     // Frame r of the forward's input, the block's lanes (kept: also stored into row r).
     InterleavedRow<T> from(std::size_t r, bool kept) const noexcept {
         const std::size_t real = input->joints > lane0 ? input->joints - lane0 : 0;
-        return {input->q + std::ptrdiff_t(r) * input->frame_stride + std::ptrdiff_t(4 * lane0), real < lanes ? real : lanes,
+        return {input->q + std::ptrdiff_t(r) * input->frame_stride + std::ptrdiff_t(4 * lane0), real < width ? real : width,
                 kept ? row(r) : Row<T>{}};
     }
     Row<T> even(const LevelShape& l, std::size_t i) const noexcept { return row(2 * i * l.step); }
@@ -83,15 +83,15 @@ std::size_t forward_advance(const LaneBlock<V, T>& x, Scheme scheme, const Level
         for (; p.a < l.n_odd && 2 * p.a + 1 < ready; ++p.a) {
             if constexpr (sourced)
                 haar_forward_row<V, T>(x.from(2 * p.a, false), x.from(2 * p.a + 1, false), x.even(l, p.a), x.odd(l, p.a),
-                                       x.lanes, *x.look);
+                                       x.width, *x.look);
             else
-                haar_forward_row<V>(x.even(l, p.a), x.odd(l, p.a), x.lanes);
+                haar_forward_row<V>(x.even(l, p.a), x.odd(l, p.a), x.width);
         }
         // With odd length the last even passes to the coarse signal unchanged.
         const bool final = p.a == l.n_odd && ready >= l.n;
         if constexpr (sourced) {
             if (final && l.n_even > l.n_odd && p.b == 0) {
-                copy_in_row<V, T>(x.from(2 * l.n_odd, true), x.lanes, *x.look);
+                copy_in_row<V, T>(x.from(2 * l.n_odd, true), x.width, *x.look);
                 p.b = 1;
             }
         }
@@ -104,30 +104,30 @@ std::size_t forward_advance(const LaneBlock<V, T>& x, Scheme scheme, const Level
         if constexpr (sourced) {
             if (i == 0)  // e_0 from the input too (and, without e_1, read again as e_(i+1))
                 linear_predict_row<V, T>(x.from(0, true), x.from(has_next ? 2 : 0, has_next), x.from(1, false), x.odd(l, 0),
-                                         x.lanes, *x.look);
+                                         x.width, *x.look);
             // The next predict's two input rows prefetched: without it the direct way measured slower
             // than the feeding one (21.1 against 17.4 ms, bench/decompose_parts.cpp; the loads of
             // the input stalled in these compute-heavy loops), and prefetching 2-8 predicts ahead
             // or the planes' rows to be written no faster.
             else if (has_next && 2 * i + 4 < l.n)
                 linear_predict_row<V, T>(Row<const T>(x.even(l, i)), x.from(2 * i + 2, true), x.from(2 * i + 1, false),
-                                         x.odd(l, i), x.lanes, *x.look,
+                                         x.odd(l, i), x.width, *x.look,
                                          PrefetchInterleaved<V, T, 2>{x.from(2 * i + 3, false).q, x.input->frame_stride});
             else if (has_next)
                 linear_predict_row<V, T>(Row<const T>(x.even(l, i)), x.from(2 * i + 2, true), x.from(2 * i + 1, false),
-                                         x.odd(l, i), x.lanes, *x.look);
+                                         x.odd(l, i), x.width, *x.look);
             else
                 linear_predict_row<V, T>(Row<const T>(x.even(l, i)), Row<const T>(x.even(l, i)), x.from(2 * i + 1, false),
-                                         x.odd(l, i), x.lanes, *x.look);
+                                         x.odd(l, i), x.width, *x.look);
         } else {
-            linear_predict_row<V, T>(x.even(l, i), x.even(l, has_next ? i + 1 : i), x.odd(l, i), x.lanes);
+            linear_predict_row<V, T>(x.even(l, i), x.even(l, has_next ? i + 1 : i), x.odd(l, i), x.width);
         }
     }
     for (; p.b < l.n_even; ++p.b) {
         const std::size_t i = p.b;
         const std::size_t d1 = i < l.n_odd ? i : i - 1;  // odd length: the last even's d_i is d_(i-1)
         if (d1 >= p.a) break;
-        linear_update_row<V, T>(x.odd(l, i > 0 ? i - 1 : 0), x.odd(l, d1), x.even(l, i), x.lanes);  // d_(-1) is d_0
+        linear_update_row<V, T>(x.odd(l, i > 0 ? i - 1 : 0), x.odd(l, d1), x.even(l, i), x.width);  // d_(-1) is d_0
     }
     return p.b;
 }
@@ -164,11 +164,11 @@ std::size_t inverse_advance(const LaneBlock<V, T>& x, Scheme scheme, const Level
     const auto in_odd = [&](std::size_t i) { return x.template in<sourced>((2 * i + 1) * l.step); };
     if (scheme == Scheme::haar) {
         for (; p.a < l.n_odd && p.a < ready; ++p.a)
-            haar_inverse_row<V, T>(in_even(p.a), in_odd(p.a), x.even(l, p.a), x.odd(l, p.a), x.lanes, look_even, look_odd);
+            haar_inverse_row<V, T>(in_even(p.a), in_odd(p.a), x.even(l, p.a), x.odd(l, p.a), x.width, look_even, look_odd);
         const bool final = p.a == l.n_odd && ready >= l.n_even;
         if constexpr (sourced) {  // p.b: the passed-through even copied
             if (final && coarsest && l.n_even > l.n_odd && p.b == 0) {
-                copy_row<V, T>(in_even(l.n_odd), x.even(l, l.n_odd), x.lanes, look_even);
+                copy_row<V, T>(in_even(l.n_odd), x.even(l, l.n_odd), x.width, look_even);
                 p.b = 1;
             }
         }
@@ -182,10 +182,10 @@ std::size_t inverse_advance(const LaneBlock<V, T>& x, Scheme scheme, const Level
         // start anew on each: measured 21.7 -> 18.4 ms for the Python reconstruct of 8192 x 1000
         // float, linear, 6 levels).
         if (sourced && i + 1 < l.n_odd)
-            linear_undo_update_row<V, T>(in_odd(i > 0 ? i - 1 : 0), in_odd(d1), in_even(i), x.even(l, i), x.lanes, look_even,
+            linear_undo_update_row<V, T>(in_odd(i > 0 ? i - 1 : 0), in_odd(d1), in_even(i), x.even(l, i), x.width, look_even,
                                          look_odd, Prefetch<T, 0>{in_odd(i + 1)});
         else
-            linear_undo_update_row<V, T>(in_odd(i > 0 ? i - 1 : 0), in_odd(d1), in_even(i), x.even(l, i), x.lanes,
+            linear_undo_update_row<V, T>(in_odd(i > 0 ? i - 1 : 0), in_odd(d1), in_even(i), x.even(l, i), x.width,
                                          look_even, look_odd);
     }
     for (; p.b < l.n_odd; ++p.b) {
@@ -196,10 +196,10 @@ std::size_t inverse_advance(const LaneBlock<V, T>& x, Scheme scheme, const Level
         // be written.
         if (sourced && i + 1 < l.n_odd) {
             Prefetch<T, 1> next{x.odd(l, i + 1)};
-            linear_undo_predict_row<V, T>(x.even(l, i), x.even(l, has_next ? i + 1 : i), in_odd(i), x.odd(l, i), x.lanes,
+            linear_undo_predict_row<V, T>(x.even(l, i), x.even(l, has_next ? i + 1 : i), in_odd(i), x.odd(l, i), x.width,
                                           next);
         } else {
-            linear_undo_predict_row<V, T>(x.even(l, i), x.even(l, has_next ? i + 1 : i), in_odd(i), x.odd(l, i), x.lanes);
+            linear_undo_predict_row<V, T>(x.even(l, i), x.even(l, has_next ? i + 1 : i), in_odd(i), x.odd(l, i), x.width);
         }
     }
     const std::size_t after_updates = p.a == l.n_even ? l.n : (p.a > 0 ? 2 * p.a - 1 : 0);
@@ -234,14 +234,14 @@ void haar_forward_two_levels(const LaneBlock<V, T>& x, const LevelShape& l, cons
         if constexpr (sourced) {
             if (r + 8 <= l.n)  // the next group's four input rows prefetched (Haar decompose 10.9-11.2 -> 10.3 ms)
                 haar_forward_rows4<V, T>(x.from(r, false), x.from(r + 1, false), x.from(r + 2, false), x.from(r + 3, false),
-                                         x.row(r), x.row(r + 1), x.row(r + 2), x.row(r + 3), x.lanes, *x.look,
+                                         x.row(r), x.row(r + 1), x.row(r + 2), x.row(r + 3), x.width, *x.look,
                                          PrefetchInterleaved<V, T, 4>{x.from(r + 4, false).q, x.input->frame_stride});
             else
                 haar_forward_rows4<V, T>(x.from(r, false), x.from(r + 1, false), x.from(r + 2, false), x.from(r + 3, false),
-                                         x.row(r), x.row(r + 1), x.row(r + 2), x.row(r + 3), x.lanes, *x.look);
+                                         x.row(r), x.row(r + 1), x.row(r + 2), x.row(r + 3), x.width, *x.look);
         } else {
             haar_forward_rows4<V>(x.row(r * l.step), x.row((r + 1) * l.step), x.row((r + 2) * l.step),
-                                  x.row((r + 3) * l.step), x.lanes);
+                                  x.row((r + 3) * l.step), x.width);
         }
     }
 }
@@ -264,12 +264,12 @@ void haar_inverse_two_levels(const LaneBlock<V, T>& x, const LevelShape& u, cons
         NoLook none;
         if constexpr (sourced) {
             if (u_coarsest)
-                haar_inverse_rows4<V, T>(x.template in<sourced>(r * l.step), i1, i2, i3, r0, r1, r2, r3, x.lanes, *x.look,
+                haar_inverse_rows4<V, T>(x.template in<sourced>(r * l.step), i1, i2, i3, r0, r1, r2, r3, x.width, *x.look,
                                          *x.look);
             else
-                haar_inverse_rows4<V, T>(r0, i1, i2, i3, r0, r1, r2, r3, x.lanes, none, *x.look);
+                haar_inverse_rows4<V, T>(r0, i1, i2, i3, r0, r1, r2, r3, x.width, none, *x.look);
         } else {
-            haar_inverse_rows4<V, T>(r0, i1, i2, i3, r0, r1, r2, r3, x.lanes, none, none);
+            haar_inverse_rows4<V, T>(r0, i1, i2, i3, r0, r1, r2, r3, x.width, none, none);
         }
     }
 }
@@ -374,7 +374,7 @@ void forward_levels(const LaneBlock<V, T>& x, Scheme scheme, int levels, std::si
 }
 }  // namespace detail
 
-/// Contract: 1 <= levels <= max_levels(s.frames); lane0 and lanes multiples of lanes_per<V>.
+/// Contract: 1 <= levels <= max_levels(s.frames); lane0 and width multiples of lanes_per<V>.
 /// All levels advance together as a wavefront over the frames, `window` input rows at a time,
 /// so that a block of lanes stays in cache across levels; every step computes exactly what
 /// the level-by-level order computes (any window gives bitwise the same result). `hooks`
@@ -390,17 +390,17 @@ void forward_levels(const LaneBlock<V, T>& x, Scheme scheme, int levels, std::si
 /// off_unit hook once, at the end (the caller then redoes the forward with the renormalizing
 /// feed). The feed hook is called as without an input (the rows may be ignored).
 template <class V, class T>
-void forward_levels(const PlanesView<T>& s, Scheme scheme, int levels, std::size_t lane0, std::size_t lanes,
+void forward_levels(const PlanesView<T>& s, Scheme scheme, int levels, std::size_t lane0, std::size_t width,
                     std::size_t window = 256, const LevelHooks* hooks = nullptr,
                     const InterleavedView<T>* input = nullptr) noexcept {
     detail::Hooks h{hooks};
     if (input) {
         UnitLooks<V> look;
-        const detail::LaneBlock<V, T> x{s, lane0, lanes, nullptr, &look, input};
+        const detail::LaneBlock<V, T> x{s, lane0, width, nullptr, &look, input};
         detail::forward_levels<true, V>(x, scheme, levels, window, h);
         if (look.seen()) h.off_unit();
     } else {
-        const detail::LaneBlock<V, T> x{s, lane0, lanes};
+        const detail::LaneBlock<V, T> x{s, lane0, width};
         detail::forward_levels<false, V>(x, scheme, levels, window, h);
     }
 }
@@ -438,17 +438,17 @@ void inverse_levels(const LaneBlock<V, T>& x, Scheme scheme, int levels, std::si
 /// its own) and, if one is off unit norm by the 16 eps look (kernels/interleave.hpp's UnitLook,
 /// its first flag; NaN too), calls the off_unit hook once, after the last done hook.
 template <class V, class T>
-void inverse_levels(const PlanesView<T>& s, Scheme scheme, int levels, std::size_t lane0, std::size_t lanes,
+void inverse_levels(const PlanesView<T>& s, Scheme scheme, int levels, std::size_t lane0, std::size_t width,
                     std::size_t window = 256, const LevelHooks* hooks = nullptr,
                     const PlanesView<const T>* source = nullptr) noexcept {
     detail::Hooks h{hooks};
     if (source) {
         UnitLooks<V> look;
-        const detail::LaneBlock<V, T> x{s, lane0, lanes, source, &look};
+        const detail::LaneBlock<V, T> x{s, lane0, width, source, &look};
         detail::inverse_levels<true, V>(x, scheme, levels, window, h);
         if (look.seen()) h.off_unit();
     } else {
-        const detail::LaneBlock<V, T> x{s, lane0, lanes};
+        const detail::LaneBlock<V, T> x{s, lane0, width};
         detail::inverse_levels<false, V>(x, scheme, levels, window, h);
     }
 }
@@ -459,9 +459,9 @@ void inverse_levels(const PlanesView<T>& s, Scheme scheme, int levels, std::size
 /// the details hook run between them. (In place: the inverse writes only rows the forward
 /// never reads again, engine tests hold it.)
 template <class V, class T>
-void round_trip_levels(const PlanesView<T>& s, Scheme scheme, int levels, std::size_t lane0, std::size_t lanes,
+void round_trip_levels(const PlanesView<T>& s, Scheme scheme, int levels, std::size_t lane0, std::size_t width,
                        std::size_t window = 256, const LevelHooks* hooks = nullptr) noexcept {
-    const detail::LaneBlock<V, T> x{s, lane0, lanes};
+    const detail::LaneBlock<V, T> x{s, lane0, width};
     detail::LevelShape shape[max_supported_levels];
     detail::Progress forward[max_supported_levels], inverse[max_supported_levels];
     detail::Hooks h{hooks};
