@@ -7,8 +7,8 @@
 #include <tbb/info.h>
 #include <tbb/parallel_for.h>
 
-#include "engine/parallel/lane_blocks.hpp"
 #include "base/text.hpp"
+#include "engine/parallel/tasks.hpp"
 #include "engine/transform/transform.hpp"
 #include "kernels/dispatch.hpp"
 
@@ -23,17 +23,15 @@ void check_rate(double rate, const char* which) {
 
 template <class T>
 kernels::Row<T> row(QuatPlanes<T>& q, std::size_t r) noexcept {
-    const std::size_t o = r * q.stride();
-    return {q.plane(0) + o, q.plane(1) + o, q.plane(2) + o, q.plane(3) + o};
+    return q.row(r);
 }
 template <class T>
 kernels::Row<const T> row(const QuatPlanes<T>& q, std::size_t r) noexcept {
-    const std::size_t o = r * q.stride();
-    return {q.plane(0) + o, q.plane(1) + o, q.plane(2) + o, q.plane(3) + o};
+    return q.row(r);
 }
 
 // Runs body(first, last) over [0, n) in chunks of 32 rows, on `threads` threads (1: in this
-// thread), in the engine's kept arena with the TSan-announced blocks (engine/parallel/lane_blocks.hpp).
+// thread), in the engine's kept arena with the TSan-announced blocks (engine/parallel/tasks.hpp).
 template <class F>
 void for_rows(std::size_t n, int threads, F&& body) {
     if (threads == 1 || n < 64) {
@@ -43,7 +41,7 @@ void for_rows(std::size_t n, int threads, F&& body) {
     constexpr std::size_t chunk = 32;
     auto task = [&](std::size_t c0, std::size_t c1) { body(c0 * chunk, std::min(n, c1 * chunk)); };
     run_in_arena(threads > 0 ? threads : tbb::info::default_concurrency(),
-                 [&] { parallel_blocks((n + chunk - 1) / chunk, task); });
+                 [&] { parallel_tasks((n + chunk - 1) / chunk, task); });
 }
 
 }  // namespace

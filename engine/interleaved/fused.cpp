@@ -48,7 +48,7 @@ struct Lanes {
     std::size_t l0, l1;
 };
 Lanes joint_lanes(const HookBlock& b, std::size_t joints) noexcept {
-    const std::size_t l1 = std::min(b.lane0 + b.lanes, joints);
+    const std::size_t l1 = std::min(b.lane0 + b.width, joints);
     return {std::min(b.lane0, l1), l1};
 }
 
@@ -61,70 +61,22 @@ std::size_t detail_index(const HookBlock& b, int level, std::size_t i) noexcept 
 
 template <class T>
 void set_identity(QuatPlanes<T>& p, std::size_t r, std::size_t l0, std::size_t l1) noexcept {
-    const rows::PlaneRow<T> row = rows::row_of(p, r);
+    const kernels::Row<T> row = p.row(r);
     std::fill(row.w + l0, row.w + l1, T(1));
     std::fill(row.x + l0, row.x + l1, T(0));
     std::fill(row.y + l0, row.y + l1, T(0));
     std::fill(row.z + l0, row.z + l1, T(0));
 }
 
-// ---- the rows' copies ------------------------------------------------------------------------
-// rows::load_unit(), rows::store() and unit_copy()'s rows with the architecture's rows
-// (kernels/interleave.hpp: bitwise the same) where the view is interleaved (components side by
-// side, joints one after another), else as engine/interleaved/rows.hpp makes them.
+// ---- the rows' copies: engine/interleaved/rows.hpp ---------------------------------------------
 
-template <class T>
-using Interleave = kernels::InterleaveKernels<T>;
-
-template <class T>
-Interleave<T> interleave_for(const Exec& exec) noexcept {
-    const Arch a = exec.arch ? *exec.arch : default_arch();
-    return kernels::interleave_kernels_for<T>(arch_supported(a) ? a : Arch::scalar);  // else the transform throws
-}
-
-template <class T>
-bool interleaved(const QuatView<T>& v) noexcept {
-    return v.component_stride == 1 && v.joint_stride == 4;
-}
-
-template <class T>
-kernels::Row<T> lanes_from(const rows::PlaneRow<T>& r, std::size_t l0) noexcept {
-    return {r.w + l0, r.x + l0, r.y + l0, r.z + l0};
-}
-
-template <class T>
-unsigned load_unit(const Interleave<T>& k, QuatView<const T> q, std::size_t f, const rows::PlaneRow<T>& r, std::size_t l0,
-                   std::size_t l1) noexcept {
-    if (!interleaved(q) || l0 >= l1) return rows::load_unit(q, f, r, l0, l1);
-    return rows::renormalize_flagged(k.load(&q(f, l0, 0), lanes_from(r, l0), l1 - l0, T(planes_check_slack)), r, l0, l1);
-}
-
-// rows::load() then norm_flags() of what was loaded.
-template <class T>
-unsigned load_flags(const Interleave<T>& k, QuatView<const T> q, std::size_t f, const rows::PlaneRow<T>& r, std::size_t l0,
-                    std::size_t l1) noexcept {
-    if (!interleaved(q) || l0 >= l1) {
-        rows::load(q, f, r, l0, l1);
-        return rows::norm_flags(r, l0, l1);
-    }
-    return k.load(&q(f, l0, 0), lanes_from(r, l0), l1 - l0, T(planes_check_slack));
-}
-
-template <class T>
-void store(const Interleave<T>& k, const rows::PlaneRow<const T>& r, QuatView<T> out, std::size_t f, std::size_t l0,
-           std::size_t l1) noexcept {
-    if (!interleaved(out) || l0 >= l1) return rows::store(r, out, f, l0, l1);
-    k.store(lanes_from(r, l0), &out(f, l0, 0), l1 - l0);
-}
-
-// unit_copy()'s row: lanes [l0, l1) of `from` into `to`, renormalized where the 16 eps look
-// says so.
-template <class T>
-void unit_copy_row(const Interleave<T>& k, const rows::PlaneRow<const T>& from, const rows::PlaneRow<T>& to, std::size_t l0,
-                   std::size_t l1) noexcept {
-    if (l0 >= l1) return;
-    rows::renormalize_flagged(k.copy(lanes_from(from, l0), lanes_from(to, l0), l1 - l0, T(planes_check_slack)), to, l0, l1);
-}
+using rows::Interleave;
+using rows::interleave_for;
+using rows::interleaved;
+using rows::load_flags;
+using rows::load_unit;
+using rows::store;
+using rows::unit_copy_row;
 
 kernels::LevelHooks hooks(void* ctx, void (*feed)(void*, std::size_t, std::size_t) noexcept,
                           void (*details)(void*, int, std::size_t, std::size_t) noexcept,
@@ -150,10 +102,10 @@ struct FromView {
         const Lanes l = joint_lanes(b, q.joints);
         // The planes' padding lanes within the block (the last block reaches them): the identity,
         // as QuatPlanes sets them (forward_of_view's planes leave them to this).
-        const std::size_t pad0 = std::max(b.lane0, q.joints), pad1 = b.lane0 + b.lanes;
+        const std::size_t pad0 = std::max(b.lane0, q.joints), pad1 = b.lane0 + b.width;
         for (std::size_t r = b.frame0 + r0; r < b.frame0 + r1; ++r) {
             if (pad0 < pad1) set_identity(p, r, pad0, pad1);
-            if (load_unit(k, q, r, rows::row_of(p, r), l.l0, l.l1) & rows::doubtful) doubt.offer(r);
+            if (load_unit(k, q, r, p.row(r), l.l0, l.l1) & rows::doubtful) doubt.offer(r);
         }
     }
 };
@@ -175,7 +127,7 @@ struct Decompose : FromView<T> {
         const Lanes l = joint_lanes(b, j.q.joints);
         const QuatView<T>& out = j.bands->details[std::size_t(level - 1)];
         for (std::size_t i = d0; i < d1; ++i)
-            store(j.k, rows::row_of(std::as_const(j.p), detail_row(b, level, i)), out, detail_index(b, level, i), l.l0, l.l1);
+            store(j.k, std::as_const(j.p).row(detail_row(b, level, i)), out, detail_index(b, level, i), l.l0, l.l1);
     }
 };
 
@@ -184,7 +136,7 @@ template <class T>
 void store_rows(const Interleave<T>& k, const QuatPlanes<T>& p, QuatView<T> out, const HookBlock& b, std::size_t r0,
                 std::size_t r1) noexcept {
     const Lanes l = joint_lanes(b, out.joints);
-    for (std::size_t r = b.frame0 + r0; r < b.frame0 + r1; ++r) store(k, rows::row_of(p, r), out, r, l.l0, l.l1);
+    for (std::size_t r = b.frame0 + r0; r < b.frame0 + r1; ++r) store(k, p.row(r), out, r, l.l0, l.l1);
 }
 
 // ---- the reconstructs' jobs -----------------------------------------------------------------
@@ -216,7 +168,7 @@ struct FromPlanes {
         const HookBlock& b = block_of(ctx);
         FromPlanes& j = job_of<FromPlanes>(b);
         for (std::size_t r = b.frame0 + r0; r < b.frame0 + r1; ++r)
-            unit_copy_row(j.k, rows::row_of(j.c, r), rows::row_of(j.p, r), b.lane0, b.lane0 + b.lanes);
+            unit_copy_row(j.k, std::as_const(j.c).row(r), j.p.row(r), b.lane0, b.lane0 + b.width);
     }
     static void done(void* ctx, std::size_t r0, std::size_t r1) noexcept {
         const HookBlock& b = block_of(ctx);
@@ -245,7 +197,7 @@ struct FromBands {
             const unsigned k = (r & coarse_mask) == 0 ? 0 : unsigned(std::countr_zero(r)) + 1;
             const std::size_t i = r >> (k == 0 ? levels : k);
             const QuatView<const T>& band = k == 0 ? j.d.coarse : j.d.details[k - 1];
-            const rows::PlaneRow<T> row = rows::row_of(j.p, r);
+            const kernels::Row<T> row = j.p.row(r);
             if (rows::renormalize_flagged(load_flags(j.k, band, i, row, l.l0, l.l1), row, l.l0, l.l1) & rows::doubtful)
                 j.doubt[k].offer(i);
         }
@@ -274,7 +226,7 @@ struct ZeroDenoise : FromView<T> {
         const HookBlock& b = block_of(ctx);
         ZeroDenoise& j = job_of<ZeroDenoise>(b);
         if (level > j.zero) return;
-        for (std::size_t i = d0; i < d1; ++i) set_identity(j.p, detail_row(b, level, i), b.lane0, b.lane0 + b.lanes);
+        for (std::size_t i = d0; i < d1; ++i) set_identity(j.p, detail_row(b, level, i), b.lane0, b.lane0 + b.width);
     }
     static void done(void* ctx, std::size_t r0, std::size_t r1) noexcept {
         const HookBlock& b = block_of(ctx);
@@ -294,22 +246,20 @@ std::size_t padded_lanes(std::size_t joints, std::size_t pad) noexcept { return 
 template <class T>
 struct InBuffer {
     T* buffer;
-    std::size_t frames, joints, lanes;  // lanes: S
+    std::size_t frames, joints;
+    std::size_t width;                  // S: joints rounded up to lane_pad<T>, padding lanes included
     std::vector<T> row;                 // the frame being transposed out
     Interleave<T> k;
     kernels::PlanesView<T> planes() const noexcept {
-        return {{buffer, buffer + lanes, buffer + 2 * lanes, buffer + 3 * lanes}, 4 * lanes, frames};
+        return {{buffer, buffer + width, buffer + 2 * width, buffer + 3 * width}, 4 * width, frames};
     }
-    rows::PlaneRow<T> plane_row(std::size_t r) const noexcept {
-        T* p = buffer + 4 * lanes * r;
-        return {p, p + lanes, p + 2 * lanes, p + 3 * lanes};
-    }
+    kernels::Row<T> plane_row(std::size_t r) const noexcept { return kernels::row_at(planes().plane, 4 * width, r); }
     void pad(std::size_t r) noexcept {  // the padding lanes: the identity
-        const rows::PlaneRow<T> p = plane_row(r);
-        std::fill(p.w + joints, p.w + lanes, T(1));
-        std::fill(p.x + joints, p.x + lanes, T(0));
-        std::fill(p.y + joints, p.y + lanes, T(0));
-        std::fill(p.z + joints, p.z + lanes, T(0));
+        const kernels::Row<T> p = plane_row(r);
+        std::fill(p.w + joints, p.w + width, T(1));
+        std::fill(p.x + joints, p.x + width, T(0));
+        std::fill(p.y + joints, p.y + width, T(0));
+        std::fill(p.z + joints, p.z + width, T(0));
     }
     // Result frame r is [4 J r, 4 J (r + 1)), plane row r [4 S r, 4 S (r + 1)): from the first r
     // with J (r + 1) <= S r (when S > J) they are apart and the row goes out directly; before,
@@ -317,13 +267,12 @@ struct InBuffer {
     void transpose_out(std::size_t r0, std::size_t r1) noexcept {
         const QuatView<T> out = QuatView<T>::contiguous(buffer, frames, joints);
         for (std::size_t r = r0; r < r1; ++r) {
-            if (joints * (r + 1) <= lanes * r) {
-                const T* p = buffer + 4 * lanes * r;
-                store(k, rows::PlaneRow<const T>{p, p + lanes, p + 2 * lanes, p + 3 * lanes}, out, r, 0, joints);
+            if (joints * (r + 1) <= width * r) {
+                store(k, kernels::Row<const T>(plane_row(r)), out, r, 0, joints);
                 continue;
             }
-            std::memcpy(row.data(), buffer + 4 * lanes * r, 4 * lanes * sizeof(T));
-            const rows::PlaneRow<const T> p{row.data(), row.data() + lanes, row.data() + 2 * lanes, row.data() + 3 * lanes};
+            std::memcpy(row.data(), buffer + 4 * width * r, 4 * width * sizeof(T));
+            const kernels::Row<const T> p{row.data(), row.data() + width, row.data() + 2 * width, row.data() + 3 * width};
             store(k, p, out, r, 0, joints);
         }
     }
@@ -340,7 +289,7 @@ struct PlanesInBuffer : InBuffer<T> {
     // unit_copy()'s rows (the padding lanes too: the identity).
     static void feed(void* ctx, std::size_t r0, std::size_t r1) noexcept {
         PlanesInBuffer& j = job_of<PlanesInBuffer>(block_of(ctx));
-        for (std::size_t r = r0; r < r1; ++r) unit_copy_row(j.k, rows::row_of(j.c, r), j.plane_row(r), 0, j.lanes);
+        for (std::size_t r = r0; r < r1; ++r) unit_copy_row(j.k, std::as_const(j.c).row(r), j.plane_row(r), 0, j.width);
     }
     static void done(void* ctx, std::size_t r0, std::size_t r1) noexcept {
         job_of<PlanesInBuffer>(block_of(ctx)).transpose_out(r0, r1);
@@ -368,11 +317,11 @@ struct DenoiseInBuffer : InBuffer<T> {
         DenoiseInBuffer& j = job_of<DenoiseInBuffer>(b);
         if (level > j.zero) return;
         for (std::size_t i = d0; i < d1; ++i) {
-            const rows::PlaneRow<T> p = j.plane_row(detail_row(b, level, i));
-            std::fill(p.w, p.w + j.lanes, T(1));
-            std::fill(p.x, p.x + j.lanes, T(0));
-            std::fill(p.y, p.y + j.lanes, T(0));
-            std::fill(p.z, p.z + j.lanes, T(0));
+            const kernels::Row<T> p = j.plane_row(detail_row(b, level, i));
+            std::fill(p.w, p.w + j.width, T(1));
+            std::fill(p.x, p.x + j.width, T(0));
+            std::fill(p.y, p.y + j.width, T(0));
+            std::fill(p.z, p.z + j.width, T(0));
         }
     }
     static void done(void* ctx, std::size_t r0, std::size_t r1) noexcept {
@@ -476,10 +425,10 @@ void inverse_of_planes_in_buffer(const QuatPlanes<T>& c, Scheme scheme, int leve
     PlanesInBuffer<T> job(c, buffer, interleave_for<T>(exec));
     kernels::LevelHooks direct = hooks(&job, nullptr, nullptr, &PlanesInBuffer<T>::done);
     direct.off_unit = &off_unit<PlanesInBuffer<T>>;
-    inverse_blocks_from(source_of(c), job.planes(), job.lanes, scheme, levels, direct, exec);
+    inverse_blocks_from(source_of(c), job.planes(), job.width, scheme, levels, direct, exec);
     if (!job.off.seen.load()) return;
     // Some coefficient is off unit: the copying way (every row of the buffer written again).
-    transform_blocks(job.planes(), job.lanes, kernels::Direction::inverse, scheme, levels,
+    transform_blocks(job.planes(), job.width, kernels::Direction::inverse, scheme, levels,
                      hooks(&job, &PlanesInBuffer<T>::feed, nullptr, &PlanesInBuffer<T>::done), exec);
 }
 
@@ -487,7 +436,7 @@ template <class T>
 void zero_denoise_in_buffer(QuatView<const T> q, T* buffer, Scheme scheme, int levels, int zero, const Exec& exec,
                             std::size_t& first_doubtful) {
     DenoiseInBuffer<T> job(q, buffer, zero, interleave_for<T>(exec));
-    transform_blocks(job.planes(), job.lanes, kernels::Direction::round_trip, scheme, levels,
+    transform_blocks(job.planes(), job.width, kernels::Direction::round_trip, scheme, levels,
                      hooks(&job, &DenoiseInBuffer<T>::feed, &DenoiseInBuffer<T>::details, &DenoiseInBuffer<T>::done), exec);
     first_doubtful = job.doubt.row.load();
 }

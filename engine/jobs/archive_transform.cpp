@@ -200,7 +200,7 @@ struct ClipJob {
             } else
                 k.rotations = denoise_block(k.original, b, scheme, levels, job.r.zero, job.exec);
             timed.then(profile::change);
-            k.change = rotation_change(k.original, k.rotations, b.first - b.begin);
+            k.change = rotation_change(k.original, k.rotations, b.first - b.begin, job.exec);
             break;
         }
         timed.then(profile::encode);

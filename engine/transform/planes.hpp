@@ -5,6 +5,12 @@
 // of a plane holds lane 0 .. lanes-1 contiguously (a lane is one joint of one clip), padded
 // to a multiple of `lane_pad<T>` with identity quaternions so that every SIMD width up to
 // 64 bytes sees whole, finite rows. Every row starts on a 64-byte boundary.
+//
+// Names, here and in every engine folder: `lanes` (QuatPlanes::lanes(), the denoiser's and the
+// jobs' `lanes`) counts the signals, never the padding; the padding lanes are those from
+// lanes() to stride(), and a count that includes them is `stride` or a lane block's width
+// (engine/transform/transform.hpp, which names lane blocks and frame pieces;
+// engine/transform/frame_blocks.hpp names frame blocks).
 
 #include <algorithm>
 #include <cstddef>
@@ -12,6 +18,10 @@
 #include <memory>
 #include <new>
 #include <span>
+
+#include "engine/parallel/exec.hpp"  // default_arch
+#include "kernels/interleave.hpp"
+#include "kernels/views.hpp"
 
 namespace qlift {
 
@@ -74,36 +84,23 @@ public:
         }
     }
 
-    /// From interleaved [frames, lanes, 4] (w, x, y, z).
+    /// From interleaved [frames, lanes, 4] (w, x, y, z), by the kernels' rows (kernels/interleave.hpp).
     static QuatPlanes from_interleaved(const T* src, std::size_t frames, std::size_t lanes) {
         QuatPlanes q(frames, lanes, rows_unset);  // every row is written below
-        for (std::size_t f = 0; f < frames; ++f)
-            for (std::size_t p = 0; p < 4; ++p) {
-                T* row = q.plane(p) + f * q.stride_;
-                const T* s = src + f * lanes * 4 + p;
-                for (std::size_t l = 0; l < lanes; ++l) row[l] = s[4 * l];
-            }
+        q.scatter_rows(0, 1, frames, src);
         return q;
     }
     /// To interleaved [frames, lanes, 4] (w, x, y, z); `dst` holds frames * lanes * 4.
     void to_interleaved(T* dst) const { gather_rows(0, 1, frames_, dst); }
     /// Rows first, first + step, ..., (count of them) to interleaved [count, lanes, 4].
     void gather_rows(std::size_t first, std::size_t step, std::size_t count, T* dst) const {
-        for (std::size_t k = 0; k < count; ++k)
-            for (std::size_t p = 0; p < 4; ++p) {
-                const T* row = plane(p) + (first + k * step) * stride_;
-                T* d = dst + k * lanes_ * 4 + p;
-                for (std::size_t l = 0; l < lanes_; ++l) d[4 * l] = row[l];
-            }
+        const kernels::InterleaveKernels<T> k = kernels::interleave_kernels_for<T>(default_arch());
+        for (std::size_t i = 0; i < count; ++i) k.store(row(first + i * step), dst + i * lanes_ * 4, lanes_);
     }
     /// The inverse of gather_rows.
     void scatter_rows(std::size_t first, std::size_t step, std::size_t count, const T* src) {
-        for (std::size_t k = 0; k < count; ++k)
-            for (std::size_t p = 0; p < 4; ++p) {
-                T* row = plane(p) + (first + k * step) * stride_;
-                const T* s = src + k * lanes_ * 4 + p;
-                for (std::size_t l = 0; l < lanes_; ++l) row[l] = s[4 * l];
-            }
+        const kernels::InterleaveKernels<T> k = kernels::interleave_kernels_for<T>(default_arch());
+        for (std::size_t i = 0; i < count; ++i) (void)k.load(src + i * lanes_ * 4, row(first + i * step), lanes_, T(1));
     }
 
     std::size_t frames() const noexcept { return frames_; }
@@ -114,6 +111,18 @@ public:
     /// Plane p: 0 = w, 1 = x, 2 = y, 3 = z.
     T* plane(std::size_t p) noexcept { return data_.get() + p * frames_ * stride_; }
     const T* plane(std::size_t p) const noexcept { return data_.get() + p * frames_ * stride_; }
+
+    /// Row r of the four planes from lane `lane0` (kernels/views.hpp, row_at).
+    kernels::Row<T> row(std::size_t r, std::size_t lane0 = 0) noexcept {
+        T* const p[4] = {plane(0), plane(1), plane(2), plane(3)};
+        return kernels::row_at(p, stride_, r, lane0);
+    }
+    kernels::Row<const T> row(std::size_t r, std::size_t lane0 = 0) const noexcept {
+        const T* const p[4] = {plane(0), plane(1), plane(2), plane(3)};
+        return kernels::row_at(p, stride_, r, lane0);
+    }
+    /// Every row, as the kernels see the planes.
+    kernels::PlanesView<T> view() noexcept { return {{plane(0), plane(1), plane(2), plane(3)}, stride_, frames_}; }
 
     QuatPlanes clone() const {
         QuatPlanes q(frames_, lanes_);

@@ -13,7 +13,7 @@
 
 #include "base/quat.hpp"
 #include "engine/transform/frame_pieces.hpp"
-#include "engine/parallel/lane_blocks.hpp"
+#include "engine/parallel/tasks.hpp"
 #include "engine/parallel/thread_order.hpp"
 #include "kernels/dispatch.hpp"
 
@@ -41,7 +41,7 @@ namespace {
 
 template <class T>
 kernels::PlanesView<T> view(QuatPlanes<T>& q) noexcept {
-    return {{q.plane(0), q.plane(1), q.plane(2), q.plane(3)}, q.stride(), q.frames()};
+    return q.view();
 }
 
 // How a transform splits the lanes into blocks, each transformed by one task through all levels
@@ -86,32 +86,59 @@ tbb::task_arena& arena_for(int threads) {
     return *a;
 }
 
-// Planes in another layout, as run() sees them (transform_blocks over a view): stride() is the
-// lanes, view() the rows' own stride. Always whole_rows: the frame pieces, which offset rows by
+// Planes in another layout, as run() sees them (Request::one_block): stride() is the
+// lanes, view() the rows' own stride. Always one block: the frame pieces, which offset rows by
 // stride(), are never taken for them.
 template <class T>
 struct ViewedPlanes {
     kernels::PlanesView<T> v;
-    std::size_t lanes;
+    std::size_t width;  // the lanes transformed, padding lanes included
     std::size_t frames() const noexcept { return v.frames; }
-    std::size_t stride() const noexcept { return lanes; }
+    std::size_t stride() const noexcept { return width; }
 };
 template <class T>
 kernels::PlanesView<T> view(ViewedPlanes<T>& q) noexcept {
     return q.v;
 }
 
-// One block of all lanes (whole_rows).
+// One block of all lanes (one_block).
 template <class T>
 Split whole_block(std::size_t stride) noexcept {
     const std::size_t rows = (std::size_t(512) << 10) / (stride * 4 * sizeof(T));
     return {stride, 1, std::clamp<std::size_t>(rows, 16, 256)};
 }
 
+// What run() is asked for: which transform, of which planes' rows, with which hooks. Each entry
+// point below names the fields it sets; the others keep these defaults (all lanes split among
+// threads, rows transformed in place, no hooks).
+template <class T>
+struct Request {
+    kernels::Direction direction;
+    Scheme scheme;
+    int levels;
+    const Exec& exec;
+    /// Each lane block's hooks (kernels/views.hpp), their ctx a `const HookBlock*`; none: no hooks.
+    const kernels::LevelHooks* per_block = nullptr;
+    /// One block of all lanes on the calling thread, no frame pieces (planes in another layout).
+    bool one_block = false;
+    /// The out-of-place inverse: the coefficients are read from here (direction: inverse).
+    const kernels::PlanesView<const T>* coefficients = nullptr;
+    /// The forward from an interleaved input: level 1 reads these frames (direction: forward).
+    const kernels::InterleavedView<T>* interleaved_input = nullptr;
+};
+
+// Every entry point's body: the request's transform of q's rows, in lane blocks (and frame pieces)
+// over the threads, each block by one driver call of the kernels.
 template <class T, template <class> class Planes>
-void run(Planes<T>& q, kernels::Direction d, Scheme scheme, int levels, const Exec& exec,
-         const kernels::LevelHooks* per_block = nullptr, bool whole_rows = false,
-         const kernels::PlanesView<const T>* source = nullptr, const kernels::InterleavedView<T>* input = nullptr) {
+void run(Planes<T>& q, const Request<T>& request) {
+    const kernels::Direction d = request.direction;
+    const Scheme scheme = request.scheme;
+    const int levels = request.levels;
+    const Exec& exec = request.exec;
+    const kernels::LevelHooks* per_block = request.per_block;
+    const bool one_block = request.one_block;
+    const kernels::PlanesView<const T>* source = request.coefficients;
+    const kernels::InterleavedView<T>* input = request.interleaved_input;
     check_levels(q.frames(), levels);
     const Arch arch = exec.arch ? *exec.arch : default_arch();
     if (!arch_supported(arch))
@@ -126,11 +153,12 @@ void run(Planes<T>& q, kernels::Direction d, Scheme scheme, int levels, const Ex
     // would be one per thread, and a static split waits for the slower core (the cores of a shared
     // machine need not run at the same speed); several pieces per thread balance themselves.
     const std::size_t period = std::size_t(1) << levels;
-    const bool frame_pieces = !whole_rows && scheme == Scheme::haar && threads > 1 &&
+    const bool frame_pieces = !one_block && scheme == Scheme::haar && threads > 1 &&
                               split_lanes<T>(stride, 1).blocks <= std::size_t(threads) && q.frames() >= 8 * period;
     // Linear: the same for fewer lane blocks than threads, in pieces with their context
     // (engine/transform/frame_pieces.hpp); not with per-block hooks (a piece's rows are transformed twice).
-    const std::size_t linear_pieces = !whole_rows && !per_block && !source && !input && scheme == Scheme::linear && threads > 1 &&
+    const bool plain = !one_block && !per_block && !source && !input;
+    const std::size_t linear_pieces = plain && scheme == Scheme::linear && threads > 1 &&
                                               d != kernels::Direction::round_trip &&
                                               split_lanes<T>(stride, 1).blocks < std::size_t(threads)
                                           ? linear_frame_pieces(q.frames(), levels, threads)
@@ -141,28 +169,25 @@ void run(Planes<T>& q, kernels::Direction d, Scheme scheme, int levels, const Ex
                                 zones.window);
         return;
     }
-    const Split split = whole_rows ? whole_block<T>(stride) : split_lanes<T>(stride, frame_pieces ? 1 : threads);
+    const Split split = one_block ? whole_block<T>(stride) : split_lanes<T>(stride, frame_pieces ? 1 : threads);
     const std::size_t block = split.block, blocks = split.blocks, window = split.window;
     // One block's driver, with its hooks (transform_blocks) if any.
     auto levels_of = [&](const kernels::PlanesView<T>& part, std::size_t frame0, std::size_t lane0) {
-        const std::size_t lanes = std::min(block, stride - lane0);
-        HookBlock b{per_block ? per_block->ctx : nullptr, lane0, lanes, frame0};
+        const std::size_t width = std::min(block, stride - lane0);
+        HookBlock b{per_block ? per_block->ctx : nullptr, lane0, width, frame0};
         kernels::LevelHooks h = per_block ? *per_block : kernels::LevelHooks{};
         h.ctx = &b;
         if (source) {  // the out-of-place inverse: the source's rows of the same frames
-            const std::size_t o = frame0 * source->stride;
-            const kernels::PlanesView<const T> from{{source->plane[0] + o, source->plane[1] + o, source->plane[2] + o,
-                                                     source->plane[3] + o},
-                                                    source->stride, part.frames};
-            return k.inverse_from(from, part, scheme, levels, lane0, lanes, window, per_block ? &h : nullptr);
+            const kernels::PlanesView<const T> from = kernels::rows_from(*source, frame0, part.frames);
+            return k.inverse_from(from, part, scheme, levels, lane0, width, window, per_block ? &h : nullptr);
         }
         if (input) {  // the forward from an interleaved input: its frames of the same rows
             const kernels::InterleavedView<T> from{input->q + std::ptrdiff_t(frame0) * input->frame_stride,
                                                    input->frame_stride, input->joints};
-            return k.forward_from(from, part, scheme, levels, lane0, lanes, window, per_block ? &h : nullptr);
+            return k.forward_from(from, part, scheme, levels, lane0, width, window, per_block ? &h : nullptr);
         }
-        if (!per_block) return k.levels(d, part, scheme, levels, lane0, lanes, window, nullptr);
-        k.levels(d, part, scheme, levels, lane0, lanes, window, &h);
+        if (!per_block) return k.levels(d, part, scheme, levels, lane0, width, window, nullptr);
+        k.levels(d, part, scheme, levels, lane0, width, window, &h);
     };
     auto run_blocks = [&](std::size_t b0, std::size_t b1) {
         for (std::size_t b = b0; b < b1; ++b) levels_of(v, 0, b * block);
@@ -179,20 +204,18 @@ void run(Planes<T>& q, kernels::Direction d, Scheme scheme, int levels, const Ex
             for (std::size_t t = t0; t < t1; ++t) {
                 const std::size_t b = t / pieces_per_block, p = t % pieces_per_block;
                 const std::size_t f0 = p * piece, f1 = p + 1 == pieces_per_block ? q.frames() : f0 + piece;
-                const kernels::PlanesView<T> part{{v.plane[0] + f0 * stride, v.plane[1] + f0 * stride,
-                                                   v.plane[2] + f0 * stride, v.plane[3] + f0 * stride},
-                                                  stride, f1 - f0};
+                const kernels::PlanesView<T> part = kernels::rows_from(v, f0, f1 - f0);
                 levels_of(part, f0, b * block);
             }
         };
-        arena_for(threads).execute([&] { parallel_blocks(blocks * pieces_per_block, run_pieces); });
+        arena_for(threads).execute([&] { parallel_tasks(blocks * pieces_per_block, run_pieces); });
         return;
     }
     if (threads == 1 || blocks == 1) {
         run_blocks(0, blocks);
         return;
     }
-    arena_for(threads).execute([&] { parallel_blocks(blocks, run_blocks); });
+    arena_for(threads).execute([&] { parallel_tasks(blocks, run_blocks); });
 }
 
 }  // namespace
@@ -201,45 +224,61 @@ void run_in_arena(int threads, const std::function<void()>& f) { arena_for(threa
 
 template <class T>
 void forward(QuatPlanes<T>& q, Scheme scheme, int levels, const Exec& exec) {
-    run(q, kernels::Direction::forward, scheme, levels, exec);
+    run(q, Request<T>{.direction = kernels::Direction::forward, .scheme = scheme, .levels = levels, .exec = exec});
 }
 
 template <class T>
 void inverse(QuatPlanes<T>& q, Scheme scheme, int levels, const Exec& exec) {
-    run(q, kernels::Direction::inverse, scheme, levels, exec);
+    run(q, Request<T>{.direction = kernels::Direction::inverse, .scheme = scheme, .levels = levels, .exec = exec});
 }
 
 template <class T>
 void transform_blocks(QuatPlanes<T>& q, kernels::Direction d, Scheme scheme, int levels,
                       const kernels::LevelHooks& per_block, const Exec& exec) {
-    run(q, d, scheme, levels, exec, &per_block);
+    run(q, Request<T>{.direction = d, .scheme = scheme, .levels = levels, .exec = exec, .per_block = &per_block});
 }
 
 template <class T>
-void transform_blocks(const kernels::PlanesView<T>& v, std::size_t lanes, kernels::Direction d, Scheme scheme, int levels,
+void transform_blocks(const kernels::PlanesView<T>& v, std::size_t width, kernels::Direction d, Scheme scheme, int levels,
                       const kernels::LevelHooks& per_block, const Exec& exec) {
-    ViewedPlanes<T> q{v, lanes};
-    run(q, d, scheme, levels, exec, &per_block, true);
+    ViewedPlanes<T> q{v, width};
+    run(q, Request<T>{
+               .direction = d, .scheme = scheme, .levels = levels, .exec = exec, .per_block = &per_block, .one_block = true});
 }
 
 template <class T>
 void inverse_blocks_from(const kernels::PlanesView<const T>& source, QuatPlanes<T>& q, Scheme scheme, int levels,
                          const kernels::LevelHooks& per_block, const Exec& exec) {
-    run(q, kernels::Direction::inverse, scheme, levels, exec, &per_block, false, &source);
+    run(q, Request<T>{.direction = kernels::Direction::inverse,
+                      .scheme = scheme,
+                      .levels = levels,
+                      .exec = exec,
+                      .per_block = &per_block,
+                      .coefficients = &source});
 }
 
 template <class T>
-void inverse_blocks_from(const kernels::PlanesView<const T>& source, const kernels::PlanesView<T>& v, std::size_t lanes,
+void inverse_blocks_from(const kernels::PlanesView<const T>& source, const kernels::PlanesView<T>& v, std::size_t width,
                          Scheme scheme, int levels, const kernels::LevelHooks& per_block, const Exec& exec) {
-    ViewedPlanes<T> q{v, lanes};
-    run(q, kernels::Direction::inverse, scheme, levels, exec, &per_block, true, &source);
+    ViewedPlanes<T> q{v, width};
+    run(q, Request<T>{.direction = kernels::Direction::inverse,
+                      .scheme = scheme,
+                      .levels = levels,
+                      .exec = exec,
+                      .per_block = &per_block,
+                      .one_block = true,
+                      .coefficients = &source});
 }
 
 template <class T>
 void forward_blocks_from(const kernels::InterleavedView<T>& input, QuatPlanes<T>& q, Scheme scheme, int levels,
                          const kernels::LevelHooks& per_block, const Exec& exec) {
-    run(q, kernels::Direction::forward, scheme, levels, exec, &per_block, false,
-        static_cast<const kernels::PlanesView<const T>*>(nullptr), &input);
+    run(q, Request<T>{.direction = kernels::Direction::forward,
+                      .scheme = scheme,
+                      .levels = levels,
+                      .exec = exec,
+                      .per_block = &per_block,
+                      .interleaved_input = &input});
 }
 
 template <class T>
@@ -249,8 +288,8 @@ void renormalize(QuatPlanes<T>& q) noexcept {
 
 template <class T>
 void renormalize_rows(QuatPlanes<T>& q, std::size_t first, std::size_t last) noexcept {
-    const std::size_t o = first * q.stride(), n = (last - first) * q.stride();
-    renormalize_span(q.plane(0) + o, q.plane(1) + o, q.plane(2) + o, q.plane(3) + o, n);
+    const kernels::Row<T> r = q.row(first);
+    renormalize_span(r.w, r.x, r.y, r.z, (last - first) * q.stride());
 }
 
 template <class T>
