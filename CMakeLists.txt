@@ -187,7 +187,7 @@ include(CMakePackageConfigHelpers)
 install(FILES engine/api/qlift.hpp engine/api/transforms.hpp engine/api/planar.hpp engine/api/archives.hpp engine/api/jobs.hpp
         DESTINATION include/qlift/engine/api)
 install(FILES engine/parallel/exec.hpp DESTINATION include/qlift/engine/parallel)
-install(FILES base/arch.hpp base/compression.hpp base/errors.hpp base/quote.hpp base/arrays.hpp base/levels.hpp base/scheme.hpp base/threshold.hpp base/interp.hpp base/joint_frame.hpp DESTINATION include/qlift/base)
+install(FILES base/arch.hpp base/compression.hpp base/errors.hpp base/unit_norm.hpp base/text.hpp base/quote.hpp base/arrays.hpp base/levels.hpp base/scheme.hpp base/threshold.hpp base/interp.hpp base/joint_frame.hpp DESTINATION include/qlift/base)
 install(FILES kernels/cpu.hpp DESTINATION include/qlift/kernels)
 install(TARGETS qlift RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(TARGETS qlift_api qlift_jobs qlift_engine qlift_io qlift_base EXPORT qliftTargets
@@ -220,6 +220,10 @@ if(QLIFT_BUILD_TESTS)
   # The layers' includes run one way, cli/ and python/ include only the public headers, and
   # engine/ holds only sub-folders; the script also checks that it catches injected violations.
   add_test(NAME include_layers COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/layers/include_layers_test.py ${CMAKE_CURRENT_SOURCE_DIR})
+  # No command-line option name (--force, --shifts, ...) in a string literal below cli/: the
+  # library names options by their API names and the front ends phrase them; the script also
+  # checks that it catches an injected one.
+  add_test(NAME no_cli_words COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/layers/no_cli_words_test.py ${CMAKE_CURRENT_SOURCE_DIR})
   # No weak symbol shared between an architecture's object and another (kernels/arch_impl.hpp).
   add_test(NAME odr_architecture_files COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/kernels/odr_check.sh $<TARGET_FILE:qlift_engine>)
   # scripts/plot end to end (Python, Debian's matplotlib and h5py); exit 77 = skipped.

@@ -13,6 +13,7 @@
 #include <stdexcept>
 #include <string>
 #include <utility>
+#include <vector>
 
 namespace qlift {
 
@@ -33,8 +34,13 @@ public:
 /// Memory ran out; what() says what was being done (the file, clip and block size).
 class OutOfMemory : public std::bad_alloc {
 public:
-    explicit OutOfMemory(std::string what) : what_(std::move(what)) {}
+    explicit OutOfMemory(std::string what, std::size_t block_frames = 0)
+        : block_frames(block_frames), what_(std::move(what)) {}
     const char* what() const noexcept override { return what_.c_str(); }
+
+    /// The frames per block of the work that ran out (0: not processed in blocks): a smaller
+    /// block needs less memory.
+    std::size_t block_frames;
 
 private:
     std::string what_;
@@ -64,6 +70,9 @@ enum class Option {
     renormalize,
     compression,
     arch,
+    overwrite,
+    frame,
+    max_bvh_bytes,
 };
 
 /// The API's name of an option ("levels", "block_frames"): the field of the options struct and
@@ -84,9 +93,67 @@ constexpr const char* option_name(Option o) noexcept {
         case Option::renormalize: return "renormalize";
         case Option::compression: return "compression";
         case Option::arch: return "arch";
+        case Option::overwrite: return "overwrite";
+        case Option::frame: return "frame";
+        case Option::max_bvh_bytes: return "max_bvh_bytes";
     }
     return "?";
 }
+
+/// One line of text that names options in it ("...; renormalize accepts it"), kept in pieces so
+/// that each front end names the options its own way. api() names them as the API does.
+class Phrase {
+public:
+    Phrase() = default;
+    Phrase(std::string text) { add(std::move(text)); }  // NOLINT: a plain line is a phrase
+    Phrase(const char* text) : Phrase(std::string(text)) {}
+
+    Phrase& add(std::string text) {
+        pieces_.push_back({std::move(text), false, Option::levels});
+        return *this;
+    }
+    Phrase& add(const char* text) { return add(std::string(text)); }
+    Phrase& add(Option option) {
+        pieces_.push_back({{}, true, option});
+        return *this;
+    }
+    Phrase& add(const Phrase& more) {
+        pieces_.insert(pieces_.end(), more.pieces_.begin(), more.pieces_.end());
+        return *this;
+    }
+    /// The line with name(option) for each option.
+    template <class Name>
+    std::string phrased(Name&& name) const {
+        std::string s;
+        for (const Piece& p : pieces_) s += p.is_option ? std::string(name(p.option)) : p.text;
+        return s;
+    }
+    std::string api() const { return phrased(option_name); }
+
+private:
+    struct Piece {
+        std::string text;
+        bool is_option;
+        Option option;
+    };
+    std::vector<Piece> pieces_;
+};
+
+/// The part of an error that names options as the remedy ("(strict: nothing imported)",
+/// "use frame local"): caught as `const OptionHint&` by a front end that rebuilds the line.
+struct OptionHint {
+    Phrase line;
+};
+
+/// An error of kind Base (InputError, FileError or a type derived from them) whose what() is
+/// hint.api(), its line kept in pieces for the front ends.
+template <class Base>
+class Hinted : public Base, public OptionHint {
+public:
+    explicit Hinted(Phrase phrase) : Base(phrase.api()), OptionHint{std::move(phrase)} {}
+    /// `base` made by its own constructor; `phrase` its line in pieces (base.what() == phrase.api()).
+    Hinted(Phrase phrase, Base base) : Base(std::move(base)), OptionHint{std::move(phrase)} {}
+};
 
 /// An option's value that cannot be used (out of range, or in conflict with another option or
 /// with a clip). what() is "<where>: <option's API name> <value> <problem>", for example
@@ -94,17 +161,25 @@ constexpr const char* option_name(Option o) noexcept {
 /// rebuilds the line from the fields with its own name for `option`.
 class OptionError : public InputError {
 public:
-    OptionError(Option option, std::string value, std::string problem, std::string where = {})
-        : InputError(compose(where, option_name(option), value, problem)),
-          option(option), value(std::move(value)), problem(std::move(problem)), where(std::move(where)) {}
+    /// `problem` may name other options ("must be between 0 and levels 2"): a Phrase.
+    OptionError(Option option, std::string value, Phrase problem, std::string where = {})
+        : InputError(compose(where, option_name(option), value, problem.api())),
+          option(option), value(std::move(value)), problem(problem.api()), where(std::move(where)),
+          problem_phrase(std::move(problem)) {}
 
     /// The line with `name` in place of the option's API name.
     std::string phrased(const std::string& name) const { return compose(where, name, value, problem); }
+    /// The line with name(o) for this option and for those the problem names.
+    template <class Name>
+    std::string phrased_with(Name&& name) const {
+        return compose(where, std::string(name(option)), value, problem_phrase.phrased(name));
+    }
 
     Option option;
     std::string value;    ///< as given ("9")
     std::string problem;  ///< "exceeds 2^levels = 8"
     std::string where;    ///< "<file>: clip '<clip>'", or empty
+    Phrase problem_phrase;  ///< `problem` in pieces
 
 private:
     static std::string compose(const std::string& where, const std::string& name, const std::string& value,
@@ -115,8 +190,9 @@ private:
 
 /// An output that exists. `replaceable`: a file of the kind the job writes (an archive, a BVH
 /// file of the set, a feature table), which asking to overwrite replaces; otherwise it is never
-/// replaced (a folder, a user's other file). what() is "<path>: exists" with, for a file that is
-/// never replaced, why.
+/// replaced (a folder, a user's other file). what() is "<path>: exists" with why in parentheses:
+/// for a file that is never replaced, why not; for a replaceable one, how it came to exist when
+/// that is not the plain case ("was created by another program while this one was being written").
 class OutputExists : public FileError {
 public:
     OutputExists(std::filesystem::path path, bool replaceable, std::string why = {})

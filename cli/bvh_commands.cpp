@@ -33,6 +33,7 @@ public:
         if (bar_) bar_->note("qlift: skipped " + message);
         else std::fprintf(stderr, "qlift: skipped %s\n", message.c_str());
     }
+    void skipped(const fs::path& file, const Phrase& message) override { skipped(file, message.phrased(flag)); }
     void clip_done(const JobClip& c) override {
         if (c.skipped) bar_->step(escaped(c.clip) + ": skipped");
         else

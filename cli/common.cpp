@@ -23,6 +23,31 @@ Exec resolve(const ExecOptions& o) {
     return e;
 }
 
+std::string flag(Option o) {
+    switch (o) {
+        case Option::clips: return "--clip";
+        case Option::overwrite: return "--force";
+        case Option::max_bvh_bytes: return "qlift import --max-bvh-mib N";
+        default: break;
+    }
+    std::string name = std::string("--") + option_name(o);
+    for (char& c : name)
+        if (c == '_') c = '-';
+    return name;
+}
+
+std::string error_line(const std::exception& e) {
+    if (const auto* o = dynamic_cast<const OptionError*>(&e)) return o->phrased_with(flag);
+    if (const auto* x = dynamic_cast<const OutputExists*>(&e)) {
+        const std::string path = x->path.string();
+        if (!x->replaceable) return path + ": exists and " + x->why + ": never replaced, even with " + flag(Option::overwrite);
+        return path + ": " + (x->why.empty() ? std::string("exists") : x->why) + " (use " + flag(Option::overwrite) +
+               " to overwrite)";
+    }
+    if (const auto* h = dynamic_cast<const OptionHint*>(&e)) return h->line.phrased(flag);
+    return e.what();
+}
+
 Scheme scheme_or_throw(const std::string& name) {
     if (auto s = parse_scheme(name)) return *s;
     throw UserError("unknown scheme '" + name + "' (expected haar or linear)");

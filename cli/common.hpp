@@ -18,17 +18,25 @@ namespace qlift::cli {
 namespace fs = std::filesystem;
 
 /// An error of the command's own arguments, phrased for the user (one line, status 1).
-struct UserError : std::runtime_error {
-    using std::runtime_error::runtime_error;
+struct UserError : InputError {
+    using InputError::InputError;
 };
 
-/// What the commands ask of every job: the command's wording, progress to `observer`.
+/// What the commands ask of every job: progress to `observer`.
 inline JobControl command_control(JobObserver* observer) {
     JobControl c;
     c.observer = observer;
-    c.wording = Wording::command_line;
     return c;
 }
+
+/// The command line's name for an option of the library ("--shifts", "--force" for overwrite,
+/// "--clip" for clips); max_bvh_bytes, which the command gives in MiB, is named by what to run:
+/// "qlift import --max-bvh-mib N".
+std::string flag(Option o);
+/// The line an error of the library prints as, in the command's words: OptionError,
+/// OutputExists and OptionHint rebuilt with flag() ("a.h5: exists (use --force to overwrite)",
+/// "--shifts 9 must be ..."), any other exception its what().
+std::string error_line(const std::exception& e);
 
 /// --clip NAME (repeatable); empty selects every clip.
 struct Selection {

@@ -214,8 +214,10 @@ int main(int argc, char** argv) {
         else if (*export_cmd) run_export(exp);
         else if (*resample_cmd.cmd) resample_cmd.run();
         else if (*features_cmd.cmd) features_cmd.run();
-    } catch (const qlift::OutOfMemory& e) {  // the job says what ran out (Wording::command_line)
-        std::fprintf(stderr, "qlift: error: %s; try a smaller --block-frames or --threads 1\n", e.what());
+    } catch (const qlift::OutOfMemory& e) {  // the job says what ran out
+        // A smaller block helps where the work ran in blocks, and in export (its clips always may).
+        std::fprintf(stderr, "qlift: error: %s; try %s--threads 1\n", e.what(),
+                     e.block_frames > 0 || *export_cmd ? "a smaller --block-frames or " : "");
         return 1;
     } catch (const std::bad_alloc&) {
         std::fprintf(stderr, "qlift: error: out of memory while running qlift %s; try %s--threads 1\n",
@@ -223,7 +225,7 @@ int main(int argc, char** argv) {
                      *export_cmd ? "a smaller --block-frames or " : "");
         return 1;
     } catch (const std::exception& e) {
-        std::fprintf(stderr, "qlift: error: %s\n", e.what());
+        std::fprintf(stderr, "qlift: error: %s\n", error_line(e).c_str());
         return 1;
     }
     return 0;

@@ -33,6 +33,8 @@
 
 #include "base/arrays.hpp"
 #include "base/compression.hpp"
+#include "base/errors.hpp"
+#include "base/unit_norm.hpp"
 
 namespace qlift::io {
 
@@ -45,9 +47,9 @@ std::string_view precision_name(Precision p) noexcept;  // "float32" | "float64"
 
 /// what() is one line: "<file>: clip '<clip>', dataset '<dataset>': <what was expected, found>"
 /// (the clip and dataset parts are left out where they do not apply).
-class ArchiveError : public std::runtime_error {
+class ArchiveError : public FileError {
 public:
-    using std::runtime_error::runtime_error;
+    using FileError::FileError;
 };
 
 struct WaveletMeta {
@@ -75,8 +77,8 @@ struct WaveletArrays {
     std::vector<QuatArray<T>> details;  ///< details[0] is detail_1, the finest
 };
 
-/// Largest accepted | |q| - 1 | for a stored rotation.
-inline constexpr double unit_tolerance = 1e-3;
+/// Largest accepted | |q| - 1 | for a stored rotation (base/unit_norm.hpp: the one rule).
+using qlift::unit_tolerance;
 
 /// An archive opened read-only. The file is never modified.
 class ArchiveReader {
@@ -191,8 +193,8 @@ private:
 /// leaves `dest` as it was.
 class ArchiveWriter {
 public:
-    /// Throws ArchiveError if `dest` exists and !overwrite ("exists (use --force to
-    /// overwrite)"), if it exists and is not a qlift archive, or its folder is not writable.
+    /// Throws OutputExists if `dest` exists and !overwrite (replaceable), or if it exists and is
+    /// not a qlift archive (never replaced); ArchiveError if its folder is not writable.
     ArchiveWriter(const std::filesystem::path& dest, bool overwrite);
     ~ArchiveWriter();
     ArchiveWriter(const ArchiveWriter&) = delete;

@@ -220,7 +220,7 @@ template <class T>
 void ArchiveReader::check_rotations(const std::string& clip, const QuatArray<T>& q, std::size_t* off_unit,
                                     std::size_t first_frame, std::size_t rows_first, std::size_t rows_count) const {
     check_unit_quats(q, reader_impl(impl_).where(clip).in("rotations"), "frame", first_frame, off_unit,
-                     "; --renormalize accepts it", rows_first, rows_count);
+                     "", rows_first, rows_count);
 }
 
 std::vector<EncodedChunk> ArchiveReader::read_rotation_chunks(const std::string& clip) const {
@@ -293,12 +293,12 @@ WaveletArrays<T> ArchiveReader::wavelet(const std::string& clip, std::size_t* of
     {
         const Where w = r.where(clip).in("wavelet/coarse");
         out.coarse = read_quats<T>(layout.coarse, w);
-        check_unit_quats(out.coarse, w, "row", 0, off_unit, "; reconstruct --renormalize accepts it");
+        check_unit_quats(out.coarse, w, "row", 0, off_unit, "reconstruct ");
     }
     for (std::size_t i = 0; i < layout.details.size(); ++i) {
         const Where w = r.where(clip).in("wavelet/detail_" + num(i + 1));
         out.details.push_back(read_quats<T>(layout.details[i], w));
-        check_unit_quats(out.details.back(), w, "row", 0, off_unit, "; reconstruct --renormalize accepts it");
+        check_unit_quats(out.details.back(), w, "row", 0, off_unit, "reconstruct ");
     }
     return out;
 }
@@ -323,7 +323,7 @@ QuatArray<T> ArchiveReader::wavelet_rows(const std::string& clip, int part, std:
         fail(r.where(clip).in("wavelet", "group"), "no part " + num(part) + " (internal error)");
     const Where w = r.where(clip).in(part == 0 ? std::string("wavelet/coarse") : "wavelet/detail_" + num(part));
     QuatArray<T> q = read_quat_rows<T>(part == 0 ? layout.coarse : layout.details[std::size_t(part - 1)], first, count, w);
-    check_unit_quats(q, w, "row", first, off_unit, "; reconstruct --renormalize accepts it");
+    check_unit_quats(q, w, "row", first, off_unit, "reconstruct ");
     return q;
 }
 

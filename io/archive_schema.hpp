@@ -4,6 +4,7 @@
 // datasets with the band lengths of base/levels.hpp), checked on opening for the reader and
 // before creating for the writer, so the writer never produces what the reader refuses.
 
+#include "base/unit_norm.hpp"
 #include "io/hdf5_dataset.hpp"
 
 #include <algorithm>
@@ -38,8 +39,8 @@ WaveletLayout open_wavelet(hid_t clip_group, const QuatDataset& rot, const Where
 /// and a norm within unit_tolerance of 1. Given `off_unit`, a quaternion off unit norm but not
 /// below 1e-6 is counted into *off_unit instead of refused (the caller renormalizes it).
 /// Checks rows [rows_first, rows_first + rows_count) of q; q's row 0 is named "<row_word>
-/// <first_row>" in messages; `hint` ends the refusal of an off-unit quaternion that could be
-/// renormalized.
+/// <first_row>" in messages; `hint` comes before the option in the refusal's "<hint>renormalize
+/// accepts it" (base/unit_norm.hpp).
 template <class T>
 void check_unit_quats(const QuatArray<T>& q, const Where& w, const char* row_word, std::size_t first_row,
                       std::size_t* off_unit, const char* hint, std::size_t rows_first = 0,
@@ -56,14 +57,14 @@ void check_unit_quats(const QuatArray<T>& q, const Where& w, const char* row_wor
                               double(p[2]) * double(p[2]) + double(p[3]) * double(p[3]);
             const double norm = std::sqrt(n2);
             if (std::abs(norm - 1.0) <= unit_tolerance) continue;
-            if (off_unit && norm >= 1e-6) {
+            if (off_unit && norm >= renormalize_floor) {
                 ++*off_unit;
                 continue;
             }
-            fail(w, std::string("quaternion at ") + row_word + " " + num(first_row + f) + ", joint " + num(j) +
-                        " has norm " + num(norm) +
-                        (off_unit ? " (too small to renormalize)"
-                                  : " (expected 1 within " + num(unit_tolerance) + (norm >= 1e-6 ? hint : "") + ")"));
+            throw Hinted<ArchiveError>(
+                Phrase(message(w, "") + " ").add(off_unit_refusal(std::string("quaternion at ") + row_word + " " +
+                                                                num(first_row + f) + ", joint " + num(j),
+                                                            norm, off_unit != nullptr, hint)));
         }
     }
 }

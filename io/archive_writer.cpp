@@ -161,6 +161,8 @@ ArchiveWriter::ArchiveWriter(const std::filesystem::path& dest, bool overwrite) 
         m.out.emplace(dest, overwrite, not_a_qlift_archive);
         m.out->create();
         m.out->close_fd();
+    } catch (const OptionHint&) {  // a line in pieces: kept whole
+        throw;
     } catch (const AtomicFileError& e) {
         throw ArchiveError(e.what());
     }
@@ -568,6 +570,8 @@ void ArchiveWriter::commit() {
     if (H5Fclose(m.fid.release()) < 0) fail_h5(w, "H5Fclose of the temporary file '" + m.out->temp().string() + "'");
     try {
         m.out->commit();
+    } catch (const OptionHint&) {  // a line in pieces: kept whole
+        throw;
     } catch (const AtomicFileError& e) {
         throw ArchiveError(e.what());
     }

@@ -56,7 +56,7 @@ AtomicFile::AtomicFile(fs::path dest, bool overwrite, ReplaceCheck may_replace)
     if (fs::exists(st)) {
         if (fs::is_directory(st)) fail("is a directory");
         check_replaceable();
-        if (!overwrite_) fail("exists (use --force to overwrite)");
+        if (!overwrite_) throw OutputExists(dest_, true);
     }
     dir_ = dest_.has_parent_path() ? dest_.parent_path() : fs::path(".");
     if (!fs::is_directory(dir_, ec)) fail("folder '" + dir_.string() + "' does not exist");
@@ -73,7 +73,7 @@ AtomicFile::~AtomicFile() {
 void AtomicFile::check_replaceable() const {
     if (!may_replace_) return;
     const std::string why = may_replace_(dest_);
-    if (!why.empty()) fail("exists and " + why + ": never replaced, even with --force");
+    if (!why.empty()) throw OutputExists(dest_, false, why);
 }
 
 void AtomicFile::remove_stale_temporaries() const noexcept {
@@ -138,8 +138,9 @@ void AtomicFile::commit() {
     }
     close_fd();
 
-    const char* const appeared = "was created by another program while this one was being written; left untouched "
-                                 "(use --force to overwrite)";
+    const auto appeared = [this] {
+        throw OutputExists(dest_, true, "was created by another program while this one was being written; left untouched");
+    };
     if (overwrite_) {
         std::error_code ec;
         if (fs::exists(fs::symlink_status(dest_, ec))) check_replaceable();
@@ -154,16 +155,20 @@ void AtomicFile::commit() {
         unregister_temporary(temp_);
     } else {
         const int err = errno;
-        if (err == EEXIST) fail(appeared);
+        if (err == EEXIST) appeared();
         if (!no_hard_links(err))
             fail("cannot link the temporary file '" + temp_.string() + "' to it (" + errno_text(err) + ")");
         // No hard links here: a rename that refuses to replace.
         if (::renameat2(AT_FDCWD, temp_.c_str(), AT_FDCWD, dest_.c_str(), RENAME_NOREPLACE) != 0) {
             const int err2 = errno;
-            if (err2 == EEXIST) fail(appeared);
+            if (err2 == EEXIST) appeared();
             if (err2 == EINVAL || err2 == ENOSYS)
-                fail("cannot be created without the risk of replacing a file made meanwhile: this file system "
-                     "supports neither hard links nor RENAME_NOREPLACE (use --force to replace without that check)");
+                throw Hinted<AtomicFileError>(Phrase(dest_.string() +
+                                                     ": cannot be created without the risk of replacing a file made "
+                                                     "meanwhile: this file system supports neither hard links nor "
+                                                     "RENAME_NOREPLACE (use ")
+                                                  .add(Option::overwrite)
+                                                  .add(" to replace without that check)"));
             fail("cannot rename the temporary file '" + temp_.string() + "' to it (" + errno_text(err2) + ")");
         }
         committed_ = true;

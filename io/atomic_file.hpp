@@ -24,12 +24,14 @@
 #include <stdexcept>
 #include <string>
 
+#include "base/errors.hpp"
+
 namespace qlift::io {
 
 /// A failure of AtomicFile; what() is one line "<dest>: <what failed>".
-class AtomicFileError : public std::runtime_error {
+class AtomicFileError : public FileError {
 public:
-    using std::runtime_error::runtime_error;
+    using FileError::FileError;
 };
 
 class AtomicFile {
@@ -38,9 +40,9 @@ public:
     /// file". Asked in the constructor and again in commit() when dest exists.
     using ReplaceCheck = std::function<std::string(const std::filesystem::path& dest)>;
 
-    /// Throws AtomicFileError if dest is not a file name, is a directory, its folder does not
-    /// exist, may_replace refuses it ("exists and <reason>: never replaced, even with --force"),
-    /// or it exists and !overwrite ("exists (use --force to overwrite)").
+    /// Throws AtomicFileError if dest is not a file name, is a directory or its folder does not
+    /// exist; OutputExists if may_replace refuses it (not replaceable, `why` its reason) or it
+    /// exists and !overwrite.
     AtomicFile(std::filesystem::path dest, bool overwrite, ReplaceCheck may_replace = {});
     /// Without commit(): closes the descriptor and removes the temporary. Never throws.
     ~AtomicFile();
@@ -62,9 +64,9 @@ public:
     void close_fd();
 
     /// Syncs the temporary, makes it dest, syncs the folder. Throws AtomicFileError (the
-    /// temporary is still removed by the destructor) if it cannot, and without overwrite if
-    /// dest appeared meanwhile ("was created by another program while this one was being
-    /// written; left untouched (use --force to overwrite)").
+    /// temporary is still removed by the destructor) if it cannot, and OutputExists without
+    /// overwrite if dest appeared meanwhile (`why`: "was created by another program while this
+    /// one was being written; left untouched").
     void commit();
 
 private:

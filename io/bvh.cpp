@@ -440,7 +440,7 @@ std::size_t BvhMotion::channel_count() const noexcept {
 }
 
 BvhError::BvhError(const std::string& file, std::size_t line, const std::string& message)
-    : std::runtime_error(escaped(file) + (line > 0 ? ":" + std::to_string(line) : std::string()) + ": " + message),
+    : FileError(escaped(file) + (line > 0 ? ":" + std::to_string(line) : std::string()) + ": " + message),
       file_(file),
       line_(line) {}
 
@@ -460,9 +460,13 @@ std::string limit_text(std::uint64_t bytes) {
     return std::to_string(bytes >> 20) + " MiB";
 }
 
-std::string too_large(std::uint64_t max_bytes, const std::string& how_large) {
-    return "the file is " + how_large + ", more than the " + limit_text(max_bytes) +
-           " a BVH file may have (qlift import --max-bvh-mib N raises the limit)";
+// The refusal of a file larger than max_bytes, naming the option that raises the limit.
+[[noreturn]] void too_large(const std::string& file, std::uint64_t max_bytes, const std::string& how_large) {
+    const Phrase why = Phrase("the file is " + how_large + ", more than the " + limit_text(max_bytes) +
+                              " a BVH file may have (")
+                           .add(Option::max_bvh_bytes)
+                           .add(" raises the limit)");
+    throw Hinted<BvhError>(Phrase(escaped(file) + ": ").add(why), BvhError(file, 0, why.api()));
 }
 
 }  // namespace
@@ -483,7 +487,7 @@ BvhMotion read_bvh(const std::filesystem::path& path, std::uint64_t max_bytes) {
     if (!S_ISREG(st.st_mode))
         throw BvhError(name, 0, "is " + file_type_name(st.st_mode) + ", not a regular file (a BVH file is read whole)");
     const auto size = static_cast<std::uint64_t>(st.st_size);
-    if (size > max_bytes) throw BvhError(name, 0, too_large(max_bytes, std::to_string(size) + " bytes"));
+    if (size > max_bytes) too_large(name, max_bytes, std::to_string(size) + " bytes");
     std::string text;
     text.reserve(size);
     // Read to EOF rather than trusting the size (the file may change), but never past the limit.
@@ -496,7 +500,7 @@ BvhMotion read_bvh(const std::filesystem::path& path, std::uint64_t max_bytes) {
         }
         if (n == 0) break;
         if (static_cast<std::uint64_t>(n) > max_bytes - text.size())
-            throw BvhError(name, 0, too_large(max_bytes, "growing while being read, and now larger"));
+            too_large(name, max_bytes, "growing while being read, and now larger");
         text.append(buffer, static_cast<std::size_t>(n));
     }
     return parse_bvh(text, name);

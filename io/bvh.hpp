@@ -13,6 +13,8 @@
 #include <string_view>
 #include <vector>
 
+#include "base/errors.hpp"
+
 namespace qlift::io {
 
 enum class BvhChannel : std::uint8_t { Xposition, Yposition, Zposition, Xrotation, Yrotation, Zrotation };
@@ -48,7 +50,7 @@ inline constexpr std::uint64_t default_max_bvh_bytes = std::uint64_t(1) << 30;
 /// A malformed file: what() is "<file>:<line>: <what was expected, what was found>", or
 /// "<file>: <what>" with line 0 (the file as a whole: cannot be read, too large, no frames).
 /// The file name is escaped (base/quote.hpp); echoed tokens are quoted, escaped and cut.
-class BvhError : public std::runtime_error {
+class BvhError : public FileError {
 public:
     BvhError(const std::string& file, std::size_t line, const std::string& message);
     const std::string& file() const noexcept { return file_; }

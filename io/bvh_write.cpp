@@ -253,8 +253,8 @@ void BvhFileSet::commit() {
             // link() fails with EEXIST if the destination appeared meanwhile: no clobbering.
             if (::link(f.c_str(), dest.c_str()) != 0) {
                 const int err = errno;
-                fail(err == EEXIST ? "'" + dest.string() + "' exists (use --force to overwrite)"
-                                   : "cannot link '" + f.string() + "' to '" + dest.string() + "' (" + errno_text(err) + ")");
+                if (err == EEXIST) throw OutputExists(dest, true);  // it appeared meanwhile
+                fail("cannot link '" + f.string() + "' to '" + dest.string() + "' (" + errno_text(err) + ")");
             }
             ::unlink(f.c_str());
         }
@@ -389,6 +389,8 @@ void write_bvh_pieces(const std::filesystem::path& path, const std::function<boo
             }
         }
         out.commit();
+    } catch (const OptionHint&) {  // a line in pieces: kept whole
+        throw;
     } catch (const AtomicFileError& e) {
         throw BvhWriteError(e.what());
     }

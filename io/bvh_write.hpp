@@ -44,9 +44,9 @@ std::string format_bvh_header(const BvhMotion& m, std::size_t frames);
 std::string format_bvh_frames(const BvhMotion& m);
 
 /// A failure while writing a BVH file; what() is "<file>: <what failed>".
-class BvhWriteError : public std::runtime_error {
+class BvhWriteError : public FileError {
 public:
-    using std::runtime_error::runtime_error;
+    using FileError::FileError;
 };
 
 /// Writes format_bvh(m) to `path` through io/atomic_file.hpp's AtomicFile: first to a temporary

@@ -49,6 +49,8 @@ void write_feature_table_h5(const fs::path& dest, const FeatureTable& t, bool ov
         out.emplace(dest, overwrite);
         out->create();
         out->close_fd();
+    } catch (const OptionHint&) {  // a line in pieces: kept whole
+        throw;
     } catch (const AtomicFileError& e) {
         throw ArchiveError(e.what());
     }
@@ -75,6 +77,8 @@ void write_feature_table_h5(const fs::path& dest, const FeatureTable& t, bool ov
     }
     try {
         out->commit();
+    } catch (const OptionHint&) {  // a line in pieces: kept whole
+        throw;
     } catch (const AtomicFileError& e) {
         throw ArchiveError(e.what());
     }
@@ -126,6 +130,8 @@ void write_feature_table_csv(const fs::path& dest, const FeatureTable& t, bool o
             done += std::size_t(n);
         }
         out.commit();
+    } catch (const OptionHint&) {  // a line in pieces: kept whole
+        throw;
     } catch (const AtomicFileError& e) {
         throw ArchiveError(e.what());
     }

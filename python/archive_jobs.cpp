@@ -39,6 +39,7 @@ public:
             fail(std::current_exception());
         }
     }
+    using qlift::JobObserver::skipped;  // the Phrase overload calls this one with the API's names
     void skipped(const std::filesystem::path&, const std::string& message) override {
         const std::lock_guard<std::mutex> lock(mutex_);
         skipped_.push_back(message);

@@ -114,7 +114,7 @@ def denoise_archive(input: _Path, output: _Path, method: str = "automatic", sche
                     compression: str = "", overwrite: bool = False, renormalize: bool = False,
                     clips: Sequence[str] = ..., block_frames: int = 0, threads: int = 0,
                     arch: Optional[str] = None) -> dict[str, Any]:
-    """`qlift denoise` in one call (denoise()'s options; compression as --compression). Summary dict with noise."""
+    """`qlift denoise` in one call (denoise()'s options; compression as the command's). Summary dict with noise."""
 
 # ---- BVH jobs (python/archive_jobs.cpp) ----
 def import_bvh(inputs: Sequence[_Path], output: _Path, precision: str = "float", compression: str = "",

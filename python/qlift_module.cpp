@@ -414,14 +414,22 @@ PYBIND11_MODULE(qlift, m) {
         "qlift: multi-resolution analysis of motion-capture rotations with the quaternion lifting scheme.\n\n"
         "Arrays are numpy arrays of unit quaternions (w, x, y, z), [frames, joints, 4] or [frames, 4], float32 or\n"
         "float64, any strides; results keep the dtype and rank. Bad input raises ValueError, file problems OSError,\n"
-        "with the command line's one-line messages. The GIL is released while the engine computes.";
+        "with one-line messages that name options by their keywords. The GIL is released while the engine computes.";
     m.attr("__version__") = qlift::version;
 
     py::register_exception_translator([](std::exception_ptr p) {
         try {
             if (p) std::rethrow_exception(p);
         } catch (const qlift::InputError& e) {
+            // OptionError and hints: the API's option names are the keywords (shifts, strict).
             PyErr_SetString(PyExc_ValueError, e.what());
+        } catch (const qlift::OutputExists& e) {
+            // The library's structured "exists", phrased with the keyword that replaces it.
+            const std::string path = e.path.string();
+            const std::string line =
+                !e.replaceable ? path + ": exists and " + e.why + ": never replaced, even with overwrite"
+                               : path + ": " + (e.why.empty() ? std::string("exists") : e.why) + " (overwrite replaces it)";
+            PyErr_SetString(PyExc_OSError, line.c_str());
         } catch (const qlift::FileError& e) {
             PyErr_SetString(PyExc_OSError, e.what());
         } catch (const qlift::OutOfMemory& e) {
@@ -438,7 +446,7 @@ PYBIND11_MODULE(qlift, m) {
           "method: 'automatic' (the default, `qlift denoise IN OUT`: soft thresholds by SURE, 1 shift (4 at the ends), linear scheme,\n"
           "  levels min(5, what the signal allows)); 'threshold' (each detail's rotation angle shrunk: mode 'hard' or\n"
           "  'soft' (default), rule 'universal', 'sure' (default) or 'bayes', or tau: a fixed threshold in RADIANS\n"
-          "  (the CLI's --tau is degrees); shifts: cycle spinning over 1 to 2**levels shifts, default 1, and 4 at the ends but with tau); 'zero' (the\n"
+          "  (the command's tau is degrees); shifts: cycle spinning over 1 to 2**levels shifts, default 1, and 4 at the ends but with tau); 'zero' (the\n"
           "  paper's, section VI: the details of the finest `zero` levels (default 2) reset to the identity; needs levels).\n"
           "  Like the CLI, giving zero= selects 'zero', giving mode/rule/tau/shifts selects 'threshold'.\n"
           "levels: None = the default for thresholds. Returns an array of q's shape and dtype; with return_report=True\n"
@@ -539,7 +547,7 @@ PYBIND11_MODULE(qlift, m) {
     };
     job("decompose_archive", qlift::ArchiveOperation::decompose,
         "`qlift decompose` in one call: writes each selected clip's decomposition into a new archive.\n"
-        "compression: as --compression ('none', 'deflate', 'deflate:N'; '' keeps the input's layout).\n"
+        "compression: as the command's ('none', 'deflate', 'deflate:N'; '' keeps the input's layout).\n"
         "Returns a summary dict.");
     job("reconstruct_archive", qlift::ArchiveOperation::reconstruct,
         "`qlift reconstruct` in one call (scheme and levels are the stored ones; `scheme`, `levels` are ignored).\n"
@@ -561,7 +569,7 @@ PYBIND11_MODULE(qlift, m) {
           "shifts"_a = py::none(), "compression"_a = "", "overwrite"_a = false, "renormalize"_a = false,
           "clips"_a = std::vector<std::string>{}, "block_frames"_a = 0, "threads"_a = 0, "arch"_a = py::none(),
           "`qlift denoise` in one call, with denoise()'s methods and options (tau in radians); compression as\n"
-          "--compression. Returns a summary dict (clips, off_unit, mean_change, max_change in radians, noise:\n"
+          "the command's. Returns a summary dict (clips, off_unit, mean_change, max_change in radians, noise:\n"
           "the estimated noise per axis in radians, mean over the joints of every clip; 0 for method zero).");
 
     add_archive_jobs(m);  // import_bvh, export_bvh (python/archive_jobs.cpp)

@@ -22,6 +22,7 @@
 #include <stdexcept>
 #include <vector>
 
+#include "base/errors.hpp"
 #include "base/interp.hpp"
 #include "engine/parallel/exec.hpp"
 #include "engine/transform/planes.hpp"
@@ -29,9 +30,9 @@
 namespace qlift {
 
 /// Bad resampling arguments (a rate that is not finite and > 0, no frames): what() says which.
-class ResampleError : public std::invalid_argument {
+class ResampleError : public InputError {
 public:
-    using std::invalid_argument::invalid_argument;
+    using InputError::InputError;
 };
 
 struct ResampleOptions {

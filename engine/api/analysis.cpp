@@ -60,17 +60,22 @@ FeatureTable features(QuatView<const T> q, double rate, const std::vector<std::s
         if (!joint_names.empty() && joint_names.size() != q.joints)
             throw InputError(std::to_string(joint_names.size()) + " joint names for " + std::to_string(q.joints) + " joints");
         if (o.frame != JointFrame::local && parents.size() != q.joints)
-            throw InputError(parents.empty() ? std::string("parents missing (rotations relative to the root need the "
-                                                           "hierarchy; use frame local)")
-                                             : std::to_string(parents.size()) + " parents for " +
-                                                   std::to_string(q.joints) + " joints");
+            throw parents.empty()
+                ? Hinted<InputError>(Phrase("parents missing (rotations relative to the root need the hierarchy; use ")
+                                         .add(Option::frame)
+                                         .add(" local)"))
+                : Hinted<InputError>(Phrase(std::to_string(parents.size()) + " parents for " +
+                                            std::to_string(q.joints) + " joints"));
+        // The features job's checks and messages (engine/jobs/feature_archive.cpp).
         if (o.levels < 1 || o.levels > 16)
-            throw InputError("levels: " + std::to_string(o.levels) + " is out of range; expected 1 to 16");
+            throw OptionError(Option::levels, api::num(o.levels), "is out of range; expected 1 to 16");
         if (!(std::isfinite(o.rate) && o.rate > 0))
-            throw InputError("rate: " + api::num(o.rate) + " is not a frame rate (expected Hz > 0)");
-        if (o.hop != 0 && o.window == 0) throw InputError("a hop needs a window");
-        if (!(std::isfinite(o.window) && o.window >= 0)) throw InputError("the window must be > 0 seconds");
-        if (!(std::isfinite(o.hop) && o.hop >= 0)) throw InputError("the hop must be > 0 seconds");
+            throw OptionError(Option::rate, api::num(o.rate), "is not a finite number of Hz > 0");
+        if (o.hop != 0 && o.window == 0) throw OptionError(Option::hop, api::num(o.hop), "needs a window");
+        if (!(std::isfinite(o.window) && o.window >= 0))
+            throw OptionError(Option::window, api::num(o.window), "is not a number of seconds > 0");
+        if (!(std::isfinite(o.hop) && o.hop >= 0))
+            throw OptionError(Option::hop, api::num(o.hop), "is not a number of seconds > 0");
         std::vector<std::string> names = joint_names;
         for (std::size_t j = names.size(); j < q.joints; ++j) names.push_back("joint" + std::to_string(j));
         const std::vector<int> pars = o.frame == JointFrame::local ? std::vector<int>{} : parents;

@@ -16,7 +16,6 @@ namespace qlift {
 namespace {
 
 namespace fs = std::filesystem;
-using jobs::UserError;
 using ClipTask = jobs::Task;
 
 ExportResult export_files(const ExportJob& a, const JobControl& control) {
@@ -25,11 +24,11 @@ ExportResult export_files(const ExportJob& a, const JobControl& control) {
     const auto clips = jobs::selected_clips(in, a.clips);
     std::error_code ec;
     if (fs::exists(a.out_dir, ec) && !fs::is_directory(a.out_dir, ec))
-        throw UserError(a.out_dir.string() + ": exists and is not a folder");
+        throw FileError(a.out_dir.string() + ": exists and is not a folder");
     if (!a.overwrite)  // refuse before writing anything rather than after half the clips
         for (const auto& c : clips)
             if (fs::exists(fs::path(a.out_dir) / (c + ".bvh")))
-                throw UserError((fs::path(a.out_dir) / (c + ".bvh")).string() + ": exists (use --force to overwrite)");
+                throw OutputExists(fs::path(a.out_dir) / (c + ".bvh"), true);
     // The whole set or nothing: files go to a staging folder that becomes OUTDIR (or whose
     // files move into an existing OUTDIR) once every clip is written; a failure or a signal
     // before that removes it.
@@ -88,7 +87,7 @@ ExportResult export_files(const ExportJob& a, const JobControl& control) {
 }  // namespace
 
 ExportResult export_bvh(const ExportJob& job, const JobControl& control) {
-    return api::run_job(control, job.out_dir, [&] { return export_files(job, control); });
+    return api::run_job("export", control, job.out_dir, [&] { return export_files(job, control); });
 }
 
 }  // namespace qlift

@@ -22,7 +22,6 @@ namespace qlift {
 namespace {
 
 namespace fs = std::filesystem;
-using jobs::UserError;
 using ClipTask = jobs::Task;
 
 struct Source {
@@ -74,7 +73,7 @@ std::vector<Source> collect(const std::vector<fs::path>& inputs, std::vector<Ski
     for (const auto& in : inputs) {
         std::error_code ec;
         const auto status = fs::status(in, ec);
-        if (ec || !fs::exists(status)) throw UserError(escaped(in.string()) + ": no such file or folder");
+        if (ec || !fs::exists(status)) throw FileError(escaped(in.string()) + ": no such file or folder");
         if (!fs::is_directory(status)) {
             found.push_back({in, in.stem().string()});
             continue;
@@ -91,7 +90,7 @@ std::vector<Source> collect(const std::vector<fs::path>& inputs, std::vector<Ski
             else
                 files.push_back(p);
         }
-        if (ec) throw UserError(escaped(in.string()) + ": cannot list the folder (" + ec.message() + ")");
+        if (ec) throw FileError(escaped(in.string()) + ": cannot list the folder (" + ec.message() + ")");
         std::sort(files.begin(), files.end());
         for (const auto& f : files) {
             std::string name = f.lexically_relative(in).replace_extension().generic_string();  // not fs::relative: it resolves links
@@ -103,16 +102,21 @@ std::vector<Source> collect(const std::vector<fs::path>& inputs, std::vector<Ski
     std::map<std::string, fs::path> seen;
     for (const auto& s : found)
         if (auto [it, fresh] = seen.emplace(s.clip, s.path); !fresh)
-            throw UserError(escaped(s.path.string()) + ": clip name " + in_quotes(s.clip) + " is taken by " +
+            throw FileError(escaped(s.path.string()) + ": clip name " + in_quotes(s.clip) + " is taken by " +
                             escaped(it->second.string()) +
                             " (clips are named after the file stem, or the path below a folder)");
     return found;
 }
 
+// The first bad file with strict: its line and "(strict: nothing imported)".
+Hinted<FileError> strict_failure(const Phrase& why) {
+    return Hinted<FileError>(Phrase(why).add(" (").add(Option::strict).add(": nothing imported)"));
+}
+
 struct Parsed {
     io::BvhMotion motion;
     std::optional<io::BvhClipArrays> arrays;  // converted on the compute thread (small enough files)
-    std::optional<std::string> error;  // why the file is skipped
+    std::optional<Phrase> error;  // why the file is skipped
 };
 
 ImportResult import_files(const ImportJob& a, const JobControl& control) {
@@ -123,14 +127,13 @@ ImportResult import_files(const ImportJob& a, const JobControl& control) {
     std::vector<Skip> skips;
     const std::vector<Source> sources = collect(a.inputs, skips);
     if (!skips.empty() && a.strict)
-        throw UserError(escaped(skips.front().path.string()) + ": " + skips.front().why +
-                        " (--strict: nothing imported)");
+        throw strict_failure(escaped(skips.front().path.string()) + ": " + skips.front().why);
     if (observer)
-        for (const Skip& s : skips) observer->skipped(s.path, escaped(s.path.string()) + ": " + s.why);
+        for (const Skip& s : skips) observer->skipped(s.path, Phrase(escaped(s.path.string()) + ": " + s.why));
     if (sources.empty()) {
         if (!skips.empty())
-            throw UserError("none of the " + std::to_string(skips.size()) + " .bvh files found could be imported");
-        throw UserError("no .bvh files found in the given folders");
+            throw FileError("none of the " + std::to_string(skips.size()) + " .bvh files found could be imported");
+        throw FileError("no .bvh files found in the given folders");
     }
 
     std::vector<fs::path> files;
@@ -158,12 +161,13 @@ ImportResult import_files(const ImportJob& a, const JobControl& control) {
                     // Converted here, in parallel, unless larger than a block of write_bvh_clip.
                     parsed->arrays = io::convert_bvh_clip(parsed->motion, precision, std::size_t(64) << 20, w);
                 } catch (const io::BvhError& e) {
-                    parsed->error = e.what();
+                    const auto* hint = dynamic_cast<const OptionHint*>(&e);
+                    parsed->error = hint ? hint->line : Phrase(e.what());
                 }
             },
             [&, parsed, clip] {
                 if (parsed->error) {
-                    if (a.strict) throw UserError(*parsed->error + " (--strict: nothing imported)");
+                    if (a.strict) throw strict_failure(*parsed->error);
                     ++skipped;
                     if (observer) {
                         observer->skipped(src.path, *parsed->error);
@@ -196,7 +200,7 @@ ImportResult import_files(const ImportJob& a, const JobControl& control) {
                 api::check_cancelled(control, out);
             }};
     });
-    if (imported == 0) throw UserError("none of the " + std::to_string(sources.size() + skips.size()) + " files could be imported");
+    if (imported == 0) throw FileError("none of the " + std::to_string(sources.size() + skips.size()) + " files could be imported");
     w.commit();
     return ImportResult{imported, skipped, frames, max_joints};
 }
@@ -204,7 +208,7 @@ ImportResult import_files(const ImportJob& a, const JobControl& control) {
 }  // namespace
 
 ImportResult import_bvh(const ImportJob& job, const JobControl& control) {
-    return api::run_job(control, job.out, [&] { return import_files(job, control); });
+    return api::run_job("import", control, job.out, [&] { return import_files(job, control); });
 }
 
 }  // namespace qlift

@@ -121,7 +121,10 @@ public:
 ArchiveJobResult run_archive_job(const ArchiveJob& job) { return run_archive_job(job, JobControl{}); }
 
 ArchiveJobResult run_archive_job(const ArchiveJob& job, const JobControl& control) {
-    return api::run_job(control, job.out, [&] {
+    const char* name = job.op == ArchiveOperation::decompose     ? "decompose"
+                       : job.op == ArchiveOperation::reconstruct ? "reconstruct"
+                                                                 : "denoise";
+    return api::run_job(name, control, job.out, [&] {
         jobs::TransformRequest r;
         r.op = job.op == ArchiveOperation::decompose     ? jobs::Operation::decompose
                : job.op == ArchiveOperation::reconstruct ? jobs::Operation::reconstruct
@@ -140,7 +143,7 @@ ArchiveJobResult run_archive_job(const ArchiveJob& job, const JobControl& contro
                 t.tau = job.rule == ThresholdRule::fixed ? job.tau : 0;
                 t.shifts = job.shifts;
                 if (job.rule == ThresholdRule::fixed && !(job.tau >= 0))
-                    throw InputError("tau " + api::num(job.tau) + " is not a threshold (expected radians >= 0)");
+                    throw OptionError(Option::tau, api::num(job.tau), "is not a threshold (expected radians >= 0)");
             }
             r.thresholds = t;
             r.zero = 0;
@@ -174,7 +177,7 @@ DenoiseOptions automatic_denoise_options() noexcept {
 // ---- resample, features -------------------------------------------------------------------
 
 ResampleJobResult resample_archive(const ResampleJob& job, const JobControl& control) {
-    return api::run_job(control, job.out, [&] {
+    return api::run_job("resample", control, job.out, [&] {
         jobs::ResampleRequest r;
         r.in = job.in;
         r.out = job.out;
@@ -190,7 +193,7 @@ ResampleJobResult resample_archive(const ResampleJob& job, const JobControl& con
 }
 
 FeaturesJobResult features_archive(const FeaturesJob& job, const JobControl& control) {
-    return api::run_job(control, job.out, [&] {
+    return api::run_job("features", control, job.out, [&] {
         const FeaturesOptions& o = job.options;
         jobs::FeatureRequest r;
         r.in = job.in;

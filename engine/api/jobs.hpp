@@ -8,10 +8,12 @@
 //
 // Progress goes to a JobObserver (plain virtuals, called from the thread that writes, one call
 // at a time, in order); a CancelFlag stops a job between clips or blocks (Cancelled, nothing
-// left). Errors are the API's (InputError, FileError, OutOfMemory) with the command's one-line
-// messages (file, clip, dataset, what was expected); by default they name the API's options
-// ("overwrite replaces it"), with JobControl::wording = command_line the command's ("use
-// --force to overwrite"), as the qlift executable prints them.
+// left). Errors are base/errors.hpp's (InputError, FileError, OutOfMemory, Cancelled) with
+// one-line messages (file, clip, dataset, what was expected) that name options by their API
+// names; the structured ones (OptionError, OutputExists, and any error that is also an
+// OptionHint) let each front end rebuild the line in its own words (the qlift command: "use
+// --force to overwrite"). A bad argument or option is an InputError (OptionError naming the
+// option where one is at fault); a file that is missing, malformed or exists, a FileError.
 //
 // The library installs no signal handler: a program that wants SIGINT to stop a job calls
 // CancelFlag::request() from its own handler (async-signal-safe) or from another thread.
@@ -32,7 +34,7 @@
 
 namespace qlift {
 
-// ---- progress, cancellation, wording -------------------------------------------------------
+// ---- progress, cancellation ---------------------------------------------------------------
 
 /// One clip a job has finished (import: one file read). Each job fills the fields it knows (the
 /// others stay 0 / empty).
@@ -68,6 +70,10 @@ public:
     /// import: a file not imported; `message` is one line naming it (and the line) and why
     /// ("walk.bvh:12: expected ..."). Files found in folders are reported before started().
     virtual void skipped(const std::filesystem::path& /*file*/, const std::string& /*message*/) {}
+    /// The same line in pieces (base/errors.hpp's Phrase: the options it names, such as
+    /// max_bvh_bytes, kept apart) for an observer that names options its own way; by default
+    /// skipped(file, message.api()). The job calls this one.
+    virtual void skipped(const std::filesystem::path& file, const Phrase& message) { skipped(file, message.api()); }
 };
 
 /// A job's cancellation hook. request() is async-signal-safe (a lock-free atomic store): a
@@ -84,17 +90,9 @@ private:
     static_assert(std::atomic<bool>::is_always_lock_free);
 };
 
-/// Whose options the messages name.
-enum class Wording {
-    api,           ///< the API's: "exists (overwrite replaces it)", "shifts 9 must be ..."
-    command_line,  ///< the qlift command's: "exists (use --force to overwrite)", "--shifts 9 ...";
-                   ///< and memory running out where the job cannot say more is a plain std::bad_alloc
-};
-
 struct JobControl {
     JobObserver* observer = nullptr;
     const CancelFlag* cancel = nullptr;
-    Wording wording = Wording::api;
 };
 
 // ---- decompose, reconstruct, denoise an archive ---------------------------------------------
@@ -131,7 +129,7 @@ struct ArchiveJobResult {
     double noise = 0;  ///< denoise, automatic and threshold: estimated noise per axis, mean over joints (radians)
 };
 ArchiveJobResult run_archive_job(const ArchiveJob& job);
-/// The same with progress, cancellation and wording.
+/// The same with progress and cancellation.
 ArchiveJobResult run_archive_job(const ArchiveJob& job, const JobControl& control);
 
 /// The thresholds DenoiseMethod::automatic runs (method threshold with these fields gives the

@@ -33,18 +33,15 @@ int checked_denoise_levels(std::size_t frames, const DenoiseOptions& o) {
     const int levels = o.levels == 0 ? default_denoise_levels(frames) : o.levels;
     check_levels(frames, levels);
     if (o.method == DenoiseMethod::zero) {
-        if (o.zero < 0 || o.zero > levels)
-            throw InputError("zero " + std::to_string(o.zero) + " must be between 0 and levels " + std::to_string(levels));
+        check_zero(o.zero, levels);
     } else if (o.method == DenoiseMethod::threshold) {
-        if (o.shifts < 1 || (levels < 20 && o.shifts > (1 << levels)))
-            throw InputError("shifts " + std::to_string(o.shifts) + " must be between 1 and 2^levels = " +
-                             std::to_string(1 << std::min(levels, 20)));
+        check_shifts(o.shifts, levels);
         if (o.mode != ThresholdMode::hard && o.mode != ThresholdMode::soft) throw InputError("unknown threshold mode");
         if (o.rule != ThresholdRule::fixed && o.rule != ThresholdRule::universal && o.rule != ThresholdRule::sure &&
             o.rule != ThresholdRule::bayes)
             throw InputError("unknown threshold rule");
         if (o.rule == ThresholdRule::fixed && !(o.tau >= 0))
-            throw InputError("tau " + api::num(o.tau) + " is not a threshold (expected radians >= 0)");
+            throw OptionError(Option::tau, api::num(o.tau), "is not a threshold (expected radians >= 0)");
     }
     return levels;
 }
@@ -125,15 +122,12 @@ std::size_t check_unit_from(QuatView<const T> q, bool renormalize, const std::st
                                      std::to_string(j) + " (" + kComponent[k] + " = " + api::num(c[k]) + ")");
             const double norm = std::sqrt(n2);
             if (std::abs(norm - 1.0) <= unit_tolerance) continue;
-            if (renormalize && norm >= 1e-6) {
+            if (renormalize && norm >= renormalize_floor) {
                 ++off;
                 continue;
             }
-            throw InputError(what + "quaternion at frame " + std::to_string(f) + ", joint " + std::to_string(j) +
-                             " has norm " + api::num(norm) +
-                             (renormalize ? std::string(" (too small to renormalize)")
-                                          : " (expected 1 within " + api::num(unit_tolerance) +
-                                                (norm >= 1e-6 ? "; renormalize accepts it" : "") + ")"));
+            throw Hinted<InputError>(off_unit_refusal(
+                what + "quaternion at frame " + std::to_string(f) + ", joint " + std::to_string(j), norm, renormalize));
         }
     return off;
 }

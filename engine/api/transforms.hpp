@@ -30,14 +30,14 @@
 #include "base/levels.hpp"
 #include "base/scheme.hpp"
 #include "base/threshold.hpp"
+#include "base/unit_norm.hpp"
 #include "engine/parallel/exec.hpp"
 
 namespace qlift {
 
 inline constexpr const char* version = "0.1.0";
 
-/// Largest accepted | |q| - 1 | of an input quaternion (rotations and coefficients alike).
-inline constexpr double unit_tolerance = 1e-3;
+// unit_tolerance: the largest accepted | |q| - 1 | of an input quaternion (base/unit_norm.hpp).
 
 // ---- transforms over arrays ----------------------------------------------------------------
 

@@ -26,6 +26,18 @@ ThresholdOptions default_threshold_options() noexcept {
 Scheme default_denoise_scheme() noexcept { return Scheme::linear; }
 int default_denoise_levels(std::size_t frames) noexcept { return std::max(1, std::min(5, max_levels(frames))); }
 
+void check_shifts(int shifts, int levels, const std::string& where) {
+    if (shifts < 1 || (levels < 20 && shifts > (1 << levels)))
+        throw OptionError(Option::shifts, std::to_string(shifts),
+                          "must be between 1 and 2^levels = " + std::to_string(1 << std::min(levels, 20)), where);
+}
+
+void check_zero(int zero, int levels, const std::string& where) {
+    if (zero < 0 || zero > levels)
+        throw OptionError(Option::zero, std::to_string(zero),
+                          Phrase("must be between 0 and ").add(Option::levels).add(" " + std::to_string(levels)), where);
+}
+
 namespace {
 
 template <class A>

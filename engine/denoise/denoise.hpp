@@ -44,10 +44,12 @@
 #include <cstddef>
 #include <memory>
 #include <stdexcept>
+#include <string>
 #include <string_view>
 #include <optional>
 #include <vector>
 
+#include "base/errors.hpp"
 #include "base/scheme.hpp"
 #include "base/threshold.hpp"  // ThresholdMode, ThresholdRule and their names
 #include "engine/transform/frame_blocks.hpp"
@@ -74,6 +76,13 @@ struct ThresholdOptions {
 ThresholdOptions default_threshold_options() noexcept;
 Scheme default_denoise_scheme() noexcept;
 int default_denoise_levels(std::size_t frames) noexcept;
+
+/// The checks of a denoising's options that need the levels a clip gets (base/errors.hpp's
+/// OptionError, `where` naming the file and clip or empty): 1 <= shifts <= 2^levels ("shifts 9
+/// must be between 1 and 2^levels = 8"), 0 <= zero <= levels ("zero 3 must be between 0 and
+/// levels 2"). Every front end's check is this one.
+void check_shifts(int shifts, int levels, const std::string& where = {});
+void check_zero(int zero, int levels, const std::string& where = {});
 
 struct ThresholdReport {
     std::vector<double> noise;  ///< per lane: estimated sigma per axis, radians

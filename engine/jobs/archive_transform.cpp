@@ -29,9 +29,11 @@ std::string_view operation_gerund(Operation op) noexcept {
 
 OutOfMemory::OutOfMemory(Operation o, const std::filesystem::path& file, const std::string& clip, std::size_t frames,
                          std::size_t joint_count)
-    : op(o), block_frames(frames), joints(joint_count),
-      message_("out of memory while " + std::string(operation_gerund(o)) + " clip '" + clip + "' of " + file.string() +
-               " (blocks of " + std::to_string(frames) + " frames x " + std::to_string(joint_count) + " joints)") {}
+    : qlift::OutOfMemory("out of memory while " + std::string(operation_gerund(o)) + " clip '" + clip + "' of " +
+                             file.string() + " (blocks of " + std::to_string(frames) + " frames x " +
+                             std::to_string(joint_count) + " joints)",
+                         frames),
+      op(o), joints(joint_count) {}
 
 namespace {
 
@@ -41,7 +43,7 @@ void in_clip(const fs::path& file, const std::string& clip, F&& f) {
     try {
         f();
     } catch (const TransformError& e) {
-        throw UserError(where(file, clip) + ": " + e.what());
+        throw InputError(where(file, clip) + ": " + e.what());
     }
 }
 
@@ -438,7 +440,7 @@ struct MemoryContext {
     void run(F&& f) const {
         try {
             f();
-        } catch (const OutOfMemory&) {
+        } catch (const qlift::OutOfMemory&) {
             throw;
         } catch (const std::bad_alloc&) {
             throw OutOfMemory(op, file, clip, block_frames, joints);
@@ -534,25 +536,19 @@ TransformResult transform_archive(const TransformRequest& r, TransformProgress* 
         if (r.op == Operation::denoise && r.thresholds && levels == 0) levels = default_denoise_levels(info.frames);
         if (r.op == Operation::reconstruct) {
             if (!info.wavelet)
-                throw UserError(where(r.in, c) + ": no wavelet group to reconstruct from (make one with qlift decompose)");
+                throw FileError(where(r.in, c) + ": no wavelet group to reconstruct from (make one with qlift decompose)");
             const auto stored = parse_scheme(info.wavelet->scheme);
             if (!stored)
-                throw UserError(where(r.in, c) + ", group 'wavelet': unknown scheme '" + info.wavelet->scheme +
+                throw FileError(where(r.in, c) + ", group 'wavelet': unknown scheme '" + info.wavelet->scheme +
                                 "' (expected haar or linear)");
             scheme = *stored;
             levels = info.wavelet->levels;
         } else {
-            in_clip(r.in, c, [&] {
-                check_levels(info.frames, levels);
-                if (r.op == Operation::denoise && r.thresholds) {
-                    const int shifts = r.thresholds->shifts;
-                    if (shifts < 1 || (levels < 20 && shifts > (1 << levels)))
-                        throw TransformError("--shifts " + std::to_string(shifts) + " must be between 1 and 2^levels = " +
-                                             std::to_string(1 << std::min(levels, 20)));
-                } else if (r.op == Operation::denoise && (r.zero < 0 || r.zero > levels))
-                    throw TransformError("--zero " + std::to_string(r.zero) + " must be between 0 and --levels " +
-                                         std::to_string(levels));
-            });
+            in_clip(r.in, c, [&] { check_levels(info.frames, levels); });
+            if (r.op == Operation::denoise && r.thresholds)
+                check_shifts(r.thresholds->shifts, levels, where(r.in, c));
+            else if (r.op == Operation::denoise)
+                check_zero(r.zero, levels, where(r.in, c));
         }
         Task task;
         with_precision(info.precision, [&]<class T>() { task = clip_task_of<T>(job, c, info, scheme, levels); });

@@ -88,20 +88,17 @@ public:
 /// Memory ran out while a clip was transformed: what() names the operation, the clip, the file
 /// and the blocks' shape ("out of memory while denoising clip 'c' of big.h5 (blocks of 50000
 /// frames x 31 joints)"); the fields let a caller say what to change.
-class OutOfMemory : public std::bad_alloc {
+class OutOfMemory : public qlift::OutOfMemory {
 public:
     OutOfMemory(Operation op, const std::filesystem::path& file, const std::string& clip, std::size_t block_frames,
                 std::size_t joints);
-    const char* what() const noexcept override { return message_.what(); }
     Operation op;
-    std::size_t block_frames, joints;
-
-private:
-    std::runtime_error message_;  // a copy that cannot throw
+    std::size_t joints;
 };
 
-/// Runs the job. Throws UserError (bad input, phrased for the user; no output is left),
-/// io::ArchiveError, OutOfMemory. The output is complete and renamed into place on return.
+/// Runs the job. Throws InputError (bad levels; OptionError for shifts or zero out of range for a
+/// clip), FileError (a malformed archive, an existing output: OutputExists), OutOfMemory; no
+/// output is left. The output is complete and renamed into place on return.
 TransformResult transform_archive(const TransformRequest& request, TransformProgress* progress = nullptr);
 
 }  // namespace qlift::jobs

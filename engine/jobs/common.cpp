@@ -14,20 +14,20 @@ std::string where(const fs::path& file, const std::string& clip) {
 std::vector<std::string> selected_clips(const io::ArchiveReader& in, const std::vector<std::string>& names) {
     const std::vector<std::string> all = in.clips();
     if (names.empty()) {
-        if (all.empty()) throw UserError(in.path().string() + ": the archive holds no clips");
+        if (all.empty()) throw FileError(in.path().string() + ": the archive holds no clips");
         return all;
     }
     const std::set<std::string> have(all.begin(), all.end());
     std::set<std::string> seen;
     for (const auto& c : names) {
-        if (!seen.insert(c).second) throw UserError(in.path().string() + ": clip '" + c + "' is selected twice");
+        if (!seen.insert(c).second) throw FileError(in.path().string() + ": clip '" + c + "' is selected twice");
         if (!have.count(c)) {
             std::string list;
             for (const auto& a : all) {
                 if (!list.empty()) list += ", ";
                 list += a;
             }
-            throw UserError(in.path().string() + ": no clip '" + c + "' (clips: " + (list.empty() ? "none" : list) + ")");
+            throw FileError(in.path().string() + ": no clip '" + c + "' (clips: " + (list.empty() ? "none" : list) + ")");
         }
     }
     return names;
@@ -50,7 +50,7 @@ void check_room(const fs::path& out, const std::vector<fs::path>& inputs, double
         else std::snprintf(buf, sizeof buf, "%.1f MB", b / 1e6);
         return std::string(buf);
     };
-    throw UserError(out.string() + ": its folder has " + gb(double(room.available)) + " free, and this output needs about " +
+    throw FileError(out.string() + ": its folder has " + gb(double(room.available)) + " free, and this output needs about " +
                     gb(needed) + " (an estimate from the input's size); free some space or write it elsewhere");
 }
 

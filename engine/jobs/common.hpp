@@ -1,7 +1,7 @@
 #pragma once
-// What every archive job shares: user-facing errors, clip selection, the room check, thread
-// counts and precision dispatch. No printing and no command-line vocabulary: the CLI and a
-// future Python module phrase options their own way.
+// What every archive job shares: clip selection, the room check, thread counts and precision
+// dispatch. No printing and no command-line vocabulary: errors are base/errors.hpp's, and the
+// CLI and the Python module phrase options their own way.
 
 #include <cstddef>
 #include <filesystem>
@@ -9,25 +9,22 @@
 #include <string>
 #include <vector>
 
+#include "base/errors.hpp"
+#include "base/text.hpp"
 #include "io/archive.hpp"
 
 namespace qlift::jobs {
 
 namespace fs = std::filesystem;
 
-/// An error already phrased for the user (one line: file, clip, what was expected).
-struct UserError : std::runtime_error {
-    using std::runtime_error::runtime_error;
-};
-
 /// "<file>: clip '<clip>'"
 std::string where(const fs::path& file, const std::string& clip);
 
 /// The named clips of `in` in the order given (every clip, sorted, when `names` is empty);
-/// UserError for an unknown or repeated name, or an empty archive.
+/// FileError for an unknown or repeated name, or an empty archive.
 std::vector<std::string> selected_clips(const io::ArchiveReader& in, const std::vector<std::string>& names);
 
-/// Refuses (UserError) to start an output that would not fit: when the free space in OUT's
+/// Refuses (FileError) to start an output that would not fit: when the free space in OUT's
 /// folder is below `factor` times the size of `inputs` (an estimate of the output's size).
 /// Failing early beats failing late: a write that fails midway can crash Debian's HDF5.
 void check_room(const fs::path& out, const std::vector<fs::path>& inputs, double factor);

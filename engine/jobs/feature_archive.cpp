@@ -42,17 +42,19 @@ bool is_csv(const std::filesystem::path& p) {
 
 FeatureResult features_archive(const FeatureRequest& r, FeatureProgress* progress) {
     const FeatureOptions& o = r.options;
-    if (!std::isfinite(o.rate) || o.rate <= 0) throw UserError("the rate must be a finite number of Hz > 0, got " + num(o.rate));
-    if (o.levels < 1 || o.levels > 16) throw UserError("levels must be 1 to 16, got " + std::to_string(o.levels));
-    if (r.hop && !r.window) throw UserError("a hop needs a window");
-    if (r.window && (!std::isfinite(*r.window) || *r.window <= 0)) throw UserError("the window must be > 0 seconds");
-    if (r.hop && (!std::isfinite(*r.hop) || *r.hop <= 0)) throw UserError("the hop must be > 0 seconds");
+    if (!std::isfinite(o.rate) || o.rate <= 0) throw OptionError(Option::rate, num(o.rate), "is not a finite number of Hz > 0");
+    if (o.levels < 1 || o.levels > 16) throw OptionError(Option::levels, num(o.levels), "is out of range; expected 1 to 16");
+    if (r.hop && !r.window) throw OptionError(Option::hop, num(*r.hop), "needs a window");
+    if (r.window && (!std::isfinite(*r.window) || *r.window <= 0))
+        throw OptionError(Option::window, num(*r.window), "is not a number of seconds > 0");
+    if (r.hop && (!std::isfinite(*r.hop) || *r.hop <= 0))
+        throw OptionError(Option::hop, num(*r.hop), "is not a number of seconds > 0");
     const std::size_t win = r.window ? std::max<std::size_t>(1, std::size_t(std::llround(*r.window * o.rate))) : 0;
     const std::size_t hop = r.window ? std::max<std::size_t>(1, std::size_t(std::llround((r.hop ? *r.hop : *r.window) * o.rate))) : 0;
 
     // Refused before any work (the writer checks again when it commits).
     if (!r.overwrite && std::filesystem::exists(r.out))
-        throw UserError(r.out.string() + ": exists (use --force to overwrite)");
+        throw OutputExists(r.out, true);
     const io::ArchiveReader in(r.in);
     const std::vector<std::string> clips = selected_clips(in, r.clips);
 
@@ -67,19 +69,23 @@ FeatureResult features_archive(const FeatureRequest& r, FeatureProgress* progres
         std::vector<int> pars;
         if (o.frame != JointFrame::local) {
             if (!in.has_dataset(c, "parents"))
-                throw UserError(where(r.in, c) + ": dataset 'parents' missing (rotations relative to the root need the "
-                                "hierarchy; use --frame local)");
+                throw Hinted<FileError>(Phrase(where(r.in, c) + ": dataset 'parents' missing (rotations relative to the "
+                                               "root need the hierarchy; use ")
+                                            .add(Option::frame)
+                                            .add(" local)"));
             for (std::int32_t p : in.read_dataset<std::int32_t>(c, "parents")) pars.push_back(int(p));
         }
         if (joints.empty()) joints = names, parents = pars;
         else if (names != joints || pars != parents)
-            throw UserError(where(r.in, c) + ": its skeleton (" + std::to_string(i.joints) + " joints, first '" + names[0] +
-                            "') differs from clip '" + clips[0] + "' (" + std::to_string(joints.size()) + " joints, first '" +
-                            joints[0] + "'); features need one skeleton per run: select clips of one skeleton with --clip");
+            throw Hinted<InputError>(Phrase(where(r.in, c) + ": its skeleton (" + std::to_string(i.joints) +
+                                            " joints, first '" + names[0] + "') differs from clip '" + clips[0] + "' (" +
+                                            std::to_string(joints.size()) + " joints, first '" + joints[0] +
+                                            "'); features need one skeleton per run: select clips of one skeleton with ")
+                                         .add(Option::clips));
         if (win) {
             const std::size_t n = resampled_frames(i.frames, i.frame_rate, o.rate);
             if (win > n)
-                throw UserError(where(r.in, c) + ": the window of " + num(*r.window) + " s (" + std::to_string(win) +
+                throw InputError(where(r.in, c) + ": the window of " + num(*r.window) + " s (" + std::to_string(win) +
                                 " frames at " + num(o.rate) + " Hz) is longer than the clip (" + std::to_string(n) +
                                 " frames at " + num(o.rate) + " Hz, " + num(double(i.frames) / i.frame_rate) + " s)");
         }
@@ -89,7 +95,7 @@ FeatureResult features_archive(const FeatureRequest& r, FeatureProgress* progres
     try {
         table.columns = feature_columns(feature_lane_names(joints, parents, o.frame), o.levels);
     } catch (const std::invalid_argument& e) {
-        throw UserError(where(r.in, clips[0]) + ": " + e.what());
+        throw FileError(where(r.in, clips[0]) + ": " + e.what());
     }
     // The columns kept (the default set, or all), from the full set window_features computes.
     const std::size_t full = table.columns.size();

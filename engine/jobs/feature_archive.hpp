@@ -6,7 +6,7 @@
 //
 // All clips must share one skeleton (the same joint count and joint_names, or the same count
 // where names are absent): columns are named by joint, and a row of another skeleton would not
-// fit them. Otherwise UserError names the first clip that differs (select clips with --clip).
+// fit them. Otherwise an InputError names the first clip that differs.
 
 #include <cstddef>
 #include <filesystem>
@@ -49,8 +49,8 @@ public:
     virtual void clip_done(const FeatureClip& /*clip*/) {}
 };
 
-/// Throws UserError (a bad option, a window longer than a clip, mixed skeletons, ...; nothing is
-/// written) or io::ArchiveError.
+/// Throws OptionError (a bad option), InputError (a window longer than a clip, mixed skeletons),
+/// FileError (a malformed archive, an existing output: OutputExists); nothing is written.
 FeatureResult features_archive(const FeatureRequest& request, FeatureProgress* progress = nullptr);
 
 }  // namespace qlift::jobs

@@ -13,7 +13,7 @@ namespace qlift::jobs {
 
 ResampleResult resample_archive(const ResampleRequest& r, ResampleProgress* progress) {
     if (!std::isfinite(r.rate) || r.rate <= 0)
-        throw UserError("the rate must be a finite number of Hz > 0, got " + std::to_string(r.rate));
+        throw OptionError(Option::rate, num(r.rate), "is not a finite number of Hz > 0");
     const io::ArchiveReader in(r.in);
     const std::vector<std::string> clips = selected_clips(in, r.clips);
     double growth = 1;
@@ -46,7 +46,7 @@ ResampleResult resample_archive(const ResampleRequest& r, ResampleProgress* prog
         try {
             st->frames_out = resampled_frames(info.frames, info.frame_rate, r.rate);
         } catch (const ResampleError& e) {
-            throw UserError(where(r.in, clip) + ": " + e.what());
+            throw InputError(where(r.in, clip) + ": " + e.what());
         }
         // Translations [frames, joints, 3] are resampled; a dataset of that name with another
         // first dimension is carried through as it is.
@@ -72,7 +72,7 @@ ResampleResult resample_archive(const ResampleRequest& r, ResampleProgress* prog
                 try {
                     *q = resample(*q, st->rate_in, r.rate, o);
                 } catch (const ResampleError& e) {
-                    throw UserError(where(r.in, clip) + ": " + e.what());
+                    throw InputError(where(r.in, clip) + ": " + e.what());
                 }
                 if (st->translations) {
                     const std::size_t width = trans->size() / st->frames_in;

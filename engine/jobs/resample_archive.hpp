@@ -45,7 +45,8 @@ public:
     virtual void clip_done(const ResampledClip& /*clip*/) {}
 };
 
-/// Throws UserError (bad rate, unknown clip, ...; no output left) or io::ArchiveError.
+/// Throws OptionError (a bad rate), FileError (an unknown clip, a malformed archive, an existing
+/// output: OutputExists); no output is left.
 ResampleResult resample_archive(const ResampleRequest& request, ResampleProgress* progress = nullptr);
 
 }  // namespace qlift::jobs

@@ -13,16 +13,17 @@
 #include "base/levels.hpp"
 #include "engine/parallel/exec.hpp"
 #include "engine/transform/planes.hpp"
+#include "base/errors.hpp"
 #include "base/scheme.hpp"
 #include "kernels/dispatch.hpp"  // Direction, LevelHooks
 
 namespace qlift {
 
 /// Bad arguments to a transform (too many levels, K > levels, an architecture the CPU lacks):
-/// what() says what was asked and what is allowed.
-class TransformError : public std::invalid_argument {
+/// what() says what was asked and what is allowed. An InputError (base/errors.hpp).
+class TransformError : public InputError {
 public:
-    using std::invalid_argument::invalid_argument;
+    using InputError::InputError;
 };
 
 /// Runs f inside the process's oneTBB arena of `threads` threads (threads >= 2), the one the

@@ -461,7 +461,7 @@ TEST(ApiFiles, BvhArchiveWriteAndReadBack) {
     EXPECT_EQ(a.strings("walk", "joint_names"), c.joint_names);
     EXPECT_EQ(a.rotations<double>("walk").data, c.rotations);
     EXPECT_EQ(error_of([&] { ArchiveOutput again(dir / "a.h5"); }),
-              "FileError: " + (dir / "a.h5").string() + ": exists (overwrite replaces it)");
+              "FileError: " + (dir / "a.h5").string() + ": exists");  // OutputExists: the front ends add how to replace it
     EXPECT_EQ(error_of([&] { Archive missing(dir / "missing.h5"); }).rfind("FileError: " + (dir / "missing.h5").string(), 0), 0u);
     EXPECT_EQ(error_of([&] { read_bvh(dir / "missing.bvh"); }).rfind("FileError: " + (dir / "missing.bvh").string(), 0), 0u);
 }

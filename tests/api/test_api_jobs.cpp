@@ -1,7 +1,7 @@
 // The archive jobs of the public API (engine/api/jobs.hpp): import, denoise, resample, features
 // and export of an archive give what the per-array API computes on the same rotations; the
 // observer sees every clip, block and skipped file; a CancelFlag stops a job with nothing left;
-// messages come in the API's or the command's wording.
+// an existing output is an OutputExists.
 
 #include <bit>
 #include <cmath>
@@ -131,7 +131,7 @@ TEST(ApiJobs, ImportStoresReadBvhValuesInEveryPrecisionAndStorage) {
 }
 
 // A bad file in a folder is reported and skipped; strict refuses the whole import; an existing
-// output is refused in the API's wording or the command's.
+// output is refused as OutputExists.
 TEST(ApiJobs, ImportSkipsBadFilesAndWordsErrorsForItsCaller) {
     testing::TempDir dir("api-jobs");
     fs::create_directories(dir / "in");
@@ -167,14 +167,10 @@ TEST(ApiJobs, ImportSkipsBadFilesAndWordsErrorsForItsCaller) {
     try {
         import_bvh(job);
         ADD_FAILURE() << "an existing output was replaced without overwrite";
-    } catch (const FileError& e) {
-        EXPECT_NE(std::string(e.what()).find("(overwrite replaces it)"), std::string::npos) << e.what();
-    }
-    try {
-        import_bvh(job, {.wording = Wording::command_line});
-        ADD_FAILURE() << "an existing output was replaced without overwrite";
-    } catch (const FileError& e) {
-        EXPECT_NE(std::string(e.what()).find("(use --force to overwrite)"), std::string::npos) << e.what();
+    } catch (const OutputExists& e) {  // structured: each front end says how to replace it
+        EXPECT_EQ(std::string(e.what()), job.out.string() + ": exists");
+        EXPECT_EQ(e.path, job.out);
+        EXPECT_TRUE(e.replaceable);
     }
 }
 

@@ -1093,7 +1093,7 @@ TEST(ArchiveErrors, NonFiniteAndNonUnitRotations) {
         ArchiveReader r(p);
         expect_error([&] { r.rotations<float>("walk"); },
                      {p.string() + ": clip 'walk', dataset 'rotations': quaternion at frame 12, joint 3 has norm 1.25 "
-                                   "(expected 1 within 0.001; --renormalize accepts it)"});
+                                   "(expected 1 within 0.001; renormalize accepts it)"});
     }
     {   // just inside the tolerance is accepted
         auto q = unit_quats<double>(2, 1, 7);
@@ -1166,14 +1166,25 @@ TEST(ArchiveWriterTest, ExistingDestWithoutOverwrite) {
     const fs::path p = dir / "out.h5";
     write_simple(p);
     const std::string before = slurp(p);
-    EXPECT_EQ(expect_error([&] { ArchiveWriter w(p, false); }, {}),
-              p.string() + ": exists (use --force to overwrite)");
+    try {
+        ArchiveWriter w(p, false);
+        ADD_FAILURE() << "an existing archive was opened without overwrite";
+    } catch (const qlift::OutputExists& e) {
+        EXPECT_EQ(std::string(e.what()), p.string() + ": exists");
+        EXPECT_TRUE(e.replaceable);
+    }
     EXPECT_EQ(slurp(p), before);
     EXPECT_EQ(entries(dir.path()), std::vector<std::string>{"out.h5"});
     // A file that is not an archive is never replaced: the refusal says so (test_archive_atomic).
     write_text(p, "precious");
-    EXPECT_EQ(expect_error([&] { ArchiveWriter w(p, false); }, {}),
-              p.string() + ": exists and is not a qlift archive (not an HDF5 file): never replaced, even with --force");
+    try {
+        ArchiveWriter w(p, false);
+        ADD_FAILURE() << "a file that is not an archive was opened";
+    } catch (const qlift::OutputExists& e) {
+        EXPECT_EQ(std::string(e.what()), p.string() + ": exists (is not a qlift archive (not an HDF5 file))");
+        EXPECT_FALSE(e.replaceable);
+        EXPECT_EQ(e.why, "is not a qlift archive (not an HDF5 file)");
+    }
 }
 
 TEST(ArchiveWriterTest, DestroyedWithoutCommitLeavesTheFolderAsItWas) {

@@ -38,7 +38,7 @@ void write_text(const fs::path& p, const std::string& text) {
 }
 
 /// Runs fn, expects an exception of type E whose one-line message contains every phrase.
-template <class E = ArchiveError>
+template <class E = qlift::OutputExists>
 std::string expect_error(const std::function<void()>& fn, const std::vector<std::string>& phrases) {
     try {
         fn();
@@ -127,7 +127,7 @@ TEST(ArchiveAtomic, FileWrittenThroughADescriptor) {
         AtomicFile out(dir / "b.bvh", false);
         ASSERT_EQ(::write(out.create(), "new", 3), 3);
         write_text(dir / "b.bvh", "theirs");
-        expect_error<AtomicFileError>([&] { out.commit(); }, {"b.bvh", "was created by another program"});
+        expect_error<qlift::OutputExists>([&] { out.commit(); }, {"b.bvh", "was created by another program"});
     }
     EXPECT_EQ(slurp(dir / "b.bvh"), "theirs");
     {
@@ -136,7 +136,7 @@ TEST(ArchiveAtomic, FileWrittenThroughADescriptor) {
         out.commit();
     }
     EXPECT_EQ(slurp(dir / "b.bvh"), "new");
-    expect_error<AtomicFileError>([&] { AtomicFile out(dir / "b.bvh", false); }, {"b.bvh", "exists (use --force"});
+    expect_error<qlift::OutputExists>([&] { AtomicFile out(dir / "b.bvh", false); }, {"b.bvh", ": exists"});
     EXPECT_EQ(entries(dir.path()), (std::vector<std::string>{"b.bvh", "motion.bvh"}));
 }
 
@@ -150,9 +150,9 @@ TEST(ArchiveAtomic, NonArchiveIsNeverReplacedEvenWithOverwrite) {
     raw_hdf5(other, "something else");
     const std::string plain_bytes = slurp(plain), other_bytes = slurp(other);
     for (bool overwrite : {false, true}) {
-        expect_error([&] { ArchiveWriter w(text, overwrite); }, {text.string(), "not a qlift archive", "even with --force"});
-        expect_error([&] { ArchiveWriter w(plain, overwrite); }, {plain.string(), "not a qlift archive", "even with --force"});
-        expect_error([&] { ArchiveWriter w(other, overwrite); }, {other.string(), "not a qlift archive", "even with --force"});
+        expect_error([&] { ArchiveWriter w(text, overwrite); }, {text.string(), "exists (is not a qlift archive"});
+        expect_error([&] { ArchiveWriter w(plain, overwrite); }, {plain.string(), "exists (is not a qlift archive"});
+        expect_error([&] { ArchiveWriter w(other, overwrite); }, {other.string(), "exists (is not a qlift archive"});
     }
     EXPECT_EQ(slurp(text), "precious");
     EXPECT_TRUE(slurp(plain) == plain_bytes);
@@ -168,7 +168,7 @@ TEST(ArchiveAtomic, ArchiveIsReplacedOnlyWithOverwriteAndNotIfItBecameANonArchiv
         small_archive(w);
         w.commit();
     }
-    expect_error([&] { ArchiveWriter w(p, false); }, {p.string(), "exists (use --force to overwrite)"});
+    expect_error([&] { ArchiveWriter w(p, false); }, {p.string() + ": exists"});
     {
         ArchiveWriter w(p, true);
         small_archive(w);
@@ -180,7 +180,7 @@ TEST(ArchiveAtomic, ArchiveIsReplacedOnlyWithOverwriteAndNotIfItBecameANonArchiv
         ArchiveWriter w(p, true);
         small_archive(w);
         write_text(p, "replaced by a text meanwhile");
-        expect_error([&] { w.commit(); }, {p.string(), "not a qlift archive", "even with --force"});
+        expect_error([&] { w.commit(); }, {p.string(), "exists (is not a qlift archive"});
     }
     EXPECT_EQ(slurp(p), "replaced by a text meanwhile");
     EXPECT_EQ(entries(dir.path()), std::vector<std::string>{"out.h5"});

@@ -355,10 +355,10 @@ TEST(ArchiveWaveletCoefficients, OffUnitRefusedOrCountedNonFiniteRefused) {
     ArchiveReader r(p);
     EXPECT_EQ(error_of([&] { (void)r.wavelet<float>("c"); }),
               p.string() + ": clip 'c', dataset 'wavelet/coarse': quaternion at row 137, joint 0 has norm 1.25 "
-                           "(expected 1 within 0.001; reconstruct --renormalize accepts it)");
+                           "(expected 1 within 0.001; reconstruct renormalize accepts it)");
     EXPECT_EQ(error_of([&] { (void)r.wavelet_rows<double>("c", 0, 130, 8); }),
               p.string() + ": clip 'c', dataset 'wavelet/coarse': quaternion at row 137, joint 0 has norm 1.25 "
-                           "(expected 1 within 0.001; reconstruct --renormalize accepts it)");
+                           "(expected 1 within 0.001; reconstruct renormalize accepts it)");
     std::size_t off = 0;
     const auto w = r.wavelet<double>("c", &off);
     EXPECT_EQ(off, 1u);

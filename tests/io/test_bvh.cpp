@@ -716,9 +716,15 @@ TEST(BvhHostile, SizeCapStatesTheLimitAndTheWayAround) {
         read_bvh(path, std::uint64_t(1) << 20);
         FAIL() << "no error";
     } catch (const BvhError& e) {
+        // The option in the API's words; the command phrases it ("qlift import --max-bvh-mib N").
         EXPECT_EQ(std::string(e.what()), path + ": the file is " + std::to_string(size) +
-                                             " bytes, more than the 1 MiB a BVH file may have (qlift import "
-                                             "--max-bvh-mib N raises the limit)");
+                                             " bytes, more than the 1 MiB a BVH file may have (max_bvh_bytes "
+                                             "raises the limit)");
+        const auto* hint = dynamic_cast<const qlift::OptionHint*>(&e);
+        ASSERT_NE(hint, nullptr);
+        EXPECT_EQ(hint->line.phrased([](qlift::Option o) {
+            return o == qlift::Option::max_bvh_bytes ? std::string("MAX") : std::string("?");
+        }), path + ": the file is " + std::to_string(size) + " bytes, more than the 1 MiB a BVH file may have (MAX raises the limit)");
     }
     EXPECT_EQ(read_bvh(path, size).frames, 2998u);  // exactly at the limit is fine
 }

@@ -826,7 +826,7 @@ TEST(WriteBvh, ExistingFileKeptUnlessOverwrite) {
     {
         std::ofstream(dir / "a.bvh") << "precious";
     }
-    EXPECT_THROW(write_bvh(dir / "a.bvh", small_motion()), BvhWriteError);
+    EXPECT_THROW(write_bvh(dir / "a.bvh", small_motion()), qlift::OutputExists);
     EXPECT_EQ(slurp(dir / "a.bvh"), "precious");
     EXPECT_EQ(entries(dir.path()), std::vector<std::string>{"a.bvh"});
     write_bvh(dir / "a.bvh", small_motion(), /*overwrite=*/true);

@@ -183,7 +183,7 @@ TEST(ExportAtomicSet, UncommittedSetLeavesNothingCommittedSetAppearsWhole) {
         // An existing folder: files move in; without overwrite an existing one is refused.
         qlift::io::BvhFileSet set(base / "a" / "out", false);
         std::ofstream(set.folder() / "x.bvh") << "new";
-        EXPECT_THROW(set.commit(), qlift::io::BvhWriteError);
+        EXPECT_THROW(set.commit(), qlift::OutputExists);
     }
     EXPECT_EQ(slurp(base / "a" / "out" / "x.bvh"), "x");
     EXPECT_EQ(count_files(base / "a" / "out"), 2u);

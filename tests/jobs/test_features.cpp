@@ -246,7 +246,7 @@ TEST_F(FeatureJob, RefusesAWindowLongerThanAClipAndLeavesNothing) {
     r.in = archive();
     r.out = dir / "f.h5";
     r.window = 10;  // the clip is 9.18 s
-    EXPECT_THROW(jobs::features_archive(r), jobs::UserError);
+    EXPECT_THROW(jobs::features_archive(r), InputError);
     EXPECT_FALSE(std::filesystem::exists(r.out));
 }
 

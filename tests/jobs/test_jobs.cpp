@@ -126,7 +126,7 @@ TEST_F(Jobs, ARepeatedOrUnknownClipIsRefusedBeforeAnyOutput) {
         try {
             jobs::transform_archive(r);
             ADD_FAILURE() << message;
-        } catch (const jobs::UserError& e) {
+        } catch (const FileError& e) {
             EXPECT_NE(std::string(e.what()).find(message), std::string::npos) << e.what();
         }
         EXPECT_FALSE(std::filesystem::exists(r.out));

@@ -275,10 +275,10 @@ def test_threshold_methods_bitwise_the_cli(tmp_path, precision):
         qlift.denoise_archive(src, tmp_path / "job.h5")
     code, err = cli_error("denoise", src, tmp_path / "job.h5")
     assert err.endswith("exists (use --force to overwrite)"), err
-    # (per clip, so named with the file and clip: OSError, as every error of an archive job)
-    with pytest.raises(OSError, match=r"in\.h5: clip 'cmu_131_03': shifts 9 must be between 1 and 2\^levels = 8$"):
+    # (per clip, so named with the file and clip; a bad option: ValueError, as in denoise())
+    with pytest.raises(ValueError, match=r"in\.h5: clip 'cmu_131_03': shifts 9 must be between 1 and 2\^levels = 8$"):
         qlift.denoise_archive(src, tmp_path / "y.h5", levels=3, shifts=9)
-    with pytest.raises(OSError, match=r"in\.h5: clip 'cmu_131_03': zero 3 must be between 0 and levels 2$"):
+    with pytest.raises(ValueError, match=r"in\.h5: clip 'cmu_131_03': zero 3 must be between 0 and levels 2$"):
         qlift.denoise_archive(src, tmp_path / "y.h5", levels=2, zero=3)
 
 

@@ -1,6 +1,6 @@
 #pragma once
-// The API boundary (engine/api/qlift.hpp): every internal exception becomes a public one with the
-// same one-line message. Internal to the library.
+// The API boundary (engine/api/qlift.hpp): the layers throw base/errors.hpp's types; here memory
+// running out becomes OutOfMemory with the job's words. Internal to the library.
 
 #include <locale>
 #include <new>
@@ -12,14 +12,15 @@
 
 namespace qlift::api {
 
-/// Runs f, rethrowing internal exceptions as InputError, FileError or OutOfMemory.
+/// Runs f, rethrowing a std::bad_alloc as OutOfMemory (and the standard library's exceptions as
+/// InputError or FileError).
 template <class F>
 decltype(auto) translated(F&& f);
 
-/// Rethrows the exception being handled as a public one (call from a catch block). With
-/// `command_line` (JobControl::wording) messages keep the command's option names and a plain
-/// std::bad_alloc stays one.
-[[noreturn]] void rethrow_public(bool command_line = false);
+/// Rethrows the exception being handled as a public one (call from a catch block); a plain
+/// std::bad_alloc becomes OutOfMemory("out of memory while running qlift <job>"), or "out of
+/// memory" without a job.
+[[noreturn]] void rethrow_public(const char* job = nullptr);
 
 template <class F>
 decltype(auto) translated(F&& f) {

@@ -1,7 +1,6 @@
 #pragma once
 // What every archive job of the API does around the jobs layer (engine/api/jobs.hpp): the
-// cancellation check and the translation of internal exceptions in the job's wording. Internal
-// to the library.
+// cancellation check and memory running out said in the job's words. Internal to the library.
 
 #include <filesystem>
 
@@ -13,15 +12,15 @@ namespace qlift::api {
 /// Throws Cancelled if the job's CancelFlag is raised; `out` is the job's output.
 void check_cancelled(const JobControl& c, const std::filesystem::path& out);
 
-/// Runs the job f: cancelled before it starts if asked, its exceptions made public ones in the
-/// job's wording (a Cancelled passes as it is).
+/// Runs the job f, named `job` ("denoise", as the command): cancelled before it starts if
+/// asked, memory running out an OutOfMemory that names the job.
 template <class F>
-decltype(auto) run_job(const JobControl& c, const std::filesystem::path& out, F&& f) {
+decltype(auto) run_job(const char* job, const JobControl& c, const std::filesystem::path& out, F&& f) {
     try {
         check_cancelled(c, out);
         return f();
     } catch (...) {
-        rethrow_public(c.wording == Wording::command_line);
+        rethrow_public(job);
     }
 }
 
