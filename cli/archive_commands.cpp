@@ -57,32 +57,33 @@ private:
 ArchiveJobResult transform(ArchiveOperation op, const TransformArgs& a) {
     ArchiveJob r;
     r.op = op;
-    if (op != ArchiveOperation::reconstruct) r.scheme = scheme_or_throw(a.scheme);
-    r.exec = resolve(a.exec);
+    DenoiseOptions& o = r.options;
+    if (op != ArchiveOperation::reconstruct) o.scheme = scheme_or_throw(a.scheme);
+    o.exec = resolve(a.exec);
+    o.levels = a.levels;
+    o.renormalize = a.renormalize;
     r.in = a.in;
     r.out = a.out;
-    r.levels = a.levels;
-    r.zero = a.zero;
     bool thresholds = false;
     if (op == ArchiveOperation::denoise && a.zero < 0) {
         // Thresholds: the automatic default, or what --threshold/--rule/--tau/--shifts ask.
         const DenoiseOptions d = automatic_denoise_options();
         const bool automatic = a.threshold.empty() && a.rule.empty() && a.tau_degrees < 0 && a.shifts == 0;
-        r.method = automatic ? DenoiseMethod::automatic : DenoiseMethod::threshold;
-        r.mode = a.threshold.empty() ? d.mode : *parse_threshold_mode(a.threshold);
-        r.rule = a.rule.empty() ? d.rule : *parse_threshold_rule(a.rule);
-        r.tau = d.tau;
-        if (a.tau_degrees >= 0) r.rule = ThresholdRule::fixed, r.tau = a.tau_degrees * 3.14159265358979323846 / 180;
-        r.shifts = a.shifts > 0 ? a.shifts : d.shifts;
-        r.zero = 0;
-        if (!a.scheme_given) r.scheme = d.scheme;
-        if (!a.levels_given) r.levels = 0;
+        o.method = automatic ? DenoiseMethod::automatic : DenoiseMethod::threshold;
+        o.mode = a.threshold.empty() ? d.mode : *parse_threshold_mode(a.threshold);
+        o.rule = a.rule.empty() ? d.rule : *parse_threshold_rule(a.rule);
+        o.tau = d.tau;
+        if (a.tau_degrees >= 0) o.rule = ThresholdRule::fixed, o.tau = a.tau_degrees * 3.14159265358979323846 / 180;
+        o.shifts = a.shifts > 0 ? a.shifts : d.shifts;
+        if (!a.scheme_given) o.scheme = d.scheme;
+        if (!a.levels_given) o.levels = 0;
         thresholds = true;
     } else if (op == ArchiveOperation::denoise) {
-        r.method = DenoiseMethod::zero;
+        o.method = DenoiseMethod::zero;
+        o.zero = a.zero;
     }
+    if (op == ArchiveOperation::denoise) o.validate();
     r.overwrite = a.force;
-    r.renormalize = a.renormalize;
     r.block_frames = a.block_frames;
     r.clips = a.sel.clips;
     if (!a.compression.empty()) r.compression = Compression::parse(a.compression);  // checked by the option

@@ -27,34 +27,15 @@ using namespace qlift_python;
 
 namespace {
 
-// The denoising method and its settings from Python's keywords, with the CLI's rules: "automatic"
-// (the default) with zero= given is the paper's method (like --zero), with mode/rule/tau/shifts
-// given it is threshold (like --threshold/--rule/--tau/--shifts); an option of the other method
-// is refused, as the CLI refuses it.
-struct DenoiseArgs {
-    qlift::DenoiseMethod method = qlift::DenoiseMethod::automatic;
-    int zero = 2;
-    qlift::ThresholdMode mode = qlift::ThresholdMode::soft;
-    qlift::ThresholdRule rule = qlift::ThresholdRule::sure;
-    double tau = 0;
-    int shifts = qlift::automatic_shifts;
-};
-
-// The method's fields of DenoiseOptions or ArchiveJob (they share these names).
-template <class Options>
-void set_denoise(Options& o, const DenoiseArgs& d) {
-    o.method = d.method;
-    o.zero = d.zero;
-    o.mode = d.mode;
-    o.rule = d.rule;
-    o.tau = d.tau;
-    o.shifts = d.shifts;
-}
-
-DenoiseArgs denoise_args(const std::string& method, const std::optional<int>& zero, const std::optional<std::string>& mode,
+// The denoising method and its settings from Python's keywords, with the command's rules:
+// "automatic" (the default) with zero= given is the paper's method, with mode/rule/tau/shifts
+// given it is threshold; an option of the other method is refused, as the command refuses it.
+// The fields of a DenoiseOptions (scheme, levels, renormalize and exec are the caller's), whose
+// validate() the caller runs.
+qlift::DenoiseOptions denoise_args(const std::string& method, const std::optional<int>& zero, const std::optional<std::string>& mode,
                          const std::optional<std::string>& rule, const std::optional<double>& tau,
                          const std::optional<int>& shifts) {
-    DenoiseArgs d;
+    qlift::DenoiseOptions d;
     const bool threshold_given = mode || rule || tau || shifts;
     if (method == "zero" || (method == "automatic" && zero)) d.method = qlift::DenoiseMethod::zero;
     else if (method == "threshold" || (method == "automatic" && threshold_given)) d.method = qlift::DenoiseMethod::threshold;
@@ -80,7 +61,6 @@ DenoiseArgs denoise_args(const std::string& method, const std::optional<int>& ze
         d.rule = *r;
     }
     if (tau) {
-        if (!(*tau >= 0)) throw qlift::InputError("tau: " + py::str(py::float_(*tau)).cast<std::string>() + " is not a threshold (expected radians >= 0)");
         d.rule = qlift::ThresholdRule::fixed;
         d.tau = *tau;
     }
@@ -106,14 +86,13 @@ py::object denoise(const py::handle& q, const std::string& method, const std::st
                    const std::optional<double>& tau, const std::optional<int>& shifts, bool renormalize, int threads,
                    const std::optional<std::string>& arch, bool return_report) {
     const QuatArg a = quat_arg(q, "q");
-    const DenoiseArgs d = denoise_args(method, zero, mode, rule, tau, shifts);
-    qlift::DenoiseOptions o;
+    qlift::DenoiseOptions o = denoise_args(method, zero, mode, rule, tau, shifts);
     o.scheme = scheme_arg(scheme);
     o.levels = levels.value_or(0);
     if (levels && *levels == 0) throw qlift::InputError("levels: 0 is out of range; expected 1 to 64");
-    set_denoise(o, d);
     o.renormalize = renormalize;
     o.exec = exec_arg(threads, arch);
+    o.validate();
     qlift::DenoiseReport r;
     py::array out = a.dtype == DType::f32 ? denoise_t<float>(a, o, &r) : denoise_t<double>(a, o, &r);
     if (!return_report) return out;
@@ -382,22 +361,23 @@ void archive_add_decomposition(PyArchive& a, const std::string& clip, PyDecompos
 }
 
 py::dict archive_job(qlift::ArchiveOperation op, const std::filesystem::path& in, const std::filesystem::path& out,
-                     const std::string& scheme, int levels, const DenoiseArgs& d, const std::string& compression,
+                     const std::string& scheme, int levels, const qlift::DenoiseOptions& d, const std::string& compression,
                      bool overwrite, bool renormalize, const std::vector<std::string>& clips, std::size_t block_frames,
                      int threads, const std::optional<std::string>& arch) {
     qlift::ArchiveJob j;
     j.op = op;
     j.in = in;
     j.out = out;
-    if (op != qlift::ArchiveOperation::reconstruct) j.scheme = scheme_arg(scheme);
-    j.levels = levels;
-    set_denoise(j, d);
+    j.options = d;  // the method and its fields (denoise_args)
+    if (op != qlift::ArchiveOperation::reconstruct) j.options.scheme = scheme_arg(scheme);
+    j.options.levels = levels;
+    j.options.renormalize = renormalize;
+    j.options.exec = exec_arg(threads, arch);
+    if (op == qlift::ArchiveOperation::denoise) j.options.validate();
     j.compression = compression_arg(compression);
     j.overwrite = overwrite;
-    j.renormalize = renormalize;
     j.clips = clips;
     j.block_frames = block_frames;
-    j.exec = exec_arg(threads, arch);
     qlift::ArchiveJobResult r;
     {
         py::gil_scoped_release nogil;
@@ -538,7 +518,7 @@ PYBIND11_MODULE(qlift, m) {
               [op](const std::filesystem::path& in, const std::filesystem::path& out, const std::string& scheme, int levels,
                    const std::string& compression, bool overwrite, bool renormalize, const std::vector<std::string>& clips,
                    std::size_t block_frames, int threads, const std::optional<std::string>& arch) {
-                  return archive_job(op, in, out, scheme, levels, DenoiseArgs{}, compression, overwrite, renormalize,
+                  return archive_job(op, in, out, scheme, levels, qlift::DenoiseOptions{}, compression, overwrite, renormalize,
                                      clips, block_frames, threads, arch);
               },
               "input"_a, "output"_a, "scheme"_a = "linear", "levels"_a = 4, "compression"_a = "", "overwrite"_a = false,
@@ -559,7 +539,7 @@ PYBIND11_MODULE(qlift, m) {
              const std::optional<double>& tau, const std::optional<int>& shifts, const std::string& compression,
              bool overwrite, bool renormalize, const std::vector<std::string>& clips, std::size_t block_frames,
              int threads, const std::optional<std::string>& arch) {
-              const DenoiseArgs d = denoise_args(method, zero, mode, rule, tau, shifts);
+              const qlift::DenoiseOptions d = denoise_args(method, zero, mode, rule, tau, shifts);
               if (levels && *levels == 0) throw qlift::InputError("levels: 0 is out of range; expected 1 to 64");
               return archive_job(qlift::ArchiveOperation::denoise, in, out, scheme, levels.value_or(0), d, compression,
                                  overwrite, renormalize, clips, block_frames, threads, arch);

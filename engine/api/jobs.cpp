@@ -6,6 +6,7 @@
 #include <string>
 #include <utility>
 
+#include "engine/api/detail/denoise_options.hpp"
 #include "engine/api/detail/errors.hpp"
 #include "engine/api/detail/job_control.hpp"
 #include "engine/denoise/denoise.hpp"
@@ -129,49 +130,26 @@ ArchiveJobResult run_archive_job(const ArchiveJob& job, const JobControl& contro
         r.op = job.op == ArchiveOperation::decompose     ? jobs::Operation::decompose
                : job.op == ArchiveOperation::reconstruct ? jobs::Operation::reconstruct
                                                          : jobs::Operation::denoise;
+        const DenoiseOptions& o = job.options;
         r.in = job.in;
         r.out = job.out;
-        r.scheme = job.scheme;
-        r.levels = job.levels;
-        r.zero = job.zero;
-        if (job.op == ArchiveOperation::denoise && job.method != DenoiseMethod::zero) {
-            // The CLI's thresholds: automatic, or the given mode, rule, tau and shifts.
-            ThresholdOptions t = default_threshold_options();
-            if (job.method == DenoiseMethod::threshold) {
-                t.mode = job.mode;
-                t.rule = job.rule;
-                t.tau = job.rule == ThresholdRule::fixed ? job.tau : 0;
-                t.shifts = job.shifts;
-                if (job.rule == ThresholdRule::fixed && !(job.tau >= 0))
-                    throw OptionError(Option::tau, api::num(job.tau), "is not a threshold (expected radians >= 0)");
-            }
-            r.thresholds = t;
-            r.zero = 0;
-        } else if (job.op == ArchiveOperation::denoise && job.levels == 0) {
-            throw InputError("levels is required with method zero");
+        r.scheme = o.scheme;
+        r.levels = o.levels;
+        if (job.op == ArchiveOperation::denoise) {
+            o.validate();  // the per-clip checks (zero, shifts against the clip's levels) in the job
+            if (o.method == DenoiseMethod::zero) r.zero = o.zero;
+            else r.thresholds = threshold_options_of(o);
         }
         r.compression = job.compression;
         r.overwrite = job.overwrite;
-        r.renormalize = job.renormalize;
+        r.renormalize = o.renormalize;
         r.block_frames = job.block_frames;
         r.clips = job.clips;
-        r.exec = job.exec;
+        r.exec = o.exec;
         TransformObserver progress(control, job.out);
         const jobs::TransformResult t = jobs::transform_archive(r, &progress);
         return ArchiveJobResult{t.clips, t.off_unit, t.change.mean, t.change.max, t.noise};
     });
-}
-
-DenoiseOptions automatic_denoise_options() noexcept {
-    const ThresholdOptions t = default_threshold_options();
-    DenoiseOptions o;
-    o.method = DenoiseMethod::threshold;
-    o.scheme = default_denoise_scheme();
-    o.mode = t.mode;
-    o.rule = t.rule;
-    o.tau = t.tau;
-    o.shifts = t.shifts;
-    return o;
 }
 
 // ---- resample, features -------------------------------------------------------------------

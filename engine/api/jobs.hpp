@@ -104,23 +104,16 @@ enum class ArchiveOperation { decompose, reconstruct, denoise };
 struct ArchiveJob {
     ArchiveOperation op = ArchiveOperation::denoise;
     std::filesystem::path in, out;
-    Scheme scheme = Scheme::linear;  ///< decompose, denoise (reconstruct uses the stored one)
-    int levels = 0;                  ///< decompose: 1 .. max_levels; denoise: as DenoiseOptions::levels
-    int zero = 2;                    ///< denoise, method zero
-    /// denoise: as DenoiseOptions (levels 0: min(5, max_levels(frames)) per clip for automatic and
-    /// threshold; tau in radians).
-    DenoiseMethod method = DenoiseMethod::automatic;
-    ThresholdMode mode = ThresholdMode::soft;
-    ThresholdRule rule = ThresholdRule::sure;
-    double tau = 0;
-    int shifts = automatic_shifts;
+    /// scheme and levels: decompose (levels 1 .. max_levels) and denoise (reconstruct uses the
+    /// stored ones); the method and its fields: denoise, as denoise() takes them (levels 0:
+    /// min(5, max_levels(frames)) per clip for automatic and threshold; tau in radians), checked
+    /// by DenoiseOptions::validate() and per clip; renormalize and exec: every operation.
+    DenoiseOptions options;
     /// How the quaternion datasets written are stored; unset: as the input's rotations are.
     std::optional<Compression> compression;
     bool overwrite = false;
-    bool renormalize = false;
     std::size_t block_frames = 0;    ///< 0: about 64 MiB of rotations per block
     std::vector<std::string> clips;  ///< empty: every clip
-    Exec exec;
 };
 struct ArchiveJobResult {
     std::size_t clips = 0;

@@ -7,6 +7,7 @@
 #include <string>
 
 #include "engine/api/detail/errors.hpp"
+#include "engine/api/detail/denoise_options.hpp"
 #include "engine/api/detail/unit_check.hpp"
 #include "engine/denoise/denoise.hpp"
 #include "engine/interleaved/transpose.hpp"
@@ -23,38 +24,14 @@ constexpr const char* kComponent[] = {"w", "x", "y", "z"};
 // pass without a square root; the rest are decided as io/archive_schema.hpp decides them.
 constexpr double kInside = 2 * unit_tolerance - unit_tolerance * unit_tolerance - 1e-9;
 
-// The levels a denoising uses, after checking them and the method's options (the CLI's rules, in
-// the API's words: "shifts 9 must be between 1 and 2^levels = 8").
+// The levels a denoising of `frames` frames uses, after validate() and the checks against them.
 int checked_denoise_levels(std::size_t frames, const DenoiseOptions& o) {
-    if (o.method != DenoiseMethod::automatic && o.method != DenoiseMethod::threshold && o.method != DenoiseMethod::zero)
-        throw InputError("unknown denoising method");
-    if (o.method == DenoiseMethod::zero && o.levels == 0)
-        throw InputError("levels is required with method zero");
+    o.validate();
     const int levels = o.levels == 0 ? default_denoise_levels(frames) : o.levels;
     check_levels(frames, levels);
-    if (o.method == DenoiseMethod::zero) {
-        check_zero(o.zero, levels);
-    } else if (o.method == DenoiseMethod::threshold) {
-        check_shifts(o.shifts, levels);
-        if (o.mode != ThresholdMode::hard && o.mode != ThresholdMode::soft) throw InputError("unknown threshold mode");
-        if (o.rule != ThresholdRule::fixed && o.rule != ThresholdRule::universal && o.rule != ThresholdRule::sure &&
-            o.rule != ThresholdRule::bayes)
-            throw InputError("unknown threshold rule");
-        if (o.rule == ThresholdRule::fixed && !(o.tau >= 0))
-            throw OptionError(Option::tau, api::num(o.tau), "is not a threshold (expected radians >= 0)");
-    }
+    if (o.method == DenoiseMethod::zero) check_zero(o.zero, levels);
+    else if (o.method == DenoiseMethod::threshold) check_shifts(o.shifts, levels);
     return levels;
-}
-
-// The engine's settings for a threshold method (automatic: the CLI's default).
-ThresholdOptions threshold_options_of(const DenoiseOptions& o) {
-    if (o.method == DenoiseMethod::automatic) return default_threshold_options();
-    ThresholdOptions t = default_threshold_options();
-    t.mode = o.mode;
-    t.rule = o.rule;
-    t.tau = o.rule == ThresholdRule::fixed ? o.tau : 0;
-    t.shifts = o.shifts;
-    return t;
 }
 
 template <class T>
@@ -101,6 +78,45 @@ void decompose_into(QuatView<const T> q, const DecompositionSpan<T>& out, const 
 }
 
 }  // namespace
+
+void DenoiseOptions::validate() const {
+    if (method != DenoiseMethod::automatic && method != DenoiseMethod::threshold && method != DenoiseMethod::zero)
+        throw InputError("unknown denoising method");
+    if (levels < 0 || levels > 64)
+        throw OptionError(Option::levels, api::num(levels), "is out of range; expected 1 to 64 (0: the default)");
+    if (method == DenoiseMethod::zero && levels == 0) throw InputError("levels is required with method zero");
+    if (method != DenoiseMethod::threshold) return;
+    if (mode != ThresholdMode::hard && mode != ThresholdMode::soft) throw InputError("unknown threshold mode");
+    if (rule != ThresholdRule::fixed && rule != ThresholdRule::universal && rule != ThresholdRule::sure &&
+        rule != ThresholdRule::bayes)
+        throw InputError("unknown threshold rule");
+    if (rule == ThresholdRule::fixed && !(std::isfinite(tau) && tau >= 0))
+        throw OptionError(Option::tau, api::num(tau), "is not a threshold (expected radians >= 0)");
+}
+
+// The one mapping of the methods onto the engine's thresholds: automatic is
+// default_threshold_options(); threshold takes the options' mode, rule, tau and shifts.
+ThresholdOptions threshold_options_of(const DenoiseOptions& o) {
+    ThresholdOptions t = default_threshold_options();
+    if (o.method == DenoiseMethod::automatic) return t;
+    t.mode = o.mode;
+    t.rule = o.rule;
+    t.tau = o.rule == ThresholdRule::fixed ? o.tau : 0;
+    t.shifts = o.shifts;
+    return t;
+}
+
+DenoiseOptions automatic_denoise_options() noexcept {
+    const ThresholdOptions t = default_threshold_options();
+    DenoiseOptions o;
+    o.method = DenoiseMethod::threshold;
+    o.scheme = default_denoise_scheme();
+    o.mode = t.mode;
+    o.rule = t.rule;
+    o.tau = t.tau;
+    o.shifts = t.shifts;
+    return o;
+}
 
 void check_levels_or_throw(std::size_t frames, int levels) {
     api::translated([&] { check_levels(frames, levels); });

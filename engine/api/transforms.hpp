@@ -76,6 +76,13 @@ struct DenoiseOptions {
     int shifts = automatic_shifts;  ///< method threshold: cycle spinning over 1 .. 2^levels shifts
     bool renormalize = false;  ///< accept rotations off unit norm beyond unit_tolerance
     Exec exec;
+
+    /// The checks that need no clip, the same for every front end (the CLI, Python, the
+    /// archive job): a known method, mode and rule; levels 0 .. 64 (0: the default, not with
+    /// method zero); for rule fixed, tau finite and >= 0. OptionError naming the option. The
+    /// checks against a clip's levels (0 <= zero <= levels, 1 <= shifts <= 2^levels) follow
+    /// once the levels are known (denoise(), run_archive_job per clip).
+    void validate() const;
 };
 
 /// What a denoising did (denoise()'s optional `report`).

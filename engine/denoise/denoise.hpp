@@ -67,8 +67,6 @@ struct ThresholdOptions {
     /// <= shifts) at the first and last frame, the ones beyond `shifts` weighted down linearly to 0
     /// over 2^(levels+1) frames from each end (step 5).
     int end_shifts = 0;
-    /// Thresholds of level j scaled by this (all rules but fixed).
-    double scale = 1;
 };
 
 /// The method `qlift denoise` runs with neither --zero nor --threshold (chosen by bench/quality;

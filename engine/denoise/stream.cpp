@@ -99,7 +99,7 @@ struct ThresholdStream<T>::State {
             const double gain = detail_gain(scheme, j);
             const float* a = src[std::size_t(j - 1)].data();
             for (std::size_t l = l0; l < l1; ++l)
-                set_tau(j, l, o.scale * rule_threshold_samples(o.rule, a + (l - first) * c, c, sigma[l] * gain));
+                set_tau(j, l, rule_threshold_samples(o.rule, a + (l - first) * c, c, sigma[l] * gain));
         }
     }
 

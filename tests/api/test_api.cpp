@@ -266,10 +266,10 @@ TEST(ApiVsCli, DenoiseAndDecomposeAreBitwiseTheCommands) {
         job.in = in;
         job.out = dir / "job.h5";
         job.overwrite = true;
-        job.exec = exec;
-        job.method = DenoiseMethod::zero;
-        job.levels = 4;
-        job.zero = 2;
+        job.options.exec = exec;
+        job.options.method = DenoiseMethod::zero;
+        job.options.levels = 4;
+        job.options.zero = 2;
         const ArchiveJobResult r = run_archive_job(job);
         EXPECT_EQ(r.clips, 1u);
         EXPECT_GT(r.max_change, 0);
@@ -325,7 +325,7 @@ TEST(ApiVsCli, ThresholdDenoisingIsBitwiseTheCommand) {
             job.in = in;
             job.out = dir / "job.h5";
             job.overwrite = true;
-            job.exec = exec;
+            job.options.exec = exec;
             const ArchiveJobResult r = run_archive_job(job);
             EXPECT_EQ(r.noise, rep.mean_noise);
             EXPECT_TRUE(bitwise_equal<T>(Archive(job.out).rotations<T>("cmu_131_03").view(), mine.view()));
@@ -338,7 +338,7 @@ TEST(ApiVsCli, ThresholdDenoisingIsBitwiseTheCommand) {
             t.mode = ThresholdMode::soft, t.rule = ThresholdRule::fixed, t.tau = 2 * 3.14159265358979323846 / 180;
             t.scheme = Scheme::linear, t.levels = 0, t.shifts = automatic_shifts;  // the command's default
             EXPECT_TRUE(bitwise_equal<T>(denoise(q.view(), t).view(), Archive(thr).rotations<T>("cmu_131_03").view()));
-            job.method = DenoiseMethod::threshold, job.mode = t.mode, job.rule = t.rule, job.tau = t.tau;
+            job.options.method = DenoiseMethod::threshold, job.options.mode = t.mode, job.options.rule = t.rule, job.options.tau = t.tau;
             job.compression = Compression::deflate(1);
             run_archive_job(job);
             EXPECT_TRUE(bitwise_equal<T>(Archive(job.out).rotations<T>("cmu_131_03").view(),

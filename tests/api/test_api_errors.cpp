@@ -4,6 +4,7 @@
 // by the most specific type it is caught as, so a bad option reported as a FileError, or an
 // OptionError naming the wrong option, fails.
 
+#include <cmath>
 #include <filesystem>
 #include <functional>
 #include <string>
@@ -60,21 +61,21 @@ TEST_F(ApiErrors, RunArchiveJob) {
     j.in = archive;
     j.out = out;
     j.op = ArchiveOperation::decompose;
-    j.levels = 99;  // more than the clip allows: the argument's fault, not the file's
+    j.options.levels = 99;  // more than the clip allows: the argument's fault, not the file's
     EXPECT_EQ(kind_of([&] { run_archive_job(j); }), "InputError");
     j.op = ArchiveOperation::denoise;
-    j.levels = 3;
-    j.method = DenoiseMethod::threshold;
-    j.shifts = 9;  // > 2^3
+    j.options.levels = 3;
+    j.options.method = DenoiseMethod::threshold;
+    j.options.shifts = 9;  // > 2^3
     EXPECT_EQ(kind_of([&] { run_archive_job(j); }), "OptionError shifts");
-    j.method = DenoiseMethod::zero;
-    j.levels = 2;
-    j.zero = 3;
+    j.options.method = DenoiseMethod::zero;
+    j.options.levels = 2;
+    j.options.zero = 3;
     EXPECT_EQ(kind_of([&] { run_archive_job(j); }), "OptionError zero");
-    j.method = DenoiseMethod::threshold;
-    j.rule = ThresholdRule::fixed;
-    j.shifts = 1;
-    j.tau = -1;
+    j.options.method = DenoiseMethod::threshold;
+    j.options.rule = ThresholdRule::fixed;
+    j.options.shifts = 1;
+    j.options.tau = -1;
     EXPECT_EQ(kind_of([&] { run_archive_job(j); }), "OptionError tau");
     j = ArchiveJob{};
     j.in = missing;
@@ -209,6 +210,39 @@ TEST(ApiArrayErrors, DenoiseDecomposeReconstructResampleFeatures) {
     f.levels = 3;
     f.rate = -1;
     EXPECT_EQ(kind_of([&] { features(q, 30.0, {}, {}, f); }), "OptionError rate");
+}
+
+}  // namespace
+}  // namespace qlift
+
+namespace qlift {
+namespace {
+
+// DenoiseOptions::validate(): the checks every front end runs before a clip is known.
+TEST(DenoiseOptionsValidate, NamesTheOptionAtFault) {
+    const auto kind = [](const DenoiseOptions& o) { return kind_of([&] { o.validate(); }); };
+    DenoiseOptions o;
+    EXPECT_EQ(kind(o), "nothing thrown");  // the defaults: automatic
+    o.levels = -1;
+    EXPECT_EQ(kind(o), "OptionError levels");
+    o.levels = 65;
+    EXPECT_EQ(kind(o), "OptionError levels");
+    o.levels = 0;
+    o.method = DenoiseMethod::zero;
+    EXPECT_EQ(kind(o), "InputError");  // levels required with method zero
+    o.levels = 3;
+    EXPECT_EQ(kind(o), "nothing thrown");
+    o.method = DenoiseMethod::threshold;
+    o.rule = ThresholdRule::fixed;
+    for (double tau : {-1.0, std::nan(""), HUGE_VAL}) {
+        o.tau = tau;
+        EXPECT_EQ(kind(o), "OptionError tau") << tau;
+    }
+    o.tau = 0;
+    EXPECT_EQ(kind(o), "nothing thrown");
+    o.method = DenoiseMethod::automatic;  // its mode, rule, tau and shifts are not used: not checked
+    o.tau = -1;
+    EXPECT_EQ(kind(o), "nothing thrown");
 }
 
 }  // namespace

@@ -205,9 +205,9 @@ TEST(ApiJobs, DenoiseResampleFeaturesAreThePerArrayResults) {
 
     // The paper's method in blocks of 300 frames: the blocks cover the clip in order.
     job.out = dir / "zero.h5";
-    job.method = DenoiseMethod::zero;
-    job.levels = 3;
-    job.zero = 1;
+    job.options.method = DenoiseMethod::zero;
+    job.options.levels = 3;
+    job.options.zero = 1;
     job.block_frames = 300;
     Recorder blocks;
     run_archive_job(job, {.observer = &blocks});
@@ -266,8 +266,8 @@ TEST(ApiJobs, CancelLeavesNothing) {
     ArchiveJob job;
     job.in = imp.out;
     job.out = dir / "out.h5";
-    job.method = DenoiseMethod::zero;
-    job.levels = 3;
+    job.options.method = DenoiseMethod::zero;
+    job.options.levels = 3;
     EXPECT_THROW(run_archive_job(job, {.cancel = &cancel}), Cancelled);
     EXPECT_EQ(files_in(dir.path()), 1u);
 
