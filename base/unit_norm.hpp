@@ -18,6 +18,14 @@ inline constexpr double renormalize_floor = 1e-6;
 /// <hint_prefix>renormalize accepts it)" (the hint only for a norm >= renormalize_floor), or,
 /// when renormalizing, "<at> has norm <norm> (too small to renormalize)". `at` is "<prefix>
 /// quaternion at frame F, joint J"; the option is a piece of the phrase (base/errors.hpp).
+/// The refusal of a non-finite component: "non-finite value at <at> (<component> = <value>)",
+/// `at` "frame F, joint J" (or "row R, joint J"), component 0..3 for w, x, y, z.
+template <class V>
+std::string non_finite_refusal(const std::string& at, int component, V value) {
+    static constexpr const char* names[] = {"w", "x", "y", "z"};
+    return "non-finite value at " + at + " (" + names[component & 3] + " = " + num(value) + ")";
+}
+
 inline Phrase off_unit_refusal(const std::string& at, double norm, bool renormalizing, const char* hint_prefix = "") {
     Phrase p(at + " has norm " + num(norm));
     if (renormalizing) return p.add(" (too small to renormalize)");

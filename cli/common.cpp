@@ -8,18 +8,8 @@ namespace qlift::cli {
 Exec resolve(const ExecOptions& o) {
     Exec e;
     e.threads = o.threads;
-    if (o.arch.empty()) {
-        try {
-            e.arch = arch_from_environment();  // the library reads no environment variable
-        } catch (const std::invalid_argument& err) {
-            throw UserError(err.what());
-        }
-        return e;
-    }
-    e.arch = parse_arch(o.arch);
-    if (!e.arch) throw UserError("unknown --arch '" + o.arch + "' (expected scalar, sse4.2, avx2 or avx512)");
-    if (!arch_supported(*e.arch))
-        throw UserError("--arch " + o.arch + ": this CPU does not support it (best: " + std::string(arch_name(best_arch())) + ")");
+    // The library reads no environment variable: the command asks for $QLIFT_ARCH itself.
+    e.arch = o.arch.empty() ? arch_from_environment() : resolve_arch(o.arch);
     return e;
 }
 

@@ -48,7 +48,8 @@ struct ExecOptions {
     int threads = 0;
     std::string arch;
 };
-/// Resolves --arch (or $QLIFT_ARCH, or the best the CPU has); UserError if unknown or unsupported.
+/// Resolves --arch (or $QLIFT_ARCH, or the best the CPU has) by resolve_arch(); InputError if
+/// unknown or unsupported.
 Exec resolve(const ExecOptions& o);
 Scheme scheme_or_throw(const std::string& name);
 std::string degrees(double radians);

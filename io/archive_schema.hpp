@@ -51,8 +51,7 @@ void check_unit_quats(const QuatArray<T>& q, const Where& w, const char* row_wor
         for (std::size_t j = 0; j < q.joints; ++j, p += 4) {
             for (int c = 0; c < 4; ++c)
                 if (!std::isfinite(p[c]))
-                    fail(w, std::string("non-finite value at ") + row_word + " " + num(first_row + f) + ", joint " +
-                                num(j) + " (" + kComponent[c] + " = " + num(p[c]) + ")");
+                    fail(w, non_finite_refusal(std::string(row_word) + " " + num(first_row + f) + ", joint " + num(j), c, p[c]));
             const double n2 = double(p[0]) * double(p[0]) + double(p[1]) * double(p[1]) +
                               double(p[2]) * double(p[2]) + double(p[3]) * double(p[3]);
             const double norm = std::sqrt(n2);

@@ -6,6 +6,7 @@
 
 #include "io/bvh_checks.hpp"
 #include "io/euler.hpp"
+#include "base/blocks.hpp"
 #include "base/quote.hpp"
 
 #include <algorithm>
@@ -126,7 +127,7 @@ void write_bvh_clip(ArchiveWriter& w, const std::string& name, const BvhMotion& 
                     std::size_t block_frames) {
     const std::size_t joints = m.joints.size();
     w.create_clip(name, 1.0 / m.frame_time);
-    if (block_frames == 0) block_frames = std::max<std::size_t>(1, (std::size_t(64) << 20) / (joints * 7 * sizeof(double)));
+    if (block_frames == 0) block_frames = default_block_frames(joints * 7 * sizeof(double));
     w.create_rows_dataset(name, "rotations", {m.frames, joints, 4}, precision);
     w.create_rows_dataset(name, "translations", {m.frames, joints, 3}, Precision::f64);
     {

@@ -38,13 +38,7 @@ inline qlift::Exec exec_arg(int threads, const std::optional<std::string>& arch)
     if (threads < 0) throw qlift::InputError("threads: " + std::to_string(threads) + " is out of range; expected 0 (all cores) or more");
     qlift::Exec e;
     e.threads = threads;
-    if (arch && !arch->empty()) {
-        e.arch = qlift::parse_arch(*arch);
-        if (!e.arch) throw qlift::InputError("arch: unknown architecture '" + *arch + "' (expected scalar, sse4.2, avx2 or avx512)");
-        if (!qlift::arch_supported(*e.arch))
-            throw qlift::InputError("arch: " + *arch + ": this CPU does not support it (best: " +
-                                    std::string(qlift::arch_name(qlift::best_arch())) + ")");
-    }
+    if (arch) e.arch = qlift::resolve_arch(*arch);  // the one resolution and message ("unknown arch 'neon' ...")
     return e;
 }
 

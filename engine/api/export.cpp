@@ -5,6 +5,7 @@
 #include <array>
 #include <memory>
 
+#include "base/blocks.hpp"
 #include "engine/api/detail/job_control.hpp"
 #include "engine/jobs/common.hpp"
 #include "engine/jobs/pipeline.hpp"
@@ -49,9 +50,8 @@ ExportResult export_files(const ExportJob& a, const JobControl& control) {
     };
     jobs::run_clips(clips, jobs::thread_count(a.threads), [&](const std::string& c) {
         const io::ClipInfo info = in.info(c);
-        // About 64 MiB of rotations and positions per block (the text takes about as much again).
-        const std::size_t block =
-            a.block_frames ? a.block_frames : std::max<std::size_t>(1, (std::size_t(64) << 20) / (info.joints * 7 * sizeof(double)));
+        // default_block_bytes of rotations and positions per block (the text takes about as much again).
+        const std::size_t block = a.block_frames ? a.block_frames : default_block_frames(info.joints * 7 * sizeof(double));
         if (info.frames > block) {  // a long clip: read, formatted and written block by block
             return ClipTask{[] {}, [&, c, info, block] {
                                 const fs::path file = set.folder() / (c + ".bvh");

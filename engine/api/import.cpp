@@ -9,6 +9,7 @@
 #include <memory>
 #include <optional>
 
+#include "base/blocks.hpp"
 #include "engine/api/detail/job_control.hpp"
 #include "engine/jobs/common.hpp"
 #include "engine/jobs/pipeline.hpp"
@@ -159,7 +160,7 @@ ImportResult import_files(const ImportJob& a, const JobControl& control) {
                     if (parsed->motion.frames == 0) throw io::BvhError(src.path.string(), 0, "the file has no frames (Frames: 0)");
                     if (parsed->motion.joints.empty()) throw io::BvhError(src.path.string(), 0, "the file has no joints");
                     // Converted here, in parallel, unless larger than a block of write_bvh_clip.
-                    parsed->arrays = io::convert_bvh_clip(parsed->motion, precision, std::size_t(64) << 20, w);
+                    parsed->arrays = io::convert_bvh_clip(parsed->motion, precision, default_block_bytes, w);
                 } catch (const io::BvhError& e) {
                     const auto* hint = dynamic_cast<const OptionHint*>(&e);
                     parsed->error = hint ? hint->line : Phrase(e.what());

@@ -19,7 +19,6 @@
 namespace qlift {
 namespace {
 
-constexpr const char* kComponent[] = {"w", "x", "y", "z"};
 // |n - 1| <= tol  <=>  -2 tol + tol^2 <= n^2 - 1 <= 2 tol + tol^2: squared norms this close to 1
 // pass without a square root; the rest are decided as io/archive_schema.hpp decides them.
 constexpr double kInside = 2 * unit_tolerance - unit_tolerance * unit_tolerance - 1e-9;
@@ -134,8 +133,7 @@ std::size_t check_unit_from(QuatView<const T> q, bool renormalize, const std::st
             const T c[4] = {w, x, y, z};
             for (int k = 0; k < 4; ++k)
                 if (!std::isfinite(c[k]))
-                    throw InputError(what + "non-finite value at frame " + std::to_string(f) + ", joint " +
-                                     std::to_string(j) + " (" + kComponent[k] + " = " + api::num(c[k]) + ")");
+                    throw InputError(what + non_finite_refusal("frame " + std::to_string(f) + ", joint " + std::to_string(j), k, c[k]));
             const double norm = std::sqrt(n2);
             if (std::abs(norm - 1.0) <= unit_tolerance) continue;
             if (renormalize && norm >= renormalize_floor) {

@@ -5,6 +5,7 @@
 
 #include <functional>
 
+#include "base/unit_norm.hpp"
 #include "engine/parallel/exec.hpp"
 #include "engine/transform/planes.hpp"
 #include "engine/transform/transform.hpp"
@@ -28,7 +29,9 @@ QuatPlanes<T> unit_planes_of(QuatView<const T> q, const Exec& exec);
 /// within 64 eps renormalize_rows() leaves as they are): bitwise unit_planes_of(q).
 template <class T>
 QuatPlanes<T> unit_planes_checked(QuatView<const T> q, const Exec& exec, std::size_t& first_doubtful);
-inline constexpr double planes_check_slack = 1e-3;
+/// The slack on |q|^2 - 1 (base/unit_norm.hpp's tolerance): a squared norm within it is a norm
+/// within unit_tolerance of 1 (|n^2 - 1| <= tol implies |n - 1| <= tol), so it passes any unit check.
+inline constexpr double planes_check_slack = unit_tolerance;
 /// A copy of p, renormalized as renormalize_parallel() does (rows passing the 16 eps look are
 /// copied only), in parallel: bitwise p.clone() then renormalize_parallel().
 template <class T>

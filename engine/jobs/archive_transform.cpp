@@ -8,6 +8,7 @@
 #include <mutex>
 #include <numeric>
 
+#include "base/blocks.hpp"
 #include "engine/jobs/common.hpp"
 #include "engine/jobs/pipeline.hpp"
 #include "engine/jobs/profile.hpp"
@@ -126,10 +127,9 @@ struct NewRotations {
     }
 };
 
-// Rotations per block when no block length is given: about this many bytes of them.
+// Rotations per block when no block length is given: default_block_bytes of them (base/blocks.hpp).
 // A few blocks are in flight at once (read ahead, computed on each thread, being written), each
 // compute holding its window, its planes and its share: about 3 blocks' worth per thread.
-constexpr std::size_t kAutoBlockBytes = std::size_t(64) << 20;
 
 // The frame blocks of a clip (one for a clip that fits in one). Where the stored chunks are
 // qlift's to encode and no longer than a block, blocks hold whole chunks, so that each block's
@@ -138,7 +138,7 @@ constexpr std::size_t kAutoBlockBytes = std::size_t(64) << 20;
 template <class T>
 std::vector<FrameBlock> blocks_of(const io::ClipInfo& info, const io::ChunkLayout& layout, Scheme scheme, int levels,
                                   std::size_t block_frames, std::optional<std::size_t> context = std::nullopt) {
-    if (block_frames == 0) block_frames = std::max<std::size_t>(1, kAutoBlockBytes / (info.joints * 4 * sizeof(T)));
+    if (block_frames == 0) block_frames = default_block_frames(info.joints * 4 * sizeof(T));
     std::size_t align = 1;
     if (layout.direct && layout.element_size == sizeof(T) && layout.chunk_rows > 0 &&
         std::lcm(std::size_t(1) << levels, layout.chunk_rows) <= block_frames)

@@ -4,17 +4,34 @@
 #include <stdexcept>
 #include <string>
 
+#include "base/errors.hpp"
+
 namespace qlift {
 
 Arch default_arch() noexcept { return best_arch(); }
 
+std::optional<Arch> resolve_arch(std::string_view name) {
+    if (name.empty()) return std::nullopt;
+    const std::string given(name);
+    const auto a = parse_arch(name);
+    if (!a)
+        throw Hinted<InputError>(
+            Phrase("unknown ").add(Option::arch).add(" '" + given + "' (expected scalar, sse4.2, avx2 or avx512)"));
+    if (!arch_supported(*a))
+        throw Hinted<InputError>(Phrase().add(Option::arch)
+                                     .add(" " + given + ": this CPU does not support it (best: " +
+                                          std::string(arch_name(best_arch())) + ")"));
+    return a;
+}
+
 std::optional<Arch> arch_from_environment() {
     const char* env = std::getenv("QLIFT_ARCH");
     if (!env || !*env) return std::nullopt;
-    const auto a = parse_arch(env);
-    if (!a) throw std::invalid_argument(std::string("QLIFT_ARCH=") + env + ": unknown architecture (expected scalar, sse4.2, avx2 or avx512)");
-    if (!arch_supported(*a)) throw std::invalid_argument(std::string("QLIFT_ARCH=") + env + ": this CPU does not support it");
-    return a;
+    try {
+        return resolve_arch(env);
+    } catch (const InputError& e) {
+        throw InputError(std::string("QLIFT_ARCH=") + env + ": " + e.what());
+    }
 }
 
 }  // namespace qlift

@@ -7,6 +7,7 @@
 // Part of the public API (engine/api/qlift.hpp): no SIMD or threading library type appears here.
 
 #include <optional>
+#include <string_view>
 
 #include "base/arch.hpp"
 #include "kernels/cpu.hpp"  // arch_supported, best_arch
@@ -18,8 +19,17 @@ namespace qlift {
 /// arch_from_environment() and puts the answer into Exec::arch.
 Arch default_arch() noexcept;
 
-/// $QLIFT_ARCH, for executables: unset or empty gives std::nullopt; a name that is not an
-/// architecture, or one this CPU lacks, throws std::invalid_argument ("QLIFT_ARCH=...: ...").
+/// The one resolution of an architecture's name (arch_name()) for every front end (the CLI's
+/// --arch, Python's arch=, $QLIFT_ARCH, the benchmarks): empty gives std::nullopt (then
+/// default_arch()); a name that is not an architecture, or one this CPU lacks, an InputError that
+/// is an OptionHint naming Option::arch (base/errors.hpp), one message each: "unknown arch 'neon'
+/// (expected scalar, sse4.2, avx2 or avx512)", "arch avx512: this CPU does not support it (best:
+/// avx2)".
+std::optional<Arch> resolve_arch(std::string_view name);
+
+/// $QLIFT_ARCH through resolve_arch(), for executables (the library reads no environment
+/// variable): unset or empty gives std::nullopt; a bad name an InputError "QLIFT_ARCH=<name>:
+/// <resolve_arch()'s message>".
 std::optional<Arch> arch_from_environment();
 
 struct Exec {

@@ -5,6 +5,7 @@
 // OptionError naming the wrong option, fails.
 
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <functional>
 #include <string>
@@ -243,6 +244,53 @@ TEST(DenoiseOptionsValidate, NamesTheOptionAtFault) {
     o.method = DenoiseMethod::automatic;  // its mode, rule, tau and shifts are not used: not checked
     o.tau = -1;
     EXPECT_EQ(kind(o), "nothing thrown");
+}
+
+}  // namespace
+}  // namespace qlift
+
+namespace qlift {
+namespace {
+
+// resolve_arch(): the one resolution and message of an architecture's name, which the CLI's
+// --arch, Python's arch= and $QLIFT_ARCH (arch_from_environment) share.
+TEST(ResolveArch, OneMessageForEveryFrontEnd) {
+    EXPECT_EQ(resolve_arch(""), std::nullopt);
+    EXPECT_EQ(resolve_arch("scalar"), Arch::scalar);
+    const auto cli = [](Option o) { return o == Option::arch ? std::string("--arch") : std::string("?"); };
+    try {
+        resolve_arch("neon");
+        ADD_FAILURE() << "neon resolved";
+    } catch (const InputError& e) {
+        EXPECT_EQ(std::string(e.what()), "unknown arch 'neon' (expected scalar, sse4.2, avx2 or avx512)");
+        const auto* hint = dynamic_cast<const OptionHint*>(&e);
+        ASSERT_NE(hint, nullptr);
+        EXPECT_EQ(hint->line.phrased(cli), "unknown --arch 'neon' (expected scalar, sse4.2, avx2 or avx512)");
+    }
+    for (Arch a : all_archs) {
+        if (arch_supported(a)) {
+            EXPECT_EQ(resolve_arch(arch_name(a)), a);
+            continue;
+        }
+        try {
+            resolve_arch(arch_name(a));
+            ADD_FAILURE() << arch_name(a) << " resolved on a CPU without it";
+        } catch (const InputError& e) {
+            EXPECT_EQ(std::string(e.what()), "arch " + std::string(arch_name(a)) + ": this CPU does not support it (best: " +
+                                                 std::string(arch_name(best_arch())) + ")");
+        }
+    }
+    ::setenv("QLIFT_ARCH", "neon", 1);
+    try {
+        arch_from_environment();
+        ADD_FAILURE() << "QLIFT_ARCH=neon resolved";
+    } catch (const InputError& e) {
+        EXPECT_EQ(std::string(e.what()), "QLIFT_ARCH=neon: unknown arch 'neon' (expected scalar, sse4.2, avx2 or avx512)");
+    }
+    ::setenv("QLIFT_ARCH", "scalar", 1);
+    EXPECT_EQ(arch_from_environment(), Arch::scalar);
+    ::unsetenv("QLIFT_ARCH");
+    EXPECT_EQ(arch_from_environment(), std::nullopt);
 }
 
 }  // namespace

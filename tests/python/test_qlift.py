@@ -375,7 +375,7 @@ def test_every_error_path_has_the_cli_message(tmp_path):
         qlift.denoise(q, levels=2, method="soft")
     with pytest.raises(ValueError, match=r"^threads: -1 is out of range"):
         qlift.denoise(q, levels=2, threads=-1)
-    with pytest.raises(ValueError, match=r"^arch: unknown architecture 'neon'"):
+    with pytest.raises(ValueError, match=r"^unknown arch 'neon' \(expected scalar, sse4\.2, avx2 or avx512\)$"):
         qlift.denoise(q, levels=2, arch="neon")
     with pytest.raises(ValueError, match=r"^the rotations array has shape \[0, 2, 4\]"):
         qlift.decompose(q[:0])
