@@ -11,19 +11,34 @@ namespace qlift::cli {
 Exec resolve(const ExecOptions& o) {
     Exec e;
     e.threads = o.threads;
-    if (o.arch.empty()) {
-        try {
-            e.arch = arch_from_environment();  // the library reads no environment variable
-        } catch (const std::invalid_argument& err) {
-            throw UserError(err.what());
-        }
-        return e;
-    }
-    e.arch = parse_arch(o.arch);
-    if (!e.arch) throw UserError("unknown --arch '" + o.arch + "' (expected scalar, sse4.2, avx2 or avx512)");
-    if (!arch_supported(*e.arch))
-        throw UserError("--arch " + o.arch + ": this CPU does not support it (best: " + std::string(arch_name(best_arch())) + ")");
+    // The library reads no environment variable: the command asks for $QLIFT_ARCH itself.
+    e.arch = o.arch.empty() ? arch_from_environment() : resolve_arch(o.arch);
     return e;
+}
+
+std::string flag(Option o) {
+    switch (o) {
+        case Option::clips: return "--clip";
+        case Option::overwrite: return "--force";
+        case Option::max_bvh_bytes: return "qlift import --max-bvh-mib N";
+        default: break;
+    }
+    std::string name = std::string("--") + option_name(o);
+    for (char& c : name)
+        if (c == '_') c = '-';
+    return name;
+}
+
+std::string error_line(const std::exception& e) {
+    if (const auto* o = dynamic_cast<const OptionError*>(&e)) return o->phrased_with(flag);
+    if (const auto* x = dynamic_cast<const OutputExists*>(&e)) {
+        const std::string path = x->path.string();
+        if (!x->replaceable) return path + ": exists and " + x->why + ": never replaced, even with " + flag(Option::overwrite);
+        return path + ": " + (x->why.empty() ? std::string("exists") : x->why) + " (use " + flag(Option::overwrite) +
+               " to overwrite)";
+    }
+    if (const auto* h = dynamic_cast<const OptionHint*>(&e)) return h->line.phrased(flag);
+    return e.what();
 }
 
 Scheme scheme_or_throw(const std::string& name) {

@@ -109,8 +109,10 @@ int main(int argc, char** argv) {
 #endif
     try {
         return chosen->run();
-    } catch (const qlift::OutOfMemory& e) {  // the job says what ran out (Wording::command_line)
-        std::fprintf(stderr, "qlift: error: %s; try a smaller --block-frames or --threads 1\n", e.what());
+    } catch (const qlift::OutOfMemory& e) {  // the job says what ran out
+        // A smaller block helps where the work ran in blocks, and in export (its clips always may).
+        std::fprintf(stderr, "qlift: error: %s; try %s--threads 1\n", e.what(),
+                     e.block_frames > 0 || chosen->cmd->get_name() == "export" ? "a smaller --block-frames or " : "");
         return 1;
     } catch (const std::bad_alloc&) {
         std::fprintf(stderr, "qlift: error: out of memory while running qlift %s; try %s--threads 1\n",
@@ -118,7 +120,7 @@ int main(int argc, char** argv) {
                      chosen->cmd->get_name() == "export" ? "a smaller --block-frames or " : "");
         return 1;
     } catch (const std::exception& e) {
-        std::fprintf(stderr, "qlift: error: %s\n", e.what());
+        std::fprintf(stderr, "qlift: error: %s\n", error_line(e).c_str());
         return 1;
     }
 }

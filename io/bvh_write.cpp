@@ -235,6 +235,8 @@ void write_bvh_pieces(const std::filesystem::path& path, const std::function<boo
             }
         }
         out.commit();
+    } catch (const OptionHint&) {  // a line in pieces: kept whole
+        throw;
     } catch (const AtomicFileError& e) {
         throw BvhWriteError(e.what());
     }

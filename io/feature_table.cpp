@@ -92,6 +92,8 @@ void write_feature_table_h5(const fs::path& dest, const FeatureTable& t, bool ov
         out.emplace(dest, overwrite, not_an_h5_feature_table);
         out->create();
         out->close_fd();
+    } catch (const OptionHint&) {  // a line in pieces: kept whole
+        throw;
     } catch (const AtomicFileError& e) {
         throw ArchiveError(e.what());
     }
@@ -118,6 +120,8 @@ void write_feature_table_h5(const fs::path& dest, const FeatureTable& t, bool ov
     }
     try {
         out->commit();
+    } catch (const OptionHint&) {  // a line in pieces: kept whole
+        throw;
     } catch (const AtomicFileError& e) {
         throw ArchiveError(e.what());
     }
@@ -170,6 +174,8 @@ void write_feature_table_csv(const fs::path& dest, const FeatureTable& t, bool o
             done += std::size_t(n);
         }
         out.commit();
+    } catch (const OptionHint&) {  // a line in pieces: kept whole
+        throw;
     } catch (const AtomicFileError& e) {
         throw ArchiveError(e.what());
     }

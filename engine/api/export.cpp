@@ -5,6 +5,7 @@
 #include <array>
 #include <memory>
 
+#include "base/blocks.hpp"
 #include "engine/api/detail/job_control.hpp"
 #include "engine/jobs/common.hpp"
 #include "engine/jobs/pipeline.hpp"
@@ -17,7 +18,6 @@ namespace qlift {
 namespace {
 
 namespace fs = std::filesystem;
-using jobs::UserError;
 using ClipTask = jobs::Task;
 
 ExportResult export_files(const ExportJob& a, const JobControl& control) {
@@ -26,11 +26,11 @@ ExportResult export_files(const ExportJob& a, const JobControl& control) {
     const auto clips = jobs::selected_clips(in, a.clips);
     std::error_code ec;
     if (fs::exists(a.out_dir, ec) && !fs::is_directory(a.out_dir, ec))
-        throw UserError(a.out_dir.string() + ": exists and is not a folder");
+        throw FileError(a.out_dir.string() + ": exists and is not a folder");
     if (!a.overwrite)  // refuse before writing anything rather than after half the clips
         for (const auto& c : clips)
             if (fs::exists(fs::path(a.out_dir) / (c + ".bvh")))
-                throw UserError((fs::path(a.out_dir) / (c + ".bvh")).string() + ": exists (use --force to overwrite)");
+                throw OutputExists(fs::path(a.out_dir) / (c + ".bvh"), true);
     // The whole set or nothing (io/atomic_file.hpp): files go to a staging folder that becomes
     // OUTDIR, or is exchanged with an existing one, once every clip is written; a failure or a
     // signal before that removes it.
@@ -51,9 +51,8 @@ ExportResult export_files(const ExportJob& a, const JobControl& control) {
     };
     jobs::run_clips(clips, jobs::thread_count(a.threads), [&](const std::string& c) {
         const io::ClipInfo info = in.info(c);
-        // About 64 MiB of rotations and positions per block (the text takes about as much again).
-        const std::size_t block =
-            a.block_frames ? a.block_frames : std::max<std::size_t>(1, (std::size_t(64) << 20) / (info.joints * 7 * sizeof(double)));
+        // default_block_bytes of rotations and positions per block (the text takes about as much again).
+        const std::size_t block = a.block_frames ? a.block_frames : default_block_frames(info.joints * 7 * sizeof(double));
         if (info.frames > block) {  // a long clip: read, formatted and written block by block
             return ClipTask{[] {}, [&, c, info, block] {
                                 const fs::path file = set.staging() / (c + ".bvh");
@@ -89,7 +88,7 @@ ExportResult export_files(const ExportJob& a, const JobControl& control) {
 }  // namespace
 
 ExportResult export_bvh(const ExportJob& job, const JobControl& control) {
-    return api::run_job(control, job.out_dir, [&] { return export_files(job, control); });
+    return api::run_job("export", control, job.out_dir, [&] { return export_files(job, control); });
 }
 
 }  // namespace qlift

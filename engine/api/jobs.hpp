@@ -8,10 +8,12 @@
 //
 // Progress goes to a JobObserver (plain virtuals, called from the thread that writes, one call
 // at a time, in order); a CancelFlag stops a job between clips or blocks (Cancelled, nothing
-// left). Errors are the API's (InputError, FileError, OutOfMemory) with the command's one-line
-// messages (file, clip, dataset, what was expected); by default they name the API's options
-// ("overwrite replaces it"), with JobControl::wording = command_line the command's ("use
-// --force to overwrite"), as the qlift executable prints them.
+// left). Errors are base/errors.hpp's (InputError, FileError, OutOfMemory, Cancelled) with
+// one-line messages (file, clip, dataset, what was expected) that name options by their API
+// names; the structured ones (OptionError, OutputExists, and any error that is also an
+// OptionHint) let each front end rebuild the line in its own words (the qlift command: "use
+// --force to overwrite"). A bad argument or option is an InputError (OptionError naming the
+// option where one is at fault); a file that is missing, malformed or exists, a FileError.
 //
 // The library installs no signal handler: a program that wants SIGINT to stop a job calls
 // CancelFlag::request() from its own handler (async-signal-safe) or from another thread.
@@ -32,7 +34,7 @@
 
 namespace qlift {
 
-// ---- progress, cancellation, wording -------------------------------------------------------
+// ---- progress, cancellation ---------------------------------------------------------------
 
 /// One clip a job has finished (import: one file read). Each job fills the fields it knows (the
 /// others stay 0 / empty).
@@ -68,6 +70,10 @@ public:
     /// import: a file not imported; `message` is one line naming it (and the line) and why
     /// ("walk.bvh:12: expected ..."). Files found in folders are reported before started().
     virtual void skipped(const std::filesystem::path& /*file*/, const std::string& /*message*/) {}
+    /// The same line in pieces (base/errors.hpp's Phrase: the options it names, such as
+    /// max_bvh_bytes, kept apart) for an observer that names options its own way; by default
+    /// skipped(file, message.api()). The job calls this one.
+    virtual void skipped(const std::filesystem::path& file, const Phrase& message) { skipped(file, message.api()); }
 };
 
 /// A job's cancellation hook. request() is async-signal-safe (a lock-free atomic store): a
@@ -84,13 +90,6 @@ private:
     static_assert(std::atomic<bool>::is_always_lock_free);
 };
 
-/// Whose options the messages name.
-enum class Wording {
-    api,           ///< the API's: "exists (overwrite replaces it)", "shifts 9 must be ..."
-    command_line,  ///< the qlift command's: "exists (use --force to overwrite)", "--shifts 9 ...";
-                   ///< and memory running out where the job cannot say more is a plain std::bad_alloc
-};
-
 /// One stage of a job's time (JobControl::stage_times): seconds summed over the threads that
 /// ran it, and how many times it ran.
 struct StageTime {
@@ -105,7 +104,6 @@ struct JobControl {
     /// decompose, reconstruct, denoise: receives where the job spent its time, stage by stage (a
     /// diagnostic, off when null; the stage names follow the code and are not a stable interface).
     std::vector<StageTime>* stage_times = nullptr;
-    Wording wording = Wording::api;
 };
 
 // ---- decompose, reconstruct, denoise an archive ---------------------------------------------
@@ -117,23 +115,16 @@ enum class ArchiveOperation { decompose, reconstruct, denoise };
 struct ArchiveJob {
     ArchiveOperation op = ArchiveOperation::denoise;
     std::filesystem::path in, out;
-    Scheme scheme = Scheme::linear;  ///< decompose, denoise (reconstruct uses the stored one)
-    int levels = 0;                  ///< decompose: 1 .. max_levels; denoise: as DenoiseOptions::levels
-    int zero = 2;                    ///< denoise, method zero
-    /// denoise: as DenoiseOptions (levels 0: min(5, max_levels(frames)) per clip for automatic and
-    /// threshold; tau in radians).
-    DenoiseMethod method = DenoiseMethod::automatic;
-    ThresholdMode mode = ThresholdMode::soft;
-    ThresholdRule rule = ThresholdRule::sure;
-    double tau = 0;
-    int shifts = automatic_shifts;
+    /// scheme and levels: decompose (levels 1 .. max_levels) and denoise (reconstruct uses the
+    /// stored ones); the method and its fields: denoise, as denoise() takes them (levels 0:
+    /// min(5, max_levels(frames)) per clip for automatic and threshold; tau in radians), checked
+    /// by DenoiseOptions::validate() and per clip; renormalize and exec: every operation.
+    DenoiseOptions options;
     /// How the quaternion datasets written are stored; unset: as the input's rotations are.
     std::optional<Compression> compression;
     bool overwrite = false;
-    bool renormalize = false;
     std::size_t block_frames = 0;    ///< 0: about 64 MiB of rotations per block
     std::vector<std::string> clips;  ///< empty: every clip
-    Exec exec;
 };
 struct ArchiveJobResult {
     std::size_t clips = 0;
@@ -142,7 +133,7 @@ struct ArchiveJobResult {
     double noise = 0;  ///< denoise, automatic and threshold: estimated noise per axis, mean over joints (radians)
 };
 ArchiveJobResult run_archive_job(const ArchiveJob& job);
-/// The same with progress, cancellation and wording.
+/// The same with progress and cancellation.
 ArchiveJobResult run_archive_job(const ArchiveJob& job, const JobControl& control);
 
 /// The thresholds DenoiseMethod::automatic runs (method threshold with these fields gives the

@@ -7,6 +7,7 @@
 #include <mutex>
 #include <numeric>
 
+#include "base/blocks.hpp"
 #include "engine/jobs/common.hpp"
 #include "engine/jobs/pipeline.hpp"
 #include "engine/jobs/profile.hpp"
@@ -27,9 +28,11 @@ std::string_view operation_gerund(Operation op) noexcept {
 
 OutOfMemory::OutOfMemory(Operation o, const std::filesystem::path& file, const std::string& clip, std::size_t frames,
                          std::size_t joint_count)
-    : op(o), block_frames(frames), joints(joint_count),
-      message_("out of memory while " + std::string(operation_gerund(o)) + " clip '" + clip + "' of " + file.string() +
-               " (blocks of " + std::to_string(frames) + " frames x " + std::to_string(joint_count) + " joints)") {}
+    : qlift::OutOfMemory("out of memory while " + std::string(operation_gerund(o)) + " clip '" + clip + "' of " +
+                             file.string() + " (blocks of " + std::to_string(frames) + " frames x " +
+                             std::to_string(joint_count) + " joints)",
+                         frames),
+      op(o), joints(joint_count) {}
 
 namespace {
 
@@ -39,14 +42,13 @@ void in_clip(const fs::path& file, const std::string& clip, F&& f) {
     try {
         f();
     } catch (const TransformError& e) {
-        throw UserError(where(file, clip) + ": " + e.what());
+        throw InputError(where(file, clip) + ": " + e.what());
     }
 }
 
-// Rotations per block when no block length is given: about this many bytes of them.
+// Rotations per block when no block length is given: default_block_bytes of them (base/blocks.hpp).
 // A few blocks are in flight at once (read ahead, computed on each thread, being written), each
 // compute holding its window, its planes and its share: about 3 blocks' worth per thread.
-constexpr std::size_t kAutoBlockBytes = std::size_t(64) << 20;
 
 // The frame blocks of a clip (one for a clip that fits in one). Where the stored chunks are
 // qlift's to encode and no longer than a block, blocks hold whole chunks, so that each block's
@@ -55,7 +57,7 @@ constexpr std::size_t kAutoBlockBytes = std::size_t(64) << 20;
 template <class T>
 std::vector<FrameBlock> blocks_of(const io::ClipInfo& info, const io::ChunkLayout& layout, Scheme scheme, int levels,
                                   std::size_t block_frames, std::optional<std::size_t> context = std::nullopt) {
-    if (block_frames == 0) block_frames = std::max<std::size_t>(1, kAutoBlockBytes / (info.joints * 4 * sizeof(T)));
+    if (block_frames == 0) block_frames = default_block_frames(info.joints * 4 * sizeof(T));
     const std::size_t chunk = io::whole_chunk_rows<T>(layout);
     const std::size_t align = std::lcm(std::size_t(1) << levels, chunk) <= block_frames ? chunk : 1;
     if (context) return frame_blocks_with_context(info.frames, levels, block_frames, align, *context);
@@ -286,7 +288,7 @@ struct MemoryContext {
     void run(F&& f) const {
         try {
             f();
-        } catch (const OutOfMemory&) {
+        } catch (const qlift::OutOfMemory&) {
             throw;
         } catch (const std::bad_alloc&) {
             throw OutOfMemory(op, file, clip, block_frames, joints);
@@ -378,21 +380,15 @@ TransformResult transform_archive(const TransformRequest& r, TransformProgress* 
         if (r.op == Operation::denoise && r.thresholds && levels == 0) levels = default_denoise_levels(info.frames);
         if (r.op == Operation::reconstruct) {
             if (!info.wavelet)
-                throw UserError(where(r.in, c) + ": no wavelet group to reconstruct from (make one with qlift decompose)");
+                throw FileError(where(r.in, c) + ": no wavelet group to reconstruct from (make one with qlift decompose)");
             scheme = info.wavelet->scheme;  // parsed and checked by info()
             levels = info.wavelet->levels;
         } else {
-            in_clip(r.in, c, [&] {
-                check_levels(info.frames, levels);
-                if (r.op == Operation::denoise && r.thresholds) {
-                    const int shifts = r.thresholds->shifts;
-                    if (shifts < 1 || (levels < 20 && shifts > (1 << levels)))
-                        throw TransformError("--shifts " + std::to_string(shifts) + " must be between 1 and 2^levels = " +
-                                             std::to_string(1 << std::min(levels, 20)));
-                } else if (r.op == Operation::denoise && (r.zero < 0 || r.zero > levels))
-                    throw TransformError("--zero " + std::to_string(r.zero) + " must be between 0 and --levels " +
-                                         std::to_string(levels));
-            });
+            in_clip(r.in, c, [&] { check_levels(info.frames, levels); });
+            if (r.op == Operation::denoise && r.thresholds)
+                check_shifts(r.thresholds->shifts, levels, where(r.in, c));
+            else if (r.op == Operation::denoise)
+                check_zero(r.zero, levels, where(r.in, c));
         }
         Task task;
         with_precision(info.precision, [&]<class T>() { task = clip_task_of<T>(job, c, info, scheme, levels); });

@@ -1,7 +1,7 @@
 // The archive jobs of the public API (engine/api/jobs.hpp): import, denoise, resample, features
 // and export of an archive give what the per-array API computes on the same rotations; the
 // observer sees every clip, block and skipped file; a CancelFlag stops a job with nothing left;
-// messages come in the API's or the command's wording.
+// an existing output is an OutputExists.
 
 #include <map>
 #include <bit>
@@ -132,7 +132,7 @@ TEST(ApiJobs, ImportStoresReadBvhValuesInEveryPrecisionAndStorage) {
 }
 
 // A bad file in a folder is reported and skipped; strict refuses the whole import; an existing
-// output is refused in the API's wording or the command's.
+// output is refused as OutputExists.
 TEST(ApiJobs, ImportSkipsBadFilesAndWordsErrorsForItsCaller) {
     testing::TempDir dir("api-jobs");
     fs::create_directories(dir / "in");
@@ -168,14 +168,10 @@ TEST(ApiJobs, ImportSkipsBadFilesAndWordsErrorsForItsCaller) {
     try {
         import_bvh(job);
         ADD_FAILURE() << "an existing output was replaced without overwrite";
-    } catch (const FileError& e) {
-        EXPECT_NE(std::string(e.what()).find("(overwrite replaces it)"), std::string::npos) << e.what();
-    }
-    try {
-        import_bvh(job, {.wording = Wording::command_line});
-        ADD_FAILURE() << "an existing output was replaced without overwrite";
-    } catch (const FileError& e) {
-        EXPECT_NE(std::string(e.what()).find("(use --force to overwrite)"), std::string::npos) << e.what();
+    } catch (const OutputExists& e) {  // structured: each front end says how to replace it
+        EXPECT_EQ(std::string(e.what()), job.out.string() + ": exists");
+        EXPECT_EQ(e.path, job.out);
+        EXPECT_TRUE(e.replaceable);
     }
 }
 
@@ -210,9 +206,9 @@ TEST(ApiJobs, DenoiseResampleFeaturesAreThePerArrayResults) {
 
     // The paper's method in blocks of 300 frames: the blocks cover the clip in order.
     job.out = dir / "zero.h5";
-    job.method = DenoiseMethod::zero;
-    job.levels = 3;
-    job.zero = 1;
+    job.options.method = DenoiseMethod::zero;
+    job.options.levels = 3;
+    job.options.zero = 1;
     job.block_frames = 300;
     Recorder blocks;
     run_archive_job(job, {.observer = &blocks});
@@ -271,8 +267,8 @@ TEST(ApiJobs, CancelLeavesNothing) {
     ArchiveJob job;
     job.in = imp.out;
     job.out = dir / "out.h5";
-    job.method = DenoiseMethod::zero;
-    job.levels = 3;
+    job.options.method = DenoiseMethod::zero;
+    job.options.levels = 3;
     EXPECT_THROW(run_archive_job(job, {.cancel = &cancel}), Cancelled);
     EXPECT_EQ(files_in(dir.path()), 1u);
 

@@ -185,7 +185,7 @@ TEST(ExportAtomicSet, UncommittedSetLeavesNothingCommittedSetAppearsWhole) {
         // anything changes.
         qlift::io::AtomicFolder set(base / "a" / "out", false);
         std::ofstream(set.staging() / "x.bvh") << "new";
-        EXPECT_THROW(set.commit(), qlift::io::AtomicFileError);
+        EXPECT_THROW(set.commit(), qlift::OutputExists);
     }
     EXPECT_EQ(slurp(base / "a" / "out" / "x.bvh"), "x");
     EXPECT_EQ(count_files(base / "a" / "out"), 2u);
