@@ -271,7 +271,7 @@ RegisteredCommand add_denoise_command(CLI::App& app) {
                                          "universal (VisuShrink), sure (Stein's risk) or bayes (BayesShrink)")
         ->check(CLI::IsMember({"universal", "sure", "bayes"}));
     cmd->add_option("--tau", den->tau_degrees, "A fixed threshold in degrees, at every level (instead of --rule)")
-        ->check(CLI::NonNegativeNumber);
+        ->check(degrees_at_least_zero());
     cmd->add_option("--shifts", den->shifts, "Average the denoised results of N shifts of the signal (cycle spinning;\n"
                                              "1 to 2^L)")
         ->check(whole_number(1, 1 << 20));

@@ -1,6 +1,7 @@
 #include "cli/options.hpp"
 
 #include <cerrno>
+#include <cmath>
 #include <cstdlib>
 
 namespace qlift::cli {
@@ -18,6 +19,19 @@ CLI::Validator whole_number(long long lo, long long hi) {
             return {};
         },
         hi < 0 ? std::string() : std::to_string(lo) + ".." + std::to_string(hi), "whole number");
+}
+
+CLI::Validator degrees_at_least_zero() {
+    return CLI::Validator(
+        [](std::string& s) -> std::string {
+            char* end = nullptr;
+            const double v = std::strtod(s.c_str(), &end);
+            if (s.empty() || end == s.c_str() || *end != '\0' || !std::isfinite(v))
+                return "'" + s + "' is not a number; expected degrees >= 0";
+            if (v < 0) return s + " is out of range; expected degrees >= 0";
+            return {};
+        },
+        "DEG >= 0", "degrees");
 }
 
 void add_compression_option(CLI::App* cmd, std::string& value, const char* what) {

@@ -14,6 +14,9 @@ namespace qlift::cli {
 /// was given and what is expected ("0 is out of range; expected 1 to 64"); CLI11 names the option.
 CLI::Validator whole_number(long long lo, long long hi);
 
+/// A finite number of degrees >= 0 (--tau), refused with what was given ("'nan' is not a number").
+CLI::Validator degrees_at_least_zero();
+
 /// --compression none|deflate[:LEVEL] (io/compression.hpp), refused with what it accepts.
 void add_compression_option(CLI::App* cmd, std::string& value, const char* what);
 
