@@ -48,7 +48,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
         for (const char ch : what)
             if (const auto c = static_cast<unsigned char>(ch); c < 0x20 || c == 0x7F)
                 violated("BvhError message with a control character (a token not escaped)");
-        if (!qlift::io::is_valid_utf8(what)) violated("BvhError message not UTF-8");
+        if (!qlift::is_valid_utf8(what)) violated("BvhError message not UTF-8");
         return 0;
     }
 
@@ -59,7 +59,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
         const auto& b = m.joints[j];
         if (b.parent < -1 || b.parent >= static_cast<int>(j)) violated("parent is not an earlier joint");
         if (b.name.empty()) violated("empty joint name");
-        if (!qlift::io::is_valid_utf8(b.name)) violated("joint name not UTF-8");
+        if (!qlift::is_valid_utf8(b.name)) violated("joint name not UTF-8");
         for (const char ch : b.name)
             if (const auto c = static_cast<unsigned char>(ch); c < 0x20 || c == 0x7F) violated("control character in a joint name");
         for (std::size_t k = 0; k < j; ++k)
