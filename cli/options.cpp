@@ -46,7 +46,7 @@ void add_compression_option(CLI::App* cmd, std::string& value, const char* what)
 void add_exec_options(CLI::App* cmd, ExecOptions& o, bool arch) {
     cmd->add_option("--threads", o.threads, "Worker threads (0: all cores; 1: serial). Results are identical for any count")
         ->capture_default_str()
-        ->check(whole_number(0, 1024));
+        ->check(whole_number(0, qlift::max_threads));
     if (arch)
         cmd->add_option("--arch", o.arch,
                         "Instruction set: scalar (the reference), sse4.2, avx2 or avx512 (default: the best this CPU has, or $QLIFT_ARCH)");

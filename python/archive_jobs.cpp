@@ -120,6 +120,7 @@ void add_archive_jobs(py::module_& m) {
             j.overwrite = overwrite;
             j.strict = strict;
             j.max_bvh_bytes = max_bvh_bytes;
+            qlift::check_threads(threads);
             j.threads = threads;
             auto [r, skipped] = run_interruptible(progress, [&](const qlift::JobControl& c) { return qlift::import_bvh(j, c); });
             return py::dict("clips"_a = r.clips, "skipped"_a = r.skipped, "frames"_a = r.frames,
@@ -141,6 +142,7 @@ void add_archive_jobs(py::module_& m) {
             j.clips = clips;
             j.overwrite = overwrite;
             j.block_frames = block_frames;
+            qlift::check_threads(threads);
             j.threads = threads;
             auto [r, skipped] = run_interruptible(progress, [&](const qlift::JobControl& c) { return qlift::export_bvh(j, c); });
             return py::dict("clips"_a = r.clips);

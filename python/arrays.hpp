@@ -35,7 +35,7 @@ inline std::optional<qlift::Compression> compression_arg(const std::string& s) {
 }
 
 inline qlift::Exec exec_arg(int threads, const std::optional<std::string>& arch) {
-    if (threads < 0) throw qlift::InputError("threads: " + std::to_string(threads) + " is out of range; expected 0 (all cores) or more");
+    qlift::check_threads(threads);
     qlift::Exec e;
     e.threads = threads;
     if (arch) e.arch = qlift::resolve_arch(*arch);  // the one resolution and message ("unknown arch 'neon' ...")

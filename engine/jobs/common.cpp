@@ -1,5 +1,7 @@
 #include "engine/jobs/common.hpp"
 
+#include "engine/parallel/exec.hpp"
+
 #include <iterator>
 #include <cstdio>
 #include <set>
@@ -62,6 +64,7 @@ std::string size_text(double bytes) {
 }
 
 int thread_count(int requested) {
+    check_threads(requested);
     return requested > 0 ? requested : tbb::info::default_concurrency();
 }
 

@@ -10,6 +10,12 @@ namespace qlift {
 
 Arch default_arch() noexcept { return best_arch(); }
 
+void check_threads(int threads) {
+    if (threads < 0 || threads > max_threads)
+        throw OptionError(Option::threads, std::to_string(threads),
+                          "is out of range; expected 0 (all cores) to " + std::to_string(max_threads));
+}
+
 std::optional<Arch> resolve_arch(std::string_view name) {
     if (name.empty()) return std::nullopt;
     const std::string given(name);

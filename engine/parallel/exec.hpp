@@ -32,6 +32,14 @@ std::optional<Arch> resolve_arch(std::string_view name);
 /// <resolve_arch()'s message>".
 std::optional<Arch> arch_from_environment();
 
+/// The most worker threads a call may ask for: every front end's range is 0 (all cores) to this.
+inline constexpr int max_threads = 1024;
+
+/// The one check of a thread count for every entry point (the CLI's --threads, Python's threads=,
+/// the C++ jobs): an OptionError naming Option::threads unless 0 <= threads <= max_threads
+/// ("threads 100000 is out of range; expected 0 (all cores) to 1024").
+void check_threads(int threads);
+
 struct Exec {
     std::optional<Arch> arch;  ///< unset: default_arch()
     int threads = 0;           ///< 0: all cores; 1: serial, in the calling thread

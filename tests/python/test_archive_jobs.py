@@ -84,3 +84,17 @@ def test_ctrl_c_raises_keyboard_interrupt_leaving_nothing(tmp_path):
         qlift.import_bvh(BVH, tmp_path / "m.h5", progress=progress)
     assert len(calls) == 1
     assert os.listdir(tmp_path) == []
+
+
+def test_thread_counts_out_of_range_are_refused_before_any_work(tmp_path):
+    """One range for every entry point, as the command has: 0 (all cores) to 1024. A huge count
+    crashed inside oneTBB and left a temporary; -1 was accepted by import_bvh."""
+    archive = tmp_path / "in.h5"
+    qlift.import_bvh([os.path.join(DATA, "cmu_131_03.bvh")], archive)
+    for call in (lambda: qlift.denoise_archive(archive, tmp_path / "o.h5", threads=100000),
+                 lambda: qlift.decompose_archive(archive, tmp_path / "o.h5", threads=-1),
+                 lambda: qlift.import_bvh([os.path.join(DATA, "cmu_131_03.bvh")], tmp_path / "o.h5", threads=-1),
+                 lambda: qlift.export_bvh(archive, tmp_path / "bvh", threads=5000)):
+        with pytest.raises(ValueError, match=r"^threads -?[0-9]+ is out of range; expected 0 \(all cores\) to 1024$"):
+            call()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["in.h5"]
