@@ -168,20 +168,13 @@ RegisteredCommand add_info_command(CLI::App& app) {
     cmd->add_option("ARCHIVE", a->path, "Archive to describe")->required();
     cmd->add_option("--clip", a->sel.clips, "Only this clip (repeat for several)");
     cmd->footer("Example:\n  qlift info motions.h5 --clip subject01_walk");
-    RegisteredCommand r;
-    r.cmd = cmd;
-    r.run = [a] {
-        run_info(a->path, a->sel);
-        return 0;
-    };
-    r.selection = &a->sel;
-    return r;
+    return registered(cmd, a, [](const InfoArgs& args) { run_info(args.path, args.sel); });
 }
 
 namespace {
 
-// The options decompose, reconstruct and denoise share.
-RegisteredCommand add_transform_command(CLI::App& app, ArchiveOperation op, const std::shared_ptr<TransformArgs>& args,
+// The subcommand with the options decompose, reconstruct and denoise share.
+CLI::App* add_transform_command(CLI::App& app, ArchiveOperation op, const std::shared_ptr<TransformArgs>& args,
                                         const char* name, const char* about, const char* example) {
     auto* cmd = app.add_subcommand(name, about);
     cmd->add_option("IN", args->in, "Input archive")->required();
@@ -216,50 +209,36 @@ RegisteredCommand add_transform_command(CLI::App& app, ArchiveOperation op, cons
                                  "default: as the input's rotations are stored; README \"Storage\")");
     add_exec_options(cmd, args->exec, true);
     cmd->footer(std::string("Example:\n  ") + example);
-    RegisteredCommand r;
-    r.cmd = cmd;
-    r.selection = &args->sel;
-    return r;
+    return cmd;
 }
 
 }  // namespace
 
 RegisteredCommand add_decompose_command(CLI::App& app) {
     auto a = std::make_shared<TransformArgs>();
-    RegisteredCommand r = add_transform_command(
-        app, ArchiveOperation::decompose, a, "decompose",
-        "Write each clip's wavelet coefficients (group /clips/<name>/wavelet) to OUT",
-        "qlift decompose motions.h5 coeffs.h5 --scheme linear --levels 6");
-    r.run = [a] {
-        run_decompose(*a);
-        return 0;
-    };
-    return r;
+    CLI::App* cmd = add_transform_command(app, ArchiveOperation::decompose, a, "decompose",
+                                          "Write each clip's wavelet coefficients (group /clips/<name>/wavelet) to OUT",
+                                          "qlift decompose motions.h5 coeffs.h5 --scheme linear --levels 6");
+    return registered(cmd, a, run_decompose);
 }
 
 RegisteredCommand add_reconstruct_command(CLI::App& app) {
     auto a = std::make_shared<TransformArgs>();
-    RegisteredCommand r = add_transform_command(
-        app, ArchiveOperation::reconstruct, a, "reconstruct",
-        "Rebuild each clip's rotations from its wavelet group (possibly edited)",
-        "qlift reconstruct coeffs.h5 back.h5   # the scheme and levels are the stored ones");
-    r.run = [a] {
-        run_reconstruct(*a);
-        return 0;
-    };
-    return r;
+    CLI::App* cmd = add_transform_command(app, ArchiveOperation::reconstruct, a, "reconstruct",
+                                          "Rebuild each clip's rotations from its wavelet group (possibly edited)",
+                                          "qlift reconstruct coeffs.h5 back.h5   # the scheme and levels are the stored ones");
+    return registered(cmd, a, run_reconstruct);
 }
 
 RegisteredCommand add_denoise_command(CLI::App& app) {
     auto den = std::make_shared<TransformArgs>();
-    RegisteredCommand r = add_transform_command(
+    CLI::App* cmd = add_transform_command(
         app, ArchiveOperation::denoise, den, "denoise",
         "Decompose, shrink the details by thresholds (default) or reset the finest K\n"
         "levels' details to the identity, reconstruct",
         "qlift denoise motions.h5 clean.h5   # the automatic default\n"
         "  qlift denoise motions.h5 clean.h5 --threshold soft --rule bayes --shifts 8\n"
         "  qlift denoise motions.h5 clean.h5 --scheme linear --levels 4 --zero 2   # the paper's");
-    CLI::App* cmd = r.cmd;
     cmd->add_option("--zero", den->zero, "K: how many of the finest levels lose their details (0..L); the paper's\n"
                                          "denoiser. Without --zero and --threshold: the automatic default (soft\n"
                                          "thresholds by SURE, 1 shift, 4 at the ends; README \"Denoising\")")
@@ -275,6 +254,7 @@ RegisteredCommand add_denoise_command(CLI::App& app) {
     cmd->add_option("--shifts", den->shifts, "Average the denoised results of N shifts of the signal (cycle spinning;\n"
                                              "1 to 2^L)")
         ->check(whole_number(1, 1 << 20));
+    RegisteredCommand r = registered(cmd, den, run_denoise);
     r.check = [den, cmd]() -> std::string {
         den->scheme_given = cmd->count("--scheme") > 0;
         den->levels_given = cmd->count("--levels") > 0;
@@ -286,10 +266,6 @@ RegisteredCommand add_denoise_command(CLI::App& app) {
         if (cmd->count("--rule") && cmd->count("--tau")) return "--tau and --rule: give one of them";
         if (!zero) den->zero = -1;
         return {};
-    };
-    r.run = [den] {
-        run_denoise(*den);
-        return 0;
     };
     return r;
 }

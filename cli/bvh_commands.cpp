@@ -124,10 +124,7 @@ RegisteredCommand add_import_command(CLI::App& app) {
                            "README \"Storage\"). Translations are always shuffled and deflated (level 1)");
     add_exec_options(cmd, imp->exec, false);
     cmd->footer("Example:\n  qlift import captures/ motions.h5 --precision double   # every *.bvh below captures/");
-    RegisteredCommand r;
-    r.cmd = cmd;
-    r.run = [imp] { return run_import(*imp); };
-    return r;
+    return registered(cmd, imp, run_import);
 }
 
 RegisteredCommand add_export_command(CLI::App& app) {
@@ -145,14 +142,7 @@ RegisteredCommand add_export_command(CLI::App& app) {
         ->check(whole_number(0, -1));
     add_exec_options(cmd, exp->exec, false);
     cmd->footer("Example:\n  qlift export clean.h5 bvh/ --clip subject01_walk   # writes bvh/subject01_walk.bvh");
-    RegisteredCommand r;
-    r.cmd = cmd;
-    r.run = [exp] {
-        run_export(*exp);
-        return 0;
-    };
-    r.selection = &exp->sel;
-    return r;
+    return registered(cmd, exp, run_export);
 }
 
 }  // namespace qlift::cli

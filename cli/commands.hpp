@@ -5,7 +5,9 @@
 #include <cstddef>
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include <CLI/CLI.hpp>
@@ -25,6 +27,24 @@ struct RegisteredCommand {
     /// Its --clip names (refused when one is given twice), if it takes them.
     const Selection* selection = nullptr;
 };
+
+/// The RegisteredCommand of `cmd` that runs run(*args) (status 0 when run returns nothing), with
+/// args->sel as its selection when its arguments take --clip.
+template <class Args, class Run>
+RegisteredCommand registered(CLI::App* cmd, std::shared_ptr<Args> args, Run run) {
+    RegisteredCommand r;
+    r.cmd = cmd;
+    if constexpr (requires { args->sel.clips; }) r.selection = &args->sel;
+    r.run = [args, run] {
+        if constexpr (std::is_void_v<decltype(run(*args))>) {
+            run(*args);
+            return 0;
+        } else {
+            return run(*args);
+        }
+    };
+    return r;
+}
 
 RegisteredCommand add_import_command(CLI::App& app);
 RegisteredCommand add_info_command(CLI::App& app);

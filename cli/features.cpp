@@ -103,14 +103,7 @@ RegisteredCommand add_features_command(CLI::App& app) {
     cmd->add_flag("--force", a->force, "Overwrite OUT if it exists");
     add_exec_options(cmd, a->exec, true);
     cmd->footer("Example:\n  qlift features motions.h5 features.csv --levels 4 --rate 30 --window 2 --hop 1");
-    RegisteredCommand r;
-    r.cmd = cmd;
-    r.run = [a] {
-        run(*a);
-        return 0;
-    };
-    r.selection = &a->sel;
-    return r;
+    return registered(cmd, a, [](const auto& args) { run(args); });
 }
 
 }  // namespace qlift::cli

@@ -101,14 +101,7 @@ RegisteredCommand add_resample_command(CLI::App& app) {
     cmd->add_flag("--force", a->force, "Overwrite OUT if it exists");
     add_exec_options(cmd, a->exec, true);
     cmd->footer("Example:\n  qlift resample motions.h5 motions30.h5 --rate 30 --method squad");
-    RegisteredCommand r;
-    r.cmd = cmd;
-    r.run = [a] {
-        run(*a);
-        return 0;
-    };
-    r.selection = &a->sel;
-    return r;
+    return registered(cmd, a, [](const auto& args) { run(args); });
 }
 
 }  // namespace qlift::cli

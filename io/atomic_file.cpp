@@ -296,18 +296,13 @@ void AtomicFolder::commit() {
         if (fs::is_directory(there)) throw OutputExists(dest_ / n, false, "a folder");
         if (!overwrite_) throw OutputExists(dest_ / n, true);
     }
-    if (!exchange_into_existing()) move_into_existing();
+    if (!exchange_into_existing(staged)) move_into_existing(staged);
     committed_ = true;
     unregister_temporary(staging_);
 }
 
-bool AtomicFolder::exchange_into_existing() {
+bool AtomicFolder::exchange_into_existing(const std::vector<std::string>& staged) {
     std::error_code ec;
-    std::vector<std::string> staged;
-    for (auto it = fs::directory_iterator(staging_, ec); !ec && it != fs::directory_iterator(); it.increment(ec))
-        staged.push_back(it->path().filename().string());
-    if (ec) return false;
-    std::sort(staged.begin(), staged.end());
     auto is_staged = [&](const std::string& n) { return std::binary_search(staged.begin(), staged.end(), n); };
 
     // dest's other entries into the staging folder: files as hard links, symbolic links as copies.
@@ -365,14 +360,10 @@ bool AtomicFolder::exchange_into_existing() {
     return true;
 }
 
-void AtomicFolder::move_into_existing() {
-    std::vector<fs::path> files;
+void AtomicFolder::move_into_existing(const std::vector<std::string>& staged) {
     std::error_code ec;
-    for (const auto& e : fs::directory_iterator(staging_, ec)) files.push_back(e.path());
-    if (ec) fail("cannot list the folder '" + staging_.string() + "' (" + ec.message() + ")");
-    std::sort(files.begin(), files.end());
-    for (const fs::path& f : files) {
-        const fs::path to = dest_ / f.filename();
+    for (const std::string& n : staged) {
+        const fs::path f = staging_ / n, to = dest_ / n;
         if (overwrite_) {
             fs::rename(f, to, ec);
             if (ec) fail("cannot move '" + f.string() + "' to '" + to.string() + "' (" + ec.message() + ")");

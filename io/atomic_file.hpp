@@ -30,6 +30,7 @@
 #include <functional>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #include "base/errors.hpp"
 
@@ -125,8 +126,9 @@ public:
 
 private:
     [[noreturn]] void fail(const std::string& what) const;
-    bool exchange_into_existing();
-    void move_into_existing();
+    // `staged`: the staging folder's file names, sorted.
+    bool exchange_into_existing(const std::vector<std::string>& staged);
+    void move_into_existing(const std::vector<std::string>& staged);
 
     std::filesystem::path dest_;
     std::filesystem::path parent_;

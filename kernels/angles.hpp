@@ -20,14 +20,15 @@
 
 namespace qlift::kernels {
 
-/// The float vector of V's architecture (V = T for the scalar reference).
-template <class V>
-struct float_vec {
-    using type = float;
+/// The vector of element E on V's architecture (E itself for the scalar reference): the float
+/// vector the detail angles run on, the double vector of the rotation change.
+template <class V, class E>
+struct vec_of {
+    using type = E;
 };
-template <class T, class A>
-struct float_vec<xsimd::batch<T, A>> {
-    using type = xsimd::batch<float, A>;
+template <class T, class A, class E>
+struct vec_of<xsimd::batch<T, A>, E> {
+    using type = xsimd::batch<E, A>;
 };
 
 template <class V>
@@ -52,20 +53,6 @@ void detail_angles_row(const float* x, const float* y, const float* z, float* ou
         store_floats<V>(out + i, V(2.0f) * sqrt(s2) * (V(1.0f) + s2 * (V(1.0f / 6) + s2 * V(3.0f / 40))));
     }
 }
-
-}  // namespace qlift::kernels
-
-namespace qlift::kernels {
-
-/// The double vector of V's architecture (V = T for the scalar reference).
-template <class V>
-struct double_vec {
-    using type = double;
-};
-template <class T, class A>
-struct double_vec<xsimd::batch<T, A>> {
-    using type = xsimd::batch<double, A>;
-};
 
 // 2 atan2(s, c) for s, c >= 0 (the rotation angle of a quaternion with |vec| = s, |w| = c) to
 // about 1e-7 relative: t = min/max in [0, 1], reduced to |u| <= tan(pi/8) around pi/4, Cephes'
@@ -96,7 +83,7 @@ QLIFT_KERNEL_INLINE V rotation_angle(const Quat<V>& a, const Quat<V>& b) noexcep
 }
 
 // sum and max of the rotation angles between a[i] and b[i], i < n, each an interleaved quaternion
-// (w x y z at 4 i); any n, no alignment needed. V is a double vector (double_vec): each of its
+// (w x y z at 4 i); any n, no alignment needed. V is a double vector (vec_of<..., double>): each of its
 // lanes sums its own share (lanes i = k mod lanes_per<V>), the lanes' sums are then added in
 // order, and the n mod lanes_per<V> last quaternions one by one.
 template <class V, class T>
