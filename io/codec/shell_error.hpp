@@ -1,0 +1,21 @@
+#pragma once
+// The error metric of the codec's shell bound (ACL's qvvf_transform_error_metric, with three
+// vertices): for a joint and a frame, the largest distance between the object-space positions,
+// in the original and in the decoded clip, of the virtual vertices at distance `shell` along the
+// joint's local x, y and z axes. Object space is reached through the whole hierarchy: a joint's
+// local transform is its rotation and its local translation (the offset, with the components it
+// has position channels for replaced by them: io/codec/clip_codec.hpp, Skeleton).
+
+#include <cstddef>
+
+#include "io/codec/clip_codec.hpp"
+
+namespace qlift::io::codec {
+
+/// Object-space vertex errors of frames [0, frames): out[f * joints + j] (in the clip's unit).
+/// a_rot, b_rot: [frames, joints, 4] (w, x, y, z), normalized here; a_trans, b_trans:
+/// [frames, joints, 3] or nullptr (zero).
+void shell_errors(const Skeleton& s, double shell, std::size_t frames, const double* a_rot, const double* a_trans,
+                  const double* b_rot, const double* b_trans, double* out);
+
+}  // namespace qlift::io::codec
