@@ -1,7 +1,8 @@
 #pragma once
-// The qlift HDF5 archive (format_version 1). Layout, readable by h5py as is:
+// The qlift HDF5 archive (format_version 1, or 2 when a clip is compressed). Layout, readable by
+// h5py as is:
 //
-//   /                      attributes format = "qlift", format_version = 1 (int32)
+//   /                      attributes format = "qlift", format_version = 1 | 2 (int32)
 //   /clips/<name>          group; attribute frame_rate (float64, Hz)
 //     rotations            [frames, joints, 4] float32 | float64, unit quaternions (w, x, y, z)
 //     joint_names          [joints] variable-length UTF-8 strings        (optional)
@@ -11,6 +12,28 @@
 //                          levels (int32), frames (int64, the original length);
 //                          datasets coarse, detail_1 (finest) ... detail_<levels>,
 //                          each [n, joints, 4] in the precision of rotations
+//
+// A compressed clip (qlift compress) holds instead of rotations, translations and wavelet:
+//     compressed           [bytes] uint8, the codec's stream (io/codec/clip_codec.hpp), in even
+//                          chunks of at most 1 MiB with no filter (the stream is entropy coded already), so a
+//                          frame range reads only the chunks of the bytes StreamReader::bytes_for
+//                          names; attributes codec = "qlift-lifting", codec_version (int32),
+//                          bound ("shell" | "angle"), precision_cm, shell_cm, unit_cm,
+//                          max_angle_deg (float64), frames (int64), joints (int32), dtype
+//                          ("float32" | "float64": what rotations decode to), translations
+//                          (int32 1: the stream's translations are the clip's translations
+//                          dataset; 0: the clip had none [frames, joints, 3])
+// The stream is the truth: the attributes are for h5py users, and the reader checks each against
+// the stream's header (a mismatch is an ArchiveError naming the attribute). Every other dataset
+// (joint_names, parents, offsets, channels, end_site_*, user data) stays. The reader serves a
+// compressed clip's rotations and translations decoded, as if they were stored: info,
+// rotations, rotation_frames, read_dataset / read_rows / has_dataset of "rotations" and
+// "translations", and rotations_layout (ChunkLayout::codec, for io::RotationReader). The writer's
+// copies of a compressed clip hold ordinary rotations and translations, never the stream.
+// format_version: the writer stores 2 when it wrote a compressed clip, 1 otherwise (an archive
+// without one is the same bytes as before compressed clips existed); a build that reads only 1
+// then refuses a compressed archive by its version, naming it, instead of failing on a clip with
+// no rotations. The reader accepts 1 and 2.
 //
 // Every HDF5 call is checked; failures throw ArchiveError naming the file, the clip and the
 // dataset. The HDF5 library's own error printing is silenced.
@@ -26,6 +49,7 @@
 #include <filesystem>
 #include <memory>
 #include <optional>
+#include <span>
 #include <stdexcept>
 #include <string>
 #include <string_view>
@@ -36,6 +60,7 @@
 #include "base/scheme.hpp"
 #include "base/errors.hpp"
 #include "base/unit_norm.hpp"
+#include "io/codec/clip_codec.hpp"
 
 namespace qlift::io {
 
@@ -59,6 +84,14 @@ struct WaveletMeta {
     std::size_t frames = 0;  ///< length of the original signal
 };
 
+/// A compressed clip's stream (/clips/<name>/compressed), as its header and attributes say.
+struct CompressedInfo {
+    std::size_t stored_bytes = 0;  ///< the stream's length
+    codec::Bound bound;            ///< the error bound the encoder kept
+    Precision precision = Precision::f32;  ///< what the rotations decode to (the dtype attribute)
+    bool translations = false;     ///< the stream's translations are the clip's `translations`
+};
+
 struct ClipInfo {
     std::string name;
     std::size_t frames = 0;
@@ -66,6 +99,7 @@ struct ClipInfo {
     Precision precision = Precision::f32;
     double frame_rate = 0;
     std::optional<WaveletMeta> wavelet;
+    std::optional<CompressedInfo> compressed;  ///< a compressed clip (no rotations dataset)
 };
 
 /// Interleaved quaternions [frames, joints, 4], (w, x, y, z): the one array type of every layer.
@@ -126,8 +160,28 @@ public:
     // (io/rotation_io.hpp) chooses among from the layout; the jobs use that reader.
 
     /// How the clip's rotations are stored (chunking and filters), for ArchiveWriter::
-    /// write_chunks after copy_clip (which keeps the layout).
+    /// write_chunks after copy_clip (which keeps the layout). A compressed clip's: codec set,
+    /// not direct, rows, joints and element_size of the decoded rotations.
     ChunkLayout rotations_layout(const std::string& clip) const;
+
+    // ---- compressed clips (/clips/<clip>/compressed) ----
+    /// The clip's stream header, parsed and checked against the dataset's attributes once and
+    /// cached (the StreamReader is immutable: share it across threads); nullptr for a clip that
+    /// is not compressed. Throws ArchiveError naming the file, the clip and the dataset (or the
+    /// attribute that disagrees with the header).
+    std::shared_ptr<const codec::StreamReader> stream(const std::string& clip) const;
+    /// Bytes [begin, end) of a compressed clip's stream, one H5Dread of a uint8 hyperslab (on the
+    /// reading thread); decode them with decode_stream(). Throws ArchiveError.
+    std::vector<std::uint8_t> stream_bytes(const std::string& clip, std::size_t begin, std::size_t end) const;
+    /// Frames [first, first + count) of a compressed clip decoded from its stream's bytes from
+    /// offset `begin` (stream_bytes of stream(clip)->bytes_for(first, count)), converted to T from
+    /// the stream's precision, not checked (check_rotations them); translations [count, joints, 3]
+    /// into *translations when given. No HDF5 call: safe on any thread. A corrupt stream:
+    /// ArchiveError "<file>: clip '<clip>', dataset 'compressed': <what>".
+    template <class T>
+    QuatArray<T> decode_stream(const std::string& clip, const codec::StreamReader& s, std::span<const std::uint8_t> bytes,
+                               std::size_t begin, std::size_t first, std::size_t count,
+                               std::vector<double>* translations = nullptr) const;
     /// The stored chunks of the clip's rotations, undecoded (decode_chunks decodes them on any
     /// thread). Contract: rotations_layout(clip).direct. Every chunk must be allocated.
     std::vector<EncodedChunk> read_rotation_chunks(const std::string& clip) const;
@@ -163,6 +217,8 @@ public:
 
     // ---- generic access to the other datasets of a clip (used by BVH export) ----
     /// True if /clips/<clip>/<name> exists (a link of any kind). Throws if the clip does not.
+    /// A compressed clip has "rotations", and "translations" when its stream stands for them
+    /// (CompressedInfo::translations); read_dataset and read_rows of those two decode them.
     bool has_dataset(const std::string& clip, const std::string& name) const;
     /// Reads the numeric dataset /clips/<clip>/<name>, converted to T (float, double,
     /// std::int32_t, std::int64_t), in row-major order; `shape`, if given, receives its
@@ -178,6 +234,9 @@ public:
     template <class T>
     std::vector<T> read_rows(const std::string& clip, const std::string& name, std::size_t first, std::size_t count,
                              std::vector<std::size_t>* shape = nullptr) const;
+    /// The bytes /clips/<clip>/<name> takes in the file (H5Dget_storage_size: after its filters);
+    /// 0 if there is no such dataset.
+    std::size_t storage_bytes(const std::string& clip, const std::string& name) const;
     /// Reads a 1-D dataset of strings (variable- or fixed-length) from /clips/<clip>/<name>.
     std::vector<std::string> read_strings(const std::string& clip, const std::string& name) const;
 
@@ -217,12 +276,16 @@ public:
     void set_frame_rate(const std::string& clip, double frame_rate);
     /// copy_clip without the rotations either (with drop_rotations), for
     /// create_rotations_like to make them anew.
+    /// Copies of a compressed clip (every copy_clip*) never hold its stream: the rotations (unless
+    /// dropped or skipped) are written decoded, in the stream's precision, stored as
+    /// set_quaternion_compression says, and the translations (unless skipped) decoded as float64,
+    /// as import stores them; both decoded in frame blocks.
     void copy_clip(const ArchiveReader& from, const std::string& clip, bool drop_wavelet, bool drop_rotations);
     /// How the rotations and wavelet datasets created from now on are stored (io/compression.hpp;
     /// default kDefaultQuatCompression). Other datasets keep shuffle + deflate level 1.
     void set_quaternion_compression(Compression c) noexcept;
     /// Creates /clips/<clip>/rotations (copied without them) with the shape, precision and
-    /// attributes of `from`'s, stored with `c` in chunks of chunk_rows rows (0: the default),
+    /// attributes of `from`'s (a compressed clip's: its decoded shape and precision, no attributes), stored with `c` in chunks of chunk_rows rows (0: the default),
     /// and returns its layout (for encode_chunks / write_chunks).
     ChunkLayout create_rotations_like(const ArchiveReader& from, const std::string& clip, Compression c,
                                       std::size_t chunk_rows);
@@ -241,6 +304,11 @@ public:
     RawRows raw_rows(const std::string& clip, const std::string& name);
     /// Creates an empty /clips/<clip> group with attribute frame_rate.
     void create_clip(const std::string& clip, double frame_rate);
+    /// Creates /clips/<clip>/compressed from a codec stream (io/codec/clip_codec.hpp) with the
+    /// attributes its header states (layout above); `translations`: the stream's translations
+    /// stand for the clip's translations dataset. The archive is then format_version 2.
+    /// The clip must not hold rotations, translations (when `translations`) or a wavelet group.
+    void write_compressed(const std::string& clip, std::span<const std::uint8_t> stream, bool translations);
 
     /// Creates a dataset in /clips/<clip> (throws if it exists). shape's product must equal
     /// the element count. T: float, double, std::int32_t, std::int64_t.

@@ -57,7 +57,17 @@ Handle ArchiveReader::Impl::open_clip(const std::string& clip) const {
     return g;
 }
 
+std::shared_ptr<const CompressedClip> ArchiveReader::Impl::compressed(hid_t clip_group, const std::string& clip) const {
+    if (auto c = cached_compressed(clip)) return c;
+    if (!link_exists(clip_group, kCompressedName, where(clip))) return nullptr;
+    auto c = std::make_shared<const CompressedClip>(open_compressed(clip_group, where(clip)));
+    const std::lock_guard lock(streams_lock);
+    return streams.emplace(clip, std::move(c)).first->second;
+}
+
 WaveletLayout ArchiveReader::Impl::required_wavelet(hid_t clip_group, const std::string& clip) const {
+    if (compressed(clip_group, clip))
+        fail(where(clip).in("wavelet", "group"), "missing (a compressed clip has no wavelet decomposition)");
     const QuatDataset rot = open_rotations(clip_group, clip);
     if (!link_exists(clip_group, "wavelet", where(clip)))
         fail(where(clip).in("wavelet", "group"), "missing (the clip has no wavelet decomposition)");
@@ -141,8 +151,8 @@ void ArchiveReader::check_format() const {
     if (ver.cls != H5T_INTEGER)
         fail(w, "root attribute format_version: expected an integer, found " + type_str(ver.type.get()));
     const std::int64_t version = read_int_attr(root, "format_version", w);
-    if (version != 1)
-        fail(w, "unsupported format_version " + num(version) + " (this build reads format_version 1)");
+    if (version != 1 && version != 2)
+        fail(w, "unsupported format_version " + num(version) + " (this build reads format_versions 1 and 2)");
 }
 
 ArchiveReader::~ArchiveReader() {
@@ -175,6 +185,26 @@ const ArchiveReader::Impl& reader_impl(const std::unique_ptr<ArchiveReader::Impl
     if (!p) throw ArchiveError("ArchiveReader: used after being moved from");
     return *p;
 }
+/// Frames [first, first + count) of a compressed clip: their bytes read, decoded.
+template <class T>
+QuatArray<T> compressed_frames(const ArchiveReader::Impl& r, hid_t g, const std::string& clip, const CompressedClip& c,
+                               std::size_t first, std::size_t count, std::vector<double>* translations) {
+    const codec::StreamReader& s = *c.reader;
+    const std::size_t frames = s.info().frames;
+    if (first > frames || count > frames - first)
+        fail(r.where(clip).in(kCompressedName),
+             "frames " + num(first) + " to " + num(first + count) + " asked for, the clip has " + num(frames));
+    check_fits_in_memory(count, s.info().joints, sizeof(T) + (translations ? 6 : 0), r.where(clip).in(kCompressedName));
+    if (count == 0) return decode_stream_frames<T>(r.file, clip, s, {}, 0, first, 0, translations);
+    std::pair<std::size_t, std::size_t> range;
+    try {
+        range = s.bytes_for(first, count);
+    } catch (const codec::CodecError& e) {
+        fail(r.where(clip).in(kCompressedName), e.what());
+    }
+    const std::vector<std::uint8_t> bytes = read_stream_bytes(g, r.where(clip), range.first, range.second);
+    return decode_stream_frames<T>(r.file, clip, s, bytes, range.first, first, count, translations);
+}
 }  // namespace
 
 std::vector<std::string> ArchiveReader::clips() const {
@@ -186,9 +216,18 @@ ClipInfo ArchiveReader::info(const std::string& clip) const {
     SilenceErrors quiet;
     const Impl& r = reader_impl(impl_);
     Handle g = r.open_clip(clip);
-    const QuatDataset rot = r.open_rotations(g.get(), clip);
     ClipInfo out;
     out.name = clip;
+    if (const auto c = r.compressed(g.get(), clip)) {
+        const codec::StreamInfo& s = c->reader->info();
+        out.frames = s.frames;
+        out.joints = s.joints;
+        out.precision = c->info.precision;
+        out.frame_rate = read_frame_rate(g.get(), r.where(clip));
+        out.compressed = c->info;
+        return out;
+    }
+    const QuatDataset rot = r.open_rotations(g.get(), clip);
     out.frames = rot.rows;
     out.joints = rot.joints;
     out.precision = rot.precision;
@@ -201,6 +240,14 @@ ChunkLayout ArchiveReader::rotations_layout(const std::string& clip) const {
     SilenceErrors quiet;
     const Impl& r = reader_impl(impl_);
     Handle g = r.open_clip(clip);
+    if (const auto c = r.compressed(g.get(), clip)) {
+        ChunkLayout l;
+        l.codec = true;
+        l.rows = c->reader->info().frames;
+        l.joints = c->reader->info().joints;
+        l.element_size = c->info.precision == Precision::f64 ? 8 : 4;
+        return l;
+    }
     const QuatDataset rot = r.open_rotations(g.get(), clip);
     return layout_of(rot.ds.get(), rot.rows, rot.joints, r.where(clip).in("rotations"));
 }
@@ -210,17 +257,48 @@ QuatArray<T> ArchiveReader::rotations(const std::string& clip, std::size_t* off_
     SilenceErrors quiet;
     const Impl& r = reader_impl(impl_);
     Handle g = r.open_clip(clip);
+    if (const auto c = r.compressed(g.get(), clip)) {
+        const std::size_t frames = c->reader->info().frames;
+        QuatArray<T> q = rotation_frames<T>(clip, 0, frames);
+        check_rotations(clip, q, off_unit);
+        return q;
+    }
     const QuatDataset rot = r.open_rotations(g.get(), clip);
     QuatArray<T> q = read_quats<T>(rot, r.where(clip).in("rotations"));
     check_rotations(clip, q, off_unit);
     return q;
 }
 
+std::shared_ptr<const codec::StreamReader> ArchiveReader::stream(const std::string& clip) const {
+    SilenceErrors quiet;
+    const Impl& r = reader_impl(impl_);
+    Handle g = r.open_clip(clip);
+    const auto c = r.compressed(g.get(), clip);
+    return c ? c->reader : nullptr;
+}
+
+std::vector<std::uint8_t> ArchiveReader::stream_bytes(const std::string& clip, std::size_t begin, std::size_t end) const {
+    SilenceErrors quiet;
+    const Impl& r = reader_impl(impl_);
+    Handle g = r.open_clip(clip);
+    if (!r.compressed(g.get(), clip)) fail(r.where(clip).in(kCompressedName), "missing (the clip is not compressed)");
+    return read_stream_bytes(g.get(), r.where(clip), begin, end);
+}
+
+template <class T>
+QuatArray<T> ArchiveReader::decode_stream(const std::string& clip, const codec::StreamReader& s,
+                                          std::span<const std::uint8_t> bytes, std::size_t begin, std::size_t first,
+                                          std::size_t count, std::vector<double>* translations) const {
+    return decode_stream_frames<T>(reader_impl(impl_).file, clip, s, bytes, begin, first, count, translations);
+}
+
 template <class T>
 void ArchiveReader::check_rotations(const std::string& clip, const QuatArray<T>& q, std::size_t* off_unit,
                                     std::size_t first_frame, std::size_t rows_first, std::size_t rows_count) const {
-    check_unit_quats(q, reader_impl(impl_).where(clip).in("rotations"), "frame", first_frame, off_unit,
-                     "", rows_first, rows_count);
+    const Impl& r = reader_impl(impl_);
+    // Decoded rotations are named by the dataset they came from.
+    const char* dataset = r.cached_compressed(clip) ? kCompressedName : "rotations";
+    check_unit_quats(q, r.where(clip).in(dataset), "frame", first_frame, off_unit, "", rows_first, rows_count);
 }
 
 std::vector<EncodedChunk> ArchiveReader::read_rotation_chunks(const std::string& clip) const {
@@ -260,6 +338,7 @@ RawRows ArchiveReader::raw_rotations(const std::string& clip) const {
     SilenceErrors quiet;
     const Impl& r = reader_impl(impl_);
     Handle g = r.open_clip(clip);
+    if (r.compressed(g.get(), clip)) return {};
     const QuatDataset rot = r.open_rotations(g.get(), clip);
     const Where w = r.where(clip).in("rotations");
     const ChunkLayout l = layout_of(rot.ds.get(), rot.rows, rot.joints, w);
@@ -308,6 +387,7 @@ QuatArray<T> ArchiveReader::rotation_frames(const std::string& clip, std::size_t
     SilenceErrors quiet;
     const Impl& r = reader_impl(impl_);
     Handle g = r.open_clip(clip);
+    if (const auto c = r.compressed(g.get(), clip)) return compressed_frames<T>(r, g.get(), clip, *c, first, count, nullptr);
     const QuatDataset rot = r.open_rotations(g.get(), clip);
     return read_quat_rows<T>(rot, first, count, r.where(clip).in("rotations"));
 }
@@ -327,6 +407,12 @@ QuatArray<T> ArchiveReader::wavelet_rows(const std::string& clip, int part, std:
     return q;
 }
 
+template QuatArray<float> ArchiveReader::decode_stream<float>(const std::string&, const codec::StreamReader&,
+                                                             std::span<const std::uint8_t>, std::size_t, std::size_t,
+                                                             std::size_t, std::vector<double>*) const;
+template QuatArray<double> ArchiveReader::decode_stream<double>(const std::string&, const codec::StreamReader&,
+                                                               std::span<const std::uint8_t>, std::size_t, std::size_t,
+                                                               std::size_t, std::vector<double>*) const;
 template QuatArray<float> ArchiveReader::rotations<float>(const std::string&, std::size_t*) const;
 template QuatArray<double> ArchiveReader::rotations<double>(const std::string&, std::size_t*) const;
 template void ArchiveReader::check_rotations<float>(const std::string&, const QuatArray<float>&, std::size_t*,
@@ -388,6 +474,46 @@ constexpr const char* type_word() {
     else if constexpr (std::is_same_v<T, std::int32_t>) return "int32";
     else return "int64";
 }
+
+/// Whether `name` of the clip is one a compressed clip's stream stands for ("rotations", and
+/// "translations" when the stream holds them): then its stream, else nullptr.
+std::shared_ptr<const CompressedClip> decoded_dataset(const ArchiveReader::Impl& r, hid_t g, const std::string& clip,
+                                                      const std::string& name) {
+    if (name != "rotations" && name != "translations") return nullptr;
+    auto c = r.compressed(g, clip);
+    if (!c || (name == "translations" && !c->info.translations)) return nullptr;
+    return c;
+}
+
+/// Rows [first, first + count) of a dataset a compressed clip's stream stands for, decoded, as
+/// read_rows returns them; shape: the whole dataset's.
+template <class T>
+std::vector<T> decoded_rows(const ArchiveReader::Impl& r, hid_t g, const std::string& clip, const CompressedClip& c,
+                            const std::string& name, std::size_t first, std::size_t count, std::vector<std::size_t>* shape) {
+    const Where w = r.where(clip).in(name);
+    const std::size_t frames = c.reader->info().frames, joints = c.reader->info().joints;
+    const std::size_t width = name == "rotations" ? 4 : 3;
+    if constexpr (!std::is_floating_point_v<T>) {
+        fail(w, std::string("expected integers (to read as ") + type_word<T>() + "), found " +
+                    (name == "rotations" ? std::string(precision_name(c.info.precision)) : "float64") +
+                    " (decoded from dataset 'compressed')");
+    } else {
+        if (first > frames || count > frames - first)
+            fail(w, "rows " + num(first) + " to " + num(first + count) + " asked for, but its shape is " +
+                        shape_str({frames, joints, width}));
+        std::vector<T> out;
+        if (name == "rotations") {
+            QuatArray<T> q = compressed_frames<T>(r, g, clip, c, first, count, nullptr);
+            out = std::move(q.data);
+        } else {
+            std::vector<double> t;
+            (void)compressed_frames<float>(r, g, clip, c, first, count, &t);
+            out.assign(t.begin(), t.end());
+        }
+        if (shape != nullptr) *shape = {frames, joints, width};
+        return out;
+    }
+}
 }  // namespace
 
 bool ArchiveReader::has_dataset(const std::string& clip, const std::string& name) const {
@@ -396,7 +522,7 @@ bool ArchiveReader::has_dataset(const std::string& clip, const std::string& name
     Handle g = r.open_clip(clip);
     const Where w = r.where(clip).in(name);
     check_link_name(name, w, "dataset");
-    return link_exists(g.get(), name, w);
+    return decoded_dataset(r, g.get(), clip, name) != nullptr || link_exists(g.get(), name, w);
 }
 
 template <class T>
@@ -406,6 +532,8 @@ std::vector<T> ArchiveReader::read_dataset(const std::string& clip, const std::s
     const Impl& r = reader_impl(impl_);
     Handle g = r.open_clip(clip);
     const Where w = r.where(clip).in(name);
+    if (const auto c = decoded_dataset(r, g.get(), clip, name))
+        return decoded_rows<T>(r, g.get(), clip, *c, name, 0, c->reader->info().frames, shape);
     OpenedDataset d = open_clip_dataset(g.get(), name, w);
     std::vector<T> out(d.count);
     if constexpr (std::is_floating_point_v<T>) {
@@ -450,6 +578,7 @@ std::vector<T> ArchiveReader::read_rows(const std::string& clip, const std::stri
     const Impl& r = reader_impl(impl_);
     Handle g = r.open_clip(clip);
     const Where w = r.where(clip).in(name);
+    if (const auto c = decoded_dataset(r, g.get(), clip, name)) return decoded_rows<T>(r, g.get(), clip, *c, name, first, count, shape);
     OpenedDataset d = open_clip_dataset(g.get(), name, w);
     if (d.cls != H5T_FLOAT && d.cls != H5T_INTEGER)
         fail(w, std::string("expected numbers (to read as ") + type_word<T>() + "), found " + type_str(d.type.get()));
@@ -466,6 +595,19 @@ std::vector<T> ArchiveReader::read_rows(const std::string& clip, const std::stri
     }
     if (shape != nullptr) shape->assign(d.dims.begin(), d.dims.end());
     return out;
+}
+
+std::size_t ArchiveReader::storage_bytes(const std::string& clip, const std::string& name) const {
+    SilenceErrors quiet;
+    const Impl& r = reader_impl(impl_);
+    Handle g = r.open_clip(clip);
+    const Where w = r.where(clip).in(name);
+    check_link_name(name, w, "dataset");
+    if (!link_exists(g.get(), name, w)) return 0;
+    H5I_type_t kind{};
+    Handle obj = open_object(g.get(), name, w, kind);
+    if (kind != H5I_DATASET) return 0;
+    return std::size_t(H5Dget_storage_size(obj.get()));
 }
 
 std::vector<std::string> ArchiveReader::read_strings(const std::string& clip, const std::string& name) const {

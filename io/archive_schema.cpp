@@ -49,6 +49,16 @@ double read_frame_rate(hid_t clip_group, const QuatDataset& rot, const Where& cl
     return rate;
 }
 
+double read_frame_rate(hid_t clip_group, const Where& clip) {
+    const Where w = clip.in({});
+    if (!attr_exists(clip_group, "frame_rate", w))
+        fail(w, "attribute 'frame_rate' missing (expected a float64 attribute on the clip group)");
+    const double rate = read_real_attr(clip_group, "frame_rate", w);
+    if (!std::isfinite(rate) || rate <= 0)
+        fail(w, "attribute 'frame_rate': expected a finite value > 0, found " + num(rate));
+    return rate;
+}
+
 WaveletLayout open_wavelet(hid_t clip_group, const QuatDataset& rot, const Where& clip) {
     const Where wc = clip.in({});
     const Where wg = clip.in("wavelet", "group");

@@ -32,6 +32,8 @@ struct WaveletLayout {
 QuatDataset open_rotations(hid_t clip_group, const Where& clip);
 /// The clip's frame_rate attribute (on the clip group, or else on rotations): finite, > 0.
 double read_frame_rate(hid_t clip_group, const QuatDataset& rot, const Where& clip);
+/// The same for a clip without rotations (a compressed clip): on the clip group only.
+double read_frame_rate(hid_t clip_group, const Where& clip);
 /// Opens the clip's wavelet group and checks its attributes and datasets against `rot`.
 WaveletLayout open_wavelet(hid_t clip_group, const QuatDataset& rot, const Where& clip);
 

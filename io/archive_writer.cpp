@@ -7,6 +7,7 @@
 #include "io/compression.hpp"
 #include "io/hdf5_attr.hpp"
 #include "io/raw_rows.hpp"
+#include "base/blocks.hpp"
 
 #include <algorithm>
 #include <fcntl.h>
@@ -82,6 +83,7 @@ struct ArchiveWriter::Impl {
     int writeback_fd = -1;        ///< the temporary, read-only, for write-behind (wrote())
     std::size_t unsynced = 0;     ///< bytes of values written since the last write-behind
     bool raw_allocation = false;  ///< set_raw_allocation
+    bool version_2 = false;       ///< format_version set to 2 (a compressed clip written)
     bool deflate_available = false;  ///< H5Zfilter_avail(H5Z_FILTER_DEFLATE), asked once, for planned_rows_layout
 
     /// The deflate level create_rows_dataset gives a dataset of this name (-1: none).
@@ -195,17 +197,24 @@ void ArchiveWriter::copy_clip(const ArchiveReader& from, const std::string& clip
 
 void ArchiveWriter::set_quaternion_compression(Compression c) noexcept { impl_->quats = c; }
 
-ChunkLayout ArchiveWriter::create_rotations_like(const ArchiveReader& from, const std::string& clip, Compression c,
+ChunkLayout ArchiveWriter::create_rotations_like(const ArchiveReader& from, const std::string& clip, Compression cz,
                                                  std::size_t chunk_rows) {
     SilenceErrors quiet;
     Impl& m = *impl_;
     const Where w = m.where(clip).in("rotations");
     const ArchiveReader::Impl& r = from.impl();
     Handle src_clip = r.open_clip(clip);
+    if (const auto c = r.compressed(src_clip.get(), clip)) {  // the decoded shape and precision; no attributes
+        const std::size_t rows = c->reader->info().frames, joints = c->reader->info().joints;
+        Handle g = m.clip_group(clip);
+        Handle ds = create_dataset(g.get(), "rotations", file_type(c->info.precision), {rows, joints, 4}, true,
+                                   cz.deflate_level, chunk_rows, w, m.raw_allocation);
+        return layout_of(ds.get(), rows, joints, w);
+    }
     const QuatDataset src = r.open_rotations(src_clip.get(), clip);
     Handle g = m.clip_group(clip);
     Handle ds = create_dataset(g.get(), "rotations", file_type(src.precision), {src.rows, src.joints, 4}, true,
-                               c.deflate_level, chunk_rows, w, m.raw_allocation);
+                               cz.deflate_level, chunk_rows, w, m.raw_allocation);
     try {
         Handle plist = check_id(H5Dget_create_plist(src.ds.get()), w, "H5Dget_create_plist");
         unsigned attr_order = 0;
@@ -219,14 +228,64 @@ ChunkLayout ArchiveWriter::create_rotations_like(const ArchiveReader& from, cons
     }
 }
 
+namespace {
+/// A compressed clip's rotations (when `rotations`) and translations (when `translations`) written
+/// decoded into the new clip group `dst`, in frame blocks: rotations in the stream's precision
+/// with the writer's quaternion compression, checked as the reader checks them; translations
+/// float64 as import stores them.
+void write_decoded(const ArchiveReader& from, const std::string& clip, const CompressedClip& c, hid_t dst,
+                   const Where& w, int quat_deflate, bool rotations, bool translations) {
+    if (!rotations && !translations) return;
+    const ArchiveReader::Impl& r = from.impl();
+    Handle src = r.open_clip(clip);
+    const codec::StreamReader& s = *c.reader;
+    const std::size_t frames = s.info().frames, joints = s.info().joints;
+    const Precision p = c.info.precision;
+    Handle rot, trans;
+    if (rotations)
+        rot = create_dataset(dst, "rotations", file_type(p), {frames, joints, 4}, true, quat_deflate, 0, w.in("rotations"));
+    if (translations)
+        trans = create_dataset(dst, "translations", H5T_IEEE_F64LE, {frames, joints, 3}, true, int(kDeflateLevel), 0,
+                               w.in("translations"));
+    const std::size_t block = default_block_frames(joints * 7 * sizeof(double));
+    std::vector<double> t;
+    for (std::size_t first = 0; first < frames; first += block) {
+        const std::size_t count = std::min(block, frames - first);
+        std::pair<std::size_t, std::size_t> range;
+        try {
+            range = s.bytes_for(first, count);
+        } catch (const codec::CodecError& e) {
+            fail(r.where(clip).in(kCompressedName), e.what());
+        }
+        const std::vector<std::uint8_t> bytes = read_stream_bytes(src.get(), r.where(clip), range.first, range.second);
+        auto put = [&]<class T>(const QuatArray<T>& q) {
+            if (rotations) {
+                from.check_rotations(clip, q, nullptr, first);
+                write_rows_raw(rot.get(), first, count, native_type<T>(), q.data.data(), w.in("rotations"));
+            }
+            if (translations) write_rows_raw(trans.get(), first, count, H5T_NATIVE_DOUBLE, t.data(), w.in("translations"));
+        };
+        if (p == Precision::f64)
+            put(decode_stream_frames<double>(r.file, clip, s, bytes, range.first, first, count, translations ? &t : nullptr));
+        else
+            put(decode_stream_frames<float>(r.file, clip, s, bytes, range.first, first, count, translations ? &t : nullptr));
+    }
+}
+}  // namespace
+
 void ArchiveWriter::copy_clip_without(const ArchiveReader& from, const std::string& clip,
-                                      const std::vector<std::string>& skip) {
+                                      const std::vector<std::string>& skip_asked) {
     SilenceErrors quiet;
     Impl& m = *impl_;
     const Where w = m.where(clip);
     if (from.path().empty()) throw ArchiveError(m.file + ": copy_clip from an ArchiveReader that was moved from");
     const ArchiveReader::Impl& r = from.impl();
     Handle src = r.open_clip(clip);  // errors name the source file
+    // A compressed clip's copy holds its values decoded, never the stream.
+    const auto compressed = r.compressed(src.get(), clip);
+    std::vector<std::string> skip = skip_asked;
+    if (compressed) skip.push_back(kCompressedName);
+    auto skipped = [&](const char* name) { return std::find(skip.begin(), skip.end(), name) != skip.end(); };
     Handle dst_clips = m.clips_group(w);
     if (link_exists(dst_clips.get(), clip, w)) fail(w, "already exists in the archive being written");
 
@@ -270,6 +329,9 @@ void ArchiveWriter::copy_clip_without(const ArchiveReader& from, const std::stri
             // H5Ocopy follows a soft or external source link and copies its target as data.
             check(H5Ocopy(src.get(), name.c_str(), dst.get(), name.c_str(), ocpypl.get(), H5P_DEFAULT), wn, "H5Ocopy");
         }
+        if (compressed)
+            write_decoded(from, clip, *compressed, dst.get(), w, m.quats.deflate_level, !skipped("rotations"),
+                          compressed->info.translations && !skipped("translations"));
     } catch (...) {
         dst.reset();
         H5Ldelete(dst_clips.get(), clip.c_str(), H5P_DEFAULT);
@@ -299,6 +361,27 @@ void ArchiveWriter::create_clip(const std::string& clip, double frame_rate) {
     if (link_exists(clips.get(), clip, w)) fail(w, "already exists in the archive being written");
     Handle g = check_id(H5Gcreate2(clips.get(), clip.c_str(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), w, "H5Gcreate2");
     write_scalar_attr<double>(g.get(), "frame_rate", H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, frame_rate, w);
+}
+
+void ArchiveWriter::write_compressed(const std::string& clip, std::span<const std::uint8_t> stream, bool translations) {
+    SilenceErrors quiet;
+    Impl& m = *impl_;
+    const Where w = m.where(clip);
+    Handle g = m.clip_group(clip);
+    for (const char* name : {"rotations", "wavelet"})
+        if (link_exists(g.get(), name, w)) fail(w.in(kCompressedName), std::string("the clip holds '") + name +
+                                                                          "' (a compressed clip has none; internal error)");
+    if (translations && link_exists(g.get(), "translations", w))
+        fail(w.in(kCompressedName), "the clip holds 'translations' as well as the stream's (internal error)");
+    detail::write_compressed(g.get(), w, stream, translations);
+    impl_->wrote(stream.size());
+    if (!m.version_2) {  // the archive holds a compressed clip: format_version 2 (io/archive.hpp)
+        const Where root = m.where();
+        Handle a = check_id(H5Aopen(m.file_id(root), "format_version", H5P_DEFAULT), root, "H5Aopen('format_version')");
+        const std::int32_t two = 2;
+        check(H5Awrite(a.get(), H5T_NATIVE_INT32, &two), root, "H5Awrite('format_version')");
+        m.version_2 = true;
+    }
 }
 
 template <class T>

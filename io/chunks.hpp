@@ -23,6 +23,7 @@ struct ChunkLayout {
     std::size_t element_size = 0; ///< bytes per value in the file: 4 or 8
     bool shuffle = false;
     int deflate_level = -1;       ///< -1: no deflate
+    bool codec = false;           ///< a compressed clip's stream (io/archive.hpp), decoded by the reader; not direct
 
     /// Chunked with no filter: each chunk's bytes are its rows' values, as raw reads and writes
     /// move them (io/raw_rows.hpp).

@@ -27,6 +27,11 @@ std::string band_name(int part) {
 template <class T>
 RotationReader<T>::RotationReader(const ArchiveReader& in, const std::string& clip, StorageOptions options)
     : in_(&in), clip_(clip), layout_(in.rotations_layout(clip)) {
+    if (layout_.codec) {
+        stream_ = in.stream(clip);
+        kind_ = Kind::codec;
+        return;
+    }
     const bool own_precision = layout_.element_size == sizeof(T);
     if (layout_.unfiltered() && own_precision && options.raw_reads) raw_ = in.raw_rotations(clip);
     if (raw_.valid()) kind_ = Kind::raw;
@@ -43,6 +48,17 @@ FetchedRotations<T> RotationReader<T>::fetch(std::size_t first, std::size_t coun
     case Kind::raw: break;  // read by decode(), on its thread
     case Kind::chunks: f.chunks_ = in_->read_rotation_chunks(clip_, first, count); break;
     case Kind::hdf5: f.values_ = in_->rotation_frames<T>(clip_, first, count); break;
+    case Kind::codec: {
+        std::pair<std::size_t, std::size_t> range;
+        try {
+            range = stream_->bytes_for(first, count);
+        } catch (const codec::CodecError& e) {
+            throw ArchiveError(clip_where(in_->path(), clip_) + ", dataset 'compressed': " + e.what());
+        }
+        f.bytes_ = in_->stream_bytes(clip_, range.first, range.second);
+        f.bytes_begin_ = range.first;
+        break;
+    }
     }
     return f;
 }
@@ -60,7 +76,13 @@ QuatArray<T> FetchedRotations<T>::decode(std::size_t from, std::size_t n, std::s
             chunks_ = {};
             break;
         case RotationReader<T>::Kind::hdf5: values = std::move(values_); break;
+        case RotationReader<T>::Kind::codec:  // ArchiveError naming dataset 'compressed'
+            values = r.in_->template decode_stream<T>(r.clip_, *r.stream_, bytes_, bytes_begin_, first_, count_);
+            bytes_ = {};
+            break;
         }
+    } catch (const ArchiveError&) {
+        throw;
     } catch (const std::runtime_error& e) {
         throw ArchiveError(clip_where(r.in_->path(), r.clip_) + ", dataset 'rotations': " + e.what());
     }
@@ -150,6 +172,14 @@ RowsWriter<T> copy_clip_for_rows(ArchiveWriter& w, const ArchiveReader& from, co
     RowsWriter<T> out;
     out.w_ = &w, out.lock_ = hdf5_lock, out.clip_ = clip, out.part_ = -1;
     w.set_raw_allocation(options.raw_writes);
+    if (stored.codec) {
+        // A compressed clip: the copy holds ordinary rotations (default storage), written from
+        // the values the caller decodes for its transform, and decoded translations.
+        w.copy_clip(from, clip, /*drop_wavelet=*/true, /*drop_rotations=*/true);
+        out.layout_ = w.create_rotations_like(from, clip, kDefaultQuatCompression, 0);
+        out.kind_ = RowsWriter<T>::Kind::hdf5;
+        return out;
+    }
     if (!(stored.unfiltered() && stored.element_size == sizeof(T) && options.raw_writes)) {
         w.copy_clip(from, clip, /*drop_wavelet=*/true);
         return out;  // kind none: HDF5 copied the rotations

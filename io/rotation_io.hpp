@@ -20,15 +20,17 @@
 //           H5Dwrite_chunk on the writing thread
 //   hdf5    anything else (contiguous, other filters, another precision, rows that share a chunk
 //           with another block): H5Dread / H5Dwrite, converting, on the reading / writing thread
-//
-// This is the seam where a compressed stream will plug in as one more storage kind: one more
-// Kind, fetched and decoded by FetchedRotations, prepared and written by RowsWriter, chosen here
-// from the stored layout, with no change to the jobs.
+//   codec   (reading only) a compressed clip (io/archive.hpp, ChunkLayout::codec): the bytes of
+//           the stream that the frames need (StreamReader::bytes_for) read by one H5Dread on the
+//           reading thread, decoded on the compute thread; one StreamReader per clip, shared.
+//           New rotations of such a clip are written as ordinary ones (default storage).
 //
 // Every choice is made from the layout and from StorageOptions, which the caller sets; nothing is
 // read from the environment.
 
 #include <cstddef>
+#include <cstdint>
+#include <memory>
 #include <mutex>
 #include <string>
 #include <vector>
@@ -98,6 +100,8 @@ private:
     std::size_t first_ = 0, count_ = 0;
     std::vector<EncodedChunk> chunks_;  // chunks
     QuatArray<T> values_;               // hdf5
+    std::vector<std::uint8_t> bytes_;   // codec: the stream's bytes from offset bytes_begin_
+    std::size_t bytes_begin_ = 0;
 };
 
 /// A clip's rotations, read in frame ranges as T through the cheapest path their storage allows.
@@ -105,7 +109,7 @@ private:
 template <class T>
 class RotationReader {
 public:
-    enum class Kind { raw, chunks, hdf5 };
+    enum class Kind { raw, chunks, hdf5, codec };
 
     /// On the reading thread (HDF5 calls): the stored layout, and for raw reads where the chunks
     /// are (ArchiveReader::raw_rotations, asked once). `in` must outlive the reader.
@@ -119,7 +123,7 @@ public:
     const std::string& clip() const noexcept { return clip_; }
     /// On the reading thread: frames [first, first + count), as cheaply as the storage allows
     /// (raw: nothing but the range; chunks: the stored chunks holding them; hdf5: the values
-    /// read and converted, not checked). Throws ArchiveError.
+    /// read and converted, not checked; codec: the stream's bytes for them). Throws ArchiveError.
     FetchedRotations<T> fetch(std::size_t first, std::size_t count) const;
 
 private:
@@ -128,6 +132,7 @@ private:
     std::string clip_;
     ChunkLayout layout_;
     RawRows raw_;
+    std::shared_ptr<const codec::StreamReader> stream_;  // codec
     Kind kind_ = Kind::hdf5;
 };
 
