@@ -73,6 +73,10 @@ enum class Option {
     overwrite,
     frame,
     max_bvh_bytes,
+    precision,
+    shell,
+    unit,
+    max_angle,
 };
 
 /// The API's name of an option ("levels", "block_frames"): the field of the options struct and
@@ -96,6 +100,10 @@ constexpr const char* option_name(Option o) noexcept {
         case Option::overwrite: return "overwrite";
         case Option::frame: return "frame";
         case Option::max_bvh_bytes: return "max_bvh_bytes";
+        case Option::precision: return "precision";
+        case Option::shell: return "shell";
+        case Option::unit: return "unit";
+        case Option::max_angle: return "max_angle";
     }
     return "?";
 }

@@ -73,7 +73,14 @@ ClipInfo Archive::info(const std::string& clip) const {
     return api::translated([&] {
         const io::ClipInfo i = impl_->reader.info(clip);
         ClipInfo c{i.name, i.frames, i.joints, i.precision == io::Precision::f32 ? Precision::f32 : Precision::f64,
-                   i.frame_rate, false, Scheme::linear, 0};
+                   i.frame_rate, false, Scheme::linear, 0, false, 0, {}};
+        if (i.compressed) {
+            c.compressed = true;
+            c.stored_bytes = i.compressed->stored_bytes;
+            const io::codec::Bound& b = i.compressed->bound;
+            c.bound = {b.kind == io::codec::Bound::Kind::shell ? ClipBound::Kind::shell : ClipBound::Kind::angle,
+                       b.precision_cm, b.shell_cm, b.unit_cm, b.max_angle_deg};
+        }
         if (i.wavelet) {
             c.has_decomposition = true;
             c.scheme = i.wavelet->scheme;

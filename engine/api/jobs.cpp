@@ -12,6 +12,7 @@
 #include "engine/denoise/denoise.hpp"
 #include "engine/jobs/archive_transform.hpp"
 #include "engine/jobs/common.hpp"
+#include "engine/jobs/compress_archive.hpp"
 #include "engine/jobs/feature_archive.hpp"
 #include "engine/jobs/profile.hpp"
 #include "engine/jobs/resample_archive.hpp"
@@ -116,7 +117,78 @@ public:
     }
 };
 
+class CompressObserver : public Forwarding<jobs::CompressProgress> {
+public:
+    using Forwarding::Forwarding;
+    void clip_done(const jobs::CompressedClipResult& r) override {
+        report_clip([&] {
+            JobClip j;
+            j.clip = r.clip;
+            j.frames = r.frames;
+            j.joints = r.joints;
+            j.stored_bytes = r.stored_bytes;
+            j.input_bytes = r.input_bytes;
+            j.max_error_cm = r.stats.max_error_cm;
+            j.max_angle_deg = r.stats.max_angle_deg;
+            return j;
+        });
+    }
+};
+
+class DecompressObserver : public Forwarding<jobs::DecompressProgress> {
+public:
+    using Forwarding::Forwarding;
+    void clip_done(const jobs::DecompressedClip& r) override {
+        report_clip([&] {
+            JobClip j;
+            j.clip = r.clip;
+            j.frames = r.frames;
+            j.joints = r.joints;
+            j.decoded = r.decoded;
+            return j;
+        });
+    }
+};
+
 }  // namespace
+
+// ---- compress, decompress -----------------------------------------------------------------
+
+CompressJobResult compress_archive(const CompressJob& job, const JobControl& control) {
+    return api::run_job("compress", control, job.out, [&] {
+        jobs::CompressRequest r;
+        r.in = job.in;
+        r.out = job.out;
+        r.bound.kind = job.bound.kind == ClipBound::Kind::shell ? io::codec::Bound::Kind::shell : io::codec::Bound::Kind::angle;
+        r.bound.precision_cm = job.bound.precision_cm;
+        r.bound.shell_cm = job.bound.shell_cm;
+        r.bound.unit_cm = job.bound.unit_cm;
+        r.bound.max_angle_deg = job.bound.max_angle_deg;
+        r.overwrite = job.overwrite;
+        r.clips = job.clips;
+        r.threads = job.threads;
+        r.block_frames = job.block_frames;
+        CompressObserver progress(control, job.out);
+        const jobs::CompressResult t = jobs::compress_archive(r, &progress);
+        return CompressJobResult{t.clips, t.frames, t.stored_bytes, t.float32_bytes, t.input_bytes, t.max_error_cm,
+                                 t.max_angle_deg};
+    });
+}
+
+DecompressJobResult decompress_archive(const DecompressJob& job, const JobControl& control) {
+    return api::run_job("decompress", control, job.out, [&] {
+        jobs::DecompressRequest r;
+        r.in = job.in;
+        r.out = job.out;
+        r.compression = job.compression;
+        r.overwrite = job.overwrite;
+        r.clips = job.clips;
+        r.threads = job.threads;
+        DecompressObserver progress(control, job.out);
+        const jobs::DecompressResult t = jobs::decompress_archive(r, &progress);
+        return DecompressJobResult{t.clips, t.decoded};
+    });
+}
 
 // ---- decompose, reconstruct, denoise ------------------------------------------------------
 

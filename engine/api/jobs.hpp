@@ -53,6 +53,11 @@ struct JobClip {
     std::size_t frames_out = 0;
     bool dropped_wavelet = false;  ///< resample: the clip's wavelet group was not carried
     std::size_t rows = 0;          ///< features: rows of the table
+    std::size_t stored_bytes = 0;  ///< compress: the clip's stream
+    std::size_t input_bytes = 0;   ///< compress: its rotations and translations as the input stored them
+    double max_error_cm = 0;       ///< compress: the largest error the encoder measured (shell: vertex displacement; angle: translation)
+    double max_angle_deg = 0;      ///< compress: the largest local rotation error measured
+    bool decoded = false;          ///< decompress: the clip was compressed (else copied as it was)
 };
 
 /// Where a job reports how far it is. Every call comes from one thread at a time, in order.
@@ -212,6 +217,49 @@ struct FeaturesJobResult {
 };
 /// The features table of every selected clip (features() per clip), written as `qlift features` does.
 FeaturesJobResult features_archive(const FeaturesJob& job, const JobControl& control = {});
+
+// ---- compressed archives ------------------------------------------------------------------
+
+/// Every selected clip's rotations and translations as one codec stream within `bound` on every
+/// joint and frame (docs/archive-format.md#compressed-clips): /clips/<name>/compressed replaces
+/// rotations, translations and the wavelet group; every other dataset is carried through. The
+/// error metric's skeleton is the clip's: parents, offsets, and the position components its
+/// channels name (a joint's local translation is its offset with those components replaced by
+/// the channels). Bytes identical for any thread count. InputError: a bound not finite or <= 0
+/// (OptionError naming precision, shell, unit or max_angle), a shell-bound clip without parents
+/// or offsets, a skeleton the codec refuses (zero-length bones), translations where the clip has
+/// no position channel, a clip compressed already (compress the original, or decompress it).
+struct CompressJob {
+    std::filesystem::path in{}, out{};
+    ClipBound bound{};
+    bool overwrite = false;
+    std::vector<std::string> clips{};  ///< empty: every clip
+    int threads = 0;                   ///< blocks encoded in parallel (0: all cores)
+    std::size_t block_frames = 0;      ///< frames per codec block (0: the codec's default)
+};
+struct CompressJobResult {
+    std::size_t clips = 0, frames = 0;
+    std::size_t stored_bytes = 0;   ///< the streams
+    std::size_t float32_bytes = 0;  ///< the rotations and translations as float32 (28 B per joint and frame)
+    std::size_t input_bytes = 0;    ///< the input's rotations and translations as stored
+    double max_error_cm = 0, max_angle_deg = 0;  ///< the largest errors the encoder measured
+};
+CompressJobResult compress_archive(const CompressJob& job, const JobControl& control = {});
+
+/// Every selected clip as an ordinary one: a compressed clip's rotations in the precision its
+/// stream states (stored with `compression`, default unfiltered) and translations float64, bit for
+/// bit what Archive::rotations decodes; other clips copied as they are.
+struct DecompressJob {
+    std::filesystem::path in{}, out{};
+    std::optional<Compression> compression{};
+    bool overwrite = false;
+    std::vector<std::string> clips{};
+    int threads = 0;  ///< clips decoded in parallel (0: all cores)
+};
+struct DecompressJobResult {
+    std::size_t clips = 0, decoded = 0;  ///< clips written, of them compressed ones decoded
+};
+DecompressJobResult decompress_archive(const DecompressJob& job, const JobControl& control = {});
 
 // ---- small helpers the command shares -----------------------------------------------------
 
