@@ -104,6 +104,12 @@ ArchiveJobResult transform(ArchiveOperation op, const TransformArgs& a) {
 
 const char* precision_name(Precision p) { return p == Precision::f32 ? "float32" : "float64"; }
 
+std::string number_text(double v) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.4g", v);
+    return buf;
+}
+
 }  // namespace
 
 void run_info(const std::string& path, const Selection& sel) {
@@ -117,6 +123,18 @@ void run_info(const std::string& path, const Selection& sel) {
         if (i.has_decomposition) wavelet = std::string(scheme_name(i.scheme)) + ", " + std::to_string(i.levels) + " levels";
         std::printf("  %-24s %8zu %7zu %9.3f %-9s %s\n", c.c_str(), i.frames, i.joints, i.frame_rate,
                     precision_name(i.precision), wavelet.c_str());
+        if (i.compressed) {  // a line of its own: the table of an uncompressed archive stays as it was
+            const ClipBound& b = i.bound;
+            const double raw = 28.0 * double(i.frames) * double(i.joints);
+            std::string bound = b.kind == ClipBound::Kind::shell
+                                    ? "shell bound " + number_text(b.precision_cm) + " cm at " + number_text(b.shell_cm) + " cm"
+                                    : "angle bound " + number_text(b.max_angle_deg) + " deg, translations " +
+                                          number_text(b.precision_cm) + " cm";
+            std::printf("  %-24s compressed: %zu bytes, %s:1 against float32 rotations + translations; %s; unit %s cm; "
+                        "decodes to %s\n",
+                        "", i.stored_bytes, number_text(i.stored_bytes ? raw / double(i.stored_bytes) : 0).c_str(),
+                        bound.c_str(), number_text(b.unit_cm).c_str(), precision_name(i.precision));
+        }
     }
 }
 

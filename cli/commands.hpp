@@ -54,6 +54,8 @@ RegisteredCommand add_denoise_command(CLI::App& app);
 RegisteredCommand add_export_command(CLI::App& app);
 RegisteredCommand add_resample_command(CLI::App& app);
 RegisteredCommand add_features_command(CLI::App& app);
+RegisteredCommand add_compress_command(CLI::App& app);
+RegisteredCommand add_decompress_command(CLI::App& app);
 
 struct ImportArgs {
     std::vector<std::string> paths;  ///< BVH files and folders, then the output archive

@@ -43,7 +43,8 @@ int main(int argc, char** argv) {
         "  qlift denoise motions.h5 clean.h5            # automatic: SURE soft thresholds, noise estimated\n"
         "  qlift features clean.h5 features.csv         # one row per clip, columns <joint>/<level>/<statistic>\n"
         "  qlift resample motions.h5 m30.h5 --rate 30\n"
-        "  qlift decompose motions.h5 coeffs.h5 --levels 6 && qlift reconstruct coeffs.h5 back.h5\n\n"
+        "  qlift decompose motions.h5 coeffs.h5 --levels 6 && qlift reconstruct coeffs.h5 back.h5\n"
+        "  qlift compress motions.h5 small.h5 --precision 0.01   # every command reads small.h5 as it is\n\n"
         "Outputs are written to a temporary file and renamed when complete; an existing output is kept\n"
         "unless --force. The archive layout is documented in README.md."};
     app.footer("Run 'qlift COMMAND --help' for a command's options, defaults and an example.\n"
@@ -56,7 +57,8 @@ int main(int argc, char** argv) {
     const RegisteredCommand commands[] = {add_import_command(app),      add_info_command(app),
                                           add_decompose_command(app),   add_reconstruct_command(app),
                                           add_denoise_command(app),     add_export_command(app),
-                                          add_resample_command(app),    add_features_command(app)};
+                                          add_resample_command(app),    add_features_command(app),
+                                          add_compress_command(app),    add_decompress_command(app)};
 
     // Usage errors: one line, status kUsageStatus; --help (CLI11's "errors" of status 0) prints help.
     auto usage_error = [&](const std::string& what) {
