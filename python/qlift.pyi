@@ -115,6 +115,13 @@ def denoise_archive(input: _Path, output: _Path, method: str = "automatic", sche
                     clips: Sequence[str] = ..., block_frames: int = 0, threads: int = 0,
                     arch: Optional[str] = None) -> dict[str, Any]:
     """`qlift denoise` in one call (denoise()'s options; compression as the command's). Summary dict with noise."""
+def compress_archive(input: _Path, output: _Path, precision: float, shell: float = 3.0, unit: Union[str, float] = "cm",
+                     max_angle: Optional[float] = None, overwrite: bool = False, clips: Sequence[str] = ...,
+                     block_frames: int = 0, threads: int = 0) -> dict[str, Any]:
+    """`qlift compress` in one call (precision, shell in cm; unit: cm, mm, m, in or cm per unit). Summary dict."""
+def decompress_archive(input: _Path, output: _Path, compression: str = "", overwrite: bool = False,
+                       clips: Sequence[str] = ..., threads: int = 0) -> dict[str, Any]:
+    """`qlift decompress` in one call: compressed clips as ordinary ones. Summary dict (clips, decoded)."""
 
 # ---- BVH jobs (python/archive_jobs.cpp) ----
 def import_bvh(inputs: Sequence[_Path], output: _Path, precision: str = "float", compression: str = "",

@@ -275,6 +275,15 @@ py::dict info_dict(const qlift::ClipInfo& i) {
     if (i.has_decomposition)
         d["decomposition"] = py::dict("scheme"_a = std::string(qlift::scheme_name(i.scheme)), "levels"_a = i.levels);
     else d["decomposition"] = py::none();
+    if (i.compressed) {
+        const qlift::ClipBound& b = i.bound;
+        d["compressed"] = py::dict("stored_bytes"_a = i.stored_bytes,
+                                   "bound"_a = b.kind == qlift::ClipBound::Kind::shell ? "shell" : "angle",
+                                   "precision_cm"_a = b.precision_cm, "shell_cm"_a = b.shell_cm, "unit_cm"_a = b.unit_cm,
+                                   "max_angle_deg"_a = b.max_angle_deg);
+    } else {
+        d["compressed"] = py::none();
+    }
     return d;
 }
 
@@ -551,6 +560,72 @@ PYBIND11_MODULE(qlift, m) {
           "`qlift denoise` in one call, with denoise()'s methods and options (tau in radians); compression as\n"
           "the command's. Returns a summary dict (clips, off_unit, mean_change, max_change in radians, noise:\n"
           "the estimated noise per axis in radians, mean over the joints of every clip; 0 for method zero).");
+
+    m.def("compress_archive",
+          [](const std::filesystem::path& in, const std::filesystem::path& out, double precision, double shell,
+             const py::object& unit, const std::optional<double>& max_angle, bool overwrite,
+             const std::vector<std::string>& clips, std::size_t block_frames, int threads) {
+              qlift::CompressJob j;
+              j.in = in;
+              j.out = out;
+              j.bound.kind = max_angle ? qlift::ClipBound::Kind::angle : qlift::ClipBound::Kind::shell;
+              j.bound.precision_cm = precision;
+              j.bound.shell_cm = shell;
+              j.bound.max_angle_deg = max_angle.value_or(0);
+              if (py::isinstance<py::str>(unit)) {
+                  const std::string u = unit.cast<std::string>();
+                  if (u == "cm") j.bound.unit_cm = 1;
+                  else if (u == "mm") j.bound.unit_cm = 0.1;
+                  else if (u == "m") j.bound.unit_cm = 100;
+                  else if (u == "in") j.bound.unit_cm = 2.54;
+                  else throw qlift::InputError("unit: unknown unit '" + u + "' (expected cm, mm, m, in or a number of cm)");
+              } else {
+                  j.bound.unit_cm = unit.cast<double>();
+              }
+              j.overwrite = overwrite;
+              j.clips = clips;
+              j.block_frames = block_frames;
+              qlift::check_threads(threads);
+              j.threads = threads;
+              qlift::CompressJobResult r;
+              {
+                  py::gil_scoped_release nogil;
+                  r = qlift::compress_archive(j);
+              }
+              return py::dict("clips"_a = r.clips, "frames"_a = r.frames, "stored_bytes"_a = r.stored_bytes,
+                              "float32_bytes"_a = r.float32_bytes, "input_bytes"_a = r.input_bytes,
+                              "max_error_cm"_a = r.max_error_cm, "max_angle_deg"_a = r.max_angle_deg);
+          },
+          "input"_a, "output"_a, "precision"_a, "shell"_a = 3.0, "unit"_a = py::str("cm"), "max_angle"_a = py::none(),
+          "overwrite"_a = false, "clips"_a = std::vector<std::string>{}, "block_frames"_a = 0, "threads"_a = 0,
+          "`qlift compress` in one call: each clip's rotations and translations as one compressed stream within the\n"
+          "bound on every joint and frame (precision and shell in cm; unit: 'cm', 'mm', 'm', 'in' or cm per unit of\n"
+          "the clips' offsets; max_angle: a local-rotation bound in degrees instead of the shell bound). The same\n"
+          "bytes as the command for any threads. Returns a summary dict (clips, frames, stored_bytes, float32_bytes,\n"
+          "input_bytes, max_error_cm, max_angle_deg: the largest errors the encoder measured).");
+    m.def("decompress_archive",
+          [](const std::filesystem::path& in, const std::filesystem::path& out, const std::string& compression,
+             bool overwrite, const std::vector<std::string>& clips, int threads) {
+              qlift::DecompressJob j;
+              j.in = in;
+              j.out = out;
+              j.compression = compression_arg(compression);
+              j.overwrite = overwrite;
+              j.clips = clips;
+              qlift::check_threads(threads);
+              j.threads = threads;
+              qlift::DecompressJobResult r;
+              {
+                  py::gil_scoped_release nogil;
+                  r = qlift::decompress_archive(j);
+              }
+              return py::dict("clips"_a = r.clips, "decoded"_a = r.decoded);
+          },
+          "input"_a, "output"_a, "compression"_a = "", "overwrite"_a = false, "clips"_a = std::vector<std::string>{},
+          "threads"_a = 0,
+          "`qlift decompress` in one call: each compressed clip as an ordinary one (rotations in the stream's dtype,\n"
+          "translations float64, bit for bit what Archive.rotations / dataset read); other clips copied. Returns a\n"
+          "summary dict (clips, decoded).");
 
     add_archive_jobs(m);  // import_bvh, export_bvh (python/archive_jobs.cpp)
 }
