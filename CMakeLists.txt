@@ -120,7 +120,7 @@ if(QLIFT_SANITIZE)
 endif()
 
 # ---- io ---------------------------------------------------------------------------------
-file(GLOB QLIFT_IO_SOURCES CONFIGURE_DEPENDS io/*.cpp)
+file(GLOB QLIFT_IO_SOURCES CONFIGURE_DEPENDS io/*.cpp io/codec/*.cpp)
 add_library(qlift_io STATIC ${QLIFT_IO_SOURCES})
 add_library(qlift::io ALIAS qlift_io)
 target_include_directories(qlift_io PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}> PRIVATE ${HDF5_C_INCLUDE_DIRS} ${HDF5_INCLUDE_DIRS})

@@ -7,10 +7,25 @@
 // has position channels for replaced by them: io/codec/clip_codec.hpp, Skeleton).
 
 #include <cstddef>
+#include <vector>
 
 #include "io/codec/clip_codec.hpp"
 
 namespace qlift::io::codec {
+
+/// One frame's joints in object space: a rotation matrix (row-major, 9 values) and a position
+/// (3 values) per joint.
+struct ObjectPose {
+    std::vector<double> m, p;
+};
+
+/// Frame `rot` ([joints, 4], normalized here) and `trans` ([joints, 3] or nullptr: zero) of a
+/// clip with skeleton `s`, in object space.
+void object_pose(const Skeleton& s, const double* rot, const double* trans, ObjectPose& out);
+
+/// The largest distance between poses a and b of the three vertices at `shell` along joint j's
+/// local x, y and z axes.
+double vertex_error(const ObjectPose& a, const ObjectPose& b, std::size_t j, double shell) noexcept;
 
 /// Object-space vertex errors of frames [0, frames): out[f * joints + j] (in the clip's unit).
 /// a_rot, b_rot: [frames, joints, 4] (w, x, y, z), normalized here; a_trans, b_trans:
