@@ -103,8 +103,9 @@ public:
     EncodedBlock encode_block(std::size_t block) const;
     std::vector<std::uint8_t> assemble(std::vector<EncodedBlock>&& blocks, EncodeStats* stats = nullptr) const;
 
+    struct Impl;  ///< opaque (io/codec/clip_codec.cpp)
+
 private:
-    struct Impl;
     std::unique_ptr<Impl> impl_;
 };
 

@@ -1,0 +1,827 @@
+// The clip codec (io/codec/clip_codec.hpp): stream layout, the closed-loop block coder, and the
+// decoder. Compiled with -ffp-contract=off (CMakeLists.txt): every value the decoder computes is
+// the same IEEE double on every architecture, and the encoder runs the decoder's own arithmetic.
+//
+// Stream (little-endian):
+//   prefix   magic "QLCS", version u32, header bytes u32, CRC-32 of the header after the prefix
+//   header   frames u64, joints u32, block_frames u32, blocks u32, flags u8 (bit 0: float64),
+//            bound kind u8, 2 bytes 0, precision_cm, shell_cm, unit_cm, max_angle_deg (f64),
+//            then per joint its lever (f64: the step unit, below) and position axes (u8), then
+//            per block its payload bytes u32, CRC-32 u32 and step scale index u8
+//   blocks   the payloads, in block order
+//
+// Steps. A joint's rotation residual (the vector part of conj(prediction) * q, |v| = sin(angle/2))
+// is quantized per component with step scale * g / 2^shift, where g = lever_unit / lever (the
+// lever: the longest chain of bones below the joint plus the shell, in the clip's unit; for the
+// angle bound the lever is 1 and lever_unit is sin of the largest angle's half); translations
+// with step scale * 2 * precision / sqrt(3) / 2^shift. scale = 2^(-index/4), chosen per block
+// (rate control: the smallest block); shift chosen per frame (0 unless the bound needed finer
+// steps on that frame).
+
+#include "io/codec/clip_codec.hpp"
+
+#include <libdeflate.h>
+
+#include <algorithm>
+#include <bit>
+#include <cmath>
+#include <cstring>
+#include <limits>
+
+#include "io/codec/range_coder.hpp"
+#include "io/codec/shell_error.hpp"
+
+namespace qlift::io::codec {
+namespace {
+
+constexpr std::uint32_t magic = 0x53434C51u;  // "QLCS"
+constexpr std::size_t default_block_frames = 256;
+constexpr std::size_t max_block_frames = 4096;
+constexpr std::size_t max_frames = std::size_t(1) << 40;
+constexpr std::size_t max_joints = 65535;
+constexpr int max_shift = 24;      // finest refinement before a frame is stored verbatim
+constexpr int max_scale_index = 63;
+constexpr int int_bits = 48;       // quantized magnitudes stay below 2^int_bits
+constexpr int levels_ctx = 14;     // 0: a block's first frame; 1..12 bisection depth; 13: the last frame
+constexpr int activity_ctx = 6;
+constexpr std::size_t fixed_header_bytes = 8 + 4 + 4 + 4 + 1 + 1 + 2 + 4 * 8;
+constexpr std::size_t max_header_bytes = std::size_t(1) << 28;  // a reader never allocates more for one
+
+// 2^(-k/4) for k = 0..3, then scaled by powers of two: the same doubles everywhere.
+constexpr double quarter_octave[4] = {1.0, 0x1.ae89f995ad3adp-1, 0x1.6a09e667f3bcdp-1, 0x1.306fe0a31b715p-1};
+double scale_of(int index) { return std::ldexp(quarter_octave[index & 3], -(index >> 2)); }
+
+std::uint32_t crc32(const std::uint8_t* p, std::size_t n) { return libdeflate_crc32(0, p, n); }
+
+// ---- little-endian fields -----------------------------------------------------------------
+template <class U>
+void put(std::vector<std::uint8_t>& out, U v) {
+    static_assert(std::is_trivially_copyable_v<U>);
+    std::uint8_t b[sizeof(U)];
+    std::memcpy(b, &v, sizeof(U));
+    if constexpr (std::endian::native == std::endian::big) std::reverse(b, b + sizeof(U));
+    out.insert(out.end(), b, b + sizeof(U));
+}
+template <class U>
+U get(const std::uint8_t* p) {
+    std::uint8_t b[sizeof(U)];
+    std::memcpy(b, p, sizeof(U));
+    if constexpr (std::endian::native == std::endian::big) std::reverse(b, b + sizeof(U));
+    U v;
+    std::memcpy(&v, b, sizeof(U));
+    return v;
+}
+
+struct Q {
+    double w, x, y, z;
+};
+Q mul(const Q& a, const Q& b) {
+    return {a.w * b.w - a.x * b.x - a.y * b.y - a.z * b.z, a.w * b.x + a.x * b.w + a.y * b.z - a.z * b.y,
+            a.w * b.y - a.x * b.z + a.y * b.w + a.z * b.x, a.w * b.z + a.x * b.y - a.y * b.x + a.z * b.w};
+}
+Q conj_mul(const Q& a, const Q& b) { return mul({a.w, -a.x, -a.y, -a.z}, b); }
+double dot(const Q& a, const Q& b) { return a.w * b.w + a.x * b.x + a.y * b.y + a.z * b.z; }
+Q normalized(const Q& q) {
+    const double n = std::sqrt(dot(q, q));
+    return {q.w / n, q.x / n, q.y / n, q.z / n};
+}
+Q neg(const Q& q) { return {-q.w, -q.x, -q.y, -q.z}; }
+
+// The robust angle between two rotations, 2 atan2(|vec(a* b)|, |w(a* b)|) (encoder side only).
+double angle_between(const Q& a, const Q& b) {
+    const Q d = conj_mul(a, b);
+    return 2 * std::atan2(std::sqrt(d.x * d.x + d.y * d.y + d.z * d.z), std::abs(d.w));
+}
+
+// The prediction of the sample at fraction t between decoded a and b (the linear scheme's
+// predict: the normalized chord, which at t = 1/2 is the slerp midpoint), b taken in a's
+// hemisphere.
+Q predict(const Q& a, Q b, double t) {
+    if (dot(a, b) < 0) b = neg(b);
+    const double u = 1 - t;
+    return normalized({u * a.w + t * b.w, u * a.x + t * b.x, u * a.y + t * b.y, u * a.z + t * b.z});
+}
+
+// A decoded residual rotation: vector part v (step multiples), w >= 0 completing the unit norm
+// (0 where |v| > 1: only arbitrary bytes get there, and the product is normalized anyway).
+Q residual(double vx, double vy, double vz) {
+    const double s = 1 - (vx * vx + vy * vy + vz * vz);
+    return {s > 0 ? std::sqrt(s) : 0.0, vx, vy, vz};
+}
+
+struct Header {
+    StreamInfo info;
+    std::vector<double> levers;
+    std::vector<std::uint32_t> sizes, crcs;
+    std::vector<std::uint8_t> scales;
+};
+
+// The per-joint rotation step unit and the translation step unit, from the header's fields:
+// one function for the encoder and the decoder.
+struct Steps {
+    std::vector<double> rotation;  // per joint, before scale and shift
+    double translation = 0;
+};
+Steps steps_of(const StreamInfo& info, const std::vector<double>& levers) {
+    Steps s;
+    const double unit = info.bound.unit_cm;
+    const double sqrt3 = std::sqrt(3.0);
+    s.translation = 2 * (info.bound.precision_cm / unit) / sqrt3;
+    s.rotation.resize(info.joints);
+    if (info.bound.kind == Bound::Kind::shell) {
+        // A rotation error of angle e at a joint moves a vertex at distance L by at most e L;
+        // a vector-part error d gives e <= 2 asin(d) ~ 2 d, and a per-component step h gives
+        // d <= h sqrt(3) / 2: h = precision / (L sqrt(3)) keeps e L within the precision.
+        const double p = info.bound.precision_cm / unit;
+        for (std::size_t j = 0; j < info.joints; ++j) s.rotation[j] = p / (levers[j] * sqrt3);
+    } else {
+        const double half = info.bound.max_angle_deg * (3.14159265358979323846 / 360);
+        for (std::size_t j = 0; j < info.joints; ++j) s.rotation[j] = half / sqrt3;  // levers are 1
+    }
+    return s;
+}
+
+// ---- the adaptive models of one block -----------------------------------------------------
+struct Models {
+    IntModel<int_bits> rot[levels_ctx][activity_ctx][3];
+    IntModel<int_bits> trans[levels_ctx][activity_ctx][3];
+    Bit shift[max_shift + 2];
+};
+
+int activity_of(std::int64_t a) {
+    const std::uint64_t m = std::uint64_t(a);
+    return m == 0 ? 0 : m == 1 ? 1 : m == 2 ? 2 : m <= 4 ? 3 : m <= 8 ? 4 : 5;
+}
+std::int64_t mag(std::int64_t v) { return v < 0 ? -v : v; }
+
+// The frame plan of a block: which frames it codes, in order, with their neighbours.
+struct Slot {
+    std::size_t frame;     // clip frame
+    std::size_t a, b;      // the decoded frames it is predicted between (a == b: from nothing / from a)
+    double t;              // fraction between a and b
+    int level;             // model context
+    enum Kind { first, last, between } kind;
+};
+
+// Frames of block `block`: its first frame, then (the last block) the clip's last frame, then
+// by bisection every frame between the first and the end anchor (the next block's first frame, or
+// the clip's last), coarse to fine.
+std::vector<Slot> plan_block(std::size_t frames, std::size_t block_frames, std::size_t block) {
+    std::vector<Slot> plan;
+    const std::size_t s = block * block_frames;
+    const bool last_block = s + block_frames >= frames;
+    const std::size_t e = last_block ? frames - 1 : s + block_frames;
+    plan.push_back({s, s, s, 0, 0, Slot::first});
+    if (last_block && e > s) plan.push_back({e, s, s, 0, levels_ctx - 1, Slot::last});
+    std::vector<std::pair<std::size_t, std::size_t>> spans{{s, e}}, next;
+    for (int level = 1; !spans.empty(); ++level) {
+        next.clear();
+        for (auto [a, b] : spans) {
+            if (b - a < 2) continue;
+            const std::size_t m = a + (b - a) / 2;
+            plan.push_back({m, a, b, double(m - a) / double(b - a), std::min(level, levels_ctx - 2), Slot::between});
+            next.push_back({a, m});
+            next.push_back({m, b});
+        }
+        spans.swap(next);
+    }
+    return plan;
+}
+
+// Where decoded frames of a block live: frames [s, e] of the clip as doubles.
+struct Window {
+    std::size_t s = 0, joints = 0;
+    std::vector<double> rot, trans;  // [(e - s + 1), joints, 4 | 3]
+    double* q(std::size_t f) { return &rot[(f - s) * joints * 4]; }
+    double* t(std::size_t f) { return &trans[(f - s) * joints * 3]; }
+};
+
+template <class T>
+double rounded(double v) {
+    return double(T(v));
+}
+
+}  // namespace
+
+// ---- encoder --------------------------------------------------------------------------------
+
+struct Encoder::Impl {
+    ClipInput clip;
+    Skeleton skeleton;  // the metric's (shell bound)
+    StreamInfo info;
+    std::vector<double> levers;
+    Steps steps;
+    double bound_units = 0;  // shell: precision in the clip's unit; angle: radians
+    double trans_bound = 0;  // largest translation component error (angle bound), clip unit
+    double shell_units = 0;
+};
+
+namespace {
+
+[[noreturn]] void refuse(const std::string& what) { throw CodecError(what); }
+
+void check_input(const ClipInput& c, const Bound& b) {
+    if (c.frames == 0 || c.frames > max_frames) refuse("a clip needs 1 to 2^40 frames, got " + std::to_string(c.frames));
+    if (c.joints == 0 || c.joints > max_joints) refuse("a clip needs 1 to 65535 joints, got " + std::to_string(c.joints));
+    if (!c.rotations) refuse("no rotations given");
+    auto positive = [](double v) { return std::isfinite(v) && v > 0; };
+    if (!positive(b.precision_cm)) refuse("the precision must be a finite number > 0 cm");
+    if (!positive(b.unit_cm)) refuse("the unit must be a finite number > 0 cm");
+    if (b.kind == Bound::Kind::shell && !positive(b.shell_cm)) refuse("the shell distance must be a finite number > 0 cm");
+    if (b.kind == Bound::Kind::angle && !(positive(b.max_angle_deg) && b.max_angle_deg <= 90))
+        refuse("the largest angle must be a number in (0, 90] degrees");
+    const std::size_t n = c.frames * c.joints;
+    for (std::size_t i = 0; i < n; ++i) {
+        const double* q = c.rotations + 4 * i;
+        const double n2 = q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3];
+        if (!std::isfinite(n2) || std::abs(std::sqrt(n2) - 1) > 1e-3)
+            refuse("frame " + std::to_string(i / c.joints) + ", joint " + std::to_string(i % c.joints) +
+                   ": a rotation must be finite and unit within 0.001");
+    }
+    if (c.translations)
+        for (std::size_t i = 0; i < 3 * n; ++i)
+            if (!std::isfinite(c.translations[i]) || std::abs(c.translations[i]) > 1e12)
+                refuse("frame " + std::to_string(i / (3 * c.joints)) + ", joint " +
+                       std::to_string(i / 3 % c.joints) + ": a translation must be finite and within 1e12");
+}
+
+}  // namespace
+
+Encoder::Encoder(const ClipInput& clip, const Bound& bound, std::size_t block_frames) : impl_(std::make_unique<Impl>()) {
+    check_input(clip, bound);
+    Impl& m = *impl_;
+    m.clip = clip;
+    const std::size_t J = clip.joints;
+    if (clip.skeleton) {
+        const Skeleton& s = *clip.skeleton;
+        if (s.parents.size() != J || s.offsets.size() != J || s.position_axes.size() != J)
+            refuse("the skeleton has " + std::to_string(s.parents.size()) + " joints, the rotations " + std::to_string(J));
+        for (std::size_t j = 0; j < J; ++j) {
+            if (s.parents[j] < -1 || s.parents[j] >= int(j))
+                refuse("joint " + std::to_string(j) + ": its parent must come before it (got " + std::to_string(s.parents[j]) + ")");
+            if (s.position_axes[j] > 7) refuse("joint " + std::to_string(j) + ": position axes must be bits 0-2");
+            for (double o : s.offsets[j])
+                if (!std::isfinite(o) || std::abs(o) > 1e12) refuse("joint " + std::to_string(j) + ": offsets must be finite");
+        }
+        m.skeleton = s;
+    } else {
+        if (bound.kind == Bound::Kind::shell) refuse("the shell bound needs a skeleton (parents and offsets)");
+        m.skeleton.parents.assign(J, -1);
+        m.skeleton.offsets.assign(J, {0, 0, 0});
+        m.skeleton.position_axes.assign(J, clip.translations ? 7 : 0);
+    }
+    if (!clip.translations)
+        std::fill(m.skeleton.position_axes.begin(), m.skeleton.position_axes.end(), std::uint8_t(0));
+
+    StreamInfo& info = m.info;
+    info.frames = clip.frames;
+    info.joints = J;
+    info.block_frames = block_frames ? block_frames : default_block_frames;
+    if (!std::has_single_bit(info.block_frames) || info.block_frames < 2 || info.block_frames > max_block_frames)
+        refuse("block_frames must be a power of two in 2 .. 4096");
+    info.blocks = (clip.frames + info.block_frames - 1) / info.block_frames;
+    info.float64 = clip.float64;
+    info.bound = bound;
+    info.position_axes = m.skeleton.position_axes;
+
+    // Levers: the longest chain of bones below each joint (each bone at its longest over the
+    // clip), plus the shell: no vertex of the joint's subtree is farther from it in any frame.
+    m.levers.assign(J, 1.0);
+    if (bound.kind == Bound::Kind::shell) {
+        std::vector<double> bone(J, 0.0);
+        for (std::size_t j = 0; j < J; ++j) {
+            const auto& s = m.skeleton;
+            double longest = 0;
+            const bool moves = s.position_axes[j] != 0;
+            for (std::size_t f = 0; f < (moves ? clip.frames : 1); ++f) {
+                double d2 = 0;
+                for (int c = 0; c < 3; ++c) {
+                    const double v = (s.position_axes[j] >> c & 1) ? clip.translations[(f * J + j) * 3 + c] : s.offsets[j][c];
+                    d2 += v * v;
+                }
+                longest = std::max(longest, d2);
+            }
+            bone[j] = std::sqrt(longest);
+        }
+        bool any_bone = false;
+        for (std::size_t j = 0; j < J; ++j) any_bone |= m.skeleton.parents[j] >= 0 && bone[j] > 0;
+        if (J > 1 && !any_bone) refuse("every bone of the skeleton has zero length: the shell bound needs one (or use a bound on angles)");
+        const double shell = bound.shell_cm / bound.unit_cm;
+        std::vector<double> below(J, 0.0);  // longest chain from the joint down to a descendant
+        for (std::size_t j = J; j-- > 0;) {
+            const int p = m.skeleton.parents[j];
+            if (p >= 0) below[std::size_t(p)] = std::max(below[std::size_t(p)], below[j] + bone[j]);
+        }
+        for (std::size_t j = 0; j < J; ++j) m.levers[j] = below[j] + shell;
+        m.shell_units = shell;
+        m.bound_units = bound.precision_cm / bound.unit_cm;
+    } else {
+        m.bound_units = bound.max_angle_deg * (3.14159265358979323846 / 180);
+        m.trans_bound = bound.precision_cm / bound.unit_cm;
+    }
+    m.steps = steps_of(info, m.levers);
+}
+
+Encoder::~Encoder() = default;
+Encoder::Encoder(Encoder&&) noexcept = default;
+std::size_t Encoder::blocks() const noexcept { return impl_->info.blocks; }
+
+namespace {
+
+// The state shared by the encoder's and the decoder's block coder: the plan, the models, the
+// decoded window, the activity of the previous sample of each level and joint.
+struct BlockState {
+    std::vector<Slot> plan;
+    Window win;
+    std::vector<std::int64_t> activity;  // [levels_ctx][joints][6]: the last magnitude coded
+    std::unique_ptr<Models> models = std::make_unique<Models>();
+    void reset(std::size_t joints) {
+        activity.assign(std::size_t(levels_ctx) * joints * 6, 0);
+        *models = Models{};
+    }
+    std::int64_t& act(int level, std::size_t j, int c) { return activity[(std::size_t(level) * win.joints + j) * 6 + c]; }
+};
+
+// The prediction of a slot's joint j from the window (identity / zero for a block's first frame,
+// the first frame for the clip's last frame).
+Q predicted_rotation(Window& w, const Slot& s, std::size_t j) {
+    if (s.kind == Slot::first) return {1, 0, 0, 0};
+    const double* a = w.q(s.a) + 4 * j;
+    const Q qa{a[0], a[1], a[2], a[3]};
+    if (s.kind == Slot::last) return normalized(qa);
+    const double* b = w.q(s.b) + 4 * j;
+    return predict(qa, {b[0], b[1], b[2], b[3]}, s.t);
+}
+double predicted_translation(Window& w, const Slot& s, std::size_t j, int c) {
+    if (s.kind == Slot::first) return 0;
+    const double a = w.t(s.a)[3 * j + c];
+    if (s.kind == Slot::last) return a;
+    const double b = w.t(s.b)[3 * j + c];
+    return a + (b - a) * s.t;
+}
+
+// The decoded value of a rotation from its prediction and quantized residual, as the output
+// precision holds it.
+template <class T>
+void decoded_rotation(const Q& pred, const std::int64_t* n, double h, double* out) {
+    const Q r = residual(double(n[0]) * h, double(n[1]) * h, double(n[2]) * h);
+    const Q q = normalized(mul(pred, r));
+    out[0] = rounded<T>(q.w);
+    out[1] = rounded<T>(q.x);
+    out[2] = rounded<T>(q.y);
+    out[3] = rounded<T>(q.z);
+}
+
+// Makes the window of block `block`: frames [s, e], e the end anchor.
+void open_block(const StreamInfo& info, std::size_t block, BlockState& st) {
+    const std::size_t s = block * info.block_frames;
+    const std::size_t e = std::min(info.frames - 1, s + info.block_frames);
+    st.plan = plan_block(info.frames, info.block_frames, block);
+    st.win.s = s;
+    st.win.joints = info.joints;
+    st.win.rot.assign((e - s + 1) * info.joints * 4, 0.0);
+    st.win.trans.assign((e - s + 1) * info.joints * 3, 0.0);
+    st.reset(info.joints);
+}
+
+}  // namespace
+
+
+namespace {
+
+// Codes one frame of a block (slot) with steps scaled by `scale`: quantizes it, decodes it as
+// the decoder will (into the window), checks the bound on what was decoded and redoes the frame
+// with finer steps until it holds (or stores it verbatim). rc may be a scratch coder.
+template <class T>
+void encode_frame(const Encoder::Impl& m, const Slot& slot, double scale, BlockState& st, RangeEncoder& rc,
+                  EncodeStats& stats, ObjectPose& original, ObjectPose& decoded, std::vector<std::int64_t>& n) {
+    const std::size_t J = m.info.joints;
+    const auto& axes = m.info.position_axes;
+    const bool shell = m.info.bound.kind == Bound::Kind::shell;
+    const std::size_t f = slot.frame;
+    const double* q_in = m.clip.rotations + f * J * 4;
+    const double* t_in = m.clip.translations ? m.clip.translations + f * J * 3 : nullptr;
+    if (shell) object_pose(m.skeleton, q_in, t_in, original);
+    double* q_out = st.win.q(f);
+    double* t_out = st.win.t(f);
+    n.resize(J * 6);
+    int shift = 0;
+    bool exact = false;
+    for (;; ++shift) {
+        if (shift > max_shift) {
+            exact = true;
+            break;
+        }
+        bool representable = true;
+        for (std::size_t j = 0; j < J && representable; ++j) {
+            const Q pred = predicted_rotation(st.win, slot, j);
+            Q q{q_in[4 * j], q_in[4 * j + 1], q_in[4 * j + 2], q_in[4 * j + 3]};
+            if (dot(pred, q) < 0) q = neg(q);
+            const Q r = conj_mul(pred, q);
+            const double h = std::ldexp(scale * m.steps.rotation[j], -shift);
+            const double v[3] = {r.x, r.y, r.z};
+            for (int c = 0; c < 3; ++c) {
+                const double k = std::nearbyint(v[c] / h);
+                if (!(std::abs(k) < 0x1p46)) representable = false;
+                n[6 * j + c] = representable ? std::int64_t(k) : 0;
+            }
+            decoded_rotation<T>(pred, &n[6 * j], h, q_out + 4 * j);
+            const double ht = std::ldexp(scale * m.steps.translation, -shift);
+            for (int c = 0; c < 3; ++c) {
+                n[6 * j + 3 + c] = 0;
+                t_out[3 * j + c] = 0;
+                if (!(axes[j] >> c & 1)) continue;
+                const double p = predicted_translation(st.win, slot, j, c);
+                const double k = std::nearbyint((t_in[3 * j + c] - p) / ht);
+                if (!(std::abs(k) < 0x1p46)) representable = false;
+                n[6 * j + 3 + c] = representable ? std::int64_t(k) : 0;
+                t_out[3 * j + c] = p + double(n[6 * j + 3 + c]) * ht;
+            }
+        }
+        if (!representable) continue;
+        bool holds = true;  // the bound on this frame, as decoded
+        if (shell) {
+            object_pose(m.skeleton, q_out, t_out, decoded);
+            for (std::size_t j = 0; j < J && holds; ++j) holds = vertex_error(original, decoded, j, m.shell_units) <= m.bound_units;
+        } else {
+            for (std::size_t j = 0; j < J && holds; ++j) {
+                const Q a{q_in[4 * j], q_in[4 * j + 1], q_in[4 * j + 2], q_in[4 * j + 3]};
+                const Q b{q_out[4 * j], q_out[4 * j + 1], q_out[4 * j + 2], q_out[4 * j + 3]};
+                holds = angle_between(normalized(a), normalized(b)) <= m.bound_units;
+                for (int c = 0; c < 3 && holds; ++c)
+                    if (axes[j] >> c & 1) holds = std::abs(t_out[3 * j + c] - t_in[3 * j + c]) <= m.trans_bound;
+            }
+        }
+        if (holds) break;
+    }
+    // The frame's shift in unary (max_shift + 1: verbatim), then its integers or its values.
+    const int code = exact ? max_shift + 1 : shift;
+    for (int i = 0; i < code; ++i) rc.bit(st.models->shift[i], 1);
+    if (code < max_shift + 1) rc.bit(st.models->shift[code], 0);
+    if (exact) {
+        for (std::size_t j = 0; j < J; ++j) {
+            for (int c = 0; c < 4; ++c) {
+                const T v = T(q_in[4 * j + c]);
+                if constexpr (sizeof(T) == 4) rc.direct(std::bit_cast<std::uint32_t>(v), 32);
+                else rc.direct(std::bit_cast<std::uint64_t>(v), 64);
+                q_out[4 * j + c] = double(v);
+            }
+            for (int c = 0; c < 3; ++c) {
+                t_out[3 * j + c] = 0;
+                if (!(axes[j] >> c & 1)) continue;
+                rc.direct(std::bit_cast<std::uint64_t>(t_in[3 * j + c]), 64);
+                t_out[3 * j + c] = t_in[3 * j + c];
+            }
+        }
+        ++stats.exact_frames;
+    } else {
+        if (shift > 0) ++stats.refined_frames;
+        for (std::size_t j = 0; j < J; ++j)
+            for (int c = 0; c < 6; ++c) {
+                if (c >= 3 && !(axes[j] >> (c - 3) & 1)) continue;
+                std::int64_t& a = st.act(slot.level, j, c);
+                auto& model = c < 3 ? st.models->rot[slot.level][activity_of(a)][c]
+                                    : st.models->trans[slot.level][activity_of(a)][c - 3];
+                model.encode(rc, n[6 * j + c]);
+                a = mag(n[6 * j + c]);
+            }
+    }
+    // What the decoder will output, measured.
+    for (std::size_t j = 0; j < J; ++j) {
+        const Q a{q_in[4 * j], q_in[4 * j + 1], q_in[4 * j + 2], q_in[4 * j + 3]};
+        const Q b{q_out[4 * j], q_out[4 * j + 1], q_out[4 * j + 2], q_out[4 * j + 3]};
+        stats.max_angle_deg = std::max(stats.max_angle_deg, angle_between(normalized(a), normalized(b)) * (180 / 3.14159265358979323846));
+    }
+    if (shell) {
+        object_pose(m.skeleton, q_out, t_out, decoded);
+        for (std::size_t j = 0; j < J; ++j)
+            stats.max_error_cm = std::max(stats.max_error_cm, vertex_error(original, decoded, j, m.shell_units) * m.info.bound.unit_cm);
+    } else {
+        for (std::size_t j = 0; j < J; ++j)
+            for (int c = 0; c < 3; ++c)
+                if (axes[j] >> c & 1)
+                    stats.max_error_cm = std::max(stats.max_error_cm, std::abs(t_out[3 * j + c] - t_in[3 * j + c]) * m.info.bound.unit_cm);
+    }
+}
+
+// The scale a block's first frame is coded with: fixed, so that the previous block (whose end
+// anchor it is) knows its decoded value without knowing this block's rate control.
+constexpr int first_frame_scale_index = 4;
+
+template <class T>
+std::vector<std::uint8_t> encode_block_with(const Encoder::Impl& m, std::size_t block, int scale_index, BlockState& st,
+                                            BlockState& next, EncodeStats& stats) {
+    const std::size_t J = m.info.joints;
+    open_block(m.info, block, st);
+    ObjectPose original, decoded;
+    std::vector<std::int64_t> n;
+    if (block + 1 < m.info.blocks) {  // the end anchor, as the next block's decoder gives it
+        open_block(m.info, block + 1, next);
+        std::vector<std::uint8_t> scratch;
+        RangeEncoder rc(scratch);
+        EncodeStats ignored;
+        encode_frame<T>(m, next.plan[0], scale_of(first_frame_scale_index), next, rc, ignored, original, decoded, n);
+        const std::size_t e = next.win.s;
+        std::copy_n(next.win.q(e), J * 4, st.win.q(e));
+        std::copy_n(next.win.t(e), J * 3, st.win.t(e));
+    }
+    std::vector<std::uint8_t> out;
+    RangeEncoder rc(out);
+    for (const Slot& slot : st.plan)
+        encode_frame<T>(m, slot, scale_of(slot.kind == Slot::first ? first_frame_scale_index : scale_index), st, rc, stats,
+                        original, decoded, n);
+    rc.finish();
+    return out;
+}
+
+template <class T>
+EncodedBlock encode_block_best(const Encoder::Impl& m, std::size_t block) {
+    BlockState st, next;
+    // Rate control: the scale index with the fewest bytes, by a descent from the bound's own
+    // steps (index 0) towards finer ones; each step a full closed-loop encode of the block.
+    auto attempt = [&](int index, EncodeStats& stats) { return encode_block_with<T>(m, block, index, st, next, stats); };
+    EncodedBlock best;
+    int best_index = 0;
+    best.bytes = attempt(0, best.stats);
+    for (int index = 1; index <= max_scale_index; ++index) {
+        EncodeStats stats;
+        auto bytes = attempt(index, stats);
+        if (bytes.size() >= best.bytes.size()) break;
+        best.bytes = std::move(bytes);
+        best.stats = stats;
+        best_index = index;
+    }
+    best.bytes.push_back(std::uint8_t(best_index));  // carried to assemble(), not into the payload
+    return best;
+}
+
+}  // namespace
+
+EncodedBlock Encoder::encode_block(std::size_t block) const {
+    if (block >= impl_->info.blocks) refuse("block " + std::to_string(block) + " of " + std::to_string(impl_->info.blocks));
+    return impl_->info.float64 ? encode_block_best<double>(*impl_, block) : encode_block_best<float>(*impl_, block);
+}
+
+std::vector<std::uint8_t> Encoder::assemble(std::vector<EncodedBlock>&& blocks, EncodeStats* stats) const {
+    const Impl& m = *impl_;
+    const StreamInfo& info = m.info;
+    if (blocks.size() != info.blocks) refuse("assemble needs every block");
+    std::vector<std::uint8_t> h;
+    put<std::uint64_t>(h, info.frames);
+    put<std::uint32_t>(h, std::uint32_t(info.joints));
+    put<std::uint32_t>(h, std::uint32_t(info.block_frames));
+    put<std::uint32_t>(h, std::uint32_t(info.blocks));
+    put<std::uint8_t>(h, info.float64 ? 1 : 0);
+    put<std::uint8_t>(h, info.bound.kind == Bound::Kind::shell ? 0 : 1);
+    put<std::uint16_t>(h, 0);
+    put<double>(h, info.bound.precision_cm);
+    put<double>(h, info.bound.shell_cm);
+    put<double>(h, info.bound.unit_cm);
+    put<double>(h, info.bound.max_angle_deg);
+    for (std::size_t j = 0; j < info.joints; ++j) put<double>(h, m.levers[j]);
+    for (std::size_t j = 0; j < info.joints; ++j) put<std::uint8_t>(h, info.position_axes[j]);
+    EncodeStats total;
+    for (auto& b : blocks) {
+        if (b.bytes.empty()) refuse("an empty block");
+        const std::uint8_t index = b.bytes.back();
+        b.bytes.pop_back();
+        if (b.bytes.size() > 0xFFFFFFFFu) refuse("a block over 4 GiB");
+        put<std::uint32_t>(h, std::uint32_t(b.bytes.size()));
+        put<std::uint32_t>(h, crc32(b.bytes.data(), b.bytes.size()));
+        put<std::uint8_t>(h, index);
+        total.max_error_cm = std::max(total.max_error_cm, b.stats.max_error_cm);
+        total.max_angle_deg = std::max(total.max_angle_deg, b.stats.max_angle_deg);
+        total.refined_frames += b.stats.refined_frames;
+        total.exact_frames += b.stats.exact_frames;
+    }
+    std::vector<std::uint8_t> out;
+    put<std::uint32_t>(out, magic);
+    put<std::uint32_t>(out, stream_version);
+    put<std::uint32_t>(out, std::uint32_t(prefix_bytes + h.size()));
+    put<std::uint32_t>(out, crc32(h.data(), h.size()));
+    out.insert(out.end(), h.begin(), h.end());
+    for (const auto& b : blocks) out.insert(out.end(), b.bytes.begin(), b.bytes.end());
+    if (stats) *stats = total;
+    return out;
+}
+
+std::vector<std::uint8_t> encode(const ClipInput& clip, const Bound& bound, EncodeStats* stats) {
+    Encoder e(clip, bound);
+    std::vector<EncodedBlock> blocks;
+    blocks.reserve(e.blocks());
+    for (std::size_t b = 0; b < e.blocks(); ++b) blocks.push_back(e.encode_block(b));
+    return e.assemble(std::move(blocks), stats);
+}
+
+// ---- decoder --------------------------------------------------------------------------------
+
+std::size_t header_size(std::span<const std::uint8_t> prefix) {
+    if (prefix.size() < prefix_bytes) refuse("a stream of " + std::to_string(prefix.size()) + " bytes is shorter than its prefix");
+    if (get<std::uint32_t>(prefix.data()) != magic) refuse("not a qlift clip stream (no 'QLCS' at its start)");
+    const auto version = get<std::uint32_t>(prefix.data() + 4);
+    if (version != stream_version)
+        refuse("stream version " + std::to_string(version) + " (this qlift reads version " + std::to_string(stream_version) + ")");
+    const std::size_t n = get<std::uint32_t>(prefix.data() + 8);
+    // The smallest header: one joint, one block; the largest: max_joints, max_frames / 2.
+    constexpr std::size_t fixed = prefix_bytes + fixed_header_bytes;
+    if (n < fixed + 9 + 9 || n > max_header_bytes)
+        refuse("a stream header of " + std::to_string(n) + " bytes is out of bounds");
+    return n;
+}
+
+StreamReader::StreamReader(std::span<const std::uint8_t> header) {
+    const std::size_t n = header_size(header);
+    if (header.size() < n) refuse("the stream ends inside its header (" + std::to_string(header.size()) + " of " + std::to_string(n) + " bytes)");
+    const std::uint8_t* p = header.data();
+    if (crc32(p + prefix_bytes, n - prefix_bytes) != get<std::uint32_t>(p + 12)) refuse("the stream header's checksum does not match");
+    std::size_t at = prefix_bytes;
+    auto take = [&](std::size_t k) {
+        if (at + k > n) refuse("the stream header is shorter than its fields");
+        const std::uint8_t* q = p + at;
+        at += k;
+        return q;
+    };
+    StreamInfo& info = info_;
+    info.frames = get<std::uint64_t>(take(8));
+    info.joints = get<std::uint32_t>(take(4));
+    info.block_frames = get<std::uint32_t>(take(4));
+    info.blocks = get<std::uint32_t>(take(4));
+    const std::uint8_t flags = *take(1);
+    const std::uint8_t kind = *take(1);
+    take(2);
+    info.bound.precision_cm = get<double>(take(8));
+    info.bound.shell_cm = get<double>(take(8));
+    info.bound.unit_cm = get<double>(take(8));
+    info.bound.max_angle_deg = get<double>(take(8));
+    if (info.frames == 0 || info.frames > max_frames) refuse("the stream's frame count " + std::to_string(info.frames) + " is out of bounds");
+    if (info.joints == 0 || info.joints > max_joints) refuse("the stream's joint count " + std::to_string(info.joints) + " is out of bounds");
+    if (!std::has_single_bit(info.block_frames) || info.block_frames < 2 || info.block_frames > max_block_frames)
+        refuse("the stream's block length " + std::to_string(info.block_frames) + " is not a power of two in 2 .. 4096");
+    if (info.blocks != (info.frames + info.block_frames - 1) / info.block_frames) refuse("the stream's block count does not match its frames");
+    if (flags > 1 || kind > 1) refuse("the stream's flags are unknown");
+    info.float64 = flags & 1;
+    info.bound.kind = kind == 0 ? Bound::Kind::shell : Bound::Kind::angle;
+    auto sane = [](double v) { return std::isfinite(v) && v >= 1e-12 && v <= 1e12; };
+    if (!sane(info.bound.precision_cm) || !sane(info.bound.unit_cm) ||
+        (info.bound.kind == Bound::Kind::shell ? !sane(info.bound.shell_cm)
+                                               : !(info.bound.max_angle_deg > 0 && info.bound.max_angle_deg <= 90)))
+        refuse("the stream's bound is out of bounds");
+    if (n != prefix_bytes + fixed_header_bytes + info.joints * 9 + info.blocks * 9) refuse("the stream header's length does not match its fields");
+    levers_.resize(info.joints);
+    info.position_axes.resize(info.joints);
+    for (auto& l : levers_) {
+        l = get<double>(take(8));
+        if (!sane(l)) refuse("a joint's lever in the stream is out of bounds");
+    }
+    for (auto& a : info.position_axes) {
+        a = *take(1);
+        if (a > 7) refuse("a joint's position axes in the stream are out of bounds");
+    }
+    block_offsets_.resize(info.blocks + 1);
+    block_crcs_.resize(info.blocks);
+    block_scales_.resize(info.blocks);
+    block_offsets_[0] = n;
+    for (std::size_t b = 0; b < info.blocks; ++b) {
+        const std::uint32_t size = get<std::uint32_t>(take(4));
+        block_crcs_[b] = get<std::uint32_t>(take(4));
+        const std::uint8_t index = *take(1);
+        if (index > max_scale_index || size < 5) refuse("block " + std::to_string(b) + "'s fields in the stream are out of bounds");
+        block_scales_[b] = index;
+        block_offsets_[b + 1] = block_offsets_[b] + size;
+    }
+    info.header_bytes = n;
+    info.stream_bytes = block_offsets_[info.blocks];
+}
+
+std::pair<std::size_t, std::size_t> StreamReader::bytes_for(std::size_t first, std::size_t count) const {
+    if (count == 0 || first >= info_.frames || count > info_.frames - first)
+        refuse("frames " + std::to_string(first) + " + " + std::to_string(count) + " of " + std::to_string(info_.frames));
+    const std::size_t b0 = first / info_.block_frames;
+    const std::size_t b1 = (first + count - 1) / info_.block_frames;
+    return {block_offsets_[b0], block_offsets_[std::min(b1 + 2, info_.blocks)]};
+}
+
+namespace {
+
+struct DecodeContext {
+    const StreamInfo& info;
+    const Steps& steps;
+};
+
+template <class T>
+void decode_frame(const DecodeContext& d, const Slot& slot, double scale, BlockState& st, RangeDecoder& rc,
+                  std::vector<std::int64_t>& n) {
+    const std::size_t J = d.info.joints;
+    const auto& axes = d.info.position_axes;
+    double* q_out = st.win.q(slot.frame);
+    double* t_out = st.win.t(slot.frame);
+    int shift = 0;
+    while (shift < max_shift + 1 && rc.bit(st.models->shift[shift])) ++shift;
+    if (shift == max_shift + 1) {
+        for (std::size_t j = 0; j < J; ++j) {
+            double n2 = 0;
+            for (int c = 0; c < 4; ++c) {
+                double v;
+                if constexpr (sizeof(T) == 4) v = std::bit_cast<float>(std::uint32_t(rc.direct(32)));
+                else v = std::bit_cast<double>(rc.direct(64));
+                q_out[4 * j + c] = v;
+                n2 += v * v;
+            }
+            if (!(std::abs(n2 - 1) <= 0.01)) refuse("a verbatim rotation in the stream is not unit");
+            for (int c = 0; c < 3; ++c) {
+                t_out[3 * j + c] = 0;
+                if (!(axes[j] >> c & 1)) continue;
+                const double v = std::bit_cast<double>(rc.direct(64));
+                if (!std::isfinite(v)) refuse("a verbatim translation in the stream is not finite");
+                t_out[3 * j + c] = v;
+            }
+        }
+        return;
+    }
+    n.resize(J * 6);
+    for (std::size_t j = 0; j < J; ++j)
+        for (int c = 0; c < 6; ++c) {
+            n[6 * j + c] = 0;
+            if (c >= 3 && !(axes[j] >> (c - 3) & 1)) continue;
+            std::int64_t& a = st.act(slot.level, j, c);
+            auto& model = c < 3 ? st.models->rot[slot.level][activity_of(a)][c] : st.models->trans[slot.level][activity_of(a)][c - 3];
+            n[6 * j + c] = model.decode(rc);
+            a = mag(n[6 * j + c]);
+        }
+    const double ht = std::ldexp(scale * d.steps.translation, -shift);
+    for (std::size_t j = 0; j < J; ++j) {
+        const Q pred = predicted_rotation(st.win, slot, j);
+        const double h = std::ldexp(scale * d.steps.rotation[j], -shift);
+        decoded_rotation<T>(pred, &n[6 * j], h, q_out + 4 * j);
+        for (int c = 0; c < 3; ++c) {
+            t_out[3 * j + c] = 0;
+            if (!(axes[j] >> c & 1)) continue;
+            t_out[3 * j + c] = predicted_translation(st.win, slot, j, c) + double(n[6 * j + 3 + c]) * ht;
+        }
+    }
+}
+
+}  // namespace
+
+template <class T>
+void StreamReader::decode(std::span<const std::uint8_t> bytes, std::size_t begin, std::size_t first, std::size_t count,
+                          T* rotations, double* translations) const {
+    const auto [need_begin, need_end] = bytes_for(first, count);
+    if (begin > need_begin || bytes.size() < need_end - begin)
+        refuse("the stream ends early: frames " + std::to_string(first) + " + " + std::to_string(count) + " need bytes " +
+               std::to_string(need_begin) + " to " + std::to_string(need_end));
+    const StreamInfo& info = info_;
+    const std::size_t J = info.joints;
+    const Steps steps = steps_of(info, levers_);
+    const DecodeContext d{info, steps};
+    auto payload = [&](std::size_t b) {
+        const std::uint8_t* p = bytes.data() + (block_offsets_[b] - begin);
+        const std::size_t size = block_offsets_[b + 1] - block_offsets_[b];
+        if (crc32(p, size) != block_crcs_[b]) refuse("block " + std::to_string(b) + " of the stream fails its checksum");
+        return std::pair{p, size};
+    };
+    BlockState st, next;
+    std::vector<std::int64_t> n;
+    const std::size_t b0 = first / info.block_frames, b1 = (first + count - 1) / info.block_frames;
+    for (std::size_t b = b0; b <= b1; ++b) {
+        open_block(info, b, st);
+        if (b + 1 < info.blocks) {
+            open_block(info, b + 1, next);
+            auto [p, size] = payload(b + 1);
+            RangeDecoder rc(p, size);
+            decode_frame<T>(d, next.plan[0], scale_of(first_frame_scale_index), next, rc, n);
+            if (rc.overrun()) refuse("block " + std::to_string(b + 1) + " of the stream is truncated");
+            const std::size_t e = next.win.s;
+            std::copy_n(next.win.q(e), J * 4, st.win.q(e));
+            std::copy_n(next.win.t(e), J * 3, st.win.t(e));
+        }
+        auto [p, size] = payload(b);
+        RangeDecoder rc(p, size);
+        for (const Slot& slot : st.plan)
+            decode_frame<T>(d, slot, scale_of(slot.kind == Slot::first ? first_frame_scale_index : int(block_scales_[b])), st, rc, n);
+        if (rc.overrun()) refuse("block " + std::to_string(b) + " of the stream is truncated");
+        const std::size_t s = b * info.block_frames;
+        const std::size_t from = std::max(s, first), to = std::min({s + info.block_frames, info.frames, first + count});
+        for (std::size_t f = from; f < to; ++f) {
+            const double* q = st.win.q(f);
+            T* out = rotations + (f - first) * J * 4;
+            for (std::size_t i = 0; i < J * 4; ++i) out[i] = T(q[i]);
+            if (translations) std::copy_n(st.win.t(f), J * 3, translations + (f - first) * J * 3);
+        }
+    }
+}
+
+template void StreamReader::decode<float>(std::span<const std::uint8_t>, std::size_t, std::size_t, std::size_t, float*, double*) const;
+template void StreamReader::decode<double>(std::span<const std::uint8_t>, std::size_t, std::size_t, std::size_t, double*, double*) const;
+
+template <class T>
+void decode(std::span<const std::uint8_t> stream, T* rotations, double* translations) {
+    const StreamReader r(stream);
+    if (stream.size() < r.info().stream_bytes)
+        refuse("the stream ends early (" + std::to_string(stream.size()) + " of " + std::to_string(r.info().stream_bytes) + " bytes)");
+    r.decode<T>(stream, 0, 0, r.info().frames, rotations, translations);
+}
+template void decode<float>(std::span<const std::uint8_t>, float*, double*);
+template void decode<double>(std::span<const std::uint8_t>, double*, double*);
+
+}  // namespace qlift::io::codec
