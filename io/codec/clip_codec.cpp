@@ -11,12 +11,12 @@
 //   blocks   the payloads, in block order
 //
 // Steps. A joint's rotation residual (the vector part of conj(prediction) * q, |v| = sin(angle/2))
-// is quantized per component with step scale * g / 2^shift, where g = lever_unit / lever (the
-// lever: the longest chain of bones below the joint plus the shell, in the clip's unit; for the
-// angle bound the lever is 1 and lever_unit is sin of the largest angle's half); translations
-// with step scale * 2 * precision / sqrt(3) / 2^shift. scale = 2^(-index/4), chosen per block
-// (rate control: the smallest block); shift chosen per frame (0 unless the bound needed finer
-// steps on that frame).
+// is quantized per component with step scale(index + shift) * precision / (lever * sqrt(3)) (the
+// lever: the larger of the shell and the joint's longest child bone, in the clip's unit; for the
+// angle bound, half the largest angle / sqrt(3)); translations with step scale(index + shift) *
+// 2 * precision / sqrt(3). scale(k) = 2^(4 - k/4): the index is chosen per block (rate control:
+// the fewest bytes), the shift per frame (the fewest quarter octaves finer that keep the bound on
+// every joint of the frame).
 
 #include "io/codec/clip_codec.hpp"
 
@@ -39,7 +39,7 @@ constexpr std::size_t default_block_frames = 256;
 constexpr std::size_t max_block_frames = 4096;
 constexpr std::size_t max_frames = std::size_t(1) << 40;
 constexpr std::size_t max_joints = 65535;
-constexpr int max_shift = 24;      // finest refinement before a frame is stored verbatim
+constexpr int max_shift = 64;      // finest refinement (quarter octaves) before a frame is stored verbatim
 constexpr int max_scale_index = 63;
 constexpr int int_bits = 48;       // quantized magnitudes stay below 2^int_bits
 constexpr int levels_ctx = 14;     // 0: a block's first frame; 1..12 bisection depth; 13: the last frame
@@ -49,7 +49,8 @@ constexpr std::size_t max_header_bytes = std::size_t(1) << 28;  // a reader neve
 
 // 2^(-k/4) for k = 0..3, then scaled by powers of two: the same doubles everywhere.
 constexpr double quarter_octave[4] = {1.0, 0x1.ae89f995ad3adp-1, 0x1.6a09e667f3bcdp-1, 0x1.306fe0a31b715p-1};
-double scale_of(int index) { return std::ldexp(quarter_octave[index & 3], -(index >> 2)); }
+constexpr int unit_scale_index = 16;  // scale 1: the steps the bound gives one joint alone
+double scale_of(int index) { return std::ldexp(quarter_octave[index & 3], unit_scale_index / 4 - (index >> 2)); }
 
 std::uint32_t crc32(const std::uint8_t* p, std::size_t n) { return libdeflate_crc32(0, p, n); }
 
@@ -87,19 +88,30 @@ Q normalized(const Q& q) {
 }
 Q neg(const Q& q) { return {-q.w, -q.x, -q.y, -q.z}; }
 
+// Vectors, for the encoder's targets.
+struct V3 {
+    double x, y, z;
+};
+V3 add(const V3& a, const V3& b) { return {a.x + b.x, a.y + b.y, a.z + b.z}; }
+V3 sub(const V3& a, const V3& b) { return {a.x - b.x, a.y - b.y, a.z - b.z}; }
+V3 rotate(const Q& q, const V3& v) {  // q v q*, q unit
+    const Q r = mul(mul(q, {0, v.x, v.y, v.z}), {q.w, -q.x, -q.y, -q.z});
+    return {r.x, r.y, r.z};
+}
+// The shortest-arc rotation turning direction a into direction b (identity if either is 0).
+Q arc(const V3& a, const V3& b) {
+    const double na = std::sqrt(a.x * a.x + a.y * a.y + a.z * a.z), nb = std::sqrt(b.x * b.x + b.y * b.y + b.z * b.z);
+    if (!(na > 0 && nb > 0)) return {1, 0, 0, 0};
+    const V3 u{a.x / na, a.y / na, a.z / na}, v{b.x / nb, b.y / nb, b.z / nb};
+    const double c = u.x * v.x + u.y * v.y + u.z * v.z;
+    if (c < 0.5) return {1, 0, 0, 0};  // far apart: no correction (only a gross error gets here)
+    return normalized({1 + c, u.y * v.z - u.z * v.y, u.z * v.x - u.x * v.z, u.x * v.y - u.y * v.x});
+}
+
 // The robust angle between two rotations, 2 atan2(|vec(a* b)|, |w(a* b)|) (encoder side only).
 double angle_between(const Q& a, const Q& b) {
     const Q d = conj_mul(a, b);
     return 2 * std::atan2(std::sqrt(d.x * d.x + d.y * d.y + d.z * d.z), std::abs(d.w));
-}
-
-// The prediction of the sample at fraction t between decoded a and b (the linear scheme's
-// predict: the normalized chord, which at t = 1/2 is the slerp midpoint), b taken in a's
-// hemisphere.
-Q predict(const Q& a, Q b, double t) {
-    if (dot(a, b) < 0) b = neg(b);
-    const double u = 1 - t;
-    return normalized({u * a.w + t * b.w, u * a.x + t * b.x, u * a.y + t * b.y, u * a.z + t * b.z});
 }
 
 // A decoded residual rotation: vector part v (step multiples), w >= 0 completing the unit norm
@@ -156,33 +168,55 @@ std::int64_t mag(std::int64_t v) { return v < 0 ? -v : v; }
 
 // The frame plan of a block: which frames it codes, in order, with their neighbours.
 struct Slot {
-    std::size_t frame;     // clip frame
-    std::size_t a, b;      // the decoded frames it is predicted between (a == b: from nothing / from a)
-    double t;              // fraction between a and b
-    int level;             // model context
+    std::size_t frame;        // clip frame
+    int sources;              // 0: predicted as the identity (zero); else from src[0 .. sources)
+    std::size_t src[4];       // decoded frames it is predicted from
+    double weight[4];         // their weights (sum 1)
+    int level;                // model context
     enum Kind { first, last, between } kind;
 };
 
 // Frames of block `block`: its first frame, then (the last block) the clip's last frame, then
 // by bisection every frame between the first and the end anchor (the next block's first frame, or
-// the clip's last), coarse to fine.
+// the clip's last), coarse to fine. A midpoint m of (a, b) is predicted by the cubic four-point
+// rule (-1, 9, 9, -1) / 16 from a - h, a, b, b + h (h = b - a) where both outer frames are
+// decoded already, by the quadratic three-point rules (-1, 6, 3) / 8 and (3, 6, -1) / 8 where one
+// is, else by the linear scheme's chord (the slerp midpoint; the chord at m's fraction where the
+// span is odd).
 std::vector<Slot> plan_block(std::size_t frames, std::size_t block_frames, std::size_t block) {
     std::vector<Slot> plan;
     const std::size_t s = block * block_frames;
     const bool last_block = s + block_frames >= frames;
     const std::size_t e = last_block ? frames - 1 : s + block_frames;
-    plan.push_back({s, s, s, 0, 0, Slot::first});
-    if (last_block && e > s) plan.push_back({e, s, s, 0, levels_ctx - 1, Slot::last});
+    std::vector<bool> known(e - s + 1, false);
+    known[0] = known[e - s] = true;  // the first frame, and the end anchor (decoded before any midpoint)
+    plan.push_back({s, 0, {}, {}, 0, Slot::first});
+    if (last_block && e > s) plan.push_back({e, 1, {s}, {1.0}, levels_ctx - 1, Slot::last});
+    auto decoded = [&](std::size_t lo, std::size_t h, bool down) {  // lo - h (down) or lo + h, if decoded
+        if (down) return lo >= s + h && known[lo - h - s];
+        return lo + h <= e && known[lo + h - s];
+    };
     std::vector<std::pair<std::size_t, std::size_t>> spans{{s, e}}, next;
     for (int level = 1; !spans.empty(); ++level) {
         next.clear();
         for (auto [a, b] : spans) {
             if (b - a < 2) continue;
             const std::size_t m = a + (b - a) / 2;
-            plan.push_back({m, a, b, double(m - a) / double(b - a), std::min(level, levels_ctx - 2), Slot::between});
+            const std::size_t h = b - a;
+            Slot slot{m, 2, {a, b}, {double(b - m) / double(h), double(m - a) / double(h)},
+                      std::min(level, levels_ctx - 2), Slot::between};
+            if (h % 2 == 0) {
+                const bool left = decoded(a, h, true), right = decoded(b, h, false);
+                if (left && right) slot = {m, 4, {a - h, a, b, b + h}, {-1.0 / 16, 9.0 / 16, 9.0 / 16, -1.0 / 16}, slot.level, Slot::between};
+                else if (left) slot = {m, 3, {a - h, a, b}, {-1.0 / 8, 6.0 / 8, 3.0 / 8}, slot.level, Slot::between};
+                else if (right) slot = {m, 3, {a, b, b + h}, {3.0 / 8, 6.0 / 8, -1.0 / 8}, slot.level, Slot::between};
+            }
+            plan.push_back(slot);
             next.push_back({a, m});
             next.push_back({m, b});
         }
+        for (const auto& [a, b] : spans)
+            if (b - a >= 2) known[a + (b - a) / 2 - s] = true;
         spans.swap(next);
     }
     return plan;
@@ -195,6 +229,14 @@ struct Window {
     double* q(std::size_t f) { return &rot[(f - s) * joints * 4]; }
     double* t(std::size_t f) { return &trans[(f - s) * joints * 3]; }
 };
+
+// A joint's local translation: its offset, with the components it has position channels for
+// taken from `trans` ([joints, 3]).
+V3 local_translation(const Skeleton& s, std::size_t j, const double* trans) {
+    double t[3];
+    for (int c = 0; c < 3; ++c) t[c] = (s.position_axes[j] >> c & 1) ? trans[3 * j + c] : s.offsets[j][c];
+    return {t[0], t[1], t[2]};
+}
 
 template <class T>
 double rounded(double v) {
@@ -214,6 +256,7 @@ struct Encoder::Impl {
     double bound_units = 0;  // shell: precision in the clip's unit; angle: radians
     double trans_bound = 0;  // largest translation component error (angle bound), clip unit
     double shell_units = 0;
+    std::vector<int> only_child;  // per joint: its one child, -1 for none or several
 };
 
 namespace {
@@ -284,8 +327,12 @@ Encoder::Encoder(const ClipInput& clip, const Bound& bound, std::size_t block_fr
     info.bound = bound;
     info.position_axes = m.skeleton.position_axes;
 
-    // Levers: the longest chain of bones below each joint (each bone at its longest over the
-    // clip), plus the shell: no vertex of the joint's subtree is farther from it in any frame.
+    // Levers. The encoder quantizes each joint towards the local rotation that gives back its
+    // original object-space orientation under its parent as decoded (encode_frame), so an
+    // orientation error does not travel down the hierarchy: joint a's error e moves its own
+    // vertices by at most e * shell and each child (and, rigidly, the child's subtree) by at most
+    // e * the child's bone. The lever is the larger of the shell and the longest child bone (each
+    // bone at its longest over the clip).
     m.levers.assign(J, 1.0);
     if (bound.kind == Bound::Kind::shell) {
         std::vector<double> bone(J, 0.0);
@@ -307,12 +354,21 @@ Encoder::Encoder(const ClipInput& clip, const Bound& bound, std::size_t block_fr
         for (std::size_t j = 0; j < J; ++j) any_bone |= m.skeleton.parents[j] >= 0 && bone[j] > 0;
         if (J > 1 && !any_bone) refuse("every bone of the skeleton has zero length: the shell bound needs one (or use a bound on angles)");
         const double shell = bound.shell_cm / bound.unit_cm;
-        std::vector<double> below(J, 0.0);  // longest chain from the joint down to a descendant
-        for (std::size_t j = J; j-- > 0;) {
+        for (std::size_t j = 0; j < J; ++j) m.levers[j] = shell;
+        m.only_child.assign(J, -1);
+        std::vector<int> children(J, 0);
+        for (std::size_t j = 0; j < J; ++j) {
             const int p = m.skeleton.parents[j];
-            if (p >= 0) below[std::size_t(p)] = std::max(below[std::size_t(p)], below[j] + bone[j]);
+            if (p < 0 || bone[j] == 0) continue;
+            ++children[std::size_t(p)];
+            m.only_child[std::size_t(p)] = children[std::size_t(p)] == 1 ? int(j) : -1;
         }
-        for (std::size_t j = 0; j < J; ++j) m.levers[j] = below[j] + shell;
+        for (std::size_t j = 0; j < J; ++j)
+            if (children[j] != 1) m.only_child[j] = -1;
+        for (std::size_t j = 0; j < J; ++j) {
+            const int p = m.skeleton.parents[j];
+            if (p >= 0) m.levers[std::size_t(p)] = std::max(m.levers[std::size_t(p)], bone[j]);
+        }
         m.shell_units = shell;
         m.bound_units = bound.precision_cm / bound.unit_cm;
     } else {
@@ -335,8 +391,12 @@ struct BlockState {
     Window win;
     std::vector<std::int64_t> activity;  // [levels_ctx][joints][6]: the last magnitude coded
     std::unique_ptr<Models> models = std::make_unique<Models>();
+    std::vector<Q> orient, orient_dec;  // encoder's scratch
+    std::vector<V3> pos_dec;
+    int shift_hint = 0;
     void reset(std::size_t joints) {
         activity.assign(std::size_t(levels_ctx) * joints * 6, 0);
+        shift_hint = 0;
         *models = Models{};
     }
     std::int64_t& act(int level, std::size_t j, int c) { return activity[(std::size_t(level) * win.joints + j) * 6 + c]; }
@@ -345,19 +405,28 @@ struct BlockState {
 // The prediction of a slot's joint j from the window (identity / zero for a block's first frame,
 // the first frame for the clip's last frame).
 Q predicted_rotation(Window& w, const Slot& s, std::size_t j) {
-    if (s.kind == Slot::first) return {1, 0, 0, 0};
-    const double* a = w.q(s.a) + 4 * j;
+    if (s.sources == 0) return {1, 0, 0, 0};
+    const double* a = w.q(s.src[0]) + 4 * j;
     const Q qa{a[0], a[1], a[2], a[3]};
-    if (s.kind == Slot::last) return normalized(qa);
-    const double* b = w.q(s.b) + 4 * j;
-    return predict(qa, {b[0], b[1], b[2], b[3]}, s.t);
+    if (s.sources == 1) return normalized(qa);
+    // Every source in the hemisphere of the first, then the weighted sum, normalized. A sum too
+    // short to have a direction (only arbitrary rotations 90 degrees or more apart get there)
+    // falls back to the first source.
+    Q sum{0, 0, 0, 0};
+    for (int i = 0; i < s.sources; ++i) {
+        const double* b = w.q(s.src[i]) + 4 * j;
+        Q qb{b[0], b[1], b[2], b[3]};
+        if (dot(qa, qb) < 0) qb = neg(qb);
+        const double k = s.weight[i];
+        sum = {sum.w + k * qb.w, sum.x + k * qb.x, sum.y + k * qb.y, sum.z + k * qb.z};
+    }
+    if (!(dot(sum, sum) >= 0.25)) return normalized(qa);
+    return normalized(sum);
 }
 double predicted_translation(Window& w, const Slot& s, std::size_t j, int c) {
-    if (s.kind == Slot::first) return 0;
-    const double a = w.t(s.a)[3 * j + c];
-    if (s.kind == Slot::last) return a;
-    const double b = w.t(s.b)[3 * j + c];
-    return a + (b - a) * s.t;
+    double sum = 0;
+    for (int i = 0; i < s.sources; ++i) sum += s.weight[i] * w.t(s.src[i])[3 * j + c];
+    return sum;
 }
 
 // The decoded value of a rotation from its prediction and quantized residual, as the output
@@ -393,7 +462,7 @@ namespace {
 // the decoder will (into the window), checks the bound on what was decoded and redoes the frame
 // with finer steps until it holds (or stores it verbatim). rc may be a scratch coder.
 template <class T>
-void encode_frame(const Encoder::Impl& m, const Slot& slot, double scale, BlockState& st, RangeEncoder& rc,
+void encode_frame(const Encoder::Impl& m, const Slot& slot, int scale_index, BlockState& st, RangeEncoder& rc,
                   EncodeStats& stats, ObjectPose& original, ObjectPose& decoded, std::vector<std::int64_t>& n) {
     const std::size_t J = m.info.joints;
     const auto& axes = m.info.position_axes;
@@ -405,7 +474,15 @@ void encode_frame(const Encoder::Impl& m, const Slot& slot, double scale, BlockS
     double* q_out = st.win.q(f);
     double* t_out = st.win.t(f);
     n.resize(J * 6);
-    int shift = 0;
+    std::vector<Q>& orient = st.orient;          // original object-space orientations
+    std::vector<Q>& orient_dec = st.orient_dec;  // decoded ones
+    std::vector<V3>& pos_dec = st.pos_dec;       // decoded object-space positions
+    orient.resize(J);
+    orient_dec.resize(J);
+    pos_dec.resize(J);
+    // The search for the coarsest steps that keep the bound starts a little below the previous
+    // frame's (the encoder's choice only: the decoder reads the shift as coded).
+    int shift = std::max(0, st.shift_hint - 2);
     bool exact = false;
     for (;; ++shift) {
         if (shift > max_shift) {
@@ -414,19 +491,7 @@ void encode_frame(const Encoder::Impl& m, const Slot& slot, double scale, BlockS
         }
         bool representable = true;
         for (std::size_t j = 0; j < J && representable; ++j) {
-            const Q pred = predicted_rotation(st.win, slot, j);
-            Q q{q_in[4 * j], q_in[4 * j + 1], q_in[4 * j + 2], q_in[4 * j + 3]};
-            if (dot(pred, q) < 0) q = neg(q);
-            const Q r = conj_mul(pred, q);
-            const double h = std::ldexp(scale * m.steps.rotation[j], -shift);
-            const double v[3] = {r.x, r.y, r.z};
-            for (int c = 0; c < 3; ++c) {
-                const double k = std::nearbyint(v[c] / h);
-                if (!(std::abs(k) < 0x1p46)) representable = false;
-                n[6 * j + c] = representable ? std::int64_t(k) : 0;
-            }
-            decoded_rotation<T>(pred, &n[6 * j], h, q_out + 4 * j);
-            const double ht = std::ldexp(scale * m.steps.translation, -shift);
+            const double ht = scale_of(scale_index + shift) * m.steps.translation;
             for (int c = 0; c < 3; ++c) {
                 n[6 * j + 3 + c] = 0;
                 t_out[3 * j + c] = 0;
@@ -436,6 +501,42 @@ void encode_frame(const Encoder::Impl& m, const Slot& slot, double scale, BlockS
                 if (!(std::abs(k) < 0x1p46)) representable = false;
                 n[6 * j + 3 + c] = representable ? std::int64_t(k) : 0;
                 t_out[3 * j + c] = p + double(n[6 * j + 3 + c]) * ht;
+            }
+            const Q pred = predicted_rotation(st.win, slot, j);
+            Q q = normalized({q_in[4 * j], q_in[4 * j + 1], q_in[4 * j + 2], q_in[4 * j + 3]});
+            const int p = shell ? m.skeleton.parents[j] : -1;
+            if (shell) {
+                // The target: the local rotation that restores the joint's original object-space
+                // orientation under its parent as decoded, conj(decoded O_p) * O_p * q; for a
+                // joint with one child, turned further so that the child's decoded position
+                // comes back to its original place (cancelling the position error the joint
+                // inherited: perpendicular to the bone, by the shortest arc).
+                const Q o = p < 0 ? q : mul(orient[std::size_t(p)], q);
+                orient[j] = o;
+                const V3 local = local_translation(m.skeleton, j, t_out);
+                pos_dec[j] = p < 0 ? local : add(pos_dec[std::size_t(p)], rotate(orient_dec[std::size_t(p)], local));
+                Q target = o;
+                const int c = m.only_child[j];
+                if (c >= 0) {
+                    const V3 drift = sub(pos_dec[j], {original.p[3 * j], original.p[3 * j + 1], original.p[3 * j + 2]});
+                    const V3 bone = rotate(o, local_translation(m.skeleton, std::size_t(c), t_in));
+                    target = mul(arc(bone, sub(bone, drift)), o);
+                }
+                q = p < 0 ? target : normalized(conj_mul(orient_dec[std::size_t(p)], target));
+            }
+            if (dot(pred, q) < 0) q = neg(q);
+            const Q r = conj_mul(pred, q);
+            const double h = scale_of(scale_index + shift) * m.steps.rotation[j];
+            const double v[3] = {r.x, r.y, r.z};
+            for (int c = 0; c < 3; ++c) {
+                const double k = std::nearbyint(v[c] / h);
+                if (!(std::abs(k) < 0x1p46)) representable = false;
+                n[6 * j + c] = representable ? std::int64_t(k) : 0;
+            }
+            decoded_rotation<T>(pred, &n[6 * j], h, q_out + 4 * j);
+            if (shell) {
+                const Q d = normalized({q_out[4 * j], q_out[4 * j + 1], q_out[4 * j + 2], q_out[4 * j + 3]});
+                orient_dec[j] = p < 0 ? d : mul(orient_dec[std::size_t(p)], d);
             }
         }
         if (!representable) continue;
@@ -455,6 +556,7 @@ void encode_frame(const Encoder::Impl& m, const Slot& slot, double scale, BlockS
         if (holds) break;
     }
     // The frame's shift in unary (max_shift + 1: verbatim), then its integers or its values.
+    st.shift_hint = exact ? 0 : shift;
     const int code = exact ? max_shift + 1 : shift;
     for (int i = 0; i < code; ++i) rc.bit(st.models->shift[i], 1);
     if (code < max_shift + 1) rc.bit(st.models->shift[code], 0);
@@ -506,7 +608,7 @@ void encode_frame(const Encoder::Impl& m, const Slot& slot, double scale, BlockS
 
 // The scale a block's first frame is coded with: fixed, so that the previous block (whose end
 // anchor it is) knows its decoded value without knowing this block's rate control.
-constexpr int first_frame_scale_index = 4;
+constexpr int first_frame_scale_index = unit_scale_index + 4;
 
 template <class T>
 std::vector<std::uint8_t> encode_block_with(const Encoder::Impl& m, std::size_t block, int scale_index, BlockState& st,
@@ -520,7 +622,7 @@ std::vector<std::uint8_t> encode_block_with(const Encoder::Impl& m, std::size_t 
         std::vector<std::uint8_t> scratch;
         RangeEncoder rc(scratch);
         EncodeStats ignored;
-        encode_frame<T>(m, next.plan[0], scale_of(first_frame_scale_index), next, rc, ignored, original, decoded, n);
+        encode_frame<T>(m, next.plan[0], first_frame_scale_index, next, rc, ignored, original, decoded, n);
         const std::size_t e = next.win.s;
         std::copy_n(next.win.q(e), J * 4, st.win.q(e));
         std::copy_n(next.win.t(e), J * 3, st.win.t(e));
@@ -528,7 +630,7 @@ std::vector<std::uint8_t> encode_block_with(const Encoder::Impl& m, std::size_t 
     std::vector<std::uint8_t> out;
     RangeEncoder rc(out);
     for (const Slot& slot : st.plan)
-        encode_frame<T>(m, slot, scale_of(slot.kind == Slot::first ? first_frame_scale_index : scale_index), st, rc, stats,
+        encode_frame<T>(m, slot, slot.kind == Slot::first ? first_frame_scale_index : scale_index, st, rc, stats,
                         original, decoded, n);
     rc.finish();
     return out;
@@ -538,18 +640,24 @@ template <class T>
 EncodedBlock encode_block_best(const Encoder::Impl& m, std::size_t block) {
     BlockState st, next;
     // Rate control: the scale index with the fewest bytes, by a descent from the bound's own
-    // steps (index 0) towards finer ones; each step a full closed-loop encode of the block.
+    // steps (unit_scale_index) towards coarser or finer ones, whichever gains; each try a full
+    // closed-loop encode of the block.
     auto attempt = [&](int index, EncodeStats& stats) { return encode_block_with<T>(m, block, index, st, next, stats); };
     EncodedBlock best;
-    int best_index = 0;
-    best.bytes = attempt(0, best.stats);
-    for (int index = 1; index <= max_scale_index; ++index) {
-        EncodeStats stats;
-        auto bytes = attempt(index, stats);
-        if (bytes.size() >= best.bytes.size()) break;
-        best.bytes = std::move(bytes);
-        best.stats = stats;
-        best_index = index;
+    int best_index = unit_scale_index;
+    best.bytes = attempt(best_index, best.stats);
+    for (int direction : {-1, 1}) {
+        bool moved = false;
+        for (int index = best_index + direction; index >= 0 && index <= max_scale_index; index += direction) {
+            EncodeStats stats;
+            auto bytes = attempt(index, stats);
+            if (bytes.size() >= best.bytes.size()) break;
+            best.bytes = std::move(bytes);
+            best.stats = stats;
+            best_index = index;
+            moved = true;
+        }
+        if (moved) break;
     }
     best.bytes.push_back(std::uint8_t(best_index));  // carried to assemble(), not into the payload
     return best;
@@ -709,7 +817,7 @@ struct DecodeContext {
 };
 
 template <class T>
-void decode_frame(const DecodeContext& d, const Slot& slot, double scale, BlockState& st, RangeDecoder& rc,
+void decode_frame(const DecodeContext& d, const Slot& slot, int scale_index, BlockState& st, RangeDecoder& rc,
                   std::vector<std::int64_t>& n) {
     const std::size_t J = d.info.joints;
     const auto& axes = d.info.position_axes;
@@ -748,10 +856,10 @@ void decode_frame(const DecodeContext& d, const Slot& slot, double scale, BlockS
             n[6 * j + c] = model.decode(rc);
             a = mag(n[6 * j + c]);
         }
-    const double ht = std::ldexp(scale * d.steps.translation, -shift);
+    const double ht = scale_of(scale_index + shift) * d.steps.translation;
     for (std::size_t j = 0; j < J; ++j) {
         const Q pred = predicted_rotation(st.win, slot, j);
-        const double h = std::ldexp(scale * d.steps.rotation[j], -shift);
+        const double h = scale_of(scale_index + shift) * d.steps.rotation[j];
         decoded_rotation<T>(pred, &n[6 * j], h, q_out + 4 * j);
         for (int c = 0; c < 3; ++c) {
             t_out[3 * j + c] = 0;
@@ -789,7 +897,7 @@ void StreamReader::decode(std::span<const std::uint8_t> bytes, std::size_t begin
             open_block(info, b + 1, next);
             auto [p, size] = payload(b + 1);
             RangeDecoder rc(p, size);
-            decode_frame<T>(d, next.plan[0], scale_of(first_frame_scale_index), next, rc, n);
+            decode_frame<T>(d, next.plan[0], first_frame_scale_index, next, rc, n);
             if (rc.overrun()) refuse("block " + std::to_string(b + 1) + " of the stream is truncated");
             const std::size_t e = next.win.s;
             std::copy_n(next.win.q(e), J * 4, st.win.q(e));
@@ -798,7 +906,7 @@ void StreamReader::decode(std::span<const std::uint8_t> bytes, std::size_t begin
         auto [p, size] = payload(b);
         RangeDecoder rc(p, size);
         for (const Slot& slot : st.plan)
-            decode_frame<T>(d, slot, scale_of(slot.kind == Slot::first ? first_frame_scale_index : int(block_scales_[b])), st, rc, n);
+            decode_frame<T>(d, slot, slot.kind == Slot::first ? first_frame_scale_index : int(block_scales_[b]), st, rc, n);
         if (rc.overrun()) refuse("block " + std::to_string(b) + " of the stream is truncated");
         const std::size_t s = b * info.block_frames;
         const std::size_t from = std::max(s, first), to = std::min({s + info.block_frames, info.frames, first + count});

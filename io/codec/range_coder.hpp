@@ -15,7 +15,7 @@ namespace qlift::io::codec {
 
 inline constexpr int prob_bits = 12;
 inline constexpr std::uint32_t prob_one = 1u << prob_bits;
-inline constexpr int adapt_shift = 5;
+inline constexpr int adapt_shift = 4;
 inline constexpr std::uint32_t range_top = 1u << 24;
 
 /// The probability that the next bit is 0, in 1/prob_one, adapted after each bit.
