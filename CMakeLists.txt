@@ -186,7 +186,7 @@ endif()
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
 # The public header and what it includes (engine/api/qlift.hpp lists them), below include/qlift.
-install(FILES engine/api/qlift.hpp engine/api/transforms.hpp engine/api/planar.hpp engine/api/archives.hpp engine/api/jobs.hpp
+install(FILES engine/api/qlift.hpp engine/api/transforms.hpp engine/api/planar.hpp engine/api/archives.hpp engine/api/jobs.hpp engine/api/clip_codec.hpp
         DESTINATION include/qlift/engine/api)
 install(FILES engine/parallel/exec.hpp DESTINATION include/qlift/engine/parallel)
 install(FILES base/arch.hpp base/compression.hpp base/errors.hpp base/unit_norm.hpp base/text.hpp base/quote.hpp base/arrays.hpp base/levels.hpp base/scheme.hpp base/threshold.hpp base/interp.hpp base/joint_frame.hpp DESTINATION include/qlift/base)

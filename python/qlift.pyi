@@ -80,6 +80,14 @@ def set_memory_limit(bytes: int) -> int:
 def read_bvh(path: _Path) -> dict[str, Any]:
     """rotations, translations, offsets, parents, joint_names, channels, frame_rate, frames, joints."""
 
+def compress(rotations: _Quats, *, parents: Optional[npt.ArrayLike] = ..., offsets: Optional[npt.ArrayLike] = ...,
+             translations: Optional[npt.ArrayLike] = ..., channels: Optional[Sequence[Sequence[str]]] = ..., precision: float = ...,
+             shell: float = ..., unit: float = ..., max_angle: float = ..., threads: int = ...) -> bytes:
+    """One clip as a compressed stream, within the bound on every joint and frame."""
+
+def decompress(stream: bytes) -> dict[str, Any]:
+    """rotations (the dtype compressed), translations, frames, joints, precision, shell, unit, max_angle."""
+
 class Archive:
     """A qlift archive opened by qlift.open()."""
     @property

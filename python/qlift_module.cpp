@@ -269,6 +269,75 @@ py::dict read_bvh(const std::filesystem::path& path) {
                     "channels"_a = c.channels, "frame_rate"_a = c.frame_rate, "frames"_a = c.frames, "joints"_a = c.joints);
 }
 
+// ---- the clip codec ----------------------------------------------------------------------------
+
+py::bytes compress(const py::array& rotations, const py::object& parents, const py::object& offsets,
+                   const py::object& translations, const py::object& channels, double precision, double shell, double unit,
+                   double max_angle, int threads) {
+    qlift::check_threads(threads);
+    const bool f32 = rotations.dtype().is(py::dtype::of<float>());
+    if (!f32 && !rotations.dtype().is(py::dtype::of<double>()))
+        throw qlift::InputError("rotations: expected float32 or float64 quaternions, got dtype " + std::string(py::str(rotations.dtype())));
+    if (rotations.ndim() != 3 || rotations.shape(2) != 4)
+        throw qlift::InputError("rotations: expected [frames, joints, 4], got " + shape_text(rotations));
+    using Doubles = py::array_t<double, py::array::c_style | py::array::forcecast>;
+    Doubles r = Doubles::ensure(rotations);
+    qlift::ClipToCompress c;
+    c.frames = std::size_t(rotations.shape(0));
+    c.joints = std::size_t(rotations.shape(1));
+    c.float64 = !f32;
+    c.rotations = r.data();
+    Doubles t, o;
+    py::array_t<int, py::array::c_style | py::array::forcecast> pa;
+    auto expect = [&](const py::array& a, const char* name, std::vector<py::ssize_t> shape) {
+        bool ok = a.ndim() == py::ssize_t(shape.size());
+        for (std::size_t i = 0; ok && i < shape.size(); ++i) ok = a.shape(py::ssize_t(i)) == shape[i];
+        if (!ok) throw qlift::InputError(std::string(name) + ": expected the shape of " + shape_text(rotations) + "'s clip, got " + shape_text(a));
+    };
+    const auto F = py::ssize_t(c.frames), J = py::ssize_t(c.joints);
+    if (!translations.is_none()) {
+        t = Doubles::ensure(translations);
+        if (!t) throw qlift::InputError("translations: expected a numeric array");
+        expect(t, "translations", {F, J, 3});
+        c.translations = t.data();
+    }
+    if (!offsets.is_none()) {
+        o = Doubles::ensure(offsets);
+        if (!o) throw qlift::InputError("offsets: expected a numeric array");
+        expect(o, "offsets", {J, 3});
+        c.offsets = o.data();
+    }
+    if (!parents.is_none()) {
+        pa = py::array_t<int, py::array::c_style | py::array::forcecast>::ensure(parents);
+        if (!pa) throw qlift::InputError("parents: expected an integer array");
+        expect(pa, "parents", {J});
+        c.parents = pa.data();
+    }
+    if (!channels.is_none()) c.channels = channels.cast<std::vector<std::vector<std::string>>>();
+    std::vector<std::uint8_t> bytes;
+    {
+        py::gil_scoped_release nogil;
+        bytes = qlift::compress_clip(c, {precision, shell, unit, max_angle}, threads);
+    }
+    return py::bytes(reinterpret_cast<const char*>(bytes.data()), bytes.size());
+}
+
+py::dict decompress(const py::bytes& stream) {
+    const std::string_view v = stream;
+    qlift::DecompressedClip d;
+    {
+        py::gil_scoped_release nogil;
+        d = qlift::decompress_clip({reinterpret_cast<const std::uint8_t*>(v.data()), v.size()});
+    }
+    const auto f = py::ssize_t(d.frames), j = py::ssize_t(d.joints);
+    py::object rot;
+    if (d.float64) rot = owned(std::move(d.rotations), {f, j, 4});
+    else rot = owned(std::vector<float>(d.rotations.begin(), d.rotations.end()), {f, j, 4});
+    return py::dict("rotations"_a = rot, "translations"_a = owned(std::move(d.translations), {f, j, 3}), "frames"_a = d.frames,
+                    "joints"_a = d.joints, "precision"_a = d.bound.precision_cm, "shell"_a = d.bound.shell_cm,
+                    "unit"_a = d.bound.unit_cm, "max_angle"_a = d.bound.max_angle_deg);
+}
+
 py::dict info_dict(const qlift::ClipInfo& i) {
     py::dict d("name"_a = i.name, "frames"_a = i.frames, "joints"_a = i.joints,
                "precision"_a = i.precision == qlift::Precision::f32 ? "float32" : "float64", "frame_rate"_a = i.frame_rate);
@@ -470,6 +539,20 @@ PYBIND11_MODULE(qlift, m) {
           "Reads a BVH file into a dict: rotations [frames, joints, 4] (local, w x y z), translations [frames, joints, 3],\n"
           "offsets [joints, 3], parents [joints] (-1 for a root), joint_names, channels, frame_rate (Hz), frames, joints.\n"
           "Raises OSError naming the file and line for a malformed file.");
+
+    m.def("compress", &compress, "rotations"_a, py::kw_only(), "parents"_a = py::none(), "offsets"_a = py::none(),
+          "translations"_a = py::none(), "channels"_a = py::none(), "precision"_a = 0.01, "shell"_a = 3.0, "unit"_a = 1.0,
+          "max_angle"_a = 0.0, "threads"_a = 0,
+          "Compresses one clip, fields as qlift.read_bvh returns them, into bytes (the stream qlift compress stores).\n"
+          "Every joint and frame decodes within the bound: precision (cm) of the object-space displacement of three\n"
+          "vertices at shell (cm) along each joint's axes, through the hierarchy (parents, offsets, translations;\n"
+          "a joint's position channels replace its offset's components); unit: cm per offset unit. max_angle > 0\n"
+          "bounds each local rotation's angle (degrees) instead, translations within precision. The bytes do not\n"
+          "depend on threads. Raises ValueError for bad input.");
+    m.def("decompress", &decompress, "stream"_a,
+          "Decodes qlift.compress's bytes: a dict with rotations [frames, joints, 4] (the dtype compressed),\n"
+          "translations [frames, joints, 3] (float64), frames, joints and the bound (precision, shell, unit,\n"
+          "max_angle). Raises ValueError for a corrupt, truncated or unknown stream.");
 
     py::class_<PyArchive>(m, "Archive", "A qlift archive (HDF5), opened by qlift.open().")
         .def("clips", [](PyArchive& a) { return a.r().clips(); }, "Clip names, sorted.")

@@ -871,9 +871,9 @@ void decode_frame(const DecodeContext& d, const Slot& slot, int scale_index, Blo
 
 }  // namespace
 
-template <class T>
-void StreamReader::decode(std::span<const std::uint8_t> bytes, std::size_t begin, std::size_t first, std::size_t count,
-                          T* rotations, double* translations) const {
+template <class S, class T>
+void StreamReader::decode_as(std::span<const std::uint8_t> bytes, std::size_t begin, std::size_t first, std::size_t count,
+                             T* rotations, double* translations) const {
     const auto [need_begin, need_end] = bytes_for(first, count);
     if (begin > need_begin || bytes.size() < need_end - begin)
         refuse("the stream ends early: frames " + std::to_string(first) + " + " + std::to_string(count) + " need bytes " +
@@ -897,7 +897,7 @@ void StreamReader::decode(std::span<const std::uint8_t> bytes, std::size_t begin
             open_block(info, b + 1, next);
             auto [p, size] = payload(b + 1);
             RangeDecoder rc(p, size);
-            decode_frame<T>(d, next.plan[0], first_frame_scale_index, next, rc, n);
+            decode_frame<S>(d, next.plan[0], first_frame_scale_index, next, rc, n);
             if (rc.overrun()) refuse("block " + std::to_string(b + 1) + " of the stream is truncated");
             const std::size_t e = next.win.s;
             std::copy_n(next.win.q(e), J * 4, st.win.q(e));
@@ -906,7 +906,7 @@ void StreamReader::decode(std::span<const std::uint8_t> bytes, std::size_t begin
         auto [p, size] = payload(b);
         RangeDecoder rc(p, size);
         for (const Slot& slot : st.plan)
-            decode_frame<T>(d, slot, slot.kind == Slot::first ? first_frame_scale_index : int(block_scales_[b]), st, rc, n);
+            decode_frame<S>(d, slot, slot.kind == Slot::first ? first_frame_scale_index : int(block_scales_[b]), st, rc, n);
         if (rc.overrun()) refuse("block " + std::to_string(b) + " of the stream is truncated");
         const std::size_t s = b * info.block_frames;
         const std::size_t from = std::max(s, first), to = std::min({s + info.block_frames, info.frames, first + count});
@@ -917,6 +917,14 @@ void StreamReader::decode(std::span<const std::uint8_t> bytes, std::size_t begin
             if (translations) std::copy_n(st.win.t(f), J * 3, translations + (f - first) * J * 3);
         }
     }
+}
+
+template <class T>
+void StreamReader::decode(std::span<const std::uint8_t> bytes, std::size_t begin, std::size_t first, std::size_t count,
+                          T* rotations, double* translations) const {
+    // The decoder's state is the stream's precision whatever the output's.
+    if (info_.float64) decode_as<double>(bytes, begin, first, count, rotations, translations);
+    else decode_as<float>(bytes, begin, first, count, rotations, translations);
 }
 
 template void StreamReader::decode<float>(std::span<const std::uint8_t>, std::size_t, std::size_t, std::size_t, float*, double*) const;

@@ -139,13 +139,17 @@ public:
     std::pair<std::size_t, std::size_t> bytes_for(std::size_t first, std::size_t count) const;
     /// Decodes frames [first, first + count) from `bytes`, which are the stream's bytes from
     /// offset `begin` on, at least those bytes_for(first, count) names. rotations: [count, joints,
-    /// 4] (T float or double); translations: [count, joints, 3] or nullptr. Throws CodecError on a
+    /// 4] (T float or double: the values decoded in the stream's precision, converted);
+    /// translations: [count, joints, 3] or nullptr. Throws CodecError on a
     /// checksum mismatch or a field out of bounds; never reads outside `bytes`.
     template <class T>
     void decode(std::span<const std::uint8_t> bytes, std::size_t begin, std::size_t first, std::size_t count,
                 T* rotations, double* translations) const;
 
 private:
+    template <class S, class T>
+    void decode_as(std::span<const std::uint8_t> bytes, std::size_t begin, std::size_t first, std::size_t count,
+                   T* rotations, double* translations) const;
     StreamInfo info_;
     std::vector<std::uint64_t> block_offsets_;  ///< blocks + 1 offsets into the stream
     std::vector<std::uint32_t> block_crcs_;
