@@ -120,7 +120,7 @@ if(QLIFT_SANITIZE)
 endif()
 
 # ---- io ---------------------------------------------------------------------------------
-file(GLOB QLIFT_IO_SOURCES CONFIGURE_DEPENDS io/*.cpp)
+file(GLOB QLIFT_IO_SOURCES CONFIGURE_DEPENDS io/*.cpp io/codec/*.cpp)
 add_library(qlift_io STATIC ${QLIFT_IO_SOURCES})
 add_library(qlift::io ALIAS qlift_io)
 target_include_directories(qlift_io PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}> PRIVATE ${HDF5_C_INCLUDE_DIRS} ${HDF5_INCLUDE_DIRS})
@@ -132,6 +132,9 @@ pkg_check_modules(LIBDEFLATE REQUIRED IMPORTED_TARGET libdeflate)
 target_link_libraries(qlift_io PUBLIC qlift_base PRIVATE ${HDF5_C_LIBRARIES} $<BUILD_INTERFACE:PkgConfig::LIBDEFLATE>
                                 $<INSTALL_INTERFACE:${LIBDEFLATE_LINK_LIBRARIES}>)
 target_compile_definitions(qlift_io PRIVATE ${HDF5_C_DEFINITIONS} ${HDF5_DEFINITIONS})
+# The clip codec's decoder must give the same doubles on every architecture: no FMA contraction
+# (its arithmetic is +, -, *, / and sqrt as written).
+set_source_files_properties(io/codec/clip_codec.cpp PROPERTIES COMPILE_OPTIONS "-ffp-contract=off")
 
 # ---- jobs: the archive jobs the CLI (and a future Python module) run --------------------
 # engine/jobs/ sits above the engine and io: read a clip -> plan frame blocks -> transform ->
@@ -183,7 +186,7 @@ endif()
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
 # The public header and what it includes (engine/api/qlift.hpp lists them), below include/qlift.
-install(FILES engine/api/qlift.hpp engine/api/transforms.hpp engine/api/planar.hpp engine/api/archives.hpp engine/api/jobs.hpp
+install(FILES engine/api/qlift.hpp engine/api/transforms.hpp engine/api/planar.hpp engine/api/archives.hpp engine/api/jobs.hpp engine/api/clip_codec.hpp
         DESTINATION include/qlift/engine/api)
 install(FILES engine/parallel/exec.hpp DESTINATION include/qlift/engine/parallel)
 install(FILES base/arch.hpp base/compression.hpp base/errors.hpp base/unit_norm.hpp base/text.hpp base/quote.hpp base/arrays.hpp base/levels.hpp base/scheme.hpp base/threshold.hpp base/interp.hpp base/joint_frame.hpp DESTINATION include/qlift/base)
