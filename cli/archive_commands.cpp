@@ -126,7 +126,7 @@ void run_info(const std::string& path, const Selection& sel) {
         if (i.compressed) {  // a line of its own: the table of an uncompressed archive stays as it was
             const ClipBound& b = i.bound;
             const double raw = 28.0 * double(i.frames) * double(i.joints);
-            std::string bound = b.kind == ClipBound::Kind::shell
+            std::string bound = b.max_angle_deg == 0
                                     ? "shell bound " + number_text(b.precision_cm) + " cm at " + number_text(b.shell_cm) + " cm"
                                     : "angle bound " + number_text(b.max_angle_deg) + " deg, translations " +
                                           number_text(b.precision_cm) + " cm";

@@ -92,7 +92,6 @@ void run_compress(const CompressArgs& a) {
     CompressJob j;
     j.in = a.in;
     j.out = a.out;
-    j.bound.kind = a.max_angle_given ? ClipBound::Kind::angle : ClipBound::Kind::shell;
     j.bound.precision_cm = a.precision;
     j.bound.shell_cm = a.shell;
     j.bound.unit_cm = *unit_cm(a.unit);  // checked by the option
@@ -196,10 +195,18 @@ RegisteredCommand add_compress_command(CLI::App& app) {
     cmd->add_option("--clip", a->sel.clips, "Only this clip (repeat for several; default: every clip)");
     cmd->add_flag("--force", a->force, "Overwrite OUT if it exists");
     cmd->add_option("--block-frames", a->block_frames,
-                    "Frames per independently decodable block of the stream (0: the codec's default); a frame range\n"
-                    "decodes only its blocks")
+                    "Frames per independently decodable block of the stream: a power of two from 2 to 4096 (0: the\n"
+                    "codec's default); a frame range decodes only its blocks")
         ->capture_default_str()
-        ->check(whole_number(0, -1));
+        ->check(CLI::Validator(
+            [](std::string& s) -> std::string {
+                char* end = nullptr;
+                const unsigned long long v = std::strtoull(s.c_str(), &end, 10);
+                const bool ok = !s.empty() && s[0] != '-' && *end == '\0' &&
+                                (v == 0 || (v >= 2 && v <= 4096 && (v & (v - 1)) == 0));
+                return ok ? std::string() : s + " is not a power of two from 2 to 4096 (or 0)";
+            },
+            "N", "power of two"));
     add_exec_options(cmd, a->exec, false);
     cmd->footer(
         "Every other dataset of a clip (joint_names, parents, offsets, channels, user data) is kept; its wavelet group\n"

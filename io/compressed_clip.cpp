@@ -8,7 +8,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <type_traits>
 
 namespace qlift::io::detail {
 
@@ -133,18 +132,9 @@ QuatArray<T> decode_stream_frames(const std::string& file, const std::string& cl
     if (count == 0) return q;
     double* t = translations ? translations->data() : nullptr;
     try {
-        // Decoded in the stream's own precision, then converted: the values of its decompressed twin.
-        if (i.float64 == std::is_same_v<T, double>) {
-            s.decode<T>(bytes, begin, first, count, q.data.data(), t);
-        } else if (i.float64) {
-            std::vector<double> d(q.data.size());
-            s.decode<double>(bytes, begin, first, count, d.data(), t);
-            std::transform(d.begin(), d.end(), q.data.begin(), [](double v) { return T(v); });
-        } else {
-            std::vector<float> f(q.data.size());
-            s.decode<float>(bytes, begin, first, count, f.data(), t);
-            std::transform(f.begin(), f.end(), q.data.begin(), [](float v) { return T(v); });
-        }
+        // The codec decodes in the stream's own precision and converts (StreamReader::decode): the
+        // values of the decompressed twin read as T.
+        s.decode<T>(bytes, begin, first, count, q.data.data(), t);
     } catch (const codec::CodecError& e) {
         fail(w, e.what());
     }

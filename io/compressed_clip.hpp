@@ -39,8 +39,8 @@ std::vector<std::uint8_t> read_stream_bytes(hid_t clip_group, const Where& clip,
 
 /// Frames [first, first + count) decoded from `bytes` (the stream's bytes from offset `begin`,
 /// covering StreamReader::bytes_for of the range): the rotations as the stream's precision holds
-/// them, converted to T (so a float32 stream read as double is what a float32 dataset read as
-/// double is), and, given `translations`, the translations [count, joints, 3]. No HDF5 call.
+/// them, converted to T (StreamReader::decode: a float32 stream read as double is what its
+/// decompressed float32 dataset read as double is), and, given `translations`, the translations [count, joints, 3]. No HDF5 call.
 /// A CodecError becomes ArchiveError "<file>: clip '<clip>', dataset 'compressed': <what>".
 template <class T>
 QuatArray<T> decode_stream_frames(const std::string& file, const std::string& clip, const codec::StreamReader& s,

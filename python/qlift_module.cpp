@@ -347,7 +347,7 @@ py::dict info_dict(const qlift::ClipInfo& i) {
     if (i.compressed) {
         const qlift::ClipBound& b = i.bound;
         d["compressed"] = py::dict("stored_bytes"_a = i.stored_bytes,
-                                   "bound"_a = b.kind == qlift::ClipBound::Kind::shell ? "shell" : "angle",
+                                   "bound"_a = b.max_angle_deg > 0 ? "angle" : "shell",
                                    "precision_cm"_a = b.precision_cm, "shell_cm"_a = b.shell_cm, "unit_cm"_a = b.unit_cm,
                                    "max_angle_deg"_a = b.max_angle_deg);
     } else {
@@ -651,7 +651,7 @@ PYBIND11_MODULE(qlift, m) {
               qlift::CompressJob j;
               j.in = in;
               j.out = out;
-              j.bound.kind = max_angle ? qlift::ClipBound::Kind::angle : qlift::ClipBound::Kind::shell;
+              if (max_angle && !(*max_angle > 0)) throw qlift::InputError("max_angle: " + std::to_string(*max_angle) + " is not a number of degrees > 0");
               j.bound.precision_cm = precision;
               j.bound.shell_cm = shell;
               j.bound.max_angle_deg = max_angle.value_or(0);

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "base/compression.hpp"
+#include "engine/api/clip_codec.hpp"
 #include "engine/api/transforms.hpp"
 
 namespace qlift {
@@ -39,21 +40,6 @@ BvhClip read_bvh(const std::filesystem::path& path, std::uint64_t max_bytes = st
 
 enum class Precision { f32, f64 };
 
-/// The error bound of a compressed clip, kept on every joint and frame (docs/archive-format.md,
-/// compress_archive in engine/api/jobs.hpp).
-struct ClipBound {
-    enum class Kind { shell, angle };
-    /// shell: the object-space displacement of three virtual vertices at shell_cm along each
-    /// joint's local axes, through the hierarchy, is at most precision_cm; angle: each joint's
-    /// local rotation error is at most max_angle_deg, each coded translation component's at most
-    /// precision_cm.
-    Kind kind = Kind::shell;
-    double precision_cm = 0.01;
-    double shell_cm = 3.0;
-    double unit_cm = 1.0;       ///< centimetres per unit of the clip's offsets and translations
-    double max_angle_deg = 0;   ///< angle only
-};
-
 struct ClipInfo {
     std::string name;
     std::size_t frames = 0, joints = 0;
@@ -65,7 +51,7 @@ struct ClipInfo {
     /// A compressed clip (its rotations and translations one codec stream; read transparently).
     bool compressed = false;
     std::size_t stored_bytes = 0;    ///< compressed: the stream's length
-    ClipBound bound;                 ///< compressed: the bound the encoder kept
+    ClipBound bound;                 ///< compressed: the bound the encoder kept (engine/api/clip_codec.hpp)
 };
 
 /// A qlift archive opened read-only (docs/archive-format.md).

@@ -78,8 +78,7 @@ ClipInfo Archive::info(const std::string& clip) const {
             c.compressed = true;
             c.stored_bytes = i.compressed->stored_bytes;
             const io::codec::Bound& b = i.compressed->bound;
-            c.bound = {b.kind == io::codec::Bound::Kind::shell ? ClipBound::Kind::shell : ClipBound::Kind::angle,
-                       b.precision_cm, b.shell_cm, b.unit_cm, b.max_angle_deg};
+            c.bound = {b.precision_cm, b.shell_cm, b.unit_cm, b.kind == io::codec::Bound::Kind::angle ? b.max_angle_deg : 0};
         }
         if (i.wavelet) {
             c.has_decomposition = true;

@@ -138,7 +138,7 @@ public:
 class DecompressObserver : public Forwarding<jobs::DecompressProgress> {
 public:
     using Forwarding::Forwarding;
-    void clip_done(const jobs::DecompressedClip& r) override {
+    void clip_done(const jobs::DecompressedClipResult& r) override {
         report_clip([&] {
             JobClip j;
             j.clip = r.clip;
@@ -159,7 +159,7 @@ CompressJobResult compress_archive(const CompressJob& job, const JobControl& con
         jobs::CompressRequest r;
         r.in = job.in;
         r.out = job.out;
-        r.bound.kind = job.bound.kind == ClipBound::Kind::shell ? io::codec::Bound::Kind::shell : io::codec::Bound::Kind::angle;
+        r.bound.kind = job.bound.max_angle_deg > 0 ? io::codec::Bound::Kind::angle : io::codec::Bound::Kind::shell;
         r.bound.precision_cm = job.bound.precision_cm;
         r.bound.shell_cm = job.bound.shell_cm;
         r.bound.unit_cm = job.bound.unit_cm;

@@ -226,12 +226,12 @@ FeaturesJobResult features_archive(const FeaturesJob& job, const JobControl& con
 /// error metric's skeleton is the clip's: parents, offsets, and the position components its
 /// channels name (a joint's local translation is its offset with those components replaced by
 /// the channels). Bytes identical for any thread count. InputError: a bound not finite or <= 0
-/// (OptionError naming precision, shell, unit or max_angle), a shell-bound clip without parents
+/// (OptionError naming precision, shell or unit; max_angle: not finite or < 0), a shell-bound clip without parents
 /// or offsets, a skeleton the codec refuses (zero-length bones), translations where the clip has
 /// no position channel, a clip compressed already (compress the original, or decompress it).
 struct CompressJob {
     std::filesystem::path in{}, out{};
-    ClipBound bound{};
+    ClipBound bound{};  ///< engine/api/clip_codec.hpp: max_angle_deg > 0 bounds the rotations' angles instead of the shell
     bool overwrite = false;
     std::vector<std::string> clips{};  ///< empty: every clip
     int threads = 0;                   ///< blocks encoded in parallel (0: all cores)

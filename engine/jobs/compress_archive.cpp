@@ -30,6 +30,11 @@ void check_bound(const codec::Bound& b) {
     if (b.kind == codec::Bound::Kind::angle) positive(Option::max_angle, b.max_angle_deg);
 }
 
+void check_block_frames(std::size_t n) {
+    if (n != 0 && (n < 2 || n > 4096 || (n & (n - 1)) != 0))
+        throw OptionError(Option::block_frames, std::to_string(n), "is not a power of two from 2 to 4096 (or 0: the codec's default)");
+}
+
 // A clip read for encoding: its values as double and its skeleton.
 struct ClipToEncode {
     std::size_t frames = 0, joints = 0;
@@ -38,13 +43,15 @@ struct ClipToEncode {
     std::vector<double> translations;  // [frames, joints, 3], or empty: none coded
     bool coded_translations = false;   // the clip's translations dataset is the stream's
     codec::Skeleton skeleton;
+    bool has_skeleton = false;  // parents and offsets (else the angle bound, without one)
     std::size_t input_bytes = 0;
 };
 
-// Which translation components each joint has position channels for (bit 0 x, 1 y, 2 z).
+// Which translation components each joint has position channels for (bit 0 x, 1 y, 2 z); a clip
+// without channel lists codes every component (as the public API's compress_clip does).
 std::vector<std::uint8_t> position_axes(const io::ArchiveReader& in, const std::string& clip, std::size_t joints) {
+    if (!in.has_dataset(clip, "channels")) return std::vector<std::uint8_t>(joints, 7);
     std::vector<std::uint8_t> axes(joints, 0);
-    if (!in.has_dataset(clip, "channels")) return axes;
     const std::vector<std::string> lists = in.read_strings(clip, "channels");
     if (lists.size() != joints)
         throw FileError(where(in.path(), clip) + ", dataset 'channels': expected " + std::to_string(joints) +
@@ -73,21 +80,16 @@ ClipToEncode read_clip(const io::ArchiveReader& in, const std::string& clip, con
                                         "' missing: the shell bound measures positions through the skeleton "
                                         "(parents and offsets); for a clip without one, bound the rotations with ")
                                      .add(Option::max_angle));
+    c.has_skeleton = have_parents && have_offsets;
     std::vector<std::size_t> shape;
-    if (have_parents) {
+    if (c.has_skeleton) {
         for (std::int32_t p : in.read_dataset<std::int32_t>(clip, "parents", &shape)) s.parents.push_back(int(p));
         if (shape != std::vector<std::size_t>{c.joints})
             throw FileError(at + ", dataset 'parents': expected " + std::to_string(c.joints) + " entries (one per joint)");
-    } else {
-        s.parents.assign(c.joints, -1);
-    }
-    if (have_offsets) {
         const std::vector<double> o = in.read_dataset<double>(clip, "offsets", &shape);
         if (shape != std::vector<std::size_t>{c.joints, 3})
             throw FileError(at + ", dataset 'offsets': expected shape [" + std::to_string(c.joints) + ", 3]");
         for (std::size_t j = 0; j < c.joints; ++j) s.offsets.push_back({o[j * 3], o[j * 3 + 1], o[j * 3 + 2]});
-    } else {
-        s.offsets.assign(c.joints, {0, 0, 0});
     }
     c.rotations = in.rotations<double>(clip);
     c.input_bytes = in.storage_bytes(clip, "rotations");
@@ -114,6 +116,7 @@ ClipToEncode read_clip(const io::ArchiveReader& in, const std::string& clip, con
 
 CompressResult compress_archive(const CompressRequest& r, CompressProgress* progress) {
     check_bound(r.bound);
+    check_block_frames(r.block_frames);
     const int threads = thread_count(r.threads);
     const io::ArchiveReader in(r.in);
     const std::vector<std::string> clips = selected_clips(in, r.clips);
@@ -141,7 +144,7 @@ CompressResult compress_archive(const CompressRequest& r, CompressProgress* prog
             input.frames = c->frames, input.joints = c->joints, input.float64 = c->float64;
             input.rotations = c->rotations.data.data();
             input.translations = c->translations.empty() ? nullptr : c->translations.data();
-            input.skeleton = &c->skeleton;
+            input.skeleton = c->has_skeleton ? &c->skeleton : nullptr;
             try {
                 const codec::Encoder enc(input, r.bound, r.block_frames);
                 std::vector<codec::EncodedBlock> blocks(enc.blocks());
@@ -203,7 +206,7 @@ DecompressResult decompress_archive(const DecompressRequest& r, DecompressProgre
 
     run_clips(clips, threads, [&](const std::string& clip) -> Task {
         const io::ClipInfo info = in.info(clip);
-        auto done = std::make_shared<DecompressedClip>(DecompressedClip{clip, info.frames, info.joints, bool(info.compressed)});
+        auto done = std::make_shared<DecompressedClipResult>(DecompressedClipResult{clip, info.frames, info.joints, bool(info.compressed)});
         auto finish = [&, done] {
             ++total.clips;
             total.decoded += done->decoded;

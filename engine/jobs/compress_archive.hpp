@@ -9,8 +9,11 @@
 //
 // The error metric's skeleton comes from the clip: parents from `parents`, offsets from
 // `offsets`, and which translation components are coded from `channels` (a joint's Xposition,
-// Yposition, Zposition: bits 0, 1, 2); a component without a channel is not coded (it decodes as
-// 0), so a clip whose translations are not 0 there is refused rather than changed.
+// Yposition, Zposition: bits 0, 1, 2; every component when the clip has no channel lists); a
+// component without a channel is not coded (it decodes as 0), so a clip whose translations are
+// not 0 there is refused rather than changed. Under the angle bound a clip without parents or
+// offsets is encoded without a skeleton. The codec input is what the public API's compress_clip
+// (engine/api/clip_codec.hpp) makes of the same fields: the same stream.
 
 #include <cstddef>
 #include <filesystem>
@@ -31,7 +34,7 @@ struct CompressRequest {
     bool overwrite = false;
     std::vector<std::string> clips;  ///< empty: every clip
     int threads = 0;                 ///< 0: all cores
-    std::size_t block_frames = 0;    ///< frames per codec block (0: the codec's default)
+    std::size_t block_frames = 0;    ///< frames per codec block: a power of two, 2 .. 4096 (0: the codec's default)
 };
 
 struct CompressedClipResult {
@@ -73,7 +76,7 @@ struct DecompressRequest {
     int threads = 0;                 ///< clips decoded in parallel (0: all cores)
 };
 
-struct DecompressedClip {
+struct DecompressedClipResult {
     std::string clip;
     std::size_t frames = 0, joints = 0;
     bool decoded = false;  ///< the clip was compressed (else copied as it is)
@@ -87,7 +90,7 @@ class DecompressProgress {
 public:
     virtual ~DecompressProgress() = default;
     virtual void started(std::size_t /*clips*/) {}
-    virtual void clip_done(const DecompressedClip& /*clip*/) {}
+    virtual void clip_done(const DecompressedClipResult& /*clip*/) {}
 };
 
 DecompressResult decompress_archive(const DecompressRequest& request, DecompressProgress* progress = nullptr);
