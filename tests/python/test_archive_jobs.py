@@ -98,3 +98,34 @@ def test_thread_counts_out_of_range_are_refused_before_any_work(tmp_path):
         with pytest.raises(ValueError, match=r"^threads -?[0-9]+ is out of range; expected 0 \(all cores\) to 1024$"):
             call()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["in.h5"]
+
+
+def test_compressed_archive_reads_transparently(tmp_path):
+    qlift.import_bvh(BVH, tmp_path / "m.h5")
+    summary = qlift.compress_archive(tmp_path / "m.h5", tmp_path / "c.h5", precision=0.01, threads=2)
+    assert summary["clips"] == 2 and summary["stored_bytes"] > 0
+    assert summary["float32_bytes"] == sum(f * j * 28 for f, j in [(1102, 31), (2998, 18)])
+    subprocess.run([CLI, "compress", str(tmp_path / "m.h5"), str(tmp_path / "cli.h5"), "--precision", "0.01"],
+                   check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    assert qlift.decompress_archive(tmp_path / "c.h5", tmp_path / "d.h5") == {"clips": 2, "decoded": 2}
+    with qlift.open(tmp_path / "c.h5") as c, qlift.open(tmp_path / "d.h5") as d, qlift.open(tmp_path / "cli.h5") as k:
+        for clip in c.clips():
+            info = c.info(clip)
+            assert info["compressed"]["bound"] == "shell" and info["compressed"]["precision_cm"] == 0.01
+            assert info["compressed"]["stored_bytes"] == k.info(clip)["compressed"]["stored_bytes"]
+            assert d.info(clip)["compressed"] is None
+            assert c.has_dataset(clip, "rotations") and c.has_dataset(clip, "translations")
+            assert c.rotations(clip).dtype == np.float32
+            assert np.array_equal(c.rotations(clip), d.rotations(clip))
+            assert np.array_equal(c.rotations(clip), k.rotations(clip))
+            assert np.array_equal(c.dataset(clip, "translations"), d.dataset(clip, "translations"))
+            assert c.strings(clip, "joint_names") == d.strings(clip, "joint_names")
+
+
+def test_compress_archive_refuses_bad_bounds(tmp_path):
+    qlift.import_bvh(BVH[:1], tmp_path / "m.h5")
+    for kwargs in [dict(precision=0), dict(precision=float("nan")), dict(precision=0.1, unit="furlong"),
+                   dict(precision=0.1, unit=-2.0), dict(precision=0.1, max_angle=0.0)]:
+        with pytest.raises(ValueError):
+            qlift.compress_archive(tmp_path / "m.h5", tmp_path / "c.h5", **kwargs)
+    assert not (tmp_path / "c.h5").exists()
