@@ -2,6 +2,7 @@
 // reconstruct, denoise, resample and features of an archive, with progress reported to a
 // JobObserver, a CancelFlag checked between clips and blocks, and the API's exceptions.
 
+#include <cmath>
 #include <filesystem>
 #include <string>
 #include <utility>
@@ -156,6 +157,9 @@ public:
 
 CompressJobResult compress_archive(const CompressJob& job, const JobControl& control) {
     return api::run_job("compress", control, job.out, [&] {
+        if (!(job.bound.max_angle_deg >= 0) || !std::isfinite(job.bound.max_angle_deg))
+            throw OptionError(Option::max_angle, num(job.bound.max_angle_deg),
+                              "is not a finite number of degrees > 0 (0: the shell bound)");
         jobs::CompressRequest r;
         r.in = job.in;
         r.out = job.out;

@@ -127,6 +127,28 @@ TEST_F(CompressCli, DataErrorsNameTheClip) {
     EXPECT_NE(r.err.find("--max-angle"), std::string::npos) << r.err;
     EXPECT_FALSE(fs::exists(path("c.h5")));
     EXPECT_EQ(qlift("compress " + p("bare.h5") + " " + p("c.h5") + " --precision 0.1 --max-angle 0.1").status, 0);
+    // Zero-length bones: the codec's refusal, prefixed with the file and clip.
+    {
+        ArchiveOutput out(path("flat.h5"));
+        std::vector<double> q(20 * 3 * 4, 0.0);
+        for (std::size_t i = 0; i < q.size(); i += 4) q[i] = 1;
+        out.add_clip<double>("flat", QuatView<const double>::contiguous(q.data(), 20, 3), 30.0, Precision::f32, {},
+                             {-1, 0, 1});
+        out.commit();
+    }
+    {
+        using io::h5::Handle;
+        Handle f(H5Fopen(p("flat.h5").c_str(), H5F_ACC_RDWR, H5P_DEFAULT));
+        const hsize_t dims[2] = {3, 3};
+        Handle space(H5Screate_simple(2, dims, nullptr));
+        Handle ds(H5Dcreate2(f.get(), "/clips/flat/offsets", H5T_IEEE_F64LE, space.get(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT));
+        const double zero[9] = {};
+        ASSERT_GE(H5Dwrite(ds.get(), H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, zero), 0);
+    }
+    const CliResult flat = qlift("compress " + p("flat.h5") + " " + p("f.h5") + " --precision 0.1");
+    EXPECT_EQ(flat.status, 1) << flat.err;
+    EXPECT_NE(flat.err.find("flat.h5: clip 'flat': "), std::string::npos) << flat.err;
+    EXPECT_NE(flat.err.find("zero length"), std::string::npos) << flat.err;
     const CliResult again = qlift("compress " + p("c.h5") + " " + p("cc.h5") + " --precision 0.1 --max-angle 0.1");
     EXPECT_EQ(again.status, 1);
     EXPECT_NE(again.err.find("clip 'bare': compressed already"), std::string::npos) << again.err;
