@@ -50,6 +50,12 @@ std::string bytes_text(double b) {
     return buf;
 }
 
+std::string number(double v) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.6g", v);
+    return buf;
+}
+
 std::string ratio_text(double raw, double stored) {
     char buf[32];
     std::snprintf(buf, sizeof buf, "%.3g:1", stored > 0 ? raw / stored : 0.0);
@@ -104,9 +110,9 @@ void run_compress(const CompressArgs& a) {
     const CompressJobResult r = compress_archive(j, command_control(&d));
     d.finish();
     const std::string bound = a.max_angle_given
-                                  ? "rotations within " + std::to_string(a.max_angle) + " deg, translations within " +
-                                        std::to_string(a.precision) + " cm"
-                                  : "shell bound " + std::to_string(a.precision) + " cm at " + std::to_string(a.shell) + " cm";
+                                  ? "rotations within " + number(a.max_angle) + " deg, translations within " +
+                                        number(a.precision) + " cm"
+                                  : "shell bound " + number(a.precision) + " cm at " + number(a.shell) + " cm";
     std::printf("compressed %zu clip%s (%zu frames; %s; unit %s) into %s: %s stored, %s against float32 rotations + "
                 "translations (%s), %s against the input as stored (%s); max error measured %.3g cm, %.3g deg\n",
                 r.clips, r.clips == 1 ? "" : "s", r.frames, bound.c_str(), a.unit.c_str(), a.out.c_str(),

@@ -965,11 +965,17 @@ TEST(ArchiveErrors, WrongFormatAndVersion) {
         write_attr<std::int32_t>(f, "format", H5T_STD_I32LE, H5T_NATIVE_INT32, {1});
     });
     expect_error([&] { ArchiveReader r(numeric); }, {numeric.string(), "not a qlift archive"});
+    // 1 and 2 (an archive with compressed clips) are read; a later version is refused, naming it.
+    const fs::path v3 = make("v3.h5", [](hid_t f) {
+        write_string_attr(f, "format", "qlift");
+        write_attr<std::int32_t>(f, "format_version", H5T_STD_I32LE, H5T_NATIVE_INT32, {3});
+    });
+    expect_error([&] { ArchiveReader r(v3); }, {v3.string(), "unsupported format_version 3", "reads format_versions 1 and 2"});
     const fs::path v2 = make("v2.h5", [](hid_t f) {
         write_string_attr(f, "format", "qlift");
         write_attr<std::int32_t>(f, "format_version", H5T_STD_I32LE, H5T_NATIVE_INT32, {2});
     });
-    expect_error([&] { ArchiveReader r(v2); }, {v2.string(), "unsupported format_version 2"});
+    EXPECT_NO_THROW(ArchiveReader r(v2));
     const fs::path nov = make("nov.h5", [](hid_t f) { write_string_attr(f, "format", "qlift"); });
     expect_error([&] { ArchiveReader r(nov); }, {nov.string(), "format_version missing"});
     // A fixed-length ASCII "qlift" (as h5py writes numpy bytes) is accepted; no /clips = no clips.
