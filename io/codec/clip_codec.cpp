@@ -6,7 +6,8 @@
 //   prefix   magic "QLCS", version u32, header bytes u32, CRC-32 of the header after the prefix
 //   header   frames u64, joints u32, block_frames u32, blocks u32, flags u8 (bit 0: float64),
 //            bound kind u8, 2 bytes 0, precision_cm, shell_cm, unit_cm, max_angle_deg (f64),
-//            then per joint its lever (f64: the step unit, below) and position axes (u8), then
+//            then per joint its lever (f32: the step unit, below), its one child's direction
+//            (3 x i8, zero: none) and its position axes (u8), then
 //            per block its payload bytes u32, CRC-32 u32 and step scale index u8
 //   blocks   the payloads, in block order
 //
@@ -121,34 +122,71 @@ Q residual(double vx, double vy, double vz) {
     return {s > 0 ? std::sqrt(s) : 0.0, vx, vy, vz};
 }
 
-struct Header {
-    StreamInfo info;
-    std::vector<double> levers;
-    std::vector<std::uint32_t> sizes, crcs;
-    std::vector<std::uint8_t> scales;
+// What the header stores per joint: its lever (float32, in the clip's unit) and the direction of
+// its one child's bone (int8 components; zero: none, or several children).
+struct JointCode {
+    float lever = 1;
+    std::int8_t axis[3] = {0, 0, 0};
 };
 
-// The per-joint rotation step unit and the translation step unit, from the header's fields:
-// one function for the encoder and the decoder.
+// A joint's quantization: three orthonormal directions and a step unit along each (before the
+// scale), from the header's fields: one function for the encoder and the decoder.
+struct JointSteps {
+    double basis[3][3];
+    double h[3];
+};
 struct Steps {
-    std::vector<double> rotation;  // per joint, before scale and shift
+    std::vector<JointSteps> rotation;
     double translation = 0;
 };
-Steps steps_of(const StreamInfo& info, const std::vector<double>& levers) {
+
+V3 unit_vector(double x, double y, double z) {
+    const double n = std::sqrt(x * x + y * y + z * z);
+    return {x / n, y / n, z / n};
+}
+V3 cross(const V3& a, const V3& b) { return {a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x}; }
+
+Steps steps_of(const StreamInfo& info, const std::vector<JointCode>& joints) {
     Steps s;
     const double unit = info.bound.unit_cm;
     const double sqrt3 = std::sqrt(3.0);
     s.translation = 2 * (info.bound.precision_cm / unit) / sqrt3;
     s.rotation.resize(info.joints);
-    if (info.bound.kind == Bound::Kind::shell) {
-        // A rotation error of angle e at a joint moves a vertex at distance L by at most e L;
-        // a vector-part error d gives e <= 2 asin(d) ~ 2 d, and a per-component step h gives
-        // d <= h sqrt(3) / 2: h = precision / (L sqrt(3)) keeps e L within the precision.
-        const double p = info.bound.precision_cm / unit;
-        for (std::size_t j = 0; j < info.joints; ++j) s.rotation[j] = p / (levers[j] * sqrt3);
-    } else {
-        const double half = info.bound.max_angle_deg * (3.14159265358979323846 / 360);
-        for (std::size_t j = 0; j < info.joints; ++j) s.rotation[j] = half / sqrt3;  // levers are 1
+    for (std::size_t j = 0; j < info.joints; ++j) {
+        JointSteps& js = s.rotation[j];
+        const JointCode& code = joints[j];
+        double swing, twist;
+        if (info.bound.kind == Bound::Kind::shell) {
+            // A rotation error of angle e at a joint moves a point at distance L by at most e L; a
+            // vector-part error d gives e <= 2 asin(d) ~ 2 d, and a per-component step h gives
+            // d <= h sqrt(3) / 2: h = precision / (L sqrt(3)) keeps e L within the precision. A
+            // turn about the bone to the joint's one child moves no child, only the joint's own
+            // vertices, at the shell: its lever is the shell.
+            const double p = info.bound.precision_cm / unit;
+            swing = p / (double(code.lever) * sqrt3);
+            twist = p / ((info.bound.shell_cm / unit) * sqrt3);
+        } else {
+            swing = twist = info.bound.max_angle_deg * (3.14159265358979323846 / 360) / sqrt3;
+        }
+        const bool along = code.axis[0] != 0 || code.axis[1] != 0 || code.axis[2] != 0;
+        if (!along || !(twist > swing)) {
+            const double id[3][3] = {{1, 0, 0}, {0, 1, 0}, {0, 0, 1}};
+            std::memcpy(js.basis, id, sizeof id);
+            js.h[0] = js.h[1] = js.h[2] = swing;
+            continue;
+        }
+        const V3 u = unit_vector(code.axis[0], code.axis[1], code.axis[2]);
+        // The coordinate axis least along u, crossed with u: a second direction; the third
+        // completes the right-handed frame.
+        const double ax = std::abs(u.x), ay = std::abs(u.y), az = std::abs(u.z);
+        const V3 k = ax <= ay && ax <= az ? V3{1, 0, 0} : ay <= az ? V3{0, 1, 0} : V3{0, 0, 1};
+        const V3 c = cross(u, k);
+        const V3 e1 = unit_vector(c.x, c.y, c.z);
+        const V3 e2 = cross(u, e1);
+        const V3 rows[3] = {u, e1, e2};
+        for (int r = 0; r < 3; ++r) js.basis[r][0] = rows[r].x, js.basis[r][1] = rows[r].y, js.basis[r][2] = rows[r].z;
+        js.h[0] = twist;
+        js.h[1] = js.h[2] = swing;
     }
     return s;
 }
@@ -251,7 +289,7 @@ struct Encoder::Impl {
     ClipInput clip;
     Skeleton skeleton;  // the metric's (shell bound)
     StreamInfo info;
-    std::vector<double> levers;
+    std::vector<JointCode> joint_codes;
     Steps steps;
     double bound_units = 0;  // shell: precision in the clip's unit; angle: radians
     double trans_bound = 0;  // largest translation component error (angle bound), clip unit
@@ -333,7 +371,8 @@ Encoder::Encoder(const ClipInput& clip, const Bound& bound, std::size_t block_fr
     // vertices by at most e * shell and each child (and, rigidly, the child's subtree) by at most
     // e * the child's bone. The lever is the larger of the shell and the longest child bone (each
     // bone at its longest over the clip).
-    m.levers.assign(J, 1.0);
+    std::vector<double> levers(J, 1.0);
+    m.joint_codes.assign(J, JointCode{});
     if (bound.kind == Bound::Kind::shell) {
         std::vector<double> bone(J, 0.0);
         for (std::size_t j = 0; j < J; ++j) {
@@ -354,7 +393,7 @@ Encoder::Encoder(const ClipInput& clip, const Bound& bound, std::size_t block_fr
         for (std::size_t j = 0; j < J; ++j) any_bone |= m.skeleton.parents[j] >= 0 && bone[j] > 0;
         if (J > 1 && !any_bone) refuse("every bone of the skeleton has zero length: the shell bound needs one (or use a bound on angles)");
         const double shell = bound.shell_cm / bound.unit_cm;
-        for (std::size_t j = 0; j < J; ++j) m.levers[j] = shell;
+        for (std::size_t j = 0; j < J; ++j) levers[j] = shell;
         m.only_child.assign(J, -1);
         std::vector<int> children(J, 0);
         for (std::size_t j = 0; j < J; ++j) {
@@ -367,15 +406,33 @@ Encoder::Encoder(const ClipInput& clip, const Bound& bound, std::size_t block_fr
             if (children[j] != 1) m.only_child[j] = -1;
         for (std::size_t j = 0; j < J; ++j) {
             const int p = m.skeleton.parents[j];
-            if (p >= 0) m.levers[std::size_t(p)] = std::max(m.levers[std::size_t(p)], bone[j]);
+            if (p >= 0) levers[std::size_t(p)] = std::max(levers[std::size_t(p)], bone[j]);
         }
         m.shell_units = shell;
-        m.bound_units = bound.precision_cm / bound.unit_cm;
+        // The check keeps a margin for the rounding of any other evaluation of the metric (a few
+        // ulps of the skeleton's extent per joint of a chain) and a millionth of the bound.
+        double extent = shell;
+        for (std::size_t j = 0; j < J; ++j) extent += bone[j];
+        const double p = bound.precision_cm / bound.unit_cm;
+        m.bound_units = p - (p * 1e-6 + extent * 1e-14);
     } else {
         m.bound_units = bound.max_angle_deg * (3.14159265358979323846 / 180);
         m.trans_bound = bound.precision_cm / bound.unit_cm;
     }
-    m.steps = steps_of(info, m.levers);
+    // The header's joint fields: levers as float32 (rounded up, so the steps stay within the
+    // bound's), and the direction of a joint's one child's offset in int8 components.
+    for (std::size_t j = 0; j < J; ++j) {
+        float l = float(levers[j]);
+        if (double(l) < levers[j]) l = std::nextafter(l, std::numeric_limits<float>::infinity());
+        m.joint_codes[j].lever = l;
+        const int c = bound.kind == Bound::Kind::shell ? m.only_child[j] : -1;
+        if (c < 0) continue;
+        const auto& o = m.skeleton.offsets[std::size_t(c)];
+        const double n = std::sqrt(o[0] * o[0] + o[1] * o[1] + o[2] * o[2]);
+        if (!(n > 0)) continue;
+        for (int k = 0; k < 3; ++k) m.joint_codes[j].axis[k] = std::int8_t(std::lround(127 * o[k] / n));
+    }
+    m.steps = steps_of(info, m.joint_codes);
 }
 
 Encoder::~Encoder() = default;
@@ -432,8 +489,13 @@ double predicted_translation(Window& w, const Slot& s, std::size_t j, int c) {
 // The decoded value of a rotation from its prediction and quantized residual, as the output
 // precision holds it.
 template <class T>
-void decoded_rotation(const Q& pred, const std::int64_t* n, double h, double* out) {
-    const Q r = residual(double(n[0]) * h, double(n[1]) * h, double(n[2]) * h);
+void decoded_rotation(const Q& pred, const std::int64_t* n, const JointSteps& js, double scale, double* out) {
+    double v[3] = {0, 0, 0};
+    for (int k = 0; k < 3; ++k) {
+        const double a = double(n[k]) * (scale * js.h[k]);
+        for (int c = 0; c < 3; ++c) v[c] += a * js.basis[k][c];
+    }
+    const Q r = residual(v[0], v[1], v[2]);
     const Q q = normalized(mul(pred, r));
     out[0] = rounded<T>(q.w);
     out[1] = rounded<T>(q.x);
@@ -526,14 +588,15 @@ void encode_frame(const Encoder::Impl& m, const Slot& slot, int scale_index, Blo
             }
             if (dot(pred, q) < 0) q = neg(q);
             const Q r = conj_mul(pred, q);
-            const double h = scale_of(scale_index + shift) * m.steps.rotation[j];
-            const double v[3] = {r.x, r.y, r.z};
-            for (int c = 0; c < 3; ++c) {
-                const double k = std::nearbyint(v[c] / h);
-                if (!(std::abs(k) < 0x1p46)) representable = false;
-                n[6 * j + c] = representable ? std::int64_t(k) : 0;
+            const double scale = scale_of(scale_index + shift);
+            const JointSteps& js = m.steps.rotation[j];
+            for (int k = 0; k < 3; ++k) {
+                const double along = r.x * js.basis[k][0] + r.y * js.basis[k][1] + r.z * js.basis[k][2];
+                const double i = std::nearbyint(along / (scale * js.h[k]));
+                if (!(std::abs(i) < 0x1p46)) representable = false;
+                n[6 * j + k] = representable ? std::int64_t(i) : 0;
             }
-            decoded_rotation<T>(pred, &n[6 * j], h, q_out + 4 * j);
+            decoded_rotation<T>(pred, &n[6 * j], js, scale, q_out + 4 * j);
             if (shell) {
                 const Q d = normalized({q_out[4 * j], q_out[4 * j + 1], q_out[4 * j + 2], q_out[4 * j + 3]});
                 orient_dec[j] = p < 0 ? d : mul(orient_dec[std::size_t(p)], d);
@@ -686,8 +749,11 @@ std::vector<std::uint8_t> Encoder::assemble(std::vector<EncodedBlock>&& blocks, 
     put<double>(h, info.bound.shell_cm);
     put<double>(h, info.bound.unit_cm);
     put<double>(h, info.bound.max_angle_deg);
-    for (std::size_t j = 0; j < info.joints; ++j) put<double>(h, m.levers[j]);
-    for (std::size_t j = 0; j < info.joints; ++j) put<std::uint8_t>(h, info.position_axes[j]);
+    for (std::size_t j = 0; j < info.joints; ++j) {
+        put<float>(h, m.joint_codes[j].lever);
+        for (int k = 0; k < 3; ++k) put<std::int8_t>(h, m.joint_codes[j].axis[k]);
+        put<std::uint8_t>(h, info.position_axes[j]);
+    }
     EncodeStats total;
     for (auto& b : blocks) {
         if (b.bytes.empty()) refuse("an empty block");
@@ -774,16 +840,16 @@ StreamReader::StreamReader(std::span<const std::uint8_t> header) {
         (info.bound.kind == Bound::Kind::shell ? !sane(info.bound.shell_cm)
                                                : !(info.bound.max_angle_deg > 0 && info.bound.max_angle_deg <= 90)))
         refuse("the stream's bound is out of bounds");
-    if (n != prefix_bytes + fixed_header_bytes + info.joints * 9 + info.blocks * 9) refuse("the stream header's length does not match its fields");
+    if (n != prefix_bytes + fixed_header_bytes + info.joints * 8 + info.blocks * 9) refuse("the stream header's length does not match its fields");
     levers_.resize(info.joints);
+    axes_.resize(3 * info.joints);
     info.position_axes.resize(info.joints);
-    for (auto& l : levers_) {
-        l = get<double>(take(8));
-        if (!sane(l)) refuse("a joint's lever in the stream is out of bounds");
-    }
-    for (auto& a : info.position_axes) {
-        a = *take(1);
-        if (a > 7) refuse("a joint's position axes in the stream are out of bounds");
+    for (std::size_t j = 0; j < info.joints; ++j) {
+        levers_[j] = get<float>(take(4));
+        if (!sane(levers_[j])) refuse("joint " + std::to_string(j) + "'s lever in the stream is out of bounds");
+        for (int k = 0; k < 3; ++k) axes_[3 * j + std::size_t(k)] = get<std::int8_t>(take(1));
+        info.position_axes[j] = *take(1);
+        if (info.position_axes[j] > 7) refuse("joint " + std::to_string(j) + "'s position axes in the stream are out of bounds");
     }
     block_offsets_.resize(info.blocks + 1);
     block_crcs_.resize(info.blocks);
@@ -859,8 +925,7 @@ void decode_frame(const DecodeContext& d, const Slot& slot, int scale_index, Blo
     const double ht = scale_of(scale_index + shift) * d.steps.translation;
     for (std::size_t j = 0; j < J; ++j) {
         const Q pred = predicted_rotation(st.win, slot, j);
-        const double h = scale_of(scale_index + shift) * d.steps.rotation[j];
-        decoded_rotation<T>(pred, &n[6 * j], h, q_out + 4 * j);
+        decoded_rotation<T>(pred, &n[6 * j], d.steps.rotation[j], scale_of(scale_index + shift), q_out + 4 * j);
         for (int c = 0; c < 3; ++c) {
             t_out[3 * j + c] = 0;
             if (!(axes[j] >> c & 1)) continue;
@@ -880,7 +945,12 @@ void StreamReader::decode_as(std::span<const std::uint8_t> bytes, std::size_t be
                std::to_string(need_begin) + " to " + std::to_string(need_end));
     const StreamInfo& info = info_;
     const std::size_t J = info.joints;
-    const Steps steps = steps_of(info, levers_);
+    std::vector<JointCode> codes(J);
+    for (std::size_t j = 0; j < J; ++j) {
+        codes[j].lever = levers_[j];
+        for (int k = 0; k < 3; ++k) codes[j].axis[k] = axes_[3 * j + std::size_t(k)];
+    }
+    const Steps steps = steps_of(info, codes);
     const DecodeContext d{info, steps};
     auto payload = [&](std::size_t b) {
         const std::uint8_t* p = bytes.data() + (block_offsets_[b] - begin);

@@ -153,7 +153,9 @@ private:
     StreamInfo info_;
     std::vector<std::uint64_t> block_offsets_;  ///< blocks + 1 offsets into the stream
     std::vector<std::uint32_t> block_crcs_;
-    std::vector<double> levers_, block_scales_;
+    std::vector<float> levers_;
+    std::vector<std::int8_t> axes_;
+    std::vector<std::uint8_t> block_scales_;
 };
 
 /// The whole stream decoded (StreamReader on the whole stream).
