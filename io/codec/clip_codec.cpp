@@ -45,6 +45,7 @@ constexpr int max_scale_index = 63;
 constexpr int int_bits = 48;       // quantized magnitudes stay below 2^int_bits
 constexpr int levels_ctx = 14;     // 0: a block's first frame; 1..12 bisection depth; 13: the last frame
 constexpr int activity_ctx = 6;
+constexpr int near_ctx = 4;
 constexpr std::size_t fixed_header_bytes = 8 + 4 + 4 + 4 + 1 + 1 + 2 + 4 * 8;
 constexpr std::size_t max_header_bytes = std::size_t(1) << 28;  // a reader never allocates more for one
 
@@ -193,8 +194,8 @@ Steps steps_of(const StreamInfo& info, const std::vector<JointCode>& joints) {
 
 // ---- the adaptive models of one block -----------------------------------------------------
 struct Models {
-    IntModel<int_bits> rot[levels_ctx][activity_ctx][3];
-    IntModel<int_bits> trans[levels_ctx][activity_ctx][3];
+    IntModel<int_bits> rot[levels_ctx][activity_ctx][near_ctx][3];
+    IntModel<int_bits> trans[levels_ctx][activity_ctx][near_ctx][3];
     Bit shift[max_shift + 2];
 };
 
@@ -207,6 +208,7 @@ std::int64_t mag(std::int64_t v) { return v < 0 ? -v : v; }
 // The frame plan of a block: which frames it codes, in order, with their neighbours.
 struct Slot {
     std::size_t frame;        // clip frame
+    std::size_t a, b;         // the frames it lies between (a = b: a block's first or last frame)
     int sources;              // 0: predicted as the identity (zero); else from src[0 .. sources)
     std::size_t src[4];       // decoded frames it is predicted from
     double weight[4];         // their weights (sum 1)
@@ -228,8 +230,8 @@ std::vector<Slot> plan_block(std::size_t frames, std::size_t block_frames, std::
     const std::size_t e = last_block ? frames - 1 : s + block_frames;
     std::vector<bool> known(e - s + 1, false);
     known[0] = known[e - s] = true;  // the first frame, and the end anchor (decoded before any midpoint)
-    plan.push_back({s, 0, {}, {}, 0, Slot::first});
-    if (last_block && e > s) plan.push_back({e, 1, {s}, {1.0}, levels_ctx - 1, Slot::last});
+    plan.push_back({s, s, s, 0, {}, {}, 0, Slot::first});
+    if (last_block && e > s) plan.push_back({e, s, s, 1, {s}, {1.0}, levels_ctx - 1, Slot::last});
     auto decoded = [&](std::size_t lo, std::size_t h, bool down) {  // lo - h (down) or lo + h, if decoded
         if (down) return lo >= s + h && known[lo - h - s];
         return lo + h <= e && known[lo + h - s];
@@ -241,13 +243,13 @@ std::vector<Slot> plan_block(std::size_t frames, std::size_t block_frames, std::
             if (b - a < 2) continue;
             const std::size_t m = a + (b - a) / 2;
             const std::size_t h = b - a;
-            Slot slot{m, 2, {a, b}, {double(b - m) / double(h), double(m - a) / double(h)},
+            Slot slot{m, a, b, 2, {a, b}, {double(b - m) / double(h), double(m - a) / double(h)},
                       std::min(level, levels_ctx - 2), Slot::between};
             if (h % 2 == 0) {
                 const bool left = decoded(a, h, true), right = decoded(b, h, false);
-                if (left && right) slot = {m, 4, {a - h, a, b, b + h}, {-1.0 / 16, 9.0 / 16, 9.0 / 16, -1.0 / 16}, slot.level, Slot::between};
-                else if (left) slot = {m, 3, {a - h, a, b}, {-1.0 / 8, 6.0 / 8, 3.0 / 8}, slot.level, Slot::between};
-                else if (right) slot = {m, 3, {a, b, b + h}, {3.0 / 8, 6.0 / 8, -1.0 / 8}, slot.level, Slot::between};
+                if (left && right) slot = {m, a, b, 4, {a - h, a, b, b + h}, {-1.0 / 16, 9.0 / 16, 9.0 / 16, -1.0 / 16}, slot.level, Slot::between};
+                else if (left) slot = {m, a, b, 3, {a - h, a, b}, {-1.0 / 8, 6.0 / 8, 3.0 / 8}, slot.level, Slot::between};
+                else if (right) slot = {m, a, b, 3, {a, b, b + h}, {3.0 / 8, 6.0 / 8, -1.0 / 8}, slot.level, Slot::between};
             }
             plan.push_back(slot);
             next.push_back({a, m});
@@ -264,7 +266,9 @@ std::vector<Slot> plan_block(std::size_t frames, std::size_t block_frames, std::
 struct Window {
     std::size_t s = 0, joints = 0;
     std::vector<double> rot, trans;  // [(e - s + 1), joints, 4 | 3]
+    std::vector<std::uint32_t> mags;  // [(e - s + 1), joints, 6]: |integer| coded for the frame (0: none)
     double* q(std::size_t f) { return &rot[(f - s) * joints * 4]; }
+    std::uint32_t* m(std::size_t f) { return &mags[(f - s) * joints * 6]; }
     double* t(std::size_t f) { return &trans[(f - s) * joints * 3]; }
 };
 
@@ -503,6 +507,22 @@ void decoded_rotation(const Q& pred, const std::int64_t* n, const JointSteps& js
     out[3] = rounded<T>(q.z);
 }
 
+// The model integer c (0-2 rotation, 3-5 translation) of joint j of a slot is coded with: its
+// level, the magnitude of the joint's last integer c at that level (activity), and the larger
+// magnitude of integer c at the two frames the slot lies between (where they were coded by
+// bisection: the local motion at the coarser level).
+int near_of(std::uint32_t m) { return m == 0 ? 0 : m <= 2 ? 1 : m <= 8 ? 2 : 3; }
+IntModel<int_bits>& model_for(BlockState& st, const Slot& slot, std::size_t j, int c) {
+    const std::int64_t a = st.act(slot.level, j, c);
+    const std::uint32_t near = slot.kind == Slot::between ? std::max(st.win.m(slot.a)[6 * j + c], st.win.m(slot.b)[6 * j + c]) : 0;
+    return c < 3 ? st.models->rot[slot.level][activity_of(a)][near_of(near)][c]
+                 : st.models->trans[slot.level][activity_of(a)][near_of(near)][c - 3];
+}
+void record(BlockState& st, const Slot& slot, std::size_t j, int c, std::int64_t n) {
+    st.act(slot.level, j, c) = mag(n);
+    if (slot.kind == Slot::between) st.win.m(slot.frame)[6 * j + c] = std::uint32_t(std::min<std::int64_t>(mag(n), 1 << 30));
+}
+
 // Makes the window of block `block`: frames [s, e], e the end anchor.
 void open_block(const StreamInfo& info, std::size_t block, BlockState& st) {
     const std::size_t s = block * info.block_frames;
@@ -512,6 +532,7 @@ void open_block(const StreamInfo& info, std::size_t block, BlockState& st) {
     st.win.joints = info.joints;
     st.win.rot.assign((e - s + 1) * info.joints * 4, 0.0);
     st.win.trans.assign((e - s + 1) * info.joints * 3, 0.0);
+    st.win.mags.assign((e - s + 1) * info.joints * 6, 0);
     st.reset(info.joints);
 }
 
@@ -644,11 +665,8 @@ void encode_frame(const Encoder::Impl& m, const Slot& slot, int scale_index, Blo
         for (std::size_t j = 0; j < J; ++j)
             for (int c = 0; c < 6; ++c) {
                 if (c >= 3 && !(axes[j] >> (c - 3) & 1)) continue;
-                std::int64_t& a = st.act(slot.level, j, c);
-                auto& model = c < 3 ? st.models->rot[slot.level][activity_of(a)][c]
-                                    : st.models->trans[slot.level][activity_of(a)][c - 3];
-                model.encode(rc, n[6 * j + c]);
-                a = mag(n[6 * j + c]);
+                model_for(st, slot, j, c).encode(rc, n[6 * j + c]);
+                record(st, slot, j, c, n[6 * j + c]);
             }
     }
     // What the decoder will output, measured.
@@ -917,10 +935,8 @@ void decode_frame(const DecodeContext& d, const Slot& slot, int scale_index, Blo
         for (int c = 0; c < 6; ++c) {
             n[6 * j + c] = 0;
             if (c >= 3 && !(axes[j] >> (c - 3) & 1)) continue;
-            std::int64_t& a = st.act(slot.level, j, c);
-            auto& model = c < 3 ? st.models->rot[slot.level][activity_of(a)][c] : st.models->trans[slot.level][activity_of(a)][c - 3];
-            n[6 * j + c] = model.decode(rc);
-            a = mag(n[6 * j + c]);
+            n[6 * j + c] = model_for(st, slot, j, c).decode(rc);
+            record(st, slot, j, c, n[6 * j + c]);
         }
     const double ht = scale_of(scale_index + shift) * d.steps.translation;
     for (std::size_t j = 0; j < J; ++j) {
