@@ -129,3 +129,24 @@ def test_compress_archive_refuses_bad_bounds(tmp_path):
         with pytest.raises(ValueError):
             qlift.compress_archive(tmp_path / "m.h5", tmp_path / "c.h5", **kwargs)
     assert not (tmp_path / "c.h5").exists()
+
+
+@pytest.mark.parametrize("precision", ["float", "double"])
+def test_the_commands_stream_is_qlift_compress_of_read_bvh(tmp_path, precision):
+    """qlift compress takes the skeleton as qlift.compress does (parents, offsets, the channels'
+    position components): the same stream from the archive as from read_bvh's fields."""
+    subprocess.run([CLI, "import", *BVH, str(tmp_path / "m.h5"), "--precision", precision], check=True,
+                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    subprocess.run([CLI, "compress", str(tmp_path / "m.h5"), str(tmp_path / "c.h5"), "--precision", "0.05",
+                    "--unit", "2.54"], check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    with qlift.open(tmp_path / "c.h5") as c:
+        for path in BVH:
+            clip = qlift.read_bvh(path)
+            name = os.path.splitext(os.path.basename(path))[0]
+            rotations = clip["rotations"].astype(np.float32 if precision == "float" else np.float64)
+            stream = qlift.compress(rotations, parents=clip["parents"], offsets=clip["offsets"],
+                                    translations=clip["translations"], channels=clip["channels"], precision=0.05,
+                                    unit=2.54)
+            stored = np.asarray(c.dataset(name, "compressed")).astype(np.uint8).tobytes()
+            assert stored == bytes(stream), name
+            assert np.array_equal(qlift.decompress(stream)["rotations"], c.rotations(name)), name
