@@ -125,6 +125,7 @@ struct DecompressArgs {
     std::string in, out;
     std::string compression;
     bool force = false;
+    std::size_t block_frames = 0;
     Selection sel;
     ExecOptions exec;
 };
@@ -152,6 +153,7 @@ void run_decompress(const DecompressArgs& a) {
     j.overwrite = a.force;
     j.clips = a.sel.clips;
     j.threads = a.exec.threads;
+    j.block_frames = a.block_frames;
     DecompressDisplay d;
     const DecompressJobResult r = decompress_archive(j, command_control(&d));
     d.finish();
@@ -239,6 +241,11 @@ RegisteredCommand add_decompress_command(CLI::App& app) {
     add_compression_option(cmd, a->compression,
                            "Storage of the rotations written: none, deflate or deflate:1..9 (shuffle + deflate;\n"
                            "default: none; README \"Storage\")");
+    cmd->add_option("--block-frames", a->block_frames,
+                    "Decode a clip longer than N frames in blocks of N frames (memory then follows N, not the clip; the\n"
+                    "values are the same); 0: blocks of about 64 MiB")
+        ->capture_default_str()
+        ->check(whole_number(0, -1));
     add_exec_options(cmd, a->exec, false);
     cmd->footer("Clips that are not compressed are copied as they are.\nExample:\n  qlift decompress small.h5 motions.h5");
     return registered(cmd, a, [](const auto& args) { run_decompress(args); });

@@ -279,11 +279,14 @@ public:
     /// Copies of a compressed clip (every copy_clip*) never hold its stream: the rotations (unless
     /// dropped or skipped) are written decoded, in the stream's precision, stored as
     /// set_quaternion_compression says, and the translations (unless skipped) decoded as float64,
-    /// as import stores them; both decoded in frame blocks.
+    /// as import stores them; both decoded in frame blocks (set_decode_block_frames).
     void copy_clip(const ArchiveReader& from, const std::string& clip, bool drop_wavelet, bool drop_rotations);
     /// How the rotations and wavelet datasets created from now on are stored (io/compression.hpp;
     /// default kDefaultQuatCompression). Other datasets keep shuffle + deflate level 1.
     void set_quaternion_compression(Compression c) noexcept;
+    /// Frames per block in which copies of a compressed clip are decoded and written (0, the
+    /// default: about 64 MiB of rotations and translations as float64 per block).
+    void set_decode_block_frames(std::size_t frames) noexcept;
     /// Creates /clips/<clip>/rotations (copied without them) with the shape, precision and
     /// attributes of `from`'s (a compressed clip's: its decoded shape and precision, no attributes), stored with `c` in chunks of chunk_rows rows (0: the default),
     /// and returns its layout (for encode_chunks / write_chunks).

@@ -84,6 +84,7 @@ struct ArchiveWriter::Impl {
     std::size_t unsynced = 0;     ///< bytes of values written since the last write-behind
     bool raw_allocation = false;  ///< set_raw_allocation
     bool version_2 = false;       ///< format_version set to 2 (a compressed clip written)
+    std::size_t decode_block_frames = 0;  ///< set_decode_block_frames
     bool deflate_available = false;  ///< H5Zfilter_avail(H5Z_FILTER_DEFLATE), asked once, for planned_rows_layout
 
     /// The deflate level create_rows_dataset gives a dataset of this name (-1: none).
@@ -196,6 +197,7 @@ void ArchiveWriter::copy_clip(const ArchiveReader& from, const std::string& clip
 }
 
 void ArchiveWriter::set_quaternion_compression(Compression c) noexcept { impl_->quats = c; }
+void ArchiveWriter::set_decode_block_frames(std::size_t frames) noexcept { impl_->decode_block_frames = frames; }
 
 ChunkLayout ArchiveWriter::create_rotations_like(const ArchiveReader& from, const std::string& clip, Compression cz,
                                                  std::size_t chunk_rows) {
@@ -234,7 +236,7 @@ namespace {
 /// with the writer's quaternion compression, checked as the reader checks them; translations
 /// float64 as import stores them.
 void write_decoded(const ArchiveReader& from, const std::string& clip, const CompressedClip& c, hid_t dst,
-                   const Where& w, int quat_deflate, bool rotations, bool translations) {
+                   const Where& w, int quat_deflate, std::size_t block_frames, bool rotations, bool translations) {
     if (!rotations && !translations) return;
     const ArchiveReader::Impl& r = from.impl();
     Handle src = r.open_clip(clip);
@@ -247,7 +249,7 @@ void write_decoded(const ArchiveReader& from, const std::string& clip, const Com
     if (translations)
         trans = create_dataset(dst, "translations", H5T_IEEE_F64LE, {frames, joints, 3}, true, int(kDeflateLevel), 0,
                                w.in("translations"));
-    const std::size_t block = default_block_frames(joints * 7 * sizeof(double));
+    const std::size_t block = block_frames ? block_frames : default_block_frames(joints * 7 * sizeof(double));
     std::vector<double> t;
     for (std::size_t first = 0; first < frames; first += block) {
         const std::size_t count = std::min(block, frames - first);
@@ -330,7 +332,7 @@ void ArchiveWriter::copy_clip_without(const ArchiveReader& from, const std::stri
             check(H5Ocopy(src.get(), name.c_str(), dst.get(), name.c_str(), ocpypl.get(), H5P_DEFAULT), wn, "H5Ocopy");
         }
         if (compressed)
-            write_decoded(from, clip, *compressed, dst.get(), w, m.quats.deflate_level, !skipped("rotations"),
+            write_decoded(from, clip, *compressed, dst.get(), w, m.quats.deflate_level, m.decode_block_frames, !skipped("rotations"),
                           compressed->info.translations && !skipped("translations"));
     } catch (...) {
         dst.reset();

@@ -128,7 +128,7 @@ def compress_archive(input: _Path, output: _Path, precision: float, shell: float
                      block_frames: int = 0, threads: int = 0) -> dict[str, Any]:
     """`qlift compress` in one call (precision, shell in cm; unit: cm, mm, m, in or cm per unit). Summary dict."""
 def decompress_archive(input: _Path, output: _Path, compression: str = "", overwrite: bool = False,
-                       clips: Sequence[str] = ..., threads: int = 0) -> dict[str, Any]:
+                       clips: Sequence[str] = ..., block_frames: int = 0, threads: int = 0) -> dict[str, Any]:
     """`qlift decompress` in one call: compressed clips as ordinary ones. Summary dict (clips, decoded)."""
 
 # ---- BVH jobs (python/archive_jobs.cpp) ----

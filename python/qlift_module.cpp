@@ -688,8 +688,9 @@ PYBIND11_MODULE(qlift, m) {
           "input_bytes, max_error_cm, max_angle_deg: the largest errors the encoder measured).");
     m.def("decompress_archive",
           [](const std::filesystem::path& in, const std::filesystem::path& out, const std::string& compression,
-             bool overwrite, const std::vector<std::string>& clips, int threads) {
+             bool overwrite, const std::vector<std::string>& clips, std::size_t block_frames, int threads) {
               qlift::DecompressJob j;
+              j.block_frames = block_frames;
               j.in = in;
               j.out = out;
               j.compression = compression_arg(compression);
@@ -705,7 +706,7 @@ PYBIND11_MODULE(qlift, m) {
               return py::dict("clips"_a = r.clips, "decoded"_a = r.decoded);
           },
           "input"_a, "output"_a, "compression"_a = "", "overwrite"_a = false, "clips"_a = std::vector<std::string>{},
-          "threads"_a = 0,
+          "block_frames"_a = 0, "threads"_a = 0,
           "`qlift decompress` in one call: each compressed clip as an ordinary one (rotations in the stream's dtype,\n"
           "translations float64, bit for bit what Archive.rotations / dataset read); other clips copied. Returns a\n"
           "summary dict (clips, decoded).");

@@ -188,6 +188,7 @@ DecompressJobResult decompress_archive(const DecompressJob& job, const JobContro
         r.overwrite = job.overwrite;
         r.clips = job.clips;
         r.threads = job.threads;
+        r.block_frames = job.block_frames;
         DecompressObserver progress(control, job.out);
         const jobs::DecompressResult t = jobs::decompress_archive(r, &progress);
         return DecompressJobResult{t.clips, t.decoded};

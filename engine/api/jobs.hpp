@@ -255,6 +255,7 @@ struct DecompressJob {
     bool overwrite = false;
     std::vector<std::string> clips{};
     int threads = 0;  ///< clips decoded in parallel (0: all cores)
+    std::size_t block_frames = 0;  ///< clips longer than this are decoded in blocks (0: about 64 MiB of them as float64)
 };
 struct DecompressJobResult {
     std::size_t clips = 0, decoded = 0;  ///< clips written, of them compressed ones decoded

@@ -7,6 +7,7 @@
 
 #include <tbb/parallel_for.h>
 
+#include "base/blocks.hpp"
 #include "engine/jobs/common.hpp"
 #include "engine/jobs/pipeline.hpp"
 #include "io/archive.hpp"
@@ -199,6 +200,7 @@ DecompressResult decompress_archive(const DecompressRequest& r, DecompressProgre
     check_room(r.out, {r.in}, 1.1 + (file > 0 ? raw / file : 0));
     io::ArchiveWriter w(r.out, r.overwrite);
     w.set_quaternion_compression(r.compression.value_or(io::kDefaultQuatCompression));
+    w.set_decode_block_frames(r.block_frames);
     DecompressProgress none;
     DecompressProgress& report = progress ? *progress : none;
     report.started(clips.size());
@@ -213,7 +215,10 @@ DecompressResult decompress_archive(const DecompressRequest& r, DecompressProgre
             total.frames += done->frames;
             report.clip_done(*done);
         };
-        if (!info.compressed)
+        const std::size_t block = r.block_frames ? r.block_frames : default_block_frames(info.joints * 7 * sizeof(double));
+        // Not compressed: copied as it is. Longer than a block: the writer's copy decodes it block
+        // by block (io/archive.hpp), bounded memory.
+        if (!info.compressed || info.frames > block)
             return {[] {}, [&, clip, finish] {
                         w.copy_clip(in, clip, false);
                         finish();

@@ -5,7 +5,7 @@
 // group dropped; the blocks of a clip are encoded in parallel and joined in order, so the bytes
 // are the same for any thread count. decompress: every selected clip as an ordinary one, its
 // rotations in the stream's precision and its translations float64, bit for bit what the reader
-// decodes (a clip that is not compressed is copied as it is).
+// decodes (a clip that is not compressed is copied as it is); a long clip is decoded in frame blocks.
 //
 // The error metric's skeleton comes from the clip: parents from `parents`, offsets from
 // `offsets`, and which translation components are coded from `channels` (a joint's Xposition,
@@ -74,6 +74,11 @@ struct DecompressRequest {
     bool overwrite = false;
     std::vector<std::string> clips;  ///< empty: every clip
     int threads = 0;                 ///< clips decoded in parallel (0: all cores)
+    /// A clip longer than this is decoded and written in blocks of this many frames on the
+    /// writing thread (memory then follows the block, not the clip); a shorter one whole, on a
+    /// compute thread. 0: about 64 MiB of rotations and translations as float64. The values are
+    /// the same either way.
+    std::size_t block_frames = 0;
 };
 
 struct DecompressedClipResult {

@@ -74,6 +74,16 @@ TEST_F(CompressCli, EveryReadingCommandGivesWhatTheDecompressedTwinGives) {
     EXPECT_NE(r.err.find("no wavelet group"), std::string::npos) << r.err;
 }
 
+TEST_F(CompressCli, DecompressInBlocksGivesTheSameArchive) {
+    make_archives();
+    for (const char* n : {"100", "1", "1101"}) {  // blocks shorter than a clip; of one frame; the cmu clip less one
+        const std::string out = p((std::string("b") + n + ".h5").c_str());
+        const CliResult r = qlift("decompress " + p("c.h5") + " " + out + " --block-frames " + n);
+        ASSERT_EQ(r.status, 0) << r.err;
+        EXPECT_EQ(testing::archive_difference(out, p("d.h5")), "") << n;
+    }
+}
+
 TEST_F(CompressCli, Float64ClipsDecodeAsFloat64) {
     make_archives("double");
     const Archive c(p("c.h5")), d(p("d.h5"));
