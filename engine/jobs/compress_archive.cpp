@@ -95,7 +95,7 @@ ClipToEncode read_clip(const io::ArchiveReader& in, const std::string& clip, con
     c.rotations = in.rotations<double>(clip);
     c.input_bytes = in.storage_bytes(clip, "rotations");
     if (in.has_dataset(clip, "translations")) {
-        std::vector<double> t = in.read_rows<double>(clip, "translations", 0, 0, &shape);
+        (void)in.read_rows<double>(clip, "translations", 0, 0, &shape);  // the shape only
         if (shape == std::vector<std::size_t>{c.frames, c.joints, 3}) {  // else carried through as user data
             c.translations = in.read_dataset<double>(clip, "translations");
             c.coded_translations = true;
