@@ -1,6 +1,7 @@
 #!/usr/bin/python3
 """ctest check that h5py, with no plugin, reads every dataset of every archive qlift writes, for
-each --compression: import (none, deflate, deflate:6), denoise, decompose, reconstruct.
+each --compression: import (none, deflate, deflate:6), denoise, decompose, reconstruct; and a
+compressed archive's stream and its attributes.
 
     tests/cli/h5py_storage_test.py PATH/TO/qlift
 
@@ -103,6 +104,26 @@ def main():
         angle = 4 * np.arctan2(np.linalg.norm(back - s * q, axis=-1), np.linalg.norm(back + s * q, axis=-1))
         if np.max(angle) > 1e-9:
             fail("reconstruct does not give the imported rotations back")
+
+        # A compressed archive: the stream is an unfiltered uint8 dataset h5py reads as it is, with
+        # the attributes that describe it; the clip's other datasets stay.
+        run(qlift, "compress", p("none.h5"), p("c.h5"), "--precision", "0.01")
+        expect_storage(p("c.h5"), "clips/cmu_131_03/compressed", None, None)
+        c = read_all(p("c.h5"))
+        if rot in c or "clips/cmu_131_03/translations" in c or "clips/cmu_131_03/offsets" not in c:
+            fail(f"compressed clip holds {sorted(c)}")
+        with h5py.File(p("c.h5"), "r") as f:
+            ds = f["clips/cmu_131_03/compressed"]
+            a = dict(ds.attrs)
+            if ds.dtype != np.uint8 or ds.ndim != 1 or f.attrs["format_version"] != 2:
+                fail(f"compressed: {ds.dtype} {ds.shape}, format_version {f.attrs['format_version']}")
+            want = {"codec": "qlift-lifting", "bound": "shell", "dtype": "float64", "frames": 1102, "joints": 31,
+                    "precision_cm": 0.01, "shell_cm": 3.0, "unit_cm": 1.0, "translations": 1}
+            for k, v in want.items():
+                got = a.get(k)
+                got = got.decode() if isinstance(got, bytes) else got
+                if got != v:
+                    fail(f"compressed: attribute {k} is {got!r}, expected {v!r}")
     print("h5py_storage_test: every output read by h5py with HDF5's own filters")
 
 
