@@ -4,7 +4,9 @@
 // decode_chunks, check_rotations; checked against HDF5's own decoding), the frame-block path
 // (rotation_frames, wavelet_rows, read_rotation_chunks + decode_chunks of a range, checked against
 // the whole reads) and the generic readers
-// (has_dataset, read_dataset, read_strings) on the datasets qlift import writes.
+// (has_dataset, read_dataset, read_strings) on the datasets qlift import writes; for a compressed
+// clip (qlift compress) the same reads decoded from its stream, and the rotation reader's codec
+// kind against them.
 //
 // Each input is opened from memory (ArchiveReader::from_image: HDF5's core driver on a copy of the
 // bytes), with no file in between. An input with a clip whose rotations are stored unfiltered is
@@ -26,10 +28,12 @@
 #include "io/archive.hpp"
 #include "io/chunks.hpp"
 #include "io/raw_rows.hpp"
+#include "io/rotation_io.hpp"
 
 #include <hdf5.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
@@ -243,6 +247,30 @@ void walk_precision(const ArchiveReader& r, const std::string& clip, const qlift
         r.check_rotations(clip, q, &off_unit, first, 0, count);
         if (through_hdf5 && (off_unit != 0 || !same_rows(q, *through_hdf5, first)))
             violated("rotation_frames differs from the rows of rotations()");
+    } catch (const ArchiveError&) {
+    }
+    // A compressed clip (/clips/<c>/compressed): the same range through the rotation reader's codec
+    // kind (its stream's bytes fetched, then decoded), and the translations of that range.
+    try {
+        const qlift::io::ChunkLayout layout = r.rotations_layout(clip);
+        if (layout.codec) {
+            if (!info.compressed || layout.rows != info.frames || layout.joints != info.joints)
+                violated("rotations_layout of a compressed clip differs from info()");
+            const qlift::io::RotationReader<T> reader(r, clip);
+            const auto [first, count] = middle(info.frames);
+            const auto q = reader.fetch(first, count).decode(first, count);
+            if (through_hdf5 && !same_rows(q, *through_hdf5, first))
+                violated("the codec reader's range differs from the rows of rotations()");
+            if (r.has_dataset(clip, "translations")) {
+                const std::vector<double> whole = r.read_dataset<double>(clip, "translations");
+                const std::vector<double> part = r.read_rows<double>(clip, "translations", first, count);
+                if (whole.size() != info.frames * info.joints * 3 ||
+                    !std::equal(part.begin(), part.end(), whole.begin() + long(first * info.joints * 3)))
+                    violated("decoded translations of a range differ from the whole decode's");
+            }
+        } else if (info.compressed) {
+            violated("info() reports a compressed clip, rotations_layout() does not");
+        }
     } catch (const ArchiveError&) {
     }
     try {  // the same range through qlift's chunk decoding

@@ -4,7 +4,7 @@
 #                               hierarchy and a few frames (CRLF and tabs kept)
 #   tests/fuzz/corpus/archive/  small valid archives made with the qlift CLI (import, decompose),
 #                               float and double, contiguous, chunked unfiltered and chunked+deflated,
-#                               1 and 2 clips
+#                               1 and 2 clips, and compressed (qlift compress)
 # Usage: tests/fuzz/make_corpus.sh [path/to/qlift]   (default build-plot/bin/qlift, then build/bin/qlift)
 # scripts/fuzz adds the two full bundled BVH files to its working copy of the corpus at run time,
 # so they are not duplicated here.
@@ -62,4 +62,7 @@ rm -f "$arc"/*.h5
 "$qlift" decompose "$arc/tiny_float.h5" "$arc/tiny_haar1.h5" --scheme haar --levels 1 >/dev/null 2>&1
 "$qlift" import --precision double "$bvh/crlf_tabs_bom.bvh" "$tmp/tiny3.h5" >/dev/null 2>&1
 "$qlift" decompose "$tmp/tiny3.h5" "$arc/tiny3_double_linear1.h5" --scheme linear --levels 1 >/dev/null 2>&1
+# Compressed clips (qlift compress): the stream in blocks of 4 frames, so a range reads several.
+"$qlift" compress "$arc/cmu16_float.h5" "$arc/cmu16_compressed.h5" --precision 0.1 --block-frames 4 >/dev/null 2>&1
+"$qlift" compress "$tmp/two_clips_double.h5" "$arc/two_clips_double_compressed.h5" --precision 0.01 --block-frames 4 >/dev/null 2>&1
 ls -l "$bvh" "$arc"
