@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <string_view>
 
 namespace qlift::io::detail {
 
@@ -105,6 +106,12 @@ CompressedClip open_compressed(hid_t clip_group, const Where& clip) {
     out.info.bound = s.bound;
     out.info.precision = s.float64 ? Precision::f64 : Precision::f32;
     check_attributes(ds.get(), w, s, out.info);
+    // The stream stands for these: a clip holding them as well is ambiguous, and refused.
+    for (const char* name : {"rotations", "wavelet", "translations"})
+        if ((std::string_view(name) != "translations" || out.info.translations) && link_exists(clip_group, name, clip))
+            fail(w, std::string("the clip also holds '") + name +
+                        "', which the stream stands for (a compressed clip has no rotations, wavelet group or coded "
+                        "translations of its own)");
     return out;
 }
 

@@ -31,8 +31,9 @@ struct CompressedClip {
 };
 
 /// Opens /clips/<clip>/compressed of `clip_group` (which must exist): a 1-D uint8 dataset whose
-/// header parses (StreamReader) and whose attributes agree with it. Throws ArchiveError naming
-/// the file, the clip, the dataset and, for a mismatch, the attribute.
+/// header parses (StreamReader) and whose attributes agree with it, in a clip that holds no
+/// rotations, wavelet group or (when the stream codes them) translations of its own. Throws
+/// ArchiveError naming the file, the clip, the dataset and, for a mismatch, the attribute.
 CompressedClip open_compressed(hid_t clip_group, const Where& clip);
 /// Bytes [begin, end) of the clip's stream (one H5Dread of a hyperslab). Throws ArchiveError.
 std::vector<std::uint8_t> read_stream_bytes(hid_t clip_group, const Where& clip, std::size_t begin, std::size_t end);

@@ -266,6 +266,32 @@ TEST(Compress, AttributeThatDisagreesWithTheHeaderIsNamed) {
     EXPECT_NO_THROW((void)r.info("cmu_131_03"));
 }
 
+TEST(Compress, ClipHoldingWhatTheStreamStandsForIsRefused) {
+    testing::TempDir dir("compress-shadow");
+    import_bundled(dir / "m.h5");
+    compress(dir / "m.h5", dir / "c.h5");
+    for (const char* name : {"rotations", "translations", "wavelet"}) {
+        const fs::path f = dir / (std::string(name) + ".h5");
+        fs::copy_file(dir / "c.h5", f);
+        {
+            Handle h(H5Fopen(f.c_str(), H5F_ACC_RDWR, H5P_DEFAULT));
+            Handle g(H5Gopen2(h.get(), "/clips/louise", H5P_DEFAULT));
+            if (std::string(name) == "wavelet") {
+                Handle w(H5Gcreate2(g.get(), name, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT));
+            } else {
+                const hsize_t n = 4;
+                Handle space(H5Screate_simple(1, &n, nullptr));
+                Handle ds(H5Dcreate2(g.get(), name, H5T_IEEE_F64LE, space.get(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT));
+            }
+        }
+        const io::ArchiveReader r(f);
+        const std::string e = error_of([&] { (void)r.info("louise"); });
+        EXPECT_NE(e.find("clip 'louise', dataset 'compressed': the clip also holds '" + std::string(name) + "'"),
+                  std::string::npos) << e;
+        EXPECT_NO_THROW((void)r.info("cmu_131_03"));
+    }
+}
+
 TEST(Compress, RefusesWhatItCannotBound) {
     testing::TempDir dir("compress-refuse");
     // A clip without a skeleton: refused under the shell bound (naming max_angle), fine under the angle bound.
