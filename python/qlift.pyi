@@ -82,7 +82,8 @@ def read_bvh(path: _Path) -> dict[str, Any]:
 
 def compress(rotations: _Quats, *, parents: Optional[npt.ArrayLike] = ..., offsets: Optional[npt.ArrayLike] = ...,
              translations: Optional[npt.ArrayLike] = ..., channels: Optional[Sequence[Sequence[str]]] = ..., precision: float = ...,
-             shell: float = ..., unit: float = ..., max_angle: float = ..., threads: int = ...) -> bytes:
+             shell: float = ..., unit: float = ..., max_angle: float = ..., threads: int = ...,
+             block_frames: int = ...) -> bytes:
     """One clip as a compressed stream, within the bound on every joint and frame."""
 
 def decompress(stream: bytes) -> dict[str, Any]:

@@ -273,7 +273,7 @@ py::dict read_bvh(const std::filesystem::path& path) {
 
 py::bytes compress(const py::array& rotations, const py::object& parents, const py::object& offsets,
                    const py::object& translations, const py::object& channels, double precision, double shell, double unit,
-                   double max_angle, int threads) {
+                   double max_angle, int threads, std::size_t block_frames) {
     qlift::check_threads(threads);
     const bool f32 = rotations.dtype().is(py::dtype::of<float>());
     if (!f32 && !rotations.dtype().is(py::dtype::of<double>()))
@@ -317,7 +317,7 @@ py::bytes compress(const py::array& rotations, const py::object& parents, const 
     std::vector<std::uint8_t> bytes;
     {
         py::gil_scoped_release nogil;
-        bytes = qlift::compress_clip(c, {precision, shell, unit, max_angle}, threads);
+        bytes = qlift::compress_clip(c, {precision, shell, unit, max_angle}, threads, nullptr, block_frames);
     }
     return py::bytes(reinterpret_cast<const char*>(bytes.data()), bytes.size());
 }
@@ -542,13 +542,14 @@ PYBIND11_MODULE(qlift, m) {
 
     m.def("compress", &compress, "rotations"_a, py::kw_only(), "parents"_a = py::none(), "offsets"_a = py::none(),
           "translations"_a = py::none(), "channels"_a = py::none(), "precision"_a = 0.01, "shell"_a = 3.0, "unit"_a = 1.0,
-          "max_angle"_a = 0.0, "threads"_a = 0,
+          "max_angle"_a = 0.0, "threads"_a = 0, "block_frames"_a = 0,
           "Compresses one clip, fields as qlift.read_bvh returns them, into bytes (the stream qlift compress stores).\n"
           "Every joint and frame decodes within the bound: precision (cm) of the object-space displacement of three\n"
           "vertices at shell (cm) along each joint's axes, through the hierarchy (parents, offsets, translations;\n"
           "a joint's position channels replace its offset's components); unit: cm per offset unit. max_angle > 0\n"
           "bounds each local rotation's angle (degrees) instead, translations within precision. The bytes do not\n"
-          "depend on threads. Raises ValueError for bad input.");
+          "depend on threads. block_frames: frames per independently decoded block (a power of two, 2..4096;\n"
+          "0: 256). Raises ValueError for bad input.");
     m.def("decompress", &decompress, "stream"_a,
           "Decodes qlift.compress's bytes: a dict with rotations [frames, joints, 4] (the dtype compressed),\n"
           "translations [frames, joints, 3] (float64), frames, joints and the bound (precision, shell, unit,\n"

@@ -37,7 +37,7 @@ io::codec::Bound to_bound(const ClipBound& b) {
 }  // namespace
 
 std::vector<std::uint8_t> compress_clip(const ClipToCompress& clip, const ClipBound& bound, int threads,
-                                        ClipCodecStats* stats) {
+                                        ClipCodecStats* stats, std::size_t block_frames) {
     check_threads(threads);
     io::codec::Skeleton skeleton;
     const bool with_skeleton = clip.offsets && clip.parents;
@@ -56,7 +56,7 @@ std::vector<std::uint8_t> compress_clip(const ClipToCompress& clip, const ClipBo
     io::codec::ClipInput in{clip.frames, clip.joints, clip.float64, clip.rotations, clip.translations,
                             with_skeleton ? &skeleton : nullptr};
     try {
-        const io::codec::Encoder encoder(in, to_bound(bound));
+        const io::codec::Encoder encoder(in, to_bound(bound), block_frames);
         std::vector<io::codec::EncodedBlock> blocks(encoder.blocks());
         auto run = [&] {
             tbb::parallel_for(tbb::blocked_range<std::size_t>(0, blocks.size(), 1), [&](const auto& r) {

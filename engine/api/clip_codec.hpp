@@ -55,9 +55,11 @@ struct ClipCodecStats {
 };
 
 /// The clip's compressed stream. Its bytes do not depend on `threads` (0: all cores, 1: serial;
-/// check_threads' range).
+/// check_threads' range). block_frames: the frames of each independently decoded block, a power
+/// of two from 2 to 4096 (0: 256, fewer for clips of over 4096 joints); a frame range decodes the
+/// blocks that hold it and the next block's first frame.
 std::vector<std::uint8_t> compress_clip(const ClipToCompress& clip, const ClipBound& bound, int threads = 0,
-                                        ClipCodecStats* stats = nullptr);
+                                        ClipCodecStats* stats = nullptr, std::size_t block_frames = 0);
 
 struct DecompressedClip {
     std::size_t frames = 0, joints = 0;

@@ -38,6 +38,8 @@ namespace {
 constexpr std::uint32_t magic = 0x53434C51u;  // "QLCS"
 constexpr std::size_t default_block_frames = 256;
 constexpr std::size_t max_block_frames = 4096;
+// A block's frames times joints: what one block's decoder holds (about 80 bytes each).
+constexpr std::size_t max_block_values = std::size_t(1) << 20;
 constexpr std::size_t max_frames = std::size_t(1) << 40;
 constexpr std::size_t max_joints = 65535;
 constexpr int max_shift = 64;      // finest refinement (quarter octaves) before a frame is stored verbatim
@@ -193,10 +195,66 @@ Steps steps_of(const StreamInfo& info, const std::vector<JointCode>& joints) {
 }
 
 // ---- the adaptive models of one block -----------------------------------------------------
+// A block starts with every model fresh. Resetting is O(1): each model carries the number of
+// the block it was last made fresh for, and is cleared when first used in a newer one.
 struct Models {
-    IntModel<int_bits> rot[levels_ctx][activity_ctx][near_ctx][3];
-    IntModel<int_bits> trans[levels_ctx][activity_ctx][near_ctx][3];
+    using Int = IntModel<int_bits>;
+    static constexpr std::size_t rot_count = std::size_t(levels_ctx) * activity_ctx * near_ctx * 3;
+    static constexpr std::size_t trans_count = std::size_t(levels_ctx) * activity_ctx * 3;
+    Int ints[rot_count + trans_count];
+    std::uint32_t epoch_of[rot_count + trans_count] = {};
+    std::uint32_t epoch = 0;
     Bit shift[max_shift + 2];
+
+    void reset() {
+        if (++epoch == 0) {  // wrapped: clear every stamp once
+            std::memset(epoch_of, 0, sizeof epoch_of);
+            epoch = 1;
+        }
+        std::memset(static_cast<void*>(shift), 0, sizeof shift);
+    }
+    Int& get(std::size_t i) {
+        if (epoch_of[i] != epoch) {
+            std::memset(static_cast<void*>(&ints[i]), 0, sizeof(Int));  // fresh (range_coder.hpp: Bit)
+            epoch_of[i] = epoch;
+        }
+        return ints[i];
+    }
+    Int& rot(int level, int activity, int near, int c) {
+        return get(((std::size_t(level) * activity_ctx + std::size_t(activity)) * near_ctx + std::size_t(near)) * 3 + std::size_t(c));
+    }
+    Int& trans(int level, int activity, int c) {
+        return get(rot_count + (std::size_t(level) * activity_ctx + std::size_t(activity)) * 3 + std::size_t(c));
+    }
+};
+
+// Models are large (about 150 KB) and made fresh in O(1): a block coder takes them from a
+// per-thread pool and gives them back, instead of allocating and clearing them for every block.
+class ModelsLease {
+public:
+    ModelsLease() {
+        auto& pool = free_models();
+        if (pool.empty()) {
+            m_ = std::make_unique<Models>();
+        } else {
+            m_ = std::move(pool.back());
+            pool.pop_back();
+        }
+    }
+    ~ModelsLease() {
+        auto& pool = free_models();
+        if (m_ && pool.size() < 8) pool.push_back(std::move(m_));
+    }
+    ModelsLease(const ModelsLease&) = delete;
+    ModelsLease& operator=(const ModelsLease&) = delete;
+    Models* operator->() const noexcept { return m_.get(); }
+
+private:
+    static std::vector<std::unique_ptr<Models>>& free_models() {
+        thread_local std::vector<std::unique_ptr<Models>> pool;
+        return pool;
+    }
+    std::unique_ptr<Models> m_;
 };
 
 int activity_of(std::int64_t a) {
@@ -361,9 +419,10 @@ Encoder::Encoder(const ClipInput& clip, const Bound& bound, std::size_t block_fr
     StreamInfo& info = m.info;
     info.frames = clip.frames;
     info.joints = J;
-    info.block_frames = block_frames ? block_frames : default_block_frames;
-    if (!std::has_single_bit(info.block_frames) || info.block_frames < 2 || info.block_frames > max_block_frames)
-        refuse("block_frames must be a power of two in 2 .. 4096");
+    info.block_frames = block_frames ? block_frames : std::max<std::size_t>(2, std::min(default_block_frames, std::bit_floor(max_block_values / J)));
+    if (!std::has_single_bit(info.block_frames) || info.block_frames < 2 || info.block_frames > max_block_frames ||
+        info.block_frames * J > max_block_values)
+        refuse("block_frames must be a power of two in 2 .. 4096, times the joints at most 2^20");
     info.blocks = (clip.frames + info.block_frames - 1) / info.block_frames;
     info.float64 = clip.float64;
     info.bound = bound;
@@ -451,14 +510,14 @@ struct BlockState {
     std::vector<Slot> plan;
     Window win;
     std::vector<std::int64_t> activity;  // [levels_ctx][joints][6]: the last magnitude coded
-    std::unique_ptr<Models> models = std::make_unique<Models>();
+    ModelsLease models;
     std::vector<Q> orient, orient_dec;  // encoder's scratch
     std::vector<V3> pos_dec;
     int shift_hint = 0;
     void reset(std::size_t joints) {
         activity.assign(std::size_t(levels_ctx) * joints * 6, 0);
         shift_hint = 0;
-        *models = Models{};
+        models->reset();
     }
     std::int64_t& act(int level, std::size_t j, int c) { return activity[(std::size_t(level) * win.joints + j) * 6 + c]; }
 };
@@ -515,12 +574,25 @@ int near_of(std::uint32_t m) { return m == 0 ? 0 : m <= 2 ? 1 : m <= 8 ? 2 : 3; 
 IntModel<int_bits>& model_for(BlockState& st, const Slot& slot, std::size_t j, int c) {
     const std::int64_t a = st.act(slot.level, j, c);
     const std::uint32_t near = slot.kind == Slot::between ? std::max(st.win.m(slot.a)[6 * j + c], st.win.m(slot.b)[6 * j + c]) : 0;
-    return c < 3 ? st.models->rot[slot.level][activity_of(a)][near_of(near)][c]
-                 : st.models->trans[slot.level][activity_of(a)][near_of(near)][c - 3];
+    return c < 3 ? st.models->rot(slot.level, activity_of(a), near_of(near), c)
+                 : st.models->trans(slot.level, activity_of(a), c - 3);
 }
 void record(BlockState& st, const Slot& slot, std::size_t j, int c, std::int64_t n) {
     st.act(slot.level, j, c) = mag(n);
     if (slot.kind == Slot::between) st.win.m(slot.frame)[6 * j + c] = std::uint32_t(std::min<std::int64_t>(mag(n), 1 << 30));
+}
+
+// Makes the window of block `block`'s first frame alone (a block's end anchor is the next
+// block's first frame, which is coded with fresh models and predicted from nothing).
+void open_first(const StreamInfo& info, std::size_t block, BlockState& st) {
+    const std::size_t s = block * info.block_frames;
+    st.plan = {Slot{s, s, s, 0, {}, {}, 0, Slot::first}};
+    st.win.s = s;
+    st.win.joints = info.joints;
+    st.win.rot.assign(info.joints * 4, 0.0);
+    st.win.trans.assign(info.joints * 3, 0.0);
+    st.win.mags.assign(info.joints * 6, 0);
+    st.reset(info.joints);
 }
 
 // Makes the window of block `block`: frames [s, e], e the end anchor.
@@ -613,7 +685,10 @@ void encode_frame(const Encoder::Impl& m, const Slot& slot, int scale_index, Blo
             const JointSteps& js = m.steps.rotation[j];
             for (int k = 0; k < 3; ++k) {
                 const double along = r.x * js.basis[k][0] + r.y * js.basis[k][1] + r.z * js.basis[k][2];
-                const double i = std::nearbyint(along / (scale * js.h[k]));
+                // Rounded a little towards zero (0.45 instead of 0.5: measured 1% fewer bytes; the
+                // check still holds every frame to the bound).
+                const double x = along / (scale * js.h[k]);
+                const double i = std::copysign(std::floor(std::abs(x) + 0.45), x);
                 if (!(std::abs(i) < 0x1p46)) representable = false;
                 n[6 * j + k] = representable ? std::int64_t(i) : 0;
             }
@@ -699,7 +774,7 @@ std::vector<std::uint8_t> encode_block_with(const Encoder::Impl& m, std::size_t 
     ObjectPose original, decoded;
     std::vector<std::int64_t> n;
     if (block + 1 < m.info.blocks) {  // the end anchor, as the next block's decoder gives it
-        open_block(m.info, block + 1, next);
+        open_first(m.info, block + 1, next);
         std::vector<std::uint8_t> scratch;
         RangeEncoder rc(scratch);
         EncodeStats ignored;
@@ -847,8 +922,10 @@ StreamReader::StreamReader(std::span<const std::uint8_t> header) {
     info.bound.max_angle_deg = get<double>(take(8));
     if (info.frames == 0 || info.frames > max_frames) refuse("the stream's frame count " + std::to_string(info.frames) + " is out of bounds");
     if (info.joints == 0 || info.joints > max_joints) refuse("the stream's joint count " + std::to_string(info.joints) + " is out of bounds");
-    if (!std::has_single_bit(info.block_frames) || info.block_frames < 2 || info.block_frames > max_block_frames)
-        refuse("the stream's block length " + std::to_string(info.block_frames) + " is not a power of two in 2 .. 4096");
+    if (!std::has_single_bit(info.block_frames) || info.block_frames < 2 || info.block_frames > max_block_frames ||
+        info.block_frames * info.joints > max_block_values)
+        refuse("the stream's block length " + std::to_string(info.block_frames) +
+               " is not a power of two in 2 .. 4096 with at most 2^20 values a block");
     if (info.blocks != (info.frames + info.block_frames - 1) / info.block_frames) refuse("the stream's block count does not match its frames");
     if (flags > 1 || kind > 1) refuse("the stream's flags are unknown");
     info.float64 = flags & 1;
@@ -919,7 +996,7 @@ void decode_frame(const DecodeContext& d, const Slot& slot, int scale_index, Blo
                 q_out[4 * j + c] = v;
                 n2 += v * v;
             }
-            if (!(std::abs(n2 - 1) <= 0.01)) refuse("a verbatim rotation in the stream is not unit");
+            if (!(std::abs(std::sqrt(n2) - 1) <= 1e-3)) refuse("a verbatim rotation in the stream is not unit within 0.001");
             for (int c = 0; c < 3; ++c) {
                 t_out[3 * j + c] = 0;
                 if (!(axes[j] >> c & 1)) continue;
@@ -978,18 +1055,20 @@ void StreamReader::decode_as(std::span<const std::uint8_t> bytes, std::size_t be
     std::vector<std::int64_t> n;
     const std::size_t b0 = first / info.block_frames, b1 = (first + count - 1) / info.block_frames;
     for (std::size_t b = b0; b <= b1; ++b) {
-        open_block(info, b, st);
+        const auto [p, size] = payload(b);  // checked before anything is allocated
         if (b + 1 < info.blocks) {
-            open_block(info, b + 1, next);
-            auto [p, size] = payload(b + 1);
-            RangeDecoder rc(p, size);
+            const auto [p_next, size_next] = payload(b + 1);
+            open_block(info, b, st);
+            open_first(info, b + 1, next);
+            RangeDecoder rc(p_next, size_next);
             decode_frame<S>(d, next.plan[0], first_frame_scale_index, next, rc, n);
             if (rc.overrun()) refuse("block " + std::to_string(b + 1) + " of the stream is truncated");
             const std::size_t e = next.win.s;
             std::copy_n(next.win.q(e), J * 4, st.win.q(e));
             std::copy_n(next.win.t(e), J * 3, st.win.t(e));
+        } else {
+            open_block(info, b, st);
         }
-        auto [p, size] = payload(b);
         RangeDecoder rc(p, size);
         for (const Slot& slot : st.plan)
             decode_frame<S>(d, slot, slot.kind == Slot::first ? first_frame_scale_index : int(block_scales_[b]), st, rc, n);

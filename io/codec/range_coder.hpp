@@ -18,23 +18,27 @@ inline constexpr std::uint32_t prob_one = 1u << prob_bits;
 inline constexpr int adapt_shift = 4;
 inline constexpr std::uint32_t range_top = 1u << 24;
 
-/// The probability that the next bit is 0, in 1/prob_one, adapted after each bit.
+/// The probability that the next bit is 0, in 1/prob_one, adapted after each bit. Stored as
+/// p xor prob_one / 2, so that all-zero bytes are a fresh model (p = 1/2): models reset by memset.
 struct Bit {
-    std::uint16_t p = prob_one / 2;
+    std::uint16_t stored = 0;
+    std::uint32_t p() const noexcept { return stored ^ (prob_one / 2); }
+    void set(std::uint32_t p) noexcept { stored = std::uint16_t(p ^ (prob_one / 2)); }
 };
 
 class RangeEncoder {
 public:
     explicit RangeEncoder(std::vector<std::uint8_t>& out) : out_(out) {}
     void bit(Bit& b, unsigned value) {
-        const std::uint32_t bound = (range_ >> prob_bits) * b.p;
+        const std::uint32_t p = b.p();
+        const std::uint32_t bound = (range_ >> prob_bits) * p;
         if (value == 0) {
             range_ = bound;
-            b.p = std::uint16_t(b.p + ((prob_one - b.p) >> adapt_shift));
+            b.set(p + ((prob_one - p) >> adapt_shift));
         } else {
             low_ += bound;
             range_ -= bound;
-            b.p = std::uint16_t(b.p - (b.p >> adapt_shift));
+            b.set(p - (p >> adapt_shift));
         }
         normalize();
     }
@@ -85,16 +89,17 @@ public:
         for (int i = 0; i < 5; ++i) code_ = (code_ << 8) | next();
     }
     unsigned bit(Bit& b) {
-        const std::uint32_t bound = (range_ >> prob_bits) * b.p;
+        const std::uint32_t p = b.p();
+        const std::uint32_t bound = (range_ >> prob_bits) * p;
         unsigned value;
         if (code_ < bound) {
             range_ = bound;
-            b.p = std::uint16_t(b.p + ((prob_one - b.p) >> adapt_shift));
+            b.set(p + ((prob_one - p) >> adapt_shift));
             value = 0;
         } else {
             code_ -= bound;
             range_ -= bound;
-            b.p = std::uint16_t(b.p - (b.p >> adapt_shift));
+            b.set(p - (p >> adapt_shift));
             value = 1;
         }
         normalize();
@@ -138,13 +143,16 @@ private:
 };
 
 /// Adaptive models of a signed integer of magnitude below 2^max_bits: a zero flag, a sign, the
-/// bit length of the magnitude in unary, its highest bit below the leading one modelled, the
-/// rest at probability 1/2.
-template <int max_bits>
+/// bit length of the magnitude in unary (its first modelled_bits positions each with a model, the
+/// rest sharing one), the highest bit below the leading one modelled for lengths up to
+/// modelled_bits, every other bit at probability 1/2.
+template <int max_bits, int modelled_bits = 24>
 struct IntModel {
     Bit zero, sign;
-    Bit length[max_bits];
-    Bit high[max_bits];
+    Bit length[modelled_bits + 1];
+    Bit high[modelled_bits + 1];
+
+    static constexpr int at(int i) noexcept { return i < modelled_bits ? i : modelled_bits; }
 
     void encode(RangeEncoder& rc, std::int64_t n) {
         rc.bit(zero, n != 0);
@@ -153,22 +161,30 @@ struct IntModel {
         const std::uint64_t m = std::uint64_t(n < 0 ? -n : n);
         int bits = 0;  // bit length of m, 1 .. max_bits
         while (bits < 64 && (m >> bits) != 0) ++bits;
-        for (int i = 1; i < bits; ++i) rc.bit(length[i - 1], 1);
-        if (bits < max_bits) rc.bit(length[bits - 1], 0);
+        for (int i = 1; i < bits; ++i) rc.bit(length[at(i - 1)], 1);
+        if (bits < max_bits) rc.bit(length[at(bits - 1)], 0);
         if (bits >= 2) {
-            rc.bit(high[bits - 1], (m >> (bits - 2)) & 1);
-            rc.direct(m, bits - 2);
+            if (bits <= modelled_bits) {
+                rc.bit(high[bits - 1], (m >> (bits - 2)) & 1);
+                rc.direct(m, bits - 2);
+            } else {
+                rc.direct(m, bits - 1);
+            }
         }
     }
     std::int64_t decode(RangeDecoder& rc) {
         if (!rc.bit(zero)) return 0;
         const bool negative = rc.bit(sign);
         int bits = 1;
-        while (bits < max_bits && rc.bit(length[bits - 1])) ++bits;
+        while (bits < max_bits && rc.bit(length[at(bits - 1)])) ++bits;
         std::uint64_t m = 1;
         if (bits >= 2) {
-            m = (m << 1) | rc.bit(high[bits - 1]);
-            m = (m << (bits - 2)) | rc.direct(bits - 2);
+            if (bits <= modelled_bits) {
+                m = (m << 1) | rc.bit(high[bits - 1]);
+                m = (m << (bits - 2)) | rc.direct(bits - 2);
+            } else {
+                m = (m << (bits - 1)) | rc.direct(bits - 1);
+            }
         }
         return negative ? -std::int64_t(m) : std::int64_t(m);
     }

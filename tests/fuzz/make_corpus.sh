@@ -63,3 +63,28 @@ rm -f "$arc"/*.h5
 "$qlift" import --precision double "$bvh/crlf_tabs_bom.bvh" "$tmp/tiny3.h5" >/dev/null 2>&1
 "$qlift" decompose "$tmp/tiny3.h5" "$arc/tiny3_double_linear1.h5" --scheme linear --levels 1 >/dev/null 2>&1
 ls -l "$bvh" "$arc"
+
+# Clip codec streams (fuzz_codec), made with the Python module's qlift.compress, small so that
+# each input decodes in microseconds: blocks of 8 frames; a three-block float32 clip of four
+# joints under the shell bound, a float64 one under the angle bound, a one-frame one.
+codec=tests/fuzz/corpus/codec
+mkdir -p "$codec"
+module_dir=$(dirname "$qlift")/../python
+PYTHONPATH="$module_dir" /usr/bin/python3 - "$codec" <<'PY'
+import sys
+import numpy as np
+import qlift
+out = sys.argv[1]
+c = qlift.read_bvh("tests/data/cmu_131_03.bvh")
+l = qlift.read_bvh("tests/data/louise.bvh")
+def write(name, b):
+    open(f"{out}/{name}", "wb").write(b)
+J = 4  # the first four joints: their parents come before them
+write("cmu20x4_shell.qlc", qlift.compress(c["rotations"][:20, :J].astype(np.float32), parents=c["parents"][:J],
+      offsets=c["offsets"][:J], translations=c["translations"][:20, :J], channels=c["channels"][:J], precision=0.1,
+      unit=2.54 / 0.45, block_frames=8))
+write("louise9x4_angle_f64.qlc", qlift.compress(l["rotations"][:9, :J], translations=l["translations"][:9, :J],
+      max_angle=1.0, precision=0.1, block_frames=8))
+write("louise1x4_shell.qlc", qlift.compress(l["rotations"][:1, :J].astype(np.float32), parents=l["parents"][:J],
+      offsets=l["offsets"][:J], translations=l["translations"][:1, :J], channels=l["channels"][:J], precision=0.1))
+PY

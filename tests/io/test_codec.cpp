@@ -235,18 +235,18 @@ TEST(Codec, Float64ClipsKeepTinyBounds) {
     EXPECT_LE(max_vertex_error(c, d.rot.data(), d.trans.data(), 3.0), 1e-9);
 }
 
-// float32 output cannot hold 1e-6 cm (its rounding alone moves vertices further): the encoder
+// float32 output cannot hold 1e-8 cm (its rounding alone moves vertices further): the encoder
 // stores such frames verbatim, and they decode to the input exactly.
 TEST(Codec, BoundsBelowThePrecisionStoreFramesVerbatim) {
     const Clip& c = cmu();
     Bound b;
-    b.precision_cm = 1e-6;
+    b.precision_cm = 1e-8;
     b.unit_cm = c.unit;
     codec::EncodeStats stats;
     const auto s = codec::encode(input(c), b, &stats);
     EXPECT_GT(stats.exact_frames, 0u);
     const Decoded d = decode_all(s, c);
-    EXPECT_LE(max_vertex_error(c, d.rot.data(), d.trans.data(), 3.0), 1e-6);
+    EXPECT_LE(max_vertex_error(c, d.rot.data(), d.trans.data(), 3.0), 1e-8);
 }
 
 TEST(Codec, EveryCorruptByteAndTruncationIsRefused) {
