@@ -514,9 +514,11 @@ struct BlockState {
     std::vector<Q> orient, orient_dec;  // encoder's scratch
     std::vector<V3> pos_dec;
     int shift_hint = 0;
+    double max_tan_half = 0;  // encoder's statistics
     void reset(std::size_t joints) {
         activity.assign(std::size_t(levels_ctx) * joints * 6, 0);
         shift_hint = 0;
+        max_tan_half = 0;
         models->reset();
     }
     std::int64_t& act(int level, std::size_t j, int c) { return activity[(std::size_t(level) * win.joints + j) * 6 + c]; }
@@ -639,6 +641,7 @@ void encode_frame(const Encoder::Impl& m, const Slot& slot, int scale_index, Blo
     // frame's (the encoder's choice only: the decoder reads the shift as coded).
     int shift = std::max(0, st.shift_hint - 2);
     bool exact = false;
+    double worst = 0;  // the frame's largest error as checked (shell: vertex; angle: translation)
     for (;; ++shift) {
         if (shift > max_shift) {
             exact = true;
@@ -700,16 +703,25 @@ void encode_frame(const Encoder::Impl& m, const Slot& slot, int scale_index, Blo
         }
         if (!representable) continue;
         bool holds = true;  // the bound on this frame, as decoded
+        worst = 0;
         if (shell) {
             object_pose(m.skeleton, q_out, t_out, decoded);
-            for (std::size_t j = 0; j < J && holds; ++j) holds = vertex_error(original, decoded, j, m.shell_units) <= m.bound_units;
+            for (std::size_t j = 0; j < J && holds; ++j) {
+                const double e = vertex_error(original, decoded, j, m.shell_units);
+                worst = std::max(worst, e);
+                holds = e <= m.bound_units;
+            }
         } else {
             for (std::size_t j = 0; j < J && holds; ++j) {
                 const Q a{q_in[4 * j], q_in[4 * j + 1], q_in[4 * j + 2], q_in[4 * j + 3]};
                 const Q b{q_out[4 * j], q_out[4 * j + 1], q_out[4 * j + 2], q_out[4 * j + 3]};
                 holds = angle_between(normalized(a), normalized(b)) <= m.bound_units;
                 for (int c = 0; c < 3 && holds; ++c)
-                    if (axes[j] >> c & 1) holds = std::abs(t_out[3 * j + c] - t_in[3 * j + c]) <= m.trans_bound;
+                    if (axes[j] >> c & 1) {
+                        const double e = std::abs(t_out[3 * j + c] - t_in[3 * j + c]);
+                        worst = std::max(worst, e);
+                        holds = e <= m.trans_bound;
+                    }
             }
         }
         if (holds) break;
@@ -744,21 +756,15 @@ void encode_frame(const Encoder::Impl& m, const Slot& slot, int scale_index, Blo
                 record(st, slot, j, c, n[6 * j + c]);
             }
     }
-    // What the decoder will output, measured.
-    for (std::size_t j = 0; j < J; ++j) {
+    // What the decoder will output, measured: the largest error the check saw, and the largest
+    // local rotation error as tan(angle / 2) = |vec(a* b)| / |w(a* b)| (2 atan of it once a block).
+    if (!exact) stats.max_error_cm = std::max(stats.max_error_cm, worst * m.info.bound.unit_cm);
+    for (std::size_t j = 0; j < J && !exact; ++j) {
         const Q a{q_in[4 * j], q_in[4 * j + 1], q_in[4 * j + 2], q_in[4 * j + 3]};
         const Q b{q_out[4 * j], q_out[4 * j + 1], q_out[4 * j + 2], q_out[4 * j + 3]};
-        stats.max_angle_deg = std::max(stats.max_angle_deg, angle_between(normalized(a), normalized(b)) * (180 / 3.14159265358979323846));
-    }
-    if (shell) {
-        object_pose(m.skeleton, q_out, t_out, decoded);
-        for (std::size_t j = 0; j < J; ++j)
-            stats.max_error_cm = std::max(stats.max_error_cm, vertex_error(original, decoded, j, m.shell_units) * m.info.bound.unit_cm);
-    } else {
-        for (std::size_t j = 0; j < J; ++j)
-            for (int c = 0; c < 3; ++c)
-                if (axes[j] >> c & 1)
-                    stats.max_error_cm = std::max(stats.max_error_cm, std::abs(t_out[3 * j + c] - t_in[3 * j + c]) * m.info.bound.unit_cm);
+        const Q d = conj_mul(a, b);
+        const double v = std::sqrt(d.x * d.x + d.y * d.y + d.z * d.z), w = std::abs(d.w);
+        st.max_tan_half = std::max(st.max_tan_half, w > 0 ? v / w : std::numeric_limits<double>::infinity());
     }
 }
 
@@ -788,6 +794,7 @@ std::vector<std::uint8_t> encode_block_with(const Encoder::Impl& m, std::size_t 
     for (const Slot& slot : st.plan)
         encode_frame<T>(m, slot, slot.kind == Slot::first ? first_frame_scale_index : scale_index, st, rc, stats,
                         original, decoded, n);
+    stats.max_angle_deg = 2 * std::atan(st.max_tan_half) * (180 / 3.14159265358979323846);
     rc.finish();
     return out;
 }
