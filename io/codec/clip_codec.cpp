@@ -213,7 +213,7 @@ struct Models {
         }
         std::memset(static_cast<void*>(shift), 0, sizeof shift);
     }
-    Int& get(std::size_t i) {
+    [[gnu::always_inline]] Int& get(std::size_t i) {
         if (epoch_of[i] != epoch) {
             std::memset(static_cast<void*>(&ints[i]), 0, sizeof(Int));  // fresh (range_coder.hpp: Bit)
             epoch_of[i] = epoch;
@@ -573,13 +573,13 @@ void decoded_rotation(const Q& pred, const std::int64_t* n, const JointSteps& js
 // magnitude of integer c at the two frames the slot lies between (where they were coded by
 // bisection: the local motion at the coarser level).
 int near_of(std::uint32_t m) { return m == 0 ? 0 : m <= 2 ? 1 : m <= 8 ? 2 : 3; }
-IntModel<int_bits>& model_for(BlockState& st, const Slot& slot, std::size_t j, int c) {
+[[gnu::always_inline]] inline IntModel<int_bits>& model_for(BlockState& st, const Slot& slot, std::size_t j, int c) {
     const std::int64_t a = st.act(slot.level, j, c);
     const std::uint32_t near = slot.kind == Slot::between ? std::max(st.win.m(slot.a)[6 * j + c], st.win.m(slot.b)[6 * j + c]) : 0;
     return c < 3 ? st.models->rot(slot.level, activity_of(a), near_of(near), c)
                  : st.models->trans(slot.level, activity_of(a), c - 3);
 }
-void record(BlockState& st, const Slot& slot, std::size_t j, int c, std::int64_t n) {
+[[gnu::always_inline]] inline void record(BlockState& st, const Slot& slot, std::size_t j, int c, std::int64_t n) {
     st.act(slot.level, j, c) = mag(n);
     if (slot.kind == Slot::between) st.win.m(slot.frame)[6 * j + c] = std::uint32_t(std::min<std::int64_t>(mag(n), 1 << 30));
 }
