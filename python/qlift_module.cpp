@@ -567,7 +567,8 @@ PYBIND11_MODULE(qlift, m) {
     py::class_<PyArchive>(m, "Archive", "A qlift archive (HDF5), opened by qlift.open().")
         .def("clips", [](PyArchive& a) { return a.r().clips(); }, "Clip names, sorted.")
         .def("info", [](PyArchive& a, const std::string& c) { return info_dict(a.r().info(c)); }, "clip"_a,
-             "frames, joints, precision, frame_rate and decomposition (scheme, levels, or None) of a clip.")
+             "frames, joints, precision, frame_rate, decomposition (scheme, levels, or None) and compressed (the\n"
+             "stream's stored_bytes and bound, or None) of a clip.")
         .def("rotations", &archive_rotations, "clip"_a, "The clip's rotations [frames, joints, 4] in the stored precision.")
         .def("decomposition", &archive_decomposition, "clip"_a, "The clip's stored decomposition (its wavelet group).")
         .def("has_dataset", [](PyArchive& a, const std::string& c, const std::string& n) { return a.r().has_dataset(c, n); },
