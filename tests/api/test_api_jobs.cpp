@@ -315,6 +315,68 @@ TEST(ApiJobs, CancelLeavesNothing) {
     EXPECT_THROW(export_bvh(exp, {.observer = &observer, .cancel = &cancel}), Cancelled);
     EXPECT_FALSE(fs::exists(exp.out_dir));
     EXPECT_EQ(files_in(dir.path()), 1u);
+
+    cancel.reset();
+    CompressJob cj;
+    cj.in = job.in;
+    cj.out = dir / "c.h5";
+    EXPECT_THROW(compress_archive(cj, {.observer = &observer, .cancel = &cancel}), Cancelled);
+    EXPECT_EQ(files_in(dir.path()), 1u);
+
+    // decompress, of an archive compressed uncancelled (made in the source folder).
+    cj.out = src / "c.h5";
+    EXPECT_EQ(compress_archive(cj).clips, 2u);
+    cancel.reset();
+    DecompressJob dj;
+    dj.in = cj.out;
+    dj.out = dir / "d.h5";
+    EXPECT_THROW(decompress_archive(dj, {.observer = &observer, .cancel = &cancel}), Cancelled);
+    EXPECT_EQ(files_in(dir.path()), 1u);
+}
+
+// compress and decompress report each clip to the observer with what the command prints.
+TEST(ApiJobs, CompressReportsEveryClip) {
+    testing::TempDir dir("api-jobs-compress");
+    ImportJob imp;
+    imp.inputs = {data_dir / "louise.bvh", data_dir / "cmu_131_03.bvh"};
+    imp.out = dir / "m.h5";
+    import_bvh(imp);
+    struct Seen : JobObserver {
+        std::vector<JobClip> clips;
+        std::size_t clip_count = 0;
+        void started(std::size_t n) override { clip_count = n; }
+        void clip_done(const JobClip& c) override { clips.push_back(c); }
+    } seen;
+    CompressJob cj;
+    cj.in = imp.out;
+    cj.out = dir / "c.h5";
+    cj.bound.precision_cm = 0.1;
+    const CompressJobResult r = compress_archive(cj, {.observer = &seen});
+    ASSERT_EQ(seen.clips.size(), 2u);
+    EXPECT_EQ(seen.clip_count, 2u);
+    std::size_t stored = 0, frames = 0;
+    const Archive c(cj.out);
+    for (const JobClip& j : seen.clips) {
+        EXPECT_EQ(j.stored_bytes, c.info(j.clip).stored_bytes) << j.clip;
+        EXPECT_GT(j.input_bytes, j.stored_bytes) << j.clip;
+        EXPECT_LE(j.max_error_cm, 0.1) << j.clip;
+        EXPECT_GT(j.max_error_cm, 0) << j.clip;
+        stored += j.stored_bytes, frames += j.frames;
+    }
+    EXPECT_EQ(r.stored_bytes, stored);
+    EXPECT_EQ(r.frames, frames);
+    EXPECT_EQ(r.float32_bytes, (2998u * 18u + 1102u * 31u) * 28u);
+    EXPECT_EQ(c.info("louise").bound.precision_cm, 0.1);
+    EXPECT_TRUE(c.info("louise").compressed);
+    seen.clips.clear();
+    DecompressJob dj;
+    dj.in = cj.out;
+    dj.out = dir / "d.h5";
+    const DecompressJobResult d = decompress_archive(dj, {.observer = &seen});
+    EXPECT_EQ(d.clips, 2u);
+    EXPECT_EQ(d.decoded, 2u);
+    ASSERT_EQ(seen.clips.size(), 2u);
+    EXPECT_TRUE(seen.clips[0].decoded);
 }
 
 // Export writes BVH files that read back as the archive's rotations (to the text's precision).
