@@ -5,6 +5,7 @@
 #include <tbb/task_arena.h>
 
 #include "base/errors.hpp"
+#include "engine/api/detail/codec_bound.hpp"
 #include "engine/parallel/exec.hpp"
 #include "io/bvh.hpp"
 #include "io/codec/clip_codec.hpp"
@@ -24,16 +25,6 @@ std::uint8_t position_axes(const std::vector<std::string>& channels) {
     return axes;
 }
 
-io::codec::Bound to_bound(const ClipBound& b) {
-    io::codec::Bound c;
-    c.kind = b.max_angle_deg != 0 ? io::codec::Bound::Kind::angle : io::codec::Bound::Kind::shell;
-    c.precision_cm = b.precision_cm;
-    c.shell_cm = b.shell_cm;
-    c.unit_cm = b.unit_cm;
-    c.max_angle_deg = b.max_angle_deg;
-    return c;
-}
-
 }  // namespace
 
 std::vector<std::uint8_t> compress_clip(const ClipToCompress& clip, const ClipBound& bound, int threads,
@@ -41,7 +32,7 @@ std::vector<std::uint8_t> compress_clip(const ClipToCompress& clip, const ClipBo
     check_threads(threads);
     io::codec::Skeleton skeleton;
     const bool with_skeleton = clip.offsets && clip.parents;
-    if (!with_skeleton && bound.max_angle_deg == 0)
+    if (!with_skeleton && !(bound.max_angle_deg > 0))
         throw InputError("the shell bound needs the clip's offsets and parents (or bound each local rotation by a largest angle instead)");
     if (!clip.channels.empty() && clip.channels.size() != clip.joints)
         throw InputError("channels: " + std::to_string(clip.channels.size()) + " joints' lists for " +
@@ -56,7 +47,7 @@ std::vector<std::uint8_t> compress_clip(const ClipToCompress& clip, const ClipBo
     io::codec::ClipInput in{clip.frames, clip.joints, clip.float64, clip.rotations, clip.translations,
                             with_skeleton ? &skeleton : nullptr};
     try {
-        const io::codec::Encoder encoder(in, to_bound(bound), block_frames);
+        const io::codec::Encoder encoder(in, api::codec_bound(bound), block_frames);
         std::vector<io::codec::EncodedBlock> blocks(encoder.blocks());
         auto run = [&] {
             tbb::parallel_for(tbb::blocked_range<std::size_t>(0, blocks.size(), 1), [&](const auto& r) {
@@ -90,8 +81,7 @@ DecompressedClip decompress_clip(std::span<const std::uint8_t> stream) {
         d.frames = info.frames;
         d.joints = info.joints;
         d.float64 = info.float64;
-        d.bound = {info.bound.precision_cm, info.bound.shell_cm, info.bound.unit_cm,
-                   info.bound.kind == io::codec::Bound::Kind::angle ? info.bound.max_angle_deg : 0.0};
+        d.bound = api::clip_bound(info.bound);
         d.rotations.resize(info.frames * info.joints * 4);
         d.translations.resize(info.frames * info.joints * 3);
         r.decode<double>(stream, 0, 0, info.frames, d.rotations.data(), d.translations.data());

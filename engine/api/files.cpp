@@ -5,6 +5,7 @@
 #include <string>
 #include <utility>
 
+#include "engine/api/detail/codec_bound.hpp"
 #include "engine/api/detail/errors.hpp"
 #include "engine/jobs/common.hpp"
 #include "engine/api/qlift.hpp"
@@ -78,7 +79,7 @@ ClipInfo Archive::info(const std::string& clip) const {
             c.compressed = true;
             c.stored_bytes = i.compressed->stored_bytes;
             const io::codec::Bound& b = i.compressed->bound;
-            c.bound = {b.precision_cm, b.shell_cm, b.unit_cm, b.kind == io::codec::Bound::Kind::angle ? b.max_angle_deg : 0};
+            c.bound = api::clip_bound(b);
         }
         if (i.wavelet) {
             c.has_decomposition = true;

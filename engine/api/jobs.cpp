@@ -8,6 +8,7 @@
 #include <utility>
 
 #include "engine/api/detail/denoise_options.hpp"
+#include "engine/api/detail/codec_bound.hpp"
 #include "engine/api/detail/errors.hpp"
 #include "engine/api/detail/job_control.hpp"
 #include "engine/denoise/denoise.hpp"
@@ -157,17 +158,10 @@ public:
 
 CompressJobResult compress_archive(const CompressJob& job, const JobControl& control) {
     return api::run_job("compress", control, job.out, [&] {
-        if (!(job.bound.max_angle_deg >= 0) || !std::isfinite(job.bound.max_angle_deg))
-            throw OptionError(Option::max_angle, num(job.bound.max_angle_deg),
-                              "is not a finite number of degrees > 0 (0: the shell bound)");
         jobs::CompressRequest r;
         r.in = job.in;
         r.out = job.out;
-        r.bound.kind = job.bound.max_angle_deg > 0 ? io::codec::Bound::Kind::angle : io::codec::Bound::Kind::shell;
-        r.bound.precision_cm = job.bound.precision_cm;
-        r.bound.shell_cm = job.bound.shell_cm;
-        r.bound.unit_cm = job.bound.unit_cm;
-        r.bound.max_angle_deg = job.bound.max_angle_deg;
+        r.bound = api::codec_bound(job.bound);
         r.overwrite = job.overwrite;
         r.clips = job.clips;
         r.threads = job.threads;

@@ -32,7 +32,7 @@ void check_bound(const codec::Bound& b) {
 }
 
 void check_block_frames(std::size_t n) {
-    if (n != 0 && (n < 2 || n > 4096 || (n & (n - 1)) != 0))
+    if (n != 0 && !codec::valid_block_frames(n, 1))
         throw OptionError(Option::block_frames, std::to_string(n), "is not a power of two from 2 to 4096 (or 0: the codec's default)");
 }
 

@@ -36,7 +36,7 @@ namespace qlift::io::codec {
 namespace {
 
 constexpr std::uint32_t magic = 0x53434C51u;  // "QLCS"
-constexpr std::size_t default_block_frames = 256;
+constexpr std::size_t usual_block_frames = 256;
 constexpr std::size_t max_block_frames = 4096;
 // A block's frames times joints: what one block's decoder holds (about 80 bytes each).
 constexpr std::size_t max_block_values = std::size_t(1) << 20;
@@ -347,6 +347,14 @@ double rounded(double v) {
 
 // ---- encoder --------------------------------------------------------------------------------
 
+bool valid_block_frames(std::size_t block_frames, std::size_t joints) noexcept {
+    return std::has_single_bit(block_frames) && block_frames >= 2 && block_frames <= max_block_frames &&
+           joints <= max_block_values / block_frames;
+}
+std::size_t default_block_frames(std::size_t joints) noexcept {
+    return std::max<std::size_t>(2, std::min(usual_block_frames, std::bit_floor(max_block_values / std::max<std::size_t>(joints, 1))));
+}
+
 struct Encoder::Impl {
     ClipInput clip;
     Skeleton skeleton;  // the metric's (shell bound)
@@ -419,9 +427,8 @@ Encoder::Encoder(const ClipInput& clip, const Bound& bound, std::size_t block_fr
     StreamInfo& info = m.info;
     info.frames = clip.frames;
     info.joints = J;
-    info.block_frames = block_frames ? block_frames : std::max<std::size_t>(2, std::min(default_block_frames, std::bit_floor(max_block_values / J)));
-    if (!std::has_single_bit(info.block_frames) || info.block_frames < 2 || info.block_frames > max_block_frames ||
-        info.block_frames * J > max_block_values)
+    info.block_frames = block_frames ? block_frames : codec::default_block_frames(J);
+    if (!valid_block_frames(info.block_frames, J))
         refuse("block_frames must be a power of two in 2 .. 4096, times the joints at most 2^20");
     info.blocks = (clip.frames + info.block_frames - 1) / info.block_frames;
     info.float64 = clip.float64;
@@ -929,8 +936,7 @@ StreamReader::StreamReader(std::span<const std::uint8_t> header) {
     info.bound.max_angle_deg = get<double>(take(8));
     if (info.frames == 0 || info.frames > max_frames) refuse("the stream's frame count " + std::to_string(info.frames) + " is out of bounds");
     if (info.joints == 0 || info.joints > max_joints) refuse("the stream's joint count " + std::to_string(info.joints) + " is out of bounds");
-    if (!std::has_single_bit(info.block_frames) || info.block_frames < 2 || info.block_frames > max_block_frames ||
-        info.block_frames * info.joints > max_block_values)
+    if (!valid_block_frames(info.block_frames, info.joints))
         refuse("the stream's block length " + std::to_string(info.block_frames) +
                " is not a power of two in 2 .. 4096 with at most 2^20 values a block");
     if (info.blocks != (info.frames + info.block_frames - 1) / info.block_frames) refuse("the stream's block count does not match its frames");

@@ -74,6 +74,12 @@ struct ClipInput {
     const Skeleton* skeleton = nullptr;
 };
 
+/// The block lengths a stream may have: a power of two from 2 to 4096 frames, with blocks of at
+/// most 2^20 joint-frames (block_frames * joints). The encoder's default (block_frames = 0):
+/// 256, or the largest power of two that keeps to that for skeletons of over 4096 joints.
+bool valid_block_frames(std::size_t block_frames, std::size_t joints) noexcept;
+std::size_t default_block_frames(std::size_t joints) noexcept;
+
 /// What the encoder measured on its own decoded output.
 struct EncodeStats {
     double max_error_cm = 0;       ///< shell: largest vertex displacement; angle: largest translation error
