@@ -13,11 +13,13 @@
 //
 // Steps. A joint's rotation residual (the vector part of conj(prediction) * q, |v| = sin(angle/2))
 // is quantized per component with step scale(index + shift) * precision / (lever * sqrt(3)) (the
-// lever: the larger of the shell and the joint's longest child bone, in the clip's unit; for the
-// angle bound, half the largest angle / sqrt(3)); translations with step scale(index + shift) *
-// 2 * precision / sqrt(3). scale(k) = 2^(4 - k/4): the index is chosen per block (rate control:
-// the fewest bytes), the shift per frame (the fewest quarter octaves finer that keep the bound on
-// every joint of the frame).
+// lever: the larger of the shell and the joint's longest child bone, in the clip's unit; for a
+// joint with one child the components are taken along that bone and across it, and the one along
+// it, a turn that moves no child, has the shell as its lever; for the angle bound, half the
+// largest angle / sqrt(3)); translations with step scale(index + shift) * 2 * precision / sqrt(3).
+// scale(k) = 2^(4 - k/4): the index is chosen per block (rate control: the fewest bytes), the
+// shift per frame (the fewest quarter octaves finer that keep the bound on every joint of the
+// frame). docs/compression.md explains the method.
 
 #include "io/codec/clip_codec.hpp"
 
