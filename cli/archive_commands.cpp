@@ -57,19 +57,15 @@ private:
     std::optional<Progress> clips_, blocks_;
 };
 
-ArchiveJobResult transform(ArchiveOperation op, const TransformArgs& a) {
-    ArchiveJob r;
-    r.op = op;
-    DenoiseOptions& o = r.options;
+// The job's DenoiseOptions from the arguments, but for exec (resolved by the caller); `thresholds`:
+// a threshold denoising (the automatic default or what --threshold/--rule/--tau/--shifts ask).
+DenoiseOptions options_of(ArchiveOperation op, const TransformArgs& a, bool& thresholds) {
+    DenoiseOptions o;
     if (op != ArchiveOperation::reconstruct) o.scheme = scheme_or_throw(a.scheme);
-    o.exec = resolve(a.exec);
     o.levels = a.levels;
     o.renormalize = a.renormalize;
-    r.in = a.in;
-    r.out = a.out;
-    bool thresholds = false;
+    thresholds = false;
     if (op == ArchiveOperation::denoise && a.zero < 0) {
-        // Thresholds: the automatic default, or what --threshold/--rule/--tau/--shifts ask.
         const DenoiseOptions d = automatic_denoise_options();
         const bool automatic = a.threshold.empty() && a.rule.empty() && a.tau_degrees < 0 && a.shifts == 0;
         o.method = automatic ? DenoiseMethod::automatic : DenoiseMethod::threshold;
@@ -85,6 +81,18 @@ ArchiveJobResult transform(ArchiveOperation op, const TransformArgs& a) {
         o.method = DenoiseMethod::zero;
         o.zero = a.zero;
     }
+    return o;
+}
+
+ArchiveJobResult transform(ArchiveOperation op, const TransformArgs& a) {
+    ArchiveJob r;
+    r.op = op;
+    bool thresholds = false;
+    r.options = options_of(op, a, thresholds);
+    DenoiseOptions& o = r.options;
+    o.exec = resolve(a.exec);
+    r.in = a.in;
+    r.out = a.out;
     if (op == ArchiveOperation::denoise) o.validate();
     r.overwrite = a.force;
     r.block_frames = a.block_frames;
@@ -265,6 +273,14 @@ RegisteredCommand add_denoise_command(CLI::App& app) {
             if (zero && cmd->count(o)) return std::string(o) + ": not with --zero (it applies to thresholds)";
         if (cmd->count("--rule") && cmd->count("--tau")) return "--tau and --rule: give one of them";
         if (!zero) den->zero = -1;
+        // What the options say of each other, given --levels (--zero 3 --levels 2, --levels 1
+        // --shifts 3): DenoiseOptions::validate(), the check the job would run on each clip.
+        try {
+            bool thresholds = false;
+            options_of(ArchiveOperation::denoise, *den, thresholds).validate();
+        } catch (const OptionError& e) {
+            return error_line(e);
+        }
         return {};
     };
     return r;

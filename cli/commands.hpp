@@ -26,6 +26,9 @@ struct RegisteredCommand {
     std::function<std::string()> check = [] { return std::string(); };
     /// Its --clip names (refused when one is given twice), if it takes them.
     const Selection* selection = nullptr;
+    /// Its --threads and --arch (an --arch this CPU cannot run is refused before any work), if it
+    /// takes them.
+    const ExecOptions* exec = nullptr;
 };
 
 /// The RegisteredCommand of `cmd` that runs run(*args) (status 0 when run returns nothing), with
@@ -35,6 +38,7 @@ RegisteredCommand registered(CLI::App* cmd, std::shared_ptr<Args> args, Run run)
     RegisteredCommand r;
     r.cmd = cmd;
     if constexpr (requires { args->sel.clips; }) r.selection = &args->sel;
+    if constexpr (requires { args->exec.arch; }) r.exec = &args->exec;
     r.run = [args, run] {
         if constexpr (std::is_void_v<decltype(run(*args))>) {
             run(*args);

@@ -87,6 +87,14 @@ int main(int argc, char** argv) {
         for (const auto& c : chosen->selection->clips)
             if (!seen.insert(c).second) return usage_error("--clip " + c + ": given twice");
     }
+    // An --arch that is unknown or that this CPU lacks: resolve_arch()'s line, as a usage error.
+    if (chosen->exec && !chosen->exec->arch.empty()) {
+        try {
+            (void)qlift::resolve_arch(chosen->exec->arch);
+        } catch (const std::exception& e) {
+            return usage_error(error_line(e));
+        }
+    }
     // SIGINT, SIGTERM, SIGHUP, SIGXFSZ remove the temporaries being written (io/interrupt.hpp):
     // the executable's choice, never the library's. The command ends at once (the signal's
     // default action, after the cleanup) rather than through the jobs' CancelFlag

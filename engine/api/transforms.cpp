@@ -84,7 +84,11 @@ void DenoiseOptions::validate() const {
     if (levels < 0 || levels > 64)
         throw OptionError(Option::levels, api::num(levels), "is out of range; expected 1 to 64 (0: the default)");
     if (method == DenoiseMethod::zero && levels == 0) throw InputError("levels is required with method zero");
+    // With the levels given, zero and shifts are checked against them before any clip is read
+    // (a clip then fails only if it is too short for those levels).
+    if (method == DenoiseMethod::zero) check_zero(zero, levels);
     if (method != DenoiseMethod::threshold) return;
+    if (levels > 0) check_shifts(shifts, levels);
     if (mode != ThresholdMode::hard && mode != ThresholdMode::soft) throw InputError("unknown threshold mode");
     if (rule != ThresholdRule::fixed && rule != ThresholdRule::universal && rule != ThresholdRule::sure &&
         rule != ThresholdRule::bayes)

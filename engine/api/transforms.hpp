@@ -79,9 +79,10 @@ struct DenoiseOptions {
 
     /// The checks that need no clip, the same for every front end (the CLI, Python, the
     /// archive job): a known method, mode and rule; levels 0 .. 64 (0: the default, not with
-    /// method zero); for rule fixed, tau finite and >= 0. OptionError naming the option. The
-    /// checks against a clip's levels (0 <= zero <= levels, 1 <= shifts <= 2^levels) follow
-    /// once the levels are known (denoise(), run_archive_job per clip).
+    /// method zero); for rule fixed, tau finite and >= 0; with levels given, 0 <= zero <= levels
+    /// (method zero) and 1 <= shifts <= 2^levels (method threshold). OptionError naming the
+    /// option. With levels 0 the checks against a clip's levels follow once they are known
+    /// (denoise(), run_archive_job per clip).
     void validate() const;
 };
 

@@ -233,7 +233,17 @@ TEST(DenoiseOptionsValidate, NamesTheOptionAtFault) {
     EXPECT_EQ(kind(o), "InputError");  // levels required with method zero
     o.levels = 3;
     EXPECT_EQ(kind(o), "nothing thrown");
+    o.zero = 4;  // more levels zeroed than given
+    EXPECT_EQ(kind(o), "OptionError zero");
+    o.zero = 3;
+    EXPECT_EQ(kind(o), "nothing thrown");
     o.method = DenoiseMethod::threshold;
+    o.shifts = 9;  // more shifts than the given levels allow (2^3)
+    EXPECT_EQ(kind(o), "OptionError shifts");
+    o.levels = 0;  // the levels a clip gets decide, once it is known
+    EXPECT_EQ(kind(o), "nothing thrown");
+    o.levels = 3;
+    o.shifts = 8;
     o.rule = ThresholdRule::fixed;
     for (double tau : {-1.0, std::nan(""), HUGE_VAL}) {
         o.tau = tau;

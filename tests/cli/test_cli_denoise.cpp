@@ -115,11 +115,15 @@ TEST_F(CliDenoise, BadValuesAreUsageErrors) {
         EXPECT_NE(r.err.find(c.expected), std::string::npos) << "missing '" << c.expected << "' in: " << r.err;
         EXPECT_FALSE(fs::exists(o)) << c.args;
     }
-    // More shifts than the levels allow (2^L) is an input error for that clip: status 1, one line, no output.
-    const Result r = qlift("denoise " + a + " " + o + " --levels 2 --shifts 5");
-    EXPECT_EQ(r.status, 1) << r.err;
-    EXPECT_NE(r.err.find("--shifts 5"), std::string::npos) << r.err;
-    EXPECT_FALSE(fs::exists(o));
+    // More shifts than the given levels allow (2^L), or more levels zeroed than given, is known
+    // before any clip is read: a usage error. Without --levels, each clip's levels decide (status 1).
+    for (const std::string args : {"--levels 2 --shifts 5", "--levels 2 --zero 3"}) {
+        const Result r = qlift("denoise " + a + " " + o + " " + args);
+        EXPECT_EQ(r.status, 64) << r.err;
+        EXPECT_NE(r.err.find(args.substr(11)), std::string::npos) << r.err;
+        EXPECT_EQ(r.err.find("clip"), std::string::npos) << r.err;
+        EXPECT_FALSE(fs::exists(o));
+    }
 }
 
 }  // namespace
