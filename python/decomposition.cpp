@@ -295,6 +295,7 @@ template <class T>
 py::array reconstruct_t(const PyDecomposition& d, const DecArgs& a, const qlift::ReconstructOptions& o,
                         const py::object& out_obj) {
     const qlift::DecompositionView<T> v = dec_view<T>(d, a);
+    qlift::check_decomposition(v);  // the shapes before the result's allocation, whose size is frames'
     py::array_t<T> out = out_obj.is_none() ? new_like<T>(v.frames, v.joints, a.coarse.rank2)
                                            : out_arg<T>(out_obj, v.frames, v.joints, a.coarse.rank2, extents(v));
     const qlift::QuatView<T> ov = mutable_view(out, a.coarse.rank2);

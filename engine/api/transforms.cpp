@@ -217,7 +217,7 @@ void decompose(QuatView<const T> q, const DecompositionSpan<T>& out, const Decom
 }
 
 template <class T>
-void reconstruct(const DecompositionView<T>& d, QuatView<T> out, const ReconstructOptions& o) {
+void check_decomposition(const DecompositionView<T>& d) {
     api::translated([&] {
         check_nonempty(d.frames, d.joints, "the decomposition");
         check_levels(d.frames, d.levels);
@@ -227,6 +227,13 @@ void reconstruct(const DecompositionView<T>& d, QuatView<T> out, const Reconstru
         check_band("coarse", 0, d.coarse, level_length(d.frames, d.levels), d.joints, d);
         for (int j = 1; j <= d.levels; ++j)
             check_band("detail", j, d.details[std::size_t(j - 1)], detail_length(d.frames, j), d.joints, d);
+    });
+}
+
+template <class T>
+void reconstruct(const DecompositionView<T>& d, QuatView<T> out, const ReconstructOptions& o) {
+    check_decomposition(d);
+    api::translated([&] {
         if (out.frames != d.frames || out.joints != d.joints)
             throw InputError("the output has shape [" + std::to_string(out.frames) + ", " + std::to_string(out.joints) +
                              ", 4]; expected [" + std::to_string(d.frames) + ", " + std::to_string(d.joints) + ", 4]");
@@ -247,6 +254,7 @@ void reconstruct(const DecompositionView<T>& d, QuatView<T> out, const Reconstru
 template <class T>
 QuatArray<T> reconstruct(const DecompositionView<T>& d, const ReconstructOptions& o) {
     QuatArray<T> a{d.frames, d.joints, {}};
+    check_decomposition(d);  // before the output is allocated: its size is the shapes'
     api::translated([&] { a.data.resize(d.frames * d.joints * 4); });
     reconstruct(d, a.view(), o);
     return a;
@@ -326,6 +334,7 @@ QuatArray<T> denoise(QuatView<const T> q, const DenoiseOptions& o, DenoiseReport
     template void decompose<T>(QuatView<const T>, const DecompositionSpan<T>&, const DecomposeOptions&);     \
     template QuatArray<T> reconstruct<T>(const DecompositionView<T>&, const ReconstructOptions&);            \
     template void reconstruct<T>(const DecompositionView<T>&, QuatView<T>, const ReconstructOptions&);       \
+    template void check_decomposition<T>(const DecompositionView<T>&);                                         \
     template QuatArray<T> denoise<T>(QuatView<const T>, const DenoiseOptions&, DenoiseReport*);              \
     template void denoise<T>(QuatView<const T>, QuatView<T>, const DenoiseOptions&, DenoiseReport*);           \
     template void denoise_in_buffer<T>(QuatView<const T>, T*, const DenoiseOptions&, DenoiseReport*);

@@ -132,6 +132,11 @@ template <class T>
 QuatArray<T> reconstruct(const Decomposition<T>& d, const ReconstructOptions& o = {}) {
     return reconstruct(view(d), o);
 }
+/// The shape checks reconstruct() runs before anything else (a non-empty signal, levels it
+/// allows, one detail array per level, every band's rows and joints): InputError. For a caller
+/// that allocates the output itself, so that a wrong `frames` is refused before it is allocated.
+template <class T>
+void check_decomposition(const DecompositionView<T>& d);
 
 
 /// Decompose, change the details (DenoiseOptions::method), reconstruct: bitwise what `qlift

@@ -138,6 +138,13 @@ def test_replaced_bands_and_changed_fields_are_read():
     e.levels = 3  # no longer what the planes hold: the arrays are checked against it
     with pytest.raises(ValueError, match=r"^the decomposition has 2 detail arrays; expected 3"):
         qlift.reconstruct(e)
+    g = qlift.decompose(q, "haar", 2)
+    g.frames = 2**30  # the result would be 96 GiB: the shapes are refused before it is allocated
+    with pytest.raises(ValueError, match=r"^coarse has shape \[16, 3, 4\]; expected \[268435456, 3, 4\] for haar, 2 levels of 1073741824 frames$"):
+        qlift.reconstruct(g)
+    g.frames = 2**62  # nor does a size that overflows
+    with pytest.raises(ValueError, match=r"^coarse has shape \[16, 3, 4\]; expected \[1152921504606846976, 3, 4\]"):
+        qlift.reconstruct(g)
     f = qlift.decompose(q, "linear", 2)
     f.scheme = "haar"  # the arrays inverted with the other scheme, as for built ones
     assert np.array_equal(qlift.reconstruct(f),
