@@ -22,10 +22,16 @@ std::string num(double v) {
     return buf;
 }
 
+// The clip's joint names (the columns' names): its joint_names, which must name every joint of
+// the rotations (a list of another length is refused, never replaced), or joint0, joint1, ...
+// when the clip has none.
 std::vector<std::string> joint_names(const io::ArchiveReader& in, const std::string& clip, std::size_t joints) {
     if (in.has_dataset(clip, "joint_names")) {
         std::vector<std::string> n = in.read_strings(clip, "joint_names");
         if (n.size() == joints) return n;
+        throw FileError(where(in.path(), clip) + ": dataset 'joint_names' has " + std::to_string(n.size()) + " name" +
+                        (n.size() == 1 ? "" : "s") + "; the rotations have " + std::to_string(joints) + " joint" +
+                        (joints == 1 ? "" : "s"));
     }
     std::vector<std::string> n;
     for (std::size_t j = 0; j < joints; ++j) n.push_back("joint" + std::to_string(j));

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include <gtest/gtest.h>
+#include <hdf5.h>
 
 #include "base/levels.hpp"
 #include "engine/analysis/features.hpp"
@@ -248,6 +249,44 @@ TEST_F(FeatureJob, RefusesAWindowLongerThanAClipAndLeavesNothing) {
     r.window = 10;  // the clip is 9.18 s
     EXPECT_THROW(jobs::features_archive(r), InputError);
     EXPECT_FALSE(std::filesystem::exists(r.out));
+}
+
+// joint_names that do not name every joint (too few or too many) are refused with one line that
+// names the file, clip, dataset and both lengths: the columns are never renamed joint0, joint1, ...
+TEST_F(FeatureJob, RefusesJointNamesOfAnotherLength) {
+    for (const std::size_t names : {std::size_t(30), std::size_t(32)}) {
+        const auto in = dir / ("names_" + std::to_string(names) + ".h5");
+        std::filesystem::copy_file(archive(), in);
+        {
+            const hid_t f = H5Fopen(in.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+            ASSERT_GE(f, 0);
+            ASSERT_GE(H5Ldelete(f, "clips/cmu_131_03/joint_names", H5P_DEFAULT), 0);
+            std::vector<std::string> text;
+            for (std::size_t j = 0; j < names; ++j) text.push_back(std::string(1, 'n').append(std::to_string(j)));
+            std::vector<const char*> ptrs;
+            for (const auto& t : text) ptrs.push_back(t.c_str());
+            const hsize_t dims[1] = {names};
+            const hid_t space = H5Screate_simple(1, dims, nullptr);
+            const hid_t type = H5Tcopy(H5T_C_S1);
+            H5Tset_size(type, H5T_VARIABLE);
+            H5Tset_cset(type, H5T_CSET_UTF8);
+            const hid_t ds = H5Dcreate2(f, "clips/cmu_131_03/joint_names", type, space, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+            ASSERT_GE(ds, 0);
+            ASSERT_GE(H5Dwrite(ds, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, ptrs.data()), 0);
+            H5Dclose(ds), H5Tclose(type), H5Sclose(space), H5Fclose(f);
+        }
+        jobs::FeatureRequest r;
+        r.in = in;
+        r.out = dir / "f.csv";
+        try {
+            jobs::features_archive(r);
+            ADD_FAILURE() << names << " names: accepted";
+        } catch (const FileError& e) {
+            EXPECT_EQ(std::string(e.what()), in.string() + ": clip 'cmu_131_03': dataset 'joint_names' has " +
+                                                 std::to_string(names) + " names; the rotations have 31 joints");
+        }
+        EXPECT_FALSE(std::filesystem::exists(r.out));
+    }
 }
 
 }  // namespace
