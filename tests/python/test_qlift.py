@@ -441,6 +441,28 @@ def test_archive_write_read_and_no_signal_handler(tmp_path):
             pass
 
 
+def test_archive_add_clip_refuses_what_import_refuses(tmp_path):
+    # Names import would refuse (twice, not UTF-8, a control character, empty) and parents that
+    # are not -1 or an earlier joint's index: a ValueError naming the joint, and no clip written.
+    q = random_signal(10, 3, np.float64, seed=7)
+    cases = [
+        (["a", "b", "a"], [-1, 0, 1], r"^clip 'c': joint 'a' \(index 2\): the name is also joint 0's \(each joint is named once\)$"),
+        (["a", b"\xff", "c"], [-1, 0, 1], r"^clip 'c': joint '\\xff' \(index 1\): the name is not valid UTF-8$"),
+        (["a", "b\nc", "d"], [-1, 0, 1], r"^clip 'c': joint 'b\\nc' \(index 1\): the name contains a control character$"),
+        (["a", "b\x1b[2J", "d"], [-1, 0, 1], r"^clip 'c': joint 'b\\x1b\[2J' \(index 1\): the name contains a control character$"),
+        (["a", "", "d"], [-1, 0, 1], r"^clip 'c': joint 1 has an empty name$"),
+        ([], [5, 5, 5], r"^clip 'c': joint 0 has parent 5: expected -1 \(a root\) or the index of an earlier joint$"),
+        (["a", "b", "c"], [-1, 2, 0], r"^clip 'c': joint 'b' \(index 1\) has parent 2: expected -1 \(a root\) or the index of an earlier joint$"),
+        (["a", "b", "c"], [-1, 0, -2], r"^clip 'c': joint 'c' \(index 2\) has parent -2: expected -1 \(a root\) or the index of an earlier joint$"),
+    ]
+    for names, parents, message in cases:
+        with qlift.open(tmp_path / "a.h5", "w", overwrite=True) as out:
+            with pytest.raises(ValueError, match=message):
+                out.add_clip("c", q, 30.0, joint_names=names, parents=parents)
+            out.add_clip("ok", q, 30.0, joint_names=["a", "b", "c"], parents=[-1, 0, 0])
+        assert qlift.open(tmp_path / "a.h5").clips() == ["ok"], names
+
+
 # ---- interpolation -----------------------------------------------------------------------------
 
 def test_release_memory_returns_the_kept_buffers():
