@@ -110,6 +110,22 @@ QuatPlanes<T> resample(const QuatPlanes<T>& q, double rate_in, double rate_out, 
     return out;
 }
 
+namespace {
+
+// a + (b - a) h for h in [0, 1]. Where b - a overflows (finite a and b of opposite signs near the
+// largest value: translations of +-1.7e308) the same point from the halves, which cannot
+// overflow: |b/2 - a/2| is at most the largest value, and the point lies between a and b
+// (clamped there against the last rounding), so it is finite whenever a and b are.
+template <class T>
+T between(T a, T b, T h) {
+    const T d = b - a;
+    if (std::isfinite(d) || !std::isfinite(a) || !std::isfinite(b)) return a + d * h;
+    const T m = T(2) * (a / T(2) + (b / T(2) - a / T(2)) * h);
+    return std::clamp(m, std::min(a, b), std::max(a, b));
+}
+
+}  // namespace
+
 template <class T>
 std::vector<T> resample_linear(const T* rows, std::size_t frames, std::size_t width, double rate_in, double rate_out) {
     const std::size_t m = resampled_frames(frames, rate_in, rate_out);
@@ -120,7 +136,7 @@ std::vector<T> resample_linear(const T* rows, std::size_t frames, std::size_t wi
         const T* a = rows + p.key * width;
         const T* b = p.key + 1 < frames ? a + width : a;
         const T h = T(p.h);
-        for (std::size_t c = 0; c < width; ++c) out[j * width + c] = h == T(0) ? a[c] : a[c] + (b[c] - a[c]) * h;
+        for (std::size_t c = 0; c < width; ++c) out[j * width + c] = h == T(0) ? a[c] : between(a[c], b[c], h);
     }
     return out;
 }

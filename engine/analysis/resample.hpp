@@ -61,7 +61,8 @@ template <class T>
 QuatPlanes<T> resample(const QuatPlanes<T>& q, double rate_in, double rate_out, const ResampleOptions& options = {});
 
 /// Rows of `width` values (e.g. translations, [frames, joints * 3]) at rate_out, by linear
-/// interpolation at the same sample points; rate_out == rate_in returns them unchanged.
+/// interpolation at the same sample points; rate_out == rate_in returns them unchanged. A point
+/// between two finite values is finite, even where their difference overflows.
 template <class T>
 std::vector<T> resample_linear(const T* rows, std::size_t frames, std::size_t width, double rate_in, double rate_out);
 

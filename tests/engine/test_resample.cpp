@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <cstring>
 #include <random>
 #include <vector>
@@ -276,6 +277,26 @@ TEST(ResampleLinear, InterpolatesRowsAtTheSamePoints) {
     ASSERT_EQ(r.size(), want.size());
     for (std::size_t i = 0; i < want.size(); ++i) EXPECT_DOUBLE_EQ(r[i], want[i]);
     EXPECT_EQ(resample_linear(rows.data(), 3, 2, 30, 30), rows);
+}
+
+// Values of opposite signs near the largest double, whose difference overflows: every point in
+// between is still a finite double between its neighbours, the convex combination (1 - h) a + h b
+// (computed here in long double) to rounding; never inf.
+TEST(ResampleLinear, ValuesWhoseDifferenceOverflowsStayFinite) {
+    const double big = 1.7e308, most = std::numeric_limits<double>::max();
+    const std::vector<double> rows = {big, -big, -big, big, most, -most, -most, most};  // 4 frames x 2 values
+    const auto r = resample_linear(rows.data(), 4, 2, 30, 120);
+    ASSERT_EQ(r.size(), 13u * 2);
+    for (std::size_t k = 0; k < 13; ++k)
+        for (std::size_t c = 0; c < 2; ++c) {
+            const std::size_t key = std::min<std::size_t>(k / 4, 2);
+            const long double h = (long double)(k - 4 * key) / 4, a = rows[2 * key + c], b = rows[2 * (key + 1) + c];
+            const double v = r[2 * k + c];
+            ASSERT_TRUE(std::isfinite(v)) << k << ", " << c;
+            EXPECT_NEAR(v, double((1 - h) * a + h * b), 1e-15 * most) << k << ", " << c;
+            EXPECT_LE(v, std::max(a, b)) << k;
+            EXPECT_GE(v, std::min(a, b)) << k;
+        }
 }
 
 // 120 -> 30 -> 120 Hz on a real capture (CMU 131_03, 120 fps, 31 joints). Documented in
