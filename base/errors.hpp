@@ -41,6 +41,9 @@ public:
     /// The frames per block of the work that ran out (0: not processed in blocks): a smaller
     /// block needs less memory.
     std::size_t block_frames;
+    /// Whether fewer threads need less memory (work of several clips or blocks was in flight at
+    /// once); a front end suggests fewer threads only then.
+    bool fewer_threads_help = true;
 
 private:
     std::string what_;

@@ -118,9 +118,12 @@ int main(int argc, char** argv) {
     try {
         return chosen->run();
     } catch (const qlift::OutOfMemory& e) {  // the job says what ran out
-        // A smaller block helps where the work ran in blocks, and in export (its clips always may).
-        std::fprintf(stderr, "qlift: error: %s; try %s--threads 1\n", e.what(),
-                     e.block_frames > 0 || chosen->cmd->get_name() == "export" ? "a smaller --block-frames or " : "");
+        // A smaller block helps where the work ran in blocks, and in export (its clips always may);
+        // fewer threads where several clips' or blocks' work was in flight.
+        const bool blocks = e.block_frames > 0 || chosen->cmd->get_name() == "export";
+        std::string helps = blocks ? "a smaller --block-frames" : "";
+        if (e.fewer_threads_help) helps += (blocks ? " or " : "") + std::string("--threads 1");
+        std::fprintf(stderr, "qlift: error: %s%s%s\n", e.what(), helps.empty() ? "" : "; try ", helps.c_str());
         return 1;
     } catch (const std::bad_alloc&) {
         std::fprintf(stderr, "qlift: error: out of memory while running qlift %s; try %s--threads 1\n",

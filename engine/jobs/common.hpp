@@ -5,12 +5,14 @@
 
 #include <cstddef>
 #include <filesystem>
+#include <new>
 #include <stdexcept>
 #include <string>
 #include <vector>
 
 #include "base/errors.hpp"
 #include "base/text.hpp"
+#include "engine/jobs/pipeline.hpp"
 #include "io/archive.hpp"
 
 namespace qlift::jobs {
@@ -35,6 +37,37 @@ std::string size_text(double bytes);
 
 /// Worker threads that a requested count stands for (0: all cores).
 int thread_count(int requested);
+
+/// Runs f, part of one clip's work; memory running out (std::bad_alloc) becomes OutOfMemory
+/// "out of memory while <doing> <where(file, clip)> (<frames> frames x <joints> joints)", whose
+/// fewer_threads_help says whether other clips' work may have been in flight (`parallel`).
+template <class F>
+void in_clip_memory(const char* doing, const fs::path& file, const std::string& clip, std::size_t frames,
+                    std::size_t joints, bool parallel, F&& f) {
+    try {
+        f();
+    } catch (const OutOfMemory&) {
+        throw;
+    } catch (const std::bad_alloc&) {
+        OutOfMemory e(std::string("out of memory while ") + doing + " " + where(file, clip) + " (" +
+                      std::to_string(frames) + " frames x " + std::to_string(joints) + " joints)");
+        e.fewer_threads_help = parallel;
+        throw e;
+    }
+}
+
+/// `read` (a clip's read, returning its Task) and the Task's compute and write, each run by
+/// in_clip_memory.
+template <class Read>
+Task memory_guarded(const char* doing, const fs::path& file, const std::string& clip, std::size_t frames,
+                    std::size_t joints, bool parallel, Read&& read) {
+    Task t;
+    in_clip_memory(doing, file, clip, frames, joints, parallel, [&] { t = read(); });
+    const auto guard = [=](std::function<void()> f) -> std::function<void()> {
+        return [=, f = std::move(f)] { in_clip_memory(doing, file, clip, frames, joints, parallel, f); };
+    };
+    return {guard(std::move(t.compute)), guard(std::move(t.write))};
+}
 
 // Runs f.template operator()<T>() with T the stored precision.
 template <class F>

@@ -128,7 +128,7 @@ FeatureResult features_archive(const FeatureRequest& r, FeatureProgress* progres
     exec.threads = 1;  // clips run in parallel, each serially: the same result for any thread count
 
     std::size_t index = 0;
-    run_clips(clips, thread_count(r.exec.threads), [&](const std::string& clip) -> Task {
+    const auto read_clip = [&](const std::string& clip) -> Task {
         const io::ClipInfo info = infos[index++];
         struct State {
             FeatureClip done;
@@ -181,6 +181,13 @@ FeatureResult features_archive(const FeatureRequest& r, FeatureProgress* progres
                     result.short_clips += st->done.levels < o.levels;
                     report.clip_done(st->done);
                 }};
+    };
+    const int threads = thread_count(r.exec.threads);
+    const bool parallel = threads > 1 && clips.size() > 1;  // several clips' memory at once
+    run_clips(clips, threads, [&](const std::string& clip) -> Task {
+        const io::ClipInfo& info = infos[index];
+        return memory_guarded("computing the features of", r.in, clip, info.frames, info.joints, parallel,
+                              [&] { return read_clip(clip); });
     });
 
     table.text_params = {{"qlift_features", "per joint and level statistics of detail rotation angles and the coarse signal"},

@@ -27,7 +27,7 @@ ResampleResult resample_archive(const ResampleRequest& r, ResampleProgress* prog
     Exec exec = r.exec;
     exec.threads = 1;  // clips run in parallel; each clip serially (the result is the same)
 
-    run_clips(clips, thread_count(r.exec.threads), [&](const std::string& clip) -> Task {
+    const auto read_clip = [&](const std::string& clip) -> Task {
         auto st = std::make_shared<ResampledClip>();
         const io::ClipInfo info = in.info(clip);
         st->clip = clip;
@@ -102,6 +102,12 @@ ResampleResult resample_archive(const ResampleRequest& r, ResampleProgress* prog
             };
         });
         return {std::move(compute), std::move(write)};
+    };
+    const int threads = thread_count(r.exec.threads);
+    const bool parallel = threads > 1 && clips.size() > 1;  // several clips' memory at once
+    run_clips(clips, threads, [&](const std::string& clip) -> Task {
+        const io::ClipInfo info = in.info(clip);
+        return memory_guarded("resampling", r.in, clip, info.frames, info.joints, parallel, [&] { return read_clip(clip); });
     });
     w.commit();
     return result;

@@ -628,6 +628,26 @@ TEST_F(Cli, OutOfMemoryNamesTheClipAndWhatToChange) {
             << r.err;
         EXPECT_EQ(strays({"louise.h5", "small.h5", "big.h5"}), std::vector<std::string>{}) << op;
     }
+    // resample and features read and compute a clip whole: the line names the file, the clip and
+    // its size; fewer threads are suggested only where other clips' work could be in flight.
+    for (const std::string op : {"resample", "features"}) {
+        const std::string verb = op == "resample" ? "resampling" : "computing the features of";
+        const std::string args = op == "resample" ? " " + out + " --rate 30" : " " + path("f.csv").string() + " --frame local";
+        Result r = qlift_limited(op + " " + big + args + " --threads 2", RLIMIT_AS, limit);
+        EXPECT_EQ(r.status, 1) << r.err;
+        EXPECT_EQ(r.err, "qlift: error: out of memory while " + verb + " " + big + ": clip 'c' (1000000 frames x 31 joints)\n");
+        EXPECT_EQ(strays({"louise.h5", "small.h5", "big.h5"}), std::vector<std::string>{}) << op;
+    }
+    {  // two clips on two threads: both may be in memory at once
+        const hid_t f = H5Fopen(big.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+        ASSERT_GE(H5Ocopy(f, "clips/c", f, "clips/d", H5P_DEFAULT, H5P_DEFAULT), 0);
+        H5Fclose(f);
+        const Result r = qlift_limited("resample " + big + " " + out + " --rate 30 --threads 2", RLIMIT_AS, limit);
+        EXPECT_EQ(r.status, 1) << r.err;
+        EXPECT_EQ(r.err.rfind("qlift: error: out of memory while resampling " + big + ": clip '", 0), 0u) << r.err;
+        EXPECT_NE(r.err.find(" (1000000 frames x 31 joints); try --threads 1\n"), std::string::npos) << r.err;
+        EXPECT_EQ(strays({"louise.h5", "small.h5", "big.h5"}), std::vector<std::string>{});
+    }
 #endif
 }
 
