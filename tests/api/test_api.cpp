@@ -281,9 +281,9 @@ TEST(ApiVsCli, DenoiseAndDecomposeAreBitwiseTheCommands) {
 // The threshold methods: the automatic default (`qlift denoise IN OUT`, no option) and a chosen
 // threshold are bitwise the command's output, in float and double; the report's noise is the
 // figure the archive job (and so the command's summary) gives.
-std::string cli_error(const std::string& args, const std::string& err_file) {
+std::string cli_error(const std::string& args, const std::string& err_file, int status = 1) {
     const int rc = std::system((std::string(QLIFT_CLI_PATH) + " " + args + " >/dev/null 2>" + err_file).c_str());
-    EXPECT_TRUE(WIFEXITED(rc) && WEXITSTATUS(rc) == 1) << args;
+    EXPECT_TRUE(WIFEXITED(rc) && WEXITSTATUS(rc) == status) << args;
     std::string line;
     if (FILE* f = std::fopen(err_file.c_str(), "r")) {
         char buf[1024];
@@ -353,7 +353,8 @@ TEST(ApiVsCli, ThresholdDenoisingIsBitwiseTheCommand) {
     t.method = DenoiseMethod::threshold, t.levels = 3, t.shifts = 9;
     const std::string api = error_of([&] { denoise(q.view(), t); });
     EXPECT_EQ(api, "InputError: shifts 9 must be between 1 and 2^levels = 8");
-    const std::string cli = cli_error("denoise " + in + " " + thr + " --force --levels 3 --shifts 9", (dir / "err").string());
+    const std::string cli = cli_error("denoise " + in + " " + thr + " --force --levels 3 --shifts 9", (dir / "err").string(),
+                                      64);  // with --levels given: a usage error
     EXPECT_NE(cli.find("--" + api.substr(std::string("InputError: ").size())), std::string::npos) << cli;
     t.shifts = 0;
     EXPECT_EQ(error_of([&] { denoise(q.view(), t); }), "InputError: shifts 0 must be between 1 and 2^levels = 8");
