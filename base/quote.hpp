@@ -130,4 +130,11 @@ inline std::string in_quotes(std::string_view s) {
     return out;
 }
 
+/// A name shown bare (a progress line, a table, a list): s itself when escaped() keeps it as it
+/// is and it has at most kQuotedMaxChars bytes, otherwise in_quotes(s), escaped and cut.
+inline std::string bare_or_quoted(std::string_view s) {
+    if (s.size() <= kQuotedMaxChars && escaped(s) == s) return std::string(s);
+    return in_quotes(s);
+}
+
 }  // namespace qlift

@@ -25,10 +25,10 @@ public:
     explicit ProgressDisplay(ArchiveOperation op, bool thresholds = false) : op_(op), thresholds_(thresholds) {}
     void started(std::size_t clips) override { clips_.emplace(clips, "clips"); }
     void blocks_started(const std::string& clip, std::size_t blocks) override {
-        blocks_.emplace(blocks, "blocks of clip '" + clip + "'");
+        blocks_.emplace(blocks, "blocks of clip " + in_quotes(clip));
     }
     void block_done(const std::string& clip, std::size_t first, std::size_t last) override {
-        blocks_->step(clip + ": frames " + std::to_string(first) + " to " + std::to_string(last));
+        blocks_->step(bare_or_quoted(clip) + ": frames " + std::to_string(first) + " to " + std::to_string(last));
     }
     void blocks_finished(const std::string&) override {
         blocks_->finish();
@@ -37,11 +37,11 @@ public:
     void clip_done(const JobClip& r) override {
         switch (op_) {
         case ArchiveOperation::decompose:
-            clips_->step(r.clip + ": " + std::string(scheme_name(r.scheme)) + ", " + std::to_string(r.levels) + " levels");
+            clips_->step(bare_or_quoted(r.clip) + ": " + std::string(scheme_name(r.scheme)) + ", " + std::to_string(r.levels) + " levels");
             break;
-        case ArchiveOperation::reconstruct: clips_->step(r.clip + ": reconstructed"); break;
+        case ArchiveOperation::reconstruct: clips_->step(bare_or_quoted(r.clip) + ": reconstructed"); break;
         case ArchiveOperation::denoise:
-            clips_->step(r.clip + ": " + std::to_string(r.frames) + " frames x " + std::to_string(r.joints) +
+            clips_->step(bare_or_quoted(r.clip) + ": " + std::to_string(r.frames) + " frames x " + std::to_string(r.joints) +
                          " joints; " + (thresholds_ ? "noise " + degrees(r.noise) + "; " : std::string()) +
                          "rotation change mean " + degrees(r.mean_change) + ", max " + degrees(r.max_change));
             break;
@@ -117,13 +117,13 @@ const char* precision_name(Precision p) { return p == Precision::f32 ? "float32"
 void run_info(const std::string& path, const Selection& sel) {
     const Archive in(path);
     const auto clips = select_clips(in, sel.clips);
-    std::printf("%s: qlift archive, %zu clip%s\n", path.c_str(), clips.size(), plural(clips.size()));
+    std::printf("%s: qlift archive, %zu clip%s\n", escaped(path).c_str(), clips.size(), plural(clips.size()));
     std::printf("  %-24s %8s %7s %9s %-9s %s\n", "clip", "frames", "joints", "rate(Hz)", "precision", "decomposition");
     for (const auto& c : clips) {
         const ClipInfo i = in.info(c);
         std::string wavelet = "-";
         if (i.has_decomposition) wavelet = std::string(scheme_name(i.scheme)) + ", " + std::to_string(i.levels) + " levels";
-        std::printf("  %-24s %8zu %7zu %9.3f %-9s %s\n", c.c_str(), i.frames, i.joints, i.frame_rate,
+        std::printf("  %-24s %8zu %7zu %9.3f %-9s %s\n", bare_or_quoted(c).c_str(), i.frames, i.joints, i.frame_rate,
                     precision_name(i.precision), wavelet.c_str());
     }
 }

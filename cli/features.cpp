@@ -28,7 +28,7 @@ class Display : public JobObserver {
 public:
     void started(std::size_t clips) override { bar_.emplace(clips, "clips"); }
     void clip_done(const JobClip& c) override {
-        bar_->step(c.clip + ": " + std::to_string(c.frames) + " frames, " + std::to_string(c.frames_out) +
+        bar_->step(bare_or_quoted(c.clip) + ": " + std::to_string(c.frames) + " frames, " + std::to_string(c.frames_out) +
                    " at the common rate, " + std::to_string(c.rows) + " row" + (c.rows == 1 ? "" : "s") + ", " +
                    std::to_string(c.levels) + " levels");
     }

@@ -85,7 +85,7 @@ int main(int argc, char** argv) {
     if (chosen->selection) {
         std::set<std::string> seen;
         for (const auto& c : chosen->selection->clips)
-            if (!seen.insert(c).second) return usage_error("--clip " + c + ": given twice");
+            if (!seen.insert(c).second) return usage_error("--clip " + qlift::bare_or_quoted(c) + ": given twice");
     }
     // An --arch that is unknown or that this CPU lacks: resolve_arch()'s line, as a usage error.
     if (chosen->exec && !chosen->exec->arch.empty()) {

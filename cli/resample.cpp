@@ -45,7 +45,7 @@ public:
         char buf[160];
         std::snprintf(buf, sizeof buf, ": %zu frames at %.6g Hz -> %zu at %.6g Hz%s", c.frames, c.frame_rate, c.frames_out,
                       rate_, c.dropped_wavelet ? " (wavelet group dropped)" : "");
-        bar_->step(c.clip + buf);
+        bar_->step(bare_or_quoted(c.clip) + buf);
     }
     void finish() {
         if (bar_) bar_->finish();

@@ -20,10 +20,23 @@ namespace {
 namespace fs = std::filesystem;
 using ClipTask = jobs::Task;
 
+// Why clip `c` cannot name its file OUTDIR/<c>.bvh, or "": a name that is not printable UTF-8
+// text (a newline or a terminal escape in a file name) or too long for one.
+std::string file_name_problem(const std::string& c) {
+    for (const char ch : c)
+        if (const auto b = static_cast<unsigned char>(ch); b < 0x20 || b == 0x7F) return "a control character";
+    if (!is_valid_utf8(c)) return "bytes that are not UTF-8";
+    if (c.size() + 4 > 255) return std::to_string(c.size()) + " bytes; a file name holds at most 255 with '.bvh'";
+    return {};
+}
+
 ExportResult export_files(const ExportJob& a, const JobControl& control) {
     JobObserver* const observer = control.observer;
     const io::ArchiveReader in(a.in);
     const auto clips = jobs::selected_clips(in, a.clips);
+    for (const auto& c : clips)
+        if (const std::string why = file_name_problem(c); !why.empty())
+            throw FileError(jobs::where(a.in, c) + ": the name cannot name a BVH file (" + why + ")");
     std::error_code ec;
     if (fs::exists(a.out_dir, ec) && !fs::is_directory(a.out_dir, ec))
         throw FileError(a.out_dir.string() + ": exists and is not a folder");

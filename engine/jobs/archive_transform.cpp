@@ -1,5 +1,7 @@
 #include "engine/jobs/archive_transform.hpp"
 
+#include "base/quote.hpp"
+
 #include <cmath>
 #include <algorithm>
 #include <functional>
@@ -28,8 +30,8 @@ std::string_view operation_gerund(Operation op) noexcept {
 
 OutOfMemory::OutOfMemory(Operation o, const std::filesystem::path& file, const std::string& clip, std::size_t frames,
                          std::size_t joint_count)
-    : qlift::OutOfMemory("out of memory while " + std::string(operation_gerund(o)) + " clip '" + clip + "' of " +
-                             file.string() + " (blocks of " + std::to_string(frames) + " frames x " +
+    : qlift::OutOfMemory("out of memory while " + std::string(operation_gerund(o)) + " clip " + in_quotes(clip) + " of " +
+                             escaped(file.string()) + " (blocks of " + std::to_string(frames) + " frames x " +
                              std::to_string(joint_count) + " joints)",
                          frames),
       op(o), joints(joint_count) {}

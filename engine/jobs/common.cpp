@@ -1,5 +1,6 @@
 #include "engine/jobs/common.hpp"
 
+#include "base/quote.hpp"
 #include "engine/parallel/exec.hpp"
 
 #include <iterator>
@@ -11,7 +12,7 @@
 namespace qlift::jobs {
 
 std::string where(const fs::path& file, const std::string& clip) {
-    return file.string() + ": clip '" + clip + "'";
+    return escaped(file.string()) + ": clip " + in_quotes(clip);
 }
 
 std::vector<std::string> selected_clips(const io::ArchiveReader& in, const std::vector<std::string>& names) {
@@ -23,14 +24,14 @@ std::vector<std::string> selected_clips(const io::ArchiveReader& in, const std::
     const std::set<std::string> have(all.begin(), all.end());
     std::set<std::string> seen;
     for (const auto& c : names) {
-        if (!seen.insert(c).second) throw FileError(in.path().string() + ": clip '" + c + "' is selected twice");
+        if (!seen.insert(c).second) throw FileError(escaped(in.path().string()) + ": clip " + in_quotes(c) + " is selected twice");
         if (!have.count(c)) {
             std::string list;
             for (const auto& a : all) {
                 if (!list.empty()) list += ", ";
-                list += a;
+                list += bare_or_quoted(a);
             }
-            throw FileError(in.path().string() + ": no clip '" + c + "' (clips: " + (list.empty() ? "none" : list) + ")");
+            throw FileError(escaped(in.path().string()) + ": no clip " + in_quotes(c) + " (clips: " + (list.empty() ? "none" : list) + ")");
         }
     }
     return names;

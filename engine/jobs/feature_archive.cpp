@@ -6,6 +6,7 @@
 #include <memory>
 
 #include "base/levels.hpp"
+#include "base/quote.hpp"
 #include "engine/jobs/common.hpp"
 #include "engine/jobs/pipeline.hpp"
 #include "engine/analysis/resample.hpp"
@@ -85,9 +86,9 @@ FeatureResult features_archive(const FeatureRequest& r, FeatureProgress* progres
         if (joints.empty()) joints = names, parents = pars;
         else if (names != joints || pars != parents)
             throw Hinted<InputError>(Phrase(where(r.in, c) + ": its skeleton (" + std::to_string(i.joints) +
-                                            " joints, first '" + names[0] + "') differs from clip '" + clips[0] + "' (" +
-                                            std::to_string(joints.size()) + " joints, first '" + joints[0] +
-                                            "'); features need one skeleton per run: select clips of one skeleton with ")
+                                            " joints, first " + in_quotes(names[0]) + ") differs from clip " + in_quotes(clips[0]) + " (" +
+                                            std::to_string(joints.size()) + " joints, first " + in_quotes(joints[0]) +
+                                            "); features need one skeleton per run: select clips of one skeleton with ")
                                          .add(Option::clips));
         // Every clip's count at the common rate, checked (and bounded) before any work.
         std::size_t n = 0;

@@ -592,7 +592,7 @@ TEST_F(Cli, TooManyLevelsUnknownSchemeUnknownClip) {
     expect_refused("decompose " + a + " " + path("o.h5").string() + " --levels 13", path("o.h5"),
                    {"louise.h5", "clip 'louise'", "allowed 1 to 12"});
     expect_refused("denoise " + a + " " + path("o.h5").string() + " --levels 3 --zero 4", path("o.h5"),
-                   {"louise.h5", "clip 'louise'", "--zero"});
+                   {"--zero 4 must be between 0 and --levels 3"});  // known before any clip is read
     expect_refused("decompose " + a + " " + path("o.h5").string() + " --levels 2 --scheme cubic", path("o.h5"),
                    {"unknown scheme 'cubic'", "haar or linear"});
     expect_refused("decompose " + a + " " + path("o.h5").string() + " --levels 2 --clip walk", path("o.h5"),
@@ -649,6 +649,52 @@ TEST_F(Cli, OutOfMemoryNamesTheClipAndWhatToChange) {
         EXPECT_EQ(strays({"louise.h5", "small.h5", "big.h5"}), std::vector<std::string>{});
     }
 #endif
+}
+
+// A clip's name is hostile input too: one with a newline, terminal escapes and 10,000 characters
+// reaches every command's progress lines, summaries, info's table and error lines escaped and
+// cut, each line one line of printable text shorter than 1 kB.
+TEST_F(Cli, HostileClipNamesAreEscapedAndCut) {
+    const std::string a = imported("cmu_131_03.bvh");
+    const std::string name = "a\nb\x1b]0;owned\x07\x1b[2J" + std::string(10000, 'n');
+    {
+        const hid_t f = H5Fopen(a.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+        ASSERT_GE(f, 0);
+        ASSERT_GE(H5Lmove(f, "clips/cmu_131_03", f, ("clips/" + name).c_str(), H5P_DEFAULT, H5P_DEFAULT), 0);
+        H5Fclose(f);
+    }
+    const std::string o = path("o.h5").string();
+    ASSERT_EQ(qlift("decompose " + a + " " + path("dec.h5").string() + " --levels 2").status, 0);
+    struct Case {
+        std::string args;
+        int status;
+    };
+    for (const Case& c : std::vector<Case>{
+             {"info " + a, 0},
+             {"decompose " + a + " " + o + " --force --levels 2", 0},
+             {"decompose " + a + " " + o + " --force --levels 2 --block-frames 300", 0},
+             {"reconstruct " + path("dec.h5").string() + " " + o + " --force", 0},
+             {"denoise " + a + " " + o + " --force", 0},
+             {"denoise " + a + " " + o + " --force --levels 20 --zero 1", 1},
+             {"resample " + a + " " + o + " --force --rate 30", 0},
+             {"features " + a + " " + path("f.csv").string() + " --force", 0},
+             {"features " + a + " " + path("f.csv").string() + " --force --window 100", 1},
+             {"export " + a + " " + path("bvh").string(), 1},
+             {"reconstruct " + a + " " + o + " --force", 1},
+         }) {
+        const Result r = qlift(c.args);
+        EXPECT_EQ(r.status, c.status) << c.args << "\n" << r.err.substr(0, 2000);
+        for (const std::string* text : {&r.out, &r.err}) {
+            EXPECT_EQ(text->find("a\nb"), std::string::npos) << c.args;
+            EXPECT_EQ(text->find('\x1b'), std::string::npos) << c.args;
+            EXPECT_EQ(text->find('\x07'), std::string::npos) << c.args;
+            std::istringstream lines(*text);
+            for (std::string line; std::getline(lines, line);) EXPECT_LT(line.size(), 1024u) << c.args << ": " << line.substr(0, 200);
+        }
+        if (c.status != 0) {
+            EXPECT_NE(r.err.find("a\\nb\\x1b]0;owned\\x07"), std::string::npos) << c.args << ": " << r.err.substr(0, 300);
+        }
+    }
 }
 
 // Mistakes on the command line are refused before any work, in one line that names the option,
