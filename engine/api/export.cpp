@@ -3,6 +3,8 @@
 
 #include <algorithm>
 #include <array>
+#include <cmath>
+#include <cstdio>
 #include <memory>
 
 #include "base/blocks.hpp"
@@ -34,9 +36,16 @@ ExportResult export_files(const ExportJob& a, const JobControl& control) {
     JobObserver* const observer = control.observer;
     const io::ArchiveReader in(a.in);
     const auto clips = jobs::selected_clips(in, a.clips);
-    for (const auto& c : clips)
+    for (const auto& c : clips) {
         if (const std::string why = file_name_problem(c); !why.empty())
             throw FileError(jobs::where(a.in, c) + ": the name cannot name a BVH file (" + why + ")");
+        // BVH keeps the rate as its Frame Time, 1 / rate: a subnormal rate has no finite one.
+        if (const double rate = in.info(c).frame_rate; !(std::isfinite(1 / rate) && 1 / rate > 0)) {
+            char buf[64];
+            std::snprintf(buf, sizeof buf, "%.6g", rate);
+            throw FileError(jobs::where(a.in, c) + ": frame_rate " + buf + " Hz has no finite BVH Frame Time (1 / rate)");
+        }
+    }
     std::error_code ec;
     if (fs::exists(a.out_dir, ec) && !fs::is_directory(a.out_dir, ec))
         throw FileError(a.out_dir.string() + ": exists and is not a folder");

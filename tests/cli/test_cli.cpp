@@ -697,6 +697,25 @@ TEST_F(Cli, HostileClipNamesAreEscapedAndCut) {
     }
 }
 
+// A frame rate so small that BVH's Frame Time (1 / rate) is infinite: export refuses the clip
+// with one line naming the file, the clip and the rate, and writes nothing.
+TEST_F(Cli, ExportOfASubnormalRateNamesFileAndClip) {
+    const std::string a = imported();
+    {
+        const hid_t f = H5Fopen(a.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+        const hid_t g = H5Gopen2(f, "clips/louise", H5P_DEFAULT);
+        const hid_t attr = H5Aopen(g, "frame_rate", H5P_DEFAULT);
+        ASSERT_GE(attr, 0);
+        const double rate = 1e-310;
+        ASSERT_GE(H5Awrite(attr, H5T_NATIVE_DOUBLE, &rate), 0);
+        H5Aclose(attr), H5Gclose(g), H5Fclose(f);
+    }
+    const Result r = qlift("export " + a + " " + path("bvh").string());
+    EXPECT_EQ(r.status, 1) << r.err;
+    EXPECT_EQ(r.err, "qlift: error: " + a + ": clip 'louise': frame_rate 1e-310 Hz has no finite BVH Frame Time (1 / rate)\n");
+    EXPECT_FALSE(fs::exists(path("bvh")));
+}
+
 // Mistakes on the command line are refused before any work, in one line that names the option,
 // what was given and what is expected, with one exit status for all of them (64, EX_USAGE).
 TEST_F(Cli, UsageErrorsSayWhatIsExpected) {
