@@ -131,9 +131,15 @@ ImportResult import_files(const ImportJob& a, const JobControl& control) {
         throw strict_failure(escaped(skips.front().path.string()) + ": " + skips.front().why);
     if (observer)
         for (const Skip& s : skips) observer->skipped(s.path, Phrase(escaped(s.path.string()) + ": " + s.why));
+    // With nothing imported, the first file's reason is kept in the error (a caller that shows no
+    // progress, Python's, sees no other).
+    const auto none_imported = [](const std::string& what, const Phrase& first) {
+        return Hinted<FileError>(Phrase("none of the " + what + " could be imported (the first: ").add(first).add(")"));
+    };
     if (sources.empty()) {
         if (!skips.empty())
-            throw FileError("none of the " + std::to_string(skips.size()) + " .bvh files found could be imported");
+            throw none_imported(std::to_string(skips.size()) + " .bvh files found",
+                                Phrase(escaped(skips.front().path.string()) + ": " + skips.front().why));
         throw FileError("no .bvh files found in the given folders");
     }
 
@@ -150,6 +156,8 @@ ImportResult import_files(const ImportJob& a, const JobControl& control) {
     for (const auto& s : sources) clips.push_back(s.clip);
 
     std::size_t imported = 0, skipped = skips.size(), frames = 0, max_joints = 0;
+    std::optional<Phrase> first_skip;
+    if (!skips.empty()) first_skip = Phrase(escaped(skips.front().path.string()) + ": " + skips.front().why);
     jobs::run_clips(clips, jobs::thread_count(a.threads), [&](const std::string& clip) {
         const Source& src = *by_clip.at(clip);
         auto parsed = std::make_shared<Parsed>();
@@ -170,6 +178,7 @@ ImportResult import_files(const ImportJob& a, const JobControl& control) {
                 if (parsed->error) {
                     if (a.strict) throw strict_failure(*parsed->error);
                     ++skipped;
+                    if (!first_skip) first_skip = *parsed->error;
                     if (observer) {
                         observer->skipped(src.path, *parsed->error);
                         JobClip j;
@@ -201,7 +210,8 @@ ImportResult import_files(const ImportJob& a, const JobControl& control) {
                 api::check_cancelled(control, out);
             }};
     });
-    if (imported == 0) throw FileError("none of the " + std::to_string(sources.size() + skips.size()) + " files could be imported");
+    if (imported == 0)  // every file was skipped: first_skip is set
+        throw none_imported(std::to_string(sources.size() + skips.size()) + " files", first_skip.value_or(Phrase("?")));
     w.commit();
     return ImportResult{imported, skipped, frames, max_joints};
 }

@@ -48,6 +48,10 @@ def test_skipped_files_and_strict(tmp_path):
     assert not (tmp_path / "strict.h5").exists()
     with pytest.raises(OSError, match=r"overwrite replaces it"):
         qlift.import_bvh([folder], tmp_path / "m.h5")
+    # Nothing imported: the error keeps the (first) file's reason, which Python sees nowhere else.
+    with pytest.raises(OSError, match=r"^none of the 1 files could be imported \(the first: .*bad\.bvh:3: expected '\}' closing joint 'Hips'.*\)$"):
+        qlift.import_bvh([folder / "bad.bvh"], tmp_path / "none.h5")
+    assert not (tmp_path / "none.h5").exists()
 
 
 def test_export_reads_back(tmp_path):
