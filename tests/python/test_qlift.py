@@ -282,11 +282,15 @@ def test_threshold_methods_bitwise_the_cli(tmp_path, precision):
         qlift.denoise_archive(src, tmp_path / "job.h5")
     code, err = cli_error("denoise", src, tmp_path / "job.h5")
     assert err.endswith("exists (use --force to overwrite)"), err
-    # (per clip, so named with the file and clip; a bad option: ValueError, as in denoise())
-    with pytest.raises(ValueError, match=r"in\.h5: clip 'cmu_131_03': shifts 9 must be between 1 and 2\^levels = 8$"):
+    # (with levels given, checked before any clip is read, as in denoise(): a ValueError; the
+    # levels a clip allows are checked per clip, named with the file and clip)
+    with pytest.raises(ValueError, match=r"^shifts 9 must be between 1 and 2\^levels = 8$"):
         qlift.denoise_archive(src, tmp_path / "y.h5", levels=3, shifts=9)
-    with pytest.raises(ValueError, match=r"in\.h5: clip 'cmu_131_03': zero 3 must be between 0 and levels 2$"):
+    with pytest.raises(ValueError, match=r"^zero 3 must be between 0 and levels 2$"):
         qlift.denoise_archive(src, tmp_path / "y.h5", levels=2, zero=3)
+    with pytest.raises(ValueError, match=r"in\.h5: clip 'cmu_131_03': cannot decompose 1102 frames into 12 levels"):
+        qlift.denoise_archive(src, tmp_path / "y.h5", levels=12, zero=3)
+    assert not os.path.exists(tmp_path / "y.h5")
 
 
 # ---- dtypes and strides ----------------------------------------------------------------------
