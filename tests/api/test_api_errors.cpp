@@ -57,6 +57,23 @@ protected:
     const fs::path out = dir / "out.h5";
 };
 
+// reconstruct() of a view whose frames claim far more than its bands hold: the shapes are
+// refused (InputError) before the result of that size is allocated (no OutOfMemory).
+TEST(ReconstructShapes, CheckedBeforeTheResultIsAllocated) {
+    std::vector<double> q(64 * 3 * 4, 0.0);
+    for (std::size_t i = 0; i < q.size(); i += 4) q[i] = 1;
+    DecomposeOptions o;
+    o.scheme = Scheme::haar, o.levels = 2;
+    const Decomposition<double> d = decompose(QuatView<const double>::contiguous(q.data(), 64, 3), o);
+    DecompositionView<double> v = view(d);
+    EXPECT_EQ(kind_of([&] { (void)reconstruct(v); }), "nothing thrown");
+    for (const std::size_t frames : {std::size_t(1) << 30, std::size_t(1) << 62}) {
+        v.frames = frames;  // [2^30, 3, 4] doubles: 96 GiB
+        EXPECT_EQ(kind_of([&] { (void)reconstruct(v); }), "InputError") << frames;
+        EXPECT_EQ(kind_of([&] { check_decomposition(v); }), "InputError") << frames;
+    }
+}
+
 TEST_F(ApiErrors, RunArchiveJob) {
     ArchiveJob j;
     j.in = archive;
