@@ -568,7 +568,9 @@ PYBIND11_MODULE(qlift, m) {
              "clip"_a, "name"_a, "A string dataset of the clip (joint_names, channels).")
         .def("add_clip", &archive_add_clip, "clip"_a, "rotations"_a, "frame_rate"_a, "precision"_a = py::none(),
              "joint_names"_a = std::vector<std::string>{}, "parents"_a = std::vector<int>{},
-             "Writes a new clip (mode 'w'); precision 'float32' or 'float64' (default: the array's).")
+             "Writes a new clip (mode 'w'); precision 'float32' or 'float64' (default: the array's). joint_names as\n"
+             "import takes them (not empty, no control character, UTF-8, each once) and parents each -1 or an earlier\n"
+             "joint's index, else ValueError naming the joint.")
         .def("add_decomposition", &archive_add_decomposition, "clip"_a, "dec"_a, "precision"_a = py::none(),
              "Writes a clip's decomposition as its wavelet group (mode 'w').")
         .def("copy_clip", [](PyArchive& a, PyArchive& from, const std::string& c) { a.w().copy_clip(from.r(), c); },

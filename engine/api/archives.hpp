@@ -92,7 +92,9 @@ public:
     ArchiveOutput& operator=(ArchiveOutput&&) noexcept;
 
     /// A new clip with its rotations, stored in `precision`; joint_names and parents are
-    /// optional (empty: not written), else one per joint.
+    /// optional (empty: not written), else one per joint: names as import takes them (not
+    /// empty, no control character, UTF-8, each once), parents each -1 (a root) or an earlier
+    /// joint's index (InputError naming the joint otherwise, nothing written).
     template <class T>
     void add_clip(const std::string& clip, QuatView<const T> rotations, double frame_rate, Precision precision,
                   const std::vector<std::string>& joint_names = {}, const std::vector<int>& parents = {});
