@@ -25,10 +25,10 @@ public:
     explicit ProgressDisplay(ArchiveOperation op, bool thresholds = false) : op_(op), thresholds_(thresholds) {}
     void started(std::size_t clips) override { clips_.emplace(clips, "clips"); }
     void blocks_started(const std::string& clip, std::size_t blocks) override {
-        blocks_.emplace(blocks, "blocks of clip '" + clip + "'");
+        blocks_.emplace(blocks, "blocks of clip " + in_quotes(clip));
     }
     void block_done(const std::string& clip, std::size_t first, std::size_t last) override {
-        blocks_->step(clip + ": frames " + std::to_string(first) + " to " + std::to_string(last));
+        blocks_->step(bare_or_quoted(clip) + ": frames " + std::to_string(first) + " to " + std::to_string(last));
     }
     void blocks_finished(const std::string&) override {
         blocks_->finish();
@@ -37,11 +37,11 @@ public:
     void clip_done(const JobClip& r) override {
         switch (op_) {
         case ArchiveOperation::decompose:
-            clips_->step(r.clip + ": " + std::string(scheme_name(r.scheme)) + ", " + std::to_string(r.levels) + " levels");
+            clips_->step(bare_or_quoted(r.clip) + ": " + std::string(scheme_name(r.scheme)) + ", " + std::to_string(r.levels) + " levels");
             break;
-        case ArchiveOperation::reconstruct: clips_->step(r.clip + ": reconstructed"); break;
+        case ArchiveOperation::reconstruct: clips_->step(bare_or_quoted(r.clip) + ": reconstructed"); break;
         case ArchiveOperation::denoise:
-            clips_->step(r.clip + ": " + std::to_string(r.frames) + " frames x " + std::to_string(r.joints) +
+            clips_->step(bare_or_quoted(r.clip) + ": " + std::to_string(r.frames) + " frames x " + std::to_string(r.joints) +
                          " joints; " + (thresholds_ ? "noise " + degrees(r.noise) + "; " : std::string()) +
                          "rotation change mean " + degrees(r.mean_change) + ", max " + degrees(r.max_change));
             break;
@@ -57,19 +57,15 @@ private:
     std::optional<Progress> clips_, blocks_;
 };
 
-ArchiveJobResult transform(ArchiveOperation op, const TransformArgs& a) {
-    ArchiveJob r;
-    r.op = op;
-    DenoiseOptions& o = r.options;
+// The job's DenoiseOptions from the arguments, but for exec (resolved by the caller); `thresholds`:
+// a threshold denoising (the automatic default or what --threshold/--rule/--tau/--shifts ask).
+DenoiseOptions options_of(ArchiveOperation op, const TransformArgs& a, bool& thresholds) {
+    DenoiseOptions o;
     if (op != ArchiveOperation::reconstruct) o.scheme = scheme_or_throw(a.scheme);
-    o.exec = resolve(a.exec);
     o.levels = a.levels;
     o.renormalize = a.renormalize;
-    r.in = a.in;
-    r.out = a.out;
-    bool thresholds = false;
+    thresholds = false;
     if (op == ArchiveOperation::denoise && a.zero < 0) {
-        // Thresholds: the automatic default, or what --threshold/--rule/--tau/--shifts ask.
         const DenoiseOptions d = automatic_denoise_options();
         const bool automatic = a.threshold.empty() && a.rule.empty() && a.tau_degrees < 0 && a.shifts == 0;
         o.method = automatic ? DenoiseMethod::automatic : DenoiseMethod::threshold;
@@ -85,6 +81,18 @@ ArchiveJobResult transform(ArchiveOperation op, const TransformArgs& a) {
         o.method = DenoiseMethod::zero;
         o.zero = a.zero;
     }
+    return o;
+}
+
+ArchiveJobResult transform(ArchiveOperation op, const TransformArgs& a) {
+    ArchiveJob r;
+    r.op = op;
+    bool thresholds = false;
+    r.options = options_of(op, a, thresholds);
+    DenoiseOptions& o = r.options;
+    o.exec = resolve(a.exec);
+    r.in = a.in;
+    r.out = a.out;
     if (op == ArchiveOperation::denoise) o.validate();
     r.overwrite = a.force;
     r.block_frames = a.block_frames;
@@ -115,13 +123,13 @@ std::string number_text(double v) {
 void run_info(const std::string& path, const Selection& sel) {
     const Archive in(path);
     const auto clips = select_clips(in, sel.clips);
-    std::printf("%s: qlift archive, %zu clip%s\n", path.c_str(), clips.size(), plural(clips.size()));
+    std::printf("%s: qlift archive, %zu clip%s\n", escaped(path).c_str(), clips.size(), plural(clips.size()));
     std::printf("  %-24s %8s %7s %9s %-9s %s\n", "clip", "frames", "joints", "rate(Hz)", "precision", "decomposition");
     for (const auto& c : clips) {
         const ClipInfo i = in.info(c);
         std::string wavelet = "-";
         if (i.has_decomposition) wavelet = std::string(scheme_name(i.scheme)) + ", " + std::to_string(i.levels) + " levels";
-        std::printf("  %-24s %8zu %7zu %9.3f %-9s %s\n", c.c_str(), i.frames, i.joints, i.frame_rate,
+        std::printf("  %-24s %8zu %7zu %9.3f %-9s %s\n", bare_or_quoted(c).c_str(), i.frames, i.joints, i.frame_rate,
                     precision_name(i.precision), wavelet.c_str());
         if (i.compressed) {  // a line of its own: the table of an uncompressed archive stays as it was
             const ClipBound& b = i.bound;
@@ -283,6 +291,14 @@ RegisteredCommand add_denoise_command(CLI::App& app) {
             if (zero && cmd->count(o)) return std::string(o) + ": not with --zero (it applies to thresholds)";
         if (cmd->count("--rule") && cmd->count("--tau")) return "--tau and --rule: give one of them";
         if (!zero) den->zero = -1;
+        // What the options say of each other, given --levels (--zero 3 --levels 2, --levels 1
+        // --shifts 3): DenoiseOptions::validate(), the check the job would run on each clip.
+        try {
+            bool thresholds = false;
+            options_of(ArchiveOperation::denoise, *den, thresholds).validate();
+        } catch (const OptionError& e) {
+            return error_line(e);
+        }
         return {};
     };
     return r;

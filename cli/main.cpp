@@ -87,7 +87,15 @@ int main(int argc, char** argv) {
     if (chosen->selection) {
         std::set<std::string> seen;
         for (const auto& c : chosen->selection->clips)
-            if (!seen.insert(c).second) return usage_error("--clip " + c + ": given twice");
+            if (!seen.insert(c).second) return usage_error("--clip " + qlift::bare_or_quoted(c) + ": given twice");
+    }
+    // An --arch that is unknown or that this CPU lacks: resolve_arch()'s line, as a usage error.
+    if (chosen->exec && !chosen->exec->arch.empty()) {
+        try {
+            (void)qlift::resolve_arch(chosen->exec->arch);
+        } catch (const std::exception& e) {
+            return usage_error(error_line(e));
+        }
     }
     // SIGINT, SIGTERM, SIGHUP, SIGXFSZ remove the temporaries being written (io/interrupt.hpp):
     // the executable's choice, never the library's. The command ends at once (the signal's
@@ -112,9 +120,12 @@ int main(int argc, char** argv) {
     try {
         return chosen->run();
     } catch (const qlift::OutOfMemory& e) {  // the job says what ran out
-        // A smaller block helps where the work ran in blocks, and in export (its clips always may).
-        std::fprintf(stderr, "qlift: error: %s; try %s--threads 1\n", e.what(),
-                     e.block_frames > 0 || chosen->cmd->get_name() == "export" ? "a smaller --block-frames or " : "");
+        // A smaller block helps where the work ran in blocks, and in export (its clips always may);
+        // fewer threads where several clips' or blocks' work was in flight.
+        const bool blocks = e.block_frames > 0 || chosen->cmd->get_name() == "export";
+        std::string helps = blocks ? "a smaller --block-frames" : "";
+        if (e.fewer_threads_help) helps += (blocks ? " or " : "") + std::string("--threads 1");
+        std::fprintf(stderr, "qlift: error: %s%s%s\n", e.what(), helps.empty() ? "" : "; try ", helps.c_str());
         return 1;
     } catch (const std::bad_alloc&) {
         std::fprintf(stderr, "qlift: error: out of memory while running qlift %s; try %s--threads 1\n",

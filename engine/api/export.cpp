@@ -3,6 +3,8 @@
 
 #include <algorithm>
 #include <array>
+#include <cmath>
+#include <cstdio>
 #include <memory>
 
 #include "base/blocks.hpp"
@@ -20,10 +22,30 @@ namespace {
 namespace fs = std::filesystem;
 using ClipTask = jobs::Task;
 
+// Why clip `c` cannot name its file OUTDIR/<c>.bvh, or "": a name that is not printable UTF-8
+// text (a newline or a terminal escape in a file name) or too long for one.
+std::string file_name_problem(const std::string& c) {
+    for (const char ch : c)
+        if (const auto b = static_cast<unsigned char>(ch); b < 0x20 || b == 0x7F) return "a control character";
+    if (!is_valid_utf8(c)) return "bytes that are not UTF-8";
+    if (c.size() + 4 > 255) return std::to_string(c.size()) + " bytes; a file name holds at most 255 with '.bvh'";
+    return {};
+}
+
 ExportResult export_files(const ExportJob& a, const JobControl& control) {
     JobObserver* const observer = control.observer;
     const io::ArchiveReader in(a.in);
     const auto clips = jobs::selected_clips(in, a.clips);
+    for (const auto& c : clips) {
+        if (const std::string why = file_name_problem(c); !why.empty())
+            throw FileError(jobs::where(a.in, c) + ": the name cannot name a BVH file (" + why + ")");
+        // BVH keeps the rate as its Frame Time, 1 / rate: a subnormal rate has no finite one.
+        if (const double rate = in.info(c).frame_rate; !(std::isfinite(1 / rate) && 1 / rate > 0)) {
+            char buf[64];
+            std::snprintf(buf, sizeof buf, "%.6g", rate);
+            throw FileError(jobs::where(a.in, c) + ": frame_rate " + buf + " Hz has no finite BVH Frame Time (1 / rate)");
+        }
+    }
     std::error_code ec;
     if (fs::exists(a.out_dir, ec) && !fs::is_directory(a.out_dir, ec))
         throw FileError(a.out_dir.string() + ": exists and is not a folder");

@@ -84,7 +84,11 @@ void DenoiseOptions::validate() const {
     if (levels < 0 || levels > 64)
         throw OptionError(Option::levels, api::num(levels), "is out of range; expected 1 to 64 (0: the default)");
     if (method == DenoiseMethod::zero && levels == 0) throw InputError("levels is required with method zero");
+    // With the levels given, zero and shifts are checked against them before any clip is read
+    // (a clip then fails only if it is too short for those levels).
+    if (method == DenoiseMethod::zero) check_zero(zero, levels);
     if (method != DenoiseMethod::threshold) return;
+    if (levels > 0) check_shifts(shifts, levels);
     if (mode != ThresholdMode::hard && mode != ThresholdMode::soft) throw InputError("unknown threshold mode");
     if (rule != ThresholdRule::fixed && rule != ThresholdRule::universal && rule != ThresholdRule::sure &&
         rule != ThresholdRule::bayes)
@@ -213,7 +217,7 @@ void decompose(QuatView<const T> q, const DecompositionSpan<T>& out, const Decom
 }
 
 template <class T>
-void reconstruct(const DecompositionView<T>& d, QuatView<T> out, const ReconstructOptions& o) {
+void check_decomposition(const DecompositionView<T>& d) {
     api::translated([&] {
         check_nonempty(d.frames, d.joints, "the decomposition");
         check_levels(d.frames, d.levels);
@@ -223,6 +227,13 @@ void reconstruct(const DecompositionView<T>& d, QuatView<T> out, const Reconstru
         check_band("coarse", 0, d.coarse, level_length(d.frames, d.levels), d.joints, d);
         for (int j = 1; j <= d.levels; ++j)
             check_band("detail", j, d.details[std::size_t(j - 1)], detail_length(d.frames, j), d.joints, d);
+    });
+}
+
+template <class T>
+void reconstruct(const DecompositionView<T>& d, QuatView<T> out, const ReconstructOptions& o) {
+    check_decomposition(d);
+    api::translated([&] {
         if (out.frames != d.frames || out.joints != d.joints)
             throw InputError("the output has shape [" + std::to_string(out.frames) + ", " + std::to_string(out.joints) +
                              ", 4]; expected [" + std::to_string(d.frames) + ", " + std::to_string(d.joints) + ", 4]");
@@ -243,6 +254,7 @@ void reconstruct(const DecompositionView<T>& d, QuatView<T> out, const Reconstru
 template <class T>
 QuatArray<T> reconstruct(const DecompositionView<T>& d, const ReconstructOptions& o) {
     QuatArray<T> a{d.frames, d.joints, {}};
+    check_decomposition(d);  // before the output is allocated: its size is the shapes'
     api::translated([&] { a.data.resize(d.frames * d.joints * 4); });
     reconstruct(d, a.view(), o);
     return a;
@@ -322,6 +334,7 @@ QuatArray<T> denoise(QuatView<const T> q, const DenoiseOptions& o, DenoiseReport
     template void decompose<T>(QuatView<const T>, const DecompositionSpan<T>&, const DecomposeOptions&);     \
     template QuatArray<T> reconstruct<T>(const DecompositionView<T>&, const ReconstructOptions&);            \
     template void reconstruct<T>(const DecompositionView<T>&, QuatView<T>, const ReconstructOptions&);       \
+    template void check_decomposition<T>(const DecompositionView<T>&);                                         \
     template QuatArray<T> denoise<T>(QuatView<const T>, const DenoiseOptions&, DenoiseReport*);              \
     template void denoise<T>(QuatView<const T>, QuatView<T>, const DenoiseOptions&, DenoiseReport*);           \
     template void denoise_in_buffer<T>(QuatView<const T>, T*, const DenoiseOptions&, DenoiseReport*);

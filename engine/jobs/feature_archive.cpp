@@ -6,6 +6,7 @@
 #include <memory>
 
 #include "base/levels.hpp"
+#include "base/quote.hpp"
 #include "engine/jobs/common.hpp"
 #include "engine/jobs/pipeline.hpp"
 #include "engine/analysis/resample.hpp"
@@ -22,10 +23,16 @@ std::string num(double v) {
     return buf;
 }
 
+// The clip's joint names (the columns' names): its joint_names, which must name every joint of
+// the rotations (a list of another length is refused, never replaced), or joint0, joint1, ...
+// when the clip has none.
 std::vector<std::string> joint_names(const io::ArchiveReader& in, const std::string& clip, std::size_t joints) {
     if (in.has_dataset(clip, "joint_names")) {
         std::vector<std::string> n = in.read_strings(clip, "joint_names");
         if (n.size() == joints) return n;
+        throw FileError(where(in.path(), clip) + ": dataset 'joint_names' has " + std::to_string(n.size()) + " name" +
+                        (n.size() == 1 ? "" : "s") + "; the rotations have " + std::to_string(joints) + " joint" +
+                        (joints == 1 ? "" : "s"));
     }
     std::vector<std::string> n;
     for (std::size_t j = 0; j < joints; ++j) n.push_back("joint" + std::to_string(j));
@@ -79,9 +86,9 @@ FeatureResult features_archive(const FeatureRequest& r, FeatureProgress* progres
         if (joints.empty()) joints = names, parents = pars;
         else if (names != joints || pars != parents)
             throw Hinted<InputError>(Phrase(where(r.in, c) + ": its skeleton (" + std::to_string(i.joints) +
-                                            " joints, first '" + names[0] + "') differs from clip '" + clips[0] + "' (" +
-                                            std::to_string(joints.size()) + " joints, first '" + joints[0] +
-                                            "'); features need one skeleton per run: select clips of one skeleton with ")
+                                            " joints, first " + in_quotes(names[0]) + ") differs from clip " + in_quotes(clips[0]) + " (" +
+                                            std::to_string(joints.size()) + " joints, first " + in_quotes(joints[0]) +
+                                            "); features need one skeleton per run: select clips of one skeleton with ")
                                          .add(Option::clips));
         // Every clip's count at the common rate, checked (and bounded) before any work.
         std::size_t n = 0;
@@ -122,7 +129,7 @@ FeatureResult features_archive(const FeatureRequest& r, FeatureProgress* progres
     exec.threads = 1;  // clips run in parallel, each serially: the same result for any thread count
 
     std::size_t index = 0;
-    run_clips(clips, thread_count(r.exec.threads), [&](const std::string& clip) -> Task {
+    const auto read_clip = [&](const std::string& clip) -> Task {
         const io::ClipInfo info = infos[index++];
         struct State {
             FeatureClip done;
@@ -175,6 +182,13 @@ FeatureResult features_archive(const FeatureRequest& r, FeatureProgress* progres
                     result.short_clips += st->done.levels < o.levels;
                     report.clip_done(st->done);
                 }};
+    };
+    const int threads = thread_count(r.exec.threads);
+    const bool parallel = threads > 1 && clips.size() > 1;  // several clips' memory at once
+    run_clips(clips, threads, [&](const std::string& clip) -> Task {
+        const io::ClipInfo& info = infos[index];
+        return memory_guarded("computing the features of", r.in, clip, info.frames, info.joints, parallel,
+                              [&] { return read_clip(clip); });
     });
 
     table.text_params = {{"qlift_features", "per joint and level statistics of detail rotation angles and the coarse signal"},

@@ -57,6 +57,23 @@ protected:
     const fs::path out = dir / "out.h5";
 };
 
+// reconstruct() of a view whose frames claim far more than its bands hold: the shapes are
+// refused (InputError) before the result of that size is allocated (no OutOfMemory).
+TEST(ReconstructShapes, CheckedBeforeTheResultIsAllocated) {
+    std::vector<double> q(64 * 3 * 4, 0.0);
+    for (std::size_t i = 0; i < q.size(); i += 4) q[i] = 1;
+    DecomposeOptions o;
+    o.scheme = Scheme::haar, o.levels = 2;
+    const Decomposition<double> d = decompose(QuatView<const double>::contiguous(q.data(), 64, 3), o);
+    DecompositionView<double> v = view(d);
+    EXPECT_EQ(kind_of([&] { (void)reconstruct(v); }), "nothing thrown");
+    for (const std::size_t frames : {std::size_t(1) << 30, std::size_t(1) << 62}) {
+        v.frames = frames;  // [2^30, 3, 4] doubles: 96 GiB
+        EXPECT_EQ(kind_of([&] { (void)reconstruct(v); }), "InputError") << frames;
+        EXPECT_EQ(kind_of([&] { check_decomposition(v); }), "InputError") << frames;
+    }
+}
+
 TEST_F(ApiErrors, RunArchiveJob) {
     ArchiveJob j;
     j.in = archive;
@@ -233,7 +250,17 @@ TEST(DenoiseOptionsValidate, NamesTheOptionAtFault) {
     EXPECT_EQ(kind(o), "InputError");  // levels required with method zero
     o.levels = 3;
     EXPECT_EQ(kind(o), "nothing thrown");
+    o.zero = 4;  // more levels zeroed than given
+    EXPECT_EQ(kind(o), "OptionError zero");
+    o.zero = 3;
+    EXPECT_EQ(kind(o), "nothing thrown");
     o.method = DenoiseMethod::threshold;
+    o.shifts = 9;  // more shifts than the given levels allow (2^3)
+    EXPECT_EQ(kind(o), "OptionError shifts");
+    o.levels = 0;  // the levels a clip gets decide, once it is known
+    EXPECT_EQ(kind(o), "nothing thrown");
+    o.levels = 3;
+    o.shifts = 8;
     o.rule = ThresholdRule::fixed;
     for (double tau : {-1.0, std::nan(""), HUGE_VAL}) {
         o.tau = tau;

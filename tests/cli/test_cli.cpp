@@ -592,7 +592,7 @@ TEST_F(Cli, TooManyLevelsUnknownSchemeUnknownClip) {
     expect_refused("decompose " + a + " " + path("o.h5").string() + " --levels 13", path("o.h5"),
                    {"louise.h5", "clip 'louise'", "allowed 1 to 12"});
     expect_refused("denoise " + a + " " + path("o.h5").string() + " --levels 3 --zero 4", path("o.h5"),
-                   {"louise.h5", "clip 'louise'", "--zero"});
+                   {"--zero 4 must be between 0 and --levels 3"});  // known before any clip is read
     expect_refused("decompose " + a + " " + path("o.h5").string() + " --levels 2 --scheme cubic", path("o.h5"),
                    {"unknown scheme 'cubic'", "haar or linear"});
     expect_refused("decompose " + a + " " + path("o.h5").string() + " --levels 2 --clip walk", path("o.h5"),
@@ -628,7 +628,92 @@ TEST_F(Cli, OutOfMemoryNamesTheClipAndWhatToChange) {
             << r.err;
         EXPECT_EQ(strays({"louise.h5", "small.h5", "big.h5"}), std::vector<std::string>{}) << op;
     }
+    // resample and features read and compute a clip whole: the line names the file, the clip and
+    // its size; fewer threads are suggested only where other clips' work could be in flight.
+    for (const std::string op : {"resample", "features"}) {
+        const std::string verb = op == "resample" ? "resampling" : "computing the features of";
+        const std::string args = op == "resample" ? " " + out + " --rate 30" : " " + path("f.csv").string() + " --frame local";
+        Result r = qlift_limited(op + " " + big + args + " --threads 2", RLIMIT_AS, limit);
+        EXPECT_EQ(r.status, 1) << r.err;
+        EXPECT_EQ(r.err, "qlift: error: out of memory while " + verb + " " + big + ": clip 'c' (1000000 frames x 31 joints)\n");
+        EXPECT_EQ(strays({"louise.h5", "small.h5", "big.h5"}), std::vector<std::string>{}) << op;
+    }
+    {  // two clips on two threads: both may be in memory at once
+        const hid_t f = H5Fopen(big.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+        ASSERT_GE(H5Ocopy(f, "clips/c", f, "clips/d", H5P_DEFAULT, H5P_DEFAULT), 0);
+        H5Fclose(f);
+        const Result r = qlift_limited("resample " + big + " " + out + " --rate 30 --threads 2", RLIMIT_AS, limit);
+        EXPECT_EQ(r.status, 1) << r.err;
+        EXPECT_EQ(r.err.rfind("qlift: error: out of memory while resampling " + big + ": clip '", 0), 0u) << r.err;
+        EXPECT_NE(r.err.find(" (1000000 frames x 31 joints); try --threads 1\n"), std::string::npos) << r.err;
+        EXPECT_EQ(strays({"louise.h5", "small.h5", "big.h5"}), std::vector<std::string>{});
+    }
 #endif
+}
+
+// A clip's name is hostile input too: one with a newline, terminal escapes and 10,000 characters
+// reaches every command's progress lines, summaries, info's table and error lines escaped and
+// cut, each line one line of printable text shorter than 1 kB.
+TEST_F(Cli, HostileClipNamesAreEscapedAndCut) {
+    const std::string a = imported("cmu_131_03.bvh");
+    const std::string name = "a\nb\x1b]0;owned\x07\x1b[2J" + std::string(10000, 'n');
+    {
+        const hid_t f = H5Fopen(a.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+        ASSERT_GE(f, 0);
+        ASSERT_GE(H5Lmove(f, "clips/cmu_131_03", f, ("clips/" + name).c_str(), H5P_DEFAULT, H5P_DEFAULT), 0);
+        H5Fclose(f);
+    }
+    const std::string o = path("o.h5").string();
+    ASSERT_EQ(qlift("decompose " + a + " " + path("dec.h5").string() + " --levels 2").status, 0);
+    struct Case {
+        std::string args;
+        int status;
+    };
+    for (const Case& c : std::vector<Case>{
+             {"info " + a, 0},
+             {"decompose " + a + " " + o + " --force --levels 2", 0},
+             {"decompose " + a + " " + o + " --force --levels 2 --block-frames 300", 0},
+             {"reconstruct " + path("dec.h5").string() + " " + o + " --force", 0},
+             {"denoise " + a + " " + o + " --force", 0},
+             {"denoise " + a + " " + o + " --force --levels 20 --zero 1", 1},
+             {"resample " + a + " " + o + " --force --rate 30", 0},
+             {"features " + a + " " + path("f.csv").string() + " --force", 0},
+             {"features " + a + " " + path("f.csv").string() + " --force --window 100", 1},
+             {"export " + a + " " + path("bvh").string(), 1},
+             {"reconstruct " + a + " " + o + " --force", 1},
+         }) {
+        const Result r = qlift(c.args);
+        EXPECT_EQ(r.status, c.status) << c.args << "\n" << r.err.substr(0, 2000);
+        for (const std::string* text : {&r.out, &r.err}) {
+            EXPECT_EQ(text->find("a\nb"), std::string::npos) << c.args;
+            EXPECT_EQ(text->find('\x1b'), std::string::npos) << c.args;
+            EXPECT_EQ(text->find('\x07'), std::string::npos) << c.args;
+            std::istringstream lines(*text);
+            for (std::string line; std::getline(lines, line);) EXPECT_LT(line.size(), 1024u) << c.args << ": " << line.substr(0, 200);
+        }
+        if (c.status != 0) {
+            EXPECT_NE(r.err.find("a\\nb\\x1b]0;owned\\x07"), std::string::npos) << c.args << ": " << r.err.substr(0, 300);
+        }
+    }
+}
+
+// A frame rate so small that BVH's Frame Time (1 / rate) is infinite: export refuses the clip
+// with one line naming the file, the clip and the rate, and writes nothing.
+TEST_F(Cli, ExportOfASubnormalRateNamesFileAndClip) {
+    const std::string a = imported();
+    {
+        const hid_t f = H5Fopen(a.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
+        const hid_t g = H5Gopen2(f, "clips/louise", H5P_DEFAULT);
+        const hid_t attr = H5Aopen(g, "frame_rate", H5P_DEFAULT);
+        ASSERT_GE(attr, 0);
+        const double rate = 1e-310;
+        ASSERT_GE(H5Awrite(attr, H5T_NATIVE_DOUBLE, &rate), 0);
+        H5Aclose(attr), H5Gclose(g), H5Fclose(f);
+    }
+    const Result r = qlift("export " + a + " " + path("bvh").string());
+    EXPECT_EQ(r.status, 1) << r.err;
+    EXPECT_EQ(r.err, "qlift: error: " + a + ": clip 'louise': frame_rate 1e-310 Hz has no finite BVH Frame Time (1 / rate)\n");
+    EXPECT_FALSE(fs::exists(path("bvh")));
 }
 
 // Mistakes on the command line are refused before any work, in one line that names the option,
@@ -650,6 +735,12 @@ TEST_F(Cli, UsageErrorsSayWhatIsExpected) {
              {"decompose " + a + " " + o + " --levels 2 --clip louise --clip louise", "--clip louise: given twice"},
              {"info " + a + " --clip louise --clip louise", "--clip louise: given twice"},
              {"resample " + a + " " + o + " --rate 30 --clip louise --clip louise", "--clip louise: given twice"},
+             {"denoise " + a + " " + o + " --levels 2 --zero 3", "--zero 3 must be between 0 and --levels 2"},
+             {"denoise " + a + " " + o + " --levels 1 --shifts 3", "--shifts 3 must be between 1 and 2^levels = 2"},
+             {"denoise " + a + " " + o + " --arch neon", "unknown --arch 'neon' (expected scalar, sse4.2, avx2 or avx512)"},
+             {"decompose " + a + " " + o + " --levels 2 --arch neon", "unknown --arch 'neon'"},
+             {"resample " + a + " " + o + " --rate 30 --arch neon", "unknown --arch 'neon'"},
+             {"features " + a + " " + path("f.csv").string() + " --arch neon", "unknown --arch 'neon'"},
              {"denoise " + a + " " + o + " --tau nan", "--tau: 'nan' is not a number; expected degrees >= 0"},
              {"denoise " + a + " " + o + " --tau inf", "--tau: 'inf' is not a number; expected degrees >= 0"},
              {"denoise " + a + " " + o + " --tau -1", "--tau: -1 is out of range; expected degrees >= 0"},

@@ -138,6 +138,13 @@ def test_replaced_bands_and_changed_fields_are_read():
     e.levels = 3  # no longer what the planes hold: the arrays are checked against it
     with pytest.raises(ValueError, match=r"^the decomposition has 2 detail arrays; expected 3"):
         qlift.reconstruct(e)
+    g = qlift.decompose(q, "haar", 2)
+    g.frames = 2**30  # the result would be 96 GiB: the shapes are refused before it is allocated
+    with pytest.raises(ValueError, match=r"^coarse has shape \[16, 3, 4\]; expected \[268435456, 3, 4\] for haar, 2 levels of 1073741824 frames$"):
+        qlift.reconstruct(g)
+    g.frames = 2**62  # nor does a size that overflows
+    with pytest.raises(ValueError, match=r"^coarse has shape \[16, 3, 4\]; expected \[1152921504606846976, 3, 4\]"):
+        qlift.reconstruct(g)
     f = qlift.decompose(q, "linear", 2)
     f.scheme = "haar"  # the arrays inverted with the other scheme, as for built ones
     assert np.array_equal(qlift.reconstruct(f),
@@ -275,11 +282,15 @@ def test_threshold_methods_bitwise_the_cli(tmp_path, precision):
         qlift.denoise_archive(src, tmp_path / "job.h5")
     code, err = cli_error("denoise", src, tmp_path / "job.h5")
     assert err.endswith("exists (use --force to overwrite)"), err
-    # (per clip, so named with the file and clip; a bad option: ValueError, as in denoise())
-    with pytest.raises(ValueError, match=r"in\.h5: clip 'cmu_131_03': shifts 9 must be between 1 and 2\^levels = 8$"):
+    # (with levels given, checked before any clip is read, as in denoise(): a ValueError; the
+    # levels a clip allows are checked per clip, named with the file and clip)
+    with pytest.raises(ValueError, match=r"^shifts 9 must be between 1 and 2\^levels = 8$"):
         qlift.denoise_archive(src, tmp_path / "y.h5", levels=3, shifts=9)
-    with pytest.raises(ValueError, match=r"in\.h5: clip 'cmu_131_03': zero 3 must be between 0 and levels 2$"):
+    with pytest.raises(ValueError, match=r"^zero 3 must be between 0 and levels 2$"):
         qlift.denoise_archive(src, tmp_path / "y.h5", levels=2, zero=3)
+    with pytest.raises(ValueError, match=r"in\.h5: clip 'cmu_131_03': cannot decompose 1102 frames into 12 levels"):
+        qlift.denoise_archive(src, tmp_path / "y.h5", levels=12, zero=3)
+    assert not os.path.exists(tmp_path / "y.h5")
 
 
 # ---- dtypes and strides ----------------------------------------------------------------------
@@ -432,6 +443,28 @@ def test_archive_write_read_and_no_signal_handler(tmp_path):
         os.kill(os.getpid(), signal.SIGINT)
         for _ in range(1000):  # the handler runs between bytecodes
             pass
+
+
+def test_archive_add_clip_refuses_what_import_refuses(tmp_path):
+    # Names import would refuse (twice, not UTF-8, a control character, empty) and parents that
+    # are not -1 or an earlier joint's index: a ValueError naming the joint, and no clip written.
+    q = random_signal(10, 3, np.float64, seed=7)
+    cases = [
+        (["a", "b", "a"], [-1, 0, 1], r"^clip 'c': joint 'a' \(index 2\): the name is also joint 0's \(each joint is named once\)$"),
+        (["a", b"\xff", "c"], [-1, 0, 1], r"^clip 'c': joint '\\xff' \(index 1\): the name is not valid UTF-8$"),
+        (["a", "b\nc", "d"], [-1, 0, 1], r"^clip 'c': joint 'b\\nc' \(index 1\): the name contains a control character$"),
+        (["a", "b\x1b[2J", "d"], [-1, 0, 1], r"^clip 'c': joint 'b\\x1b\[2J' \(index 1\): the name contains a control character$"),
+        (["a", "", "d"], [-1, 0, 1], r"^clip 'c': joint 1 has an empty name$"),
+        ([], [5, 5, 5], r"^clip 'c': joint 0 has parent 5: expected -1 \(a root\) or the index of an earlier joint$"),
+        (["a", "b", "c"], [-1, 2, 0], r"^clip 'c': joint 'b' \(index 1\) has parent 2: expected -1 \(a root\) or the index of an earlier joint$"),
+        (["a", "b", "c"], [-1, 0, -2], r"^clip 'c': joint 'c' \(index 2\) has parent -2: expected -1 \(a root\) or the index of an earlier joint$"),
+    ]
+    for names, parents, message in cases:
+        with qlift.open(tmp_path / "a.h5", "w", overwrite=True) as out:
+            with pytest.raises(ValueError, match=message):
+                out.add_clip("c", q, 30.0, joint_names=names, parents=parents)
+            out.add_clip("ok", q, 30.0, joint_names=["a", "b", "c"], parents=[-1, 0, 0])
+        assert qlift.open(tmp_path / "a.h5").clips() == ["ok"], names
 
 
 # ---- interpolation -----------------------------------------------------------------------------
