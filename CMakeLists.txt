@@ -275,6 +275,27 @@ if(QLIFT_BUILD_BENCH)
       set_tests_properties(qlift_bench_smoke PROPERTIES TIMEOUT 30)
     endif()
   endif()
+  # qlift_compression (bench/compression's program): qlift's clip codec against ACL 2.1.0, the
+  # codec game engines use. ACL and its maths library RTM are header-only and read in place from
+  # QLIFT_ACL_DIR (never copied into the repository); SYSTEM, so their warnings do not count.
+  set(QLIFT_ACL_DIR "${CMAKE_SOURCE_DIR}/../shared/peers" CACHE PATH
+      "Folder holding acl-2.1.0/ and rtm-2.2.0/ (for qlift_compression)")
+  if(EXISTS "${QLIFT_ACL_DIR}/acl-2.1.0/includes/acl" AND EXISTS "${QLIFT_ACL_DIR}/rtm-2.2.0/includes/rtm")
+    add_executable(qlift_compression bench/codec_vs_acl/main.cpp bench/codec_vs_acl/acl_codec.cpp)
+    target_include_directories(qlift_compression SYSTEM PRIVATE "${QLIFT_ACL_DIR}/acl-2.1.0/includes"
+                                                               "${QLIFT_ACL_DIR}/rtm-2.2.0/includes")
+    target_link_libraries(qlift_compression PRIVATE qlift_io)
+    if(QLIFT_BUILD_TESTS)
+      # One small clip at 0.01 cm: the metric agrees with ACL's own to 1%, qlift is within its
+      # bound, and each check catches its rule broken on purpose (tests/scripts/compression_test.py).
+      add_test(NAME compression_bench COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/scripts/compression_test.py
+                                              $<TARGET_FILE:qlift_compression>)
+      set_tests_properties(compression_bench PROPERTIES LABELS bench TIMEOUT 120)
+    endif()
+  else()
+    message(STATUS "qlift_compression (bench/compression) not built: no acl-2.1.0/includes/acl and "
+                   "rtm-2.2.0/includes/rtm in QLIFT_ACL_DIR (${QLIFT_ACL_DIR})")
+  endif()
 endif()
 
 # ---- fuzzing (scripts/fuzz; clang + libFuzzer) -------------------------------------------
