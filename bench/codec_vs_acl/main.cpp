@@ -16,8 +16,13 @@
 // The metric on each decoder's output: per joint and frame the largest displacement of the three
 // shell vertices in object space (cm): max and 99th percentile; the local rotation error
 // 2 atan2(|vec(a* b)|, |w(a* b)|) (degrees): mean and max. The metric is checked against ACL's
-// own acl::calculate_compression_error on ACL's output (the same three vertices, float32): the
-// maxima must agree to 1%. qlift's max must be within its bound.
+// own acl::calculate_compression_error on ACL's output: the maxima must agree to 1%. That function
+// measures with scale (has_scale = true), so with the three vertices of calculate_error, as the
+// metric does (ACL's bit-rate search on a clip without scale uses calculate_error_no_scale, two
+// vertices, x and y). It works in float32: where 1% of the max is below its resolution (0.001 cm
+// on positions of a few metres), a difference of at most float32_spacings float32 spacings at the
+// frame's largest object-space coordinate passes too, and is reported as such. qlift's max must be
+// within its bound.
 //
 // --break (for tests/scripts/compression_test.py, which checks that the checks catch a broken rule):
 // `metric` scales the metric's values on ACL's output by 1.02 (a metric 2% off ACL's own), `bound`
@@ -60,6 +65,9 @@ constexpr double cmu_unit_cm = 2.54 / 0.45;
 constexpr double raw_bytes_per_joint_frame = 28;  // 4 + 3 float32
 constexpr double rotation_bytes_per_joint_frame = 16;
 constexpr double agreement = 0.01;  // the metric's max against ACL's own, relative
+/// ACL measures in float32: beyond 1%, a difference of at most this many float32 spacings at the
+/// frame's largest object-space coordinate is below what ACL's own measurement resolves.
+constexpr double float32_spacings = 2;
 
 struct UnitRule {
     std::string substring;
@@ -116,6 +124,24 @@ Clip load_clip(const std::string& path, double unit_cm, std::size_t max_frames) 
 /// Decoded hold full local translations), so every axis counts as a position channel.
 codec::Skeleton full_translation_skeleton(const Clip& c) {
     return {c.parents, c.offsets, std::vector<std::uint8_t>(c.joints, 7)};
+}
+
+/// The spacing of float32 values at the largest object-space vertex coordinate of the original
+/// clip's frame at `time_s` (the frame ACL's own measurement names), in cm: the resolution of
+/// ACL's float32 object-space transforms there, whose rounding reaches every joint below.
+double float32_spacing_cm(const Clip& c, double time_s, double shell_cm) {
+    if (c.frames == 0) return 0;
+    const auto f = std::min(c.frames - 1, static_cast<std::size_t>(std::max(0.0, std::round(time_s * c.rate))));
+    const codec::Skeleton s = full_translation_skeleton(c);
+    codec::ObjectPose pose;
+    codec::object_pose(s, &c.rotations[f * c.joints * 4], &c.translations[f * c.joints * 3], pose);
+    double largest = 0;
+    for (std::size_t j = 0; j < c.joints; ++j)
+        for (int axis = 0; axis < 3; ++axis)
+            for (int r = 0; r < 3; ++r)
+                largest = std::max(largest, std::fabs(pose.p[3 * j + r] + shell_cm / c.unit_cm * pose.m[9 * j + 3 * r + axis]));
+    const auto v = static_cast<float>(largest);
+    return double(std::nextafter(v, INFINITY) - v) * c.unit_cm;
 }
 
 struct Measured {
@@ -348,6 +374,7 @@ int main(int argc, char** argv) {
 
     std::vector<Total> qlift_total(precisions.size()), acl_total(precisions.size());
     std::vector<double> worst_agreement(precisions.size(), 0);
+    std::vector<std::size_t> float32_only(precisions.size(), 0);
     std::ostringstream clips_json;
     bool ok = true;
     for (std::size_t fi = 0; fi < files.size(); ++fi) {
@@ -382,9 +409,13 @@ int main(int argc, char** argv) {
             const double own_cm = acl.own_max * clip.unit_cm;
             const double diff = std::fabs(a.m.max_cm - own_cm) / std::max(own_cm, 1e-12);
             const bool agrees = diff <= agreement || (own_cm < 1e-9 && a.m.max_cm < 1e-9);
+            const double spacing_cm = float32_spacing_cm(clip, acl.own_time_s, shell_cm);
+            const double ulps = std::fabs(a.m.max_cm - own_cm) / std::max(spacing_cm, 1e-30);
+            const bool within_float32 = !agrees && ulps <= float32_spacings;
             const bool within = q.m.max_cm <= p * (1 + 1e-9);
-            ok = ok && agrees && within;
+            ok = ok && (agrees || within_float32) && within;
             worst_agreement[pi] = std::max(worst_agreement[pi], diff);
+            float32_only[pi] += within_float32;
             qlift_total[pi].add(clip, q);
             acl_total[pi].add(clip, a);
 
@@ -393,7 +424,7 @@ int main(int argc, char** argv) {
                          "ACL's output %.6g cm vs ACL's own %.6g cm (%.3f%%)%s\n",
                          clip.path.c_str(), p, q.bytes, jf * raw_bytes_per_joint_frame / double(q.bytes), q.m.max_cm,
                          within ? "" : " OVER ITS BOUND", a.bytes, jf * raw_bytes_per_joint_frame / double(a.bytes),
-                         a.m.max_cm, a.m.max_cm, own_cm, 100 * diff, agrees ? " ok" : " DISAGREE");
+                         a.m.max_cm, a.m.max_cm, own_cm, 100 * diff, agrees ? " ok" : within_float32 ? " beyond 1% but ok: within ACL's float32 resolution" : " DISAGREE");
             clips_json << (pi ? ", " : "") << "\n    {\"precision_cm\": " << num(p) << ",\n     \"qlift\": "
                        << codec_json(clip, q) << ", \"within_bound\": " << (within ? "true" : "false")
                        << ", \"encoder_max_cm\": " << num(stats.max_error_cm) << ", \"refined_frames\": "
@@ -401,6 +432,8 @@ int main(int argc, char** argv) {
                        << codec_json(clip, a) << ", \"own_max_cm\": " << num(own_cm) << ", \"own_joint\": "
                        << acl.own_joint << ", \"own_time_s\": " << num(acl.own_time_s)
                        << ", \"metric_vs_own\": " << num(diff) << ", \"agrees\": " << (agrees ? "true" : "false")
+                       << ", \"float32_spacing_cm\": " << num(spacing_cm) << ", \"metric_vs_own_spacings\": " << num(ulps)
+                       << ", \"agrees_within_float32\": " << (within_float32 ? "true" : "false")
                        << ", \"stripped_keyframes\": " << (acl.stripped_keyframes ? "true" : "false")
                        << ", \"looping\": " << (acl.looping ? "true" : "false") << "}}";
         }
@@ -415,7 +448,8 @@ int main(int argc, char** argv) {
     for (std::size_t pi = 0; pi < precisions.size(); ++pi)
         o << (pi ? "," : "") << "\n  {\"precision_cm\": " << num(precisions[pi]) << ", \"qlift\": "
           << codec_json(qlift_total[pi]) << "}, \"acl\": " << codec_json(acl_total[pi])
-          << ", \"worst_metric_vs_own\": " << num(worst_agreement[pi]) << "}}";
+          << ", \"worst_metric_vs_own\": " << num(worst_agreement[pi])
+          << ", \"clips_within_float32_only\": " << float32_only[pi] << "}}";
     o << "],\n \"clips\": [\n" << clips_json.str() << "]}\n";
     if (json_path.empty()) {
         std::cout << o.str();
