@@ -146,8 +146,25 @@ double float32_spacing_cm(const Clip& c, double time_s, double shell_cm) {
 
 struct Measured {
     double max_cm = 0, p99_cm = 0, rot_mean_deg = 0, rot_max_deg = 0, rot_sum_deg = 0;
+    /// The max over the x and y vertices only: what ACL's bit-rate search measures on a clip
+    /// without scale (calculate_error_no_scale); information, not the metric.
+    double max_xy_cm = 0;
     std::vector<float> errors_cm;  ///< per joint-frame
 };
+
+/// The largest displacement of joint j's x and y shell vertices between poses a and b.
+double xy_vertex_error(const codec::ObjectPose& a, const codec::ObjectPose& b, std::size_t j, double shell) {
+    double worst = 0;
+    for (int axis = 0; axis < 2; ++axis) {
+        double d2 = 0;
+        for (int r = 0; r < 3; ++r) {
+            const double d = (a.p[3 * j + r] - b.p[3 * j + r]) + shell * (a.m[9 * j + 3 * r + axis] - b.m[9 * j + 3 * r + axis]);
+            d2 += d * d;
+        }
+        worst = std::max(worst, d2);
+    }
+    return std::sqrt(worst);
+}
 
 double percentile(std::vector<float> v, double p) {
     if (v.empty()) return 0;
@@ -179,6 +196,13 @@ Measured measure(const Clip& c, double shell_cm, const Decoded& d, double scale 
         const double r = rotation_error_deg(&c.rotations[4 * i], &d.rotations[4 * i]);
         m.rot_sum_deg += r;
         m.rot_max_deg = std::max(m.rot_max_deg, r);
+    }
+    codec::ObjectPose pa, pb;
+    for (std::size_t f = 0; f < c.frames; ++f) {
+        codec::object_pose(s, &c.rotations[f * c.joints * 4], &c.translations[f * c.joints * 3], pa);
+        codec::object_pose(s, &d.rotations[f * c.joints * 4], &d.translations[f * c.joints * 3], pb);
+        for (std::size_t j = 0; j < c.joints; ++j)
+            m.max_xy_cm = std::max(m.max_xy_cm, xy_vertex_error(pa, pb, j, shell_cm / c.unit_cm) * c.unit_cm);
     }
     m.p99_cm = percentile(m.errors_cm, 0.99);
     m.rot_mean_deg = out.empty() ? 0 : m.rot_sum_deg / double(out.size());
@@ -228,7 +252,7 @@ CodecRun run_qlift(const Clip& c, double precision_cm, double shell_cm, codec::E
 // ---- totals -----------------------------------------------------------------------------
 struct Total {
     double raw = 0, raw16 = 0, bytes = 0, compress_s = 0, decompress_s = 0, max_cm = 0, rot_sum = 0, rot_max = 0;
-    double joint_frames = 0;
+    double joint_frames = 0, max_xy_cm = 0;
     std::vector<float> errors;
     void add(const Clip& c, const CodecRun& r) {
         const double jf = double(c.frames * c.joints);
@@ -239,6 +263,7 @@ struct Total {
         compress_s += r.compress_s;
         decompress_s += r.decompress_s;
         max_cm = std::max(max_cm, r.m.max_cm);
+        max_xy_cm = std::max(max_xy_cm, r.m.max_xy_cm);
         rot_sum += r.m.rot_sum_deg;
         rot_max = std::max(rot_max, r.m.rot_max_deg);
         errors.insert(errors.end(), r.m.errors_cm.begin(), r.m.errors_cm.end());
@@ -429,7 +454,7 @@ int main(int argc, char** argv) {
                        << codec_json(clip, q) << ", \"within_bound\": " << (within ? "true" : "false")
                        << ", \"encoder_max_cm\": " << num(stats.max_error_cm) << ", \"refined_frames\": "
                        << stats.refined_frames << ", \"exact_frames\": " << stats.exact_frames << "},\n     \"acl\": "
-                       << codec_json(clip, a) << ", \"own_max_cm\": " << num(own_cm) << ", \"own_joint\": "
+                       << codec_json(clip, a) << ", \"max_xy_cm\": " << num(a.m.max_xy_cm) << ", \"own_max_cm\": " << num(own_cm) << ", \"own_joint\": "
                        << acl.own_joint << ", \"own_time_s\": " << num(acl.own_time_s)
                        << ", \"metric_vs_own\": " << num(diff) << ", \"agrees\": " << (agrees ? "true" : "false")
                        << ", \"float32_spacing_cm\": " << num(spacing_cm) << ", \"metric_vs_own_spacings\": " << num(ulps)
@@ -448,7 +473,7 @@ int main(int argc, char** argv) {
     for (std::size_t pi = 0; pi < precisions.size(); ++pi)
         o << (pi ? "," : "") << "\n  {\"precision_cm\": " << num(precisions[pi]) << ", \"qlift\": "
           << codec_json(qlift_total[pi]) << "}, \"acl\": " << codec_json(acl_total[pi])
-          << ", \"worst_metric_vs_own\": " << num(worst_agreement[pi])
+          << ", \"max_xy_cm\": " << num(acl_total[pi].max_xy_cm) << ", \"worst_metric_vs_own\": " << num(worst_agreement[pi])
           << ", \"clips_within_float32_only\": " << float32_only[pi] << "}}";
     o << "],\n \"clips\": [\n" << clips_json.str() << "]}\n";
     if (json_path.empty()) {
