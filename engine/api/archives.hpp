@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "base/compression.hpp"
+#include "engine/api/clip_codec.hpp"
 #include "engine/api/transforms.hpp"
 
 namespace qlift {
@@ -42,11 +43,15 @@ enum class Precision { f32, f64 };
 struct ClipInfo {
     std::string name;
     std::size_t frames = 0, joints = 0;
-    Precision precision = Precision::f32;
+    Precision precision = Precision::f32;  ///< a compressed clip: what its rotations decode to
     double frame_rate = 0;
     bool has_decomposition = false;
     Scheme scheme = Scheme::linear;  ///< of the stored decomposition, if any
     int levels = 0;                  ///< of the stored decomposition, if any
+    /// A compressed clip (its rotations and translations one codec stream; read transparently).
+    bool compressed = false;
+    std::size_t stored_bytes = 0;    ///< compressed: the stream's length
+    ClipBound bound;                 ///< compressed: the bound the encoder kept (engine/api/clip_codec.hpp)
 };
 
 /// A qlift archive opened read-only (docs/archive-format.md).
@@ -61,7 +66,8 @@ public:
     const std::filesystem::path& path() const noexcept;
     std::vector<std::string> clips() const;  ///< sorted
     ClipInfo info(const std::string& clip) const;
-    /// Rotations converted to T, checked (finite, unit within tolerance: else FileError).
+    /// Rotations converted to T, checked (finite, unit within tolerance: else FileError); a
+    /// compressed clip's decoded (dataset() of "rotations" and "translations" too).
     template <class T>
     QuatArray<T> rotations(const std::string& clip) const;
     /// The stored decomposition (the clip's wavelet group) converted to T, checked.

@@ -5,6 +5,7 @@
 #include <string>
 #include <utility>
 
+#include "engine/api/detail/codec_bound.hpp"
 #include "engine/api/detail/errors.hpp"
 #include "engine/jobs/common.hpp"
 #include "engine/api/qlift.hpp"
@@ -73,7 +74,13 @@ ClipInfo Archive::info(const std::string& clip) const {
     return api::translated([&] {
         const io::ClipInfo i = impl_->reader.info(clip);
         ClipInfo c{i.name, i.frames, i.joints, i.precision == io::Precision::f32 ? Precision::f32 : Precision::f64,
-                   i.frame_rate, false, Scheme::linear, 0};
+                   i.frame_rate, false, Scheme::linear, 0, false, 0, {}};
+        if (i.compressed) {
+            c.compressed = true;
+            c.stored_bytes = i.compressed->stored_bytes;
+            const io::codec::Bound& b = i.compressed->bound;
+            c.bound = api::clip_bound(b);
+        }
         if (i.wavelet) {
             c.has_decomposition = true;
             c.scheme = i.wavelet->scheme;

@@ -2,16 +2,19 @@
 // reconstruct, denoise, resample and features of an archive, with progress reported to a
 // JobObserver, a CancelFlag checked between clips and blocks, and the API's exceptions.
 
+#include <cmath>
 #include <filesystem>
 #include <string>
 #include <utility>
 
 #include "engine/api/detail/denoise_options.hpp"
+#include "engine/api/detail/codec_bound.hpp"
 #include "engine/api/detail/errors.hpp"
 #include "engine/api/detail/job_control.hpp"
 #include "engine/denoise/denoise.hpp"
 #include "engine/jobs/archive_transform.hpp"
 #include "engine/jobs/common.hpp"
+#include "engine/jobs/compress_archive.hpp"
 #include "engine/jobs/feature_archive.hpp"
 #include "engine/jobs/profile.hpp"
 #include "engine/jobs/resample_archive.hpp"
@@ -116,7 +119,75 @@ public:
     }
 };
 
+class CompressObserver : public Forwarding<jobs::CompressProgress> {
+public:
+    using Forwarding::Forwarding;
+    void clip_done(const jobs::CompressedClipResult& r) override {
+        report_clip([&] {
+            JobClip j;
+            j.clip = r.clip;
+            j.frames = r.frames;
+            j.joints = r.joints;
+            j.stored_bytes = r.stored_bytes;
+            j.input_bytes = r.input_bytes;
+            j.max_error_cm = r.stats.max_error_cm;
+            j.max_angle_deg = r.stats.max_angle_deg;
+            return j;
+        });
+    }
+};
+
+class DecompressObserver : public Forwarding<jobs::DecompressProgress> {
+public:
+    using Forwarding::Forwarding;
+    void clip_done(const jobs::DecompressedClipResult& r) override {
+        report_clip([&] {
+            JobClip j;
+            j.clip = r.clip;
+            j.frames = r.frames;
+            j.joints = r.joints;
+            j.decoded = r.decoded;
+            return j;
+        });
+    }
+};
+
 }  // namespace
+
+// ---- compress, decompress -----------------------------------------------------------------
+
+CompressJobResult compress_archive(const CompressJob& job, const JobControl& control) {
+    return api::run_job("compress", control, job.out, [&] {
+        jobs::CompressRequest r;
+        r.in = job.in;
+        r.out = job.out;
+        r.bound = api::codec_bound(job.bound);
+        r.overwrite = job.overwrite;
+        r.clips = job.clips;
+        r.threads = job.threads;
+        r.block_frames = job.block_frames;
+        CompressObserver progress(control, job.out);
+        const jobs::CompressResult t = jobs::compress_archive(r, &progress);
+        return CompressJobResult{t.clips, t.frames, t.stored_bytes, t.float32_bytes, t.input_bytes, t.max_error_cm,
+                                 t.max_angle_deg};
+    });
+}
+
+DecompressJobResult decompress_archive(const DecompressJob& job, const JobControl& control) {
+    return api::run_job("decompress", control, job.out, [&] {
+        jobs::DecompressRequest r;
+        r.in = job.in;
+        r.out = job.out;
+        r.compression = job.compression;
+        r.overwrite = job.overwrite;
+        r.clips = job.clips;
+        r.threads = job.threads;
+        r.block_frames = job.block_frames;
+        DecompressObserver progress(control, job.out);
+        const jobs::DecompressResult t = jobs::decompress_archive(r, &progress);
+        return DecompressJobResult{t.clips, t.decoded};
+    });
+}
 
 // ---- decompose, reconstruct, denoise ------------------------------------------------------
 
