@@ -2,6 +2,7 @@
 // Threshold denoising's modes and rules (engine/denoise/denoise.hpp), and their names as the command line
 // and the Python module spell them. Public (engine/api/qlift.hpp uses them).
 
+#include <cstddef>
 #include <optional>
 #include <string_view>
 
@@ -42,6 +43,25 @@ constexpr std::optional<ThresholdMode> parse_threshold_mode(std::string_view s) 
 constexpr std::optional<ThresholdRule> parse_threshold_rule(std::string_view s) noexcept {
     for (ThresholdRule r : {ThresholdRule::universal, ThresholdRule::sure, ThresholdRule::bayes})
         if (s == threshold_rule_name(r)) return r;
+    return std::nullopt;
+}
+
+/// Capture faults before the threshold denoiser (engine/denoise/faults.hpp): off; detect (found and
+/// reported, nothing changed); repair (found, reported and replaced by their neighbours' curve).
+enum class FaultMode { off, detect, repair };
+/// One fault found: joint (lane), frames [first, last] (inclusive), the largest rotation between an
+/// input frame and its repair (radians; in detect mode, the repair that would be written).
+struct FaultRepair {
+    std::size_t joint = 0, first = 0, last = 0;
+    double angle = 0;
+};
+
+constexpr std::string_view fault_mode_name(FaultMode m) noexcept {
+    return m == FaultMode::off ? "off" : m == FaultMode::detect ? "detect" : "repair";
+}
+constexpr std::optional<FaultMode> parse_fault_mode(std::string_view s) noexcept {
+    for (FaultMode m : {FaultMode::off, FaultMode::detect, FaultMode::repair})
+        if (s == fault_mode_name(m)) return m;
     return std::nullopt;
 }
 

@@ -2,7 +2,10 @@
 // API (run_archive_job, engine/api/qlift.hpp); here they are given their arguments, a progress
 // display and a summary line.
 
+#include <cerrno>
 #include <chrono>
+#include <cstdio>
+#include <cstring>
 #include <memory>
 #include <optional>
 #include <string>
@@ -22,7 +25,8 @@ std::string renormalized(std::size_t off_unit) {
 // The job's progress on stderr: a bar of clips, and one of the blocks of a long clip.
 class ProgressDisplay : public JobObserver {
 public:
-    explicit ProgressDisplay(ArchiveOperation op, bool thresholds = false) : op_(op), thresholds_(thresholds) {}
+    explicit ProgressDisplay(ArchiveOperation op, bool thresholds = false, std::optional<FaultMode> faults = {})
+        : op_(op), thresholds_(thresholds), faults_(faults && *faults != FaultMode::off ? faults : std::nullopt) {}
     void started(std::size_t clips) override { clips_.emplace(clips, "clips"); }
     void blocks_started(const std::string& clip, std::size_t blocks) override {
         blocks_.emplace(blocks, "blocks of clip '" + clip + "'");
@@ -43,19 +47,49 @@ public:
         case ArchiveOperation::denoise:
             clips_->step(r.clip + ": " + std::to_string(r.frames) + " frames x " + std::to_string(r.joints) +
                          " joints; " + (thresholds_ ? "noise " + degrees(r.noise) + "; " : std::string()) +
+                         (faults_ ? faults_summary(r.faults) + "; " : std::string()) +
                          "rotation change mean " + degrees(r.mean_change) + ", max " + degrees(r.max_change));
+            if (faults_) found.push_back({r.clip, r.faults});
             break;
         }
     }
     void finish() {
         if (clips_) clips_->finish();
     }
+    // "3 samples repaired (largest 21.4 deg)"; detect mode: "found".
+    std::string faults_summary(const std::vector<FaultRepair>& f) const {
+        std::size_t samples = 0;
+        double largest = 0;
+        for (const FaultRepair& x : f) samples += x.last - x.first + 1, largest = std::max(largest, x.angle);
+        return std::to_string(samples) + " sample" + plural(samples) +
+               (*faults_ == FaultMode::repair ? " repaired" : " found faulty") + " (largest " + degrees(largest) + ")";
+    }
+    struct ClipFaults {
+        std::string clip;
+        std::vector<FaultRepair> faults;
+    };
+    std::vector<ClipFaults> found;  // faults on: every clip's, in the order they finished
 
 private:
     ArchiveOperation op_;
     bool thresholds_;
+    std::optional<FaultMode> faults_;
     std::optional<Progress> clips_, blocks_;
 };
+
+// --report FILE.csv: one row per fault (clip, joint index, first and last frame, frames, the largest
+// repair angle in degrees), clips in the order they finished, joints then frames within a clip.
+template <class Clips>
+void write_fault_report(const std::string& path, const Clips& clips) {
+    std::FILE* f = std::fopen(path.c_str(), "w");
+    if (!f) throw FileError("cannot write the fault report " + path + ": " + std::strerror(errno));
+    std::fprintf(f, "clip,joint,first_frame,last_frame,frames,angle_deg\n");
+    for (const auto& c : clips)
+        for (const FaultRepair& x : c.faults)
+            std::fprintf(f, "%s,%zu,%zu,%zu,%zu,%.6g\n", c.clip.c_str(), x.joint, x.first, x.last, x.last - x.first + 1,
+                         x.angle * 180 / 3.14159265358979323846);
+    if (std::fclose(f) != 0) throw FileError("cannot write the fault report " + path + ": " + std::strerror(errno));
+}
 
 ArchiveJobResult transform(ArchiveOperation op, const TransformArgs& a) {
     ArchiveJob r;
@@ -80,6 +114,7 @@ ArchiveJobResult transform(ArchiveOperation op, const TransformArgs& a) {
         o.shifts = a.shifts > 0 ? a.shifts : d.shifts;
         if (!a.scheme_given) o.scheme = d.scheme;
         if (!a.levels_given) o.levels = 0;
+        if (!a.faults.empty()) o.faults = *parse_fault_mode(a.faults);  // checked by the option
         thresholds = true;
     } else if (op == ArchiveOperation::denoise) {
         o.method = DenoiseMethod::zero;
@@ -90,13 +125,17 @@ ArchiveJobResult transform(ArchiveOperation op, const TransformArgs& a) {
     r.block_frames = a.block_frames;
     r.clips = a.sel.clips;
     if (!a.compression.empty()) r.compression = Compression::parse(a.compression);  // checked by the option
-    ProgressDisplay progress(op, thresholds);
+    const std::optional<FaultMode> faults =
+        thresholds ? std::optional(o.faults.value_or(o.method == DenoiseMethod::automatic ? FaultMode::repair : FaultMode::off))
+                   : std::nullopt;
+    ProgressDisplay progress(op, thresholds, faults);
     JobControl control = command_control(&progress);
     std::vector<StageTime> stages;
     if (profile_requested()) control.stage_times = &stages;
     const auto t0 = std::chrono::steady_clock::now();
     const ArchiveJobResult result = run_archive_job(r, control);
     progress.finish();
+    if (!a.report.empty()) write_fault_report(a.report, progress.found);
     if (control.stage_times)
         print_stage_times(stages, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
     return result;
@@ -145,11 +184,19 @@ void run_denoise(const TransformArgs& a) {
                                  : a.rule.empty()   ? std::string(threshold_rule_name(d.rule))
                                                     : a.rule;
         const int shifts = a.shifts > 0 ? a.shifts : d.shifts;
-        std::printf("denoised %zu clip%s (%s%s, %s, %s thresholds by %s, %d shift%s%s; estimated noise %s per axis; "
+        const FaultMode faults =
+            a.faults.empty() ? (automatic ? FaultMode::repair : FaultMode::off) : *parse_fault_mode(a.faults);
+        const std::string found =
+            faults == FaultMode::off ? std::string()
+                                     : "; faults: " + std::to_string(r.fault_samples) + " sample" + plural(r.fault_samples) +
+                                           (faults == FaultMode::repair ? " repaired" : " found") + " (largest " +
+                                           degrees(r.max_fault) + ")";
+        std::printf("denoised %zu clip%s (%s%s, %s, %s thresholds by %s, %d shift%s%s; estimated noise %s per axis%s; "
                     "rotation change mean %s, max %s) into %s\n",
                     r.clips, plural(r.clips), automatic ? "automatic: " : "", scheme.c_str(), levels.c_str(), mode.c_str(),
                     rule.c_str(), shifts, plural(std::size_t(shifts)), renormalized(r.off_unit).c_str(),
-                    degrees(r.noise).c_str(), degrees(r.mean_change).c_str(), degrees(r.max_change).c_str(), a.out.c_str());
+                    degrees(r.noise).c_str(), found.c_str(), degrees(r.mean_change).c_str(), degrees(r.max_change).c_str(),
+                    a.out.c_str());
         return;
     }
     const auto r = transform(ArchiveOperation::denoise, a);
@@ -254,6 +301,14 @@ RegisteredCommand add_denoise_command(CLI::App& app) {
     cmd->add_option("--shifts", den->shifts, "Average the denoised results of N shifts of the signal (cycle spinning;\n"
                                              "1 to 2^L)")
         ->check(whole_number(1, 1 << 20));
+    cmd->add_option("--faults", den->faults, "Capture faults (a joint turned for a frame or two, runs of held or identity\n"
+                                             "frames), found from the estimated noise before the thresholds: off,\n"
+                                             "detect (reported only) or repair (replaced by a smooth curve through the\n"
+                                             "neighbouring frames). Default: repair for the automatic method, off with\n"
+                                             "--threshold/--rule/--tau/--shifts; not with --zero")
+        ->check(CLI::IsMember({"off", "detect", "repair"}));
+    cmd->add_option("--report", den->report, "Write the faults found to this CSV file (clip, joint, first_frame,\n"
+                                             "last_frame, frames, angle_deg: the largest repair)");
     RegisteredCommand r = registered(cmd, den, run_denoise);
     r.check = [den, cmd]() -> std::string {
         den->scheme_given = cmd->count("--scheme") > 0;
@@ -261,10 +316,11 @@ RegisteredCommand add_denoise_command(CLI::App& app) {
         const bool zero = cmd->count("--zero") > 0;
         if (zero && !den->threshold.empty()) return "--zero and --threshold: give one of them";
         if (zero && !den->levels_given) return "--levels is required with --zero";
-        for (const char* o : {"--rule", "--tau", "--shifts"})
+        for (const char* o : {"--rule", "--tau", "--shifts", "--faults", "--report"})
             if (zero && cmd->count(o)) return std::string(o) + ": not with --zero (it applies to thresholds)";
         if (cmd->count("--rule") && cmd->count("--tau")) return "--tau and --rule: give one of them";
         if (!zero) den->zero = -1;
+        if (cmd->count("--report") && den->faults == "off") return "--report: not with --faults off";
         return {};
     };
     return r;

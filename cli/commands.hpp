@@ -78,6 +78,8 @@ struct TransformArgs {
     std::string rule;              ///< denoise: universal | sure | bayes; empty: the default's
     double tau_degrees = -1;       ///< denoise: a fixed threshold; < 0: not given
     int shifts = 0;                ///< denoise: 0: the default's
+    std::string faults;            ///< denoise: off | detect | repair; empty: repair (automatic), off (others)
+    std::string report;            ///< denoise: the faults found, as CSV; empty: none
     bool scheme_given = false, levels_given = false;
     bool force = false;
     bool renormalize = false;  ///< accept rotations off unit norm beyond the tolerance

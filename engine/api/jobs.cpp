@@ -78,6 +78,7 @@ public:
             j.mean_change = r.change.mean;
             j.max_change = r.change.max;
             j.noise = r.noise;
+            j.faults = r.faults;
             return j;
         });
     }
@@ -158,7 +159,7 @@ ArchiveJobResult run_archive_job(const ArchiveJob& job, const JobControl& contro
                     control.stage_times->push_back({jobs::profile::stage_name(jobs::profile::Stage(i)),
                                                     double(totals.ns[i].load()) * 1e-9, std::size_t(n)});
         }
-        return ArchiveJobResult{t.clips, t.off_unit, t.change.mean, t.change.max, t.noise};
+        return ArchiveJobResult{t.clips, t.off_unit, t.change.mean, t.change.max, t.noise, t.fault_samples, t.max_fault};
     });
 }
 

@@ -49,6 +49,9 @@ struct JobClip {
     std::size_t off_unit = 0;    ///< decompose, reconstruct, denoise: quaternions renormalized
     double mean_change = 0, max_change = 0;  ///< denoise: rotation change per quaternion, radians
     double noise = 0;            ///< denoise with thresholds: estimated noise per axis, mean over joints, radians
+    /// denoise with faults detect or repair (DenoiseOptions::faults): the faults found, by joint then
+    /// first frame.
+    std::vector<FaultRepair> faults;
     /// resample: the frames at the new rate; features: the frames at the common rate.
     std::size_t frames_out = 0;
     bool dropped_wavelet = false;  ///< resample: the clip's wavelet group was not carried
@@ -131,6 +134,8 @@ struct ArchiveJobResult {
     std::size_t off_unit = 0;  ///< quaternions renormalized (with renormalize)
     double mean_change = 0, max_change = 0;  ///< denoise: rotation change in radians
     double noise = 0;  ///< denoise, automatic and threshold: estimated noise per axis, mean over joints (radians)
+    std::size_t fault_samples = 0;  ///< denoise with faults: samples (frames x joints) in faults found
+    double max_fault = 0;           ///< ... and the largest repair angle (radians)
 };
 ArchiveJobResult run_archive_job(const ArchiveJob& job);
 /// The same with progress and cancellation.

@@ -84,6 +84,10 @@ void DenoiseOptions::validate() const {
     if (levels < 0 || levels > 64)
         throw OptionError(Option::levels, api::num(levels), "is out of range; expected 1 to 64 (0: the default)");
     if (method == DenoiseMethod::zero && levels == 0) throw InputError("levels is required with method zero");
+    if (faults && *faults != FaultMode::off && *faults != FaultMode::detect && *faults != FaultMode::repair)
+        throw InputError("unknown faults mode");
+    if (method == DenoiseMethod::zero && faults && *faults != FaultMode::off)
+        throw InputError("faults detect or repair need a threshold method (not zero)");
     if (method != DenoiseMethod::threshold) return;
     if (mode != ThresholdMode::hard && mode != ThresholdMode::soft) throw InputError("unknown threshold mode");
     if (rule != ThresholdRule::fixed && rule != ThresholdRule::universal && rule != ThresholdRule::sure &&
@@ -97,6 +101,7 @@ void DenoiseOptions::validate() const {
 // default_threshold_options(); threshold takes the options' mode, rule, tau and shifts.
 ThresholdOptions threshold_options_of(const DenoiseOptions& o) {
     ThresholdOptions t = default_threshold_options();
+    t.faults = o.faults.value_or(o.method == DenoiseMethod::automatic ? FaultMode::repair : FaultMode::off);
     if (o.method == DenoiseMethod::automatic) return t;
     t.mode = o.mode;
     t.rule = o.rule;
@@ -114,6 +119,7 @@ DenoiseOptions automatic_denoise_options() noexcept {
     o.rule = t.rule;
     o.tau = t.tau;
     o.shifts = t.shifts;
+    o.faults = FaultMode::repair;
     return o;
 }
 
@@ -256,7 +262,7 @@ void denoise(QuatView<const T> q, QuatView<T> out, const DenoiseOptions& o, Deno
         if (out.frames != q.frames || out.joints != q.joints)
             throw InputError("the output has shape [" + std::to_string(out.frames) + ", " + std::to_string(out.joints) +
                              ", 4]; expected [" + std::to_string(q.frames) + ", " + std::to_string(q.joints) + ", 4]");
-        DenoiseReport r{o.scheme, levels, {}, 0};
+        DenoiseReport r{o.scheme, levels, {}, 0, {}};
         std::size_t first = 0;
         const bool overlap = views_overlap<T>(q, out);
         if (o.method == DenoiseMethod::zero && (!overlap || same_view(q, out))) {
@@ -277,7 +283,9 @@ void denoise(QuatView<const T> q, QuatView<T> out, const DenoiseOptions& o, Deno
         if (o.method == DenoiseMethod::zero) {
             qlift::denoise(p, o.scheme, levels, o.zero, o.exec);
         } else {
-            r.noise = threshold_denoise(p, o.scheme, levels, threshold_options_of(o), o.exec).noise;
+            ThresholdReport t = threshold_denoise(p, o.scheme, levels, threshold_options_of(o), o.exec);
+            r.noise = std::move(t.noise);
+            r.faults = std::move(t.faults);
             for (double s : r.noise) r.mean_noise += s;  // summed as the archive job sums (bitwise its figure)
             if (!r.noise.empty()) r.mean_noise /= double(r.noise.size());
         }
@@ -302,7 +310,7 @@ void denoise_in_buffer(QuatView<const T> q, T* buffer, const DenoiseOptions& o, 
         std::size_t first = 0;
         zero_denoise_in_buffer(q, buffer, o.scheme, levels, o.zero, o.exec, first);
         if (first < q.frames) check_unit_from(q, o.renormalize, "", first);
-        if (report) *report = DenoiseReport{o.scheme, levels, {}, 0};
+        if (report) *report = DenoiseReport{o.scheme, levels, {}, 0, {}};
     });
 }
 

@@ -75,6 +75,10 @@ struct DenoiseOptions {
     double tau = 0;            ///< rule fixed: the threshold in RADIANS (the CLI's --tau is degrees), >= 0
     int shifts = automatic_shifts;  ///< method threshold: cycle spinning over 1 .. 2^levels shifts
     bool renormalize = false;  ///< accept rotations off unit norm beyond unit_tolerance
+    /// Capture faults (spikes, held or identity runs) found before the thresholds, from the noise
+    /// estimate (docs/method.md "Faults"): detect reports them, repair also replaces them by their
+    /// neighbours' curve. Unset: repair for automatic, off for threshold; zero: off only.
+    std::optional<FaultMode> faults;
     Exec exec;
 
     /// The checks that need no clip, the same for every front end (the CLI, Python, the
@@ -93,6 +97,9 @@ struct DenoiseReport {
     /// quartile of the joints' estimates, as the thresholds use it); zero: empty.
     std::vector<double> noise;
     double mean_noise = 0;           ///< mean of `noise`: what `qlift denoise` prints as "estimated noise"
+    /// faults detect or repair: the faults found, by joint then first frame (FaultRepair: joint,
+    /// frames first..last inclusive, the largest repair angle in radians).
+    std::vector<FaultRepair> faults;
 };
 
 /// InputError unless 1 <= levels <= max_levels(frames) (the message every transform gives).

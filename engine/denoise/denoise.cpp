@@ -122,6 +122,7 @@ ThresholdReport threshold_denoise(QuatPlanes<T>& q, Scheme scheme, int levels, c
     stream.denoise_whole(q);
     ThresholdReport report;
     report.noise = stream.noise();
+    report.faults = stream.faults();
     return report;
 }
 

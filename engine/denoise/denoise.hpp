@@ -52,6 +52,7 @@
 #include "base/errors.hpp"
 #include "base/scheme.hpp"
 #include "base/threshold.hpp"  // ThresholdMode, ThresholdRule and their names
+#include "engine/denoise/faults.hpp"
 #include "engine/transform/frame_blocks.hpp"
 #include "engine/parallel/exec.hpp"
 #include "engine/transform/planes.hpp"
@@ -67,6 +68,9 @@ struct ThresholdOptions {
     /// <= shifts) at the first and last frame, the ones beyond `shifts` weighted down linearly to 0
     /// over 2^(levels+1) frames from each end (step 5).
     int end_shifts = 0;
+    /// Capture faults found (and with repair, replaced) before the thresholds (engine/denoise/faults.hpp),
+    /// from the noise estimate of pass 1.
+    FaultMode faults = FaultMode::off;
 };
 
 /// The method `qlift denoise` runs with neither --zero nor --threshold (chosen by bench/quality;
@@ -84,6 +88,7 @@ void check_zero(int zero, int levels, const std::string& where = {});
 
 struct ThresholdReport {
     std::vector<double> noise;  ///< per lane: estimated sigma per axis, radians
+    std::vector<FaultRepair> faults;  ///< ThresholdOptions::faults detect or repair: the faults found
 };
 
 /// Throws TransformError for bad levels (1 .. max_levels(frames)), shifts (1 .. 2^levels) or tau (< 0, NaN).
@@ -121,6 +126,10 @@ public:
     QuatPlanes<T> denoise(const QuatPlanes<T>& window, const FrameBlock& b) const;
     /// One piece: passes 2 and 3 fused, q (every frame, after pass 1) denoised in place.
     void denoise_whole(QuatPlanes<T>& q);
+    /// After pass 1, faults on: the faults whose first frame is in [b.first, b.last) (window as for
+    /// denoise; each fault of the clip is in exactly one block's), and denoise_whole's.
+    std::vector<FaultRepair> faults(const QuatPlanes<T>& window, const FrameBlock& b) const;
+    const std::vector<FaultRepair>& faults() const noexcept;
 
     /// Per lane: the estimated sigma per axis (radians), after finish_noise().
     const std::vector<double>& noise() const noexcept;

@@ -57,6 +57,8 @@ struct ThresholdStream<T>::State {
     std::size_t period;       // 2^levels: a window of S_s starts on a multiple of it
     std::size_t context;      // a block's frames of context on each side (ThresholdStream::context)
     std::size_t end_frames;   // the first and the last frames kept by pass 1 (head, tail)
+    std::size_t fault_margin; // faults on: the context's and the kept frames' frames for find_faults
+    std::vector<FaultRepair> faults;  // denoise_whole's faults
     // The ends (engine/denoise/denoise.hpp, step 5): end_shifts >= shifts averaged at the first and last
     // `ramp` frames, the shifts beyond `shifts` weighted 1 at the end frame down to 0 at `ramp`.
     std::size_t end_shifts, ramp;
@@ -588,6 +590,11 @@ ThresholdStream<T>::ThresholdStream(std::size_t frames, std::size_t lanes, Schem
     // The ends: the extension's mirror frames (up to left_pad), the line anchors' 32 frames, and the
     // end guard's windows (its output frame plus the context).
     s.end_frames = std::min(frames, std::max<std::size_t>(33, s.context + s.left_pad + 2));
+    // Faults: every frame a window or the kept frames give the passes is repaired as in the whole
+    // signal when fault_radius more frames lie beyond it (faults.hpp).
+    s.fault_margin = o.faults == FaultMode::off ? 0 : (fault_radius + s.period - 1) / s.period * s.period;
+    s.context += s.fault_margin;
+    s.end_frames = std::min(frames, s.end_frames + s.fault_margin);
     s.all_pairs = scheme == Scheme::haar ? frames / 2 : (frames - 1) / 2;
     s.pairs = std::min(s.all_pairs, kNoisePairs);
     // Not initialized: add_noise writes every pair's angle of every lane and every lane of the first
@@ -697,6 +704,10 @@ void ThresholdStream<T>::finish_noise() {
         std::nth_element(positive.begin(), positive.begin() + std::ptrdiff_t(qi), positive.end());
         for (double& v : s.sigma) v = std::min(v, positive[qi]);
     }
+    if (s.options.faults == FaultMode::repair) {
+        find_faults(s.head, 0, s.frames, s.sigma, true, 0, 0, nullptr);
+        find_faults(s.tail, s.frames - s.tail.frames(), s.frames, s.sigma, true, 0, 0, nullptr);
+    }
     s.anchors.resize((s.lanes + s.block_lanes - 1) / s.block_lanes * s.block_lanes);
     const Input<T> in = s.input_of(Frames<T>{}, 0);
     for (std::size_t l = 0; l < s.lanes; ++l) s.anchors[l] = anchors_of(in, s.frames, l, s.sigma[l]);
@@ -710,6 +721,12 @@ void ThresholdStream<T>::add_details(const QuatPlanes<T>& window, const FrameBlo
     if (s.options.rule == ThresholdRule::fixed) return;
     if (s.samples.empty())  // every lane's samples, kept until finish_details
         for (int j = 1; j <= s.levels; ++j) s.samples.emplace_back(s.count(j) * s.lanes, 0.0f);
+    if (s.options.faults == FaultMode::repair) {
+        QuatPlanes<T> w = window.clone();
+        find_faults(w, b.begin, s.frames, s.sigma, true, 0, 0, nullptr);
+        s.run_all(w, b.begin, b.first, b.last, Pass::details, nullptr, 0);
+        return;
+    }
     s.run_all(window, b.begin, b.first, b.last, Pass::details, nullptr, 0);
 }
 
@@ -729,8 +746,30 @@ QuatPlanes<T> ThresholdStream<T>::denoise(const QuatPlanes<T>& window, const Fra
     State& s = *s_;
     if (!s.details_done) throw std::logic_error("ThresholdStream: denoise before finish_details");
     QuatPlanes<T> out(b.last - b.first, s.lanes, rows_unset);
+    if (s.options.faults == FaultMode::repair) {
+        QuatPlanes<T> w = window.clone();
+        find_faults(w, b.begin, s.frames, s.sigma, true, 0, 0, nullptr);
+        s.run_all(w, b.begin, b.first, b.last, Pass::apply, &out, 0);
+        return out;
+    }
     s.run_all(window, b.begin, b.first, b.last, Pass::apply, &out, 0);
     return out;
+}
+
+template <class T>
+std::vector<FaultRepair> ThresholdStream<T>::faults(const QuatPlanes<T>& window, const FrameBlock& b) const {
+    const State& s = *s_;
+    if (!s.noise_done) throw std::logic_error("ThresholdStream: faults before finish_noise");
+    std::vector<FaultRepair> found;
+    if (s.options.faults == FaultMode::off) return found;
+    QuatPlanes<T>& w = const_cast<QuatPlanes<T>&>(window);  // detect only: not written
+    find_faults(w, b.begin, s.frames, s.sigma, false, b.first, b.last, &found);
+    return found;
+}
+
+template <class T>
+const std::vector<FaultRepair>& ThresholdStream<T>::faults() const noexcept {
+    return s_->faults;
 }
 
 template <class T>
@@ -738,6 +777,9 @@ void ThresholdStream<T>::denoise_whole(QuatPlanes<T>& q) {
     State& s = *s_;
     if (!s.noise_done) throw std::logic_error("ThresholdStream: denoise_whole before finish_noise");
     if (s.options.rule == ThresholdRule::fixed) finish_details();
+    s.faults.clear();
+    if (s.options.faults != FaultMode::off)
+        find_faults(q, 0, s.frames, s.sigma, s.options.faults == FaultMode::repair, 0, s.frames, &s.faults);
     // In place: each lane block reads only its own lanes, and writes them last.
     s.run_all(q, 0, 0, s.frames, s.details_done ? Pass::apply : Pass::fused, &q, 0);
     s.details_done = true;

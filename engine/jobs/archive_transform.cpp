@@ -103,6 +103,7 @@ struct BlockWork {
     io::PendingRows<T> pending;      // reconstruct, denoise: them, prepared for writing
     Change change;                   // denoise: between the block's original and new rotations
     double noise = 0;                // denoise with thresholds: the clip's estimated noise
+    std::vector<FaultRepair> faults; // denoise with faults: those starting in the block's frames
     std::size_t off_unit_coefficients = 0;  // reconstruct: in the block's own rows (not its context)
 };
 
@@ -195,10 +196,11 @@ struct ClipJob {
             break;
         case Operation::denoise:
             if (job.r.thresholds && stream) {  // a block of a long clip, after the first passes
-                k.rotations = threshold_denoise_block(*stream, k.original, b, job.exec);
+                k.rotations = threshold_denoise_block(*stream, k.original, b, job.exec, &k.faults);
                 k.noise = mean_noise();
             } else if (job.r.thresholds) {  // one block: the whole clip
-                k.rotations = threshold_denoise_clip(k.original, scheme, levels, *job.r.thresholds, job.exec, k.noise);
+                k.rotations = threshold_denoise_clip(k.original, scheme, levels, *job.r.thresholds, job.exec, k.noise,
+                                                    &k.faults);
             } else
                 k.rotations = denoise_block(k.original, b, scheme, levels, job.r.zero, job.exec);
             timed.then(profile::change);
@@ -315,7 +317,7 @@ Task clip_task_of(Job& job, const std::string& c, const io::ClipInfo& info, Sche
     if (plan.size() == 1) stream.reset();
     auto cj = std::make_shared<const ClipJob<T>>(
         ClipJob<T>{job, c, info, scheme, levels, in_layout, compression, stream, input});
-    auto result = std::make_shared<ClipResult>(ClipResult{c, info.frames, info.joints, scheme, levels, 0, {}, 0});
+    auto result = std::make_shared<ClipResult>(ClipResult{c, info.frames, info.joints, scheme, levels, 0, {}, 0, {}});
     auto block = [cj, result](const FrameBlock& b) {
         auto k = std::make_shared<BlockWork<T>>();
         cj->read(*k, b);
@@ -327,6 +329,7 @@ Task clip_task_of(Job& job, const std::string& c, const io::ClipInfo& info, Sche
                         result->change.max = std::max(result->change.max, k->change.max);
                         result->off_unit += k->off_unit + k->off_unit_coefficients;
                         result->noise = k->noise;
+                        result->faults.insert(result->faults.end(), k->faults.begin(), k->faults.end());
                         *k = {};
                     }};
     };
@@ -340,6 +343,13 @@ Task clip_task_of(Job& job, const std::string& c, const io::ClipInfo& info, Sche
                          },
         [&job, result] {
             const std::size_t n = result->frames * result->joints;
+            std::sort(result->faults.begin(), result->faults.end(), [](const FaultRepair& a, const FaultRepair& b) {
+                return a.joint != b.joint ? a.joint < b.joint : a.first < b.first;
+            });
+            for (const FaultRepair& f : result->faults) {
+                job.total.fault_samples += f.last - f.first + 1;
+                job.total.max_fault = std::max(job.total.max_fault, f.angle);
+            }
             job.total.off_unit += result->off_unit;
             job.total.change.mean += result->change.mean * double(n);
             job.total.change.max = std::max(job.total.change.max, result->change.max);

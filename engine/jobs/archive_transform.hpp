@@ -68,6 +68,7 @@ struct ClipResult {
     std::size_t off_unit = 0;        ///< rotations (reconstruct: coefficients) renormalized (with renormalize)
     Change change;                   ///< denoise: rotation change per quaternion (radians)
     double noise = 0;                ///< denoise with thresholds: estimated noise per axis, mean over joints (radians)
+    std::vector<FaultRepair> faults; ///< denoise with faults detect or repair: by joint, then first frame
 };
 
 struct TransformResult {
@@ -75,6 +76,8 @@ struct TransformResult {
     std::size_t off_unit = 0;
     Change change;  ///< denoise: mean over every quaternion of every clip, and max
     double noise = 0;  ///< denoise with thresholds: estimated noise per axis, mean over every joint of every clip (radians)
+    std::size_t fault_samples = 0;  ///< denoise with faults: samples (frame x joint) found in faults, every clip
+    double max_fault = 0;           ///< ... and the largest repair angle (radians)
 };
 
 /// Where a job reports how far it is. Every call comes from the thread that writes, one at a

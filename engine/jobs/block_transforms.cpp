@@ -68,9 +68,11 @@ io::QuatArray<T> denoise_block(const io::QuatArray<T>& window, const FrameBlock&
 
 template <class T>
 io::QuatArray<T> threshold_denoise_clip(const io::QuatArray<T>& clip, Scheme scheme, int levels,
-                                        const ThresholdOptions& options, const Exec& exec, double& noise) {
+                                        const ThresholdOptions& options, const Exec& exec, double& noise,
+                                        std::vector<FaultRepair>* faults) {
     QuatPlanes<T> q = unit_planes_of(clip, exec);
-    const ThresholdReport r = threshold_denoise(q, scheme, levels, options, exec);
+    ThresholdReport r = threshold_denoise(q, scheme, levels, options, exec);
+    if (faults) *faults = std::move(r.faults);
     noise = 0;
     for (double s : r.noise) noise += s;
     if (!r.noise.empty()) noise /= double(r.noise.size());
@@ -91,8 +93,10 @@ void threshold_details_pass(ThresholdStream<T>& stream, const io::QuatArray<T>& 
 
 template <class T>
 io::QuatArray<T> threshold_denoise_block(const ThresholdStream<T>& stream, const io::QuatArray<T>& window,
-                                         const FrameBlock& b, const Exec& exec) {
-    const QuatPlanes<T> out = stream.denoise(unit_planes_of(window, exec), b);
+                                         const FrameBlock& b, const Exec& exec, std::vector<FaultRepair>* faults) {
+    const QuatPlanes<T> in = unit_planes_of(window, exec);
+    if (faults) *faults = stream.faults(in, b);
+    const QuatPlanes<T> out = stream.denoise(in, b);
     return array_of(out, Band{0, 1, b.last - b.first}, exec);
 }
 
@@ -115,12 +119,12 @@ Change rotation_change(const io::QuatArray<T>& a, const io::QuatArray<T>& b, std
     template io::QuatArray<T> denoise_block<T>(const io::QuatArray<T>&, const FrameBlock&, Scheme, int, int,          \
                                                const Exec&);                                                       \
     template io::QuatArray<T> threshold_denoise_clip<T>(const io::QuatArray<T>&, Scheme, int, const ThresholdOptions&,   \
-                                                        const Exec&, double&);                                     \
+                                                        const Exec&, double&, std::vector<FaultRepair>*);                                     \
     template void threshold_noise_pass<T>(ThresholdStream<T>&, const io::QuatArray<T>&, const FrameBlock&, const Exec&); \
     template void threshold_details_pass<T>(ThresholdStream<T>&, const io::QuatArray<T>&, const FrameBlock&,            \
                                             const Exec&);                                                             \
     template io::QuatArray<T> threshold_denoise_block<T>(const ThresholdStream<T>&, const io::QuatArray<T>&,           \
-                                                         const FrameBlock&, const Exec&);                             \
+                                                         const FrameBlock&, const Exec&, std::vector<FaultRepair>*);                             \
     template Change rotation_change<T>(const io::QuatArray<T>&, const io::QuatArray<T>&, std::size_t, const Exec&);
 QLIFT_INSTANTIATE(float)
 QLIFT_INSTANTIATE(double)

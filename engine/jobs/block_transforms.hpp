@@ -33,7 +33,8 @@ io::QuatArray<T> denoise_block(const io::QuatArray<T>& window, const FrameBlock&
 /// per axis, mean over the joints (radians).
 template <class T>
 io::QuatArray<T> threshold_denoise_clip(const io::QuatArray<T>& clip, Scheme scheme, int levels,
-                                        const ThresholdOptions& options, const Exec& exec, double& noise);
+                                        const ThresholdOptions& options, const Exec& exec, double& noise,
+                                        std::vector<FaultRepair>* faults = nullptr);
 
 /// A clip longer than one block denoised by thresholds (engine/denoise/denoise.hpp, ThresholdStream):
 /// passes 1 and 2 see every block's window (input frames [b.begin, b.end)), pass 3 gives frames
@@ -46,7 +47,8 @@ void threshold_details_pass(ThresholdStream<T>& stream, const io::QuatArray<T>& 
                             const Exec& exec);
 template <class T>
 io::QuatArray<T> threshold_denoise_block(const ThresholdStream<T>& stream, const io::QuatArray<T>& window,
-                                         const FrameBlock& b, const Exec& exec);
+                                         const FrameBlock& b, const Exec& exec,
+                                         std::vector<FaultRepair>* faults = nullptr);
 
 /// Rotation angle between corresponding quaternions of a, from row `a_first` on, and b (b's
 /// shape), in radians, each to about 1e-7 relative, by exec's architecture (only exec.arch is read).
