@@ -42,7 +42,7 @@ def reconstruct(dec: Decomposition, renormalize: bool = False, threads: int = 0,
 def denoise(q: npt.ArrayLike, method: str = "automatic", scheme: str = "linear", levels: Optional[int] = None,
             zero: Optional[int] = None, mode: Optional[str] = None, rule: Optional[str] = None,
             tau: Optional[float] = None, shifts: Optional[int] = None, renormalize: bool = False, threads: int = 0,
-            arch: Optional[str] = None, return_report: bool = False) -> Any:
+            arch: Optional[str] = None, return_report: bool = False, faults: Optional[str] = None) -> Any:
     """Denoises as `qlift denoise` does (bitwise, same architecture).
 
     method: "automatic" (default: soft thresholds by SURE, 1 shift (4 at the ends), levels min(5, allowed)),
@@ -50,7 +50,9 @@ def denoise(q: npt.ArrayLike, method: str = "automatic", scheme: str = "linear",
     or "zero" (the finest `zero` levels' details reset; needs levels). zero= selects "zero", and
     mode/rule/tau/shifts select "threshold", as the CLI's options do. Returns an array of q's shape and
     dtype, or with return_report=True (array, {"scheme", "levels", "noise": per-joint radians per axis,
-    "mean_noise"}).
+    "mean_noise", "faults": [{"joint", "first", "last", "angle"}], "fault_samples", "max_fault"}).
+    faults: "off" | "detect" | "repair" (capture faults before the thresholds); None: "repair" for
+    "automatic", "off" for "threshold"; not with "zero".
     """
 def resample(q: npt.ArrayLike, rate_in: float, rate_out: float, method: str = "squad", threads: int = 0,
              arch: Optional[str] = None) -> _Quats:
@@ -122,8 +124,9 @@ def denoise_archive(input: _Path, output: _Path, method: str = "automatic", sche
                     rule: Optional[str] = None, tau: Optional[float] = None, shifts: Optional[int] = None,
                     compression: str = "", overwrite: bool = False, renormalize: bool = False,
                     clips: Sequence[str] = ..., block_frames: int = 0, threads: int = 0,
-                    arch: Optional[str] = None) -> dict[str, Any]:
-    """`qlift denoise` in one call (denoise()'s options; compression as the command's). Summary dict with noise."""
+                    arch: Optional[str] = None, faults: Optional[str] = None) -> dict[str, Any]:
+    """`qlift denoise` in one call (denoise()'s options; compression as the command's). Summary dict with noise,
+    fault_samples and max_fault."""
 
 # ---- BVH jobs (python/archive_jobs.cpp) ----
 def import_bvh(inputs: Sequence[_Path], output: _Path, precision: str = "float", compression: str = "",

@@ -34,8 +34,13 @@ namespace {
 // validate() the caller runs.
 qlift::DenoiseOptions denoise_args(const std::string& method, const std::optional<int>& zero, const std::optional<std::string>& mode,
                          const std::optional<std::string>& rule, const std::optional<double>& tau,
-                         const std::optional<int>& shifts) {
+                         const std::optional<int>& shifts, const std::optional<std::string>& faults) {
     qlift::DenoiseOptions d;
+    if (faults) {
+        const auto f = qlift::parse_fault_mode(*faults);
+        if (!f) throw qlift::InputError("faults: " + *faults + " not in {off,detect,repair}");
+        d.faults = *f;
+    }
     const bool threshold_given = mode || rule || tau || shifts;
     if (method == "zero" || (method == "automatic" && zero)) d.method = qlift::DenoiseMethod::zero;
     else if (method == "threshold" || (method == "automatic" && threshold_given)) d.method = qlift::DenoiseMethod::threshold;
@@ -46,6 +51,8 @@ qlift::DenoiseOptions denoise_args(const std::string& method, const std::optiona
         for (const auto& [given, name] : {std::pair{bool(rule), "rule"}, std::pair{bool(tau), "tau"}, std::pair{bool(shifts), "shifts"}})
             if (given) throw qlift::InputError(std::string(name) + ": not with method zero (it applies to thresholds)");
         if (zero) d.zero = *zero;
+        if (d.faults && *d.faults != qlift::FaultMode::off)
+            throw qlift::InputError("faults: not with method zero (it applies to thresholds)");
         return d;
     }
     if (zero) throw qlift::InputError("zero: not with method " + method + " (it applies to method zero)");
@@ -84,9 +91,9 @@ py::object denoise(const py::handle& q, const std::string& method, const std::st
                    const std::optional<int>& levels, const std::optional<int>& zero,
                    const std::optional<std::string>& mode, const std::optional<std::string>& rule,
                    const std::optional<double>& tau, const std::optional<int>& shifts, bool renormalize, int threads,
-                   const std::optional<std::string>& arch, bool return_report) {
+                   const std::optional<std::string>& arch, bool return_report, const std::optional<std::string>& faults) {
     const QuatArg a = quat_arg(q, "q");
-    qlift::DenoiseOptions o = denoise_args(method, zero, mode, rule, tau, shifts);
+    qlift::DenoiseOptions o = denoise_args(method, zero, mode, rule, tau, shifts, faults);
     o.scheme = scheme_arg(scheme);
     o.levels = levels.value_or(0);
     if (levels && *levels == 0) throw qlift::InputError("levels: 0 is out of range; expected 1 to 64");
@@ -98,8 +105,17 @@ py::object denoise(const py::handle& q, const std::string& method, const std::st
     if (!return_report) return out;
     py::array_t<double> noise(py::ssize_t(r.noise.size()));
     std::copy(r.noise.begin(), r.noise.end(), noise.mutable_data());
+    py::list found;
+    std::size_t samples = 0;
+    double largest = 0;
+    for (const qlift::FaultRepair& f : r.faults) {
+        found.append(py::dict("joint"_a = f.joint, "first"_a = f.first, "last"_a = f.last, "angle"_a = f.angle));
+        samples += f.last - f.first + 1;
+        largest = std::max(largest, f.angle);
+    }
     return py::make_tuple(out, py::dict("scheme"_a = std::string(qlift::scheme_name(r.scheme)), "levels"_a = r.levels,
-                                        "noise"_a = noise, "mean_noise"_a = r.mean_noise));
+                                        "noise"_a = noise, "mean_noise"_a = r.mean_noise, "faults"_a = found,
+                                        "fault_samples"_a = samples, "max_fault"_a = largest));
 }
 
 // ---- resampling and features --------------------------------------------------------------
@@ -453,7 +469,8 @@ py::dict archive_job(qlift::ArchiveOperation op, const std::filesystem::path& in
         r = qlift::run_archive_job(j);
     }
     return py::dict("clips"_a = r.clips, "off_unit"_a = r.off_unit, "mean_change"_a = r.mean_change,
-                    "max_change"_a = r.max_change, "noise"_a = r.noise);
+                    "max_change"_a = r.max_change, "noise"_a = r.noise, "fault_samples"_a = r.fault_samples,
+                    "max_fault"_a = r.max_fault);
 }
 
 }  // namespace
@@ -490,7 +507,7 @@ PYBIND11_MODULE(qlift, m) {
     m.def("denoise", &denoise, "q"_a, "method"_a = "automatic", "scheme"_a = "linear", "levels"_a = py::none(),
           "zero"_a = py::none(), "mode"_a = py::none(), "rule"_a = py::none(), "tau"_a = py::none(),
           "shifts"_a = py::none(), "renormalize"_a = false, "threads"_a = 0, "arch"_a = py::none(),
-          "return_report"_a = false,
+          "return_report"_a = false, "faults"_a = py::none(),
           "Denoises as `qlift denoise` does; bitwise the command's result for the same input, options and architecture.\n"
           "method: 'automatic' (the default, `qlift denoise IN OUT`: soft thresholds by SURE, 1 shift (4 at the ends), linear scheme,\n"
           "  levels min(5, what the signal allows)); 'threshold' (each detail's rotation angle shrunk: mode 'hard' or\n"
@@ -498,9 +515,13 @@ PYBIND11_MODULE(qlift, m) {
           "  (the command's tau is degrees); shifts: cycle spinning over 1 to 2**levels shifts, default 1, and 4 at the ends but with tau); 'zero' (the\n"
           "  paper's, section VI: the details of the finest `zero` levels (default 2) reset to the identity; needs levels).\n"
           "  Like the CLI, giving zero= selects 'zero', giving mode/rule/tau/shifts selects 'threshold'.\n"
+          "faults: 'off', 'detect' or 'repair' (capture faults found from the estimated noise before the thresholds and,\n"
+          "  with repair, replaced by a smooth curve through their neighbours); None: 'repair' for 'automatic', 'off' else.\n"
           "levels: None = the default for thresholds. Returns an array of q's shape and dtype; with return_report=True\n"
           "a tuple (array, report) where report is a dict: scheme, levels (those used), noise (the estimated noise per\n"
-          "joint, radians per axis; empty for 'zero'), mean_noise (what `qlift denoise` prints as estimated noise).\n"
+          "joint, radians per axis; empty for 'zero'), mean_noise (what `qlift denoise` prints as estimated noise),\n"
+          "faults (a list of dicts joint, first, last (frames, inclusive), angle (the largest repair, radians)),\n"
+          "fault_samples (their samples) and max_fault (radians).\n"
           "Raises ValueError with the CLI's message for a bad option, shape, dtype, non-unit quaternion or too many levels.");
     m.def("resample", &resample, "q"_a, "rate_in"_a, "rate_out"_a, "method"_a = "squad", "threads"_a = 0,
           "arch"_a = py::none(),
@@ -622,8 +643,8 @@ PYBIND11_MODULE(qlift, m) {
              const std::optional<std::string>& mode, const std::optional<std::string>& rule,
              const std::optional<double>& tau, const std::optional<int>& shifts, const std::string& compression,
              bool overwrite, bool renormalize, const std::vector<std::string>& clips, std::size_t block_frames,
-             int threads, const std::optional<std::string>& arch) {
-              const qlift::DenoiseOptions d = denoise_args(method, zero, mode, rule, tau, shifts);
+             int threads, const std::optional<std::string>& arch, const std::optional<std::string>& faults) {
+              const qlift::DenoiseOptions d = denoise_args(method, zero, mode, rule, tau, shifts, faults);
               if (levels && *levels == 0) throw qlift::InputError("levels: 0 is out of range; expected 1 to 64");
               return archive_job(qlift::ArchiveOperation::denoise, in, out, scheme, levels.value_or(0), d, compression,
                                  overwrite, renormalize, clips, block_frames, threads, arch);
@@ -632,9 +653,11 @@ PYBIND11_MODULE(qlift, m) {
           "zero"_a = py::none(), "mode"_a = py::none(), "rule"_a = py::none(), "tau"_a = py::none(),
           "shifts"_a = py::none(), "compression"_a = "", "overwrite"_a = false, "renormalize"_a = false,
           "clips"_a = std::vector<std::string>{}, "block_frames"_a = 0, "threads"_a = 0, "arch"_a = py::none(),
+          "faults"_a = py::none(),
           "`qlift denoise` in one call, with denoise()'s methods and options (tau in radians); compression as\n"
           "the command's. Returns a summary dict (clips, off_unit, mean_change, max_change in radians, noise:\n"
-          "the estimated noise per axis in radians, mean over the joints of every clip; 0 for method zero).");
+          "the estimated noise per axis in radians, mean over the joints of every clip; 0 for method zero;\n"
+          "fault_samples and max_fault: the faults found, as denoise()'s faults=).");
 
     add_archive_jobs(m);  // import_bvh, export_bvh (python/archive_jobs.cpp)
 }

@@ -46,13 +46,24 @@ double angle_between(const Q& a, const Q& b) {
     return 2 * std::atan2(std::sqrt(d.x * d.x + d.y * d.y + d.z * d.z), std::abs(d.w));
 }
 
-// Least-squares cubic through (t_k, v_k), k < 8, evaluated at t = 1 .. m (t in frames from the
-// frame before the run); times scaled to about [-1, 1] for the normal equations' conditioning.
-void cubic_fit(const std::array<double, 8>& t, const std::array<V, 8>& v, std::size_t m, std::vector<V>& out) {
-    const double mid = (t[0] + t[7]) / 2, half = (t[7] - t[0]) / 2;
+// Least-squares cubic through (t_k, v_k), k < 8 (t in frames from the frame before the run), per
+// axis; times scaled to about [-1, 1] for the normal equations' conditioning.
+struct Cubic {
+    double mid, half, c[4][3];
+    V at(double t) const {
+        const double u = (t - mid) / half;
+        V v;
+        for (int a = 0; a < 3; ++a) v[a] = c[0][a] + u * (c[1][a] + u * (c[2][a] + u * c[3][a]));
+        return v;
+    }
+};
+
+Cubic cubic_fit(const std::array<double, 8>& t, const std::array<V, 8>& v) {
+    Cubic f;
+    f.mid = (t[0] + t[7]) / 2, f.half = (t[7] - t[0]) / 2;
     double a[4][7] = {};
     for (std::size_t k = 0; k < 8; ++k) {
-        const double u = (t[k] - mid) / half;
+        const double u = (t[k] - f.mid) / f.half;
         const double p[4] = {1, u, u * u, u * u * u};
         for (int i = 0; i < 4; ++i) {
             for (int j = 0; j < 4; ++j) a[i][j] += p[i] * p[j];
@@ -64,15 +75,17 @@ void cubic_fit(const std::array<double, 8>& t, const std::array<V, 8>& v, std::s
         for (int j = 0; j < 7; ++j) a[i][j] /= d;
         for (int r = 0; r < 4; ++r) {
             if (r == i) continue;
-            const double f = a[r][i];
-            for (int j = 0; j < 7; ++j) a[r][j] -= f * a[i][j];
+            const double g = a[r][i];
+            for (int j = 0; j < 7; ++j) a[r][j] -= g * a[i][j];
         }
     }
-    out.resize(m);
-    for (std::size_t s = 1; s <= m; ++s) {
-        const double u = (double(s) - mid) / half;
-        for (int c = 0; c < 3; ++c) out[s - 1][c] = a[0][4 + c] + u * (a[1][4 + c] + u * (a[2][4 + c] + u * a[3][4 + c]));
-    }
+    for (int i = 0; i < 4; ++i)
+        for (int c = 0; c < 3; ++c) f.c[i][c] = a[i][4 + c];
+    return f;
+}
+
+double dist2(const V& a, const V& b) {
+    return (a[0] - b[0]) * (a[0] - b[0]) + (a[1] - b[1]) * (a[1] - b[1]) + (a[2] - b[2]) * (a[2] - b[2]);
 }
 
 // The eighth difference's weights at distance 0 .. 4 (the spike statistic is their sum over the
@@ -81,6 +94,92 @@ void cubic_fit(const std::array<double, 8>& t, const std::array<V, 8>& v, std::s
 constexpr double kSpike[5] = {70, -56, 28, -8, 1};
 const double kSpikeGain = std::sqrt(12870.0) / 70;
 
+struct Scratch {
+    std::vector<double> r, near;
+    std::vector<unsigned char> mark;
+};
+
+// One pass over a lane's frames x (in the tangent-space statistic's terms of faults.hpp): the
+// faults' frames of x replaced in y (y = x elsewhere). The first pass's own held and identity
+// suspects are taken from `held` (they are no longer visible once a pass has repaired them).
+void repair_pass(const std::vector<Q>& x, const std::vector<unsigned char>& held, double sigma, std::vector<Q>& y,
+                 Scratch& w) {
+    const std::size_t rows = x.size();
+    y = x;
+    std::vector<double>& r = w.r;
+    std::vector<unsigned char>& mark = w.mark;
+    r.assign(rows, 0.0);
+    mark.assign(rows, 0);
+    // The spike statistic (0 where 4 neighbours on each side are not in the window and clip).
+    for (std::size_t i = 4; i + 4 < rows; ++i) {
+        V sum{0, 0, 0};
+        for (std::size_t k = 1; k <= 4; ++k) {
+            const V a = log_of(x[i], x[i - k]), b = log_of(x[i], x[i + k]);
+            for (int c = 0; c < 3; ++c) sum[c] += kSpike[k] * (a[c] + b[c]);
+        }
+        r[i] = std::sqrt(sum[0] * sum[0] + sum[1] * sum[1] + sum[2] * sum[2]) / 70;
+    }
+    const double floor_noise = fault_k * kSpikeGain * sigma;
+    for (std::size_t i = 0; i < rows; ++i) {
+        mark[i] = held[i];
+        if (r[i] <= floor_noise) continue;
+        bool peak = true;  // the largest within 4 frames (ties: the first)
+        for (std::size_t k = 1; k <= 4 && peak; ++k)
+            peak = !(i >= k && r[i - k] >= r[i]) && !(i + k < rows && r[i + k] > r[i]);
+        if (!peak) continue;
+        if (!mark[i]) mark[i] = 3;  // a candidate: never an anchor
+        w.near.clear();
+        for (std::size_t dist = 5; dist <= 12; ++dist) {
+            if (i >= dist + 4) w.near.push_back(r[i - dist]);
+            if (i + dist + 4 < rows) w.near.push_back(r[i + dist]);
+        }
+        double med = 0;
+        if (!w.near.empty()) {
+            const auto mid = w.near.begin() + std::ptrdiff_t(w.near.size() / 2);
+            std::nth_element(w.near.begin(), mid, w.near.end());
+            med = *mid;
+        }
+        if (r[i] > fault_c * med) mark[i] = 2;
+        else if (mark[i] == 3) mark[i] = 4;
+    }
+    // Runs of outliers (2) and suspects (1); their anchors: the nearest 4 frames on each side within
+    // 8 that are neither (nor candidates, 3 and 4).
+    const auto in_run = [&](std::size_t k) { return mark[k] == 1 || mark[k] == 2; };
+    for (std::size_t i = 1; i < rows;) {
+        if (!in_run(i)) {
+            ++i;
+            continue;
+        }
+        std::size_t e = i;
+        bool outlier = false;
+        while (e < rows && in_run(e)) outlier |= mark[e++] == 2;
+        const std::size_t m = e - i;
+        // Held or identity frames need no outlier where two or more repeat: the test below decides.
+        if ((outlier || m >= 2) && m <= fault_max_run && !in_run(i - 1)) {
+            const Q& base = x[i - 1];
+            std::array<double, 8> t;
+            std::array<V, 8> v;
+            std::size_t left = 0, right = 0;
+            for (std::size_t k = i; k-- > 0 && i - k <= 8 && left < 4;)
+                if (!mark[k]) t[3 - left] = -double(i - 1 - k), v[3 - left] = log_of(base, x[k]), ++left;
+            for (std::size_t k = e; k < rows && k - e < 8 && right < 4; ++k)
+                if (!mark[k]) t[4 + right] = double(k - i + 1), v[4 + right] = log_of(base, x[k]), ++right;
+            if (left == 4 && right == 4) {
+                const Cubic fit = cubic_fit(t, v);
+                // The run is a fault only if it stands out of its neighbours' curve by fault_a times the
+                // larger of the noise and the anchors' own misfit (per axis; 8 anchors, 4 coefficients).
+                double misfit = 0, out = 0;
+                for (std::size_t k = 0; k < 8; ++k) misfit += dist2(v[k], fit.at(t[k]));
+                misfit = std::sqrt(misfit / (3 * (8 - 4)));
+                for (std::size_t s = 0; s < m; ++s) out = std::max(out, dist2(log_of(base, x[i + s]), fit.at(double(s + 1))));
+                if (std::sqrt(out / 3) > fault_a * std::max(sigma, misfit))
+                    for (std::size_t s = 0; s < m; ++s) y[i + s] = mul(base, exp_of(fit.at(double(s + 1))));
+            }
+        }
+        i = e;
+    }
+}
+
 }  // namespace
 
 template <class T>
@@ -88,90 +187,47 @@ void find_faults(QuatPlanes<T>& window, std::size_t begin, std::size_t frames, c
                  bool repair, std::size_t o0, std::size_t o1, std::vector<FaultRepair>* found) {
     const std::size_t rows = window.frames(), stride = window.stride();
     if (rows < 2 * 4 + 1) return;
-    std::vector<double> r(rows);
-    std::vector<unsigned char> mark(rows);  // 1: suspect (held, identity), 2: outlier
-    std::vector<Q> x(rows);
-    std::vector<V> curve;
-    std::vector<double> near;
-    std::vector<FaultRepair> lane_found;
+    Scratch w;
+    std::vector<Q> x0(rows), a, b;
+    std::vector<unsigned char> held(rows), none(rows, 0);
     for (std::size_t l = 0; l < window.lanes(); ++l) {
         for (std::size_t i = 0; i < rows; ++i)
-            x[i] = {double(window.plane(0)[i * stride + l]), double(window.plane(1)[i * stride + l]),
-                    double(window.plane(2)[i * stride + l]), double(window.plane(3)[i * stride + l])};
-        // The spike statistic (0 where 4 neighbours on each side are not in the window and clip).
+            x0[i] = {double(window.plane(0)[i * stride + l]), double(window.plane(1)[i * stride + l]),
+                     double(window.plane(2)[i * stride + l]), double(window.plane(3)[i * stride + l])};
         for (std::size_t i = 0; i < rows; ++i) {
-            r[i] = 0;
-            if (i < 4 || i + 4 >= rows) continue;
-            V sum{0, 0, 0};
-            for (std::size_t k = 1; k <= 4; ++k) {
-                const V a = log_of(x[i], x[i - k]), b = log_of(x[i], x[i + k]);
-                for (int c = 0; c < 3; ++c) sum[c] += kSpike[k] * (a[c] + b[c]);
-            }
-            r[i] = std::sqrt(sum[0] * sum[0] + sum[1] * sum[1] + sum[2] * sum[2]) / 70;
+            const Q& q = x0[i];
+            const Q& p = x0[i > 0 ? i - 1 : 0];
+            held[i] = (i > 0 && q.w == p.w && q.x == p.x && q.y == p.y && q.z == p.z) || (q.x == 0 && q.y == 0 && q.z == 0);
         }
-        const double floor_noise = fault_k * kSpikeGain * sigma[l];
-        for (std::size_t i = 0; i < rows; ++i) {
-            const Q& q = x[i];
-            const bool held = i > 0 && q.w == x[i - 1].w && q.x == x[i - 1].x && q.y == x[i - 1].y && q.z == x[i - 1].z;
-            const bool identity = q.x == 0 && q.y == 0 && q.z == 0;
-            mark[i] = held || identity ? 1 : 0;
-            if (r[i] <= floor_noise) continue;
-            bool peak = true;  // the largest within 4 frames (ties: the first)
-            for (std::size_t k = 1; k <= 4 && peak; ++k)
-                peak = !(i >= k && r[i - k] >= r[i]) && !(i + k < rows && r[i + k] > r[i]);
-            if (!peak) continue;
-            near.clear();
-            for (std::size_t dist = 5; dist <= 12; ++dist) {
-                if (i >= dist + 4) near.push_back(r[i - dist]);
-                if (i + dist + 4 < rows) near.push_back(r[i + dist]);
-            }
-            double med = 0;
-            if (!near.empty()) {
-                const auto mid = near.begin() + std::ptrdiff_t(near.size() / 2);
-                std::nth_element(near.begin(), mid, near.end());
-                med = *mid;
-            }
-            if (r[i] > fault_c * med) mark[i] = 2;
+        repair_pass(x0, held, sigma[l], a, w);
+        for (int pass = 1; pass < fault_passes; ++pass) {
+            repair_pass(a, none, sigma[l], b, w);
+            std::swap(a, b);
         }
-        // Runs: within the window, 4 anchors on each side.
-        lane_found.clear();
-        for (std::size_t i = 4; i + 4 < rows;) {
-            if (!mark[i]) {
+        // The faults: maximal runs of changed frames.
+        for (std::size_t i = 0; i < rows;) {
+            const auto changed = [&](std::size_t k) {
+                return a[k].w != x0[k].w || a[k].x != x0[k].x || a[k].y != x0[k].y || a[k].z != x0[k].z;
+            };
+            if (!changed(i)) {
                 ++i;
                 continue;
             }
-            std::size_t e = i;
-            bool outlier = false;
-            while (e < rows && mark[e]) outlier |= mark[e++] == 2;
-            const std::size_t m = e - i;
-            if (outlier && m <= fault_max_run && e + 4 <= rows && !mark[i - 1]) {
-                const Q& base = x[i - 1];
-                std::array<double, 8> t;
-                std::array<V, 8> v;
-                for (std::size_t k = 0; k < 4; ++k) {
-                    t[k] = -double(3 - k);
-                    v[k] = log_of(base, x[i - 4 + k]);
-                    t[4 + k] = double(m + 1 + k);
-                    v[4 + k] = log_of(base, x[e + k]);
+            FaultRepair f{l, begin + i, 0, 0};
+            for (; i < rows && changed(i); ++i) {
+                Q y = a[i];
+                if (y.w * x0[i].w + y.x * x0[i].x + y.y * x0[i].y + y.z * x0[i].z < 0) y = {-y.w, -y.x, -y.y, -y.z};
+                f.angle = std::max(f.angle, angle_between(x0[i], y));
+                if (repair) {
+                    const std::size_t at = i * stride + l;
+                    window.plane(0)[at] = T(y.w);
+                    window.plane(1)[at] = T(y.x);
+                    window.plane(2)[at] = T(y.y);
+                    window.plane(3)[at] = T(y.z);
                 }
-                cubic_fit(t, v, m, curve);
-                FaultRepair f{l, begin + i, begin + e - 1, 0};
-                for (std::size_t s = 0; s < m; ++s) {
-                    Q y = mul(base, exp_of(curve[s]));
-                    if (y.w * x[i + s].w + y.x * x[i + s].x + y.y * x[i + s].y + y.z * x[i + s].z < 0)
-                        y = {-y.w, -y.x, -y.y, -y.z};
-                    f.angle = std::max(f.angle, angle_between(x[i + s], y));
-                    if (repair) {
-                        const std::size_t at = (i + s) * stride + l;
-                        window.plane(0)[at] = T(y.w);
-                        window.plane(1)[at] = T(y.x);
-                        window.plane(2)[at] = T(y.y);
-                        window.plane(3)[at] = T(y.z);
-                    }
-                }
-                if (found && f.first >= o0 && f.first < o1) found->push_back(f);
             }
-            i = e;
+            f.last = begin + i - 1;
+            if (found && f.first >= o0 && f.first < o1) found->push_back(f);
         }
     }
     (void)frames;

@@ -1,18 +1,17 @@
 #pragma once
 // Fault detection and repair before the threshold denoiser (docs/method.md "Faults"): capture
-// glitches (a joint turned for a frame or two, runs of held or identity frames) found from the
-// finest-scale prediction residual against the lane's robust noise estimate, and each replaced by a
-// smooth curve through its good neighbours.
+// glitches (a joint turned for a frame or two, runs of held or identity frames) found against the
+// lane's robust noise estimate, each replaced by a smooth curve through its good neighbours.
 //
-// Per lane and frame t (2 <= t < frames - 2): r_t = |linear prediction of x_t from x_{t-2}, x_{t-1},
-// x_{t+1}, x_{t+2}| in the tangent space at x_t (the cubic interpolation weights -1/6, 4/6, 4/6, -1/6:
-// exact for motion up to cubic in time; under noise of sigma per axis r_t is sigma * sqrt(70/36) times
-// a chi(3) variable). t is an outlier when r_t > max(k sigma sqrt(70/36), c M_t), M_t the median of
-// r over the frames 3 to 8 away (the local motion the predictor does not follow; a fault's own
-// residuals reach 2 frames). A frame equal to the one before (held) or the identity is a suspect. A
-// fault is a maximal run of outliers and suspects of at most fault_max_run frames holding an outlier,
-// its 4 frames on each side inside the clip; it is replaced by the least-squares cubic (tangent space
-// at the frame before it) through those 8 frames.
+// Per lane and frame t: s_t = the eighth difference of the neighbours' rotation vectors in the
+// tangent space at x_t, / 70 (a one-frame excursion e gives s_t = e; motion of degree <= 7 gives 0;
+// noise of sigma per axis gives 1.621 sigma per axis). t is an outlier when |s_t| is the largest
+// within 4 frames and above both fault_k * 1.621 sigma and fault_c times the median of |s| 5 to 12
+// frames away. Frames equal to the one before (held) or the identity are suspects. A run of
+// outliers and suspects (at most fault_max_run frames, holding an outlier or two suspects) is a
+// fault when a frame of it lies off the least-squares cubic through its anchors (the nearest 4
+// frames on each side within 8 that are none of these) by more than fault_a times max(sigma, the
+// anchors' own misfit) per axis; repair writes that cubic. Two passes (fault_passes).
 // Every decision and repair of frame t reads frames t - fault_radius .. t + fault_radius only, so a
 // window repairs its frames that far from its edges as the whole signal does (bitwise).
 
@@ -24,13 +23,17 @@
 
 namespace qlift {
 
+/// The longest run of frames repaired as one fault.
 inline constexpr std::size_t fault_max_run = 16;
-/// The outlier threshold in noise deviations (a chi(3) tail of about 1e-6 per sample) and in local
-/// motion medians.
-inline constexpr double fault_k = 5.5, fault_c = 3.0;
-/// Frames a frame's decision and repair read on each side: the median's 8, a run's length plus one,
-/// its 4 anchors.
-inline constexpr std::size_t fault_radius = 16 + fault_max_run + 1 + 4;
+/// The outlier threshold in noise deviations of s_t, in local medians of |s|, and the run test's
+/// in noise or anchor misfit deviations per axis (bench/quality's fault cases and clean clips).
+inline constexpr double fault_k = 12, fault_c = 5, fault_a = 5;
+/// Passes of detection and repair (the second finds the faults the first's hid: a spike beside a
+/// larger one, faults among a repair's anchors).
+inline constexpr int fault_passes = 2;
+/// Frames a frame's decision and repair read on each side, per pass: a run's length plus one, its
+/// anchors within 8, and the marks' own reach (the median's 12 frames of statistics, each 4 more).
+inline constexpr std::size_t fault_radius = fault_passes * (16 + fault_max_run + 1 + 8);
 
 /// Finds the faults of `window` (rows: clip frames [begin, begin + window.frames()) of a clip of
 /// `frames` frames; sigma per lane) and, if `repair`, writes their repairs into it. Appends to
