@@ -100,8 +100,8 @@ struct Scratch {
 };
 
 // One pass over a lane's frames x (in the tangent-space statistic's terms of faults.hpp): the
-// faults' frames of x replaced in y (y = x elsewhere). The first pass's own held and identity
-// suspects are taken from `held` (they are no longer visible once a pass has repaired them).
+// faults' frames of x replaced in y (y = x elsewhere). The held and identity suspects are the
+// input's (`held`: no longer visible once a pass has repaired them).
 void repair_pass(const std::vector<Q>& x, const std::vector<unsigned char>& held, double sigma, std::vector<Q>& y,
                  Scratch& w) {
     const std::size_t rows = x.size();
@@ -189,7 +189,7 @@ void find_faults(QuatPlanes<T>& window, std::size_t begin, std::size_t frames, c
     if (rows < 2 * 4 + 1) return;
     Scratch w;
     std::vector<Q> x0(rows), a, b;
-    std::vector<unsigned char> held(rows), none(rows, 0);
+    std::vector<unsigned char> held(rows);
     for (std::size_t l = 0; l < window.lanes(); ++l) {
         for (std::size_t i = 0; i < rows; ++i)
             x0[i] = {double(window.plane(0)[i * stride + l]), double(window.plane(1)[i * stride + l]),
@@ -200,8 +200,15 @@ void find_faults(QuatPlanes<T>& window, std::size_t begin, std::size_t frames, c
             held[i] = (i > 0 && q.w == p.w && q.x == p.x && q.y == p.y && q.z == p.z) || (q.x == 0 && q.y == 0 && q.z == 0);
         }
         repair_pass(x0, held, sigma[l], a, w);
-        for (int pass = 1; pass < fault_passes; ++pass) {
-            repair_pass(a, none, sigma[l], b, w);
+        const auto same = [](const std::vector<Q>& p, const std::vector<Q>& q) {
+            for (std::size_t i = 0; i < p.size(); ++i)
+                if (p[i].w != q[i].w || p[i].x != q[i].x || p[i].y != q[i].y || p[i].z != q[i].z) return false;
+            return true;
+        };
+        // Every pass has the input's suspects (a repaired held run lies on its curve: left as it is), so
+        // a pass that changed nothing is the last: the next would see the same frames.
+        for (int pass = 1; pass < fault_passes && !same(a, x0); ++pass) {
+            repair_pass(a, held, sigma[l], b, w);
             std::swap(a, b);
         }
         // The faults: maximal runs of changed frames.
