@@ -220,6 +220,42 @@ def cli_error(*args):
     return r.returncode, r.stderr.strip()
 
 
+def test_faults_bitwise_the_cli_and_its_report(tmp_path):
+    """faults=: the CLI's --faults and --report; detect changes nothing; a planted spike is found."""
+    clip = "louise"
+    src = tmp_path / "in.h5"
+    run_cli("import", os.path.join(DATA, clip + ".bvh"), src)
+    q = qlift.open(src).rotations(clip)[:1200].copy()
+    turn = np.array([np.cos(np.radians(15)), np.sin(np.radians(15)), 0, 0], np.float32)  # 30 deg about x
+    w, x, y, z = q[600, 3]
+    tw, tx, ty, tz = turn
+    q[600, 3] = [w * tw - x * tx, w * tx + x * tw, y * tw + z * tx, z * tw - y * tx]
+    with qlift.open(tmp_path / "spike.h5", "w") as a:
+        a.add_clip(clip, q, 100.0)
+    rep = run_cli("denoise", tmp_path / "spike.h5", tmp_path / "rep.h5", "--report", tmp_path / "rep.csv").stdout
+    run_cli("denoise", tmp_path / "spike.h5", tmp_path / "off.h5", "--faults", "off")
+    mine, report = qlift.denoise(q, arch=ARCH, return_report=True)
+    assert np.array_equal(mine, qlift.open(tmp_path / "rep.h5").rotations(clip))
+    off = qlift.denoise(q, faults="off", arch=ARCH)
+    assert np.array_equal(off, qlift.open(tmp_path / "off.h5").rotations(clip))
+    detect, dr = qlift.denoise(q, faults="detect", arch=ARCH, return_report=True)
+    assert np.array_equal(detect, off)
+    assert dr["faults"] == report["faults"]
+    spike = [f for f in report["faults"] if f["joint"] == 3 and f["first"] <= 600 <= f["last"]]
+    assert len(spike) == 1 and abs(np.degrees(spike[0]["angle"]) - 30) < 3, report["faults"]
+    # The repair lands near the frame's neighbours, the fault-free denoise does not.
+    assert rotation_distance(mine[600, 3], mine[599, 3]) < np.radians(3)
+    assert rotation_distance(off[600, 3], off[599, 3]) > np.radians(10)
+    rows = open(tmp_path / "rep.csv").read().splitlines()
+    assert rows[0] == "clip,joint,first_frame,last_frame,frames,angle_deg"
+    assert len(rows) - 1 == len(report["faults"])
+    assert f"faults: {report['fault_samples']} sample" in rep
+    with pytest.raises(ValueError, match="faults"):
+        qlift.denoise(q, levels=3, zero=1, faults="repair")
+    with pytest.raises(ValueError, match="faults"):
+        qlift.denoise(q, faults="fix")
+
+
 @pytest.mark.parametrize("precision", ["float", "double"])
 def test_threshold_methods_bitwise_the_cli(tmp_path, precision):
     clip = "cmu_131_03"
