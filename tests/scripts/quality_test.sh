@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # ctest smoke test of bench/quality --quick (tests/data, 600 frames, sigma 0.5 and 2): the table and
-# the plot are written, and the automatic default beats the noisy input on every clip by 20%.
+# the plot are written, and the automatic default beats the noisy input on every clip by 20%, and
+# the same denoiser without fault repair by 10% on the spike and identity-run cases.
 #   tests/scripts/quality_test.sh PATH/TO/qlift
 # Exits 77 (ctest: skipped) when Debian's python3-numpy/scipy/pywt/h5py/matplotlib are missing.
 set -euo pipefail
@@ -30,4 +31,17 @@ for s in auto:
         # (the first and last frames alone are not asserted: the default does not yet always beat the
         # noisy input there; docs/benchmarks.md "Denoising quality" reports how often)
 print("quality_test: ok")
+PY
+# The fault cases: on every clip the default (faults repaired) beats the same denoiser without the
+# repair where spikes are large, and repairs something.
+/usr/bin/python3 - "$tmp/quality_faults.json" <<'PY'
+import json, sys
+d = json.load(open(sys.argv[1]))
+m = d["methods"]
+auto, off = m["qlift default (automatic)"], m["qlift automatic, --faults off"]
+for case in ("spikes 20° 1%", "spikes 45° 2%", "identity runs 3-10"):
+    for clip, f in auto[case].items():
+        assert f["mean"] < 0.9 * off[case][clip]["mean"], (case, clip, f["mean"], off[case][clip]["mean"])
+        assert d["repaired"][case][clip] > 0, (case, clip)
+print("quality_test: faults ok")
 PY
