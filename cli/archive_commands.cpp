@@ -316,8 +316,10 @@ RegisteredCommand add_denoise_command(CLI::App& app) {
         const bool zero = cmd->count("--zero") > 0;
         if (zero && !den->threshold.empty()) return "--zero and --threshold: give one of them";
         if (zero && !den->levels_given) return "--levels is required with --zero";
-        for (const char* o : {"--rule", "--tau", "--shifts", "--faults", "--report"})
+        for (const char* o : {"--rule", "--tau", "--shifts", "--report"})
             if (zero && cmd->count(o)) return std::string(o) + ": not with --zero (it applies to thresholds)";
+        if (zero && cmd->count("--faults") && den->faults != "off")
+            return "--faults " + den->faults + ": not with --zero (it applies to thresholds)";
         if (cmd->count("--rule") && cmd->count("--tau")) return "--tau and --rule: give one of them";
         if (!zero) den->zero = -1;
         if (cmd->count("--report") && den->faults == "off") return "--report: not with --faults off";
