@@ -95,6 +95,7 @@ constexpr double kSpike[5] = {70, -56, 28, -8, 1};
 const double kSpikeGain = std::sqrt(12870.0) / 70;
 
 struct Scratch {
+    std::vector<V> pair;
     std::vector<double> r, near;
     std::vector<unsigned char> mark;
 };
@@ -110,12 +111,18 @@ void repair_pass(const std::vector<Q>& x, const std::vector<unsigned char>& held
     std::vector<unsigned char>& mark = w.mark;
     r.assign(rows, 0.0);
     mark.assign(rows, 0);
-    // The spike statistic (0 where 4 neighbours on each side are not in the window and clip).
+    // The spike statistic (0 where 4 neighbours on each side are not in the window and clip). Each
+    // pair's relative rotation once: log(x_{i+k}^-1 x_i) = -log(x_i^-1 x_{i+k}).
+    std::vector<V>& pair = w.pair;  // [4 i + k - 1] = log(x_i^-1 x_{i+k}), k = 1 .. 4
+    pair.assign(4 * rows, V{0, 0, 0});
+    for (std::size_t i = 0; i < rows; ++i)
+        for (std::size_t k = 1; k <= 4 && i + k < rows; ++k) pair[4 * i + k - 1] = log_of(x[i], x[i + k]);
     for (std::size_t i = 4; i + 4 < rows; ++i) {
         V sum{0, 0, 0};
         for (std::size_t k = 1; k <= 4; ++k) {
-            const V a = log_of(x[i], x[i - k]), b = log_of(x[i], x[i + k]);
-            for (int c = 0; c < 3; ++c) sum[c] += kSpike[k] * (a[c] + b[c]);
+            const V& a = pair[4 * (i - k) + k - 1];
+            const V& b = pair[4 * i + k - 1];
+            for (int c = 0; c < 3; ++c) sum[c] += kSpike[k] * (b[c] - a[c]);
         }
         r[i] = std::sqrt(sum[0] * sum[0] + sum[1] * sum[1] + sum[2] * sum[2]) / 70;
     }
