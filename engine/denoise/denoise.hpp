@@ -3,7 +3,8 @@
 // angle by a threshold chosen per joint (lane) and per level from the data, reconstruct, and
 // average over several shifts of the signal (cycle spinning) with a rotation mean.
 //
-// Pipeline for a signal of n frames and L levels:
+// Pipeline for a signal of n frames and L levels (with ThresholdOptions::faults repair, the input of
+// steps 1-6 is first repaired of capture faults from step 3's noise estimate: faults.hpp):
 //  1. Boundary: the signal is extended by P = min(n - 1, 2^(L+1)) frames at each end (P + shifts - 1
 //     after the end), so that the scheme's own boundary rules meet no jump: where the frames nearest
 //     an end lie on a straight line within the noise (a least-squares line through the nearest 32,
