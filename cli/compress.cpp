@@ -29,18 +29,6 @@ CLI::Validator finite_positive(const char* what) {
         what, "finite positive");
 }
 
-/// Centimetres per unit: cm 1, mm 0.1, m 100, in 2.54, or a finite factor > 0; nullopt otherwise.
-std::optional<double> unit_cm(const std::string& s) {
-    if (s == "cm") return 1.0;
-    if (s == "mm") return 0.1;
-    if (s == "m") return 100.0;
-    if (s == "in") return 2.54;
-    char* end = nullptr;
-    const double v = std::strtod(s.c_str(), &end);
-    if (s.empty() || end == s.c_str() || *end != '\0' || !std::isfinite(v) || v <= 0) return std::nullopt;
-    return v;
-}
-
 std::string bytes_text(double b) {
     char buf[32];
     if (b < 1e3) std::snprintf(buf, sizeof buf, "%.0f B", b);

@@ -437,6 +437,16 @@ std::optional<BvhChannel> parse_channel_name(std::string_view s) noexcept {
     return std::nullopt;
 }
 
+std::uint8_t position_axes(const std::vector<BvhChannel>& channels) noexcept {
+    std::uint8_t axes = 0;
+    for (const BvhChannel c : channels) {
+        if (c == BvhChannel::Xposition) axes |= 1;
+        if (c == BvhChannel::Yposition) axes |= 2;
+        if (c == BvhChannel::Zposition) axes |= 4;
+    }
+    return axes;
+}
+
 std::size_t BvhMotion::channel_count() const noexcept {
     std::size_t n = 0;
     for (const BvhJoint& j : joints) n += j.channels.size();

@@ -23,6 +23,9 @@ enum class BvhChannel : std::uint8_t { Xposition, Yposition, Zposition, Xrotatio
 std::string_view channel_name(BvhChannel c) noexcept;
 /// Parses a channel name; std::nullopt for anything else.
 std::optional<BvhChannel> parse_channel_name(std::string_view s) noexcept;
+/// The position components a joint's channels give: bit 0 Xposition, bit 1 Yposition, bit 2
+/// Zposition (the clip codec's Skeleton::position_axes: those replace the offset's components).
+std::uint8_t position_axes(const std::vector<BvhChannel>& channels) noexcept;
 
 struct BvhJoint {
     std::string name;

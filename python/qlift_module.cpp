@@ -684,11 +684,9 @@ PYBIND11_MODULE(qlift, m) {
               j.bound.max_angle_deg = max_angle.value_or(0);
               if (py::isinstance<py::str>(unit)) {
                   const std::string u = unit.cast<std::string>();
-                  if (u == "cm") j.bound.unit_cm = 1;
-                  else if (u == "mm") j.bound.unit_cm = 0.1;
-                  else if (u == "m") j.bound.unit_cm = 100;
-                  else if (u == "in") j.bound.unit_cm = 2.54;
-                  else throw qlift::InputError("unit: unknown unit '" + u + "' (expected cm, mm, m, in or a number of cm)");
+                  const std::optional<double> cm = qlift::unit_cm(u);
+                  if (!cm) throw qlift::InputError("unit: unknown unit '" + u + "' (expected cm, mm, m, in or a number of cm)");
+                  j.bound.unit_cm = *cm;
               } else {
                   j.bound.unit_cm = unit.cast<double>();
               }

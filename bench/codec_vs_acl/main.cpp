@@ -98,13 +98,7 @@ Clip load_clip(const std::string& path, double unit_cm, std::size_t max_frames) 
     for (const auto& j : m.joints) {
         c.parents.push_back(j.parent);
         c.offsets.push_back({f32(j.offset[0]), f32(j.offset[1]), f32(j.offset[2])});
-        std::uint8_t axes = 0;
-        for (const auto ch : j.channels) {
-            if (ch == qlift::io::BvhChannel::Xposition) axes |= 1;
-            if (ch == qlift::io::BvhChannel::Yposition) axes |= 2;
-            if (ch == qlift::io::BvhChannel::Zposition) axes |= 4;
-        }
-        c.position_axes.push_back(axes);
+        c.position_axes.push_back(qlift::io::position_axes(j.channels));
     }
     c.rotations.resize(c.frames * c.joints * 4);
     qlift::io::bvh_rotations(m, 0, c.frames, nullptr, c.rotations.data());

@@ -1,5 +1,8 @@
 #include "engine/api/clip_codec.hpp"
 
+#include <cmath>
+#include <cstdlib>
+
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
@@ -13,19 +16,29 @@
 namespace qlift {
 namespace {
 
-std::uint8_t position_axes(const std::vector<std::string>& channels) {
-    std::uint8_t axes = 0;
-    for (const auto& c : channels) {
+std::uint8_t position_axes(const std::vector<std::string>& names) {
+    std::vector<io::BvhChannel> channels;
+    for (const auto& c : names) {
         const auto ch = io::parse_channel_name(c);
         if (!ch) throw InputError("channels: unknown channel '" + c + "' (expected Xposition, ..., Zrotation)");
-        if (*ch == io::BvhChannel::Xposition) axes |= 1;
-        if (*ch == io::BvhChannel::Yposition) axes |= 2;
-        if (*ch == io::BvhChannel::Zposition) axes |= 4;
+        channels.push_back(*ch);
     }
-    return axes;
+    return io::position_axes(channels);
 }
 
 }  // namespace
+
+std::optional<double> unit_cm(std::string_view name) {
+    if (name == "cm") return 1.0;
+    if (name == "mm") return 0.1;
+    if (name == "m") return 100.0;
+    if (name == "in") return 2.54;
+    const std::string s(name);
+    char* end = nullptr;
+    const double v = std::strtod(s.c_str(), &end);
+    if (s.empty() || end == s.c_str() || *end != '\0' || !std::isfinite(v) || v <= 0) return std::nullopt;
+    return v;
+}
 
 std::vector<std::uint8_t> compress_clip(const ClipToCompress& clip, const ClipBound& bound, int threads,
                                         ClipCodecStats* stats, std::size_t block_frames) {

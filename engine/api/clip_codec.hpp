@@ -9,8 +9,10 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <optional>
 #include <span>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace qlift {
@@ -30,6 +32,10 @@ struct ClipBound {
     /// data without a meaningful skeleton.
     double max_angle_deg = 0;
 };
+
+/// Centimetres per unit named cm, mm, m or in, or given as a finite number > 0 (cm per unit);
+/// std::nullopt for anything else. The one reading of --unit and Python's unit=.
+std::optional<double> unit_cm(std::string_view name);
 
 /// A clip to compress, in the layout read_bvh gives (engine/api/archives.hpp: BvhClip).
 struct ClipToCompress {

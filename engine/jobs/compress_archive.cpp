@@ -60,9 +60,10 @@ std::vector<std::uint8_t> position_axes(const io::ArchiveReader& in, const std::
     for (std::size_t j = 0; j < joints; ++j) {
         std::istringstream words(lists[j]);
         std::string word;
+        std::vector<io::BvhChannel> channels;
         while (words >> word)
-            if (const auto c = io::parse_channel_name(word); c && io::is_position_channel(*c))
-                axes[j] |= std::uint8_t(1u << unsigned(*c));
+            if (const auto c = io::parse_channel_name(word)) channels.push_back(*c);
+        axes[j] = io::position_axes(channels);
     }
     return axes;
 }

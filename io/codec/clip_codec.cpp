@@ -31,6 +31,7 @@
 #include <cstring>
 #include <limits>
 
+#include "base/unit_norm.hpp"
 #include "io/codec/range_coder.hpp"
 #include "io/codec/shell_error.hpp"
 
@@ -332,11 +333,9 @@ struct Window {
     double* t(std::size_t f) { return &trans[(f - s) * joints * 3]; }
 };
 
-// A joint's local translation: its offset, with the components it has position channels for
-// taken from `trans` ([joints, 3]).
-V3 local_translation(const Skeleton& s, std::size_t j, const double* trans) {
-    double t[3];
-    for (int c = 0; c < 3; ++c) t[c] = (s.position_axes[j] >> c & 1) ? trans[3 * j + c] : s.offsets[j][c];
+// A joint's local translation (io/codec/shell_error.hpp) as a V3.
+V3 local_vector(const Skeleton& s, std::size_t j, const double* trans) {
+    const std::array<double, 3> t = local_translation(s, j, trans);
     return {t[0], t[1], t[2]};
 }
 
@@ -387,7 +386,7 @@ void check_input(const ClipInput& c, const Bound& b) {
     for (std::size_t i = 0; i < n; ++i) {
         const double* q = c.rotations + 4 * i;
         const double n2 = q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3];
-        if (!std::isfinite(n2) || std::abs(std::sqrt(n2) - 1) > 1e-3)
+        if (!std::isfinite(n2) || std::abs(std::sqrt(n2) - 1) > unit_tolerance)
             refuse("frame " + std::to_string(i / c.joints) + ", joint " + std::to_string(i % c.joints) +
                    ": a rotation must be finite and unit within 0.001");
     }
@@ -680,13 +679,13 @@ void encode_frame(const Encoder::Impl& m, const Slot& slot, int scale_index, Blo
                 // inherited: perpendicular to the bone, by the shortest arc).
                 const Q o = p < 0 ? q : mul(orient[std::size_t(p)], q);
                 orient[j] = o;
-                const V3 local = local_translation(m.skeleton, j, t_out);
+                const V3 local = local_vector(m.skeleton, j, t_out);
                 pos_dec[j] = p < 0 ? local : add(pos_dec[std::size_t(p)], rotate(orient_dec[std::size_t(p)], local));
                 Q target = o;
                 const int c = m.only_child[j];
                 if (c >= 0) {
                     const V3 drift = sub(pos_dec[j], {original.p[3 * j], original.p[3 * j + 1], original.p[3 * j + 2]});
-                    const V3 bone = rotate(o, local_translation(m.skeleton, std::size_t(c), t_in));
+                    const V3 bone = rotate(o, local_vector(m.skeleton, std::size_t(c), t_in));
                     target = mul(arc(bone, sub(bone, drift)), o);
                 }
                 q = p < 0 ? target : normalized(conj_mul(orient_dec[std::size_t(p)], target));
@@ -783,21 +782,16 @@ constexpr int first_frame_scale_index = unit_scale_index + 4;
 
 template <class T>
 std::vector<std::uint8_t> encode_block_with(const Encoder::Impl& m, std::size_t block, int scale_index, BlockState& st,
-                                            BlockState& next, EncodeStats& stats) {
+                                            const BlockState* anchor, EncodeStats& stats) {
     const std::size_t J = m.info.joints;
     open_block(m.info, block, st);
+    if (anchor) {
+        const std::size_t e = anchor->win.s;
+        std::copy_n(anchor->win.rot.data(), J * 4, st.win.q(e));
+        std::copy_n(anchor->win.trans.data(), J * 3, st.win.t(e));
+    }
     ObjectPose original, decoded;
     std::vector<std::int64_t> n;
-    if (block + 1 < m.info.blocks) {  // the end anchor, as the next block's decoder gives it
-        open_first(m.info, block + 1, next);
-        std::vector<std::uint8_t> scratch;
-        RangeEncoder rc(scratch);
-        EncodeStats ignored;
-        encode_frame<T>(m, next.plan[0], first_frame_scale_index, next, rc, ignored, original, decoded, n);
-        const std::size_t e = next.win.s;
-        std::copy_n(next.win.q(e), J * 4, st.win.q(e));
-        std::copy_n(next.win.t(e), J * 3, st.win.t(e));
-    }
     std::vector<std::uint8_t> out;
     RangeEncoder rc(out);
     for (const Slot& slot : st.plan)
@@ -811,10 +805,24 @@ std::vector<std::uint8_t> encode_block_with(const Encoder::Impl& m, std::size_t 
 template <class T>
 EncodedBlock encode_block_best(const Encoder::Impl& m, std::size_t block) {
     BlockState st, next;
+    // The end anchor, as the next block's decoder gives it: that block's first frame, coded with
+    // fresh models at a fixed scale, so the same for every try below.
+    const bool anchored = block + 1 < m.info.blocks;
+    if (anchored) {
+        open_first(m.info, block + 1, next);
+        std::vector<std::uint8_t> scratch;
+        RangeEncoder rc(scratch);
+        EncodeStats ignored;
+        ObjectPose original, decoded;
+        std::vector<std::int64_t> n;
+        encode_frame<T>(m, next.plan[0], first_frame_scale_index, next, rc, ignored, original, decoded, n);
+    }
     // Rate control: the scale index with the fewest bytes, by a descent from the bound's own
     // steps (unit_scale_index) towards coarser or finer ones, whichever gains; each try a full
     // closed-loop encode of the block.
-    auto attempt = [&](int index, EncodeStats& stats) { return encode_block_with<T>(m, block, index, st, next, stats); };
+    auto attempt = [&](int index, EncodeStats& stats) {
+        return encode_block_with<T>(m, block, index, st, anchored ? &next : nullptr, stats);
+    };
     EncodedBlock best;
     int best_index = unit_scale_index;
     best.bytes = attempt(best_index, best.stats);
@@ -1011,7 +1019,7 @@ void decode_frame(const DecodeContext& d, const Slot& slot, int scale_index, Blo
                 q_out[4 * j + c] = v;
                 n2 += v * v;
             }
-            if (!(std::abs(std::sqrt(n2) - 1) <= 1e-3)) refuse("a verbatim rotation in the stream is not unit within 0.001");
+            if (!(std::abs(std::sqrt(n2) - 1) <= unit_tolerance)) refuse("a verbatim rotation in the stream is not unit within 0.001");
             for (int c = 0; c < 3; ++c) {
                 t_out[3 * j + c] = 0;
                 if (!(axes[j] >> c & 1)) continue;

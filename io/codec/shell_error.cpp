@@ -17,15 +17,13 @@ void object_pose(const Skeleton& s, const double* rot, const double* trans, Obje
         const double l[9] = {1 - 2 * (y * y + z * z), 2 * (x * y - w * z),     2 * (x * z + w * y),
                              2 * (x * y + w * z),     1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
                              2 * (x * z - w * y),     2 * (y * z + w * x),     1 - 2 * (x * x + y * y)};
-        double t[3];
-        for (int c = 0; c < 3; ++c)
-            t[c] = (s.position_axes[j] >> c & 1) && trans ? trans[3 * j + c] : s.offsets[j][c];
+        const std::array<double, 3> t = local_translation(s, j, trans);
         double* m = &out.m[9 * j];
         double* p = &out.p[3 * j];
         const int parent = s.parents[j];
         if (parent < 0) {
             std::copy(l, l + 9, m);
-            std::copy(t, t + 3, p);
+            std::copy(t.begin(), t.end(), p);
             continue;
         }
         const double* pm = &out.m[9 * std::size_t(parent)];

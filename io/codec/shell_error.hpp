@@ -6,6 +6,7 @@
 // local transform is its rotation and its local translation (the offset, with the components it
 // has position channels for replaced by them: io/codec/clip_codec.hpp, Skeleton).
 
+#include <array>
 #include <cstddef>
 #include <vector>
 
@@ -18,6 +19,16 @@ namespace qlift::io::codec {
 struct ObjectPose {
     std::vector<double> m, p;
 };
+
+/// Joint j's local translation: its offset, with the components it has position channels for
+/// (s.position_axes) taken from `trans` ([joints, 3]; nullptr: the offset alone).
+inline std::array<double, 3> local_translation(const Skeleton& s, std::size_t j, const double* trans) noexcept {
+    std::array<double, 3> t = s.offsets[j];
+    if (trans)
+        for (int c = 0; c < 3; ++c)
+            if (s.position_axes[j] >> c & 1) t[std::size_t(c)] = trans[3 * j + std::size_t(c)];
+    return t;
+}
 
 /// Frame `rot` ([joints, 4], normalized here) and `trans` ([joints, 3] or nullptr: zero) of a
 /// clip with skeleton `s`, in object space.

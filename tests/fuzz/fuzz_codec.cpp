@@ -8,6 +8,7 @@
 // rotations unit within 0.001 (a violation aborts).
 
 #include "io/codec/clip_codec.hpp"
+#include "base/unit_norm.hpp"
 
 #include <libdeflate.h>
 
@@ -74,7 +75,7 @@ bool decode(const std::vector<std::uint8_t>& s) {
             for (std::size_t i = 0; i < q.size(); i += 4) {
                 const double n2 = double(q[i]) * q[i] + double(q[i + 1]) * q[i + 1] + double(q[i + 2]) * q[i + 2] +
                                   double(q[i + 3]) * q[i + 3];
-                if (!(std::abs(std::sqrt(n2) - 1) <= 1e-3)) violated("a decoded rotation is not unit");
+                if (!(std::abs(std::sqrt(n2) - 1) <= qlift::unit_tolerance)) violated("a decoded rotation is not unit");
             }
             for (double v : t)
                 if (!std::isfinite(v)) violated("a decoded translation is not finite");

@@ -42,13 +42,7 @@ Clip load(const std::string& file, double unit) {
     for (const auto& j : m.joints) {
         c.skeleton.parents.push_back(j.parent);
         c.skeleton.offsets.push_back(j.offset);
-        std::uint8_t axes = 0;
-        for (auto ch : j.channels) {
-            if (ch == BvhChannel::Xposition) axes |= 1;
-            if (ch == BvhChannel::Yposition) axes |= 2;
-            if (ch == BvhChannel::Zposition) axes |= 4;
-        }
-        c.skeleton.position_axes.push_back(axes);
+        c.skeleton.position_axes.push_back(position_axes(j.channels));
     }
     return c;
 }
