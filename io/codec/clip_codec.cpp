@@ -57,7 +57,16 @@ constexpr std::size_t max_header_bytes = std::size_t(1) << 28;  // a reader neve
 // 2^(-k/4) for k = 0..3, then scaled by powers of two: the same doubles everywhere.
 constexpr double quarter_octave[4] = {1.0, 0x1.ae89f995ad3adp-1, 0x1.6a09e667f3bcdp-1, 0x1.306fe0a31b715p-1};
 constexpr int unit_scale_index = 16;  // scale 1: the steps the bound gives one joint alone
-double scale_of(int index) { return std::ldexp(quarter_octave[index & 3], unit_scale_index / 4 - (index >> 2)); }
+constexpr int scale_count = 128;  // every index + shift a stream can name (max_scale_index + max_shift + 1 fits)
+double scale_by_ldexp(int index) { return std::ldexp(quarter_octave[index & 3], unit_scale_index / 4 - (index >> 2)); }
+struct ScaleTable {
+    double v[scale_count];
+    ScaleTable() {
+        for (int i = 0; i < scale_count; ++i) v[i] = scale_by_ldexp(i);
+    }
+};
+const ScaleTable scale_table;
+double scale_of(int index) { return index < scale_count ? scale_table.v[index] : scale_by_ldexp(index); }
 
 std::uint32_t crc32(const std::uint8_t* p, std::size_t n) { return libdeflate_crc32(0, p, n); }
 
@@ -519,8 +528,9 @@ struct BlockState {
     Window win;
     std::vector<std::int64_t> activity;  // [levels_ctx][joints][6]: the last magnitude coded
     ModelsLease models;
-    std::vector<Q> orient, orient_dec;  // encoder's scratch
-    std::vector<V3> pos_dec;
+    std::vector<Q> orient, orient_dec, pred, input;  // encoder's scratch
+    std::vector<V3> pos_dec, bone;
+    std::vector<double> pred_t;
     int shift_hint = 0;
     double max_tan_half = 0;  // encoder's statistics
     void reset(std::size_t joints) {
@@ -605,15 +615,20 @@ void open_first(const StreamInfo& info, std::size_t block, BlockState& st) {
     st.reset(info.joints);
 }
 
-// Makes the window of block `block`: frames [s, e], e the end anchor.
+// Makes the window of block `block`: frames [s, e], e the end anchor. The plan is kept when it
+// is already the block's (the encoder's rate control codes a block several times). Decoded
+// values are not cleared: the plan writes every frame before any prediction reads it. The
+// magnitudes are, since the context of a midpoint reads those of the frames it lies between,
+// and a block's first frame and its end anchor have none.
 void open_block(const StreamInfo& info, std::size_t block, BlockState& st) {
     const std::size_t s = block * info.block_frames;
     const std::size_t e = std::min(info.frames - 1, s + info.block_frames);
-    st.plan = plan_block(info.frames, info.block_frames, block);
+    if (st.plan.empty() || st.plan.front().frame != s || st.win.joints != info.joints)
+        st.plan = plan_block(info.frames, info.block_frames, block);
     st.win.s = s;
     st.win.joints = info.joints;
-    st.win.rot.assign((e - s + 1) * info.joints * 4, 0.0);
-    st.win.trans.assign((e - s + 1) * info.joints * 3, 0.0);
+    st.win.rot.resize((e - s + 1) * info.joints * 4);
+    st.win.trans.resize((e - s + 1) * info.joints * 3);
     st.win.mags.assign((e - s + 1) * info.joints * 6, 0);
     st.reset(info.joints);
 }
@@ -628,14 +643,13 @@ namespace {
 // with finer steps until it holds (or stores it verbatim). rc may be a scratch coder.
 template <class T>
 void encode_frame(const Encoder::Impl& m, const Slot& slot, int scale_index, BlockState& st, RangeEncoder& rc,
-                  EncodeStats& stats, ObjectPose& original, ObjectPose& decoded, std::vector<std::int64_t>& n) {
+                  EncodeStats& stats, const ObjectPose& original, ObjectPose& decoded, std::vector<std::int64_t>& n) {
     const std::size_t J = m.info.joints;
     const auto& axes = m.info.position_axes;
     const bool shell = m.info.bound.kind == Bound::Kind::shell;
     const std::size_t f = slot.frame;
     const double* q_in = m.clip.rotations + f * J * 4;
     const double* t_in = m.clip.translations ? m.clip.translations + f * J * 3 : nullptr;
-    if (shell) object_pose(m.skeleton, q_in, t_in, original);
     double* q_out = st.win.q(f);
     double* t_out = st.win.t(f);
     n.resize(J * 6);
@@ -645,6 +659,32 @@ void encode_frame(const Encoder::Impl& m, const Slot& slot, int scale_index, Blo
     orient.resize(J);
     orient_dec.resize(J);
     pos_dec.resize(J);
+    // What does not depend on the steps, once for every shift tried: the predictions and the
+    // normalized input.
+    std::vector<Q>& pred_of = st.pred;
+    std::vector<Q>& input = st.input;
+    std::vector<double>& pred_t = st.pred_t;
+    pred_of.resize(J);
+    input.resize(J);
+    pred_t.assign(J * 3, 0.0);
+    for (std::size_t j = 0; j < J; ++j) {
+        pred_of[j] = predicted_rotation(st.win, slot, j);
+        input[j] = normalized({q_in[4 * j], q_in[4 * j + 1], q_in[4 * j + 2], q_in[4 * j + 3]});
+        for (int c = 0; c < 3; ++c)
+            if (axes[j] >> c & 1) pred_t[3 * j + c] = predicted_translation(st.win, slot, j, c);
+    }
+    std::vector<V3>& bone = st.bone;  // shell: a joint's one child's original bone in object space
+    if (shell) {
+        decoded.m.resize(J * 9);
+        decoded.p.resize(J * 3);
+        bone.resize(J);
+        for (std::size_t j = 0; j < J; ++j) {
+            const int p = m.skeleton.parents[j];
+            orient[j] = p < 0 ? input[j] : mul(orient[std::size_t(p)], input[j]);
+            const int c = m.only_child[j];
+            if (c >= 0) bone[j] = rotate(orient[j], local_vector(m.skeleton, std::size_t(c), t_in));
+        }
+    }
     // The search for the coarsest steps that keep the bound starts a little below the previous
     // frame's (the encoder's choice only: the decoder reads the shift as coded).
     int shift = std::max(0, st.shift_hint - 2);
@@ -656,20 +696,24 @@ void encode_frame(const Encoder::Impl& m, const Slot& slot, int scale_index, Blo
             break;
         }
         bool representable = true;
-        for (std::size_t j = 0; j < J && representable; ++j) {
+        // The bound is checked joint by joint as each is decided (its ancestors' are by then):
+        // a shift that fails stops at the first joint it fails on.
+        bool holds = true;
+        worst = 0;
+        for (std::size_t j = 0; j < J && representable && holds; ++j) {
             const double ht = scale_of(scale_index + shift) * m.steps.translation;
             for (int c = 0; c < 3; ++c) {
                 n[6 * j + 3 + c] = 0;
                 t_out[3 * j + c] = 0;
                 if (!(axes[j] >> c & 1)) continue;
-                const double p = predicted_translation(st.win, slot, j, c);
+                const double p = pred_t[3 * j + c];
                 const double k = std::nearbyint((t_in[3 * j + c] - p) / ht);
                 if (!(std::abs(k) < 0x1p46)) representable = false;
                 n[6 * j + 3 + c] = representable ? std::int64_t(k) : 0;
                 t_out[3 * j + c] = p + double(n[6 * j + 3 + c]) * ht;
             }
-            const Q pred = predicted_rotation(st.win, slot, j);
-            Q q = normalized({q_in[4 * j], q_in[4 * j + 1], q_in[4 * j + 2], q_in[4 * j + 3]});
+            const Q pred = pred_of[j];
+            Q q = input[j];
             const int p = shell ? m.skeleton.parents[j] : -1;
             if (shell) {
                 // The target: the local rotation that restores the joint's original object-space
@@ -677,16 +721,14 @@ void encode_frame(const Encoder::Impl& m, const Slot& slot, int scale_index, Blo
                 // joint with one child, turned further so that the child's decoded position
                 // comes back to its original place (cancelling the position error the joint
                 // inherited: perpendicular to the bone, by the shortest arc).
-                const Q o = p < 0 ? q : mul(orient[std::size_t(p)], q);
-                orient[j] = o;
+                const Q& o = orient[j];
                 const V3 local = local_vector(m.skeleton, j, t_out);
                 pos_dec[j] = p < 0 ? local : add(pos_dec[std::size_t(p)], rotate(orient_dec[std::size_t(p)], local));
                 Q target = o;
                 const int c = m.only_child[j];
                 if (c >= 0) {
                     const V3 drift = sub(pos_dec[j], {original.p[3 * j], original.p[3 * j + 1], original.p[3 * j + 2]});
-                    const V3 bone = rotate(o, local_vector(m.skeleton, std::size_t(c), t_in));
-                    target = mul(arc(bone, sub(bone, drift)), o);
+                    target = mul(arc(bone[j], sub(bone[j], drift)), o);
                 }
                 q = p < 0 ? target : normalized(conj_mul(orient_dec[std::size_t(p)], target));
             }
@@ -704,23 +746,16 @@ void encode_frame(const Encoder::Impl& m, const Slot& slot, int scale_index, Blo
                 n[6 * j + k] = representable ? std::int64_t(i) : 0;
             }
             decoded_rotation<T>(pred, &n[6 * j], js, scale, q_out + 4 * j);
+            if (!representable) break;
             if (shell) {
                 const Q d = normalized({q_out[4 * j], q_out[4 * j + 1], q_out[4 * j + 2], q_out[4 * j + 3]});
                 orient_dec[j] = p < 0 ? d : mul(orient_dec[std::size_t(p)], d);
-            }
-        }
-        if (!representable) continue;
-        bool holds = true;  // the bound on this frame, as decoded
-        worst = 0;
-        if (shell) {
-            object_pose(m.skeleton, q_out, t_out, decoded);
-            for (std::size_t j = 0; j < J && holds; ++j) {
+                // The bound on this joint, as decoded.
+                object_pose_of(m.skeleton, j, q_out, t_out, decoded);
                 const double e = vertex_error(original, decoded, j, m.shell_units);
                 worst = std::max(worst, e);
                 holds = e <= m.bound_units;
-            }
-        } else {
-            for (std::size_t j = 0; j < J && holds; ++j) {
+            } else {
                 const Q a{q_in[4 * j], q_in[4 * j + 1], q_in[4 * j + 2], q_in[4 * j + 3]};
                 const Q b{q_out[4 * j], q_out[4 * j + 1], q_out[4 * j + 2], q_out[4 * j + 3]};
                 holds = angle_between(normalized(a), normalized(b)) <= m.bound_units;
@@ -732,7 +767,7 @@ void encode_frame(const Encoder::Impl& m, const Slot& slot, int scale_index, Blo
                     }
             }
         }
-        if (holds) break;
+        if (representable && holds) break;
     }
     // The frame's shift in unary (max_shift + 1: verbatim), then its integers or its values.
     st.shift_hint = exact ? 0 : shift;
@@ -780,9 +815,33 @@ void encode_frame(const Encoder::Impl& m, const Slot& slot, int scale_index, Blo
 // anchor it is) knows its decoded value without knowing this block's rate control.
 constexpr int first_frame_scale_index = unit_scale_index + 4;
 
+// The original object-space poses of a block's frames (shell bound), made once for every rate
+// control try.
+class OriginalPoses {
+public:
+    OriginalPoses(const Encoder::Impl& m, std::size_t first, std::size_t count)
+        : m_(m), first_(first), poses_(count), made_(count, false) {}
+    const ObjectPose& at(std::size_t f) {
+        const std::size_t i = f - first_;
+        if (!made_[i] && m_.info.bound.kind == Bound::Kind::shell) {
+            const std::size_t J = m_.info.joints;
+            object_pose(m_.skeleton, m_.clip.rotations + f * J * 4, m_.clip.translations ? m_.clip.translations + f * J * 3 : nullptr,
+                        poses_[i]);
+            made_[i] = true;
+        }
+        return poses_[i];
+    }
+
+private:
+    const Encoder::Impl& m_;
+    std::size_t first_;
+    std::vector<ObjectPose> poses_;
+    std::vector<bool> made_;
+};
+
 template <class T>
 std::vector<std::uint8_t> encode_block_with(const Encoder::Impl& m, std::size_t block, int scale_index, BlockState& st,
-                                            const BlockState* anchor, EncodeStats& stats) {
+                                            const BlockState* anchor, OriginalPoses& originals, EncodeStats& stats) {
     const std::size_t J = m.info.joints;
     open_block(m.info, block, st);
     if (anchor) {
@@ -790,13 +849,13 @@ std::vector<std::uint8_t> encode_block_with(const Encoder::Impl& m, std::size_t 
         std::copy_n(anchor->win.rot.data(), J * 4, st.win.q(e));
         std::copy_n(anchor->win.trans.data(), J * 3, st.win.t(e));
     }
-    ObjectPose original, decoded;
+    ObjectPose decoded;
     std::vector<std::int64_t> n;
     std::vector<std::uint8_t> out;
     RangeEncoder rc(out);
     for (const Slot& slot : st.plan)
         encode_frame<T>(m, slot, slot.kind == Slot::first ? first_frame_scale_index : scale_index, st, rc, stats,
-                        original, decoded, n);
+                        originals.at(slot.frame), decoded, n);
     stats.max_angle_deg = 2 * std::atan(st.max_tan_half) * (180 / 3.14159265358979323846);
     rc.finish();
     return out;
@@ -813,15 +872,18 @@ EncodedBlock encode_block_best(const Encoder::Impl& m, std::size_t block) {
         std::vector<std::uint8_t> scratch;
         RangeEncoder rc(scratch);
         EncodeStats ignored;
-        ObjectPose original, decoded;
+        OriginalPoses anchor_pose(m, next.plan[0].frame, 1);
+        ObjectPose decoded;
         std::vector<std::int64_t> n;
-        encode_frame<T>(m, next.plan[0], first_frame_scale_index, next, rc, ignored, original, decoded, n);
+        encode_frame<T>(m, next.plan[0], first_frame_scale_index, next, rc, ignored, anchor_pose.at(next.plan[0].frame), decoded, n);
     }
+    const std::size_t s = block * m.info.block_frames;
+    OriginalPoses originals(m, s, std::min(m.info.frames - 1, s + m.info.block_frames) - s + 1);
     // Rate control: the scale index with the fewest bytes, by a descent from the bound's own
     // steps (unit_scale_index) towards coarser or finer ones, whichever gains; each try a full
     // closed-loop encode of the block.
     auto attempt = [&](int index, EncodeStats& stats) {
-        return encode_block_with<T>(m, block, index, st, anchored ? &next : nullptr, stats);
+        return encode_block_with<T>(m, block, index, st, anchored ? &next : nullptr, originals, stats);
     };
     EncodedBlock best;
     int best_index = unit_scale_index;

@@ -7,6 +7,7 @@
 // the caller refuses the block (overrun()). Every loop is bounded by the model's sizes, so
 // arbitrary bytes decode to bounded integers in bounded time.
 
+#include <bit>
 #include <cstddef>
 #include <cstdint>
 #include <vector>
@@ -159,8 +160,7 @@ struct IntModel {
         if (n == 0) return;
         rc.bit(sign, n < 0);
         const std::uint64_t m = std::uint64_t(n < 0 ? -n : n);
-        int bits = 0;  // bit length of m, 1 .. max_bits
-        while (bits < 64 && (m >> bits) != 0) ++bits;
+        const int bits = int(std::bit_width(m));  // 1 .. max_bits
         for (int i = 1; i < bits; ++i) rc.bit(length[at(i - 1)], 1);
         if (bits < max_bits) rc.bit(length[at(bits - 1)], 0);
         if (bits >= 2) {

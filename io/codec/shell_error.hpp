@@ -34,6 +34,10 @@ inline std::array<double, 3> local_translation(const Skeleton& s, std::size_t j,
 /// clip with skeleton `s`, in object space.
 void object_pose(const Skeleton& s, const double* rot, const double* trans, ObjectPose& out);
 
+/// Joint j's entry of object_pose (the same values), given out sized for every joint and its
+/// ancestors' entries already made: a coder that decides joint by joint checks as it goes.
+void object_pose_of(const Skeleton& s, std::size_t j, const double* rot, const double* trans, ObjectPose& out);
+
 /// The largest distance between poses a and b of the three vertices at `shell` along joint j's
 /// local x, y and z axes.
 double vertex_error(const ObjectPose& a, const ObjectPose& b, std::size_t j, double shell) noexcept;
