@@ -16,6 +16,7 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <exception>
 #include <optional>
 #include <system_error>
 #include <utility>
@@ -71,6 +72,109 @@ void check_clip_links(hid_t clip_group, const Where& clip) {
         H5I_type_t kind{};
         (void)open_object(clip_group, name, clip.in(name), kind);
     }
+}
+
+/// Whether a dataset's values live outside its own file's storage: a virtual dataset (a mapping
+/// onto other datasets) or one with external raw storage. H5Ocopy copies both as mappings.
+bool mapped_storage(hid_t dataset, const Where& w) {
+    Handle dcpl = check_id(H5Dget_create_plist(dataset), w, "H5Dget_create_plist");
+    const H5D_layout_t layout = H5Pget_layout(dcpl.get());
+    if (layout < 0) fail_h5(w, "H5Pget_layout");
+    const int external = H5Pget_external_count(dcpl.get());
+    if (external < 0) fail_h5(w, "H5Pget_external_count");
+    return layout == H5D_VIRTUAL || external > 0;
+}
+
+/// The datasets (paths inside the clip, any depth) of a clip as written, whose storage is mapped.
+std::vector<std::string> mapped_datasets(hid_t clip_group, const Where& clip) {
+    struct Found {
+        hid_t group;
+        const Where* clip;
+        std::vector<std::string> paths;
+        std::exception_ptr error;
+    } found{clip_group, &clip, {}, {}};
+    auto cb = [](hid_t, const char* name, const H5L_info_t* info, void* data) -> herr_t {
+        auto* f = static_cast<Found*>(data);
+        try {
+            if (info->type != H5L_TYPE_HARD) return 0;
+            H5I_type_t kind{};
+            const Where w = f->clip->in(name);
+            Handle obj = open_object(f->group, name, w, kind);
+            if (kind == H5I_DATASET && mapped_storage(obj.get(), w)) f->paths.emplace_back(name);
+        } catch (...) {
+            f->error = std::current_exception();
+            return -1;
+        }
+        return 0;
+    };
+    if (H5Lvisit(clip_group, H5_INDEX_NAME, H5_ITER_INC, cb, &found) < 0) {
+        if (found.error) std::rethrow_exception(found.error);
+        fail_h5(clip, "H5Lvisit (listing the datasets of the clip)");
+    }
+    return found.paths;
+}
+
+/// Replaces dataset `path` of the copy (dst_clip) by one that holds the values of the source's
+/// (src_clip, where the mapping resolves): the same type, shape, maximum shape and attributes,
+/// chunked storage, written in slabs of at most 64 MiB along the first dimension.
+void write_as_data(hid_t src_clip, hid_t dst_clip, const std::string& path, const Where& w) {
+    Handle src = open_dataset(src_clip, path, w);
+    Handle type = check_id(H5Dget_type(src.get()), w, "H5Dget_type");
+    Handle space = check_id(H5Dget_space(src.get()), w, "H5Dget_space");
+    const int rank = H5Sget_simple_extent_ndims(space.get());
+    if (rank < 0) fail_h5(w, "H5Sget_simple_extent_ndims");
+    const auto n_dims = static_cast<std::size_t>(rank);
+    std::vector<hsize_t> dims(n_dims), maxdims(n_dims);
+    if (rank > 0 && H5Sget_simple_extent_dims(space.get(), dims.data(), maxdims.data()) < 0)
+        fail_h5(w, "H5Sget_simple_extent_dims");
+    const std::size_t element = H5Tget_size(type.get());
+    if (element == 0) fail_h5(w, "H5Tget_size");
+    Handle dcpl = check_id(H5Pcreate(H5P_DATASET_CREATE), w, "H5Pcreate(dataset create)");
+    std::size_t row_bytes = element;  // of one index of the first dimension
+    for (int i = 1; i < rank; ++i) row_bytes = checked_mul(row_bytes, std::max<std::size_t>(1, std::size_t(dims[std::size_t(i)])), w);
+    if (rank > 0) {
+        // Chunks of about 1 MiB: whole rows, as many as fit (at least one).
+        std::vector<hsize_t> chunk(dims);
+        for (hsize_t& c : chunk) c = std::max<hsize_t>(c, 1);
+        chunk[0] = std::clamp<hsize_t>((std::size_t(1) << 20) / row_bytes, 1, chunk[0]);
+        check(H5Pset_chunk(dcpl.get(), rank, chunk.data()), w, "H5Pset_chunk");
+    }
+    check(H5Ldelete(dst_clip, path.c_str(), H5P_DEFAULT), w, "H5Ldelete (the copied mapping)");
+    Handle dst = check_id(H5Dcreate2(dst_clip, path.c_str(), type.get(), space.get(), H5P_DEFAULT, dcpl.get(), H5P_DEFAULT), w,
+                          "H5Dcreate2");
+    copy_attributes(src.get(), dst.get(), H5_INDEX_NAME, w);
+    const std::size_t rows = rank == 0 ? 1 : std::size_t(dims[0]);
+    const std::size_t step = rank == 0 ? 1 : std::max<std::size_t>(1, (std::size_t(64) << 20) / row_bytes);
+    std::vector<unsigned char> buf;
+    for (std::size_t first = 0; first < rows; first += step) {
+        const std::size_t count = std::min(step, rows - first);
+        buf.assign(checked_mul(count, row_bytes, w), 0);
+        Handle file_space = check_id(H5Scopy(space.get()), w, "H5Scopy");
+        Handle mem_space;
+        if (rank > 0) {
+            std::vector<hsize_t> start(std::size_t(rank), 0), n(dims);
+            start[0] = first;
+            n[0] = count;
+            check(H5Sselect_hyperslab(file_space.get(), H5S_SELECT_SET, start.data(), nullptr, n.data(), nullptr), w,
+                  "H5Sselect_hyperslab");
+            mem_space = check_id(H5Screate_simple(rank, n.data(), nullptr), w, "H5Screate_simple");
+        } else {
+            mem_space = check_id(H5Screate(H5S_SCALAR), w, "H5Screate");
+        }
+        check(H5Dread(src.get(), type.get(), mem_space.get(), file_space.get(), H5P_DEFAULT, buf.data()), w,
+              "H5Dread (through the mapping)");
+        const herr_t wrote = H5Dwrite(dst.get(), type.get(), mem_space.get(), file_space.get(), H5P_DEFAULT, buf.data());
+        if (H5Tdetect_class(type.get(), H5T_VLEN) > 0 || H5Tis_variable_str(type.get()) > 0)
+            reclaim(type.get(), mem_space.get(), buf.data());
+        check(wrote, w, "H5Dwrite");
+    }
+}
+
+/// Every dataset of the copy of a clip whose storage is a mapping, written as data: OUT holds
+/// its values, not a path to files that may be moved or deleted (the mapping's own files are
+/// read, never written).
+void write_mapped_as_data(hid_t src_clip, hid_t dst_clip, const Where& w) {
+    for (const std::string& path : mapped_datasets(dst_clip, w)) write_as_data(src_clip, dst_clip, path, w.in(path));
 }
 }  // namespace
 
@@ -294,17 +398,27 @@ void ArchiveWriter::copy_clip_without(const ArchiveReader& from, const std::stri
     // Links are followed for reading and what they point to is copied as data: the copy holds
     // no soft or external link, so nothing written into it can reach another file (qlift
     // writes only the file it was asked to write). A link that dangles or loops is refused
-    // first, naming it.
+    // first, naming it. The objects a carried dataset's object or region references point to
+    // are copied with it (without that, HDF5 makes them null references), and datasets whose
+    // storage is a mapping are written as data (write_mapped_as_data).
     check_clip_links(src.get(), r.where(clip));
     Handle ocpypl = check_id(H5Pcreate(H5P_OBJECT_COPY), w, "H5Pcreate(object copy)");
-    check(H5Pset_copy_object(ocpypl.get(), H5O_COPY_EXPAND_EXT_LINK_FLAG | H5O_COPY_EXPAND_SOFT_LINK_FLAG), w,
-          "H5Pset_copy_object");
+    check(H5Pset_copy_object(ocpypl.get(),
+                             H5O_COPY_EXPAND_EXT_LINK_FLAG | H5O_COPY_EXPAND_SOFT_LINK_FLAG | H5O_COPY_EXPAND_REFERENCE_FLAG),
+          w, "H5Pset_copy_object");
     bool skips_any = false;
     for (const std::string& name : skip) skips_any = skips_any || link_exists(src.get(), name, r.where(clip));
     if (!skips_any) {
         Handle src_clips = open_group(r.fid.get(), "clips", r.where(clip));
         check(H5Ocopy(src_clips.get(), clip.c_str(), dst_clips.get(), clip.c_str(), ocpypl.get(), H5P_DEFAULT), w,
               ("H5Ocopy of the clip from '" + r.file + "'").c_str());
+        try {
+            Handle dst = open_group(dst_clips.get(), clip, w);
+            write_mapped_as_data(src.get(), dst.get(), w);
+        } catch (...) {
+            H5Ldelete(dst_clips.get(), clip.c_str(), H5P_DEFAULT);
+            throw;
+        }
         return;
     }
 
@@ -331,6 +445,7 @@ void ArchiveWriter::copy_clip_without(const ArchiveReader& from, const std::stri
             // H5Ocopy follows a soft or external source link and copies its target as data.
             check(H5Ocopy(src.get(), name.c_str(), dst.get(), name.c_str(), ocpypl.get(), H5P_DEFAULT), wn, "H5Ocopy");
         }
+        write_mapped_as_data(src.get(), dst.get(), w);
         if (compressed)
             write_decoded(from, clip, *compressed, dst.get(), w, m.quats.deflate_level, m.decode_block_frames, !skipped("rotations"),
                           compressed->info.translations && !skipped("translations"));

@@ -265,4 +265,156 @@ TEST(ArchiveLinks, WriterNeverWritesThroughACopiedLink) {
     EXPECT_EQ(out.wavelet<float>("w").coarse.frames, 276u);
 }
 
+// Datasets whose storage is a mapping (a virtual dataset onto another file, external raw storage)
+// and datasets of object and region references, carried in a clip: OUT holds the values and
+// referenced objects themselves, and reads the same once the mapped files are gone.
+namespace mapped {
+
+constexpr std::size_t kRows = 100, kExt = 50;
+
+double m_value(std::size_t i) { return 0.5 * double(i) - 7.0; }
+
+void make(const fs::path& dir) {
+    {
+        Handle o(H5Fcreate((dir / "other.h5").c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT));
+        const hsize_t dims[2] = {kRows, 3};
+        std::vector<double> v(kRows * 3);
+        for (std::size_t i = 0; i < v.size(); ++i) v[i] = m_value(i);
+        Handle s(H5Screate_simple(2, dims, nullptr));
+        Handle d(H5Dcreate2(o.get(), "m", H5T_IEEE_F64LE, s.get(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT));
+        ASSERT_GE(H5Dwrite(d.get(), H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data()), 0);
+    }
+    Handle f = new_archive(dir / "in.h5");
+    for (const char* name : {"v", "v2"}) {
+        Handle c = new_clip(f.get(), name);
+        quats(c.get(), "rotations", 64, kJoints);
+        auto vds = [&](hid_t loc, const char* dname) {
+            const hsize_t dims[2] = {kRows, 3};
+            Handle space(H5Screate_simple(2, dims, nullptr));
+            Handle dcpl(H5Pcreate(H5P_DATASET_CREATE));
+            ASSERT_GE(H5Pset_virtual(dcpl.get(), space.get(), "other.h5", "/m", space.get()), 0);
+            Handle d(H5Dcreate2(loc, dname, H5T_IEEE_F64LE, space.get(), H5P_DEFAULT, dcpl.get(), H5P_DEFAULT));
+            ASSERT_TRUE(d.valid());
+        };
+        vds(c.get(), "markers");
+        Handle extra(H5Gcreate2(c.get(), "extra", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT));
+        vds(extra.get(), "deep");
+        {
+            const hsize_t dims[1] = {kExt};
+            Handle space(H5Screate_simple(1, dims, nullptr));
+            Handle dcpl(H5Pcreate(H5P_DATASET_CREATE));
+            const std::string raw = std::string("raw_") + name + ".bin";
+            ASSERT_GE(H5Pset_external(dcpl.get(), raw.c_str(), 0, kExt * 4), 0);
+            Handle d(H5Dcreate2(c.get(), "ext", H5T_STD_I32LE, space.get(), H5P_DEFAULT, dcpl.get(), H5P_DEFAULT));
+            ASSERT_TRUE(d.valid());
+            std::vector<std::int32_t> v(kExt);
+            for (std::size_t i = 0; i < kExt; ++i) v[i] = std::int32_t(i * i) - 100;
+            ASSERT_GE(H5Dwrite(d.get(), H5T_NATIVE_INT32, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data()), 0);
+        }
+        {
+            const hsize_t dims[1] = {10};
+            Handle space(H5Screate_simple(1, dims, nullptr));
+            Handle d(H5Dcreate2(c.get(), "plain", H5T_IEEE_F64LE, space.get(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT));
+            const double v[10] = {0, 1, 2, 3, 4, 5, 6, 7, 8, 9};
+            ASSERT_GE(H5Dwrite(d.get(), H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, v), 0);
+            hobj_ref_t obj{};
+            ASSERT_GE(H5Rcreate(&obj, c.get(), "plain", H5R_OBJECT, -1), 0);
+            const hsize_t one[1] = {1};
+            Handle s1(H5Screate_simple(1, one, nullptr));
+            Handle r(H5Dcreate2(c.get(), "refs", H5T_STD_REF_OBJ, s1.get(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT));
+            ASSERT_GE(H5Dwrite(r.get(), H5T_STD_REF_OBJ, H5S_ALL, H5S_ALL, H5P_DEFAULT, &obj), 0);
+            const hsize_t start[1] = {2}, count[1] = {4};
+            Handle sel(H5Dget_space(d.get()));
+            ASSERT_GE(H5Sselect_hyperslab(sel.get(), H5S_SELECT_SET, start, nullptr, count, nullptr), 0);
+            hdset_reg_ref_t region{};
+            ASSERT_GE(H5Rcreate(&region, c.get(), "plain", H5R_DATASET_REGION, sel.get()), 0);
+            Handle rr(H5Dcreate2(c.get(), "regions", H5T_STD_REF_DSETREG, s1.get(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT));
+            ASSERT_GE(H5Dwrite(rr.get(), H5T_STD_REF_DSETREG, H5S_ALL, H5S_ALL, H5P_DEFAULT, &region), 0);
+        }
+    }
+}
+
+/// Checks clip `clip` of `file` (opened with the mapped files gone).
+void check_clip(const fs::path& file, const char* clip) {
+    SCOPED_TRACE(file.string() + " clip " + clip);
+    Handle f(H5Fopen(file.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT));
+    ASSERT_TRUE(f.valid());
+    Handle c(H5Gopen2(f.get(), (std::string("clips/") + clip).c_str(), H5P_DEFAULT));
+    ASSERT_TRUE(c.valid());
+    for (const char* name : {"markers", "extra/deep", "ext"}) {
+        SCOPED_TRACE(name);
+        Handle d(H5Dopen2(c.get(), name, H5P_DEFAULT));
+        ASSERT_TRUE(d.valid());
+        Handle dcpl(H5Dget_create_plist(d.get()));
+        EXPECT_NE(H5Pget_layout(dcpl.get()), H5D_VIRTUAL);
+        EXPECT_EQ(H5Pget_external_count(dcpl.get()), 0);
+        if (std::string(name) == "ext") {
+            std::vector<std::int32_t> v(kExt, 0);
+            ASSERT_GE(H5Dread(d.get(), H5T_NATIVE_INT32, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data()), 0);
+            for (std::size_t i = 0; i < kExt; ++i) ASSERT_EQ(v[i], std::int32_t(i * i) - 100) << i;
+        } else {
+            std::vector<double> v(kRows * 3, 0.0);
+            ASSERT_GE(H5Dread(d.get(), H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data()), 0);
+            for (std::size_t i = 0; i < v.size(); ++i) ASSERT_EQ(v[i], m_value(i)) << i;
+        }
+    }
+    // The object reference leads to a dataset holding plain's values; the region reference to
+    // elements 2..5 of one.
+    {
+        Handle r(H5Dopen2(c.get(), "refs", H5P_DEFAULT));
+        hobj_ref_t obj{};
+        ASSERT_GE(H5Dread(r.get(), H5T_STD_REF_OBJ, H5S_ALL, H5S_ALL, H5P_DEFAULT, &obj), 0);
+        Handle target(H5Rdereference2(r.get(), H5P_DEFAULT, H5R_OBJECT, &obj));
+        ASSERT_TRUE(target.valid()) << "a null object reference";
+        double v[10] = {};
+        ASSERT_GE(H5Dread(target.get(), H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, v), 0);
+        for (int i = 0; i < 10; ++i) EXPECT_EQ(v[i], double(i));
+    }
+    {
+        Handle r(H5Dopen2(c.get(), "regions", H5P_DEFAULT));
+        hdset_reg_ref_t region{};
+        ASSERT_GE(H5Dread(r.get(), H5T_STD_REF_DSETREG, H5S_ALL, H5S_ALL, H5P_DEFAULT, &region), 0);
+        Handle target(H5Rdereference2(r.get(), H5P_DEFAULT, H5R_DATASET_REGION, &region));
+        ASSERT_TRUE(target.valid()) << "a null region reference";
+        Handle sel(H5Rget_region(r.get(), H5R_DATASET_REGION, &region));
+        ASSERT_TRUE(sel.valid());
+        ASSERT_EQ(H5Sget_select_npoints(sel.get()), 4);
+        const hsize_t four[1] = {4};
+        Handle mem(H5Screate_simple(1, four, nullptr));
+        double v[4] = {};
+        ASSERT_GE(H5Dread(target.get(), H5T_NATIVE_DOUBLE, mem.get(), sel.get(), H5P_DEFAULT, v), 0);
+        for (int i = 0; i < 4; ++i) EXPECT_EQ(v[i], double(i + 2));
+    }
+}
+
+}  // namespace mapped
+
+TEST(ArchiveLinks, MappedStorageAndReferencesAreCarriedAsData) {
+    TempDir dir;
+    // Everything runs in dir: HDF5 resolves external raw storage's file names from the working
+    // directory.
+    struct InDir {
+        fs::path before = fs::current_path();
+        explicit InDir(const fs::path& d) { fs::current_path(d); }
+        ~InDir() { fs::current_path(before); }
+    } in_dir(dir.path());
+    mapped::make(dir.path());
+    // The member-by-member copy (the job rewrites the rotations) through the command, and the
+    // whole-clip copy through the writer.
+    const auto [status, err] = run_cli(dir.path(), "denoise in.h5 den.h5 --levels 1 --zero 1");
+    ASSERT_EQ(status, 0) << err;
+    {
+        ArchiveWriter w(dir / "whole.h5", false);
+        {
+            ArchiveReader r(dir / "in.h5");
+            w.copy_clip(r, "v", false);
+            w.copy_clip(r, "v2", false);
+        }
+        w.commit();
+    }
+    for (const char* gone : {"other.h5", "raw_v.bin", "raw_v2.bin"}) fs::rename(dir / gone, dir / (std::string(gone) + ".gone"));
+    for (const char* out : {"den.h5", "whole.h5"})
+        for (const char* clip : {"v", "v2"}) mapped::check_clip(dir / out, clip);
+}
+
 }  // namespace
