@@ -496,7 +496,7 @@ TEST_F(Cli, AnOutputThatCannotFitIsRefusedBeforeStarting) {
 
 // A write that fails midway (here: a file-size limit, as a full disk would) can crash Debian's
 // HDF5 inside H5Ocopy: the run still ends with status 1, an error as its last line naming the
-// output, and neither the output nor a temporary left behind. With SIGXFSZ at its default
+// output, and neither the output nor a temporary (a file, or export's staging folder) left behind. With SIGXFSZ at its default
 // disposition (what `ulimit -f` gives a process) the signal ends the run; ignored, the write
 // fails with EFBIG and HDF5 sees the error.
 TEST_F(Cli, AWriteThatFailsMidwayLeavesNothingBehind) {
@@ -506,7 +506,8 @@ TEST_F(Cli, AWriteThatFailsMidwayLeavesNothingBehind) {
     const std::string a = imported("cmu_131_03.bvh", "--precision double");
     for (const bool ignore_xfsz : {false, true})
         for (const std::string& command : {"denoise " + a + " " + path("o.h5").string() + " --levels 3 --zero 1",
-                                          "decompose " + a + " " + path("o.h5").string() + " --levels 3"}) {
+                                          "decompose " + a + " " + path("o.h5").string() + " --levels 3",
+                                          "export " + a + " " + path("o.h5").string()}) {  // a folder of BVH files
             SCOPED_TRACE(command + (ignore_xfsz ? ", SIGXFSZ ignored" : ", SIGXFSZ default"));
             const Result r = qlift_limited(command, RLIMIT_FSIZE, 64 * 1024, ignore_xfsz);
             EXPECT_EQ(r.status, 1) << r.err;
