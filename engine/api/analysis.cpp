@@ -9,6 +9,7 @@
 
 #include "base/levels.hpp"
 #include "engine/api/detail/errors.hpp"
+#include "engine/api/detail/skeleton_check.hpp"
 #include "engine/analysis/features.hpp"
 #include "engine/transform/planes.hpp"
 #include "engine/api/qlift.hpp"
@@ -59,6 +60,9 @@ FeatureTable features(QuatView<const T> q, double rate, const std::vector<std::s
         check_signal(q);
         if (!joint_names.empty() && joint_names.size() != q.joints)
             throw InputError(std::to_string(joint_names.size()) + " joint names for " + std::to_string(q.joints) + " joints");
+        // Joint names become column names: each a valid one of its own (a duplicate would repeat
+        // columns).
+        check_skeleton("", joint_names, {});
         if (o.frame != JointFrame::local && parents.size() != q.joints)
             throw parents.empty()
                 ? Hinted<InputError>(Phrase("parents missing (rotations relative to the root need the hierarchy; use ")

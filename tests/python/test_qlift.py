@@ -503,6 +503,22 @@ def test_archive_add_clip_refuses_what_import_refuses(tmp_path):
         assert qlift.open(tmp_path / "a.h5").clips() == ["ok"], names
 
 
+def test_features_refuse_joint_names_that_would_repeat_or_blank_columns():
+    # Joint names become the feature table's column names: the same rule as add_clip's, so no
+    # table has two columns of one name or a column named "/1/log_energy".
+    q = random_signal(64, 3, np.float32, seed=8)
+    cases = [
+        (["a", "b", "a"], r"^joint 'a' \(index 2\): the name is also joint 0's \(each joint is named once\)$"),
+        (["a", "", "c"], r"^joint 1 has an empty name$"),
+        (["a", "b\nc", "d"], r"^joint 'b\\nc' \(index 1\): the name contains a control character$"),
+    ]
+    for names, message in cases:
+        with pytest.raises(ValueError, match=message):
+            qlift.features(q, 30.0, joint_names=names, frame="local")
+    _, columns, _ = qlift.features(q, 30.0, joint_names=["a", "b", "c"], frame="local")
+    assert len(columns) == len(set(columns))
+
+
 # ---- interpolation -----------------------------------------------------------------------------
 
 def test_release_memory_returns_the_kept_buffers():
