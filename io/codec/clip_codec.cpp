@@ -542,19 +542,54 @@ struct BlockState {
     std::int64_t& act(int level, std::size_t j, int c) { return activity[(std::size_t(level) * win.joints + j) * 6 + c]; }
 };
 
+// A slot's rows in the window, found once per frame: the frames it is predicted from, the
+// magnitudes its contexts read and write, the activity of its level.
+struct SlotRows {
+    int sources = 0;
+    const double* q[4] = {};
+    const double* t[4] = {};
+    double weight[4] = {};
+    bool between = false;
+    const std::uint32_t* ma = nullptr;  // magnitudes of the frames it lies between (between only)
+    const std::uint32_t* mb = nullptr;
+    std::uint32_t* mf = nullptr;        // its own
+    std::int64_t* act = nullptr;        // [joints][6] of its level
+    int level = 0;
+};
+SlotRows rows_of(BlockState& st, const Slot& s) {
+    SlotRows r;
+    r.sources = s.sources;
+    for (int i = 0; i < s.sources; ++i) {
+        r.q[i] = st.win.q(s.src[i]);
+        r.t[i] = st.win.t(s.src[i]);
+        r.weight[i] = s.weight[i];
+    }
+    r.between = s.kind == Slot::between;
+    if (r.between) {
+        r.ma = st.win.m(s.a);
+        r.mb = st.win.m(s.b);
+        r.mf = st.win.m(s.frame);
+    }
+    r.act = &st.act(s.level, 0, 0);
+    r.level = s.level;
+    return r;
+}
+
 // The prediction of a slot's joint j from the window (identity / zero for a block's first frame,
 // the first frame for the clip's last frame).
-Q predicted_rotation(Window& w, const Slot& s, std::size_t j) {
+Q predicted_rotation(const SlotRows& s, std::size_t j) {
     if (s.sources == 0) return {1, 0, 0, 0};
-    const double* a = w.q(s.src[0]) + 4 * j;
+    const double* a = s.q[0] + 4 * j;
     const Q qa{a[0], a[1], a[2], a[3]};
     if (s.sources == 1) return normalized(qa);
     // Every source in the hemisphere of the first, then the weighted sum, normalized. A sum too
     // short to have a direction (only arbitrary rotations 90 degrees or more apart get there)
     // falls back to the first source.
-    Q sum{0, 0, 0, 0};
-    for (int i = 0; i < s.sources; ++i) {
-        const double* b = w.q(s.src[i]) + 4 * j;
+    // (The first source is in its own hemisphere: qa . qa < 0 never holds, not even for NaN.)
+    const double k0 = s.weight[0];
+    Q sum{0 + k0 * qa.w, 0 + k0 * qa.x, 0 + k0 * qa.y, 0 + k0 * qa.z};
+    for (int i = 1; i < s.sources; ++i) {
+        const double* b = s.q[i] + 4 * j;
         Q qb{b[0], b[1], b[2], b[3]};
         if (dot(qa, qb) < 0) qb = neg(qb);
         const double k = s.weight[i];
@@ -563,9 +598,9 @@ Q predicted_rotation(Window& w, const Slot& s, std::size_t j) {
     if (!(dot(sum, sum) >= 0.25)) return normalized(qa);
     return normalized(sum);
 }
-double predicted_translation(Window& w, const Slot& s, std::size_t j, int c) {
+double predicted_translation(const SlotRows& s, std::size_t j, int c) {
     double sum = 0;
-    for (int i = 0; i < s.sources; ++i) sum += s.weight[i] * w.t(s.src[i])[3 * j + c];
+    for (int i = 0; i < s.sources; ++i) sum += s.weight[i] * s.t[i][3 * j + c];
     return sum;
 }
 
@@ -591,15 +626,16 @@ void decoded_rotation(const Q& pred, const std::int64_t* n, const JointSteps& js
 // magnitude of integer c at the two frames the slot lies between (where they were coded by
 // bisection: the local motion at the coarser level).
 int near_of(std::uint32_t m) { return m == 0 ? 0 : m <= 2 ? 1 : m <= 8 ? 2 : 3; }
-[[gnu::always_inline]] inline IntModel<int_bits>& model_for(BlockState& st, const Slot& slot, std::size_t j, int c) {
-    const std::int64_t a = st.act(slot.level, j, c);
-    const std::uint32_t near = slot.kind == Slot::between ? std::max(st.win.m(slot.a)[6 * j + c], st.win.m(slot.b)[6 * j + c]) : 0;
-    return c < 3 ? st.models->rot(slot.level, activity_of(a), near_of(near), c)
-                 : st.models->trans(slot.level, activity_of(a), c - 3);
+[[gnu::always_inline]] inline IntModel<int_bits>& model_for(BlockState& st, const SlotRows& r, std::size_t j, int c) {
+    const std::size_t i = 6 * j + std::size_t(c);
+    const std::int64_t a = r.act[i];
+    const std::uint32_t near = r.between ? std::max(r.ma[i], r.mb[i]) : 0;
+    return c < 3 ? st.models->rot(r.level, activity_of(a), near_of(near), c) : st.models->trans(r.level, activity_of(a), c - 3);
 }
-[[gnu::always_inline]] inline void record(BlockState& st, const Slot& slot, std::size_t j, int c, std::int64_t n) {
-    st.act(slot.level, j, c) = mag(n);
-    if (slot.kind == Slot::between) st.win.m(slot.frame)[6 * j + c] = std::uint32_t(std::min<std::int64_t>(mag(n), 1 << 30));
+[[gnu::always_inline]] inline void record(const SlotRows& r, std::size_t j, int c, std::int64_t n) {
+    const std::size_t i = 6 * j + std::size_t(c);
+    r.act[i] = mag(n);
+    if (r.between) r.mf[i] = std::uint32_t(std::min<std::int64_t>(mag(n), 1 << 30));
 }
 
 // Makes the window of block `block`'s first frame alone (a block's end anchor is the next
@@ -667,11 +703,12 @@ void encode_frame(const Encoder::Impl& m, const Slot& slot, int scale_index, Blo
     pred_of.resize(J);
     input.resize(J);
     pred_t.assign(J * 3, 0.0);
+    const SlotRows rows = rows_of(st, slot);
     for (std::size_t j = 0; j < J; ++j) {
-        pred_of[j] = predicted_rotation(st.win, slot, j);
+        pred_of[j] = predicted_rotation(rows, j);
         input[j] = normalized({q_in[4 * j], q_in[4 * j + 1], q_in[4 * j + 2], q_in[4 * j + 3]});
         for (int c = 0; c < 3; ++c)
-            if (axes[j] >> c & 1) pred_t[3 * j + c] = predicted_translation(st.win, slot, j, c);
+            if (axes[j] >> c & 1) pred_t[3 * j + c] = predicted_translation(rows, j, c);
     }
     std::vector<V3>& bone = st.bone;  // shell: a joint's one child's original bone in object space
     if (shell) {
@@ -795,8 +832,8 @@ void encode_frame(const Encoder::Impl& m, const Slot& slot, int scale_index, Blo
         for (std::size_t j = 0; j < J; ++j)
             for (int c = 0; c < 6; ++c) {
                 if (c >= 3 && !(axes[j] >> (c - 3) & 1)) continue;
-                model_for(st, slot, j, c).encode(rc, n[6 * j + c]);
-                record(st, slot, j, c, n[6 * j + c]);
+                model_for(st, rows, j, c).encode(rc, n[6 * j + c]);
+                record(rows, j, c, n[6 * j + c]);
             }
     }
     // What the decoder will output, measured: the largest error the check saw, and the largest
@@ -1093,21 +1130,29 @@ void decode_frame(const DecodeContext& d, const Slot& slot, int scale_index, Blo
         return;
     }
     n.resize(J * 6);
-    for (std::size_t j = 0; j < J; ++j)
-        for (int c = 0; c < 6; ++c) {
-            n[6 * j + c] = 0;
-            if (c >= 3 && !(axes[j] >> (c - 3) & 1)) continue;
-            n[6 * j + c] = model_for(st, slot, j, c).decode(rc);
-            record(st, slot, j, c, n[6 * j + c]);
+    const SlotRows rows = rows_of(st, slot);
+    for (std::size_t j = 0; j < J; ++j) {
+        std::int64_t* nj = &n[6 * j];
+        for (int c = 0; c < 3; ++c) {
+            nj[c] = model_for(st, rows, j, c).decode(rc);
+            record(rows, j, c, nj[c]);
         }
+        nj[3] = nj[4] = nj[5] = 0;
+        if (axes[j] == 0) continue;
+        for (int c = 3; c < 6; ++c) {
+            if (!(axes[j] >> (c - 3) & 1)) continue;
+            nj[c] = model_for(st, rows, j, c).decode(rc);
+            record(rows, j, c, nj[c]);
+        }
+    }
     const double ht = scale_of(scale_index + shift) * d.steps.translation;
     for (std::size_t j = 0; j < J; ++j) {
-        const Q pred = predicted_rotation(st.win, slot, j);
+        const Q pred = predicted_rotation(rows, j);
         decoded_rotation<T>(pred, &n[6 * j], d.steps.rotation[j], scale_of(scale_index + shift), q_out + 4 * j);
         for (int c = 0; c < 3; ++c) {
             t_out[3 * j + c] = 0;
             if (!(axes[j] >> c & 1)) continue;
-            t_out[3 * j + c] = predicted_translation(st.win, slot, j, c) + double(n[6 * j + 3 + c]) * ht;
+            t_out[3 * j + c] = predicted_translation(rows, j, c) + double(n[6 * j + 3 + c]) * ht;
         }
     }
 }
