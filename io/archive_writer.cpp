@@ -115,10 +115,11 @@ std::vector<std::string> mapped_datasets(hid_t clip_group, const Where& clip) {
 }
 
 /// Replaces dataset `path` of the copy (dst_clip) by one that holds the values of the source's
-/// (src_clip, where the mapping resolves): the same type, shape, maximum shape and attributes,
-/// chunked storage, written in slabs of at most 64 MiB along the first dimension.
-void write_as_data(hid_t src_clip, hid_t dst_clip, const std::string& path, const Where& w) {
-    Handle src = open_dataset(src_clip, path, w);
+/// (src_clip, where the mapping resolves; `from` names it in errors): the same type, shape,
+/// maximum shape and attributes, chunked storage, written in slabs of at most 64 MiB along the
+/// first dimension.
+void write_as_data(hid_t src_clip, hid_t dst_clip, const std::string& path, const Where& from, const Where& w) {
+    Handle src = open_dataset(src_clip, path, from);
     Handle type = check_id(H5Dget_type(src.get()), w, "H5Dget_type");
     Handle space = check_id(H5Dget_space(src.get()), w, "H5Dget_space");
     const int rank = H5Sget_simple_extent_ndims(space.get());
@@ -161,7 +162,7 @@ void write_as_data(hid_t src_clip, hid_t dst_clip, const std::string& path, cons
         } else {
             mem_space = check_id(H5Screate(H5S_SCALAR), w, "H5Screate");
         }
-        check(H5Dread(src.get(), type.get(), mem_space.get(), file_space.get(), H5P_DEFAULT, buf.data()), w,
+        check(H5Dread(src.get(), type.get(), mem_space.get(), file_space.get(), H5P_DEFAULT, buf.data()), from,
               "H5Dread (through the mapping)");
         const herr_t wrote = H5Dwrite(dst.get(), type.get(), mem_space.get(), file_space.get(), H5P_DEFAULT, buf.data());
         if (H5Tdetect_class(type.get(), H5T_VLEN) > 0 || H5Tis_variable_str(type.get()) > 0)
@@ -173,8 +174,8 @@ void write_as_data(hid_t src_clip, hid_t dst_clip, const std::string& path, cons
 /// Every dataset of the copy of a clip whose storage is a mapping, written as data: OUT holds
 /// its values, not a path to files that may be moved or deleted (the mapping's own files are
 /// read, never written).
-void write_mapped_as_data(hid_t src_clip, hid_t dst_clip, const Where& w) {
-    for (const std::string& path : mapped_datasets(dst_clip, w)) write_as_data(src_clip, dst_clip, path, w.in(path));
+void write_mapped_as_data(hid_t src_clip, hid_t dst_clip, const Where& from, const Where& w) {
+    for (const std::string& path : mapped_datasets(dst_clip, w)) write_as_data(src_clip, dst_clip, path, from.in(path), w.in(path));
 }
 }  // namespace
 
@@ -414,7 +415,7 @@ void ArchiveWriter::copy_clip_without(const ArchiveReader& from, const std::stri
               ("H5Ocopy of the clip from '" + r.file + "'").c_str());
         try {
             Handle dst = open_group(dst_clips.get(), clip, w);
-            write_mapped_as_data(src.get(), dst.get(), w);
+            write_mapped_as_data(src.get(), dst.get(), r.where(clip), w);
         } catch (...) {
             H5Ldelete(dst_clips.get(), clip.c_str(), H5P_DEFAULT);
             throw;
@@ -445,7 +446,7 @@ void ArchiveWriter::copy_clip_without(const ArchiveReader& from, const std::stri
             // H5Ocopy follows a soft or external source link and copies its target as data.
             check(H5Ocopy(src.get(), name.c_str(), dst.get(), name.c_str(), ocpypl.get(), H5P_DEFAULT), wn, "H5Ocopy");
         }
-        write_mapped_as_data(src.get(), dst.get(), w);
+        write_mapped_as_data(src.get(), dst.get(), r.where(clip), w);
         if (compressed)
             write_decoded(from, clip, *compressed, dst.get(), w, m.quats.deflate_level, m.decode_block_frames, !skipped("rotations"),
                           compressed->info.translations && !skipped("translations"));

@@ -3,6 +3,8 @@
 
 #include "io/hdf5_checked.hpp"
 
+#include <cstdlib>
+#include <filesystem>
 #include <limits>
 
 // The read and write pipeline stages call HDF5 from two threads at once; HDF5 serializes them
@@ -218,10 +220,68 @@ Handle open_group(hid_t loc, const std::string& name, const Where& w) {
     return h;
 }
 
+namespace {
+
+std::string text_of(ssize_t (*get)(hid_t, std::size_t, char*, std::size_t), hid_t plist, std::size_t i, const Where& w) {
+    const ssize_t n = get(plist, i, nullptr, 0);
+    if (n < 0) fail_h5(w, "reading a virtual dataset's mapping");
+    std::string s(std::size_t(n) + 1, '\0');
+    if (get(plist, i, s.data(), s.size()) < 0) fail_h5(w, "reading a virtual dataset's mapping");
+    s.resize(std::size_t(n));
+    return s;
+}
+
+/// Whether dataset `path` exists in the HDF5 file at `file` (opened read-only, briefly).
+bool source_exists(const std::string& file, const std::string& path) {
+    SilenceErrors quiet;
+    if (H5Fis_hdf5(file.c_str()) <= 0) return false;
+    Handle f(H5Fopen(file.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT));
+    return f && H5Oexists_by_name(f.get(), path.c_str(), H5P_DEFAULT) > 0;
+}
+
+/// A virtual dataset reads the fill value wherever a source file or dataset is missing, silently:
+/// each mapping's source is looked for where HDF5 looks (the name as given, then
+/// $HDF5_VDS_PREFIX, then the virtual dataset's own folder) and a missing one is refused. Names
+/// with printf-style block patterns (a '%') are left to HDF5.
+void check_virtual_sources(hid_t dataset, const Where& w) {
+    Handle dcpl = check_id(H5Dget_create_plist(dataset), w, "H5Dget_create_plist");
+    if (H5Pget_layout(dcpl.get()) != H5D_VIRTUAL) return;
+    std::size_t count = 0;
+    check(H5Pget_virtual_count(dcpl.get(), &count), w, "H5Pget_virtual_count");
+    const ssize_t own_n = H5Fget_name(dataset, nullptr, 0);
+    std::string own(own_n > 0 ? std::size_t(own_n) + 1 : 1, '\0');
+    if (own_n > 0) H5Fget_name(dataset, own.data(), own.size());
+    own.resize(own_n > 0 ? std::size_t(own_n) : 0);
+    const std::filesystem::path own_dir = std::filesystem::path(own).parent_path();
+    for (std::size_t i = 0; i < count; ++i) {
+        const std::string file = text_of(H5Pget_virtual_filename, dcpl.get(), i, w);
+        const std::string path = text_of(H5Pget_virtual_dsetname, dcpl.get(), i, w);
+        if (file.find('%') != std::string::npos || path.find('%') != std::string::npos) continue;
+        bool found = false;
+        if (file == ".") {
+            found = source_exists(own, path);
+        } else {
+            std::vector<std::filesystem::path> candidates{file};
+            if (std::filesystem::path(file).is_relative()) {
+                if (const char* prefix = std::getenv("HDF5_VDS_PREFIX"); prefix && *prefix)
+                    candidates.push_back(std::filesystem::path(prefix) / file);
+                candidates.push_back(own_dir / file);
+            }
+            for (const auto& c : candidates) found = found || source_exists(c.string(), path);
+        }
+        if (!found)
+            fail(w, "is a virtual dataset whose source '" + path + "' in '" + file +
+                        "' cannot be found (HDF5 would read fill values in its place)");
+    }
+}
+
+}  // namespace
+
 Handle open_dataset(hid_t loc, const std::string& name, const Where& w) {
     H5I_type_t kind{};
     Handle h = open_object(loc, name, w, kind);
     if (kind != H5I_DATASET) fail(w, std::string("expected a dataset, found ") + kind_str(kind));
+    check_virtual_sources(h.get(), w);
     return h;
 }
 

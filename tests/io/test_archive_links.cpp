@@ -415,6 +415,13 @@ TEST(ArchiveLinks, MappedStorageAndReferencesAreCarriedAsData) {
     for (const char* gone : {"other.h5", "raw_v.bin", "raw_v2.bin"}) fs::rename(dir / gone, dir / (std::string(gone) + ".gone"));
     for (const char* out : {"den.h5", "whole.h5"})
         for (const char* clip : {"v", "v2"}) mapped::check_clip(dir / out, clip);
+    // A virtual dataset whose source is missing would read as fill values: refused, naming it.
+    for (const char* back : {"raw_v.bin", "raw_v2.bin"}) fs::rename(dir / (std::string(back) + ".gone"), dir / back);
+    const auto [status2, err2] = run_cli(dir.path(), "denoise in.h5 den2.h5 --levels 1 --zero 1");
+    EXPECT_EQ(status2, 1) << err2;
+    EXPECT_EQ(err2, "qlift: error: in.h5: clip 'v', dataset 'extra/deep': is a virtual dataset whose source '/m' in "
+                    "'other.h5' cannot be found (HDF5 would read fill values in its place)\n");
+    EXPECT_FALSE(fs::exists(dir / "den2.h5"));
 }
 
 }  // namespace
