@@ -24,7 +24,7 @@ foreach(prop INCLUDE_DIRECTORIES COMPILE_DEFINITIONS LINK_LIBRARIES
 endforeach()
 target_compile_options(qlift_io_fuzz PRIVATE ${qlift_fuzz_compile})
 
-foreach(name fuzz_bvh fuzz_archive fuzz_codec)
+foreach(name fuzz_bvh fuzz_archive fuzz_codec fuzz_schema)
   add_executable(${name} ${name}.cpp)
   target_include_directories(${name} PRIVATE ${HDF5_C_INCLUDE_DIRS} ${HDF5_INCLUDE_DIRS})
   target_compile_definitions(${name} PRIVATE ${HDF5_C_DEFINITIONS} ${HDF5_DEFINITIONS})

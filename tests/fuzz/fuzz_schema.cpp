@@ -240,7 +240,8 @@ void clip(FuzzedDataProvider& in, hid_t clips, const std::string& name) {
     const std::size_t frames = in.ConsumeIntegralInRange<std::size_t>(in.ConsumeIntegralInRange<int>(0, 31) == 0 ? 0 : 1, 300);
     const std::size_t joints = in.ConsumeIntegralInRange<std::size_t>(1, 6);
     const std::vector<double> q = quaternions(in, frames * joints);
-    const bool as_stream = frames > 0 && in.ConsumeIntegralInRange<int>(0, 5) == 0;
+    // A compressed clip is kept small: encoding (a closed loop) is the dearest step of an input.
+    const bool as_stream = frames > 0 && frames <= 48 && joints <= 3 && in.ConsumeIntegralInRange<int>(0, 3) == 0;
     const hid_t type = float_type(in);
     if (as_stream) {
         compressed(in, g, frames, joints, q, type == H5T_IEEE_F64LE || type == H5T_IEEE_F64BE);
@@ -292,7 +293,7 @@ std::vector<std::uint8_t> build(FuzzedDataProvider& in) {
     H5Fflush(f, H5F_SCOPE_GLOBAL);
     const ssize_t size = H5Fget_file_image(f, nullptr, 0);
     if (size <= 0) return {};
-    std::vector<std::uint8_t> image(std::size_t(size));
+    std::vector<std::uint8_t> image(static_cast<std::size_t>(size));
     if (H5Fget_file_image(f, image.data(), image.size()) != size) return {};
     return image;
 }
