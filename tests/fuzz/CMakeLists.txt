@@ -24,7 +24,7 @@ foreach(prop INCLUDE_DIRECTORIES COMPILE_DEFINITIONS LINK_LIBRARIES
 endforeach()
 target_compile_options(qlift_io_fuzz PRIVATE ${qlift_fuzz_compile})
 
-foreach(name fuzz_bvh fuzz_archive fuzz_codec fuzz_schema)
+foreach(name fuzz_bvh fuzz_archive fuzz_codec)
   add_executable(${name} ${name}.cpp)
   target_include_directories(${name} PRIVATE ${HDF5_C_INCLUDE_DIRS} ${HDF5_INCLUDE_DIRS})
   target_compile_definitions(${name} PRIVATE ${HDF5_C_DEFINITIONS} ${HDF5_DEFINITIONS})
@@ -32,3 +32,24 @@ foreach(name fuzz_bvh fuzz_archive fuzz_codec fuzz_schema)
   target_link_options(${name} PRIVATE ${qlift_fuzz_link})
   target_link_libraries(${name} PRIVATE qlift_io_fuzz ${HDF5_C_LIBRARIES})
 endforeach()
+
+# fuzz_schema builds an HDF5 file for every input, and under AddressSanitizer's allocator
+# Debian's HDF5 takes about 40 times as long to create and open one (its half-megabyte metadata
+# cache and many small blocks per file): UndefinedBehaviorSanitizer only, on its own copy of the
+# io sources. Memory errors are fuzz_archive's to find (and the sanitizer suite's).
+set(qlift_fuzz_ub_compile -g -fno-omit-frame-pointer -fsanitize=fuzzer-no-link,undefined -fno-sanitize-recover=undefined)
+add_library(qlift_io_fuzz_ub STATIC ${QLIFT_IO_SOURCES})
+foreach(prop INCLUDE_DIRECTORIES COMPILE_DEFINITIONS LINK_LIBRARIES
+             INTERFACE_INCLUDE_DIRECTORIES INTERFACE_COMPILE_DEFINITIONS INTERFACE_LINK_LIBRARIES)
+  get_target_property(value qlift_io ${prop})
+  if(value)
+    set_property(TARGET qlift_io_fuzz_ub PROPERTY ${prop} "${value}")
+  endif()
+endforeach()
+target_compile_options(qlift_io_fuzz_ub PRIVATE ${qlift_fuzz_ub_compile})
+add_executable(fuzz_schema fuzz_schema.cpp)
+target_include_directories(fuzz_schema PRIVATE ${HDF5_C_INCLUDE_DIRS} ${HDF5_INCLUDE_DIRS})
+target_compile_definitions(fuzz_schema PRIVATE ${HDF5_C_DEFINITIONS} ${HDF5_DEFINITIONS})
+target_compile_options(fuzz_schema PRIVATE ${qlift_fuzz_ub_compile})
+target_link_options(fuzz_schema PRIVATE -fsanitize=fuzzer,undefined)
+target_link_libraries(fuzz_schema PRIVATE qlift_io_fuzz_ub ${HDF5_C_LIBRARIES})
