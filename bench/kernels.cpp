@@ -14,6 +14,7 @@
 #include <optional>
 #include <string>
 
+#include "bench/pinned.hpp"
 #include "engine/parallel/exec.hpp"
 #include "engine/transform/planes.hpp"
 #include "kernels/dispatch.hpp"
@@ -158,7 +159,7 @@ void register_kernel_cases() {
                                          std::string(arch_name(arch));
                 auto* b = is_float ? benchmark::RegisterBenchmark(name.c_str(), [=](benchmark::State& st) { bm_kernel<float>(st, arch, op); })
                                    : benchmark::RegisterBenchmark(name.c_str(), [=](benchmark::State& st) { bm_kernel<double>(st, arch, op); });
-                b->Unit(benchmark::kMicrosecond);
+                pin(b)->Unit(benchmark::kMicrosecond);
             }
 }
 

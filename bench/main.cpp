@@ -11,11 +11,14 @@
 //
 // Any Google Benchmark flag works (--benchmark_filter, --benchmark_out, ...). The table goes to
 // stdout after the console report, or to stderr when --benchmark_format is json or csv.
+// qlift's own flag: --qlift_iterations=N runs every kernel/ and roundtrip/ case exactly N
+// iterations (bench/pinned.hpp; what bench/instructions counts under valgrind).
 
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <exception>
 #include <iostream>
@@ -26,12 +29,18 @@
 #include <tbb/info.h>
 
 #include "bench/median.hpp"
+#include "bench/pinned.hpp"
 #include "engine/parallel/exec.hpp"
 
 namespace qlift::bench {
 void register_roundtrip_cases();  // roundtrip.cpp
 void register_kernel_cases();     // kernels.cpp
 }  // namespace qlift::bench
+
+int& qlift::bench::pinned_iterations() noexcept {
+    static int n = 0;
+    return n;
+}
 
 namespace {
 
@@ -224,8 +233,23 @@ void print_summary(const std::map<std::string, Measured>& results, std::ostream&
 
 int main(int argc, char** argv) {
     bool console = true;
-    for (int i = 1; i < argc; ++i)
+    int kept = 1;
+    for (int i = 1; i < argc; ++i) {
+        if (std::strncmp(argv[i], "--qlift_iterations=", 19) == 0) {
+            char* end = nullptr;
+            const long n = std::strtol(argv[i] + 19, &end, 10);
+            if (end == argv[i] + 19 || *end != 0 || n < 1 || n > 1000000) {
+                std::cerr << "qlift_bench: --qlift_iterations: '" << (argv[i] + 19)
+                          << "' is not a whole number from 1 to 1000000\n";
+                return 1;
+            }
+            qlift::bench::pinned_iterations() = int(n);
+            continue;  // not a Google Benchmark flag: kept from benchmark::Initialize
+        }
         if (std::strncmp(argv[i], "--benchmark_format=", 19) == 0) console = std::strcmp(argv[i] + 19, "console") == 0;
+        argv[kept++] = argv[i];
+    }
+    argc = kept;
     benchmark::Initialize(&argc, argv);
     if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
     try {

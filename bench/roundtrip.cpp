@@ -36,6 +36,7 @@
 #include <vector>
 
 #include "bench/median.hpp"
+#include "bench/pinned.hpp"
 #include "engine/parallel/exec.hpp"
 #include "engine/parallel/tasks.hpp"
 #include "engine/transform/planes.hpp"
@@ -586,7 +587,7 @@ void register_roundtrip_cases() {
                                                                       [=](benchmark::State& st) { bm_roundtrip<float>(st, s, scheme, n); })
                                        : benchmark::RegisterBenchmark(name.c_str(),
                                                                       [=](benchmark::State& st) { bm_roundtrip<double>(st, s, scheme, n); });
-                    b->Unit(benchmark::kMillisecond);
+                    pin(b)->Unit(benchmark::kMillisecond);
                     if (n > 1) b->UseRealTime();
                 }
         if (all > 1)
@@ -601,6 +602,19 @@ void register_roundtrip_cases() {
                     b->Unit(benchmark::kMillisecond)->UseManualTime();
                 }
     }
+    // A small shape, one thread (4 MiB of float planes: the rows stay in cache): cheap enough to
+    // run under valgrind, where bench/instructions counts its instructions per quaternion.
+    const Shape small{256, 1024};
+    for (Scheme scheme : {Scheme::haar, Scheme::linear})
+        for (bool is_float : {true, false}) {
+            const std::string name = "roundtrip/" + std::string(scheme_name(scheme)) + "/" + (is_float ? "float" : "double") +
+                                     "/" + small.name() + "/threads:1";
+            auto* b = is_float ? benchmark::RegisterBenchmark(name.c_str(),
+                                                              [=](benchmark::State& st) { bm_roundtrip<float>(st, small, scheme, 1); })
+                               : benchmark::RegisterBenchmark(name.c_str(),
+                                                              [=](benchmark::State& st) { bm_roundtrip<double>(st, small, scheme, 1); });
+            pin(b)->Unit(benchmark::kMillisecond);
+        }
 }
 
 }  // namespace qlift::bench
