@@ -254,6 +254,10 @@ if(QLIFT_BUILD_TESTS)
     add_test(NAME install_consumer COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/api/install_test.sh ${CMAKE_BINARY_DIR})
     set_tests_properties(install_consumer PROPERTIES TIMEOUT 300)
   endif()
+  # bench/instructions' gate on synthetic JSON: a rise above the tolerance or a lost case fails,
+  # named, with how to update the baseline; a fall or a new case passes (no valgrind needed).
+  add_test(NAME instructions_gate_logic COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/scripts/instructions_gate_test.py ${CMAKE_BINARY_DIR})
+  set_tests_properties(instructions_gate_logic PROPERTIES TIMEOUT 120)
   # bench/quality --quick end to end (Python: numpy, scipy, pywt, h5py, matplotlib); exit 77 = skipped.
   add_test(NAME quality_smoke COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/scripts/quality_test.sh $<TARGET_FILE:qlift>)
   set_tests_properties(quality_smoke PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
@@ -273,6 +277,15 @@ if(QLIFT_BUILD_BENCH)
       add_test(NAME qlift_bench_smoke
                COMMAND qlift_bench --benchmark_filter=kernel/midpoint/float/scalar --benchmark_min_time=0.01)
       set_tests_properties(qlift_bench_smoke PROPERTIES TIMEOUT 30)
+      # The instruction-count gate: bench/instructions runs its fixed set under valgrind
+      # (callgrind) and fails on a rise of more than 3% over bench/baseline.json in any case; exit
+      # 77 = skipped (no valgrind, no AVX2, or a toolchain other than the baseline's). Two
+      # valgrind processes at a time. Not in sanitizer builds (no valgrind under ASan/TSan).
+      if(NOT QLIFT_SANITIZE AND NOT QLIFT_SANITIZE_THREAD)
+        add_test(NAME instructions_gate COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/bench/instructions --check
+                                                --build ${CMAKE_BINARY_DIR} --out ${CMAKE_BINARY_DIR}/instructions.json)
+        set_tests_properties(instructions_gate PROPERTIES LABELS bench SKIP_RETURN_CODE 77 TIMEOUT 900 PROCESSORS 2)
+      endif()
     endif()
   endif()
   # qlift_compression (bench/compression's program): qlift's clip codec against ACL 2.1.0, the
