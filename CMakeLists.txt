@@ -258,6 +258,14 @@ if(QLIFT_BUILD_TESTS)
   # named, with how to update the baseline; a fall or a new case passes (no valgrind needed).
   add_test(NAME instructions_gate_logic COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/scripts/instructions_gate_test.py ${CMAKE_BINARY_DIR})
   set_tests_properties(instructions_gate_logic PROPERTIES TIMEOUT 120)
+  # bench/compare on synthetic JSON: quality metrics 1% worse fail, runs of different CPUs are
+  # refused unless --force.
+  add_test(NAME compare_guards COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/scripts/compare_test.py)
+  set_tests_properties(compare_guards PROPERTIES TIMEOUT 120)
+  # bench/ab's statistics on synthetic timings (paired t on log ratios, Holm): equal builds give no
+  # change, a 5% slowdown is slower, under drift and bursts; exit 77 = skipped (no scipy).
+  add_test(NAME ab_stats COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/scripts/ab_stats_test.py)
+  set_tests_properties(ab_stats PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120)
   # bench/quality --quick end to end (Python: numpy, scipy, pywt, h5py, matplotlib); exit 77 = skipped.
   add_test(NAME quality_smoke COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/scripts/quality_test.sh $<TARGET_FILE:qlift>)
   set_tests_properties(quality_smoke PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)

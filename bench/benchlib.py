@@ -9,6 +9,8 @@ import os
 import platform
 import re
 import subprocess
+import sys
+import time
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -119,3 +121,83 @@ def write_json(path, data):
         json.dump(data, f, indent=1, sort_keys=False)
         f.write("\n")
     os.replace(tmp, path)
+
+
+def memory_gbs_from(bench_json):
+    """The memory speed a Google Benchmark run measured: the in-place streaming passes'
+    stream_bytes_per_second (inplace/<shape>, float, one thread; the median when repeated), in GB/s."""
+    speeds = [float(b["stream_bytes_per_second"]) for b in bench_json.get("benchmarks", [])
+              if re.match(r"^inplace/\d+x\d+$", b.get("run_name", b.get("name", ""))) and "stream_bytes_per_second" in b
+              and b.get("run_type") == "iteration"]
+    return sorted(speeds)[len(speeds) // 2] / 1e9 if speeds else None
+
+
+def bench_machine(data):
+    """The machine record of a Google Benchmark JSON file scripts/bench wrote (None if absent)."""
+    return data.get("context", {}).get("qlift_machine") if isinstance(data, dict) else None
+
+
+METRICS_FORMAT = "qlift-metrics-1"
+
+
+def metrics_file(tool, metrics, settings, commit=None):
+    """The one layout of bench/quality's and bench/recognition's results: metrics is
+    name -> (value, unit, better), better "lower" (an error) or "higher" (an accuracy)."""
+    return {"format": METRICS_FORMAT, "tool": tool, "commit": commit or commit_name(),
+            "date": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+            "machine": machine(), "settings": settings,
+            "metrics": {n: {"value": float(v), "unit": u, "better": b} for n, (v, u, b) in metrics.items()}}
+
+
+def is_metrics(data):
+    return isinstance(data, dict) and data.get("format") == METRICS_FORMAT and isinstance(data.get("metrics"), dict)
+
+
+def compare_metrics(old, new, tolerance, out=sys.stdout):
+    """Prints one row per metric of two metrics files and returns the number of regressions: a
+    metric worse by more than tolerance relative to OLD (an error up by 1%, an accuracy down by
+    1%, at the default 0.01), or missing from NEW."""
+    rows, worse = [], 0
+    for name in list(old["metrics"]) + [n for n in new["metrics"] if n not in old["metrics"]]:
+        o, n = old["metrics"].get(name), new["metrics"].get(name)
+        if n is None or o is None:
+            rows.append((name, f"{o['value']:.4g}" if o else "-", f"{n['value']:.4g}" if n else "-", "",
+                         "MISSING" if n is None else "new only"))
+            worse += n is None
+            continue
+        change = n["value"] / o["value"] - 1 if o["value"] else (0.0 if n["value"] == o["value"] else float("inf"))
+        bad = change if o["better"] == "lower" else -change  # > 0: worse
+        status = "WORSE" if bad > tolerance else "better" if bad < -tolerance else "ok"
+        worse += status == "WORSE"
+        rows.append((name, f"{o['value']:.4g}", f"{n['value']:.4g}", f"{change:+.2%}", status))
+    head = ("metric", "old", "new", "change", "status")
+    width = [max(len(r[i]) for r in rows + [head]) for i in range(4)]
+    for r in [head] + rows:
+        print(f"{r[0]:<{width[0]}}  {r[1]:>{width[1]}}  {r[2]:>{width[2]}}  {r[3]:>{width[3]}}  {r[4]}", file=out)
+    print(f"\n{len(rows)} metrics ({old.get('tool', '?')}), tolerance {tolerance:.0%}: {worse} worse or missing",
+          file=out)
+    return worse
+
+
+def main(argv):
+    """python3 bench/benchlib.py annotate RUN.json [MEMORY.json]: adds the machine record (CPU,
+    flags, cores, load average now, memory speed from MEMORY.json's or RUN.json's in-place
+    passes) to RUN.json's context as qlift_machine and prints it in one line (scripts/bench)."""
+    if len(argv) not in (2, 3) or argv[0] != "annotate":
+        print(main.__doc__, file=sys.stderr)
+        return 2
+    try:
+        data = load_json(argv[1], "Google Benchmark JSON")
+        memory = memory_gbs_from(load_json(argv[2], "Google Benchmark JSON") if len(argv) == 3 else data)
+    except ToolError as e:
+        print(f"bench/benchlib.py: {e}", file=sys.stderr)
+        return 2
+    m = machine(memory)
+    data.setdefault("context", {})["qlift_machine"] = m
+    write_json(argv[1], data)
+    print("machine: " + machine_line(m))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))

@@ -45,3 +45,25 @@ for case in ("spikes 20° 1%", "spikes 45° 2%", "identity runs 3-10"):
         assert d["repaired"][case][clip] > 0, (case, clip)
 print("quality_test: faults ok")
 PY
+# metrics.json: the tables' figures in the one layout bench/compare and bench/ab compare, equal to
+# quality.json's (the mean over clips of the default's mean error, in degrees); a run compares
+# clean with itself, and an error raised by 2% is a regression (exit 1).
+/usr/bin/python3 - "$tmp/quality.json" "$tmp/metrics.json" "$root/bench/compare" <<'PY'
+import json, math, subprocess, sys
+q, m = json.load(open(sys.argv[1])), json.load(open(sys.argv[2]))
+assert m["format"] == "qlift-metrics-1" and m["tool"] == "bench/quality", m.get("format")
+auto = q["qlift default (automatic)"]
+for s, clips in auto.items():
+    want = math.degrees(sum(f["mean"] for f in clips.values()) / len(clips))
+    got = m["metrics"][f"quality/qlift default (automatic)/sigma {float(s):g}/mean_deg"]
+    assert abs(got["value"] - want) <= 1e-9 * want and got["better"] == "lower", (s, got, want)
+r = subprocess.run([sys.executable, sys.argv[3], sys.argv[2], sys.argv[2]], capture_output=True, text=True)
+assert r.returncode == 0, r.stdout + r.stderr
+name = next(iter(m["metrics"]))
+m["metrics"][name]["value"] *= 1.02
+worse = sys.argv[2] + ".worse.json"
+json.dump(m, open(worse, "w"))
+r = subprocess.run([sys.executable, sys.argv[3], sys.argv[2], worse], capture_output=True, text=True)
+assert r.returncode == 1 and "WORSE" in r.stdout, r.stdout + r.stderr
+print("quality_test: metrics ok")
+PY
