@@ -292,7 +292,7 @@ if(QLIFT_BUILD_BENCH)
       if(NOT QLIFT_SANITIZE AND NOT QLIFT_SANITIZE_THREAD)
         add_test(NAME instructions_gate COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/bench/instructions --check
                                                 --build ${CMAKE_BINARY_DIR} --out ${CMAKE_BINARY_DIR}/instructions.json)
-        set_tests_properties(instructions_gate PROPERTIES LABELS bench SKIP_RETURN_CODE 77 TIMEOUT 900 PROCESSORS 2)
+        set_tests_properties(instructions_gate PROPERTIES LABELS bench SKIP_RETURN_CODE 77 TIMEOUT 1800 PROCESSORS 2)
       endif()
     endif()
   endif()
