@@ -80,6 +80,8 @@ enum class Option {
     shell,
     unit,
     max_angle,
+    gains,
+    joints,
 };
 
 /// The API's name of an option ("levels", "block_frames"): the field of the options struct and
@@ -107,6 +109,8 @@ constexpr const char* option_name(Option o) noexcept {
         case Option::shell: return "shell";
         case Option::unit: return "unit";
         case Option::max_angle: return "max_angle";
+        case Option::gains: return "gains";
+        case Option::joints: return "joints";
     }
     return "?";
 }

@@ -2,13 +2,17 @@
 // API (run_archive_job, engine/api/qlift.hpp); here they are given their arguments, a progress
 // display and a summary line.
 
+#include <algorithm>
 #include <cerrno>
+#include <cmath>
+#include <cstdlib>
 #include <chrono>
 #include <cstdio>
 #include <cstring>
 #include <memory>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "cli/commands.hpp"
 #include "cli/options.hpp"
@@ -44,6 +48,12 @@ public:
             clips_->step(bare_or_quoted(r.clip) + ": " + std::string(scheme_name(r.scheme)) + ", " + std::to_string(r.levels) + " levels");
             break;
         case ArchiveOperation::reconstruct: clips_->step(bare_or_quoted(r.clip) + ": reconstructed"); break;
+        case ArchiveOperation::edit:
+            clips_->step(bare_or_quoted(r.clip) + ": " + std::to_string(r.frames) + " frames x " + std::to_string(r.joints) +
+                         " joints; " + std::to_string(r.clamped) + " detail" + plural(r.clamped) +
+                         " clamped at 180 deg; rotation change mean " + degrees(r.mean_change) + ", max " +
+                         degrees(r.max_change));
+            break;
         case ArchiveOperation::denoise:
             clips_->step(bare_or_quoted(r.clip) + ": " + std::to_string(r.frames) + " frames x " + std::to_string(r.joints) +
                          " joints; " + (thresholds_ ? "noise " + degrees(r.noise) + "; " : std::string()) +
@@ -129,6 +139,7 @@ ArchiveJobResult transform(ArchiveOperation op, const TransformArgs& a) {
     r.in = a.in;
     r.out = a.out;
     if (op == ArchiveOperation::denoise) o.validate();
+    if (op == ArchiveOperation::edit) r.gains = a.gains, r.joints = a.joints;
     r.overwrite = a.force;
     r.block_frames = a.block_frames;
     r.clips = a.sel.clips;
@@ -231,6 +242,20 @@ void run_denoise(const TransformArgs& a) {
                 degrees(r.mean_change).c_str(), degrees(r.max_change).c_str(), a.out.c_str());
 }
 
+void run_edit(const TransformArgs& a) {
+    const auto r = transform(ArchiveOperation::edit, a);
+    std::string gains;
+    for (std::size_t j = 0; j < a.gains.size(); ++j)
+        if (a.gains[j] != 1) gains += (gains.empty() ? "" : ",") + std::to_string(j + 1) + "=" + number_text(a.gains[j]);
+    const int levels = a.levels_given ? a.levels : int(a.gains.size());
+    std::printf("edited %zu clip%s (%s, %d level%s, gains %s, %s; %zu detail%s clamped at 180 deg%s; rotation change mean %s, "
+                "max %s) into %s\n",
+                r.clips, plural(r.clips), a.scheme.c_str(), levels, plural(std::size_t(levels)), gains.empty() ? "all 1" : gains.c_str(),
+                a.joints.empty() ? "every joint" : (std::to_string(a.joints.size()) + " joint" + plural(a.joints.size())).c_str(),
+                r.clamped, plural(r.clamped), renormalized(r.off_unit).c_str(), degrees(r.mean_change).c_str(),
+                degrees(r.max_change).c_str(), a.out.c_str());
+}
+
 RegisteredCommand add_info_command(CLI::App& app) {
     struct InfoArgs {
         std::string path;
@@ -262,6 +287,9 @@ CLI::App* add_transform_command(CLI::App& app, ArchiveOperation op, const std::s
                                        op == ArchiveOperation::denoise
                                            ? "Decomposition levels L; each needs at least 2 samples (required with\n"
                                              "--zero; default for thresholds: min(5, what the clip allows))"
+                                       : op == ArchiveOperation::edit
+                                           ? "Decomposition levels L; each needs at least 2 samples (default: the\n"
+                                             "coarsest level given a --gain)"
                                            : "Decomposition levels L; each needs at least 2 samples")
                            ->check(whole_number(1, 64));
         if (op == ArchiveOperation::decompose) levels->required();
@@ -354,6 +382,78 @@ RegisteredCommand add_denoise_command(CLI::App& app) {
         try {
             bool thresholds = false;
             options_of(ArchiveOperation::denoise, *den, thresholds).validate();
+        } catch (const OptionError& e) {
+            return error_line(e);
+        }
+        return {};
+    };
+    return r;
+}
+
+namespace {
+
+// --gain LEVEL=G[,LEVEL=G...] (repeatable) into gains[level - 1] (1 where not given); "" or a line
+// saying what is wrong with a value.
+std::string parse_gains(const std::vector<std::string>& specs, std::vector<double>& gains) {
+    gains.clear();
+    std::vector<bool> given;
+    for (const std::string& spec : specs) {
+        std::size_t at = 0;
+        while (at <= spec.size()) {
+            const std::size_t comma = std::min(spec.find(',', at), spec.size());
+            const std::string item = spec.substr(at, comma - at);
+            at = comma + 1;
+            const std::size_t eq = item.find('=');
+            const std::string bad = "--gain: '" + item + "' ";
+            if (eq == std::string::npos) return bad + "is not LEVEL=G (a level 1 to 64, a gain >= 0; e.g. 1=1.5,2=1.2)";
+            const std::string level = item.substr(0, eq), value = item.substr(eq + 1);
+            if (level.empty() || level.find_first_not_of("0123456789") != std::string::npos || level.size() > 2 ||
+                std::stoi(level) < 1 || std::stoi(level) > 64)
+                return bad + "has level '" + level + "'; expected a level 1 to 64 (1 is the finest)";
+            char* end = nullptr;
+            const double g = std::strtod(value.c_str(), &end);
+            if (value.empty() || *end != '\0' || !std::isfinite(g) || g < 0)
+                return bad + "has gain '" + value + "'; expected a number >= 0 (1: unchanged, 0: the level's details reset)";
+            const std::size_t j = std::size_t(std::stoi(level));
+            if (gains.size() < j) gains.resize(j, 1.0), given.resize(j, false);
+            if (given[j - 1]) return "--gain: level " + level + " is given twice";
+            gains[j - 1] = g, given[j - 1] = true;
+        }
+    }
+    if (gains.empty()) return "--gain: give at least one LEVEL=G";
+    return {};
+}
+
+}  // namespace
+
+RegisteredCommand add_edit_command(CLI::App& app) {
+    auto a = std::make_shared<TransformArgs>();
+    CLI::App* cmd = add_transform_command(
+        app, ArchiveOperation::edit, a, "edit",
+        "Decompose, scale each chosen level's detail rotations by a gain (> 1 enhances the\n"
+        "motion in that band, < 1 calms it, 0 removes it), reconstruct",
+        "qlift edit walk.h5 lively.h5 --gain 1=1.5,2=1.5          # exaggerate the finest two levels\n"
+        "  qlift edit walk.h5 calm.h5 --gain 1=0.5,2=0.5 --joint LeftArm --joint RightArm\n"
+        "  qlift edit walk.h5 same.h5 --gain 1=1                    # gains 1: the input bit for bit");
+    cmd->add_option("--gain", a->gain_specs,
+                    "LEVEL=G[,LEVEL=G...]: scale the rotation angle of every detail of LEVEL (1 is the finest)\n"
+                    "about its own axis by G >= 0; levels not given keep gain 1. A detail turned past 180\n"
+                    "degrees is clamped there (counted in the summary). Repeatable")
+        ->required();
+    cmd->add_option("--joint", a->joints,
+                    "Apply the gains to this joint only, by its name in joint_names (repeat for several;\n"
+                    "default: every joint). The other joints are copied bit for bit");
+    RegisteredCommand r = registered(cmd, a, run_edit);
+    r.check = [a, cmd]() -> std::string {
+        a->scheme_given = cmd->count("--scheme") > 0;
+        a->levels_given = cmd->count("--levels") > 0;
+        if (std::string e = parse_gains(a->gain_specs, a->gains); !e.empty()) return e;
+        try {
+            EditOptions o;
+            o.scheme = scheme_or_throw(a->scheme);
+            o.levels = a->levels_given ? a->levels : 0;
+            o.gains = a->gains;
+            o.validate();
         } catch (const OptionError& e) {
             return error_line(e);
         }

@@ -55,6 +55,7 @@ RegisteredCommand add_info_command(CLI::App& app);
 RegisteredCommand add_decompose_command(CLI::App& app);
 RegisteredCommand add_reconstruct_command(CLI::App& app);
 RegisteredCommand add_denoise_command(CLI::App& app);
+RegisteredCommand add_edit_command(CLI::App& app);
 RegisteredCommand add_export_command(CLI::App& app);
 RegisteredCommand add_resample_command(CLI::App& app);
 RegisteredCommand add_features_command(CLI::App& app);
@@ -86,6 +87,9 @@ struct TransformArgs {
     int shifts = 0;                ///< denoise: 0: the default's
     std::string faults;            ///< denoise: off | detect | repair; empty: repair (automatic), off (others)
     std::string report;            ///< denoise: the faults found, as CSV; empty: none
+    std::vector<std::string> gain_specs;  ///< edit: the --gain values, LEVEL=G[,LEVEL=G...] each
+    std::vector<double> gains;     ///< edit: parsed from gain_specs, level j's at [j - 1] (1 where not given)
+    std::vector<std::string> joints;  ///< edit: --joint names (empty: every joint)
     bool scheme_given = false, levels_given = false;
     bool force = false;
     bool renormalize = false;  ///< accept rotations off unit norm beyond the tolerance
@@ -97,6 +101,7 @@ struct TransformArgs {
 void run_decompose(const TransformArgs& a);
 void run_reconstruct(const TransformArgs& a);
 void run_denoise(const TransformArgs& a);
+void run_edit(const TransformArgs& a);
 
 struct ExportArgs {
     std::string in, out_dir;

@@ -20,6 +20,8 @@ std::string flag(Option o) {
     switch (o) {
         case Option::clips: return "--clip";
         case Option::overwrite: return "--force";
+        case Option::gains: return "--gain";
+        case Option::joints: return "--joint";
         case Option::max_bvh_bytes: return "qlift import --max-bvh-mib N";
         default: break;
     }

@@ -56,7 +56,8 @@ int main(int argc, char** argv) {
     // The commands, in the order --help lists them.
     const RegisteredCommand commands[] = {add_import_command(app),      add_info_command(app),
                                           add_decompose_command(app),   add_reconstruct_command(app),
-                                          add_denoise_command(app),     add_export_command(app),
+                                          add_denoise_command(app),     add_edit_command(app),
+                                          add_export_command(app),
                                           add_resample_command(app),    add_features_command(app),
                                           add_compress_command(app),    add_decompress_command(app)};
 

@@ -56,7 +56,7 @@ void run_row(RowOp op, Row<T> a, Row<T> b, Row<T> c, std::size_t n) noexcept {
 template <class V, class T>
 ArchKernels<T> make_kernels() noexcept {
     return {&run_levels<V, T>, &run_row<V, T>, lanes_per<V>, &control_row<V, T>, &interpolate_row<V, T>,
-            &threshold_row<V, T>, &mean_add_row<V, T>, &normalize_row<V, T>,
+            &threshold_row<V, T>, &gain_row<V, T>, &mean_add_row<V, T>, &normalize_row<V, T>,
             &detail_angles_row<typename vec_of<V, float>::type>,
             &rotation_change_row<typename vec_of<V, double>::type, T>, &run_inverse_from<V, T>, &run_forward_from<V, T>};
 }

@@ -49,6 +49,10 @@ struct ArchKernels {
     /// Thresholds `width` details of row d in place; lane i's threshold tau_i as cos(tau_i / 2),
     /// sin(tau_i / 2) in cos_half[i], sin_half[i] (64-byte aligned, width a multiple of the vector).
     void (*threshold)(ThresholdKind, Row<T> d, const T* cos_half, const T* sin_half, std::size_t width) noexcept;
+    /// Scales the rotation angle of `width` details of row d in place by lane i's gain[i] (>= 0,
+    /// finite; 64-byte aligned; 1 leaves a detail bit for bit), clamped at 180 degrees
+    /// (base/quat.hpp, scale_angle; kernels/threshold.hpp). Returns the details clamped.
+    std::size_t (*gain)(Row<T> d, const T* gain, std::size_t width) noexcept;
     /// sum = (first ? 0 : sum) + x or -x, whichever lies in ref's hemisphere (kernels/threshold.hpp).
     void (*mean_add)(Row<const T> ref, Row<const T> x, Row<T> sum, bool first, std::size_t width) noexcept;
     /// q = q / |q| in place.

@@ -18,6 +18,7 @@
 
 #include <cstddef>
 
+#include "base/edit_gain.hpp"
 #include "base/quat.hpp"
 #include "kernels/dispatch.hpp"
 #include "kernels/rows.hpp"
@@ -52,6 +53,25 @@ void threshold_row(ThresholdKind kind, Row<T> d, const T* cos_half, const T* sin
              select(untouched, q.z, r.z)};
         store(d, i, r);
     }
+}
+
+// ---- Multi-resolution editing's gains (engine/transform/transform.hpp, scale_details) -------------
+// Each detail of row d by base/quat.hpp's scale_angle with lane i's gain gain[i] (>= 0, finite;
+// 1: left bit for bit). Returns the details whose scaled angle was clamped to 180 degrees.
+template <class V, class T>
+std::size_t gain_row(Row<T> d, const T* gain, std::size_t n) noexcept {
+    V count(0);
+    for (std::size_t i = 0; i < n; i += lanes_per<V>) {
+        decltype(V(0) == V(0)) clamped{};
+        const Quat<V> r = scale_angle(load<V>(Row<const T>(d), i), vec<V>::load(gain + i), clamped);
+        count += select(clamped, V(1), V(0));
+        store(d, i, r);
+    }
+    alignas(64) T lanes[lanes_per<V>];
+    vec<V>::store(lanes, count);
+    double total = 0;
+    for (std::size_t l = 0; l < lanes_per<V>; ++l) total += double(lanes[l]);
+    return std::size_t(total);
 }
 
 // ---- The rotation mean of cycle spinning (engine/denoise/denoise.hpp) ------------------------------

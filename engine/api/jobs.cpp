@@ -82,6 +82,7 @@ public:
             j.max_change = r.change.max;
             j.noise = r.noise;
             j.faults = r.faults;
+            j.clamped = r.clamped;
             return j;
         });
     }
@@ -197,11 +198,13 @@ ArchiveJobResult run_archive_job(const ArchiveJob& job) { return run_archive_job
 ArchiveJobResult run_archive_job(const ArchiveJob& job, const JobControl& control) {
     const char* name = job.op == ArchiveOperation::decompose     ? "decompose"
                        : job.op == ArchiveOperation::reconstruct ? "reconstruct"
+                       : job.op == ArchiveOperation::edit        ? "edit"
                                                                  : "denoise";
     return api::run_job(name, control, job.out, [&] {
         jobs::TransformRequest r;
         r.op = job.op == ArchiveOperation::decompose     ? jobs::Operation::decompose
                : job.op == ArchiveOperation::reconstruct ? jobs::Operation::reconstruct
+               : job.op == ArchiveOperation::edit        ? jobs::Operation::edit
                                                          : jobs::Operation::denoise;
         const DenoiseOptions& o = job.options;
         r.in = job.in;
@@ -212,6 +215,13 @@ ArchiveJobResult run_archive_job(const ArchiveJob& job, const JobControl& contro
             o.validate();  // the per-clip checks (zero, shifts against the clip's levels) in the job
             if (o.method == DenoiseMethod::zero) r.zero = o.zero;
             else r.thresholds = threshold_options_of(o);
+        }
+        if (job.op == ArchiveOperation::edit) {
+            EditOptions e;
+            e.scheme = o.scheme, e.levels = o.levels, e.gains = job.gains;
+            e.validate();  // the per-clip checks (levels against the clip's) in the job
+            r.gains = job.gains;
+            r.joints = job.joints;
         }
         r.compression = job.compression;
         r.overwrite = job.overwrite;
@@ -230,7 +240,8 @@ ArchiveJobResult run_archive_job(const ArchiveJob& job, const JobControl& contro
                     control.stage_times->push_back({jobs::profile::stage_name(jobs::profile::Stage(i)),
                                                     double(totals.ns[i].load()) * 1e-9, std::size_t(n)});
         }
-        return ArchiveJobResult{t.clips, t.off_unit, t.change.mean, t.change.max, t.noise, t.fault_samples, t.max_fault};
+        return ArchiveJobResult{t.clips, t.off_unit, t.change.mean, t.change.max, t.noise, t.fault_samples, t.max_fault,
+                                t.clamped};
     });
 }
 

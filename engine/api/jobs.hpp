@@ -47,7 +47,8 @@ struct JobClip {
     Scheme scheme = Scheme::linear;  ///< decompose, reconstruct, denoise
     int levels = 0;              ///< decompose, reconstruct, denoise; features: the levels the clip allowed
     std::size_t off_unit = 0;    ///< decompose, reconstruct, denoise: quaternions renormalized
-    double mean_change = 0, max_change = 0;  ///< denoise: rotation change per quaternion, radians
+    double mean_change = 0, max_change = 0;  ///< denoise, edit: rotation change per quaternion, radians
+    std::size_t clamped = 0;     ///< edit: details clamped at 180 degrees
     double noise = 0;            ///< denoise with thresholds: estimated noise per axis, mean over joints, radians
     /// denoise with faults detect or repair (DenoiseOptions::faults): the faults found, by joint then
     /// first frame.
@@ -119,7 +120,7 @@ struct JobControl {
 /// The archive jobs of the CLI in one call: decompose, reconstruct or denoise the selected
 /// clips of `in` into a new archive `out`, streamed clip by clip (and long clips in frame
 /// blocks), bitwise what the qlift command writes.
-enum class ArchiveOperation { decompose, reconstruct, denoise };
+enum class ArchiveOperation { decompose, reconstruct, denoise, edit };
 struct ArchiveJob {
     ArchiveOperation op = ArchiveOperation::denoise;
     std::filesystem::path in, out;
@@ -128,6 +129,11 @@ struct ArchiveJob {
     /// min(5, max_levels(frames)) per clip for automatic and threshold; tau in radians), checked
     /// by DenoiseOptions::validate() and per clip; renormalize and exec: every operation.
     DenoiseOptions options;
+    /// edit: the gains per level (EditOptions::gains; scheme, levels, renormalize and exec are
+    /// options' fields, levels 0 meaning gains.size()), and the joints they apply to by name (every
+    /// name a joint of every selected clip; empty: every joint).
+    std::vector<double> gains;
+    std::vector<std::string> joints;
     /// How the quaternion datasets written are stored; unset: as the input's rotations are.
     std::optional<Compression> compression;
     bool overwrite = false;
@@ -141,6 +147,7 @@ struct ArchiveJobResult {
     double noise = 0;  ///< denoise, automatic and threshold: estimated noise per axis, mean over joints (radians)
     std::size_t fault_samples = 0;  ///< denoise with faults: samples (frames x joints) in faults found
     double max_fault = 0;           ///< ... and the largest repair angle (radians)
+    std::size_t clamped = 0;        ///< edit: details whose scaled angle was clamped at 180 degrees
 };
 ArchiveJobResult run_archive_job(const ArchiveJob& job);
 /// The same with progress and cancellation.

@@ -334,7 +334,54 @@ QuatArray<T> denoise(QuatView<const T> q, const DenoiseOptions& o, DenoiseReport
     return a;
 }
 
+void EditOptions::validate() const {
+    if (levels < 0 || levels > 64)
+        throw OptionError(Option::levels, std::to_string(levels), "is out of range; expected 1 to 64 (0: the last level given a gain)");
+    if (levels == 0 && gains.empty())
+        throw OptionError(Option::gains, "(none)", Phrase("give no level to edit: give a gain for some level, or ").add(Option::levels));
+    check_gains(gains, levels);
+}
+
+template <class T>
+QuatArray<T> edit(QuatView<const T> q, const EditOptions& o, EditReport* report) {
+    QuatArray<T> a{q.frames, q.joints, {}};
+    api::translated([&] {
+        check_nonempty(q.frames, q.joints, "the rotations array");
+        o.validate();
+        const int levels = o.levels == 0 ? int(o.gains.size()) : o.levels;
+        check_levels(q.frames, levels);
+        std::vector<bool> kept(q.joints, true);
+        LevelGains<T> gains(std::size_t(levels), q.joints);
+        std::vector<bool> selected(q.joints, o.joints.empty());
+        for (std::size_t j : o.joints) {
+            if (j >= q.joints)
+                throw OptionError(Option::joints, std::to_string(j),
+                                  "is not a joint of the rotations array (joints 0 to " + std::to_string(q.joints - 1) + ")");
+            selected[j] = true;
+        }
+        for (std::size_t j = 0; j < o.gains.size() && j < std::size_t(levels); ++j)
+            for (std::size_t l = 0; l < q.joints; ++l)
+                if (selected[l] && o.gains[j] != 1) gains.plane(0)[j * gains.stride() + l] = T(o.gains[j]), kept[l] = false;
+        a.data.resize(q.frames * q.joints * 4);
+        std::size_t first = 0;
+        QuatPlanes<T> p = unit_planes_checked(q, o.exec, first);
+        if (first < q.frames) check_unit_from(q, o.renormalize, "", first);
+        EditReport r{o.scheme, levels, 0};
+        if (std::find(kept.begin(), kept.end(), false) != kept.end()) r.clamped = qlift::edit(p, o.scheme, levels, gains, o.exec);
+        write_planes(p, a.view(), o.exec);
+        for (std::size_t f = 0; f < q.frames; ++f)
+            for (std::size_t l = 0; l < q.joints; ++l)
+                if (kept[l])
+                    for (std::size_t c = 0; c < 4; ++c)
+                        a.data[(f * q.joints + l) * 4 + c] =
+                            q.data[std::ptrdiff_t(f) * q.frame_stride + std::ptrdiff_t(l) * q.joint_stride + std::ptrdiff_t(c) * q.component_stride];
+        if (report) *report = r;
+    });
+    return a;
+}
+
 #define QLIFT_INSTANTIATE(T)                                                                                 \
+    template QuatArray<T> edit<T>(QuatView<const T>, const EditOptions&, EditReport*);                      \
     template std::size_t check_unit<T>(QuatView<const T>, bool, const std::string&);                         \
     template std::size_t check_unit_from<T>(QuatView<const T>, bool, const std::string&, std::size_t);       \
     template std::size_t check_unit_exec<T>(QuatView<const T>, bool, const std::string&, const Exec&);      \

@@ -8,6 +8,8 @@
 #include <memory>
 #include <mutex>
 #include <numeric>
+#include <tuple>
+#include <utility>
 
 #include "base/blocks.hpp"
 #include "engine/jobs/common.hpp"
@@ -23,6 +25,7 @@ std::string_view operation_gerund(Operation op) noexcept {
     switch (op) {
     case Operation::decompose: return "decomposing";
     case Operation::reconstruct: return "reconstructing";
+    case Operation::edit: return "editing";
     case Operation::denoise: break;
     }
     return "denoising";
@@ -105,6 +108,7 @@ struct BlockWork {
     io::PendingRows<T> pending;      // reconstruct, denoise: them, prepared for writing
     Change change;                   // denoise: between the block's original and new rotations
     double noise = 0;                // denoise with thresholds: the clip's estimated noise
+    std::size_t clamped = 0;         // edit: details clamped in the block's own rows
     std::vector<FaultRepair> faults; // denoise with faults: those starting in the block's frames
     std::size_t off_unit_coefficients = 0;  // reconstruct: in the block's own rows (not its context)
 };
@@ -136,6 +140,9 @@ struct ClipJob {
     // decompose, denoise: the input's rotations (io/rotation_io.hpp; made on the reading thread).
     std::shared_ptr<const io::RotationReader<T>> input;
     std::shared_ptr<Outputs<T>> out = std::make_shared<Outputs<T>>();
+    // edit: the clip's gains per level and joint, and the joints whose gains are all 1 (copied).
+    std::shared_ptr<const LevelGains<T>> gains;
+    std::vector<bool> kept;
 
     Operation op() const { return job.r.op; }
 
@@ -205,6 +212,11 @@ struct ClipJob {
                                                     &k.faults);
             } else
                 k.rotations = denoise_block(k.original, b, scheme, levels, job.r.zero, job.exec);
+            timed.then(profile::change);
+            k.change = rotation_change(k.original, k.rotations, b.first - b.begin, job.exec);
+            break;
+        case Operation::edit:
+            k.rotations = edit_block(k.original, b, info.frames, scheme, levels, *gains, kept, job.exec, k.clamped);
             timed.then(profile::change);
             k.change = rotation_change(k.original, k.rotations, b.first - b.begin, job.exec);
             break;
@@ -303,6 +315,39 @@ struct MemoryContext {
     }
 };
 
+// edit: a clip's gains (row j - 1: level j's, per joint; 1 for the joints not selected) and the
+// joints left as they are (all their gains 1).
+template <class T>
+std::pair<std::shared_ptr<const LevelGains<T>>, std::vector<bool>> edit_gains(const Job& job, const std::string& c,
+                                                                             const io::ClipInfo& info, int levels) {
+    std::vector<bool> selected(info.joints, job.r.joints.empty());
+    if (!job.r.joints.empty()) {
+        const std::vector<std::string> names =
+            job.in.has_dataset(c, "joint_names") ? job.in.read_strings(c, "joint_names") : std::vector<std::string>{};
+        for (const std::string& name : job.r.joints) {
+            const auto it = std::find(names.begin(), names.end(), name);
+            if (it == names.end() || std::size_t(it - names.begin()) >= info.joints)
+            {
+                std::string all;
+                for (std::size_t l = 0; l < names.size() && l < info.joints; ++l) all += (l ? ", " : "") + names[l];
+                throw OptionError(Option::joints, in_quotes(name),
+                                  names.empty() ? "names no joint: the clip has no joint_names"
+                                                : "names no joint of the clip (its joints: " + all + ")",
+                                  where(job.r.in, c));
+            }
+            selected[std::size_t(it - names.begin())] = true;
+        }
+    }
+    auto gains = std::make_shared<LevelGains<T>>(std::size_t(levels), info.joints);
+    std::vector<bool> kept(info.joints, true);
+    for (std::size_t j = 0; j < job.r.gains.size() && j < std::size_t(levels); ++j) {
+        if (job.r.gains[j] == 1) continue;
+        for (std::size_t l = 0; l < info.joints; ++l)
+            if (selected[l]) gains->plane(0)[j * gains->stride() + l] = T(job.r.gains[j]), kept[l] = false;
+    }
+    return {gains, kept};
+}
+
 template <class T>
 Task clip_task_of(Job& job, const std::string& c, const io::ClipInfo& info, Scheme scheme, int levels) {
     // decompose, denoise: the reader chooses how the rotations are read (io/rotation_io.hpp).
@@ -317,8 +362,8 @@ Task clip_task_of(Job& job, const std::string& c, const io::ClipInfo& info, Sche
     const auto plan = stream ? blocks_of<T>(info, in_layout, scheme, levels, job.r.block_frames, stream->context())
                              : blocks_of<T>(info, in_layout, scheme, levels, job.r.block_frames);
     if (plan.size() == 1) stream.reset();
-    auto cj = std::make_shared<const ClipJob<T>>(
-        ClipJob<T>{job, c, info, scheme, levels, in_layout, compression, stream, input});
+    auto cj = std::make_shared<ClipJob<T>>(ClipJob<T>{job, c, info, scheme, levels, in_layout, compression, stream, input, std::make_shared<Outputs<T>>(), {}, {}});
+    if (job.r.op == Operation::edit) std::tie(cj->gains, cj->kept) = edit_gains<T>(job, c, info, levels);
     auto result = std::make_shared<ClipResult>(ClipResult{c, info.frames, info.joints, scheme, levels, 0, {}, 0, {}});
     auto block = [cj, result](const FrameBlock& b) {
         auto k = std::make_shared<BlockWork<T>>();
@@ -331,6 +376,7 @@ Task clip_task_of(Job& job, const std::string& c, const io::ClipInfo& info, Sche
                         result->change.max = std::max(result->change.max, k->change.max);
                         result->off_unit += k->off_unit + k->off_unit_coefficients;
                         result->noise = k->noise;
+                        result->clamped += k->clamped;
                         result->faults.insert(result->faults.end(), k->faults.begin(), k->faults.end());
                         *k = {};
                     }};
@@ -353,6 +399,7 @@ Task clip_task_of(Job& job, const std::string& c, const io::ClipInfo& info, Sche
                 job.total.max_fault = std::max(job.total.max_fault, f.angle);
             }
             job.total.off_unit += result->off_unit;
+            job.total.clamped += result->clamped;
             job.total.change.mean += result->change.mean * double(n);
             job.total.change.max = std::max(job.total.change.max, result->change.max);
             job.total.noise += result->noise * double(result->joints);
@@ -370,7 +417,8 @@ double room_factor(Operation op) {
     switch (op) {
     case Operation::decompose: return 2.2;    // the rotations stay, the coefficients come on top
     case Operation::reconstruct: return 0.6;  // the wavelet group, about half the input, is dropped
-    case Operation::denoise: break;
+    case Operation::denoise:
+    case Operation::edit: break;
     }
     return 1.1;  // measured: a denoised archive is up to 6% larger
 }
@@ -390,6 +438,7 @@ TransformResult transform_archive(const TransformRequest& r, TransformProgress* 
         Scheme scheme = r.scheme;
         int levels = r.levels;
         if (r.op == Operation::denoise && r.thresholds && levels == 0) levels = default_denoise_levels(info.frames);
+        if (r.op == Operation::edit && levels == 0) levels = int(r.gains.size());
         if (r.op == Operation::reconstruct) {
             if (!info.wavelet)
                 throw FileError(where(r.in, c) + ": no wavelet group to reconstruct from (make one with qlift decompose)");
@@ -401,6 +450,8 @@ TransformResult transform_archive(const TransformRequest& r, TransformProgress* 
                 check_shifts(r.thresholds->shifts, levels, where(r.in, c));
             else if (r.op == Operation::denoise)
                 check_zero(r.zero, levels, where(r.in, c));
+            else if (r.op == Operation::edit)
+                check_gains(r.gains, levels, where(r.in, c));
         }
         Task task;
         with_precision(info.precision, [&]<class T>() { task = clip_task_of<T>(job, c, info, scheme, levels); });

@@ -32,8 +32,9 @@ enum class Operation {
     decompose,    ///< rotations -> wavelet group (the rotations stay)
     reconstruct,  ///< wavelet group -> rotations (the wavelet group is dropped)
     denoise,      ///< rotations -> denoised rotations
+    edit,         ///< rotations -> rotations with their levels' details scaled (gains)
 };
-/// "decomposing", "reconstructing", "denoising"
+/// "decomposing", "reconstructing", "denoising", "editing"
 std::string_view operation_gerund(Operation op) noexcept;
 
 struct TransformRequest {
@@ -46,6 +47,13 @@ struct TransformRequest {
     /// picks default_denoise_levels(frames). A clip longer than a block is read three times (noise,
     /// the rules' details, the denoise: ThresholdStream), bitwise what one piece gives.
     std::optional<ThresholdOptions> thresholds;
+    /// edit: level j's gain (gains[j - 1], >= 0 and finite; levels beyond gains.size() keep 1):
+    /// each detail's rotation angle is scaled by it (engine/transform/transform.hpp, edit). levels = 0
+    /// then picks gains.size().
+    std::vector<double> gains;
+    /// edit: the joints the gains apply to, by the clips' joint_names (every name must be a joint
+    /// of every selected clip); empty: every joint. The other joints are copied bit for bit.
+    std::vector<std::string> joints;
     bool overwrite = false;          ///< replace an existing `out`
     bool renormalize = false;        ///< accept rotations off unit norm beyond the tolerance (counted)
     std::size_t block_frames = 0;    ///< clips longer than this go in frame blocks (0: about 64 MiB of rotations)
@@ -66,9 +74,10 @@ struct ClipResult {
     Scheme scheme = Scheme::linear;  ///< the transform's (reconstruct: the stored one)
     int levels = 0;
     std::size_t off_unit = 0;        ///< rotations (reconstruct: coefficients) renormalized (with renormalize)
-    Change change;                   ///< denoise: rotation change per quaternion (radians)
+    Change change;                   ///< denoise, edit: rotation change per quaternion (radians)
     double noise = 0;                ///< denoise with thresholds: estimated noise per axis, mean over joints (radians)
     std::vector<FaultRepair> faults; ///< denoise with faults detect or repair: by joint, then first frame
+    std::size_t clamped = 0;         ///< edit: details whose scaled angle was clamped at 180 degrees
 };
 
 struct TransformResult {
@@ -78,6 +87,7 @@ struct TransformResult {
     double noise = 0;  ///< denoise with thresholds: estimated noise per axis, mean over every joint of every clip (radians)
     std::size_t fault_samples = 0;  ///< denoise with faults: samples (frame x joint) found in faults, every clip
     double max_fault = 0;           ///< ... and the largest repair angle (radians)
+    std::size_t clamped = 0;        ///< edit: details clamped at 180 degrees, every clip
 };
 
 /// Where a job reports how far it is. Every call comes from the thread that writes, one at a

@@ -67,6 +67,38 @@ io::QuatArray<T> denoise_block(const io::QuatArray<T>& window, const FrameBlock&
 }
 
 template <class T>
+io::QuatArray<T> edit_block(const io::QuatArray<T>& window, const FrameBlock& b, std::size_t frames, Scheme scheme,
+                            int levels, const LevelGains<T>& gains, const std::vector<bool>& kept, const Exec& exec,
+                            std::size_t& clamped) {
+    const std::size_t J = window.joints, own = b.first - b.begin;
+    clamped = 0;
+    io::QuatArray<T> out;
+    if (std::find(kept.begin(), kept.end(), false) == kept.end()) {  // nothing to change: the input
+        out.frames = b.last - b.first, out.joints = J;
+        out.data.assign(window.data.begin() + std::ptrdiff_t(own * J * 4),
+                        window.data.begin() + std::ptrdiff_t((own + out.frames) * J * 4));
+        return out;
+    }
+    QuatPlanes<T> q = unit_planes_of(window, exec);
+    check_levels(q.frames(), levels);
+    forward(q, scheme, levels, exec);
+    // Only the block's own rows of each band count (block_detail_rows: as decompose_block shares them).
+    std::vector<std::pair<std::size_t, std::size_t>> counted;
+    for (int j = 1; j <= levels; ++j) {
+        const BandSlice s = block_detail_rows(b, frames, j);
+        counted.emplace_back(s.local, s.local + s.count);
+    }
+    clamped = scale_details(q, gains, exec, &counted);
+    inverse(q, scheme, levels, exec);
+    out = array_of(q, Band{own, 1, b.last - b.first}, exec);
+    for (std::size_t f = 0; f < out.frames; ++f)
+        for (std::size_t l = 0; l < J; ++l)
+            if (kept[l])
+                std::copy_n(window.data.data() + ((own + f) * J + l) * 4, 4, out.data.data() + (f * J + l) * 4);
+    return out;
+}
+
+template <class T>
 io::QuatArray<T> threshold_denoise_clip(const io::QuatArray<T>& clip, Scheme scheme, int levels,
                                         const ThresholdOptions& options, const Exec& exec, double& noise,
                                         std::vector<FaultRepair>* faults) {
@@ -116,6 +148,8 @@ Change rotation_change(const io::QuatArray<T>& a, const io::QuatArray<T>& b, std
     template io::WaveletArrays<T> decompose_block<T>(const io::QuatArray<T>&, const FrameBlock&, std::size_t, Scheme, \
                                                      int, const Exec&);                                            \
     template io::QuatArray<T> reconstruct_block<T>(const io::WaveletArrays<T>&, const FrameBlock&, const Exec&);     \
+    template io::QuatArray<T> edit_block<T>(const io::QuatArray<T>&, const FrameBlock&, std::size_t, Scheme, int,   \
+                                            const LevelGains<T>&, const std::vector<bool>&, const Exec&, std::size_t&); \
     template io::QuatArray<T> denoise_block<T>(const io::QuatArray<T>&, const FrameBlock&, Scheme, int, int,          \
                                                const Exec&);                                                       \
     template io::QuatArray<T> threshold_denoise_clip<T>(const io::QuatArray<T>&, Scheme, int, const ThresholdOptions&,   \

@@ -5,10 +5,12 @@
 // block's share of the result, so that no window-sized copy is made beyond the planes.
 
 #include <cstddef>
+#include <vector>
 
 #include "engine/transform/frame_blocks.hpp"
 #include "engine/denoise/denoise.hpp"
 #include "engine/parallel/exec.hpp"
+#include "engine/transform/transform.hpp"
 #include "base/scheme.hpp"
 #include "io/archive.hpp"
 
@@ -28,6 +30,16 @@ io::QuatArray<T> reconstruct_block(const io::WaveletArrays<T>& w, const FrameBlo
 template <class T>
 io::QuatArray<T> denoise_block(const io::QuatArray<T>& window, const FrameBlock& b, Scheme scheme, int levels, int zero,
                                const Exec& exec);
+
+/// Frames [b.first, b.last) of the edited clip (engine/transform/transform.hpp, edit), from the block's
+/// window of a clip of `frames` frames; lanes marked in `kept` are the window's values bit for bit
+/// (their gains are all 1: the round trip is exact as a rotation, not to the bit). `clamped` gets
+/// the details clamped at 180 degrees in the block's own rows of every band (each detail of the
+/// clip is counted by exactly one block).
+template <class T>
+io::QuatArray<T> edit_block(const io::QuatArray<T>& window, const FrameBlock& b, std::size_t frames, Scheme scheme,
+                            int levels, const LevelGains<T>& gains, const std::vector<bool>& kept, const Exec& exec,
+                            std::size_t& clamped);
 
 /// The whole clip denoised by thresholds (engine/denoise/denoise.hpp); `noise` receives the estimated noise
 /// per axis, mean over the joints (radians).

@@ -2,10 +2,13 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <map>
 #include <memory>
 #include <mutex>
+#include <utility>
+#include <vector>
 
 #include <tbb/info.h>
 #include <tbb/parallel_for.h>
@@ -329,6 +332,80 @@ void denoise(QuatPlanes<T>& q, Scheme scheme, int levels, int zero, const Exec& 
     inverse(q, scheme, levels, exec);
 }
 
+void check_gains(const std::vector<double>& gains, int levels, const std::string& where) {
+    for (std::size_t j = 0; j < gains.size(); ++j) {
+        if (!(gains[j] >= 0) || !std::isfinite(gains[j])) {
+            char g[32];
+            std::snprintf(g, sizeof g, "%g", gains[j]);
+            throw OptionError(Option::gains, "level " + std::to_string(j + 1) + " = " + g, "must be a finite number >= 0",
+                              where);
+        }
+        if (levels > 0 && int(j) >= levels && gains[j] != 1)
+            throw OptionError(Option::gains, "level " + std::to_string(j + 1),
+                              Phrase("must be between 1 and ").add(Option::levels).add(" " + std::to_string(levels)), where);
+    }
+}
+
+template <class T>
+std::size_t scale_details(QuatPlanes<T>& q, const LevelGains<T>& gains, const Exec& exec,
+                          const std::vector<std::pair<std::size_t, std::size_t>>* counted) {
+    const kernels::ArchKernels<T> k = kernels::kernels_for<T>(exec.arch.value_or(default_arch()));
+    const std::size_t stride = q.stride();
+    // The rows to visit, in order; a level of gains 1 only is skipped.
+    struct Visit {
+        int level;
+        std::size_t row;
+        bool counted;
+    };
+    std::vector<Visit> rows;
+    for (int j = 1; j <= int(gains.frames()); ++j) {
+        const T* g = gains.plane(0) + std::size_t(j - 1) * gains.stride();
+        if (std::all_of(g, g + stride, [](T v) { return v == T(1); })) continue;
+        const Band b = detail_band(q.frames(), j);
+        for (std::size_t i = 0; i < b.count; ++i) {
+            const bool c = !counted || (i >= (*counted)[std::size_t(j - 1)].first && i < (*counted)[std::size_t(j - 1)].second);
+            rows.push_back({j, b.first + i * b.step, c});
+        }
+    }
+    // Rows are independent: any split gives bitwise the same rows, and the clamped counts are
+    // whole numbers summed per task, then in task order.
+    auto visit = [&](std::size_t r0, std::size_t r1) {
+        std::size_t clamped = 0;
+        for (std::size_t i = r0; i < r1; ++i) {
+            const std::size_t c =
+                k.gain(q.row(rows[i].row), gains.plane(0) + std::size_t(rows[i].level - 1) * gains.stride(), stride);
+            if (rows[i].counted) clamped += c;
+        }
+        return clamped;
+    };
+    const int threads = exec.threads > 0 ? exec.threads : tbb::info::default_concurrency();
+    constexpr std::size_t rows_per_task = 64;
+    const std::size_t tasks = (rows.size() + rows_per_task - 1) / rows_per_task;
+    if (threads <= 1 || tasks <= 1) return visit(0, rows.size());
+    std::vector<std::size_t> counts(tasks, 0);
+    run_in_arena(threads, [&] {
+        parallel_tasks(tasks, [&](std::size_t t0, std::size_t t1) {
+            for (std::size_t t = t0; t < t1; ++t)
+                counts[t] = visit(t * rows_per_task, std::min(rows.size(), (t + 1) * rows_per_task));
+        });
+    });
+    std::size_t total = 0;
+    for (std::size_t c : counts) total += c;
+    return total;
+}
+
+template <class T>
+std::size_t edit(QuatPlanes<T>& q, Scheme scheme, int levels, const LevelGains<T>& gains, const Exec& exec) {
+    check_levels(q.frames(), levels);
+    if (int(gains.frames()) > levels)
+        throw TransformError("cannot scale the details of level " + std::to_string(gains.frames()) + " of a " +
+                             std::to_string(levels) + "-level decomposition");
+    forward(q, scheme, levels, exec);
+    const std::size_t clamped = scale_details(q, gains, exec);
+    inverse(q, scheme, levels, exec);
+    return clamped;
+}
+
 #define QLIFT_INSTANTIATE(T)                                   \
     template void forward<T>(QuatPlanes<T>&, Scheme, int, const Exec&); \
     template void inverse<T>(QuatPlanes<T>&, Scheme, int, const Exec&); \
@@ -340,6 +417,9 @@ void denoise(QuatPlanes<T>& q, Scheme scheme, int levels, int zero, const Exec& 
     template void transform_blocks<T>(const kernels::PlanesView<T>&, std::size_t, kernels::Direction, Scheme, int, \
                                       const kernels::LevelHooks&, const Exec&);                                  \
     template void denoise<T>(QuatPlanes<T>&, Scheme, int, int, const Exec&);                                       \
+    template std::size_t scale_details<T>(QuatPlanes<T>&, const LevelGains<T>&, const Exec&,                       \
+                                          const std::vector<std::pair<std::size_t, std::size_t>>*);                      \
+    template std::size_t edit<T>(QuatPlanes<T>&, Scheme, int, const LevelGains<T>&, const Exec&);                  \
     template void inverse_blocks_from<T>(const kernels::PlanesView<const T>&, QuatPlanes<T>&, Scheme, int,          \
                                          const kernels::LevelHooks&, const Exec&);                                  \
     template void inverse_blocks_from<T>(const kernels::PlanesView<const T>&, const kernels::PlanesView<T>&,        \

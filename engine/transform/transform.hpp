@@ -21,6 +21,8 @@
 #include <functional>
 #include <stdexcept>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "base/levels.hpp"
 #include "engine/parallel/exec.hpp"
@@ -129,5 +131,33 @@ void reset_details(QuatPlanes<T>& q, int zero);
 /// levels' details to the identity, reconstruct. zero = 0 returns the input.
 template <class T>
 void denoise(QuatPlanes<T>& q, Scheme scheme, int levels, int zero, const Exec& exec = {});
+
+/// Multi-resolution editing's gains (docs/method.md "Editing"): row j - 1 of plane 0 holds level
+/// j's gain per lane, >= 0 and finite (QuatPlanes(levels, lanes) starts every gain, padding lanes
+/// included, at 1: the identity gain). The other planes are unused.
+template <class T>
+using LevelGains = QuatPlanes<T>;
+
+/// Scales the rotation angle of every detail of levels 1 .. gains.frames() (at most q's levels) of
+/// q's in-place layout by its lane's gain of that level (base/quat.hpp, scale_angle), by exec's
+/// architecture and threads (bitwise the same for any thread count; a level whose gains are all 1
+/// is not visited). Returns the details clamped at 180 degrees: of level j's details those with
+/// band index in [(*counted)[j - 1].first, (*counted)[j - 1].second) when `counted` is given,
+/// else all. Contract: q holds a decomposition with >= gains.frames() levels, gains.stride() ==
+/// q.stride().
+template <class T>
+std::size_t scale_details(QuatPlanes<T>& q, const LevelGains<T>& gains, const Exec& exec = {},
+                          const std::vector<std::pair<std::size_t, std::size_t>>* counted = nullptr);
+
+/// The checks of an edit's gains (base/errors.hpp's OptionError for Option::gains, `where` naming
+/// the file and clip or empty): every gain finite and >= 0 ("gains level 2 = -1 must be a finite
+/// number >= 0"), and, with levels > 0, no gain beyond the levels ("gains level 5 must be between 1
+/// and levels 4"). Every front end's check is this one.
+void check_gains(const std::vector<double>& gains, int levels, const std::string& where = {});
+
+/// Editing: decompose to `levels`, scale_details, reconstruct. Returns the details clamped.
+/// Throws TransformError for bad levels or more gain levels than levels.
+template <class T>
+std::size_t edit(QuatPlanes<T>& q, Scheme scheme, int levels, const LevelGains<T>& gains, const Exec& exec = {});
 
 }  // namespace qlift
