@@ -5,7 +5,7 @@ float32 or float64, any strides; results keep the dtype and rank. Bad input rais
 file problems OSError, with the command line's one-line messages.
 """
 from os import PathLike
-from typing import Any, Callable, Optional, Sequence, Union
+from typing import Any, Callable, Mapping, Optional, Sequence, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -53,6 +53,17 @@ def denoise(q: npt.ArrayLike, method: str = "automatic", scheme: str = "linear",
     "mean_noise", "faults": [{"joint", "first", "last", "angle"}], "fault_samples", "max_fault"}).
     faults: "off" | "detect" | "repair" (capture faults before the thresholds); None: "repair" for
     "automatic", "off" for "threshold"; not with "zero".
+    """
+def edit(q: npt.ArrayLike, gains: Mapping[int, float], scheme: str = "linear", levels: Optional[int] = None,
+         joints: Optional[Sequence[int]] = None, renormalize: bool = False, threads: int = 0,
+         arch: Optional[str] = None, return_report: bool = False) -> Any:
+    """Multi-resolution editing as `qlift edit` does it (bitwise, same architecture).
+
+    gains: {level: gain}, level 1 the finest; each detail's rotation angle of that level is scaled about
+    its own axis (> 1 enhances, < 1 calms, 0 resets the level; past 180 degrees: clamped and counted).
+    levels: None = the coarsest level given. joints: indices the gains apply to (None: every joint); a
+    joint whose gains are all 1 comes back bit for bit. Returns an array of q's shape and dtype, or with
+    return_report=True (array, {"scheme", "levels", "clamped"}).
     """
 def resample(q: npt.ArrayLike, rate_in: float, rate_out: float, method: str = "squad", threads: int = 0,
              arch: Optional[str] = None) -> _Quats:

@@ -11,6 +11,7 @@
 #include <algorithm>
 #include <cstdint>
 #include <initializer_list>
+#include <map>
 #include <optional>
 #include <string>
 #include <utility>
@@ -116,6 +117,42 @@ py::object denoise(const py::handle& q, const std::string& method, const std::st
     return py::make_tuple(out, py::dict("scheme"_a = std::string(qlift::scheme_name(r.scheme)), "levels"_a = r.levels,
                                         "noise"_a = noise, "mean_noise"_a = r.mean_noise, "faults"_a = found,
                                         "fault_samples"_a = samples, "max_fault"_a = largest));
+}
+
+// ---- editing --------------------------------------------------------------------------------
+
+// gains: {level: gain} (levels 1 = the finest); joints: joint indices (None: every joint).
+py::object edit(const py::handle& q, const std::map<int, double>& gains, const std::string& scheme,
+                const std::optional<int>& levels, const std::optional<std::vector<std::size_t>>& joints, bool renormalize,
+                int threads, const std::optional<std::string>& arch, bool return_report) {
+    const QuatArg a = quat_arg(q, "q");
+    qlift::EditOptions o;
+    for (const auto& [level, g] : gains) {
+        if (level < 1 || level > 64)
+            throw qlift::InputError("gains: level " + std::to_string(level) + " is out of range; expected 1 to 64 (1 is the finest)");
+        if (o.gains.size() < std::size_t(level)) o.gains.resize(std::size_t(level), 1.0);
+        o.gains[std::size_t(level - 1)] = g;
+    }
+    o.scheme = scheme_arg(scheme);
+    if (levels && *levels == 0) throw qlift::InputError("levels: 0 is out of range; expected 1 to 64");
+    o.levels = levels.value_or(0);
+    if (joints) o.joints = *joints;
+    o.renormalize = renormalize;
+    o.exec = exec_arg(threads, arch);
+    o.validate();
+    qlift::EditReport r;
+    auto run = [&]<class T>() -> py::array {
+        qlift::QuatArray<T> out;
+        {
+            py::gil_scoped_release nogil;
+            out = qlift::edit(view_of<T>(a), o, &r);
+        }
+        return to_numpy(std::move(out), a.rank2);
+    };
+    py::array out = a.dtype == DType::f32 ? run.template operator()<float>() : run.template operator()<double>();
+    if (!return_report) return out;
+    return py::make_tuple(out, py::dict("scheme"_a = std::string(qlift::scheme_name(r.scheme)), "levels"_a = r.levels,
+                                        "clamped"_a = r.clamped));
 }
 
 // ---- resampling and features --------------------------------------------------------------
@@ -532,6 +569,16 @@ PYBIND11_MODULE(qlift, m) {
           "faults (a list of dicts joint, first, last (frames, inclusive), angle (the largest repair, radians)),\n"
           "fault_samples (their samples) and max_fault (radians).\n"
           "Raises ValueError with the CLI's message for a bad option, shape, dtype, non-unit quaternion or too many levels.");
+    m.def("edit", &edit, "q"_a, "gains"_a, "scheme"_a = "linear", "levels"_a = py::none(), "joints"_a = py::none(),
+          "renormalize"_a = false, "threads"_a = 0, "arch"_a = py::none(), "return_report"_a = false,
+          "Multi-resolution editing as `qlift edit` does it; bitwise the command's result for the same input, options\n"
+          "and architecture. gains: {level: gain}, level 1 the finest: every detail of that level has its rotation angle\n"
+          "scaled about its own axis by the gain (> 1 enhances, < 1 calms, 0 resets the level as denoise(method='zero')\n"
+          "does; an angle scaled past 180 degrees is clamped there and counted). Levels not given keep gain 1.\n"
+          "levels: None = the coarsest level given a gain. joints: the joint indices the gains apply to (None: every\n"
+          "joint); a joint whose gains are all 1 comes back bit for bit. Returns an array of q's shape and dtype; with\n"
+          "return_report=True a tuple (array, {scheme, levels, clamped}).\n"
+          "Raises ValueError with the CLI's message for a bad gain, level, joint, shape, dtype or non-unit quaternion.");
     m.def("resample", &resample, "q"_a, "rate_in"_a, "rate_out"_a, "method"_a = "squad", "threads"_a = 0,
           "arch"_a = py::none(),
           "The signal q (frames at rate_in Hz) at rate_out Hz with the paper's curves: method 'slerp', 'squad' (the\n"

@@ -1,0 +1,60 @@
+"""qlift.edit (python/qlift_module.cpp): bitwise `qlift edit` for the same rotations and options,
+gains of 1 and unselected joints bit for bit, gain 0 equal to denoise(method="zero"), the clamp count
+reported, and the CLI's refusals as ValueError."""
+import os
+import subprocess
+
+import numpy as np
+import pytest
+
+import qlift
+
+CLI = os.environ.get("QLIFT_CLI", "qlift")
+DATA = os.environ.get("QLIFT_TEST_DATA", os.path.join(os.path.dirname(__file__), "..", "data"))
+ARCH = os.environ.get("QLIFT_ARCH") or None
+
+
+def run_cli(*args):
+    r = subprocess.run([CLI, *map(str, args)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    return r.stdout
+
+
+@pytest.mark.parametrize("precision", ["float", "double"])
+def test_edit_bitwise_the_cli(tmp_path, precision):
+    src = tmp_path / "in.h5"
+    run_cli("import", os.path.join(DATA, "louise.bvh"), src, "--precision", precision)
+    out = run_cli("edit", src, tmp_path / "e.h5", "--gain", "1=40,2=0.5,3=3", "--scheme", "haar")
+    q = qlift.open(src).rotations("louise")
+    mine, report = qlift.edit(q, gains={1: 40, 2: 0.5, 3: 3}, scheme="haar", arch=ARCH, return_report=True)
+    theirs = qlift.open(tmp_path / "e.h5").rotations("louise")
+    assert mine.dtype == theirs.dtype and np.array_equal(mine, theirs)
+    assert report["levels"] == 3 and report["scheme"] == "haar"
+    assert f"{report['clamped']} detail" in out and report["clamped"] > 0
+    # Joints chosen by index: the others are q's own values.
+    names = qlift.open(src).strings("louise", "joint_names")
+    run_cli("edit", src, tmp_path / "j.h5", "--gain", "1=2", "--joint", names[3])
+    picked = qlift.edit(q, gains={1: 2}, joints=[3], arch=ARCH)
+    assert np.array_equal(picked, qlift.open(tmp_path / "j.h5").rotations("louise"))
+    others = [j for j in range(q.shape[1]) if j != 3]
+    assert np.array_equal(picked[:, others], q[:, others]) and not np.array_equal(picked[:, 3], q[:, 3])
+
+
+def test_gains_one_and_zero():
+    q = qlift.read_bvh(os.path.join(DATA, "cmu_131_03.bvh"))["rotations"]
+    assert np.array_equal(qlift.edit(q, gains={1: 1, 2: 1}, levels=3), q)
+    zeroed = qlift.edit(q, gains={1: 0, 2: 0}, levels=4, arch=ARCH)
+    assert np.array_equal(zeroed, qlift.denoise(q, method="zero", zero=2, levels=4, arch=ARCH))
+    one = qlift.edit(q, gains={2: 1.7}, threads=1, arch=ARCH)
+    assert np.array_equal(one, qlift.edit(q, gains={2: 1.7}, threads=3, arch=ARCH))
+    # A [frames, 4] signal stays one.
+    assert qlift.edit(q[:, 0], gains={1: 1.2}).shape == q[:, 0].shape
+
+
+def test_refusals():
+    q = qlift.read_bvh(os.path.join(DATA, "louise.bvh"))["rotations"]
+    for kwargs, words in [({"gains": {1: -1}}, "gains level 1"), ({"gains": {0: 2}}, "level 0"),
+                          ({"gains": {}}, "gains"), ({"gains": {5: 2}, "levels": 3}, "gains level 5"),
+                          ({"gains": {1: 2}, "joints": [99]}, "joints 99"), ({"gains": {40: 2}}, "levels")]:
+        with pytest.raises(ValueError, match=words):
+            qlift.edit(q, **kwargs)
