@@ -46,6 +46,9 @@ check_png "$tmp/stored.png"
 # No wavelet group: decomposition and denoising computed through the CLI.
 "$plot" "$tmp/hop.h5" "$tmp/computed.png" --clip hop --joint RightHip --scheme haar --levels 3 --zero 1 --qlift "$qlift"
 check_png "$tmp/computed.png"
+# Edits drawn beside the input (qlift edit through the CLI), on a window of frames.
+"$plot" "$tmp/hop.h5" "$tmp/edit.png" --clip hop --joint LeftKnee --edit 1=0.5,2=0.5 --edit 1=1.5,2=1.5 --frames 50:250 --qlift "$qlift"
+check_png "$tmp/edit.png"
 
 # A missing joint: exit 2, the joints listed.
 set +e
@@ -56,4 +59,4 @@ set -e
 grep -q "no joint 'knee'.*LeftKnee" <<<"$msg" || { echo "plot_test: unexpected message: $msg" >&2; exit 1; }
 [ ! -e "$tmp/none.png" ] || { echo "plot_test: a PNG was written despite the error" >&2; exit 1; }
 echo "plot_test: missing joint refused ok"
-echo "plot_test: 4 passed, 0 failed"
+echo "plot_test: 5 passed, 0 failed"
