@@ -3,9 +3,19 @@
 // like base/quat.hpp (a scalar for the reference, an xsimd::batch in the kernels:
 // kernels/threshold.hpp, gain_row).
 
+#include <cmath>
+#include <concepts>
+#include <utility>
+
 #include "base/quat.hpp"
 
 namespace qlift {
+
+/// (sin x, cos x) of a scalar; a batch finds xsimd::sincos by argument-dependent lookup.
+template <std::floating_point T>
+std::pair<T, T> sincos(T x) noexcept {
+    return {std::sin(x), std::cos(x)};
+}
 
 /// Multi-resolution editing's gain on a detail (docs/method.md "Editing"): a detail
 /// d = ±(cos θ/2, sin θ/2 u), θ = 2 atan2(|v|, |w|) in [0, π], becomes ±(cos gθ/2, sin gθ/2 u): the
@@ -18,7 +28,6 @@ template <class V, class M>
 Quat<V> scale_angle(const Quat<V>& d, const V& g, M& clamped) noexcept {
     using std::abs;
     using std::atan2;
-    using std::cos;
     using std::sqrt;
     const V vn = sqrt(d.x * d.x + d.y * d.y + d.z * d.z);
     const V aw = abs(d.w);
@@ -29,10 +38,12 @@ Quat<V> scale_angle(const Quat<V>& d, const V& g, M& clamped) noexcept {
     const auto over = (gh > quarter) & !untouched;
     clamped = over;
     const V sign = select(d.w < V(0), V(-1), V(1));
-    // sin(gh) / |v| = g sinc(gh) / (sinc(half) |d|): no quotient by a vanishing |v|.
+    // One sine and cosine: sin(gh) / |v| keeps full relative precision for small |v| (both are
+    // tiny together: gh ~ g |v| / |w|); |v| = 0 is left untouched above.
+    const auto [s, c] = sincos(select(over, quarter, gh));
     const V safe_vn = select(vn == V(0), V(1), vn);
-    const V k = select(over, V(1) / safe_vn, g * detail::sinc(gh) / (detail::sinc(half) * sqrt(aw * aw + vn * vn)));
-    const V w = select(over, V(0), sign * cos(gh));
+    const V k = s / safe_vn;
+    const V w = select(over, V(0), sign * c);
     const auto zero = g == V(0);
     return {select(zero, V(1), select(untouched, d.w, w)), select(zero, V(0), select(untouched, d.x, d.x * k)),
             select(zero, V(0), select(untouched, d.y, d.y * k)), select(zero, V(0), select(untouched, d.z, d.z * k))};

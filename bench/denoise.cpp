@@ -2,6 +2,8 @@
 // (the speed target: at most 4x), one thread, float:
 //
 //   denoise/zero/float/1000x8192      decompose (linear, default levels), reset the finest 2 levels, reconstruct
+//   denoise/edit/float/1000x8192      qlift edit of the same levels, gains 1.5 on the finest 2 (the speed
+//                                     target: within 1.2x of denoise/zero)
 //   denoise/default/float/1000x8192   qlift denoise's default (engine/denoise/denoise.hpp: default_threshold_options())
 //   denoise/default-2-shifts/...   the default with --shifts 2 (a second interior shift)
 //   denoise/default-3-shifts/..., denoise/default-4-shifts/...   the default with --shifts 3 or 4
@@ -74,7 +76,28 @@ void run_case(benchmark::State& state) {
                               : ", zero 2"));
 }
 
+void edit_case(benchmark::State& state) {
+    const QuatPlanes<float>& in = signal();
+    const int levels = default_denoise_levels(kFrames);
+    const Scheme scheme = default_denoise_scheme();
+    LevelGains<float> gains(2, kLanes);
+    for (std::size_t j = 0; j < 2; ++j)
+        for (std::size_t l = 0; l < kLanes; ++l) gains.plane(0)[j * gains.stride() + l] = 1.5f;
+    const Exec exec{std::nullopt, 1};
+    QuatPlanes<float> q = in.clone();
+    for (auto _ : state) {
+        state.PauseTiming();
+        q = in.clone();
+        state.ResumeTiming();
+        benchmark::DoNotOptimize(edit(q, scheme, levels, gains, exec));
+        benchmark::DoNotOptimize(q.plane(0));
+    }
+    state.SetItemsProcessed(std::int64_t(state.iterations()) * std::int64_t(kLanes * kFrames));
+    state.SetLabel(std::string(scheme_name(scheme)) + ", " + std::to_string(levels) + " levels, gains 1.5 on levels 1, 2");
+}
+
 BENCHMARK(run_case<false>)->Name("denoise/zero/float/1000x8192")->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(edit_case)->Name("denoise/edit/float/1000x8192")->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(run_case<true>)->Name("denoise/default/float/1000x8192")->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(run_case<true, 2>)->Name("denoise/default-2-shifts/float/1000x8192")->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(run_case<true, 3>)->Name("denoise/default-3-shifts/float/1000x8192")->Unit(benchmark::kMillisecond)->UseRealTime();
