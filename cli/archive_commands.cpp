@@ -22,6 +22,12 @@ namespace {
 
 const char* plural(std::size_t n) { return n == 1 ? "" : "s"; }
 
+std::string number_text(double v) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.4g", v);
+    return buf;
+}
+
 std::string renormalized(std::size_t off_unit) {
     return off_unit ? "; " + std::to_string(off_unit) + " off-unit quaternions renormalized" : std::string();
 }
@@ -58,6 +64,7 @@ public:
             clips_->step(bare_or_quoted(r.clip) + ": " + std::to_string(r.frames) + " frames x " + std::to_string(r.joints) +
                          " joints; " + (thresholds_ ? "noise " + degrees(r.noise) + "; " : std::string()) +
                          (faults_ ? faults_summary(r.faults) + "; " : std::string()) +
+                         (r.position_noise > 0 ? "position noise " + number_text(r.position_noise) + "; " : std::string()) +
                          "rotation change mean " + degrees(r.mean_change) + ", max " + degrees(r.max_change));
             if (faults_) found.push_back({r.clip, r.faults});
             break;
@@ -140,6 +147,7 @@ ArchiveJobResult transform(ArchiveOperation op, const TransformArgs& a) {
     r.out = a.out;
     if (op == ArchiveOperation::denoise) o.validate();
     if (op == ArchiveOperation::edit) r.gains = a.gains, r.joints = a.joints;
+    r.rotations_only = a.rotations_only;
     r.overwrite = a.force;
     r.block_frames = a.block_frames;
     r.clips = a.sel.clips;
@@ -162,11 +170,6 @@ ArchiveJobResult transform(ArchiveOperation op, const TransformArgs& a) {
 
 const char* precision_name(Precision p) { return p == Precision::f32 ? "float32" : "float64"; }
 
-std::string number_text(double v) {
-    char buf[32];
-    std::snprintf(buf, sizeof buf, "%.4g", v);
-    return buf;
-}
 
 }  // namespace
 
@@ -228,12 +231,15 @@ void run_denoise(const TransformArgs& a) {
                                      : "; faults: " + std::to_string(r.fault_samples) + " sample" + plural(r.fault_samples) +
                                            (faults == FaultMode::repair ? " repaired" : " found") + " (largest " +
                                            degrees(r.max_fault) + ")";
-        std::printf("denoised %zu clip%s (%s%s, %s, %s thresholds by %s, %d shift%s%s; estimated noise %s per axis%s; "
+        const std::string positions =
+            r.position_axes ? "; estimated position noise " + number_text(r.position_noise) + " per axis (archive units)"
+                            : std::string();
+        std::printf("denoised %zu clip%s (%s%s, %s, %s thresholds by %s, %d shift%s%s; estimated noise %s per axis%s%s; "
                     "rotation change mean %s, max %s) into %s\n",
                     r.clips, plural(r.clips), automatic ? "automatic: " : "", scheme.c_str(), levels.c_str(), mode.c_str(),
                     rule.c_str(), shifts, plural(std::size_t(shifts)), renormalized(r.off_unit).c_str(),
-                    degrees(r.noise).c_str(), found.c_str(), degrees(r.mean_change).c_str(), degrees(r.max_change).c_str(),
-                    a.out.c_str());
+                    degrees(r.noise).c_str(), positions.c_str(), found.c_str(), degrees(r.mean_change).c_str(),
+                    degrees(r.max_change).c_str(), a.out.c_str());
         return;
     }
     const auto r = transform(ArchiveOperation::denoise, a);
@@ -361,6 +367,9 @@ RegisteredCommand add_denoise_command(CLI::App& app) {
                                              "neighbouring frames). Default: repair for the automatic method, off with\n"
                                              "--threshold/--rule/--tau/--shifts; not with --zero")
         ->check(CLI::IsMember({"off", "detect", "repair"}));
+    cmd->add_flag("--rotations-only", den->rotations_only,
+                  "Leave the position channels (translations) as they are. By default the threshold methods\n"
+                  "denoise them too, per axis, by the same scheme, levels and rule (not with --zero)");
     cmd->add_option("--report", den->report, "Write the faults found to this CSV file (clip, joint, first_frame,\n"
                                              "last_frame, frames, angle_deg: the largest repair)");
     RegisteredCommand r = registered(cmd, den, run_denoise);
@@ -370,7 +379,7 @@ RegisteredCommand add_denoise_command(CLI::App& app) {
         const bool zero = cmd->count("--zero") > 0;
         if (zero && !den->threshold.empty()) return "--zero and --threshold: give one of them";
         if (zero && !den->levels_given) return "--levels is required with --zero";
-        for (const char* o : {"--rule", "--tau", "--shifts", "--report"})
+        for (const char* o : {"--rule", "--tau", "--shifts", "--report", "--rotations-only"})
             if (zero && cmd->count(o)) return std::string(o) + ": not with --zero (it applies to thresholds)";
         if (zero && cmd->count("--faults") && den->faults != "off")
             return "--faults " + den->faults + ": not with --zero (it applies to thresholds)";

@@ -83,6 +83,7 @@ public:
             j.noise = r.noise;
             j.faults = r.faults;
             j.clamped = r.clamped;
+            j.position_noise = r.position_noise;
             return j;
         });
     }
@@ -215,6 +216,7 @@ ArchiveJobResult run_archive_job(const ArchiveJob& job, const JobControl& contro
             o.validate();  // the per-clip checks (zero, shifts against the clip's levels) in the job
             if (o.method == DenoiseMethod::zero) r.zero = o.zero;
             else r.thresholds = threshold_options_of(o);
+            r.positions = !job.rotations_only;
         }
         if (job.op == ArchiveOperation::edit) {
             EditOptions e;
@@ -241,7 +243,7 @@ ArchiveJobResult run_archive_job(const ArchiveJob& job, const JobControl& contro
                                                     double(totals.ns[i].load()) * 1e-9, std::size_t(n)});
         }
         return ArchiveJobResult{t.clips, t.off_unit, t.change.mean, t.change.max, t.noise, t.fault_samples, t.max_fault,
-                                t.clamped};
+                                t.clamped, t.position_noise, t.position_axes};
     });
 }
 

@@ -49,6 +49,7 @@ struct JobClip {
     std::size_t off_unit = 0;    ///< decompose, reconstruct, denoise: quaternions renormalized
     double mean_change = 0, max_change = 0;  ///< denoise, edit: rotation change per quaternion, radians
     std::size_t clamped = 0;     ///< edit: details clamped at 180 degrees
+    double position_noise = 0;   ///< denoise with positions: estimated noise per axis, archive units (0: none)
     double noise = 0;            ///< denoise with thresholds: estimated noise per axis, mean over joints, radians
     /// denoise with faults detect or repair (DenoiseOptions::faults): the faults found, by joint then
     /// first frame.
@@ -134,6 +135,10 @@ struct ArchiveJob {
     /// name a joint of every selected clip; empty: every joint).
     std::vector<double> gains;
     std::vector<std::string> joints;
+    /// denoise, automatic and threshold: leave the position channels (`translations`) as they are;
+    /// by default they are denoised too, by the same scheme, levels, mode and rule (docs/method.md
+    /// "Positions"). Method zero never changes them.
+    bool rotations_only = false;
     /// How the quaternion datasets written are stored; unset: as the input's rotations are.
     std::optional<Compression> compression;
     bool overwrite = false;
@@ -148,6 +153,10 @@ struct ArchiveJobResult {
     std::size_t fault_samples = 0;  ///< denoise with faults: samples (frames x joints) in faults found
     double max_fault = 0;           ///< ... and the largest repair angle (radians)
     std::size_t clamped = 0;        ///< edit: details whose scaled angle was clamped at 180 degrees
+    /// denoise with positions: estimated noise per axis of the position channels, mean over every
+    /// axis denoised, in the archive's units; and those axes (0: none)
+    double position_noise = 0;
+    std::size_t position_axes = 0;
 };
 ArchiveJobResult run_archive_job(const ArchiveJob& job);
 /// The same with progress and cancellation.

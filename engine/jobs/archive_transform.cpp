@@ -15,6 +15,7 @@
 #include "engine/jobs/common.hpp"
 #include "engine/jobs/pipeline.hpp"
 #include "engine/jobs/profile.hpp"
+#include "engine/denoise/positions.hpp"
 #include "engine/transform/transform.hpp"
 #include "io/archive.hpp"
 #include "io/rotation_io.hpp"
@@ -143,6 +144,8 @@ struct ClipJob {
     // edit: the clip's gains per level and joint, and the joints whose gains are all 1 (copied).
     std::shared_ptr<const LevelGains<T>> gains;
     std::vector<bool> kept;
+    // denoise with positions: the mean estimated noise per axis and the axes (set by prepare()).
+    std::shared_ptr<std::pair<double, std::size_t>> position_noise = std::make_shared<std::pair<double, std::size_t>>();
 
     Operation op() const { return job.r.op; }
 
@@ -160,9 +163,40 @@ struct ClipJob {
                                                      info.precision, compression, job.r.storage, &job.writing);
             return;
         }
-        job.w.copy_clip(job.in, clip, /*drop_wavelet=*/true, /*drop_rotations=*/true);
+        if (denoises_positions()) {
+            job.w.copy_clip_without(job.in, clip, {"wavelet", "rotations", "translations"});
+            write_denoised_positions();
+        } else {
+            job.w.copy_clip(job.in, clip, /*drop_wavelet=*/true, /*drop_rotations=*/true);
+        }
         out->rotations = io::create_rotations<T>(job.w, job.in, clip, compression, io::kept_chunk_rows(layout),
                                                  job.r.storage, &job.writing);
+    }
+    bool denoises_positions() const {
+        return op() == Operation::denoise && job.r.thresholds && job.r.positions && job.in.has_dataset(clip, "translations");
+    }
+    // The clip's translations with each joint's position channels denoised (whole: a few doubles
+    // per frame), written in place of the copied ones; the noise estimate into *position_noise.
+    void write_denoised_positions() const {
+        std::vector<std::size_t> shape;
+        std::vector<double> t = job.in.read_dataset<double>(clip, "translations", &shape);
+        if (shape.size() != 3 || shape[0] != info.frames || shape[1] != info.joints || shape[2] != 3)
+            throw FileError(where(job.r.in, clip) + ", dataset 'translations': expected shape [" +
+                            std::to_string(info.frames) + ", " + std::to_string(info.joints) + ", 3]");
+        const std::vector<std::uint8_t> axes = jobs::position_axes(job.in, clip, info.joints);
+        const ThresholdOptions& o = *job.r.thresholds;
+        double sum = 0;
+        std::size_t count = 0;
+        for (std::size_t j = 0; j < info.joints; ++j) {
+            if (!axes[j]) continue;
+            double noise[3];
+            denoise_positions(t.data() + 3 * j, info.frames, 3 * info.joints, axes[j], scheme, levels, o.mode, o.rule, noise);
+            for (int a = 0; a < 3; ++a)
+                if (axes[j] >> a & 1) sum += noise[a], ++count;
+        }
+        job.w.write_dataset<double>(clip, "translations", t.data(), shape);
+        position_noise->first = count ? sum / double(count) : 0;
+        position_noise->second = count;
     }
     // On the reading thread.
     void read(BlockWork<T>& k, const FrameBlock& b) const {
@@ -362,7 +396,8 @@ Task clip_task_of(Job& job, const std::string& c, const io::ClipInfo& info, Sche
     const auto plan = stream ? blocks_of<T>(info, in_layout, scheme, levels, job.r.block_frames, stream->context())
                              : blocks_of<T>(info, in_layout, scheme, levels, job.r.block_frames);
     if (plan.size() == 1) stream.reset();
-    auto cj = std::make_shared<ClipJob<T>>(ClipJob<T>{job, c, info, scheme, levels, in_layout, compression, stream, input, std::make_shared<Outputs<T>>(), {}, {}});
+    auto cj = std::make_shared<ClipJob<T>>(ClipJob<T>{job, c, info, scheme, levels, in_layout, compression, stream, input, std::make_shared<Outputs<T>>(), {}, {},
+                                                       std::make_shared<std::pair<double, std::size_t>>()});
     if (job.r.op == Operation::edit) std::tie(cj->gains, cj->kept) = edit_gains<T>(job, c, info, levels);
     auto result = std::make_shared<ClipResult>(ClipResult{c, info.frames, info.joints, scheme, levels, 0, {}, 0, {}});
     auto block = [cj, result](const FrameBlock& b) {
@@ -389,7 +424,11 @@ Task clip_task_of(Job& job, const std::string& c, const io::ClipInfo& info, Sche
                              cj->prepare();
                              if (cj->stream) cj->first_passes(plan);
                          },
-        [&job, result] {
+        [&job, result, cj] {
+            result->position_noise = cj->position_noise->first;
+            result->position_axes = cj->position_noise->second;
+            job.total.position_noise += result->position_noise * double(result->position_axes);
+            job.total.position_axes += result->position_axes;
             const std::size_t n = result->frames * result->joints;
             std::sort(result->faults.begin(), result->faults.end(), [](const FaultRepair& a, const FaultRepair& b) {
                 return a.joint != b.joint ? a.joint < b.joint : a.first < b.first;
@@ -463,6 +502,7 @@ TransformResult transform_archive(const TransformRequest& r, TransformProgress* 
     }
     if (job.quaternions) job.total.change.mean /= double(job.quaternions);
     if (job.joints) job.total.noise /= double(job.joints);
+    if (job.total.position_axes) job.total.position_noise /= double(job.total.position_axes);
     return job.total;
 }
 

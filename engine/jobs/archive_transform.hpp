@@ -47,6 +47,10 @@ struct TransformRequest {
     /// picks default_denoise_levels(frames). A clip longer than a block is read three times (noise,
     /// the rules' details, the denoise: ThresholdStream), bitwise what one piece gives.
     std::optional<ThresholdOptions> thresholds;
+    /// denoise with thresholds: also the position channels (the `translations` components each joint's
+    /// `channels` give it), by the same scheme, levels, mode and rule (engine/denoise/positions.hpp);
+    /// false: the translations are copied as they are.
+    bool positions = true;
     /// edit: level j's gain (gains[j - 1], >= 0 and finite; levels beyond gains.size() keep 1):
     /// each detail's rotation angle is scaled by it (engine/transform/transform.hpp, edit). levels = 0
     /// then picks gains.size().
@@ -78,6 +82,8 @@ struct ClipResult {
     double noise = 0;                ///< denoise with thresholds: estimated noise per axis, mean over joints (radians)
     std::vector<FaultRepair> faults; ///< denoise with faults detect or repair: by joint, then first frame
     std::size_t clamped = 0;         ///< edit: details whose scaled angle was clamped at 180 degrees
+    double position_noise = 0;       ///< denoise with positions: estimated noise per axis, mean over the axes denoised (archive units)
+    std::size_t position_axes = 0;   ///< ... and those axes (joint x axis pairs)
 };
 
 struct TransformResult {
@@ -88,6 +94,8 @@ struct TransformResult {
     std::size_t fault_samples = 0;  ///< denoise with faults: samples (frame x joint) found in faults, every clip
     double max_fault = 0;           ///< ... and the largest repair angle (radians)
     std::size_t clamped = 0;        ///< edit: details clamped at 180 degrees, every clip
+    double position_noise = 0;      ///< denoise with positions: estimated noise per axis, mean over every axis denoised (archive units)
+    std::size_t position_axes = 0;  ///< ... and those axes, every clip
 };
 
 /// Where a job reports how far it is. Every call comes from the thread that writes, one at a

@@ -1,5 +1,9 @@
 #include "engine/jobs/common.hpp"
 
+#include <sstream>
+
+#include "io/bvh.hpp"
+
 #include "base/quote.hpp"
 #include "engine/parallel/exec.hpp"
 
@@ -67,6 +71,26 @@ std::string size_text(double bytes) {
 int thread_count(int requested) {
     check_threads(requested);
     return requested > 0 ? requested : tbb::info::default_concurrency();
+}
+
+// Which translation components each joint has position channels for (bit 0 x, 1 y, 2 z); a clip
+// without channel lists codes every component (as the public API's compress_clip does).
+std::vector<std::uint8_t> position_axes(const io::ArchiveReader& in, const std::string& clip, std::size_t joints) {
+    if (!in.has_dataset(clip, "channels")) return std::vector<std::uint8_t>(joints, 7);
+    std::vector<std::uint8_t> axes(joints, 0);
+    const std::vector<std::string> lists = in.read_strings(clip, "channels");
+    if (lists.size() != joints)
+        throw FileError(where(in.path(), clip) + ", dataset 'channels': expected " + std::to_string(joints) +
+                        " channel lists (one per joint), found " + std::to_string(lists.size()));
+    for (std::size_t j = 0; j < joints; ++j) {
+        std::istringstream words(lists[j]);
+        std::string word;
+        std::vector<io::BvhChannel> channels;
+        while (words >> word)
+            if (const auto c = io::parse_channel_name(word)) channels.push_back(*c);
+        axes[j] = io::position_axes(channels);
+    }
+    return axes;
 }
 
 }  // namespace qlift::jobs

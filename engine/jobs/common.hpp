@@ -4,6 +4,7 @@
 // CLI and the Python module phrase options their own way.
 
 #include <cstddef>
+#include <cstdint>
 #include <filesystem>
 #include <new>
 #include <stdexcept>
@@ -37,6 +38,11 @@ std::string size_text(double bytes);
 
 /// Worker threads that a requested count stands for (0: all cores).
 int thread_count(int requested);
+
+/// Which translation components each of a clip's `joints` joints has position channels for (bit 0
+/// x, 1 y, 2 z), from its `channels` dataset; a clip without channel lists: every component.
+/// FileError for a channels dataset of another length.
+std::vector<std::uint8_t> position_axes(const io::ArchiveReader& in, const std::string& clip, std::size_t joints);
 
 /// Runs f, part of one clip's work; memory running out (std::bad_alloc) becomes OutOfMemory
 /// "out of memory while <doing> <where(file, clip)> (<frames> frames x <joints> joints)", whose
