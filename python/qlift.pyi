@@ -135,9 +135,11 @@ def denoise_archive(input: _Path, output: _Path, method: str = "automatic", sche
                     rule: Optional[str] = None, tau: Optional[float] = None, shifts: Optional[int] = None,
                     compression: str = "", overwrite: bool = False, renormalize: bool = False,
                     clips: Sequence[str] = ..., block_frames: int = 0, threads: int = 0,
-                    arch: Optional[str] = None, faults: Optional[str] = None) -> dict[str, Any]:
-    """`qlift denoise` in one call (denoise()'s options; compression as the command's). Summary dict with noise,
-    fault_samples and max_fault."""
+                    arch: Optional[str] = None, faults: Optional[str] = None,
+                    rotations_only: bool = False) -> dict[str, Any]:
+    """`qlift denoise` in one call (denoise()'s options; compression as the command's). The threshold methods
+    also denoise the position channels unless rotations_only. Summary dict with noise, fault_samples,
+    max_fault and position_noise (archive units)."""
 def compress_archive(input: _Path, output: _Path, precision: float, shell: float = 3.0, unit: Union[str, float] = "cm",
                      max_angle: Optional[float] = None, overwrite: bool = False, clips: Sequence[str] = ...,
                      block_frames: int = 0, threads: int = 0) -> dict[str, Any]:

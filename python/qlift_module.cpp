@@ -494,8 +494,9 @@ void archive_add_decomposition(PyArchive& a, const std::string& clip, PyDecompos
 py::dict archive_job(qlift::ArchiveOperation op, const std::filesystem::path& in, const std::filesystem::path& out,
                      const std::string& scheme, int levels, const qlift::DenoiseOptions& d, const std::string& compression,
                      bool overwrite, bool renormalize, const std::vector<std::string>& clips, std::size_t block_frames,
-                     int threads, const std::optional<std::string>& arch) {
+                     int threads, const std::optional<std::string>& arch, bool rotations_only = false) {
     qlift::ArchiveJob j;
+    j.rotations_only = rotations_only;
     j.op = op;
     j.in = in;
     j.out = out;
@@ -516,7 +517,7 @@ py::dict archive_job(qlift::ArchiveOperation op, const std::filesystem::path& in
     }
     return py::dict("clips"_a = r.clips, "off_unit"_a = r.off_unit, "mean_change"_a = r.mean_change,
                     "max_change"_a = r.max_change, "noise"_a = r.noise, "fault_samples"_a = r.fault_samples,
-                    "max_fault"_a = r.max_fault);
+                    "max_fault"_a = r.max_fault, "position_noise"_a = r.position_noise);
 }
 
 }  // namespace
@@ -702,21 +703,26 @@ PYBIND11_MODULE(qlift, m) {
              const std::optional<std::string>& mode, const std::optional<std::string>& rule,
              const std::optional<double>& tau, const std::optional<int>& shifts, const std::string& compression,
              bool overwrite, bool renormalize, const std::vector<std::string>& clips, std::size_t block_frames,
-             int threads, const std::optional<std::string>& arch, const std::optional<std::string>& faults) {
+             int threads, const std::optional<std::string>& arch, const std::optional<std::string>& faults,
+             bool rotations_only) {
               const qlift::DenoiseOptions d = denoise_args(method, zero, mode, rule, tau, shifts, faults);
               if (levels && *levels == 0) throw qlift::InputError("levels: 0 is out of range; expected 1 to 64");
+              if (rotations_only && d.method == qlift::DenoiseMethod::zero)
+                  throw qlift::InputError("rotations_only: not with method zero (it never changes the translations)");
               return archive_job(qlift::ArchiveOperation::denoise, in, out, scheme, levels.value_or(0), d, compression,
-                                 overwrite, renormalize, clips, block_frames, threads, arch);
+                                 overwrite, renormalize, clips, block_frames, threads, arch, rotations_only);
           },
           "input"_a, "output"_a, "method"_a = "automatic", "scheme"_a = "linear", "levels"_a = py::none(),
           "zero"_a = py::none(), "mode"_a = py::none(), "rule"_a = py::none(), "tau"_a = py::none(),
           "shifts"_a = py::none(), "compression"_a = "", "overwrite"_a = false, "renormalize"_a = false,
           "clips"_a = std::vector<std::string>{}, "block_frames"_a = 0, "threads"_a = 0, "arch"_a = py::none(),
-          "faults"_a = py::none(),
+          "faults"_a = py::none(), "rotations_only"_a = false,
           "`qlift denoise` in one call, with denoise()'s methods and options (tau in radians); compression as\n"
-          "the command's. Returns a summary dict (clips, off_unit, mean_change, max_change in radians, noise:\n"
-          "the estimated noise per axis in radians, mean over the joints of every clip; 0 for method zero;\n"
-          "fault_samples and max_fault: the faults found, as denoise()'s faults=).");
+          "the command's. The threshold methods also denoise each joint's position channels (translations)\n"
+          "unless rotations_only=True (`--rotations-only`). Returns a summary dict (clips, off_unit, mean_change,\n"
+          "max_change in radians, noise: the estimated noise per axis in radians, mean over the joints of every\n"
+          "clip; 0 for method zero; fault_samples and max_fault: the faults found, as denoise()'s faults=;\n"
+          "position_noise: the position channels' estimated noise per axis in the archive's units, 0: none).");
 
     m.def("compress_archive",
           [](const std::filesystem::path& in, const std::filesystem::path& out, double precision, double shell,

@@ -1,4 +1,4 @@
-"""qlift.edit (python/qlift_module.cpp): bitwise `qlift edit` for the same rotations and options,
+"""qlift.edit and denoise_archive's positions (python/qlift_module.cpp): bitwise `qlift edit` for the same rotations and options,
 gains of 1 and unselected joints bit for bit, gain 0 equal to denoise(method="zero"), the clamp count
 reported, and the CLI's refusals as ValueError."""
 import os
@@ -58,3 +58,20 @@ def test_refusals():
                           ({"gains": {1: 2}, "joints": [99]}, "joints 99"), ({"gains": {40: 2}}, "levels")]:
         with pytest.raises(ValueError, match=words):
             qlift.edit(q, **kwargs)
+
+
+def test_denoise_archive_positions_as_the_cli(tmp_path):
+    src = tmp_path / "in.h5"
+    run_cli("import", os.path.join(DATA, "louise.bvh"), src)
+    out = run_cli("denoise", src, tmp_path / "cli.h5")
+    r = qlift.denoise_archive(src, tmp_path / "py.h5", arch=ARCH)
+    assert f"estimated position noise {r['position_noise']:.4g} per axis" in out
+    a, b = qlift.open(tmp_path / "cli.h5"), qlift.open(tmp_path / "py.h5")
+    assert np.array_equal(a.dataset("louise", "translations"), b.dataset("louise", "translations"))
+    kept = qlift.denoise_archive(src, tmp_path / "ro.h5", rotations_only=True, arch=ARCH)
+    assert kept["position_noise"] == 0
+    ro = qlift.open(tmp_path / "ro.h5")
+    assert np.array_equal(ro.dataset("louise", "translations"), qlift.open(src).dataset("louise", "translations"))
+    assert np.array_equal(ro.rotations("louise"), b.rotations("louise"))
+    with pytest.raises(ValueError, match="rotations_only"):
+        qlift.denoise_archive(src, tmp_path / "z.h5", zero=2, levels=3, rotations_only=True)
