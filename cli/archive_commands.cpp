@@ -369,7 +369,7 @@ RegisteredCommand add_denoise_command(CLI::App& app) {
         ->check(CLI::IsMember({"off", "detect", "repair"}));
     cmd->add_flag("--rotations-only", den->rotations_only,
                   "Leave the position channels (translations) as they are. By default the threshold methods\n"
-                  "denoise them too, per axis, by the same scheme, levels and rule (not with --zero)");
+                  "denoise them too, per axis, by the same scheme, levels and rule (--zero never changes them)");
     cmd->add_option("--report", den->report, "Write the faults found to this CSV file (clip, joint, first_frame,\n"
                                              "last_frame, frames, angle_deg: the largest repair)");
     RegisteredCommand r = registered(cmd, den, run_denoise);
@@ -379,7 +379,7 @@ RegisteredCommand add_denoise_command(CLI::App& app) {
         const bool zero = cmd->count("--zero") > 0;
         if (zero && !den->threshold.empty()) return "--zero and --threshold: give one of them";
         if (zero && !den->levels_given) return "--levels is required with --zero";
-        for (const char* o : {"--rule", "--tau", "--shifts", "--report", "--rotations-only"})
+        for (const char* o : {"--rule", "--tau", "--shifts", "--report"})
             if (zero && cmd->count(o)) return std::string(o) + ": not with --zero (it applies to thresholds)";
         if (zero && cmd->count("--faults") && den->faults != "off")
             return "--faults " + den->faults + ": not with --zero (it applies to thresholds)";

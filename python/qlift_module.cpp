@@ -707,8 +707,6 @@ PYBIND11_MODULE(qlift, m) {
              bool rotations_only) {
               const qlift::DenoiseOptions d = denoise_args(method, zero, mode, rule, tau, shifts, faults);
               if (levels && *levels == 0) throw qlift::InputError("levels: 0 is out of range; expected 1 to 64");
-              if (rotations_only && d.method == qlift::DenoiseMethod::zero)
-                  throw qlift::InputError("rotations_only: not with method zero (it never changes the translations)");
               return archive_job(qlift::ArchiveOperation::denoise, in, out, scheme, levels.value_or(0), d, compression,
                                  overwrite, renormalize, clips, block_frames, threads, arch, rotations_only);
           },

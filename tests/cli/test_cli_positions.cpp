@@ -1,7 +1,7 @@
 // qlift denoise and the position channels: by default the threshold methods denoise each joint's
 // position channels (the translations components its channels give it) and report the estimated
 // position noise; --rotations-only leaves the translations bit for bit; the rotations are the same
-// bits either way; --zero never changes the translations.
+// bits either way; --zero never changes the translations (and accepts --rotations-only).
 
 #include <cstring>
 #include <filesystem>
@@ -71,15 +71,16 @@ TEST_F(CliPositions, DefaultDenoisesTheRootsPositionsOnly) {
     }
 }
 
-TEST_F(CliPositions, ZeroLeavesTheTranslationsAndRefusesRotationsOnly) {
-    const std::string a = imported(), d = path("d.h5");
+TEST_F(CliPositions, ZeroLeavesTheTranslations) {
+    const std::string a = imported(), d = path("d.h5"), e = path("e.h5");
     const Result x = qlift("denoise " + a + " " + d + " --zero 2 --levels 3");
     ASSERT_EQ(x.status, 0) << x.err;
     EXPECT_TRUE(same(values(d, "translations"), values(a, "translations")));
-    const Result y = qlift("denoise " + a + " " + path("e.h5") + " --zero 2 --levels 3 --rotations-only");
-    EXPECT_EQ(y.status, 64) << y.err;
-    EXPECT_NE(y.err.find("--rotations-only"), std::string::npos) << y.err;
-    EXPECT_FALSE(fs::exists(path("e.h5")));
+    // --rotations-only is what --zero does anyway: accepted, the same bits.
+    const Result y = qlift("denoise " + a + " " + e + " --zero 2 --levels 3 --rotations-only");
+    ASSERT_EQ(y.status, 0) << y.err;
+    EXPECT_TRUE(same(values(e, "rotations"), values(d, "rotations")));
+    EXPECT_TRUE(same(values(e, "translations"), values(a, "translations")));
 }
 
 }  // namespace

@@ -73,5 +73,6 @@ def test_denoise_archive_positions_as_the_cli(tmp_path):
     ro = qlift.open(tmp_path / "ro.h5")
     assert np.array_equal(ro.dataset("louise", "translations"), qlift.open(src).dataset("louise", "translations"))
     assert np.array_equal(ro.rotations("louise"), b.rotations("louise"))
-    with pytest.raises(ValueError, match="rotations_only"):
-        qlift.denoise_archive(src, tmp_path / "z.h5", zero=2, levels=3, rotations_only=True)
+    # Method zero never changes the translations; rotations_only is accepted there and changes nothing.
+    z = qlift.denoise_archive(src, tmp_path / "z.h5", zero=2, levels=3, rotations_only=True)
+    assert z["position_noise"] == 0
