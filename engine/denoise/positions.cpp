@@ -11,6 +11,10 @@
 namespace qlift {
 namespace {
 
+// Shifts averaged (cycle spinning): the thresholds' artefacts move with the dyadic grid, and their
+// mean over shifts is smoother (chosen by bench/quality's position cases).
+constexpr std::size_t kPositionShifts = 8;
+
 // One level of the lifting on the m samples x[k * step] (k < m).
 void forward_level(double* x, std::size_t m, std::size_t step, Scheme scheme) {
     const std::size_t odds = m / 2, evens = (m + 1) / 2;
@@ -149,17 +153,31 @@ void denoise_positions(double* xyz, std::size_t n, std::size_t stride, std::uint
             taus[std::size_t(a)].push_back(position_threshold(rule, mags, sigma * gains[std::size_t(j)]));
         }
     }
-    // The denoiser with these thresholds, of a copy of one axis's samples.
-    auto denoised = [&](std::vector<double>& s, int a) {
-        lift_forward_r1(s.data(), n, 1, scheme, levels);
-        for (int j = 1; j <= levels; ++j) {
+    // The denoiser with these thresholds of samples [first, n) of one axis, in place.
+    auto denoised_from = [&](double* s, std::size_t first, int a) {
+        const std::size_t m = n - first;
+        const int lv = std::min(levels, max_levels(m));
+        lift_forward_r1(s + first, m, 1, scheme, lv);
+        for (int j = 1; j <= lv; ++j) {
             const double tau = taus[std::size_t(a)][std::size_t(j - 1)];
-            for (std::size_t k = 0; k < detail_count(n, j); ++k) {
-                double& d = s[detail_row(j, k)];
+            for (std::size_t k = 0; k < detail_count(m, j); ++k) {
+                double& d = s[first + detail_row(j, k)];
                 d = shrink(d, tau, mode);
             }
         }
-        lift_inverse_r1(s.data(), n, 1, scheme, levels);
+        lift_inverse_r1(s + first, m, 1, scheme, lv);
+    };
+    // Cycle spinning: the signals without their first k frames, k < kPositionShifts, denoised and
+    // averaged per frame over the shifts that hold it (frame f: min(f + 1, shifts) of them).
+    const std::size_t shifts = std::min<std::size_t>(kPositionShifts, n > 2 ? n - 2 : 1);
+    auto spin = [&](std::vector<double>& s, int a) {
+        std::vector<double> sum(n, 0.0), one;
+        for (std::size_t k = 0; k < shifts; ++k) {
+            one = s;
+            denoised_from(one.data(), k, a);
+            for (std::size_t f = k; f < n; ++f) sum[f] += one[f];
+        }
+        for (std::size_t f = 0; f < n; ++f) s[f] = sum[f] / double(std::min(f + 1, shifts));
     };
     std::array<std::vector<double>, 3> in, out;
     double s2 = 0;
@@ -169,7 +187,7 @@ void denoise_positions(double* xyz, std::size_t n, std::size_t stride, std::uint
         in[std::size_t(a)].resize(n);
         for (std::size_t f = 0; f < n; ++f) in[std::size_t(a)][f] = xyz[f * stride + std::size_t(a)];
         out[std::size_t(a)] = in[std::size_t(a)];
-        denoised(out[std::size_t(a)], a);
+        spin(out[std::size_t(a)], a);
         s2 += noise[a] * noise[a], ++active;
     }
     if (active == 0) return;
@@ -188,7 +206,7 @@ void denoise_positions(double* xyz, std::size_t n, std::size_t stride, std::uint
             if (in[std::size_t(a)].empty()) continue;
             std::vector<double> probe = in[std::size_t(a)];
             probe[end] += delta * d[a] / dn;
-            denoised(probe, a);
+            spin(probe, a);
             response += (probe[end] - out[std::size_t(a)][end]) * d[a] / dn;
         }
         const double weight = std::clamp(response / delta, 0.0, 1.0);

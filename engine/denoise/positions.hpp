@@ -9,7 +9,8 @@
 // by the finest level's noise gain; level j's details carry sigma times level j's gain (the root
 // of the sum of squares of its analysis filter, measured on impulses). Thresholds per axis and
 // level by the rotation denoiser's rules on |d| (1-D SURE, universal, BayesShrink; a fixed tau has
-// no meaning in length units: SURE then), hard or soft; then each end frame is pulled toward the
+// no meaning in length units: SURE then), hard or soft, averaged over 8 shifts of the signal (cycle
+// spinning: the signal without its first k frames); then each end frame is pulled toward the
 // input by the rotation denoiser's positive-part James-Stein guard (engine/denoise/ends.hpp),
 // over the joint's position axes. Internal to the engine.
 

@@ -80,16 +80,13 @@ io::QuatArray<T> edit_block(const io::QuatArray<T>& window, const FrameBlock& b,
         return out;
     }
     QuatPlanes<T> q = unit_planes_of(window, exec);
-    check_levels(q.frames(), levels);
-    forward(q, scheme, levels, exec);
     // Only the block's own rows of each band count (block_detail_rows: as decompose_block shares them).
     std::vector<std::pair<std::size_t, std::size_t>> counted;
     for (int j = 1; j <= levels; ++j) {
         const BandSlice s = block_detail_rows(b, frames, j);
         counted.emplace_back(s.local, s.local + s.count);
     }
-    clamped = scale_details(q, gains, exec, &counted);
-    inverse(q, scheme, levels, exec);
+    clamped = edit(q, scheme, levels, gains, exec, &counted);
     out = array_of(q, Band{own, 1, b.last - b.first}, exec);
     for (std::size_t f = 0; f < out.frames; ++f)
         for (std::size_t l = 0; l < J; ++l)

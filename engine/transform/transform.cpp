@@ -1,6 +1,7 @@
 #include "engine/transform/transform.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -394,16 +395,60 @@ std::size_t scale_details(QuatPlanes<T>& q, const LevelGains<T>& gains, const Ex
     return total;
 }
 
+namespace {
+
+// edit()'s details hook: each detail, once final in the forward and before the inverse reads it,
+// scaled by its lane's gain of its level (the row kernel over the lane block's lanes), the clamps
+// of the counted band indices summed (whole numbers: the same total in any order).
 template <class T>
-std::size_t edit(QuatPlanes<T>& q, Scheme scheme, int levels, const LevelGains<T>& gains, const Exec& exec) {
+struct GainHook {
+    kernels::ArchKernels<T> k;
+    QuatPlanes<T>* q;
+    const LevelGains<T>* gains;
+    const std::vector<std::pair<std::size_t, std::size_t>>* counted;
+    std::vector<char> active;  // per level: some gain is not 1
+    std::atomic<std::size_t> clamped{0};
+
+    static void details(void* c, int level, std::size_t d0, std::size_t d1) noexcept {
+        const HookBlock& b = *static_cast<const HookBlock*>(c);
+        GainHook& h = *static_cast<GainHook*>(b.ctx);
+        if (std::size_t(level) > h.active.size() || !h.active[std::size_t(level - 1)]) return;
+        const T* g = h.gains->plane(0) + std::size_t(level - 1) * h.gains->stride() + b.lane0;
+        std::size_t n = 0;
+        for (std::size_t i = d0; i < d1; ++i) {
+            const std::size_t row = b.frame0 + ((2 * i + 1) << (level - 1)), index = (b.frame0 >> level) + i;
+            const std::size_t c = h.k.gain(h.q->row(row, b.lane0), g, b.width);
+            if (!h.counted || (index >= (*h.counted)[std::size_t(level - 1)].first &&
+                               index < (*h.counted)[std::size_t(level - 1)].second))
+                n += c;
+        }
+        if (n) h.clamped.fetch_add(n, std::memory_order_relaxed);
+    }
+};
+
+}  // namespace
+
+template <class T>
+std::size_t edit(QuatPlanes<T>& q, Scheme scheme, int levels, const LevelGains<T>& gains, const Exec& exec,
+                 const std::vector<std::pair<std::size_t, std::size_t>>* counted) {
     check_levels(q.frames(), levels);
     if (int(gains.frames()) > levels)
         throw TransformError("cannot scale the details of level " + std::to_string(gains.frames()) + " of a " +
                              std::to_string(levels) + "-level decomposition");
-    forward(q, scheme, levels, exec);
-    const std::size_t clamped = scale_details(q, gains, exec);
-    inverse(q, scheme, levels, exec);
-    return clamped;
+    // One wavefront: forward, the gains in the details hook while the rows are in cache, inverse
+    // (bitwise forward, scale_details, inverse: tests/engine/test_edit.cpp).
+    GainHook<T> h;
+    h.k = kernels::kernels_for<T>(exec.arch.value_or(default_arch()));
+    h.q = &q, h.gains = &gains, h.counted = counted;
+    for (std::size_t j = 0; j < gains.frames(); ++j) {
+        const T* g = gains.plane(0) + j * gains.stride();
+        h.active.push_back(!std::all_of(g, g + gains.stride(), [](T v) { return v == T(1); }));
+    }
+    kernels::LevelHooks hooks;
+    hooks.ctx = &h;
+    hooks.details = &GainHook<T>::details;
+    transform_blocks(q, kernels::Direction::round_trip, scheme, levels, hooks, exec);
+    return h.clamped.load();
 }
 
 #define QLIFT_INSTANTIATE(T)                                   \
@@ -419,7 +464,8 @@ std::size_t edit(QuatPlanes<T>& q, Scheme scheme, int levels, const LevelGains<T
     template void denoise<T>(QuatPlanes<T>&, Scheme, int, int, const Exec&);                                       \
     template std::size_t scale_details<T>(QuatPlanes<T>&, const LevelGains<T>&, const Exec&,                       \
                                           const std::vector<std::pair<std::size_t, std::size_t>>*);                      \
-    template std::size_t edit<T>(QuatPlanes<T>&, Scheme, int, const LevelGains<T>&, const Exec&);                  \
+    template std::size_t edit<T>(QuatPlanes<T>&, Scheme, int, const LevelGains<T>&, const Exec&,                   \
+                                 const std::vector<std::pair<std::size_t, std::size_t>>*);                           \
     template void inverse_blocks_from<T>(const kernels::PlanesView<const T>&, QuatPlanes<T>&, Scheme, int,          \
                                          const kernels::LevelHooks&, const Exec&);                                  \
     template void inverse_blocks_from<T>(const kernels::PlanesView<const T>&, const kernels::PlanesView<T>&,        \

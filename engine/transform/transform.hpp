@@ -155,9 +155,12 @@ std::size_t scale_details(QuatPlanes<T>& q, const LevelGains<T>& gains, const Ex
 /// and levels 4"). Every front end's check is this one.
 void check_gains(const std::vector<double>& gains, int levels, const std::string& where = {});
 
-/// Editing: decompose to `levels`, scale_details, reconstruct. Returns the details clamped.
-/// Throws TransformError for bad levels or more gain levels than levels.
+/// Editing: decompose to `levels`, scale_details, reconstruct, as one wavefront (the gains in the
+/// details hook: bitwise the three steps, any thread count). Returns the details clamped, of the
+/// band indices in `counted` when given (as scale_details). Throws TransformError for bad levels
+/// or more gain levels than levels.
 template <class T>
-std::size_t edit(QuatPlanes<T>& q, Scheme scheme, int levels, const LevelGains<T>& gains, const Exec& exec = {});
+std::size_t edit(QuatPlanes<T>& q, Scheme scheme, int levels, const LevelGains<T>& gains, const Exec& exec = {},
+                 const std::vector<std::pair<std::size_t, std::size_t>>* counted = nullptr);
 
 }  // namespace qlift

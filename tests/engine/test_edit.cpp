@@ -166,6 +166,23 @@ TEST(Edit, BitwiseForAnyThreadCountAndClampsCounted) {
     }
 }
 
+TEST(Edit, OneWavefrontIsTheThreeStepsBitForBit) {
+    // edit() scales the details in the round trip's hook: bitwise forward, scale_details, inverse.
+    for (Scheme scheme : {Scheme::haar, Scheme::linear})
+        for (int threads : {1, 3}) {
+            SCOPED_TRACE(std::string(scheme_name(scheme)) + " " + std::to_string(threads));
+            const QuatPlanes<double> x = testing::random_walk_planes<double>(2050, 40, 6);
+            const LevelGains<double> g = gains_of<double>(3, 40, {1.7, 0.6, 30});
+            QuatPlanes<double> fused = x.clone(), steps = x.clone();
+            const std::size_t c = edit(fused, scheme, 4, g, on_threads(threads));
+            forward(steps, scheme, 4, on_threads(threads));
+            EXPECT_EQ(scale_details(steps, g, on_threads(threads)), c);
+            inverse(steps, scheme, 4, on_threads(threads));
+            EXPECT_TRUE(same_bits(fused, steps));
+            EXPECT_GT(c, 0u);
+        }
+}
+
 TEST(Edit, BadArgumentsAreRefused) {
     QuatPlanes<double> q = testing::random_walk_planes<double>(16, 2, 1);
     EXPECT_THROW(edit(q, Scheme::haar, 2, gains_of<double>(3, 2, {1, 1, 2})), TransformError);
