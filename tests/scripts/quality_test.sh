@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # ctest smoke test of bench/quality --quick (tests/data, 600 frames, sigma 0.5 and 2): the table and
 # the plot are written, and the automatic default beats the noisy input on every clip by 20%, and
-# the same denoiser without fault repair by 10% on the spike and identity-run cases.
+# the same denoiser without fault repair by 10% on the spike and identity-run cases; on the position
+# noise cases it halves every clip's position error and beats a 6 Hz Butterworth.
 #   tests/scripts/quality_test.sh PATH/TO/qlift
 # Exits 77 (ctest: skipped) when Debian's python3-numpy/scipy/pywt/h5py/matplotlib are missing.
 set -euo pipefail
@@ -19,7 +20,7 @@ fi
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 /usr/bin/python3 "$root/bench/quality" --quick --qlift "$qlift" --out "$tmp" --threads 1 >/dev/null
-test -s "$tmp/quality.md" && test -s "$tmp/quality.png"
+test -s "$tmp/quality.md" && test -s "$tmp/quality.png" && test -s "$tmp/quality_positions.png"
 /usr/bin/python3 - "$tmp/quality.json" <<'PY'
 import json, sys
 d = json.load(open(sys.argv[1]))
@@ -30,6 +31,12 @@ for s in auto:
         assert not f["worse"], (s, clip, f)
         # (the first and last frames alone are not asserted: the default does not yet always beat the
         # noisy input there; docs/benchmarks.md "Denoising quality" reports how often)
+# Positions: the default at least halves every clip's position error, and beats Butterworth at 6 Hz.
+p = json.load(open(sys.argv[1].replace("quality.json", "quality_positions.json")))
+for s in p["noisy input"]:
+    for clip, f in p["qlift default (automatic)"][s].items():
+        assert f["mean"] < 0.5 * p["noisy input"][s][clip]["mean"], (s, clip, f)
+        assert f["mean"] < p["butterworth-6hz"][s][clip]["mean"], (s, clip, f)
 print("quality_test: ok")
 PY
 # The fault cases: on every clip the default (faults repaired) beats the same denoiser without the
