@@ -11,6 +11,7 @@
 #include <algorithm>
 #include <cstdint>
 #include <initializer_list>
+#include <map>
 #include <optional>
 #include <string>
 #include <utility>
@@ -116,6 +117,42 @@ py::object denoise(const py::handle& q, const std::string& method, const std::st
     return py::make_tuple(out, py::dict("scheme"_a = std::string(qlift::scheme_name(r.scheme)), "levels"_a = r.levels,
                                         "noise"_a = noise, "mean_noise"_a = r.mean_noise, "faults"_a = found,
                                         "fault_samples"_a = samples, "max_fault"_a = largest));
+}
+
+// ---- editing --------------------------------------------------------------------------------
+
+// gains: {level: gain} (levels 1 = the finest); joints: joint indices (None: every joint).
+py::object edit(const py::handle& q, const std::map<int, double>& gains, const std::string& scheme,
+                const std::optional<int>& levels, const std::optional<std::vector<std::size_t>>& joints, bool renormalize,
+                int threads, const std::optional<std::string>& arch, bool return_report) {
+    const QuatArg a = quat_arg(q, "q");
+    qlift::EditOptions o;
+    for (const auto& [level, g] : gains) {
+        if (level < 1 || level > 64)
+            throw qlift::InputError("gains: level " + std::to_string(level) + " is out of range; expected 1 to 64 (1 is the finest)");
+        if (o.gains.size() < std::size_t(level)) o.gains.resize(std::size_t(level), 1.0);
+        o.gains[std::size_t(level - 1)] = g;
+    }
+    o.scheme = scheme_arg(scheme);
+    if (levels && *levels == 0) throw qlift::InputError("levels: 0 is out of range; expected 1 to 64");
+    o.levels = levels.value_or(0);
+    if (joints) o.joints = *joints;
+    o.renormalize = renormalize;
+    o.exec = exec_arg(threads, arch);
+    o.validate();
+    qlift::EditReport r;
+    auto run = [&]<class T>() -> py::array {
+        qlift::QuatArray<T> out;
+        {
+            py::gil_scoped_release nogil;
+            out = qlift::edit(view_of<T>(a), o, &r);
+        }
+        return to_numpy(std::move(out), a.rank2);
+    };
+    py::array out = a.dtype == DType::f32 ? run.template operator()<float>() : run.template operator()<double>();
+    if (!return_report) return out;
+    return py::make_tuple(out, py::dict("scheme"_a = std::string(qlift::scheme_name(r.scheme)), "levels"_a = r.levels,
+                                        "clamped"_a = r.clamped));
 }
 
 // ---- resampling and features --------------------------------------------------------------
@@ -457,8 +494,9 @@ void archive_add_decomposition(PyArchive& a, const std::string& clip, PyDecompos
 py::dict archive_job(qlift::ArchiveOperation op, const std::filesystem::path& in, const std::filesystem::path& out,
                      const std::string& scheme, int levels, const qlift::DenoiseOptions& d, const std::string& compression,
                      bool overwrite, bool renormalize, const std::vector<std::string>& clips, std::size_t block_frames,
-                     int threads, const std::optional<std::string>& arch) {
+                     int threads, const std::optional<std::string>& arch, bool rotations_only = false) {
     qlift::ArchiveJob j;
+    j.rotations_only = rotations_only;
     j.op = op;
     j.in = in;
     j.out = out;
@@ -479,7 +517,7 @@ py::dict archive_job(qlift::ArchiveOperation op, const std::filesystem::path& in
     }
     return py::dict("clips"_a = r.clips, "off_unit"_a = r.off_unit, "mean_change"_a = r.mean_change,
                     "max_change"_a = r.max_change, "noise"_a = r.noise, "fault_samples"_a = r.fault_samples,
-                    "max_fault"_a = r.max_fault);
+                    "max_fault"_a = r.max_fault, "position_noise"_a = r.position_noise);
 }
 
 }  // namespace
@@ -532,6 +570,16 @@ PYBIND11_MODULE(qlift, m) {
           "faults (a list of dicts joint, first, last (frames, inclusive), angle (the largest repair, radians)),\n"
           "fault_samples (their samples) and max_fault (radians).\n"
           "Raises ValueError with the CLI's message for a bad option, shape, dtype, non-unit quaternion or too many levels.");
+    m.def("edit", &edit, "q"_a, "gains"_a, "scheme"_a = "linear", "levels"_a = py::none(), "joints"_a = py::none(),
+          "renormalize"_a = false, "threads"_a = 0, "arch"_a = py::none(), "return_report"_a = false,
+          "Multi-resolution editing as `qlift edit` does it; bitwise the command's result for the same input, options\n"
+          "and architecture. gains: {level: gain}, level 1 the finest: every detail of that level has its rotation angle\n"
+          "scaled about its own axis by the gain (> 1 enhances, < 1 calms, 0 resets the level as denoise(method='zero')\n"
+          "does; an angle scaled past 180 degrees is clamped there and counted). Levels not given keep gain 1.\n"
+          "levels: None = the coarsest level given a gain. joints: the joint indices the gains apply to (None: every\n"
+          "joint); a joint whose gains are all 1 comes back bit for bit. Returns an array of q's shape and dtype; with\n"
+          "return_report=True a tuple (array, {scheme, levels, clamped}).\n"
+          "Raises ValueError with the CLI's message for a bad gain, level, joint, shape, dtype or non-unit quaternion.");
     m.def("resample", &resample, "q"_a, "rate_in"_a, "rate_out"_a, "method"_a = "squad", "threads"_a = 0,
           "arch"_a = py::none(),
           "The signal q (frames at rate_in Hz) at rate_out Hz with the paper's curves: method 'slerp', 'squad' (the\n"
@@ -655,21 +703,24 @@ PYBIND11_MODULE(qlift, m) {
              const std::optional<std::string>& mode, const std::optional<std::string>& rule,
              const std::optional<double>& tau, const std::optional<int>& shifts, const std::string& compression,
              bool overwrite, bool renormalize, const std::vector<std::string>& clips, std::size_t block_frames,
-             int threads, const std::optional<std::string>& arch, const std::optional<std::string>& faults) {
+             int threads, const std::optional<std::string>& arch, const std::optional<std::string>& faults,
+             bool rotations_only) {
               const qlift::DenoiseOptions d = denoise_args(method, zero, mode, rule, tau, shifts, faults);
               if (levels && *levels == 0) throw qlift::InputError("levels: 0 is out of range; expected 1 to 64");
               return archive_job(qlift::ArchiveOperation::denoise, in, out, scheme, levels.value_or(0), d, compression,
-                                 overwrite, renormalize, clips, block_frames, threads, arch);
+                                 overwrite, renormalize, clips, block_frames, threads, arch, rotations_only);
           },
           "input"_a, "output"_a, "method"_a = "automatic", "scheme"_a = "linear", "levels"_a = py::none(),
           "zero"_a = py::none(), "mode"_a = py::none(), "rule"_a = py::none(), "tau"_a = py::none(),
           "shifts"_a = py::none(), "compression"_a = "", "overwrite"_a = false, "renormalize"_a = false,
           "clips"_a = std::vector<std::string>{}, "block_frames"_a = 0, "threads"_a = 0, "arch"_a = py::none(),
-          "faults"_a = py::none(),
+          "faults"_a = py::none(), "rotations_only"_a = false,
           "`qlift denoise` in one call, with denoise()'s methods and options (tau in radians); compression as\n"
-          "the command's. Returns a summary dict (clips, off_unit, mean_change, max_change in radians, noise:\n"
-          "the estimated noise per axis in radians, mean over the joints of every clip; 0 for method zero;\n"
-          "fault_samples and max_fault: the faults found, as denoise()'s faults=).");
+          "the command's. The threshold methods also denoise each joint's position channels (translations)\n"
+          "unless rotations_only=True (`--rotations-only`). Returns a summary dict (clips, off_unit, mean_change,\n"
+          "max_change in radians, noise: the estimated noise per axis in radians, mean over the joints of every\n"
+          "clip; 0 for method zero; fault_samples and max_fault: the faults found, as denoise()'s faults=;\n"
+          "position_noise: the position channels' estimated noise per axis in the archive's units, 0: none).");
 
     m.def("compress_archive",
           [](const std::filesystem::path& in, const std::filesystem::path& out, double precision, double shell,

@@ -47,7 +47,9 @@ struct JobClip {
     Scheme scheme = Scheme::linear;  ///< decompose, reconstruct, denoise
     int levels = 0;              ///< decompose, reconstruct, denoise; features: the levels the clip allowed
     std::size_t off_unit = 0;    ///< decompose, reconstruct, denoise: quaternions renormalized
-    double mean_change = 0, max_change = 0;  ///< denoise: rotation change per quaternion, radians
+    double mean_change = 0, max_change = 0;  ///< denoise, edit: rotation change per quaternion, radians
+    std::size_t clamped = 0;     ///< edit: details clamped at 180 degrees
+    double position_noise = 0;   ///< denoise with positions: estimated noise per axis, archive units (0: none)
     double noise = 0;            ///< denoise with thresholds: estimated noise per axis, mean over joints, radians
     /// denoise with faults detect or repair (DenoiseOptions::faults): the faults found, by joint then
     /// first frame.
@@ -119,7 +121,7 @@ struct JobControl {
 /// The archive jobs of the CLI in one call: decompose, reconstruct or denoise the selected
 /// clips of `in` into a new archive `out`, streamed clip by clip (and long clips in frame
 /// blocks), bitwise what the qlift command writes.
-enum class ArchiveOperation { decompose, reconstruct, denoise };
+enum class ArchiveOperation { decompose, reconstruct, denoise, edit };
 struct ArchiveJob {
     ArchiveOperation op = ArchiveOperation::denoise;
     std::filesystem::path in, out;
@@ -128,6 +130,15 @@ struct ArchiveJob {
     /// min(5, max_levels(frames)) per clip for automatic and threshold; tau in radians), checked
     /// by DenoiseOptions::validate() and per clip; renormalize and exec: every operation.
     DenoiseOptions options;
+    /// edit: the gains per level (EditOptions::gains; scheme, levels, renormalize and exec are
+    /// options' fields, levels 0 meaning gains.size()), and the joints they apply to by name (every
+    /// name a joint of every selected clip; empty: every joint).
+    std::vector<double> gains;
+    std::vector<std::string> joints;
+    /// denoise, automatic and threshold: leave the position channels (`translations`) as they are;
+    /// by default they are denoised too, by the same scheme, levels, mode and rule (docs/method.md
+    /// "Positions"). Method zero never changes them.
+    bool rotations_only = false;
     /// How the quaternion datasets written are stored; unset: as the input's rotations are.
     std::optional<Compression> compression;
     bool overwrite = false;
@@ -141,6 +152,11 @@ struct ArchiveJobResult {
     double noise = 0;  ///< denoise, automatic and threshold: estimated noise per axis, mean over joints (radians)
     std::size_t fault_samples = 0;  ///< denoise with faults: samples (frames x joints) in faults found
     double max_fault = 0;           ///< ... and the largest repair angle (radians)
+    std::size_t clamped = 0;        ///< edit: details whose scaled angle was clamped at 180 degrees
+    /// denoise with positions: estimated noise per axis of the position channels, mean over every
+    /// axis denoised, in the archive's units; and those axes (0: none)
+    double position_noise = 0;
+    std::size_t position_axes = 0;
 };
 ArchiveJobResult run_archive_job(const ArchiveJob& job);
 /// The same with progress and cancellation.

@@ -1,11 +1,15 @@
 #include "engine/transform/transform.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <map>
 #include <memory>
 #include <mutex>
+#include <utility>
+#include <vector>
 
 #include <tbb/info.h>
 #include <tbb/parallel_for.h>
@@ -329,6 +333,124 @@ void denoise(QuatPlanes<T>& q, Scheme scheme, int levels, int zero, const Exec& 
     inverse(q, scheme, levels, exec);
 }
 
+void check_gains(const std::vector<double>& gains, int levels, const std::string& where) {
+    for (std::size_t j = 0; j < gains.size(); ++j) {
+        if (!(gains[j] >= 0) || !std::isfinite(gains[j])) {
+            char g[32];
+            std::snprintf(g, sizeof g, "%g", gains[j]);
+            throw OptionError(Option::gains, "level " + std::to_string(j + 1) + " = " + g, "must be a finite number >= 0",
+                              where);
+        }
+        if (levels > 0 && int(j) >= levels && gains[j] != 1)
+            throw OptionError(Option::gains, "level " + std::to_string(j + 1),
+                              Phrase("must be between 1 and ").add(Option::levels).add(" " + std::to_string(levels)), where);
+    }
+}
+
+template <class T>
+std::size_t scale_details(QuatPlanes<T>& q, const LevelGains<T>& gains, const Exec& exec,
+                          const std::vector<std::pair<std::size_t, std::size_t>>* counted) {
+    const kernels::ArchKernels<T> k = kernels::kernels_for<T>(exec.arch.value_or(default_arch()));
+    const std::size_t stride = q.stride();
+    // The rows to visit, in order; a level of gains 1 only is skipped.
+    struct Visit {
+        int level;
+        std::size_t row;
+        bool counted;
+    };
+    std::vector<Visit> rows;
+    for (int j = 1; j <= int(gains.frames()); ++j) {
+        const T* g = gains.plane(0) + std::size_t(j - 1) * gains.stride();
+        if (std::all_of(g, g + stride, [](T v) { return v == T(1); })) continue;
+        const Band b = detail_band(q.frames(), j);
+        for (std::size_t i = 0; i < b.count; ++i) {
+            const bool c = !counted || (i >= (*counted)[std::size_t(j - 1)].first && i < (*counted)[std::size_t(j - 1)].second);
+            rows.push_back({j, b.first + i * b.step, c});
+        }
+    }
+    // Rows are independent: any split gives bitwise the same rows, and the clamped counts are
+    // whole numbers summed per task, then in task order.
+    auto visit = [&](std::size_t r0, std::size_t r1) {
+        std::size_t clamped = 0;
+        for (std::size_t i = r0; i < r1; ++i) {
+            const std::size_t c =
+                k.gain(q.row(rows[i].row), gains.plane(0) + std::size_t(rows[i].level - 1) * gains.stride(), stride);
+            if (rows[i].counted) clamped += c;
+        }
+        return clamped;
+    };
+    const int threads = exec.threads > 0 ? exec.threads : tbb::info::default_concurrency();
+    constexpr std::size_t rows_per_task = 64;
+    const std::size_t tasks = (rows.size() + rows_per_task - 1) / rows_per_task;
+    if (threads <= 1 || tasks <= 1) return visit(0, rows.size());
+    std::vector<std::size_t> counts(tasks, 0);
+    run_in_arena(threads, [&] {
+        parallel_tasks(tasks, [&](std::size_t t0, std::size_t t1) {
+            for (std::size_t t = t0; t < t1; ++t)
+                counts[t] = visit(t * rows_per_task, std::min(rows.size(), (t + 1) * rows_per_task));
+        });
+    });
+    std::size_t total = 0;
+    for (std::size_t c : counts) total += c;
+    return total;
+}
+
+namespace {
+
+// edit()'s details hook: each detail, once final in the forward and before the inverse reads it,
+// scaled by its lane's gain of its level (the row kernel over the lane block's lanes), the clamps
+// of the counted band indices summed (whole numbers: the same total in any order).
+template <class T>
+struct GainHook {
+    kernels::ArchKernels<T> k;
+    QuatPlanes<T>* q;
+    const LevelGains<T>* gains;
+    const std::vector<std::pair<std::size_t, std::size_t>>* counted;
+    std::vector<char> active;  // per level: some gain is not 1
+    std::atomic<std::size_t> clamped{0};
+
+    static void details(void* c, int level, std::size_t d0, std::size_t d1) noexcept {
+        const HookBlock& b = *static_cast<const HookBlock*>(c);
+        GainHook& h = *static_cast<GainHook*>(b.ctx);
+        if (std::size_t(level) > h.active.size() || !h.active[std::size_t(level - 1)]) return;
+        const T* g = h.gains->plane(0) + std::size_t(level - 1) * h.gains->stride() + b.lane0;
+        std::size_t n = 0;
+        for (std::size_t i = d0; i < d1; ++i) {
+            const std::size_t row = b.frame0 + ((2 * i + 1) << (level - 1)), index = (b.frame0 >> level) + i;
+            const std::size_t c = h.k.gain(h.q->row(row, b.lane0), g, b.width);
+            if (!h.counted || (index >= (*h.counted)[std::size_t(level - 1)].first &&
+                               index < (*h.counted)[std::size_t(level - 1)].second))
+                n += c;
+        }
+        if (n) h.clamped.fetch_add(n, std::memory_order_relaxed);
+    }
+};
+
+}  // namespace
+
+template <class T>
+std::size_t edit(QuatPlanes<T>& q, Scheme scheme, int levels, const LevelGains<T>& gains, const Exec& exec,
+                 const std::vector<std::pair<std::size_t, std::size_t>>* counted) {
+    check_levels(q.frames(), levels);
+    if (int(gains.frames()) > levels)
+        throw TransformError("cannot scale the details of level " + std::to_string(gains.frames()) + " of a " +
+                             std::to_string(levels) + "-level decomposition");
+    // One wavefront: forward, the gains in the details hook while the rows are in cache, inverse
+    // (bitwise forward, scale_details, inverse: tests/engine/test_edit.cpp).
+    GainHook<T> h;
+    h.k = kernels::kernels_for<T>(exec.arch.value_or(default_arch()));
+    h.q = &q, h.gains = &gains, h.counted = counted;
+    for (std::size_t j = 0; j < gains.frames(); ++j) {
+        const T* g = gains.plane(0) + j * gains.stride();
+        h.active.push_back(!std::all_of(g, g + gains.stride(), [](T v) { return v == T(1); }));
+    }
+    kernels::LevelHooks hooks;
+    hooks.ctx = &h;
+    hooks.details = &GainHook<T>::details;
+    transform_blocks(q, kernels::Direction::round_trip, scheme, levels, hooks, exec);
+    return h.clamped.load();
+}
+
 #define QLIFT_INSTANTIATE(T)                                   \
     template void forward<T>(QuatPlanes<T>&, Scheme, int, const Exec&); \
     template void inverse<T>(QuatPlanes<T>&, Scheme, int, const Exec&); \
@@ -340,6 +462,10 @@ void denoise(QuatPlanes<T>& q, Scheme scheme, int levels, int zero, const Exec& 
     template void transform_blocks<T>(const kernels::PlanesView<T>&, std::size_t, kernels::Direction, Scheme, int, \
                                       const kernels::LevelHooks&, const Exec&);                                  \
     template void denoise<T>(QuatPlanes<T>&, Scheme, int, int, const Exec&);                                       \
+    template std::size_t scale_details<T>(QuatPlanes<T>&, const LevelGains<T>&, const Exec&,                       \
+                                          const std::vector<std::pair<std::size_t, std::size_t>>*);                      \
+    template std::size_t edit<T>(QuatPlanes<T>&, Scheme, int, const LevelGains<T>&, const Exec&,                   \
+                                 const std::vector<std::pair<std::size_t, std::size_t>>*);                           \
     template void inverse_blocks_from<T>(const kernels::PlanesView<const T>&, QuatPlanes<T>&, Scheme, int,          \
                                          const kernels::LevelHooks&, const Exec&);                                  \
     template void inverse_blocks_from<T>(const kernels::PlanesView<const T>&, const kernels::PlanesView<T>&,        \
