@@ -143,6 +143,27 @@ file(GLOB QLIFT_JOBS_SOURCES CONFIGURE_DEPENDS engine/jobs/*.cpp)
 add_library(qlift_jobs STATIC ${QLIFT_JOBS_SOURCES})
 add_library(qlift::jobs ALIAS qlift_jobs)
 target_link_libraries(qlift_jobs PUBLIC qlift_engine qlift_io PRIVATE TBB::tbb)
+# MPI (Debian: libopenmpi-dev): on by default when found. Only engine/jobs/ranks.cpp sees it; with
+# it the jobs run sharded when an MPI launcher (mpirun, srun) starts qlift as more than one rank
+# (engine/api/cluster.hpp). Without it qlift is the same program, and refuses such a launch.
+find_package(MPI COMPONENTS C QUIET)
+if(MPI_C_FOUND)
+  option(QLIFT_MPI "Build the MPI launch support (qlift under mpirun: sharded jobs)" ON)
+else()
+  option(QLIFT_MPI "Build the MPI launch support (qlift under mpirun: sharded jobs)" OFF)
+endif()
+if(QLIFT_MPI)
+  if(NOT MPI_C_FOUND)
+    message(FATAL_ERROR "QLIFT_MPI=ON but no MPI C library was found (Debian: libopenmpi-dev)")
+  endif()
+  set_source_files_properties(engine/jobs/ranks.cpp PROPERTIES COMPILE_DEFINITIONS "QLIFT_MPI=1;OMPI_SKIP_MPICXX=1;MPICH_SKIP_MPICXX=1")
+  # (the C interface only: Open MPI's mpi.h would pull in its deprecated C++ bindings)
+  target_link_libraries(qlift_jobs PRIVATE MPI::MPI_C)
+  find_program(QLIFT_MPIEXEC NAMES mpirun mpiexec)
+  message(STATUS "qlift: MPI launch support on (${MPI_C_LIBRARIES})")
+else()
+  message(STATUS "qlift: MPI launch support off (no MPI found, or QLIFT_MPI=OFF)")
+endif()
 
 # ---- the public API: engine/api/qlift.hpp over the engine, io and the jobs ----------------------
 # qlift::qlift (in the build tree and from find_package(qlift)) is what a program links.
@@ -186,7 +207,7 @@ endif()
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
 # The public header and what it includes (engine/api/qlift.hpp lists them), below include/qlift.
-install(FILES engine/api/qlift.hpp engine/api/transforms.hpp engine/api/planar.hpp engine/api/archives.hpp engine/api/jobs.hpp engine/api/clip_codec.hpp
+install(FILES engine/api/qlift.hpp engine/api/cluster.hpp engine/api/transforms.hpp engine/api/planar.hpp engine/api/archives.hpp engine/api/jobs.hpp engine/api/clip_codec.hpp
         DESTINATION include/qlift/engine/api)
 install(FILES engine/parallel/exec.hpp DESTINATION include/qlift/engine/parallel)
 install(FILES base/arch.hpp base/compression.hpp base/errors.hpp base/unit_norm.hpp base/text.hpp base/quote.hpp base/arrays.hpp base/levels.hpp base/scheme.hpp base/threshold.hpp base/interp.hpp base/joint_frame.hpp DESTINATION include/qlift/base)

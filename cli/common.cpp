@@ -8,6 +8,13 @@
 
 namespace qlift::cli {
 
+namespace {
+Cluster launch;  // a cluster of one until main joins the launch
+}  // namespace
+
+void set_cluster(const Cluster& c) noexcept { launch = c; }
+const Cluster& cluster() noexcept { return launch; }
+
 Exec resolve(const ExecOptions& o) {
     Exec e;
     e.threads = o.threads;
@@ -66,6 +73,7 @@ void Progress::draw() {
 
 void Progress::step(const std::string& line) {
     ++done_;
+    if (cluster().rank() != 0) return;  // rank 0 shows its share's progress; the others are quiet
     if (tty_) draw();
     else if (total_ <= 20) std::fprintf(stderr, "[%zu/%zu] %s\n", done_, total_, line.c_str());
 }

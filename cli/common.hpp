@@ -22,10 +22,15 @@ struct UserError : InputError {
     using InputError::InputError;
 };
 
-/// What the commands ask of every job: progress to `observer`.
+/// The launch this process joined (cli/main.cpp), for every job; a cluster of one by default.
+void set_cluster(const Cluster& c) noexcept;
+const Cluster& cluster() noexcept;
+
+/// What the commands ask of every job: progress to `observer`, sharded over the launch's ranks.
 inline JobControl command_control(JobObserver* observer) {
     JobControl c;
     c.observer = observer;
+    c.cluster = &cluster();
     return c;
 }
 

@@ -97,6 +97,24 @@ int main(int argc, char** argv) {
             return usage_error(error_line(e));
         }
     }
+    // Under an MPI launcher (mpirun -np N, srun) of more than one rank, every command that writes
+    // runs sharded (README "On a cluster"): joined here, before any work. Rank 0 prints the
+    // summary and the error line (every rank throws the same one); the others print only the
+    // files import skips. info and repack run on rank 0 alone.
+    {
+        const std::string name = chosen->cmd->get_name();
+        if (name == "info" || name == "repack") {
+            if (qlift::Cluster::from_environment().rank() != 0) return 0;
+        } else {
+            try {
+                set_cluster(qlift::Cluster::join_launch());
+            } catch (const std::exception& e) {
+                std::fprintf(stderr, "qlift: error: %s\n", error_line(e).c_str());
+                return 1;
+            }
+            if (cluster().rank() != 0 && !std::freopen("/dev/null", "w", stdout)) return 1;
+        }
+    }
     // SIGINT, SIGTERM, SIGHUP, SIGXFSZ remove the temporaries being written (io/interrupt.hpp):
     // the executable's choice, never the library's. The command ends at once (the signal's
     // default action, after the cleanup) rather than through the jobs' CancelFlag
@@ -117,9 +135,11 @@ int main(int argc, char** argv) {
         qlift::io::install_fault_guard(stall);
     }
 #endif
+    const bool quiet_errors = cluster().rank() != 0;  // rank 0 prints the line every rank has
     try {
         return chosen->run();
-    } catch (const qlift::OutOfMemory& e) {  // the job says what ran out
+    } catch (const qlift::OutOfMemory& e) {
+        if (quiet_errors) return 1;  // the job says what ran out
         // A smaller block helps where the work ran in blocks, and in export (its clips always may);
         // fewer threads where several clips' or blocks' work was in flight.
         const bool blocks = e.block_frames > 0 || chosen->cmd->get_name() == "export";
@@ -128,12 +148,13 @@ int main(int argc, char** argv) {
         std::fprintf(stderr, "qlift: error: %s%s%s\n", e.what(), helps.empty() ? "" : "; try ", helps.c_str());
         return 1;
     } catch (const std::bad_alloc&) {
+        if (quiet_errors) return 1;
         std::fprintf(stderr, "qlift: error: out of memory while running qlift %s; try %s--threads 1\n",
                      app.get_subcommands().empty() ? "" : app.get_subcommands()[0]->get_name().c_str(),
                      chosen->cmd->get_name() == "export" ? "a smaller --block-frames or " : "");
         return 1;
     } catch (const std::exception& e) {
-        std::fprintf(stderr, "qlift: error: %s\n", error_line(e).c_str());
+        if (!quiet_errors) std::fprintf(stderr, "qlift: error: %s\n", error_line(e).c_str());
         return 1;
     }
 }

@@ -313,6 +313,18 @@ public:
     /// The clip must not hold rotations, translations (when `translations`) or a wavelet group.
     void write_compressed(const std::string& clip, std::span<const std::uint8_t> stream, bool translations);
 
+    /// Copies /clips/<clip> of `from` as it is stored, a compressed clip's stream too (the
+    /// archive is then format_version 2), following soft and external links (a sharded archive's
+    /// clip, docs/archive-format.md): the copy is self-contained.
+    void copy_clip_as_stored(const ArchiveReader& from, const std::string& clip);
+    /// Makes /clips/<clip> an external link to /clips/<clip> of `file`, as the link stores it (a
+    /// relative name is resolved by HDF5 from this archive's folder): a sharded archive's clip.
+    /// Nothing is checked of `file` here (link_shard in io/sharded_archive.hpp reads it).
+    void link_clip(const std::string& clip, const std::string& file);
+    /// Sets format_version 2 (as write_compressed does): a linking archive whose shards hold
+    /// compressed clips.
+    void mark_version_2();
+
     /// Creates a dataset in /clips/<clip> (throws if it exists). shape's product must equal
     /// the element count. T: float, double, std::int32_t, std::int64_t.
     template <class T>

@@ -377,13 +377,49 @@ void ArchiveWriter::write_compressed(const std::string& clip, std::span<const st
         fail(w.in(kCompressedName), "the clip holds 'translations' as well as the stream's (internal error)");
     detail::write_compressed(g.get(), w, stream, translations);
     impl_->wrote(stream.size());
-    if (!m.version_2) {  // the archive holds a compressed clip: format_version 2 (io/archive.hpp)
-        const Where root = m.where();
-        Handle a = check_id(H5Aopen(m.file_id(root), "format_version", H5P_DEFAULT), root, "H5Aopen('format_version')");
-        const std::int32_t two = 2;
-        check(H5Awrite(a.get(), H5T_NATIVE_INT32, &two), root, "H5Awrite('format_version')");
-        m.version_2 = true;
-    }
+    mark_version_2();  // the archive holds a compressed clip: format_version 2 (io/archive.hpp)
+}
+
+void ArchiveWriter::mark_version_2() {
+    SilenceErrors quiet;
+    Impl& m = *impl_;
+    if (m.version_2) return;
+    const Where root = m.where();
+    Handle a = check_id(H5Aopen(m.file_id(root), "format_version", H5P_DEFAULT), root, "H5Aopen('format_version')");
+    const std::int32_t two = 2;
+    check(H5Awrite(a.get(), H5T_NATIVE_INT32, &two), root, "H5Awrite('format_version')");
+    m.version_2 = true;
+}
+
+void ArchiveWriter::link_clip(const std::string& clip, const std::string& file) {
+    SilenceErrors quiet;
+    Impl& m = *impl_;
+    const Where w = m.where(clip);
+    check_link_name(clip, w, "clip name");
+    Handle clips = m.clips_group(w);
+    if (link_exists(clips.get(), clip, w)) fail(w, "already exists in the archive being written (two shards hold it)");
+    check(H5Lcreate_external(file.c_str(), ("/clips/" + clip).c_str(), clips.get(), clip.c_str(), H5P_DEFAULT, H5P_DEFAULT),
+          w, ("H5Lcreate_external to '" + file + "'").c_str());
+}
+
+void ArchiveWriter::copy_clip_as_stored(const ArchiveReader& from, const std::string& clip) {
+    SilenceErrors quiet;
+    Impl& m = *impl_;
+    const Where w = m.where(clip);
+    const ArchiveReader::Impl& r = from.impl();
+    Handle src = r.open_clip(clip);  // errors name the source file, a dangling link among them
+    const bool compressed = r.compressed(src.get(), clip) != nullptr;
+    check_clip_links(src.get(), r.where(clip));
+    Handle dst_clips = m.clips_group(w);
+    if (link_exists(dst_clips.get(), clip, w)) fail(w, "already exists in the archive being written");
+    Handle ocpypl = check_id(H5Pcreate(H5P_OBJECT_COPY), w, "H5Pcreate(object copy)");
+    check(H5Pset_copy_object(ocpypl.get(), H5O_COPY_EXPAND_EXT_LINK_FLAG | H5O_COPY_EXPAND_SOFT_LINK_FLAG), w,
+          "H5Pset_copy_object");
+    Handle src_clips = open_group(r.fid.get(), "clips", r.where(clip));
+    // The source name may itself be an external link (a sharded archive's clip): H5Ocopy follows it.
+    check(H5Ocopy(src_clips.get(), clip.c_str(), dst_clips.get(), clip.c_str(), ocpypl.get(), H5P_DEFAULT), w,
+          ("H5Ocopy of the clip from '" + r.file + "'").c_str());
+    if (compressed) mark_version_2();
 }
 
 template <class T>

@@ -11,6 +11,7 @@
 #include "engine/api/detail/codec_bound.hpp"
 #include "engine/api/detail/errors.hpp"
 #include "engine/api/detail/job_control.hpp"
+#include "engine/api/detail/sharded.hpp"
 #include "engine/denoise/denoise.hpp"
 #include "engine/jobs/archive_transform.hpp"
 #include "engine/jobs/common.hpp"
@@ -158,6 +159,7 @@ public:
 // ---- compress, decompress -----------------------------------------------------------------
 
 CompressJobResult compress_archive(const CompressJob& job, const JobControl& control) {
+    if (api::sharded(control)) return api::run_job("compress", control, job.out, [&] { return api::sharded_compress(job, control); });
     return api::run_job("compress", control, job.out, [&] {
         jobs::CompressRequest r;
         r.in = job.in;
@@ -175,6 +177,7 @@ CompressJobResult compress_archive(const CompressJob& job, const JobControl& con
 }
 
 DecompressJobResult decompress_archive(const DecompressJob& job, const JobControl& control) {
+    if (api::sharded(control)) return api::run_job("decompress", control, job.out, [&] { return api::sharded_decompress(job, control); });
     return api::run_job("decompress", control, job.out, [&] {
         jobs::DecompressRequest r;
         r.in = job.in;
@@ -198,6 +201,7 @@ ArchiveJobResult run_archive_job(const ArchiveJob& job, const JobControl& contro
     const char* name = job.op == ArchiveOperation::decompose     ? "decompose"
                        : job.op == ArchiveOperation::reconstruct ? "reconstruct"
                                                                  : "denoise";
+    if (api::sharded(control)) return api::run_job(name, control, job.out, [&] { return api::sharded_archive_job(job, control); });
     return api::run_job(name, control, job.out, [&] {
         jobs::TransformRequest r;
         r.op = job.op == ArchiveOperation::decompose     ? jobs::Operation::decompose
@@ -237,6 +241,7 @@ ArchiveJobResult run_archive_job(const ArchiveJob& job, const JobControl& contro
 // ---- resample, features -------------------------------------------------------------------
 
 ResampleJobResult resample_archive(const ResampleJob& job, const JobControl& control) {
+    if (api::sharded(control)) return api::run_job("resample", control, job.out, [&] { return api::sharded_resample(job, control); });
     return api::run_job("resample", control, job.out, [&] {
         jobs::ResampleRequest r;
         r.in = job.in;

@@ -30,6 +30,7 @@
 
 #include "base/compression.hpp"
 #include "engine/api/archives.hpp"
+#include "engine/api/cluster.hpp"
 #include "engine/api/transforms.hpp"
 
 namespace qlift {
@@ -112,6 +113,11 @@ struct JobControl {
     /// decompose, reconstruct, denoise: receives where the job spent its time, stage by stage (a
     /// diagnostic, off when null; the stage names follow the code and are not a stable interface).
     std::vector<StageTime>* stage_times = nullptr;
+    /// Of more than one rank (Cluster::join_launch): import, decompose, reconstruct, denoise,
+    /// resample, compress, decompress, features and export run sharded over its ranks (every rank
+    /// calls the job with the same arguments; engine/api/cluster.hpp). The observer then hears of
+    /// this rank's clips only; the result is the whole run's. Null or of one rank: one process.
+    const Cluster* cluster = nullptr;
 };
 
 // ---- decompose, reconstruct, denoise an archive ---------------------------------------------
