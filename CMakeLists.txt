@@ -275,6 +275,15 @@ if(QLIFT_BUILD_TESTS)
     add_test(NAME install_consumer COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/api/install_test.sh ${CMAKE_BINARY_DIR})
     set_tests_properties(install_consumer PROPERTIES TIMEOUT 300)
   endif()
+  # qlift under mpirun (tests/cluster/mpi_test.sh): every sharded job bitwise the one-process
+  # run, and all or nothing when a rank fails. Only in an MPI build with mpirun found.
+  if(QLIFT_MPI AND QLIFT_MPIEXEC)
+    foreach(mode bitwise-transforms bitwise-others failures)
+      add_test(NAME mpi_${mode} COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/cluster/mpi_test.sh $<TARGET_FILE:qlift>
+                                        ${QLIFT_MPIEXEC} ${CMAKE_CURRENT_SOURCE_DIR}/tests/data ${mode})
+      set_tests_properties(mpi_${mode} PROPERTIES TIMEOUT 300 LABELS mpi)
+    endforeach()
+  endif()
   # bench/quality --quick end to end (Python: numpy, scipy, pywt, h5py, matplotlib); exit 77 = skipped.
   add_test(NAME quality_smoke COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/scripts/quality_test.sh $<TARGET_FILE:qlift>)
   set_tests_properties(quality_smoke PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)

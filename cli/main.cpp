@@ -58,7 +58,8 @@ int main(int argc, char** argv) {
                                           add_decompose_command(app),   add_reconstruct_command(app),
                                           add_denoise_command(app),     add_export_command(app),
                                           add_resample_command(app),    add_features_command(app),
-                                          add_compress_command(app),    add_decompress_command(app)};
+                                          add_compress_command(app),    add_decompress_command(app),
+                                          add_repack_command(app)};
 
     // Usage errors: one line, status kUsageStatus; --help (CLI11's "errors" of status 0) prints help.
     auto usage_error = [&](const std::string& what) {

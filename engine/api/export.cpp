@@ -9,6 +9,7 @@
 
 #include "base/blocks.hpp"
 #include "engine/api/detail/job_control.hpp"
+#include "engine/api/detail/sharded.hpp"
 #include "engine/jobs/common.hpp"
 #include "engine/jobs/pipeline.hpp"
 #include "engine/api/qlift.hpp"
@@ -109,7 +110,46 @@ ExportResult export_files(const ExportJob& a, const JobControl& control) {
 
 }  // namespace
 
+namespace api {
+
+// Each rank writes its clips' files into its own part of one staging folder; rank 0 gathers them
+// into OUTDIR as one set (engine/jobs/sharded.hpp, ShardedFolder).
+ExportResult sharded_export(const ExportJob& job, const JobControl& control) {
+    const jobs::World world = world_of(*control.cluster);
+    const ClipCosts cc = clip_costs(world, job.in, job.clips);
+    jobs::agree(world, [&] {  // what one process refuses before writing anything
+        std::error_code ec;
+        if (fs::exists(job.out_dir, ec) && !fs::is_directory(job.out_dir, ec))
+            throw FileError(job.out_dir.string() + ": exists and is not a folder");
+        if (!job.overwrite)
+            for (const auto& c : cc.clips)
+                if (fs::exists(fs::path(job.out_dir) / (c + ".bvh")))
+                    throw OutputExists(fs::path(job.out_dir) / (c + ".bvh"), true);
+    });
+    const std::vector<int> owner = jobs::partition_by_cost(cc.costs, world.size);
+    const std::vector<std::string> mine = share_of(cc.clips, owner, world.rank);
+    jobs::ShardedFolder out(world, job.out_dir, job.overwrite);
+    ExportResult local{};
+    jobs::agree(world, [&] {
+        if (mine.empty()) return;
+        ExportJob j = job;
+        j.out_dir = out.part();
+        j.clips = mine;
+        j.overwrite = false;
+        JobControl c = control;
+        c.cluster = nullptr;
+        local = export_files(j, c);
+    });
+    ExportResult r;
+    for (const auto& v : gather_numbers({double(local.clips)})) r.clips += std::size_t(v[0]);
+    out.commit();
+    return r;
+}
+
+}  // namespace api
+
 ExportResult export_bvh(const ExportJob& job, const JobControl& control) {
+    if (api::sharded(control)) return api::run_job("export", control, job.out_dir, [&] { return api::sharded_export(job, control); });
     return api::run_job("export", control, job.out_dir, [&] { return export_files(job, control); });
 }
 

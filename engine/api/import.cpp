@@ -11,6 +11,7 @@
 
 #include "base/blocks.hpp"
 #include "engine/api/detail/job_control.hpp"
+#include "engine/api/detail/sharded.hpp"
 #include "engine/jobs/common.hpp"
 #include "engine/jobs/pipeline.hpp"
 #include "engine/api/qlift.hpp"
@@ -120,28 +121,38 @@ struct Parsed {
     std::optional<Phrase> error;  // why the file is skipped
 };
 
-ImportResult import_files(const ImportJob& a, const JobControl& control) {
-    const io::Precision precision = a.precision == Precision::f32 ? io::Precision::f32 : io::Precision::f64;
-    const std::uint64_t max_bytes = a.max_bvh_bytes;
-    const fs::path out = a.out;
-    JobObserver* const observer = control.observer;
-    std::vector<Skip> skips;
+// With nothing imported, the first file's reason is kept in the error (a caller that shows no
+// progress, Python's, sees no other).
+Hinted<FileError> none_imported(const std::string& what, const Phrase& first) {
+    return Hinted<FileError>(Phrase("none of the " + what + " could be imported (the first: ").add(first).add(")"));
+}
+
+// The files of the inputs, the folder entries skipped reported (and refused with strict), or
+// the error of an import with no file to read.
+std::vector<Source> sources_of(const ImportJob& a, const JobControl& control, std::vector<Skip>& skips, bool report) {
     const std::vector<Source> sources = collect(a.inputs, skips);
     if (!skips.empty() && a.strict)
         throw strict_failure(escaped(skips.front().path.string()) + ": " + skips.front().why);
-    if (observer)
-        for (const Skip& s : skips) observer->skipped(s.path, Phrase(escaped(s.path.string()) + ": " + s.why));
-    // With nothing imported, the first file's reason is kept in the error (a caller that shows no
-    // progress, Python's, sees no other).
-    const auto none_imported = [](const std::string& what, const Phrase& first) {
-        return Hinted<FileError>(Phrase("none of the " + what + " could be imported (the first: ").add(first).add(")"));
-    };
+    if (control.observer && report)
+        for (const Skip& s : skips) control.observer->skipped(s.path, Phrase(escaped(s.path.string()) + ": " + s.why));
     if (sources.empty()) {
         if (!skips.empty())
             throw none_imported(std::to_string(skips.size()) + " .bvh files found",
                                 Phrase(escaped(skips.front().path.string()) + ": " + skips.front().why));
         throw FileError("no .bvh files found in the given folders");
     }
+    return sources;
+}
+
+// `sources` into a.out; `skips` are the folder entries skipped already. `shard`: one rank's share
+// of a sharded import (engine/api/detail/sharded.hpp), which may import nothing: the run's total
+// decides. `first_skip_out`: the first reason a file was skipped, if any.
+ImportResult import_sources(const ImportJob& a, const std::vector<Source>& sources, const std::vector<Skip>& skips,
+                            const JobControl& control, bool shard, std::optional<Phrase>* first_skip_out) {
+    const io::Precision precision = a.precision == Precision::f32 ? io::Precision::f32 : io::Precision::f64;
+    const std::uint64_t max_bytes = a.max_bvh_bytes;
+    const fs::path out = a.out;
+    JobObserver* const observer = control.observer;
 
     std::vector<fs::path> files;
     for (const auto& s : sources) files.push_back(s.path);
@@ -210,15 +221,74 @@ ImportResult import_files(const ImportJob& a, const JobControl& control) {
                 api::check_cancelled(control, out);
             }};
     });
-    if (imported == 0)  // every file was skipped: first_skip is set
+    if (first_skip_out) *first_skip_out = first_skip;
+    if (imported == 0 && !shard)  // every file was skipped: first_skip is set
         throw none_imported(std::to_string(sources.size() + skips.size()) + " files", first_skip.value_or(Phrase("?")));
     w.commit();
     return ImportResult{imported, skipped, frames, max_joints};
 }
 
+ImportResult import_files(const ImportJob& a, const JobControl& control) {
+    std::vector<Skip> skips;
+    const std::vector<Source> sources = sources_of(a, control, skips, true);
+    return import_sources(a, sources, skips, control, false, nullptr);
+}
+
 }  // namespace
 
+namespace api {
+
+// The files partitioned by size over the ranks; the folder entries skipped are rank 0's to
+// report and count; the run fails when no rank imported a file, as one process does.
+ImportResult sharded_import(const ImportJob& job, const JobControl& control) {
+    const jobs::World world = world_of(*control.cluster);
+    std::vector<Skip> skips;
+    std::vector<Source> sources;
+    std::vector<std::uint64_t> sizes;
+    jobs::agree(world, [&] {
+        sources = sources_of(job, control, skips, world.rank == 0);
+        for (const Source& s : sources) {
+            std::error_code ec;
+            const std::uintmax_t n = fs::file_size(s.path, ec);
+            sizes.push_back(ec ? 0 : std::uint64_t(n));
+        }
+    });
+    const std::vector<int> owner = jobs::partition_by_cost(sizes, world.size);
+    const std::vector<Source> mine = share_of(sources, owner, world.rank);
+    jobs::ShardedArchive out(world, job.out, job.overwrite);
+    ImportResult local{};
+    std::optional<Phrase> first_skip;
+    jobs::agree(world, [&] {
+        if (mine.empty()) return;
+        ImportJob j = job;
+        j.out = out.shard();
+        j.overwrite = false;
+        JobControl c = control;
+        c.cluster = nullptr;
+        local = import_sources(j, mine, {}, c, true, &first_skip);
+    });
+    if (world.rank == 0) local.skipped += skips.size();
+    const auto all = gather_numbers({double(local.clips), double(local.skipped), double(local.frames), double(local.max_joints)});
+    ImportResult r;
+    for (const auto& v : all)
+        r.clips += std::size_t(v[0]), r.skipped += std::size_t(v[1]), r.frames += std::size_t(v[2]),
+            r.max_joints = std::max(r.max_joints, std::size_t(v[3]));
+    if (r.clips == 0) {  // every file skipped, on every rank: the first reason of the lowest rank
+        std::string reason = first_skip ? first_skip->api() : std::string();
+        if (world.rank == 0 && !skips.empty()) reason = escaped(skips.front().path.string()) + ": " + skips.front().why;
+        std::string first;
+        for (const std::string& s : jobs::gather_all(reason))
+            if (first.empty()) first = s;
+        throw none_imported(std::to_string(sources.size() + skips.size()) + " files", Phrase(first.empty() ? "?" : first));
+    }
+    out.commit();
+    return r;
+}
+
+}  // namespace api
+
 ImportResult import_bvh(const ImportJob& job, const JobControl& control) {
+    if (api::sharded(control)) return api::run_job("import", control, job.out, [&] { return api::sharded_import(job, control); });
     return api::run_job("import", control, job.out, [&] { return import_files(job, control); });
 }
 

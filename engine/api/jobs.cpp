@@ -3,6 +3,7 @@
 // JobObserver, a CancelFlag checked between clips and blocks, and the API's exceptions.
 
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <string>
 #include <utility>
@@ -22,6 +23,7 @@
 #include "engine/api/qlift.hpp"
 #include "io/archive.hpp"
 #include "io/compression.hpp"
+#include "io/feature_table.hpp"
 #include "base/quote.hpp"
 
 namespace qlift {
@@ -257,8 +259,9 @@ ResampleJobResult resample_archive(const ResampleJob& job, const JobControl& con
     });
 }
 
-FeaturesJobResult features_archive(const FeaturesJob& job, const JobControl& control) {
-    return api::run_job("features", control, job.out, [&] {
+namespace {
+
+jobs::FeatureRequest feature_request(const FeaturesJob& job) {
         const FeaturesOptions& o = job.options;
         jobs::FeatureRequest r;
         r.in = job.in;
@@ -275,6 +278,135 @@ FeaturesJobResult features_archive(const FeaturesJob& job, const JobControl& con
         r.overwrite = job.overwrite;
         r.clips = job.clips;
         r.exec = o.exec;
+        return r;
+}
+
+// A feature table as bytes, and back: what a rank of a sharded run sends rank 0. Names are
+// separated by '\n' (no clip or column name holds a control character).
+std::string table_bytes(const io::FeatureTable& t) {
+    std::string b;
+    auto put = [&](const void* p, std::size_t n) { b.append(static_cast<const char*>(p), n); };
+    const std::uint64_t rows = t.clip.size(), cols = t.columns.size();
+    put(&rows, 8);
+    put(&cols, 8);
+    for (const auto& c : t.columns) b += c + '\n';
+    for (const auto& c : t.clip) b += c + '\n';
+    put(t.start_frame.data(), rows * 8);
+    put(t.end_frame.data(), rows * 8);
+    put(t.values.data(), rows * cols * sizeof(float));
+    return b;
+}
+io::FeatureTable table_of(const std::string& b) {
+    io::FeatureTable t;
+    std::size_t at = 0;
+    std::uint64_t rows = 0, cols = 0;
+    std::memcpy(&rows, b.data(), 8);
+    std::memcpy(&cols, b.data() + 8, 8);
+    at = 16;
+    auto name = [&] {
+        const std::size_t end = b.find('\n', at);
+        std::string s = b.substr(at, end - at);
+        at = end + 1;
+        return s;
+    };
+    for (std::uint64_t i = 0; i < cols; ++i) t.columns.push_back(name());
+    for (std::uint64_t i = 0; i < rows; ++i) t.clip.push_back(name());
+    t.start_frame.resize(rows);
+    t.end_frame.resize(rows);
+    t.values.resize(rows * cols);
+    std::memcpy(t.start_frame.data(), b.data() + at, rows * 8), at += rows * 8;
+    std::memcpy(t.end_frame.data(), b.data() + at, rows * 8), at += rows * 8;
+    std::memcpy(t.values.data(), b.data() + at, rows * cols * sizeof(float));
+    return t;
+}
+
+}  // namespace
+
+namespace api {
+
+// Each rank computes its clips' rows; rank 0 gathers them, puts them in the one-process order
+// (clips in the selection's order, each clip's rows as computed) and writes the one table.
+FeaturesJobResult sharded_features(const FeaturesJob& job, const JobControl& control) {
+    const jobs::World world = world_of(*control.cluster);
+    const ClipCosts cc = clip_costs(world, job.in, job.clips);
+    jobs::agree(world, [&] {  // refused before any work, as one process does
+        if (!job.overwrite && std::filesystem::exists(job.out)) throw OutputExists(job.out, true);
+        io::check_feature_table_dest(job.out, jobs::is_csv(job.out), job.overwrite);
+    });
+    const std::vector<int> owner = jobs::partition_by_cost(cc.costs, world.size);
+    const std::vector<std::string> mine = share_of(cc.clips, owner, world.rank);
+    io::FeatureTable table;
+    jobs::FeatureResult local;
+    jobs::agree(world, [&] {
+        if (mine.empty()) return;
+        jobs::FeatureRequest r = feature_request(job);
+        r.clips = mine;
+        r.table_out = &table;
+        FeatureObserver progress(control, job.out);
+        local = jobs::features_archive(r, &progress);
+    });
+    const auto all = gather_numbers({double(local.clips), double(local.rows), double(local.short_clips)});
+    const std::vector<std::string> tables = jobs::gather_all(mine.empty() ? std::string() : table_bytes(table));
+    FeaturesJobResult result;
+    for (const auto& v : all) result.clips += std::size_t(v[0]), result.rows += std::size_t(v[1]), result.short_clips += std::size_t(v[2]);
+    jobs::agree(world, [&] {
+        if (world.rank != 0) return;
+        std::vector<io::FeatureTable> parts(tables.size());
+        int first = -1;
+        for (std::size_t k = 0; k < tables.size(); ++k) {
+            if (tables[k].empty()) continue;
+            parts[k] = table_of(tables[k]);
+            if (first < 0) first = int(k);
+            else if (parts[k].columns != parts[std::size_t(first)].columns)
+                throw Hinted<InputError>(Phrase(jobs::where(job.in, parts[k].clip.empty() ? std::string() : parts[k].clip[0]) +
+                                                ": its skeleton differs from clip " + in_quotes(parts[std::size_t(first)].clip[0]) +
+                                                "'s; features need one skeleton per run: select clips of one skeleton with ")
+                                             .add(Option::clips));
+        }
+        // Where each clip's rows are: parts[rank], rows [begin, end).
+        std::vector<std::size_t> next(parts.size(), 0);
+        // The parameters, as one process states them (its source, its rate, ...): rank 0's table's
+        // (LPT gives rank 0 the largest clip, so it has one whenever there are clips).
+        auto text_params = table.text_params;
+        auto number_params = table.number_params;
+        if (mine.empty()) {
+            jobs::FeatureRequest r = feature_request(job);
+            r.clips = {cc.clips.front()};
+            io::FeatureTable params;
+            r.table_out = &params;
+            (void)jobs::features_archive(r, nullptr);
+            text_params = params.text_params;
+            number_params = params.number_params;
+        }
+        io::FeatureTable t;
+        t.columns = parts[std::size_t(first)].columns;
+        const std::size_t cols = t.columns.size();
+        for (std::size_t i = 0; i < cc.clips.size(); ++i) {
+            const io::FeatureTable& p = parts[std::size_t(owner[i])];
+            std::size_t& k = next[std::size_t(owner[i])];
+            for (; k < p.clip.size() && p.clip[k] == cc.clips[i]; ++k) {
+                t.clip.push_back(p.clip[k]);
+                t.start_frame.push_back(p.start_frame[k]);
+                t.end_frame.push_back(p.end_frame[k]);
+                t.values.insert(t.values.end(), p.values.begin() + std::ptrdiff_t(k * cols),
+                                p.values.begin() + std::ptrdiff_t((k + 1) * cols));
+            }
+        }
+        t.text_params = text_params;
+        t.number_params = number_params;
+        if (jobs::is_csv(job.out)) io::write_feature_table_csv(job.out, t, job.overwrite);
+        else io::write_feature_table_h5(job.out, t, job.overwrite);
+    }, true);
+    for (const auto& v : gather_numbers({double(local.columns)})) result.columns = std::max(result.columns, std::size_t(v[0]));
+    return result;
+}
+
+}  // namespace api
+
+FeaturesJobResult features_archive(const FeaturesJob& job, const JobControl& control) {
+    if (api::sharded(control)) return api::run_job("features", control, job.out, [&] { return api::sharded_features(job, control); });
+    return api::run_job("features", control, job.out, [&] {
+        jobs::FeatureRequest r = feature_request(job);
         FeatureObserver progress(control, job.out);
         const jobs::FeatureResult res = jobs::features_archive(r, &progress);
         return FeaturesJobResult{res.clips, res.rows, res.columns, res.short_clips};

@@ -273,6 +273,14 @@ struct DecompressJobResult {
 };
 DecompressJobResult decompress_archive(const DecompressJob& job, const JobControl& control = {});
 
+// ---- sharded archives ---------------------------------------------------------------------
+
+/// `in` — any archive; a sharded one (docs/archive-format.md#sharded-archives: its clips external
+/// links into IN.shards/<rank>.h5) among them — written to `out` as one self-contained file
+/// (atomically): every clip copied as it is stored, links followed, compressed streams kept.
+/// Returns the clips copied. FileError for a link that dangles (a shard missing), naming it.
+std::size_t repack_archive(const std::filesystem::path& in, const std::filesystem::path& out, bool overwrite = false);
+
 // ---- small helpers the command shares -----------------------------------------------------
 
 /// The named clips of `archive` in the order given (every clip, sorted, when `names` is

@@ -4,7 +4,9 @@
 
 #include <algorithm>
 
+#include "engine/api/detail/job_control.hpp"
 #include "engine/api/detail/sharded.hpp"
+#include "io/sharded_archive.hpp"
 
 namespace qlift::api {
 
@@ -96,3 +98,11 @@ DecompressJobResult sharded_decompress(const DecompressJob& job, const JobContro
 }
 
 }  // namespace qlift::api
+
+namespace qlift {
+
+std::size_t repack_archive(const std::filesystem::path& in, const std::filesystem::path& out, bool overwrite) {
+    return api::run_job("repack", JobControl{}, out, [&] { return io::repack_archive(in, out, overwrite); });
+}
+
+}  // namespace qlift

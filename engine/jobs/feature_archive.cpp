@@ -39,13 +39,13 @@ std::vector<std::string> joint_names(const io::ArchiveReader& in, const std::str
     return n;
 }
 
+}  // namespace
+
 bool is_csv(const std::filesystem::path& p) {
     std::string e = p.extension().string();
     std::transform(e.begin(), e.end(), e.begin(), [](unsigned char c) { return char(std::tolower(c)); });
     return e == ".csv";
 }
-
-}  // namespace
 
 FeatureResult features_archive(const FeatureRequest& r, FeatureProgress* progress) {
     const FeatureOptions& o = r.options;
@@ -60,9 +60,9 @@ FeatureResult features_archive(const FeatureRequest& r, FeatureProgress* progres
     const std::size_t hop = r.window ? std::max<std::size_t>(1, std::size_t(std::llround((r.hop ? *r.hop : *r.window) * o.rate))) : 0;
 
     // Refused before any work (the writer checks again when it commits).
-    if (!r.overwrite && std::filesystem::exists(r.out))
+    if (!r.table_out && !r.overwrite && std::filesystem::exists(r.out))
         throw OutputExists(r.out, true);
-    io::check_feature_table_dest(r.out, is_csv(r.out), r.overwrite);
+    if (!r.table_out) io::check_feature_table_dest(r.out, is_csv(r.out), r.overwrite);
     const io::ArchiveReader in(r.in);
     const std::vector<std::string> clips = selected_clips(in, r.clips);
 
@@ -202,7 +202,8 @@ FeatureResult features_archive(const FeatureRequest& r, FeatureProgress* progres
         table.number_params.push_back({"window_seconds", *r.window});
         table.number_params.push_back({"hop_seconds", r.hop ? *r.hop : *r.window});
     }
-    if (is_csv(r.out)) io::write_feature_table_csv(r.out, table, r.overwrite);
+    if (r.table_out) *r.table_out = std::move(table);
+    else if (is_csv(r.out)) io::write_feature_table_csv(r.out, table, r.overwrite);
     else io::write_feature_table_h5(r.out, table, r.overwrite);
     return result;
 }

@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "engine/analysis/features.hpp"
+#include "io/feature_table.hpp"
 
 namespace qlift::jobs {
 
@@ -29,7 +30,13 @@ struct FeatureRequest {
     bool overwrite = false;
     std::vector<std::string> clips;  ///< empty: every clip
     Exec exec;                       ///< exec.threads: 0 = all cores
+    /// Set: the table is given here instead of written, and out is not looked at (a sharded run's
+    /// rank, whose rows rank 0 gathers and writes: engine/api/jobs.cpp).
+    io::FeatureTable* table_out = nullptr;
 };
+
+/// True for a *.csv path (any case): the table is CSV, else HDF5.
+bool is_csv(const std::filesystem::path& p);
 
 struct FeatureClip {
     std::string clip;

@@ -21,9 +21,22 @@ namespace fs = std::filesystem;
 
 namespace {
 
+// An error's line for the other ranks, the options it names kept as "\x01<n>\x02" (so that each
+// front end still names them its own way: phrase_of).
+std::string option_marker(Option o) {
+    std::string m(1, '\x01');
+    m += std::to_string(int(o));
+    m += '\x02';
+    return m;
+}
+
 std::string line_of(const std::exception_ptr& e) {
     try {
         std::rethrow_exception(e);
+    } catch (const OptionError& x) {
+        return x.phrased_with(option_marker);
+    } catch (const OptionHint& x) {
+        return x.line.phrased(option_marker);
     } catch (const std::bad_alloc&) {
         return "out of memory";
     } catch (const std::exception& x) {
@@ -31,6 +44,23 @@ std::string line_of(const std::exception_ptr& e) {
     } catch (...) {
         return "unknown error";
     }
+}
+
+Phrase phrase_of(const std::string& line) {
+    Phrase p;
+    std::size_t at = 0;
+    while (at < line.size()) {
+        const std::size_t open = line.find('\x01', at);
+        const std::size_t close = open == std::string::npos ? open : line.find('\x02', open);
+        if (close == std::string::npos) {
+            p.add(line.substr(at));
+            break;
+        }
+        if (open > at) p.add(line.substr(at, open - at));
+        p.add(Option(std::stoi(line.substr(open + 1, close - open - 1))));
+        at = close + 1;
+    }
+    return p;
 }
 
 // A name no other run beside `out` takes: ".<name><suffix>-<pid>-<n>".
@@ -79,14 +109,13 @@ void agree(const World& world, const std::function<void()>& work, bool root_only
         else if (lines[std::size_t(r)] != lines[std::size_t(first)]) all_same = false;
     }
     if ((all_same || root_only) && mine) std::rethrow_exception(mine);
-    if (root_only) throw FileError(lines[std::size_t(first)].substr(1));
+    if (root_only) throw Hinted<FileError>(phrase_of(lines[std::size_t(first)].substr(1)));
     std::string line = "rank ";
     line += std::to_string(first);
     line += " of ";
     line += std::to_string(world.size);
     line += ": ";
-    line.append(lines[std::size_t(first)], 1);
-    throw FileError(line);
+    throw Hinted<FileError>(Phrase(line).add(phrase_of(lines[std::size_t(first)].substr(1))));
 }
 
 // ---- ShardedArchive -------------------------------------------------------------------------
