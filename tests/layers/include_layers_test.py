@@ -7,7 +7,7 @@ the same folder or to a lower layer, never up or sideways.
 
 cli/ and python/ are clients of the public API alone: the headers CMakeLists.txt installs
 (engine/api/*.hpp but engine/api/detail/, and the base/ headers they include; cli/ also io/interrupt.hpp: the signal handlers and cleanup registry a program owns, not the
-library), never a SIMD, threading or HDF5 header. engine/ itself holds only its sub-folders.
+library), never a SIMD, threading, HDF5 or MPI header. engine/ itself holds only its sub-folders.
 
     tests/layers/include_layers_test.py [SOURCE_ROOT]
 
@@ -38,7 +38,7 @@ RANKS = {
 IO_ALLOWED = {"base", "io"}
 PUBLIC = set()  # what CMakeLists.txt installs: the public headers (read by public_headers())
 CLIENT_EXTRA = {"cli": {"io/interrupt.hpp"}, "python": set()}
-FORBIDDEN_SYSTEM = re.compile(r"^(xsimd|tbb|oneapi|hdf5|H5)")
+FORBIDDEN_SYSTEM = re.compile(r"^(xsimd|tbb|oneapi|hdf5|H5|mpi)")
 INCLUDE = re.compile(r'^\s*#\s*include\s*([<"])([^>"]+)[>"]')
 SOURCES = ("base", "kernels", "engine", "io", "cli", "python")
 
@@ -71,7 +71,7 @@ def violations(includes):
         for kind, target in lines:
             if layer in ("cli", "python"):
                 if kind == "<" and FORBIDDEN_SYSTEM.match(target):
-                    bad.append(f"{src}: includes <{target}> (clients of the API see no SIMD, threading or HDF5 type)")
+                    bad.append(f"{src}: includes <{target}> (clients of the API see no SIMD, threading, HDF5 or MPI type)")
                     continue
             tfolder = folder_of(target) if "/" in target else None
             if tfolder is None:
