@@ -349,6 +349,10 @@ RegisteredCommand add_denoise_command(CLI::App& app) {
         if (cmd->count("--rule") && cmd->count("--tau")) return "--tau and --rule: give one of them";
         if (!zero) den->zero = -1;
         if (cmd->count("--report") && den->faults == "off") return "--report: not with --faults off";
+        // Each rank sees its own clips' faults only: the report is one process's.
+        if (cmd->count("--report") && Cluster::from_environment().size() > 1)
+            return "--report: not under mpirun with more than one rank (each rank knows only its clips' faults); "
+                   "run the denoise with --report in one process";
         // What the options say of each other, given --levels (--zero 3 --levels 2, --levels 1
         // --shifts 3): DenoiseOptions::validate(), the check the job would run on each clip.
         try {

@@ -65,7 +65,9 @@ int main(int argc, char** argv) {
     auto usage_error = [&](const std::string& what) {
         std::string cmd = "qlift";
         for (const CLI::App* sub : app.get_subcommands()) cmd += " " + sub->get_name();
-        std::fprintf(stderr, "qlift: error: %s (%s --help explains the options)\n", what.c_str(), cmd.c_str());
+        // Under mpirun every rank finds the same usage error: rank 0 says it.
+        if (qlift::Cluster::from_environment().rank() == 0)
+            std::fprintf(stderr, "qlift: error: %s (%s --help explains the options)\n", what.c_str(), cmd.c_str());
         return kUsageStatus;
     };
     try {

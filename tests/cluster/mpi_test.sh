@@ -140,6 +140,12 @@ failures)
     if run 2 "$q" features a.h5 two.csv --clip=louise --clip=cmu_c > out.txt 2> err.txt; then fail "two skeletons"; fi
     grep -q "^qlift: error: .*skeleton.*differs.*select clips of one skeleton with --clip" err.txt || { cat err.txt >&2; fail "the line"; }
     leftovers two.csv
+    # denoise --report is one process's (each rank knows its own clips' faults only): refused.
+    set +e; run 2 "$q" denoise a.h5 rep.h5 --report rep.csv > out.txt 2> err.txt; rc=$?; set -e
+    [ "$rc" = 64 ] || { cat err.txt >&2; fail "--report under mpirun: exit $rc, expected 64"; }
+    grep -q "^qlift: error: --report: not under mpirun" err.txt || { cat err.txt >&2; fail "the --report line"; }
+    [ "$(grep -c '^qlift: error' err.txt)" = 1 ] || { cat err.txt >&2; fail "not one usage line"; }
+    leftovers rep.h5
     # An existing OUT is refused (use --force); --force replaces a sharded OUT as a whole.
     run 3 "$q" decompose a.h5 f.h5 --levels 3 > /dev/null 2>&1 || fail "sharded decompose"
     if run 2 "$q" decompose a.h5 f.h5 --levels 2 > out.txt 2> err.txt; then fail "an existing OUT was replaced"; fi
