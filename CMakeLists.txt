@@ -158,7 +158,9 @@ if(QLIFT_MPI)
   endif()
   set_source_files_properties(engine/jobs/ranks.cpp PROPERTIES COMPILE_DEFINITIONS "QLIFT_MPI=1;OMPI_SKIP_MPICXX=1;MPICH_SKIP_MPICXX=1")
   # (the C interface only: Open MPI's mpi.h would pull in its deprecated C++ bindings)
-  target_link_libraries(qlift_jobs PRIVATE MPI::MPI_C)
+  # A consumer of the installed static libraries links MPI by its library paths, recorded here
+  # (as HDF5's are): find_package(MPI COMPONENTS C) would need the consumer to enable C.
+  target_link_libraries(qlift_jobs PRIVATE $<BUILD_INTERFACE:MPI::MPI_C> $<INSTALL_INTERFACE:${MPI_C_LIBRARIES}>)
   find_program(QLIFT_MPIEXEC NAMES mpirun mpiexec)
   message(STATUS "qlift: MPI launch support on (${MPI_C_LIBRARIES})")
 else()
