@@ -4,7 +4,8 @@
 #
 #   tests/cluster/mpi_test.sh QLIFT MPIRUN DATA_DIR bitwise-transforms|bitwise-others|failures
 #
-# bitwise-*: each job at -np 2 and 3 with 1 and 2 threads per rank, and -np 1, against the plain run:
+# bitwise-*: each job at -np 1, and 2 and 3 ranks with 1 and 2 threads each, against the plain run
+#   (the jobs sharded by the same code as another's at two of those set-ups only):
 #   h5diff --follow-symlinks of the archives (every clip's datasets and attributes, the root's),
 #   cmp of the feature tables, diff -r of the exported BVH folders; a sharded OUT is also read
 #   back by qlift info and repacked into one file equal to the plain one.
@@ -58,10 +59,8 @@ check() {
     [ "$kind" = csv ] && out_plain="$out_plain.csv"
     [ "$kind" = archive ] || [ "$kind" = h5table ] && out_plain="$out_plain.h5"
     "$q" "$1" "$2" "$out_plain" "${@:3}" > /dev/null 2>&1 || fail "plain $name"
-    for np in 1 2 3; do
-        for t in 1 2; do
-            # one rank: the plain path, whose thread counts the rest of the suite covers
-            [ "$np" = 1 ] && [ "$t" = 2 ] && continue
+    for setup in $setups; do
+            local np=${setup%:*} t=${setup#*:}
             local out="m_${name}_${np}_${t}"
             [ "$kind" = csv ] && out="$out.csv"
             [ "$kind" = archive ] || [ "$kind" = h5table ] && out="$out.h5"
@@ -77,16 +76,22 @@ check() {
                 h5table) h5diff "$out_plain" "$out" > /dev/null || fail "$out differs from $out_plain" ;;
                 folder) diff -r "$out_plain" "$out" > /dev/null || fail "$out differs from $out_plain" ;;
             esac
-        done
     done
-    echo "ok: $name bitwise at -np 1, and 2 and 3 with 1 and 2 threads"
+    echo "ok: $name bitwise at (ranks:threads) $setups"
 }
+# -np 1 is the plain path (whose thread counts the rest of the suite covers); the jobs whose
+# sharding is the same code as another's run the short list.
+all_setups="1:1 2:1 2:2 3:1 3:2"
+short_setups="2:2 3:1"
+setups=$all_setups
 
 case $mode in
 bitwise-transforms)
     check decompose archive decompose a.h5 --levels 4 --scheme haar
     # a sharded input, read through its links by every rank
+    setups=$short_setups
     check reconstruct archive reconstruct m_decompose_3_1.h5
+    setups=$all_setups
     check denoise archive denoise a.h5
     check denoise_zero archive denoise a.h5 --scheme linear --levels 3 --zero 1 --block-frames 700
     # the one-file copy of a sharded archive: the same clips as the plain run, no external link
@@ -98,10 +103,14 @@ bitwise-transforms)
     ;;
 bitwise-others)
     check import archive import in
+    setups=$short_setups
     check resample archive resample a.h5 --rate 45
     check compress archive compress a.h5 --precision 0.01
+    setups=$all_setups
     check features_csv csv features a.h5 --clip=louise_short --clip=louise --clip=louise_b
+    setups=$short_setups
     check features_h5 h5table features a.h5 --window 1 --hop 0.5 --clip=cmu_c --clip=cmu_131_03
+    setups=$short_setups
     check export folder export a.h5
     ;;
 failures)
