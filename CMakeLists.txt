@@ -146,8 +146,10 @@ target_link_libraries(qlift_jobs PUBLIC qlift_engine qlift_io PRIVATE TBB::tbb)
 # MPI (Debian: libopenmpi-dev): on by default when found. Only engine/jobs/ranks.cpp sees it; with
 # it the jobs run sharded when an MPI launcher (mpirun, srun) starts qlift as more than one rank
 # (engine/api/cluster.hpp). Without it qlift is the same program, and refuses such a launch.
+# Off by default in the sanitizer builds: Open MPI's library is not instrumented and its MPI tests
+# do not run there (below), so the sanitizers see qlift as without MPI.
 find_package(MPI COMPONENTS C QUIET)
-if(MPI_C_FOUND)
+if(MPI_C_FOUND AND NOT QLIFT_SANITIZE AND NOT QLIFT_SANITIZE_THREAD)
   option(QLIFT_MPI "Build the MPI launch support (qlift under mpirun: sharded jobs)" ON)
 else()
   option(QLIFT_MPI "Build the MPI launch support (qlift under mpirun: sharded jobs)" OFF)
