@@ -30,6 +30,7 @@
 
 #include "base/compression.hpp"
 #include "engine/api/archives.hpp"
+#include "engine/api/cluster.hpp"
 #include "engine/api/transforms.hpp"
 
 namespace qlift {
@@ -114,6 +115,11 @@ struct JobControl {
     /// decompose, reconstruct, denoise: receives where the job spent its time, stage by stage (a
     /// diagnostic, off when null; the stage names follow the code and are not a stable interface).
     std::vector<StageTime>* stage_times = nullptr;
+    /// Of more than one rank (Cluster::join_launch): import, decompose, reconstruct, denoise,
+    /// resample, compress, decompress, features and export run sharded over its ranks (every rank
+    /// calls the job with the same arguments; engine/api/cluster.hpp). The observer then hears of
+    /// this rank's clips only; the result is the whole run's. Null or of one rank: one process.
+    const Cluster* cluster = nullptr;
 };
 
 // ---- decompose, reconstruct, denoise an archive ---------------------------------------------
@@ -282,6 +288,14 @@ struct DecompressJobResult {
     std::size_t clips = 0, decoded = 0;  ///< clips written, of them compressed ones decoded
 };
 DecompressJobResult decompress_archive(const DecompressJob& job, const JobControl& control = {});
+
+// ---- sharded archives ---------------------------------------------------------------------
+
+/// `in` — any archive; a sharded one (docs/archive-format.md#sharded-archives: its clips external
+/// links into IN.shards/<rank>.h5) among them — written to `out` as one self-contained file
+/// (atomically): every clip copied as it is stored, links followed, compressed streams kept.
+/// Returns the clips copied. FileError for a link that dangles (a shard missing), naming it.
+std::size_t repack_archive(const std::filesystem::path& in, const std::filesystem::path& out, bool overwrite = false);
 
 // ---- small helpers the command shares -----------------------------------------------------
 
