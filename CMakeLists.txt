@@ -65,8 +65,43 @@ add_library(qlift::base ALIAS qlift_base)
 target_include_directories(qlift_base INTERFACE $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>
                                                 $<INSTALL_INTERFACE:include/qlift>)
 
+# ---- the kernels' architectures, by target CPU ------------------------------------------
+# x86-64: the scalar reference, SSE4.2, AVX2 and AVX-512; aarch64: the scalar reference and NEON
+# (neon64); any other CPU, or QLIFT_GENERIC: the scalar reference alone, with no architecture
+# flag. Nothing of another CPU family is compiled. base/arch.hpp learns the choice through
+# qlift::base's interface definition (QLIFT_ARCHS_X86 / QLIFT_ARCHS_NEON; none: generic), so
+# a program built against the installed library sees the same all_archs.
+option(QLIFT_GENERIC "Build the scalar reference kernels alone, whatever the target CPU" OFF)
+if(QLIFT_GENERIC)
+  set(QLIFT_ARCH_FAMILY generic)
+elseif(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")
+  set(QLIFT_ARCH_FAMILY x86)
+elseif(CMAKE_SYSTEM_PROCESSOR MATCHES "^(aarch64|arm64|ARM64)$")
+  set(QLIFT_ARCH_FAMILY neon)
+else()
+  set(QLIFT_ARCH_FAMILY generic)
+endif()
+if(QLIFT_ARCH_FAMILY STREQUAL x86)
+  set(QLIFT_ARCH_FILES sse4_2 avx2 avx512)
+  target_compile_definitions(qlift_base INTERFACE QLIFT_ARCHS_X86)
+elseif(QLIFT_ARCH_FAMILY STREQUAL neon)
+  set(QLIFT_ARCH_FILES neon64)
+  target_compile_definitions(qlift_base INTERFACE QLIFT_ARCHS_NEON)
+else()
+  set(QLIFT_ARCH_FILES)
+endif()
+list(JOIN QLIFT_ARCH_FILES " " _qlift_arch_list)
+message(STATUS "qlift: kernels for ${CMAKE_SYSTEM_PROCESSOR} (${QLIFT_ARCH_FAMILY}): scalar ${_qlift_arch_list}")
+
 file(GLOB QLIFT_ENGINE_SOURCES CONFIGURE_DEPENDS engine/parallel/*.cpp engine/transform/*.cpp engine/interleaved/*.cpp
      engine/denoise/*.cpp engine/analysis/*.cpp kernels/*.cpp)
+# The architecture files: the baseline ones (arch_scalar.cpp, interleave_scalar.cpp) and this
+# family's only.
+list(FILTER QLIFT_ENGINE_SOURCES EXCLUDE REGEX "/kernels/(arch|interleave)_[a-z0-9_]+\\.cpp$")
+list(APPEND QLIFT_ENGINE_SOURCES kernels/arch_scalar.cpp kernels/interleave_scalar.cpp)
+foreach(arch ${QLIFT_ARCH_FILES})
+  list(APPEND QLIFT_ENGINE_SOURCES kernels/arch_${arch}.cpp kernels/interleave_${arch}.cpp)
+endforeach()
 add_library(qlift_engine STATIC ${QLIFT_ENGINE_SOURCES})
 add_library(qlift::engine ALIAS qlift_engine)
 target_include_directories(qlift_engine PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>)
@@ -85,11 +120,14 @@ set_source_files_properties(kernels/arch_avx2.cpp PROPERTIES COMPILE_OPTIONS "-m
 set_source_files_properties(kernels/arch_avx512.cpp PROPERTIES COMPILE_OPTIONS
   "-mavx512f;-mavx512cd;-mavx512dq;-mavx512bw;-ffp-contract=fast;-Wno-maybe-uninitialized;-Wno-uninitialized")
 
+# NEON is in every aarch64 CPU: no flag, only contraction, as in the AVX2 and AVX-512 files.
+set_source_files_properties(kernels/arch_neon64.cpp PROPERTIES COMPILE_OPTIONS "-ffp-contract=fast")
+
 # The architecture files are always optimized, also in -O0 (sanitizer, debug) builds: at -O0 GCC
 # emits xsimd's scalar helpers behind sin, cos and atan2 (constants, numeric_limits, register
 # constructors; used by the resampling kernels) out of line, as weak symbols every architecture's
 # object shares (the one-definition trap; tests/kernels/odr_check.sh lists them). At -O2 they are inlined.
-foreach(arch_file kernels/arch_sse4_2.cpp kernels/arch_avx2.cpp kernels/arch_avx512.cpp)
+foreach(arch_file kernels/arch_sse4_2.cpp kernels/arch_avx2.cpp kernels/arch_avx512.cpp kernels/arch_neon64.cpp)
   set_property(SOURCE ${arch_file} APPEND PROPERTY COMPILE_OPTIONS "-O2")
 endforeach()
 # kernels/interleave.hpp's rows (the public API's transposes inside the wavefront): one file per
@@ -100,7 +138,7 @@ set_source_files_properties(kernels/interleave_avx2.cpp PROPERTIES COMPILE_OPTIO
 set_source_files_properties(kernels/interleave_avx512.cpp PROPERTIES COMPILE_OPTIONS
   "-mavx512f;-mavx512cd;-mavx512dq;-mavx512bw")
 foreach(arch_file kernels/interleave_scalar.cpp kernels/interleave_sse4_2.cpp kernels/interleave_avx2.cpp
-                  kernels/interleave_avx512.cpp)
+                  kernels/interleave_avx512.cpp kernels/interleave_neon64.cpp)
   set_property(SOURCE ${arch_file} APPEND PROPERTY COMPILE_OPTIONS "-O3;-ffp-contract=off")
 endforeach()
 # Under AddressSanitizer, GCC 12 at -O2 also warns inside xsimd's own rem_pio2 (the argument
@@ -206,6 +244,18 @@ if(QLIFT_BUILD_TESTS)
   find_package(GTest REQUIRED)
   enable_testing()
   include(GoogleTest)
+  # The qlift the tests start (QLIFT_CLI_RUN). In a cross build (cmake/toolchain-*.cmake) ctest
+  # runs the test programs under the emulator, and a program they start must run under it too:
+  # bin/qlift-emulated, a wrapper that execs the emulator on qlift (so signals reach it).
+  if(CMAKE_CROSSCOMPILING AND CMAKE_CROSSCOMPILING_EMULATOR)
+    list(JOIN CMAKE_CROSSCOMPILING_EMULATOR "\" \"" _qlift_emulator)
+    file(GENERATE OUTPUT ${CMAKE_BINARY_DIR}/bin/qlift-emulated
+         CONTENT "#!/bin/sh\nexec \"${_qlift_emulator}\" \"$<TARGET_FILE:qlift>\" \"$@\"\n"
+         FILE_PERMISSIONS OWNER_READ OWNER_WRITE OWNER_EXECUTE GROUP_READ GROUP_EXECUTE WORLD_READ WORLD_EXECUTE)
+    set(QLIFT_CLI_RUN ${CMAKE_BINARY_DIR}/bin/qlift-emulated)
+  else()
+    set(QLIFT_CLI_RUN $<TARGET_FILE:qlift>)
+  endif()
   # One executable per test file, so a file being worked on never blocks the others.
   file(GLOB QLIFT_TEST_SOURCES CONFIGURE_DEPENDS tests/*/test_*.cpp)
   foreach(src ${QLIFT_TEST_SOURCES})
@@ -215,7 +265,7 @@ if(QLIFT_BUILD_TESTS)
     target_link_libraries(qlift_${name} PRIVATE qlift_api qlift_jobs qlift_io qlift_engine xsimd TBB::tbb GTest::gtest_main ${HDF5_C_LIBRARIES})
     target_compile_definitions(qlift_${name} PRIVATE
       QLIFT_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/tests/data"
-      QLIFT_CLI_PATH="$<TARGET_FILE:qlift>")
+      QLIFT_CLI_PATH="${QLIFT_CLI_RUN}")
     add_dependencies(qlift_${name} qlift)
     gtest_discover_tests(qlift_${name} DISCOVERY_TIMEOUT 60)
   endforeach()
@@ -231,31 +281,34 @@ if(QLIFT_BUILD_TESTS)
   # checks that it catches an injected one.
   add_test(NAME no_cli_words COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/layers/no_cli_words_test.py ${CMAKE_CURRENT_SOURCE_DIR})
   # No weak symbol shared between an architecture's object and another (kernels/arch_impl.hpp).
-  add_test(NAME odr_architecture_files COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/kernels/odr_check.sh $<TARGET_FILE:qlift_engine>)
+  add_test(NAME odr_architecture_files COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/kernels/odr_check.sh $<TARGET_FILE:qlift_engine>
+                                               ${QLIFT_ARCH_FILES})
+  set_tests_properties(odr_architecture_files PROPERTIES ENVIRONMENT "NM=${CMAKE_NM}")  # the target's nm
   # scripts/plot end to end (Python, Debian's matplotlib and h5py); exit 77 = skipped.
-  add_test(NAME plot_script COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/scripts/plot_test.sh $<TARGET_FILE:qlift>)
+  add_test(NAME plot_script COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/scripts/plot_test.sh ${QLIFT_CLI_RUN})
   set_tests_properties(plot_script PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
   # qlift features' CSV and HDF5 outputs read by Python's csv and h5py; exit 77 = skipped.
-  add_test(NAME features_output COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/cli/features_output_test.sh $<TARGET_FILE:qlift>)
+  add_test(NAME features_output COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/cli/features_output_test.sh ${QLIFT_CLI_RUN})
   set_tests_properties(features_output PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120)
   # Every --compression output read by h5py with no plugin (Python, Debian's h5py); exit 77 =
   # skipped; not registered in sanitizer builds (the Python interpreter is not instrumented).
   if(NOT QLIFT_SANITIZE AND NOT QLIFT_SANITIZE_THREAD)
-    add_test(NAME h5py_storage COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/cli/h5py_storage_test.py $<TARGET_FILE:qlift>)
+    add_test(NAME h5py_storage COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/cli/h5py_storage_test.py ${QLIFT_CLI_RUN})
     set_tests_properties(h5py_storage PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120)
   endif()
   # The Python module's pytest suite (tests/python/); exit 77 = skipped (module not built).
-  add_test(NAME python_module COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/python/python_test.sh $<TARGET_FILE:qlift>
+  add_test(NAME python_module COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/python/python_test.sh ${QLIFT_CLI_RUN}
                                       ${CMAKE_BINARY_DIR}/python)
   set_tests_properties(python_module PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120)
   # cmake --install into a temporary prefix; tests/api/consumer/ builds against it (find_package(qlift)).
-  # Not in sanitizer builds: their instrumented libraries need the sanitizer's runtime in the consumer.
-  if(NOT QLIFT_SANITIZE AND NOT QLIFT_SANITIZE_THREAD)
+  # Not in sanitizer builds: their instrumented libraries need the sanitizer's runtime in the consumer;
+  # not in cross builds (the consumer is configured with the host's compiler).
+  if(NOT QLIFT_SANITIZE AND NOT QLIFT_SANITIZE_THREAD AND NOT CMAKE_CROSSCOMPILING)
     add_test(NAME install_consumer COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/api/install_test.sh ${CMAKE_BINARY_DIR})
     set_tests_properties(install_consumer PROPERTIES TIMEOUT 300)
   endif()
   # bench/quality --quick end to end (Python: numpy, scipy, pywt, h5py, matplotlib); exit 77 = skipped.
-  add_test(NAME quality_smoke COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/scripts/quality_test.sh $<TARGET_FILE:qlift>)
+  add_test(NAME quality_smoke COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/scripts/quality_test.sh ${QLIFT_CLI_RUN})
   set_tests_properties(quality_smoke PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
 endif()
 

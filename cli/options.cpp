@@ -48,8 +48,10 @@ void add_exec_options(CLI::App* cmd, ExecOptions& o, bool arch) {
         ->capture_default_str()
         ->check(whole_number(0, qlift::max_threads));
     if (arch)
+        // This build's names: "scalar, sse4.2, avx2 or avx512" on x86-64, "scalar or neon" on aarch64.
         cmd->add_option("--arch", o.arch,
-                        "Instruction set: scalar (the reference), sse4.2, avx2 or avx512 (default: the best this CPU has, or $QLIFT_ARCH)");
+                        "Instruction set: scalar (the reference)" + qlift::arch_choices().substr(6) +
+                            " (default: the best this CPU has, or $QLIFT_ARCH)");
 }
 
 }  // namespace qlift::cli

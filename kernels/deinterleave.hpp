@@ -2,9 +2,9 @@
 // lanes_per<V> interleaved quaternions (w x y z side by side, one quaternion after another) into
 // the four component vectors of a Quat<V>, in registers: the forward's level-1 row kernels read
 // the input so (kernels/rows.hpp, InterleavedRow). xsimd 8.1 has no four-way deinterleave, so
-// one body per architecture family (the permutes of each); V = float or double is the scalar
-// reference. Only moves: bitwise the values in memory on every architecture
-// (tests/engine/test_forward_from.cpp).
+// one body per architecture family (the permutes of each; NEON's vld4q de-interleaves as it
+// loads); V = float or double is the scalar reference. Only moves: bitwise the values in memory
+// on every architecture (tests/engine/test_forward_from.cpp).
 //
 // Everything is always inlined or templated on V (the one-definition trap, kernels/arch_impl.hpp).
 
@@ -12,8 +12,12 @@
 #include <cstddef>
 #include <type_traits>
 
-#include <immintrin.h>
 #include <xsimd/xsimd.hpp>
+#if defined(__x86_64__)
+#include <immintrin.h>
+#elif defined(__aarch64__)
+#include <arm_neon.h>
+#endif
 
 #include "base/quat.hpp"
 
@@ -32,6 +36,16 @@ template <class V>
 [[gnu::always_inline]] inline Quat<V> deinterleave4(const typename V::value_type* p) noexcept {
     using T = typename V::value_type;
     using A = typename V::arch_type;
+#if defined(__aarch64__)
+    static_assert(std::is_base_of_v<xsimd::neon64, A>, "deinterleave4: no body for this architecture");
+    if constexpr (sizeof(T) == 4) {  // 4 lanes: one de-interleaving load of 4 quaternions
+        const float32x4x4_t q = vld4q_f32(p);
+        return {V(q.val[0]), V(q.val[1]), V(q.val[2]), V(q.val[3])};
+    } else {  // 2 lanes: of 2 quaternions
+        const float64x2x4_t q = vld4q_f64(p);
+        return {V(q.val[0]), V(q.val[1]), V(q.val[2]), V(q.val[3])};
+    }
+#elif defined(__x86_64__)
     if constexpr (std::is_base_of_v<xsimd::avx512f, A>) {
         if constexpr (sizeof(T) == 4) {  // 16 lanes: 4 registers of 4 quaternions
             const __m512 a0 = _mm512_loadu_ps(p), a1 = _mm512_loadu_ps(p + 16), a2 = _mm512_loadu_ps(p + 32),
@@ -86,6 +100,9 @@ template <class V>
                     V(_mm_unpackhi_pd(a1, a3))};
         }
     }
+#else
+    static_assert(sizeof(A) == 0, "deinterleave4: no SIMD body on this CPU family (a generic build has none)");
+#endif
 }
 
 /// The first `count` (< the batch's size) quaternions at p, the identity in the lanes after them

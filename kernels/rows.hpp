@@ -93,16 +93,27 @@ struct Prefetch {
 };
 
 // v as it is, but opaque to the compiler: a product passed through it is never contracted into a
-// fused multiply-add (the architectures' files are compiled with contraction on).
+// fused multiply-add (the architectures' files are compiled with contraction on). The empty asm
+// keeps v in its register: the constraint names the CPU family's floating-point / vector
+// registers (x86-64 "v", aarch64 "w", s390x "f"); on any other CPU, memory, as safe and slower.
+#if defined(__x86_64__)
+#define QLIFT_OPAQUE_REG "+v"
+#elif defined(__aarch64__)
+#define QLIFT_OPAQUE_REG "+w"
+#elif defined(__s390x__)
+#define QLIFT_OPAQUE_REG "+f"
+#else
+#define QLIFT_OPAQUE_REG "+m"
+#endif
 template <std::floating_point T>
 QLIFT_KERNEL_INLINE T opaque(T v) noexcept {
-    asm("" : "+v"(v));
+    asm("" : QLIFT_OPAQUE_REG(v));
     return v;
 }
 template <class T, class A>
 QLIFT_KERNEL_INLINE xsimd::batch<T, A> opaque(const xsimd::batch<T, A>& v) noexcept {
     typename xsimd::batch<T, A>::register_type r = v;
-    asm("" : "+v"(r));
+    asm("" : QLIFT_OPAQUE_REG(r));
     return r;
 }
 

@@ -371,7 +371,7 @@ void add_decomposition(py::module_& m) {
           "q: [frames, joints, 4] or [frames, 4] unit quaternions (w, x, y, z), float32 or float64.\n"
           "renormalize: accept quaternions whose norm is off 1 by more than 0.001 (they are renormalized).\n"
           "threads: worker threads (0: all cores; results are bitwise the same for any count).\n"
-          "arch: 'scalar', 'sse4.2', 'avx2' or 'avx512' (default: the best this CPU has).\n"
+          "arch: 'scalar', and 'sse4.2', 'avx2', 'avx512' on x86-64 or 'neon' on aarch64 (default: the best this CPU has).\n"
           "out: a Decomposition to reuse (clips of one shape in a loop): it becomes q's decomposition, in its own memory\n"
           "  when that has q's dtype and shape and no view of its bands is alive, else in new memory; returned\n"
           "  (left empty if this raises).\n"

@@ -22,7 +22,7 @@ std::optional<Arch> resolve_arch(std::string_view name) {
     const auto a = parse_arch(name);
     if (!a)
         throw Hinted<InputError>(
-            Phrase("unknown ").add(Option::arch).add(" '" + given + "' (expected scalar, sse4.2, avx2 or avx512)"));
+            Phrase("unknown ").add(Option::arch).add(" '" + given + "' (expected " + arch_choices() + ")"));
     if (!arch_supported(*a))
         throw Hinted<InputError>(Phrase().add(Option::arch)
                                      .add(" " + given + ": this CPU does not support it (best: " +

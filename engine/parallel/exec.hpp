@@ -22,9 +22,9 @@ Arch default_arch() noexcept;
 /// The one resolution of an architecture's name (arch_name()) for every front end (the CLI's
 /// --arch, Python's arch=, $QLIFT_ARCH, the benchmarks): empty gives std::nullopt (then
 /// default_arch()); a name that is not an architecture, or one this CPU lacks, an InputError that
-/// is an OptionHint naming Option::arch (base/errors.hpp), one message each: "unknown arch 'neon'
-/// (expected scalar, sse4.2, avx2 or avx512)", "arch avx512: this CPU does not support it (best:
-/// avx2)".
+/// is an OptionHint naming Option::arch (base/errors.hpp), one message each: "unknown arch 'sve'
+/// (expected scalar, sse4.2, avx2 or avx512)" (this build's names, arch_choices(): an x86-64
+/// build does not know "neon"), "arch avx512: this CPU does not support it (best: avx2)".
 std::optional<Arch> resolve_arch(std::string_view name);
 
 /// $QLIFT_ARCH through resolve_arch(), for executables (the library reads no environment

@@ -14,6 +14,7 @@
 #include <gtest/gtest.h>
 
 #include "engine/api/qlift.hpp"
+#include "tests/fixtures/arch_names.hpp"
 #include "tests/fixtures/temp_dir.hpp"
 
 namespace qlift {
@@ -286,13 +287,13 @@ TEST(ResolveArch, OneMessageForEveryFrontEnd) {
     EXPECT_EQ(resolve_arch("scalar"), Arch::scalar);
     const auto cli = [](Option o) { return o == Option::arch ? std::string("--arch") : std::string("?"); };
     try {
-        resolve_arch("neon");
-        ADD_FAILURE() << "neon resolved";
+        resolve_arch("sve");
+        ADD_FAILURE() << "sve resolved";
     } catch (const InputError& e) {
-        EXPECT_EQ(std::string(e.what()), "unknown arch 'neon' (expected scalar, sse4.2, avx2 or avx512)");
+        EXPECT_EQ(std::string(e.what()), std::string("unknown arch 'sve' (expected ") + testing::arch_choices_text + ")");
         const auto* hint = dynamic_cast<const OptionHint*>(&e);
         ASSERT_NE(hint, nullptr);
-        EXPECT_EQ(hint->line.phrased(cli), "unknown --arch 'neon' (expected scalar, sse4.2, avx2 or avx512)");
+        EXPECT_EQ(hint->line.phrased(cli), std::string("unknown --arch 'sve' (expected ") + testing::arch_choices_text + ")");
     }
     for (Arch a : all_archs) {
         if (arch_supported(a)) {
@@ -307,12 +308,13 @@ TEST(ResolveArch, OneMessageForEveryFrontEnd) {
                                                  std::string(arch_name(best_arch())) + ")");
         }
     }
-    ::setenv("QLIFT_ARCH", "neon", 1);
+    ::setenv("QLIFT_ARCH", "sve", 1);
     try {
         arch_from_environment();
-        ADD_FAILURE() << "QLIFT_ARCH=neon resolved";
+        ADD_FAILURE() << "QLIFT_ARCH=sve resolved";
     } catch (const InputError& e) {
-        EXPECT_EQ(std::string(e.what()), "QLIFT_ARCH=neon: unknown arch 'neon' (expected scalar, sse4.2, avx2 or avx512)");
+        EXPECT_EQ(std::string(e.what()), std::string("QLIFT_ARCH=sve: unknown arch 'sve' (expected ") +
+                                             testing::arch_choices_text + ")");
     }
     ::setenv("QLIFT_ARCH", "scalar", 1);
     EXPECT_EQ(arch_from_environment(), Arch::scalar);

@@ -25,6 +25,7 @@
 #include <gtest/gtest.h>
 
 #include "io/archive.hpp"
+#include "tests/fixtures/arch_names.hpp"
 #include "tests/fixtures/cli_testing.hpp"
 #include "tests/fixtures/quat_testing.hpp"
 
@@ -245,8 +246,8 @@ TEST_F(Cli, ThreadsDoNotChangeTheBitsAndArchIsSelectable) {
     double worst = 0;
     for (std::size_t i = 0; i < p.data.size(); ++i) worst = std::max(worst, std::abs(double(p.data[i]) - r.data[i]));
     EXPECT_LE(worst, 1e-5);  // the SIMD path against the scalar reference, float, 5 levels
-    expect_refused("denoise " + a + " " + path("o.h5").string() + " --levels 2 --zero 1 --arch neon", path("o.h5"),
-                   {"unknown --arch 'neon'"});
+    expect_refused("denoise " + a + " " + path("o.h5").string() + " --levels 2 --zero 1 --arch sve", path("o.h5"),
+                   {"unknown --arch 'sve'"});
 }
 
 TEST_F(Cli, ImportExportImportReproducesRotationsAndPositions) {
@@ -737,10 +738,10 @@ TEST_F(Cli, UsageErrorsSayWhatIsExpected) {
              {"resample " + a + " " + o + " --rate 30 --clip louise --clip louise", "--clip louise: given twice"},
              {"denoise " + a + " " + o + " --levels 2 --zero 3", "--zero 3 must be between 0 and --levels 2"},
              {"denoise " + a + " " + o + " --levels 1 --shifts 3", "--shifts 3 must be between 1 and 2^levels = 2"},
-             {"denoise " + a + " " + o + " --arch neon", "unknown --arch 'neon' (expected scalar, sse4.2, avx2 or avx512)"},
-             {"decompose " + a + " " + o + " --levels 2 --arch neon", "unknown --arch 'neon'"},
-             {"resample " + a + " " + o + " --rate 30 --arch neon", "unknown --arch 'neon'"},
-             {"features " + a + " " + path("f.csv").string() + " --arch neon", "unknown --arch 'neon'"},
+             {"denoise " + a + " " + o + " --arch sve", std::string("unknown --arch 'sve' (expected ") + testing::arch_choices_text + ")"},
+             {"decompose " + a + " " + o + " --levels 2 --arch sve", "unknown --arch 'sve'"},
+             {"resample " + a + " " + o + " --rate 30 --arch sve", "unknown --arch 'sve'"},
+             {"features " + a + " " + path("f.csv").string() + " --arch sve", "unknown --arch 'sve'"},
              {"denoise " + a + " " + o + " --tau nan", "--tau: 'nan' is not a number; expected degrees >= 0"},
              {"denoise " + a + " " + o + " --tau inf", "--tau: 'inf' is not a number; expected degrees >= 0"},
              {"denoise " + a + " " + o + " --tau -1", "--tau: -1 is out of range; expected degrees >= 0"},

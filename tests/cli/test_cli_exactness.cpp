@@ -9,6 +9,7 @@
 #include <cstdlib>
 #include <fstream>
 #include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -20,7 +21,12 @@
 namespace qlift {
 namespace {
 
-constexpr const char* arch_names[] = {"scalar", "sse4.2", "avx2", "avx512"};
+// This build's architectures by name (base/arch.hpp).
+const std::vector<std::string> arch_names = [] {
+    std::vector<std::string> r;
+    for (Arch a : all_archs) r.emplace_back(arch_name(a));
+    return r;
+}();
 
 int run(const std::string& args, const testing::TempDir& dir) {
     const std::string cmd = std::string(QLIFT_CLI_PATH) + " " + args + " >" + (dir / "out.txt").string() + " 2>" +
@@ -58,12 +64,12 @@ TEST(CliExactness, DecomposeOnOneArchitectureReconstructOnAnother) {
         const io::ArchiveReader original(in);
         const auto clip = original.clips().at(0);
         const auto expected = original.rotations<double>(clip);
-        for (const char* fwd : arch_names) {
+        for (const std::string& fwd : arch_names) {
             if (!arch_runs_here(fwd)) continue;
             for (const char* scheme : {"linear", "haar"}) {
                 const std::string w = (dir / "w.h5").string();
                 ASSERT_EQ(run("decompose " + in + " " + w + " --force --scheme " + scheme + " --levels 5 --arch " + fwd, dir), 0);
-                for (const char* inv : arch_names) {
+                for (const std::string& inv : arch_names) {
                     if (!arch_runs_here(inv)) continue;
                     const std::string r = (dir / "r.h5").string();
                     ASSERT_EQ(run("reconstruct " + w + " " + r + " --force --arch " + inv, dir), 0);

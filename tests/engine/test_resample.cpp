@@ -235,7 +235,7 @@ TEST(Resample, SimdMatchesScalarAndThreadsDoNotMatter) {
         o.exec.arch = Arch::scalar;
         o.exec.threads = 1;
         const auto ref = resample(q, 30, 44.1, o);
-        for (Arch a : {Arch::sse4_2, Arch::avx2, Arch::avx512}) {
+        for (Arch a : simd_archs) {
             if (!arch_supported(a)) {
                 std::printf("[ SKIPPED  ] %s: not supported by this CPU\n", std::string(arch_name(a)).c_str());
                 continue;

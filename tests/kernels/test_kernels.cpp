@@ -2,6 +2,7 @@
 // runs (others are skipped, and say so), on random and adversarial rows; and the drivers'
 // determinism: any thread count and any wavefront window give bitwise the same result.
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -16,6 +17,7 @@
 #include "engine/transform/transform.hpp"
 #include "kernels/dispatch.hpp"
 #include "kernels/levels.hpp"
+#include "tests/fixtures/arch_names.hpp"
 #include "tests/fixtures/quat_testing.hpp"
 
 namespace qlift {
@@ -26,7 +28,6 @@ using kernels::RowOp;
 constexpr RowOp all_ops[] = {RowOp::midpoint,     RowOp::product,        RowOp::conj_product,
                              RowOp::haar_forward, RowOp::haar_inverse,   RowOp::linear_predict,
                              RowOp::linear_undo_predict, RowOp::linear_update, RowOp::linear_undo_update};
-constexpr Arch simd_archs[] = {Arch::sse4_2, Arch::avx2, Arch::avx512};
 
 // Rows of quaternions: random, identical in a and b, antipodal, near-identical, near the
 // identity, and off unit norm within the archive tolerance.
@@ -420,14 +421,37 @@ TYPED_TEST(Kernels, AnyWavefrontWindowComputesTheSameBits) {
     }
 }
 
+// A build has its CPU family's architectures only (CMakeLists.txt): the others are neither
+// named, nor parsed, nor supported, and a transform asked for one refuses.
 TEST(Dispatch, NamesAndOverride) {
+    EXPECT_EQ(parse_arch("scalar"), Arch::scalar);
+#if defined(QLIFT_ARCHS_X86)
+    const std::vector<Arch> built = {Arch::scalar, Arch::sse4_2, Arch::avx2, Arch::avx512};
     EXPECT_EQ(parse_arch("avx2"), Arch::avx2);
     EXPECT_EQ(parse_arch("sse4.2"), Arch::sse4_2);
     EXPECT_FALSE(parse_arch("neon"));
+#elif defined(QLIFT_ARCHS_NEON)
+    const std::vector<Arch> built = {Arch::scalar, Arch::neon64};
+    EXPECT_EQ(parse_arch("neon"), Arch::neon64);
+    EXPECT_TRUE(arch_supported(Arch::neon64));  // every aarch64 CPU
+    EXPECT_EQ(best_arch(), Arch::neon64);
+    EXPECT_FALSE(parse_arch("avx2"));
+#else
+    const std::vector<Arch> built = {Arch::scalar};
+    EXPECT_FALSE(parse_arch("avx2"));
+    EXPECT_FALSE(parse_arch("neon"));
+    EXPECT_EQ(best_arch(), Arch::scalar);
+#endif
+    EXPECT_EQ(std::vector<Arch>(std::begin(all_archs), std::end(all_archs)), built);
+    EXPECT_EQ(arch_choices(), testing::arch_choices_text);
     EXPECT_TRUE(arch_supported(Arch::scalar));
     EXPECT_TRUE(arch_supported(best_arch()));
     QuatPlanes<float> q(8, 1);
-    for (Arch a : {Arch::sse4_2, Arch::avx2, Arch::avx512}) {
+    for (Arch a : {Arch::sse4_2, Arch::avx2, Arch::avx512, Arch::neon64}) {
+        const bool in_build = std::find(built.begin(), built.end(), a) != built.end();
+        if (!in_build) {
+            EXPECT_FALSE(arch_supported(a)) << arch_name(a);
+        }
         if (!arch_supported(a)) {
             EXPECT_THROW(forward(q, Scheme::haar, 1, Exec{a, 1}), TransformError);
         }

@@ -424,8 +424,8 @@ def test_every_error_path_has_the_cli_message(tmp_path):
         qlift.denoise(q, levels=2, threads=-1)
     with pytest.raises(ValueError, match=r"^threads 100000 is out of range; expected 0 \(all cores\) to 1024$"):
         qlift.denoise(q, levels=2, threads=100000)
-    with pytest.raises(ValueError, match=r"^unknown arch 'neon' \(expected scalar, sse4\.2, avx2 or avx512\)$"):
-        qlift.denoise(q, levels=2, arch="neon")
+    with pytest.raises(ValueError, match=r"^unknown arch 'sve' \(expected scalar, sse4\.2, avx2 or avx512\)$"):
+        qlift.denoise(q, levels=2, arch="sve")
     with pytest.raises(ValueError, match=r"^the rotations array has shape \[0, 2, 4\]"):
         qlift.decompose(q[:0])
     d = qlift.decompose(q, levels=2)
