@@ -1,5 +1,7 @@
 #include "io/chunks.hpp"
 
+#include "io/byte_order.hpp"
+
 #include <libdeflate.h>
 
 #include <algorithm>
@@ -62,11 +64,13 @@ std::vector<EncodedChunk> encode_chunks(const ChunkLayout& layout, std::span<con
             c.bytes.reserve(chunk_bytes);
             c.bytes.assign(src, src + count * sizeof(T));
             c.bytes.resize(chunk_bytes);
+            little_endian_in_place<sizeof(T)>(c.bytes.data(), count);
             chunks.push_back(std::move(c));
             continue;
         }
         std::memcpy(plain.data(), values.data() + (row - first_row) * row_values, count * sizeof(T));
         std::memset(plain.data() + count * sizeof(T), 0, chunk_bytes - count * sizeof(T));
+        little_endian_in_place<sizeof(T)>(plain.data(), count);
         const unsigned char* in = plain.data();
         if (layout.shuffle) {
             // HDF5's shuffle: byte k of element i goes to k * count + i.
@@ -146,6 +150,9 @@ QuatArray<T> decode_chunks(const ChunkLayout& layout, const std::vector<EncodedC
             q.data.resize(total);
             std::memcpy(q.data.data() + (from - first_row) * row_values, src, (to - from) * row_values * sizeof(T));
         }
+        // The stored bytes are little-endian: the host's order now.
+        little_endian_in_place<sizeof(T)>(reinterpret_cast<unsigned char*>(q.data.data() + (from - first_row) * row_values),
+                                          (to - from) * row_values);
         covered += to - from;
     }
     q.data.resize(total);

@@ -40,7 +40,7 @@ struct EncodedChunk {
 
 /// The chunks of q encoded for `layout`. No HDF5 call: safe on any thread, concurrently.
 /// Contract: layout.direct, q's shape is [layout.rows, layout.joints, 4], sizeof(T) ==
-/// layout.element_size (little-endian host).
+/// layout.element_size. The chunks hold little-endian values on any host (io/byte_order.hpp).
 template <class T>
 std::vector<EncodedChunk> encode_chunks(const ChunkLayout& layout, const QuatArray<T>& q);
 /// The same for rows [first_row, first_row + values.size() / layout.row_values()) of any

@@ -1,8 +1,11 @@
 #include "io/raw_rows.hpp"
 
+#include "io/byte_order.hpp"
+
 #include <fcntl.h>
 #include <unistd.h>
 
+#include <bit>
 #include <cerrno>
 #include <cstring>
 #include <stdexcept>
@@ -41,6 +44,13 @@ void for_each_piece(const RawRows& r, std::size_t first, std::size_t count, F&& 
 template <class T>
 void write_raw_rows(const RawRows& r, std::size_t first_row, const T* data, std::size_t count) {
     const auto* bytes = reinterpret_cast<const unsigned char*>(data);
+    // The file's values are little-endian: a big-endian host writes a reversed copy.
+    std::vector<unsigned char> little;
+    if constexpr (std::endian::native == std::endian::big) {
+        little.assign(bytes, bytes + count * r.joints * 4 * sizeof(T));
+        little_endian_in_place<sizeof(T)>(little.data(), count * r.joints * 4);
+        bytes = little.data();
+    }
     std::size_t total = 0;
     for_each_piece(r, first_row, count, [&](std::uint64_t at, std::size_t from, std::size_t n) {
         for (std::size_t done = 0; done < n;) {
@@ -86,6 +96,7 @@ QuatArray<T> read_raw_rows(const RawRows& r, std::size_t first_row, std::size_t 
             done += std::size_t(k);
         }
     });
+    little_endian_in_place<sizeof(T)>(bytes, q.data.size());
     return q;
 }
 

@@ -3,7 +3,8 @@
 // chunks' file offsets, outside HDF5: from any thread, concurrently, without HDF5's global lock
 // or its chunk cache. HDF5 only allocates the chunks (ArchiveWriter, raw allocation) or says
 // where they are (ArchiveReader::raw_rotations); the bytes in the file are what H5Dread returns,
-// since an unfiltered chunk is the row-major values themselves (little-endian host).
+// since an unfiltered chunk is the row-major values themselves, little-endian on any host
+// (io/byte_order.hpp).
 
 #include <atomic>
 #include <cstddef>

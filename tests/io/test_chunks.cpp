@@ -5,6 +5,10 @@
 
 #include <cmath>
 #include <algorithm>
+#include <bit>
+#include <cstdint>
+#include <type_traits>
+#include <vector>
 #include <cstring>
 #include <filesystem>
 #include <random>
@@ -165,6 +169,13 @@ TEST(DirectChunks, PlannedLayoutIsTheCreatedOne) {
     fs::remove_all(dir);
 }
 
+// Byte k (least significant first) of v's IEEE bits: the file's little-endian order, on any host.
+template <class T>
+unsigned char le_byte(T v, std::size_t k) {
+    using U = std::conditional_t<sizeof(T) == 4, std::uint32_t, std::uint64_t>;
+    return static_cast<unsigned char>(std::bit_cast<U>(v) >> (8 * k));
+}
+
 TEST(DirectChunks, UnshuffledAndUncompressedLayoutsEncodeToo) {
     const QuatArray<float> q = random_unit<float>(10, 3, 3);
     ChunkLayout l;
@@ -172,13 +183,43 @@ TEST(DirectChunks, UnshuffledAndUncompressedLayoutsEncodeToo) {
     const auto raw = encode_chunks(l, q);
     ASSERT_EQ(raw.size(), 3u);
     ASSERT_EQ(raw[2].bytes.size(), 4u * 3 * 4 * 4);  // edge chunk stored full size
-    EXPECT_EQ(std::memcmp(raw[1].bytes.data(), q.data.data() + 4 * 12, 4 * 12 * 4), 0);
+    for (std::size_t i = 0; i < 48; ++i)
+        for (std::size_t k = 0; k < 4; ++k) ASSERT_EQ(raw[1].bytes[4 * i + k], le_byte(q.data[48 + i], k)) << i << " " << k;
     l.shuffle = true;
     const auto shuffled = encode_chunks(l, q);
     // Byte k of value i lands at k * (values per chunk) + i.
-    const unsigned char* v = reinterpret_cast<const unsigned char*>(q.data.data());
-    EXPECT_EQ(shuffled[0].bytes[0 * 48 + 5], v[5 * 4 + 0]);
-    EXPECT_EQ(shuffled[0].bytes[3 * 48 + 7], v[7 * 4 + 3]);
+    EXPECT_EQ(shuffled[0].bytes[0 * 48 + 5], le_byte(q.data[5], 0));
+    EXPECT_EQ(shuffled[0].bytes[3 * 48 + 7], le_byte(q.data[7], 3));
+}
+
+// The chunks qlift encodes and decodes itself hold little-endian values whatever the host's order
+// (io/byte_order.hpp): every byte of every layout checked against the values' bits, and bytes
+// built from the bits decode to the values. On a little-endian host this holds trivially; under
+// qemu-s390x (scripts/cross-test s390x) it is the big-endian check.
+TYPED_TEST(DirectChunks, StoredBytesAreLittleEndianOnAnyHost) {
+    using T = TypeParam;
+    const QuatArray<T> q = random_unit<T>(9, 2, 4);
+    ChunkLayout l;
+    l.direct = true, l.rows = 9, l.joints = 2, l.chunk_rows = 4, l.element_size = sizeof(T);
+    const std::size_t chunk_values = 4 * 2 * 4;
+    for (bool shuffle : {false, true}) {
+        l.shuffle = shuffle;
+        const auto chunks = encode_chunks(l, q);
+        ASSERT_EQ(chunks.size(), 3u);
+        std::vector<EncodedChunk> built;
+        for (std::size_t c = 0; c < chunks.size(); ++c) {
+            EncodedChunk e{c * 4, std::vector<unsigned char>(chunk_values * sizeof(T)), 0};
+            for (std::size_t i = 0; i < chunk_values; ++i) {
+                const std::size_t at = c * chunk_values + i;
+                const T v = at < q.data.size() ? q.data[at] : T(0);  // zeros past the end
+                for (std::size_t k = 0; k < sizeof(T); ++k)
+                    e.bytes[shuffle ? k * chunk_values + i : i * sizeof(T) + k] = le_byte(v, k);
+            }
+            EXPECT_EQ(chunks[c].bytes, e.bytes) << "chunk " << c << (shuffle ? " shuffled" : "");
+            built.push_back(std::move(e));
+        }
+        EXPECT_EQ(decode_chunks<T>(l, built).data, q.data) << (shuffle ? "shuffled" : "");
+    }
 }
 
 }  // namespace
