@@ -3,9 +3,7 @@ project(qlift VERSION 0.1.0 LANGUAGES C CXX)
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
-# Strict ISO mode: no GNU extensions. It also keeps GCC from contracting a*b+c into FMA in the
-# baseline files, so the scalar reference rounds as written; the AVX2 and AVX-512 files ask for
-# contraction (-ffp-contract=fast, below), and the kernels make no decision that depends on it.
+# Strict ISO mode: no GNU extensions.
 set(CMAKE_CXX_EXTENSIONS OFF)
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
@@ -40,6 +38,12 @@ endif()
 find_package(CLI11 REQUIRED)
 
 add_compile_options(-Wall -Wextra)
+# No contraction of a*b+c into FMA outside the files that ask for it, so that the scalar reference
+# rounds as written on every CPU: GCC's C++ default is -ffp-contract=fast, which fuses wherever
+# the target has FMA in its baseline (aarch64, s390x; on x86-64 only under -mfma). The AVX2,
+# AVX-512 and NEON files ask for contraction (-ffp-contract=fast, below); the kernels make no
+# decision that depends on it.
+add_compile_options(-ffp-contract=off)
 
 # ---- sanitizers (scripts/sanitize) -------------------------------------------------------
 option(QLIFT_SANITIZE "Build everything with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
@@ -117,8 +121,12 @@ set_source_files_properties(kernels/arch_avx2.cpp PROPERTIES COMPILE_OPTIONS "-m
 # by xsimd's masked selects and rsqrt14, reads as uninitialized): a known false positive,
 # silenced for this file only. The same kernel bodies are compiled with every warning on in the
 # other architectures' files.
-set_source_files_properties(kernels/arch_avx512.cpp PROPERTIES COMPILE_OPTIONS
-  "-mavx512f;-mavx512cd;-mavx512dq;-mavx512bw;-ffp-contract=fast;-Wno-maybe-uninitialized;-Wno-uninitialized")
+# (GCC's own: clang has no -Wmaybe-uninitialized and does not warn there.)
+set(_qlift_avx512_options "-mavx512f;-mavx512cd;-mavx512dq;-mavx512bw;-ffp-contract=fast")
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  string(APPEND _qlift_avx512_options ";-Wno-maybe-uninitialized;-Wno-uninitialized")
+endif()
+set_source_files_properties(kernels/arch_avx512.cpp PROPERTIES COMPILE_OPTIONS "${_qlift_avx512_options}")
 
 # NEON is in every aarch64 CPU: no flag, only contraction, as in the AVX2 and AVX-512 files.
 set_source_files_properties(kernels/arch_neon64.cpp PROPERTIES COMPILE_OPTIONS "-ffp-contract=fast")
@@ -296,10 +304,24 @@ if(QLIFT_BUILD_TESTS)
     add_test(NAME h5py_storage COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/cli/h5py_storage_test.py ${QLIFT_CLI_RUN})
     set_tests_properties(h5py_storage PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120)
   endif()
+  # Archives written by every CPU's build (tests/data/portable/: x86-64, aarch64, s390x) are
+  # bitwise what this qlift writes and reads, through h5py; in a cross build this qlift is the
+  # emulated one. Exit 77 = skipped (no h5py).
+  if(NOT QLIFT_SANITIZE AND NOT QLIFT_SANITIZE_THREAD)
+    add_test(NAME portable_archives COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/cli/portable_archives_test.py ${QLIFT_CLI_RUN})
+    set_tests_properties(portable_archives PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
+  endif()
   # The Python module's pytest suite (tests/python/); exit 77 = skipped (module not built).
   add_test(NAME python_module COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/python/python_test.sh ${QLIFT_CLI_RUN}
                                       ${CMAKE_BINARY_DIR}/python)
   set_tests_properties(python_module PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120)
+  # `pip install .` (pyproject.toml, setup.py) into a fresh venv, reusing this build folder (the
+  # module is built already); exit 77 = skipped. Not in cross builds (the host's Python).
+  if(NOT CMAKE_CROSSCOMPILING)
+    add_test(NAME pip_install COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/python/pip_install_test.sh
+                                      ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_BINARY_DIR})
+    set_tests_properties(pip_install PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120)
+  endif()
   # cmake --install into a temporary prefix; tests/api/consumer/ builds against it (find_package(qlift)).
   # Not in sanitizer builds: their instrumented libraries need the sanitizer's runtime in the consumer;
   # not in cross builds (the consumer is configured with the host's compiler).

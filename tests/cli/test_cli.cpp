@@ -738,7 +738,7 @@ TEST_F(Cli, UsageErrorsSayWhatIsExpected) {
              {"resample " + a + " " + o + " --rate 30 --clip louise --clip louise", "--clip louise: given twice"},
              {"denoise " + a + " " + o + " --levels 2 --zero 3", "--zero 3 must be between 0 and --levels 2"},
              {"denoise " + a + " " + o + " --levels 1 --shifts 3", "--shifts 3 must be between 1 and 2^levels = 2"},
-             {"denoise " + a + " " + o + " --arch sve", std::string("unknown --arch 'sve' (expected ") + testing::arch_choices_text + ")"},
+             {"denoise " + a + " " + o + " --arch sve", std::string("unknown --arch 'sve' (expected ") + qlift::testing::arch_choices_text + ")"},
              {"decompose " + a + " " + o + " --levels 2 --arch sve", "unknown --arch 'sve'"},
              {"resample " + a + " " + o + " --rate 30 --arch sve", "unknown --arch 'sve'"},
              {"features " + a + " " + path("f.csv").string() + " --arch sve", "unknown --arch 'sve'"},
