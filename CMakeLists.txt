@@ -108,6 +108,13 @@ foreach(arch ${QLIFT_ARCH_FILES})
 endforeach()
 add_library(qlift_engine STATIC ${QLIFT_ENGINE_SOURCES})
 add_library(qlift::engine ALIAS qlift_engine)
+# Generic builds: on a CPU xsimd has no architecture for, the kernels' batch overloads need its
+# names declared (kernels/xsimd_generic.hpp explains), in the engine and everything above it; on
+# x86-64 with QLIFT_GENERIC it declares nothing.
+if(QLIFT_ARCH_FAMILY STREQUAL generic)
+  target_compile_options(qlift_engine PUBLIC
+    "SHELL:-include ${CMAKE_CURRENT_SOURCE_DIR}/kernels/xsimd_generic.hpp")
+endif()
 target_include_directories(qlift_engine PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>)
 # No public header needs xsimd or oneTBB (engine/api/qlift.hpp): both PRIVATE. xsimd is header-only
 # (not in the installed link interface at all); oneTBB reaches the link of a static library's

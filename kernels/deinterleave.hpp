@@ -101,7 +101,7 @@ template <class V>
         }
     }
 #else
-    static_assert(sizeof(A) == 0, "deinterleave4: no SIMD body on this CPU family (a generic build has none)");
+    static_assert(sizeof(A) == 0 && sizeof(T) > 0, "deinterleave4: no SIMD body on this CPU family (a generic build has none)");
 #endif
 }
 
