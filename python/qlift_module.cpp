@@ -717,7 +717,7 @@ PYBIND11_MODULE(qlift, m) {
           "faults"_a = py::none(), "rotations_only"_a = false,
           "`qlift denoise` in one call, with denoise()'s methods and options (tau in radians); compression as\n"
           "the command's. The threshold methods also denoise each joint's position channels (translations)\n"
-          "unless rotations_only=True (`--rotations-only`). Returns a summary dict (clips, off_unit, mean_change,\n"
+          "unless rotations_only=True. Returns a summary dict (clips, off_unit, mean_change,\n"
           "max_change in radians, noise: the estimated noise per axis in radians, mean over the joints of every\n"
           "clip; 0 for method zero; fault_samples and max_fault: the faults found, as denoise()'s faults=;\n"
           "position_noise: the position channels' estimated noise per axis in the archive's units, 0: none).");

@@ -747,7 +747,7 @@ TEST_F(Cli, UsageErrorsSayWhatIsExpected) {
              {"features " + a + " " + path("f.csv").string() + " --clip louise --clip louise", "--clip louise: given twice"},
              {"export " + a + " " + path("x").string() + " --clip louise --clip louise", "--clip louise: given twice"},
              {"decompose " + a + " " + o, "--levels is required"},
-             {"denose " + a + " " + o, "unknown command 'denose'; expected import, info, decompose, reconstruct, denoise, export, resample, features, compress or decompress"},
+             {"denose " + a + " " + o, "unknown command 'denose'; expected import, info, decompose, reconstruct, denoise, edit, export, resample, features, compress or decompress"},
              {"denoise " + a + " " + o + " --levels 2 --zero 1 --frobnicate", "--frobnicate"},
          }) {
         const Result r = qlift(c.args);
