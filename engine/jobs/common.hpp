@@ -46,10 +46,12 @@ void in_clip_memory(const char* doing, const fs::path& file, const std::string& 
                     std::size_t joints, bool parallel, F&& f) {
     try {
         f();
-    } catch (const OutOfMemory&) {
+    } catch (const qlift::OutOfMemory&) {
         throw;
     } catch (const std::bad_alloc&) {
-        OutOfMemory e(std::string("out of memory while ") + doing + " " + where(file, clip) + " (" +
+        // qlift::OutOfMemory (base/errors.hpp) by name: where jobs::OutOfMemory (archive_transform.hpp)
+        // is declared before this template, clang would bind the unqualified name to it.
+        qlift::OutOfMemory e(std::string("out of memory while ") + doing + " " + where(file, clip) + " (" +
                       std::to_string(frames) + " frames x " + std::to_string(joints) + " joints)");
         e.fewer_threads_help = parallel;
         throw e;
