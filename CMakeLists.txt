@@ -185,9 +185,6 @@ pkg_check_modules(LIBDEFLATE REQUIRED IMPORTED_TARGET libdeflate)
 target_link_libraries(qlift_io PUBLIC qlift_base PRIVATE ${HDF5_C_LIBRARIES} $<BUILD_INTERFACE:PkgConfig::LIBDEFLATE>
                                 $<INSTALL_INTERFACE:${LIBDEFLATE_LINK_LIBRARIES}>)
 target_compile_definitions(qlift_io PRIVATE ${HDF5_C_DEFINITIONS} ${HDF5_DEFINITIONS})
-# The clip codec's decoder must give the same doubles on every architecture: no FMA contraction
-# (its arithmetic is +, -, *, / and sqrt as written).
-set_source_files_properties(io/codec/clip_codec.cpp io/codec/shell_error.cpp PROPERTIES COMPILE_OPTIONS "-ffp-contract=off")
 
 # ---- jobs: the archive jobs the CLI (and a future Python module) run --------------------
 # engine/jobs/ sits above the engine and io: read a clip -> plan frame blocks -> transform ->

@@ -12,17 +12,22 @@ set(qlift_fuzz_compile -g -fno-omit-frame-pointer -fsanitize=fuzzer-no-link,${QL
                        -fno-sanitize-recover=undefined)
 set(qlift_fuzz_link -fsanitize=fuzzer,${QLIFT_FUZZ_SANITIZERS})
 
-# The sources, include folders, definitions and libraries of qlift_io, whatever they are now
-# (QLIFT_IO_SOURCES is the top-level glob of io/*.cpp), so this copy follows qlift_io's changes.
-add_library(qlift_io_fuzz STATIC ${QLIFT_IO_SOURCES})
-foreach(prop INCLUDE_DIRECTORIES COMPILE_DEFINITIONS LINK_LIBRARIES
-             INTERFACE_INCLUDE_DIRECTORIES INTERFACE_COMPILE_DEFINITIONS INTERFACE_LINK_LIBRARIES)
-  get_target_property(value qlift_io ${prop})
-  if(value)
-    set_property(TARGET qlift_io_fuzz PROPERTY ${prop} "${value}")
-  endif()
-endforeach()
-target_compile_options(qlift_io_fuzz PRIVATE ${qlift_fuzz_compile})
+# A copy of qlift_io compiled with `flags`: its sources, include folders, definitions and
+# libraries, whatever they are now (QLIFT_IO_SOURCES is the top-level glob of io/*.cpp), so the
+# copy follows qlift_io's changes.
+function(qlift_io_copy name)
+  add_library(${name} STATIC ${QLIFT_IO_SOURCES})
+  foreach(prop INCLUDE_DIRECTORIES COMPILE_DEFINITIONS LINK_LIBRARIES
+               INTERFACE_INCLUDE_DIRECTORIES INTERFACE_COMPILE_DEFINITIONS INTERFACE_LINK_LIBRARIES)
+    get_target_property(value qlift_io ${prop})
+    if(value)
+      set_property(TARGET ${name} PROPERTY ${prop} "${value}")
+    endif()
+  endforeach()
+  target_compile_options(${name} PRIVATE ${ARGN})
+endfunction()
+
+qlift_io_copy(qlift_io_fuzz ${qlift_fuzz_compile})
 
 foreach(name fuzz_bvh fuzz_archive fuzz_codec)
   add_executable(${name} ${name}.cpp)
@@ -38,15 +43,7 @@ endforeach()
 # cache and many small blocks per file): UndefinedBehaviorSanitizer only, on its own copy of the
 # io sources. Memory errors are fuzz_archive's to find (and the sanitizer suite's).
 set(qlift_fuzz_ub_compile -g -fno-omit-frame-pointer -fsanitize=fuzzer-no-link,undefined -fno-sanitize-recover=undefined)
-add_library(qlift_io_fuzz_ub STATIC ${QLIFT_IO_SOURCES})
-foreach(prop INCLUDE_DIRECTORIES COMPILE_DEFINITIONS LINK_LIBRARIES
-             INTERFACE_INCLUDE_DIRECTORIES INTERFACE_COMPILE_DEFINITIONS INTERFACE_LINK_LIBRARIES)
-  get_target_property(value qlift_io ${prop})
-  if(value)
-    set_property(TARGET qlift_io_fuzz_ub PROPERTY ${prop} "${value}")
-  endif()
-endforeach()
-target_compile_options(qlift_io_fuzz_ub PRIVATE ${qlift_fuzz_ub_compile})
+qlift_io_copy(qlift_io_fuzz_ub ${qlift_fuzz_ub_compile})
 add_executable(fuzz_schema fuzz_schema.cpp)
 target_include_directories(fuzz_schema PRIVATE ${HDF5_C_INCLUDE_DIRS} ${HDF5_INCLUDE_DIRS})
 target_compile_definitions(fuzz_schema PRIVATE ${HDF5_C_DEFINITIONS} ${HDF5_DEFINITIONS})
