@@ -131,14 +131,8 @@ ExportResult sharded_export(const ExportJob& job, const JobControl& control) {
     jobs::ShardedFolder out(world, job.out_dir, job.overwrite);
     ExportResult local{};
     jobs::agree(world, [&] {
-        if (mine.empty()) return;
-        ExportJob j = job;
-        j.out_dir = out.part();
-        j.clips = mine;
-        j.overwrite = false;
-        JobControl c = control;
-        c.cluster = nullptr;
-        local = export_files(j, c);
+        local = run_share(job, control, mine, [&](ExportJob& j) { j.out_dir = out.part(); },
+                          [](const ExportJob& j, const JobControl& c) { return export_files(j, c); });
     });
     ExportResult r;
     for (const auto& v : gather_numbers({double(local.clips)})) r.clips += std::size_t(v[0]);

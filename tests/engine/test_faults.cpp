@@ -23,6 +23,7 @@ namespace {
 using testing::at;
 using testing::axis_angle;
 using testing::put;
+using testing::rows_of;
 using testing::rotation_distance;
 
 constexpr double deg = 3.14159265358979323846 / 180;
@@ -138,14 +139,6 @@ QuatPlanes<T> faulty_signal(std::size_t frames, std::size_t lanes, std::size_t p
     for (std::size_t f = 0; f < frames; ++f)
         for (std::size_t l = 0; l < lanes; ++l) put(q, f, l, at(s.noisy, f, l));
     return q;
-}
-
-template <class T>
-QuatPlanes<T> rows_of(const QuatPlanes<T>& q, std::size_t first, std::size_t last) {
-    QuatPlanes<T> w(last - first, q.lanes());
-    for (std::size_t p = 0; p < 4; ++p)
-        std::memcpy(w.plane(p), q.plane(p) + first * q.stride(), (last - first) * q.stride() * sizeof(T));
-    return w;
 }
 
 bool same_faults(const std::vector<FaultRepair>& a, const std::vector<FaultRepair>& b) {

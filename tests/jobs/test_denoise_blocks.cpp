@@ -22,15 +22,7 @@ namespace qlift {
 namespace {
 
 constexpr double deg = 3.14159265358979323846 / 180;
-
-// Frames [first, last) of q as a QuatPlanes of their own.
-template <class T>
-QuatPlanes<T> rows_of(const QuatPlanes<T>& q, std::size_t first, std::size_t last) {
-    QuatPlanes<T> w(last - first, q.lanes());
-    for (std::size_t p = 0; p < 4; ++p)
-        std::memcpy(w.plane(p), q.plane(p) + first * q.stride(), (last - first) * q.stride() * sizeof(T));
-    return w;
-}
+using testing::rows_of;
 
 template <class T>
 void expect_blocks_bitwise(std::size_t frames, std::size_t lanes, int levels, const ThresholdOptions& o,

@@ -59,6 +59,22 @@ struct ClipCosts {
 };
 ClipCosts clip_costs(const jobs::World& w, const std::filesystem::path& in, const std::vector<std::string>& names);
 
+/// What this rank runs on its share: `job` with its clips limited to `mine`, its output moved to
+/// this rank's part by `to_part`, never replacing one, run as one process; a default result when
+/// the share is empty.
+template <class Job, class ToPart, class Run>
+auto run_share(const Job& job, const JobControl& control, const std::vector<std::string>& mine, ToPart to_part, Run run) {
+    decltype(run(job, control)) local{};
+    if (mine.empty()) return local;
+    Job j = job;
+    to_part(j);
+    j.clips = mine;
+    j.overwrite = false;
+    JobControl c = control;
+    c.cluster = nullptr;
+    return run(j, c);
+}
+
 /// An archive-to-archive job (Job has in, out, overwrite, clips) sharded: `run(job, control)` on
 /// this rank's share into its shard, `numbers(result)` to combine, `combine(per rank, costs)`.
 template <class Job, class Run, class Numbers, class Combine>
@@ -69,16 +85,7 @@ auto run_sharded_archive(const Job& job, const JobControl& control, Run run, Num
     const std::vector<std::string> mine = share_of(cc.clips, owner, world.rank);
     jobs::ShardedArchive out(world, job.out, job.overwrite);
     decltype(run(job, control)) local{};
-    jobs::agree(world, [&] {
-        if (mine.empty()) return;
-        Job j = job;
-        j.out = out.shard();
-        j.clips = mine;
-        j.overwrite = false;
-        JobControl c = control;
-        c.cluster = nullptr;
-        local = run(j, c);
-    });
+    jobs::agree(world, [&] { local = run_share(job, control, mine, [&](Job& j) { j.out = out.shard(); }, run); });
     const auto all = gather_numbers(numbers(local));
     std::vector<double> load(std::size_t(world.size), 0.0), joints(std::size_t(world.size), 0.0);
     for (std::size_t i = 0; i < owner.size(); ++i)
