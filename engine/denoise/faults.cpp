@@ -46,23 +46,34 @@ double angle_between(const Q& a, const Q& b) {
     return 2 * std::atan2(std::sqrt(d.x * d.x + d.y * d.y + d.z * d.z), std::abs(d.w));
 }
 
-// Least-squares cubic through (t_k, v_k), k < 8 (t in frames from the frame before the run), per
-// axis; times scaled to about [-1, 1] for the normal equations' conditioning.
+// Least-squares cubic through (t_k, v_k), k < 8 (t in frames from the run's base frame, increasing),
+// per axis; times scaled to about [-1, 1] for the normal equations' conditioning. `inv` is the
+// inverse of the normal matrix: lev(t) = p(t)' inv p(t) is the variance of the curve at t in units
+// of the anchors' per-axis noise variance (the leverage at an anchor).
 struct Cubic {
-    double mid, half, c[4][3];
+    double mid, half, c[4][3], inv[4][4];
     V at(double t) const {
         const double u = (t - mid) / half;
         V v;
         for (int a = 0; a < 3; ++a) v[a] = c[0][a] + u * (c[1][a] + u * (c[2][a] + u * c[3][a]));
         return v;
     }
+    double lev(double t) const {
+        const double u = (t - mid) / half;
+        const double p[4] = {1, u, u * u, u * u * u};
+        double h = 0;
+        for (int i = 0; i < 4; ++i)
+            for (int j = 0; j < 4; ++j) h += p[i] * inv[i][j] * p[j];
+        return h;
+    }
 };
 
-Cubic cubic_fit(const std::array<double, 8>& t, const std::array<V, 8>& v) {
+Cubic cubic_fit(const std::array<double, 8>& t, const std::array<V, 8>& v, unsigned skip = 0) {
     Cubic f;
     f.mid = (t[0] + t[7]) / 2, f.half = (t[7] - t[0]) / 2;
-    double a[4][7] = {};
+    double a[4][11] = {};
     for (std::size_t k = 0; k < 8; ++k) {
+        if (skip >> k & 1) continue;
         const double u = (t[k] - f.mid) / f.half;
         const double p[4] = {1, u, u * u, u * u * u};
         for (int i = 0; i < 4; ++i) {
@@ -70,17 +81,20 @@ Cubic cubic_fit(const std::array<double, 8>& t, const std::array<V, 8>& v) {
             for (int c = 0; c < 3; ++c) a[i][4 + c] += p[i] * v[k][c];
         }
     }
+    for (int i = 0; i < 4; ++i) a[i][7 + i] = 1;
     for (int i = 0; i < 4; ++i) {  // Gauss-Jordan; the matrix is positive definite (8 distinct times)
         const double d = a[i][i];
-        for (int j = 0; j < 7; ++j) a[i][j] /= d;
+        for (int j = 0; j < 11; ++j) a[i][j] /= d;
         for (int r = 0; r < 4; ++r) {
             if (r == i) continue;
             const double g = a[r][i];
-            for (int j = 0; j < 7; ++j) a[r][j] -= g * a[i][j];
+            for (int j = 0; j < 11; ++j) a[r][j] -= g * a[i][j];
         }
     }
-    for (int i = 0; i < 4; ++i)
+    for (int i = 0; i < 4; ++i) {
         for (int c = 0; c < 3; ++c) f.c[i][c] = a[i][4 + c];
+        for (int j = 0; j < 4; ++j) f.inv[i][j] = a[i][7 + j];
+    }
     return f;
 }
 
@@ -97,8 +111,106 @@ const double kSpikeGain = std::sqrt(12870.0) / 70;
 struct Scratch {
     std::vector<V> pair;
     std::vector<double> r, near;
-    std::vector<unsigned char> mark;
+    std::vector<unsigned char> mark, out;
+    std::vector<std::size_t> dropped;
 };
+
+bool same_q(const Q& a, const Q& b) { return a.w == b.w && a.x == b.x && a.y == b.y && a.z == b.z; }
+
+// The anchors of the frames [i, e): the nearest 4 frames on each side within fault_reach that are
+// neither marked nor `skip`ped; where the edge lies within those frames on one side, the other side
+// gives the rest, within fault_edge_reach. In frame order; false without 8, or without one on each
+// side (a change at the first or last frame cannot be told from a change of pose).
+template <class Usable>
+bool gather_anchors(std::size_t rows, std::size_t i, std::size_t e, const Usable& free, std::array<std::size_t, 8>& at) {
+    std::size_t left[8], right[8], nl = 0, nr = 0;
+    for (std::size_t k = i; k-- > 0 && i - k <= fault_reach && nl < 4;)
+        if (free(k)) left[nl++] = k;
+    for (std::size_t k = e; k < rows && k - e < fault_reach && nr < 4; ++k)
+        if (free(k)) right[nr++] = k;
+    if (nl < 4 && i < fault_reach) {
+        nr = 0;
+        for (std::size_t k = e; k < rows && k - e < fault_edge_reach && nl + nr < 8; ++k)
+            if (free(k)) right[nr++] = k;
+    } else if (nr < 4 && e + fault_reach > rows) {
+        nl = 0;
+        for (std::size_t k = i; k-- > 0 && i - k <= fault_edge_reach && nl + nr < 8;)
+            if (free(k)) left[nl++] = k;
+    }
+    if (nl + nr != 8 || nl == 0 || nr == 0) return false;
+    for (std::size_t k = 0; k < nl; ++k) at[k] = left[nl - 1 - k];
+    for (std::size_t k = 0; k < nr; ++k) at[nl + k] = right[k];
+    return true;
+}
+
+// Tests the run [i, e) of x against the least-squares cubic through its anchors (tangent space at
+// the frame before the run, or after it at the start). An anchor that stands out of the curve
+// through the other seven as a fault would (its residual over that curve's deviation at it,
+// sqrt(1 - leverage), above fault_a times max(sigma, the seven's misfit) per axis) is no anchor:
+// it is appended to `dropped` and the next frame out takes its place (at most fault_drops times).
+// The run is a fault when a frame of it lies off the curve by more than fault_a times max(sigma,
+// the anchors' misfit) per axis: a run holding held or identity frames (which noise never makes)
+// as it is, any other over the curve's own deviation there (sqrt(1 + leverage): an excursion must
+// stand out of what the curve can tell); then y holds the curve at its frames. Frames for which `skip` holds are no anchors.
+template <class Usable>
+bool test_run(const std::vector<Q>& x, const std::vector<unsigned char>& mark, const Usable& usable, double sigma,
+              std::size_t i, std::size_t e, std::vector<Q>& y, std::vector<std::size_t>* dropped) {
+    const std::size_t b = i > 0 ? i - 1 : e;
+    if (b >= x.size()) return false;
+    const Q& base = x[b];
+    bool held_run = false;
+    for (std::size_t k = i; k < e; ++k) held_run |= mark[k] == 1;
+    std::size_t out_of[fault_drops], n_out = 0;
+    const auto free = [&](std::size_t k) { return usable(k) && std::find(out_of, out_of + n_out, k) == out_of + n_out; };
+    for (;;) {
+        std::array<std::size_t, 8> at;
+        if (!gather_anchors(x.size(), i, e, free, at)) return false;
+        std::array<double, 8> t;
+        std::array<V, 8> v;
+        for (std::size_t k = 0; k < 8; ++k) t[k] = double(at[k]) - double(b), v[k] = log_of(base, x[at[k]]);
+        const Cubic fit = cubic_fit(t, v);
+        double ssr = 0, worst = 0;
+        std::size_t w = 0;
+        for (std::size_t k = 0; k < 8; ++k) {
+            const double d2 = dist2(v[k], fit.at(t[k]));
+            ssr += d2;
+            const double loo = d2 / (1 - fit.lev(t[k]));  // leverage < 1: 8 distinct times, 4 coefficients
+            if (loo > worst) worst = loo, w = k;
+        }
+        if (n_out < fault_drops) {
+            // The seven's residual sum of squares is ssr - loo (the leave-one-out identity).
+            const double others = std::sqrt(std::max(ssr - worst, 0.0) / (3 * (7 - 4)));
+            if (std::sqrt(worst / 3) > fault_a * std::max(sigma, others)) {
+                out_of[n_out++] = at[w];
+                if (dropped) dropped->push_back(at[w]);
+                continue;
+            }
+        }
+        const double misfit = std::sqrt(ssr / (3 * (8 - 4)));
+        double out = 0;
+        for (std::size_t k = i; k < e; ++k) {
+            const double tk = double(k) - double(b);
+            out = std::max(out, dist2(log_of(base, x[k]), fit.at(tk)) / (held_run ? 1.0 : 1 + fit.lev(tk)));
+        }
+        if (!(std::sqrt(out / 3) > fault_a * std::max(sigma, misfit))) return false;
+        for (std::size_t k = i; k < e; ++k) y[k] = mul(base, exp_of(fit.at(double(k) - double(b))));
+        return true;
+    }
+}
+
+// The median of the statistic over the frames 5 to 12 away from frame i that have it (0 if none).
+double local_median(const std::vector<double>& r, std::size_t i, std::vector<double>& near) {
+    const std::size_t rows = r.size();
+    near.clear();
+    for (std::size_t dist = 5; dist <= 12; ++dist) {
+        if (i >= dist + 4) near.push_back(r[i - dist]);
+        if (i + dist + 4 < rows) near.push_back(r[i + dist]);
+    }
+    if (near.empty()) return 0;
+    const auto mid = near.begin() + std::ptrdiff_t(near.size() / 2);
+    std::nth_element(near.begin(), mid, near.end());
+    return *mid;
+}
 
 // One pass over a lane's frames x (in the tangent-space statistic's terms of faults.hpp): the
 // faults' frames of x replaced in y (y = x elsewhere). The held and identity suspects are the
@@ -135,24 +247,18 @@ void repair_pass(const std::vector<Q>& x, const std::vector<unsigned char>& held
             peak = !(i >= k && r[i - k] >= r[i]) && !(i + k < rows && r[i + k] > r[i]);
         if (!peak) continue;
         if (!mark[i]) mark[i] = 3;  // a candidate: never an anchor
-        w.near.clear();
-        for (std::size_t dist = 5; dist <= 12; ++dist) {
-            if (i >= dist + 4) w.near.push_back(r[i - dist]);
-            if (i + dist + 4 < rows) w.near.push_back(r[i + dist]);
-        }
-        double med = 0;
-        if (!w.near.empty()) {
-            const auto mid = w.near.begin() + std::ptrdiff_t(w.near.size() / 2);
-            std::nth_element(w.near.begin(), mid, w.near.end());
-            med = *mid;
-        }
-        if (r[i] > fault_c * med) mark[i] = 2;
+        if (r[i] > fault_c * local_median(r, i, w.near)) mark[i] = 2;
         else if (mark[i] == 3) mark[i] = 4;
     }
-    // Runs of outliers (2) and suspects (1); their anchors: the nearest 4 frames on each side within
-    // 8 that are neither (nor candidates, 3 and 4).
+    // Runs of outliers (2) and suspects (1), each tested against its anchors; then the anchors those
+    // tests dropped (a spike beside a larger one), each run of them tested the same way, with no
+    // dropped frame as an anchor. A test reads x and the marks,
+    // fixed for the pass, so the order of the runs does not matter.
     const auto in_run = [&](std::size_t k) { return mark[k] == 1 || mark[k] == 2; };
-    for (std::size_t i = 1; i < rows;) {
+    const auto unmarked = [&](std::size_t k) { return !mark[k]; };
+    std::vector<std::size_t>& dropped = w.dropped;
+    dropped.clear();
+    for (std::size_t i = 0; i < rows;) {
         if (!in_run(i)) {
             ++i;
             continue;
@@ -160,29 +266,22 @@ void repair_pass(const std::vector<Q>& x, const std::vector<unsigned char>& held
         std::size_t e = i;
         bool outlier = false;
         while (e < rows && in_run(e)) outlier |= mark[e++] == 2;
-        const std::size_t m = e - i;
-        // Held or identity frames need no outlier where two or more repeat: the test below decides.
-        if ((outlier || m >= 2) && m <= fault_max_run && !in_run(i - 1)) {
-            const Q& base = x[i - 1];
-            std::array<double, 8> t;
-            std::array<V, 8> v;
-            std::size_t left = 0, right = 0;
-            for (std::size_t k = i; k-- > 0 && i - k <= 8 && left < 4;)
-                if (!mark[k]) t[3 - left] = -double(i - 1 - k), v[3 - left] = log_of(base, x[k]), ++left;
-            for (std::size_t k = e; k < rows && k - e < 8 && right < 4; ++k)
-                if (!mark[k]) t[4 + right] = double(k - i + 1), v[4 + right] = log_of(base, x[k]), ++right;
-            if (left == 4 && right == 4) {
-                const Cubic fit = cubic_fit(t, v);
-                // The run is a fault only if it stands out of its neighbours' curve by fault_a times the
-                // larger of the noise and the anchors' own misfit (per axis; 8 anchors, 4 coefficients).
-                double misfit = 0, out = 0;
-                for (std::size_t k = 0; k < 8; ++k) misfit += dist2(v[k], fit.at(t[k]));
-                misfit = std::sqrt(misfit / (3 * (8 - 4)));
-                for (std::size_t s = 0; s < m; ++s) out = std::max(out, dist2(log_of(base, x[i + s]), fit.at(double(s + 1))));
-                if (std::sqrt(out / 3) > fault_a * std::max(sigma, misfit))
-                    for (std::size_t s = 0; s < m; ++s) y[i + s] = mul(base, exp_of(fit.at(double(s + 1))));
-            }
+        // Held or identity frames need no outlier where two or more repeat: the test decides.
+        if ((outlier || e - i >= 2) && e - i <= fault_max_run) test_run(x, mark, unmarked, sigma, i, e, y, &dropped);
+        i = e;
+    }
+    std::vector<unsigned char>& out = w.out;
+    out.assign(rows, 0);
+    for (std::size_t k : dropped) out[k] = !in_run(k) && same_q(x[k], y[k]);
+    const auto usable = [&](std::size_t k) { return !mark[k] && !out[k]; };
+    for (std::size_t i = 0; i < rows;) {
+        if (!out[i]) {
+            ++i;
+            continue;
         }
+        std::size_t e = i;
+        while (e < rows && out[e]) ++e;
+        if (e - i <= fault_max_run) test_run(x, mark, usable, sigma, i, e, y, nullptr);
         i = e;
     }
 }

@@ -10,10 +10,14 @@
 // frames away. Frames equal to the one before (held) or the identity are suspects. A run of
 // outliers and suspects (at most fault_max_run frames, holding an outlier or two suspects) is a
 // fault when a frame of it lies off the least-squares cubic through its anchors (the nearest 4
-// frames on each side within 8 that are none of these) by more than fault_a times max(sigma, the
-// anchors' own misfit) per axis; repair writes that cubic. Two passes (fault_passes).
-// Every decision and repair of frame t reads frames t - fault_radius .. t + fault_radius only, so a
-// window repairs its frames that far from its edges as the whole signal does (bitwise).
+// frames on each side within fault_reach that are none of these; near an edge, 8 in all with at
+// least one on each side) by more than fault_a times max(sigma, the anchors' misfit) per axis,
+// the curve's own deviation there allowed for; repair writes that cubic. An anchor that is itself
+// that far off the curve through the others is replaced by the next frame out (at most
+// fault_drops times), and the anchors so dropped are then tested as runs. Two passes
+// (fault_passes). Every decision and repair of frame t reads frames t - fault_radius ..
+// t + fault_radius only, so a window repairs its frames that far from its edges as the whole
+// signal does (bitwise).
 
 #include <cstddef>
 #include <vector>
@@ -31,9 +35,14 @@ inline constexpr double fault_k = 12, fault_c = 5, fault_a = 5;
 /// Passes of detection and repair (the second finds the faults the first's hid: a spike beside a
 /// larger one, faults among a repair's anchors).
 inline constexpr int fault_passes = 2;
-/// Frames a frame's decision and repair read on each side, per pass: a run's length plus one, its
-/// anchors within 8, and the marks' own reach (the median's 12 frames of statistics, each 4 more).
-inline constexpr std::size_t fault_radius = fault_passes * (16 + fault_max_run + 1 + 8);
+/// Anchors lie within fault_reach frames of a run, or within fault_edge_reach where an edge is
+/// nearer than fault_reach; at most fault_drops of them are replaced per test.
+inline constexpr std::size_t fault_reach = 8, fault_edge_reach = 12, fault_drops = 2;
+/// Frames a frame's decision and repair read on each side, per pass: a dropped anchor's own
+/// anchors (fault_edge_reach, dropped ones among them decided as below), the run that dropped it
+/// (within fault_edge_reach of it, its length plus one, its anchors), and the marks' reach (the
+/// median's 12 frames of statistics, each 4 more) beyond each.
+inline constexpr std::size_t fault_radius = fault_passes * (2 * fault_edge_reach + fault_max_run + 1 + 2 * 16);
 
 /// Finds the faults of `window` (rows: clip frames [begin, begin + window.frames()) of a clip of
 /// `frames` frames; sigma per lane) and, if `repair`, writes their repairs into it. Appends to

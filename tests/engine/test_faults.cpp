@@ -110,6 +110,36 @@ TEST(Faults, PlantedFaultsAreFoundAndRepairedNearTheCleanMotion) {
     }
 }
 
+// Spikes that crowd (a second one 1 or 3 frames from the first: each is among the other's anchors,
+// and within the peak's 4 frames) and spikes 4 to 7 frames from the clip's edges (fewer than 4
+// frames on one side to anchor them) are found and repaired too. (Two spikes 2 apart can put the
+// peak of the statistic between them, on a good frame, and are then left: docs/method.md.)
+TEST(Faults, CrowdedSpikesAndSpikesNearTheEdgesAreRepaired) {
+    const double sigma = 0.5 * deg;
+    const std::size_t frames = 600, lanes = 12;
+    Signal s = smooth_motion(frames, lanes, sigma, 17);
+    std::vector<std::size_t> spiked_lane, spiked_frame;
+    const auto spike = [&](std::size_t l, std::size_t f, double ax) {
+        put(s.noisy, f, l, at(s.noisy, f, l) * axis_angle<double>(ax, 1, -0.3, 45 * deg));
+        spiked_lane.push_back(l), spiked_frame.push_back(f);
+    };
+    for (std::size_t l = 0; l < lanes; ++l) {
+        const std::size_t gap = l % 2 ? 3 : 1, f = 100 + 31 * l;
+        spike(l, f, 0.4);
+        spike(l, f + gap, -1.0);  // the same axis would make the two one excursion
+        spike(l, 4 + l % 4, 0.2);
+        spike(l, frames - 5 - l % 4, -0.6);
+    }
+    QuatPlanes<double> q = s.noisy.clone();
+    std::vector<FaultRepair> found;
+    find_faults(q, 0, frames, std::vector<double>(lanes, sigma), true, 0, frames, &found);
+    for (std::size_t k = 0; k < spiked_lane.size(); ++k)
+        EXPECT_LT(rotation_distance(at(q, spiked_frame[k], spiked_lane[k]), at(s.clean, spiked_frame[k], spiked_lane[k])),
+                  6 * sigma)
+            << "lane " << spiked_lane[k] << " frame " << spiked_frame[k];
+    EXPECT_LE(found.size(), spiked_lane.size()) << "faults found beyond the planted ones";
+}
+
 TEST(Faults, NoneOnTheSameMotionWithoutFaults) {
     for (double sigma : {0.0, 0.1 * deg, 0.5 * deg, 2 * deg}) {
         SCOPED_TRACE("noise " + std::to_string(sigma / deg) + " deg");
@@ -162,8 +192,13 @@ void expect_blocks_bitwise(std::size_t block_frames, int levels = 5, Scheme sche
         std::size_t i = 0;
         for (const FrameBlock& b : plan.blocks(block_frames))
             if (b.first > 0)
-                for (std::size_t d = 1; d <= 3; ++d, ++i)
+                for (std::size_t d = 1; d <= 3; ++d, ++i) {
                     put(in, b.first + d, i % lanes, at(in, b.first + d, i % lanes) * axis_angle<double>(0, 1, 1, 25 * deg));
+                    // And a crowded pair, whose second spike is found only as a dropped anchor.
+                    const std::size_t f = b.first + 4 * d + 6, l = (i + 4) % lanes;
+                    put(in, f, l, at(in, f, l) * axis_angle<double>(1, 0, 1, 40 * deg));
+                    put(in, f + 3, l, at(in, f + 3, l) * axis_angle<double>(-1, 1, 0, 40 * deg));
+                }
     }
     QuatPlanes<T> whole = in.clone();
     const ThresholdReport r = threshold_denoise(whole, scheme, levels, o, Exec{std::nullopt, 1});
