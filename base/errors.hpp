@@ -82,6 +82,7 @@ enum class Option {
     max_angle,
     gains,
     joints,
+    coarse_gain,
 };
 
 /// The API's name of an option ("levels", "block_frames"): the field of the options struct and
@@ -111,6 +112,7 @@ constexpr const char* option_name(Option o) noexcept {
         case Option::max_angle: return "max_angle";
         case Option::gains: return "gains";
         case Option::joints: return "joints";
+        case Option::coarse_gain: return "coarse_gain";
     }
     return "?";
 }

@@ -146,7 +146,7 @@ ArchiveJobResult transform(ArchiveOperation op, const TransformArgs& a) {
     r.in = a.in;
     r.out = a.out;
     if (op == ArchiveOperation::denoise) o.validate();
-    if (op == ArchiveOperation::edit) r.gains = a.gains, r.joints = a.joints;
+    if (op == ArchiveOperation::edit) r.gains = a.gains, r.joints = a.joints, r.coarse_gain = a.coarse_gain;
     r.rotations_only = a.rotations_only;
     r.overwrite = a.force;
     r.block_frames = a.block_frames;
@@ -253,10 +253,12 @@ void run_edit(const TransformArgs& a) {
     std::string gains;
     for (std::size_t j = 0; j < a.gains.size(); ++j)
         if (a.gains[j] != 1) gains += (gains.empty() ? "" : ",") + std::to_string(j + 1) + "=" + number_text(a.gains[j]);
+    if (gains.empty()) gains = a.coarse_gain != 1 ? "details all 1" : "all 1";
+    if (a.coarse_gain != 1) gains += ", coarse " + number_text(a.coarse_gain);
     const int levels = a.levels_given ? a.levels : int(a.gains.size());
     std::printf("edited %zu clip%s (%s, %d level%s, gains %s, %s; %zu detail%s clamped at 180 deg%s; rotation change mean %s, "
                 "max %s) into %s\n",
-                r.clips, plural(r.clips), a.scheme.c_str(), levels, plural(std::size_t(levels)), gains.empty() ? "all 1" : gains.c_str(),
+                r.clips, plural(r.clips), a.scheme.c_str(), levels, plural(std::size_t(levels)), gains.c_str(),
                 a.joints.empty() ? "every joint" : (std::to_string(a.joints.size()) + " joint" + plural(a.joints.size())).c_str(),
                 r.clamped, plural(r.clamped), renormalized(r.off_unit).c_str(), degrees(r.mean_change).c_str(),
                 degrees(r.max_change).c_str(), a.out.c_str());
@@ -447,12 +449,19 @@ RegisteredCommand add_edit_command(CLI::App& app) {
         "motion in that band, < 1 calms it, 0 removes it), reconstruct",
         "qlift edit walk.h5 lively.h5 --gain 1=1.5,2=1.5          # exaggerate the finest two levels\n"
         "  qlift edit walk.h5 calm.h5 --gain 1=0.5,2=0.5 --joint LeftArm --joint RightArm\n"
-        "  qlift edit walk.h5 same.h5 --gain 1=1                    # gains 1: the input bit for bit");
+        "  qlift edit walk.h5 same.h5 --gain 1=1                    # gains 1: the input bit for bit\n"
+        "  qlift edit walk.h5 wide.h5 --levels 3 --coarse-gain 1.3  # the slow motion (below level 3) wider");
     cmd->add_option("--gain", a->gain_specs,
                     "LEVEL=G[,LEVEL=G...]: scale the rotation angle of every detail of LEVEL (1 is the finest)\n"
                     "about its own axis by G >= 0; levels not given keep gain 1. A detail turned past 180\n"
-                    "degrees is clamped there (counted in the summary). Repeatable")
-        ->required();
+                    "degrees is clamped there (counted in the summary). Repeatable; --gain or --coarse-gain\n"
+                    "is required");
+    cmd->add_option("--coarse-gain", a->coarse_gain,
+                    "G >= 0: scale the coarse signal's motion (what is left below the coarsest level, --levels\n"
+                    "or the coarsest level given a --gain): each coarse sample's rotation away from the joint's\n"
+                    "mean orientation over the clip is scaled by G about its own axis (1: unchanged, 0: the\n"
+                    "coarse signal held at the mean pose, the detail levels' motion kept about it; past 180\n"
+                    "degrees clamped and counted as the details are)");
     cmd->add_option("--joint", a->joints,
                     "Apply the gains to this joint only, by its name in joint_names (repeat for several;\n"
                     "default: every joint). The other joints are copied bit for bit");
@@ -460,12 +469,17 @@ RegisteredCommand add_edit_command(CLI::App& app) {
     r.check = [a, cmd]() -> std::string {
         a->scheme_given = cmd->count("--scheme") > 0;
         a->levels_given = cmd->count("--levels") > 0;
-        if (std::string e = parse_gains(a->gain_specs, a->gains); !e.empty()) return e;
+        const bool coarse = cmd->count("--coarse-gain") > 0;
+        if (a->gain_specs.empty() && !coarse) return "give --gain LEVEL=G (the details of a level) or --coarse-gain G";
+        a->gains.clear();
+        if (!a->gain_specs.empty())
+            if (std::string e = parse_gains(a->gain_specs, a->gains); !e.empty()) return e;
         try {
             EditOptions o;
             o.scheme = scheme_or_throw(a->scheme);
             o.levels = a->levels_given ? a->levels : 0;
             o.gains = a->gains;
+            o.coarse_gain = a->coarse_gain;
             o.validate();
         } catch (const OptionError& e) {
             return error_line(e);

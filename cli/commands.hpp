@@ -91,6 +91,7 @@ struct TransformArgs {
     std::vector<std::string> gain_specs;  ///< edit: the --gain values, LEVEL=G[,LEVEL=G...] each
     std::vector<double> gains;     ///< edit: parsed from gain_specs, level j's at [j - 1] (1 where not given)
     std::vector<std::string> joints;  ///< edit: --joint names (empty: every joint)
+    double coarse_gain = 1;           ///< edit: --coarse-gain (1: the coarse signal unchanged)
     bool rotations_only = false;   ///< denoise: leave the position channels as they are
     bool scheme_given = false, levels_given = false;
     bool force = false;

@@ -54,15 +54,16 @@ def denoise(q: npt.ArrayLike, method: str = "automatic", scheme: str = "linear",
     faults: "off" | "detect" | "repair" (capture faults before the thresholds); None: "repair" for
     "automatic", "off" for "threshold"; not with "zero".
     """
-def edit(q: npt.ArrayLike, gains: Mapping[int, float], scheme: str = "linear", levels: Optional[int] = None,
+def edit(q: npt.ArrayLike, gains: Mapping[int, float] = {}, scheme: str = "linear", levels: Optional[int] = None,
          joints: Optional[Sequence[int]] = None, renormalize: bool = False, threads: int = 0,
-         arch: Optional[str] = None, return_report: bool = False) -> Any:
+         arch: Optional[str] = None, return_report: bool = False, coarse_gain: float = 1.0) -> Any:
     """Multi-resolution editing as `qlift edit` does it (bitwise, same architecture).
 
     gains: {level: gain}, level 1 the finest; each detail's rotation angle of that level is scaled about
     its own axis (> 1 enhances, < 1 calms, 0 resets the level; past 180 degrees: clamped and counted).
     levels: None = the coarsest level given. joints: indices the gains apply to (None: every joint); a
-    joint whose gains are all 1 comes back bit for bit. Returns an array of q's shape and dtype, or with
+    joint whose gains are all 1 comes back bit for bit. coarse_gain: the coarse signal's motion at `levels`
+    about each joint's mean orientation over the clip (1: unchanged, 0: held at the mean pose). Returns an array of q's shape and dtype, or with
     return_report=True (array, {"scheme", "levels", "clamped"}).
     """
 def resample(q: npt.ArrayLike, rate_in: float, rate_out: float, method: str = "squad", threads: int = 0,

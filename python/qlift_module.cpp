@@ -124,9 +124,10 @@ py::object denoise(const py::handle& q, const std::string& method, const std::st
 // gains: {level: gain} (levels 1 = the finest); joints: joint indices (None: every joint).
 py::object edit(const py::handle& q, const std::map<int, double>& gains, const std::string& scheme,
                 const std::optional<int>& levels, const std::optional<std::vector<std::size_t>>& joints, bool renormalize,
-                int threads, const std::optional<std::string>& arch, bool return_report) {
+                int threads, const std::optional<std::string>& arch, bool return_report, double coarse_gain) {
     const QuatArg a = quat_arg(q, "q");
     qlift::EditOptions o;
+    o.coarse_gain = coarse_gain;
     for (const auto& [level, g] : gains) {
         if (level < 1 || level > 64)
             throw qlift::InputError("gains: level " + std::to_string(level) + " is out of range; expected 1 to 64 (1 is the finest)");
@@ -570,14 +571,18 @@ PYBIND11_MODULE(qlift, m) {
           "faults (a list of dicts joint, first, last (frames, inclusive), angle (the largest repair, radians)),\n"
           "fault_samples (their samples) and max_fault (radians).\n"
           "Raises ValueError with the CLI's message for a bad option, shape, dtype, non-unit quaternion or too many levels.");
-    m.def("edit", &edit, "q"_a, "gains"_a, "scheme"_a = "linear", "levels"_a = py::none(), "joints"_a = py::none(),
-          "renormalize"_a = false, "threads"_a = 0, "arch"_a = py::none(), "return_report"_a = false,
+    m.def("edit", &edit, "q"_a, "gains"_a = std::map<int, double>{}, "scheme"_a = "linear", "levels"_a = py::none(),
+          "joints"_a = py::none(), "renormalize"_a = false, "threads"_a = 0, "arch"_a = py::none(),
+          "return_report"_a = false, "coarse_gain"_a = 1.0,
           "Multi-resolution editing as `qlift edit` does it; bitwise the command's result for the same input, options\n"
           "and architecture. gains: {level: gain}, level 1 the finest: every detail of that level has its rotation angle\n"
           "scaled about its own axis by the gain (> 1 enhances, < 1 calms, 0 resets the level as denoise(method='zero')\n"
           "does; an angle scaled past 180 degrees is clamped there and counted). Levels not given keep gain 1.\n"
           "levels: None = the coarsest level given a gain. joints: the joint indices the gains apply to (None: every\n"
-          "joint); a joint whose gains are all 1 comes back bit for bit. Returns an array of q's shape and dtype; with\n"
+          "joint); a joint whose gains are all 1 comes back bit for bit. coarse_gain: the coarse signal's motion at\n"
+          "`levels` (each coarse sample's rotation away from the joint's mean orientation over the clip) scaled about\n"
+          "its own axis (1: unchanged, 0: the coarse signal held at the mean pose; clamped at 180 degrees and\n"
+          "counted as the details are). Returns an array of q's shape and dtype; with\n"
           "return_report=True a tuple (array, {scheme, levels, clamped}).\n"
           "Raises ValueError with the CLI's message for a bad gain, level, joint, shape, dtype or non-unit quaternion.");
     m.def("resample", &resample, "q"_a, "rate_in"_a, "rate_out"_a, "method"_a = "squad", "threads"_a = 0,

@@ -226,9 +226,10 @@ ArchiveJobResult run_archive_job(const ArchiveJob& job, const JobControl& contro
         }
         if (job.op == ArchiveOperation::edit) {
             EditOptions e;
-            e.scheme = o.scheme, e.levels = o.levels, e.gains = job.gains;
+            e.scheme = o.scheme, e.levels = o.levels, e.gains = job.gains, e.coarse_gain = job.coarse_gain;
             e.validate();  // the per-clip checks (levels against the clip's) in the job
             r.gains = job.gains;
+            r.coarse_gain = job.coarse_gain;
             r.joints = job.joints;
         }
         r.compression = job.compression;

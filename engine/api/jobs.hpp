@@ -141,6 +141,9 @@ struct ArchiveJob {
     /// name a joint of every selected clip; empty: every joint).
     std::vector<double> gains;
     std::vector<std::string> joints;
+    /// edit: the coarse signal's gain (EditOptions::coarse_gain), about each joint's mean
+    /// orientation over its clip; for the selected joints.
+    double coarse_gain = 1;
     /// denoise, automatic and threshold: leave the position channels (`translations`) as they are;
     /// by default they are denoised too, by the same scheme, levels, mode and rule (docs/method.md
     /// "Positions"). Method zero never changes them.

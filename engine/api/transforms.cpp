@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <cstdio>
 #include <string>
 
 #include "engine/api/detail/errors.hpp"
@@ -337,9 +338,16 @@ QuatArray<T> denoise(QuatView<const T> q, const DenoiseOptions& o, DenoiseReport
 void EditOptions::validate() const {
     if (levels < 0 || levels > 64)
         throw OptionError(Option::levels, std::to_string(levels), "is out of range; expected 1 to 64 (0: the last level given a gain)");
+    if (levels == 0 && gains.empty() && coarse_gain != 1) {
+        char g[32];
+        std::snprintf(g, sizeof g, "%g", coarse_gain);
+        throw OptionError(Option::coarse_gain, g, Phrase("needs ").add(Option::levels)
+                                                       .add(" (the level whose coarse signal it scales) when no level is given a gain"));
+    }
     if (levels == 0 && gains.empty())
         throw OptionError(Option::gains, "(none)", Phrase("give no level to edit: give a gain for some level, or ").add(Option::levels));
     check_gains(gains, levels);
+    check_coarse_gain(coarse_gain);
 }
 
 template <class T>
@@ -362,12 +370,21 @@ QuatArray<T> edit(QuatView<const T> q, const EditOptions& o, EditReport* report)
         for (std::size_t j = 0; j < o.gains.size() && j < std::size_t(levels); ++j)
             for (std::size_t l = 0; l < q.joints; ++l)
                 if (selected[l] && o.gains[j] != 1) gains.plane(0)[j * gains.stride() + l] = T(o.gains[j]), kept[l] = false;
+        CoarseGains coarse{std::vector<double>(q.joints, 1.0), {}};
+        for (std::size_t l = 0; l < q.joints; ++l)
+            if (selected[l] && o.coarse_gain != 1) coarse.gain[l] = o.coarse_gain, kept[l] = false;
         a.data.resize(q.frames * q.joints * 4);
         std::size_t first = 0;
         QuatPlanes<T> p = unit_planes_checked(q, o.exec, first);
         if (first < q.frames) check_unit_from(q, o.renormalize, "", first);
         EditReport r{o.scheme, levels, 0};
-        if (std::find(kept.begin(), kept.end(), false) != kept.end()) r.clamped = qlift::edit(p, o.scheme, levels, gains, o.exec);
+        if (o.coarse_gain != 1) {  // the reference: the clip's mean orientation per joint, as the archive job finds it
+            MeanOrientation<T> mean(q.joints);
+            mean.add(p, 0, q.frames);
+            coarse.reference = mean.mean();
+        }
+        if (std::find(kept.begin(), kept.end(), false) != kept.end())
+            r.clamped = qlift::edit(p, o.scheme, levels, gains, o.exec, nullptr, o.coarse_gain != 1 ? &coarse : nullptr);
         write_planes(p, a.view(), o.exec);
         for (std::size_t f = 0; f < q.frames; ++f)
             for (std::size_t l = 0; l < q.joints; ++l)

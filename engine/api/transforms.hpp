@@ -160,24 +160,28 @@ void denoise(QuatView<const T> q, QuatView<T> out, const DenoiseOptions& o = {},
 /// rotation angle of every detail of level j about its own axis by gains[j - 1] (G > 1 enhances,
 /// 0 <= G < 1 calms, 0 resets the level as DenoiseMethod::zero does; an angle scaled past 180
 /// degrees is clamped there and counted), reconstruct. The clip's ends are the scheme's own
-/// boundary rules, as for DenoiseMethod::zero.
+/// boundary rules, as for DenoiseMethod::zero. coarse_gain scales the coarse signal's motion (the
+/// rotation from each joint's mean orientation over the clip to each coarse sample, about its own
+/// axis; docs/method.md "The coarse gain"): 0 holds the coarse signal at the mean pose, leaving
+/// the detail levels' motion about it.
 struct EditOptions {
     Scheme scheme = Scheme::linear;
     int levels = 0;                   ///< 1 .. max_levels(frames); 0: gains.size() (the last level given)
     std::vector<double> gains;        ///< level j's gain at gains[j - 1]: finite, >= 0 (1: unchanged)
+    double coarse_gain = 1;           ///< the coarse signal's gain at `levels`: finite, >= 0 (1: unchanged)
     std::vector<std::size_t> joints;  ///< the joints the gains apply to; empty: every joint
     bool renormalize = false;         ///< accept rotations off unit norm beyond unit_tolerance
     Exec exec;
     /// The checks that need no clip: levels 0 .. 64, some level to edit (levels or gains given),
-    /// every gain finite and >= 0, none beyond levels when levels is given. OptionError naming the
-    /// option (gains, levels).
+    /// every gain and coarse_gain finite and >= 0, none beyond levels when levels is given.
+    /// OptionError naming the option (gains, coarse_gain, levels).
     void validate() const;
 };
 /// What an edit did (edit()'s optional `report`).
 struct EditReport {
     Scheme scheme = Scheme::linear;
     int levels = 0;           ///< the levels used
-    std::size_t clamped = 0;  ///< details whose scaled angle was clamped at 180 degrees
+    std::size_t clamped = 0;  ///< details (and coarse samples) whose scaled angle was clamped at 180 degrees
 };
 /// Bitwise what `qlift edit` writes for the same rotations, options and architecture. A joint
 /// whose gains are all 1 (every joint, with every gain 1) is q's own values bit for bit: the

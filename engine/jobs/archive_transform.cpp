@@ -144,6 +144,8 @@ struct ClipJob {
     // edit: the clip's gains per level and joint, and the joints whose gains are all 1 (copied).
     std::shared_ptr<const LevelGains<T>> gains;
     std::vector<bool> kept;
+    // edit with a coarse gain: the gains per joint, the reference set by mean_pass() (else null).
+    std::shared_ptr<CoarseGains> coarse;
     // denoise with positions: the mean estimated noise per axis and the axes (set by prepare()).
     std::shared_ptr<std::pair<double, std::size_t>> position_noise = std::make_shared<std::pair<double, std::size_t>>();
 
@@ -250,7 +252,7 @@ struct ClipJob {
             k.change = rotation_change(k.original, k.rotations, b.first - b.begin, job.exec);
             break;
         case Operation::edit:
-            k.rotations = edit_block(k.original, b, info.frames, scheme, levels, *gains, kept, job.exec, k.clamped);
+            k.rotations = edit_block(k.original, b, info.frames, scheme, levels, *gains, kept, job.exec, k.clamped, coarse.get());
             timed.then(profile::change);
             k.change = rotation_change(k.original, k.rotations, b.first - b.begin, job.exec);
             break;
@@ -273,6 +275,18 @@ struct ClipJob {
             if (pass == 1) stream->finish_noise();
             else stream->finish_details();
         }
+    }
+    // Before the blocks of an edit with a coarse gain: the clip's mean orientation per joint from
+    // every block's own frames, in order (read and checked as the blocks are, then dropped).
+    void mean_pass(const std::vector<FrameBlock>& plan) const {
+        MeanOrientation<T> mean(info.joints);
+        for (const FrameBlock& b : plan) {
+            std::size_t off_unit = 0;
+            add_to_mean(mean,
+                        input->fetch(b.begin, b.end - b.begin).decode(b.first, b.last - b.first, job.r.renormalize ? &off_unit : nullptr),
+                        b, job.exec);
+        }
+        coarse->reference = mean.mean();
     }
     double mean_noise() const {
         double sum = 0;
@@ -349,10 +363,11 @@ struct MemoryContext {
     }
 };
 
-// edit: a clip's gains (row j - 1: level j's, per joint; 1 for the joints not selected) and the
-// joints left as they are (all their gains 1).
+// edit: a clip's gains (row j - 1: level j's, per joint; 1 for the joints not selected), the
+// joints left as they are (all their gains 1) and, with a coarse gain, its gain per joint (its
+// reference still to find: mean_pass).
 template <class T>
-std::pair<std::shared_ptr<const LevelGains<T>>, std::vector<bool>> edit_gains(const Job& job, const std::string& c,
+std::tuple<std::shared_ptr<const LevelGains<T>>, std::vector<bool>, std::shared_ptr<CoarseGains>> edit_gains(const Job& job, const std::string& c,
                                                                              const io::ClipInfo& info, int levels) {
     std::vector<bool> selected(info.joints, job.r.joints.empty());
     if (!job.r.joints.empty()) {
@@ -379,7 +394,13 @@ std::pair<std::shared_ptr<const LevelGains<T>>, std::vector<bool>> edit_gains(co
         for (std::size_t l = 0; l < info.joints; ++l)
             if (selected[l]) gains->plane(0)[j * gains->stride() + l] = T(job.r.gains[j]), kept[l] = false;
     }
-    return {gains, kept};
+    std::shared_ptr<CoarseGains> coarse;
+    if (job.r.coarse_gain != 1) {
+        coarse = std::make_shared<CoarseGains>(CoarseGains{std::vector<double>(info.joints, 1.0), {}});
+        for (std::size_t l = 0; l < info.joints; ++l)
+            if (selected[l]) coarse->gain[l] = job.r.coarse_gain, kept[l] = false;
+    }
+    return {gains, kept, coarse};
 }
 
 template <class T>
@@ -396,9 +417,9 @@ Task clip_task_of(Job& job, const std::string& c, const io::ClipInfo& info, Sche
     const auto plan = stream ? blocks_of<T>(info, in_layout, scheme, levels, job.r.block_frames, stream->context())
                              : blocks_of<T>(info, in_layout, scheme, levels, job.r.block_frames);
     if (plan.size() == 1) stream.reset();
-    auto cj = std::make_shared<ClipJob<T>>(ClipJob<T>{job, c, info, scheme, levels, in_layout, compression, stream, input, std::make_shared<Outputs<T>>(), {}, {},
+    auto cj = std::make_shared<ClipJob<T>>(ClipJob<T>{job, c, info, scheme, levels, in_layout, compression, stream, input, std::make_shared<Outputs<T>>(), {}, {}, {},
                                                        std::make_shared<std::pair<double, std::size_t>>()});
-    if (job.r.op == Operation::edit) std::tie(cj->gains, cj->kept) = edit_gains<T>(job, c, info, levels);
+    if (job.r.op == Operation::edit) std::tie(cj->gains, cj->kept, cj->coarse) = edit_gains<T>(job, c, info, levels);
     auto result = std::make_shared<ClipResult>(ClipResult{c, info.frames, info.joints, scheme, levels, 0, {}, 0, {}});
     auto block = [cj, result](const FrameBlock& b) {
         auto k = std::make_shared<BlockWork<T>>();
@@ -423,6 +444,7 @@ Task clip_task_of(Job& job, const std::string& c, const io::ClipInfo& info, Sche
                          [cj, plan] {
                              cj->prepare();
                              if (cj->stream) cj->first_passes(plan);
+                             if (cj->coarse) cj->mean_pass(plan);
                          },
         [&job, result, cj] {
             result->position_noise = cj->position_noise->first;

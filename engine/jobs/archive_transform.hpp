@@ -55,6 +55,10 @@ struct TransformRequest {
     /// each detail's rotation angle is scaled by it (engine/transform/transform.hpp, edit). levels = 0
     /// then picks gains.size().
     std::vector<double> gains;
+    /// edit: the coarse signal's gain (>= 0 and finite; 1: unchanged), about each joint's mean
+    /// orientation over the clip (engine/transform/coarse_gain.hpp). A clip longer than a block is
+    /// read twice (the mean, the edit).
+    double coarse_gain = 1;
     /// edit: the joints the gains apply to, by the clips' joint_names (every name must be a joint
     /// of every selected clip); empty: every joint. The other joints are copied bit for bit.
     std::vector<std::string> joints;

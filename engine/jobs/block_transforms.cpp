@@ -69,7 +69,7 @@ io::QuatArray<T> denoise_block(const io::QuatArray<T>& window, const FrameBlock&
 template <class T>
 io::QuatArray<T> edit_block(const io::QuatArray<T>& window, const FrameBlock& b, std::size_t frames, Scheme scheme,
                             int levels, const LevelGains<T>& gains, const std::vector<bool>& kept, const Exec& exec,
-                            std::size_t& clamped) {
+                            std::size_t& clamped, const CoarseGains* coarse) {
     const std::size_t J = window.joints, own = b.first - b.begin;
     clamped = 0;
     io::QuatArray<T> out;
@@ -86,13 +86,20 @@ io::QuatArray<T> edit_block(const io::QuatArray<T>& window, const FrameBlock& b,
         const BandSlice s = block_detail_rows(b, frames, j);
         counted.emplace_back(s.local, s.local + s.count);
     }
-    clamped = edit(q, scheme, levels, gains, exec, &counted);
+    const BandSlice c = block_coarse_rows(b, frames, levels);
+    const std::pair<std::size_t, std::size_t> coarse_counted{c.local, c.local + c.count};
+    clamped = edit(q, scheme, levels, gains, exec, &counted, coarse, &coarse_counted);
     out = array_of(q, Band{own, 1, b.last - b.first}, exec);
     for (std::size_t f = 0; f < out.frames; ++f)
         for (std::size_t l = 0; l < J; ++l)
             if (kept[l])
                 std::copy_n(window.data.data() + ((own + f) * J + l) * 4, 4, out.data.data() + (f * J + l) * 4);
     return out;
+}
+
+template <class T>
+void add_to_mean(MeanOrientation<T>& mean, const io::QuatArray<T>& window, const FrameBlock& b, const Exec& exec) {
+    mean.add(unit_planes_of(window, exec), b.first - b.begin, b.last - b.begin);
 }
 
 template <class T>
@@ -146,7 +153,9 @@ Change rotation_change(const io::QuatArray<T>& a, const io::QuatArray<T>& b, std
                                                      int, const Exec&);                                            \
     template io::QuatArray<T> reconstruct_block<T>(const io::WaveletArrays<T>&, const FrameBlock&, const Exec&);     \
     template io::QuatArray<T> edit_block<T>(const io::QuatArray<T>&, const FrameBlock&, std::size_t, Scheme, int,   \
-                                            const LevelGains<T>&, const std::vector<bool>&, const Exec&, std::size_t&); \
+                                            const LevelGains<T>&, const std::vector<bool>&, const Exec&, std::size_t&, \
+                                            const CoarseGains*);                                                           \
+    template void add_to_mean<T>(MeanOrientation<T>&, const io::QuatArray<T>&, const FrameBlock&, const Exec&);      \
     template io::QuatArray<T> denoise_block<T>(const io::QuatArray<T>&, const FrameBlock&, Scheme, int, int,          \
                                                const Exec&);                                                       \
     template io::QuatArray<T> threshold_denoise_clip<T>(const io::QuatArray<T>&, Scheme, int, const ThresholdOptions&,   \

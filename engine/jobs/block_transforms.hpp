@@ -35,11 +35,16 @@ io::QuatArray<T> denoise_block(const io::QuatArray<T>& window, const FrameBlock&
 /// window of a clip of `frames` frames; lanes marked in `kept` are the window's values bit for bit
 /// (their gains are all 1: the round trip is exact as a rotation, not to the bit). `clamped` gets
 /// the details clamped at 180 degrees in the block's own rows of every band (each detail of the
-/// clip is counted by exactly one block).
+/// clip is counted by exactly one block). `coarse`, if given, also scales the coarse samples
+/// (engine/transform/coarse_gain.hpp), their reference the clip's mean (add_to_mean over every block).
 template <class T>
 io::QuatArray<T> edit_block(const io::QuatArray<T>& window, const FrameBlock& b, std::size_t frames, Scheme scheme,
                             int levels, const LevelGains<T>& gains, const std::vector<bool>& kept, const Exec& exec,
-                            std::size_t& clamped);
+                            std::size_t& clamped, const CoarseGains* coarse = nullptr);
+/// Adds the block's own frames [b.first, b.last) of its window, as edit_block makes them unit, to
+/// the clip's mean orientation (blocks in order: bitwise the mean of the whole clip's frames).
+template <class T>
+void add_to_mean(MeanOrientation<T>& mean, const io::QuatArray<T>& window, const FrameBlock& b, const Exec& exec);
 
 /// The whole clip denoised by thresholds (engine/denoise/denoise.hpp); `noise` receives the estimated noise
 /// per axis, mean over the joints (radians).

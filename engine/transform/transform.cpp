@@ -347,6 +347,13 @@ void check_gains(const std::vector<double>& gains, int levels, const std::string
     }
 }
 
+void check_coarse_gain(double gain) {
+    if (gain >= 0 && std::isfinite(gain)) return;
+    char g[32];
+    std::snprintf(g, sizeof g, "%g", gain);
+    throw OptionError(Option::coarse_gain, g, "must be a finite number >= 0");
+}
+
 template <class T>
 std::size_t scale_details(QuatPlanes<T>& q, const LevelGains<T>& gains, const Exec& exec,
                           const std::vector<std::pair<std::size_t, std::size_t>>* counted) {
@@ -430,11 +437,21 @@ struct GainHook {
 
 template <class T>
 std::size_t edit(QuatPlanes<T>& q, Scheme scheme, int levels, const LevelGains<T>& gains, const Exec& exec,
-                 const std::vector<std::pair<std::size_t, std::size_t>>* counted) {
+                 const std::vector<std::pair<std::size_t, std::size_t>>* counted, const CoarseGains* coarse,
+                 const std::pair<std::size_t, std::size_t>* coarse_counted) {
     check_levels(q.frames(), levels);
     if (int(gains.frames()) > levels)
         throw TransformError("cannot scale the details of level " + std::to_string(gains.frames()) + " of a " +
                              std::to_string(levels) + "-level decomposition");
+    if (coarse && std::any_of(coarse->gain.begin(), coarse->gain.end(), [](double g) { return g != 1; })) {
+        // The coarse band is final only when the forward is done: the three steps (the details
+        // bitwise as the wavefront scales them).
+        forward(q, scheme, levels, exec);
+        std::size_t clamped = scale_details(q, gains, exec, counted);
+        clamped += scale_coarse(q, levels, *coarse, coarse_counted ? *coarse_counted : std::pair<std::size_t, std::size_t>{0, std::size_t(-1)});
+        inverse(q, scheme, levels, exec);
+        return clamped;
+    }
     // One wavefront: forward, the gains in the details hook while the rows are in cache, inverse
     // (bitwise forward, scale_details, inverse: tests/engine/test_edit.cpp).
     GainHook<T> h;
@@ -465,7 +482,8 @@ std::size_t edit(QuatPlanes<T>& q, Scheme scheme, int levels, const LevelGains<T
     template std::size_t scale_details<T>(QuatPlanes<T>&, const LevelGains<T>&, const Exec&,                       \
                                           const std::vector<std::pair<std::size_t, std::size_t>>*);                      \
     template std::size_t edit<T>(QuatPlanes<T>&, Scheme, int, const LevelGains<T>&, const Exec&,                   \
-                                 const std::vector<std::pair<std::size_t, std::size_t>>*);                           \
+                                 const std::vector<std::pair<std::size_t, std::size_t>>*, const CoarseGains*,        \
+                                 const std::pair<std::size_t, std::size_t>*);                                         \
     template void inverse_blocks_from<T>(const kernels::PlanesView<const T>&, QuatPlanes<T>&, Scheme, int,          \
                                          const kernels::LevelHooks&, const Exec&);                                  \
     template void inverse_blocks_from<T>(const kernels::PlanesView<const T>&, const kernels::PlanesView<T>&,        \

@@ -26,6 +26,7 @@
 
 #include "base/levels.hpp"
 #include "engine/parallel/exec.hpp"
+#include "engine/transform/coarse_gain.hpp"
 #include "engine/transform/planes.hpp"
 #include "base/errors.hpp"
 #include "base/scheme.hpp"
@@ -154,13 +155,20 @@ std::size_t scale_details(QuatPlanes<T>& q, const LevelGains<T>& gains, const Ex
 /// number >= 0"), and, with levels > 0, no gain beyond the levels ("gains level 5 must be between 1
 /// and levels 4"). Every front end's check is this one.
 void check_gains(const std::vector<double>& gains, int levels, const std::string& where = {});
+/// The check of an edit's coarse gain: finite and >= 0 (OptionError for Option::coarse_gain,
+/// "coarse_gain -1 must be a finite number >= 0"). Every front end's check is this one.
+void check_coarse_gain(double gain);
 
 /// Editing: decompose to `levels`, scale_details, reconstruct, as one wavefront (the gains in the
 /// details hook: bitwise the three steps, any thread count). Returns the details clamped, of the
-/// band indices in `counted` when given (as scale_details). Throws TransformError for bad levels
-/// or more gain levels than levels.
+/// band indices in `counted` when given (as scale_details). With `coarse` (some gain not 1) the
+/// coarse samples are scaled too (engine/transform/coarse_gain.hpp, scale_coarse) between the
+/// forward and the inverse, run as the three steps, and its clamps of the coarse band indices in
+/// `coarse_counted` (all when null) are added. Throws TransformError for bad levels or more gain
+/// levels than levels.
 template <class T>
 std::size_t edit(QuatPlanes<T>& q, Scheme scheme, int levels, const LevelGains<T>& gains, const Exec& exec = {},
-                 const std::vector<std::pair<std::size_t, std::size_t>>* counted = nullptr);
+                 const std::vector<std::pair<std::size_t, std::size_t>>* counted = nullptr,
+                 const CoarseGains* coarse = nullptr, const std::pair<std::size_t, std::size_t>* coarse_counted = nullptr);
 
 }  // namespace qlift

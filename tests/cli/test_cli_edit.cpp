@@ -1,6 +1,7 @@
 // qlift edit end to end: gains of 1 give the input bit for bit, gain 0 is `denoise --zero` bit for
-// bit, the same bits (and clamp count) for any thread count and --block-frames, --joint leaves the
-// other joints as they were, and bad options are refused (one line, nothing written).
+// bit, the same bits (and clamp count) for any thread count and --block-frames (with a coarse gain
+// too), --joint leaves the other joints as they were, and bad options are refused (one line,
+// nothing written).
 
 #include <cstring>
 #include <filesystem>
@@ -91,6 +92,26 @@ TEST_F(CliEdit, JointSelectionLeavesTheOtherJoints) {
     for (int j = 1; j < int(names.size()); ++j) EXPECT_TRUE(same(a, o, "louise", j)) << names[std::size_t(j)];
 }
 
+TEST_F(CliEdit, CoarseGainOneIsTheInputAndCoarseEditsAreBitwiseForAnyThreadsAndBlocks) {
+    const std::string a = imported(), o = path("c1.h5"), one = path("c.h5");
+    const Result same_r = qlift("edit " + a + " " + o + " --levels 3 --coarse-gain 1");
+    ASSERT_EQ(same_r.status, 0) << same_r.err;
+    for (const char* c : {"cmu_131_03", "louise"}) EXPECT_TRUE(same(a, o, c)) << c;
+    // The mean orientation of a clip in blocks is found by a pass over the blocks first: the same
+    // bits as the clip in one piece.
+    const std::string opts = " --levels 3 --coarse-gain 1.6 --gain 1=0.5 ";
+    const Result r1 = qlift("edit " + a + " " + one + opts + "--threads 1");
+    ASSERT_EQ(r1.status, 0) << r1.err;
+    EXPECT_NE(r1.out.find("gains 1=0.5, coarse 1.6"), std::string::npos) << r1.out;
+    EXPECT_FALSE(same(a, one, "louise"));
+    for (const std::string more : {"--threads 3", "--threads 2 --block-frames 200"}) {
+        const Result r = qlift("edit " + a + " " + o + " --force" + opts + more);
+        ASSERT_EQ(r.status, 0) << r.err;
+        EXPECT_EQ(clamped(r.out), clamped(r1.out)) << more;
+        for (const char* c : {"cmu_131_03", "louise"}) EXPECT_TRUE(same(one, o, c)) << more << " " << c;
+    }
+}
+
 TEST_F(CliEdit, BadOptionsAreRefusedAndNothingIsWritten) {
     const std::string a = imported(), o = path("o.h5");
     for (const std::string opts : {"--gain 1=-1", "--gain 1", "--gain 0=2", "--gain 1=x", "--gain 1=2,1=3",
@@ -100,6 +121,14 @@ TEST_F(CliEdit, BadOptionsAreRefusedAndNothingIsWritten) {
         EXPECT_NE(r.err.find("--gain"), std::string::npos) << r.err;
         EXPECT_FALSE(fs::exists(o)) << opts;
     }
+    for (const std::string opts : {"--levels 2 --coarse-gain -1", "--levels 2 --coarse-gain inf", "--coarse-gain 0.5"}) {
+        const Result r = qlift("edit " + a + " " + o + " " + opts);
+        EXPECT_EQ(r.status, 64) << opts << ": " << r.err;
+        EXPECT_NE(r.err.find(opts == "--coarse-gain 0.5" ? "--coarse-gain 0.5 needs --levels" : "--coarse-gain"), std::string::npos) << r.err;
+        EXPECT_FALSE(fs::exists(o)) << opts;
+    }
+    EXPECT_EQ(qlift("edit " + a + " " + o).status, 64);  // neither --gain nor --coarse-gain
+    EXPECT_FALSE(fs::exists(o));
     const Result r = qlift("edit " + a + " " + o + " --gain 1=2 --joint NoSuchJoint");
     EXPECT_EQ(r.status, 1) << r.err;
     EXPECT_NE(r.err.find("--joint 'NoSuchJoint'"), std::string::npos) << r.err;

@@ -1,6 +1,7 @@
 """qlift.edit and denoise_archive's positions (python/qlift_module.cpp): bitwise `qlift edit` for the same rotations and options,
 gains of 1 and unselected joints bit for bit, gain 0 equal to denoise(method="zero"), the clamp count
-reported, and the CLI's refusals as ValueError."""
+reported, the coarse gain (1: bit for bit, 0 with every level reset: the mean pose), and the CLI's
+refusals as ValueError."""
 import os
 import subprocess
 
@@ -49,6 +50,27 @@ def test_gains_one_and_zero():
     assert np.array_equal(one, qlift.edit(q, gains={2: 1.7}, threads=3, arch=ARCH))
     # A [frames, 4] signal stays one.
     assert qlift.edit(q[:, 0], gains={1: 1.2}).shape == q[:, 0].shape
+
+
+def test_coarse_gain(tmp_path):
+    src = tmp_path / "in.h5"
+    run_cli("import", os.path.join(DATA, "louise.bvh"), src)
+    q = qlift.open(src).rotations("louise")
+    assert np.array_equal(qlift.edit(q, levels=3, coarse_gain=1), q)
+    run_cli("edit", src, tmp_path / "c.h5", "--levels", "3", "--coarse-gain", "1.4", "--gain", "2=0.5")
+    mine = qlift.edit(q, gains={2: 0.5}, levels=3, coarse_gain=1.4, arch=ARCH)
+    assert np.array_equal(mine, qlift.open(tmp_path / "c.h5").rotations("louise"))
+    # Coarse gain 0 and every level reset: each joint at its mean orientation (the chordal mean of
+    # its frames in the first frame's hemisphere), every frame.
+    held = qlift.edit(q, gains={1: 0, 2: 0, 3: 0}, levels=3, coarse_gain=0, arch=ARCH).astype(np.float64)
+    x = q.astype(np.float64)
+    x = x / np.linalg.norm(x, axis=-1, keepdims=True)
+    signs = np.where(np.sum(x * x[:1], axis=-1, keepdims=True) < 0, -1.0, 1.0)
+    mean = np.sum(x * signs, axis=0)
+    mean /= np.linalg.norm(mean, axis=-1, keepdims=True)
+    assert np.all(np.abs(np.sum(held * mean[None], axis=-1)) > 1 - 1e-5)
+    with pytest.raises(ValueError, match="coarse_gain"):
+        qlift.edit(q, levels=3, coarse_gain=-1)
 
 
 def test_refusals():
