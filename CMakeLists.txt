@@ -370,6 +370,10 @@ if(QLIFT_BUILD_TESTS)
   # change, a 5% slowdown is slower, under drift and bursts; exit 77 = skipped (no scipy).
   add_test(NAME ab_stats COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/scripts/ab_stats_test.py)
   set_tests_properties(ab_stats PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 120)
+  # bench/history's step detector (bench/steps.py) on synthetic series: instruction counts step at
+  # > 1%; timings find a step at its commit and flag neither a burst nor a noisier machine.
+  add_test(NAME history_steps COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/scripts/history_steps_test.py)
+  set_tests_properties(history_steps PROPERTIES TIMEOUT 60)
   # qlift under mpirun (tests/cluster/mpi_test.sh): every sharded job bitwise the one-process
   # run, and all or nothing when a rank fails. Only in an MPI build with mpirun found.
   # Not in sanitizer builds: Open MPI's own allocations at exit read as leaks there.

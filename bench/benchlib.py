@@ -1,5 +1,6 @@
-"""Helpers the regression tools in bench/ share (bench/instructions, bench/ab, bench/compare):
-the machine a result was measured on, the build's toolchain, the git commit, and reading JSON.
+"""Helpers the regression tools in bench/ share (bench/instructions, bench/ab, bench/compare,
+bench/history): the machine a result was measured on, the build's toolchain, the git commit,
+reading JSON, and building and timing any revision.
 
 Not a program; the tools put their own folder first on sys.path and import it.
 """
@@ -177,6 +178,78 @@ def compare_metrics(old, new, tolerance, out=sys.stdout):
     print(f"\n{len(rows)} metrics ({old.get('tool', '?')}), tolerance {tolerance:.0%}: {worse} worse or missing",
           file=out)
     return worse
+
+
+# ---- revisions: builds and runs of any commit (bench/ab, bench/history) ------------------------------
+
+REVISIONS_DIR = os.path.join(ROOT, "build", "ab")
+
+
+def resolve(rev):
+    """The full commit hash of a revision (anything `git rev-parse` takes)."""
+    try:
+        return git("rev-parse", "--verify", "--quiet", rev + "^{commit}")
+    except subprocess.CalledProcessError:
+        raise ToolError(f"{rev!r} is not a revision of this repository (git rev-parse)")
+
+
+def build_revision(commit, log, tool="bench/ab", jobs=None):
+    """The build folder of commit, building it first unless an earlier run did: the commit checked
+    out as a detached worktree in build/ab/<commit>/ and built in its build/ (Release, only qlift and
+    qlift_bench, ccache when installed, the paths relative to the tree so that every commit's
+    unchanged files hit the cache). ToolError when it cannot be checked out or built."""
+    import shutil
+    src = os.path.join(REVISIONS_DIR, commit)
+    out = os.path.join(src, "build")
+    stamp = os.path.join(out, "ab-built")
+    if os.path.exists(stamp):
+        return out
+    if not os.path.isdir(src):
+        subprocess.run(["git", "worktree", "prune"], cwd=ROOT, capture_output=True)
+        p = subprocess.run(["git", "worktree", "add", "--detach", src, commit], cwd=ROOT,
+                           capture_output=True, text=True)
+        if p.returncode != 0:
+            raise ToolError(f"cannot check out {commit[:10]} in {src}: {p.stderr.strip()}")
+    env = dict(os.environ)
+    configure = ["cmake", "-S", src, "-B", out, "-DCMAKE_BUILD_TYPE=Release", "-DQLIFT_BUILD_TESTS=OFF",
+                 "-DQLIFT_PYTHON=OFF", "-DQLIFT_BUILD_BENCH=ON"]
+    if shutil.which("ccache"):
+        configure += ["-DCMAKE_CXX_COMPILER_LAUNCHER=ccache", "-DCMAKE_C_COMPILER_LAUNCHER=ccache"]
+        env["CCACHE_BASEDIR"] = src  # paths relative to the tree: every commit's unchanged files hit
+    print(f"{tool}: building {commit[:10]} in {os.path.relpath(out, ROOT)}", file=log, flush=True)
+    for cmd in (configure, ["cmake", "--build", out, "-j", str(jobs or os.cpu_count() or 2), "--target", "qlift",
+                            "qlift_bench"]):
+        p = subprocess.run(cmd, env=env, capture_output=True, text=True)
+        if p.returncode != 0:
+            tail = " | ".join(p.stdout.splitlines()[-3:] + p.stderr.splitlines()[-3:])
+            raise ToolError(f"building {commit[:10]} failed: {tail}")
+    with open(stamp, "w") as f:
+        f.write(commit + "\n")
+    return out
+
+
+def run_bench(build_dir, pattern, metric, min_time, tmp, extra=()):
+    """One fresh qlift_bench process of the cases matching pattern: case -> seconds per iteration
+    (the median of its repetitions when `extra` asks for some)."""
+    out = os.path.join(tmp, "bench.json")
+    cmd = [os.path.join(build_dir, "bin", "qlift_bench"), f"--benchmark_filter={pattern}", f"--benchmark_out={out}",
+           "--benchmark_out_format=json", *extra]
+    if min_time is not None:
+        cmd.append(f"--benchmark_min_time={min_time}")
+    p = subprocess.run(cmd, capture_output=True, text=True)
+    if p.returncode != 0:
+        raise ToolError(f"{' '.join(cmd)} exited with status {p.returncode}: {p.stderr.strip()[-300:]}")
+    return bench_times(load_json(out, "Google Benchmark JSON"), metric)
+
+
+def bench_times(data, metric="real_time"):
+    """Google Benchmark JSON -> case -> seconds per iteration, the median of its repetitions."""
+    scale = {"ns": 1e-9, "us": 1e-6, "ms": 1e-3, "s": 1.0}
+    times = {}
+    for b in data.get("benchmarks", []):
+        if b.get("run_type") == "iteration" and not b.get("error_occurred"):
+            times.setdefault(b.get("run_name", b["name"]), []).append(float(b[metric]) * scale[b.get("time_unit", "ns")])
+    return {name: sorted(v)[len(v) // 2] for name, v in times.items()}
 
 
 def main(argv):
