@@ -147,7 +147,9 @@ bool gather_anchors(std::size_t rows, std::size_t i, std::size_t e, const Usable
 // the frame before the run, or after it at the start). An anchor that stands out of the curve
 // through the other seven as a fault would (its residual over that curve's deviation at it,
 // sqrt(1 - leverage), above fault_a times max(sigma, the seven's misfit) per axis) is no anchor:
-// it is appended to `dropped` and the next frame out takes its place (at most fault_drops times).
+// it is appended to `dropped` and the next frame out takes its place (at most fault_drops times),
+// unless it is next to the run and off the curve the way the run is (one excursion over 3 frames
+// or more: motion, such as a toe's push-off at 30 Hz).
 // The run is a fault when a frame of it lies off the curve by more than fault_a times max(sigma,
 // the anchors' misfit) per axis: a run holding held or identity frames (which noise never makes)
 // as it is, any other over the curve's own deviation there (sqrt(1 + leverage): an excursion must
@@ -171,11 +173,27 @@ bool test_run(const std::vector<Q>& x, const std::vector<unsigned char>& mark, c
         const Cubic fit = cubic_fit(t, v);
         double ssr = 0, worst = 0;
         std::size_t w = 0;
+        // The run's largest deviation from the curve, for the direction test below.
+        V dev{0, 0, 0};
+        double dev2 = 0;
+        for (std::size_t k = i; k < e; ++k) {
+            const V f = fit.at(double(k) - double(b)), o = log_of(base, x[k]);
+            const double d = dist2(o, f);
+            if (d > dev2) dev2 = d, dev = {o[0] - f[0], o[1] - f[1], o[2] - f[2]};
+        }
         for (std::size_t k = 0; k < 8; ++k) {
-            const double d2 = dist2(v[k], fit.at(t[k]));
+            const V f = fit.at(t[k]);
+            const double d2 = dist2(v[k], f);
             ssr += d2;
             const double loo = d2 / (1 - fit.lev(t[k]));  // leverage < 1: 8 distinct times, 4 coefficients
-            if (loo > worst) worst = loo, w = k;
+            // A next neighbour of the run off the curve the way the run is, is one excursion with it
+            // over 3 frames or more: motion, never dropped.
+            bool along = false;
+            if (at[k] + 1 == i || at[k] == e) {
+                const double c = (v[k][0] - f[0]) * dev[0] + (v[k][1] - f[1]) * dev[1] + (v[k][2] - f[2]) * dev[2];
+                along = c > 0.5 * std::sqrt(d2 * dev2);  // within 60 degrees of the run's direction
+            }
+            if (loo > worst && !along) worst = loo, w = k;
         }
         if (n_out < fault_drops) {
             // The seven's residual sum of squares is ssr - loo (the leave-one-out identity).

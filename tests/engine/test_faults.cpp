@@ -126,7 +126,7 @@ TEST(Faults, CrowdedSpikesAndSpikesNearTheEdgesAreRepaired) {
     for (std::size_t l = 0; l < lanes; ++l) {
         const std::size_t gap = l % 2 ? 3 : 1, f = 100 + 31 * l;
         spike(l, f, 0.4);
-        spike(l, f + gap, -1.0);  // the same axis would make the two one excursion
+        spike(l, f + gap, -1.0);  // another direction: two spikes, not one excursion over 2 frames
         spike(l, 4 + l % 4, 0.2);
         spike(l, frames - 5 - l % 4, -0.6);
     }
@@ -138,6 +138,26 @@ TEST(Faults, CrowdedSpikesAndSpikesNearTheEdgesAreRepaired) {
                   6 * sigma)
             << "lane " << spiked_lane[k] << " frame " << spiked_frame[k];
     EXPECT_LE(found.size(), spiked_lane.size()) << "faults found beyond the planted ones";
+}
+
+// A joint that turns out over 2 frames about one axis and snaps back (a toe's push-off in a run at
+// 30 Hz: 16 and 33 degrees, then back) is motion, not a fault with its neighbour dropped as an
+// anchor.
+TEST(Faults, AJointTurningOutOverTwoFramesAndBackIsMotion) {
+    const double sigma = 0.5 * deg;
+    const std::size_t frames = 400, lanes = 8;
+    Signal s = smooth_motion(frames, lanes, sigma, 23);
+    for (std::size_t l = 0; l < lanes; ++l)
+        for (std::size_t f = 60 + 7 * l; f + 40 < frames; f += 90) {
+            const double bump[2] = {16, 33};
+            for (std::size_t k = 0; k < 2; ++k)
+                put(s.noisy, f + k, l, at(s.noisy, f + k, l) * axis_angle<double>(0.2, 1, 0.1, bump[k] * deg));
+        }
+    QuatPlanes<double> q = s.noisy.clone();
+    std::vector<FaultRepair> found;
+    find_faults(q, 0, frames, std::vector<double>(lanes, sigma), true, 0, frames, &found);
+    EXPECT_TRUE(found.empty()) << found.size() << " faults, the first at lane " << (found.empty() ? 0 : found[0].joint)
+                               << " frames " << (found.empty() ? 0 : found[0].first) << ".." << (found.empty() ? 0 : found[0].last);
 }
 
 TEST(Faults, NoneOnTheSameMotionWithoutFaults) {
