@@ -97,10 +97,10 @@ std::size_t forward_advance(const LaneBlock<V, T>& x, Scheme scheme, const Level
         }
         return final ? l.n_even : p.a;
     }
-    for (; p.a < l.n_odd; ++p.a) {
-        const std::size_t i = p.a;
+    // Predict i, or false if its input rows are not all ready.
+    const auto predict = [&](std::size_t i) -> bool {
         const bool has_next = i + 1 < l.n_even;  // else e_(i+1) is e_i
-        if ((has_next ? 2 * i + 2 : 2 * i + 1) >= ready) break;
+        if ((has_next ? 2 * i + 2 : 2 * i + 1) >= ready) return false;
         if constexpr (sourced) {
             if (i == 0)  // e_0 from the input too (and, without e_1, read again as e_(i+1))
                 linear_predict_row<V, T>(x.from(0, true), x.from(has_next ? 2 : 0, has_next), x.from(1, false), x.odd(l, 0),
@@ -122,13 +122,46 @@ std::size_t forward_advance(const LaneBlock<V, T>& x, Scheme scheme, const Level
         } else {
             linear_predict_row<V, T>(x.even(l, i), x.even(l, has_next ? i + 1 : i), x.odd(l, i), x.width);
         }
-    }
-    for (; p.b < l.n_even; ++p.b) {
-        const std::size_t i = p.b;
+        return true;
+    };
+    // Update i, or false if d_i is not made yet.
+    const auto update = [&](std::size_t i) -> bool {
         const std::size_t d1 = i < l.n_odd ? i : i - 1;  // odd length: the last even's d_i is d_(i-1)
-        if (d1 >= p.a) break;
+        if (d1 >= p.a) return false;
         linear_update_row<V, T>(x.odd(l, i > 0 ? i - 1 : 0), x.odd(l, d1), x.even(l, i), x.width);  // d_(-1) is d_0
+        return true;
+    };
+    // Step 0 alone (update 0 reads d_0 twice), then predict i and update i in one pass
+    // (linear_predict_update_row) while the updates keep up with the predicts, up to the last
+    // predict; then the rest one step at a time (the last even's update with odd length, and the
+    // predicts the wavefront's window allows before their updates can run). Each step still runs
+    // after the steps whose results it reads, so the bits are the row kernels' in any order.
+    if (p.a == 0 && predict(0)) ++p.a;
+    if (p.b == 0 && p.a > 0 && update(0)) ++p.b;
+    for (; p.a >= 1 && p.a == p.b && p.a < l.n_odd; ++p.a, ++p.b) {
+        const std::size_t i = p.a;
+        const bool has_next = i + 1 < l.n_even;  // else e_(i+1) is e_i
+        if ((has_next ? 2 * i + 2 : 2 * i + 1) >= ready) break;
+        const Row<const T> d_prev(x.odd(l, i - 1));
+        if constexpr (sourced) {
+            if (has_next && 2 * i + 4 < l.n)  // the next step's two input rows prefetched, as in predict
+                linear_predict_update_row<V, T>(Row<const T>(x.even(l, i)), x.from(2 * i + 2, true), x.from(2 * i + 1, false),
+                                                d_prev, x.odd(l, i), x.even(l, i), x.width, *x.look,
+                                                PrefetchInterleaved<V, T, 2>{x.from(2 * i + 3, false).q, x.input->frame_stride});
+            else if (has_next)
+                linear_predict_update_row<V, T>(Row<const T>(x.even(l, i)), x.from(2 * i + 2, true), x.from(2 * i + 1, false),
+                                                d_prev, x.odd(l, i), x.even(l, i), x.width, *x.look);
+            else
+                linear_predict_update_row<V, T>(Row<const T>(x.even(l, i)), Row<const T>(x.even(l, i)),
+                                                x.from(2 * i + 1, false), d_prev, x.odd(l, i), x.even(l, i), x.width, *x.look);
+        } else {
+            NoLook none;
+            linear_predict_update_row<V, T>(Row<const T>(x.even(l, i)), Row<const T>(x.even(l, has_next ? i + 1 : i)),
+                                            Row<const T>(x.odd(l, i)), d_prev, x.odd(l, i), x.even(l, i), x.width, none);
+        }
     }
+    while (p.a < l.n_odd && predict(p.a)) ++p.a;
+    while (p.b < l.n_even && update(p.b)) ++p.b;
     return p.b;
 }
 
@@ -174,8 +207,9 @@ std::size_t inverse_advance(const LaneBlock<V, T>& x, Scheme scheme, const Level
         }
         return final ? l.n : 2 * p.a;
     }
-    for (; p.a < l.n_even && p.a < ready; ++p.a) {
-        const std::size_t i = p.a;
+    // Undo-update i, or false if c_i is not ready.
+    const auto undo_update = [&](std::size_t i) -> bool {
+        if (i >= ready) return false;
         const std::size_t d1 = i < l.n_odd ? i : i - 1;
         // Sourced: the next undo-update's new detail is prefetched from the source as this one
         // runs (the rows of a step are 2^(level - 1) rows apart, and the hardware prefetchers
@@ -186,11 +220,12 @@ std::size_t inverse_advance(const LaneBlock<V, T>& x, Scheme scheme, const Level
         else
             linear_undo_update_row<V, T>(in_odd(i > 0 ? i - 1 : 0), in_odd(d1), in_even(i), x.even(l, i), x.width,
                                          look_even, look_odd);
-    }
-    for (; p.b < l.n_odd; ++p.b) {
-        const std::size_t i = p.b;
+        return true;
+    };
+    // Undo-predict i, or false if e_i and e_(i+1) are not restored yet.
+    const auto undo_predict = [&](std::size_t i) -> bool {
         const bool has_next = i + 1 < l.n_even;
-        if ((has_next ? i + 1 : i) >= p.a) break;  // needs e_i and e_(i+1) restored
+        if ((has_next ? i + 1 : i) >= p.a) return false;
         // Sourced: the next undo-predict's output row, written for the first time, prefetched to
         // be written.
         if (sourced && i + 1 < l.n_odd) {
@@ -200,7 +235,34 @@ std::size_t inverse_advance(const LaneBlock<V, T>& x, Scheme scheme, const Level
         } else {
             linear_undo_predict_row<V, T>(x.even(l, i), x.even(l, has_next ? i + 1 : i), in_odd(i), x.odd(l, i), x.width);
         }
+        return true;
+    };
+    // Undo-update 0 alone (it reads d_0 twice), then undo-update i and undo-predict i - 1 in one
+    // pass (linear_undo_update_predict_row) while the undo-predicts keep up, up to the last
+    // detail; then the rest one step at a time, as in forward_advance.
+    if (p.a == 0 && undo_update(0)) ++p.a;
+    for (; p.a >= 1 && p.b + 1 == p.a && p.a < l.n_odd && p.a < ready; ++p.a, ++p.b) {
+        const std::size_t i = p.a;
+        // Sourced: the next step's new detail prefetched to be read, and its output row (the
+        // odd row i, written for the first time) to be written.
+        if (sourced && i + 1 < l.n_odd) {
+            struct {
+                Prefetch<T, 0> read;
+                Prefetch<T, 1> write;
+                QLIFT_KERNEL_INLINE void operator()(std::size_t k) noexcept { read(k), write(k); }
+            } next{{in_odd(i + 1)}, {x.odd(l, i)}};
+            linear_undo_update_predict_row<V, T>(in_odd(i - 1), in_odd(i), in_even(i), Row<const T>(x.even(l, i - 1)),
+                                                 x.even(l, i), x.odd(l, i - 1), x.width, look_even, look_odd, next);
+        } else if (sourced) {
+            linear_undo_update_predict_row<V, T>(in_odd(i - 1), in_odd(i), in_even(i), Row<const T>(x.even(l, i - 1)),
+                                                 x.even(l, i), x.odd(l, i - 1), x.width, look_even, look_odd);
+        } else {  // in place: the rows named as the rows written, which the compiler then sees are the same
+            linear_undo_update_predict_row<V, T>(x.odd(l, i - 1), x.odd(l, i), x.even(l, i), Row<const T>(x.even(l, i - 1)),
+                                                 x.even(l, i), x.odd(l, i - 1), x.width, look_even, look_odd);
+        }
     }
+    while (p.a < l.n_even && undo_update(p.a)) ++p.a;
+    while (p.b < l.n_odd && undo_predict(p.b)) ++p.b;
     const std::size_t after_updates = p.a == l.n_even ? l.n : (p.a > 0 ? 2 * p.a - 1 : 0);
     const std::size_t after_predicts = p.b == l.n_odd ? l.n : 2 * p.b;
     return after_updates < after_predicts ? after_updates : after_predicts;

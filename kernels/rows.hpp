@@ -424,6 +424,62 @@ QLIFT_KERNEL_INLINE void linear_undo_update_row(Row<const T> d0, Row<const T> d1
     linear_undo_update_row<V, T>(d0, d1, c, c, n, none, none);
 }
 
+// ---- Linear, a level's two steps in one pass -----------------------------------------------
+// The wavefront (kernels/levels.hpp) runs a level's predict i and update i back to back once the
+// updates have caught up: update i reads d_(i-1), d_i (which predict i has just made) and e_i
+// (which predict i has just read), and nothing between the two writes them. These kernels are
+// the two steps over the same lanes in one loop: the same arithmetic on the same operands, so
+// bitwise the two row kernels in turn, with e_i and d_i loaded once instead of twice and the
+// update's recorded choice stored with the predict's detail. The value handed from one step to
+// the other passes through opaque(), as it passes through memory between the row kernels: the
+// compiler can then contract no product of the first step into a sum of the second (the
+// architectures' files contract), so every rounding is the row kernels'.
+template <class V>
+QLIFT_KERNEL_INLINE Quat<V> opaque(const Quat<V>& q) noexcept {
+    return {opaque(q.w), opaque(q.x), opaque(q.y), opaque(q.z)};
+}
+
+// predict i then update i, i >= 1: d_i = predict(e_i, e_i+1, o_i) into o, then c_i =
+// update(d_i-1, d_i, e_i) into e (its choice in d_i.x). e0 is e_i (a planes' row), e1 and o_in
+// as for linear_predict_row (a planes' row or, at level 1 from an interleaved input, the input's
+// frame); d_prev is d_(i-1), final.
+template <class V, class T, class E0, class E1, class O, class L, class P = NoLook>
+QLIFT_KERNEL_INLINE void linear_predict_update_row(const E0& e0, const E1& e1, const O& o_in, Row<const T> d_prev,
+                                                   Row<T> o, Row<T> e, std::size_t n, L& look,
+                                                   P&& prefetch = P{}) noexcept {
+    for (std::size_t i = 0; i < n; i += lanes_per<V>) {
+        prefetch(i);
+        const Quat<V> a = fetch<V, T>(e0, i, look), b = fetch<V, T>(e1, i, look);
+        const V g = dot(a, b);
+        Quat<V> d = conj_mul_normalized(a + b * select(g < V(0), V(-1), V(1)), fetch<V, T>(o_in, i, look));
+        record_choice<predict_band>(g, d.w);
+        d = opaque(d);
+        const Quat<V> p = load<V>(d_prev, i);
+        const V s = record_choice<update_band>(dot(p, d), d.x);
+        store(o, i, d);
+        store(e, i, mul_half_of_sum(opaque(a), p, d, s));
+    }
+}
+
+// undo update i then undo predict i - 1, i >= 1: e_i = undo_update(d_i-1, d_i, c_i) into e, then
+// o_i-1 = undo_predict(e_i-1, e_i, d_i-1) into o (d_i-1's row in place). d_prev, d and c_in as
+// for linear_undo_update_row (look_c takes c_in's quaternions, look_d d's); e_prev is e_(i-1),
+// restored.
+template <class V, class T, class LC, class LD, class P = NoLook>
+QLIFT_KERNEL_INLINE void linear_undo_update_predict_row(InRow<T> d_prev, InRow<T> d, InRow<T> c_in, Row<const T> e_prev,
+                                                        Row<T> e, Row<T> o, std::size_t n, LC& look_c, LD& look_d,
+                                                        P&& prefetch = P{}) noexcept {
+    for (std::size_t i = 0; i < n; i += lanes_per<V>) {
+        prefetch(i);
+        const Quat<V> a = load<V>(d_prev, i), b = load<V>(d, i), c = load<V>(c_in, i);
+        look_c(c), look_d(b);
+        const Quat<V> r = opaque(mul_conj_half_of_sum(c, a, b, recorded_choice<update_band>(dot(a, b), b.x)));
+        store(e, i, r);
+        const Quat<V> q = load<V>(e_prev, i);
+        store(o, i, mul_normalized(q + r * recorded_choice<predict_band>(dot(q, r), a.w), opaque(a)));
+    }
+}
+
 // ---- Building blocks, exposed for per-kernel tests and benchmarks --------------------------
 template <class V, class T>
 void midpoint_row(Row<const T> a, Row<const T> b, Row<T> out, std::size_t n) noexcept {

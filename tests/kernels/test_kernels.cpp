@@ -334,6 +334,17 @@ TYPED_TEST(Kernels, LinearDriversGiveTheBitsOfTheRowKernels) {
                 input.plane(1)[f * input.stride() + 1] = turned ? T(1) : T(0);
                 input.plane(2)[f * input.stride() + 1] = input.plane(3)[f * input.stride() + 1] = T(0);
             }
+            // Lane 2: evens alternating identity and a turn by just over 180°: the finest predicts'
+            // two evens are nearly orthogonal (g = -1e-10, inside the band of float and of
+            // double), so each records its choice (a set bit) in its detail's w; the odds alternate
+            // two rotations, so that some details' w have the bit clear before it is recorded.
+            for (std::size_t f = 0; f < frames; ++f) {
+                const bool turned = f % 4 == 2, other = f % 4 == 3;
+                input.plane(0)[f * input.stride() + 2] = turned ? T(-1e-10) : other ? T(0.8) : T(1);
+                input.plane(2)[f * input.stride() + 2] = turned ? T(1) : T(0);
+                input.plane(3)[f * input.stride() + 2] = other ? T(0.6) : T(0);
+                input.plane(1)[f * input.stride() + 2] = T(0);
+            }
             QuatPlanes<T> rows = input.clone(), fused = input.clone();
             linear_by_rows(k, rows, levels, false);
             forward(fused, Scheme::linear, levels, Exec{arch, 1});
