@@ -237,26 +237,18 @@ std::size_t inverse_advance(const LaneBlock<V, T>& x, Scheme scheme, const Level
         }
         return true;
     };
-    // Undo-update 0 alone (it reads d_0 twice), then undo-update i and undo-predict i - 1 in one
-    // pass (linear_undo_update_predict_row) while the undo-predicts keep up, up to the last
-    // detail; then the rest one step at a time, as in forward_advance.
-    if (p.a == 0 && undo_update(0)) ++p.a;
-    for (; p.a >= 1 && p.b + 1 == p.a && p.a < l.n_odd && p.a < ready; ++p.a, ++p.b) {
-        const std::size_t i = p.a;
-        // Sourced: the next step's new detail prefetched to be read, and its output row (the
-        // odd row i, written for the first time) to be written.
-        if (sourced && i + 1 < l.n_odd) {
-            struct {
-                Prefetch<T, 0> read;
-                Prefetch<T, 1> write;
-                QLIFT_KERNEL_INLINE void operator()(std::size_t k) noexcept { read(k), write(k); }
-            } next{{in_odd(i + 1)}, {x.odd(l, i)}};
-            linear_undo_update_predict_row<V, T>(in_odd(i - 1), in_odd(i), in_even(i), Row<const T>(x.even(l, i - 1)),
-                                                 x.even(l, i), x.odd(l, i - 1), x.width, look_even, look_odd, next);
-        } else if (sourced) {
-            linear_undo_update_predict_row<V, T>(in_odd(i - 1), in_odd(i), in_even(i), Row<const T>(x.even(l, i - 1)),
-                                                 x.even(l, i), x.odd(l, i - 1), x.width, look_even, look_odd);
-        } else {  // in place: the rows named as the rows written, which the compiler then sees are the same
+    // In place: undo-update 0 alone (it reads d_0 twice), then undo-update i and undo-predict
+    // i - 1 in one pass (linear_undo_update_predict_row) while the undo-predicts keep up, up to the
+    // last detail; then the rest one step at a time, as in forward_advance. Sourced, the steps one
+    // at a time only: the fused loop's 24 row pointers (source and planes, with the prefetched
+    // rows') are reloaded from the stack on every vector, more instructions than the two loops
+    // (bench/hot_loops; a Python decompose + reconstruct counted 2% more in the inverse).
+    if constexpr (!sourced) {
+        if (p.a == 0 && undo_update(0)) ++p.a;
+        for (; p.a >= 1 && p.b + 1 == p.a && p.a < l.n_odd && p.a < ready; ++p.a, ++p.b) {
+            const std::size_t i = p.a;
+            // The rows named as the rows written (not through in_odd / in_even), so that the
+            // compiler sees they are the same and keeps 16 row pointers, not 24.
             linear_undo_update_predict_row<V, T>(x.odd(l, i - 1), x.odd(l, i), x.even(l, i), Row<const T>(x.even(l, i - 1)),
                                                  x.even(l, i), x.odd(l, i - 1), x.width, look_even, look_odd);
         }
