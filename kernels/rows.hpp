@@ -439,26 +439,65 @@ QLIFT_KERNEL_INLINE Quat<V> opaque(const Quat<V>& q) noexcept {
     return {opaque(q.w), opaque(q.x), opaque(q.y), opaque(q.z)};
 }
 
+// The second step of a vector depends on its first (d_i, e_i), so one vector's two steps form a
+// chain twice as long as either step's, and fewer vectors are in flight at once. With 32 vector
+// registers (AVX-512) the forward's loop is skewed by one vector: each pass runs the first step
+// of vector k + 1 and the second step of vector k, whose operands it carries in registers from
+// the pass before, so the two chains of a pass are independent. It costs instructions (the
+// carried vectors' copies: 158 per vector against 129, bench/hot_loops) for a shorter chain per
+// pass. (With 16 registers the 8 carried vectors would be spilled; the inverse's skewed loop
+// spilled on AVX-512 too: not skewed.) Either way every vector gets the same arithmetic on the
+// same operands.
+template <class V>
+inline constexpr bool skew_fused = sizeof(V) >= 64;
+
+// Runs first(i, x, y) then second(i, x, y) for every vector i of n lanes, x and y what the
+// first step hands to the second, skewed by one vector where skew_fused<V>. (Two quaternions,
+// not a struct of them: GCC keeps a struct of eight vectors in memory.)
+template <class V, class F, class S>
+QLIFT_KERNEL_INLINE void fused_lanes(std::size_t n, F&& first, S&& second) noexcept {
+    constexpr std::size_t step = lanes_per<V>;
+    Quat<V> x, y;
+    if constexpr (skew_fused<V>) {
+        first(std::size_t(0), x, y);
+        std::size_t i = 0;
+        for (; i + step < n; i += step) {
+            Quat<V> x1, y1;
+            first(i + step, x1, y1);
+            second(i, x, y);
+            x = x1, y = y1;
+        }
+        second(i, x, y);
+    } else {
+        for (std::size_t i = 0; i < n; i += step) first(i, x, y), second(i, x, y);
+    }
+}
+
 // predict i then update i, i >= 1: d_i = predict(e_i, e_i+1, o_i) into o, then c_i =
 // update(d_i-1, d_i, e_i) into e (its choice in d_i.x). e0 is e_i (a planes' row), e1 and o_in
 // as for linear_predict_row (a planes' row or, at level 1 from an interleaved input, the input's
-// frame); d_prev is d_(i-1), final.
+// frame); d_prev is d_(i-1), final. (The vectors of a row are independent: the skew reorders
+// only the lanes' loads and stores of different vectors.)
 template <class V, class T, class E0, class E1, class O, class L, class P = NoLook>
 QLIFT_KERNEL_INLINE void linear_predict_update_row(const E0& e0, const E1& e1, const O& o_in, Row<const T> d_prev,
                                                    Row<T> o, Row<T> e, std::size_t n, L& look,
                                                    P&& prefetch = P{}) noexcept {
-    for (std::size_t i = 0; i < n; i += lanes_per<V>) {
-        prefetch(i);
-        const Quat<V> a = fetch<V, T>(e0, i, look), b = fetch<V, T>(e1, i, look);
-        const V g = dot(a, b);
-        Quat<V> d = conj_mul_normalized(a + b * select(g < V(0), V(-1), V(1)), fetch<V, T>(o_in, i, look));
-        record_choice<predict_band>(g, d.w);
-        d = opaque(d);
-        const Quat<V> p = load<V>(d_prev, i);
-        const V s = record_choice<update_band>(dot(p, d), d.x);
-        store(o, i, d);
-        store(e, i, mul_half_of_sum(opaque(a), p, d, s));
-    }
+    fused_lanes<V>(
+        n,  // x: e_i as read, y: d_i as made
+        [&](std::size_t i, Quat<V>& x, Quat<V>& y) __attribute__((always_inline)) {
+            prefetch(i);
+            const Quat<V> a = fetch<V, T>(e0, i, look), b = fetch<V, T>(e1, i, look);
+            const V g = dot(a, b);
+            Quat<V> d = conj_mul_normalized(a + b * select(g < V(0), V(-1), V(1)), fetch<V, T>(o_in, i, look));
+            record_choice<predict_band>(g, d.w);
+            x = opaque(a), y = opaque(d);
+        },
+        [&](std::size_t i, const Quat<V>& x, Quat<V>& y) __attribute__((always_inline)) {
+            const Quat<V> p = load<V>(d_prev, i);
+            const V s = record_choice<update_band>(dot(p, y), y.x);
+            store(o, i, y);
+            store(e, i, mul_half_of_sum(x, p, y, s));
+        });
 }
 
 // undo update i then undo predict i - 1, i >= 1: e_i = undo_update(d_i-1, d_i, c_i) into e, then
