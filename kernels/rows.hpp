@@ -424,6 +424,101 @@ QLIFT_KERNEL_INLINE void linear_undo_update_row(Row<const T> d0, Row<const T> d1
     linear_undo_update_row<V, T>(d0, d1, c, c, n, none, none);
 }
 
+// ---- Linear, a level's two steps in one pass -----------------------------------------------
+// The wavefront (kernels/levels.hpp) runs a level's predict i and update i back to back once the
+// updates have caught up: update i reads d_(i-1), d_i (which predict i has just made) and e_i
+// (which predict i has just read), and nothing between the two writes them. These kernels are
+// the two steps over the same lanes in one loop: the same arithmetic on the same operands, so
+// bitwise the two row kernels in turn, with e_i and d_i loaded once instead of twice and the
+// update's recorded choice stored with the predict's detail. The value handed from one step to
+// the other passes through opaque(), as it passes through memory between the row kernels: the
+// compiler can then contract no product of the first step into a sum of the second (the
+// architectures' files contract), so every rounding is the row kernels'.
+template <class V>
+QLIFT_KERNEL_INLINE Quat<V> opaque(const Quat<V>& q) noexcept {
+    return {opaque(q.w), opaque(q.x), opaque(q.y), opaque(q.z)};
+}
+
+// The second step of a vector depends on its first (d_i, e_i), so one vector's two steps form a
+// chain twice as long as either step's, and fewer vectors are in flight at once. With 32 vector
+// registers (AVX-512) the forward's loop is skewed by one vector: each pass runs the first step
+// of vector k + 1 and the second step of vector k, whose operands it carries in registers from
+// the pass before, so the two chains of a pass are independent. It costs instructions (the
+// carried vectors' copies: 158 per vector against 129, bench/hot_loops) for a shorter chain per
+// pass. (With 16 registers the 8 carried vectors would be spilled; the inverse's skewed loop
+// spilled on AVX-512 too: not skewed.) Either way every vector gets the same arithmetic on the
+// same operands.
+template <class V>
+inline constexpr bool skew_fused = sizeof(V) >= 64;
+
+// Runs first(i, x, y) then second(i, x, y) for every vector i of n lanes, x and y what the
+// first step hands to the second, skewed by one vector where skew_fused<V>. (Two quaternions,
+// not a struct of them: GCC keeps a struct of eight vectors in memory.)
+template <class V, class F, class S>
+QLIFT_KERNEL_INLINE void fused_lanes(std::size_t n, F&& first, S&& second) noexcept {
+    constexpr std::size_t step = lanes_per<V>;
+    Quat<V> x, y;
+    if constexpr (skew_fused<V>) {
+        first(std::size_t(0), x, y);
+        std::size_t i = 0;
+        for (; i + step < n; i += step) {
+            Quat<V> x1, y1;
+            first(i + step, x1, y1);
+            second(i, x, y);
+            x = x1, y = y1;
+        }
+        second(i, x, y);
+    } else {
+        for (std::size_t i = 0; i < n; i += step) first(i, x, y), second(i, x, y);
+    }
+}
+
+// predict i then update i, i >= 1: d_i = predict(e_i, e_i+1, o_i) into o, then c_i =
+// update(d_i-1, d_i, e_i) into e (its choice in d_i.x). e0 is e_i (a planes' row), e1 and o_in
+// as for linear_predict_row (a planes' row or, at level 1 from an interleaved input, the input's
+// frame); d_prev is d_(i-1), final. (The vectors of a row are independent: the skew reorders
+// only the lanes' loads and stores of different vectors.)
+template <class V, class T, class E0, class E1, class O, class L, class P = NoLook>
+QLIFT_KERNEL_INLINE void linear_predict_update_row(const E0& e0, const E1& e1, const O& o_in, Row<const T> d_prev,
+                                                   Row<T> o, Row<T> e, std::size_t n, L& look,
+                                                   P&& prefetch = P{}) noexcept {
+    fused_lanes<V>(
+        n,  // x: e_i as read, y: d_i as made
+        [&](std::size_t i, Quat<V>& x, Quat<V>& y) __attribute__((always_inline)) {
+            prefetch(i);
+            const Quat<V> a = fetch<V, T>(e0, i, look), b = fetch<V, T>(e1, i, look);
+            const V g = dot(a, b);
+            Quat<V> d = conj_mul_normalized(a + b * select(g < V(0), V(-1), V(1)), fetch<V, T>(o_in, i, look));
+            record_choice<predict_band>(g, d.w);
+            x = opaque(a), y = opaque(d);
+        },
+        [&](std::size_t i, const Quat<V>& x, Quat<V>& y) __attribute__((always_inline)) {
+            const Quat<V> p = load<V>(d_prev, i);
+            const V s = record_choice<update_band>(dot(p, y), y.x);
+            store(o, i, y);
+            store(e, i, mul_half_of_sum(x, p, y, s));
+        });
+}
+
+// undo update i then undo predict i - 1, i >= 1: e_i = undo_update(d_i-1, d_i, c_i) into e, then
+// o_i-1 = undo_predict(e_i-1, e_i, d_i-1) into o (d_i-1's row in place). d_prev, d and c_in as
+// for linear_undo_update_row (look_c takes c_in's quaternions, look_d d's); e_prev is e_(i-1),
+// restored.
+template <class V, class T, class LC, class LD, class P = NoLook>
+QLIFT_KERNEL_INLINE void linear_undo_update_predict_row(InRow<T> d_prev, InRow<T> d, InRow<T> c_in, Row<const T> e_prev,
+                                                        Row<T> e, Row<T> o, std::size_t n, LC& look_c, LD& look_d,
+                                                        P&& prefetch = P{}) noexcept {
+    for (std::size_t i = 0; i < n; i += lanes_per<V>) {
+        prefetch(i);
+        const Quat<V> a = load<V>(d_prev, i), b = load<V>(d, i), c = load<V>(c_in, i);
+        look_c(c), look_d(b);
+        const Quat<V> r = opaque(mul_conj_half_of_sum(c, a, b, recorded_choice<update_band>(dot(a, b), b.x)));
+        store(e, i, r);
+        const Quat<V> q = load<V>(e_prev, i);
+        store(o, i, mul_normalized(q + r * recorded_choice<predict_band>(dot(q, r), a.w), opaque(a)));
+    }
+}
+
 // ---- Building blocks, exposed for per-kernel tests and benchmarks --------------------------
 template <class V, class T>
 void midpoint_row(Row<const T> a, Row<const T> b, Row<T> out, std::size_t n) noexcept {
