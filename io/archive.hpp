@@ -240,6 +240,19 @@ public:
     /// Reads a 1-D dataset of strings (variable- or fixed-length) from /clips/<clip>/<name>.
     std::vector<std::string> read_strings(const std::string& clip, const std::string& name) const;
 
+    /// What verify() found of a clip.
+    struct ClipChecksums {
+        std::size_t datasets = 0;            ///< datasets read whole (the clip's, its groups', links followed)
+        std::vector<std::string> unchecked;  ///< those stored without a checksum (paths inside the clip)
+    };
+    /// Checks the clip as info() does (the schema), then reads every dataset of the clip and of
+    /// its groups whole, in slabs of at most about 16 MiB, so that HDF5 checks the Fletcher-32
+    /// checksum of every chunk (docs/archive-format.md#checksums); a compressed clip's stream is
+    /// decoded too, in frame blocks (the codec checks its own checksums and bounds). Throws
+    /// ArchiveError naming the file, the clip and the dataset at the first failure ("checksum
+    /// mismatch: ..." for a damaged chunk).
+    ClipChecksums verify(const std::string& clip) const;
+
     struct Impl;
     const Impl& impl() const noexcept { return *impl_; }
 private:

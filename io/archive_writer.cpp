@@ -409,6 +409,10 @@ void ArchiveWriter::copy_clip_without(const ArchiveReader& from, const std::stri
           w, "H5Pset_copy_object");
     bool skips_any = false;
     for (const std::string& name : skip) skips_any = skips_any || link_exists(src.get(), name, r.where(clip));
+    // H5Ocopy copies stored chunks as they are, without checking their checksums: every dataset
+    // copied is read first, so that a damaged one is refused naming it (in the source) instead
+    // of being carried into the output.
+    read_all_datasets(src.get(), "", r.where(clip), 0, skip);
     if (!skips_any) {
         Handle src_clips = open_group(r.fid.get(), "clips", r.where(clip));
         check(H5Ocopy(src_clips.get(), clip.c_str(), dst_clips.get(), clip.c_str(), ocpypl.get(), H5P_DEFAULT), w,
@@ -528,6 +532,7 @@ void ArchiveWriter::copy_clip_as_stored(const ArchiveReader& from, const std::st
     check_clip_links(src.get(), r.where(clip));
     Handle dst_clips = m.clips_group(w);
     if (link_exists(dst_clips.get(), clip, w)) fail(w, "already exists in the archive being written");
+    read_all_datasets(src.get(), "", r.where(clip), 0, {});  // H5Ocopy does not check checksums
     Handle ocpypl = check_id(H5Pcreate(H5P_OBJECT_COPY), w, "H5Pcreate(object copy)");
     check(H5Pset_copy_object(ocpypl.get(), H5O_COPY_EXPAND_EXT_LINK_FLAG | H5O_COPY_EXPAND_SOFT_LINK_FLAG), w,
           "H5Pset_copy_object");
@@ -555,17 +560,9 @@ void ArchiveWriter::write_strings(const std::string& clip, const std::string& na
     SilenceErrors quiet;
     const Where w = impl_->where(clip).in(name);
     check_link_name(name, w, "dataset");
-    std::vector<const char*> ptrs;
-    ptrs.reserve(values.size());
-    for (std::size_t i = 0; i < values.size(); ++i) {
-        check_string_value(values[i], w, "string " + num(i));
-        ptrs.push_back(values[i].c_str());
-    }
+    for (std::size_t i = 0; i < values.size(); ++i) check_string_value(values[i], w, "string " + num(i));
     Handle g = impl_->clip_group(clip);
-    Handle type = utf8_string_type(w);
-    // Variable-length strings are stored as heap references: compressing them gains nothing.
-    create_and_write(g.get(), name, type.get(), type.get(), {static_cast<hsize_t>(values.size())}, ptrs.data(),
-                     false, w);
+    create_strings(g.get(), name, values, w);
 }
 
 

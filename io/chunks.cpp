@@ -1,6 +1,7 @@
 #include "io/chunks.hpp"
 
 #include "io/byte_order.hpp"
+#include "io/fletcher32.hpp"
 
 #include <libdeflate.h>
 
@@ -61,10 +62,14 @@ std::vector<EncodedChunk> encode_chunks(const ChunkLayout& layout, std::span<con
         if (!layout.shuffle && !compressor) {  // unfiltered: the values, zeros past the end, one copy
             const auto* src = reinterpret_cast<const unsigned char*>(values.data() + (row - first_row) * row_values);
             EncodedChunk c{row, {}};
-            c.bytes.reserve(chunk_bytes);
+            c.bytes.reserve(chunk_bytes + kFletcher32Bytes);
             c.bytes.assign(src, src + count * sizeof(T));
             c.bytes.resize(chunk_bytes);
             little_endian_in_place<sizeof(T)>(c.bytes.data(), count);
+            if (layout.fletcher32) {
+                c.bytes.resize(chunk_bytes + kFletcher32Bytes);
+                append_fletcher32(c.bytes.data(), chunk_bytes);
+            }
             chunks.push_back(std::move(c));
             continue;
         }
@@ -79,12 +84,18 @@ std::vector<EncodedChunk> encode_chunks(const ChunkLayout& layout, std::span<con
         }
         EncodedChunk c{row, {}};
         if (compressor) {
-            c.bytes.resize(libdeflate_zlib_compress_bound(compressor.get(), chunk_bytes));
-            const std::size_t n = libdeflate_zlib_compress(compressor.get(), in, chunk_bytes, c.bytes.data(), c.bytes.size());
+            c.bytes.resize(libdeflate_zlib_compress_bound(compressor.get(), chunk_bytes) + kFletcher32Bytes);
+            const std::size_t n = libdeflate_zlib_compress(compressor.get(), in, chunk_bytes, c.bytes.data(),
+                                                           c.bytes.size() - kFletcher32Bytes);
             if (n == 0) throw std::runtime_error("libdeflate: output larger than its bound");
             c.bytes.resize(n);
         } else {
             c.bytes.assign(in, in + chunk_bytes);
+        }
+        if (layout.fletcher32) {  // the last filter: the checksum of what the others made
+            const std::size_t n = c.bytes.size();
+            c.bytes.resize(n + kFletcher32Bytes);
+            append_fletcher32(c.bytes.data(), n);
         }
         chunks.push_back(std::move(c));
     }
@@ -121,6 +132,12 @@ QuatArray<T> decode_chunks(const ChunkLayout& layout, const std::vector<EncodedC
     for (const EncodedChunk& c : chunks) {
         const unsigned char* in = c.bytes.data();
         std::size_t size = c.bytes.size();
+        if (layout.fletcher32 && !(c.filter_mask & layout.fletcher32_bit())) {
+            if (!chunk_checksum_ok(in, size))
+                throw std::runtime_error("chunk at row " + std::to_string(c.first_row) +
+                                         ": checksum mismatch (Fletcher-32): the stored data is damaged");
+            size -= kFletcher32Bytes;
+        }
         if (layout.deflate_level >= 0 && !(c.filter_mask & deflate_bit)) {
             std::size_t got = 0;
             if (libdeflate_zlib_decompress(decompressor.get(), in, size, inflated.data(), chunk_bytes, &got) !=

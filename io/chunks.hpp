@@ -15,8 +15,9 @@ namespace qlift::io {
 
 /// How a [rows, joints, components] dataset is stored, as far as writing its chunks directly needs.
 struct ChunkLayout {
-    bool direct = false;          ///< chunked [chunk_rows, joints, components], filters a prefix-free subset of
-                                  ///< (shuffle, deflate) in that order; otherwise write through HDF5
+    bool direct = false;          ///< chunked [chunk_rows, joints, components], filters a subset of
+                                  ///< (shuffle, deflate, fletcher32) in that order, shuffle only with deflate;
+                                  ///< otherwise write through HDF5
     std::size_t rows = 0, joints = 0;
     std::size_t components = 4;   ///< values per joint: 4 (quaternions), 3 (translations)
     std::size_t chunk_rows = 0;
@@ -24,10 +25,15 @@ struct ChunkLayout {
     bool shuffle = false;
     int deflate_level = -1;       ///< -1: no deflate
     bool codec = false;           ///< a compressed clip's stream (io/archive.hpp), decoded by the reader; not direct
+    bool fletcher32 = false;      ///< each chunk ends in HDF5's Fletcher-32 checksum (io/fletcher32.hpp)
 
     /// Chunked with no filter: each chunk's bytes are its rows' values, as raw reads and writes
-    /// move them (io/raw_rows.hpp).
-    bool unfiltered() const noexcept { return direct && !shuffle && deflate_level < 0 && chunk_rows > 0; }
+    /// move them (io/raw_rows.hpp). A checksummed chunk is not: its checksum covers the whole chunk.
+    bool unfiltered() const noexcept {
+        return direct && !shuffle && deflate_level < 0 && !fletcher32 && chunk_rows > 0;
+    }
+    /// HDF5's filter-mask bit of the Fletcher-32 filter (its place in the pipeline).
+    unsigned fletcher32_bit() const noexcept { return 1u << ((shuffle ? 1 : 0) + (deflate_level >= 0 ? 1 : 0)); }
     std::size_t row_values() const noexcept { return joints * components; }
     bool operator==(const ChunkLayout&) const = default;
 };
@@ -38,7 +44,8 @@ struct EncodedChunk {
     unsigned filter_mask = 0;  ///< HDF5's: bit i set = filter i was skipped for this chunk
 };
 
-/// The chunks of q encoded for `layout`. No HDF5 call: safe on any thread, concurrently.
+/// The chunks of q encoded for `layout` (with layout.fletcher32, each followed by its checksum,
+/// as HDF5's filter appends it). No HDF5 call: safe on any thread, concurrently.
 /// Contract: layout.direct, q's shape is [layout.rows, layout.joints, 4], sizeof(T) ==
 /// layout.element_size. The chunks hold little-endian values on any host (io/byte_order.hpp).
 template <class T>
@@ -55,8 +62,9 @@ template <class T>
 std::vector<EncodedChunk> encode_chunks(const ChunkLayout& layout, const QuatArray<T>& q, std::size_t first_row);
 
 /// The inverse: the values of chunks read with ArchiveReader::read_rotation_chunks, decoded
-/// (inflate, unshuffle) as HDF5's filters would. No HDF5 call: safe on any thread. Throws
-/// std::runtime_error for a chunk that does not decode to its full size.
+/// (checksum checked, inflate, unshuffle) as HDF5's filters would. No HDF5 call: safe on any
+/// thread. Throws std::runtime_error for a chunk whose checksum fails (the message says so:
+/// "checksum mismatch") or that does not decode to its full size.
 template <class T>
 QuatArray<T> decode_chunks(const ChunkLayout& layout, const std::vector<EncodedChunk>& chunks);
 /// Rows [first_row, first_row + rows) of the dataset, from chunks that cover them

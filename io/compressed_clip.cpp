@@ -167,14 +167,17 @@ void write_compressed(hid_t clip_group, const Where& clip, std::span<const std::
         fail(w, "the stream's header says " + num(s.stream_bytes) + " bytes, " + num(stream.size()) +
                     " given (internal error)");
     if (link_exists(clip_group, kCompressedName, w)) fail(w, "already exists");
-    // Chunked with no filter (the stream is entropy coded already): a frame range reads the
-    // chunks of its bytes only. Chunks of at most kStreamChunkBytes, split evenly: an unfiltered
-    // edge chunk is stored full size, so even chunks waste fewer bytes than there are chunks.
+    // Chunked with no compressing filter (the stream is entropy coded already), only HDF5's
+    // Fletcher-32 checksum (so that every chunk a frame range reads is checked, before the codec's
+    // own checksum of the whole stream): a frame range reads the chunks of its bytes only. Chunks
+    // of at most kStreamChunkBytes, split evenly: an edge chunk is stored full size, so even
+    // chunks waste fewer bytes than there are chunks.
     const hsize_t n = stream.size(), chunks = (n + kStreamChunkBytes - 1) / kStreamChunkBytes,
                   chunk = (n + chunks - 1) / chunks;
     Handle space = check_id(H5Screate_simple(1, &n, nullptr), w, "H5Screate_simple");
     Handle dcpl = check_id(H5Pcreate(H5P_DATASET_CREATE), w, "H5Pcreate(dataset create)");
     check(H5Pset_chunk(dcpl.get(), 1, &chunk), w, "H5Pset_chunk");
+    check(H5Pset_fletcher32(dcpl.get()), w, "H5Pset_fletcher32");
     Handle ds = check_id(H5Dcreate2(clip_group, kCompressedName, H5T_STD_U8LE, space.get(), H5P_DEFAULT, dcpl.get(),
                                     H5P_DEFAULT),
                          w, "H5Dcreate2");

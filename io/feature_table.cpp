@@ -31,13 +31,8 @@ void check_shape(const FeatureTable& t, const std::string& file) {
 }
 
 void write_strings(hid_t loc, const char* name, const std::vector<std::string>& values, const Where& w) {
-    std::vector<const char*> ptrs;
-    for (std::size_t i = 0; i < values.size(); ++i) {
-        check_string_value(values[i], w.in(name), "string " + num(i));
-        ptrs.push_back(values[i].c_str());
-    }
-    Handle type = utf8_string_type(w);
-    create_and_write(loc, name, type.get(), type.get(), {hsize_t(values.size())}, ptrs.data(), false, w.in(name));
+    for (std::size_t i = 0; i < values.size(); ++i) check_string_value(values[i], w.in(name), "string " + num(i));
+    create_strings(loc, name, values, w.in(name));
 }
 
 /// Why an existing `p` must not be replaced by an HDF5 feature table ("" if it may): only a

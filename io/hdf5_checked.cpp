@@ -55,7 +55,13 @@ std::string with_detail(std::string text) {
     return text;
 }
 
-[[noreturn]] void fail_h5(const Where& w, const std::string& what) { fail(w, with_detail(what + " failed")); }
+[[noreturn]] void fail_h5(const Where& w, const std::string& what) {
+    // A chunk whose Fletcher-32 checksum fails: said as what it means, not as the call that met it.
+    const std::string d = hdf5_detail();
+    if (d.find("letcher32") != std::string::npos)
+        fail(w, "checksum mismatch: the stored data is damaged (" + what + ": HDF5: " + d + ")");
+    fail(w, with_detail(what + " failed"));
+}
 
 Handle check_id(hid_t id, const Where& w, const char* what) {
     if (id < 0) fail_h5(w, what);

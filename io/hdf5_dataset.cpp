@@ -39,10 +39,22 @@ std::vector<hsize_t> chunk_shape(const std::vector<hsize_t>& dims, std::size_t t
     return chunk;
 }
 
-/// The chunk shape create_dataset gives, or nothing for contiguous storage.
+/// The chunk shape create_dataset gives, or nothing for contiguous storage (a scalar: HDF5 cannot
+/// chunk it). Every other dataset is chunked, for its Fletcher-32 checksum (a filter, and filters
+/// need chunks): a small one, or one not to be split, in one chunk of its own shape.
+/// Split into chunks (and so compressed where asked): chunked and large, or chunk_rows given.
+bool split(std::size_t count, bool chunked, std::size_t chunk_rows) {
+    return chunked && (count >= kChunkMinElements || chunk_rows > 0);
+}
+
 std::optional<std::vector<hsize_t>> chunk_dims(const std::vector<hsize_t>& dims, std::size_t count, bool chunked,
                                                std::size_t chunk_rows) {
-    if (!chunked || dims.empty() || (count < kChunkMinElements && chunk_rows == 0)) return std::nullopt;
+    if (dims.empty()) return std::nullopt;
+    if (!split(count, chunked, chunk_rows)) {
+        std::vector<hsize_t> whole(dims);
+        for (hsize_t& d : whole) d = std::max<hsize_t>(d, 1);  // a chunk dimension is at least 1
+        return whole;
+    }
     std::vector<hsize_t> chunk = chunk_shape(dims, kChunkTargetElements);
     if (chunk_rows > 0) chunk[0] = std::min<hsize_t>(chunk_rows, dims[0]);
     return chunk;
@@ -63,15 +75,18 @@ Handle create_dataset(hid_t loc, const std::string& name, hid_t ftype, const std
                                 : check_id(H5Screate_simple(static_cast<int>(dims.size()), dims.data(), nullptr),
                                            w, "H5Screate_simple");
     Handle dcpl = check_id(H5Pcreate(H5P_DATASET_CREATE), w, "H5Pcreate(dataset create)");
-    if (const auto chunk = chunk_dims(dims, element_count(dims, w), chunked, chunk_rows)) {
+    const std::size_t count = element_count(dims, w);
+    if (const auto chunk = chunk_dims(dims, count, chunked, chunk_rows)) {
         check(H5Pset_chunk(dcpl.get(), static_cast<int>(chunk->size()), chunk->data()), w, "H5Pset_chunk");
-        if (deflate_level >= 0 && check_tri(H5Zfilter_avail(H5Z_FILTER_DEFLATE), w, "H5Zfilter_avail")) {
+        const bool deflate = split(count, chunked, chunk_rows) && deflate_level >= 0 && check_tri(H5Zfilter_avail(H5Z_FILTER_DEFLATE), w, "H5Zfilter_avail");
+        if (deflate) {
             check(H5Pset_shuffle(dcpl.get()), w, "H5Pset_shuffle");
             check(H5Pset_deflate(dcpl.get(), unsigned(deflate_level)), w, "H5Pset_deflate");
-        } else if (allocate_early) {
-            check(H5Pset_alloc_time(dcpl.get(), H5D_ALLOC_TIME_EARLY), w, "H5Pset_alloc_time");
-            check(H5Pset_fill_time(dcpl.get(), H5D_FILL_TIME_NEVER), w, "H5Pset_fill_time");
         }
+        // Last in the pipeline: the checksum of the bytes stored, checked first on read
+        // (docs/archive-format.md#checksums).
+        check(H5Pset_fletcher32(dcpl.get()), w, "H5Pset_fletcher32");
+        (void)allocate_early;  // raw writes need unfiltered chunks: none are made any more
     }
     return check_id(H5Dcreate2(loc, name.c_str(), ftype, space.get(), H5P_DEFAULT, dcpl.get(), H5P_DEFAULT), w,
                     "H5Dcreate2");
@@ -100,6 +115,18 @@ void create_and_write(hid_t loc, const std::string& name, hid_t ftype, hid_t mty
         H5Ldelete(loc, name.c_str(), H5P_DEFAULT);
         throw;
     }
+}
+
+void create_strings(hid_t loc, const std::string& name, const std::vector<std::string>& values, const Where& w) {
+    std::size_t size = 1;
+    for (const std::string& v : values) size = std::max(size, v.size());
+    Handle type = check_id(H5Tcopy(H5T_C_S1), w, "H5Tcopy");
+    check(H5Tset_size(type.get(), size), w, "H5Tset_size");
+    check(H5Tset_strpad(type.get(), H5T_STR_NULLPAD), w, "H5Tset_strpad");
+    check(H5Tset_cset(type.get(), H5T_CSET_UTF8), w, "H5Tset_cset");
+    std::vector<char> buf(checked_mul(values.size(), size, w), '\0');
+    for (std::size_t i = 0; i < values.size(); ++i) std::copy(values[i].begin(), values[i].end(), buf.begin() + std::ptrdiff_t(i * size));
+    create_and_write(loc, name, type.get(), type.get(), {hsize_t(values.size())}, buf.data(), false, w);
 }
 
 // A header may declare any size (chunked storage need not back it): refuse what this machine
@@ -213,7 +240,9 @@ ChunkLayout planned_layout(std::size_t rows, std::size_t joints, std::size_t com
     const auto chunk = chunk_dims({rows, joints, components}, rows * joints * components, chunked, chunk_rows);
     if (!chunk || (*chunk)[1] != joints || (*chunk)[2] != components) return l;
     l.chunk_rows = (*chunk)[0];
-    if (deflate_level >= 0 && deflate_available) l.shuffle = true, l.deflate_level = deflate_level;
+    if (split(rows * joints * components, chunked, chunk_rows) && deflate_level >= 0 && deflate_available)
+        l.shuffle = true, l.deflate_level = deflate_level;
+    l.fletcher32 = true;
     l.direct = true;
     return l;
 }
@@ -231,7 +260,7 @@ ChunkLayout layout_of(hid_t ds, std::size_t rows, std::size_t joints, const Wher
         return l;
     l.chunk_rows = chunk[0];
     const int filters = H5Pget_nfilters(dcpl.get());
-    int position = 0;  // shuffle must come before deflate
+    int position = 0;  // shuffle before deflate before fletcher32
     for (int i = 0; i < filters; ++i) {
         unsigned flags = 0, cd[8] = {};
         std::size_t ncd = 8;
@@ -240,6 +269,8 @@ ChunkLayout layout_of(hid_t ds, std::size_t rows, std::size_t joints, const Wher
             l.shuffle = true, position = 1;
         } else if (f == H5Z_FILTER_DEFLATE && position < 2 && ncd >= 1) {
             l.deflate_level = int(cd[0]), position = 2;
+        } else if (f == H5Z_FILTER_FLETCHER32 && position < 3) {
+            l.fletcher32 = true, position = 3;
         } else {
             return l;  // another filter, or another order: let HDF5 apply it
         }

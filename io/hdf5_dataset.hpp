@@ -51,9 +51,24 @@ Handle create_dataset(hid_t loc, const std::string& name, hid_t ftype, const std
 /// and no fill value written (for its rows to be written raw: io/raw_rows.hpp).
 Handle create_dataset(hid_t loc, const std::string& name, hid_t ftype, const std::vector<hsize_t>& dims, bool chunked,
                       int deflate_level, std::size_t chunk_rows, const Where& w, bool allocate_early = false);
+/// Creates a 1-D dataset of `values` as fixed-length UTF-8 strings (NUL-padded, as long as the
+/// longest, at least 1 byte) in one chunk with its checksum, and writes it; on failure the
+/// half-made dataset is unlinked again. Fixed-length, not variable-length: a variable-length
+/// string lives in HDF5's global heap, which no filter covers, so no checksum would see a
+/// damaged name. Values must hold no NUL (check_string_value refuses one).
+void create_strings(hid_t loc, const std::string& name, const std::vector<std::string>& values, const Where& w);
 /// Creates a dataset and writes it; on failure the half-made dataset is unlinked again.
 void create_and_write(hid_t loc, const std::string& name, hid_t ftype, hid_t mtype, const std::vector<hsize_t>& dims,
                       const void* data, bool compress, const Where& w);
+
+/// Reads every dataset in group `g` and its groups (links followed; at depth 0 the names in
+/// `skip` left out) whole, in slabs, so that HDF5 checks the checksum of every chunk; appends the
+/// paths (from the clip, `prefix` being g's) of those stored without one to *unchecked and counts
+/// those read into *count, when given. ArchiveError naming the dataset at the first failure.
+/// Defined in io/archive_verify.cpp.
+void read_all_datasets(hid_t g, const std::string& prefix, const Where& clip_where, int depth,
+                       const std::vector<std::string>& skip, std::vector<std::string>* unchecked = nullptr,
+                       std::size_t* count = nullptr);
 
 // ---- hostile-header limits ---------------------------------------------------------------
 

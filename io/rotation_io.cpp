@@ -180,17 +180,26 @@ RowsWriter<T> copy_clip_for_rows(ArchiveWriter& w, const ArchiveReader& from, co
         out.kind_ = RowsWriter<T>::Kind::hdf5;
         return out;
     }
-    if (!(stored.unfiltered() && stored.element_size == sizeof(T) && options.raw_writes)) {
+    // Uncompressed chunks of T (unfiltered, or with only their checksum) are made anew and
+    // written from the values read: raw where the new chunks are unfiltered, else encoded
+    // (values and checksum) on the compute threads. Anything else HDF5 copies.
+    const bool uncompressed = stored.direct && !stored.shuffle && stored.deflate_level < 0 && stored.chunk_rows > 0;
+    if (!(uncompressed && stored.element_size == sizeof(T) && options.raw_writes)) {
         w.copy_clip(from, clip, /*drop_wavelet=*/true);
         return out;  // kind none: HDF5 copied the rotations
     }
     w.copy_clip(from, clip, /*drop_wavelet=*/true, /*drop_rotations=*/true);
     out.layout_ = w.create_rotations_like(from, clip, Compression{-1}, stored.chunk_rows);
-    out.raw_ = w.raw_rows(clip, "rotations");
-    if (!out.raw_.valid())
-        throw ArchiveError(clip_where(w.dest(), clip) + ", dataset 'rotations': not allocated for raw "
-                           "writes (internal error)");
-    out.kind_ = RowsWriter<T>::Kind::raw;
+    if (out.layout_.unfiltered()) out.raw_ = w.raw_rows(clip, "rotations");
+    if (out.raw_.valid()) {
+        out.kind_ = RowsWriter<T>::Kind::raw;
+    } else if (out.layout_.direct && out.layout_.chunk_rows == std::min(stored.chunk_rows, out.layout_.rows) &&
+               out.layout_.element_size == sizeof(T)) {
+        out.kind_ = RowsWriter<T>::Kind::chunks;
+    } else {
+        throw ArchiveError(clip_where(w.dest(), clip) + ", dataset 'rotations': not made in the input's chunks "
+                           "(internal error)");
+    }
     return out;
 }
 

@@ -154,9 +154,10 @@ RowsWriter<T> create_rotations(ArchiveWriter& w, const ArchiveReader& from, cons
 
 /// Copies /clips/<clip> of `from` without its wavelet group. Its rotations, stored as `stored`
 /// says (from.rotations_layout), are copied by HDF5 (the writer returned wants no rows), unless
-/// they are unfiltered chunks of T and options.raw_writes: then they are made anew, unfiltered in
-/// the same chunks, for the caller to write raw from the values it read (cheaper than HDF5's copy
-/// of every chunk through its cache).
+/// they are uncompressed chunks of T (unfiltered, or with only a checksum) and options.raw_writes:
+/// then they are made anew, uncompressed (with their checksum) in the same chunks, for the caller
+/// to write from the values it read (cheaper than HDF5's copy of every chunk through its cache,
+/// and than reading them once more to check them before that copy).
 template <class T>
 RowsWriter<T> copy_clip_for_rows(ArchiveWriter& w, const ArchiveReader& from, const std::string& clip,
                                  const ChunkLayout& stored, StorageOptions options, std::mutex* hdf5_lock = nullptr);

@@ -9,7 +9,8 @@ through scripts/cross-test, s390x being big-endian) wrote from tests/data/portab
 an import, a decomposition, a feature table and a compressed clip (COMMANDS). The check runs the
 qlift under test (native, or the emulated one of a cross build) on the same input and requires,
 through h5py (HDF5's own reader, no qlift code):
-  1. every dataset and attribute it writes bitwise equal (dtype, shape, bytes) to every CPU's file;
+  1. every dataset and attribute it writes bitwise equal (dtype, shape, bytes; strings as their
+     text, stored fixed- or variable-length) to every CPU's file;
   2. the other way round: it reads every CPU's files (decompose of their import, decompress of
      their compressed clip) to bitwise what it computes from its own.
 The transforms run with --arch scalar: the reference is the same arithmetic everywhere (no
@@ -71,8 +72,11 @@ def contents(path):
 
     def value(v):
         a = np.asarray(v)
-        if a.dtype.kind == "O":  # variable-length strings
-            return ("str", a.shape, repr(a.tolist()).encode())
+        if a.dtype.kind in "OS":  # strings, variable- or fixed-length: compared as their text
+            # (datasets of strings are stored fixed-length since they carry checksums, older
+            # files hold them variable-length: docs/archive-format.md#checksums)
+            text = [x.decode() if isinstance(x, bytes) else x for x in a.ravel().tolist()]
+            return ("str", a.shape, repr(text).encode())
         # little-endian bytes of the values, whatever the file's or the host's order
         return (a.dtype.newbyteorder("<").str, a.shape, a.astype(a.dtype.newbyteorder("<")).tobytes())
 
