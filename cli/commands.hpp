@@ -62,6 +62,7 @@ RegisteredCommand add_features_command(CLI::App& app);
 RegisteredCommand add_compress_command(CLI::App& app);
 RegisteredCommand add_decompress_command(CLI::App& app);
 RegisteredCommand add_repack_command(CLI::App& app);
+RegisteredCommand add_verify_command(CLI::App& app);
 
 struct ImportArgs {
     std::vector<std::string> paths;  ///< BVH files and folders, then the output archive

@@ -60,7 +60,7 @@ int main(int argc, char** argv) {
                                           add_export_command(app),
                                           add_resample_command(app),    add_features_command(app),
                                           add_compress_command(app),    add_decompress_command(app),
-                                          add_repack_command(app)};
+                                          add_repack_command(app),      add_verify_command(app)};
 
     // Usage errors: one line, status kUsageStatus; --help (CLI11's "errors" of status 0) prints help.
     auto usage_error = [&](const std::string& what) {
@@ -104,10 +104,10 @@ int main(int argc, char** argv) {
     // Under an MPI launcher (mpirun -np N, srun) of more than one rank, every command that writes
     // runs sharded (README "On a cluster"): joined here, before any work. Rank 0 prints the
     // summary and the error line (every rank throws the same one); the others print only the
-    // files import skips. info and repack run on rank 0 alone.
+    // files import skips. info, repack and verify run on rank 0 alone.
     {
         const std::string name = chosen->cmd->get_name();
-        if (name == "info" || name == "repack") {
+        if (name == "info" || name == "repack" || name == "verify") {
             if (qlift::Cluster::from_environment().rank() != 0) return 0;
         } else {
             try {

@@ -79,6 +79,17 @@ public:
                                 std::vector<std::size_t>* shape = nullptr) const;
     std::vector<std::string> strings(const std::string& clip, const std::string& name) const;
 
+    /// What verify() found of a clip.
+    struct Verified {
+        std::size_t datasets = 0;                ///< datasets read whole
+        std::vector<std::string> no_checksum;    ///< those stored without a checksum (paths inside the clip)
+    };
+    /// Checks the clip's schema (as info() does) and reads every dataset of it whole, so that the
+    /// checksum of every stored chunk is checked (docs/archive-format.md#checksums), and decodes a
+    /// compressed clip's stream. FileError naming the file, the clip and the dataset at the first
+    /// failure (a damaged chunk: "checksum mismatch: ...").
+    Verified verify(const std::string& clip) const;
+
     struct Impl;
 
 private:

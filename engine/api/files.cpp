@@ -126,6 +126,13 @@ std::vector<std::string> Archive::strings(const std::string& clip, const std::st
     return api::translated([&] { return impl_->reader.read_strings(clip, name); });
 }
 
+Archive::Verified Archive::verify(const std::string& clip) const {
+    return api::translated([&] {
+        io::ArchiveReader::ClipChecksums c = impl_->reader.verify(clip);
+        return Verified{c.datasets, std::move(c.unchecked)};
+    });
+}
+
 // ---- writing archives ---------------------------------------------------------------------
 
 struct ArchiveOutput::Impl {

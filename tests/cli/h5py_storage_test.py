@@ -45,6 +45,10 @@ def read_all(path):
         def visit(name, obj):
             if isinstance(obj, h5py.Dataset):
                 out[name] = (obj[...], obj.compression, obj.compression_opts, obj.shuffle)
+                # Every dataset qlift writes carries HDF5's Fletcher-32 checksum, the chunks qlift
+                # encodes itself included (h5py's read above checked each of them).
+                if not obj.fletcher32:
+                    fail(f"{path}: {name} has no Fletcher-32 checksum")
         f.visititems(visit)
     if not out:
         fail(f"{path}: no datasets")
@@ -105,7 +109,7 @@ def main():
         if np.max(angle) > 1e-9:
             fail("reconstruct does not give the imported rotations back")
 
-        # A compressed archive: the stream is an unfiltered uint8 dataset h5py reads as it is, with
+        # A compressed archive: the stream is a uint8 dataset (no filter but the checksum) h5py reads as it is, with
         # the attributes that describe it; the clip's other datasets stay.
         run(qlift, "compress", p("none.h5"), p("c.h5"), "--precision", "0.01")
         expect_storage(p("c.h5"), "clips/cmu_131_03/compressed", None, None)
@@ -124,7 +128,32 @@ def main():
                 got = got.decode() if isinstance(got, bytes) else got
                 if got != v:
                     fail(f"compressed: attribute {k} is {got!r}, expected {v!r}")
-    print("h5py_storage_test: every output read by h5py with HDF5's own filters")
+        # A flipped byte in a chunk qlift encoded itself (import writes its rotations as encoded
+        # chunks) makes h5py's read fail: HDF5 checks the checksum qlift appended; h5dump too.
+        for name in ["none", "deflate"]:
+            damaged = p(f"{name}-damaged.h5")
+            with open(p(f"{name}.h5"), "rb") as src, open(damaged, "wb") as dst:
+                dst.write(src.read())
+            with h5py.File(damaged, "r") as f:
+                info = f[rot].id.get_chunk_info(0)
+                offset, size = info.byte_offset, info.size
+            if subprocess.run(["h5dump", "-d", "/" + rot, damaged], capture_output=True).returncode != 0:
+                fail(f"h5dump does not read {name}'s rotations")
+            with open(damaged, "r+b") as f:
+                f.seek(offset + size // 2)
+                b = f.read(1)
+                f.seek(offset + size // 2)
+                f.write(bytes([b[0] ^ 0x04]))
+            try:
+                with h5py.File(damaged, "r") as f:
+                    f[rot][...]
+                fail(f"{name}: h5py read a damaged chunk without an error")
+            except OSError as e:
+                if "letcher" not in str(e) and "filter" not in str(e).lower():
+                    fail(f"{name}: h5py's error does not name the checksum: {e}")
+            if subprocess.run(["h5dump", "-d", "/" + rot, damaged], capture_output=True).returncode == 0:
+                fail(f"h5dump read {name}'s damaged chunk without an error")
+    print("h5py_storage_test: every output read by h5py with HDF5's own filters, every checksum checked")
 
 
 if __name__ == "__main__":
