@@ -309,6 +309,11 @@ public:
     // chunks, raw_rows + write_raw_rows) are what io::RowsWriter (io/rotation_io.hpp) chooses
     // among from the layout it creates; the jobs use those writers.
 
+    /// Checksums off: the rotations, wavelet and rows datasets created from now on are stored
+    /// without their Fletcher-32 checksum (unfiltered ones then take the raw path), as archives
+    /// were before checksums. For tests and benchmarks of that path only: qlift itself always
+    /// writes checksums (docs/archive-format.md#checksums).
+    void set_checksums(bool on) noexcept;
     /// With raw allocation on, the unfiltered rotations and wavelet datasets created from now on
     /// (create_rotations_like, create_wavelet) have all their chunks allocated at creation, so
     /// that raw_rows() can say where their rows go.

@@ -3,6 +3,7 @@
 
 #include "io/archive_reader_impl.hpp"
 
+#include "io/fletcher32.hpp"
 #include "io/hdf5_dataset.hpp"
 
 #include <algorithm>
@@ -18,16 +19,45 @@ constexpr std::size_t kSlabBytes = std::size_t{16} << 20;
 /// Groups nested deeper than this inside a clip are refused (a soft link may loop back).
 constexpr int kMaxDepth = 32;
 
-bool has_fletcher32(hid_t dcpl) {
-    if (H5Pget_layout(dcpl) != H5D_CHUNKED) return false;
+/// The place of the Fletcher-32 filter in a chunked dataset's pipeline, or -1.
+int fletcher32_index(hid_t dcpl) {
+    if (H5Pget_layout(dcpl) != H5D_CHUNKED) return -1;
     const int n = H5Pget_nfilters(dcpl);
     for (int i = 0; i < n; ++i) {
         unsigned flags = 0, cd[8] = {};
         std::size_t ncd = 8;
-        if (H5Pget_filter2(dcpl, unsigned(i), &flags, &ncd, cd, 0, nullptr, nullptr) == H5Z_FILTER_FLETCHER32)
-            return true;
+        if (H5Pget_filter2(dcpl, unsigned(i), &flags, &ncd, cd, 0, nullptr, nullptr) == H5Z_FILTER_FLETCHER32) return i;
     }
-    return false;
+    return -1;
+}
+bool has_fletcher32(hid_t dcpl) { return fletcher32_index(dcpl) >= 0; }
+
+/// With Fletcher-32 last in the pipeline, its checksum covers the stored bytes: every stored
+/// chunk read as it is (H5Dread_chunk, no inflating) and its checksum checked is the check
+/// HDF5's read would make, at a fraction of the cost. False if the checksum is not last (then
+/// the dataset is read through HDF5).
+bool check_stored_chunks(hid_t ds, hid_t dcpl, const Where& w) {
+    const int f = fletcher32_index(dcpl);
+    if (f < 0 || f + 1 != H5Pget_nfilters(dcpl)) return false;
+    Handle space = check_id(H5Dget_space(ds), w, "H5Dget_space");
+    hsize_t n = 0;
+    check(H5Dget_num_chunks(ds, space.get(), &n), w, "H5Dget_num_chunks");
+    std::vector<unsigned char> buf;
+    std::vector<hsize_t> offset(std::size_t(std::max(1, H5Sget_simple_extent_ndims(space.get()))));
+    for (hsize_t i = 0; i < n; ++i) {
+        unsigned mask = 0;
+        haddr_t addr = HADDR_UNDEF;
+        hsize_t size = 0;
+        check(H5Dget_chunk_info(ds, space.get(), i, offset.data(), &mask, &addr, &size), w, "H5Dget_chunk_info");
+        if (mask & (1u << f)) continue;  // stored without its checksum (HDF5 skipped the filter)
+        buf.resize(std::size_t(size));
+        std::uint32_t read_mask = 0;
+        check(H5Dread_chunk(ds, H5P_DEFAULT, offset.data(), &read_mask, buf.data()), w, "H5Dread_chunk");
+        if (!chunk_checksum_ok(buf.data(), buf.size()))
+            fail(w, "checksum mismatch: the stored data is damaged (the chunk at " + num(offset[0]) +
+                        " along the first dimension fails its Fletcher-32 checksum)");
+    }
+    return true;
 }
 
 /// Reads the dataset whole, slab by slab along its first dimension, in its own type (no
@@ -85,7 +115,7 @@ void read_all_datasets(hid_t g, const std::string& prefix, const Where& clip_whe
         } else if (kind == H5I_DATASET) {
             Handle dcpl = check_id(H5Dget_create_plist(obj.get()), w, "H5Dget_create_plist");
             if (unchecked && !has_fletcher32(dcpl.get())) unchecked->push_back(path);
-            read_whole(obj.get(), dcpl.get(), w);
+            if (!check_stored_chunks(obj.get(), dcpl.get(), w)) read_whole(obj.get(), dcpl.get(), w);
             if (count) ++*count;
         }
     }

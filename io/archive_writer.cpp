@@ -188,6 +188,7 @@ struct ArchiveWriter::Impl {
     int writeback_fd = -1;        ///< the temporary, read-only, for write-behind (wrote())
     std::size_t unsynced = 0;     ///< bytes of values written since the last write-behind
     bool raw_allocation = false;  ///< set_raw_allocation
+    bool checksums = true;        ///< set_checksums
     bool version_2 = false;       ///< format_version set to 2 (a compressed clip written)
     std::size_t decode_block_frames = 0;  ///< set_decode_block_frames
     bool deflate_available = false;  ///< H5Zfilter_avail(H5Z_FILTER_DEFLATE), asked once, for planned_rows_layout
@@ -315,13 +316,13 @@ ChunkLayout ArchiveWriter::create_rotations_like(const ArchiveReader& from, cons
         const std::size_t rows = c->reader->info().frames, joints = c->reader->info().joints;
         Handle g = m.clip_group(clip);
         Handle ds = create_dataset(g.get(), "rotations", file_type(c->info.precision), {rows, joints, 4}, true,
-                                   cz.deflate_level, chunk_rows, w, m.raw_allocation);
+                                   cz.deflate_level, chunk_rows, w, m.raw_allocation, m.checksums);
         return layout_of(ds.get(), rows, joints, w);
     }
     const QuatDataset src = r.open_rotations(src_clip.get(), clip);
     Handle g = m.clip_group(clip);
     Handle ds = create_dataset(g.get(), "rotations", file_type(src.precision), {src.rows, src.joints, 4}, true,
-                               cz.deflate_level, chunk_rows, w, m.raw_allocation);
+                               cz.deflate_level, chunk_rows, w, m.raw_allocation, m.checksums);
     try {
         Handle plist = check_id(H5Dget_create_plist(src.ds.get()), w, "H5Dget_create_plist");
         unsigned attr_order = 0;
@@ -575,7 +576,7 @@ void ArchiveWriter::write_rotations(const std::string& clip, const QuatArray<T>&
     check_quats(q, w, "frames");
     Handle g = impl_->clip_group(clip);
     Handle ds = create_dataset(g.get(), "rotations", file_type(p), {q.frames, q.joints, 4}, true,
-                               impl_->quats.deflate_level, 0, w);
+                               impl_->quats.deflate_level, 0, w, false, impl_->checksums);
     try {
         check(H5Dwrite(ds.get(), native_type<T>(), H5S_ALL, H5S_ALL, H5P_DEFAULT, q.data.data()), w, "H5Dwrite");
     } catch (...) {
@@ -629,13 +630,13 @@ void ArchiveWriter::create_rows_dataset(const std::string& clip, const std::stri
     if (shape.empty()) fail(w, "expected at least one dimension");
     Handle g = impl_->clip_group(clip);
     const std::vector<hsize_t> dims(shape.begin(), shape.end());
-    create_dataset(g.get(), name, file_type(p), dims, true, impl_->rows_deflate_level(name), 0, w);
+    create_dataset(g.get(), name, file_type(p), dims, true, impl_->rows_deflate_level(name), 0, w, false, impl_->checksums);
 }
 
 ChunkLayout ArchiveWriter::planned_rows_layout(const std::string& name, std::size_t rows, std::size_t joints,
                                                std::size_t components, Precision p) const noexcept {
     return planned_layout(rows, joints, components, p == Precision::f64 ? 8 : 4, true, impl_->rows_deflate_level(name), 0,
-                          impl_->deflate_available);
+                          impl_->deflate_available, impl_->checksums);
 }
 
 template <class T>
@@ -696,7 +697,8 @@ void ArchiveWriter::create_wavelet(const std::string& clip, const WaveletMeta& m
             const int part = j > meta.levels ? 0 : j;  // detail_1 ... detail_<levels>, then coarse
             const std::string name = wavelet_part_name(part);
             create_dataset(wgrp.get(), name, file_type(p), {wavelet_part_rows(meta.frames, meta.levels, part), joints, 4},
-                           true, m.quats.deflate_level, 0, m.where(clip).in("wavelet/" + name), m.raw_allocation);
+                           true, m.quats.deflate_level, 0, m.where(clip).in("wavelet/" + name), m.raw_allocation,
+                           m.checksums);
         }
     } catch (...) {
         wgrp.reset();
@@ -750,6 +752,7 @@ void ArchiveWriter::write_wavelet(const std::string& clip, const WaveletArrays<T
 }
 
 void ArchiveWriter::set_raw_allocation(bool on) noexcept { impl_->raw_allocation = on; }
+void ArchiveWriter::set_checksums(bool on) noexcept { impl_->checksums = on; }
 
 RawRows ArchiveWriter::raw_rows(const std::string& clip, const std::string& name) {
     SilenceErrors quiet;

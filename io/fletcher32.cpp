@@ -5,16 +5,24 @@ namespace qlift::io {
 std::uint32_t fletcher32(const unsigned char* data, std::size_t size) noexcept {
     std::size_t words = size / 2;
     std::uint32_t sum1 = 0, sum2 = 0;
-    // 360 words keep both sums below 2^32 before they are folded (HDF5 folds at the same points;
-    // the folded result is the same wherever the folds fall, as long as nothing overflows).
+    // HDF5 adds 360 words at a time to both 32-bit sums, then folds each ((x & 0xffff) +
+    // (x >> 16)). Over a block of n words w_0 .. w_{n-1}, sum1 grows by S1 = sum of w_i and sum2
+    // by n * sum1 + S2 with S2 = sum of (n - i) w_i: modulo 2^32, which is how HDF5's uint32 sums
+    // add too, these are the values HDF5 reaches word by word, folded at the same points, so the
+    // result is HDF5's bit for bit; written so, the block's loop has no dependency from word to
+    // word and the compiler vectorizes it.
     while (words > 0) {
-        std::size_t n = words > 360 ? 360 : words;
+        const std::uint32_t n = words > 360 ? 360 : std::uint32_t(words);
         words -= n;
-        do {
-            sum1 += (std::uint32_t(data[0]) << 8) | std::uint32_t(data[1]);
-            sum2 += sum1;
-            data += 2;
-        } while (--n);
+        std::uint32_t s1 = 0, s2 = 0;
+        for (std::uint32_t i = 0; i < n; ++i) {
+            const std::uint32_t w = (std::uint32_t(data[2 * i]) << 8) | std::uint32_t(data[2 * i + 1]);
+            s1 += w;
+            s2 += (n - i) * w;
+        }
+        data += 2 * std::size_t(n);
+        sum2 += n * sum1 + s2;
+        sum1 += s1;
         sum1 = (sum1 & 0xffff) + (sum1 >> 16);
         sum2 = (sum2 & 0xffff) + (sum2 >> 16);
     }

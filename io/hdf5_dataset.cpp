@@ -48,9 +48,10 @@ bool split(std::size_t count, bool chunked, std::size_t chunk_rows) {
 }
 
 std::optional<std::vector<hsize_t>> chunk_dims(const std::vector<hsize_t>& dims, std::size_t count, bool chunked,
-                                               std::size_t chunk_rows) {
+                                               std::size_t chunk_rows, bool checksum) {
     if (dims.empty()) return std::nullopt;
     if (!split(count, chunked, chunk_rows)) {
+        if (!checksum) return std::nullopt;  // contiguous, as before checksums
         std::vector<hsize_t> whole(dims);
         for (hsize_t& d : whole) d = std::max<hsize_t>(d, 1);  // a chunk dimension is at least 1
         return whole;
@@ -69,24 +70,28 @@ Handle create_dataset(hid_t loc, const std::string& name, hid_t ftype, const std
 }
 
 Handle create_dataset(hid_t loc, const std::string& name, hid_t ftype, const std::vector<hsize_t>& dims, bool chunked,
-                      int deflate_level, std::size_t chunk_rows, const Where& w, bool allocate_early) {
+                      int deflate_level, std::size_t chunk_rows, const Where& w, bool allocate_early, bool checksum) {
     if (link_exists(loc, name, w)) fail(w, "already exists");
     Handle space = dims.empty() ? check_id(H5Screate(H5S_SCALAR), w, "H5Screate")
                                 : check_id(H5Screate_simple(static_cast<int>(dims.size()), dims.data(), nullptr),
                                            w, "H5Screate_simple");
     Handle dcpl = check_id(H5Pcreate(H5P_DATASET_CREATE), w, "H5Pcreate(dataset create)");
     const std::size_t count = element_count(dims, w);
-    if (const auto chunk = chunk_dims(dims, count, chunked, chunk_rows)) {
+    if (const auto chunk = chunk_dims(dims, count, chunked, chunk_rows, checksum)) {
         check(H5Pset_chunk(dcpl.get(), static_cast<int>(chunk->size()), chunk->data()), w, "H5Pset_chunk");
         const bool deflate = split(count, chunked, chunk_rows) && deflate_level >= 0 && check_tri(H5Zfilter_avail(H5Z_FILTER_DEFLATE), w, "H5Zfilter_avail");
         if (deflate) {
             check(H5Pset_shuffle(dcpl.get()), w, "H5Pset_shuffle");
             check(H5Pset_deflate(dcpl.get(), unsigned(deflate_level)), w, "H5Pset_deflate");
         }
-        // Last in the pipeline: the checksum of the bytes stored, checked first on read
-        // (docs/archive-format.md#checksums).
-        check(H5Pset_fletcher32(dcpl.get()), w, "H5Pset_fletcher32");
-        (void)allocate_early;  // raw writes need unfiltered chunks: none are made any more
+        if (checksum) {
+            // Last in the pipeline: the checksum of the bytes stored, checked first on read
+            // (docs/archive-format.md#checksums).
+            check(H5Pset_fletcher32(dcpl.get()), w, "H5Pset_fletcher32");
+        } else if (!deflate && allocate_early) {
+            check(H5Pset_alloc_time(dcpl.get(), H5D_ALLOC_TIME_EARLY), w, "H5Pset_alloc_time");
+            check(H5Pset_fill_time(dcpl.get(), H5D_FILL_TIME_NEVER), w, "H5Pset_fill_time");
+        }
     }
     return check_id(H5Dcreate2(loc, name.c_str(), ftype, space.get(), H5P_DEFAULT, dcpl.get(), H5P_DEFAULT), w,
                     "H5Dcreate2");
@@ -234,15 +239,17 @@ void write_rows_raw(hid_t ds, std::size_t first, std::size_t rows, hid_t mem_typ
 }
 
 ChunkLayout planned_layout(std::size_t rows, std::size_t joints, std::size_t components, std::size_t value_size,
-                           bool chunked, int deflate_level, std::size_t chunk_rows, bool deflate_available) {
+                           bool chunked, int deflate_level, std::size_t chunk_rows, bool deflate_available,
+                           bool checksum) {
     ChunkLayout l;
     l.rows = rows, l.joints = joints, l.components = components, l.element_size = value_size;
-    const auto chunk = chunk_dims({rows, joints, components}, rows * joints * components, chunked, chunk_rows);
+    const auto chunk = chunk_dims({rows, joints, components}, rows * joints * components, chunked, chunk_rows,
+                                  checksum);
     if (!chunk || (*chunk)[1] != joints || (*chunk)[2] != components) return l;
     l.chunk_rows = (*chunk)[0];
     if (split(rows * joints * components, chunked, chunk_rows) && deflate_level >= 0 && deflate_available)
         l.shuffle = true, l.deflate_level = deflate_level;
-    l.fletcher32 = true;
+    l.fletcher32 = checksum;
     l.direct = true;
     return l;
 }

@@ -47,10 +47,14 @@ Handle create_dataset(hid_t loc, const std::string& name, hid_t ftype, const std
                       bool compress, const Where& w);
 /// Creates a dataset, chunked when `chunked` and large (chunk_rows rows per chunk, 0: about
 /// kChunkTargetElements values), shuffled and deflated at deflate_level when that is >= 0.
-/// With allocate_early, an unfiltered chunked dataset has all its chunks allocated at creation
-/// and no fill value written (for its rows to be written raw: io/raw_rows.hpp).
+/// With `checksum` (the default: docs/archive-format.md#checksums) the dataset carries HDF5's
+/// Fletcher-32, last in its filters, and is chunked even when small (one chunk of its shape).
+/// Without it, and with allocate_early, an unfiltered chunked dataset has all its chunks
+/// allocated at creation and no fill value written (for its rows to be written raw:
+/// io/raw_rows.hpp).
 Handle create_dataset(hid_t loc, const std::string& name, hid_t ftype, const std::vector<hsize_t>& dims, bool chunked,
-                      int deflate_level, std::size_t chunk_rows, const Where& w, bool allocate_early = false);
+                      int deflate_level, std::size_t chunk_rows, const Where& w, bool allocate_early = false,
+                      bool checksum = true);
 /// Creates a 1-D dataset of `values` as fixed-length UTF-8 strings (NUL-padded, as long as the
 /// longest, at least 1 byte) in one chunk with its checksum, and writes it; on failure the
 /// half-made dataset is unlinked again. Fixed-length, not variable-length: a variable-length
@@ -163,7 +167,8 @@ ChunkLayout layout_of(hid_t ds, std::size_t rows, std::size_t joints, const Wher
 /// chunks encoded on other threads meanwhile). No HDF5 call: `deflate_available` is what
 /// H5Zfilter_avail(H5Z_FILTER_DEFLATE) said, asked beforehand on the HDF5 thread.
 ChunkLayout planned_layout(std::size_t rows, std::size_t joints, std::size_t components, std::size_t value_size,
-                           bool chunked, int deflate_level, std::size_t chunk_rows, bool deflate_available);
+                           bool chunked, int deflate_level, std::size_t chunk_rows, bool deflate_available,
+                           bool checksum = true);
 
 /// The file offsets of the chunks of an unfiltered chunked dataset laid out as `l`, in row order
 /// (chunk i holds rows [i * chunk_rows, (i + 1) * chunk_rows)), for raw reads and writes

@@ -749,7 +749,7 @@ TEST_F(Cli, UsageErrorsSayWhatIsExpected) {
              {"features " + a + " " + path("f.csv").string() + " --clip louise --clip louise", "--clip louise: given twice"},
              {"export " + a + " " + path("x").string() + " --clip louise --clip louise", "--clip louise: given twice"},
              {"decompose " + a + " " + o, "--levels is required"},
-             {"denose " + a + " " + o, "unknown command 'denose'; expected import, info, decompose, reconstruct, denoise, edit, export, resample, features, compress, decompress or repack"},
+             {"denose " + a + " " + o, "unknown command 'denose'; expected import, info, decompose, reconstruct, denoise, edit, export, resample, features, compress, decompress, repack or verify"},
              {"denoise " + a + " " + o + " --levels 2 --zero 1 --frobnicate", "--frobnicate"},
          }) {
         const Result r = qlift(c.args);
@@ -757,7 +757,7 @@ TEST_F(Cli, UsageErrorsSayWhatIsExpected) {
         EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
         EXPECT_EQ(r.err.rfind("qlift: error: ", 0), 0u) << r.err;
         EXPECT_NE(r.err.find(c.expected), std::string::npos) << "missing '" << c.expected << "' in: " << r.err;
-        EXPECT_LT(r.err.size(), 200u) << r.err;
+        EXPECT_LT(r.err.size(), 220u) << r.err;  // the longest: the unknown command, with the 13 there are
         EXPECT_EQ(strays({"louise.h5"}), std::vector<std::string>{}) << c.args;
     }
     // --help is not an error.

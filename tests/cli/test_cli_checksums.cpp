@@ -91,11 +91,20 @@ std::size_t error_lines(const std::string& s) {
 class Checksums : public CliFixture {
 protected:
     // The archives of every kind of dataset: rotations unfiltered and deflated, translations and
-    // the skeleton datasets (import), wavelet bands (decompose), a codec stream (compress).
+    // the skeleton datasets (import), wavelet bands (decompose), a codec stream (compress). Two
+    // clips, 'louise' (damaged) and 'other' (not), each the 16-frame capture, which keeps the test
+    // short; the deflated archive's 'louise' is the whole capture (a clip that small is not split
+    // into chunks, so not deflated).
     void make_archives() {
-        const std::string bvh = "'" + kData + "/louise.bvh' '" + kData + "/cmu_131_03.bvh'";
-        ASSERT_EQ(qlift("import " + bvh + " '" + path("none.h5").string() + "'").status, 0);
-        ASSERT_EQ(qlift("import " + bvh + " '" + path("deflate.h5").string() + "' --compression deflate").status, 0);
+        const fs::path small = path("small"), big = path("big");
+        fs::create_directories(small), fs::create_directories(big);
+        const fs::path short_clip = fs::path(kData) / "portable" / "louise_16.bvh";
+        fs::create_symlink(short_clip, small / "louise.bvh");
+        fs::create_symlink(short_clip, small / "other.bvh");
+        fs::create_symlink(fs::path(kData) / "louise.bvh", big / "louise.bvh");
+        fs::create_symlink(short_clip, big / "other.bvh");
+        ASSERT_EQ(qlift("import '" + small.string() + "' '" + path("none.h5").string() + "'").status, 0);
+        ASSERT_EQ(qlift("import '" + big.string() + "' '" + path("deflate.h5").string() + "' --compression deflate").status, 0);
         ASSERT_EQ(qlift("decompose '" + path("none.h5").string() + "' '" + path("wavelet.h5").string() + "' --levels 2").status, 0);
         ASSERT_EQ(qlift("compress '" + path("none.h5").string() + "' '" + path("codec.h5").string() + "' --precision 0.05").status, 0);
     }
@@ -206,6 +215,8 @@ TEST_F(Checksums, AFlippedByteInAnyDatasetIsOneLineNamingIt) {
         // carried into the output by HDF5's copy, which does not check checksums
         {"none.h5", "joint_names", "denoise"},      {"wavelet.h5", "offsets", "reconstruct"},
     };
+    EXPECT_EQ(qlift::io::ArchiveReader(path("deflate.h5")).rotations_layout("louise").deflate_level, 1)
+        << "the deflated case must have deflated chunks";
     for (const char* a : {"none.h5", "deflate.h5", "wavelet.h5", "codec.h5"}) {
         const CliResult ok = qlift("verify '" + path(a).string() + "' --require-checksums");
         EXPECT_EQ(ok.status, 0) << a << ": " << ok.out << ok.err;
@@ -225,7 +236,7 @@ TEST_F(Checksums, AFlippedByteInAnyDatasetIsOneLineNamingIt) {
         EXPECT_EQ(v.status, 1) << v.out << v.err;
         const std::string named = damaged.string() + ": clip 'louise', dataset '" + c.dataset + "': checksum mismatch";
         EXPECT_NE(v.out.find("FAILED       " + named), std::string::npos) << v.out;
-        EXPECT_NE(v.out.find("ok           " + damaged.string() + ": clip cmu_131_03"), std::string::npos) << v.out;
+        EXPECT_NE(v.out.find("ok           " + damaged.string() + ": clip other"), std::string::npos) << v.out;
 
         const fs::path out = path("out");
         const CliResult r = qlift(std::string(c.reader) + " '" + damaged.string() + "' '" + out.string() + "'");

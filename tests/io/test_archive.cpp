@@ -199,12 +199,22 @@ std::vector<V> raw_read(hid_t loc, const std::string& name, hid_t mem) {
     return v;
 }
 
-std::vector<std::string> raw_read_strings(hid_t loc, const std::string& name, bool* vlen_utf8) {
+// Strings as qlift stores them: fixed-length UTF-8, NUL-padded (docs/archive-format.md#checksums).
+std::vector<std::string> raw_read_strings(hid_t loc, const std::string& name, bool* fixed_utf8) {
     Handle d(H5Dopen2(loc, name.c_str(), H5P_DEFAULT));
     Handle t(H5Dget_type(d.get()));
-    *vlen_utf8 = H5Tis_variable_str(t.get()) > 0 && H5Tget_cset(t.get()) == H5T_CSET_UTF8;
+    *fixed_utf8 = H5Tis_variable_str(t.get()) == 0 && H5Tget_cset(t.get()) == H5T_CSET_UTF8 &&
+                  H5Tget_strpad(t.get()) == H5T_STR_NULLPAD;
     Handle s(H5Dget_space(d.get()));
     const auto n = static_cast<std::size_t>(H5Sget_simple_extent_npoints(s.get()));
+    if (*fixed_utf8) {
+        const std::size_t size = H5Tget_size(t.get());
+        std::string buf(n * size, '\0');
+        std::vector<std::string> out;
+        if (n > 0 && H5Dread(d.get(), t.get(), H5S_ALL, H5S_ALL, H5P_DEFAULT, buf.data()) >= 0)
+            for (std::size_t i = 0; i < n; ++i) out.push_back(buf.substr(i * size, size).c_str());
+        return out;
+    }
     Handle mem(H5Tcopy(H5T_C_S1));
     H5Tset_size(mem.get(), H5T_VARIABLE);
     H5Tset_cset(mem.get(), H5T_CSET_UTF8);
@@ -396,10 +406,11 @@ TEST(ArchiveRoundTrip, LargeDatasetsAreChunkedAndCompressedSmallOnesAreNot) {
     EXPECT_EQ(chunk[1], 60u);
     EXPECT_EQ(chunk[2], 4u);
     EXPECT_EQ(chunk[0], 192u);
-    // Rotations are stored unfiltered by default (io/compression.hpp); translations-like
-    // datasets keep shuffle + deflate 1.
-    EXPECT_EQ(H5Pget_nfilters(dcpl.get()), 0);
-    bool deflate = false, shuffle = false;
+    // Rotations are stored uncompressed by default (io/compression.hpp), with only their
+    // Fletcher-32 checksum (docs/archive-format.md#checksums); translations-like datasets keep
+    // shuffle + deflate 1.
+    EXPECT_EQ(H5Pget_nfilters(dcpl.get()), 1);
+    bool deflate = false, shuffle = false, fletcher32 = false;
     for (int i = 0; i < H5Pget_nfilters(dcpl.get()); ++i) {
         unsigned flags = 0, cd[4] = {};
         size_t ncd = 4;
@@ -409,13 +420,25 @@ TEST(ArchiveRoundTrip, LargeDatasetsAreChunkedAndCompressedSmallOnesAreNot) {
             EXPECT_EQ(cd[0], 1u) << "deflate level";
         }
         if (id == H5Z_FILTER_SHUFFLE) shuffle = true;
+        if (id == H5Z_FILTER_FLETCHER32) fletcher32 = true;
     }
     EXPECT_FALSE(deflate);
     EXPECT_FALSE(shuffle);
+    EXPECT_TRUE(fletcher32);
 
+    // A small dataset is one chunk of its own shape, not split nor compressed, checksummed.
     Handle walk(H5Dopen2(f.get(), "/clips/walk/rotations", H5P_DEFAULT));
     Handle dcpl2(H5Dget_create_plist(walk.get()));
-    EXPECT_EQ(H5Pget_layout(dcpl2.get()), H5D_CONTIGUOUS);
+    EXPECT_EQ(H5Pget_layout(dcpl2.get()), H5D_CHUNKED);
+    hsize_t chunk2[3] = {};
+    ASSERT_EQ(H5Pget_chunk(dcpl2.get(), 3, chunk2), 3);
+    EXPECT_EQ(chunk2[0], 7u);
+    EXPECT_EQ(chunk2[1], 3u);
+    EXPECT_EQ(chunk2[2], 4u);
+    ASSERT_EQ(H5Pget_nfilters(dcpl2.get()), 1);
+    unsigned flags = 0, cd[4] = {};
+    size_t ncd = 4;
+    EXPECT_EQ(H5Pget_filter2(dcpl2.get(), 0, &flags, &ncd, cd, 0, nullptr, nullptr), H5Z_FILTER_FLETCHER32);
 }
 
 TEST(ArchiveRoundTrip, LongClipChunksCoverJointsAndComponents) {

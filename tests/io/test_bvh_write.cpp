@@ -1101,7 +1101,7 @@ TEST(ArchiveGenericRead, DatasetsStringsShapesAndErrors) {
     EXPECT_EQ(message([&] { (void)in.read_dataset<std::int32_t>("c", "reals"); }),
               file + ": clip 'c', dataset 'reals': expected integers (to read as int32), found float64");
     EXPECT_EQ(message([&] { (void)in.read_dataset<double>("c", "names"); }),
-              file + ": clip 'c', dataset 'names': expected numbers (to read as float64), found variable-length string");
+              file + ": clip 'c', dataset 'names': expected numbers (to read as float64), found fixed-length string");
     EXPECT_EQ(message([&] { (void)in.read_strings("c", "ints"); }),
               file + ": clip 'c', dataset 'ints': expected strings, found int32");
     EXPECT_EQ(message([&] { (void)in.read_dataset<double>("c", "a/b"); }).find(file + ": clip 'c', dataset 'a/b': "),

@@ -118,7 +118,7 @@ TEST(DirectChunks, PlannedLayoutIsTheCreatedOne) {
     std::uniform_real_distribution<double> value(-100, 100);
     struct Case {
         std::size_t frames, joints;
-        bool rotations_chunked, translations_chunked;  // 4096 values or more
+        bool rotations_chunked, translations_chunked;  // split into chunks: 4096 values or more
     };
     for (const Case k : {Case{5000, 7, true, true}, Case{2998, 18, true, true}, Case{70, 16, true, false},
                          Case{10, 3, false, false}, Case{1, 1, false, false}})
@@ -138,16 +138,20 @@ TEST(DirectChunks, PlannedLayoutIsTheCreatedOne) {
                     w.create_clip("c", 100);
                     const ChunkLayout lr = w.planned_rows_layout("rotations", k.frames, k.joints, 4, p);
                     const ChunkLayout lt = w.planned_rows_layout("translations", k.frames, k.joints, 3, Precision::f64);
-                    ASSERT_EQ(lr.direct, k.rotations_chunked);
-                    ASSERT_EQ(lt.direct, k.translations_chunked);
-                    if (lr.direct) {
-                        EXPECT_EQ(lr.deflate_level, level);
-                        EXPECT_EQ(lr.shuffle, level >= 0);
+                    // Every dataset is chunked, for its checksum; a small one is one chunk, not
+                    // compressed (docs/archive-format.md#checksums).
+                    ASSERT_TRUE(lr.direct);
+                    ASSERT_TRUE(lt.direct);
+                    EXPECT_TRUE(lr.fletcher32);
+                    EXPECT_TRUE(lt.fletcher32);
+                    if (!k.rotations_chunked) {
+                        EXPECT_EQ(lr.chunk_rows, k.frames);
                     }
-                    if (lt.direct) {
-                        EXPECT_EQ(lt.deflate_level, 1);  // translations: always shuffle + deflate 1
-                        EXPECT_TRUE(lt.shuffle);
-                    }
+                    EXPECT_EQ(lr.deflate_level, k.rotations_chunked ? level : -1);
+                    EXPECT_EQ(lr.shuffle, k.rotations_chunked && level >= 0);
+                    // translations: shuffle + deflate 1 when split
+                    EXPECT_EQ(lt.deflate_level, k.translations_chunked ? 1 : -1);
+                    EXPECT_EQ(lt.shuffle, k.translations_chunked);
                     w.create_rows_dataset("c", "rotations", {k.frames, k.joints, 4}, p);
                     w.create_rows_dataset("c", "translations", {k.frames, k.joints, 3}, Precision::f64);
                     if (!lr.direct) w.write_rows("c", "rotations", 0, rot.data(), k.frames);

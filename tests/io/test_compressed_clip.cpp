@@ -84,10 +84,11 @@ TEST_F(CompressedClip, InfoComesFromTheStreamHeader) {
         EXPECT_EQ(i.compressed->bound.precision_cm, 0.01);
         EXPECT_TRUE(i.compressed->translations);
         EXPECT_EQ(i.compressed->stored_bytes, c.stream(clip)->info().stream_bytes);
-        // Unfiltered, in even chunks of at most 1 MiB: fewer bytes wasted than there are chunks.
+        // In even chunks of at most 1 MiB, each with its 4-byte checksum: fewer bytes wasted than
+        // there are chunks, besides the checksums.
         const std::size_t chunks = (i.compressed->stored_bytes + (1u << 20) - 1) >> 20;
-        EXPECT_GE(c.storage_bytes(clip, "compressed"), i.compressed->stored_bytes);
-        EXPECT_LT(c.storage_bytes(clip, "compressed"), i.compressed->stored_bytes + chunks);
+        EXPECT_GE(c.storage_bytes(clip, "compressed"), i.compressed->stored_bytes + 4 * chunks);
+        EXPECT_LT(c.storage_bytes(clip, "compressed"), i.compressed->stored_bytes + 5 * chunks);
         EXPECT_TRUE(c.has_dataset(clip, "rotations"));
         EXPECT_TRUE(c.has_dataset(clip, "translations"));
         EXPECT_TRUE(c.has_dataset(clip, "offsets"));

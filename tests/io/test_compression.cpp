@@ -43,6 +43,8 @@ int stored_deflate(const fs::path& file, const std::string& dataset) {
         else if (id == H5Z_FILTER_DEFLATE) {
             EXPECT_TRUE(shuffle) << dataset << ": shuffle must come before deflate";
             level = int(cd[0]);
+        } else if (id == H5Z_FILTER_FLETCHER32) {
+            EXPECT_EQ(i + 1, H5Pget_nfilters(dcpl)) << dataset << ": the checksum must come last";
         } else {
             ADD_FAILURE() << dataset << ": unexpected filter " << id;
         }

@@ -2,7 +2,8 @@
 // must read back through HDF5 exactly as written, and values read with pread must be what
 // HDF5 reads; layouts that cannot be moved raw (filtered, in-memory images) are refused, so
 // that the jobs fall back to HDF5. The reader and writers of io/rotation_io.hpp choose among
-// these paths and HDF5's: each storage kind against HDF5's own reads.
+// these paths and HDF5's: each storage kind against HDF5's own reads. The archives are written
+// without checksums (ArchiveWriter::set_checksums), as before checksums: the raw path is theirs.
 
 #include <cmath>
 #include <cstdint>
@@ -54,6 +55,7 @@ constexpr Precision precision_of() {
 template <class T>
 void make_archive(const fs::path& path, const QuatArray<T>& q, Compression c) {
     ArchiveWriter w(path, true);
+    w.set_checksums(false);  // the raw path is that of archives without checksums
     w.set_quaternion_compression(c);
     w.create_clip("c", 100);
     w.write_rotations("c", q, precision_of<T>());
@@ -95,6 +97,7 @@ TYPED_TEST(RawRowsTest, WrittenRowsReadBackThroughHdf5) {
     const ArchiveReader a(dir.path() / "a.h5");
     {
         ArchiveWriter w(dir.path() / "b.h5", true);
+        w.set_checksums(false);  // the raw path is that of archives without checksums
         w.set_raw_allocation(true);
         w.copy_clip(a, "c", true, true);
         w.create_rotations_like(a, "c", Compression{-1}, a.rotations_layout("c").chunk_rows);
@@ -129,6 +132,7 @@ TYPED_TEST(RawRowsTest, WaveletPartsWrittenRaw) {
     const QuatArray<T> coarse = random_unit<T>(750, 5, 5), d1 = random_unit<T>(1500, 5, 6), d2 = random_unit<T>(750, 5, 7);
     {
         ArchiveWriter w(dir.path() / "w.h5", true);
+        w.set_checksums(false);  // the raw path is that of archives without checksums
         w.set_raw_allocation(true);
         w.copy_clip(a, "c", true);
         w.create_wavelet("c", meta, 5, precision_of<T>());
@@ -157,6 +161,7 @@ TEST(RawRows, FilteredOrUnallocatedLayoutsAreNotRaw) {
     EXPECT_FALSE(d.raw_rotations("c").valid());  // shuffle + deflate: decoded by read_rotation_chunks
     {
         ArchiveWriter w(dir.path() / "x.h5", true);
+        w.set_checksums(false);  // the raw path is that of archives without checksums
         w.copy_clip(d, "c", true, true);
         w.create_rotations_like(d, "c", Compression{1}, 0);
         EXPECT_FALSE(w.raw_rows("c", "rotations").valid());  // deflated: written through HDF5
@@ -164,6 +169,7 @@ TEST(RawRows, FilteredOrUnallocatedLayoutsAreNotRaw) {
     {
         // Raw allocation off: the chunks of a new unfiltered dataset are not allocated yet.
         ArchiveWriter w(dir.path() / "y.h5", true);
+        w.set_checksums(false);  // the raw path is that of archives without checksums
         const ArchiveReader n(dir.path() / "n.h5");
         w.copy_clip(n, "c", true, true);
         w.create_rotations_like(n, "c", Compression{-1}, 0);
@@ -255,7 +261,8 @@ bool same_bits(const std::vector<T>& a, const std::vector<T>& b) {
 template <class T, class S>
 typename RotationReader<T>::Kind expected_kind(Stored s, bool raw_reads) {
     using K = typename RotationReader<T>::Kind;
-    if (sizeof(S) != sizeof(T) || s == Stored::contiguous || s == Stored::fletcher32) return K::hdf5;
+    // Chunks with only HDF5's Fletcher-32 qlift decodes and checks itself (io/fletcher32.hpp).
+    if (sizeof(S) != sizeof(T) || s == Stored::contiguous) return K::hdf5;
     if (s == Stored::chunked && raw_reads) return K::raw;
     return K::chunks;
 }
@@ -374,6 +381,7 @@ TYPED_TEST(RawRowsTest, RotationWriterStoresWhatHdf5ReadsBack) {
                 const fs::path out = dir.path() / "out.h5";
                 {
                     ArchiveWriter w(out, true);
+                    w.set_checksums(false);  // the raw path is that of archives without checksums
                     w.copy_clip(a, "c", true, true);
                     const RowsWriter<T> rw = create_rotations<T>(w, a, "c", Compression{level}, chunk_rows,
                                                                  StorageOptions{true, raw_writes}, &lock);
@@ -402,6 +410,7 @@ TYPED_TEST(RawRowsTest, CopiedRotationsAreRewrittenRawOrCopiedByHdf5) {
             const ArchiveReader a(in);
             {
                 ArchiveWriter w(out, true);
+                w.set_checksums(false);  // the raw path is that of archives without checksums
                 const RowsWriter<T> rw =
                     copy_clip_for_rows<T>(w, a, "c", a.rotations_layout("c"), StorageOptions{true, raw_writes});
                 EXPECT_EQ(rw.kind(), s == seam::Stored::chunked && raw_writes ? K::raw : K::none);
@@ -433,6 +442,7 @@ TYPED_TEST(RawRowsTest, WaveletBandWritersStoreWhatHdf5ReadsBack) {
             const fs::path out = dir.path() / "w.h5";
             {
                 ArchiveWriter w(out, true);
+                w.set_checksums(false);  // the raw path is that of archives without checksums
                 w.copy_clip(a, "c", true);
                 const auto bands = create_wavelet_bands<T>(w, "c", meta, 5, precision_of<T>(), Compression{level},
                                                            StorageOptions{true, raw_writes}, &lock);
