@@ -245,9 +245,10 @@ public:
         std::size_t datasets = 0;            ///< datasets read whole (the clip's, its groups', links followed)
         std::vector<std::string> unchecked;  ///< those stored without a checksum (paths inside the clip)
     };
-    /// Checks the clip as info() does (the schema), then reads every dataset of the clip and of
-    /// its groups whole, in slabs of at most about 16 MiB, so that HDF5 checks the Fletcher-32
-    /// checksum of every chunk (docs/archive-format.md#checksums); a compressed clip's stream is
+    /// Checks the clip as info() does (the schema), then the Fletcher-32 checksum of every stored
+    /// chunk of every dataset of the clip and of its groups (docs/archive-format.md#checksums;
+    /// a dataset without one, or with it not last, is read whole through HDF5 in slabs of at most
+    /// about 16 MiB); a compressed clip's stream is
     /// decoded too, in frame blocks (the codec checks its own checksums and bounds). Throws
     /// ArchiveError naming the file, the clip and the dataset at the first failure ("checksum
     /// mismatch: ..." for a damaged chunk).

@@ -65,8 +65,9 @@ void create_strings(hid_t loc, const std::string& name, const std::vector<std::s
 void create_and_write(hid_t loc, const std::string& name, hid_t ftype, hid_t mtype, const std::vector<hsize_t>& dims,
                       const void* data, bool compress, const Where& w);
 
-/// Reads every dataset in group `g` and its groups (links followed; at depth 0 the names in
-/// `skip` left out) whole, in slabs, so that HDF5 checks the checksum of every chunk; appends the
+/// Checks every dataset in group `g` and its groups (links followed; at depth 0 the names in
+/// `skip` left out): the Fletcher-32 checksum of each stored chunk where it is the last filter
+/// (chunks read as stored, not inflated), else the dataset read whole in slabs; appends the
 /// paths (from the clip, `prefix` being g's) of those stored without one to *unchecked and counts
 /// those read into *count, when given. ArchiveError naming the dataset at the first failure.
 /// Defined in io/archive_verify.cpp.
