@@ -240,6 +240,20 @@ public:
     /// Reads a 1-D dataset of strings (variable- or fixed-length) from /clips/<clip>/<name>.
     std::vector<std::string> read_strings(const std::string& clip, const std::string& name) const;
 
+    /// What verify() found of a clip.
+    struct ClipChecksums {
+        std::size_t datasets = 0;            ///< datasets read whole (the clip's, its groups', links followed)
+        std::vector<std::string> unchecked;  ///< those stored without a checksum (paths inside the clip)
+    };
+    /// Checks the clip as info() does (the schema), then the Fletcher-32 checksum of every stored
+    /// chunk of every dataset of the clip and of its groups (docs/archive-format.md#checksums;
+    /// a dataset without one, or with it not last, is read whole through HDF5 in slabs of at most
+    /// about 16 MiB); a compressed clip's stream is
+    /// decoded too, in frame blocks (the codec checks its own checksums and bounds). Throws
+    /// ArchiveError naming the file, the clip and the dataset at the first failure ("checksum
+    /// mismatch: ..." for a damaged chunk).
+    ClipChecksums verify(const std::string& clip) const;
+
     struct Impl;
     const Impl& impl() const noexcept { return *impl_; }
 private:
@@ -296,6 +310,11 @@ public:
     // chunks, raw_rows + write_raw_rows) are what io::RowsWriter (io/rotation_io.hpp) chooses
     // among from the layout it creates; the jobs use those writers.
 
+    /// Checksums off: the rotations, wavelet and rows datasets created from now on are stored
+    /// without their Fletcher-32 checksum (unfiltered ones then take the raw path), as archives
+    /// were before checksums. For tests and benchmarks of that path only: qlift itself always
+    /// writes checksums (docs/archive-format.md#checksums).
+    void set_checksums(bool on) noexcept;
     /// With raw allocation on, the unfiltered rotations and wavelet datasets created from now on
     /// (create_rotations_like, create_wavelet) have all their chunks allocated at creation, so
     /// that raw_rows() can say where their rows go.

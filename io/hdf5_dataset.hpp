@@ -47,13 +47,33 @@ Handle create_dataset(hid_t loc, const std::string& name, hid_t ftype, const std
                       bool compress, const Where& w);
 /// Creates a dataset, chunked when `chunked` and large (chunk_rows rows per chunk, 0: about
 /// kChunkTargetElements values), shuffled and deflated at deflate_level when that is >= 0.
-/// With allocate_early, an unfiltered chunked dataset has all its chunks allocated at creation
-/// and no fill value written (for its rows to be written raw: io/raw_rows.hpp).
+/// With `checksum` (the default: docs/archive-format.md#checksums) the dataset carries HDF5's
+/// Fletcher-32, last in its filters, and is chunked even when small (one chunk of its shape).
+/// Without it, and with allocate_early, an unfiltered chunked dataset has all its chunks
+/// allocated at creation and no fill value written (for its rows to be written raw:
+/// io/raw_rows.hpp).
 Handle create_dataset(hid_t loc, const std::string& name, hid_t ftype, const std::vector<hsize_t>& dims, bool chunked,
-                      int deflate_level, std::size_t chunk_rows, const Where& w, bool allocate_early = false);
+                      int deflate_level, std::size_t chunk_rows, const Where& w, bool allocate_early = false,
+                      bool checksum = true);
+/// Creates a 1-D dataset of `values` as fixed-length UTF-8 strings (NUL-padded, as long as the
+/// longest, at least 1 byte) in one chunk with its checksum, and writes it; on failure the
+/// half-made dataset is unlinked again. Fixed-length, not variable-length: a variable-length
+/// string lives in HDF5's global heap, which no filter covers, so no checksum would see a
+/// damaged name. Values must hold no NUL (check_string_value refuses one).
+void create_strings(hid_t loc, const std::string& name, const std::vector<std::string>& values, const Where& w);
 /// Creates a dataset and writes it; on failure the half-made dataset is unlinked again.
 void create_and_write(hid_t loc, const std::string& name, hid_t ftype, hid_t mtype, const std::vector<hsize_t>& dims,
                       const void* data, bool compress, const Where& w);
+
+/// Checks every dataset in group `g` and its groups (links followed; at depth 0 the names in
+/// `skip` left out): the Fletcher-32 checksum of each stored chunk where it is the last filter
+/// (chunks read as stored, not inflated), else the dataset read whole in slabs; appends the
+/// paths (from the clip, `prefix` being g's) of those stored without one to *unchecked and counts
+/// those read into *count, when given. ArchiveError naming the dataset at the first failure.
+/// Defined in io/archive_verify.cpp.
+void read_all_datasets(hid_t g, const std::string& prefix, const Where& clip_where, int depth,
+                       const std::vector<std::string>& skip, std::vector<std::string>* unchecked = nullptr,
+                       std::size_t* count = nullptr);
 
 // ---- hostile-header limits ---------------------------------------------------------------
 
@@ -148,7 +168,8 @@ ChunkLayout layout_of(hid_t ds, std::size_t rows, std::size_t joints, const Wher
 /// chunks encoded on other threads meanwhile). No HDF5 call: `deflate_available` is what
 /// H5Zfilter_avail(H5Z_FILTER_DEFLATE) said, asked beforehand on the HDF5 thread.
 ChunkLayout planned_layout(std::size_t rows, std::size_t joints, std::size_t components, std::size_t value_size,
-                           bool chunked, int deflate_level, std::size_t chunk_rows, bool deflate_available);
+                           bool chunked, int deflate_level, std::size_t chunk_rows, bool deflate_available,
+                           bool checksum = true);
 
 /// The file offsets of the chunks of an unfiltered chunked dataset laid out as `l`, in row order
 /// (chunk i holds rows [i * chunk_rows, (i + 1) * chunk_rows)), for raw reads and writes
