@@ -41,9 +41,25 @@ add_compile_options(-Wall -Wextra)
 # No contraction of a*b+c into FMA outside the files that ask for it, so that the scalar reference
 # rounds as written on every CPU: GCC's C++ default is -ffp-contract=fast, which fuses wherever
 # the target has FMA in its baseline (aarch64, s390x; on x86-64 only under -mfma). The AVX2,
-# AVX-512 and NEON files ask for contraction (-ffp-contract=fast, below); the kernels make no
+# AVX-512 and NEON files ask for contraction (QLIFT_ARCH_CONTRACT, below); the kernels make no
 # decision that depends on it.
 add_compile_options(-ffp-contract=off)
+# The contraction of the architecture files. The drivers (kernels/levels.hpp) must give the bits
+# of the pair and row kernels they fuse (tests/kernels/test_kernels.cpp): the same source must
+# contract the same way wherever it is inlined. GCC forms an FMA from a product only when every
+# use of the product is a sum, which the kernels' code keeps the same in both places. Clang's
+# back end chooses, in a sum of two products (the Hamilton product's a.w*b.x + a.x*b.w), which
+# one to fuse by the order of the sum's operands in its graph of the whole function, which
+# inlining changes: the four-row Haar inverse then differs from the pair kernels in the last
+# bit. So with clang the architecture files are compiled without contraction (its
+# -ffp-contract=on contracts only within one expression, and xsimd's operators are each their
+# own: no FMA either). They then use FMA only where the code asks for it (xsimd::fma,
+# kernels/fast_math.hpp), and so do a little more work than GCC's build.
+if(CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+  set(QLIFT_ARCH_CONTRACT -ffp-contract=off)
+else()
+  set(QLIFT_ARCH_CONTRACT -ffp-contract=fast)
+endif()
 
 # ---- sanitizers (scripts/sanitize) -------------------------------------------------------
 option(QLIFT_SANITIZE "Build everything with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
@@ -123,20 +139,20 @@ target_link_libraries(qlift_engine PUBLIC qlift_base PRIVATE $<BUILD_INTERFACE:x
 # One translation unit per architecture, each with that architecture's flags only
 # (kernels/arch_impl.hpp explains the one-definition trap this layout avoids).
 set_source_files_properties(kernels/arch_sse4_2.cpp PROPERTIES COMPILE_OPTIONS "-msse4.2")
-set_source_files_properties(kernels/arch_avx2.cpp PROPERTIES COMPILE_OPTIONS "-mavx2;-mfma;-ffp-contract=fast")
+set_source_files_properties(kernels/arch_avx2.cpp PROPERTIES COMPILE_OPTIONS "-mavx2;-mfma;${QLIFT_ARCH_CONTRACT}")
 # GCC 12 warns inside its own avx512fintrin.h (the `__m512 __Y = __Y` of _mm512_undefined_*, used
 # by xsimd's masked selects and rsqrt14, reads as uninitialized): a known false positive,
 # silenced for this file only. The same kernel bodies are compiled with every warning on in the
 # other architectures' files.
 # (GCC's own: clang has no -Wmaybe-uninitialized and does not warn there.)
-set(_qlift_avx512_options "-mavx512f;-mavx512cd;-mavx512dq;-mavx512bw;-ffp-contract=fast")
+set(_qlift_avx512_options "-mavx512f;-mavx512cd;-mavx512dq;-mavx512bw;${QLIFT_ARCH_CONTRACT}")
 if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
   string(APPEND _qlift_avx512_options ";-Wno-maybe-uninitialized;-Wno-uninitialized")
 endif()
 set_source_files_properties(kernels/arch_avx512.cpp PROPERTIES COMPILE_OPTIONS "${_qlift_avx512_options}")
 
 # NEON is in every aarch64 CPU: no flag, only contraction, as in the AVX2 and AVX-512 files.
-set_source_files_properties(kernels/arch_neon64.cpp PROPERTIES COMPILE_OPTIONS "-ffp-contract=fast")
+set_source_files_properties(kernels/arch_neon64.cpp PROPERTIES COMPILE_OPTIONS "${QLIFT_ARCH_CONTRACT}")
 
 # The architecture files are always optimized, also in -O0 (sanitizer, debug) builds: at -O0 GCC
 # emits xsimd's scalar helpers behind sin, cos and atan2 (constants, numeric_limits, register

@@ -1,4 +1,4 @@
-// Compiled with -mavx2 -mfma -ffp-contract=fast (CMakeLists.txt): GCC fuses a*b+c into FMA here,
+// Compiled with -mavx2 -mfma -ffp-contract=fast (clang: =off; CMakeLists.txt says why): GCC fuses a*b+c into FMA here,
 // so results differ from the scalar reference's by rounding (tests hold them to a few ulp). No
 // decision depends on that rounding: kernels/rows.hpp records the choices that could.
 // xsimd's sin and cos (the resampling kernels, kernels/resample_rows.hpp) reduce large

@@ -1,4 +1,4 @@
-// Compiled for aarch64 with -ffp-contract=fast (CMakeLists.txt; NEON itself needs no flag, every
+// Compiled for aarch64 with -ffp-contract=fast (clang: =off; CMakeLists.txt; NEON itself needs no flag, every
 // ARMv8-A CPU has it): GCC fuses a*b+c into FMA here, as in the AVX2 and AVX-512 files, so
 // results differ from the scalar reference's by rounding (tests hold them to a few ulp).
 // xsimd's sin and cos reduce large arguments with two non-template inline functions of
