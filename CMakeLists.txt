@@ -306,8 +306,10 @@ if(QLIFT_BUILD_TESTS)
          CONTENT "#!/bin/sh\nexec \"${_qlift_emulator}\" \"$<TARGET_FILE:qlift>\" \"$@\"\n"
          FILE_PERMISSIONS OWNER_READ OWNER_WRITE OWNER_EXECUTE GROUP_READ GROUP_EXECUTE WORLD_READ WORLD_EXECUTE)
     set(QLIFT_CLI_RUN ${CMAKE_BINARY_DIR}/bin/qlift-emulated)
+    set(QLIFT_CLI_EMULATED 1)  # the tests' limits on it go to qemu (tests/cli/test_cli.cpp)
   else()
     set(QLIFT_CLI_RUN $<TARGET_FILE:qlift>)
+    set(QLIFT_CLI_EMULATED 0)
   endif()
   # One executable per test file, so a file being worked on never blocks the others.
   file(GLOB QLIFT_TEST_SOURCES CONFIGURE_DEPENDS tests/*/test_*.cpp)
@@ -322,6 +324,7 @@ if(QLIFT_BUILD_TESTS)
     add_dependencies(qlift_${name} qlift)
     gtest_discover_tests(qlift_${name} DISCOVERY_TIMEOUT 60)
   endforeach()
+  set_property(SOURCE tests/cli/test_cli.cpp APPEND PROPERTY COMPILE_DEFINITIONS QLIFT_CLI_EMULATED=${QLIFT_CLI_EMULATED})
   # The layers' includes run one way, cli/ and python/ include only the public headers, and
   # engine/ holds only sub-folders; the script also checks that it catches injected violations.
   add_test(NAME include_layers COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/layers/include_layers_test.py ${CMAKE_CURRENT_SOURCE_DIR})

@@ -42,13 +42,23 @@ class Cli : public qlift::testing::CliFixture {
 protected:
     // qlift in a child process under a resource limit (RLIMIT_AS: `ulimit -v`; RLIMIT_FSIZE:
     // `ulimit -f`), with SIGXFSZ at its default disposition unless `ignore_xfsz`.
+    // A qlift run under qemu-user (a cross build's bin/qlift-emulated, QLIFT_CLI_EMULATED): qemu
+    // ignores a guest's RLIMIT_AS (it would bound qemu's own translation buffers), and set on
+    // qemu from outside it would count them too. The limit is qemu's own instead: the guest's
+    // whole address space (program, libraries, stacks, heap) reserved at that size
+    // (QEMU_RESERVED_VA, qemu's -R), as RLIMIT_AS bounds a native process's.
     Result qlift_limited(const std::string& args, int resource, rlim_t limit, bool ignore_xfsz = false) const {
         const fs::path out = dir_ / ".stdout", err = dir_ / ".stderr";
         const std::string cmd = std::string(QLIFT_CLI_PATH) + " " + args + " >" + out.string() + " 2>" + err.string();
+        const std::string reserve = std::to_string(limit);
         const pid_t pid = ::fork();
         if (pid == 0) {
             const rlimit l{limit, limit};
-            if (::setrlimit(resource, &l) != 0) ::_exit(126);
+            if (QLIFT_CLI_EMULATED && resource == RLIMIT_AS) {
+                if (::setenv("QEMU_RESERVED_VA", reserve.c_str(), 1) != 0) ::_exit(126);
+            } else if (::setrlimit(resource, &l) != 0) {
+                ::_exit(126);
+            }
             ::signal(SIGXFSZ, ignore_xfsz ? SIG_IGN : SIG_DFL);
             ::execl("/bin/sh", "sh", "-c", cmd.c_str(), static_cast<char*>(nullptr));
             ::_exit(127);
