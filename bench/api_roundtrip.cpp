@@ -56,7 +56,10 @@ double process_cpu_seconds() noexcept {
     return double(t.tv_sec) + 1e-9 * double(t.tv_nsec);
 }
 // CPU seconds of all the process's threads per iteration, as roundtrip/ reports it.
+// (A constructor, not an aggregate: clang 14 has no parenthesized aggregate initialization, which
+// std::optional's in-place construction needs.)
 struct ProcessCpu {
+    explicit ProcessCpu(benchmark::State& s) : st(s) {}
     benchmark::State& st;
     double t0 = process_cpu_seconds();
     ~ProcessCpu() { st.counters["process_cpu_ms"] = 1e3 * (process_cpu_seconds() - t0) / double(std::max<benchmark::IterationCount>(st.iterations(), 1)); }

@@ -281,7 +281,8 @@ void reader_gives_hdf5s_values(const fs::path& dir) {
                 // Decoded on another thread, as the jobs do.
                 QuatArray<T> got;
                 std::exception_ptr failed;
-                std::thread([&] {
+                // (Copied into the lambda: clang 14 cannot capture a structured binding.)
+                std::thread([&, first = first, count = count] {
                     try {
                         got = f.decode(first, count);
                     } catch (...) {
@@ -350,7 +351,7 @@ void write_in_pieces(const RowsWriter<T>& rw, const QuatArray<T>& q) {
     for (const auto& [first, count] : std::vector<std::pair<std::size_t, std::size_t>>{
              {0, 2 * kChunkRows}, {2 * kChunkRows, 72}, {200, kChunkRows}, {264, 56}, {5 * kChunkRows, kFrames - 5 * kChunkRows}}) {
         PendingRows<T> p;
-        std::thread([&] { p = rw.prepare(first, rows_of(q, first, count)); }).join();
+        std::thread([&, first = first, count = count] { p = rw.prepare(first, rows_of(q, first, count)); }).join();
         EXPECT_EQ(p.first(), first);
         rw.write(std::move(p));
     }
