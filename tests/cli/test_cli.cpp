@@ -468,7 +468,8 @@ TEST_F(Cli, FilesThatBreakHdf5EndWithOneLineNotACrashOrAHang) {
             EXPECT_EQ(r.status, 1) << command << "\n" << r.err;
             EXPECT_EQ(r.err.rfind("qlift: error: " + f + ": ", 0), 0u) << r.err;
             EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
-            EXPECT_LT(seconds, 20) << command;
+            // A hang, not a slow run: under qemu-user (QLIFT_CLI_EMULATED) qlift runs many times slower.
+            EXPECT_LT(seconds, QLIFT_CLI_EMULATED ? 200 : 20) << command;
             EXPECT_EQ(strays({}), std::vector<std::string>{}) << command;
         }
     }
