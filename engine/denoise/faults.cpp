@@ -117,9 +117,9 @@ struct Scratch {
 
 bool same_q(const Q& a, const Q& b) { return a.w == b.w && a.x == b.x && a.y == b.y && a.z == b.z; }
 
-// The anchors of the frames [i, e): the nearest 4 frames on each side within fault_reach that are
-// neither marked nor `skip`ped; where the edge lies within those frames on one side, the other side
-// gives the rest, within fault_edge_reach. In frame order; false without 8, or without one on each
+// The anchors of the frames [i, e): the nearest 4 frames on each side within fault_reach for which
+// `free` holds; where the edge lies within those frames on one side, the other side gives the
+// rest, within fault_edge_reach. In frame order; false without 8, or without one on each
 // side (a change at the first or last frame cannot be told from a change of pose).
 template <class Usable>
 bool gather_anchors(std::size_t rows, std::size_t i, std::size_t e, const Usable& free, std::array<std::size_t, 8>& at) {
@@ -148,12 +148,13 @@ bool gather_anchors(std::size_t rows, std::size_t i, std::size_t e, const Usable
 // through the other seven as a fault would (its residual over that curve's deviation at it,
 // sqrt(1 - leverage), above fault_a times max(sigma, the seven's misfit) per axis) is no anchor:
 // it is appended to `dropped` and the next frame out takes its place (at most fault_drops times),
-// unless it is next to the run and off the curve the way the run is (one excursion over 3 frames
+// unless it is next to the run and off the curve the way the run is (one excursion over 2 frames
 // or more: motion, such as a toe's push-off at 30 Hz).
 // The run is a fault when a frame of it lies off the curve by more than fault_a times max(sigma,
 // the anchors' misfit) per axis: a run holding held or identity frames (which noise never makes)
 // as it is, any other over the curve's own deviation there (sqrt(1 + leverage): an excursion must
-// stand out of what the curve can tell); then y holds the curve at its frames. Frames for which `skip` holds are no anchors.
+// stand out of what the curve can tell); then y holds the curve at its frames. Anchors are frames
+// for which `usable` holds.
 template <class Usable>
 bool test_run(const std::vector<Q>& x, const std::vector<unsigned char>& mark, const Usable& usable, double sigma,
               std::size_t i, std::size_t e, std::vector<Q>& y, std::vector<std::size_t>* dropped) {
@@ -187,7 +188,7 @@ bool test_run(const std::vector<Q>& x, const std::vector<unsigned char>& mark, c
             ssr += d2;
             const double loo = d2 / (1 - fit.lev(t[k]));  // leverage < 1: 8 distinct times, 4 coefficients
             // A next neighbour of the run off the curve the way the run is, is one excursion with it
-            // over 3 frames or more: motion, never dropped.
+            // over 2 frames or more: motion, never dropped.
             bool along = false;
             if (at[k] + 1 == i || at[k] == e) {
                 const double c = (v[k][0] - f[0]) * dev[0] + (v[k][1] - f[1]) * dev[1] + (v[k][2] - f[2]) * dev[2];
