@@ -7,6 +7,7 @@
 #include "io/compression.hpp"
 #include "io/hdf5_attr.hpp"
 #include "io/raw_rows.hpp"
+#include "io/sharded_archive.hpp"
 #include "base/blocks.hpp"
 
 #include <algorithm>
@@ -191,6 +192,10 @@ struct ArchiveWriter::Impl {
     bool checksums = true;        ///< set_checksums
     bool version_2 = false;       ///< format_version set to 2 (a compressed clip written)
     std::size_t decode_block_frames = 0;  ///< set_decode_block_frames
+    /// The archive this one replaces is sharded (links into dest's shards folder): commit()
+    /// removes that folder unless this archive links into it too (the sharded writer's own).
+    bool replaces_shards = false;
+    bool links_to_shards = false;  ///< link_clip made a link into dest's shards folder
     bool deflate_available = false;  ///< H5Zfilter_avail(H5Z_FILTER_DEFLATE), asked once, for planned_rows_layout
 
     /// The deflate level create_rows_dataset gives a dataset of this name (-1: none).
@@ -268,6 +273,7 @@ ArchiveWriter::ArchiveWriter(const std::filesystem::path& dest, bool overwrite) 
     const Where w = m.where();
     try {
         m.out.emplace(dest, overwrite, not_a_qlift_archive);
+        m.replaces_shards = overwrite && links_into_own_shards(dest);
         m.out->create();
         m.out->close_fd();
     } catch (const OptionHint&) {  // a line in pieces: kept whole
@@ -521,6 +527,7 @@ void ArchiveWriter::link_clip(const std::string& clip, const std::string& file) 
     if (link_exists(clips.get(), clip, w)) fail(w, "already exists in the archive being written (two shards hold it)");
     check(H5Lcreate_external(file.c_str(), ("/clips/" + clip).c_str(), clips.get(), clip.c_str(), H5P_DEFAULT, H5P_DEFAULT),
           w, ("H5Lcreate_external to '" + file + "'").c_str());
+    if (std::string_view(file).starts_with(m.dest.filename().string() + ".shards/")) m.links_to_shards = true;
 }
 
 void ArchiveWriter::copy_clip_as_stored(const ArchiveReader& from, const std::string& clip) {
@@ -811,6 +818,17 @@ void ArchiveWriter::commit() {
         throw;
     } catch (const AtomicFileError& e) {
         throw ArchiveError(e.what());
+    }
+    if (m.replaces_shards && !m.links_to_shards) {
+        // The replaced archive's shards, which nothing links to any more: moved aside in one
+        // rename (so no half-removed folder keeps the name), then removed. Best effort: the new
+        // archive is committed and complete whatever happens here.
+        const fs::path shards = shards_folder(m.dest);
+        const fs::path aside =
+            m.dest.parent_path() / ("." + m.dest.filename().string() + ".shards.old-" + std::to_string(::getpid()));
+        std::error_code ec;
+        fs::rename(shards, aside, ec);
+        fs::remove_all(ec ? shards : aside, ec);
     }
 }
 

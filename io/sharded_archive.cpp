@@ -18,6 +18,43 @@ std::string shard_link_name(const std::filesystem::path& out, int rank) {
     return out.filename().string() + ".shards/" + std::to_string(rank) + ".h5";
 }
 
+bool links_into_own_shards(const std::filesystem::path& archive) noexcept {
+    try {
+        SilenceErrors quiet;
+        std::error_code ec;
+        if (!std::filesystem::is_regular_file(archive, ec)) return false;
+        const std::string prefix = archive.filename().string() + ".shards/";
+        const Handle fid(H5Fopen(archive.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT));
+        if (fid.get() < 0) return false;
+        const Handle clips(H5Gopen2(fid.get(), "clips", H5P_DEFAULT));
+        if (clips.get() < 0) return false;
+        struct Scan {
+            const std::string* prefix;
+            bool found = false;
+        } scan{&prefix};
+        const auto visit = [](hid_t group, const char* name, const H5L_info_t* info, void* data) -> herr_t {
+            auto& sc = *static_cast<Scan*>(data);
+            if (info->type != H5L_TYPE_EXTERNAL) return 0;
+            std::vector<char> val(info->u.val_size + 1, '\0');
+            const char* file = nullptr;
+            const char* obj = nullptr;
+            if (H5Lget_val(group, name, val.data(), info->u.val_size, H5P_DEFAULT) < 0 ||
+                H5Lunpack_elink_val(val.data(), info->u.val_size, nullptr, &file, &obj) < 0 || !file)
+                return 0;
+            if (std::string_view(file).starts_with(*sc.prefix)) {
+                sc.found = true;
+                return 1;  // stop: one is enough
+            }
+            return 0;
+        };
+        hsize_t at = 0;
+        H5Literate(clips.get(), H5_INDEX_NAME, H5_ITER_NATIVE, &at, visit, &scan);
+        return scan.found;
+    } catch (...) {
+        return false;
+    }
+}
+
 std::vector<std::string> link_shard(ArchiveWriter& w, const std::filesystem::path& stored, const std::string& link) {
     const ArchiveReader shard(stored);  // checks format and format_version
     std::int64_t version = 1;

@@ -17,6 +17,10 @@ std::filesystem::path shards_folder(const std::filesystem::path& out);
 /// The name OUT's links give shard `rank`: "<OUT's file name>.shards/<rank>.h5" (relative to OUT's folder).
 std::string shard_link_name(const std::filesystem::path& out, int rank);
 
+/// Whether the archive at `archive` is a sharded one: a /clips member that is an external link
+/// into its own shards folder (shard_link_name). False for anything that cannot be read so.
+bool links_into_own_shards(const std::filesystem::path& archive) noexcept;
+
 /// Links every clip of the shard archive stored at `stored` into `w` (ArchiveWriter::link_clip)
 /// under the file name `link`; a shard of format_version 2 makes `w` version 2. Returns the
 /// clips, sorted. ArchiveError if the shard is not a qlift archive or a clip is linked already.

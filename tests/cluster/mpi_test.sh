@@ -12,7 +12,8 @@
 # failures: a corrupted BVH on one rank (import --strict) leaves nothing (no OUT, no OUT.shards,
 #   no staging folder) and says which rank, file and line; a killed rank leaves nothing; a shard
 #   removed from a sharded input is a one-line error naming the link; --force replaces a sharded
-#   OUT as a whole; an OUT that exists is refused before any work.
+#   OUT as a whole (under mpirun, and from one process: its OUT.shards/ removed); an OUT that
+#   exists is refused before any work.
 set -euo pipefail
 q=$1 mpirun=$2 data=$3 mode=$4
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 OMPI_MCA_rmaps_base_oversubscribe=1
@@ -164,7 +165,15 @@ failures)
     "$q" decompose a.h5 f1.h5 --levels 2 > /dev/null 2>&1
     same_archive f1.h5 f.h5
     ls -a | grep -q "^\.f\.h5" && fail "a temporary of f.h5 left behind"
-    echo "ok: an existing OUT refused; --force replaces a sharded OUT whole"
+    # One process with --force over the sharded OUT: a self-contained OUT, the old shards removed.
+    "$q" decompose a.h5 f.h5 --levels 2 --force > /dev/null 2>&1 || fail "one-process --force over a sharded OUT"
+    [ ! -e f.h5.shards ] || { ls -R f.h5.shards >&2; fail "one-process --force left the old f.h5.shards"; }
+    same_archive f1.h5 f.h5
+    ls -a | grep -q "^\.f\.h5" && fail "a temporary of f.h5 left behind"
+    # ... and a plain OUT whose name has a shards folder beside it that it does not link to: kept.
+    mkdir g.h5.shards && "$q" decompose a.h5 g.h5 --levels 2 > /dev/null 2>&1 && "$q" decompose a.h5 g.h5 --levels 2 --force > /dev/null 2>&1 || fail "--force over a plain OUT"
+    [ -d g.h5.shards ] || fail "a folder the replaced OUT did not link to was removed"
+    echo "ok: an existing OUT refused; --force replaces a sharded OUT whole, under mpirun and in one process"
     ;;
 *) echo "unknown mode $mode" >&2; exit 64 ;;
 esac
