@@ -292,19 +292,23 @@ Handle open_dataset(hid_t loc, const std::string& name, const Where& w) {
 }
 
 std::vector<std::string> link_names(hid_t group, const Where& w, H5_index_t index) {
+    // One H5Literate: HDF5 builds and sorts the group's table of links once. (Asking name by
+    // name with H5Lget_name_by_idx rebuilds and sorts it on every call in a group of dense
+    // storage, whose name index is keyed by hash: quadratic in the links, minutes at 10,000.)
     H5G_info_t gi{};
     check(H5Gget_info(group, &gi), w, "H5Gget_info");
     std::vector<std::string> names;
     names.reserve(static_cast<std::size_t>(gi.nlinks));
-    for (hsize_t i = 0; i < gi.nlinks; ++i) {
-        const ssize_t n = H5Lget_name_by_idx(group, ".", index, H5_ITER_INC, i, nullptr, 0, H5P_DEFAULT);
-        if (n < 0) fail_h5(w, "H5Lget_name_by_idx");
-        std::string s(static_cast<std::size_t>(n) + 1, '\0');
-        if (H5Lget_name_by_idx(group, ".", index, H5_ITER_INC, i, s.data(), s.size(), H5P_DEFAULT) < 0)
-            fail_h5(w, "H5Lget_name_by_idx");
-        s.resize(static_cast<std::size_t>(n));
-        names.push_back(std::move(s));
-    }
+    const auto add = [](hid_t, const char* name, const H5L_info_t*, void* data) -> herr_t {
+        try {
+            static_cast<std::vector<std::string>*>(data)->emplace_back(name);
+            return 0;
+        } catch (...) {
+            return -1;  // out of memory: H5Literate fails, and so does this call
+        }
+    };
+    hsize_t at = 0;
+    if (H5Literate(group, index, H5_ITER_INC, &at, add, &names) < 0) fail_h5(w, "H5Literate (listing the links)");
     return names;
 }
 
