@@ -405,7 +405,14 @@ if(QLIFT_BUILD_TESTS)
   endif()
   # bench/quality --quick end to end (Python: numpy, scipy, pywt, h5py, matplotlib); exit 77 = skipped.
   add_test(NAME quality_smoke COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/scripts/quality_test.sh ${QLIFT_CLI_RUN})
-  set_tests_properties(quality_smoke PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300)
+  # Under qemu (a cross build) the emulated qlift is several times slower: bench/quality --quick
+  # needs about 13 min there on a busy 2-core host.
+  if(CMAKE_CROSSCOMPILING)
+    set(QLIFT_QUALITY_TIMEOUT 2400)
+  else()
+    set(QLIFT_QUALITY_TIMEOUT 300)
+  endif()
+  set_tests_properties(quality_smoke PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT ${QLIFT_QUALITY_TIMEOUT})
 endif()
 
 # ---- benchmarks -------------------------------------------------------------------------
