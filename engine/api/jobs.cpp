@@ -2,6 +2,7 @@
 // reconstruct, denoise, resample and features of an archive, with progress reported to a
 // JobObserver, a CancelFlag checked between clips and blocks, and the API's exceptions.
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
@@ -392,24 +393,25 @@ FeaturesJobResult sharded_features(const FeaturesJob& job, const JobControl& con
             text_params = params.text_params;
             number_params = params.number_params;
         }
-        io::FeatureTable t;
-        t.columns = parts[std::size_t(first)].columns;
-        const std::size_t cols = t.columns.size();
+        // The rows in the one-process order, streamed to the table's writer: each clip's rows
+        // are contiguous in its owner's part.
+        io::FeatureTableHead head{parts[std::size_t(first)].columns, text_params, number_params, 0, 0};
+        for (const auto& p : parts) {
+            head.rows += p.clip.size();
+            for (const auto& c : p.clip) head.longest_clip_name = std::max(head.longest_clip_name, c.size());
+        }
+        const std::size_t cols = head.columns.size();
+        io::FeatureTableWriter out(job.out, jobs::is_csv(job.out), job.overwrite, std::move(head));
         for (std::size_t i = 0; i < cc.clips.size(); ++i) {
             const io::FeatureTable& p = parts[std::size_t(owner[i])];
             std::size_t& k = next[std::size_t(owner[i])];
-            for (; k < p.clip.size() && p.clip[k] == cc.clips[i]; ++k) {
-                t.clip.push_back(p.clip[k]);
-                t.start_frame.push_back(p.start_frame[k]);
-                t.end_frame.push_back(p.end_frame[k]);
-                t.values.insert(t.values.end(), p.values.begin() + std::ptrdiff_t(k * cols),
-                                p.values.begin() + std::ptrdiff_t((k + 1) * cols));
-            }
+            const std::size_t begin = k;
+            while (k < p.clip.size() && p.clip[k] == cc.clips[i]) ++k;
+            if (k > begin)
+                out.add_rows(cc.clips[i], k - begin, p.start_frame.data() + begin, p.end_frame.data() + begin,
+                             p.values.data() + begin * cols);
         }
-        t.text_params = text_params;
-        t.number_params = number_params;
-        if (jobs::is_csv(job.out)) io::write_feature_table_csv(job.out, t, job.overwrite);
-        else io::write_feature_table_h5(job.out, t, job.overwrite);
+        out.commit();
     }, true);
     for (const auto& v : gather_numbers({double(local.columns)})) result.columns = std::max(result.columns, std::size_t(v[0]));
     return result;

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <filesystem>
 #include <memory>
+#include <optional>
 
 #include "base/levels.hpp"
 #include "base/quote.hpp"
@@ -68,6 +69,7 @@ FeatureResult features_archive(const FeatureRequest& r, FeatureProgress* progres
 
     // One skeleton, and every clip long enough for a window: checked before any work.
     std::vector<io::ClipInfo> infos;
+    std::vector<std::size_t> at_rate;  // each clip's frames at the common rate
     std::vector<std::string> joints;
     std::vector<int> parents;
     for (const auto& c : clips) {
@@ -97,6 +99,7 @@ FeatureResult features_archive(const FeatureRequest& r, FeatureProgress* progres
         } catch (const ResampleError& e) {
             throw InputError(where(r.in, c) + ": " + e.what());
         }
+        at_rate.push_back(n);
         if (win) {
             if (win > n)
                 throw InputError(where(r.in, c) + ": the window of " + num(*r.window) + " s (" + std::to_string(win) +
@@ -105,21 +108,53 @@ FeatureResult features_archive(const FeatureRequest& r, FeatureProgress* progres
         }
     }
 
-    io::FeatureTable table;
+    io::FeatureTableHead head;
     try {
-        table.columns = feature_columns(feature_lane_names(joints, parents, o.frame), o.levels);
+        head.columns = feature_columns(feature_lane_names(joints, parents, o.frame), o.levels);
     } catch (const std::invalid_argument& e) {
         throw FileError(where(r.in, clips[0]) + ": " + e.what());
     }
     // The columns kept (the default set, or all), from the full set window_features computes.
-    const std::size_t full = table.columns.size();
-    const std::vector<std::size_t> keep = kept_feature_columns(table.columns, r.all_statistics);
+    const std::size_t full = head.columns.size();
+    const std::vector<std::size_t> keep = kept_feature_columns(head.columns, r.all_statistics);
     {
         std::vector<std::string> kept;
-        for (std::size_t c : keep) kept.push_back(table.columns[c]);
-        table.columns = std::move(kept);
+        for (std::size_t c : keep) kept.push_back(head.columns[c]);
+        head.columns = std::move(kept);
     }
-    const std::size_t cols = table.columns.size();
+    const std::size_t cols = head.columns.size();
+    head.text_params = {{"qlift_features", "per joint and level statistics of detail rotation angles and the coarse signal"},
+                        {"scheme", std::string(scheme_name(o.scheme))},
+                        {"resample_method", std::string(interp_name(o.method))},
+                        {"frame", o.frame == JointFrame::local ? "local" : o.frame == JointFrame::root ? "root" : "both"},
+                        {"source", r.in.string()}};
+    head.text_params.push_back({"statistics", r.all_statistics ? "all" : "default"});
+    head.number_params = {{"rate_hz", o.rate}, {"levels", double(o.levels)}};
+    if (r.window) {
+        head.number_params.push_back({"window_seconds", *r.window});
+        head.number_params.push_back({"hop_seconds", r.hop ? *r.hop : *r.window});
+    }
+    // The row count, known before any work: one row per clip, or per window start s with
+    // s + win <= frames at the common rate (checked above: at least one).
+    for (std::size_t k = 0; k < clips.size(); ++k) {
+        head.rows += win ? (at_rate[k] - win) / hop + 1 : 1;
+        head.longest_clip_name = std::max(head.longest_clip_name, clips[k].size());
+    }
+
+    // Rows go out as each clip's write() runs (in the clips' order, whatever the threads): to the
+    // table's writer, which holds one block of rows, or, for a sharded run's rank, into
+    // *r.table_out. The pipeline keeps at most threads + 1 clips (their rotations and their rows)
+    // in flight, so memory does not grow with the number of clips.
+    std::optional<io::FeatureTableWriter> out;
+    io::FeatureTable* table = r.table_out;
+    if (table) {
+        *table = io::FeatureTable{};
+        table->columns = head.columns;
+        table->text_params = head.text_params;
+        table->number_params = head.number_params;
+    } else {
+        out.emplace(r.out, is_csv(r.out), r.overwrite, head);
+    }
     FeatureProgress none;
     FeatureProgress& report = progress ? *progress : none;
     report.started(clips.size());
@@ -173,12 +208,17 @@ FeatureResult features_archive(const FeatureRequest& r, FeatureProgress* progres
             };
         });
         return {std::move(compute), [&, st] {
-                    table.values.insert(table.values.end(), st->values.begin(), st->values.end());
-                    table.start_frame.insert(table.start_frame.end(), st->start.begin(), st->start.end());
-                    table.end_frame.insert(table.end_frame.end(), st->end.begin(), st->end.end());
-                    table.clip.insert(table.clip.end(), st->done.rows, st->done.clip);
+                    const std::size_t rows = st->done.rows;
+                    if (out) {
+                        out->add_rows(st->done.clip, rows, st->start.data(), st->end.data(), st->values.data());
+                    } else {
+                        table->values.insert(table->values.end(), st->values.begin(), st->values.end());
+                        table->start_frame.insert(table->start_frame.end(), st->start.begin(), st->start.end());
+                        table->end_frame.insert(table->end_frame.end(), st->end.begin(), st->end.end());
+                        table->clip.insert(table->clip.end(), rows, st->done.clip);
+                    }
                     ++result.clips;
-                    result.rows += st->done.rows;
+                    result.rows += rows;
                     result.short_clips += st->done.levels < o.levels;
                     report.clip_done(st->done);
                 }};
@@ -190,21 +230,7 @@ FeatureResult features_archive(const FeatureRequest& r, FeatureProgress* progres
         return memory_guarded("computing the features of", r.in, clip, info.frames, info.joints, parallel,
                               [&] { return read_clip(clip); });
     });
-
-    table.text_params = {{"qlift_features", "per joint and level statistics of detail rotation angles and the coarse signal"},
-                         {"scheme", std::string(scheme_name(o.scheme))},
-                         {"resample_method", std::string(interp_name(o.method))},
-                         {"frame", o.frame == JointFrame::local ? "local" : o.frame == JointFrame::root ? "root" : "both"},
-                         {"source", r.in.string()}};
-    table.text_params.push_back({"statistics", r.all_statistics ? "all" : "default"});
-    table.number_params = {{"rate_hz", o.rate}, {"levels", double(o.levels)}};
-    if (r.window) {
-        table.number_params.push_back({"window_seconds", *r.window});
-        table.number_params.push_back({"hop_seconds", r.hop ? *r.hop : *r.window});
-    }
-    if (r.table_out) *r.table_out = std::move(table);
-    else if (is_csv(r.out)) io::write_feature_table_csv(r.out, table, r.overwrite);
-    else io::write_feature_table_h5(r.out, table, r.overwrite);
+    if (out) out->commit();
     return result;
 }
 

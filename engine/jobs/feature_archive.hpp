@@ -1,8 +1,10 @@
 #pragma once
 // qlift features as one call: the features of every selected clip of an archive
 // (engine/analysis/features.hpp), one row per clip or per window, written as HDF5 or CSV
-// (io/feature_table.hpp). Clips are read in order and computed in parallel; the table is written
-// at the end, atomically.
+// (io/feature_table.hpp). Clips are read in order and computed in parallel; each clip's rows are
+// written as soon as the clips before it are (the one-process row order, for any thread count),
+// into a staging file that becomes the output only when every clip succeeded. Memory holds at
+// most threads + 1 clips in flight and one block of the table's rows, whatever the clip count.
 //
 // All clips must share one skeleton (the same joint count and joint_names, or the same count
 // where names are absent): columns are named by joint, and a row of another skeleton would not
@@ -57,7 +59,8 @@ public:
 };
 
 /// Throws OptionError (a bad option), InputError (a window longer than a clip, mixed skeletons),
-/// FileError (a malformed archive, an existing output: OutputExists); nothing is written.
+/// FileError (a malformed archive, an existing output: OutputExists, a write that fails: as soon as
+/// the block of rows it belongs to is written); nothing is left at out then.
 FeatureResult features_archive(const FeatureRequest& request, FeatureProgress* progress = nullptr);
 
 }  // namespace qlift::jobs
