@@ -134,16 +134,17 @@ const std::string kOptions = " --rate 120 --window 0.05 --hop 0.0167 --frame loc
 
 class FeaturesStream : public qlift::testing::CliFixture {
 protected:
-    // in.h5 (made in the test's folder): 'a' and a clip of a 250-byte name (cmu_131_03 both;
-    // 549 rows of 250-byte names are 137 KB: the clip dataset is split into chunks), then 'short'
-    // (its first 40 frames: 15 rows, finished first by a second thread).
+    // in.h5 (made in the test's folder), clips in name order: 'a' (cmu_131_03: 549 rows),
+    // 'a_short' (its first 40 frames: 15 rows, which a second thread finishes before 'a') and
+    // cmu_131_03 again under a 250-byte name (the clip dataset's names then pass 256 KiB: split
+    // into chunks).
     void three_clips() {
         const fs::path bvh = path("bvh");
         fs::create_directories(bvh);
         fs::create_symlink(kData + "/cmu_131_03.bvh", bvh / "a.bvh");
         fs::create_symlink(kData + "/cmu_131_03.bvh", bvh / (std::string(250, 'b') + ".bvh"));
         std::ifstream src(kData + "/cmu_131_03.bvh");
-        std::ofstream out(bvh / "short.bvh");
+        std::ofstream out(bvh / "a_short.bvh");
         std::string line;
         int motion = -1;
         while (std::getline(src, line)) {
@@ -155,7 +156,7 @@ protected:
         }
         out.close();
         ASSERT_EQ(qlift("import '" + bvh.string() + "/a.bvh' '" + (bvh / (std::string(250, 'b') + ".bvh")).string() + "' '" +
-                        (bvh / "short.bvh").string() + "' " + path("in.h5").string())
+                        (bvh / "a_short.bvh").string() + "' " + path("in.h5").string())
                       .status,
                   0);
     }
@@ -201,7 +202,7 @@ protected:
 // three_clips() makes it:  cd DIR && qlift features in.h5 f.csv|f.h5 <kOptions> --threads 1
 // The table spans several blocks of the writer's rows, within clips too, and its clip dataset
 // (1,113 names of up to 250 bytes) is split into chunks.
-constexpr std::uint64_t kMainCsv = 0x732570e55815b808ull, kMainH5 = 0xdf93d0129744c488ull;
+constexpr std::uint64_t kMainCsv = 0xbc30d218eb54933aull, kMainH5 = 0xeb301945e84be534ull;
 
 TEST_F(FeaturesStream, TheTableIsTheOneTheWholeTableWriterWrote) {
     three_clips();
