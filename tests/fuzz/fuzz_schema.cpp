@@ -124,7 +124,12 @@ void dataset(FuzzedDataProvider& in, hid_t loc, const char* name, hid_t file_typ
     Id space = dims.empty() ? H5Screate(H5S_SCALAR) : H5Screate_simple(int(dims.size()), dims.data(), maxdims.data());
     Id d = H5Dcreate2(loc, name, file_type, space, H5P_DEFAULT, dcpl, H5P_DEFAULT);
     if (d < 0 || values.size() != n) return;
-    H5Dwrite(d, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT, values.data());
+    // The conversion buffer sized to the values: HDF5's default is 1 MiB, allocated and zeroed
+    // for every write that converts, and that memset (with its page faults) was about half of an
+    // input's time.
+    Id dxpl = H5Pcreate(H5P_DATASET_XFER);
+    H5Pset_buffer(dxpl, std::max<std::size_t>(n, 2) * sizeof(double), nullptr, nullptr);
+    H5Dwrite(d, H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, dxpl, values.data());
 }
 
 hid_t float_type(FuzzedDataProvider& in) {
@@ -157,7 +162,9 @@ void strings(hid_t loc, const char* name, const std::vector<std::string>& v) {
     const hsize_t dims[1] = {v.size()};
     Id s = H5Screate_simple(1, dims, nullptr);
     Id d = H5Dcreate2(loc, name, t, s, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
-    if (d >= 0 && !p.empty()) H5Dwrite(d, t, H5S_ALL, H5S_ALL, H5P_DEFAULT, p.data());
+    Id dxpl = H5Pcreate(H5P_DATASET_XFER);  // a conversion buffer of the data's size (see dataset())
+    H5Pset_buffer(dxpl, std::max<std::size_t>(v.size(), 1) * 16, nullptr, nullptr);
+    if (d >= 0 && !p.empty()) H5Dwrite(d, t, H5S_ALL, H5S_ALL, dxpl, p.data());
 }
 
 void wavelet_group(FuzzedDataProvider& in, hid_t clip, std::size_t frames, std::size_t joints) {
