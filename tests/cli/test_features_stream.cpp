@@ -121,10 +121,84 @@ std::uint64_t h5_digest(const fs::path& file) {
     return d.h;
 }
 
-std::uint64_t file_digest(const fs::path& file) {
+[[maybe_unused]] std::uint64_t file_digest(const fs::path& file) {  // unused where the digests do not hold
     Digest d;
     d.add(slurp(file));
     return d.h;
+}
+
+// Fixed-length strings of a 1-D dataset, NUL padding removed.
+std::vector<std::string> fixed_strings(hid_t f, const char* name) {
+    const hid_t ds = H5Dopen2(f, name, H5P_DEFAULT);
+    const hid_t type = H5Dget_type(ds), space = H5Dget_space(ds);
+    const std::size_t n = std::size_t(H5Sget_simple_extent_npoints(space)), size = H5Tget_size(type);
+    std::vector<char> buf(n * size);
+    if (n > 0) H5Dread(ds, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, buf.data());
+    std::vector<std::string> v;
+    for (std::size_t i = 0; i < n; ++i) {
+        std::string s(buf.data() + i * size, size);
+        v.push_back(s.substr(0, s.find('\0')));
+    }
+    H5Sclose(space), H5Tclose(type), H5Dclose(ds);
+    return v;
+}
+
+// The CSV that holds an HDF5 feature table, as docs/command-line.md describes it: "# name: value"
+// lines for the parameters (the text ones, then the numbers as %.17g, in the order qlift states
+// them), the header row, then one line per row (%.9g). No name here needs quoting.
+std::string csv_of(const fs::path& file) {
+    const hid_t f = H5Fopen(file.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+    std::string out;
+    char buf[64];
+    for (const char* k : {"qlift_features", "scheme", "resample_method", "frame", "source", "statistics"}) {
+        const hid_t a = H5Aopen(f, k, H5P_DEFAULT);
+        const hid_t type = H5Aget_type(a);
+        std::string v;
+        if (H5Tis_variable_str(type) > 0) {
+            char* p = nullptr;
+            H5Aread(a, type, &p);
+            v = p ? p : "";
+            H5free_memory(p);
+        } else {
+            std::vector<char> b(H5Tget_size(type));
+            H5Aread(a, type, b.data());
+            v.assign(b.data(), b.size());
+            v = v.substr(0, v.find('\0'));
+        }
+        out += std::string("# ") + k + ": " + v + "\n";
+        H5Tclose(type), H5Aclose(a);
+    }
+    for (const char* k : {"rate_hz", "levels", "window_seconds", "hop_seconds"}) {
+        if (H5Aexists(f, k) <= 0) continue;
+        double v = 0;
+        const hid_t a = H5Aopen(f, k, H5P_DEFAULT);
+        H5Aread(a, H5T_NATIVE_DOUBLE, &v);
+        H5Aclose(a);
+        std::snprintf(buf, sizeof buf, "%.17g", v);
+        out += std::string("# ") + k + ": " + buf + "\n";
+    }
+    const std::vector<std::string> columns = fixed_strings(f, "columns"), clips = fixed_strings(f, "clip");
+    out += "clip,start_frame,end_frame";
+    for (const auto& c : columns) out += "," + c;
+    out += "\n";
+    const std::size_t rows = clips.size(), cols = columns.size();
+    std::vector<float> values(rows * cols);
+    std::vector<std::int64_t> start(rows), end(rows);
+    const hid_t fd = H5Dopen2(f, "features", H5P_DEFAULT), sd = H5Dopen2(f, "start_frame", H5P_DEFAULT),
+                ed = H5Dopen2(f, "end_frame", H5P_DEFAULT);
+    H5Dread(fd, H5T_NATIVE_FLOAT, H5S_ALL, H5S_ALL, H5P_DEFAULT, values.data());
+    H5Dread(sd, H5T_NATIVE_INT64, H5S_ALL, H5S_ALL, H5P_DEFAULT, start.data());
+    H5Dread(ed, H5T_NATIVE_INT64, H5S_ALL, H5S_ALL, H5P_DEFAULT, end.data());
+    H5Dclose(fd), H5Dclose(sd), H5Dclose(ed), H5Fclose(f);
+    for (std::size_t r = 0; r < rows; ++r) {
+        out += clips[r] + "," + std::to_string(start[r]) + "," + std::to_string(end[r]);
+        for (std::size_t c = 0; c < cols; ++c) {
+            std::snprintf(buf, sizeof buf, ",%.9g", double(values[r * cols + c]));
+            out += buf;
+        }
+        out += "\n";
+    }
+    return out;
 }
 
 // The options of the tables below: windows of 6 frames every 2 at 120 Hz (549 rows for a clip of
@@ -161,8 +235,8 @@ protected:
                   0);
     }
     // qlift features in.h5 OUT in the test's folder (the table's "source" parameter is "in.h5").
-    Result features(const std::string& out, const std::string& extra) const {
-        return qlift::testing::run_captured("cd '" + dir_.string() + "' && " + QLIFT_CLI_PATH + " features in.h5 " + out + kOptions +
+    Result features(const std::string& out, const std::string& extra, const std::string& options = kOptions) const {
+        return qlift::testing::run_captured("cd '" + dir_.string() + "' && " + QLIFT_CLI_PATH + " features in.h5 " + out + options +
                                                 " " + extra,
                                             dir_);
     }
@@ -198,28 +272,50 @@ protected:
 };
 
 // The digests (these functions) of the tables the qlift before streaming wrote (the binary of
-// commit 4ab673a, whose writer held the whole table and wrote it at the end) on in.h5 made as
-// three_clips() makes it:  cd DIR && qlift features in.h5 f.csv|f.h5 <kOptions> --threads 1
+// commit 4ab673a, whose writer held the whole table and wrote it at the end; a Release build on
+// x86-64) on in.h5 made as three_clips() makes it:
+//   cd DIR && qlift features in.h5 f.csv|f.h5 <kOptions> --threads 1 --arch avx2
 // The table spans several blocks of the writer's rows, within clips too, and its clip dataset
 // (1,113 names of up to 250 bytes) is split into chunks.
 constexpr std::uint64_t kMainCsv = 0xbc30d218eb54933aull, kMainH5 = 0xeb301945e84be534ull;
 
 TEST_F(FeaturesStream, TheTableIsTheOneTheWholeTableWriterWrote) {
+    // The features' values depend on the kernels' instruction set and on the compiler's
+    // contraction of multiply-adds (an unoptimized build differs): the digests hold for an
+    // optimized x86-64 build running the AVX2 kernels (the AVX-512 ones give the same bits).
+#if !defined(NDEBUG) || !defined(__x86_64__) || defined(__SANITIZE_ADDRESS__)
+    GTEST_SKIP() << "the digests are of an optimized x86-64 build's tables";
+#else
+    if (!__builtin_cpu_supports("avx2") || !__builtin_cpu_supports("fma")) GTEST_SKIP() << "no AVX2 on this CPU";
     three_clips();
-    const Result c = features("f.csv", "--threads 1"), h = features("f.h5", "--threads 1");
+    const Result c = features("f.csv", "--threads 1 --arch avx2"), h = features("f.h5", "--threads 1 --arch avx2");
     ASSERT_EQ(c.status, 0) << c.err;
     ASSERT_EQ(h.status, 0) << h.err;
     EXPECT_NE(c.out.find("1113 rows x 341 columns"), std::string::npos) << c.out;
     EXPECT_EQ(file_digest(path("f.csv")), kMainCsv);
     EXPECT_EQ(h5_digest(path("f.h5")), kMainH5);
+#endif
 }
 
+// In any build: the CSV table is, byte for byte, the HDF5 table's rows and parameters formatted
+// as the CSV format says (csv_of below, from raw HDF5 reads), with two threads.
+TEST_F(FeaturesStream, TheCsvTableIsTheHdf5TableFormatted) {
+    three_clips();
+    ASSERT_EQ(features("f.csv", "--threads 2").status, 0);
+    ASSERT_EQ(features("f.h5", "--threads 2").status, 0);
+    const std::string expected = csv_of(path("f.h5"));
+    EXPECT_GT(expected.size(), 1000000u);
+    EXPECT_TRUE(slurp(path("f.csv")) == expected);
+}
+
+// Windows every 6 frames here (some 370 rows: still more than one block of rows), a third of the work.
 TEST_F(FeaturesStream, OneThreadAndTwoWriteTheSameTable) {
     three_clips();
+    const std::string options = " --rate 120 --window 0.05 --hop 0.05 --frame local --levels 1";
     for (const char* ext : {".csv", ".h5"}) {
         const std::string one = std::string("one") + ext, two = std::string("two") + ext;
-        ASSERT_EQ(features(one, "--threads 1").status, 0);
-        ASSERT_EQ(features(two, "--threads 2").status, 0);
+        ASSERT_EQ(features(one, "--threads 1", options).status, 0);
+        ASSERT_EQ(features(two, "--threads 2", options).status, 0);
         if (std::string(ext) == ".csv") EXPECT_TRUE(slurp(path(one)) == slurp(path(two)));
         else EXPECT_EQ(h5_digest(path(one)), h5_digest(path(two)));
     }
