@@ -6,7 +6,8 @@
 // The references are independent of the writer: the digests read the files with raw HDF5 calls
 // (every root dataset's and attribute's type, shape and bytes) or as bytes (CSV), and the expected
 // digests are those of the tables the qlift before streaming wrote (its binary on the same
-// inputs; see kMainCsv below).
+// inputs; see kMainCsv below; they hold for an optimized x86-64 build). In every build, the CSV
+// table is also checked against the HDF5 table formatted by this file's own CSV formatter.
 
 #include <fcntl.h>
 #include <hdf5.h>
@@ -201,15 +202,15 @@ std::string csv_of(const fs::path& file) {
     return out;
 }
 
-// The options of the tables below: windows of 6 frames every 2 at 120 Hz (549 rows for a clip of
+// The options of the tables below: windows of 6 frames every 2 at 120 Hz (548 rows for a clip of
 // cmu_131_03's 1102 frames, crossing the writer's blocks of rows within a clip), local lanes, one
 // level: 341 columns.
 const std::string kOptions = " --rate 120 --window 0.05 --hop 0.0167 --frame local --levels 1";
 
 class FeaturesStream : public qlift::testing::CliFixture {
 protected:
-    // in.h5 (made in the test's folder), clips in name order: 'a' (cmu_131_03: 549 rows),
-    // 'a_short' (its first 40 frames: 15 rows, which a second thread finishes before 'a') and
+    // in.h5 (made in the test's folder), clips in name order: 'a' (cmu_131_03: 548 rows),
+    // 'a_short' (its first 40 frames: 17 rows, which a second thread finishes before 'a') and
     // cmu_131_03 again under a 250-byte name (the clip dataset's names then pass 256 KiB: split
     // into chunks).
     void three_clips() {
