@@ -1,6 +1,7 @@
 // The clip codec (io/codec/clip_codec.hpp) against a metric of the test's own: object-space
 // vertices computed here with quaternions (io/codec/shell_error.cpp uses matrices), and the
 // robust angle for the angle bound. Every bound is checked on every joint and frame.
+#include "io/byte_order.hpp"
 #include "io/codec/clip_codec.hpp"
 
 #include <gtest/gtest.h>
@@ -153,14 +154,22 @@ TEST(Codec, DoubledStepsBreakTheBound) {
     Bound b;
     b.precision_cm = 0.01;
     auto s = codec::encode(input(c), b);
+    // The stream's fields are little-endian on every host (io/byte_order.hpp).
     const std::size_t at = codec::prefix_bytes + 24;  // precision_cm (stream layout, clip_codec.cpp)
+    unsigned char bytes[8];
+    std::memcpy(bytes, &s[at], 8);
+    little_endian_in_place<8>(bytes, 1);
     double p;
-    std::memcpy(&p, &s[at], 8);
+    std::memcpy(&p, bytes, 8);
     ASSERT_EQ(p, 0.01);
     p *= 2;
-    std::memcpy(&s[at], &p, 8);
+    std::memcpy(bytes, &p, 8);
+    little_endian_in_place<8>(bytes, 1);
+    std::memcpy(&s[at], bytes, 8);
     const std::uint32_t crc = ::libdeflate_crc32(0, s.data() + codec::prefix_bytes, codec::header_size(s) - codec::prefix_bytes);
-    std::memcpy(&s[12], &crc, 4);
+    std::memcpy(bytes, &crc, 4);
+    little_endian_in_place<4>(bytes, 1);
+    std::memcpy(&s[12], bytes, 4);
     const Decoded d = decode_all(s, c);
     EXPECT_GT(max_vertex_error(c, d.rot.data(), d.trans.data(), 3.0), 0.01);
 }
