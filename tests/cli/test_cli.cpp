@@ -40,35 +40,9 @@ using qlift::testing::slurp;
 
 class Cli : public qlift::testing::CliFixture {
 protected:
-    // qlift in a child process under a resource limit (RLIMIT_AS: `ulimit -v`; RLIMIT_FSIZE:
-    // `ulimit -f`), with SIGXFSZ at its default disposition unless `ignore_xfsz`.
-    // A qlift run under qemu-user (a cross build's bin/qlift-emulated, QLIFT_CLI_EMULATED): qemu
-    // ignores a guest's RLIMIT_AS (it would bound qemu's own translation buffers), and set on
-    // qemu from outside it would count them too. The limit is qemu's own instead: the guest's
-    // whole address space (program, libraries, stacks, heap) reserved at that size
-    // (QEMU_RESERVED_VA, qemu's -R), as RLIMIT_AS bounds a native process's.
+    // qlift (QLIFT_CLI_PATH) with `args` under a resource limit (CliFixture::limited).
     Result qlift_limited(const std::string& args, int resource, rlim_t limit, bool ignore_xfsz = false) const {
-        const fs::path out = dir_ / ".stdout", err = dir_ / ".stderr";
-        const std::string cmd = std::string(QLIFT_CLI_PATH) + " " + args + " >" + out.string() + " 2>" + err.string();
-        const std::string reserve = std::to_string(limit);
-        const pid_t pid = ::fork();
-        if (pid == 0) {
-            const rlimit l{limit, limit};
-            if (QLIFT_CLI_EMULATED && resource == RLIMIT_AS) {
-                if (::setenv("QEMU_RESERVED_VA", reserve.c_str(), 1) != 0) ::_exit(126);
-            } else if (::setrlimit(resource, &l) != 0) {
-                ::_exit(126);
-            }
-            ::signal(SIGXFSZ, ignore_xfsz ? SIG_IGN : SIG_DFL);
-            ::execl("/bin/sh", "sh", "-c", cmd.c_str(), static_cast<char*>(nullptr));
-            ::_exit(127);
-        }
-        int rc = 0;
-        ::waitpid(pid, &rc, 0);
-        Result r{WIFEXITED(rc) ? WEXITSTATUS(rc) : WIFSIGNALED(rc) ? 128 + WTERMSIG(rc) : -1, slurp(out), slurp(err)};
-        fs::remove(out);
-        fs::remove(err);
-        return r;
+        return limited(std::string(QLIFT_CLI_PATH) + " " + args, resource, limit, ignore_xfsz, QLIFT_CLI_EMULATED);
     }
 
     // An archive with one clip 'c' of `frames` identity rotations of `joints` joints, float32,
@@ -105,16 +79,6 @@ protected:
         H5Sclose(sp);
         H5Gclose(c);
         H5Fclose(f);
-    }
-
-    // Files in the folder other than the named ones (no temporaries may be left behind).
-    std::vector<std::string> strays(std::initializer_list<std::string> expected) const {
-        std::vector<std::string> s;
-        for (const auto& e : fs::directory_iterator(dir_)) {
-            const std::string n = e.path().filename().string();
-            if (std::find(expected.begin(), expected.end(), n) == expected.end()) s.push_back(n);
-        }
-        return s;
     }
 
     std::string imported(const std::string& bvh = "louise.bvh", const std::string& extra = "") {

@@ -241,34 +241,10 @@ protected:
                                                 " " + extra,
                                             dir_);
     }
-    // Files in the folder other than the named ones (no temporaries may be left behind).
-    std::vector<std::string> strays(std::initializer_list<std::string> expected) const {
-        std::vector<std::string> s;
-        for (const auto& e : fs::directory_iterator(dir_)) {
-            const std::string n = e.path().filename().string();
-            if (std::find(expected.begin(), expected.end(), n) == expected.end()) s.push_back(n);
-        }
-        return s;
-    }
     // `args` run from the test's folder under a file-size limit (`ulimit -f`), SIGXFSZ at its
     // default disposition or ignored.
     Result file_size_limited(const std::string& args, rlim_t bytes, bool ignore_xfsz) const {
-        const fs::path out = dir_ / ".stdout", err = dir_ / ".stderr";
-        const std::string cmd = "cd '" + dir_.string() + "' && " + QLIFT_CLI_PATH + " " + args + " >" + out.string() + " 2>" + err.string();
-        const pid_t pid = ::fork();
-        if (pid == 0) {
-            const rlimit l{bytes, bytes};
-            if (::setrlimit(RLIMIT_FSIZE, &l) != 0) ::_exit(126);
-            ::signal(SIGXFSZ, ignore_xfsz ? SIG_IGN : SIG_DFL);
-            ::execl("/bin/sh", "sh", "-c", cmd.c_str(), static_cast<char*>(nullptr));
-            ::_exit(127);
-        }
-        int rc = 0;
-        ::waitpid(pid, &rc, 0);
-        Result r{WIFEXITED(rc) ? WEXITSTATUS(rc) : -1, slurp(out), slurp(err)};
-        fs::remove(out);
-        fs::remove(err);
-        return r;
+        return limited("cd '" + dir_.string() + "' && " + QLIFT_CLI_PATH + " " + args, RLIMIT_FSIZE, bytes, ignore_xfsz);
     }
 };
 
