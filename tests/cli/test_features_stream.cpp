@@ -254,14 +254,15 @@ protected:
 //   cd DIR && qlift features in.h5 f.csv|f.h5 <kOptions> --threads 1 --arch avx2
 // The table spans several blocks of the writer's rows, within clips too, and its clip dataset
 // (1,113 names of up to 250 bytes) is split into chunks.
-constexpr std::uint64_t kMainCsv = 0xbc30d218eb54933aull, kMainH5 = 0xeb301945e84be534ull;
+[[maybe_unused]] constexpr std::uint64_t kMainCsv = 0xbc30d218eb54933aull, kMainH5 = 0xeb301945e84be534ull;
 
 TEST_F(FeaturesStream, TheTableIsTheOneTheWholeTableWriterWrote) {
     // The features' values depend on the kernels' instruction set and on the compiler's
     // contraction of multiply-adds (an unoptimized build differs): the digests hold for an
-    // optimized x86-64 build running the AVX2 kernels (the AVX-512 ones give the same bits).
-#if !defined(NDEBUG) || !defined(__x86_64__) || defined(__SANITIZE_ADDRESS__)
-    GTEST_SKIP() << "the digests are of an optimized x86-64 build's tables";
+    // optimized x86-64 build by GCC running the AVX2 kernels (the AVX-512 ones give the same
+    // bits); clang compiles the architecture files without contraction (CMakeLists.txt).
+#if !defined(NDEBUG) || !defined(__x86_64__) || defined(__SANITIZE_ADDRESS__) || defined(__clang__)
+    GTEST_SKIP() << "the digests are of an optimized x86-64 GCC build's tables";
 #else
     if (!__builtin_cpu_supports("avx2") || !__builtin_cpu_supports("fma")) GTEST_SKIP() << "no AVX2 on this CPU";
     three_clips();
