@@ -33,19 +33,23 @@ bool links_into_own_shards(const std::filesystem::path& archive) noexcept {
             bool found = false;
         } scan{&prefix};
         const auto visit = [](hid_t group, const char* name, const H5L_info_t* info, void* data) -> herr_t {
-            auto& sc = *static_cast<Scan*>(data);
-            if (info->type != H5L_TYPE_EXTERNAL) return 0;
-            std::vector<char> val(info->u.val_size + 1, '\0');
-            const char* file = nullptr;
-            const char* obj = nullptr;
-            if (H5Lget_val(group, name, val.data(), info->u.val_size, H5P_DEFAULT) < 0 ||
-                H5Lunpack_elink_val(val.data(), info->u.val_size, nullptr, &file, &obj) < 0 || !file)
+            try {  // no exception may cross HDF5's C frames
+                auto& sc = *static_cast<Scan*>(data);
+                if (info->type != H5L_TYPE_EXTERNAL) return 0;
+                std::vector<char> val(info->u.val_size + 1, '\0');
+                const char* file = nullptr;
+                const char* obj = nullptr;
+                if (H5Lget_val(group, name, val.data(), info->u.val_size, H5P_DEFAULT) < 0 ||
+                    H5Lunpack_elink_val(val.data(), info->u.val_size, nullptr, &file, &obj) < 0 || !file)
+                    return 0;
+                if (std::string_view(file).starts_with(*sc.prefix)) {
+                    sc.found = true;
+                    return 1;  // stop: one is enough
+                }
                 return 0;
-            if (std::string_view(file).starts_with(*sc.prefix)) {
-                sc.found = true;
-                return 1;  // stop: one is enough
+            } catch (...) {
+                return -1;
             }
-            return 0;
         };
         hsize_t at = 0;
         H5Literate(clips.get(), H5_INDEX_NAME, H5_ITER_NATIVE, &at, visit, &scan);
