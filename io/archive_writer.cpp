@@ -527,7 +527,7 @@ void ArchiveWriter::link_clip(const std::string& clip, const std::string& file) 
     if (link_exists(clips.get(), clip, w)) fail(w, "already exists in the archive being written (two shards hold it)");
     check(H5Lcreate_external(file.c_str(), ("/clips/" + clip).c_str(), clips.get(), clip.c_str(), H5P_DEFAULT, H5P_DEFAULT),
           w, ("H5Lcreate_external to '" + file + "'").c_str());
-    if (std::string_view(file).starts_with(m.dest.filename().string() + ".shards/")) m.links_to_shards = true;
+    if (std::string_view(file).starts_with(shard_link_prefix(m.dest))) m.links_to_shards = true;
 }
 
 void ArchiveWriter::copy_clip_as_stored(const ArchiveReader& from, const std::string& clip) {

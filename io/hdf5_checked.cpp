@@ -159,23 +159,33 @@ bool attr_exists(hid_t obj, const char* name, const Where& w) {
     return check_tri(H5Aexists(obj, name), w, (std::string("H5Aexists('") + name + "')").c_str());
 }
 
+std::optional<ExternalTarget> external_link_target(hid_t loc, const char* name, std::size_t val_size) {
+    std::vector<char> val(val_size + 1, '\0');
+    const char* file = nullptr;
+    const char* obj = nullptr;
+    if (H5Lget_val(loc, name, val.data(), val_size, H5P_DEFAULT) < 0 ||
+        H5Lunpack_elink_val(val.data(), val_size, nullptr, &file, &obj) < 0)
+        return std::nullopt;
+    return ExternalTarget{file ? file : "", obj ? obj : ""};
+}
+
 namespace {
 /// If `name` in `loc` is a soft or external link that cannot be followed, throws saying so
 /// (`detail`: the HDF5 error of the failed attempt). Returns otherwise.
 void refuse_broken_link(hid_t loc, const std::string& name, const Where& w, const std::string& detail) {
     H5L_info_t li{};
     if (H5Lget_info(loc, name.c_str(), &li, H5P_DEFAULT) < 0) return;
-    if (li.type != H5L_TYPE_SOFT && li.type != H5L_TYPE_EXTERNAL) return;
-    std::vector<char> val(li.u.val_size + 1, '\0');
-    if (H5Lget_val(loc, name.c_str(), val.data(), li.u.val_size, H5P_DEFAULT) < 0) return;
     std::string what;
     if (li.type == H5L_TYPE_SOFT) {
+        std::vector<char> val(li.u.val_size + 1, '\0');
+        if (H5Lget_val(loc, name.c_str(), val.data(), li.u.val_size, H5P_DEFAULT) < 0) return;
         what = "soft link to '" + std::string(val.data()) + "'";
+    } else if (li.type == H5L_TYPE_EXTERNAL) {
+        const auto target = external_link_target(loc, name.c_str(), li.u.val_size);
+        if (!target) return;
+        what = "external link to '" + target->object + "' in '" + target->file + "'";
     } else {
-        const char* file = nullptr;
-        const char* obj = nullptr;
-        if (H5Lunpack_elink_val(val.data(), li.u.val_size, nullptr, &file, &obj) < 0) return;
-        what = "external link to '" + std::string(obj ? obj : "") + "' in '" + std::string(file ? file : "") + "'";
+        return;
     }
     // HDF5 follows at most 16 links in a row (H5L_NUM_LINKS) and then reports "too many links".
     const bool loops = detail.find("too many links") != std::string::npos;

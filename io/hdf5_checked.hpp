@@ -79,6 +79,12 @@ Handle open_group(hid_t loc, const std::string& name, const Where& w);
 Handle open_dataset(hid_t loc, const std::string& name, const Where& w);
 /// Names of the links of a group, in the order of `index` (ascending).
 std::vector<std::string> link_names(hid_t group, const Where& w, H5_index_t index = H5_INDEX_NAME);
+/// The file and the object that the external link `name` in `loc` names (its value is
+/// `val_size` bytes, H5L_info_t::u.val_size); nullopt if the value cannot be read or unpacked.
+struct ExternalTarget {
+    std::string file, object;
+};
+std::optional<ExternalTarget> external_link_target(hid_t loc, const char* name, std::size_t val_size);
 
 /// Dimensions of a dataspace; nullopt for a null dataspace, {} for a scalar.
 std::optional<std::vector<hsize_t>> extent(hid_t space, const Where& w);

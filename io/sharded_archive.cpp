@@ -14,8 +14,10 @@ std::filesystem::path shards_folder(const std::filesystem::path& out) {
     return p;
 }
 
+std::string shard_link_prefix(const std::filesystem::path& out) { return out.filename().string() + ".shards/"; }
+
 std::string shard_link_name(const std::filesystem::path& out, int rank) {
-    return out.filename().string() + ".shards/" + std::to_string(rank) + ".h5";
+    return shard_link_prefix(out) + std::to_string(rank) + ".h5";
 }
 
 bool links_into_own_shards(const std::filesystem::path& archive) noexcept {
@@ -23,7 +25,7 @@ bool links_into_own_shards(const std::filesystem::path& archive) noexcept {
         SilenceErrors quiet;
         std::error_code ec;
         if (!std::filesystem::is_regular_file(archive, ec)) return false;
-        const std::string prefix = archive.filename().string() + ".shards/";
+        const std::string prefix = shard_link_prefix(archive);
         const Handle fid(H5Fopen(archive.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT));
         if (fid.get() < 0) return false;
         const Handle clips(H5Gopen2(fid.get(), "clips", H5P_DEFAULT));
@@ -36,13 +38,8 @@ bool links_into_own_shards(const std::filesystem::path& archive) noexcept {
             try {  // no exception may cross HDF5's C frames
                 auto& sc = *static_cast<Scan*>(data);
                 if (info->type != H5L_TYPE_EXTERNAL) return 0;
-                std::vector<char> val(info->u.val_size + 1, '\0');
-                const char* file = nullptr;
-                const char* obj = nullptr;
-                if (H5Lget_val(group, name, val.data(), info->u.val_size, H5P_DEFAULT) < 0 ||
-                    H5Lunpack_elink_val(val.data(), info->u.val_size, nullptr, &file, &obj) < 0 || !file)
-                    return 0;
-                if (std::string_view(file).starts_with(*sc.prefix)) {
+                const auto target = external_link_target(group, name, info->u.val_size);
+                if (target && target->file.starts_with(*sc.prefix)) {
                     sc.found = true;
                     return 1;  // stop: one is enough
                 }

@@ -14,6 +14,8 @@ namespace qlift::io {
 
 /// The folder of OUT's shards: "<OUT>.shards" beside it.
 std::filesystem::path shards_folder(const std::filesystem::path& out);
+/// What the file name of each of OUT's links starts with: "<OUT's file name>.shards/".
+std::string shard_link_prefix(const std::filesystem::path& out);
 /// The name OUT's links give shard `rank`: "<OUT's file name>.shards/<rank>.h5" (relative to OUT's folder).
 std::string shard_link_name(const std::filesystem::path& out, int rank);
 

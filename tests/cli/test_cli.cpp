@@ -6,7 +6,6 @@
 #include <hdf5.h>
 #include <signal.h>
 #include <sys/resource.h>
-#include <spawn.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -806,21 +805,10 @@ TEST_F(Cli, InterruptedRunLeavesTheDestinationAsItWasAndNoTemporary) {
     for (int i = 0; i < 400; ++i) fs::create_symlink(data_dir + "/cmu_131_03.bvh", path("many/take" + std::to_string(i) + ".bvh"));
     for (int sig : {SIGINT, SIGTERM}) {
         raw_archive(path("dest.h5"), {1, 1, 4}, H5T_IEEE_F64LE, {1, 0, 0, 0});  // --force replaces only archives
-        const std::string cli = QLIFT_CLI_PATH, many = path("many").string(), dest = path("dest.h5").string();
-        const char* argv[] = {cli.c_str(), "import", many.c_str(), dest.c_str(), "--force", nullptr};
-        posix_spawn_file_actions_t quiet;
-        posix_spawn_file_actions_init(&quiet);
-        posix_spawn_file_actions_addopen(&quiet, 2, "/dev/null", O_WRONLY, 0);
-        pid_t pid = 0;
-        ASSERT_EQ(posix_spawn(&pid, argv[0], &quiet, nullptr, const_cast<char* const*>(argv), environ), 0);
-        posix_spawn_file_actions_destroy(&quiet);
+        const pid_t pid = spawn_quietly({"import", path("many").string(), path("dest.h5").string(), "--force"});
+        ASSERT_GT(pid, 0);
         // Wait until the temporary exists and has grown: the process is mid-write.
-        bool writing = false;
-        for (int i = 0; i < 2000 && !writing; ++i) {
-            for (const auto& e : fs::directory_iterator(dir_))
-                if (e.path().filename().string().rfind(".dest.h5.tmp-", 0) == 0 && fs::file_size(e.path()) > 1000000) writing = true;
-            if (!writing) std::this_thread::sleep_for(std::chrono::milliseconds(5));
-        }
+        const bool writing = wait_for_temporary("dest.h5", 1000000, 2000);
         ASSERT_TRUE(writing) << "the import never started writing";
         ASSERT_EQ(::kill(pid, sig), 0);
         int status = 0;

@@ -12,7 +12,6 @@
 #include <fcntl.h>
 #include <hdf5.h>
 #include <signal.h>
-#include <spawn.h>
 #include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -367,24 +366,11 @@ TEST_F(FeaturesStream, AnInterruptedRunLeavesNothing) {
     fs::create_directories(bvh);
     for (int i = 0; i < 20; ++i) fs::create_symlink(kData + "/cmu_131_03.bvh", bvh / ("take" + std::to_string(i) + ".bvh"));
     ASSERT_EQ(qlift("import '" + bvh.string() + "' " + path("in.h5").string()).status, 0);
-    const std::string cli = QLIFT_CLI_PATH, in = path("in.h5").string(), dest = path("f.csv").string();
-    const char* argv[] = {cli.c_str(), "features", in.c_str(), dest.c_str(), "--rate", "120", "--window", "0.05",
-                          "--hop", "0.0167", "--frame", "local", "--levels", "1", nullptr};
-    posix_spawn_file_actions_t quiet;
-    posix_spawn_file_actions_init(&quiet);
-    posix_spawn_file_actions_addopen(&quiet, 2, "/dev/null", O_WRONLY, 0);
-    posix_spawn_file_actions_addopen(&quiet, 1, "/dev/null", O_WRONLY, 0);
-    pid_t pid = 0;
-    ASSERT_EQ(posix_spawn(&pid, argv[0], &quiet, nullptr, const_cast<char* const*>(argv), environ), 0);
-    posix_spawn_file_actions_destroy(&quiet);
+    const pid_t pid = spawn_quietly({"features", path("in.h5").string(), path("f.csv").string(), "--rate", "120", "--window",
+                                     "0.05", "--hop", "0.0167", "--frame", "local", "--levels", "1"});
+    ASSERT_GT(pid, 0);
     // Wait until the temporary holds the rows of a few clips: the process is mid-write.
-    bool writing = false;
-    for (int i = 0; i < 4000 && !writing; ++i) {
-        std::error_code ec;
-        for (const auto& e : fs::directory_iterator(dir_))
-            if (e.path().filename().string().rfind(".f.csv.tmp-", 0) == 0 && fs::file_size(e.path(), ec) > 4000000) writing = true;
-        if (!writing) std::this_thread::sleep_for(std::chrono::milliseconds(5));
-    }
+    const bool writing = wait_for_temporary("f.csv", 4000000, 4000);
     EXPECT_TRUE(writing) << "the temporary never held rows while the job ran";
     ASSERT_EQ(::kill(pid, SIGINT), 0);
     int status = 0;
